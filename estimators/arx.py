@@ -1,0 +1,515 @@
+"""Least-squares CAR/ARX identification (seed Eqs. 14-16) for MIMO data.
+
+The controlled auto-regressive (CAR) model of seed Eq. 14,
+``A(z⁻¹) y(k) = z⁻ᵈ B(z⁻¹) u(k) + ξ(k)``, is linear in its parameters: written
+as ``y(k) = φ(k)ᵀ θ + ξ(k)`` (Eq. 16), θ is the least-squares solution over all
+measured rows k. With several outputs (the two tables) A is a matrix
+polynomial: by default a full one, so each table's model contains the other
+table's past motion, the coupling through the specimen of seed Eq. 2.
+
+Example
+-------
+>>> from estimators import ARX
+>>> model = ARX(na=4, nb=4, nk=1).fit(train)              # doctest: +SKIP
+>>> print(model.summary())                                # doctest: +SKIP
+>>> model.score(test, horizon=None)   # free-run simulation  # doctest: +SKIP
+>>> model.score(test, horizon=1)      # one-step prediction  # doctest: +SKIP
+"""
+
+from __future__ import annotations
+
+import textwrap
+from dataclasses import dataclass
+from functools import cached_property
+from typing import Any
+
+import control
+import numpy as np
+import pandas as pd
+import scipy.stats
+from statsmodels.stats.diagnostic import acorr_ljungbox
+
+from estimators.least_squares import SOLVERS, LeastSquaresSolution, solve_least_squares
+from estimators.regressor import STRUCTURES, ARXStructure
+from sysid import lti
+from sysid.data import IOData
+from sysid.estimator import Estimator
+
+__all__ = ["ARX", "ARXResult"]
+
+
+def _check_order_arg(name: str, value: Any) -> None:
+    """Data-free check of an order argument: a non-negative int or an int matrix."""
+    if isinstance(value, bool):
+        raise TypeError(
+            f"{name} must be a non-negative integer or an integer matrix; got {value!r}"
+        )
+    if isinstance(value, (int, np.integer)):
+        if value < 0:
+            raise ValueError(f"{name} must be non-negative; got {value}")
+        return
+    arr = np.asarray(value)
+    if arr.dtype.kind not in "iuf" or arr.ndim != 2:
+        raise TypeError(
+            f"{name} must be a non-negative integer or a 2-D integer matrix (per channel pair); "
+            f"got {value!r}"
+        )
+    if (arr < 0).any() or not np.all(arr == np.round(arr)):
+        raise ValueError(f"{name} must hold non-negative integers; got {arr.tolist()}")
+
+
+class ARX(Estimator):
+    """MIMO ARX / CAR model identified by linear least squares (seed Eqs. 14-16).
+
+    Parameters
+    ----------
+    na : int or array_like (ny, ny)
+        Orders of A(q⁻¹): ``na[i][j]`` past values of output j in output i's
+        equation. An int applies to every pair (``structure="full"``) or to the
+        diagonal only (``structure="diagonal"``). Seed Eq. 14's ``p``.
+    nb : int or array_like (ny, nu)
+        Number of B(q⁻¹) coefficients per input-output pair (seed's ``q + 1``).
+    nk : int or array_like (ny, nu)
+        Input delay in samples (seed's ``d``); ``nk = 0`` means direct feedthrough.
+    structure : {"full", "diagonal"}
+        Full matrix polynomial A (cross-output terms) or MATLAB's per-output form.
+    solver : {"auto", "cholesky", "qr"}
+        ``auto``: Cholesky on the normal equations unless the condition
+        estimate exceeds ``qr_threshold``, then column-pivoted QR.
+    qr_threshold : float
+        Condition number of the column-scaled regressor above which ``auto``
+        uses QR (the normal equations square the condition number).
+
+    Attributes
+    ----------
+    theta_ : ndarray, shape (n_columns, ny)
+        Column i is θ_i of seed Eq. 16 for output i; zero where a regressor
+        column is not part of output i's model (see ``free_``).
+    free_ : ndarray of bool, shape (n_columns, ny)
+    regressor_names_ : list of str
+        The name of each row of ``theta_``: ``-y1(k-1)``, ``u2(k-3)``, ...
+    A_, B_ : ndarray
+        Polynomial matrices, shapes ``(na+1, ny, ny)`` and ``(nb+nk, ny, nu)``,
+        ``A_[0] = I`` (MATLAB's convention).
+    noise_covariance_ : ndarray, shape (ny, ny)
+        Covariance of the one-step residuals ξ(k) (maximum likelihood, /N).
+    structure_ : ARXStructure
+    result_ : ARXResult
+        Statistics: standard errors, ``summary()``, AIC/BIC/FPE, whiteness tests.
+    """
+
+    def __init__(
+        self,
+        na: Any = 4,
+        nb: Any = 4,
+        nk: Any = 1,
+        structure: str = "full",
+        solver: str = "auto",
+        qr_threshold: float = 1e3,
+    ) -> None:
+        self.na = na
+        self.nb = nb
+        self.nk = nk
+        self.structure = structure
+        self.solver = solver
+        self.qr_threshold = qr_threshold
+
+    def _validate_params(self) -> None:
+        for name in ("na", "nb", "nk"):
+            _check_order_arg(name, getattr(self, name))
+        if self.structure not in STRUCTURES:
+            raise ValueError(f"structure must be one of {list(STRUCTURES)}; got {self.structure!r}")
+        if self.solver not in SOLVERS:
+            raise ValueError(f"solver must be one of {list(SOLVERS)}; got {self.solver!r}")
+        if (
+            isinstance(self.qr_threshold, bool)
+            or not isinstance(self.qr_threshold, (int, float))
+            or not self.qr_threshold >= 1
+        ):
+            raise ValueError(f"qr_threshold must be a number >= 1; got {self.qr_threshold!r}")
+
+    # ------------------------------------------------------------------ fit
+    def _fit(self, experiments: list[IOData]) -> None:
+        first = experiments[0]
+        struct = ARXStructure.from_orders(
+            self.na,
+            self.nb,
+            self.nk,
+            input_names=first.input_names,
+            output_names=first.output_names,
+            structure=self.structure,
+        )
+        phi, Y, offsets = struct.stacked_regressor(experiments)
+        n = phi.shape[0]
+        for i, name in enumerate(struct.output_names):
+            d_i = int(struct.free[:, i].sum())
+            if n <= d_i:
+                raise ValueError(
+                    f"the orders leave {n} regressor rows (N - k0 over {len(experiments)} "
+                    f"experiment(s), k0 = {struct.k0}) for {d_i} parameters of output {name!r}; "
+                    "use more data or lower orders"
+                )
+        names = struct.names
+        theta = np.zeros((struct.n_columns, struct.ny))
+        groups: list[tuple[list[int], np.ndarray, LeastSquaresSolution]] = []
+        if struct.shared:
+            sol = solve_least_squares(
+                phi, Y, names, solver=self.solver, qr_threshold=self.qr_threshold
+            )
+            theta[:] = sol.theta
+            groups.append((list(range(struct.ny)), np.arange(struct.n_columns), sol))
+        else:
+            for i in range(struct.ny):
+                cols = np.flatnonzero(struct.free[:, i])
+                sol = solve_least_squares(
+                    phi[:, cols],
+                    Y[:, [i]],
+                    [names[c] for c in cols],
+                    solver=self.solver,
+                    qr_threshold=self.qr_threshold,
+                )
+                theta[cols, i] = sol.theta[:, 0]
+                groups.append(([i], cols, sol))
+        residuals = Y - phi @ theta
+        u_rows = np.vstack([e.u[struct.k0 :] for e in experiments])
+        self.structure_ = struct
+        self.theta_ = theta
+        self.free_ = np.array(struct.free)
+        self.regressor_names_ = names
+        self.A_, self.B_ = struct.polynomials(theta)
+        self.noise_covariance_ = residuals.T @ residuals / n
+        self.result_ = ARXResult(
+            structure=struct,
+            theta=theta,
+            groups=groups,
+            residuals=residuals,
+            targets=Y,
+            inputs=u_rows,
+            offsets=offsets,
+            orders=(self.na, self.nb, self.nk),
+            structure_name=self.structure,
+        )
+
+    def _initial_window(self) -> int:
+        return self.structure_.k0
+
+    def _predict(self, data: IOData, horizon: int | None) -> np.ndarray:
+        return lti.predict(self.A_, self.B_, data.u, data.y, horizon, k0=self.structure_.k0)
+
+    # -------------------------------------------------------------- results
+    def summary(self) -> str:
+        """A readable table of the estimates and fit statistics (see :class:`ARXResult`)."""
+        self._check_fitted()
+        return self.result_.summary()
+
+    def to_state_space(self) -> control.StateSpace:
+        """The model as a python-control discrete-time state-space system (``dt`` set)."""
+        self._check_fitted()
+        F, G, H, D = lti.state_space_matrices(self.A_, self.B_)
+        return control.ss(
+            F, G, H, D, self.dt_, inputs=list(self.input_names_), outputs=list(self.output_names_)
+        )
+
+    def to_control(self) -> control.TransferFunction:
+        """The model ``A(z)⁻¹B(z)`` as a python-control discrete-time transfer-function matrix."""
+        tf = control.ss2tf(self.to_state_space())
+        return control.tf(
+            tf.num,
+            tf.den,
+            self.dt_,
+            inputs=list(self.input_names_),
+            outputs=list(self.output_names_),
+        )
+
+    def frequency_response(self, freqs_hz: np.ndarray) -> np.ndarray:
+        """Complex frequency response ``G(e^{jωdt})``, shape (len(freqs), ny, nu)."""
+        self._check_fitted()
+        return lti.frequency_response(self.A_, self.B_, freqs_hz, self.dt_)
+
+
+def _orders_text(value: Any) -> str:
+    if isinstance(value, (int, np.integer)):
+        return str(int(value))
+    return str(np.asarray(value).tolist())
+
+
+@dataclass(eq=False)
+class ARXResult:
+    """Statistics of a least-squares ARX fit, in the manner of statsmodels' results.
+
+    All statistics are computed from what the fit left (factors, residuals) on
+    first use and cached; nothing is refitted. ``nobs`` is the number of
+    regressor rows (``N - k0`` per experiment, summed).
+    """
+
+    structure: ARXStructure
+    theta: np.ndarray
+    groups: list[tuple[list[int], np.ndarray, LeastSquaresSolution]]
+    residuals: np.ndarray
+    targets: np.ndarray
+    inputs: np.ndarray
+    offsets: np.ndarray
+    orders: tuple[Any, Any, Any]
+    structure_name: str
+
+    # ------------------------------------------------------------ sizes
+    @property
+    def nobs(self) -> int:
+        return int(self.residuals.shape[0])
+
+    @property
+    def n_params(self) -> int:
+        """Free parameters over all outputs (d in the criteria below)."""
+        return self.structure.n_params
+
+    @property
+    def solvers(self) -> list[str]:
+        """Factorisation used per solve: ``cholesky`` or ``qr``."""
+        return [g[2].solver for g in self.groups]
+
+    @property
+    def condition_numbers(self) -> list[float]:
+        return [g[2].condition_number for g in self.groups]
+
+    def _group_of(self, i: int) -> tuple[np.ndarray, LeastSquaresSolution]:
+        for outs, cols, sol in self.groups:
+            if i in outs:
+                return cols, sol
+        raise IndexError(i)  # pragma: no cover
+
+    def _output_index(self, output: int | str) -> int:
+        names = self.structure.output_names
+        if isinstance(output, str):
+            if output not in names:
+                raise ValueError(f"unknown output {output!r}; outputs: {list(names)}")
+            return names.index(output)
+        if not 0 <= int(output) < len(names):
+            raise ValueError(f"output index {output} out of range 0..{len(names) - 1}")
+        return int(output)
+
+    # ------------------------------------------------------- per output
+    @cached_property
+    def ssr(self) -> np.ndarray:
+        """Sum of squared one-step residuals per output."""
+        return np.sum(self.residuals**2, axis=0)
+
+    def df_resid(self, output: int | str) -> int:
+        i = self._output_index(output)
+        return self.nobs - int(self.structure.free[:, i].sum())
+
+    @cached_property
+    def sigma2(self) -> np.ndarray:
+        """Unbiased residual variance per output, ``SSR / (nobs - d_i)`` (statsmodels' scale)."""
+        d = self.structure.free.sum(axis=0)
+        return self.ssr / (self.nobs - d)
+
+    def cov_params(self, output: int | str) -> pd.DataFrame:
+        """Covariance of output ``output``'s parameter estimates, ``σ² (ΦᵀΦ)⁻¹``."""
+        i = self._output_index(output)
+        cols, sol = self._group_of(i)
+        names = [self.structure.names[c] for c in cols]
+        return pd.DataFrame(self.sigma2[i] * sol.gram_inverse(), index=names, columns=names)
+
+    def params(self, output: int | str) -> pd.Series:
+        """θ_i (seed Eq. 16) of one output, indexed by regressor name."""
+        i = self._output_index(output)
+        cols, _ = self._group_of(i)
+        return pd.Series(
+            self.theta[cols, i], index=[self.structure.names[c] for c in cols], name="coef"
+        )
+
+    def bse(self, output: int | str) -> pd.Series:
+        """Standard errors of the parameters of one output."""
+        return pd.Series(
+            np.sqrt(np.diag(self.cov_params(output).to_numpy())),
+            index=self.params(output).index,
+            name="std err",
+        )
+
+    def params_table(self, output: int | str, alpha: float = 0.05) -> pd.DataFrame:
+        """Coefficients, standard errors, t, p-values and the (1 - alpha) interval."""
+        coef = self.params(output)
+        se = self.bse(output)
+        df = self.df_resid(output)
+        t = coef / se
+        p = 2 * scipy.stats.t.sf(np.abs(t), df)
+        q = scipy.stats.t.ppf(1 - alpha / 2, df)
+        lo, hi = f"[{alpha / 2:g}", f"{1 - alpha / 2:g}]"
+        return pd.DataFrame(
+            {"coef": coef, "std err": se, "t": t, "P>|t|": p, lo: coef - q * se, hi: coef + q * se}
+        )
+
+    # --------------------------------------------------------- criteria
+    @cached_property
+    def noise_covariance(self) -> np.ndarray:
+        """Maximum-likelihood residual covariance Λ = EᵀE / nobs."""
+        return self.residuals.T @ self.residuals / self.nobs
+
+    @cached_property
+    def loss(self) -> float:
+        """Loss function ``det(Λ)`` (MATLAB's ``LossFcn`` for multi-output models)."""
+        return float(np.linalg.det(self.noise_covariance))
+
+    @cached_property
+    def llf(self) -> float:
+        """Gaussian log-likelihood ``-N/2 (ny log 2π + log det Λ + ny)``."""
+        ny = self.structure.ny
+        _, logdet = np.linalg.slogdet(self.noise_covariance)
+        return float(-0.5 * self.nobs * (ny * np.log(2 * np.pi) + logdet + ny))
+
+    @property
+    def aic(self) -> float:
+        """Akaike's information criterion ``-2 llf + 2 d``."""
+        return -2.0 * self.llf + 2.0 * self.n_params
+
+    @property
+    def bic(self) -> float:
+        """Bayesian (Schwarz) information criterion ``-2 llf + d log N``."""
+        return -2.0 * self.llf + self.n_params * np.log(self.nobs)
+
+    @property
+    def fpe(self) -> float:
+        """Akaike's final prediction error ``det(Λ) (1 + d/N) / (1 - d/N)``."""
+        r = self.n_params / self.nobs
+        return self.loss * (1 + r) / (1 - r)
+
+    @property
+    def mdl(self) -> float:
+        """Rissanen's minimum description length ``det(Λ) (1 + d log(N) / N)``, as ``selstruc``."""
+        return self.loss * (1 + self.n_params * np.log(self.nobs) / self.nobs)
+
+    @cached_property
+    def r_squared(self) -> np.ndarray:
+        """One-step coefficient of determination per output (centred)."""
+        dev = self.targets - self.targets.mean(axis=0)
+        return 1.0 - self.ssr / np.sum(dev**2, axis=0)
+
+    # ------------------------------------------------------- residual tests
+    def ljung_box(self, lags: int = 20) -> pd.DataFrame:
+        """Ljung-Box test of residual whiteness per output (statsmodels ``acorr_ljungbox``).
+
+        Residuals of several experiments are joined end to end; the
+        boundaries contribute at most ``lags`` spurious products each.
+        The degrees of freedom are ``lags`` (no correction for the ARX
+        parameters), as in statsmodels' default.
+        """
+        if isinstance(lags, bool) or not isinstance(lags, (int, np.integer)) or lags < 1:
+            raise ValueError(f"lags must be a positive integer; got {lags!r}")
+        if lags >= self.nobs:
+            raise ValueError(f"lags = {lags} must be below the {self.nobs} residuals")
+        rows = []
+        for i, name in enumerate(self.structure.output_names):
+            lb = acorr_ljungbox(self.residuals[:, i], lags=[int(lags)])
+            rows.append(
+                {
+                    "output": name,
+                    "lags": int(lags),
+                    "lb_stat": float(lb["lb_stat"].iloc[0]),
+                    "lb_pvalue": float(lb["lb_pvalue"].iloc[0]),
+                }
+            )
+        return pd.DataFrame(rows).set_index("output")
+
+    def cross_correlation(self, max_lag: int = 25) -> pd.DataFrame:
+        """Normalised cross-correlation of residuals e_i(t) and inputs u_m(t - τ).
+
+        A model that has captured the input dynamics leaves residuals
+        uncorrelated with past inputs: values for τ >= 0 outside
+        ``± attrs["confidence_99"] = 2.58 / sqrt(N)`` point to unmodelled
+        dynamics (as MATLAB ``resid`` shows). Computed within each experiment.
+
+        Returns
+        -------
+        DataFrame
+            Index ``lag`` τ = -max_lag .. max_lag; columns (output, input).
+        """
+        if isinstance(max_lag, bool) or not isinstance(max_lag, (int, np.integer)) or max_lag < 0:
+            raise ValueError(f"max_lag must be a non-negative integer; got {max_lag!r}")
+        lags = np.arange(-max_lag, max_lag + 1)
+        s = self.structure
+        out = np.zeros((lags.size, s.ny, s.nu))
+        see = np.zeros(s.ny)
+        suu = np.zeros(s.nu)
+        for a, b in zip(self.offsets[:-1], self.offsets[1:], strict=True):
+            e = self.residuals[a:b] - self.residuals[a:b].mean(axis=0)
+            u = self.inputs[a:b] - self.inputs[a:b].mean(axis=0)
+            n = b - a
+            see += np.sum(e**2, axis=0)
+            suu += np.sum(u**2, axis=0)
+            for k, tau in enumerate(lags):
+                if abs(tau) >= n:
+                    continue
+                if tau >= 0:
+                    out[k] += e[tau:].T @ u[: n - tau]
+                else:
+                    out[k] += e[: n + tau].T @ u[-tau:]
+        with np.errstate(invalid="ignore", divide="ignore"):
+            out /= np.sqrt(np.outer(see, suu))[None]
+        cols = pd.MultiIndex.from_product(
+            [s.output_names, s.input_names], names=["output", "input"]
+        )
+        df = pd.DataFrame(
+            out.reshape(lags.size, -1), index=pd.Index(lags, name="lag"), columns=cols
+        )
+        df.attrs["confidence_99"] = 2.576 / np.sqrt(self.nobs)
+        return df
+
+    # ------------------------------------------------------------- summary
+    def summary(self, ljung_box_lags: int = 20) -> str:
+        """A statsmodels-style text summary a student can read."""
+        s = self.structure
+        width = 86
+        na, nb, nk = (_orders_text(v) for v in self.orders)
+        lb = self.ljung_box(min(ljung_box_lags, self.nobs - 1))
+        xc = self.cross_correlation(min(25, self.nobs - 1))
+        conf = xc.attrs["confidence_99"]
+        xc_pos = xc.loc[xc.index >= 0].abs().max()
+        solver = ", ".join(sorted(set(self.solvers)))
+        cond = max(self.condition_numbers)
+
+        def pair(lk: str, lv: str, rk: str, rv: str) -> str:
+            return f"{lk:<18}{lv:<25}{rk:<23}{rv:>20}"
+
+        lines = [
+            "ARX (CAR) model, least squares — seed Eqs. 14-16".center(width),
+            "=" * width,
+            pair("Outputs:", ", ".join(s.output_names), "Regressor rows N:", str(self.nobs)),
+            pair("Inputs:", ", ".join(s.input_names), "Experiments:", str(len(self.offsets) - 1)),
+            pair("Structure:", self.structure_name, "Parameters d:", str(self.n_params)),
+            pair("na / nb / nk:", f"{na} / {nb} / {nk}", "First row k0:", str(s.k0)),
+            pair("Solver:", solver, "Condition number:", f"{cond:.4g}"),
+            pair("Loss det(Λ):", f"{self.loss:.5g}", "FPE:", f"{self.fpe:.5g}"),
+            pair("Log-likelihood:", f"{self.llf:.6g}", "AIC:", f"{self.aic:.6g}"),
+            pair("MDL:", f"{self.mdl:.5g}", "BIC:", f"{self.bic:.6g}"),
+            "=" * width,
+        ]
+        for i, name in enumerate(s.output_names):
+            tab = self.params_table(i)
+            lines.append(
+                f"Output {name}: residual std {np.sqrt(self.sigma2[i]):.5g}, "
+                f"one-step R² {self.r_squared[i]:.6f}, df_resid {self.df_resid(i)}"
+            )
+            lines.append(textwrap.indent(tab.to_string(float_format=lambda v: f"{v: .5g}"), "  "))
+            row = lb.loc[name]
+            verdict = (
+                "white at the 5 % level"
+                if row["lb_pvalue"] > 0.05
+                else "NOT white at the 5 % level"
+            )
+            lines.append(
+                f"  Ljung-Box Q({int(row['lags'])}) = {row['lb_stat']:.4g}, "
+                f"p = {row['lb_pvalue']:.3g}: "
+                f"residuals {verdict}"
+            )
+            worst = max(xc_pos[name].items(), key=lambda kv: kv[1])
+            flag = "inside" if worst[1] <= conf else "OUTSIDE"
+            lines.append(
+                f"  max |corr(e, u(t-τ))|, τ >= 0: {worst[1]:.3g} for {worst[0]} "
+                f"({flag} the 99 % band ±{conf:.3g})"
+            )
+            lines.append("-" * width)
+        lines.append(
+            "Parameters θ_i follow seed Eq. 16: rows '-yj(k-l)' hold a-coefficients, "
+            "'um(k-l)' b-coefficients."
+        )
+        return "\n".join(lines)

@@ -1,0 +1,184 @@
+"""Choosing ARX orders and delays, like MATLAB's ``arxstruc`` / ``selstruc`` / ``delayest``.
+
+:func:`select_order` fits every (na, nb, nk) of a grid on the same rows of the
+estimation data and ranks them by an information criterion (AIC, BIC, MDL,
+FPE) or by the one-step prediction loss on separate validation data.
+:func:`estimate_delay` estimates the dead time of each input-output pair.
+"""
+
+from __future__ import annotations
+
+import itertools
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from estimators.arx import ARX
+from sysid.data import IOData, as_experiments
+from sysid.exceptions import RankDeficientRegressorError
+
+__all__ = ["CRITERIA", "OrderSelection", "estimate_delay", "select_order"]
+
+CRITERIA = ("aic", "bic", "mdl", "fpe", "loss", "validation")
+
+
+def _grid(name: str, values: int | Iterable[int]) -> list[int]:
+    vals = [values] if isinstance(values, (int, np.integer)) else list(values)
+    if not vals:
+        raise ValueError(f"{name} is empty; give an int or a range of orders")
+    for v in vals:
+        if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < 0:
+            raise ValueError(f"{name} must hold non-negative integers; got {v!r}")
+    return [int(v) for v in vals]
+
+
+def _trim(experiments: Sequence[IOData], skip: int) -> list[IOData]:
+    """Drop ``skip`` leading samples so every candidate uses the same regressor rows."""
+    return [e[skip:] if skip else e for e in experiments]
+
+
+@dataclass
+class OrderSelection:
+    """Outcome of :func:`select_order`.
+
+    Attributes
+    ----------
+    table : DataFrame
+        One row per candidate (na, nb, nk): parameter count, loss, AIC, BIC,
+        FPE, MDL, the validation loss when validation data were given, and a
+        note (e.g. rank-deficient candidates, which are never chosen).
+    criterion : str
+    best : dict
+        ``{"na": .., "nb": .., "nk": ..}`` of the chosen candidate.
+    best_estimator : ARX
+        That candidate refitted on all of the estimation data.
+    """
+
+    table: pd.DataFrame
+    criterion: str
+    best: dict[str, int]
+    best_estimator: ARX
+
+    def __repr__(self) -> str:
+        return f"OrderSelection(criterion={self.criterion!r}, best={self.best})"
+
+
+def select_order(
+    data: IOData | Sequence[IOData],
+    na: int | Iterable[int] = range(1, 6),
+    nb: int | Iterable[int] = range(1, 6),
+    nk: int | Iterable[int] = 1,
+    *,
+    criterion: str = "bic",
+    validation: IOData | Sequence[IOData] | None = None,
+    structure: str = "full",
+) -> OrderSelection:
+    """Fit ARX models over a grid of orders and pick the best by ``criterion``.
+
+    Parameters
+    ----------
+    data : IOData or sequence
+        Estimation data.
+    na, nb, nk : int or iterable of int
+        Candidate orders (each applies to every channel pair).
+    criterion : {"aic", "bic", "mdl", "fpe", "loss", "validation"}
+        ``validation`` ranks by ``det`` of the one-step prediction-error
+        covariance on ``validation`` data (MATLAB ``arxstruc``); ``loss`` by the
+        estimation loss, which always prefers the largest model.
+    validation : IOData or sequence, optional
+        Validation data; required for ``criterion="validation"``.
+    structure : {"full", "diagonal"}
+
+    Notes
+    -----
+    All candidates are fitted on the same regressor rows (those of the largest
+    k0), so losses and criteria are comparable.
+    """
+    if criterion not in CRITERIA:
+        raise ValueError(f"criterion must be one of {list(CRITERIA)}; got {criterion!r}")
+    if criterion == "validation" and validation is None:
+        raise ValueError("criterion='validation' needs validation= data")
+    exps = as_experiments(data)
+    val_exps = as_experiments(validation, "validation") if validation is not None else None
+    grid = list(itertools.product(_grid("na", na), _grid("nb", nb), _grid("nk", nk)))
+    k0_max = max(max(a, k + b - 1, 0) for a, b, k in grid)
+    rows: list[dict[str, Any]] = []
+    for a, b, k in grid:
+        row: dict[str, Any] = {"na": a, "nb": b, "nk": k, "note": ""}
+        if a + b == 0:
+            row["note"] = "no parameters"
+            rows.append(row)
+            continue
+        k0 = max(a, k + b - 1, 0)
+        try:
+            model = ARX(na=a, nb=b, nk=k, structure=structure).fit(_trim(exps, k0_max - k0))
+        except RankDeficientRegressorError as exc:
+            row["note"] = f"rank-deficient ({str(exc).split(',')[0]})"
+            rows.append(row)
+            continue
+        res = model.result_
+        row.update(
+            n_params=res.n_params, loss=res.loss, aic=res.aic, bic=res.bic, fpe=res.fpe, mdl=res.mdl
+        )
+        if val_exps is not None:
+            err = [e.y[k0:] - model.predict(e, horizon=1)[k0:] for e in val_exps]
+            e_all = np.vstack(err)
+            row["validation"] = float(np.linalg.det(e_all.T @ e_all / e_all.shape[0]))
+        rows.append(row)
+    table = pd.DataFrame(rows)
+    score_col = "loss" if criterion == "loss" else criterion
+    if score_col not in table or table[score_col].isna().all():
+        raise ValueError(
+            "no candidate order could be fitted; see the notes: "
+            + "; ".join(sorted(set(table["note"]) - {""}))
+        )
+    best_row = table.loc[table[score_col].idxmin()]
+    best = {"na": int(best_row["na"]), "nb": int(best_row["nb"]), "nk": int(best_row["nk"])}
+    best_est = ARX(**best, structure=structure).fit(exps)
+    cols = ["na", "nb", "nk", "n_params", "loss", "aic", "bic", "fpe", "mdl"]
+    if val_exps is not None:
+        cols.append("validation")
+    table = table.reindex(columns=[*cols, "note"])
+    return OrderSelection(table=table, criterion=criterion, best=best, best_estimator=best_est)
+
+
+def estimate_delay(
+    data: IOData | Sequence[IOData],
+    na: int = 2,
+    nb: int = 2,
+    nk: Iterable[int] = range(0, 11),
+) -> pd.DataFrame:
+    """Dead time (samples) of every input-output pair, like MATLAB ``delayest``.
+
+    For output i and input m, single-input ARX(na, nb, nk) models of y_i on
+    u_m are fitted for each candidate nk on common rows; the delay is the nk
+    of smallest loss.
+
+    Returns
+    -------
+    DataFrame
+        Delays in samples, index outputs, columns inputs.
+    """
+    exps = as_experiments(data)
+    nks = _grid("nk", nk)
+    k0_max = max(max(na, k + nb - 1) for k in nks)
+    first = exps[0]
+    out = pd.DataFrame(0, index=list(first.output_names), columns=list(first.input_names))
+    for yname in first.output_names:
+        for uname in first.input_names:
+            pair = [e.select(inputs=[uname], outputs=[yname]) for e in exps]
+            losses = []
+            for k in nks:
+                k0 = max(na, k + nb - 1)
+                try:
+                    m = ARX(na=na, nb=nb, nk=k).fit(_trim(pair, k0_max - k0))
+                    losses.append(m.result_.loss)
+                except RankDeficientRegressorError:
+                    losses.append(np.inf)
+            out.loc[yname, uname] = nks[int(np.argmin(losses))]
+    out.index.name = "output"
+    out.columns.name = "input"
+    return out

@@ -1,0 +1,168 @@
+"""The ``sysid`` command line.
+
+``sysid fit --estimator arx --data run.npz --na 4 --nb 4 --nk 1 [--split 0.5]``
+    Fit an estimator to a data file (``.npz``, ``.csv``, ``.mat``) and print
+    its summary and metrics, one-step and simulation side by side. Options the
+    command does not know are the estimator's hyperparameters (``--na 4``);
+    values are read as Python literals where they parse (``--na "[[2,1],[1,2]]"``).
+``sysid estimators``
+    List the estimators the registry can make, with their parameters.
+``sysid reproduce [--out DIR]``
+    The main job: see :mod:`sysid.reproduce`.
+"""
+
+from __future__ import annotations
+
+import argparse
+import ast
+import sys
+from collections.abc import Sequence
+from typing import Any
+
+import pandas as pd
+
+from sysid import registry
+from sysid.data import IOData
+
+__all__ = ["main"]
+
+
+def _literal(text: str) -> Any:
+    try:
+        return ast.literal_eval(text)
+    except (ValueError, SyntaxError):
+        return text
+
+
+def _estimator_params(extra: Sequence[str]) -> dict[str, Any]:
+    """Turn ``--name value`` pairs (and ``--name=value``) into a parameter dict."""
+    params: dict[str, Any] = {}
+    i = 0
+    while i < len(extra):
+        tok = extra[i]
+        if not tok.startswith("--") or len(tok) <= 2:
+            raise SystemExit(
+                f"sysid fit: unexpected argument {tok!r}; estimator parameters are --name value"
+            )
+        key, eq, val = tok[2:].partition("=")
+        if not eq:
+            if i + 1 >= len(extra):
+                raise SystemExit(f"sysid fit: parameter --{key} needs a value")
+            val = extra[i + 1]
+            i += 1
+        params[key.replace("-", "_")] = _literal(val)
+        i += 1
+    return params
+
+
+def _load(path: str, args: argparse.Namespace) -> IOData:
+    options: dict[str, Any] = {}
+    if args.inputs:
+        options["inputs"] = args.inputs.split(",")
+    if args.outputs:
+        options["outputs"] = args.outputs.split(",")
+    if args.dt is not None:
+        options["dt"] = args.dt
+    return IOData.load(path, **options)
+
+
+def _cmd_fit(args: argparse.Namespace, extra: Sequence[str]) -> int:
+    params = _estimator_params(extra)
+    est = registry.create(args.estimator, **params)
+    data = _load(args.data, args)
+    if args.test:
+        train, test, where = data, _load(args.test, args), f"test file {args.test}"
+    elif args.split is not None:
+        train, test = data.split(args.split)
+        where = f"the last {len(test)} samples (split at {args.split})"
+    else:
+        train, test, where = data, data, "the estimation data themselves (no --split or --test)"
+    est.fit(train)
+    print(f"{est!r} fitted on {len(train)} samples of {args.data}")
+    if hasattr(est, "summary"):
+        print(est.summary())
+    tables = [est.score(test, horizon=h) for h in (1, None)]
+    table = pd.concat(tables).reset_index().set_index(["output", "mode"]).sort_index()
+    print()
+    print(f"Metrics on {where}:")
+    print(
+        "  rmse_db = 20 log10(rms(e)/rms(y)) (relative); rmse_db_abs = 20 log10(rms(e)) (re 1 unit)"
+    )
+    with pd.option_context("display.width", 120, "display.max_columns", 20):
+        print(table.to_string(float_format=lambda v: f"{v:.6g}"))
+    return 0
+
+
+def _cmd_estimators(args: argparse.Namespace, extra: Sequence[str]) -> int:
+    for name in registry.available():
+        cls = registry.get(name)
+        print(f"{name:<12} {cls.__module__}.{cls.__name__}({', '.join(cls._get_param_names())})")
+    return 0
+
+
+def _cmd_reproduce(args: argparse.Namespace, extra: Sequence[str]) -> int:
+    from sysid import reproduce
+
+    paths = reproduce.run(out=args.out)
+    for p in paths:
+        print(f"wrote {p}")
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="sysid", description="System identification of earthquake-simulation shaking tables."
+    )
+    parser.add_argument("--version", action="version", version=_version())
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+
+    fit = sub.add_parser(
+        "fit",
+        help="fit an estimator to a data file and print its summary and metrics",
+        description="Fit an estimator; unknown --options are the estimator's hyperparameters.",
+    )
+    fit.add_argument("--estimator", required=True, help=f"one of {registry.available()}")
+    fit.add_argument("--data", required=True, help="IOData file: .npz, .csv or .mat")
+    fit.add_argument(
+        "--split", type=float, default=None, help="fit on this fraction, score on the rest"
+    )
+    fit.add_argument("--test", default=None, help="score on this data file instead")
+    fit.add_argument(
+        "--inputs", default=None, help="input columns of a foreign CSV, comma-separated"
+    )
+    fit.add_argument(
+        "--outputs", default=None, help="output columns of a foreign CSV, comma-separated"
+    )
+    fit.add_argument("--dt", type=float, default=None, help="sample interval (s) of a foreign CSV")
+    fit.set_defaults(func=_cmd_fit, extra_ok=True)
+
+    est = sub.add_parser("estimators", help="list the available estimators and their parameters")
+    est.set_defaults(func=_cmd_estimators, extra_ok=False)
+
+    rep = sub.add_parser("reproduce", help="run the main job and write its report")
+    rep.add_argument("--out", default="reports", help="output folder (default: reports)")
+    rep.set_defaults(func=_cmd_reproduce, extra_ok=False)
+    return parser
+
+
+def _version() -> str:
+    from sysid import __version__
+
+    return f"shaketable-sysid {__version__}"
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of the ``sysid`` console script."""
+    parser = build_parser()
+    args, extra = parser.parse_known_args(argv)
+    if extra and not args.extra_ok:
+        parser.error(f"unrecognized arguments: {' '.join(extra)}")
+    try:
+        return args.func(args, extra)
+    except (ValueError, TypeError, FileNotFoundError, ImportError) as exc:
+        print(f"sysid {args.command}: error: {exc}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

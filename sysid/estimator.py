@@ -1,0 +1,245 @@
+"""The Estimator contract every identification method in the toolkit follows.
+
+Modelled on scikit-learn's ``BaseEstimator``:
+
+* ``__init__`` only stores hyperparameters, under their own names; it does no
+  validation and touches no data. :meth:`Estimator.get_params`,
+  :meth:`Estimator.set_params` and :func:`clone` work from the signature.
+* ``fit(data)`` takes one :class:`~sysid.data.IOData` or a sequence of them
+  (several experiments) and returns ``self``. Everything learned is stored in
+  attributes whose names end in ``_``.
+* ``predict(data, horizon=None)`` returns an ``(N, ny)`` array:
+
+  - ``horizon=None``: free-run **simulation** from the inputs. Measured outputs
+    are read only in the initial window (the first ``n_initial_`` samples), as
+    MATLAB ``compare`` does by default; the returned rows there are those
+    measured values.
+  - ``horizon=1``: **one-step-ahead** prediction, using measured past outputs.
+  - ``horizon=k``: **k-step-ahead** prediction ``ŷ(t | t-k)``.
+
+* ``score(data, horizon=None)`` tabulates :mod:`sysid.metrics` per output over
+  the samples after the initial window, and says which mode it scored.
+
+Subclasses implement ``_fit(experiments)`` and ``_predict(data, horizon)`` and,
+where hyperparameters can be checked without data, ``_validate_params()``.
+:func:`sysid.testing.check_estimator` verifies an implementation.
+"""
+
+from __future__ import annotations
+
+import copy
+import inspect
+from collections.abc import Sequence
+from typing import Any, ClassVar
+
+import numpy as np
+import pandas as pd
+
+from sysid import metrics
+from sysid.data import IOData, as_experiments
+from sysid.exceptions import NotFittedError
+
+__all__ = ["Estimator", "clone", "horizon_label", "score_table"]
+
+
+def horizon_label(horizon: int | None) -> str:
+    """The prediction mode a horizon means: ``simulation``, ``one-step`` or ``k-step``."""
+    if horizon is None:
+        return "simulation"
+    if horizon == 1:
+        return "one-step"
+    return f"{horizon}-step"
+
+
+def _check_horizon(horizon: Any) -> int | None:
+    if horizon is None:
+        return None
+    if isinstance(horizon, bool) or not isinstance(horizon, (int, np.integer)):
+        raise TypeError(f"horizon must be None (simulation) or an integer >= 1; got {horizon!r}")
+    if horizon < 1:
+        raise ValueError(f"horizon must be None (simulation) or an integer >= 1; got {horizon}")
+    return int(horizon)
+
+
+class Estimator:
+    """Base class of all estimators (see the module docstring for the contract).
+
+    Class attributes
+    ----------------
+    uses_measured_outputs : bool
+        True when one-step prediction feeds back measured past outputs (ARX,
+        RLS, Kalman). An output-error model (an LSTM without autoregressive
+        inputs, an FIR model) sets it False: its one-step prediction *is* its
+        simulation, and :func:`~sysid.testing.check_estimator` checks exactly that.
+    """
+
+    uses_measured_outputs: ClassVar[bool] = True
+
+    # ------------------------------------------------------------ parameters
+    @classmethod
+    def _get_param_names(cls) -> list[str]:
+        init = cls.__init__
+        if init is object.__init__:
+            return []
+        sig = inspect.signature(init)
+        names = []
+        for p in sig.parameters.values():
+            if p.name == "self":
+                continue
+            if p.kind in (p.VAR_POSITIONAL, p.VAR_KEYWORD):
+                raise TypeError(
+                    f"{cls.__name__}.__init__ must name every hyperparameter; "
+                    "*args/**kwargs are not allowed"
+                )
+            names.append(p.name)
+        return sorted(names)
+
+    def get_params(self) -> dict[str, Any]:
+        """The hyperparameters, as passed to ``__init__``."""
+        return {name: getattr(self, name) for name in self._get_param_names()}
+
+    def set_params(self, **params: Any) -> Estimator:
+        """Change hyperparameters; unknown names raise ``TypeError`` listing the valid ones."""
+        valid = self._get_param_names()
+        unknown = sorted(set(params) - set(valid))
+        if unknown:
+            raise TypeError(
+                f"{type(self).__name__} has no parameters {unknown}; valid parameters: {valid}"
+            )
+        for key, value in params.items():
+            setattr(self, key, value)
+        return self
+
+    def _validate_params(self) -> None:
+        """Check hyperparameters that can be checked without data (override)."""
+
+    def __repr__(self) -> str:
+        params = self.get_params()
+        defaults = {
+            p.name: p.default
+            for p in inspect.signature(type(self).__init__).parameters.values()
+            if p.default is not inspect.Parameter.empty
+        }
+        shown = []
+        for k, v in params.items():
+            d = defaults.get(k, inspect.Parameter.empty)
+            try:
+                same = bool(np.all(v == d)) if d is not inspect.Parameter.empty else False
+            except (ValueError, TypeError):
+                same = False
+            if not same:
+                shown.append(f"{k}={v!r}")
+        return f"{type(self).__name__}({', '.join(shown)})"
+
+    # -------------------------------------------------------------- fitting
+    def fit(self, data: IOData | Sequence[IOData]) -> Estimator:
+        """Identify the model from one experiment or a sequence of experiments; return self."""
+        experiments = as_experiments(data)
+        self._validate_params()
+        first = experiments[0]
+        self._fit(experiments)
+        self.n_inputs_ = first.n_inputs
+        self.n_outputs_ = first.n_outputs
+        self.input_names_ = first.input_names
+        self.output_names_ = first.output_names
+        self.dt_ = first.dt
+        return self
+
+    def _fit(self, experiments: list[IOData]) -> None:
+        raise NotImplementedError
+
+    def _check_fitted(self) -> None:
+        if "n_outputs_" not in vars(self):
+            raise NotFittedError(
+                f"this {type(self).__name__} is not fitted yet; "
+                "call fit(data) before predict or score"
+            )
+
+    @property
+    def n_initial_(self) -> int:
+        """Length of the initial window: samples whose measured outputs a simulation may read."""
+        self._check_fitted()
+        return self._initial_window()
+
+    def _initial_window(self) -> int:
+        return 0
+
+    # ----------------------------------------------------------- prediction
+    def _check_data(self, data: Any, where: str) -> IOData:
+        if not isinstance(data, IOData):
+            raise TypeError(f"{where} takes one IOData; got {type(data).__name__}")
+        if data.n_inputs != self.n_inputs_ or data.n_outputs != self.n_outputs_:
+            raise ValueError(
+                f"{where}: data have {data.n_inputs} inputs and {data.n_outputs} outputs but the "
+                f"model was fitted on {self.n_inputs_} inputs and {self.n_outputs_} outputs"
+            )
+        if data.dt != self.dt_:
+            raise ValueError(
+                f"{where}: data have dt = {data.dt} s but the model was identified at "
+                f"dt = {self.dt_} s; "
+                "resample the data first"
+            )
+        if data.n_samples <= self.n_initial_:
+            raise ValueError(
+                f"{where}: data have {data.n_samples} samples, not more than the initial window of "
+                f"{self.n_initial_}"
+            )
+        return data
+
+    def predict(self, data: IOData, horizon: int | None = None) -> np.ndarray:
+        """Predict the outputs of ``data``: simulation (None), one-step (1) or k-step (k).
+
+        Returns
+        -------
+        ndarray, shape (N, ny)
+            The first ``n_initial_`` rows are the measured outputs of the
+            initial window, not predictions; :meth:`score` leaves them out.
+        """
+        self._check_fitted()
+        horizon = _check_horizon(horizon)
+        data = self._check_data(data, f"{type(self).__name__}.predict")
+        yhat = np.asarray(self._predict(data, horizon), dtype=np.float64)
+        expected = (data.n_samples, data.n_outputs)
+        if yhat.shape != expected:
+            raise RuntimeError(
+                f"{type(self).__name__}._predict returned shape {yhat.shape}; expected {expected}"
+            )
+        return yhat
+
+    def _predict(self, data: IOData, horizon: int | None) -> np.ndarray:
+        raise NotImplementedError
+
+    def score(self, data: IOData, horizon: int | None = None) -> pd.DataFrame:
+        """Metrics per output channel, after the initial window.
+
+        Returns
+        -------
+        DataFrame
+            One row per output (index ``output``), the columns of
+            :data:`sysid.metrics.METRICS` (``rmse_db`` relative to the signal,
+            ``rmse_db_abs`` re 1 unit), plus ``mode`` (simulation, one-step,
+            k-step) and ``n_samples`` scored.
+        """
+        return score_table(data, self.predict(data, horizon), self.n_initial_, horizon)
+
+
+def score_table(data: IOData, yhat: np.ndarray, k0: int, horizon: int | None) -> pd.DataFrame:
+    """The metrics table of :meth:`Estimator.score` for predictions ``yhat`` of ``data``.
+
+    Samples before ``k0`` (the initial window) are left out. Also used for
+    reference predictions that come from no estimator (a known true model).
+    """
+    y, yh = data.y[k0:], np.asarray(yhat)[k0:]
+    table = {name: fn(y, yh) for name, fn in metrics.METRICS.items()}
+    df = pd.DataFrame(table, index=pd.Index(list(data.output_names), name="output"))
+    df.insert(0, "mode", horizon_label(_check_horizon(horizon)))
+    df["n_samples"] = y.shape[0]
+    return df
+
+
+def clone(estimator: Estimator) -> Estimator:
+    """An unfitted copy of ``estimator`` with deep copies of its hyperparameters."""
+    if not isinstance(estimator, Estimator):
+        raise TypeError(f"clone() takes an Estimator; got {type(estimator).__name__}")
+    params = {k: copy.deepcopy(v) for k, v in estimator.get_params().items()}
+    return type(estimator)(**params)

@@ -1,0 +1,362 @@
+"""Reading and writing :class:`~sysid.data.IOData` files: ``.npz``, ``.csv`` and ``.mat``.
+
+All three formats round-trip bit-exactly (floats are written as the shortest
+decimal that reads back to the same double). Writes are atomic.
+
+``.npz``
+    Arrays ``u``, ``y``, ``dt``, ``t0``, ``input_names``, ``output_names`` and
+    JSON strings ``units`` and ``meta``; read with ``allow_pickle=False``.
+``.csv``
+    ``#`` comment lines carrying ``dt``, ``t0``, channel roles, units and meta,
+    then a header ``time,<inputs>,<outputs>`` and one row per sample. A foreign
+    CSV without those comments is read by naming its columns:
+    ``IOData.load("run.csv", inputs=["ref1"], outputs=["acc1"], dt=0.01)``
+    (``dt`` may be left out when a ``time`` column is uniformly spaced).
+``.mat``
+    The variables a MATLAB ``iddata`` user recognises: ``y``, ``u``, ``Ts``,
+    ``Tstart``, ``InputName``, ``OutputName``, ``InputUnit``, ``OutputUnit``,
+    ``TimeUnit`` and ``Notes`` (the meta as JSON). In MATLAB::
+
+        d = load('run.mat');
+        z = iddata(d.y, d.u, d.Ts, 'InputName', d.InputName, 'OutputName', d.OutputName);
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import scipy.io
+
+from sysid._atomic import atomic_open
+from sysid.data import IOData, to_json
+from sysid.exceptions import DataFormatError
+
+__all__ = ["load", "read_numeric_table", "save"]
+
+_FORMATS = ("npz", "csv", "mat")
+_CSV_MAGIC = "shaketable-sysid IOData"
+_NPZ_VERSION = "shaketable-sysid IOData 1"
+
+
+def _format_of(path: Path, format: str | None) -> str:
+    fmt = (format or path.suffix.lstrip(".")).lower()
+    if fmt not in _FORMATS:
+        raise ValueError(
+            f"cannot tell the file format of {str(path)!r}: use a suffix or format= among "
+            f"{list(_FORMATS)}"
+        )
+    return fmt
+
+
+def save(data: IOData, path: str | Path, format: str | None = None) -> Path:
+    """Write ``data`` to ``path`` atomically; the format follows the suffix or ``format``."""
+    path = Path(path)
+    fmt = _format_of(path, format)
+    if fmt == "npz":
+        with atomic_open(path, "wb") as fh:
+            np.savez(
+                fh,
+                format_version=np.array(_NPZ_VERSION),
+                u=data.u,
+                y=data.y,
+                dt=np.array(data.dt),
+                t0=np.array(data.t0),
+                input_names=np.array(data.input_names, dtype=str),
+                output_names=np.array(data.output_names, dtype=str),
+                units=np.array(to_json(data.units)),
+                meta=np.array(to_json(data.meta)),
+            )
+    elif fmt == "csv":
+        _save_csv(data, path)
+    else:
+        mdict = {
+            "y": data.y,
+            "u": data.u,
+            "Ts": data.dt,
+            "Tstart": data.t0,
+            "TimeUnit": "seconds",
+            "InputName": np.array(data.input_names, dtype=object).reshape(-1, 1),
+            "OutputName": np.array(data.output_names, dtype=object).reshape(-1, 1),
+            "InputUnit": np.array([data.units[n] for n in data.input_names], dtype=object).reshape(
+                -1, 1
+            ),
+            "OutputUnit": np.array(
+                [data.units[n] for n in data.output_names], dtype=object
+            ).reshape(-1, 1),
+            "Notes": to_json(data.meta),
+        }
+        with atomic_open(path, "wb") as fh:
+            scipy.io.savemat(fh, mdict, do_compression=False, oned_as="column")
+    return path
+
+
+def load(path: str | Path, format: str | None = None, **options: Any) -> IOData:
+    """Read an IOData file; ``options`` (``inputs``, ``outputs``, ``dt``) serve foreign CSVs."""
+    path = Path(path)
+    fmt = _format_of(path, format)
+    if not path.is_file():
+        raise FileNotFoundError(f"no such data file: {str(path)!r}")
+    if fmt == "csv":
+        return _load_csv(path, **options)
+    if options:
+        raise TypeError(f"load() options {sorted(options)} apply to CSV files only")
+    if fmt == "npz":
+        return _load_npz(path)
+    return _load_mat(path)
+
+
+# --------------------------------------------------------------------------- npz
+def _load_npz(path: Path) -> IOData:
+    try:
+        with np.load(path, allow_pickle=False) as z:
+            files = set(z.files)
+            needed = {"u", "y", "dt", "t0", "input_names", "output_names", "units", "meta"}
+            missing = sorted(needed - files)
+            if missing:
+                raise DataFormatError(f"{path}: not an IOData .npz file; missing arrays {missing}")
+            return IOData(
+                u=z["u"],
+                y=z["y"],
+                dt=float(z["dt"]),
+                t0=float(z["t0"]),
+                input_names=[str(s) for s in z["input_names"]],
+                output_names=[str(s) for s in z["output_names"]],
+                units=json.loads(str(z["units"])),
+                meta=json.loads(str(z["meta"])),
+            )
+    except DataFormatError:
+        raise
+    except ValueError as exc:
+        if "pickle" in str(exc).lower():
+            raise DataFormatError(
+                f"{path}: holds pickled objects, which are never loaded"
+            ) from None
+        raise DataFormatError(f"{path}: {exc}") from None
+    except OSError as exc:
+        raise DataFormatError(f"{path}: not a readable .npz file ({exc})") from None
+
+
+# --------------------------------------------------------------------------- mat
+def _cellstr(value: np.ndarray, key: str, path: Path) -> list[str]:
+    flat = np.asarray(value, dtype=object).ravel()
+    out = []
+    for item in flat:
+        arr = np.asarray(item)
+        if arr.dtype.kind != "U":
+            raise DataFormatError(f"{path}: {key} must be a cell array of strings")
+        out.append(str(arr.ravel()[0]) if arr.size else "")
+    return out
+
+
+def _load_mat(path: Path) -> IOData:
+    try:
+        m = scipy.io.loadmat(path, squeeze_me=False, chars_as_strings=True)
+    except Exception as exc:  # scipy raises several kinds for non-MAT files
+        raise DataFormatError(f"{path}: not a readable MATLAB .mat file ({exc})") from None
+    missing = [k for k in ("y", "u", "Ts") if k not in m]
+    if missing:
+        raise DataFormatError(
+            f"{path}: MAT file lacks the iddata variables {missing} (needs y, u, Ts)"
+        )
+    in_names = _cellstr(m["InputName"], "InputName", path) if "InputName" in m else None
+    out_names = _cellstr(m["OutputName"], "OutputName", path) if "OutputName" in m else None
+    units: dict[str, str] = {}
+    for names, key in ((in_names, "InputUnit"), (out_names, "OutputUnit")):
+        if names is not None and key in m:
+            units.update(dict(zip(names, _cellstr(m[key], key, path), strict=False)))
+    meta = json.loads(str(np.asarray(m["Notes"]).ravel()[0])) if "Notes" in m else {}
+    t0 = float(np.asarray(m["Tstart"]).ravel()[0]) if "Tstart" in m else 0.0
+    return IOData(
+        u=np.asarray(m["u"], dtype=np.float64),
+        y=np.asarray(m["y"], dtype=np.float64),
+        dt=float(np.asarray(m["Ts"]).ravel()[0]),
+        t0=t0,
+        input_names=in_names,
+        output_names=out_names,
+        units=units,
+        meta=meta,
+    )
+
+
+# --------------------------------------------------------------------------- csv
+def _save_csv(data: IOData, path: Path) -> None:
+    header = ["time", *data.input_names, *data.output_names]
+    values = np.hstack([data.time[:, None], data.u, data.y]).tolist()
+    with atomic_open(path, "w", newline="") as fh:
+        fh.write(f"# {_CSV_MAGIC}, format 1\n")
+        fh.write(f"# dt = {data.dt!r}\n")
+        fh.write(f"# t0 = {data.t0!r}\n")
+        fh.write(f"# inputs = {','.join(data.input_names)}\n")
+        fh.write(f"# outputs = {','.join(data.output_names)}\n")
+        fh.write(f"# units = {to_json(data.units)}\n")
+        fh.write(f"# meta = {to_json(data.meta)}\n")
+        fh.write(",".join(header) + "\n")
+        fh.writelines(",".join(map(repr, row)) + "\n" for row in values)
+
+
+def read_numeric_table(
+    path: str | Path, *, delimiter: str | None = ",", header: bool | None = None
+) -> tuple[list[str], list[str] | None, np.ndarray, int]:
+    """Read a numeric table with ``#`` comment lines and an optional header row.
+
+    Parameters
+    ----------
+    path : path
+        Text file.
+    delimiter : str or None
+        Column separator; ``None`` splits on any whitespace (and commas).
+    header : bool or None
+        Whether the first non-comment line is a header of column names; ``None``
+        decides by whether it parses as numbers.
+
+    Returns
+    -------
+    comments : list of str
+        Comment lines without the leading ``#``.
+    columns : list of str or None
+        Header names, if there was a header.
+    table : ndarray, shape (rows, columns)
+    first_data_line : int
+        1-based line number of the first data row.
+
+    Raises
+    ------
+    DataFormatError
+        Naming the file and the line of a non-numeric token or a row with the
+        wrong number of columns.
+    """
+    path = Path(path)
+    try:
+        text = path.read_text(encoding="utf-8-sig")
+    except UnicodeDecodeError as exc:
+        raise DataFormatError(f"{path}: not a UTF-8 text file ({exc})") from None
+    comments: list[str] = []
+    columns: list[str] | None = None
+    rows: list[list[float]] = []
+    first_data_line = 0
+    ncol = None
+
+    def split(line: str) -> list[str]:
+        if delimiter is None:
+            return line.replace(",", " ").split()
+        return [tok.strip() for tok in line.split(delimiter)]
+
+    for lineno, raw in enumerate(text.splitlines(), start=1):
+        line = raw.strip()
+        if not line:
+            continue
+        if line.startswith("#"):
+            if not rows and columns is None:
+                comments.append(line[1:].strip())
+            continue
+        tokens = split(line)
+        if columns is None and not rows:
+            looks_numeric = True
+            try:
+                [float(t) for t in tokens]
+            except ValueError:
+                looks_numeric = False
+            if header or (header is None and not looks_numeric):
+                columns = tokens
+                ncol = len(tokens)
+                continue
+        if ncol is None:
+            ncol = len(tokens)
+        if len(tokens) != ncol:
+            raise DataFormatError(
+                f"{path}, line {lineno}: {len(tokens)} columns where {ncol} were expected"
+            )
+        try:
+            vals = [float(t) for t in tokens]
+        except ValueError:
+            bad = next(t for t in tokens if not _is_float(t))
+            raise DataFormatError(f"{path}, line {lineno}: {bad!r} is not a number") from None
+        bad_val = next((t for t, v in zip(tokens, vals, strict=True) if not math.isfinite(v)), None)
+        if bad_val is not None:
+            raise DataFormatError(f"{path}, line {lineno}: non-finite value {bad_val!r}")
+        if not rows:
+            first_data_line = lineno
+        rows.append(vals)
+    if not rows:
+        raise DataFormatError(f"{path}: no data rows")
+    return comments, columns, np.array(rows, dtype=np.float64), first_data_line
+
+
+def _is_float(tok: str) -> bool:
+    try:
+        float(tok)
+    except ValueError:
+        return False
+    return True
+
+
+def _load_csv(
+    path: Path,
+    *,
+    inputs: Sequence[str] | None = None,
+    outputs: Sequence[str] | None = None,
+    dt: float | None = None,
+) -> IOData:
+    comments, columns, table, first_line = read_numeric_table(path)
+    if columns is None:
+        raise DataFormatError(f"{path}: a CSV of IOData needs a header row naming its columns")
+    tags: dict[str, str] = {}
+    for c in comments:
+        if "=" in c:
+            key, _, val = c.partition("=")
+            tags[key.strip()] = val.strip()
+    own = bool(comments) and comments[0].startswith(_CSV_MAGIC)
+    if inputs is None and "inputs" in tags:
+        inputs = tags["inputs"].split(",")
+    if outputs is None and "outputs" in tags:
+        outputs = tags["outputs"].split(",")
+    if inputs is None or outputs is None:
+        raise DataFormatError(
+            f"{path}: which columns are inputs and which outputs? Pass inputs=[...] and "
+            f"outputs=[...]; columns: {columns}"
+        )
+    for role, names in (("inputs", inputs), ("outputs", outputs)):
+        missing = [n for n in names if n not in columns]
+        if missing:
+            raise DataFormatError(
+                f"{path}: {role} {missing} are not columns of the header {columns}"
+            )
+    t0 = float(tags["t0"]) if "t0" in tags else 0.0
+    if dt is None and "dt" in tags:
+        dt = float(tags["dt"])
+    if "t0" not in tags and "time" in columns:
+        t = table[:, columns.index("time")]
+        if t.size < 2:
+            raise DataFormatError(f"{path}: one sample only; pass dt=")
+        steps = np.diff(t)
+        step = dt if dt is not None else float(steps[0])
+        irregular = np.flatnonzero(np.abs(steps - step) > 1e-6 * abs(step) + 1e-12)
+        if irregular.size:
+            k = int(irregular[0]) + 1
+            raise DataFormatError(
+                f"{path}, line {first_line + k}: time step {steps[k - 1]:g} s differs from "
+                f"dt = {step:g} s; "
+                "IOData needs uniform sampling"
+            )
+        if dt is None:
+            dt = float((t[-1] - t[0]) / (t.size - 1))
+        t0 = float(t[0])
+    elif dt is None:
+        raise DataFormatError(f"{path}: no dt given and no 'time' column to take it from; pass dt=")
+    units = json.loads(tags["units"]) if own and "units" in tags else {}
+    meta = json.loads(tags["meta"]) if own and "meta" in tags else {}
+    return IOData(
+        u=table[:, [columns.index(n) for n in inputs]],
+        y=table[:, [columns.index(n) for n in outputs]],
+        dt=dt,
+        t0=t0,
+        input_names=list(inputs),
+        output_names=list(outputs),
+        units=units,
+        meta=meta,
+    )

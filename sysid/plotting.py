@@ -1,0 +1,82 @@
+"""Figures for reports (matplotlib, Agg, PNG), written atomically.
+
+The functions build :class:`matplotlib.figure.Figure` objects directly (no
+pyplot state), so they work headless and in worker processes.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+
+import numpy as np
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.figure import Figure
+
+from sysid._atomic import atomic_open
+
+__all__ = ["bode_magnitude", "save_figure", "time_overlay"]
+
+
+def save_figure(fig: Figure, path: str | Path, dpi: int = 110) -> Path:
+    """Save ``fig`` as PNG at ``path`` atomically."""
+    FigureCanvasAgg(fig)
+    with atomic_open(path, "wb") as fh:
+        fig.savefig(fh, format="png", dpi=dpi, metadata={"Software": None})
+    return Path(path)
+
+
+def time_overlay(
+    t: np.ndarray,
+    y: np.ndarray,
+    yhat: np.ndarray,
+    names: Sequence[str],
+    *,
+    title: str,
+    unit: str = "",
+    labels: tuple[str, str] = ("Actual", "Predicted"),
+) -> Figure:
+    """Measured and predicted outputs with their difference, one row per channel."""
+    ny = y.shape[1]
+    fig = Figure(figsize=(9, 2.6 * ny), layout="constrained")
+    axes = fig.subplots(ny, 1, sharex=True, squeeze=False)[:, 0]
+    for i, ax in enumerate(axes):
+        ax.plot(t, y[:, i], color="0.15", lw=1.0, label=labels[0])
+        ax.plot(t, yhat[:, i], color="tab:red", lw=0.9, ls="--", label=labels[1])
+        ax.plot(t, y[:, i] - yhat[:, i], color="tab:blue", lw=0.7, label="Error")
+        ax.set_ylabel(f"{names[i]}" + (f" [{unit}]" if unit else ""))
+        ax.grid(alpha=0.3)
+    axes[0].legend(loc="upper right", ncol=3, fontsize=8)
+    axes[-1].set_xlabel("time [s]")
+    fig.suptitle(title)
+    return fig
+
+
+def bode_magnitude(
+    freqs_hz: np.ndarray,
+    responses: Mapping[str, np.ndarray],
+    input_names: Sequence[str],
+    output_names: Sequence[str],
+    *,
+    title: str,
+) -> Figure:
+    """Magnitude (dB) of every entry G_ij of several (F, ny, nu) frequency responses."""
+    ny, nu = len(output_names), len(input_names)
+    fig = Figure(figsize=(4.2 * nu, 3.0 * ny), layout="constrained")
+    axes = fig.subplots(ny, nu, sharex=True, squeeze=False)
+    styles = ["-", "--", ":", "-."]
+    for i in range(ny):
+        for j in range(nu):
+            ax = axes[i, j]
+            for k, (label, resp) in enumerate(responses.items()):
+                mag = 20 * np.log10(np.maximum(np.abs(resp[:, i, j]), 1e-300))
+                ax.semilogx(freqs_hz, mag, ls=styles[k % len(styles)], lw=1.1, label=label)
+            ax.set_title(f"{input_names[j]} → {output_names[i]}", fontsize=9)
+            ax.grid(alpha=0.3, which="both")
+            if j == 0:
+                ax.set_ylabel("magnitude [dB]")
+            if i == ny - 1:
+                ax.set_xlabel("frequency [Hz]")
+    axes[0, 0].legend(fontsize=8)
+    fig.suptitle(title)
+    return fig

@@ -1,0 +1,122 @@
+"""The sysid command line: fit, estimators, reproduce."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+
+import pytest
+
+from sysid import IOData
+from sysid.cli import main
+
+
+@pytest.fixture()
+def data_file(tmp_path, noisy_data):
+    return str(noisy_data.save(tmp_path / "run.npz"))
+
+
+def test_fit_prints_summary_and_both_modes(data_file, capsys):
+    assert (
+        main(
+            [
+                "fit",
+                "--estimator",
+                "arx",
+                "--data",
+                data_file,
+                "--na",
+                "2",
+                "--nb",
+                "2",
+                "--nk",
+                "1",
+                "--split",
+                "0.5",
+            ]
+        )
+        == 0
+    )
+    out = capsys.readouterr().out
+    assert "ARX (CAR) model" in out and "-y2(k-2)" in out
+    assert "one-step" in out and "simulation" in out
+    assert "rmse_db = 20 log10(rms(e)/rms(y))" in out
+    assert "Metrics on the last 1500 samples" in out
+
+
+def test_fit_accepts_matrix_orders_and_csv(tmp_path, noisy_data, capsys):
+    path = noisy_data.save(tmp_path / "run.csv")
+    assert (
+        main(
+            [
+                "fit",
+                "--estimator",
+                "arx",
+                "--data",
+                str(path),
+                "--na=[[2,0],[0,2]]",
+                "--structure",
+                "diagonal",
+            ]
+        )
+        == 0
+    )
+    assert "diagonal" in capsys.readouterr().out
+
+
+def test_fit_reports_bad_parameters(data_file, capsys):
+    assert main(["fit", "--estimator", "arx", "--data", data_file, "--order", "4"]) == 2
+    err = capsys.readouterr().err
+    assert "no parameters ['order']" in err and "valid parameters" in err
+    assert main(["fit", "--estimator", "nope", "--data", data_file]) == 2
+    assert "available" in capsys.readouterr().err
+    assert main(["fit", "--estimator", "arx", "--data", data_file + ".missing"]) == 2
+
+
+def test_foreign_csv_options(tmp_path, capsys):
+    import numpy as np
+
+    rng = np.random.default_rng(0)
+    u = rng.standard_normal(300)
+    y = np.convolve(u, [0.0, 0.5, 0.2])[:300]
+    path = tmp_path / "lab.csv"
+    lines = ["t_s,ref,acc"] + [
+        f"{k * 0.01},{a},{b}" for k, (a, b) in enumerate(zip(u, y, strict=True))
+    ]
+    path.write_text("\n".join(lines) + "\n")
+    assert (
+        main(
+            [
+                "fit",
+                "--estimator",
+                "arx",
+                "--data",
+                str(path),
+                "--inputs",
+                "ref",
+                "--outputs",
+                "acc",
+                "--dt",
+                "0.01",
+                "--na",
+                "1",
+                "--nb",
+                "2",
+            ]
+        )
+        == 0
+    )
+    assert "acc" in capsys.readouterr().out
+    assert IOData.load(path, inputs=["ref"], outputs=["acc"], dt=0.01).dt == 0.01
+
+
+def test_estimators_command(capsys):
+    assert main(["estimators"]) == 0
+    assert "arx" in capsys.readouterr().out
+
+
+def test_console_script_is_installed():
+    out = subprocess.run(
+        [sys.executable, "-m", "sysid.cli", "--version"], capture_output=True, text=True, check=True
+    )
+    assert "shaketable-sysid" in out.stdout

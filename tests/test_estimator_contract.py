@@ -1,0 +1,122 @@
+"""The Estimator base class, clone, and the conformance check itself."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from estimators import ARX
+from sysid import Estimator, IOData, NotFittedError, clone
+from sysid.testing import check_estimator, conformance_data
+
+
+def test_get_set_params_and_clone():
+    est = ARX(na=3, nb=[[1, 2], [2, 1]], structure="diagonal")
+    params = est.get_params()
+    assert params["na"] == 3 and params["structure"] == "diagonal"
+    assert sorted(params) == ["na", "nb", "nk", "qr_threshold", "solver", "structure"]
+    twin = clone(est)
+    assert twin is not est and twin.get_params() == params
+    assert twin.nb is not est.nb  # deep copy of mutable hyperparameters
+    assert est.set_params(na=5) is est and est.na == 5
+    assert "na=5" in repr(est) and "solver" not in repr(est)
+
+
+def test_clone_of_fitted_is_unfitted():
+    d = conformance_data()
+    est = ARX(na=2, nb=2).fit(d)
+    with pytest.raises(NotFittedError):
+        clone(est).predict(d)
+    with pytest.raises(TypeError):
+        clone("arx")
+
+
+def test_score_reports_mode_and_skips_initial_window():
+    d = conformance_data()
+    est = ARX(na=2, nb=2).fit(d)
+    sim = est.score(d)
+    one = est.score(d, horizon=1)
+    three = est.score(d, horizon=3)
+    assert set(sim["mode"]) == {"simulation"}
+    assert set(one["mode"]) == {"one-step"}
+    assert set(three["mode"]) == {"3-step"}
+    assert (sim["n_samples"] == len(d) - est.n_initial_).all()
+    assert (one["rmse_db"] < sim["rmse_db"]).all()
+
+
+class _MeanModel(Estimator):
+    """Predicts the training mean: an output-error model with no feedback."""
+
+    uses_measured_outputs = False
+
+    def __init__(self, shrink: float = 1.0):
+        self.shrink = shrink
+
+    def _fit(self, experiments):
+        self.mean_ = self.shrink * np.mean(np.vstack([e.y for e in experiments]), axis=0)
+
+    def _predict(self, data, horizon):
+        return np.tile(self.mean_, (data.n_samples, 1))
+
+
+def test_check_estimator_accepts_an_output_error_model():
+    check_estimator(_MeanModel())
+
+
+class _Peeking(_MeanModel):
+    """Breaks the contract: its 'simulation' reads measured outputs."""
+
+    def _predict(self, data, horizon):
+        return np.array(data.y) * 0.5
+
+
+class _BadAttr(_MeanModel):
+    def _fit(self, experiments):
+        super()._fit(experiments)
+        self.learned = 1
+
+
+class _StoresComputed(_MeanModel):
+    def __init__(self, shrink: float = 1.0):
+        self.shrink = shrink * 2
+
+
+class _NotSelf(_MeanModel):
+    def fit(self, data):
+        super().fit(data)
+        return None
+
+
+@pytest.mark.parametrize(
+    "bad, match",
+    [
+        (_Peeking(), "simulation: horizon=None read measured outputs"),
+        (_BadAttr(), r"learned attributes must end in '_': \['learned'\]"),
+        (_StoresComputed(), "clone"),
+        (_NotSelf(), "fit must return self"),
+    ],
+)
+def test_check_estimator_catches_broken_estimators(bad, match):
+    with pytest.raises(AssertionError, match=match):
+        check_estimator(bad)
+
+
+def test_varargs_init_is_rejected():
+    class Loose(_MeanModel):
+        def __init__(self, **kwargs):
+            self.kwargs = kwargs
+
+    with pytest.raises(TypeError, match=r"\*args/\*\*kwargs are not allowed"):
+        Loose().get_params()
+
+
+def test_predict_rejects_sequences_and_arrays():
+    d = conformance_data()
+    est = ARX(na=2, nb=2).fit(d)
+    with pytest.raises(TypeError, match="takes one IOData"):
+        est.predict([d])
+    with pytest.raises(TypeError, match="horizon must be None"):
+        est.predict(d, horizon=True)
+    assert est.predict(d, horizon=np.int64(2)).shape == (len(d), 2)
+    with pytest.raises(TypeError):
+        est.fit(IOData)

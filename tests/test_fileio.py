@@ -1,0 +1,153 @@
+"""IOData files: bit-exact round trips through .npz, .csv and .mat; clear errors."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import scipy.io
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from hypothesis.extra.numpy import arrays
+
+from sysid import IOData
+from sysid.exceptions import DataFormatError
+
+
+def awkward(n=257, seed=0) -> IOData:
+    rng = np.random.default_rng(seed)
+    u = rng.standard_normal((n, 2)) * np.array([1e-300, 1e300])
+    y = rng.standard_normal((n, 3)) / 3.0
+    y[0, 0] = -0.0
+    y[1, 1] = 5e-324  # subnormal
+    return IOData(
+        u=u,
+        y=y,
+        dt=1.0 / 3.0,
+        t0=0.1,
+        input_names=["ref1", "ref2"],
+        output_names=["acc1", "acc2", "acc3"],
+        units={"ref1": "m/s^2", "acc2": "m/s^2"},
+        meta={"wave": "El Centro", "seed": 7, "pga": 0.3188, "nested": {"a": [1, 2.5]}},
+    )
+
+
+def bit_equal(a: IOData, b: IOData) -> bool:
+    return (
+        a == b
+        and a.u.tobytes() == b.u.tobytes()
+        and a.y.tobytes() == b.y.tobytes()
+        and np.float64(a.dt).tobytes() == np.float64(b.dt).tobytes()
+    )
+
+
+@pytest.mark.parametrize("suffix", ["npz", "csv", "mat"])
+def test_round_trip_is_bit_exact(tmp_path, suffix):
+    d = awkward()
+    path = d.save(tmp_path / f"run.{suffix}")
+    back = IOData.load(path)
+    assert bit_equal(d, back)
+
+
+@settings(max_examples=25, deadline=None)
+@given(
+    arrays(
+        np.float64,
+        st.tuples(st.integers(2, 30), st.just(2)),
+        elements=st.floats(allow_nan=False, allow_infinity=False),
+    ),
+    st.floats(min_value=1e-6, max_value=10.0),
+)
+def test_round_trip_any_finite_values(tmp_path_factory, values, dt):
+    d = IOData(u=values, y=values[:, ::-1], dt=dt)
+    folder = tmp_path_factory.mktemp("rt")
+    for suffix in ("npz", "csv", "mat"):
+        assert bit_equal(d, IOData.load(d.save(folder / f"x.{suffix}")))
+
+
+def test_mat_file_has_iddata_fields(tmp_path):
+    d = awkward(20)
+    path = d.save(tmp_path / "run.mat")
+    m = scipy.io.loadmat(path)
+    for key in ("y", "u", "Ts", "InputName", "OutputName", "InputUnit", "OutputUnit", "Tstart"):
+        assert key in m
+    assert m["y"].shape == (20, 3) and m["u"].shape == (20, 2)
+    assert float(m["Ts"][0, 0]) == d.dt
+    assert [str(x[0]) for x in m["InputName"].ravel()] == ["ref1", "ref2"]
+
+
+def test_foreign_mat_needs_iddata_variables(tmp_path):
+    path = tmp_path / "other.mat"
+    scipy.io.savemat(path, {"y": np.zeros((5, 1))})
+    with pytest.raises(DataFormatError, match=r"lacks the iddata variables \['u', 'Ts'\]"):
+        IOData.load(path)
+    scipy.io.savemat(path, {"y": np.ones((5, 1)), "u": np.zeros((5, 1)), "Ts": 0.5})
+    d = IOData.load(path)
+    assert d.dt == 0.5 and d.input_names == ("u1",)
+
+
+def test_npz_is_loaded_without_pickle(tmp_path):
+    path = tmp_path / "evil.npz"
+    np.savez(
+        path,
+        u=np.zeros(3),
+        y=np.zeros(3),
+        dt=np.array(0.1),
+        t0=np.array(0.0),
+        input_names=np.array([object()], dtype=object),
+        output_names=np.array(["y1"]),
+        units=np.array("{}"),
+        meta=np.array("{}"),
+    )
+    with pytest.raises(DataFormatError, match="pickled objects"):
+        IOData.load(path)
+    np.savez(tmp_path / "partial.npz", u=np.zeros(3))
+    with pytest.raises(DataFormatError, match="missing arrays"):
+        IOData.load(tmp_path / "partial.npz")
+
+
+def test_foreign_csv_with_time_column(tmp_path):
+    path = tmp_path / "lab.csv"
+    path.write_text("# exported by a controller\ntime,ref,acc\n0.0,1,2\n0.01,3,4\n0.02,5,6\n")
+    d = IOData.load(path, inputs=["ref"], outputs=["acc"])
+    assert d.dt == pytest.approx(0.01)
+    np.testing.assert_array_equal(d.u[:, 0], [1, 3, 5])
+    with pytest.raises(DataFormatError, match="which columns are inputs"):
+        IOData.load(path)
+    with pytest.raises(DataFormatError, match=r"outputs \['nope'\] are not columns"):
+        IOData.load(path, inputs=["ref"], outputs=["nope"])
+
+
+def test_csv_errors_name_file_and_line(tmp_path):
+    bad = tmp_path / "bad.csv"
+    bad.write_text("time,ref,acc\n0.0,1,2\n0.01,x,4\n")
+    with pytest.raises(DataFormatError, match=r"bad.csv, line 3: 'x' is not a number"):
+        IOData.load(bad, inputs=["ref"], outputs=["acc"])
+    short = tmp_path / "short.csv"
+    short.write_text("time,ref,acc\n0.0,1,2\n0.01,3\n")
+    with pytest.raises(DataFormatError, match=r"short.csv, line 3: 2 columns where 3"):
+        IOData.load(short, inputs=["ref"], outputs=["acc"])
+    jump = tmp_path / "jump.csv"
+    jump.write_text("time,ref,acc\n0.0,1,2\n0.01,3,4\n0.05,5,6\n")
+    with pytest.raises(DataFormatError, match=r"jump.csv, line 4: time step"):
+        IOData.load(jump, inputs=["ref"], outputs=["acc"])
+
+
+def test_unknown_format_and_missing_file(tmp_path):
+    d = awkward(5)
+    with pytest.raises(ValueError, match="cannot tell the file format"):
+        d.save(tmp_path / "run.xlsx")
+    with pytest.raises(FileNotFoundError):
+        IOData.load(tmp_path / "none.npz")
+
+
+def test_failed_write_leaves_no_file(tmp_path, monkeypatch):
+    d = awkward(5)
+    target = tmp_path / "run.npz"
+
+    def boom(*args, **kwargs):
+        raise OSError("disk full")
+
+    monkeypatch.setattr(np, "savez", boom)
+    with pytest.raises(OSError, match="disk full"):
+        d.save(target)
+    assert list(tmp_path.iterdir()) == []

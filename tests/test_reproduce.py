@@ -1,0 +1,22 @@
+"""The main job writes a complete, reproducible report."""
+
+from __future__ import annotations
+
+from sysid import reproduce
+
+
+def test_reproduce_writes_report_and_is_deterministic(tmp_path):
+    paths = reproduce.run(out=tmp_path / "a")
+    names = sorted(p.name for p in paths)
+    assert names == [
+        "synthetic_arx.md",
+        "synthetic_arx_bode.png",
+        "synthetic_arx_metrics.csv",
+        "synthetic_arx_simulation.png",
+    ]
+    text = (tmp_path / "a" / "synthetic_arx.md").read_text()
+    assert "BIC chooses **{'na': 2, 'nb': 2, 'nk': 1}**" in text
+    assert "rmse_db_abs" in text and "one-step" in text and "simulation" in text
+    reproduce.run(out=tmp_path / "b")
+    for name in ("synthetic_arx.md", "synthetic_arx_metrics.csv"):
+        assert (tmp_path / "a" / name).read_text() == (tmp_path / "b" / name).read_text()
