@@ -34,6 +34,7 @@ reproduce: $(STAMP)
 
 bench: $(STAMP)
 	$(BIN)/python bench/bench_arx.py
+	$(BIN)/python bench/bench_plants.py
 
 lint: $(STAMP)
 	$(BIN)/ruff check .

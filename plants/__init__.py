@@ -1,8 +1,42 @@
 """Plants: simulators of the systems to identify, and the datasets built from them.
 
+* :class:`DualTable` — the linear closed-loop dual-table model (seed Eqs. 1-13);
+* :class:`NonlinearDualTable` — the same with orifice law, saturation, friction
+  and stroke limits;
+* :func:`paper_datasets` — the four-wave closed-loop datasets of the seed;
+  :func:`identification_data` — a designed identification experiment;
+* parameter dataclasses :class:`TableParameters`, :class:`SpecimenParameters`,
+  :class:`ControllerGains`, :class:`SecondOrder`;
 * :func:`coupled_pair` — a known 2-input 2-output CAR system (ground truth).
 """
 
+from plants.datasets import (
+    PAPER_WAVES,
+    DatasetConfig,
+    identification_data,
+    make_dataset,
+    paper_datasets,
+)
+from plants.dual_table import SIGNALS, DualTable, UnstableClosedLoopError
+from plants.nonlinear import NonlinearDualTable, StrokeLimitError
+from plants.parameters import ControllerGains, SecondOrder, SpecimenParameters, TableParameters
 from plants.synthetic import KnownARXSystem, coupled_pair
 
-__all__ = ["KnownARXSystem", "coupled_pair"]
+__all__ = [
+    "PAPER_WAVES",
+    "SIGNALS",
+    "ControllerGains",
+    "DatasetConfig",
+    "DualTable",
+    "KnownARXSystem",
+    "NonlinearDualTable",
+    "SecondOrder",
+    "SpecimenParameters",
+    "StrokeLimitError",
+    "TableParameters",
+    "UnstableClosedLoopError",
+    "coupled_pair",
+    "identification_data",
+    "make_dataset",
+    "paper_datasets",
+]

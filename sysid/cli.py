@@ -7,6 +7,10 @@
     values are read as Python literals where they parse (``--na "[[2,1],[1,2]]"``).
 ``sysid estimators``
     List the estimators the registry can make, with their parameters.
+``sysid waves list`` / ``sysid waves show NAME [--plot FILE]``
+    The shipped earthquake records; one record's figures and response spectrum.
+``sysid simulate --wave NAME --plant linear|nonlinear --out FILE``
+    Simulate the dual table under a paper wave and save the IOData.
 ``sysid reproduce [--out DIR]``
     The main job: see :mod:`sysid.reproduce`.
 """
@@ -109,6 +113,82 @@ def _cmd_reproduce(args: argparse.Namespace, extra: Sequence[str]) -> int:
     return 0
 
 
+def _cmd_waves_list(args: argparse.Namespace, extra: Sequence[str]) -> int:
+    from sysid import waves
+
+    rows = []
+    for name in waves.available():
+        g = waves.load(name)
+        rows.append(
+            {
+                "name": name,
+                "event": g.meta["event"],
+                "station": g.meta["station"],
+                "component": g.meta["component"],
+                "dt_s": g.dt,
+                "npts": g.npts,
+                "duration_s": g.duration,
+                "pga_g": round(g.pga_g, 4),
+            }
+        )
+    print(pd.DataFrame(rows).to_string(index=False))
+    print(
+        "\nSources and licences: sysid/waves/data/PROVENANCE.md. Chi-Chi TCU045 stands in for "
+        "Wenchuan 2008 and Kobe Nishi-Akashi for Taft 1952 in the paper datasets."
+    )
+    return 0
+
+
+def _cmd_waves_show(args: argparse.Namespace, extra: Sequence[str]) -> int:
+    import numpy as np
+
+    from sysid import plotting, waves
+
+    g = waves.load(args.name)
+    print(repr(g))
+    for key in ("event", "station", "component", "rsn", "source_file", "licence"):
+        print(f"  {key:<12} {g.meta.get(key)}")
+    print(f"  {'PGV':<12} {np.max(np.abs(g.velocity())):.4g} m/s")
+    print(f"  {'PGD':<12} {np.max(np.abs(g.displacement())):.4g} m (uncorrected integration)")
+    periods = np.logspace(np.log10(max(0.02, 2.5 * g.dt)), np.log10(6.0), 120)
+    spec = g.response_spectrum(periods, damping=0.05)
+    out = args.plot or f"{g.name}_spectrum.png"
+    fig = plotting.spectrum_figure(g, spec)
+    plotting.save_figure(fig, out)
+    print(
+        f"  spectrum     peak PSA {spec.psa_g.max():.4g} g at "
+        f"T = {periods[spec.psa_g.argmax()]:.3g} s;"
+        f" plot written to {out}"
+    )
+    return 0
+
+
+def _cmd_simulate(args: argparse.Namespace, extra: Sequence[str]) -> int:
+    from plants import datasets
+    from plants.nonlinear import NonlinearDualTable
+
+    plant = NonlinearDualTable(clip=args.clip) if args.plant == "nonlinear" else "linear"
+    cfg = datasets.DatasetConfig(
+        dt=args.dt,
+        duration=args.duration,
+        mode=args.mode,
+        pga=args.pga,
+        snr_db=args.snr,
+        plant=args.plant,
+        seed=args.seed,
+    )
+    data = datasets.make_dataset(args.wave, cfg, plant=None if plant == "linear" else plant)
+    path = data.save(args.out)
+    print(
+        f"{data!r}\n  wave {data.meta['label']}"
+        + (f" (stand-in for {data.meta['stands_in_for']})" if data.meta["stands_in_for"] else "")
+        + f", {args.plant} plant, mode {args.mode}, "
+        + f"reference PGA {data.meta['reference_pga_g']:.3f} g"
+        + f"\nwrote {path}"
+    )
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="sysid", description="System identification of earthquake-simulation shaking tables."
@@ -139,6 +219,34 @@ def build_parser() -> argparse.ArgumentParser:
     est = sub.add_parser("estimators", help="list the available estimators and their parameters")
     est.set_defaults(func=_cmd_estimators, extra_ok=False)
 
+    wav = sub.add_parser("waves", help="the shipped earthquake records")
+    wsub = wav.add_subparsers(dest="waves_command", required=True, metavar="WHAT")
+    wl = wsub.add_parser("list", help="list the records with dt, length and PGA")
+    wl.set_defaults(func=_cmd_waves_list, extra_ok=False)
+    ws = wsub.add_parser("show", help="one record: dt, duration, PGA and a response-spectrum plot")
+    ws.add_argument("name", help="record name (see 'sysid waves list')")
+    ws.add_argument(
+        "--plot", default=None, help="PNG file for the spectrum (default NAME_spectrum.png)"
+    )
+    ws.set_defaults(func=_cmd_waves_show, extra_ok=False)
+
+    sim = sub.add_parser(
+        "simulate", help="simulate the dual table under a paper wave and save the data"
+    )
+    sim.add_argument("--wave", required=True, help="elcentro, chichi, kobe or artificial")
+    sim.add_argument("--plant", choices=["linear", "nonlinear"], default="linear")
+    sim.add_argument("--out", required=True, help="output IOData file (.npz, .csv or .mat)")
+    sim.add_argument("--mode", choices=["delayed", "same", "components"], default="delayed")
+    sim.add_argument("--dt", type=float, default=0.01, help="sample interval, s (default 0.01)")
+    sim.add_argument("--duration", type=float, default=40.0, help="record length, s (default 40)")
+    sim.add_argument("--pga", type=float, default=None, help="scale the references to this PGA, g")
+    sim.add_argument("--snr", type=float, default=None, help="measurement noise SNR, dB")
+    sim.add_argument("--seed", type=int, default=0)
+    sim.add_argument(
+        "--clip", action="store_true", help="nonlinear plant: stop at the stroke limits"
+    )
+    sim.set_defaults(func=_cmd_simulate, extra_ok=False)
+
     rep = sub.add_parser("reproduce", help="run the main job and write its report")
     rep.add_argument("--out", default="reports", help="output folder (default: reports)")
     rep.set_defaults(func=_cmd_reproduce, extra_ok=False)
@@ -159,7 +267,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         parser.error(f"unrecognized arguments: {' '.join(extra)}")
     try:
         return args.func(args, extra)
-    except (ValueError, TypeError, FileNotFoundError, ImportError) as exc:
+    except (ValueError, TypeError, FileNotFoundError, ImportError, RuntimeError) as exc:
         print(f"sysid {args.command}: error: {exc}", file=sys.stderr)
         return 2
 

@@ -209,7 +209,8 @@ def read_numeric_table(
     path : path
         Text file.
     delimiter : str or None
-        Column separator; ``None`` splits on any whitespace (and commas).
+        Column separator; ``None`` splits on commas where a line has them,
+        else on whitespace.
     header : bool or None
         Whether the first non-comment line is a header of column names; ``None``
         decides by whether it parses as numbers.
@@ -235,6 +236,10 @@ def read_numeric_table(
         text = path.read_text(encoding="utf-8-sig")
     except UnicodeDecodeError as exc:
         raise DataFormatError(f"{path}: not a UTF-8 text file ({exc})") from None
+    fast = _fast_table(text, delimiter, header)
+    if fast is not None:
+        return fast
+    # the line-by-line reader: slower, but it names the line of any problem
     comments: list[str] = []
     columns: list[str] | None = None
     rows: list[list[float]] = []
@@ -242,8 +247,8 @@ def read_numeric_table(
     ncol = None
 
     def split(line: str) -> list[str]:
-        if delimiter is None:
-            return line.replace(",", " ").split()
+        if delimiter is None:  # commas when the line has them, else whitespace
+            return [tok.strip() for tok in line.split(",")] if "," in line else line.split()
         return [tok.strip() for tok in line.split(delimiter)]
 
     for lineno, raw in enumerate(text.splitlines(), start=1):
@@ -285,6 +290,40 @@ def read_numeric_table(
     if not rows:
         raise DataFormatError(f"{path}: no data rows")
     return comments, columns, np.array(rows, dtype=np.float64), first_data_line
+
+
+def _fast_table(
+    text: str, delimiter: str | None, header: bool | None
+) -> tuple[list[str], list[str] | None, np.ndarray, int] | None:
+    """Comments and header parsed by hand, the body by numpy; None if anything is unusual."""
+    lines = text.splitlines()
+    comments: list[str] = []
+    i = 0
+    while i < len(lines) and (not lines[i].strip() or lines[i].lstrip().startswith("#")):
+        if lines[i].strip():
+            comments.append(lines[i].strip()[1:].strip())
+        i += 1
+    if i >= len(lines):
+        return None
+    first = lines[i]
+    sep = delimiter if delimiter is not None else ("," if "," in first else None)
+    tokens = [t.strip() for t in (first.split(sep) if sep else first.split())]
+    columns = None
+    if header or (header is None and not all(_is_float(t) for t in tokens)):
+        columns = tokens
+        i += 1
+    body = lines[i:]
+    if not body or any(not ln.strip() or "#" in ln for ln in body):
+        return None
+    try:
+        table = np.loadtxt(body, delimiter=sep, ndmin=2, dtype=np.float64)
+    except ValueError:
+        return None
+    if columns is not None and table.shape[1] != len(columns):
+        return None
+    if not np.all(np.isfinite(table)):
+        return None
+    return comments, columns, table, i + 1
 
 
 def _is_float(tok: str) -> bool:

@@ -15,7 +15,7 @@ from matplotlib.figure import Figure
 
 from sysid._atomic import atomic_open
 
-__all__ = ["bode_magnitude", "save_figure", "time_overlay"]
+__all__ = ["bode_magnitude", "save_figure", "spectrum_figure", "time_overlay"]
 
 
 def save_figure(fig: Figure, path: str | Path, dpi: int = 110) -> Path:
@@ -79,4 +79,20 @@ def bode_magnitude(
                 ax.set_xlabel("frequency [Hz]")
     axes[0, 0].legend(fontsize=8)
     fig.suptitle(title)
+    return fig
+
+
+def spectrum_figure(motion: object, spectrum: object) -> Figure:
+    """Acceleration history and 5 %-damped pseudo-acceleration spectrum of a ground motion."""
+    fig = Figure(figsize=(9, 6), layout="constrained")
+    ax1, ax2 = fig.subplots(2, 1)
+    ax1.plot(motion.time, motion.acc / 9.80665, lw=0.7, color="0.2")
+    ax1.set_xlabel("time [s]")
+    ax1.set_ylabel("acceleration [g]")
+    ax1.grid(alpha=0.3)
+    ax2.semilogx(spectrum.periods, spectrum.psa_g, color="tab:red")
+    ax2.set_xlabel("period [s]")
+    ax2.set_ylabel(f"PSA [g], damping {spectrum.damping:.0%}")
+    ax2.grid(alpha=0.3, which="both")
+    fig.suptitle(f"{motion.name}: PGA {motion.pga_g:.3f} g, dt {motion.dt:g} s")
     return fig

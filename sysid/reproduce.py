@@ -65,8 +65,18 @@ def _metrics(model: ARX, system: KnownARXSystem, data: IOData) -> pd.DataFrame:
 
 
 def run(out: str | Path = "reports") -> list[Path]:
-    """Run the synthetic ARX identification and write its report; return the paths written."""
-    out = Path(out)
+    """Write the main job's reports under ``out``; return the paths written.
+
+    Currently: the synthetic ARX identification (``synthetic_arx.md``) and
+    the dual-table plant report (``dual_table.md``).
+    """
+    from sysid.plant_report import write_plant_report
+
+    return _synthetic_arx(Path(out)) + write_plant_report(out)
+
+
+def _synthetic_arx(out: Path) -> list[Path]:
+    """Run the synthetic ARX identification and write its report."""
     fig_dir = out / "figures"
     system = coupled_pair(dt=DT)
     seeds = {"train_1": SEED, "train_2": SEED + 1, "validation": SEED + 2}

@@ -120,3 +120,41 @@ def test_console_script_is_installed():
         [sys.executable, "-m", "sysid.cli", "--version"], capture_output=True, text=True, check=True
     )
     assert "shaketable-sysid" in out.stdout
+
+
+def test_waves_list_and_show(tmp_path, capsys):
+    assert main(["waves", "list"]) == 0
+    out = capsys.readouterr().out
+    assert "chichi-tcu045-n" in out and "0.512" in out and "stands in for" in out
+    plot = tmp_path / "spec.png"
+    assert main(["waves", "show", "elcentro-180", "--plot", str(plot)]) == 0
+    out = capsys.readouterr().out
+    assert "dt=0.01 s" in out and "pga=0.2808 g" in out and plot.stat().st_size > 1000
+    assert main(["waves", "show", "taft"]) == 2
+    assert "available" in capsys.readouterr().err
+
+
+def test_simulate_writes_a_dataset(tmp_path, capsys):
+    out = tmp_path / "kobe.npz"
+    assert main(["simulate", "--wave", "kobe", "--plant", "linear", "--out", str(out)]) == 0
+    d = IOData.load(out)
+    assert len(d) == 4000 and d.meta["stands_in_for"] == "Taft 1952"
+    assert "stand-in for Taft 1952" in capsys.readouterr().out
+    assert (
+        main(
+            [
+                "simulate",
+                "--wave",
+                "kobe",
+                "--plant",
+                "nonlinear",
+                "--pga",
+                "2.0",
+                "--out",
+                str(tmp_path / "x.npz"),
+            ]
+        )
+        == 2
+    )
+    assert "left its stroke" in capsys.readouterr().err
+    assert not (tmp_path / "x.npz").exists()

@@ -14,7 +14,7 @@ def test_readme_first_python_example_runs(capsys):
     assert len(example.strip().splitlines()) == 5
     exec(compile(example, str(README), "exec"), {})
     out = capsys.readouterr().out
-    assert "simulation" in out and "rmse_db" in out
+    assert "simulation" in out and "rmse_db" in out and "acc1" in out
 
 
 def test_readme_shows_the_two_commands():

@@ -1,14 +1,16 @@
-"""The main job writes a complete, reproducible report."""
+"""The main job writes complete, reproducible reports."""
 
 from __future__ import annotations
 
 from sysid import reproduce
 
 
-def test_reproduce_writes_report_and_is_deterministic(tmp_path):
+def test_reproduce_writes_reports_and_is_deterministic(tmp_path):
     paths = reproduce.run(out=tmp_path / "a")
     names = sorted(p.name for p in paths)
     assert names == [
+        "dual_table.md",
+        "dual_table_response.png",
         "synthetic_arx.md",
         "synthetic_arx_bode.png",
         "synthetic_arx_metrics.csv",
@@ -17,6 +19,8 @@ def test_reproduce_writes_report_and_is_deterministic(tmp_path):
     text = (tmp_path / "a" / "synthetic_arx.md").read_text()
     assert "BIC chooses **{'na': 2, 'nb': 2, 'nk': 1}**" in text
     assert "rmse_db_abs" in text and "one-step" in text and "simulation" in text
+    plant = (tmp_path / "a" / "dual_table.md").read_text()
+    assert "0.5-15 Hz" in plant and "gain margin" in plant and "oil-column" in plant
     reproduce.run(out=tmp_path / "b")
-    for name in ("synthetic_arx.md", "synthetic_arx_metrics.csv"):
+    for name in ("synthetic_arx.md", "synthetic_arx_metrics.csv", "dual_table.md"):
         assert (tmp_path / "a" / name).read_text() == (tmp_path / "b" / name).read_text()

@@ -1,0 +1,470 @@
+"""The linear closed-loop model of the dual-table system (seed Eqs. 1-13).
+
+:class:`DualTable` joins the blocks of :mod:`plants.blocks` — reference
+generators, sensors, velocity synthesizers, controllers, servo valves,
+hydraulics (Eqs. 4-7) and the mechanics of two tables and the flexible
+specimen (Eq. 1) — into one python-control state-space system with named
+signals. Its inputs are the two tables' reference accelerations ``ref1``,
+``ref2`` (m/s²); its outputs include the measured table accelerations
+``acc1``, ``acc2`` (m/s²), the true accelerations ``a1``, ``a2``,
+displacements, load pressures and the specimen response (see
+:data:`SIGNALS`).
+
+Data are produced by :meth:`DualTable.simulate`, the exact zero-order-hold
+discretisation at the data's ``dt``: the references are held constant over
+each sample interval, as a digital controller's output is, and the outputs
+are the exact samples of the continuous response.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+from collections.abc import Sequence
+from functools import cached_property
+from typing import Any
+
+import control
+import numba
+import numpy as np
+import scipy.linalg
+
+from plants import blocks, recorder
+from plants.parameters import ControllerGains, SpecimenParameters, TableParameters
+from sysid.data import IOData
+
+__all__ = ["SIGNALS", "DualTable", "StiffnessSchedule", "UnstableClosedLoopError"]
+
+#: Output signals of :attr:`DualTable.system` with their units.
+SIGNALS: dict[str, str] = {
+    "acc1": "m/s^2", "acc2": "m/s^2",          # measured accelerations (accelerometers)
+    "a1": "m/s^2", "a2": "m/s^2",              # true table accelerations (seed Eq. 13)
+    "x1": "m", "x2": "m",                      # table displacements
+    "v1": "m/s", "v2": "m/s",                  # table velocities
+    "xm1": "m", "xm2": "m",                    # measured displacements (LVDT)
+    "p1": "Pa", "p2": "Pa",                    # load pressures
+    "F1": "N", "F2": "N",                      # actuator forces
+    "cmd1": "V", "cmd2": "V",                  # controller outputs
+    "spool1": "V", "spool2": "V",              # valve openings E
+    "xs": "m", "vs": "m/s", "as": "m/s^2",     # specimen response
+}  # fmt: skip
+
+INPUTS = ("ref1", "ref2")
+
+#: A damage scenario: ``[(t_0, factor_0), (t_1, factor_1), ...]`` — from time
+#: ``t_i`` (s) on, the link stiffness is ``factor_i · k``.
+StiffnessSchedule = Sequence[tuple[float, float]]
+
+
+class UnstableClosedLoopError(ValueError):
+    """The closed loop with these parameters and gains has unstable poles."""
+
+
+def build_closed_loop(
+    table1: TableParameters,
+    table2: TableParameters,
+    specimen: SpecimenParameters,
+    gains1: ControllerGains,
+    gains2: ControllerGains,
+    *,
+    open_at: int | None = None,
+) -> control.StateSpace:
+    """Interconnect the blocks by signal name.
+
+    With ``open_at=i`` the loop of table i is cut at its servo-valve command:
+    the result maps an injected command ``cmd{i}`` to the controller output
+    ``u{i}`` (references zero), so that ``-G`` is the loop transfer function.
+    """
+    systems = [blocks.mechanics(table1, table2, specimen)]
+    for i, t, g in ((1, table1, gains1), (2, table2, gains2)):
+        ctrl = blocks.controller(g, i)
+        if open_at == i:
+            ctrl = control.ss(
+                ctrl.A,
+                ctrl.B,
+                ctrl.C,
+                ctrl.D,
+                inputs=ctrl.input_labels,
+                outputs=[f"u{i}"],
+                name=f"controller{i}",
+            )
+        systems += [
+            blocks.generator(g, i),
+            blocks.second_order(t.displacement_sensor, f"x{i}", f"xm{i}", f"lvdt{i}"),
+            blocks.second_order(t.acceleration_sensor, f"a{i}", f"acc{i}", f"accelerometer{i}"),
+            blocks.velocity_synthesizer(g, i),
+            blocks.jerk_meter(g, i),
+            ctrl,
+            blocks.second_order(t.valve, f"cmd{i}", f"spool{i}", f"valve{i}"),
+            blocks.hydraulics(t, i),
+        ]
+    if open_at is not None:
+        return control.interconnect(
+            systems, inplist=[f"cmd{open_at}", *INPUTS], outlist=[f"u{open_at}"], check_unused=False
+        )[0, 0]
+    outs = list(SIGNALS)
+    return control.interconnect(
+        systems,
+        inplist=list(INPUTS),
+        outlist=outs,
+        inputs=list(INPUTS),
+        outputs=outs,
+        check_unused=False,
+        name="dual_table",
+    )
+
+
+@numba.njit(cache=True)
+def _ss_loop(Ad, Bd, C, D, u, x0):  # pragma: no cover - compiled
+    n = u.shape[0]
+    nx = Ad.shape[0]
+    y = np.empty((n, C.shape[0]))
+    x = x0.copy()
+    xn = np.empty(nx)
+    for k in range(n):
+        for r in range(C.shape[0]):
+            acc = 0.0
+            for j in range(nx):
+                acc += C[r, j] * x[j]
+            for j in range(u.shape[1]):
+                acc += D[r, j] * u[k, j]
+            y[k, r] = acc
+        for r in range(nx):
+            acc = 0.0
+            for j in range(nx):
+                acc += Ad[r, j] * x[j]
+            for j in range(u.shape[1]):
+                acc += Bd[r, j] * u[k, j]
+            xn[r] = acc
+        x[:] = xn
+    return y, x
+
+
+def zoh(A: np.ndarray, B: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:
+    """Exact zero-order-hold discretisation ``(e^{A dt}, ∫ e^{Aτ} dτ B)``."""
+    nx, nu = B.shape
+    M = np.zeros((nx + nu, nx + nu))
+    M[:nx, :nx] = A * dt
+    M[:nx, nx:] = B * dt
+    E = scipy.linalg.expm(M)
+    return E[:nx, :nx], E[:nx, nx:]
+
+
+def _check_dt(dt: Any) -> float:
+    if isinstance(dt, bool) or not isinstance(dt, (int, float)) or not math.isfinite(dt) or dt <= 0:
+        raise ValueError(f"dt must be a positive sample interval in seconds; got {dt!r}")
+    return float(dt)
+
+
+def _check_reference(u: Any) -> np.ndarray:
+    u = np.asarray(u, dtype=np.float64)
+    if u.ndim != 2 or u.shape[1] != 2:
+        raise ValueError(
+            f"u must hold the two reference accelerations, shape (N, 2); got {u.shape}"
+        )
+    bad = ~np.isfinite(u)
+    if bad.any():
+        k, ch = np.argwhere(bad)[0]
+        raise ValueError(f"u is not finite at sample {k}, table {ch + 1}")
+    return u
+
+
+class DualTable:
+    """Linear model of two shaking tables under multi-parameter control with a flexible specimen.
+
+    Parameters
+    ----------
+    table : TableParameters, optional
+        Table 1 (default: the LNEC-based defaults).
+    table2 : TableParameters, optional
+        Table 2; defaults to the same as table 1. Give another one for an
+        asymmetric pair (e.g. ``table.replace(M_t=2200.0)``).
+    specimen : SpecimenParameters, optional
+        The flexible specimen (default 2 t, link mode 4 Hz, 5 % damping).
+    controller : ControllerGains, optional
+        Gains of both tables' controllers (default: tuned, :mod:`plants.tuning`).
+    controller2 : ControllerGains, optional
+        Gains of table 2 if they differ.
+
+    Raises
+    ------
+    ValueError, TypeError
+        A non-physical parameter (the message names it).
+    UnstableClosedLoopError
+        The closed loop is unstable; the message lists the unstable poles.
+
+    Examples
+    --------
+    >>> plant = DualTable()
+    >>> data = plant.simulate(u, dt=0.01)        # doctest: +SKIP
+    >>> G = plant.transfer_matrix()              # 2x2 system of seed Eq. 13
+    """
+
+    def __init__(
+        self,
+        table: TableParameters | None = None,
+        table2: TableParameters | None = None,
+        specimen: SpecimenParameters | None = None,
+        controller: ControllerGains | None = None,
+        controller2: ControllerGains | None = None,
+    ) -> None:
+        self.table1 = table if table is not None else TableParameters()
+        self.table2 = table2 if table2 is not None else self.table1
+        self.specimen = specimen if specimen is not None else SpecimenParameters()
+        self.gains1 = controller if controller is not None else ControllerGains()
+        self.gains2 = controller2 if controller2 is not None else self.gains1
+        for obj, where, cls in (
+            (self.table1, "table", TableParameters),
+            (self.table2, "table2", TableParameters),
+            (self.specimen, "specimen", SpecimenParameters),
+            (self.gains1, "controller", ControllerGains),
+            (self.gains2, "controller2", ControllerGains),
+        ):
+            if not isinstance(obj, cls):
+                raise TypeError(f"{where} must be a {cls.__name__}; got {type(obj).__name__}")
+            obj.validate(where)
+        self.system = build_closed_loop(
+            self.table1, self.table2, self.specimen, self.gains1, self.gains2
+        )
+        poles = np.linalg.eigvals(self.system.A)
+        unstable = poles[poles.real >= 0]
+        if unstable.size:
+            shown = ", ".join(f"{p.real:.4g}{p.imag:+.4g}j" for p in unstable[:8])
+            raise UnstableClosedLoopError(
+                f"the closed loop is unstable: {unstable.size} pole(s) with Re >= 0: {shown} "
+                "(rad/s); lower the feedback gains or retune (plants.tuning.tune_controller)"
+            )
+        self._discrete: dict[tuple, tuple[np.ndarray, ...]] = {}
+
+    def __repr__(self) -> str:
+        sym = "symmetric" if self.table1 == self.table2 else "asymmetric"
+        return (
+            f"DualTable({sym}, M_t={self.table1.M_t:g} kg, M_s={self.specimen.M_s:g} kg, "
+            f"specimen mode {self.specimen.mode_frequency:.2f} Hz, {self.system.nstates} states)"
+        )
+
+    @property
+    def symmetric(self) -> bool:
+        return self.table1 == self.table2 and self.gains1 == self.gains2
+
+    def replace(self, **changes: Any) -> DualTable:
+        """A new plant with some of table, table2, specimen, controller, controller2 changed."""
+        args = {
+            "table": self.table1,
+            "table2": self.table2,
+            "specimen": self.specimen,
+            "controller": self.gains1,
+            "controller2": self.gains2,
+        }
+        unknown = sorted(set(changes) - set(args))
+        if unknown:
+            raise TypeError(f"replace() got unknown arguments {unknown}; valid: {sorted(args)}")
+        args.update(changes)
+        return DualTable(**args)
+
+    # ---------------------------------------------------------------- LTI views
+    def poles(self) -> np.ndarray:
+        """Closed-loop poles, rad/s."""
+        return np.linalg.eigvals(self.system.A)
+
+    def subsystem(self, outputs: Sequence[str]) -> control.StateSpace:
+        """The state-space system from (ref1, ref2) to the named output signals."""
+        unknown = [o for o in outputs if o not in SIGNALS]
+        if unknown:
+            raise ValueError(f"unknown signals {unknown}; available: {list(SIGNALS)}")
+        idx = [list(SIGNALS).index(o) for o in outputs]
+        s = self.system
+        return control.ss(s.A, s.B, s.C[idx], s.D[idx], inputs=list(INPUTS), outputs=list(outputs))
+
+    def transfer_matrix(self, output: str = "acceleration") -> control.StateSpace:
+        """The 2 x 2 continuous-time system of seed Eq. 13.
+
+        ``output="acceleration"``: from the references to the true table
+        accelerations ``s² x_i`` (exactly Eq. 13); ``"measured"``: to the
+        accelerometer signals. Returned in state-space form, whose frequency
+        response is ``[[G11, G12], [G21, G22]]``; ``control.ss2tf`` gives
+        polynomials, ill-conditioned at this order (30 states).
+        """
+        if output not in ("acceleration", "measured"):
+            raise ValueError(f"output must be 'acceleration' or 'measured'; got {output!r}")
+        return self.subsystem(["a1", "a2"] if output == "acceleration" else ["acc1", "acc2"])
+
+    def frequency_response(self, freqs_hz: Any, output: str = "acceleration") -> np.ndarray:
+        """Complex ``G(j2πf)`` of :meth:`transfer_matrix`, shape (F, 2, 2)."""
+        f = np.atleast_1d(np.asarray(freqs_hz, dtype=float))
+        resp = self.transfer_matrix(output).frequency_response(2 * np.pi * f)
+        return np.moveaxis(np.asarray(resp.frdata), -1, 0)
+
+    def loop_transfer(self, table: int = 1) -> control.StateSpace:
+        """Loop transfer function of table ``table``'s loop, cut at its valve command.
+
+        The other table's loop stays closed. Stability margins:
+        ``control.stability_margins(plant.loop_transfer(1))``.
+        """
+        if table not in (1, 2):
+            raise ValueError(f"table must be 1 or 2; got {table!r}")
+        return -build_closed_loop(
+            self.table1, self.table2, self.specimen, self.gains1, self.gains2, open_at=table
+        )
+
+    # --------------------------------------------------------------- simulation
+    def discretize(
+        self, dt: float, outputs: Sequence[str] = ("acc1", "acc2"), *, antialias: bool = True
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """Exact zero-order-hold ``(A_d, B_d, C, D)`` at ``dt`` from the references to ``outputs``.
+
+        With ``antialias`` (the default) each output passes the recorder's
+        anti-aliasing filter (:mod:`plants.recorder`) before it is sampled; its
+        states are part of the discretisation. Cached per arguments.
+        """
+        dt = _check_dt(dt)
+        outputs = tuple(outputs)
+        key = (dt, outputs, bool(antialias))
+        if key not in self._discrete:
+            idx = [self._signal_index(o) for o in outputs]
+            A, B = self.system.A, self.system.B
+            C, D = self.system.C[idx], self.system.D[idx]
+            if antialias:
+                A, B, C, D = recorder.append_filters(A, B, C, D, dt)
+            Ad, Bd = zoh(A, B, dt)
+            self._discrete[key] = (Ad, Bd, C, D)
+        return self._discrete[key]
+
+    @cached_property
+    def _output_index(self) -> dict[str, int]:
+        return {name: i for i, name in enumerate(SIGNALS)}
+
+    def _signal_index(self, name: str) -> int:
+        if name not in self._output_index:
+            raise ValueError(f"unknown signal {name!r}; available: {list(SIGNALS)}")
+        return self._output_index[name]
+
+    def response(
+        self,
+        u: Any,
+        dt: float,
+        outputs: Sequence[str] = ("acc1", "acc2"),
+        *,
+        stiffness: StiffnessSchedule | None = None,
+        antialias: bool = True,
+    ) -> np.ndarray:
+        """Sampled response (N, len(outputs)) to the references ``u`` (N, 2), from rest.
+
+        ``stiffness`` is a damage schedule (:data:`StiffnessSchedule`): the
+        link stiffness changes at the given times, the state carrying over.
+        ``antialias=False`` samples the signals without the recorder's filter.
+        """
+        u = _check_reference(u)
+        dt = _check_dt(dt)
+        segments = _segments(stiffness, u.shape[0], dt)
+        x = None
+        parts = []
+        for start, stop, factor in segments:
+            plant = (
+                self
+                if factor == 1.0
+                else self.replace(specimen=self.specimen.replace(k=self.specimen.k * factor))
+            )
+            Ad, Bd, C, D = plant.discretize(dt, outputs, antialias=antialias)
+            x = np.zeros(Ad.shape[0]) if x is None else x
+            y, x = _ss_loop(Ad, Bd, C, D, np.ascontiguousarray(u[start:stop]), x)
+            parts.append(y)
+        return np.vstack(parts)
+
+    def simulate(
+        self,
+        u: Any,
+        dt: float,
+        *,
+        outputs: Sequence[str] = ("acc1", "acc2"),
+        stiffness: StiffnessSchedule | None = None,
+        antialias: bool = True,
+        meta: dict[str, Any] | None = None,
+    ) -> IOData:
+        """Simulate from rest and return IOData: u = references, y = ``outputs``.
+
+        Parameters
+        ----------
+        u : array_like (N, 2)
+            Reference accelerations of tables 1 and 2, m/s², held over each dt.
+        dt : float
+            Sample interval, s.
+        outputs : sequence of str
+            Signals for ``y`` (default the measured accelerations); see :data:`SIGNALS`.
+        stiffness : damage schedule, optional
+        antialias : bool
+            Record through the anti-aliasing filter (default) or sample directly.
+        meta : dict, optional
+            Extra metadata for the IOData.
+        """
+        y = self.response(u, dt, outputs, stiffness=stiffness, antialias=antialias)
+        return _iodata(
+            u, y, dt, outputs, {"plant": "linear", **self.describe()}, stiffness, antialias, meta
+        )
+
+    def describe(self) -> dict[str, Any]:
+        """Plant parameters as plain data (for metadata and reports)."""
+        import dataclasses
+
+        def flat(obj: Any) -> dict[str, Any]:
+            return dataclasses.asdict(obj)
+
+        return {
+            "table1": flat(self.table1),
+            "table2": flat(self.table2),
+            "specimen": flat(self.specimen),
+            "controller1": flat(self.gains1),
+            "controller2": flat(self.gains2),
+        }
+
+
+def _iodata(
+    u: Any,
+    y: np.ndarray,
+    dt: float,
+    outputs: Sequence[str],
+    info: dict[str, Any],
+    stiffness: StiffnessSchedule | None,
+    antialias: bool,
+    meta: dict[str, Any] | None,
+) -> IOData:
+    """Package a plant response as IOData with its metadata (shared by both plants)."""
+    info = {**info, "dt": dt, "antialias": bool(antialias)}
+    if antialias:
+        info["antialias_filter"] = (
+            f"4th-order Bessel, -3 dB at {recorder.ANTIALIAS_FRACTION / dt:g} Hz"
+        )
+    if stiffness is not None:
+        info["stiffness_schedule"] = [[float(t), float(f)] for t, f in stiffness]
+    info.update(meta or {})
+    return IOData(
+        u=u,
+        y=y,
+        dt=dt,
+        input_names=list(INPUTS),
+        output_names=list(outputs),
+        units={**dict.fromkeys(INPUTS, "m/s^2"), **{o: SIGNALS[o] for o in outputs}},
+        meta=info,
+    )
+
+
+def _segments(
+    stiffness: StiffnessSchedule | None, n: int, dt: float
+) -> list[tuple[int, int, float]]:
+    """Sample ranges of constant stiffness factor for a schedule."""
+    if stiffness is None:
+        return [(0, n, 1.0)]
+    points = [(float(t), float(f)) for t, f in stiffness]
+    for t, f in points:
+        if not math.isfinite(t) or t < 0:
+            raise ValueError(f"stiffness schedule times must be >= 0 s; got {t}")
+        if not math.isfinite(f) or f <= 0:
+            raise ValueError(f"stiffness schedule factors must be positive; got {f}")
+    if any(b[0] <= a[0] for a, b in itertools.pairwise(points)):
+        raise ValueError(f"stiffness schedule times must increase; got {[p[0] for p in points]}")
+    bounds = [(0, 1.0)] + [(min(n, math.ceil(t / dt - 1e-9)), f) for t, f in points]
+    out = []
+    for (start, factor), (stop, _) in zip(bounds, [*bounds[1:], (n, 0.0)], strict=True):
+        if stop > start:
+            out.append((start, stop, factor))
+    return out

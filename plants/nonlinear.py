@@ -1,0 +1,343 @@
+"""The nonlinear dual-table plant (beyond the seed, whose model is linear).
+
+Same blocks and parameters as :class:`~plants.dual_table.DualTable`, with the
+nonlinearities of a real servo-hydraulic table:
+
+* **orifice law** with supply pressure:
+  ``Q_L = k_q E sqrt(1 - sign(E) p_L / P_s) - K_c p_L`` (reduces to seed Eq. 4
+  when ``|p_L| << P_s``);
+* **saturation** of the servo-amplifier command (``command_limit``) and of the
+  spool opening (``spool_limit``, which with k_q sets the rated flow);
+* **friction**: Coulomb ``F_c tanh(v / v_s)`` plus viscous
+  ``(c_t - F_c / v_s) v``, so the small-velocity slope is the linear model's
+  ``c_t``;
+* **stroke and velocity limits**: leaving ``± stroke`` or exceeding
+  ``velocity_limit`` raises :class:`StrokeLimitError` naming the time and the
+  table, unless ``clip=True`` asks to stop the table at its end stops / clamp
+  its speed.
+
+The equations are integrated with a fixed-step fourth-order Runge-Kutta
+scheme at ``rate`` Hz (4 kHz by default, at least 1 kHz: the digital
+controller's rate), with the references held over each data sample. Each
+recorded signal passes the recorder's anti-aliasing filter (integrated with
+the plant, :mod:`plants.recorder`) and is decimated to the data's dt. At small
+amplitude every nonlinearity vanishes and the plant equals the linear one.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from typing import Any
+
+import numba
+import numpy as np
+
+from plants import recorder
+from plants.dual_table import (
+    SIGNALS,
+    DualTable,
+    StiffnessSchedule,
+    _check_dt,
+    _check_reference,
+    _iodata,
+    _segments,
+)
+from plants.parameters import ControllerGains, SpecimenParameters, TableParameters
+from sysid.data import IOData
+
+__all__ = ["NonlinearDualTable", "StrokeLimitError"]
+
+NX_TABLE = 14  # states per table (see _table_rhs)
+NSIG = len(SIGNALS)
+SIGNAL_INDEX = {name: i for i, name in enumerate(SIGNALS)}
+
+
+class StrokeLimitError(RuntimeError):
+    """A table left its stroke or exceeded its velocity limit during a simulation."""
+
+
+def _table_vector(t: TableParameters, g: ControllerGains) -> np.ndarray:
+    return np.array([
+        t.M_t, t.A_p, t.k_q, t.K_c, t.C_c, t.V, t.beta_e,
+        t.c_t - t.coulomb_friction / t.friction_velocity, t.coulomb_friction, t.friction_velocity,
+        t.P_s, t.valve.omega, t.valve.zeta, t.displacement_sensor.omega, t.displacement_sensor.zeta,
+        t.acceleration_sensor.omega, t.acceleration_sensor.zeta, t.command_limit, t.spool_limit,
+        t.stroke, t.velocity_limit,
+        g.T_D, g.alpha, g.beta, g.velocity_crossover, g.k_d, g.k_v, g.k_a, g.k_j,
+        g.f_d, g.f_v, g.f_a, g.f_j,
+    ])  # fmt: skip
+
+
+@numba.njit(cache=True)
+def _clip(v, lim):  # pragma: no cover - compiled
+    return min(max(v, -lim), lim)
+
+
+@numba.njit(cache=True)
+def _rhs(s, r, P, spec, kfac, Af, Bf, Cf, rec, d, sig):  # pragma: no cover - compiled
+    """Derivative ``d`` of state ``s`` and all signals ``sig`` (order of SIGNALS)."""
+    ms, k, c = spec[0], spec[1] * kfac, spec[2]
+    xs, vs = s[28], s[29]
+    link_sum = 0.0
+    for i in range(2):
+        o = i * 14
+        p = P[i]
+        x, v, pl, E, dE = s[o], s[o + 1], s[o + 2], s[o + 3], s[o + 4]
+        yd, dyd, ya, dya, q, wm = s[o + 5], s[o + 6], s[o + 7], s[o + 8], s[o + 9], s[o + 10]
+        xr, vr, wr = s[o + 11], s[o + 12], s[o + 13]
+        td, al, be, wv = p[21], p[22], p[23], p[24]
+        # reference generator
+        ar = r[i] - al * vr - be * xr
+        jr = (ar - wr) / td
+        # measurements
+        xm, am = yd, ya
+        vm = q + wv * xm
+        jm = (am - wm) / td
+        cmd = (
+            (p[29] + p[25]) * xr
+            + (p[30] + p[26]) * vr
+            + (p[31] + p[27]) * ar
+            + (p[32] + p[28]) * jr
+            - p[25] * xm
+            - p[26] * vm
+            - p[27] * am
+            - p[28] * jm
+        )
+        cmd_s = _clip(cmd, p[17])
+        # valve and hydraulics (orifice law)
+        es = _clip(E, p[18])
+        arg = 1.0 - (pl / p[10] if es >= 0.0 else -pl / p[10])
+        flow = p[2] * es * math.sqrt(max(arg, 0.0)) - p[3] * pl
+        dpl = 4.0 * p[6] / p[5] * (flow - p[1] * v - p[4] * pl)
+        force = p[1] * pl
+        friction = p[7] * v + p[8] * math.tanh(v / p[9])
+        link = c * (v - vs) + k * (x - xs)
+        link_sum += link
+        acc = (force - friction - link) / p[0]
+        wvl, zv = p[11], p[12]
+        wd, zd = p[13], p[14]
+        wa, za = p[15], p[16]
+        d[o] = v
+        d[o + 1] = acc
+        d[o + 2] = dpl
+        d[o + 3] = dE
+        d[o + 4] = wvl * wvl * (cmd_s - E) - 2.0 * zv * wvl * dE
+        d[o + 5] = dyd
+        d[o + 6] = wd * wd * (x - yd) - 2.0 * zd * wd * dyd
+        d[o + 7] = dya
+        d[o + 8] = wa * wa * (acc - ya) - 2.0 * za * wa * dya
+        d[o + 9] = -wv * q + am - wv * wv * xm
+        d[o + 10] = (am - wm) / td
+        d[o + 11] = vr
+        d[o + 12] = ar
+        d[o + 13] = (ar - wr) / td
+        # signals, in the order of SIGNALS
+        sig[0 + i] = am  # acc1, acc2
+        sig[2 + i] = acc  # a1, a2
+        sig[4 + i] = x  # x1, x2
+        sig[6 + i] = v  # v1, v2
+        sig[8 + i] = xm  # xm1, xm2
+        sig[10 + i] = pl  # p1, p2
+        sig[12 + i] = force  # F1, F2
+        sig[14 + i] = cmd  # cmd1, cmd2
+        sig[16 + i] = E  # spool1, spool2
+    a_s = link_sum / ms
+    d[28] = vs
+    d[29] = a_s
+    sig[18] = xs
+    sig[19] = vs
+    sig[20] = a_s
+    # recorder filters on the recorded signals
+    nf = Af.shape[0]
+    for j in range(rec.shape[0]):
+        base = 30 + j * nf
+        val = sig[rec[j]]
+        for a in range(nf):
+            acc_f = Bf[a] * val
+            for b in range(nf):
+                acc_f += Af[a, b] * s[base + b]
+            d[base + a] = acc_f
+
+
+@numba.njit(cache=True)
+def _integrate(u, kfac, P, spec, Af, Bf, Cf, rec, substeps, h, clip, filtered):  # pragma: no cover
+    n = u.shape[0]
+    nrec = rec.shape[0]
+    nf = Af.shape[0]
+    ns = 30 + nrec * nf
+    s = np.zeros(ns)
+    k1 = np.empty(ns)
+    k2 = np.empty(ns)
+    k3 = np.empty(ns)
+    k4 = np.empty(ns)
+    tmp = np.empty(ns)
+    sig = np.empty(21)
+    out = np.empty((n, nrec))
+    r = np.empty(2)
+    for kk in range(n):
+        r[0] = u[kk, 0]
+        r[1] = u[kk, 1]
+        # record at the sample instant
+        if filtered:
+            for j in range(nrec):
+                acc = 0.0
+                for a in range(nf):
+                    acc += Cf[a] * s[30 + j * nf + a]
+                out[kk, j] = acc
+        else:
+            _rhs(s, r, P, spec, kfac[kk], Af, Bf, Cf, rec, k1, sig)
+            for j in range(nrec):
+                out[kk, j] = sig[rec[j]]
+        for _ in range(substeps):
+            _rhs(s, r, P, spec, kfac[kk], Af, Bf, Cf, rec, k1, sig)
+            for a in range(ns):
+                tmp[a] = s[a] + 0.5 * h * k1[a]
+            _rhs(tmp, r, P, spec, kfac[kk], Af, Bf, Cf, rec, k2, sig)
+            for a in range(ns):
+                tmp[a] = s[a] + 0.5 * h * k2[a]
+            _rhs(tmp, r, P, spec, kfac[kk], Af, Bf, Cf, rec, k3, sig)
+            for a in range(ns):
+                tmp[a] = s[a] + h * k3[a]
+            _rhs(tmp, r, P, spec, kfac[kk], Af, Bf, Cf, rec, k4, sig)
+            for a in range(ns):
+                s[a] += h / 6.0 * (k1[a] + 2.0 * k2[a] + 2.0 * k3[a] + k4[a])
+            for i in range(2):
+                o = i * 14
+                lim_e = P[i, 18]
+                if s[o + 3] > lim_e and s[o + 4] > 0.0:  # spool at its stop
+                    s[o + 3] = lim_e
+                    s[o + 4] = 0.0
+                elif s[o + 3] < -lim_e and s[o + 4] < 0.0:
+                    s[o + 3] = -lim_e
+                    s[o + 4] = 0.0
+                stroke, vlim = P[i, 19], P[i, 20]
+                if abs(s[o]) > stroke:
+                    if not clip:
+                        return out, kk, i, 1
+                    s[o] = stroke if s[o] > 0 else -stroke
+                    if s[o] * s[o + 1] > 0.0:
+                        s[o + 1] = 0.0
+                if abs(s[o + 1]) > vlim:
+                    if not clip:
+                        return out, kk, i, 2
+                    s[o + 1] = vlim if s[o + 1] > 0 else -vlim
+    return out, -1, -1, 0
+
+
+class NonlinearDualTable:
+    """Nonlinear dual-table plant; parameters as :class:`~plants.dual_table.DualTable`.
+
+    Parameters
+    ----------
+    table, table2, specimen, controller, controller2 :
+        As for :class:`~plants.dual_table.DualTable` (validated the same way,
+        and its linearisation must be stable).
+    rate : float
+        Internal integration rate, Hz (>= 1000). Must also resolve the fastest
+        mode for the Runge-Kutta scheme (the error says how high it must be).
+    clip : bool
+        False (default): leaving the stroke or exceeding the velocity limit
+        raises :class:`StrokeLimitError`. True: end stops and speed clamp.
+    """
+
+    def __init__(
+        self,
+        table: TableParameters | None = None,
+        table2: TableParameters | None = None,
+        specimen: SpecimenParameters | None = None,
+        controller: ControllerGains | None = None,
+        controller2: ControllerGains | None = None,
+        *,
+        rate: float = 4000.0,
+        clip: bool = False,
+    ) -> None:
+        self.linear = DualTable(table, table2, specimen, controller, controller2)
+        if isinstance(rate, bool) or not isinstance(rate, (int, float)) or not rate >= 1000.0:
+            raise ValueError(f"rate must be at least 1000 Hz (the controller's rate); got {rate!r}")
+        fastest = float(np.max(np.abs(self.linear.poles())))
+        if fastest / rate > 2.5:
+            raise ValueError(
+                f"rate = {rate:g} Hz is too low for the fixed-step Runge-Kutta scheme: the fastest "
+                f"mode has |λ| = {fastest:.4g} rad/s; use rate >= {math.ceil(fastest / 2.5):d} Hz"
+            )
+        self.rate = float(rate)
+        self.clip = bool(clip)
+        lin = self.linear
+        self._P = np.vstack(
+            [_table_vector(lin.table1, lin.gains1), _table_vector(lin.table2, lin.gains2)]
+        )
+        self._spec = np.array([lin.specimen.M_s, lin.specimen.k, lin.specimen.c])
+
+    def __repr__(self) -> str:
+        return (
+            f"NonlinearDualTable(rate={self.rate:g} Hz, clip={self.clip}, linear={self.linear!r})"
+        )
+
+    def response(
+        self,
+        u: Any,
+        dt: float,
+        outputs: Sequence[str] = ("acc1", "acc2"),
+        *,
+        stiffness: StiffnessSchedule | None = None,
+        antialias: bool = True,
+    ) -> np.ndarray:
+        """Sampled response (N, len(outputs)) to references ``u`` (N, 2), from rest."""
+        u = np.ascontiguousarray(_check_reference(u))
+        dt = _check_dt(dt)
+        unknown = [o for o in outputs if o not in SIGNAL_INDEX]
+        if unknown:
+            raise ValueError(f"unknown signals {unknown}; available: {list(SIGNALS)}")
+        rec = np.array([SIGNAL_INDEX[o] for o in outputs], dtype=np.int64)
+        substeps = max(1, math.ceil(self.rate * dt - 1e-9))
+        h = dt / substeps
+        kfac = np.ones(u.shape[0])
+        for start, stop, factor in _segments(stiffness, u.shape[0], dt):
+            kfac[start:stop] = factor
+        Af, Bf, Cf = recorder.antialias_filter(dt)
+        out, k_bad, table, what = _integrate(
+            u,
+            kfac,
+            self._P,
+            self._spec,
+            Af,
+            Bf[:, 0].copy(),
+            Cf[0].copy(),
+            rec,
+            substeps,
+            h,
+            self.clip,
+            antialias,
+        )
+        if what:
+            t = self.linear.table1 if table == 0 else self.linear.table2
+            if what == 1:
+                limit = f"left its stroke of ± {t.stroke:g} m"
+            else:
+                limit = f"exceeded its velocity limit of {t.velocity_limit:g} m/s"
+            raise StrokeLimitError(
+                f"table {table + 1} {limit} at t = {k_bad * dt:.3f} s (sample {k_bad}); scale the "
+                "wave down, or pass clip=True to stop the table at its limits"
+            )
+        return out
+
+    def simulate(
+        self,
+        u: Any,
+        dt: float,
+        *,
+        outputs: Sequence[str] = ("acc1", "acc2"),
+        stiffness: StiffnessSchedule | None = None,
+        antialias: bool = True,
+        meta: dict[str, Any] | None = None,
+    ) -> IOData:
+        """Simulate from rest; as :meth:`plants.dual_table.DualTable.simulate`."""
+        y = self.response(u, dt, outputs, stiffness=stiffness, antialias=antialias)
+        info = {
+            "plant": "nonlinear",
+            "rate_hz": self.rate,
+            "clip": self.clip,
+            **self.linear.describe(),
+        }
+        return _iodata(u, y, dt, outputs, info, stiffness, antialias, meta)
