@@ -35,6 +35,7 @@ reproduce: $(STAMP)
 bench: $(STAMP)
 	$(BIN)/python bench/bench_arx.py
 	$(BIN)/python bench/bench_plants.py
+	$(BIN)/python bench/bench_recursive.py
 
 lint: $(STAMP)
 	$(BIN)/ruff check .

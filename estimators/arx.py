@@ -23,42 +23,20 @@ from dataclasses import dataclass
 from functools import cached_property
 from typing import Any
 
-import control
 import numpy as np
 import pandas as pd
 import scipy.stats
 from statsmodels.stats.diagnostic import acorr_ljungbox
 
 from estimators.least_squares import SOLVERS, LeastSquaresSolution, solve_least_squares
-from estimators.regressor import STRUCTURES, ARXStructure
-from sysid import lti
+from estimators.polynomial import PolynomialModel
+from estimators.regressor import ARXStructure
 from sysid.data import IOData
-from sysid.estimator import Estimator
 
 __all__ = ["ARX", "ARXResult"]
 
 
-def _check_order_arg(name: str, value: Any) -> None:
-    """Data-free check of an order argument: a non-negative int or an int matrix."""
-    if isinstance(value, bool):
-        raise TypeError(
-            f"{name} must be a non-negative integer or an integer matrix; got {value!r}"
-        )
-    if isinstance(value, (int, np.integer)):
-        if value < 0:
-            raise ValueError(f"{name} must be non-negative; got {value}")
-        return
-    arr = np.asarray(value)
-    if arr.dtype.kind not in "iuf" or arr.ndim != 2:
-        raise TypeError(
-            f"{name} must be a non-negative integer or a 2-D integer matrix (per channel pair); "
-            f"got {value!r}"
-        )
-    if (arr < 0).any() or not np.all(arr == np.round(arr)):
-        raise ValueError(f"{name} must hold non-negative integers; got {arr.tolist()}")
-
-
-class ARX(Estimator):
+class ARX(PolynomialModel):
     """MIMO ARX / CAR model identified by linear least squares (seed Eqs. 14-16).
 
     Parameters
@@ -115,10 +93,7 @@ class ARX(Estimator):
         self.qr_threshold = qr_threshold
 
     def _validate_params(self) -> None:
-        for name in ("na", "nb", "nk"):
-            _check_order_arg(name, getattr(self, name))
-        if self.structure not in STRUCTURES:
-            raise ValueError(f"structure must be one of {list(STRUCTURES)}; got {self.structure!r}")
+        self._check_structure_params()
         if self.solver not in SOLVERS:
             raise ValueError(f"solver must be one of {list(SOLVERS)}; got {self.solver!r}")
         if (
@@ -130,15 +105,7 @@ class ARX(Estimator):
 
     # ------------------------------------------------------------------ fit
     def _fit(self, experiments: list[IOData]) -> None:
-        first = experiments[0]
-        struct = ARXStructure.from_orders(
-            self.na,
-            self.nb,
-            self.nk,
-            input_names=first.input_names,
-            output_names=first.output_names,
-            structure=self.structure,
-        )
+        struct = self._make_structure(experiments[0])
         phi, Y, offsets = struct.stacked_regressor(experiments)
         n = phi.shape[0]
         for i, name in enumerate(struct.output_names):
@@ -172,11 +139,7 @@ class ARX(Estimator):
                 groups.append(([i], cols, sol))
         residuals = Y - phi @ theta
         u_rows = np.vstack([e.u[struct.k0 :] for e in experiments])
-        self.structure_ = struct
-        self.theta_ = theta
-        self.free_ = np.array(struct.free)
-        self.regressor_names_ = names
-        self.A_, self.B_ = struct.polynomials(theta)
+        self._set_theta(struct, theta)
         self.noise_covariance_ = residuals.T @ residuals / n
         self.result_ = ARXResult(
             structure=struct,
@@ -190,41 +153,11 @@ class ARX(Estimator):
             structure_name=self.structure,
         )
 
-    def _initial_window(self) -> int:
-        return self.structure_.k0
-
-    def _predict(self, data: IOData, horizon: int | None) -> np.ndarray:
-        return lti.predict(self.A_, self.B_, data.u, data.y, horizon, k0=self.structure_.k0)
-
     # -------------------------------------------------------------- results
     def summary(self) -> str:
         """A readable table of the estimates and fit statistics (see :class:`ARXResult`)."""
         self._check_fitted()
         return self.result_.summary()
-
-    def to_state_space(self) -> control.StateSpace:
-        """The model as a python-control discrete-time state-space system (``dt`` set)."""
-        self._check_fitted()
-        F, G, H, D = lti.state_space_matrices(self.A_, self.B_)
-        return control.ss(
-            F, G, H, D, self.dt_, inputs=list(self.input_names_), outputs=list(self.output_names_)
-        )
-
-    def to_control(self) -> control.TransferFunction:
-        """The model ``A(z)⁻¹B(z)`` as a python-control discrete-time transfer-function matrix."""
-        tf = control.ss2tf(self.to_state_space())
-        return control.tf(
-            tf.num,
-            tf.den,
-            self.dt_,
-            inputs=list(self.input_names_),
-            outputs=list(self.output_names_),
-        )
-
-    def frequency_response(self, freqs_hz: np.ndarray) -> np.ndarray:
-        """Complex frequency response ``G(e^{jωdt})``, shape (len(freqs), ny, nu)."""
-        self._check_fitted()
-        return lti.frequency_response(self.A_, self.B_, freqs_hz, self.dt_)
 
 
 def _orders_text(value: Any) -> str:

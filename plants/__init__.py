@@ -5,6 +5,7 @@
   and stroke limits;
 * :func:`paper_datasets` — the four-wave closed-loop datasets of the seed;
   :func:`identification_data` — a designed identification experiment;
+  :func:`damage_scenario` — a specimen whose stiffness drops during the test;
 * parameter dataclasses :class:`TableParameters`, :class:`SpecimenParameters`,
   :class:`ControllerGains`, :class:`SecondOrder`;
 * :func:`coupled_pair` — a known 2-input 2-output CAR system (ground truth).
@@ -13,6 +14,7 @@
 from plants.datasets import (
     PAPER_WAVES,
     DatasetConfig,
+    damage_scenario,
     identification_data,
     make_dataset,
     paper_datasets,
@@ -36,6 +38,7 @@ __all__ = [
     "TableParameters",
     "UnstableClosedLoopError",
     "coupled_pair",
+    "damage_scenario",
     "identification_data",
     "make_dataset",
     "paper_datasets",

@@ -70,6 +70,7 @@ from sysid.exceptions import DataFormatError
 __all__ = [
     "PAPER_WAVES",
     "DatasetConfig",
+    "damage_scenario",
     "identification_data",
     "make_dataset",
     "paper_datasets",
@@ -409,6 +410,8 @@ def identification_data(
     band: tuple[float, float] = (0.2, 15.0),
     plant: str | DualTable | NonlinearDualTable = "linear",
     snr_db: float | None = None,
+    stiffness: StiffnessSchedule | None = None,
+    outputs: Sequence[str] = ("acc1", "acc2"),
     seed: int = 0,
 ) -> IOData:
     """A designed identification experiment on the dual table (seed Section 3.1, step 1).
@@ -422,6 +425,11 @@ def identification_data(
         Peak reference acceleration, g (default 0.3 g, the waves' range).
     band : (float, float)
         Pass band, Hz (a PRBS uses ``(0, band[1])``).
+    stiffness : damage schedule, optional
+        ``[(t, factor), ...]``: the specimen link stiffness changes at t (s).
+    outputs : sequence of str
+        Measured signals (:data:`plants.dual_table.SIGNALS`); default the two
+        table accelerations.
     """
     n = round(duration / dt)
     a = amplitude * waves.G
@@ -434,7 +442,7 @@ def identification_data(
     else:
         raise ValueError(f"kind must be 'noise', 'multisine' or 'prbs'; got {kind!r}")
     u = u * _taper(n, dt)[:, None]
-    data = _make_plant(plant).simulate(u, dt)
+    data = _make_plant(plant).simulate(u, dt, stiffness=stiffness, outputs=outputs)
     y = np.array(data.y)
     if snr_db is not None:
         rng = np.random.default_rng([seed, 104729])
@@ -451,3 +459,37 @@ def identification_data(
         }
     )
     return data.replace(y=y, meta=meta)
+
+
+def damage_scenario(
+    drop: float = 0.3,
+    at: float = 0.5,
+    *,
+    duration: float = 80.0,
+    dt: float = 0.01,
+    amplitude: float = 0.3,
+    outputs: Sequence[str] = ("as",),
+    snr_db: float | None = 50.0,
+    seed: int = 0,
+) -> IOData:
+    """A test in which the specimen cracks: its link stiffness drops by ``drop`` at ``at``.
+
+    Band-limited noise (0.2-15 Hz, peak ``amplitude`` g) drives both tables;
+    at ``at · duration`` seconds the stiffness of both links falls to
+    ``(1 - drop)`` of its value, so the specimen's mode moves from f₀ to
+    f₀·sqrt(1 - drop) (4.0 Hz to 3.35 Hz by default). The default output is
+    the specimen's acceleration (``as``), where the change shows most; the
+    table accelerations see it only through the weak coupling. For the
+    tracking estimators (RLS, Kalman) of the toolkit.
+    """
+    if not 0.0 < drop < 1.0:
+        raise ValueError(f"drop must be a fraction in (0, 1); got {drop!r}")
+    if not 0.0 < at < 1.0:
+        raise ValueError(f"at must be a fraction of the duration in (0, 1); got {at!r}")
+    data = identification_data(
+        "noise", dt=dt, duration=duration, amplitude=amplitude, band=(0.2, 15.0), snr_db=snr_db,
+        stiffness=[(at * duration, 1.0 - drop)], outputs=outputs, seed=seed,
+    )  # fmt: skip
+    meta = data.meta
+    meta.update({"wave": "damage-scenario", "drop": drop, "drop_time_s": at * duration})
+    return data.replace(meta=meta)

@@ -166,6 +166,17 @@ class Estimator:
 
     # ----------------------------------------------------------- prediction
     def _check_data(self, data: Any, where: str) -> IOData:
+        """Channels, dt and length of data to predict from."""
+        self._check_channels(data, where)
+        if data.n_samples <= self.n_initial_:
+            raise ValueError(
+                f"{where}: data have {data.n_samples} samples, not more than the initial window of "
+                f"{self.n_initial_}"
+            )
+        return data
+
+    def _check_channels(self, data: Any, where: str) -> IOData:
+        """An IOData with the fitted model's channel counts and dt."""
         if not isinstance(data, IOData):
             raise TypeError(f"{where} takes one IOData; got {type(data).__name__}")
         if data.n_inputs != self.n_inputs_ or data.n_outputs != self.n_outputs_:
@@ -178,11 +189,6 @@ class Estimator:
                 f"{where}: data have dt = {data.dt} s but the model was identified at "
                 f"dt = {self.dt_} s; "
                 "resample the data first"
-            )
-        if data.n_samples <= self.n_initial_:
-            raise ValueError(
-                f"{where}: data have {data.n_samples} samples, not more than the initial window of "
-                f"{self.n_initial_}"
             )
         return data
 

@@ -26,6 +26,7 @@ import numpy as np
 __all__ = [
     "check_polynomials",
     "frequency_response",
+    "modes",
     "predict",
     "simulate",
     "state_space_matrices",
@@ -228,3 +229,20 @@ def frequency_response(A: np.ndarray, B: np.ndarray, freqs_hz: np.ndarray, dt: f
     Az = np.tensordot(zinv[:, None] ** np.arange(A.shape[0]), A, axes=(1, 0))
     Bz = np.tensordot(zinv[:, None] ** np.arange(B.shape[0]), B, axes=(1, 0))
     return np.linalg.solve(Az, Bz)
+
+
+def modes(A: np.ndarray, B: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:
+    """Natural frequencies (Hz) and damping ratios of the oscillatory poles of ``A(q)``.
+
+    Each discrete pole z maps to ``s = ln(z) / dt``; poles on the negative
+    real axis or at the origin (no continuous equivalent) are left out, and a
+    complex pair is reported once. Sorted by frequency.
+    """
+    F, *_ = state_space_matrices(A, np.zeros((1, A.shape[1], 1)))
+    z = np.linalg.eigvals(F)
+    z = z[(np.abs(z) > 1e-12) & (z.imag >= 0) & ~((z.imag == 0) & (z.real <= 0))]
+    s = np.log(z.astype(complex)) / dt
+    freqs = np.abs(s) / (2 * np.pi)
+    damping = -s.real / np.abs(s)
+    order = np.argsort(freqs)
+    return freqs[order], damping[order]

@@ -26,6 +26,8 @@ ENTRY_POINT_GROUP = "shaketable_sysid.estimators"
 #: The toolkit's own estimators, as ``module:attribute`` (imported on first use).
 _BUILTIN: dict[str, str] = {
     "arx": "estimators.arx:ARX",
+    "rls": "estimators.rls:RLS",
+    "kalman": "estimators.kalman:KalmanTracker",
 }
 
 _RUNTIME: dict[str, type[Estimator]] = {}

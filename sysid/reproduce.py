@@ -67,12 +67,14 @@ def _metrics(model: ARX, system: KnownARXSystem, data: IOData) -> pd.DataFrame:
 def run(out: str | Path = "reports") -> list[Path]:
     """Write the main job's reports under ``out``; return the paths written.
 
-    Currently: the synthetic ARX identification (``synthetic_arx.md``) and
-    the dual-table plant report (``dual_table.md``).
+    Currently: the synthetic ARX identification (``synthetic_arx.md``), the
+    dual-table plant report (``dual_table.md``) and the damage-tracking
+    comparison of batch ARX, RLS and the Kalman tracker (``damage_tracking.md``).
     """
     from sysid.plant_report import write_plant_report
+    from sysid.tracking_report import write_tracking_report
 
-    return _synthetic_arx(Path(out)) + write_plant_report(out)
+    return _synthetic_arx(Path(out)) + write_plant_report(out) + write_tracking_report(out)
 
 
 def _synthetic_arx(out: Path) -> list[Path]:

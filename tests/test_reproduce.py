@@ -9,6 +9,8 @@ def test_reproduce_writes_reports_and_is_deterministic(tmp_path):
     paths = reproduce.run(out=tmp_path / "a")
     names = sorted(p.name for p in paths)
     assert names == [
+        "damage_tracking.md",
+        "damage_tracking.png",
         "dual_table.md",
         "dual_table_response.png",
         "synthetic_arx.md",
@@ -22,5 +24,12 @@ def test_reproduce_writes_reports_and_is_deterministic(tmp_path):
     plant = (tmp_path / "a" / "dual_table.md").read_text()
     assert "0.5-15 Hz" in plant and "gain margin" in plant and "oil-column" in plant
     reproduce.run(out=tmp_path / "b")
-    for name in ("synthetic_arx.md", "synthetic_arx_metrics.csv", "dual_table.md"):
+    tracking = (tmp_path / "a" / "damage_tracking.md").read_text()
+    assert "batch ARX (whole record)" in tracking and "RLS (λ = 0.99)" in tracking
+    for name in (
+        "synthetic_arx.md",
+        "synthetic_arx_metrics.csv",
+        "dual_table.md",
+        "damage_tracking.md",
+    ):
         assert (tmp_path / "a" / name).read_text() == (tmp_path / "b" / name).read_text()

@@ -1,0 +1,110 @@
+"""What every estimator with an ARX model shares: prediction, export and the θ layout.
+
+ARX, RLS and the Kalman tracker all learn θ in the layout of seed Eq. 16
+(:mod:`estimators.regressor`). From ``structure_`` and ``theta_`` follow the
+polynomial matrices ``A_`` and ``B_``, so prediction (free-run, one-step,
+k-step), the python-control export and the frequency response are written
+once, here.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import control
+import numpy as np
+
+from estimators.regressor import STRUCTURES, ARXStructure
+from sysid import lti
+from sysid.data import IOData
+from sysid.estimator import Estimator
+
+__all__ = ["PolynomialModel", "check_order_arg"]
+
+
+def check_order_arg(name: str, value: Any) -> None:
+    """Data-free check of an order argument: a non-negative int or an int matrix."""
+    if isinstance(value, bool):
+        raise TypeError(f"{name} must be a non-negative integer or an integer matrix; got {value}")
+    if isinstance(value, (int, np.integer)):
+        if value < 0:
+            raise ValueError(f"{name} must be non-negative; got {value}")
+        return
+    arr = np.asarray(value)
+    if arr.dtype.kind not in "iuf" or arr.ndim != 2:
+        raise TypeError(
+            f"{name} must be a non-negative integer or a 2-D integer matrix (per channel pair); "
+            f"got {value!r}"
+        )
+    if (arr < 0).any() or not np.all(arr == np.round(arr)):
+        raise ValueError(f"{name} must hold non-negative integers; got {arr.tolist()}")
+
+
+class PolynomialModel(Estimator):
+    """Base of estimators whose model is ``A(q⁻¹) y = B(q⁻¹) u`` with θ of seed Eq. 16.
+
+    Subclasses set ``structure_`` and ``theta_`` (via :meth:`_set_theta`);
+    ``A_``, ``B_``, prediction and export follow.
+    """
+
+    def _check_structure_params(self) -> None:
+        for name in ("na", "nb", "nk"):
+            check_order_arg(name, getattr(self, name))
+        if self.structure not in STRUCTURES:
+            raise ValueError(f"structure must be one of {list(STRUCTURES)}; got {self.structure!r}")
+
+    def _make_structure(self, first: IOData) -> ARXStructure:
+        return ARXStructure.from_orders(
+            self.na, self.nb, self.nk,
+            input_names=first.input_names, output_names=first.output_names,
+            structure=self.structure,
+        )  # fmt: skip
+
+    def _set_theta(self, struct: ARXStructure, theta: np.ndarray) -> None:
+        self.structure_ = struct
+        self.theta_ = np.where(struct.free, theta, 0.0)
+        self.free_ = np.array(struct.free)
+        self.regressor_names_ = struct.names
+
+    @property
+    def A_(self) -> np.ndarray:
+        """A(q⁻¹) as ``(na+1, ny, ny)`` matrices, ``A_[0] = I`` (from ``theta_``)."""
+        self._check_fitted()
+        return self.structure_.polynomials(self.theta_)[0]
+
+    @property
+    def B_(self) -> np.ndarray:
+        """B(q⁻¹) as ``(nk+nb, ny, nu)`` matrices (from ``theta_``)."""
+        self._check_fitted()
+        return self.structure_.polynomials(self.theta_)[1]
+
+    def _initial_window(self) -> int:
+        return self.structure_.k0
+
+    def _predict(self, data: IOData, horizon: int | None) -> np.ndarray:
+        A, B = self.structure_.polynomials(self.theta_)
+        return lti.predict(A, B, data.u, data.y, horizon, k0=self.structure_.k0)
+
+    def to_state_space(self) -> control.StateSpace:
+        """The model as a python-control discrete-time state-space system (``dt`` set)."""
+        self._check_fitted()
+        F, G, H, D = lti.state_space_matrices(self.A_, self.B_)
+        return control.ss(
+            F, G, H, D, self.dt_, inputs=list(self.input_names_), outputs=list(self.output_names_)
+        )
+
+    def to_control(self) -> control.TransferFunction:
+        """The model ``A(z)⁻¹B(z)`` as a python-control discrete-time transfer-function matrix."""
+        tf = control.ss2tf(self.to_state_space())
+        return control.tf(
+            tf.num,
+            tf.den,
+            self.dt_,
+            inputs=list(self.input_names_),
+            outputs=list(self.output_names_),
+        )
+
+    def frequency_response(self, freqs_hz: np.ndarray) -> np.ndarray:
+        """Complex frequency response ``G(e^{jωdt})``, shape (len(freqs), ny, nu)."""
+        self._check_fitted()
+        return lti.frequency_response(self.A_, self.B_, freqs_hz, self.dt_)
