@@ -26,12 +26,12 @@ from typing import Any
 import numpy as np
 import pandas as pd
 import scipy.stats
-from statsmodels.stats.diagnostic import acorr_ljungbox
 
 from estimators.least_squares import SOLVERS, LeastSquaresSolution, solve_least_squares
 from estimators.polynomial import PolynomialModel
 from estimators.regressor import ARXStructure
 from sysid.data import IOData
+from sysid.diagnostics import ljung_box
 
 __all__ = ["ARX", "ARXResult"]
 
@@ -326,22 +326,7 @@ class ARXResult:
         The degrees of freedom are ``lags`` (no correction for the ARX
         parameters), as in statsmodels' default.
         """
-        if isinstance(lags, bool) or not isinstance(lags, (int, np.integer)) or lags < 1:
-            raise ValueError(f"lags must be a positive integer; got {lags!r}")
-        if lags >= self.nobs:
-            raise ValueError(f"lags = {lags} must be below the {self.nobs} residuals")
-        rows = []
-        for i, name in enumerate(self.structure.output_names):
-            lb = acorr_ljungbox(self.residuals[:, i], lags=[int(lags)])
-            rows.append(
-                {
-                    "output": name,
-                    "lags": int(lags),
-                    "lb_stat": float(lb["lb_stat"].iloc[0]),
-                    "lb_pvalue": float(lb["lb_pvalue"].iloc[0]),
-                }
-            )
-        return pd.DataFrame(rows).set_index("output")
+        return ljung_box(self.residuals, self.structure.output_names, lags)
 
     def cross_correlation(self, max_lag: int = 25) -> pd.DataFrame:
         """Normalised cross-correlation of residuals e_i(t) and inputs u_m(t - τ).

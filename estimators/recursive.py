@@ -32,11 +32,11 @@ from typing import Any
 import numba
 import numpy as np
 import pandas as pd
-from statsmodels.stats.diagnostic import acorr_ljungbox
 
 from estimators.polynomial import PolynomialModel
 from estimators.regressor import ARXStructure
 from sysid.data import IOData, as_experiments
+from sysid.diagnostics import ljung_box
 from sysid.exceptions import NotFittedError
 
 __all__ = ["CovarianceError", "RecursiveARX", "recursive_update"]
@@ -395,15 +395,4 @@ class RecursiveARX(PolynomialModel):
         """Ljung-Box test of the normalised innovations ``e / sqrt(S)`` per output."""
         self._check_fitted()
         z = self.innovations_ / np.sqrt(self.innovation_variances_)
-        rows = []
-        for i, name in enumerate(self.output_names_):
-            lb = acorr_ljungbox(z[:, i], lags=[int(lags)])
-            rows.append(
-                {
-                    "output": name,
-                    "lags": int(lags),
-                    "lb_stat": float(lb["lb_stat"].iloc[0]),
-                    "lb_pvalue": float(lb["lb_pvalue"].iloc[0]),
-                }
-            )
-        return pd.DataFrame(rows).set_index("output")
+        return ljung_box(z, self.output_names_, lags)

@@ -263,17 +263,6 @@ def _make_plant(plant: Any) -> DualTable | NonlinearDualTable:
     )
 
 
-def _plant_description(plant: Any) -> dict[str, Any]:
-    if isinstance(plant, NonlinearDualTable):
-        return {
-            "kind": "nonlinear",
-            "rate_hz": plant.rate,
-            "clip": plant.clip,
-            **plant.linear.describe(),
-        }
-    return {"kind": "linear", **plant.describe()}
-
-
 def make_dataset(wave: str, config: DatasetConfig | None = None, *, plant: Any = None) -> IOData:
     """The whole record of one wave (before the train/test split), with its full metadata."""
     cfg = config or DatasetConfig()
@@ -304,7 +293,7 @@ def _cache_path(cache_dir: Path, wave: str, cfg: DatasetConfig, plant: Any) -> P
         {
             "wave": wave,
             "config": _config_dict(cfg),
-            "plant": _plant_description(plant),
+            "plant": plant.describe(),
             "version": __version__,
         }
     )

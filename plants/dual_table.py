@@ -169,7 +169,66 @@ def _check_reference(u: Any) -> np.ndarray:
     return u
 
 
-class DualTable:
+class PlantSimulation:
+    """``simulate`` for the plants: their ``response`` packaged as IOData with metadata."""
+
+    def response(
+        self,
+        u: Any,
+        dt: float,
+        outputs: Sequence[str] = ("acc1", "acc2"),
+        *,
+        stiffness: StiffnessSchedule | None = None,
+        antialias: bool = True,
+    ) -> np.ndarray:
+        raise NotImplementedError
+
+    def describe(self) -> dict[str, Any]:
+        raise NotImplementedError
+
+    def simulate(
+        self,
+        u: Any,
+        dt: float,
+        *,
+        outputs: Sequence[str] = ("acc1", "acc2"),
+        stiffness: StiffnessSchedule | None = None,
+        antialias: bool = True,
+        meta: dict[str, Any] | None = None,
+    ) -> IOData:
+        """Simulate from rest and return IOData: u = references, y = ``outputs``.
+
+        Parameters
+        ----------
+        u : array_like (N, 2)
+            Reference accelerations of tables 1 and 2, m/s², held over each dt.
+        dt : float
+            Sample interval, s.
+        outputs : sequence of str
+            Signals for ``y`` (default the measured accelerations); see :data:`SIGNALS`.
+        stiffness : damage schedule, optional
+        antialias : bool
+            Record through the anti-aliasing filter (default) or sample directly.
+        meta : dict, optional
+            Extra metadata for the IOData.
+        """
+        y = self.response(u, dt, outputs, stiffness=stiffness, antialias=antialias)
+        info = {**self.describe(), "dt": dt, "antialias": bool(antialias)}
+        if antialias:
+            info["antialias_filter"] = (
+                f"4th-order Bessel, -3 dB at {recorder.ANTIALIAS_FRACTION / dt:g} Hz"
+            )
+        if stiffness is not None:
+            info["stiffness_schedule"] = [[float(t), float(f)] for t, f in stiffness]
+        info.update(meta or {})
+        return IOData(
+            u=u, y=y, dt=dt, input_names=list(INPUTS), output_names=list(outputs),
+            units={**dict.fromkeys(INPUTS, "m/s^2"), **{o: SIGNALS[o] for o in outputs}},
+            meta=info,
+        )  # fmt: skip
+
+
+class DualTable(PlantSimulation):
     """Linear model of two shaking tables under multi-parameter control with a flexible specimen.
 
     Parameters
@@ -371,37 +430,6 @@ class DualTable:
             parts.append(y)
         return np.vstack(parts)
 
-    def simulate(
-        self,
-        u: Any,
-        dt: float,
-        *,
-        outputs: Sequence[str] = ("acc1", "acc2"),
-        stiffness: StiffnessSchedule | None = None,
-        antialias: bool = True,
-        meta: dict[str, Any] | None = None,
-    ) -> IOData:
-        """Simulate from rest and return IOData: u = references, y = ``outputs``.
-
-        Parameters
-        ----------
-        u : array_like (N, 2)
-            Reference accelerations of tables 1 and 2, m/s², held over each dt.
-        dt : float
-            Sample interval, s.
-        outputs : sequence of str
-            Signals for ``y`` (default the measured accelerations); see :data:`SIGNALS`.
-        stiffness : damage schedule, optional
-        antialias : bool
-            Record through the anti-aliasing filter (default) or sample directly.
-        meta : dict, optional
-            Extra metadata for the IOData.
-        """
-        y = self.response(u, dt, outputs, stiffness=stiffness, antialias=antialias)
-        return _iodata(
-            u, y, dt, outputs, {"plant": "linear", **self.describe()}, stiffness, antialias, meta
-        )
-
     def describe(self) -> dict[str, Any]:
         """Plant parameters as plain data (for metadata and reports)."""
         import dataclasses
@@ -410,42 +438,13 @@ class DualTable:
             return dataclasses.asdict(obj)
 
         return {
+            "plant": "linear",
             "table1": flat(self.table1),
             "table2": flat(self.table2),
             "specimen": flat(self.specimen),
             "controller1": flat(self.gains1),
             "controller2": flat(self.gains2),
         }
-
-
-def _iodata(
-    u: Any,
-    y: np.ndarray,
-    dt: float,
-    outputs: Sequence[str],
-    info: dict[str, Any],
-    stiffness: StiffnessSchedule | None,
-    antialias: bool,
-    meta: dict[str, Any] | None,
-) -> IOData:
-    """Package a plant response as IOData with its metadata (shared by both plants)."""
-    info = {**info, "dt": dt, "antialias": bool(antialias)}
-    if antialias:
-        info["antialias_filter"] = (
-            f"4th-order Bessel, -3 dB at {recorder.ANTIALIAS_FRACTION / dt:g} Hz"
-        )
-    if stiffness is not None:
-        info["stiffness_schedule"] = [[float(t), float(f)] for t, f in stiffness]
-    info.update(meta or {})
-    return IOData(
-        u=u,
-        y=y,
-        dt=dt,
-        input_names=list(INPUTS),
-        output_names=list(outputs),
-        units={**dict.fromkeys(INPUTS, "m/s^2"), **{o: SIGNALS[o] for o in outputs}},
-        meta=info,
-    )
 
 
 def _segments(

@@ -37,14 +37,13 @@ from plants import recorder
 from plants.dual_table import (
     SIGNALS,
     DualTable,
+    PlantSimulation,
     StiffnessSchedule,
     _check_dt,
     _check_reference,
-    _iodata,
     _segments,
 )
 from plants.parameters import ControllerGains, SpecimenParameters, TableParameters
-from sysid.data import IOData
 
 __all__ = ["NonlinearDualTable", "StrokeLimitError"]
 
@@ -225,7 +224,7 @@ def _integrate(u, kfac, P, spec, Af, Bf, Cf, rec, substeps, h, clip, filtered): 
     return out, -1, -1, 0
 
 
-class NonlinearDualTable:
+class NonlinearDualTable(PlantSimulation):
     """Nonlinear dual-table plant; parameters as :class:`~plants.dual_table.DualTable`.
 
     Parameters
@@ -322,22 +321,11 @@ class NonlinearDualTable:
             )
         return out
 
-    def simulate(
-        self,
-        u: Any,
-        dt: float,
-        *,
-        outputs: Sequence[str] = ("acc1", "acc2"),
-        stiffness: StiffnessSchedule | None = None,
-        antialias: bool = True,
-        meta: dict[str, Any] | None = None,
-    ) -> IOData:
-        """Simulate from rest; as :meth:`plants.dual_table.DualTable.simulate`."""
-        y = self.response(u, dt, outputs, stiffness=stiffness, antialias=antialias)
-        info = {
+    def describe(self) -> dict[str, Any]:
+        """Plant parameters as plain data (for metadata and reports)."""
+        return {
+            **self.linear.describe(),
             "plant": "nonlinear",
             "rate_hz": self.rate,
             "clip": self.clip,
-            **self.linear.describe(),
         }
-        return _iodata(u, y, dt, outputs, info, stiffness, antialias, meta)

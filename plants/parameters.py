@@ -28,41 +28,33 @@ __all__ = [
 ]
 
 
-def _positive(obj: Any, *names: str) -> None:
+def _check(obj: Any, names: tuple[str, ...], condition: str | None) -> None:
+    """Each field in ``names`` must be a finite number and satisfy ``condition``."""
     for name in names:
         value = getattr(obj, name)
+        where = f"{type(obj).__name__}.{name}"
         if (
             isinstance(value, bool)
             or not isinstance(value, (int, float))
             or not math.isfinite(value)
         ):
-            raise TypeError(f"{type(obj).__name__}.{name} must be a finite number; got {value!r}")
-        if value <= 0:
-            raise ValueError(f"{type(obj).__name__}.{name} must be positive; got {value!r}")
+            raise TypeError(f"{where} must be a finite number; got {value!r}")
+        if condition == "positive" and value <= 0:
+            raise ValueError(f"{where} must be positive; got {value!r}")
+        if condition == "non-negative" and value < 0:
+            raise ValueError(f"{where} must be non-negative; got {value!r}")
+
+
+def _positive(obj: Any, *names: str) -> None:
+    _check(obj, names, "positive")
 
 
 def _non_negative(obj: Any, *names: str) -> None:
-    for name in names:
-        value = getattr(obj, name)
-        if (
-            isinstance(value, bool)
-            or not isinstance(value, (int, float))
-            or not math.isfinite(value)
-        ):
-            raise TypeError(f"{type(obj).__name__}.{name} must be a finite number; got {value!r}")
-        if value < 0:
-            raise ValueError(f"{type(obj).__name__}.{name} must be non-negative; got {value!r}")
+    _check(obj, names, "non-negative")
 
 
 def _finite(obj: Any, *names: str) -> None:
-    for name in names:
-        value = getattr(obj, name)
-        if (
-            isinstance(value, bool)
-            or not isinstance(value, (int, float))
-            or not math.isfinite(value)
-        ):
-            raise TypeError(f"{type(obj).__name__}.{name} must be a finite number; got {value!r}")
+    _check(obj, names, None)
 
 
 @dataclass(frozen=True)
