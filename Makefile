@@ -36,6 +36,7 @@ bench: $(STAMP)
 	$(BIN)/python bench/bench_arx.py
 	$(BIN)/python bench/bench_plants.py
 	$(BIN)/python bench/bench_recursive.py
+	$(BIN)/python bench/bench_lstm.py
 
 lint: $(STAMP)
 	$(BIN)/ruff check .

@@ -3,7 +3,9 @@
 * :class:`ARX` — least-squares CAR/ARX (seed Eqs. 14-16), with
   :func:`select_order` and :func:`estimate_delay`;
 * :class:`RLS` — recursive least squares with forgetting;
-* :class:`KalmanTracker` — Kalman-filter tracking of the ARX parameters.
+* :class:`KalmanTracker` — Kalman-filter tracking of the ARX parameters;
+* :class:`LSTM` — the seed's LSTM (imported on first use: it needs the
+  ``lstm`` extra, PyTorch).
 """
 
 from estimators.arx import ARX, ARXResult
@@ -15,6 +17,7 @@ from estimators.rls import RLS
 
 __all__ = [
     "ARX",
+    "LSTM",
     "RLS",
     "ARXResult",
     "ARXStructure",
@@ -24,3 +27,11 @@ __all__ = [
     "estimate_delay",
     "select_order",
 ]
+
+
+def __getattr__(name: str):
+    if name == "LSTM":
+        from estimators.lstm import LSTM
+
+        return LSTM
+    raise AttributeError(f"module 'estimators' has no attribute {name!r}")

@@ -31,7 +31,8 @@ window starting 1 s before 1 % of the Arias intensity; zero-phase
 4th-order Butterworth filters that band-limit the drive signal to the
 table's operating range, a high-pass at ``highpass_hz`` (0.1 Hz by default)
 that keeps the table within its stroke and a low-pass at ``lowpass_hz``
-(``"auto"``: 20 Hz, or 0.4/dt when that is lower); 1 s cosine tapers at both
+(``"auto"``: 15 Hz — the top of the band the table is tuned to reproduce —
+or 0.4/dt when that is lower); 1 s cosine tapers at both
 ends, so the tables start and end at rest;
 optional scaling to ``pga`` (g).
 
@@ -40,13 +41,20 @@ staircase held over each dt (the zero-order hold of the linear model's exact
 discretisation), and the measured accelerations are recorded through an
 anti-aliasing filter (:mod:`plants.recorder`). Together they delay the
 measured response by about 13 ms at dt = 0.01 s, which is why the identity
-baseline ŷ = u correlates at only 0.93-0.97 with y.
+baseline ŷ = u correlates at only 0.84-0.97 with y.
 
 **Excitation modes.** ``delayed`` (default): table 2 gets the wave after a
 wave-passage delay (``delay``, 0.05 s); ``same``: both tables get the same
 signal (an ARX regressor is then rank-deficient: the two inputs cannot be
 told apart); ``components``: table 1 the first, table 2 the second
-horizontal component.
+horizontal component. In ``delayed`` mode the second reference is a shifted
+copy of the first, so an ARX model whose input memory ``nk + nb - 1`` reaches
+the delay (5 samples at the defaults) cannot tell the inputs apart either,
+and says so.
+
+**The artificial wave** has its strong phase from 4 to 30 s (envelope
+``rise=0.1``, ``strong=0.75`` of 40 s), so that, as for the records, both
+the training and the test half hold real motion.
 """
 
 from __future__ import annotations
@@ -122,6 +130,8 @@ class DatasetConfig:
             "level": "frequent",
             "site_class": "II",
             "group": 1,
+            "rise": 0.1,
+            "strong": 0.75,
         }
     )
 
@@ -129,7 +139,7 @@ class DatasetConfig:
     def lowpass(self) -> float | None:
         """The low-pass corner in Hz (resolving ``"auto"``)."""
         if self.lowpass_hz == "auto":
-            return min(20.0, 0.4 / self.dt)
+            return min(15.0, 0.4 / self.dt)
         return self.lowpass_hz  # type: ignore[return-value]
 
     def validate(self) -> None:
@@ -401,6 +411,8 @@ def identification_data(
     snr_db: float | None = None,
     stiffness: StiffnessSchedule | None = None,
     outputs: Sequence[str] = ("acc1", "acc2"),
+    levels: tuple[float, float] | None = None,
+    level_seconds: float = 2.0,
     seed: int = 0,
 ) -> IOData:
     """A designed identification experiment on the dual table (seed Section 3.1, step 1).
@@ -419,6 +431,14 @@ def identification_data(
     outputs : sequence of str
         Measured signals (:data:`plants.dual_table.SIGNALS`); default the two
         table accelerations.
+    levels : (float, float), optional
+        Cover a range of amplitudes, not only the peak: the signal is
+        modulated by a smooth envelope that holds a level for ``level_seconds``,
+        the levels drawn log-uniformly between these fractions of
+        ``amplitude`` (independently per table). Earthquake records spend most
+        of their time far below their peak — the codas of the test halves are
+        at a few percent — and a model trained at one amplitude only may not
+        know what the system does at small ones.
     """
     n = round(duration / dt)
     a = amplitude * waves.G
@@ -430,6 +450,16 @@ def identification_data(
         u = waves.prbs(n, dt, (0.0, band[1]), amplitude=a, channels=2, seed=seed)
     else:
         raise ValueError(f"kind must be 'noise', 'multisine' or 'prbs'; got {kind!r}")
+    if levels is not None:
+        lo, hi = (float(v) for v in levels)
+        if not 0 < lo <= hi <= 1:
+            raise ValueError(f"levels must satisfy 0 < low <= high <= 1; got {levels!r}")
+        seg = max(1, round(level_seconds / dt))
+        rng = np.random.default_rng([seed, 7])
+        steps = 10 ** rng.uniform(np.log10(lo), np.log10(hi), size=(n // seg + 1, 2))
+        sos = scipy.signal.butter(2, 0.25 / level_seconds, fs=1.0 / dt, output="sos")
+        envelope = scipy.signal.sosfiltfilt(sos, np.repeat(steps, seg, axis=0)[:n], axis=0)
+        u = u * np.clip(envelope, lo, hi)
     u = u * _taper(n, dt)[:, None]
     data = _make_plant(plant).simulate(u, dt, stiffness=stiffness, outputs=outputs)
     y = np.array(data.y)
@@ -445,6 +475,7 @@ def identification_data(
             "band_hz": list(band),
             "seed": seed,
             "snr_db": snr_db,
+            "levels": list(levels) if levels is not None else None,
         }
     )
     return data.replace(y=y, meta=meta)

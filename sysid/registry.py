@@ -28,6 +28,7 @@ _BUILTIN: dict[str, str] = {
     "arx": "estimators.arx:ARX",
     "rls": "estimators.rls:RLS",
     "kalman": "estimators.kalman:KalmanTracker",
+    "lstm": "estimators.lstm:LSTM",
 }
 
 _RUNTIME: dict[str, type[Estimator]] = {}

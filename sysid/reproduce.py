@@ -64,17 +64,32 @@ def _metrics(model: ARX, system: KnownARXSystem, data: IOData) -> pd.DataFrame:
     return df[cols]
 
 
-def run(out: str | Path = "reports") -> list[Path]:
+PARTS = ("synthetic", "plant", "tracking", "lstm")
+
+
+def run(out: str | Path = "reports", parts: tuple[str, ...] = PARTS) -> list[Path]:
     """Write the main job's reports under ``out``; return the paths written.
 
-    Currently: the synthetic ARX identification (``synthetic_arx.md``), the
-    dual-table plant report (``dual_table.md``) and the damage-tracking
-    comparison of batch ARX, RLS and the Kalman tracker (``damage_tracking.md``).
+    ``parts`` selects among: ``synthetic`` (a known system identified end to
+    end, ``synthetic_arx.md``), ``plant`` (the dual table and its tuning,
+    ``dual_table.md``), ``tracking`` (batch ARX, RLS and the Kalman tracker on
+    a cracking specimen, ``damage_tracking.md``) and ``lstm`` (the LSTM on the
+    seed's protocol and on a designed input, ``lstm.md``).
     """
+    from sysid.lstm_report import write_lstm_report
     from sysid.plant_report import write_plant_report
     from sysid.tracking_report import write_tracking_report
 
-    return _synthetic_arx(Path(out)) + write_plant_report(out) + write_tracking_report(out)
+    unknown = sorted(set(parts) - set(PARTS))
+    if unknown:
+        raise ValueError(f"unknown report parts {unknown}; valid: {list(PARTS)}")
+    writers = {
+        "synthetic": lambda: _synthetic_arx(Path(out)),
+        "plant": lambda: write_plant_report(out),
+        "tracking": lambda: write_tracking_report(out),
+        "lstm": lambda: write_lstm_report(out),
+    }
+    return [path for part in PARTS if part in parts for path in writers[part]()]
 
 
 def _synthetic_arx(out: Path) -> list[Path]:

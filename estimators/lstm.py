@@ -1,0 +1,573 @@
+"""The LSTM estimator of the seed (Sections 3.2 and 4), on the same contract as ARX.
+
+A one-to-one LSTM maps the reference accelerations u(t) of the two tables to
+their measured accelerations y(t), step by step (seed Fig. 5): one hidden
+layer of 15 units, a linear read-out, MSE loss (Eq. 17), Adam. Prediction with
+``horizon=None`` runs it over the whole input sequence: a free-run simulation,
+as in the seed.
+
+Beyond the seed, two things make the identified model usable on data that
+do not start at rest (the seed's test half starts 20 s into a record):
+
+* **initial state from the initial window.** A linear encoder maps the first
+  ``init_window`` samples of measured (u, y) to the LSTM's initial hidden and
+  cell state — the measured outputs are used there only, as MATLAB
+  ``compare`` uses them to set initial conditions. Training windows start
+  anywhere in the record and are initialised the same way, so the network
+  learns to pick up a moving system. ``init_window=0`` starts from a zero
+  state (the seed's set-up).
+* **an autoregressive mode** (``autoregressive=True``) adds the past measured
+  output y(t-1) to the inputs, for one-step prediction; its simulation feeds
+  back its own predictions.
+
+Inputs and outputs are standardised with scikit-learn ``StandardScaler`` s
+fitted on the training data only. ``random_state`` seeds the weights and the
+order of the training windows: the same seed gives identical predictions on
+the CPU.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import math
+from collections.abc import Iterator
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+from sklearn.preprocessing import StandardScaler
+
+try:
+    import torch
+    from torch import nn
+except ImportError as exc:  # pragma: no cover - the extra is installed by make test
+    raise ImportError(
+        "the LSTM estimator needs PyTorch: pip install 'shaketable-sysid[lstm]'"
+    ) from exc
+
+from sysid import __version__
+from sysid._atomic import atomic_open
+from sysid.data import IOData
+from sysid.estimator import Estimator
+from sysid.exceptions import DataFormatError
+
+__all__ = ["LSTM", "TrainingDivergedError"]
+
+FORMAT = "shaketable-sysid LSTM"
+FORMAT_VERSION = 1
+SCHEDULES = ("cosine", "step", "constant")
+DEVICES = ("auto", "cpu", "cuda")
+
+
+class TrainingDivergedError(FloatingPointError):
+    """The training loss became NaN or infinite (names the epoch)."""
+
+
+class _Network(nn.Module):
+    """LSTM + linear read-out, with a linear encoder of the initial window's (u, y)."""
+
+    def __init__(
+        self, n_in: int, n_u: int, n_out: int, hidden: int, layers: int, init_window: int
+    ) -> None:
+        super().__init__()
+        self.hidden, self.layers, self.init_window = hidden, layers, init_window
+        self.lstm = nn.LSTM(n_in, hidden, layers, batch_first=True)
+        self.readout = nn.Linear(hidden, n_out)
+        # the encoder reads the initial window's measured inputs and outputs
+        size = init_window * (n_u + n_out)
+        self.encoder = nn.Linear(size, 2 * hidden * layers) if init_window else None
+
+    def initial_state(self, u0: torch.Tensor | None, y0: torch.Tensor | None, batch: int, dev: Any):
+        if self.encoder is None:
+            z = torch.zeros(self.layers, batch, self.hidden, device=dev)
+            return z, z.clone()
+        code = self.encoder(torch.cat([u0.flatten(1), y0.flatten(1)], dim=1))
+        code = code.view(batch, 2, self.layers, self.hidden).permute(1, 2, 0, 3)
+        return torch.tanh(code[0]).contiguous(), code[1].contiguous()
+
+    def forward(self, x: torch.Tensor, state: tuple[torch.Tensor, torch.Tensor]):
+        h, state = self.lstm(x, state)
+        return self.readout(h), state
+
+
+@contextlib.contextmanager
+def _threads(n: int) -> Iterator[None]:
+    old = torch.get_num_threads()
+    torch.set_num_threads(n)
+    try:
+        yield
+    finally:
+        torch.set_num_threads(old)
+
+
+class LSTM(Estimator):
+    """LSTM identification of the dual table (seed Sections 3.2 and 4).
+
+    Parameters
+    ----------
+    hidden_size : int
+        Units per LSTM layer (seed: 15).
+    num_layers : int
+        LSTM layers (seed: 1).
+    lr : float
+        Adam's initial learning rate.
+    lr_schedule : {"cosine", "step", "constant"}
+        Cosine decay to ``lr_min`` over the epochs; ``step`` halves the rate
+        every quarter of the epochs; ``constant``.
+    lr_min : float
+        Final learning rate of the cosine schedule.
+    epochs : int
+        Passes over the training windows (the defaults make about 11 000
+        Adam iterations; the seed ran 20 000).
+    window : int
+        Samples per training window (after the initial window).
+    stride : int
+        Samples between the starts of consecutive training windows.
+    batch_size : int
+        Windows per Adam step.
+    init_window : int
+        Samples of measured (u, y) from which the initial state is encoded;
+        0 starts from a zero state. The model's ``n_initial_``.
+    burn_in : int
+        Samples after the initial window left out of the loss.
+    weight_decay : float
+        Adam's L2 penalty.
+    grad_clip : float or None
+        Largest gradient norm (None: no clipping).
+    validation_fraction : float
+        Fraction at the end of each training record held out for the
+        validation loss (0: none).
+    patience : int or None
+        Stop when the validation loss has not improved for this many epochs
+        and restore the best weights (None: train all epochs; the best
+        validation weights are still restored when validating).
+    autoregressive : bool
+        Add the past measured output y(t-1) to the inputs.
+    random_state : int
+        Seed of the weights and of the order of the training windows.
+    device : {"auto", "cpu", "cuda"}
+        ``auto``: CUDA when available, else the CPU.
+    n_threads : int or None
+        CPU threads for torch during fit and predict (None: 1 — for a network
+        this small more threads only add overhead on this machine's 2 cores).
+    verbose : bool
+        Show a tqdm progress bar with the training and validation loss.
+
+    Attributes
+    ----------
+    history_ : DataFrame
+        Per epoch: ``train_loss``, ``val_loss`` (standardised MSE, Eq. 17) and ``lr``.
+    input_scaler_, output_scaler_ : StandardScaler
+    network_ : torch.nn.Module
+    best_epoch_ : int
+    """
+
+    def __init__(
+        self,
+        hidden_size: int = 15,
+        num_layers: int = 1,
+        lr: float = 5e-3,
+        lr_schedule: str = "cosine",
+        lr_min: float = 1e-4,
+        epochs: int = 400,
+        window: int = 200,
+        stride: int = 2,
+        batch_size: int = 32,
+        init_window: int = 10,
+        burn_in: int = 0,
+        weight_decay: float = 0.0,
+        grad_clip: float | None = 1.0,
+        validation_fraction: float = 0.0,
+        patience: int | None = None,
+        autoregressive: bool = False,
+        random_state: int = 0,
+        device: str = "auto",
+        n_threads: int | None = None,
+        verbose: bool = True,
+    ) -> None:
+        self.hidden_size = hidden_size
+        self.num_layers = num_layers
+        self.lr = lr
+        self.lr_schedule = lr_schedule
+        self.lr_min = lr_min
+        self.epochs = epochs
+        self.window = window
+        self.stride = stride
+        self.batch_size = batch_size
+        self.init_window = init_window
+        self.burn_in = burn_in
+        self.weight_decay = weight_decay
+        self.grad_clip = grad_clip
+        self.validation_fraction = validation_fraction
+        self.patience = patience
+        self.autoregressive = autoregressive
+        self.random_state = random_state
+        self.device = device
+        self.n_threads = n_threads
+        self.verbose = verbose
+
+    @property
+    def uses_measured_outputs(self) -> bool:  # type: ignore[override]
+        """One-step prediction reads past measured outputs only in autoregressive mode."""
+        return bool(self.autoregressive)
+
+    # --------------------------------------------------------------- checks
+    def _validate_params(self) -> None:
+        def integer(name: str, low: int) -> None:
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < low:
+                raise ValueError(f"{name} must be an integer >= {low}; got {v!r}")
+
+        def number(name: str, low: float, high: float = math.inf, closed: bool = False) -> None:
+            v = getattr(self, name)
+            ok = isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
+            ok = ok and (low <= v if closed else low < v) and v <= high
+            if not ok:
+                raise ValueError(
+                    f"{name} must be a number in {'[' if closed else '('}{low}, {high}]; got {v!r}"
+                )
+
+        for name, low in (
+            ("hidden_size", 1),
+            ("num_layers", 1),
+            ("epochs", 1),
+            ("window", 2),
+            ("stride", 1),
+            ("batch_size", 1),
+            ("init_window", 0),
+            ("burn_in", 0),
+        ):
+            integer(name, low)
+        number("lr", 0.0)
+        number("lr_min", 0.0, closed=True)
+        number("weight_decay", 0.0, closed=True)
+        number("validation_fraction", 0.0, 0.5, closed=True)
+        if self.burn_in >= self.window:
+            raise ValueError(
+                f"burn_in = {self.burn_in} leaves nothing of window = {self.window} for the loss"
+            )
+        if self.grad_clip is not None:
+            number("grad_clip", 0.0)
+        if self.patience is not None:
+            integer("patience", 1)
+        if self.lr_schedule not in SCHEDULES:
+            raise ValueError(
+                f"lr_schedule must be one of {list(SCHEDULES)}; got {self.lr_schedule!r}"
+            )
+        if self.device not in DEVICES:
+            raise ValueError(f"device must be one of {list(DEVICES)}; got {self.device!r}")
+        if self.device == "cuda" and not torch.cuda.is_available():
+            raise ValueError("device='cuda' but no CUDA device is available; use 'auto' or 'cpu'")
+        if self.n_threads is not None:
+            integer("n_threads", 1)
+        for name in ("autoregressive", "verbose"):
+            if not isinstance(getattr(self, name), bool):
+                raise TypeError(f"{name} must be True or False; got {getattr(self, name)!r}")
+        if isinstance(self.random_state, bool) or not isinstance(
+            self.random_state, (int, np.integer)
+        ):
+            raise TypeError(f"random_state must be an integer seed; got {self.random_state!r}")
+
+    def _device(self) -> torch.device:
+        if self.device == "auto":
+            return torch.device("cuda" if torch.cuda.is_available() else "cpu")
+        return torch.device(self.device)
+
+    def _n_threads(self) -> int:
+        return int(self.n_threads) if self.n_threads is not None else 1
+
+    # ------------------------------------------------------------- features
+    def _inputs(self, u: np.ndarray, y: np.ndarray) -> np.ndarray:
+        """Standardised network inputs: u(t), and y(t-1) in autoregressive mode."""
+        x = self.input_scaler_.transform(u)
+        if self.autoregressive:
+            ys = self.output_scaler_.transform(y)
+            x = np.hstack([x, np.vstack([np.zeros((1, ys.shape[1])), ys[:-1]])])
+        return x
+
+    def _windows(self, experiments: list[IOData]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Training and validation windows (never straddling experiments); returns X, Y, is_val."""
+        m, w = int(self.init_window), int(self.window)
+        length = m + w
+        xs, ys, val = [], [], []
+        for i, e in enumerate(experiments):
+            if e.n_samples < length:
+                raise ValueError(
+                    f"training experiment {i} has {e.n_samples} samples, fewer than init_window + "
+                    f"window = {length}; use a shorter window"
+                )
+            x = self._inputs(e.u, e.y)
+            yt = self.output_scaler_.transform(e.y)
+            n_val = round(self.validation_fraction * e.n_samples)
+            split = e.n_samples - n_val
+            held_out = 0
+            for start in range(0, e.n_samples - length + 1, int(self.stride)):
+                end = start + length
+                if end <= split or start >= split:
+                    xs.append(x[start:end])
+                    ys.append(yt[start:end])
+                    val.append(start >= split)
+                    held_out += start >= split
+            if n_val and not held_out:
+                raise ValueError(
+                    f"validation_fraction = {self.validation_fraction} holds {n_val} samples of "
+                    f"experiment {i}, fewer than one window of {length}; lower it or the window"
+                )
+        return np.array(xs), np.array(ys), np.array(val)
+
+    # ------------------------------------------------------------------ fit
+    def _fit(self, experiments: list[IOData]) -> None:
+        first = experiments[0]
+        nu, ny = first.n_inputs, first.n_outputs
+        self.input_scaler_ = StandardScaler().fit(np.vstack([e.u for e in experiments]))
+        self.output_scaler_ = StandardScaler().fit(np.vstack([e.y for e in experiments]))
+        X, Y, is_val = self._windows(experiments)
+        dev = self._device()
+        m = int(self.init_window)
+        with _threads(self._n_threads()), torch.random.fork_rng(devices=[]):
+            torch.manual_seed(int(self.random_state))
+            net = _Network(X.shape[2], nu, ny, int(self.hidden_size), int(self.num_layers), m).to(
+                dev
+            )
+            gen = torch.Generator().manual_seed(int(self.random_state))
+            Xt = torch.tensor(X[~is_val], dtype=torch.float32, device=dev)
+            Yt = torch.tensor(Y[~is_val], dtype=torch.float32, device=dev)
+            Xv = torch.tensor(X[is_val], dtype=torch.float32, device=dev)
+            Yv = torch.tensor(Y[is_val], dtype=torch.float32, device=dev)
+            history = self._train(net, Xt, Yt, Xv, Yv, gen, nu, m)
+        self.network_ = net.cpu().eval()
+        self.history_ = history
+        self.n_parameters_ = int(sum(p.numel() for p in net.parameters()))
+
+    def _loss(
+        self, net: _Network, X: torch.Tensor, Y: torch.Tensor, nu: int, m: int
+    ) -> torch.Tensor:
+        state = net.initial_state(
+            X[:, :m, :nu] if m else None, Y[:, :m] if m else None, X.shape[0], X.device
+        )
+        out, _ = net(X[:, m:], state)
+        b = int(self.burn_in)
+        return torch.mean((out[:, b:] - Y[:, m + b :]) ** 2)
+
+    def _train(self, net, Xt, Yt, Xv, Yv, gen, nu: int, m: int) -> pd.DataFrame:
+        from tqdm.auto import tqdm
+
+        opt = torch.optim.Adam(
+            net.parameters(), lr=float(self.lr), weight_decay=float(self.weight_decay)
+        )
+        epochs = int(self.epochs)
+        if self.lr_schedule == "cosine":
+            sched = torch.optim.lr_scheduler.CosineAnnealingLR(
+                opt, epochs, eta_min=float(self.lr_min)
+            )
+        elif self.lr_schedule == "step":
+            sched = torch.optim.lr_scheduler.StepLR(opt, step_size=max(1, epochs // 4), gamma=0.5)
+        else:
+            sched = None
+        rows = []
+        best, best_state, best_epoch, waited = math.inf, None, 0, 0
+        bs = int(self.batch_size)
+        bar = tqdm(range(epochs), desc="LSTM", disable=not self.verbose, leave=False)
+        for epoch in bar:
+            net.train()
+            perm = torch.randperm(len(Xt), generator=gen)
+            total, count = 0.0, 0
+            for start in range(0, len(Xt), bs):
+                idx = perm[start : start + bs].to(Xt.device)
+                opt.zero_grad()
+                loss = self._loss(net, Xt[idx], Yt[idx], nu, m)
+                if not torch.isfinite(loss):
+                    raise TrainingDivergedError(
+                        f"LSTM training diverged: the loss became {loss.item()} at epoch {epoch} "
+                        f"(of {epochs}); lower the learning rate (lr = {self.lr:g}) or keep "
+                        "grad_clip"
+                    )
+                loss.backward()
+                if self.grad_clip is not None:
+                    nn.utils.clip_grad_norm_(net.parameters(), float(self.grad_clip))
+                opt.step()
+                total += loss.item() * len(idx)
+                count += len(idx)
+            lr_now = opt.param_groups[0]["lr"]
+            if sched is not None:
+                sched.step()
+            train_loss = total / count
+            val_loss = math.nan
+            if len(Xv):
+                net.eval()
+                with torch.no_grad():
+                    val_loss = self._loss(net, Xv, Yv, nu, m).item()
+                if val_loss < best:
+                    best, best_epoch, waited = val_loss, epoch, 0
+                    best_state = {k: v.detach().clone() for k, v in net.state_dict().items()}
+                else:
+                    waited += 1
+            rows.append(
+                {"epoch": epoch, "train_loss": train_loss, "val_loss": val_loss, "lr": lr_now}
+            )
+            bar.set_postfix(train=f"{train_loss:.2e}", val=f"{val_loss:.2e}")
+            if self.patience is not None and len(Xv) and waited >= int(self.patience):
+                break
+        bar.close()
+        if best_state is not None:
+            net.load_state_dict(best_state)
+        self.best_epoch_ = best_epoch if best_state is not None else len(rows) - 1
+        return pd.DataFrame(rows).set_index("epoch")
+
+    # -------------------------------------------------------------- predict
+    def _initial_window(self) -> int:
+        return int(self.init_window)
+
+    def _predict(self, data: IOData, horizon: int | None) -> np.ndarray:
+        m = int(self.init_window)
+        nu = data.n_inputs
+        x = self._inputs(data.u, data.y)
+        ys = self.output_scaler_.transform(data.y)
+        net = self.network_
+        with _threads(self._n_threads()), torch.no_grad():
+            X = torch.tensor(x, dtype=torch.float32)[None]
+            Y = torch.tensor(ys, dtype=torch.float32)[None]
+            state = net.initial_state(
+                X[:, :m, :nu] if m else None, Y[:, :m] if m else None, 1, X.device
+            )
+            if not self.autoregressive:
+                pred = net(X[:, m:], state)[0][0].numpy()
+            elif horizon is None or horizon >= data.n_samples - m:
+                pred = self._free_run(net, X[:, m:], state, nu)
+            else:
+                pred = self._k_step(net, X[:, m:], state, int(horizon), nu)
+        yhat = self.output_scaler_.inverse_transform(pred.astype(np.float64))
+        return np.vstack([data.y[:m], yhat])
+
+    @staticmethod
+    def _free_run(net: _Network, X: torch.Tensor, state, nu: int) -> np.ndarray:
+        """Autoregressive simulation: after the first step, feed back the network's own output.
+
+        The first step's past output is the last measured one of the initial
+        window (``X[:, 0, nu:]``); no later measured output is read.
+        """
+        prev = X[:, :1, nu:]
+        outs = []
+        for t in range(X.shape[1]):
+            out, state = net(torch.cat([X[:, t : t + 1, :nu], prev], dim=2), state)
+            outs.append(out[0, 0])
+            prev = out
+        return torch.stack(outs).numpy()
+
+    @classmethod
+    def _k_step(cls, net: _Network, X: torch.Tensor, state, k: int, nu: int) -> np.ndarray:
+        """ŷ(t | t-k) for every t, autoregressive mode.
+
+        A teacher-forced pass (measured y(t-1) as input) gives the state before
+        every step; then, from every origin o at once (a batch), k steps are run
+        whose first input is the measured y(o-1) and the others the network's own
+        outputs: the last one is ŷ(o+k-1 | o-1). Steps whose origin would lie
+        before the first sample are the simulation's.
+        """
+        n = X.shape[1]
+        h, c = state
+        hs, cs, one_step = [], [], []
+        for t in range(n):
+            hs.append(h)
+            cs.append(c)
+            out, (h, c) = net(X[:, t : t + 1], (h, c))
+            one_step.append(out[0, 0])
+        if k == 1:
+            return torch.stack(one_step).numpy()
+        result = torch.as_tensor(cls._free_run(net, X, state, nu))
+        origins = torch.arange(0, n - k + 1)
+        if origins.numel():
+            H = torch.cat([hs[o] for o in origins.tolist()], dim=1)
+            C = torch.cat([cs[o] for o in origins.tolist()], dim=1)
+            prev = X[0, origins, nu:].unsqueeze(1)
+            for j in range(k):
+                u = X[0, origins + j, :nu].unsqueeze(1)
+                out, (H, C) = net(torch.cat([u, prev], dim=2), (H, C))
+                prev = out
+            result[origins + k - 1] = out[:, 0]
+        return result.numpy()
+
+    # ------------------------------------------------------------ save/load
+    def _config(self) -> dict[str, Any]:
+        return {
+            "format": FORMAT, "format_version": FORMAT_VERSION, "package_version": __version__,
+            "params": self.get_params(),
+            "input_scaler": {"mean": self.input_scaler_.mean_.tolist(),
+                             "scale": self.input_scaler_.scale_.tolist()},
+            "output_scaler": {"mean": self.output_scaler_.mean_.tolist(),
+                              "scale": self.output_scaler_.scale_.tolist()},
+            "input_names": list(self.input_names_), "output_names": list(self.output_names_),
+            "dt": self.dt_, "n_inputs_network": int(self.network_.lstm.input_size),
+            "history": self.history_.reset_index().to_dict(orient="list"),
+            "best_epoch": int(self.best_epoch_),
+        }  # fmt: skip
+
+    def save(self, path: str | Path) -> Path:
+        """Write the weights (state_dict) and a JSON config (scalers, names, version) atomically."""
+        self._check_fitted()
+        payload = {"config": json.dumps(self._config()), "state_dict": self.network_.state_dict()}
+        with atomic_open(path, "wb") as fh:
+            torch.save(payload, fh)
+        return Path(path)
+
+    @classmethod
+    def load(cls, path: str | Path) -> LSTM:
+        """Read a file written by :meth:`save`.
+
+        ``torch.load(weights_only=True)`` is used: no code is ever unpickled.
+        """
+        path = Path(path)
+        if not path.is_file():
+            raise FileNotFoundError(f"no such LSTM file: {str(path)!r}")
+        try:
+            payload = torch.load(path, map_location="cpu", weights_only=True)
+            config = json.loads(payload["config"])
+            state = payload["state_dict"]
+        except Exception as exc:
+            raise DataFormatError(
+                f"{path} is not an LSTM model saved by shaketable-sysid "
+                f"({type(exc).__name__}: {exc})"
+            ) from None
+        if config.get("format") != FORMAT:
+            raise DataFormatError(f"{path} holds {config.get('format')!r}, not a {FORMAT!r} model")
+        if config.get("format_version") != FORMAT_VERSION:
+            raise DataFormatError(
+                f"{path} was saved in format version {config.get('format_version')} by "
+                f"shaketable-sysid {config.get('package_version')}; this version "
+                f"({__version__}) reads format version {FORMAT_VERSION}"
+            )
+        est = cls(**config["params"])
+        est._validate_params()
+        nu, ny = len(config["input_names"]), len(config["output_names"])
+        for attr, key in (("input_scaler_", "input_scaler"), ("output_scaler_", "output_scaler")):
+            sc = StandardScaler()
+            sc.mean_ = np.array(config[key]["mean"])
+            sc.scale_ = np.array(config[key]["scale"])
+            sc.var_ = sc.scale_**2
+            sc.n_features_in_ = sc.mean_.size
+            setattr(est, attr, sc)
+        net = _Network(
+            int(config["n_inputs_network"]),
+            nu,
+            ny,
+            int(est.hidden_size),
+            int(est.num_layers),
+            int(est.init_window),
+        )
+        try:
+            net.load_state_dict(state)
+        except RuntimeError as exc:
+            raise DataFormatError(
+                f"{path}: the weights do not fit the saved configuration ({exc})"
+            ) from None
+        est.network_ = net.eval()
+        est.history_ = pd.DataFrame(config["history"]).set_index("epoch")
+        est.best_epoch_ = int(config["best_epoch"])
+        est.n_parameters_ = int(sum(p.numel() for p in net.parameters()))
+        est.n_inputs_, est.n_outputs_ = nu, ny
+        est.input_names_ = tuple(config["input_names"])
+        est.output_names_ = tuple(config["output_names"])
+        est.dt_ = float(config["dt"])
+        return est
