@@ -30,13 +30,14 @@ test: $(STAMP)
 	$(BIN)/python -m pytest
 
 reproduce: $(STAMP)
-	$(BIN)/sysid reproduce --out reports
+	$(BIN)/sysid reproduce --out reports --store results/paper.sqlite
 
 bench: $(STAMP)
 	$(BIN)/python bench/bench_arx.py
 	$(BIN)/python bench/bench_plants.py
 	$(BIN)/python bench/bench_recursive.py
 	$(BIN)/python bench/bench_lstm.py
+	$(BIN)/python bench/bench_reproduce.py
 
 lint: $(STAMP)
 	$(BIN)/ruff check .

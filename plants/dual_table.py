@@ -354,6 +354,21 @@ class DualTable(PlantSimulation):
         resp = self.transfer_matrix(output).frequency_response(2 * np.pi * f)
         return np.moveaxis(np.asarray(resp.frdata), -1, 0)
 
+    def recorded_frequency_response(
+        self, freqs_hz: Any, dt: float, *, antialias: bool = True
+    ) -> np.ndarray:
+        """Frequency response of the sampled system the data come from, shape (F, 2, 2).
+
+        From the references held over each sample (zero-order hold) to the
+        measured accelerations sampled every ``dt`` (through the recorder's
+        anti-aliasing filter by default): what an identified discrete model
+        of :meth:`simulate`'s data should match, ``G(e^{jωdt})``.
+        """
+        Ad, Bd, C, D = self.discretize(dt, ("acc1", "acc2"), antialias=antialias)
+        z = np.exp(2j * np.pi * np.atleast_1d(np.asarray(freqs_hz, dtype=float)) * dt)
+        eye = np.eye(Ad.shape[0])
+        return np.array([C @ np.linalg.solve(zk * eye - Ad, Bd) + D for zk in z])
+
     def loop_transfer(self, table: int = 1) -> control.StateSpace:
         """Loop transfer function of table ``table``'s loop, cut at its valve command.
 

@@ -11,6 +11,12 @@
     The shipped earthquake records; one record's figures and response spectrum.
 ``sysid simulate --wave NAME --plant linear|nonlinear --out FILE``
     Simulate the dual table under a paper wave and save the IOData.
+``sysid study run CONFIG [--store DB] [--n-jobs N] [--scheduler ADDRESS]``
+    Run a comparative study; runs already in the store are skipped.
+``sysid results list|export OUT [--store DB]``
+    The runs in a results store; the tidy results as CSV or Parquet.
+``sysid report RESULTS [--out DIR]``
+    Tables, figures and the report page of a study from its store.
 ``sysid reproduce [--out DIR]``
     The main job: see :mod:`sysid.reproduce`.
 """
@@ -107,8 +113,65 @@ def _cmd_estimators(args: argparse.Namespace, extra: Sequence[str]) -> int:
 def _cmd_reproduce(args: argparse.Namespace, extra: Sequence[str]) -> int:
     from sysid import reproduce
 
-    paths = reproduce.run(out=args.out)
+    parts = tuple(args.parts.split(",")) if args.parts else reproduce.PARTS
+    paths = reproduce.run(
+        out=args.out,
+        parts=parts,
+        config=args.config,
+        store=args.store,
+        n_jobs=args.n_jobs,
+        progress=not args.no_progress,
+    )
     for p in paths:
+        print(f"wrote {p}")
+    return 0
+
+
+def _cmd_study_run(args: argparse.Namespace, extra: Sequence[str]) -> int:
+    from sysid.study import load_config, run_study
+
+    cfg = load_config(args.config)
+    results = run_study(
+        cfg, args.store, n_jobs=args.n_jobs, scheduler=args.scheduler, progress=not args.no_progress
+    )
+    runs = results["config_hash"].nunique()
+    print(
+        f"study {cfg.name!r}: {runs} runs in {args.store} "
+        f"({results.attrs['executed']} executed now, "
+        f"{runs - results.attrs['executed']} from the store), {len(results)} result rows"
+    )
+    return 0
+
+
+def _cmd_results(args: argparse.Namespace, extra: Sequence[str]) -> int:
+    from sysid.study import ResultsStore
+
+    with ResultsStore(args.store) as db:
+        if args.results_command == "list":
+            runs = db.runs()
+            if runs.empty:
+                print(f"{args.store}: no runs")
+                return 0
+            table = pd.DataFrame({
+                "study": runs["study"],
+                "plant": runs["spec"].map(lambda s: s["plant"]["name"]),
+                "protocol": runs["spec"].map(lambda s: s["protocol"]["name"]),
+                "estimator": runs["spec"].map(lambda s: s["estimator"]["name"]),
+                "seed": runs["spec"].map(lambda s: s["seed"]),
+                "fit s": runs["fit_seconds"].round(3),
+                "hash": runs["config_hash"],
+            })  # fmt: skip
+            print(table.to_string(index=False))
+        else:
+            path = db.export(args.out, study=args.study)
+            print(f"wrote {path}")
+    return 0
+
+
+def _cmd_report(args: argparse.Namespace, extra: Sequence[str]) -> int:
+    from sysid.report import write_report
+
+    for p in write_report(args.results, args.out, study=args.study):
         print(f"wrote {p}")
     return 0
 
@@ -247,8 +310,50 @@ def build_parser() -> argparse.ArgumentParser:
     )
     sim.set_defaults(func=_cmd_simulate, extra_ok=False)
 
-    rep = sub.add_parser("reproduce", help="run the main job and write its report")
+    study = sub.add_parser("study", help="comparative studies")
+    ssub = study.add_subparsers(dest="study_command", required=True, metavar="WHAT")
+    srun = ssub.add_parser("run", help="run a study from a TOML configuration")
+    srun.add_argument("config", help="study configuration (.toml)")
+    srun.add_argument("--store", default="results/study.sqlite", help="results store (SQLite)")
+    srun.add_argument("--n-jobs", type=int, default=None, help="worker processes (default: config)")
+    srun.add_argument(
+        "--scheduler", default=None, help="Dask scheduler address, e.g. tcp://host:8786"
+    )
+    srun.add_argument("--no-progress", action="store_true", help="no progress bar")
+    srun.set_defaults(func=_cmd_study_run, extra_ok=False)
+
+    res = sub.add_parser("results", help="list or export a results store")
+    rsub = res.add_subparsers(dest="results_command", required=True, metavar="WHAT")
+    rl = rsub.add_parser("list", help="the runs in the store")
+    rl.add_argument("--store", default="results/study.sqlite")
+    rl.set_defaults(func=_cmd_results, extra_ok=False)
+    rx = rsub.add_parser("export", help="write the tidy results to .csv or .parquet")
+    rx.add_argument("out", help="output file (.csv or .parquet)")
+    rx.add_argument("--store", default="results/study.sqlite")
+    rx.add_argument("--study", default=None, help="only this study")
+    rx.set_defaults(func=_cmd_results, extra_ok=False)
+
+    rpt = sub.add_parser("report", help="write the report of a study from its results store")
+    rpt.add_argument("results", help="results store (SQLite)")
+    rpt.add_argument("--out", default="reports", help="output folder (default: reports)")
+    rpt.add_argument("--study", default=None, help="the study (when the store holds several)")
+    rpt.set_defaults(func=_cmd_report, extra_ok=False)
+
+    rep = sub.add_parser(
+        "reproduce", help="run the main job (configs/paper.toml) and write its reports"
+    )
     rep.add_argument("--out", default="reports", help="output folder (default: reports)")
+    rep.add_argument(
+        "--store", default="results/paper.sqlite", help="results store of the paper study"
+    )
+    rep.add_argument(
+        "--config", default=None, help="study configuration (default: configs/paper.toml)"
+    )
+    rep.add_argument("--n-jobs", type=int, default=None, help="worker processes (default: config)")
+    rep.add_argument(
+        "--parts", default=None, help="comma-separated subset of paper,synthetic,plant,tracking"
+    )
+    rep.add_argument("--no-progress", action="store_true", help="no progress bar")
     rep.set_defaults(func=_cmd_reproduce, extra_ok=False)
     return parser
 
@@ -267,7 +372,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         parser.error(f"unrecognized arguments: {' '.join(extra)}")
     try:
         return args.func(args, extra)
-    except (ValueError, TypeError, FileNotFoundError, ImportError, RuntimeError) as exc:
+    except (ValueError, TypeError, FileNotFoundError, ImportError, RuntimeError, KeyError) as exc:
         print(f"sysid {args.command}: error: {exc}", file=sys.stderr)
         return 2
 

@@ -6,7 +6,8 @@ pyplot state), so they work headless and in worker processes.
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+import hashlib
+from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 
 import numpy as np
@@ -15,15 +16,62 @@ from matplotlib.figure import Figure
 
 from sysid._atomic import atomic_open
 
-__all__ = ["bode_magnitude", "save_figure", "spectrum_figure", "time_overlay"]
+__all__ = [
+    "bode_magnitude",
+    "data_key",
+    "save_cached",
+    "save_figure",
+    "spectrum_figure",
+    "time_overlay",
+]
 
 
-def save_figure(fig: Figure, path: str | Path, dpi: int = 110) -> Path:
-    """Save ``fig`` as PNG at ``path`` atomically."""
+def save_figure(fig: Figure, path: str | Path, dpi: int = 110, key: str | None = None) -> Path:
+    """Save ``fig`` as PNG at ``path`` atomically (``key`` is stored in the PNG's text)."""
     FigureCanvasAgg(fig)
+    meta = {"Software": None}
+    if key is not None:
+        meta["sysid-key"] = key
     with atomic_open(path, "wb") as fh:
-        fig.savefig(fh, format="png", dpi=dpi, metadata={"Software": None})
+        fig.savefig(fh, format="png", dpi=dpi, metadata=meta)
     return Path(path)
+
+
+def data_key(*parts: object) -> str:
+    """A digest of the arrays and values a figure is drawn from (and the package version)."""
+    from sysid import __version__
+
+    h = hashlib.sha256(__version__.encode())
+    for part in parts:
+        if isinstance(part, np.ndarray):
+            h.update(str(part.dtype).encode() + str(part.shape).encode())
+            h.update(np.ascontiguousarray(part).tobytes())
+        elif isinstance(part, Mapping):
+            for k in sorted(part):
+                h.update(str(k).encode())
+                h.update(data_key(part[k]).encode())
+        else:
+            h.update(repr(part).encode())
+    return h.hexdigest()[:24]
+
+
+def save_cached(build: Callable[[], Figure], path: str | Path, key: str) -> Path:
+    """Draw and save ``build()`` unless ``path`` already holds a PNG drawn from the same data.
+
+    Reports rerun from a results store redraw nothing that has not changed;
+    drawing is most of a report's time.
+    """
+    path = Path(path)
+    if path.is_file():
+        try:
+            from PIL import Image
+
+            with Image.open(path) as img:
+                if img.text.get("sysid-key") == key:
+                    return path
+        except Exception:  # an unreadable file is simply redrawn
+            pass
+    return save_figure(build(), path, key=key)
 
 
 def time_overlay(

@@ -64,30 +64,55 @@ def _metrics(model: ARX, system: KnownARXSystem, data: IOData) -> pd.DataFrame:
     return df[cols]
 
 
-PARTS = ("synthetic", "plant", "tracking", "lstm")
+PARTS = ("paper", "synthetic", "plant", "tracking")
 
 
-def run(out: str | Path = "reports", parts: tuple[str, ...] = PARTS) -> list[Path]:
-    """Write the main job's reports under ``out``; return the paths written.
+def paper_config() -> Path:
+    """The shipped configuration of the paper study (``configs/paper.toml``)."""
+    from importlib import resources
 
-    ``parts`` selects among: ``synthetic`` (a known system identified end to
-    end, ``synthetic_arx.md``), ``plant`` (the dual table and its tuning,
-    ``dual_table.md``), ``tracking`` (batch ARX, RLS and the Kalman tracker on
-    a cracking specimen, ``damage_tracking.md``) and ``lstm`` (the LSTM on the
-    seed's protocol and on a designed input, ``lstm.md``).
+    return Path(str(resources.files("sysid") / "configs" / "paper.toml"))
+
+
+def run(
+    out: str | Path = "reports",
+    parts: tuple[str, ...] = PARTS,
+    *,
+    config: str | Path | None = None,
+    store: str | Path = "results/paper.sqlite",
+    n_jobs: int | None = None,
+    progress: bool = True,
+) -> list[Path]:
+    """The main job: write the reports under ``out``; return the paths written.
+
+    ``parts`` selects among: ``paper`` (the study of ``configs/paper.toml`` —
+    four waves, linear and nonlinear plants, all four estimators and the
+    baselines — run through the results ``store`` and reported in
+    ``paper_reproduction.md``), ``synthetic`` (a known system identified end
+    to end, ``synthetic_arx.md``), ``plant`` (the dual table and its tuning,
+    ``dual_table.md``) and ``tracking`` (batch ARX, RLS and the Kalman tracker
+    on a cracking specimen, ``damage_tracking.md``). Running again reuses the
+    runs already in the store.
     """
-    from sysid.lstm_report import write_lstm_report
     from sysid.plant_report import write_plant_report
+    from sysid.report import write_report
+    from sysid.study import load_config, run_study
     from sysid.tracking_report import write_tracking_report
 
     unknown = sorted(set(parts) - set(PARTS))
     if unknown:
         raise ValueError(f"unknown report parts {unknown}; valid: {list(PARTS)}")
+
+    def paper() -> list[Path]:
+        cfg = load_config(config or paper_config())
+        run_study(cfg, store, n_jobs=n_jobs, progress=progress)
+        return write_report(store, out, study=cfg.name)
+
     writers = {
+        "paper": paper,
         "synthetic": lambda: _synthetic_arx(Path(out)),
         "plant": lambda: write_plant_report(out),
         "tracking": lambda: write_tracking_report(out),
-        "lstm": lambda: write_lstm_report(out),
     }
     return [path for part in PARTS if part in parts for path in writers[part]()]
 

@@ -5,7 +5,6 @@ from __future__ import annotations
 import pytest
 
 from sysid import reproduce
-from sysid.lstm_report import write_lstm_report
 
 CHEAP = ("synthetic", "plant", "tracking")
 
@@ -42,18 +41,32 @@ def test_reproduce_writes_reports_and_is_deterministic(tmp_path):
         reproduce.run(out=tmp_path, parts=("everything",))
 
 
-def test_lstm_report_has_every_wave_and_table(tmp_path):
-    paths = write_lstm_report(tmp_path, epochs=2, stride=20)
-    text = (tmp_path / "lstm.md").read_text()
-    for needle in (
-        "El Centro",
-        "stand-in for Wenchuan 2008",
-        "stand-in for Taft 1952",
-        "Artificial",
-        "seed RMSE dB",
-        "identity ŷ=u",
-        "free-run simulation",
-    ):
-        assert needle in text
-    assert text.count("| acc1 |") == 8 and text.count("| acc2 |") == 8
-    assert len(paths) == 6
+def test_reproduce_runs_the_study_from_a_config_and_reuses_the_store(tmp_path):
+    from tests.test_report import CONFIG
+
+    cfg = tmp_path / "mini.toml"
+    cfg.write_text(CONFIG.replace('name = "mini"', 'name = "paper"'))
+    store = tmp_path / "paper.sqlite"
+    paths = reproduce.run(
+        out=tmp_path / "out", parts=("paper",), config=cfg, store=store, progress=False
+    )
+    assert (tmp_path / "out" / "paper_reproduction.md") in paths
+    assert (tmp_path / "out" / "paper_reproduction_results.csv").exists()
+    again = reproduce.run(
+        out=tmp_path / "out2", parts=("paper",), config=cfg, store=store, progress=False
+    )
+    assert len(again) == len(paths)
+    assert (tmp_path / "out" / "paper_reproduction_table.csv").read_text() == (
+        tmp_path / "out2" / "paper_reproduction_table.csv"
+    ).read_text()
+
+
+def test_the_shipped_paper_config_is_valid():
+    from sysid.study import expand, load_config
+
+    cfg = load_config(reproduce.paper_config())
+    assert cfg.name == "paper" and set(cfg.waves) == {"elcentro", "chichi", "kobe", "artificial"}
+    names = {e.name for e in cfg.estimators}
+    assert names == {"arx", "rls", "kalman", "lstm"}
+    assert {p.kind for p in cfg.plants} == {"linear", "nonlinear"}
+    assert len(expand(cfg)) == 2 * 2 * (2 + 4)

@@ -1,0 +1,82 @@
+"""Benchmark: the main job, ``make reproduce`` (issue: comparative studies).
+
+Targets: at most 5 minutes on this 2-core machine (goal 3), and a rerun from
+the results store within 10 s. Runs ``sysid reproduce`` twice in fresh
+processes: first with an empty store (every run computed, two worker
+processes), then again with the store kept (every run read back). The
+reports go to a scratch folder, so the committed ones are not touched.
+
+Run: ``python bench/bench_reproduce.py`` (writes its section of reports/benchmarks.md).
+"""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import common  # puts the repository on sys.path
+
+
+def _run(out: Path, store: Path, parts: str | None = None) -> float:
+    cmd = [
+        sys.executable,
+        "-m",
+        "sysid.cli",
+        "reproduce",
+        "--out",
+        str(out),
+        "--store",
+        str(store),
+        "--no-progress",
+    ]
+    if parts:
+        cmd += ["--parts", parts]
+    t0 = time.perf_counter()
+    subprocess.run(cmd, check=True, capture_output=True, cwd=common.ROOT)
+    return time.perf_counter() - t0
+
+
+def main() -> None:
+    with tempfile.TemporaryDirectory() as tmp:
+        out, store = Path(tmp) / "reports", Path(tmp) / "paper.sqlite"
+        fresh = _run(out, store)
+        rerun = _run(out, store)
+        paper_only = _run(out, store, "paper")
+    ok = fresh <= 300 and rerun <= 10
+    goal = " (goal met)" if fresh <= 180 else ""
+    rows = "\n".join(
+        [
+            f"| `sysid reproduce`, empty results store | {fresh:.0f} s | <= 300 s, goal 180 s: "
+            f"{'met' if fresh <= 300 else 'NOT MET'}{goal} |",
+            f"| `sysid reproduce` again, every run from the store | {rerun:.1f} s | <= 10 s: "
+            f"{'met' if rerun <= 10 else 'NOT MET'} |",
+            f"| of which the paper study and its report alone | {paper_only:.1f} s | |",
+        ]
+    )
+    body = f"""
+Script: `bench/bench_reproduce.py`. Machine: {common.machine()}.
+
+`sysid reproduce` (what `make reproduce` runs) in a fresh process each time:
+the paper study of `configs/paper.toml` — 24 runs: 4 waves, linear and
+nonlinear plants, two training protocols, ARX, RLS, the Kalman tracker and the
+LSTM plus the references, in 2 worker processes — its report, and the
+synthetic, plant and damage-tracking reports.
+
+| what | wall time | target |
+|---|---|---|
+{rows}
+
+The fresh run is dominated by the four LSTM trainings (about 50 s each, two
+at a time); the rerun recomputes only the three small reports that are not
+studies. Both targets: {"met" if ok else "NOT MET"}.
+"""
+    print(body)
+    path = common.write_section("reproduce", "The main job: make reproduce", body)
+    print(f"wrote {path}")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,361 @@
+"""Declaring a comparative study: in Python or in a TOML file, validated before any run.
+
+A study is the product of
+
+* **plants** — named variants of the dual table (``kind = "linear"`` or
+  ``"nonlinear"``, with optional overrides of ``table``, ``table2``,
+  ``specimen`` and ``controller`` parameters);
+* **excitation modes**, **noise levels** (SNR in dB, or none) and **seeds**;
+* **protocols** — how the estimator is trained: the seed's (``train =
+  "elcentro"``: the training half of one wave) or a designed identification
+  input (``input = "noise" | "multisine" | "prbs"`` with its settings);
+* **estimators** — registry names with hyperparameters.
+
+Every estimator is tested on the test halves of the same waves. A TOML file::
+
+    [study]
+    name = "paper"
+    seeds = [0]
+
+    [data]
+    waves = ["elcentro", "chichi", "kobe", "artificial"]
+    modes = ["delayed"]
+    snr_db = ["none"]
+
+    [plants.linear]
+    kind = "linear"
+
+    [protocols.seed]
+    train = "elcentro"
+
+    [estimators.arx]
+    type = "arx"
+    na = 4
+
+Errors name the file, the key and the valid options — before anything runs.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import sys
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from plants import PAPER_WAVES, ControllerGains, SpecimenParameters, TableParameters
+from plants.datasets import MODES
+from sysid import registry
+from sysid.data import to_json
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # pragma: no cover - Python 3.10
+    import tomli as tomllib
+
+__all__ = [
+    "ConfigError",
+    "EstimatorSpec",
+    "PlantSpec",
+    "ProtocolSpec",
+    "StudyConfig",
+    "load_config",
+]
+
+INPUTS = ("noise", "multisine", "prbs")
+PLANT_KINDS = ("linear", "nonlinear")
+OVERRIDES = {"table": TableParameters, "table2": TableParameters, "specimen": SpecimenParameters,
+             "controller": ControllerGains}  # fmt: skip
+DATA_KEYS = {"dt", "duration", "split", "waves", "modes", "snr_db", "delay", "pga", "highpass_hz",
+             "lowpass_hz"}  # fmt: skip
+
+
+class ConfigError(ValueError):
+    """A study configuration is invalid; the message names the file, key and valid options."""
+
+
+def _where(source: str | None, key: str) -> str:
+    return f"{source}: [{key}]" if source else f"[{key}]"
+
+
+@dataclass(frozen=True)
+class PlantSpec:
+    """A named plant variant: ``kind`` and parameter overrides."""
+
+    name: str
+    kind: str = "linear"
+    overrides: Mapping[str, Mapping[str, Any]] = field(default_factory=dict)
+
+    def build(self):
+        """The plant object (validated like any plant)."""
+        from plants import DualTable, NonlinearDualTable
+
+        args = {}
+        for part, values in self.overrides.items():
+            base = OVERRIDES[part]()
+            args[part] = dataclasses.replace(base, **values)
+        if "table" in args and "table2" not in args:
+            args["table2"] = args["table"]
+        linear = DualTable(**args)
+        if self.kind == "linear":
+            return linear
+        return NonlinearDualTable(
+            linear.table1, linear.table2, linear.specimen, linear.gains1, linear.gains2
+        )
+
+
+@dataclass(frozen=True)
+class ProtocolSpec:
+    """How estimators are trained: on one wave's training half, or on a designed input."""
+
+    name: str
+    train: str | None = None
+    input: str | None = None
+    settings: Mapping[str, Any] = field(default_factory=dict)
+
+    @property
+    def label(self) -> str:
+        if self.train is not None:
+            return f"trained on the training half of {self.train}"
+        return f"trained on a designed identification input ({self.input})"
+
+
+@dataclass(frozen=True)
+class EstimatorSpec:
+    """A named estimator: its registry ``type`` and hyperparameters."""
+
+    name: str
+    type: str
+    params: Mapping[str, Any] = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class StudyConfig:
+    """A whole study (module docstring); build with :func:`load_config` or directly."""
+
+    name: str
+    plants: tuple[PlantSpec, ...]
+    protocols: tuple[ProtocolSpec, ...]
+    estimators: tuple[EstimatorSpec, ...]
+    waves: tuple[str, ...] = tuple(PAPER_WAVES)
+    modes: tuple[str, ...] = ("delayed",)
+    snr_db: tuple[float | None, ...] = (None,)
+    seeds: tuple[int, ...] = (0,)
+    data: Mapping[str, Any] = field(default_factory=dict)
+    n_jobs: int = 1
+    source: str | None = None
+
+    def validate(self) -> None:
+        """Check everything that can be checked without running; raise :class:`ConfigError`."""
+        src = self.source
+        if not self.name or not isinstance(self.name, str):
+            raise ConfigError(f"{_where(src, 'study')} name must be a non-empty string")
+        for key, items in (
+            ("plants", self.plants),
+            ("protocols", self.protocols),
+            ("estimators", self.estimators),
+        ):
+            if not items:
+                raise ConfigError(f"{src or 'study'}: no [{key}] given; a study needs at least one")
+            names = [i.name for i in items]
+            if len(set(names)) != len(names):
+                raise ConfigError(f"{src or 'study'}: repeated names in [{key}]: {names}")
+        unknown = [w for w in self.waves if w not in PAPER_WAVES]
+        if unknown or not self.waves:
+            raise ConfigError(
+                f"{_where(src, 'data')} waves {unknown or '[]'} are not paper waves; "
+                f"valid: {list(PAPER_WAVES)}"
+            )
+        bad = [m for m in self.modes if m not in MODES]
+        if bad or not self.modes:
+            raise ConfigError(f"{_where(src, 'data')} modes {bad or '[]'}: valid: {list(MODES)}")
+        for s in self.snr_db:
+            if s is not None and (isinstance(s, bool) or not isinstance(s, (int, float))):
+                raise ConfigError(
+                    f"{_where(src, 'data')} snr_db entries must be numbers (dB) or "
+                    f"'none'; got {s!r}"
+                )
+        for seed in self.seeds:
+            if isinstance(seed, bool) or not isinstance(seed, int):
+                raise ConfigError(f"{_where(src, 'study')} seeds must be integers; got {seed!r}")
+        extra = sorted(set(self.data) - (DATA_KEYS - {"waves", "modes", "snr_db"}))
+        if extra:
+            raise ConfigError(
+                f"{_where(src, 'data')} unknown keys {extra}; valid: {sorted(DATA_KEYS)}"
+            )
+        if isinstance(self.n_jobs, bool) or not isinstance(self.n_jobs, int) or self.n_jobs == 0:
+            raise ConfigError(
+                f"{_where(src, 'study')} n_jobs must be a non-zero integer; got {self.n_jobs!r}"
+            )
+        try:
+            from plants.datasets import DatasetConfig
+
+            DatasetConfig(**{k: v for k, v in self.data.items()}).validate()
+        except (TypeError, ValueError) as exc:
+            raise ConfigError(f"{_where(src, 'data')} {exc}") from None
+        for p in self.plants:
+            self._validate_plant(p)
+        for p in self.protocols:
+            self._validate_protocol(p)
+        for e in self.estimators:
+            self._validate_estimator(e)
+
+    def _validate_plant(self, p: PlantSpec) -> None:
+        key = f"plants.{p.name}"
+        if p.kind not in PLANT_KINDS:
+            raise ConfigError(
+                f"{_where(self.source, key)} kind = {p.kind!r}; valid: {list(PLANT_KINDS)}"
+            )
+        for part, values in p.overrides.items():
+            if part not in OVERRIDES:
+                raise ConfigError(
+                    f"{_where(self.source, key)} unknown key {part!r}; valid: "
+                    f"{['kind', *OVERRIDES]}"
+                )
+            fields = [f.name for f in dataclasses.fields(OVERRIDES[part])]
+            unknown = sorted(set(values) - set(fields))
+            if unknown:
+                raise ConfigError(
+                    f"{_where(self.source, key + '.' + part)} unknown parameters "
+                    f"{unknown}; valid: {fields}"
+                )
+        try:
+            p.build()
+        except (TypeError, ValueError) as exc:
+            raise ConfigError(f"{_where(self.source, key)} {exc}") from None
+
+    def _validate_protocol(self, p: ProtocolSpec) -> None:
+        key = f"protocols.{p.name}"
+        if (p.train is None) == (p.input is None):
+            raise ConfigError(
+                f"{_where(self.source, key)} give exactly one of train = WAVE (the seed's "
+                "protocol) or input = 'noise'|'multisine'|'prbs' (a designed input)"
+            )
+        if p.train is not None and p.train not in PAPER_WAVES:
+            raise ConfigError(
+                f"{_where(self.source, key)} train = {p.train!r}; valid: {list(PAPER_WAVES)}"
+            )
+        if p.input is not None:
+            if p.input not in INPUTS:
+                raise ConfigError(
+                    f"{_where(self.source, key)} input = {p.input!r}; valid: {list(INPUTS)}"
+                )
+            allowed = {"duration", "amplitude", "band", "levels", "level_seconds", "snr_db"}
+            unknown = sorted(set(p.settings) - allowed)
+            if unknown:
+                raise ConfigError(
+                    f"{_where(self.source, key)} unknown keys {unknown}; valid: "
+                    f"{['input', *sorted(allowed)]}"
+                )
+
+    def _validate_estimator(self, e: EstimatorSpec) -> None:
+        key = f"estimators.{e.name}"
+        if e.type not in registry.available():
+            raise ConfigError(
+                f"{_where(self.source, key)} type = {e.type!r} is not an estimator; "
+                f"valid: {registry.available()}"
+            )
+        try:
+            registry.create(e.type, **dict(e.params))
+        except TypeError as exc:
+            raise ConfigError(f"{_where(self.source, key)} {exc}") from None
+        except ValueError as exc:
+            raise ConfigError(f"{_where(self.source, key)} {exc}") from None
+
+    def to_dict(self) -> dict[str, Any]:
+        d = dataclasses.asdict(self)
+        d.pop("source")
+        return d
+
+    @property
+    def hash(self) -> str:
+        return hashlib.sha256(to_json(self.to_dict()).encode()).hexdigest()[:16]
+
+
+# ------------------------------------------------------------------ TOML
+def _table(doc: Mapping[str, Any], key: str, source: str) -> Mapping[str, Any]:
+    value = doc.get(key, {})
+    if not isinstance(value, Mapping):
+        raise ConfigError(f"{source}: [{key}] must be a table")
+    return value
+
+
+def _none(v: Any) -> Any:
+    return None if isinstance(v, str) and v.lower() == "none" else v
+
+
+def load_config(path: str | Path) -> StudyConfig:
+    """Read and validate a study TOML file (module docstring for its layout)."""
+    path = Path(path)
+    source = str(path)
+    try:
+        doc = tomllib.loads(path.read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        raise FileNotFoundError(f"no such study configuration: {source!r}") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError(f"{source}: not valid TOML ({exc})") from None
+    allowed = {"study", "data", "plants", "protocols", "estimators"}
+    unknown = sorted(set(doc) - allowed)
+    if unknown:
+        raise ConfigError(f"{source}: unknown tables {unknown}; valid: {sorted(allowed)}")
+    study = _table(doc, "study", source)
+    extra = sorted(set(study) - {"name", "seeds", "n_jobs"})
+    if extra:
+        raise ConfigError(
+            f"{source}: [study] unknown keys {extra}; valid: ['n_jobs', 'name', 'seeds']"
+        )
+    data = dict(_table(doc, "data", source))
+    extra = sorted(set(data) - DATA_KEYS)
+    if extra:
+        raise ConfigError(f"{source}: [data] unknown keys {extra}; valid: {sorted(DATA_KEYS)}")
+    waves = data.pop("waves", list(PAPER_WAVES))
+    modes = data.pop("modes", ["delayed"])
+    snr = [_none(s) for s in data.pop("snr_db", ["none"])]
+    for key, value in (("waves", waves), ("modes", modes)):
+        if not isinstance(value, list):
+            raise ConfigError(f"{source}: [data] {key} must be a list; got {value!r}")
+    data = {k: _none(v) for k, v in data.items()}
+    plants = []
+    for name, spec in _table(doc, "plants", source).items():
+        if not isinstance(spec, Mapping):
+            raise ConfigError(f"{source}: [plants.{name}] must be a table")
+        spec = dict(spec)
+        kind = spec.pop("kind", "linear")
+        for part, values in spec.items():
+            if not isinstance(values, Mapping):
+                raise ConfigError(
+                    f"{source}: [plants.{name}] {part} must be a table of parameters; "
+                    f"valid keys: {['kind', *OVERRIDES]}"
+                )
+        plants.append(PlantSpec(name=name, kind=kind, overrides=spec))
+    protocols = []
+    for name, spec in _table(doc, "protocols", source).items():
+        if not isinstance(spec, Mapping):
+            raise ConfigError(f"{source}: [protocols.{name}] must be a table")
+        spec = dict(spec)
+        protocols.append(
+            ProtocolSpec(
+                name=name,
+                train=spec.pop("train", None),
+                input=spec.pop("input", None),
+                settings=spec,
+            )
+        )
+    estimators = []
+    for name, spec in _table(doc, "estimators", source).items():
+        if not isinstance(spec, Mapping) or "type" not in spec:
+            raise ConfigError(
+                f"{source}: [estimators.{name}] needs type = one of {registry.available()}"
+            )
+        spec = dict(spec)
+        estimators.append(EstimatorSpec(name=name, type=spec.pop("type"), params=spec))
+    cfg = StudyConfig(
+        name=study.get("name", path.stem), plants=tuple(plants), protocols=tuple(protocols),
+        estimators=tuple(estimators), waves=tuple(waves), modes=tuple(modes), snr_db=tuple(snr),
+        seeds=tuple(study.get("seeds", [0])), data=data, n_jobs=study.get("n_jobs", 1),
+        source=source,
+    )  # fmt: skip
+    cfg.validate()
+    return cfg

@@ -1,0 +1,231 @@
+"""The results store: SQLite (standard library), one atomic transaction per finished run.
+
+Tables:
+
+``meta``
+    ``key``/``value``: the schema version and the package that created it.
+``runs``
+    One row per finished run: its config hash (primary key), study, the run's
+    full description (JSON), fit and predict seconds, and when it finished.
+``results``
+    The tidy rows (:data:`COLUMNS`), keyed by the run's hash.
+``artifacts``
+    Arrays a report draws (predictions, parameter trajectories, loss
+    curves, frequency responses), as compressed ``.npz`` bytes per run.
+
+A run's rows, its artifacts and its ``runs`` entry are written in one
+transaction: an interrupted study leaves only complete runs, and running it
+again skips exactly those (same config hash) and loses nothing. A file that
+is not a results store is never replaced: opening it raises
+:class:`ResultsStoreError`.
+"""
+
+from __future__ import annotations
+
+import io
+import json
+import sqlite3
+import time
+from collections.abc import Iterable, Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from sysid import __version__
+from sysid._atomic import atomic_open
+
+__all__ = ["COLUMNS", "ResultsStore", "ResultsStoreError"]
+
+SCHEMA_VERSION = "1"  # bump when the tables change
+
+#: Columns of the tidy results table.
+COLUMNS = (
+    "study", "config_hash", "plant", "excitation", "snr_db", "seed", "protocol", "estimator",
+    "wave", "table", "mode", "split", "metric", "value", "fit_seconds", "predict_seconds",
+    "versions", "note",
+)  # fmt: skip
+
+_SCHEMA = f"""
+CREATE TABLE IF NOT EXISTS meta (key TEXT PRIMARY KEY, value TEXT NOT NULL);
+CREATE TABLE IF NOT EXISTS runs (
+    config_hash TEXT PRIMARY KEY, study TEXT NOT NULL, spec TEXT NOT NULL,
+    fit_seconds REAL, predict_seconds REAL, finished REAL NOT NULL, warnings TEXT NOT NULL
+);
+CREATE TABLE IF NOT EXISTS results (
+    study TEXT, config_hash TEXT, plant TEXT, excitation TEXT, snr_db REAL, seed INTEGER,
+    protocol TEXT, estimator TEXT, wave TEXT, "table" TEXT, mode TEXT, split TEXT, metric TEXT,
+    value REAL, fit_seconds REAL, predict_seconds REAL, versions TEXT, note TEXT
+);
+CREATE INDEX IF NOT EXISTS results_hash ON results (config_hash);
+CREATE TABLE IF NOT EXISTS artifacts (config_hash TEXT PRIMARY KEY, data BLOB NOT NULL);
+INSERT OR IGNORE INTO meta VALUES ('schema_version', '{SCHEMA_VERSION}');
+INSERT OR IGNORE INTO meta VALUES ('created_by', 'shaketable-sysid {__version__}');
+"""
+
+
+class ResultsStoreError(RuntimeError):
+    """The file is not a usable results store (it is left untouched)."""
+
+
+def _pack(arrays: Mapping[str, np.ndarray]) -> bytes:
+    buf = io.BytesIO()
+    np.savez_compressed(buf, **{k: np.asarray(v) for k, v in arrays.items()})
+    return buf.getvalue()
+
+
+def _unpack(blob: bytes) -> dict[str, np.ndarray]:
+    with np.load(io.BytesIO(blob), allow_pickle=False) as z:
+        return {k: z[k] for k in z.files}
+
+
+class ResultsStore:
+    """A SQLite results store at ``path`` (created if absent)."""
+
+    def __init__(self, path: str | Path) -> None:
+        self.path = Path(path)
+        existed = self.path.exists()
+        if existed and not self.path.is_file():
+            raise ResultsStoreError(f"{self.path} is not a file")
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        try:
+            self._conn = sqlite3.connect(self.path, timeout=30.0)
+            if existed:
+                tables = {
+                    r[0]
+                    for r in self._conn.execute("SELECT name FROM sqlite_master WHERE type='table'")
+                }
+                if not {"meta", "runs", "results", "artifacts"} <= tables:
+                    raise ResultsStoreError(
+                        f"{self.path} is an SQLite database but not a shaketable-sysid results "
+                        "store "
+                        f"(tables {sorted(tables)}); it is left untouched — use another path"
+                    )
+                version = self._conn.execute(
+                    "SELECT value FROM meta WHERE key = 'schema_version'"
+                ).fetchone()
+                if version is None or version[0] != SCHEMA_VERSION:
+                    raise ResultsStoreError(
+                        f"{self.path} has results-store schema {version and version[0]!r}; this "
+                        f"version reads schema {SCHEMA_VERSION!r}; it is left untouched"
+                    )
+            else:
+                self._conn.executescript(_SCHEMA)
+                self._conn.commit()
+        except sqlite3.DatabaseError as exc:
+            raise ResultsStoreError(
+                f"{self.path} is not a readable results database ({exc}); it is left untouched — "
+                "move it away or choose another path to start a new store"
+            ) from None
+
+    def close(self) -> None:
+        self._conn.close()
+
+    def __enter__(self) -> ResultsStore:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    # ----------------------------------------------------------------- writes
+    def add_run(
+        self,
+        config_hash: str,
+        study: str,
+        spec: Mapping[str, Any],
+        rows: Sequence[Mapping],
+        artifacts: Mapping[str, np.ndarray],
+        fit_seconds: float,
+        predict_seconds: float,
+        warnings: Sequence[str] = (),
+    ) -> None:
+        """Record one finished run — rows, artifacts and its entry — in one transaction."""
+        blob = _pack(artifacts)
+        values = [tuple(r.get(c) for c in COLUMNS) for r in rows]
+        with self._conn:
+            self._conn.execute("DELETE FROM results WHERE config_hash = ?", (config_hash,))
+            self._conn.executemany(
+                f"INSERT INTO results VALUES ({', '.join('?' * len(COLUMNS))})", values
+            )
+            self._conn.execute(
+                "INSERT OR REPLACE INTO artifacts VALUES (?, ?)", (config_hash, blob)
+            )
+            self._conn.execute(
+                "INSERT OR REPLACE INTO runs VALUES (?, ?, ?, ?, ?, ?, ?)",
+                (
+                    config_hash,
+                    study,
+                    json.dumps(spec, sort_keys=True),
+                    fit_seconds,
+                    predict_seconds,
+                    time.time(),
+                    json.dumps(list(warnings)),
+                ),
+            )
+
+    # ------------------------------------------------------------------ reads
+    def finished(self) -> set[str]:
+        """Config hashes of the runs already stored."""
+        return {r[0] for r in self._conn.execute("SELECT config_hash FROM runs")}
+
+    def runs(self) -> pd.DataFrame:
+        """The finished runs: hash, study, fit/predict seconds, and the run description."""
+        df = pd.read_sql_query("SELECT * FROM runs ORDER BY finished", self._conn)
+        df["spec"] = df["spec"].map(json.loads)
+        df["warnings"] = df["warnings"].map(json.loads)
+        return df
+
+    def results(
+        self, study: str | None = None, hashes: Iterable[str] | None = None
+    ) -> pd.DataFrame:
+        """The tidy results, optionally of one study or of some runs, in a stable order."""
+        query = "SELECT * FROM results"
+        params: list[Any] = []
+        if study is not None:
+            query += " WHERE study = ?"
+            params.append(study)
+        df = pd.read_sql_query(query, self._conn, params=params)
+        if hashes is not None:
+            df = df[df["config_hash"].isin(set(hashes))]
+        order = [
+            "plant",
+            "excitation",
+            "snr_db",
+            "seed",
+            "protocol",
+            "estimator",
+            "split",
+            "wave",
+            "table",
+            "mode",
+            "metric",
+        ]
+        return df.sort_values(order, kind="mergesort", na_position="first").reset_index(drop=True)
+
+    def artifacts(self, config_hash: str) -> dict[str, np.ndarray]:
+        row = self._conn.execute(
+            "SELECT data FROM artifacts WHERE config_hash = ?", (config_hash,)
+        ).fetchone()
+        if row is None:
+            raise KeyError(f"no artifacts for run {config_hash}")
+        return _unpack(row[0])
+
+    def studies(self) -> list[str]:
+        return [r[0] for r in self._conn.execute("SELECT DISTINCT study FROM runs ORDER BY study")]
+
+    # ----------------------------------------------------------------- export
+    def export(self, path: str | Path, study: str | None = None) -> Path:
+        """Write the results to ``.csv`` or ``.parquet`` (by suffix), atomically."""
+        path = Path(path)
+        df = self.results(study)
+        suffix = path.suffix.lower()
+        if suffix == ".csv":
+            with atomic_open(path, "w", newline="") as fh:
+                df.to_csv(fh, index=False)
+        elif suffix in (".parquet", ".pq"):
+            with atomic_open(path, "wb") as fh:
+                df.to_parquet(fh, index=False)
+        else:
+            raise ValueError(f"export: {path} must end in .csv or .parquet")
+        return path

@@ -1,0 +1,170 @@
+"""Reports of studies: every (wave, table, estimator) and the baselines, in three formats."""
+
+from __future__ import annotations
+
+import textwrap
+
+import pandas as pd
+import pytest
+
+from sysid.cli import main
+from sysid.report import write_report
+from sysid.report.tables import SEED_TABLE2, latex_table
+from sysid.study import load_config, run_study
+
+CONFIG = textwrap.dedent("""
+    [study]
+    name = "mini"
+
+    [data]
+    waves = ["elcentro", "chichi", "kobe", "artificial"]
+
+    [plants.linear]
+    kind = "linear"
+
+    [plants.nonlinear]
+    kind = "nonlinear"
+
+    [protocols.seed]
+    train = "elcentro"
+
+    [estimators.arx]
+    type = "arx"
+    na = 4
+    nb = 4
+
+    [estimators.rls]
+    type = "rls"
+    na = 2
+    nb = 2
+    history = true
+
+    [estimators.kalman]
+    type = "kalman"
+    na = 2
+    nb = 2
+    q = 1e-9
+    r = 1e-6
+    history = true
+
+    [estimators.lstm]
+    type = "lstm"
+    epochs = 2
+    stride = 40
+    hidden_size = 6
+""")
+
+
+@pytest.fixture(scope="module")
+def report(tmp_path_factory):
+    folder = tmp_path_factory.mktemp("report")
+    cfg_path = folder / "mini.toml"
+    cfg_path.write_text(CONFIG)
+    store = folder / "mini.sqlite"
+    run_study(load_config(cfg_path), store, n_jobs=2, progress=False)
+    out = folder / "out"
+    paths = write_report(store, out)
+    return folder, store, out, paths
+
+
+def test_every_wave_table_estimator_and_the_baselines(report):
+    _, _, out, _ = report
+    table = pd.read_csv(out / "mini_table.csv")
+    for plant, refs in (
+        ("linear", {"identity", "true model"}),
+        ("nonlinear", {"identity", "linearised plant"}),
+    ):
+        sub = table[table["plant"] == plant]
+        pairs = set(zip(sub["wave"], sub["table"], sub["estimator"], strict=True))
+        for wave in ("elcentro", "chichi", "kobe", "artificial"):
+            for t in ("acc1", "acc2"):
+                for est in {"arx", "rls", "kalman", "lstm"} | refs:
+                    assert (wave, t, est) in pairs, (plant, wave, t, est)
+    for col in (
+        "sim RMSE dB rel",
+        "sim RMSE dB abs",
+        "sim corr",
+        "sim spectral corr",
+        "sim fit %",
+        "1-step RMSE dB rel",
+        "1-step corr",
+        "fit s",
+    ):
+        assert col in table.columns
+
+
+def test_three_formats_and_the_seed_table(report):
+    _, _, out, _ = report
+    md = (out / "mini_table.md").read_text()
+    tex = (out / "mini_table.tex").read_text()
+    assert "RMSE dB rel = 20 log10(rms(e)/rms(y))" in md
+    assert r"\begin{tabular}" in tex and r"\toprule" in tex and "stand-in for Wenchuan 2008" in tex
+    seed = pd.read_csv(out / "mini_seed_table_lstm.csv")
+    assert len(seed) == 8
+    row = seed[(seed["wave"].str.startswith("Chi-Chi")) & (seed["table"] == "acc1")].iloc[0]
+    assert (
+        row["seed RMSE dB"] == SEED_TABLE2[("chichi", "acc1")][0]
+        and row["seed's wave"] == "Wenchuan"
+    )
+    assert "stand-in for Taft 1952" in " ".join(seed["wave"])
+
+
+def test_figures_and_page(report):
+    _, _, out, paths = report
+    names = {p.name for p in paths}
+    for wave in ("elcentro", "chichi", "kobe", "artificial"):
+        assert f"mini_{wave}_overlay.png" in names and f"mini_{wave}_spectrum.png" in names
+    for name in ("mini_bode.png", "mini_trajectories.png", "mini_lstm_loss.png", "mini.md"):
+        assert name in names
+    page = (out / "mini.md").read_text()
+    for needle in (
+        "## What the numbers show",
+        "classical",
+        "correlation alone flatters",
+        "one-step figure must never be read as a simulation figure",
+        "## The seed's Supplementary Table 2",
+        "figures/mini_bode.png",
+        "stand-in",
+    ):
+        assert needle in page
+    for p in paths:
+        assert p.stat().st_size > 0
+
+
+def test_latex_escapes():
+    df = pd.DataFrame({"a": ["x_1 & 50%"], "b": ["ŷ = u"], "c": ["1.0"]})
+    tex = latex_table(df, "caption_with_underscore")
+    assert r"x\_1 \& 50\%" in tex and r"$\hat{y}$" in tex and r"caption\_with\_underscore" in tex
+
+
+def test_report_needs_a_study_name_when_several(report, tmp_path):
+    _, store, _, _ = report
+    with pytest.raises(ValueError, match="holds no study 'nope'"):
+        write_report(store, tmp_path, study="nope")
+
+
+def test_cli_study_results_report(tmp_path, capsys):
+    cfg = tmp_path / "c.toml"
+    cfg.write_text(
+        CONFIG.replace('name = "mini"', 'name = "cli"')
+        .replace('[plants.nonlinear]\n    kind = "nonlinear"', "")
+        .replace('[plants.nonlinear]\nkind = "nonlinear"', "")
+    )
+    store = tmp_path / "cli.sqlite"
+    assert main(["study", "run", str(cfg), "--store", str(store), "--no-progress"]) == 0
+    out = capsys.readouterr().out
+    assert "executed now" in out
+    assert main(["study", "run", str(cfg), "--store", str(store), "--no-progress"]) == 0
+    assert "0 executed now" in capsys.readouterr().out
+    assert main(["results", "list", "--store", str(store)]) == 0
+    assert "lstm" in capsys.readouterr().out
+    assert main(["results", "export", str(tmp_path / "r.parquet"), "--store", str(store)]) == 0
+    assert (tmp_path / "r.parquet").exists()
+    assert main(["report", str(store), "--out", str(tmp_path / "rep")]) == 0
+    assert (tmp_path / "rep" / "cli.md").exists()
+    bad = tmp_path / "bad.toml"
+    bad.write_text(CONFIG.replace('type = "arx"', 'type = "arxx"'))
+    assert main(["study", "run", str(bad), "--store", str(tmp_path / "x.sqlite")]) == 2
+    err = capsys.readouterr().err
+    assert "bad.toml: [estimators.arx] type = 'arxx'" in err and "valid" in err
+    assert not (tmp_path / "x.sqlite").exists()

@@ -1,0 +1,337 @@
+"""Comparative studies: configuration errors, the results store, resuming, parallel backends."""
+
+from __future__ import annotations
+
+import os
+import signal
+import sqlite3
+import subprocess
+import sys
+import textwrap
+import time
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from sysid.study import (
+    COLUMNS,
+    ConfigError,
+    ResultsStore,
+    ResultsStoreError,
+    expand,
+    load_config,
+    run_study,
+    runner,
+)
+
+FAST = textwrap.dedent("""
+    [study]
+    name = "fast"
+    seeds = [0]
+
+    [data]
+    waves = ["elcentro", "kobe"]
+    modes = ["delayed"]
+    snr_db = ["none"]
+
+    [plants.linear]
+    kind = "linear"
+
+    [protocols.seed]
+    train = "elcentro"
+
+    [estimators.arx]
+    type = "arx"
+    na = 4
+    nb = 4
+    nk = 1
+
+    [estimators.rls]
+    type = "rls"
+    na = 2
+    nb = 2
+    nk = 1
+    lam = 0.999
+    history = true
+
+    [estimators.lstm]
+    type = "lstm"
+    epochs = 3
+    stride = 20
+    hidden_size = 8
+""")
+
+VALUE_COLS = ["plant", "protocol", "estimator", "wave", "table", "mode", "split", "metric", "value"]
+
+
+@pytest.fixture()
+def fast_config(tmp_path):
+    path = tmp_path / "fast.toml"
+    path.write_text(FAST)
+    return load_config(path)
+
+
+@pytest.fixture(scope="module")
+def fast_results(tmp_path_factory):
+    folder = tmp_path_factory.mktemp("study")
+    path = folder / "fast.toml"
+    path.write_text(FAST)
+    cfg = load_config(path)
+    store = folder / "results.sqlite"
+    df = run_study(cfg, store, progress=False)
+    return cfg, store, df
+
+
+def _write(tmp_path, text):
+    path = tmp_path / "study.toml"
+    path.write_text(textwrap.dedent(text))
+    return path
+
+
+def test_study_expands_to_references_and_estimators(fast_config):
+    specs = expand(fast_config)
+    names = [s.estimator["name"] for s in specs]
+    assert names == ["identity", "true model", "arx", "rls", "lstm"]
+    assert len({s.hash for s in specs}) == len(specs)
+
+
+def test_tidy_table_and_rows(fast_results):
+    _, _, df = fast_results
+    assert list(df.columns) == list(COLUMNS)
+    test = df[df["split"] == "test"]
+    # every (estimator, wave, table, mode, metric) once
+    counts = test.groupby(["estimator", "wave", "table", "mode", "metric"]).size()
+    assert (counts == 1).all()
+    assert set(test["estimator"]) == {"identity", "true model", "arx", "rls", "lstm"}
+    assert set(test["mode"]) == {"simulation", "one-step"}
+    assert set(test["metric"]) == {
+        "rmse",
+        "rmse_db",
+        "rmse_db_abs",
+        "correlation",
+        "spectral_correlation",
+        "fit_percent",
+    }
+    arx = test[
+        (test["estimator"] == "arx")
+        & (test["metric"] == "rmse_db")
+        & (test["mode"] == "simulation")
+    ]
+    assert (arx["value"] < -25).all()
+    assert (df["versions"].str.contains("shaketable-sysid")).all()
+
+
+def test_second_run_comes_from_the_store(fast_results):
+    cfg, store, first = fast_results
+    t0 = time.perf_counter()
+    again = run_study(cfg, store, progress=False)
+    assert again.attrs["executed"] == 0
+    assert time.perf_counter() - t0 < 5
+    pd.testing.assert_frame_equal(first, again)
+
+
+def test_interrupted_study_resumes_without_loss_or_duplicates(
+    tmp_path, fast_config, fast_results, monkeypatch
+):
+    store = tmp_path / "interrupted.sqlite"
+    real = runner.execute
+    calls = {"n": 0}
+
+    def flaky(spec):
+        calls["n"] += 1
+        if calls["n"] == 3:
+            raise KeyboardInterrupt("killed")
+        return real(spec)
+
+    monkeypatch.setattr(runner, "execute", flaky)
+    with pytest.raises(KeyboardInterrupt):
+        run_study(fast_config, store, n_jobs=1, progress=False)
+    with ResultsStore(store) as db:
+        assert len(db.finished()) == 2
+    monkeypatch.setattr(runner, "execute", real)
+    resumed = run_study(fast_config, store, n_jobs=1, progress=False)
+    assert resumed.attrs["executed"] == 3
+    _, _, reference = fast_results
+    pd.testing.assert_frame_equal(
+        resumed[VALUE_COLS].reset_index(drop=True), reference[VALUE_COLS].reset_index(drop=True)
+    )
+    assert not resumed.duplicated(
+        subset=["config_hash", "wave", "table", "mode", "split", "metric"]
+    ).any()
+
+
+def test_killed_process_resumes(tmp_path):
+    cfg = _write(
+        tmp_path,
+        FAST.replace("epochs = 3", "epochs = 60").replace('name = "fast"', 'name = "kill"'),
+    )
+    store = tmp_path / "kill.sqlite"
+    cmd = [
+        sys.executable,
+        "-m",
+        "sysid.cli",
+        "study",
+        "run",
+        str(cfg),
+        "--store",
+        str(store),
+        "--n-jobs",
+        "1",
+        "--no-progress",
+    ]
+    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    deadline = time.time() + 60
+    finished = 0
+    while time.time() < deadline and proc.poll() is None:
+        time.sleep(0.2)
+        if store.exists():
+            try:
+                with sqlite3.connect(store) as con:
+                    finished = con.execute("SELECT COUNT(*) FROM runs").fetchone()[0]
+            except sqlite3.Error:
+                continue
+            if finished >= 4:  # the LSTM run is the last and the slowest
+                break
+    assert proc.poll() is None, "the study finished before it could be killed"
+    os.kill(proc.pid, signal.SIGKILL)
+    proc.wait()
+    with ResultsStore(store) as db:
+        before = len(db.finished())
+    assert 1 <= before < 5
+    done = subprocess.run(cmd, capture_output=True, text=True, check=True)
+    assert f"{5 - before} executed now" in done.stdout
+    with ResultsStore(store) as db:
+        df = db.results()
+        assert len(db.finished()) == 5
+    assert not df.duplicated(
+        subset=["config_hash", "wave", "table", "mode", "split", "metric"]
+    ).any()
+    assert df.groupby("config_hash").size().nunique() <= 2  # references have no training rows
+
+
+def test_joblib_and_dask_give_the_same_table(tmp_path, fast_config, fast_results):
+    _, _, reference = fast_results
+    parallel = run_study(fast_config, tmp_path / "joblib.sqlite", n_jobs=2, progress=False)
+    pd.testing.assert_frame_equal(parallel[VALUE_COLS], reference[VALUE_COLS])
+    distributed = pytest.importorskip("distributed")
+    with distributed.LocalCluster(
+        n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None
+    ) as cluster:
+        dask = run_study(
+            fast_config,
+            tmp_path / "dask.sqlite",
+            scheduler=cluster.scheduler_address,
+            progress=False,
+        )
+    pd.testing.assert_frame_equal(dask[VALUE_COLS], reference[VALUE_COLS])
+
+
+def test_artifacts_are_stored(fast_results):
+    _, store, _ = fast_results
+    with ResultsStore(store) as db:
+        runs = db.runs()
+        by_name = {r["spec"]["estimator"]["name"]: r["config_hash"] for _, r in runs.iterrows()}
+        ident = db.artifacts(by_name["identity"])
+        assert ident["y/kobe"].shape == (2000, 2) and "t/kobe" in ident
+        arx = db.artifacts(by_name["arx"])
+        assert arx["G_real"].shape == (200, 2, 2)
+        rls = db.artifacts(by_name["rls"])
+        assert rls["theta_history"].shape[1:] == (8, 2)
+        assert db.artifacts(by_name["lstm"])["train_loss"].shape == (3,)
+
+
+def test_export_csv_and_parquet(tmp_path, fast_results):
+    _, store, df = fast_results
+    with ResultsStore(store) as db:
+        csv = db.export(tmp_path / "r.csv")
+        pq = db.export(tmp_path / "r.parquet")
+        with pytest.raises(ValueError, match=r"must end in \.csv or \.parquet"):
+            db.export(tmp_path / "r.xlsx")
+    back = pd.read_parquet(pq)
+    assert len(back) == len(df) and list(back.columns) == list(COLUMNS)
+    assert len(pd.read_csv(csv)) == len(df)
+
+
+def test_corrupt_store_is_never_replaced(tmp_path):
+    junk = tmp_path / "junk.sqlite"
+    junk.write_bytes(b"this is not a database" * 100)
+    before = junk.read_bytes()
+    with pytest.raises(
+        ResultsStoreError, match=r"not a readable results database .* left untouched"
+    ):
+        ResultsStore(junk)
+    assert junk.read_bytes() == before
+    other = tmp_path / "other.sqlite"
+    with sqlite3.connect(other) as con:
+        con.execute("CREATE TABLE t (x)")
+    with pytest.raises(ResultsStoreError, match="not a shaketable-sysid results"):
+        ResultsStore(other)
+
+
+@pytest.mark.parametrize(
+    "change, match",
+    [
+        (
+            ('type = "arx"', 'type = "armax"'),
+            r"study.toml: \[estimators.arx\] type = 'armax' is not an estimator; valid: \['arx'",
+        ),
+        (
+            ("na = 4", "order = 4"),
+            r"\[estimators.arx\] .*no parameters \['order'\]; valid parameters: \['na', 'nb'",
+        ),
+        (("na = 4", 'na = "four"'), r"\[estimators.arx\] na must be a non-negative integer"),
+        (
+            ('waves = ["elcentro", "kobe"]', 'waves = ["taft"]'),
+            r"\[data\] waves \['taft'\] are not paper waves",
+        ),
+        (('modes = ["delayed"]', 'modes = ["opposite"]'), r"\[data\] modes \['opposite'\]"),
+        (('snr_db = ["none"]', 'snr_db = ["loud"]'), r"snr_db entries must be numbers"),
+        (
+            ('kind = "linear"', 'kind = "linear"\nspecimen = { mass = 3.0 }'),
+            r"\[plants.linear.specimen\] unknown parameters \['mass'\]; valid: \['M_s', 'k', 'c'\]",
+        ),
+        (
+            ('kind = "linear"', 'kind = "linear"\ntable = { M_t = -5.0 }'),
+            r"\[plants.linear\] table: TableParameters.M_t must be positive",
+        ),
+        (
+            ('kind = "linear"', 'kind = "quantum"'),
+            r"kind = 'quantum'; valid: \['linear', 'nonlinear'\]",
+        ),
+        (
+            ('train = "elcentro"', 'train = "elcentro"\ninput = "noise"'),
+            r"give exactly one of train",
+        ),
+        (("[data]", "[data]\nsmoothing = 3"), r"\[data\] unknown keys \['smoothing'\]"),
+        (("[study]", "[stuff]\nx = 1\n[study]"), r"unknown tables \['stuff'\]"),
+        (("seeds = [0]", "seeds = [0.5]"), r"seeds must be integers"),
+        (("[study]", "[study"), r"not valid TOML"),
+    ],
+)
+def test_bad_configs_are_rejected_before_any_run(tmp_path, change, match):
+    path = _write(tmp_path, FAST.replace(*change))
+    with pytest.raises(ConfigError, match=match):
+        load_config(path)
+
+
+def test_missing_config_file(tmp_path):
+    with pytest.raises(FileNotFoundError, match="no such study configuration"):
+        load_config(tmp_path / "none.toml")
+
+
+def test_diverging_models_are_recorded_with_a_note(tmp_path):
+    text = FAST.replace(
+        '[protocols.seed]\ntrain = "elcentro"',
+        '[protocols.ident]\ninput = "noise"\nduration = 20.0\namplitude = 0.5\n'
+        "band = [0.1, 15.0]\nlevels = [0.01, 1.0]",
+    )
+    text = text.replace(
+        "[estimators.rls]", '[estimators.skip]\ntype = "arx"\nna = 1\nnb = 1\n\n[estimators.rls]'
+    )
+    cfg = load_config(_write(tmp_path, text))
+    df = run_study(cfg, tmp_path / "d.sqlite", progress=False)
+    arx = df[(df["estimator"] == "arx") & (df["mode"] == "simulation") & (df["split"] == "test")]
+    rmse = arx[arx["metric"] == "rmse_db"]["value"]
+    assert arx["note"].str.contains("diverged").all() and (rmse > 100).all()
+    assert np.isfinite(df[(df["estimator"] == "skip") & (df["metric"] == "rmse_db")]["value"]).all()
