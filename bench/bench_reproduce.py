@@ -70,7 +70,8 @@ synthetic, plant and damage-tracking reports.
 {rows}
 
 The fresh run is dominated by the four LSTM trainings (about 50 s each, two
-at a time); the rerun recomputes only the three small reports that are not
+at a time); the rerun reads every run from the store, redraws no figure whose
+data are unchanged, and recomputes only the three small reports that are not
 studies. Both targets: {"met" if ok else "NOT MET"}.
 """
     print(body)
