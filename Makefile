@@ -13,7 +13,7 @@ TORCH_SPEC ?= torch==2.13.0
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed-stamp
 
-.PHONY: test reproduce bench lint clean install
+.PHONY: test docs serve-docs reproduce bench lint clean install
 
 install: $(STAMP)
 
@@ -22,12 +22,21 @@ $(BIN)/python:
 
 $(STAMP): pyproject.toml | $(BIN)/python
 	$(BIN)/python -m pip install "$(TORCH_SPEC)"
-	$(BIN)/python -m pip install -e ".[lstm,dev]"
+	$(BIN)/python -m pip install -e ".[lstm,dev,docs]"
 	touch $(STAMP)
 
 test: $(STAMP)
 	$(BIN)/ruff check .
 	$(BIN)/python -m pytest
+	$(MAKE) docs
+
+# The documentation site (MkDocs + Material + mkdocstrings), built strictly:
+# a broken reference or docstring fails the build. Output in site/.
+docs: $(STAMP)
+	MPLBACKEND=Agg NO_MKDOCS_2_WARNING=1 $(BIN)/mkdocs build --strict
+
+serve-docs: $(STAMP)
+	MPLBACKEND=Agg NO_MKDOCS_2_WARNING=1 $(BIN)/mkdocs serve
 
 reproduce: $(STAMP)
 	$(BIN)/sysid reproduce --out reports --store results/paper.sqlite
@@ -43,4 +52,4 @@ lint: $(STAMP)
 	$(BIN)/ruff check .
 
 clean:
-	rm -rf $(VENV) build *.egg-info .pytest_cache .ruff_cache
+	rm -rf $(VENV) build site *.egg-info .pytest_cache .ruff_cache

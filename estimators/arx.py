@@ -188,6 +188,7 @@ class ARXResult:
     # ------------------------------------------------------------ sizes
     @property
     def nobs(self) -> int:
+        """Number of regressor rows N (over all experiments)."""
         return int(self.residuals.shape[0])
 
     @property
@@ -202,6 +203,7 @@ class ARXResult:
 
     @property
     def condition_numbers(self) -> list[float]:
+        """Condition number of the scaled regressor of each solved group of outputs."""
         return [g[2].condition_number for g in self.groups]
 
     def _group_of(self, i: int) -> tuple[np.ndarray, LeastSquaresSolution]:
@@ -227,6 +229,7 @@ class ARXResult:
         return np.sum(self.residuals**2, axis=0)
 
     def df_resid(self, output: int | str) -> int:
+        """Residual degrees of freedom of one output: rows minus its free parameters."""
         i = self._output_index(output)
         return self.nobs - int(self.structure.free[:, i].sum())
 

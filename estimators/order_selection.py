@@ -9,6 +9,7 @@ FPE) or by the one-step prediction loss on separate validation data.
 from __future__ import annotations
 
 import itertools
+import warnings
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 from typing import Any
@@ -18,7 +19,7 @@ import pandas as pd
 
 from estimators.arx import ARX
 from sysid.data import IOData, as_experiments
-from sysid.exceptions import RankDeficientRegressorError
+from sysid.exceptions import IllConditionedWarning, RankDeficientRegressorError
 
 __all__ = ["CRITERIA", "OrderSelection", "estimate_delay", "select_order"]
 
@@ -49,7 +50,9 @@ class OrderSelection:
     table : DataFrame
         One row per candidate (na, nb, nk): parameter count, loss, AIC, BIC,
         FPE, MDL, the validation loss when validation data were given, and a
-        note (e.g. rank-deficient candidates, which are never chosen).
+        note: rank-deficient candidates (never chosen) and ill-conditioned
+        ones (chosen if best, but their parameters are poorly determined; the
+        warning is noted here instead of raised once per candidate).
     criterion : str
     best : dict
         ``{"na": .., "nb": .., "nk": ..}`` of the chosen candidate.
@@ -114,11 +117,19 @@ def select_order(
             continue
         k0 = max(a, k + b - 1, 0)
         try:
-            model = ARX(na=a, nb=b, nk=k, structure=structure).fit(_trim(exps, k0_max - k0))
+            with warnings.catch_warnings(record=True) as caught:
+                warnings.simplefilter("always", IllConditionedWarning)
+                model = ARX(na=a, nb=b, nk=k, structure=structure).fit(_trim(exps, k0_max - k0))
         except RankDeficientRegressorError as exc:
             row["note"] = f"rank-deficient ({str(exc).split(',')[0]})"
             rows.append(row)
             continue
+        for w in caught:
+            if issubclass(w.category, IllConditionedWarning):
+                cond = max(model.result_.condition_numbers)
+                row["note"] = f"ill-conditioned (condition number {cond:.3g})"
+            else:  # anything else is the caller's business: pass it on unchanged
+                warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
         res = model.result_
         row.update(
             n_params=res.n_params, loss=res.loss, aic=res.aic, bic=res.bic, fpe=res.fpe, mdl=res.mdl

@@ -143,10 +143,12 @@ class ARXStructure:
     # ----------------------------------------------------------------- shape
     @property
     def ny(self) -> int:
+        """Number of outputs."""
         return len(self.output_names)
 
     @property
     def nu(self) -> int:
+        """Number of inputs."""
         return len(self.input_names)
 
     @property
@@ -181,6 +183,7 @@ class ARXStructure:
         return out
 
     def check_data(self, data: IOData, where: str = "data") -> None:
+        """Raise if ``data`` has other channel counts or too few samples for this structure."""
         if (data.n_inputs, data.n_outputs) != (self.nu, self.ny):
             raise ValueError(
                 f"{where} has {data.n_inputs} inputs and {data.n_outputs} outputs; "

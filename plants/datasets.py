@@ -143,6 +143,7 @@ class DatasetConfig:
         return self.lowpass_hz  # type: ignore[return-value]
 
     def validate(self) -> None:
+        """Check every setting; raise ``ValueError`` naming the bad one."""
         if isinstance(self.lowpass_hz, str) and self.lowpass_hz != "auto":
             raise ValueError(
                 f"lowpass_hz must be 'auto', None or a frequency in Hz; got {self.lowpass_hz!r}"

@@ -304,6 +304,7 @@ class DualTable(PlantSimulation):
 
     @property
     def symmetric(self) -> bool:
+        """True when both tables have the same parameters."""
         return self.table1 == self.table2 and self.gains1 == self.gains2
 
     def replace(self, **changes: Any) -> DualTable:

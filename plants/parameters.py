@@ -77,6 +77,7 @@ class SecondOrder:
         return cls(2 * math.pi * f_hz, zeta)
 
     def validate(self, where: str = "SecondOrder") -> None:
+        """Raise ``ValueError`` naming a non-physical field."""
         try:
             _positive(self, "omega", "zeta")
         except (TypeError, ValueError) as exc:
@@ -258,9 +259,11 @@ class SpecimenParameters:
 
     @property
     def damping_ratio(self) -> float:
+        """Damping ratio of that mode, ζ = 2c / (2 sqrt(2k M_s)) (two links, each k and c)."""
         return self.c / math.sqrt(2 * self.k * self.M_s)
 
     def validate(self, where: str = "SpecimenParameters") -> None:
+        """Raise ``ValueError`` naming a non-physical field."""
         try:
             _positive(self, "M_s", "k")
             _non_negative(self, "c")
@@ -268,6 +271,7 @@ class SpecimenParameters:
             raise type(exc)(f"{where}: {exc}") from None
 
     def replace(self, **changes: Any) -> SpecimenParameters:
+        """A copy with some fields changed (checked by ``validate`` when a plant is built)."""
         return dataclasses.replace(self, **changes)
 
 
@@ -317,6 +321,7 @@ class ControllerGains:
     f_j: float = 2.811e-4
 
     def validate(self, where: str = "ControllerGains") -> None:
+        """Raise an error naming the first non-physical gain or time constant."""
         try:
             _positive(self, "T_D", "alpha", "beta", "velocity_crossover")
             _non_negative(self, "k_d", "k_v", "k_a", "k_j")
@@ -325,4 +330,5 @@ class ControllerGains:
             raise type(exc)(f"{where}: {exc}") from None
 
     def replace(self, **changes: Any) -> ControllerGains:
+        """A copy with some fields changed (checked by ``validate`` when a plant is built)."""
         return dataclasses.replace(self, **changes)

@@ -53,6 +53,7 @@ class KnownARXSystem:
 
     @property
     def na(self) -> int:
+        """Order of the A polynomial."""
         return self.A.shape[0] - 1
 
     @property

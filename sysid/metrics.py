@@ -87,16 +87,23 @@ def rmse(y: Any, yhat: Any) -> np.ndarray | float:
 
 
 def rmse_db(y: Any, yhat: Any, ref: str | float = "signal") -> np.ndarray | float:
-    """RMSE in decibels.
+    """RMSE in decibels (seed Eq. 17), per output channel.
+
+    A perfect prediction gives ``-inf``.
 
     Parameters
     ----------
+    y, yhat : array_like, shape (N,) or (N, ny)
+        Measured and predicted outputs.
     ref : "signal" or float
         ``"signal"`` (default): relative form ``20 log10(rms(y - yhat) / rms(y))``.
         A positive number r: absolute form ``20 log10(rms(y - yhat) / r)``; ``r = 1``
         gives ``20 log10(rms(e))`` in dB re 1 unit of y.
 
-    A perfect prediction gives ``-inf``.
+    Returns
+    -------
+    float or ndarray, shape (ny,)
+        dB; a float for 1-D input.
     """
     y, yhat, one_d = _pair(y, yhat)
     err = _rms(y - yhat)

@@ -2,11 +2,14 @@
 
 from __future__ import annotations
 
+import warnings
+
 import numpy as np
 import pytest
 
 from estimators import estimate_delay, select_order
 from plants import KnownARXSystem
+from sysid.exceptions import IllConditionedWarning
 
 from .conftest import white_inputs
 
@@ -41,6 +44,19 @@ def test_rank_deficient_candidates_are_noted_not_chosen(system):
     d = system.simulate(np.hstack([u, u]), noise_std=0.01, seed=1)
     with pytest.raises(ValueError, match=r"no candidate order could be fitted.*rank-deficient"):
         select_order(d, na=[1, 2], nb=[1, 2], nk=[1])
+
+
+def test_ill_conditioned_candidates_are_noted_once_not_warned_per_candidate(system):
+    u = white_inputs(800, 3)[:, :1]
+    rng = np.random.default_rng(4)
+    d = system.simulate(np.hstack([u, u + 1e-9 * rng.standard_normal(u.shape)]), seed=1)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        sel = select_order(d, na=[1, 2], nb=[1, 2], nk=[1], criterion="bic")
+    notes = sel.table["note"]
+    assert notes.str.startswith("ill-conditioned (condition number").all()
+    # the grid stays quiet; only the refit of the chosen order warns, once
+    assert [w.category for w in caught] == [IllConditionedWarning]
 
 
 def test_bad_arguments(noisy_data):

@@ -117,6 +117,7 @@ class ProtocolSpec:
 
     @property
     def label(self) -> str:
+        """Short human-readable name of the protocol, used in reports."""
         if self.train is not None:
             return f"trained on the training half of {self.train}"
         return f"trained on a designed identification input ({self.input})"
@@ -265,12 +266,14 @@ class StudyConfig:
             raise ConfigError(f"{_where(self.source, key)} {exc}") from None
 
     def to_dict(self) -> dict[str, Any]:
+        """The configuration as plain data (what the hash is taken of)."""
         d = dataclasses.asdict(self)
         d.pop("source")
         return d
 
     @property
     def hash(self) -> str:
+        """Stable hash of the configuration: results are stored under it."""
         return hashlib.sha256(to_json(self.to_dict()).encode()).hexdigest()[:16]
 
 

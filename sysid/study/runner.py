@@ -58,14 +58,17 @@ class RunSpec:
     version: str = __version__
 
     def to_dict(self) -> dict[str, Any]:
+        """The run's specification as plain data."""
         return dataclasses.asdict(self)
 
     @property
     def hash(self) -> str:
+        """Stable hash of the specification: a stored run with this hash is skipped."""
         return hashlib.sha256(to_json(self.to_dict()).encode()).hexdigest()[:20]
 
     @property
     def is_reference(self) -> bool:
+        """True for the identity baseline and the true/linearised plant."""
         return self.estimator["type"].startswith("reference:")
 
 

@@ -120,6 +120,7 @@ class ResultsStore:
             ) from None
 
     def close(self) -> None:
+        """Close the database connection."""
         self._conn.close()
 
     def __enter__(self) -> ResultsStore:
@@ -204,6 +205,7 @@ class ResultsStore:
         return df.sort_values(order, kind="mergesort", na_position="first").reset_index(drop=True)
 
     def artifacts(self, config_hash: str) -> dict[str, np.ndarray]:
+        """Arrays stored with the run ``config_hash`` (predictions, histories, loss curves)."""
         row = self._conn.execute(
             "SELECT data FROM artifacts WHERE config_hash = ?", (config_hash,)
         ).fetchone()
@@ -212,6 +214,7 @@ class ResultsStore:
         return _unpack(row[0])
 
     def studies(self) -> list[str]:
+        """Names of the studies held in the store."""
         return [r[0] for r in self._conn.execute("SELECT DISTINCT study FROM runs ORDER BY study")]
 
     # ----------------------------------------------------------------- export

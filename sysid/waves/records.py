@@ -87,6 +87,7 @@ class GroundMotion:
     # ---------------------------------------------------------------- figures
     @property
     def npts(self) -> int:
+        """Number of samples."""
         return int(self.acc.size)
 
     @property
@@ -96,6 +97,7 @@ class GroundMotion:
 
     @property
     def time(self) -> np.ndarray:
+        """Sample times from 0, s."""
         return np.arange(self.npts) * self.dt
 
     @property

@@ -127,9 +127,11 @@ class ResponseSpectrum:
 
     @property
     def psa_g(self) -> np.ndarray:
+        """Pseudo-spectral acceleration in units of g."""
         return self.psa / G
 
     def to_frame(self) -> pd.DataFrame:
+        """The spectrum as a table: one row per period."""
         return pd.DataFrame(
             {
                 "period_s": self.periods,

@@ -1,0 +1,47 @@
+"""The tutorial's code runs as written (the same hook builds its figures for the site)."""
+
+from __future__ import annotations
+
+import importlib.util
+from pathlib import Path
+
+DOCS = Path(__file__).resolve().parents[1] / "docs"
+
+
+def _hook():
+    spec = importlib.util.spec_from_file_location("tutorial_hook", DOCS / "hooks" / "tutorials.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_car_tutorial_runs_and_makes_its_figures(tmp_path):
+    hook = _hook()
+    ns = hook.run_page(DOCS / "tutorial" / "car_identification.md", tmp_path)
+    for name in ("residual_input_correlation.png", "one_step_vs_simulation.png", "tracking.png"):
+        assert (tmp_path / "figures" / name).stat().st_size > 1000
+    assert ns["by_bic"].best["na"] >= 1
+    page = (DOCS / "tutorial" / "car_identification.md").read_text()
+    # the printed numbers appear on the built page under the block that printed them
+    shown = hook.with_outputs(page, ns["__outputs__"])
+    assert "```text\nIOData(N=2000" in shown
+    assert shown.count("```python") == page.count("```python")
+    for name in ("residual_input_correlation.png", "one_step_vs_simulation.png", "tracking.png"):
+        assert f"figures/{name}" in page
+
+
+def test_every_tutorial_is_run_by_the_hook():
+    hook = _hook()
+    assert set(hook.TUTORIALS) == {
+        str(p.relative_to(DOCS)) for p in (DOCS / "tutorial").glob("*.md")
+    }
+
+
+def test_outputs_follow_their_own_block():
+    hook = _hook()
+    page = "a\n```python\nprint(1)\n```\nb\n```python\nx = 2\n```\nc\n```python\nprint(3)\n```\n"
+    shown = hook.with_outputs(page, ["1\n", "", "3\n"])
+    assert shown == (
+        "a\n```python\nprint(1)\n```\n\n```text\n1\n```\nb\n```python\nx = 2\n```\n"
+        "c\n```python\nprint(3)\n```\n\n```text\n3\n```\n"
+    )

@@ -1,0 +1,145 @@
+"""The example plugin installs, registers, passes the contract and runs in a study."""
+
+from __future__ import annotations
+
+import importlib
+import os
+import shutil
+import subprocess
+import sys
+import textwrap
+from pathlib import Path
+
+import pytest
+
+from sysid import registry
+from sysid.study import load_config, run_study
+from sysid.testing import check_estimator
+
+EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "sysid-example-plugin"
+MODULE = "sysid_example_plugin"
+
+
+@pytest.fixture(scope="module")
+def installed(tmp_path_factory):
+    """pip-install the example into a fresh folder (a real installation, with its dist-info).
+
+    The example is copied first, so the build leaves nothing in the repository.
+    """
+    source = tmp_path_factory.mktemp("src") / EXAMPLE.name
+    shutil.copytree(EXAMPLE, source, ignore=shutil.ignore_patterns("__pycache__", "*.egg-info"))
+    target = tmp_path_factory.mktemp("site")
+    subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "pip",
+            "install",
+            "--quiet",
+            "--no-deps",
+            "--no-build-isolation",
+            "--target",
+            str(target),
+            str(source),
+        ],
+        check=True,
+        capture_output=True,
+    )
+    sys.path.insert(0, str(target))
+    importlib.invalidate_caches()
+    yield target
+    sys.path.remove(str(target))
+    for name in [m for m in sys.modules if m == MODULE or m.startswith(MODULE + ".")]:
+        sys.modules.pop(name)
+
+
+def _env(installed: Path) -> dict[str, str]:
+    path = [str(installed), os.environ.get("PYTHONPATH", "")]
+    return {**os.environ, "PYTHONPATH": os.pathsep.join(p for p in path if p)}
+
+
+def test_the_plugins_are_listed_and_created(installed):
+    assert (installed / MODULE).is_dir()
+    assert any(p.name.startswith(f"{MODULE}-") for p in installed.glob("*.dist-info"))
+    assert {"ridge_arx", "fir"} <= set(registry.available())
+    est = registry.create("ridge_arx", alpha=1e-4)
+    assert type(est).__name__ == "RidgeARX" and est.alpha == 1e-4
+    assert registry.create("fir", nb=12).nb == 12
+    with pytest.raises(TypeError, match=r"valid parameters: \['alpha'"):
+        registry.create("ridge_arx", lam=0.5)
+
+
+def test_the_plugins_pass_the_conformance_check(installed):
+    check_estimator(registry.create("ridge_arx", na=2, nb=2, nk=1))
+    check_estimator(registry.create("fir", nb=8, nk=1))
+
+
+def test_the_plugins_run_in_a_study_next_to_the_builtins(installed, tmp_path):
+    cfg = tmp_path / "plugin.toml"
+    cfg.write_text(
+        textwrap.dedent("""
+        [study]
+        name = "plugin"
+        [data]
+        waves = ["elcentro", "kobe"]
+        [plants.linear]
+        kind = "linear"
+        [protocols.seed]
+        train = "elcentro"
+        [estimators.arx]
+        type = "arx"
+        na = 4
+        nb = 4
+        [estimators.ridge0]
+        type = "ridge_arx"
+        na = 4
+        nb = 4
+        alpha = 0.0
+        [estimators.ridge]
+        type = "ridge_arx"
+        na = 4
+        nb = 4
+        alpha = 1e-6
+        [estimators.fir]
+        type = "fir"
+        nb = 5
+    """)
+    )
+    results = run_study(load_config(cfg), tmp_path / "p.sqlite", n_jobs=1, progress=False)
+    sim = results[
+        (results["mode"] == "simulation")
+        & (results["metric"] == "rmse_db")
+        & (results["split"] == "test")
+    ]
+    by = sim.groupby("estimator")["value"].median()
+    assert {"arx", "ridge0", "ridge", "fir", "identity"} <= set(by.index)
+    # alpha = 0 is ordinary least squares: the plugin reproduces the built-in ARX
+    assert by["ridge0"] == pytest.approx(by["arx"], abs=0.5)
+    # a penalised fit is biased on this ill-conditioned data, yet far better than y = u
+    assert by["arx"] < by["ridge"] < by["identity"] - 6
+    # 50 ms of impulse response (the most these delayed inputs can identify: table 2's
+    # reference is table 1's five samples later) beats y = u but not the ARX model
+    assert by["arx"] < by["fir"] < by["identity"] - 4
+
+
+def test_a_fresh_process_finds_the_entry_points(installed):
+    out = subprocess.run(
+        [sys.executable, "-m", "sysid.cli", "estimators"],
+        capture_output=True,
+        text=True,
+        check=True,
+        env=_env(installed),
+    )
+    listed = {line.split()[0]: line.split()[1] for line in out.stdout.splitlines() if line}
+    assert listed["ridge_arx"].startswith(f"{MODULE}.ridge.RidgeARX(")
+    assert listed["fir"].startswith(f"{MODULE}.fir.FIR(")
+
+
+def test_the_plugins_own_tests_pass(installed, tmp_path):
+    subprocess.run(
+        [sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider", str(EXAMPLE / "tests")],
+        check=True,
+        capture_output=True,
+        env=_env(installed),
+        cwd=tmp_path,
+    )
