@@ -13,22 +13,36 @@ TORCH_SPEC ?= torch==2.13.0
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed-stamp
 
-.PHONY: test docs serve-docs reproduce bench lint clean install
+.PHONY: test test-fast typecheck docs serve-docs reproduce bench lint clean install
 
 install: $(STAMP)
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
 
+# The entry points (estimators, plants, reports) are read from the installed
+# metadata, so a change to pyproject.toml reinstalls; a stale .egg-info left in
+# the tree by an older install is removed first.
 $(STAMP): pyproject.toml | $(BIN)/python
+	rm -rf shaketable_sysid.egg-info
 	$(BIN)/python -m pip install "$(TORCH_SPEC)"
 	$(BIN)/python -m pip install -e ".[lstm,dev,docs]"
 	touch $(STAMP)
 
+# Everything CI runs: lint, format, types, the whole test suite, the strict docs build.
 test: $(STAMP)
 	$(BIN)/ruff check .
+	$(BIN)/ruff format --check .
+	$(MAKE) typecheck
 	$(BIN)/python -m pytest
 	$(MAKE) docs
+
+# The inner loop (under 2 minutes on 2 cores): the tests not marked slow.
+test-fast: $(STAMP)
+	$(BIN)/python -m pytest -m "not slow" -q
+
+typecheck: $(STAMP)
+	$(BIN)/mypy
 
 # The documentation site (MkDocs + Material + mkdocstrings), built strictly:
 # a broken reference or docstring fails the build. Output in site/.
@@ -50,6 +64,7 @@ bench: $(STAMP)
 
 lint: $(STAMP)
 	$(BIN)/ruff check .
+	$(BIN)/ruff format --check .
 
 clean:
 	rm -rf $(VENV) build site *.egg-info .pytest_cache .ruff_cache

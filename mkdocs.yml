@@ -19,6 +19,7 @@ theme:
 nav:
   - Home: index.md
   - "Tutorial: CAR identification of the dual table": tutorial/car_identification.md
+  - How the toolkit is built: architecture.md
   - Writing your own estimator: plugins.md
   - Studies and reports: studies.md
   - API reference:

@@ -14,10 +14,11 @@ constant system (and with ``R = 1``, ``P(0) = I/δ`` the filter *is*
 recursive least squares with ``λ = 1``); a larger ``Q`` follows changes
 faster at the price of a noisier estimate.
 
-Two engines compute the same numbers: ``engine="filterpy"`` steps
-``filterpy.kalman.KalmanFilter`` — the readable textbook reference, for
-teaching — and ``engine="fast"`` (default), a compiled loop that agrees with
-it to 1e-10.
+It runs the one recursion of :mod:`estimators.recursive` with ``λ = 1``
+(RLS is the same recursion with ``Q = 0``, ``R = λ``). Two engines compute
+the same numbers: ``engine="filterpy"`` steps ``filterpy.kalman.KalmanFilter``
+— the readable textbook reference, for teaching — and ``engine="fast"``
+(default), the compiled recursion, which agrees with it to 1e-10.
 
 Example
 -------
@@ -31,20 +32,17 @@ from __future__ import annotations
 import math
 from typing import Any
 
-import numba
 import numpy as np
-import scipy.linalg
 
-from estimators.recursive import CHECK_EVERY, RecursiveARX
+from estimators.recursive import Group, RecursiveARX
 from estimators.regressor import ARXStructure
-from sysid.data import IOData
 
 __all__ = ["ENGINES", "KalmanTracker"]
 
 ENGINES = ("fast", "filterpy")
 
 
-def _as_matrix(name: str, value: Any, psd: bool) -> np.ndarray | float:
+def _as_matrix(name: str, value: object, psd: bool) -> np.ndarray | float:
     """A scalar or a square matrix, checked for (semi-)definiteness; error names ``name``."""
     kind = "positive semi-definite" if psd else "positive definite"
     if isinstance(value, bool):
@@ -68,74 +66,7 @@ def _as_matrix(name: str, value: Any, psd: bool) -> np.ndarray | float:
     tol = 1e-12 * max(1.0, float(np.abs(arr).max()))
     if low < -tol or (not psd and low <= 0):
         raise ValueError(f"{name} must be {kind}; its smallest eigenvalue is {low:.3g}")
-    return arr
-
-
-@numba.njit(cache=True)
-def _kalman_full(
-    phi, Y, x, P, Q, R, record, th_hist, tr_hist, P_hist, innov, svar, check_every
-):  # pragma: no cover - compiled
-    """Kalman filter for the stacked state x[c*d + i] = θ[i, c] with a full R (ny x ny)."""
-    n, d = phi.shape
-    ny = Y.shape[1]
-    nx = d * ny
-    PHT = np.empty((nx, ny))
-    S = np.empty((ny, ny))
-    e = np.empty(ny)
-    rec_p = P_hist.shape[0] > 0
-    for k in range(n):
-        for a in range(nx):
-            for b in range(nx):
-                P[a, b] += Q[a, b]
-        for a in range(nx):
-            for c in range(ny):
-                s = 0.0
-                for i in range(d):
-                    s += P[a, c * d + i] * phi[k, i]
-                PHT[a, c] = s
-        for a in range(ny):
-            for c in range(ny):
-                s = R[a, c]
-                for i in range(d):
-                    s += phi[k, i] * PHT[a * d + i, c]
-                S[a, c] = s
-        for c in range(ny):
-            s = Y[k, c]
-            for i in range(d):
-                s -= phi[k, i] * x[c * d + i]
-            e[c] = s
-            innov[k, c] = s
-            svar[k, c] = S[c, c]
-        Sinv = np.linalg.inv(S)
-        K = PHT @ Sinv
-        x += K @ e
-        KS = K @ S
-        for a in range(nx):
-            for b in range(a, nx):
-                v = P[a, b]
-                for c in range(ny):
-                    v -= KS[a, c] * K[b, c]
-                P[a, b] = v
-                P[b, a] = v
-            if P[a, a] < 0.0 or not math.isfinite(P[a, a]):
-                return k
-        if (k + 1) % check_every == 0:
-            for c in range(ny):
-                if not math.isfinite(S[c, c]) or S[c, c] <= 0.0:
-                    return k
-        if record:
-            tr = 0.0
-            for a in range(nx):
-                tr += P[a, a]
-            tr_hist[k] = tr
-            for c in range(ny):
-                for i in range(d):
-                    th_hist[k, i, c] = x[c * d + i]
-        if rec_p:
-            for a in range(nx):
-                for b in range(nx):
-                    P_hist[k, a, b] = P[a, b]
-    return -1
+    return 0.5 * (arr + arr.T)  # exactly symmetric, so the recursion keeps P exactly symmetric
 
 
 class KalmanTracker(RecursiveARX):
@@ -263,40 +194,22 @@ class KalmanTracker(RecursiveARX):
         return np.eye(cols.size) * p0
 
     # ------------------------------------------------------ RecursiveARX hooks
-    def _keep_history(self) -> bool:
-        return bool(self.history or self.smooth)  # the smoother needs θ(k|k)
+    def _noise(self, group: Group) -> tuple[float, np.ndarray | None, np.ndarray]:
+        """λ = 1 and the group's Q and R (stacked over the outputs when ``blocks > 1``)."""
+        if group.blocks > 1:
+            return 1.0, self._full_q(), self._full_r()
+        return 1.0, self._q_block(group.columns), np.array([[self._r_of(group.outputs[0])]])
 
-    def _start(self, first: IOData) -> None:
-        super()._start(first)
-        struct = self.structure_
-        if self.covariance_mode_ == "full":
-            self.P_ = np.kron(np.eye(struct.ny), self._p0_block(np.arange(struct.n_columns)))
-        self._p_history: list[list[np.ndarray]] = [[] for _ in range(struct.ny)]
-
-    def _step_constants(self, c: int) -> tuple[float, np.ndarray, float, bool]:
-        cols, outs = self._groups(self.structure_)[c]
-        return 1.0, self._q_block(cols), self._r_of(outs[0]), True
-
-    def _initial_covariance(self, d: int, c: int) -> np.ndarray:
-        cols, _ = self._groups(self.structure_)[c]
-        return self._p0_block(cols)
-
-    def _p_history_buffer(self, n: int, d: int) -> np.ndarray:
-        return np.zeros((n if self.smooth else 0, d, d))
-
-    def _store_p_history(self, c: int, p_hist: np.ndarray) -> None:
-        if self.smooth:
-            self._p_history[c].append(p_hist)
+    def _initial_covariance(self, group: Group) -> np.ndarray:
+        block = self._p0_block(group.columns)
+        return np.kron(np.eye(group.blocks), block) if group.blocks > 1 else block
 
     def _run_rows(self, phi: np.ndarray, Y: np.ndarray, times: np.ndarray) -> None:
         if self.engine == "filterpy":
             self._run_filterpy(phi, Y, times)
-        elif self.covariance_mode_ == "full":
-            self._run_full(phi, Y, times)
         else:
             super()._run_rows(phi, Y, times)
 
-    # ------------------------------------------------------------ full path
     def _full_q(self) -> np.ndarray:
         struct = self.structure_
         d, ny = struct.n_columns, struct.ny
@@ -310,71 +223,40 @@ class KalmanTracker(RecursiveARX):
         ny = self.structure_.ny
         return np.array(r) if isinstance(r, np.ndarray) else np.eye(ny) * r
 
-    def _run_full(self, phi: np.ndarray, Y: np.ndarray, times: np.ndarray) -> None:
-        struct = self.structure_
-        n, d, ny = phi.shape[0], struct.n_columns, struct.ny
-        x = np.ascontiguousarray(self.theta_.T.reshape(-1))
-        P = np.ascontiguousarray(self.P_)
-        rec = self._keep_history()
-        th_hist = np.zeros((n if rec else 0, d, ny))
-        tr_hist = np.zeros(n if rec else 0)
-        p_hist = np.zeros((n if self.smooth else 0, d * ny, d * ny))
-        innov, svar = np.zeros((n, ny)), np.zeros((n, ny))
-        bad = _kalman_full(
-            np.ascontiguousarray(phi),
-            np.ascontiguousarray(Y),
-            x,
-            P,
-            self._full_q(),
-            self._full_r(),
-            rec,
-            th_hist,
-            tr_hist,
-            p_hist,
-            innov,
-            svar,
-            CHECK_EVERY,
-        )
-        if bad >= 0:
-            self._covariance_failed(bad, times)
-        self.theta_ = np.where(struct.free, x.reshape(ny, d).T, 0.0)
-        self.P_ = P
-        self._store_p_history(0, p_hist)
-        self._append(innov, svar, th_hist, tr_hist, times)
-
     # -------------------------------------------------------- filterpy path
     def _stacked(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(x0, P0, Q) over the stacked state x[c*d + i] = θ[i, c] (zero where not free)."""
         struct = self.structure_
         d, ny = struct.n_columns, struct.ny
-        if self.covariance_mode_ == "full":
-            return self.theta_.T.reshape(-1).copy(), np.array(self.P_), self._full_q()
         P = np.zeros((d * ny, d * ny))
         Q = np.zeros((d * ny, d * ny))
-        for c, (cols, outs) in enumerate(self._groups(struct)):
-            qc = self._q_block(cols)
-            for o in outs:
-                idx = o * d + cols
-                P[np.ix_(idx, idx)] = self._covariances()[c]
+        for group, cov in zip(self._groups(struct), self._covariances(), strict=True):
+            _, q, _ = self._noise(group)
+            qc = np.zeros_like(cov) if q is None else q
+            for idx in self._stacked_indices(group, d):
+                P[np.ix_(idx, idx)] = cov
                 Q[np.ix_(idx, idx)] = qc
         return self.theta_.T.reshape(-1).copy(), P, Q
 
-    def _unstack(self, P: np.ndarray) -> Any:
-        struct = self.structure_
-        d = struct.n_columns
-        if self.covariance_mode_ == "full":
-            return P
-        blocks = []
-        for cols, outs in self._groups(struct):
-            idx = outs[0] * d + cols
-            blocks.append(P[np.ix_(idx, idx)])
-        return blocks[0] if self.covariance_mode_ == "shared" else blocks
+    @staticmethod
+    def _stacked_indices(group: Group, d: int) -> list[np.ndarray]:
+        """Where a group's covariance sits in the stacked one (once per output sharing it)."""
+        if group.blocks > 1:
+            return [np.concatenate([o * d + group.columns for o in group.outputs])]
+        return [o * d + group.columns for o in group.outputs]
+
+    def _group_covariance(self, P: np.ndarray, group: Group) -> np.ndarray:
+        """A group's covariance read back from the stacked P (its first block when shared)."""
+        idx = self._stacked_indices(group, self.structure_.n_columns)[0]
+        return np.array(P[np.ix_(idx, idx)])
 
     def _run_filterpy(self, phi: np.ndarray, Y: np.ndarray, times: np.ndarray) -> None:
+        """The same recursion stepped by ``filterpy.kalman.KalmanFilter`` (the reference)."""
         from filterpy.kalman import KalmanFilter
 
         struct = self.structure_
         d, ny, n = struct.n_columns, struct.ny, phi.shape[0]
+        groups = self._groups(struct)
         x0, P0, Q = self._stacked()
         kf = KalmanFilter(dim_x=d * ny, dim_z=ny)
         kf.x = x0.reshape(-1, 1)
@@ -387,7 +269,7 @@ class KalmanTracker(RecursiveARX):
         th_hist = np.zeros((n if rec else 0, d, ny))
         tr_hist = np.zeros(n if rec else 0)
         innov, svar = np.zeros((n, ny)), np.zeros((n, ny))
-        p_post = []
+        p_post: list[list[np.ndarray]] = [[] for _ in groups]
         H = np.zeros((ny, d * ny))
         for k in range(n):
             for c in range(ny):
@@ -397,53 +279,16 @@ class KalmanTracker(RecursiveARX):
             kf.update(Y[k].reshape(-1, 1))
             innov[k] = kf.y[:, 0]
             svar[k] = np.diag(kf.S)
+            covs = [self._group_covariance(kf.P, g) for g in groups]
             if rec:
                 th_hist[k] = kf.x[:, 0].reshape(ny, d).T
-                tr_hist[k] = np.trace(self._trace_block(kf.P))
+                tr_hist[k] = sum(float(np.trace(cv)) for cv in covs)
             if self.smooth:
-                p_post.append(kf.P.copy())
+                for c, cv in enumerate(covs):
+                    p_post[c].append(cv)
         self.theta_ = np.where(struct.free, kf.x[:, 0].reshape(ny, d).T, 0.0)
-        self.P_ = self._unstack(kf.P)
-        self._store_p_history(0, np.array(p_post))
-        self._append(innov, svar, th_hist, tr_hist, times)
-
-    def _trace_block(self, P: np.ndarray) -> np.ndarray:
-        """The part of the stacked P whose trace the fast engine reports (its own covariances)."""
-        return self._unstack(P) if self.covariance_mode_ == "shared" else P
-
-    # ------------------------------------------------------------- smoothing
-    def _fit(self, experiments: list[IOData]) -> None:
-        super()._fit(experiments)
+        self._set_covariances([self._group_covariance(kf.P, g) for g in groups])
         if self.smooth:
-            self.theta_smoothed_ = self._rts()
-
-    def _rts(self) -> np.ndarray:
-        """Rauch-Tung-Striebel smoother for the random walk (F = I): θ(k|N) for every row."""
-        struct = self.structure_
-        filt = self.theta_history_
-        out = np.array(filt)
-        n = filt.shape[0]
-        d, ny = struct.n_columns, struct.ny
-        if self.engine == "filterpy" or self.covariance_mode_ == "full":
-            Ps = np.concatenate(self._p_history[0])
-            Q = self._stacked()[2] if self.engine == "filterpy" else self._full_q()
-            xs = filt.transpose(0, 2, 1).reshape(n, -1)
-            sm = xs.copy()
-            idx = np.flatnonzero(struct.free.T.reshape(-1))  # the states that are estimated
-            Ps, Q = Ps[:, idx][:, :, idx], Q[np.ix_(idx, idx)]
-            for k in range(n - 2, -1, -1):
-                pred = Ps[k] + Q
-                gain = scipy.linalg.solve(pred.T, Ps[k].T, assume_a="sym").T
-                sm[k, idx] = xs[k, idx] + gain @ (sm[k + 1, idx] - xs[k, idx])
-            return np.where(struct.free[None], sm.reshape(n, ny, d).transpose(0, 2, 1), 0.0)
-        for c, (cols, outs) in enumerate(self._groups(struct)):
-            Ps = np.concatenate(self._p_history[c])
-            Q = self._q_block(cols)
-            sub = filt[:, cols][:, :, outs]
-            sm = sub.copy()
-            for k in range(n - 2, -1, -1):
-                pred = Ps[k] + Q
-                gain = scipy.linalg.solve(pred.T, Ps[k].T, assume_a="sym").T
-                sm[k] = sub[k] + gain @ (sm[k + 1] - sub[k])
-            out[:, cols[:, None], outs] = sm
-        return out
+            for c in range(len(groups)):
+                self._p_history[c].append(np.array(p_post[c]))
+        self._append(innov, svar, th_hist, tr_hist, times)

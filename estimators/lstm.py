@@ -29,6 +29,7 @@ the CPU.
 from __future__ import annotations
 
 import contextlib
+import dataclasses
 import json
 import math
 from collections.abc import Iterator
@@ -48,10 +49,12 @@ except ImportError as exc:  # pragma: no cover - the extra is installed by make 
     ) from exc
 
 from sysid import __version__
+from sysid import artifacts as art
 from sysid._atomic import atomic_open
 from sysid.data import IOData
 from sysid.estimator import Estimator
 from sysid.exceptions import DataFormatError
+from sysid.tags import EstimatorTags
 
 __all__ = ["LSTM", "TrainingDivergedError"]
 
@@ -83,6 +86,8 @@ class _Network(nn.Module):
         if self.encoder is None:
             z = torch.zeros(self.layers, batch, self.hidden, device=dev)
             return z, z.clone()
+        if u0 is None or y0 is None:
+            raise ValueError("an initial-state encoder needs the initial window's u and y")
         code = self.encoder(torch.cat([u0.flatten(1), y0.flatten(1)], dim=1))
         code = code.view(batch, 2, self.layers, self.hidden).permute(1, 2, 0, 3)
         return torch.tanh(code[0]).contiguous(), code[1].contiguous()
@@ -212,6 +217,32 @@ class LSTM(Estimator):
     def uses_measured_outputs(self) -> bool:  # type: ignore[override]
         """One-step prediction reads past measured outputs only in autoregressive mode."""
         return bool(self.autoregressive)
+
+    def __sysid_tags__(self) -> EstimatorTags:
+        """Nonlinear, trained on the simulation error (one-step error when autoregressive)."""
+        return dataclasses.replace(
+            super().__sysid_tags__(),
+            linear=False,
+            error_criterion="equation error" if self.autoregressive else "output error",
+            training_curve=True,
+            stochastic=True,
+            requires=("torch",),
+        )
+
+    @classmethod
+    def _conformance_params(cls) -> list[dict[str, Any]]:
+        """Tiny, quick networks: one per mode (output-error and autoregressive)."""
+        quick: dict[str, Any] = {
+            "epochs": 2, "hidden_size": 6, "window": 40, "stride": 20, "init_window": 5,
+            "verbose": False,
+        }  # fmt: skip
+        return [quick, {**quick, "autoregressive": True}]
+
+    def artifacts(self, freqs_hz: np.ndarray | None = None) -> dict[str, np.ndarray]:
+        """The training loss per epoch (``train_loss``)."""
+        out = super().artifacts(freqs_hz)
+        out[art.TRAIN_LOSS] = self.history_["train_loss"].to_numpy()
+        return out
 
     # --------------------------------------------------------------- checks
     def _validate_params(self) -> None:
@@ -358,6 +389,7 @@ class LSTM(Estimator):
             net.parameters(), lr=float(self.lr), weight_decay=float(self.weight_decay)
         )
         epochs = int(self.epochs)
+        sched: torch.optim.lr_scheduler.LRScheduler | None
         if self.lr_schedule == "cosine":
             sched = torch.optim.lr_scheduler.CosineAnnealingLR(
                 opt, epochs, eta_min=float(self.lr_min)

@@ -148,7 +148,7 @@ def select_order(
         )
     best_row = table.loc[table[score_col].idxmin()]
     best = {"na": int(best_row["na"]), "nb": int(best_row["nb"]), "nk": int(best_row["nk"])}
-    best_est = ARX(**best, structure=structure).fit(exps)
+    best_est = ARX(na=best["na"], nb=best["nb"], nk=best["nk"], structure=structure).fit(exps)
     cols = ["na", "nb", "nk", "n_params", "loss", "aic", "bic", "fpe", "mdl"]
     if val_exps is not None:
         cols.append("validation")

@@ -9,20 +9,23 @@ once, here.
 
 from __future__ import annotations
 
+import dataclasses
 from typing import Any
 
 import control
 import numpy as np
+from numpy.typing import ArrayLike
 
 from estimators.regressor import STRUCTURES, ARXStructure
 from sysid import lti
 from sysid.data import IOData
 from sysid.estimator import Estimator
+from sysid.tags import EstimatorTags
 
 __all__ = ["PolynomialModel", "check_order_arg"]
 
 
-def check_order_arg(name: str, value: Any) -> None:
+def check_order_arg(name: str, value: object) -> None:
     """Data-free check of an order argument: a non-negative int or an int matrix."""
     if isinstance(value, bool):
         raise TypeError(f"{name} must be a non-negative integer or an integer matrix; got {value}")
@@ -44,8 +47,23 @@ class PolynomialModel(Estimator):
     """Base of estimators whose model is ``A(q⁻¹) y = B(q⁻¹) u`` with θ of seed Eq. 16.
 
     Subclasses set ``structure_`` and ``theta_`` (via :meth:`_set_theta`);
-    ``A_``, ``B_``, prediction and export follow.
+    ``A_``, ``B_``, prediction and export follow. Tagged linear, with an LTI
+    model, fitted on the equation error (what least squares on seed Eq. 16
+    minimises).
     """
+
+    na: Any
+    nb: Any
+    nk: Any
+    structure: str
+    structure_: ARXStructure
+    theta_: np.ndarray
+
+    def __sysid_tags__(self) -> EstimatorTags:
+        """Linear, an LTI model (:meth:`frequency_response`), equation error."""
+        return dataclasses.replace(
+            super().__sysid_tags__(), linear=True, lti_model=True, error_criterion="equation error"
+        )
 
     def _check_structure_params(self) -> None:
         for name in ("na", "nb", "nk"):
@@ -104,7 +122,7 @@ class PolynomialModel(Estimator):
             outputs=list(self.output_names_),
         )
 
-    def frequency_response(self, freqs_hz: np.ndarray) -> np.ndarray:
+    def frequency_response(self, freqs_hz: ArrayLike) -> np.ndarray:
         """Complex frequency response ``G(e^{jωdt})``, shape (len(freqs), ny, nu)."""
         self._check_fitted()
-        return lti.frequency_response(self.A_, self.B_, freqs_hz, self.dt_)
+        return lti.frequency_response(self.A_, self.B_, np.asarray(freqs_hz, float), self.dt_)

@@ -1,45 +1,74 @@
-"""Recursive estimation of the ARX parameters: the machinery RLS and the Kalman tracker share.
+"""Recursive estimation of the ARX parameters: the one recursion RLS and the Kalman tracker share.
 
-Both estimate θ of seed Eq. 16 one regressor row at a time. With ``φ(k)``
-the regressor and ``P`` the parameter covariance, one step is
+Both estimate θ of seed Eq. 16 one regressor row at a time, by the Kalman
+filter of a random-walk parameter model with exponential forgetting. With
+``φ(k)`` the regressor row, ``H = I_m ⊗ φᵀ`` and ``P`` the parameter
+covariance, one step is
 
 .. math::
 
-    P^- &= P + Q                      &\\text{(Kalman: random-walk prediction)}\\\\
-    S &= r + φ^T P^- φ,\\quad K = P^- φ / S   &\\text{(innovation variance, gain)}\\\\
-    e &= y(k) - φ^T θ,\\quad θ \\leftarrow θ + K e  &\\text{(a priori error, update)}\\\\
-    P &= (P^- - K φ^T P^-) / λ          &\\text{(RLS: forgetting)}
+    P^- &= P + Q                          &\\text{(random-walk prediction)}\\\\
+    S &= R + H P^- H^T                     &\\text{(innovation covariance)}\\\\
+    e &= y(k) - Θ^T φ(k),\\quad K = P^- H^T S^{-1}   &\\text{(a priori error, gain)}\\\\
+    Θ &\\leftarrow Θ + K e                  &\\text{(update)}\\\\
+    P &= (P^- - K S K^T) / λ               &\\text{(forgetting)}
 
-RLS is the case ``Q = 0``, ``r = λ`` and Kalman the case ``λ = 1``. With one
-regressor shared by all outputs (``structure="full"`` with equal orders), one
-covariance update serves all outputs: θ is a ``(d, ny)`` matrix and ``P`` is
-``d x d``. Otherwise every output has its own regressor columns and its own
-``P``.
+with forgetting factor ``λ``, process noise ``Q`` and measurement noise
+``R``. **RLS** is the setting ``Q = 0``, ``R = λ``: then ``K = Pφ / (λ +
+φᵀPφ)`` and ``P = (P - KφᵀP) / λ``, the textbook recursion. **The Kalman
+tracker** is ``λ = 1`` with its own ``Q`` and ``R``.
 
-The update of ``P`` is computed on its upper triangle and mirrored, so ``P``
-stays exactly symmetric; its diagonal and the innovation variance are checked
-at every step and a Cholesky factorisation every ``check_every`` rows, so a
-covariance that stops being positive definite is reported with the sample
-where it happened. The loops are compiled (numba).
+The outputs are grouped by what they share (``covariance_mode_``):
+
+* ``"shared"`` — one regressor serves all outputs and their measurement
+  noises are equal: one ``d x d`` covariance serves them all (``m = 1``;
+  θ is a ``d x ny`` matrix updated with one gain);
+* ``"per-output"`` — each output has its own regressor columns or its own
+  noise variance: one ``d_i x d_i`` covariance per output;
+* ``"full"`` — a full R (correlated output noises) or a Q over the stacked
+  parameters couples the outputs: the state is θ stacked output by output,
+  ``x[c·d + i] = θ[i, c]``, with one ``(d·ny) x (d·ny)`` covariance
+  (``m = ny``).
+
+One compiled kernel (:func:`recursive_update`) runs every group; it does no
+floating-point reassociation (no ``fastmath``), so the same data give the
+same bits on every run. The update of ``P`` is computed on its upper
+triangle and mirrored, so ``P`` stays exactly symmetric; its diagonal and
+the innovation covariance are checked at every step and a Cholesky
+factorisation every ``check_every`` rows, so a covariance that stops being
+positive definite is reported with the sample where it happened. One
+Rauch-Tung-Striebel smoother (:meth:`RecursiveARX._rts`) serves every group.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import math
+import sys
 from collections.abc import Sequence
+from dataclasses import dataclass
 from typing import Any
 
 import numba
 import numpy as np
 import pandas as pd
+import scipy.linalg
+from numpy.typing import ArrayLike
 
 from estimators.polynomial import PolynomialModel
 from estimators.regressor import ARXStructure
+from sysid import artifacts as art
 from sysid.data import IOData, as_experiments
 from sysid.diagnostics import ljung_box
 from sysid.exceptions import NotFittedError
+from sysid.tags import EstimatorTags
 
-__all__ = ["CovarianceError", "RecursiveARX", "recursive_update"]
+if sys.version_info >= (3, 11):
+    from typing import Self
+else:  # pragma: no cover - Python 3.10
+    from typing_extensions import Self
+
+__all__ = ["CHECK_EVERY", "CovarianceError", "Group", "RecursiveARX", "recursive_update"]
 
 CHECK_EVERY = 512
 
@@ -49,110 +78,273 @@ class CovarianceError(FloatingPointError):
 
 
 @numba.njit(cache=True)
-def _is_pd(P):  # pragma: no cover - compiled
-    """Cholesky test of positive definiteness (no allocation of the factor's inverse)."""
-    d = P.shape[0]
-    L = np.zeros((d, d))
-    for j in range(d):
-        s = P[j, j]
-        for m in range(j):
-            s -= L[j, m] * L[j, m]
+def _cholesky(S, L):  # pragma: no cover - compiled
+    """Fill the lower triangle of ``L`` with the Cholesky factor of S; False if S is not PD."""
+    m = S.shape[0]
+    for j in range(m):
+        s = S[j, j]
+        for p in range(j):
+            s -= L[j, p] * L[j, p]
         if not s > 0.0:
             return False
         L[j, j] = math.sqrt(s)
-        for i in range(j + 1, d):
-            t = P[i, j]
-            for m in range(j):
-                t -= L[i, m] * L[j, m]
+        for i in range(j + 1, m):
+            t = S[i, j]
+            for p in range(j):
+                t -= L[i, p] * L[j, p]
             L[i, j] = t / L[j, j]
     return True
 
 
-@numba.njit(cache=True, fastmath={"nsz", "arcp", "contract", "afn", "reassoc"})
+@numba.njit(cache=True)
+def _is_pd(P):  # pragma: no cover - compiled
+    """Cholesky test of positive definiteness."""
+    return _cholesky(P, np.zeros(P.shape))
+
+
+@numba.njit(cache=True)
+def _cholesky_solve(S, L, B, out):  # pragma: no cover - compiled
+    """``out = S⁻¹ B`` for a small symmetric positive definite S (m x m), B (m x r).
+
+    Returns False when S is not positive definite. ``L`` is scratch space.
+    """
+    if not _cholesky(S, L):
+        return False
+    m = S.shape[0]
+    for q in range(B.shape[1]):
+        for i in range(m):  # forward: L z = b
+            t = B[i, q]
+            for p in range(i):
+                t -= L[i, p] * out[p, q]
+            out[i, q] = t / L[i, i]
+        for i in range(m - 1, -1, -1):  # backward: Lᵀ x = z
+            t = out[i, q]
+            for p in range(i + 1, m):
+                t -= L[p, i] * out[p, q]
+            out[i, q] = t / L[i, i]
+    return True
+
+
+@numba.njit(cache=True)
 def recursive_update(
-    phi, Y, theta, P, lam, Q, r, use_q, record, th_hist, tr_hist, P_hist, innov, svar, check_every
+    phi, Y, X, P, lam, Q, R, use_q, record, th_hist, tr_hist, P_hist, innov, svar, check_every
 ):  # pragma: no cover - compiled
     """Run the recursion of the module docstring over the rows of ``phi`` (in place).
 
-    Returns -1 on success, else ``k`` if the covariance stopped being positive
-    definite at (or, for the periodic Cholesky test, before) row ``k``.
+    Parameters
+    ----------
+    phi : ndarray, shape (n, d)
+        Regressor rows.
+    Y : ndarray, shape (n, g)
+        Outputs of the group.
+    X : ndarray, shape (d·m, r)
+        Parameter state, updated in place; ``g = m·r`` and output ``c`` is
+        column ``c % r`` of block ``c // r`` (``m = 1``: X is θ, d x g;
+        ``m = g``: the stacked θ, one column).
+    P : ndarray, shape (d·m, d·m)
+        Covariance, updated in place.
+    lam : float
+        Forgetting factor λ.
+    Q : ndarray, shape (d·m, d·m)
+        Process noise (read when ``use_q``).
+    R : ndarray, shape (m, m)
+        Measurement noise.
+    use_q : bool
+        Add Q at every step.
+    record : bool
+        Fill ``th_hist`` (n, d, g) and ``tr_hist`` (n,) with θ(k) and trace P(k).
+    th_hist, tr_hist, P_hist : ndarray
+        History buffers; ``P_hist`` (n or 0, d·m, d·m) keeps P(k) when not empty.
+    innov, svar : ndarray, shape (n, g)
+        The a priori errors and their variances, filled in.
+    check_every : int
+        Rows between Cholesky tests of P.
+
+    Returns
+    -------
+    int
+        -1 on success, else the row ``k`` at which (or, for the periodic
+        Cholesky test, before which) the covariance stopped being positive
+        definite.
     """
     n, d = phi.shape
     g = Y.shape[1]
-    Pphi = np.empty(d)
+    nx = P.shape[0]
+    m = nx // d
+    r = X.shape[1]
+    pht = np.empty(nx)
+    PHT = np.empty((nx, m))
+    S = np.empty((m, m))
+    L = np.zeros((m, m))
+    E = np.empty((m, r))
+    W = np.empty((m, r))
+    K = np.empty((m, nx))
+    PHTt = np.empty((m, nx))
     rec_p = P_hist.shape[0] > 0
     inv_lam = 1.0 / lam
     q_diag = True
     if use_q:
-        for i in range(d):
-            for j in range(d):
-                if i != j and Q[i, j] != 0.0:
+        for a in range(nx):
+            for b in range(nx):
+                if a != b and Q[a, b] != 0.0:
                     q_diag = False
     for k in range(n):
         if use_q:
             if q_diag:
-                for i in range(d):
-                    P[i, i] += Q[i, i]
+                for a in range(nx):
+                    P[a, a] += Q[a, a]
             else:
-                for i in range(d):
-                    for j in range(d):
-                        P[i, j] += Q[i, j]
-        den = r
-        for i in range(d):
-            s = 0.0
-            for j in range(d):
-                s += P[i, j] * phi[k, j]
-            Pphi[i] = s
-            den += phi[k, i] * s
-        if not den > 0.0 or not math.isfinite(den):
-            return k
-        for c in range(g):
-            e = Y[k, c]
+                for a in range(nx):
+                    for b in range(nx):
+                        P[a, b] += Q[a, b]
+        if m == 1:
+            # one covariance for all outputs of the group. Every loop below runs over an
+            # index its sums do not depend on, so the compiler can vectorise it without
+            # reordering any sum: the same bits on every run.
+            for a in range(nx):
+                pht[a] = 0.0
+            for i in range(d):  # P⁻φ, summed over i in order (P⁻ is symmetric)
+                pi = phi[k, i]
+                for a in range(nx):
+                    pht[a] += P[i, a] * pi
+            den = R[0, 0]  # S = R + φᵀP⁻φ
             for i in range(d):
-                e -= phi[k, i] * theta[i, c]
-            innov[k, c] = e
-            svar[k, c] = den
-            f = e / den
-            for i in range(d):
-                theta[i, c] += Pphi[i] * f
-        for i in range(d):
-            ki = Pphi[i] / den
-            for j in range(i, d):
-                v = (P[i, j] - ki * Pphi[j]) * inv_lam
-                P[i, j] = v
-                P[j, i] = v
-            if not P[i, i] > 0.0 or not math.isfinite(P[i, i]):
+                den += phi[k, i] * pht[i]
+            if not den > 0.0 or not math.isfinite(den):
                 return k
+            for q in range(r):
+                e = Y[k, q]
+                for i in range(d):
+                    e -= phi[k, i] * X[i, q]
+                innov[k, q] = e
+                svar[k, q] = den
+                f = e / den
+                for a in range(nx):
+                    X[a, q] += pht[a] * f
+            inv_den = 1.0 / den
+            for a in range(nx):  # P = (P⁻ - P⁻φφᵀP⁻ / S) / λ, exactly symmetric
+                pa = pht[a]
+                for b in range(nx):
+                    P[a, b] = (P[a, b] - (pa * pht[b]) * inv_den) * inv_lam
+                if not P[a, a] > 0.0 or not math.isfinite(P[a, a]):
+                    return k
+        else:
+            # the stacked state of coupled outputs: S is m x m
+            for a in range(nx):
+                for j in range(m):
+                    s = 0.0
+                    for i in range(d):
+                        s += P[a, j * d + i] * phi[k, i]
+                    PHT[a, j] = s
+                    PHTt[j, a] = s
+            for j1 in range(m):
+                for j2 in range(m):
+                    s = R[j1, j2]
+                    for i in range(d):
+                        s += phi[k, i] * PHT[j1 * d + i, j2]
+                    S[j1, j2] = s
+                if not S[j1, j1] > 0.0 or not math.isfinite(S[j1, j1]):
+                    return k
+            for c in range(g):  # a priori errors
+                j, q = c // r, c % r
+                e = Y[k, c]
+                for i in range(d):
+                    e -= phi[k, i] * X[j * d + i, q]
+                E[j, q] = e
+                innov[k, c] = e
+                svar[k, c] = S[j, j]
+            # W = S⁻¹ E and the gain's transpose Kᵀ = S⁻¹ H P⁻
+            if not _cholesky_solve(S, L, E, W) or not _cholesky_solve(S, L, PHTt, K):
+                return k
+            for a in range(nx):  # Θ += K e = P⁻Hᵀ S⁻¹ e
+                for q in range(r):
+                    s = 0.0
+                    for j in range(m):
+                        s += PHT[a, j] * W[j, q]
+                    X[a, q] += s
+            # P = (P⁻ - K S Kᵀ) / λ = (P⁻ - K (P⁻Hᵀ)ᵀ) / λ, upper triangle mirrored
+            for a in range(nx):
+                for b in range(a, nx):
+                    v = P[a, b]
+                    for j in range(m):
+                        v -= K[j, a] * PHT[b, j]
+                    v *= inv_lam
+                    P[a, b] = v
+                    P[b, a] = v
+                if not P[a, a] > 0.0 or not math.isfinite(P[a, a]):
+                    return k
         if (k + 1) % check_every == 0 and not _is_pd(P):
             return k
         if record:
             tr = 0.0
-            for i in range(d):
-                tr += P[i, i]
-                for c in range(g):
-                    th_hist[k, i, c] = theta[i, c]
+            for a in range(nx):
+                tr += P[a, a]
             tr_hist[k] = tr
+            for c in range(g):
+                j, q = c // r, c % r
+                for i in range(d):
+                    th_hist[k, i, c] = X[j * d + i, q]
         if rec_p:
-            for i in range(d):
-                for j in range(d):
-                    P_hist[k, i, j] = P[i, j]
+            for a in range(nx):
+                for b in range(nx):
+                    P_hist[k, a, b] = P[a, b]
     if not _is_pd(P):
         return n - 1
     return -1
 
 
+@dataclass(frozen=True)
+class Group:
+    """Outputs that share one covariance: their regressor columns and the number of blocks.
+
+    ``blocks = 1``: the outputs share one ``d x d`` covariance; ``blocks =
+    len(outputs)``: θ of the outputs is stacked into one state (``"full"``).
+    """
+
+    columns: np.ndarray
+    outputs: tuple[int, ...]
+    blocks: int
+
+    @property
+    def size(self) -> int:
+        """Dimension of the group's covariance."""
+        return int(self.columns.size) * self.blocks
+
+    def to_state(self, theta: np.ndarray) -> np.ndarray:
+        """θ (n_columns, ny) to the group's state X (d·m, r) (see :func:`recursive_update`)."""
+        sub = theta[np.ix_(self.columns, np.asarray(self.outputs))]
+        if self.blocks == 1:
+            return np.ascontiguousarray(sub)
+        return np.ascontiguousarray(sub.T.reshape(-1, 1))
+
+    def from_state(self, X: np.ndarray) -> np.ndarray:
+        """The group's state X back to θ's columns and outputs, shape (d, g)."""
+        if self.blocks == 1:
+            return X
+        return X[:, 0].reshape(len(self.outputs), -1).T
+
+    def history_states(self, theta_history: np.ndarray) -> np.ndarray:
+        """θ(k) history (rows, n_columns, ny) as states (rows, d·m, r)."""
+        sub = theta_history[:, self.columns][:, :, np.asarray(self.outputs)]
+        if self.blocks == 1:
+            return sub
+        return sub.transpose(0, 2, 1).reshape(sub.shape[0], -1, 1)
+
+
 class RecursiveARX(PolynomialModel):
     """Base of the recursive estimators (RLS, Kalman tracker): state, online API, history.
 
-    Subclasses provide ``_step_constants()`` → ``(lam, Q, r, use_q)`` and
-    ``_initial_covariance(d)``; they may override ``_initial_theta``.
+    Subclasses provide :meth:`_noise` (λ, Q, R of a group),
+    :meth:`_initial_covariance` and, where the noise layout decides it,
+    :meth:`_covariance_mode`; they may override :meth:`_warm_start`.
 
     Learned state (inspectable after ``fit``/``partial_fit``/``update``):
 
     * ``theta_`` — θ (seed Eq. 16 layout), ``(n_columns, ny)``;
     * ``P_`` — the parameter covariance: ``(d, d)`` when one regressor is
-      shared by all outputs (``covariance_mode_ == "shared"``), else a list
-      with one matrix per output (``"per-output"``);
+      shared by all outputs (``covariance_mode_ == "shared"``), a list with
+      one matrix per output (``"per-output"``), or ``(d·ny, d·ny)`` over the
+      stacked parameters (``"full"``);
     * ``n_updates_`` — regressor rows processed;
     * with ``history=True``: ``theta_history_`` (rows, n_columns, ny),
       ``trace_history_`` (rows,) and ``time_history_`` (rows,) in seconds;
@@ -160,33 +352,47 @@ class RecursiveARX(PolynomialModel):
       and ``innovation_variances_`` (rows, ny).
     """
 
+    history: bool
+    smooth: bool = False
+
+    def __sysid_tags__(self) -> EstimatorTags:
+        """A recursive equation-error estimator of an ARX model, with θ(k)."""
+        return dataclasses.replace(
+            super().__sysid_tags__(), recursive=True, parameter_trajectory=True
+        )
+
     # ----------------------------------------------------------- subclass API
-    def _step_constants(self, c: int) -> tuple[float, np.ndarray, float, bool]:
+    def _noise(self, group: Group) -> tuple[float, np.ndarray | None, np.ndarray]:
+        """(λ, Q or None for none, R of shape (m, m)) of one group."""
         raise NotImplementedError
 
-    def _initial_covariance(self, d: int, c: int) -> np.ndarray:
+    def _initial_covariance(self, group: Group) -> np.ndarray:
         raise NotImplementedError
 
-    # ---------------------------------------------------------------- state
     def _covariance_mode(self, struct: ARXStructure) -> str:
         """``"shared"`` when one regressor serves all outputs, else ``"per-output"``."""
         return "shared" if struct.shared else "per-output"
 
+    # ---------------------------------------------------------------- state
     def _keep_history(self) -> bool:
-        return bool(self.history)
+        return bool(self.history or self.smooth)  # the smoother needs θ(k|k)
 
-    def _groups(self, struct: ARXStructure) -> list[tuple[np.ndarray, list[int]]]:
-        """(columns, outputs) per covariance: one group if shared, else one per output."""
-        if self.covariance_mode_ == "shared":
-            return [(np.arange(struct.n_columns), list(range(struct.ny)))]
-        return [(np.flatnonzero(struct.free[:, i]), [i]) for i in range(struct.ny)]
+    def _groups(self, struct: ARXStructure) -> list[Group]:
+        """The covariance groups of ``covariance_mode_`` (module docstring)."""
+        mode = self.covariance_mode_
+        everything = np.arange(struct.n_columns)
+        if mode == "shared":
+            return [Group(everything, tuple(range(struct.ny)), 1)]
+        if mode == "full":
+            return [Group(everything, tuple(range(struct.ny)), struct.ny)]
+        return [Group(np.flatnonzero(struct.free[:, i]), (i,), 1) for i in range(struct.ny)]
 
     def initialize(
         self,
         input_names: Sequence[str] = ("u1", "u2"),
         output_names: Sequence[str] = ("y1", "y2"),
         dt: float = 1.0,
-    ) -> RecursiveARX:
+    ) -> Self:
         """Start a fresh recursion for these channels (for :meth:`update` without data)."""
         self._validate_params()
         first = IOData(
@@ -203,10 +409,8 @@ class RecursiveARX(PolynomialModel):
         struct = self._make_structure(first)
         self._set_theta(struct, np.zeros((struct.n_columns, struct.ny)))
         self.covariance_mode_ = self._covariance_mode(struct)
-        if self.covariance_mode_ != "full":
-            groups = self._groups(struct)
-            covs = [self._initial_covariance(cols.size, c) for c, (cols, _) in enumerate(groups)]
-            self.P_ = covs[0] if self.covariance_mode_ == "shared" else covs
+        covs = [self._initial_covariance(g) for g in self._groups(struct)]
+        self._set_covariances(covs)
         self.n_updates_ = 0
         self.innovations_ = np.zeros((0, struct.ny))
         self.innovation_variances_ = np.zeros((0, struct.ny))
@@ -214,6 +418,7 @@ class RecursiveARX(PolynomialModel):
             self.theta_history_ = np.zeros((0, struct.n_columns, struct.ny))
             self.trace_history_ = np.zeros(0)
             self.time_history_ = np.zeros(0)
+        self._p_history: list[list[np.ndarray]] = [[] for _ in self._groups(struct)]
         self._tail: IOData | None = None
         self.n_inputs_ = first.n_inputs
         self.n_outputs_ = first.n_outputs
@@ -222,10 +427,15 @@ class RecursiveARX(PolynomialModel):
         self.dt_ = first.dt
 
     def _covariances(self) -> list[np.ndarray]:
-        return [self.P_] if self.covariance_mode_ == "shared" else list(self.P_)
+        """``P_`` as one matrix per group."""
+        return list(self.P_) if self.covariance_mode_ == "per-output" else [self.P_]
+
+    def _set_covariances(self, covs: list[np.ndarray]) -> None:
+        self.P_: Any = covs if self.covariance_mode_ == "per-output" else covs[0]
 
     # ------------------------------------------------------------ recursion
     def _run_rows(self, phi: np.ndarray, Y: np.ndarray, times: np.ndarray) -> None:
+        """Run the recursion over regressor rows, group by group, and keep the books."""
         struct = self.structure_
         n = phi.shape[0]
         rec = self._keep_history()
@@ -235,24 +445,25 @@ class RecursiveARX(PolynomialModel):
         svar = np.zeros((n, struct.ny))
         th_hist = np.zeros((n if rec else 0, struct.n_columns, struct.ny))
         tr_hist = np.zeros(n if rec else 0)
-        for c, (cols, outs) in enumerate(self._groups(struct)):
-            lam, Q, r, use_q = self._step_constants(c)
-            sub_theta = np.ascontiguousarray(theta[np.ix_(cols, outs)])
-            P = np.ascontiguousarray(covs[c])
+        for c, group in enumerate(self._groups(struct)):
+            outs = list(group.outputs)
+            lam, Q, R = self._noise(group)
+            X = group.to_state(theta)
+            P = np.ascontiguousarray(0.5 * (covs[c] + covs[c].T))  # exactly symmetric
             e = np.zeros((n, len(outs)))
             s = np.zeros((n, len(outs)))
-            h = np.zeros((n if rec else 0, cols.size, len(outs)))
+            h = np.zeros((n if rec else 0, group.columns.size, len(outs)))
             t = np.zeros(n if rec else 0)
-            p_hist = self._p_history_buffer(n, cols.size)
+            p_hist = np.zeros((n if self.smooth else 0, group.size, group.size))
             bad = recursive_update(
-                np.ascontiguousarray(phi[:, cols]),
+                np.ascontiguousarray(phi[:, group.columns]),
                 np.ascontiguousarray(Y[:, outs]),
-                sub_theta,
+                X,
                 P,
                 float(lam),
-                Q,
-                float(r),
-                use_q,
+                np.zeros((1, 1)) if Q is None else np.ascontiguousarray(Q, dtype=float),
+                np.ascontiguousarray(R, dtype=float),
+                Q is not None,
                 rec,
                 h,
                 t,
@@ -263,17 +474,36 @@ class RecursiveARX(PolynomialModel):
             )
             if bad >= 0:
                 self._covariance_failed(bad, times)
-            theta[np.ix_(cols, outs)] = sub_theta
+            theta[np.ix_(group.columns, np.asarray(outs))] = group.from_state(X)
             covs[c] = P
-            innov[:, outs] = e
-            svar[:, outs] = s
-            self._store_p_history(c, p_hist)
-            if rec:
-                th_hist[:, cols[:, None], outs] = h
-                tr_hist += t
+            self._keep_step(c, e, s, h, t, p_hist, innov, svar, th_hist, tr_hist, group)
         self.theta_ = np.where(struct.free, theta, 0.0)
-        self.P_ = covs[0] if self.covariance_mode_ == "shared" else covs
+        self._set_covariances(covs)
         self._append(innov, svar, th_hist, tr_hist, times)
+
+    def _keep_step(
+        self,
+        c: int,
+        e: np.ndarray,
+        s: np.ndarray,
+        h: np.ndarray,
+        t: np.ndarray,
+        p_hist: np.ndarray,
+        innov: np.ndarray,
+        svar: np.ndarray,
+        th_hist: np.ndarray,
+        tr_hist: np.ndarray,
+        group: Group,
+    ) -> None:
+        """File one group's innovations, θ(k), trace and P(k) into the run's buffers."""
+        outs = list(group.outputs)
+        innov[:, outs] = e
+        svar[:, outs] = s
+        if th_hist.shape[0]:
+            th_hist[:, group.columns[:, None], outs] = h
+            tr_hist += t
+        if self.smooth:
+            self._p_history[c].append(p_hist)
 
     def _covariance_failed(self, bad: int, times: np.ndarray) -> None:
         k = self.n_updates_ + bad
@@ -301,12 +531,6 @@ class RecursiveARX(PolynomialModel):
             self.trace_history_ = np.concatenate([self.trace_history_, tr_hist])
             self.time_history_ = np.concatenate([self.time_history_, times])
 
-    def _p_history_buffer(self, n: int, d: int) -> np.ndarray:
-        return np.zeros((0, d, d))
-
-    def _store_p_history(self, c: int, p_hist: np.ndarray) -> None:
-        """Hook for estimators that keep the covariance history (RTS smoothing)."""
-
     def _consume(self, data: IOData, new_experiment: bool) -> None:
         struct = self.structure_
         k0 = struct.k0
@@ -327,6 +551,32 @@ class RecursiveARX(PolynomialModel):
             self._run_rows(phi, Y, times)
         self._tail = joined[joined.n_samples - k0 :] if k0 and joined.n_samples >= k0 else None
 
+    # ------------------------------------------------------------- smoothing
+    def _rts(self) -> np.ndarray:
+        """Rauch-Tung-Striebel smoother of the random walk (F = I): θ(k|N) for every row.
+
+        ``x(k|N) = x(k|k) + G(k) (x(k+1|N) - x(k|k))`` with
+        ``G(k) = P(k|k) (P(k|k) + Q)⁻¹``, per covariance group.
+        """
+        struct = self.structure_
+        filt = self.theta_history_
+        out = np.array(filt)
+        n = filt.shape[0]
+        for c, group in enumerate(self._groups(struct)):
+            Ps = np.concatenate(self._p_history[c])
+            _, Q, _ = self._noise(group)
+            Qc = np.zeros((group.size, group.size)) if Q is None else Q
+            xs = group.history_states(filt)
+            sm = xs.copy()
+            for k in range(n - 2, -1, -1):
+                pred = Ps[k] + Qc
+                gain = scipy.linalg.solve(pred.T, Ps[k].T, assume_a="sym").T
+                sm[k] = xs[k] + gain @ (sm[k + 1] - xs[k])
+            outs = list(group.outputs)
+            for k in range(n):
+                out[k][np.ix_(group.columns, np.asarray(outs))] = group.from_state(sm[k])
+        return np.where(struct.free[None], out, 0.0)
+
     # ------------------------------------------------------------ public API
     def _fit(self, experiments: list[IOData]) -> None:
         self._start(experiments[0])
@@ -339,14 +589,14 @@ class RecursiveARX(PolynomialModel):
                     self._consume(e[used:], new_experiment=False)
             else:
                 self._consume(e, new_experiment=True)
+        if self.smooth:
+            self.theta_smoothed_ = self._rts()
 
     def _warm_start(self, first: IOData) -> int:
         """Hook: initialise θ and P from the start of the data; return the samples used."""
         return 0
 
-    def partial_fit(
-        self, data: IOData | Sequence[IOData], new_experiment: bool = False
-    ) -> RecursiveARX:
+    def partial_fit(self, data: IOData | Sequence[IOData], new_experiment: bool = False) -> Self:
         """Continue the recursion with more data; return self.
 
         Consecutive calls continue one experiment (rows straddle the chunk
@@ -363,7 +613,7 @@ class RecursiveARX(PolynomialModel):
             self._consume(e, new_experiment=new_experiment or i > 0)
         return self
 
-    def update(self, phi: Any, y: Any) -> np.ndarray:
+    def update(self, phi: ArrayLike, y: ArrayLike) -> np.ndarray:
         """One recursion step with a regressor row ``phi`` (n_columns,) and outputs ``y`` (ny,).
 
         Returns the a priori prediction error ``y - φᵀθ`` of this step.
@@ -388,7 +638,7 @@ class RecursiveARX(PolynomialModel):
             raise ValueError("phi and y must be finite (NaN or inf given)")
         t = self.n_updates_ * self.dt_
         self._run_rows(phi[None, :], y[None, :], np.array([t]))
-        return self.innovations_[-1].copy()
+        return np.array(self.innovations_[-1])
 
     # --------------------------------------------------------------- analysis
     def whiteness(self, lags: int = 20) -> pd.DataFrame:
@@ -396,3 +646,12 @@ class RecursiveARX(PolynomialModel):
         self._check_fitted()
         z = self.innovations_ / np.sqrt(self.innovation_variances_)
         return ljung_box(z, self.output_names_, lags)
+
+    def artifacts(self, freqs_hz: np.ndarray | None = None) -> dict[str, np.ndarray]:
+        """The ARX model's artifacts and, with ``history=True``, the trajectory θ(k)."""
+        out = super().artifacts(freqs_hz)
+        if self.history:
+            out.update(
+                art.trajectory(self.time_history_, self.theta_history_, self.regressor_names_)
+            )
+        return out

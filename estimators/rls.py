@@ -1,6 +1,7 @@
 """Recursive least squares for the CAR/ARX model, with exponential forgetting.
 
-RLS solves the least-squares problem of seed Eq. 16 one sample at a time:
+RLS solves the least-squares problem of seed Eq. 16 one sample at a time,
+by the recursion of :mod:`estimators.recursive` with ``Q = 0`` and ``R = λ``:
 after k rows, θ(k) minimises ``Σ_i λ^{k-i} (y(i) - φ(i)ᵀθ)²`` (plus the small
 prior term ``δ ||θ||²``, from ``P(0) = I/δ``). With ``λ = 1`` it ends where
 batch least squares ends (up to that prior); with ``λ < 1`` old samples fade
@@ -22,7 +23,7 @@ from typing import Any
 import numpy as np
 
 from estimators.least_squares import solve_least_squares
-from estimators.recursive import RecursiveARX
+from estimators.recursive import Group, RecursiveARX
 from sysid.data import IOData
 
 __all__ = ["RLS"]
@@ -93,11 +94,12 @@ class RLS(RecursiveARX):
         if not isinstance(self.history, bool):
             raise TypeError(f"history must be True or False; got {self.history!r}")
 
-    def _step_constants(self, c: int) -> tuple[float, np.ndarray, float, bool]:
-        return float(self.lam), np.zeros((1, 1)), float(self.lam), False
+    def _noise(self, group: Group) -> tuple[float, np.ndarray | None, np.ndarray]:
+        """RLS is the recursion with Q = 0 and R = λ."""
+        return float(self.lam), None, np.array([[float(self.lam)]])
 
-    def _initial_covariance(self, d: int, c: int) -> np.ndarray:
-        return np.eye(d) / float(self.delta)
+    def _initial_covariance(self, group: Group) -> np.ndarray:
+        return np.eye(group.size) / float(self.delta)
 
     def _warm_start(self, first: IOData) -> int:
         n = int(self.warm_start)
@@ -111,11 +113,12 @@ class RLS(RecursiveARX):
         phi, Y = struct.regressor(first[:n])
         theta = np.zeros((struct.n_columns, struct.ny))
         covs = []
-        for cols, outs in self._groups(struct):
+        for group in self._groups(struct):
+            cols, outs = group.columns, list(group.outputs)
             sol = solve_least_squares(phi[:, cols], Y[:, outs], [struct.names[c] for c in cols])
-            theta[np.ix_(cols, outs)] = sol.theta
+            theta[np.ix_(cols, np.asarray(outs))] = sol.theta
             covs.append(sol.gram_inverse())
         self._set_theta(struct, theta)
-        self.P_ = covs[0] if struct.shared else covs
+        self._set_covariances(covs)
         self.n_updates_ = phi.shape[0]
         return n

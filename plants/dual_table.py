@@ -28,10 +28,17 @@ import control
 import numba
 import numpy as np
 import scipy.linalg
+from numpy.typing import ArrayLike
 
 from plants import blocks, recorder
-from plants.parameters import ControllerGains, SpecimenParameters, TableParameters
+from plants.parameters import (
+    ControllerGains,
+    SpecimenParameters,
+    TableParameters,
+    with_overrides,
+)
 from sysid.data import IOData
+from sysid.plant import Plant
 
 __all__ = ["SIGNALS", "DualTable", "StiffnessSchedule", "UnstableClosedLoopError"]
 
@@ -156,7 +163,7 @@ def _check_dt(dt: Any) -> float:
     return float(dt)
 
 
-def _check_reference(u: Any) -> np.ndarray:
+def _check_reference(u: ArrayLike) -> np.ndarray:
     u = np.asarray(u, dtype=np.float64)
     if u.ndim != 2 or u.shape[1] != 2:
         raise ValueError(
@@ -169,12 +176,20 @@ def _check_reference(u: Any) -> np.ndarray:
     return u
 
 
-class PlantSimulation:
-    """``simulate`` for the plants: their ``response`` packaged as IOData with metadata."""
+class PlantSimulation(Plant):
+    """``simulate`` for the dual-table plants: their ``response`` as IOData with metadata.
+
+    Implements the plant protocol of :mod:`sysid.plant`: inputs ``ref1``,
+    ``ref2`` (the tables' reference accelerations, m/s²), default outputs
+    ``acc1``, ``acc2`` (their measured accelerations, m/s²).
+    """
+
+    input_names: tuple[str, ...] = INPUTS
+    output_names: tuple[str, ...] = ("acc1", "acc2")
 
     def response(
         self,
-        u: Any,
+        u: ArrayLike,
         dt: float,
         outputs: Sequence[str] = ("acc1", "acc2"),
         *,
@@ -183,12 +198,9 @@ class PlantSimulation:
     ) -> np.ndarray:
         raise NotImplementedError
 
-    def describe(self) -> dict[str, Any]:
-        raise NotImplementedError
-
     def simulate(
         self,
-        u: Any,
+        u: ArrayLike,
         dt: float,
         *,
         outputs: Sequence[str] = ("acc1", "acc2"),
@@ -259,6 +271,25 @@ class DualTable(PlantSimulation):
     >>> G = plant.transfer_matrix()              # 2x2 system of seed Eq. 13
     """
 
+    @classmethod
+    def from_config(
+        cls,
+        *,
+        table: dict[str, Any] | None = None,
+        table2: dict[str, Any] | None = None,
+        specimen: dict[str, Any] | None = None,
+        controller: dict[str, Any] | None = None,
+        controller2: dict[str, Any] | None = None,
+    ) -> DualTable:
+        """The plant from plain data: changes to the default parameters, per part.
+
+        What a study's ``[plants.NAME]`` table gives (``table = {M_t = 2200.0}``);
+        ``table2`` defaults to ``table`` and ``controller2`` to ``controller``.
+        Unknown fields raise ``TypeError``, bad values ``ValueError``, both
+        naming the part and the field.
+        """
+        return cls(**config_parts(table, table2, specimen, controller, controller2))
+
     def __init__(
         self,
         table: TableParameters | None = None,
@@ -293,7 +324,10 @@ class DualTable(PlantSimulation):
                 f"the closed loop is unstable: {unstable.size} pole(s) with Re >= 0: {shown} "
                 "(rad/s); lower the feedback gains or retune (plants.tuning.tune_controller)"
             )
-        self._discrete: dict[tuple, tuple[np.ndarray, ...]] = {}
+        self._discrete: dict[
+            tuple[float, tuple[str, ...], bool],
+            tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray],
+        ] = {}
 
     def __repr__(self) -> str:
         sym = "symmetric" if self.table1 == self.table2 else "asymmetric"
@@ -309,7 +343,7 @@ class DualTable(PlantSimulation):
 
     def replace(self, **changes: Any) -> DualTable:
         """A new plant with some of table, table2, specimen, controller, controller2 changed."""
-        args = {
+        args: dict[str, Any] = {
             "table": self.table1,
             "table2": self.table2,
             "specimen": self.specimen,
@@ -321,6 +355,16 @@ class DualTable(PlantSimulation):
             raise TypeError(f"replace() got unknown arguments {unknown}; valid: {sorted(args)}")
         args.update(changes)
         return DualTable(**args)
+
+    # ----------------------------------------------------------- plant protocol
+    @property
+    def is_linear(self) -> bool:
+        """The dual-table model is linear time-invariant."""
+        return True
+
+    def true_frequency_response(self, freqs_hz: ArrayLike, dt: float) -> np.ndarray:
+        """The sampled plant's response, :meth:`recorded_frequency_response` (F, 2, 2)."""
+        return self.recorded_frequency_response(freqs_hz, dt)
 
     # ---------------------------------------------------------------- LTI views
     def poles(self) -> np.ndarray:
@@ -349,14 +393,14 @@ class DualTable(PlantSimulation):
             raise ValueError(f"output must be 'acceleration' or 'measured'; got {output!r}")
         return self.subsystem(["a1", "a2"] if output == "acceleration" else ["acc1", "acc2"])
 
-    def frequency_response(self, freqs_hz: Any, output: str = "acceleration") -> np.ndarray:
+    def frequency_response(self, freqs_hz: ArrayLike, output: str = "acceleration") -> np.ndarray:
         """Complex ``G(j2πf)`` of :meth:`transfer_matrix`, shape (F, 2, 2)."""
         f = np.atleast_1d(np.asarray(freqs_hz, dtype=float))
         resp = self.transfer_matrix(output).frequency_response(2 * np.pi * f)
         return np.moveaxis(np.asarray(resp.frdata), -1, 0)
 
     def recorded_frequency_response(
-        self, freqs_hz: Any, dt: float, *, antialias: bool = True
+        self, freqs_hz: ArrayLike, dt: float, *, antialias: bool = True
     ) -> np.ndarray:
         """Frequency response of the sampled system the data come from, shape (F, 2, 2).
 
@@ -416,7 +460,7 @@ class DualTable(PlantSimulation):
 
     def response(
         self,
-        u: Any,
+        u: ArrayLike,
         dt: float,
         outputs: Sequence[str] = ("acc1", "acc2"),
         *,
@@ -461,6 +505,30 @@ class DualTable(PlantSimulation):
             "controller1": flat(self.gains1),
             "controller2": flat(self.gains2),
         }
+
+
+def config_parts(
+    table: dict[str, Any] | None,
+    table2: dict[str, Any] | None,
+    specimen: dict[str, Any] | None,
+    controller: dict[str, Any] | None,
+    controller2: dict[str, Any] | None,
+) -> dict[str, Any]:
+    """Keyword arguments of :class:`DualTable` from per-part changes to the defaults."""
+    args: dict[str, Any] = {}
+    parts = (
+        ("table", table, TableParameters),
+        ("table2", table2, TableParameters),
+        ("specimen", specimen, SpecimenParameters),
+        ("controller", controller, ControllerGains),
+        ("controller2", controller2, ControllerGains),
+    )
+    for name, values, kind in parts:
+        if values is not None:
+            args[name] = with_overrides(kind(), values, name)
+    if "table" in args and "table2" not in args:
+        args["table2"] = args["table"]
+    return args
 
 
 def _segments(

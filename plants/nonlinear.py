@@ -32,6 +32,7 @@ from typing import Any
 
 import numba
 import numpy as np
+from numpy.typing import ArrayLike
 
 from plants import recorder
 from plants.dual_table import (
@@ -42,6 +43,7 @@ from plants.dual_table import (
     _check_dt,
     _check_reference,
     _segments,
+    config_parts,
 )
 from plants.parameters import ControllerGains, SpecimenParameters, TableParameters
 
@@ -268,14 +270,41 @@ class NonlinearDualTable(PlantSimulation):
         )
         self._spec = np.array([lin.specimen.M_s, lin.specimen.k, lin.specimen.c])
 
+    @classmethod
+    def from_config(
+        cls,
+        *,
+        table: dict[str, Any] | None = None,
+        table2: dict[str, Any] | None = None,
+        specimen: dict[str, Any] | None = None,
+        controller: dict[str, Any] | None = None,
+        controller2: dict[str, Any] | None = None,
+        rate: float = 4000.0,
+        clip: bool = False,
+    ) -> NonlinearDualTable:
+        """The plant from plain data, as :meth:`plants.DualTable.from_config`.
+
+        ``rate`` and ``clip`` as for the constructor.
+        """
+        parts = config_parts(table, table2, specimen, controller, controller2)
+        linear = DualTable(**parts)
+        return cls(
+            linear.table1, linear.table2, linear.specimen, linear.gains1, linear.gains2,
+            rate=rate, clip=clip,
+        )  # fmt: skip
+
     def __repr__(self) -> str:
         return (
             f"NonlinearDualTable(rate={self.rate:g} Hz, clip={self.clip}, linear={self.linear!r})"
         )
 
+    def linearization(self) -> DualTable:
+        """The linear dual table with the same parameters (what it equals at small amplitude)."""
+        return self.linear
+
     def response(
         self,
-        u: Any,
+        u: ArrayLike,
         dt: float,
         outputs: Sequence[str] = ("acc1", "acc2"),
         *,

@@ -332,3 +332,29 @@ class ControllerGains:
     def replace(self, **changes: Any) -> ControllerGains:
         """A copy with some fields changed (checked by ``validate`` when a plant is built)."""
         return dataclasses.replace(self, **changes)
+
+
+def with_overrides(base: Any, values: Any, where: str) -> Any:
+    """``base`` (a parameter dataclass) with the fields in ``values`` (a mapping) changed.
+
+    A nested parameter set (a table's ``valve``) takes a mapping too. Unknown
+    fields raise ``TypeError`` naming ``where`` and the valid fields; the
+    result is validated (``ValueError`` naming the field).
+    """
+    if not isinstance(values, dict):
+        raise TypeError(
+            f"{where} must be a table of parameters (a mapping); got {type(values).__name__}"
+        )
+    fields = [f.name for f in dataclasses.fields(base)]
+    unknown = sorted(set(values) - set(fields))
+    if unknown:
+        raise TypeError(f"{where}: unknown parameters {unknown}; valid: {fields}")
+    changes = {}
+    for key, value in values.items():
+        current = getattr(base, key)
+        if dataclasses.is_dataclass(current) and isinstance(value, dict):
+            value = with_overrides(current, value, f"{where}.{key}")
+        changes[key] = value
+    out = dataclasses.replace(base, **changes)
+    out.validate(where)
+    return out

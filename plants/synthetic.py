@@ -12,18 +12,24 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
-from sysid import lti
+from sysid import defaults, lti
 from sysid.data import IOData
+from sysid.plant import Plant
 
 __all__ = ["KnownARXSystem", "coupled_pair"]
 
 
 @dataclass(frozen=True, eq=False)
-class KnownARXSystem:
+class KnownARXSystem(Plant):
     """``A(q⁻¹) y(k) = B(q⁻¹) u(k) + ξ(k)`` with known polynomial matrices.
+
+    A plant (:mod:`sysid.plant`) like the dual table: linear, defined at its
+    own sample interval, its true frequency response known exactly.
 
     Parameters
     ----------
@@ -74,21 +80,27 @@ class KnownARXSystem:
 
     def simulate(
         self,
-        u: np.ndarray,
+        u: ArrayLike,
+        dt: float | None = None,
         *,
         noise_std: float | Sequence[float] = 0.0,
         seed: int | None = None,
-        meta: dict | None = None,
+        meta: dict[str, Any] | None = None,
     ) -> IOData:
         """Response to inputs ``u`` (N x nu), from rest, with white equation error.
 
         Parameters
         ----------
+        u : array_like (N, nu)
+        dt : float, optional
+            The sample interval: must be the system's own ``dt`` (a
+            discrete-time system is defined at one); default that.
         noise_std : float or sequence
             Standard deviation of ξ(k) per output (0 gives noise-free data).
         seed : int, optional
             Seed of the noise generator (needed when ``noise_std > 0``).
         """
+        self._check_dt(dt)
         u = np.asarray(u, dtype=np.float64)
         std = np.broadcast_to(np.asarray(noise_std, dtype=float), (self.A.shape[1],))
         if np.any(std < 0):
@@ -110,8 +122,35 @@ class KnownARXSystem:
             meta=info,
         )
 
+    # ----------------------------------------------------------- plant protocol
+    def _check_dt(self, dt: float | None) -> None:
+        if dt is not None and dt != self.dt:
+            raise ValueError(
+                f"this discrete-time system is defined at dt = {self.dt} s; got dt = {dt} s"
+            )
 
-def coupled_pair(dt: float = 0.01) -> KnownARXSystem:
+    @property
+    def is_linear(self) -> bool:
+        """A known ARX system is linear time-invariant."""
+        return True
+
+    def true_frequency_response(self, freqs_hz: ArrayLike, dt: float) -> np.ndarray:
+        """``G(e^{jωdt}) = A⁻¹B`` (F, ny, nu) at ``freqs_hz``; ``dt`` must be the system's."""
+        self._check_dt(dt)
+        return lti.frequency_response(self.A, self.B, np.asarray(freqs_hz, dtype=float), self.dt)
+
+    def describe(self) -> dict[str, Any]:
+        """The system as plain data: its polynomials, dt and description."""
+        return {
+            "plant": "known ARX system",
+            "description": self.description,
+            "dt": self.dt,
+            "A": np.asarray(self.A).tolist(),
+            "B": np.asarray(self.B).tolist(),
+        }
+
+
+def coupled_pair(dt: float = defaults.DT) -> KnownARXSystem:
     """Two coupled, lightly damped channels: a known ARX(2, 2, 1) system.
 
     Channel 1 has a mode at 4 Hz, channel 2 at 7 Hz (damping ratio 0.15 each,

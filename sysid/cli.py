@@ -9,8 +9,9 @@
     List the estimators the registry can make, with their parameters.
 ``sysid waves list`` / ``sysid waves show NAME [--plot FILE]``
     The shipped earthquake records; one record's figures and response spectrum.
-``sysid simulate --wave NAME --plant linear|nonlinear --out FILE``
-    Simulate the dual table under a paper wave and save the IOData.
+``sysid simulate --wave NAME --plant KIND --out FILE``
+    Simulate a registered plant (``linear``, ``nonlinear``, ...) under a paper
+    wave and save the IOData.
 ``sysid study run CONFIG [--store DB] [--n-jobs N] [--scheduler ADDRESS]``
     Run a comparative study; runs already in the store are skipped.
 ``sysid results list|export OUT [--store DB]``
@@ -31,8 +32,9 @@ from typing import Any
 
 import pandas as pd
 
-from sysid import registry
+from sysid import defaults, registry
 from sysid.data import IOData
+from sysid.experiments import MODES
 
 __all__ = ["main"]
 
@@ -110,10 +112,18 @@ def _cmd_estimators(args: argparse.Namespace, extra: Sequence[str]) -> int:
     return 0
 
 
+def _cmd_plants(args: argparse.Namespace, extra: Sequence[str]) -> int:
+    for name in registry.available_plants():
+        options = registry.plant_options(name)
+        shown = "any options" if options is None else ", ".join(options)
+        print(f"{name:<14} {registry.PLANTS.provider(name)}({shown})")
+    return 0
+
+
 def _cmd_reproduce(args: argparse.Namespace, extra: Sequence[str]) -> int:
     from sysid import reproduce
 
-    parts = tuple(args.parts.split(",")) if args.parts else reproduce.PARTS
+    parts = tuple(args.parts.split(",")) if args.parts else None
     paths = reproduce.run(
         out=args.out,
         parts=parts,
@@ -205,7 +215,8 @@ def _cmd_waves_list(args: argparse.Namespace, extra: Sequence[str]) -> int:
 def _cmd_waves_show(args: argparse.Namespace, extra: Sequence[str]) -> int:
     import numpy as np
 
-    from sysid import plotting, waves
+    from sysid import waves
+    from sysid.report import plotting
 
     g = waves.load(args.name)
     print(repr(g))
@@ -227,20 +238,19 @@ def _cmd_waves_show(args: argparse.Namespace, extra: Sequence[str]) -> int:
 
 
 def _cmd_simulate(args: argparse.Namespace, extra: Sequence[str]) -> int:
-    from plants import datasets
-    from plants.nonlinear import NonlinearDualTable
+    from sysid import experiments
 
-    plant = NonlinearDualTable(clip=args.clip) if args.plant == "nonlinear" else "linear"
-    cfg = datasets.DatasetConfig(
+    options = {"clip": True} if args.clip else {}
+    plant = registry.create_plant(args.plant, **options)
+    cfg = experiments.DatasetConfig(
         dt=args.dt,
         duration=args.duration,
         mode=args.mode,
         pga=args.pga,
         snr_db=args.snr,
-        plant=args.plant,
         seed=args.seed,
     )
-    data = datasets.make_dataset(args.wave, cfg, plant=None if plant == "linear" else plant)
+    data = experiments.simulate_wave(plant, args.wave, cfg, meta={"plant_kind": args.plant})
     path = data.save(args.out)
     print(
         f"{data!r}\n  wave {data.meta['label']}"
@@ -282,6 +292,9 @@ def build_parser() -> argparse.ArgumentParser:
     est = sub.add_parser("estimators", help="list the available estimators and their parameters")
     est.set_defaults(func=_cmd_estimators, extra_ok=False)
 
+    pla = sub.add_parser("plants", help="list the available plants and their options")
+    pla.set_defaults(func=_cmd_plants, extra_ok=False)
+
     wav = sub.add_parser("waves", help="the shipped earthquake records")
     wsub = wav.add_subparsers(dest="waves_command", required=True, metavar="WHAT")
     wl = wsub.add_parser("list", help="list the records with dt, length and PGA")
@@ -293,15 +306,22 @@ def build_parser() -> argparse.ArgumentParser:
     )
     ws.set_defaults(func=_cmd_waves_show, extra_ok=False)
 
-    sim = sub.add_parser(
-        "simulate", help="simulate the dual table under a paper wave and save the data"
-    )
+    sim = sub.add_parser("simulate", help="simulate a plant under a paper wave and save the data")
     sim.add_argument("--wave", required=True, help="elcentro, chichi, kobe or artificial")
-    sim.add_argument("--plant", choices=["linear", "nonlinear"], default="linear")
+    sim.add_argument(
+        "--plant", default="linear", help="a registered plant (see 'sysid plants'; default linear)"
+    )
     sim.add_argument("--out", required=True, help="output IOData file (.npz, .csv or .mat)")
-    sim.add_argument("--mode", choices=["delayed", "same", "components"], default="delayed")
-    sim.add_argument("--dt", type=float, default=0.01, help="sample interval, s (default 0.01)")
-    sim.add_argument("--duration", type=float, default=40.0, help="record length, s (default 40)")
+    sim.add_argument("--mode", choices=list(MODES), default="delayed")
+    sim.add_argument(
+        "--dt", type=float, default=defaults.DT, help=f"sample interval, s (default {defaults.DT})"
+    )
+    sim.add_argument(
+        "--duration",
+        type=float,
+        default=defaults.DURATION_S,
+        help=f"record length, s (default {defaults.DURATION_S:g})",
+    )
     sim.add_argument("--pga", type=float, default=None, help="scale the references to this PGA, g")
     sim.add_argument("--snr", type=float, default=None, help="measurement noise SNR, dB")
     sim.add_argument("--seed", type=int, default=0)
@@ -351,7 +371,9 @@ def build_parser() -> argparse.ArgumentParser:
     )
     rep.add_argument("--n-jobs", type=int, default=None, help="worker processes (default: config)")
     rep.add_argument(
-        "--parts", default=None, help="comma-separated subset of paper,synthetic,plant,tracking"
+        "--parts",
+        default=None,
+        help="comma-separated subset of paper and the registered reports: synthetic,plant,...",
     )
     rep.add_argument("--no-progress", action="store_true", help="no progress bar")
     rep.set_defaults(func=_cmd_reproduce, extra_ok=False)

@@ -20,11 +20,12 @@ from typing import Any
 
 import numpy as np
 import scipy.signal
+from numpy.typing import ArrayLike
 
 __all__ = ["IOData", "as_experiments"]
 
 
-def _as_channels(name: str, value: Any) -> np.ndarray:
+def _as_channels(name: str, value: ArrayLike) -> np.ndarray:
     """Validate one signal argument and return it as a read-only float64 N x n array."""
     try:
         arr = np.array(value, dtype=np.float64, copy=True)
@@ -131,8 +132,8 @@ class IOData:
 
     def __init__(
         self,
-        u: Any,
-        y: Any,
+        u: ArrayLike,
+        y: ArrayLike,
         dt: float,
         *,
         input_names: Sequence[str] | None = None,
@@ -243,7 +244,7 @@ class IOData:
 
     def replace(self, **changes: Any) -> IOData:
         """A copy with some fields changed (``u``, ``y``, ``dt``, names, units, meta, t0)."""
-        fields = {
+        fields: dict[str, Any] = {
             "u": self.u,
             "y": self.y,
             "dt": self.dt,

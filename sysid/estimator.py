@@ -19,6 +19,9 @@ Modelled on scikit-learn's ``BaseEstimator``:
 
 * ``score(data, horizon=None)`` tabulates :mod:`sysid.metrics` per output over
   the samples after the initial window, and says which mode it scored.
+* ``__sysid_tags__()`` says what the estimator is (:mod:`sysid.tags`) and
+  ``artifacts()`` hands a study the arrays its report draws
+  (:mod:`sysid.artifacts`).
 
 Subclasses implement ``_fit(experiments)`` and ``_predict(data, horizon)`` and,
 where hyperparameters can be checked without data, ``_validate_params()``.
@@ -29,15 +32,23 @@ from __future__ import annotations
 
 import copy
 import inspect
+import sys
 from collections.abc import Sequence
-from typing import Any, ClassVar
+from typing import Any, ClassVar, TypeVar
 
 import numpy as np
 import pandas as pd
 
+from sysid import artifacts as art
 from sysid import metrics
 from sysid.data import IOData, as_experiments
 from sysid.exceptions import NotFittedError
+from sysid.tags import EstimatorTags
+
+if sys.version_info >= (3, 11):
+    from typing import Self
+else:  # pragma: no cover - Python 3.10
+    from typing_extensions import Self
 
 __all__ = ["Estimator", "clone", "horizon_label", "score_table"]
 
@@ -51,7 +62,7 @@ def horizon_label(horizon: int | None) -> str:
     return f"{horizon}-step"
 
 
-def _check_horizon(horizon: Any) -> int | None:
+def _check_horizon(horizon: object) -> int | None:
     if horizon is None:
         return None
     if isinstance(horizon, bool) or not isinstance(horizon, (int, np.integer)):
@@ -71,9 +82,31 @@ class Estimator:
         RLS, Kalman). An output-error model (an LSTM without autoregressive
         inputs, an FIR model) sets it False: its one-step prediction *is* its
         simulation, and :func:`~sysid.testing.check_estimator` checks exactly that.
+        The default tags (:meth:`__sysid_tags__`) read it.
     """
 
     uses_measured_outputs: ClassVar[bool] = True
+
+    # learned by every fit (declared here for type checkers; set by :meth:`fit`)
+    n_inputs_: int
+    n_outputs_: int
+    input_names_: tuple[str, ...]
+    output_names_: tuple[str, ...]
+    dt_: float
+
+    # ------------------------------------------------------------------ tags
+    def __sysid_tags__(self) -> EstimatorTags:
+        """What this estimator is (:class:`~sysid.tags.EstimatorTags`); extend in subclasses."""
+        return EstimatorTags(uses_measured_outputs=bool(self.uses_measured_outputs))
+
+    @classmethod
+    def _conformance_params(cls) -> list[dict[str, Any]]:
+        """Hyperparameters for quick fits in the conformance suite (one instance per dict).
+
+        Override when the defaults are slow to fit (a neural network's epochs)
+        or when another configuration takes a different code path.
+        """
+        return [{}]
 
     # ------------------------------------------------------------ parameters
     @classmethod
@@ -98,7 +131,7 @@ class Estimator:
         """The hyperparameters, as passed to ``__init__``."""
         return {name: getattr(self, name) for name in self._get_param_names()}
 
-    def set_params(self, **params: Any) -> Estimator:
+    def set_params(self, **params: Any) -> Self:
         """Change hyperparameters; unknown names raise ``TypeError`` listing the valid ones."""
         valid = self._get_param_names()
         unknown = sorted(set(params) - set(valid))
@@ -132,7 +165,7 @@ class Estimator:
         return f"{type(self).__name__}({', '.join(shown)})"
 
     # -------------------------------------------------------------- fitting
-    def fit(self, data: IOData | Sequence[IOData]) -> Estimator:
+    def fit(self, data: IOData | Sequence[IOData]) -> Self:
         """Identify the model from one experiment or a sequence of experiments; return self."""
         experiments = as_experiments(data)
         self._validate_params()
@@ -165,9 +198,9 @@ class Estimator:
         return 0
 
     # ----------------------------------------------------------- prediction
-    def _check_data(self, data: Any, where: str) -> IOData:
+    def _check_data(self, data: object, where: str) -> IOData:
         """Channels, dt and length of data to predict from."""
-        self._check_channels(data, where)
+        data = self._check_channels(data, where)
         if data.n_samples <= self.n_initial_:
             raise ValueError(
                 f"{where}: data have {data.n_samples} samples, not more than the initial window of "
@@ -175,7 +208,7 @@ class Estimator:
             )
         return data
 
-    def _check_channels(self, data: Any, where: str) -> IOData:
+    def _check_channels(self, data: object, where: str) -> IOData:
         """An IOData with the fitted model's channel counts and dt."""
         if not isinstance(data, IOData):
             raise TypeError(f"{where} takes one IOData; got {type(data).__name__}")
@@ -228,6 +261,27 @@ class Estimator:
         """
         return score_table(data, self.predict(data, horizon), self.n_initial_, horizon)
 
+    # ------------------------------------------------------------ artifacts
+    def artifacts(self, freqs_hz: np.ndarray | None = None) -> dict[str, np.ndarray]:
+        """The arrays a study stores with this fitted estimator for its report.
+
+        The keys are those of :mod:`sysid.artifacts`. The default gives the
+        frequency response on ``freqs_hz`` when the estimator is tagged
+        ``lti_model``; subclasses add what else they have (a parameter
+        trajectory, a loss curve) by extending the parent's dictionary.
+        """
+        self._check_fitted()
+        out: dict[str, np.ndarray] = {}
+        if freqs_hz is not None and self.__sysid_tags__().lti_model:
+            response = getattr(self, "frequency_response", None)
+            if response is None:
+                raise TypeError(
+                    f"{type(self).__name__} is tagged lti_model but has no "
+                    "frequency_response(freqs_hz) method"
+                )
+            out.update(art.frequency_response(freqs_hz, response(freqs_hz)))
+        return out
+
 
 def score_table(data: IOData, yhat: np.ndarray, k0: int, horizon: int | None) -> pd.DataFrame:
     """The metrics table of :meth:`Estimator.score` for predictions ``yhat`` of ``data``.
@@ -243,7 +297,10 @@ def score_table(data: IOData, yhat: np.ndarray, k0: int, horizon: int | None) ->
     return df
 
 
-def clone(estimator: Estimator) -> Estimator:
+EstimatorT = TypeVar("EstimatorT", bound=Estimator)
+
+
+def clone(estimator: EstimatorT) -> EstimatorT:
     """An unfitted copy of ``estimator`` with deep copies of its hyperparameters."""
     if not isinstance(estimator, Estimator):
         raise TypeError(f"clone() takes an Estimator; got {type(estimator).__name__}")

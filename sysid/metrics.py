@@ -21,9 +21,9 @@ RMSE undefined: they return NaN with a :class:`~sysid.exceptions.ConstantSignalW
 from __future__ import annotations
 
 import warnings
-from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from sysid.exceptions import ConstantSignalWarning
 
@@ -37,7 +37,7 @@ __all__ = [
 ]
 
 
-def _pair(y: Any, yhat: Any) -> tuple[np.ndarray, np.ndarray, bool]:
+def _pair(y: ArrayLike, yhat: ArrayLike) -> tuple[np.ndarray, np.ndarray, bool]:
     """Validate a (measured, predicted) pair; return 2-D arrays and whether input was 1-D."""
     y = np.asarray(y, dtype=np.float64)
     yhat = np.asarray(yhat, dtype=np.float64)
@@ -80,13 +80,13 @@ def _rms(x: np.ndarray) -> np.ndarray:
     return np.sqrt(np.mean(x * x, axis=0))
 
 
-def rmse(y: Any, yhat: Any) -> np.ndarray | float:
+def rmse(y: ArrayLike, yhat: ArrayLike) -> np.ndarray | float:
     """Root-mean-square error ``sqrt(mean((y - yhat)^2))``, in the units of y."""
     y, yhat, one_d = _pair(y, yhat)
     return _out(_rms(y - yhat), one_d)
 
 
-def rmse_db(y: Any, yhat: Any, ref: str | float = "signal") -> np.ndarray | float:
+def rmse_db(y: ArrayLike, yhat: ArrayLike, ref: str | float = "signal") -> np.ndarray | float:
     """RMSE in decibels (seed Eq. 17), per output channel.
 
     A perfect prediction gives ``-inf``.
@@ -135,13 +135,13 @@ def _corr_columns(a: np.ndarray, b: np.ndarray, what: str) -> np.ndarray:
     return _nan_where_constant(values, constant, what)
 
 
-def correlation(y: Any, yhat: Any) -> np.ndarray | float:
+def correlation(y: ArrayLike, yhat: ArrayLike) -> np.ndarray | float:
     """Pearson correlation of measured and predicted waveforms, seed Eq. 18."""
     y, yhat, one_d = _pair(y, yhat)
     return _out(_corr_columns(y, yhat, "correlation"), one_d)
 
 
-def fit_percent(y: Any, yhat: Any) -> np.ndarray | float:
+def fit_percent(y: ArrayLike, yhat: ArrayLike) -> np.ndarray | float:
     """Normalised fit ``100 (1 - ||y - yhat|| / ||y - mean(y)||)``, as MATLAB ``compare``.
 
     100 is a perfect fit; 0 is no better than the mean; it can be negative.
@@ -154,7 +154,7 @@ def fit_percent(y: Any, yhat: Any) -> np.ndarray | float:
     return _out(_nan_where_constant(values, constant, "fit percent"), one_d)
 
 
-def spectral_correlation(y: Any, yhat: Any) -> np.ndarray | float:
+def spectral_correlation(y: ArrayLike, yhat: ArrayLike) -> np.ndarray | float:
     """Seed Eq. 18 applied to FFT amplitude spectra: the frequency-domain similarity.
 
     The one-sided amplitude spectra ``|rfft|`` of both signals are correlated

@@ -1,103 +1,234 @@
-"""Estimators by name: the built-in ones and those of third-party packages.
+"""Estimators, plants and scenario reports by name, found through entry points.
 
-A package adds its own estimator by declaring an entry point in the group
-``shaketable_sysid.estimators`` of its ``pyproject.toml``::
+The framework knows no estimator and no plant: it finds them — the toolkit's
+own exactly as a third party's — through entry points that installed
+packages declare in their ``pyproject.toml``:
 
-    [project.entry-points."shaketable_sysid.estimators"]
-    ridge_arx = "my_package.ridge:RidgeARX"
+``shaketable_sysid.estimators``
+    :class:`~sysid.estimator.Estimator` subclasses (:func:`available`,
+    :func:`get`, :func:`create`)::
 
-After ``pip install`` it is listed by :func:`available` and made by
-:func:`create`, exactly like the built-in estimators. Within one process,
-:func:`register` adds an estimator class without packaging.
+        [project.entry-points."shaketable_sysid.estimators"]
+        ridge_arx = "my_package.ridge:RidgeARX"
+
+``shaketable_sysid.plants``
+    callables that take a plant's options as keywords and return a
+    :class:`~sysid.plant.Plant` (:func:`available_plants`,
+    :func:`create_plant`); a study's ``[plants.NAME] kind = "..."`` names one.
+
+``shaketable_sysid.reports``
+    callables ``write(out) -> list[Path]`` of the scenario reports that
+    ``sysid reproduce`` writes besides the paper study (:data:`REPORTS`).
+
+After ``pip install`` a package's entries are listed and made exactly like
+the built-in ones. Within one process, :func:`register` (and
+``PLANTS.register``, ``REPORTS.register``) adds one without packaging. Two
+installed packages may not register one name; the toolkit's own names
+(those of the distribution ``shaketable-sysid``) are the built-in ones.
 """
 
 from __future__ import annotations
 
-import importlib
+import functools
+import inspect
+import sys
+from collections.abc import Callable
 from importlib import metadata
-from typing import Any
+from typing import Any, Generic, TypeVar
 
 from sysid.estimator import Estimator
+from sysid.plant import Plant
 
-__all__ = ["ENTRY_POINT_GROUP", "available", "create", "get", "register"]
+__all__ = [
+    "ENTRY_POINT_GROUP",
+    "ESTIMATORS",
+    "PLANTS",
+    "PLANT_ENTRY_POINT_GROUP",
+    "REPORTS",
+    "REPORT_ENTRY_POINT_GROUP",
+    "Registry",
+    "available",
+    "available_plants",
+    "create",
+    "create_plant",
+    "get",
+    "plant_options",
+    "register",
+]
 
 ENTRY_POINT_GROUP = "shaketable_sysid.estimators"
+PLANT_ENTRY_POINT_GROUP = "shaketable_sysid.plants"
+REPORT_ENTRY_POINT_GROUP = "shaketable_sysid.reports"
+#: The distribution whose entry points are the built-in ones.
+BUILTIN_DISTRIBUTION = "shaketable-sysid"
 
-#: The toolkit's own estimators, as ``module:attribute`` (imported on first use).
-_BUILTIN: dict[str, str] = {
-    "arx": "estimators.arx:ARX",
-    "rls": "estimators.rls:RLS",
-    "kalman": "estimators.kalman:KalmanTracker",
-    "lstm": "estimators.lstm:LSTM",
-}
-
-_RUNTIME: dict[str, type[Estimator]] = {}
+T = TypeVar("T")
 
 
-def _entry_points() -> dict[str, metadata.EntryPoint]:
-    found: dict[str, metadata.EntryPoint] = {}
-    for ep in metadata.entry_points(group=ENTRY_POINT_GROUP):
-        name = ep.name.lower()
-        if name in _BUILTIN:
+@functools.lru_cache(maxsize=8)
+def _all_entry_points(path: tuple[str, ...]) -> tuple[tuple[str | None, metadata.EntryPoint], ...]:
+    """(distribution name, entry point) of every installed distribution on ``path``.
+
+    Read per distribution rather than through ``metadata.entry_points()``,
+    which keeps one copy of each distribution name: a stale ``.egg-info`` in
+    a source tree on ``sys.path`` would otherwise hide the installed one.
+    Cached per ``sys.path``: installing a package onto a new path is seen.
+    """
+    out: list[tuple[str | None, metadata.EntryPoint]] = []
+    for dist in metadata.distributions(path=list(path)):
+        name = dist.metadata["Name"]
+        for ep in dist.entry_points:
+            out.append((None if name is None else str(name), ep))
+    return tuple(out)
+
+
+def _group_entry_points(group: str) -> list[tuple[str | None, metadata.EntryPoint]]:
+    """(distribution name, entry point) of ``group`` (see :func:`_all_entry_points`)."""
+    return [(d, ep) for d, ep in _all_entry_points(tuple(sys.path)) if ep.group == group]
+
+
+class Registry(Generic[T]):
+    """Named objects of one kind: entry points of ``group`` plus runtime registrations.
+
+    Parameters
+    ----------
+    group : str
+        The entry-point group.
+    kind : str
+        What the objects are, for messages (``"estimator"``, ``"plant"``).
+    check : callable
+        ``check(obj)`` returns an error message when ``obj`` is not of the
+        kind, else None.
+    """
+
+    def __init__(self, group: str, kind: str, check: Callable[[object], str | None]) -> None:
+        self.group = group
+        self.kind = kind
+        self._check = check
+        self._runtime: dict[str, T] = {}
+
+    def _found(self) -> dict[str, tuple[str | None, metadata.EntryPoint]]:
+        found: dict[str, tuple[str | None, metadata.EntryPoint]] = {}
+        for dist, ep in _group_entry_points(self.group):
+            name = ep.name.lower()
+            if name not in found:
+                found[name] = (dist, ep)
+                continue
+            (first_dist, first), (second_dist, second) = found[name], (dist, ep)
+            if first.value == second.value or first_dist == second_dist:
+                continue  # the same package seen twice (first on sys.path wins)
+            if second_dist == BUILTIN_DISTRIBUTION:
+                first, second = second, first
+                first_dist, second_dist = second_dist, first_dist
+            if first_dist == BUILTIN_DISTRIBUTION:
+                raise RuntimeError(
+                    f"entry point {second.value!r} of group {self.group!r} registers "
+                    f"{name!r}, the name of a built-in {self.kind}; rename it"
+                )
             raise RuntimeError(
-                f"entry point {ep.value!r} of group {ENTRY_POINT_GROUP!r} registers {name!r}, "
-                "the name of a built-in estimator; rename it"
+                f"two entry points register {self.kind} {name!r}: {first.value!r} "
+                f"({first_dist}) and {second.value!r} ({second_dist})"
             )
-        if name in found and found[name].value != ep.value:
-            raise RuntimeError(
-                f"two entry points register estimator {name!r}: {found[name].value!r} "
-                f"and {ep.value!r}"
+        return found
+
+    def _entry_points(self) -> dict[str, metadata.EntryPoint]:
+        return {name: ep for name, (_, ep) in self._found().items()}
+
+    def builtin(self) -> list[str]:
+        """Names registered by the toolkit itself (distribution ``shaketable-sysid``)."""
+        return sorted(n for n, (d, _) in self._found().items() if d == BUILTIN_DISTRIBUTION)
+
+    def available(self) -> list[str]:
+        """Every name :meth:`get` knows, sorted."""
+        return sorted(set(self._runtime) | set(self._entry_points()))
+
+    def provider(self, name: str) -> str:
+        """Where ``name`` comes from: ``module:attribute`` of its entry point, or ``runtime``."""
+        key = self._key(name)
+        if key in self._runtime:
+            return "runtime"
+        eps = self._entry_points()
+        if key in eps:
+            return str(eps[key].value)
+        raise ValueError(f"unknown {self.kind} {name!r}; available: {self.available()}")
+
+    def register(self, name: str, obj: T, *, overwrite: bool = False) -> None:
+        """Make ``obj`` available under ``name`` in this process."""
+        message = self._check(obj)
+        if message:
+            raise TypeError(f"register({name!r}, ...): {message}")
+        key = self._key(name)
+        if key in self.builtin():
+            raise ValueError(f"{name!r} is a built-in {self.kind} and cannot be replaced")
+        if key in self._runtime and not overwrite:
+            raise ValueError(
+                f"{self.kind} {name!r} is already registered; pass overwrite=True to replace it"
             )
-        found[name] = ep
-    return found
+        self._runtime[key] = obj
+
+    def unregister(self, name: str) -> None:
+        """Remove a runtime registration (entry points stay)."""
+        self._runtime.pop(self._key(name), None)
+
+    def _key(self, name: object) -> str:
+        if not isinstance(name, str):
+            raise TypeError(f"{self.kind} name must be a string; got {type(name).__name__}")
+        return name.lower()
+
+    def get(self, name: str) -> T:
+        """The object registered under ``name`` (case-insensitive)."""
+        key = self._key(name)
+        if key in self._runtime:
+            return self._runtime[key]
+        eps = self._entry_points()
+        if key not in eps:
+            raise ValueError(f"unknown {self.kind} {name!r}; available: {self.available()}")
+        try:
+            obj = eps[key].load()
+        except Exception as exc:
+            raise ImportError(
+                f"{self.kind} {name!r} (entry point {eps[key].value!r}) failed to import: {exc}"
+            ) from exc
+        message = self._check(obj)
+        if message:
+            raise TypeError(f"entry point {eps[key].value!r} for {name!r}: {message}")
+        return obj
 
 
+def _is_estimator_class(obj: object) -> str | None:
+    if isinstance(obj, type) and issubclass(obj, Estimator):
+        return None
+    return "not a sysid.estimator.Estimator subclass"
+
+
+def _is_callable(obj: object) -> str | None:
+    return None if callable(obj) else "not callable"
+
+
+#: The estimators (:class:`~sysid.estimator.Estimator` subclasses).
+ESTIMATORS: Registry[type[Estimator]] = Registry(
+    ENTRY_POINT_GROUP, "estimator", _is_estimator_class
+)
+#: The plants (factories returning a :class:`~sysid.plant.Plant`).
+PLANTS: Registry[Callable[..., Plant]] = Registry(PLANT_ENTRY_POINT_GROUP, "plant", _is_callable)
+#: The scenario reports of ``sysid reproduce`` (``write(out) -> list[Path]``).
+REPORTS: Registry[Callable[..., Any]] = Registry(REPORT_ENTRY_POINT_GROUP, "report", _is_callable)
+
+
+# --------------------------------------------------------------------- estimators
 def available() -> list[str]:
     """Names of every estimator that :func:`create` can make, sorted."""
-    return sorted(set(_BUILTIN) | set(_RUNTIME) | set(_entry_points()))
+    return ESTIMATORS.available()
 
 
 def register(name: str, cls: type[Estimator], *, overwrite: bool = False) -> None:
-    """Make ``cls`` available under ``name`` in this process."""
-    if not isinstance(cls, type) or not issubclass(cls, Estimator):
-        raise TypeError(
-            f"register({name!r}, ...): cls must be a subclass of sysid.estimator.Estimator"
-        )
-    key = name.lower()
-    if key in _BUILTIN:
-        raise ValueError(f"{name!r} is a built-in estimator and cannot be replaced")
-    if key in _RUNTIME and not overwrite:
-        raise ValueError(
-            f"estimator {name!r} is already registered; pass overwrite=True to replace it"
-        )
-    _RUNTIME[key] = cls
+    """Make the estimator class ``cls`` available under ``name`` in this process."""
+    ESTIMATORS.register(name, cls, overwrite=overwrite)
 
 
 def get(name: str) -> type[Estimator]:
     """The estimator class registered under ``name`` (case-insensitive)."""
-    if not isinstance(name, str):
-        raise TypeError(f"estimator name must be a string; got {type(name).__name__}")
-    key = name.lower()
-    if key in _RUNTIME:
-        return _RUNTIME[key]
-    if key in _BUILTIN:
-        module, _, attr = _BUILTIN[key].partition(":")
-        return getattr(importlib.import_module(module), attr)
-    eps = _entry_points()
-    if key in eps:
-        try:
-            cls = eps[key].load()
-        except Exception as exc:
-            raise ImportError(
-                f"estimator {name!r} (entry point {eps[key].value!r}) failed to import: {exc}"
-            ) from exc
-        if not isinstance(cls, type) or not issubclass(cls, Estimator):
-            raise TypeError(
-                f"entry point {eps[key].value!r} for {name!r} is not a "
-                "sysid.estimator.Estimator subclass"
-            )
-        return cls
-    raise ValueError(f"unknown estimator {name!r}; available: {available()}")
+    return ESTIMATORS.get(name)
 
 
 def create(name: str, **params: Any) -> Estimator:
@@ -116,3 +247,38 @@ def create(name: str, **params: Any) -> Estimator:
     est = cls(**params)
     est._validate_params()
     return est
+
+
+# ------------------------------------------------------------------------- plants
+def plant_options(name: str) -> list[str] | None:
+    """The keyword options plant ``name``'s factory takes (None: it takes any)."""
+    params = inspect.signature(PLANTS.get(name)).parameters.values()
+    if any(p.kind is p.VAR_KEYWORD for p in params):
+        return None
+    return [p.name for p in params if p.kind in (p.KEYWORD_ONLY, p.POSITIONAL_OR_KEYWORD)]
+
+
+def available_plants() -> list[str]:
+    """Names of every plant that :func:`create_plant` can make, sorted."""
+    return PLANTS.available()
+
+
+def create_plant(name: str, **options: Any) -> Plant:
+    """Make the plant ``name`` with ``options`` (its parameters, as plain data).
+
+    The plant's factory checks the options: an unknown one raises
+    ``TypeError`` listing the valid ones, a bad value ``ValueError``.
+    """
+    factory = PLANTS.get(name)
+    valid = plant_options(name)
+    if valid is not None:
+        unknown = sorted(set(options) - set(valid))
+        if unknown:
+            raise TypeError(f"plant {name!r} has no options {unknown}; valid options: {valid}")
+    plant = factory(**options)
+    if not isinstance(plant, Plant):
+        raise TypeError(
+            f"plant {name!r} ({PLANTS.provider(name)}) made a {type(plant).__name__}, "
+            "not a sysid.plant.Plant"
+        )
+    return plant

@@ -1,82 +1,46 @@
 """The main job, ``sysid reproduce`` / ``make reproduce``.
 
-At this stage of the toolkit it identifies a known synthetic 2-input 2-output
-CAR system (:func:`plants.coupled_pair`) end to end with least-squares ARX and
-writes the result under ``reports/``:
-
-1. noise-free data: θ is recovered to machine precision;
-2. noisy data (white equation error): orders chosen by BIC and by validation
-   loss, estimates against the true θ with standard errors, residual tests;
-3. validation metrics for one-step prediction and free-run simulation, a
-   Bode-magnitude comparison and a time-domain overlay.
-
-Everything is seeded; the same run gives the same numbers.
+It runs the paper study (``configs/paper.toml``: four waves, the linear and
+the nonlinear dual table, every estimator and the baselines) through a
+results store and writes its report, ``paper_reproduction.md``; then the
+scenario reports found through the entry-point group
+``shaketable_sysid.reports`` (:data:`sysid.registry.REPORTS`): the toolkit's
+own are ``synthetic`` (a known system identified end to end,
+``synthetic_arx.md``), ``plant`` (the dual table and its tuning,
+``dual_table.md``) and ``tracking`` (batch ARX, RLS and the Kalman tracker on
+a cracking specimen, ``damage_tracking.md``); an installed package may add
+its own. Everything is seeded; the same run gives the same numbers.
 """
 
 from __future__ import annotations
 
+from importlib import resources
 from pathlib import Path
 
-import numpy as np
-import pandas as pd
+from sysid.registry import REPORTS
 
-from estimators import ARX, select_order
-from plants import KnownARXSystem, coupled_pair
-from sysid import __version__, lti, markdown, plotting
-from sysid._atomic import atomic_write_text
-from sysid.data import IOData
-from sysid.estimator import score_table
+__all__ = ["PARTS", "available_parts", "paper_config", "run"]
 
-__all__ = ["run"]
-
-SEED = 20240917
-N_SAMPLES = 4000
-DT = 0.01
-NOISE_STD = 0.01
+#: The study part of the main job; the other parts are the registered scenario reports.
+STUDY_PART = "paper"
+#: The parts of the toolkit itself, in the order they are written.
+PARTS = (STUDY_PART, "synthetic", "plant", "tracking")
 
 
-def _inputs(seed: int, n: int = N_SAMPLES) -> np.ndarray:
-    return np.random.default_rng(seed).standard_normal((n, 2))
-
-
-def _metrics(model: ARX, system: KnownARXSystem, data: IOData) -> pd.DataFrame:
-    """Validation metrics of the estimate and, as the reference, of the true system."""
-    k0 = model.n_initial_
-    tabs = []
-    for h in (1, None):
-        est = model.score(data, horizon=h)
-        est.insert(0, "model", "ARX estimate")
-        true = score_table(data, lti.predict(system.A, system.B, data.u, data.y, h, k0=k0), k0, h)
-        true.insert(0, "model", "true system")
-        tabs += [est, true]
-    df = pd.concat(tabs).reset_index()
-    cols = [
-        "output",
-        "mode",
-        "model",
-        "rmse_db",
-        "rmse_db_abs",
-        "correlation",
-        "spectral_correlation",
-        "fit_percent",
-        "n_samples",
-    ]
-    return df[cols]
-
-
-PARTS = ("paper", "synthetic", "plant", "tracking")
+def available_parts() -> tuple[str, ...]:
+    """Every part ``run`` can write: the study, then each registered scenario report."""
+    extra = sorted(set(REPORTS.available()) - set(PARTS))
+    return (*[p for p in PARTS if p == STUDY_PART or p in REPORTS.available()], *extra)
 
 
 def paper_config() -> Path:
     """The shipped configuration of the paper study (``configs/paper.toml``)."""
-    from importlib import resources
-
     return Path(str(resources.files("sysid") / "configs" / "paper.toml"))
 
 
 def run(
     out: str | Path = "reports",
-    parts: tuple[str, ...] = PARTS,
+    parts: tuple[str, ...] | None = None,
     *,
     config: str | Path | None = None,
     store: str | Path = "results/paper.sqlite",
@@ -85,210 +49,28 @@ def run(
 ) -> list[Path]:
     """The main job: write the reports under ``out``; return the paths written.
 
-    ``parts`` selects among: ``paper`` (the study of ``configs/paper.toml`` —
-    four waves, linear and nonlinear plants, all four estimators and the
-    baselines — run through the results ``store`` and reported in
-    ``paper_reproduction.md``), ``synthetic`` (a known system identified end
-    to end, ``synthetic_arx.md``), ``plant`` (the dual table and its tuning,
-    ``dual_table.md``) and ``tracking`` (batch ARX, RLS and the Kalman tracker
-    on a cracking specimen, ``damage_tracking.md``). Running again reuses the
-    runs already in the store.
+    ``parts`` selects among :func:`available_parts` (default: all): ``paper`` runs the
+    study of ``config`` (default :func:`paper_config`) through the results
+    ``store`` — running again reuses the runs already there — and writes
+    ``paper_reproduction.md``; every other part is a registered scenario
+    report.
     """
-    from sysid.plant_report import write_plant_report
     from sysid.report import write_report
     from sysid.study import load_config, run_study
-    from sysid.tracking_report import write_tracking_report
 
-    unknown = sorted(set(parts) - set(PARTS))
+    known = available_parts()
+    wanted = known if parts is None else tuple(parts)
+    unknown = sorted(set(wanted) - set(known))
     if unknown:
-        raise ValueError(f"unknown report parts {unknown}; valid: {list(PARTS)}")
-
-    def paper() -> list[Path]:
-        cfg = load_config(config or paper_config())
-        run_study(cfg, store, n_jobs=n_jobs, progress=progress)
-        return write_report(store, out, study=cfg.name)
-
-    writers = {
-        "paper": paper,
-        "synthetic": lambda: _synthetic_arx(Path(out)),
-        "plant": lambda: write_plant_report(out),
-        "tracking": lambda: write_tracking_report(out),
-    }
-    return [path for part in PARTS if part in parts for path in writers[part]()]
-
-
-def _synthetic_arx(out: Path) -> list[Path]:
-    """Run the synthetic ARX identification and write its report."""
-    fig_dir = out / "figures"
-    system = coupled_pair(dt=DT)
-    seeds = {"train_1": SEED, "train_2": SEED + 1, "validation": SEED + 2}
-
-    # 1. noise-free: exact recovery
-    clean = [system.simulate(_inputs(seeds[k])) for k in ("train_1", "train_2")]
-    clean_val = system.simulate(_inputs(seeds["validation"]))
-    exact = ARX(na=system.na, nb=system.nb, nk=system.nk).fit(clean)
-    theta_true = exact.structure_.theta_from_polynomials(system.A, system.B)
-    exact_err = float(np.max(np.abs(exact.theta_ - theta_true)))
-    exact_sim = exact.score(clean_val)["rmse_db"]
-
-    # 2. noisy: order selection, estimates, tests
-    noisy = [
-        system.simulate(_inputs(seeds[k]), noise_std=NOISE_STD, seed=seeds[k] + 100)
-        for k in ("train_1", "train_2")
-    ]
-    noisy_val = system.simulate(
-        _inputs(seeds["validation"]), noise_std=NOISE_STD, seed=seeds["validation"] + 100
-    )
-    grid = {"na": range(1, 5), "nb": range(1, 5), "nk": range(0, 3)}
-    by_bic = select_order(noisy, **grid, criterion="bic")
-    by_val = select_order(noisy, **grid, criterion="validation", validation=noisy_val)
-    model = by_bic.best_estimator
-    res = model.result_
-    try:  # the true θ in the chosen structure (zeros for extra terms)
-        theta_chosen = model.structure_.theta_from_polynomials(system.A, system.B)
-    except ValueError:  # the chosen structure is too small to hold the truth
-        theta_chosen = np.full_like(model.theta_, np.nan)
-    rows = []
-    for i, name in enumerate(system.output_names):
-        tab = res.params_table(i)
-        truth = pd.Series(theta_chosen[model.free_[:, i], i], index=tab.index)
-        rows.append(
-            pd.DataFrame(
-                {
-                    "output": name,
-                    "regressor": tab.index,
-                    "true": truth.to_numpy(),
-                    "estimate": tab["coef"].to_numpy(),
-                    "std err": tab["std err"].to_numpy(),
-                    "z = (est - true) / se": ((tab["coef"] - truth) / tab["std err"]).to_numpy(),
-                }
-            )
-        )
-    params = pd.concat(rows, ignore_index=True)
-    metrics = _metrics(model, system, noisy_val)
-    lb = res.ljung_box(20)
-
-    # 3. figures
-    freqs = np.logspace(-1, np.log10(0.5 / DT), 300)
-    bode = plotting.bode_magnitude(
-        freqs,
-        {
-            "true system": lti.frequency_response(system.A, system.B, freqs, DT),
-            "ARX({na},{nb},{nk}) estimate".format(**by_bic.best): model.frequency_response(freqs),
-        },
-        system.input_names,
-        system.output_names,
-        title="Known 2x2 system: true and identified frequency responses",
-    )
-    sim = model.predict(noisy_val)
-    k0 = model.n_initial_
-    window = slice(k0, k0 + 400)
-    overlay = plotting.time_overlay(
-        noisy_val.time[window],
-        noisy_val.y[window],
-        sim[window],
-        system.output_names,
-        title="Validation data: measured output and free-run simulation of the ARX model",
-        labels=("Actual (noisy)", "Simulated"),
-    )
-    paths = [
-        plotting.save_figure(bode, fig_dir / "synthetic_arx_bode.png"),
-        plotting.save_figure(overlay, fig_dir / "synthetic_arx_simulation.png"),
-    ]
-
-    # 4. tables and report
-    metrics_csv = out / "synthetic_arx_metrics.csv"
-    atomic_write_text(metrics_csv, metrics.to_csv(index=False))
-    paths.append(metrics_csv)
-    top_bic = by_bic.table.sort_values("bic").head(5)[
-        ["na", "nb", "nk", "n_params", "loss", "bic", "aic"]
-    ]
-    top_val = by_val.table.sort_values("validation").head(5)[
-        ["na", "nb", "nk", "n_params", "validation"]
-    ]
-    fmt = "{:.6g}".format
-    text = f"""# Identifying a known 2-input 2-output system with least-squares ARX
-
-Generated by `sysid reproduce` (shaketable-sysid {__version__}). Every random
-choice is seeded (base seed {SEED}); running it again gives the same numbers.
-
-This is the toolkit's end-to-end check on a system whose parameters are known
-exactly: `plants.coupled_pair()`, two lightly damped channels (modes at 4 Hz
-and 7 Hz, damping ratio 0.15, dt = {DT} s) coupled through the off-diagonal
-entries of A(q⁻¹) and B(q⁻¹), the way the specimen couples the two tables in
-seed Eq. 2. Its data satisfy the CAR model of seed Eq. 14 with white equation
-error, so least squares (Eq. 16) is consistent on it.
-
-**Data.** Two estimation experiments and one validation experiment of
-{N_SAMPLES} samples ({N_SAMPLES * DT:g} s) each, driven by independent white
-Gaussian inputs (unit variance). Regressor rows never straddle the two
-estimation experiments.
-
-**RMSE in dB** is stated two ways in every table: `rmse_db` is relative,
-20·log10(rms(e)/rms(y)); `rmse_db_abs` is absolute, 20·log10(rms(e)) in dB re
-1 unit of y. Metrics skip the initial window (the first k0 = max(na, nk+nb-1)
-samples, where measured outputs initialise the simulation).
-
-## 1. Noise-free data: exact recovery
-
-ARX({system.na},{system.nb},{system.nk}) on noise-free data recovers θ with a largest
-absolute error of **{exact_err:.2e}**; the free-run simulation of the
-validation experiment has a relative RMSE of
-**{exact_sim.iloc[0]:.1f} dB** (y1) and **{exact_sim.iloc[1]:.1f} dB** (y2), at the level of
-floating-point round-off.
-
-## 2. Noisy data (equation-error std {NOISE_STD})
-
-### Order selection
-
-Grid na = 1..4, nb = 1..4, nk = 0..2, every candidate on the same rows.
-BIC chooses **{by_bic.best}**; the one-step loss on the validation experiment
-(MATLAB `arxstruc` style) chooses **{by_val.best}**. The true orders are
-na = {system.na}, nb = {system.nb}, nk = {system.nk}.
-
-Best five by BIC:
-
-{markdown.table(top_bic, fmt, index=False)}
-
-Best five by validation loss (det of the one-step error covariance):
-
-{markdown.table(top_val, fmt, index=False)}
-
-### Estimates against the truth
-
-The chosen model's θ (seed Eq. 16 layout), with standard errors
-σ·sqrt(diag((ΦᵀΦ)⁻¹)). With white equation error the z-scores should look like
-draws from N(0, 1).
-
-{markdown.table(params, fmt, index=False)}
-
-Residual whiteness (Ljung-Box, 20 lags):
-
-{markdown.table(lb, fmt)}
-
-### Validation metrics
-
-One-step prediction and free-run simulation on the validation experiment,
-for the estimate and, as the reference, for the true system itself. The
-one-step error cannot fall below the equation noise (std {NOISE_STD}). In
-simulation that noise, filtered by the lightly damped 1/A(q⁻¹), is part of the
-measured output but cannot be predicted from the inputs: even the true system
-simulates no better than the row marked "true system", and the estimate comes
-within a few hundredths of a dB of it.
-
-{markdown.table(metrics, fmt, index=False)}
-
-![Bode magnitude](figures/synthetic_arx_bode.png)
-
-![Free-run simulation on validation data](figures/synthetic_arx_simulation.png)
-
-## 3. The fit summary
-
-```text
-{model.summary()}
-```
-"""
-    report = out / "synthetic_arx.md"
-    atomic_write_text(report, text)
-    paths.append(report)
-    return paths
+        raise ValueError(f"unknown report parts {unknown}; valid: {list(known)}")
+    written: list[Path] = []
+    for part in known:
+        if part not in wanted:
+            continue
+        if part == STUDY_PART:
+            cfg = load_config(config or paper_config())
+            run_study(cfg, store, n_jobs=n_jobs, progress=progress)
+            written += write_report(store, out, study=cfg.name)
+        else:
+            written += REPORTS.get(part)(Path(out))
+    return written

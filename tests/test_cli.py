@@ -115,6 +115,21 @@ def test_estimators_command(capsys):
     assert "arx" in capsys.readouterr().out
 
 
+def test_plants_command_and_simulating_any_registered_plant(capsys, tmp_path):
+    assert main(["plants"]) == 0
+    listed = {line.split()[0]: line for line in capsys.readouterr().out.splitlines()}
+    assert set(listed) == {"coupled_pair", "linear", "nonlinear"}
+    assert "plants.dual_table:DualTable.from_config(table, table2, specimen" in listed["linear"]
+    out = tmp_path / "pair.npz"
+    args = ["simulate", "--wave", "kobe", "--plant", "coupled_pair", "--out", str(out)]
+    assert main(args) == 0
+    data = IOData.load(out)
+    assert data.output_names == ("y1", "y2") and data.meta["plant_kind"] == "coupled_pair"
+    assert main(["simulate", "--wave", "kobe", "--plant", "linear", "--clip", "--out", str(out)])
+    assert "plant 'linear' has no options ['clip']" in capsys.readouterr().err
+
+
+@pytest.mark.slow
 def test_console_script_is_installed():
     out = subprocess.run(
         [sys.executable, "-m", "sysid.cli", "--version"], capture_output=True, text=True, check=True

@@ -6,8 +6,10 @@ import numpy as np
 import pytest
 
 from estimators import ARX
-from sysid import Estimator, IOData, NotFittedError, clone
-from sysid.testing import check_estimator, conformance_data
+from sysid import IOData, NotFittedError, clone
+from sysid.testing import conformance_data
+
+from .test_conformance import Mean
 
 
 def test_get_set_params_and_clone():
@@ -44,65 +46,8 @@ def test_score_reports_mode_and_skips_initial_window():
     assert (one["rmse_db"] < sim["rmse_db"]).all()
 
 
-class _MeanModel(Estimator):
-    """Predicts the training mean: an output-error model with no feedback."""
-
-    uses_measured_outputs = False
-
-    def __init__(self, shrink: float = 1.0):
-        self.shrink = shrink
-
-    def _fit(self, experiments):
-        self.mean_ = self.shrink * np.mean(np.vstack([e.y for e in experiments]), axis=0)
-
-    def _predict(self, data, horizon):
-        return np.tile(self.mean_, (data.n_samples, 1))
-
-
-def test_check_estimator_accepts_an_output_error_model():
-    check_estimator(_MeanModel())
-
-
-class _Peeking(_MeanModel):
-    """Breaks the contract: its 'simulation' reads measured outputs."""
-
-    def _predict(self, data, horizon):
-        return np.array(data.y) * 0.5
-
-
-class _BadAttr(_MeanModel):
-    def _fit(self, experiments):
-        super()._fit(experiments)
-        self.learned = 1
-
-
-class _StoresComputed(_MeanModel):
-    def __init__(self, shrink: float = 1.0):
-        self.shrink = shrink * 2
-
-
-class _NotSelf(_MeanModel):
-    def fit(self, data):
-        super().fit(data)
-        return None
-
-
-@pytest.mark.parametrize(
-    "bad, match",
-    [
-        (_Peeking(), "simulation: horizon=None read measured outputs"),
-        (_BadAttr(), r"learned attributes must end in '_': \['learned'\]"),
-        (_StoresComputed(), "clone"),
-        (_NotSelf(), "fit must return self"),
-    ],
-)
-def test_check_estimator_catches_broken_estimators(bad, match):
-    with pytest.raises(AssertionError, match=match):
-        check_estimator(bad)
-
-
 def test_varargs_init_is_rejected():
-    class Loose(_MeanModel):
+    class Loose(Mean):
         def __init__(self, **kwargs):
             self.kwargs = kwargs
 

@@ -34,6 +34,7 @@ def seed_protocol(datasets):
     return LSTM(verbose=False).fit(datasets["elcentro"][0])
 
 
+@pytest.mark.slow
 def test_seed_protocol_accuracy_with_default_settings(seed_protocol, datasets):
     est = seed_protocol
     k0 = est.n_initial_

@@ -89,6 +89,7 @@ def test_feedforward_inversion_matches_design_note():
     assert c["f_j"] + tau * c["f_a"] == pytest.approx(6.4e-4, rel=0.02)
 
 
+@pytest.mark.slow
 def test_tuning_runs_and_does_not_worsen():
     start = ControllerGains(k_a=0.008, k_j=5e-5)
     before = performance(DualTable(controller=start))

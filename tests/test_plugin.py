@@ -13,8 +13,12 @@ from pathlib import Path
 import pytest
 
 from sysid import registry
+from sysid.report import compute_report, write_report
 from sysid.study import load_config, run_study
-from sysid.testing import check_estimator
+from sysid.testing import CHECKS, check_estimator
+
+# pip-installs the example plugin and runs subprocesses
+pytestmark = pytest.mark.slow
 
 EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "sysid-example-plugin"
 MODULE = "sysid_example_plugin"
@@ -74,6 +78,18 @@ def test_the_plugins_pass_the_conformance_check(installed):
     check_estimator(registry.create("fir", nb=8, nk=1))
 
 
+def test_every_registered_estimator_passes_every_check_plugins_included(installed):
+    checked = set()
+    for name in registry.available():
+        cls = registry.get(name)
+        for params in cls._conformance_params():
+            estimator = cls(**params)
+            for check in CHECKS:
+                check(estimator)
+            checked.add(name)
+    assert {"arx", "rls", "kalman", "lstm", "ridge_arx", "fir"} <= checked
+
+
 def test_the_plugins_run_in_a_study_next_to_the_builtins(installed, tmp_path):
     cfg = tmp_path / "plugin.toml"
     cfg.write_text(
@@ -105,7 +121,8 @@ def test_the_plugins_run_in_a_study_next_to_the_builtins(installed, tmp_path):
         nb = 5
     """)
     )
-    results = run_study(load_config(cfg), tmp_path / "p.sqlite", n_jobs=1, progress=False)
+    store = tmp_path / "p.sqlite"
+    results = run_study(load_config(cfg), store, n_jobs=1, progress=False)
     sim = results[
         (results["mode"] == "simulation")
         & (results["metric"] == "rmse_db")
@@ -120,6 +137,16 @@ def test_the_plugins_run_in_a_study_next_to_the_builtins(installed, tmp_path):
     # 50 ms of impulse response (the most these delayed inputs can identify: table 2's
     # reference is table 1's five samples later) beats y = u but not the ARX model
     assert by["arx"] < by["fir"] < by["identity"] - 4
+
+    # the report shows them as it shows the built-in estimators: no change to sysid needed
+    report = compute_report(store)
+    assert {"ridge0", "ridge", "fir"} <= set(report.comparison["estimator"])
+    # their tags (linear, LTI) put them in the Bode figure against the true plant
+    assert report.figures["bode"].series == ("arx", "ridge0", "ridge", "fir")
+    paths = write_report(store, tmp_path / "out")
+    page = (tmp_path / "out" / "plugin.md").read_text()
+    assert "`fir`" in page and "`ridge`" in page
+    assert (tmp_path / "out" / "figures" / "plugin_bode.png") in paths
 
 
 def test_a_fresh_process_finds_the_entry_points(installed):

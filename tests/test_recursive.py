@@ -273,3 +273,60 @@ def test_update_errors(noisy_data):
         rls.update(np.full(8, np.nan), np.zeros(2))
     with pytest.raises(ValueError, match="u contains NaN"):
         rls.partial_fit(IOData(u=np.full((10, 2), np.nan), y=np.zeros((10, 2)), dt=0.01))
+
+
+# ------------------------------------------------------------- the one recursion
+def test_rls_and_kalman_run_the_same_compiled_recursion(noisy_data):
+    """RLS is the setting Q = 0, R = λ of the Kalman recursion: equal θ and P to the bit."""
+    from estimators import recursive
+
+    lam, delta = 0.995, 1e-3
+
+    class KalmanWithForgetting(KalmanTracker):  # the Kalman tracker given RLS's λ
+        def _noise(self, group):
+            return lam, None, np.array([[lam]])
+
+    rls = RLS(na=2, nb=2, nk=1, lam=lam, delta=delta).fit(noisy_data)
+    kf = KalmanWithForgetting(na=2, nb=2, nk=1, q=0.0, r=1.0, p0=1 / delta).fit(noisy_data)
+    assert np.array_equal(rls.theta_, kf.theta_) and np.array_equal(rls.P_, kf.P_)
+    assert recursive.recursive_update.targetoptions.get("fastmath") in (None, False, set())
+
+
+def test_recursion_is_bit_identical_across_processes(noisy_data, tmp_path):
+    """No reassociated sums: the same data give the same bits in a fresh process."""
+    import hashlib
+    import subprocess
+    import sys
+
+    def digest(est):
+        return hashlib.sha256(est.theta_.tobytes() + np.asarray(est.P_).tobytes()).hexdigest()
+
+    here = [
+        digest(RLS(na=2, nb=2, nk=1, lam=0.99).fit(noisy_data)),
+        digest(KalmanTracker(na=2, nb=2, nk=1, q=1e-6, r=[[1e-3, 4e-4], [4e-4, 2e-3]]).fit(
+            noisy_data
+        )),
+    ]  # fmt: skip
+    path = tmp_path / "d.npz"
+    noisy_data.save(path)
+    code = f"""
+import hashlib, numpy as np
+from estimators import RLS, KalmanTracker
+from sysid import IOData
+d = IOData.load({str(path)!r})
+def digest(est):
+    return hashlib.sha256(est.theta_.tobytes() + np.asarray(est.P_).tobytes()).hexdigest()
+print(digest(RLS(na=2, nb=2, nk=1, lam=0.99).fit(d)))
+print(digest(KalmanTracker(na=2, nb=2, nk=1, q=1e-6, r=[[1e-3, 4e-4], [4e-4, 2e-3]]).fit(d)))
+"""
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.split() == here
+
+
+def test_covariance_stays_exactly_symmetric_with_a_matrix_q(noisy_data):
+    q = np.diag(np.linspace(1e-7, 1e-5, 8))
+    q[0, 1] = q[1, 0] = 1e-8
+    kf = KalmanTracker(na=2, nb=2, nk=1, q=q, r=1e-3, p0=10.0).fit(noisy_data)
+    assert np.array_equal(kf.P_, kf.P_.T)
+    full = KalmanTracker(na=2, nb=2, nk=1, q=1e-6, r=[[1e-3, 4e-4], [4e-4, 2e-3]]).fit(noisy_data)
+    assert full.covariance_mode_ == "full" and np.array_equal(full.P_, full.P_.T)

@@ -41,7 +41,7 @@ class Dummy(ARX):
 
 
 def test_runtime_registration(monkeypatch):
-    monkeypatch.setattr(registry, "_RUNTIME", {})
+    monkeypatch.setattr(registry.ESTIMATORS, "_runtime", {})
     registry.register("dummy", Dummy)
     assert "dummy" in registry.available()
     assert isinstance(registry.create("dummy"), Dummy)
@@ -49,7 +49,7 @@ def test_runtime_registration(monkeypatch):
         registry.register("dummy", Dummy)
     with pytest.raises(ValueError, match="built-in"):
         registry.register("arx", Dummy)
-    with pytest.raises(TypeError, match=r"subclass of sysid\.estimator\.Estimator"):
+    with pytest.raises(TypeError, match=r"not a sysid\.estimator\.Estimator subclass"):
         registry.register("bad", dict)
 
 

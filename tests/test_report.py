@@ -12,6 +12,9 @@ from sysid.report import write_report
 from sysid.report.tables import SEED_TABLE2, latex_table
 from sysid.study import load_config, run_study
 
+# runs a study of two plants and four estimators, LSTMs included
+pytestmark = pytest.mark.slow
+
 CONFIG = textwrap.dedent("""
     [study]
     name = "mini"
@@ -114,7 +117,7 @@ def test_figures_and_page(report):
     names = {p.name for p in paths}
     for wave in ("elcentro", "chichi", "kobe", "artificial"):
         assert f"mini_{wave}_overlay.png" in names and f"mini_{wave}_spectrum.png" in names
-    for name in ("mini_bode.png", "mini_trajectories.png", "mini_lstm_loss.png", "mini.md"):
+    for name in ("mini_bode.png", "mini_trajectories.png", "mini_training_loss.png", "mini.md"):
         assert name in names
     page = (out / "mini.md").read_text()
     for needle in (

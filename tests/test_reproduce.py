@@ -6,6 +6,9 @@ import pytest
 
 from sysid import reproduce
 
+# writes every report of the main job
+pytestmark = pytest.mark.slow
+
 CHEAP = ("synthetic", "plant", "tracking")
 
 

@@ -161,6 +161,7 @@ def test_interrupted_study_resumes_without_loss_or_duplicates(
     ).any()
 
 
+@pytest.mark.slow
 def test_killed_process_resumes(tmp_path):
     cfg = _write(
         tmp_path,
@@ -210,6 +211,7 @@ def test_killed_process_resumes(tmp_path):
     assert df.groupby("config_hash").size().nunique() <= 2  # references have no training rows
 
 
+@pytest.mark.slow
 def test_joblib_and_dask_give_the_same_table(tmp_path, fast_config, fast_results):
     _, _, reference = fast_results
     parallel = run_study(fast_config, tmp_path / "joblib.sqlite", n_jobs=2, progress=False)
@@ -289,7 +291,8 @@ def test_corrupt_store_is_never_replaced(tmp_path):
         (('snr_db = ["none"]', 'snr_db = ["loud"]'), r"snr_db entries must be numbers"),
         (
             ('kind = "linear"', 'kind = "linear"\nspecimen = { mass = 3.0 }'),
-            r"\[plants.linear.specimen\] unknown parameters \['mass'\]; valid: \['M_s', 'k', 'c'\]",
+            r"\[plants.linear\] specimen: unknown parameters \['mass'\]; "
+            r"valid: \['M_s', 'k', 'c'\]",
         ),
         (
             ('kind = "linear"', 'kind = "linear"\ntable = { M_t = -5.0 }'),
@@ -297,7 +300,7 @@ def test_corrupt_store_is_never_replaced(tmp_path):
         ),
         (
             ('kind = "linear"', 'kind = "quantum"'),
-            r"kind = 'quantum'; valid: \['linear', 'nonlinear'\]",
+            r"kind = 'quantum'; valid: \['coupled_pair', 'linear', 'nonlinear'\]",
         ),
         (
             ('train = "elcentro"', 'train = "elcentro"\ninput = "noise"'),

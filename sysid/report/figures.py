@@ -1,11 +1,19 @@
-"""Report figures drawn from a results store's artifacts (matplotlib, Agg, PNG).
+"""Report figures of a study (matplotlib, Agg, PNG): plotting only, from computed arrays.
 
-* time-domain overlays of actual and predicted outputs with the error (the
+As python-control keeps ``*_response`` apart from ``*_plot``, these functions
+draw what :func:`sysid.report.page.compute_report` computed from a results
+store and return a :class:`~matplotlib.figure.Figure`; nothing here reads a
+store or knows an estimator:
+
+* :func:`overlay_plot` — actual and predicted outputs with the error (the
   seed's Figs. 7-15), one per wave;
-* FFT amplitude spectra of actual and predicted outputs, one per wave;
-* Bode magnitude of the identified G11 and G12 against the true plant;
-* parameter trajectories of the recursive estimators;
-* LSTM loss curves.
+* :func:`spectrum_plot` — FFT amplitude spectra of actual and predicted outputs;
+* :func:`bode_plot` — magnitude of the identified G11 and G12 against the true plant;
+* :func:`trajectory_plot` — parameter trajectories of recursive estimators;
+* :func:`loss_plot` — training loss curves.
+
+Colours come from :func:`color_of`: an estimator keeps its colour in every
+figure of a report (its place in the study), references are grey.
 """
 
 from __future__ import annotations
@@ -15,44 +23,48 @@ from collections.abc import Mapping, Sequence
 import numpy as np
 from matplotlib.figure import Figure
 
-from sysid.report.tables import wave_label
+from sysid.waves.paper import wave_label
 
-__all__ = ["bode_figure", "loss_figure", "overlay_figure", "spectrum_figure", "trajectory_figure"]
+__all__ = [
+    "bode_plot",
+    "color_of",
+    "loss_plot",
+    "overlay_plot",
+    "spectrum_plot",
+    "trajectory_plot",
+]
 
-COLORS = {"lstm": "tab:red", "arx": "tab:blue", "rls": "tab:green", "kalman": "tab:purple",
-          "identity": "tab:gray"}  # fmt: skip
+
+def color_of(index: int | None) -> str:
+    """The colour of the estimator at ``index`` in its study (None: a reference, grey)."""
+    return "tab:gray" if index is None else f"C{index % 10}"
 
 
-def _color(name: str, k: int) -> str:
-    return COLORS.get(name, f"C{k}")
+def _colors(names: Sequence[str], colors: Mapping[str, str] | None) -> list[str]:
+    return [(colors or {}).get(n, f"C{k % 10}") for k, n in enumerate(names)]
 
 
-def overlay_figure(
+def overlay_plot(
     t: np.ndarray,
     y: np.ndarray,
     preds: Mapping[str, np.ndarray],
     wave: str,
     names: Sequence[str],
     k0: int = 10,
+    colors: Mapping[str, str] | None = None,
 ) -> Figure:
-    """Actual vs predicted (free-run simulation) per table, with each prediction's error."""
+    """Actual vs predicted (free-run simulation) per output, with each prediction's error."""
     ny = y.shape[1]
     fig = Figure(figsize=(10, 2.8 * ny), layout="constrained")
     axes = fig.subplots(ny, 1, sharex=True, squeeze=False)[:, 0]
     s = slice(k0, None)
+    palette = _colors(list(preds), colors)
     for i, ax in enumerate(axes):
         ax.plot(t[s], y[s, i], color="0.1", lw=1.1, label="Actual Result")
-        for k, (name, yhat) in enumerate(preds.items()):
+        for color, (name, yhat) in zip(palette, preds.items(), strict=True):
+            ax.plot(t[s], yhat[s, i], color=color, lw=0.8, ls="--", label=f"Forecast: {name}")
             ax.plot(
-                t[s], yhat[s, i], color=_color(name, k), lw=0.8, ls="--", label=f"Forecast: {name}"
-            )
-            ax.plot(
-                t[s],
-                y[s, i] - yhat[s, i],
-                color=_color(name, k),
-                lw=0.6,
-                alpha=0.6,
-                label=f"Error: {name}",
+                t[s], y[s, i] - yhat[s, i], color=color, lw=0.6, alpha=0.6, label=f"Error: {name}"
             )
         ax.set_ylabel(f"{names[i]} [m/s²]")
         ax.grid(alpha=0.3)
@@ -62,27 +74,29 @@ def overlay_figure(
     return fig
 
 
-def spectrum_figure(
+def spectrum_plot(
     dt: float,
     y: np.ndarray,
     preds: Mapping[str, np.ndarray],
     wave: str,
     names: Sequence[str],
     k0: int = 10,
+    colors: Mapping[str, str] | None = None,
 ) -> Figure:
     """FFT amplitude spectra of the actual and the predicted outputs."""
     ny = y.shape[1]
     fig = Figure(figsize=(10, 2.6 * ny), layout="constrained")
     axes = fig.subplots(ny, 1, sharex=True, squeeze=False)[:, 0]
     f = np.fft.rfftfreq(y.shape[0] - k0, dt)
+    palette = _colors(list(preds), colors)
     for i, ax in enumerate(axes):
         ax.semilogy(f, np.abs(np.fft.rfft(y[k0:, i])), color="0.1", lw=1.0, label="Actual Result")
-        for k, (name, yhat) in enumerate(preds.items()):
+        for color, (name, yhat) in zip(palette, preds.items(), strict=True):
             if np.all(np.isfinite(yhat[k0:, i])):
                 ax.semilogy(
                     f,
                     np.abs(np.fft.rfft(yhat[k0:, i])),
-                    color=_color(name, k),
+                    color=color,
                     lw=0.8,
                     ls="--",
                     label=f"Forecast: {name}",
@@ -96,63 +110,73 @@ def spectrum_figure(
     return fig
 
 
-def bode_figure(freqs: np.ndarray, true: np.ndarray, models: Mapping[str, np.ndarray]) -> Figure:
-    """|G11| and |G12| of identified models against the true sampled plant."""
+def bode_plot(
+    freqs: np.ndarray,
+    true: np.ndarray,
+    models: Mapping[str, np.ndarray],
+    input_names: Sequence[str] = ("ref1", "ref2"),
+    output_names: Sequence[str] = ("acc1", "acc2"),
+    *,
+    band: tuple[float, float] = (0.1, 15.0),
+    title: str = "Identified models vs the sampled plant",
+    colors: Mapping[str, str] | None = None,
+) -> Figure:
+    """|G11| and |G12| (the first output's row) of identified models against the true plant."""
     fig = Figure(figsize=(10, 4), layout="constrained")
     axes = fig.subplots(1, 2, sharex=True)
-    for j, (ax, title) in enumerate(
-        zip(axes, ("G11: ref1 → acc1", "G12: ref2 → acc1"), strict=True)
-    ):
+    palette = _colors(list(models), colors)
+    for j, ax in enumerate(axes):
         ax.semilogx(
             freqs, 20 * np.log10(np.abs(true[:, 0, j])), color="k", lw=2, label="true plant"
         )
-        for k, (name, G) in enumerate(models.items()):
+        for color, (name, G) in zip(palette, models.items(), strict=True):
             ax.semilogx(
                 freqs,
                 20 * np.log10(np.maximum(np.abs(G[:, 0, j]), 1e-12)),
                 lw=1,
                 ls="--",
-                color=_color(name, k),
+                color=color,
                 label=name,
             )
-        ax.axvspan(0.1, 15.0, color="tab:green", alpha=0.05)
-        ax.set_title(title)
+        ax.axvspan(band[0], band[1], color="tab:green", alpha=0.05)
+        ax.set_title(f"G1{j + 1}: {input_names[j]} → {output_names[0]}")
         ax.set_xlabel("frequency [Hz]")
         ax.grid(alpha=0.3, which="both")
     axes[0].set_ylabel("magnitude [dB]")
     axes[0].set_ylim(-15, 10)
     axes[1].set_ylim(-80, 0)
     axes[0].legend(fontsize=8)
-    fig.suptitle(
-        "Identified models (seed protocol, linear plant) vs the sampled plant; "
-        "shaded: the band the waves occupy"
-    )
+    fig.suptitle(f"{title}; shaded: the band the waves occupy")
     return fig
 
 
-def trajectory_figure(
+def trajectory_plot(
     histories: Mapping[str, tuple[np.ndarray, np.ndarray, Sequence[str]]],
-    entries: Sequence[str] = ("-acc1(k-1)", "-acc1(k-2)", "ref1(k-1)"),
+    entries: Sequence[str],
+    *,
+    xlabel: str = "time [s]",
+    output: str = "acc1",
+    colors: Mapping[str, str] | None = None,
 ) -> Figure:
-    """θ(k) of the recursive estimators for a few regressor entries (output acc1)."""
+    """θ(k) of recursive estimators for a few regressor entries of the first output."""
     fig = Figure(figsize=(10, 2.5 * len(entries)), layout="constrained")
     axes = fig.subplots(len(entries), 1, sharex=True, squeeze=False)[:, 0]
+    palette = _colors(list(histories), colors)
     for ax, entry in zip(axes, entries, strict=True):
-        for k, (name, (t, theta, names)) in enumerate(histories.items()):
+        for color, (name, (t, theta, names)) in zip(palette, histories.items(), strict=True):
             names = list(names)
             if entry in names:
-                ax.plot(
-                    t, theta[:, names.index(entry), 0], lw=0.9, color=_color(name, k), label=name
-                )
+                ax.plot(t, theta[:, names.index(entry), 0], lw=0.9, color=color, label=name)
         ax.set_ylabel(f"θ: {entry}")
         ax.grid(alpha=0.3)
     axes[0].legend(fontsize=8)
-    axes[-1].set_xlabel("time [s] (training half of El Centro)")
-    fig.suptitle("Parameter trajectories of the recursive estimators (output acc1)")
+    axes[-1].set_xlabel(xlabel)
+    fig.suptitle(f"Parameter trajectories of the recursive estimators (output {output})")
     return fig
 
 
-def loss_figure(curves: Mapping[str, np.ndarray]) -> Figure:
+def loss_plot(curves: Mapping[str, np.ndarray]) -> Figure:
+    """Training loss per epoch of every estimator that records one."""
     fig = Figure(figsize=(8, 4), layout="constrained")
     ax = fig.subplots()
     for label, loss in curves.items():
@@ -161,5 +185,13 @@ def loss_figure(curves: Mapping[str, np.ndarray]) -> Figure:
     ax.set_ylabel("training MSE (standardised, seed Eq. 17)")
     ax.grid(alpha=0.3, which="both")
     ax.legend(fontsize=8)
-    fig.suptitle("LSTM loss curves")
+    fig.suptitle("Training loss curves")
     return fig
+
+
+# the names these functions had before they followed python-control's *_plot naming
+overlay_figure = overlay_plot
+spectrum_figure = spectrum_plot
+bode_figure = bode_plot
+trajectory_figure = trajectory_plot
+loss_figure = loss_plot

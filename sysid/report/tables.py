@@ -13,9 +13,9 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from plants import PAPER_WAVES
-from sysid import markdown
 from sysid._atomic import atomic_write_text
+from sysid.report import markdown
+from sysid.waves.paper import PAPER_WAVES, wave_label
 
 __all__ = [
     "SEED_TABLE2",
@@ -51,14 +51,6 @@ COLUMNS = [
     ("one-step", "fit_percent", "1-step fit %"),
 ]
 KEYS = ["plant", "excitation", "snr_db", "seed", "protocol", "wave", "table", "estimator"]
-
-
-def wave_label(wave: str) -> str:
-    """The wave's name, with the seed's wave it stands in for."""
-    if wave not in PAPER_WAVES:
-        return wave
-    spec = PAPER_WAVES[wave]
-    return spec.label + (f" (stand-in for {spec.stands_in_for})" if spec.stands_in_for else "")
 
 
 def comparison_table(results: pd.DataFrame, split: str = "test") -> pd.DataFrame:

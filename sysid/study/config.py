@@ -2,9 +2,11 @@
 
 A study is the product of
 
-* **plants** — named variants of the dual table (``kind = "linear"`` or
-  ``"nonlinear"``, with optional overrides of ``table``, ``table2``,
-  ``specimen`` and ``controller`` parameters);
+* **plants** — named plant variants: ``kind`` is a registered plant
+  (:func:`sysid.registry.available_plants`: the toolkit's ``linear`` and
+  ``nonlinear`` dual tables, ``coupled_pair``, or a third party's), the other
+  keys are its options (for the dual tables: changes to the ``table``,
+  ``table2``, ``specimen``, ``controller`` and ``controller2`` parameters);
 * **excitation modes**, **noise levels** (SNR in dB, or none) and **seeds**;
 * **protocols** — how the estimator is trained: the seed's (``train =
   "elcentro"``: the training half of one wave) or a designed identification
@@ -45,10 +47,11 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from plants import PAPER_WAVES, ControllerGains, SpecimenParameters, TableParameters
-from plants.datasets import MODES
 from sysid import registry
 from sysid.data import to_json
+from sysid.experiments import INPUTS, MODES, DatasetConfig
+from sysid.plant import Plant
+from sysid.waves.paper import PAPER_WAVES
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -64,10 +67,6 @@ __all__ = [
     "load_config",
 ]
 
-INPUTS = ("noise", "multisine", "prbs")
-PLANT_KINDS = ("linear", "nonlinear")
-OVERRIDES = {"table": TableParameters, "table2": TableParameters, "specimen": SpecimenParameters,
-             "controller": ControllerGains}  # fmt: skip
 DATA_KEYS = {"dt", "duration", "split", "waves", "modes", "snr_db", "delay", "pga", "highpass_hz",
              "lowpass_hz"}  # fmt: skip
 
@@ -82,28 +81,15 @@ def _where(source: str | None, key: str) -> str:
 
 @dataclass(frozen=True)
 class PlantSpec:
-    """A named plant variant: ``kind`` and parameter overrides."""
+    """A named plant variant: its registered ``kind`` and the options of its factory."""
 
     name: str
     kind: str = "linear"
-    overrides: Mapping[str, Mapping[str, Any]] = field(default_factory=dict)
+    overrides: Mapping[str, Any] = field(default_factory=dict)
 
-    def build(self):
-        """The plant object (validated like any plant)."""
-        from plants import DualTable, NonlinearDualTable
-
-        args = {}
-        for part, values in self.overrides.items():
-            base = OVERRIDES[part]()
-            args[part] = dataclasses.replace(base, **values)
-        if "table" in args and "table2" not in args:
-            args["table2"] = args["table"]
-        linear = DualTable(**args)
-        if self.kind == "linear":
-            return linear
-        return NonlinearDualTable(
-            linear.table1, linear.table2, linear.specimen, linear.gains1, linear.gains2
-        )
+    def build(self) -> Plant:
+        """The plant object, made by the registry (:func:`sysid.registry.create_plant`)."""
+        return registry.create_plant(self.kind, **dict(self.overrides))
 
 
 @dataclass(frozen=True)
@@ -150,6 +136,16 @@ class StudyConfig:
 
     def validate(self) -> None:
         """Check everything that can be checked without running; raise :class:`ConfigError`."""
+        self._validate_study()
+        self._validate_data()
+        for plant in self.plants:
+            self._validate_plant(plant)
+        for protocol in self.protocols:
+            self._validate_protocol(protocol)
+        for estimator in self.estimators:
+            self._validate_estimator(estimator)
+
+    def _validate_study(self) -> None:
         src = self.source
         if not self.name or not isinstance(self.name, str):
             raise ConfigError(f"{_where(src, 'study')} name must be a non-empty string")
@@ -163,6 +159,16 @@ class StudyConfig:
             names = [i.name for i in items]
             if len(set(names)) != len(names):
                 raise ConfigError(f"{src or 'study'}: repeated names in [{key}]: {names}")
+        for seed in self.seeds:
+            if isinstance(seed, bool) or not isinstance(seed, int):
+                raise ConfigError(f"{_where(src, 'study')} seeds must be integers; got {seed!r}")
+        if isinstance(self.n_jobs, bool) or not isinstance(self.n_jobs, int) or self.n_jobs == 0:
+            raise ConfigError(
+                f"{_where(src, 'study')} n_jobs must be a non-zero integer; got {self.n_jobs!r}"
+            )
+
+    def _validate_data(self) -> None:
+        src = self.source
         unknown = [w for w in self.waves if w not in PAPER_WAVES]
         if unknown or not self.waves:
             raise ConfigError(
@@ -178,50 +184,25 @@ class StudyConfig:
                     f"{_where(src, 'data')} snr_db entries must be numbers (dB) or "
                     f"'none'; got {s!r}"
                 )
-        for seed in self.seeds:
-            if isinstance(seed, bool) or not isinstance(seed, int):
-                raise ConfigError(f"{_where(src, 'study')} seeds must be integers; got {seed!r}")
         extra = sorted(set(self.data) - (DATA_KEYS - {"waves", "modes", "snr_db"}))
         if extra:
             raise ConfigError(
                 f"{_where(src, 'data')} unknown keys {extra}; valid: {sorted(DATA_KEYS)}"
             )
-        if isinstance(self.n_jobs, bool) or not isinstance(self.n_jobs, int) or self.n_jobs == 0:
-            raise ConfigError(
-                f"{_where(src, 'study')} n_jobs must be a non-zero integer; got {self.n_jobs!r}"
-            )
         try:
-            from plants.datasets import DatasetConfig
-
-            DatasetConfig(**{k: v for k, v in self.data.items()}).validate()
+            self.dataset_config().validate()
         except (TypeError, ValueError) as exc:
             raise ConfigError(f"{_where(src, 'data')} {exc}") from None
-        for p in self.plants:
-            self._validate_plant(p)
-        for p in self.protocols:
-            self._validate_protocol(p)
-        for e in self.estimators:
-            self._validate_estimator(e)
+
+    def dataset_config(self, **changes: Any) -> DatasetConfig:
+        """The ``[data]`` settings as a :class:`~sysid.experiments.DatasetConfig`."""
+        return DatasetConfig(**{**dict(self.data), **changes})
 
     def _validate_plant(self, p: PlantSpec) -> None:
         key = f"plants.{p.name}"
-        if p.kind not in PLANT_KINDS:
-            raise ConfigError(
-                f"{_where(self.source, key)} kind = {p.kind!r}; valid: {list(PLANT_KINDS)}"
-            )
-        for part, values in p.overrides.items():
-            if part not in OVERRIDES:
-                raise ConfigError(
-                    f"{_where(self.source, key)} unknown key {part!r}; valid: "
-                    f"{['kind', *OVERRIDES]}"
-                )
-            fields = [f.name for f in dataclasses.fields(OVERRIDES[part])]
-            unknown = sorted(set(values) - set(fields))
-            if unknown:
-                raise ConfigError(
-                    f"{_where(self.source, key + '.' + part)} unknown parameters "
-                    f"{unknown}; valid: {fields}"
-                )
+        kinds = registry.available_plants()
+        if p.kind not in kinds:
+            raise ConfigError(f"{_where(self.source, key)} kind = {p.kind!r}; valid: {kinds}")
         try:
             p.build()
         except (TypeError, ValueError) as exc:
@@ -326,12 +307,6 @@ def load_config(path: str | Path) -> StudyConfig:
             raise ConfigError(f"{source}: [plants.{name}] must be a table")
         spec = dict(spec)
         kind = spec.pop("kind", "linear")
-        for part, values in spec.items():
-            if not isinstance(values, Mapping):
-                raise ConfigError(
-                    f"{source}: [plants.{name}] {part} must be a table of parameters; "
-                    f"valid keys: {['kind', *OVERRIDES]}"
-                )
         plants.append(PlantSpec(name=name, kind=kind, overrides=spec))
     protocols = []
     for name, spec in _table(doc, "protocols", source).items():

@@ -7,9 +7,13 @@ modes — free-run simulation and one-step prediction — and on its training
 data. Its config hash (of everything that determines it, the package version
 included) is its key in the results store: a run already there is skipped.
 
-References are runs too: the identity baseline ŷ = u on every plant, the true
-model on a linear plant (the plant's noise-free response) and the linearised
-plant on a nonlinear one. They need no fitting.
+References are runs too: the identity baseline ŷ = u on every plant, and the
+reference model each plant offers through the plant protocol
+(:meth:`sysid.plant.Plant.reference_model`): a linear plant's own noise-free
+response (``true model``), a nonlinear plant's linearisation (``linearised
+plant``). They need no fitting. A reference run stores the plant's true
+frequency response where it has one; an estimator's run stores what its
+:meth:`~sysid.estimator.Estimator.artifacts` hand over.
 
 Runs execute serially, in ``n_jobs`` joblib processes, or on a Dask cluster
 (``scheduler`` address). Workers compute; the calling process writes each
@@ -22,24 +26,40 @@ from __future__ import annotations
 import dataclasses
 import hashlib
 import time
-from collections.abc import Iterator, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 import pandas as pd
 
-from sysid import __version__, registry
+from sysid import __version__, defaults, experiments, registry
+from sysid import artifacts as art
 from sysid.data import IOData, to_json
 from sysid.estimator import horizon_label, score_table
+from sysid.plant import Plant, ReferenceModel
 from sysid.study.config import EstimatorSpec, PlantSpec, ProtocolSpec, StudyConfig
 from sysid.study.store import ResultsStore
+from sysid.tags import get_tags
 
-__all__ = ["REFERENCES", "RunSpec", "execute", "expand", "run_study"]
+__all__ = ["REFERENCES", "RunSpec", "execute", "expand", "frequency_grid", "run_study"]
 
+#: Names of the references of the toolkit's plants (a plant may name its own).
 REFERENCES = ("identity", "true model", "linearised plant")
+#: The reference that every plant has: ŷ = u.
+IDENTITY = "identity"
+#: Prefix of a reference run's estimator type.
+REFERENCE_TYPE = "reference:"
 HORIZONS = (None, 1)
-FREQS = np.logspace(-1, np.log10(50.0), 200)
+
+
+def frequency_grid(dt: float) -> np.ndarray:
+    """The frequencies (Hz) at which runs store frequency responses: 200 from 0.1 Hz to Nyquist."""
+    return np.logspace(-1, np.log10(0.5 / dt), 200)
+
+
+#: The grid at the default dt (kept for code that imported it).
+FREQS = frequency_grid(defaults.DT)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -68,8 +88,23 @@ class RunSpec:
 
     @property
     def is_reference(self) -> bool:
-        """True for the identity baseline and the true/linearised plant."""
-        return self.estimator["type"].startswith("reference:")
+        """True for the identity baseline and the plant's reference model."""
+        return bool(self.estimator["type"].startswith(REFERENCE_TYPE))
+
+
+def _reference_entries(plant: Plant) -> list[dict[str, Any]]:
+    """The reference runs of a plant: the identity baseline and the plant's reference model."""
+    out: list[dict[str, Any]] = [
+        {"name": IDENTITY, "type": REFERENCE_TYPE + IDENTITY,
+         "params": {"description": "ŷ = u", "exact": False}},
+    ]  # fmt: skip
+    ref = plant.reference_model()
+    if ref is not None:
+        out.append(
+            {"name": ref.name, "type": REFERENCE_TYPE + "plant",
+             "params": {"description": ref.description, "exact": ref.exact}}
+        )  # fmt: skip
+    return out
 
 
 def expand(cfg: StudyConfig) -> list[RunSpec]:
@@ -77,14 +112,12 @@ def expand(cfg: StudyConfig) -> list[RunSpec]:
     cfg.validate()
     specs = []
     for plant in cfg.plants:
-        refs = ["identity", "true model" if plant.kind == "linear" else "linearised plant"]
+        refs = _reference_entries(_plant(dataclasses.asdict(plant)))
         for excitation in cfg.modes:
             for snr in cfg.snr_db:
                 for seed in cfg.seeds:
                     for protocol in cfg.protocols:
-                        estimators = [
-                            {"name": r, "type": f"reference:{r}", "params": {}} for r in refs
-                        ]
+                        estimators = [dict(r) for r in refs]
                         estimators += [dataclasses.asdict(e) for e in cfg.estimators]
                         for est in estimators:
                             specs.append(RunSpec(
@@ -100,7 +133,7 @@ def expand(cfg: StudyConfig) -> list[RunSpec]:
 _CACHE: dict[str, Any] = {}
 
 
-def _cached(key: Any, make):
+def _cached(key: Any, make: Callable[[], Any]) -> Any:
     k = to_json(key)
     if k not in _CACHE:
         if len(_CACHE) > 16:
@@ -109,55 +142,68 @@ def _cached(key: Any, make):
     return _CACHE[k]
 
 
-def _datasets(
-    spec: RunSpec, snr: float | None, plant: Any = None
-) -> dict[str, tuple[IOData, IOData]]:
-    from plants import paper_datasets
+def _plant(spec: dict[str, Any]) -> Plant:
+    """The plant of a run (built once per process and specification)."""
+    plant: Plant = _cached({"plant": spec}, lambda: PlantSpec(**spec).build())
+    return plant
 
-    waves = list(
-        dict.fromkeys([*spec.waves, *([spec.protocol["train"]] if spec.protocol["train"] else [])])
+
+def _reference(spec: RunSpec) -> ReferenceModel:
+    ref = _plant(spec.plant).reference_model()
+    if ref is None:  # pragma: no cover - expand() made no reference run for such a plant
+        raise RuntimeError(f"plant {spec.plant['name']!r} offers no reference model")
+    return ref
+
+
+def _dataset_config(spec: RunSpec, snr: float | None) -> experiments.DatasetConfig:
+    return experiments.DatasetConfig(
+        **{**spec.data, "mode": spec.excitation, "snr_db": snr, "seed": spec.seed}
     )
 
-    def make():
-        sim = plant if plant is not None else PlantSpec(**spec.plant).build()
-        return paper_datasets(
-            mode=spec.excitation, snr_db=snr, plant=sim, seed=spec.seed, include=waves, **spec.data
-        )
 
-    key = {"plant": spec.plant if plant is None else "linearised:" + to_json(spec.plant),
-           "excitation": spec.excitation, "snr": snr, "seed": spec.seed, "waves": waves,
-           "data": spec.data}  # fmt: skip
-    return _cached(key, make)
+def _datasets(
+    spec: RunSpec, snr: float | None, plant: Plant | None = None
+) -> dict[str, tuple[IOData, IOData]]:
+    """The wave datasets of a run through its plant (or through ``plant``)."""
+    sim = _plant(spec.plant) if plant is None else plant
+    train = [spec.protocol["train"]] if spec.protocol["train"] else []
+    waves = list(dict.fromkeys([*spec.waves, *train]))
+    cfg = _dataset_config(spec, snr)
+    key = {"plant": sim.describe(), "config": cfg.to_dict(), "waves": waves}
+    sets: dict[str, tuple[IOData, IOData]] = _cached(
+        key, lambda: experiments.wave_datasets(sim, cfg, include=waves)
+    )
+    return sets
 
 
 def _training_data(spec: RunSpec, sets: dict[str, tuple[IOData, IOData]]) -> IOData:
-    from plants import identification_data
-
     proto = ProtocolSpec(**spec.protocol)
     if proto.train is not None:
         return sets[proto.train][0]
     settings = dict(proto.settings)
     settings.setdefault("snr_db", spec.snr_db)
-    dt = spec.data.get("dt", 0.01)
-    duration = settings.pop("duration", spec.data.get("duration", 40.0) * 0.5)
-    band = tuple(settings.pop("band", (0.1, 15.0)))
+    data = _dataset_config(spec, spec.snr_db)
+    duration = settings.pop("duration", data.duration * 0.5)
+    band = tuple(settings.pop("band", defaults.IDENTIFICATION_BAND_HZ))
     levels = settings.pop("levels", None)
+    plant = _plant(spec.plant)
 
-    def make():
-        return identification_data(
-            proto.input,
-            dt=dt,
+    def make() -> IOData:
+        return experiments.identification_experiment(
+            plant,
+            str(proto.input),
+            dt=data.dt,
             duration=duration,
-            band=band,
+            band=(float(band[0]), float(band[1])),
             levels=tuple(levels) if levels is not None else None,
-            plant=PlantSpec(**spec.plant).build(),
             seed=spec.seed,
             **settings,
         )
 
     key = {"plant": spec.plant, "protocol": spec.protocol, "snr": spec.snr_db, "seed": spec.seed,
-           "dt": dt}  # fmt: skip
-    return _cached(key, make)
+           "dt": data.dt}  # fmt: skip
+    training: IOData = _cached(key, make)
+    return training
 
 
 # ---------------------------------------------------------------------- runs
@@ -218,15 +264,22 @@ def _versions() -> str:
     return to_json(v)
 
 
-def _reference_predictions(spec: RunSpec, sets, data: IOData, wave: str, split: int) -> np.ndarray:
-    kind = spec.estimator["type"].split(":", 1)[1]
-    if kind == "identity":
+def _reference_predictions(spec: RunSpec, data: IOData, wave: str) -> np.ndarray:
+    """What a reference run predicts for a wave's test half."""
+    if spec.estimator["type"] == REFERENCE_TYPE + IDENTITY:
         return np.array(data.u)
-    if kind == "true model":
-        clean = _datasets(spec, None)
-    else:  # linearised plant: the linear model with the same parameters
-        clean = _datasets(spec, None, plant=PlantSpec(**{**spec.plant, "kind": "linear"}).build())
-    return np.array(clean[wave][split].y)
+    # the plant's reference model: its noise-free response to the same inputs
+    clean = _datasets(spec, None, plant=_reference(spec).plant)
+    return np.array(clean[wave][1].y)
+
+
+def _reference_artifacts(spec: RunSpec, dt: float) -> dict[str, np.ndarray]:
+    """A plant reference's true frequency response (when the plant has one)."""
+    if spec.estimator["type"] == REFERENCE_TYPE + IDENTITY:
+        return {}
+    freqs = frequency_grid(dt)
+    G = _reference(spec).plant.true_frequency_response(freqs, dt)
+    return {} if G is None else art.frequency_response(freqs, G)
 
 
 def execute(spec: RunSpec) -> dict[str, Any]:
@@ -265,38 +318,47 @@ def _scored(
     return score_table(data, yhat, k0, horizon), note
 
 
+def _make_estimator(spec: RunSpec) -> Any:
+    """The run's estimator: a stochastic one gets the run's seed, a ``verbose`` one is quiet."""
+    est_spec = EstimatorSpec(**spec.estimator)
+    cls = registry.get(est_spec.type)
+    params = dict(est_spec.params)
+    probe = cls(**params)
+    if get_tags(probe).stochastic:
+        params.setdefault("random_state", spec.seed)
+    if "verbose" in cls._get_param_names():
+        params.setdefault("verbose", False)
+    return registry.create(est_spec.type, **params)
+
+
 def _execute(spec: RunSpec) -> dict[str, Any]:
     versions = _versions()
     sets = _datasets(spec, spec.snr_db)
     train = _training_data(spec, sets)
-    artifacts: dict[str, np.ndarray] = {}
+    dt = train.dt
+    artifacts: dict[str, np.ndarray] = {art.DT: np.array(dt)}
     rows: list[dict[str, Any]] = []
     fit_s = pred_s = 0.0
+    evaluations = []
+    tags: dict[str, Any] | None = None
     if spec.is_reference:
-        evaluations = []
         for wave in spec.waves:
             test = sets[wave][1]
-            yhat = _reference_predictions(spec, sets, test, wave, 1)
+            yhat = _reference_predictions(spec, test, wave)
             for h in HORIZONS:
                 evaluations.append((wave, "test", *_scored(test, yhat, 0, h)))
             artifacts[f"sim/{wave}"] = yhat
-            if spec.estimator["name"] == "identity":  # the measured data, for the report's figures
+            if spec.estimator["type"] == REFERENCE_TYPE + IDENTITY:  # measured data, for figures
                 artifacts[f"y/{wave}"] = np.array(test.y)
                 artifacts[f"t/{wave}"] = test.time
+                artifacts[art.INPUT_NAMES] = np.array(test.input_names, dtype=str)
+                artifacts[art.OUTPUT_NAMES] = np.array(test.output_names, dtype=str)
+        artifacts.update(_reference_artifacts(spec, dt))
     else:
-        est_spec = EstimatorSpec(**spec.estimator)
-        cls = registry.get(est_spec.type)
-        params = dict(est_spec.params)
-        names = cls._get_param_names()
-        if "random_state" in names:
-            params.setdefault("random_state", spec.seed)
-        if "verbose" in names:
-            params.setdefault("verbose", False)
-        est = registry.create(est_spec.type, **params)
+        est = _make_estimator(spec)
         t0 = time.perf_counter()
         est.fit(train)
         fit_s = time.perf_counter() - t0
-        evaluations = []
         t0 = time.perf_counter()
         for wave in spec.waves:
             test = sets[wave][1]
@@ -311,7 +373,8 @@ def _execute(spec: RunSpec) -> dict[str, Any]:
                 yhat = est.predict(train, horizon=h)
             evaluations.append(("train", "train", *_scored(train, yhat, est.n_initial_, h)))
         pred_s = time.perf_counter() - t0
-        artifacts.update(_model_artifacts(est))
+        artifacts.update(est.artifacts(freqs_hz=frequency_grid(dt)))
+        tags = dataclasses.asdict(get_tags(est))
     for wave, split, table, note in evaluations:
         rows += _rows(spec, table, wave, split, fit_s, pred_s, versions, note)
     return {
@@ -320,23 +383,8 @@ def _execute(spec: RunSpec) -> dict[str, Any]:
         "artifacts": artifacts,
         "fit_seconds": fit_s,
         "predict_seconds": pred_s,
+        "tags": tags,
     }
-
-
-def _model_artifacts(est: Any) -> dict[str, np.ndarray]:
-    out: dict[str, np.ndarray] = {}
-    if hasattr(est, "frequency_response") and hasattr(est, "theta_"):
-        G = est.frequency_response(FREQS)
-        out["freqs"] = FREQS
-        out["G_real"], out["G_imag"] = G.real, G.imag
-    if getattr(est, "history", False) and hasattr(est, "theta_history_"):
-        step = max(1, len(est.theta_history_) // 1000)
-        out["theta_history"] = est.theta_history_[::step]
-        out["time_history"] = est.time_history_[::step]
-        out["regressor_names"] = np.array(est.regressor_names_, dtype=str)
-    if hasattr(est, "history_") and isinstance(est.history_, pd.DataFrame):
-        out["train_loss"] = est.history_["train_loss"].to_numpy()
-    return out
 
 
 # ------------------------------------------------------------------- driving
@@ -388,10 +436,11 @@ def run_study(
 
     specs = expand(cfg)
     owned = not isinstance(store, ResultsStore)
-    db = ResultsStore(store) if owned else store
+    db = store if isinstance(store, ResultsStore) else ResultsStore(store)
     try:
         done = db.finished()
         todo = [s for s in specs if s.hash not in done]
+        position = {s.hash: i for i, s in enumerate(specs)}
         jobs = cfg.n_jobs if n_jobs is None else n_jobs
         if scheduler:
             results = _dask(todo, scheduler)
@@ -411,7 +460,7 @@ def run_study(
             db.add_run(
                 spec.hash,
                 spec.study,
-                spec.to_dict(),
+                {**spec.to_dict(), "tags": res["tags"], "position": position[spec.hash]},
                 res["rows"],
                 res["artifacts"],
                 res["fit_seconds"],

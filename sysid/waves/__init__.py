@@ -4,18 +4,22 @@
   accelerograms (PEER AT2, CSV) and the records shipped with the package;
 * :func:`response_spectrum`, :func:`gb50011_spectrum` — spectra;
 * :func:`artificial_wave` — GB 50011-2010 spectrum-compatible artificial waves;
+* :data:`PAPER_WAVES`, :func:`wave_label` — the seed's four waves and their stand-ins;
 * :func:`multisine`, :func:`prbs`, :func:`band_limited_noise` — designed
   identification inputs, like MATLAB ``idinput``.
 """
 
 from sysid.waves.artificial import artificial_wave, envelope
 from sysid.waves.idinput import band_limited_noise, multisine, prbs
+from sysid.waves.paper import PAPER_WAVES, PaperWave, wave_label
 from sysid.waves.records import G, GroundMotion, available, load, read
 from sysid.waves.spectrum import ResponseSpectrum, gb50011_spectrum, response_spectrum
 
 __all__ = [
+    "PAPER_WAVES",
     "G",
     "GroundMotion",
+    "PaperWave",
     "ResponseSpectrum",
     "artificial_wave",
     "available",
@@ -27,4 +31,5 @@ __all__ = [
     "prbs",
     "read",
     "response_spectrum",
+    "wave_label",
 ]

@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from sysid import defaults
 from sysid.waves.records import G, GroundMotion
 from sysid.waves.spectrum import gb50011_parameters, gb50011_spectrum, response_spectrum
 
@@ -38,8 +39,8 @@ def envelope(t: np.ndarray, t1: float, t2: float, c: float) -> np.ndarray:
 
 
 def artificial_wave(
-    duration: float = 40.0,
-    dt: float = 0.01,
+    duration: float = defaults.DURATION_S,
+    dt: float = defaults.DT,
     *,
     intensity: str | float = 8,
     level: str = "frequent",

@@ -139,6 +139,7 @@ class GroundMotion:
             if not pga > 0:
                 raise ValueError(f"scale(pga=...): the target PGA must be positive (g); got {pga}")
             factor = pga / self.pga_g
+        assert factor is not None
         return self._derived(self.acc * float(factor), f"scaled by {float(factor):.6g}")
 
     def resample(self, dt: float) -> GroundMotion:

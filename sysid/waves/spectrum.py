@@ -22,6 +22,7 @@ import numba
 import numpy as np
 import pandas as pd
 import scipy.linalg
+from numpy.typing import ArrayLike
 
 __all__ = ["ALPHA_MAX", "TG", "ResponseSpectrum", "gb50011_spectrum", "response_spectrum"]
 
@@ -143,7 +144,9 @@ class ResponseSpectrum:
         )
 
 
-def response_spectrum(acc: Any, dt: float, periods: Any, damping: float = 0.05) -> ResponseSpectrum:
+def response_spectrum(
+    acc: ArrayLike, dt: float, periods: ArrayLike, damping: float = 0.05
+) -> ResponseSpectrum:
     """Elastic response spectrum of the ground acceleration ``acc`` (m/s²) sampled at ``dt``."""
     acc = np.asarray(acc, dtype=float)
     periods = np.atleast_1d(np.asarray(periods, dtype=float))

@@ -5,10 +5,15 @@ input-output pair, truncated after ``nb`` samples, fitted by least squares.
 It is the CAR model of seed Eq. 14 with ``A(z⁻¹) = 1``; without an A
 polynomial it never feeds back outputs, so its one-step prediction *is* its
 simulation (an output-error model).
+
+Its tags (``__sysid_tags__``) say so, and that it is a linear time-invariant
+model with a frequency response: a study then stores that response and the
+report draws it next to the true plant, with no change to the toolkit.
 """
 
 from __future__ import annotations
 
+import dataclasses
 from typing import Any
 
 import numpy as np
@@ -16,6 +21,7 @@ import numpy as np
 from estimators.least_squares import solve_least_squares
 from sysid.data import IOData
 from sysid.estimator import Estimator
+from sysid.tags import EstimatorTags
 
 __all__ = ["FIR"]
 
@@ -42,6 +48,12 @@ class FIR(Estimator):
     def __init__(self, nb: int = 30, nk: int = 1) -> None:
         self.nb = nb
         self.nk = nk
+
+    def __sysid_tags__(self) -> EstimatorTags:
+        # linear, LTI (see frequency_response), fitted on the output error
+        return dataclasses.replace(
+            super().__sysid_tags__(), linear=True, lti_model=True, error_criterion="output error"
+        )
 
     def _validate_params(self) -> None:
         for name, low in (("nb", 1), ("nk", 0)):
@@ -87,3 +99,11 @@ class FIR(Estimator):
         yhat = np.array(data.y, dtype=float)  # the initial window keeps the measured values
         yhat[k0:] = self._lagged_inputs(data.u) @ theta
         return yhat
+
+    def frequency_response(self, freqs_hz: Any) -> np.ndarray:
+        """``G(e^{jωdt}) = Σ_i B_{nk+i} e^{-jω(nk+i)dt}``, shape (len(freqs), ny, nu)."""
+        self._check_fitted()
+        lags = self.nk + np.arange(self.nb)
+        w = 2 * np.pi * np.atleast_1d(np.asarray(freqs_hz, dtype=float)) * self.dt_
+        phase = np.exp(-1j * np.outer(w, lags))  # (F, nb)
+        return np.tensordot(phase, self.coef_, axes=(1, 0))

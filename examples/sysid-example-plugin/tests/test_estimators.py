@@ -7,7 +7,12 @@ from sysid_example_plugin import FIR, RidgeARX
 from estimators import ARX
 from sysid import IOData
 from sysid.exceptions import RankDeficientRegressorError
-from sysid.testing import check_estimator, conformance_data
+from sysid.testing import check_estimator, conformance_data, parametrize_with_checks
+
+
+@parametrize_with_checks([RidgeARX(na=2, nb=2, nk=1), FIR(nb=8, nk=1)])
+def test_contract_rule_by_rule(estimator, check):
+    check(estimator)  # one test per rule of the toolkit's contract, named after it
 
 
 def test_contract():
@@ -38,6 +43,8 @@ def test_fir_recovers_a_known_impulse_response_exactly():
     np.testing.assert_allclose(
         fir.predict(IOData(u=u, y=y, dt=0.01))[nb + nk :], y[nb + nk :], atol=1e-10
     )
+    # at 0 Hz the frequency response is the sum of the impulse response
+    np.testing.assert_allclose(fir.frequency_response([0.0])[0], coef.sum(axis=0), atol=1e-10)
 
 
 def test_fir_refuses_inputs_that_are_delayed_copies():

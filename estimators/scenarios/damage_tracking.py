@@ -1,0 +1,296 @@
+"""The damage scenario: batch ARX against RLS and the Kalman tracker when the specimen cracks.
+
+Written by ``sysid reproduce`` (its ``tracking`` part, registered under the
+entry-point group ``shaketable_sysid.reports``) to
+``reports/damage_tracking.md`` with its figure. The specimen's link
+stiffness drops by 30 % halfway through an 80 s test
+(:func:`plants.damage_scenario`), which moves its mode from 4.0 to 3.35 Hz.
+Batch least squares fits one model to both halves and averages over the
+change; RLS with forgetting and the Kalman tracker follow it. The identified
+mode is read from θ(k) at every step (poles of A(q⁻¹)).
+
+:func:`compute` runs the scenario, :func:`tracking_plot` draws it and
+:func:`write_report` writes the page.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+from matplotlib.figure import Figure
+
+from estimators.arx import ARX
+from estimators.kalman import KalmanTracker
+from estimators.regressor import ARXStructure
+from estimators.rls import RLS
+from plants.datasets import damage_scenario
+from sysid import lti
+from sysid._atomic import atomic_write_text
+from sysid.data import IOData
+from sysid.report import markdown, plotting
+
+__all__ = [
+    "TrackingResult",
+    "compute",
+    "mode_table",
+    "simulation_table",
+    "tracking_plot",
+    "write_report",
+]
+
+ORDERS: dict[str, Any] = {"na": 4, "nb": 4, "nk": 1}
+LAM = 0.99
+Q = 1e-9
+STRIDE = 10
+
+
+def _mode(struct: ARXStructure, theta: np.ndarray, dt: float, near: float = 3.7) -> float:
+    A, B = struct.polynomials(theta)
+    freqs, _ = lti.modes(A, B, dt)
+    return float(freqs[np.argmin(np.abs(freqs - near))]) if freqs.size else np.nan
+
+
+def _rolling_db(err: np.ndarray, ref_rms: float, window: int) -> np.ndarray:
+    kernel = np.ones(window) / window
+    ms = np.convolve(err**2, kernel, mode="same")
+    return 10 * np.log10(np.maximum(ms, 1e-300) / ref_rms**2)
+
+
+@dataclass
+class TrackingResult:
+    """What the damage scenario shows: the data, the fitted models and their tracks."""
+
+    data: IOData
+    f_before: float
+    f_after: float
+    batch: ARX
+    halves: list[ARX]
+    rls: RLS
+    kalman: KalmanTracker
+    r: float
+    tracks: dict[str, np.ndarray]
+    modes: dict[str, np.ndarray]
+    f_batch: float
+    errors: dict[str, np.ndarray]
+    stride_index: np.ndarray
+
+
+def compute() -> TrackingResult:
+    """Run the damage scenario: fit batch ARX, ARX per half, RLS and the Kalman tracker."""
+    data = damage_scenario()
+    dt = data.dt
+    f_before = 4.0
+    f_after = f_before * np.sqrt(1 - data.meta["drop"])
+    first, second = data.split(0.5)
+    batch = ARX(**ORDERS).fit(data)
+    halves = [ARX(**ORDERS).fit(first), ARX(**ORDERS).fit(second)]
+    r = float(ARX(**ORDERS).fit(data[: round(10 / dt)]).noise_covariance_[0, 0])
+    rls = RLS(**ORDERS, lam=LAM, history=True).fit(data)
+    kf = KalmanTracker(**ORDERS, q=Q, r=r, p0=1.0, history=True, smooth=True).fit(data)
+    struct = rls.structure_
+    t = rls.time_history_
+    idx = np.arange(0, t.size, STRIDE)
+    tracks = {
+        f"RLS (λ = {LAM})": rls.theta_history_,
+        f"Kalman (q = {Q:g}, r = {r:.2g})": kf.theta_history_,
+        "Kalman, RTS-smoothed": kf.theta_smoothed_,
+    }
+    freq = {
+        name: np.array([_mode(struct, hist[k], dt) for k in idx]) for name, hist in tracks.items()
+    }
+    f_batch = _mode(struct, batch.theta_, dt)
+
+    # tracking error: rolling one-step error relative to the signal
+    phi, Y = struct.regressor(data)
+    ref = float(np.sqrt(np.mean(Y**2)))
+    window = round(1.0 / dt)
+    errors = {
+        "batch ARX (one θ)": _rolling_db((Y - phi @ batch.theta_)[:, 0], ref, window),
+        f"RLS (λ = {LAM})": _rolling_db(rls.innovations_[:, 0], ref, window),
+        "Kalman": _rolling_db(kf.innovations_[:, 0], ref, window),
+    }
+
+    return TrackingResult(
+        data=data, f_before=f_before, f_after=f_after, batch=batch, halves=halves, rls=rls,
+        kalman=kf, r=r, tracks=tracks, modes=freq, f_batch=f_batch, errors=errors,
+        stride_index=idx,
+    )  # fmt: skip
+
+
+def tracking_plot(res: TrackingResult) -> Figure:
+    """Identified mode, two θ entries and the rolling one-step error, over the test."""
+    data, rls, kf, halves, batch = res.data, res.rls, res.kalman, res.halves, res.batch
+    t_drop = data.meta["drop_time_s"]
+    t, idx, struct = rls.time_history_, res.stride_index, rls.structure_
+    f_before, f_after, f_batch, freq, errors = (
+        res.f_before, res.f_after, res.f_batch, res.modes, res.errors
+    )  # fmt: skip
+    fig = Figure(figsize=(10, 10), layout="constrained")
+    ax1, ax2, ax3 = fig.subplots(3, 1, sharex=True)
+    ax1.step(
+        [0, t_drop, t[-1]],
+        [f_before, f_after, f_after],
+        where="post",
+        color="k",
+        lw=2,
+        label="plant: specimen mode",
+    )
+    for name, f in freq.items():
+        ax1.plot(t[idx], f, lw=1.0, label=name)
+    ax1.axhline(f_batch, color="tab:gray", ls="--", label=f"batch ARX: {f_batch:.2f} Hz")
+    ax1.set_ylabel("identified mode [Hz]")
+    ax1.set_ylim(3.0, 4.3)
+    ax1.legend(fontsize=8, ncol=2)
+    for c, name in ((0, "-as(k-1)"), (1, "-as(k-2)")):
+        row = struct.names.index(name)
+        ax2.plot(t, rls.theta_history_[:, row, 0], lw=0.8, label=f"RLS {name}")
+        ax2.plot(t, kf.theta_history_[:, row, 0], lw=0.8, label=f"Kalman {name}")
+        ax2.hlines(
+            [halves[0].theta_[row, 0], halves[1].theta_[row, 0]],
+            [0, t_drop],
+            [t_drop, t[-1]],
+            colors="k",
+            linestyles=":",
+            lw=1.2,
+            label="ARX per half" if c == 0 else None,
+        )
+        ax2.axhline(
+            batch.theta_[row, 0],
+            color="tab:gray",
+            ls="--",
+            lw=1,
+            label="batch ARX" if c == 0 else None,
+        )
+    ax2.set_ylabel("θ entries")
+    ax2.legend(fontsize=8, ncol=3)
+    for name, e in errors.items():
+        ax3.plot(t, e, lw=0.9, label=name)
+    ax3.set_ylabel("one-step error, 1 s RMS [dB re rms(y)]")
+    ax3.set_xlabel("time [s]")
+    ax3.legend(fontsize=8)
+    for ax in (ax1, ax2, ax3):
+        ax.axvline(t_drop, color="tab:red", lw=0.8)
+        ax.grid(alpha=0.3)
+    fig.suptitle("Damage scenario: the specimen loses 30 % of its stiffness at 40 s")
+    return fig
+
+
+def mode_table(res: TrackingResult) -> pd.DataFrame:
+    """The identified mode before and after the drop, and how fast each estimator settles."""
+    data, rls, halves = res.data, res.rls, res.halves
+    dt, t_drop = data.dt, data.meta["drop_time_s"]
+    t, idx, struct = rls.time_history_, res.stride_index, rls.structure_
+    rows = []
+    late = t[idx] > t_drop + 20
+    before = (t[idx] > t_drop - 10) & (t[idx] < t_drop)
+    for name, f in res.modes.items():
+        after = t[idx] > t_drop
+        ok = np.abs(f[after] / res.f_after - 1) < 0.02
+        settle = float(t[idx][after][np.argmax(ok)] - t_drop) if ok.any() else np.nan
+        rows.append(
+            {
+                "estimator": name,
+                "mode before [Hz]": np.median(f[before]),
+                "mode after [Hz]": np.median(f[late]),
+                "settling to ±2 % [s]": settle,
+            }
+        )
+    rows.append(
+        {
+            "estimator": "batch ARX (whole record)",
+            "mode before [Hz]": res.f_batch,
+            "mode after [Hz]": res.f_batch,
+            "settling to ±2 % [s]": np.nan,
+        }
+    )
+    rows.append(
+        {
+            "estimator": "ARX on each half (reference)",
+            "mode before [Hz]": _mode(struct, halves[0].theta_, dt),
+            "mode after [Hz]": _mode(struct, halves[1].theta_, dt),
+            "settling to ±2 % [s]": np.nan,
+        }
+    )
+    return pd.DataFrame(rows)
+
+
+def simulation_table(res: TrackingResult) -> pd.DataFrame:
+    """Free-run simulation error (relative RMSE, dB) of the batch and per-half ARX models."""
+    first, second = res.data.split(0.5)
+    models = (
+        ("batch ARX (whole record)", res.batch),
+        ("ARX fitted on the intact half", res.halves[0]),
+        ("ARX fitted on the damaged half", res.halves[1]),
+    )
+    return pd.DataFrame(
+        [
+            {
+                "model": label,
+                **{
+                    f"{h} half": float(model.score(part)["rmse_db"].iloc[0])
+                    for h, part in (("intact", first), ("damaged", second))
+                },
+            }
+            for label, model in models
+        ]
+    )
+
+
+def write_report(out: str | Path = "reports") -> list[Path]:
+    """Run the damage scenario and write ``damage_tracking.md`` with its figure."""
+    out = Path(out)
+    res = compute()
+    dt, t_drop = res.data.dt, res.data.meta["drop_time_s"]
+    f_before, f_after = res.f_before, res.f_after
+    fig_path = plotting.save_figure(tracking_plot(res), out / "figures" / "damage_tracking.png")
+    table = mode_table(res)
+    sims = simulation_table(res)
+    fmt = "{:.4g}".format
+    orders = "{na},{nb},{nk}".format(**ORDERS)
+    text = f"""# Tracking a specimen that cracks: batch ARX, RLS and the Kalman tracker
+
+Generated by `sysid reproduce`. Data: `plants.damage_scenario()` — band-limited
+noise (0.2-15 Hz, 0.3 g peak) on both tables for 80 s at dt = {dt} s; at
+{t_drop:g} s the specimen's link stiffness falls by 30 %, moving its mode from
+{f_before:.2f} Hz to {f_after:.2f} Hz. Output: the specimen's acceleration
+(where the change shows; the stiff tables barely feel it), 50 dB SNR.
+All three estimators use ARX({orders}) in the θ layout of seed Eq. 16; the
+mode is read from the poles of A(q⁻¹) of θ(k).
+
+![Damage tracking](figures/damage_tracking.png)
+
+## What the estimators see
+
+{markdown.table(table, fmt, index=False)}
+
+Batch least squares fits one θ to both halves: its mode sits between the
+two states and it describes neither. RLS with λ = {LAM} (a memory of
+{1 / (1 - LAM):.0f} samples, {1 / (1 - LAM) * dt:g} s) and the Kalman tracker (random-walk θ,
+q = {Q:g} per row, r from the first 10 s) follow the drop within seconds;
+the RTS smoother, which also uses the samples after each instant, centres
+its transition on {t_drop:g} s instead of lagging behind it. The small offset
+of all estimates from the plant's mode is the model's: an ARX(4,4,1) of the
+recorded signal, through the anti-aliasing filter.
+
+The individual θ entries (middle panel) wander much more than the mode: the
+lags of a lightly damped output are nearly collinear, so single coefficients
+are poorly determined while the combination that sets the pole is not. The
+one-step error (bottom) jumps for a second when the stiffness changes — the
+crack is a transient for the plant too — and then the trackers return to
+the noise floor while the batch model stays about 3 dB above it.
+
+## Free-run simulation error (relative RMSE, dB)
+
+{markdown.table(sims, fmt, index=False)}
+
+A model of the intact specimen is useless on the damaged one; the averaged
+batch model is poor on both. This is why a test whose specimen changes needs
+a tracking estimator — and why its reports should say when the change happened.
+"""
+    report = out / "damage_tracking.md"
+    atomic_write_text(report, text)
+    return [fig_path, report]

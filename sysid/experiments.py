@@ -1,0 +1,437 @@
+"""Experiments on any plant: the seed's wave datasets and designed identification inputs.
+
+:func:`wave_datasets` drives a plant (anything following :mod:`sysid.plant`)
+with the two tables' reference accelerations made from the seed's four waves
+and returns ``{wave: (train, test)}``; :func:`identification_experiment`
+drives it with a designed input. Every estimator in a study is judged on
+exactly these. ``u`` are the tables' reference accelerations and ``y`` what
+the plant records (for the dual table: the measured accelerations, m/s²).
+
+**Sampling** (:mod:`sysid.defaults`). The seed's statements contradict
+each other: dt = 0.02 s (50 Hz) and 40 s of simulation, yet 4000 points per
+run with the first 2000 for training and the last 2000 for testing. 40 s at
+dt = 0.01 s gives 4000 points; 50 Hz would give 2000. The defaults here are
+**dt = 0.01 s, 40 s, split at the half (2000 + 2000 samples)**; all three
+are settings, recorded in every dataset's metadata.
+
+**Processing of each record**, in order: baseline correction (velocity
+polynomial, order 2); resampling to dt with an anti-aliasing filter; a 40 s
+window starting 1 s before 1 % of the Arias intensity; zero-phase
+4th-order Butterworth filters that band-limit the drive signal to the
+table's operating range, a high-pass at ``highpass_hz`` (0.1 Hz by default)
+that keeps the table within its stroke and a low-pass at ``lowpass_hz``
+(``"auto"``: 15 Hz — the top of the band the table is tuned to reproduce —
+or 0.4/dt when that is lower); 1 s cosine tapers at both ends, so the tables
+start and end at rest; optional scaling to ``pga`` (g).
+
+**Excitation modes.** ``delayed`` (default): table 2 gets the wave after a
+wave-passage delay (``delay``, 0.05 s); ``same``: both tables get the same
+signal (an ARX regressor is then rank-deficient: the two inputs cannot be
+told apart); ``components``: table 1 the first, table 2 the second
+horizontal component. In ``delayed`` mode the second reference is a shifted
+copy of the first, so a model whose input memory reaches the delay (5
+samples at the defaults) cannot tell the inputs apart either.
+
+**The artificial wave** has its strong phase from 4 to 30 s (envelope
+``rise=0.1``, ``strong=0.75`` of 40 s), so that, as for the records, both
+the training and the test half hold real motion.
+
+**Measurement noise** (``snr_db``): white Gaussian noise added to y with a
+standard deviation of rms(y) · 10^(-snr/20) per output, seeded.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import math
+from collections.abc import Sequence
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import scipy.signal
+
+from sysid import __version__, defaults, waves
+from sysid.data import IOData, to_json
+from sysid.exceptions import DataFormatError
+from sysid.plant import Plant
+from sysid.waves.paper import PAPER_WAVES
+
+__all__ = [
+    "INPUTS",
+    "MODES",
+    "DatasetConfig",
+    "add_measurement_noise",
+    "identification_experiment",
+    "simulate_wave",
+    "taper",
+    "wave_datasets",
+    "wave_references",
+]
+
+#: Excitation modes of the wave datasets (module docstring).
+MODES = ("delayed", "same", "components")
+#: Kinds of designed identification input.
+INPUTS = ("noise", "multisine", "prbs")
+
+
+def _artificial_defaults() -> dict[str, Any]:
+    return {
+        "intensity": 8,
+        "level": "frequent",
+        "site_class": "II",
+        "group": 1,
+        "rise": 0.1,
+        "strong": 0.75,
+    }
+
+
+@dataclass(frozen=True)
+class DatasetConfig:
+    """Every setting that determines a wave dataset (module docstring for their meaning)."""
+
+    dt: float = defaults.DT
+    duration: float = defaults.DURATION_S
+    split: float | int = defaults.SPLIT
+    mode: str = "delayed"
+    delay: float = defaults.DELAY_S
+    pga: float | None = None
+    snr_db: float | None = None
+    highpass_hz: float | None = defaults.HIGHPASS_HZ
+    lowpass_hz: float | str | None = defaults.LOWPASS_HZ
+    seed: int = 0
+    artificial: dict[str, Any] = field(default_factory=_artificial_defaults)
+
+    @property
+    def lowpass(self) -> float | None:
+        """The low-pass corner in Hz (resolving ``"auto"``)."""
+        if self.lowpass_hz == "auto":
+            return min(defaults.LOWPASS_MAX_HZ, 0.4 / self.dt)
+        if isinstance(self.lowpass_hz, str):
+            return None  # rejected by validate()
+        return self.lowpass_hz
+
+    def validate(self) -> None:
+        """Check every setting; raise ``ValueError`` naming the bad one."""
+        if isinstance(self.lowpass_hz, str) and self.lowpass_hz != "auto":
+            raise ValueError(
+                f"lowpass_hz must be 'auto', None or a frequency in Hz; got {self.lowpass_hz!r}"
+            )
+
+        def positive(name: str) -> None:
+            v = getattr(self, name)
+            if (
+                isinstance(v, bool)
+                or not isinstance(v, (int, float))
+                or not math.isfinite(v)
+                or v <= 0
+            ):
+                raise ValueError(f"{name} must be a positive number; got {v!r}")
+
+        positive("dt")
+        positive("duration")
+        if self.mode not in MODES:
+            raise ValueError(f"mode must be one of {list(MODES)}; got {self.mode!r}")
+        if not (isinstance(self.split, float) and 0 < self.split < 1) and not (
+            isinstance(self.split, int) and not isinstance(self.split, bool) and self.split > 0
+        ):
+            raise ValueError(
+                f"split must be a fraction in (0, 1) or a sample index; got {self.split!r}"
+            )
+        if not (isinstance(self.delay, (int, float)) and self.delay >= 0):
+            raise ValueError(f"delay must be >= 0 s; got {self.delay!r}")
+        if self.pga is not None and not (isinstance(self.pga, (int, float)) and self.pga > 0):
+            raise ValueError(
+                f"pga must be None (native) or a positive value in g; got {self.pga!r}"
+            )
+        if self.snr_db is not None and not isinstance(self.snr_db, (int, float)):
+            raise ValueError(
+                f"snr_db must be None (noise-free) or a number of dB; got {self.snr_db!r}"
+            )
+        for name in ("highpass_hz", "lowpass_hz"):
+            v = self.lowpass if name == "lowpass_hz" else self.highpass_hz
+            if v is not None and not (isinstance(v, (int, float)) and 0 < v < 0.5 / self.dt):
+                raise ValueError(
+                    f"{name} must be None or in (0, Nyquist = {0.5 / self.dt:g} Hz); got {v!r}"
+                )
+        if isinstance(self.seed, bool) or not isinstance(self.seed, int):
+            raise ValueError(f"seed must be an integer; got {self.seed!r}")
+
+    def to_dict(self) -> dict[str, Any]:
+        """The settings as plain data (recorded in every dataset's metadata)."""
+        return asdict(self)
+
+
+def taper(n: int, dt: float, seconds: float = 1.0) -> np.ndarray:
+    """Cosine tapers of ``seconds`` at both ends of ``n`` samples (at most a quarter each)."""
+    m = min(n // 4, max(1, round(seconds / dt)))
+    w = np.ones(n)
+    ramp = 0.5 * (1 - np.cos(np.pi * np.arange(m) / m))
+    w[:m] = ramp
+    w[n - m :] = ramp[::-1]
+    return w
+
+
+def _process(gm: waves.GroundMotion, cfg: DatasetConfig, start: float) -> np.ndarray:
+    g = gm.baseline_correct(2).resample(cfg.dt).window(start, cfg.duration)
+    acc = np.array(g.acc)
+    for kind, f in (("highpass", cfg.highpass_hz), ("lowpass", cfg.lowpass)):
+        if f is not None:
+            sos = scipy.signal.butter(4, f, kind, fs=1.0 / cfg.dt, output="sos")
+            acc = scipy.signal.sosfiltfilt(sos, acc)
+    return acc * taper(acc.size, cfg.dt)
+
+
+def _delayed(x: np.ndarray, delay: float, dt: float) -> np.ndarray:
+    t = np.arange(x.size) * dt
+    return np.interp(t - delay, t, x, left=0.0)
+
+
+def wave_references(
+    wave: str, config: DatasetConfig | None = None
+) -> tuple[np.ndarray, dict[str, Any]]:
+    """The two tables' reference accelerations (N, 2), m/s², for a paper wave, and metadata."""
+    cfg = config or DatasetConfig()
+    cfg.validate()
+    if wave not in PAPER_WAVES:
+        raise ValueError(f"unknown paper wave {wave!r}; available: {list(PAPER_WAVES)}")
+    spec = PAPER_WAVES[wave]
+    second: waves.GroundMotion | None
+    if spec.records is None:
+        art = dict(cfg.artificial)
+        first = waves.artificial_wave(cfg.duration, cfg.dt, seed=cfg.seed, **art)
+        second = (
+            waves.artificial_wave(cfg.duration, cfg.dt, seed=cfg.seed + 1, **art)
+            if cfg.mode == "components"
+            else None
+        )
+        start = 0.0
+        provenance = {"artificial": first.meta}
+    else:
+        first = waves.load(spec.records[0])
+        second = waves.load(spec.records[1]) if cfg.mode == "components" else None
+        start = first.strong_motion_start()
+        provenance = {g.name: g.meta for g in (first, second) if g is not None}
+    sources = [first.name] + ([second.name] if second is not None else [])
+    a1 = _process(first, cfg, start)
+    if cfg.mode == "same":
+        a2 = a1.copy()
+    elif cfg.mode == "delayed":
+        a2 = _delayed(a1, cfg.delay, cfg.dt)
+    else:
+        assert second is not None  # components mode loads the second component
+        a2 = _process(second, cfg, start)
+    u = np.column_stack([a1, a2])
+    if cfg.pga is not None:
+        u *= cfg.pga * waves.G / np.max(np.abs(u))
+    meta = {
+        "wave": wave, "label": spec.label, "stands_in_for": spec.stands_in_for,
+        "records": sources, "window_start_s": start, "mode": cfg.mode,
+        "reference_pga_g": float(np.max(np.abs(u)) / waves.G), "provenance": provenance,
+    }  # fmt: skip
+    return u, meta
+
+
+def add_measurement_noise(
+    y: np.ndarray, snr_db: float | None, rng: np.random.Generator
+) -> np.ndarray:
+    """``y`` plus white noise of std rms(y) · 10^(-snr_db/20) per output (None: unchanged)."""
+    y = np.array(y)
+    if snr_db is None:
+        return y
+    rms = np.sqrt(np.mean(y**2, axis=0))
+    return y + rng.standard_normal(y.shape) * rms * 10 ** (-snr_db / 20)
+
+
+def _check_plant(plant: object, where: str) -> Plant:
+    if not isinstance(plant, Plant):
+        raise TypeError(
+            f"{where}: plant must follow the plant protocol (a sysid.plant.Plant); "
+            f"got {type(plant).__name__}"
+        )
+    if len(plant.input_names) != 2:
+        raise ValueError(
+            f"{where}: the wave experiments drive two tables; the plant has inputs "
+            f"{list(plant.input_names)}"
+        )
+    return plant
+
+
+def simulate_wave(
+    plant: Plant,
+    wave: str,
+    config: DatasetConfig | None = None,
+    *,
+    meta: dict[str, Any] | None = None,
+    **simulate_options: Any,
+) -> IOData:
+    """The whole record of one wave through ``plant`` (before the split), with its metadata.
+
+    ``simulate_options`` go to ``plant.simulate`` (a damage schedule, the
+    recorded signals, ...); ``meta`` adds to the dataset's metadata.
+    """
+    cfg = config or DatasetConfig()
+    _check_plant(plant, "simulate_wave")
+    u, wave_meta = wave_references(wave, cfg)
+    data = plant.simulate(u, cfg.dt, **simulate_options)
+    index = list(PAPER_WAVES).index(wave) if wave in PAPER_WAVES else 0
+    y = add_measurement_noise(data.y, cfg.snr_db, np.random.default_rng([cfg.seed, index, 7919]))
+    info = {**plant.describe(), **data.meta}
+    info.update(wave_meta)
+    info.update({"config": cfg.to_dict(), "snr_db": cfg.snr_db, "package_version": __version__})
+    info.update(meta or {})
+    return data.replace(y=y, meta=info)
+
+
+def _cache_path(cache_dir: Path, wave: str, key: dict[str, Any]) -> Path:
+    text = to_json({"wave": wave, **key, "version": __version__})
+    digest = hashlib.sha256(text.encode()).hexdigest()[:16]
+    return cache_dir / f"{wave}-{digest}.npz"
+
+
+def wave_datasets(
+    plant: Plant,
+    config: DatasetConfig | None = None,
+    *,
+    include: Sequence[str] | None = None,
+    cache_dir: str | Path | None = None,
+    meta: dict[str, Any] | None = None,
+    **simulate_options: Any,
+) -> dict[str, tuple[IOData, IOData]]:
+    """``{wave: (train, test)}`` of the paper waves through ``plant`` (module docstring).
+
+    Parameters
+    ----------
+    plant : Plant
+        Any plant with two inputs (the two tables' references).
+    config : DatasetConfig, optional
+        Sampling, excitation mode, scaling, noise and seed.
+    include : sequence of str, optional
+        A subset of :data:`~sysid.waves.PAPER_WAVES` (default: all four).
+    cache_dir : path, optional
+        Store each dataset as ``.npz`` with its metadata, and read it from
+        there when the same plant and settings are asked for again.
+    meta : dict, optional
+        Extra metadata for every dataset.
+    **simulate_options :
+        Passed to ``plant.simulate``.
+    """
+    cfg = config or DatasetConfig()
+    cfg.validate()
+    _check_plant(plant, "wave_datasets")
+    names = list(PAPER_WAVES) if include is None else list(include)
+    unknown = [w for w in names if w not in PAPER_WAVES]
+    if unknown:
+        raise ValueError(f"unknown paper waves {unknown}; available: {list(PAPER_WAVES)}")
+    out: dict[str, tuple[IOData, IOData]] = {}
+    for wave in names:
+        path = None
+        if cache_dir is not None:
+            key = {
+                "config": cfg.to_dict(),
+                "plant": plant.describe(),
+                "options": simulate_options,
+                "meta": meta or {},
+            }
+            path = _cache_path(Path(cache_dir), wave, key)
+        if path is not None and path.exists():
+            try:
+                data = IOData.load(path)
+            except (DataFormatError, ValueError, OSError) as exc:
+                raise DataFormatError(
+                    f"cached dataset {path} is unreadable ({exc}); delete it to regenerate"
+                ) from None
+        else:
+            data = simulate_wave(plant, wave, cfg, meta=meta, **simulate_options)
+            if path is not None:
+                data.save(path)
+        out[wave] = data.split(cfg.split)
+    return out
+
+
+def identification_experiment(
+    plant: Plant,
+    kind: str = "noise",
+    *,
+    dt: float = defaults.DT,
+    duration: float = defaults.DURATION_S,
+    amplitude: float = 0.3,
+    band: tuple[float, float] = (0.2, 15.0),
+    snr_db: float | None = None,
+    levels: tuple[float, float] | None = None,
+    level_seconds: float = 2.0,
+    seed: int = 0,
+    **simulate_options: Any,
+) -> IOData:
+    """A designed identification experiment on ``plant`` (seed Section 3.1, step 1).
+
+    Parameters
+    ----------
+    plant : Plant
+    kind : {"noise", "multisine", "prbs"}
+        Band-limited Gaussian noise, a Schroeder multisine, or a PRBS
+        (:mod:`sysid.waves.idinput`), independent on every input.
+    dt, duration : float
+        Sample interval and length, s.
+    amplitude : float
+        Peak reference acceleration, g (default 0.3 g, the waves' range).
+    band : (float, float)
+        Pass band, Hz (a PRBS uses ``(0, band[1])``).
+    snr_db : float, optional
+        Measurement noise on y (module docstring).
+    levels : (float, float), optional
+        Cover a range of amplitudes, not only the peak: the signal is
+        modulated by a smooth envelope that holds a level for ``level_seconds``,
+        the levels drawn log-uniformly between these fractions of
+        ``amplitude`` (independently per input). Earthquake records spend most
+        of their time far below their peak — the codas of the test halves are
+        at a few percent — and a model trained at one amplitude only may not
+        know what the system does at small ones.
+    seed : int
+    **simulate_options :
+        Passed to ``plant.simulate`` (for the dual table: ``stiffness``,
+        ``outputs``).
+    """
+    if not isinstance(plant, Plant):
+        raise TypeError(
+            "identification_experiment: plant must follow the plant protocol (a "
+            f"sysid.plant.Plant); got {type(plant).__name__}"
+        )
+    n = round(duration / dt)
+    a = amplitude * waves.G
+    channels = len(plant.input_names)
+    if kind == "noise":
+        u = waves.band_limited_noise(n, dt, band, amplitude=a, channels=channels, seed=seed)
+    elif kind == "multisine":
+        u = waves.multisine(n, dt, band, amplitude=a, channels=channels, seed=seed)
+    elif kind == "prbs":
+        u = waves.prbs(n, dt, (0.0, band[1]), amplitude=a, channels=channels, seed=seed)
+    else:
+        raise ValueError(f"kind must be one of {list(INPUTS)}; got {kind!r}")
+    if levels is not None:
+        lo, hi = (float(v) for v in levels)
+        if not 0 < lo <= hi <= 1:
+            raise ValueError(f"levels must satisfy 0 < low <= high <= 1; got {levels!r}")
+        seg = max(1, round(level_seconds / dt))
+        rng = np.random.default_rng([seed, 7])
+        steps = 10 ** rng.uniform(np.log10(lo), np.log10(hi), size=(n // seg + 1, channels))
+        sos = scipy.signal.butter(2, 0.25 / level_seconds, fs=1.0 / dt, output="sos")
+        envelope = scipy.signal.sosfiltfilt(sos, np.repeat(steps, seg, axis=0)[:n], axis=0)
+        u = u * np.clip(envelope, lo, hi)
+    u = u * taper(n, dt)[:, None]
+    data = plant.simulate(u, dt, **simulate_options)
+    y = add_measurement_noise(data.y, snr_db, np.random.default_rng([seed, 104729]))
+    meta = {**plant.describe(), **data.meta}
+    meta.update(
+        {
+            "wave": f"identification-{kind}",
+            "kind": kind,
+            "amplitude_g": amplitude,
+            "band_hz": list(band),
+            "seed": seed,
+            "snr_db": snr_db,
+            "levels": list(levels) if levels is not None else None,
+        }
+    )
+    return data.replace(y=y, meta=meta)

@@ -1,0 +1,131 @@
+"""The plant protocol: what the framework asks of any simulator of a system to identify.
+
+A **plant** turns input signals and a sample interval into an
+:class:`~sysid.data.IOData` (:meth:`Plant.simulate`) and says what it knows
+of itself: its parameters (:meth:`Plant.describe`), whether it is linear, its
+true frequency response where it has one
+(:meth:`Plant.true_frequency_response`), its linearisation
+(:meth:`Plant.linearization`) and so the *reference model* a study scores
+next to the estimators (:meth:`Plant.reference_model`).
+
+The dual table, the nonlinear table and the synthetic CAR system of the
+``plants`` package implement it, and so does a user's plant::
+
+    from sysid.plant import Plant
+
+    class MyTable(Plant):
+        input_names = ("ref1", "ref2")
+        output_names = ("acc1", "acc2")
+
+        def simulate(self, u, dt, **options):
+            ...
+            return IOData(u=u, y=y, dt=dt, input_names=..., output_names=...)
+
+        def describe(self):
+            return {"plant": "my table", "mass_kg": 1500.0}
+
+Registered under the entry-point group ``shaketable_sysid.plants`` (a class
+or factory that takes the plant's options as keywords), a plant is named in a
+study's ``[plants.NAME] kind = "..."`` like the built-in ones
+(:mod:`sysid.registry`).
+"""
+
+from __future__ import annotations
+
+import abc
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from sysid.data import IOData
+
+__all__ = ["Plant", "ReferenceModel"]
+
+
+@dataclass(frozen=True)
+class ReferenceModel:
+    """The model a study scores next to the estimators, as a plant provides it.
+
+    Attributes
+    ----------
+    name : str
+        How reports name it (``"true model"``, ``"linearised plant"``).
+    plant : Plant
+        The plant whose noise-free response is the reference prediction.
+    description : str
+        One line for a report's set-up section.
+    exact : bool
+        True when the reference *is* the data-generating system (a linear
+        plant's own noise-free response); False for an approximation.
+    """
+
+    name: str
+    plant: Plant
+    description: str
+    exact: bool
+
+
+class Plant(abc.ABC):
+    """Base class of the plant protocol (module docstring).
+
+    Class attributes
+    ----------------
+    input_names, output_names : tuple of str
+        The channels :meth:`simulate` produces by default.
+    """
+
+    input_names: tuple[str, ...] = ()
+    output_names: tuple[str, ...] = ()
+
+    @abc.abstractmethod
+    def simulate(self, u: ArrayLike, dt: float) -> IOData:
+        """The plant's response to inputs ``u`` (N, nu) sampled every ``dt`` s, from rest.
+
+        A plant may take options of its own as keyword arguments (which
+        signals to record, a damage schedule, ...); an unknown one raises
+        ``TypeError``.
+        """
+
+    @abc.abstractmethod
+    def describe(self) -> dict[str, Any]:
+        """The plant's parameters as plain (JSON-able) data, for metadata and caching."""
+
+    @property
+    def is_linear(self) -> bool:
+        """True when the plant is linear time-invariant (its response is exact LTI)."""
+        return False
+
+    def true_frequency_response(self, freqs_hz: ArrayLike, dt: float) -> np.ndarray | None:
+        """The frequency response ``G(e^{jωdt})`` (F, ny, nu) of the sampled plant, or None.
+
+        What an identified discrete-time model of :meth:`simulate`'s data at
+        ``dt`` should match. None when the plant has none (a nonlinear plant:
+        ask its :meth:`linearization`).
+        """
+        return None
+
+    def linearization(self) -> Plant | None:
+        """The plant's linear model: the plant itself when linear, None when unknown."""
+        return self if self.is_linear else None
+
+    def reference_model(self) -> ReferenceModel | None:
+        """The reference a study scores beside the estimators (None: there is none).
+
+        A linear plant is its own reference (``"true model"``, exact); a
+        nonlinear plant offers its linearisation (``"linearised plant"``).
+        """
+        if self.is_linear:
+            return ReferenceModel(
+                "true model", self, "the plant's own noise-free response", exact=True
+            )
+        linear = self.linearization()
+        if linear is not None:
+            return ReferenceModel(
+                "linearised plant",
+                linear,
+                "the linear model with the plant's parameters",
+                exact=False,
+            )
+        return None
