@@ -2,7 +2,8 @@
 
 N = 2e3, 2e4, 2e5 samples, 2 inputs, 2 outputs, na = nb = 4, nk = 1.
 ``ARX.fit`` is timed whole: regressor construction, the guarded Cholesky solve,
-residuals and the statistics object. statsmodels is given the regressor
+residuals, the statistics object and the checks every fit runs (excitation of
+the inputs, stability of the model). statsmodels is given the regressor
 already built (its construction is not counted against it) and fits OLS for
 each of the two outputs. Target: >= 4 M samples/s at N = 2e5 and >= 5x statsmodels.
 
@@ -51,8 +52,8 @@ Script: `bench/bench_arx.py`. Machine: {common.machine()}.
 
 2 inputs, 2 outputs, na = nb = 4, nk = 1 (16 regressor columns, 32 parameters).
 `ARX.fit` is timed whole (regressor, guarded Cholesky solve, residuals,
-statistics); statsmodels `OLS(...).fit()` gets the regressor ready-made and is
-run once per output.
+statistics, the excitation and stability checks); statsmodels `OLS(...).fit()`
+gets the regressor ready-made and is run once per output.
 
 | N | ARX fit [ms] | ARX [M samples/s] | statsmodels [ms] | statsmodels [M samples/s] | speed-up |
 |---|---|---|---|---|---|

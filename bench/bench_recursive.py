@@ -86,7 +86,9 @@ def main() -> None:
 Script: `bench/bench_recursive.py`. Machine: {common.machine()}.
 
 N = 2e5, 2 inputs, 2 outputs, na = nb = 4 (16 regressor columns, 32 parameters,
-one 16 x 16 covariance shared by both outputs). Ours: `fit` whole, best of 5.
+one 16 x 16 covariance shared by both outputs; RLS runs in square-root (Potter)
+form, the tracker with q > 0 in covariance form). Ours: `fit` whole — regressor,
+recursion, innovations and the excitation check of every fit — best of 5.
 Peers: Python loops, timed on the first 2e4 rows (rate per sample compared),
 estimates checked equal to ours to 1e-8.
 

@@ -19,6 +19,8 @@ Example
 from __future__ import annotations
 
 import textwrap
+import warnings
+from collections.abc import Sequence
 from dataclasses import dataclass
 from functools import cached_property
 from typing import Any
@@ -29,11 +31,15 @@ import scipy.stats
 
 from estimators.least_squares import SOLVERS, LeastSquaresSolution, solve_least_squares
 from estimators.polynomial import PolynomialModel
-from estimators.regressor import ARXStructure
+from estimators.regressor import ARXStructure, check_rows, structure_size
 from sysid.data import IOData
 from sysid.diagnostics import ljung_box
+from sysid.exceptions import OrderLimitError
 
-__all__ = ["ARX", "ARXResult"]
+__all__ = ["ARX", "ARXResult", "simulation_loss_db"]
+
+#: Automatic orders take the smallest candidate this close (dB) to the best validation error.
+PARSIMONY_DB = 0.5
 
 
 class ARX(PolynomialModel):
@@ -51,12 +57,32 @@ class ARX(PolynomialModel):
         Input delay in samples (seed's ``d``); ``nk = 0`` means direct feedthrough.
     structure : {"full", "diagonal"}
         Full matrix polynomial A (cross-output terms) or MATLAB's per-output form.
-    solver : {"auto", "cholesky", "qr"}
+    solver : {"auto", "cholesky", "qr", "lstsq", "ridge"}
         ``auto``: Cholesky on the normal equations unless the condition
-        estimate exceeds ``qr_threshold``, then column-pivoted QR.
+        estimate exceeds ``qr_threshold``, then column-pivoted QR, and the
+        minimum-norm solution (with a warning naming the rank and the
+        dependent columns) when the regressor is rank-deficient — as a model
+        of higher order than the plant has states is. ``lstsq``: always the
+        minimum-norm SVD solution; ``ridge``: a Tikhonov penalty
+        ``ridge_alpha`` on the scaled parameters (generalised
+        cross-validation chooses it when None).
     qr_threshold : float
         Condition number of the column-scaled regressor above which ``auto``
         uses QR (the normal equations square the condition number).
+    strict : bool
+        Raise :class:`~sysid.exceptions.RankDeficientRegressorError` on a
+        rank-deficient regressor instead of returning the minimum-norm solution.
+    ridge_alpha : float, optional
+        The ridge penalty of ``solver="ridge"`` (relative to regressor columns
+        scaled to unit norm); None: generalised cross-validation.
+    max_order : int
+        With ``na="auto"`` and/or ``nb="auto"``: the orders tried, 1 to
+        ``max_order`` (``na = nb = n`` when both are auto).
+    validation_fraction : float
+        With automatic orders: the share at the end of each training
+        experiment on which candidates are compared by their simulation
+        error (never the test data); the smallest order within 0.5 dB of the
+        best is chosen and refitted on all of the training data.
 
     Attributes
     ----------
@@ -74,6 +100,16 @@ class ARX(PolynomialModel):
     structure_ : ARXStructure
     result_ : ARXResult
         Statistics: standard errors, ``summary()``, AIC/BIC/FPE, whiteness tests.
+    orders_ : dict
+        The orders fitted, ``{"na": .., "nb": .., "nk": ..}`` (the chosen ones
+        with automatic orders).
+    order_search_ : DataFrame
+        With automatic orders: every candidate and its simulation error on the
+        validation slice (dB), with notes.
+    excitation_ : ExcitationReport
+        What the training inputs can identify (:mod:`sysid.excitation`).
+    poles_, spectral_radius_ :
+        The model's poles; it is stable when the largest |z| is below 1.
     """
 
     def __init__(
@@ -84,6 +120,10 @@ class ARX(PolynomialModel):
         structure: str = "full",
         solver: str = "auto",
         qr_threshold: float = 1e3,
+        strict: bool = False,
+        ridge_alpha: float | None = None,
+        max_order: int = 12,
+        validation_fraction: float = 0.25,
     ) -> None:
         self.na = na
         self.nb = nb
@@ -91,9 +131,16 @@ class ARX(PolynomialModel):
         self.structure = structure
         self.solver = solver
         self.qr_threshold = qr_threshold
+        self.strict = strict
+        self.ridge_alpha = ridge_alpha
+        self.max_order = max_order
+        self.validation_fraction = validation_fraction
+
+    def _auto(self) -> tuple[str, ...]:
+        return tuple(n for n in ("na", "nb") if isinstance(getattr(self, n), str))
 
     def _validate_params(self) -> None:
-        self._check_structure_params()
+        self._check_structure_params(auto=("na", "nb"))
         if self.solver not in SOLVERS:
             raise ValueError(f"solver must be one of {list(SOLVERS)}; got {self.solver!r}")
         if (
@@ -102,45 +149,61 @@ class ARX(PolynomialModel):
             or not self.qr_threshold >= 1
         ):
             raise ValueError(f"qr_threshold must be a number >= 1; got {self.qr_threshold!r}")
+        if not isinstance(self.strict, bool):
+            raise TypeError(f"strict must be True or False; got {self.strict!r}")
+        a = self.ridge_alpha
+        if a is not None and (
+            isinstance(a, bool) or not isinstance(a, (int, float)) or not np.isfinite(a) or a < 0
+        ):
+            raise ValueError(f"ridge_alpha must be None (cross-validated) or >= 0; got {a!r}")
+        m = self.max_order
+        if isinstance(m, bool) or not isinstance(m, (int, np.integer)) or m < 1:
+            raise ValueError(f"max_order must be an integer >= 1; got {m!r}")
+        f = self.validation_fraction
+        if isinstance(f, bool) or not isinstance(f, (int, float)) or not 0.0 < f < 1.0:
+            raise ValueError(f"validation_fraction must lie in (0, 1); got {f!r}")
+        if self._auto() and not isinstance(self.nk, (int, np.integer)):
+            raise ValueError("automatic orders (na or nb = 'auto') need an integer nk")
 
     # ------------------------------------------------------------------ fit
     def _fit(self, experiments: list[IOData]) -> None:
-        struct = self._make_structure(experiments[0])
+        orders = (self.na, self.nb, self.nk)
+        if self._auto():
+            orders = self._choose_orders(experiments)
+        self._fit_orders(experiments, orders)
+
+    def _fit_orders(self, experiments: list[IOData], orders: tuple[Any, Any, Any]) -> None:
+        first = experiments[0]
+        size = structure_size(*orders, first.n_outputs, first.n_inputs, self.structure)
+        check_rows(size, experiments)
+        struct = self._make_structure(first, orders)
         phi, Y, offsets = struct.stacked_regressor(experiments)
-        n = phi.shape[0]
-        for i, name in enumerate(struct.output_names):
-            d_i = int(struct.free[:, i].sum())
-            if n <= d_i:
-                raise ValueError(
-                    f"the orders leave {n} regressor rows (N - k0 over {len(experiments)} "
-                    f"experiment(s), k0 = {struct.k0}) for {d_i} parameters of output {name!r}; "
-                    "use more data or lower orders"
-                )
         names = struct.names
+        options: dict[str, Any] = {
+            "solver": self.solver,
+            "qr_threshold": self.qr_threshold,
+            "strict": self.strict,
+            "alpha": self.ridge_alpha,
+        }
         theta = np.zeros((struct.n_columns, struct.ny))
         groups: list[tuple[list[int], np.ndarray, LeastSquaresSolution]] = []
         if struct.shared:
-            sol = solve_least_squares(
-                phi, Y, names, solver=self.solver, qr_threshold=self.qr_threshold
-            )
+            sol = solve_least_squares(phi, Y, names, **options)
             theta[:] = sol.theta
             groups.append((list(range(struct.ny)), np.arange(struct.n_columns), sol))
         else:
             for i in range(struct.ny):
                 cols = np.flatnonzero(struct.free[:, i])
                 sol = solve_least_squares(
-                    phi[:, cols],
-                    Y[:, [i]],
-                    [names[c] for c in cols],
-                    solver=self.solver,
-                    qr_threshold=self.qr_threshold,
+                    phi[:, cols], Y[:, [i]], [names[c] for c in cols], **options
                 )
                 theta[cols, i] = sol.theta[:, 0]
                 groups.append(([i], cols, sol))
         residuals = Y - phi @ theta
         u_rows = np.vstack([e.u[struct.k0 :] for e in experiments])
         self._set_theta(struct, theta)
-        self.noise_covariance_ = residuals.T @ residuals / n
+        self.orders_ = {"na": orders[0], "nb": orders[1], "nk": orders[2]}
+        self.noise_covariance_ = residuals.T @ residuals / phi.shape[0]
         self.result_ = ARXResult(
             structure=struct,
             theta=theta,
@@ -149,15 +212,88 @@ class ARX(PolynomialModel):
             targets=Y,
             inputs=u_rows,
             offsets=offsets,
-            orders=(self.na, self.nb, self.nk),
+            orders=orders,
             structure_name=self.structure,
         )
 
+    def _choose_orders(self, experiments: list[IOData]) -> tuple[Any, Any, Any]:
+        """Automatic orders: each candidate fitted on the start of every training experiment
+        and compared by its simulation error on the rest (``validation_fraction``)."""
+        auto = self._auto()
+        fits, vals = [], []
+        for e in experiments:
+            cut = e.n_samples - max(1, round(self.validation_fraction * e.n_samples))
+            fits.append(e[:cut])
+            vals.append(e[cut:])
+        rows = []
+        for n in range(1, int(self.max_order) + 1):
+            na = n if "na" in auto else self.na
+            nb = n if "nb" in auto else self.nb
+            row: dict[str, Any] = {"na": na, "nb": nb, "nk": int(self.nk), "note": ""}
+            candidate = ARX(
+                na, nb, self.nk, self.structure, self.solver, self.qr_threshold, False,
+                self.ridge_alpha,
+            )  # fmt: skip
+            with warnings.catch_warnings(record=True) as caught:
+                warnings.simplefilter("always")
+                try:
+                    candidate.fit(fits)
+                    row["validation_db"] = simulation_loss_db(candidate, vals)
+                except ValueError as exc:
+                    row["validation_db"], row["note"] = np.inf, str(exc).split(";")[0]
+            notes = sorted({type(w.message).__name__ for w in caught})
+            if notes and not row["note"]:
+                row["note"] = ", ".join(notes)
+            rows.append(row)
+        table = pd.DataFrame(rows)
+        self.order_search_ = table
+        finite = table[np.isfinite(table["validation_db"])]
+        if finite.empty:
+            raise OrderLimitError(
+                f"automatic orders: no candidate up to max_order = {self.max_order} could be "
+                f"fitted and simulated; notes: {sorted(set(table['note']) - {''})}"
+            )
+        # the smallest order within PARSIMONY_DB of the best: no order that buys nothing
+        good = finite[finite["validation_db"] <= finite["validation_db"].min() + PARSIMONY_DB]
+        best = good.iloc[0]
+        return int(best["na"]), int(best["nb"]), int(self.nk)
+
     # -------------------------------------------------------------- results
     def summary(self) -> str:
-        """A readable table of the estimates and fit statistics (see :class:`ARXResult`)."""
+        """A readable table of the estimates and fit statistics (see :class:`ARXResult`).
+
+        Ends with what the training inputs can identify and whether the model
+        is stable.
+        """
         self._check_fitted()
-        return self.result_.summary()
+        radius = self.spectral_radius_
+        stability = (
+            f"Stable: largest pole |z| = {radius:.4g}."
+            if radius < 1.0
+            else f"UNSTABLE: largest pole |z| = {radius:.4g}; simulation grows without bound."
+        )
+        return self.result_.summary(notes=[f"Excitation: {self.excitation_.summary()}.", stability])
+
+
+def simulation_loss_db(model: PolynomialModel, data: Sequence[IOData]) -> float:
+    """The simulation error of ``model`` on ``data``: 10·log10(Σ e² / Σ y²), over every output.
+
+    +inf for a simulation that is not finite (an unstable model).
+    """
+    num = den = 0.0
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        for e in data:
+            k0 = model.n_initial_
+            sim = model.predict(e)[k0:]
+            err = e.y[k0:] - sim
+            if not np.all(np.isfinite(err)):
+                return np.inf
+            num += float(np.sum(err**2))
+            den += float(np.sum(np.asarray(e.y[k0:]) ** 2))
+    if den <= 0:
+        return np.inf
+    return float(10 * np.log10(max(num / den, 1e-300)))
 
 
 def _orders_text(value: Any) -> str:
@@ -376,8 +512,8 @@ class ARXResult:
         return df
 
     # ------------------------------------------------------------- summary
-    def summary(self, ljung_box_lags: int = 20) -> str:
-        """A statsmodels-style text summary a student can read."""
+    def summary(self, ljung_box_lags: int = 20, notes: Sequence[str] = ()) -> str:
+        """A statsmodels-style text summary a student can read (``notes`` are added at the end)."""
         s = self.structure
         width = 86
         na, nb, nk = (_orders_text(v) for v in self.orders)
@@ -386,6 +522,10 @@ class ARXResult:
         conf = xc.attrs["confidence_99"]
         xc_pos = xc.loc[xc.index >= 0].abs().max()
         solver = ", ".join(sorted(set(self.solvers)))
+        deficient = [g[2] for g in self.groups if g[2].rank_deficient]
+        if deficient:
+            worst = min(deficient, key=lambda sol: sol.rank)
+            solver += f" (rank {worst.rank} of {worst.theta.shape[0]})"
         cond = max(self.condition_numbers)
 
         def pair(lk: str, lv: str, rk: str, rv: str) -> str:
@@ -433,4 +573,10 @@ class ARXResult:
             "Parameters θ_i follow seed Eq. 16: rows '-yj(k-l)' hold a-coefficients, "
             "'um(k-l)' b-coefficients."
         )
+        if deficient:
+            lines.append(
+                "The regressor is rank-deficient: the minimum-norm solution; single parameters "
+                "and their standard errors are not determined."
+            )
+        lines += [textwrap.fill(n, width) for n in notes]
         return "\n".join(lines)

@@ -37,7 +37,10 @@ import numpy as np
 from estimators.recursive import Group, RecursiveARX
 from estimators.regressor import ARXStructure
 
-__all__ = ["ENGINES", "KalmanTracker"]
+__all__ = ["DEFAULT_P0", "ENGINES", "KalmanTracker"]
+
+#: The prior P(0) = p0·I when there is no warm start and none is given.
+DEFAULT_P0 = 1e6
 
 ENGINES = ("fast", "filterpy")
 
@@ -85,9 +88,13 @@ class KalmanTracker(RecursiveARX):
     r : float or array_like
         Measurement-noise covariance R: a scalar, a vector of variances per
         output, or an ``(ny, ny)`` positive definite matrix.
-    p0 : float or array_like
-        Initial parameter covariance P(0): a scalar (``p0·I``) or a ``(d, d)``
-        positive definite matrix.
+    p0 : float, array_like or None
+        A prior: the initial parameter covariance P(0), a scalar (``p0·I``)
+        or a ``(d, d)`` positive definite matrix, with θ(0) = 0. None
+        (default): no prior — the filter starts from the batch least-squares
+        solution of the first rows that determine θ, with ``P = R ⊗
+        (ΦᵀΦ)⁻¹`` (:meth:`~estimators.recursive.RecursiveARX._warm_start`), so
+        with ``q = 0`` it ends at the batch estimate.
     engine : {"fast", "filterpy"}
         Compiled loop (default) or ``filterpy.kalman.KalmanFilter`` stepped
         sample by sample; both give the same numbers to 1e-10.
@@ -117,7 +124,7 @@ class KalmanTracker(RecursiveARX):
         structure: str = "full",
         q: Any = 0.0,
         r: Any = 1.0,
-        p0: Any = 1e6,
+        p0: Any = None,
         engine: str = "fast",
         smooth: bool = False,
         history: bool = False,
@@ -137,7 +144,8 @@ class KalmanTracker(RecursiveARX):
         self._check_structure_params()
         _as_matrix("q", self.q, psd=True)
         _as_matrix("r", self.r, psd=False)
-        _as_matrix("p0", self.p0, psd=False)
+        if self.p0 is not None:
+            _as_matrix("p0", self.p0, psd=False)
         if self.engine not in ENGINES:
             raise ValueError(f"engine must be one of {list(ENGINES)}; got {self.engine!r}")
         for name in ("smooth", "history"):
@@ -183,7 +191,7 @@ class KalmanTracker(RecursiveARX):
         return np.eye(cols.size) * q
 
     def _p0_block(self, cols: np.ndarray) -> np.ndarray:
-        p0 = _as_matrix("p0", self.p0, psd=False)
+        p0 = _as_matrix("p0", DEFAULT_P0 if self.p0 is None else self.p0, psd=False)
         if isinstance(p0, np.ndarray):
             if p0.shape != (self.structure_.n_columns,) * 2:
                 n = self.structure_.n_columns
@@ -195,10 +203,22 @@ class KalmanTracker(RecursiveARX):
 
     # ------------------------------------------------------ RecursiveARX hooks
     def _noise(self, group: Group) -> tuple[float, np.ndarray | None, np.ndarray]:
-        """λ = 1 and the group's Q and R (stacked over the outputs when ``blocks > 1``)."""
+        """λ = 1 and the group's Q (None when zero) and R (stacked when ``blocks > 1``)."""
         if group.blocks > 1:
-            return 1.0, self._full_q(), self._full_r()
-        return 1.0, self._q_block(group.columns), np.array([[self._r_of(group.outputs[0])]])
+            Q = self._full_q()
+            return 1.0, (Q if np.any(Q) else None), self._full_r()
+        Q = self._q_block(group.columns)
+        return 1.0, (Q if np.any(Q) else None), np.array([[self._r_of(group.outputs[0])]])
+
+    def _warm_start_rows(self) -> int | str | None:
+        return "auto" if self.p0 is None else None
+
+    def _stacked_covariance(self, n_columns: int, ny: int) -> bool:
+        q = _as_matrix("q", self.q, psd=True)
+        r = _as_matrix("r", self.r, psd=False)
+        full_q = isinstance(q, np.ndarray) and q.shape == (n_columns * ny,) * 2 and ny > 1
+        full_r = isinstance(r, np.ndarray) and not np.allclose(r, np.diag(np.diag(r)))
+        return bool(full_q or full_r)
 
     def _initial_covariance(self, group: Group) -> np.ndarray:
         block = self._p0_block(group.columns)

@@ -11,12 +11,21 @@ forming an explicit inverse:
 3. When the estimated condition number of the scaled Φ exceeds ``qr_threshold``
    (the normal equations would square it), the problem is solved by a
    column-pivoted QR factorisation of Φ itself.
-4. A numerically rank-deficient Φ raises
-   :class:`~sysid.exceptions.RankDeficientRegressorError` naming the condition
-   number and the columns that depend on the others.
+4. A numerically rank-deficient Φ — more parameters than the data determine,
+   as a high-order model of a plant with fewer states has — gets the
+   **minimum-norm** solution, from the singular value decomposition, and a
+   :class:`~sysid.exceptions.RankDeficientWarning` that names the rank and the
+   columns that depend on the others (``solver="lstsq"`` asks for that
+   solution directly). The predictions of such a model on data like the
+   training data are right; its individual parameters are not determined.
+   ``strict=True`` raises :class:`~sysid.exceptions.RankDeficientRegressorError`
+   instead.
+5. ``solver="ridge"`` adds a Tikhonov penalty ``α ||θ_s||²`` on the scaled
+   parameters, with ``α`` given or chosen by generalised cross-validation
+   (Golub, Heath and Wahba, 1979).
 
-The solution records which path was taken (``solver``) and the condition
-number, so a fit result can say so.
+The solution records which path was taken (``solver``), the numerical rank
+and the condition number, so a fit result can say so.
 """
 
 from __future__ import annotations
@@ -24,18 +33,25 @@ from __future__ import annotations
 import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 import scipy.linalg
 from scipy.linalg import lapack
 
-from sysid.exceptions import IllConditionedWarning, RankDeficientRegressorError
+from sysid.exceptions import (
+    IllConditionedWarning,
+    RankDeficientRegressorError,
+    RankDeficientWarning,
+)
 
-__all__ = ["LeastSquaresSolution", "solve_least_squares"]
+__all__ = ["LeastSquaresSolution", "gcv_penalty", "solve_least_squares"]
 
-SOLVERS = ("auto", "cholesky", "qr")
+SOLVERS = ("auto", "cholesky", "qr", "lstsq", "ridge")
 #: Condition number (scaled Φ) above which the estimate is reported as ill-conditioned.
 WARN_CONDITION = 1e8
+#: The penalties generalised cross-validation chooses from, relative to the largest s².
+GCV_GRID = np.logspace(-16, 0, 97)
 
 
 @dataclass
@@ -46,42 +62,136 @@ class LeastSquaresSolution:
     ----------
     theta : ndarray, shape (d, g)
         Estimates, one column per right-hand side.
-    solver : {"cholesky", "qr"}
-        The factorisation used.
+    solver : {"cholesky", "qr", "lstsq", "ridge"}
+        The factorisation used (``lstsq``: singular value decomposition,
+        minimum-norm solution).
     condition_number : float
         2-norm condition number of the column-scaled Φ (estimated from the
-        Cholesky factor, exact from the QR factor).
+        Cholesky factor, exact from QR or SVD; inf when rank-deficient).
+    rank : int
+        Numerical rank of Φ (its number of columns when full rank).
+    alpha : float
+        The ridge penalty used (relative to the scaled Φ; 0 without one).
     """
 
     theta: np.ndarray
     solver: str
     condition_number: float
     _scale: np.ndarray = field(repr=False)
-    _factor: tuple = field(repr=False)
+    _factor: Any = field(repr=False)
+    rank: int = -1
+    alpha: float = 0.0
+
+    def __post_init__(self) -> None:
+        if self.rank < 0:
+            self.rank = int(self._scale.shape[0])
+
+    @property
+    def rank_deficient(self) -> bool:
+        """True when the data determine fewer parameters than the model has."""
+        return self.rank < self._scale.shape[0]
 
     def gram_inverse(self) -> np.ndarray:
-        """``(ΦᵀΦ)⁻¹``, the unscaled parameter covariance, from the stored factor."""
+        """``(ΦᵀΦ)⁻¹``, the unscaled parameter covariance, from the stored factor.
+
+        For a rank-deficient fit it is the pseudo-inverse: the covariance
+        within the directions the data determine (zero across the others);
+        for a ridge fit ``(ΦᵀΦ + α S²)⁻¹``.
+        """
         d = self._scale.shape[0]
         if self.solver == "cholesky":
             inv_s = scipy.linalg.cho_solve(self._factor, np.eye(d))
-        else:
+        elif self.solver == "qr":
             r, piv = self._factor
             rinv = scipy.linalg.solve_triangular(r, np.eye(d))
             inv_p = rinv @ rinv.T
             inv_s = np.empty_like(inv_p)
             inv_s[np.ix_(piv, piv)] = inv_p
+        else:
+            s, vt, rank = self._factor
+            w = s[:rank] ** 2 + self.alpha
+            inv_s = (vt[:rank].T / w) @ vt[:rank]
         return inv_s / np.outer(self._scale, self._scale)
+
+
+def _rank_message(cond: float, dependent: Sequence[str], rank: int, d: int) -> str:
+    return (
+        f"the regressor is rank-deficient: numerical rank {rank} of {d} columns, condition number "
+        f"{cond:.3g}. Columns that depend on the others: {list(dependent)}"
+    )
 
 
 def _rank_error(
     cond: float, dependent: Sequence[str], rank: int, d: int
 ) -> RankDeficientRegressorError:
     return RankDeficientRegressorError(
-        f"the regressor is rank-deficient: numerical rank {rank} of {d} columns, condition number "
-        f"{cond:.3g}. Columns that depend on the others: {list(dependent)}. The parameters are not "
-        "identifiable from these data: excite the inputs independently (e.g. not the same signal "
-        "on both tables) or lower the orders."
+        _rank_message(cond, dependent, rank, d) + ". The parameters are not identifiable from "
+        "these data: excite the inputs independently (e.g. not the same signal on both tables) "
+        "or lower the orders; without strict=True the fit returns the minimum-norm solution."
     )
+
+
+def gcv_penalty(s: np.ndarray, c: np.ndarray, resid0: float, n: int) -> float:
+    """The ridge penalty α minimising generalised cross-validation.
+
+    ``s`` are the singular values of the scaled Φ, ``c = Uᵀ Y`` (d, g) the
+    data's coordinates, ``resid0`` the part of ``||Y||²`` outside the range
+    of Φ and ``n`` the number of rows. ``GCV(α) = n ||(I - H_α) Y||² /
+    (n - tr H_α)²`` over the grid :data:`GCV_GRID` · s_max².
+    """
+    best, best_alpha = np.inf, 0.0
+    c2 = np.sum(c**2, axis=1)
+    for alpha in GCV_GRID * float(s[0] ** 2):
+        shrink = alpha / (s**2 + alpha)
+        resid = resid0 + float(np.sum(shrink**2 * c2))
+        dof = n - float(np.sum(s**2 / (s**2 + alpha)))
+        if dof <= 0:
+            continue
+        score = n * resid / dof**2
+        if score < best:
+            best, best_alpha = score, float(alpha)
+    return best_alpha
+
+
+def _svd_solve(
+    phi_s: np.ndarray,
+    Y: np.ndarray,
+    scale: np.ndarray,
+    alpha: float | None,
+    ridge: bool,
+) -> LeastSquaresSolution:
+    """Minimum-norm (or ridge) solution on the scaled Φ from its SVD."""
+    n, d = phi_s.shape
+    u, s, vt = np.linalg.svd(phi_s, full_matrices=False)
+    tol = s[0] * max(n, d) * np.finfo(float).eps if s.size else 0.0
+    rank = int(np.sum(s > tol))
+    c = u.T @ Y
+    cond = float(s[0] / s[-1]) if s.size and s[-1] > 0 else np.inf
+    a = 0.0
+    if ridge:
+        resid0 = max(float(np.sum(Y**2) - np.sum(c**2)), 0.0)
+        a = gcv_penalty(s, c, resid0, n) if alpha is None else float(alpha)
+    if a > 0:
+        w, used = s / (s**2 + a), d
+    else:
+        w, used = np.zeros_like(s), rank
+        w[:rank] = 1.0 / s[:rank]
+    theta_s = vt.T @ (w[:, None] * c)
+    return LeastSquaresSolution(
+        theta_s / scale[:, None],
+        "ridge" if ridge else "lstsq",
+        cond,
+        scale,
+        (s, vt, used),
+        rank=rank,
+        alpha=a,
+    )
+
+
+def _dependent_columns(phi_s: np.ndarray, rank: int, names: Sequence[str]) -> list[str]:
+    """The columns a pivoted QR puts last: those that depend on the others."""
+    _, _, piv = scipy.linalg.qr(phi_s, mode="economic", pivoting=True, check_finite=False)
+    return [names[c] for c in piv[rank:]]
 
 
 def solve_least_squares(
@@ -91,6 +201,8 @@ def solve_least_squares(
     *,
     solver: str = "auto",
     qr_threshold: float = 1e3,
+    strict: bool = False,
+    alpha: float | None = None,
 ) -> LeastSquaresSolution:
     """Least-squares solution of ``Φ θ ≈ Y`` (module docstring for the method).
 
@@ -99,11 +211,21 @@ def solve_least_squares(
     phi : ndarray, shape (n, d)
     Y : ndarray, shape (n, g)
     names : sequence of str, optional
-        Column names, used in error messages.
-    solver : {"auto", "cholesky", "qr"}
-        ``auto`` uses Cholesky unless the condition estimate exceeds ``qr_threshold``.
+        Column names, used in messages.
+    solver : {"auto", "cholesky", "qr", "lstsq", "ridge"}
+        ``auto`` uses Cholesky unless the condition estimate exceeds
+        ``qr_threshold``, then QR, and the minimum-norm SVD solution when Φ is
+        rank-deficient. ``lstsq`` always solves by SVD (minimum norm);
+        ``ridge`` with the penalty ``alpha``. ``cholesky`` and ``qr`` raise on
+        a rank-deficient Φ.
     qr_threshold : float
         Condition number of the scaled Φ above which ``auto`` switches to QR.
+    strict : bool
+        Raise :class:`~sysid.exceptions.RankDeficientRegressorError` on a
+        rank-deficient Φ instead of returning the minimum-norm solution.
+    alpha : float, optional
+        The ridge penalty, relative to the column-scaled Φ (whose columns have
+        unit norm); None chooses it by generalised cross-validation.
     """
     if solver not in SOLVERS:
         raise ValueError(f"solver must be one of {list(SOLVERS)}; got {solver!r}")
@@ -114,8 +236,15 @@ def solve_least_squares(
     gram = phi.T @ phi
     scale = np.sqrt(np.diag(gram))
     zero = np.flatnonzero(scale == 0.0)
-    if zero.size:
+    if zero.size and (strict or solver in ("cholesky", "qr")):
         raise _rank_error(np.inf, [names[c] for c in zero], d - zero.size, d)
+    scale = np.where(scale == 0.0, 1.0, scale)
+    phi_s = phi / scale
+    if solver in ("lstsq", "ridge") or zero.size:
+        sol = _svd_solve(phi_s, Y, scale, alpha, ridge=solver == "ridge")
+        if sol.rank_deficient and solver != "ridge":
+            _warn_rank(sol, phi_s, names)
+        return sol
     gram_s = gram / np.outer(scale, scale)
     try:
         factor = scipy.linalg.cho_factor(gram_s, lower=False, check_finite=False)
@@ -137,13 +266,17 @@ def solve_least_squares(
         theta_s = scipy.linalg.cho_solve(factor, rhs, check_finite=False)
         sol = LeastSquaresSolution(theta_s / scale[:, None], "cholesky", cond, scale, factor)
     else:
-        q, r, piv = scipy.linalg.qr(phi / scale, mode="economic", pivoting=True, check_finite=False)
+        q, r, piv = scipy.linalg.qr(phi_s, mode="economic", pivoting=True, check_finite=False)
         sv = np.linalg.svd(r, compute_uv=False)
         cond = float(sv[0] / sv[-1]) if sv[-1] > 0 else np.inf
         tol = sv[0] * max(n, d) * np.finfo(float).eps
         rank = int(np.sum(sv > tol))
         if rank < d:
-            raise _rank_error(cond, [names[c] for c in piv[rank:]], rank, d)
+            if strict or solver == "qr":
+                raise _rank_error(cond, [names[c] for c in piv[rank:]], rank, d)
+            sol = _svd_solve(phi_s, Y, scale, None, ridge=False)
+            _warn_rank(sol, phi_s, names)
+            return sol
         theta_s = np.empty((d, Y.shape[1]))
         theta_s[piv] = scipy.linalg.solve_triangular(r, q.T @ Y, check_finite=False)
         sol = LeastSquaresSolution(theta_s / scale[:, None], "qr", cond, scale, (r, piv))
@@ -155,3 +288,15 @@ def solve_least_squares(
             stacklevel=3,
         )
     return sol
+
+
+def _warn_rank(sol: LeastSquaresSolution, phi_s: np.ndarray, names: Sequence[str]) -> None:
+    d = phi_s.shape[1]
+    dependent = _dependent_columns(phi_s, sol.rank, names)
+    warnings.warn(
+        _rank_message(sol.condition_number, dependent, sol.rank, d)
+        + ". The fit returned the minimum-norm solution: its predictions on data like these are "
+        "right, its individual parameters are not determined (strict=True raises instead)",
+        RankDeficientWarning,
+        stacklevel=4,
+    )

@@ -17,13 +17,21 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from estimators.arx import ARX
+from estimators.arx import ARX, simulation_loss_db
 from sysid.data import IOData, as_experiments
-from sysid.exceptions import IllConditionedWarning, RankDeficientRegressorError
+from sysid.exceptions import (
+    IdentifiabilityWarning,
+    IllConditionedWarning,
+    RankDeficientRegressorError,
+    RankDeficientWarning,
+    UnstableModelWarning,
+)
 
 __all__ = ["CRITERIA", "OrderSelection", "estimate_delay", "select_order"]
 
-CRITERIA = ("aic", "bic", "mdl", "fpe", "loss", "validation")
+CRITERIA = ("aic", "bic", "mdl", "fpe", "loss", "validation", "simulation")
+#: What a candidate's fit may warn about: noted in the table instead of warned once each.
+NOTED = (IllConditionedWarning, UnstableModelWarning, IdentifiabilityWarning)
 
 
 def _grid(name: str, values: int | Iterable[int]) -> list[int]:
@@ -49,10 +57,12 @@ class OrderSelection:
     ----------
     table : DataFrame
         One row per candidate (na, nb, nk): parameter count, loss, AIC, BIC,
-        FPE, MDL, the validation loss when validation data were given, and a
-        note: rank-deficient candidates (never chosen) and ill-conditioned
-        ones (chosen if best, but their parameters are poorly determined; the
-        warning is noted here instead of raised once per candidate).
+        FPE, MDL, the spectral radius (largest pole |z|; the model is
+        unstable when it is 1 or more), the validation losses when validation
+        data were given, and a note: rank-deficient candidates (fitted by the
+        minimum-norm solution), ill-conditioned, unstable and unidentifiable
+        ones — noted here instead of warned once per candidate. Unstable
+        candidates are chosen only when no candidate is stable.
     criterion : str
     best : dict
         ``{"na": .., "nb": .., "nk": ..}`` of the chosen candidate.
@@ -78,6 +88,7 @@ def select_order(
     criterion: str = "bic",
     validation: IOData | Sequence[IOData] | None = None,
     structure: str = "full",
+    strict: bool = False,
 ) -> OrderSelection:
     """Fit ARX models over a grid of orders and pick the best by ``criterion``.
 
@@ -87,13 +98,19 @@ def select_order(
         Estimation data.
     na, nb, nk : int or iterable of int
         Candidate orders (each applies to every channel pair).
-    criterion : {"aic", "bic", "mdl", "fpe", "loss", "validation"}
+    criterion : {"aic", "bic", "mdl", "fpe", "loss", "validation", "simulation"}
         ``validation`` ranks by ``det`` of the one-step prediction-error
-        covariance on ``validation`` data (MATLAB ``arxstruc``); ``loss`` by the
-        estimation loss, which always prefers the largest model.
+        covariance on ``validation`` data (MATLAB ``arxstruc``);
+        ``simulation`` by the free-run simulation error on them (dB, what
+        MATLAB ``compare`` shows); ``loss`` by the estimation loss, which
+        always prefers the largest model.
     validation : IOData or sequence, optional
-        Validation data; required for ``criterion="validation"``.
+        Validation data; required for ``criterion="validation"`` and
+        ``"simulation"``.
     structure : {"full", "diagonal"}
+    strict : bool
+        Leave rank-deficient candidates out (as ``ARX(strict=True)`` refuses
+        them) instead of fitting their minimum-norm solution.
 
     Notes
     -----
@@ -102,8 +119,8 @@ def select_order(
     """
     if criterion not in CRITERIA:
         raise ValueError(f"criterion must be one of {list(CRITERIA)}; got {criterion!r}")
-    if criterion == "validation" and validation is None:
-        raise ValueError("criterion='validation' needs validation= data")
+    if criterion in ("validation", "simulation") and validation is None:
+        raise ValueError(f"criterion={criterion!r} needs validation= data")
     exps = as_experiments(data)
     val_exps = as_experiments(validation, "validation") if validation is not None else None
     grid = list(itertools.product(_grid("na", na), _grid("nb", nb), _grid("nk", nk)))
@@ -118,26 +135,42 @@ def select_order(
         k0 = max(a, k + b - 1, 0)
         try:
             with warnings.catch_warnings(record=True) as caught:
-                warnings.simplefilter("always", IllConditionedWarning)
-                model = ARX(na=a, nb=b, nk=k, structure=structure).fit(_trim(exps, k0_max - k0))
+                warnings.simplefilter("always")
+                model = ARX(na=a, nb=b, nk=k, structure=structure, strict=strict).fit(
+                    _trim(exps, k0_max - k0)
+                )
         except RankDeficientRegressorError as exc:
             row["note"] = f"rank-deficient ({str(exc).split(',')[0]})"
             rows.append(row)
             continue
+        notes = []
         for w in caught:
-            if issubclass(w.category, IllConditionedWarning):
+            if issubclass(w.category, RankDeficientWarning):
+                res0 = model.result_
+                rank = min(g[2].rank for g in res0.groups)
+                notes.append(f"rank-deficient (rank {rank}): minimum-norm")
+            elif issubclass(w.category, IllConditionedWarning):
                 cond = max(model.result_.condition_numbers)
-                row["note"] = f"ill-conditioned (condition number {cond:.3g})"
+                notes.append(f"ill-conditioned (condition number {cond:.3g})")
+            elif issubclass(w.category, UnstableModelWarning):
+                notes.append(f"unstable (|z| = {model.spectral_radius_:.4g})")
+            elif issubclass(w.category, IdentifiabilityWarning):
+                notes.append("unidentifiable inputs")
             else:  # anything else is the caller's business: pass it on unchanged
                 warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
+        row["note"] = "; ".join(dict.fromkeys(notes))
         res = model.result_
         row.update(
-            n_params=res.n_params, loss=res.loss, aic=res.aic, bic=res.bic, fpe=res.fpe, mdl=res.mdl
-        )
+            n_params=res.n_params, loss=res.loss, aic=res.aic, bic=res.bic, fpe=res.fpe,
+            mdl=res.mdl, spectral_radius=model.spectral_radius_,
+        )  # fmt: skip
         if val_exps is not None:
-            err = [e.y[k0:] - model.predict(e, horizon=1)[k0:] for e in val_exps]
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore", UnstableModelWarning)
+                err = [e.y[k0:] - model.predict(e, horizon=1)[k0:] for e in val_exps]
             e_all = np.vstack(err)
             row["validation"] = float(np.linalg.det(e_all.T @ e_all / e_all.shape[0]))
+            row["simulation"] = simulation_loss_db(model, val_exps)
         rows.append(row)
     table = pd.DataFrame(rows)
     score_col = "loss" if criterion == "loss" else criterion
@@ -146,12 +179,16 @@ def select_order(
             "no candidate order could be fitted; see the notes: "
             + "; ".join(sorted(set(table["note"]) - {""}))
         )
-    best_row = table.loc[table[score_col].idxmin()]
+    ranked = table[np.isfinite(table[score_col].astype(float))]
+    stable = ranked[ranked["spectral_radius"] < 1.0]
+    best_row = (stable if len(stable) else ranked).sort_values(score_col, kind="mergesort").iloc[0]
     best = {"na": int(best_row["na"]), "nb": int(best_row["nb"]), "nk": int(best_row["nk"])}
-    best_est = ARX(na=best["na"], nb=best["nb"], nk=best["nk"], structure=structure).fit(exps)
-    cols = ["na", "nb", "nk", "n_params", "loss", "aic", "bic", "fpe", "mdl"]
+    best_est = ARX(
+        na=best["na"], nb=best["nb"], nk=best["nk"], structure=structure, strict=strict
+    ).fit(exps)  # the chosen model's own warnings, once
+    cols = ["na", "nb", "nk", "n_params", "loss", "aic", "bic", "fpe", "mdl", "spectral_radius"]
     if val_exps is not None:
-        cols.append("validation")
+        cols += ["validation", "simulation"]
     table = table.reindex(columns=[*cols, "note"])
     return OrderSelection(table=table, criterion=criterion, best=best, best_estimator=best_est)
 

@@ -10,6 +10,7 @@ once, here.
 from __future__ import annotations
 
 import dataclasses
+import warnings
 from typing import Any
 
 import control
@@ -20,6 +21,7 @@ from estimators.regressor import STRUCTURES, ARXStructure
 from sysid import lti
 from sysid.data import IOData
 from sysid.estimator import Estimator
+from sysid.exceptions import UnstableModelWarning
 from sysid.tags import EstimatorTags
 
 __all__ = ["PolynomialModel", "check_order_arg"]
@@ -65,15 +67,21 @@ class PolynomialModel(Estimator):
             super().__sysid_tags__(), linear=True, lti_model=True, error_criterion="equation error"
         )
 
-    def _check_structure_params(self) -> None:
+    def _check_structure_params(self, auto: tuple[str, ...] = ()) -> None:
         for name in ("na", "nb", "nk"):
-            check_order_arg(name, getattr(self, name))
+            value = getattr(self, name)
+            if name in auto and isinstance(value, str) and value == "auto":
+                continue
+            check_order_arg(name, value)
         if self.structure not in STRUCTURES:
             raise ValueError(f"structure must be one of {list(STRUCTURES)}; got {self.structure!r}")
 
-    def _make_structure(self, first: IOData) -> ARXStructure:
+    def _make_structure(
+        self, first: IOData, orders: tuple[Any, Any, Any] | None = None
+    ) -> ARXStructure:
+        na, nb, nk = (self.na, self.nb, self.nk) if orders is None else orders
         return ARXStructure.from_orders(
-            self.na, self.nb, self.nk,
+            na, nb, nk,
             input_names=first.input_names, output_names=first.output_names,
             structure=self.structure,
         )  # fmt: skip
@@ -98,6 +106,51 @@ class PolynomialModel(Estimator):
 
     def _initial_window(self) -> int:
         return self.structure_.k0
+
+    def _input_memory(self) -> int:
+        """The span of the input lags in the regressor (``nb`` for an ARX(na, nb, nk))."""
+        lags = [lag for kind, _, lag in self.structure_.columns if kind == "u"]
+        return max(1, max(lags) - min(lags) + 1) if lags else 1
+
+    # ------------------------------------------------------------- stability
+    @property
+    def poles_(self) -> np.ndarray:
+        """Poles of the model: eigenvalues of its companion form (discrete time, |z| < 1 stable)."""
+        self._check_fitted()
+        F, *_ = lti.state_space_matrices(self.A_, self.B_)
+        return np.linalg.eigvals(F)
+
+    @property
+    def spectral_radius_(self) -> float:
+        """The largest pole magnitude |z|; the model is stable when it is below 1."""
+        poles = self.poles_
+        return float(np.max(np.abs(poles))) if poles.size else 0.0
+
+    def _diagnose(self, experiments: list[IOData]) -> None:
+        """The excitation check, and a warning when the identified model is unstable."""
+        super()._diagnose(experiments)
+        radius = self.spectral_radius_
+        if radius >= 1.0:
+            warnings.warn(
+                f"{type(self).__name__}: the identified model is unstable (largest pole |z| = "
+                f"{radius:.4g}): its simulation grows without bound; one-step prediction still "
+                "works. Try other orders, more or richer data",
+                UnstableModelWarning,
+                stacklevel=4,
+            )
+
+    def _check_prediction(self, yhat: np.ndarray, horizon: int | None) -> None:
+        """Warn once per call when simulating an unstable model (or when a prediction diverged)."""
+        if horizon is None and self.spectral_radius_ >= 1.0:
+            warnings.warn(
+                f"{type(self).__name__}: simulating an unstable model (largest pole |z| = "
+                f"{self.spectral_radius_:.4g}); the result grows without bound and is returned "
+                "as computed",
+                UnstableModelWarning,
+                stacklevel=3,
+            )
+        else:
+            super()._check_prediction(yhat, horizon)
 
     def _predict(self, data: IOData, horizon: int | None) -> np.ndarray:
         A, B = self.structure_.polynomials(self.theta_)

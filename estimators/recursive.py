@@ -56,8 +56,9 @@ import scipy.linalg
 from numpy.typing import ArrayLike
 
 from estimators.polynomial import PolynomialModel
-from estimators.regressor import ARXStructure
+from estimators.regressor import ARXStructure, check_rows, structure_size
 from sysid import artifacts as art
+from sysid._memory import check_allocation
 from sysid.data import IOData, as_experiments
 from sysid.diagnostics import ljung_box
 from sysid.exceptions import NotFittedError
@@ -127,7 +128,22 @@ def _cholesky_solve(S, L, B, out):  # pragma: no cover - compiled
 
 @numba.njit(cache=True)
 def recursive_update(
-    phi, Y, X, P, lam, Q, R, use_q, record, th_hist, tr_hist, P_hist, innov, svar, check_every
+    phi,
+    Y,
+    X,
+    P,
+    lam,
+    Q,
+    R,
+    use_q,
+    sqrt_form,
+    record,
+    th_hist,
+    tr_hist,
+    P_hist,
+    innov,
+    svar,
+    check_every,
 ):  # pragma: no cover - compiled
     """Run the recursion of the module docstring over the rows of ``phi`` (in place).
 
@@ -142,7 +158,8 @@ def recursive_update(
         column ``c % r`` of block ``c // r`` (``m = 1``: X is θ, d x g;
         ``m = g``: the stacked θ, one column).
     P : ndarray, shape (d·m, d·m)
-        Covariance, updated in place.
+        Covariance, updated in place; with ``sqrt_form`` its square root S
+        (``P = S Sᵀ``) instead.
     lam : float
         Forgetting factor λ.
     Q : ndarray, shape (d·m, d·m)
@@ -151,6 +168,10 @@ def recursive_update(
         Measurement noise.
     use_q : bool
         Add Q at every step.
+    sqrt_form : bool
+        Run Potter's square-root form (``m = 1`` and no Q): as accurate as a
+        batch QR solve on ill-conditioned data, where the covariance form
+        loses half the digits.
     record : bool
         Fill ``th_hist`` (n, d, g) and ``tr_hist`` (n,) with θ(k) and trace P(k).
     th_hist, tr_hist, P_hist : ndarray
@@ -173,6 +194,7 @@ def recursive_update(
     m = nx // d
     r = X.shape[1]
     pht = np.empty(nx)
+    fv = np.empty(nx)
     PHT = np.empty((nx, m))
     S = np.empty((m, m))
     L = np.zeros((m, m))
@@ -182,6 +204,7 @@ def recursive_update(
     PHTt = np.empty((m, nx))
     rec_p = P_hist.shape[0] > 0
     inv_lam = 1.0 / lam
+    inv_sqrt_lam = 1.0 / math.sqrt(lam)
     q_diag = True
     if use_q:
         for a in range(nx):
@@ -197,7 +220,55 @@ def recursive_update(
                 for a in range(nx):
                     for b in range(nx):
                         P[a, b] += Q[a, b]
-        if m == 1:
+        if sqrt_form:
+            # Potter's square-root update of P = S Sᵀ (no process noise): f = Sᵀφ,
+            # S ← (S - γ K fᵀ) / sqrt(λ) with K = S f / α, γ = 1 / (1 + sqrt(R / α))
+            for j in range(nx):
+                fv[j] = 0.0
+            for i in range(d):
+                pi = phi[k, i]
+                row = P[i]
+                for j in range(nx):
+                    fv[j] += row[j] * pi
+            alpha = R[0, 0]
+            for j in range(nx):
+                alpha += fv[j] * fv[j]
+            if not alpha > 0.0 or not math.isfinite(alpha):
+                return k
+            for a in range(nx):  # K α = S f: each row's sum in four interleaved parts,
+                v0 = 0.0  # in a fixed order the compiler keeps (no reassociation)
+                v1 = 0.0
+                v2 = 0.0
+                v3 = 0.0
+                row = P[a]
+                j = 0
+                while j + 3 < nx:
+                    v0 += row[j] * fv[j]
+                    v1 += row[j + 1] * fv[j + 1]
+                    v2 += row[j + 2] * fv[j + 2]
+                    v3 += row[j + 3] * fv[j + 3]
+                    j += 4
+                while j < nx:
+                    v0 += row[j] * fv[j]
+                    j += 1
+                pht[a] = (v0 + v1) + (v2 + v3)
+            inv_alpha = 1.0 / alpha
+            for q in range(r):
+                e = Y[k, q]
+                for i in range(d):
+                    e -= phi[k, i] * X[i, q]
+                innov[k, q] = e
+                svar[k, q] = alpha
+                fe = e * inv_alpha
+                for a in range(nx):
+                    X[a, q] += pht[a] * fe
+            gamma = inv_alpha / (1.0 + math.sqrt(R[0, 0] * inv_alpha))
+            for a in range(nx):
+                ka = pht[a] * gamma
+                row = P[a]
+                for j in range(nx):
+                    row[j] = (row[j] - ka * fv[j]) * inv_sqrt_lam
+        elif m == 1:
             # one covariance for all outputs of the group. Every loop below runs over an
             # index its sums do not depend on, so the compiler can vectorise it without
             # reordering any sum: the same bits on every run.
@@ -273,12 +344,17 @@ def recursive_update(
                     P[b, a] = v
                 if not P[a, a] > 0.0 or not math.isfinite(P[a, a]):
                     return k
-        if (k + 1) % check_every == 0 and not _is_pd(P):
+        if not sqrt_form and (k + 1) % check_every == 0 and not _is_pd(P):
             return k
         if record:
             tr = 0.0
-            for a in range(nx):
-                tr += P[a, a]
+            if sqrt_form:
+                for a in range(nx):
+                    for j in range(nx):
+                        tr += P[a, j] * P[a, j]
+            else:
+                for a in range(nx):
+                    tr += P[a, a]
             tr_hist[k] = tr
             for c in range(g):
                 j, q = c // r, c % r
@@ -287,10 +363,76 @@ def recursive_update(
         if rec_p:
             for a in range(nx):
                 for b in range(nx):
-                    P_hist[k, a, b] = P[a, b]
-    if not _is_pd(P):
+                    if sqrt_form:
+                        v = 0.0
+                        for j in range(nx):
+                            v += P[a, j] * P[b, j]
+                        P_hist[k, a, b] = v
+                    else:
+                        P_hist[k, a, b] = P[a, b]
+    if not sqrt_form and not _is_pd(P):
         return n - 1
     return -1
+
+
+def _square_root(P: np.ndarray) -> np.ndarray:
+    """A square root S of a symmetric positive semi-definite P (Cholesky, or by eigenvalues)."""
+    try:
+        return np.linalg.cholesky(P)
+    except np.linalg.LinAlgError:
+        w, v = np.linalg.eigh(0.5 * (P + P.T))
+        return v * np.sqrt(np.clip(w, 0.0, None))
+
+
+#: Largest condition number of the column-scaled regressor an automatic warm start accepts.
+WARM_CONDITION = 1e10
+#: Largest condition number of a covariance the covariance form starts from.
+COVARIANCE_CONDITION = 1e8
+
+
+def _capped(P: np.ndarray) -> np.ndarray:
+    """P with its largest eigenvalues capped at ``COVARIANCE_CONDITION`` times the smallest.
+
+    The covariance form of the recursion (with process noise) cannot carry a
+    covariance whose condition number approaches 1/eps: a warm start on
+    ill-conditioned rows is made that well-conditioned by a weak prior in the
+    directions those rows hardly determine. The square-root form needs no cap.
+    """
+    P = 0.5 * (P + P.T)
+    w, v = np.linalg.eigh(P)
+    low = max(float(w[0]), float(w[-1]) * np.finfo(float).eps)
+    if w[-1] <= COVARIANCE_CONDITION * low:
+        return P
+    capped = (v * np.minimum(np.maximum(w, low), COVARIANCE_CONDITION * low)) @ v.T
+    return 0.5 * (capped + capped.T)
+
+
+def _warm_rows(phi: np.ndarray, groups: list[Group]) -> int | None:
+    """The fewest rows (doubling from twice the parameters) that determine every group well."""
+    d = max(g.columns.size for g in groups)
+    best = None
+    m = 2 * d
+    while True:
+        m = min(m, phi.shape[0])
+        good = True
+        full = True
+        for g in groups:
+            sub = phi[:m, g.columns]
+            scale = np.linalg.norm(sub, axis=0)
+            if np.any(scale == 0):
+                full = good = False
+                break
+            sv = np.linalg.svd(sub / scale, compute_uv=False)
+            if sv[-1] <= sv[0] * max(sub.shape) * np.finfo(float).eps:
+                full = good = False
+                break
+            if sv[0] / sv[-1] > WARM_CONDITION:
+                good = False
+        if full:
+            best = m
+        if good or m == phi.shape[0]:
+            return best
+        m *= 2
 
 
 @dataclass(frozen=True)
@@ -367,7 +509,21 @@ class RecursiveARX(PolynomialModel):
         raise NotImplementedError
 
     def _initial_covariance(self, group: Group) -> np.ndarray:
+        """P(0) of a group when the recursion starts from a prior (no warm start)."""
         raise NotImplementedError
+
+    def _warm_start_rows(self) -> int | str | None:
+        """Samples of the first experiment to start from by batch least squares.
+
+        ``"auto"``: as many as determine θ well (:meth:`_warm_start`); an int:
+        that many samples; None: no warm start (the prior of
+        :meth:`_initial_covariance`).
+        """
+        return None
+
+    def _prior_scale(self, group: Group) -> np.ndarray:
+        """R of a group: a warm start's covariance is ``R ⊗ (ΦᵀΦ)⁻¹``."""
+        return self._noise(group)[2]
 
     def _covariance_mode(self, struct: ARXStructure) -> str:
         """``"shared"`` when one regressor serves all outputs, else ``"per-output"``."""
@@ -406,6 +562,7 @@ class RecursiveARX(PolynomialModel):
         return self
 
     def _start(self, first: IOData) -> None:
+        self._check_size([first], rows=False)
         struct = self._make_structure(first)
         self._set_theta(struct, np.zeros((struct.n_columns, struct.ny)))
         self.covariance_mode_ = self._covariance_mode(struct)
@@ -430,8 +587,34 @@ class RecursiveARX(PolynomialModel):
         """``P_`` as one matrix per group."""
         return list(self.P_) if self.covariance_mode_ == "per-output" else [self.P_]
 
-    def _set_covariances(self, covs: list[np.ndarray]) -> None:
+    def _publish(self, covs: list[np.ndarray]) -> None:
         self.P_: Any = covs if self.covariance_mode_ == "per-output" else covs[0]
+
+    def _sqrt_form(self, group: Group) -> bool:
+        """Square-root (Potter) form: one covariance for the group and no process noise."""
+        return group.blocks == 1 and self._noise(group)[1] is None
+
+    def _set_covariances(self, covs: list[np.ndarray]) -> None:
+        """Set P per group (and the recursion's factors: S with P = S Sᵀ where square-root)."""
+        groups = self._groups(self.structure_)
+        self._factors = [
+            _square_root(P) if self._sqrt_form(g) else np.array(P)
+            for g, P in zip(groups, covs, strict=True)
+        ]
+        self._publish([np.array(P) for P in covs])
+
+    def _set_factors(self, factors: list[np.ndarray]) -> None:
+        """Set the recursion's factors (S or P per group) and publish P = S Sᵀ."""
+        groups = self._groups(self.structure_)
+        self._factors = [np.array(f) for f in factors]
+        covs = []
+        for g, f in zip(groups, self._factors, strict=True):
+            if self._sqrt_form(g):
+                M = f @ f.T
+                covs.append(0.5 * (M + M.T))
+            else:
+                covs.append(f)
+        self._publish(covs)
 
     # ------------------------------------------------------------ recursion
     def _run_rows(self, phi: np.ndarray, Y: np.ndarray, times: np.ndarray) -> None:
@@ -440,7 +623,7 @@ class RecursiveARX(PolynomialModel):
         n = phi.shape[0]
         rec = self._keep_history()
         theta = np.array(self.theta_)
-        covs = self._covariances()
+        factors = list(self._factors)
         innov = np.zeros((n, struct.ny))
         svar = np.zeros((n, struct.ny))
         th_hist = np.zeros((n if rec else 0, struct.n_columns, struct.ny))
@@ -449,21 +632,26 @@ class RecursiveARX(PolynomialModel):
             outs = list(group.outputs)
             lam, Q, R = self._noise(group)
             X = group.to_state(theta)
-            P = np.ascontiguousarray(0.5 * (covs[c] + covs[c].T))  # exactly symmetric
+            sqrt_form = self._sqrt_form(group)
+            P = np.ascontiguousarray(
+                factors[c] if sqrt_form else 0.5 * (factors[c] + factors[c].T)  # exactly symmetric
+            )
             e = np.zeros((n, len(outs)))
             s = np.zeros((n, len(outs)))
             h = np.zeros((n if rec else 0, group.columns.size, len(outs)))
             t = np.zeros(n if rec else 0)
             p_hist = np.zeros((n if self.smooth else 0, group.size, group.size))
+            every = group.columns.size == phi.shape[1]  # all columns: Φ as it is, no copy
             bad = recursive_update(
-                np.ascontiguousarray(phi[:, group.columns]),
-                np.ascontiguousarray(Y[:, outs]),
+                phi if every else np.asfortranarray(phi[:, group.columns]),
+                np.ascontiguousarray(Y if len(outs) == Y.shape[1] else Y[:, outs]),
                 X,
                 P,
                 float(lam),
                 np.zeros((1, 1)) if Q is None else np.ascontiguousarray(Q, dtype=float),
                 np.ascontiguousarray(R, dtype=float),
                 Q is not None,
+                sqrt_form,
                 rec,
                 h,
                 t,
@@ -475,10 +663,10 @@ class RecursiveARX(PolynomialModel):
             if bad >= 0:
                 self._covariance_failed(bad, times)
             theta[np.ix_(group.columns, np.asarray(outs))] = group.from_state(X)
-            covs[c] = P
+            factors[c] = P
             self._keep_step(c, e, s, h, t, p_hist, innov, svar, th_hist, tr_hist, group)
         self.theta_ = np.where(struct.free, theta, 0.0)
-        self._set_covariances(covs)
+        self._set_factors(factors)
         self._append(innov, svar, th_hist, tr_hist, times)
 
     def _keep_step(
@@ -578,36 +766,122 @@ class RecursiveARX(PolynomialModel):
         return np.where(struct.free[None], out, 0.0)
 
     # ------------------------------------------------------------ public API
+    def _check_size(self, experiments: list[IOData], rows: bool) -> None:
+        """Refuse, before allocating, orders the data cannot estimate or memory cannot hold."""
+        first = experiments[0]
+        size = structure_size(
+            self.na, self.nb, self.nk, first.n_outputs, first.n_inputs, self.structure
+        )
+        n = sum(max(0, e.n_samples - size.k0) for e in experiments)
+        name = type(self).__name__
+        if rows:
+            check_rows(size, experiments, " (partial_fit and update run on any number of rows)")
+        stacked = self._stacked_covariance(size.n_columns, first.n_outputs)
+        cov = size.n_columns * (first.n_outputs if stacked else 1)
+        per_row = size.n_columns * first.n_outputs * (2 if self._keep_history() else 0)
+        need = 8.0 * (4 * cov**2 + n * (size.n_columns + per_row) + (n * cov**2) * self.smooth)
+        check_allocation(need, f"{name} with {size.n_columns} regressor columns (a {cov} x {cov} "
+                         "covariance)")  # fmt: skip
+
+    def _stacked_covariance(self, n_columns: int, ny: int) -> bool:
+        """True when the outputs' parameters share one stacked covariance (``"full"``)."""
+        return False
+
     def _fit(self, experiments: list[IOData]) -> None:
-        self._start(experiments[0])
-        used = self._warm_start(experiments[0])
-        k0 = self.structure_.k0
-        for i, e in enumerate(experiments):
-            if i == 0 and used:
-                self._tail = e[used - k0 : used] if k0 else None
-                if used < e.n_samples:
-                    self._consume(e[used:], new_experiment=False)
-            else:
-                self._consume(e, new_experiment=True)
+        self._check_size(experiments, rows=True)
+        self._begin(experiments[0])
+        for e in experiments[1:]:
+            self._consume(e, new_experiment=True)
         if self.smooth:
             self.theta_smoothed_ = self._rts()
 
+    def _begin(self, first: IOData) -> None:
+        """Start the recursion on an experiment: warm start, then the rows after it."""
+        self._start(first)
+        used = self._warm_start(first)
+        k0 = self.structure_.k0
+        if used:
+            self._tail = first[used - k0 : used] if k0 else None
+            if used < first.n_samples:
+                self._consume(first[used:], new_experiment=False)
+        else:
+            self._consume(first, new_experiment=True)
+
     def _warm_start(self, first: IOData) -> int:
-        """Hook: initialise θ and P from the start of the data; return the samples used."""
-        return 0
+        """Start from the batch least-squares solution of the first rows; return the samples used.
+
+        With ``m`` rows Φₘ, θ(m) is their least-squares estimate and
+        ``P(m) = R ⊗ (ΦₘᵀΦₘ)⁻¹`` (for RLS R = 1): exactly where the recursion
+        would be after those rows from a diffuse prior, so with λ = 1 the
+        recursion then ends at the batch estimate of all the data — no prior
+        biases it. ``"auto"`` takes the fewest rows (doubling from twice the
+        parameter count) whose column-scaled regressor has full rank and a
+        condition number below 1e10; when no part of the first experiment
+        does, the recursion starts from the prior instead. The rows are
+        computed by QR, and the square-root factor ``R⁻¹`` is kept, never
+        formed as a product.
+        """
+        rows = self._warm_start_rows()
+        if rows is None:
+            return 0
+        struct = self.structure_
+        k0 = struct.k0
+        if first.n_samples <= k0:
+            return 0
+        phi, Y = struct.regressor(first)
+        groups = self._groups(struct)
+        if rows == "auto":
+            m = _warm_rows(phi, groups)
+            if m is None:
+                return 0
+        else:
+            if not isinstance(rows, (int, np.integer)) or rows > first.n_samples:
+                raise ValueError(
+                    f"warm_start = {rows} exceeds the {first.n_samples} samples of the first "
+                    "experiment"
+                )
+            m = max(0, int(rows) - k0)
+            if m == 0:
+                return 0
+        theta = np.zeros((struct.n_columns, struct.ny))
+        factors = []
+        for group in groups:
+            cols, outs = group.columns, list(group.outputs)
+            sub = phi[:m, cols]
+            scale = np.linalg.norm(sub, axis=0)
+            scale[scale == 0] = 1.0
+            q, r = np.linalg.qr(sub / scale)
+            if np.any(np.abs(np.diag(r)) <= np.abs(r).max() * m * np.finfo(float).eps):
+                raise ValueError(
+                    f"{type(self).__name__}: warm_start = {rows}: the first {m} regressor rows "
+                    "do not determine the parameters (rank-deficient); use more samples"
+                )
+            theta[np.ix_(cols, np.asarray(outs))] = (
+                scipy.linalg.solve_triangular(r, q.T @ Y[:m, outs]) / scale[:, None]
+            )
+            root = scipy.linalg.solve_triangular(r, np.eye(cols.size)) / scale[:, None]  # R⁻¹
+            noise = np.atleast_2d(np.asarray(self._prior_scale(group), dtype=float))
+            if self._sqrt_form(group):
+                factors.append(np.sqrt(noise[0, 0]) * root)
+            else:
+                factors.append(_capped(np.kron(noise, root @ root.T)))
+        self._set_theta(struct, theta)
+        self._set_factors(factors)
+        self.n_updates_ = m
+        return k0 + m
 
     def partial_fit(self, data: IOData | Sequence[IOData], new_experiment: bool = False) -> Self:
         """Continue the recursion with more data; return self.
 
         Consecutive calls continue one experiment (rows straddle the chunk
         boundary as if the data were one record) unless ``new_experiment``;
-        the first call starts the recursion.
+        the first call starts the recursion (with the warm start of ``fit``).
         """
         experiments = as_experiments(data)
         if "n_outputs_" not in vars(self):
             self._validate_params()
-            self._start(experiments[0])
-            new_experiment = True
+            self._begin(experiments[0])
+            experiments, new_experiment = experiments[1:], True
         for i, e in enumerate(experiments):
             self._check_channels(e, f"{type(self).__name__}.partial_fit")
             self._consume(e, new_experiment=new_experiment or i > 0)

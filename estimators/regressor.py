@@ -33,8 +33,9 @@ from typing import Any
 import numpy as np
 
 from sysid.data import IOData
+from sysid.exceptions import OrderLimitError
 
-__all__ = ["ARXStructure", "resolve_orders"]
+__all__ = ["ARXStructure", "StructureSize", "check_rows", "resolve_orders", "structure_size"]
 
 STRUCTURES = ("full", "diagonal")
 
@@ -87,6 +88,71 @@ def resolve_orders(
         if na_m[i].sum() + nb_m[i].sum() == 0:
             raise ValueError(f"output {i} has no parameters: na[{i}] and nb[{i}] are all zero")
     return na_m, nb_m, nk_m
+
+
+@dataclass(frozen=True)
+class StructureSize:
+    """How large a structure is, computed from the orders alone (nothing allocated).
+
+    Attributes
+    ----------
+    n_columns : int
+        Regressor columns (union over outputs).
+    k0 : int
+        First regressor row.
+    params : tuple of int
+        Free parameters of each output.
+    shared : bool
+        One regressor serves every output.
+    """
+
+    n_columns: int
+    k0: int
+    params: tuple[int, ...]
+    shared: bool
+
+
+def structure_size(
+    na: Any, nb: Any, nk: Any, ny: int, nu: int, structure: str = "full"
+) -> StructureSize:
+    """The size of the ARX structure of these orders, before building it.
+
+    Lets an estimator check rows against parameters, and memory, before it
+    allocates a regressor or a covariance.
+    """
+    na_m, nb_m, nk_m = resolve_orders(na, nb, nk, ny, nu, structure)
+    cols_y = int(sum(int(na_m[:, j].max(initial=0)) for j in range(ny)))
+    cols_u = 0
+    lags_max = int(na_m.max(initial=0))
+    for m in range(nu):
+        spans = sorted(
+            (int(nk_m[i, m]), int(nk_m[i, m] + nb_m[i, m])) for i in range(ny) if nb_m[i, m]
+        )
+        end = -1
+        for lo, hi in spans:  # the length of the union of the lag intervals
+            cols_u += max(0, hi - max(lo, end))
+            end = max(end, hi)
+            lags_max = max(lags_max, hi - 1)
+    params = tuple(int(na_m[i].sum() + nb_m[i].sum()) for i in range(ny))
+    n_columns = cols_y + cols_u
+    return StructureSize(n_columns, max(0, lags_max), params, all(p == n_columns for p in params))
+
+
+def check_rows(size: StructureSize, experiments: Sequence[IOData], hint: str = "") -> int:
+    """The regressor rows of ``experiments``; raise if they cannot estimate every output.
+
+    Raises :class:`~sysid.exceptions.OrderLimitError` when an output has as
+    many parameters as rows or more, before anything is allocated.
+    """
+    n = sum(max(0, e.n_samples - size.k0) for e in experiments)
+    for i, name in enumerate(experiments[0].output_names):
+        if n <= size.params[i]:
+            raise OrderLimitError(
+                f"the orders leave {n} regressor rows (N - k0 over {len(experiments)} "
+                f"experiment(s), k0 = {size.k0}) for {size.params[i]} parameters of output "
+                f"{name!r}; use more data or lower orders{hint}"
+            )
+    return n
 
 
 @dataclass(frozen=True, eq=False)
@@ -197,7 +263,10 @@ class ARXStructure:
 
     # ------------------------------------------------------------- regressor
     def regressor(self, data: IOData) -> tuple[np.ndarray, np.ndarray]:
-        """Φ (rows k = k0 .. N-1, one column per entry of :attr:`names`) and the targets y(k)."""
+        """Φ (rows k = k0 .. N-1, one column per entry of :attr:`names`) and the targets y(k).
+
+        Φ is column-major (Fortran order): each column is one lagged signal.
+        """
         self.check_data(data)
         n, k0 = data.n_samples, self.k0
         phi = np.empty((n - k0, self.n_columns), order="F")

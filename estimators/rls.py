@@ -1,12 +1,15 @@
 """Recursive least squares for the CAR/ARX model, with exponential forgetting.
 
 RLS solves the least-squares problem of seed Eq. 16 one sample at a time,
-by the recursion of :mod:`estimators.recursive` with ``Q = 0`` and ``R = λ``:
-after k rows, θ(k) minimises ``Σ_i λ^{k-i} (y(i) - φ(i)ᵀθ)²`` (plus the small
-prior term ``δ ||θ||²``, from ``P(0) = I/δ``). With ``λ = 1`` it ends where
-batch least squares ends (up to that prior); with ``λ < 1`` old samples fade
-with a memory of about ``1 / (1 - λ)`` samples, so the estimate follows a
-system whose dynamics change — a specimen that cracks and loses stiffness.
+by the recursion of :mod:`estimators.recursive` with ``Q = 0`` and ``R = λ``,
+in Potter's square-root form: after k rows, θ(k) minimises ``Σ_i λ^{k-i}
+(y(i) - φ(i)ᵀθ)²``. By default it starts from the batch least-squares
+solution of the first rows that determine θ (no prior to bias it), so with
+``λ = 1`` it ends where batch least squares ends — to 1e-9 on the paper's
+ill-conditioned data, where the covariance form, or a prior ``P(0) = I/δ``,
+leave it 30 dB away. With ``λ < 1`` old samples fade with a memory of about
+``1 / (1 - λ)`` samples, so the estimate follows a system whose dynamics
+change — a specimen that cracks and loses stiffness.
 
 Example
 -------
@@ -22,11 +25,12 @@ from typing import Any
 
 import numpy as np
 
-from estimators.least_squares import solve_least_squares
 from estimators.recursive import Group, RecursiveARX
-from sysid.data import IOData
 
-__all__ = ["RLS"]
+__all__ = ["DEFAULT_DELTA", "RLS"]
+
+#: The prior δ when there is no warm start and none is given.
+DEFAULT_DELTA = 1e-6
 
 
 class RLS(RecursiveARX):
@@ -41,14 +45,20 @@ class RLS(RecursiveARX):
         step change of the system, the estimate settles to within 5 % of the
         change in about ``5 / (1 - λ)`` rows when the data are well excited
         and the noise is low (250 rows for λ = 0.98; a test checks it).
-    delta : float
-        Initial covariance ``P(0) = I / δ``, δ > 0. A small δ (a large P(0))
-        makes the start uninformative; the difference from batch least
-        squares is a prior ``δ ||θ||²`` (1e-8 relative with δ = 1e-10).
-    warm_start : int
-        If > 0, the first ``warm_start`` samples are fitted by batch least
-        squares (:class:`~estimators.arx.ARX`'s solver) and RLS starts from
-        that θ with ``P = (ΦᵀΦ)⁻¹`` — the exact continuation of least squares.
+    delta : float or None
+        A prior instead of the default warm start: ``P(0) = I / δ``, δ > 0,
+        θ(0) = 0. Its bias is the prior term ``δ ||θ||²``, which on
+        ill-conditioned data (the paper's, condition number 2e8) is not small:
+        δ = 1e-6 moves θ by 100 %. None (default): no prior — the recursion
+        starts from a batch solve (``warm_start``).
+    warm_start : "auto" or int
+        ``"auto"`` (default, with ``delta=None``): the first rows that
+        determine θ well are fitted by batch least squares (QR) and RLS
+        continues from that θ with ``P = (ΦᵀΦ)⁻¹`` — the exact continuation of
+        least squares, so with λ = 1 RLS ends at the batch estimate
+        (:meth:`~estimators.recursive.RecursiveARX._warm_start`). An int n > 0:
+        the first n samples; 0: no warm start (the prior; ``delta=None`` then
+        means δ = 1e-6).
     history : bool
         Keep θ(k), trace P(k) and the time of every row (for plots).
 
@@ -67,8 +77,8 @@ class RLS(RecursiveARX):
         nk: Any = 1,
         structure: str = "full",
         lam: float = 1.0,
-        delta: float = 1e-6,
-        warm_start: int = 0,
+        delta: float | None = None,
+        warm_start: int | str = "auto",
         history: bool = False,
     ) -> None:
         self.na = na
@@ -86,11 +96,15 @@ class RLS(RecursiveARX):
         if isinstance(lam, bool) or not isinstance(lam, (int, float)) or not 0.0 < lam <= 1.0:
             raise ValueError(f"lam (the forgetting factor λ) must lie in (0, 1]; got {lam!r}")
         d = self.delta
-        if isinstance(d, bool) or not isinstance(d, (int, float)) or not math.isfinite(d) or d <= 0:
-            raise ValueError(f"delta must be positive (P(0) = I/delta); got {d!r}")
+        if d is not None and (
+            isinstance(d, bool) or not isinstance(d, (int, float)) or not math.isfinite(d) or d <= 0
+        ):
+            raise ValueError(f"delta must be None or positive (P(0) = I/delta); got {d!r}")
         w = self.warm_start
-        if isinstance(w, bool) or not isinstance(w, (int, np.integer)) or w < 0:
-            raise ValueError(f"warm_start must be a non-negative number of samples; got {w!r}")
+        if w != "auto" and (isinstance(w, bool) or not isinstance(w, (int, np.integer)) or w < 0):
+            raise ValueError(
+                f"warm_start must be 'auto' or a non-negative number of samples; got {w!r}"
+            )
         if not isinstance(self.history, bool):
             raise TypeError(f"history must be True or False; got {self.history!r}")
 
@@ -98,27 +112,15 @@ class RLS(RecursiveARX):
         """RLS is the recursion with Q = 0 and R = λ."""
         return float(self.lam), None, np.array([[float(self.lam)]])
 
-    def _initial_covariance(self, group: Group) -> np.ndarray:
-        return np.eye(group.size) / float(self.delta)
+    def _prior_scale(self, group: Group) -> np.ndarray:
+        """A warm start's covariance is ``(ΦᵀΦ)⁻¹``: RLS's P is the inverse information."""
+        return np.array([[1.0]])
 
-    def _warm_start(self, first: IOData) -> int:
-        n = int(self.warm_start)
-        if n == 0:
-            return 0
-        struct = self.structure_
-        if n > first.n_samples:
-            raise ValueError(
-                f"warm_start = {n} exceeds the {first.n_samples} samples of the first experiment"
-            )
-        phi, Y = struct.regressor(first[:n])
-        theta = np.zeros((struct.n_columns, struct.ny))
-        covs = []
-        for group in self._groups(struct):
-            cols, outs = group.columns, list(group.outputs)
-            sol = solve_least_squares(phi[:, cols], Y[:, outs], [struct.names[c] for c in cols])
-            theta[np.ix_(cols, np.asarray(outs))] = sol.theta
-            covs.append(sol.gram_inverse())
-        self._set_theta(struct, theta)
-        self._set_covariances(covs)
-        self.n_updates_ = phi.shape[0]
-        return n
+    def _initial_covariance(self, group: Group) -> np.ndarray:
+        delta = DEFAULT_DELTA if self.delta is None else float(self.delta)
+        return np.eye(group.size) / delta
+
+    def _warm_start_rows(self) -> int | str | None:
+        if self.warm_start == "auto":
+            return "auto" if self.delta is None else None
+        return int(self.warm_start) or None

@@ -19,7 +19,8 @@ baseline ŷ = u correlates at only 0.84-0.97 with y.
 
 In ``delayed`` mode table 2's reference is table 1's shifted by the
 wave-passage delay (5 samples at the defaults): all data lie on one input
-subspace, and a model fitted there cannot separate the two transfer paths.
+subspace, a model fitted there cannot separate the two transfer paths, and
+every fit says so (:class:`~sysid.exceptions.IdentifiabilityWarning`).
 """
 
 from __future__ import annotations

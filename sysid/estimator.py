@@ -33,6 +33,7 @@ from __future__ import annotations
 import copy
 import inspect
 import sys
+import warnings
 from collections.abc import Sequence
 from typing import Any, ClassVar, TypeVar
 
@@ -42,7 +43,8 @@ import pandas as pd
 from sysid import artifacts as art
 from sysid import metrics
 from sysid.data import IOData, as_experiments
-from sysid.exceptions import NotFittedError
+from sysid.exceptions import IdentifiabilityWarning, NotFittedError, UnstableModelWarning
+from sysid.excitation import ExcitationReport, excitation
 from sysid.tags import EstimatorTags
 
 if sys.version_info >= (3, 11):
@@ -93,6 +95,7 @@ class Estimator:
     input_names_: tuple[str, ...]
     output_names_: tuple[str, ...]
     dt_: float
+    excitation_: ExcitationReport
 
     # ------------------------------------------------------------------ tags
     def __sysid_tags__(self) -> EstimatorTags:
@@ -176,7 +179,28 @@ class Estimator:
         self.input_names_ = first.input_names
         self.output_names_ = first.output_names
         self.dt_ = first.dt
+        self._diagnose(experiments)
         return self
+
+    def _input_memory(self) -> int:
+        """How many samples of each input the fitted model's output depends on (override)."""
+        return max(1, self._initial_window())
+
+    def _diagnose(self, experiments: list[IOData]) -> None:
+        """After a fit: what the training inputs can identify (:mod:`sysid.excitation`).
+
+        Keeps the report as ``excitation_`` and warns with an
+        :class:`~sysid.exceptions.IdentifiabilityWarning` when the inputs
+        cannot separate the model's transfer paths. Subclasses extend it
+        (stability of an LTI model).
+        """
+        self.excitation_ = excitation(experiments, self._input_memory())
+        if not self.excitation_.identifiable:
+            warnings.warn(
+                f"{type(self).__name__}: " + "; ".join(self.excitation_.problems()),
+                IdentifiabilityWarning,
+                stacklevel=3,
+            )
 
     def _fit(self, experiments: list[IOData]) -> None:
         raise NotImplementedError
@@ -237,13 +261,27 @@ class Estimator:
         self._check_fitted()
         horizon = _check_horizon(horizon)
         data = self._check_data(data, f"{type(self).__name__}.predict")
-        yhat = np.asarray(self._predict(data, horizon), dtype=np.float64)
+        with np.errstate(over="ignore", invalid="ignore"):
+            yhat = np.asarray(self._predict(data, horizon), dtype=np.float64)
         expected = (data.n_samples, data.n_outputs)
         if yhat.shape != expected:
             raise RuntimeError(
                 f"{type(self).__name__}._predict returned shape {yhat.shape}; expected {expected}"
             )
+        self._check_prediction(yhat, horizon)
         return yhat
+
+    def _check_prediction(self, yhat: np.ndarray, horizon: int | None) -> None:
+        """Warn (once per call) when a prediction is not finite: what was computed is returned."""
+        bad = ~np.all(np.isfinite(yhat[self.n_initial_ :]), axis=1)
+        if bad.any():
+            k = int(np.flatnonzero(bad)[0]) + self.n_initial_
+            warnings.warn(
+                f"{type(self).__name__}: the {horizon_label(horizon)} is not finite from sample "
+                f"{k} on: the model is unstable; score() reports +inf dB for it",
+                UnstableModelWarning,
+                stacklevel=3,
+            )
 
     def _predict(self, data: IOData, horizon: int | None) -> np.ndarray:
         raise NotImplementedError
@@ -257,7 +295,8 @@ class Estimator:
             One row per output (index ``output``), the columns of
             :data:`sysid.metrics.METRICS` (``rmse_db`` relative to the signal,
             ``rmse_db_abs`` re 1 unit), plus ``mode`` (simulation, one-step,
-            k-step) and ``n_samples`` scored.
+            k-step), ``n_samples`` scored and a ``note`` (``unstable`` when
+            the prediction diverged: it then scores +inf dB and never raises).
         """
         return score_table(data, self.predict(data, horizon), self.n_initial_, horizon)
 
@@ -283,17 +322,54 @@ class Estimator:
         return out
 
 
+#: What a metric is for a prediction that is not finite (an unstable model).
+DIVERGED = {
+    "rmse": np.inf,
+    "rmse_db": np.inf,
+    "rmse_db_abs": np.inf,
+    "correlation": np.nan,
+    "spectral_correlation": np.nan,
+    "fit_percent": -np.inf,
+}
+#: A finite prediction this many times larger than the signal is noted as diverged.
+DIVERGED_RATIO = 1e6
+
+
 def score_table(data: IOData, yhat: np.ndarray, k0: int, horizon: int | None) -> pd.DataFrame:
     """The metrics table of :meth:`Estimator.score` for predictions ``yhat`` of ``data``.
 
     Samples before ``k0`` (the initial window) are left out. Also used for
     reference predictions that come from no estimator (a known true model).
+    It never raises on a prediction that is not finite: that output scores
+    +inf dB, a NaN correlation and -inf fit, and its ``note`` says
+    ``unstable``; a finite prediction that grew beyond a million times the
+    signal is scored as it is and noted too.
     """
-    y, yh = data.y[k0:], np.asarray(yhat)[k0:]
-    table = {name: fn(y, yh) for name, fn in metrics.METRICS.items()}
+    label = horizon_label(_check_horizon(horizon))
+    y, yh = data.y[k0:], np.asarray(yhat, dtype=np.float64)[k0:]
+    finite = np.all(np.isfinite(yh), axis=0)
+    table = {name: np.full(y.shape[1], DIVERGED.get(name, np.nan)) for name in metrics.METRICS}
+    if finite.any():
+        cols = np.flatnonzero(finite)
+        for name, fn in metrics.METRICS.items():
+            table[name][cols] = fn(y[:, cols], yh[:, cols])
+    notes = []
+    for i in range(y.shape[1]):
+        if not finite[i]:
+            first = int(np.flatnonzero(~np.isfinite(yh[:, i]))[0]) + k0
+            notes.append(f"{label} diverged (non-finite from sample {first}): unstable")
+        elif np.max(np.abs(yh[:, i])) > DIVERGED_RATIO * max(np.max(np.abs(y[:, i])), 1e-300):
+            peak = float(np.max(np.abs(yh[:, i])))
+            notes.append(
+                f"{label} diverged (|ŷ| reached {peak:.3g}, |y| {np.max(np.abs(y[:, i])):.3g}): "
+                "unstable"
+            )
+        else:
+            notes.append("")
     df = pd.DataFrame(table, index=pd.Index(list(data.output_names), name="output"))
-    df.insert(0, "mode", horizon_label(_check_horizon(horizon)))
+    df.insert(0, "mode", label)
     df["n_samples"] = y.shape[0]
+    df["note"] = notes
     return df
 
 

@@ -36,3 +36,31 @@ class IllConditionedWarning(RuntimeWarning):
 
 class ConstantSignalWarning(RuntimeWarning):
     """A metric was asked of a constant signal, for which it is undefined (NaN)."""
+
+
+class RankDeficientWarning(IllConditionedWarning):
+    """The regressor is rank-deficient: the fit returned the minimum-norm solution.
+
+    Some parameters (the dependent columns the message names) are then not
+    determined by the data; the model's predictions on data like the
+    training data are still right. ``strict=True`` raises
+    :class:`RankDeficientRegressorError` instead.
+    """
+
+
+class IdentifiabilityWarning(UserWarning):
+    """The training inputs cannot separate the model's transfer paths.
+
+    For example table 2's reference is table 1's delayed by five samples: any
+    model then learns only the combination ``G11 + G12 q⁻⁵``, and holds only
+    for inputs with that relation. The message says which paths and which
+    inputs; the finding is kept on the fitted model (``excitation_``).
+    """
+
+
+class UnstableModelWarning(RuntimeWarning):
+    """The identified model is unstable (a pole on or outside the unit circle) or diverged."""
+
+
+class OrderLimitError(ValueError):
+    """The model's orders cannot be estimated from the data or cannot fit in memory."""

@@ -29,8 +29,11 @@ wave-passage delay (``delay``, 0.05 s); ``same``: both tables get the same
 signal (an ARX regressor is then rank-deficient: the two inputs cannot be
 told apart); ``components``: table 1 the first, table 2 the second
 horizontal component. In ``delayed`` mode the second reference is a shifted
-copy of the first, so a model whose input memory reaches the delay (5
-samples at the defaults) cannot tell the inputs apart either.
+copy of the first, so every model fitted on such data learns only
+``G11 + G12 q⁻⁵`` (at the defaults), never the two paths apart, and holds only
+for inputs with that relation; every ``fit`` says so
+(:class:`~sysid.exceptions.IdentifiabilityWarning`). Use ``components`` or a
+designed input to identify the 2x2 plant.
 
 **The artificial wave** has its strong phase from 4 to 30 s (envelope
 ``rise=0.1``, ``strong=0.75`` of 40 s), so that, as for the records, both

@@ -11,7 +11,11 @@ from estimators import ARX
 from estimators.regressor import ARXStructure
 from plants import KnownARXSystem
 from sysid import IOData, NotFittedError, lti, metrics
-from sysid.exceptions import RankDeficientRegressorError
+from sysid.exceptions import (
+    IdentifiabilityWarning,
+    RankDeficientRegressorError,
+    RankDeficientWarning,
+)
 from sysid.testing import check_estimator
 
 from .conftest import white_inputs
@@ -237,19 +241,26 @@ def test_rank_deficient_regressor_names_problem_and_condition(system):
     with pytest.raises(
         RankDeficientRegressorError, match=r"rank-deficient.*condition number.*u\d\(k-\d\)"
     ):
-        ARX(na=2, nb=2, nk=1).fit(d)
+        ARX(na=2, nb=2, nk=1, strict=True).fit(d)
     with pytest.raises(RankDeficientRegressorError, match="numerically singular"):
         ARX(na=2, nb=2, nk=1, solver="cholesky").fit(d)
     zero = IOData(u=np.column_stack([u[:, 0], np.zeros(1000)]), y=d.y, dt=0.01)
     with pytest.raises(RankDeficientRegressorError, match=r"u2\(k-1\)"):
-        ARX(na=2, nb=2, nk=1).fit(zero)
+        ARX(na=2, nb=2, nk=1, strict=True).fit(zero)
+    # without strict: the minimum-norm solution, with warnings that name the problem
+    with pytest.warns(RankDeficientWarning, match=r"rank 6 of 8 columns.*u\d\(k-\d\)"):
+        model = ARX(na=2, nb=2, nk=1).fit(d)
+    assert model.result_.solvers == ["lstsq"]
+    np.testing.assert_allclose(model.predict(d, horizon=1)[2:], d.y[2:], atol=1e-9)
+    with pytest.warns(IdentifiabilityWarning, match="u1 is zero throughout"):
+        ARX(na=2, nb=2, nk=1).fit(zero.replace(u=zero.u[:, ::-1]))
 
 
 def test_too_few_rows_for_the_parameters():
     d = IOData(u=np.random.default_rng(0).standard_normal((20, 2)), y=np.zeros((20, 2)), dt=0.1)
     with pytest.raises(ValueError, match=r"leave 12 regressor rows .* for 32 parameters"):
         ARX(na=8, nb=8, nk=1).fit(d)
-    with pytest.raises(ValueError, match=r"needs? at least 31"):
+    with pytest.raises(ValueError, match=r"leave 0 regressor rows .* k0 = 30"):
         ARX(na=30, nb=1, nk=1).fit(d)
 
 
@@ -260,7 +271,11 @@ def test_too_few_rows_for_the_parameters():
         ({"nb": 1.5}, TypeError, "nb must be a non-negative integer"),
         ({"nk": True}, TypeError, "nk must be"),
         ({"structure": "banded"}, ValueError, r"structure must be one of \['full', 'diagonal'\]"),
-        ({"solver": "svd"}, ValueError, r"solver must be one of \['auto', 'cholesky', 'qr'\]"),
+        (
+            {"solver": "svd"},
+            ValueError,
+            r"solver must be one of \['auto', 'cholesky', 'qr', 'lstsq', 'ridge'\]",
+        ),
         ({"na": [[1, 2, 3]]}, ValueError, r"na must be .* shape \(2, 2\); got shape \(1, 3\)"),
         (
             {"na": [[0, 0], [2, 2]], "nb": [[0, 0], [1, 1]]},
@@ -278,7 +293,7 @@ def test_bad_hyperparameters(noisy_data, params, exc, match):
 def test_unknown_keyword_is_type_error(noisy_data):
     with pytest.raises(TypeError):
         ARX(na=2, foo=1)
-    with pytest.raises(TypeError, match=r"no parameters \['foo'\]; valid parameters: \['na'"):
+    with pytest.raises(TypeError, match=r"no parameters \['foo'\]; valid parameters: \[.*'na'"):
         ARX().set_params(foo=1)
     model = ARX(na=2, nb=2).fit(noisy_data)
     with pytest.raises(TypeError):

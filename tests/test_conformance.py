@@ -112,6 +112,11 @@ class BadAttr(Mean):
         self.learned = 1
 
 
+class NoDiagnosis(Mean):
+    def _diagnose(self, experiments):
+        pass  # forgets what the training inputs can identify
+
+
 class ChangesParams(Mean):
     def _fit(self, experiments):
         super()._fit(experiments)
@@ -206,6 +211,7 @@ BROKEN = {
     "check_not_fitted": PredictsUnfitted(),
     "check_fit_returns_self": NotSelf(),
     "check_learned_attributes": BadAttr(),
+    "check_excitation_report": NoDiagnosis(),
     "check_fit_keeps_params": ChangesParams(),
     "check_initial_window": HugeWindow(),
     "check_predict_shapes": NaNPredictions(),

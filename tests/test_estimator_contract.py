@@ -16,7 +16,8 @@ def test_get_set_params_and_clone():
     est = ARX(na=3, nb=[[1, 2], [2, 1]], structure="diagonal")
     params = est.get_params()
     assert params["na"] == 3 and params["structure"] == "diagonal"
-    assert sorted(params) == ["na", "nb", "nk", "qr_threshold", "solver", "structure"]
+    assert sorted(params) == sorted(ARX._get_param_names())
+    assert {"na", "nb", "nk", "solver", "strict", "ridge_alpha", "max_order"} <= set(params)
     twin = clone(est)
     assert twin is not est and twin.get_params() == params
     assert twin.nb is not est.nb  # deep copy of mutable hyperparameters

@@ -9,7 +9,10 @@ import pytest
 
 from estimators import estimate_delay, select_order
 from plants import KnownARXSystem
-from sysid.exceptions import IllConditionedWarning
+from sysid.exceptions import (
+    IdentifiabilityWarning,
+    RankDeficientWarning,
+)
 
 from .conftest import white_inputs
 
@@ -39,11 +42,18 @@ def test_candidates_share_rows_and_loss_falls_with_size(noisy_data):
     assert sel.best["na"] == 3
 
 
-def test_rank_deficient_candidates_are_noted_not_chosen(system):
+def test_rank_deficient_candidates_are_fitted_and_noted(system):
     u = white_inputs(800, 3)[:, :1]
     d = system.simulate(np.hstack([u, u]), noise_std=0.01, seed=1)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        sel = select_order(d, na=[1, 2], nb=[1, 2], nk=[1])
+    assert sel.table["note"].str.contains("rank-deficient").all()
+    assert sel.table["note"].str.contains("unidentifiable inputs").all()
+    assert {w.category for w in caught} >= {IdentifiabilityWarning, RankDeficientWarning}
+    # strict=True keeps the old refusal: no candidate can be fitted
     with pytest.raises(ValueError, match=r"no candidate order could be fitted.*rank-deficient"):
-        select_order(d, na=[1, 2], nb=[1, 2], nk=[1])
+        select_order(d, na=[1, 2], nb=[1, 2], nk=[1], strict=True)
 
 
 def test_ill_conditioned_candidates_are_noted_once_not_warned_per_candidate(system):
@@ -55,8 +65,12 @@ def test_ill_conditioned_candidates_are_noted_once_not_warned_per_candidate(syst
         sel = select_order(d, na=[1, 2], nb=[1, 2], nk=[1], criterion="bic")
     notes = sel.table["note"]
     assert notes.str.startswith("ill-conditioned (condition number").all()
-    # the grid stays quiet; only the refit of the chosen order warns, once
-    assert [w.category for w in caught] == [IllConditionedWarning]
+    assert notes.str.contains("unidentifiable inputs").all()  # u2 is u1 to 1e-9
+    # the grid stays quiet; only the refit of the chosen order warns, once per finding
+    assert sorted(w.category.__name__ for w in caught) == [
+        "IdentifiabilityWarning",
+        "IllConditionedWarning",
+    ]
 
 
 def test_bad_arguments(noisy_data):

@@ -118,10 +118,15 @@ def jump_data(n=4000, seed=0, noise=0.01):
 
 
 def _relative_error(est, struct, sys1, sys2):
+    """Distance of θ(k) from the second system, per regressor row of the data (NaN before θ(k))."""
     t1 = struct.theta_from_polynomials(sys1.A, sys1.B)
     t2 = struct.theta_from_polynomials(sys2.A, sys2.B)
     hist = est.theta_history_
-    return np.linalg.norm((hist - t2).reshape(len(hist), -1), axis=1) / np.linalg.norm(t2 - t1)
+    err = np.linalg.norm((hist - t2).reshape(len(hist), -1), axis=1) / np.linalg.norm(t2 - t1)
+    rows = np.round(est.time_history_ / est.dt_).astype(int) - struct.k0  # the warm start's rows
+    out = np.full(rows[-1] + 1, np.nan)
+    out[rows] = err
+    return out
 
 
 def test_rls_follows_a_parameter_jump_within_5_memory_lengths():
@@ -166,15 +171,21 @@ def test_long_run_is_numerically_sound():
     np.testing.assert_allclose(rls.theta_, truth, atol=1e-9)
 
 
-def test_online_api_matches_fit(noisy_data):
-    full = RLS(na=2, nb=2, nk=1, lam=0.99, history=True).fit(noisy_data)
-    chunks = RLS(na=2, nb=2, nk=1, lam=0.99, history=True)
+@pytest.mark.parametrize("prior", [{}, {"delta": 1e-6}])
+def test_online_api_matches_fit(noisy_data, prior):
+    full = RLS(na=2, nb=2, nk=1, lam=0.99, history=True, **prior).fit(noisy_data)
+    chunks = RLS(na=2, nb=2, nk=1, lam=0.99, history=True, **prior)
     for a, b in ((0, 1000), (1000, 1001), (1001, 3000)):
         chunks.partial_fit(noisy_data[a:b])
     np.testing.assert_array_equal(chunks.theta_, full.theta_)
     np.testing.assert_array_equal(chunks.theta_history_, full.theta_history_)
-    np.testing.assert_allclose(chunks.time_history_, noisy_data.time[2:])
-    stepper = RLS(na=2, nb=2, nk=1, lam=0.99).initialize(["u1", "u2"], ["y1", "y2"], dt=0.01)
+    first = 2 + (0 if prior else full.n_updates_ - len(full.time_history_))  # the warm start's rows
+    np.testing.assert_allclose(full.time_history_, noisy_data.time[first:])
+    if not prior:
+        return
+    stepper = RLS(na=2, nb=2, nk=1, lam=0.99, **prior).initialize(
+        ["u1", "u2"], ["y1", "y2"], dt=0.01
+    )
     phi, Y = stepper.structure_.regressor(noisy_data)
     errors = [stepper.update(phi[k], Y[k]) for k in range(len(phi))]
     np.testing.assert_allclose(stepper.theta_, full.theta_, rtol=0, atol=1e-12)
@@ -224,8 +235,8 @@ def test_damage_scenario_is_tracked():
     [
         (RLS(lam=0.0), r"lam \(the forgetting factor λ\) must lie in \(0, 1\]; got 0.0"),
         (RLS(lam=1.5), r"lam .* got 1.5"),
-        (RLS(delta=0.0), r"delta must be positive"),
-        (RLS(delta=-1.0), r"delta must be positive"),
+        (RLS(delta=0.0), r"delta must be None or positive"),
+        (RLS(delta=-1.0), r"delta must be None or positive"),
         (KalmanTracker(q=-1e-3), r"q must be positive semi-definite"),
         (
             KalmanTracker(q=[[1.0, 2.0], [2.0, 1.0]]),

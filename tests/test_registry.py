@@ -26,7 +26,7 @@ def test_unknown_name_lists_the_valid_ones():
 
 def test_unknown_parameter_lists_the_valid_ones():
     with pytest.raises(
-        TypeError, match=r"no parameters \['order'\]; valid parameters: \['na', 'nb', 'nk'"
+        TypeError, match=r"no parameters \['order'\]; valid parameters: \[.*'na', 'nb', 'nk'"
     ):
         registry.create("arx", order=4)
 

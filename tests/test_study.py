@@ -280,7 +280,7 @@ def test_corrupt_store_is_never_replaced(tmp_path):
         ),
         (
             ("na = 4", "order = 4"),
-            r"\[estimators.arx\] .*no parameters \['order'\]; valid parameters: \['na', 'nb'",
+            r"\[estimators.arx\] .*no parameters \['order'\]; valid parameters: \[.*'na', 'nb'",
         ),
         (("na = 4", 'na = "four"'), r"\[estimators.arx\] na must be a non-negative integer"),
         (

@@ -72,11 +72,10 @@ class TrackingResult:
     rls: RLS
     kalman: KalmanTracker
     r: float
-    tracks: dict[str, np.ndarray]
-    modes: dict[str, np.ndarray]
+    tracks: dict[str, tuple[np.ndarray, np.ndarray]]
+    modes: dict[str, tuple[np.ndarray, np.ndarray]]
     f_batch: float
-    errors: dict[str, np.ndarray]
-    stride_index: np.ndarray
+    errors: dict[str, tuple[np.ndarray, np.ndarray]]
 
 
 def compute() -> TrackingResult:
@@ -92,15 +91,15 @@ def compute() -> TrackingResult:
     rls = RLS(**ORDERS, lam=LAM, history=True).fit(data)
     kf = KalmanTracker(**ORDERS, q=Q, r=r, p0=1.0, history=True, smooth=True).fit(data)
     struct = rls.structure_
-    t = rls.time_history_
-    idx = np.arange(0, t.size, STRIDE)
+    # each estimator's θ(k) on its own time axis (a warm start begins it later)
     tracks = {
-        f"RLS (λ = {LAM})": rls.theta_history_,
-        f"Kalman (q = {Q:g}, r = {r:.2g})": kf.theta_history_,
-        "Kalman, RTS-smoothed": kf.theta_smoothed_,
+        f"RLS (λ = {LAM})": (rls.time_history_, rls.theta_history_),
+        f"Kalman (q = {Q:g}, r = {r:.2g})": (kf.time_history_, kf.theta_history_),
+        "Kalman, RTS-smoothed": (kf.time_history_, kf.theta_smoothed_),
     }
-    freq = {
-        name: np.array([_mode(struct, hist[k], dt) for k in idx]) for name, hist in tracks.items()
+    modes = {
+        name: (t[::STRIDE], np.array([_mode(struct, th, dt) for th in hist[::STRIDE]]))
+        for name, (t, hist) in tracks.items()
     }
     f_batch = _mode(struct, batch.theta_, dt)
 
@@ -109,15 +108,17 @@ def compute() -> TrackingResult:
     ref = float(np.sqrt(np.mean(Y**2)))
     window = round(1.0 / dt)
     errors = {
-        "batch ARX (one θ)": _rolling_db((Y - phi @ batch.theta_)[:, 0], ref, window),
-        f"RLS (λ = {LAM})": _rolling_db(rls.innovations_[:, 0], ref, window),
-        "Kalman": _rolling_db(kf.innovations_[:, 0], ref, window),
+        "batch ARX (one θ)": (
+            data.time[struct.k0 :],
+            _rolling_db((Y - phi @ batch.theta_)[:, 0], ref, window),
+        ),
+        f"RLS (λ = {LAM})": (rls.time_history_, _rolling_db(rls.innovations_[:, 0], ref, window)),
+        "Kalman": (kf.time_history_, _rolling_db(kf.innovations_[:, 0], ref, window)),
     }
 
     return TrackingResult(
         data=data, f_before=f_before, f_after=f_after, batch=batch, halves=halves, rls=rls,
-        kalman=kf, r=r, tracks=tracks, modes=freq, f_batch=f_batch, errors=errors,
-        stride_index=idx,
+        kalman=kf, r=r, tracks=tracks, modes=modes, f_batch=f_batch, errors=errors,
     )  # fmt: skip
 
 
@@ -125,34 +126,34 @@ def tracking_plot(res: TrackingResult) -> Figure:
     """Identified mode, two θ entries and the rolling one-step error, over the test."""
     data, rls, kf, halves, batch = res.data, res.rls, res.kalman, res.halves, res.batch
     t_drop = data.meta["drop_time_s"]
-    t, idx, struct = rls.time_history_, res.stride_index, rls.structure_
-    f_before, f_after, f_batch, freq, errors = (
+    t_end, struct = float(data.time[-1]), rls.structure_
+    f_before, f_after, f_batch, modes, errors = (
         res.f_before, res.f_after, res.f_batch, res.modes, res.errors
     )  # fmt: skip
     fig = Figure(figsize=(10, 10), layout="constrained")
     ax1, ax2, ax3 = fig.subplots(3, 1, sharex=True)
     ax1.step(
-        [0, t_drop, t[-1]],
+        [0, t_drop, t_end],
         [f_before, f_after, f_after],
         where="post",
         color="k",
         lw=2,
         label="plant: specimen mode",
     )
-    for name, f in freq.items():
-        ax1.plot(t[idx], f, lw=1.0, label=name)
+    for name, (tm, f) in modes.items():
+        ax1.plot(tm, f, lw=1.0, label=name)
     ax1.axhline(f_batch, color="tab:gray", ls="--", label=f"batch ARX: {f_batch:.2f} Hz")
     ax1.set_ylabel("identified mode [Hz]")
     ax1.set_ylim(3.0, 4.3)
     ax1.legend(fontsize=8, ncol=2)
     for c, name in ((0, "-as(k-1)"), (1, "-as(k-2)")):
         row = struct.names.index(name)
-        ax2.plot(t, rls.theta_history_[:, row, 0], lw=0.8, label=f"RLS {name}")
-        ax2.plot(t, kf.theta_history_[:, row, 0], lw=0.8, label=f"Kalman {name}")
+        ax2.plot(rls.time_history_, rls.theta_history_[:, row, 0], lw=0.8, label=f"RLS {name}")
+        ax2.plot(kf.time_history_, kf.theta_history_[:, row, 0], lw=0.8, label=f"Kalman {name}")
         ax2.hlines(
             [halves[0].theta_[row, 0], halves[1].theta_[row, 0]],
             [0, t_drop],
-            [t_drop, t[-1]],
+            [t_drop, t_end],
             colors="k",
             linestyles=":",
             lw=1.2,
@@ -167,8 +168,8 @@ def tracking_plot(res: TrackingResult) -> Figure:
         )
     ax2.set_ylabel("θ entries")
     ax2.legend(fontsize=8, ncol=3)
-    for name, e in errors.items():
-        ax3.plot(t, e, lw=0.9, label=name)
+    for name, (te, e) in errors.items():
+        ax3.plot(te, e, lw=0.9, label=name)
     ax3.set_ylabel("one-step error, 1 s RMS [dB re rms(y)]")
     ax3.set_xlabel("time [s]")
     ax3.legend(fontsize=8)
@@ -183,14 +184,14 @@ def mode_table(res: TrackingResult) -> pd.DataFrame:
     """The identified mode before and after the drop, and how fast each estimator settles."""
     data, rls, halves = res.data, res.rls, res.halves
     dt, t_drop = data.dt, data.meta["drop_time_s"]
-    t, idx, struct = rls.time_history_, res.stride_index, rls.structure_
+    struct = rls.structure_
     rows = []
-    late = t[idx] > t_drop + 20
-    before = (t[idx] > t_drop - 10) & (t[idx] < t_drop)
-    for name, f in res.modes.items():
-        after = t[idx] > t_drop
+    for name, (tm, f) in res.modes.items():
+        late = tm > t_drop + 20
+        before = (tm > t_drop - 10) & (tm < t_drop)
+        after = tm > t_drop
         ok = np.abs(f[after] / res.f_after - 1) < 0.02
-        settle = float(t[idx][after][np.argmax(ok)] - t_drop) if ok.any() else np.nan
+        settle = float(tm[after][np.argmax(ok)] - t_drop) if ok.any() else np.nan
         rows.append(
             {
                 "estimator": name,

@@ -36,7 +36,7 @@ import pandas as pd
 from sysid import __version__, defaults, experiments, registry
 from sysid import artifacts as art
 from sysid.data import IOData, to_json
-from sysid.estimator import horizon_label, score_table
+from sysid.estimator import score_table
 from sysid.plant import Plant, ReferenceModel
 from sysid.study.config import EstimatorSpec, PlantSpec, ProtocolSpec, StudyConfig
 from sysid.study.store import ResultsStore
@@ -215,8 +215,9 @@ def _rows(
     fit_s: float,
     pred_s: float,
     versions: str,
-    note: str | None,
+    run_note: str | None,
 ) -> list[dict[str, Any]]:
+    """The tidy rows of one scored table; a row's note joins the output's and the run's."""
     rows = []
     base = {
         "study": spec.study,
@@ -232,15 +233,16 @@ def _rows(
         "fit_seconds": fit_s,
         "predict_seconds": pred_s,
         "versions": versions,
-        "note": note,
     }
     for output, rec in table.iterrows():
+        note = "; ".join(n for n in (rec.get("note") or "", run_note or "") if n) or None
         for metric, value in rec.items():
-            if metric in ("mode", "n_samples"):
+            if metric in ("mode", "n_samples", "note"):
                 continue
             rows.append(
                 {
                     **base,
+                    "note": note,
                     "table": output,
                     "mode": rec["mode"],
                     "metric": metric,
@@ -295,29 +297,6 @@ def execute(spec: RunSpec) -> dict[str, Any]:
     return out
 
 
-def _scored(
-    data: IOData, yhat: np.ndarray, k0: int, horizon: int | None
-) -> tuple[pd.DataFrame, str | None]:
-    """Metrics of a prediction, with a note when it diverged.
-
-    Non-finite predictions give NaN metrics; finite ones that grow beyond a
-    million times the measured signal are scored as they are (their RMSE in dB
-    says how far off they are) and noted: the identified model is unstable.
-    """
-    label = horizon_label(horizon)
-    finite = np.all(np.isfinite(yhat[k0:]), axis=1)
-    if not finite.all():
-        bad = int(np.flatnonzero(~finite)[0]) + k0
-        table = score_table(data, np.zeros_like(yhat), k0, horizon) * np.nan
-        table["mode"] = label
-        return table, f"{label} diverged (non-finite from sample {bad}): the model is unstable"
-    note = None
-    peak, ref = float(np.max(np.abs(yhat[k0:]))), float(np.max(np.abs(data.y[k0:])))
-    if peak > 1e6 * ref:
-        note = f"{label} diverged (|ŷ| reached {peak:.3g}, |y| {ref:.3g}): the model is unstable"
-    return score_table(data, yhat, k0, horizon), note
-
-
 def _make_estimator(spec: RunSpec) -> Any:
     """The run's estimator: a stochastic one gets the run's seed, a ``verbose`` one is quiet."""
     est_spec = EstimatorSpec(**spec.estimator)
@@ -341,12 +320,13 @@ def _execute(spec: RunSpec) -> dict[str, Any]:
     fit_s = pred_s = 0.0
     evaluations = []
     tags: dict[str, Any] | None = None
+    run_note: str | None = None
     if spec.is_reference:
         for wave in spec.waves:
             test = sets[wave][1]
             yhat = _reference_predictions(spec, test, wave)
             for h in HORIZONS:
-                evaluations.append((wave, "test", *_scored(test, yhat, 0, h)))
+                evaluations.append((wave, "test", score_table(test, yhat, 0, h)))
             artifacts[f"sim/{wave}"] = yhat
             if spec.estimator["type"] == REFERENCE_TYPE + IDENTITY:  # measured data, for figures
                 artifacts[f"y/{wave}"] = np.array(test.y)
@@ -363,20 +343,20 @@ def _execute(spec: RunSpec) -> dict[str, Any]:
         for wave in spec.waves:
             test = sets[wave][1]
             for h in HORIZONS:
-                with np.errstate(over="ignore", invalid="ignore"):
-                    yhat = est.predict(test, horizon=h)
-                evaluations.append((wave, "test", *_scored(test, yhat, est.n_initial_, h)))
+                yhat = est.predict(test, horizon=h)
+                evaluations.append((wave, "test", score_table(test, yhat, est.n_initial_, h)))
                 if h is None:
                     artifacts[f"sim/{wave}"] = np.nan_to_num(yhat, posinf=np.nan, neginf=np.nan)
         for h in HORIZONS:
-            with np.errstate(over="ignore", invalid="ignore"):
-                yhat = est.predict(train, horizon=h)
-            evaluations.append(("train", "train", *_scored(train, yhat, est.n_initial_, h)))
+            yhat = est.predict(train, horizon=h)
+            evaluations.append(("train", "train", score_table(train, yhat, est.n_initial_, h)))
         pred_s = time.perf_counter() - t0
         artifacts.update(est.artifacts(freqs_hz=frequency_grid(dt)))
         tags = dataclasses.asdict(get_tags(est))
-    for wave, split, table, note in evaluations:
-        rows += _rows(spec, table, wave, split, fit_s, pred_s, versions, note)
+        if not est.excitation_.identifiable:
+            run_note = "identifiability: " + "; ".join(est.excitation_.problems())
+    for wave, split, table in evaluations:
+        rows += _rows(spec, table, wave, split, fit_s, pred_s, versions, run_note)
     return {
         "spec": spec,
         "rows": rows,

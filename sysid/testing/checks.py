@@ -34,6 +34,7 @@ from sysid import metrics
 from sysid.data import IOData
 from sysid.estimator import Estimator, clone
 from sysid.exceptions import NotFittedError
+from sysid.excitation import ExcitationReport
 from sysid.tags import ERROR_CRITERIA, EstimatorTags
 from sysid.testing.data import conformance_data
 
@@ -44,6 +45,7 @@ __all__ = [
     "check_clone",
     "check_deterministic_fit",
     "check_estimator",
+    "check_excitation_report",
     "check_fit_keeps_params",
     "check_fit_rejects_arrays",
     "check_fit_returns_self",
@@ -253,6 +255,24 @@ def check_learned_attributes(estimator: Estimator, data: IOData | None = None) -
     added = [k for k in set(vars(est)) - before if not k.startswith("_")]
     bad = sorted(k for k in added if not k.endswith("_"))
     _require(not bad, "check_learned_attributes", f"learned attributes must end in '_': {bad}")
+
+
+@_named
+def check_excitation_report(estimator: Estimator, data: IOData | None = None) -> None:
+    """``fit`` keeps what the training inputs can identify as ``excitation_``."""
+    est = _fitted(estimator, _data(data))
+    report = vars(est).get("excitation_")
+    _require(
+        isinstance(report, ExcitationReport),
+        "check_excitation_report",
+        "fit must keep an ExcitationReport as excitation_ (Estimator.fit does; call it)",
+    )
+    assert isinstance(report, ExcitationReport)
+    _require(
+        report.identifiable,
+        "check_excitation_report",
+        f"the conformance data are identifiable, yet excitation_ says: {report.summary()}",
+    )
 
 
 @_named
@@ -554,6 +574,7 @@ CHECKS: tuple[Check, ...] = (
     check_not_fitted,
     check_fit_returns_self,
     check_learned_attributes,
+    check_excitation_report,
     check_fit_keeps_params,
     check_initial_window,
     check_predict_shapes,

@@ -86,9 +86,9 @@ class FIR(Estimator):
             f"{name}(k-{lag})" for lag in range(self.nk, self.nk + self.nb)
             for name in first.input_names
         ]  # fmt: skip
-        # the toolkit's guarded solve: a rank-deficient regressor (inputs that are
-        # delayed copies of each other, say) raises an error naming the columns
-        theta = solve_least_squares(phi, Y, names).theta  # (nb * nu, ny)
+        # the toolkit's guarded solve; strict: a rank-deficient regressor (inputs that
+        # are delayed copies of each other, say) raises an error naming the columns
+        theta = solve_least_squares(phi, Y, names, strict=True).theta  # (nb * nu, ny)
         nu, ny = first.n_inputs, first.n_outputs
         self.coef_ = theta.reshape(self.nb, nu, ny).transpose(0, 2, 1)
 

@@ -1,0 +1,296 @@
+"""Estimates a user can trust: identifiability, stability, high orders and unbiased priors.
+
+Each test reproduces a case measured on the toolkit before these checks
+existed, and shows what the user is told now.
+"""
+
+from __future__ import annotations
+
+import textwrap
+import time
+import warnings
+
+import numpy as np
+import pytest
+
+from estimators import ARX, RLS, KalmanTracker, select_order
+from estimators.least_squares import GCV_GRID, gcv_penalty
+from estimators.regressor import ARXStructure, structure_size
+from plants import identification_data, paper_datasets
+from sysid import IOData, clone, registry
+from sysid.exceptions import (
+    IdentifiabilityWarning,
+    OrderLimitError,
+    RankDeficientRegressorError,
+    RankDeficientWarning,
+    UnstableModelWarning,
+)
+from sysid.excitation import excitation
+from sysid.study import load_config, run_study
+
+
+@pytest.fixture(scope="module")
+def delayed():
+    """The seed's protocol: table 2's reference is table 1's, five samples later."""
+    return paper_datasets(include=["elcentro", "kobe"])
+
+
+@pytest.fixture(scope="module")
+def components():
+    return paper_datasets(mode="components", include=["elcentro"])["elcentro"][0]
+
+
+@pytest.fixture(scope="module")
+def designed():
+    kw = {"duration": 20.0, "amplitude": 0.5, "band": (0.1, 15.0), "levels": (0.01, 1.0)}
+    return identification_data("noise", **kw), identification_data("noise", seed=1, **kw)
+
+
+def _quick_estimators():
+    out = []
+    for name in registry.available():
+        cls = registry.get(name)
+        out.append(cls(**cls._conformance_params()[0]))
+    return out
+
+
+def _identifiability(caught):
+    return [str(w.message) for w in caught if issubclass(w.category, IdentifiabilityWarning)]
+
+
+# --------------------------------------------------------------- identifiability
+@pytest.mark.parametrize("estimator", _quick_estimators(), ids=repr)
+def test_every_estimator_says_when_delayed_inputs_cannot_separate_the_paths(
+    estimator, delayed, components, designed
+):
+    said = (
+        r"ref2 is ref1 delayed by 5 samples \(gain 1.00\): the paths from ref1 and from ref2 "
+        r"cannot be told apart; the model holds only for inputs with that relation"
+    )
+    with pytest.warns(IdentifiabilityWarning, match=said):
+        fitted = clone(estimator).fit(delayed["elcentro"][0])
+    copy = fitted.excitation_.copies[0]
+    assert (copy.target, copy.source, copy.delay) == ("ref2", "ref1", 5)
+    assert copy.gain == pytest.approx(1.0) and not fitted.excitation_.identifiable
+    for data in (components, designed[0]):  # independent references: nothing to say
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            fitted = clone(estimator).fit(data)
+        assert not _identifiability(caught) and fitted.excitation_.identifiable
+
+
+def test_the_finding_is_kept_in_the_summary_and_stored_by_studies(delayed, tmp_path):
+    with pytest.warns(IdentifiabilityWarning):
+        model = ARX(na=5, nb=5, nk=1).fit(delayed["elcentro"][0])
+    assert "Excitation: ref2 is ref1 delayed by 5 samples" in model.summary()
+    cfg = tmp_path / "delayed.toml"
+    cfg.write_text(
+        textwrap.dedent("""
+        [study]
+        name = "delayed"
+        [data]
+        waves = ["kobe"]
+        [plants.linear]
+        kind = "linear"
+        [protocols.seed]
+        train = "elcentro"
+        [estimators.arx]
+        type = "arx"
+        na = 5
+        nb = 5
+    """)
+    )
+    results = run_study(load_config(cfg), tmp_path / "d.sqlite", progress=False)
+    notes = results[results["estimator"] == "arx"]["note"]
+    assert notes.str.contains("identifiability: ref2 is ref1 delayed by 5 samples").all()
+    assert results[results["estimator"] == "identity"]["note"].isna().all()
+
+
+def test_silent_and_identical_inputs_are_named():
+    rng = np.random.default_rng(0)
+    u = rng.standard_normal(500)
+    same = IOData(u=np.column_stack([u, u]), y=rng.standard_normal((500, 2)), dt=0.01)
+    with pytest.warns(IdentifiabilityWarning, match="ref2|u2 is the same signal as u1"):
+        RLS(na=2, nb=2, nk=1).fit(same)
+    silent = same.replace(u=np.zeros((500, 2)))
+    with pytest.warns(IdentifiabilityWarning, match="u1 is zero throughout.*u2 is zero"):
+        KalmanTracker(na=2, nb=2, nk=1).fit(silent)
+
+
+def test_excitation_order_and_condition():
+    rng = np.random.default_rng(1)
+    white = IOData(u=rng.standard_normal((3000, 2)), y=np.zeros((3000, 2)), dt=0.01)
+    report = excitation(white, 12)
+    assert report.pe_order == 12 and report.condition < 2 and report.identifiable
+    # a sum of two sines is persistently exciting of order 4 only (Ljung, Example 13.1)
+    t = np.arange(3000) * 0.01
+    sines = np.column_stack([np.sin(2 * np.pi * 3 * t) + np.sin(2 * np.pi * 7 * t)] * 2)
+    sines[:, 1] = rng.standard_normal(3000)
+    report = excitation(IOData(u=sines, y=np.zeros((3000, 2)), dt=0.01), 8)
+    assert report.pe_order == 4 and not report.identifiable
+    assert "persistently exciting of order 4 only" in report.summary()
+    assert excitation(IOData(u=sines, y=np.zeros((3000, 2)), dt=0.01), 4).identifiable
+
+
+# --------------------------------------------------------------------- stability
+def test_an_unstable_fit_warns_and_its_simulation_and_score_do_not_raise(delayed, designed):
+    with pytest.warns(UnstableModelWarning, match=r"unstable \(largest pole \|z\| = 1\.09"):
+        model = ARX(na=4, nb=4, nk=1).fit(designed[0])
+    assert model.spectral_radius_ > 1.05
+    train, test = delayed["elcentro"]
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", IdentifiabilityWarning)
+        with pytest.warns(UnstableModelWarning):
+            blows_up = ARX(na=4, nb=2, nk=1).fit(train)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        sim = blows_up.predict(test)
+    assert [w.category for w in caught] == [UnstableModelWarning]  # once per call
+    assert not np.all(np.isfinite(sim))
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", UnstableModelWarning)
+        table = blows_up.score(test)  # never raises
+    assert np.isposinf(table["rmse_db"]).all() and table["correlation"].isna().all()
+    assert table["note"].str.contains("unstable").all()
+    assert blows_up.score(test, horizon=1)["note"].eq("").all()  # one-step prediction is fine
+
+
+def test_a_loop_over_25_order_pairs_finishes_and_names_the_unstable_ones(delayed):
+    train, test = delayed["elcentro"]
+    unstable = set()
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        for na in range(1, 6):
+            for nb in range(1, 6):
+                model = ARX(na=na, nb=nb, nk=1).fit(train)
+                model.score(test)
+                if model.spectral_radius_ >= 1:
+                    unstable.add((na, nb))
+    assert unstable and (4, 2) in unstable
+    warned = [str(w.message) for w in caught if issubclass(w.category, UnstableModelWarning)]
+    assert len(warned) >= len(unstable)
+    sel = select_order(train, na=range(1, 6), nb=range(1, 6), nk=1)
+    noted = sel.table[sel.table["note"].str.contains("unstable")]
+    assert set(zip(noted["na"], noted["nb"], strict=True)) == unstable
+    assert (sel.best["na"], sel.best["nb"]) not in unstable
+
+
+# ------------------------------------------------------------------- high orders
+def test_orders_past_the_rank_limit_give_the_exact_model(designed):
+    fit, val = designed
+    with pytest.raises(RankDeficientRegressorError, match="rank 38 of 40"):
+        ARX(na=10, nb=10, nk=1, strict=True).fit(fit)
+    with pytest.warns(RankDeficientWarning, match=r"numerical rank 38 of 40 columns"):
+        model = ARX(na=10, nb=10, nk=1).fit(fit)
+    assert (model.score(val)["rmse_db"] < -150).all()
+    assert "lstsq (rank 38 of 40)" in model.summary()
+
+
+def test_the_order_sweep_reaches_the_exact_model_without_solver_options(designed):
+    fit, val = designed
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        sel = select_order(fit, na=range(8, 13), nb=range(8, 13), nk=1)
+    assert sel.best["na"] >= 10 and (sel.best_estimator.score(val)["rmse_db"] < -150).all()
+    assert sel.table["note"].str.contains("rank-deficient").any()
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        auto = ARX(na="auto", nb="auto", nk=1).fit(fit)
+    assert auto.orders_["na"] >= 10 and (auto.score(val)["rmse_db"] < -150).all()
+    assert list(auto.order_search_["na"]) == list(range(1, 13))
+
+
+def test_automatic_orders_in_a_study(tmp_path):
+    cfg = tmp_path / "auto.toml"
+    cfg.write_text(
+        textwrap.dedent("""
+        [study]
+        name = "auto"
+        [data]
+        waves = ["kobe"]
+        modes = ["components"]
+        [plants.linear]
+        kind = "linear"
+        [protocols.designed]
+        input = "noise"
+        duration = 20.0
+        amplitude = 0.5
+        levels = [0.01, 1.0]
+        [estimators.arx]
+        type = "arx"
+        na = "auto"
+        nb = "auto"
+    """)
+    )
+    results = run_study(load_config(cfg), tmp_path / "a.sqlite", progress=False)
+    sim = results[
+        (results["estimator"] == "arx")
+        & (results["mode"] == "simulation")
+        & (results["metric"] == "rmse_db")
+    ]
+    assert (sim["value"] < -100).all()  # the exact model, found on the training data alone
+
+
+def test_gcv_matches_a_direct_computation():
+    rng = np.random.default_rng(3)
+    phi = rng.standard_normal((60, 8)) @ np.diag(np.logspace(0, -6, 8))
+    y = phi @ rng.standard_normal((8, 1)) + 1e-3 * rng.standard_normal((60, 1))
+    u, s, _ = np.linalg.svd(phi, full_matrices=False)
+    c = u.T @ y
+    chosen = gcv_penalty(s, c, float(np.sum(y**2) - np.sum(c**2)), 60)
+    best, best_alpha = np.inf, None
+    for alpha in GCV_GRID * s[0] ** 2:  # the hat matrix written out
+        H = phi @ np.linalg.solve(phi.T @ phi + alpha * np.eye(8), phi.T)
+        score = 60 * np.sum(((np.eye(60) - H) @ y) ** 2) / np.trace(np.eye(60) - H) ** 2
+        if score < best:
+            best, best_alpha = score, alpha
+    assert chosen == pytest.approx(best_alpha)
+    ridge = ARX(na=1, nb=1, nk=1, solver="ridge", ridge_alpha=0.0)
+    data = IOData(u=rng.standard_normal((300, 2)), y=rng.standard_normal((300, 2)), dt=0.01)
+    np.testing.assert_allclose(ridge.fit(data).theta_, ARX(na=1, nb=1, nk=1).fit(data).theta_)
+
+
+def test_structure_size_agrees_with_the_structure():
+    rng = np.random.default_rng(4)
+    for _ in range(40):
+        structure = ["full", "diagonal"][rng.integers(2)]
+        na = rng.integers(0, 4, (2, 2)) * (np.eye(2, dtype=int) if structure == "diagonal" else 1)
+        nb, nk = rng.integers(0, 4, (2, 2)), rng.integers(0, 3, (2, 2))
+        if (na.sum(axis=1) + nb.sum(axis=1) == 0).any():
+            continue
+        size = structure_size(na, nb, nk, 2, 2, structure)
+        real = ARXStructure.from_orders(
+            na, nb, nk, input_names=["a", "b"], output_names=["c", "d"], structure=structure
+        )
+        assert size.n_columns == real.n_columns and size.k0 == real.k0
+        assert size.params == tuple(int(v) for v in real.free.sum(axis=0))
+
+
+# -------------------------------------------------------------------------- priors
+def test_recursive_estimators_with_defaults_end_at_batch_least_squares(delayed):
+    train = delayed["elcentro"][0]
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        batch = ARX(na=5, nb=5, nk=1).fit(train).theta_
+        rls = RLS(na=5, nb=5, nk=1, lam=1.0).fit(train).theta_
+        kf = KalmanTracker(na=5, nb=5, nk=1, q=0.0).fit(train).theta_
+        old_prior = RLS(na=5, nb=5, nk=1, lam=1.0, delta=1e-6).fit(train).theta_
+
+    def rel(theta):
+        return np.linalg.norm(theta - batch) / np.linalg.norm(batch)
+
+    assert rel(rls) < 1e-6 and rel(kf) < 1e-6
+    assert rel(old_prior) > 0.5  # the prior the old default imposed
+
+
+def test_recursive_estimators_refuse_what_the_data_or_memory_cannot_hold():
+    rng = np.random.default_rng(0)
+    tiny = IOData(u=rng.standard_normal((8, 2)), y=rng.standard_normal((8, 2)), dt=0.01)
+    for est in (RLS(na=10, nb=10, nk=1), KalmanTracker(na=10, nb=10, nk=1), ARX(na=10, nb=10)):
+        with pytest.raises(OrderLimitError, match=r"leave 0 regressor rows .* for 40 parameters"):
+            est.fit(tiny)
+    big = IOData(u=rng.standard_normal((100, 2)), y=rng.standard_normal((100, 2)), dt=0.01)
+    t0 = time.perf_counter()
+    with pytest.raises(OrderLimitError, match=r"needs [\d.]+ (TiB|PiB); this machine has"):
+        RLS(na=10**6, nb=10**6).partial_fit(big)
+    assert time.perf_counter() - t0 < 2.0  # refused before anything was allocated
