@@ -153,6 +153,12 @@ def test_an_unstable_fit_warns_and_its_simulation_and_score_do_not_raise(delayed
     assert np.isposinf(table["rmse_db"]).all() and table["correlation"].isna().all()
     assert table["note"].str.contains("unstable").all()
     assert blows_up.score(test, horizon=1)["note"].eq("").all()  # one-step prediction is fine
+    with warnings.catch_warnings(record=True) as caught:  # finite, but grows without bound
+        warnings.simplefilter("always")
+        grows = ARX(na=4, nb=3, nk=1).fit(train)
+        table = grows.score(test)
+    assert any(issubclass(w.category, UnstableModelWarning) for w in caught)
+    assert (table["rmse_db"] > 200).all() and table["note"].str.contains("diverged").all()
 
 
 def test_a_loop_over_25_order_pairs_finishes_and_names_the_unstable_ones(delayed):
