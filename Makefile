@@ -59,6 +59,7 @@ bench: $(STAMP)
 	$(BIN)/python bench/bench_arx.py
 	$(BIN)/python bench/bench_plants.py
 	$(BIN)/python bench/bench_recursive.py
+	$(BIN)/python bench/bench_classical.py
 	$(BIN)/python bench/bench_lstm.py
 	$(BIN)/python bench/bench_reproduce.py
 

@@ -1,5 +1,5 @@
 site_name: shaketable-sysid
-site_description: System identification of earthquake-simulation shaking tables — CAR/ARX, RLS, Kalman tracking and LSTM on one estimator contract.
+site_description: System identification of earthquake-simulation shaking tables — ARX, IV, OE, ARMAX, BJ, N4SID, RLS, Kalman tracking and LSTM on one estimator contract.
 docs_dir: docs
 site_dir: site
 strict: true
@@ -19,6 +19,7 @@ theme:
 nav:
   - Home: index.md
   - "Tutorial: CAR identification of the dual table": tutorial/car_identification.md
+  - Choosing a model structure: tutorial/model_structures.md
   - How the toolkit is built: architecture.md
   - Writing your own estimator: plugins.md
   - Studies and reports: studies.md
@@ -29,6 +30,7 @@ nav:
       - Plants: api/plants.md
       - Waves: api/waves.md
       - Metrics: api/metrics.md
+      - Frequency response: api/frequency.md
       - Studies and reports: api/study.md
 
 plugins:

@@ -4,20 +4,34 @@
   :func:`select_order` and :func:`estimate_delay`;
 * :class:`RLS` — recursive least squares with forgetting;
 * :class:`KalmanTracker` — Kalman-filter tracking of the ARX parameters;
+* :class:`IV` — instrumental-variable ARX (IV4), consistent under coloured noise;
+* :class:`OE`, :class:`ARMAX`, :class:`BJ` — prediction-error polynomial
+  models (output error, ARMAX, Box-Jenkins), one engine (:mod:`estimators.pem`);
+* :class:`N4SID` — subspace identification of a MIMO state-space model;
 * :class:`LSTM` — the seed's LSTM (imported on first use: it needs the
   ``lstm`` extra, PyTorch).
 """
 
+from estimators.armax import ARMAX
 from estimators.arx import ARX, ARXResult
+from estimators.bj import BJ
+from estimators.iv import IV
 from estimators.kalman import KalmanTracker
+from estimators.n4sid import N4SID
+from estimators.oe import OE
 from estimators.order_selection import OrderSelection, estimate_delay, select_order
 from estimators.recursive import CovarianceError
 from estimators.regressor import ARXStructure
 from estimators.rls import RLS
 
 __all__ = [
+    "ARMAX",
     "ARX",
+    "BJ",
+    "IV",
     "LSTM",
+    "N4SID",
+    "OE",
     "RLS",
     "ARXResult",
     "ARXStructure",

@@ -266,13 +266,9 @@ class ARX(PolynomialModel):
         is stable.
         """
         self._check_fitted()
-        radius = self.spectral_radius_
-        stability = (
-            f"Stable: largest pole |z| = {radius:.4g}."
-            if radius < 1.0
-            else f"UNSTABLE: largest pole |z| = {radius:.4g}; simulation grows without bound."
+        return self.result_.summary(
+            notes=[f"Excitation: {self.excitation_.summary()}.", self._stability_line()]
         )
-        return self.result_.summary(notes=[f"Excitation: {self.excitation_.summary()}.", stability])
 
 
 def simulation_loss_db(model: PolynomialModel, data: Sequence[IOData]) -> float:

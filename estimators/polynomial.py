@@ -10,42 +10,43 @@ once, here.
 from __future__ import annotations
 
 import dataclasses
-import warnings
 from typing import Any
 
 import control
 import numpy as np
 from numpy.typing import ArrayLike
 
+from estimators.lti_model import LTIModel
 from estimators.regressor import STRUCTURES, ARXStructure
 from sysid import lti
 from sysid.data import IOData
-from sysid.estimator import Estimator
-from sysid.exceptions import UnstableModelWarning
 from sysid.tags import EstimatorTags
 
 __all__ = ["PolynomialModel", "check_order_arg"]
 
 
-def check_order_arg(name: str, value: object) -> None:
-    """Data-free check of an order argument: a non-negative int or an int matrix."""
+def check_order_arg(name: str, value: object, ndims: tuple[int, ...] = (2,)) -> None:
+    """Data-free check of an order argument: a non-negative int or an int array.
+
+    ``ndims`` are the array dimensions allowed: 2 for an order per channel
+    pair (ARX's ``na``, ``nb``), 1 for one per output.
+    """
+    what = "matrix" if ndims == (2,) else "array"
     if isinstance(value, bool):
-        raise TypeError(f"{name} must be a non-negative integer or an integer matrix; got {value}")
+        raise TypeError(f"{name} must be a non-negative integer or an integer {what}; got {value}")
     if isinstance(value, (int, np.integer)):
         if value < 0:
             raise ValueError(f"{name} must be non-negative; got {value}")
         return
     arr = np.asarray(value)
-    if arr.dtype.kind not in "iuf" or arr.ndim != 2:
-        raise TypeError(
-            f"{name} must be a non-negative integer or a 2-D integer matrix (per channel pair); "
-            f"got {value!r}"
-        )
+    if arr.dtype.kind not in "iuf" or arr.ndim not in ndims:
+        shape = "a 2-D integer matrix (per channel pair)" if ndims == (2,) else "an integer array"
+        raise TypeError(f"{name} must be a non-negative integer or {shape}; got {value!r}")
     if (arr < 0).any() or not np.all(arr == np.round(arr)):
         raise ValueError(f"{name} must hold non-negative integers; got {arr.tolist()}")
 
 
-class PolynomialModel(Estimator):
+class PolynomialModel(LTIModel):
     """Base of estimators whose model is ``A(q⁻¹) y = B(q⁻¹) u`` with θ of seed Eq. 16.
 
     Subclasses set ``structure_`` and ``theta_`` (via :meth:`_set_theta`);
@@ -63,9 +64,7 @@ class PolynomialModel(Estimator):
 
     def __sysid_tags__(self) -> EstimatorTags:
         """Linear, an LTI model (:meth:`frequency_response`), equation error."""
-        return dataclasses.replace(
-            super().__sysid_tags__(), linear=True, lti_model=True, error_criterion="equation error"
-        )
+        return dataclasses.replace(super().__sysid_tags__(), error_criterion="equation error")
 
     def _check_structure_params(self, auto: tuple[str, ...] = ()) -> None:
         for name in ("na", "nb", "nk"):
@@ -112,45 +111,10 @@ class PolynomialModel(Estimator):
         lags = [lag for kind, _, lag in self.structure_.columns if kind == "u"]
         return max(1, max(lags) - min(lags) + 1) if lags else 1
 
-    # ------------------------------------------------------------- stability
-    @property
-    def poles_(self) -> np.ndarray:
-        """Poles of the model: eigenvalues of its companion form (discrete time, |z| < 1 stable)."""
-        self._check_fitted()
+    def _poles(self) -> np.ndarray:
+        """Eigenvalues of the companion form of A(q⁻¹) (:func:`sysid.lti.state_space_matrices`)."""
         F, *_ = lti.state_space_matrices(self.A_, self.B_)
         return np.linalg.eigvals(F)
-
-    @property
-    def spectral_radius_(self) -> float:
-        """The largest pole magnitude |z|; the model is stable when it is below 1."""
-        poles = self.poles_
-        return float(np.max(np.abs(poles))) if poles.size else 0.0
-
-    def _diagnose(self, experiments: list[IOData]) -> None:
-        """The excitation check, and a warning when the identified model is unstable."""
-        super()._diagnose(experiments)
-        radius = self.spectral_radius_
-        if radius >= 1.0:
-            warnings.warn(
-                f"{type(self).__name__}: the identified model is unstable (largest pole |z| = "
-                f"{radius:.4g}): its simulation grows without bound; one-step prediction still "
-                "works. Try other orders, more or richer data",
-                UnstableModelWarning,
-                stacklevel=4,
-            )
-
-    def _check_prediction(self, yhat: np.ndarray, horizon: int | None) -> None:
-        """Warn once per call when simulating an unstable model (or when a prediction diverged)."""
-        if horizon is None and self.spectral_radius_ >= 1.0:
-            warnings.warn(
-                f"{type(self).__name__}: simulating an unstable model (largest pole |z| = "
-                f"{self.spectral_radius_:.4g}); the result grows without bound and is returned "
-                "as computed",
-                UnstableModelWarning,
-                stacklevel=3,
-            )
-        else:
-            super()._check_prediction(yhat, horizon)
 
     def _predict(self, data: IOData, horizon: int | None) -> np.ndarray:
         A, B = self.structure_.polynomials(self.theta_)

@@ -14,6 +14,11 @@ key                    meaning
 ``time_history``       time of each θ(k), s, (rows,)
 ``regressor_names``    the name of each θ row, (n_columns,)
 ``train_loss``         training loss per epoch, (epochs,)
+``frf_freqs``          frequencies of the measured frequency response, Hz, (F,)
+``frf_real``,          measured (nonparametric, :mod:`sysid.frequency`) response of
+``frf_imag``           the training data, (F, ny, nu); NaN where not estimable
+``frf_radius``         radius of its confidence circles, (F, ny, nu)
+``frf_coherence``      multiple coherence of each output, (F, ny)
 ``dt``                 sample interval of the data, s, shape ()
 ``sim/<wave>``         free-run simulation of a wave's test half, (N, ny)
 ``y/<wave>``           measured outputs of a wave's test half, (N, ny)
@@ -32,6 +37,11 @@ import numpy as np
 __all__ = [
     "DT",
     "FREQS",
+    "FRF_COHERENCE",
+    "FRF_FREQS",
+    "FRF_IMAG",
+    "FRF_RADIUS",
+    "FRF_REAL",
     "G_IMAG",
     "G_REAL",
     "INPUT_NAMES",
@@ -41,7 +51,9 @@ __all__ = [
     "TIME_HISTORY",
     "TRAIN_LOSS",
     "frequency_response",
+    "measured_frequency_response",
     "read_frequency_response",
+    "read_measured_frequency_response",
     "trajectory",
 ]
 
@@ -53,6 +65,11 @@ TIME_HISTORY = "time_history"
 REGRESSOR_NAMES = "regressor_names"
 TRAIN_LOSS = "train_loss"
 DT = "dt"
+FRF_FREQS = "frf_freqs"
+FRF_REAL = "frf_real"
+FRF_IMAG = "frf_imag"
+FRF_RADIUS = "frf_radius"
+FRF_COHERENCE = "frf_coherence"
 INPUT_NAMES = "input_names"
 OUTPUT_NAMES = "output_names"
 
@@ -78,6 +95,32 @@ def read_frequency_response(
     if G_REAL not in artifacts:
         return None
     return artifacts[FREQS], artifacts[G_REAL] + 1j * artifacts[G_IMAG]
+
+
+def measured_frequency_response(
+    freqs_hz: np.ndarray, G: np.ndarray, radius: np.ndarray, coherence: np.ndarray
+) -> dict[str, np.ndarray]:
+    """The artifacts of a measured (nonparametric) frequency response and its confidence radii."""
+    G = np.asarray(G)
+    if G.ndim != 3 or G.shape[0] != np.asarray(freqs_hz).size:
+        raise ValueError(f"a measured response must have shape (F, ny, nu); got {G.shape}")
+    return {
+        FRF_FREQS: np.asarray(freqs_hz, dtype=float),
+        FRF_REAL: np.real(G),
+        FRF_IMAG: np.imag(G),
+        FRF_RADIUS: np.asarray(radius, dtype=float),
+        FRF_COHERENCE: np.asarray(coherence, dtype=float),
+    }
+
+
+def read_measured_frequency_response(
+    artifacts: Mapping[str, np.ndarray],
+) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
+    """``(freqs_hz, G, radius)`` of the measured response stored with a run, or None."""
+    if FRF_REAL not in artifacts:
+        return None
+    G = artifacts[FRF_REAL] + 1j * artifacts[FRF_IMAG]
+    return artifacts[FRF_FREQS], G, artifacts[FRF_RADIUS]
 
 
 def trajectory(time: np.ndarray, theta: np.ndarray, names: Sequence[str]) -> dict[str, np.ndarray]:

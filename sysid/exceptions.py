@@ -62,5 +62,9 @@ class UnstableModelWarning(RuntimeWarning):
     """The identified model is unstable (a pole on or outside the unit circle) or diverged."""
 
 
+class ConvergenceWarning(RuntimeWarning):
+    """An iterative estimator stopped before its tolerance was met (the message says why)."""
+
+
 class OrderLimitError(ValueError):
     """The model's orders cannot be estimated from the data or cannot fit in memory."""

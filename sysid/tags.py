@@ -29,7 +29,14 @@ if TYPE_CHECKING:  # pragma: no cover
 __all__ = ["ERROR_CRITERIA", "EstimatorTags", "get_tags"]
 
 #: The criteria an estimator may minimise (``error_criterion``).
-ERROR_CRITERIA = ("equation error", "output error", "prediction error", "unknown")
+ERROR_CRITERIA = (
+    "equation error",
+    "output error",
+    "prediction error",
+    "instrumental variables",
+    "subspace",
+    "unknown",
+)
 
 
 @dataclass(frozen=True)
@@ -49,8 +56,10 @@ class EstimatorTags:
         What the fit minimises, one of :data:`ERROR_CRITERIA`: the
         *equation error* (least-squares ARX, seed Eq. 16: the one-step error
         with measured past outputs), the *output error* (the simulation
-        error, as the LSTM is trained), the *prediction error* of a noise
-        model, or ``unknown``.
+        error, as the LSTM and an OE model are fitted), the *prediction
+        error* of a noise model (ARMAX, Box-Jenkins), *instrumental
+        variables* (an IV estimate of an ARX model), *subspace* (N4SID and
+        its relatives, which minimise no prediction error), or ``unknown``.
     uses_measured_outputs : bool
         One-step prediction feeds back measured past outputs. False for an
         output-error model, whose one-step prediction *is* its simulation.

@@ -221,7 +221,9 @@ def test_the_toolkit_registers_its_own_through_entry_points():
     """The built-in estimators, plants and reports are entry points of this distribution."""
     from sysid import registry
 
-    assert set(registry.ESTIMATORS.builtin()) == {"arx", "kalman", "lstm", "rls"}
+    assert set(registry.ESTIMATORS.builtin()) == {
+        "armax", "arx", "bj", "iv", "kalman", "lstm", "n4sid", "oe", "rls",
+    }  # fmt: skip
     assert set(registry.PLANTS.builtin()) == {"coupled_pair", "linear", "nonlinear"}
     assert set(registry.REPORTS.builtin()) == {"plant", "synthetic", "tracking"}
     text = (ROOT / "pyproject.toml").read_text()

@@ -45,3 +45,20 @@ def test_outputs_follow_their_own_block():
         "a\n```python\nprint(1)\n```\n\n```text\n1\n```\nb\n```python\nx = 2\n```\n"
         "c\n```python\nprint(3)\n```\n\n```text\n3\n```\n"
     )
+
+
+def test_model_structures_tutorial_runs_and_makes_its_figures(tmp_path):
+    """The page's claims are asserts in its blocks: the ARX bias, IV4/OE/BJ consistency,
+    OE and N4SID beating ARX on the noisy dual table, the singular delayed-copy inputs."""
+    hook = _hook()
+    ns = hook.run_page(DOCS / "tutorial" / "model_structures.md", tmp_path)
+    names = (
+        "bias_frequency_response.png",
+        "n4sid_singular_values.png",
+        "measured_frequency_response.png",
+    )
+    page = (DOCS / "tutorial" / "model_structures.md").read_text()
+    for name in names:
+        assert (tmp_path / "figures" / name).stat().st_size > 1000
+        assert f"figures/{name}" in page
+    assert ns["errors"]["OE(5,5)"] < ns["errors"]["ARX(5,5)"]

@@ -108,12 +108,14 @@ def test_progress_bar_and_verbose(capsys):
     assert capsys.readouterr().err == ""
 
 
-def test_save_and_load_round_trip(tmp_path, seed_protocol, datasets):
-    path = seed_protocol.save(tmp_path / "model.pt")
+def test_save_and_load_round_trip(tmp_path, datasets):
+    # a quick model on the seed's training data (the full seed protocol trains for a minute)
+    model = LSTM(**QUICK, random_state=1).fit(datasets["elcentro"][0])
+    path = model.save(tmp_path / "model.pt")
     back = LSTM.load(path)
     test = datasets["chichi"][1]
-    np.testing.assert_array_equal(back.predict(test), seed_protocol.predict(test))
-    assert back.get_params() == seed_protocol.get_params()
+    np.testing.assert_array_equal(back.predict(test), model.predict(test))
+    assert back.get_params() == model.get_params()
     payload = torch.load(path, weights_only=True)
     assert '"package_version"' in payload["config"] and '"input_scaler"' in payload["config"]
 

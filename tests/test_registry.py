@@ -20,8 +20,8 @@ def test_builtin_arx_is_available():
 
 
 def test_unknown_name_lists_the_valid_ones():
-    with pytest.raises(ValueError, match=r"unknown estimator 'armax'; available: \[.*'arx'.*\]"):
-        registry.create("armax")
+    with pytest.raises(ValueError, match=r"unknown estimator 'narmax'; available: \[.*'arx'.*\]"):
+        registry.create("narmax")
 
 
 def test_unknown_parameter_lists_the_valid_ones():

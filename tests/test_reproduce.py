@@ -70,6 +70,10 @@ def test_the_shipped_paper_config_is_valid():
     cfg = load_config(reproduce.paper_config())
     assert cfg.name == "paper" and set(cfg.waves) == {"elcentro", "chichi", "kobe", "artificial"}
     names = {e.name for e in cfg.estimators}
-    assert names == {"arx", "rls", "kalman", "lstm"}
+    assert names == {"arx", "iv", "oe", "armax", "bj", "n4sid", "rls", "kalman", "lstm"}
+    # every registered estimator of the toolkit is in the main job
+    from sysid import registry
+
+    assert {e.type for e in cfg.estimators} == set(registry.ESTIMATORS.builtin())
     assert {p.kind for p in cfg.plants} == {"linear", "nonlinear"}
-    assert len(expand(cfg)) == 2 * 2 * (2 + 4)
+    assert len(expand(cfg)) == 2 * 2 * (2 + 9)

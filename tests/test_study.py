@@ -275,8 +275,8 @@ def test_corrupt_store_is_never_replaced(tmp_path):
     "change, match",
     [
         (
-            ('type = "arx"', 'type = "armax"'),
-            r"study.toml: \[estimators.arx\] type = 'armax' is not an estimator; valid: \['arx'",
+            ('type = "arx"', 'type = "narmax"'),
+            r"study.toml: \[estimators.arx\] type = 'narmax' is not an estimator; valid: \[.*'arx'",
         ),
         (
             ("na = 4", "order = 4"),

@@ -19,7 +19,7 @@ import tempfile
 import warnings
 from pathlib import Path
 
-TUTORIALS = ["tutorial/car_identification.md"]
+TUTORIALS = ["tutorial/car_identification.md", "tutorial/model_structures.md"]
 BLOCK = re.compile(r"```python\n(.*?)```", re.S)
 
 #: printed output of every block, per tutorial page, from the last build

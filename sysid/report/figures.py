@@ -120,8 +120,15 @@ def bode_plot(
     band: tuple[float, float] = (0.1, 15.0),
     title: str = "Identified models vs the sampled plant",
     colors: Mapping[str, str] | None = None,
+    measured: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None,
 ) -> Figure:
-    """|G11| and |G12| (the first output's row) of identified models against the true plant."""
+    """|G11| and |G12| (the first output's row) of identified models against the true plant.
+
+    ``measured`` — ``(freqs, G, radius)`` of the nonparametric estimate from
+    the training data (:mod:`sysid.frequency`) — is drawn as dots with its
+    confidence band; where it is NaN (inputs that cannot separate the paths)
+    the legend says so.
+    """
     fig = Figure(figsize=(10, 4), layout="constrained")
     axes = fig.subplots(1, 2, sharex=True)
     palette = _colors(list(models), colors)
@@ -129,6 +136,19 @@ def bode_plot(
         ax.semilogx(
             freqs, 20 * np.log10(np.abs(true[:, 0, j])), color="k", lw=2, label="true plant"
         )
+        if measured is not None:
+            fm, Gm, rm = measured
+            keep = (fm > 0) & np.isfinite(Gm[:, 0, j])
+            if keep.any():
+                mag = np.abs(Gm[keep, 0, j])
+                low = np.maximum(mag - rm[keep, 0, j], 1e-12)
+                ax.fill_between(fm[keep], 20 * np.log10(low), 20 * np.log10(mag + rm[keep, 0, j]),
+                                color="0.8", lw=0)  # fmt: skip
+                ax.semilogx(fm[keep], 20 * np.log10(mag), ".", ms=3, color="0.3",
+                            label="measured (H1, training data, 95 % band)")  # fmt: skip
+            else:
+                unknown = "measured: not estimable (training inputs singular or silent)"
+                ax.plot([], [], ".", color="0.3", label=unknown)
         for color, (name, G) in zip(palette, models.items(), strict=True):
             ax.semilogx(
                 freqs,

@@ -2,9 +2,10 @@
 
 Every sentence is built from the numbers of :func:`sysid.report.tables.comparison_table`
 and from the estimators' tags, never from their names: *classical* means the
-estimators tagged ``linear`` (ARX, RLS, the Kalman tracker, a plugin's linear
-model), the others are the nonlinear models (the LSTM). The sentences state
-numbers and the comparisons between them; they state no cause.
+estimators tagged ``linear`` (ARX, IV, OE, ARMAX, BJ, N4SID, RLS, the Kalman
+tracker, a plugin's linear model), the others are the nonlinear models (the
+LSTM). The sentences state numbers and the comparisons between them; they
+state no cause.
 """
 
 from __future__ import annotations

@@ -312,13 +312,15 @@ def _figures(
         title = (
             f"Identified models ({sel.protocol} protocol, {sel.plant} plant) vs the sampled plant"
         )
+        measured = art.read_measured_frequency_response(ident_art)
         figs["bode"] = FigureSpec(
             lambda: figures.bode_plot(
-                freqs, true, models, inputs, outputs, band=band, title=title, colors=colors
+                freqs, true, models, inputs, outputs, band=band, title=title, colors=colors,
+                measured=measured,
             ),
-            data_key("bode", true, models, band, title),
+            data_key("bode", true, models, band, title, measured),
             tuple(models),
-        )
+        )  # fmt: skip
     if histories:
         first = next(iter(histories.values()))[2]
         entries = _trajectory_entries(first, inputs, outputs)

@@ -54,6 +54,9 @@ def data_key(*parts: object) -> str:
             for k in sorted(part):
                 h.update(str(k).encode())
                 h.update(data_key(part[k]).encode())
+        elif isinstance(part, (tuple, list)):
+            h.update(f"{type(part).__name__}{len(part)}".encode())
+            h.update(data_key(*part).encode())
         else:
             h.update(repr(part).encode())
     return h.hexdigest()[:24]

@@ -7,7 +7,9 @@ modes — free-run simulation and one-step prediction — and on its training
 data. Its config hash (of everything that determines it, the package version
 included) is its key in the results store: a run already there is skipped.
 
-References are runs too: the identity baseline ŷ = u on every plant, and the
+References are runs too: the identity baseline ŷ = u on every plant (which
+also stores the measured data and the nonparametric frequency response of the
+training data, :mod:`sysid.frequency`), and the
 reference model each plant offers through the plant protocol
 (:meth:`sysid.plant.Plant.reference_model`): a linear plant's own noise-free
 response (``true model``), a nonlinear plant's linearisation (``linearised
@@ -37,6 +39,7 @@ from sysid import __version__, defaults, experiments, registry
 from sysid import artifacts as art
 from sysid.data import IOData, to_json
 from sysid.estimator import score_table
+from sysid.frequency import frequency_response_estimate
 from sysid.plant import Plant, ReferenceModel
 from sysid.study.config import EstimatorSpec, PlantSpec, ProtocolSpec, StudyConfig
 from sysid.study.store import ResultsStore
@@ -284,6 +287,16 @@ def _reference_artifacts(spec: RunSpec, dt: float) -> dict[str, np.ndarray]:
     return {} if G is None else art.frequency_response(freqs, G)
 
 
+def _measured_response(train: IOData) -> dict[str, np.ndarray]:
+    """The nonparametric frequency response of the training data (:mod:`sysid.frequency`).
+
+    NaN where the training inputs cannot separate the paths (the seed's
+    delayed references): the estimate then warns, and the run records it.
+    """
+    est = frequency_response_estimate(train)
+    return art.measured_frequency_response(est.freqs, est.G, est.radius, est.multiple_coherence)
+
+
 def execute(spec: RunSpec) -> dict[str, Any]:
     """Fit and score one run: rows, artifacts, timings and warnings (runs in a worker)."""
     import warnings
@@ -334,6 +347,8 @@ def _execute(spec: RunSpec) -> dict[str, Any]:
                 artifacts[art.INPUT_NAMES] = np.array(test.input_names, dtype=str)
                 artifacts[art.OUTPUT_NAMES] = np.array(test.output_names, dtype=str)
         artifacts.update(_reference_artifacts(spec, dt))
+        if spec.estimator["type"] == REFERENCE_TYPE + IDENTITY:
+            artifacts.update(_measured_response(train))
     else:
         est = _make_estimator(spec)
         t0 = time.perf_counter()

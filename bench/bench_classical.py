@@ -1,0 +1,200 @@
+"""Benchmark: the classical estimators against their peers (issue: the classical estimators).
+
+* **OE** (2 inputs, 2 outputs, nb = nf = 5, nk = 1, N = 4000) against SIPPY's
+  OE (``sippy-unipi``, IPOPT on a multiple-shooting NLP). Data from a known
+  MIMO output-error system with fifth-order paths and 5 % output noise.
+  SIPPY fits its own structure — one denominator per output, shared by both
+  inputs — ours MATLAB's, one F per input (more parameters); each is timed on
+  its own problem, and both losses are printed. Target: <= 0.3 s and >= 10x.
+* **N4SID** (2x2, N = 4000, horizon 20, order 20) against ``nfoursid``
+  (PO-MOESP, ``num_block_rows = 20``, ``rank = 20``) on data from a known
+  20-state system with 1 % output noise. Target: <= 0.1 s and >= 5x.
+* **The measured frequency response** of 4000 samples (2x2, H1, Hann, 50 %
+  overlap, 14 segments of 256) against the same estimate assembled from
+  ``scipy.signal.csd`` for every pair. Target: <= 10 ms.
+
+Every fit runs with one BLAS thread for both sides (``threadpool_limits(1)``,
+as the study's workers run); the OE and N4SID rows are repeated with the
+library default. Run: ``python bench/bench_classical.py``.
+"""
+
+from __future__ import annotations
+
+import time
+import warnings
+
+import common
+import numpy as np
+import pandas as pd
+import scipy.linalg
+import scipy.signal
+from threadpoolctl import threadpool_limits
+
+from estimators import N4SID, OE
+from estimators.statespace import innovations_run
+from sysid import IOData
+from sysid.frequency import frequency_response_estimate
+
+
+def oe_data(n: int = 4000) -> IOData:
+    rng = np.random.default_rng(0)
+    poles = [
+        [0.9 * np.exp(1j * 0.3), 0.9 * np.exp(-1j * 0.3), 0.7 * np.exp(1j), 0.7 * np.exp(-1j), 0.5],
+        [0.85 * np.exp(0.5j), 0.85 * np.exp(-0.5j), 0.6 * np.exp(1.5j), 0.6 * np.exp(-1.5j), 0.3],
+    ]
+    u = rng.standard_normal((n, 2))
+    y = np.zeros((n, 2))
+    for i in range(2):
+        for j in range(2):
+            F = np.real(np.poly(poles[(i + j) % 2]))
+            B = np.random.default_rng(10 * i + j).standard_normal(5)
+            B *= (1.0 if i == j else 0.3) * F.sum() / B.sum()
+            y[:, i] += scipy.signal.lfilter(np.concatenate([[0.0], B]), F, u[:, j])
+    y += 0.05 * np.std(y, axis=0) * rng.standard_normal((n, 2))
+    return IOData(u=u, y=y, dt=0.01)
+
+
+def n4sid_data(n: int = 4000, order: int = 20) -> IOData:
+    rng = np.random.default_rng(0)
+    radius = np.linspace(0.6, 0.95, order // 2)
+    angle = np.linspace(0.2, 2.8, order // 2)
+    blocks = [np.array([[r * np.cos(a), r * np.sin(a)], [-r * np.sin(a), r * np.cos(a)]])
+              for r, a in zip(radius, angle, strict=True)]  # fmt: skip
+    T = rng.standard_normal((order, order))
+    A = T @ scipy.linalg.block_diag(*blocks) @ np.linalg.inv(T)
+    B, C = rng.standard_normal((order, 2)), rng.standard_normal((2, order))
+    u = rng.standard_normal((n, 2))
+    y, _, _ = innovations_run(A, B, C, np.zeros((2, 2)), None, u, None, np.zeros(order))
+    y = y + 0.01 * np.std(y) * rng.standard_normal(y.shape)
+    return IOData(u=u, y=y, dt=0.01)
+
+
+def once(fn) -> float:
+    t0 = time.perf_counter()
+    fn()
+    return time.perf_counter() - t0
+
+
+def bench_oe() -> tuple[list[str], str]:
+    from sippy_unipi import system_identification
+
+    data = oe_data()
+    model = OE(5, 5, 1)
+    with threadpool_limits(limits=1):
+        t_ours = common.best_time(lambda: model.fit(data), repeats=5)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            peer = None
+
+            def run_peer():
+                nonlocal peer
+                peer = system_identification(
+                    data.y.T, data.u.T, "OE", OE_orders=[[[5, 5], [5, 5]], [5, 5], [[0, 0], [0, 0]]]
+                )
+
+            t_peer = once(run_peer)
+    t_default = common.best_time(lambda: model.fit(data), repeats=3)
+    assert peer is not None
+    sim = model.predict(data)
+    k0 = model.n_initial_
+    ours_mse = np.mean((data.y[k0:] - sim[k0:]) ** 2, axis=0)
+    peer_mse = np.mean((data.y.T - np.asarray(peer.Yid)) ** 2, axis=1)
+    ratio = t_peer / t_ours
+    print(f"OE: ours {t_ours:.3f} s (default threads {t_default:.3f} s), SIPPY {t_peer:.2f} s, "
+          f"{ratio:.0f}x; simulation MSE ours {ours_mse}, SIPPY {peer_mse}")  # fmt: skip
+    verdict = "met" if t_ours <= 0.3 and ratio >= 10 else "NOT MET"
+    row = (
+        f"| OE, 2x2, nb = nf = 5, N = 4000 | {t_ours:.3f} | {t_default:.3f} | SIPPY OE (IPOPT) "
+        f"| {t_peer:.2f} | {ratio:.0f}x | <= 0.3 s, >= 10x: **{verdict}** |"
+    )
+    note = (
+        f"OE iterations per output {model.n_iter_}; simulation MSE per output: ours "
+        f"{np.array2string(ours_mse, precision=3)}, SIPPY {np.array2string(peer_mse, precision=3)} "
+        "(SIPPY's model has one denominator per output)."
+    )
+    return [row], note
+
+
+def bench_n4sid() -> list[str]:
+    from nfoursid.nfoursid import NFourSID
+
+    data = n4sid_data()
+    frame = pd.DataFrame(np.hstack([data.u, data.y]), columns=["u1", "u2", "y1", "y2"])
+    model = N4SID(order=20, horizon=20)
+
+    def peer() -> None:
+        nf = NFourSID(frame, output_columns=["y1", "y2"], input_columns=["u1", "u2"],
+                      num_block_rows=20)  # fmt: skip
+        nf.subspace_identification()
+        nf.system_identification(rank=20)
+
+    with threadpool_limits(limits=1):
+        t_ours = common.best_time(lambda: model.fit(data), repeats=5)
+        t_peer = common.best_time(peer, repeats=3)
+    t_default = common.best_time(lambda: model.fit(data), repeats=3)
+    ratio = t_peer / t_ours
+    print(f"N4SID: ours {t_ours:.3f} s (default threads {t_default:.3f} s), nfoursid "
+          f"{t_peer:.3f} s, {ratio:.1f}x")  # fmt: skip
+    verdict = "met" if t_ours <= 0.1 and ratio >= 5 else "NOT MET"
+    return [
+        f"| N4SID, 2x2, N = 4000, horizon 20, order 20 | {t_ours:.3f} | {t_default:.3f} | "
+        f"nfoursid | {t_peer:.3f} | {ratio:.1f}x | <= 0.1 s, >= 5x: **{verdict}** |"
+    ]
+
+
+def scipy_h1(data: IOData, nperseg: int) -> np.ndarray:
+    """H1 from scipy.signal.csd for every pair (the peer)."""
+    nu, ny = data.n_inputs, data.n_outputs
+    kw = {"fs": 1 / data.dt, "nperseg": nperseg, "window": "hann", "noverlap": nperseg // 2}
+    Suu = np.empty((nperseg // 2 + 1, nu, nu), complex)
+    Syu = np.empty((nperseg // 2 + 1, ny, nu), complex)
+    for a in range(nu):
+        for b in range(nu):
+            Suu[:, a, b] = scipy.signal.csd(data.u[:, b], data.u[:, a], **kw)[1]
+        for i in range(ny):
+            Syu[:, i, a] = scipy.signal.csd(data.u[:, a], data.y[:, i], **kw)[1]
+    return Syu @ np.linalg.inv(Suu)
+
+
+def bench_frf() -> list[str]:
+    data = n4sid_data()
+    with threadpool_limits(limits=1):
+        t_ours = common.best_time(lambda: frequency_response_estimate(data, nperseg=256))
+        t_peer = common.best_time(lambda: scipy_h1(data, 256))
+    ours = frequency_response_estimate(data, nperseg=256).G
+    np.testing.assert_allclose(ours[1:], scipy_h1(data, 256)[1:], rtol=1e-8, atol=1e-12)
+    print(f"FRF: ours {t_ours * 1e3:.2f} ms, scipy.signal.csd {t_peer * 1e3:.2f} ms")
+    verdict = "met" if t_ours <= 0.01 else "NOT MET"
+    return [
+        f"| measured FRF (H1), 2x2, N = 4000 | {t_ours * 1e3:.2f} ms | — | scipy.signal.csd H1 "
+        f"| {t_peer * 1e3:.2f} ms | {t_peer / t_ours:.1f}x | <= 10 ms: **{verdict}** |"
+    ]
+
+
+def main() -> None:
+    oe_rows, oe_note = bench_oe()
+    rows = oe_rows + bench_n4sid() + bench_frf()
+    table = "\n".join(rows)
+    body = f"""
+Script: `bench/bench_classical.py`. Machine: {common.machine()}.
+
+Best of several repeats (SIPPY: one run, it takes seconds); ours and the peer
+with one BLAS thread each, as the study's workers run (on this 2-vCPU machine
+a second BLAS thread makes these small factorisations slower, see the
+"default threads" column). OE data: a known MIMO output-error system with
+fifth-order paths and 5 % output noise; N4SID and FRF data: a known 20-state
+2x2 system with 1 % output noise. The FRF estimate agrees with the
+`scipy.signal.csd` assembly to 1e-8.
+
+| task | ours [s] | ours, default threads [s] | peer | peer [s] | speed-up | target |
+|---|---|---|---|---|---|---|
+{table}
+
+{oe_note}
+"""
+    path = common.write_section("classical", "OE, N4SID and the measured FRF vs their peers", body)
+    print(f"wrote {path}")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,70 @@
+"""Box-Jenkins identification: ``y(t) = Σ_j B_j(q)/F_j(q) u_j(t) + C(q)/D(q) e(t)``.
+
+The most general of the common structures (Box and Jenkins 1970; Ljung,
+*System Identification*, 2nd ed., Eq. 4.31; MATLAB ``bj``): the plant G and
+the noise H have their own denominators, so neither biases the other. With
+``C = D = 1`` it is OE. Each output has its own model (multi-input), fitted
+by the engine of :mod:`estimators.pem`: IV4 for B/F, Hannan and Rissanen
+for C/D as the start.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from estimators.pem import PolynomialOrders
+from estimators.pem_init import bj_start
+from estimators.pem_model import PEMData, PredictionErrorModel, output_orders
+
+__all__ = ["BJ"]
+
+
+class BJ(PredictionErrorModel):
+    """MISO-per-output Box-Jenkins model ``y_i = Σ_j B_ij/F_ij u_j + C_i/D_i e_i``.
+
+    Parameters
+    ----------
+    nb, nf, nk : int or array_like (ny, nu)
+        Orders of each B_ij (coefficients after the delay) and F_ij, and the delay.
+    nc, nd : int or array_like (ny,)
+        Orders of each output's noise polynomials C_i and D_i.
+    tol, max_iter :
+        Stopping rule of the minimisation (:class:`~estimators.OE`).
+
+    Attributes
+    ----------
+    See :class:`~estimators.pem_model.PredictionErrorModel`.
+    """
+
+    structure_name = "BJ"
+    order_params = ("nb", "nc", "nd", "nf", "nk")
+
+    def __init__(
+        self,
+        nb: Any = 2,
+        nc: Any = 2,
+        nd: Any = 2,
+        nf: Any = 2,
+        nk: Any = 1,
+        tol: float = 1e-8,
+        max_iter: int = 200,
+    ) -> None:
+        self.nb = nb
+        self.nc = nc
+        self.nd = nd
+        self.nf = nf
+        self.nk = nk
+        self.tol = tol
+        self.max_iter = max_iter
+
+    @classmethod
+    def _conformance_params(cls) -> list[dict[str, Any]]:
+        return [{"nb": 2, "nc": 1, "nd": 1, "nf": 2, "nk": 1}]
+
+    def _output_orders(self, ny: int, nu: int) -> list[PolynomialOrders]:
+        return output_orders(ny, nu, nb=self.nb, nc=self.nc, nd=self.nd, nf=self.nf, nk=self.nk)
+
+    def _start(self, orders: PolynomialOrders, data: PEMData) -> np.ndarray:
+        return bj_start(orders, data)

@@ -1,0 +1,466 @@
+"""Subspace identification of a MIMO state-space model (N4SID, MOESP and CVA weightings).
+
+From block Hankel matrices of the data — ``i = horizon`` block rows of past
+inputs and outputs ``W_p = [U_p; Y_p]``, future inputs ``U_f`` and outputs
+``Y_f`` — the oblique projection of the future outputs onto the past along
+the future inputs (Van Overschee & De Moor, *Subspace Identification for
+Linear Systems*, 1996, Theorem 2)
+
+.. math::
+
+    O_i = Y_f /_{U_f} W_p = \\Gamma_i \\hat X_i
+
+is the extended observability matrix Γᵢ times the states of a bank of Kalman
+filters. With the weights of the unifying theorem (their Sec. 4.3.4) the
+SVD of ``W_1 O_i W_2`` reveals the order: N4SID ``W_1 = W_2 = I``; MOESP
+``W_1 = I, W_2 = Π_{U_f^⊥}``; CVA ``W_1 = (Y_f Π_{U_f^⊥} Y_fᵀ)^{-1/2},
+W_2 = Π_{U_f^⊥}`` (its singular values are canonical correlations). All
+three are computed from one LQ factorisation of the stacked Hankel data.
+
+Then, in that basis:
+
+1. ``C`` is the first block row of Γᵢ and ``A`` solves the shift invariance
+   ``Γᵢ[first i-1 blocks] A = Γᵢ[last i-1 blocks]`` by least squares
+   (``enforce_stability``: Maciejowski's zero-padded shift, which gives a
+   stable A, when the plain one is not);
+2. ``B``, ``D`` and one initial state per experiment by linear least squares
+   on the output equation ``y(t) = C Aᵗ x₀ + Σ C A^{t-1-τ} B u(τ) + D u(t)``
+   (the regressors are convolutions, computed by FFT) — the simulation error
+   of the deterministic part, consistent under output noise;
+3. ``K`` of the noise model from what the simulation leaves: a long vector
+   autoregression of the residuals estimates the innovations, and K follows
+   by least squares (two-stage, as Hannan and Rissanen do for ARMA models);
+   a K whose predictor is unstable is replaced by the stabilising Kalman
+   gain of the same noise spectrum.
+
+Example
+-------
+>>> from estimators import N4SID
+>>> model = N4SID(horizon=20).fit([exp1, exp2])           # doctest: +SKIP
+>>> model.order_, model.singular_values_[:25]             # doctest: +SKIP
+>>> print(model.summary())                                # doctest: +SKIP
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import warnings
+from typing import Any
+
+import numpy as np
+import scipy.fft
+import scipy.linalg
+
+from estimators.statespace import (
+    NORMAL_EQUATIONS_CONDITION,
+    StateSpaceModel,
+    _impulse,
+    least_squares,
+)
+from sysid.data import IOData
+from sysid.exceptions import RankDeficientWarning, UnstableModelWarning
+from sysid.tags import EstimatorTags
+
+__all__ = ["N4SID", "WEIGHTINGS", "gap_order", "singular_value_plot"]
+
+#: The weightings of the unifying theorem (module docstring).
+WEIGHTINGS = ("moesp", "cva", "n4sid")
+
+
+def gap_order(singular_values: np.ndarray, max_order: int) -> int:
+    """The order at the largest gap of the singular values: ``argmax_n σ_n / σ_{n+1}``.
+
+    Candidates are 1 to ``max_order``; singular values at round-off (below
+    1e-14 of the largest) count as that floor, so that the ratios among
+    numerical zeros are never the largest gap.
+    """
+    s = np.asarray(singular_values, dtype=float)
+    if s.size < 2 or s[0] <= 0:
+        return 1
+    floor = s[0] * 1e-14
+    s = np.maximum(s, floor)
+    top = min(max_order, s.size - 1)
+    ratios = s[:top] / s[1 : top + 1]
+    return int(np.argmax(ratios)) + 1
+
+
+def _hankel(x: np.ndarray, rows: int, cols: int) -> np.ndarray:
+    """Block Hankel matrix (rows · channels, cols) of ``x`` (N, channels)."""
+    m = x.shape[1]
+    view = np.lib.stride_tricks.sliding_window_view(x, rows, axis=0)[:cols]  # (cols, m, rows)
+    return np.ascontiguousarray(view.transpose(2, 1, 0).reshape(rows * m, cols))
+
+
+class N4SID(StateSpaceModel):
+    """MIMO subspace identification: a state-space model ``(A, B, C, D, K)`` (module docstring).
+
+    Parameters
+    ----------
+    order : int, optional
+        Number of states. None: chosen at the largest gap of the singular
+        values (:func:`gap_order`, between 1 and ``max_order``); the values
+        are kept in ``singular_values_`` so the choice can be checked
+        (:func:`singular_value_plot`, :meth:`summary`).
+    horizon : int
+        Block rows ``i`` of the past and of the future Hankel matrices. The
+        order can be at most ``(horizon - 1) · ny``; more rows cost time and
+        need more data (each experiment needs more than ``2 · horizon`` samples).
+    weighting : {"moesp", "cva", "n4sid"}
+        The weights ``W_1, W_2`` of the SVD (module docstring).
+    max_order : int, optional
+        Largest order considered when ``order`` is None (default
+        ``(horizon - 1) · ny``).
+    feedthrough : bool
+        Estimate a direct term D (False: D = 0, as for a sampled strictly
+        proper plant and an ARX model with ``nk = 1``; MATLAB's default).
+    enforce_stability : bool
+        When the identified A has a pole on or outside the unit circle, use
+        the stable shift estimate (Maciejowski 1995) instead; without it an
+        unstable A is kept and reported (``spectral_radius_``,
+        :class:`~sysid.exceptions.UnstableModelWarning`).
+    noise_model : bool
+        Estimate the Kalman gain K (False: K = 0, an output-error model whose
+        one-step prediction is its simulation).
+
+    Attributes
+    ----------
+    A_, B_, C_, D_, K_ : ndarray
+        The innovations form (:mod:`estimators.statespace`).
+    noise_covariance_ : ndarray (ny, ny)
+        Covariance of the innovations e(t).
+    order_ : int
+        The number of states fitted.
+    singular_values_ : ndarray
+        Singular values of ``W_1 O_i W_2`` (normalised by the number of
+        Hankel columns), whose gap reveals the order.
+    stabilized_ : bool
+        True when ``enforce_stability`` replaced an unstable A.
+    kalman_note_ : str
+        How K was obtained (or why it is zero).
+    """
+
+    def __init__(
+        self,
+        order: int | None = None,
+        horizon: int = 20,
+        weighting: str = "moesp",
+        max_order: int | None = None,
+        feedthrough: bool = False,
+        enforce_stability: bool = False,
+        noise_model: bool = True,
+    ) -> None:
+        self.order = order
+        self.horizon = horizon
+        self.weighting = weighting
+        self.max_order = max_order
+        self.feedthrough = feedthrough
+        self.enforce_stability = enforce_stability
+        self.noise_model = noise_model
+
+    def __sysid_tags__(self) -> EstimatorTags:
+        """Linear, an LTI model, fitted by a subspace method."""
+        return dataclasses.replace(super().__sysid_tags__(), error_criterion="subspace")
+
+    @classmethod
+    def _conformance_params(cls) -> list[dict[str, Any]]:
+        return [{"order": 4, "horizon": 8}, {"horizon": 8, "weighting": "cva"}]
+
+    def _validate_params(self) -> None:
+        def integer(name: str, low: int, value: object) -> None:
+            if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < low:
+                raise ValueError(f"{name} must be an integer >= {low}; got {value!r}")
+
+        if self.order is not None:
+            integer("order", 1, self.order)
+        integer("horizon", 2, self.horizon)
+        if self.max_order is not None:
+            integer("max_order", 1, self.max_order)
+        if self.weighting not in WEIGHTINGS:
+            raise ValueError(f"weighting must be one of {list(WEIGHTINGS)}; got {self.weighting!r}")
+        for name in ("feedthrough", "enforce_stability", "noise_model"):
+            if not isinstance(getattr(self, name), bool):
+                raise TypeError(f"{name} must be True or False; got {getattr(self, name)!r}")
+
+    # ------------------------------------------------------------------ fit
+    def _fit(self, experiments: list[IOData]) -> None:
+        i = int(self.horizon)
+        first = experiments[0]
+        m, ny = first.n_inputs, first.n_outputs
+        limit = (i - 1) * ny
+        if self.order is not None and self.order > limit:
+            raise ValueError(
+                f"order = {self.order} needs horizon > order / ny + 1 = {self.order / ny + 1:g}: "
+                f"with horizon = {i} and {ny} outputs the order can be at most {limit}"
+            )
+        short = [k for k, e in enumerate(experiments) if e.n_samples <= 2 * i]
+        if short:
+            raise ValueError(
+                f"N4SID(horizon={i}) needs more than {2 * i} samples per experiment; experiments "
+                f"{short} have {[experiments[k].n_samples for k in short]}"
+            )
+        cols = sum(e.n_samples - 2 * i + 1 for e in experiments)
+        rows = 2 * i * (m + ny)
+        if cols < rows:
+            raise ValueError(
+                f"N4SID(horizon={i}) on {m} inputs and {ny} outputs builds Hankel matrices of "
+                f"{rows} rows; the data give only {cols} columns (need at least {rows}): give "
+                "more data or a shorter horizon"
+            )
+        L = self._lq(experiments, i)
+        s, U1, W1_inv = self._weighted_svd(L, i, m, ny)
+        self.singular_values_ = s
+        top = limit if self.max_order is None else min(int(self.max_order), limit)
+        n = int(self.order) if self.order is not None else gap_order(s, top)
+        gamma = (W1_inv @ U1[:, :n]) * np.sqrt(s[:n])
+        A, C, stabilized = self._shift(gamma, ny, n)
+        inputs = [np.asarray(e.u, dtype=np.float64) for e in experiments]
+        outputs = [np.asarray(e.y, dtype=np.float64) for e in experiments]
+        impulses = [_impulse(A, C, e.n_samples) for e in experiments]
+        self._spectra: dict[tuple[int, int], np.ndarray] = {}  # FFTs of the impulses, reused
+        for k, imp in enumerate(impulses):
+            if not np.all(np.isfinite(imp)):
+                raise ValueError(
+                    "N4SID: the identified A is unstable enough that C Aᵗ overflows over the "
+                    f"{experiments[k].n_samples} samples of experiment {k}; use "
+                    "enforce_stability=True, another order or horizon"
+                )
+        B, D, residuals, x0s = self._output_lsq(
+            A, C, inputs, outputs, self.feedthrough, "B, D", impulses
+        )
+        self.order_ = n
+        self.stabilized_ = stabilized
+        self.A_, self.B_, self.C_, self.D_ = A, B, C, D
+        self.K_, self.noise_covariance_, self.kalman_note_ = self._kalman_gain(
+            residuals, outputs, impulses
+        )
+        del self._spectra
+        self._calibrate_window(experiments, x0s)
+
+    def _lq(self, experiments: list[IOData], i: int) -> np.ndarray:
+        """L of the LQ factorisation of ``[U_f; U_p; Y_p; Y_f] / √j``."""
+        blocks = []
+        for e in experiments:
+            j = e.n_samples - 2 * i + 1
+            U = _hankel(np.asarray(e.u, dtype=np.float64), 2 * i, j)
+            Y = _hankel(np.asarray(e.y, dtype=np.float64), 2 * i, j)
+            mi, li = e.n_inputs * i, e.n_outputs * i
+            blocks.append(np.vstack([U[mi:], U[:mi], Y[:li], Y[li:]]))
+        H = np.hstack(blocks)
+        H /= math.sqrt(H.shape[1])
+        # L Lᵀ = H Hᵀ: from the Cholesky factor of the Gram matrix when that loses no
+        # accuracy (noisy data, well conditioned), from the QR factor of Hᵀ otherwise
+        gram = H @ H.T
+        try:
+            U = scipy.linalg.cholesky(gram, lower=False, check_finite=False)
+            rcond, info = scipy.linalg.lapack.dpocon(U, np.abs(gram).sum(axis=0).max())
+            if info == 0 and rcond > 0 and 1.0 / rcond <= NORMAL_EQUATIONS_CONDITION:
+                return U.T
+        except np.linalg.LinAlgError:
+            pass
+        R = np.asarray(np.linalg.qr(H.T, mode="r"))
+        return R[: H.shape[0]].T
+
+    def _weighted_svd(
+        self, L: np.ndarray, i: int, m: int, ny: int
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Singular values and left vectors of ``W_1 O_i W_2``, and ``W_1⁻¹``."""
+        mi, li = m * i, ny * i
+        p = mi + (mi + li)  # end of the past rows
+        L21, L22 = L[mi:p, :mi], L[mi:p, mi:p]
+        L32, L33 = L[p:, mi:p], L[p:, p:]
+        W1_inv = np.eye(li)
+        if self.weighting == "moesp":
+            target = L32
+        elif self.weighting == "n4sid":
+            target = L32 @ np.linalg.pinv(L22) @ np.hstack([L21, L22])
+        else:  # cva: W1 = (Y_f Π⊥ Y_fᵀ)^(-1/2), a pseudo-inverse root where it is singular
+            cov = L32 @ L32.T + L33 @ L33.T
+            w, V = np.linalg.eigh(cov)
+            keep = w > w.max() * 1e-12
+            root = np.where(keep, np.sqrt(np.where(keep, w, 1.0)), 0.0)
+            inv_root = np.where(keep, 1.0 / np.where(keep, root, 1.0), 0.0)
+            W1 = (V * inv_root) @ V.T
+            W1_inv = (V * root) @ V.T
+            target = W1 @ L32
+        U1, s, _ = np.linalg.svd(target, full_matrices=False)
+        return s, U1, W1_inv
+
+    def _shift(self, gamma: np.ndarray, ny: int, n: int) -> tuple[np.ndarray, np.ndarray, bool]:
+        C = gamma[:ny].copy()
+        A = np.linalg.lstsq(gamma[:-ny], gamma[ny:], rcond=None)[0]
+        if not self.enforce_stability or np.max(np.abs(np.linalg.eigvals(A))) < 1.0:
+            return A, C, False
+        padded = np.vstack([gamma[ny:], np.zeros((ny, n))])
+        A = np.linalg.lstsq(gamma, padded, rcond=None)[0]
+        return A, C, True
+
+    def _output_lsq(
+        self,
+        A: np.ndarray,
+        C: np.ndarray,
+        signals: list[np.ndarray],
+        targets: list[np.ndarray],
+        feedthrough: bool,
+        what: str,
+        impulses: list[np.ndarray],
+    ) -> tuple[np.ndarray, np.ndarray, list[np.ndarray], list[np.ndarray]]:
+        """Least squares for G (and D) in ``r(t) = C Aᵗ x₀ + Σ C A^{t-1-τ} G s(τ) + D s(t)``.
+
+        One initial state per experiment is estimated with them. The
+        regressors are convolutions of the impulse response ``C Aᵗ``
+        (``impulses``, one per experiment) with each signal, computed by FFT.
+        Returns ``(G, D, residuals, initial states)``.
+        """
+        n, ny = A.shape[0], C.shape[0]
+        m = signals[0].shape[1]
+        nd = ny * m if feedthrough else 0
+        n_x0 = n * len(signals)
+        blocks, rhs = [], []
+        for k, (sig, target) in enumerate(zip(signals, targets, strict=True)):
+            N = sig.shape[0]
+            impulse = impulses[k]
+            size = scipy.fft.next_fast_len(2 * N - 1, real=True)
+            key = (id(impulse), size)
+            if key not in self._spectra:
+                self._spectra[key] = scipy.fft.rfft(impulse.reshape(N, ny * n), size, axis=0)
+            spectrum = self._spectra[key]
+            sig_spec = scipy.fft.rfft(sig, size, axis=0)
+            conv = scipy.fft.irfft(spectrum[:, :, None] * sig_spec[:, None, :], size, axis=0)[
+                :N
+            ]  # Σ_k C A^k s(t-k), (N, ny·n, m)
+            phi = np.zeros((N, ny, n_x0 + n * m + nd))
+            phi[:, :, k * n : (k + 1) * n] = impulse
+            phi[1:, :, n_x0 : n_x0 + n * m] = conv[:-1].reshape(N - 1, ny, n * m)
+            if feedthrough:
+                for p in range(ny):
+                    phi[:, p, n_x0 + n * m + p * m : n_x0 + n * m + (p + 1) * m] = sig
+            blocks.append(phi.reshape(N * ny, -1))
+            rhs.append(target.reshape(-1))
+        phi_all = np.vstack(blocks)
+        target_all = np.concatenate(rhs)
+        theta, rank = least_squares(phi_all, target_all)
+        if rank < phi_all.shape[1]:
+            warnings.warn(
+                f"N4SID: the least-squares problem for {what} and the initial states has rank "
+                f"{rank} < {phi_all.shape[1]} unknowns: the data do not excite every state; "
+                "the minimum-norm solution is used",
+                RankDeficientWarning,
+                stacklevel=5,
+            )
+        resid = (target_all - phi_all @ theta).reshape(-1, ny)
+        bounds = np.cumsum([0] + [sig.shape[0] for sig in signals])
+        G = theta[n_x0 : n_x0 + n * m].reshape(n, m)
+        D = theta[n_x0 + n * m :].reshape(ny, m) if feedthrough else np.zeros((ny, m))
+        residuals = [resid[bounds[k] : bounds[k + 1]] for k in range(len(signals))]
+        x0s = [theta[k * n : (k + 1) * n] for k in range(len(signals))]
+        return G, D, residuals, x0s
+
+    def _kalman_gain(
+        self, residuals: list[np.ndarray], outputs: list[np.ndarray], impulses: list[np.ndarray]
+    ) -> tuple[np.ndarray, np.ndarray, str]:
+        """K of the noise model ``H = C (zI - A)⁻¹ K + I`` from what the simulation leaves.
+
+        The simulation residual ``r = y - ŷ_sim`` is the noise ``H e``. A
+        long vector autoregression of r (order ``horizon``) estimates the
+        innovations ê; K then follows by least squares from
+        ``r(t) - ê(t) = C Aᵗ x₀ + Σ C A^{t-1-τ} K ê(τ)`` (two-stage, in the
+        manner of Hannan and Rissanen). White output noise gives K ≈ 0 — a
+        predictor no worse than the simulation. A K whose predictor
+        ``A - K C`` is unstable is replaced by the stabilising Kalman gain of
+        the same noise spectrum (discrete Riccati equation).
+        """
+        A, C = self.A_, self.C_
+        n, ny = A.shape[0], C.shape[0]
+        zero = np.zeros((n, ny))
+        r_all = np.vstack(residuals)
+        power = float(np.mean(r_all**2))
+        scale = max(float(np.mean(np.vstack(outputs) ** 2)), 1e-300)
+        if not self.noise_model:
+            return zero, np.cov(r_all.T).reshape(ny, ny), "noise_model=False: K = 0"
+        if power <= 1e-14 * scale:
+            cov = r_all.T @ r_all / len(r_all)
+            return zero, cov, "K = 0: the simulation residuals are zero to round-off"
+        p = int(self.horizon)
+        innovations, targets = [], []
+        for r in residuals:
+            lags = np.zeros((r.shape[0], p * ny))
+            for k in range(1, p + 1):
+                lags[k:, (k - 1) * ny : k * ny] = r[:-k]
+            coef = least_squares(lags[p:], r[p:])[0]
+            e_hat = r - lags @ coef
+            innovations.append(e_hat)
+            targets.append(r - e_hat)
+        K, _, _, _ = self._output_lsq(A, C, innovations, targets, False, "K", impulses)
+        e_all = np.vstack(innovations)
+        cov = e_all.T @ e_all / len(e_all)
+        note = "K by least squares on the innovations of a long autoregression of the residuals"
+        if np.max(np.abs(np.linalg.eigvals(A - K @ C))) >= 1.0:
+            try:
+                with warnings.catch_warnings():
+                    warnings.simplefilter("ignore")
+                    P = scipy.linalg.solve_discrete_are(A.T, C.T, K @ cov @ K.T, cov, s=K @ cov)
+                innov = C @ P @ C.T + cov
+                K = (A @ P @ C.T + K @ cov) @ np.linalg.inv(innov)
+                cov = (innov + innov.T) / 2
+                note += "; made stabilising by the Riccati equation"
+            except (np.linalg.LinAlgError, ValueError) as exc:
+                warnings.warn(
+                    f"N4SID: the noise model's predictor is unstable and the Riccati equation "
+                    f"has no stabilising solution ({exc}); K = 0, so one-step prediction "
+                    "equals simulation",
+                    UnstableModelWarning,
+                    stacklevel=5,
+                )
+                return zero, cov, f"K = 0: no stabilising Kalman gain ({exc})"
+        return K, cov, note
+
+    def _initial_window(self) -> int:
+        n, ny = self.A_.shape[0], self.C_.shape[0]
+        return max(10, 2 * math.ceil(n / ny))
+
+    # -------------------------------------------------------------- results
+    def summary(self) -> str:
+        """The order, the singular values around it, stability and the noise model."""
+        self._check_fitted()
+        s = self.singular_values_
+        n = self.order_
+        shown = s[: min(s.size, max(2 * n, n + 6))]
+        marks = [
+            f"{k + 1:>3}  {v / s[0]:.3e}" + ("   <- order" if k + 1 == n else "")
+            for k, v in enumerate(shown)
+        ]
+        lines = [
+            "N4SID state-space model (innovations form)",
+            f"  weighting: {self.weighting}, horizon: {self.horizon}, "
+            f"order: {n} ({'given' if self.order is not None else 'largest singular-value gap'})",
+            f"  inputs: {list(self.input_names_)}, outputs: {list(self.output_names_)}, "
+            f"dt = {self.dt_} s",
+            f"  feedthrough D: {'estimated' if self.feedthrough else 'zero'}; {self.kalman_note_}",
+            "  singular values (relative to the largest):",
+            *("    " + m for m in marks),
+            f"  {self._stability_line()}" + (" (stability enforced)" if self.stabilized_ else ""),
+            f"  Excitation: {self.excitation_.summary()}.",
+        ]
+        return "\n".join(lines)
+
+
+def singular_value_plot(model: N4SID, ax: Any = None) -> Any:
+    """The singular values of a fitted :class:`N4SID` on a log scale, the chosen order marked."""
+    from matplotlib.figure import Figure
+
+    model._check_fitted()
+    fig = None
+    if ax is None:
+        fig = Figure(figsize=(6, 3.5), layout="constrained")
+        ax = fig.subplots()
+    s = model.singular_values_ / model.singular_values_[0]
+    k = np.arange(1, s.size + 1)
+    ax.semilogy(k, s, "o-", ms=3, lw=0.8)
+    ax.axvline(model.order_ + 0.5, color="tab:red", ls="--", lw=1, label=f"order {model.order_}")
+    ax.set_xlabel("index")
+    ax.set_ylabel("singular value / largest")
+    ax.set_title(f"N4SID ({model.weighting}, horizon {model.horizon}) singular values")
+    ax.grid(alpha=0.3, which="both")
+    ax.legend(fontsize=8)
+    return fig if fig is not None else ax.figure
