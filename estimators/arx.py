@@ -40,6 +40,8 @@ __all__ = ["ARX", "ARXResult", "simulation_loss_db"]
 
 #: Automatic orders take the smallest candidate this close (dB) to the best validation error.
 PARSIMONY_DB = 0.5
+#: Validation errors below this (dB) are round-off: candidates there count as equally good.
+ROUND_OFF_DB = -200.0
 
 
 class ARX(PolynomialModel):
@@ -254,7 +256,8 @@ class ARX(PolynomialModel):
                 f"fitted and simulated; notes: {sorted(set(table['note']) - {''})}"
             )
         # the smallest order within PARSIMONY_DB of the best: no order that buys nothing
-        good = finite[finite["validation_db"] <= finite["validation_db"].min() + PARSIMONY_DB]
+        loss = np.maximum(finite["validation_db"], ROUND_OFF_DB)
+        good = finite[loss <= loss.min() + PARSIMONY_DB]
         best = good.iloc[0]
         return int(best["na"]), int(best["nb"]), int(self.nk)
 

@@ -40,7 +40,13 @@ designed input to identify the 2x2 plant.
 the training and the test half hold real motion.
 
 **Measurement noise** (``snr_db``): white Gaussian noise added to y with a
-standard deviation of rms(y) · 10^(-snr/20) per output, seeded.
+standard deviation of rms(y) · 10^(-snr/20) per output, seeded. The SNR holds
+on the part that is scored: :func:`wave_datasets` sets it per output channel
+on the training part and on the test part separately (each from its own
+rms), so a quiet coda is not scored at a lower SNR than stated;
+:func:`simulate_wave` (a whole record) sets it on the whole record. The
+clean outputs are the same call with ``snr_db=None``
+(:func:`noisy_split` adds the noise to a clean pair).
 """
 
 from __future__ import annotations
@@ -48,7 +54,7 @@ from __future__ import annotations
 import hashlib
 import math
 from collections.abc import Sequence
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -67,6 +73,7 @@ __all__ = [
     "DatasetConfig",
     "add_measurement_noise",
     "identification_experiment",
+    "noisy_split",
     "simulate_wave",
     "taper",
     "wave_datasets",
@@ -247,6 +254,25 @@ def add_measurement_noise(
     return y + rng.standard_normal(y.shape) * rms * 10 ** (-snr_db / 20)
 
 
+def noisy_split(
+    pair: tuple[IOData, IOData], snr_db: float | None, seed: int, wave: str
+) -> tuple[IOData, IOData]:
+    """A clean (train, test) pair with measurement noise at ``snr_db`` on each part's own rms.
+
+    Seeded by ``seed`` and the wave's position among the paper waves, so the
+    same settings always give the same noise; ``snr_db=None`` returns the pair.
+    """
+    if snr_db is None:
+        return pair
+    index = list(PAPER_WAVES).index(wave) if wave in PAPER_WAVES else 0
+    out = []
+    for part, data in enumerate(pair):
+        rng = np.random.default_rng([seed, index, 7919, part])
+        meta = {**data.meta, "snr_db": snr_db}
+        out.append(data.replace(y=add_measurement_noise(data.y, snr_db, rng), meta=meta))
+    return out[0], out[1]
+
+
 def _check_plant(plant: object, where: str) -> Plant:
     if not isinstance(plant, Plant):
         raise TypeError(
@@ -323,6 +349,7 @@ def wave_datasets(
     cfg = config or DatasetConfig()
     cfg.validate()
     _check_plant(plant, "wave_datasets")
+    snr, cfg = cfg.snr_db, replace(cfg, snr_db=None)  # noise goes on each part (docstring)
     names = list(PAPER_WAVES) if include is None else list(include)
     unknown = [w for w in names if w not in PAPER_WAVES]
     if unknown:
@@ -349,7 +376,7 @@ def wave_datasets(
             data = simulate_wave(plant, wave, cfg, meta=meta, **simulate_options)
             if path is not None:
                 data.save(path)
-        out[wave] = data.split(cfg.split)
+        out[wave] = noisy_split(data.split(cfg.split), snr, cfg.seed, wave)
     return out
 
 

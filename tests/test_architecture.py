@@ -222,9 +222,9 @@ def test_the_toolkit_registers_its_own_through_entry_points():
     from sysid import registry
 
     assert set(registry.ESTIMATORS.builtin()) == {
-        "armax", "arx", "bj", "iv", "kalman", "lstm", "n4sid", "oe", "rls",
+        "armax", "arx", "bj", "iv", "kalman", "lstm", "n4sid", "oe", "order-search", "rls",
     }  # fmt: skip
-    assert set(registry.PLANTS.builtin()) == {"coupled_pair", "linear", "nonlinear"}
+    assert set(registry.PLANTS.builtin()) == {"coupled_pair", "linear", "nonlinear", "realistic"}
     assert set(registry.REPORTS.builtin()) == {"plant", "synthetic", "tracking"}
     text = (ROOT / "pyproject.toml").read_text()
     for value in ("estimators.arx:ARX", "plants.dual_table:DualTable.from_config"):

@@ -118,7 +118,7 @@ def test_estimators_command(capsys):
 def test_plants_command_and_simulating_any_registered_plant(capsys, tmp_path):
     assert main(["plants"]) == 0
     listed = {line.split()[0]: line for line in capsys.readouterr().out.splitlines()}
-    assert set(listed) == {"coupled_pair", "linear", "nonlinear"}
+    assert set(listed) == {"coupled_pair", "linear", "nonlinear", "realistic"}
     assert "plants.dual_table:DualTable.from_config(table, table2, specimen" in listed["linear"]
     out = tmp_path / "pair.npz"
     args = ["simulate", "--wave", "kobe", "--plant", "coupled_pair", "--out", str(out)]

@@ -164,7 +164,11 @@ def test_a_users_plant_runs_in_a_study_and_its_report(tmp_path, monkeypatch):
     assert set(test["estimator"]) == {"identity", "true model", "arx"}
     report = compute_report(store)
     assert report.dt == 0.02 and report.main_plant == "resonators"
-    assert report.figures["bode"].series == ("arx",)
+    bode = [k for k in report.figures if k.startswith("bode_resonators")]
+    assert len(bode) == 1 and report.figures[bode[0]].series == ("arx",)
+    freq = report.tables["frequency"]
+    arx = freq[(freq["estimator"] == "arx") & (freq["plant"] == "resonators")]
+    assert (arx.filter(like="G").to_numpy() < -100).all()  # every path of the true plant
     # through the whole pipeline, the identified frequency response is the true one
     from sysid import artifacts as art
     from sysid.study import ResultsStore

@@ -117,19 +117,28 @@ def test_figures_and_page(report):
     names = {p.name for p in paths}
     for wave in ("elcentro", "chichi", "kobe", "artificial"):
         assert f"mini_{wave}_overlay.png" in names and f"mini_{wave}_spectrum.png" in names
-    for name in ("mini_bode.png", "mini_trajectories.png", "mini_training_loss.png", "mini.md"):
+    for name in (
+        "mini_bode_linear_seed.png", "mini_bode_nonlinear_seed.png", "mini_trajectories.png",
+        "mini_training_loss.png", "mini.md", "mini_frequency_errors.csv",
+    ):  # fmt: skip
         assert name in names
     page = (out / "mini.md").read_text()
     for needle in (
+        "## The plants",
         "## What the numbers show",
-        "classical",
-        "correlation alone flatters",
-        "one-step figure must never be read as a simulation figure",
+        "## Best estimator per training and test condition",
+        "## Off the training input relation",
+        "## With sensor noise",
+        "## The 2x2 plant in the frequency domain",
+        "## Orders chosen",
+        "the best classical model beats the LSTM",
+        "every number says which it is",
         "## The seed's Supplementary Table 2",
-        "figures/mini_bode.png",
+        "cannot separate the two transfer paths",
+        "figures/mini_bode_linear_seed.png",
         "stand-in",
     ):
-        assert needle in page
+        assert needle in page, needle
     for p in paths:
         assert p.stat().st_size > 0
 

@@ -54,7 +54,7 @@ def test_reproduce_runs_the_study_from_a_config_and_reuses_the_store(tmp_path):
         out=tmp_path / "out", parts=("paper",), config=cfg, store=store, progress=False
     )
     assert (tmp_path / "out" / "paper_reproduction.md") in paths
-    assert (tmp_path / "out" / "paper_reproduction_results.csv").exists()
+    assert (tmp_path / "out" / "paper_reproduction_results.csv.gz").exists()
     again = reproduce.run(
         out=tmp_path / "out2", parts=("paper",), config=cfg, store=store, progress=False
     )
@@ -74,6 +74,13 @@ def test_the_shipped_paper_config_is_valid():
     # every registered estimator of the toolkit is in the main job
     from sysid import registry
 
-    assert {e.type for e in cfg.estimators} == set(registry.ESTIMATORS.builtin())
-    assert {p.kind for p in cfg.plants} == {"linear", "nonlinear"}
-    assert len(expand(cfg)) == 2 * 2 * (2 + 9)
+    searched = {e.params.get("estimator", e.type) for e in cfg.estimators}
+    assert searched | {"order-search"} == set(registry.ESTIMATORS.builtin())
+    # orders are chosen, never fixed: ARX by its own search, the others by OrderSearch
+    fixed = [e.name for e in cfg.estimators if e.type not in ("order-search", "lstm")]
+    assert fixed == ["arx"] and cfg.estimators[0].params["na"] == "auto"
+    assert {p.kind for p in cfg.plants} == {"linear", "realistic", "nonlinear"}
+    assert cfg.snr_db == (None, 40, 30)
+    assert [t.name for t in cfg.tests] == ["seed", "components", "delay-200ms", "designed"]
+    # 3 plants x 2 protocols x 3 noise levels, each with 2 references and 9 estimators
+    assert len(expand(cfg)) == 3 * 2 * 3 * (2 + 9)

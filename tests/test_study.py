@@ -100,9 +100,13 @@ def test_tidy_table_and_rows(fast_results):
     _, _, df = fast_results
     assert list(df.columns) == list(COLUMNS)
     test = df[df["split"] == "test"]
-    # every (estimator, wave, table, mode, metric) once
-    counts = test.groupby(["estimator", "wave", "table", "mode", "metric"]).size()
+    # every (estimator, test, target, wave, table, mode, metric) once
+    keys = ["estimator", "test", "target", "wave", "table", "mode", "metric"]
+    counts = test.groupby(keys).size()
     assert (counts == 1).all()
+    assert set(test["target"]) == {"measured", "clean"}
+    assert set(test["test"]) == {"as-trained"}  # the test condition of a study that names none
+    assert set(df[df["split"] == "train"]["test"]) == {"train"}
     assert set(test["estimator"]) == {"identity", "true model", "arx", "rls", "lstm"}
     assert set(test["mode"]) == {"simulation", "one-step"}
     assert set(test["metric"]) == {
@@ -157,7 +161,7 @@ def test_interrupted_study_resumes_without_loss_or_duplicates(
         resumed[VALUE_COLS].reset_index(drop=True), reference[VALUE_COLS].reset_index(drop=True)
     )
     assert not resumed.duplicated(
-        subset=["config_hash", "wave", "table", "mode", "split", "metric"]
+        subset=["config_hash", "test", "target", "wave", "table", "mode", "split", "metric"]
     ).any()
 
 
@@ -206,7 +210,7 @@ def test_killed_process_resumes(tmp_path):
         df = db.results()
         assert len(db.finished()) == 5
     assert not df.duplicated(
-        subset=["config_hash", "wave", "table", "mode", "split", "metric"]
+        subset=["config_hash", "test", "target", "wave", "table", "mode", "split", "metric"]
     ).any()
     assert df.groupby("config_hash").size().nunique() <= 2  # references have no training rows
 
@@ -300,7 +304,7 @@ def test_corrupt_store_is_never_replaced(tmp_path):
         ),
         (
             ('kind = "linear"', 'kind = "quantum"'),
-            r"kind = 'quantum'; valid: \['coupled_pair', 'linear', 'nonlinear'\]",
+            r"kind = 'quantum'; valid: \['coupled_pair', 'linear', 'nonlinear', 'realistic'\]",
         ),
         (
             ('train = "elcentro"', 'train = "elcentro"\ninput = "noise"'),

@@ -6,7 +6,11 @@ Computing, plotting and writing are kept apart:
 * :mod:`sysid.report.figures` — the ``*_plot`` functions that draw it;
 * :func:`write_report` — compute, plot and write every file;
 * :mod:`sysid.report.tables` — comparison tables and the seed's Table 2 layout;
-* :mod:`sysid.report.findings` — what the numbers show, in plain words;
+* :mod:`sysid.report.conditions` — the tables over training and test
+  conditions (best per condition, off the training relation, noise, the
+  2x2 frequency-domain errors, orders chosen, the plants);
+* :mod:`sysid.report.findings` — what the numbers show, in plain words, each
+  sentence from a tested rule;
 * :mod:`sysid.report.plotting`, :mod:`sysid.report.markdown` — the figure and
   table helpers the scenario reports use too.
 """

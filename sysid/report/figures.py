@@ -122,51 +122,88 @@ def bode_plot(
     colors: Mapping[str, str] | None = None,
     measured: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None,
 ) -> Figure:
-    """|G11| and |G12| (the first output's row) of identified models against the true plant.
+    """Every path Gij, magnitude and phase, of identified models against the true plant.
 
+    One column per input, two rows (magnitude, phase) per output. The
+    magnitude axes span the true path's range in the band plus 20 dB below
+    and 15 dB above; a model curve that leaves them is clipped at the edge
+    and named in the panel's note (*off-axis*), never silently cut.
     ``measured`` — ``(freqs, G, radius)`` of the nonparametric estimate from
     the training data (:mod:`sysid.frequency`) — is drawn as dots with its
     confidence band; where it is NaN (inputs that cannot separate the paths)
     the legend says so.
     """
-    fig = Figure(figsize=(10, 4), layout="constrained")
-    axes = fig.subplots(1, 2, sharex=True)
+    ny, nu = true.shape[1], true.shape[2]
+    fig = Figure(figsize=(5 * nu, 3.2 * ny * 2), layout="constrained")
+    axes = fig.subplots(2 * ny, nu, sharex=True, squeeze=False)
     palette = _colors(list(models), colors)
-    for j, ax in enumerate(axes):
-        ax.semilogx(
-            freqs, 20 * np.log10(np.abs(true[:, 0, j])), color="k", lw=2, label="true plant"
-        )
-        if measured is not None:
-            fm, Gm, rm = measured
-            keep = (fm > 0) & np.isfinite(Gm[:, 0, j])
-            if keep.any():
-                mag = np.abs(Gm[keep, 0, j])
-                low = np.maximum(mag - rm[keep, 0, j], 1e-12)
-                ax.fill_between(fm[keep], 20 * np.log10(low), 20 * np.log10(mag + rm[keep, 0, j]),
-                                color="0.8", lw=0)  # fmt: skip
-                ax.semilogx(fm[keep], 20 * np.log10(mag), ".", ms=3, color="0.3",
-                            label="measured (H1, training data, 95 % band)")  # fmt: skip
-            else:
-                unknown = "measured: not estimable (training inputs singular or silent)"
-                ax.plot([], [], ".", color="0.3", label=unknown)
-        for color, (name, G) in zip(palette, models.items(), strict=True):
-            ax.semilogx(
-                freqs,
-                20 * np.log10(np.maximum(np.abs(G[:, 0, j]), 1e-12)),
-                lw=1,
-                ls="--",
-                color=color,
-                label=name,
-            )
-        ax.axvspan(band[0], band[1], color="tab:green", alpha=0.05)
-        ax.set_title(f"G1{j + 1}: {input_names[j]} → {output_names[0]}")
-        ax.set_xlabel("frequency [Hz]")
-        ax.grid(alpha=0.3, which="both")
-    axes[0].set_ylabel("magnitude [dB]")
-    axes[0].set_ylim(-15, 10)
-    axes[1].set_ylim(-80, 0)
-    axes[0].legend(fontsize=8)
-    fig.suptitle(f"{title}; shaded: the band the waves occupy")
+    inband = (freqs >= band[0]) & (freqs <= band[1])
+    for i in range(ny):
+        for j in range(nu):
+            mag_ax, ph_ax = axes[2 * i, j], axes[2 * i + 1, j]
+            t_db = 20 * np.log10(np.maximum(np.abs(true[:, i, j]), 1e-12))
+            lo, hi = float(t_db[inband].min()) - 20.0, float(t_db[inband].max()) + 15.0
+            mag_ax.semilogx(freqs, t_db, color="k", lw=2, label="true plant")
+            ph_ax.semilogx(freqs, np.degrees(np.angle(true[:, i, j])), color="k", lw=2)
+            if measured is not None:
+                fm, Gm, rm = measured
+                keep = (fm > 0) & np.isfinite(Gm[:, i, j])
+                if keep.any():
+                    mag = np.abs(Gm[keep, i, j])
+                    low = np.maximum(mag - rm[keep, i, j], 1e-12)
+                    mag_ax.fill_between(
+                        fm[keep],
+                        20 * np.log10(low),
+                        20 * np.log10(mag + rm[keep, i, j]),
+                        color="0.8",
+                        lw=0,
+                    )
+                    mag_ax.semilogx(
+                        fm[keep],
+                        20 * np.log10(mag),
+                        ".",
+                        ms=3,
+                        color="0.3",
+                        label="measured (H1, training data, 95 % band)",
+                    )
+                    ph_ax.semilogx(fm[keep], np.degrees(np.angle(Gm[keep, i, j])), ".", ms=2,
+                                   color="0.3")  # fmt: skip
+                else:
+                    mag_ax.plot(
+                        [],
+                        [],
+                        ".",
+                        color="0.3",
+                        label="measured: not estimable (inputs singular or silent)",
+                    )
+            off = []
+            for color, (name, G) in zip(palette, models.items(), strict=True):
+                g_db = 20 * np.log10(np.maximum(np.abs(G[:, i, j]), 1e-12))
+                shown = g_db[inband & np.isfinite(g_db)]
+                if shown.size and (shown.max() > hi or shown.min() < lo):
+                    off.append(name)
+                mag_ax.semilogx(
+                    freqs, np.clip(g_db, lo, hi), lw=1, ls="--", color=color, label=name
+                )
+                ph_ax.semilogx(freqs, np.degrees(np.angle(G[:, i, j])), lw=0.8, ls="--",
+                               color=color)  # fmt: skip
+            mag_ax.set_ylim(lo, hi)
+            ph_ax.set_ylim(-185, 185)
+            ph_ax.set_yticks([-180, -90, 0, 90, 180])
+            for ax in (mag_ax, ph_ax):
+                ax.axvspan(band[0], band[1], color="tab:green", alpha=0.05)
+                ax.grid(alpha=0.3, which="both")
+            mag_ax.set_title(f"G{i + 1}{j + 1}: {input_names[j]} → {output_names[i]}", fontsize=9)
+            if off:
+                mag_ax.text(0.01, 0.02, "off-axis (clipped): " + ", ".join(off), fontsize=7,
+                            transform=mag_ax.transAxes, color="tab:red")  # fmt: skip
+            if j == 0:
+                mag_ax.set_ylabel("magnitude [dB]")
+                ph_ax.set_ylabel("phase [deg]")
+    for j in range(nu):
+        axes[-1, j].set_xlabel("frequency [Hz]")
+    axes[0, 0].legend(fontsize=7, ncol=2)
+    fig.suptitle(f"{title}; shaded: the band the waves occupy", fontsize=10)
     return fig
 
 

@@ -1,11 +1,16 @@
-"""What the numbers of a study show, in plain words, computed from its comparison table.
+"""What the numbers of a study show: sentences produced from the stored numbers by rules.
 
-Every sentence is built from the numbers of :func:`sysid.report.tables.comparison_table`
-and from the estimators' tags, never from their names: *classical* means the
-estimators tagged ``linear`` (ARX, IV, OE, ARMAX, BJ, N4SID, RLS, the Kalman
-tracker, a plugin's linear model), the others are the nonlinear models (the
-LSTM). The sentences state numbers and the comparisons between them; they
-state no cause.
+Each rule is a function of the report's tables (:mod:`sysid.report.conditions`)
+that returns its sentences — none when its condition does not hold. A rule
+states numbers and comparisons between them; it states a cause only when the
+study holds the experiment that shows it (:func:`relation_cause` needs both
+a dependent-input and an independent-input protocol on the same plant; the
+noise rule needs a noise sweep). The tests alter the numbers and check that
+every sentence changes or disappears.
+
+*Classical* estimators are those tagged ``linear``; the others (the LSTM) are
+named by their run names, never by a hard-coded list. The thresholds are
+module constants, printed in the report beside the sentences.
 """
 
 from __future__ import annotations
@@ -15,141 +20,249 @@ from collections.abc import Mapping, Sequence
 import numpy as np
 import pandas as pd
 
-__all__ = ["findings", "median_simulation", "plant_comparisons"]
+from sysid.report.conditions import LOSS_DB
 
-SIM = "sim RMSE dB rel"
+__all__ = [
+    "LOSS_DB",
+    "SMALL_LOSS_DB",
+    "best_per_condition",
+    "classical_vs_nonlinear",
+    "frequency_paths",
+    "identity_baseline",
+    "noise_degradation",
+    "one_step_gap",
+    "relation_cause",
+    "relation_loss",
+]
+
+#: A loss off the training relation at most this large (dB) counts as "holds off it".
+SMALL_LOSS_DB = 3.0
+#: A path is identified when its frequency-response error is below this (dB, see conditions).
+PATH_DB = -10.0
 
 
-def median_simulation(cmp: pd.DataFrame, plant: str, protocol: str, estimator: str) -> float:
-    """Median simulation RMSE (dB rel) of one estimator over the waves and tables."""
-    sel = cmp[
-        (cmp["plant"] == plant) & (cmp["protocol"] == protocol) & (cmp["estimator"] == estimator)
-    ]
-    return float(np.nanmedian(sel[SIM])) if len(sel) else np.nan
+def _up(name: str) -> str:
+    return str(name).upper()
 
 
-def findings(
-    cmp: pd.DataFrame,
-    linear: Sequence[str],
-    nonlinear: Sequence[str],
-    one_step: Sequence[str],
-    identity: str = "identity",
-) -> list[str]:
-    """Plain-words statements computed from the comparison table.
+def _fmt_list(items: Sequence[str]) -> str:
+    return ", ".join(items)
 
-    Parameters
-    ----------
-    cmp : DataFrame
-        :func:`~sysid.report.tables.comparison_table` of the test halves.
-    linear, nonlinear : sequence of str
-        The estimators (run names) tagged ``linear`` and the others.
-    one_step : sequence of str
-        The linear estimators whose one-step prediction uses measured outputs.
-    identity : str
-        The name of the identity baseline ŷ = u.
+
+def relation_loss(rel: pd.DataFrame, estimators: Sequence[str]) -> list[str]:
+    """How much each training condition's models lose off the input relation trained on.
+
+    One sentence per (plant, protocol) of the relation table: every model
+    loses more than :data:`LOSS_DB`, none does, or which ones do.
     """
     out = []
-    seen: set[str] = set()
-    for (plant, protocol), g in cmp.groupby(["plant", "protocol"], sort=False):
-        piv = g.pivot_table(
-            index=["wave", "table"], columns="estimator", values=SIM, aggfunc="first"
-        )
-        classical = [c for c in linear if c in piv]
-        for model in (m for m in nonlinear if m in piv):
-            if not classical:
-                break
-            best = piv[classical].min(axis=1)
-            wins = int((best < piv[model]).sum())
-            winner = piv[classical].median().idxmin()
-            label = model.upper()
-            lead = f"**{plant} plant, {protocol} protocol:** "
-            if wins > len(piv) / 2:
-                margin = float(np.nanmedian((piv[model] - best)[best < piv[model]]))
-                text = (
-                    f"a classical estimator beats the {label} in simulation on {wins} of "
-                    f"{len(piv)} wave-table pairs, by a median {margin:.1f} dB"
-                )
-            else:
-                margin = float(np.nanmedian((best - piv[model])[best >= piv[model]]))
-                text = (
-                    f"the {label} beats every classical estimator in simulation on "
-                    f"{len(piv) - wins} of {len(piv)} wave-table pairs, by a median {margin:.1f} dB"
-                )
+    for (plant, protocol), g in rel.groupby(["plant", "protocol"], sort=False):
+        g = g[g["estimator"].isin(list(estimators)) & np.isfinite(g["loss dB"].astype(float))]
+        if g.empty:
+            continue
+        loss = g.set_index("estimator")["loss dB"]
+        big = loss[loss > LOSS_DB]
+        lead = f"**{plant} plant, {protocol} protocol:**"
+        if len(big) == len(loss):
             out.append(
-                f"{lead}{text}; the best classical estimator is {str(winner).upper()} (median "
-                f"{piv[winner].median():.1f} dB against the {label}'s "
-                f"{piv[model].median():.1f} dB)."
+                f"{lead} every model loses more than {LOSS_DB:g} dB in simulation off the input "
+                f"relation it was trained on (from {loss.min():.1f} to {loss.max():.1f} dB; "
+                f"worst {_up(str(loss.idxmax()))})."
             )
-        if identity in piv and plant not in seen:
-            seen.add(plant)
-            ident = g[g["estimator"] == identity]
+        elif big.empty:
             out.append(
-                f"The identity baseline ŷ = u on the {plant} plant correlates at "
-                f"{ident['sim corr'].min():.3f}-{ident['sim corr'].max():.3f} with the measured "
-                f"response, yet its error is only {ident[SIM].max():.1f} to "
-                f"{ident[SIM].min():.1f} dB below the signal: correlation alone flatters."
+                f"{lead} no model loses more than {LOSS_DB:g} dB off the input relation it was "
+                f"trained on (largest loss {loss.max():.1f} dB, {_up(str(loss.idxmax()))})."
             )
-    sel = cmp[cmp["estimator"].isin(list(one_step))]
-    if len(sel):
-        gap = float(np.nanmedian(sel[SIM] - sel["1-step RMSE dB rel"]))
-        out.append(
-            "One-step prediction, which feeds the measured past outputs back, is a median "
-            f"{gap:.1f} dB better than free-run simulation for the classical estimators: every "
-            "number here says which it is, and a one-step figure must never be read as a "
-            "simulation figure."
-        )
+        else:
+            names = _fmt_list([f"{_up(str(e))} {v:.1f} dB" for e, v in big.items()])
+            out.append(
+                f"{lead} {len(big)} of {len(loss)} models lose more than {LOSS_DB:g} dB off the "
+                f"input relation they were trained on: {names}."
+            )
     return out
 
 
-def plant_comparisons(
-    cmp: pd.DataFrame,
-    estimators: Sequence[str],
-    exact_plant: str | None,
-    other_plants: Sequence[str],
-    main_protocol: str,
-    other_protocols: Sequence[str],
-    references: Mapping[str, str],
+def relation_cause(
+    rel: pd.DataFrame, estimators: Sequence[str], dependent: Mapping[str, bool]
 ) -> list[str]:
-    """The same estimators across plants and across training protocols, in numbers.
+    """Why models lose off the relation — stated only when the study holds the experiment.
 
-    ``exact_plant`` is the plant whose reference is exact (a linear plant);
-    ``references`` maps each other plant to the name of its reference model.
+    ``dependent`` maps a protocol to True when its training inputs could not
+    separate the paths (the fits' identifiability diagnosis). On a plant where
+    a dependent protocol's models lose a median of more than :data:`LOSS_DB`
+    and an independent protocol's lose at most :data:`SMALL_LOSS_DB`, the
+    difference is the inputs' relation: the two protocols differ in it.
+    """
+    out = []
+    for plant, g in rel.groupby("plant", sort=False):
+        g = g[g["estimator"].isin(list(estimators))]
+        med = g.groupby("protocol", sort=False)["loss dB"].median()
+        dep = [p for p in med.index if dependent.get(p) and med[p] > LOSS_DB]
+        ind = [p for p in med.index if dependent.get(p) is False and med[p] <= SMALL_LOSS_DB]
+        if dep and ind:
+            out.append(
+                f"On the {plant} plant the loss is the training inputs' relation: models trained "
+                f"on independent inputs (`{ind[0]}` protocol) lose a median {med[ind[0]]:.1f} dB "
+                f"off it, those trained on inputs that are copies of each other (`{dep[0]}`, "
+                f"flagged unidentifiable) {med[dep[0]]:.1f} dB."
+            )
+    return out
+
+
+def best_per_condition(best: pd.DataFrame, tests: Sequence[str], noise: str = "none") -> list[str]:
+    """Per (plant, protocol) without noise: the best model on the first test and off it."""
+    out = []
+    sel = best[best["noise"] == noise]
+    for _, r in sel.iterrows():
+        cells = [(t, r[t]) for t in tests if r.get(t, "—") != "—"]
+        if not cells:
+            continue
+        first = cells[0]
+        rest = [c for c in cells[1:] if c[1].split()[0] != first[1].split()[0]]
+        text = (
+            f"**{r['plant']} plant, {r['protocol']} protocol:** best on `{first[0]}`: {first[1]} dB"
+        )
+        if rest:
+            text += "; elsewhere " + _fmt_list([f"`{t}`: {v} dB" for t, v in rest])
+        else:
+            text += ", and the same model is best on every other test condition"
+        out.append(text + ".")
+    return out
+
+
+def noise_degradation(
+    noise: pd.DataFrame, estimators: Sequence[str], criteria: Mapping[str, str]
+) -> list[str]:
+    """At the lowest SNR of the sweep: who is best and worst against the clean outputs.
+
+    Per (plant, protocol): the best and the worst estimator at the lowest SNR
+    and, when the estimators have at least two fit criteria (tag
+    ``error_criterion``), the median per criterion at that SNR and without
+    noise — the noise sweep is the experiment behind the comparison.
     """
     out: list[str] = []
-    if exact_plant is None:
+    cols = [c for c in noise.columns if c.endswith(" clean")]
+    if "none" not in noise.columns or not cols:
         return out
-
-    def medians(plant: str, protocol: str) -> list[tuple[str, float]]:
-        return [
-            (e, median_simulation(cmp, plant, protocol, e))
-            for e in estimators
-            if np.isfinite(median_simulation(cmp, plant, protocol, e))
-        ]
-
-    base = dict(medians(exact_plant, main_protocol))
-    for plant in other_plants:
-        pairs = [(e, base[e], v) for e, v in medians(plant, main_protocol) if e in base]
-        if not pairs:
+    worst = cols[-1]
+    level = worst.removesuffix(" clean")
+    for (plant, proto), g in noise.groupby(["plant", "protocol"], sort=False):
+        g = g[g["estimator"].isin(list(estimators))].set_index("estimator")
+        at = g[worst].replace([np.inf, -np.inf], np.nan).dropna()
+        if at.empty:
             continue
-        ref = references.get(plant)
-        gap = median_simulation(cmp, plant, main_protocol, ref) if ref else np.nan
-        changes = "; ".join(f"{e.upper()} {a:.0f} → {b:.0f} dB" for e, a, b in pairs)
-        lead = (
-            f"the {ref} predicts the {plant} plant's response to {gap:.0f} dB; "
-            if np.isfinite(gap)
-            else ""
+        text = (
+            f"**{plant} plant, {proto} protocol, {level} SNR:** against the clean outputs the best "
+            f"is {_up(str(at.idxmin()))} ({at.min():.1f} dB) and the worst "
+            f"{_up(str(at.idxmax()))} ({at.max():.1f} dB)"
         )
-        out.append(
-            f"From the {exact_plant} to the {plant} plant ({main_protocol} protocol), {lead}the "
-            f"median simulation error changes: {changes}."
-        )
-    for protocol in other_protocols:
-        pairs = [(e, base[e], v) for e, v in medians(exact_plant, protocol) if e in base]
-        if not pairs:
+        crit = g.index.map(lambda e: criteria.get(e, "unknown"))
+        by_noisy = at.groupby(crit[g.index.get_indexer(at.index)]).median()
+        clean = g["none"].replace([np.inf, -np.inf], np.nan)
+        by_clean = clean.groupby(crit).median()
+        if len(by_noisy) >= 2:
+            text += "; median per fit criterion at " + level + " (without noise): " + _fmt_list(
+                [f"{c} {v:.1f} dB ({by_clean.get(c, np.nan):.1f})"
+                 for c, v in by_noisy.sort_values().items()]
+            )  # fmt: skip
+        out.append(text + ".")
+    return out
+
+
+def classical_vs_nonlinear(
+    med: pd.DataFrame, linear: Sequence[str], nonlinear: Sequence[str], test: str
+) -> list[str]:
+    """In how many training conditions the best classical model beats each nonlinear one."""
+    out = []
+    sel = med[(med["test"] == test) & (med["target"] == "clean")]
+    for model in nonlinear:
+        wins = total = 0
+        margins = []
+        for _, g in sel.groupby(["plant", "protocol", "noise"], sort=False):
+            m = g[g["estimator"] == model]["value"]
+            c = g[g["estimator"].isin(list(linear))]["value"]
+            if m.empty or c.empty or not np.isfinite(m.iloc[0]):
+                continue
+            total += 1
+            best = float(c.min())
+            margins.append(float(m.iloc[0]) - best)
+            wins += int(best < float(m.iloc[0]))
+        if total:
+            out.append(
+                f"On `{test}`, the best classical model beats the {_up(model)} in {wins} of "
+                f"{total} training conditions (median margin {np.median(margins):+.1f} dB; "
+                "positive: the classical model is better)."
+            )
+    return out
+
+
+def identity_baseline(med: pd.DataFrame, identity: str, corr: pd.DataFrame, test: str) -> list[str]:
+    """The identity baseline ŷ = u per plant: its error and correlation (correlation flatters)."""
+    out = []
+    sel = med[(med["estimator"] == identity) & (med["test"] == test) & (med["target"] == "clean")]
+    c = corr[(corr["estimator"] == identity) & (corr["test"] == test) & (corr["target"] == "clean")]
+    for plant, g in sel.groupby("plant", sort=False):
+        k = c[c["plant"] == plant]["value"]
+        if k.empty:
             continue
-        changes = "; ".join(f"{e.upper()} {b:.0f} dB (against {a:.0f})" for e, a, b in pairs)
-        out.append(
-            f"Trained with the `{protocol}` protocol instead of `{main_protocol}`, on the "
-            f"{exact_plant} plant: {changes}."
+        err = float(g["value"].median())
+        text = (
+            f"The identity baseline ŷ = u on the {plant} plant scores {err:.1f} dB with a median "
+            f"correlation of {float(k.median()):.3f}"
         )
+        if float(k.median()) > 0.9 and err > -20.0:
+            text += ": a correlation above 0.9 with an error only this far below the signal"
+        out.append(text + ".")
+    return out
+
+
+def one_step_gap(
+    med_sim: pd.DataFrame, med_one: pd.DataFrame, one_step: Sequence[str], test: str
+) -> list[str]:
+    """How much better one-step prediction looks than simulation, for models that feed y back."""
+    keys = ["plant", "protocol", "noise", "estimator", "test", "target"]
+    a = med_sim[med_sim["estimator"].isin(list(one_step)) & (med_sim["test"] == test)]
+    b = med_one.set_index(keys)["value"]
+    gap = (
+        (a.set_index(keys)["value"] - b.reindex(a.set_index(keys).index))
+        .replace([np.inf, -np.inf], np.nan)
+        .dropna()
+    )
+    if gap.empty:
+        return []
+    return [
+        "One-step prediction, which feeds the measured past outputs back, scores a median "
+        f"{float(gap.median()):.1f} dB better than free-run simulation for the models that "
+        "feed outputs back: every number says which it is."
+    ]
+
+
+def frequency_paths(freq: pd.DataFrame, estimators: Sequence[str]) -> list[str]:
+    """Per (plant, protocol): the best error on the cross paths and which models hold all four."""
+    out: list[str] = []
+    paths = [c for c in freq.columns if c.startswith("G")]
+    cross = [c for c in paths if c[1] != c[2]]
+    if not cross:
+        return out
+    for (plant, protocol), g in freq.groupby(["plant", "protocol"], sort=False):
+        g = g[g["estimator"].isin(list(estimators))]
+        if g.empty:
+            continue
+        best_cross = float(np.nanmin(g[cross].to_numpy(dtype=float)))
+        worst = g[paths].max(axis=1)
+        good = g[worst < PATH_DB]["estimator"].tolist()
+        lead = f"**{plant} plant, {protocol} protocol:**"
+        if good:
+            out.append(
+                f"{lead} {len(good)} of {len(g)} models have all four paths within {PATH_DB:g} dB "
+                f"of the plant's ({_fmt_list([_up(e) for e in good])}); best cross-path error "
+                f"{best_cross:.1f} dB."
+            )
+        else:
+            out.append(
+                f"{lead} no model has all four paths within {PATH_DB:g} dB of the plant's; the "
+                f"best cross-path (G12, G21) error of any model is {best_cross:.1f} dB "
+                "(0 dB: as large as the path itself)."
+            )
     return out

@@ -6,9 +6,13 @@ tables, plain-words findings and the arrays of every figure — into a
 writes, under ``out``:
 
 * ``<name>.md`` — the page;
-* ``<name>_results.csv`` — the tidy results;
-* ``<name>_table.md/.csv/.tex`` — wave × table × estimator, one-step and
-  simulation side by side, with fit times;
+* ``<name>_results.csv.gz`` — the tidy results (gzip: every wave, table,
+  test condition, target, mode and metric);
+* ``<name>_frequency_errors.csv`` — each model's per-path frequency-response
+  error against the plant, every training condition;
+* ``<name>_table.md/.csv/.tex`` — wave × table × estimator on the first test
+  condition against the clean outputs, one-step and simulation side by side,
+  with fit times;
 * ``<name>_seed_table_<estimator>.md/.csv/.tex`` — the seed's Supplementary
   Table 2 layout, the seed's own numbers beside ours;
 * ``figures/<name>_*.png``.
@@ -37,10 +41,10 @@ from matplotlib.figure import Figure
 
 from sysid import __version__
 from sysid import artifacts as art
-from sysid._atomic import atomic_write_text
+from sysid._atomic import atomic_write_bytes, atomic_write_text
 from sysid.experiments import DatasetConfig
-from sysid.report import figures, markdown
-from sysid.report.findings import findings, median_simulation, plant_comparisons
+from sysid.report import conditions as cond
+from sysid.report import figures, findings, markdown
 from sysid.report.plotting import data_key, save_cached
 from sysid.report.tables import comparison_table, formatted, seed_table, wave_label, write_table
 from sysid.study.runner import IDENTITY, REFERENCE_TYPE
@@ -79,6 +83,8 @@ class StudyReport:
     seed_tables: dict[str, pd.DataFrame] = field(default_factory=dict)
     statements: list[str] = field(default_factory=list)
     figures: dict[str, FigureSpec] = field(default_factory=dict)
+    tables: dict[str, pd.DataFrame] = field(default_factory=dict)
+    tests: list[dict[str, Any]] = field(default_factory=list)
 
 
 def _pick_study(db: ResultsStore, study: str | None) -> str:
@@ -125,11 +131,6 @@ def _runs(db: ResultsStore, study: str) -> pd.DataFrame:
     return runs.sort_values("position", kind="mergesort").reset_index(drop=True)
 
 
-def _median_table(cmp: pd.DataFrame) -> pd.DataFrame:
-    med = cmp.groupby(["plant", "protocol", "estimator"], sort=False)["sim RMSE dB rel"].median()
-    return med.unstack("estimator")
-
-
 class _Selection:
     """Runs of the report's main set-up: one plant, protocol, excitation, noise level, seed."""
 
@@ -172,12 +173,40 @@ def compute_report(
             db.close()
 
 
+def _tests(runs: pd.DataFrame) -> list[dict[str, Any]]:
+    """The study's test conditions, in the configured order (the first is the seed's)."""
+    tests = runs.iloc[0]["spec"].get("tests") or [{"name": "as-trained"}]
+    return [dict(t) for t in tests]
+
+
+def _test_label(t: dict[str, Any]) -> str:
+    if t.get("input"):
+        return f"a held-out designed input ({t['input']})"
+    mode = t.get("mode") or "the mode trained in"
+    delay = f", table 2 delayed {t['delay']:g} s" if t.get("delay") is not None else ""
+    return f"the waves' test halves, {mode}{delay}"
+
+
+def _slug(text: str) -> str:
+    """A file-name part from a configured name: safe characters only, else a digest."""
+    safe = "".join(c if c.isalnum() or c in "-_" else "-" for c in str(text))
+    if safe != str(text):
+        safe = f"{safe[:24]}-{data_key('name', text)[:8]}"
+    return safe
+
+
 def _compute(
     db: ResultsStore, results: pd.DataFrame, runs: pd.DataFrame, study: str, name: str
 ) -> StudyReport:
-    cmp = comparison_table(results)
+    tests = _tests(runs)
+    test_names = [t["name"] for t in tests]
+    primary = test_names[0]
+    cmp = comparison_table(results, target="clean")
+    main_rows = cmp[cmp["test"] == primary]
     varying = [k for k in ("excitation", "snr_db", "seed") if cmp[k].nunique(dropna=False) > 1]
-    shown = cmp.drop(columns=[k for k in ("excitation", "snr_db", "seed") if k not in varying])
+    shown = main_rows.drop(
+        columns=[k for k in ("excitation", "snr_db", "seed") if k not in varying] + ["target"]
+    )
     shown.insert(shown.columns.get_loc("wave") + 1, "wave name", shown["wave"].map(wave_label))
 
     plants = list(dict.fromkeys(runs["plant"]))
@@ -198,40 +227,177 @@ def _compute(
     linear = [e for e in estimators if tags[e].linear]
     nonlinear = [e for e in estimators if not tags[e].linear]
     one_step = [e for e in linear if tags[e].uses_measured_outputs]
-    medians = {e: median_simulation(cmp, main_plant, main_protocol, e) for e in linear}
-    finite = {e: v for e, v in medians.items() if np.isfinite(v)}
-    best_linear = [min(finite, key=lambda e: finite[e])] if finite else []
-    featured = [e for e in [*nonlinear, *best_linear] if sel.run(e) is not None]
-
+    references = list(dict.fromkeys(runs[runs["is_reference"]]["estimator"]))
     ident = next(iter(runs[runs["is_identity"]]["estimator"]), None)
-    ident_run = sel.run(ident) if ident else None
-    ident_art = db.artifacts(ident_run["config_hash"]) if ident_run is not None else {}
-    dt = _dt(db, runs, ident_art)
+    everyone = [*estimators, *references]
 
-    references = {
-        p: str(r["estimator"])
-        for p in plants
-        for _, r in runs[(runs["plant"] == p) & runs["is_reference"]].iterrows()
-        if r["estimator"] != ident
-    }
-    statements = findings(cmp, linear, nonlinear, one_step, identity=ident or IDENTITY)
-    statements += plant_comparisons(
-        cmp, estimators, main_plant if exact_plants else None,
-        [p for p in plants if p != main_plant], main_protocol,
-        [p for p in protocols if p != main_protocol], references,
-    )  # fmt: skip
+    med = cond.medians(results)
+    med_one = cond.medians(results, mode="one-step")
+    corr = cond.medians(results, metric="correlation")
+    flags = {
+        (r["plant"], r["protocol"], cond.noise_label(r["snr_db"]), r["estimator"]):
+            cond.flags_of(r["warnings"])
+        for _, r in runs.iterrows()
+    }  # fmt: skip
+    tables: dict[str, pd.DataFrame] = {}
+    tables["best"] = cond.best_table(med, estimators, test_names)
+    tables["relation"] = cond.relation_table(med, everyone, test_names, flags)
+    tables["noise"] = cond.noise_table(med, everyone, primary)
+    tables["orders"] = cond.orders_table(runs, estimators)
+    truths, freq_entries = _frequency_entries(db, runs, estimators, flags, ident)
+    if truths:
+        outputs, inputs = _channel_names(db, runs)
+        tables["frequency"] = cond.frequency_error_table(freq_entries, outputs, inputs)
+        tables["plants"] = cond.plant_table(truths)
+    criteria = {e: tags[e].error_criterion for e in estimators}
+    dependent = {
+        p: bool(
+            (runs[(runs["protocol"] == p) & ~runs["is_reference"]]["warnings"]
+             .map(lambda ws: "I" in cond.flags_of(ws))).mean() > 0.5
+        )
+        for p in protocols
+    }  # fmt: skip
+    statements = findings.best_per_condition(tables["best"], test_names)
+    statements += findings.relation_loss(tables["relation"], estimators)
+    statements += findings.relation_cause(tables["relation"], estimators, dependent)
+    statements += findings.noise_degradation(tables["noise"], estimators, criteria)
+    if "frequency" in tables:
+        statements += findings.frequency_paths(
+            tables["frequency"][tables["frequency"]["noise"] == "none"], estimators
+        )
+    statements += findings.classical_vs_nonlinear(med, linear, nonlinear, primary)
+    if ident:
+        statements += findings.identity_baseline(med, ident, corr, primary)
+    statements += findings.one_step_gap(med, med_one, one_step, primary)
 
     report = StudyReport(
         study=study, name=name, results=results, runs=runs, comparison=cmp, shown=shown,
-        main_plant=main_plant, main_protocol=main_protocol, dt=dt, statements=statements,
+        main_plant=main_plant, main_protocol=main_protocol, dt=0.0, statements=statements,
     )  # fmt: skip
+    report.tables = tables
+    report.tests = tests
+    finite = {
+        e: float(np.nanmedian(main_rows[(main_rows["estimator"] == e)
+                                        & (main_rows["plant"] == main_plant)
+                                        & (main_rows["protocol"] == main_protocol)
+                                        & main_rows["snr_db"].isna()]["sim RMSE dB rel"]))
+        for e in linear
+    }  # fmt: skip
+    finite = {e: v for e, v in finite.items() if np.isfinite(v)}
+    best_linear = [min(finite, key=lambda e: finite[e])] if finite else []
+    featured = [e for e in [*nonlinear, *best_linear] if sel.run(e) is not None]
+    ident_run = sel.run(ident) if ident else None
+    ident_art = db.artifacts(ident_run["config_hash"]) if ident_run is not None else {}
+    report.dt = _dt(db, runs, ident_art)
     base = runs.iloc[0]
+    noise_free = results[results["snr_db"].isna()] if results["snr_db"].isna().any() else results
     for est in featured:
         report.seed_tables[est] = seed_table(
-            results[results["excitation"] == base["excitation"]], est, main_plant, main_protocol
-        )
+            noise_free[noise_free["excitation"] == base["excitation"]], est, main_plant,
+            main_protocol, test=primary,
+        )  # fmt: skip
     _figures(report, db, sel, ident_art, featured, estimators, colors)
+    _bode_figures(report, db, runs, estimators, colors, truths)
     return report
+
+
+def _channel_names(db: ResultsStore, runs: pd.DataFrame) -> tuple[list[str], list[str]]:
+    ident = runs[runs["is_identity"]]
+    stored = db.artifacts(ident.iloc[0]["config_hash"]) if len(ident) else {}
+    inputs = [str(s) for s in stored.get(art.INPUT_NAMES, np.array(["u1", "u2"]))]
+    outputs = [str(s) for s in stored.get(art.OUTPUT_NAMES, np.array(["y1", "y2"]))]
+    return outputs, inputs
+
+
+def _band(runs: pd.DataFrame, dt: float) -> tuple[float, float]:
+    data = DatasetConfig(**runs.iloc[0]["spec"]["data"])
+    return (data.highpass_hz or 0.0, data.lowpass or 0.5 / dt)
+
+
+def _frequency_entries(
+    db: ResultsStore,
+    runs: pd.DataFrame,
+    estimators: list[str],
+    flags: dict[tuple[str, str, str, str], str],
+    ident: str | None,
+) -> tuple[dict[str, tuple[np.ndarray, np.ndarray, str]], list[Any]]:
+    """Each plant's true response, and each run's per-path error against it."""
+    truths: dict[str, tuple[np.ndarray, np.ndarray, str]] = {}
+    for _, r in runs[runs["is_reference"] & ~runs["is_identity"]].iterrows():
+        if r["plant"] in truths:
+            continue
+        response = art.read_frequency_response(db.artifacts(r["config_hash"]))
+        if response is not None:
+            truths[r["plant"]] = (response[0], response[1], str(r["estimator"]))
+    entries = []
+    for _, r in runs.iterrows():
+        if r["plant"] not in truths or (r["is_reference"] and not r["is_identity"]):
+            continue
+        freqs, true, _ = truths[r["plant"]]
+        dt = float(db.artifacts(r["config_hash"]).get(art.DT, 0.01))
+        band = _band(runs, dt)
+        if r["is_identity"]:
+            G = np.broadcast_to(np.eye(true.shape[1], true.shape[2]), true.shape)
+        else:
+            response = art.read_frequency_response(db.artifacts(r["config_hash"]))
+            if response is None:
+                continue
+            G = response[1]
+        noise = cond.noise_label(r["snr_db"])
+        err = cond.frequency_error(freqs, G, true, band)
+        entries.append(
+            (
+                r["plant"],
+                r["protocol"],
+                noise,
+                r["estimator"],
+                err,
+                flags.get((r["plant"], r["protocol"], noise, r["estimator"]), ""),
+            )
+        )
+    order = {e: i for i, e in enumerate([*estimators, ident])}
+    entries.sort(key=lambda x: (x[2] != "none", order.get(x[3], 99)))
+    return truths, entries
+
+
+def _bode_figures(
+    report: StudyReport,
+    db: ResultsStore,
+    runs: pd.DataFrame,
+    estimators: list[str],
+    colors: dict[str, str],
+    truths: dict[str, tuple[np.ndarray, np.ndarray, str]],
+) -> None:
+    """One all-paths Bode figure per (plant, protocol), noise-free training."""
+    outputs, inputs = _channel_names(db, runs)
+    band = _band(runs, report.dt)
+    quiet = runs[runs["snr_db"].isna()] if runs["snr_db"].isna().any() else runs
+    for (plant, protocol), g in quiet.groupby(["plant", "protocol"], sort=False):
+        if plant not in truths:
+            continue
+        freqs, true, ref = truths[plant]
+        models: dict[str, np.ndarray] = {}
+        measured = None
+        for _, r in g.iterrows():
+            stored = db.artifacts(r["config_hash"])
+            if r["is_identity"]:
+                measured = art.read_measured_frequency_response(stored)
+            elif not r["is_reference"] and r["estimator"] in estimators:
+                response = art.read_frequency_response(stored)
+                if response is not None:
+                    models[str(r["estimator"])] = response[1]
+        if not models:
+            continue
+        title = f"{plant} plant, {protocol} protocol, no noise: models vs the {ref}"
+        key = f"bode_{_slug(plant)}_{_slug(protocol)}"
+        report.figures[key] = FigureSpec(
+            functools.partial(
+                figures.bode_plot, freqs, true, models, inputs, outputs, band=band, title=title,
+                colors=colors, measured=measured,
+            ),
+            data_key("bode-all", true, models, band, title, measured),
+            tuple(models),
+        )  # fmt: skip
 
 
 def _dt(db: ResultsStore, runs: pd.DataFrame, ident_art: dict[str, np.ndarray]) -> float:
@@ -280,47 +446,18 @@ def _figures(
             data_key("spectrum", key, report.dt),
             tuple(preds),
         )
-    truth = None
-    exact = sel.runs[
-        sel.runs["exact"]
-        & (sel.runs["plant"] == sel.plant)
-        & (sel.runs["protocol"] == sel.protocol)
-    ]
-    if len(exact):
-        truth = art.read_frequency_response(db.artifacts(exact.iloc[0]["config_hash"]))
-    models: dict[str, np.ndarray] = {}
     histories: dict[str, tuple[np.ndarray, np.ndarray, list[str]]] = {}
     for est in estimators:
         r = sel.run(est)
         if r is None:
             continue
         stored = db.artifacts(r["config_hash"])
-        response = art.read_frequency_response(stored)
-        if response is not None:
-            models[est] = response[1]
         if art.THETA_HISTORY in stored:
             histories[est] = (
                 stored[art.TIME_HISTORY],
                 stored[art.THETA_HISTORY],
                 [str(s) for s in stored[art.REGRESSOR_NAMES]],
             )
-    if models and truth is not None:
-        freqs, true = truth
-        spec = sel.runs.iloc[0]["spec"]
-        data = DatasetConfig(**spec["data"])
-        band = (data.highpass_hz or 0.0, data.lowpass or 0.5 / report.dt)
-        title = (
-            f"Identified models ({sel.protocol} protocol, {sel.plant} plant) vs the sampled plant"
-        )
-        measured = art.read_measured_frequency_response(ident_art)
-        figs["bode"] = FigureSpec(
-            lambda: figures.bode_plot(
-                freqs, true, models, inputs, outputs, band=band, title=title, colors=colors,
-                measured=measured,
-            ),
-            data_key("bode", true, models, band, title, measured),
-            tuple(models),
-        )  # fmt: skip
     if histories:
         first = next(iter(histories.values()))[2]
         entries = _trajectory_entries(first, inputs, outputs)
@@ -372,9 +509,13 @@ def write_report(
     report = compute_report(store, study, name)
     out = Path(out)
     paths: list[Path] = []
-    tidy = out / f"{report.name}_results.csv"
-    atomic_write_text(tidy, report.results.to_csv(index=False))
+    tidy = out / f"{report.name}_results.csv.gz"
+    atomic_write_bytes(tidy, _gzip_csv(report.results))
     paths.append(tidy)
+    if "frequency" in report.tables:
+        freq = out / f"{report.name}_frequency_errors.csv"
+        atomic_write_text(freq, report.tables["frequency"].to_csv(index=False))
+        paths.append(freq)
     caption = (
         f"Study '{report.study}': test halves, free-run simulation (sim) and one-step prediction "
         "(1-step). RMSE dB rel = 20 log10(rms(e)/rms(y)); RMSE dB abs = 20 log10(rms(e)), "
@@ -399,14 +540,40 @@ def write_report(
     return paths
 
 
+def _gzip_csv(df: pd.DataFrame) -> bytes:
+    """The CSV of ``df``, gzip-compressed with a fixed timestamp (the same bytes every time)."""
+    import gzip
+
+    return gzip.compress(df.to_csv(index=False).encode(), mtime=0)
+
+
 def _file(key: str) -> str:
     """The figure file's suffix: ``overlay_kobe`` → ``kobe_overlay``."""
     kind, _, wave = key.partition("_")
     return f"{wave}_{kind}" if kind in ("overlay", "spectrum") else key
 
 
+def _numbers(df: pd.DataFrame) -> str:
+    """A table with its numbers (dB) to one decimal (inf, -inf and NaN written as such)."""
+    shown = df.copy()
+    for c in shown.columns:
+        if shown[c].dtype.kind == "f":
+            shown[c] = shown[c].map(lambda v: "NaN" if pd.isna(v) else f"{v:.1f}")
+    return markdown.table(shown, index=False)
+
+
+def _plant_lines(runs: pd.DataFrame) -> list[str]:
+    lines = []
+    for plant, g in runs.groupby("plant", sort=False):
+        p = g.iloc[0]["spec"]["plant"]
+        options = ", ".join(f"{k} = {v}" for k, v in p.get("overrides", {}).items())
+        lines.append(f"* `{plant}`: kind `{p['kind']}`" + (f" ({options})" if options else ""))
+    return lines
+
+
 def _page(report: StudyReport, fig_paths: dict[str, Path], out: Path) -> str:
     runs, name, study = report.runs, report.name, report.study
+    tables, tests = report.tables, report.tests
 
     def rel(p: Path) -> str:
         return str(p.relative_to(out))
@@ -424,62 +591,128 @@ def _page(report: StudyReport, fig_paths: dict[str, Path], out: Path) -> str:
     for pname, p in protocol_specs.items():
         if p["train"]:
             proto_lines.append(
-                f"* `{pname}`: trained on the first half of {wave_label(p['train'])}"
+                f"* protocol `{pname}`: trained on the first half of {wave_label(p['train'])}, "
+                "in the study's excitation mode"
             )
         else:
             settings = ", ".join(f"{k} = {v}" for k, v in p["settings"].items())
             proto_lines.append(
-                f"* `{pname}`: trained on a designed identification input "
-                f"({p['input']}; {settings})"
+                f"* protocol `{pname}`: trained on a designed identification input "
+                f"({p['input']}; {settings}), independent on every input"
             )
-    med = _median_table(report.comparison)
-    med_md = markdown.table(med.reset_index(), "{:.1f}".format, index=False)
-    notes = sorted({n for n in report.comparison["note"] if n})
+    test_lines = [f"* test `{t['name']}`: {_test_label(t)}" for t in tests]
     warn = sorted({w for ws in runs["warnings"] for w in ws})
     fit_times = runs.groupby("estimator", sort=False)["fit_seconds"].median()
-    noise = ", ".join(dict.fromkeys("none" if s is None else f"{s} dB SNR" for s in runs["snr_db"]))
+    noise = ", ".join(dict.fromkeys(cond.noise_label(s) for s in runs["snr_db"]))
+    primary = tests[0]["name"] if tests else "test"
+    flag_text = "; ".join(f"**{k}** {v}" for k, v in cond.FLAG_WORDS.items())
     lines = [
         f"# Study `{study}`: every estimator on the same dual-table datasets",
         "",
         f"Generated by `sysid report` / `sysid reproduce` (shaketable-sysid {__version__}) from "
-        f"the results store; the tidy results are in [`{name}_results.csv`]({name}_results.csv).",
+        f"the results store; the tidy results are in [`{name}_results.csv.gz`]"
+        f"({name}_results.csv.gz) (every wave, table, test, target, mode and metric).",
         "",
         "## Set-up",
         "",
         f"* waves: {', '.join(wave_label(w) for w in spec['waves'])} — the seed's Wenchuan and "
         "Taft records are not obtainable here; the stand-ins are named as such in every table;",
-        f"* plants: {', '.join(f'`{p}`' for p in dict.fromkeys(runs['plant']))}; excitation: "
-        f"{', '.join(dict.fromkeys(map(str, runs['excitation'])))}; noise: "
-        f"{noise}; "
-        f"seeds: {', '.join(map(str, dict.fromkeys(runs['seed'])))};",
         f"* sampling: dt = {report.dt:g} s, {data.duration:g} s per wave, split at {data.split} "
         "(the seed's sampling statements contradict each other; these are the settings used);",
-        f"* estimators: {', '.join(f'`{e}`' for e in estimators)}; references: {ref_text};",
+        "* excitation mode of the wave data: "
+        f"{', '.join(dict.fromkeys(map(str, runs['excitation'])))} "
+        f"(delay {data.delay:g} s); noise levels: {noise} (white, per output channel, at that SNR "
+        "on the part scored); seeds: "
+        f"{', '.join(map(str, dict.fromkeys(runs['seed'])))};",
+        *_plant_lines(runs),
         *proto_lines,
+        *test_lines,
+        f"* estimators: {', '.join(f'`{e}`' for e in estimators)}; references: {ref_text}.",
         "",
-        "Every estimator is tested on the second half of every wave. **sim** = free-run "
-        "simulation from the inputs (measured outputs used only in the initial window); "
-        "**1-step** = one-step-ahead prediction. **RMSE dB rel** = 20·log10(rms(e)/rms(y)); "
-        "**RMSE dB abs** = 20·log10(rms(e)) with y in m/s². *Classical* estimators are those "
-        "tagged linear.",
+        "A **training condition** is plant × protocol × noise level: every model is trained once "
+        "per training condition and scored on every test condition. Unless a table says "
+        "otherwise a number is the median over the waves and the two tables of the **free-run "
+        "simulation** RMSE in dB relative to the signal, 20·log10(rms(e)/rms(y)), against the "
+        "**clean** (noise-free) outputs, after the initial window. One-step prediction is "
+        "reported only where named. Flags next to the numbers: the fit warned of "
+        f"{flag_text}.",
         "",
-        "## What the numbers show",
+    ]
+    if "plants" in tables:
+        lines += [
+            "## The plants",
+            "",
+            "From each plant's reference frequency response as the data record it (sampled at "
+            "dt, with the hold and the anti-alias filter): the range of |G11| and |G22| over "
+            "0.2-10 Hz, their phase at 10 Hz, and the largest cross path in the band.",
+            "",
+            _numbers(tables["plants"]),
+            "",
+        ]
+    lines += ["## What the numbers show", ""]
+    lines += [f"* {s}" for s in report.statements]
+    lines += [
         "",
-        *[f"* {s}" for s in report.statements],
+        f"(Rules: a model *loses off its relation* when it is more than {cond.LOSS_DB:g} dB worse "
+        f"there; a loss of at most {findings.SMALL_LOSS_DB:g} dB *holds*; a path is identified "
+        f"within {findings.PATH_DB:g} dB. Each sentence is computed from the tables below.)",
         "",
-        "Median simulation RMSE (dB rel) over the waves and tables:",
+        "## Best estimator per training and test condition",
         "",
-        med_md,
+        "The estimator with the lowest median simulation error against the clean outputs, and "
+        "that error (dB rel).",
         "",
-        "Median fit time per run: "
+        markdown.table(tables["best"], index=False),
+        "",
+        "## Off the training input relation",
+        "",
+        f"No noise. A column per test condition; **loss dB** = the worst other test minus "
+        f"`{primary}`.",
+        "",
+        _numbers(tables["relation"]),
+        "",
+        "## With sensor noise",
+        "",
+        f"Test `{primary}`. *measured*: against the noisy outputs (cannot go below -SNR); "
+        "*clean*: against the noise-free outputs (the model's own error).",
+        "",
+        _numbers(tables["noise"]),
+        "",
+    ]
+    if "frequency" in tables:
+        freq = tables["frequency"]
+        lines += [
+            "## The 2x2 plant in the frequency domain",
+            "",
+            "Per path, 20·log10(rms|Ĝij − Gij| / rms|Gij|) over the band the waves occupy "
+            f"({_band(runs, report.dt)[0]:g}-{_band(runs, report.dt)[1]:g} Hz), against the "
+            "plant's reference (true or linearised) response; 0 dB: an error as large as the path "
+            "itself. Noise-free training; every noise level is in "
+            f"[`{name}_frequency_errors.csv`]({name}_frequency_errors.csv).",
+            "",
+            _numbers(freq[freq["noise"] == "none"].drop(columns="noise")),
+            "",
+        ]
+    lines += [
+        "## Orders chosen",
+        "",
+        "Chosen on the last quarter of each training set by the validation simulation error "
+        "(the smallest order within 0.5 dB of the best); N4SID's `order` is its state dimension.",
+        "",
+        markdown.table(tables["orders"], index=False),
+        "",
+        "Median fit time per run (compilation included where a kernel compiles on first use): "
         + ", ".join(f"{e} {t:.3g} s" for e, t in fit_times.items())
         + ".",
         "",
         "## The seed's Supplementary Table 2, side by side",
         "",
-        f"{report.main_plant} plant, {report.main_protocol} protocol, free-run simulation of the "
-        "test halves. The seed does not define its RMSE in dB; its numbers compare most closely "
-        "with the absolute form.",
+        f"{report.main_plant} plant, {report.main_protocol} protocol, no noise, test "
+        f"`{primary}`, free-run simulation against the measured outputs. The seed does not define "
+        "its RMSE in dB; its numbers compare most closely with the absolute form. **Caveat:** in "
+        "the seed's protocol table 2's reference is table 1's delayed copy, in training and in "
+        "test alike: such data cannot separate the two transfer paths, and these numbers hold "
+        "only for inputs with that one relation (see *Off the training input relation*).",
         "",
     ]
     for est, st in report.seed_tables.items():
@@ -491,17 +724,19 @@ def _page(report: StudyReport, fig_paths: dict[str, Path], out: Path) -> str:
             "",
         ]
     lines += [
-        "## All results",
+        "## Per wave and table",
         "",
-        f"Also as [CSV]({name}_table.csv) and [LaTeX]({name}_table.tex).",
-        "",
-        markdown.table(formatted(report.shown), index=False),
+        f"Test `{primary}` against the clean outputs, every training condition, one-step and "
+        f"simulation side by side: [CSV]({name}_table.csv), [Markdown]({name}_table.md), "
+        f"[LaTeX]({name}_table.tex).",
         "",
     ]
-    if notes:
-        lines += ["Notes on runs: " + "; ".join(notes) + ".", ""]
     if warn:
-        lines += ["Warnings raised during the runs:", "", *[f"* {w}" for w in warn], ""]
+        lines += ["## Warnings raised during the runs", ""]
+        lines += [f"* {w}" for w in warn[:60]]
+        if len(warn) > 60:
+            lines.append(f"* ... and {len(warn) - 60} more (in the results store)")
+        lines.append("")
     lines += ["## Figures", ""]
     for key, p in fig_paths.items():
         title = key.replace("_", " ")

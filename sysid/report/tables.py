@@ -50,12 +50,24 @@ COLUMNS = [
     ("one-step", "correlation", "1-step corr"),
     ("one-step", "fit_percent", "1-step fit %"),
 ]
-KEYS = ["plant", "excitation", "snr_db", "seed", "protocol", "wave", "table", "estimator"]
+KEYS = [
+    "plant", "excitation", "snr_db", "seed", "protocol", "test", "target", "wave", "table",
+    "estimator",
+]  # fmt: skip
 
 
-def comparison_table(results: pd.DataFrame, split: str = "test") -> pd.DataFrame:
-    """One row per (plant, ..., protocol, wave, table, estimator); metrics per mode, fit time."""
+def comparison_table(
+    results: pd.DataFrame, split: str = "test", target: str | None = None
+) -> pd.DataFrame:
+    """One row per (plant, ..., protocol, test, target, wave, table, estimator).
+
+    Metrics per mode (simulation and one-step side by side) and the fit time;
+    ``target`` keeps the scores against the ``measured`` or the ``clean``
+    outputs only (default: both, in the ``target`` column).
+    """
     df = results[results["split"] == split]
+    if target is not None:
+        df = df[df["target"] == target]
     keys = KEYS
     wide = df.set_index([*keys, "mode", "metric"])["value"].unstack(["mode", "metric"])
     out = pd.DataFrame(index=wide.index)
@@ -67,18 +79,26 @@ def comparison_table(results: pd.DataFrame, split: str = "test") -> pd.DataFrame
     order = {name: i for i, name in enumerate(PAPER_WAVES)}
     out = out.reset_index()
     out["_w"] = out["wave"].map(order)
-    return out.sort_values([*KEYS[:5], "_w", "table", "estimator"], kind="mergesort").drop(
+    return out.sort_values([*KEYS[:7], "_w", "table", "estimator"], kind="mergesort").drop(
         columns="_w"
     )
 
 
-def seed_table(results: pd.DataFrame, estimator: str, plant: str, protocol: str) -> pd.DataFrame:
-    """The seed's Supplementary Table 2 layout for one estimator, with the seed's numbers beside."""
-    table = comparison_table(results)
+def seed_table(
+    results: pd.DataFrame, estimator: str, plant: str, protocol: str, test: str | None = None
+) -> pd.DataFrame:
+    """The seed's Supplementary Table 2 layout for one estimator, with the seed's numbers beside.
+
+    Scored against the measured outputs on ``test`` (default: the first test
+    condition of the results), as the seed scores its simulations.
+    """
+    table = comparison_table(results, target="measured")
+    test = test if test is not None else str(table["test"].iloc[0]) if len(table) else None
     t = table[
         (table["estimator"] == estimator)
         & (table["plant"] == plant)
         & (table["protocol"] == protocol)
+        & (table["test"] == test)
     ]
     rows = []
     for _, r in t.iterrows():

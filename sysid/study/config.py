@@ -11,9 +11,16 @@ A study is the product of
 * **protocols** — how the estimator is trained: the seed's (``train =
   "elcentro"``: the training half of one wave) or a designed identification
   input (``input = "noise" | "multisine" | "prbs"`` with its settings);
-* **estimators** — registry names with hyperparameters.
+* **estimators** — registry names with hyperparameters;
+* **tests** — the test conditions every trained model is scored on, declared
+  apart from the training conditions (plant x protocol x noise level x mode x
+  seed): the test halves of the waves in an excitation ``mode`` (none: the
+  mode the run was trained in), with another wave-passage ``delay`` if given,
+  or a held-out designed ``input`` (its own seed, never the training input's).
+  Without ``[tests]`` a study tests on the test halves in the training mode.
 
-Every estimator is tested on the test halves of the same waves. A TOML file::
+A model is trained once per training condition and scored on every test
+condition. A TOML file::
 
     [study]
     name = "paper"
@@ -33,6 +40,12 @@ Every estimator is tested on the test halves of the same waves. A TOML file::
     [estimators.arx]
     type = "arx"
     na = 4
+
+    [tests.seed]                 # the seed's test halves, as trained
+    [tests.components]           # the same waves, two independent components
+    mode = "components"
+    [tests.designed]             # a held-out designed input
+    input = "multisine"
 
 Errors name the file, the key and the valid options — before anything runs.
 """
@@ -64,6 +77,7 @@ __all__ = [
     "PlantSpec",
     "ProtocolSpec",
     "StudyConfig",
+    "TestSpec",
     "load_config",
 ]
 
@@ -109,6 +123,49 @@ class ProtocolSpec:
         return f"trained on a designed identification input ({self.input})"
 
 
+#: Settings of a designed test input (``[tests.NAME] input = ...``).
+DESIGNED_TEST_KEYS = {"duration", "amplitude", "band", "levels", "level_seconds", "seed"}
+#: Offset added to a run's seed for a designed test input: never the training input's seed.
+HELD_OUT_SEED = 1000
+
+
+@dataclass(frozen=True)
+class TestSpec:
+    """A test condition: the waves' test halves in a mode (and delay), or a designed input.
+
+    ``mode=None`` means the mode the run was trained in (the seed's test);
+    ``input`` names a designed input (``noise``, ``multisine``, ``prbs``),
+    generated with the run's seed plus :data:`HELD_OUT_SEED` unless
+    ``settings`` give a ``seed``.
+    """
+
+    __test__ = False  # not a pytest test class
+
+    name: str
+    mode: str | None = None
+    delay: float | None = None
+    input: str | None = None
+    settings: Mapping[str, Any] = field(default_factory=dict)
+
+    @property
+    def is_designed(self) -> bool:
+        """True for a designed input, False for the waves' test halves."""
+        return self.input is not None
+
+    @property
+    def label(self) -> str:
+        """Short human-readable description, used in reports."""
+        if self.input is not None:
+            return f"held-out designed input ({self.input})"
+        mode = self.mode or "as trained"
+        delay = f", delay {self.delay:g} s" if self.delay is not None else ""
+        return f"test halves, {mode}{delay}"
+
+
+#: The test condition of a study that declares none.
+DEFAULT_TESTS = (TestSpec("as-trained"),)
+
+
 @dataclass(frozen=True)
 class EstimatorSpec:
     """A named estimator: its registry ``type`` and hyperparameters."""
@@ -133,6 +190,7 @@ class StudyConfig:
     data: Mapping[str, Any] = field(default_factory=dict)
     n_jobs: int = 1
     source: str | None = None
+    tests: tuple[TestSpec, ...] = DEFAULT_TESTS
 
     def validate(self) -> None:
         """Check everything that can be checked without running; raise :class:`ConfigError`."""
@@ -144,6 +202,39 @@ class StudyConfig:
             self._validate_protocol(protocol)
         for estimator in self.estimators:
             self._validate_estimator(estimator)
+        names = [t.name for t in self.tests]
+        if not names or len(set(names)) != len(names):
+            raise ConfigError(f"{self.source or 'study'}: [tests] need distinct names; got {names}")
+        for test in self.tests:
+            self._validate_test(test)
+
+    def _validate_test(self, t: TestSpec) -> None:
+        key = f"tests.{t.name}"
+        where = _where(self.source, key)
+        if t.name == "train":
+            raise ConfigError(f"{where} 'train' names the training data; choose another name")
+        if t.input is not None:
+            if t.mode is not None or t.delay is not None:
+                raise ConfigError(f"{where} a designed input takes no mode or delay")
+            if t.input not in INPUTS:
+                raise ConfigError(f"{where} input = {t.input!r}; valid: {list(INPUTS)}")
+            unknown = sorted(set(t.settings) - DESIGNED_TEST_KEYS)
+            if unknown:
+                raise ConfigError(
+                    f"{where} unknown keys {unknown}; valid: "
+                    f"{['input', *sorted(DESIGNED_TEST_KEYS)]}"
+                )
+            return
+        if t.settings:
+            raise ConfigError(
+                f"{where} unknown keys {sorted(t.settings)}; valid: ['delay', 'input', 'mode']"
+            )
+        if t.mode is not None and t.mode not in MODES:
+            raise ConfigError(f"{where} mode = {t.mode!r}; valid: {list(MODES)}")
+        if t.delay is not None and (
+            isinstance(t.delay, bool) or not isinstance(t.delay, (int, float)) or t.delay < 0
+        ):
+            raise ConfigError(f"{where} delay must be >= 0 s; got {t.delay!r}")
 
     def _validate_study(self) -> None:
         src = self.source
@@ -280,7 +371,7 @@ def load_config(path: str | Path) -> StudyConfig:
         raise FileNotFoundError(f"no such study configuration: {source!r}") from None
     except tomllib.TOMLDecodeError as exc:
         raise ConfigError(f"{source}: not valid TOML ({exc})") from None
-    allowed = {"study", "data", "plants", "protocols", "estimators"}
+    allowed = {"study", "data", "plants", "protocols", "estimators", "tests"}
     unknown = sorted(set(doc) - allowed)
     if unknown:
         raise ConfigError(f"{source}: unknown tables {unknown}; valid: {sorted(allowed)}")
@@ -329,11 +420,22 @@ def load_config(path: str | Path) -> StudyConfig:
             )
         spec = dict(spec)
         estimators.append(EstimatorSpec(name=name, type=spec.pop("type"), params=spec))
+    tests = []
+    for name, spec in _table(doc, "tests", source).items():
+        if not isinstance(spec, Mapping):
+            raise ConfigError(f"{source}: [tests.{name}] must be a table")
+        spec = dict(spec)
+        tests.append(
+            TestSpec(
+                name=name, mode=spec.pop("mode", None), delay=spec.pop("delay", None),
+                input=spec.pop("input", None), settings=spec,
+            )
+        )  # fmt: skip
     cfg = StudyConfig(
         name=study.get("name", path.stem), plants=tuple(plants), protocols=tuple(protocols),
         estimators=tuple(estimators), waves=tuple(waves), modes=tuple(modes), snr_db=tuple(snr),
         seeds=tuple(study.get("seeds", [0])), data=data, n_jobs=study.get("n_jobs", 1),
-        source=source,
+        source=source, tests=tuple(tests) or DEFAULT_TESTS,
     )  # fmt: skip
     cfg.validate()
     return cfg

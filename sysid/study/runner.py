@@ -41,11 +41,28 @@ from sysid.data import IOData, to_json
 from sysid.estimator import score_table
 from sysid.frequency import frequency_response_estimate
 from sysid.plant import Plant, ReferenceModel
-from sysid.study.config import EstimatorSpec, PlantSpec, ProtocolSpec, StudyConfig
+from sysid.study.config import (
+    DEFAULT_TESTS,
+    HELD_OUT_SEED,
+    EstimatorSpec,
+    PlantSpec,
+    ProtocolSpec,
+    StudyConfig,
+    TestSpec,
+)
 from sysid.study.store import ResultsStore
 from sysid.tags import get_tags
 
-__all__ = ["REFERENCES", "RunSpec", "execute", "expand", "frequency_grid", "run_study"]
+__all__ = [
+    "REFERENCES",
+    "TARGETS",
+    "RunSpec",
+    "chosen_orders",
+    "execute",
+    "expand",
+    "frequency_grid",
+    "run_study",
+]
 
 #: Names of the references of the toolkit's plants (a plant may name its own).
 REFERENCES = ("identity", "true model", "linearised plant")
@@ -78,6 +95,7 @@ class RunSpec:
     estimator: dict[str, Any]
     data: dict[str, Any]
     waves: tuple[str, ...]
+    tests: tuple[dict[str, Any], ...] = tuple(dataclasses.asdict(t) for t in DEFAULT_TESTS)
     version: str = __version__
 
     def to_dict(self) -> dict[str, Any]:
@@ -128,6 +146,7 @@ def expand(cfg: StudyConfig) -> list[RunSpec]:
                                 excitation=excitation,
                                 snr_db=snr, seed=seed, protocol=dataclasses.asdict(protocol),
                                 estimator=est, data=dict(cfg.data), waves=tuple(cfg.waves),
+                                tests=tuple(dataclasses.asdict(t) for t in cfg.tests),
                             ))  # fmt: skip
     return specs
 
@@ -139,7 +158,7 @@ _CACHE: dict[str, Any] = {}
 def _cached(key: Any, make: Callable[[], Any]) -> Any:
     k = to_json(key)
     if k not in _CACHE:
-        if len(_CACHE) > 16:
+        if len(_CACHE) > 48:
             _CACHE.clear()
         _CACHE[k] = make()
     return _CACHE[k]
@@ -158,69 +177,114 @@ def _reference(spec: RunSpec) -> ReferenceModel:
     return ref
 
 
-def _dataset_config(spec: RunSpec, snr: float | None) -> experiments.DatasetConfig:
+def _dataset_config(spec: RunSpec, **changes: Any) -> experiments.DatasetConfig:
     return experiments.DatasetConfig(
-        **{**spec.data, "mode": spec.excitation, "snr_db": snr, "seed": spec.seed}
+        **{**spec.data, "mode": spec.excitation, "snr_db": None, "seed": spec.seed, **changes}
     )
 
 
-def _datasets(
-    spec: RunSpec, snr: float | None, plant: Plant | None = None
-) -> dict[str, tuple[IOData, IOData]]:
-    """The wave datasets of a run through its plant (or through ``plant``)."""
-    sim = _plant(spec.plant) if plant is None else plant
+#: One scored dataset: (wave or test name, measured data, the same with noise-free outputs).
+Scored = tuple[str, IOData, IOData]
+
+
+def _clean_waves(spec: RunSpec, plant: Plant, **changes: Any) -> dict[str, tuple[IOData, IOData]]:
+    """Noise-free (train, test) halves of the run's waves through ``plant`` (cached)."""
     train = [spec.protocol["train"]] if spec.protocol["train"] else []
     waves = list(dict.fromkeys([*spec.waves, *train]))
-    cfg = _dataset_config(spec, snr)
-    key = {"plant": sim.describe(), "config": cfg.to_dict(), "waves": waves}
+    cfg = _dataset_config(spec, **changes)
+    key = {"plant": plant.describe(), "config": cfg.to_dict(), "waves": waves}
     sets: dict[str, tuple[IOData, IOData]] = _cached(
-        key, lambda: experiments.wave_datasets(sim, cfg, include=waves)
+        key, lambda: experiments.wave_datasets(plant, cfg, include=waves)
     )
     return sets
 
 
-def _training_data(spec: RunSpec, sets: dict[str, tuple[IOData, IOData]]) -> IOData:
-    proto = ProtocolSpec(**spec.protocol)
-    if proto.train is not None:
-        return sets[proto.train][0]
-    settings = dict(proto.settings)
-    settings.setdefault("snr_db", spec.snr_db)
-    data = _dataset_config(spec, spec.snr_db)
+def _designed(
+    spec: RunSpec, plant: Plant, kind: str, settings: dict[str, Any], seed: int
+) -> tuple[IOData, IOData]:
+    """A designed input through ``plant``: (measured at the run's SNR, noise-free), cached."""
+    settings = dict(settings)
+    data = _dataset_config(spec)
     duration = settings.pop("duration", data.duration * 0.5)
     band = tuple(settings.pop("band", defaults.IDENTIFICATION_BAND_HZ))
     levels = settings.pop("levels", None)
-    plant = _plant(spec.plant)
+    settings.pop("snr_db", None)
 
     def make() -> IOData:
         return experiments.identification_experiment(
-            plant,
-            str(proto.input),
-            dt=data.dt,
-            duration=duration,
-            band=(float(band[0]), float(band[1])),
-            levels=tuple(levels) if levels is not None else None,
-            seed=spec.seed,
-            **settings,
-        )
+            plant, kind, dt=data.dt, duration=duration, band=(float(band[0]), float(band[1])),
+            levels=tuple(levels) if levels is not None else None, seed=seed, **settings,
+        )  # fmt: skip
 
-    key = {"plant": spec.plant, "protocol": spec.protocol, "snr": spec.snr_db, "seed": spec.seed,
-           "dt": data.dt}  # fmt: skip
-    training: IOData = _cached(key, make)
-    return training
+    key = {"plant": plant.describe(), "kind": kind, "settings": settings, "seed": seed,
+           "dt": data.dt, "duration": duration, "band": band, "levels": levels}  # fmt: skip
+    clean: IOData = _cached(key, make)
+    # the same noise identification_experiment(..., snr_db=snr) adds
+    rng = np.random.default_rng([seed, 104729])
+    snr = spec.snr_db
+    measured = clean.replace(
+        y=experiments.add_measurement_noise(clean.y, snr, rng), meta={**clean.meta, "snr_db": snr}
+    )
+    return measured, clean
+
+
+def _training_data(spec: RunSpec, plant: Plant | None = None) -> tuple[IOData, IOData]:
+    """The run's training data: (measured, noise-free outputs)."""
+    sim = _plant(spec.plant) if plant is None else plant
+    proto = ProtocolSpec(**spec.protocol)
+    if proto.train is not None:
+        clean = _clean_waves(spec, sim)[proto.train]
+        noisy = experiments.noisy_split(clean, spec.snr_db, spec.seed, proto.train)
+        return noisy[0], clean[0]
+    settings = dict(proto.settings)
+    if settings.get("snr_db") is not None:
+        raise ValueError(
+            f"protocol {proto.name!r}: set the noise level with [data] snr_db, not in the protocol"
+        )
+    return _designed(spec, sim, str(proto.input), settings, spec.seed)
+
+
+def _test_sets(spec: RunSpec, test: dict[str, Any], plant: Plant | None = None) -> list[Scored]:
+    """The datasets of one test condition through the run's plant (or ``plant``)."""
+    sim = _plant(spec.plant) if plant is None else plant
+    t = TestSpec(**test)
+    if t.input is not None:
+        settings = dict(t.settings)
+        seed = int(settings.pop("seed", spec.seed + HELD_OUT_SEED))
+        measured, clean = _designed(spec, sim, t.input, settings, seed)
+        return [(t.name, measured, clean)]
+    changes: dict[str, Any] = {"mode": t.mode or spec.excitation}
+    if t.delay is not None:
+        changes["delay"] = float(t.delay)
+    clean_sets = _clean_waves(spec, sim, **changes)
+    out = []
+    for wave in spec.waves:
+        noisy = experiments.noisy_split(clean_sets[wave], spec.snr_db, spec.seed, wave)
+        out.append((wave, noisy[1], clean_sets[wave][1]))
+    return out
 
 
 # ---------------------------------------------------------------------- runs
+#: What a prediction is scored against: the measured outputs, and the noise-free ones.
+TARGETS = ("measured", "clean")
+#: The ``test`` of the rows that score the training data.
+TRAIN = "train"
+
+
 def _rows(
     spec: RunSpec,
     table: pd.DataFrame,
-    wave: str,
-    split: str,
+    where: tuple[str, str, str, str],
     fit_s: float,
     pred_s: float,
     versions: str,
     run_note: str | None,
 ) -> list[dict[str, Any]]:
-    """The tidy rows of one scored table; a row's note joins the output's and the run's."""
+    """The tidy rows of one scored table; a row's note joins the output's and the run's.
+
+    ``where`` is (test condition, wave, split, target).
+    """
+    test, wave, split, target = where
     rows = []
     base = {
         "study": spec.study,
@@ -231,8 +295,10 @@ def _rows(
         "seed": spec.seed,
         "protocol": spec.protocol["name"],
         "estimator": spec.estimator["name"],
+        "test": test,
         "wave": wave,
         "split": split,
+        "target": target,
         "fit_seconds": fit_s,
         "predict_seconds": pred_s,
         "versions": versions,
@@ -267,15 +333,6 @@ def _versions() -> str:
     except ImportError:  # pragma: no cover
         pass
     return to_json(v)
-
-
-def _reference_predictions(spec: RunSpec, data: IOData, wave: str) -> np.ndarray:
-    """What a reference run predicts for a wave's test half."""
-    if spec.estimator["type"] == REFERENCE_TYPE + IDENTITY:
-        return np.array(data.u)
-    # the plant's reference model: its noise-free response to the same inputs
-    clean = _datasets(spec, None, plant=_reference(spec).plant)
-    return np.array(clean[wave][1].y)
 
 
 def _reference_artifacts(spec: RunSpec, dt: float) -> dict[str, np.ndarray]:
@@ -323,55 +380,94 @@ def _make_estimator(spec: RunSpec) -> Any:
     return registry.create(est_spec.type, **params)
 
 
+def chosen_orders(est: Any) -> dict[str, Any] | None:
+    """The orders a fitted estimator ended with (``orders_`` or ``order_``), as plain data."""
+    orders = getattr(est, "orders_", None)
+    if isinstance(orders, dict):
+        return {str(k): np.asarray(v).tolist() for k, v in orders.items()}
+    order = getattr(est, "order_", None)
+    if isinstance(order, (int, np.integer)):
+        return {"order": int(order)}
+    return None
+
+
+def _score(
+    test: str,
+    wave: str,
+    split: str,
+    data: IOData,
+    clean: IOData,
+    yhat: np.ndarray,
+    k0: int,
+    h: int | None,
+) -> list[tuple[tuple[str, str, str, str], pd.DataFrame]]:
+    """One prediction scored against the measured and the noise-free outputs."""
+    return [
+        ((test, wave, split, "measured"), score_table(data, yhat, k0, h)),
+        ((test, wave, split, "clean"), score_table(clean, yhat, k0, h)),
+    ]  # fmt: skip
+
+
 def _execute(spec: RunSpec) -> dict[str, Any]:
     versions = _versions()
-    sets = _datasets(spec, spec.snr_db)
-    train = _training_data(spec, sets)
+    train, train_clean = _training_data(spec)
     dt = train.dt
+    tests = {t["name"]: _test_sets(spec, t) for t in spec.tests}
+    primary = spec.tests[0]["name"]
     artifacts: dict[str, np.ndarray] = {art.DT: np.array(dt)}
-    rows: list[dict[str, Any]] = []
+    evaluations: list[tuple[tuple[str, str, str, str], pd.DataFrame]] = []
     fit_s = pred_s = 0.0
-    evaluations = []
     tags: dict[str, Any] | None = None
     run_note: str | None = None
+    orders: dict[str, Any] | None = None
+    identity = spec.estimator["type"] == REFERENCE_TYPE + IDENTITY
     if spec.is_reference:
-        for wave in spec.waves:
-            test = sets[wave][1]
-            yhat = _reference_predictions(spec, test, wave)
-            for h in HORIZONS:
-                evaluations.append((wave, "test", score_table(test, yhat, 0, h)))
-            artifacts[f"sim/{wave}"] = yhat
-            if spec.estimator["type"] == REFERENCE_TYPE + IDENTITY:  # measured data, for figures
-                artifacts[f"y/{wave}"] = np.array(test.y)
-                artifacts[f"t/{wave}"] = test.time
-                artifacts[art.INPUT_NAMES] = np.array(test.input_names, dtype=str)
-                artifacts[art.OUTPUT_NAMES] = np.array(test.output_names, dtype=str)
+        ref_plant = None if identity else _reference(spec).plant
+        for test, sets in tests.items():
+            ref_sets = None if ref_plant is None else {
+                w: c for w, _, c in _test_sets(spec, _test_of(spec, test), ref_plant)
+            }  # fmt: skip
+            for wave, data, clean in sets:
+                # identity: ŷ = u; the plant's reference model: its noise-free response
+                yhat = np.array(data.u) if ref_sets is None else np.array(ref_sets[wave].y)
+                for h in HORIZONS:
+                    evaluations += _score(test, wave, "test", data, clean, yhat, 0, h)
+                if test == primary:
+                    artifacts[f"sim/{wave}"] = yhat
+                    if identity:  # the measured data, for the figures
+                        artifacts[f"y/{wave}"] = np.array(data.y)
+                        artifacts[f"t/{wave}"] = data.time
+                        artifacts[art.INPUT_NAMES] = np.array(data.input_names, dtype=str)
+                        artifacts[art.OUTPUT_NAMES] = np.array(data.output_names, dtype=str)
         artifacts.update(_reference_artifacts(spec, dt))
-        if spec.estimator["type"] == REFERENCE_TYPE + IDENTITY:
+        if identity:
             artifacts.update(_measured_response(train))
     else:
         est = _make_estimator(spec)
         t0 = time.perf_counter()
         est.fit(train)
         fit_s = time.perf_counter() - t0
+        k0 = est.n_initial_
         t0 = time.perf_counter()
-        for wave in spec.waves:
-            test = sets[wave][1]
-            for h in HORIZONS:
-                yhat = est.predict(test, horizon=h)
-                evaluations.append((wave, "test", score_table(test, yhat, est.n_initial_, h)))
-                if h is None:
-                    artifacts[f"sim/{wave}"] = np.nan_to_num(yhat, posinf=np.nan, neginf=np.nan)
+        for test, sets in tests.items():
+            for wave, data, clean in sets:
+                for h in HORIZONS:
+                    yhat = est.predict(data, horizon=h)
+                    evaluations += _score(test, wave, "test", data, clean, yhat, k0, h)
+                    if h is None and test == primary:
+                        artifacts[f"sim/{wave}"] = np.nan_to_num(yhat, posinf=np.nan, neginf=np.nan)
         for h in HORIZONS:
             yhat = est.predict(train, horizon=h)
-            evaluations.append(("train", "train", score_table(train, yhat, est.n_initial_, h)))
+            evaluations += _score(TRAIN, TRAIN, "train", train, train_clean, yhat, k0, h)
         pred_s = time.perf_counter() - t0
         artifacts.update(est.artifacts(freqs_hz=frequency_grid(dt)))
         tags = dataclasses.asdict(get_tags(est))
+        orders = chosen_orders(est)
         if not est.excitation_.identifiable:
             run_note = "identifiability: " + "; ".join(est.excitation_.problems())
-    for wave, split, table in evaluations:
-        rows += _rows(spec, table, wave, split, fit_s, pred_s, versions, run_note)
+    rows: list[dict[str, Any]] = []
+    for where, table in evaluations:
+        rows += _rows(spec, table, where, fit_s, pred_s, versions, run_note)
     return {
         "spec": spec,
         "rows": rows,
@@ -379,7 +475,12 @@ def _execute(spec: RunSpec) -> dict[str, Any]:
         "fit_seconds": fit_s,
         "predict_seconds": pred_s,
         "tags": tags,
+        "orders": orders,
     }
+
+
+def _test_of(spec: RunSpec, name: str) -> dict[str, Any]:
+    return next(t for t in spec.tests if t["name"] == name)
 
 
 # ------------------------------------------------------------------- driving
@@ -455,7 +556,12 @@ def run_study(
             db.add_run(
                 spec.hash,
                 spec.study,
-                {**spec.to_dict(), "tags": res["tags"], "position": position[spec.hash]},
+                {
+                    **spec.to_dict(),
+                    "tags": res["tags"],
+                    "orders": res["orders"],
+                    "position": position[spec.hash],
+                },
                 res["rows"],
                 res["artifacts"],
                 res["fit_seconds"],

@@ -38,13 +38,13 @@ from sysid._atomic import atomic_open
 
 __all__ = ["COLUMNS", "ResultsStore", "ResultsStoreError"]
 
-SCHEMA_VERSION = "1"  # bump when the tables change
+SCHEMA_VERSION = "2"  # bump when the tables change
 
 #: Columns of the tidy results table.
 COLUMNS = (
     "study", "config_hash", "plant", "excitation", "snr_db", "seed", "protocol", "estimator",
-    "wave", "table", "mode", "split", "metric", "value", "fit_seconds", "predict_seconds",
-    "versions", "note",
+    "test", "wave", "table", "mode", "split", "target", "metric", "value", "fit_seconds",
+    "predict_seconds", "versions", "note",
 )  # fmt: skip
 
 _SCHEMA = f"""
@@ -55,8 +55,9 @@ CREATE TABLE IF NOT EXISTS runs (
 );
 CREATE TABLE IF NOT EXISTS results (
     study TEXT, config_hash TEXT, plant TEXT, excitation TEXT, snr_db REAL, seed INTEGER,
-    protocol TEXT, estimator TEXT, wave TEXT, "table" TEXT, mode TEXT, split TEXT, metric TEXT,
-    value REAL, fit_seconds REAL, predict_seconds REAL, versions TEXT, note TEXT
+    protocol TEXT, estimator TEXT, test TEXT, wave TEXT, "table" TEXT, mode TEXT, split TEXT,
+    target TEXT, metric TEXT, value REAL, fit_seconds REAL, predict_seconds REAL, versions TEXT,
+    note TEXT
 );
 CREATE INDEX IF NOT EXISTS results_hash ON results (config_hash);
 CREATE TABLE IF NOT EXISTS artifacts (config_hash TEXT PRIMARY KEY, data BLOB NOT NULL);
@@ -198,6 +199,8 @@ class ResultsStore:
             "protocol",
             "estimator",
             "split",
+            "test",
+            "target",
             "wave",
             "table",
             "mode",

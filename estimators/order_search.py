@@ -1,0 +1,275 @@
+"""Orders chosen from the training data: any estimator, a grid of orders, a validation slice.
+
+A fixed low order is a choice, not a fact. :class:`OrderSearch` makes the
+choice from data, as MATLAB's ``arxstruc``/``selstruc`` do for ARX and as
+``GridSearchCV`` does for a scikit-learn model, but with a split that
+respects time: every candidate order is fitted on the first
+``1 - validation_fraction`` of each training experiment and scored by its
+**simulation** error on the rest (never on test data); the smallest order
+within ``parsimony_db`` of the best is chosen and refitted on all of the
+training data. What the search saw is kept in ``search_`` (one row per
+candidate, with the warnings its fit raised), the choice in ``best_params_``.
+
+Example — output-error models with ``nb = nf = n`` for n in 2..10::
+
+    search = OrderSearch("oe", orders=[2, 4, 6, 8, 10], order_params=["nb", "nf"],
+                         params={"nk": 1}).fit(train)
+    search.best_params_          # {'nk': 1, 'nb': 6, 'nf': 6}
+    search.predict(test)         # the refitted best model's simulation
+
+Everything else — prediction, tags, artifacts, the learned attributes of the
+chosen model (``poles_``, ``summary()``, ...) — is the chosen model's.
+"""
+
+from __future__ import annotations
+
+import warnings
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from estimators.arx import ROUND_OFF_DB
+from sysid import registry
+from sysid.data import IOData
+from sysid.estimator import Estimator
+from sysid.exceptions import IdentifiabilityWarning
+from sysid.tags import EstimatorTags
+
+__all__ = ["OrderSearch", "validation_loss_db"]
+
+
+def validation_loss_db(model: Estimator, data: Sequence[IOData]) -> float:
+    """Simulation error of ``model`` on ``data``: 10·log10(Σe²/Σy²) over every output, dB.
+
+    +inf for a simulation that is not finite (an unstable model) or data too
+    short for the model's initial window.
+    """
+    num = den = 0.0
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        for e in data:
+            k0 = model.n_initial_
+            if e.n_samples <= k0 + 1:
+                return np.inf
+            err = np.asarray(e.y[k0:]) - model.predict(e)[k0:]
+            if not np.all(np.isfinite(err)):
+                return np.inf
+            num += float(np.sum(err**2))
+            den += float(np.sum(np.asarray(e.y[k0:]) ** 2))
+    if den <= 0:
+        return np.inf
+    return float(10 * np.log10(max(num / den, 1e-300)))
+
+
+class OrderSearch(Estimator):
+    """An estimator whose orders are chosen on a validation slice of the training data.
+
+    Parameters
+    ----------
+    estimator : str
+        Registry name of the estimator searched (``"arx"``, ``"oe"``,
+        ``"n4sid"``, a plugin's name; :func:`sysid.registry.available`).
+    orders : sequence of int
+        The candidate orders n, tried in increasing order.
+    order_params : sequence of str
+        The hyperparameters set to n for a candidate (``["nb", "nf"]`` for an
+        OE model, ``["order"]`` for N4SID).
+    params : dict, optional
+        The other hyperparameters of every candidate.
+    validation_fraction : float
+        Share at the end of each training experiment on which the
+        candidates are compared (0 < f < 1).
+    parsimony_db : float
+        The smallest order whose validation error is within this many dB of
+        the best is chosen: no order that buys nothing.
+
+    Attributes
+    ----------
+    best_params_ : dict
+        The chosen candidate's hyperparameters (``params`` with the orders).
+    best_estimator_ : Estimator
+        That candidate refitted on all of the training data.
+    search_ : DataFrame
+        One row per candidate: n, its validation simulation error (dB), the
+        warnings of its fit and whether it was chosen.
+    orders_ : dict
+        The chosen orders, ``{param: n}``.
+    """
+
+    def __init__(
+        self,
+        estimator: str = "arx",
+        orders: Sequence[int] = (1, 2, 3, 4),
+        order_params: Sequence[str] = ("na", "nb"),
+        params: dict[str, Any] | None = None,
+        validation_fraction: float = 0.25,
+        parsimony_db: float = 0.5,
+    ) -> None:
+        self.estimator = estimator
+        self.orders = orders
+        self.order_params = order_params
+        self.params = params
+        self.validation_fraction = validation_fraction
+        self.parsimony_db = parsimony_db
+
+    # ------------------------------------------------------------ parameters
+    def _validate_params(self) -> None:
+        if not isinstance(self.estimator, str) or self.estimator not in registry.available():
+            raise ValueError(
+                f"estimator must be a registered estimator name; got {self.estimator!r}; "
+                f"available: {registry.available()}"
+            )
+        if self.estimator == "order-search":
+            raise ValueError("estimator: an OrderSearch cannot search another OrderSearch")
+        orders = list(self.orders) if not isinstance(self.orders, (str, bytes)) else [self.orders]
+        if not orders or any(
+            isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 0 for n in orders
+        ):
+            raise ValueError(
+                f"orders must be a non-empty list of integers >= 0; got {self.orders!r}"
+            )
+        names = [self.order_params] if isinstance(self.order_params, str) else self.order_params
+        valid = registry.get(self.estimator)._get_param_names()
+        unknown = sorted(set(names) - set(valid)) if names else ["(none given)"]
+        if unknown:
+            raise ValueError(
+                f"order_params {unknown} are not hyperparameters of {self.estimator!r}; "
+                f"valid: {valid}"
+            )
+        if self.params is not None and not isinstance(self.params, dict):
+            raise TypeError(f"params must be a dict of hyperparameters; got {self.params!r}")
+        clash = sorted(set(self.params or {}) & set(names))
+        if clash:
+            raise ValueError(f"params {clash} are searched (order_params); leave them out")
+        f = self.validation_fraction
+        if isinstance(f, bool) or not isinstance(f, (int, float)) or not 0.0 < f < 1.0:
+            raise ValueError(f"validation_fraction must lie in (0, 1); got {f!r}")
+        p = self.parsimony_db
+        if isinstance(p, bool) or not isinstance(p, (int, float)) or not p >= 0:
+            raise ValueError(f"parsimony_db must be a number >= 0 (dB); got {p!r}")
+        registry.create(self.estimator, **self._candidate_params(int(orders[0])))
+
+    def _order_names(self) -> list[str]:
+        return (
+            [self.order_params] if isinstance(self.order_params, str) else list(self.order_params)
+        )
+
+    def _candidate_params(self, n: int) -> dict[str, Any]:
+        return {**dict(self.params or {}), **{name: n for name in self._order_names()}}
+
+    # ------------------------------------------------------------------ tags
+    def __sysid_tags__(self) -> EstimatorTags:
+        """The searched estimator's tags."""
+        inner = vars(self).get("best_estimator_")
+        if inner is None:
+            try:
+                self._validate_params()
+            except (TypeError, ValueError):
+                return super().__sysid_tags__()
+            inner = registry.create(self.estimator, **self._candidate_params(int(self.orders[0])))
+        tags: EstimatorTags = inner.__sysid_tags__()
+        return tags
+
+    # ------------------------------------------------------------------- fit
+    def _fit(self, experiments: list[IOData]) -> None:
+        fits, vals = [], []
+        for e in experiments:
+            cut = e.n_samples - max(1, round(self.validation_fraction * e.n_samples))
+            fits.append(e[:cut])
+            vals.append(e[cut:])
+        rows = []
+        for n in sorted(int(v) for v in self.orders):
+            row: dict[str, Any] = {"n": n, "validation_db": np.inf, "note": ""}
+            candidate = registry.create(self.estimator, **self._candidate_params(n))
+            with warnings.catch_warnings(record=True) as caught:
+                warnings.simplefilter("always")
+                try:
+                    candidate.fit(fits)
+                    row["validation_db"] = validation_loss_db(candidate, vals)
+                except (ValueError, np.linalg.LinAlgError) as exc:
+                    row["note"] = str(exc).split(";")[0]
+            notes = sorted({type(w.message).__name__ for w in caught})
+            if notes and not row["note"]:
+                row["note"] = ", ".join(notes)
+            rows.append(row)
+        table = pd.DataFrame(rows)
+        finite = table[np.isfinite(table["validation_db"])]
+        if finite.empty:
+            raise ValueError(
+                f"OrderSearch({self.estimator!r}): no candidate of orders {list(self.orders)} "
+                f"could be fitted and simulated; notes: {sorted(set(table['note']) - {''})}"
+            )
+        loss = np.maximum(finite["validation_db"], ROUND_OFF_DB)  # round-off counts as equal
+        good = finite[loss <= loss.min() + self.parsimony_db]
+        n_best = int(good.iloc[0]["n"])
+        table["chosen"] = table["n"] == n_best
+        self.search_ = table
+        self.best_params_ = self._candidate_params(n_best)
+        self.orders_ = {name: n_best for name in self._order_names()}
+        with warnings.catch_warnings():
+            # the refit's identifiability warning is the search's own (raised by _diagnose)
+            warnings.simplefilter("ignore", IdentifiabilityWarning)
+            self.best_estimator_ = registry.create(self.estimator, **self.best_params_).fit(
+                experiments
+            )
+
+    def _diagnose(self, experiments: list[IOData]) -> None:
+        self.excitation_ = self.best_estimator_.excitation_
+        if not self.excitation_.identifiable:
+            warnings.warn(
+                f"{type(self.best_estimator_).__name__}: " + "; ".join(self.excitation_.problems()),
+                IdentifiabilityWarning,
+                stacklevel=3,
+            )
+
+    def _initial_window(self) -> int:
+        return int(self.best_estimator_.n_initial_)
+
+    def _input_memory(self) -> int:
+        return int(self.best_estimator_._input_memory())
+
+    # ------------------------------------------------------------ prediction
+    def _predict(self, data: IOData, horizon: int | None) -> np.ndarray:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")  # the outer predict warns once for this call
+            return self.best_estimator_.predict(data, horizon)
+
+    def artifacts(self, freqs_hz: np.ndarray | None = None) -> dict[str, np.ndarray]:
+        """The chosen model's artifacts."""
+        self._check_fitted()
+        out: dict[str, np.ndarray] = self.best_estimator_.artifacts(freqs_hz)
+        return out
+
+    def frequency_response(self, freqs_hz: Any) -> np.ndarray:
+        """The chosen model's frequency response (when it has one)."""
+        self._check_fitted()
+        response = getattr(self.best_estimator_, "frequency_response", None)
+        if response is None:
+            raise AttributeError(f"{self.estimator!r} models have no frequency response")
+        out: np.ndarray = response(freqs_hz)
+        return out
+
+    def summary(self) -> str:
+        """The search table and the chosen model's summary (when it has one)."""
+        self._check_fitted()
+        lines = [
+            f"OrderSearch over {self.estimator!r}: {', '.join(self._order_names())} = n, "
+            f"validation simulation error on the last {self.validation_fraction:.0%} of the "
+            "training data",
+            self.search_.to_string(index=False),
+            f"chosen: {self.best_params_}",
+        ]
+        inner = getattr(self.best_estimator_, "summary", None)
+        if callable(inner):
+            lines += ["", str(inner())]
+        return "\n".join(lines)
+
+    def __getattr__(self, name: str) -> Any:
+        # learned attributes of the chosen model (poles_, spectral_radius_, ...)
+        if name.endswith("_") and not name.startswith("__"):
+            inner = vars(self).get("best_estimator_")
+            if inner is not None:
+                return getattr(inner, name)
+        raise AttributeError(f"{type(self).__name__!r} object has no attribute {name!r}")

@@ -1,0 +1,284 @@
+"""Report tables over training and test conditions, computed from the tidy results.
+
+A **training condition** is what a model was fitted on — plant x protocol x
+noise level (and excitation mode and seed when a study varies them); a **test
+condition** is what it is scored on (:class:`sysid.study.config.TestSpec`).
+Every number here is the median, over the waves and the tables, of the
+free-run **simulation** RMSE in dB relative to the signal (20·log10(rms(e) /
+rms(y))) on the test data, against the ``clean`` (noise-free) or the
+``measured`` outputs as each table says.
+
+The tables answer, from the numbers alone: which estimator is best per
+training and test condition (:func:`best_table`); how each degrades off the
+input relation it was trained on (:func:`relation_table`) and with noise
+(:func:`noise_table`); how close each is to the true 2x2 plant per path
+(:func:`frequency_error_table`); which orders the searches chose
+(:func:`orders_table`); what the plants are like (:func:`plant_table`).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+__all__ = [
+    "CONDITION",
+    "FLAGS",
+    "FLAG_WORDS",
+    "best_table",
+    "flags_of",
+    "frequency_error",
+    "frequency_error_table",
+    "medians",
+    "noise_label",
+    "noise_table",
+    "orders_table",
+    "plant_table",
+    "relation_table",
+]
+
+#: The columns that name a training condition.
+CONDITION = ["plant", "protocol", "snr_db"]
+#: Warning classes abbreviated next to the numbers they qualify.
+FLAGS = {
+    "IdentifiabilityWarning": "I",
+    "UnstableModelWarning": "U",
+    "RankDeficientWarning": "R",
+    "ConvergenceWarning": "C",
+    "IllConditionedWarning": "K",
+}
+#: The words of each flag, for the report's legend.
+FLAG_WORDS = {
+    "I": "inputs cannot separate the paths (identifiability)",
+    "U": "unstable model",
+    "R": "rank-deficient estimate",
+    "C": "optimiser did not converge",
+    "K": "ill-conditioned regressor",
+}
+#: A model loses "off its training input relation" when it is this much worse there (dB).
+LOSS_DB = 6.0
+
+
+def noise_label(snr: Any) -> str:
+    """``"none"`` or ``"40 dB"`` for a stored SNR (None or NaN: no noise)."""
+    if snr is None or (isinstance(snr, float) and np.isnan(snr)):
+        return "none"
+    return f"{float(snr):g} dB"
+
+
+def medians(
+    results: pd.DataFrame, *, mode: str = "simulation", metric: str = "rmse_db"
+) -> pd.DataFrame:
+    """Median over waves and tables per (training condition, estimator, test, target)."""
+    df = results[(results["split"] == "test") & (results["mode"] == mode)]
+    df = df[df["metric"] == metric].copy()
+    df["noise"] = df["snr_db"].map(noise_label)
+    keys = ["plant", "protocol", "noise", "estimator", "test", "target"]
+    with np.errstate(all="ignore"):
+        out = df.groupby(keys, sort=False, dropna=False)["value"].median()
+    return out.reset_index()
+
+
+def _noise_order(values: Sequence[str]) -> list[str]:
+    def key(v: str) -> float:
+        return np.inf if v == "none" else float(v.split()[0])
+
+    return sorted(dict.fromkeys(values), key=key, reverse=True)
+
+
+def _pick(med: pd.DataFrame, **where: Any) -> pd.DataFrame:
+    sel = med
+    for k, v in where.items():
+        sel = sel[sel[k] == v]
+    return sel
+
+
+def best_table(
+    med: pd.DataFrame, estimators: Sequence[str], tests: Sequence[str], target: str = "clean"
+) -> pd.DataFrame:
+    """Best estimator per training condition (rows) and test condition (columns).
+
+    A cell is ``"OE -31.6"``: the estimator with the lowest median simulation
+    error (dB rel, against ``target``) and that error. References are left out.
+    """
+    sel = med[med["estimator"].isin(list(estimators)) & (med["target"] == target)]
+    rows = []
+    for (plant, protocol, noise), g in sel.groupby(["plant", "protocol", "noise"], sort=False):
+        row: dict[str, Any] = {"plant": plant, "protocol": protocol, "noise": noise}
+        for test in tests:
+            t = g[(g["test"] == test) & np.isfinite(g["value"])]
+            if len(t):
+                best = t.loc[t["value"].idxmin()]
+                row[test] = f"{str(best['estimator']).upper()} {best['value']:.1f}"
+            else:
+                row[test] = "—"
+        rows.append(row)
+    return pd.DataFrame(rows)
+
+
+def relation_table(
+    med: pd.DataFrame,
+    estimators: Sequence[str],
+    tests: Sequence[str],
+    flags: Mapping[tuple[str, str, str, str], str] | None = None,
+    noise: str = "none",
+    target: str = "clean",
+) -> pd.DataFrame:
+    """Each estimator on every test condition, and its loss off the training relation.
+
+    Rows (plant, protocol, estimator) at one noise level; a column per test
+    (median simulation dB rel); ``loss dB`` = the worst other test minus the
+    first (the seed's tests, in the relation trained on); ``flags`` the fit's
+    warnings (:data:`FLAGS`).
+    """
+    sel = med[(med["noise"] == noise) & (med["target"] == target)]
+    rows = []
+    first, others = tests[0], list(tests[1:])
+    for (plant, protocol), g in sel.groupby(["plant", "protocol"], sort=False):
+        for est in [e for e in estimators if e in set(g["estimator"])]:
+            vals = g[g["estimator"] == est].set_index("test")["value"]
+            row: dict[str, Any] = {"plant": plant, "protocol": protocol, "estimator": est}
+            for t in tests:
+                row[t] = float(vals.get(t, np.nan))
+            other = [row[t] for t in others]
+            with np.errstate(invalid="ignore"):
+                row["loss dB"] = (
+                    float(np.nanmax(other) - row[first])
+                    if others and np.any(np.isfinite(other)) and np.isfinite(row[first])
+                    else (np.inf if others and np.isfinite(row[first]) else np.nan)
+                )
+            row["flags"] = (flags or {}).get((plant, protocol, noise, est), "")
+            rows.append(row)
+    return pd.DataFrame(rows)
+
+
+def noise_table(med: pd.DataFrame, estimators: Sequence[str], test: str) -> pd.DataFrame:
+    """Each estimator at every noise level, against the measured and the clean outputs.
+
+    Rows (plant, protocol, estimator); columns ``<noise> measured`` and
+    ``<noise> clean`` (median simulation dB rel on ``test``), noise-free
+    first. Against the clean outputs the number is the model's own error;
+    against the measured ones it cannot fall below the noise floor (-SNR).
+    """
+    sel = med[med["test"] == test]
+    levels = _noise_order(list(sel["noise"]))
+    rows = []
+    for (plant, protocol), g in sel.groupby(["plant", "protocol"], sort=False):
+        for est in [e for e in estimators if e in set(g["estimator"])]:
+            row: dict[str, Any] = {"plant": plant, "protocol": protocol, "estimator": est}
+            e = g[g["estimator"] == est]
+            for n in levels:
+                for target in ("clean",) if n == "none" else ("measured", "clean"):
+                    v = e[(e["noise"] == n) & (e["target"] == target)]["value"]
+                    name = n if n == "none" else f"{n} {target}"
+                    row[name] = float(v.iloc[0]) if len(v) else np.nan
+            rows.append(row)
+    return pd.DataFrame(rows)
+
+
+def frequency_error(
+    freqs: np.ndarray, model: np.ndarray, true: np.ndarray, band: tuple[float, float]
+) -> np.ndarray:
+    """Per path (ny, nu): 20·log10(rms|Ĝij − Gij| / rms|Gij|) over the band, dB.
+
+    0 dB: the error is as large as the path itself (the model knows nothing of
+    it); -20 dB: a tenth of it. A path whose true gain is below 1e-6 of its
+    output's largest path (a path the plant does not have) is measured against
+    that largest path instead. NaN where the model's response is not finite.
+    """
+    inband = (freqs >= band[0]) & (freqs <= band[1])
+    diff = model[inband] - true[inband]
+    with np.errstate(all="ignore"):
+        num = np.sqrt(np.mean(np.abs(diff) ** 2, axis=0))
+        den = np.sqrt(np.mean(np.abs(true[inband]) ** 2, axis=0))
+        largest = np.broadcast_to(den.max(axis=1, keepdims=True), den.shape)
+        den = np.where(den < 1e-6 * largest, largest, den)
+        out = 20 * np.log10(num / den)
+    out[~np.all(np.isfinite(diff), axis=0)] = np.nan
+    return np.asarray(out, dtype=float)
+
+
+def frequency_error_table(
+    entries: Sequence[tuple[str, str, str, str, np.ndarray, str]],
+    outputs: Sequence[str],
+    inputs: Sequence[str],
+) -> pd.DataFrame:
+    """Rows (plant, protocol, noise, estimator) of per-path errors (:func:`frequency_error`).
+
+    ``entries`` are ``(plant, protocol, noise, estimator, errors, flags)`` with
+    ``errors`` an (ny, nu) array; the columns are named ``G11 (acc1←ref1)``...
+    """
+    rows = []
+    for plant, protocol, noise, est, err, flags in entries:
+        row: dict[str, Any] = {
+            "plant": plant, "protocol": protocol, "noise": noise, "estimator": est,
+        }  # fmt: skip
+        for i, o in enumerate(outputs):
+            for j, u in enumerate(inputs):
+                row[f"G{i + 1}{j + 1} ({o}←{u})"] = float(err[i, j])
+        row["flags"] = flags
+        rows.append(row)
+    return pd.DataFrame(rows)
+
+
+def orders_table(runs: pd.DataFrame, estimators: Sequence[str]) -> pd.DataFrame:
+    """The orders each estimator chose, per training condition (rows) and estimator (columns)."""
+    learned = runs[~runs["is_reference"]]
+    rows = []
+    for (plant, protocol, snr), g in learned.groupby(
+        ["plant", "protocol", learned["snr_db"].map(noise_label)], sort=False
+    ):
+        row: dict[str, Any] = {"plant": plant, "protocol": protocol, "noise": snr}
+        for est in estimators:
+            r = g[g["estimator"] == est]
+            orders = r["spec"].iloc[0].get("orders") if len(r) else None
+            row[est] = (
+                " ".join(f"{k}={_order_text(v)}" for k, v in orders.items()) if orders else "—"
+            )
+        rows.append(row)
+    return pd.DataFrame(rows)
+
+
+def _order_text(v: Any) -> str:
+    return str(v) if not isinstance(v, list) else str(np.asarray(v).tolist())
+
+
+def flags_of(warnings: Sequence[str]) -> str:
+    """The letters of :data:`FLAGS` for a run's warnings, in a fixed order."""
+    seen = {w.split(":", 1)[0] for w in warnings}
+    return "".join(letter for name, letter in FLAGS.items() if name in seen)
+
+
+def plant_table(
+    responses: Mapping[str, tuple[np.ndarray, np.ndarray, str]],
+    band: tuple[float, float] = (0.2, 10.0),
+    at_hz: float = 10.0,
+) -> pd.DataFrame:
+    """What each plant is like, from its reference's sampled frequency response.
+
+    ``responses`` maps a plant to ``(freqs, G, reference name)``. Columns: the
+    range of |G11| and |G22| over ``band`` (dB), their phase at ``at_hz``
+    (degrees) and the largest |G12|, |G21| in the band (dB) — of the recorded,
+    sampled response the data hold (hold and anti-alias filter included).
+    """
+    rows = []
+    for plant, (freqs, G, ref) in responses.items():
+        inband = (freqs >= band[0]) & (freqs <= band[1])
+        row: dict[str, Any] = {"plant": plant, "from": ref}
+        for i in range(min(G.shape[1], G.shape[2])):
+            db = 20 * np.log10(np.abs(G[inband, i, i]))
+            phase = np.degrees(np.unwrap(np.angle(G[:, i, i])))
+            row[f"G{i + 1}{i + 1} gain min dB"] = float(db.min())
+            row[f"G{i + 1}{i + 1} gain max dB"] = float(db.max())
+            row[f"G{i + 1}{i + 1} phase at {at_hz:g} Hz deg"] = float(
+                np.interp(at_hz, freqs, phase)
+            )
+        if G.shape[1] > 1 and G.shape[2] > 1:
+            cross = np.abs(G[inband][:, [0, 1], [1, 0]])
+            with np.errstate(divide="ignore"):
+                row["largest cross path dB"] = float(20 * np.log10(cross.max()))
+        rows.append(row)
+    return pd.DataFrame(rows)

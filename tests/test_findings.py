@@ -1,0 +1,158 @@
+"""Every sentence of "What the numbers show" comes from a rule: alter the numbers, it changes."""
+
+from __future__ import annotations
+
+import itertools
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from sysid.report import conditions as cond
+from sysid.report import findings
+
+TESTS = ["seed", "components", "designed"]
+EST = ["arx", "oe", "lstm"]
+
+
+def _med(values: dict[tuple[str, str, str, str, str, str], float]) -> pd.DataFrame:
+    rows = [
+        {"plant": p, "protocol": pr, "noise": n, "estimator": e, "test": t, "target": g, "value": v}
+        for (p, pr, n, e, t, g), v in values.items()
+    ]
+    return pd.DataFrame(rows)
+
+
+def _study(**change: float) -> pd.DataFrame:
+    """A small study: the seed protocol fails off its relation, the designed one holds."""
+    values = {}
+    base = {"arx": -80.0, "oe": -30.0, "lstm": -20.0, "identity": -9.0}
+    for protocol, noise, est, test, target in itertools.product(
+        ["seed", "identification"], ["none", "30 dB"], [*base], TESTS, ["clean", "measured"]
+    ):
+        v = base[est]
+        if protocol == "seed" and test != "seed" and est != "identity":
+            v = 20.0 if est != "lstm" else -10.0  # off the relation
+        if noise == "30 dB" and est != "identity":
+            v = max(v, {"arx": -20.0, "oe": -28.0, "lstm": -19.0}[est])
+        if noise == "30 dB" and target == "measured":
+            v = max(v, -30.0)
+        values[("ideal", protocol, noise, est, test, target)] = v
+    for key, v in change.items():
+        protocol, est, test = key.split("__")
+        for noise, target in itertools.product(["none", "30 dB"], ["clean", "measured"]):
+            values[("ideal", protocol, noise, est, test, target)] = v
+    return _med(values)
+
+
+def test_relation_loss_sentence_follows_the_losses():
+    rel = cond.relation_table(_study(), EST, TESTS)
+    text = findings.relation_loss(rel, EST)
+    assert any("seed protocol:** every model loses more than 6 dB" in s for s in text)
+    assert any("identification protocol:** no model loses more than 6 dB" in s for s in text)
+    # the LSTM now holds off the relation under the seed protocol: the sentence names the others
+    rel = cond.relation_table(
+        _study(seed__lstm__components=-20.0, seed__lstm__designed=-20.0), EST, TESTS
+    )
+    seed = next(s for s in findings.relation_loss(rel, EST) if "seed protocol" in s)
+    assert seed.startswith("**ideal plant, seed protocol:** 2 of 3 models lose")
+    assert "ARX 100.0 dB" in seed and "LSTM" not in seed
+
+
+def test_the_cause_is_stated_only_when_the_study_holds_the_experiment():
+    rel = cond.relation_table(_study(), EST, TESTS)
+    dependent = {"seed": True, "identification": False}
+    cause = findings.relation_cause(rel, EST, dependent)
+    assert len(cause) == 1 and "the loss is the training inputs' relation" in cause[0]
+    # without the independent-input protocol there is no experiment: no cause
+    only_seed = rel[rel["protocol"] == "seed"]
+    assert findings.relation_cause(only_seed, EST, dependent) == []
+    # nor when the seed protocol's inputs were not flagged as dependent
+    assert findings.relation_cause(rel, EST, {"seed": False, "identification": False}) == []
+    # nor when the independent protocol loses as much
+    worse = cond.relation_table(
+        _study(identification__arx__designed=0.0, identification__oe__designed=0.0,
+               identification__lstm__designed=0.0), EST, TESTS,
+    )  # fmt: skip
+    assert findings.relation_cause(worse, EST, dependent) == []
+
+
+def test_best_per_condition_names_the_best_model_and_where_another_wins():
+    best = cond.best_table(_study(), EST, TESTS)
+    text = findings.best_per_condition(best, TESTS)
+    seed = next(s for s in text if "seed protocol" in s)
+    assert "best on `seed`: ARX -80.0 dB" in seed and "`components`: LSTM -10.0 dB" in seed
+    ident = next(s for s in text if "identification protocol" in s)
+    assert ident.endswith("the same model is best on every other test condition.")
+    best = cond.best_table(_study(identification__oe__designed=-90.0), EST, TESTS)
+    ident = next(s for s in findings.best_per_condition(best, TESTS) if "identification" in s)
+    assert "`designed`: OE -90.0 dB" in ident
+
+
+def test_noise_sentence_follows_the_sweep():
+    noise = cond.noise_table(_study(), EST, "seed")
+    assert list(noise.columns[3:]) == ["none", "30 dB measured", "30 dB clean"]
+    crit = {"arx": "equation error", "oe": "output error", "lstm": "output error"}
+    text = findings.noise_degradation(noise, EST, crit)
+    seed = next(s for s in text if "seed protocol" in s)
+    assert "the best is OE (-28.0 dB) and the worst LSTM (-19.0 dB)" in seed
+    assert "output error -23.5 dB (-25.0), equation error -20.0 dB (-80.0)" in seed
+    # one criterion only: no per-criterion comparison
+    assert "per fit criterion" not in findings.noise_degradation(noise, EST, {})[0]
+    # no noise sweep: no sentence
+    assert findings.noise_degradation(noise[["plant", "protocol", "estimator", "none"]], EST, crit) == []
+
+
+def test_classical_vs_nonlinear_counts_conditions():
+    med = _study()
+    text = findings.classical_vs_nonlinear(med, ["arx", "oe"], ["lstm"], "seed")
+    assert text == [
+        "On `seed`, the best classical model beats the LSTM in 4 of 4 training conditions "
+        "(median margin +34.5 dB; positive: the classical model is better)."
+    ]
+    med.loc[(med["estimator"] == "lstm") & (med["test"] == "seed"), "value"] = -300.0
+    assert "in 0 of 4" in findings.classical_vs_nonlinear(med, ["arx", "oe"], ["lstm"], "seed")[0]
+
+
+def test_identity_baseline_says_correlation_flatters_only_when_it_does():
+    med = _study()
+    corr = med.assign(value=0.95)
+    text = findings.identity_baseline(med, "identity", corr, "seed")
+    assert text[0].startswith("The identity baseline ŷ = u on the ideal plant scores -9.0 dB")
+    assert "correlation above 0.9" in text[0]
+    assert "correlation above 0.9" not in findings.identity_baseline(
+        med, "identity", corr.assign(value=0.5), "seed"
+    )[0]
+
+
+def test_one_step_gap_is_computed():
+    sim = _study()
+    one = sim.assign(value=sim["value"] - 12.5)
+    assert "a median 12.5 dB better" in findings.one_step_gap(sim, one, ["arx"], "seed")[0]
+    assert findings.one_step_gap(sim, one, [], "seed") == []
+
+
+def test_frequency_sentence_follows_the_path_errors():
+    def table(g12: float) -> pd.DataFrame:
+        err = np.array([[-40.0, g12], [g12, -40.0]])
+        entries = [("ideal", "seed", "none", e, err + i, "") for i, e in enumerate(["arx", "oe"])]
+        return cond.frequency_error_table(entries, ["acc1", "acc2"], ["ref1", "ref2"])
+
+    bad = findings.frequency_paths(table(35.0), ["arx", "oe"])
+    assert "no model has all four paths within -10 dB" in bad[0] and "35.0 dB" in bad[0]
+    good = findings.frequency_paths(table(-30.0), ["arx", "oe"])
+    assert "2 of 2 models have all four paths within -10 dB" in good[0]
+
+
+def test_frequency_error_is_zero_db_for_a_model_without_the_path():
+    f = np.logspace(-1, 1.5, 50)
+    true = np.ones((50, 2, 2), complex) * np.array([[1.0, 0.01], [0.01, 1.0]])
+    model = true.copy()
+    model[:, 0, 1] = 0.0  # knows nothing of G12
+    model[:, 1, 0] *= 1.1  # G21 10 % off
+    err = cond.frequency_error(f, model, true, (0.1, 15.0))
+    assert err[0, 0] == -np.inf and err[0, 1] == pytest.approx(0.0)
+    assert err[1, 0] == pytest.approx(-20.0)
+    # a path the plant does not have is measured against its output's largest path
+    true[:, 0, 1] = 0.0
+    assert cond.frequency_error(f, true + 0.1, true, (0.1, 15.0))[0, 1] == pytest.approx(-20.0)

@@ -1,0 +1,99 @@
+"""OrderSearch: orders chosen on a validation slice of the training data, for any estimator."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from estimators import ARX, OE
+from estimators.order_search import OrderSearch, validation_loss_db
+from sysid.testing import check_estimator
+
+from .conftest import white_inputs
+
+
+def test_the_true_order_of_a_known_system_is_chosen_and_refitted(system, clean_data):
+    search = OrderSearch("arx", orders=[1, 2, 3, 4], order_params=["na", "nb"], params={"nk": 1})
+    search.fit(clean_data)
+    # noise-free ARX(2,2,1): order 1 cannot fit it, 2 is exact, 3 and 4 buy nothing
+    assert search.best_params_ == {"nk": 1, "na": 2, "nb": 2}
+    assert search.orders_ == {"na": 2, "nb": 2}
+    assert search.search_["chosen"].tolist() == [False, True, False, False]
+    assert search.search_.loc[0, "validation_db"] > -60 > search.search_.loc[1, "validation_db"]
+    # refitted on all of the data: the true parameters, and the chosen model's predictions
+    np.testing.assert_allclose(search.best_estimator_.A_, system.A, atol=1e-9)
+    test = system.simulate(white_inputs(500, 9))
+    np.testing.assert_array_equal(search.predict(test), search.best_estimator_.predict(test))
+    np.testing.assert_array_equal(
+        search.predict(test, horizon=1), search.best_estimator_.predict(test, horizon=1)
+    )
+    assert search.n_initial_ == search.best_estimator_.n_initial_
+    assert search.spectral_radius_ == search.best_estimator_.spectral_radius_  # delegated
+    assert "chosen: {'nk': 1, 'na': 2, 'nb': 2}" in search.summary()
+
+
+def test_it_makes_the_same_choice_as_arx_own_automatic_orders(noisy_data):
+    """ARX(na='auto') uses the same split and rule: both pick the same orders and model."""
+    own = ARX(na="auto", nb="auto", nk=1, max_order=5, validation_fraction=0.25).fit(noisy_data)
+    search = OrderSearch(
+        "arx", orders=range(1, 6), order_params=["na", "nb"], params={"nk": 1},
+        validation_fraction=0.25,
+    ).fit(noisy_data)  # fmt: skip
+    assert search.orders_ == {"na": own.orders_["na"], "nb": own.orders_["nb"]}
+    np.testing.assert_allclose(
+        search.search_["validation_db"].to_numpy(), own.order_search_["validation_db"].to_numpy()
+    )
+    np.testing.assert_array_equal(search.best_estimator_.theta_, own.theta_)
+
+
+def test_tags_and_artifacts_are_the_searched_estimators():
+    search = OrderSearch("oe", orders=[1, 2], order_params=["nb", "nf"])
+    tags = search.__sysid_tags__()
+    assert tags == OE(nb=1, nf=1).__sysid_tags__()
+    assert tags.error_criterion == "output error" and not tags.uses_measured_outputs
+
+
+def test_validation_loss_is_the_simulation_error_and_infinite_when_it_diverges(clean_data):
+    class Fixed:
+        n_initial_ = 2
+
+        def __init__(self, yhat):
+            self.yhat = yhat
+
+        def predict(self, data):
+            return self.yhat
+
+    y = np.asarray(clean_data.y)
+    half = Fixed(0.5 * y)  # error = y / 2: -6.02 dB
+    assert validation_loss_db(half, [clean_data]) == pytest.approx(20 * np.log10(0.5))
+    bad = 0.5 * y
+    bad[100] = np.inf
+    assert validation_loss_db(Fixed(bad), [clean_data]) == np.inf
+
+
+def test_every_candidate_failing_raises_naming_the_notes(clean_data):
+    search = OrderSearch("arx", orders=[300], order_params=["na", "nb"])
+    with pytest.raises(ValueError, match="no candidate of orders \\[300\\]"):
+        search.fit(clean_data[:400])
+
+
+@pytest.mark.parametrize(
+    ("params", "match"),
+    [
+        ({"estimator": "nonsense"}, "registered estimator name"),
+        ({"estimator": "order-search"}, "cannot search another OrderSearch"),
+        ({"orders": []}, "non-empty list"),
+        ({"orders": [2, -1]}, "non-empty list of integers"),
+        ({"order_params": ["nq"]}, "not hyperparameters of 'arx'"),
+        ({"params": {"na": 3}}, "are searched"),
+        ({"validation_fraction": 1.0}, "validation_fraction"),
+        ({"parsimony_db": -1.0}, "parsimony_db"),
+    ],
+)
+def test_bad_settings_are_named(params, match, clean_data):
+    with pytest.raises(ValueError, match=match):
+        OrderSearch(**params).fit(clean_data)
+
+
+def test_conformance():
+    check_estimator(OrderSearch("arx", orders=[1, 2], order_params=["na", "nb"]))

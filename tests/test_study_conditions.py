@@ -1,0 +1,144 @@
+"""Training and test conditions: per-part noise, clean targets, held-out tests."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from plants import DualTable
+from sysid import experiments
+from sysid.data import IOData
+from sysid.study import ConfigError, load_config, run_study
+from sysid.study.config import HELD_OUT_SEED
+
+STUDY = """
+[study]
+name = "conditions"
+
+[data]
+waves = ["elcentro", "kobe"]
+snr_db = [30]
+
+[plants.linear]
+kind = "linear"
+
+[protocols.identification]
+input = "noise"
+duration = 10.0
+
+[estimators.arx]
+type = "arx"
+na = 4
+nb = 4
+
+[tests.seed]
+[tests.components]
+mode = "components"
+[tests.designed]
+input = "multisine"
+amplitude = 0.2
+duration = 8.0
+"""
+
+
+def _snr(noisy: np.ndarray, clean: np.ndarray) -> np.ndarray:
+    e = np.asarray(noisy) - np.asarray(clean)
+    return 20 * np.log10(np.sqrt(np.mean(clean**2, axis=0)) / np.sqrt(np.mean(e**2, axis=0)))
+
+
+def test_noise_is_set_on_each_part_that_is_scored():
+    t = np.arange(4000) * 0.01
+    y = np.column_stack([np.sin(t), np.cos(3 * t)])
+    y[2000:] *= 0.05  # a quiet test half, as an earthquake's coda
+    whole = IOData(u=y.copy(), y=y, dt=0.01)
+    train, test = experiments.noisy_split(whole.split(0.5), 30.0, seed=0, wave="kobe")
+    for noisy, clean in ((train, y[:2000]), (test, y[2000:])):
+        np.testing.assert_allclose(_snr(noisy.y, clean), 30.0, atol=0.3)
+        assert noisy.meta["snr_db"] == 30.0
+    # noise on the whole record would leave the quiet half at about 30 - 26 = 4 dB
+    rng = np.random.default_rng(0)
+    on_whole = experiments.add_measurement_noise(y, 30.0, rng)
+    assert (_snr(on_whole[2000:], y[2000:]) < 10).all()
+    assert experiments.noisy_split((train, test), None, 0, "kobe") == (train, test)
+
+
+def test_wave_datasets_add_that_noise_to_the_clean_halves():
+    plant = DualTable()
+    cfg = experiments.DatasetConfig(snr_db=40.0, seed=3)
+    noisy = experiments.wave_datasets(plant, cfg, include=["kobe"])["kobe"]
+    clean = experiments.wave_datasets(plant, experiments.DatasetConfig(seed=3), include=["kobe"])
+    again = experiments.noisy_split(clean["kobe"], 40.0, 3, "kobe")
+    for a, b, c in zip(noisy, again, clean["kobe"], strict=True):
+        np.testing.assert_array_equal(a.y, b.y)
+        np.testing.assert_allclose(_snr(a.y, c.y), 40.0, atol=0.5)
+
+
+@pytest.fixture(scope="module")
+def results(tmp_path_factory):
+    folder = tmp_path_factory.mktemp("conditions")
+    path = folder / "conditions.toml"
+    path.write_text(STUDY)
+    return run_study(load_config(path), folder / "store.sqlite", n_jobs=1, progress=False)
+
+
+def _sim_db(df, **where):
+    sel = df[(df["mode"] == "simulation") & (df["metric"] == "rmse_db") & (df["split"] == "test")]
+    for k, v in where.items():
+        sel = sel[sel[k] == v]
+    return sel["value"].to_numpy()
+
+
+def test_every_model_is_scored_on_every_test_condition_against_both_targets(results):
+    tests = set(results[results["split"] == "test"]["test"])
+    assert tests == {"seed", "components", "designed"}
+    designed = results[results["test"] == "designed"]
+    assert set(designed["wave"]) == {"designed"}
+    # the true model scores exactly the noise against the measured outputs, nothing against clean
+    for test in tests:
+        truth = _sim_db(results, estimator="true model", test=test, target="measured")
+        np.testing.assert_allclose(truth, -30.0, atol=0.6)
+        assert (_sim_db(results, estimator="true model", test=test, target="clean") == -np.inf).all()
+    # a model's clean-target error is its own; the measured one includes the noise floor
+    arx_clean = _sim_db(results, estimator="arx", test="seed", target="clean")
+    arx_measured = _sim_db(results, estimator="arx", test="seed", target="measured")
+    assert (arx_measured >= -30.6).all() and (arx_clean < arx_measured + 1e-9).any()
+
+
+def test_the_designed_test_input_is_held_out(tmp_path):
+    from sysid.study.runner import _designed, _training_data, expand
+
+    path = tmp_path / "c.toml"
+    path.write_text(STUDY)
+    spec = next(s for s in expand(load_config(path)) if s.estimator["name"] == "arx")
+    train, train_clean = _training_data(spec)
+    test, test_clean = _designed(
+        spec, DualTable(), "multisine", {"amplitude": 0.2, "duration": 8.0}, HELD_OUT_SEED
+    )
+    assert test.meta["seed"] == spec.seed + HELD_OUT_SEED != train.meta["seed"]
+    assert test.meta["kind"] == "multisine" and train.meta["kind"] == "noise"
+    # the measured data are the clean data plus the noise identification_experiment adds
+    direct = experiments.identification_experiment(
+        DualTable(), "multisine", amplitude=0.2, duration=8.0, snr_db=30.0, seed=HELD_OUT_SEED,
+        band=(0.1, 15.0),
+    )  # fmt: skip
+    np.testing.assert_array_equal(direct.y, test.y)
+    np.testing.assert_allclose(_snr(train.y, train_clean.y), 30.0, atol=0.5)
+
+
+@pytest.mark.parametrize(
+    ("extra", "match"),
+    [
+        ('[tests.x]\nmode = "sideways"\n', "mode = 'sideways'"),
+        ('[tests.x]\ninput = "multisine"\ndelay = 0.1\n', "takes no mode or delay"),
+        ('[tests.x]\ninput = "chirp"\n', "input = 'chirp'"),
+        ("[tests.x]\nwobble = 1\n", r"unknown keys \['wobble'\]"),
+        ('[tests.x]\ninput = "prbs"\nwobble = 1\n', r"unknown keys \['wobble'\]"),
+        ("[tests.x]\ndelay = -0.1\n", "delay must be >= 0"),
+        ("[tests.train]\n", "'train' names the training data"),
+    ],
+)
+def test_bad_test_conditions_are_rejected_before_any_run(tmp_path, extra, match):
+    path = tmp_path / "bad.toml"
+    path.write_text(STUDY + extra)
+    with pytest.raises(ConfigError, match=match):
+        load_config(path)
