@@ -34,19 +34,11 @@ import json
 import math
 from collections.abc import Iterator
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import pandas as pd
 from sklearn.preprocessing import StandardScaler
-
-try:
-    import torch
-    from torch import nn
-except ImportError as exc:  # pragma: no cover - the extra is installed by make test
-    raise ImportError(
-        "the LSTM estimator needs PyTorch: pip install 'shaketable-sysid[lstm]'"
-    ) from exc
 
 from sysid import __version__
 from sysid import artifacts as art
@@ -55,6 +47,45 @@ from sysid.data import IOData
 from sysid.estimator import Estimator
 from sysid.exceptions import DataFormatError
 from sysid.tags import EstimatorTags
+
+
+class _LazyTorch:
+    """``torch``, imported on first use: importing this module (or listing the estimators)
+    does not load PyTorch, which takes seconds."""
+
+    _module: Any = None
+
+    @classmethod
+    def import_module(cls) -> Any:
+        if cls._module is None:
+            try:
+                import torch as module
+            except ImportError as exc:  # pragma: no cover - the extra is installed by make test
+                raise ImportError(
+                    "the LSTM estimator needs PyTorch: pip install 'shaketable-sysid[lstm]'"
+                ) from exc
+            cls._module = module
+        return cls._module
+
+    def __getattr__(self, name: str) -> Any:
+        return getattr(self.import_module(), name)
+
+
+if TYPE_CHECKING:
+    import torch
+
+    from estimators.lstm_network import Network as _Network
+else:
+    torch = _LazyTorch()
+
+
+def _network_type() -> type[_Network]:
+    """The network class (its module imports PyTorch: only when a network is built)."""
+    _LazyTorch.import_module()
+    from estimators.lstm_network import Network
+
+    return Network
+
 
 __all__ = ["LSTM", "TrainingDivergedError"]
 
@@ -66,35 +97,6 @@ DEVICES = ("auto", "cpu", "cuda")
 
 class TrainingDivergedError(FloatingPointError):
     """The training loss became NaN or infinite (names the epoch)."""
-
-
-class _Network(nn.Module):
-    """LSTM + linear read-out, with a linear encoder of the initial window's (u, y)."""
-
-    def __init__(
-        self, n_in: int, n_u: int, n_out: int, hidden: int, layers: int, init_window: int
-    ) -> None:
-        super().__init__()
-        self.hidden, self.layers, self.init_window = hidden, layers, init_window
-        self.lstm = nn.LSTM(n_in, hidden, layers, batch_first=True)
-        self.readout = nn.Linear(hidden, n_out)
-        # the encoder reads the initial window's measured inputs and outputs
-        size = init_window * (n_u + n_out)
-        self.encoder = nn.Linear(size, 2 * hidden * layers) if init_window else None
-
-    def initial_state(self, u0: torch.Tensor | None, y0: torch.Tensor | None, batch: int, dev: Any):
-        if self.encoder is None:
-            z = torch.zeros(self.layers, batch, self.hidden, device=dev)
-            return z, z.clone()
-        if u0 is None or y0 is None:
-            raise ValueError("an initial-state encoder needs the initial window's u and y")
-        code = self.encoder(torch.cat([u0.flatten(1), y0.flatten(1)], dim=1))
-        code = code.view(batch, 2, self.layers, self.hidden).permute(1, 2, 0, 3)
-        return torch.tanh(code[0]).contiguous(), code[1].contiguous()
-
-    def forward(self, x: torch.Tensor, state: tuple[torch.Tensor, torch.Tensor]):
-        h, state = self.lstm(x, state)
-        return self.readout(h), state
 
 
 @contextlib.contextmanager
@@ -359,9 +361,9 @@ class LSTM(Estimator):
         m = int(self.init_window)
         with _threads(self._n_threads()), torch.random.fork_rng(devices=[]):
             torch.manual_seed(int(self.random_state))
-            net = _Network(X.shape[2], nu, ny, int(self.hidden_size), int(self.num_layers), m).to(
-                dev
-            )
+            net = _network_type()(
+                X.shape[2], nu, ny, int(self.hidden_size), int(self.num_layers), m
+            ).to(dev)
             gen = torch.Generator().manual_seed(int(self.random_state))
             Xt = torch.tensor(X[~is_val], dtype=torch.float32, device=dev)
             Yt = torch.tensor(Y[~is_val], dtype=torch.float32, device=dev)
@@ -418,7 +420,7 @@ class LSTM(Estimator):
                     )
                 loss.backward()
                 if self.grad_clip is not None:
-                    nn.utils.clip_grad_norm_(net.parameters(), float(self.grad_clip))
+                    torch.nn.utils.clip_grad_norm_(net.parameters(), float(self.grad_clip))
                 opt.step()
                 total += loss.item() * len(idx)
                 count += len(idx)
@@ -580,7 +582,7 @@ class LSTM(Estimator):
             sc.var_ = sc.scale_**2
             sc.n_features_in_ = sc.mean_.size
             setattr(est, attr, sc)
-        net = _Network(
+        net = _network_type()(
             int(config["n_inputs_network"]),
             nu,
             ny,

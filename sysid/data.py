@@ -19,7 +19,6 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import scipy.signal
 from numpy.typing import ArrayLike
 
 __all__ = ["IOData", "as_experiments"]
@@ -365,8 +364,8 @@ class IOData:
         meta = self.meta
         meta["detrend"] = kind
         return self.replace(
-            u=scipy.signal.detrend(self.u, axis=0, type=kind),
-            y=scipy.signal.detrend(self.y, axis=0, type=kind),
+            u=_detrend(self.u, kind),
+            y=_detrend(self.y, kind),
             meta=meta,
         )
 
@@ -417,3 +416,11 @@ def as_experiments(data: IOData | Sequence[IOData], arg: str = "data") -> list[I
         if e.dt != first.dt:
             raise ValueError(f"{arg}[{i}] has dt = {e.dt} s but {arg}[0] has dt = {first.dt} s")
     return exps
+
+
+def _detrend(x: np.ndarray, kind: str) -> np.ndarray:
+    """``scipy.signal.detrend`` along time (imported here: scipy.signal is slow to import)."""
+    import scipy.signal
+
+    out: np.ndarray = scipy.signal.detrend(x, axis=0, type=kind)
+    return out

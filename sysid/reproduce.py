@@ -69,7 +69,7 @@ def run(
             continue
         if part == STUDY_PART:
             cfg = load_config(config or paper_config())
-            run_study(cfg, store, n_jobs=n_jobs, progress=progress)
+            run_study(cfg, store, n_jobs=n_jobs, progress=progress, collect=False)
             written += write_report(store, out, study=cfg.name)
         else:
             written += REPORTS.get(part)(Path(out))

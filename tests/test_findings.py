@@ -50,6 +50,12 @@ def test_relation_loss_sentence_follows_the_losses():
     text = findings.relation_loss(rel, EST)
     assert any("seed protocol:** every model loses more than 6 dB" in s for s in text)
     assert any("identification protocol:** no model loses more than 6 dB" in s for s in text)
+    # a designed training input has no relation to the waves: its spread is reported instead
+    home = {"seed": "seed", "identification": None}
+    rel = cond.relation_table(_study(identification__oe__designed=-10.0), EST, TESTS, home=home)
+    ident = next(s for s in findings.relation_loss(rel, EST) if "identification" in s)
+    assert "(a designed input, no relation to the waves)" in ident
+    assert "by 0.0 to 20.0 dB (median 0.0)" in ident
     # the LSTM now holds off the relation under the seed protocol: the sentence names the others
     rel = cond.relation_table(
         _study(seed__lstm__components=-20.0, seed__lstm__designed=-20.0), EST, TESTS
@@ -59,22 +65,52 @@ def test_relation_loss_sentence_follows_the_losses():
     assert "ARX 100.0 dB" in seed and "LSTM" not in seed
 
 
+def _with_components(**change: float) -> pd.DataFrame:
+    """The study plus a protocol on the seed's wave with independent references."""
+    med = _study(**change)
+    comp = med[med["protocol"] == "identification"].assign(protocol="components")
+    return pd.concat([med, comp], ignore_index=True)
+
+
 def test_the_cause_is_stated_only_when_the_study_holds_the_experiment():
-    rel = cond.relation_table(_study(), EST, TESTS)
-    dependent = {"seed": True, "identification": False}
-    cause = findings.relation_cause(rel, EST, dependent)
-    assert len(cause) == 1 and "the loss is the training inputs' relation" in cause[0]
-    # without the independent-input protocol there is no experiment: no cause
-    only_seed = rel[rel["protocol"] == "seed"]
-    assert findings.relation_cause(only_seed, EST, dependent) == []
+    rel = cond.relation_table(_with_components(), EST, TESTS)
+    protocols = {
+        "seed": ("elcentro", True), "components": ("elcentro", False),
+        "identification": (None, False),
+    }  # fmt: skip
+    cause = findings.relation_cause(rel, EST, protocols)
+    assert len(cause) == 1
+    assert "the loss comes from the relation of the two references, not from the wave" in cause[0]
+    assert "(`seed`, flagged unidentifiable)" in cause[0] and "(`components`)" in cause[0]
+    # a designed input differs in more than the relation: it is no such experiment
+    assert findings.relation_cause(rel[rel["protocol"] != "components"], EST, protocols) == []
+    # nor are two protocols on different waves
+    other = {**protocols, "components": ("kobe", False)}
+    assert findings.relation_cause(rel, EST, other) == []
     # nor when the seed protocol's inputs were not flagged as dependent
-    assert findings.relation_cause(rel, EST, {"seed": False, "identification": False}) == []
+    assert findings.relation_cause(rel, EST, {**protocols, "seed": ("elcentro", False)}) == []
     # nor when the independent protocol loses as much
-    worse = cond.relation_table(
-        _study(identification__arx__designed=0.0, identification__oe__designed=0.0,
-               identification__lstm__designed=0.0), EST, TESTS,
-    )  # fmt: skip
-    assert findings.relation_cause(worse, EST, dependent) == []
+    worse = _with_components()
+    worse.loc[(worse["protocol"] == "components") & (worse["test"] == "designed"), "value"] = 0.0
+    rel = cond.relation_table(worse, EST, TESTS)
+    assert findings.relation_cause(rel, EST, protocols) == []
+
+
+def test_the_loss_is_measured_from_the_relation_trained_in():
+    med = _with_components()
+    rel = cond.relation_table(
+        med, EST, TESTS, home={"seed": "seed", "components": "components", "identification": None}
+    )
+    arx = rel[rel["estimator"] == "arx"].set_index("protocol")["loss dB"]
+    assert arx["seed"] == pytest.approx(100.0)  # 20 dB off the relation against -80 on it
+    assert np.isnan(arx["identification"])  # a designed input has no relation to lose
+    spread = rel[rel["estimator"] == "arx"].set_index("protocol")["spread dB"]
+    assert spread["identification"] == pytest.approx(0.0) and spread["seed"] == pytest.approx(100.0)
+    med.loc[(med["protocol"] == "components") & (med["test"] == "components"), "value"] = -90.0
+    rel = cond.relation_table(med, EST, TESTS, home={"components": "components"})
+    assert rel[(rel["estimator"] == "arx") & (rel["protocol"] == "components")]["loss dB"].iloc[
+        0
+    ] == pytest.approx(10.0)
 
 
 def test_best_per_condition_names_the_best_model_and_where_another_wins():
@@ -100,7 +136,10 @@ def test_noise_sentence_follows_the_sweep():
     # one criterion only: no per-criterion comparison
     assert "per fit criterion" not in findings.noise_degradation(noise, EST, {})[0]
     # no noise sweep: no sentence
-    assert findings.noise_degradation(noise[["plant", "protocol", "estimator", "none"]], EST, crit) == []
+    assert (
+        findings.noise_degradation(noise[["plant", "protocol", "estimator", "none"]], EST, crit)
+        == []
+    )
 
 
 def test_classical_vs_nonlinear_counts_conditions():
@@ -120,9 +159,10 @@ def test_identity_baseline_says_correlation_flatters_only_when_it_does():
     text = findings.identity_baseline(med, "identity", corr, "seed")
     assert text[0].startswith("The identity baseline ŷ = u on the ideal plant scores -9.0 dB")
     assert "correlation above 0.9" in text[0]
-    assert "correlation above 0.9" not in findings.identity_baseline(
-        med, "identity", corr.assign(value=0.5), "seed"
-    )[0]
+    assert (
+        "correlation above 0.9"
+        not in findings.identity_baseline(med, "identity", corr.assign(value=0.5), "seed")[0]
+    )
 
 
 def test_one_step_gap_is_computed():

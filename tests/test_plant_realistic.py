@@ -44,7 +44,9 @@ def test_the_deviations_are_what_the_parameters_hold():
     plant = realistic_table()
     nominal, gains = TableParameters(), ControllerGains()
     assert plant.table1.M_t == pytest.approx(nominal.M_t * DEVIATIONS["mass_factor"][0])
-    assert plant.table2.beta_e == pytest.approx(nominal.beta_e * DEVIATIONS["bulk_modulus_factor"][1])
+    assert plant.table2.beta_e == pytest.approx(
+        nominal.beta_e * DEVIATIONS["bulk_modulus_factor"][1]
+    )
     assert plant.table1.valve.omega == pytest.approx(2 * np.pi * 60.0)
     assert plant.gains1.k_v == 2.0 and plant.gains1.f_a == pytest.approx(0.5 * gains.f_a)
     # everything else of the controller is the nominal design

@@ -82,5 +82,7 @@ def test_the_shipped_paper_config_is_valid():
     assert {p.kind for p in cfg.plants} == {"linear", "realistic", "nonlinear"}
     assert cfg.snr_db == (None, 40, 30)
     assert [t.name for t in cfg.tests] == ["seed", "components", "delay-200ms", "designed"]
-    # 3 plants x 2 protocols x 3 noise levels, each with 2 references and 9 estimators
-    assert len(expand(cfg)) == 3 * 2 * 3 * (2 + 9)
+    # 3 plants x (2 protocols x 3 noise levels + the noise-free components protocol),
+    # each with 2 references and 9 estimators
+    assert [p.name for p in cfg.protocols] == ["seed", "seed-components", "identification"]
+    assert len(expand(cfg)) == 3 * (2 * 3 + 1) * (2 + 9)

@@ -97,7 +97,9 @@ def test_every_model_is_scored_on_every_test_condition_against_both_targets(resu
     for test in tests:
         truth = _sim_db(results, estimator="true model", test=test, target="measured")
         np.testing.assert_allclose(truth, -30.0, atol=0.6)
-        assert (_sim_db(results, estimator="true model", test=test, target="clean") == -np.inf).all()
+        assert (
+            _sim_db(results, estimator="true model", test=test, target="clean") == -np.inf
+        ).all()
     # a model's clean-target error is its own; the measured one includes the noise floor
     arx_clean = _sim_db(results, estimator="arx", test="seed", target="clean")
     arx_measured = _sim_db(results, estimator="arx", test="seed", target="measured")
@@ -122,6 +124,7 @@ def test_the_designed_test_input_is_held_out(tmp_path):
         band=(0.1, 15.0),
     )  # fmt: skip
     np.testing.assert_array_equal(direct.y, test.y)
+    np.testing.assert_allclose(_snr(test.y, test_clean.y), 30.0, atol=1.0)  # 800 samples
     np.testing.assert_allclose(_snr(train.y, train_clean.y), 30.0, atol=0.5)
 
 
@@ -142,3 +145,38 @@ def test_bad_test_conditions_are_rejected_before_any_run(tmp_path, extra, match)
     path.write_text(STUDY + extra)
     with pytest.raises(ConfigError, match=match):
         load_config(path)
+
+
+@pytest.mark.parametrize(
+    ("extra", "match"),
+    [
+        ('[protocols.x]\ntrain = "kobe"\nmode = "sideways"\n', "mode = 'sideways'"),
+        ('[protocols.x]\ntrain = "kobe"\ndelay = -1\n', "delay must be >= 0"),
+        ('[protocols.x]\ninput = "noise"\nsnr_db = 30\n', "set by \\[data\\] snr_db"),
+        ('[protocols.x]\ntrain = "kobe"\nnoise_levels = [20]\n', "noise_levels \\[20\\]"),
+        ('[protocols.x]\ninput = "noise"\nmode = "same"\n', r"unknown keys \['mode'\]"),
+    ],
+)
+def test_bad_protocols_are_rejected_before_any_run(tmp_path, extra, match):
+    path = tmp_path / "bad.toml"
+    path.write_text(STUDY + extra)
+    with pytest.raises(ConfigError, match=match):
+        load_config(path)
+
+
+def test_a_protocol_trains_in_its_own_relation_and_at_its_noise_levels(tmp_path):
+    from sysid.study.runner import _training_data, expand
+
+    path = tmp_path / "c.toml"
+    path.write_text(
+        STUDY.replace("snr_db = [30]", 'snr_db = ["none", 30]')
+        + '[protocols.comp]\ntrain = "kobe"\nmode = "components"\nnoise_levels = ["none"]\n'
+    )
+    specs = [s for s in expand(load_config(path)) if s.estimator["name"] == "arx"]
+    assert [(s.protocol["name"], s.snr_db) for s in specs] == [
+        ("identification", None), ("comp", None), ("identification", 30),
+    ]  # fmt: skip
+    train, _ = _training_data(specs[1])
+    assert train.meta["mode"] == "components" and train.meta["wave"] == "kobe"
+    u = np.asarray(train.u)
+    assert abs(np.corrcoef(u[:, 0], u[:, 1])[0, 1]) < 0.5  # two different components

@@ -126,33 +126,44 @@ def relation_table(
     flags: Mapping[tuple[str, str, str, str], str] | None = None,
     noise: str = "none",
     target: str = "clean",
+    home: Mapping[str, str | None] | None = None,
 ) -> pd.DataFrame:
     """Each estimator on every test condition, and its loss off the training relation.
 
     Rows (plant, protocol, estimator) at one noise level; a column per test
-    (median simulation dB rel); ``loss dB`` = the worst other test minus the
-    first (the seed's tests, in the relation trained on); ``flags`` the fit's
-    warnings (:data:`FLAGS`).
+    (median simulation dB rel); ``home`` names, per protocol, the test in the
+    input relation it was trained in (default: the first test; None: none —
+    a designed input); ``loss dB`` = the worst test minus that home test (NaN
+    without one); ``spread dB`` = the worst test minus the best; ``flags`` the
+    fit's warnings (:data:`FLAGS`).
     """
     sel = med[(med["noise"] == noise) & (med["target"] == target)]
     rows = []
-    first, others = tests[0], list(tests[1:])
     for (plant, protocol), g in sel.groupby(["plant", "protocol"], sort=False):
+        ref = (home or {}).get(protocol, tests[0]) if home is not None else tests[0]
         for est in [e for e in estimators if e in set(g["estimator"])]:
             vals = g[g["estimator"] == est].set_index("test")["value"]
             row: dict[str, Any] = {"plant": plant, "protocol": protocol, "estimator": est}
             for t in tests:
                 row[t] = float(vals.get(t, np.nan))
-            other = [row[t] for t in others]
-            with np.errstate(invalid="ignore"):
-                row["loss dB"] = (
-                    float(np.nanmax(other) - row[first])
-                    if others and np.any(np.isfinite(other)) and np.isfinite(row[first])
-                    else (np.inf if others and np.isfinite(row[first]) else np.nan)
-                )
+            values = [row[t] for t in tests]
+            row["loss dB"] = _loss(values, tests.index(ref)) if ref else np.nan
+            row["spread dB"] = _loss(values, None)
             row["flags"] = (flags or {}).get((plant, protocol, noise, est), "")
             rows.append(row)
     return pd.DataFrame(rows)
+
+
+def _loss(values: Sequence[float], home: int | None) -> float:
+    """Worst minus the home value (or minus the best); +inf when the worst diverged."""
+    v = np.asarray(values, dtype=float)
+    if len(v) < 2 or np.isnan(v).all():
+        return np.nan
+    base = v[home] if home is not None else np.nanmin(v)
+    if not np.isfinite(base):
+        return np.nan
+    worst = np.nanmax(v)
+    return float(worst - base) if np.isfinite(worst) else np.inf
 
 
 def noise_table(med: pd.DataFrame, estimators: Sequence[str], test: str) -> pd.DataFrame:
@@ -165,16 +176,22 @@ def noise_table(med: pd.DataFrame, estimators: Sequence[str], test: str) -> pd.D
     """
     sel = med[med["test"] == test]
     levels = _noise_order(list(sel["noise"]))
+    wide = sel.pivot_table(
+        index=["plant", "protocol", "estimator"], columns=["noise", "target"], values="value",
+        aggfunc="first", sort=False, dropna=False,
+    )  # fmt: skip
     rows = []
     for (plant, protocol), g in sel.groupby(["plant", "protocol"], sort=False):
         for est in [e for e in estimators if e in set(g["estimator"])]:
             row: dict[str, Any] = {"plant": plant, "protocol": protocol, "estimator": est}
-            e = g[g["estimator"] == est]
             for n in levels:
                 for target in ("clean",) if n == "none" else ("measured", "clean"):
-                    v = e[(e["noise"] == n) & (e["target"] == target)]["value"]
                     name = n if n == "none" else f"{n} {target}"
-                    row[name] = float(v.iloc[0]) if len(v) else np.nan
+                    key = (n, target)
+                    row[name] = (
+                        float(wide.at[(plant, protocol, est), key])
+                        if key in wide.columns else np.nan
+                    )  # fmt: skip
             rows.append(row)
     return pd.DataFrame(rows)
 

@@ -202,7 +202,8 @@ def bode_plot(
                 ph_ax.set_ylabel("phase [deg]")
     for j in range(nu):
         axes[-1, j].set_xlabel("frequency [Hz]")
-    axes[0, 0].legend(fontsize=7, ncol=2)
+    handles, labels = axes[0, 0].get_legend_handles_labels()
+    fig.legend(handles, labels, loc="outside lower center", ncol=min(6, len(labels)), fontsize=8)
     fig.suptitle(f"{title}; shaded: the band the waves occupy", fontsize=10)
     return fig
 

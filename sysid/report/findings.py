@@ -15,6 +15,7 @@ module constants, printed in the report beside the sentences.
 
 from __future__ import annotations
 
+import itertools
 from collections.abc import Mapping, Sequence
 
 import numpy as np
@@ -53,11 +54,25 @@ def relation_loss(rel: pd.DataFrame, estimators: Sequence[str]) -> list[str]:
     """How much each training condition's models lose off the input relation trained on.
 
     One sentence per (plant, protocol) of the relation table: every model
-    loses more than :data:`LOSS_DB`, none does, or which ones do.
+    loses more than :data:`LOSS_DB`, none does, or which ones do. A protocol
+    with no relation to the waves (a designed input: no ``loss dB``) gets the
+    spread of its models' errors over the test conditions instead.
     """
     out = []
     for (plant, protocol), g in rel.groupby(["plant", "protocol"], sort=False):
-        g = g[g["estimator"].isin(list(estimators)) & np.isfinite(g["loss dB"].astype(float))]
+        g = g[g["estimator"].isin(list(estimators))]
+        if g.empty:
+            continue
+        if g["loss dB"].isna().all():
+            spread = g.set_index("estimator")["spread dB"].replace(np.inf, np.nan).dropna()
+            if len(spread):
+                out.append(
+                    f"**{plant} plant, {protocol} protocol** (a designed input, no relation to "
+                    f"the waves): each model's error spreads over the test conditions by "
+                    f"{spread.min():.1f} to {spread.max():.1f} dB (median {spread.median():.1f})."
+                )
+            continue
+        g = g[np.isfinite(g["loss dB"].astype(float))]
         if g.empty:
             continue
         loss = g.set_index("estimator")["loss dB"]
@@ -84,29 +99,35 @@ def relation_loss(rel: pd.DataFrame, estimators: Sequence[str]) -> list[str]:
 
 
 def relation_cause(
-    rel: pd.DataFrame, estimators: Sequence[str], dependent: Mapping[str, bool]
+    rel: pd.DataFrame, estimators: Sequence[str], protocols: Mapping[str, tuple[str | None, bool]]
 ) -> list[str]:
     """Why models lose off the relation — stated only when the study holds the experiment.
 
-    ``dependent`` maps a protocol to True when its training inputs could not
-    separate the paths (the fits' identifiability diagnosis). On a plant where
-    a dependent protocol's models lose a median of more than :data:`LOSS_DB`
-    and an independent protocol's lose at most :data:`SMALL_LOSS_DB`, the
-    difference is the inputs' relation: the two protocols differ in it.
+    ``protocols`` maps a protocol to ``(training wave or None, dependent)``,
+    ``dependent`` True when its fits were flagged unidentifiable (inputs that
+    are copies of each other). The experiment is two protocols that train on
+    the *same* wave and differ only in the relation of the two references: when
+    the dependent one's models lose a median of more than :data:`LOSS_DB` and
+    the independent one's at most :data:`SMALL_LOSS_DB`, the loss is the
+    relation, not the wave.
     """
     out = []
     for plant, g in rel.groupby("plant", sort=False):
         g = g[g["estimator"].isin(list(estimators))]
         med = g.groupby("protocol", sort=False)["loss dB"].median()
-        dep = [p for p in med.index if dependent.get(p) and med[p] > LOSS_DB]
-        ind = [p for p in med.index if dependent.get(p) is False and med[p] <= SMALL_LOSS_DB]
-        if dep and ind:
-            out.append(
-                f"On the {plant} plant the loss is the training inputs' relation: models trained "
-                f"on independent inputs (`{ind[0]}` protocol) lose a median {med[ind[0]]:.1f} dB "
-                f"off it, those trained on inputs that are copies of each other (`{dep[0]}`, "
-                f"flagged unidentifiable) {med[dep[0]]:.1f} dB."
-            )
+        for a, b in itertools.permutations(med.index, 2):
+            wave_a, dep_a = protocols.get(a, (None, False))
+            wave_b, dep_b = protocols.get(b, (None, True))
+            if wave_a is None or wave_a != wave_b or not dep_a or dep_b:
+                continue
+            if med[a] > LOSS_DB and med[b] <= SMALL_LOSS_DB:
+                out.append(
+                    f"On the {plant} plant the loss comes from the relation of the two "
+                    f"references, not from the wave: trained on the same wave ({wave_a}), models "
+                    f"lose a median {med[a]:.1f} dB off their training relation when table 2's "
+                    f"reference is table 1's copy (`{a}`, flagged unidentifiable) and "
+                    f"{med[b]:.1f} dB when the two references are independent (`{b}`)."
+                )
     return out
 
 

@@ -30,10 +30,10 @@ one. The sample interval comes from the stored data.
 from __future__ import annotations
 
 import functools
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 import pandas as pd
@@ -156,11 +156,34 @@ class _Selection:
         return sel.iloc[0] if len(sel) else None
 
 
+class _Memo:
+    """A results store whose artifacts are read once per report (figures and tables share them)."""
+
+    def __init__(self, db: ResultsStore) -> None:
+        self._db = db
+        self._artifacts: dict[str, dict[str, np.ndarray]] = {}
+
+    def artifacts(
+        self, config_hash: str, keys: Sequence[str] | None = None
+    ) -> dict[str, np.ndarray]:
+        if config_hash in self._artifacts:
+            stored = self._artifacts[config_hash]
+            return stored if keys is None else {k: stored[k] for k in keys if k in stored}
+        if keys is not None:  # a few arrays: not worth keeping
+            return self._db.artifacts(config_hash, keys)
+        self._artifacts[config_hash] = self._db.artifacts(config_hash)
+        return self._artifacts[config_hash]
+
+    def __getattr__(self, name: str) -> Any:
+        return getattr(self._db, name)
+
+
 def compute_report(
     store: str | Path | ResultsStore, study: str | None = None, name: str | None = None
 ) -> StudyReport:
     """Read ``study`` from ``store`` and compute its tables, findings and figure data."""
-    db = store if isinstance(store, ResultsStore) else ResultsStore(store)
+    opened = store if isinstance(store, ResultsStore) else ResultsStore(store)
+    db = cast(ResultsStore, _Memo(opened))
     try:
         study = _pick_study(db, study)
         results = db.results(study)
@@ -170,7 +193,7 @@ def compute_report(
         ))  # fmt: skip
     finally:
         if not isinstance(store, ResultsStore):
-            db.close()
+            opened.close()
 
 
 def _tests(runs: pd.DataFrame) -> list[dict[str, Any]]:
@@ -179,10 +202,29 @@ def _tests(runs: pd.DataFrame) -> list[dict[str, Any]]:
     return [dict(t) for t in tests]
 
 
+def _home_test(runs: pd.DataFrame, protocol: str, tests: list[dict[str, Any]]) -> str | None:
+    """The test condition in the input relation ``protocol`` trained in (None: none)."""
+    spec = runs[runs["protocol"] == protocol]["spec"].iloc[0]
+    p = spec["protocol"]
+    if not p["train"]:
+        return None
+    data = DatasetConfig(**spec["data"])
+    mode = p["settings"].get("mode") or spec["excitation"]
+    delay = p["settings"].get("delay", data.delay)
+    for t in tests:
+        if t.get("input"):
+            continue
+        t_mode = t.get("mode") or spec["excitation"]
+        t_delay = t["delay"] if t.get("delay") is not None else data.delay
+        if t_mode == mode and (mode != "delayed" or float(t_delay) == float(delay)):
+            return str(t["name"])
+    return None
+
+
 def _test_label(t: dict[str, Any]) -> str:
     if t.get("input"):
         return f"a held-out designed input ({t['input']})"
-    mode = t.get("mode") or "the mode trained in"
+    mode = t.get("mode") or "in the study's excitation mode"
     delay = f", table 2 delayed {t['delay']:g} s" if t.get("delay") is not None else ""
     return f"the waves' test halves, {mode}{delay}"
 
@@ -241,7 +283,8 @@ def _compute(
     }  # fmt: skip
     tables: dict[str, pd.DataFrame] = {}
     tables["best"] = cond.best_table(med, estimators, test_names)
-    tables["relation"] = cond.relation_table(med, everyone, test_names, flags)
+    home = {p: _home_test(runs, p, tests) for p in protocols}
+    tables["relation"] = cond.relation_table(med, everyone, test_names, flags, home=home)
     tables["noise"] = cond.noise_table(med, everyone, primary)
     tables["orders"] = cond.orders_table(runs, estimators)
     truths, freq_entries = _frequency_entries(db, runs, estimators, flags, ident)
@@ -259,7 +302,11 @@ def _compute(
     }  # fmt: skip
     statements = findings.best_per_condition(tables["best"], test_names)
     statements += findings.relation_loss(tables["relation"], estimators)
-    statements += findings.relation_cause(tables["relation"], estimators, dependent)
+    trained_on = {
+        p: (runs[runs["protocol"] == p]["spec"].iloc[0]["protocol"]["train"], dependent[p])
+        for p in protocols
+    }
+    statements += findings.relation_cause(tables["relation"], estimators, trained_on)
     statements += findings.noise_degradation(tables["noise"], estimators, criteria)
     if "frequency" in tables:
         statements += findings.frequency_paths(
@@ -326,20 +373,22 @@ def _frequency_entries(
     for _, r in runs[runs["is_reference"] & ~runs["is_identity"]].iterrows():
         if r["plant"] in truths:
             continue
-        response = art.read_frequency_response(db.artifacts(r["config_hash"]))
+        response = art.read_frequency_response(
+            db.artifacts(r["config_hash"], (art.FREQS, art.G_REAL, art.G_IMAG))
+        )
         if response is not None:
             truths[r["plant"]] = (response[0], response[1], str(r["estimator"]))
     entries = []
+    frf = (art.FREQS, art.G_REAL, art.G_IMAG)
+    band = _band(runs, _dt(db, runs, {}))
     for _, r in runs.iterrows():
         if r["plant"] not in truths or (r["is_reference"] and not r["is_identity"]):
             continue
         freqs, true, _ = truths[r["plant"]]
-        dt = float(db.artifacts(r["config_hash"]).get(art.DT, 0.01))
-        band = _band(runs, dt)
         if r["is_identity"]:
             G = np.broadcast_to(np.eye(true.shape[1], true.shape[2]), true.shape)
         else:
-            response = art.read_frequency_response(db.artifacts(r["config_hash"]))
+            response = art.read_frequency_response(db.artifacts(r["config_hash"], frf))
             if response is None:
                 continue
             G = response[1]
@@ -379,11 +428,11 @@ def _bode_figures(
         models: dict[str, np.ndarray] = {}
         measured = None
         for _, r in g.iterrows():
-            stored = db.artifacts(r["config_hash"])
             if r["is_identity"]:
-                measured = art.read_measured_frequency_response(stored)
+                measured = art.read_measured_frequency_response(db.artifacts(r["config_hash"]))
             elif not r["is_reference"] and r["estimator"] in estimators:
-                response = art.read_frequency_response(stored)
+                frf = (art.FREQS, art.G_REAL, art.G_IMAG)
+                response = art.read_frequency_response(db.artifacts(r["config_hash"], frf))
                 if response is not None:
                     models[str(r["estimator"])] = response[1]
         if not models:
@@ -395,7 +444,7 @@ def _bode_figures(
                 figures.bode_plot, freqs, true, models, inputs, outputs, band=band, title=title,
                 colors=colors, measured=measured,
             ),
-            data_key("bode-all", true, models, band, title, measured),
+            data_key("bode-all-2", true, models, band, title, measured),
             tuple(models),
         )  # fmt: skip
 
@@ -510,7 +559,9 @@ def write_report(
     out = Path(out)
     paths: list[Path] = []
     tidy = out / f"{report.name}_results.csv.gz"
-    atomic_write_bytes(tidy, _gzip_csv(report.results))
+    key = data_key("tidy", sorted(report.runs["config_hash"]), len(report.results), __version__)
+    if _gzip_key(tidy) != key:  # a rerun from the same store rewrites nothing
+        atomic_write_bytes(tidy, _gzip_csv(report.results, key))
     paths.append(tidy)
     if "frequency" in report.tables:
         freq = out / f"{report.name}_frequency_errors.csv"
@@ -540,11 +591,36 @@ def write_report(
     return paths
 
 
-def _gzip_csv(df: pd.DataFrame) -> bytes:
-    """The CSV of ``df``, gzip-compressed with a fixed timestamp (the same bytes every time)."""
-    import gzip
+#: Columns the tidy CSV leaves out: the same in every row (the page states them).
+CONSTANT_COLUMNS = ("study", "versions")
 
-    return gzip.compress(df.to_csv(index=False).encode(), mtime=0)
+
+def _gzip_csv(df: pd.DataFrame, key: str) -> bytes:
+    """The tidy CSV without :data:`CONSTANT_COLUMNS`, gzip-compressed with a fixed timestamp.
+
+    ``key`` (a digest of the runs it holds) goes in the gzip header's file name.
+    """
+    import gzip
+    import io
+
+    keep = [c for c in df.columns if c not in CONSTANT_COLUMNS or df[c].nunique(dropna=False) > 1]
+    buf = io.BytesIO()
+    with gzip.GzipFile(filename=key, mode="wb", fileobj=buf, mtime=0, compresslevel=6) as gz:
+        gz.write(df[keep].to_csv(index=False).encode())
+    return buf.getvalue()
+
+
+def _gzip_key(path: Path) -> str | None:
+    """The file name stored in a gzip file's header (RFC 1952), or None."""
+    try:
+        with open(path, "rb") as fh:
+            head = fh.read(512)
+    except OSError:
+        return None
+    if len(head) < 10 or head[:2] != b"\x1f\x8b" or not head[3] & 0x08:
+        return None
+    end = head.find(b"\x00", 10)
+    return head[10:end].decode("latin-1") if end > 10 else None
 
 
 def _file(key: str) -> str:
@@ -560,6 +636,12 @@ def _numbers(df: pd.DataFrame) -> str:
         if shown[c].dtype.kind == "f":
             shown[c] = shown[c].map(lambda v: "NaN" if pd.isna(v) else f"{v:.1f}")
     return markdown.table(shown, index=False)
+
+
+def _versions_text(results: pd.DataFrame) -> str:
+    """The package versions the runs recorded (each distinct set once)."""
+    found = sorted({str(v) for v in results["versions"].dropna().unique()})
+    return "; ".join(f"`{v}`" for v in found) if found else "not recorded"
 
 
 def _plant_lines(runs: pd.DataFrame) -> list[str]:
@@ -590,9 +672,12 @@ def _page(report: StudyReport, fig_paths: dict[str, Path], out: Path) -> str:
     proto_lines = []
     for pname, p in protocol_specs.items():
         if p["train"]:
+            mode = p["settings"].get("mode")
+            relation = f"in mode `{mode}`" if mode else "in the study's excitation mode"
+            levels = p["settings"].get("noise_levels")
             proto_lines.append(
                 f"* protocol `{pname}`: trained on the first half of {wave_label(p['train'])}, "
-                "in the study's excitation mode"
+                f"{relation}" + (f" (noise levels {levels} only)" if levels else "")
             )
         else:
             settings = ", ".join(f"{k} = {v}" for k, v in p["settings"].items())
@@ -611,7 +696,8 @@ def _page(report: StudyReport, fig_paths: dict[str, Path], out: Path) -> str:
         "",
         f"Generated by `sysid report` / `sysid reproduce` (shaketable-sysid {__version__}) from "
         f"the results store; the tidy results are in [`{name}_results.csv.gz`]"
-        f"({name}_results.csv.gz) (every wave, table, test, target, mode and metric).",
+        f"({name}_results.csv.gz) (every wave, table, test, target, mode and metric). "
+        f"Versions: {_versions_text(report.results)}.",
         "",
         "## Set-up",
         "",
@@ -666,8 +752,9 @@ def _page(report: StudyReport, fig_paths: dict[str, Path], out: Path) -> str:
         "",
         "## Off the training input relation",
         "",
-        f"No noise. A column per test condition; **loss dB** = the worst other test minus "
-        f"`{primary}`.",
+        "No noise. A column per test condition; **loss dB** = the worst test condition minus "
+        "the one in the input relation the model was trained in (for a designed training "
+        "input, which has no relation to the waves: minus its best).",
         "",
         _numbers(tables["relation"]),
         "",

@@ -102,13 +102,33 @@ class PlantSpec:
     overrides: Mapping[str, Any] = field(default_factory=dict)
 
     def build(self) -> Plant:
-        """The plant object, made by the registry (:func:`sysid.registry.create_plant`)."""
-        return registry.create_plant(self.kind, **dict(self.overrides))
+        """The plant object, made by the registry (:func:`sysid.registry.create_plant`).
+
+        Built once per process for the same kind and options (plants are not
+        changed by simulating them).
+        """
+        key = to_json({"kind": self.kind, "overrides": dict(self.overrides)})
+        plant = _PLANTS.get(key)
+        if plant is None:
+            plant = registry.create_plant(self.kind, **dict(self.overrides))
+            if len(_PLANTS) > 32:
+                _PLANTS.clear()
+            _PLANTS[key] = plant
+        return plant
+
+
+_PLANTS: dict[str, Plant] = {}
 
 
 @dataclass(frozen=True)
 class ProtocolSpec:
-    """How estimators are trained: on one wave's training half, or on a designed input."""
+    """How estimators are trained: on one wave's training half, or on a designed input.
+
+    ``settings`` of a wave protocol: ``mode`` and ``delay``, the excitation
+    relation of the training wave (default: the study's); of a designed one:
+    its ``duration``, ``amplitude``, ``band``, ``levels``. Either may restrict
+    the study's noise levels it is trained at (``noise_levels``).
+    """
 
     name: str
     train: str | None = None
@@ -119,8 +139,17 @@ class ProtocolSpec:
     def label(self) -> str:
         """Short human-readable name of the protocol, used in reports."""
         if self.train is not None:
-            return f"trained on the training half of {self.train}"
+            mode = self.settings.get("mode")
+            return f"trained on the training half of {self.train}" + (f" ({mode})" if mode else "")
         return f"trained on a designed identification input ({self.input})"
+
+    @property
+    def noise_levels(self) -> list[float | None] | None:
+        """The study's noise levels this protocol is trained at (None: all of them)."""
+        levels = self.settings.get("noise_levels")
+        if levels is None:
+            return None
+        return [_none(v) for v in levels]
 
 
 #: Settings of a designed test input (``[tests.NAME] input = ...``).
@@ -306,21 +335,38 @@ class StudyConfig:
                 f"{_where(self.source, key)} give exactly one of train = WAVE (the seed's "
                 "protocol) or input = 'noise'|'multisine'|'prbs' (a designed input)"
             )
+        where = _where(self.source, key)
         if p.train is not None and p.train not in PAPER_WAVES:
-            raise ConfigError(
-                f"{_where(self.source, key)} train = {p.train!r}; valid: {list(PAPER_WAVES)}"
-            )
-        if p.input is not None:
+            raise ConfigError(f"{where} train = {p.train!r}; valid: {list(PAPER_WAVES)}")
+        if p.train is not None:
+            allowed = {"mode", "delay", "noise_levels"}
+            first = "train"
+            mode = p.settings.get("mode")
+            if mode is not None and mode not in MODES:
+                raise ConfigError(f"{where} mode = {mode!r}; valid: {list(MODES)}")
+            delay = p.settings.get("delay")
+            if delay is not None and (
+                isinstance(delay, bool) or not isinstance(delay, (int, float)) or delay < 0
+            ):
+                raise ConfigError(f"{where} delay must be >= 0 s; got {delay!r}")
+        else:
             if p.input not in INPUTS:
+                raise ConfigError(f"{where} input = {p.input!r}; valid: {list(INPUTS)}")
+            allowed = {"duration", "amplitude", "band", "levels", "level_seconds", "noise_levels"}
+            first = "input"
+        unknown = sorted(set(p.settings) - allowed)
+        if unknown:
+            raise ConfigError(
+                f"{where} unknown keys {unknown}; valid: {[first, *sorted(allowed)]}"
+                + (" (the noise level is set by [data] snr_db)" if "snr_db" in unknown else "")
+            )
+        levels = p.noise_levels
+        if levels is not None:
+            bad = [v for v in levels if v not in self.snr_db]
+            if bad or not levels:
                 raise ConfigError(
-                    f"{_where(self.source, key)} input = {p.input!r}; valid: {list(INPUTS)}"
-                )
-            allowed = {"duration", "amplitude", "band", "levels", "level_seconds", "snr_db"}
-            unknown = sorted(set(p.settings) - allowed)
-            if unknown:
-                raise ConfigError(
-                    f"{_where(self.source, key)} unknown keys {unknown}; valid: "
-                    f"{['input', *sorted(allowed)]}"
+                    f"{where} noise_levels {bad or '[]'} are not among the study's snr_db "
+                    f"{['none' if v is None else v for v in self.snr_db]}"
                 )
 
     def _validate_estimator(self, e: EstimatorSpec) -> None:

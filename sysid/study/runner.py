@@ -138,6 +138,9 @@ def expand(cfg: StudyConfig) -> list[RunSpec]:
             for snr in cfg.snr_db:
                 for seed in cfg.seeds:
                     for protocol in cfg.protocols:
+                        levels = protocol.noise_levels
+                        if levels is not None and snr not in levels:
+                            continue
                         estimators = [dict(r) for r in refs]
                         estimators += [dataclasses.asdict(e) for e in cfg.estimators]
                         for est in estimators:
@@ -233,14 +236,11 @@ def _training_data(spec: RunSpec, plant: Plant | None = None) -> tuple[IOData, I
     sim = _plant(spec.plant) if plant is None else plant
     proto = ProtocolSpec(**spec.protocol)
     if proto.train is not None:
-        clean = _clean_waves(spec, sim)[proto.train]
+        relation = {k: proto.settings[k] for k in ("mode", "delay") if k in proto.settings}
+        clean = _clean_waves(spec, sim, **relation)[proto.train]
         noisy = experiments.noisy_split(clean, spec.snr_db, spec.seed, proto.train)
         return noisy[0], clean[0]
-    settings = dict(proto.settings)
-    if settings.get("snr_db") is not None:
-        raise ValueError(
-            f"protocol {proto.name!r}: set the noise level with [data] snr_db, not in the protocol"
-        )
+    settings = {k: v for k, v in proto.settings.items() if k != "noise_levels"}
     return _designed(spec, sim, str(proto.input), settings, spec.seed)
 
 
@@ -513,6 +513,7 @@ def run_study(
     n_jobs: int | None = None,
     scheduler: str | None = None,
     progress: bool = True,
+    collect: bool = True,
 ) -> pd.DataFrame:
     """Run every run of ``cfg`` not yet in ``store``; return the study's tidy results.
 
@@ -527,6 +528,9 @@ def run_study(
         Address of a Dask scheduler (``tcp://host:8786``): run on that cluster.
     progress : bool
         A tqdm progress bar over the whole study.
+    collect : bool
+        Read the study's tidy results back from the store and return them
+        (False: an empty frame, for a caller that reads the store itself).
     """
     from tqdm.auto import tqdm
 
@@ -570,7 +574,7 @@ def run_study(
             )
             bar.update()
         bar.close()
-        out = db.results(hashes=[s.hash for s in specs])
+        out = db.results(hashes=[s.hash for s in specs]) if collect else pd.DataFrame()
         out.attrs["executed"] = len(todo)
         return out
     finally:

@@ -77,9 +77,10 @@ def _pack(arrays: Mapping[str, np.ndarray]) -> bytes:
     return buf.getvalue()
 
 
-def _unpack(blob: bytes) -> dict[str, np.ndarray]:
+def _unpack(blob: bytes, keys: Iterable[str] | None = None) -> dict[str, np.ndarray]:
     with np.load(io.BytesIO(blob), allow_pickle=False) as z:
-        return {k: z[k] for k in z.files}
+        wanted = z.files if keys is None else [k for k in keys if k in z.files]
+        return {k: z[k] for k in wanted}
 
 
 class ResultsStore:
@@ -208,14 +209,19 @@ class ResultsStore:
         ]
         return df.sort_values(order, kind="mergesort", na_position="first").reset_index(drop=True)
 
-    def artifacts(self, config_hash: str) -> dict[str, np.ndarray]:
-        """Arrays stored with the run ``config_hash`` (predictions, histories, loss curves)."""
+    def artifacts(
+        self, config_hash: str, keys: Iterable[str] | None = None
+    ) -> dict[str, np.ndarray]:
+        """Arrays stored with the run ``config_hash`` (predictions, histories, loss curves).
+
+        ``keys`` reads only those arrays (the ones the run has of them).
+        """
         row = self._conn.execute(
             "SELECT data FROM artifacts WHERE config_hash = ?", (config_hash,)
         ).fetchone()
         if row is None:
             raise KeyError(f"no artifacts for run {config_hash}")
-        return _unpack(row[0])
+        return _unpack(row[0], keys)
 
     def studies(self) -> list[str]:
         """Names of the studies held in the store."""
