@@ -60,19 +60,22 @@ def main() -> None:
 Script: `bench/bench_reproduce.py`. Machine: {common.machine()}.
 
 `sysid reproduce` (what `make reproduce` runs) in a fresh process each time:
-the paper study of `configs/paper.toml` — 24 runs: 4 waves, linear and
-nonlinear plants, two training protocols, ARX, RLS, the Kalman tracker and the
-LSTM plus the references, in 2 worker processes — its report, and the
-synthetic, plant and damage-tracking reports.
+the paper study of `configs/paper.toml` — 231 runs: 21 training conditions
+(the idealised, realistic and nonlinear tables × the seed's protocol and a
+designed input at three noise levels, and the noise-free components
+protocol), each with nine estimators (orders chosen on the training data) and
+two references, scored on four test conditions, in 2 worker processes — its
+report, and the synthetic, plant and damage-tracking reports.
 
 | what | wall time | target |
 |---|---|---|
 {rows}
 
-The fresh run is dominated by the four LSTM trainings (about 50 s each, two
-at a time); the rerun reads every run from the store, redraws no figure whose
-data are unchanged, and recomputes only the three small reports that are not
-studies. Both targets: {"met" if ok else "NOT MET"}.
+The fresh run is dominated by the 21 LSTM trainings (about 10 s each, two at
+a time) and the order searches of the prediction-error models; the rerun
+reads every run from the store, redraws no figure and rewrites no tidy CSV
+whose data are unchanged, and recomputes only the three small reports that
+are not studies. Both targets: {"met" if ok else "NOT MET"}.
 """
     print(body)
     path = common.write_section("reproduce", "The main job: make reproduce", body)

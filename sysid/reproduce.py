@@ -1,8 +1,10 @@
 """The main job, ``sysid reproduce`` / ``make reproduce``.
 
-It runs the paper study (``configs/paper.toml``: four waves, the linear and
-the nonlinear dual table, every estimator and the baselines) through a
-results store and writes its report, ``paper_reproduction.md``; then the
+It runs the paper study (``configs/paper.toml``: four waves; the idealised,
+the realistic and the nonlinear dual table; three training protocols and
+three noise levels; four test conditions; every estimator, with orders chosen
+on the training data, and the baselines) through a results store and writes
+its report, ``paper_reproduction.md``; then the
 scenario reports found through the entry-point group
 ``shaketable_sysid.reports`` (:data:`sysid.registry.REPORTS`): the toolkit's
 own are ``synthetic`` (a known system identified end to end,

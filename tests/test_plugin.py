@@ -142,11 +142,13 @@ def test_the_plugins_run_in_a_study_next_to_the_builtins(installed, tmp_path):
     report = compute_report(store)
     assert {"ridge0", "ridge", "fir"} <= set(report.comparison["estimator"])
     # their tags (linear, LTI) put them in the Bode figure against the true plant
-    assert report.figures["bode"].series == ("arx", "ridge0", "ridge", "fir")
+    assert report.figures["bode_linear_seed"].series == ("arx", "ridge0", "ridge", "fir")
+    freq = report.tables["frequency"]
+    assert {"ridge0", "ridge", "fir"} <= set(freq["estimator"])  # in the 2x2 error table too
     paths = write_report(store, tmp_path / "out")
     page = (tmp_path / "out" / "plugin.md").read_text()
     assert "`fir`" in page and "`ridge`" in page
-    assert (tmp_path / "out" / "figures" / "plugin_bode.png") in paths
+    assert (tmp_path / "out" / "figures" / "plugin_bode_linear_seed.png") in paths
 
 
 def test_a_fresh_process_finds_the_entry_points(installed):

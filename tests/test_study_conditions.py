@@ -180,3 +180,24 @@ def test_a_protocol_trains_in_its_own_relation_and_at_its_noise_levels(tmp_path)
     assert train.meta["mode"] == "components" and train.meta["wave"] == "kobe"
     u = np.asarray(train.u)
     assert abs(np.corrcoef(u[:, 0], u[:, 1])[0, 1]) < 0.5  # two different components
+
+
+def test_a_report_over_noise_levels_keeps_its_seed_tables_and_overlays(tmp_path):
+    """Runs with and without noise: the noise-free main set-up is still found (NaN != NaN)."""
+    from sysid.report import compute_report
+
+    path = tmp_path / "mixed.toml"
+    path.write_text(
+        STUDY.replace("snr_db = [30]", 'snr_db = ["none", 30]')
+        .replace('[protocols.identification]\ninput = "noise"\nduration = 10.0\n', "")
+        .replace("[estimators.arx]", '[protocols.seed]\ntrain = "elcentro"\n\n[estimators.arx]')
+    )
+    store = tmp_path / "mixed.sqlite"
+    run_study(load_config(path), store, n_jobs=1, progress=False)
+    report = compute_report(store)
+    assert list(report.seed_tables) == ["arx"] and len(report.seed_tables["arx"]) == 4
+    assert {"overlay_elcentro", "overlay_kobe", "bode_linear_seed"} <= set(report.figures)
+    noise = report.tables["noise"]
+    assert list(noise.columns[3:]) == ["none", "30 dB measured", "30 dB clean"]
+    truth = noise[noise["estimator"] == "true model"].iloc[0]
+    assert truth["30 dB measured"] == pytest.approx(-30.0, abs=0.6) and truth["none"] == -np.inf

@@ -148,10 +148,7 @@ class _Selection:
             & (runs["protocol"] == self.protocol)
         ]
         for k, v in self.base.items():
-            same = [
-                (x is None and v is None) or (x is not None and v is not None and x == v)
-                for x in sel[k]
-            ]
+            same = [(pd.isna(x) and pd.isna(v)) or (not pd.isna(x) and x == v) for x in sel[k]]
             sel = sel.loc[np.array(same, dtype=bool)]
         return sel.iloc[0] if len(sel) else None
 

@@ -1,10 +1,15 @@
 """Running a study: expand it into runs, execute each, store the results.
 
-A **run** is one estimator (or reference) on one plant variant, excitation
-mode, noise level, seed and training protocol: it is fitted once, on the
-protocol's training data, and scored on the test half of every wave in both
-modes — free-run simulation and one-step prediction — and on its training
-data. Its config hash (of everything that determines it, the package version
+A **run** is one estimator (or reference) on one training condition — plant
+variant, excitation mode, noise level, seed and training protocol: it is
+fitted once, on the protocol's training data, and scored on every **test
+condition** of the study (:class:`~sysid.study.config.TestSpec`: the waves'
+test halves in a mode and delay, or a held-out designed input) in both modes
+— free-run simulation and one-step prediction — and on its training data,
+each against the **measured** outputs and against the **clean** (noise-free)
+ones (:data:`TARGETS`). The noise is set on each part that is scored
+(:func:`sysid.experiments.noisy_split`); the clean outputs are the same
+simulation without it. Its config hash (of everything that determines it, the package version
 included) is its key in the results store: a run already there is skipped.
 
 References are runs too: the identity baseline ŷ = u on every plant (which
