@@ -59,7 +59,6 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import scipy.signal
 
 from sysid import __version__, defaults, waves
 from sysid.data import IOData, to_json
@@ -185,6 +184,8 @@ def taper(n: int, dt: float, seconds: float = 1.0) -> np.ndarray:
 
 def _process(gm: waves.GroundMotion, cfg: DatasetConfig, start: float) -> np.ndarray:
     g = gm.baseline_correct(2).resample(cfg.dt).window(start, cfg.duration)
+    import scipy.signal  # here: slow to import, and only simulating needs it
+
     acc = np.array(g.acc)
     for kind, f in (("highpass", cfg.highpass_hz), ("lowpass", cfg.lowpass)):
         if f is not None:
@@ -446,6 +447,8 @@ def identification_experiment(
         seg = max(1, round(level_seconds / dt))
         rng = np.random.default_rng([seed, 7])
         steps = 10 ** rng.uniform(np.log10(lo), np.log10(hi), size=(n // seg + 1, channels))
+        import scipy.signal
+
         sos = scipy.signal.butter(2, 0.25 / level_seconds, fs=1.0 / dt, output="sos")
         envelope = scipy.signal.sosfiltfilt(sos, np.repeat(steps, seg, axis=0)[:n], axis=0)
         u = u * np.clip(envelope, lo, hi)

@@ -42,8 +42,6 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-import scipy.signal
-import scipy.stats
 
 from sysid.data import IOData, as_experiments
 from sysid.exceptions import IdentifiabilityWarning
@@ -227,6 +225,8 @@ def frequency_response_estimate(
         raise ValueError(f"max_input_coherence must lie in (0, 1]; got {max_input_coherence!r}")
     if not 0.0 <= min_input_power < 1.0:
         raise ValueError(f"min_input_power must lie in [0, 1); got {min_input_power!r}")
+    import scipy.signal  # here: slow to import
+
     win = scipy.signal.get_window(window, int(nperseg))
     step = max(1, round(nperseg * (1.0 - overlap)))
     U_parts, Y_parts, n_avg = [], [], 0.0
@@ -277,6 +277,8 @@ def frequency_response_estimate(
         coherence = np.abs(Syu) ** 2 / (d_y[:, :, None] * d_u[:, None, :])
         multiple = 1.0 - d_v / d_y
         dof = n_avg - nu
+        import scipy.stats
+
         fq = scipy.stats.f.ppf(level, 2, 2 * dof)
         radius = np.sqrt(
             fq * d_v[:, :, None] * np.real(np.einsum("fjj->fj", Suu_inv))[:, None, :] / dof

@@ -48,7 +48,7 @@ from sysid.report import figures, findings, markdown
 from sysid.report.plotting import data_key, save_cached
 from sysid.report.tables import comparison_table, formatted, seed_table, wave_label, write_table
 from sysid.study.runner import IDENTITY, REFERENCE_TYPE
-from sysid.study.store import ResultsStore
+from sysid.study.store import COLUMNS, ResultsStore
 from sysid.tags import EstimatorTags
 from sysid.waves.paper import PAPER_WAVES
 
@@ -183,7 +183,9 @@ def compute_report(
     db = cast(ResultsStore, _Memo(opened))
     try:
         study = _pick_study(db, study)
-        results = db.results(study)
+        # the version records are long and the same on every row: read once, apart
+        results = db.results(study, columns=[c for c in COLUMNS if c != "versions"])
+        results.attrs["versions"] = db.versions(study)
         runs = _runs(db, study)
         return _compute(db, results, runs, study, name or (
             f"{study}_reproduction" if study == "paper" else study
@@ -637,7 +639,7 @@ def _numbers(df: pd.DataFrame) -> str:
 
 def _versions_text(results: pd.DataFrame) -> str:
     """The package versions the runs recorded (each distinct set once)."""
-    found = sorted({str(v) for v in results["versions"].dropna().unique()})
+    found = results.attrs.get("versions") or []
     return "; ".join(f"`{v}`" for v in found) if found else "not recorded"
 
 

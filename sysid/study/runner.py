@@ -9,8 +9,9 @@ test halves in a mode and delay, or a held-out designed input) in both modes
 each against the **measured** outputs and against the **clean** (noise-free)
 ones (:data:`TARGETS`). The noise is set on each part that is scored
 (:func:`sysid.experiments.noisy_split`); the clean outputs are the same
-simulation without it. Its config hash (of everything that determines it, the package version
-included) is its key in the results store: a run already there is skipped.
+simulation without it. Its config hash (of everything that determines it,
+the package version included) is its key in the results store: a run
+already there is skipped.
 
 References are runs too: the identity baseline ŷ = u on every plant (which
 also stores the measured data and the nonparametric frequency response of the
@@ -216,7 +217,6 @@ def _designed(
     duration = settings.pop("duration", data.duration * 0.5)
     band = tuple(settings.pop("band", defaults.IDENTIFICATION_BAND_HZ))
     levels = settings.pop("levels", None)
-    settings.pop("snr_db", None)
 
     def make() -> IOData:
         return experiments.identification_experiment(

@@ -47,6 +47,12 @@ COLUMNS = (
     "predict_seconds", "versions", "note",
 )  # fmt: skip
 
+#: The order of :meth:`ResultsStore.results`.
+_ORDER = (
+    "plant", "excitation", "snr_db", "seed", "protocol", "estimator", "split", "test", "target",
+    "wave", "table", "mode", "metric",
+)  # fmt: skip
+
 _SCHEMA = f"""
 CREATE TABLE IF NOT EXISTS meta (key TEXT PRIMARY KEY, value TEXT NOT NULL);
 CREATE TABLE IF NOT EXISTS runs (
@@ -181,10 +187,26 @@ class ResultsStore:
         return df
 
     def results(
-        self, study: str | None = None, hashes: Iterable[str] | None = None
+        self,
+        study: str | None = None,
+        hashes: Iterable[str] | None = None,
+        columns: Sequence[str] | None = None,
     ) -> pd.DataFrame:
-        """The tidy results, optionally of one study or of some runs, in a stable order."""
-        query = "SELECT * FROM results"
+        """The tidy results, optionally of one study or of some runs, in a stable order.
+
+        ``columns`` reads only those of :data:`COLUMNS` (the sort keys and
+        ``config_hash`` are always read).
+        """
+        if columns is not None:
+            unknown = sorted(set(columns) - set(COLUMNS))
+            if unknown:
+                raise ValueError(f"unknown result columns {unknown}; valid: {list(COLUMNS)}")
+        wanted = (
+            [c for c in COLUMNS if c in set(columns) | set(_ORDER) | {"config_hash"}]
+            if columns is not None
+            else list(COLUMNS)
+        )
+        query = "SELECT " + ", ".join(f'"{c}"' for c in wanted) + " FROM results"
         params: list[Any] = []
         if study is not None:
             query += " WHERE study = ?"
@@ -192,22 +214,18 @@ class ResultsStore:
         df = pd.read_sql_query(query, self._conn, params=params)
         if hashes is not None:
             df = df[df["config_hash"].isin(set(hashes))]
-        order = [
-            "plant",
-            "excitation",
-            "snr_db",
-            "seed",
-            "protocol",
-            "estimator",
-            "split",
-            "test",
-            "target",
-            "wave",
-            "table",
-            "mode",
-            "metric",
-        ]
-        return df.sort_values(order, kind="mergesort", na_position="first").reset_index(drop=True)
+        return df.sort_values(list(_ORDER), kind="mergesort", na_position="first").reset_index(
+            drop=True
+        )
+
+    def versions(self, study: str | None = None) -> list[str]:
+        """The distinct package-version records of the results (of one study)."""
+        query = "SELECT DISTINCT versions FROM results"
+        params: list[Any] = []
+        if study is not None:
+            query += " WHERE study = ?"
+            params.append(study)
+        return sorted(str(r[0]) for r in self._conn.execute(query, params) if r[0] is not None)
 
     def artifacts(
         self, config_hash: str, keys: Iterable[str] | None = None

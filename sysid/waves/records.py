@@ -30,7 +30,6 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import scipy.signal
 
 from sysid.exceptions import DataFormatError
 from sysid.fileio import read_numeric_table
@@ -156,6 +155,8 @@ class GroundMotion:
         if abs(float(ratio) - self.dt / dt) > 1e-9 * (self.dt / dt):
             raise ValueError(f"resample: {self.dt} s -> {dt} s is not a ratio of small integers")
         up, down = ratio.numerator, ratio.denominator
+        import scipy.signal  # here: slow to import
+
         acc = scipy.signal.resample_poly(self.acc, up, down, window=("kaiser", 8.0))
         return self._derived(
             acc, f"resampled {self.dt:g} s -> {dt:g} s (polyphase, Kaiser beta 8)", dt=dt
