@@ -81,7 +81,7 @@ def test_the_shipped_paper_config_is_valid():
     assert fixed == ["arx"] and cfg.estimators[0].params["na"] == "auto"
     assert {p.kind for p in cfg.plants} == {"linear", "realistic", "nonlinear"}
     assert cfg.snr_db == (None, 40, 30)
-    assert [t.name for t in cfg.tests] == ["seed", "components", "delay-200ms", "designed"]
+    assert [t.name for t in cfg.tests] == ["seed", "components", "same", "delay-200ms", "designed"]
     # 3 plants x (2 protocols x 3 noise levels + the noise-free components protocol),
     # each with 2 references and 9 estimators
     assert [p.name for p in cfg.protocols] == ["seed", "seed-components", "identification"]
