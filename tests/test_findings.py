@@ -114,7 +114,9 @@ def test_the_loss_is_measured_from_the_relation_trained_in():
 
 
 def test_best_per_condition_names_the_best_model_and_where_another_wins():
-    best = cond.best_table(_study(), EST, TESTS)
+    best = cond.best_table(_study(), EST, TESTS, baseline="identity")
+    assert best["identity on seed"].tolist() == ["-9.0"] * 4  # the baseline stays, for scale
+    assert "IDENTITY" not in " ".join(best[TESTS].to_numpy().ravel())  # but is no candidate
     text = findings.best_per_condition(best, TESTS)
     seed = next(s for s in text if "seed protocol" in s)
     assert "best on `seed`: ARX -80.0 dB" in seed and "`components`: LSTM -10.0 dB" in seed

@@ -169,6 +169,8 @@ def test_a_users_plant_runs_in_a_study_and_its_report(tmp_path, monkeypatch):
     freq = report.tables["frequency"]
     arx = freq[(freq["estimator"] == "arx") & (freq["plant"] == "resonators")]
     assert (arx.filter(like="G").to_numpy() < -100).all()  # every path of the true plant
+    truth = freq[(freq["estimator"] == "true model") & (freq["plant"] == "resonators")]
+    assert len(truth) == 1 and (truth.filter(like="G").to_numpy() == -np.inf).all()
     # through the whole pipeline, the identified frequency response is the true one
     from sysid import artifacts as art
     from sysid.study import ResultsStore

@@ -97,24 +97,34 @@ def _pick(med: pd.DataFrame, **where: Any) -> pd.DataFrame:
 
 
 def best_table(
-    med: pd.DataFrame, estimators: Sequence[str], tests: Sequence[str], target: str = "clean"
+    med: pd.DataFrame,
+    estimators: Sequence[str],
+    tests: Sequence[str],
+    target: str = "clean",
+    baseline: str | None = None,
 ) -> pd.DataFrame:
     """Best estimator per training condition (rows) and test condition (columns).
 
     A cell is ``"OE -31.6"``: the estimator with the lowest median simulation
-    error (dB rel, against ``target``) and that error. References are left out.
+    error (dB rel, against ``target``) and that error. The references are not
+    candidates; ``baseline`` (the identity ŷ = u) gets a column of its own on
+    the first test, for scale.
     """
-    sel = med[med["estimator"].isin(list(estimators)) & (med["target"] == target)]
+    sel = med[med["target"] == target]
     rows = []
     for (plant, protocol, noise), g in sel.groupby(["plant", "protocol", "noise"], sort=False):
         row: dict[str, Any] = {"plant": plant, "protocol": protocol, "noise": noise}
+        learned = g[g["estimator"].isin(list(estimators))]
         for test in tests:
-            t = g[(g["test"] == test) & np.isfinite(g["value"])]
+            t = learned[(learned["test"] == test) & np.isfinite(learned["value"])]
             if len(t):
                 best = t.loc[t["value"].idxmin()]
                 row[test] = f"{str(best['estimator']).upper()} {best['value']:.1f}"
             else:
                 row[test] = "—"
+        if baseline is not None:
+            b = g[(g["estimator"] == baseline) & (g["test"] == tests[0])]["value"]
+            row[f"{baseline} on {tests[0]}"] = f"{float(b.iloc[0]):.1f}" if len(b) else "—"
         rows.append(row)
     return pd.DataFrame(rows)
 

@@ -281,7 +281,7 @@ def _compute(
         for _, r in runs.iterrows()
     }  # fmt: skip
     tables: dict[str, pd.DataFrame] = {}
-    tables["best"] = cond.best_table(med, estimators, test_names)
+    tables["best"] = cond.best_table(med, estimators, test_names, baseline=ident)
     home = {p: _home_test(runs, p, tests) for p in protocols}
     tables["relation"] = cond.relation_table(med, everyone, test_names, flags, home=home)
     tables["noise"] = cond.noise_table(med, everyone, primary)
@@ -381,11 +381,13 @@ def _frequency_entries(
     frf = (art.FREQS, art.G_REAL, art.G_IMAG)
     band = _band(runs, _dt(db, runs, {}))
     for _, r in runs.iterrows():
-        if r["plant"] not in truths or (r["is_reference"] and not r["is_identity"]):
+        if r["plant"] not in truths:
             continue
         freqs, true, _ = truths[r["plant"]]
         if r["is_identity"]:
             G = np.broadcast_to(np.eye(true.shape[1], true.shape[2]), true.shape)
+        elif r["is_reference"]:
+            G = true  # the reference the errors are measured against: -inf on every path
         else:
             response = art.read_frequency_response(db.artifacts(r["config_hash"], frf))
             if response is None:
@@ -403,7 +405,8 @@ def _frequency_entries(
                 flags.get((r["plant"], r["protocol"], noise, r["estimator"]), ""),
             )
         )
-    order = {e: i for i, e in enumerate([*estimators, ident])}
+    references = [str(e) for e in runs[runs["is_reference"]]["estimator"].unique() if e != ident]
+    order = {e: i for i, e in enumerate([*estimators, ident, *references])}
     entries.sort(key=lambda x: (x[2] != "none", order.get(x[3], 99)))
     return truths, entries
 
