@@ -64,7 +64,7 @@ the paper study of `configs/paper.toml` — 231 runs: 21 training conditions
 (the idealised, realistic and nonlinear tables × the seed's protocol and a
 designed input at three noise levels, and the noise-free components
 protocol), each with nine estimators (orders chosen on the training data) and
-two references, scored on four test conditions, in 2 worker processes — its
+two references, scored on five test conditions, in 2 worker processes — its
 report, and the synthetic, plant and damage-tracking reports.
 
 | what | wall time | target |
