@@ -28,6 +28,7 @@ import argparse
 import ast
 import sys
 from collections.abc import Sequence
+from pathlib import Path
 from typing import Any
 
 import pandas as pd
@@ -124,16 +125,24 @@ def _cmd_reproduce(args: argparse.Namespace, extra: Sequence[str]) -> int:
     from sysid import reproduce
 
     parts = tuple(args.parts.split(",")) if args.parts else None
-    paths = reproduce.run(
+
+    def said(part: str, paths: list[Path], reused: bool) -> None:
+        if reused:
+            print(f"{part}: unchanged since it was written ({len(paths)} files; --force rewrites)")
+        else:
+            for p in paths:
+                print(f"wrote {p}")
+
+    reproduce.run(
         out=args.out,
         parts=parts,
         config=args.config,
         store=args.store,
         n_jobs=args.n_jobs,
         progress=not args.no_progress,
+        force=args.force,
+        on_part=said,
     )
-    for p in paths:
-        print(f"wrote {p}")
     return 0
 
 
@@ -376,6 +385,9 @@ def build_parser() -> argparse.ArgumentParser:
         help="comma-separated subset of paper and the registered reports: synthetic,plant,...",
     )
     rep.add_argument("--no-progress", action="store_true", help="no progress bar")
+    rep.add_argument(
+        "--force", action="store_true", help="write every part again, even when unchanged"
+    )
     rep.set_defaults(func=_cmd_reproduce, extra_ok=False)
     return parser
 

@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import os
+from pathlib import Path
+
 import pytest
 
 from sysid import reproduce
@@ -86,3 +89,55 @@ def test_the_shipped_paper_config_is_valid():
     # each with 2 references and 9 estimators
     assert [p.name for p in cfg.protocols] == ["seed", "seed-components", "identification"]
     assert len(expand(cfg)) == 3 * (2 * 3 + 1) * (2 + 9)
+
+
+def test_an_unchanged_part_is_not_written_again(tmp_path, monkeypatch):
+    """Rerun from the store: nothing whose inputs (runs, code) are unchanged is rewritten."""
+    from tests.test_report import CONFIG
+
+    cfg = tmp_path / "mini.toml"
+    cfg.write_text(CONFIG.replace('name = "mini"', 'name = "paper"'))
+    store, out = tmp_path / "paper.sqlite", tmp_path / "out"
+    seen: list[tuple[str, bool]] = []
+
+    def go(**kw):
+        return reproduce.run(
+            out=out, parts=("paper", "plant"), config=cfg, store=store, progress=False,
+            on_part=lambda part, paths, reused: seen.append((part, reused)), **kw,
+        )  # fmt: skip
+
+    first = go()
+    page = out / "paper_reproduction.md"
+    stamp = page.stat().st_mtime_ns
+    again = go()
+    assert again == first and page.stat().st_mtime_ns == stamp
+    assert seen == [("paper", False), ("plant", False), ("paper", True), ("plant", True)]
+    # a deleted output, a change of code, or force: written again
+    (out / "dual_table.md").unlink()
+    go()
+    assert seen[-2:] == [("paper", True), ("plant", False)]
+    monkeypatch.setattr(reproduce, "_code_digest", lambda: "changed")
+    go()
+    assert seen[-2:] == [("paper", False), ("plant", False)]
+    go(force=True)
+    assert seen[-2:] == [("paper", False), ("plant", False)]
+    assert page.stat().st_mtime_ns != stamp
+    # more runs in the configuration: the study part is written again
+    cfg.write_text(CONFIG.replace('name = "mini"', 'name = "paper"').replace("na = 4", "na = 3"))
+    go()
+    assert seen[-2] == ("paper", False)
+
+
+def test_the_code_digest_follows_the_files(tmp_path, monkeypatch):
+    before = reproduce._code_digest()
+    assert before == reproduce._code_digest()
+    import sysid
+
+    target = Path(sysid.__file__).parent / "py.typed"
+    st = target.stat()
+    try:
+        os.utime(target, ns=(st.st_atime_ns, st.st_mtime_ns + 1_000_000))
+        assert reproduce._code_digest() != before
+    finally:
+        os.utime(target, ns=(st.st_atime_ns, st.st_mtime_ns))
+    assert reproduce._code_digest() == before

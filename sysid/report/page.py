@@ -30,7 +30,7 @@ one. The sample interval comes from the stored data.
 from __future__ import annotations
 
 import functools
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, cast
@@ -176,18 +176,30 @@ class _Memo:
 
 
 def compute_report(
-    store: str | Path | ResultsStore, study: str | None = None, name: str | None = None
+    store: str | Path | ResultsStore,
+    study: str | None = None,
+    name: str | None = None,
+    runs: Iterable[str] | None = None,
 ) -> StudyReport:
-    """Read ``study`` from ``store`` and compute its tables, findings and figure data."""
+    """Read ``study`` from ``store`` and compute its tables, findings and figure data.
+
+    ``runs`` (config hashes) keeps only those runs: the ones of the study's
+    current configuration, when the store also holds runs of an earlier one.
+    """
+    keep = None if runs is None else set(runs)
     opened = store if isinstance(store, ResultsStore) else ResultsStore(store)
     db = cast(ResultsStore, _Memo(opened))
     try:
         study = _pick_study(db, study)
         # the version records are long and the same on every row: read once, apart
-        results = db.results(study, columns=[c for c in COLUMNS if c != "versions"])
+        results = db.results(study, hashes=keep, columns=[c for c in COLUMNS if c != "versions"])
         results.attrs["versions"] = db.versions(study)
-        runs = _runs(db, study)
-        return _compute(db, results, runs, study, name or (
+        table = _runs(db, study)
+        if keep is not None:
+            table = table[table["config_hash"].isin(keep)].reset_index(drop=True)
+        if table.empty:
+            raise ValueError(f"{opened.path} holds no runs of study {study!r} to report")
+        return _compute(db, results, table, study, name or (
             f"{study}_reproduction" if study == "paper" else study
         ))  # fmt: skip
     finally:
@@ -555,9 +567,13 @@ def write_report(
     *,
     study: str | None = None,
     name: str | None = None,
+    runs: Iterable[str] | None = None,
 ) -> list[Path]:
-    """Write the report of ``study`` from ``store`` under ``out``; return the paths written."""
-    report = compute_report(store, study, name)
+    """Write the report of ``study`` from ``store`` under ``out``; return the paths written.
+
+    ``runs``: as for :func:`compute_report`.
+    """
+    report = compute_report(store, study, name, runs)
     out = Path(out)
     paths: list[Path] = []
     tidy = out / f"{report.name}_results.csv.gz"
