@@ -73,9 +73,9 @@ report, and the synthetic, plant and damage-tracking reports.
 
 The fresh run is dominated by the 21 LSTM trainings (about 10 s each, two at
 a time) and the order searches of the prediction-error models; the rerun
-reads every run from the store, redraws no figure and rewrites no tidy CSV
-whose data are unchanged, and recomputes only the three small reports that
-are not studies. Both targets: {"met" if ok else "NOT MET"}.
+finds every run in the store and rewrites no part whose inputs (the study's
+runs, the code) are unchanged (`sysid reproduce --force` rewrites them: then
+the paper part takes 9-13 s and the three scenario reports about 7 s more). Both targets: {"met" if ok else "NOT MET"}.
 """
     print(body)
     path = common.write_section("reproduce", "The main job: make reproduce", body)
