@@ -75,7 +75,8 @@ The fresh run is dominated by the 21 LSTM trainings (about 10 s each, two at
 a time) and the order searches of the prediction-error models; the rerun
 finds every run in the store and rewrites no part whose inputs (the study's
 runs, the code) are unchanged (`sysid reproduce --force` rewrites them: then
-the paper part takes 9-13 s and the three scenario reports about 7 s more). Both targets: {"met" if ok else "NOT MET"}.
+the paper part takes 9-13 s and the three scenario reports about 7 s more).
+Both targets: {"met" if ok else "NOT MET"}.
 """
     print(body)
     path = common.write_section("reproduce", "The main job: make reproduce", body)
