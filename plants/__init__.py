@@ -4,6 +4,8 @@
 * :class:`NonlinearDualTable` — the same with orifice law, saturation, friction
   and stroke limits;
 * :func:`paper_datasets` — the four-wave closed-loop datasets of the seed;
+  :func:`record_datasets` — the same from a user's own record (a file, a
+  GroundMotion, an array);
   :func:`identification_data` — a designed identification experiment;
   :func:`damage_scenario` — a specimen whose stiffness drops during the test;
 * parameter dataclasses :class:`TableParameters`, :class:`SpecimenParameters`,
@@ -18,6 +20,7 @@ from plants.datasets import (
     identification_data,
     make_dataset,
     paper_datasets,
+    record_datasets,
 )
 from plants.dual_table import SIGNALS, DualTable, UnstableClosedLoopError
 from plants.nonlinear import NonlinearDualTable, StrokeLimitError
@@ -42,4 +45,5 @@ __all__ = [
     "identification_data",
     "make_dataset",
     "paper_datasets",
+    "record_datasets",
 ]

@@ -47,6 +47,7 @@ __all__ = [
     "identification_data",
     "make_dataset",
     "paper_datasets",
+    "record_datasets",
     "wave_references",
 ]
 
@@ -107,10 +108,10 @@ def paper_datasets(
     highpass_hz: float | None = defaults.HIGHPASS_HZ,
     lowpass_hz: float | str | None = defaults.LOWPASS_HZ,
     seed: int = 0,
-    include: Sequence[str] | None = None,
+    include: Sequence[Any] | None = None,
     cache_dir: str | Path | None = None,
 ) -> dict[str, tuple[IOData, IOData]]:
-    """``{wave: (train, test)}`` for the four paper waves on the dual table.
+    """``{wave: (train, test)}`` for the four paper waves (or any waves) on the dual table.
 
     Parameters
     ----------
@@ -131,8 +132,10 @@ def paper_datasets(
         Zero-phase band limits of the references (table stroke; operating band), Hz.
     seed : int
         Seeds the artificial wave and the measurement noise.
-    include : sequence of str, optional
-        A subset of :data:`PAPER_WAVES` (default: all four).
+    include : sequence, optional
+        The waves (default: the four :data:`PAPER_WAVES`): paper waves, shipped
+        records, record files, GroundMotions (:func:`sysid.waves.resolve`).
+        :func:`record_datasets` is the shorthand for one record.
     cache_dir : path, optional
         Store each dataset as ``.npz`` with its metadata, and read it from
         there when the same settings are asked for again.
@@ -226,3 +229,45 @@ def damage_scenario(
     meta = data.meta
     meta.update({"wave": "damage-scenario", "drop": drop, "drop_time_s": at * duration})
     return data.replace(meta=meta)
+
+
+def record_datasets(
+    record: Any,
+    *,
+    second: Any = None,
+    name: str | None = None,
+    units: str | None = None,
+    record_dt: float | None = None,
+    **settings: Any,
+) -> tuple[IOData, IOData]:
+    """(train, test) of one record on the dual table — the code the paper datasets use.
+
+    Parameters
+    ----------
+    record : path, GroundMotion, array, or a wave/record name
+        Anything :func:`sysid.waves.resolve` takes: a PEER AT2 file, a CSV or
+        text table, a :class:`~sysid.waves.GroundMotion`, an array of
+        accelerations (with ``record_dt``).
+    second : path, GroundMotion or array, optional
+        The second horizontal component (for ``mode="components"``).
+    name : str, optional
+        The wave's name in the datasets' metadata (default: the file stem).
+    units : str, optional
+        Units of a text file that does not state them, or of an array (default m/s²).
+    record_dt : float, optional
+        The record's sample interval where the file has none, or of an array.
+    **settings :
+        As for :func:`paper_datasets` (``mode``, ``plant``, ``snr_db``, ``pga``,
+        ``dt``, ``duration``, ``split``, ``seed``, ``cache_dir``, ...).
+
+    Examples
+    --------
+    >>> train, test = record_datasets("RSN1063_NORTHR_RRS228.AT2", mode="same",
+    ...                               plant="nonlinear", snr_db=30)  # doctest: +SKIP
+    """
+    from sysid import waves
+
+    if "include" in settings:
+        raise TypeError("record_datasets() takes one record; use paper_datasets(include=[...])")
+    source = waves.resolve(record, second=second, name=name, units=units, dt=record_dt)
+    return paper_datasets(include=[source], **settings)[source.name]

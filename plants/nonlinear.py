@@ -345,10 +345,35 @@ class NonlinearDualTable(PlantSimulation):
             else:
                 limit = f"exceeded its velocity limit of {t.velocity_limit:g} m/s"
             raise StrokeLimitError(
-                f"table {table + 1} {limit} at t = {k_bad * dt:.3f} s (sample {k_bad}); scale the "
-                "wave down, or pass clip=True to stop the table at its limits"
+                f"table {table + 1} {limit} at t = {k_bad * dt:.3f} s (sample {k_bad}); "
+                + self._fitting_scale(u, dt, stiffness)
+                + "; or pass clip=True to stop the table at its limits"
             )
         return out
+
+    def _fitting_scale(self, u: np.ndarray, dt: float, stiffness: StiffnessSchedule | None) -> str:
+        """Advice for a stroke or velocity error: the largest scale of ``u`` that fits.
+
+        Estimated from the linearised table, whose displacement and velocity
+        are proportional to the references' scale (the nonlinear table's
+        differ a little: the advice keeps 5 % in hand).
+        """
+        try:
+            xv = self.linear.response(u, dt, ("x1", "x2", "v1", "v2"), stiffness=stiffness)
+        except Exception:  # advice only: never hide the stroke error behind another
+            return "scale the wave down"
+        limits = np.array(
+            [self.linear.table1.stroke, self.linear.table2.stroke,
+             self.linear.table1.velocity_limit, self.linear.table2.velocity_limit]
+        )  # fmt: skip
+        peaks = np.max(np.abs(xv), axis=0)
+        factor = 0.95 * float(np.min(limits / np.maximum(peaks, 1e-300)))
+        pga_g = float(np.max(np.abs(u))) / 9.80665
+        return (
+            f"the references (PGA {pga_g:.3g} g) fit the stroke and velocity limits when scaled "
+            f"by at most about {factor:.3g}, to a PGA of {factor * pga_g:.3g} g "
+            f"(pga={factor * pga_g:.3g} in the dataset settings)"
+        )
 
     def describe(self) -> dict[str, Any]:
         """Plant parameters as plain data (for metadata and reports)."""

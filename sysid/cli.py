@@ -7,11 +7,15 @@
     values are read as Python literals where they parse (``--na "[[2,1],[1,2]]"``).
 ``sysid estimators``
     List the estimators the registry can make, with their parameters.
-``sysid waves list`` / ``sysid waves show NAME [--plot FILE]``
-    The shipped earthquake records; one record's figures and response spectrum.
-``sysid simulate --wave NAME --plant KIND --out FILE``
-    Simulate a registered plant (``linear``, ``nonlinear``, ...) under a paper
-    wave and save the IOData.
+``sysid waves list`` / ``sysid waves show WAVE [--plot FILE]``
+    The paper waves and shipped records; one wave's or record file's figures
+    and response spectrum.
+``sysid simulate --wave WAVE --plant KIND --out FILE``
+    Simulate a registered plant (``linear``, ``nonlinear``, ...) under a wave
+    and save the IOData. ``WAVE`` is one naming scheme everywhere
+    (:func:`sysid.waves.resolve`): a paper wave (``kobe``), a shipped record
+    (``kobe-nis090``) or a record file (``--second``, ``--units``,
+    ``--record-dt`` for files).
 ``sysid study run CONFIG [--store DB] [--n-jobs N] [--scheduler ADDRESS]``
     Run a comparative study; runs already in the store are skipped.
 ``sysid results list|export OUT [--store DB]``
@@ -214,11 +218,27 @@ def _cmd_waves_list(args: argparse.Namespace, extra: Sequence[str]) -> int:
             }
         )
     print(pd.DataFrame(rows).to_string(index=False))
+    print("\nPaper waves (two components each; any name above or a record file works too):")
+    for key, spec in waves.PAPER_WAVES.items():
+        parts = " + ".join(spec.records) if spec.records else "generated per dataset"
+        print(f"  {key:<12} {spec.label} ({parts})")
     print(
         "\nSources and licences: sysid/waves/data/PROVENANCE.md. Chi-Chi TCU045 stands in for "
         "Wenchuan 2008 and Kobe Nishi-Akashi for Taft 1952 in the paper datasets."
     )
     return 0
+
+
+def _wave_options(args: argparse.Namespace) -> dict[str, Any]:
+    """The options of ``--wave`` / ``waves show`` that ``sysid.waves.resolve`` takes."""
+    options: dict[str, Any] = {}
+    if getattr(args, "second", None):
+        options["second"] = args.second
+    if args.units:
+        options["units"] = args.units
+    if args.record_dt is not None:
+        options["dt"] = args.record_dt
+    return options
 
 
 def _cmd_waves_show(args: argparse.Namespace, extra: Sequence[str]) -> int:
@@ -227,15 +247,23 @@ def _cmd_waves_show(args: argparse.Namespace, extra: Sequence[str]) -> int:
     from sysid import waves
     from sysid.report import plotting
 
-    g = waves.load(args.name)
+    source = waves.resolve(args.name, **_wave_options(args))
+    if source.first is None:
+        raise ValueError(
+            f"{args.name!r} is the artificial wave, generated per dataset: no record to show"
+        )
+    g = source.first
     print(repr(g))
-    for key in ("event", "station", "component", "rsn", "source_file", "licence"):
-        print(f"  {key:<12} {g.meta.get(key)}")
+    for key in ("event", "station", "component", "rsn", "source_file", "units", "licence"):
+        if g.meta.get(key) is not None:
+            print(f"  {key:<12} {g.meta.get(key)}")
+    if source.second is not None:
+        print(f"  {'second':<12} {source.second!r}")
     print(f"  {'PGV':<12} {np.max(np.abs(g.velocity())):.4g} m/s")
     print(f"  {'PGD':<12} {np.max(np.abs(g.displacement())):.4g} m (uncorrected integration)")
     periods = np.logspace(np.log10(max(0.02, 2.5 * g.dt)), np.log10(6.0), 120)
     spec = g.response_spectrum(periods, damping=0.05)
-    out = args.plot or f"{g.name}_spectrum.png"
+    out = args.plot or f"{waves.check_name(g.name)}_spectrum.png"
     fig = plotting.spectrum_figure(g, spec)
     plotting.save_figure(fig, out)
     print(
@@ -247,7 +275,7 @@ def _cmd_waves_show(args: argparse.Namespace, extra: Sequence[str]) -> int:
 
 
 def _cmd_simulate(args: argparse.Namespace, extra: Sequence[str]) -> int:
-    from sysid import experiments
+    from sysid import experiments, waves
 
     options = {"clip": True} if args.clip else {}
     plant = registry.create_plant(args.plant, **options)
@@ -259,7 +287,8 @@ def _cmd_simulate(args: argparse.Namespace, extra: Sequence[str]) -> int:
         snr_db=args.snr,
         seed=args.seed,
     )
-    data = experiments.simulate_wave(plant, args.wave, cfg, meta={"plant_kind": args.plant})
+    source = waves.resolve(args.wave, **_wave_options(args))
+    data = experiments.simulate_wave(plant, source, cfg, meta={"plant_kind": args.plant})
     path = data.save(args.out)
     print(
         f"{data!r}\n  wave {data.meta['label']}"
@@ -269,6 +298,24 @@ def _cmd_simulate(args: argparse.Namespace, extra: Sequence[str]) -> int:
         + f"\nwrote {path}"
     )
     return 0
+
+
+def _record_arguments(parser: argparse.ArgumentParser, *, second: bool) -> None:
+    if second:
+        parser.add_argument(
+            "--second", default=None, help="record file of the second horizontal component"
+        )
+    parser.add_argument(
+        "--units",
+        default=None,
+        help="units of a text record that does not state them: g, m/s^2, cm/s^2, gal, mm/s^2",
+    )
+    parser.add_argument(
+        "--record-dt",
+        type=float,
+        default=None,
+        help="sample interval (s) of a record file that has no time column or DT",
+    )
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -309,14 +356,23 @@ def build_parser() -> argparse.ArgumentParser:
     wl = wsub.add_parser("list", help="list the records with dt, length and PGA")
     wl.set_defaults(func=_cmd_waves_list, extra_ok=False)
     ws = wsub.add_parser("show", help="one record: dt, duration, PGA and a response-spectrum plot")
-    ws.add_argument("name", help="record name (see 'sysid waves list')")
+    ws.add_argument(
+        "name", help="a paper wave, a shipped record (see 'sysid waves list') or a file"
+    )
+    _record_arguments(ws, second=True)
     ws.add_argument(
         "--plot", default=None, help="PNG file for the spectrum (default NAME_spectrum.png)"
     )
     ws.set_defaults(func=_cmd_waves_show, extra_ok=False)
 
     sim = sub.add_parser("simulate", help="simulate a plant under a paper wave and save the data")
-    sim.add_argument("--wave", required=True, help="elcentro, chichi, kobe or artificial")
+    sim.add_argument(
+        "--wave",
+        required=True,
+        help="a paper wave (elcentro, chichi, kobe, artificial), a shipped record "
+        "(kobe-nis090, ...) or a record file (AT2, CSV, text)",
+    )
+    _record_arguments(sim, second=True)
     sim.add_argument(
         "--plant", default="linear", help="a registered plant (see 'sysid plants'; default linear)"
     )

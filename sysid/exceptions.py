@@ -48,6 +48,10 @@ class RankDeficientWarning(IllConditionedWarning):
     """
 
 
+class RecordWarning(UserWarning):
+    """A record file was read, but something in it was ignored or overridden (NPTS, dt, units)."""
+
+
 class IdentifiabilityWarning(UserWarning):
     """The training inputs cannot separate the model's transfer paths.
 

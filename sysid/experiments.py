@@ -200,16 +200,20 @@ def _delayed(x: np.ndarray, delay: float, dt: float) -> np.ndarray:
 
 
 def wave_references(
-    wave: str, config: DatasetConfig | None = None
+    wave: Any, config: DatasetConfig | None = None
 ) -> tuple[np.ndarray, dict[str, Any]]:
-    """The two tables' reference accelerations (N, 2), m/s², for a paper wave, and metadata."""
+    """The two tables' reference accelerations (N, 2), m/s², for a wave, and metadata.
+
+    ``wave`` is anything :func:`sysid.waves.resolve` takes: a paper wave, a
+    shipped record, a record file, a :class:`~sysid.waves.GroundMotion` (or a
+    pair), or a :class:`~sysid.waves.WaveSource`. ``components`` mode needs a
+    wave with two components.
+    """
     cfg = config or DatasetConfig()
     cfg.validate()
-    if wave not in PAPER_WAVES:
-        raise ValueError(f"unknown paper wave {wave!r}; available: {list(PAPER_WAVES)}")
-    spec = PAPER_WAVES[wave]
+    source = waves.resolve(wave)
     second: waves.GroundMotion | None
-    if spec.records is None:
+    if source.artificial:
         art = dict(cfg.artificial)
         first = waves.artificial_wave(cfg.duration, cfg.dt, seed=cfg.seed, **art)
         second = (
@@ -220,8 +224,14 @@ def wave_references(
         start = 0.0
         provenance = {"artificial": first.meta}
     else:
-        first = waves.load(spec.records[0])
-        second = waves.load(spec.records[1]) if cfg.mode == "components" else None
+        assert source.first is not None
+        first = source.first
+        second = source.second if cfg.mode == "components" else None
+        if cfg.mode == "components" and second is None:
+            raise ValueError(
+                f"wave {source.name!r} has one component; 'components' mode needs a second "
+                "(resolve(..., second=FILE) or a pair of records)"
+            )
         start = first.strong_motion_start()
         provenance = {g.name: g.meta for g in (first, second) if g is not None}
     sources = [first.name] + ([second.name] if second is not None else [])
@@ -231,13 +241,13 @@ def wave_references(
     elif cfg.mode == "delayed":
         a2 = _delayed(a1, cfg.delay, cfg.dt)
     else:
-        assert second is not None  # components mode loads the second component
+        assert second is not None  # components mode has the second component
         a2 = _process(second, cfg, start)
     u = np.column_stack([a1, a2])
     if cfg.pga is not None:
         u *= cfg.pga * waves.G / np.max(np.abs(u))
     meta = {
-        "wave": wave, "label": spec.label, "stands_in_for": spec.stands_in_for,
+        "wave": source.name, "label": source.label, "stands_in_for": source.stands_in_for,
         "records": sources, "window_start_s": start, "mode": cfg.mode,
         "reference_pga_g": float(np.max(np.abs(u)) / waves.G), "provenance": provenance,
     }  # fmt: skip
@@ -265,7 +275,7 @@ def noisy_split(
     """
     if snr_db is None:
         return pair
-    index = list(PAPER_WAVES).index(wave) if wave in PAPER_WAVES else 0
+    index = waves.WaveSource(name=wave, label=wave, first=None).paper_index
     out = []
     for part, data in enumerate(pair):
         rng = np.random.default_rng([seed, index, 7919, part])
@@ -290,7 +300,7 @@ def _check_plant(plant: object, where: str) -> Plant:
 
 def simulate_wave(
     plant: Plant,
-    wave: str,
+    wave: Any,
     config: DatasetConfig | None = None,
     *,
     meta: dict[str, Any] | None = None,
@@ -298,14 +308,17 @@ def simulate_wave(
 ) -> IOData:
     """The whole record of one wave through ``plant`` (before the split), with its metadata.
 
-    ``simulate_options`` go to ``plant.simulate`` (a damage schedule, the
-    recorded signals, ...); ``meta`` adds to the dataset's metadata.
+    ``wave`` is anything :func:`sysid.waves.resolve` takes (a paper wave, a
+    shipped record, a record file, a GroundMotion). ``simulate_options`` go
+    to ``plant.simulate`` (a damage schedule, the recorded signals, ...);
+    ``meta`` adds to the dataset's metadata.
     """
     cfg = config or DatasetConfig()
     _check_plant(plant, "simulate_wave")
-    u, wave_meta = wave_references(wave, cfg)
+    source = waves.resolve(wave)
+    u, wave_meta = wave_references(source, cfg)
     data = plant.simulate(u, cfg.dt, **simulate_options)
-    index = list(PAPER_WAVES).index(wave) if wave in PAPER_WAVES else 0
+    index = source.paper_index
     y = add_measurement_noise(data.y, cfg.snr_db, np.random.default_rng([cfg.seed, index, 7919]))
     info = {**plant.describe(), **data.meta}
     info.update(wave_meta)
@@ -324,12 +337,12 @@ def wave_datasets(
     plant: Plant,
     config: DatasetConfig | None = None,
     *,
-    include: Sequence[str] | None = None,
+    include: Sequence[Any] | None = None,
     cache_dir: str | Path | None = None,
     meta: dict[str, Any] | None = None,
     **simulate_options: Any,
 ) -> dict[str, tuple[IOData, IOData]]:
-    """``{wave: (train, test)}`` of the paper waves through ``plant`` (module docstring).
+    """``{wave: (train, test)}`` of waves through ``plant`` (module docstring).
 
     Parameters
     ----------
@@ -337,11 +350,14 @@ def wave_datasets(
         Any plant with two inputs (the two tables' references).
     config : DatasetConfig, optional
         Sampling, excitation mode, scaling, noise and seed.
-    include : sequence of str, optional
-        A subset of :data:`~sysid.waves.PAPER_WAVES` (default: all four).
+    include : sequence, optional
+        The waves (default: the four :data:`~sysid.waves.PAPER_WAVES`): paper
+        wave or shipped record names, record files, GroundMotions or
+        :class:`~sysid.waves.WaveSource` objects (:func:`sysid.waves.resolve`);
+        the keys of the result are their names.
     cache_dir : path, optional
         Store each dataset as ``.npz`` with its metadata, and read it from
-        there when the same plant and settings are asked for again.
+        there when the same plant, settings and record samples are asked for again.
     meta : dict, optional
         Extra metadata for every dataset.
     **simulate_options :
@@ -351,12 +367,12 @@ def wave_datasets(
     cfg.validate()
     _check_plant(plant, "wave_datasets")
     snr, cfg = cfg.snr_db, replace(cfg, snr_db=None)  # noise goes on each part (docstring)
-    names = list(PAPER_WAVES) if include is None else list(include)
-    unknown = [w for w in names if w not in PAPER_WAVES]
-    if unknown:
-        raise ValueError(f"unknown paper waves {unknown}; available: {list(PAPER_WAVES)}")
+    sources = [waves.resolve(w) for w in (list(PAPER_WAVES) if include is None else include)]
+    names = [s.name for s in sources]
+    if len(set(names)) != len(names):
+        raise ValueError(f"wave_datasets: two waves share a name: {names}")
     out: dict[str, tuple[IOData, IOData]] = {}
-    for wave in names:
+    for source in sources:
         path = None
         if cache_dir is not None:
             key = {
@@ -364,8 +380,9 @@ def wave_datasets(
                 "plant": plant.describe(),
                 "options": simulate_options,
                 "meta": meta or {},
+                **source.key(),
             }
-            path = _cache_path(Path(cache_dir), wave, key)
+            path = _cache_path(Path(cache_dir), source.name, key)
         if path is not None and path.exists():
             try:
                 data = IOData.load(path)
@@ -374,10 +391,10 @@ def wave_datasets(
                     f"cached dataset {path} is unreadable ({exc}); delete it to regenerate"
                 ) from None
         else:
-            data = simulate_wave(plant, wave, cfg, meta=meta, **simulate_options)
+            data = simulate_wave(plant, source, cfg, meta=meta, **simulate_options)
             if path is not None:
                 data.save(path)
-        out[wave] = noisy_split(data.split(cfg.split), snr, cfg.seed, wave)
+        out[source.name] = noisy_split(data.split(cfg.split), snr, cfg.seed, source.name)
     return out
 
 

@@ -146,7 +146,7 @@ def test_waves_list_and_show(tmp_path, capsys):
     out = capsys.readouterr().out
     assert "dt=0.01 s" in out and "pga=0.2808 g" in out and plot.stat().st_size > 1000
     assert main(["waves", "show", "taft"]) == 2
-    assert "available" in capsys.readouterr().err
+    assert "unknown wave 'taft': not a paper wave" in capsys.readouterr().err
 
 
 def test_simulate_writes_a_dataset(tmp_path, capsys):

@@ -108,7 +108,7 @@ def test_cache_round_trip_and_corruption(tmp_path, monkeypatch):
 
 
 def test_bad_settings():
-    with pytest.raises(ValueError, match=r"unknown paper waves \['taft'\]; available"):
+    with pytest.raises(ValueError, match=r"unknown wave 'taft': not a paper wave"):
         paper_datasets(include=["taft"])
     with pytest.raises(ValueError, match="dt must be a positive number"):
         paper_datasets(dt=0.0)

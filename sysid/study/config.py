@@ -47,6 +47,18 @@ condition. A TOML file::
     [tests.designed]             # a held-out designed input
     input = "multisine"
 
+A study may use a user's own records: name each in a ``[records.NAME]``
+table (``file``, optional ``second``, ``units``, ``dt``; paths relative to
+the configuration file) and use ``NAME`` in ``waves`` and ``train``
+like a paper wave; shipped records (``kobe-nis090``) may be named too::
+
+    [records.northridge]
+    file = "records/RSN1063_NORTHR_RRS228.AT2"
+    second = "records/RSN1063_NORTHR_RRS318.AT2"
+
+    [data]
+    waves = ["northridge", "elcentro"]
+
 Errors name the file, the key and the valid options — before anything runs.
 """
 
@@ -65,6 +77,7 @@ from sysid.data import to_json
 from sysid.experiments import INPUTS, MODES, DatasetConfig
 from sysid.plant import Plant
 from sysid.waves.paper import PAPER_WAVES
+from sysid.waves.sources import check_name
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -76,6 +89,7 @@ __all__ = [
     "EstimatorSpec",
     "PlantSpec",
     "ProtocolSpec",
+    "RecordSpec",
     "StudyConfig",
     "TestSpec",
     "load_config",
@@ -204,6 +218,40 @@ class EstimatorSpec:
     params: Mapping[str, Any] = field(default_factory=dict)
 
 
+#: Keys of a ``[records.NAME]`` table.
+RECORD_KEYS = {"file", "second", "units", "dt"}
+
+
+@dataclass(frozen=True)
+class RecordSpec:
+    """A user's record file, named for the study's ``waves`` (``[records.NAME]``).
+
+    ``file`` (and ``second``, the second horizontal component for
+    ``components`` mode) are paths, relative to the configuration file;
+    ``units`` and ``dt`` for text files that do not state them
+    (:func:`sysid.waves.read`).
+    """
+
+    name: str
+    file: str
+    second: str | None = None
+    units: str | None = None
+    dt: float | None = None
+
+    def source(self) -> Any:
+        """The :class:`~sysid.waves.WaveSource` of the record (reads the files)."""
+        from sysid import waves
+
+        return waves.resolve(
+            Path(self.file), second=Path(self.second) if self.second else None, name=self.name,
+            units=self.units, dt=self.dt,
+        )  # fmt: skip
+
+    def to_run(self) -> dict[str, Any]:
+        """What a run stores of the record: the files, options and a digest of the samples."""
+        return {**dataclasses.asdict(self), "digest": self.source().digest()}
+
+
 @dataclass(frozen=True)
 class StudyConfig:
     """A whole study (module docstring); build with :func:`load_config` or directly."""
@@ -220,6 +268,13 @@ class StudyConfig:
     n_jobs: int = 1
     source: str | None = None
     tests: tuple[TestSpec, ...] = DEFAULT_TESTS
+    records: tuple[RecordSpec, ...] = ()
+
+    def wave_names(self) -> list[str]:
+        """Names a wave may have here: the paper waves, the shipped records and ``[records]``."""
+        from sysid.waves.records import RECORDS
+
+        return [*PAPER_WAVES, *RECORDS, *(r.name for r in self.records)]
 
     def validate(self) -> None:
         """Check everything that can be checked without running; raise :class:`ConfigError`."""
@@ -269,6 +324,10 @@ class StudyConfig:
         src = self.source
         if not self.name or not isinstance(self.name, str):
             raise ConfigError(f"{_where(src, 'study')} name must be a non-empty string")
+        try:
+            check_name(self.name, "study name")
+        except ValueError as exc:
+            raise ConfigError(f"{_where(src, 'study')} {exc}") from None
         for key, items in (
             ("plants", self.plants),
             ("protocols", self.protocols),
@@ -289,12 +348,17 @@ class StudyConfig:
 
     def _validate_data(self) -> None:
         src = self.source
-        unknown = [w for w in self.waves if w not in PAPER_WAVES]
+        for r in self.records:
+            self._validate_record(r)
+        valid = self.wave_names()
+        unknown = [w for w in self.waves if w not in valid]
         if unknown or not self.waves:
             raise ConfigError(
-                f"{_where(src, 'data')} waves {unknown or '[]'} are not paper waves; "
-                f"valid: {list(PAPER_WAVES)}"
+                f"{_where(src, 'data')} waves {unknown or '[]'} are not paper waves, shipped "
+                f"records or [records] of this study; valid: {valid}"
             )
+        if len(set(self.waves)) != len(self.waves):
+            raise ConfigError(f"{_where(src, 'data')} waves repeat a name: {list(self.waves)}")
         bad = [m for m in self.modes if m not in MODES]
         if bad or not self.modes:
             raise ConfigError(f"{_where(src, 'data')} modes {bad or '[]'}: valid: {list(MODES)}")
@@ -313,6 +377,21 @@ class StudyConfig:
             self.dataset_config().validate()
         except (TypeError, ValueError) as exc:
             raise ConfigError(f"{_where(src, 'data')} {exc}") from None
+
+    def _validate_record(self, r: RecordSpec) -> None:
+        where = _where(self.source, f"records.{r.name}")
+        from sysid.waves.records import RECORDS
+
+        try:
+            check_name(r.name, "record name")
+        except ValueError as exc:
+            raise ConfigError(f"{where} {exc}") from None
+        if r.name in PAPER_WAVES or r.name in RECORDS:
+            raise ConfigError(f"{where} {r.name!r} is a built-in wave's name; choose another")
+        try:
+            r.source()
+        except (OSError, ValueError, TypeError) as exc:
+            raise ConfigError(f"{where} {exc}") from None
 
     def dataset_config(self, **changes: Any) -> DatasetConfig:
         """The ``[data]`` settings as a :class:`~sysid.experiments.DatasetConfig`."""
@@ -336,8 +415,8 @@ class StudyConfig:
                 "protocol) or input = 'noise'|'multisine'|'prbs' (a designed input)"
             )
         where = _where(self.source, key)
-        if p.train is not None and p.train not in PAPER_WAVES:
-            raise ConfigError(f"{where} train = {p.train!r}; valid: {list(PAPER_WAVES)}")
+        if p.train is not None and p.train not in self.wave_names():
+            raise ConfigError(f"{where} train = {p.train!r}; valid: {self.wave_names()}")
         if p.train is not None:
             allowed = {"mode", "delay", "noise_levels"}
             first = "train"
@@ -417,7 +496,7 @@ def load_config(path: str | Path) -> StudyConfig:
         raise FileNotFoundError(f"no such study configuration: {source!r}") from None
     except tomllib.TOMLDecodeError as exc:
         raise ConfigError(f"{source}: not valid TOML ({exc})") from None
-    allowed = {"study", "data", "plants", "protocols", "estimators", "tests"}
+    allowed = {"study", "data", "plants", "protocols", "estimators", "tests", "records"}
     unknown = sorted(set(doc) - allowed)
     if unknown:
         raise ConfigError(f"{source}: unknown tables {unknown}; valid: {sorted(allowed)}")
@@ -477,7 +556,29 @@ def load_config(path: str | Path) -> StudyConfig:
                 input=spec.pop("input", None), settings=spec,
             )
         )  # fmt: skip
+    records = []
+    for name, spec in _table(doc, "records", source).items():
+        if not isinstance(spec, Mapping) or "file" not in spec:
+            raise ConfigError(f"{source}: [records.{name}] needs file = PATH (relative to {path})")
+        extra = sorted(set(spec) - RECORD_KEYS)
+        if extra:
+            raise ConfigError(
+                f"{source}: [records.{name}] unknown keys {extra}; valid: {sorted(RECORD_KEYS)}"
+            )
+        files = {}
+        for key in ("file", "second"):
+            value = spec.get(key)
+            if value is not None and not isinstance(value, str):
+                raise ConfigError(f"{source}: [records.{name}] {key} must be a path string")
+            files[key] = str((path.parent / value).resolve()) if value else None
+        records.append(
+            RecordSpec(
+                name=name, file=str(files["file"]), second=files["second"],
+                units=spec.get("units"), dt=spec.get("dt"),
+            )
+        )  # fmt: skip
     cfg = StudyConfig(
+        records=tuple(records),
         name=study.get("name", path.stem), plants=tuple(plants), protocols=tuple(protocols),
         estimators=tuple(estimators), waves=tuple(waves), modes=tuple(modes), snr_db=tuple(snr),
         seeds=tuple(study.get("seeds", [0])), data=data, n_jobs=study.get("n_jobs", 1),

@@ -53,6 +53,7 @@ from sysid.study.config import (
     EstimatorSpec,
     PlantSpec,
     ProtocolSpec,
+    RecordSpec,
     StudyConfig,
     TestSpec,
 )
@@ -103,10 +104,26 @@ class RunSpec:
     waves: tuple[str, ...]
     tests: tuple[dict[str, Any], ...] = tuple(dataclasses.asdict(t) for t in DEFAULT_TESTS)
     version: str = __version__
+    records: dict[str, dict[str, Any]] = dataclasses.field(default_factory=dict)
 
     def to_dict(self) -> dict[str, Any]:
-        """The run's specification as plain data."""
-        return dataclasses.asdict(self)
+        """The run's specification as plain data (``records`` only when the run uses any)."""
+        out = dataclasses.asdict(self)
+        if not out["records"]:
+            del out["records"]
+        return out
+
+    def wave(self, name: str) -> Any:
+        """What :func:`sysid.waves.resolve` takes for the wave ``name`` of this run."""
+        rec = self.records.get(name)
+        if rec is None:
+            return name
+        source = RecordSpec(**{k: v for k, v in rec.items() if k != "digest"}).source()
+        if source.digest() != rec["digest"]:
+            raise ValueError(
+                f"record {name!r} ({rec['file']}) has changed since the study was configured"
+            )
+        return source
 
     @property
     def hash(self) -> str:
@@ -137,6 +154,8 @@ def _reference_entries(plant: Plant) -> list[dict[str, Any]]:
 def expand(cfg: StudyConfig) -> list[RunSpec]:
     """All runs of a study, references first, in a stable order."""
     cfg.validate()
+    used = set(cfg.waves) | {p.train for p in cfg.protocols if p.train}
+    records = {r.name: r.to_run() for r in cfg.records if r.name in used}
     specs = []
     for plant in cfg.plants:
         refs = _reference_entries(_plant(dataclasses.asdict(plant)))
@@ -156,6 +175,7 @@ def expand(cfg: StudyConfig) -> list[RunSpec]:
                                 snr_db=snr, seed=seed, protocol=dataclasses.asdict(protocol),
                                 estimator=est, data=dict(cfg.data), waves=tuple(cfg.waves),
                                 tests=tuple(dataclasses.asdict(t) for t in cfg.tests),
+                                records=records,
                             ))  # fmt: skip
     return specs
 
@@ -202,8 +222,11 @@ def _clean_waves(spec: RunSpec, plant: Plant, **changes: Any) -> dict[str, tuple
     waves = list(dict.fromkeys([*spec.waves, *train]))
     cfg = _dataset_config(spec, **changes)
     key = {"plant": plant.describe(), "config": cfg.to_dict(), "waves": waves}
+    if spec.records:
+        key["records"] = spec.records
     sets: dict[str, tuple[IOData, IOData]] = _cached(
-        key, lambda: experiments.wave_datasets(plant, cfg, include=waves)
+        key,
+        lambda: experiments.wave_datasets(plant, cfg, include=[spec.wave(w) for w in waves]),
     )
     return sets
 

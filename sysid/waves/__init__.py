@@ -12,24 +12,31 @@
 from sysid.waves.artificial import artificial_wave, envelope
 from sysid.waves.idinput import band_limited_noise, multisine, prbs
 from sysid.waves.paper import PAPER_WAVES, PaperWave, wave_label
-from sysid.waves.records import G, GroundMotion, available, load, read
+from sysid.waves.records import G, GroundMotion, available, from_array, load, read
+from sysid.waves.sources import WaveSource, check_name, resolve
 from sysid.waves.spectrum import ResponseSpectrum, gb50011_spectrum, response_spectrum
+from sysid.waves.units import UNITS
 
 __all__ = [
     "PAPER_WAVES",
+    "UNITS",
     "G",
     "GroundMotion",
     "PaperWave",
     "ResponseSpectrum",
+    "WaveSource",
     "artificial_wave",
     "available",
     "band_limited_noise",
+    "check_name",
     "envelope",
+    "from_array",
     "gb50011_spectrum",
     "load",
     "multisine",
     "prbs",
     "read",
+    "resolve",
     "response_spectrum",
     "wave_label",
 ]

@@ -1,12 +1,13 @@
 """Ground-motion records: :class:`GroundMotion`, file readers and the shipped catalogue.
 
 Readers
-    :func:`read` takes PEER AT2 files in both header styles — NGA-West2
-    (line 4 ``NPTS=  5372, DT=   .0100 SEC,``) and the older
-    (``4096    0.0100    NPTS, DT``) — and two-column CSV or text files
-    (time and acceleration) with ``#`` comment lines. Values in g are
-    converted to m/s² (g = 9.80665 m/s²). A malformed file raises
-    :class:`~sysid.exceptions.DataFormatError` naming the file and the line.
+    :func:`read` takes PEER AT2 files in both header styles, NGA/COSMOS-style
+    text, CSV/TSV and whitespace tables with header lines
+    (:mod:`sysid.waves.readers`); units from a table of g, m/s², cm/s², gal
+    and mm/s² (:mod:`sysid.waves.units`). :func:`from_array` takes an array
+    and dt. A malformed file raises :class:`~sysid.exceptions.DataFormatError`
+    naming the file and the line; anything ignored or overridden warns
+    (:class:`~sysid.exceptions.RecordWarning`).
 
 Catalogue
     Real records ship inside the package with their provenance and licences
@@ -32,12 +33,9 @@ from typing import Any
 import numpy as np
 
 from sysid.exceptions import DataFormatError
-from sysid.fileio import read_numeric_table
+from sysid.waves.units import G
 
-__all__ = ["RECORDS", "G", "GroundMotion", "available", "load", "read"]
-
-#: Standard gravity, m/s².
-G = 9.80665
+__all__ = ["RECORDS", "G", "GroundMotion", "available", "from_array", "load", "read"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -215,133 +213,71 @@ class GroundMotion:
 
 
 # --------------------------------------------------------------------- readers
-_NGA = re.compile(r"NPTS\s*=\s*(\d+)\s*,?\s*DT\s*=\s*([0-9.Ee+-]+)", re.I)
-_OLD = re.compile(r"^\s*(\d+)\s+([0-9.Ee+-]+)\s+NPTS\s*,\s*DT", re.I)
-
-
-def _read_at2(path: Path, name: str | None) -> GroundMotion:
-    text = path.read_text(encoding="utf-8", errors="replace")
-    lines = text.splitlines()
-    if len(lines) < 5:
-        raise DataFormatError(
-            f"{path}: an AT2 file has 4 header lines and data; found {len(lines)} lines"
-        )
-    header = lines[3]
-    m = _NGA.search(header) or _OLD.search(header)
-    if not m:
-        raise DataFormatError(
-            f"{path}, line 4: cannot read NPTS and DT from {header.strip()!r} "
-            "(expected 'NPTS=  5372, DT=   .0100 SEC' or '4096  0.0100  NPTS, DT')"
-        )
-    npts, dt = int(m.group(1)), float(m.group(2))
-    if npts < 2 or not dt > 0:
-        raise DataFormatError(f"{path}, line 4: NPTS = {npts} and DT = {dt} are not a valid record")
-    units_line = " ".join(lines[:3]).upper()
-    if "UNITS OF G" in units_line or re.search(r"\bIN G\b", units_line):
-        factor, unit = G, "g"
-    elif "CM/S" in units_line or "GAL" in units_line:
-        factor, unit = 0.01, "cm/s^2"
-    else:
-        raise DataFormatError(f"{path}, line 3: cannot tell the units from {lines[2].strip()!r}")
-    values: list[float] = []
-    last_line = 4
-    for lineno, line in enumerate(lines[4:], start=5):
-        for tok in line.split():
-            try:
-                values.append(float(tok))
-            except ValueError:
-                raise DataFormatError(f"{path}, line {lineno}: {tok!r} is not a number") from None
-            last_line = lineno
-    if len(values) < npts:
-        raise DataFormatError(
-            f"{path}: the header (line 4) declares NPTS = {npts} but the file holds only "
-            f"{len(values)} values (last data on line {last_line})"
-        )
-    acc = np.array(values[:npts]) * factor
-    meta = {
-        "source_file": path.name,
-        "format": "PEER AT2",
-        "title": lines[1].strip(),
-        "units": unit,
-        "npts_declared": npts,
-    }
-    return GroundMotion(name=name or path.stem, dt=dt, acc=acc, meta=meta)
-
-
-def _units_from(columns: list[str] | None, comments: list[str]) -> str | None:
-    text = " ".join((columns or [])[1:] + comments).lower()
-    if re.search(r"\(g\)|_g\b|\bin g\b|units of g|\bg\)", text):
-        return "g"
-    if re.search(r"m/s\^?2|m/s/s|m/s²", text):
-        return "m/s^2"
-    if re.search(r"cm/s\^?2|gal\b", text):
-        return "cm/s^2"
-    return None
-
-
-_UNIT_FACTOR = {"g": G, "m/s^2": 1.0, "cm/s^2": 0.01}
-
-
-def _read_table(path: Path, name: str | None, units: str | None, dt: float | None) -> GroundMotion:
-    comments, columns, table, first_line = read_numeric_table(path, delimiter=None)
-    units = units or _units_from(columns, comments)
-    if units not in _UNIT_FACTOR:
-        raise DataFormatError(
-            f"{path}: cannot tell the acceleration units from the header; pass units= one of "
-            f"{list(_UNIT_FACTOR)}"
-        )
-    if table.shape[1] == 1:
-        if dt is None:
-            raise DataFormatError(f"{path}: a single-column file needs dt=")
-        acc = table[:, 0]
-    elif table.shape[1] == 2:
-        t = table[:, 0]
-        steps = np.diff(t)
-        step = float(steps[0]) if steps.size else 0.0
-        if not step > 0:
-            raise DataFormatError(f"{path}, line {first_line + 1}: time does not increase")
-        irregular = np.flatnonzero(np.abs(steps - step) > 1e-6 * step + 1e-9)
-        if irregular.size:
-            k = int(irregular[0]) + 1
-            raise DataFormatError(
-                f"{path}, line {first_line + k}: irregular time step {steps[k - 1]:g} s"
-            )
-        dt = dt or float((t[-1] - t[0]) / (t.size - 1))
-        acc = table[:, 1]
-    else:
-        raise DataFormatError(
-            f"{path}, line {first_line}: expected time and acceleration columns, "
-            f"found {table.shape[1]} columns"
-        )
-    meta = {"source_file": path.name, "format": "text", "units": units, "header": comments}
-    return GroundMotion(
-        name=name or path.stem, dt=float(dt), acc=acc * _UNIT_FACTOR[units], meta=meta
-    )
-
-
 def read(
-    path: str | Path, *, name: str | None = None, units: str | None = None, dt: float | None = None
+    path: str | Path,
+    *,
+    name: str | None = None,
+    units: str | None = None,
+    dt: float | None = None,
+    column: str | int | None = None,
 ) -> GroundMotion:
-    """Read an accelerogram: PEER ``.AT2`` (both header styles), or CSV/text.
+    """Read an accelerogram: PEER ``.AT2``, NGA/COSMOS-style text, CSV/TSV or a plain table.
+
+    The layouts, the units and the warnings are those of
+    :mod:`sysid.waves.readers`; a malformed file raises
+    :class:`~sysid.exceptions.DataFormatError` naming the file and the line.
 
     Parameters
     ----------
     path : path
     name : str, optional
         Name of the motion (default: the file name without suffix).
-    units : {"g", "m/s^2", "cm/s^2"}, optional
-        For text files whose header does not say.
+    units : str, optional
+        One of :data:`sysid.waves.UNITS` (``"g"``, ``"m/s^2"``, ``"cm/s^2"``,
+        ``"gal"``, ``"mm/s^2"``), for text files whose header does not say.
     dt : float, optional
-        For single-column text files.
+        Sample interval, s, for text files without a time column or DT.
+    column : str or int, optional
+        The acceleration column of a table with several (its label or index).
     """
+    from sysid.waves import readers
+
     path = Path(path)
     if not path.is_file():
         raise FileNotFoundError(f"no such record file: {str(path)!r}")
+    if dt is not None and not (
+        isinstance(dt, (int, float)) and not isinstance(dt, bool) and math.isfinite(dt) and dt > 0
+    ):
+        raise ValueError(
+            f"read({str(path)!r}): dt must be a positive number of seconds; got {dt!r}"
+        )
     if path.suffix.lower() == ".at2":
-        if units is not None or dt is not None:
-            raise TypeError("units= and dt= apply to text files; an AT2 header states both")
-        return _read_at2(path, name)
-    return _read_table(path, name, units, dt)
+        if units is not None or dt is not None or column is not None:
+            raise TypeError(
+                "units=, dt= and column= apply to text files; an AT2 header states the units and DT"
+            )
+        acc, step, meta = readers.read_at2(path)
+    else:
+        acc, step, meta = readers.read_text(path, units=units, dt=dt, column=column)
+    try:
+        return GroundMotion(name=name or path.stem, dt=step, acc=acc, meta=meta)
+    except ValueError as exc:
+        raise DataFormatError(f"{path}: {exc}") from None
+
+
+def from_array(
+    acc: Any, dt: float, *, units: str = "m/s^2", name: str = "record", **meta: Any
+) -> GroundMotion:
+    """A :class:`GroundMotion` of accelerations ``acc`` in ``units``, sampled every ``dt`` s."""
+    from sysid.waves.units import canonical, to_si
+
+    unit = canonical(units)
+    return GroundMotion(
+        name=name,
+        dt=dt,
+        acc=np.asarray(acc, dtype=np.float64) * to_si(unit),
+        meta={"format": "array", "units": unit, **meta},
+    )
 
 
 # ------------------------------------------------------------------- catalogue

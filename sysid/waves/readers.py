@@ -1,0 +1,358 @@
+"""Readers of accelerogram files: PEER AT2, NGA/COSMOS-style text, CSV/TSV and plain tables.
+
+Every reader returns the acceleration in m/s², the sample interval in s and
+what the file said about itself; :func:`sysid.waves.read` makes the
+:class:`~sysid.waves.GroundMotion`.
+
+Layouts
+    * **PEER AT2** (``.AT2``): four header lines, line 4 ``NPTS=  5372, DT=   .0100 SEC,``
+      (NGA-West2) or ``4096    0.0100    NPTS, DT`` (older); values flow
+      across the lines.
+    * **Text with header lines** (any other suffix): any number of header lines
+      before the first numeric line — free text, ``#`` comments, ``key = value``
+      or ``key: value`` lines — then either a table (one acceleration column,
+      time and acceleration, or several labelled columns with ``column=``
+      choosing one), or values flowing across lines like an AT2 when the header
+      gives ``NPTS``/``DT`` (NGA text, and COSMOS-style ``8000 points at .005 sec``
+      lines: the data start after the last such line and end at a line like
+      ``End-of-data``). Columns are separated by commas, tabs or white space.
+
+Units
+    From ``units=``, else from the header and the acceleration column's label
+    (:mod:`sysid.waves.units`: g, m/s², cm/s², gal, mm/s²); a file that does
+    not say is refused rather than guessed.
+
+Warnings (:class:`~sysid.exceptions.RecordWarning`), never silent changes
+    More values than the declared ``NPTS`` (the extra are ignored, as PEER's own
+    tools do); ``dt=`` that overrides a time column or a header's ``DT``; a header
+    ``DT`` that disagrees with the time column (the time column is used);
+    ``units=`` that overrides the header's.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+import warnings
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from sysid.exceptions import DataFormatError, RecordWarning
+from sysid.waves.units import UNITS, canonical, find_units
+
+__all__ = ["read_at2", "read_text"]
+
+_NGA = re.compile(r"NPTS\s*[=:]\s*(\d+)\s*,?\s*DT\s*[=:]\s*([0-9.Ee+-]+)", re.I)
+_OLD = re.compile(r"^\s*(\d+)\s+([0-9.Ee+-]+)\s+NPTS\s*,\s*DT", re.I)
+_NPTS = re.compile(r"\bNPTS\s*[=:]?\s*(\d+)", re.I)
+_DT = re.compile(
+    r"\b(?:DT|dt|delta[ _-]?t|sample interval|time step)\s*[=:]\s*([0-9.]+(?:[Ee][+-]?\d+)?)"
+)
+_POINTS = re.compile(
+    r"(\d+)\s+(?:[a-z.]+\s+){0,3}(?:points|pts)\b.*?(?:\bat\b|\bdt\s*=?)\s*([0-9]*\.?[0-9]+)\s*(?:sec|s)\b",
+    re.I,
+)
+_END = re.compile(r"end[- ]of[- ]data|\bpoints\b|\bpts\b", re.I)
+_TIME_LABEL = re.compile(r"^\s*(t|time)\b|^time", re.I)
+
+
+def _dt_close(a: float, b: float) -> bool:
+    return abs(a - b) <= 1e-6 * max(abs(a), abs(b))
+
+
+def _tokens(line: str) -> list[str]:
+    if "," in line:
+        toks = [t.strip() for t in line.split(",")]
+    elif "\t" in line:
+        toks = [t.strip() for t in line.split("\t")]
+    else:
+        toks = line.split()
+    while toks and not toks[-1]:
+        toks.pop()
+    return toks
+
+
+def _numbers(tokens: list[str]) -> list[float] | None:
+    if not tokens:
+        return None
+    try:
+        return [float(t) for t in tokens]
+    except ValueError:
+        return None
+
+
+def _resolve_units(path: Path, units: str | None, stated: str | None) -> str:
+    if units is not None:
+        try:
+            unit = canonical(units)
+        except ValueError as exc:
+            raise DataFormatError(f"{path}: units={units!r}: {exc}") from None
+        if stated is not None and stated != unit:
+            warnings.warn(
+                f"{path}: units={unit!r} overrides the {stated!r} the file states",
+                RecordWarning,
+                stacklevel=4,
+            )
+        return unit
+    if stated is None:
+        raise DataFormatError(
+            f"{path}: cannot tell the acceleration units from the header; pass units= one of "
+            f"{list(UNITS)}"
+        )
+    return stated
+
+
+def _declared_npts(path: Path, values: list[float], npts: int, where: str) -> np.ndarray:
+    if len(values) < npts:
+        raise DataFormatError(
+            f"{path}: the header ({where}) declares NPTS = {npts} but the file holds only "
+            f"{len(values)} values"
+        )
+    if len(values) > npts:
+        warnings.warn(
+            f"{path}: the header ({where}) declares NPTS = {npts} but the file holds "
+            f"{len(values)} values; the last {len(values) - npts} are ignored",
+            RecordWarning,
+            stacklevel=4,
+        )
+    return np.array(values[:npts], dtype=np.float64)
+
+
+def read_at2(path: Path) -> tuple[np.ndarray, float, dict[str, Any]]:
+    """A PEER AT2 file: (acceleration m/s², dt s, metadata)."""
+    text = path.read_text(encoding="utf-8", errors="replace")
+    lines = text.splitlines()
+    if len(lines) < 5:
+        raise DataFormatError(
+            f"{path}: an AT2 file has 4 header lines and data; found {len(lines)} lines"
+        )
+    header = lines[3]
+    m = _NGA.search(header) or _OLD.search(header)
+    if not m:
+        raise DataFormatError(
+            f"{path}, line 4: cannot read NPTS and DT from {header.strip()!r} "
+            "(expected 'NPTS=  5372, DT=   .0100 SEC' or '4096  0.0100  NPTS, DT')"
+        )
+    npts, dt = int(m.group(1)), float(m.group(2))
+    if npts < 2 or not dt > 0:
+        raise DataFormatError(f"{path}, line 4: NPTS = {npts} and DT = {dt} are not a valid record")
+    try:
+        unit = find_units(lines[:3])
+    except ValueError as exc:
+        raise DataFormatError(f"{path}, lines 1-3: {exc}") from None
+    if unit is None:
+        raise DataFormatError(f"{path}, line 3: cannot tell the units from {lines[2].strip()!r}")
+    values: list[float] = []
+    for lineno, line in enumerate(lines[4:], start=5):
+        for tok in line.split():
+            try:
+                values.append(float(tok))
+            except ValueError:
+                raise DataFormatError(f"{path}, line {lineno}: {tok!r} is not a number") from None
+    acc = _declared_npts(path, values, npts, "line 4")
+    if not np.all(np.isfinite(acc)):
+        raise DataFormatError(f"{path}: non-finite values in the data")
+    meta = {
+        "source_file": path.name,
+        "format": "PEER AT2",
+        "title": lines[1].strip(),
+        "units": unit,
+        "npts_declared": npts,
+    }
+    return acc * UNITS[unit], dt, meta
+
+
+def read_text(
+    path: Path,
+    *,
+    units: str | None = None,
+    dt: float | None = None,
+    column: str | int | None = None,
+) -> tuple[np.ndarray, float, dict[str, Any]]:
+    """A text record with header lines (module docstring): (acceleration m/s², dt s, metadata)."""
+    try:
+        text = path.read_text(encoding="utf-8-sig")
+    except UnicodeDecodeError as exc:
+        raise DataFormatError(f"{path}: not a UTF-8 text file ({exc})") from None
+    lines = text.splitlines()
+    # the data start after the last line that declares the points (COSMOS), else at the
+    # first numeric line
+    descriptor = max(
+        (i for i, ln in enumerate(lines) if _POINTS.search(ln) or _NPTS.search(ln)), default=-1
+    )
+    start = next(
+        (
+            i
+            for i in range(descriptor + 1, len(lines))
+            if not lines[i].lstrip().startswith("#") and _numbers(_tokens(lines[i])) is not None
+        ),
+        None,
+    )
+    if start is None:
+        raise DataFormatError(f"{path}: no numeric data lines")
+    header = [ln.strip() for ln in lines[:start] if ln.strip()]
+    rows: list[list[float]] = []
+    row_lines: list[int] = []
+    for lineno, raw in enumerate(lines[start:], start=start + 1):
+        line = raw.strip()
+        if not line or line.startswith("#"):
+            continue
+        toks = _tokens(line)
+        vals = _numbers(toks)
+        if vals is None:
+            if _END.search(line):
+                break
+            bad = next(t for t in toks if _numbers([t]) is None)
+            raise DataFormatError(f"{path}, line {lineno}: {bad!r} is not a number")
+        bad_val = next((t for t, v in zip(toks, vals, strict=True) if not math.isfinite(v)), None)
+        if bad_val is not None:
+            raise DataFormatError(f"{path}, line {lineno}: non-finite value {bad_val!r}")
+        rows.append(vals)
+        row_lines.append(lineno)
+    widths = {len(r) for r in rows}
+    width = len(rows[0])
+    # header facts
+    texts = [h.lstrip("#").strip() for h in header]
+    joined = "\n".join(texts)
+    m_points = next((m for m in map(_POINTS.search, texts) if m), None)
+    m_npts = _NPTS.search(joined)
+    npts = int(m_points.group(1)) if m_points else (int(m_npts.group(1)) if m_npts else None)
+    m_dt = _DT.search(joined)
+    header_dt = float(m_points.group(2)) if m_points else (float(m_dt.group(1)) if m_dt else None)
+    m_old = next((m for m in map(_OLD.search, texts) if m), None)
+    if m_old and npts is None and header_dt is None:
+        npts, header_dt = int(m_old.group(1)), float(m_old.group(2))
+    # column labels: the header line just before the data, if it has one label per column
+    # and is not a "key: value" or "key = value" line
+    last = _tokens(texts[-1]) if texts else []
+    labels = (
+        last
+        if len(last) == width and _numbers(last) is None and not re.search(r"[=:]", texts[-1])
+        else None
+    )
+    if labels is not None and len(widths) > 1:
+        labels = None
+    label_texts: list[str] = []
+    time: np.ndarray | None = None
+    time_like = False
+    if width == 2 and labels is None and len(rows) > 1:
+        t = np.array([r[0] for r in rows])
+        steps = np.diff(t)
+        time_like = bool(
+            steps[0] > 0 and np.all(np.abs(steps - steps[0]) <= 1e-6 * steps[0] + 1e-9)
+        )
+    declared = npts is not None or header_dt is not None
+    if len(widths) > 1 or (labels is None and declared and width >= 2 and not time_like):
+        # values flowing across lines (NGA text, COSMOS)
+        k = next((i for i, r in enumerate(rows) if len(r) != width), None)
+        if k is not None:
+            if k != len(rows) - 1 or len(rows[k]) > width:
+                raise DataFormatError(
+                    f"{path}, line {row_lines[k]}: {len(rows[k])} values where {width} were "
+                    "expected (only the last line of flowing values may be shorter)"
+                )
+        values = [v for r in rows for v in r]
+        acc = _declared_npts(path, values, npts, "NPTS") if npts is not None else np.array(values)
+        layout = "flowing values"
+    else:
+        table = np.array(rows, dtype=np.float64)
+        time_col = None
+        if labels is not None:
+            time_col = next((i for i, lab in enumerate(labels) if _TIME_LABEL.search(lab)), None)
+        elif time_like:
+            time_col = 0
+        candidates = [i for i in range(width) if i != time_col]
+        if column is not None:
+            if isinstance(column, str):
+                if labels is None or column not in labels:
+                    raise DataFormatError(
+                        f"{path}: column={column!r} is not a column label; labels: {labels}"
+                    )
+                acc_col = labels.index(column)
+            elif isinstance(column, int) and not isinstance(column, bool) and 0 <= column < width:
+                acc_col = column
+            else:
+                raise DataFormatError(
+                    f"{path}: column={column!r} must be a label or an index below {width}"
+                )
+        elif len(candidates) == 1:
+            acc_col = candidates[0]
+        else:
+            raise DataFormatError(
+                f"{path}, line {row_lines[0]}: {width} columns ({labels or 'unlabelled'}); "
+                "pass column= (a label or an index) to say which is the acceleration"
+            )
+        acc = table[:, acc_col]
+        if labels is not None:
+            label_texts = [labels[acc_col]]
+        if time_col is not None:
+            time = table[:, time_col]
+        if npts is not None:
+            acc = _declared_npts(path, acc.tolist(), npts, "NPTS")
+            time = time[: acc.size] if time is not None else None
+        layout = "table"
+    # sample interval
+    if time is not None:
+        if time.size < 2:
+            raise DataFormatError(f"{path}: one sample only; pass dt=")
+        steps = np.diff(time)
+        step = float(steps[0])
+        if not step > 0:
+            raise DataFormatError(f"{path}, line {row_lines[1]}: time does not increase")
+        irregular = np.flatnonzero(np.abs(steps - step) > 1e-6 * step + 1e-9)
+        if irregular.size:
+            k = int(irregular[0]) + 1
+            raise DataFormatError(
+                f"{path}, line {row_lines[k]}: irregular time step {steps[k - 1]:g} s"
+            )
+        column_dt = float((time[-1] - time[0]) / (time.size - 1))
+        if dt is not None:
+            if not _dt_close(dt, column_dt):
+                warnings.warn(
+                    f"{path}: dt={dt:g} s overrides the time column's step of {column_dt:g} s",
+                    RecordWarning,
+                    stacklevel=3,
+                )
+            dt_source = "dt="
+        else:
+            if header_dt is not None and not _dt_close(header_dt, column_dt):
+                warnings.warn(
+                    f"{path}: the header's DT = {header_dt:g} s disagrees with the time column's "
+                    f"step of {column_dt:g} s; the time column is used",
+                    RecordWarning,
+                    stacklevel=3,
+                )
+            dt, dt_source = column_dt, "time column"
+    elif dt is not None:
+        if header_dt is not None and not _dt_close(dt, header_dt):
+            warnings.warn(
+                f"{path}: dt={dt:g} s overrides the header's DT = {header_dt:g} s",
+                RecordWarning,
+                stacklevel=3,
+            )
+        dt_source = "dt="
+    elif header_dt is not None:
+        dt, dt_source = header_dt, "header"
+    else:
+        raise DataFormatError(
+            f"{path}: no time column and no DT in the header; pass dt= (the sample interval, s)"
+        )
+    try:
+        stated = find_units(label_texts + texts)
+    except ValueError as exc:
+        if units is None:
+            raise DataFormatError(f"{path}: {exc}") from None
+        stated = None  # units= chooses among them
+    unit = _resolve_units(path, units, stated)
+    meta: dict[str, Any] = {
+        "source_file": path.name,
+        "format": f"text ({layout})",
+        "units": unit,
+        "header": texts,
+        "dt_from": dt_source,
+    }
+    if npts is not None:
+        meta["npts_declared"] = npts
+    return acc * UNITS[unit], float(dt), meta

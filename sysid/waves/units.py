@@ -1,0 +1,82 @@
+"""Acceleration units of ground-motion records, and how to tell them from a file's header.
+
+==========  =======  ===============================================================
+unit        in m/s²  spellings recognised in a header or column label
+==========  =======  ===============================================================
+``g``       9.80665  ``g``, ``(g)``, ``[g]``, ``_g``, ``units of g``, ``in g``
+``m/s^2``   1        ``m/s^2``, ``m/s2``, ``m/s²``, ``m/s/s``, ``m/sec^2``, ``m/sec/sec``
+``cm/s^2``  0.01     the same with ``cm``
+``gal``     0.01     ``gal``, ``gals`` (1 Gal = 1 cm/s²)
+``mm/s^2``  0.001    the same with ``mm``
+==========  =======  ===============================================================
+
+The longest unit that matches wins (``cm/s^2`` is never read as ``m/s^2``);
+two different units in one header are an error, not a guess.
+"""
+
+from __future__ import annotations
+
+import re
+
+__all__ = ["UNITS", "G", "canonical", "find_units", "to_si"]
+
+#: Standard gravity, m/s².
+G = 9.80665
+
+#: Factor from each unit to m/s².
+UNITS: dict[str, float] = {"g": G, "m/s^2": 1.0, "cm/s^2": 0.01, "gal": 0.01, "mm/s^2": 0.001}
+
+_ALIASES = {"gals": "gal", "cm/s2": "cm/s^2", "m/s2": "m/s^2", "mm/s2": "mm/s^2", "g": "g"}
+
+# "<prefix>/s^2" in its spellings; the prefix is captured, and must not follow a letter
+_PER_S2 = re.compile(
+    r"(?<![a-z])(mm|cm|m)\s*/\s*(?:s|sec)\s*(?:\^?\s*2|²|\*\*\s*2|/\s*(?:s|sec)\b)", re.I
+)
+_GAL = re.compile(r"(?<![a-z])gals?(?![a-z])", re.I)
+_G = re.compile(
+    r"\[\s*g\s*\]|\(\s*g\s*\)|(?<=[_\s])g(?=\s*$)|_g(?![a-z0-9])|\bunits?\s+of\s+g\b"
+    r"|\bin\s+g\b|\bunits?\s*[=:]\s*g\b",
+    re.I,
+)
+
+
+def _canonical(unit: str) -> str:
+    key = unit.strip().lower().replace(" ", "").replace("²", "^2").replace("sec", "s")
+    key = key.replace("/s/s", "/s^2").replace("**2", "^2")
+    key = _ALIASES.get(key, key)
+    if key not in UNITS:
+        raise ValueError(f"unknown acceleration unit {unit!r}; known: {list(UNITS)}")
+    return key
+
+
+def to_si(unit: str) -> float:
+    """The factor from ``unit`` (any spelling in the module table) to m/s²."""
+    return UNITS[_canonical(unit)]
+
+
+def canonical(unit: str) -> str:
+    """The table's name of ``unit`` (``"cm/sec/sec"`` → ``"cm/s^2"``); ValueError if unknown."""
+    return _canonical(unit)
+
+
+def find_units(texts: list[str]) -> str | None:
+    """The unit the header lines or column labels ``texts`` state, or None.
+
+    Raises
+    ------
+    ValueError
+        When they state two different units.
+    """
+    found: list[str] = []
+    for text in texts:
+        for m in _PER_S2.finditer(text):
+            found.append(f"{m.group(1).lower()}/s^2")
+        rest = _PER_S2.sub(" ", text)
+        if _GAL.search(rest):
+            found.append("gal")
+        if _G.search(rest):
+            found.append("g")
+    distinct = list(dict.fromkeys(found))
+    if len(distinct) > 1 and set(distinct) != {"gal", "cm/s^2"}:
+        raise ValueError(f"the header states several units {distinct}; pass units= to choose")
+    return distinct[0] if distinct else None

@@ -1,0 +1,162 @@
+"""Users' own records: the readers' layouts, the units table and the warnings (issue 14)."""
+
+from __future__ import annotations
+
+import warnings
+
+import numpy as np
+import pytest
+
+from sysid import waves
+from sysid.exceptions import DataFormatError, RecordWarning
+from sysid.waves.units import UNITS, canonical, find_units, to_si
+
+ACC_G_LIST = [0.0, 0.1, -0.25, 0.3, -0.05, 0.02, 0.0]
+ACC_G = np.array(ACC_G_LIST)
+
+
+@pytest.mark.parametrize(
+    "label, factor",
+    [
+        ("acc (cm/s^2)", 0.01),
+        ("acc_cm/s2", 0.01),
+        ("acc [cm/sec/sec]", 0.01),
+        ("acc gal", 0.01),
+        ("acc (mm/s^2)", 0.001),
+        ("acc (m/s^2)", 1.0),
+        ("acc m/s/s", 1.0),
+        ("Accel[g]", waves.G),
+        ("accel_g", waves.G),
+    ],
+)
+def test_the_units_table_reads_each_label(tmp_path, label, factor):
+    path = tmp_path / "rec.csv"
+    rows = "\n".join(f"{0.01 * i:.2f},{a!r}" for i, a in enumerate(ACC_G_LIST))
+    path.write_text(f"time,{label}\n{rows}\n")
+    g = waves.read(path)
+    np.testing.assert_allclose(g.acc, ACC_G * factor, rtol=1e-15)
+    assert g.dt == pytest.approx(0.01)
+
+
+def test_cm_per_s2_is_never_read_as_m_per_s2():
+    # the bug on main: the m/s^2 pattern matched inside cm/s^2 (100x too large)
+    assert find_units(["acceleration (cm/s^2)"]) == "cm/s^2"
+    assert find_units(["units: cm/s2"]) == "cm/s^2"
+    assert find_units(["mm/s^2"]) == "mm/s^2"
+    assert to_si("cm/sec/sec") == 0.01 and to_si("Gal") == 0.01 and canonical("m/s²") == "m/s^2"
+    assert set(UNITS) == {"g", "m/s^2", "cm/s^2", "gal", "mm/s^2"}
+
+
+def test_two_units_in_one_header_are_refused(tmp_path):
+    path = tmp_path / "rec.txt"
+    path.write_text("units: g\nconverted to m/s^2\n0.0 1.0\n0.01 2.0\n")
+    with pytest.raises(DataFormatError, match=r"rec.txt: the header states several units"):
+        waves.read(path)
+    assert waves.read(path, units="g").pga == pytest.approx(2 * waves.G)
+
+
+def test_plain_header_lines_and_a_column_label(tmp_path):
+    # the bug on main: "line 2: 5 columns where 2 were expected"
+    path = tmp_path / "station.txt"
+    body = "\n".join(f"{0.005 * i:.3f}  {a!r}" for i, a in enumerate(ACC_G_LIST))
+    path.write_text(
+        "Station ABC, component 090\nRecorded by a survey instrument\n"
+        f"Processed 2024-05-01 with a band-pass filter\nTime[s]  Accel[g]\n{body}\n"
+    )
+    g = waves.read(path)
+    assert g.dt == pytest.approx(0.005) and g.npts == ACC_G.size
+    np.testing.assert_allclose(g.acc, ACC_G * waves.G)
+    assert g.meta["units"] == "g" and g.meta["dt_from"] == "time column"
+
+
+def test_tsv_with_several_columns_needs_column(tmp_path):
+    path = tmp_path / "three.tsv"
+    rows = "\n".join(f"{0.01 * i:.2f}\t{a!r}\t{2 * a!r}" for i, a in enumerate(ACC_G_LIST))
+    path.write_text(f"time\tNS (g)\tEW (g)\n{rows}\n")
+    with pytest.raises(DataFormatError, match=r"3 columns .* pass column="):
+        waves.read(path)
+    np.testing.assert_allclose(waves.read(path, column="EW (g)").acc, 2 * ACC_G * waves.G)
+    np.testing.assert_allclose(waves.read(path, column=1).acc, ACC_G * waves.G)
+
+
+def test_nga_text_with_flowing_values(tmp_path):
+    path = tmp_path / "rec.txt"
+    path.write_text(
+        "PEER NGA STRONG MOTION DATABASE RECORD\nEVENT, STATION\n"
+        "ACCELERATION TIME SERIES IN UNITS OF G\nNPTS=    7, DT=   .0200 SEC\n"
+        "  0.0  0.1  -0.25  0.3\n  -0.05  0.02  0.0\n"
+    )
+    g = waves.read(path)
+    assert g.dt == 0.02 and g.npts == 7
+    np.testing.assert_allclose(g.acc, ACC_G * waves.G)
+
+
+def test_cosmos_style_header_with_numeric_blocks(tmp_path):
+    path = tmp_path / "rec.v2"
+    path.write_text(
+        "Corrected accelerogram   (Format v01.20 with 13 text lines)\n"
+        "Station 1234, channel 1, units=cm/sec/sec\n"
+        "  100  1  2  3  4  5\n  7.0  8.0  9.0\n"
+        "     7 acceleration pts, approx 0.14 secs, at  .020 sec, units=cm/sec/sec\n"
+        "   0.000  10.000  -25.000  30.000\n  -5.000   2.000   0.000\n"
+        "End-of-data for channel 1\n"
+    )
+    g = waves.read(path)
+    assert g.dt == 0.02 and g.npts == 7
+    np.testing.assert_allclose(g.acc, ACC_G * 100 * 0.01)
+
+
+def test_more_values_than_npts_warns(tmp_path):
+    # the bug on main: cut to NPTS with no word
+    path = tmp_path / "long.AT2"
+    path.write_text(
+        "PEER\nX\nACCELERATION IN UNITS OF G\nNPTS=      5, DT=   .0100 SEC,\n"
+        "0.1 0.2 0.3 0.4 0.5\n0.6 0.7\n"
+    )
+    with pytest.warns(RecordWarning, match=r"declares NPTS = 5 but the file holds 7 values"):
+        g = waves.read(path)
+    assert g.npts == 5
+
+
+def test_dt_overrides_warn_and_agreeing_ones_do_not(tmp_path):
+    path = tmp_path / "rec.csv"
+    rows = "\n".join(f"{0.01 * i:.2f},{a!r}" for i, a in enumerate(ACC_G_LIST))
+    path.write_text(f"# dt = 0.02\ntime,acc (g)\n{rows}\n")
+    with pytest.warns(RecordWarning, match=r"header's DT = 0.02 s disagrees with the time column"):
+        assert waves.read(path).dt == pytest.approx(0.01)
+    with pytest.warns(RecordWarning, match=r"dt=0.005 s overrides the time column's step"):
+        assert waves.read(path, dt=0.005).dt == 0.005
+    ok = tmp_path / "ok.csv"
+    ok.write_text(f"# dt = 0.01\ntime,acc (g)\n{rows}\n")
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        assert waves.read(ok).dt == pytest.approx(0.01)
+        assert waves.read(ok, dt=0.01).dt == 0.01
+
+
+def test_single_column_needs_dt_and_units_override_warns(tmp_path):
+    path = tmp_path / "one.txt"
+    path.write_text("acceleration in gal\n" + "\n".join(map(repr, ACC_G_LIST)) + "\n")
+    with pytest.raises(DataFormatError, match=r"no time column and no DT .* pass dt="):
+        waves.read(path)
+    g = waves.read(path, dt=0.01)
+    np.testing.assert_allclose(g.acc, ACC_G * 0.01)
+    with pytest.warns(RecordWarning, match=r"units='g' overrides the 'gal' the file states"):
+        waves.read(path, dt=0.01, units="g")
+    with pytest.raises(DataFormatError, match=r"units='furlong': unknown acceleration unit"):
+        waves.read(path, dt=0.01, units="furlong")
+
+
+def test_a_bad_token_after_the_data_starts_names_the_line(tmp_path):
+    path = tmp_path / "bad.txt"
+    path.write_text("header\n0.0 1.0\n0.01 2.0\n0.02 oops\n")
+    with pytest.raises(DataFormatError, match=r"bad.txt, line 4: 'oops' is not a number"):
+        waves.read(path, units="g")
+
+
+def test_from_array_converts_units():
+    g = waves.from_array(ACC_G * 100, 0.01, units="cm/s^2", name="mine")
+    np.testing.assert_allclose(g.acc, ACC_G)
+    assert g.name == "mine" and g.meta["units"] == "cm/s^2"
+    with pytest.raises(ValueError, match="unknown acceleration unit 'ft'"):
+        waves.from_array(ACC_G, 0.01, units="ft")
