@@ -26,7 +26,7 @@ $(BIN)/python:
 $(STAMP): pyproject.toml | $(BIN)/python
 	rm -rf shaketable_sysid.egg-info
 	$(BIN)/python -m pip install "$(TORCH_SPEC)"
-	$(BIN)/python -m pip install -e ".[lstm,dev,docs]"
+	$(BIN)/python -m pip install -e ".[lstm,dev,docs,parallel]"
 	touch $(STAMP)
 
 # Everything CI runs: lint, format, types, the whole test suite, the strict docs build.

@@ -12,17 +12,30 @@
   ``lstm`` extra, PyTorch).
 """
 
-from estimators.armax import ARMAX
-from estimators.arx import ARX, ARXResult
-from estimators.bj import BJ
-from estimators.iv import IV
-from estimators.kalman import KalmanTracker
-from estimators.n4sid import N4SID
-from estimators.oe import OE
-from estimators.order_selection import OrderSelection, estimate_delay, select_order
-from estimators.recursive import CovarianceError
-from estimators.regressor import ARXStructure
-from estimators.rls import RLS
+import importlib
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:  # the names below are imported on first use (a fast `import estimators`)
+    from estimators.armax import ARMAX
+    from estimators.arx import ARX, ARXResult
+    from estimators.bj import BJ
+    from estimators.iv import IV
+    from estimators.kalman import KalmanTracker
+    from estimators.lstm import LSTM
+    from estimators.n4sid import N4SID
+    from estimators.oe import OE
+    from estimators.order_selection import OrderSelection, estimate_delay, select_order
+    from estimators.recursive import CovarianceError
+    from estimators.regressor import ARXStructure
+    from estimators.rls import RLS
+
+#: Where each public name lives (imported on first use: a fast ``sysid --help``).
+_WHERE = {
+    "ARMAX": "armax", "ARX": "arx", "ARXResult": "arx", "BJ": "bj", "IV": "iv",
+    "KalmanTracker": "kalman", "N4SID": "n4sid", "OE": "oe", "OrderSelection": "order_selection",
+    "estimate_delay": "order_selection", "select_order": "order_selection",
+    "CovarianceError": "recursive", "ARXStructure": "regressor", "RLS": "rls", "LSTM": "lstm",
+}  # fmt: skip
 
 __all__ = [
     "ARMAX",
@@ -43,9 +56,13 @@ __all__ = [
 ]
 
 
-def __getattr__(name: str):
-    if name == "LSTM":
-        from estimators.lstm import LSTM
-
-        return LSTM
+def __getattr__(name: str) -> Any:
+    if name in _WHERE:
+        value = getattr(importlib.import_module(f"estimators.{_WHERE[name]}"), name)
+        globals()[name] = value
+        return value
     raise AttributeError(f"module 'estimators' has no attribute {name!r}")
+
+
+def __dir__() -> list[str]:
+    return sorted([*globals(), *_WHERE])

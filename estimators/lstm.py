@@ -527,7 +527,7 @@ class LSTM(Estimator):
     def _config(self) -> dict[str, Any]:
         return {
             "format": FORMAT, "format_version": FORMAT_VERSION, "package_version": __version__,
-            "params": self.get_params(),
+            "params": self.get_params(deep=False),
             "input_scaler": {"mean": self.input_scaler_.mean_.tolist(),
                              "scale": self.input_scaler_.scale_.tolist()},
             "output_scaler": {"mean": self.output_scaler_.mean_.tolist(),

@@ -31,6 +31,8 @@ class LTIModel(Estimator):
     ``error_criterion`` tag to what their fit minimises.
     """
 
+    compiled_kernels = True  # numba loops: warmed before a timed fit (Estimator.warm_up)
+
     def __sysid_tags__(self) -> EstimatorTags:
         """Linear, with an LTI model (:meth:`frequency_response`)."""
         return dataclasses.replace(super().__sysid_tags__(), linear=True, lti_model=True)

@@ -494,6 +494,8 @@ class RecursiveARX(PolynomialModel):
       and ``innovation_variances_`` (rows, ny).
     """
 
+    compiled_kernels = True  # numba loops: warmed before a timed fit (Estimator.warm_up)
+
     history: bool
     smooth: bool = False
 

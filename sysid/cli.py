@@ -33,13 +33,13 @@ import ast
 import sys
 from collections.abc import Sequence
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-import pandas as pd
+from sysid import defaults
+from sysid.defaults import MODES
 
-from sysid import defaults, registry
-from sysid.data import IOData
-from sysid.experiments import MODES
+if TYPE_CHECKING:
+    from sysid.data import IOData
 
 __all__ = ["main"]
 
@@ -73,6 +73,8 @@ def _estimator_params(extra: Sequence[str]) -> dict[str, Any]:
 
 
 def _load(path: str, args: argparse.Namespace) -> IOData:
+    from sysid.data import IOData
+
     options: dict[str, Any] = {}
     if args.inputs:
         options["inputs"] = args.inputs.split(",")
@@ -84,6 +86,10 @@ def _load(path: str, args: argparse.Namespace) -> IOData:
 
 
 def _cmd_fit(args: argparse.Namespace, extra: Sequence[str]) -> int:
+    import pandas as pd
+
+    from sysid import registry
+
     params = _estimator_params(extra)
     est = registry.create(args.estimator, **params)
     data = _load(args.data, args)
@@ -111,13 +117,18 @@ def _cmd_fit(args: argparse.Namespace, extra: Sequence[str]) -> int:
 
 
 def _cmd_estimators(args: argparse.Namespace, extra: Sequence[str]) -> int:
+    from sysid import registry
+
     for name in registry.available():
-        cls = registry.get(name)
-        print(f"{name:<12} {cls.__module__}.{cls.__name__}({', '.join(cls._get_param_names())})")
+        where, params = registry.signature_of(name)
+        shown = ", ".join(p if d is None else f"{p}={d}" for p, d in params)
+        print(f"{name:<13} {where}({shown})")
     return 0
 
 
 def _cmd_plants(args: argparse.Namespace, extra: Sequence[str]) -> int:
+    from sysid import registry
+
     for name in registry.available_plants():
         options = registry.plant_options(name)
         shown = "any options" if options is None else ", ".join(options)
@@ -167,6 +178,8 @@ def _cmd_study_run(args: argparse.Namespace, extra: Sequence[str]) -> int:
 
 
 def _cmd_results(args: argparse.Namespace, extra: Sequence[str]) -> int:
+    import pandas as pd
+
     from sysid.study import ResultsStore
 
     with ResultsStore(args.store) as db:
@@ -200,6 +213,8 @@ def _cmd_report(args: argparse.Namespace, extra: Sequence[str]) -> int:
 
 
 def _cmd_waves_list(args: argparse.Namespace, extra: Sequence[str]) -> int:
+    import pandas as pd
+
     from sysid import waves
 
     rows = []
@@ -275,7 +290,7 @@ def _cmd_waves_show(args: argparse.Namespace, extra: Sequence[str]) -> int:
 
 
 def _cmd_simulate(args: argparse.Namespace, extra: Sequence[str]) -> int:
-    from sysid import experiments, waves
+    from sysid import experiments, registry, waves
 
     options = {"clip": True} if args.clip else {}
     plant = registry.create_plant(args.plant, **options)
@@ -319,6 +334,8 @@ def _record_arguments(parser: argparse.ArgumentParser, *, second: bool) -> None:
 
 
 def build_parser() -> argparse.ArgumentParser:
+    from sysid import registry
+
     parser = argparse.ArgumentParser(
         prog="sysid", description="System identification of earthquake-simulation shaking tables."
     )
@@ -462,7 +479,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         parser.error(f"unrecognized arguments: {' '.join(extra)}")
     try:
         return args.func(args, extra)
-    except (ValueError, TypeError, FileNotFoundError, ImportError, RuntimeError, KeyError) as exc:
+    except (ValueError, TypeError, OSError, ImportError, RuntimeError, KeyError) as exc:
         print(f"sysid {args.command}: error: {exc}", file=sys.stderr)
         return 2
 

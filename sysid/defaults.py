@@ -38,3 +38,8 @@ LOWPASS_HZ: str = "auto"
 LOWPASS_MAX_HZ: float = 15.0
 #: Pass band of a designed identification input, Hz.
 IDENTIFICATION_BAND_HZ: tuple[float, float] = (0.1, 15.0)
+
+#: Excitation modes of the wave datasets (:mod:`sysid.experiments`).
+MODES = ("delayed", "same", "components")
+#: Kinds of designed identification input (:func:`sysid.experiments.identification_experiment`).
+INPUTS = ("noise", "multisine", "prbs")

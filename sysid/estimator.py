@@ -35,10 +35,9 @@ import inspect
 import sys
 import warnings
 from collections.abc import Sequence
-from typing import Any, ClassVar, TypeVar
+from typing import TYPE_CHECKING, Any, ClassVar, TypeVar
 
 import numpy as np
-import pandas as pd
 
 from sysid import artifacts as art
 from sysid import metrics
@@ -46,6 +45,9 @@ from sysid.data import IOData, as_experiments
 from sysid.exceptions import IdentifiabilityWarning, NotFittedError, UnstableModelWarning
 from sysid.excitation import ExcitationReport, excitation
 from sysid.tags import EstimatorTags
+
+if TYPE_CHECKING:
+    import pandas as pd
 
 if sys.version_info >= (3, 11):
     from typing import Self
@@ -88,6 +90,9 @@ class Estimator:
     """
 
     uses_measured_outputs: ClassVar[bool] = True
+    #: True when fitting or predicting runs compiled (numba) kernels: :meth:`warm_up` compiles
+    #: them ahead of a timed fit, so that no reported fit time includes compilation.
+    compiled_kernels: ClassVar[bool] = False
 
     # learned by every fit (declared here for type checkers; set by :meth:`fit`)
     n_inputs_: int
@@ -111,6 +116,32 @@ class Estimator:
         """
         return [{}]
 
+    @classmethod
+    def warm_up(cls, n_inputs: int = 2, n_outputs: int = 2) -> float:
+        """Compile the kernels a fit and a prediction run; return the seconds it took.
+
+        For a class with ``compiled_kernels`` it fits an instance with the
+        default hyperparameters to 400 samples of seeded noise and predicts
+        (simulation and one step): numba compiles on first call (or loads its
+        on-disk cache), so a study calls this once per process before it times
+        the first fit, and reports the compilation apart. Other classes: 0.0.
+        """
+        if not cls.compiled_kernels:
+            return 0.0
+        import time
+
+        start = time.perf_counter()
+        rng = np.random.default_rng(0)
+        u = rng.standard_normal((400, n_inputs))
+        y = np.cumsum(u, axis=0)[:, :1] * 0.01 + 0.1 * rng.standard_normal((400, n_outputs))
+        data = IOData(u=u, y=y, dt=0.01)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            est = cls().fit(data)
+            est.predict(data, horizon=None)
+            est.predict(data, horizon=1)
+        return time.perf_counter() - start
+
     # ------------------------------------------------------------ parameters
     @classmethod
     def _get_param_names(cls) -> list[str]:
@@ -130,27 +161,63 @@ class Estimator:
             names.append(p.name)
         return sorted(names)
 
-    def get_params(self) -> dict[str, Any]:
-        """The hyperparameters, as passed to ``__init__``."""
-        return {name: getattr(self, name) for name in self._get_param_names()}
+    def get_params(self, deep: bool = True) -> dict[str, Any]:
+        """The hyperparameters, as passed to ``__init__``.
+
+        With ``deep=True`` (scikit-learn's default) a hyperparameter that is an
+        estimator itself also contributes its own as ``name__param``.
+        """
+        out = {name: getattr(self, name) for name in self._get_param_names()}
+        if deep:
+            for name, value in list(out.items()):
+                if hasattr(value, "get_params") and not isinstance(value, type):
+                    out.update({f"{name}__{k}": v for k, v in value.get_params(deep=True).items()})
+        return out
 
     def set_params(self, **params: Any) -> Self:
-        """Change hyperparameters; unknown names raise ``TypeError`` listing the valid ones."""
+        """Change hyperparameters (``name__param`` reaches a nested estimator's).
+
+        Unknown names raise ``TypeError`` listing the valid ones.
+        """
         valid = self._get_param_names()
-        unknown = sorted(set(params) - set(valid))
+        nested: dict[str, dict[str, Any]] = {}
+        own: dict[str, Any] = {}
+        for key, value in params.items():
+            head, sep, rest = key.partition("__")
+            if sep:
+                nested.setdefault(head, {})[rest] = value
+            else:
+                own[key] = value
+        unknown = sorted(set(own) - set(valid)) + sorted(
+            f"{h}__..."
+            for h in nested
+            if h not in valid or not hasattr(getattr(self, h), "set_params")
+        )
         if unknown:
             raise TypeError(
                 f"{type(self).__name__} has no parameters {unknown}; valid parameters: {valid}"
             )
-        for key, value in params.items():
+        for key, value in own.items():
             setattr(self, key, value)
+        for head, sub in nested.items():
+            getattr(self, head).set_params(**sub)
         return self
+
+    def __sklearn_tags__(self) -> Any:
+        """scikit-learn's tags (for ``GridSearchCV``, ``clone``): a regressor of IOData."""
+        from sklearn.utils import RegressorTags, Tags, TargetTags  # optional dependency
+
+        return Tags(
+            estimator_type="regressor",
+            target_tags=TargetTags(required=False),
+            regressor_tags=RegressorTags(),
+        )
 
     def _validate_params(self) -> None:
         """Check hyperparameters that can be checked without data (override)."""
 
     def __repr__(self) -> str:
-        params = self.get_params()
+        params = self.get_params(deep=False)
         defaults = {
             p.name: p.default
             for p in inspect.signature(type(self).__init__).parameters.values()
@@ -168,8 +235,16 @@ class Estimator:
         return f"{type(self).__name__}({', '.join(shown)})"
 
     # -------------------------------------------------------------- fitting
-    def fit(self, data: IOData | Sequence[IOData]) -> Self:
-        """Identify the model from one experiment or a sequence of experiments; return self."""
+    def fit(self, data: IOData | Sequence[IOData], y: None = None) -> Self:
+        """Identify the model from one experiment or a sequence of experiments; return self.
+
+        ``y`` exists for scikit-learn's model selection, which passes ``y=None``:
+        the outputs are in the IOData.
+        """
+        if y is not None:
+            raise TypeError(
+                f"{type(self).__name__}.fit(data, y): the outputs are in the IOData; y must be None"
+            )
         experiments = as_experiments(data)
         self._validate_params()
         first = experiments[0]
@@ -345,6 +420,8 @@ def score_table(data: IOData, yhat: np.ndarray, k0: int, horizon: int | None) ->
     ``unstable``; a finite prediction that grew beyond a million times the
     signal is scored as it is and noted too.
     """
+    import pandas as pd  # here: slow to import, and only scoring needs it
+
     label = horizon_label(_check_horizon(horizon))
     y, yh = data.y[k0:], np.asarray(yhat, dtype=np.float64)[k0:]
     finite = np.all(np.isfinite(yh), axis=0)
@@ -380,5 +457,5 @@ def clone(estimator: EstimatorT) -> EstimatorT:
     """An unfitted copy of ``estimator`` with deep copies of its hyperparameters."""
     if not isinstance(estimator, Estimator):
         raise TypeError(f"clone() takes an Estimator; got {type(estimator).__name__}")
-    params = {k: copy.deepcopy(v) for k, v in estimator.get_params().items()}
+    params = {k: copy.deepcopy(v) for k, v in estimator.get_params(deep=False).items()}
     return type(estimator)(**params)

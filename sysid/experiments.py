@@ -80,9 +80,9 @@ __all__ = [
 ]
 
 #: Excitation modes of the wave datasets (module docstring).
-MODES = ("delayed", "same", "components")
+MODES = defaults.MODES
 #: Kinds of designed identification input.
-INPUTS = ("noise", "multisine", "prbs")
+INPUTS = defaults.INPUTS
 
 
 def _artificial_defaults() -> dict[str, Any]:

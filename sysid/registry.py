@@ -54,6 +54,7 @@ __all__ = [
     "get",
     "plant_options",
     "register",
+    "signature_of",
 ]
 
 ENTRY_POINT_GROUP = "shaketable_sysid.estimators"
@@ -282,3 +283,71 @@ def create_plant(name: str, **options: Any) -> Plant:
             "not a sysid.plant.Plant"
         )
     return plant
+
+
+def _static_signature(value: str) -> list[tuple[str, str | None]] | None:
+    """``__init__``'s (name, default source) of the class ``module:Class``, read without importing.
+
+    None when the source cannot say (no ``__init__`` of its own, ``*args``):
+    the caller then imports the class.
+    """
+    import ast
+    import importlib.util
+
+    module, _, qual = value.partition(":")
+    try:
+        spec = importlib.util.find_spec(module)
+    except (ImportError, ValueError):
+        return None
+    if spec is None or not spec.origin or not spec.origin.endswith(".py"):
+        return None
+    try:
+        with open(spec.origin, encoding="utf-8") as fh:
+            tree = ast.parse(fh.read())
+    except (OSError, SyntaxError, UnicodeDecodeError):
+        return None
+    cls = next(
+        (n for n in tree.body if isinstance(n, ast.ClassDef) and n.name == qual.split(".")[-1]),
+        None,
+    )
+    init = (
+        next((n for n in cls.body if isinstance(n, ast.FunctionDef) and n.name == "__init__"), None)
+        if cls is not None
+        else None
+    )
+    if init is None or init.args.vararg or init.args.kwarg:
+        return None
+    args = init.args
+    positional = [*args.posonlyargs, *args.args][1:]  # without self
+    defaults: list[ast.expr | None] = [None] * (len(positional) - len(args.defaults))
+    defaults += list(args.defaults)
+    out = [
+        (a.arg, None if d is None else ast.unparse(d))
+        for a, d in zip(positional, defaults, strict=True)
+    ]
+    out += [
+        (a.arg, None if d is None else ast.unparse(d))
+        for a, d in zip(args.kwonlyargs, args.kw_defaults, strict=True)
+    ]
+    return sorted(out)
+
+
+def signature_of(name: str) -> tuple[str, list[tuple[str, str | None]]]:
+    """``("module.Class", [(parameter, default source or None), ...])`` of an estimator.
+
+    Read from the source of entry-point estimators without importing them (so
+    ``sysid estimators`` answers at once); runtime registrations and classes
+    the source cannot describe are imported.
+    """
+    key = ESTIMATORS._key(name)
+    ep = ESTIMATORS._entry_points().get(key)
+    if key not in ESTIMATORS._runtime and ep is not None:
+        static = _static_signature(ep.value)
+        if static is not None:
+            return ep.value.replace(":", "."), static
+    cls = get(name)
+    params = inspect.signature(cls.__init__).parameters
+    return f"{cls.__module__}.{cls.__name__}", [
+        (p, None if params[p].default is inspect.Parameter.empty else repr(params[p].default))
+        for p in cls._get_param_names()
+    ]

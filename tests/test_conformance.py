@@ -203,10 +203,16 @@ class ForgetfulRecursion(RLS):
         return super().partial_fit(data, new_experiment)
 
 
+class OldStyleGetParams(ARX):
+    def get_params(self):  # no deep=: scikit-learn's clone cannot call it
+        return super().get_params(deep=False)
+
+
 BROKEN = {
     "check_init_stores_params": NoStore(),
     "check_set_params": SetParamsNotSelf(),
     "check_clone": StoresComputed(),
+    "check_sklearn_clone": OldStyleGetParams(),
     "check_tags": LyingTags(),
     "check_not_fitted": PredictsUnfitted(),
     "check_fit_returns_self": NotSelf(),

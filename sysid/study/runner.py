@@ -43,6 +43,7 @@ import pandas as pd
 
 from sysid import __version__, defaults, experiments, registry
 from sysid import artifacts as art
+from sysid._optional import require
 from sysid.data import IOData, to_json
 from sysid.estimator import score_table
 from sysid.frequency import frequency_response_estimate
@@ -444,7 +445,7 @@ def _execute(spec: RunSpec) -> dict[str, Any]:
     primary = spec.tests[0]["name"]
     artifacts: dict[str, np.ndarray] = {art.DT: np.array(dt)}
     evaluations: list[tuple[tuple[str, str, str, str], pd.DataFrame]] = []
-    fit_s = pred_s = 0.0
+    fit_s = pred_s = compile_s = 0.0
     tags: dict[str, Any] | None = None
     run_note: str | None = None
     orders: dict[str, Any] | None = None
@@ -472,6 +473,7 @@ def _execute(spec: RunSpec) -> dict[str, Any]:
             artifacts.update(_measured_response(train))
     else:
         est = _make_estimator(spec)
+        compile_s = _warm_up(type(est), train.n_inputs, train.n_outputs)
         t0 = time.perf_counter()
         est.fit(train)
         fit_s = time.perf_counter() - t0
@@ -502,6 +504,7 @@ def _execute(spec: RunSpec) -> dict[str, Any]:
         "artifacts": artifacts,
         "fit_seconds": fit_s,
         "predict_seconds": pred_s,
+        "compile_seconds": compile_s,
         "tags": tags,
         "orders": orders,
     }
@@ -512,6 +515,23 @@ def _test_of(spec: RunSpec, name: str) -> dict[str, Any]:
 
 
 # ------------------------------------------------------------------- driving
+_WARM: dict[tuple[type, int, int], float] = {}
+
+
+def _warm_up(cls: type, n_inputs: int, n_outputs: int) -> float:
+    """Seconds :meth:`~sysid.estimator.Estimator.warm_up` took in this process (0 after the first).
+
+    A study reports them apart from the fit times (``compile_seconds`` in each
+    stored run), which never include compilation.
+    """
+    key = (cls, n_inputs, n_outputs)
+    if key in _WARM:
+        return 0.0
+    warm = getattr(cls, "warm_up", None)
+    _WARM[key] = float(warm(n_inputs, n_outputs)) if callable(warm) else 0.0
+    return _WARM[key]
+
+
 def _serial(todo: Sequence[RunSpec]) -> Iterator[dict[str, Any]]:
     for spec in todo:
         yield execute(spec)
@@ -525,10 +545,45 @@ def _joblib(todo: Sequence[RunSpec], n_jobs: int) -> Iterator[dict[str, Any]]:
     )
 
 
+#: Seconds a Dask scheduler address has to answer before the study gives up.
+CONNECT_TIMEOUT_S = 5.0
+
+
+def check_scheduler(address: str, timeout: float = CONNECT_TIMEOUT_S) -> tuple[str, int]:
+    """``(host, port)`` of a ``tcp://host:port`` address that accepts a connection.
+
+    Raises ``ConnectionError`` in at most ``timeout`` seconds, with one line
+    naming the address, when nothing answers there (Dask itself retries for
+    30 s and prints a long traceback).
+    """
+    import socket
+    from urllib.parse import urlparse
+
+    parsed = urlparse(address if "://" in address else f"tcp://{address}")
+    if parsed.scheme not in ("tcp", "tls") or not parsed.hostname:
+        raise ValueError(
+            f"scheduler address {address!r} is not tcp://HOST:PORT (e.g. tcp://127.0.0.1:8786)"
+        )
+    try:
+        port = parsed.port or 8786
+    except ValueError:
+        raise ValueError(f"scheduler address {address!r} has an invalid port") from None
+    try:
+        with socket.create_connection((parsed.hostname, port), timeout=timeout):
+            pass
+    except OSError as exc:
+        raise ConnectionError(
+            f"no Dask scheduler answers at {address} within {timeout:g} s ({exc.strerror or exc})"
+        ) from None
+    return parsed.hostname, port
+
+
 def _dask(todo: Sequence[RunSpec], scheduler: str) -> Iterator[dict[str, Any]]:
+    require("distributed", "running on a Dask scheduler")
     from distributed import Client, as_completed
 
-    with Client(scheduler) as client:
+    check_scheduler(scheduler)
+    with Client(scheduler, timeout=f"{CONNECT_TIMEOUT_S:g}s") as client:
         futures = client.map(execute, list(todo), pure=False)
         for fut in as_completed(futures):
             yield fut.result()
@@ -592,6 +647,7 @@ def run_study(
                     **spec.to_dict(),
                     "tags": res["tags"],
                     "orders": res["orders"],
+                    "compile_seconds": res["compile_seconds"],
                     "position": position[spec.hash],
                 },
                 res["rows"],

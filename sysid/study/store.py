@@ -35,6 +35,7 @@ import pandas as pd
 
 from sysid import __version__
 from sysid._atomic import atomic_open
+from sysid._optional import require
 
 __all__ = ["COLUMNS", "ResultsStore", "ResultsStoreError"]
 
@@ -255,6 +256,7 @@ class ResultsStore:
             with atomic_open(path, "w", newline="") as fh:
                 df.to_csv(fh, index=False)
         elif suffix in (".parquet", ".pq"):
+            require("pyarrow", "export to Parquet")
             with atomic_open(path, "wb") as fh:
                 df.to_parquet(fh, index=False)
         else:

@@ -6,7 +6,8 @@ rule) or one named check per test (:func:`parametrize_with_checks`). The
 checks (:data:`CHECKS`, module :mod:`sysid.testing.checks`) cover:
 
 * ``__init__`` stores its hyperparameters under their own names;
-  ``get_params``/``set_params``/``clone`` round-trip; unknown parameters raise
+  ``get_params``/``set_params``/``clone`` round-trip (and ``sklearn.base.clone`` where
+  scikit-learn is installed); unknown parameters raise
   ``TypeError``; the tags tell the truth;
 * ``predict`` before ``fit`` raises :class:`~sysid.exceptions.NotFittedError`;
 * ``fit`` returns ``self``, leaves the hyperparameters unchanged, and every

@@ -63,6 +63,7 @@ __all__ = [
     "check_set_params",
     "check_several_experiments",
     "check_simulation_ignores_outputs",
+    "check_sklearn_clone",
     "check_tags",
     "estimator_checks",
     "parametrize_with_checks",
@@ -182,6 +183,25 @@ def check_clone(estimator: Estimator, data: IOData | None = None) -> None:
         "clone(estimator).get_params() differs from estimator.get_params()",
     )
     _require(isinstance(repr(fresh), str), name, "repr must return a string")
+
+
+@_named
+def check_sklearn_clone(estimator: Estimator, data: IOData | None = None) -> None:
+    """``sklearn.base.clone`` works (``get_params(deep=...)``), where scikit-learn is installed."""
+    name = "check_sklearn_clone"
+    try:
+        from sklearn.base import clone as sk_clone
+    except ImportError:  # an optional peer: nothing to check against
+        return
+    try:
+        fresh = sk_clone(estimator)
+    except Exception as exc:  # any failure is this check's finding
+        raise AssertionError(f"{name}: sklearn.base.clone failed: {exc}") from exc
+    _require(
+        _params_equal(fresh.get_params(deep=False), estimator.get_params(deep=False)),
+        name,
+        "sklearn.base.clone(estimator) changed the hyperparameters",
+    )
 
 
 @_named
@@ -570,6 +590,7 @@ CHECKS: tuple[Check, ...] = (
     check_init_stores_params,
     check_set_params,
     check_clone,
+    check_sklearn_clone,
     check_tags,
     check_not_fitted,
     check_fit_returns_self,

@@ -1,0 +1,165 @@
+"""Model selection with scikit-learn: splitters and scorers that respect time and experiments.
+
+scikit-learn's ``GridSearchCV`` and ``cross_validate`` work with every
+:class:`~sysid.estimator.Estimator` when ``X`` is a **list of IOData
+experiments** (``y=None``: the outputs are in the data), the splitter
+keeps experiments whole, and the scorer is one of :func:`make_scorer`'s.
+Shuffled K-fold over samples would put a sample's neighbours — its past
+and its future — on both sides of a split; here a fold is always whole
+experiments, and :class:`ForwardChainingSplit` never tests on data earlier
+than the data it was fitted on.
+
+* :func:`time_blocks` cuts one record into contiguous blocks (each an
+  experiment: no regressor straddles a block boundary);
+* :class:`ForwardChainingSplit` — fit on blocks ``0..k-1``, test on block ``k``
+  (time-ordered blocks; no future leaks into a fit);
+* :class:`ExperimentSplit` — leave one experiment out (independent experiments);
+* :func:`make_scorer` — a scorer ``(estimator, X, y=None) -> float`` (greater
+  is better) of a :mod:`sysid.metrics` metric in simulation or k-step
+  prediction, the mean over the test experiments and outputs.
+
+Example::
+
+    from sklearn.model_selection import GridSearchCV
+    from sysid.model_selection import ForwardChainingSplit, make_scorer, time_blocks
+
+    blocks = time_blocks(data, 5)
+    search = GridSearchCV(ARX(), {"na": [2, 4, 6], "nb": [2, 4, 6]},
+                          cv=ForwardChainingSplit(4), scoring=make_scorer("rmse_db"))
+    search.fit(blocks)
+    search.best_params_
+"""
+
+from __future__ import annotations
+
+import itertools
+from collections.abc import Iterator, Sequence
+from typing import Any
+
+import numpy as np
+
+from sysid import metrics
+from sysid.data import IOData, as_experiments
+from sysid.estimator import _check_horizon
+
+__all__ = ["ExperimentSplit", "ForwardChainingSplit", "make_scorer", "time_blocks"]
+
+#: Metrics where smaller is better: the scorer negates them.
+_SMALLER_IS_BETTER = {"rmse", "rmse_db", "rmse_db_abs"}
+
+
+def time_blocks(data: IOData, n_blocks: int) -> list[IOData]:
+    """``data`` cut into ``n_blocks`` contiguous blocks of (nearly) equal length, in time order."""
+    if not isinstance(data, IOData):
+        raise TypeError(f"time_blocks(data): data must be an IOData; got {type(data).__name__}")
+    if isinstance(n_blocks, bool) or not isinstance(n_blocks, (int, np.integer)) or n_blocks < 2:
+        raise ValueError(f"time_blocks: n_blocks must be an integer >= 2; got {n_blocks!r}")
+    if data.n_samples < 2 * n_blocks:
+        raise ValueError(
+            f"time_blocks: {data.n_samples} samples cannot make {n_blocks} blocks of 2 or more"
+        )
+    edges = np.linspace(0, data.n_samples, int(n_blocks) + 1).round().astype(int)
+    return [data[int(a) : int(b)] for a, b in itertools.pairwise(edges)]
+
+
+def _n(X: Sequence[Any]) -> int:
+    if isinstance(X, IOData):
+        raise TypeError(
+            "the splitters take a list of IOData experiments; cut one record with time_blocks()"
+        )
+    return len(X)
+
+
+class ForwardChainingSplit:
+    """Fit on the blocks before block ``k``, test on block ``k`` (time-ordered blocks).
+
+    With ``B`` blocks and ``n_splits`` folds, the test blocks are the last
+    ``n_splits``; fold ``i`` fits on every block before its test block (or on
+    the ``max_train`` blocks just before it). No fold fits on data later than
+    its test data.
+    """
+
+    def __init__(self, n_splits: int = 3, *, max_train: int | None = None) -> None:
+        if isinstance(n_splits, bool) or not isinstance(n_splits, int) or n_splits < 1:
+            raise ValueError(f"n_splits must be an integer >= 1; got {n_splits!r}")
+        if max_train is not None and (not isinstance(max_train, int) or max_train < 1):
+            raise ValueError(f"max_train must be None or an integer >= 1; got {max_train!r}")
+        self.n_splits = n_splits
+        self.max_train = max_train
+
+    def get_n_splits(self, X: Any = None, y: Any = None, groups: Any = None) -> int:
+        """The number of folds."""
+        return self.n_splits
+
+    def split(
+        self, X: Sequence[Any], y: Any = None, groups: Any = None
+    ) -> Iterator[tuple[np.ndarray, np.ndarray]]:
+        """(train indices, test indices) of the experiments ``X`` for each fold."""
+        n = _n(X)
+        if n < self.n_splits + 1:
+            raise ValueError(
+                f"ForwardChainingSplit({self.n_splits}) needs at least {self.n_splits + 1} "
+                f"blocks; got {n}"
+            )
+        for test in range(n - self.n_splits, n):
+            start = 0 if self.max_train is None else max(0, test - self.max_train)
+            yield np.arange(start, test), np.array([test])
+
+    def __repr__(self) -> str:
+        return f"ForwardChainingSplit(n_splits={self.n_splits}, max_train={self.max_train})"
+
+
+class ExperimentSplit:
+    """Leave one experiment out: fit on all the others, test on it (independent experiments)."""
+
+    def get_n_splits(self, X: Any = None, y: Any = None, groups: Any = None) -> int:
+        """The number of folds (one per experiment)."""
+        if X is None:
+            raise ValueError("ExperimentSplit.get_n_splits needs X (one fold per experiment)")
+        return _n(X)
+
+    def split(
+        self, X: Sequence[Any], y: Any = None, groups: Any = None
+    ) -> Iterator[tuple[np.ndarray, np.ndarray]]:
+        """(train indices, test indices): each experiment once as the test."""
+        n = _n(X)
+        if n < 2:
+            raise ValueError(f"ExperimentSplit needs at least 2 experiments; got {n}")
+        idx = np.arange(n)
+        for k in range(n):
+            yield idx[idx != k], np.array([k])
+
+    def __repr__(self) -> str:
+        return "ExperimentSplit()"
+
+
+class _Scorer:
+    def __init__(self, metric: str, horizon: int | None) -> None:
+        self.metric = metric
+        self.horizon = horizon
+        self.sign = -1.0 if metric in _SMALLER_IS_BETTER else 1.0
+
+    def __call__(self, estimator: Any, X: Any, y: Any = None) -> float:
+        if y is not None:
+            raise TypeError("sysid scorers take y=None: the outputs are in the IOData")
+        values = []
+        for data in as_experiments(X, "X"):
+            table = estimator.score(data, horizon=self.horizon)
+            values.append(np.asarray(table[self.metric], dtype=np.float64))
+        value = float(np.mean(np.concatenate(values)))
+        return self.sign * value if np.isfinite(value) else -np.inf
+
+    def __repr__(self) -> str:
+        return f"make_scorer({self.metric!r}, horizon={self.horizon!r})"
+
+
+def make_scorer(metric: str = "rmse_db", horizon: int | None = None) -> Any:
+    """A scikit-learn scorer of ``metric`` in simulation (``horizon=None``) or k-step prediction.
+
+    The value is the mean over the test experiments and outputs, negated for
+    errors (``rmse``, ``rmse_db``, ``rmse_db_abs``) so that greater is better;
+    a diverged prediction scores ``-inf``.
+    """
+    if metric not in metrics.METRICS:
+        raise ValueError(f"unknown metric {metric!r}; valid: {list(metrics.METRICS)}")
+    return _Scorer(metric, _check_horizon(horizon))

@@ -1,0 +1,108 @@
+"""scikit-learn interoperability, tested with scikit-learn itself (issue 14)."""
+
+from __future__ import annotations
+
+import warnings
+
+import numpy as np
+import pytest
+
+sklearn = pytest.importorskip("sklearn")
+from sklearn.base import clone  # noqa: E402
+from sklearn.model_selection import GridSearchCV, cross_validate  # noqa: E402
+
+from estimators.arx import ARX  # noqa: E402
+from estimators.order_search import OrderSearch  # noqa: E402
+from plants.synthetic import coupled_pair  # noqa: E402
+from sysid.model_selection import (  # noqa: E402
+    ExperimentSplit,
+    ForwardChainingSplit,
+    make_scorer,
+    time_blocks,
+)
+
+
+@pytest.fixture(scope="module")
+def record():
+    plant = coupled_pair()
+    rng = np.random.default_rng(4)
+    u = rng.standard_normal((3000, 2))
+    data = plant.simulate(u, plant.dt)
+    return data.replace(y=data.y + 0.01 * rng.standard_normal(data.y.shape)), plant
+
+
+def test_sklearn_clone_and_deep_params():
+    est = ARX(na=3)
+    copy = clone(est)
+    assert copy is not est and copy.get_params() == est.get_params() and copy.na == 3
+    search = OrderSearch("arx", orders=(1, 2), params={"nk": 1})
+    assert clone(search).get_params(deep=False) == search.get_params(deep=False)
+    fitted = ARX(na=2, nb=2).fit(
+        coupled_pair().simulate(np.random.default_rng(0).standard_normal((400, 2)))
+    )
+    assert not hasattr(clone(fitted), "theta_")  # a clone is unfitted
+
+
+def test_grid_search_over_arx_orders_finds_the_true_order(record):
+    data, _plant = record
+    blocks = time_blocks(data, 5)
+    search = GridSearchCV(
+        ARX(nk=1),
+        {"na": [1, 2, 3], "nb": [1, 2, 3]},
+        cv=ForwardChainingSplit(3),
+        scoring=make_scorer("rmse_db"),
+    )
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        search.fit(blocks)
+    # the known system has na = nb = 2; larger orders fit the noise a little, never better
+    # by more than round-off in simulation on held-out later blocks
+    best = search.best_params_
+    assert (best["na"], best["nb"]) in {(2, 2), (2, 3), (3, 2), (3, 3)}
+    results = search.cv_results_
+    scores = dict(zip(map(str, results["params"]), results["mean_test_score"], strict=True))
+    assert scores[str({"na": 1, "nb": 1})] < search.best_score_ - 3  # a dB-scale difference
+    assert isinstance(search.best_estimator_, ARX) and search.best_estimator_.na == best["na"]
+
+
+def test_forward_chaining_never_tests_before_it_fits():
+    folds = list(ForwardChainingSplit(3).split(list(range(6))))
+    assert len(folds) == 3
+    for train, test in folds:
+        assert train.max() < test.min()
+        assert set(train) | set(test) <= set(range(6))
+    limited = list(ForwardChainingSplit(2, max_train=1).split(list(range(4))))
+    assert [(list(a), list(b)) for a, b in limited] == [([1], [2]), ([2], [3])]
+    with pytest.raises(ValueError, match=r"needs at least 4 blocks; got 3"):
+        list(ForwardChainingSplit(3).split([0, 1, 2]))
+
+
+def test_leave_one_experiment_out_and_the_scorer(record):
+    data, _ = record
+    blocks = time_blocks(data, 3)
+    res = cross_validate(ARX(na=2, nb=2, nk=1), blocks, cv=ExperimentSplit(),
+                         scoring=make_scorer("fit_percent"))  # fmt: skip
+    assert res["test_score"].shape == (3,) and np.all(res["test_score"] > 90)
+    fitted = ARX(na=2, nb=2, nk=1).fit(blocks[0])
+    table = fitted.score(blocks[1])
+    assert make_scorer("rmse_db")(fitted, [blocks[1]]) == pytest.approx(-table["rmse_db"].mean())
+    with pytest.raises(ValueError, match="unknown metric 'r2'"):
+        make_scorer("r2")
+    with pytest.raises(TypeError, match="cut one record with time_blocks"):
+        list(ExperimentSplit().split(data))
+
+
+def test_time_blocks_are_contiguous_and_whole(record):
+    data, _ = record
+    blocks = time_blocks(data, 4)
+    assert sum(b.n_samples for b in blocks) == data.n_samples
+    np.testing.assert_array_equal(np.vstack([b.u for b in blocks]), data.u)
+    assert blocks[1].t0 == pytest.approx(data.t0 + blocks[0].n_samples * data.dt)
+    with pytest.raises(ValueError, match="n_blocks must be an integer >= 2"):
+        time_blocks(data, 1)
+
+
+def test_fit_refuses_a_separate_y(record):
+    data, _ = record
+    with pytest.raises(TypeError, match="the outputs are in the IOData; y must be None"):
+        ARX().fit(data, data.y)
