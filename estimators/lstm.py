@@ -441,7 +441,10 @@ class LSTM(Estimator):
             rows.append(
                 {"epoch": epoch, "train_loss": train_loss, "val_loss": val_loss, "lr": lr_now}
             )
-            bar.set_postfix(train=f"{train_loss:.2e}", val=f"{val_loss:.2e}")
+            if len(Xv):
+                bar.set_postfix(train=f"{train_loss:.2e}", val=f"{val_loss:.2e}")
+            else:  # no validation split: no val= to show
+                bar.set_postfix(train=f"{train_loss:.2e}")
             if self.patience is not None and len(Xv) and waited >= int(self.patience):
                 break
         bar.close()

@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import json
 import math
+import warnings
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
@@ -34,11 +35,13 @@ import scipy.io
 
 from sysid._atomic import atomic_open
 from sysid.data import IOData, to_json
-from sysid.exceptions import DataFormatError
+from sysid.exceptions import DataFormatError, RecordWarning
 
 __all__ = ["load", "read_numeric_table", "save"]
 
-_FORMATS = ("npz", "csv", "mat")
+_FORMATS = ("npz", "csv", "mat", "parquet")
+#: Formats :func:`save` writes (Parquet is read only).
+_WRITTEN = ("npz", "csv", "mat")
 _CSV_MAGIC = "shaketable-sysid IOData"
 _NPZ_VERSION = "shaketable-sysid IOData 1"
 
@@ -57,6 +60,8 @@ def save(data: IOData, path: str | Path, format: str | None = None) -> Path:
     """Write ``data`` to ``path`` atomically; the format follows the suffix or ``format``."""
     path = Path(path)
     fmt = _format_of(path, format)
+    if fmt not in _WRITTEN:
+        raise ValueError(f"save() writes {list(_WRITTEN)}; {fmt} is read only")
     if fmt == "npz":
         with atomic_open(path, "wb") as fh:
             np.savez(
@@ -96,18 +101,125 @@ def save(data: IOData, path: str | Path, format: str | None = None) -> Path:
 
 
 def load(path: str | Path, format: str | None = None, **options: Any) -> IOData:
-    """Read an IOData file; ``options`` (``inputs``, ``outputs``, ``dt``) serve foreign CSVs."""
+    """Read an IOData file, or a user's measured data.
+
+    ``options`` — ``inputs`` and ``outputs`` (column or channel names) and
+    ``dt`` — serve foreign files: a CSV or a Parquet table with named
+    columns (a ``time`` column gives dt), or a MATLAB ``.mat`` file holding
+    an ``iddata``'s ``u``, ``y``, ``Ts`` (channels chosen by ``InputName`` /
+    ``OutputName``) or one variable per channel. MATLAB row vectors (1xN) and
+    arrays stored channels-by-samples are read as samples-by-channels.
+    """
     path = Path(path)
     fmt = _format_of(path, format)
     if not path.is_file():
         raise FileNotFoundError(f"no such data file: {str(path)!r}")
+    unknown = sorted(set(options) - {"inputs", "outputs", "dt"})
+    if unknown:
+        raise TypeError(f"load() got unknown options {unknown}; valid: ['dt', 'inputs', 'outputs']")
     if fmt == "csv":
         return _load_csv(path, **options)
-    if options:
-        raise TypeError(f"load() options {sorted(options)} apply to CSV files only")
+    if fmt == "parquet":
+        return _load_parquet(path, **options)
     if fmt == "npz":
+        if options:
+            raise TypeError(f"load() options {sorted(options)} do not apply to .npz files")
         return _load_npz(path)
-    return _load_mat(path)
+    return _load_mat(path, **options)
+
+
+def _samples_by_channels(a: np.ndarray, key: str, path: Path, channels: int | None) -> np.ndarray:
+    """A 2-D (samples, channels) array of a .mat variable (row vectors and transposes turned)."""
+    a = np.asarray(a)
+    if a.dtype.kind == "c":
+        raise DataFormatError(f"{path}: {key} is complex; measured data must be real")
+    try:
+        a = a.astype(np.float64)
+    except (TypeError, ValueError):
+        raise DataFormatError(f"{path}: {key} is not numeric ({a.dtype})") from None
+    if a.ndim == 1:
+        a = a[:, None]
+    if a.ndim != 2:
+        raise DataFormatError(f"{path}: {key} has shape {a.shape}; expected samples x channels")
+    rows, cols = a.shape
+    if (channels is not None and rows == channels and cols != channels) or (
+        channels is None and rows < cols
+    ):
+        if rows > 1:
+            warnings.warn(
+                f"{path}: {key} is stored {rows}x{cols}, channels in rows; read as {cols} samples "
+                f"of {rows} channels",
+                RecordWarning,
+                stacklevel=4,
+            )
+        a = a.T
+    return a
+
+
+def _load_parquet(
+    path: Path,
+    *,
+    inputs: Sequence[str] | None = None,
+    outputs: Sequence[str] | None = None,
+    dt: float | None = None,
+) -> IOData:
+    import pandas as pd
+
+    from sysid._optional import require
+
+    require("pyarrow", "reading Parquet")
+    try:
+        df = pd.read_parquet(path)
+    except Exception as exc:  # pyarrow raises several kinds for a bad file
+        raise DataFormatError(f"{path}: not a readable Parquet file ({exc})") from None
+    columns = [str(c) for c in df.columns]
+    if len(set(columns)) != len(columns):
+        raise DataFormatError(f"{path}: repeated column names {columns}")
+    return _from_columns(path, columns, df.to_numpy(dtype=np.float64), inputs, outputs, dt, 1)
+
+
+def _from_columns(
+    path: Path,
+    columns: list[str],
+    table: np.ndarray,
+    inputs: Sequence[str] | None,
+    outputs: Sequence[str] | None,
+    dt: float | None,
+    first_line: int,
+) -> IOData:
+    """IOData from named columns: the chosen inputs and outputs; dt from ``dt`` or ``time``."""
+    if inputs is None or outputs is None:
+        raise DataFormatError(
+            f"{path}: which columns are inputs and which outputs? Pass inputs=[...] and "
+            f"outputs=[...]; columns: {columns}"
+        )
+    for role, names in (("inputs", inputs), ("outputs", outputs)):
+        missing = [n for n in names if n not in columns]
+        if missing:
+            raise DataFormatError(f"{path}: {role} {missing} are not columns of {columns}")
+    t0 = 0.0
+    if "time" in columns:
+        t = table[:, columns.index("time")]
+        if t.size < 2:
+            raise DataFormatError(f"{path}: one sample only; pass dt=")
+        steps = np.diff(t)
+        step = dt if dt is not None else float(steps[0])
+        irregular = np.flatnonzero(np.abs(steps - step) > 1e-6 * abs(step) + 1e-12)
+        if irregular.size:
+            k = int(irregular[0]) + 1
+            raise DataFormatError(
+                f"{path}, row {first_line + k}: time step {steps[k - 1]:g} s differs from "
+                f"dt = {step:g} s; IOData needs uniform sampling"
+            )
+        dt = dt if dt is not None else float((t[-1] - t[0]) / (t.size - 1))
+        t0 = float(t[0])
+    elif dt is None:
+        raise DataFormatError(f"{path}: no dt given and no 'time' column to take it from; pass dt=")
+    return IOData(
+        u=table[:, [columns.index(n) for n in inputs]],
+        y=table[:, [columns.index(n) for n in outputs]],
+        dt=dt, t0=t0, input_names=list(inputs), output_names=list(outputs),
+    )  # fmt: skip
 
 
 # --------------------------------------------------------------------------- npz
@@ -153,28 +265,77 @@ def _cellstr(value: np.ndarray, key: str, path: Path) -> list[str]:
     return out
 
 
-def _load_mat(path: Path) -> IOData:
+def _ts(m: dict[str, Any], path: Path, dt: float | None) -> float:
+    if "Ts" not in m:
+        if dt is None:
+            raise DataFormatError(f"{path}: no Ts variable; pass dt=")
+        return float(dt)
+    ts = np.asarray(m["Ts"])
+    if ts.size != 1 or ts.dtype.kind not in "fiu":
+        raise DataFormatError(f"{path}: Ts must be one number (the sample interval, s); got {ts!r}")
+    value = float(ts.ravel()[0])
+    if dt is not None and dt != value:
+        raise DataFormatError(f"{path}: dt={dt} disagrees with the file's Ts = {value}")
+    return value
+
+
+def _load_mat(
+    path: Path,
+    *,
+    inputs: Sequence[str] | None = None,
+    outputs: Sequence[str] | None = None,
+    dt: float | None = None,
+) -> IOData:
     try:
         m = scipy.io.loadmat(path, squeeze_me=False, chars_as_strings=True)
     except Exception as exc:  # scipy raises several kinds for non-MAT files
         raise DataFormatError(f"{path}: not a readable MATLAB .mat file ({exc})") from None
-    missing = [k for k in ("y", "u", "Ts") if k not in m]
-    if missing:
-        raise DataFormatError(
-            f"{path}: MAT file lacks the iddata variables {missing} (needs y, u, Ts)"
-        )
+    if "u" not in m or "y" not in m:
+        # one variable per channel, named by inputs= and outputs=
+        names = [k for k in m if not k.startswith("__")]
+        if inputs is None or outputs is None:
+            raise DataFormatError(
+                f"{path}: MAT file lacks the iddata variables u and y; name the channel "
+                f"variables with inputs=[...] and outputs=[...]; variables: {names}"
+            )
+        missing = [n for n in [*inputs, *outputs] if n not in m]
+        if missing:
+            raise DataFormatError(f"{path}: variables {missing} are not in the file ({names})")
+        cols = {n: _samples_by_channels(m[n], n, path, 1) for n in [*inputs, *outputs]}
+        wide = [n for n, c in cols.items() if c.shape[1] != 1]
+        if wide:
+            raise DataFormatError(f"{path}: variables {wide} hold several channels; give vectors")
+        return IOData(
+            u=np.hstack([cols[n] for n in inputs]), y=np.hstack([cols[n] for n in outputs]),
+            dt=_ts(m, path, dt), input_names=list(inputs), output_names=list(outputs),
+        )  # fmt: skip
     in_names = _cellstr(m["InputName"], "InputName", path) if "InputName" in m else None
     out_names = _cellstr(m["OutputName"], "OutputName", path) if "OutputName" in m else None
     units: dict[str, str] = {}
-    for names, key in ((in_names, "InputUnit"), (out_names, "OutputUnit")):
-        if names is not None and key in m:
-            units.update(dict(zip(names, _cellstr(m[key], key, path), strict=False)))
+    for channel_names, key in ((in_names, "InputUnit"), (out_names, "OutputUnit")):
+        if channel_names is not None and key in m:
+            units.update(dict(zip(channel_names, _cellstr(m[key], key, path), strict=False)))
+    u = _samples_by_channels(m["u"], "u", path, len(in_names) if in_names else None)
+    y = _samples_by_channels(m["y"], "y", path, len(out_names) if out_names else None)
+    for role, chosen, known in (("inputs", inputs, in_names), ("outputs", outputs, out_names)):
+        if chosen is not None:
+            have: list[str] = known or [
+                f"{role[0]}{i + 1}" for i in range((u if role == "inputs" else y).shape[1])
+            ]
+            missing = [n for n in chosen if n not in have]
+            if missing:
+                raise DataFormatError(f"{path}: {role} {missing} are not among {have}")
+            idx = [have.index(n) for n in chosen]
+            if role == "inputs":
+                u, in_names = u[:, idx], [str(n) for n in chosen]
+            else:
+                y, out_names = y[:, idx], [str(n) for n in chosen]
     meta = json.loads(str(np.asarray(m["Notes"]).ravel()[0])) if "Notes" in m else {}
     t0 = float(np.asarray(m["Tstart"]).ravel()[0]) if "Tstart" in m else 0.0
     return IOData(
-        u=np.asarray(m["u"], dtype=np.float64),
-        y=np.asarray(m["y"], dtype=np.float64),
-        dt=float(np.asarray(m["Ts"]).ravel()[0]),
+        u=u,
+        y=y,
+        dt=_ts(m, path, dt),
         t0=t0,
         input_names=in_names,
         output_names=out_names,

@@ -125,3 +125,29 @@ def test_a_missing_optional_package_names_the_extra():
             require("no_such_mod", "this feature")
     finally:
         del _optional.EXTRAS["no_such_mod"]
+
+
+def test_the_study_bar_names_the_run_being_fitted(tmp_path, capsys):
+    path = tmp_path / "s.toml"
+    path.write_text(
+        '[study]\nname = "bar"\n[data]\nwaves = ["elcentro"]\nduration = 10.0\n'
+        '[plants.linear]\nkind = "linear"\n'
+        '[protocols.seed]\ntrain = "elcentro"\n[estimators.arx]\ntype = "arx"\n'
+    )
+    runner.run_study(load_config(path), tmp_path / "bar.sqlite", progress=True, collect=False)
+    err = capsys.readouterr().err
+    assert "fitting arx on linear/seed, delayed, clean, seed 0" in err
+
+
+def test_the_lstm_bar_shows_no_val_without_a_validation_split(capsys):
+    pytest.importorskip("torch")
+    import numpy as np
+
+    from estimators.lstm import LSTM
+    from sysid.data import IOData
+
+    rng = np.random.default_rng(0)
+    data = IOData(u=rng.standard_normal((300, 2)), y=rng.standard_normal((300, 2)), dt=0.01)
+    LSTM(epochs=2, window=50, stride=25, hidden_size=4, verbose=True).fit(data)
+    err = capsys.readouterr().err
+    assert "train=" in err and "val=" not in err

@@ -10,7 +10,7 @@ from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
 from sysid import IOData
-from sysid.exceptions import DataFormatError
+from sysid.exceptions import DataFormatError, RecordWarning
 
 
 def awkward(n=257, seed=0) -> IOData:
@@ -78,7 +78,9 @@ def test_mat_file_has_iddata_fields(tmp_path):
 def test_foreign_mat_needs_iddata_variables(tmp_path):
     path = tmp_path / "other.mat"
     scipy.io.savemat(path, {"y": np.zeros((5, 1))})
-    with pytest.raises(DataFormatError, match=r"lacks the iddata variables \['u', 'Ts'\]"):
+    with pytest.raises(
+        DataFormatError, match=r"lacks the iddata variables u and y; name the channel"
+    ):
         IOData.load(path)
     scipy.io.savemat(path, {"y": np.ones((5, 1)), "u": np.zeros((5, 1)), "Ts": 0.5})
     d = IOData.load(path)
@@ -151,3 +153,67 @@ def test_failed_write_leaves_no_file(tmp_path, monkeypatch):
     with pytest.raises(OSError, match="disk full"):
         d.save(target)
     assert list(tmp_path.iterdir()) == []
+
+
+def test_users_mat_with_row_vectors_and_chosen_channels(tmp_path):
+    # MATLAB row vectors (1xN) and a channels-by-samples array (the bugs on main)
+    t = np.arange(100) * 0.01
+    path = tmp_path / "rows.mat"
+    scipy.io.savemat(
+        path,
+        {"u": np.vstack([np.sin(t), np.cos(t)]), "y": np.sin(2 * t)[None, :], "Ts": 0.01,
+         "InputName": np.array(["acc_ref1", "acc_ref2"], dtype=object),
+         "OutputName": np.array(["acc1"], dtype=object)},
+    )  # fmt: skip
+    with pytest.warns(RecordWarning, match=r"u is stored 2x100, channels in rows"):
+        d = IOData.load(path)
+    assert d.u.shape == (100, 2) and d.y.shape == (100, 1)
+    np.testing.assert_array_equal(d.u[:, 1], np.cos(t))
+    with pytest.warns(RecordWarning):
+        one = IOData.load(path, inputs=["acc_ref2"], outputs=["acc1"])
+    assert one.input_names == ("acc_ref2",) and one.u.shape == (100, 1)
+    with pytest.warns(RecordWarning), pytest.raises(DataFormatError, match=r"inputs \['x'\]"):
+        IOData.load(path, inputs=["x"], outputs=["acc1"])
+    per_channel = tmp_path / "vars.mat"
+    scipy.io.savemat(per_channel, {"acc_ref1": np.sin(t), "acc1": np.cos(t), "Ts": 0.01})
+    d = IOData.load(per_channel, inputs=["acc_ref1"], outputs=["acc1"])
+    assert d.n_samples == 100 and d.dt == 0.01
+    bad_ts = tmp_path / "ts.mat"
+    scipy.io.savemat(bad_ts, {"u": np.zeros((5, 1)), "y": np.zeros((5, 1)), "Ts": [0.1, 0.2]})
+    with pytest.raises(DataFormatError, match="Ts must be one number"):
+        IOData.load(bad_ts)
+
+
+def test_users_parquet_with_chosen_columns(tmp_path):
+    pd = pytest.importorskip("pandas")
+    pytest.importorskip("pyarrow")
+    t = np.arange(50) * 0.02
+    df = pd.DataFrame({"time": t, "acc_ref1": np.sin(t), "acc_ref2": np.cos(t), "acc1": t})
+    path = tmp_path / "run.parquet"
+    df.to_parquet(path)
+    d = IOData.load(path, inputs=["acc_ref1", "acc_ref2"], outputs=["acc1"])
+    assert d.dt == pytest.approx(0.02) and d.input_names == ("acc_ref1", "acc_ref2")
+    np.testing.assert_array_equal(d.y[:, 0], t)
+    with pytest.raises(DataFormatError, match="which columns are inputs"):
+        IOData.load(path)
+    with pytest.raises(ValueError, match="is read only"):
+        d.save(tmp_path / "out.parquet")
+
+
+def test_sysid_fit_on_a_users_csv_with_chosen_columns(tmp_path, capsys):
+    from sysid.cli import main
+
+    rng = np.random.default_rng(1)
+    u = rng.standard_normal((400, 2))
+    y = np.zeros((400, 1))
+    for k in range(1, 400):
+        y[k] = 0.5 * y[k - 1] + u[k - 1, 0] - 0.3 * u[k - 1, 1]
+    path = tmp_path / "mine.csv"
+    table = np.column_stack([0.01 * np.arange(400), u, y, np.zeros(400)]).tolist()
+    rows = "\n".join(",".join(map(repr, row)) for row in table)
+    path.write_text(f"time,acc_ref1,acc_ref2,acc1,unused\n{rows}\n")
+    code = main(["fit", "--estimator", "arx", "--data", str(path), "--inputs", "acc_ref1,acc_ref2",
+                 "--outputs", "acc1", "--split", "0.5", "--na", "1", "--nb", "1"])  # fmt: skip
+    captured = capsys.readouterr()
+    assert code == 0, captured.err
+    assert "acc1" in captured.out and "simulation" in captured.out

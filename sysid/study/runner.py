@@ -532,8 +532,21 @@ def _warm_up(cls: type, n_inputs: int, n_outputs: int) -> float:
     return _WARM[key]
 
 
-def _serial(todo: Sequence[RunSpec]) -> Iterator[dict[str, Any]]:
+def _label(spec: RunSpec) -> str:
+    """``estimator on plant/protocol, SNR, seed``: what a progress bar says a run is."""
+    snr = "clean" if spec.snr_db is None else f"{spec.snr_db:g} dB"
+    return (
+        f"{spec.estimator['name']} on {spec.plant['name']}/{spec.protocol['name']}, "
+        f"{spec.excitation}, {snr}, seed {spec.seed}"
+    )
+
+
+def _serial(
+    todo: Sequence[RunSpec], on_start: Callable[[RunSpec], None] | None = None
+) -> Iterator[dict[str, Any]]:
     for spec in todo:
+        if on_start is not None:
+            on_start(spec)
         yield execute(spec)
 
 
@@ -628,7 +641,8 @@ def run_study(
         if scheduler:
             results = _dask(todo, scheduler)
         elif jobs == 1 or len(todo) <= 1:
-            results = _serial(todo)
+            # the bar names the run being fitted, so that it says something during a long fit
+            results = _serial(todo, lambda spec: bar.set_postfix_str(f"fitting {_label(spec)}"))
         else:
             results = _joblib(todo, jobs)
         bar = tqdm(
@@ -656,6 +670,7 @@ def run_study(
                 res["predict_seconds"],
                 res["warnings"],
             )
+            bar.set_postfix_str(f"done {_label(spec)}", refresh=False)
             bar.update()
         bar.close()
         out = db.results(hashes=[s.hash for s in specs]) if collect else pd.DataFrame()
