@@ -37,6 +37,7 @@ from plants.parameters import (
     TableParameters,
     with_overrides,
 )
+from sysid import lti
 from sysid.data import IOData
 from sysid.plant import Plant
 
@@ -396,8 +397,10 @@ class DualTable(PlantSimulation):
     def frequency_response(self, freqs_hz: ArrayLike, output: str = "acceleration") -> np.ndarray:
         """Complex ``G(j2πf)`` of :meth:`transfer_matrix`, shape (F, 2, 2)."""
         f = np.atleast_1d(np.asarray(freqs_hz, dtype=float))
-        resp = self.transfer_matrix(output).frequency_response(2 * np.pi * f)
-        return np.moveaxis(np.asarray(resp.frdata), -1, 0)
+        sys_ = self.transfer_matrix(output)
+        # directly on a balanced realisation: python-control's evaluation depends on
+        # whether slycot is installed, and loses this badly scaled model when it is
+        return lti.state_space_response(sys_.A, sys_.B, sys_.C, sys_.D, 2j * np.pi * f)
 
     def recorded_frequency_response(
         self, freqs_hz: ArrayLike, dt: float, *, antialias: bool = True
@@ -411,8 +414,7 @@ class DualTable(PlantSimulation):
         """
         Ad, Bd, C, D = self.discretize(dt, ("acc1", "acc2"), antialias=antialias)
         z = np.exp(2j * np.pi * np.atleast_1d(np.asarray(freqs_hz, dtype=float)) * dt)
-        eye = np.eye(Ad.shape[0])
-        return np.array([C @ np.linalg.solve(zk * eye - Ad, Bd) + D for zk in z])
+        return lti.state_space_response(Ad, Bd, C, D, z)
 
     def loop_transfer(self, table: int = 1) -> control.StateSpace:
         """Loop transfer function of table ``table``'s loop, cut at its valve command.

@@ -37,6 +37,7 @@ import scipy.optimize
 
 from plants.dual_table import DualTable, UnstableClosedLoopError
 from plants.parameters import ControllerGains, SpecimenParameters, TableParameters
+from sysid import lti
 
 __all__ = ["Performance", "feedforward_inversion", "performance", "tune_controller"]
 
@@ -100,7 +101,8 @@ def _sync_db(plant: DualTable, freqs: np.ndarray) -> np.ndarray:
 def _margins(plant: DualTable, freqs: np.ndarray) -> tuple[float, float]:
     worst_gm, worst_pm = math.inf, math.inf
     for table in (1, 2) if not plant.symmetric else (1,):
-        L = plant.loop_transfer(table).frequency_response(2 * np.pi * freqs).frdata[0, 0]
+        loop = plant.loop_transfer(table)
+        L = lti.state_space_response(loop.A, loop.B, loop.C, loop.D, 2j * np.pi * freqs)[:, 0, 0]
         gm, pm = control.stability_margins(control.frd(L, 2 * np.pi * freqs))[:2]
         gm_db = 20 * math.log10(gm) if np.isfinite(gm) and gm > 0 else math.inf
         worst_gm = min(worst_gm, gm_db)

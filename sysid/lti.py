@@ -30,6 +30,7 @@ __all__ = [
     "predict",
     "simulate",
     "state_space_matrices",
+    "state_space_response",
 ]
 
 
@@ -246,3 +247,40 @@ def modes(A: np.ndarray, B: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarr
     damping = -s.real / np.abs(s)
     order = np.argsort(freqs)
     return freqs[order], damping[order]
+
+
+def state_space_response(
+    A: np.ndarray, B: np.ndarray, C: np.ndarray, D: np.ndarray, points: np.ndarray
+) -> np.ndarray:
+    """``C (pI - A)⁻¹ B + D`` at each complex point ``p`` (``s = jω`` or ``z = e^{jωdt}``).
+
+    Evaluated directly on a balanced realisation (``scipy.linalg.matrix_balance``:
+    a diagonal similarity that equalises row and column norms), one LU solve
+    per point. The result does not depend on what else is installed: the
+    dual table's model has ‖A‖ ≈ 10¹⁰ (hydraulic stiffness next to metres),
+    and python-control's evaluation with slycot installed (``tb05ad``) loses
+    it (``|G12|`` at 4 Hz 0.028 instead of 0.104). Returns shape (F, ny, nu).
+    """
+    import scipy.linalg
+
+    A = np.asarray(A, dtype=np.float64)
+    B = np.asarray(B, dtype=np.float64)
+    C = np.asarray(C, dtype=np.float64)
+    D = np.asarray(D, dtype=np.float64)
+    n = A.shape[0]
+    shapes_ok = A.shape == (n, n) and B.shape[0] == n and C.shape[1] == n
+    if not shapes_ok or D.shape != (C.shape[0], B.shape[1]):
+        raise ValueError(
+            f"state_space_response: shapes A {A.shape}, B {B.shape}, C {C.shape}, D {D.shape} "
+            "do not make a state-space model"
+        )
+    _, (scale, _) = scipy.linalg.matrix_balance(A, permute=False, separate=True)
+    Ab = A * (1.0 / scale)[:, None] * scale[None, :]
+    Bb = B / scale[:, None]
+    Cb = C * scale[None, :]
+    points = np.atleast_1d(np.asarray(points, dtype=complex))
+    eye = np.eye(n)
+    out = np.empty((points.size, C.shape[0], B.shape[1]), dtype=complex)
+    for k, p in enumerate(points):
+        out[k] = Cb @ np.linalg.solve(p * eye - Ab, Bb) + D
+    return out

@@ -5,6 +5,8 @@ from __future__ import annotations
 import importlib.util
 from pathlib import Path
 
+import pytest
+
 DOCS = Path(__file__).resolve().parents[1] / "docs"
 
 
@@ -47,6 +49,7 @@ def test_outputs_follow_their_own_block():
     )
 
 
+@pytest.mark.slow
 def test_model_structures_tutorial_runs_and_makes_its_figures(tmp_path):
     """The page's claims are asserts in its blocks: the ARX bias, IV4/OE/BJ consistency,
     OE and N4SID beating ARX on the noisy dual table, the singular delayed-copy inputs."""

@@ -2,6 +2,10 @@
 
 from __future__ import annotations
 
+import json
+import subprocess
+import sys
+
 import control
 import numpy as np
 import pytest
@@ -15,7 +19,7 @@ from plants import (
 )
 from plants.closed_form import eq12_response
 from plants.tuning import feedforward_inversion, performance, tune_controller
-from sysid import metrics
+from sysid import lti, metrics
 
 FREQS = np.logspace(-1.5, 2.5, 60)
 
@@ -57,7 +61,11 @@ def test_transfer_matrix_is_eq13(plant):
     G = plant.transfer_matrix()
     assert isinstance(G, control.StateSpace) and G.isctime()
     assert G.output_labels == ["a1", "a2"] and G.input_labels == ["ref1", "ref2"]
-    np.testing.assert_allclose(G(2j * np.pi * 5.0), plant.frequency_response([5.0])[0])
+    # evaluated from the realisation's matrices (python-control's own G(s) depends on slycot)
+    np.testing.assert_allclose(
+        lti.state_space_response(G.A, G.B, G.C, G.D, [2j * np.pi * 5.0])[0],
+        plant.frequency_response([5.0])[0],
+    )
     assert plant.transfer_matrix("measured").output_labels == ["acc1", "acc2"]
     with pytest.raises(ValueError, match="'acceleration' or 'measured'"):
         plant.transfer_matrix("force")
@@ -103,9 +111,10 @@ def test_loop_margins_for_asymmetric_tables():
     assert not p.symmetric
     G = p.frequency_response([2.0, 10.0])
     assert not np.allclose(G[:, 0, 0], G[:, 1, 1])
-    gm, pm = control.stability_margins(
-        p.loop_transfer(2).frequency_response(2 * np.pi * np.logspace(-1, 2.3, 300))
-    )[:2]
+    w = 2 * np.pi * np.logspace(-1, 2.3, 300)
+    loop = p.loop_transfer(2)
+    L = lti.state_space_response(loop.A, loop.B, loop.C, loop.D, 1j * w)[:, 0, 0]
+    gm, pm = control.stability_margins(control.frd(L, w))[:2]
     assert gm > 1 and pm > 30
 
 
@@ -182,3 +191,51 @@ def test_unstable_closed_loop_shows_its_poles():
         DualTable(controller=ControllerGains(k_a=0.5))
     with pytest.raises(TypeError, match="table must be a TableParameters"):
         DualTable(table="big")
+
+
+@pytest.mark.parametrize("f_hz", [0.5, 4.0, 12.5])
+def test_recorded_response_equals_the_time_domain_measurement(plant, f_hz):
+    """The sampled plant's frequency response is what a sine test on its simulation measures.
+
+    Holds with and without slycot: the evaluation is the toolkit's own, on a
+    balanced realisation (issue 14); the dev extra installs slycot, so this runs
+    on the path that failed on main.
+    """
+    dt, settle, window = 0.01, 30.0, 20.0
+    n0, nw = round(settle / dt), round(window / dt)
+    t = np.arange(n0 + nw) * dt
+    G = plant.recorded_frequency_response([f_hz], dt)[0]
+    for j in range(2):
+        u = np.zeros((t.size, 2))
+        u[:, j] = np.sin(2 * np.pi * f_hz * t)
+        y = plant.simulate(u, dt).y[n0:]
+        # an integer number of periods in the window: one DFT bin, no leakage
+        e = np.exp(-2j * np.pi * f_hz * t[n0:])
+        measured = (y * e[:, None]).sum(axis=0) / (u[n0:, j] * e).sum()
+        np.testing.assert_allclose(measured, G[:, j], rtol=1e-6, atol=1e-9)
+
+
+@pytest.mark.slow
+def test_frequency_response_is_the_same_with_and_without_slycot(plant):
+    # the numbers main got with slycot installed: |G12(4 Hz)| 0.028 (true 0.104), DC gain 0.32
+    G = plant.frequency_response([4.0, 1e-6])
+    assert abs(G[0, 0, 1]) == pytest.approx(0.104, abs=0.002)
+    assert abs(G[1, 0, 0]) < 1e-6  # acceleration at DC: zero
+    _, G12 = eq12_response(plant.table1, plant.specimen, plant.gains1, np.array([4.0]))
+    np.testing.assert_allclose(G[0, 0, 1], G12[0], rtol=1e-6)
+    # the same numbers in a process where slycot cannot be imported (python-control's other path)
+    code = (
+        "import sys; sys.modules['slycot'] = None\n"
+        "import numpy as np, json\n"
+        "from plants import DualTable\n"
+        "p = DualTable()\n"
+        "G = p.frequency_response([0.5, 4.0]); R = p.recorded_frequency_response([4.0], 0.01)\n"
+        "print(json.dumps([G.real.tolist(), G.imag.tolist(), R.real.tolist(), R.imag.tolist()]))"
+    )
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    gr, gi, rr, ri = (np.array(v) for v in json.loads(done.stdout))
+    here = plant.frequency_response([0.5, 4.0])
+    np.testing.assert_allclose(gr + 1j * gi, here, rtol=1e-12, atol=1e-15)
+    np.testing.assert_allclose(
+        rr + 1j * ri, plant.recorded_frequency_response([4.0], 0.01), rtol=1e-12, atol=1e-15
+    )

@@ -192,6 +192,7 @@ def test_orders_past_the_rank_limit_give_the_exact_model(designed):
     assert "lstsq (rank 38 of 40)" in model.summary()
 
 
+@pytest.mark.slow
 def test_the_order_sweep_reaches_the_exact_model_without_solver_options(designed):
     fit, val = designed
     with warnings.catch_warnings():
