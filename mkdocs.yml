@@ -7,6 +7,7 @@ exclude_docs: |
   hooks/
 hooks:
   - docs/hooks/tutorials.py
+  - docs/hooks/math.py
 
 theme:
   name: material
@@ -31,6 +32,7 @@ nav:
       - Waves: api/waves.md
       - Metrics: api/metrics.md
       - Frequency response: api/frequency.md
+      - Plots: api/plot.md
       - Studies and reports: api/study.md
 
 plugins:

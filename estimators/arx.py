@@ -32,6 +32,7 @@ import scipy.stats
 from estimators.least_squares import SOLVERS, LeastSquaresSolution, solve_least_squares
 from estimators.polynomial import PolynomialModel
 from estimators.regressor import ARXStructure, check_rows, structure_size
+from sysid import lti
 from sysid.data import IOData
 from sysid.diagnostics import ljung_box
 from sysid.exceptions import OrderLimitError
@@ -262,6 +263,36 @@ class ARX(PolynomialModel):
         return int(best["na"]), int(best["nb"]), int(self.nk)
 
     # -------------------------------------------------------------- results
+    def frequency_response_band(
+        self, freqs_hz: Any, level: float = 0.95, n_samples: int = 400, seed: int = 0
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Magnitude bounds of the frequency response from the parameter covariance.
+
+        θ is drawn ``n_samples`` times from N(θ̂, σ² (ΦᵀΦ)⁻¹) per output (the
+        covariance of :meth:`ARXResult.cov_params`), and the ``level``
+        central interval of |G(e^{jωdt})| over the draws is returned as
+        ``(lower, upper)``, each (F, ny, nu). Seeded: the same call, the same band.
+        """
+        self._check_fitted()
+        if not 0 < level < 1:
+            raise ValueError(f"level must be in (0, 1); got {level!r}")
+        freqs = np.atleast_1d(np.asarray(freqs_hz, dtype=float))
+        rng = np.random.default_rng(seed)
+        res = self.result_
+        draws = np.repeat(self.theta_[None], n_samples, axis=0)
+        for i in range(self.theta_.shape[1]):
+            cols, sol = res._group_of(i)
+            cov = res.sigma2[i] * sol.gram_inverse()
+            draws[:, cols, i] = rng.multivariate_normal(
+                self.theta_[cols, i], cov, size=n_samples, method="eigh"
+            )
+        mags = np.empty((n_samples, freqs.size, self.n_outputs_, self.n_inputs_))
+        for k in range(n_samples):
+            A, B = self.structure_.polynomials(draws[k])
+            mags[k] = np.abs(lti.frequency_response(A, B, freqs, self.dt_))
+        tail = 50 * (1 - level)
+        return np.percentile(mags, tail, axis=0), np.percentile(mags, 100 - tail, axis=0)
+
     def summary(self) -> str:
         """A readable table of the estimates and fit statistics (see :class:`ARXResult`).
 

@@ -121,7 +121,12 @@ class PolynomialModel(LTIModel):
         return lti.predict(A, B, data.u, data.y, horizon, k0=self.structure_.k0)
 
     def to_state_space(self) -> control.StateSpace:
-        """The model as a python-control discrete-time state-space system (``dt`` set)."""
+        """The model as a python-control discrete-time state-space system (``dt`` set).
+
+        Use this form to simulate a MIMO model with python-control
+        (``control.forced_response(model.to_state_space(), U=u.T)``): it works
+        with or without slycot.
+        """
         self._check_fitted()
         F, G, H, D = lti.state_space_matrices(self.A_, self.B_)
         return control.ss(
@@ -129,7 +134,12 @@ class PolynomialModel(LTIModel):
         )
 
     def to_control(self) -> control.TransferFunction:
-        """The model ``A(z)⁻¹B(z)`` as a python-control discrete-time transfer-function matrix."""
+        """The model ``A(z)⁻¹B(z)`` as a python-control discrete-time transfer-function matrix.
+
+        For inspection (``tf.num``, ``tf.den``, printing). python-control
+        simulates a MIMO transfer function only by converting it back to state
+        space, which needs slycot; to simulate, use :meth:`to_state_space`.
+        """
         tf = control.ss2tf(self.to_state_space())
         return control.tf(
             tf.num,

@@ -65,3 +65,18 @@ def test_model_structures_tutorial_runs_and_makes_its_figures(tmp_path):
         assert (tmp_path / "figures" / name).stat().st_size > 1000
         assert f"figures/{name}" in page
     assert ns["errors"]["OE(5,5)"] < ns["errors"]["ARX(5,5)"]
+
+
+def test_equations_are_drawn_offline_as_svg():
+    spec = importlib.util.spec_from_file_location("math_hook", DOCS / "hooks" / "math.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    page = (DOCS / "tutorial" / "car_identification.md").read_text(encoding="utf-8")
+    n = page.count("\n$$\n") // 2
+    assert n >= 6  # Eqs. 14-16, the regressor, the normal equations, the two predictions
+    out = module.convert(page)
+    assert out.count('<div class="math"><svg role="img" aria-label=') == n
+    assert "\n$$\n" not in out
+    assert 'aria-label="\\Phi^{T}\\Phi\\,\\hat{\\theta} = \\Phi^{T} Y' in out
+    code = "```python\nx = '$$'\n```\n$$\n\\alpha\n$$\n"
+    assert module.convert(code).startswith("```python\nx = '$$'\n```")

@@ -1,0 +1,109 @@
+"""The plots as an API (sysid.plot): what they compute is right, what they draw says it."""
+
+from __future__ import annotations
+
+import warnings
+
+import numpy as np
+import pytest
+
+from estimators.arx import ARX
+from plants.synthetic import coupled_pair
+from sysid import metrics, plot
+
+
+@pytest.fixture(scope="module")
+def system():
+    plant = coupled_pair()
+    rng = np.random.default_rng(11)
+    fit = plant.simulate(rng.standard_normal((3000, 2)), noise_std=0.05, seed=1)
+    test = plant.simulate(rng.standard_normal((1500, 2)), noise_std=0.05, seed=2)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        good = ARX(na=2, nb=2, nk=1).fit(fit)
+        poor = ARX(na=1, nb=1, nk=1).fit(fit)
+    return plant, fit, test, good, poor
+
+
+def _labels(fig):
+    return [t.get_text() for leg in fig.legends for t in leg.get_texts()] + [
+        t.get_text() for ax in fig.axes if ax.get_legend() for t in ax.get_legend().get_texts()
+    ]
+
+
+def test_compare_puts_the_fit_in_the_legend_and_zooms(system):
+    _, _, test, good, poor = system
+    response = plot.compare_response(test, good, poor)
+    yhat, fit = response[repr(good)]
+    k0 = good.n_initial_
+    np.testing.assert_allclose(fit, metrics.fit_percent(test.y[k0:], yhat[k0:]))
+    assert fit.min() > response[repr(poor)][1].max()  # the true order fits better
+    fig = plot.compare(test, good, poor, names=["ARX(2,2)", "ARX(1,1)"], window=(2.0, 4.0))
+    labels = _labels(fig)
+    assert f"ARX(2,2): fit {fit[0]:.1f} %" in labels
+    xdata = fig.axes[0].lines[0].get_xdata()
+    assert xdata.min() >= 2.0 and xdata.max() <= 4.0
+    with pytest.raises(ValueError, match="holds no samples"):
+        plot.compare(test, good, window=(1e6, 2e6))
+
+
+def test_resid_is_white_for_the_true_order_and_not_for_a_wrong_one(system):
+    _, _, test, good, poor = system
+    r = plot.resid_response(good, test, max_lag=20)
+    bound = float(r["bound"])
+    np.testing.assert_allclose(r["auto"][0], 1.0)
+    outside = np.mean(np.abs(r["auto"][1:]) > bound)
+    assert outside < 0.1
+    assert np.mean(np.abs(r["cross"]) > bound) < 0.1
+    bad = plot.resid_response(poor, test, max_lag=20)
+    assert np.abs(bad["auto"][1]).max() > 3 * bound or np.abs(bad["cross"]).max() > 3 * bound
+    fig = plot.resid(good, test, max_lag=20)
+    assert len(fig.axes) == 2 * 3
+
+
+def test_step_is_the_running_sum_of_the_impulse_and_ends_at_the_dc_gain(system):
+    _, _, _, good, _ = system
+    t, S = plot.step_response(good, duration=10.0)
+    _, H = plot.impulse_response(good, duration=10.0)
+    np.testing.assert_allclose(np.cumsum(H, axis=0) * good.dt_, S, atol=1e-12)
+    dc = good.frequency_response([0.0])[0].real
+    np.testing.assert_allclose(S[-1], dc, rtol=1e-6)
+    assert t[0] == 0.0 and t[1] == pytest.approx(good.dt_)
+
+
+def test_bode_draws_every_path_with_the_covariance_band(system):
+    plant, fit, _, good, _ = system
+    freqs = np.linspace(0.5, 40, 60)
+    lo, hi = good.frequency_response_band(freqs, level=0.95)
+    true = np.abs(plant.true_frequency_response(freqs, plant.dt))
+    # the band is from the data's noise: it holds the true response at nearly every frequency
+    assert np.mean((true >= lo) & (true <= hi)) > 0.85
+    assert np.all(hi >= lo)
+    fig = plot.bode(good, names=["ARX"], freqs_hz=freqs, data=fit,
+                    true=plant.true_frequency_response(freqs, plant.dt))  # fmt: skip
+    assert len(fig.axes) == 2 * 2 * 2
+    labels = _labels(fig)
+    assert "ARX: 95% band (parameter covariance)" in labels
+    assert "measured (H1) with its band" in labels
+
+
+def test_pzmap_counts_the_poles(system):
+    _, _, _, good, _ = system
+    fig = plot.pzmap(good, names=["ARX"])
+    n = len(good.poles_)
+    assert _labels(fig) == [f"ARX: {n} poles, 0 outside"]
+
+
+@pytest.mark.parametrize("suffix, magic", [(".png", b"\x89PNG"), (".svg", b"<?xml"),
+                                           (".pdf", b"%PDF")])  # fmt: skip
+def test_save_writes_png_svg_and_pdf(system, tmp_path, suffix, magic):
+    _, _, test, good, _ = system
+    path = plot.save(plot.step(good), tmp_path / f"step{suffix}")
+    assert path.read_bytes().startswith(magic)
+
+
+def test_save_refuses_other_formats(system, tmp_path):
+    _, _, _, good, _ = system
+    with pytest.raises(ValueError, match=r"must end in one of \['.png', '.svg', '.pdf'\]"):
+        plot.save(plot.pzmap(good), tmp_path / "x.jpg")
+    assert not list(tmp_path.iterdir())
