@@ -97,7 +97,7 @@ def test_pzmap_counts_the_poles(system):
 @pytest.mark.parametrize("suffix, magic", [(".png", b"\x89PNG"), (".svg", b"<?xml"),
                                            (".pdf", b"%PDF")])  # fmt: skip
 def test_save_writes_png_svg_and_pdf(system, tmp_path, suffix, magic):
-    _, _, test, good, _ = system
+    _, _, _, good, _ = system
     path = plot.save(plot.step(good), tmp_path / f"step{suffix}")
     assert path.read_bytes().startswith(magic)
 
