@@ -207,7 +207,7 @@ def _cmd_results(args: argparse.Namespace, extra: Sequence[str]) -> int:
 def _cmd_report(args: argparse.Namespace, extra: Sequence[str]) -> int:
     from sysid.report import write_report
 
-    for p in write_report(args.results, args.out, study=args.study):
+    for p in write_report(args.results, args.out, study=args.study, figure_format=args.format):
         print(f"wrote {p}")
     return 0
 
@@ -439,6 +439,9 @@ def build_parser() -> argparse.ArgumentParser:
     rpt.add_argument("results", help="results store (SQLite)")
     rpt.add_argument("--out", default="reports", help="output folder (default: reports)")
     rpt.add_argument("--study", default=None, help="the study (when the store holds several)")
+    rpt.add_argument(
+        "--format", default="png", choices=["png", "svg", "pdf"], help="figure format (default png)"
+    )
     rpt.set_defaults(func=_cmd_report, extra_ok=False)
 
     rep = sub.add_parser(

@@ -196,8 +196,11 @@ def test_study_from_files_to_a_report_with_the_cli(record_files, tmp_path, capsy
     config = _config(record_files)
     store = tmp_path / "cli.sqlite"
     assert main(["study", "run", str(config), "--store", str(store), "--no-progress"]) == 0
-    assert main(["report", str(store), "--out", str(tmp_path / "out")]) == 0
-    assert (tmp_path / "out" / "own.md").exists()
+    assert main(["report", str(store), "--out", str(tmp_path / "out"), "--format", "svg"]) == 0
+    page = (tmp_path / "out" / "own.md").read_text()
+    svgs = sorted((tmp_path / "out" / "figures").glob("own_*.svg"))
+    assert svgs and all(f"figures/{p.name}" in page for p in svgs)
+    assert svgs[0].read_bytes().startswith(b"<?xml")
 
 
 @pytest.mark.parametrize("kind", ["at2", "csv", "txt"])

@@ -52,24 +52,42 @@ def overlay_plot(
     names: Sequence[str],
     k0: int = 10,
     colors: Mapping[str, str] | None = None,
+    zoom_s: float = 3.0,
 ) -> Figure:
-    """Actual vs predicted (free-run simulation) per output, with each prediction's error."""
+    """Actual vs predicted (free-run simulation) per output, with each prediction's error.
+
+    Left: the whole test half. Right: ``zoom_s`` seconds around the largest
+    measured value, where the traces can be told apart. The legend gives each
+    prediction's fit (100 (1 − ‖y − ŷ‖/‖y − ȳ‖), %, over the whole half).
+    """
+    from sysid import metrics
+
     ny = y.shape[1]
-    fig = Figure(figsize=(10, 2.8 * ny), layout="constrained")
-    axes = fig.subplots(ny, 1, sharex=True, squeeze=False)[:, 0]
+    fig = Figure(figsize=(12, 2.8 * ny), layout="constrained")
+    axes = fig.subplots(ny, 2, squeeze=False, width_ratios=[2.2, 1])
     s = slice(k0, None)
     palette = _colors(list(preds), colors)
-    for i, ax in enumerate(axes):
-        ax.plot(t[s], y[s, i], color="0.1", lw=1.1, label="Actual Result")
-        for color, (name, yhat) in zip(palette, preds.items(), strict=True):
-            ax.plot(t[s], yhat[s, i], color=color, lw=0.8, ls="--", label=f"Forecast: {name}")
-            ax.plot(
-                t[s], y[s, i] - yhat[s, i], color=color, lw=0.6, alpha=0.6, label=f"Error: {name}"
-            )
-        ax.set_ylabel(f"{names[i]} [m/s²]")
-        ax.grid(alpha=0.3)
-    axes[0].legend(fontsize=7, ncol=3, loc="upper right")
-    axes[-1].set_xlabel("time [s]")
+    for i in range(ny):
+        peak = k0 + int(np.argmax(np.abs(y[s, i])))
+        half = zoom_s / 2
+        near = (t >= t[peak] - half) & (t <= t[peak] + half)
+        near[:k0] = False
+        for ax, keep in ((axes[i, 0], slice(k0, None)), (axes[i, 1], near)):
+            ax.plot(t[keep], y[keep, i], color="0.1", lw=1.1, label="Actual Result")
+            for color, (name, yhat) in zip(palette, preds.items(), strict=True):
+                fit = float(np.atleast_1d(metrics.fit_percent(y[s, i], yhat[s, i]))[0])
+                ax.plot(t[keep], yhat[keep, i], color=color, lw=0.8, ls="--",
+                        label=f"Forecast: {name} (fit {fit:.1f} %)")  # fmt: skip
+                ax.plot(t[keep], y[keep, i] - yhat[keep, i], color=color, lw=0.6, alpha=0.6,
+                        label=f"Error: {name}")  # fmt: skip
+            ax.grid(alpha=0.3)
+        axes[i, 0].axvspan(t[near][0], t[near][-1], color="tab:orange", alpha=0.1)
+        axes[i, 0].set_ylabel(f"{names[i]} [m/s²]")
+        axes[i, 1].set_title(f"zoom: {zoom_s:g} s around the peak", fontsize=8)
+    handles, labels = axes[0, 0].get_legend_handles_labels()
+    fig.legend(handles, labels, loc="outside lower center", ncol=3, fontsize=7)
+    for ax in axes[-1]:
+        ax.set_xlabel("time [s]")
     fig.suptitle(f"{wave_label(wave)}: test half, free-run simulation")
     return fig
 

@@ -568,11 +568,20 @@ def write_report(
     study: str | None = None,
     name: str | None = None,
     runs: Iterable[str] | None = None,
+    figure_format: str = "png",
 ) -> list[Path]:
     """Write the report of ``study`` from ``store`` under ``out``; return the paths written.
 
-    ``runs``: as for :func:`compute_report`.
+    ``runs``: as for :func:`compute_report`. ``figure_format``: ``png`` (the
+    default; a figure drawn from unchanged data is not redrawn), ``svg`` or
+    ``pdf`` (vector figures for a paper, drawn every time).
     """
+    from sysid import plot
+
+    if figure_format not in plot.FORMATS:
+        raise ValueError(
+            f"figure_format must be one of {list(plot.FORMATS)}; got {figure_format!r}"
+        )
     report = compute_report(store, study, name, runs)
     out = Path(out)
     paths: list[Path] = []
@@ -598,10 +607,13 @@ def write_report(
             f"Seed's Supplementary Table 2 layout: {est.upper()}, {report.main_plant} plant, "
             f"{report.main_protocol} protocol (simulation, test halves)",
         )
-    fig_paths = {
-        key: save_cached(spec.draw, out / "figures" / f"{report.name}_{_file(key)}.png", spec.key)
-        for key, spec in report.figures.items()
-    }
+    fig_paths = {}
+    for key, spec in report.figures.items():
+        path = out / "figures" / f"{report.name}_{_file(key)}.{figure_format}"
+        if figure_format == "png":
+            fig_paths[key] = save_cached(spec.draw, path, spec.key)
+        else:
+            fig_paths[key] = plot.save(spec.draw(), path)
     paths += list(fig_paths.values())
     page = out / f"{report.name}.md"
     atomic_write_text(page, _page(report, fig_paths, out))
