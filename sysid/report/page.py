@@ -718,6 +718,7 @@ def _page(report: StudyReport, fig_paths: dict[str, Path], out: Path) -> str:
     test_lines = [f"* test `{t['name']}`: {_test_label(t)}" for t in tests]
     warn = sorted({w for ws in runs["warnings"] for w in ws})
     fit_times = runs.groupby("estimator", sort=False)["fit_seconds"].median()
+    compile_s = float(sum(spec.get("compile_seconds", 0.0) or 0.0 for spec in runs["spec"]))
     noise = ", ".join(dict.fromkeys(cond.noise_label(s) for s in runs["snr_db"]))
     primary = tests[0]["name"] if tests else "test"
     flag_text = "; ".join(f"**{k}** {v}" for k, v in cond.FLAG_WORDS.items())
@@ -818,9 +819,11 @@ def _page(report: StudyReport, fig_paths: dict[str, Path], out: Path) -> str:
         "",
         markdown.table(tables["orders"], index=False),
         "",
-        "Median fit time per run (compilation included where a kernel compiles on first use): "
+        "Median fit time per run: "
         + ", ".join(f"{e} {t:.3g} s" for e, t in fit_times.items())
-        + ".",
+        + f". No fit time includes compilation: compiled (numba) kernels were compiled or loaded "
+        f"from their cache before the first timed fit of each process, {compile_s:.3g} s in all "
+        "(stored per run as `compile_seconds`).",
         "",
         "## The seed's Supplementary Table 2, side by side",
         "",
