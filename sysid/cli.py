@@ -166,14 +166,21 @@ def _cmd_study_run(args: argparse.Namespace, extra: Sequence[str]) -> int:
 
     cfg = load_config(args.config)
     results = run_study(
-        cfg, args.store, n_jobs=args.n_jobs, scheduler=args.scheduler, progress=not args.no_progress
-    )
+        cfg, args.store, n_jobs=args.n_jobs, scheduler=args.scheduler,
+        progress=not args.no_progress, retry_failed=args.retry_failed,
+    )  # fmt: skip
     runs = results["config_hash"].nunique()
     print(
         f"study {cfg.name!r}: {runs} runs in {args.store} "
         f"({results.attrs['executed']} executed now, "
         f"{runs - results.attrs['executed']} from the store), {len(results)} result rows"
     )
+    failed = results.attrs.get("failed", [])
+    if failed:
+        print(
+            f"{len(failed)} runs failed (see 'sysid results list --store {args.store}'; "
+            "--retry-failed runs them again)"
+        )
     return 0
 
 
@@ -182,7 +189,7 @@ def _cmd_results(args: argparse.Namespace, extra: Sequence[str]) -> int:
 
     from sysid.study import ResultsStore
 
-    with ResultsStore(args.store) as db:
+    with ResultsStore(args.store, create=False) as db:
         if args.results_command == "list":
             runs = db.runs()
             if runs.empty:
@@ -195,9 +202,13 @@ def _cmd_results(args: argparse.Namespace, extra: Sequence[str]) -> int:
                 "estimator": runs["spec"].map(lambda s: s["estimator"]["name"]),
                 "seed": runs["spec"].map(lambda s: s["seed"]),
                 "fit s": runs["fit_seconds"].round(3),
+                "status": runs["spec"].map(lambda s: s.get("status", "ok")),
                 "hash": runs["config_hash"],
             })  # fmt: skip
             print(table.to_string(index=False))
+            errors = runs[table["status"] == "failed"]
+            for _, row in errors.iterrows():
+                print(f"failed {row['config_hash']}: {row['spec'].get('error', '')}")
         else:
             path = db.export(args.out, study=args.study)
             print(f"wrote {path}")
@@ -422,6 +433,9 @@ def build_parser() -> argparse.ArgumentParser:
         "--scheduler", default=None, help="Dask scheduler address, e.g. tcp://host:8786"
     )
     srun.add_argument("--no-progress", action="store_true", help="no progress bar")
+    srun.add_argument(
+        "--retry-failed", action="store_true", help="run again the runs stored as failed"
+    )
     srun.set_defaults(func=_cmd_study_run, extra_ok=False)
 
     res = sub.add_parser("results", help="list or export a results store")

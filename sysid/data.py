@@ -26,6 +26,10 @@ __all__ = ["IOData", "as_experiments"]
 
 def _as_channels(name: str, value: ArrayLike) -> np.ndarray:
     """Validate one signal argument and return it as a read-only float64 N x n array."""
+    if np.iscomplexobj(value):
+        raise ValueError(
+            f"{name} is complex; signals must be real (pass the real part explicitly if meant)"
+        )
     try:
         arr = np.array(value, dtype=np.float64, copy=True)
     except (TypeError, ValueError) as exc:

@@ -316,6 +316,15 @@ class Estimator:
                 f"{where}: data have {data.n_inputs} inputs and {data.n_outputs} outputs but the "
                 f"model was fitted on {self.n_inputs_} inputs and {self.n_outputs_} outputs"
             )
+        for role, names, fitted in (
+            ("inputs", data.input_names, self.input_names_),
+            ("outputs", data.output_names, self.output_names_),
+        ):
+            if tuple(names) != tuple(fitted) and sorted(names) == sorted(fitted):
+                raise ValueError(
+                    f"{where}: data have {role} {tuple(names)} but the model was fitted on "
+                    f"{tuple(fitted)}: the same channels in another order; reorder the columns"
+                )
         if data.dt != self.dt_:
             raise ValueError(
                 f"{where}: data have dt = {data.dt} s but the model was identified at "

@@ -26,6 +26,7 @@ from __future__ import annotations
 import json
 import math
 import warnings
+import zipfile
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
@@ -223,9 +224,40 @@ def _from_columns(
 
 
 # --------------------------------------------------------------------------- npz
+def _scalar(z: Any, key: str, path: Path) -> float:
+    value = np.asarray(z[key])
+    if value.size != 1 or value.dtype.kind not in "fiu":
+        raise DataFormatError(
+            f"{path}: {key} must be one number; got an array of shape {value.shape}"
+        )
+    return float(value.ravel()[0])
+
+
+def _json_object(text: str, key: str, path: Path) -> dict[str, Any]:
+    try:
+        value = json.loads(text)
+    except json.JSONDecodeError as exc:
+        raise DataFormatError(f"{path}: {key} is not valid JSON ({exc})") from None
+    if not isinstance(value, dict):
+        raise DataFormatError(f"{path}: {key} must be a JSON object; got {type(value).__name__}")
+    return value
+
+
 def _load_npz(path: Path) -> IOData:
     try:
-        with np.load(path, allow_pickle=False) as z:
+        z = np.load(path, allow_pickle=False)
+    except (OSError, ValueError, EOFError, zipfile.BadZipFile) as exc:
+        if "pickle" in str(exc).lower():
+            raise DataFormatError(
+                f"{path}: holds pickled objects, which are never loaded"
+            ) from None
+        raise DataFormatError(
+            f"{path}: not a readable .npz file ({exc or type(exc).__name__})"
+        ) from None
+    if not isinstance(z, np.lib.npyio.NpzFile):
+        raise DataFormatError(f"{path}: holds a single .npy array, not an IOData .npz archive")
+    try:
+        with z:
             files = set(z.files)
             needed = {"u", "y", "dt", "t0", "input_names", "output_names", "units", "meta"}
             missing = sorted(needed - files)
@@ -234,15 +266,19 @@ def _load_npz(path: Path) -> IOData:
             return IOData(
                 u=z["u"],
                 y=z["y"],
-                dt=float(z["dt"]),
-                t0=float(z["t0"]),
-                input_names=[str(s) for s in z["input_names"]],
-                output_names=[str(s) for s in z["output_names"]],
-                units=json.loads(str(z["units"])),
-                meta=json.loads(str(z["meta"])),
+                dt=_scalar(z, "dt", path),
+                t0=_scalar(z, "t0", path),
+                input_names=[str(s) for s in np.atleast_1d(z["input_names"])],
+                output_names=[str(s) for s in np.atleast_1d(z["output_names"])],
+                units=_json_object(str(z["units"]), "units", path),
+                meta=_json_object(str(z["meta"]), "meta", path),
             )
     except DataFormatError:
         raise
+    except (zipfile.BadZipFile, EOFError, KeyError, TypeError) as exc:
+        raise DataFormatError(
+            f"{path}: not a readable .npz file ({exc or type(exc).__name__})"
+        ) from None
     except ValueError as exc:
         if "pickle" in str(exc).lower():
             raise DataFormatError(
@@ -356,6 +392,7 @@ def _save_csv(data: IOData, path: Path) -> None:
         fh.write(f"# outputs = {','.join(data.output_names)}\n")
         fh.write(f"# units = {to_json(data.units)}\n")
         fh.write(f"# meta = {to_json(data.meta)}\n")
+        fh.write(f"# samples = {data.n_samples}\n")
         fh.write(",".join(header) + "\n")
         fh.writelines(",".join(map(repr, row)) + "\n" for row in values)
 
@@ -495,6 +532,16 @@ def _is_float(tok: str) -> bool:
     return True
 
 
+def _tag_number(tags: dict[str, str], key: str, path: Path) -> float:
+    try:
+        value = float(tags[key])
+    except ValueError:
+        raise DataFormatError(f"{path}: the '# {key}' tag {tags[key]!r} is not a number") from None
+    if not math.isfinite(value):
+        raise DataFormatError(f"{path}: the '# {key}' tag {tags[key]!r} is not finite")
+    return value
+
+
 def _load_csv(
     path: Path,
     *,
@@ -511,6 +558,16 @@ def _load_csv(
             key, _, val = c.partition("=")
             tags[key.strip()] = val.strip()
     own = bool(comments) and comments[0].startswith(_CSV_MAGIC)
+    repeated = sorted({c for c in columns if columns.count(c) > 1})
+    if repeated:
+        raise DataFormatError(f"{path}: repeated column names {repeated} in the header")
+    if "samples" in tags:
+        declared = _tag_number(tags, "samples", path)
+        if declared != table.shape[0]:
+            raise DataFormatError(
+                f"{path}: {table.shape[0]} rows where the header says {declared:g} "
+                "(the file is cut short or has extra rows)"
+            )
     if inputs is None and "inputs" in tags:
         inputs = tags["inputs"].split(",")
     if outputs is None and "outputs" in tags:
@@ -526,10 +583,10 @@ def _load_csv(
             raise DataFormatError(
                 f"{path}: {role} {missing} are not columns of the header {columns}"
             )
-    t0 = float(tags["t0"]) if "t0" in tags else 0.0
+    t0 = _tag_number(tags, "t0", path) if "t0" in tags else 0.0
     if dt is None and "dt" in tags:
-        dt = float(tags["dt"])
-    if "t0" not in tags and "time" in columns:
+        dt = _tag_number(tags, "dt", path)
+    if "time" in columns:  # a time column is always checked against dt, however dt is given
         t = table[:, columns.index("time")]
         if t.size < 2:
             raise DataFormatError(f"{path}: one sample only; pass dt=")
@@ -545,11 +602,14 @@ def _load_csv(
             )
         if dt is None:
             dt = float((t[-1] - t[0]) / (t.size - 1))
-        t0 = float(t[0])
+        if "t0" not in tags:
+            t0 = float(t[0])
     elif dt is None:
         raise DataFormatError(f"{path}: no dt given and no 'time' column to take it from; pass dt=")
-    units = json.loads(tags["units"]) if own and "units" in tags else {}
-    meta = json.loads(tags["meta"]) if own and "meta" in tags else {}
+    units = (
+        _json_object(tags["units"], "the '# units' tag", path) if own and "units" in tags else {}
+    )
+    meta = _json_object(tags["meta"], "the '# meta' tag", path) if own and "meta" in tags else {}
     return IOData(
         u=table[:, [columns.index(n) for n in inputs]],
         y=table[:, [columns.index(n) for n in outputs]],

@@ -85,6 +85,7 @@ class StudyReport:
     figures: dict[str, FigureSpec] = field(default_factory=dict)
     tables: dict[str, pd.DataFrame] = field(default_factory=dict)
     tests: list[dict[str, Any]] = field(default_factory=list)
+    failures: list[str] = field(default_factory=list)
 
 
 def _pick_study(db: ResultsStore, study: str | None) -> str:
@@ -110,6 +111,7 @@ def _tags(spec: dict[str, Any]) -> EstimatorTags:
 def _runs(db: ResultsStore, study: str) -> pd.DataFrame:
     runs = db.runs()
     runs = runs[runs["study"] == study].copy()
+    runs = runs[runs["spec"].map(lambda s: s.get("status", "ok") != "failed")]
     for key, path in (
         ("plant", ("plant", "name")),
         ("protocol", ("protocol", "name")),
@@ -187,7 +189,7 @@ def compute_report(
     current configuration, when the store also holds runs of an earlier one.
     """
     keep = None if runs is None else set(runs)
-    opened = store if isinstance(store, ResultsStore) else ResultsStore(store)
+    opened = store if isinstance(store, ResultsStore) else ResultsStore(store, create=False)
     db = cast(ResultsStore, _Memo(opened))
     try:
         study = _pick_study(db, study)
@@ -199,9 +201,21 @@ def compute_report(
             table = table[table["config_hash"].isin(keep)].reset_index(drop=True)
         if table.empty:
             raise ValueError(f"{opened.path} holds no runs of study {study!r} to report")
-        return _compute(db, results, table, study, name or (
+        report = _compute(db, results, table, study, name or (
             f"{study}_reproduction" if study == "paper" else study
         ))  # fmt: skip
+        everything = db.runs()
+        failed = everything[(everything["study"] == study) & everything["spec"].map(
+            lambda s: s.get("status") == "failed"
+        )]  # fmt: skip
+        if keep is not None:
+            failed = failed[failed["config_hash"].isin(keep)]
+        report.failures = [
+            f"{s['estimator']['name']} on {s['plant']['name']}/{s['protocol']['name']}, "
+            f"{s['excitation']}, SNR {s['snr_db']}, seed {s['seed']}: {s.get('error', '')}"
+            for s in failed["spec"]
+        ]
+        return report
     finally:
         if not isinstance(store, ResultsStore):
             opened.close()
@@ -583,6 +597,9 @@ def write_report(
             f"figure_format must be one of {list(plot.FORMATS)}; got {figure_format!r}"
         )
     report = compute_report(store, study, name, runs)
+    from sysid.waves.sources import check_name
+
+    check_name(report.name, "report name (the study's name)")  # it becomes file names under out
     out = Path(out)
     paths: list[Path] = []
     tidy = out / f"{report.name}_results.csv.gz"
@@ -851,6 +868,11 @@ def _page(report: StudyReport, fig_paths: dict[str, Path], out: Path) -> str:
         f"[LaTeX]({name}_table.tex).",
         "",
     ]
+    if report.failures:
+        lines += ["## Failed runs", "", "These runs raised; they have no numbers above "
+                  "(`sysid study run --retry-failed` runs them again):", ""]  # fmt: skip
+        lines += [f"* {f}" for f in report.failures]
+        lines.append("")
     if warn:
         lines += ["## Warnings raised during the runs", ""]
         lines += [f"* {w}" for w in warn[:60]]

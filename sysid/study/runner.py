@@ -391,9 +391,21 @@ def execute(spec: RunSpec) -> dict[str, Any]:
 
     with threadpool_limits(limits=1), warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
-        out = _execute(spec)
+        try:
+            out = _execute(spec)
+        except Exception as exc:  # a failing run is recorded; the study goes on
+            out = _failure(spec, exc)
     out["warnings"] = sorted({f"{w.category.__name__}: {w.message}" for w in caught})
     return out
+
+
+def _failure(spec: RunSpec, exc: BaseException) -> dict[str, Any]:
+    """What a failed run stores: no rows, no artifacts, its status and the error's text."""
+    return {
+        "spec": spec, "rows": [], "artifacts": {}, "fit_seconds": float("nan"),
+        "predict_seconds": float("nan"), "compile_seconds": 0.0, "tags": {}, "orders": None,
+        "status": "failed", "error": f"{type(exc).__name__}: {exc}",
+    }  # fmt: skip
 
 
 def _make_estimator(spec: RunSpec) -> Any:
@@ -610,8 +622,13 @@ def run_study(
     scheduler: str | None = None,
     progress: bool = True,
     collect: bool = True,
+    retry_failed: bool = False,
 ) -> pd.DataFrame:
     """Run every run of ``cfg`` not yet in ``store``; return the study's tidy results.
+
+    A run that raises is recorded as failed (status and error text, no rows)
+    and the study goes on; ``sysid results list`` shows it, the report names
+    it, and a rerun leaves it failed unless ``retry_failed``.
 
     Parameters
     ----------
@@ -627,6 +644,8 @@ def run_study(
     collect : bool
         Read the study's tidy results back from the store and return them
         (False: an empty frame, for a caller that reads the store itself).
+    retry_failed : bool
+        Run again the runs stored as failed.
     """
     from tqdm.auto import tqdm
 
@@ -634,7 +653,7 @@ def run_study(
     owned = not isinstance(store, ResultsStore)
     db = store if isinstance(store, ResultsStore) else ResultsStore(store)
     try:
-        done = db.finished()
+        done = db.finished(include_failed=not retry_failed)
         todo = [s for s in specs if s.hash not in done]
         position = {s.hash: i for i, s in enumerate(specs)}
         jobs = cfg.n_jobs if n_jobs is None else n_jobs
@@ -663,6 +682,8 @@ def run_study(
                     "orders": res["orders"],
                     "compile_seconds": res["compile_seconds"],
                     "position": position[spec.hash],
+                    "status": res.get("status", "ok"),
+                    **({"error": res["error"]} if "error" in res else {}),
                 },
                 res["rows"],
                 res["artifacts"],
@@ -675,6 +696,7 @@ def run_study(
         bar.close()
         out = db.results(hashes=[s.hash for s in specs]) if collect else pd.DataFrame()
         out.attrs["executed"] = len(todo)
+        out.attrs["failed"] = sorted(db.failed() & {s.hash for s in specs})
         return out
     finally:
         if owned:

@@ -93,41 +93,71 @@ def _unpack(blob: bytes, keys: Iterable[str] | None = None) -> dict[str, np.ndar
 class ResultsStore:
     """A SQLite results store at ``path`` (created if absent)."""
 
-    def __init__(self, path: str | Path) -> None:
+    def __init__(self, path: str | Path, *, create: bool = True) -> None:
         self.path = Path(path)
         existed = self.path.exists()
         if existed and not self.path.is_file():
             raise ResultsStoreError(f"{self.path} is not a file")
+        if not existed and not create:
+            raise FileNotFoundError(f"no such results store: {str(self.path)!r}")
         self.path.parent.mkdir(parents=True, exist_ok=True)
         try:
-            self._conn = sqlite3.connect(self.path, timeout=30.0)
-            if existed:
-                tables = {
-                    r[0]
-                    for r in self._conn.execute("SELECT name FROM sqlite_master WHERE type='table'")
-                }
-                if not {"meta", "runs", "results", "artifacts"} <= tables:
-                    raise ResultsStoreError(
-                        f"{self.path} is an SQLite database but not a shaketable-sysid results "
-                        "store "
-                        f"(tables {sorted(tables)}); it is left untouched — use another path"
-                    )
-                version = self._conn.execute(
-                    "SELECT value FROM meta WHERE key = 'schema_version'"
-                ).fetchone()
-                if version is None or version[0] != SCHEMA_VERSION:
-                    raise ResultsStoreError(
-                        f"{self.path} has results-store schema {version and version[0]!r}; this "
-                        f"version reads schema {SCHEMA_VERSION!r}; it is left untouched"
-                    )
-            else:
-                self._conn.executescript(_SCHEMA)
-                self._conn.commit()
+            self._conn = sqlite3.connect(self.path, timeout=30.0, isolation_level=None)
+            self._conn.execute("PRAGMA busy_timeout = 30000")
+            self._open()
+            self._conn.isolation_level = "DEFERRED"  # back to implicit transactions for the writes
         except sqlite3.DatabaseError as exc:
             raise ResultsStoreError(
                 f"{self.path} is not a readable results database ({exc}); it is left untouched — "
                 "move it away or choose another path to start a new store"
             ) from None
+
+    def _tables(self) -> set[str]:
+        return {
+            r[0] for r in self._conn.execute("SELECT name FROM sqlite_master WHERE type='table'")
+        }
+
+    def _open(self) -> None:
+        """Create the schema in one exclusive transaction, or check the one that is there.
+
+        Several processes opening a new store at once: the first creates the
+        tables, the others wait for its lock and then see them. A database with
+        no tables at all (an empty file, or a creation killed before it
+        committed) is new; one with other tables is refused, untouched.
+        """
+        if {"meta", "runs", "results", "artifacts"} <= self._tables():
+            self._check_version()
+            return
+        self._conn.execute("BEGIN EXCLUSIVE")
+        try:
+            tables = self._tables()
+            if not tables:
+                for statement in _SCHEMA.split(";"):
+                    if statement.strip():
+                        self._conn.execute(statement)
+                self._conn.execute("COMMIT")
+                return
+            self._conn.execute("ROLLBACK")
+        except BaseException:
+            if self._conn.in_transaction:
+                self._conn.execute("ROLLBACK")
+            raise
+        if not {"meta", "runs", "results", "artifacts"} <= tables:
+            raise ResultsStoreError(
+                f"{self.path} is an SQLite database but not a shaketable-sysid results "
+                f"store (tables {sorted(tables)}); it is left untouched — use another path"
+            )
+        self._check_version()
+
+    def _check_version(self) -> None:
+        version = self._conn.execute(
+            "SELECT value FROM meta WHERE key = 'schema_version'"
+        ).fetchone()
+        if version is None or version[0] != SCHEMA_VERSION:
+            raise ResultsStoreError(
+                f"{self.path} has results-store schema {version and version[0]!r}; this "
+                f"version reads schema {SCHEMA_VERSION!r}; it is left untouched"
+            )
 
     def close(self) -> None:
         """Close the database connection."""
@@ -176,9 +206,19 @@ class ResultsStore:
             )
 
     # ------------------------------------------------------------------ reads
-    def finished(self) -> set[str]:
-        """Config hashes of the runs already stored."""
-        return {r[0] for r in self._conn.execute("SELECT config_hash FROM runs")}
+    def finished(self, include_failed: bool = True) -> set[str]:
+        """Config hashes of the runs already stored (with those that failed, by default)."""
+        hashes = {r[0] for r in self._conn.execute("SELECT config_hash FROM runs")}
+        return hashes if include_failed else hashes - self.failed()
+
+    def failed(self) -> set[str]:
+        """Config hashes of the runs stored as failed (``status`` ``failed`` in their spec)."""
+        return {
+            r[0]
+            for r in self._conn.execute(
+                "SELECT config_hash FROM runs WHERE json_extract(spec, '$.status') = 'failed'"
+            )
+        }
 
     def runs(self) -> pd.DataFrame:
         """The finished runs: hash, study, fit/predict seconds, and the run description."""
@@ -250,8 +290,12 @@ class ResultsStore:
     def export(self, path: str | Path, study: str | None = None) -> Path:
         """Write the results to ``.csv`` or ``.parquet`` (by suffix), atomically."""
         path = Path(path)
-        df = self.results(study)
         suffix = path.suffix.lower()
+        if suffix not in (".csv", ".parquet", ".pq"):
+            raise ValueError(f"export: {path} must end in .csv or .parquet")
+        if study is not None and study not in self.studies():
+            raise ValueError(f"{self.path} holds no study {study!r}; studies: {self.studies()}")
+        df = self.results(study)
         if suffix == ".csv":
             with atomic_open(path, "w", newline="") as fh:
                 df.to_csv(fh, index=False)

@@ -1,0 +1,244 @@
+"""Hostile input (issue 15): nothing written outside its folder, no bad input passing silently,
+no failing run stopping a study. Each case was a defect on main and is reproduced here.
+"""
+
+from __future__ import annotations
+
+import multiprocessing
+import os
+import signal
+import sqlite3
+import textwrap
+import zipfile
+
+import numpy as np
+import pytest
+
+from sysid import registry
+from sysid.cli import main
+from sysid.data import IOData
+from sysid.estimator import Estimator
+from sysid.exceptions import DataFormatError
+from sysid.study import ConfigError, ResultsStore, load_config, run_study
+
+# ---------------------------------------------------------------- security
+
+STUDY = """
+[study]
+name = "{name}"
+[data]
+waves = ["elcentro"]
+duration = 10.0
+[plants.linear]
+kind = "linear"
+[protocols.seed]
+train = "elcentro"
+[estimators.arx]
+type = "arx"
+na = 2
+nb = 2
+"""
+
+
+def _config(tmp_path, name="h", extra=""):
+    path = tmp_path / "h.toml"
+    path.write_text(textwrap.dedent(STUDY.format(name=name)) + textwrap.dedent(extra))
+    return path
+
+
+@pytest.mark.parametrize("name", ["/tmp/owned", "../../../tmp/x", "a/b", "..", "x y", ""])
+def test_a_study_name_that_is_a_path_is_refused_when_read(tmp_path, name):
+    with pytest.raises(ConfigError, match="study name|name must be a non-empty string"):
+        load_config(_config(tmp_path, name))
+
+
+def test_a_store_with_a_hostile_study_name_writes_nothing_outside_out(tmp_path):
+    store = tmp_path / "s.sqlite"
+    with ResultsStore(store) as db:
+        db.add_run("h1", "../../escaped", {"study": "../../escaped"}, [], {}, 0.0, 0.0)
+    out = tmp_path / "deep" / "out"
+    code = main(["report", str(store), "--out", str(out)])
+    assert code == 2
+    assert not list(tmp_path.rglob("*escaped*"))
+
+
+# ------------------------------------------------------- studies and store
+
+
+class Boom(Estimator):
+    """Raises in fit: a run that fails."""
+
+    def __init__(self, when: str = "fit") -> None:
+        self.when = when
+
+    def _fit(self, experiments):
+        raise np.linalg.LinAlgError("singular matrix (on purpose)")
+
+
+@pytest.fixture()
+def boom():
+    registry.register("boom", Boom, overwrite=True)
+    yield
+    registry.ESTIMATORS.unregister("boom")
+
+
+def test_a_failing_run_is_recorded_and_the_study_goes_on(tmp_path, boom, capsys):
+    path = _config(tmp_path, extra='[estimators.bad]\ntype = "boom"\n')
+    store = tmp_path / "s.sqlite"
+    df = run_study(load_config(path), store, progress=False)
+    assert "arx" in set(df["estimator"]) and "bad" not in set(df["estimator"])
+    assert len(df.attrs["failed"]) == 1
+    with ResultsStore(store) as db:
+        failed = db.failed()
+        spec = db.runs().set_index("config_hash").loc[next(iter(failed)), "spec"]
+    assert spec["status"] == "failed" and "LinAlgError: singular matrix" in spec["error"]
+    # a rerun does not repeat it unless asked
+    again = run_study(load_config(path), store, progress=False)
+    assert again.attrs["executed"] == 0
+    retried = run_study(load_config(path), store, progress=False, retry_failed=True)
+    assert retried.attrs["executed"] == 1 and len(retried.attrs["failed"]) == 1
+    assert main(["results", "list", "--store", str(store)]) == 0
+    out = capsys.readouterr().out
+    assert "failed" in out and "LinAlgError" in out
+    assert main(["report", str(store), "--out", str(tmp_path / "r")]) == 0
+    page = (tmp_path / "r" / "h.md").read_text()
+    assert "## Failed runs" in page and "bad on linear/seed" in page
+
+
+def _open_store(path: str) -> None:
+    with ResultsStore(path) as db:
+        db.finished()
+
+
+def test_many_processes_creating_one_store_all_succeed(tmp_path):
+    ctx = multiprocessing.get_context("fork")
+    for trial in range(30):
+        path = str(tmp_path / f"race{trial}.sqlite")
+        procs = [ctx.Process(target=_open_store, args=(path,)) for _ in range(4)]
+        for p in procs:
+            p.start()
+        for p in procs:
+            p.join(60)
+        assert [p.exitcode for p in procs] == [0, 0, 0, 0], trial
+        _open_store(path)
+
+
+def _killed_during_creation(path: str) -> None:
+    con = sqlite3.connect(path, isolation_level=None)
+    con.execute("BEGIN EXCLUSIVE")
+    con.execute("CREATE TABLE meta (key TEXT PRIMARY KEY, value TEXT NOT NULL)")
+    con.execute("CREATE TABLE runs (x)")
+    os.kill(os.getpid(), signal.SIGKILL)
+
+
+def test_a_store_killed_during_creation_or_empty_is_new(tmp_path):
+    path = tmp_path / "killed.sqlite"
+    p = multiprocessing.get_context("fork").Process(target=_killed_during_creation, args=(path,))
+    p.start()
+    p.join(30)
+    assert p.exitcode == -signal.SIGKILL
+    _open_store(str(path))  # usable: the uncommitted creation was rolled back
+    empty = tmp_path / "empty.sqlite"
+    empty.write_bytes(b"")
+    _open_store(str(empty))
+    with ResultsStore(empty) as db:
+        assert db.finished() == set()
+
+
+def test_a_mistyped_store_is_not_created_by_reading_commands(tmp_path, capsys):
+    missing = tmp_path / "no" / "such.sqlite"
+    assert main(["results", "list", "--store", str(missing)]) == 2
+    assert main(["report", str(missing), "--out", str(tmp_path / "r")]) == 2
+    assert "no such results store" in capsys.readouterr().err
+    assert not (tmp_path / "no").exists()
+
+
+def test_export_of_an_unknown_study_writes_nothing(tmp_path, capsys):
+    store = tmp_path / "s.sqlite"
+    run_study(load_config(_config(tmp_path)), store, progress=False)
+    out = tmp_path / "x.csv"
+    assert main(["results", "export", str(out), "--store", str(store), "--study", "nope"]) == 2
+    assert "holds no study 'nope'" in capsys.readouterr().err and not out.exists()
+
+
+# ------------------------------------------------------------ input files
+
+
+def _data(n=50):
+    rng = np.random.default_rng(0)
+    return IOData(u=rng.standard_normal((n, 2)), y=rng.standard_normal((n, 2)), dt=0.01)
+
+
+def test_corrupt_npz_files_are_data_format_errors(tmp_path):
+    good = _data().save(tmp_path / "good.npz")
+    truncated = tmp_path / "truncated.npz"
+    truncated.write_bytes(good.read_bytes()[:200])
+    empty = tmp_path / "empty.npz"
+    empty.write_bytes(b"")
+    renamed = tmp_path / "array.npz"
+    with open(renamed, "wb") as fh:
+        np.save(fh, np.zeros(3))
+    for path in (truncated, empty, renamed):
+        with pytest.raises(DataFormatError, match=str(path.name)):
+            IOData.load(path)
+    bad_dt = tmp_path / "dt.npz"
+    with zipfile.ZipFile(good) as z:
+        arrays = {n[:-4]: np.load(z.open(n), allow_pickle=False) for n in z.namelist()}
+    arrays["dt"] = np.array([0.01, 0.02])
+    np.savez(bad_dt, **arrays)
+    with pytest.raises(DataFormatError, match=r"dt.npz: dt must be one number"):
+        IOData.load(bad_dt)
+    arrays["dt"] = np.array(0.01)
+    arrays["units"] = np.array('["m", "s"]')
+    np.savez(bad_dt, **arrays)
+    with pytest.raises(DataFormatError, match=r"dt.npz: units must be a JSON object"):
+        IOData.load(bad_dt)
+
+
+def test_bad_csv_tags_name_the_file(tmp_path):
+    data = _data()
+    path = data.save(tmp_path / "run.csv")
+    text = path.read_text()
+    for old, new, match in (
+        ("# dt = 0.01", "# dt = fast", r"run.csv: the '# dt' tag 'fast' is not a number"),
+        ("# meta = {", "# meta = {oops", r"run.csv: the '# meta' tag is not valid JSON"),
+    ):
+        path.write_text(text.replace(old, new, 1))
+        with pytest.raises(DataFormatError, match=match):
+            IOData.load(path)
+
+
+def test_a_csv_cut_at_a_row_boundary_or_with_a_repeated_column_is_refused(tmp_path):
+    path = _data(50).save(tmp_path / "run.csv")
+    lines = path.read_text().splitlines(keepends=True)
+    path.write_text("".join(lines[:-10]))
+    with pytest.raises(DataFormatError, match=r"run.csv: 40 rows where the header says 50"):
+        IOData.load(path)
+    dup = tmp_path / "dup.csv"
+    dup.write_text("time,a,a,y\n0,1,2,3\n0.1,1,2,3\n")
+    with pytest.raises(DataFormatError, match=r"dup.csv: repeated column names \['a'\]"):
+        IOData.load(dup, inputs=["a"], outputs=["y"])
+
+
+def test_a_csv_dt_tag_that_disagrees_with_its_time_column_is_refused(tmp_path):
+    path = _data().save(tmp_path / "run.csv")
+    path.write_text(path.read_text().replace("# dt = 0.01", "# dt = 0.02", 1))
+    with pytest.raises(DataFormatError, match=r"differs from dt = 0.02"):
+        IOData.load(path)
+
+
+def test_complex_data_are_refused():
+    with pytest.raises(ValueError, match=r"u is complex"):
+        IOData(u=np.ones((5, 1)) * (1 + 1j), y=np.ones((5, 1)), dt=0.1)
+
+
+def test_predict_refuses_swapped_channels():
+    from estimators.arx import ARX
+
+    data = _data(400)
+    named = data.replace(input_names=("ref1", "ref2"), output_names=("acc1", "acc2"))
+    model = ARX(na=1, nb=1).fit(named)
+    swapped = named.replace(u=named.u[:, ::-1], input_names=("ref2", "ref1"))
+    with pytest.raises(ValueError, match=r"inputs \('ref2', 'ref1'\) .* fitted on \('ref1', 'ref2'\)"):
+        model.predict(swapped)
+    model.predict(named)  # the same names: fine
