@@ -90,9 +90,27 @@ def _network_type() -> type[_Network]:
 __all__ = ["LSTM", "TrainingDivergedError"]
 
 FORMAT = "shaketable-sysid LSTM"
-FORMAT_VERSION = 1
+FORMAT_VERSION = 2  # 2: the weights carry a SHA-256 that load() verifies
 SCHEDULES = ("cosine", "step", "constant")
 DEVICES = ("auto", "cpu", "cuda")
+
+
+#: A batch loss this many times the first one means training diverged (the loss is on
+#: standardised data, about 1 at the start: a growth by a million is never learning).
+DIVERGENCE_FACTOR = 1e6
+
+
+def _weights_digest(state: Any) -> str:
+    """SHA-256 of a state_dict: its names, shapes, dtypes and bytes, in order."""
+    import hashlib
+
+    h = hashlib.sha256()
+    for name, tensor in state.items():
+        arr = tensor.detach().cpu().contiguous().numpy()
+        h.update(name.encode())
+        h.update(str(arr.dtype).encode() + str(arr.shape).encode())
+        h.update(arr.tobytes())
+    return h.hexdigest()
 
 
 class TrainingDivergedError(FloatingPointError):
@@ -404,6 +422,7 @@ class LSTM(Estimator):
         best, best_state, best_epoch, waited = math.inf, None, 0, 0
         bs = int(self.batch_size)
         bar = tqdm(range(epochs), desc="LSTM", disable=not self.verbose, leave=False)
+        first_loss: float | None = None
         for epoch in bar:
             net.train()
             perm = torch.randperm(len(Xt), generator=gen)
@@ -423,6 +442,15 @@ class LSTM(Estimator):
                     torch.nn.utils.clip_grad_norm_(net.parameters(), float(self.grad_clip))
                 opt.step()
                 total += loss.item() * len(idx)
+                if first_loss is None:
+                    first_loss = max(loss.item(), 1e-12)
+                elif loss.item() > DIVERGENCE_FACTOR * first_loss:
+                    raise TrainingDivergedError(
+                        f"LSTM training diverged: the loss grew to {loss.item():.3g}, "
+                        f"{loss.item() / first_loss:.3g} times its first value, at epoch {epoch} "
+                        f"(of {epochs}); lower the learning rate (lr = {self.lr:g}) or keep "
+                        "grad_clip"
+                    )
                 count += len(idx)
             lr_now = opt.param_groups[0]["lr"]
             if sched is not None:
@@ -544,7 +572,10 @@ class LSTM(Estimator):
     def save(self, path: str | Path) -> Path:
         """Write the weights (state_dict) and a JSON config (scalers, names, version) atomically."""
         self._check_fitted()
-        payload = {"config": json.dumps(self._config()), "state_dict": self.network_.state_dict()}
+        state = self.network_.state_dict()
+        config = self._config()
+        config["weights_sha256"] = _weights_digest(state)
+        payload = {"config": json.dumps(config), "state_dict": state}
         with atomic_open(path, "wb") as fh:
             torch.save(payload, fh)
         return Path(path)
@@ -575,13 +606,46 @@ class LSTM(Estimator):
                 f"shaketable-sysid {config.get('package_version')}; this version "
                 f"({__version__}) reads format version {FORMAT_VERSION}"
             )
+        try:
+            return cls._from_payload(path, config, state)
+        except DataFormatError:
+            raise
+        except (KeyError, TypeError, AttributeError, ValueError) as exc:
+            raise DataFormatError(
+                f"{path}: the model's configuration is not what shaketable-sysid writes "
+                f"({type(exc).__name__}: {exc})"
+            ) from None
+
+    @classmethod
+    def _from_payload(cls, path: Path, config: dict[str, Any], state: Any) -> LSTM:
+        """The estimator from a loaded file's config and weights, every piece checked."""
+        if not isinstance(config, dict):
+            raise DataFormatError(f"{path}: the configuration is not a JSON object")
+        expected = {"format", "format_version", "package_version", "params", "input_scaler",
+                    "output_scaler", "input_names", "output_names", "dt", "n_inputs_network",
+                    "history", "best_epoch", "weights_sha256"}  # fmt: skip
+        missing, extra = sorted(expected - set(config)), sorted(set(config) - expected)
+        if missing or extra:
+            raise DataFormatError(
+                f"{path}: the configuration lacks {missing} and has unexpected keys {extra}"
+            )
+        digest = _weights_digest(state)
+        if digest != config["weights_sha256"]:
+            raise DataFormatError(
+                f"{path}: the weights' checksum differs from the one saved with them "
+                "(the file is damaged or was altered)"
+            )
         est = cls(**config["params"])
         est._validate_params()
         nu, ny = len(config["input_names"]), len(config["output_names"])
         for attr, key in (("input_scaler_", "input_scaler"), ("output_scaler_", "output_scaler")):
             sc = StandardScaler()
-            sc.mean_ = np.array(config[key]["mean"])
-            sc.scale_ = np.array(config[key]["scale"])
+            sc.mean_ = np.array(config[key]["mean"], dtype=np.float64)
+            sc.scale_ = np.array(config[key]["scale"], dtype=np.float64)
+            if not (np.all(np.isfinite(sc.mean_)) and np.all(np.isfinite(sc.scale_))):
+                raise DataFormatError(f"{path}: the {key} holds values that are not finite")
+            if np.any(sc.scale_ <= 0):
+                raise DataFormatError(f"{path}: the {key} has a scale that is not positive")
             sc.var_ = sc.scale_**2
             sc.n_features_in_ = sc.mean_.size
             setattr(est, attr, sc)
@@ -599,6 +663,8 @@ class LSTM(Estimator):
             raise DataFormatError(
                 f"{path}: the weights do not fit the saved configuration ({exc})"
             ) from None
+        if not all(bool(torch.isfinite(p).all()) for p in net.parameters()):
+            raise DataFormatError(f"{path}: the weights hold values that are not finite")
         est.network_ = net.eval()
         est.history_ = pd.DataFrame(config["history"]).set_index("epoch")
         est.best_epoch_ = int(config["best_epoch"])

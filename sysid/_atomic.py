@@ -30,6 +30,7 @@ def atomic_open(path: str | os.PathLike[str], mode: str = "w", **kwargs: Any) ->
         raise ValueError(f"atomic_open(mode={mode!r}): mode must be 'w' or 'wb'")
     target = Path(path)
     target.parent.mkdir(parents=True, exist_ok=True)
+    remove_stale_temporaries(target)
     fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=target.parent)
     if mode == "w":
         kwargs.setdefault("encoding", "utf-8")
@@ -44,6 +45,33 @@ def atomic_open(path: str | os.PathLike[str], mode: str = "w", **kwargs: Any) ->
         with contextlib.suppress(FileNotFoundError):
             os.unlink(tmp)
         raise
+
+
+#: A temporary of a write older than this (s) belongs to a writer that was killed.
+STALE_AFTER_S = 3600.0
+
+
+def remove_stale_temporaries(target: Path, older_than: float = STALE_AFTER_S) -> list[Path]:
+    """Delete ``.NAME.*.tmp`` files of ``target`` left by a write killed over an hour ago."""
+    import time
+
+    removed = []
+    now = time.time()
+    for tmp in target.parent.glob(f".{glob_escape(target.name)}.*.tmp"):
+        try:
+            if now - tmp.stat().st_mtime > older_than:
+                tmp.unlink()
+                removed.append(tmp)
+        except OSError:  # another writer's file, gone or not ours: leave it
+            continue
+    return removed
+
+
+def glob_escape(name: str) -> str:
+    """``name`` with glob metacharacters escaped."""
+    import glob
+
+    return glob.escape(name)
 
 
 def atomic_write_text(path: str | os.PathLike[str], text: str) -> Path:

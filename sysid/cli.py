@@ -51,6 +51,14 @@ def _literal(text: str) -> Any:
         return text
 
 
+def _split_value(text: str) -> float | int:
+    """``--split``: a fraction in (0, 1), or a whole number of samples (as ``IOData.split``)."""
+    value = float(text)
+    if value >= 1 and value.is_integer():
+        return int(value)
+    return value
+
+
 def _estimator_params(extra: Sequence[str]) -> dict[str, Any]:
     """Turn ``--name value`` pairs (and ``--name=value``) into a parameter dict."""
     params: dict[str, Any] = {}
@@ -361,7 +369,10 @@ def build_parser() -> argparse.ArgumentParser:
     fit.add_argument("--estimator", required=True, help=f"one of {registry.available()}")
     fit.add_argument("--data", required=True, help="IOData file: .npz, .csv or .mat")
     fit.add_argument(
-        "--split", type=float, default=None, help="fit on this fraction, score on the rest"
+        "--split",
+        type=_split_value,
+        default=None,
+        help="fit on this fraction (0.5) or on the samples before index N (2000); score the rest",
     )
     fit.add_argument("--test", default=None, help="score on this data file instead")
     fit.add_argument(
@@ -496,8 +507,14 @@ def main(argv: Sequence[str] | None = None) -> int:
         parser.error(f"unrecognized arguments: {' '.join(extra)}")
     try:
         return args.func(args, extra)
-    except (ValueError, TypeError, OSError, ImportError, RuntimeError, KeyError) as exc:
+    except (
+        ValueError, TypeError, OSError, ImportError, RuntimeError, KeyError, ArithmeticError,
+    ) as exc:  # fmt: skip
         print(f"sysid {args.command}: error: {exc}", file=sys.stderr)
+        return 2
+    except MemoryError:
+        print(f"sysid {args.command}: error: out of memory; make the problem smaller",
+              file=sys.stderr)  # fmt: skip
         return 2
 
 

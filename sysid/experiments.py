@@ -166,10 +166,29 @@ class DatasetConfig:
                 )
         if isinstance(self.seed, bool) or not isinstance(self.seed, int):
             raise ValueError(f"seed must be an integer; got {self.seed!r}")
+        check_length(self.duration, self.dt)
 
     def to_dict(self) -> dict[str, Any]:
         """The settings as plain data (recorded in every dataset's metadata)."""
         return asdict(self)
+
+
+#: Bytes a simulated sample costs at most (states, filters, outputs and copies of the plant).
+BYTES_PER_SAMPLE = 8 * 256
+
+
+def check_length(duration: float, dt: float) -> None:
+    """Refuse, before allocating, a record too long for this machine's memory."""
+    from sysid._memory import SHARE, available_bytes, human_bytes
+
+    n = duration / dt
+    need = n * BYTES_PER_SAMPLE
+    free = available_bytes()
+    if need > SHARE * free:
+        raise ValueError(
+            f"duration = {duration:g} s at dt = {dt:g} s is {n:.3g} samples; simulating it needs "
+            f"about {human_bytes(need)} and this machine has {human_bytes(free)} available"
+        )
 
 
 def taper(n: int, dt: float, seconds: float = 1.0) -> np.ndarray:
@@ -446,6 +465,7 @@ def identification_experiment(
             "identification_experiment: plant must follow the plant protocol (a "
             f"sysid.plant.Plant); got {type(plant).__name__}"
         )
+    check_length(duration, dt)
     n = round(duration / dt)
     a = amplitude * waves.G
     channels = len(plant.input_names)

@@ -239,6 +239,177 @@ def test_predict_refuses_swapped_channels():
     named = data.replace(input_names=("ref1", "ref2"), output_names=("acc1", "acc2"))
     model = ARX(na=1, nb=1).fit(named)
     swapped = named.replace(u=named.u[:, ::-1], input_names=("ref2", "ref1"))
-    with pytest.raises(ValueError, match=r"inputs \('ref2', 'ref1'\) .* fitted on \('ref1', 'ref2'\)"):
+    with pytest.raises(
+        ValueError, match=r"inputs \('ref2', 'ref1'\) .* fitted on \('ref1', 'ref2'\)"
+    ):
         model.predict(swapped)
     model.predict(named)  # the same names: fine
+
+
+# ------------------------------------------------------------------ configs
+
+DESIGNED = """
+[protocols.designed]
+input = "multisine"
+{setting}
+"""
+
+
+@pytest.mark.parametrize(
+    "setting, match",
+    [
+        ("duration = -20", r"\[protocols.designed\] duration must be a number > 0; got -20"),
+        ('amplitude = "big"', r"\[protocols.designed\] amplitude must be a number > 0"),
+        ("band = [20, 1]", r"\[protocols.designed\] band must be \[low, high\] Hz"),
+        ("band = [1, 80]", r"band must be \[low, high\] Hz with 0 <= low <= high <= 50"),
+        ("levels = [-0.5, 1]", r"\[protocols.designed\] levels must be \[low, high\]"),
+    ],
+)
+def test_designed_input_settings_are_checked_when_read(tmp_path, setting, match):
+    path = _config(tmp_path, extra=DESIGNED.format(setting=setting))
+    with pytest.raises(ConfigError, match=match):
+        load_config(path)
+
+
+@pytest.mark.parametrize(
+    "old, new, match",
+    [
+        ('waves = ["elcentro"]', 'waves = ["elcentro"]\nsnr_db = [nan]', r"must be finite numbers"),
+        ('waves = ["elcentro"]', 'waves = ["elcentro"]\nsnr_db = 20',
+         r"\[data\] snr_db must be a list \(e.g. snr_db = \[20\]\)"),
+        ('waves = ["elcentro"]', 'waves = ["elcentro"]\nsnr_db = "none"', r"snr_db must be a list"),
+        ('name = "h"', 'name = "h"\nseeds = 0', r"\[study\] seeds must be a list of integers"),
+        ('name = "h"', 'name = "h"\nseeds = []', r"seeds is empty"),
+        ("na = 2", "na = 5000", r"\[estimators.arx\] na = 5000 is not shorter than half"),
+        ("na = 2", "na = -1", r"\[estimators.arx\] na must be non-negative"),
+    ],
+)  # fmt: skip
+def test_config_values_are_checked_before_any_work(tmp_path, old, new, match):
+    path = _config(tmp_path)
+    path.write_text(path.read_text().replace(old, new, 1))
+    store = tmp_path / "never.sqlite"
+    with pytest.raises(ConfigError, match=match):
+        run_study(load_config(path), store, progress=False)
+    assert not store.exists()
+
+
+# --------------------------------------------------------------- the CLI
+
+
+def test_a_record_too_long_for_memory_is_refused_before_allocating(capsys):
+    import time
+
+    start = time.perf_counter()
+    code = main(["simulate", "--wave", "kobe", "--plant", "linear", "--duration", "1e9",
+                 "--out", "never.npz"])  # fmt: skip
+    err = capsys.readouterr().err
+    assert code == 2 and "1e+11 samples" in err and err.count("\n") == 1
+    assert time.perf_counter() - start < 10 and not os.path.exists("never.npz")
+
+
+def test_fit_split_takes_a_sample_index_as_split_does(tmp_path, capsys):
+    data = _data(600)
+    path = data.save(tmp_path / "d.npz")
+    assert main(["fit", "--estimator", "arx", "--data", str(path), "--split", "400",
+                 "--na", "1", "--nb", "1"]) == 0  # fmt: skip
+    assert "the last 200 samples (split at 400)" in capsys.readouterr().out
+
+
+def test_writing_onto_a_folder_is_one_line_and_exit_2(tmp_path, capsys):
+    folder = tmp_path / "out.npz"
+    folder.mkdir()
+    code = main(["simulate", "--wave", "kobe", "--plant", "linear", "--duration", "5",
+                 "--out", str(folder)])  # fmt: skip
+    err = capsys.readouterr().err
+    assert code == 2 and err.startswith("sysid simulate: error:") and err.count("\n") == 1
+
+
+def test_stale_temporaries_of_a_killed_write_are_removed(tmp_path):
+    import time
+
+    from sysid._atomic import atomic_write_text
+
+    target = tmp_path / "f.txt"
+    stale = tmp_path / ".f.txt.abc123.tmp"
+    stale.write_bytes(b"x" * 1000)
+    old = time.time() - 7200
+    os.utime(stale, (old, old))
+    fresh = tmp_path / ".f.txt.def456.tmp"  # another writer's, still running
+    fresh.write_bytes(b"y")
+    atomic_write_text(target, "done")
+    assert target.read_text() == "done" and not stale.exists() and fresh.exists()
+
+
+# ------------------------------------------------------------------- LSTM
+
+
+@pytest.fixture(scope="module")
+def lstm_file(tmp_path_factory):
+    torch = pytest.importorskip("torch")
+    from estimators.lstm import LSTM
+    from sysid.testing import conformance_data
+
+    est = LSTM(epochs=2, window=40, stride=20, hidden_size=6, init_window=5, verbose=False)
+    path = est.fit(conformance_data()).save(tmp_path_factory.mktemp("lstm") / "m.pt")
+    return torch, LSTM, path
+
+
+def _rewrite(torch, src, dst, change):
+    payload = torch.load(src, weights_only=True)
+    change(payload)
+    torch.save(payload, dst)
+    return dst
+
+
+def test_lstm_files_with_bad_weights_or_configs_are_refused(lstm_file, tmp_path):
+    import json as _json
+
+    torch, LSTM, good = lstm_file
+    LSTM.load(good)  # the file as saved loads
+
+    def nan_weight(p):
+        key = next(iter(p["state_dict"]))
+        p["state_dict"][key] = p["state_dict"][key].clone().fill_(float("nan"))
+
+    def flipped(p):
+        key = next(iter(p["state_dict"]))
+        w = p["state_dict"][key].clone()
+        w.view(-1)[0] += 1e-3  # a small change: a bit flip's kind
+        p["state_dict"][key] = w
+
+    def nan_scaler(p):
+        c = _json.loads(p["config"])
+        c["input_scaler"]["scale"][0] = float("nan")
+        p["config"] = _json.dumps(c)
+
+    def extra_key(p):
+        c = _json.loads(p["config"])
+        c["surprise"] = 1
+        p["config"] = _json.dumps(c)
+
+    def wrong_type(p):
+        c = _json.loads(p["config"])
+        c["input_names"] = 7
+        p["config"] = _json.dumps(c)
+
+    for change, match in (
+        (nan_weight, "checksum"),
+        (flipped, "checksum differs from the one saved"),
+        (nan_scaler, "input_scaler holds values that are not finite"),
+        (extra_key, r"unexpected keys \['surprise'\]"),
+        (wrong_type, "configuration is not what shaketable-sysid writes"),
+    ):
+        bad = _rewrite(torch, good, tmp_path / f"{change.__name__}.pt", change)
+        with pytest.raises(DataFormatError, match=match):
+            LSTM.load(bad)
+
+
+def test_lstm_divergence_is_caught_before_the_loss_is_infinite():
+    pytest.importorskip("torch")
+    from estimators.lstm import LSTM, TrainingDivergedError
+    from sysid.testing import conformance_data
+
+    est = LSTM(epochs=20, lr=1e6, grad_clip=None, window=40, stride=20, hidden_size=6,
+               init_window=5, verbose=False)  # fmt: skip
+    with pytest.raises(TrainingDivergedError, match=r"times its first value"):
+        est.fit(conformance_data())

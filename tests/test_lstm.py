@@ -132,9 +132,9 @@ def test_loading_other_files_fails_clearly(tmp_path):
     est = LSTM(**QUICK).fit(conformance_data())
     good = est.save(tmp_path / "good.pt")
     payload = torch.load(good, weights_only=True)
-    payload["config"] = payload["config"].replace('"format_version": 1', '"format_version": 99')
+    payload["config"] = payload["config"].replace('"format_version": 2', '"format_version": 99')
     torch.save(payload, tmp_path / "future.pt")
-    with pytest.raises(DataFormatError, match=r"format version 99 .* reads format version 1"):
+    with pytest.raises(DataFormatError, match=r"format version 99 .* reads format version 2"):
         LSTM.load(tmp_path / "future.pt")
 
     class Evil:

@@ -292,7 +292,7 @@ def test_corrupt_store_is_never_replaced(tmp_path):
             r"\[data\] waves \['taft'\] are not paper waves",
         ),
         (('modes = ["delayed"]', 'modes = ["opposite"]'), r"\[data\] modes \['opposite'\]"),
-        (('snr_db = ["none"]', 'snr_db = ["loud"]'), r"snr_db entries must be numbers"),
+        (('snr_db = ["none"]', 'snr_db = ["loud"]'), r"snr_db entries must be finite numbers"),
         (
             ('kind = "linear"', 'kind = "linear"\nspecimen = { mass = 3.0 }'),
             r"\[plants.linear\] specimen: unknown parameters \['mass'\]; "

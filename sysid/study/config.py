@@ -66,6 +66,7 @@ from __future__ import annotations
 
 import dataclasses
 import hashlib
+import math
 import sys
 from collections.abc import Mapping
 from dataclasses import dataclass, field
@@ -218,6 +219,9 @@ class EstimatorSpec:
     params: Mapping[str, Any] = field(default_factory=dict)
 
 
+#: Estimator parameters that are orders or lengths in samples (checked against the data's length).
+ORDER_PARAMS = ("na", "nb", "nc", "nd", "nf", "nk", "order", "horizon", "window", "max_order")
+
 #: Keys of a ``[records.NAME]`` table.
 RECORD_KEYS = {"file", "second", "units", "dt"}
 
@@ -292,6 +296,46 @@ class StudyConfig:
         for test in self.tests:
             self._validate_test(test)
 
+    def _validate_designed(self, settings: Mapping[str, Any], where: str) -> None:
+        """Values of a designed input's settings (protocol or test), before anything runs."""
+
+        def number(key: str, low: float, *, strict: bool = True) -> float | None:
+            v = settings.get(key)
+            if v is None:
+                return None
+            ok = isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
+            if not ok or (v <= low if strict else v < low):
+                raise ConfigError(f"{where} {key} must be a number {'>' if strict else '>='} "
+                                  f"{low:g}; got {v!r}")  # fmt: skip
+            return float(v)
+
+        number("duration", 0.0)
+        number("amplitude", 0.0)
+        number("level_seconds", 0.0)
+        nyquist = 0.5 / float(self.data.get("dt", DatasetConfig().dt))
+        for key, (lo_min, hi_max) in (("band", (0.0, nyquist)), ("levels", (0.0, 1.0))):
+            v = settings.get(key)
+            if v is None:
+                continue
+            pair = isinstance(v, (list, tuple)) and len(v) == 2 and all(
+                isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x)
+                for x in v
+            )  # fmt: skip
+            if (
+                not pair
+                or not (lo_min <= v[0] <= v[1] <= hi_max)
+                or (key == "levels" and v[0] <= 0)
+            ):
+                what = (
+                    f"[low, high] Hz with 0 <= low <= high <= {hi_max:g} (Nyquist)"
+                    if key == "band"
+                    else "[low, high] with 0 < low <= high <= 1 (fractions of the amplitude)"
+                )
+                raise ConfigError(f"{where} {key} must be {what}; got {v!r}")
+        seed = settings.get("seed")
+        if seed is not None and (isinstance(seed, bool) or not isinstance(seed, int)):
+            raise ConfigError(f"{where} seed must be an integer; got {seed!r}")
+
     def _validate_test(self, t: TestSpec) -> None:
         key = f"tests.{t.name}"
         where = _where(self.source, key)
@@ -308,6 +352,7 @@ class StudyConfig:
                     f"{where} unknown keys {unknown}; valid: "
                     f"{['input', *sorted(DESIGNED_TEST_KEYS)]}"
                 )
+            self._validate_designed(t.settings, where)
             return
         if t.settings:
             raise ConfigError(
@@ -338,6 +383,8 @@ class StudyConfig:
             names = [i.name for i in items]
             if len(set(names)) != len(names):
                 raise ConfigError(f"{src or 'study'}: repeated names in [{key}]: {names}")
+        if not self.seeds:
+            raise ConfigError(f"{_where(src, 'study')} seeds is empty: a study needs one seed")
         for seed in self.seeds:
             if isinstance(seed, bool) or not isinstance(seed, int):
                 raise ConfigError(f"{_where(src, 'study')} seeds must be integers; got {seed!r}")
@@ -363,11 +410,15 @@ class StudyConfig:
         if bad or not self.modes:
             raise ConfigError(f"{_where(src, 'data')} modes {bad or '[]'}: valid: {list(MODES)}")
         for s in self.snr_db:
-            if s is not None and (isinstance(s, bool) or not isinstance(s, (int, float))):
+            if s is not None and (
+                isinstance(s, bool) or not isinstance(s, (int, float)) or not math.isfinite(s)
+            ):
                 raise ConfigError(
-                    f"{_where(src, 'data')} snr_db entries must be numbers (dB) or "
+                    f"{_where(src, 'data')} snr_db entries must be finite numbers (dB) or "
                     f"'none'; got {s!r}"
                 )
+        if not self.snr_db:
+            raise ConfigError(f"{_where(src, 'data')} snr_db is empty; give at least one level")
         extra = sorted(set(self.data) - (DATA_KEYS - {"waves", "modes", "snr_db"}))
         if extra:
             raise ConfigError(
@@ -439,6 +490,8 @@ class StudyConfig:
                 f"{where} unknown keys {unknown}; valid: {[first, *sorted(allowed)]}"
                 + (" (the noise level is set by [data] snr_db)" if "snr_db" in unknown else "")
             )
+        if p.input is not None:
+            self._validate_designed(p.settings, where)
         levels = p.noise_levels
         if levels is not None:
             bad = [v for v in levels if v not in self.snr_db]
@@ -456,11 +509,23 @@ class StudyConfig:
                 f"valid: {registry.available()}"
             )
         try:
-            registry.create(e.type, **dict(e.params))
-        except TypeError as exc:
+            est = registry.create(e.type, **dict(e.params))
+            est._validate_params()  # what can be checked without data
+        except (TypeError, ValueError) as exc:
             raise ConfigError(f"{_where(self.source, key)} {exc}") from None
-        except ValueError as exc:
-            raise ConfigError(f"{_where(self.source, key)} {exc}") from None
+        cfg = self.dataset_config()
+        n_total = round(cfg.duration / cfg.dt)
+        n_train = cfg.split if isinstance(cfg.split, int) else round(cfg.split * n_total)
+        for name in ORDER_PARAMS:
+            value = e.params.get(name)
+            values = [value] if isinstance(value, int) and not isinstance(value, bool) else (
+                [v for v in value if isinstance(v, int)] if isinstance(value, list) else []
+            )  # fmt: skip
+            if any(v >= n_train // 2 for v in values):
+                raise ConfigError(
+                    f"{_where(self.source, key)} {name} = {value!r} is not shorter than half the "
+                    f"training data ({n_train} samples at dt = {cfg.dt:g} s)"
+                )
 
     def to_dict(self) -> dict[str, Any]:
         """The configuration as plain data (what the hash is taken of)."""
@@ -512,10 +577,19 @@ def load_config(path: str | Path) -> StudyConfig:
         raise ConfigError(f"{source}: [data] unknown keys {extra}; valid: {sorted(DATA_KEYS)}")
     waves = data.pop("waves", list(PAPER_WAVES))
     modes = data.pop("modes", ["delayed"])
-    snr = [_none(s) for s in data.pop("snr_db", ["none"])]
-    for key, value in (("waves", waves), ("modes", modes)):
+    snr_list = data.pop("snr_db", ["none"])
+    for key, value in (("waves", waves), ("modes", modes), ("snr_db", snr_list)):
         if not isinstance(value, list):
-            raise ConfigError(f"{source}: [data] {key} must be a list; got {value!r}")
+            raise ConfigError(
+                f"{source}: [data] {key} must be a list (e.g. {key} = [{value!r}]); got {value!r}"
+            )
+    snr = [_none(s) for s in snr_list]
+    seeds = study.get("seeds", [0])
+    if not isinstance(seeds, list):
+        raise ConfigError(
+            f"{source}: [study] seeds must be a list of integers (e.g. seeds = [{seeds!r}]); "
+            f"got {seeds!r}"
+        )
     data = {k: _none(v) for k, v in data.items()}
     plants = []
     for name, spec in _table(doc, "plants", source).items():
@@ -581,7 +655,7 @@ def load_config(path: str | Path) -> StudyConfig:
         records=tuple(records),
         name=study.get("name", path.stem), plants=tuple(plants), protocols=tuple(protocols),
         estimators=tuple(estimators), waves=tuple(waves), modes=tuple(modes), snr_db=tuple(snr),
-        seeds=tuple(study.get("seeds", [0])), data=data, n_jobs=study.get("n_jobs", 1),
+        seeds=tuple(seeds), data=data, n_jobs=study.get("n_jobs", 1),
         source=source, tests=tuple(tests) or DEFAULT_TESTS,
     )  # fmt: skip
     cfg.validate()
