@@ -48,7 +48,7 @@ def _config(tmp_path, name="h", extra=""):
 
 @pytest.mark.parametrize("name", ["/tmp/owned", "../../../tmp/x", "a/b", "..", "x y", ""])
 def test_a_study_name_that_is_a_path_is_refused_when_read(tmp_path, name):
-    with pytest.raises(ConfigError, match="study name|name must be a non-empty string"):
+    with pytest.raises(ConfigError, match=r"study name|name must be a non-empty string"):
         load_config(_config(tmp_path, name))
 
 
