@@ -376,7 +376,8 @@ def wave_datasets(
         the keys of the result are their names.
     cache_dir : path, optional
         Store each dataset as ``.npz`` with its metadata, and read it from
-        there when the same plant, settings and record samples are asked for again.
+        there when the same plant, settings and record samples are asked for again
+        (an unreadable cache file warns and is made again).
     meta : dict, optional
         Extra metadata for every dataset.
     **simulate_options :
@@ -402,14 +403,19 @@ def wave_datasets(
                 **source.key(),
             }
             path = _cache_path(Path(cache_dir), source.name, key)
+        data = None
         if path is not None and path.exists():
             try:
                 data = IOData.load(path)
             except (DataFormatError, ValueError, OSError) as exc:
-                raise DataFormatError(
-                    f"cached dataset {path} is unreadable ({exc}); delete it to regenerate"
-                ) from None
-        else:
+                import warnings
+
+                warnings.warn(
+                    f"cached dataset {path} is unreadable ({exc}); it is made again",
+                    RuntimeWarning,
+                    stacklevel=2,
+                )
+        if data is None:
             data = simulate_wave(plant, source, cfg, meta=meta, **simulate_options)
             if path is not None:
                 data.save(path)

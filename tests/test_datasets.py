@@ -8,7 +8,7 @@ import pytest
 import plants.datasets as ds
 from plants import PAPER_WAVES, identification_data, paper_datasets
 from sysid import metrics
-from sysid.exceptions import DataFormatError
+from sysid.data import IOData
 
 
 @pytest.fixture(scope="module")
@@ -103,8 +103,11 @@ def test_cache_round_trip_and_corruption(tmp_path, monkeypatch):
     second = paper_datasets(include=["kobe"], cache_dir=tmp_path)
     assert first["kobe"][0] == second["kobe"][0]
     files[0].write_bytes(b"garbage")
-    with pytest.raises(DataFormatError, match=r"unreadable .*delete it to regenerate"):
-        paper_datasets(include=["kobe"], cache_dir=tmp_path)
+    monkeypatch.undo()
+    with pytest.warns(RuntimeWarning, match=r"unreadable .*it is made again"):
+        third = paper_datasets(include=["kobe"], cache_dir=tmp_path)
+    assert third["kobe"][0] == first["kobe"][0]
+    assert IOData.load(files[0]).n_samples == 4000  # the cache file was written again
 
 
 def test_bad_settings():
