@@ -183,6 +183,12 @@ def _cmd_study_run(args: argparse.Namespace, extra: Sequence[str]) -> int:
         f"({results.attrs['executed']} executed now, "
         f"{runs - results.attrs['executed']} from the store), {len(results)} result rows"
     )
+    elsewhere = results.attrs.get("claimed_elsewhere", [])
+    if elsewhere:
+        print(
+            f"{len(elsewhere)} runs are being run by another process on this store; "
+            "run again when it has finished to report them"
+        )
     failed = results.attrs.get("failed", [])
     if failed:
         print(

@@ -413,3 +413,58 @@ def test_lstm_divergence_is_caught_before_the_loss_is_infinite():
                init_window=5, verbose=False)  # fmt: skip
     with pytest.raises(TrainingDivergedError, match=r"times its first value"):
         est.fit(conformance_data())
+
+
+def _run_in_child(path: str, store: str, queue) -> None:
+    df = run_study(load_config(path), store, progress=False, collect=False)
+    queue.put(df.attrs["executed"])
+
+
+def test_two_studies_on_one_store_do_each_run_once(tmp_path):
+    path = _config(tmp_path, extra='[estimators.rls]\ntype = "rls"\nna = 2\nnb = 2\n')
+    store = tmp_path / "shared.sqlite"
+    ResultsStore(store).close()
+    n = len(__import__("sysid.study", fromlist=["expand"]).expand(load_config(path)))
+    ctx = multiprocessing.get_context("fork")
+    queue = ctx.Queue()
+    procs = [
+        ctx.Process(target=_run_in_child, args=(str(path), str(store), queue)) for _ in range(2)
+    ]
+    for p in procs:
+        p.start()
+    for p in procs:
+        p.join(120)
+    executed = [queue.get(timeout=5) for _ in procs]
+    assert [p.exitcode for p in procs] == [0, 0]
+    assert sum(executed) == n  # every run once, none twice
+    with ResultsStore(store) as db:
+        assert len(db.finished()) == n
+
+
+@pytest.mark.slow
+def test_no_worker_outlives_a_killed_parallel_study(tmp_path):
+    import subprocess
+    import sys
+    import time
+
+    psutil = pytest.importorskip("psutil")
+    extra = '[estimators.lstm]\ntype = "lstm"\nepochs = 400\nstride = 4\n'
+    path = _config(tmp_path, extra=extra + '[estimators.lstm2]\ntype = "lstm"\nepochs = 400\n')
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "sysid.cli", "study", "run", str(path), "--store",
+         str(tmp_path / "p.sqlite"), "--n-jobs", "2", "--no-progress"],
+        stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+    )  # fmt: skip
+    parent = psutil.Process(proc.pid)
+    workers: list = []
+    deadline = time.time() + 120
+    while time.time() < deadline and len(workers) < 2:
+        time.sleep(0.5)
+        workers = [c for c in parent.children(recursive=True) if "python" in c.name().lower()]
+    assert len(workers) >= 2, "the study started no workers"
+    time.sleep(3)  # the workers are fitting
+    proc.send_signal(signal.SIGKILL)
+    proc.wait(10)
+    time.sleep(10)
+    alive = [w.pid for w in workers if w.is_running() and w.status() != psutil.STATUS_ZOMBIE]
+    assert alive == []

@@ -34,6 +34,7 @@ from __future__ import annotations
 import dataclasses
 import hashlib
 import time
+import uuid
 from collections.abc import Callable, Iterator, Sequence
 from pathlib import Path
 from typing import Any
@@ -554,19 +555,52 @@ def _label(spec: RunSpec) -> str:
 
 
 def _serial(
-    todo: Sequence[RunSpec], on_start: Callable[[RunSpec], None] | None = None
+    todo: Sequence[RunSpec], claim: Callable[[RunSpec], bool] | None = None
 ) -> Iterator[dict[str, Any]]:
     for spec in todo:
-        if on_start is not None:
-            on_start(spec)
-        yield execute(spec)
+        if claim is None or claim(spec):
+            yield execute(spec)
+
+
+_WATCHDOG: list[int] = []
+
+
+def _end_with_parent(poll_s: float = 0.5) -> None:
+    """In a worker process: exit as soon as the process that started it is gone.
+
+    A study killed with ``kill -9`` cannot tell its workers; each worker
+    watches its parent instead (a re-parented process has another parent
+    pid) and ends itself within ``poll_s`` seconds, so no worker outlives the
+    study. Started once per process.
+    """
+    import os
+    import threading
+
+    if _WATCHDOG:
+        return
+    parent = os.getppid()
+    _WATCHDOG.append(parent)
+
+    def watch() -> None:
+        while True:
+            time.sleep(poll_s)
+            if os.getppid() != parent:
+                os._exit(3)
+
+    threading.Thread(target=watch, name="sysid-end-with-parent", daemon=True).start()
+
+
+def _worker_execute(spec: RunSpec) -> dict[str, Any]:
+    """:func:`execute` in a worker process that ends with its parent."""
+    _end_with_parent()
+    return execute(spec)
 
 
 def _joblib(todo: Sequence[RunSpec], n_jobs: int) -> Iterator[dict[str, Any]]:
     from joblib import Parallel, delayed
 
     yield from Parallel(n_jobs=n_jobs, return_as="generator_unordered")(
-        delayed(execute)(s) for s in todo
+        delayed(_worker_execute)(s) for s in todo
     )
 
 
@@ -652,18 +686,32 @@ def run_study(
     specs = expand(cfg)
     owned = not isinstance(store, ResultsStore)
     db = store if isinstance(store, ResultsStore) else ResultsStore(store)
+    owner = uuid.uuid4().hex  # this process's claims on the runs it does
     try:
         done = db.finished(include_failed=not retry_failed)
         todo = [s for s in specs if s.hash not in done]
+        if retry_failed:
+            db._retrying = db.failed()
         position = {s.hash: i for i, s in enumerate(specs)}
         jobs = cfg.n_jobs if n_jobs is None else n_jobs
-        if scheduler:
-            results = _dask(todo, scheduler)
-        elif jobs == 1 or len(todo) <= 1:
-            # the bar names the run being fitted, so that it says something during a long fit
-            results = _serial(todo, lambda spec: bar.set_postfix_str(f"fitting {_label(spec)}"))
+        skipped: list[str] = []
+        if scheduler or not (jobs == 1 or len(todo) <= 1):
+            # a batch backend: claim every run now (another process gets none of them)
+            got = set(db.claim([s.hash for s in todo], owner))
+            skipped = [s.hash for s in todo if s.hash not in got]
+            todo = [s for s in todo if s.hash in got]
+            results = _dask(todo, scheduler) if scheduler else _joblib(todo, jobs)
         else:
-            results = _joblib(todo, jobs)
+
+            def claimed(spec: RunSpec) -> bool:
+                # serial: claim each run just before it runs, so two processes share the work
+                if db.claim([spec.hash], owner):
+                    bar.set_postfix_str(f"fitting {_label(spec)}")  # it says something meanwhile
+                    return True
+                skipped.append(spec.hash)
+                return False
+
+            results = _serial(todo, claimed)
         bar = tqdm(
             total=len(specs),
             initial=len(specs) - len(todo),
@@ -671,6 +719,7 @@ def run_study(
             unit="run",
             disable=not progress,
         )
+        executed = 0
         for res in results:
             spec = res["spec"]
             db.add_run(
@@ -691,13 +740,16 @@ def run_study(
                 res["predict_seconds"],
                 res["warnings"],
             )
+            executed += 1
             bar.set_postfix_str(f"done {_label(spec)}", refresh=False)
             bar.update()
         bar.close()
         out = db.results(hashes=[s.hash for s in specs]) if collect else pd.DataFrame()
-        out.attrs["executed"] = len(todo)
+        out.attrs["executed"] = executed
         out.attrs["failed"] = sorted(db.failed() & {s.hash for s in specs})
+        out.attrs["claimed_elsewhere"] = sorted(set(skipped) - db.finished())
         return out
     finally:
+        db.release(owner)
         if owned:
             db.close()

@@ -73,6 +73,21 @@ INSERT OR IGNORE INTO meta VALUES ('created_by', 'shaketable-sysid {__version__}
 """
 
 
+def _alive(pid: int | None) -> bool:
+    """Whether process ``pid`` on this host still runs."""
+    import os
+
+    if not pid:
+        return False
+    try:
+        os.kill(int(pid), 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:  # someone else's process: alive
+        return True
+    return True
+
+
 class ResultsStoreError(RuntimeError):
     """The file is not a usable results store (it is left untouched)."""
 
@@ -95,6 +110,7 @@ class ResultsStore:
 
     def __init__(self, path: str | Path, *, create: bool = True) -> None:
         self.path = Path(path)
+        self._retrying: set[str] = set()  # stored (failed) runs a study may claim again
         existed = self.path.exists()
         if existed and not self.path.is_file():
             raise ResultsStoreError(f"{self.path} is not a file")
@@ -204,6 +220,51 @@ class ResultsStore:
                     json.dumps(list(warnings)),
                 ),
             )
+
+    # ----------------------------------------------------------------- claims
+    def claim(self, hashes: Sequence[str], owner: str) -> list[str]:
+        """Claim the runs ``hashes`` for ``owner``; return those it got (in order).
+
+        A run already stored, or claimed by another study process that is still
+        alive, is not given. A claim of a process on this host that has died
+        (killed mid-study) is taken over. One IMMEDIATE transaction: two
+        processes never claim the same run.
+        """
+        import os
+        import socket
+
+        host = socket.gethostname()
+        with self._conn:
+            self._conn.execute("BEGIN IMMEDIATE")
+            self._conn.execute(
+                "CREATE TABLE IF NOT EXISTS claims (config_hash TEXT PRIMARY KEY, "
+                "owner TEXT NOT NULL, pid INTEGER, host TEXT, started REAL)"
+            )
+            for h, pid in self._conn.execute(
+                "SELECT config_hash, pid FROM claims WHERE host = ?", (host,)
+            ).fetchall():
+                if not _alive(pid):
+                    self._conn.execute("DELETE FROM claims WHERE config_hash = ?", (h,))
+            done = {r[0] for r in self._conn.execute("SELECT config_hash FROM runs")}
+            taken = {
+                r[0]: r[1] for r in self._conn.execute("SELECT config_hash, owner FROM claims")
+            }
+            got = []
+            for h in hashes:
+                if taken.get(h, owner) != owner or (h in done and h not in self._retrying):
+                    continue
+                self._conn.execute(
+                    "INSERT OR REPLACE INTO claims VALUES (?, ?, ?, ?, ?)",
+                    (h, owner, os.getpid(), host, time.time()),
+                )
+                got.append(h)
+        return got
+
+    def release(self, owner: str) -> None:
+        """Drop the claims of ``owner`` (its runs are stored, or it stops)."""
+        with self._conn:
+            if "claims" in self._tables():
+                self._conn.execute("DELETE FROM claims WHERE owner = ?", (owner,))
 
     # ------------------------------------------------------------------ reads
     def finished(self, include_failed: bool = True) -> set[str]:
