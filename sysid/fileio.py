@@ -366,8 +366,10 @@ def _load_mat(
                 u, in_names = u[:, idx], [str(n) for n in chosen]
             else:
                 y, out_names = y[:, idx], [str(n) for n in chosen]
-    meta = json.loads(str(np.asarray(m["Notes"]).ravel()[0])) if "Notes" in m else {}
-    t0 = float(np.asarray(m["Tstart"]).ravel()[0]) if "Tstart" in m else 0.0
+    meta = (
+        _json_object(str(np.asarray(m["Notes"]).ravel()[0]), "Notes", path) if "Notes" in m else {}
+    )
+    t0 = _scalar(m, "Tstart", path) if "Tstart" in m else 0.0
     return IOData(
         u=u,
         y=y,

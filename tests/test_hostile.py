@@ -468,3 +468,47 @@ def test_no_worker_outlives_a_killed_parallel_study(tmp_path):
     time.sleep(10)
     alive = [w.pid for w in workers if w.is_running() and w.status() != psutil.STATUS_ZOMBIE]
     assert alive == []
+
+
+def test_bad_mat_notes_and_tstart_name_the_file(tmp_path):
+    import scipy.io
+
+    path = tmp_path / "bad.mat"
+    scipy.io.savemat(path, {"u": np.zeros((5, 1)), "y": np.zeros((5, 1)), "Ts": 0.1,
+                            "Notes": "not json"})  # fmt: skip
+    with pytest.raises(DataFormatError, match=r"bad.mat: Notes is not valid JSON"):
+        IOData.load(path)
+    scipy.io.savemat(path, {"u": np.zeros((5, 1)), "y": np.zeros((5, 1)), "Ts": 0.1,
+                            "Tstart": [1.0, 2.0]})  # fmt: skip
+    with pytest.raises(DataFormatError, match=r"bad.mat: Tstart must be one number"):
+        IOData.load(path)
+
+
+hypothesis = pytest.importorskip("hypothesis")
+from hypothesis import HealthCheck, given, settings  # noqa: E402
+from hypothesis import strategies as st  # noqa: E402
+
+
+@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(blob=st.binary(max_size=600), suffix=st.sampled_from([".npz", ".csv", ".mat"]))
+def test_any_bytes_load_or_fail_with_a_data_format_error(tmp_path, blob, suffix):
+    path = tmp_path / f"fuzz{suffix}"
+    path.write_bytes(blob)
+    try:
+        IOData.load(path)
+    except DataFormatError as exc:
+        assert str(path) in str(exc)
+
+
+@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(body=st.lists(st.floats(-1e3, 1e3, allow_nan=False), min_size=2, max_size=30),
+       prefix=st.sampled_from(["cm", "mm", "m"]), spelling=st.sampled_from(["/s^2", "/s2",
+                                                                           "/sec/sec", "/s/s"]))  # fmt: skip
+def test_the_unit_of_a_column_label_is_read_exactly(tmp_path, body, prefix, spelling):
+    from sysid import waves
+
+    path = tmp_path / "rec.csv"
+    rows = "\n".join(f"{0.01 * i:.2f},{v!r}" for i, v in enumerate(body))
+    path.write_text(f"time,acc ({prefix}{spelling})\n{rows}\n")
+    factor = {"cm": 0.01, "mm": 0.001, "m": 1.0}[prefix]
+    np.testing.assert_allclose(waves.read(path).acc, np.array(body) * factor)
