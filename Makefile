@@ -62,6 +62,7 @@ bench: $(STAMP)
 	$(BIN)/python bench/bench_classical.py
 	$(BIN)/python bench/bench_lstm.py
 	$(BIN)/python bench/bench_reproduce.py
+	$(BIN)/python bench/bench_cli.py
 
 lint: $(STAMP)
 	$(BIN)/ruff check .
