@@ -179,6 +179,38 @@ def _load_parquet(
     return _from_columns(path, columns, df.to_numpy(dtype=np.float64), inputs, outputs, dt, 1)
 
 
+def _check_roles(
+    path: Path, columns: list[str], inputs: Sequence[str] | None, outputs: Sequence[str] | None
+) -> tuple[Sequence[str], Sequence[str]]:
+    """The chosen input and output columns, each one a column of the file."""
+    if inputs is None or outputs is None:
+        raise DataFormatError(
+            f"{path}: which columns are inputs and which outputs? Pass inputs=[...] and "
+            f"outputs=[...]; columns: {columns}"
+        )
+    for role, names in (("inputs", inputs), ("outputs", outputs)):
+        missing = [n for n in names if n not in columns]
+        if missing:
+            raise DataFormatError(f"{path}: {role} {missing} are not columns of {columns}")
+    return inputs, outputs
+
+
+def _time_step(path: Path, t: np.ndarray, dt: float | None, first: int, unit: str) -> float:
+    """The sample interval of a time column, checked uniform (and equal to ``dt`` if given)."""
+    if t.size < 2:
+        raise DataFormatError(f"{path}: one sample only; pass dt=")
+    steps = np.diff(t)
+    step = dt if dt is not None else float(steps[0])
+    irregular = np.flatnonzero(np.abs(steps - step) > 1e-6 * abs(step) + 1e-12)
+    if irregular.size:
+        k = int(irregular[0]) + 1
+        raise DataFormatError(
+            f"{path}, {unit} {first + k}: time step {steps[k - 1]:g} s differs from "
+            f"dt = {step:g} s; IOData needs uniform sampling"
+        )
+    return dt if dt is not None else float((t[-1] - t[0]) / (t.size - 1))
+
+
 def _from_columns(
     path: Path,
     columns: list[str],
@@ -189,30 +221,11 @@ def _from_columns(
     first_line: int,
 ) -> IOData:
     """IOData from named columns: the chosen inputs and outputs; dt from ``dt`` or ``time``."""
-    if inputs is None or outputs is None:
-        raise DataFormatError(
-            f"{path}: which columns are inputs and which outputs? Pass inputs=[...] and "
-            f"outputs=[...]; columns: {columns}"
-        )
-    for role, names in (("inputs", inputs), ("outputs", outputs)):
-        missing = [n for n in names if n not in columns]
-        if missing:
-            raise DataFormatError(f"{path}: {role} {missing} are not columns of {columns}")
+    inputs, outputs = _check_roles(path, columns, inputs, outputs)
     t0 = 0.0
     if "time" in columns:
         t = table[:, columns.index("time")]
-        if t.size < 2:
-            raise DataFormatError(f"{path}: one sample only; pass dt=")
-        steps = np.diff(t)
-        step = dt if dt is not None else float(steps[0])
-        irregular = np.flatnonzero(np.abs(steps - step) > 1e-6 * abs(step) + 1e-12)
-        if irregular.size:
-            k = int(irregular[0]) + 1
-            raise DataFormatError(
-                f"{path}, row {first_line + k}: time step {steps[k - 1]:g} s differs from "
-                f"dt = {step:g} s; IOData needs uniform sampling"
-            )
-        dt = dt if dt is not None else float((t[-1] - t[0]) / (t.size - 1))
+        dt = _time_step(path, t, dt, first_line, "row")
         t0 = float(t[0])
     elif dt is None:
         raise DataFormatError(f"{path}: no dt given and no 'time' column to take it from; pass dt=")
@@ -574,36 +587,13 @@ def _load_csv(
         inputs = tags["inputs"].split(",")
     if outputs is None and "outputs" in tags:
         outputs = tags["outputs"].split(",")
-    if inputs is None or outputs is None:
-        raise DataFormatError(
-            f"{path}: which columns are inputs and which outputs? Pass inputs=[...] and "
-            f"outputs=[...]; columns: {columns}"
-        )
-    for role, names in (("inputs", inputs), ("outputs", outputs)):
-        missing = [n for n in names if n not in columns]
-        if missing:
-            raise DataFormatError(
-                f"{path}: {role} {missing} are not columns of the header {columns}"
-            )
+    inputs, outputs = _check_roles(path, columns, inputs, outputs)
     t0 = _tag_number(tags, "t0", path) if "t0" in tags else 0.0
     if dt is None and "dt" in tags:
         dt = _tag_number(tags, "dt", path)
     if "time" in columns:  # a time column is always checked against dt, however dt is given
         t = table[:, columns.index("time")]
-        if t.size < 2:
-            raise DataFormatError(f"{path}: one sample only; pass dt=")
-        steps = np.diff(t)
-        step = dt if dt is not None else float(steps[0])
-        irregular = np.flatnonzero(np.abs(steps - step) > 1e-6 * abs(step) + 1e-12)
-        if irregular.size:
-            k = int(irregular[0]) + 1
-            raise DataFormatError(
-                f"{path}, line {first_line + k}: time step {steps[k - 1]:g} s differs from "
-                f"dt = {step:g} s; "
-                "IOData needs uniform sampling"
-            )
-        if dt is None:
-            dt = float((t[-1] - t[0]) / (t.size - 1))
+        dt = _time_step(path, t, dt, first_line, "line")
         if "t0" not in tags:
             t0 = float(t[0])
     elif dt is None:
