@@ -115,6 +115,12 @@ class OrderSearch(Estimator):
         self.parsimony_db = parsimony_db
 
     # ------------------------------------------------------------ parameters
+
+    def kernel_classes(self) -> list[type[Estimator]]:
+        """This class and the estimator it searches (whose kernels its fit runs)."""
+        inner = [registry.get(self.estimator)] if self.estimator in registry.available() else []
+        return [type(self), *inner]
+
     def _validate_params(self) -> None:
         if not isinstance(self.estimator, str) or self.estimator not in registry.available():
             raise ValueError(

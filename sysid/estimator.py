@@ -142,6 +142,13 @@ class Estimator:
             est.predict(data, horizon=1)
         return time.perf_counter() - start
 
+    def kernel_classes(self) -> list[type[Estimator]]:
+        """The estimator classes whose kernels a fit of this instance runs (for :meth:`warm_up`).
+
+        Itself by default; a wrapper (an order search) adds the estimator it fits.
+        """
+        return [type(self)]
+
     # ------------------------------------------------------------ parameters
     @classmethod
     def _get_param_names(cls) -> list[str]:

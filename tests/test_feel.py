@@ -151,3 +151,11 @@ def test_the_lstm_bar_shows_no_val_without_a_validation_split(capsys):
     LSTM(epochs=2, window=50, stride=25, hidden_size=4, verbose=True).fit(data)
     err = capsys.readouterr().err
     assert "train=" in err and "val=" not in err
+
+
+def test_an_order_search_warms_the_estimator_it_searches():
+    from estimators.order_search import OrderSearch
+    from estimators.rls import RLS
+
+    assert OrderSearch("rls").kernel_classes() == [OrderSearch, RLS]
+    assert RLS().kernel_classes() == [RLS]

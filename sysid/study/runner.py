@@ -486,7 +486,9 @@ def _execute(spec: RunSpec) -> dict[str, Any]:
             artifacts.update(_measured_response(train))
     else:
         est = _make_estimator(spec)
-        compile_s = _warm_up(type(est), train.n_inputs, train.n_outputs)
+        compile_s = sum(
+            _warm_up(cls, train.n_inputs, train.n_outputs) for cls in est.kernel_classes()
+        )
         t0 = time.perf_counter()
         est.fit(train)
         fit_s = time.perf_counter() - t0
@@ -541,7 +543,11 @@ def _warm_up(cls: type, n_inputs: int, n_outputs: int) -> float:
     if key in _WARM:
         return 0.0
     warm = getattr(cls, "warm_up", None)
-    _WARM[key] = float(warm(n_inputs, n_outputs)) if callable(warm) else 0.0
+    start = time.perf_counter()
+    try:
+        _WARM[key] = float(warm(n_inputs, n_outputs)) if callable(warm) else 0.0
+    except Exception:  # a warm-up only compiles: its failure is not the run's
+        _WARM[key] = time.perf_counter() - start
     return _WARM[key]
 
 
