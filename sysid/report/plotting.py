@@ -6,6 +6,7 @@ pyplot state), so they work headless and in worker processes.
 
 from __future__ import annotations
 
+import functools
 import hashlib
 from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
@@ -41,11 +42,22 @@ def save_figure(fig: Figure, path: str | Path, dpi: int = 110, key: str | None =
     return Path(path)
 
 
+@functools.cache
+def _drawing_code() -> bytes:
+    """A digest of the code that draws the figures: a change to it redraws every figure."""
+    here = Path(__file__).resolve().parent
+    h = hashlib.sha256()
+    for source in (here / "plotting.py", here / "figures.py", here.parent / "plot.py"):
+        h.update(source.read_bytes() if source.is_file() else b"")
+    return h.digest()
+
+
 def data_key(*parts: object) -> str:
-    """A digest of the arrays and values a figure is drawn from (and the package version)."""
+    """A digest of the arrays and values a figure is drawn from (and the version and the code)."""
     from sysid import __version__
 
     h = hashlib.sha256(__version__.encode())
+    h.update(_drawing_code())
     for part in parts:
         if isinstance(part, np.ndarray):
             h.update(str(part.dtype).encode() + str(part.shape).encode())
