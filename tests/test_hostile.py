@@ -488,8 +488,12 @@ hypothesis = pytest.importorskip("hypothesis")
 from hypothesis import HealthCheck, given, settings  # noqa: E402
 from hypothesis import strategies as st  # noqa: E402
 
+FUZZ = settings(
+    max_examples=60, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture]
+)
 
-@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+
+@FUZZ
 @given(blob=st.binary(max_size=600), suffix=st.sampled_from([".npz", ".csv", ".mat"]))
 def test_any_bytes_load_or_fail_with_a_data_format_error(tmp_path, blob, suffix):
     path = tmp_path / f"fuzz{suffix}"
@@ -500,10 +504,15 @@ def test_any_bytes_load_or_fail_with_a_data_format_error(tmp_path, blob, suffix)
         assert str(path) in str(exc)
 
 
-@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
-@given(body=st.lists(st.floats(-1e3, 1e3, allow_nan=False), min_size=2, max_size=30),
-       prefix=st.sampled_from(["cm", "mm", "m"]), spelling=st.sampled_from(["/s^2", "/s2",
-                                                                           "/sec/sec", "/s/s"]))  # fmt: skip
+SPELLINGS = ["/s^2", "/s2", "/sec/sec", "/s/s"]
+
+
+@FUZZ
+@given(
+    body=st.lists(st.floats(-1e3, 1e3, allow_nan=False), min_size=2, max_size=30),
+    prefix=st.sampled_from(["cm", "mm", "m"]),
+    spelling=st.sampled_from(SPELLINGS),
+)
 def test_the_unit_of_a_column_label_is_read_exactly(tmp_path, body, prefix, spelling):
     from sysid import waves
 
