@@ -16,7 +16,10 @@ than the data it was fitted on.
 * :class:`ExperimentSplit` — leave one experiment out (independent experiments);
 * :func:`make_scorer` — a scorer ``(estimator, X, y=None) -> float`` (greater
   is better) of a :mod:`sysid.metrics` metric in simulation or k-step
-  prediction, the mean over the test experiments and outputs.
+  prediction, the mean over the test experiments and outputs (of a
+  ``Pipeline``'s last step, on the data its earlier steps transformed);
+* :class:`Detrend` — a scikit-learn transformer of experiments (MATLAB
+  ``detrend``), for ``Pipeline([("detrend", Detrend()), ("arx", ARX())])``.
 
 Example::
 
@@ -42,7 +45,7 @@ from sysid import metrics
 from sysid.data import IOData, as_experiments
 from sysid.estimator import _check_horizon
 
-__all__ = ["ExperimentSplit", "ForwardChainingSplit", "make_scorer", "time_blocks"]
+__all__ = ["Detrend", "ExperimentSplit", "ForwardChainingSplit", "make_scorer", "time_blocks"]
 
 #: Metrics where smaller is better: the scorer negates them.
 _SMALLER_IS_BETTER = {"rmse", "rmse_db", "rmse_db_abs"}
@@ -142,6 +145,12 @@ class _Scorer:
     def __call__(self, estimator: Any, X: Any, y: Any = None) -> float:
         if y is not None:
             raise TypeError("sysid scorers take y=None: the outputs are in the IOData")
+        steps = getattr(estimator, "steps", None)
+        if steps is not None:  # a Pipeline: its transformers, then the estimator's score
+            for _, step in steps[:-1]:
+                if step is not None and step != "passthrough":
+                    X = step.transform(X)
+            estimator = steps[-1][1]
         values = []
         for data in as_experiments(X, "X"):
             table = estimator.score(data, horizon=self.horizon)
@@ -163,3 +172,44 @@ def make_scorer(metric: str = "rmse_db", horizon: int | None = None) -> Any:
     if metric not in metrics.METRICS:
         raise ValueError(f"unknown metric {metric!r}; valid: {list(metrics.METRICS)}")
     return _Scorer(metric, _check_horizon(horizon))
+
+
+class Detrend:
+    """Remove each experiment's mean (``"constant"``) or line (``"linear"``), as MATLAB ``detrend``.
+
+    A scikit-learn transformer of a list of IOData experiments (stateless:
+    ``fit`` learns nothing), for a ``Pipeline`` in front of an estimator.
+    """
+
+    def __init__(self, kind: str = "constant") -> None:
+        self.kind = kind
+
+    def get_params(self, deep: bool = True) -> dict[str, Any]:
+        """The hyperparameters (scikit-learn)."""
+        return {"kind": self.kind}
+
+    def set_params(self, **params: Any) -> Detrend:
+        """Set ``kind`` (scikit-learn); other names raise ``TypeError``."""
+        unknown = sorted(set(params) - {"kind"})
+        if unknown:
+            raise TypeError(f"Detrend has no parameters {unknown}; valid parameters: ['kind']")
+        self.kind = params.get("kind", self.kind)
+        return self
+
+    def fit(self, X: Any, y: Any = None) -> Detrend:
+        """Check the data; nothing is learned."""
+        as_experiments(X, "X")
+        if self.kind not in ("constant", "linear"):
+            raise ValueError(f"Detrend(kind={self.kind!r}): kind must be 'constant' or 'linear'")
+        return self
+
+    def transform(self, X: Any) -> list[IOData]:
+        """Each experiment detrended (:meth:`sysid.data.IOData.detrend`)."""
+        return [data.detrend(self.kind) for data in as_experiments(X, "X")]
+
+    def fit_transform(self, X: Any, y: Any = None) -> list[IOData]:
+        """``fit(X).transform(X)``."""
+        return self.fit(X).transform(X)
+
+    def __repr__(self) -> str:
+        return f"Detrend(kind={self.kind!r})"

@@ -106,3 +106,24 @@ def test_fit_refuses_a_separate_y(record):
     data, _ = record
     with pytest.raises(TypeError, match="the outputs are in the IOData; y must be None"):
         ARX().fit(data, data.y)
+
+
+def test_a_pipeline_with_detrend_in_a_grid_search(record):
+    from sklearn.pipeline import Pipeline
+
+    from sysid.model_selection import Detrend
+
+    data, _ = record
+    offset = data.replace(y=data.y + 3.0, u=data.u - 1.5)  # an operating point to remove
+    blocks = time_blocks(offset, 5)
+    pipe = Pipeline([("detrend", Detrend()), ("arx", ARX(nk=1))])
+    search = GridSearchCV(pipe, {"arx__na": [1, 2], "arx__nb": [1, 2]},
+                          cv=ForwardChainingSplit(3), scoring=make_scorer("rmse_db"))  # fmt: skip
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        search.fit(blocks)
+    assert search.best_params_ == {"arx__na": 2, "arx__nb": 2}
+    assert clone(pipe).get_params()["arx__na"] == 4  # sklearn's clone of the pipeline
+    # the refitted pipeline is exactly ARX on the detrended blocks
+    by_hand = ARX(na=2, nb=2, nk=1).fit([b.detrend() for b in blocks])
+    np.testing.assert_array_equal(search.best_estimator_[-1].theta_, by_hand.theta_)
