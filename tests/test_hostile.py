@@ -521,3 +521,14 @@ def test_the_unit_of_a_column_label_is_read_exactly(tmp_path, body, prefix, spel
     path.write_text(f"time,acc ({prefix}{spelling})\n{rows}\n")
     factor = {"cm": 0.01, "mm": 0.001, "m": 1.0}[prefix]
     np.testing.assert_allclose(waves.read(path).acc, np.array(body) * factor)
+
+
+@pytest.mark.parametrize("table", ["plants", "protocols", "estimators"])
+def test_every_name_that_reaches_a_file_name_is_checked(tmp_path, table):
+    old = {"plants": "[plants.linear]", "protocols": "[protocols.seed]",
+           "estimators": "[estimators.arx]"}[table]  # fmt: skip
+    path = _config(tmp_path)
+    text = path.read_text().replace(old, old.replace(old.split(".")[1][:-1], '"../x"'), 1)
+    path.write_text(text)
+    with pytest.raises(ConfigError, match=rf"\[{table}\] name '../x' is not allowed"):
+        load_config(path)

@@ -626,7 +626,10 @@ def write_report(
         )
     fig_paths = {}
     for key, spec in report.figures.items():
-        path = out / "figures" / f"{report.name}_{_file(key)}.{figure_format}"
+        stem = f"{report.name}_{_file(key)}"
+        if "/" in stem or "\\" in stem or ".." in stem or "\0" in stem:
+            raise ValueError(f"figure name {stem!r} (from names in the store) is not a file name")
+        path = out / "figures" / f"{stem}.{figure_format}"
         if figure_format == "png":
             fig_paths[key] = save_cached(spec.draw, path, spec.key)
         else:

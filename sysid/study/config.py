@@ -293,6 +293,11 @@ class StudyConfig:
         names = [t.name for t in self.tests]
         if not names or len(set(names)) != len(names):
             raise ConfigError(f"{self.source or 'study'}: [tests] need distinct names; got {names}")
+        for name in names:
+            try:
+                check_name(name, "[tests] name")
+            except ValueError as exc:
+                raise ConfigError(f"{self.source or 'study'}: {exc}") from None
         for test in self.tests:
             self._validate_test(test)
 
@@ -383,6 +388,11 @@ class StudyConfig:
             names = [i.name for i in items]
             if len(set(names)) != len(names):
                 raise ConfigError(f"{src or 'study'}: repeated names in [{key}]: {names}")
+            for item in items:  # names reach file names (figures, tables)
+                try:
+                    check_name(item.name, f"[{key}] name")
+                except ValueError as exc:
+                    raise ConfigError(f"{src or 'study'}: {exc}") from None
         if not self.seeds:
             raise ConfigError(f"{_where(src, 'study')} seeds is empty: a study needs one seed")
         for seed in self.seeds:
