@@ -227,3 +227,9 @@ def test_one_naming_scheme_on_the_command_line(tmp_path, capsys):
         assert code == 0, capsys.readouterr().err
     assert main(["simulate", "--wave", "taft", "--plant", "linear", "--out", "x.npz"]) == 2
     assert "unknown wave 'taft'" in capsys.readouterr().err
+
+
+def test_options_for_files_are_refused_for_built_in_waves():
+    with pytest.raises(TypeError, match="'kobe' is a built-in wave: second=, units= and dt="):
+        waves.resolve("kobe", units="g")
+    assert waves.resolve("Kobe NIS090").name == "kobe-nis090"  # the catalogue's spellings

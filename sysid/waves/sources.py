@@ -160,7 +160,12 @@ def resolve(
         return _source(first, _component(second, None, None, first.name, dt), name)
     if isinstance(wave, GroundMotion):
         return _source(wave, _component(second, units, dt, wave.name, dt), name)
-    if isinstance(wave, str) and second is None and units is None and dt is None:
+    if isinstance(wave, str) and (wave in PAPER_WAVES or _key(wave) in RECORDS):
+        if second is not None or units is not None or dt is not None:
+            raise TypeError(
+                f"{wave!r} is a built-in wave: second=, units= and dt= apply to record files, "
+                "GroundMotions and arrays"
+            )
         if wave in PAPER_WAVES:
             spec = PAPER_WAVES[wave]
             if spec.records is None:
