@@ -1,4 +1,4 @@
-"""Benchmark: least-squares ARX fitting against statsmodels OLS (issue: Foundation).
+"""Benchmark: least-squares ARX fitting against statsmodels OLS.
 
 N = 2e3, 2e4, 2e5 samples, 2 inputs, 2 outputs, na = nb = 4, nk = 1.
 ``ARX.fit`` is timed whole: regressor construction, the guarded Cholesky solve,

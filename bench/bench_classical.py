@@ -1,4 +1,4 @@
-"""Benchmark: the classical estimators against their peers (issue: the classical estimators).
+"""Benchmark: the classical estimators against their peers.
 
 * **OE** (2 inputs, 2 outputs, nb = nf = 5, nk = 1, N = 4000) against SIPPY's
   OE (``sippy-unipi``, IPOPT on a multiple-shooting NLP). Data from a known

@@ -1,4 +1,4 @@
-"""Benchmark: how fast the command line answers, and compilation kept out of fit times (issue 14).
+"""Benchmark: how fast the command line answers, and compilation kept out of fit times.
 
 Targets: ``sysid --help`` and ``sysid estimators`` well under 1 s, side by
 side with a peer in the same run (``python -c "import numpy"``: the floor of

@@ -1,4 +1,4 @@
-"""Benchmark: LSTM training and inference on this CPU (issue: the LSTM estimator).
+"""Benchmark: LSTM training and inference on this CPU.
 
 Targets: the default training (seed protocol: El Centro's training split) in
 at most 120 s, goal 60 s; and the inference time for 4000 steps.

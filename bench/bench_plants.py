@@ -1,4 +1,4 @@
-"""Benchmark: the paper's datasets and the nonlinear plant (issue: dual-table plant).
+"""Benchmark: the paper's datasets and the nonlinear plant.
 
 Targets: the four linear datasets in under 0.2 s; one 40 s nonlinear run in under 5 s.
 

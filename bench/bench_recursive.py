@@ -1,4 +1,4 @@
-"""Benchmark: RLS and the fast Kalman tracker against padasip and filterpy (issue: recursive).
+"""Benchmark: RLS and the fast Kalman tracker against padasip and filterpy.
 
 N = 2e5 samples, 2 inputs, 2 outputs, na = nb = 4 (16 regressor columns, one
 covariance shared by both outputs). Targets: RLS and the fast Kalman tracker

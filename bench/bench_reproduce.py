@@ -1,4 +1,4 @@
-"""Benchmark: the main job, ``make reproduce`` (issue: comparative studies).
+"""Benchmark: the main job, ``make reproduce``.
 
 Targets: at most 5 minutes on this 2-core machine (goal 3), and a rerun from
 the results store within 10 s. Runs ``sysid reproduce`` twice in fresh

@@ -18,8 +18,8 @@ Example
 
 from __future__ import annotations
 
+import dataclasses
 import textwrap
-import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass
 from functools import cached_property
@@ -35,14 +35,9 @@ from estimators.regressor import ARXStructure, check_rows, structure_size
 from sysid import lti
 from sysid.data import IOData
 from sysid.diagnostics import ljung_box
-from sysid.exceptions import OrderLimitError
+from sysid.tags import EstimatorTags
 
-__all__ = ["ARX", "ARXResult", "simulation_loss_db"]
-
-#: Automatic orders take the smallest candidate this close (dB) to the best validation error.
-PARSIMONY_DB = 0.5
-#: Validation errors below this (dB) are round-off: candidates there count as equally good.
-ROUND_OFF_DB = -200.0
+__all__ = ["ARX", "ARXResult"]
 
 
 class ARX(PolynomialModel):
@@ -139,6 +134,11 @@ class ARX(PolynomialModel):
         self.max_order = max_order
         self.validation_fraction = validation_fraction
 
+    def __sysid_tags__(self) -> EstimatorTags:
+        """The polynomial model's tags; ``max_order`` counts samples too."""
+        tags = super().__sysid_tags__()
+        return dataclasses.replace(tags, order_params=(*tags.order_params, "max_order"))
+
     def _auto(self) -> tuple[str, ...]:
         return tuple(n for n in ("na", "nb") if isinstance(getattr(self, n), str))
 
@@ -220,47 +220,33 @@ class ARX(PolynomialModel):
         )
 
     def _choose_orders(self, experiments: list[IOData]) -> tuple[Any, Any, Any]:
-        """Automatic orders: each candidate fitted on the start of every training experiment
-        and compared by its simulation error on the rest (``validation_fraction``)."""
+        """Automatic orders: the order search of :func:`estimators.order_search.search_orders`.
+
+        Candidates n = 1 .. ``max_order`` (n for each automatic order), each
+        fitted on the start of every training experiment and compared by its
+        simulation error on the rest (``validation_fraction``).
+        """
+        from estimators.order_search import search_orders
+
         auto = self._auto()
-        fits, vals = [], []
-        for e in experiments:
-            cut = e.n_samples - max(1, round(self.validation_fraction * e.n_samples))
-            fits.append(e[:cut])
-            vals.append(e[cut:])
-        rows = []
-        for n in range(1, int(self.max_order) + 1):
+
+        def orders(n: int) -> dict[str, Any]:
             na = n if "na" in auto else self.na
             nb = n if "nb" in auto else self.nb
-            row: dict[str, Any] = {"na": na, "nb": nb, "nk": int(self.nk), "note": ""}
-            candidate = ARX(
-                na, nb, self.nk, self.structure, self.solver, self.qr_threshold, False,
-                self.ridge_alpha,
-            )  # fmt: skip
-            with warnings.catch_warnings(record=True) as caught:
-                warnings.simplefilter("always")
-                try:
-                    candidate.fit(fits)
-                    row["validation_db"] = simulation_loss_db(candidate, vals)
-                except ValueError as exc:
-                    row["validation_db"], row["note"] = np.inf, str(exc).split(";")[0]
-            notes = sorted({type(w.message).__name__ for w in caught})
-            if notes and not row["note"]:
-                row["note"] = ", ".join(notes)
-            rows.append(row)
-        table = pd.DataFrame(rows)
+            return {"na": na, "nb": nb, "nk": int(self.nk)}
+
+        def make(n: int) -> ARX:
+            o = orders(n)
+            return ARX(o["na"], o["nb"], self.nk, self.structure, self.solver, self.qr_threshold,
+                       False, self.ridge_alpha)  # fmt: skip
+
+        best, table = search_orders(
+            make, range(1, int(self.max_order) + 1), experiments, self.validation_fraction,
+            params_of=orders, what=f"automatic orders up to max_order = {self.max_order}",
+        )  # fmt: skip
         self.order_search_ = table
-        finite = table[np.isfinite(table["validation_db"])]
-        if finite.empty:
-            raise OrderLimitError(
-                f"automatic orders: no candidate up to max_order = {self.max_order} could be "
-                f"fitted and simulated; notes: {sorted(set(table['note']) - {''})}"
-            )
-        # the smallest order within PARSIMONY_DB of the best: no order that buys nothing
-        loss = np.maximum(finite["validation_db"], ROUND_OFF_DB)
-        good = finite[loss <= loss.min() + PARSIMONY_DB]
-        best = good.iloc[0]
-        return int(best["na"]), int(best["nb"]), int(self.nk)
+        chosen = orders(best)
+        return chosen["na"], chosen["nb"], int(self.nk)
 
     # -------------------------------------------------------------- results
     def frequency_response_band(
@@ -303,27 +289,6 @@ class ARX(PolynomialModel):
         return self.result_.summary(
             notes=[f"Excitation: {self.excitation_.summary()}.", self._stability_line()]
         )
-
-
-def simulation_loss_db(model: PolynomialModel, data: Sequence[IOData]) -> float:
-    """The simulation error of ``model`` on ``data``: 10·log10(Σ e² / Σ y²), over every output.
-
-    +inf for a simulation that is not finite (an unstable model).
-    """
-    num = den = 0.0
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        for e in data:
-            k0 = model.n_initial_
-            sim = model.predict(e)[k0:]
-            err = e.y[k0:] - sim
-            if not np.all(np.isfinite(err)):
-                return np.inf
-            num += float(np.sum(err**2))
-            den += float(np.sum(np.asarray(e.y[k0:]) ** 2))
-    if den <= 0:
-        return np.inf
-    return float(10 * np.log10(max(num / den, 1e-300)))
 
 
 def _orders_text(value: Any) -> str:

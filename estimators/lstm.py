@@ -247,6 +247,7 @@ class LSTM(Estimator):
             training_curve=True,
             stochastic=True,
             requires=("torch",),
+            order_params=("window", "init_window"),
         )
 
     @classmethod

@@ -159,8 +159,12 @@ class N4SID(StateSpaceModel):
         self.noise_model = noise_model
 
     def __sysid_tags__(self) -> EstimatorTags:
-        """Linear, an LTI model, fitted by a subspace method."""
-        return dataclasses.replace(super().__sysid_tags__(), error_criterion="subspace")
+        """Linear, an LTI model, fitted by a subspace method; order, horizon, max_order."""
+        return dataclasses.replace(
+            super().__sysid_tags__(),
+            error_criterion="subspace",
+            order_params=("order", "horizon", "max_order"),
+        )
 
     @classmethod
     def _conformance_params(cls) -> list[dict[str, Any]]:

@@ -19,48 +19,89 @@ Example — output-error models with ``nb = nf = n`` for n in 2..10::
 
 Everything else — prediction, tags, artifacts, the learned attributes of the
 chosen model (``poles_``, ``summary()``, ...) — is the chosen model's.
+
+:func:`search_orders` is the search itself, the one of the toolkit: ARX's
+automatic orders (``ARX(na="auto")``) run it too.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import warnings
-from collections.abc import Sequence
+from collections.abc import Callable, Mapping, Sequence
 from typing import Any
 
 import numpy as np
 import pandas as pd
 
-from estimators.arx import ROUND_OFF_DB
 from sysid import registry
 from sysid.data import IOData
 from sysid.estimator import Estimator
-from sysid.exceptions import IdentifiabilityWarning
+from sysid.exceptions import IdentifiabilityWarning, OrderLimitError
+from sysid.model_selection import simulation_loss_db
 from sysid.tags import EstimatorTags
 
-__all__ = ["OrderSearch", "validation_loss_db"]
+__all__ = ["PARSIMONY_DB", "ROUND_OFF_DB", "OrderSearch", "search_orders"]
+
+#: The smallest order whose validation error is this close (dB) to the best is chosen.
+PARSIMONY_DB = 0.5
+#: Validation errors below this (dB) are round-off: candidates there count as equally good.
+ROUND_OFF_DB = -200.0
 
 
-def validation_loss_db(model: Estimator, data: Sequence[IOData]) -> float:
-    """Simulation error of ``model`` on ``data``: 10·log10(Σe²/Σy²) over every output, dB.
+def search_orders(
+    make: Callable[[int], Estimator],
+    orders: Sequence[int],
+    experiments: Sequence[IOData],
+    validation_fraction: float,
+    parsimony_db: float = PARSIMONY_DB,
+    params_of: Callable[[int], Mapping[str, Any]] | None = None,
+    what: str = "orders",
+) -> tuple[int, pd.DataFrame]:
+    """Choose an order n from ``orders``: the chosen n and the table of every candidate.
 
-    +inf for a simulation that is not finite (an unstable model) or data too
-    short for the model's initial window.
+    Every candidate ``make(n)`` is fitted on the first ``1 - validation_fraction``
+    of each experiment and scored by its simulation error on the rest
+    (:func:`sysid.model_selection.simulation_loss_db`, never on test data);
+    errors below :data:`ROUND_OFF_DB` count as equal, and the smallest n within
+    ``parsimony_db`` of the best is chosen. The table has a row per candidate:
+    ``n``, the columns ``params_of(n)`` gives, ``validation_db``, a ``note``
+    (why a candidate could not be fitted, the warnings its fit raised) and
+    ``chosen``. :class:`~sysid.exceptions.OrderLimitError` when no candidate
+    could be fitted and simulated.
     """
-    num = den = 0.0
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        for e in data:
-            k0 = model.n_initial_
-            if e.n_samples <= k0 + 1:
-                return np.inf
-            err = np.asarray(e.y[k0:]) - model.predict(e)[k0:]
-            if not np.all(np.isfinite(err)):
-                return np.inf
-            num += float(np.sum(err**2))
-            den += float(np.sum(np.asarray(e.y[k0:]) ** 2))
-    if den <= 0:
-        return np.inf
-    return float(10 * np.log10(max(num / den, 1e-300)))
+    fits, vals = [], []
+    for e in experiments:
+        cut = e.n_samples - max(1, round(validation_fraction * e.n_samples))
+        fits.append(e[:cut])
+        vals.append(e[cut:])
+    rows = []
+    for n in sorted(int(v) for v in orders):
+        row: dict[str, Any] = {"n": n, **dict(params_of(n) if params_of else {})}
+        row.update(validation_db=np.inf, note="")
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            try:
+                candidate = make(n).fit(fits)
+                row["validation_db"] = simulation_loss_db(candidate, vals)
+            except (ValueError, np.linalg.LinAlgError) as exc:
+                row["note"] = str(exc).split(";")[0]
+        notes = sorted({type(w.message).__name__ for w in caught})
+        if notes and not row["note"]:
+            row["note"] = ", ".join(notes)
+        rows.append(row)
+    table = pd.DataFrame(rows)
+    finite = table[np.isfinite(table["validation_db"])]
+    if finite.empty:
+        raise OrderLimitError(
+            f"{what}: no candidate of orders {sorted(int(v) for v in orders)} could be fitted "
+            f"and simulated; notes: {sorted(set(table['note']) - {''})}"
+        )
+    loss = np.maximum(finite["validation_db"], ROUND_OFF_DB)  # round-off counts as equal
+    good = finite[loss <= loss.min() + parsimony_db]
+    best = int(good.iloc[0]["n"])
+    table["chosen"] = table["n"] == best
+    return best, table
 
 
 class OrderSearch(Estimator):
@@ -167,57 +208,39 @@ class OrderSearch(Estimator):
 
     # ------------------------------------------------------------------ tags
     def __sysid_tags__(self) -> EstimatorTags:
-        """The searched estimator's tags."""
+        """The searched estimator's tags; the orders it tries are its own sample counts.
+
+        Before the fit: the tags of a candidate, made without validating it
+        (``fit`` validates); the base tags when the estimator is not a
+        registered name or the candidate cannot be made.
+        """
+        own = dataclasses.replace(super().__sysid_tags__(), order_params=("orders",))
         inner = vars(self).get("best_estimator_")
         if inner is None:
+            if not isinstance(self.estimator, str) or self.estimator not in registry.available():
+                return own
             try:
-                self._validate_params()
-            except (TypeError, ValueError):
-                return super().__sysid_tags__()
-            inner = registry.create(self.estimator, **self._candidate_params(int(self.orders[0])))
+                first = int(sorted(int(n) for n in self.orders)[0])
+                inner = registry.get(self.estimator)(**self._candidate_params(first))
+            except (TypeError, ValueError, IndexError):
+                return own
         tags: EstimatorTags = inner.__sysid_tags__()
-        return tags
+        return dataclasses.replace(tags, order_params=("orders",))
 
     # ------------------------------------------------------------------- fit
     def _fit(self, experiments: list[IOData]) -> None:
-        fits, vals = [], []
-        for e in experiments:
-            cut = e.n_samples - max(1, round(self.validation_fraction * e.n_samples))
-            fits.append(e[:cut])
-            vals.append(e[cut:])
-        rows = []
-        for n in sorted(int(v) for v in self.orders):
-            row: dict[str, Any] = {"n": n, "validation_db": np.inf, "note": ""}
-            candidate = registry.create(self.estimator, **self._candidate_params(n))
-            with warnings.catch_warnings(record=True) as caught:
-                warnings.simplefilter("always")
-                try:
-                    candidate.fit(fits)
-                    row["validation_db"] = validation_loss_db(candidate, vals)
-                except (ValueError, np.linalg.LinAlgError) as exc:
-                    row["note"] = str(exc).split(";")[0]
-            notes = sorted({type(w.message).__name__ for w in caught})
-            if notes and not row["note"]:
-                row["note"] = ", ".join(notes)
-            rows.append(row)
-        table = pd.DataFrame(rows)
-        finite = table[np.isfinite(table["validation_db"])]
-        if finite.empty:
-            raise ValueError(
-                f"OrderSearch({self.estimator!r}): no candidate of orders {list(self.orders)} "
-                f"could be fitted and simulated; notes: {sorted(set(table['note']) - {''})}"
-            )
-        loss = np.maximum(finite["validation_db"], ROUND_OFF_DB)  # round-off counts as equal
-        good = finite[loss <= loss.min() + self.parsimony_db]
-        n_best = int(good.iloc[0]["n"])
-        table["chosen"] = table["n"] == n_best
+        n_best, table = search_orders(
+            lambda n: registry.get(self.estimator)(**self._candidate_params(n)),  # fit validates
+            self.orders, experiments, self.validation_fraction, self.parsimony_db,
+            what=f"OrderSearch({self.estimator!r})",
+        )  # fmt: skip
         self.search_ = table
         self.best_params_ = self._candidate_params(n_best)
         self.orders_ = {name: n_best for name in self._order_names()}
         with warnings.catch_warnings():
             # the refit's identifiability warning is the search's own (raised by _diagnose)
             warnings.simplefilter("ignore", IdentifiabilityWarning)
-            self.best_estimator_ = registry.create(self.estimator, **self.best_params_).fit(
+            self.best_estimator_ = registry.get(self.estimator)(**self.best_params_).fit(
                 experiments
             )
 

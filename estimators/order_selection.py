@@ -17,7 +17,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from estimators.arx import ARX, simulation_loss_db
+from estimators.arx import ARX
 from sysid.data import IOData, as_experiments
 from sysid.exceptions import (
     IdentifiabilityWarning,
@@ -26,12 +26,11 @@ from sysid.exceptions import (
     RankDeficientWarning,
     UnstableModelWarning,
 )
+from sysid.model_selection import simulation_loss_db
 
 __all__ = ["CRITERIA", "OrderSelection", "estimate_delay", "select_order"]
 
 CRITERIA = ("aic", "bic", "mdl", "fpe", "loss", "validation", "simulation")
-#: What a candidate's fit may warn about: noted in the table instead of warned once each.
-NOTED = (IllConditionedWarning, UnstableModelWarning, IdentifiabilityWarning)
 
 
 def _grid(name: str, values: int | Iterable[int]) -> list[int]:

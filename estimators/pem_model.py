@@ -114,9 +114,11 @@ class PredictionErrorModel(StateSpaceModel):
     max_iter: int
 
     def __sysid_tags__(self) -> EstimatorTags:
-        """Linear, an LTI model, fitted on the one-step prediction error."""
+        """Linear, an LTI model, fitted on the one-step prediction error; its polynomial orders."""
         crit = "prediction error" if self.uses_measured_outputs else "output error"
-        return dataclasses.replace(super().__sysid_tags__(), error_criterion=crit)
+        return dataclasses.replace(
+            super().__sysid_tags__(), error_criterion=crit, order_params=tuple(self.order_params)
+        )
 
     # ------------------------------------------------------------- hooks
     def _output_orders(self, ny: int, nu: int) -> list[PolynomialOrders]:

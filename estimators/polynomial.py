@@ -63,8 +63,12 @@ class PolynomialModel(LTIModel):
     theta_: np.ndarray
 
     def __sysid_tags__(self) -> EstimatorTags:
-        """Linear, an LTI model (:meth:`frequency_response`), equation error."""
-        return dataclasses.replace(super().__sysid_tags__(), error_criterion="equation error")
+        """Linear, an LTI model (:meth:`frequency_response`), equation error; orders na, nb, nk."""
+        return dataclasses.replace(
+            super().__sysid_tags__(),
+            error_criterion="equation error",
+            order_params=("na", "nb", "nk"),
+        )
 
     def _check_structure_params(self, auto: tuple[str, ...] = ()) -> None:
         for name in ("na", "nb", "nk"):

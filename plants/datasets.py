@@ -6,9 +6,9 @@ accelerations (m/s²). The experiments themselves — the waves and their
 processing, the excitation modes, the sampling and the measurement noise —
 are the framework's and work on any plant (:mod:`sysid.experiments`, where
 they are documented); this module runs them on the dual table
-(:class:`~plants.dual_table.DualTable` by default, or the nonlinear plant)
-with its own options: a damage schedule (``stiffness``) and the recorded
-signals.
+(:class:`~plants.dual_table.DualTable` by default, or any registered plant
+by its name, :func:`sysid.registry.create_plant`) with its own options: a
+damage schedule (``stiffness``) and the recorded signals.
 
 **What the table does with the references.** They reach the controller as a
 staircase held over each dt (the zero-order hold of the linear model's exact
@@ -30,17 +30,16 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from plants.dual_table import DualTable, StiffnessSchedule
-from plants.nonlinear import NonlinearDualTable
-from sysid import defaults, experiments
+from plants.dual_table import StiffnessSchedule
+from sysid import defaults, experiments, registry
 from sysid.data import IOData
 from sysid.experiments import MODES, wave_references
+from sysid.plant import Plant
 from sysid.waves.paper import PAPER_WAVES, PaperWave
 
 __all__ = [
     "MODES",
     "PAPER_WAVES",
-    "PLANTS",
     "DatasetConfig",
     "PaperWave",
     "damage_scenario",
@@ -51,12 +50,14 @@ __all__ = [
     "wave_references",
 ]
 
-PLANTS = ("linear", "nonlinear")
-
 
 @dataclass(frozen=True)
 class DatasetConfig(experiments.DatasetConfig):
-    """The settings of :class:`sysid.experiments.DatasetConfig`, the plant and a damage schedule."""
+    """The settings of :class:`sysid.experiments.DatasetConfig`, the plant and a damage schedule.
+
+    ``plant`` is a registered plant's name (:func:`sysid.registry.available_plants`),
+    or ``""`` for a plant object (its parameters are in the datasets' metadata).
+    """
 
     plant: str = "linear"
     stiffness: tuple[tuple[float, float], ...] | None = None
@@ -64,23 +65,22 @@ class DatasetConfig(experiments.DatasetConfig):
     def validate(self) -> None:
         """Check every setting; raise ``ValueError`` naming the bad one."""
         super().validate()
-        if self.plant not in PLANTS:
+        kinds = registry.available_plants()
+        if self.plant and self.plant not in kinds:
             raise ValueError(
-                f"plant must be one of {list(PLANTS)} (or a plant object); got {self.plant!r}"
+                f"plant must be one of {kinds} (or a plant object); got {self.plant!r}"
             )
 
 
-def _make_plant(plant: Any) -> DualTable | NonlinearDualTable:
-    """A plant from ``"linear"``, ``"nonlinear"`` or a plant object."""
-    if isinstance(plant, (DualTable, NonlinearDualTable)):
+def _make_plant(plant: Any) -> Plant:
+    """A plant object as it is, or the registered plant of that name."""
+    if isinstance(plant, Plant):
         return plant
-    if plant == "linear":
-        return DualTable()
-    if plant == "nonlinear":
-        return NonlinearDualTable()
-    raise ValueError(
-        f"plant must be one of {list(PLANTS)} or a DualTable / NonlinearDualTable; got {plant!r}"
-    )
+    if not isinstance(plant, str) or plant not in registry.available_plants():
+        raise ValueError(
+            f"plant must be one of {registry.available_plants()} or a plant object; got {plant!r}"
+        )
+    return registry.create_plant(plant)
 
 
 def _stiffness_options(stiffness: StiffnessSchedule | None) -> dict[str, Any]:
@@ -103,7 +103,7 @@ def paper_datasets(
     delay: float = defaults.DELAY_S,
     pga: float | None = None,
     snr_db: float | None = None,
-    plant: str | DualTable | NonlinearDualTable = "linear",
+    plant: str | Plant = "linear",
     stiffness: StiffnessSchedule | None = None,
     highpass_hz: float | None = defaults.HIGHPASS_HZ,
     lowpass_hz: float | str | None = defaults.LOWPASS_HZ,
@@ -125,7 +125,8 @@ def paper_datasets(
         Scale the references to this peak acceleration, g (default: native).
     snr_db : float, optional
         Add white measurement noise to y at this signal-to-noise ratio, dB.
-    plant : "linear", "nonlinear", or a plant object
+    plant : str or Plant
+        A registered plant's name (``"linear"``, ``"nonlinear"``, ``"realistic"``, ...) or a plant.
     stiffness : damage schedule, optional
         ``[(t, factor), ...]``: the specimen link stiffness changes at t (s).
     highpass_hz, lowpass_hz : float or None
@@ -142,10 +143,8 @@ def paper_datasets(
     """
     stiff = tuple((float(t), float(f)) for t, f in stiffness) if stiffness is not None else None
     plant_name = (
-        plant
-        if isinstance(plant, str)
-        else ("nonlinear" if isinstance(plant, NonlinearDualTable) else "linear")
-    )
+        plant if isinstance(plant, str) else ""
+    )  # a plant object: described in the metadata
     cfg = DatasetConfig(
         dt=dt,
         duration=duration,
@@ -173,7 +172,7 @@ def identification_data(
     duration: float = defaults.DURATION_S,
     amplitude: float = 0.3,
     band: tuple[float, float] = (0.2, 15.0),
-    plant: str | DualTable | NonlinearDualTable = "linear",
+    plant: str | Plant = "linear",
     snr_db: float | None = None,
     stiffness: StiffnessSchedule | None = None,
     outputs: Sequence[str] = ("acc1", "acc2"),

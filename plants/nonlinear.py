@@ -49,8 +49,6 @@ from plants.parameters import ControllerGains, SpecimenParameters, TableParamete
 
 __all__ = ["NonlinearDualTable", "StrokeLimitError"]
 
-NX_TABLE = 14  # states per table (see _table_rhs)
-NSIG = len(SIGNALS)
 SIGNAL_INDEX = {name: i for i, name in enumerate(SIGNALS)}
 
 

@@ -22,8 +22,9 @@ from matplotlib.figure import Figure
 from plants.dual_table import DualTable
 from plants.recorder import ANTIALIAS_FRACTION
 from plants.tuning import FREQS, Performance, performance
+from sysid import plot
 from sysid._atomic import atomic_write_text
-from sysid.report import markdown, plotting
+from sysid.report import markdown
 
 __all__ = ["figures_table", "response_curves", "response_plot", "write_report"]
 
@@ -97,8 +98,10 @@ def write_report(out: str | Path = "reports") -> list[Path]:
     out = Path(out)
     plant = DualTable()
     perf = performance(plant)
-    fig_path = plotting.save_figure(
-        response_plot(FREQS, response_curves(plant)), out / "figures" / "dual_table_response.png"
+    fig_path = plot.save(
+        response_plot(FREQS, response_curves(plant)),
+        out / "figures" / "dual_table_response.png",
+        dpi=110,
     )
     t, s, g = plant.table1, plant.specimen, plant.gains1
     params = pd.DataFrame(

@@ -25,6 +25,7 @@ key                    meaning
 ``t/<wave>``           time of a wave's test half, s, (N,)
 ``input_names``        input channel names, (nu,)
 ``output_names``       output channel names, (ny,)
+``output_units``       output channel units (empty where unknown), (ny,)
 =====================  ===========================================================
 """
 
@@ -46,6 +47,7 @@ __all__ = [
     "G_REAL",
     "INPUT_NAMES",
     "OUTPUT_NAMES",
+    "OUTPUT_UNITS",
     "REGRESSOR_NAMES",
     "THETA_HISTORY",
     "TIME_HISTORY",
@@ -72,6 +74,7 @@ FRF_RADIUS = "frf_radius"
 FRF_COHERENCE = "frf_coherence"
 INPUT_NAMES = "input_names"
 OUTPUT_NAMES = "output_names"
+OUTPUT_UNITS = "output_units"
 
 #: Largest number of θ(k) rows kept for a report (the history is thinned to it).
 MAX_TRAJECTORY_ROWS = 1000

@@ -22,8 +22,8 @@
     The runs in a results store; the tidy results as CSV or Parquet.
 ``sysid report RESULTS [--out DIR]``
     Tables, figures and the report page of a study from its store.
-``sysid reproduce [--out DIR]``
-    The main job: see :mod:`sysid.reproduce`.
+``sysid reproduce [--out DIR] [--parts paper,plant,...]``
+    The main job, every registered report part: see :mod:`sysid.reproduce`.
 """
 
 from __future__ import annotations
@@ -177,7 +177,7 @@ def _cmd_study_run(args: argparse.Namespace, extra: Sequence[str]) -> int:
         cfg, args.store, n_jobs=args.n_jobs, scheduler=args.scheduler,
         progress=not args.no_progress, retry_failed=args.retry_failed,
     )  # fmt: skip
-    runs = results["config_hash"].nunique()
+    runs = results.attrs["runs"]
     print(
         f"study {cfg.name!r}: {runs} runs in {args.store} "
         f"({results.attrs['executed']} executed now, "
@@ -206,23 +206,19 @@ def _cmd_results(args: argparse.Namespace, extra: Sequence[str]) -> int:
     with ResultsStore(args.store, create=False) as db:
         if args.results_command == "list":
             runs = db.runs()
-            if runs.empty:
+            if not runs:
                 print(f"{args.store}: no runs")
                 return 0
-            table = pd.DataFrame({
-                "study": runs["study"],
-                "plant": runs["spec"].map(lambda s: s["plant"]["name"]),
-                "protocol": runs["spec"].map(lambda s: s["protocol"]["name"]),
-                "estimator": runs["spec"].map(lambda s: s["estimator"]["name"]),
-                "seed": runs["spec"].map(lambda s: s["seed"]),
-                "fit s": runs["fit_seconds"].round(3),
-                "status": runs["spec"].map(lambda s: s.get("status", "ok")),
-                "hash": runs["config_hash"],
-            })  # fmt: skip
+            table = pd.DataFrame([
+                {"study": r.study, "plant": r.spec.plant.name, "protocol": r.spec.protocol.name,
+                 "estimator": r.spec.name, "seed": r.spec.seed, "fit s": round(r.fit_seconds, 3),
+                 "status": r.record.status, "hash": r.config_hash}
+                for r in runs
+            ])  # fmt: skip
             print(table.to_string(index=False))
-            errors = runs[table["status"] == "failed"]
-            for _, row in errors.iterrows():
-                print(f"failed {row['config_hash']}: {row['spec'].get('error', '')}")
+            for r in runs:
+                if r.failed:
+                    print(f"failed {r.config_hash}: {r.record.error or ''}")
         else:
             path = db.export(args.out, study=args.study)
             print(f"wrote {path}")
@@ -284,8 +280,7 @@ def _wave_options(args: argparse.Namespace) -> dict[str, Any]:
 def _cmd_waves_show(args: argparse.Namespace, extra: Sequence[str]) -> int:
     import numpy as np
 
-    from sysid import waves
-    from sysid.report import plotting
+    from sysid import plot, waves
 
     source = waves.resolve(args.name, **_wave_options(args))
     if source.first is None:
@@ -304,8 +299,7 @@ def _cmd_waves_show(args: argparse.Namespace, extra: Sequence[str]) -> int:
     periods = np.logspace(np.log10(max(0.02, 2.5 * g.dt)), np.log10(6.0), 120)
     spec = g.response_spectrum(periods, damping=0.05)
     out = args.plot or f"{waves.check_name(g.name)}_spectrum.png"
-    fig = plotting.spectrum_figure(g, spec)
-    plotting.save_figure(fig, out)
+    plot.save(plot.response_spectrum_plot(g, spec), out, dpi=110)
     print(
         f"  spectrum     peak PSA {spec.psa_g.max():.4g} g at "
         f"T = {periods[spec.psa_g.argmax()]:.3g} s;"
@@ -476,20 +470,22 @@ def build_parser() -> argparse.ArgumentParser:
     rpt.set_defaults(func=_cmd_report, extra_ok=False)
 
     rep = sub.add_parser(
-        "reproduce", help="run the main job (configs/paper.toml) and write its reports"
+        "reproduce", help="run the main job (every registered report part) and write its reports"
     )
     rep.add_argument("--out", default="reports", help="output folder (default: reports)")
     rep.add_argument(
-        "--store", default="results/paper.sqlite", help="results store of the paper study"
+        "--store", default="results/paper.sqlite", help="results store of the study parts"
     )
     rep.add_argument(
-        "--config", default=None, help="study configuration (default: configs/paper.toml)"
+        "--config",
+        default=None,
+        help="a study configuration in place of the study part's (one study part only)",
     )
     rep.add_argument("--n-jobs", type=int, default=None, help="worker processes (default: config)")
     rep.add_argument(
         "--parts",
         default=None,
-        help="comma-separated subset of paper and the registered reports: synthetic,plant,...",
+        help="comma-separated subset of the registered report parts: paper,plant,synthetic,...",
     )
     rep.add_argument("--no-progress", action="store_true", help="no progress bar")
     rep.add_argument(

@@ -2,11 +2,9 @@
 
 Every default that more than one module needs is defined here and imported
 from here: the sample interval, the record length, the train/test split, the
-wave-passage delay and the band limits of the drive signals. The seed's own
-sampling statements contradict each other (dt = 0.02 s and 40 s of
-simulation, yet 4000 points per run split 2000 + 2000); 40 s at 0.01 s gives
-the 4000 points, so those are the defaults, and every dataset records the
-settings it was made with.
+delay between the inputs of the ``delayed`` relation and the band limits of
+the drive signals. Every dataset records the settings it was made with (why
+the paper study uses these, :mod:`plants.paper` says).
 """
 
 from __future__ import annotations
@@ -28,7 +26,7 @@ DT: float = 0.01
 DURATION_S: float = 40.0
 #: Train/test split: the first half trains, the second half tests (seed Section 4).
 SPLIT: float = 0.5
-#: Wave-passage delay of table 2 in the ``delayed`` excitation mode, s (5 samples).
+#: Delay between successive inputs in the ``delayed`` relation, s (5 samples): an assumption.
 DELAY_S: float = 0.05
 #: High-pass corner of the drive signals, Hz (keeps the tables within their stroke).
 HIGHPASS_HZ: float = 0.1

@@ -1,52 +1,46 @@
-"""Experiments on any plant: the seed's wave datasets and designed identification inputs.
+"""Experiments on any plant: wave datasets and designed identification inputs.
 
 :func:`wave_datasets` drives a plant (anything following :mod:`sysid.plant`)
-with the two tables' reference accelerations made from the seed's four waves
-and returns ``{wave: (train, test)}``; :func:`identification_experiment`
-drives it with a designed input. Every estimator in a study is judged on
-exactly these. ``u`` are the tables' reference accelerations and ``y`` what
-the plant records (for the dual table: the measured accelerations, m/s²).
+with reference inputs made from earthquake waves and returns ``{wave: (train,
+test)}``; :func:`identification_experiment` drives it with a designed input.
+Every estimator in a study is judged on exactly these. ``u`` are the plant's
+inputs (for a shaking table: the reference accelerations) and ``y`` what the
+plant records.
 
-**Sampling** (:mod:`sysid.defaults`). The seed's statements contradict
-each other: dt = 0.02 s (50 Hz) and 40 s of simulation, yet 4000 points per
-run with the first 2000 for training and the last 2000 for testing. 40 s at
-dt = 0.01 s gives 4000 points; 50 Hz would give 2000. The defaults here are
-**dt = 0.01 s, 40 s, split at the half (2000 + 2000 samples)**; all three
-are settings, recorded in every dataset's metadata.
+**Sampling** (:mod:`sysid.defaults`): dt = 0.01 s, 40 s per record, split at
+the half (2000 + 2000 samples) by default; all three are settings, recorded
+in every dataset's metadata.
 
 **Processing of each record**, in order: baseline correction (velocity
-polynomial, order 2); resampling to dt with an anti-aliasing filter; a 40 s
-window starting 1 s before 1 % of the Arias intensity; zero-phase
-4th-order Butterworth filters that band-limit the drive signal to the
-table's operating range, a high-pass at ``highpass_hz`` (0.1 Hz by default)
-that keeps the table within its stroke and a low-pass at ``lowpass_hz``
-(``"auto"``: 15 Hz — the top of the band the table is tuned to reproduce —
-or 0.4/dt when that is lower); 1 s cosine tapers at both ends, so the tables
-start and end at rest; optional scaling to ``pga`` (g).
+polynomial, order 2); resampling to dt with an anti-aliasing filter; a window
+of ``duration`` starting 1 s before 1 % of the Arias intensity; zero-phase
+4th-order Butterworth filters that band-limit the drive signal, a high-pass
+at ``highpass_hz`` (0.1 Hz by default) and a low-pass at ``lowpass_hz``
+(``"auto"``: 15 Hz or 0.4/dt when that is lower); 1 s cosine tapers at both
+ends, so the plant starts and ends at rest; optional scaling to ``pga`` (g).
 
-**Excitation modes.** ``delayed`` (default): table 2 gets the wave after a
-wave-passage delay (``delay``, 0.05 s); ``same``: both tables get the same
-signal (an ARX regressor is then rank-deficient: the two inputs cannot be
-told apart); ``components``: table 1 the first, table 2 the second
-horizontal component. In ``delayed`` mode the second reference is a shifted
-copy of the first, so every model fitted on such data learns only
-``G11 + G12 q⁻⁵`` (at the defaults), never the two paths apart, and holds only
-for inputs with that relation; every ``fit`` says so
-(:class:`~sysid.exceptions.IdentifiabilityWarning`). Use ``components`` or a
-designed input to identify the 2x2 plant.
+**Input relations** (``mode``): how the inputs of a plant with n inputs are
+made from one wave. ``delayed`` (default): input k (k = 0, ..., n - 1) gets
+the wave delayed by k · ``delay`` (a travelling wave that reaches each input
+``delay`` seconds after the one before; the default of 0.05 s is an
+assumption of this toolkit, not a measured relation); ``same``: every input
+gets the same signal; ``components``: input k gets the wave's k-th horizontal
+component (a record has two; the artificial wave makes one per input, with
+seed + k). With ``delayed`` or ``same`` inputs every input is a copy of the
+first: a model fitted on such data learns only the sum of the paths the
+relation combines, never the paths apart, and holds only for inputs with that
+relation; every ``fit`` says so (:class:`~sysid.exceptions.IdentifiabilityWarning`).
+Use ``components`` or a designed input to identify the paths.
 
 **The artificial wave** has its strong phase from 4 to 30 s (envelope
 ``rise=0.1``, ``strong=0.75`` of 40 s), so that, as for the records, both
 the training and the test half hold real motion.
 
-**Measurement noise** (``snr_db``): white Gaussian noise added to y with a
-standard deviation of rms(y) · 10^(-snr/20) per output, seeded. The SNR holds
-on the part that is scored: :func:`wave_datasets` sets it per output channel
-on the training part and on the test part separately (each from its own
-rms), so a quiet coda is not scored at a lower SNR than stated;
-:func:`simulate_wave` (a whole record) sets it on the whole record. The
-clean outputs are the same call with ``snr_db=None``
-(:func:`noisy_split` adds the noise to a clean pair).
+**Measurement noise** (``snr_db``): white Gaussian noise on y at that SNR per
+output channel (:mod:`sysid.noise`, which also states the seeding).
+:func:`wave_datasets` sets it on the training part and on the test part
+separately (each from its own rms); :func:`simulate_wave` (a whole record)
+and :func:`identification_experiment` on the whole record.
 """
 
 from __future__ import annotations
@@ -60,7 +54,7 @@ from typing import Any
 
 import numpy as np
 
-from sysid import __version__, defaults, waves
+from sysid import __version__, defaults, noise, waves
 from sysid.data import IOData, to_json
 from sysid.exceptions import DataFormatError
 from sysid.plant import Plant
@@ -69,10 +63,9 @@ from sysid.waves.paper import PAPER_WAVES
 __all__ = [
     "INPUTS",
     "MODES",
+    "ArtificialSettings",
     "DatasetConfig",
-    "add_measurement_noise",
     "identification_experiment",
-    "noisy_split",
     "simulate_wave",
     "taper",
     "wave_datasets",
@@ -85,32 +78,41 @@ MODES = defaults.MODES
 INPUTS = defaults.INPUTS
 
 
-def _artificial_defaults() -> dict[str, Any]:
-    return {
-        "intensity": 8,
-        "level": "frequent",
-        "site_class": "II",
-        "group": 1,
-        "rise": 0.1,
-        "strong": 0.75,
-    }
+@dataclass(frozen=True)
+class ArtificialSettings:
+    """The GB 50011-2010 artificial wave of the datasets (:func:`sysid.waves.artificial_wave`)."""
+
+    intensity: int = 8
+    level: str = "frequent"
+    site_class: str = "II"
+    group: int = 1
+    rise: float = 0.1
+    strong: float = 0.75
+
+
+#: Metadata of the settings a study sets per run, not in its ``[data]`` table.
+_PER_RUN = {"toml": False}
 
 
 @dataclass(frozen=True)
 class DatasetConfig:
-    """Every setting that determines a wave dataset (module docstring for their meaning)."""
+    """Every setting that determines a wave dataset (module docstring for their meaning).
+
+    A study's ``[data]`` table sets the others; ``mode``, ``snr_db`` and
+    ``seed`` are each run's own, and ``artificial`` is fixed.
+    """
 
     dt: float = defaults.DT
     duration: float = defaults.DURATION_S
     split: float | int = defaults.SPLIT
-    mode: str = "delayed"
+    mode: str = field(default="delayed", metadata=_PER_RUN)
     delay: float = defaults.DELAY_S
     pga: float | None = None
-    snr_db: float | None = None
+    snr_db: float | None = field(default=None, metadata=_PER_RUN)
     highpass_hz: float | None = defaults.HIGHPASS_HZ
     lowpass_hz: float | str | None = defaults.LOWPASS_HZ
-    seed: int = 0
-    artificial: dict[str, Any] = field(default_factory=_artificial_defaults)
+    seed: int = field(default=0, metadata=_PER_RUN)
+    artificial: ArtificialSettings = field(default_factory=ArtificialSettings, metadata=_PER_RUN)
 
     @property
     def lowpass(self) -> float | None:
@@ -219,88 +221,61 @@ def _delayed(x: np.ndarray, delay: float, dt: float) -> np.ndarray:
 
 
 def wave_references(
-    wave: Any, config: DatasetConfig | None = None
+    wave: Any, config: DatasetConfig | None = None, n_inputs: int = 2
 ) -> tuple[np.ndarray, dict[str, Any]]:
-    """The two tables' reference accelerations (N, 2), m/s², for a wave, and metadata.
+    """The reference inputs (N, ``n_inputs``) made from a wave, and metadata.
 
     ``wave`` is anything :func:`sysid.waves.resolve` takes: a paper wave, a
     shipped record, a record file, a :class:`~sysid.waves.GroundMotion` (or a
-    pair), or a :class:`~sysid.waves.WaveSource`. ``components`` mode needs a
-    wave with two components.
+    pair), or a :class:`~sysid.waves.WaveSource`. The inputs follow the
+    config's input relation (module docstring); ``components`` mode needs a
+    wave with a component per input (records have two).
     """
     cfg = config or DatasetConfig()
     cfg.validate()
+    if isinstance(n_inputs, bool) or not isinstance(n_inputs, int) or n_inputs < 1:
+        raise ValueError(f"n_inputs must be an integer >= 1; got {n_inputs!r}")
     source = waves.resolve(wave)
-    second: waves.GroundMotion | None
-    if source.artificial:
-        art = dict(cfg.artificial)
-        first = waves.artificial_wave(cfg.duration, cfg.dt, seed=cfg.seed, **art)
-        second = (
-            waves.artificial_wave(cfg.duration, cfg.dt, seed=cfg.seed + 1, **art)
-            if cfg.mode == "components"
-            else None
-        )
-        start = 0.0
-        provenance = {"artificial": first.meta}
-    else:
-        assert source.first is not None
-        first = source.first
-        second = source.second if cfg.mode == "components" else None
-        if cfg.mode == "components" and second is None:
-            raise ValueError(
-                f"wave {source.name!r} has one component; 'components' mode needs a second "
-                "(resolve(..., second=FILE) or a pair of records)"
-            )
-        start = first.strong_motion_start()
-        provenance = {g.name: g.meta for g in (first, second) if g is not None}
-    sources = [first.name] + ([second.name] if second is not None else [])
-    a1 = _process(first, cfg, start)
+    parts = n_inputs if cfg.mode == "components" else 1
+    motions, start, provenance = _components(source, cfg, parts)
+    first = _process(motions[0], cfg, start)
     if cfg.mode == "same":
-        a2 = a1.copy()
+        columns = [first] + [first.copy() for _ in range(n_inputs - 1)]
     elif cfg.mode == "delayed":
-        a2 = _delayed(a1, cfg.delay, cfg.dt)
+        columns = [first] + [_delayed(first, k * cfg.delay, cfg.dt) for k in range(1, n_inputs)]
     else:
-        assert second is not None  # components mode has the second component
-        a2 = _process(second, cfg, start)
-    u = np.column_stack([a1, a2])
+        columns = [first] + [_process(m, cfg, start) for m in motions[1:]]
+    u = np.column_stack(columns)
     if cfg.pga is not None:
         u *= cfg.pga * waves.G / np.max(np.abs(u))
     meta = {
         "wave": source.name, "label": source.label, "stands_in_for": source.stands_in_for,
-        "records": sources, "window_start_s": start, "mode": cfg.mode,
+        "records": [m.name for m in motions], "window_start_s": start, "mode": cfg.mode,
         "reference_pga_g": float(np.max(np.abs(u)) / waves.G), "provenance": provenance,
     }  # fmt: skip
     return u, meta
 
 
-def add_measurement_noise(
-    y: np.ndarray, snr_db: float | None, rng: np.random.Generator
-) -> np.ndarray:
-    """``y`` plus white noise of std rms(y) · 10^(-snr_db/20) per output (None: unchanged)."""
-    y = np.array(y)
-    if snr_db is None:
-        return y
-    rms = np.sqrt(np.mean(y**2, axis=0))
-    return y + rng.standard_normal(y.shape) * rms * 10 ** (-snr_db / 20)
-
-
-def noisy_split(
-    pair: tuple[IOData, IOData], snr_db: float | None, seed: int, wave: str
-) -> tuple[IOData, IOData]:
-    """A clean (train, test) pair with measurement noise at ``snr_db`` on each part's own rms.
-
-    Seeded by ``seed`` and the wave's position among the paper waves, so the
-    same settings always give the same noise; ``snr_db=None`` returns the pair.
-    """
-    if snr_db is None:
-        return pair
-    index = waves.WaveSource(name=wave, label=wave, first=None).paper_index
-    out = []
-    for part, data in enumerate(pair):
-        rng = np.random.default_rng([seed, index, 7919, part])
-        meta = {**data.meta, "snr_db": snr_db}
-        out.append(data.replace(y=add_measurement_noise(data.y, snr_db, rng), meta=meta))
-    return out[0], out[1]
+def _components(
+    source: waves.WaveSource, cfg: DatasetConfig, count: int
+) -> tuple[list[waves.GroundMotion], float, dict[str, Any]]:
+    """``count`` horizontal components of a wave, the window start (s) and their provenance."""
+    if source.artificial:
+        art = asdict(cfg.artificial)
+        motions = [
+            waves.artificial_wave(cfg.duration, cfg.dt, seed=cfg.seed + k, **art)
+            for k in range(count)
+        ]
+        return motions, 0.0, {"artificial": motions[0].meta}
+    assert source.first is not None
+    motions = [source.first] + ([source.second] if source.second is not None else [])
+    if count > len(motions):
+        raise ValueError(
+            f"wave {source.name!r} has {len(motions)} component(s); 'components' mode for "
+            f"{count} inputs needs {count} (resolve(..., second=FILE) or a pair of records)"
+        )
+    motions = motions[:count]
+    return motions, source.first.strong_motion_start(), {g.name: g.meta for g in motions}
 
 
 def _check_plant(plant: object, where: str) -> Plant:
@@ -309,10 +284,10 @@ def _check_plant(plant: object, where: str) -> Plant:
             f"{where}: plant must follow the plant protocol (a sysid.plant.Plant); "
             f"got {type(plant).__name__}"
         )
-    if len(plant.input_names) != 2:
+    if not plant.input_names:
         raise ValueError(
-            f"{where}: the wave experiments drive two tables; the plant has inputs "
-            f"{list(plant.input_names)}"
+            f"{where}: the plant names no inputs (Plant.input_names): the wave experiments make "
+            "one reference signal per input"
         )
     return plant
 
@@ -335,15 +310,14 @@ def simulate_wave(
     cfg = config or DatasetConfig()
     _check_plant(plant, "simulate_wave")
     source = waves.resolve(wave)
-    u, wave_meta = wave_references(source, cfg)
+    u, wave_meta = wave_references(source, cfg, len(plant.input_names))
     data = plant.simulate(u, cfg.dt, **simulate_options)
-    index = source.paper_index
-    y = add_measurement_noise(data.y, cfg.snr_db, np.random.default_rng([cfg.seed, index, 7919]))
+    data = noise.noisy(data, cfg.snr_db, cfg.seed, noise.wave_stream(source.name))
     info = {**plant.describe(), **data.meta}
     info.update(wave_meta)
     info.update({"config": cfg.to_dict(), "snr_db": cfg.snr_db, "package_version": __version__})
     info.update(meta or {})
-    return data.replace(y=y, meta=info)
+    return data.replace(meta=info)
 
 
 def _cache_path(cache_dir: Path, wave: str, key: dict[str, Any]) -> Path:
@@ -366,7 +340,7 @@ def wave_datasets(
     Parameters
     ----------
     plant : Plant
-        Any plant with two inputs (the two tables' references).
+        Any plant (one reference signal per input, by the input relation ``mode``).
     config : DatasetConfig, optional
         Sampling, excitation mode, scaling, noise and seed.
     include : sequence, optional
@@ -419,7 +393,7 @@ def wave_datasets(
             data = simulate_wave(plant, source, cfg, meta=meta, **simulate_options)
             if path is not None:
                 data.save(path)
-        out[source.name] = noisy_split(data.split(cfg.split), snr, cfg.seed, source.name)
+        out[source.name] = noise.noisy_split(data.split(cfg.split), snr, cfg.seed, source.name)
     return out
 
 
@@ -496,8 +470,8 @@ def identification_experiment(
         envelope = scipy.signal.sosfiltfilt(sos, np.repeat(steps, seg, axis=0)[:n], axis=0)
         u = u * np.clip(envelope, lo, hi)
     u = u * taper(n, dt)[:, None]
-    data = plant.simulate(u, dt, **simulate_options)
-    y = add_measurement_noise(data.y, snr_db, np.random.default_rng([seed, 104729]))
+    data = noise.noisy(plant.simulate(u, dt, **simulate_options), snr_db, seed,
+                       noise.designed_stream())  # fmt: skip
     meta = {**plant.describe(), **data.meta}
     meta.update(
         {
@@ -510,4 +484,4 @@ def identification_experiment(
             "levels": list(levels) if levels is not None else None,
         }
     )
-    return data.replace(y=y, meta=meta)
+    return data.replace(meta=meta)

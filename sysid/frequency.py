@@ -23,7 +23,7 @@ With it come, per frequency:
   S_vv,ii [S_uu⁻¹]_jj / (n_d - q)`` with q inputs and ``n_d`` the equivalent
   number of independent averages of the overlapping windows (Welch 1967);
 * the **input spectral matrix's condition**: where one input is (nearly) a
-  linear filter of the others — the seed's delayed-copy references, whose
+  linear filter of the others — inputs that are delayed copies of each other, whose
   input coherence is above 0.99 — ``S_uu`` is singular, the paths cannot be
   separated, and the estimate says so (an
   :class:`~sysid.exceptions.IdentifiabilityWarning`) and is NaN there; it is

@@ -19,7 +19,9 @@ than the data it was fitted on.
   prediction, the mean over the test experiments and outputs (of a
   ``Pipeline``'s last step, on the data its earlier steps transformed);
 * :class:`Detrend` — a scikit-learn transformer of experiments (MATLAB
-  ``detrend``), for ``Pipeline([("detrend", Detrend()), ("arx", ARX())])``.
+  ``detrend``), for ``Pipeline([("detrend", Detrend()), ("arx", ARX())])``;
+* :func:`simulation_loss_db` — the simulation error of a fitted model on
+  validation data, the one loss every order search of the toolkit compares.
 
 Example::
 
@@ -36,6 +38,7 @@ Example::
 from __future__ import annotations
 
 import itertools
+import warnings
 from collections.abc import Iterator, Sequence
 from typing import Any
 
@@ -45,7 +48,14 @@ from sysid import metrics
 from sysid.data import IOData, as_experiments
 from sysid.estimator import _check_horizon
 
-__all__ = ["Detrend", "ExperimentSplit", "ForwardChainingSplit", "make_scorer", "time_blocks"]
+__all__ = [
+    "Detrend",
+    "ExperimentSplit",
+    "ForwardChainingSplit",
+    "make_scorer",
+    "simulation_loss_db",
+    "time_blocks",
+]
 
 #: Metrics where smaller is better: the scorer negates them.
 _SMALLER_IS_BETTER = {"rmse", "rmse_db", "rmse_db_abs"}
@@ -213,3 +223,27 @@ class Detrend:
 
     def __repr__(self) -> str:
         return f"Detrend(kind={self.kind!r})"
+
+
+def simulation_loss_db(model: Any, data: Sequence[IOData]) -> float:
+    """Simulation error of a fitted ``model`` on ``data``: 10·log10(Σe²/Σy²) over every output, dB.
+
+    The sums run over every experiment and output after the model's initial
+    window. +inf for a simulation that is not finite (an unstable model) or
+    data too short for the initial window.
+    """
+    num = den = 0.0
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        for e in data:
+            k0 = model.n_initial_
+            if e.n_samples <= k0 + 1:
+                return np.inf
+            err = np.asarray(e.y[k0:]) - model.predict(e)[k0:]
+            if not np.all(np.isfinite(err)):
+                return np.inf
+            num += float(np.sum(err**2))
+            den += float(np.sum(np.asarray(e.y[k0:]) ** 2))
+    if den <= 0:
+        return np.inf
+    return float(10 * np.log10(max(num / den, 1e-300)))

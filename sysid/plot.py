@@ -6,8 +6,9 @@ arrays — :func:`compare_response`, :func:`resid_response`,
 :func:`step_response`, :func:`impulse_response` — and the plot draws them.
 Every plot returns a :class:`matplotlib.figure.Figure` (no pyplot state:
 headless, in workers); :func:`save` writes PNG, SVG or PDF by suffix,
-atomically. One style (:data:`STYLE`) for every figure; the report's
-figures (:mod:`sysid.report.figures`) share the Bode drawing.
+atomically — the one save helper of the toolkit, the reports' too. One style
+(:data:`STYLE`) for every figure here, and one Bode drawing,
+:func:`bode_plot`, which :func:`bode` and the study reports use.
 
 * :func:`compare` — measured outputs against models, ``fit %`` (MATLAB's
   ``compare``: 100 (1 − ‖y − ŷ‖/‖y − ȳ‖)) in the legend, simulation by
@@ -17,15 +18,18 @@ figures (:mod:`sysid.report.figures`) share the Bode drawing.
   explains the data leaves white residuals uncorrelated with past inputs;
 * :func:`bode` — every path, magnitude and phase; the parameter-covariance
   band where the model has one (``frequency_response_band``), the
-  nonparametric estimate from data (:mod:`sysid.frequency`) overlaid;
+  nonparametric estimate from data (:mod:`sysid.frequency`) overlaid
+  (:func:`bode_plot` draws computed responses);
 * :func:`step`, :func:`impulse` — responses of each output to each input;
-* :func:`pzmap` — the poles with the unit circle (discrete time).
+* :func:`pzmap` — the poles with the unit circle (discrete time);
+* :func:`response_spectrum_plot` — a record and its response spectrum.
 """
 
 from __future__ import annotations
 
 import contextlib
-from collections.abc import Iterator, Sequence
+import dataclasses
+from collections.abc import Iterator, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -38,6 +42,7 @@ __all__ = [
     "FORMATS",
     "STYLE",
     "bode",
+    "bode_plot",
     "compare",
     "compare_response",
     "impulse",
@@ -45,6 +50,7 @@ __all__ = [
     "pzmap",
     "resid",
     "resid_response",
+    "response_spectrum_plot",
     "save",
     "step",
     "step_response",
@@ -92,8 +98,12 @@ def _models(models: Sequence[Any], names: Sequence[str] | None) -> list[tuple[st
     return [(_name(m, names, k), m) for k, m in enumerate(models)]
 
 
-def save(fig: Any, path: str | Path, *, dpi: int = 150) -> Path:
-    """Write ``fig`` to ``path`` as PNG, SVG or PDF (by suffix), atomically."""
+def save(fig: Any, path: str | Path, *, dpi: int = 150, key: str | None = None) -> Path:
+    """Write ``fig`` to ``path`` as PNG, SVG or PDF (by suffix), atomically.
+
+    ``key`` (PNG only) is kept in the file's text chunk ``sysid-key``: a report
+    reads it to know a figure drawn from the same data is already there.
+    """
     from matplotlib.backends.backend_agg import FigureCanvasAgg
 
     from sysid._atomic import atomic_open
@@ -103,8 +113,13 @@ def save(fig: Any, path: str | Path, *, dpi: int = 150) -> Path:
     if fmt not in FORMATS:
         raise ValueError(f"save: {str(path)!r} must end in one of {['.' + f for f in FORMATS]}")
     FigureCanvasAgg(fig)
+    meta: dict[str, str | None] = (
+        {"Software": None, **({"sysid-key": key} if key is not None else {})}
+        if fmt == "png"
+        else {"Creator": "shaketable-sysid"}
+    )
     with atomic_open(path, "wb") as fh:
-        fig.savefig(fh, format=fmt, dpi=dpi, metadata={"Creator": "shaketable-sysid"})
+        fig.savefig(fh, format=fmt, dpi=dpi, metadata=meta)
     return path
 
 
@@ -249,7 +264,7 @@ def bode(
     band: tuple[float, float] | None = None,
     level: float = 0.95,
 ) -> Any:
-    """Every path G_ij of ``models``, magnitude and phase.
+    """Every path G_ij of ``models``, magnitude and phase (drawn by :func:`bode_plot`).
 
     Parameters
     ----------
@@ -276,60 +291,156 @@ def bode(
         else np.atleast_1d(np.asarray(freqs_hz, float))
     )
     responses = {name: np.asarray(m.frequency_response(freqs)) for name, m in labelled}
-    ny, nu = next(iter(responses.values())).shape[1:]
+    bands = {}
+    for name, model in labelled:
+        band_of = getattr(model, "frequency_response_band", None)
+        if callable(band_of):
+            bands[name] = band_of(freqs, level=level)
     measured = None
     if data is not None:
         from sysid.frequency import frequency_response_estimate
 
         est = frequency_response_estimate(data)
         measured = (est.freqs, est.G, est.radius)
+    return bode_plot(
+        freqs, responses, true=true, measured=measured, bands=bands, level=level,
+        input_names=first.input_names_, output_names=first.output_names_, band=band,
+        linestyle="-",
+    )  # fmt: skip
+
+
+def _bode_path(
+    mag: Any, ph: Any, freqs: np.ndarray, G: np.ndarray, *, color: str, label: str,
+    linestyle: str, limits: tuple[float, float] | None,
+) -> bool:  # fmt: skip
+    """One model's curve on one path; True when it leaves the magnitude ``limits``."""
+    g_db = _db(G)
+    off = False
+    if limits is not None:
+        shown = g_db[np.isfinite(g_db)]
+        off = bool(shown.size and (shown.max() > limits[1] or shown.min() < limits[0]))
+        g_db = np.clip(g_db, *limits)
+    mag.semilogx(freqs, g_db, lw=1, ls=linestyle, color=color, label=label)
+    ph.semilogx(freqs, np.degrees(np.angle(G)), lw=0.8, ls=linestyle, color=color)
+    return off
+
+
+def _bode_measured(mag: Any, ph: Any, measured: tuple[np.ndarray, ...], i: int, j: int) -> None:
+    """The nonparametric estimate on one path: dots with their confidence band."""
+    fm, Gm, rm = measured
+    ok = (fm > 0) & np.isfinite(Gm[:, i, j])
+    if not ok.any():
+        mag.plot([], [], ".", color="0.3",
+                 label="measured: not estimable (inputs singular or silent)")  # fmt: skip
+        return
+    size = np.abs(Gm[ok, i, j])
+    mag.fill_between(fm[ok], _db(np.maximum(size - rm[ok, i, j], 1e-12)),
+                     _db(size + rm[ok, i, j]), color="0.82", lw=0)  # fmt: skip
+    mag.semilogx(fm[ok], _db(size), ".", ms=3, color="0.3",
+                 label="measured (H1) with its 95 % band")  # fmt: skip
+    ph.semilogx(fm[ok], np.degrees(np.angle(Gm[ok, i, j])), ".", ms=2, color="0.3")
+
+
+@dataclasses.dataclass(frozen=True)
+class _BodeStyle:
+    palette: Mapping[str, str]
+    linestyle: str
+    clip: bool
+    band: tuple[float, float] | None
+    level: float
+
+
+def _bode_panel(
+    mag: Any, ph: Any, freqs: np.ndarray, i: int, j: int, responses: Mapping[str, np.ndarray],
+    true: np.ndarray | None, measured: tuple[np.ndarray, np.ndarray, np.ndarray] | None,
+    bands: Mapping[str, tuple[np.ndarray, np.ndarray]], style: _BodeStyle,
+) -> None:  # fmt: skip
+    """Path G_ij: the true response, the measured estimate, every model and its band."""
+    limits = None
+    if true is not None:
+        t_db = _db(true[:, i, j])
+        if style.clip:
+            b = style.band or (freqs.min(), freqs.max())
+            inband = (freqs >= b[0]) & (freqs <= b[1])
+            limits = (float(t_db[inband].min()) - 20.0, float(t_db[inband].max()) + 15.0)
+        mag.semilogx(freqs, t_db, color="k", lw=2, label="true plant")
+        ph.semilogx(freqs, np.degrees(np.angle(true[:, i, j])), color="k", lw=2)
+    if measured is not None:
+        _bode_measured(mag, ph, measured, i, j)
+    off = [
+        name for name, G in responses.items()
+        if _bode_path(mag, ph, freqs, G[:, i, j], color=style.palette[name], label=name,
+                      linestyle=style.linestyle, limits=limits)
+    ]  # fmt: skip
+    for name, (lo, hi) in bands.items():
+        label = f"{name}: {style.level:.0%} band (parameter covariance)"
+        mag.fill_between(freqs, _db(lo[:, i, j]), _db(hi[:, i, j]), lw=0, alpha=0.2,
+                         color=style.palette.get(name, "0.5"), label=label)  # fmt: skip
+    if limits is not None:
+        mag.set_ylim(*limits)
+    if off:
+        mag.text(0.01, 0.02, "off-axis (clipped): " + ", ".join(off), fontsize=7,
+                 transform=mag.transAxes, color="tab:red")  # fmt: skip
+    if style.band is not None:
+        for ax in (mag, ph):
+            ax.axvspan(*style.band, color="tab:green", alpha=0.05)
+    ph.set_ylim(-185, 185)
+    ph.set_yticks([-180, -90, 0, 90, 180])
+
+
+def bode_plot(
+    freqs: np.ndarray,
+    responses: Mapping[str, np.ndarray],
+    *,
+    true: np.ndarray | None = None,
+    measured: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None,
+    bands: Mapping[str, tuple[np.ndarray, np.ndarray]] | None = None,
+    level: float = 0.95,
+    input_names: Sequence[str] | None = None,
+    output_names: Sequence[str] | None = None,
+    band: tuple[float, float] | None = None,
+    clip: bool = False,
+    colors: Mapping[str, str] | None = None,
+    linestyle: str = "--",
+    title: str = "Frequency response, every path",
+) -> Any:
+    """The toolkit's Bode drawing: every path G_ij of computed responses, magnitude and phase.
+
+    One column per input, two rows (magnitude, phase) per output.
+    ``responses`` maps a name to an (F, ny, nu) response on ``freqs`` (Hz);
+    ``true`` is drawn black, ``measured`` — ``(freqs, G, radius)`` of a
+    nonparametric estimate — as dots with their confidence band (where it is
+    NaN, inputs that cannot separate the paths, the legend says so);
+    ``bands`` — ``(lower, upper)`` magnitudes per name, at ``level`` — shaded in
+    the model's colour; ``band`` (Hz) is shaded green. With ``clip`` the
+    magnitude axes span the true path's range in ``band`` plus 20 dB below and
+    15 dB above, and a curve that leaves them is clipped at the edge and named
+    in the panel (*off-axis*), never silently cut.
+    """
+    first = next(iter(responses.values())) if responses else true
+    if first is None:
+        raise TypeError("bode_plot: give at least one response (or true=)")
+    ny, nu = first.shape[1:]
+    inputs = list(input_names) if input_names is not None else [f"u{j + 1}" for j in range(nu)]
+    outputs = list(output_names) if output_names is not None else [f"y{i + 1}" for i in range(ny)]
+    palette = {n: (colors or {}).get(n, f"C{k % 10}") for k, n in enumerate(responses)}
+    style = _BodeStyle(palette, linestyle, clip, band, level)
     with _style():
         fig = _figure(5 * nu, 3.0 * ny * 2)
         axes = fig.subplots(2 * ny, nu, sharex=True, squeeze=False)
         for i in range(ny):
             for j in range(nu):
                 mag, ph = axes[2 * i, j], axes[2 * i + 1, j]
-                if true is not None:
-                    mag.semilogx(freqs, _db(true[:, i, j]), color="k", lw=2, label="true")
-                    ph.semilogx(freqs, np.degrees(np.angle(true[:, i, j])), color="k", lw=2)
-                if measured is not None:
-                    fm, Gm, rm = measured
-                    ok = (fm > 0) & np.isfinite(Gm[:, i, j])
-                    mag.fill_between(fm[ok], _db(np.maximum(np.abs(Gm[ok, i, j]) - rm[ok, i, j],
-                                     1e-12)), _db(np.abs(Gm[ok, i, j]) + rm[ok, i, j]),
-                                     color="0.85", lw=0)  # fmt: skip
-                    mag.semilogx(fm[ok], _db(Gm[ok, i, j]), ".", ms=2.5, color="0.3",
-                                 label="measured (H1) with its band")  # fmt: skip
-                    ph.semilogx(fm[ok], np.degrees(np.angle(Gm[ok, i, j])), ".", ms=2,
-                                color="0.3")  # fmt: skip
-                for k, (name, model) in enumerate(labelled):
-                    G = responses[name]
-                    color = f"C{k % 10}"
-                    mag.semilogx(freqs, _db(G[:, i, j]), color=color, label=name)
-                    ph.semilogx(freqs, np.degrees(np.angle(G[:, i, j])), color=color)
-                    band_of = getattr(model, "frequency_response_band", None)
-                    if callable(band_of):
-                        lo, hi = band_of(freqs, level=level)
-                        mag.fill_between(
-                            freqs, _db(lo[:, i, j]), _db(hi[:, i, j]), color=color, alpha=0.2,
-                            lw=0, label=f"{name}: {level:.0%} band (parameter covariance)",
-                        )  # fmt: skip
-                if band is not None:
-                    for ax in (mag, ph):
-                        ax.axvspan(*band, color="tab:green", alpha=0.05)
-                ph.set_ylim(-185, 185)
-                ph.set_yticks([-180, -90, 0, 90, 180])
-                mag.set_title(
-                    f"G{i + 1}{j + 1}: {first.input_names_[j]} → {first.output_names_[i]}"
-                )
+                _bode_panel(mag, ph, freqs, i, j, responses, true, measured, bands or {}, style)
+                mag.set_title(f"G{i + 1}{j + 1}: {inputs[j]} → {outputs[i]}")
                 if j == 0:
                     mag.set_ylabel("magnitude [dB]")
                     ph.set_ylabel("phase [deg]")
         for j in range(nu):
             axes[-1, j].set_xlabel("frequency [Hz]")
         handles, labels = axes[0, 0].get_legend_handles_labels()
-        fig.legend(handles, labels, loc="outside lower center", ncol=min(4, len(labels)))
-        fig.suptitle("Frequency response, every path")
+        fig.legend(handles, labels, loc="outside lower center", ncol=min(6, max(1, len(labels))))
+        fig.suptitle(title)
     return fig
 
 
@@ -428,4 +539,24 @@ def pzmap(*models: Any, names: Sequence[str] | None = None) -> Any:
         ax.set_ylabel("Im z")
         ax.legend(loc="upper left")
         fig.suptitle("Poles (×) in the z-plane; the unit circle is the stability limit")
+    return fig
+
+
+# --------------------------------------------------------- response spectrum
+def response_spectrum_plot(motion: Any, spectrum: Any) -> Any:
+    """A ground motion's acceleration history and its pseudo-acceleration response spectrum.
+
+    ``motion`` is a :class:`~sysid.waves.GroundMotion`, ``spectrum`` its
+    :class:`~sysid.waves.ResponseSpectrum` (:meth:`GroundMotion.response_spectrum`).
+    """
+    with _style():
+        fig = _figure(9, 6)
+        ax1, ax2 = fig.subplots(2, 1)
+        ax1.plot(motion.time, motion.acc / 9.80665, lw=0.7, color="0.2")
+        ax1.set_xlabel("time [s]")
+        ax1.set_ylabel("acceleration [g]")
+        ax2.semilogx(spectrum.periods, spectrum.psa_g, color="tab:red")
+        ax2.set_xlabel("period [s]")
+        ax2.set_ylabel(f"PSA [g], damping {spectrum.damping:.0%}")
+        fig.suptitle(f"{motion.name}: PGA {motion.pga_g:.3f} g, dt {motion.dt:g} s")
     return fig

@@ -1,20 +1,24 @@
-"""The main job, ``sysid reproduce`` / ``make reproduce``.
+"""The main job, ``sysid reproduce`` / ``make reproduce``: every registered report part.
 
-It runs the paper study (``configs/paper.toml``: four waves; the idealised,
-the realistic and the nonlinear dual table; three training protocols and
-three noise levels; four test conditions; every estimator, with orders chosen
-on the training data, and the baselines) through a results store and writes
-its report, ``paper_reproduction.md``; then the
-scenario reports found through the entry-point group
-``shaketable_sysid.reports`` (:data:`sysid.registry.REPORTS`): the toolkit's
-own are ``synthetic`` (a known system identified end to end,
-``synthetic_arx.md``), ``plant`` (the dual table and its tuning,
-``dual_table.md``) and ``tracking`` (batch ARX, RLS and the Kalman tracker on
-a cracking specimen, ``damage_tracking.md``); an installed package may add
-its own. Everything is seeded; the same run gives the same numbers.
+The parts are what installed packages register under the entry-point group
+``shaketable_sysid.reports`` (:data:`sysid.registry.REPORTS`). A part is
+either
+
+* a :class:`StudyPart` — a study configuration and how to report it: the
+  study is run through a results store (runs already there are reused) and
+  its report written (:func:`sysid.report.write_report`, with the part's own
+  sections); the toolkit's ``paper`` part is the seed paper's study on the
+  dual table (``plants.paper``); or
+* a scenario report, any callable ``write(out) -> list[Path]``: the
+  toolkit's own are ``synthetic`` (a known system identified end to end),
+  ``plant`` (the dual table and its tuning) and ``tracking`` (batch ARX,
+  RLS and the Kalman tracker on a cracking specimen).
+
+Study parts are written first, then the scenario reports, each group in
+alphabetical order. Everything is seeded; the same run gives the same numbers.
 
 **Reruns.** A part whose inputs have not changed since it was last written
-under ``out`` is not written again: the study part's inputs are the runs of
+under ``out`` is not written again: a study part's inputs are the runs of
 its configuration (their config hashes, every one in the store) and the code;
 a scenario report's are the code. "The code" is a digest of the files of
 ``sysid`` and of every package that provides a registered estimator, plant or
@@ -30,31 +34,72 @@ import importlib.metadata
 import importlib.util
 import json
 import os
-from collections.abc import Callable
-from importlib import resources
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from sysid import __version__
 from sysid._atomic import atomic_write_text
 from sysid.registry import ESTIMATORS, PLANTS, REPORTS
 
-__all__ = ["PARTS", "available_parts", "paper_config", "run"]
+if TYPE_CHECKING:
+    from sysid.report.model import SectionMaker
 
-#: The study part of the main job; the other parts are the registered scenario reports.
-STUDY_PART = "paper"
-#: The parts of the toolkit itself, in the order they are written.
-PARTS = (STUDY_PART, "synthetic", "plant", "tracking")
+__all__ = ["StudyPart", "available_parts", "run"]
+
+
+@dataclass(frozen=True)
+class StudyPart:
+    """A report part that runs a study and writes its report (module docstring).
+
+    Attributes
+    ----------
+    config : Path
+        The study's TOML configuration (shipped with the package that registers it).
+    name : str, optional
+        The report's name, the stem of its files (default: the study's).
+    sections : sequence of callables
+        Section makers of the report (:data:`sysid.report.model.SectionMaker`):
+        what the package adds to the framework's report.
+    """
+
+    config: Path
+    name: str | None = None
+    sections: Sequence[SectionMaker] = ()
+
+    def write(
+        self, store: str | Path, out: str | Path, *, runs: Sequence[str] | None = None,
+        config: str | Path | None = None,
+    ) -> list[Path]:  # fmt: skip
+        """Write the report of the study from ``store`` under ``out`` (the runs ``runs``)."""
+        from sysid.report import write_report
+        from sysid.study import load_config
+
+        cfg = load_config(config or self.config)
+        return write_report(
+            store, out, study=cfg.name, name=self.name or cfg.name, runs=runs,
+            sections=tuple(self.sections),
+        )  # fmt: skip
+
+    def __call__(self, out: str | Path) -> list[Path]:
+        """Run the study into ``results/<study>.sqlite`` and write its report under ``out``."""
+        from sysid.study import expand, load_config, run_study
+
+        cfg = load_config(self.config)
+        store = Path("results") / f"{cfg.name}.sqlite"
+        run_study(cfg, store, collect=False)
+        return self.write(store, out, runs=[s.hash for s in expand(cfg)])
+
+
+def _study_parts() -> dict[str, StudyPart]:
+    return {n: p for n in REPORTS.available() if isinstance(p := REPORTS.get(n), StudyPart)}
 
 
 def available_parts() -> tuple[str, ...]:
-    """Every part ``run`` can write: the study, then each registered scenario report."""
-    extra = sorted(set(REPORTS.available()) - set(PARTS))
-    return (*[p for p in PARTS if p == STUDY_PART or p in REPORTS.available()], *extra)
-
-
-def paper_config() -> Path:
-    """The shipped configuration of the paper study (``configs/paper.toml``)."""
-    return Path(str(resources.files("sysid") / "configs" / "paper.toml"))
+    """Every part ``run`` can write: the study parts, then the scenario reports."""
+    studies = sorted(_study_parts())
+    return (*studies, *sorted(set(REPORTS.available()) - set(studies)))
 
 
 def run(
@@ -70,15 +115,13 @@ def run(
 ) -> list[Path]:
     """The main job: write the reports under ``out``; return the paths written.
 
-    ``parts`` selects among :func:`available_parts` (default: all): ``paper`` runs the
-    study of ``config`` (default :func:`paper_config`) through the results
-    ``store`` — running again reuses the runs already there — and writes
-    ``paper_reproduction.md``; every other part is a registered scenario
-    report. A part whose inputs are unchanged since it was written under
-    ``out`` is skipped (module docstring) unless ``force``. ``on_part(part,
-    paths, skipped)`` is called after each part.
+    ``parts`` selects among :func:`available_parts` (default: all). A study
+    part runs its study (``config`` replaces its configuration when one study
+    part is written) through the results ``store`` — running again reuses the
+    runs already there — and writes its report. A part whose inputs are
+    unchanged since it was written under ``out`` is skipped (module docstring)
+    unless ``force``. ``on_part(part, paths, skipped)`` is called after each part.
     """
-    from sysid.report import write_report
     from sysid.study import ResultsStore, expand, load_config, run_study
 
     known = available_parts()
@@ -86,15 +129,18 @@ def run(
     unknown = sorted(set(wanted) - set(known))
     if unknown:
         raise ValueError(f"unknown report parts {unknown}; valid: {list(known)}")
+    studies = _study_parts()
+    chosen = [p for p in known if p in wanted]
+    if config is not None and len([p for p in chosen if p in studies]) != 1:
+        raise ValueError("config= replaces the configuration of one study part; choose one")
     out = Path(out)
     record = _read_record(out)
     code = _code_digest()
     written: list[Path] = []
-    for part in known:
-        if part not in wanted:
-            continue
-        if part == STUDY_PART:
-            cfg = load_config(config or paper_config())
+    for part in chosen:
+        hashes: list[str] | None = None
+        if part in studies:
+            cfg = load_config(config or studies[part].config)
             run_study(cfg, store, n_jobs=n_jobs, progress=progress, collect=False)
             with ResultsStore(store) as db:
                 done = db.finished()
@@ -106,8 +152,8 @@ def run(
         reused = paths is not None
         if paths is None:
             paths = (
-                write_report(store, out, study=cfg.name, runs=hashes)
-                if part == STUDY_PART
+                studies[part].write(store, out, runs=hashes, config=config)
+                if part in studies
                 else REPORTS.get(part)(out)
             )
         record[part] = {"key": key, "paths": [_relative(p, out) for p in paths]}

@@ -75,6 +75,10 @@ class EstimatorTags:
         hyperparameter; a study passes its seed there.
     requires : tuple of str
         Optional packages the estimator needs (``("torch",)``).
+    order_params : tuple of str
+        The hyperparameters that count samples — orders, delays, horizons,
+        windows (``("na", "nb", "nk")``): a study refuses values that the
+        training data cannot hold before anything runs.
     """
 
     linear: bool = False
@@ -86,6 +90,7 @@ class EstimatorTags:
     training_curve: bool = False
     stochastic: bool = False
     requires: tuple[str, ...] = ()
+    order_params: tuple[str, ...] = ()
 
 
 def get_tags(estimator: Estimator) -> EstimatorTags:

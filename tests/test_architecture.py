@@ -5,16 +5,21 @@ level or inside a function, every ``importlib.import_module("...")`` and every
 ``"package.module:attribute"`` string that names code to load), so a lazy
 import counts as much as an eager one. The contract:
 
-* no module of ``sysid`` reaches ``estimators`` or ``plants``;
-* ``plants`` never reaches ``estimators``; of ``estimators``, only the scenario
-  reports (``estimators.scenarios``) use ``plants``;
+* no module of ``sysid`` reaches ``estimators``, ``plants`` or ``scenarios``;
+* ``plants`` never reaches ``estimators``, ``estimators`` never reaches
+  ``plants``; only ``scenarios`` — an application — uses both, and nothing
+  imports it;
 * there is no cycle between the packages, nor between the subpackages of one
-  package (``sysid.study``, ``sysid.report``, ``sysid.waves``, ...).
+  package (``sysid.study``, ``sysid.report``, ``sysid.waves``, ...);
+* the study and report packages stay small (modules, functions), their run
+  type is typed through and through, and ``sysid`` holds none of the seed
+  paper's numbers and names no wave or table in its report text.
 """
 
 from __future__ import annotations
 
 import ast
+import functools
 import re
 from collections.abc import Iterator
 from pathlib import Path
@@ -22,8 +27,8 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
-PACKAGES = ("sysid", "estimators", "plants")
-ENTRY_POINT = re.compile(r"^(sysid|estimators|plants)(\.\w+)*:\w+(\.\w+)*$")
+PACKAGES = ("sysid", "estimators", "plants", "scenarios")
+ENTRY_POINT = re.compile(r"^(sysid|estimators|plants|scenarios)(\.\w+)*:\w+(\.\w+)*$")
 
 
 def _modules() -> dict[str, Path]:
@@ -65,6 +70,7 @@ def _resolve(module: str, name: str) -> str:
     return candidate if candidate in MODULES else module
 
 
+@functools.cache
 def imports_of(name: str) -> set[str]:
     """The modules (or outside top-level packages) that module ``name`` imports."""
     path = MODULES[name]
@@ -162,24 +168,21 @@ def test_the_reader_sees_every_kind_of_import():
 
 @pytest.mark.parametrize("module", sorted(m for m in MODULES if _top(m) == "sysid"))
 def test_sysid_imports_no_estimator_and_no_plant(module):
-    reached = sorted(t for t in imports_of(module) if _top(t) in ("estimators", "plants"))
+    reached = sorted(t for t in imports_of(module) if _top(t) in PACKAGES[1:])
     assert not reached, f"{module} imports {reached}: sysid must find them through entry points"
 
 
-def test_plants_never_import_estimators():
-    bad = {m: sorted(t for t in imports_of(m) if _top(t) == "estimators") for m in MODULES}
-    bad = {m: t for m, t in bad.items() if _top(m) == "plants" and t}
-    assert not bad, f"plants import estimators: {bad}"
+@pytest.mark.parametrize(("package", "never"), [("plants", "estimators"), ("estimators", "plants")])
+def test_plants_and_estimators_never_import_each_other(package, never):
+    bad = {m: sorted(t for t in imports_of(m) if _top(t) == never) for m in MODULES}
+    bad = {m: t for m, t in bad.items() if _top(m) == package and t}
+    assert not bad, f"{package} import {never}: {bad}"
 
 
-def test_only_the_estimator_scenarios_use_plants():
-    bad = {
-        m: sorted(t for t in imports_of(m) if _top(t) == "plants")
-        for m in MODULES
-        if _top(m) == "estimators" and not m.startswith("estimators.scenarios")
-    }
-    bad = {m: t for m, t in bad.items() if t}
-    assert not bad, f"estimators outside estimators.scenarios import plants: {bad}"
+def test_nothing_imports_the_scenarios():
+    bad = {m: sorted(t for t in imports_of(m) if _top(t) == "scenarios") for m in MODULES}
+    bad = {m: t for m, t in bad.items() if _top(m) != "scenarios" and t}
+    assert not bad, f"the scenarios are an application; imported by {bad}"
 
 
 def test_no_cycle_between_packages():
@@ -188,6 +191,7 @@ def test_no_cycle_between_packages():
         graph[_top(module)].update(_top(t) for t in targets if _top(t) != _top(module))
     assert graph["sysid"] == set(), f"sysid depends on {graph['sysid']}"
     assert "sysid" in graph["estimators"] and "sysid" in graph["plants"]  # they build on it
+    assert {"estimators", "plants"} <= graph["scenarios"]
     assert _cycle(graph) is None
 
 
@@ -225,7 +229,135 @@ def test_the_toolkit_registers_its_own_through_entry_points():
         "armax", "arx", "bj", "iv", "kalman", "lstm", "n4sid", "oe", "order-search", "rls",
     }  # fmt: skip
     assert set(registry.PLANTS.builtin()) == {"coupled_pair", "linear", "nonlinear", "realistic"}
-    assert set(registry.REPORTS.builtin()) == {"plant", "synthetic", "tracking"}
+    assert set(registry.REPORTS.builtin()) == {"paper", "plant", "synthetic", "tracking"}
     text = (ROOT / "pyproject.toml").read_text()
     for value in ("estimators.arx:ARX", "plants.dual_table:DualTable.from_config"):
         assert value in text
+
+
+# ------------------------------------------------------------ size and typing
+SMALL = ("sysid/study", "sysid/report")
+MAX_MODULE_LINES = 450
+MAX_FUNCTION_LINES = 80
+
+
+def _small_modules() -> list[Path]:
+    return sorted(p for folder in SMALL for p in (ROOT / folder).glob("*.py"))
+
+
+@pytest.mark.parametrize("path", _small_modules(), ids=lambda p: str(p.relative_to(ROOT)))
+def test_study_and_report_modules_and_functions_are_small(path):
+    source = path.read_text(encoding="utf-8")
+    lines = source.count("\n")
+    assert lines <= MAX_MODULE_LINES, f"{path.name} has {lines} lines (at most {MAX_MODULE_LINES})"
+    long = [
+        f"{node.name} ({node.end_lineno - node.lineno + 1} lines)"
+        for node in ast.walk(ast.parse(source))
+        if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef))
+        and node.end_lineno - node.lineno + 1 > MAX_FUNCTION_LINES
+    ]
+    assert not long, f"{path.name}: functions over {MAX_FUNCTION_LINES} lines: {long}"
+
+
+def _loose(tp: object, seen: set[object]) -> list[str]:
+    """The untyped parts of an annotation: Any, and dicts or mappings of anything."""
+    import dataclasses
+    import typing
+    from collections.abc import Mapping
+
+    if tp is typing.Any:
+        return ["Any"]
+    origin = typing.get_origin(tp)
+    if origin in (dict, Mapping) or tp in (dict, Mapping):
+        return [repr(tp)]
+    out = []
+    for arg in typing.get_args(tp):
+        out += _loose(arg, seen)
+    if isinstance(tp, type) and dataclasses.is_dataclass(tp) and tp not in seen:
+        seen.add(tp)
+        for name, hint in typing.get_type_hints(tp).items():
+            out += [f"{tp.__name__}.{name}: {x}" for x in _loose(hint, seen)]
+    return out
+
+
+def test_the_run_and_its_record_are_typed_through_and_through():
+    from sysid.study import RunRecord, RunSpec
+
+    for cls in (RunSpec, RunRecord):
+        assert _loose(cls, set()) == [], f"{cls.__name__} has untyped fields"
+
+
+#: Numbers of the seed's Supplementary Table 2: they belong to plants.paper, not to the framework.
+SEED_NUMBERS = ("-60.4", "-60.9", "-42.3", "-56.2", "-51.74", "-51.20", "-49.62", "-49.43")
+#: Names of the paper's waves and of the dual table's channels and paths.
+PAPER_NAMES = re.compile(
+    r"El Centro|elcentro|chichi|Chi-Chi|kobe|Kobe|Taft|Wenchuan|table [12]\b|tables'|"
+    r"\bacc[12]\b|\bref[12]\b|G12|G21|dual[- ]table",
+    re.IGNORECASE,
+)
+
+
+def _strings(path: Path) -> list[tuple[int, str]]:
+    tree = ast.parse(path.read_text(encoding="utf-8"))
+    docstrings = {
+        id(node.body[0].value)
+        for node in ast.walk(tree)
+        if isinstance(node, (ast.Module, ast.ClassDef, ast.FunctionDef))
+        and node.body
+        and isinstance(node.body[0], ast.Expr)
+        and isinstance(node.body[0].value, ast.Constant)
+    }
+    return [
+        (node.lineno, node.value)
+        for node in ast.walk(tree)
+        if isinstance(node, ast.Constant) and isinstance(node.value, str)
+        and id(node) not in docstrings
+    ]  # fmt: skip
+
+
+def test_sysid_holds_no_seed_numbers():
+    found = [
+        f"{p.relative_to(ROOT)}: {n}"
+        for p in sorted((ROOT / "sysid").rglob("*.py"))
+        for n in SEED_NUMBERS
+        if n in p.read_text(encoding="utf-8")
+    ]
+    assert not found, found
+
+
+def test_the_report_text_names_no_wave_and_no_table():
+    """Every string the report and study code write (not docstrings) is of inputs and outputs."""
+    found = [
+        f"{p.relative_to(ROOT)}:{line}: {text!r}"
+        for p in _small_modules()
+        for line, text in _strings(p)
+        if PAPER_NAMES.search(text)
+    ]
+    assert not found, found
+
+
+def test_the_name_reader_sees_paper_names_in_strings(tmp_path):
+    """The text test is not blind: a string naming a table is found, a docstring is not."""
+    source = tmp_path / "canary.py"
+    source.write_text('"""El Centro in a docstring."""\nX = "table 2 delayed"\nY = f"G12 {1}"\n')
+    found = [text for _, text in _strings(source) if PAPER_NAMES.search(text)]
+    assert found == ["table 2 delayed", "G12 "]
+
+
+ISSUE_NUMBER = re.compile(r"\bissues?\s*#?\s*\d+|\bgh-\d+|#\d{2,}\b", re.IGNORECASE)
+TEXT_SUFFIXES = {".py", ".md", ".toml", ".txt", ".cfg", ".yml"}
+
+
+def test_no_issue_numbers_in_code_tests_or_docs():
+    """Code, tests and docs speak of the project's subjects, not of its tracker."""
+    folders = [*PACKAGES, "tests", "docs", "bench", "examples"]
+    files = [p for f in folders for p in (ROOT / f).rglob("*") if p.suffix in TEXT_SUFFIXES]
+    files += [ROOT / n for n in ("README.md", "CONTRIBUTING.md", "CHANGELOG.md", "pyproject.toml")]
+    found = [
+        f"{p.relative_to(ROOT)}:{i}: {line.strip()}"
+        for p in files
+        if "site-packages" not in p.parts and p.is_file()
+        for i, line in enumerate(p.read_text(encoding="utf-8").splitlines(), start=1)
+        if ISSUE_NUMBER.search(line)
+    ]
+    assert not found, found

@@ -1,10 +1,12 @@
 """The conformance suite: every check over every registered estimator, and each check can fail.
 
-The first test runs each named check of :data:`sysid.testing.CHECKS` on every
-estimator the registry finds (the toolkit's own and any installed plugin's),
-configured by its ``_conformance_params()``. The second proves the checks
-are not vacuous: for every check there is an estimator that breaks exactly
-the rule it guards, and the check rejects it.
+The first test runs each named check of :data:`sysid.testing.CHECKS` that
+applies to an estimator (by its tags) on every estimator the registry finds
+(the toolkit's own and any installed plugin's), configured by its
+``_conformance_params()``. The others prove the checks are not vacuous: for
+every check there is an estimator that breaks exactly the rule it guards, and
+the check rejects it; a check that does not apply is neither generated nor
+passes silently; a declared expected failure must fail.
 """
 
 from __future__ import annotations
@@ -17,7 +19,15 @@ import pytest
 from estimators import ARX, RLS
 from sysid import Estimator, IOData, registry
 from sysid.tags import EstimatorTags
-from sysid.testing import CHECKS, check_estimator, conformance_data, parametrize_with_checks
+from sysid.testing import (
+    CHECKS,
+    NotApplicable,
+    applies,
+    check_estimator,
+    conformance_data,
+    estimator_checks,
+    parametrize_with_checks,
+)
 
 # the broken estimators predict constants, whose spectral correlation is undefined (and says so)
 pytestmark = pytest.mark.filterwarnings("ignore::sysid.exceptions.ConstantSignalWarning")
@@ -208,6 +218,12 @@ class OldStyleGetParams(ARX):
         return super().get_params(deep=False)
 
 
+class Unpicklable(Mean):
+    def _fit(self, experiments):
+        super()._fit(experiments)
+        self.scale_ = lambda v: v  # a fitted estimator that cannot travel to a worker
+
+
 BROKEN = {
     "check_init_stores_params": NoStore(),
     "check_set_params": SetParamsNotSelf(),
@@ -233,6 +249,7 @@ BROKEN = {
     "check_artifacts": BadArtifacts(),
     "check_frequency_response": WrongFrequencyResponse(na=2, nb=2, nk=1),
     "check_partial_fit": ForgetfulRecursion(na=2, nb=2, nk=1),
+    "check_pickle": Unpicklable(),
 }
 
 
@@ -249,12 +266,13 @@ def test_each_check_rejects_the_estimator_that_breaks_its_rule(check):
         check_estimator(bad)
 
 
-def test_check_estimator_lists_every_broken_rule():
-    class TwiceBroken(HugeWindow):
-        def _fit(self, experiments):
-            super()._fit(experiments)
-            self.learned = 1
+class TwiceBroken(HugeWindow):
+    def _fit(self, experiments):
+        super()._fit(experiments)
+        self.learned = 1
 
+
+def test_check_estimator_lists_every_broken_rule():
     with pytest.raises(AssertionError) as info:
         check_estimator(TwiceBroken())
     text = str(info.value)
@@ -264,5 +282,55 @@ def test_check_estimator_lists_every_broken_rule():
 
 def test_checks_take_other_data():
     data = conformance_data(n=300, seed=5)
-    for check in CHECKS:
+    for _, check in estimator_checks(ARX(na=2, nb=2, nk=1)):
         check(ARX(na=2, nb=2, nk=1), data)
+
+
+def test_a_check_that_does_not_apply_is_not_generated_and_refuses_to_run():
+    names = [n for n, _ in estimator_checks(Mean())]
+    assert "check_partial_fit" not in names and "check_frequency_response" not in names
+    assert "check_partial_fit" in [n for n, _ in estimator_checks(RLS(na=2, nb=2, nk=1))]
+    report = check_estimator(Mean())
+    assert set(report.not_applicable) == {"check_partial_fit", "check_frequency_response"}
+    assert len(report.passed) == len(CHECKS) - 2
+    partial = next(c for c in CHECKS if c.__name__ == "check_partial_fit")
+    with pytest.raises(NotApplicable, match="does not apply to Mean"):
+        partial(Mean())
+
+
+def test_every_generated_case_of_the_registered_estimators_applies():
+    """No parametrised case passes without testing anything: each one's rule applies."""
+    for est in _registered():
+        for name, check in estimator_checks(est):
+            assert applies(check, est), (est, name)
+        tags = est.__sysid_tags__()
+        generated = {n for n, _ in estimator_checks(est)}
+        assert ("check_partial_fit" in generated) == tags.recursive
+        assert ("check_frequency_response" in generated) == tags.lti_model
+
+
+def test_an_expected_failure_must_fail_and_is_reported():
+    reason = {"check_initial_window": "a long window by design"}
+    report = check_estimator(HugeWindow(), expected_failed_checks=reason)
+    assert report.expected_failures == ("check_initial_window",)
+    with pytest.raises(AssertionError, match="check_initial_window: passes, yet it is expected"):
+        check_estimator(Mean(), expected_failed_checks=reason)
+    with pytest.raises(ValueError, match="names no check"):
+        check_estimator(Mean(), expected_failed_checks={"check_nothing": "?"})
+
+
+@parametrize_with_checks(
+    [HugeWindow()], expected_failed_checks=lambda e: {"check_initial_window": "by design"}
+)
+def test_parametrized_expected_failures_are_strict_xfails(estimator, check):
+    check(estimator)
+
+
+def test_order_params_must_be_hyperparameters():
+    class WrongOrders(Mean):
+        def __sysid_tags__(self) -> EstimatorTags:
+            return dataclasses.replace(super().__sysid_tags__(), order_params=("na",))
+
+    check = next(c for c in CHECKS if c.__name__ == "check_tags")
+    with pytest.raises(AssertionError, match=r"order_params \['na'\] are not hyperparameters"):
+        check(WrongOrders())

@@ -80,7 +80,7 @@ def test_the_cause_is_stated_only_when_the_study_holds_the_experiment():
     }  # fmt: skip
     cause = findings.relation_cause(rel, EST, protocols)
     assert len(cause) == 1
-    assert "the loss comes from the relation of the two references, not from the wave" in cause[0]
+    assert "the loss comes from the relation of the inputs, not from the wave" in cause[0]
     assert "(`seed`, flagged unidentifiable)" in cause[0] and "(`components`)" in cause[0]
     # a designed input differs in more than the relation: it is no such experiment
     assert findings.relation_cause(rel[rel["protocol"] != "components"], EST, protocols) == []
@@ -181,9 +181,27 @@ def test_frequency_sentence_follows_the_path_errors():
         return cond.frequency_error_table(entries, ["acc1", "acc2"], ["ref1", "ref2"])
 
     bad = findings.frequency_paths(table(35.0), ["arx", "oe"])
-    assert "no model has all four paths within -10 dB" in bad[0] and "35.0 dB" in bad[0]
+    assert "no model has all 4 paths within -10 dB" in bad[0] and "35.0 dB" in bad[0]
     good = findings.frequency_paths(table(-30.0), ["arx", "oe"])
-    assert "2 of 2 models have all four paths within -10 dB" in good[0]
+    assert "2 of 2 models have all 4 paths within -10 dB" in good[0]
+    assert "best cross-path error -30.0 dB" in good[0]
+
+
+def test_frequency_sentence_of_a_plant_with_one_path():
+    def table(err: float) -> pd.DataFrame:
+        entries = [("single", "wave", "none", "arx", np.array([[err]]), "")]
+        return cond.frequency_error_table(entries, ["y"], ["u"])
+
+    good = findings.frequency_paths(table(-42.0), ["arx"])
+    assert good == [
+        "**single plant, wave protocol:** 1 of 1 models have the path within -10 dB of the "
+        "plant's (ARX); best error -42.0 dB."
+    ]
+    bad = findings.frequency_paths(table(3.0), ["arx"])
+    assert (
+        "no model has the path within -10 dB" in bad[0]
+        and "best error of any model is 3.0" in bad[0]
+    )
 
 
 def test_frequency_error_is_zero_db_for_a_model_without_the_path():

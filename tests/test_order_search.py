@@ -2,11 +2,14 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 
 from estimators import ARX, OE
-from estimators.order_search import OrderSearch, validation_loss_db
+from estimators.order_search import OrderSearch
+from sysid.model_selection import simulation_loss_db
 from sysid.testing import check_estimator
 
 from .conftest import white_inputs
@@ -49,7 +52,8 @@ def test_it_makes_the_same_choice_as_arx_own_automatic_orders(noisy_data):
 def test_tags_and_artifacts_are_the_searched_estimators():
     search = OrderSearch("oe", orders=[1, 2], order_params=["nb", "nf"])
     tags = search.__sysid_tags__()
-    assert tags == OE(nb=1, nf=1).__sysid_tags__()
+    oe = OE(nb=1, nf=1).__sysid_tags__()
+    assert tags == dataclasses.replace(oe, order_params=("orders",))  # its own sample counts
     assert tags.error_criterion == "output error" and not tags.uses_measured_outputs
 
 
@@ -65,10 +69,10 @@ def test_validation_loss_is_the_simulation_error_and_infinite_when_it_diverges(c
 
     y = np.asarray(clean_data.y)
     half = Fixed(0.5 * y)  # error = y / 2: -6.02 dB
-    assert validation_loss_db(half, [clean_data]) == pytest.approx(20 * np.log10(0.5))
+    assert simulation_loss_db(half, [clean_data]) == pytest.approx(20 * np.log10(0.5))
     bad = 0.5 * y
     bad[100] = np.inf
-    assert validation_loss_db(Fixed(bad), [clean_data]) == np.inf
+    assert simulation_loss_db(Fixed(bad), [clean_data]) == np.inf
 
 
 def test_every_candidate_failing_raises_naming_the_notes(clean_data):

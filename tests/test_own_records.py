@@ -1,4 +1,4 @@
-"""A user's own records, from file to a study's report, with the public API and the CLI (issue 14).
+"""A user's own records, from file to a study's report, with the public API and the CLI.
 
 The tests write the files themselves (none ships with the package): a PEER
 AT2 record, a CSV in cm/s², and a text file with plain header lines, all
@@ -93,7 +93,7 @@ def test_record_datasets_is_the_code_of_the_paper_datasets(record_files):
 
 def test_an_array_with_dt_and_a_second_component(record_files):
     acc_g, dt = _g_values()
-    with pytest.raises(ValueError, match="has one component; 'components' mode needs a second"):
+    with pytest.raises(ValueError, match=r"has 1 component\(s\); 'components' mode for 2 inputs"):
         record_datasets(record_files["at2"], mode="components")
     train, _ = record_datasets(
         acc_g, record_dt=dt, units="g", name="mine", second=record_files["at2"], mode="components"

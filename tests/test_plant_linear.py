@@ -198,7 +198,7 @@ def test_recorded_response_equals_the_time_domain_measurement(plant, f_hz):
     """The sampled plant's frequency response is what a sine test on its simulation measures.
 
     Holds with and without slycot: the evaluation is the toolkit's own, on a
-    balanced realisation (issue 14); the dev extra installs slycot, so this runs
+    balanced realisation; the dev extra installs slycot, so this runs
     on the path that failed on main.
     """
     dt, settle, window = 0.01, 30.0, 20.0

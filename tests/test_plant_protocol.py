@@ -166,7 +166,8 @@ def test_a_users_plant_runs_in_a_study_and_its_report(tmp_path, monkeypatch):
     assert report.dt == 0.02 and report.main_plant == "resonators"
     bode = [k for k in report.figures if k.startswith("bode_resonators")]
     assert len(bode) == 1 and report.figures[bode[0]].series == ("arx",)
-    freq = report.tables["frequency"]
+    freq = report.tables.frequency
+    assert freq is not None
     arx = freq[(freq["estimator"] == "arx") & (freq["plant"] == "resonators")]
     assert (arx.filter(like="G").to_numpy() < -100).all()  # every path of the true plant
     truth = freq[(freq["estimator"] == "true model") & (freq["plant"] == "resonators")]
@@ -176,11 +177,7 @@ def test_a_users_plant_runs_in_a_study_and_its_report(tmp_path, monkeypatch):
     from sysid.study import ResultsStore
 
     with ResultsStore(store) as db:
-        runs = db.runs()
-        by = {
-            (r["spec"]["plant"]["name"], r["spec"]["estimator"]["name"]): r["config_hash"]
-            for _, r in runs.iterrows()
-        }
+        by = {(r.spec.plant.name, r.spec.name): r.config_hash for r in db.runs()}
         for plant in ("resonators", "pair"):
             freqs, true = art.read_frequency_response(db.artifacts(by[(plant, "true model")]))
             f2, est = art.read_frequency_response(db.artifacts(by[(plant, "arx")]))

@@ -84,7 +84,7 @@ def test_bode_draws_every_path_with_the_covariance_band(system):
     assert len(fig.axes) == 2 * 2 * 2
     labels = _labels(fig)
     assert "ARX: 95% band (parameter covariance)" in labels
-    assert "measured (H1) with its band" in labels
+    assert "measured (H1) with its 95 % band" in labels
 
 
 def test_pzmap_counts_the_poles(system):

@@ -15,7 +15,7 @@ import pytest
 from sysid import registry
 from sysid.report import compute_report, write_report
 from sysid.study import load_config, run_study
-from sysid.testing import CHECKS, check_estimator
+from sysid.testing import check_estimator, estimator_checks
 
 # pip-installs the example plugin and runs subprocesses
 pytestmark = pytest.mark.slow
@@ -84,7 +84,7 @@ def test_every_registered_estimator_passes_every_check_plugins_included(installe
         cls = registry.get(name)
         for params in cls._conformance_params():
             estimator = cls(**params)
-            for check in CHECKS:
+            for _, check in estimator_checks(estimator):
                 check(estimator)
             checked.add(name)
     assert {"arx", "rls", "kalman", "lstm", "ridge_arx", "fir"} <= checked
@@ -143,7 +143,8 @@ def test_the_plugins_run_in_a_study_next_to_the_builtins(installed, tmp_path):
     assert {"ridge0", "ridge", "fir"} <= set(report.comparison["estimator"])
     # their tags (linear, LTI) put them in the Bode figure against the true plant
     assert report.figures["bode_linear_seed"].series == ("arx", "ridge0", "ridge", "fir")
-    freq = report.tables["frequency"]
+    freq = report.tables.frequency
+    assert freq is not None
     assert {"ridge0", "ridge", "fir"} <= set(freq["estimator"])  # in the 2x2 error table too
     paths = write_report(store, tmp_path / "out")
     page = (tmp_path / "out" / "plugin.md").read_text()

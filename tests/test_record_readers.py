@@ -1,4 +1,4 @@
-"""Users' own records: the readers' layouts, the units table and the warnings (issue 14)."""
+"""Users' own records: the readers' layouts, the units table and the warnings."""
 
 from __future__ import annotations
 

@@ -1,4 +1,8 @@
-"""Reports of studies: every (wave, table, estimator) and the baselines, in three formats."""
+"""Reports of studies: every (wave, output, estimator) and the baselines, in three formats.
+
+The dual table's paper section (:mod:`plants.paper`) is added the way a package
+adds one: a section maker given to :func:`sysid.report.write_report`.
+"""
 
 from __future__ import annotations
 
@@ -7,9 +11,10 @@ import textwrap
 import pandas as pd
 import pytest
 
+from plants.paper import SEED_TABLE2, seed_section
 from sysid.cli import main
 from sysid.report import write_report
-from sysid.report.tables import SEED_TABLE2, latex_table
+from sysid.report.tables import latex_table
 from sysid.study import load_config, run_study
 
 # runs a study of two plants and four estimators, LSTMs included
@@ -66,7 +71,7 @@ def report(tmp_path_factory):
     store = folder / "mini.sqlite"
     run_study(load_config(cfg_path), store, n_jobs=2, progress=False)
     out = folder / "out"
-    paths = write_report(store, out)
+    paths = write_report(store, out, sections=[seed_section])
     return folder, store, out, paths
 
 
@@ -129,7 +134,7 @@ def test_figures_and_page(report):
         "## Best estimator per training and test condition",
         "## Off the training input relation",
         "## With sensor noise",
-        "## The 2x2 plant in the frequency domain",
+        "## Every path in the frequency domain",
         "## Orders chosen",
         "the best classical model beats the LSTM",
         "every number says which it is",
@@ -180,3 +185,11 @@ def test_cli_study_results_report(tmp_path, capsys):
     err = capsys.readouterr().err
     assert "bad.toml: [estimators.arx] type = 'arxx'" in err and "valid" in err
     assert not (tmp_path / "x.sqlite").exists()
+
+
+def test_a_report_without_the_paper_section_has_no_seed_table(report, tmp_path):
+    _, store, _, _ = report
+    paths = write_report(store, tmp_path / "plain")
+    assert not any("seed_table" in p.name for p in paths)
+    page = (tmp_path / "plain" / "mini.md").read_text()
+    assert "Supplementary Table 2" not in page and "sampling statements contradict" not in page

@@ -7,7 +7,7 @@ from pathlib import Path
 
 import pytest
 
-from sysid import reproduce
+from sysid import registry, reproduce
 
 # writes every report of the main job
 pytestmark = pytest.mark.slow
@@ -68,9 +68,11 @@ def test_reproduce_runs_the_study_from_a_config_and_reuses_the_store(tmp_path):
 
 
 def test_the_shipped_paper_config_is_valid():
+    from plants.paper import STUDY, config_path
     from sysid.study import expand, load_config
 
-    cfg = load_config(reproduce.paper_config())
+    assert STUDY.config == config_path() and STUDY.name == "paper_reproduction"
+    cfg = load_config(config_path())
     assert cfg.name == "paper" and set(cfg.waves) == {"elcentro", "chichi", "kobe", "artificial"}
     names = {e.name for e in cfg.estimators}
     assert names == {"arx", "iv", "oe", "armax", "bj", "n4sid", "rls", "kalman", "lstm"}
@@ -141,3 +143,17 @@ def test_the_code_digest_follows_the_files(tmp_path, monkeypatch):
     finally:
         os.utime(target, ns=(st.st_atime_ns, st.st_mtime_ns))
     assert reproduce._code_digest() == before
+
+
+def test_reproduce_finds_its_parts_through_the_entry_points(monkeypatch, tmp_path):
+    """Study parts first, then the scenario reports; a runtime registration joins them."""
+    assert reproduce.available_parts() == ("paper", "plant", "synthetic", "tracking")
+    monkeypatch.setattr(registry.REPORTS, "_runtime", {})
+    written = tmp_path / "extra.md"
+    registry.REPORTS.register("extra", lambda out: [written])
+    assert reproduce.available_parts() == ("paper", "extra", "plant", "synthetic", "tracking")
+    assert reproduce.run(out=tmp_path, parts=("extra",)) == [written]
+    with pytest.raises(ValueError, match=r"unknown report parts \['everything'\]"):
+        reproduce.run(out=tmp_path, parts=("everything",))
+    with pytest.raises(ValueError, match="replaces the configuration of one study part"):
+        reproduce.run(out=tmp_path, parts=("extra",), config=tmp_path / "x.toml")

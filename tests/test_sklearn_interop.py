@@ -1,4 +1,4 @@
-"""scikit-learn interoperability, tested with scikit-learn itself (issue 14)."""
+"""scikit-learn interoperability, tested with scikit-learn itself."""
 
 from __future__ import annotations
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 import os
 import signal
 import sqlite3
@@ -19,10 +20,10 @@ from sysid.study import (
     ConfigError,
     ResultsStore,
     ResultsStoreError,
+    execution,
     expand,
     load_config,
     run_study,
-    runner,
 )
 
 FAST = textwrap.dedent("""
@@ -91,7 +92,7 @@ def _write(tmp_path, text):
 
 def test_study_expands_to_references_and_estimators(fast_config):
     specs = expand(fast_config)
-    names = [s.estimator["name"] for s in specs]
+    names = [s.name for s in specs]
     assert names == ["identity", "true model", "arx", "rls", "lstm"]
     assert len({s.hash for s in specs}) == len(specs)
 
@@ -139,7 +140,7 @@ def test_interrupted_study_resumes_without_loss_or_duplicates(
     tmp_path, fast_config, fast_results, monkeypatch
 ):
     store = tmp_path / "interrupted.sqlite"
-    real = runner.execute
+    real = execution.execute
     calls = {"n": 0}
 
     def flaky(spec):
@@ -148,12 +149,12 @@ def test_interrupted_study_resumes_without_loss_or_duplicates(
             raise KeyboardInterrupt("killed")
         return real(spec)
 
-    monkeypatch.setattr(runner, "execute", flaky)
+    monkeypatch.setattr(execution, "execute", flaky)
     with pytest.raises(KeyboardInterrupt):
         run_study(fast_config, store, n_jobs=1, progress=False)
     with ResultsStore(store) as db:
         assert len(db.finished()) == 2
-    monkeypatch.setattr(runner, "execute", real)
+    monkeypatch.setattr(execution, "execute", real)
     resumed = run_study(fast_config, store, n_jobs=1, progress=False)
     assert resumed.attrs["executed"] == 3
     _, _, reference = fast_results
@@ -236,8 +237,7 @@ def test_joblib_and_dask_give_the_same_table(tmp_path, fast_config, fast_results
 def test_artifacts_are_stored(fast_results):
     _, store, _ = fast_results
     with ResultsStore(store) as db:
-        runs = db.runs()
-        by_name = {r["spec"]["estimator"]["name"]: r["config_hash"] for _, r in runs.iterrows()}
+        by_name = {r.spec.name: r.config_hash for r in db.runs()}
         ident = db.artifacts(by_name["identity"])
         assert ident["y/kobe"].shape == (2000, 2) and "t/kobe" in ident
         arx = db.artifacts(by_name["arx"])
@@ -292,7 +292,10 @@ def test_corrupt_store_is_never_replaced(tmp_path):
             r"\[data\] waves \['taft'\] are not paper waves",
         ),
         (('modes = ["delayed"]', 'modes = ["opposite"]'), r"\[data\] modes \['opposite'\]"),
-        (('snr_db = ["none"]', 'snr_db = ["loud"]'), r"snr_db entries must be finite numbers"),
+        (
+            ('snr_db = ["none"]', 'snr_db = ["loud"]'),
+            r"snr_db entries must each be a finite number or 'none'; got 'loud'",
+        ),
         (
             ('kind = "linear"', 'kind = "linear"\nspecimen = { mass = 3.0 }'),
             r"\[plants.linear\] specimen: unknown parameters \['mass'\]; "
@@ -312,7 +315,8 @@ def test_corrupt_store_is_never_replaced(tmp_path):
         ),
         (("[data]", "[data]\nsmoothing = 3"), r"\[data\] unknown keys \['smoothing'\]"),
         (("[study]", "[stuff]\nx = 1\n[study]"), r"unknown tables \['stuff'\]"),
-        (("seeds = [0]", "seeds = [0.5]"), r"seeds must be integers"),
+        (("seeds = [0]", "seeds = [0.5]"), r"seeds entries must each be an integer; got 0.5"),
+        (("seeds = [0]", "seeds = [-1]"), r"seeds must be integers >= 0; got -1"),
         (("[study]", "[study"), r"not valid TOML"),
     ],
 )
@@ -342,3 +346,40 @@ def test_diverging_models_are_recorded_with_a_note(tmp_path):
     rmse = arx[arx["metric"] == "rmse_db"]["value"]
     assert arx["note"].str.contains("diverged").all() and (rmse > 100).all()
     assert np.isfinite(df[(df["estimator"] == "skip") & (df["metric"] == "rmse_db")]["value"]).all()
+
+
+def test_an_estimator_is_made_and_validated_once_per_run(mini_study, monkeypatch):
+    from estimators.arx import ARX
+    from estimators.order_search import OrderSearch
+
+    made, checked = [], []
+
+    def counting(method, log):
+        @functools.wraps(method)
+        def wrapper(self, *args, **kwargs):
+            log.append(type(self).__name__)
+            return method(self, *args, **kwargs)
+
+        return wrapper
+
+    for cls in (ARX, OrderSearch):
+        monkeypatch.setattr(cls, "__init__", counting(cls.__init__, made))
+        monkeypatch.setattr(cls, "_validate_params", counting(cls._validate_params, checked))
+    extra = (
+        '[estimators.search]\ntype = "order-search"\nestimator = "arx"\norders = [2]\n'
+        'order_params = ["na", "nb"]\n'
+    )
+    runs = {s.name: s for s in expand(load_config(mini_study(extra=extra)))}
+    for cls in (ARX, OrderSearch):  # compiled kernels are warmed once per process, apart
+        execution.warm_up(cls, 2, 2)
+    made.clear()
+    checked.clear()
+    execution.execute(runs["arx"])
+    assert (made, checked) == (["ARX"], ["ARX"])
+    made.clear()
+    checked.clear()
+    execution.execute(runs["search"])
+    # the search itself once; of ARX: the candidate its parameters are checked on, the one
+    # candidate of the grid and the refit of the chosen order — each made and checked once
+    assert made.count("OrderSearch") == 1 and checked.count("OrderSearch") == 1
+    assert made.count("ARX") == checked.count("ARX") == 3

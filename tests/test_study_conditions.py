@@ -6,9 +6,10 @@ import numpy as np
 import pytest
 
 from plants import DualTable
-from sysid import experiments
+from plants.paper import seed_section
+from sysid import experiments, noise
 from sysid.data import IOData
-from sysid.study import ConfigError, load_config, run_study
+from sysid.study import ConfigError, DesignSpec, datasets, expand, load_config, run_study
 from sysid.study.config import HELD_OUT_SEED
 
 STUDY = """
@@ -51,15 +52,15 @@ def test_noise_is_set_on_each_part_that_is_scored():
     y = np.column_stack([np.sin(t), np.cos(3 * t)])
     y[2000:] *= 0.05  # a quiet test half, as an earthquake's coda
     whole = IOData(u=y.copy(), y=y, dt=0.01)
-    train, test = experiments.noisy_split(whole.split(0.5), 30.0, seed=0, wave="kobe")
+    train, test = noise.noisy_split(whole.split(0.5), 30.0, seed=0, wave="kobe")
     for noisy, clean in ((train, y[:2000]), (test, y[2000:])):
         np.testing.assert_allclose(_snr(noisy.y, clean), 30.0, atol=0.3)
         assert noisy.meta["snr_db"] == 30.0
     # noise on the whole record would leave the quiet half at about 30 - 26 = 4 dB
     rng = np.random.default_rng(0)
-    on_whole = experiments.add_measurement_noise(y, 30.0, rng)
+    on_whole = noise.add_measurement_noise(y, 30.0, rng)
     assert (_snr(on_whole[2000:], y[2000:]) < 10).all()
-    assert experiments.noisy_split((train, test), None, 0, "kobe") == (train, test)
+    assert noise.noisy_split((train, test), None, 0, "kobe") == (train, test)
 
 
 def test_wave_datasets_add_that_noise_to_the_clean_halves():
@@ -67,7 +68,7 @@ def test_wave_datasets_add_that_noise_to_the_clean_halves():
     cfg = experiments.DatasetConfig(snr_db=40.0, seed=3)
     noisy = experiments.wave_datasets(plant, cfg, include=["kobe"])["kobe"]
     clean = experiments.wave_datasets(plant, experiments.DatasetConfig(seed=3), include=["kobe"])
-    again = experiments.noisy_split(clean["kobe"], 40.0, 3, "kobe")
+    again = noise.noisy_split(clean["kobe"], 40.0, 3, "kobe")
     for a, b, c in zip(noisy, again, clean["kobe"], strict=True):
         np.testing.assert_array_equal(a.y, b.y)
         np.testing.assert_allclose(_snr(a.y, c.y), 40.0, atol=0.5)
@@ -107,15 +108,13 @@ def test_every_model_is_scored_on_every_test_condition_against_both_targets(resu
 
 
 def test_the_designed_test_input_is_held_out(tmp_path):
-    from sysid.study.runner import _designed, _training_data, expand
-
     path = tmp_path / "c.toml"
     path.write_text(STUDY)
-    spec = next(s for s in expand(load_config(path)) if s.estimator["name"] == "arx")
-    train, train_clean = _training_data(spec)
-    test, test_clean = _designed(
-        spec, DualTable(), "multisine", {"amplitude": 0.2, "duration": 8.0}, HELD_OUT_SEED
-    )
+    spec = next(s for s in expand(load_config(path)) if s.name == "arx")
+    _, train, train_clean = datasets.training_data(spec)
+    design = DesignSpec("multisine", amplitude=0.2, duration=8.0)
+    _, test, test_clean = datasets.designed(spec, DualTable(), design, HELD_OUT_SEED)
+    assert spec.test("designed").design == design
     assert test.meta["seed"] == spec.seed + HELD_OUT_SEED != train.meta["seed"]
     assert test.meta["kind"] == "multisine" and train.meta["kind"] == "noise"
     # the measured data are the clean data plus the noise identification_experiment adds
@@ -165,18 +164,16 @@ def test_bad_protocols_are_rejected_before_any_run(tmp_path, extra, match):
 
 
 def test_a_protocol_trains_in_its_own_relation_and_at_its_noise_levels(tmp_path):
-    from sysid.study.runner import _training_data, expand
-
     path = tmp_path / "c.toml"
     path.write_text(
         STUDY.replace("snr_db = [30]", 'snr_db = ["none", 30]')
         + '[protocols.comp]\ntrain = "kobe"\nmode = "components"\nnoise_levels = ["none"]\n'
     )
-    specs = [s for s in expand(load_config(path)) if s.estimator["name"] == "arx"]
-    assert [(s.protocol["name"], s.snr_db) for s in specs] == [
+    specs = [s for s in expand(load_config(path)) if s.name == "arx"]
+    assert [(s.protocol.name, s.snr_db) for s in specs] == [
         ("identification", None), ("comp", None), ("identification", 30),
     ]  # fmt: skip
-    train, _ = _training_data(specs[1])
+    train = datasets.training_data(specs[1]).measured
     assert train.meta["mode"] == "components" and train.meta["wave"] == "kobe"
     u = np.asarray(train.u)
     assert abs(np.corrcoef(u[:, 0], u[:, 1])[0, 1]) < 0.5  # two different components
@@ -195,9 +192,12 @@ def test_a_report_over_noise_levels_keeps_its_seed_tables_and_overlays(tmp_path)
     store = tmp_path / "mixed.sqlite"
     run_study(load_config(path), store, n_jobs=1, progress=False)
     report = compute_report(store)
-    assert list(report.seed_tables) == ["arx"] and len(report.seed_tables["arx"]) == 4
+    assert report.featured == ("arx",)
+    section = seed_section(report)
+    assert section is not None and [t.suffix for t in section.tables] == ["seed_table_arx"]
+    assert len(section.tables[0].frame) == 4
     assert {"overlay_elcentro", "overlay_kobe", "bode_linear_seed"} <= set(report.figures)
-    noise = report.tables["noise"]
-    assert list(noise.columns[3:]) == ["none", "30 dB measured", "30 dB clean"]
-    truth = noise[noise["estimator"] == "true model"].iloc[0]
+    by_noise = report.tables.noise
+    assert list(by_noise.columns[3:]) == ["none", "30 dB measured", "30 dB clean"]
+    truth = by_noise[by_noise["estimator"] == "true model"].iloc[0]
     assert truth["30 dB measured"] == pytest.approx(-30.0, abs=0.6) and truth["none"] == -np.inf

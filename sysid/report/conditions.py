@@ -18,6 +18,7 @@ input relation it was trained on (:func:`relation_table`) and with noise
 
 from __future__ import annotations
 
+import re
 from collections.abc import Mapping, Sequence
 from typing import Any
 
@@ -36,6 +37,8 @@ __all__ = [
     "noise_label",
     "noise_table",
     "orders_table",
+    "path_columns",
+    "path_indices",
     "plant_table",
     "relation_table",
 ]
@@ -87,13 +90,6 @@ def _noise_order(values: Sequence[str]) -> list[str]:
         return np.inf if v == "none" else float(v.split()[0])
 
     return sorted(dict.fromkeys(values), key=key, reverse=True)
-
-
-def _pick(med: pd.DataFrame, **where: Any) -> pd.DataFrame:
-    sel = med
-    for k, v in where.items():
-        sel = sel[sel[k] == v]
-    return sel
 
 
 def best_table(
@@ -228,6 +224,28 @@ def frequency_error(
     return np.asarray(out, dtype=float)
 
 
+def path_columns(outputs: Sequence[str], inputs: Sequence[str]) -> list[tuple[str, int, int]]:
+    """``(column, i, j)`` of every path G_ij: ``G12 (y1←u2)`` (``G1,12`` past nine channels)."""
+    sep = "," if max(len(outputs), len(inputs)) > 9 else ""
+    return [
+        (f"G{i + 1}{sep}{j + 1} ({o}←{u})", i, j)
+        for i, o in enumerate(outputs)
+        for j, u in enumerate(inputs)
+    ]
+
+
+def path_indices(column: str) -> tuple[int, int] | None:
+    """``(i, j)`` (from 0) of a :func:`path_columns` column name, None for any other column."""
+    m = _PATH.match(column)
+    if m is None:
+        return None
+    i, j = (m.group(1), m.group(2)) if m.group(1) else (m.group(3), m.group(4))
+    return int(i) - 1, int(j) - 1
+
+
+_PATH = re.compile(r"^G(?:(\d+),(\d+)|(\d)(\d)) \(")
+
+
 def frequency_error_table(
     entries: Sequence[tuple[str, str, str, str, np.ndarray, str]],
     outputs: Sequence[str],
@@ -236,23 +254,26 @@ def frequency_error_table(
     """Rows (plant, protocol, noise, estimator) of per-path errors (:func:`frequency_error`).
 
     ``entries`` are ``(plant, protocol, noise, estimator, errors, flags)`` with
-    ``errors`` an (ny, nu) array; the columns are named ``G11 (acc1←ref1)``...
+    ``errors`` an (ny, nu) array; the columns are named by :func:`path_columns`.
     """
     rows = []
     for plant, protocol, noise, est, err, flags in entries:
         row: dict[str, Any] = {
             "plant": plant, "protocol": protocol, "noise": noise, "estimator": est,
         }  # fmt: skip
-        for i, o in enumerate(outputs):
-            for j, u in enumerate(inputs):
-                row[f"G{i + 1}{j + 1} ({o}←{u})"] = float(err[i, j])
+        for name, i, j in path_columns(outputs, inputs):
+            row[name] = float(err[i, j])
         row["flags"] = flags
         rows.append(row)
     return pd.DataFrame(rows)
 
 
 def orders_table(runs: pd.DataFrame, estimators: Sequence[str]) -> pd.DataFrame:
-    """The orders each estimator chose, per training condition (rows) and estimator (columns)."""
+    """The orders each estimator chose, per training condition (rows) and estimator (columns).
+
+    ``runs`` has a row per run with its ``orders`` (a mapping of order names to
+    values, or None).
+    """
     learned = runs[~runs["is_reference"]]
     rows = []
     for (plant, protocol, snr), g in learned.groupby(
@@ -261,7 +282,7 @@ def orders_table(runs: pd.DataFrame, estimators: Sequence[str]) -> pd.DataFrame:
         row: dict[str, Any] = {"plant": plant, "protocol": protocol, "noise": snr}
         for est in estimators:
             r = g[g["estimator"] == est]
-            orders = r["spec"].iloc[0].get("orders") if len(r) else None
+            orders = r["orders"].iloc[0] if len(r) else None
             row[est] = (
                 " ".join(f"{k}={_order_text(v)}" for k, v in orders.items()) if orders else "—"
             )
@@ -287,25 +308,28 @@ def plant_table(
     """What each plant is like, from its reference's sampled frequency response.
 
     ``responses`` maps a plant to ``(freqs, G, reference name)``. Columns: the
-    range of |G11| and |G22| over ``band`` (dB), their phase at ``at_hz``
-    (degrees) and the largest |G12|, |G21| in the band (dB) — of the recorded,
-    sampled response the data hold (hold and anti-alias filter included).
+    range of each direct path |G_ii| over ``band`` (dB), its phase at
+    ``at_hz`` (degrees) and the largest cross path |G_ij|, i ≠ j, in the band
+    (dB) — of the recorded, sampled response the data hold (hold and
+    anti-alias filter included).
     """
     rows = []
     for plant, (freqs, G, ref) in responses.items():
         inband = (freqs >= band[0]) & (freqs <= band[1])
         row: dict[str, Any] = {"plant": plant, "from": ref}
         for i in range(min(G.shape[1], G.shape[2])):
-            db = 20 * np.log10(np.abs(G[inband, i, i]))
+            with np.errstate(divide="ignore"):
+                db = 20 * np.log10(np.abs(G[inband, i, i]))
             phase = np.degrees(np.unwrap(np.angle(G[:, i, i])))
             row[f"G{i + 1}{i + 1} gain min dB"] = float(db.min())
             row[f"G{i + 1}{i + 1} gain max dB"] = float(db.max())
             row[f"G{i + 1}{i + 1} phase at {at_hz:g} Hz deg"] = float(
                 np.interp(at_hz, freqs, phase)
             )
-        if G.shape[1] > 1 and G.shape[2] > 1:
-            cross = np.abs(G[inband][:, [0, 1], [1, 0]])
+        cross = ~np.eye(G.shape[1], G.shape[2], dtype=bool)
+        if cross.any():
+            largest = np.abs(G[inband][:, cross]).max()
             with np.errstate(divide="ignore"):
-                row["largest cross path dB"] = float(20 * np.log10(cross.max()))
+                row["largest cross path dB"] = float(20 * np.log10(largest))
         rows.append(row)
     return pd.DataFrame(rows)

@@ -21,7 +21,7 @@ from collections.abc import Mapping, Sequence
 import numpy as np
 import pandas as pd
 
-from sysid.report.conditions import LOSS_DB
+from sysid.report.conditions import LOSS_DB, path_indices
 
 __all__ = [
     "LOSS_DB",
@@ -122,11 +122,11 @@ def relation_cause(
                 continue
             if med[a] > LOSS_DB and med[b] <= SMALL_LOSS_DB:
                 out.append(
-                    f"On the {plant} plant the loss comes from the relation of the two "
-                    f"references, not from the wave: trained on the same wave ({wave_a}), models "
-                    f"lose a median {med[a]:.1f} dB off their training relation when table 2's "
-                    f"reference is table 1's copy (`{a}`, flagged unidentifiable) and "
-                    f"{med[b]:.1f} dB when the two references are independent (`{b}`)."
+                    f"On the {plant} plant the loss comes from the relation of the inputs, not "
+                    f"from the wave: trained on the same wave ({wave_a}), models lose a median "
+                    f"{med[a]:.1f} dB off their training relation when the inputs are copies of "
+                    f"each other (`{a}`, flagged unidentifiable) and {med[b]:.1f} dB when they "
+                    f"are independent (`{b}`)."
                 )
     return out
 
@@ -260,30 +260,37 @@ def one_step_gap(
 
 
 def frequency_paths(freq: pd.DataFrame, estimators: Sequence[str]) -> list[str]:
-    """Per (plant, protocol): the best error on the cross paths and which models hold all four."""
+    """Per (plant, protocol): which models hold every path, and the best error off the diagonal.
+
+    A model *holds* a path when its frequency-response error there is below
+    :data:`PATH_DB`. With cross paths (i ≠ j) the sentence gives the best
+    cross-path error of any model; a plant of one path gets its best error.
+    """
     out: list[str] = []
-    paths = [c for c in freq.columns if c.startswith("G")]
-    cross = [c for c in paths if c[1] != c[2]]
-    if not cross:
+    indices = {c: path_indices(c) for c in freq.columns}
+    paths = [c for c, ij in indices.items() if ij is not None]
+    cross = [c for c in paths if (ij := indices[c]) is not None and ij[0] != ij[1]]
+    if not paths:
         return out
+    every = f"all {len(paths)} paths" if len(paths) > 1 else "the path"
     for (plant, protocol), g in freq.groupby(["plant", "protocol"], sort=False):
         g = g[g["estimator"].isin(list(estimators))]
         if g.empty:
             continue
-        best_cross = float(np.nanmin(g[cross].to_numpy(dtype=float)))
+        which = cross or paths
+        best = float(np.nanmin(g[which].to_numpy(dtype=float)))
+        kind = "cross-path error" if cross else "error"
         worst = g[paths].max(axis=1)
         good = g[worst < PATH_DB]["estimator"].tolist()
         lead = f"**{plant} plant, {protocol} protocol:**"
         if good:
             out.append(
-                f"{lead} {len(good)} of {len(g)} models have all four paths within {PATH_DB:g} dB "
-                f"of the plant's ({_fmt_list([_up(e) for e in good])}); best cross-path error "
-                f"{best_cross:.1f} dB."
+                f"{lead} {len(good)} of {len(g)} models have {every} within {PATH_DB:g} dB of "
+                f"the plant's ({_fmt_list([_up(e) for e in good])}); best {kind} {best:.1f} dB."
             )
         else:
             out.append(
-                f"{lead} no model has all four paths within {PATH_DB:g} dB of the plant's; the "
-                f"best cross-path (G12, G21) error of any model is {best_cross:.1f} dB "
-                "(0 dB: as large as the path itself)."
+                f"{lead} no model has {every} within {PATH_DB:g} dB of the plant's; the best "
+                f"{kind} of any model is {best:.1f} dB (0 dB: as large as the path itself)."
             )
     return out

@@ -1,13 +1,14 @@
-"""Report tables from the tidy study results: comparison tables and the seed's Table 2 layout.
+"""Report tables from the tidy study results: the comparison table, formats, files.
 
 Every table says which RMSE in dB it prints: ``RMSE dB rel`` is
-20·log10(rms(e)/rms(y)) and ``RMSE dB abs`` is 20·log10(rms(e)) with y in
-m/s². One-step prediction and free-run simulation sit side by side.
-Written as Markdown, CSV and LaTeX.
+20·log10(rms(e)/rms(y)) and ``RMSE dB abs`` is 20·log10(rms(e)) in the
+outputs' units. One-step prediction and free-run simulation sit side by
+side. Written as Markdown, CSV and LaTeX.
 """
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
@@ -15,30 +16,8 @@ import pandas as pd
 
 from sysid._atomic import atomic_write_text
 from sysid.report import markdown
-from sysid.waves.paper import PAPER_WAVES, wave_label
 
-__all__ = [
-    "SEED_TABLE2",
-    "comparison_table",
-    "latex_table",
-    "seed_table",
-    "wave_label",
-    "write_table",
-]
-
-#: The seed's Supplementary Table 2 (test halves): (RMSE "dB", correlation) per wave and table.
-SEED_TABLE2 = {
-    ("elcentro", "acc1"): (-60.4, 0.9998), ("elcentro", "acc2"): (-60.9, 0.9998),
-    ("chichi", "acc1"): (-42.3, 0.9996), ("chichi", "acc2"): (-56.2, 0.9997),
-    ("kobe", "acc1"): (-51.74, 0.9988), ("kobe", "acc2"): (-51.20, 0.9986),
-    ("artificial", "acc1"): (-49.62, 0.9996), ("artificial", "acc2"): (-49.43, 0.9996),
-}  # fmt: skip
-SEED_WAVE = {
-    "elcentro": "El Centro",
-    "chichi": "Wenchuan",
-    "kobe": "Taft",
-    "artificial": "artificial",
-}
+__all__ = ["comparison_table", "formatted", "latex_table", "table_files", "write_table"]
 
 COLUMNS = [
     ("simulation", "rmse_db", "sim RMSE dB rel"),
@@ -57,13 +36,17 @@ KEYS = [
 
 
 def comparison_table(
-    results: pd.DataFrame, split: str = "test", target: str | None = None
+    results: pd.DataFrame,
+    split: str = "test",
+    target: str | None = None,
+    waves: Sequence[str] | None = None,
 ) -> pd.DataFrame:
     """One row per (plant, ..., protocol, test, target, wave, table, estimator).
 
     Metrics per mode (simulation and one-step side by side) and the fit time;
     ``target`` keeps the scores against the ``measured`` or the ``clean``
-    outputs only (default: both, in the ``target`` column).
+    outputs only (default: both, in the ``target`` column); ``waves`` is the
+    order of the waves (default: as they first appear).
     """
     df = results[results["split"] == split]
     if target is not None:
@@ -76,40 +59,12 @@ def comparison_table(
     out["fit s"] = df.groupby(keys, dropna=False)["fit_seconds"].first()
     notes = df.dropna(subset=["note"]).groupby(keys, dropna=False)["note"].first()
     out["note"] = notes.reindex(out.index).fillna("")
-    order = {name: i for i, name in enumerate(PAPER_WAVES)}
+    order = {name: i for i, name in enumerate(waves or dict.fromkeys(df["wave"]))}
     out = out.reset_index()
     out["_w"] = out["wave"].map(order)
     return out.sort_values([*KEYS[:7], "_w", "table", "estimator"], kind="mergesort").drop(
         columns="_w"
     )
-
-
-def seed_table(
-    results: pd.DataFrame, estimator: str, plant: str, protocol: str, test: str | None = None
-) -> pd.DataFrame:
-    """The seed's Supplementary Table 2 layout for one estimator, with the seed's numbers beside.
-
-    Scored against the measured outputs on ``test`` (default: the first test
-    condition of the results), as the seed scores its simulations.
-    """
-    table = comparison_table(results, target="measured")
-    test = test if test is not None else str(table["test"].iloc[0]) if len(table) else None
-    t = table[
-        (table["estimator"] == estimator)
-        & (table["plant"] == plant)
-        & (table["protocol"] == protocol)
-        & (table["test"] == test)
-    ]
-    rows = []
-    for _, r in t.iterrows():
-        seed_rmse, seed_corr = SEED_TABLE2.get((r["wave"], r["table"]), (np.nan, np.nan))
-        rows.append({
-            "wave": wave_label(r["wave"]), "table": r["table"],
-            "RMSE dB rel": r["sim RMSE dB rel"], "RMSE dB abs": r["sim RMSE dB abs"],
-            "corr": r["sim corr"], "seed's wave": SEED_WAVE.get(r["wave"], ""),
-            "seed RMSE dB": seed_rmse, "seed corr": seed_corr,
-        })  # fmt: skip
-    return pd.DataFrame(rows)
 
 
 def _fmt(column: str):
@@ -167,13 +122,21 @@ def latex_table(df: pd.DataFrame, caption: str) -> str:
     return "\n".join(lines) + "\n"
 
 
+def table_files(df: pd.DataFrame, caption: str) -> dict[str, str]:
+    """The texts of a table's three files, by suffix: ``.md``, ``.csv`` and ``.tex``."""
+    shown = formatted(df)
+    return {
+        ".md": f"{caption}\n\n{markdown.table(shown, index=False)}\n",
+        ".csv": df.to_csv(index=False),
+        ".tex": latex_table(shown, caption),
+    }
+
+
 def write_table(df: pd.DataFrame, stem: Path, caption: str) -> list[Path]:
     """Write ``stem``.md, .csv and .tex atomically; return the paths."""
-    shown = formatted(df)
-    md = stem.with_suffix(".md")
-    csv = stem.with_suffix(".csv")
-    tex = stem.with_suffix(".tex")
-    atomic_write_text(md, f"{caption}\n\n{markdown.table(shown, index=False)}\n")
-    atomic_write_text(csv, df.to_csv(index=False))
-    atomic_write_text(tex, latex_table(shown, caption))
-    return [md, csv, tex]
+    paths = []
+    for suffix, text in table_files(df, caption).items():
+        path = stem.with_name(stem.name + suffix)
+        atomic_write_text(path, text)
+        paths.append(path)
+    return paths

@@ -5,18 +5,26 @@ Tables:
 ``meta``
     ``key``/``value``: the schema version and the package that created it.
 ``runs``
-    One row per finished run: its config hash (primary key), study, the run's
-    full description (JSON), fit and predict seconds, and when it finished.
+    One row per finished run: its config hash (primary key), study, its
+    :class:`~sysid.study.results.RunRecord` (the run, status, tags, orders —
+    JSON written by :mod:`sysid.study.codec`), fit and predict seconds, when it
+    finished, and its warnings.
 ``results``
     The tidy rows (:data:`COLUMNS`), keyed by the run's hash.
 ``artifacts``
     Arrays a report draws (predictions, parameter trajectories, loss
     curves, frequency responses), as compressed ``.npz`` bytes per run.
 
+``claims``
+    Which study process is running which run (created on the first claim).
+
 A run's rows, its artifacts and its ``runs`` entry are written in one
-transaction: an interrupted study leaves only complete runs, and running it
-again skips exactly those (same config hash) and loses nothing. A file that
-is not a results store is never replaced: opening it raises
+transaction (:meth:`ResultsStore.add_run` of a
+:class:`~sysid.study.results.RunResult`): an interrupted study leaves only
+complete runs, and running it again skips exactly those (same config hash)
+and loses nothing. A run is read back as the same types
+(:meth:`ResultsStore.runs`: :class:`~sysid.study.results.StoredRun`). A file
+that is not a results store is never replaced: opening it raises
 :class:`ResultsStoreError`.
 """
 
@@ -36,10 +44,12 @@ import pandas as pd
 from sysid import __version__
 from sysid._atomic import atomic_open
 from sysid._optional import require
+from sysid.study.codec import CodecError, dumps, loads
+from sysid.study.results import RunRecord, RunResult, StoredRun
 
 __all__ = ["COLUMNS", "ResultsStore", "ResultsStoreError"]
 
-SCHEMA_VERSION = "2"  # bump when the tables change
+SCHEMA_VERSION = "3"  # bump when the tables or the JSON of a run record change
 
 #: Columns of the tidy results table.
 COLUMNS = (
@@ -110,7 +120,6 @@ class ResultsStore:
 
     def __init__(self, path: str | Path, *, create: bool = True) -> None:
         self.path = Path(path)
-        self._retrying: set[str] = set()  # stored (failed) runs a study may claim again
         existed = self.path.exists()
         if existed and not self.path.is_file():
             raise ResultsStoreError(f"{self.path} is not a file")
@@ -186,50 +195,36 @@ class ResultsStore:
         self.close()
 
     # ----------------------------------------------------------------- writes
-    def add_run(
-        self,
-        config_hash: str,
-        study: str,
-        spec: Mapping[str, Any],
-        rows: Sequence[Mapping],
-        artifacts: Mapping[str, np.ndarray],
-        fit_seconds: float,
-        predict_seconds: float,
-        warnings: Sequence[str] = (),
-    ) -> None:
+    def add_run(self, result: RunResult) -> None:
         """Record one finished run — rows, artifacts and its entry — in one transaction."""
-        blob = _pack(artifacts)
-        values = [tuple(r.get(c) for c in COLUMNS) for r in rows]
+        spec, record = result.spec, result.record
+        key = spec.hash
+        blob = _pack(result.artifacts)
+        text = dumps(record)  # refuses a value the store could not read back (NaN, inf)
+        values = [tuple(row.get(c) for c in COLUMNS) for row in _rows(result)]
         with self._conn:
-            self._conn.execute("DELETE FROM results WHERE config_hash = ?", (config_hash,))
+            self._conn.execute("DELETE FROM results WHERE config_hash = ?", (key,))
             self._conn.executemany(
                 f"INSERT INTO results VALUES ({', '.join('?' * len(COLUMNS))})", values
             )
-            self._conn.execute(
-                "INSERT OR REPLACE INTO artifacts VALUES (?, ?)", (config_hash, blob)
-            )
+            self._conn.execute("INSERT OR REPLACE INTO artifacts VALUES (?, ?)", (key, blob))
             self._conn.execute(
                 "INSERT OR REPLACE INTO runs VALUES (?, ?, ?, ?, ?, ?, ?)",
-                (
-                    config_hash,
-                    study,
-                    json.dumps(spec, sort_keys=True),
-                    fit_seconds,
-                    predict_seconds,
-                    time.time(),
-                    json.dumps(list(warnings)),
-                ),
-            )
+                (key, spec.study, text, result.fit_seconds, result.predict_seconds, time.time(),
+                 json.dumps(list(result.warnings))),
+            )  # fmt: skip
 
     # ----------------------------------------------------------------- claims
-    def claim(self, hashes: Sequence[str], owner: str) -> list[str]:
+    def claim(self, hashes: Sequence[str], owner: str, *, again: Iterable[str] = ()) -> list[str]:
         """Claim the runs ``hashes`` for ``owner``; return those it got (in order).
 
-        A run already stored, or claimed by another study process that is still
-        alive, is not given. A claim of a process on this host that has died
-        (killed mid-study) is taken over. One IMMEDIATE transaction: two
-        processes never claim the same run.
+        A run already stored (unless it is in ``again``: failed runs a study
+        retries), or claimed by another study process that is still alive, is
+        not given. A claim of a process on this host that has died (killed
+        mid-study) is taken over. One IMMEDIATE transaction: two processes never
+        claim the same run.
         """
+        retry = set(again)
         import os
         import socket
 
@@ -251,7 +246,7 @@ class ResultsStore:
             }
             got = []
             for h in hashes:
-                if taken.get(h, owner) != owner or (h in done and h not in self._retrying):
+                if taken.get(h, owner) != owner or (h in done and h not in retry):
                     continue
                 self._conn.execute(
                     "INSERT OR REPLACE INTO claims VALUES (?, ?, ?, ?, ?)",
@@ -273,7 +268,7 @@ class ResultsStore:
         return hashes if include_failed else hashes - self.failed()
 
     def failed(self) -> set[str]:
-        """Config hashes of the runs stored as failed (``status`` ``failed`` in their spec)."""
+        """Config hashes of the runs stored as failed (their record's ``status``)."""
         return {
             r[0]
             for r in self._conn.execute(
@@ -281,12 +276,26 @@ class ResultsStore:
             )
         }
 
-    def runs(self) -> pd.DataFrame:
-        """The finished runs: hash, study, fit/predict seconds, and the run description."""
-        df = pd.read_sql_query("SELECT * FROM runs ORDER BY finished", self._conn)
-        df["spec"] = df["spec"].map(json.loads)
-        df["warnings"] = df["warnings"].map(json.loads)
-        return df
+    def runs(self, study: str | None = None) -> list[StoredRun]:
+        """The finished runs (of one study), in the order they finished, as typed values."""
+        query = "SELECT * FROM runs"
+        params: list[Any] = []
+        if study is not None:
+            query += " WHERE study = ?"
+            params.append(study)
+        out = []
+        for key, name, text, fit_s, pred_s, finished, warns in self._conn.execute(
+            query + " ORDER BY finished", params
+        ):
+            try:
+                record = loads(RunRecord, text)
+            except CodecError as exc:
+                raise ResultsStoreError(
+                    f"{self.path}: run {key} has a record this version cannot read ({exc})"
+                ) from None
+            out.append(StoredRun(key, name, record, _real(fit_s), _real(pred_s), float(finished),
+                                 tuple(json.loads(warns))))  # fmt: skip
+        return out
 
     def results(
         self,
@@ -367,3 +376,27 @@ class ResultsStore:
         else:
             raise ValueError(f"export: {path} must end in .csv or .parquet")
         return path
+
+
+def _real(value: Any) -> float:
+    """A REAL column's value (SQLite stores NaN as NULL)."""
+    return float("nan") if value is None else float(value)
+
+
+def _rows(result: RunResult) -> list[dict[str, Any]]:
+    """The tidy rows (:data:`COLUMNS`) of a run's scores; a note joins the score's and the run's."""
+    spec, record = result.spec, result.record
+    base = {
+        "study": spec.study, "config_hash": spec.hash, "plant": spec.plant.name,
+        "excitation": spec.excitation, "snr_db": spec.snr_db, "seed": spec.seed,
+        "protocol": spec.protocol.name, "estimator": spec.name,
+        "fit_seconds": result.fit_seconds, "predict_seconds": result.predict_seconds,
+        "versions": record.versions,
+    }  # fmt: skip
+    rows = []
+    for s in result.scores:
+        note = "; ".join(n for n in (s.note or "", record.note or "") if n) or None
+        rows.append({**base, "test": s.test, "wave": s.wave, "split": s.split, "target": s.target,
+                     "table": s.output, "mode": s.mode, "metric": s.metric, "value": s.value,
+                     "note": note})  # fmt: skip
+    return rows

@@ -17,14 +17,27 @@ instance; a check never changes it (it fits clones). ``data`` defaults to
       def test_conformance(estimator, check):
           check(estimator)
 
+A check applies to an estimator by its tags (:func:`applies`): the
+``partial_fit`` check only to a ``recursive`` one, the frequency-response
+check only to an ``lti_model``, the scikit-learn check only where
+scikit-learn is installed. A check that does not apply is not generated;
+called directly it raises :class:`NotApplicable`. A rule an estimator is
+known to break can be declared, with the reason, in
+``expected_failed_checks`` (as scikit-learn's): the check is then expected to
+fail (a pytest ``xfail``, strict: it must fail), and
+:func:`check_estimator` reports it instead of raising.
+
 :data:`CHECKS` lists the checks in the order they run.
 """
 
 from __future__ import annotations
 
 import functools
+import importlib.util
 import inspect
-from collections.abc import Callable, Iterable, Iterator
+import pickle
+from collections.abc import Callable, Iterable, Iterator, Mapping
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -40,6 +53,9 @@ from sysid.testing.data import conformance_data
 
 __all__ = [
     "CHECKS",
+    "ConformanceReport",
+    "NotApplicable",
+    "applies",
     "check_artifacts",
     "check_bad_input_raises",
     "check_clone",
@@ -58,6 +74,7 @@ __all__ = [
     "check_not_fitted",
     "check_one_step_uses_outputs",
     "check_partial_fit",
+    "check_pickle",
     "check_predict_shapes",
     "check_score_table",
     "check_set_params",
@@ -76,24 +93,65 @@ class _Failure(AssertionError):
     """A broken rule (an AssertionError, so pytest shows it as a test failure)."""
 
 
+class NotApplicable(Exception):
+    """A check was called on an estimator its rule does not apply to (:func:`applies`)."""
+
+
+def _always(estimator: Estimator) -> bool:
+    return True
+
+
+def _recursive(estimator: Estimator) -> bool:
+    return estimator.__sysid_tags__().recursive
+
+
+def _lti(estimator: Estimator) -> bool:
+    return estimator.__sysid_tags__().lti_model
+
+
+def _with_sklearn(estimator: Estimator) -> bool:
+    return importlib.util.find_spec("sklearn") is not None
+
+
 def _require(condition: bool, check: str, message: str) -> None:
     if not condition:
         raise _Failure(f"{check}: {message}")
 
 
-def _named(check: Check) -> Check:
-    """Report any error a check meets as a failure of that check (named, with its cause)."""
+#: What decides whether each check applies (by name; the others apply to every estimator).
+_APPLIES: dict[str, Callable[[Estimator], bool]] = {}
 
-    @functools.wraps(check)
-    def run(estimator: Estimator, data: IOData | None = None) -> None:
-        try:
-            check(estimator, data)
-        except AssertionError:
-            raise
-        except Exception as exc:
-            raise _Failure(f"{check.__name__}: raised {type(exc).__name__}: {exc}") from exc
 
-    return run
+def _named(check: Check | None = None, *, when: Callable[[Estimator], bool] = _always) -> Any:
+    """Report any error a check meets as a failure of that check (named, with its cause).
+
+    ``when(estimator)`` says whether the check applies (:func:`applies`).
+    """
+
+    def wrap(check: Check) -> Check:
+        _APPLIES[check.__name__] = when
+
+        @functools.wraps(check)
+        def run(estimator: Estimator, data: IOData | None = None) -> None:
+            if not when(estimator):
+                raise NotApplicable(
+                    f"{check.__name__} does not apply to {type(estimator).__name__} (its tags)"
+                )
+            try:
+                check(estimator, data)
+            except AssertionError:
+                raise
+            except Exception as exc:
+                raise _Failure(f"{check.__name__}: raised {type(exc).__name__}: {exc}") from exc
+
+        return run
+
+    return wrap if check is None else wrap(check)
+
+
+def applies(check: Check, estimator: Estimator) -> bool:
+    """Whether ``check`` applies to ``estimator``: by its tags, or an optional peer installed."""
+    return _APPLIES.get(check.__name__, _always)(estimator)
 
 
 def _data(data: IOData | None) -> IOData:
@@ -185,14 +243,12 @@ def check_clone(estimator: Estimator, data: IOData | None = None) -> None:
     _require(isinstance(repr(fresh), str), name, "repr must return a string")
 
 
-@_named
+@_named(when=_with_sklearn)
 def check_sklearn_clone(estimator: Estimator, data: IOData | None = None) -> None:
     """``sklearn.base.clone`` works (``get_params(deep=...)``), where scikit-learn is installed."""
     name = "check_sklearn_clone"
-    try:
-        from sklearn.base import clone as sk_clone
-    except ImportError:  # an optional peer: nothing to check against
-        return
+    from sklearn.base import clone as sk_clone
+
     try:
         fresh = sk_clone(estimator)
     except Exception as exc:  # any failure is this check's finding
@@ -226,6 +282,8 @@ def check_tags(estimator: Estimator, data: IOData | None = None) -> None:
         name,
         "an estimator is tagged stochastic exactly when it takes a random_state",
     )
+    unknown = sorted(set(tags.order_params) - set(params))
+    _require(not unknown, name, f"order_params {unknown} are not hyperparameters of the estimator")
     if tags.lti_model:
         _require(
             callable(getattr(estimator, "frequency_response", None)),
@@ -359,11 +417,9 @@ def check_fit_rejects_arrays(estimator: Estimator, data: IOData | None = None) -
     )
 
 
-@_named
+@_named(when=_recursive)
 def check_partial_fit(estimator: Estimator, data: IOData | None = None) -> None:
     """A recursive estimator's ``partial_fit`` in two chunks ends where ``fit`` ends."""
-    if not estimator.__sysid_tags__().recursive:
-        return
     name = "check_partial_fit"
     data = _data(data)
     whole = _fitted(estimator, data)
@@ -552,11 +608,9 @@ def check_artifacts(estimator: Estimator, data: IOData | None = None) -> None:
         _require(art.TRAIN_LOSS in out, name, "tagged training_curve but no train_loss stored")
 
 
-@_named
+@_named(when=_lti)
 def check_frequency_response(estimator: Estimator, data: IOData | None = None) -> None:
     """An LTI model's ``frequency_response`` is what its simulation does to a sinusoid."""
-    if not estimator.__sysid_tags__().lti_model:
-        return
     name = "check_frequency_response"
     data = _data(data)
     est = _fitted(estimator, data)
@@ -585,6 +639,28 @@ def check_frequency_response(estimator: Estimator, data: IOData | None = None) -
         )
 
 
+@_named
+def check_pickle(estimator: Estimator, data: IOData | None = None) -> None:
+    """A fitted estimator survives ``pickle`` (studies ship them to workers): same predictions."""
+    name = "check_pickle"
+    data = _data(data)
+    est = _fitted(estimator, data)
+    try:
+        back = pickle.loads(pickle.dumps(est))
+    except Exception as exc:  # the finding is that it cannot travel
+        raise _Failure(f"{name}: a fitted estimator cannot be pickled: {exc}") from exc
+    _require(type(back) is type(est), name, "unpickling gave another type")
+    for label, horizon in (("simulation", None), ("one-step", 1)):
+        _require(
+            np.array_equal(back.predict(data, horizon=horizon), est.predict(data, horizon=horizon)),
+            name,
+            f"the unpickled estimator's {label} differs from the original's",
+        )
+    _require(
+        _params_equal(back.get_params(), est.get_params()), name, "pickling changed the parameters"
+    )
+
+
 #: Every check, in the order :func:`check_estimator` runs them.
 CHECKS: tuple[Check, ...] = (
     check_init_stores_params,
@@ -611,7 +687,16 @@ CHECKS: tuple[Check, ...] = (
     check_artifacts,
     check_frequency_response,
     check_partial_fit,
+    check_pickle,
 )
+
+
+def _expected(expected_failed_checks: Mapping[str, str] | None) -> dict[str, str]:
+    expected = dict(expected_failed_checks or {})
+    unknown = sorted(set(expected) - {c.__name__ for c in CHECKS})
+    if unknown:
+        raise ValueError(f"expected_failed_checks names no check: {unknown}")
+    return expected
 
 
 def estimator_checks(estimator: Estimator) -> Iterator[tuple[str, Check]]:
@@ -619,11 +704,26 @@ def estimator_checks(estimator: Estimator) -> Iterator[tuple[str, Check]]:
     if not isinstance(estimator, Estimator):
         raise TypeError(f"estimator_checks takes an Estimator; got {type(estimator).__name__}")
     for check in CHECKS:
-        yield check.__name__, check
+        if applies(check, estimator):
+            yield check.__name__, check
 
 
-def check_estimator(estimator: Estimator, data: IOData | None = None) -> None:
-    """Run every check on ``estimator``; raise ``AssertionError`` listing every failure.
+@dataclass(frozen=True)
+class ConformanceReport:
+    """What :func:`check_estimator` found: the checks passed, failed as expected, not applying."""
+
+    passed: tuple[str, ...]
+    expected_failures: tuple[str, ...]
+    not_applicable: tuple[str, ...]
+
+
+def check_estimator(
+    estimator: Estimator,
+    data: IOData | None = None,
+    *,
+    expected_failed_checks: Mapping[str, str] | None = None,
+) -> ConformanceReport:
+    """Run every check that applies to ``estimator``; raise ``AssertionError`` naming each failure.
 
     Parameters
     ----------
@@ -631,23 +731,44 @@ def check_estimator(estimator: Estimator, data: IOData | None = None) -> None:
         An unfitted instance, configured to fit quickly.
     data : IOData, optional
         2-input 2-output data to use instead of :func:`conformance_data`.
+    expected_failed_checks : mapping, optional
+        ``{check name: reason}`` of rules the estimator is known to break:
+        they must fail (one that passes is a failure: drop it from the mapping).
+
+    Returns
+    -------
+    ConformanceReport
+        The checks passed, those that failed as expected and those that do not
+        apply (:func:`applies`).
     """
     if not isinstance(estimator, Estimator):
         raise TypeError(
             f"check_estimator takes an Estimator instance; got {type(estimator).__name__}"
         )
+    expected = _expected(expected_failed_checks)
     data = _data(data)
-    failures = []
-    for _, check in estimator_checks(estimator):
+    failures, passed, xfailed = [], [], []
+    run = dict(estimator_checks(estimator))
+    for name, check in run.items():
         try:
             check(estimator, data)
         except AssertionError as exc:
-            failures.append(str(exc))
+            if name in expected:
+                xfailed.append(name)
+            else:
+                failures.append(str(exc))
+            continue
+        if name in expected:
+            failures.append(f"{name}: passes, yet it is expected to fail ({expected[name]})")
+        else:
+            passed.append(name)
     if failures:
         raise AssertionError(
             f"check_estimator: {type(estimator).__name__} breaks {len(failures)} of "
-            f"{len(CHECKS)} rules:\n" + "\n".join(f"  - {f}" for f in failures)
+            f"{len(run)} rules:\n" + "\n".join(f"  - {f}" for f in failures)
         )
+    skipped = tuple(c.__name__ for c in CHECKS if c.__name__ not in run)
+    return ConformanceReport(tuple(passed), tuple(xfailed), skipped)
 
 
 def _id(obj: object) -> str:
@@ -656,15 +777,26 @@ def _id(obj: object) -> str:
     return str(getattr(obj, "__name__", obj))
 
 
-def parametrize_with_checks(estimators: Iterable[Estimator]) -> Any:
+def parametrize_with_checks(
+    estimators: Iterable[Estimator],
+    *,
+    expected_failed_checks: Callable[[Estimator], Mapping[str, str]] | None = None,
+) -> Any:
     """A ``pytest.mark.parametrize("estimator, check", ...)`` over estimators × checks.
 
-    Each test gets one estimator and one check; its id names both, so a
-    failure says which rule which estimator broke.
+    Each test gets one estimator and one check that applies to it; its id names
+    both, so a failure says which rule which estimator broke.
+    ``expected_failed_checks(estimator)`` gives ``{check name: reason}`` of the
+    rules that estimator is known to break: those cases are strict ``xfail``.
     """
     import pytest
 
-    cases = [(est, check) for est in estimators for _, check in estimator_checks(est)]
-    return pytest.mark.parametrize(
-        "estimator, check", cases, ids=[f"{_id(e)}-{_id(c)}" for e, c in cases]
-    )
+    cases = []
+    for est in estimators:
+        expected = _expected(expected_failed_checks(est) if expected_failed_checks else None)
+        for name, check in estimator_checks(est):
+            marks = (
+                [pytest.mark.xfail(strict=True, reason=expected[name])] if name in expected else []
+            )
+            cases.append(pytest.param(est, check, marks=marks, id=f"{_id(est)}-{name}"))
+    return pytest.mark.parametrize("estimator, check", cases)

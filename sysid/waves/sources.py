@@ -77,13 +77,6 @@ class WaveSource:
         """True for the GB 50011 artificial wave (generated from the dataset's seed)."""
         return self.first is None
 
-    @property
-    def paper_index(self) -> int:
-        """Position among the paper waves (noise seeds); other waves by a digest of the name."""
-        if self.name in PAPER_WAVES:
-            return list(PAPER_WAVES).index(self.name)
-        return int(hashlib.sha256(self.name.encode()).hexdigest()[:7], 16)
-
     def digest(self) -> str:
         """A digest of the records' samples and dt (cache keys change when a file does)."""
         h = hashlib.sha256(self.name.encode())

@@ -52,7 +52,11 @@ class FIR(Estimator):
     def __sysid_tags__(self) -> EstimatorTags:
         # linear, LTI (see frequency_response), fitted on the output error
         return dataclasses.replace(
-            super().__sysid_tags__(), linear=True, lti_model=True, error_criterion="output error"
+            super().__sysid_tags__(),
+            linear=True,
+            lti_model=True,
+            error_criterion="output error",
+            order_params=("nb", "nk"),  # hyperparameters that count samples
         )
 
     def _validate_params(self) -> None:

@@ -28,10 +28,10 @@ from estimators.kalman import KalmanTracker
 from estimators.regressor import ARXStructure
 from estimators.rls import RLS
 from plants.datasets import damage_scenario
-from sysid import lti
+from sysid import lti, plot
 from sysid._atomic import atomic_write_text
 from sysid.data import IOData
-from sysid.report import markdown, plotting
+from sysid.report import markdown
 
 __all__ = [
     "TrackingResult",
@@ -247,7 +247,7 @@ def write_report(out: str | Path = "reports") -> list[Path]:
     res = compute()
     dt, t_drop = res.data.dt, res.data.meta["drop_time_s"]
     f_before, f_after = res.f_before, res.f_after
-    fig_path = plotting.save_figure(tracking_plot(res), out / "figures" / "damage_tracking.png")
+    fig_path = plot.save(tracking_plot(res), out / "figures" / "damage_tracking.png", dpi=110)
     table = mode_table(res)
     sims = simulation_table(res)
     fmt = "{:.4g}".format

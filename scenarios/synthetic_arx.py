@@ -7,7 +7,7 @@ entry-point group ``shaketable_sysid.reports``) to ``reports/synthetic_arx.md``:
 2. noisy data (white equation error): orders chosen by BIC and by validation
    loss, estimates against the true θ with standard errors, residual tests;
 3. validation metrics for one-step prediction and free-run simulation, a
-   Bode-magnitude comparison and a time-domain overlay.
+   Bode comparison (magnitude and phase) and a time-domain overlay.
 
 :func:`compute` identifies, :func:`bode_plot` and :func:`simulation_plot`
 draw, :func:`write_report` writes. Everything is seeded; the same run gives
@@ -16,6 +16,7 @@ the same numbers.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -27,11 +28,11 @@ from matplotlib.figure import Figure
 from estimators.arx import ARX
 from estimators.order_selection import OrderSelection, select_order
 from plants.synthetic import KnownARXSystem, coupled_pair
-from sysid import __version__, defaults, lti
+from sysid import __version__, defaults, lti, plot
 from sysid._atomic import atomic_write_text
 from sysid.data import IOData
 from sysid.estimator import score_table
-from sysid.report import markdown, plotting
+from sysid.report import markdown
 
 __all__ = ["SyntheticResult", "bode_plot", "compute", "simulation_plot", "write_report"]
 
@@ -144,19 +145,44 @@ def compute() -> SyntheticResult:
 
 
 def bode_plot(res: SyntheticResult) -> Figure:
-    """Bode magnitude of the true system and of the BIC-chosen ARX estimate."""
+    """Bode figure (magnitude and phase) of the true system and of the BIC-chosen ARX estimate."""
     system, model, by_bic = res.system, res.model, res.by_bic
     freqs = np.logspace(-1, np.log10(0.5 / DT), 300)
-    return plotting.bode_magnitude(
+    label = "ARX({na},{nb},{nk}) estimate".format(**by_bic.best)
+    return plot.bode_plot(
         freqs,
-        {
-            "true system": lti.frequency_response(system.A, system.B, freqs, DT),
-            "ARX({na},{nb},{nk}) estimate".format(**by_bic.best): model.frequency_response(freqs),
-        },
-        system.input_names,
-        system.output_names,
-        title="Known 2x2 system: true and identified frequency responses",
+        {label: model.frequency_response(freqs)},
+        true=lti.frequency_response(system.A, system.B, freqs, DT),
+        input_names=system.input_names,
+        output_names=system.output_names,
+        title="Known 2x2 system: true (black) and identified frequency responses",
     )
+
+
+def _overlay(
+    t: np.ndarray,
+    y: np.ndarray,
+    yhat: np.ndarray,
+    names: Sequence[str],
+    *,
+    title: str,
+    unit: str = "",
+    labels: tuple[str, str] = ("Actual", "Predicted"),
+) -> Figure:
+    """Measured and predicted outputs with their difference, one row per channel."""
+    ny = y.shape[1]
+    fig = Figure(figsize=(9, 2.6 * ny), layout="constrained")
+    axes = fig.subplots(ny, 1, sharex=True, squeeze=False)[:, 0]
+    for i, ax in enumerate(axes):
+        ax.plot(t, y[:, i], color="0.15", lw=1.0, label=labels[0])
+        ax.plot(t, yhat[:, i], color="tab:red", lw=0.9, ls="--", label=labels[1])
+        ax.plot(t, y[:, i] - yhat[:, i], color="tab:blue", lw=0.7, label="Error")
+        ax.set_ylabel(f"{names[i]}" + (f" [{unit}]" if unit else ""))
+        ax.grid(alpha=0.3)
+    axes[0].legend(loc="upper right", ncol=3, fontsize=8)
+    axes[-1].set_xlabel("time [s]")
+    fig.suptitle(title)
+    return fig
 
 
 def simulation_plot(res: SyntheticResult) -> Figure:
@@ -165,7 +191,7 @@ def simulation_plot(res: SyntheticResult) -> Figure:
     sim = model.predict(noisy_val)
     k0 = model.n_initial_
     window = slice(k0, k0 + 400)
-    return plotting.time_overlay(
+    return _overlay(
         noisy_val.time[window],
         noisy_val.y[window],
         sim[window],
@@ -184,8 +210,8 @@ def write_report(out: str | Path = "reports") -> list[Path]:
     exact_err, exact_sim = res.exact_error, res.exact_simulation_db
     params, metrics, lb = res.params, res.metrics, res.ljung_box
     paths = [
-        plotting.save_figure(bode_plot(res), fig_dir / "synthetic_arx_bode.png"),
-        plotting.save_figure(simulation_plot(res), fig_dir / "synthetic_arx_simulation.png"),
+        plot.save(bode_plot(res), fig_dir / "synthetic_arx_bode.png", dpi=110),
+        plot.save(simulation_plot(res), fig_dir / "synthetic_arx_simulation.png", dpi=110),
     ]
 
     # 4. tables and report
@@ -270,7 +296,7 @@ within a few hundredths of a dB of it.
 
 {markdown.table(metrics, fmt, index=False)}
 
-![Bode magnitude](figures/synthetic_arx_bode.png)
+![Bode figure, magnitude and phase](figures/synthetic_arx_bode.png)
 
 ![Free-run simulation on validation data](figures/synthetic_arx_simulation.png)
 

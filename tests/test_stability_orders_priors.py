@@ -1,4 +1,4 @@
-"""Estimates a user can trust: identifiability, stability, high orders and unbiased priors.
+"""Estimates a user can trust: stability warnings, orders up to the rank limit, unbiased priors.
 
 Each test reproduces a case measured on the toolkit before these checks
 existed, and shows what the user is told now.
@@ -16,8 +16,7 @@ import pytest
 from estimators import ARX, RLS, KalmanTracker, select_order
 from estimators.least_squares import GCV_GRID, gcv_penalty
 from estimators.regressor import ARXStructure, structure_size
-from plants import identification_data, paper_datasets
-from sysid import IOData, clone, registry
+from sysid import IOData
 from sysid.exceptions import (
     IdentifiabilityWarning,
     OrderLimitError,
@@ -25,111 +24,7 @@ from sysid.exceptions import (
     RankDeficientWarning,
     UnstableModelWarning,
 )
-from sysid.excitation import excitation
 from sysid.study import load_config, run_study
-
-
-@pytest.fixture(scope="module")
-def delayed():
-    """The seed's protocol: table 2's reference is table 1's, five samples later."""
-    return paper_datasets(include=["elcentro", "kobe"])
-
-
-@pytest.fixture(scope="module")
-def components():
-    return paper_datasets(mode="components", include=["elcentro"])["elcentro"][0]
-
-
-@pytest.fixture(scope="module")
-def designed():
-    kw = {"duration": 20.0, "amplitude": 0.5, "band": (0.1, 15.0), "levels": (0.01, 1.0)}
-    return identification_data("noise", **kw), identification_data("noise", seed=1, **kw)
-
-
-def _quick_estimators():
-    out = []
-    for name in registry.available():
-        cls = registry.get(name)
-        out.append(cls(**cls._conformance_params()[0]))
-    return out
-
-
-def _identifiability(caught):
-    return [str(w.message) for w in caught if issubclass(w.category, IdentifiabilityWarning)]
-
-
-# --------------------------------------------------------------- identifiability
-@pytest.mark.parametrize("estimator", _quick_estimators(), ids=repr)
-def test_every_estimator_says_when_delayed_inputs_cannot_separate_the_paths(
-    estimator, delayed, components, designed
-):
-    said = (
-        r"ref2 is ref1 delayed by 5 samples \(gain 1.00\): the paths from ref1 and from ref2 "
-        r"cannot be told apart; the model holds only for inputs with that relation"
-    )
-    with pytest.warns(IdentifiabilityWarning, match=said):
-        fitted = clone(estimator).fit(delayed["elcentro"][0])
-    copy = fitted.excitation_.copies[0]
-    assert (copy.target, copy.source, copy.delay) == ("ref2", "ref1", 5)
-    assert copy.gain == pytest.approx(1.0) and not fitted.excitation_.identifiable
-    for data in (components, designed[0]):  # independent references: nothing to say
-        with warnings.catch_warnings(record=True) as caught:
-            warnings.simplefilter("always")
-            fitted = clone(estimator).fit(data)
-        assert not _identifiability(caught) and fitted.excitation_.identifiable
-
-
-def test_the_finding_is_kept_in_the_summary_and_stored_by_studies(delayed, tmp_path):
-    with pytest.warns(IdentifiabilityWarning):
-        model = ARX(na=5, nb=5, nk=1).fit(delayed["elcentro"][0])
-    assert "Excitation: ref2 is ref1 delayed by 5 samples" in model.summary()
-    cfg = tmp_path / "delayed.toml"
-    cfg.write_text(
-        textwrap.dedent("""
-        [study]
-        name = "delayed"
-        [data]
-        waves = ["kobe"]
-        [plants.linear]
-        kind = "linear"
-        [protocols.seed]
-        train = "elcentro"
-        [estimators.arx]
-        type = "arx"
-        na = 5
-        nb = 5
-    """)
-    )
-    results = run_study(load_config(cfg), tmp_path / "d.sqlite", progress=False)
-    notes = results[results["estimator"] == "arx"]["note"]
-    assert notes.str.contains("identifiability: ref2 is ref1 delayed by 5 samples").all()
-    assert results[results["estimator"] == "identity"]["note"].isna().all()
-
-
-def test_silent_and_identical_inputs_are_named():
-    rng = np.random.default_rng(0)
-    u = rng.standard_normal(500)
-    same = IOData(u=np.column_stack([u, u]), y=rng.standard_normal((500, 2)), dt=0.01)
-    with pytest.warns(IdentifiabilityWarning, match="ref2|u2 is the same signal as u1"):
-        RLS(na=2, nb=2, nk=1).fit(same)
-    silent = same.replace(u=np.zeros((500, 2)))
-    with pytest.warns(IdentifiabilityWarning, match="u1 is zero throughout.*u2 is zero"):
-        KalmanTracker(na=2, nb=2, nk=1).fit(silent)
-
-
-def test_excitation_order_and_condition():
-    rng = np.random.default_rng(1)
-    white = IOData(u=rng.standard_normal((3000, 2)), y=np.zeros((3000, 2)), dt=0.01)
-    report = excitation(white, 12)
-    assert report.pe_order == 12 and report.condition < 2 and report.identifiable
-    # a sum of two sines is persistently exciting of order 4 only (Ljung, Example 13.1)
-    t = np.arange(3000) * 0.01
-    sines = np.column_stack([np.sin(2 * np.pi * 3 * t) + np.sin(2 * np.pi * 7 * t)] * 2)
-    sines[:, 1] = rng.standard_normal(3000)
-    report = excitation(IOData(u=sines, y=np.zeros((3000, 2)), dt=0.01), 8)
-    assert report.pe_order == 4 and not report.identifiable
-    assert "persistently exciting of order 4 only" in report.summary()
-    assert excitation(IOData(u=sines, y=np.zeros((3000, 2)), dt=0.01), 4).identifiable
 
 
 # --------------------------------------------------------------------- stability

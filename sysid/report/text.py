@@ -1,0 +1,283 @@
+"""The page of a study's report, in plain words: every sentence from the report model.
+
+:func:`page` writes the Markdown of a :class:`~sysid.report.model.StudyReport`
+section by section — the set-up, the plants, what the numbers show (the rule-
+based sentences of :mod:`sysid.report.findings`), the tables over conditions,
+the orders and fit times, the sections a package added
+(:class:`~sysid.report.model.Section`), the per-wave tables, failures,
+warnings and figures. It speaks of inputs, outputs and paths; the names of
+plants, protocols, tests, waves and estimators come from the study.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+
+import pandas as pd
+
+from sysid import __version__
+from sysid.report import conditions as cond
+from sysid.report import findings, markdown
+from sysid.report.figure_plan import band
+from sysid.report.model import Section, StudyReport
+from sysid.report.tables import formatted
+from sysid.study.config import ProtocolSpec, TestSpec
+from sysid.study.plan import ReferenceSpec, RunSpec
+from sysid.waves.paper import wave_label
+
+__all__ = ["numbers", "page", "protocol_label", "test_label"]
+
+
+def numbers(df: pd.DataFrame) -> str:
+    """A table with its numbers (dB) to one decimal (inf, -inf and NaN written as such)."""
+    shown = df.copy()
+    for c in shown.columns:
+        if shown[c].dtype.kind == "f":
+            shown[c] = shown[c].map(lambda v: "NaN" if pd.isna(v) else f"{v:.1f}")
+    return markdown.table(shown, index=False)
+
+
+def test_label(t: TestSpec) -> str:
+    """How the page names a test condition."""
+    if t.design is not None:
+        return f"a held-out designed input ({t.design.input})"
+    mode = t.mode or "in the study's excitation mode"
+    delay = f", the inputs {t.delay:g} s apart" if t.delay is not None else ""
+    return f"the waves' test parts, {mode}{delay}"
+
+
+def protocol_label(p: ProtocolSpec) -> str:
+    """How the page describes a protocol."""
+    if p.train is not None:
+        relation = f"in mode `{p.mode}`" if p.mode else "in the study's excitation mode"
+        if p.delay is not None:
+            relation += f", the inputs {p.delay:g} s apart"
+        levels = ["none" if v is None else v for v in p.noise_levels or ()]
+        only = f" (noise levels {levels} only)" if p.noise_levels is not None else ""
+        return f"trained on the training part of {wave_label(p.train)}, {relation}{only}"
+    assert p.design is not None
+    d = p.design
+    settings = ", ".join(
+        f"{k} = {list(v) if isinstance(v, tuple) else v}"
+        for k, v in (("amplitude", d.amplitude), ("band", d.band), ("duration", d.duration),
+                     ("levels", d.levels), ("level_seconds", d.level_seconds))
+        if v is not None
+    )  # fmt: skip
+    return (
+        f"trained on a designed identification input ({d.input}"
+        + (f"; {settings}" if settings else "")
+        + "), independent on every input"
+    )
+
+
+def _versions(results: pd.DataFrame) -> str:
+    found = results.attrs.get("versions") or []
+    return "; ".join(f"`{v}`" for v in found) if found else "not recorded"
+
+
+def _setup(report: StudyReport, sections: Sequence[Section]) -> list[str]:
+    runs = report.runs
+    spec: RunSpec = runs["run"].iloc[0].spec
+    data = spec.data
+    plants = {r["plant"]: r["run"].spec.plant for _, r in runs.iterrows()}
+    protocols = {r["protocol"]: r["run"].spec.protocol for _, r in runs.iterrows()}
+    refs = {r["estimator"]: r["run"].spec.model for _, r in runs[runs["is_reference"]].iterrows()}
+    estimators = list(dict.fromkeys(runs[~runs["is_reference"]]["estimator"]))
+    noise = ", ".join(dict.fromkeys(cond.noise_label(s) for s in runs["snr_db"]))
+    lines = [
+        f"* waves: {', '.join(wave_label(w) for w in report.waves)};",
+        f"* sampling: dt = {report.dt:g} s, {data.duration:g} s per wave, split at {data.split};",
+        "* excitation mode of the wave data: "
+        f"{', '.join(dict.fromkeys(map(str, runs['excitation'])))} (delay between the inputs "
+        f"{data.delay:g} s); noise levels: {noise} (white, per output channel, at that SNR on "
+        f"the part scored); seeds: {', '.join(map(str, dict.fromkeys(runs['seed'])))};",
+    ]
+    for name, p in plants.items():
+        options = ", ".join(f"{k} = {v}" for k, v in p.options.items())
+        lines.append(f"* `{name}`: kind `{p.kind}`" + (f" ({options})" if options else ""))
+    lines += [f"* protocol `{n}`: {protocol_label(p)}" for n, p in protocols.items()]
+    lines += [f"* test `{t.name}`: {test_label(t)}" for t in report.tests]
+    ref_text = "; ".join(
+        f"`{n}`: {m.description}" for n, m in refs.items() if isinstance(m, ReferenceSpec)
+    )
+    lines.append(
+        f"* estimators: {', '.join(f'`{e}`' for e in estimators)}; references: {ref_text}."
+    )
+    for section in sections:
+        lines += [f"* {line}" for line in section.setup]
+    return ["## Set-up", "", *lines, ""]
+
+
+def _reading() -> list[str]:
+    flags = "; ".join(f"**{k}** {v}" for k, v in cond.FLAG_WORDS.items())
+    return [
+        "A **training condition** is plant × protocol × noise level: every model is trained once "
+        "per training condition and scored on every test condition. Unless a table says "
+        "otherwise a number is the median over the waves and the outputs of the **free-run "
+        "simulation** RMSE in dB relative to the signal, 20·log10(rms(e)/rms(y)), against the "
+        "**clean** (noise-free) outputs, after the initial window. One-step prediction is "
+        "reported only where named. Flags next to the numbers: the fit warned of "
+        f"{flags}.",
+        "",
+    ]
+
+
+def _plants_and_findings(report: StudyReport) -> list[str]:
+    lines: list[str] = []
+    if report.tables.plants is not None:
+        lines += [
+            "## The plants",
+            "",
+            "From each plant's reference frequency response as the data record it (sampled at "
+            "dt, with the hold and the anti-alias filter): the range of each direct path |G_ii| "
+            "over 0.2-10 Hz, its phase at 10 Hz, and the largest cross path in the band.",
+            "",
+            numbers(report.tables.plants),
+            "",
+        ]
+    lines += ["## What the numbers show", ""]
+    lines += [f"* {s}" for s in report.statements]
+    lines += [
+        "",
+        f"(Rules: a model *loses off its relation* when it is more than {cond.LOSS_DB:g} dB worse "
+        f"there; a loss of at most {findings.SMALL_LOSS_DB:g} dB *holds*; a path is identified "
+        f"within {findings.PATH_DB:g} dB. Each sentence is computed from the tables below.)",
+        "",
+    ]
+    return lines
+
+
+def _condition_tables(report: StudyReport) -> list[str]:
+    t = report.tables
+    lines = [
+        "## Best estimator per training and test condition",
+        "",
+        "The estimator with the lowest median simulation error against the clean outputs, and "
+        "that error (dB rel).",
+        "",
+        markdown.table(t.best, index=False),
+        "",
+        "## Off the training input relation",
+        "",
+        "No noise. A column per test condition; **loss dB** = the worst test condition minus "
+        "the one in the input relation the model was trained in (for a designed training "
+        "input, which has no relation to the waves: minus its best).",
+        "",
+        numbers(t.relation),
+        "",
+        "## With sensor noise",
+        "",
+        f"Test `{report.primary_test}`. *measured*: against the noisy outputs (cannot go below "
+        "-SNR); *clean*: against the noise-free outputs (the model's own error).",
+        "",
+        numbers(t.noise),
+        "",
+    ]
+    if t.frequency is not None:
+        lo, hi = band(report.runs, report.dt)
+        lines += [
+            "## Every path in the frequency domain",
+            "",
+            "Per path, 20·log10(rms|Ĝij − Gij| / rms|Gij|) over the band the waves occupy "
+            f"({lo:g}-{hi:g} Hz), against the plant's reference (true or linearised) response; "
+            "0 dB: an error as large as the path itself. Noise-free training; every noise level "
+            f"is in [`{report.name}_frequency_errors.csv`]({report.name}_frequency_errors.csv).",
+            "",
+            numbers(t.frequency[t.frequency["noise"] == "none"].drop(columns="noise")),
+            "",
+        ]
+    return lines
+
+
+def _orders(report: StudyReport) -> list[str]:
+    runs = report.runs
+    fit_times = runs.groupby("estimator", sort=False)["fit_seconds"].median()
+    compile_s = float(sum(r.record.compile_seconds for r in runs["run"]))
+    return [
+        "## Orders chosen",
+        "",
+        "Chosen on the last quarter of each training set by the validation simulation error "
+        "(the smallest order within 0.5 dB of the best); a state-space model's `order` is its "
+        "state dimension.",
+        "",
+        markdown.table(report.tables.orders, index=False),
+        "",
+        "Median fit time per run: "
+        + ", ".join(f"{e} {t:.3g} s" for e, t in fit_times.items())
+        + f". No fit time includes compilation: compiled (numba) kernels were compiled or loaded "
+        f"from their cache before the first timed fit of each process, {compile_s:.3g} s in all "
+        "(stored per run as `compile_seconds`).",
+        "",
+    ]
+
+
+def _section(report: StudyReport, section: Section) -> list[str]:
+    lines = [f"## {section.title}", "", *section.text, ""]
+    for table in section.tables:
+        stem = f"{report.name}_{table.suffix}"
+        lines += [
+            f"**{table.label}** ([csv]({stem}.csv), [LaTeX]({stem}.tex))",
+            "",
+            markdown.table(formatted(table.frame), index=False),
+            "",
+        ]
+    return lines
+
+
+def _closing(report: StudyReport, fig_paths: Mapping[str, Path], out: Path) -> list[str]:
+    name = report.name
+    lines = [
+        "## Per wave and table",
+        "",
+        f"Test `{report.primary_test}` against the clean outputs, every training condition, "
+        f"one-step and simulation side by side: [CSV]({name}_table.csv), "
+        f"[Markdown]({name}_table.md), [LaTeX]({name}_table.tex).",
+        "",
+    ]
+    if report.failures:
+        lines += ["## Failed runs", "", "These runs raised; they have no numbers above "
+                  "(`sysid study run --retry-failed` runs them again):", ""]  # fmt: skip
+        lines += [f"* {f}" for f in report.failures] + [""]
+    warn = sorted({w for ws in report.runs["warnings"] for w in ws})
+    if warn:
+        lines += ["## Warnings raised during the runs", ""]
+        lines += [f"* {w}" for w in warn[:60]]
+        if len(warn) > 60:
+            lines.append(f"* ... and {len(warn) - 60} more (in the results store)")
+        lines.append("")
+    lines += ["## Figures", ""]
+    for key, p in fig_paths.items():
+        title = key.replace("_", " ")
+        for w in report.waves:
+            title = title.replace(w, wave_label(w))
+        lines += [f"![{title}]({p.relative_to(out)})", ""]
+    return lines
+
+
+def page(
+    report: StudyReport,
+    fig_paths: Mapping[str, Path],
+    out: Path,
+    sections: Sequence[Section] = (),
+) -> str:
+    """The Markdown page of ``report``; ``fig_paths`` are its figures' files under ``out``."""
+    name = report.name
+    lines = [
+        f"# Study `{report.study}`: every estimator on the same datasets",
+        "",
+        f"Generated by `sysid report` / `sysid reproduce` (shaketable-sysid {__version__}) from "
+        f"the results store; the tidy results are in [`{name}_results.csv.gz`]"
+        f"({name}_results.csv.gz) (every wave, output, test, target, mode and metric). "
+        f"Versions: {_versions(report.results)}.",
+        "",
+        *_setup(report, sections),
+        *_reading(),
+        *_plants_and_findings(report),
+        *_condition_tables(report),
+        *_orders(report),
+    ]
+    for section in sections:
+        lines += _section(report, section)
+    lines += _closing(report, fig_paths, out)
+    return "\n".join(lines)

@@ -1,0 +1,114 @@
+"""Where runs execute: in this process, in joblib worker processes, or on a Dask cluster.
+
+Each backend takes the runs to do and yields their
+:class:`~sysid.study.results.RunResult` as they finish (in any order); the
+calling process stores them (:mod:`sysid.study.runner`). Workers only
+compute. A worker process ends itself when the study that started it is gone
+(killed with ``kill -9``, it cannot tell them), so no worker outlives a study.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable, Iterator, Sequence
+
+from sysid._optional import require
+from sysid.study import execution
+from sysid.study.plan import RunSpec
+from sysid.study.results import RunResult
+
+__all__ = ["CONNECT_TIMEOUT_S", "check_scheduler", "dask", "joblib", "serial"]
+
+#: Seconds a Dask scheduler address has to answer before the study gives up.
+CONNECT_TIMEOUT_S = 5.0
+
+
+def serial(
+    todo: Sequence[RunSpec], claim: Callable[[RunSpec], bool] | None = None
+) -> Iterator[RunResult]:
+    """Run after run in this process; ``claim(run)`` first says whether to do it."""
+    for spec in todo:
+        if claim is None or claim(spec):
+            yield execution.execute(spec)
+
+
+_WATCHDOG: list[int] = []
+
+
+def _end_with_parent(poll_s: float = 0.5) -> None:
+    """In a worker process: exit as soon as the process that started it is gone.
+
+    A re-parented process has another parent pid; the worker checks every
+    ``poll_s`` seconds and ends itself. Started once per process.
+    """
+    import os
+    import threading
+
+    if _WATCHDOG:
+        return
+    parent = os.getppid()
+    _WATCHDOG.append(parent)
+
+    def watch() -> None:
+        while True:
+            time.sleep(poll_s)
+            if os.getppid() != parent:
+                os._exit(3)
+
+    threading.Thread(target=watch, name="sysid-end-with-parent", daemon=True).start()
+
+
+def _worker_execute(spec: RunSpec) -> RunResult:
+    """:func:`~sysid.study.execution.execute` in a worker process that ends with its parent."""
+    _end_with_parent()
+    return execution.execute(spec)
+
+
+def joblib(todo: Sequence[RunSpec], n_jobs: int) -> Iterator[RunResult]:
+    """The runs in ``n_jobs`` joblib processes (-1: all cores), as they finish."""
+    from joblib import Parallel, delayed
+
+    yield from Parallel(n_jobs=n_jobs, return_as="generator_unordered")(
+        delayed(_worker_execute)(s) for s in todo
+    )
+
+
+def check_scheduler(address: str, timeout: float = CONNECT_TIMEOUT_S) -> tuple[str, int]:
+    """``(host, port)`` of a ``tcp://host:port`` address that accepts a connection.
+
+    Raises ``ConnectionError`` in at most ``timeout`` seconds, with one line
+    naming the address, when nothing answers there (Dask itself retries for
+    30 s and prints a long traceback).
+    """
+    import socket
+    from urllib.parse import urlparse
+
+    parsed = urlparse(address if "://" in address else f"tcp://{address}")
+    if parsed.scheme not in ("tcp", "tls") or not parsed.hostname:
+        raise ValueError(
+            f"scheduler address {address!r} is not tcp://HOST:PORT (e.g. tcp://127.0.0.1:8786)"
+        )
+    try:
+        port = parsed.port or 8786
+    except ValueError:
+        raise ValueError(f"scheduler address {address!r} has an invalid port") from None
+    try:
+        with socket.create_connection((parsed.hostname, port), timeout=timeout):
+            pass
+    except OSError as exc:
+        raise ConnectionError(
+            f"no Dask scheduler answers at {address} within {timeout:g} s ({exc.strerror or exc})"
+        ) from None
+    return parsed.hostname, port
+
+
+def dask(todo: Sequence[RunSpec], scheduler: str) -> Iterator[RunResult]:
+    """The runs on the Dask cluster at ``scheduler``, as they finish."""
+    require("distributed", "running on a Dask scheduler")
+    from distributed import Client, as_completed
+
+    check_scheduler(scheduler)
+    with Client(scheduler, timeout=f"{CONNECT_TIMEOUT_S:g}s") as client:
+        futures = client.map(execution.execute, list(todo), pure=False)
+        for fut in as_completed(futures):
+            yield fut.result()

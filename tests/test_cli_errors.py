@@ -1,0 +1,55 @@
+"""The command line on bad input: one line, exit 2, nothing half-written."""
+
+from __future__ import annotations
+
+import os
+
+import numpy as np
+
+from sysid.cli import main
+from sysid.data import IOData
+
+
+def test_a_record_too_long_for_memory_is_refused_before_allocating(capsys):
+    import time
+
+    start = time.perf_counter()
+    code = main(["simulate", "--wave", "kobe", "--plant", "linear", "--duration", "1e9",
+                 "--out", "never.npz"])  # fmt: skip
+    err = capsys.readouterr().err
+    assert code == 2 and "1e+11 samples" in err and err.count("\n") == 1
+    assert time.perf_counter() - start < 10 and not os.path.exists("never.npz")
+
+
+def test_fit_split_takes_a_sample_index_as_split_does(tmp_path, capsys):
+    rng = np.random.default_rng(0)
+    data = IOData(u=rng.standard_normal((600, 2)), y=rng.standard_normal((600, 2)), dt=0.01)
+    path = data.save(tmp_path / "d.npz")
+    assert main(["fit", "--estimator", "arx", "--data", str(path), "--split", "400",
+                 "--na", "1", "--nb", "1"]) == 0  # fmt: skip
+    assert "the last 200 samples (split at 400)" in capsys.readouterr().out
+
+
+def test_writing_onto_a_folder_is_one_line_and_exit_2(tmp_path, capsys):
+    folder = tmp_path / "out.npz"
+    folder.mkdir()
+    code = main(["simulate", "--wave", "kobe", "--plant", "linear", "--duration", "5",
+                 "--out", str(folder)])  # fmt: skip
+    err = capsys.readouterr().err
+    assert code == 2 and err.startswith("sysid simulate: error:") and err.count("\n") == 1
+
+
+def test_stale_temporaries_of_a_killed_write_are_removed(tmp_path):
+    import time
+
+    from sysid._atomic import atomic_write_text
+
+    target = tmp_path / "f.txt"
+    stale = tmp_path / ".f.txt.abc123.tmp"
+    stale.write_bytes(b"x" * 1000)
+    old = time.time() - 7200
+    os.utime(stale, (old, old))
+    fresh = tmp_path / ".f.txt.def456.tmp"  # another writer's, still running
+    fresh.write_bytes(b"y")
+    atomic_write_text(target, "done")
+    assert target.read_text() == "done" and not stale.exists() and fresh.exists()

@@ -1,0 +1,58 @@
+"""Names that reach file names: checked when a config is read, and again before a path is built."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import pytest
+
+from sysid._paths import inside
+from sysid.cli import main
+from sysid.study import ConfigError, ResultsStore, execution, expand, load_config
+
+
+@pytest.mark.parametrize("name", ["/tmp/owned", "../../../tmp/x", "a/b", "..", "x y", ""])
+def test_a_study_name_that_is_a_path_is_refused_when_read(mini_study, name):
+    with pytest.raises(ConfigError, match=r"study name|name must be a non-empty string"):
+        load_config(mini_study(name))
+
+
+def test_a_store_with_a_hostile_study_name_writes_nothing_outside_out(tmp_path, mini_study):
+    spec = expand(load_config(mini_study("h")))[0]
+    store = tmp_path / "s.sqlite"
+    with ResultsStore(store) as db:  # a store written by another program, or edited by hand
+        db.add_run(execution.execute(dataclasses.replace(spec, study="../../escaped")))
+    out = tmp_path / "deep" / "out"
+    code = main(["report", str(store), "--out", str(out)])
+    assert code == 2
+    assert not list(tmp_path.rglob("*escaped*"))
+
+
+@pytest.mark.parametrize("table", ["plants", "protocols", "estimators"])
+def test_every_name_that_reaches_a_file_name_is_checked(mini_study, table):
+    old = {"plants": "[plants.linear]", "protocols": "[protocols.seed]",
+           "estimators": "[estimators.arx]"}[table]  # fmt: skip
+    path = mini_study("h")
+    text = path.read_text().replace(old, old.replace(old.split(".")[1][:-1], '"../x"'), 1)
+    path.write_text(text)
+    with pytest.raises(ConfigError, match=rf"\[{table}\] name '../x' is not allowed"):
+        load_config(path)
+
+
+@pytest.mark.parametrize(
+    "parts",
+    [("..", "x"), ("a/b",), ("a\\b",), ("x\n",), ("",), (".",), ("a..b",), ("tab\there",)],
+)
+def test_the_path_builder_refuses_names_that_leave_the_folder(tmp_path, parts):
+    with pytest.raises(ValueError, match="file name"):
+        inside(tmp_path, *parts)
+
+
+def test_the_path_builder_refuses_a_symlinked_folder_that_points_outside(tmp_path):
+    out, elsewhere = tmp_path / "out", tmp_path / "elsewhere"
+    out.mkdir()
+    elsewhere.mkdir()
+    (out / "figures").symlink_to(elsewhere, target_is_directory=True)
+    with pytest.raises(ValueError, match="outside"):
+        inside(out, "figures", "plot.png")
+    assert inside(out, "report.md") == out / "report.md"

@@ -1,0 +1,159 @@
+"""A study and its report for any registered plant: one input and one output, or three outputs.
+
+The framework names no plant, wave or table: plants registered here, with
+channel counts the dual table does not have, run through the whole pipeline
+— configuration, datasets, fits, store, report — and the page speaks of their
+own channels and paths.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+import pytest
+import scipy.signal
+
+from sysid import registry
+from sysid.data import IOData
+from sysid.plant import Plant
+from sysid.report import compute_report, write_report
+from sysid.study import load_config, run_study
+
+
+class ARXPlant(Plant):
+    """A known noise-free ARX system: y_i = B_ij(q)/A_i(q) u_j, one denominator per output."""
+
+    def __init__(self, den: list[list[float]], num: list[list[list[float]]]) -> None:
+        self.den, self.num = den, num
+        self.input_names = tuple(f"drive{j + 1}" for j in range(len(num[0])))
+        self.output_names = tuple(f"sensor{i + 1}" for i in range(len(num)))
+
+    @property
+    def is_linear(self) -> bool:
+        return True
+
+    def simulate(self, u, dt):
+        u = np.atleast_2d(np.asarray(u, dtype=float).T).T
+        y = np.column_stack([
+            sum(scipy.signal.lfilter(b, a, u[:, j]) for j, b in enumerate(row))
+            for a, row in zip(self.den, self.num, strict=True)
+        ])  # fmt: skip
+        units = {n: "V" for n in self.output_names}
+        return IOData(u=u, y=y, dt=dt, input_names=self.input_names,
+                      output_names=self.output_names, units=units)  # fmt: skip
+
+    def describe(self):
+        return {"plant": "known ARX", "den": self.den, "num": self.num}
+
+    def true_frequency_response(self, freqs_hz, dt):
+        z = np.exp(1j * 2 * np.pi * np.asarray(freqs_hz) * dt)
+        G = np.empty((z.size, len(self.num), len(self.num[0])), dtype=complex)
+        for i, (a, row) in enumerate(zip(self.den, self.num, strict=True)):
+            for j, b in enumerate(row):
+                G[:, i, j] = np.polyval(b[::-1], 1 / z) / np.polyval(a[::-1], 1 / z)
+        return G
+
+
+A1 = [1.0, -1.5, 0.7]
+A2 = [1.0, -1.2, 0.5]
+A3 = [1.0, -0.9, 0.3]
+
+
+def single() -> ARXPlant:
+    return ARXPlant([A1], [[[0.0, 0.4, 0.2]]])
+
+
+def three_outputs() -> ARXPlant:
+    return ARXPlant(
+        [A1, A2, A3],
+        [[[0.0, 0.5, 0.1], [0.0, 0.1, 0.0]],
+         [[0.0, 0.0, 0.2], [0.0, 0.6, 0.1]],
+         [[0.0, 0.3, 0.0], [0.0, 0.3, 0.2]]],
+    )  # fmt: skip
+
+
+STUDY = """
+[study]
+name = "{name}"
+
+[data]
+waves = ["elcentro"]
+modes = ["components"]
+duration = 16.0
+snr_db = ["none", 40]
+
+[plants.known]
+kind = "{kind}"
+
+[protocols.wave]
+train = "elcentro"
+
+[estimators.arx]
+type = "arx"
+na = 2
+nb = 3
+nk = 0
+
+[estimators.rls]
+type = "rls"
+na = 2
+nb = 3
+nk = 0
+history = true
+
+[tests.as-trained]
+[tests.designed]
+input = "multisine"
+duration = 4.0
+"""
+
+
+@pytest.fixture()
+def plants(monkeypatch):
+    monkeypatch.setattr(registry.PLANTS, "_runtime", {})
+    registry.PLANTS.register("single", single)
+    registry.PLANTS.register("three", three_outputs)
+
+
+@pytest.mark.parametrize(
+    ("kind", "outputs", "inputs"),
+    [
+        pytest.param("single", ["sensor1"], ["drive1"], marks=pytest.mark.slow),
+        ("three", ["sensor1", "sensor2", "sensor3"], ["drive1", "drive2"]),
+    ],
+)
+def test_a_study_and_its_report_for_a_plant_of_other_channel_counts(
+    tmp_path, plants, kind, outputs, inputs
+):
+    path = tmp_path / f"{kind}.toml"
+    path.write_text(STUDY.format(name=kind, kind=kind))
+    store = tmp_path / f"{kind}.sqlite"
+    results = run_study(load_config(path), store, progress=False)
+    assert set(results["table"]) == set(outputs)
+    sim = results[(results["mode"] == "simulation") & (results["metric"] == "rmse_db")
+                  & (results["split"] == "test") & (results["snr_db"].isna())]  # fmt: skip
+    assert (sim[sim["estimator"] == "arx"]["value"] < -150).all()  # the exact system, found
+    # the identity ŷ = u exists only where there are as many outputs as inputs
+    assert ("identity" in set(results["estimator"])) == (len(outputs) == len(inputs))
+
+    paths = write_report(store, tmp_path / "out")
+    names = {p.name for p in paths}
+    assert f"{kind}.md" in names and f"{kind}_table.csv" in names
+    assert any(n.startswith(f"{kind}_bode_known_") for n in names)
+    assert f"{kind}_elcentro_overlay.png" in names  # the measured data, from the reference run
+    page = (tmp_path / "out" / f"{kind}.md").read_text()
+    for o in outputs:
+        for j, u in enumerate(inputs):
+            assert f"G{outputs.index(o) + 1}{j + 1} ({o}←{u})" in page
+    every = (
+        "the path" if len(outputs) * len(inputs) == 1 else f"all {len(outputs) * len(inputs)} paths"
+    )
+    assert f"models have {every} within" in page
+    assert "table 2" not in page and "acc1" not in page and "ref1" not in page
+    report = compute_report(store)
+    freq = report.tables.frequency
+    assert freq is not None
+    arx = freq[(freq["estimator"] == "arx") & (freq["noise"] == "none")]
+    assert (arx.filter(like="G").to_numpy() < -100).all()  # every path of the true plant
+    table = pd.read_csv(tmp_path / "out" / f"{kind}_table.csv")
+    assert set(table["table"]) == set(outputs)

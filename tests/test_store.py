@@ -1,0 +1,138 @@
+"""The results store: failed runs kept, safe creation, reads that never write, shared work."""
+
+from __future__ import annotations
+
+import multiprocessing
+import os
+import signal
+import sqlite3
+
+import numpy as np
+import pytest
+
+from sysid import registry
+from sysid.cli import main
+from sysid.estimator import Estimator
+from sysid.study import ResultsStore, expand, load_config, run_study
+
+
+class Boom(Estimator):
+    """Raises in fit: a run that fails."""
+
+    def __init__(self, when: str = "fit") -> None:
+        self.when = when
+
+    def _fit(self, experiments):
+        raise np.linalg.LinAlgError("singular matrix (on purpose)")
+
+
+@pytest.fixture()
+def boom():
+    registry.register("boom", Boom, overwrite=True)
+    yield
+    registry.ESTIMATORS.unregister("boom")
+
+
+def test_a_failing_run_is_recorded_and_the_study_goes_on(tmp_path, mini_study, boom, capsys):
+    path = mini_study("h", extra='[estimators.bad]\ntype = "boom"\n')
+    store = tmp_path / "s.sqlite"
+    df = run_study(load_config(path), store, progress=False)
+    assert "arx" in set(df["estimator"]) and "bad" not in set(df["estimator"])
+    assert len(df.attrs["failed"]) == 1
+    with ResultsStore(store) as db:
+        failed = db.failed()
+        record = next(r.record for r in db.runs() if r.config_hash in failed)
+    assert record.status == "failed" and "LinAlgError: singular matrix" in str(record.error)
+    # a rerun does not repeat it unless asked
+    again = run_study(load_config(path), store, progress=False)
+    assert again.attrs["executed"] == 0
+    retried = run_study(load_config(path), store, progress=False, retry_failed=True)
+    assert retried.attrs["executed"] == 1 and len(retried.attrs["failed"]) == 1
+    assert main(["results", "list", "--store", str(store)]) == 0
+    out = capsys.readouterr().out
+    assert "failed" in out and "LinAlgError" in out
+    assert main(["report", str(store), "--out", str(tmp_path / "r")]) == 0
+    page = (tmp_path / "r" / "h.md").read_text()
+    assert "## Failed runs" in page and "bad on linear/seed" in page
+
+
+def _open_store(path: str) -> None:
+    with ResultsStore(path) as db:
+        db.finished()
+
+
+def test_many_processes_creating_one_store_all_succeed(tmp_path):
+    ctx = multiprocessing.get_context("fork")
+    for trial in range(30):
+        path = str(tmp_path / f"race{trial}.sqlite")
+        procs = [ctx.Process(target=_open_store, args=(path,)) for _ in range(4)]
+        for p in procs:
+            p.start()
+        for p in procs:
+            p.join(60)
+        assert [p.exitcode for p in procs] == [0, 0, 0, 0], trial
+        _open_store(path)
+
+
+def _killed_during_creation(path: str) -> None:
+    con = sqlite3.connect(path, isolation_level=None)
+    con.execute("BEGIN EXCLUSIVE")
+    con.execute("CREATE TABLE meta (key TEXT PRIMARY KEY, value TEXT NOT NULL)")
+    con.execute("CREATE TABLE runs (x)")
+    os.kill(os.getpid(), signal.SIGKILL)
+
+
+def test_a_store_killed_during_creation_or_empty_is_new(tmp_path):
+    path = tmp_path / "killed.sqlite"
+    p = multiprocessing.get_context("fork").Process(target=_killed_during_creation, args=(path,))
+    p.start()
+    p.join(30)
+    assert p.exitcode == -signal.SIGKILL
+    _open_store(str(path))  # usable: the uncommitted creation was rolled back
+    empty = tmp_path / "empty.sqlite"
+    empty.write_bytes(b"")
+    _open_store(str(empty))
+    with ResultsStore(empty) as db:
+        assert db.finished() == set()
+
+
+def test_a_mistyped_store_is_not_created_by_reading_commands(tmp_path, capsys):
+    missing = tmp_path / "no" / "such.sqlite"
+    assert main(["results", "list", "--store", str(missing)]) == 2
+    assert main(["report", str(missing), "--out", str(tmp_path / "r")]) == 2
+    assert "no such results store" in capsys.readouterr().err
+    assert not (tmp_path / "no").exists()
+
+
+def test_export_of_an_unknown_study_writes_nothing(tmp_path, mini_study, capsys):
+    store = tmp_path / "s.sqlite"
+    run_study(load_config(mini_study("h")), store, progress=False)
+    out = tmp_path / "x.csv"
+    assert main(["results", "export", str(out), "--store", str(store), "--study", "nope"]) == 2
+    assert "holds no study 'nope'" in capsys.readouterr().err and not out.exists()
+
+
+def _run_in_child(path: str, store: str, queue) -> None:
+    df = run_study(load_config(path), store, progress=False, collect=False)
+    queue.put(df.attrs["executed"])
+
+
+def test_two_studies_on_one_store_do_each_run_once(tmp_path, mini_study):
+    path = mini_study("h", extra='[estimators.rls]\ntype = "rls"\nna = 2\nnb = 2\n')
+    store = tmp_path / "shared.sqlite"
+    ResultsStore(store).close()
+    n = len(expand(load_config(path)))
+    ctx = multiprocessing.get_context("fork")
+    queue = ctx.Queue()
+    procs = [
+        ctx.Process(target=_run_in_child, args=(str(path), str(store), queue)) for _ in range(2)
+    ]
+    for p in procs:
+        p.start()
+    for p in procs:
+        p.join(120)
+    executed = [queue.get(timeout=5) for _ in procs]
+    assert [p.exitcode for p in procs] == [0, 0]
+    assert sum(executed) == n  # every run once, none twice
+    with ResultsStore(store) as db:
+        assert len(db.finished()) == n
