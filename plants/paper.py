@@ -92,15 +92,19 @@ def seed_table(
 def seed_section(report: StudyReport) -> Section | None:
     """The report section of the seed's Table 2: our featured models beside the seed's numbers.
 
-    Noise-free runs of the report's main set-up (plant, protocol, excitation
-    mode), its first test condition, free-run simulation against the measured
-    outputs. None when the report features no model.
+    The runs of the report's main set-up (plant, protocol, excitation mode and
+    noise level: none when the study has noise-free runs), its first test
+    condition, free-run simulation against the measured outputs. None when the
+    report features no model.
     """
     if not report.featured:
         return None
     results = report.results
-    quiet = results[results["snr_db"].isna()] if results["snr_db"].isna().any() else results
-    quiet = quiet[quiet["excitation"] == report.main_excitation]
+    level = results["snr_db"].isna() if report.main_snr is None else (
+        results["snr_db"] == report.main_snr
+    )  # fmt: skip
+    quiet = results[level & (results["excitation"] == report.main_excitation)]
+    noise = "no noise" if report.main_snr is None else f"{report.main_snr:g} dB SNR"
     plant, protocol, test = report.main_plant, report.main_protocol, report.primary_test
     tables = tuple(
         TableFile(
@@ -115,11 +119,12 @@ def seed_section(report: StudyReport) -> Section | None:
     return Section(
         title="The seed's Supplementary Table 2, side by side",
         text=(
-            f"{plant} plant, {protocol} protocol, no noise, test `{test}`, free-run simulation "
+            f"{plant} plant, {protocol} protocol, {noise}, test `{test}`, free-run simulation "
             "against the measured outputs. The seed does not define its RMSE in dB; its numbers "
-            "compare most closely with the absolute form. **Caveat:** the seed states no "
-            "relation between the two tables' references; this protocol gives table 2 table "
-            "1's reference delayed 0.05 s (a travelling wave, the project's assumption) in "
+            f"compare most closely with the absolute form ({report.unit_text}). **Caveat:** the "
+            "seed states no relation between the two tables' references; this protocol gives "
+            "table 2 table 1's reference delayed 0.05 s (a travelling wave, the project's "
+            "assumption) in "
             "training and in test alike: such data cannot separate the two transfer paths, and "
             "these numbers hold only for inputs with that one relation (see *Off the training "
             "input relation*).",

@@ -226,9 +226,19 @@ def _cmd_results(args: argparse.Namespace, extra: Sequence[str]) -> int:
 
 
 def _cmd_report(args: argparse.Namespace, extra: Sequence[str]) -> int:
-    from sysid.report import write_report
+    if args.part:
+        from sysid.registry import REPORTS
+        from sysid.reproduce import StudyPart
 
-    for p in write_report(args.results, args.out, study=args.study, figure_format=args.format):
+        part = REPORTS.get(args.part)
+        if not isinstance(part, StudyPart):
+            raise ValueError(f"report part {args.part!r} is a scenario report, not a study's")
+        paths = part.write(args.results, args.out, study=args.study, figure_format=args.format)
+    else:
+        from sysid.report import write_report
+
+        paths = write_report(args.results, args.out, study=args.study, figure_format=args.format)
+    for p in paths:
         print(f"wrote {p}")
     return 0
 
@@ -464,6 +474,11 @@ def build_parser() -> argparse.ArgumentParser:
     rpt.add_argument("results", help="results store (SQLite)")
     rpt.add_argument("--out", default="reports", help="output folder (default: reports)")
     rpt.add_argument("--study", default=None, help="the study (when the store holds several)")
+    rpt.add_argument(
+        "--part",
+        default=None,
+        help="report it as this registered study part does (its name and sections: paper)",
+    )
     rpt.add_argument(
         "--format", default="png", choices=["png", "svg", "pdf"], help="figure format (default png)"
     )

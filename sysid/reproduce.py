@@ -70,16 +70,20 @@ class StudyPart:
 
     def write(
         self, store: str | Path, out: str | Path, *, runs: Sequence[str] | None = None,
-        config: str | Path | None = None,
+        config: str | Path | None = None, study: str | None = None, figure_format: str = "png",
     ) -> list[Path]:  # fmt: skip
-        """Write the report of the study from ``store`` under ``out`` (the runs ``runs``)."""
+        """Write the report of the study from ``store`` under ``out``, with the part's sections.
+
+        ``runs``: only these runs (default: every run of the study in the store);
+        ``study``: the study's name in the store (default: its configuration's).
+        """
         from sysid.report import write_report
         from sysid.study import load_config
 
-        cfg = load_config(config or self.config)
+        name = study if study is not None else load_config(config or self.config).name
         return write_report(
-            store, out, study=cfg.name, name=self.name or cfg.name, runs=runs,
-            sections=tuple(self.sections),
+            store, out, study=name, name=self.name or name, runs=runs,
+            sections=tuple(self.sections), figure_format=figure_format,
         )  # fmt: skip
 
     def __call__(self, out: str | Path) -> list[Path]:

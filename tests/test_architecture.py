@@ -196,7 +196,7 @@ def test_no_cycle_between_packages():
 
 
 def _subpackage(module: str) -> str:
-    """``sysid.report`` for ``sysid.report.page``; ``sysid`` for a module at the top."""
+    """``sysid.report`` for ``sysid.report.text``; ``sysid`` for a module at the top."""
     parts = module.split(".")
     if (
         len(parts) > 1

@@ -1,6 +1,6 @@
 """The classical estimators on the dual table: the 2x2 plant recovered, and noise handled.
 
-Data as in the paper study (``sysid/configs/paper.toml``): the designed
+Data as in the paper study (``plants/configs/paper.toml``): the designed
 identification input (band-limited noise, 20 s, 0.5 g peak, 0.1-15 Hz,
 amplitude levels 1-100 %) for training, and the test halves of the four waves
 (table 2 driven by table 1's reference delayed by 0.05 s) for testing.

@@ -16,7 +16,7 @@ input = "multisine"
 @pytest.mark.parametrize(
     "setting, match",
     [
-        ("duration = -20", r"\[protocols.designed\] duration must be a number > 0; got -20"),
+        ("duration = -20", r"\[protocols.designed\] duration must be a finite number > 0; got -20"),
         ('amplitude = "big"', r"\[protocols.designed\] amplitude must be a finite number"),
         ("amplitude = inf", r"\[protocols.designed\] amplitude must be a finite number"),
         ("band = [20, 1]", r"\[protocols.designed\] band must be \[low, high\] Hz"),

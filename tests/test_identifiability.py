@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import textwrap
 import warnings
 
 import numpy as np
@@ -50,27 +49,15 @@ def test_every_estimator_says_when_delayed_inputs_cannot_separate_the_paths(
         assert not _identifiability(caught) and fitted.excitation_.identifiable
 
 
-def test_the_finding_is_kept_in_the_summary_and_stored_by_studies(delayed, tmp_path):
+def test_the_finding_is_kept_in_the_summary_and_stored_by_studies(delayed, tmp_path, mini_study):
     with pytest.warns(IdentifiabilityWarning):
         model = ARX(na=5, nb=5, nk=1).fit(delayed["elcentro"][0])
     assert "Excitation: ref2 is ref1 delayed by 5 samples" in model.summary()
-    cfg = tmp_path / "delayed.toml"
-    cfg.write_text(
-        textwrap.dedent("""
-        [study]
-        name = "delayed"
-        [data]
-        waves = ["kobe"]
-        [plants.linear]
-        kind = "linear"
-        [protocols.seed]
-        train = "elcentro"
-        [estimators.arx]
-        type = "arx"
-        na = 5
-        nb = 5
-    """)
-    )
+    cfg = mini_study(
+        "delayed",
+        replace=[('waves = ["elcentro"]\nduration = 10.0', 'waves = ["kobe"]'),
+                 ("na = 2\nnb = 2", "na = 5\nnb = 5")],
+    )  # fmt: skip
     results = run_study(load_config(cfg), tmp_path / "d.sqlite", progress=False)
     notes = results[results["estimator"] == "arx"]["note"]
     assert notes.str.contains("identifiability: ref2 is ref1 delayed by 5 samples").all()

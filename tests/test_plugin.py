@@ -7,7 +7,6 @@ import os
 import shutil
 import subprocess
 import sys
-import textwrap
 from pathlib import Path
 
 import pytest
@@ -90,37 +89,18 @@ def test_every_registered_estimator_passes_every_check_plugins_included(installe
     assert {"arx", "rls", "kalman", "lstm", "ridge_arx", "fir"} <= checked
 
 
-def test_the_plugins_run_in_a_study_next_to_the_builtins(installed, tmp_path):
-    cfg = tmp_path / "plugin.toml"
-    cfg.write_text(
-        textwrap.dedent("""
-        [study]
-        name = "plugin"
-        [data]
-        waves = ["elcentro", "kobe"]
-        [plants.linear]
-        kind = "linear"
-        [protocols.seed]
-        train = "elcentro"
-        [estimators.arx]
-        type = "arx"
-        na = 4
-        nb = 4
-        [estimators.ridge0]
-        type = "ridge_arx"
-        na = 4
-        nb = 4
-        alpha = 0.0
-        [estimators.ridge]
-        type = "ridge_arx"
-        na = 4
-        nb = 4
-        alpha = 1e-6
-        [estimators.fir]
-        type = "fir"
-        nb = 5
-    """)
+def test_the_plugins_run_in_a_study_next_to_the_builtins(installed, tmp_path, mini_study):
+    plugins = (
+        '[estimators.ridge0]\ntype = "ridge_arx"\nna = 4\nnb = 4\nalpha = 0.0\n'
+        '[estimators.ridge]\ntype = "ridge_arx"\nna = 4\nnb = 4\nalpha = 1e-6\n'
+        '[estimators.fir]\ntype = "fir"\nnb = 5\n'
     )
+    cfg = mini_study(
+        "plugin",
+        extra=plugins,
+        replace=[('waves = ["elcentro"]\nduration = 10.0', 'waves = ["elcentro", "kobe"]'),
+                 ("na = 2\nnb = 2", "na = 4\nnb = 4")],
+    )  # fmt: skip
     store = tmp_path / "p.sqlite"
     results = run_study(load_config(cfg), store, n_jobs=1, progress=False)
     sim = results[

@@ -119,7 +119,9 @@ def plants(monkeypatch):
     ("kind", "outputs", "inputs"),
     [
         pytest.param("single", ["sensor1"], ["drive1"], marks=pytest.mark.slow),
-        ("three", ["sensor1", "sensor2", "sensor3"], ["drive1", "drive2"]),
+        pytest.param(
+            "three", ["sensor1", "sensor2", "sensor3"], ["drive1", "drive2"], marks=pytest.mark.slow
+        ),
     ],
 )
 def test_a_study_and_its_report_for_a_plant_of_other_channel_counts(
@@ -157,3 +159,38 @@ def test_a_study_and_its_report_for_a_plant_of_other_channel_counts(
     assert (arx.filter(like="G").to_numpy() < -100).all()  # every path of the true plant
     table = pd.read_csv(tmp_path / "out" / f"{kind}_table.csv")
     assert set(table["table"]) == set(outputs)
+
+
+def test_a_study_with_only_noisy_levels_is_reported_at_its_lowest_noise(tmp_path, mini_study):
+    path = mini_study("noisy", replace=[("duration = 10.0", "duration = 10.0\nsnr_db = [40, 30]")])
+    store = tmp_path / "noisy.sqlite"
+    run_study(load_config(path), store, progress=False)
+    report = compute_report(store)
+    assert report.main_snr == 40.0 and report.featured == ("arx",)
+    assert set(report.tables.relation["estimator"]) >= {"arx", "identity"}  # at 40 dB
+    paths = write_report(store, tmp_path / "out")
+    page = (tmp_path / "out" / "noisy.md").read_text()
+    assert "Training at 40 dB SNR, the study's lowest noise." in page
+    assert (tmp_path / "out" / "figures" / "noisy_elcentro_overlay.png") in paths
+    caption = (tmp_path / "out" / "noisy_table.md").read_text().splitlines()[0]
+    assert caption.endswith("RMSE dB abs = 20 log10(rms(e)), y in m/s^2.")
+
+
+@pytest.mark.slow
+def test_a_registered_study_part_reports_a_store_with_its_sections(tmp_path, mini_study, capsys):
+    from sysid.cli import main
+
+    path = mini_study("mine")
+    store = tmp_path / "mine.sqlite"
+    run_study(load_config(path), store, progress=False)
+    out = tmp_path / "out"
+    assert main(["report", str(store), "--out", str(out), "--part", "paper"]) == 2
+    assert "holds no study 'paper'" in capsys.readouterr().err  # the part's own study by default
+    assert (
+        main(["report", str(store), "--out", str(out), "--part", "paper", "--study", "mine"]) == 0
+    )
+    page = (out / "paper_reproduction.md").read_text()  # the part's name and its section
+    assert "## The seed's Supplementary Table 2, side by side" in page
+    assert (out / "paper_reproduction_seed_table_arx.csv").is_file()
+    assert main(["report", str(store), "--out", str(out), "--part", "plant"]) == 2
+    assert "is a scenario report, not a study's" in capsys.readouterr().err

@@ -6,7 +6,6 @@ existed, and shows what the user is told now.
 
 from __future__ import annotations
 
-import textwrap
 import time
 import warnings
 
@@ -102,28 +101,16 @@ def test_the_order_sweep_reaches_the_exact_model_without_solver_options(designed
     assert list(auto.order_search_["na"]) == list(range(1, 13))
 
 
-def test_automatic_orders_in_a_study(tmp_path):
-    cfg = tmp_path / "auto.toml"
-    cfg.write_text(
-        textwrap.dedent("""
-        [study]
-        name = "auto"
-        [data]
-        waves = ["kobe"]
-        modes = ["components"]
-        [plants.linear]
-        kind = "linear"
-        [protocols.designed]
-        input = "noise"
-        duration = 20.0
-        amplitude = 0.5
-        levels = [0.01, 1.0]
-        [estimators.arx]
-        type = "arx"
-        na = "auto"
-        nb = "auto"
-    """)
-    )
+def test_automatic_orders_in_a_study(tmp_path, mini_study):
+    cfg = mini_study(
+        "auto",
+        replace=[
+            ('waves = ["elcentro"]\nduration = 10.0', 'waves = ["kobe"]\nmodes = ["components"]'),
+            ('[protocols.seed]\ntrain = "elcentro"', '[protocols.designed]\ninput = "noise"\n'
+             "duration = 20.0\namplitude = 0.5\nlevels = [0.01, 1.0]"),
+            ("na = 2\nnb = 2", 'na = "auto"\nnb = "auto"'),
+        ],
+    )  # fmt: skip
     results = run_study(load_config(cfg), tmp_path / "a.sqlite", progress=False)
     sim = results[
         (results["estimator"] == "arx")

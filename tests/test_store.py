@@ -26,11 +26,23 @@ class Boom(Estimator):
         raise np.linalg.LinAlgError("singular matrix (on purpose)")
 
 
+class NaNOrders(Boom):
+    """Fits, yet its orders hold what a store cannot (a NaN)."""
+
+    def _fit(self, experiments):
+        self.orders_ = {"na": float("nan")}
+
+    def _predict(self, data, horizon):
+        return np.zeros((data.n_samples, data.n_outputs))
+
+
 @pytest.fixture()
 def boom():
     registry.register("boom", Boom, overwrite=True)
+    registry.register("nan-orders", NaNOrders, overwrite=True)
     yield
     registry.ESTIMATORS.unregister("boom")
+    registry.ESTIMATORS.unregister("nan-orders")
 
 
 def test_a_failing_run_is_recorded_and_the_study_goes_on(tmp_path, mini_study, boom, capsys):
@@ -136,3 +148,12 @@ def test_two_studies_on_one_store_do_each_run_once(tmp_path, mini_study):
     assert sum(executed) == n  # every run once, none twice
     with ResultsStore(store) as db:
         assert len(db.finished()) == n
+
+
+def test_a_run_whose_record_the_store_cannot_hold_fails_alone(tmp_path, mini_study, boom):
+    path = mini_study("h", extra='[estimators.odd]\ntype = "nan-orders"\n')
+    df = run_study(load_config(path), tmp_path / "s.sqlite", progress=False)
+    assert "arx" in set(df["estimator"]) and len(df.attrs["failed"]) == 1
+    with ResultsStore(tmp_path / "s.sqlite") as db:
+        (odd,) = [r for r in db.runs() if r.spec.name == "odd"]
+    assert odd.failed and "not a finite number" in str(odd.record.error)

@@ -178,9 +178,10 @@ def _tables(
         outputs, inputs = figure_plan.channel_names(read, runs)
         frequency = cond.frequency_error_table(entries, outputs, inputs)
         plants = cond.plant_table(truths)
+    quiet = cond.noise_label(cond.quietest(list(runs["snr_db"])))
     tables = ReportTables(
         best=cond.best_table(med, roles.estimators, tests, baseline=roles.identity),
-        relation=cond.relation_table(med, roles.everyone, tests, flags, home=home),
+        relation=cond.relation_table(med, roles.everyone, tests, flags, noise=quiet, home=home),
         noise=cond.noise_table(med, roles.everyone, tests[0]),
         orders=cond.orders_table(runs, roles.estimators),
         frequency=frequency,
@@ -205,13 +206,14 @@ def _statements(
         for p in protocols
     }
     trained_on = {p: (_first_spec(runs, p).protocol.train, dependent[p]) for p in protocols}
-    out = findings.best_per_condition(tables.best, tests)
+    quiet = cond.noise_label(cond.quietest(list(runs["snr_db"])))
+    out = findings.best_per_condition(tables.best, tests, noise=quiet)
     out += findings.relation_loss(tables.relation, roles.estimators)
     out += findings.relation_cause(tables.relation, roles.estimators, trained_on)
     out += findings.noise_degradation(tables.noise, roles.estimators, roles.criteria)
     if tables.frequency is not None:
-        quiet = tables.frequency[tables.frequency["noise"] == "none"]
-        out += findings.frequency_paths(quiet, roles.estimators)
+        at_quiet = tables.frequency[tables.frequency["noise"] == quiet]
+        out += findings.frequency_paths(at_quiet, roles.estimators)
     out += findings.classical_vs_nonlinear(med, roles.linear, roles.nonlinear, primary)
     if roles.identity:
         out += findings.identity_baseline(med, roles.identity, corr, primary)
@@ -231,12 +233,13 @@ def _main_setup(runs: pd.DataFrame) -> tuple[str, str]:
 
 
 def _featured(
-    comparison: pd.DataFrame, roles: _Roles, plant: str, protocol: str, test: str
+    comparison: pd.DataFrame, roles: _Roles, selection: figure_plan.Selection, test: str
 ) -> list[str]:
-    """The best linear estimator of the main set-up without noise, and every nonlinear one."""
+    """The best linear estimator of the main set-up at its noise level, and every nonlinear one."""
     main = comparison[
-        (comparison["test"] == test) & (comparison["plant"] == plant)
-        & (comparison["protocol"] == protocol) & comparison["snr_db"].isna()
+        (comparison["test"] == test) & (comparison["plant"] == selection.plant)
+        & (comparison["protocol"] == selection.protocol)
+        & cond.same_noise(comparison["snr_db"], selection.snr)
     ]  # fmt: skip
     finite = {}
     for e in roles.linear:
@@ -264,15 +267,15 @@ def _compute(
     plant, protocol = _main_setup(runs)
     selection = figure_plan.Selection(runs, plant, protocol)
     featured = [
-        e
-        for e in _featured(cmp, roles, plant, protocol, tests[0].name)
-        if selection.run(e) is not None
+        e for e in _featured(cmp, roles, selection, tests[0].name) if selection.run(e) is not None
     ]
     report = StudyReport(
         study=study, name=name, results=results, runs=runs, comparison=cmp, shown=shown,
         tables=tables, tests=tests, waves=first.waves, main_plant=plant, main_protocol=protocol,
-        main_excitation=first.excitation, dt=figure_plan.sample_interval(read, runs, selection),
+        main_excitation=first.excitation, main_snr=selection.snr,
+        dt=figure_plan.sample_interval(read, runs, selection),
         featured=tuple(featured), statements=_statements(results, runs, tables, roles),
+        units=figure_plan.output_units(read, runs),
     )  # fmt: skip
     colors = figure_plan.colors(roles.estimators, roles.references)
     report.figures.update(figure_plan.figures_of(report, read, selection, roles.estimators, colors))

@@ -40,7 +40,9 @@ __all__ = [
     "path_columns",
     "path_indices",
     "plant_table",
+    "quietest",
     "relation_table",
+    "same_noise",
 ]
 
 #: The columns that name a training condition.
@@ -63,6 +65,19 @@ FLAG_WORDS = {
 }
 #: A model loses "off its training input relation" when it is this much worse there (dB).
 LOSS_DB = 6.0
+
+
+def quietest(snrs: Sequence[Any]) -> float | None:
+    """The lowest noise of stored SNRs: None (no noise) if a run has none, else the top SNR."""
+    levels = [float(s) for s in snrs if s is not None and not pd.isna(s)]
+    if len(levels) < len(snrs) or not levels:
+        return None
+    return max(levels)
+
+
+def same_noise(snrs: pd.Series, snr: float | None) -> pd.Series:
+    """Which of the stored SNRs ``snrs`` are the level ``snr`` (None: no noise; NaN ≠ NaN aside)."""
+    return snrs.isna() if snr is None else snrs == snr
 
 
 def noise_label(snr: Any) -> str:
@@ -157,7 +172,8 @@ def relation_table(
             row["spread dB"] = _loss(values, None)
             row["flags"] = (flags or {}).get((plant, protocol, noise, est), "")
             rows.append(row)
-    return pd.DataFrame(rows)
+    columns = ["plant", "protocol", "estimator", *tests, "loss dB", "spread dB", "flags"]
+    return pd.DataFrame(rows, columns=columns)  # no runs at this noise level: no rows
 
 
 def _loss(values: Sequence[float], home: int | None) -> float:

@@ -91,13 +91,18 @@ def slug(text: str) -> str:
 
 
 class Selection:
-    """Runs of the report's main set-up: one plant, protocol, excitation, noise level, seed."""
+    """Runs of the report's main set-up: one plant, protocol, excitation, noise level, seed.
+
+    The first run's excitation and seed, and the study's lowest noise
+    (:func:`~sysid.report.conditions.quietest`: none when it has noise-free runs).
+    """
 
     def __init__(self, runs: pd.DataFrame, plant: str, protocol: str) -> None:
         first = runs.iloc[0]
         self.runs = runs
         self.plant, self.protocol = plant, protocol
-        self.base = {k: first[k] for k in ("excitation", "snr_db", "seed")}
+        self.snr = cond.quietest(list(runs["snr_db"]))
+        self.base = {"excitation": first["excitation"], "snr_db": self.snr, "seed": first["seed"]}
 
     def run(self, estimator: str, plant: str | None = None) -> Any:
         """The row of ``estimator``'s run in the main set-up (None: it has none)."""
@@ -134,6 +139,15 @@ def channel_names(read: Read, runs: pd.DataFrame) -> tuple[list[str], list[str]]
     inputs = [str(s) for s in stored.get(art.INPUT_NAMES, np.array(["u1", "u2"]))]
     outputs = [str(s) for s in stored.get(art.OUTPUT_NAMES, np.array(["y1", "y2"]))]
     return outputs, inputs
+
+
+def output_units(read: Read, runs: pd.DataFrame) -> tuple[tuple[str, str], ...]:
+    """``(output, unit)`` as the data run stored them (the unit empty where the data do not say)."""
+    ident = runs[runs["keeps_data"]]
+    stored = read(ident.iloc[0]["config_hash"]) if len(ident) else {}
+    outputs, _ = channel_names(read, runs)
+    units = [str(s) for s in stored.get(art.OUTPUT_UNITS, np.array([""] * len(outputs)))]
+    return tuple(zip(outputs, units, strict=False))
 
 
 def _spec(runs: pd.DataFrame) -> RunSpec:
@@ -210,13 +224,15 @@ def bode_figures(
     palette: dict[str, str],
     truths: dict[str, tuple[np.ndarray, np.ndarray, str]],
 ) -> dict[str, FigureSpec]:
-    """One all-paths Bode figure per (plant, protocol), noise-free training."""
+    """One all-paths Bode figure per (plant, protocol), at the study's lowest noise."""
     from sysid.plot import bode_plot
 
     runs = report.runs
     outputs, inputs = channel_names(read, runs)
     limits = band(runs, report.dt)
-    quiet = runs[runs["snr_db"].isna()] if runs["snr_db"].isna().any() else runs
+    level = cond.quietest(list(runs["snr_db"]))
+    quiet = runs[cond.same_noise(runs["snr_db"], level)]
+    words = "no noise" if level is None else f"{level:g} dB SNR"
     out = {}
     for (plant, protocol), g in quiet.groupby(["plant", "protocol"], sort=False):
         if plant not in truths:
@@ -233,7 +249,7 @@ def bode_figures(
                     models[str(r["estimator"])] = response[1]
         if not models:
             continue
-        title = f"{plant} plant, {protocol} protocol, no noise: models vs the {ref}"
+        title = f"{plant} plant, {protocol} protocol, {words}: models vs the {ref}"
         out[f"bode_{slug(plant)}_{slug(protocol)}"] = FigureSpec(
             functools.partial(
                 bode_plot, freqs, models, true=true, measured=measured, input_names=inputs,

@@ -124,9 +124,9 @@ def relation_cause(
                 out.append(
                     f"On the {plant} plant the loss comes from the relation of the inputs, not "
                     f"from the wave: trained on the same wave ({wave_a}), models lose a median "
-                    f"{med[a]:.1f} dB off their training relation when the inputs are copies of "
-                    f"each other (`{a}`, flagged unidentifiable) and {med[b]:.1f} dB when they "
-                    f"are independent (`{b}`)."
+                    f"{med[a]:.1f} dB off their training relation when one input is a copy of "
+                    f"another, delayed or not (`{a}`, flagged unidentifiable), and {med[b]:.1f} dB "
+                    f"when the inputs are independent (`{b}`)."
                 )
     return out
 

@@ -98,11 +98,16 @@ class StudyReport:
     main_plant, main_protocol, main_excitation : str
         The set-up of the per-wave figures: the first plant with an exact
         reference, the first wave protocol, the first excitation mode.
+    main_snr : float or None
+        Its noise level: None (no noise) when the study has noise-free runs,
+        else its highest SNR.
     featured : tuple of str
         The estimators of the figures: the best linear one there and every
         nonlinear one.
     waves : tuple of str
         The study's waves, in order.
+    units : tuple of (str, str)
+        Each output and its unit, as the data say (empty where they do not).
     """
 
     study: str
@@ -117,11 +122,23 @@ class StudyReport:
     main_plant: str
     main_protocol: str
     main_excitation: str
+    main_snr: float | None
     dt: float
     featured: tuple[str, ...] = ()
+    units: tuple[tuple[str, str], ...] = ()
     statements: list[str] = field(default_factory=list)
     figures: dict[str, FigureSpec] = field(default_factory=dict)
     failures: list[str] = field(default_factory=list)
+
+    @property
+    def unit_text(self) -> str:
+        """``y in m/s^2`` (one unit), ``y1 in V, y2 in m`` (several), or that they are not known."""
+        known = {o: u for o, u in self.units if u}
+        if known and len(set(known.values())) == 1 and len(known) == len(self.units):
+            return f"y in {next(iter(known.values()))}"
+        if known:
+            return ", ".join(f"{o} in {u}" for o, u in known.items())
+        return "y in the outputs' units (the data do not state them)"
 
     @property
     def primary_test(self) -> str:

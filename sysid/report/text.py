@@ -148,8 +148,16 @@ def _plants_and_findings(report: StudyReport) -> list[str]:
     return lines
 
 
+def _quiet(report: StudyReport, what: str = "") -> str:
+    """The noise level the quiet tables show: none, or the study's highest SNR."""
+    if report.main_snr is None:
+        return "Noise-free training." if what else "No noise."
+    return f"Training at {report.main_snr:g} dB SNR, the study's lowest noise."
+
+
 def _condition_tables(report: StudyReport) -> list[str]:
     t = report.tables
+    level, name = cond.noise_label(report.main_snr), report.name
     lines = [
         "## Best estimator per training and test condition",
         "",
@@ -160,8 +168,8 @@ def _condition_tables(report: StudyReport) -> list[str]:
         "",
         "## Off the training input relation",
         "",
-        "No noise. A column per test condition; **loss dB** = the worst test condition minus "
-        "the one in the input relation the model was trained in (for a designed training "
+        f"{_quiet(report)} A column per test condition; **loss dB** = the worst test condition "
+        "minus the one in the input relation the model was trained in (for a designed training "
         "input, which has no relation to the waves: minus its best).",
         "",
         numbers(t.relation),
@@ -181,10 +189,10 @@ def _condition_tables(report: StudyReport) -> list[str]:
             "",
             "Per path, 20·log10(rms|Ĝij − Gij| / rms|Gij|) over the band the waves occupy "
             f"({lo:g}-{hi:g} Hz), against the plant's reference (true or linearised) response; "
-            "0 dB: an error as large as the path itself. Noise-free training; every noise level "
-            f"is in [`{report.name}_frequency_errors.csv`]({report.name}_frequency_errors.csv).",
+            f"0 dB: an error as large as the path itself. {_quiet(report, 'training')} Every noise "
+            f"level is in [`{name}_frequency_errors.csv`]({name}_frequency_errors.csv).",
             "",
-            numbers(t.frequency[t.frequency["noise"] == "none"].drop(columns="noise")),
+            numbers(t.frequency[t.frequency["noise"] == level].drop(columns="noise")),
             "",
         ]
     return lines
@@ -197,9 +205,11 @@ def _orders(report: StudyReport) -> list[str]:
     return [
         "## Orders chosen",
         "",
-        "Chosen on the last quarter of each training set by the validation simulation error "
-        "(the smallest order within 0.5 dB of the best); a state-space model's `order` is its "
-        "state dimension.",
+        "The orders each fitted model ended with. An estimator that searches its orders (ARX's "
+        "automatic orders, `order-search`) chose them on its training data alone, by the "
+        "simulation error on a validation slice at the end of each training set (its own "
+        "rule and settings); the other orders are as configured. A state-space model's "
+        "`order` is its state dimension.",
         "",
         markdown.table(report.tables.orders, index=False),
         "",
@@ -228,7 +238,7 @@ def _section(report: StudyReport, section: Section) -> list[str]:
 def _closing(report: StudyReport, fig_paths: Mapping[str, Path], out: Path) -> list[str]:
     name = report.name
     lines = [
-        "## Per wave and table",
+        "## Per wave and output",
         "",
         f"Test `{report.primary_test}` against the clean outputs, every training condition, "
         f"one-step and simulation side by side: [CSV]({name}_table.csv), "

@@ -99,7 +99,7 @@ def _tables(report: StudyReport, out: Path, sections: Sequence[Section]) -> list
     caption = (
         f"Study '{report.study}': test parts, free-run simulation (sim) and one-step prediction "
         "(1-step). RMSE dB rel = 20 log10(rms(e)/rms(y)); RMSE dB abs = 20 log10(rms(e)), "
-        "y in the outputs' units."
+        f"{report.unit_text}."
     )
     files = [(f"{name}_table", report.shown, caption)]
     files += [(f"{name}_{t.suffix}", t.frame, t.caption) for s in sections for t in s.tables]

@@ -134,8 +134,12 @@ class DesignSpec:
     input: str
     duration: float | None = None
     amplitude: float | None = None
-    band: tuple[float, float] | None = None
-    levels: tuple[float, float] | None = None
+    band: tuple[float, float] | None = field(
+        default=None, metadata={"words": "[low, high] Hz (two numbers)"}
+    )
+    levels: tuple[float, float] | None = field(
+        default=None, metadata={"words": "[low, high] (two fractions of the amplitude)"}
+    )
     level_seconds: float | None = None
     seed: int | None = None
 
@@ -269,12 +273,15 @@ class StudyConfig:
 class _StudyTable:
     name: str | None = None
     seeds: tuple[int, ...] = (0,)
-    n_jobs: int = 1
+    n_jobs: int = field(default=1, metadata={"words": "a non-zero integer (-1: every core)"})
+
+
+_WAVES = "a list of wave names: paper waves, shipped records or [records] of this study"
 
 
 @dataclass(frozen=True)
 class _DataTable:
-    waves: tuple[str, ...] = tuple(PAPER_WAVES)
+    waves: tuple[str, ...] = field(default=tuple(PAPER_WAVES), metadata={"words": _WAVES})
     modes: tuple[str, ...] = ("delayed",)
     snr_db: tuple[float | None, ...] = (None,)
     settings: DatasetConfig = field(default_factory=DatasetConfig, metadata={"flatten": True})

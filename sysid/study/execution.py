@@ -35,7 +35,7 @@ from sysid import __version__, registry
 from sysid import artifacts as art
 from sysid.data import IOData, to_json
 from sysid.estimator import Estimator, score_table
-from sysid.study.codec import Params
+from sysid.study.codec import Params, dumps
 from sysid.study.config import EstimatorSpec
 from sysid.study.datasets import Scored, reference_of, test_sets, training_data
 from sysid.study.plan import RunSpec
@@ -243,6 +243,7 @@ def execute(spec: RunSpec) -> RunResult:
         warnings.simplefilter("always")
         try:
             result = _execute(spec)
+            dumps(result.record)  # what the store cannot hold (a NaN order) fails the run, here
         except Exception as exc:  # a failing run is recorded; the study goes on
             result = RunResult(
                 RunRecord(spec, status="failed", error=f"{type(exc).__name__}: {exc}")

@@ -12,7 +12,9 @@ number, a ``tuple[T, ...]`` field a list of T (returned as a tuple), a
   every key the table has beyond the other fields (a plant's options, an
   estimator's hyperparameters);
 * ``{"flatten": True}`` — a dataclass-typed field whose own fields are keys of
-  this table (``exclude`` in the metadata: those that are not).
+  this table (``exclude`` in the metadata: those that are not);
+* ``{"words": "..."}`` — what a valid value is, in the words an error message
+  uses (``"[low, high] in Hz"``) instead of those of the annotation.
 
 A wrong key or value is a :class:`ConfigError` naming the file, the table, the
 key and what is valid — before anything runs.
@@ -26,7 +28,7 @@ import typing
 from collections.abc import Mapping
 from typing import Any, TypeVar
 
-from sysid.study.codec import Params
+from sysid.study.codec import CodecError, Params
 
 __all__ = ["ConfigError", "read_table", "table_keys", "where"]
 
@@ -84,13 +86,17 @@ def read_table(
     values: dict[str, Any] = dict(fixed or {})
     for f in _fields(cls):
         if f.metadata.get("rest"):
-            values[f.name] = Params({k: table[k] for k in unknown})
+            try:
+                values[f.name] = Params({k: table[k] for k in unknown})
+            except CodecError as exc:
+                raise ConfigError(f"{at} {exc}") from None
         elif f.metadata.get("flatten"):
             sub = hints[f.name]
             own = {k: v for k, v in table.items() if k in set(table_keys(sub))}
             values[f.name] = read_table(sub, own, at)
         elif f.name in table:
-            values[f.name] = convert(table[f.name], hints[f.name], f"{at} {f.name}")
+            words = f.metadata.get("words")
+            values[f.name] = convert(table[f.name], hints[f.name], f"{at} {f.name}", words)
         elif f.default is dataclasses.MISSING and f.default_factory is dataclasses.MISSING:
             raise ConfigError(f"{at} needs {f.name} = ...")
     try:
@@ -142,11 +148,19 @@ def _items(tp: Any) -> Any:
     return None
 
 
-def convert(value: Any, tp: Any, what: str) -> Any:
-    """``value`` checked against the annotation ``tp`` and converted (tuples, floats, None)."""
-    out = _convert(value, tp)
+def convert(value: Any, tp: Any, what: str, words: str | None = None) -> Any:
+    """``value`` checked against the annotation ``tp`` and converted (tuples, floats, None).
+
+    ``words`` says what a valid value is, for the message (default: from ``tp``).
+    """
+    try:
+        out = _convert(value, tp)
+    except CodecError as exc:  # a table of options holding what JSON cannot
+        raise ConfigError(f"{what}: {exc}") from None
     if out is not _BAD:
         return out
+    if words is not None:
+        raise ConfigError(f"{what} must be {words}; got {value!r}")
     item = _items(tp)
     if item is not None and isinstance(value, list):
         bad = next(v for v in value if _convert(v, item) is _BAD)

@@ -151,8 +151,8 @@ def _design(cfg: StudyConfig, d: DesignSpec, at: str) -> None:
         raise ConfigError(f"{at} input = {d.input!r}; valid: {list(INPUTS)}")
     for key in ("duration", "amplitude", "level_seconds"):
         value = getattr(d, key)
-        if value is not None and not value > 0:
-            raise ConfigError(f"{at} {key} must be a number > 0; got {value!r}")
+        if value is not None and not (math.isfinite(value) and value > 0):
+            raise ConfigError(f"{at} {key} must be a finite number > 0; got {value!r}")
     nyquist = 0.5 / cfg.data.dt
     if d.band is not None and not 0.0 <= d.band[0] <= d.band[1] <= nyquist:
         raise ConfigError(
