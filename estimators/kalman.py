@@ -213,6 +213,11 @@ class KalmanTracker(RecursiveARX):
     def _warm_start_rows(self) -> int | str | None:
         return "auto" if self.p0 is None else None
 
+    def _prior_text(self) -> str:
+        p0 = DEFAULT_P0 if self.p0 is None else self.p0
+        shown = f"{p0:g}·I" if isinstance(p0, (int, float)) else "the given matrix"
+        return f"P(0) = {shown}, θ(0) = 0"
+
     def _stacked_covariance(self, n_columns: int, ny: int) -> bool:
         q = _as_matrix("q", self.q, psd=True)
         r = _as_matrix("r", self.r, psd=False)

@@ -6,6 +6,12 @@ prediction-error polynomial models and the subspace state-space model
 its poles are computed (:meth:`LTIModel._poles`); from them follow
 ``poles_``, ``spectral_radius_`` and the warnings every fit and every
 simulation of an unstable model gives (:class:`~sysid.exceptions.UnstableModelWarning`).
+
+A pole within :data:`MARGINAL_TOLERANCE` of the unit circle (|z| ≥ 1 − 1e-6)
+is **marginal**, not stable: an integrator or an undamped mode, whose
+simulation never decays and whose gain there is of order 1/(1 − |z|) — a
+DC gain of 10⁵ and more. The summary says so and the fit warns
+(:class:`~sysid.exceptions.MarginalStabilityWarning`).
 """
 
 from __future__ import annotations
@@ -17,10 +23,13 @@ import numpy as np
 
 from sysid.data import IOData
 from sysid.estimator import Estimator
-from sysid.exceptions import UnstableModelWarning
+from sysid.exceptions import MarginalStabilityWarning, UnstableModelWarning
 from sysid.tags import EstimatorTags
 
-__all__ = ["LTIModel"]
+__all__ = ["MARGINAL_TOLERANCE", "LTIModel"]
+
+#: A pole with 1 - |z| below this is on the unit circle: marginal, not stable.
+MARGINAL_TOLERANCE = 1e-6
 
 
 class LTIModel(Estimator):
@@ -54,15 +63,29 @@ class LTIModel(Estimator):
 
     def _stability_line(self) -> str:
         radius = self.spectral_radius_
-        if radius < 1.0:
+        if radius < 1.0 - MARGINAL_TOLERANCE:
             return f"Stable: largest pole |z| = {radius:.4g}."
+        if radius < 1.0:
+            return (
+                f"MARGINAL: largest pole |z| = {radius:.10g}, within {MARGINAL_TOLERANCE:g} of the "
+                "unit circle; its simulation does not decay."
+            )
         return f"UNSTABLE: largest pole |z| = {radius:.4g}; simulation grows without bound."
 
     def _diagnose(self, experiments: list[IOData]) -> None:
-        """The excitation check, and a warning when the identified model is unstable."""
+        """The excitation check, and a warning when the identified model is unstable or marginal."""
         super()._diagnose(experiments)
         radius = self.spectral_radius_
-        if radius >= 1.0:
+        if 1.0 - MARGINAL_TOLERANCE <= radius < 1.0:
+            warnings.warn(
+                f"{type(self).__name__}: the identified model is marginally stable (largest pole "
+                f"|z| = {radius:.10g}, within {MARGINAL_TOLERANCE:g} of the unit circle): an "
+                "integrator or an undamped mode, whose simulation does not decay. An offset in "
+                "the data (detrend) or a drifting output is a common cause",
+                MarginalStabilityWarning,
+                stacklevel=4,
+            )
+        elif radius >= 1.0:
             warnings.warn(
                 f"{type(self).__name__}: the identified model is unstable (largest pole |z| = "
                 f"{radius:.4g}): its simulation grows without bound; one-step prediction still "

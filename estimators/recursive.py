@@ -45,6 +45,7 @@ from __future__ import annotations
 import dataclasses
 import math
 import sys
+import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
@@ -61,7 +62,7 @@ from sysid import artifacts as art
 from sysid._memory import check_allocation
 from sysid.data import IOData, as_experiments
 from sysid.diagnostics import ljung_box
-from sysid.exceptions import NotFittedError
+from sysid.exceptions import NotFittedError, PriorWarning, RankDeficientWarning
 from sysid.tags import EstimatorTags
 
 if sys.version_info >= (3, 11):
@@ -390,48 +391,67 @@ WARM_CONDITION = 1e10
 COVARIANCE_CONDITION = 1e8
 
 
-def _capped(P: np.ndarray) -> np.ndarray:
+def _capped(P: np.ndarray, keep_null: bool = False) -> np.ndarray:
     """P with its largest eigenvalues capped at ``COVARIANCE_CONDITION`` times the smallest.
 
     The covariance form of the recursion (with process noise) cannot carry a
     covariance whose condition number approaches 1/eps: a warm start on
     ill-conditioned rows is made that well-conditioned by a weak prior in the
-    directions those rows hardly determine. The square-root form needs no cap.
+    directions those rows hardly determine. A minimum-norm warm start's
+    covariance is singular on purpose (zero in the directions no data
+    determine): with ``keep_null`` those zero eigenvalues are kept, and only
+    the others capped. The square-root form needs no cap.
     """
     P = 0.5 * (P + P.T)
     w, v = np.linalg.eigh(P)
-    low = max(float(w[0]), float(w[-1]) * np.finfo(float).eps)
+    null = w <= float(w[-1]) * P.shape[0] * np.finfo(float).eps
+    if not keep_null:
+        null[:] = False
+        w = np.maximum(w, float(w[-1]) * np.finfo(float).eps)
+    if not (~null).any():
+        return P
+    low = float(w[~null].min())
     if w[-1] <= COVARIANCE_CONDITION * low:
         return P
-    capped = (v * np.minimum(np.maximum(w, low), COVARIANCE_CONDITION * low)) @ v.T
+    kept = np.where(null, 0.0, np.minimum(np.maximum(w, low), COVARIANCE_CONDITION * low))
+    capped = (v * kept) @ v.T
     return 0.5 * (capped + capped.T)
 
 
+def _rank(sub: np.ndarray) -> tuple[int, float]:
+    """Numerical rank of the column-scaled rows (ARX's rule) and the condition of that part."""
+    scale = np.linalg.norm(sub, axis=0)
+    scale[scale == 0] = 1.0
+    sv = np.linalg.svd(sub / scale, compute_uv=False)
+    if not sv.size or sv[0] == 0:
+        return 0, np.inf
+    rank = int(np.sum(sv > sv[0] * max(sub.shape) * np.finfo(float).eps))
+    return rank, float(sv[0] / sv[rank - 1])
+
+
 def _warm_rows(phi: np.ndarray, groups: list[Group]) -> int | None:
-    """The fewest rows (doubling from twice the parameters) that determine every group well."""
+    """The fewest rows (doubling from twice the parameters) that determine every group well.
+
+    "Determine" is: the rows reach the rank all of the experiment's rows have
+    (full, or — a model of more parameters than the data hold — the rank of
+    all of them, so the minimum-norm solution is the one every row supports),
+    with a condition number of the determined part below ``WARM_CONDITION``
+    if any number of rows gets there. None when the rows determine nothing.
+    """
     d = max(g.columns.size for g in groups)
+    target = [_rank(phi[:, g.columns])[0] for g in groups]
+    if min(target) == 0:
+        return None
     best = None
     m = 2 * d
     while True:
         m = min(m, phi.shape[0])
-        good = True
-        full = True
-        for g in groups:
-            sub = phi[:m, g.columns]
-            scale = np.linalg.norm(sub, axis=0)
-            if np.any(scale == 0):
-                full = good = False
-                break
-            sv = np.linalg.svd(sub / scale, compute_uv=False)
-            if sv[-1] <= sv[0] * max(sub.shape) * np.finfo(float).eps:
-                full = good = False
-                break
-            if sv[0] / sv[-1] > WARM_CONDITION:
-                good = False
-        if full:
+        found = [_rank(phi[:m, g.columns]) for g in groups]
+        spans = all(r == t for (r, _), t in zip(found, target, strict=True))
+        if spans and best is None:
             best = m
-        if good or m == phi.shape[0]:
-            return best
+        if (spans and all(c <= WARM_CONDITION for _, c in found)) or m == phi.shape[0]:
+            return m if spans else best
         m *= 2
 
 
@@ -522,6 +542,10 @@ class RecursiveARX(PolynomialModel):
         :meth:`_initial_covariance`).
         """
         return None
+
+    def _prior_text(self) -> str:
+        """The prior the recursion starts from without a warm start, in words (for a warning)."""
+        return "θ(0) = 0"
 
     def _prior_scale(self, group: Group) -> np.ndarray:
         """R of a group: a warm start's covariance is ``R ⊗ (ΦᵀΦ)⁻¹``."""
@@ -807,6 +831,17 @@ class RecursiveARX(PolynomialModel):
             if used < first.n_samples:
                 self._consume(first[used:], new_experiment=False)
         else:
+            why = (
+                "no warm start was asked for"
+                if self._warm_start_rows() is None
+                else "the first experiment's rows determine no parameter"
+            )
+            warnings.warn(
+                f"{type(self).__name__}: the recursion starts from the prior {self._prior_text()} "
+                f"({why}); its bias fades only as the data outweigh it",
+                PriorWarning,
+                stacklevel=4,
+            )
             self._consume(first, new_experiment=True)
 
     def _warm_start(self, first: IOData) -> int:
@@ -852,25 +887,53 @@ class RecursiveARX(PolynomialModel):
             sub = phi[:m, cols]
             scale = np.linalg.norm(sub, axis=0)
             scale[scale == 0] = 1.0
-            q, r = np.linalg.qr(sub / scale)
-            if np.any(np.abs(np.diag(r)) <= np.abs(r).max() * m * np.finfo(float).eps):
-                raise ValueError(
-                    f"{type(self).__name__}: warm_start = {rows}: the first {m} regressor rows "
-                    "do not determine the parameters (rank-deficient); use more samples"
-                )
-            theta[np.ix_(cols, np.asarray(outs))] = (
-                scipy.linalg.solve_triangular(r, q.T @ Y[:m, outs]) / scale[:, None]
-            )
-            root = scipy.linalg.solve_triangular(r, np.eye(cols.size)) / scale[:, None]  # R⁻¹
+            deficient = _rank(sub)[0] < cols.size
+            if deficient:
+                solved, root = self._minimum_norm_start(sub / scale, Y[:m, outs], m)
+            else:
+                q, r = np.linalg.qr(sub / scale)
+                solved = scipy.linalg.solve_triangular(r, q.T @ Y[:m, outs])
+                root = scipy.linalg.solve_triangular(r, np.eye(cols.size))  # R⁻¹
+            theta[np.ix_(cols, np.asarray(outs))] = solved / scale[:, None]
+            root = root / scale[:, None]
             noise = np.atleast_2d(np.asarray(self._prior_scale(group), dtype=float))
             if self._sqrt_form(group):
                 factors.append(np.sqrt(noise[0, 0]) * root)
             else:
-                factors.append(_capped(np.kron(noise, root @ root.T)))
+                factors.append(_capped(np.kron(noise, root @ root.T), keep_null=deficient))
         self._set_theta(struct, theta)
         self._set_factors(factors)
         self.n_updates_ = m
         return k0 + m
+
+    def _minimum_norm_start(
+        self, scaled: np.ndarray, Y: np.ndarray, m: int
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """θ and the factor S (P = S Sᵀ) of a rank-deficient warm start, in scaled columns.
+
+        θ is the minimum-norm least-squares solution, as ARX's (the SVD, the
+        same tolerance), and ``P = (ΦᵀΦ)⁺`` — zero in the directions the rows
+        do not determine, so the recursion never moves θ there: with λ = 1 it
+        ends at ARX's minimum-norm estimate, with no prior to bias it. Warns,
+        naming the rank, like ARX.
+        """
+        u, sv, vt = np.linalg.svd(scaled, full_matrices=False)
+        rank = int(np.sum(sv > sv[0] * max(scaled.shape) * np.finfo(float).eps))
+        inv = np.zeros_like(sv)
+        inv[:rank] = 1.0 / sv[:rank]
+        solved = vt.T @ (inv[:, None] * (u.T @ Y))
+        d = scaled.shape[1]
+        root = np.zeros((d, d))
+        root[:, : sv.size] = vt.T * inv  # columns beyond the rank are zero: P = V Σ⁺² Vᵀ
+        warnings.warn(
+            f"{type(self).__name__}: the regressor is rank-deficient (numerical rank {rank} of "
+            f"{d} columns in the first {m} rows): the warm start is the minimum-norm "
+            "least-squares solution, as ARX's, and the parameters the data do not determine "
+            "stay at zero",
+            RankDeficientWarning,
+            stacklevel=4,
+        )
+        return solved, root
 
     def partial_fit(self, data: IOData | Sequence[IOData], new_experiment: bool = False) -> Self:
         """Continue the recursion with more data; return self.

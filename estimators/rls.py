@@ -116,6 +116,10 @@ class RLS(RecursiveARX):
         """A warm start's covariance is ``(ΦᵀΦ)⁻¹``: RLS's P is the inverse information."""
         return np.array([[1.0]])
 
+    def _prior_text(self) -> str:
+        delta = DEFAULT_DELTA if self.delta is None else float(self.delta)
+        return f"P(0) = I/δ with δ = {delta:g}, θ(0) = 0"
+
     def _initial_covariance(self, group: Group) -> np.ndarray:
         delta = DEFAULT_DELTA if self.delta is None else float(self.delta)
         return np.eye(group.size) / delta

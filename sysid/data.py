@@ -16,10 +16,13 @@ import json
 import math
 from collections.abc import Mapping, Sequence
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import ArrayLike
+
+if TYPE_CHECKING:  # pragma: no cover
+    from sysid.trend import Trend
 
 __all__ = ["IOData", "as_experiments"]
 
@@ -357,21 +360,30 @@ class IOData:
             output_names=[self.output_names[i] for i in iy],
         )
 
-    def detrend(self, kind: str = "constant") -> IOData:
+    def detrend(
+        self, kind: str = "constant", *, return_trend: bool = False, trend: Trend | None = None
+    ) -> Any:
         """Remove the mean (``"constant"``) or a least-squares line (``"linear"``) per channel.
 
-        The removed trend is not kept: identification works on deviations from
-        the operating point, as MATLAB's ``detrend`` does.
+        Identification works on deviations from the operating point, as with
+        MATLAB's ``detrend``. ``return_trend=True`` returns ``(data, trend)``:
+        the :class:`~sysid.trend.Trend` removed, to remove from validation data
+        (``other.detrend(trend=trend)`` — the estimation data's offsets, not the
+        other data's own) and to put back on predictions (``trend.retrend``).
         """
+        from sysid.trend import Trend
+
+        if trend is not None:
+            if not isinstance(trend, Trend):
+                raise TypeError(f"detrend(trend=...) takes a Trend; got {type(trend).__name__}")
+            out = trend.remove(self)
+            return (out, trend) if return_trend else out
         if kind not in ("constant", "linear"):
             raise ValueError(f"detrend(kind={kind!r}): kind must be 'constant' or 'linear'")
         meta = self.meta
         meta["detrend"] = kind
-        return self.replace(
-            u=_detrend(self.u, kind),
-            y=_detrend(self.y, kind),
-            meta=meta,
-        )
+        out = self.replace(u=_detrend(self.u, kind), y=_detrend(self.y, kind), meta=meta)
+        return (out, Trend.of(self, kind)) if return_trend else out
 
     # ------------------------------------------------------------------- files
     def save(self, path: str | Path, format: str | None = None) -> Path:

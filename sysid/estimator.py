@@ -45,6 +45,7 @@ from sysid.data import IOData, as_experiments
 from sysid.exceptions import IdentifiabilityWarning, NotFittedError, UnstableModelWarning
 from sysid.excitation import ExcitationReport, excitation
 from sysid.tags import EstimatorTags
+from sysid.trend import level_warnings
 
 if TYPE_CHECKING:
     import pandas as pd
@@ -254,6 +255,7 @@ class Estimator:
             )
         experiments = as_experiments(data)
         self._validate_params()
+        level_warnings(experiments, type(self).__name__)
         first = experiments[0]
         self._fit(experiments)
         self.n_inputs_ = first.n_inputs

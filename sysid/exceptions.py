@@ -48,6 +48,14 @@ class RankDeficientWarning(IllConditionedWarning):
     """
 
 
+class OffsetWarning(UserWarning):
+    """A channel's mean is large against its variation: detrend, or estimate an offset."""
+
+
+class SaturationWarning(UserWarning):
+    """An output sits at a constant bound for several samples: a saturated sensor or actuator."""
+
+
 class RecordWarning(UserWarning):
     """A record file was read, but something in it was ignored or overridden (NPTS, dt, units)."""
 
@@ -62,8 +70,20 @@ class IdentifiabilityWarning(UserWarning):
     """
 
 
+class PriorWarning(UserWarning):
+    """An estimate starts from a prior (a recursion's P(0), θ(0)), which biases it; it is named."""
+
+
 class UnstableModelWarning(RuntimeWarning):
     """The identified model is unstable (a pole on or outside the unit circle) or diverged."""
+
+
+class MarginalStabilityWarning(UnstableModelWarning):
+    """The identified model has a pole on the unit circle, within a stated tolerance of |z| = 1.
+
+    Its simulation does not decay (an integrator, an undamped mode): stable in
+    name only, and a gain of order 1/(1 - |z|) at that frequency.
+    """
 
 
 class ConvergenceWarning(RuntimeWarning):

@@ -18,7 +18,9 @@ from estimators.regressor import ARXStructure, structure_size
 from sysid import IOData
 from sysid.exceptions import (
     IdentifiabilityWarning,
+    MarginalStabilityWarning,
     OrderLimitError,
+    PriorWarning,
     RankDeficientRegressorError,
     RankDeficientWarning,
     UnstableModelWarning,
@@ -183,3 +185,57 @@ def test_recursive_estimators_refuse_what_the_data_or_memory_cannot_hold():
     with pytest.raises(OrderLimitError, match=r"needs [\d.]+ (TiB|PiB); this machine has"):
         RLS(na=10**6, nb=10**6).partial_fit(big)
     assert time.perf_counter() - t0 < 2.0  # refused before anything was allocated
+
+
+@pytest.mark.parametrize("order", [10, 12])
+def test_recursive_estimators_equal_arx_at_rank_deficient_orders(designed, order):
+    """Noise-free dual-table data at orders past the plant's: the regressor is rank-deficient.
+
+    The warm start is then ARX's minimum-norm solution (named in a warning), and the
+    recursion with λ = 1 ends where ARX ends — not at a prior's biased estimate.
+    """
+    fit, val = designed
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        arx = ARX(na=order, nb=order, nk=1).fit(fit)
+        rls = RLS(na=order, nb=order, nk=1).fit(fit)
+        kf = KalmanTracker(na=order, nb=order, nk=1, q=1e-10, r=1e-6).fit(fit)
+    said = [str(w.message) for w in caught if issubclass(w.category, RankDeficientWarning)]
+    assert any(s.startswith("RLS: the regressor is rank-deficient") for s in said)
+    assert any("minimum-norm least-squares solution, as ARX's" in s for s in said)
+    assert not [w for w in caught if issubclass(w.category, PriorWarning)]
+    arx_db = float(np.median(arx.score(val)["rmse_db"]))
+    for est in (rls, kf):
+        db = float(np.median(est.score(val)["rmse_db"]))
+        assert abs(db - arx_db) < 10 or (db < -120 and arx_db < -120), (type(est), db, arx_db)
+    assert arx_db < -150
+
+
+def test_a_prior_is_named_whenever_one_is_used(noisy_data):
+    with pytest.warns(PriorWarning, match=r"RLS: the recursion starts from the prior P\(0\) = I/δ "
+                      r"with δ = 0.001, θ\(0\) = 0 \(no warm start was asked for\)"):  # fmt: skip
+        RLS(na=2, nb=2, nk=1, delta=1e-3).fit(noisy_data)
+    with pytest.warns(PriorWarning, match=r"KalmanTracker: .* P\(0\) = 10·I, θ\(0\) = 0"):
+        KalmanTracker(na=2, nb=2, nk=1, p0=10.0).fit(noisy_data)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", PriorWarning)
+        RLS(na=2, nb=2, nk=1).fit(noisy_data)  # the warm start: no prior, no warning
+
+
+def test_a_pole_on_the_unit_circle_is_marginal_not_stable():
+    """ARX on a noise-free integrator-like system: a pole at |z| = 1 - 1e-8 is not "Stable"."""
+    rng = np.random.default_rng(2)
+    u = rng.standard_normal((3000, 1))
+    y = np.zeros((3000, 1))
+    for k in range(1, 3000):
+        y[k] = (1 - 1e-8) * y[k - 1] + 0.1 * u[k - 1]
+    data = IOData(u=u, y=y, dt=0.01)
+    with pytest.warns(MarginalStabilityWarning, match=r"marginally stable \(largest pole \|z\| = "):
+        model = ARX(na=1, nb=1, nk=1).fit(data)
+    assert model.spectral_radius_ == pytest.approx(1 - 1e-8, abs=1e-10)
+    assert "MARGINAL: largest pole |z| = 0.99999999" in model.summary()
+    assert "Stable:" not in model.summary()
+    stable = IOData(u=u, y=0.5 * u, dt=0.01)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", MarginalStabilityWarning)
+        ARX(na=1, nb=1, nk=0).fit(stable)  # |z| ≈ 0: nothing marginal about it

@@ -51,6 +51,7 @@ CONDITION = ["plant", "protocol", "snr_db"]
 FLAGS = {
     "IdentifiabilityWarning": "I",
     "UnstableModelWarning": "U",
+    "MarginalStabilityWarning": "M",
     "RankDeficientWarning": "R",
     "ConvergenceWarning": "C",
     "IllConditionedWarning": "K",
@@ -59,6 +60,7 @@ FLAGS = {
 FLAG_WORDS = {
     "I": "inputs cannot separate the paths (identifiability)",
     "U": "unstable model",
+    "M": "marginally stable model (a pole within 1e-6 of the unit circle)",
     "R": "rank-deficient estimate",
     "C": "optimiser did not converge",
     "K": "ill-conditioned regressor",
