@@ -4,8 +4,9 @@ The most general of the common structures (Box and Jenkins 1970; Ljung,
 *System Identification*, 2nd ed., Eq. 4.31; MATLAB ``bj``): the plant G and
 the noise H have their own denominators, so neither biases the other. With
 ``C = D = 1`` it is OE. Each output has its own model (multi-input), fitted
-by the engine of :mod:`estimators.pem`: IV4 for B/F, Hannan and Rissanen
-for C/D as the start.
+by the engine of :mod:`estimators.pem`, started from its plant part fitted
+as OE (itself from least-squares, IV4 and N4SID starts), with C = D = 1 and
+with Hannan and Rissanen's C/D from that fit's residuals.
 """
 
 from __future__ import annotations
@@ -15,7 +16,7 @@ from typing import Any
 import numpy as np
 
 from estimators.pem import PolynomialOrders
-from estimators.pem_init import bj_start
+from estimators.pem_init import bj_starts, oe_starts
 from estimators.pem_model import PEMData, PredictionErrorModel, output_orders
 
 __all__ = ["BJ"]
@@ -32,6 +33,8 @@ class BJ(PredictionErrorModel):
         Orders of each output's noise polynomials C_i and D_i.
     tol, max_iter :
         Stopping rule of the minimisation (:class:`~estimators.OE`).
+    initial_condition : {"estimate", "zero"}
+        How the unknown past enters the criterion (:class:`~estimators.OE`).
 
     Attributes
     ----------
@@ -50,6 +53,7 @@ class BJ(PredictionErrorModel):
         nk: Any = 1,
         tol: float = 1e-8,
         max_iter: int = 200,
+        initial_condition: str = "estimate",
     ) -> None:
         self.nb = nb
         self.nc = nc
@@ -58,6 +62,7 @@ class BJ(PredictionErrorModel):
         self.nk = nk
         self.tol = tol
         self.max_iter = max_iter
+        self.initial_condition = initial_condition
 
     @classmethod
     def _conformance_params(cls) -> list[dict[str, Any]]:
@@ -66,5 +71,9 @@ class BJ(PredictionErrorModel):
     def _output_orders(self, ny: int, nu: int) -> list[PolynomialOrders]:
         return output_orders(ny, nu, nb=self.nb, nc=self.nc, nd=self.nd, nf=self.nf, nk=self.nk)
 
-    def _start(self, orders: PolynomialOrders, data: PEMData) -> np.ndarray:
-        return bj_start(orders, data)
+    def _starts(self, orders: PolynomialOrders, data: PEMData) -> list[tuple[str, np.ndarray]]:
+        plant = PolynomialOrders(0, orders.nb, 0, 0, orders.nf, orders.nk)
+        tried = self._minimise_from_starts(plant, oe_starts(plant, data), data)
+        best = min(tried, key=lambda f: f.loss if np.isfinite(f.loss) else np.inf)
+        p = plant.unpack(best.theta)
+        return bj_starts(orders, data, (p.F, p.B))

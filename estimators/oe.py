@@ -8,7 +8,7 @@ stays consistent when the output noise is coloured, where equation-error
 ARX is biased (the noise only has to be uncorrelated with the inputs).
 Each output of a multi-input system has its own model, and each input its
 own denominator ``F_j`` (MATLAB's convention). Fitted by the prediction-error
-engine of :mod:`estimators.pem`, started from IV4.
+engine of :mod:`estimators.pem`, from least-squares, IV4 and N4SID starts.
 
 Example
 -------
@@ -25,7 +25,7 @@ from typing import Any
 import numpy as np
 
 from estimators.pem import PolynomialOrders
-from estimators.pem_init import oe_start
+from estimators.pem_init import oe_starts
 from estimators.pem_model import PEMData, PredictionErrorModel, output_orders
 
 __all__ = ["OE"]
@@ -46,7 +46,12 @@ class OE(PredictionErrorModel):
         Stop when the Gauss-Newton step would improve the loss by less than
         this fraction.
     max_iter : int
-        Largest number of Levenberg-Marquardt iterations per output.
+        Largest number of Levenberg-Marquardt iterations per output and start.
+    initial_condition : {"estimate", "zero"}
+        How the unknown past enters the criterion (MATLAB's
+        ``InitialCondition``, :mod:`estimators.pem`): ``"estimate"``, the
+        default, estimates it by least squares and is unbiased on records
+        that do not start at rest; ``"zero"`` assumes rest.
 
     Attributes
     ----------
@@ -58,13 +63,20 @@ class OE(PredictionErrorModel):
     order_params = ("nb", "nf", "nk")
 
     def __init__(
-        self, nb: Any = 2, nf: Any = 2, nk: Any = 1, tol: float = 1e-8, max_iter: int = 200
+        self,
+        nb: Any = 2,
+        nf: Any = 2,
+        nk: Any = 1,
+        tol: float = 1e-8,
+        max_iter: int = 200,
+        initial_condition: str = "estimate",
     ) -> None:
         self.nb = nb
         self.nf = nf
         self.nk = nk
         self.tol = tol
         self.max_iter = max_iter
+        self.initial_condition = initial_condition
 
     @classmethod
     def _conformance_params(cls) -> list[dict[str, Any]]:
@@ -73,5 +85,5 @@ class OE(PredictionErrorModel):
     def _output_orders(self, ny: int, nu: int) -> list[PolynomialOrders]:
         return output_orders(ny, nu, nb=self.nb, nf=self.nf, nk=self.nk)
 
-    def _start(self, orders: PolynomialOrders, data: PEMData) -> np.ndarray:
-        return oe_start(orders, data)
+    def _starts(self, orders: PolynomialOrders, data: PEMData) -> list[tuple[str, np.ndarray]]:
+        return oe_starts(orders, data)

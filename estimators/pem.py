@@ -11,33 +11,61 @@ polynomial form (Ljung, *System Identification*, 2nd ed., Eq. 4.33; MATLAB's
 with ``B_j(q) = q^{-nk_j}(b_{j,0} + b_{j,1} q^{-1} + … )`` and monic A, C,
 D, F_j. OE is ``A = C = D = 1``, ARMAX ``D = F_j = 1``, Box-Jenkins ``A = 1``.
 
-**Criterion.** The parameters minimise the sum of squared one-step
-prediction errors ``V(θ) = ½ Σ e(t)²`` over the samples after the initial
-window ``t ≥ k0`` (several experiments: summed over all). Multiplied out, the
-model is the ARMAX form ``Ā y = Σ B̄_j u_j + C̄ e`` with ``Ā = A D ΠF``,
-``B̄_j = D B_j Π_{l≠j} F_l`` and ``C̄ = C ΠF``, so
+**Prediction errors, path by path.** Each input's path is simulated with its
+own filter, ``s_j = (B_j / F_j) u_j``, and
 
 .. math::
 
-    e(t) = \\frac{1}{\\bar C(q)}\\Big[\\bar A(q) y(t) - \\sum_j \\bar B_j(q) u_j(t)\\Big],
-    \\qquad e(t) = 0 \\text{ for } t < k_0,
+    e(t) = \\frac{D(q)}{C(q)}\\Big[A(q) y(t) - \\sum_j s_j(t)\\Big] + \\psi(t),
 
-``k0`` being the largest degree of Ā, B̄_j and C̄: the bracket only ever
-reads measured data, and the predictor starts from the measured window
-exactly as MATLAB ``compare`` and the toolkit's ARX do (for OE: the
-simulated output equals the measured one in the window).
+never through the multiplied-out denominator ``Π_j F_j``: when two inputs
+share their modes (``F_1 ≈ F_2``, the dual table's case) that product has
+double roots near the unit circle, and a criterion built on it turns the
+noise of the first samples into a long transient that biases the estimate.
 
-**Solver.** Levenberg-Marquardt on column-scaled analytic Jacobians: each
-derivative ``∂e/∂θ`` is a lagged, FIR-filtered data signal passed through
-``1/C̄`` — the "filtered regressors" of Ljung Sec. 10.3. F, C and D are kept
-stable: a step that puts a root on or outside the unit circle has the root
-reflected inside (``r → 1/r̄``), as MATLAB does. It stops when the
-Gauss-Newton step would improve V by less than ``tol`` (relative), or the
-last step did, and says which.
+**Initial conditions** (MATLAB's ``InitialCondition``). The data before the
+record are unknown. Whatever they were, their effect on ``e`` is a free
+response ``ψ = (1 / (C Π_j F_j)) ω`` with ``ω`` nonzero only on the first
+:attr:`PolynomialOrders.n_initial` samples (the order of the model's
+difference equation); ``1/(C Π F_j)`` is applied as a cascade of the
+separate filters, never as one product polynomial.
 
-**Statistics.** At the minimum, ``σ² = 2V / (N - p)`` and the asymptotic
-covariance ``σ² (JᵀJ)⁻¹`` (Ljung Eq. 9.18) give standard errors and
-confidence intervals; AIC, BIC and FPE follow from the loss.
+* ``"estimate"`` (the default): ``ω`` is estimated by least squares for each
+  experiment at every θ, and the criterion is the one that is left
+  (variable projection, Golub and Pereyra 1973; the Jacobian is Kaufman's
+  projected one). Unbiased on data that do not start at rest, as recorded
+  earthquake tests do not.
+* ``"zero"``: ``ω = 0``, the system at rest before the record (right for
+  data that start at rest, biased otherwise).
+
+MATLAB's third choice, backcasting, estimates the same initial conditions
+by a backward filter pass; the least-squares estimate here is exact for the
+criterion instead.
+
+**Criterion.** The parameters minimise ``V(θ) = ½ Σ e(t)²`` over every
+sample of every experiment.
+
+**Solver.** Damped Gauss-Newton on column-scaled analytic Jacobians: the
+full Gauss-Newton step when it lowers V by at least a quarter of what it
+promises, else a Levenberg-Marquardt step (Nielsen's damping). Each
+derivative ``∂e/∂θ`` is a lagged data signal through one path's filters —
+the "filtered regressors" of Ljung Sec. 10.3:
+
+* ``∂e/∂a_l = (D/C) y(t-l)``, ``∂e/∂b_{jl} = -(D/(C F_j)) u_j(t-l)``,
+* ``∂e/∂f_{jl} = (D/(C F_j)) s_j(t-l) - (1/F_j) ψ(t-l)``,
+* ``∂e/∂c_l = -(1/C) e(t-l)``, ``∂e/∂d_l = (1/C) v(t-l)`` with
+  ``v = A y - Σ s_j``;
+
+with ``"estimate"`` each column is projected off the free responses. F, C
+and D are kept stable: a step that puts a root on or outside the unit
+circle has the root reflected inside (``r → 1/r̄``), as MATLAB does. It
+stops when the Gauss-Newton step would improve V by less than ``tol``
+(relative), or the last step did, and says which.
+
+**Statistics.** At the minimum, ``σ² = 2V / (N - p - n_ω)`` (``n_ω`` the
+initial conditions estimated) and the asymptotic covariance ``σ² (JᵀJ)⁻¹``
+(Ljung Eq. 9.18) give standard errors and confidence intervals; AIC, BIC
+and FPE follow from the loss.
 """
 
 from __future__ import annotations
@@ -45,29 +73,33 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
-from functools import reduce
+from typing import Literal, get_args
 
 import numpy as np
+import scipy.linalg
 import scipy.signal
 import scipy.stats
 
 __all__ = [
     "Fit",
+    "InitialCondition",
     "PolynomialOrders",
     "Polynomials",
-    "expanded",
     "jacobian",
     "minimise",
     "prediction_errors",
     "reflect_unstable_roots",
 ]
 
+#: How the initial conditions enter the criterion (module docstring).
+InitialCondition = Literal["estimate", "zero"]
+INITIAL_CONDITIONS: tuple[str, ...] = get_args(InitialCondition)
+
 #: Roots on or outside the unit circle are reflected to 1/r̄, pulled in to at most this radius.
 REFLECT_RADIUS = 0.999
 
-
-def _prod(polys: Sequence[np.ndarray]) -> np.ndarray:
-    return reduce(np.convolve, polys, np.ones(1))
+#: Prediction errors below this fraction of the outputs (RMS, -240 dB) are round-off: exact fit.
+ROUND_OFF = 1e-12
 
 
 def reflect_unstable_roots(poly: np.ndarray) -> np.ndarray:
@@ -79,7 +111,7 @@ def reflect_unstable_roots(poly: np.ndarray) -> np.ndarray:
     applies to keep the predictor stable.
     """
     poly = np.asarray(poly, dtype=float)
-    if poly.size <= 1:
+    if poly.size <= 1 or _schur_stable(poly):
         return poly.copy()
     roots = np.roots(poly)
     bad = np.abs(roots) >= 1.0
@@ -92,6 +124,23 @@ def reflect_unstable_roots(poly: np.ndarray) -> np.ndarray:
     return np.real(np.poly(roots))
 
 
+def _schur_stable(poly: np.ndarray) -> bool:
+    """True when the Schur-Cohn step-down proves every root of the monic poly inside |z| < 1.
+
+    The reflection coefficients of ``poly`` (Levinson's recursion run
+    backwards) all lie in (-1, 1) exactly when it is stable; far cheaper
+    than its roots. A False (or a doubt from round-off) sends the caller to
+    the roots.
+    """
+    a = poly / poly[0]
+    for m in range(a.size - 1, 0, -1):
+        k = a[m]
+        if not abs(k) < 1.0 - 1e-12:
+            return False
+        a = (a[:m] - k * a[m:0:-1]) / (1.0 - k * k)
+    return True
+
+
 @dataclass(frozen=True)
 class Polynomials:
     """One output's polynomials as coefficients of q⁰, q⁻¹, … (``B[j]`` leads with nk zeros)."""
@@ -101,17 +150,6 @@ class Polynomials:
     C: np.ndarray
     D: np.ndarray
     F: tuple[np.ndarray, ...]
-
-
-def expanded(p: Polynomials) -> tuple[np.ndarray, list[np.ndarray], np.ndarray]:
-    """``(Ā, [B̄_j], C̄)`` of the multiplied-out ARMAX form (module docstring)."""
-    P = _prod(p.F)
-    Abar = _prod([p.A, p.D, P])
-    Bbar = [
-        _prod([p.D, p.B[j], *[p.F[k] for k in range(len(p.F)) if k != j]]) for j in range(len(p.B))
-    ]
-    Cbar = np.convolve(p.C, P)
-    return Abar, Bbar, Cbar
 
 
 @dataclass(frozen=True)
@@ -141,8 +179,14 @@ class PolynomialOrders:
         return self.na + sum(self.nb) + self.nc + self.nd + sum(self.nf)
 
     @property
-    def k0(self) -> int:
-        """Largest degree of Ā, B̄_j and C̄: the first sample with a prediction error."""
+    def n_initial(self) -> int:
+        """Initial conditions of one experiment: the order of the whole difference equation.
+
+        The degree of ``C D A Π F_j`` and of each ``D B_j Π_{l≠j} F_l`` (the
+        model's one difference equation), the length of ``ω`` (module
+        docstring); also the number of samples a prediction needs to settle
+        the model's state.
+        """
         sf = sum(self.nf)
         degs = [self.na + self.nd + sf, self.nc + sf]
         for j in range(self.n_inputs):
@@ -225,106 +269,207 @@ class PolynomialOrders:
         return theta
 
 
-def _fir(poly: np.ndarray, x: np.ndarray) -> np.ndarray:
-    """``poly(q) x`` from rest, same length as x."""
-    return np.convolve(x, poly)[: x.size]
+def _lag(x: np.ndarray, lag: int) -> np.ndarray:
+    """``x(t - lag)`` with zeros before the record."""
+    if lag == 0:
+        return x
+    out = np.zeros_like(x)
+    out[lag:] = x[: x.size - lag]
+    return out
+
+
+def _filter(b: np.ndarray, a: np.ndarray, x: np.ndarray) -> np.ndarray:
+    """``(b(q) / a(q)) x`` from rest (a monic); trivial filters cost nothing."""
+    if a.size == 1:
+        if b.size == 1:
+            return x if b[0] == 1.0 else b[0] * x
+        return np.convolve(x, b)[: x.size]
+    return scipy.signal.lfilter(b, a, x)
+
+
+_ONE = np.ones(1)
+
+
+def _through_paths(x: np.ndarray, C: np.ndarray, F: Sequence[np.ndarray]) -> np.ndarray:
+    """``x / (C Π_j F_j)`` as a cascade of the separate filters (never one product polynomial)."""
+    out = _filter(_ONE, C, x)
+    for Fj in F:
+        out = _filter(_ONE, Fj, out)
+    return out
+
+
+@dataclass(frozen=True)
+class _Errors:
+    """One experiment's prediction errors at θ and the signals the Jacobian reads."""
+
+    e: np.ndarray
+    paths: tuple[np.ndarray, ...]  # s_j = (B_j / F_j) u_j from rest
+    v: np.ndarray  # A y - Σ s_j
+    free: np.ndarray  # ψ, the estimated free response (zeros with "zero")
+    basis: np.ndarray | None  # orthonormal basis of the free responses (None with "zero")
+    rows: int  # the free responses are zero to round-off after this many samples
 
 
 def _errors_one(
-    orders: PolynomialOrders, p: Polynomials, y: np.ndarray, u: np.ndarray, k0: int
-) -> tuple[np.ndarray, np.ndarray, list[np.ndarray], np.ndarray]:
-    Abar, Bbar, Cbar = expanded(p)
-    r = _fir(Abar, y)
-    for j in range(orders.n_inputs):
-        if orders.nb[j]:
-            r -= _fir(Bbar[j], u[:, j])
-    e = scipy.signal.lfilter([1.0], Cbar, r[k0:])
-    return e, Abar, Bbar, Cbar
+    orders: PolynomialOrders, p: Polynomials, y: np.ndarray, u: np.ndarray,
+    initial: InitialCondition,
+) -> _Errors:  # fmt: skip
+    n = y.size
+    paths = tuple(
+        _filter(p.B[j], p.F[j], u[:, j]) if orders.nb[j] else np.zeros(n)
+        for j in range(orders.n_inputs)
+    )
+    v = _filter(p.A, _ONE, y) - sum(paths, np.zeros(n))
+    e0 = _filter(p.D, p.C, v)
+    m = min(orders.n_initial, n)
+    if initial == "zero" or m == 0:
+        return _Errors(e0, paths, v, np.zeros(n), None, 0)
+    impulse = np.zeros(n)
+    impulse[0] = 1.0
+    h = _through_paths(impulse, p.C, p.F)
+    rows = _support(h, m)
+    free_basis = np.zeros((rows, m), order="F")
+    for k in range(m):
+        free_basis[k:, k] = h[: rows - k]
+    basis = _orthonormal(free_basis)
+    free = np.zeros(n)
+    free[:rows] = -(basis @ (basis.T @ e0[:rows]))
+    return _Errors(e0 + free, paths, v, free, basis, rows)
+
+
+def _support(h: np.ndarray, m: int) -> int:
+    """Samples after which every lag < m of the impulse response h is zero to round-off.
+
+    The energy of h after sample ``T - m`` is below ``1e-32`` of its total:
+    the free responses are exact to double precision on the first T
+    samples and negligible after (a stable model's response decays).
+    """
+    energy = h * h
+    if not np.all(np.isfinite(energy)):
+        return h.size
+    tail = np.cumsum(energy[::-1])[::-1]  # tail[t] = Σ_{s ≥ t} h(s)²
+    after = np.flatnonzero(tail <= 1e-32 * tail[0])
+    return int(min(h.size, (after[0] if after.size else h.size) + m))
+
+
+def _orthonormal(X: np.ndarray) -> np.ndarray:
+    """An orthonormal basis of the column space of X.
+
+    Cholesky QR twice (accurate to round-off while X's condition number is
+    below about 1e7, and a few times faster than Householder QR on these
+    tall matrices); column-pivoted QR, which drops round-off columns, when
+    the first pass shows X worse conditioned.
+    """
+    norms = np.sqrt(np.einsum("ij,ij->j", X, X))
+    if not np.all(norms > 0):
+        X = X[:, norms > 0]
+        norms = norms[norms > 0]
+    if X.shape[1] == 0:
+        return X
+    X = X / norms
+    try:
+        Q = X @ np.linalg.inv(np.linalg.cholesky(X.T @ X)).T
+        gram = Q.T @ Q
+        if np.abs(gram - np.eye(gram.shape[0])).max() < 0.1:
+            return Q @ np.linalg.inv(np.linalg.cholesky(gram)).T
+    except np.linalg.LinAlgError:
+        pass
+    Q, R, _ = scipy.linalg.qr(X, mode="economic", pivoting=True, check_finite=False)
+    d = np.abs(np.diag(R))
+    rank = int(np.sum(d > d[0] * max(X.shape) * np.finfo(float).eps))
+    return Q[:, :rank]
 
 
 def prediction_errors(
     orders: PolynomialOrders, theta: np.ndarray, data: Sequence[tuple[np.ndarray, np.ndarray]],
-    k0: int,
+    initial: InitialCondition = "estimate",
 ) -> np.ndarray:  # fmt: skip
-    """The one-step prediction errors e(t), t ≥ k0, of every experiment ``(y, u)``, stacked."""
-    p = orders.unpack(np.asarray(theta, dtype=float))
-    return np.concatenate([_errors_one(orders, p, y, u, k0)[0] for y, u in data])
+    """The one-step prediction errors e(t) of every experiment ``(y, u)``, stacked."""
+    _check_initial(initial)
+    return _stacked_errors(_evaluate(orders, np.asarray(theta, dtype=float), data, initial))
+
+
+def _check_initial(initial: object) -> None:
+    if initial not in INITIAL_CONDITIONS:
+        raise ValueError(
+            f"initial_condition must be one of {', '.join(map(repr, INITIAL_CONDITIONS))}; "
+            f"got {initial!r}"
+        )
 
 
 def _jacobian_one(
-    orders: PolynomialOrders, p: Polynomials, y: np.ndarray, u: np.ndarray, k0: int,
-    e: np.ndarray, Cbar: np.ndarray,
-) -> np.ndarray:  # fmt: skip
-    """∂e/∂θ for t ≥ k0 (rows) of one experiment (module docstring; Ljung Sec. 10.3)."""
+    orders: PolynomialOrders, p: Polynomials, y: np.ndarray, u: np.ndarray, ev: _Errors
+) -> np.ndarray:
+    """∂e/∂θ of one experiment (module docstring; Ljung Sec. 10.3), projected with "estimate"."""
     n = y.size
-    nu = orders.n_inputs
-    e_full = np.concatenate([np.zeros(k0), e])
-    F = p.F
-    P = _prod(F)
-
-    def others(*skip: int) -> np.ndarray:
-        return _prod([F[k] for k in range(nu) if k not in skip])
-
-    def u_part(poly_of_l: dict[int, np.ndarray]) -> np.ndarray:
-        acc = np.zeros(n)
-        for l_, poly in poly_of_l.items():
-            if orders.nb[l_]:
-                acc += _fir(poly, u[:, l_])
-        return acc
-
-    raw = np.empty((n - k0, orders.n_params))
+    raw = np.zeros((n, orders.n_params), order="F")
     col = 0
 
-    def put(g: np.ndarray, lags: Sequence[int]) -> None:
+    def put(g: np.ndarray, lags: range) -> None:
         nonlocal col
         for lag in lags:
-            raw[:, col] = g[k0 - lag : n - lag]
+            raw[lag:, col] = g[: n - lag]
             col += 1
 
     if orders.na:
-        put(_fir(_prod([p.D, P]), y), range(1, orders.na + 1))
-    for j in range(nu):
+        put(_filter(p.D, p.C, y), range(1, orders.na + 1))
+    through = []  # (D / (C F_j)) s_j, for the F_j columns
+    for j in range(orders.n_inputs):
         if orders.nb[j]:
-            g = -_fir(_prod([p.D, others(j)]), u[:, j])
-            put(g, range(orders.nk[j], orders.nk[j] + orders.nb[j]))
-    if orders.nc:
-        put(-_fir(P, e_full), range(1, orders.nc + 1))
-    if orders.nd:
-        g = _fir(_prod([p.A, P]), y) - u_part(
-            {l_: _prod([p.B[l_], others(l_)]) for l_ in range(nu)}
+            uf = _filter(p.D, p.C, _filter(_ONE, p.F[j], u[:, j]))
+            put(-uf, range(orders.nk[j], orders.nk[j] + orders.nb[j]))
+        through.append(
+            _filter(p.D, p.C, _filter(_ONE, p.F[j], ev.paths[j])) if orders.nf[j] else None
         )
-        put(g, range(1, orders.nd + 1))
-    for j in range(nu):
-        if orders.nf[j]:
-            g = _fir(_prod([p.A, p.D, others(j)]), y)
-            g -= u_part({l_: _prod([p.D, p.B[l_], others(j, l_)]) for l_ in range(nu) if l_ != j})
-            g -= _fir(_prod([p.C, others(j)]), e_full)
-            put(g, range(1, orders.nf[j] + 1))
-    return scipy.signal.lfilter([1.0], Cbar, raw, axis=0)
+    if orders.nc:
+        put(-_filter(_ONE, p.C, ev.e), range(1, orders.nc + 1))
+    if orders.nd:
+        put(_filter(_ONE, p.C, ev.v), range(1, orders.nd + 1))
+    for j in range(orders.n_inputs):
+        sf = through[j]
+        if sf is not None:
+            put(sf - _filter(_ONE, p.F[j], ev.free), range(1, orders.nf[j] + 1))
+    if ev.basis is not None:
+        top = raw[: ev.rows]
+        top -= ev.basis @ (ev.basis.T @ top)
+    return raw
 
 
 def _evaluate(
     orders: PolynomialOrders, theta: np.ndarray, data: Sequence[tuple[np.ndarray, np.ndarray]],
-    k0: int, jacobian: bool,
-) -> tuple[np.ndarray, np.ndarray | None]:  # fmt: skip
+    initial: InitialCondition,
+) -> list[_Errors]:  # fmt: skip
+    """Every experiment's prediction errors at θ."""
     p = orders.unpack(theta)
-    es, js = [], []
-    for y, u in data:
-        e, _, _, Cbar = _errors_one(orders, p, y, u, k0)
-        es.append(e)
-        if jacobian:
-            js.append(_jacobian_one(orders, p, y, u, k0, e, Cbar))
-    return np.concatenate(es), (np.vstack(js) if jacobian else None)
+    return [_errors_one(orders, p, y, u, initial) for y, u in data]
+
+
+def _stacked_jacobian(
+    orders: PolynomialOrders, theta: np.ndarray, data: Sequence[tuple[np.ndarray, np.ndarray]],
+    evs: list[_Errors],
+) -> np.ndarray:  # fmt: skip
+    p = orders.unpack(theta)
+    blocks = [_jacobian_one(orders, p, y, u, ev) for (y, u), ev in zip(data, evs, strict=True)]
+    return blocks[0] if len(blocks) == 1 else np.vstack(blocks)
+
+
+def _stacked_errors(evs: list[_Errors]) -> np.ndarray:
+    return evs[0].e if len(evs) == 1 else np.concatenate([ev.e for ev in evs])
 
 
 def jacobian(
     orders: PolynomialOrders, theta: np.ndarray, data: Sequence[tuple[np.ndarray, np.ndarray]],
-    k0: int,
+    initial: InitialCondition = "estimate",
 ) -> np.ndarray:  # fmt: skip
-    """The analytic ∂e/∂θ (rows t ≥ k0 of every experiment, stacked; one column per parameter)."""
-    J = _evaluate(orders, np.asarray(theta, dtype=float), data, k0, jacobian=True)[1]
-    assert J is not None
-    return J
+    """The analytic ∂e/∂θ (rows: every sample of every experiment; one column per parameter).
+
+    With ``"estimate"`` it is Kaufman's Jacobian of the criterion with the
+    initial conditions projected out: each column with its component along
+    the free responses removed.
+    """
+    _check_initial(initial)
+    theta = np.asarray(theta, dtype=float)
+    return _stacked_jacobian(orders, theta, data, _evaluate(orders, theta, data, initial))
 
 
 @dataclass(frozen=True)
@@ -336,9 +481,9 @@ class Fit:
     theta : ndarray (p,)
         The estimate.
     errors : ndarray
-        The prediction errors at the estimate (t ≥ k0, experiments stacked).
+        The prediction errors at the estimate (every sample, experiments stacked).
     jacobian : ndarray (rows, p)
-        ∂e/∂θ at the estimate.
+        ∂e/∂θ at the estimate (projected off the free responses with ``"estimate"``).
     n_iter : int
         Levenberg-Marquardt iterations taken.
     stop_reason : str
@@ -348,6 +493,12 @@ class Fit:
         step that no damping could make descend).
     initial_loss : float
         V at the initial estimate (mean squared prediction error).
+    initial_condition : str
+        How the initial conditions entered the criterion (module docstring).
+    n_initial_conditions : int
+        Initial conditions estimated, over all experiments (0 with ``"zero"``).
+    start : str
+        Which initial estimate the minimisation started from.
     """
 
     theta: np.ndarray
@@ -357,6 +508,9 @@ class Fit:
     stop_reason: str
     converged: bool
     initial_loss: float
+    initial_condition: str = "estimate"
+    n_initial_conditions: int = 0
+    start: str = "given"
 
     @property
     def nobs(self) -> int:
@@ -375,8 +529,9 @@ class Fit:
 
     @property
     def noise_variance(self) -> float:
-        """Unbiased estimate of the innovation variance ``Σ e² / (N - p)``."""
-        return float(self.errors @ self.errors) / max(1, self.nobs - self.n_params)
+        """Unbiased estimate of the innovation variance ``Σ e² / (N - p - n_ω)``."""
+        dof = self.nobs - self.n_params - self.n_initial_conditions
+        return float(self.errors @ self.errors) / max(1, dof)
 
     @property
     def covariance(self) -> np.ndarray:
@@ -422,10 +577,11 @@ def minimise(
     orders: PolynomialOrders,
     theta0: np.ndarray,
     data: Sequence[tuple[np.ndarray, np.ndarray]],
-    k0: int,
     *,
+    initial: InitialCondition = "estimate",
     tol: float = 1e-10,
     max_iter: int = 100,
+    start: str = "given",
 ) -> Fit:
     """Levenberg-Marquardt minimisation of ``½ Σ e(t)²`` (module docstring).
 
@@ -436,24 +592,44 @@ def minimise(
         Initial estimate (made stable first).
     data : sequence of ``(y, u)``
         One output ``y`` (N,) and the inputs ``u`` (N, nu) of each experiment.
-    k0 : int
-        First sample of the criterion (at least ``orders.k0``).
+    initial : {"estimate", "zero"}
+        How the initial conditions enter the criterion (module docstring).
     tol : float
         Stop when the Gauss-Newton step would lower V by less than ``tol · V``,
         or the last accepted step lowered it by less.
     max_iter : int
         Largest number of iterations.
+    start : str
+        The name of the initial estimate, kept in the :class:`Fit`.
     """
-    if k0 < orders.k0:
-        raise ValueError(f"k0 = {k0} is below the orders' initial window {orders.k0}")
+    _check_initial(initial)
     theta = orders.stabilise(np.asarray(theta0, dtype=float))
-    e, J = _evaluate(orders, theta, data, k0, jacobian=True)
-    assert J is not None
+
+    def evaluate(th: np.ndarray) -> tuple[list[_Errors], np.ndarray]:
+        with np.errstate(all="ignore"):
+            evs = _evaluate(orders, th, data, initial)
+        return evs, _stacked_errors(evs)
+
+    def differentiate(th: np.ndarray, evs: list[_Errors]) -> np.ndarray:
+        with np.errstate(all="ignore"):
+            return _stacked_jacobian(orders, th, data, evs)
+
+    evs, e = evaluate(theta)
+    J = differentiate(theta, evs)
+    n_free = sum(0 if ev.basis is None else ev.basis.shape[1] for ev in evs)
+
+    def done(reason: str, converged: bool, it: int) -> Fit:
+        return Fit(theta, e, J, it, reason, converged, initial_loss, initial, n_free, start)
+
     V = 0.5 * float(e @ e)
     initial_loss = 2 * V / max(1, e.size)
-    reason, converged, it = f"reached max_iter = {max_iter} iterations", False, 0
+    # errors at this level are round-off: the data are fitted exactly (-240 dB)
+    floor = 0.5 * ROUND_OFF**2 * sum(float(y @ y) for y, _ in data)
+    if not np.isfinite(V):
+        return done("stopped: the initial estimate's prediction errors are not finite", False, 0)
     if theta.size == 0:
-        return Fit(theta, e, J, 0, "no parameters to estimate", True, initial_loss)
+        return done("no parameters to estimate", True, 0)
+    reason, converged, it = f"reached max_iter = {max_iter} iterations", False, 0
     lam, nu = -1.0, 2.0
     for it in range(1, max_iter + 1):
         # the column-scaled normal equations, diagonalised: Jsᵀ Js = W diag(s²) Wᵀ
@@ -465,6 +641,10 @@ def minimise(
         w = W.T @ (Js.T @ e)
         keep = s2 > s2.max() * 1e-13
         expected = 0.5 * float(np.sum(w[keep] ** 2 / s2[keep]))  # a full Gauss-Newton step's gain
+        if V <= floor:
+            reason, converged = "converged: the prediction errors are at round-off", True
+            it -= 1
+            break
         if V == 0.0 or expected <= tol * V:
             reason = (
                 f"converged: the Gauss-Newton step would lower the loss by {expected / V:.2e} "
@@ -476,12 +656,18 @@ def minimise(
             break
         if lam < 0:
             lam = 1e-3 * float(s2.max())
-        accepted = False
-        while lam <= 1e16 * max(float(s2.max()), 1e-300):
+        # the full Gauss-Newton step first; accepted when it earns a quarter of its promise
+        step = -(W[:, keep] @ (w[keep] / s2[keep])) / scale
+        predicted = expected
+        trial = orders.stabilise(theta + step)
+        evs_t, e_t = evaluate(trial)
+        V_t = 0.5 * float(e_t @ e_t)
+        accepted = bool(np.isfinite(V_t) and V - V_t >= 0.25 * predicted)
+        while not accepted and lam <= 1e16 * max(float(s2.max()), 1e-300):
             step = -(W @ (w / (s2 + lam))) / scale
             predicted = float(np.sum(w**2 * (s2 + 2 * lam) / (2 * (s2 + lam) ** 2)))
             trial = orders.stabilise(theta + step)
-            e_t, _ = _evaluate(orders, trial, data, k0, jacobian=False)
+            evs_t, e_t = evaluate(trial)
             V_t = 0.5 * float(e_t @ e_t)
             rho = (V - V_t) / predicted if predicted > 0 else -1.0
             if np.isfinite(V_t) and V_t < V and rho > 0:
@@ -500,10 +686,9 @@ def minimise(
             break
         actual, predicted_rel = (V - V_t) / V, predicted / V
         small_step = np.linalg.norm(trial - theta) <= 1e-12 * (1e-12 + np.linalg.norm(theta))
-        theta = trial
-        e, J = _evaluate(orders, theta, data, k0, jacobian=True)
-        assert J is not None
-        V = 0.5 * float(e @ e)
+        theta, evs, e, V = trial, evs_t, e_t, V_t
+        J = differentiate(theta, evs)
+        n_free = sum(0 if ev.basis is None else ev.basis.shape[1] for ev in evs)
         if small_step:
             reason, converged = "converged: the step is below round-off", True
             break
@@ -514,7 +699,7 @@ def minimise(
             )
             converged = True
             break
-    return Fit(theta, e, J, it, reason, converged, initial_loss)
+    return done(reason, converged, it)
 
 
 def fit_summary_rows(fit: Fit, names: Sequence[str], level: float) -> list[str]:

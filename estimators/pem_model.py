@@ -1,19 +1,20 @@
 """The Estimator side of the prediction-error polynomial models: fit, realise, report.
 
 :class:`PredictionErrorModel` fits one general polynomial model per output
-with the engine of :mod:`estimators.pem` and realises the whole multi-output
-model in innovations form (:mod:`estimators.statespace`): one observer-
-canonical block per output, built from the multiplied-out ``Ā, B̄_j, C̄``,
-with the Kalman gain ``K = c̄ - ā`` of that form, so that every prediction
-(simulation, one-step, k-step) is that of the state-space base. The fit's
-criterion starts from the measured window (past prediction errors zero,
-:mod:`estimators.pem`); a prediction estimates the state at the end of its
-initial window from the window's data (:func:`~estimators.statespace.window_state`,
-with the training states as prior), which on data at rest there is the same
-state, and on data that start mid-motion does not excite the lightly damped
-modes of a high-order multiplied-out denominator as a state taken from the
-raw measured outputs would. :class:`~estimators.OE`, :class:`~estimators.ARMAX` and
-:class:`~estimators.BJ` say which polynomials are free and where to start.
+with the engine of :mod:`estimators.pem`, from each of several initial
+estimates (:mod:`estimators.pem_init`), keeping the lowest criterion, and
+realises the whole multi-output model in innovations form
+(:mod:`estimators.statespace`) path by path, as the engine filters: for
+output i, one observer-canonical block per input, ``B_ij / (A_i F_ij)``,
+and one for the noise model less its direct term, ``(C_i - A_i D_i) /
+(A_i D_i)``, driven by the innovations (the Kalman gain K). A model without
+F (ARMAX) is one block ``A_i D_i y = Σ D_i B_ij u_j + C_i e``, whose
+predictor's poles are the roots of C_i even where A_i is unstable. Every
+prediction (simulation, one-step, k-step) is that of the state-space base;
+a prediction estimates the state at the end of its initial window from the
+window's data (:func:`~estimators.statespace.window_state`, with the
+training states as prior). :class:`~estimators.OE`, :class:`~estimators.ARMAX`
+and :class:`~estimators.BJ` say which polynomials are free and where to start.
 """
 
 from __future__ import annotations
@@ -26,9 +27,11 @@ from typing import Any, ClassVar
 import control
 import numpy as np
 import scipy.linalg
+import scipy.signal
+from threadpoolctl import threadpool_limits
 
 from estimators import pem
-from estimators.pem import Fit, PolynomialOrders
+from estimators.pem import INITIAL_CONDITIONS, Fit, PolynomialOrders, Polynomials
 from estimators.polynomial import check_order_arg
 from estimators.regressor import _order_matrix
 from estimators.statespace import StateSpaceModel
@@ -41,6 +44,9 @@ __all__ = ["PredictionErrorModel", "order_vector", "output_orders"]
 
 #: One output and the inputs of each experiment.
 PEMData = list[tuple[np.ndarray, np.ndarray]]
+
+#: Iterations every start gets before the lowest loss among them goes on to convergence.
+SCREEN_ITERATIONS = 3
 
 
 def order_vector(name: str, value: Any, ny: int) -> np.ndarray:
@@ -99,7 +105,10 @@ class PredictionErrorModel(StateSpaceModel):
         Asymptotic covariance of each output's θ.
     fits_ : list of :class:`~estimators.pem.Fit`
         Everything the minimisation left, per output: loss, AIC/BIC/FPE,
-        iterations, why it stopped, confidence intervals.
+        iterations, why it stopped, confidence intervals, the start it came from.
+    starts_ : list of list of :class:`~estimators.pem.Fit`
+        Per output, the minimisation from every initial estimate tried
+        (``fits_[i]`` is the one with the lowest loss).
     loss_ : ndarray (ny,)
         Mean squared one-step prediction error per output.
     n_iter_ : list of int
@@ -112,6 +121,7 @@ class PredictionErrorModel(StateSpaceModel):
     order_params: ClassVar[tuple[str, ...]] = ()
     tol: float
     max_iter: int
+    initial_condition: str
 
     def __sysid_tags__(self) -> EstimatorTags:
         """Linear, an LTI model, fitted on the one-step prediction error; its polynomial orders."""
@@ -124,7 +134,8 @@ class PredictionErrorModel(StateSpaceModel):
     def _output_orders(self, ny: int, nu: int) -> list[PolynomialOrders]:
         raise NotImplementedError
 
-    def _start(self, orders: PolynomialOrders, data: PEMData) -> np.ndarray:
+    def _starts(self, orders: PolynomialOrders, data: PEMData) -> list[tuple[str, np.ndarray]]:
+        """The named initial estimates to minimise from (at least one)."""
         raise NotImplementedError
 
     def _validate_params(self) -> None:
@@ -136,6 +147,11 @@ class PredictionErrorModel(StateSpaceModel):
         it = self.max_iter
         if isinstance(it, bool) or not isinstance(it, (int, np.integer)) or it < 1:
             raise ValueError(f"max_iter must be an integer >= 1; got {it!r}")
+        if self.initial_condition not in INITIAL_CONDITIONS:
+            raise ValueError(
+                "initial_condition must be one of "
+                f"{', '.join(map(repr, INITIAL_CONDITIONS))}; got {self.initial_condition!r}"
+            )
 
     # --------------------------------------------------------------- fit
     def _fit(self, experiments: list[IOData]) -> None:
@@ -148,32 +164,34 @@ class PredictionErrorModel(StateSpaceModel):
                     f"{type(self).__name__}: output {first.output_names[i]!r} has no parameters "
                     "(every order is zero)"
                 )
-        k0 = max(o.k0 for o in orders)
-        rows = sum(max(0, e.n_samples - k0) for e in experiments)
+        k0 = max(o.n_initial for o in orders)
+        free = len(experiments) * k0 if self.initial_condition == "estimate" else 0
+        rows = sum(e.n_samples for e in experiments) - free
         for i, o in enumerate(orders):
             if rows <= o.n_params:
                 raise OrderLimitError(
-                    f"{type(self).__name__}: the orders leave {rows} prediction errors (N - k0 "
-                    f"over {len(experiments)} experiment(s), k0 = {k0}) for {o.n_params} "
-                    f"parameters of output {first.output_names[i]!r}; use more data or lower orders"
+                    f"{type(self).__name__}: the orders leave {rows} prediction errors (the "
+                    f"samples of {len(experiments)} experiment(s) less {free} initial conditions) "
+                    f"for {o.n_params} parameters of output {first.output_names[i]!r}; use more "
+                    "data or lower orders"
                 )
         fits: list[Fit] = []
-        for i, o in enumerate(orders):
-            data = [
-                (np.asarray(e.y[:, i], dtype=np.float64), np.asarray(e.u, dtype=np.float64))
-                for e in experiments
-            ]
-            theta0 = self._start(o, data)
-            fit = pem.minimise(
-                o, theta0, data, k0, tol=float(self.tol), max_iter=int(self.max_iter)
-            )
-            self._report_fit(fit, first.output_names[i])
-            fits.append(fit)
+        starts: list[list[Fit]] = []
+        with threadpool_limits(limits=1):  # small dense algebra: BLAS threads only cost here
+            for i, o in enumerate(orders):
+                data = [self._output_data(e, i) for e in experiments]
+                tried = self._minimise_from_starts(o, self._starts(o, data), data)
+                best = min(tried, key=lambda f: f.loss if np.isfinite(f.loss) else np.inf)
+                self._report_fit(best, first.output_names[i])
+                fits.append(best)
+                starts.append(tried)
         self._k0 = k0
+        self._n_u = nu
         self.orders_ = orders
         self.fits_ = fits
+        self.starts_ = starts
         self.parameters_ = [f.theta for f in fits]
-        self.parameter_names_ = [o.names(first.input_names) for o in orders]
+        self.parameter_names_ = [self._parameter_names(o, first, i) for i, o in enumerate(orders)]
         self.covariance_ = [f.covariance for f in fits]
         self.polynomials_ = [o.unpack(f.theta) for o, f in zip(orders, fits, strict=True)]
         self.loss_ = np.array([f.loss for f in fits])
@@ -183,6 +201,56 @@ class PredictionErrorModel(StateSpaceModel):
         errors = np.column_stack([f.errors for f in fits])
         self.noise_covariance_ = errors.T @ errors / errors.shape[0]
         self._calibrate_window(experiments)
+
+    def _output_data(self, e: IOData, i: int) -> tuple[np.ndarray, np.ndarray]:
+        """Output i and what its equation reads besides: the inputs (and, coupled, -y_k)."""
+        y = np.asarray(e.y, dtype=np.float64)
+        u = np.asarray(e.u, dtype=np.float64)
+        if not self._coupled():
+            return y[:, i], u
+        others = [k for k in range(y.shape[1]) if k != i]
+        return y[:, i], np.hstack([u, -y[:, others]])
+
+    def _regressor_names(self, first: IOData, i: int) -> list[str]:
+        names = list(first.input_names)
+        if self._coupled():
+            names += [n for k, n in enumerate(first.output_names) if k != i]
+        return names
+
+    def _parameter_names(self, o: PolynomialOrders, first: IOData, i: int) -> list[str]:
+        """θ's names; a coupled output's coefficient of y_k(t-l) is ``a(y_k)l``."""
+        names = o.names(self._regressor_names(first, i))
+        others = {f"b({n})" for k, n in enumerate(first.output_names) if k != i}
+        if self._coupled():
+            names = [("a" + n[1:]) if n.split(")")[0] + ")" in others else n for n in names]
+        return names
+
+    def _coupled(self) -> bool:
+        """True when each output's equation reads the other outputs (a full matrix A)."""
+        return False
+
+    def _minimise_from_starts(
+        self, o: PolynomialOrders, starts: list[tuple[str, np.ndarray]], data: PEMData
+    ) -> list[Fit]:
+        """Every start minimised for :data:`SCREEN_ITERATIONS`, the best one on to convergence."""
+        max_iter = int(self.max_iter)
+        options: dict[str, Any] = {"initial": self.initial_condition, "tol": float(self.tol)}
+        screen = min(SCREEN_ITERATIONS, max_iter)
+        tried = [
+            pem.minimise(o, theta0, data, max_iter=screen, start=name, **options)
+            for name, theta0 in starts
+        ]
+        losses = [f.loss if np.isfinite(f.loss) else np.inf for f in tried]
+        k = int(np.argmin(losses))
+        first = tried[k]
+        if not first.converged and first.n_iter == screen and max_iter > screen:
+            more = pem.minimise(
+                o, first.theta, data, max_iter=max_iter - screen, start=first.start, **options
+            )
+            tried[k] = dataclasses.replace(
+                more, n_iter=first.n_iter + more.n_iter, initial_loss=first.initial_loss
+            )
+        return tried
 
     def _report_fit(self, fit: Fit, output: str) -> None:
         name = type(self).__name__
@@ -207,35 +275,87 @@ class PredictionErrorModel(StateSpaceModel):
             )
 
     def _realise(self) -> None:
-        """Innovations-form blocks, one per output, from the multiplied-out polynomials."""
-        nu = self.orders_[0].n_inputs
-        blocks = []
-        for p in self.polynomials_:
-            Abar, Bbar, Cbar = pem.expanded(p)
-            deg = max(Abar.size, Cbar.size, *(b.size for b in Bbar)) - 1
-            size = max(deg, 1) + 1
-            A = np.zeros((size, 1, 1))
-            A[: Abar.size, 0, 0] = Abar
-            B = np.zeros((size, 1, nu + 1))
-            for j, b in enumerate(Bbar):
-                B[: b.size, 0, j] = b
-            B[: Cbar.size, 0, nu] = Cbar
-            blocks.append((lti.state_space_matrices(A, B), Abar, Bbar))
-        self._blocks = [(F.shape[0], Abar, Bbar) for (F, *_), Abar, Bbar in blocks]
-        ny = len(blocks)
-        self.A_ = scipy.linalg.block_diag(*[F for (F, *_), _, _ in blocks])
-        self.B_ = np.vstack([G[:, :nu] for (_, G, _, _), _, _ in blocks])
-        n = self.A_.shape[0]
+        """The innovations form (module docstring): one MIMO block without F, else path by path."""
+        ny = len(self.polynomials_)
+        nu = self._n_u
+        if not any(any(o.nf) for o in self.orders_):
+            Abar, Bbar = self._matrix_polynomials()
+            F, G, H, Dm = lti.state_space_matrices(Abar, Bbar)
+            self.A_, self.B_, self.K_, self.C_ = F, G[:, :nu], G[:, nu:], H
+            self.D_ = Dm[:, :nu]
+            self._deterministic: tuple[np.ndarray, np.ndarray] | None = (Abar, Bbar[:, :, :nu])
+            return
+        self._deterministic = None
+        blocks: list[tuple[np.ndarray, ...]] = []
+        where: list[tuple[int, int]] = []  # (output, input j, or -1 for the noise model)
+        for i, (o, p) in enumerate(zip(self.orders_, self.polynomials_, strict=True)):
+            for block, j in _output_blocks(o, p):
+                blocks.append(block)
+                where.append((i, j))
+        sizes = [F.shape[0] for F, *_ in blocks]
+        n = sum(sizes)
+        self.A_ = scipy.linalg.block_diag(*[F for F, *_ in blocks]) if n else np.zeros((0, 0))
+        self.B_ = np.zeros((n, nu))
         self.K_ = np.zeros((n, ny))
         self.C_ = np.zeros((ny, n))
         self.D_ = np.zeros((ny, nu))
         pos = 0
-        for i, ((F, G, _, Dm), _, _) in enumerate(blocks):
-            m = F.shape[0]
-            self.K_[pos : pos + m, i] = G[:, nu]
-            self.C_[i, pos] = 1.0
-            self.D_[i] = Dm[0, :nu]
+        for (_F, G, H, Dm), (i, j), m in zip(blocks, where, sizes, strict=True):
+            self.C_[i, pos : pos + m] = H[0]
+            if j < 0:
+                self.K_[pos : pos + m, i] = G[:, 0]
+            else:
+                self.B_[pos : pos + m, j] = G[:, 0]
+                self.D_[i, j] += Dm[0, 0]
             pos += m
+
+    def _matrix_polynomials(self) -> tuple[np.ndarray, np.ndarray]:
+        """``(Ā, [B̄, C̄])`` of ``Ā(q) y = B̄(q) u + C̄(q) e`` for a model without F.
+
+        Row i is output i's equation times D_i: ``Ā_ii = A_i D_i``, ``Ā_ik =
+        D_i A_ik`` (coupled outputs), ``B̄_ij = D_i B_ij``, ``C̄`` diagonal.
+        """
+        ny, nu = len(self.polynomials_), self._n_u
+        rows = []
+        for i, p in enumerate(self.polynomials_):
+            others = [k for k in range(ny) if k != i]
+            a = {i: p.A} | {k: p.B[nu + m] for m, k in enumerate(others) if nu + m < len(p.B)}
+            b = [p.B[j] for j in range(nu)] + [p.C if k == i else np.zeros(1) for k in range(ny)]
+            rows.append(
+                ({k: np.convolve(p.D, v) for k, v in a.items()}, [np.convolve(p.D, v) for v in b])
+            )
+        size = max(max(v.size for a, b in rows for v in [*a.values(), *b]), 2)
+        A = np.zeros((size, ny, ny))
+        B = np.zeros((size, ny, nu + ny))
+        for i, (a, b) in enumerate(rows):
+            for k, v in a.items():
+                A[: v.size, i, k] = v
+            for j, v in enumerate(b):
+                B[: v.size, i, j] = v
+        B[:, :, nu:] = B[:, :, nu:] * np.eye(ny)  # C̄ diagonal: e_i enters output i only
+        return A, B
+
+    def _predict(self, data: IOData, horizon: int | None) -> np.ndarray:
+        """Simulation of a model without F as ARX simulates: from the measured window.
+
+        The state of ``Ā y = B̄ u`` at the end of the initial window follows
+        from the window's measured outputs and inputs exactly (the observer
+        form's state is made of them); predictions with a horizon, and models
+        with F, take the state-space base's.
+        """
+        k0 = self._initial_window()
+        if self._deterministic is not None and (horizon is None or horizon >= data.n_samples - k0):
+            A, B = self._deterministic
+            return lti.predict(A, B, data.u, data.y, None, k0=k0)
+        return super()._predict(data, horizon)
+
+    def _initial_text(self) -> str:
+        if self.initial_condition == "zero":
+            return "zero (the system at rest before each record)"
+        return (
+            f"estimated, {self._k0} per experiment and output, by least squares in the "
+            "criterion (variable projection)"
+        )
 
     def _initial_window(self) -> int:
         n, ny = self.A_.shape[0], self.C_.shape[0]
@@ -252,12 +372,18 @@ class PredictionErrorModel(StateSpaceModel):
 
     # ------------------------------------------------------------ export
     def to_control(self) -> control.TransferFunction:
-        """G(z) as a python-control transfer matrix: entry (i, j) is ``B_ij / (A_i F_ij)``."""
+        """G(z) as a python-control transfer matrix: entry (i, j) is ``B_ij / (A_i F_ij)``.
+
+        With coupled outputs (a full matrix A) it is ``A(z)⁻¹ B(z)``, each
+        column over the common denominator ``det A``.
+        """
         self._check_fitted()
+        if self._coupled():
+            return self._tf_from_state_space(self.B_, self.D_, list(self.input_names_))
         nums, dens = [], []
         for p in self.polynomials_:
             row_n, row_d = [], []
-            for j in range(len(p.B)):
+            for j in range(self._n_u):
                 num, den = _z_pair(p.B[j], np.convolve(p.A, p.F[j]))
                 row_n.append(num)
                 row_d.append(den)
@@ -268,17 +394,31 @@ class PredictionErrorModel(StateSpaceModel):
         )
 
     def noise_to_control(self) -> control.TransferFunction:
-        """The noise model H(z), diagonal: entry (i, i) is ``C_i / (A_i D_i)``."""
+        """The noise model H(z): diagonal ``C_i / (A_i D_i)``, or ``A(z)⁻¹ C(z)`` when coupled."""
         self._check_fitted()
         ny = len(self.polynomials_)
+        names = [f"e{i + 1}" for i in range(ny)]
+        if self._coupled():
+            return self._tf_from_state_space(self.K_, np.eye(ny), names)
         nums = [[[0.0] for _ in range(ny)] for _ in range(ny)]
         dens = [[[1.0] for _ in range(ny)] for _ in range(ny)]
         for i, p in enumerate(self.polynomials_):
             nums[i][i], dens[i][i] = _z_pair(p.C, np.convolve(p.A, p.D))
-        return control.tf(
-            nums, dens, self.dt_,
-            inputs=[f"e{i + 1}" for i in range(ny)], outputs=list(self.output_names_),
-        )  # fmt: skip
+        return control.tf(nums, dens, self.dt_, inputs=names, outputs=list(self.output_names_))
+
+    def _tf_from_state_space(
+        self, B: np.ndarray, D: np.ndarray, inputs: list[str]
+    ) -> control.TransferFunction:
+        """``C (zI - A)⁻¹ B + D`` as a transfer matrix, column by column (no slycot needed)."""
+        ny = self.C_.shape[0]
+        nums: list[list[list[float]]] = [[] for _ in range(ny)]
+        dens: list[list[list[float]]] = [[] for _ in range(ny)]
+        for j in range(B.shape[1]):
+            num, den = scipy.signal.ss2tf(self.A_, B, self.C_, D, input=j)
+            for i in range(ny):
+                nums[i].append(np.real(num[i]).tolist())
+                dens[i].append(np.real(den).tolist())
+        return control.tf(nums, dens, self.dt_, inputs=inputs, outputs=list(self.output_names_))
 
     # ----------------------------------------------------------- results
     @property
@@ -299,7 +439,7 @@ class PredictionErrorModel(StateSpaceModel):
         lines = [
             f"{type(self).__name__} ({self.structure_name}) model by prediction-error "
             f"minimisation; dt = {self.dt_} s",
-            f"  initial window k0 = {self._k0} samples",
+            f"  initial conditions: {self._initial_text()}",
         ]
         for i, (o, fit) in enumerate(zip(self.orders_, self.fits_, strict=True)):
             lines.append(
@@ -312,10 +452,49 @@ class PredictionErrorModel(StateSpaceModel):
                 f"(start: {fit.initial_loss:.6g}); AIC {fit.aic:.6g}, BIC {fit.bic:.6g}, "
                 f"FPE {fit.fpe:.6g}"
             )
-            lines.append(f"    {fit.n_iter} iterations; {fit.stop_reason}")
+            lines.append(
+                f"    {fit.n_iter} iterations from the {fit.start} start; {fit.stop_reason}"
+            )
+            others = [f for f in self.starts_[i] if f is not fit]
+            if others:
+                lines.append(
+                    "    other starts: "
+                    + "; ".join(
+                        f"{f.start} ended at loss {f.loss:.6g}"
+                        + ("" if f.converged else " (not converged)")
+                        for f in others
+                    )
+                )
         lines.append(f"  {self._stability_line()}")
         lines.append(f"  Excitation: {self.excitation_.summary()}.")
         return "\n".join(lines)
+
+
+def _block(num: np.ndarray, den: np.ndarray) -> tuple[np.ndarray, ...]:
+    """Observer-canonical ``(F, G, H, D)`` of ``den(q) y = num(q) u`` for SISO or [inputs, e]."""
+    num = np.atleast_2d(num)  # (inputs, coefficients)
+    size = max(den.size, num.shape[1])
+    A = np.zeros((size, 1, 1))
+    A[: den.size, 0, 0] = den
+    B = np.zeros((size, 1, num.shape[0]))
+    B[: num.shape[1], 0, :] = num.T
+    return lti.state_space_matrices(A, B)
+
+
+def _output_blocks(o: PolynomialOrders, p: Polynomials) -> list[tuple[tuple[np.ndarray, ...], int]]:
+    """Output i's blocks of a model with F: ``(block, j)``, j an input or -1 the noise model."""
+    AD = np.convolve(p.A, p.D)
+    out: list[tuple[tuple[np.ndarray, ...], int]] = []
+    for j in range(o.n_inputs):
+        if o.nb[j]:
+            out.append((_block(p.B[j], np.convolve(p.A, p.F[j])), j))
+    if o.na or o.nc or o.nd:
+        width = max(AD.size, p.C.size)
+        c = np.zeros(width)
+        c[: p.C.size] = p.C
+        c[: AD.size] -= AD  # (C - A D) / (A D): the noise model less its direct term
+        out.append((_block(c, AD), -1))
+    return out
 
 
 def _z_pair(num_q: np.ndarray, den_q: np.ndarray) -> tuple[list[float], list[float]]:

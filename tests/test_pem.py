@@ -11,7 +11,7 @@ import scipy.signal
 
 from estimators import ARMAX, BJ, OE, pem
 from estimators.pem import PolynomialOrders, Polynomials
-from sysid import IOData
+from sysid import IOData, lti
 from sysid.exceptions import ConvergenceWarning
 
 B1, F1 = [0.0, 0.5, 0.3], [1.0, -1.2, 0.5]  # B = q⁻¹ (0.5 + 0.3 q⁻¹), F poles |z| = 0.71
@@ -42,42 +42,138 @@ TRUE = {
 }
 
 
+#: A 2x2 system with one denominator per output (poles |z| = 0.95 and 0.92): shared modes.
+SHARED_F = [np.real(np.poly([0.95 * np.exp(0.3j), 0.95 * np.exp(-0.3j)])),
+            np.real(np.poly([0.92 * np.exp(0.7j), 0.92 * np.exp(-0.7j)]))]  # fmt: skip
+SHARED_B = [[[0, 0.5, 0.2], [0, -0.3, 0.4]], [[0, 0.2, -0.1], [0, 0.6, 0.25]]]
+
+
+def _shared_pole_data(n: int, seed: int) -> IOData:
+    """20 % output noise (of each output's standard deviation), white inputs."""
+    rng = np.random.default_rng(seed)
+    u = rng.standard_normal((n, 2))
+    y0 = np.column_stack([
+        sum(scipy.signal.lfilter(SHARED_B[i][j], SHARED_F[i], u[:, j]) for j in range(2))
+        for i in range(2)
+    ])  # fmt: skip
+    y = y0 + 0.2 * y0.std(axis=0) * rng.standard_normal(y0.shape)
+    return IOData(u=u, y=y, dt=1.0)
+
+
+def _shared_pole_output(n: int, seed: int):
+    rng = np.random.default_rng(seed)
+    u = rng.standard_normal((n, 2))
+    y0 = sum(scipy.signal.lfilter(SHARED_B[0][j], SHARED_F[0], u[:, j]) for j in range(2))
+    sigma = 0.2 * y0.std()
+    return (y0 + sigma * rng.standard_normal(n), u), sigma**2
+
+
+def _shared_pole_error(G: np.ndarray, freqs: np.ndarray) -> float:
+    """Relative frequency-response error against the truth, all four paths together."""
+    z = np.exp(2j * np.pi * freqs)
+    T = np.empty_like(G)
+    for i in range(2):
+        for j in range(2):
+            T[:, i, j] = np.polyval(SHARED_B[i][j][::-1], 1 / z) / np.polyval(
+                SHARED_F[i][::-1], 1 / z
+            )
+    return float(np.sqrt(np.sum(np.abs(G - T) ** 2) / np.sum(np.abs(T) ** 2)))
+
+
 # ---------------------------------------------------------------- the engine
-def test_analytic_jacobian_equals_finite_differences():
-    """Every polynomial free, two inputs of different delays: ∂e/∂θ by filtered regressors."""
+ORDERS = PolynomialOrders(na=2, nb=(2, 3), nc=2, nd=1, nf=(2, 1), nk=(1, 2))
+
+
+def _engine_case():
     rng = np.random.default_rng(1)
     y, u = rng.standard_normal(300), rng.standard_normal((300, 2))
-    orders = PolynomialOrders(na=2, nb=(2, 3), nc=2, nd=1, nf=(2, 1), nk=(1, 2))
-    theta = 0.1 * rng.standard_normal(orders.n_params)
-    data = [(y, u)]
-    J = pem.jacobian(orders, theta, data, orders.k0)
-    numeric = np.empty_like(J)
+    theta = 0.1 * rng.standard_normal(ORDERS.n_params)
+    return theta, [(y, u)]
+
+
+def _numeric_jacobian(theta, data, initial):
+    out = []
     for k in range(theta.size):
         d = np.zeros_like(theta)
         d[k] = 1e-6
-        numeric[:, k] = (
-            pem.prediction_errors(orders, theta + d, data, orders.k0)
-            - pem.prediction_errors(orders, theta - d, data, orders.k0)
-        ) / 2e-6
-    np.testing.assert_allclose(J, numeric, atol=1e-7 * np.abs(J).max())
+        out.append(
+            (pem.prediction_errors(ORDERS, theta + d, data, initial)
+             - pem.prediction_errors(ORDERS, theta - d, data, initial)) / 2e-6
+        )  # fmt: skip
+    return np.column_stack(out)
 
 
-def test_expanded_form_is_the_general_model():
-    """Ā = A D ΠF, B̄_j = D B_j Π_{l≠j} F_l, C̄ = C ΠF (module docstring of estimators.pem)."""
-    p = Polynomials(
-        np.array([1.0, 0.2]), (np.array(B1), np.array(B2)), np.array(C1), np.array(D1),
-        (np.array(F1), np.array(F2)),
-    )  # fmt: skip
-    Abar, Bbar, Cbar = pem.expanded(p)
-    z = np.exp(0.7j)
+def test_analytic_jacobian_equals_finite_differences_from_rest():
+    """Every polynomial free, two inputs of different delays: ∂e/∂θ by filtered regressors."""
+    theta, data = _engine_case()
+    J = pem.jacobian(ORDERS, theta, data, "zero")
+    np.testing.assert_allclose(
+        J, _numeric_jacobian(theta, data, "zero"), atol=1e-7 * np.abs(J).max()
+    )
 
-    def at(poly):
-        return np.polyval(np.asarray(poly)[::-1], 1 / z)
 
-    g1 = at(B1) / (at(p.A) * at(F1))
-    h = at(C1) / (at(p.A) * at(D1))
-    assert np.isclose(at(Bbar[0]) / at(Abar), g1)
-    assert np.isclose(at(Cbar) / at(Abar), h)
+def test_gradient_is_exact_with_estimated_initial_conditions():
+    """Kaufman's projected Jacobian gives the exact gradient Jᵀe of the concentrated criterion."""
+    theta, data = _engine_case()
+    e = pem.prediction_errors(ORDERS, theta, data, "estimate")
+    J = pem.jacobian(ORDERS, theta, data, "estimate")
+    numeric = _numeric_jacobian(theta, data, "estimate").T @ e
+    np.testing.assert_allclose(J.T @ e, numeric, rtol=1e-6, atol=1e-9 * np.abs(numeric).max())
+    # the estimated free response is orthogonal to what is left: e ⟂ 1/(C Π F_j) δ_k, k < n
+    p = ORDERS.unpack(theta)
+    h = scipy.signal.lfilter([1.0], p.C, np.r_[1.0, np.zeros(299)])
+    for Fj in p.F:
+        h = scipy.signal.lfilter([1.0], Fj, h)
+    for k in range(ORDERS.n_initial):
+        assert abs(np.r_[np.zeros(k), h[: 300 - k]] @ e) < 1e-10 * np.linalg.norm(
+            e
+        ) * np.linalg.norm(h)
+
+
+def test_a_record_that_does_not_start_at_rest_is_fitted_exactly():
+    """Mid-motion, shared poles near the unit circle: only estimated initial conditions fit it."""
+    rng = np.random.default_rng(2)
+    n = 800
+    u = rng.standard_normal((n + 300, 2))
+    F = np.real(np.poly([0.97 * np.exp(0.2j), 0.97 * np.exp(-0.2j)]))
+    y = scipy.signal.lfilter([0, 0.5, 0.2], F, u[:, 0]) + scipy.signal.lfilter(
+        [0, -0.3, 0.4], F, u[:, 1]
+    )
+    data = [(y[300:], u[300:])]  # the first 300 samples are the unknown past
+    orders = PolynomialOrders(0, (2, 2), 0, 0, (2, 2), (1, 1))
+    truth = orders.pack(Polynomials(np.ones(1), (np.array([0, 0.5, 0.2]), np.array([0, -0.3, 0.4])),
+                                    np.ones(1), np.ones(1), (F, F)))  # fmt: skip
+    exact = pem.prediction_errors(orders, truth, data, "estimate")
+    assert np.sqrt(np.mean(exact**2)) < 1e-10 * y.std()
+    at_rest = pem.prediction_errors(orders, truth, data, "zero")
+    assert np.sqrt(np.mean(at_rest**2)) > 1e-2 * y.std()
+
+
+def test_shared_poles_do_not_inflate_the_criterion_at_the_truth():
+    """At the true parameters the mean squared prediction error is the noise variance.
+
+    Two inputs through one denominator per output (|z| = 0.95): the engine
+    filters each path separately, so the noise of the first samples starts
+    no transient (a multiplied-out Π F_j with its double roots did, at four
+    times the noise variance).
+    """
+    data, noise_var = _shared_pole_output(4000, seed=0)
+    orders = PolynomialOrders(0, (2, 2), 0, 0, (2, 2), (1, 1))
+    p = Polynomials(np.ones(1), tuple(np.array(b, float) for b in SHARED_B[0]), np.ones(1),
+                    np.ones(1), (SHARED_F[0], SHARED_F[0]))  # fmt: skip
+    e = pem.prediction_errors(orders, orders.pack(p), [data])
+    assert abs(np.mean(e**2) / noise_var - 1) < 0.05
+
+
+def test_schur_cohn_step_down_agrees_with_the_roots():
+    rng = np.random.default_rng(3)
+    for _ in range(300):
+        poly = np.r_[1.0, rng.uniform(-2, 2, rng.integers(1, 8))]
+        stable = np.max(np.abs(np.roots(poly))) < 1 - 1e-9
+        if pem._schur_stable(poly):
+            assert np.max(np.abs(np.roots(poly))) < 1.0
+        elif stable:
+            assert np.max(np.abs(np.roots(poly))) > 1 - 1e-6  # only a doubt at the boundary
 
 
 def test_reflection_moves_roots_inside_and_keeps_stable_ones():
@@ -94,10 +190,18 @@ def test_an_unstable_start_ends_stable():
     orders = OE(2, 2, 1)._output_orders(1, 1)[0]
     unstable = (np.array([1.0, -2.5, 1.5]),)
     bad = orders.pack(Polynomials(np.ones(1), (np.array(B1),), np.ones(1), np.ones(1), unstable))
-    fit = pem.minimise(orders, bad, [(data.y[:, 0], data.u)], orders.k0)
+    fit = pem.minimise(orders, bad, [(data.y[:, 0], data.u)])
     F = orders.unpack(fit.theta).F[0]
     assert np.max(np.abs(np.roots(F))) < 1.0
     np.testing.assert_allclose(fit.theta, TRUE["oe"][1], atol=0.05)
+
+
+def test_unknown_initial_condition_is_refused():
+    theta, data = _engine_case()
+    with pytest.raises(ValueError, match="initial_condition must be one of 'estimate', 'zero'"):
+        pem.prediction_errors(ORDERS, theta, data, "backcast")  # type: ignore[arg-type]
+    with pytest.raises(ValueError, match="initial_condition must be one of"):
+        OE(initial_condition="backcast").fit(_siso("oe", 200, 0))
 
 
 # -------------------------------------------------------------- exact recovery
@@ -145,14 +249,15 @@ def _sippy_theta(kind: str, model) -> np.ndarray:
 def test_same_optimum_as_sippy(kind):
     """SIPPY (sippy-unipi, IPOPT on a multiple-shooting problem) at the same minimum: equal loss.
 
-    The record starts at rest, so both criteria (ours: errors zero in the
-    initial window; SIPPY's: measured outputs there) are the same function.
+    The record starts at rest, so both criteria (ours with the system at
+    rest before the record; SIPPY's, with measured outputs at the start)
+    are the same function.
     """
     sippy = pytest.importorskip("sippy_unipi")
     data = _siso(kind, 1000, 0, rest=20)
     y, u = data.y[:, 0], data.u[:, 0]
     est, _ = TRUE[kind]
-    ours = type(est)(**{**est.get_params(), "tol": 1e-12}).fit(data)
+    ours = type(est)(**{**est.get_params(), "tol": 1e-12, "initial_condition": "zero"}).fit(data)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         if kind == "oe":
@@ -163,10 +268,9 @@ def test_same_optimum_as_sippy(kind):
         else:
             peer = sippy.system_identification(y, u, "BJ", BJ_orders=[2, 1, 1, 2, 0])
     orders = ours.orders_[0]
-    k0 = orders.k0
 
     def loss(theta):
-        e = pem.prediction_errors(orders, theta, [(y, data.u)], k0)
+        e = pem.prediction_errors(orders, theta, [(y, data.u)], "zero")
         return float(e @ e)
 
     ours_loss, peer_loss = loss(ours.parameters_[0]), loss(_sippy_theta(kind, peer))
@@ -208,13 +312,17 @@ def _mimo(kind: str, n: int = 1200, rest: int = 40, seed: int = 3) -> IOData:
     "est", [OE(2, 2, 2), ARMAX(3, 3, 1, 1), BJ(2, 1, 1, 2, [[1, 2], [2, 1]])], ids=repr
 )
 def test_one_step_prediction_reproduces_the_minimised_errors(est):
-    """The innovations-form realisation predicts exactly what the fit minimised."""
+    """The innovations-form realisation predicts exactly what the fit minimised.
+
+    Once the initial state has been forgotten (the prediction estimates it
+    from its window, the fit from the whole record; a predictor pole here
+    is at -0.98): from sample 1000 on.
+    """
     data = _mimo("bj")
     model = type(est)(**est.get_params()).fit(data)
     yhat = model.predict(data, horizon=1)
-    k0 = model._k0
     for i, fit in enumerate(model.fits_):
-        np.testing.assert_allclose(data.y[k0:, i] - yhat[k0:, i], fit.errors, atol=1e-10)
+        np.testing.assert_allclose(data.y[1000:, i] - yhat[1000:, i], fit.errors[1000:], atol=1e-8)
 
 
 def test_k_step_prediction_uses_the_noise_model():
@@ -276,16 +384,19 @@ def test_iteration_limit_is_reported():
 def test_summary_is_a_readable_table():
     model = ARMAX(2, 2, 1, 1).fit(_siso("armax", 600, 3))
     text = model.summary()
-    for piece in ("a1", "b(u1)1", "c1", "99% interval", "AIC", "converged", "Stable"):
+    for piece in ("a1", "b(u1)1", "c1", "99% interval", "AIC", "converged", "Stable",
+                  "initial conditions: estimated", "other starts:"):  # fmt: skip
         assert piece in text
-    assert model.fits_[0].nobs == 600 - model.orders_[0].k0
+    assert model.fits_[0].nobs == 600
+    assert model.fits_[0].n_initial_conditions == model.orders_[0].n_initial
     assert np.isfinite(model.aic_) and model.bic_ > model.aic_
 
 
 def test_several_experiments_share_one_criterion():
     a, b = _siso("oe", 500, 1), _siso("oe", 700, 2)
     model = OE(2, 2, 1).fit([a, b])
-    assert model.fits_[0].nobs == (500 - 2) + (700 - 2)
+    assert model.fits_[0].nobs == 500 + 700
+    assert model.fits_[0].n_initial_conditions == 2 * 2  # two per experiment
     np.testing.assert_allclose(model.parameters_[0], TRUE["oe"][1], atol=0.05)
 
 
@@ -303,3 +414,79 @@ def test_bad_orders_raise_clear_errors():
         BJ(nb=[[1, 2]]).fit(data)
     with pytest.raises(ValueError, match="prediction errors"):
         OE(50, 50, 1).fit(data[:90])
+
+
+# ------------------------------------------------------- inputs that share modes
+FREQS = np.linspace(0.001, 0.5, 300)
+
+
+@pytest.mark.slow
+def test_shared_pole_oe_is_as_accurate_as_sippy():
+    """MISO OE, one denominator per output, 20 % noise: within 1.5x of SIPPY's OE (same data).
+
+    SIPPY's MISO OE has one F per output (the true structure here); ours has
+    one per path, two more parameters per output.
+    """
+    sippy = pytest.importorskip("sippy_unipi")
+    data = _shared_pole_data(4000, seed=0)
+    ours = _shared_pole_error(OE(nb=2, nf=2, nk=1).fit(data).frequency_response(FREQS), FREQS)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        peer = sippy.system_identification(
+            data.y.T, data.u.T, "OE", OE_orders=[[[2, 2], [2, 2]], [2, 2], [[0, 0], [0, 0]]]
+        )
+    z = np.exp(2j * np.pi * FREQS)
+    G = np.empty((FREQS.size, 2, 2), complex)
+    for i in range(2):
+        for j in range(2):
+            num = np.asarray(peer.NUMERATOR[i][j], float)
+            den = np.asarray(peer.DENOMINATOR[i][j], float)
+            G[:, i, j] = np.polyval(num, z) / np.polyval(den, z)
+    theirs = _shared_pole_error(G, FREQS)
+    assert theirs < 0.02  # the peer itself is right here
+    assert ours <= 1.5 * theirs, (ours, theirs)
+
+
+@pytest.mark.slow
+def test_shared_pole_oe_is_consistent():
+    """The error falls as 1/sqrt(N): four times the data, at most 0.7 times the error."""
+    errors = []
+    for n in (4000, 16000, 64000):
+        model = OE(nb=2, nf=2, nk=1).fit(_shared_pole_data(n, seed=1))
+        assert all(f.converged for f in model.fits_)
+        errors.append(_shared_pole_error(model.frequency_response(FREQS), FREQS))
+    assert errors[0] < 0.02
+    assert errors[1] < 0.7 * errors[0] and errors[2] < 0.7 * errors[1], errors
+
+
+def test_coupled_armax_on_arx_data_is_arx():
+    """Noise-free data of a full-matrix ARX system: ARMAX's A and B are ARX's, to round-off."""
+    rng = np.random.default_rng(5)
+    A = np.zeros((3, 2, 2))
+    A[0] = np.eye(2)
+    A[1] = [[-1.2, 0.3], [0.2, -0.9]]
+    A[2] = [[0.5, -0.1], [0.05, 0.3]]
+    B = np.zeros((3, 2, 2))
+    B[1] = [[0.5, 0.2], [-0.1, 0.4]]
+    B[2] = [[0.1, 0.0], [0.3, -0.2]]
+    u = rng.standard_normal((1500, 2))
+    y = lti.simulate(A, B, u, np.zeros((1500, 2)), 2)
+    data = IOData(u=u, y=y, dt=0.01)
+    model = ARMAX(na=2, nb=2, nc=1, nk=1).fit(data)
+    assert model.parameter_names_[0][:4] == ["a1", "a2", "b(u1)1", "b(u1)2"]
+    assert "a(y2)1" in model.parameter_names_[0]
+    Ahat, Bhat = model._deterministic
+    np.testing.assert_allclose(Ahat[:3], A, atol=1e-9)
+    np.testing.assert_allclose(Bhat[:3], B, atol=1e-9)
+    np.testing.assert_allclose(model.predict(data)[2:], y[2:], atol=1e-9)
+    freqs = np.array([0.5, 5.0, 20.0])
+    G = model.to_control()
+    Gc = np.moveaxis(G.frequency_response(2 * np.pi * freqs).complex, -1, 0)
+    np.testing.assert_allclose(Gc, model.frequency_response(freqs), rtol=1e-8)
+    diagonal = ARMAX(na=2, nb=2, nc=1, nk=1, structure="diagonal").fit(data)
+    assert diagonal.loss_.min() > 1e6 * model.loss_.max()  # it cannot hold the coupling
+
+
+def test_box_jenkins_starts_from_its_plant_fitted_as_oe():
+    model = BJ(2, 1, 1, 2, 1).fit(_siso("bj", 800, 2))
+    assert [f.start for f in model.starts_[0]] == ["OE", "OE + Hannan-Rissanen"]
