@@ -5,10 +5,17 @@
   MIMO output-error system with fifth-order paths and 5 % output noise.
   SIPPY fits its own structure — one denominator per output, shared by both
   inputs — ours MATLAB's, one F per input (more parameters); each is timed on
-  its own problem, and both losses are printed. Target: <= 0.3 s and >= 10x.
+  its own problem, and both losses are printed. Target: <= 0.2 s and >= 10x.
 * **N4SID** (2x2, N = 4000, horizon 20, order 20) against ``nfoursid``
   (PO-MOESP, ``num_block_rows = 20``, ``rank = 20``) on data from a known
   20-state system with 1 % output noise. Target: <= 0.1 s and >= 5x.
+* **N4SID and SSEST** against SLICOT's ``n4sid`` and ``moesp`` (Octave's
+  control package: ``bench/octave/slicot_n4sid.m``, run live when
+  ``octave-cli`` is installed, which also rewrites the committed results
+  ``bench/fixtures/slicot_n4sid.json``; otherwise read from them), SIPPY's
+  N4SID and nfoursid on the same 20-state task with 21 block rows: time and
+  frequency-response error against the true system. Target: N4SID at least
+  as fast as SLICOT.
 * **The measured frequency response** of 4000 samples (2x2, H1, Hann, 50 %
   overlap, 14 segments of 256) against the same estimate assembled from
   ``scipy.signal.csd`` for every pair. Target: <= 10 ms.
@@ -20,8 +27,13 @@ library default. Run: ``python bench/bench_classical.py``.
 
 from __future__ import annotations
 
+import json
+import shutil
+import subprocess
+import tempfile
 import time
 import warnings
+from pathlib import Path
 
 import common
 import numpy as np
@@ -30,7 +42,7 @@ import scipy.linalg
 import scipy.signal
 from threadpoolctl import threadpool_limits
 
-from estimators import N4SID, OE
+from estimators import N4SID, OE, SSEST
 from estimators.statespace import innovations_run
 from sysid import IOData
 from sysid.frequency import frequency_response_estimate
@@ -54,7 +66,8 @@ def oe_data(n: int = 4000) -> IOData:
     return IOData(u=u, y=y, dt=0.01)
 
 
-def n4sid_data(n: int = 4000, order: int = 20) -> IOData:
+def n4sid_system(order: int = 20) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The benchmark's known 20-state 2x2 system ``(A, B, C)`` (D = 0)."""
     rng = np.random.default_rng(0)
     radius = np.linspace(0.6, 0.95, order // 2)
     angle = np.linspace(0.2, 2.8, order // 2)
@@ -63,6 +76,14 @@ def n4sid_data(n: int = 4000, order: int = 20) -> IOData:
     T = rng.standard_normal((order, order))
     A = T @ scipy.linalg.block_diag(*blocks) @ np.linalg.inv(T)
     B, C = rng.standard_normal((order, 2)), rng.standard_normal((2, order))
+    return A, B, C
+
+
+def n4sid_data(n: int = 4000, order: int = 20) -> IOData:
+    rng = np.random.default_rng(0)
+    rng.standard_normal((order, order))  # the draws of n4sid_system, so the noise stays as it was
+    A, B, C = n4sid_system(order)
+    rng.standard_normal((order, 2)), rng.standard_normal((2, order))
     u = rng.standard_normal((n, 2))
     y, _, _ = innovations_run(A, B, C, np.zeros((2, 2)), None, u, None, np.zeros(order))
     y = y + 0.01 * np.std(y) * rng.standard_normal(y.shape)
@@ -102,10 +123,10 @@ def bench_oe() -> tuple[list[str], str]:
     ratio = t_peer / t_ours
     print(f"OE: ours {t_ours:.3f} s (default threads {t_default:.3f} s), SIPPY {t_peer:.2f} s, "
           f"{ratio:.0f}x; simulation MSE ours {ours_mse}, SIPPY {peer_mse}")  # fmt: skip
-    verdict = "met" if t_ours <= 0.3 and ratio >= 10 else "NOT MET"
+    verdict = "met" if t_ours <= 0.2 and ratio >= 10 else "NOT MET"
     row = (
         f"| OE, 2x2, nb = nf = 5, N = 4000 | {t_ours:.3f} | {t_default:.3f} | SIPPY OE (IPOPT) "
-        f"| {t_peer:.2f} | {ratio:.0f}x | <= 0.3 s, >= 10x: **{verdict}** |"
+        f"| {t_peer:.2f} | {ratio:.0f}x | <= 0.2 s, >= 10x: **{verdict}** |"
     )
     note = (
         f"OE iterations per output {model.n_iter_}; simulation MSE per output: ours "
@@ -120,7 +141,7 @@ def bench_n4sid() -> list[str]:
 
     data = n4sid_data()
     frame = pd.DataFrame(np.hstack([data.u, data.y]), columns=["u1", "u2", "y1", "y2"])
-    model = N4SID(order=20, horizon=20)
+    model = N4SID(order=20, horizon=20, weighting="moesp")
 
     def peer() -> None:
         nf = NFourSID(frame, output_columns=["y1", "y2"], input_columns=["u1", "u2"],
@@ -140,6 +161,108 @@ def bench_n4sid() -> list[str]:
         f"| N4SID, 2x2, N = 4000, horizon 20, order 20 | {t_ours:.3f} | {t_default:.3f} | "
         f"nfoursid | {t_peer:.3f} | {ratio:.1f}x | <= 0.1 s, >= 5x: **{verdict}** |"
     ]
+
+
+#: SLICOT's n4sid and moesp (Octave's control package) on the 20-state task, committed.
+SLICOT_FIXTURE = Path(__file__).with_name("fixtures") / "slicot_n4sid.json"
+SLICOT_SCRIPT = Path(__file__).with_name("octave") / "slicot_n4sid.m"
+#: Frequencies (Hz) at which the fixture keeps SLICOT's frequency responses.
+FIXTURE_FREQS = np.array([0.5, 2.0, 5.0, 12.0, 30.0])
+
+
+def slicot_results() -> tuple[dict, str]:
+    """SLICOT's results on the 20-state task: run now when Octave is here, else the fixture.
+
+    A live run rewrites the fixture (with the Octave and control versions and
+    this machine), so the committed file always comes from the committed script.
+    """
+    octave = shutil.which("octave-cli")
+    if octave is None:
+        fixture = json.loads(SLICOT_FIXTURE.read_text())
+        return fixture, f"from the committed fixture ({fixture['machine']}, {fixture['date']})"
+    with tempfile.TemporaryDirectory() as tmp:
+        csv = Path(tmp) / "task.csv"
+        out = Path(tmp) / "out.json"
+        data = n4sid_data()
+        np.savetxt(csv, np.hstack([data.u, data.y]), delimiter=",", header="u1,u2,y1,y2",
+                   comments="", fmt="%.17g")  # fmt: skip
+        subprocess.run([octave, "--no-gui", "--quiet", str(SLICOT_SCRIPT), str(csv), str(out)],
+                       check=True, capture_output=True, timeout=600)  # fmt: skip
+        result = json.loads(out.read_text())
+    result["machine"] = common.machine()
+    result["date"] = time.strftime("%Y-%m-%d")
+    SLICOT_FIXTURE.parent.mkdir(exist_ok=True)
+    SLICOT_FIXTURE.write_text(json.dumps(result, indent=1) + "\n")
+    return result, "run now, side by side"
+
+
+def frf_error(G: np.ndarray, freqs: np.ndarray) -> float:
+    """Relative frequency-response error against the task's true system."""
+    A, B, C = n4sid_system()
+    z = np.exp(2j * np.pi * freqs * 0.01)
+    T = np.stack([C @ np.linalg.solve(zf * np.eye(A.shape[0]) - A, B) for zf in z])
+    return float(np.linalg.norm(G - T) / np.linalg.norm(T))
+
+
+def bench_state_space() -> tuple[list[str], str]:
+    """N4SID and SSEST against SLICOT (Octave), SIPPY and nfoursid on the 20-state task."""
+    from nfoursid.nfoursid import NFourSID
+    from sippy_unipi import system_identification
+
+    data = n4sid_data()
+    slicot, provenance = slicot_results()
+    freqs = FIXTURE_FREQS
+    rows = []
+    frame = pd.DataFrame(np.hstack([data.u, data.y]), columns=["u1", "u2", "y1", "y2"])
+
+    def nfoursid_fit():
+        nf = NFourSID(frame, output_columns=["y1", "y2"], input_columns=["u1", "u2"],
+                      num_block_rows=21)  # fmt: skip
+        nf.subspace_identification()
+        return nf.system_identification(rank=20)[0]
+
+    def sippy_fit():
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            return system_identification(data.y.T, data.u.T, "N4SID", SS_fixed_order=20, SS_f=21)
+
+    ours = {
+        "N4SID (moesp)": N4SID(order=20, horizon=21, weighting="moesp"),
+        "N4SID (n4sid)": N4SID(order=20, horizon=21, weighting="n4sid"),
+        "SSEST": SSEST(order=20, horizon=21, weighting="moesp"),
+    }
+    with threadpool_limits(limits=1):
+        for name, model in ours.items():
+            t = common.best_time(lambda model=model: model.fit(data), repeats=5)
+            G = model.frequency_response(freqs)
+            rows.append((name, "ours", t, frf_error(G, freqs)))
+        t = common.best_time(nfoursid_fit, repeats=3)
+        ss = nfoursid_fit()
+        G = np.stack([ss.c @ np.linalg.solve(np.exp(2j * np.pi * f * 0.01) * np.eye(20) - ss.a,
+                                             ss.b) + ss.d for f in freqs])  # fmt: skip
+        rows.append(("nfoursid (PO-MOESP)", "peer", t, frf_error(G, freqs)))
+        t = common.best_time(sippy_fit, repeats=3)
+        sp = sippy_fit()
+        G = np.stack([sp.C @ np.linalg.solve(np.exp(2j * np.pi * f * 0.01) * np.eye(20) - sp.A,
+                                             sp.B) + sp.D for f in freqs])  # fmt: skip
+        rows.append(("SIPPY N4SID", "peer", t, frf_error(G, freqs)))
+    for method in ("n4sid", "moesp"):
+        r = slicot[method]
+        G = np.array(r["frf_real"]) + 1j * np.array(r["frf_imag"])
+        G = G.reshape((freqs.size, 2, 2), order="F")  # Octave's G(:) is column-major
+        rows.append((f"SLICOT {method} (Octave)", "peer", r["seconds"], frf_error(G, freqs)))
+    best_slicot = min(slicot["n4sid"]["seconds"], slicot["moesp"]["seconds"])
+    t_n4 = rows[0][2]
+    verdict = "met" if t_n4 <= best_slicot else "NOT MET"
+    table = [f"| {name} | {who} | {t:.3f} | {err:.2e} |" for name, who, t, err in rows]
+    print("\n".join(table))
+    note = (
+        f"SLICOT: Octave {slicot['octave']}, control {slicot['control']}, {provenance}; "
+        f"script `bench/octave/slicot_n4sid.m`, results `bench/fixtures/slicot_n4sid.json`. "
+        f"Target, N4SID at least as fast as SLICOT's faster routine "
+        f"({best_slicot:.3f} s): **{verdict}** ({t_n4:.3f} s)."
+    )
+    return table, note
 
 
 def scipy_h1(data: IOData, nperseg: int) -> np.ndarray:
@@ -175,6 +298,8 @@ def main() -> None:
     oe_rows, oe_note = bench_oe()
     rows = oe_rows + bench_n4sid() + bench_frf()
     table = "\n".join(rows)
+    ss_rows, ss_note = bench_state_space()
+    ss_table = "\n".join(ss_rows)
     body = f"""
 Script: `bench/bench_classical.py`. Machine: {common.machine()}.
 
@@ -191,6 +316,17 @@ fifth-order paths and 5 % output noise; N4SID and FRF data: a known 20-state
 {table}
 
 {oe_note}
+
+**State-space models on the 20-state task** (2x2, N = 4000, order 20, 21 block
+rows: SLICOT needs more block rows than states), one BLAS thread, best of
+several runs; the error is the relative frequency-response error against the
+true system at 0.5, 2, 5, 12 and 30 Hz.
+
+| estimator | | time [s] | FRF error |
+|---|---|---|---|
+{ss_table}
+
+{ss_note}
 """
     path = common.write_section("classical", "OE, N4SID and the measured FRF vs their peers", body)
     print(f"wrote {path}")

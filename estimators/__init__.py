@@ -28,6 +28,7 @@ if TYPE_CHECKING:  # the names below are imported on first use (a fast `import e
     from estimators.recursive import CovarianceError
     from estimators.regressor import ARXStructure
     from estimators.rls import RLS
+    from estimators.ssest import SSEST
 
 #: Where each public name lives (imported on first use: a fast ``sysid --help``).
 _WHERE = {
@@ -35,6 +36,7 @@ _WHERE = {
     "KalmanTracker": "kalman", "N4SID": "n4sid", "OE": "oe", "OrderSelection": "order_selection",
     "estimate_delay": "order_selection", "select_order": "order_selection",
     "CovarianceError": "recursive", "ARXStructure": "regressor", "RLS": "rls", "LSTM": "lstm",
+    "SSEST": "ssest",
 }  # fmt: skip
 
 __all__ = [
@@ -46,6 +48,7 @@ __all__ = [
     "N4SID",
     "OE",
     "RLS",
+    "SSEST",
     "ARXResult",
     "ARXStructure",
     "CovarianceError",

@@ -66,7 +66,7 @@ class ARMAX(PredictionErrorModel):
         nc: Any = 2,
         nk: Any = 1,
         structure: str = "full",
-        tol: float = 1e-8,
+        tol: float = 1e-5,
         max_iter: int = 200,
         initial_condition: str = "estimate",
     ) -> None:

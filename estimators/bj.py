@@ -51,7 +51,7 @@ class BJ(PredictionErrorModel):
         nd: Any = 2,
         nf: Any = 2,
         nk: Any = 1,
-        tol: float = 1e-8,
+        tol: float = 1e-5,
         max_iter: int = 200,
         initial_condition: str = "estimate",
     ) -> None:

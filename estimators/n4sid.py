@@ -48,24 +48,36 @@ import math
 import warnings
 from typing import Any
 
+import numba
 import numpy as np
-import scipy.fft
 import scipy.linalg
+from threadpoolctl import threadpool_limits
 
+from estimators import ss_pem
 from estimators.statespace import (
-    NORMAL_EQUATIONS_CONDITION,
     StateSpaceModel,
     _impulse,
+    innovations_run,
     least_squares,
 )
 from sysid.data import IOData
-from sysid.exceptions import RankDeficientWarning, UnstableModelWarning
+from sysid.exceptions import OrderSelectionWarning, RankDeficientWarning, UnstableModelWarning
 from sysid.tags import EstimatorTags
 
-__all__ = ["N4SID", "WEIGHTINGS", "gap_order", "singular_value_plot"]
+__all__ = ["N4SID", "ORDER_SELECTIONS", "WEIGHTINGS", "gap_order", "singular_value_plot"]
 
 #: The weightings of the unifying theorem (module docstring).
 WEIGHTINGS = ("moesp", "cva", "n4sid")
+#: Condition number of the Hankel data's Gram matrix up to which its Cholesky factor is used.
+GRAM_CONDITION = 1e12
+#: Rules for the order when none is given (:class:`N4SID`).
+ORDER_SELECTIONS = ("validation", "gap")
+#: Share of each experiment the candidate models are fitted on; the rest validates them.
+ESTIMATION_FRACTION = 0.7
+#: Orders whose held-out loss is within this many dB of the lowest tie; the smallest wins.
+ORDER_TOLERANCE_DB = 0.1
+#: Held-out losses below this (dB) are all "exact" and tie.
+EXACT_DB = -100.0
 
 
 def gap_order(singular_values: np.ndarray, max_order: int) -> int:
@@ -85,6 +97,96 @@ def gap_order(singular_values: np.ndarray, max_order: int) -> int:
     return int(np.argmax(ratios)) + 1
 
 
+def _parsimonious(losses: np.ndarray, orders: list[int]) -> int:
+    """The smallest order within :data:`ORDER_TOLERANCE_DB` of the lowest loss (exact ones tie)."""
+    finite = np.where(np.isfinite(losses), losses, np.inf)
+    best = max(float(np.min(finite)), EXACT_DB)
+    if not math.isfinite(best):
+        return orders[0]
+    for n, loss in zip(orders, finite, strict=True):
+        if loss <= best + ORDER_TOLERANCE_DB:
+            return n
+    return orders[int(np.argmin(finite))]
+
+
+def _better(loss: float, than: float) -> bool:
+    """Lower by more than the tolerance (and not both exact): the first of ties is kept."""
+    return max(loss, EXACT_DB) < max(than, EXACT_DB) - ORDER_TOLERANCE_DB
+
+
+@numba.njit(cache=True)
+def _hankel_gram(w, rows, cols):  # pragma: no cover - compiled
+    """``H Hᵀ`` of the block Hankel matrix of ``w`` (N, ch) without forming H.
+
+    Row ``a·ch + c`` of H is ``w[a : a + cols, c]``. The first block row of
+    the Gram matrix is ``rows·ch²`` correlations; every other entry follows
+    from the one above-left by adding the sample that enters and removing the
+    one that leaves the window.
+    """
+    ch = w.shape[1]
+    size = rows * ch
+    G = np.empty((size, size))
+    for b in range(rows):
+        for c in range(ch):
+            for d in range(ch):
+                acc = 0.0
+                for t in range(cols):
+                    acc += w[t, c] * w[t + b, d]
+                G[c, b * ch + d] = acc
+    for a in range(1, rows):
+        for b in range(a, rows):
+            for c in range(ch):
+                for d in range(ch):
+                    G[a * ch + c, b * ch + d] = (
+                        G[(a - 1) * ch + c, (b - 1) * ch + d]
+                        + w[a + cols - 1, c] * w[b + cols - 1, d]
+                        - w[a - 1, c] * w[b - 1, d]
+                    )
+    for a in range(rows):
+        for b in range(a):
+            for c in range(ch):
+                for d in range(ch):
+                    G[a * ch + c, b * ch + d] = G[b * ch + d, a * ch + c]
+    return G
+
+
+@numba.njit(cache=True)
+def _input_regressors(A, C, sig):  # pragma: no cover - compiled
+    """``R[t, p, i, j] = Σ_k (C Aᵏ)[p, i] s_j(t-1-k)`` by ``R_j(t+1) = R_j(t) A + C s_j(t)``.
+
+    ``s_j`` is a scalar signal, so the power of A moves to the right of the
+    sum: ny·n² operations per sample and input, no convolution.
+    """
+    N, m = sig.shape
+    ny, n = C.shape
+    out = np.zeros((N, ny, n, m))
+    row = np.empty(n)
+    for t in range(N - 1):
+        for j in range(m):
+            s = sig[t, j]
+            for p in range(ny):
+                for i in range(n):
+                    row[i] = C[p, i] * s
+                for k in range(n):
+                    v = out[t, p, k, j]
+                    for i in range(n):  # a row of A: contiguous
+                        row[i] += v * A[k, i]
+                for i in range(n):
+                    out[t + 1, p, i, j] = row[i]
+    return out
+
+
+def _ridge(X: np.ndarray, y: np.ndarray) -> np.ndarray:
+    """``argmin |Xθ - y|² + 1e-12 |Sθ|²`` with S the column norms: one Cholesky solve."""
+    scale = np.linalg.norm(X, axis=0)
+    scale = np.where(scale > 0, scale, 1.0)
+    Xs = X / scale
+    gram = Xs.T @ Xs
+    gram[np.diag_indices_from(gram)] += 1e-12
+    theta = scipy.linalg.cho_solve(scipy.linalg.cho_factor(gram), Xs.T @ y, check_finite=False)
+    return np.asarray(theta / scale)
+
+
 def _hankel(x: np.ndarray, rows: int, cols: int) -> np.ndarray:
     """Block Hankel matrix (rows · channels, cols) of ``x`` (N, channels)."""
     m = x.shape[1]
@@ -98,16 +200,29 @@ class N4SID(StateSpaceModel):
     Parameters
     ----------
     order : int, optional
-        Number of states. None: chosen at the largest gap of the singular
-        values (:func:`gap_order`, between 1 and ``max_order``); the values
-        are kept in ``singular_values_`` so the choice can be checked
-        (:func:`singular_value_plot`, :meth:`summary`).
+        Number of states. None: chosen by ``order_selection`` between 1 and
+        ``max_order``; the singular values are kept in ``singular_values_``
+        and the validation losses in ``validation_losses_`` so the choice can
+        be checked (:func:`singular_value_plot`, :meth:`summary`).
     horizon : int
         Block rows ``i`` of the past and of the future Hankel matrices. The
         order can be at most ``(horizon - 1) · ny``; more rows cost time and
         need more data (each experiment needs more than ``2 · horizon`` samples).
-    weighting : {"moesp", "cva", "n4sid"}
-        The weights ``W_1, W_2`` of the SVD (module docstring).
+    weighting : {"auto", "moesp", "cva", "n4sid"}
+        The weights ``W_1, W_2`` of the SVD (module docstring). ``"auto"``
+        (default): the weighting whose model simulates the held-out samples
+        best (the same validation as ``order_selection="validation"``), kept
+        in ``weighting_`` with each weighting's loss in ``validation_losses_``.
+    order_selection : {"validation", "gap"}
+        How the order is chosen when ``order`` is None. ``"validation"``
+        (default): every order is fitted on the first
+        :data:`ESTIMATION_FRACTION` of each experiment and simulated over the
+        rest; the smallest order within :data:`ORDER_TOLERANCE_DB` of the
+        lowest held-out simulation error wins (losses below
+        :data:`EXACT_DB` count as equal: exact models), and the model is
+        refitted at that order on all the data. It holds under noise, where
+        the singular values have no clear gap. ``"gap"``: the largest gap of
+        the singular values (:func:`gap_order`), right on noise-free data.
     max_order : int, optional
         Largest order considered when ``order`` is None (default
         ``(horizon - 1) · ny``).
@@ -122,6 +237,11 @@ class N4SID(StateSpaceModel):
     noise_model : bool
         Estimate the Kalman gain K (False: K = 0, an output-error model whose
         one-step prediction is its simulation).
+    covariance : bool
+        Keep the parameter covariance (one prediction-error Jacobian at the
+        estimate, MATLAB's ``EstimateCovariance``), which gives
+        :meth:`frequency_response_std`. Off by default: it costs more than
+        the subspace fit itself.
 
     Attributes
     ----------
@@ -138,21 +258,38 @@ class N4SID(StateSpaceModel):
         True when ``enforce_stability`` replaced an unstable A.
     kalman_note_ : str
         How K was obtained (or why it is zero).
+    weighting_ : str
+        The weighting used (``weighting``, or the one ``"auto"`` chose).
+    validation_losses_ : dict
+        ``{weighting: ndarray}`` of held-out simulation losses (dB) per order
+        1..len, when an order or weighting was chosen by validation (else empty).
+    order_note_ : str
+        How the order and weighting were chosen, in words.
+    initial_states_ : list of ndarray (n,)
+        The initial state of each training experiment, estimated with B and D.
+    parameter_covariance_ : ndarray
+        With ``covariance=True``: the prediction-error covariance of the
+        innovations form at this estimate (:func:`estimators.ss_pem.covariance`),
+        from which :meth:`frequency_response_std` follows.
     """
 
     def __init__(
         self,
         order: int | None = None,
         horizon: int = 20,
-        weighting: str = "moesp",
+        weighting: str = "auto",
         max_order: int | None = None,
         feedthrough: bool = False,
         enforce_stability: bool = False,
         noise_model: bool = True,
+        order_selection: str = "validation",
+        covariance: bool = False,
     ) -> None:
+        self.covariance = covariance
         self.order = order
         self.horizon = horizon
         self.weighting = weighting
+        self.order_selection = order_selection
         self.max_order = max_order
         self.feedthrough = feedthrough
         self.enforce_stability = enforce_stability
@@ -180,9 +317,16 @@ class N4SID(StateSpaceModel):
         integer("horizon", 2, self.horizon)
         if self.max_order is not None:
             integer("max_order", 1, self.max_order)
-        if self.weighting not in WEIGHTINGS:
-            raise ValueError(f"weighting must be one of {list(WEIGHTINGS)}; got {self.weighting!r}")
-        for name in ("feedthrough", "enforce_stability", "noise_model"):
+        if self.weighting not in ("auto", *WEIGHTINGS):
+            raise ValueError(
+                f"weighting must be one of {['auto', *WEIGHTINGS]}; got {self.weighting!r}"
+            )
+        if self.order_selection not in ORDER_SELECTIONS:
+            raise ValueError(
+                f"order_selection must be one of {list(ORDER_SELECTIONS)}; "
+                f"got {self.order_selection!r}"
+            )
+        for name in ("feedthrough", "enforce_stability", "noise_model", "covariance"):
             if not isinstance(getattr(self, name), bool):
                 raise TypeError(f"{name} must be True or False; got {getattr(self, name)!r}")
 
@@ -211,38 +355,203 @@ class N4SID(StateSpaceModel):
                 f"{rows} rows; the data give only {cols} columns (need at least {rows}): give "
                 "more data or a shorter horizon"
             )
-        L = self._lq(experiments, i)
-        s, U1, W1_inv = self._weighted_svd(L, i, m, ny)
-        self.singular_values_ = s
         top = limit if self.max_order is None else min(int(self.max_order), limit)
-        n = int(self.order) if self.order is not None else gap_order(s, top)
-        gamma = (W1_inv @ U1[:, :n]) * np.sqrt(s[:n])
-        A, C, stabilized = self._shift(gamma, ny, n)
-        inputs = [np.asarray(e.u, dtype=np.float64) for e in experiments]
-        outputs = [np.asarray(e.y, dtype=np.float64) for e in experiments]
-        impulses = [_impulse(A, C, e.n_samples) for e in experiments]
-        self._spectra: dict[tuple[int, int], np.ndarray] = {}  # FFTs of the impulses, reused
-        for k, imp in enumerate(impulses):
-            if not np.all(np.isfinite(imp)):
-                raise ValueError(
-                    "N4SID: the identified A is unstable enough that C Aᵗ overflows over the "
-                    f"{experiments[k].n_samples} samples of experiment {k}; use "
-                    "enforce_stability=True, another order or horizon"
-                )
-        B, D, residuals, x0s = self._output_lsq(
-            A, C, inputs, outputs, self.feedthrough, "B, D", impulses
+        self.validation_losses_: dict[str, np.ndarray] = {}
+        weighting, n = self._choose(experiments, i, m, ny, top)
+        self.weighting_ = weighting
+        L = self._lq(experiments, i)
+        s, U1, W1_inv = self._weighted_svd(L, i, m, ny, weighting)
+        self.singular_values_ = s
+        if n is None:
+            n = gap_order(s, top)
+        A, C, B, D, residuals, x0s, impulses, stabilized = self._realise(
+            experiments, s, U1, W1_inv, n, ny
         )
+        bad = [k for k, imp in enumerate(impulses) if not np.all(np.isfinite(imp))]
+        if bad:
+            raise ValueError(
+                f"N4SID: the identified A (order {n}) is unstable enough that C Aᵗ overflows "
+                f"over the {experiments[bad[0]].n_samples} samples of experiment {bad[0]}; use "
+                "enforce_stability=True, another order or horizon"
+            )
+        outputs = [np.asarray(e.y, dtype=np.float64) for e in experiments]
         self.order_ = n
         self.stabilized_ = stabilized
         self.A_, self.B_, self.C_, self.D_ = A, B, C, D
         self.K_, self.noise_covariance_, self.kalman_note_ = self._kalman_gain(
             residuals, outputs, impulses
         )
-        del self._spectra
+        self.initial_states_ = x0s
+        if self.covariance:
+            self._keep_covariance(experiments)
         self._calibrate_window(experiments, x0s)
 
+    def _keep_covariance(self, experiments: list[IOData]) -> None:
+        """The prediction-error covariance at this estimate (:func:`ss_pem.covariance`)."""
+        ny, nu = self.C_.shape[0], self.B_.shape[1]
+        layout = ss_pem.Parameters(
+            self.order_, nu, ny, bool(self.feedthrough), bool(self.noise_model),
+            len(experiments), True,
+        )  # fmt: skip
+        data = [(np.asarray(e.y, np.float64), np.asarray(e.u, np.float64)) for e in experiments]
+        theta = layout.pack(self.A_, self.B_, self.C_, self.D_, self.K_, self.initial_states_)
+        lam = (self.noise_covariance_ + self.noise_covariance_.T) / 2
+        floor = 1e-12 * max(float(np.mean(np.vstack([y for y, _ in data]) ** 2)), 1e-300)
+        weight = np.linalg.inv(np.linalg.cholesky(lam + floor * np.eye(ny)))
+        with threadpool_limits(1):
+            self.parameter_covariance_, _ = ss_pem.covariance(layout, theta, data, weight)
+        self._layout = layout
+
+    def _realise(
+        self,
+        experiments: list[IOData],
+        s: np.ndarray,
+        U1: np.ndarray,
+        W1_inv: np.ndarray,
+        n: int,
+        ny: int,
+        screening: bool = False,
+    ) -> tuple[Any, ...]:
+        """A, C from the first n singular directions; B, D and initial states by least squares."""
+        gamma = (W1_inv @ U1[:, :n]) * np.sqrt(s[:n])
+        A, C, stabilized = self._shift(gamma, ny, n)
+        inputs = [np.asarray(e.u, dtype=np.float64) for e in experiments]
+        outputs = [np.asarray(e.y, dtype=np.float64) for e in experiments]
+        impulses = [_impulse(A, C, e.n_samples) for e in experiments]
+        if not all(np.all(np.isfinite(imp)) for imp in impulses):
+            return A, C, None, None, None, None, impulses, stabilized
+        B, D, residuals, x0s = self._output_lsq(
+            A, C, inputs, outputs, self.feedthrough, "B, D", impulses, screening
+        )
+        return A, C, B, D, residuals, x0s, impulses, stabilized
+
+    def _choose(
+        self, experiments: list[IOData], i: int, m: int, ny: int, top: int
+    ) -> tuple[str, int | None]:
+        """The weighting and the order (None: the gap rule) by held-out simulation (class doc)."""
+        given = None if self.order is None else int(self.order)
+        validate_order = given is None and self.order_selection == "validation"
+        if self.weighting != "auto" and not validate_order:
+            self.order_note_ = "given" if given is not None else "largest singular-value gap"
+            return str(self.weighting), given
+        cut = [int(e.n_samples * ESTIMATION_FRACTION) for e in experiments]
+        short = [k for k, (e, c) in enumerate(zip(experiments, cut, strict=True))
+                 if c <= 2 * i or e.n_samples - c < 1]  # fmt: skip
+        cols = sum(c - 2 * i + 1 for c in cut)
+        if short or cols < 2 * i * (m + ny):
+            weighting = "moesp" if self.weighting == "auto" else str(self.weighting)
+            warnings.warn(
+                f"N4SID(horizon={i}): the first {ESTIMATION_FRACTION:.0%} of the experiments is "
+                "too short to fit the candidate models on, so the order and weighting cannot be "
+                f"validated; using weighting {weighting!r} and "
+                + ("the given order" if given is not None else "the largest singular-value gap"),
+                OrderSelectionWarning,
+                stacklevel=5,
+            )
+            self.order_note_ = (
+                "given" if given is not None else "largest singular-value gap"
+            ) + " (too little data to validate)"
+            return weighting, given
+        fitting = [e[:c] for e, c in zip(experiments, cut, strict=True)]
+        L = self._lq(fitting, i)
+        candidates = WEIGHTINGS if self.weighting == "auto" else (str(self.weighting),)
+        best: tuple[float, int, str] | None = None
+        for w in candidates:
+            s, U1, W1_inv = self._weighted_svd(L, i, m, ny, w)
+            if given is not None:
+                orders = [given]
+            elif validate_order:
+                orders = list(range(1, top + 1))
+            else:
+                orders = [gap_order(s, top)]
+            losses = np.array(
+                [
+                    self._held_out_loss(experiments, fitting, cut, s, U1, W1_inv, n, ny)
+                    for n in orders
+                ]
+            )
+            self.validation_losses_[w] = losses
+            n_w = _parsimonious(losses, orders)
+            loss_w = float(losses[orders.index(n_w)])
+            if best is None or _better(loss_w, best[0]):
+                best = (loss_w, n_w, w)
+        assert best is not None
+        loss, n, w = best
+        how = f"{ESTIMATION_FRACTION:.0%} / {1 - ESTIMATION_FRACTION:.0%} held-out simulation"
+        if given is not None:
+            rule = "given"
+        elif validate_order:
+            rule = f"validation: {how}, {loss:.1f} dB"
+        else:
+            rule = "largest singular-value gap"
+        self.order_note_ = rule + (
+            f"; weighting {w} by {how} ({loss:.1f} dB)" if self.weighting == "auto" else ""
+        )
+        if not validate_order:
+            self.validation_losses_ = {}
+            return w, given
+        return w, n
+
+    def _held_out_loss(
+        self,
+        experiments: list[IOData],
+        fitting: list[IOData],
+        cut: list[int],
+        s: np.ndarray,
+        U1: np.ndarray,
+        W1_inv: np.ndarray,
+        n: int,
+        ny: int,
+    ) -> float:
+        """Simulation loss (dB) over the held-out samples of the model fitted on ``fitting``."""
+        with warnings.catch_warnings(), np.errstate(all="ignore"):
+            warnings.simplefilter("ignore")
+            A, C, B, D, _, x0s, _, _ = self._realise(fitting, s, U1, W1_inv, n, ny, True)
+            if B is None:
+                return math.inf
+            err = 0.0
+            power = 0.0
+            for e, c, x0 in zip(experiments, cut, x0s, strict=True):
+                u, y = np.asarray(e.u, dtype=np.float64), np.asarray(e.y, dtype=np.float64)
+                sim, _, _ = innovations_run(A, B, C, D, None, u, None, x0)
+                r = y[c:] - sim[c:]
+                err += float(np.sum(r**2))
+                power += float(np.sum((y[c:] - y[c:].mean(axis=0)) ** 2))
+        if not math.isfinite(err) or power <= 0:
+            return math.inf
+        return 10 * math.log10(max(err / power, 1e-300))
+
     def _lq(self, experiments: list[IOData], i: int) -> np.ndarray:
-        """L of the LQ factorisation of ``[U_f; U_p; Y_p; Y_f] / √j``."""
+        """L of the LQ factorisation of ``H = [U_f; U_p; Y_p; Y_f] / √j``.
+
+        ``L Lᵀ = H Hᵀ``: the Cholesky factor of the Gram (correlation) matrix,
+        SLICOT's default, computed from the data without forming H
+        (:func:`_hankel_gram`), when its condition number is at most
+        :data:`GRAM_CONDITION` (its round-off, cond · eps <= 1e-4 of the
+        largest singular value, sits far below any sensor noise); otherwise
+        the QR factor of Hᵀ (noise-free data: exact to round-off).
+        """
+        m, ny = experiments[0].n_inputs, experiments[0].n_outputs
+        ch = m + ny
+        order = np.concatenate(
+            [np.add.outer(np.arange(i, 2 * i) * ch, np.arange(m)).ravel(),  # U_f
+             np.add.outer(np.arange(i) * ch, np.arange(m)).ravel(),  # U_p
+             np.add.outer(np.arange(i) * ch, m + np.arange(ny)).ravel(),  # Y_p
+             np.add.outer(np.arange(i, 2 * i) * ch, m + np.arange(ny)).ravel()]  # Y_f
+        )  # fmt: skip
+        cols = sum(e.n_samples - 2 * i + 1 for e in experiments)
+        signals = [
+            np.ascontiguousarray(np.hstack([e.u, e.y]), dtype=np.float64) for e in experiments
+        ]
+        gram = sum(_hankel_gram(w, 2 * i, w.shape[0] - 2 * i + 1) for w in signals)
+        gram = np.asarray(gram)[np.ix_(order, order)] / cols
+        try:
+            U = scipy.linalg.cholesky(gram, lower=False, check_finite=False)
+            rcond, info = scipy.linalg.lapack.dpocon(U, np.abs(gram).sum(axis=0).max())
+            if info == 0 and rcond > 0 and 1.0 / rcond <= GRAM_CONDITION:
+                return U.T
+        except np.linalg.LinAlgError:
+            pass
         blocks = []
         for e in experiments:
             j = e.n_samples - 2 * i + 1
@@ -252,21 +561,11 @@ class N4SID(StateSpaceModel):
             blocks.append(np.vstack([U[mi:], U[:mi], Y[:li], Y[li:]]))
         H = np.hstack(blocks)
         H /= math.sqrt(H.shape[1])
-        # L Lᵀ = H Hᵀ: from the Cholesky factor of the Gram matrix when that loses no
-        # accuracy (noisy data, well conditioned), from the QR factor of Hᵀ otherwise
-        gram = H @ H.T
-        try:
-            U = scipy.linalg.cholesky(gram, lower=False, check_finite=False)
-            rcond, info = scipy.linalg.lapack.dpocon(U, np.abs(gram).sum(axis=0).max())
-            if info == 0 and rcond > 0 and 1.0 / rcond <= NORMAL_EQUATIONS_CONDITION:
-                return U.T
-        except np.linalg.LinAlgError:
-            pass
         R = np.asarray(np.linalg.qr(H.T, mode="r"))
         return R[: H.shape[0]].T
 
     def _weighted_svd(
-        self, L: np.ndarray, i: int, m: int, ny: int
+        self, L: np.ndarray, i: int, m: int, ny: int, weighting: str
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Singular values and left vectors of ``W_1 O_i W_2``, and ``W_1⁻¹``."""
         mi, li = m * i, ny * i
@@ -274,9 +573,9 @@ class N4SID(StateSpaceModel):
         L21, L22 = L[mi:p, :mi], L[mi:p, mi:p]
         L32, L33 = L[p:, mi:p], L[p:, p:]
         W1_inv = np.eye(li)
-        if self.weighting == "moesp":
+        if weighting == "moesp":
             target = L32
-        elif self.weighting == "n4sid":
+        elif weighting == "n4sid":
             target = L32 @ np.linalg.pinv(L22) @ np.hstack([L21, L22])
         else:  # cva: W1 = (Y_f Π⊥ Y_fᵀ)^(-1/2), a pseudo-inverse root where it is singular
             cov = L32 @ L32.T + L33 @ L33.T
@@ -308,12 +607,20 @@ class N4SID(StateSpaceModel):
         feedthrough: bool,
         what: str,
         impulses: list[np.ndarray],
+        screening: bool = False,
     ) -> tuple[np.ndarray, np.ndarray, list[np.ndarray], list[np.ndarray]]:
         """Least squares for G (and D) in ``r(t) = C Aᵗ x₀ + Σ C A^{t-1-τ} G s(τ) + D s(t)``.
 
+        ``screening``: the candidate models of the order and weighting
+        validation, solved from the column-scaled normal equations with a
+        ridge of 1e-12 (fast, never rank-deficient; the chosen model is
+        refitted exactly).
+
         One initial state per experiment is estimated with them. The
-        regressors are convolutions of the impulse response ``C Aᵗ``
-        (``impulses``, one per experiment) with each signal, computed by FFT.
+        regressors of the initial state are the impulse response ``C Aᵗ``
+        (``impulses``, one per experiment); those of G, ``R_j(t) = Σ_k C Aᵏ
+        s_j(t-1-k)``, follow from the recursion ``R_j(t+1) = R_j(t) A + C s_j(t)``
+        (:func:`_input_regressors`).
         Returns ``(G, D, residuals, initial states)``.
         """
         n, ny = A.shape[0], C.shape[0]
@@ -321,29 +628,28 @@ class N4SID(StateSpaceModel):
         nd = ny * m if feedthrough else 0
         n_x0 = n * len(signals)
         blocks, rhs = [], []
+        A64 = np.ascontiguousarray(A, dtype=np.float64)
+        C64 = np.ascontiguousarray(C, dtype=np.float64)
         for k, (sig, target) in enumerate(zip(signals, targets, strict=True)):
             N = sig.shape[0]
             impulse = impulses[k]
-            size = scipy.fft.next_fast_len(2 * N - 1, real=True)
-            key = (id(impulse), size)
-            if key not in self._spectra:
-                self._spectra[key] = scipy.fft.rfft(impulse.reshape(N, ny * n), size, axis=0)
-            spectrum = self._spectra[key]
-            sig_spec = scipy.fft.rfft(sig, size, axis=0)
-            conv = scipy.fft.irfft(spectrum[:, :, None] * sig_spec[:, None, :], size, axis=0)[
-                :N
-            ]  # Σ_k C A^k s(t-k), (N, ny·n, m)
             phi = np.zeros((N, ny, n_x0 + n * m + nd))
             phi[:, :, k * n : (k + 1) * n] = impulse
-            phi[1:, :, n_x0 : n_x0 + n * m] = conv[:-1].reshape(N - 1, ny, n * m)
+            with np.errstate(all="ignore"):
+                phi[:, :, n_x0 : n_x0 + n * m] = _input_regressors(
+                    A64, C64, np.ascontiguousarray(sig, dtype=np.float64)
+                ).reshape(N, ny, n * m)
             if feedthrough:
                 for p in range(ny):
                     phi[:, p, n_x0 + n * m + p * m : n_x0 + n * m + (p + 1) * m] = sig
             blocks.append(phi.reshape(N * ny, -1))
             rhs.append(target.reshape(-1))
-        phi_all = np.vstack(blocks)
-        target_all = np.concatenate(rhs)
-        theta, rank = least_squares(phi_all, target_all)
+        phi_all = blocks[0] if len(blocks) == 1 else np.vstack(blocks)
+        target_all = rhs[0] if len(rhs) == 1 else np.concatenate(rhs)
+        if screening:
+            theta, rank = _ridge(phi_all, target_all), phi_all.shape[1]
+        else:
+            theta, rank = least_squares(phi_all, target_all)
         if rank < phi_all.shape[1]:
             warnings.warn(
                 f"N4SID: the least-squares problem for {what} and the initial states has rank "
@@ -424,6 +730,13 @@ class N4SID(StateSpaceModel):
         return max(10, 2 * math.ceil(n / ny))
 
     # -------------------------------------------------------------- results
+    def _validation_lines(self) -> list[str]:
+        if not self.validation_losses_:
+            return []
+        lines = ["  held-out simulation loss (dB) by order 1, 2, ...:"]
+        lines += [f"    {w:>5}: {_loss_row(v)}" for w, v in self.validation_losses_.items()]
+        return lines
+
     def summary(self) -> str:
         """The order, the singular values around it, stability and the noise model."""
         self._check_fitted()
@@ -436,8 +749,9 @@ class N4SID(StateSpaceModel):
         ]
         lines = [
             "N4SID state-space model (innovations form)",
-            f"  weighting: {self.weighting}, horizon: {self.horizon}, "
-            f"order: {n} ({'given' if self.order is not None else 'largest singular-value gap'})",
+            f"  weighting: {self.weighting_}, horizon: {self.horizon}, order: {n} "
+            f"({self.order_note_})",
+            *self._validation_lines(),
             f"  inputs: {list(self.input_names_)}, outputs: {list(self.output_names_)}, "
             f"dt = {self.dt_} s",
             f"  feedthrough D: {'estimated' if self.feedthrough else 'zero'}; {self.kalman_note_}",
@@ -447,6 +761,10 @@ class N4SID(StateSpaceModel):
             f"  Excitation: {self.excitation_.summary()}.",
         ]
         return "\n".join(lines)
+
+
+def _loss_row(losses: np.ndarray) -> str:
+    return " ".join("   inf" if not math.isfinite(v) else f"{v:6.1f}" for v in losses)
 
 
 def singular_value_plot(model: N4SID, ax: Any = None) -> Any:
@@ -464,7 +782,7 @@ def singular_value_plot(model: N4SID, ax: Any = None) -> Any:
     ax.axvline(model.order_ + 0.5, color="tab:red", ls="--", lw=1, label=f"order {model.order_}")
     ax.set_xlabel("index")
     ax.set_ylabel("singular value / largest")
-    ax.set_title(f"N4SID ({model.weighting}, horizon {model.horizon}) singular values")
+    ax.set_title(f"N4SID ({model.weighting_}, horizon {model.horizon}) singular values")
     ax.grid(alpha=0.3, which="both")
     ax.legend(fontsize=8)
     return fig if fig is not None else ax.figure

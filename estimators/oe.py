@@ -44,7 +44,9 @@ class OE(PredictionErrorModel):
         Input delay in samples (``nk = 0``: direct feedthrough).
     tol : float
         Stop when the Gauss-Newton step would improve the loss by less than
-        this fraction.
+        this fraction (1e-5: ten times stricter than MATLAB's default
+        ``Tolerance`` of 0.01 %, and far below the loss's statistical resolution
+        ``sqrt(2 / N)`` on noisy data).
     max_iter : int
         Largest number of Levenberg-Marquardt iterations per output and start.
     initial_condition : {"estimate", "zero"}
@@ -67,7 +69,7 @@ class OE(PredictionErrorModel):
         nb: Any = 2,
         nf: Any = 2,
         nk: Any = 1,
-        tol: float = 1e-8,
+        tol: float = 1e-5,
         max_iter: int = 200,
         initial_condition: str = "estimate",
     ) -> None:

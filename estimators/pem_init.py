@@ -130,8 +130,8 @@ def _subspace_start(orders: PolynomialOrders, data: Data) -> list[GStart]:
         with warnings.catch_warnings(), np.errstate(all="ignore"):
             warnings.simplefilter("ignore")  # a start only: the criterion judges it
             model = N4SID(
-                order=n, horizon=horizon, feedthrough=min(orders.nk, default=1) == 0,
-                noise_model=False,
+                order=n, horizon=horizon, weighting="moesp",
+                feedthrough=min(orders.nk, default=1) == 0, noise_model=False,
             ).fit(exps)  # fmt: skip
     except (ValueError, np.linalg.LinAlgError):
         return []

@@ -38,6 +38,7 @@ import numpy as np
 import scipy.linalg
 from numpy.typing import ArrayLike
 
+from estimators import ss_pem
 from estimators.lti_model import LTIModel
 from sysid.data import IOData
 from sysid.tags import EstimatorTags
@@ -201,18 +202,20 @@ def least_squares(X: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, int]:
     ``gelsy``), which also gives the minimum-norm-like basic solution of a
     rank-deficient X. The same choice ARX's ``solver="auto"`` makes.
     """
-    scale = np.linalg.norm(X, axis=0)
+    raw = X.T @ X  # the Gram matrix scaled afterwards: no scaled copy of X
+    scale = np.sqrt(np.maximum(np.diag(raw), 0.0))
     scale = np.where(scale > 0, scale, 1.0)
-    Xs = X / scale
-    gram = Xs.T @ Xs
+    gram = raw / np.outer(scale, scale)
     try:
         factor = scipy.linalg.cho_factor(gram, lower=False, check_finite=False)
         rcond, info = scipy.linalg.lapack.dpocon(factor[0], np.abs(gram).sum(axis=0).max())
         if info == 0 and rcond > 0 and 1.0 / rcond <= NORMAL_EQUATIONS_CONDITION:
-            theta = scipy.linalg.cho_solve(factor, Xs.T @ y, check_finite=False)
+            rhs = ((X.T @ y).T / scale).T
+            theta = scipy.linalg.cho_solve(factor, rhs, check_finite=False)
             return (theta.T / scale).T, X.shape[1]
     except (np.linalg.LinAlgError, ValueError):
         pass
+    Xs = X / scale
     theta, _, rank, _ = scipy.linalg.lstsq(Xs, y, lapack_driver="gelsy", check_finite=False)
     return (theta.T / scale).T, int(rank)
 
@@ -234,6 +237,7 @@ class StateSpaceModel(LTIModel):
     noise_covariance_: np.ndarray
     state_covariance_: np.ndarray
     residual_variance_: np.ndarray
+    initial_states_: list[np.ndarray]
 
     def __sysid_tags__(self) -> EstimatorTags:
         """Linear, with an LTI model; a prediction-error criterion unless a subclass says."""
@@ -362,6 +366,27 @@ class StateSpaceModel(LTIModel):
             return np.broadcast_to(self.D_, (z.size, *self.D_.shape)).astype(complex)
         resolvent = np.linalg.solve(z[:, None, None] * np.eye(n) - self.A_, self.B_)
         return self.C_ @ resolvent + self.D_
+
+    def frequency_response_std(self, freqs_hz: ArrayLike) -> np.ndarray:
+        """Standard deviation ``sqrt(E|Ĝ - G|²)`` of the frequency response, (len, ny, nu).
+
+        From ``parameter_covariance_`` (the prediction-error covariance of the
+        fully parameterised innovations form, :mod:`estimators.ss_pem`) by the
+        delta method; first-order asymptotics, valid when the model's
+        structure contains the system. Kept by :class:`~estimators.ssest.SSEST`
+        and by ``N4SID(covariance=True)``.
+        """
+        self._check_fitted()
+        layout = getattr(self, "_layout", None)
+        cov = getattr(self, "parameter_covariance_", None)
+        if layout is None or cov is None:
+            raise AttributeError(
+                f"this {type(self).__name__} keeps no parameter covariance; fit "
+                "N4SID(covariance=True) or SSEST to get the frequency response's uncertainty"
+            )
+        z = np.exp(2j * np.pi * np.atleast_1d(np.asarray(freqs_hz, dtype=float)) * self.dt_)
+        theta = layout.pack(self.A_, self.B_, self.C_, self.D_, self.K_, self.initial_states_)
+        return ss_pem.frequency_response_std(layout, theta, cov, z)
 
     def to_state_space(self) -> control.StateSpace:
         """The deterministic part ``(A, B, C, D)`` as a python-control discrete-time system."""

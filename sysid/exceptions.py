@@ -90,5 +90,9 @@ class ConvergenceWarning(RuntimeWarning):
     """An iterative estimator stopped before its tolerance was met (the message says why)."""
 
 
+class OrderSelectionWarning(UserWarning):
+    """An order could not be chosen by the stated rule; the message says which rule was used."""
+
+
 class OrderLimitError(ValueError):
     """The model's orders cannot be estimated from the data or cannot fit in memory."""

@@ -13,7 +13,7 @@ import warnings
 import numpy as np
 import pytest
 
-from estimators import ARX, N4SID, OE
+from estimators import ARMAX, ARX, BJ, N4SID, OE, SSEST
 from sysid import metrics, registry
 from sysid.experiments import DatasetConfig, identification_experiment, wave_datasets
 
@@ -75,3 +75,63 @@ def test_output_error_and_subspace_beat_arx_under_sensor_noise(plant, clean, noi
         n4 = _clean_simulation_error(N4SID(order=10).fit(train), noisy, clean)
     assert oe <= arx - 6.0, (oe, arx)
     assert n4 <= arx - 6.0, (n4, arx)
+
+
+def _every_wave_below(model, clean, limit_db: float) -> None:
+    for wave, (_, test) in clean.items():
+        scores = model.score(test)["rmse_db"]
+        assert (scores < limit_db).all(), (type(model).__name__, wave, scores.tolist())
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("order", [10, 11, 12])
+def test_prediction_error_models_reach_the_truth_at_orders_10_to_12(plant, clean, order):
+    """Noise-free designed input: OE, BJ and ARMAX simulate every wave's test half < -60 dB."""
+    train = identification_experiment(plant, "noise", **IDENT)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # noise-free: some parameters are not determined (said)
+        models = [
+            OE(nb=order, nf=order, nk=1).fit(train),
+            BJ(nb=order, nc=2, nd=2, nf=order, nk=1).fit(train),
+            ARMAX(na=order, nb=order, nc=order, nk=1).fit(train),
+        ]
+    for model in models:
+        _every_wave_below(model, clean, -60.0)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("order", [18, 20, 24])
+def test_state_space_prediction_error_reaches_the_truth_from_the_plants_order_up(
+    plant, clean, order
+):
+    """SSEST with as many states as the sampled plant (18) or more: every wave < -60 dB.
+
+    The polynomial models' orders 10-12 are per output; the state-space order
+    counts the states of the whole 2x2 system, and the plant has 18.
+    """
+    train = identification_experiment(plant, "noise", **IDENT)
+    model = SSEST(order=order).fit(train)
+    assert model.converged_, model.stop_reason_
+    _every_wave_below(model, clean, -60.0)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("snr_db", [40.0, 30.0])
+def test_subspace_and_state_space_models_with_their_own_orders_beat_arx_under_noise(
+    plant, clean, snr_db
+):
+    """N4SID() and SSEST() choose their own orders and simulate >= 6 dB better than ARX(5, 5)."""
+    train = identification_experiment(plant, "noise", snr_db=snr_db, **IDENT)
+    noisy_tests = wave_datasets(plant, DatasetConfig(snr_db=snr_db))
+    arx = _clean_simulation_error(ARX(5, 5, 1).fit(train), noisy_tests, clean)
+    n4 = N4SID().fit(train)
+    ss = SSEST().fit(train)
+    gap = N4SID(order_selection="gap").fit(train)
+    for model in (n4, ss):
+        error = _clean_simulation_error(model, noisy_tests, clean)
+        assert error <= arx - 6.0, (type(model).__name__, model.order_, error, arx)
+    # the singular values alone (their largest gap) choose too low an order under noise
+    assert gap.order_ < n4.order_
+    assert _clean_simulation_error(gap, noisy_tests, clean) > _clean_simulation_error(
+        n4, noisy_tests, clean
+    )

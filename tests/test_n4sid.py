@@ -10,11 +10,11 @@ import pandas as pd
 import pytest
 import scipy.linalg
 
-from estimators import N4SID
-from estimators.n4sid import gap_order, singular_value_plot
+from estimators import N4SID, SSEST
+from estimators.n4sid import ORDER_TOLERANCE_DB, gap_order, singular_value_plot
 from estimators.statespace import innovations_run
 from sysid import IOData
-from sysid.exceptions import UnstableModelWarning
+from sysid.exceptions import OrderSelectionWarning, UnstableModelWarning
 
 
 def _system(seed: int = 3, feedthrough: bool = True):
@@ -170,11 +170,84 @@ def test_bad_settings_raise_clear_errors():
 
 def test_summary_and_plot_show_the_singular_value_gap():
     A, B, C, D = _system()
-    model = N4SID(horizon=10, feedthrough=True).fit(_data(A, B, C, D))
+    model = N4SID(horizon=10, feedthrough=True, order_selection="gap").fit(_data(A, B, C, D))
     text = model.summary()
     assert "<- order" in text and "largest singular-value gap" in text
     fig = singular_value_plot(model)
     assert fig.axes[0].get_legend_handles_labels()[1] == ["order 6"]
+
+
+def test_summary_shows_how_validation_chose_the_order_and_the_weighting():
+    A, B, C, D = _system()
+    model = N4SID(horizon=10, feedthrough=True).fit(_data(A, B, C, D, noise=0.05))
+    text = model.summary()
+    assert "held-out simulation" in text and "weighting" in model.order_note_
+    assert set(model.validation_losses_) == {"moesp", "cva", "n4sid"}
+    losses = model.validation_losses_[model.weighting_]
+    assert losses.shape == (9 * 2,)  # orders 1 .. (horizon - 1) * ny
+    # the chosen order is the smallest within the stated tolerance of the best
+    best = np.min(losses)
+    assert losses[model.order_ - 1] <= best + ORDER_TOLERANCE_DB
+    assert np.all(losses[: model.order_ - 1] > best + ORDER_TOLERANCE_DB)
+    for w, row in model.validation_losses_.items():
+        assert w in text and f"{row[0]:6.1f}" in text
+
+
+def test_too_little_data_to_validate_warns_and_says_which_rule_was_used():
+    A, B, C, D = _system()
+    data = _data(A, B, C, D, n=120)  # enough for one fit, not for one on 70 % of it
+    with pytest.warns(OrderSelectionWarning, match="cannot be validated"):
+        model = N4SID(horizon=10).fit(data)
+    assert "too little data to validate" in model.summary()
+
+
+def test_no_numpy_warning_leaks_from_a_fit_at_a_too_high_order():
+    A, B, C, D = _system()
+    data = _data(A, B, C, D, n=600, noise=0.01)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        for w in ("moesp", "cva", "n4sid"):
+            N4SID(horizon=10, weighting=w).fit(data)
+        try:
+            N4SID(order=18, horizon=10).fit(data)
+        except ValueError as exc:  # an order so high that C A^t overflows: said, not leaked
+            assert "overflows" in str(exc)
+    # numpy's floating-point warnings are plain RuntimeWarnings; the toolkit's are subclasses
+    leaked = [str(w.message) for w in caught if w.category is RuntimeWarning]
+    assert not leaked, leaked
+
+
+def test_frequency_response_uncertainty_matches_the_spread_over_noise_draws():
+    """SSEST's delta-method std is within 1.5x of Monte Carlo's; N4SID's is a lower bound.
+
+    ``N4SID(covariance=True)`` keeps the prediction-error covariance at its
+    estimate: what an efficient estimate would scatter. The subspace estimate
+    scatters more, never less (up to the Monte Carlo error).
+    """
+    A, B, C, D = _system(feedthrough=False)
+    freqs = np.array([0.5, 4.8, 15.0])
+    z = np.exp(2j * np.pi * freqs * 0.01)
+    G = np.stack([C @ np.linalg.solve(zf * np.eye(6) - A, B) for zf in z])
+    ratios = {}
+    for name, make in (
+        ("N4SID", lambda: N4SID(order=6, horizon=10, weighting="moesp", covariance=True)),
+        ("SSEST", lambda: SSEST(order=6, horizon=10, weighting="moesp")),
+    ):
+        errors, predicted = [], []
+        for seed in range(24):
+            m = make().fit(_data(A, B, C, D, n=1500, seed=seed, noise=0.3))
+            errors.append(np.abs(m.frequency_response(freqs) - G) ** 2)
+            predicted.append(m.frequency_response_std(freqs))
+        ratios[name] = np.median(predicted, axis=0) / np.sqrt(np.mean(errors, axis=0))
+    assert np.all((ratios["SSEST"] > 1 / 1.5) & (ratios["SSEST"] < 1.5)), ratios["SSEST"]
+    assert np.all(ratios["N4SID"] < 1.5), ratios["N4SID"]
+
+
+def test_without_a_covariance_the_uncertainty_is_refused_by_name():
+    A, B, C, D = _system()
+    model = N4SID(order=6, horizon=10).fit(_data(A, B, C, D))
+    with pytest.raises(AttributeError, match="covariance=True"):
+        model.frequency_response_std([1.0])
 
 
 def test_control_export_matches_the_model():
@@ -187,3 +260,47 @@ def test_control_export_matches_the_model():
     np.testing.assert_allclose(G, model.frequency_response(freqs), rtol=1e-10)
     H = model.noise_state_space()
     assert H.ninputs == 2 and np.allclose(H.D, np.eye(2))
+
+
+def _bench_module():
+    """``bench/bench_classical.py``, which makes the task the SLICOT fixture was computed on."""
+    import importlib.util
+    import sys
+    from pathlib import Path
+
+    bench = Path(__file__).resolve().parents[1] / "bench"
+    sys.path.insert(0, str(bench))
+    try:
+        spec = importlib.util.spec_from_file_location(
+            "bench_classical", bench / "bench_classical.py"
+        )
+        module = importlib.util.module_from_spec(spec)
+        spec.loader.exec_module(module)
+    finally:
+        sys.path.remove(str(bench))
+    return module
+
+
+def test_agrees_with_slicot_on_the_benchmark_task():
+    """SLICOT's n4sid and moesp (Octave control, committed fixture) and ours: one model.
+
+    On the 20-state task with 1 % output noise the MOESP weighting gives the
+    same A and C as SLICOT's routines (poles to 1e-8); B and D, which ours
+    fits by simulation least squares and SLICOT from the R factor, agree to
+    the noise's 1e-2 level in the frequency response.
+    """
+    import json
+
+    bench = _bench_module()
+    fixture = json.loads(bench.SLICOT_FIXTURE.read_text())
+    model = N4SID(order=20, horizon=21, weighting="moesp").fit(bench.n4sid_data())
+    ours = _sorted_poles(model.poles_)
+    G = model.frequency_response(bench.FIXTURE_FREQS)
+    for method in ("n4sid", "moesp"):
+        r = fixture[method]
+        theirs = _sorted_poles(np.array(r["poles_real"]) + 1j * np.array(r["poles_imag"]))
+        np.testing.assert_allclose(ours, theirs, atol=1e-8)
+        G_slicot = (np.array(r["frf_real"]) + 1j * np.array(r["frf_imag"])).reshape(
+            (bench.FIXTURE_FREQS.size, 2, 2), order="F"
+        )
+        assert np.linalg.norm(G - G_slicot) / np.linalg.norm(G_slicot) < 1e-2

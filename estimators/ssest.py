@@ -1,0 +1,302 @@
+"""State-space prediction-error identification (MATLAB's ``ssest``).
+
+The innovations form ``x(t+1) = A x + B u + K e``, ``y = C x + D u + e``
+(:mod:`estimators.statespace`) is fitted by the prediction-error method:
+every entry of A, B, C, K (and D with ``feedthrough``) and the initial state
+of each experiment is a parameter, and the criterion
+
+.. math::
+
+    V(\\theta) = \\tfrac12 \\sum_t \\varepsilon(t)^T \\Lambda^{-1} \\varepsilon(t), \\qquad
+    \\varepsilon(t) = y(t) - \\hat y(t \\mid t-1, \\theta)
+
+is minimised by Levenberg-Marquardt with its exact gradient
+(:mod:`estimators.ss_pem`), starting from the subspace estimate
+(:class:`~estimators.n4sid.N4SID`, of the same order). Λ is the innovations
+covariance, re-estimated once at the optimum and the criterion minimised
+again (for several outputs this reaches the minimum of ``det Σ ε εᵀ``, the
+Gaussian maximum-likelihood criterion; Ljung, *System Identification*, 2nd
+ed., Sec. 7.3). Unlike the subspace estimate, which is consistent but not
+efficient, the prediction-error estimate reaches the Cramér-Rao bound for
+Gaussian innovations; its parameter covariance is kept
+(``parameter_covariance_``) and gives the uncertainty of the frequency
+response (:meth:`SSEST.frequency_response_std`).
+
+With ``noise_model=False`` K = 0 and the criterion is the simulation error: a
+state-space output-error model.
+
+Example
+-------
+>>> from estimators import SSEST
+>>> model = SSEST(order=10).fit(train)                 # doctest: +SKIP
+>>> print(model.summary())                             # doctest: +SKIP
+>>> model.frequency_response_std([1.0, 5.0])           # doctest: +SKIP
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import warnings
+from typing import Any
+
+import numpy as np
+from threadpoolctl import threadpool_limits
+
+from estimators import ss_pem
+from estimators.n4sid import N4SID
+from estimators.statespace import StateSpaceModel
+from sysid.data import IOData
+from sysid.exceptions import ConvergenceWarning
+from sysid.tags import EstimatorTags
+
+__all__ = ["INITIAL_CONDITIONS", "SSEST"]
+
+#: How the initial state of each experiment enters the criterion.
+INITIAL_CONDITIONS = ("estimate", "zero")
+
+
+class SSEST(StateSpaceModel):
+    """Innovations-form state-space model fitted by prediction error (module docstring).
+
+    Parameters
+    ----------
+    order : int, optional
+        Number of states. None: the order :class:`~estimators.n4sid.N4SID`
+        chooses (by validation, its default), stated in :meth:`summary`.
+    horizon : int
+        Block rows of the subspace start (:class:`~estimators.n4sid.N4SID`).
+    weighting : str
+        Weighting of the subspace start (``"auto"`` or one of
+        :data:`~estimators.n4sid.WEIGHTINGS`).
+    max_order : int, optional
+        Largest order the start considers when ``order`` is None.
+    feedthrough : bool
+        Estimate a direct term D (False: D = 0).
+    noise_model : bool
+        Estimate K (False: K = 0, the simulation-error criterion).
+    initial_condition : {"estimate", "zero"}
+        ``"estimate"`` (default) fits the initial state of each experiment
+        with the model — unbiased on records that do not start at rest;
+        ``"zero"`` assumes rest.
+    tol : float
+        Stop when a full Gauss-Newton step would lower the criterion by less
+        than this fraction, or two steps in a row did (:func:`estimators.ss_pem.minimise`).
+        The default, 0.1 %, is well below the criterion's own statistical
+        resolution on noisy data, about ``sqrt(2 / (N·ny))``.
+    max_iter : int
+        Largest number of Levenberg-Marquardt iterations per pass.
+
+    Attributes
+    ----------
+    A_, B_, C_, D_, K_ : ndarray
+        The innovations form.
+    noise_covariance_ : ndarray (ny, ny)
+        Covariance of the innovations at the estimate.
+    order_ : int
+        Number of states.
+    start_ : N4SID
+        The subspace model the minimisation started from.
+    parameter_covariance_ : ndarray (p, p)
+        Covariance of the free entries (``ss_pem`` layout), in the
+        estimate's coordinates (module docstring of :mod:`estimators.ss_pem`).
+    n_free_ : int
+        Free entries; ``n_identifiable_`` of them are determined by the data
+        (the others change coordinates only).
+    n_identifiable_ : int
+        Rank of the Jacobian at the estimate.
+    n_iter_ : int
+        Levenberg-Marquardt iterations, both passes.
+    converged_ : bool
+        The last pass stopped on its criterion, not on ``max_iter``.
+    stop_reason_ : str
+        Why the last pass stopped.
+    initial_loss_, loss_ : float
+        Mean whitened squared prediction error at the start and the estimate.
+    initial_states_ : list of ndarray
+        The initial state of each training experiment.
+    """
+
+    def __init__(
+        self,
+        order: int | None = None,
+        horizon: int = 20,
+        weighting: str = "auto",
+        max_order: int | None = None,
+        feedthrough: bool = False,
+        noise_model: bool = True,
+        initial_condition: str = "estimate",
+        tol: float = 1e-3,
+        max_iter: int = 100,
+    ) -> None:
+        self.order = order
+        self.horizon = horizon
+        self.weighting = weighting
+        self.max_order = max_order
+        self.feedthrough = feedthrough
+        self.noise_model = noise_model
+        self.initial_condition = initial_condition
+        self.tol = tol
+        self.max_iter = max_iter
+
+    def __sysid_tags__(self) -> EstimatorTags:
+        """Linear, an LTI model, fitted by prediction error; order, horizon, max_order."""
+        return dataclasses.replace(
+            super().__sysid_tags__(), order_params=("order", "horizon", "max_order")
+        )
+
+    @classmethod
+    def _conformance_params(cls) -> list[dict[str, Any]]:
+        return [{"order": 3, "horizon": 6}, {"order": 2, "horizon": 6, "initial_condition": "zero"}]
+
+    def _validate_params(self) -> None:
+        self._start_model()._validate_params()
+        if self.initial_condition not in INITIAL_CONDITIONS:
+            raise ValueError(
+                f"initial_condition must be one of {list(INITIAL_CONDITIONS)}; "
+                f"got {self.initial_condition!r}"
+            )
+        if not isinstance(self.tol, (int, float)) or not math.isfinite(self.tol) or self.tol <= 0:
+            raise ValueError(f"tol must be a positive number; got {self.tol!r}")
+        if isinstance(self.max_iter, bool) or not isinstance(self.max_iter, (int, np.integer)):
+            raise ValueError(f"max_iter must be an integer >= 0; got {self.max_iter!r}")
+        if self.max_iter < 0:
+            raise ValueError(f"max_iter must be an integer >= 0; got {self.max_iter!r}")
+
+    def _start_model(self) -> N4SID:
+        return N4SID(
+            order=self.order,
+            horizon=self.horizon,
+            weighting=self.weighting,
+            max_order=self.max_order,
+            feedthrough=self.feedthrough,
+            noise_model=self.noise_model,
+        )
+
+    # ------------------------------------------------------------------ fit
+    def _fit(self, experiments: list[IOData]) -> None:
+        start = self._start_model()
+        start._validate_params()
+        start._fit(experiments)
+        start.n_inputs_, start.n_outputs_ = experiments[0].n_inputs, experiments[0].n_outputs
+        start.input_names_, start.output_names_ = (
+            experiments[0].input_names,
+            experiments[0].output_names,
+        )
+        start.dt_ = experiments[0].dt
+        n, ny, nu = start.order_, experiments[0].n_outputs, experiments[0].n_inputs
+        layout = ss_pem.Parameters(
+            n, nu, ny, bool(self.feedthrough), bool(self.noise_model), len(experiments),
+            self.initial_condition == "estimate",
+        )  # fmt: skip
+        rows = sum(e.n_samples for e in experiments) * ny
+        if rows <= layout.n_parameters:
+            raise ValueError(
+                f"SSEST(order={n}) has {layout.n_parameters} free entries; the data give only "
+                f"{rows} prediction errors: give more data or a lower order"
+            )
+        data = [(np.asarray(e.y, np.float64), np.asarray(e.u, np.float64)) for e in experiments]
+        K0 = start.K_ if self.noise_model else np.zeros((n, ny))
+        theta = layout.pack(start.A_, start.B_, start.C_, start.D_, K0, start.initial_states_)
+        if not _predictor_stable(start.A_ - K0 @ start.C_):
+            K0 = np.zeros((n, ny))  # the predictor must start stable; K = 0 is when A is
+            theta = layout.pack(start.A_, start.B_, start.C_, start.D_, K0, start.initial_states_)
+        scale = np.cov(np.vstack([y for y, _ in data]).T).reshape(ny, ny)
+        cov = start.noise_covariance_ if self.noise_model else np.diag(start.residual_variance_)
+        n_iter = 0
+        first_loss = math.nan
+        used = cov
+        with threadpool_limits(1):
+            for k in range(2):  # the weighting re-estimated once at the optimum (module docstring)
+                if k and not _changed(cov, used, scale):
+                    break
+                used = cov
+                weight = _whitening(cov, scale)
+                result = ss_pem.minimise(
+                    layout, theta, data, weight, tol=float(self.tol), max_iter=int(self.max_iter)
+                )
+                first_loss = result.initial_loss if math.isnan(first_loss) else first_loss
+                n_iter += result.n_iter
+                theta = result.theta
+                e, _ = ss_pem.errors_and_jacobian(layout, theta, data, jacobian=False)
+                cov = np.atleast_2d(e.reshape(-1, ny).T @ e.reshape(-1, ny)) / (rows / ny)
+        A, B, C, D, K, x0 = layout.unpack(theta)
+        self.A_, self.B_, self.C_, self.D_, self.K_ = A, B, C, D, K
+        self.noise_covariance_ = (cov + cov.T) / 2
+        self.order_ = n
+        self.start_ = start
+        self.parameter_covariance_ = result.covariance
+        self.n_free_ = layout.n_parameters
+        self.n_identifiable_ = result.rank
+        self.n_iter_ = n_iter
+        self.converged_ = result.converged
+        self.stop_reason_ = result.stop_reason
+        self.initial_loss_ = float(first_loss)
+        self.loss_ = result.loss
+        self.initial_states_ = x0
+        self._layout = layout
+        if not result.converged:
+            warnings.warn(
+                f"SSEST(order={n}): {result.stop_reason}; the estimate may not be the minimum "
+                "(raise max_iter)",
+                ConvergenceWarning,
+                stacklevel=4,
+            )
+        self._calibrate_window(experiments, x0)
+
+    def _diagnose(self, experiments: list[IOData]) -> None:
+        super()._diagnose(experiments)
+        self.start_.excitation_ = self.excitation_
+
+    def _initial_window(self) -> int:
+        n, ny = self.A_.shape[0], self.C_.shape[0]
+        return max(10, 2 * math.ceil(n / ny))
+
+    # -------------------------------------------------------------- results
+    def summary(self) -> str:
+        """Order and its source, the criterion before and after, convergence, stability."""
+        self._check_fitted()
+        source = (
+            "given" if self.order is not None else f"chosen by N4SID: {self.start_.order_note_}"
+        )
+        lines = [
+            "SSEST state-space model (innovations form, prediction-error method)",
+            f"  order: {self.order_} ({source})",
+            f"  inputs: {list(self.input_names_)}, outputs: {list(self.output_names_)}, "
+            f"dt = {self.dt_} s",
+            f"  start: N4SID ({self.start_.weighting_}, horizon {self.horizon}); "
+            f"feedthrough D: {'estimated' if self.feedthrough else 'zero'}; "
+            f"K: {'estimated' if self.noise_model else 'zero (simulation-error criterion)'}; "
+            f"initial states: {'estimated' if self.initial_condition == 'estimate' else 'zero'}",
+            f"  criterion (mean whitened squared prediction error): {self.initial_loss_:.6g} at "
+            f"the start -> {self.loss_:.6g}",
+            f"  {self.n_iter_} iterations; {self.stop_reason_}",
+            f"  free entries: {self.n_free_}, determined by the data: {self.n_identifiable_} "
+            "(the rest change coordinates only)",
+            "  innovations variance per output: "
+            + ", ".join(f"{v:.4g}" for v in np.diag(self.noise_covariance_)),
+            f"  {self._stability_line()}",
+            f"  Excitation: {self.excitation_.summary()}.",
+        ]
+        return "\n".join(lines)
+
+
+def _predictor_stable(M: np.ndarray) -> bool:
+    return M.size == 0 or bool(np.max(np.abs(np.linalg.eigvals(M))) < 1.0)
+
+
+def _changed(new: np.ndarray, old: np.ndarray, scale: np.ndarray) -> bool:
+    """The weighting moved by more than 10 % (single outputs: the weighting does not matter)."""
+    if new.shape[0] == 1:
+        return False
+    floor = 1e-12 * max(float(np.trace(scale)), 1e-300)
+    return bool(np.linalg.norm(new - old) > 0.1 * (np.linalg.norm(old) + floor))
+
+
+def _whitening(cov: np.ndarray, scale: np.ndarray) -> np.ndarray:
+    """``L⁻¹`` with ``L Lᵀ = Λ``, Λ floored at 1e-12 of the outputs' variance (noise-free data)."""
+    ny = cov.shape[0]
+    floor = 1e-12 * max(float(np.trace(scale)) / ny, 1e-300)
+    lam = (cov + cov.T) / 2 + floor * np.eye(ny)
+    L = np.linalg.cholesky(lam)
+    return np.linalg.inv(L)
