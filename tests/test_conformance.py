@@ -143,6 +143,12 @@ class NaNPredictions(Mean):
         return np.full((data.n_samples, data.n_outputs), np.nan)
 
 
+class Overflowing(Mean):
+    def _fit(self, experiments):
+        super()._fit(experiments)
+        np.exp(np.full(2, 1000.0))  # numpy's overflow RuntimeWarning, let through
+
+
 class Random(Mean):
     def _fit(self, experiments):
         super()._fit(experiments)
@@ -250,6 +256,7 @@ BROKEN = {
     "check_frequency_response": WrongFrequencyResponse(na=2, nb=2, nk=1),
     "check_partial_fit": ForgetfulRecursion(na=2, nb=2, nk=1),
     "check_pickle": Unpicklable(),
+    "check_no_numpy_warnings": Overflowing(),
 }
 
 

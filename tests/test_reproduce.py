@@ -75,7 +75,7 @@ def test_the_shipped_paper_config_is_valid():
     cfg = load_config(config_path())
     assert cfg.name == "paper" and set(cfg.waves) == {"elcentro", "chichi", "kobe", "artificial"}
     names = {e.name for e in cfg.estimators}
-    assert names == {"arx", "iv", "oe", "armax", "bj", "n4sid", "rls", "kalman", "lstm"}
+    assert names == {"arx", "iv", "oe", "armax", "bj", "n4sid", "ssest", "rls", "kalman", "lstm"}
     # every registered estimator of the toolkit is in the main job
     from sysid import registry
 

@@ -21,7 +21,9 @@ checks (:data:`CHECKS`, module :mod:`sysid.testing.checks`) cover:
   row per output with the standard metrics;
 * ``artifacts`` hands over what the tags promise; an LTI model's frequency
   response is what its simulation does to a sinusoid; a recursive
-  estimator's ``partial_fit`` ends where ``fit`` ends.
+  estimator's ``partial_fit`` ends where ``fit`` ends;
+* a fitted estimator pickles; no numpy floating-point warning leaks from a
+  fit or a prediction.
 
 Pass a configured, quick-to-fit instance (few epochs for a neural network;
 an estimator's ``_conformance_params()`` gives such settings).

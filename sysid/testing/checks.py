@@ -36,6 +36,7 @@ import functools
 import importlib.util
 import inspect
 import pickle
+import warnings
 from collections.abc import Callable, Iterable, Iterator, Mapping
 from dataclasses import dataclass
 from typing import Any
@@ -71,6 +72,7 @@ __all__ = [
     "check_k_step_causal",
     "check_learned_attributes",
     "check_long_horizon_is_simulation",
+    "check_no_numpy_warnings",
     "check_not_fitted",
     "check_one_step_uses_outputs",
     "check_partial_fit",
@@ -661,6 +663,26 @@ def check_pickle(estimator: Estimator, data: IOData | None = None) -> None:
     )
 
 
+@_named
+def check_no_numpy_warnings(estimator: Estimator, data: IOData | None = None) -> None:
+    """No floating-point warning of numpy's (overflow, invalid value, ...) leaks from a fit.
+
+    numpy warns with a plain ``RuntimeWarning``; the toolkit's own warnings are
+    subclasses that say what went wrong (an unstable model, a rank-deficient
+    regressor) and are allowed. A fit, a simulation and a one-step prediction
+    on the check's data must not let numpy's through.
+    """
+    name = "check_no_numpy_warnings"
+    data = _data(data)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        est = clone(estimator).fit(data)
+        est.predict(data)
+        est.predict(data, horizon=1)
+    leaked = sorted({str(w.message) for w in caught if w.category is RuntimeWarning})
+    _require(not leaked, name, f"numpy warnings leaked from the fit or prediction: {leaked}")
+
+
 #: Every check, in the order :func:`check_estimator` runs them.
 CHECKS: tuple[Check, ...] = (
     check_init_stores_params,
@@ -688,6 +710,7 @@ CHECKS: tuple[Check, ...] = (
     check_frequency_response,
     check_partial_fit,
     check_pickle,
+    check_no_numpy_warnings,
 )
 
 
