@@ -229,11 +229,15 @@ def bench_state_space() -> tuple[list[str], str]:
     ours = {
         "N4SID (moesp)": N4SID(order=20, horizon=21, weighting="moesp"),
         "N4SID (n4sid)": N4SID(order=20, horizon=21, weighting="n4sid"),
+        "N4SID() defaults: order and weighting by validation": N4SID(horizon=21),
         "SSEST": SSEST(order=20, horizon=21, weighting="moesp"),
     }
     with threadpool_limits(limits=1):
         for name, model in ours.items():
-            t = common.best_time(lambda model=model: model.fit(data), repeats=5)
+            repeats = 15 if model.order is not None else 3
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")  # SSEST says where it stopped; the table shows it
+                t = common.best_time(lambda model=model: model.fit(data), repeats=repeats)
             G = model.frequency_response(freqs)
             rows.append((name, "ours", t, frf_error(G, freqs)))
         t = common.best_time(nfoursid_fit, repeats=3)

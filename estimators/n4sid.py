@@ -176,6 +176,18 @@ def _input_regressors(A, C, sig):  # pragma: no cover - compiled
     return out
 
 
+#: Largest |C Aᵗ| the least squares for B, D and K can square without overflow.
+GROWTH_LIMIT = 1e100
+
+
+def _bounded(impulse: np.ndarray) -> bool:
+    """The impulse response is finite and small enough to be squared (:data:`GROWTH_LIMIT`)."""
+    with np.errstate(invalid="ignore"):
+        return bool(
+            np.all(np.isfinite(impulse)) and np.max(np.abs(impulse), initial=0.0) < GROWTH_LIMIT
+        )
+
+
 def _ridge(X: np.ndarray, y: np.ndarray) -> np.ndarray:
     """``argmin |Xθ - y|² + 1e-12 |Sθ|²`` with S the column norms: one Cholesky solve."""
     scale = np.linalg.norm(X, axis=0)
@@ -240,8 +252,10 @@ class N4SID(StateSpaceModel):
     covariance : bool
         Keep the parameter covariance (one prediction-error Jacobian at the
         estimate, MATLAB's ``EstimateCovariance``), which gives
-        :meth:`frequency_response_std`. Off by default: it costs more than
-        the subspace fit itself.
+        :meth:`frequency_response_std`. It is the covariance an efficient
+        (prediction-error) estimate would have — a lower bound for the
+        subspace estimate's own scatter, which is larger. Off by default: it
+        costs more than the subspace fit itself.
 
     Attributes
     ----------
@@ -261,8 +275,10 @@ class N4SID(StateSpaceModel):
     weighting_ : str
         The weighting used (``weighting``, or the one ``"auto"`` chose).
     validation_losses_ : dict
-        ``{weighting: ndarray}`` of held-out simulation losses (dB) per order
-        1..len, when an order or weighting was chosen by validation (else empty).
+        ``{weighting: ndarray}`` of held-out simulation losses (dB): per order
+        1..len when the order was chosen by validation; the one loss of each
+        weighting at its order when only the weighting was (``"auto"`` with a
+        given order or the gap rule); empty when neither was.
     order_note_ : str
         How the order and weighting were chosen, in words.
     initial_states_ : list of ndarray (n,)
@@ -357,6 +373,7 @@ class N4SID(StateSpaceModel):
             )
         top = limit if self.max_order is None else min(int(self.max_order), limit)
         self.validation_losses_: dict[str, np.ndarray] = {}
+        self._validated_orders: dict[str, list[int]] = {}
         weighting, n = self._choose(experiments, i, m, ny, top)
         self.weighting_ = weighting
         L = self._lq(experiments, i)
@@ -367,12 +384,14 @@ class N4SID(StateSpaceModel):
         A, C, B, D, residuals, x0s, impulses, stabilized = self._realise(
             experiments, s, U1, W1_inv, n, ny
         )
-        bad = [k for k, imp in enumerate(impulses) if not np.all(np.isfinite(imp))]
+        bad = [k for k, imp in enumerate(impulses) if not _bounded(imp)]
         if bad:
+            radius = float(np.max(np.abs(np.linalg.eigvals(A))))
             raise ValueError(
-                f"N4SID: the identified A (order {n}) is unstable enough that C Aᵗ overflows "
-                f"over the {experiments[bad[0]].n_samples} samples of experiment {bad[0]}; use "
-                "enforce_stability=True, another order or horizon"
+                f"N4SID: the identified A (order {n}, largest pole |z| = {radius:.4g}) is "
+                f"unstable enough that C Aᵗ overflows (grows past {GROWTH_LIMIT:.0e}) over the "
+                f"{experiments[bad[0]].n_samples} samples of experiment {bad[0]}, so B and D "
+                "cannot be fitted; use enforce_stability=True, another order or horizon"
             )
         outputs = [np.asarray(e.y, dtype=np.float64) for e in experiments]
         self.order_ = n
@@ -418,7 +437,7 @@ class N4SID(StateSpaceModel):
         inputs = [np.asarray(e.u, dtype=np.float64) for e in experiments]
         outputs = [np.asarray(e.y, dtype=np.float64) for e in experiments]
         impulses = [_impulse(A, C, e.n_samples) for e in experiments]
-        if not all(np.all(np.isfinite(imp)) for imp in impulses):
+        if not all(_bounded(imp) for imp in impulses):
             return A, C, None, None, None, None, impulses, stabilized
         B, D, residuals, x0s = self._output_lsq(
             A, C, inputs, outputs, self.feedthrough, "B, D", impulses, screening
@@ -471,6 +490,7 @@ class N4SID(StateSpaceModel):
                 ]
             )
             self.validation_losses_[w] = losses
+            self._validated_orders[w] = orders
             n_w = _parsimonious(losses, orders)
             loss_w = float(losses[orders.index(n_w)])
             if best is None or _better(loss_w, best[0]):
@@ -488,7 +508,6 @@ class N4SID(StateSpaceModel):
             f"; weighting {w} by {how} ({loss:.1f} dB)" if self.weighting == "auto" else ""
         )
         if not validate_order:
-            self.validation_losses_ = {}
             return w, given
         return w, n
 
@@ -733,9 +752,15 @@ class N4SID(StateSpaceModel):
     def _validation_lines(self) -> list[str]:
         if not self.validation_losses_:
             return []
-        lines = ["  held-out simulation loss (dB) by order 1, 2, ...:"]
-        lines += [f"    {w:>5}: {_loss_row(v)}" for w, v in self.validation_losses_.items()]
-        return lines
+        orders = getattr(self, "_validated_orders", {})
+        if all(len(o) > 1 for o in orders.values()):
+            lines = ["  held-out simulation loss (dB) by order 1, 2, ...:"]
+            lines += [f"    {w:>5}: {_loss_row(v)}" for w, v in self.validation_losses_.items()]
+            return lines
+        return ["  held-out simulation loss (dB) of each weighting:"] + [
+            f"    {w:>5} (order {orders[w][0]}): {_loss_row(v)}"
+            for w, v in self.validation_losses_.items()
+        ]
 
     def summary(self) -> str:
         """The order, the singular values around it, stability and the noise model."""

@@ -35,6 +35,12 @@ same effect as McKelvey's data-driven local coordinates. A step whose
 predictor ``A - KC`` is not stable is refused (the damping grows), so the
 criterion is always that of a stable predictor.
 
+**Initial states.** ε is affine in the initial state of each experiment,
+``ε = ε₀ - Φ x̂(0)`` with ``Φ(t) = C (A - KC)ᵗ``: :func:`minimise` eliminates
+them (variable projection, Golub-Pereyra; Kaufman's Jacobian — the
+sensitivities at fixed x̂(0) projected off Φ's columns), so that the
+strongly nonlinear coupling of A and x̂(0) never slows the search.
+
 **Covariance.** At the optimum ``cov θ = σ̂² (JᵀJ)⁺`` with ``σ̂²`` the whitened
 residual variance; its pseudo-inverse is the covariance in the coordinates
 of the estimate's row space, from which the covariance of every
@@ -59,6 +65,9 @@ __all__ = [
 
 #: Relative singular value below which a direction of the Jacobian is a change of coordinates.
 NULL_SPACE = 1e-6
+#: A step that lowers 2V (-2 log-likelihood for Gaussian innovations of covariance Λ, up to a
+#: constant) by less than this is statistically insignificant; two in a row stop the search.
+INSIGNIFICANT = 1.0
 #: Mean square of the whitened errors against the data's below which they are at round-off.
 ROUND_OFF = 1e-18
 
@@ -238,6 +247,18 @@ def _sensitivities(
 
 
 @numba.njit(cache=True)
+def _markov(A, C, N):  # pragma: no cover - compiled
+    """``C Aᵗ`` for t = 0 .. N - 1, shape (N, ny, n): the free response of each state."""
+    ny, n = C.shape
+    out = np.empty((N, ny, n))
+    M = C.copy()
+    for t in range(N):
+        out[t] = M
+        M = M @ A
+    return out
+
+
+@numba.njit(cache=True)
 def _errors(A, B, C, D, K, u, y, x0, errors):  # pragma: no cover - compiled
     n = A.shape[0]
     ny = C.shape[0]
@@ -362,8 +383,9 @@ class Minimised:
         The stop was a criterion, not the iteration limit.
     stop_reason : str
         Why the iterations stopped.
-    covariance : ndarray (p, p)
-        ``σ̂² (JᵀJ)⁺`` at the estimate (module docstring).
+    covariance : ndarray (m, m)
+        ``σ̂² (JᵀJ)⁺`` of the model's entries (A, B, C, D, K: the initial
+        states are eliminated) at the estimate (module docstring).
     rank : int
         Directions of θ the data determine (p minus the similarity null space).
     """
@@ -398,32 +420,66 @@ def minimise(
 
     ``weight`` is ``L⁻¹`` with ``Λ = L Lᵀ`` (ny × ny): the errors are whitened
     by it. Stops when a full Gauss-Newton step would lower V by less than
-    ``tol`` · V, when two accepted steps in a row lowered it by less than
-    that (on noisy data the full step's predicted gain stays at the noise's
-    projection onto the weakly determined directions, which no step can
-    take), when the whitened errors are at round-off, or after ``max_iter``
-    iterations (then ``converged`` is False). The damping follows Nielsen
+    ``tol`` · V, when two accepted steps in a row lowered ``2V`` (−2 log-likelihood
+    of Gaussian innovations, up to a constant) by less than
+    :data:`INSIGNIFICANT` — a change no likelihood-ratio test could see —,
+    when the whitened errors are at round-off, or after ``max_iter``
+    iterations. ``converged`` is True only for the tolerance and round-off
+    stops. The damping follows Nielsen
     (1999): ``μ`` scaled by ``max(1/3, 1 - (2ρ - 1)³)`` after a step whose
     actual/predicted decrease is ρ, doubled and redoubled after a refused one;
     every iteration first tries the full Gauss-Newton step (quadratic
     convergence where the residuals are small) and keeps it when it gains at
     least a quarter of its predicted decrease.
     """
-    theta = np.asarray(theta0, dtype=np.float64).copy()
     ny = layout.ny
+    model = dataclasses.replace(layout, initial_states=False)
+    m = model.n_parameters
+    theta = np.asarray(theta0, dtype=np.float64)[:m].copy()
     data = [(np.ascontiguousarray(y, np.float64), np.ascontiguousarray(u, np.float64))
             for y, u in data]  # fmt: skip
     power = float(np.mean(np.concatenate([(y @ weight.T).ravel() for y, _ in data]) ** 2))
+    starts: list[np.ndarray] = []  # the initial states at the last evaluation
 
     def whitened(th: np.ndarray, basis: np.ndarray | None) -> tuple[np.ndarray, np.ndarray | None]:
-        e, J = errors_and_jacobian(layout, th, data, basis is not None, basis)
-        e = (e.reshape(-1, ny) @ weight.T).ravel()
-        if J is not None:
-            J = np.einsum("ij,tjp->tip", weight, J.reshape(-1, ny, J.shape[1]))
-            J = J.reshape(-1, J.shape[2])
-        return e, J
+        """Whitened errors (and Jacobian) with the initial states eliminated (variable projection).
 
-    P = coordinate_free_basis(layout, theta)
+        ε is affine in x̂(0): ``ε = ε₀ - Φ x̂(0)`` with ``Φ(t) = C (A - KC)ᵗ``. The initial
+        states are the least-squares ones at every θ, and the Jacobian is Kaufman's: the
+        sensitivities at fixed x̂(0), projected off the columns of Φ (pem uses the same).
+        """
+        A, _, C, _, K, _ = model.unpack(th)
+        starts.clear()
+        errs, jacs = [], []
+        for y, u in data:
+            x0 = np.zeros(layout.n)
+            Q = None
+            if layout.initial_states and layout.n:
+                e0, _ = errors_and_jacobian(model, th, [(y, u)], jacobian=False)
+                e0 = (e0.reshape(-1, ny) @ weight.T).ravel()
+                with np.errstate(all="ignore"):
+                    phi = np.einsum("ij,tjn->tin", weight, _markov(A - K @ C, C, y.shape[0]))
+                phi = phi.reshape(-1, layout.n)
+                if np.all(np.isfinite(phi)):
+                    x0 = np.linalg.lstsq(phi, e0, rcond=None)[0]
+                    Q = np.linalg.qr(phi)[0]
+            starts.append(x0)
+            full = layout.pack(*model.unpack(th)[:5], [x0] * layout.n_experiments)
+            full_basis = None
+            if basis is not None:
+                full_basis = np.vstack([basis, np.zeros((layout.n_parameters - m, basis.shape[1]))])
+            e, J = errors_and_jacobian(layout, full, [(y, u)], basis is not None, full_basis)
+            e = (e.reshape(-1, ny) @ weight.T).ravel()
+            errs.append(e)
+            if J is not None:
+                J = np.einsum("ij,tjp->tip", weight, J.reshape(-1, ny, J.shape[1]))
+                J = J.reshape(-1, J.shape[2])
+                if Q is not None:
+                    J = J - Q @ (Q.T @ J)
+                jacs.append(J)
+        return np.concatenate(errs), (np.vstack(jacs) if jacs else None)
+
+    P = coordinate_free_basis(model, theta)
     e, J = whitened(theta, P)
     rows = e.size
     V = 0.5 * float(e @ e)
@@ -448,10 +504,13 @@ def minimise(
         if gain <= tol * V:
             reason, converged = f"converged: a Gauss-Newton step gains < tol = {tol:g}", True
             break
-        small = small + 1 if it and V_before - V <= tol * V_before else 0
+        small = small + 1 if it and 2 * (V_before - V) < INSIGNIFICANT else 0
         if small == 2:
-            reason = f"converged: two steps in a row lowered the criterion by < tol = {tol:g}"
-            converged = True
+            reason = (
+                "stopped: two steps in a row lowered -2 log-likelihood by less than "
+                f"{INSIGNIFICANT:g} (statistically insignificant progress) while a Gauss-Newton "
+                f"step still promised {gain / V:.2g} of the criterion: near, not at, its minimum"
+            )
             break
         if it >= max_iter:
             break
@@ -467,7 +526,7 @@ def minimise(
             step = P @ (-(Vt[keep].T @ (sk / (sk**2 + current) * b)) / scale)
             trial = theta + step
             predicted = 0.5 * float(np.sum(b**2 * (1.0 - (current / (sk**2 + current)) ** 2)))
-            if not _stable(layout, trial):
+            if not _stable(model, trial):
                 unstable += 1
                 continue
             e_t, _ = whitened(trial, None)
@@ -492,11 +551,13 @@ def minimise(
             break
         theta, V_before, V = trial, V, V_t
         it += 1
-        P = coordinate_free_basis(layout, theta)
+        P = coordinate_free_basis(model, theta)
         e, J = whitened(theta, P)
     assert s is not None and Vt is not None and scale is not None
     covariance, rank = _covariance(s, Vt, scale, P, 2 * V, rows)
-    return Minimised(theta, 2 * V / rows, 2 * V0 / rows, it, converged, reason, covariance, rank)
+    whitened(theta, None)  # the initial states of the estimate
+    full = layout.pack(*model.unpack(theta)[:5], list(starts))
+    return Minimised(full, 2 * V / rows, 2 * V0 / rows, it, converged, reason, covariance, rank)
 
 
 def _covariance(

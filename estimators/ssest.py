@@ -13,14 +13,19 @@ of each experiment is a parameter, and the criterion
 is minimised by Levenberg-Marquardt with its exact gradient
 (:mod:`estimators.ss_pem`), starting from the subspace estimate
 (:class:`~estimators.n4sid.N4SID`, of the same order). Λ is the innovations
-covariance, re-estimated once at the optimum and the criterion minimised
-again (for several outputs this reaches the minimum of ``det Σ ε εᵀ``, the
-Gaussian maximum-likelihood criterion; Ljung, *System Identification*, 2nd
-ed., Sec. 7.3). Unlike the subspace estimate, which is consistent but not
-efficient, the prediction-error estimate reaches the Cramér-Rao bound for
-Gaussian innovations; its parameter covariance is kept
-(``parameter_covariance_``) and gives the uncertainty of the frequency
-response (:meth:`SSEST.frequency_response_std`).
+covariance, re-estimated once (when it moved by more than 10 %) and the
+criterion minimised again — an approximation of the minimum of
+``det Σ ε εᵀ``, the Gaussian maximum-likelihood criterion (Ljung, *System
+Identification*, 2nd ed., Sec. 7.3). The subspace estimate is consistent
+but not efficient; the minimum of the prediction-error criterion is
+asymptotically efficient for Gaussian innovations. The search stops at that
+minimum (Gauss-Newton gain below ``tol``, or round-off) or, on noisy data
+where the last stretch is a slow crawl along weakly determined directions,
+when two steps in a row gain less than one unit of −2 log-likelihood — then
+the estimate is near, not at, the minimum, and a
+:class:`~sysid.exceptions.ConvergenceWarning` says so. The parameter
+covariance is kept (``parameter_covariance_``) and gives the uncertainty of
+the frequency response (:meth:`SSEST.frequency_response_std`).
 
 With ``noise_model=False`` K = 0 and the criterion is the simulation error: a
 state-space output-error model.
@@ -81,9 +86,9 @@ class SSEST(StateSpaceModel):
         ``"zero"`` assumes rest.
     tol : float
         Stop when a full Gauss-Newton step would lower the criterion by less
-        than this fraction, or two steps in a row did (:func:`estimators.ss_pem.minimise`).
-        The default, 0.1 %, is well below the criterion's own statistical
-        resolution on noisy data, about ``sqrt(2 / (N·ny))``.
+        than this fraction (1e-4: MATLAB's default ``Tolerance`` of 0.01 %), or
+        when two steps in a row lowered ``2V`` by less than one
+        (:func:`estimators.ss_pem.minimise`).
     max_iter : int
         Largest number of Levenberg-Marquardt iterations per pass.
 
@@ -97,12 +102,15 @@ class SSEST(StateSpaceModel):
         Number of states.
     start_ : N4SID
         The subspace model the minimisation started from.
-    parameter_covariance_ : ndarray (p, p)
-        Covariance of the free entries (``ss_pem`` layout), in the
+    parameter_covariance_ : ndarray (m, m)
+        Covariance of the model's free entries (A, B, C, D, K in the
+        ``ss_pem`` layout; the initial states are eliminated), in the
         estimate's coordinates (module docstring of :mod:`estimators.ss_pem`).
     n_free_ : int
-        Free entries; ``n_identifiable_`` of them are determined by the data
-        (the others change coordinates only).
+        Free entries of A, B, C, K (and D); ``n_identifiable_`` of them are
+        determined by the data (the others change coordinates only). The
+        initial states are not counted: they are eliminated, the least-squares
+        ones at every step (variable projection, :func:`estimators.ss_pem.minimise`).
     n_identifiable_ : int
         Rank of the Jacobian at the estimate.
     n_iter_ : int
@@ -126,7 +134,7 @@ class SSEST(StateSpaceModel):
         feedthrough: bool = False,
         noise_model: bool = True,
         initial_condition: str = "estimate",
-        tol: float = 1e-3,
+        tol: float = 1e-4,
         max_iter: int = 100,
     ) -> None:
         self.order = order
@@ -226,7 +234,7 @@ class SSEST(StateSpaceModel):
         self.order_ = n
         self.start_ = start
         self.parameter_covariance_ = result.covariance
-        self.n_free_ = layout.n_parameters
+        self.n_free_ = layout.n_model_parameters
         self.n_identifiable_ = result.rank
         self.n_iter_ = n_iter
         self.converged_ = result.converged
@@ -237,8 +245,8 @@ class SSEST(StateSpaceModel):
         self._layout = layout
         if not result.converged:
             warnings.warn(
-                f"SSEST(order={n}): {result.stop_reason}; the estimate may not be the minimum "
-                "(raise max_iter)",
+                f"SSEST(order={n}): {result.stop_reason}"
+                + ("; raise max_iter" if result.stop_reason.startswith("stopped after") else ""),
                 ConvergenceWarning,
                 stacklevel=4,
             )

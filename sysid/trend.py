@@ -42,7 +42,7 @@ __all__ = ["OFFSET_RATIO", "SATURATION_SAMPLES", "Trend", "level_warnings"]
 
 #: A channel whose |mean| exceeds this many standard deviations has an offset worth removing.
 OFFSET_RATIO = 1.0
-#: An output at its largest (or smallest) value for at least this many samples is saturated.
+#: An output at its largest (or smallest) value for this many consecutive samples is saturated.
 SATURATION_SAMPLES = 5
 
 
@@ -143,16 +143,28 @@ def _offset(x: np.ndarray) -> tuple[float, float]:
     return mean, float(np.std(x))
 
 
+def _longest_run(mask: np.ndarray) -> int:
+    """The length of the longest run of consecutive True values."""
+    if not mask.any():
+        return 0
+    edges = np.diff(np.concatenate([[0], mask.astype(np.int8), [0]]))
+    return int(np.max(np.flatnonzero(edges == -1) - np.flatnonzero(edges == 1)))
+
+
 def _saturated(y: np.ndarray) -> list[tuple[str, float, int]]:
-    """(which bound, its value, samples there) where ``y`` sits at its max or min."""
+    """(which bound, its value, consecutive samples there) where ``y`` stays at its max or min.
+
+    Only a run of :data:`SATURATION_SAMPLES` consecutive samples counts: a
+    quantised sensor visits its extreme values now and then without sitting there.
+    """
     out: list[tuple[str, float, int]] = []
     span = float(np.max(y) - np.min(y))
     if span == 0:
         return out
     for which, value in (("largest", float(np.max(y))), ("smallest", float(np.min(y)))):
-        at = np.abs(y - value) <= 1e-12 * max(abs(value), span)
-        if int(at.sum()) >= SATURATION_SAMPLES:
-            out.append((which, value, int(at.sum())))
+        run = _longest_run(np.abs(y - value) <= 1e-12 * max(abs(value), span))
+        if run >= SATURATION_SAMPLES:
+            out.append((which, value, run))
     return out
 
 
@@ -179,7 +191,7 @@ def level_warnings(experiments: Sequence[IOData], who: str) -> None:
         for which, value, count in _saturated(y):
             warnings.warn(
                 f"{who}: output {name!r} sits at its {which} value {value:.6g} for {count} "
-                "samples: a sensor or actuator at its bound (saturation) is not linear "
+                "consecutive samples: a sensor or actuator at its bound (saturation) is not linear "
                 "behaviour; leave those samples out or model the limit",
                 SaturationWarning,
                 stacklevel=4,

@@ -135,3 +135,21 @@ def test_subspace_and_state_space_models_with_their_own_orders_beat_arx_under_no
     assert _clean_simulation_error(gap, noisy_tests, clean) > _clean_simulation_error(
         n4, noisy_tests, clean
     )
+
+
+@pytest.mark.slow
+def test_the_subspace_weighting_is_chosen_by_evidence_on_the_nonlinear_table():
+    """Order 12 on the nonlinear table: MOESP's model fits its own data to about -6 dB (worse
+    than ŷ = u); the held-out loss picks the weighting that fits, and keeps the evidence."""
+    nonlinear = registry.create_plant("nonlinear")
+    train = identification_experiment(nonlinear, "noise", **IDENT)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # the nonlinear plant: no linear model is exact (said)
+        moesp = N4SID(order=12, weighting="moesp").fit(train)
+        chosen = N4SID(order=12).fit(train)
+    assert chosen.weighting_ != "moesp"
+    losses = {w: float(v[0]) for w, v in chosen.validation_losses_.items()}
+    assert losses[chosen.weighting_] == min(losses.values())
+    assert chosen.weighting_ in chosen.summary()
+    own, theirs = chosen.score(train)["rmse_db"].max(), moesp.score(train)["rmse_db"].max()
+    assert own <= theirs - 15.0, (own, theirs)

@@ -14,7 +14,7 @@ from estimators import N4SID, SSEST
 from estimators.n4sid import ORDER_TOLERANCE_DB, gap_order, singular_value_plot
 from estimators.statespace import innovations_run
 from sysid import IOData
-from sysid.exceptions import OrderSelectionWarning, UnstableModelWarning
+from sysid.exceptions import OrderSelectionWarning, RankDeficientWarning, UnstableModelWarning
 
 
 def _system(seed: int = 3, feedthrough: bool = True):
@@ -212,9 +212,14 @@ def test_no_numpy_warning_leaks_from_a_fit_at_a_too_high_order():
             N4SID(order=18, horizon=10).fit(data)
         except ValueError as exc:  # an order so high that C A^t overflows: said, not leaked
             assert "overflows" in str(exc)
+        # a long noise-free record and a too-high order: an unstable A whose response grows
+        # to 1e214 over the record, named as the cause (not as missing excitation)
+        with pytest.raises(ValueError, match=r"unstable enough that C Aᵗ overflows"):
+            N4SID(order=8, horizon=10).fit(_data(A, B, C, D, n=20000))
     # numpy's floating-point warnings are plain RuntimeWarnings; the toolkit's are subclasses
     leaked = [str(w.message) for w in caught if w.category is RuntimeWarning]
     assert not leaked, leaked
+    assert not any(issubclass(w.category, RankDeficientWarning) for w in caught)
 
 
 def test_frequency_response_uncertainty_matches_the_spread_over_noise_draws():
@@ -240,7 +245,8 @@ def test_frequency_response_uncertainty_matches_the_spread_over_noise_draws():
             predicted.append(m.frequency_response_std(freqs))
         ratios[name] = np.median(predicted, axis=0) / np.sqrt(np.mean(errors, axis=0))
     assert np.all((ratios["SSEST"] > 1 / 1.5) & (ratios["SSEST"] < 1.5)), ratios["SSEST"]
-    assert np.all(ratios["N4SID"] < 1.5), ratios["N4SID"]
+    # a lower bound: never above the spread by more than the Monte Carlo error of 24 draws
+    assert np.all(ratios["N4SID"] < 1.3) and np.median(ratios["N4SID"]) < 1.0, ratios["N4SID"]
 
 
 def test_without_a_covariance_the_uncertainty_is_refused_by_name():

@@ -81,16 +81,18 @@ def test_the_shipped_paper_config_is_valid():
 
     searched = {e.params.get("estimator", e.type) for e in cfg.estimators}
     assert searched | {"order-search"} == set(registry.ESTIMATORS.builtin())
-    # orders are chosen, never fixed: ARX by its own search, the others by OrderSearch
+    # orders are chosen, never fixed: ARX by its own search, SSEST by N4SID's held-out
+    # validation, the others by OrderSearch
     fixed = [e.name for e in cfg.estimators if e.type not in ("order-search", "lstm")]
-    assert fixed == ["arx"] and cfg.estimators[0].params["na"] == "auto"
+    assert fixed == ["arx", "ssest"] and cfg.estimators[0].params["na"] == "auto"
+    assert "order" not in next(e for e in cfg.estimators if e.name == "ssest").params
     assert {p.kind for p in cfg.plants} == {"linear", "realistic", "nonlinear"}
     assert cfg.snr_db == (None, 40, 30)
     assert [t.name for t in cfg.tests] == ["seed", "components", "same", "delay-200ms", "designed"]
     # 3 plants x (2 protocols x 3 noise levels + the noise-free components protocol),
-    # each with 2 references and 9 estimators
+    # each with 2 references and 10 estimators
     assert [p.name for p in cfg.protocols] == ["seed", "seed-components", "identification"]
-    assert len(expand(cfg)) == 3 * (2 * 3 + 1) * (2 + 9)
+    assert len(expand(cfg)) == 3 * (2 * 3 + 1) * (2 + 10)
 
 
 def test_an_unchanged_part_is_not_written_again(tmp_path, monkeypatch):

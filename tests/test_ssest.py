@@ -3,12 +3,15 @@ identities with the polynomial prediction-error models, options and errors."""
 
 from __future__ import annotations
 
+import warnings
+
 import numpy as np
 import pytest
 
 from estimators import ARMAX, N4SID, OE, SSEST, ss_pem
 from estimators.statespace import innovations_run
 from sysid import IOData
+from sysid.exceptions import ConvergenceWarning
 from tests.test_n4sid import _data, _sorted_poles, _system
 
 
@@ -184,3 +187,34 @@ def test_more_parameters_than_prediction_errors_is_refused():
     A, B, C, D = _system()
     with pytest.raises(ValueError, match="free entries; the data give only"):
         SSEST(order=6, horizon=4, feedthrough=True).fit(_data(A, B, C, D, n=40))
+
+
+@pytest.mark.slow
+def test_ssest_improves_on_its_subspace_start_where_the_noise_is_coloured():
+    """An innovations model with a Kalman gain (stable predictor), 1500 samples, four draws:
+    the prediction-error estimate's frequency response is closer to the truth than the N4SID
+    start's in every draw, and by a third or more on average."""
+    import scipy.linalg
+
+    A, B, C, D = _system(feedthrough=False)
+    P = scipy.linalg.solve_discrete_are(A.T, C.T, 0.05 * np.eye(6), np.eye(2))
+    K = A @ P @ C.T @ np.linalg.inv(C @ P @ C.T + np.eye(2))
+    freqs = np.array([0.5, 2.0, 4.8, 10.0, 15.0, 30.0])
+    z = np.exp(2j * np.pi * freqs * 0.01)
+    G = np.stack([C @ np.linalg.solve(zf * np.eye(6) - A, B) for zf in z])
+
+    def error(model):
+        return np.linalg.norm(model.frequency_response(freqs) - G) / np.linalg.norm(G)
+
+    ratios = []
+    for seed in range(4):
+        rng = np.random.default_rng(seed)
+        u = rng.standard_normal((1500, 2))
+        e = 0.5 * rng.standard_normal((1500, 2))
+        y, _, _ = innovations_run(A, np.hstack([B, K]), C, np.hstack([D, np.eye(2)]), None,
+                                  np.hstack([u, e]), None, np.zeros(6))  # fmt: skip
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", ConvergenceWarning)  # the stop is stated; see below
+            model = SSEST(order=6, horizon=10, weighting="moesp").fit(IOData(u=u, y=y, dt=0.01))
+        ratios.append(error(model) / error(model.start_))
+    assert max(ratios) < 1.0 and np.mean(ratios) < 2 / 3, ratios

@@ -88,3 +88,17 @@ def test_an_output_at_a_constant_bound_is_called_saturated():
     with warnings.catch_warnings():
         warnings.simplefilter("error", SaturationWarning)
         ARX(na=1, nb=1, nk=1).fit(data.detrend())
+
+
+def test_a_quantised_sensor_visiting_its_extremes_is_not_called_saturated():
+    """A coarse quantiser reaches its extreme levels many times, never for long."""
+    rng = np.random.default_rng(5)
+    u = rng.standard_normal(2000)
+    y = np.r_[0.0, 0.8 * u[:-1]] + 0.1 * rng.standard_normal(2000)
+    step = (y.max() - y.min()) / 6
+    q = np.round(y / step) * step
+    data = IOData(u=u[:, None], y=q[:, None], dt=0.01)
+    assert np.isclose(q, q.max()).sum() >= 5 and np.isclose(q, q.min()).sum() >= 5
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", SaturationWarning)
+        ARX(na=1, nb=1, nk=1).fit(data)  # visited often, no run of five: no warning

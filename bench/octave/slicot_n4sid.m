@@ -6,7 +6,7 @@
 % DATA.csv: columns u1 u2 y1 y2, dt = 0.01 s. Fits n4sid (IB01AD/IB01BD,
 % N4SID method) and moesp (MOESP method) with order 20 and 21 block rows
 % (SLICOT needs more block rows than states),
-% times each as the best of 7 runs, and writes the timings, the poles and the
+% times each as the best of 15 runs, and writes the timings, the poles and the
 % frequency response at a few frequencies with the Octave and control versions.
 pkg load control
 args = argv();
@@ -23,7 +23,7 @@ methods = {'n4sid', 'moesp'};
 for k = 1:numel(methods)
   fn = str2func(methods{k});
   best = inf;
-  for r = 1:7
+  for r = 1:15
     t0 = tic;
     sys = fn(dat, 20, 's', 21);
     best = min(best, toc(t0));

@@ -206,10 +206,11 @@ def _orders(report: StudyReport) -> list[str]:
         "## Orders chosen",
         "",
         "The orders each fitted model ended with. An estimator that searches its orders (ARX's "
-        "automatic orders, `order-search`) chose them on its training data alone, by the "
-        "simulation error on a validation slice at the end of each training set (its own "
-        "rule and settings); the other orders are as configured. A state-space model's "
-        "`order` is its state dimension.",
+        "automatic orders, `order-search`, and a subspace or state-space model given no order, "
+        "which validates every order on the last 30 % of its training data) chose them on its "
+        "training data alone, by the simulation error on a validation slice at the end of each "
+        "training set (its own rule and settings); the other orders are as configured. A "
+        "state-space model's `order` is its state dimension.",
         "",
         markdown.table(report.tables.orders, index=False),
         "",
