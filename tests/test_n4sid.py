@@ -222,6 +222,7 @@ def test_no_numpy_warning_leaks_from_a_fit_at_a_too_high_order():
     assert not any(issubclass(w.category, RankDeficientWarning) for w in caught)
 
 
+@pytest.mark.slow
 def test_frequency_response_uncertainty_matches_the_spread_over_noise_draws():
     """SSEST's delta-method std is within 1.5x of Monte Carlo's; N4SID's is a lower bound.
 
