@@ -66,9 +66,11 @@ def oe_data(n: int = 4000) -> IOData:
     return IOData(u=u, y=y, dt=0.01)
 
 
-def n4sid_system(order: int = 20) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """The benchmark's known 20-state 2x2 system ``(A, B, C)`` (D = 0)."""
-    rng = np.random.default_rng(0)
+def n4sid_system(
+    order: int = 20, rng: np.random.Generator | None = None
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The benchmark's known 20-state 2x2 system ``(A, B, C)`` (D = 0), drawn from ``rng``."""
+    rng = np.random.default_rng(0) if rng is None else rng
     radius = np.linspace(0.6, 0.95, order // 2)
     angle = np.linspace(0.2, 2.8, order // 2)
     blocks = [np.array([[r * np.cos(a), r * np.sin(a)], [-r * np.sin(a), r * np.cos(a)]])
@@ -81,9 +83,7 @@ def n4sid_system(order: int = 20) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
 
 def n4sid_data(n: int = 4000, order: int = 20) -> IOData:
     rng = np.random.default_rng(0)
-    rng.standard_normal((order, order))  # the draws of n4sid_system, so the noise stays as it was
-    A, B, C = n4sid_system(order)
-    rng.standard_normal((order, 2)), rng.standard_normal((2, order))
+    A, B, C = n4sid_system(order, rng)  # the system first, then the signals, from one stream
     u = rng.standard_normal((n, 2))
     y, _, _ = innovations_run(A, B, C, np.zeros((2, 2)), None, u, None, np.zeros(order))
     y = y + 0.01 * np.std(y) * rng.standard_normal(y.shape)

@@ -414,9 +414,8 @@ class N4SID(StateSpaceModel):
         )  # fmt: skip
         data = [(np.asarray(e.y, np.float64), np.asarray(e.u, np.float64)) for e in experiments]
         theta = layout.pack(self.A_, self.B_, self.C_, self.D_, self.K_, self.initial_states_)
-        lam = (self.noise_covariance_ + self.noise_covariance_.T) / 2
-        floor = 1e-12 * max(float(np.mean(np.vstack([y for y, _ in data]) ** 2)), 1e-300)
-        weight = np.linalg.inv(np.linalg.cholesky(lam + floor * np.eye(ny)))
+        variance = float(np.mean(np.var(np.vstack([y for y, _ in data]), axis=0)))
+        weight = ss_pem.whitening(self.noise_covariance_, variance)
         with threadpool_limits(1):
             self.parameter_covariance_, _ = ss_pem.covariance(layout, theta, data, weight)
         self._layout = layout

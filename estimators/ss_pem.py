@@ -61,6 +61,8 @@ __all__ = [
     "errors_and_jacobian",
     "frequency_response_std",
     "minimise",
+    "stable",
+    "whitening",
 ]
 
 #: Relative singular value below which a direction of the Jacobian is a change of coordinates.
@@ -400,11 +402,22 @@ class Minimised:
     rank: int
 
 
+def stable(M: np.ndarray) -> bool:
+    """All eigenvalues of M strictly inside the unit circle (an empty M is stable)."""
+    return M.size == 0 or bool(np.max(np.abs(np.linalg.eigvals(M))) < 1.0)
+
+
 def _stable(layout: Parameters, theta: np.ndarray) -> bool:
     A, _, C, _, K, _ = layout.unpack(theta)
-    if layout.n == 0:
-        return True
-    return bool(np.max(np.abs(np.linalg.eigvals(A - K @ C))) < 1.0)
+    return stable(A - K @ C)
+
+
+def whitening(cov: np.ndarray, output_variance: float) -> np.ndarray:
+    """``L⁻¹`` with ``L Lᵀ = Λ``: Λ the innovations covariance, floored at 1e-12 of the
+    outputs' variance so that noise-free data (Λ at round-off) still give a weighting."""
+    ny = cov.shape[0]
+    lam = (cov + cov.T) / 2 + 1e-12 * max(output_variance, 1e-300) * np.eye(ny)
+    return np.linalg.inv(np.linalg.cholesky(lam))
 
 
 def minimise(
@@ -439,48 +452,53 @@ def minimise(
     data = [(np.ascontiguousarray(y, np.float64), np.ascontiguousarray(u, np.float64))
             for y, u in data]  # fmt: skip
     power = float(np.mean(np.concatenate([(y @ weight.T).ravel() for y, _ in data]) ** 2))
-    starts: list[np.ndarray] = []  # the initial states at the last evaluation
 
-    def whitened(th: np.ndarray, basis: np.ndarray | None) -> tuple[np.ndarray, np.ndarray | None]:
-        """Whitened errors (and Jacobian) with the initial states eliminated (variable projection).
+    def whitened(
+        th: np.ndarray, basis: np.ndarray | None
+    ) -> tuple[np.ndarray, np.ndarray | None, list[np.ndarray]]:
+        """Whitened errors, Jacobian (with a basis) and initial states, by variable projection.
 
         ε is affine in x̂(0): ``ε = ε₀ - Φ x̂(0)`` with ``Φ(t) = C (A - KC)ᵗ``. The initial
         states are the least-squares ones at every θ, and the Jacobian is Kaufman's: the
         sensitivities at fixed x̂(0), projected off the columns of Φ (pem uses the same).
+        Without a basis the errors are ``ε₀ - Φ x̂(0)`` itself: one predictor run.
         """
-        A, _, C, _, K, _ = model.unpack(th)
-        starts.clear()
-        errs, jacs = [], []
+        matrices = model.unpack(th)[:5]
+        A, _, C, _, K = matrices
+        full_basis = None
+        if basis is not None:
+            full_basis = np.vstack([basis, np.zeros((layout.n_parameters - m, basis.shape[1]))])
+        errs, jacs, x0s = [], [], []
         for y, u in data:
-            x0 = np.zeros(layout.n)
-            Q = None
+            e0, _ = errors_and_jacobian(model, th, [(y, u)], jacobian=False)
+            e0 = (e0.reshape(-1, ny) @ weight.T).ravel()
+            x0, phi = np.zeros(layout.n), None
             if layout.initial_states and layout.n:
-                e0, _ = errors_and_jacobian(model, th, [(y, u)], jacobian=False)
-                e0 = (e0.reshape(-1, ny) @ weight.T).ravel()
                 with np.errstate(all="ignore"):
                     phi = np.einsum("ij,tjn->tin", weight, _markov(A - K @ C, C, y.shape[0]))
                 phi = phi.reshape(-1, layout.n)
                 if np.all(np.isfinite(phi)):
                     x0 = np.linalg.lstsq(phi, e0, rcond=None)[0]
-                    Q = np.linalg.qr(phi)[0]
-            starts.append(x0)
-            full = layout.pack(*model.unpack(th)[:5], [x0] * layout.n_experiments)
-            full_basis = None
-            if basis is not None:
-                full_basis = np.vstack([basis, np.zeros((layout.n_parameters - m, basis.shape[1]))])
-            e, J = errors_and_jacobian(layout, full, [(y, u)], basis is not None, full_basis)
-            e = (e.reshape(-1, ny) @ weight.T).ravel()
-            errs.append(e)
-            if J is not None:
-                J = np.einsum("ij,tjp->tip", weight, J.reshape(-1, ny, J.shape[1]))
-                J = J.reshape(-1, J.shape[2])
-                if Q is not None:
-                    J = J - Q @ (Q.T @ J)
-                jacs.append(J)
-        return np.concatenate(errs), (np.vstack(jacs) if jacs else None)
+                else:
+                    phi = None
+            x0s.append(x0)
+            if full_basis is None:
+                errs.append(e0 if phi is None else e0 - phi @ x0)
+                continue
+            full = layout.pack(*matrices, [x0] * layout.n_experiments)
+            e, J = errors_and_jacobian(layout, full, [(y, u)], True, full_basis)
+            assert J is not None
+            errs.append((e.reshape(-1, ny) @ weight.T).ravel())
+            J = np.einsum("ij,tjp->tip", weight, J.reshape(-1, ny, J.shape[1]))
+            J = J.reshape(-1, J.shape[2])
+            if phi is not None:
+                Q = np.linalg.qr(phi)[0]
+                J = J - Q @ (Q.T @ J)
+            jacs.append(J)
+        return np.concatenate(errs), (np.vstack(jacs) if jacs else None), x0s
 
     P = coordinate_free_basis(model, theta)
-    e, J = whitened(theta, P)
+    e, J, starts = whitened(theta, P)
     rows = e.size
     V = 0.5 * float(e @ e)
     V0 = V_before = V
@@ -529,7 +547,7 @@ def minimise(
             if not _stable(model, trial):
                 unstable += 1
                 continue
-            e_t, _ = whitened(trial, None)
+            e_t, _, _ = whitened(trial, None)
             V_t = 0.5 * float(e_t @ e_t)
             if not (np.isfinite(V_t) and V_t < V):
                 continue
@@ -552,11 +570,10 @@ def minimise(
         theta, V_before, V = trial, V, V_t
         it += 1
         P = coordinate_free_basis(model, theta)
-        e, J = whitened(theta, P)
+        e, J, starts = whitened(theta, P)
     assert s is not None and Vt is not None and scale is not None
     covariance, rank = _covariance(s, Vt, scale, P, 2 * V, rows)
-    whitened(theta, None)  # the initial states of the estimate
-    full = layout.pack(*model.unpack(theta)[:5], list(starts))
+    full = layout.pack(*model.unpack(theta)[:5], starts)
     return Minimised(full, 2 * V / rows, 2 * V0 / rows, it, converged, reason, covariance, rank)
 
 

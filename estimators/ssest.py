@@ -206,7 +206,7 @@ class SSEST(StateSpaceModel):
         data = [(np.asarray(e.y, np.float64), np.asarray(e.u, np.float64)) for e in experiments]
         K0 = start.K_ if self.noise_model else np.zeros((n, ny))
         theta = layout.pack(start.A_, start.B_, start.C_, start.D_, K0, start.initial_states_)
-        if not _predictor_stable(start.A_ - K0 @ start.C_):
+        if not ss_pem.stable(start.A_ - K0 @ start.C_):
             K0 = np.zeros((n, ny))  # the predictor must start stable; K = 0 is when A is
             theta = layout.pack(start.A_, start.B_, start.C_, start.D_, K0, start.initial_states_)
         scale = np.cov(np.vstack([y for y, _ in data]).T).reshape(ny, ny)
@@ -219,7 +219,7 @@ class SSEST(StateSpaceModel):
                 if k and not _changed(cov, used, scale):
                     break
                 used = cov
-                weight = _whitening(cov, scale)
+                weight = ss_pem.whitening(cov, float(np.trace(scale)) / ny)
                 result = ss_pem.minimise(
                     layout, theta, data, weight, tol=float(self.tol), max_iter=int(self.max_iter)
                 )
@@ -289,22 +289,9 @@ class SSEST(StateSpaceModel):
         return "\n".join(lines)
 
 
-def _predictor_stable(M: np.ndarray) -> bool:
-    return M.size == 0 or bool(np.max(np.abs(np.linalg.eigvals(M))) < 1.0)
-
-
 def _changed(new: np.ndarray, old: np.ndarray, scale: np.ndarray) -> bool:
     """The weighting moved by more than 10 % (single outputs: the weighting does not matter)."""
     if new.shape[0] == 1:
         return False
     floor = 1e-12 * max(float(np.trace(scale)), 1e-300)
     return bool(np.linalg.norm(new - old) > 0.1 * (np.linalg.norm(old) + floor))
-
-
-def _whitening(cov: np.ndarray, scale: np.ndarray) -> np.ndarray:
-    """``L⁻¹`` with ``L Lᵀ = Λ``, Λ floored at 1e-12 of the outputs' variance (noise-free data)."""
-    ny = cov.shape[0]
-    floor = 1e-12 * max(float(np.trace(scale)) / ny, 1e-300)
-    lam = (cov + cov.T) / 2 + floor * np.eye(ny)
-    L = np.linalg.cholesky(lam)
-    return np.linalg.inv(L)
