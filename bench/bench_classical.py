@@ -15,7 +15,8 @@
   ``bench/fixtures/slicot_n4sid.json``; otherwise read from them), SIPPY's
   N4SID and nfoursid on the same 20-state task with 21 block rows: time and
   frequency-response error against the true system. Target: N4SID at least
-  as fast as SLICOT.
+  as fast as SLICOT, each weighting (MOESP, N4SID) against SLICOT's routine
+  of the same name.
 * **The measured frequency response** of 4000 samples (2x2, H1, Hann, 50 %
   overlap, 14 segments of 256) against the same estimate assembled from
   ``scipy.signal.csd`` for every pair. Target: <= 10 ms.
@@ -255,16 +256,18 @@ def bench_state_space() -> tuple[list[str], str]:
         G = np.array(r["frf_real"]) + 1j * np.array(r["frf_imag"])
         G = G.reshape((freqs.size, 2, 2), order="F")  # Octave's G(:) is column-major
         rows.append((f"SLICOT {method} (Octave)", "peer", r["seconds"], frf_error(G, freqs)))
-    best_slicot = min(slicot["n4sid"]["seconds"], slicot["moesp"]["seconds"])
-    t_n4 = rows[0][2]
-    verdict = "met" if t_n4 <= best_slicot else "NOT MET"
+    # like with like: each of our weightings against SLICOT's routine of the same name
+    pairs = [(method, rows[k][2], slicot[method]["seconds"])
+             for k, method in enumerate(("moesp", "n4sid"))]  # fmt: skip
+    verdict = "met" if all(ours <= peer for _, ours, peer in pairs) else "NOT MET"
+    timings = "; ".join(f"{m}: ours {ours:.3f} s, SLICOT {peer:.3f} s" for m, ours, peer in pairs)
     table = [f"| {name} | {who} | {t:.3f} | {err:.2e} |" for name, who, t, err in rows]
     print("\n".join(table))
     note = (
         f"SLICOT: Octave {slicot['octave']}, control {slicot['control']}, {provenance}; "
         f"script `bench/octave/slicot_n4sid.m`, results `bench/fixtures/slicot_n4sid.json`. "
-        f"Target, N4SID at least as fast as SLICOT's faster routine "
-        f"({best_slicot:.3f} s): **{verdict}** ({t_n4:.3f} s)."
+        f"Target, N4SID at least as fast as SLICOT with the same weighting ({timings}): "
+        f"**{verdict}**."
     )
     return table, note
 

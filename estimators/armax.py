@@ -48,7 +48,7 @@ class ARMAX(PredictionErrorModel):
         or its own only (MATLAB's per-output form).
     tol, max_iter :
         Stopping rule of the minimisation (:class:`~estimators.OE`).
-    initial_condition : {"estimate", "zero"}
+    initial_condition : {"estimate", "zero", "backcast"}
         How the unknown past enters the criterion (:class:`~estimators.OE`).
 
     Attributes

@@ -33,7 +33,7 @@ class BJ(PredictionErrorModel):
         Orders of each output's noise polynomials C_i and D_i.
     tol, max_iter :
         Stopping rule of the minimisation (:class:`~estimators.OE`).
-    initial_condition : {"estimate", "zero"}
+    initial_condition : {"estimate", "zero", "backcast"}
         How the unknown past enters the criterion (:class:`~estimators.OE`).
 
     Attributes

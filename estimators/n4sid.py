@@ -25,13 +25,14 @@ Then, in that basis:
    stable A, when the plain one is not);
 2. ``B``, ``D`` and one initial state per experiment by linear least squares
    on the output equation ``y(t) = C Aᵗ x₀ + Σ C A^{t-1-τ} B u(τ) + D u(t)``
-   (the regressors are convolutions, computed by FFT) — the simulation error
-   of the deterministic part, consistent under output noise;
+   (the regressors are convolutions, computed by a recursion) — the
+   simulation error of the deterministic part, consistent under output noise;
 3. ``K`` of the noise model from what the simulation leaves: a long vector
-   autoregression of the residuals estimates the innovations, and K follows
-   by least squares (two-stage, as Hannan and Rissanen do for ARMA models);
-   a K whose predictor is unstable is replaced by the stabilising Kalman
-   gain of the same noise spectrum.
+   autoregression of the residuals is a noise model ``H(q)``, and K makes
+   ``C (zI - A)⁻¹ K + I`` match its impulse response by least squares (two
+   stages, as Hannan and Rissanen do for ARMA models); a K whose predictor
+   is unstable is replaced by the stabilising Kalman gain of the same noise
+   spectrum.
 
 Example
 -------
@@ -126,13 +127,17 @@ def _hankel_gram(w, rows, cols):  # pragma: no cover - compiled
     ch = w.shape[1]
     size = rows * ch
     G = np.empty((size, size))
+    acc = np.empty((ch, ch))
     for b in range(rows):
+        acc[:] = 0.0
+        for t in range(cols):  # ch² independent sums, each in the order of t
+            for c in range(ch):
+                x = w[t, c]
+                for d in range(ch):
+                    acc[c, d] += x * w[t + b, d]
         for c in range(ch):
             for d in range(ch):
-                acc = 0.0
-                for t in range(cols):
-                    acc += w[t, c] * w[t + b, d]
-                G[c, b * ch + d] = acc
+                G[c, b * ch + d] = acc[c, d]
     for a in range(1, rows):
         for b in range(a, rows):
             for c in range(ch):
@@ -151,15 +156,18 @@ def _hankel_gram(w, rows, cols):  # pragma: no cover - compiled
 
 
 @numba.njit(cache=True)
-def _input_regressors(A, C, sig):  # pragma: no cover - compiled
-    """``R[t, p, i, j] = Σ_k (C Aᵏ)[p, i] s_j(t-1-k)`` by ``R_j(t+1) = R_j(t) A + C s_j(t)``.
+def _input_regressors(A, C, sig, out):  # pragma: no cover - compiled
+    """``out[t, p, i·m + j] = Σ_k (C Aᵏ)[p, i] s_j(t-1-k)`` by ``R_j(t+1) = R_j(t) A + C s_j(t)``.
 
     ``s_j`` is a scalar signal, so the power of A moves to the right of the
-    sum: ny·n² operations per sample and input, no convolution.
+    sum: ny·n² operations per sample and input, no convolution. ``out``
+    (N, ny, n·m), a view into the regressor matrix, is written in place.
     """
     N, m = sig.shape
     ny, n = C.shape
-    out = np.zeros((N, ny, n, m))
+    for p in range(ny):
+        for c in range(n * m):
+            out[0, p, c] = 0.0
     row = np.empty(n)
     for t in range(N - 1):
         for j in range(m):
@@ -168,12 +176,34 @@ def _input_regressors(A, C, sig):  # pragma: no cover - compiled
                 for i in range(n):
                     row[i] = C[p, i] * s
                 for k in range(n):
-                    v = out[t, p, k, j]
+                    v = out[t, p, k * m + j]
                     for i in range(n):  # a row of A: contiguous
                         row[i] += v * A[k, i]
                 for i in range(n):
-                    out[t + 1, p, i, j] = row[i]
-    return out
+                    out[t + 1, p, i * m + j] = row[i]
+
+
+@numba.njit(cache=True)
+def _autoregression_impulse(coef, length):  # pragma: no cover - compiled
+    """Impulse response ``h_t`` (length, ny, ny) of ``(I - Σ_k a_k q⁻ᵏ)⁻¹``.
+
+    ``coef`` is the (p·ny, ny) least-squares solution of ``r(t)ᵀ ≈ Σ_k
+    r(t-k)ᵀ coef_k`` (``coef_k`` its k-th block of ny rows), so ``a_k =
+    coef_kᵀ``; ``h_0 = I`` and ``h_t = Σ_{k ≤ min(p, t)} a_k h_{t-k}``.
+    """
+    ny = coef.shape[1]
+    p = coef.shape[0] // ny
+    h = np.zeros((length, ny, ny))
+    for i in range(ny):
+        h[0, i, i] = 1.0
+    for t in range(1, length):
+        for k in range(1, min(p, t) + 1):
+            for c in range(ny):
+                for i in range(ny):
+                    a = coef[(k - 1) * ny + c, i]  # (a_k)[i, c]
+                    for j in range(ny):
+                        h[t, i, j] += a * h[t - k, c, j]
+    return h
 
 
 #: Largest |C Aᵗ| the least squares for B, D and K can square without overflow.
@@ -651,13 +681,16 @@ class N4SID(StateSpaceModel):
         for k, (sig, target) in enumerate(zip(signals, targets, strict=True)):
             N = sig.shape[0]
             impulse = impulses[k]
-            phi = np.zeros((N, ny, n_x0 + n * m + nd))
+            phi = np.empty((N, ny, n_x0 + n * m + nd))
+            phi[:, :, :n_x0] = 0.0
             phi[:, :, k * n : (k + 1) * n] = impulse
             with np.errstate(all="ignore"):
-                phi[:, :, n_x0 : n_x0 + n * m] = _input_regressors(
-                    A64, C64, np.ascontiguousarray(sig, dtype=np.float64)
-                ).reshape(N, ny, n * m)
+                _input_regressors(
+                    A64, C64, np.ascontiguousarray(sig, dtype=np.float64),
+                    phi[:, :, n_x0 : n_x0 + n * m],
+                )  # fmt: skip
             if feedthrough:
+                phi[:, :, n_x0 + n * m :] = 0.0
                 for p in range(ny):
                     phi[:, p, n_x0 + n * m + p * m : n_x0 + n * m + (p + 1) * m] = sig
             blocks.append(phi.reshape(N * ny, -1))
@@ -690,13 +723,23 @@ class N4SID(StateSpaceModel):
         """K of the noise model ``H = C (zI - A)⁻¹ K + I`` from what the simulation leaves.
 
         The simulation residual ``r = y - ŷ_sim`` is the noise ``H e``. A
-        long vector autoregression of r (order ``horizon``) estimates the
-        innovations ê; K then follows by least squares from
-        ``r(t) - ê(t) = C Aᵗ x₀ + Σ C A^{t-1-τ} K ê(τ)`` (two-stage, in the
-        manner of Hannan and Rissanen). White output noise gives K ≈ 0 — a
-        predictor no worse than the simulation. A K whose predictor
-        ``A - K C`` is unstable is replaced by the stabilising Kalman gain of
-        the same noise spectrum (discrete Riccati equation).
+        long vector autoregression of r (order ``horizon``, pooled over the
+        experiments), ``r(t) = Σ_k a_k r(t-k) + ê(t)``, estimates the noise
+        model ``H(q) = (I - Σ a_k q⁻ᵏ)⁻¹`` and the innovations ê. The
+        innovations form's impulse response is ``h_t = C A^{t-1} K``
+        (t ≥ 1), linear in K: K is the least-squares fit of the
+        autoregression's ``h_t`` over the record's length. With white
+        innovations that is the regression of ``r - ê`` on the innovations'
+        state-space regressors in expectation (the two-stage estimate of
+        Hannan and Rissanen; the weight ``Σ_e^½`` that expectation puts on
+        the right of each ``h_t`` does not change a least-squares solution
+        whose regressor is the same for every column), at the cost of one
+        small least-squares problem. An autoregression whose impulse response
+        grows gives K = 0 with a warning.
+        White output noise gives K ≈ 0 — a predictor no worse than the
+        simulation. A K whose predictor ``A - K C`` is unstable is replaced by
+        the stabilising Kalman gain of the same noise spectrum (discrete
+        Riccati equation).
         """
         A, C = self.A_, self.C_
         n, ny = A.shape[0], C.shape[0]
@@ -710,24 +753,41 @@ class N4SID(StateSpaceModel):
             cov = r_all.T @ r_all / len(r_all)
             return zero, cov, "K = 0: the simulation residuals are zero to round-off"
         p = int(self.horizon)
-        innovations, targets = [], []
+        regressors, targets = [], []
         for r in residuals:
             lags = np.zeros((r.shape[0], p * ny))
             for k in range(1, p + 1):
                 lags[k:, (k - 1) * ny : k * ny] = r[:-k]
-            coef = least_squares(lags[p:], r[p:])[0]
-            e_hat = r - lags @ coef
-            innovations.append(e_hat)
-            targets.append(r - e_hat)
-        K, _, _, _ = self._output_lsq(A, C, innovations, targets, False, "K", impulses)
-        e_all = np.vstack(innovations)
+            regressors.append(lags[p:])
+            targets.append(r[p:])
+        coef = least_squares(np.vstack(regressors), np.vstack(targets))[0]
+        e_all = np.vstack(targets) - np.vstack(regressors) @ coef
         cov = e_all.T @ e_all / len(e_all)
-        note = "K by least squares on the innovations of a long autoregression of the residuals"
+        longest = max(impulses, key=len)
+        with np.errstate(all="ignore"):
+            h = _autoregression_impulse(np.ascontiguousarray(coef), len(longest))
+        half = len(h) // 2
+        if not _bounded(h) or np.max(np.abs(h[half:])) > np.max(np.abs(h[1 : half + 1])):
+            warnings.warn(
+                "N4SID: the long autoregression of the simulation residuals is unstable (its "
+                "impulse response grows), so it gives no noise model; K = 0, so one-step "
+                "prediction equals simulation",
+                UnstableModelWarning,
+                stacklevel=5,
+            )
+            return zero, cov, "K = 0: the residuals' autoregression is unstable"
+        K = least_squares(longest[:-1].reshape(-1, n), h[1:].reshape(-1, ny))[0]
+        note = "K fitted to the impulse response of a long autoregression of the residuals"
         if np.max(np.abs(np.linalg.eigvals(A - K @ C))) >= 1.0:
             try:
+                # P scales with the noise: solved for unit noise level, which keeps the
+                # pencil's reordering well conditioned when the residuals are tiny
+                level = max(float(np.trace(cov)) / ny, 1e-300)
                 with warnings.catch_warnings():
                     warnings.simplefilter("ignore")
-                    P = scipy.linalg.solve_discrete_are(A.T, C.T, K @ cov @ K.T, cov, s=K @ cov)
+                    P = level * scipy.linalg.solve_discrete_are(
+                        A.T, C.T, K @ cov @ K.T / level, cov / level, s=K @ cov / level
+                    )
                 innov = C @ P @ C.T + cov
                 K = (A @ P @ C.T + K @ cov) @ np.linalg.inv(innov)
                 cov = (innov + innov.T) / 2

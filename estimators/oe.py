@@ -49,11 +49,13 @@ class OE(PredictionErrorModel):
         ``sqrt(2 / N)`` on noisy data).
     max_iter : int
         Largest number of Levenberg-Marquardt iterations per output and start.
-    initial_condition : {"estimate", "zero"}
+    initial_condition : {"estimate", "zero", "backcast"}
         How the unknown past enters the criterion (MATLAB's
         ``InitialCondition``, :mod:`estimators.pem`): ``"estimate"``, the
         default, estimates it by least squares and is unbiased on records
-        that do not start at rest; ``"zero"`` assumes rest.
+        that do not start at rest; ``"zero"`` assumes rest; ``"backcast"``
+        re-estimates it at every iterate but holds it fixed in each step, as
+        MATLAB's backcasting does (the same estimate, to ``tol``).
 
     Attributes
     ----------

@@ -37,10 +37,16 @@ separate filters, never as one product polynomial.
   earthquake tests do not.
 * ``"zero"``: ``ω = 0``, the system at rest before the record (right for
   data that start at rest, biased otherwise).
-
-MATLAB's third choice, backcasting, estimates the same initial conditions
-by a backward filter pass; the least-squares estimate here is exact for the
-criterion instead.
+* ``"backcast"``: ω is re-estimated at every θ as with ``"estimate"``, but,
+  as MATLAB's backcasting does, it is not a parameter of the search: each
+  Gauss-Newton step holds it fixed (the Jacobian is not projected). The
+  gradient is the same, so the search has the same minimum, by steps that
+  ignore how the initial conditions move with θ; its stopping test (the
+  unprojected Gauss-Newton gain, never larger than the projected one) may
+  end it a little earlier. MATLAB computes its backcast by a backward
+  filter pass, an approximation of this least-squares ω; here it is exact
+  for the criterion. The covariance and standard errors use the projected
+  Jacobian, as with ``"estimate"``: ω is estimated from the same data.
 
 **Criterion.** The parameters minimise ``V(θ) = ½ Σ e(t)²`` over every
 sample of every experiment.
@@ -70,6 +76,7 @@ and FPE follow from the loss.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -92,7 +99,7 @@ __all__ = [
 ]
 
 #: How the initial conditions enter the criterion (module docstring).
-InitialCondition = Literal["estimate", "zero"]
+InitialCondition = Literal["estimate", "zero", "backcast"]
 INITIAL_CONDITIONS: tuple[str, ...] = get_args(InitialCondition)
 
 #: Roots on or outside the unit circle are reflected to 1/r̄, pulled in to at most this radius.
@@ -308,6 +315,7 @@ class _Errors:
     free: np.ndarray  # ψ, the estimated free response (zeros with "zero")
     basis: np.ndarray | None  # orthonormal basis of the free responses (None with "zero")
     rows: int  # the free responses are zero to round-off after this many samples
+    projected: bool = True  # the Jacobian is projected off the free responses ("estimate")
 
 
 def _errors_one(
@@ -334,7 +342,7 @@ def _errors_one(
     basis = _orthonormal(free_basis)
     free = np.zeros(n)
     free[:rows] = -(basis @ (basis.T @ e0[:rows]))
-    return _Errors(e0 + free, paths, v, free, basis, rows)
+    return _Errors(e0 + free, paths, v, free, basis, rows, initial == "estimate")
 
 
 def _support(h: np.ndarray, m: int) -> int:
@@ -429,7 +437,7 @@ def _jacobian_one(
         sf = through[j]
         if sf is not None:
             put(sf - _filter(_ONE, p.F[j], ev.free), range(1, orders.nf[j] + 1))
-    if ev.basis is not None:
+    if ev.basis is not None and ev.projected:
         top = raw[: ev.rows]
         top -= ev.basis @ (ev.basis.T @ top)
     return raw
@@ -483,7 +491,7 @@ class Fit:
     errors : ndarray
         The prediction errors at the estimate (every sample, experiments stacked).
     jacobian : ndarray (rows, p)
-        ∂e/∂θ at the estimate (projected off the free responses with ``"estimate"``).
+        ∂e/∂θ at the estimate (projected off the free responses unless ``"zero"``).
     n_iter : int
         Levenberg-Marquardt iterations taken.
     stop_reason : str
@@ -592,7 +600,7 @@ def minimise(
         Initial estimate (made stable first).
     data : sequence of ``(y, u)``
         One output ``y`` (N,) and the inputs ``u`` (N, nu) of each experiment.
-    initial : {"estimate", "zero"}
+    initial : {"estimate", "zero", "backcast"}
         How the initial conditions enter the criterion (module docstring).
     tol : float
         Stop when the Gauss-Newton step would lower V by less than ``tol · V``,
@@ -619,7 +627,11 @@ def minimise(
     n_free = sum(0 if ev.basis is None else ev.basis.shape[1] for ev in evs)
 
     def done(reason: str, converged: bool, it: int) -> Fit:
-        return Fit(theta, e, J, it, reason, converged, initial_loss, initial, n_free, start)
+        final = J
+        if initial == "backcast":  # ω was estimated from these data: the projected Jacobian
+            projected = [dataclasses.replace(ev, projected=True) for ev in evs]
+            final = differentiate(theta, projected)
+        return Fit(theta, e, final, it, reason, converged, initial_loss, initial, n_free, start)
 
     V = 0.5 * float(e @ e)
     initial_loss = 2 * V / max(1, e.size)

@@ -165,7 +165,7 @@ class PredictionErrorModel(StateSpaceModel):
                     "(every order is zero)"
                 )
         k0 = max(o.n_initial for o in orders)
-        free = len(experiments) * k0 if self.initial_condition == "estimate" else 0
+        free = len(experiments) * k0 if self.initial_condition != "zero" else 0
         rows = sum(e.n_samples for e in experiments) - free
         for i, o in enumerate(orders):
             if rows <= o.n_params:
@@ -352,6 +352,11 @@ class PredictionErrorModel(StateSpaceModel):
     def _initial_text(self) -> str:
         if self.initial_condition == "zero":
             return "zero (the system at rest before each record)"
+        if self.initial_condition == "backcast":
+            return (
+                f"backcast, {self._k0} per experiment and output: least squares at every "
+                "iterate, held fixed in each step"
+            )
         return (
             f"estimated, {self._k0} per experiment and output, by least squares in the "
             "criterion (variable projection)"

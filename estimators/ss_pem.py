@@ -428,6 +428,7 @@ def minimise(
     *,
     tol: float = 1e-8,
     max_iter: int = 100,
+    project: bool = True,
 ) -> Minimised:
     """Levenberg-Marquardt on V(θ) from θ₀ in the Jacobian's row space (module docstring).
 
@@ -443,7 +444,13 @@ def minimise(
     actual/predicted decrease is ρ, doubled and redoubled after a refused one;
     every iteration first tries the full Gauss-Newton step (quadratic
     convergence where the residuals are small) and keeps it when it gains at
-    least a quarter of its predicted decrease.
+    least a quarter of its predicted decrease. ``project=False`` (backcasting):
+    the initial states are still the least-squares ones at every θ, but each
+    step holds them fixed (the Jacobian is not projected off Φ); the gradient,
+    hence the minimum, is the same, but the stopping test's Gauss-Newton gain
+    is never larger than the projected one's, so it may stop a little
+    earlier. The covariance uses the projected Jacobian either way (the
+    initial states are estimated from the data).
     """
     ny = layout.ny
     model = dataclasses.replace(layout, initial_states=False)
@@ -454,7 +461,7 @@ def minimise(
     power = float(np.mean(np.concatenate([(y @ weight.T).ravel() for y, _ in data]) ** 2))
 
     def whitened(
-        th: np.ndarray, basis: np.ndarray | None
+        th: np.ndarray, basis: np.ndarray | None, projected: bool = project
     ) -> tuple[np.ndarray, np.ndarray | None, list[np.ndarray]]:
         """Whitened errors, Jacobian (with a basis) and initial states, by variable projection.
 
@@ -491,7 +498,7 @@ def minimise(
             errs.append((e.reshape(-1, ny) @ weight.T).ravel())
             J = np.einsum("ij,tjp->tip", weight, J.reshape(-1, ny, J.shape[1]))
             J = J.reshape(-1, J.shape[2])
-            if phi is not None:
+            if phi is not None and projected:
                 Q = np.linalg.qr(phi)[0]
                 J = J - Q @ (Q.T @ J)
             jacs.append(J)
@@ -572,6 +579,12 @@ def minimise(
         P = coordinate_free_basis(model, theta)
         e, J, starts = whitened(theta, P)
     assert s is not None and Vt is not None and scale is not None
+    if not project:  # the initial states were estimated from these data: the projected J
+        _, J, _ = whitened(theta, P, True)
+        assert J is not None
+        scale = np.linalg.norm(J, axis=0)
+        scale = np.where(scale > 0, scale, 1.0)
+        _, s, Vt = np.linalg.svd(np.asarray(np.linalg.qr(J / scale, mode="r")))
     covariance, rank = _covariance(s, Vt, scale, P, 2 * V, rows)
     full = layout.pack(*model.unpack(theta)[:5], starts)
     return Minimised(full, 2 * V / rows, 2 * V0 / rows, it, converged, reason, covariance, rank)

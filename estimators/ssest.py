@@ -58,7 +58,13 @@ from sysid.tags import EstimatorTags
 __all__ = ["INITIAL_CONDITIONS", "SSEST"]
 
 #: How the initial state of each experiment enters the criterion.
-INITIAL_CONDITIONS = ("estimate", "zero")
+INITIAL_CONDITIONS = ("estimate", "zero", "backcast")
+
+_INITIAL_TEXT = {
+    "estimate": "estimated",
+    "zero": "zero",
+    "backcast": "backcast (least squares at every iterate, held fixed in each step)",
+}
 
 
 class SSEST(StateSpaceModel):
@@ -80,10 +86,14 @@ class SSEST(StateSpaceModel):
         Estimate a direct term D (False: D = 0).
     noise_model : bool
         Estimate K (False: K = 0, the simulation-error criterion).
-    initial_condition : {"estimate", "zero"}
+    initial_condition : {"estimate", "zero", "backcast"}
         ``"estimate"`` (default) fits the initial state of each experiment
         with the model — unbiased on records that do not start at rest;
-        ``"zero"`` assumes rest.
+        ``"zero"`` assumes rest; ``"backcast"`` re-estimates the initial
+        states at every iterate but holds them fixed in each step, as
+        MATLAB's backcasting does (the same minimum; its stopping test may
+        end a little earlier; the covariance accounts for the initial states
+        either way).
     tol : float
         Stop when a full Gauss-Newton step would lower the criterion by less
         than this fraction (1e-4: MATLAB's default ``Tolerance`` of 0.01 %), or
@@ -195,7 +205,7 @@ class SSEST(StateSpaceModel):
         n, ny, nu = start.order_, experiments[0].n_outputs, experiments[0].n_inputs
         layout = ss_pem.Parameters(
             n, nu, ny, bool(self.feedthrough), bool(self.noise_model), len(experiments),
-            self.initial_condition == "estimate",
+            self.initial_condition != "zero",
         )  # fmt: skip
         rows = sum(e.n_samples for e in experiments) * ny
         if rows <= layout.n_parameters:
@@ -221,8 +231,9 @@ class SSEST(StateSpaceModel):
                 used = cov
                 weight = ss_pem.whitening(cov, float(np.trace(scale)) / ny)
                 result = ss_pem.minimise(
-                    layout, theta, data, weight, tol=float(self.tol), max_iter=int(self.max_iter)
-                )
+                    layout, theta, data, weight, tol=float(self.tol), max_iter=int(self.max_iter),
+                    project=self.initial_condition != "backcast",
+                )  # fmt: skip
                 first_loss = result.initial_loss if math.isnan(first_loss) else first_loss
                 n_iter += result.n_iter
                 theta = result.theta
@@ -275,7 +286,7 @@ class SSEST(StateSpaceModel):
             f"  start: N4SID ({self.start_.weighting_}, horizon {self.horizon}); "
             f"feedthrough D: {'estimated' if self.feedthrough else 'zero'}; "
             f"K: {'estimated' if self.noise_model else 'zero (simulation-error criterion)'}; "
-            f"initial states: {'estimated' if self.initial_condition == 'estimate' else 'zero'}",
+            f"initial states: {_INITIAL_TEXT[str(self.initial_condition)]}",
             f"  criterion (mean whitened squared prediction error): {self.initial_loss_:.6g} at "
             f"the start -> {self.loss_:.6g}",
             f"  {self.n_iter_} iterations; {self.stop_reason_}",

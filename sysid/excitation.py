@@ -148,6 +148,31 @@ def _hankel(u: np.ndarray, depth: int) -> np.ndarray:
     return np.hstack([u[depth - 1 - lag : n - lag] for lag in range(depth)])
 
 
+#: Smallest relative diagonal of the Cholesky factor for which it stands in for QR's R.
+CHOLESKY_DIAGONAL = 1e-5
+
+
+def _triangular_factor(X: np.ndarray) -> np.ndarray:
+    """R of ``X = QR`` (up to the signs of its rows), without Q.
+
+    The Cholesky factor of ``XᵀX`` when its diagonal is far above
+    :data:`RANK_TOLERANCE` (smallest entry above :data:`CHOLESKY_DIAGONAL` of
+    the largest: its round-off, about 1e-8 of the largest, cannot reach the
+    rank test), which costs a fraction of a QR of the tall X; the R of a
+    Householder QR otherwise.
+    """
+    if not X.size:
+        return np.zeros((0, 0))
+    try:
+        r = np.linalg.cholesky(X.T @ X).T
+        diag = np.abs(np.diag(r))
+        if np.all(np.isfinite(r)) and diag.min() > CHOLESKY_DIAGONAL * diag.max():
+            return np.asarray(r)
+    except np.linalg.LinAlgError:
+        pass
+    return np.asarray(np.linalg.qr(X, mode="r"))
+
+
 def _best_copy(
     a: list[np.ndarray], b: list[np.ndarray], max_delay: int
 ) -> tuple[int, float, float]:
@@ -212,9 +237,9 @@ def excitation(
     )
     norms = np.linalg.norm(H, axis=0)
     scaled = H / np.where(norms > 0, norms, 1.0)
-    # one QR: its R has the singular values of the Hankel matrix, and the size of its
-    # diagonal says which leading columns are independent (persistency of excitation)
-    r = np.asarray(np.linalg.qr(scaled, mode="r")) if scaled.size else np.zeros((0, 0))
+    # one triangular factor R: it has the singular values of the Hankel matrix, and the size
+    # of its diagonal says which leading columns are independent (persistency of excitation)
+    r = _triangular_factor(scaled)
     sv = np.linalg.svd(r, compute_uv=False) if r.size else np.zeros(0)
     condition = float(sv[0] / sv[-1]) if sv.size and sv[-1] > 0 else np.inf
     diag = np.abs(np.diag(r)) if r.size else np.zeros(0)

@@ -104,6 +104,45 @@ def test_gap_order_picks_the_largest_ratio_and_ignores_round_off():
     assert gap_order(np.array([1.0, 0.5, 0.4, 0.01]), 3) == 3
 
 
+def test_one_step_prediction_is_near_the_kalman_predictor_of_the_true_system():
+    """K fitted to the long autoregression's impulse response predicts one step ahead within
+    15 % of the optimal (the true innovations' variance) on a fresh record, in every draw."""
+    A, B, C, D = _system(feedthrough=False)
+    P = scipy.linalg.solve_discrete_are(A.T, C.T, 0.05 * np.eye(6), 0.01 * np.eye(2))
+    cov = C @ P @ C.T + 0.01 * np.eye(2)
+    K = A @ P @ C.T @ np.linalg.inv(cov)
+
+    def record(n, seed):
+        rng = np.random.default_rng(seed)
+        u = rng.standard_normal((n, 2))
+        e = rng.multivariate_normal(np.zeros(2), cov, size=n)
+        y, _, _ = innovations_run(A, np.hstack([B, K]), C, np.hstack([D, np.eye(2)]), None,
+                                  np.hstack([u, e]), None, np.zeros(6))  # fmt: skip
+        return IOData(u=u, y=y, dt=0.01)
+
+    test = record(8000, 99)
+    for seed in range(3):
+        model = N4SID(order=6, horizon=10, weighting="moesp").fit(record(8000, seed))
+        errors = (test.y - model.predict(test, horizon=1))[200:]
+        assert np.trace(np.cov(errors.T)) / np.trace(cov) < 1.15
+
+
+def test_a_growing_residual_autoregression_gives_no_noise_model_and_says_so():
+    """Residuals that grow (r(t) = 1.01ᵗ) have an unstable autoregression: its impulse response
+    is no noise model, so K is zero and a warning says why."""
+    from estimators.statespace import _impulse
+    from sysid.exceptions import UnstableModelWarning
+
+    A, B, C, D = _system(feedthrough=False)
+    model = N4SID(order=6, horizon=10, weighting="moesp").fit(_data(A, B, C, D, noise=0.1))
+    t = np.arange(1000)
+    growing = np.column_stack([1.01**t, 0.5 * 1.01**t]) * (1 + 0.01 * np.sin(t))[:, None]
+    with pytest.warns(UnstableModelWarning, match="autoregression of the simulation residuals"):
+        K, _, note = model._kalman_gain([growing], [growing], [_impulse(model.A_, model.C_, 1000)])
+    np.testing.assert_array_equal(K, 0.0)
+    assert "unstable" in note
+
+
 def test_noise_model_predicts_coloured_noise_better_than_simulation():
     """With process noise entering through K, one-step prediction beats simulation."""
     A, B, C, D = _system(feedthrough=False)

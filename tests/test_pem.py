@@ -198,10 +198,37 @@ def test_an_unstable_start_ends_stable():
 
 def test_unknown_initial_condition_is_refused():
     theta, data = _engine_case()
-    with pytest.raises(ValueError, match="initial_condition must be one of 'estimate', 'zero'"):
-        pem.prediction_errors(ORDERS, theta, data, "backcast")  # type: ignore[arg-type]
+    message = "initial_condition must be one of 'estimate', 'zero', 'backcast'"
+    with pytest.raises(ValueError, match=message):
+        pem.prediction_errors(ORDERS, theta, data, "backward")  # type: ignore[arg-type]
     with pytest.raises(ValueError, match="initial_condition must be one of"):
-        OE(initial_condition="backcast").fit(_siso("oe", 200, 0))
+        OE(initial_condition="backward").fit(_siso("oe", 200, 0))
+
+
+def test_backcast_reaches_the_estimate_of_estimated_initial_conditions():
+    """Backcasting holds the initial conditions fixed in each step; the gradient, hence the
+    minimum, is the one of the projected criterion. On a noisy record that does not start at
+    rest both end at the same parameters (to the tolerance's resolution) and far from the
+    estimate that assumes rest, with the same standard errors (the initial conditions are
+    estimated from the data either way)."""
+    rng = np.random.default_rng(4)
+    n = 1500
+    u = rng.standard_normal((n + 300, 2))
+    F = np.real(np.poly([0.97 * np.exp(0.2j), 0.97 * np.exp(-0.2j)]))
+    y = scipy.signal.lfilter([0, 0.5, 0.2], F, u[:, 0]) + scipy.signal.lfilter(
+        [0, -0.3, 0.4], F, u[:, 1]
+    )
+    y = y + 0.1 * y.std() * rng.standard_normal(y.size)
+    data = IOData(u=u[300:], y=y[300:, None], dt=0.01)  # mid-motion: the past is unknown
+    fits = {ic: OE(2, 2, 1, initial_condition=ic, tol=1e-10).fit(data) for ic in
+            ("estimate", "backcast", "zero")}  # fmt: skip
+    est, back, zero = (fits[k].fits_[0] for k in ("estimate", "backcast", "zero"))
+    assert back.converged and est.converged
+    np.testing.assert_allclose(back.theta, est.theta, rtol=1e-5, atol=1e-6)
+    assert np.max(np.abs(zero.theta - est.theta)) > 100 * np.max(np.abs(back.theta - est.theta))
+    assert back.n_initial_conditions == est.n_initial_conditions > 0
+    np.testing.assert_allclose(back.std_errors, est.std_errors, rtol=1e-3)
+    assert "backcast" in fits["backcast"].summary()
 
 
 # -------------------------------------------------------------- exact recovery

@@ -159,6 +159,24 @@ def test_the_prediction_error_fit_is_at_least_as_good_as_its_subspace_start():
     assert model.n_identifiable_ == model.n_free_ - 36  # n² directions only change coordinates
 
 
+def test_backcast_initial_states_reach_the_same_estimate():
+    """Holding the initial states fixed in each step changes the search, not the minimum: on a
+    record that does not start at rest the backcast fit has the loss and the frequency response
+    of the one that projects them out, to the tolerance's resolution — a hundred times closer
+    to it than the fit that assumes rest."""
+    A, B, C, D = _system(feedthrough=False)
+    rng = np.random.default_rng(5)
+    data = _data(A, B, C, D, n=1500, noise=0.05, x0=rng.standard_normal(6))
+    freqs = np.array([0.5, 2.0, 8.0])
+    fits = {ic: SSEST(order=6, horizon=10, initial_condition=ic).fit(data)
+            for ic in ("estimate", "backcast", "zero")}  # fmt: skip
+    G = {ic: m.frequency_response(freqs) for ic, m in fits.items()}
+    np.testing.assert_allclose(fits["backcast"].loss_, fits["estimate"].loss_, rtol=1e-5)
+    gap = np.max(np.abs(G["backcast"] - G["estimate"]))
+    assert gap < 0.01 * np.max(np.abs(G["zero"] - G["estimate"]))
+    assert "initial states: backcast" in fits["backcast"].summary()
+
+
 def test_summary_states_the_order_the_criterion_and_the_convergence():
     A, B, C, D = _system()
     model = SSEST(horizon=10).fit(_data(A, B, C, D, noise=0.01))
@@ -171,7 +189,7 @@ def test_summary_states_the_order_the_criterion_and_the_convergence():
 @pytest.mark.parametrize(
     ("params", "message"),
     [
-        ({"initial_condition": "backcast"}, "initial_condition must be one of"),
+        ({"initial_condition": "backward"}, "initial_condition must be one of"),
         ({"tol": -1.0}, "tol must be a positive number"),
         ({"max_iter": 2.5}, "max_iter must be an integer"),
         ({"weighting": "pca"}, "weighting must be one of"),
