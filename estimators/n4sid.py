@@ -34,6 +34,17 @@ Then, in that basis:
    is unstable is replaced by the stabilising Kalman gain of the same noise
    spectrum.
 
+**Not efficient.** The subspace estimate is consistent, not of minimum
+variance, and its one-step predictor is not the maximum-likelihood one: on an
+innovations model with process noise and an ill-conditioned innovations
+covariance (eigenvalues 1.2 and 1700, N = 8000) its prediction-error
+determinant is 10-40 times the optimum (3-7 in ``det^½``), and with poles
+at |z| = 0.9956 and little process noise the autoregression's order
+(``horizon``) cannot follow the predictor's slow memory (one-step error 6-7
+times the optimum). :class:`~estimators.ssest.SSEST`, which refines this
+model by the prediction-error criterion, reaches the optimum (``det^½``
+within 1 % in the same cases; tested): use it when the noise model matters.
+
 Example
 -------
 >>> from estimators import N4SID

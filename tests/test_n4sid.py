@@ -106,7 +106,9 @@ def test_gap_order_picks_the_largest_ratio_and_ignores_round_off():
 
 def test_one_step_prediction_is_near_the_kalman_predictor_of_the_true_system():
     """K fitted to the long autoregression's impulse response predicts one step ahead within
-    15 % of the optimal (the true innovations' variance) on a fresh record, in every draw."""
+    15 % of the optimal total error variance (the trace: the dominant direction) on a fresh
+    record, in every draw. In the small direction it is not efficient (its determinant is
+    several times the optimum's): SSEST's test holds that one."""
     A, B, C, D = _system(feedthrough=False)
     P = scipy.linalg.solve_discrete_are(A.T, C.T, 0.05 * np.eye(6), 0.01 * np.eye(2))
     cov = C @ P @ C.T + 0.01 * np.eye(2)

@@ -177,6 +177,38 @@ def test_backcast_initial_states_reach_the_same_estimate():
     assert "initial states: backcast" in fits["backcast"].summary()
 
 
+@pytest.mark.slow
+def test_ssest_is_an_efficient_predictor_where_the_subspace_estimate_is_not():
+    """Process noise through K and an ill-conditioned innovations covariance (eigenvalues about
+    1.2 and 1700): on a fresh record SSEST's one-step error covariance has the determinant of the
+    true innovations' (det^½ within 5 %), in every draw, where its N4SID start's is several times
+    larger — the subspace estimate is consistent, not efficient."""
+    import scipy.linalg
+
+    A, B, C, D = _system(feedthrough=False)
+    P = scipy.linalg.solve_discrete_are(A.T, C.T, 0.05 * np.eye(6), 0.01 * np.eye(2))
+    cov = C @ P @ C.T + 0.01 * np.eye(2)
+    K = A @ P @ C.T @ np.linalg.inv(cov)
+
+    def record(n, seed):
+        rng = np.random.default_rng(seed)
+        u = rng.standard_normal((n, 2))
+        e = rng.multivariate_normal(np.zeros(2), cov, size=n)
+        y, _, _ = innovations_run(A, np.hstack([B, K]), C, np.hstack([D, np.eye(2)]), None,
+                                  np.hstack([u, e]), None, np.zeros(6))  # fmt: skip
+        return IOData(u=u, y=y, dt=0.01)
+
+    def det_ratio(model, test):
+        errors = (test.y - model.predict(test, horizon=1))[200:]
+        return np.sqrt(np.linalg.det(np.cov(errors.T)) / np.linalg.det(cov))
+
+    test = record(8000, 99)
+    for seed in range(2):
+        model = SSEST(order=6, horizon=10, weighting="moesp").fit(record(8000, seed))
+        assert det_ratio(model, test) < 1.05
+        assert det_ratio(model.start_, test) > 2.0
+
+
 def test_summary_states_the_order_the_criterion_and_the_convergence():
     A, B, C, D = _system()
     model = SSEST(horizon=10).fit(_data(A, B, C, D, noise=0.01))
