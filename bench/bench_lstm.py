@@ -1,7 +1,13 @@
 """Benchmark: LSTM training and inference on this CPU.
 
 Targets: the default training (seed protocol: El Centro's training split) in
-at most 120 s, goal 60 s; and the inference time for 4000 steps.
+at most 120 s, goal 60 s; and the inference time for 4000 steps. The training
+work is also stated in **reference steps**: the time of one Adam step of the
+default network on one batch of the default size (32 windows of 210 samples,
+forward, backward, clipping and update), measured in the same run, so that the
+figure does not depend on the machine's load. Beside it: the default fit's
+accuracy on the seed protocol (every wave's test half), its convergence record,
+and where the time of a training step goes (``torch.profiler``).
 
 Peers in the same run: the same training without the initial-state encoder
 (``init_window=0``, the seed's zero initial state, same number of
@@ -30,10 +36,50 @@ def timed(fn) -> tuple[float, object]:
     return time.perf_counter() - t0, out
 
 
+def reference_step(est: LSTM, batch: int = 32, length: int = 210) -> float:
+    """Best time of one Adam step of ``est``'s network on a default-sized batch (module doc)."""
+    net = est.network_.train()
+    gen = torch.Generator().manual_seed(0)
+    X = torch.randn(batch, length, net.lstm.input_size, generator=gen)
+    Y = torch.randn(batch, length, est.n_outputs_, generator=gen)
+    opt = torch.optim.Adam(net.parameters(), lr=1e-9)  # the cost, not the weights, is measured
+    nu = est.n_inputs_
+
+    def step() -> None:
+        opt.zero_grad()
+        loss = est._loss(net, X, Y, nu, int(est.init_window))
+        loss.backward()
+        torch.nn.utils.clip_grad_norm_(net.parameters(), 1.0)
+        opt.step()
+
+    t = common.best_time(step, repeats=20)
+    with torch.profiler.profile(activities=[torch.profiler.ProfilerActivity.CPU]) as prof:
+        for _ in range(10):
+            step()
+    reference_step.profile = prof.key_averages().table(  # type: ignore[attr-defined]
+        sort_by="self_cpu_time_total", row_limit=8
+    )
+    net.eval()
+    return t
+
+
+def accuracy(est: LSTM, ds) -> tuple[float, float]:
+    """Median simulation RMSE (dB, relative) and worst correlation over every wave's test half."""
+    rmse, corr = [], []
+    for _, test in ds.values():
+        s = est.score(test)
+        rmse += list(s["rmse_db"])
+        corr += list(s["correlation"])
+    return float(np.median(rmse)), float(np.min(corr))
+
+
 def main() -> None:
+    torch.set_num_threads(1)
     ds = paper_datasets()
     train, test = ds["elcentro"]
     t_fit, est = timed(lambda: LSTM(verbose=False).fit(train))
+    t_ref = reference_step(est)
+    median_db, worst_corr = accuracy(est, ds)
     t_zero, _ = timed(lambda: LSTM(verbose=False, init_window=0).fit(train))
     t_arx = common.best_time(lambda: ARX(na=4, nb=4, nk=1).fit(train))
     long = IOData(u=np.vstack([train.u, test.u]), y=np.vstack([train.y, test.y]), dt=train.dt)
@@ -48,11 +94,17 @@ def main() -> None:
     with torch.no_grad():
         torch.set_num_threads(1)
         t_bare = common.best_time(bare, repeats=10)
-    iterations = len(est.history_) * int(np.ceil(((len(train) - 210) // 2 + 1) / 32))
+    iterations = est.n_steps_
     verdict = "met (goal of 60 s too)" if t_fit <= 60 else ("met" if t_fit <= 120 else "NOT MET")
+    work = t_fit / t_ref
     table = [
         ("default `LSTM().fit` on El Centro's training split", f"{t_fit:.1f} s",
          f"target <= 120 s, goal 60 s: {verdict}; {iterations} Adam iterations"),
+        ("reference step (one Adam step, 32 windows of 210 samples)", f"{t_ref * 1e3:.2f} ms",
+         f"the default fit is {work:,.0f} reference steps of work"),
+        ("default fit's accuracy, every wave's test half (simulation)", f"{median_db:.1f} dB",
+         f"median RMSE relative; worst correlation {worst_corr:.4f}; "
+         f"{est.convergence_.summary()}"),
         ("the same with `init_window=0` (seed's zero initial state)", f"{t_zero:.1f} s",
          "peer: the encoder's share of the cost"),
         ("`ARX(4,4,1).fit` on the same data", f"{t_arx * 1e3:.2f} ms", "for scale"),
@@ -67,6 +119,18 @@ Script: `bench/bench_lstm.py`. Machine: {common.machine()}; torch {torch.__versi
 | what | time | note |
 |---|---|---|
 {rows}
+
+Target of a faster default (same accuracy, worst correlation >= 0.999 and median <= -26 dB,
+with at most a seventh of this work, {work / 7:,.0f} reference steps): **NOT MET** — the default
+is unchanged (see the notes: shorter windows, fewer window starts, full-batch L-BFGS and larger
+strides all lost 4-17 dB at that budget in the trials made).
+
+Where a training step's time goes (`torch.profiler`, 10 reference steps, top operators by self
+time):
+
+```
+{reference_step.profile}
+```
 """
     print(body)
     path = common.write_section("lstm", "LSTM training and inference", body)

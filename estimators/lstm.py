@@ -32,6 +32,7 @@ import contextlib
 import dataclasses
 import json
 import math
+import warnings
 from collections.abc import Iterator
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -40,12 +41,12 @@ import numpy as np
 import pandas as pd
 from sklearn.preprocessing import StandardScaler
 
-from sysid import __version__
+from sysid import __version__, progress
 from sysid import artifacts as art
 from sysid._atomic import atomic_open
 from sysid.data import IOData
 from sysid.estimator import Estimator
-from sysid.exceptions import DataFormatError
+from sysid.exceptions import ConvergenceWarning, DataFormatError
 from sysid.tags import EstimatorTags
 
 
@@ -87,7 +88,14 @@ def _network_type() -> type[_Network]:
     return Network
 
 
-__all__ = ["LSTM", "TrainingDivergedError"]
+__all__ = [
+    "CONVERGENCE_DB",
+    "LEARNED_DB",
+    "LSTM",
+    "TrainingConvergence",
+    "TrainingDivergedError",
+    "training_convergence",
+]
 
 FORMAT = "shaketable-sysid LSTM"
 FORMAT_VERSION = 2  # 2: the weights carry a SHA-256 that load() verifies
@@ -98,6 +106,112 @@ DEVICES = ("auto", "cpu", "cuda")
 #: A batch loss this many times the first one means training diverged (the loss is on
 #: standardised data, about 1 at the start: a growth by a million is never learning).
 DIVERGENCE_FACTOR = 1e6
+
+
+#: A fit counts as converged when the last doubling of its training budget lowered its loss by
+#: at most this many dB (:func:`training_convergence`).
+CONVERGENCE_DB = 1.0
+#: ... and when its loss has fallen at least this many dB below the first epoch's: a curve still
+#: on its initial plateau gains little from a doubling without having converged.
+LEARNED_DB = 3.0
+
+
+@dataclasses.dataclass(frozen=True)
+class TrainingConvergence:
+    """Whether doubling an LSTM's training budget would still improve it.
+
+    Made by :func:`training_convergence` from the training curve.
+
+    Attributes
+    ----------
+    curve : str
+        ``"validation"`` (the held-out loss, when there is a validation split)
+        or ``"training"``.
+    epochs, steps : int
+        Epochs trained and Adam steps taken.
+    gain_db : float
+        What the last doubling of the budget (the second half of the epochs)
+        gained: ``10·log10(loss at half the epochs / loss at the end)``, dB.
+    threshold_db : float
+        The largest gain that counts as converged (:data:`CONVERGENCE_DB`).
+    total_db : float
+        What the whole training gained: first epoch to the end, dB.
+    stopped_early : bool
+        Training ended by ``patience``: the validation loss had stopped improving.
+    converged : bool
+    """
+
+    curve: str
+    epochs: int
+    steps: int
+    gain_db: float
+    threshold_db: float
+    stopped_early: bool
+    converged: bool
+    total_db: float = math.nan
+
+    def summary(self) -> str:
+        """One line a reader can check against the training curve."""
+        if self.stopped_early:
+            return (f"converged: the validation loss stopped improving (early stop after "
+                    f"{self.epochs} epochs, {self.steps} Adam steps)")  # fmt: skip
+        if math.isnan(self.gain_db):
+            return (f"not converged: {self.epochs} epochs ({self.steps} Adam steps) are too few "
+                    "to judge (the rule needs four)")  # fmt: skip
+        if self.gain_db <= self.threshold_db and not self.converged:
+            return (
+                f"not converged: the {self.curve} loss fell only {self.total_db:.2f} dB below "
+                f"its first epoch's in {self.epochs} epochs ({self.steps} Adam steps; at least "
+                f"{LEARNED_DB:g} dB shows learning has started)"
+            )
+        verdict = "converged" if self.converged else "not converged"
+        return (
+            f"{verdict}: the last doubling of the budget (epochs {self.epochs // 2} -> "
+            f"{self.epochs}, {self.steps} Adam steps in all) lowered the {self.curve} loss by "
+            f"{self.gain_db:.2f} dB ({'<=' if self.converged else '>'} {self.threshold_db:g} dB)"
+        )
+
+
+def training_convergence(
+    history: pd.DataFrame, epochs: int, threshold_db: float = CONVERGENCE_DB
+) -> TrainingConvergence:
+    """The convergence record of a training curve (``LSTM.history_``) planned for ``epochs``.
+
+    The rule: a loss that falls as a power of the number of steps gains the
+    same number of dB from every doubling of the budget, so the gain of the
+    last doubling — from half the epochs to the end — is what the next one
+    is expected to gain (an upper estimate under a decaying learning rate,
+    whose annealing adds to the last half's gain). The fit counts as
+    converged when that gain is at most ``threshold_db``. The loss at a
+    point is the mean training loss over the tenth of the epochs before it,
+    or, with a validation split, the best validation loss up to it (the
+    weights kept are the best ones). A training that ``patience`` ended
+    early has converged by its own rule (the validation loss stopped
+    improving). A curve whose loss has not fallen :data:`LEARNED_DB` below
+    the first epoch's is still on its initial plateau: not converged. Fewer
+    than four epochs: no rule applies (not converged).
+    """
+    n = len(history)
+    steps = int(history["steps"].iloc[-1]) if n and "steps" in history else 0
+    val = history["val_loss"].to_numpy(dtype=float) if n else np.zeros(0)
+    has_val = bool(n and np.isfinite(val).any())
+    curve = "validation" if has_val else "training"
+    if has_val and n < epochs:
+        return TrainingConvergence(curve, n, steps, math.nan, threshold_db, True, True)
+    if n < 4:
+        return TrainingConvergence(curve, n, steps, math.nan, threshold_db, False, False)
+    half, width = n // 2, max(1, n // 10)
+    if has_val:
+        ok = np.where(np.isfinite(val), val, np.inf)
+        before, end = float(np.min(ok[:half])), float(np.min(ok))
+    else:
+        train = history["train_loss"].to_numpy(dtype=float)
+        before, end = float(np.mean(train[half - width : half])), float(np.mean(train[-width:]))
+    first = float(val[0] if has_val and np.isfinite(val[0]) else history["train_loss"].iloc[0])
+    gain = 10 * math.log10(before / end) if before > 0 and end > 0 else math.inf
+    total = 10 * math.log10(first / end) if first > 0 and end > 0 else math.inf
+    converged = gain <= threshold_db and total >= LEARNED_DB
+    return TrainingConvergence(curve, n, steps, gain, threshold_db, False, converged, total)
 
 
 def _weights_digest(state: Any) -> str:
@@ -183,7 +297,18 @@ class LSTM(Estimator):
     Attributes
     ----------
     history_ : DataFrame
-        Per epoch: ``train_loss``, ``val_loss`` (standardised MSE, Eq. 17) and ``lr``.
+        Per epoch: ``train_loss``, ``val_loss`` (standardised MSE, Eq. 17), ``lr`` and
+        ``steps`` (Adam steps taken by the end of the epoch): the training and
+        validation curves.
+    convergence_ : TrainingConvergence
+        Whether doubling the budget would still improve the fit, by the rule of
+        :func:`training_convergence` (the last doubling gained at most
+        :data:`CONVERGENCE_DB` dB); a fit that did not converge warns
+        (:class:`~sysid.exceptions.ConvergenceWarning`, saying by how much).
+    converged_ : bool
+        ``convergence_.converged``.
+    n_steps_ : int
+        Adam steps taken (the seed ran 20 000 iterations).
     input_scaler_, output_scaler_ : StandardScaler
     network_ : torch.nn.Module
     best_epoch_ : int
@@ -260,9 +385,10 @@ class LSTM(Estimator):
         return [quick, {**quick, "autoregressive": True}]
 
     def artifacts(self, freqs_hz: np.ndarray | None = None) -> dict[str, np.ndarray]:
-        """The training loss per epoch (``train_loss``)."""
+        """The training loss per epoch (``train_loss``), Adam steps by then (``train_steps``)."""
         out = super().artifacts(freqs_hz)
         out[art.TRAIN_LOSS] = self.history_["train_loss"].to_numpy()
+        out[art.TRAIN_STEPS] = self.history_["steps"].to_numpy(dtype=np.int64)
         return out
 
     # --------------------------------------------------------------- checks
@@ -392,6 +518,29 @@ class LSTM(Estimator):
         self.network_ = net.cpu().eval()
         self.history_ = history
         self.n_parameters_ = int(sum(p.numel() for p in net.parameters()))
+        record = training_convergence(history, int(self.epochs))
+        if not record.converged:
+            warnings.warn(
+                f"LSTM: {record.summary()}; doubling the budget (epochs) is expected to improve it",
+                ConvergenceWarning,
+                stacklevel=3,
+            )
+
+    @property
+    def convergence_(self) -> TrainingConvergence:
+        """The convergence record of the training curve (class docstring)."""
+        self._check_fitted()
+        return training_convergence(self.history_, int(self.epochs))
+
+    @property
+    def converged_(self) -> bool:
+        """Whether doubling the budget would gain at most :data:`CONVERGENCE_DB` dB."""
+        return self.convergence_.converged
+
+    @property
+    def n_steps_(self) -> int:
+        """Adam steps taken."""
+        return self.convergence_.steps
 
     def _loss(
         self, net: _Network, X: torch.Tensor, Y: torch.Tensor, nu: int, m: int
@@ -420,6 +569,7 @@ class LSTM(Estimator):
         else:
             sched = None
         rows = []
+        steps = 0
         best, best_state, best_epoch, waited = math.inf, None, 0, 0
         bs = int(self.batch_size)
         bar = tqdm(range(epochs), desc="LSTM", disable=not self.verbose, leave=False)
@@ -457,6 +607,7 @@ class LSTM(Estimator):
             if sched is not None:
                 sched.step()
             train_loss = total / count
+            steps += math.ceil(len(Xt) / bs)
             val_loss = math.nan
             if len(Xv):
                 net.eval()
@@ -468,7 +619,18 @@ class LSTM(Estimator):
                 else:
                     waited += 1
             rows.append(
-                {"epoch": epoch, "train_loss": train_loss, "val_loss": val_loss, "lr": lr_now}
+                {
+                    "epoch": epoch,
+                    "train_loss": train_loss,
+                    "val_loss": val_loss,
+                    "lr": lr_now,
+                    "steps": steps,
+                }
+            )
+            progress.report(
+                progress.ProgressEvent(
+                    "LSTM epoch", epoch + 1, epochs, (("loss", train_loss), ("val", val_loss))
+                )
             )
             if len(Xv):
                 bar.set_postfix(train=f"{train_loss:.2e}", val=f"{val_loss:.2e}")

@@ -52,6 +52,7 @@ __all__ = [
     "THETA_HISTORY",
     "TIME_HISTORY",
     "TRAIN_LOSS",
+    "TRAIN_STEPS",
     "frequency_response",
     "measured_frequency_response",
     "read_frequency_response",
@@ -66,6 +67,8 @@ THETA_HISTORY = "theta_history"
 TIME_HISTORY = "time_history"
 REGRESSOR_NAMES = "regressor_names"
 TRAIN_LOSS = "train_loss"
+#: Optimizer steps taken by the end of each epoch (the training budget, beside ``train_loss``).
+TRAIN_STEPS = "train_steps"
 DT = "dt"
 FRF_FREQS = "frf_freqs"
 FRF_REAL = "frf_real"

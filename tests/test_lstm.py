@@ -182,3 +182,49 @@ def test_bad_input():
     if not torch.cuda.is_available():
         with pytest.raises(ValueError, match="no CUDA device"):
             LSTM(device="cuda").fit(d)
+
+
+def _curve(train, val=None):
+    import pandas as pd
+
+    n = len(train)
+    return pd.DataFrame({
+        "train_loss": train,
+        "val_loss": np.full(n, np.nan) if val is None else val,
+        "lr": np.full(n, 1e-3),
+        "steps": 10 * np.arange(1, n + 1),
+    })  # fmt: skip
+
+
+def test_convergence_rule_reads_the_gain_of_the_last_doubling():
+    """A loss falling as 1/t gains 3 dB from every doubling: not converged, by 3.01 dB; one that
+    has flattened gains nothing: converged; an early stop on validation has converged by its own
+    rule; fewer than four epochs allow no judgement."""
+    from estimators.lstm import training_convergence
+
+    t = np.arange(1.0, 401.0)
+    power = training_convergence(_curve(1.0 / t), 400)
+    assert not power.converged and 2.5 < power.gain_db < 3.5 and power.steps == 4000
+    assert "not converged" in power.summary() and "3." in power.summary()
+    flat = training_convergence(_curve(1e-3 * (1 + 100 * np.exp(-t / 10))), 400)
+    assert flat.converged and flat.gain_db < 0.01
+    plateau = training_convergence(_curve(1.0 - 1e-4 * t), 400)  # barely moved from the start
+    assert not plateau.converged and plateau.gain_db < 1.0 and "fell only" in plateau.summary()
+    val = 1.0 / t[:50]
+    early = training_convergence(_curve(val, val), 400)  # stopped at 50 of 400 epochs
+    assert early.converged and early.stopped_early and early.curve == "validation"
+    assert not training_convergence(_curve(1.0 / t[:3]), 3).converged
+
+
+def test_a_short_budget_warns_that_the_fit_has_not_converged():
+    from sysid.exceptions import ConvergenceWarning
+
+    rng = np.random.default_rng(0)
+    u = rng.standard_normal((400, 2))
+    y = np.column_stack([np.convolve(u[:, 0], [0.5, 0.3], "same"), u[:, 1]])
+    data = IOData(u=u, y=y, dt=0.01)
+    with pytest.warns(ConvergenceWarning, match="not converged"):
+        est = LSTM(epochs=8, window=50, stride=25, hidden_size=4, verbose=False).fit(data)
+    assert not est.converged_ and est.n_steps_ == est.history_["steps"].iloc[-1] > 0
+    record = est.convergence_
+    assert record.gain_db > 1.0 or record.total_db < 3.0

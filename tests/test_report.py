@@ -193,3 +193,19 @@ def test_a_report_without_the_paper_section_has_no_seed_table(report, tmp_path):
     assert not any("seed_table" in p.name for p in paths)
     page = (tmp_path / "plain" / "mini.md").read_text()
     assert "Supplementary Table 2" not in page and "sampling statements contradict" not in page
+
+
+def test_the_set_up_states_the_lstm_budget_and_its_convergence(report):
+    """Two epochs cannot be judged converged: the set-up says how many optimizer steps each LSTM
+    fit took (read from the store), beside the seed's 20 000, and that none converged."""
+    from sysid.study.store import ResultsStore
+
+    _, store, out, _ = report
+    page = (out / "mini.md").read_text()
+    with ResultsStore(store, create=False) as db:
+        lstm = [r for r in db.runs("mini") if r.spec.model.name == "lstm"]
+        steps = sorted(int(db.artifacts(r.config_hash)["train_steps"][-1]) for r in lstm)
+    median = int(pd.Series(steps).median())
+    assert f"`lstm` training budget: a median of {median:,} optimizer steps per fit" in page
+    assert "the seed trained its LSTM for 20,000 iterations" in page
+    assert f"{len(lstm)} of {len(lstm)} fits did not converge" in page

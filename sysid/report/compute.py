@@ -22,6 +22,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from sysid import artifacts as art
 from sysid.report import conditions as cond
 from sysid.report import figure_plan, findings
 from sysid.report.model import ReportTables, StudyReport
@@ -251,6 +252,44 @@ def _featured(
     return [*roles.nonlinear, *best]
 
 
+#: The seed's LSTM training budget (iterations), quoted beside every trained estimator's.
+SEED_ITERATIONS = 20_000
+
+
+def _training_budgets(read: ArtifactReader, runs: pd.DataFrame, roles: _Roles) -> tuple[str, ...]:
+    """Each trained estimator's optimizer steps per fit and how many fits did not converge.
+
+    A fit that did not converge by its estimator's own rule raised a
+    ConvergenceWarning (the run's flag C, its text in the warnings list).
+    """
+    lines = []
+    for e in roles.estimators:
+        if not roles.tags[e].training_curve:
+            continue
+        mine = runs[runs["estimator"] == e]
+        steps = []
+        for h in mine["config_hash"]:
+            stored = read(h).get(art.TRAIN_STEPS)
+            if stored is not None and len(stored):
+                steps.append(int(stored[-1]))
+        if not steps:
+            continue
+        n = len(mine)
+        late = sum(any(w.startswith("ConvergenceWarning") for w in ws) for ws in mine["warnings"])
+        verdict = (
+            "every fit converged by the estimator's own rule"
+            if late == 0
+            else f"{late} of {n} fits did not converge by the estimator's own rule (flag C; "
+            "their warnings below say by how much)"
+        )
+        lines.append(
+            f"`{e}` training budget: a median of {int(np.median(steps)):,} optimizer steps per "
+            f"fit ({min(steps):,} to {max(steps):,} over {len(steps)} fits; the seed trained its "
+            f"LSTM for {SEED_ITERATIONS:,} iterations); {verdict}."
+        )
+    return tuple(lines)
+
+
 def _compute(
     read: ArtifactReader, results: pd.DataFrame, runs: pd.DataFrame, study: str, name: str
 ) -> StudyReport:
@@ -275,7 +314,7 @@ def _compute(
         main_excitation=first.excitation, main_snr=selection.snr,
         dt=figure_plan.sample_interval(read, runs, selection),
         featured=tuple(featured), statements=_statements(results, runs, tables, roles),
-        units=figure_plan.output_units(read, runs),
+        units=figure_plan.output_units(read, runs), budgets=_training_budgets(read, runs, roles),
     )  # fmt: skip
     colors = figure_plan.colors(roles.estimators, roles.references)
     report.figures.update(figure_plan.figures_of(report, read, selection, roles.estimators, colors))

@@ -108,6 +108,9 @@ class StudyReport:
         The study's waves, in order.
     units : tuple of (str, str)
         Each output and its unit, as the data say (empty where they do not).
+    budgets : tuple of str
+        One line per estimator that trains by epochs: its training budget in
+        optimizer steps and how many of its fits converged by its own rule.
     """
 
     study: str
@@ -127,6 +130,7 @@ class StudyReport:
     featured: tuple[str, ...] = ()
     units: tuple[tuple[str, str], ...] = ()
     statements: list[str] = field(default_factory=list)
+    budgets: tuple[str, ...] = ()
     figures: dict[str, FigureSpec] = field(default_factory=dict)
     failures: list[str] = field(default_factory=list)
 

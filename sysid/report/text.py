@@ -104,6 +104,7 @@ def _setup(report: StudyReport, sections: Sequence[Section]) -> list[str]:
     lines.append(
         f"* estimators: {', '.join(f'`{e}`' for e in estimators)}; references: {ref_text}."
     )
+    lines += [f"* {line}" for line in report.budgets]
     for section in sections:
         lines += [f"* {line}" for line in section.setup]
     return ["## Set-up", "", *lines, ""]

@@ -9,9 +9,12 @@ compute. A worker process ends itself when the study that started it is gone
 
 from __future__ import annotations
 
+import functools
 import time
 from collections.abc import Callable, Iterator, Sequence
+from typing import Any
 
+from sysid import progress
 from sysid._optional import require
 from sysid.study import execution
 from sysid.study.plan import RunSpec
@@ -23,13 +26,24 @@ __all__ = ["CONNECT_TIMEOUT_S", "check_scheduler", "dask", "joblib", "serial"]
 CONNECT_TIMEOUT_S = 5.0
 
 
+#: What a backend calls with each progress event of a fit: ``(the run's label, the event)``.
+OnProgress = Callable[[str, progress.ProgressEvent], None]
+
+
 def serial(
-    todo: Sequence[RunSpec], claim: Callable[[RunSpec], bool] | None = None
+    todo: Sequence[RunSpec],
+    claim: Callable[[RunSpec], bool] | None = None,
+    on_progress: OnProgress | None = None,
 ) -> Iterator[RunResult]:
     """Run after run in this process; ``claim(run)`` first says whether to do it."""
     for spec in todo:
         if claim is None or claim(spec):
-            yield execution.execute(spec)
+            if on_progress is None:
+                yield execution.execute(spec)
+                continue
+            with progress.listening(functools.partial(on_progress, spec.label)):
+                result = execution.execute(spec)
+            yield result
 
 
 _WATCHDOG: list[int] = []
@@ -58,19 +72,56 @@ def _end_with_parent(poll_s: float = 0.5) -> None:
     threading.Thread(target=watch, name="sysid-end-with-parent", daemon=True).start()
 
 
-def _worker_execute(spec: RunSpec) -> RunResult:
-    """:func:`~sysid.study.execution.execute` in a worker process that ends with its parent."""
+def _worker_execute(spec: RunSpec, events: Any = None) -> RunResult:
+    """:func:`~sysid.study.execution.execute` in a worker process that ends with its parent.
+
+    ``events``: a queue to which the fit's progress events go, with the run's label.
+    """
     _end_with_parent()
-    return execution.execute(spec)
+    if events is None:
+        return execution.execute(spec)
+    with progress.listening(lambda event: events.put((spec.label, event))):
+        return execution.execute(spec)
 
 
-def joblib(todo: Sequence[RunSpec], n_jobs: int) -> Iterator[RunResult]:
-    """The runs in ``n_jobs`` joblib processes (-1: all cores), as they finish."""
+def _forward(events: Any, on_progress: OnProgress) -> None:
+    """In the study's process: hand the workers' events to ``on_progress`` until ``None``."""
+    while True:
+        item = events.get()
+        if item is None:
+            return
+        on_progress(*item)
+
+
+def joblib(
+    todo: Sequence[RunSpec], n_jobs: int, on_progress: OnProgress | None = None
+) -> Iterator[RunResult]:
+    """The runs in ``n_jobs`` joblib processes (-1: all cores), as they finish.
+
+    With ``on_progress`` the workers' progress events come back through a
+    managed queue, read by a thread of this process.
+    """
     from joblib import Parallel, delayed
 
-    yield from Parallel(n_jobs=n_jobs, return_as="generator_unordered")(
-        delayed(_worker_execute)(s) for s in todo
-    )
+    if on_progress is None:
+        yield from Parallel(n_jobs=n_jobs, return_as="generator_unordered")(
+            delayed(_worker_execute)(s) for s in todo
+        )
+        return
+    import multiprocessing
+    import threading
+
+    with multiprocessing.Manager() as manager:
+        events = manager.Queue()
+        reader = threading.Thread(target=_forward, args=(events, on_progress), daemon=True)
+        reader.start()
+        try:
+            yield from Parallel(n_jobs=n_jobs, return_as="generator_unordered")(
+                delayed(_worker_execute)(s, events) for s in todo
+            )
+        finally:
+            events.put(None)
+            reader.join(timeout=5.0)
 
 
 def check_scheduler(address: str, timeout: float = CONNECT_TIMEOUT_S) -> tuple[str, int]:

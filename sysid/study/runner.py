@@ -29,6 +29,7 @@ from typing import Any
 
 import pandas as pd
 
+from sysid.progress import ProgressEvent
 from sysid.study import backends
 from sysid.study.config import StudyConfig
 from sysid.study.plan import RunSpec, expand
@@ -56,7 +57,12 @@ def _plan(runs: list[RunSpec], db: ResultsStore, retry_failed: bool, owner: str)
 
 
 def _results(
-    plan: _Plan, db: ResultsStore, jobs: int, scheduler: str | None, bar: Any
+    plan: _Plan,
+    db: ResultsStore,
+    jobs: int,
+    scheduler: str | None,
+    bar: Any,
+    on_progress: backends.OnProgress,
 ) -> Iterator[RunResult]:
     """The results of the runs this process claims, from the backend that fits the job."""
     if scheduler or not (jobs == 1 or len(plan.todo) <= 1):
@@ -64,7 +70,9 @@ def _results(
         got = set(db.claim([s.hash for s in plan.todo], plan.owner, again=plan.retry))
         plan.skipped += [s.hash for s in plan.todo if s.hash not in got]
         todo = [s for s in plan.todo if s.hash in got]
-        return backends.dask(todo, scheduler) if scheduler else backends.joblib(todo, jobs)
+        if scheduler:
+            return backends.dask(todo, scheduler)
+        return backends.joblib(todo, jobs, on_progress)
 
     def claimed(spec: RunSpec) -> bool:
         # serial: claim each run just before it runs, so two processes share the work
@@ -74,7 +82,7 @@ def _results(
         plan.skipped.append(spec.hash)
         return False
 
-    return backends.serial(plan.todo, claimed)
+    return backends.serial(plan.todo, claimed, on_progress)
 
 
 def run_study(
@@ -86,6 +94,7 @@ def run_study(
     progress: bool = True,
     collect: bool = True,
     retry_failed: bool = False,
+    on_progress: backends.OnProgress | None = None,
 ) -> pd.DataFrame:
     """Run every run of ``cfg`` not yet in ``store``; return the study's tidy results.
 
@@ -112,6 +121,11 @@ def run_study(
         (False: an empty frame, for a caller that reads the store itself).
     retry_failed : bool
         Run again the runs stored as failed.
+    on_progress : callable, optional
+        Called as ``on_progress(run_label, event)`` with every progress event
+        of a fit (:class:`sysid.progress.ProgressEvent`: an LSTM's epochs),
+        serially or from the joblib workers (not from a Dask cluster); the
+        progress bar shows the latest one either way.
     """
     from tqdm.auto import tqdm
 
@@ -127,7 +141,13 @@ def run_study(
                    unit="run", disable=not progress)  # fmt: skip
         jobs = cfg.n_jobs if n_jobs is None else n_jobs
         executed = 0
-        for result in _results(plan, db, jobs, scheduler, bar):
+
+        def show(label: str, event: ProgressEvent) -> None:
+            bar.set_postfix_str(f"fitting {label}: {event.text()}")  # refreshes the bar
+            if on_progress is not None:
+                on_progress(label, event)
+
+        for result in _results(plan, db, jobs, scheduler, bar, show):
             record = dataclasses.replace(result.record, position=position[result.spec.hash])
             db.add_run(dataclasses.replace(result, record=record))
             executed += 1
