@@ -180,9 +180,14 @@ def training_convergence(
     The rule: a loss that falls as a power of the number of steps gains the
     same number of dB from every doubling of the budget, so the gain of the
     last doubling — from half the epochs to the end — is what the next one
-    is expected to gain (an upper estimate under a decaying learning rate,
-    whose annealing adds to the last half's gain). The fit counts as
-    converged when that gain is at most ``threshold_db``. The loss at a
+    is expected to gain. The fit counts as converged when that gain is at
+    most ``threshold_db``. The rule reads the curve of one schedule: under a
+    learning rate annealed over the budget (the default cosine) the curve
+    flattens at its end because the rate does, and a run with twice the
+    epochs, annealed over its own budget, can gain more than the last half
+    showed (on the seed protocol, 60 epochs' last doubling gained 1.0-1.5 dB
+    while 400 epochs gained 14 dB more). "Not converged" is therefore
+    reliable; "converged" under a decaying rate is not a guarantee. The loss at a
     point is the mean training loss over the tenth of the epochs before it,
     or, with a validation split, the best validation loss up to it (the
     weights kept are the best ones). A training that ``patience`` ended
