@@ -8,7 +8,10 @@ import pytest
 
 
 @pytest.mark.slow
-def test_no_worker_outlives_a_killed_parallel_study(tmp_path, mini_study):
+@pytest.mark.parametrize("bar", [[], ["--no-progress"]], ids=["progress", "no-progress"])
+def test_no_worker_outlives_a_killed_parallel_study(tmp_path, mini_study, bar):
+    """With the progress bar on, the workers' events travel through a queue server: it ends
+    with the study too."""
     import subprocess
     import sys
     import time
@@ -18,13 +21,13 @@ def test_no_worker_outlives_a_killed_parallel_study(tmp_path, mini_study):
     path = mini_study("h", extra=extra + '[estimators.lstm2]\ntype = "lstm"\nepochs = 400\n')
     proc = subprocess.Popen(
         [sys.executable, "-m", "sysid.cli", "study", "run", str(path), "--store",
-         str(tmp_path / "p.sqlite"), "--n-jobs", "2", "--no-progress"],
+         str(tmp_path / "p.sqlite"), "--n-jobs", "2", *bar],
         stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
     )  # fmt: skip
     parent = psutil.Process(proc.pid)
     workers: list = []
     deadline = time.time() + 120
-    while time.time() < deadline and len(workers) < 2:
+    while time.time() < deadline and len(workers) < 2 + (not bar):
         time.sleep(0.5)
         workers = [c for c in parent.children(recursive=True) if "python" in c.name().lower()]
     assert len(workers) >= 2, "the study started no workers"

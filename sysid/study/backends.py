@@ -108,10 +108,12 @@ def joblib(
             delayed(_worker_execute)(s) for s in todo
         )
         return
-    import multiprocessing
     import threading
+    from multiprocessing.managers import SyncManager
 
-    with multiprocessing.Manager() as manager:
+    manager = SyncManager()
+    manager.start(initializer=_end_with_parent)  # the queue's server ends with the study too
+    try:
         events = manager.Queue()
         reader = threading.Thread(target=_forward, args=(events, on_progress), daemon=True)
         reader.start()
@@ -122,6 +124,8 @@ def joblib(
         finally:
             events.put(None)
             reader.join(timeout=5.0)
+    finally:
+        manager.shutdown()
 
 
 def check_scheduler(address: str, timeout: float = CONNECT_TIMEOUT_S) -> tuple[str, int]:

@@ -62,7 +62,7 @@ def _results(
     jobs: int,
     scheduler: str | None,
     bar: Any,
-    on_progress: backends.OnProgress,
+    on_progress: backends.OnProgress | None,
 ) -> Iterator[RunResult]:
     """The results of the runs this process claims, from the backend that fits the job."""
     if scheduler or not (jobs == 1 or len(plan.todo) <= 1):
@@ -147,7 +147,8 @@ def run_study(
             if on_progress is not None:
                 on_progress(label, event)
 
-        for result in _results(plan, db, jobs, scheduler, bar, show):
+        listen = show if progress or on_progress is not None else None
+        for result in _results(plan, db, jobs, scheduler, bar, listen):
             record = dataclasses.replace(result.record, position=position[result.spec.hash])
             db.add_run(dataclasses.replace(result, record=record))
             executed += 1
