@@ -85,6 +85,17 @@ def _results(
     return backends.serial(plan.todo, claimed, on_progress)
 
 
+def _listener(bar: Any, on_progress: backends.OnProgress | None) -> backends.OnProgress:
+    """Show each progress event on the bar, and pass it on to ``on_progress``."""
+
+    def show(label: str, event: ProgressEvent) -> None:
+        bar.set_postfix_str(f"fitting {label}: {event.text()}")  # refreshes the bar
+        if on_progress is not None:
+            on_progress(label, event)
+
+    return show
+
+
 def run_study(
     cfg: StudyConfig,
     store: str | Path | ResultsStore,
@@ -141,13 +152,7 @@ def run_study(
                    unit="run", disable=not progress)  # fmt: skip
         jobs = cfg.n_jobs if n_jobs is None else n_jobs
         executed = 0
-
-        def show(label: str, event: ProgressEvent) -> None:
-            bar.set_postfix_str(f"fitting {label}: {event.text()}")  # refreshes the bar
-            if on_progress is not None:
-                on_progress(label, event)
-
-        listen = show if progress or on_progress is not None else None
+        listen = _listener(bar, on_progress) if progress or on_progress is not None else None
         for result in _results(plan, db, jobs, scheduler, bar, listen):
             record = dataclasses.replace(result.record, position=position[result.spec.hash])
             db.add_run(dataclasses.replace(result, record=record))
