@@ -480,7 +480,7 @@ class N4SID(StateSpaceModel):
         if not all(_bounded(imp) for imp in impulses):
             return A, C, None, None, None, None, impulses, stabilized
         B, D, residuals, x0s = self._output_lsq(
-            A, C, inputs, outputs, self.feedthrough, "B, D", impulses, screening
+            A, C, inputs, outputs, self.feedthrough, impulses, screening
         )
         return A, C, B, D, residuals, x0s, impulses, stabilized
 
@@ -664,7 +664,6 @@ class N4SID(StateSpaceModel):
         signals: list[np.ndarray],
         targets: list[np.ndarray],
         feedthrough: bool,
-        what: str,
         impulses: list[np.ndarray],
         screening: bool = False,
     ) -> tuple[np.ndarray, np.ndarray, list[np.ndarray], list[np.ndarray]]:
@@ -714,7 +713,7 @@ class N4SID(StateSpaceModel):
             theta, rank = least_squares(phi_all, target_all)
         if rank < phi_all.shape[1]:
             warnings.warn(
-                f"N4SID: the least-squares problem for {what} and the initial states has rank "
+                f"N4SID: the least-squares problem for B, D and the initial states has rank "
                 f"{rank} < {phi_all.shape[1]} unknowns: the data do not excite every state; "
                 "the minimum-norm solution is used",
                 RankDeficientWarning,

@@ -9,6 +9,7 @@ compute. A worker process ends itself when the study that started it is gone
 
 from __future__ import annotations
 
+import contextlib
 import functools
 import time
 from collections.abc import Callable, Iterator, Sequence
@@ -38,12 +39,18 @@ def serial(
     """Run after run in this process; ``claim(run)`` first says whether to do it."""
     for spec in todo:
         if claim is None or claim(spec):
-            if on_progress is None:
-                yield execution.execute(spec)
-                continue
-            with progress.listening(functools.partial(on_progress, spec.label)):
+            with _listening(spec, on_progress):
                 result = execution.execute(spec)
             yield result
+
+
+def _listening(
+    spec: RunSpec, forward: Callable[..., None] | None
+) -> contextlib.AbstractContextManager[None]:
+    """Events of ``spec``'s fit go to ``forward(label, event)`` (None: nobody listens)."""
+    if forward is None:
+        return contextlib.nullcontext()
+    return progress.listening(functools.partial(forward, spec.label))
 
 
 _WATCHDOG: list[int] = []
@@ -78,9 +85,7 @@ def _worker_execute(spec: RunSpec, events: Any = None) -> RunResult:
     ``events``: a queue to which the fit's progress events go, with the run's label.
     """
     _end_with_parent()
-    if events is None:
-        return execution.execute(spec)
-    with progress.listening(lambda event: events.put((spec.label, event))):
+    with _listening(spec, None if events is None else lambda *item: events.put(item)):
         return execution.execute(spec)
 
 
@@ -93,6 +98,34 @@ def _forward(events: Any, on_progress: OnProgress) -> None:
         on_progress(*item)
 
 
+@contextlib.contextmanager
+def _event_queue(on_progress: OnProgress | None) -> Iterator[Any]:
+    """A managed queue whose items a thread of this process hands to ``on_progress``.
+
+    None without ``on_progress``. The queue's server process ends with the
+    study, like the workers.
+    """
+    if on_progress is None:
+        yield None
+        return
+    import threading
+    from multiprocessing.managers import SyncManager
+
+    manager = SyncManager()
+    manager.start(initializer=_end_with_parent)
+    try:
+        events = manager.Queue()
+        reader = threading.Thread(target=_forward, args=(events, on_progress), daemon=True)
+        reader.start()
+        try:
+            yield events
+        finally:
+            events.put(None)
+            reader.join(timeout=5.0)
+    finally:
+        manager.shutdown()
+
+
 def joblib(
     todo: Sequence[RunSpec], n_jobs: int, on_progress: OnProgress | None = None
 ) -> Iterator[RunResult]:
@@ -103,29 +136,10 @@ def joblib(
     """
     from joblib import Parallel, delayed
 
-    if on_progress is None:
+    with _event_queue(on_progress) as events:
         yield from Parallel(n_jobs=n_jobs, return_as="generator_unordered")(
-            delayed(_worker_execute)(s) for s in todo
+            delayed(_worker_execute)(s, events) for s in todo
         )
-        return
-    import threading
-    from multiprocessing.managers import SyncManager
-
-    manager = SyncManager()
-    manager.start(initializer=_end_with_parent)  # the queue's server ends with the study too
-    try:
-        events = manager.Queue()
-        reader = threading.Thread(target=_forward, args=(events, on_progress), daemon=True)
-        reader.start()
-        try:
-            yield from Parallel(n_jobs=n_jobs, return_as="generator_unordered")(
-                delayed(_worker_execute)(s, events) for s in todo
-            )
-        finally:
-            events.put(None)
-            reader.join(timeout=5.0)
-    finally:
-        manager.shutdown()
 
 
 def check_scheduler(address: str, timeout: float = CONNECT_TIMEOUT_S) -> tuple[str, int]:
