@@ -122,8 +122,19 @@ Script: `bench/bench_lstm.py`. Machine: {common.machine()}; torch {torch.__versi
 
 Target of a faster default (same accuracy, worst correlation >= 0.999 and median <= -26 dB,
 with at most a seventh of this work, {work / 7:,.0f} reference steps): **NOT MET** — the default
-is unchanged (see the notes: shorter windows, fewer window starts, full-batch L-BFGS and larger
-strides all lost 4-17 dB at that budget in the trials made).
+is unchanged. In trials made outside this script (not rerun here), at that budget every
+variant lands near -20 dB: shorter windows (50, 30), fewer window starts (strides 10, 20,
+100), random-phase windows, full-batch L-BFGS, 11 200 steps of 4 windows, and cosine
+schedules from lr 0.005, 0.01 or 0.02 down to 1e-6 (-17.1, -18.1,
+-19.8 dB; worst correlation 0.966-0.982). The time is the LSTM kernel's (table below), linear
+in windows x samples; oneDNN's kernel is already 4x faster than the reference one. A network
+started from the best linear model (N4SID in standardised units written into the LSTM's
+weights at small signal amplitude: the cell is then linear to -55 to -60 dB) reaches -55 to
+-60 dB without training, but no optimizer tried could refine it: Adam's steps, of the size of
+its learning rate in every weight, move the lightly damped poles (|z| = 0.9956) and the
+small-signal state so far that the loss rose 1000-fold in the first epoch even at lr = 1e-7,
+and L-BFGS found no descent; such a start makes the LSTM the linear model, not a trained
+network, and is not the default.
 
 Where a training step's time goes (`torch.profiler`, 10 reference steps, top operators by self
 time):

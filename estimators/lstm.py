@@ -390,10 +390,13 @@ class LSTM(Estimator):
         return [quick, {**quick, "autoregressive": True}]
 
     def artifacts(self, freqs_hz: np.ndarray | None = None) -> dict[str, np.ndarray]:
-        """The training loss per epoch (``train_loss``), Adam steps by then (``train_steps``)."""
+        """The training loss per epoch, Adam steps by then, and the convergence record's verdict."""
         out = super().artifacts(freqs_hz)
         out[art.TRAIN_LOSS] = self.history_["train_loss"].to_numpy()
         out[art.TRAIN_STEPS] = self.history_["steps"].to_numpy(dtype=np.int64)
+        record = self.convergence_
+        out[art.TRAIN_GAIN_DB] = np.array([record.gain_db])
+        out[art.TRAIN_CONVERGED] = np.array([int(record.converged)], dtype=np.int64)
         return out
 
     # --------------------------------------------------------------- checks

@@ -51,6 +51,8 @@ __all__ = [
     "REGRESSOR_NAMES",
     "THETA_HISTORY",
     "TIME_HISTORY",
+    "TRAIN_CONVERGED",
+    "TRAIN_GAIN_DB",
     "TRAIN_LOSS",
     "TRAIN_STEPS",
     "frequency_response",
@@ -69,6 +71,11 @@ REGRESSOR_NAMES = "regressor_names"
 TRAIN_LOSS = "train_loss"
 #: Optimizer steps taken by the end of each epoch (the training budget, beside ``train_loss``).
 TRAIN_STEPS = "train_steps"
+#: The estimator's own convergence record, one value each: the loss lost over the last doubling of
+#: the budget (dB; what doubling it again is expected to gain) and whether its rule calls that
+#: converged (1) or not (0).
+TRAIN_GAIN_DB = "train_gain_db"
+TRAIN_CONVERGED = "train_converged"
 DT = "dt"
 FRF_FREQS = "frf_freqs"
 FRF_REAL = "frf_real"

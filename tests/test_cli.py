@@ -173,3 +173,16 @@ def test_simulate_writes_a_dataset(tmp_path, capsys):
     )
     assert "left its stroke" in capsys.readouterr().err
     assert not (tmp_path / "x.npz").exists()
+
+
+def test_fit_shows_the_lstm_training_and_validation_loss(data_file, capsys):
+    """`sysid fit --estimator lstm` shows every epoch's loss; with a split, the validation loss."""
+    pytest.importorskip("torch")
+    args = ["fit", "--estimator", "lstm", "--data", data_file, "--epochs", "3", "--window", "40",
+            "--stride", "40", "--hidden_size", "3", "--init_window", "2"]  # fmt: skip
+    assert main([*args, "--validation_fraction", "0.3"]) == 0
+    err = capsys.readouterr().err
+    assert "LSTM" in err and "3/3" in err and "train=" in err and "val=" in err
+    assert main(args) == 0
+    err = capsys.readouterr().err
+    assert "train=" in err and "val=" not in err

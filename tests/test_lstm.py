@@ -228,3 +228,7 @@ def test_a_short_budget_warns_that_the_fit_has_not_converged():
     assert not est.converged_ and est.n_steps_ == est.history_["steps"].iloc[-1] > 0
     record = est.convergence_
     assert record.gain_db > 1.0 or record.total_db < 3.0
+    arrays = est.artifacts()
+    assert arrays["train_steps"][-1] == est.n_steps_
+    assert arrays["train_gain_db"][0] == pytest.approx(record.gain_db)
+    assert arrays["train_converged"][0] == 0

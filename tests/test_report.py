@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import textwrap
 
+import numpy as np
 import pandas as pd
 import pytest
 
@@ -209,3 +210,29 @@ def test_the_set_up_states_the_lstm_budget_and_its_convergence(report):
     assert f"`lstm` training budget: a median of {median:,} optimizer steps per fit" in page
     assert "the seed trained its LSTM for 20,000 iterations" in page
     assert f"{len(lstm)} of {len(lstm)} fits did not converge" in page
+
+
+def test_the_set_up_tabulates_each_lstm_fit_with_its_convergence_record(report):
+    """One row per training condition: the steps, the last doubling's gain and the verdict, the
+    numbers the store's artifacts hold (two epochs are too few to judge: a dash, not converged)."""
+    from sysid.study.store import ResultsStore
+
+    _, store, out, _ = report
+    page = (out / "mini.md").read_text()
+    with ResultsStore(store, create=False) as db:
+        lstm = [r for r in db.runs("mini") if r.spec.model.name == "lstm"]
+        stored = [db.artifacts(r.config_hash) for r in lstm]
+    assert lstm
+    assert (
+        "| plant | protocol | noise | estimator | Adam steps | last doubling (dB) | converged |"
+        in page
+    )
+    for run, arrays in zip(lstm, stored, strict=True):
+        gain = float(arrays["train_gain_db"][0])
+        assert np.isnan(gain) and int(arrays["train_converged"][0]) == 0
+        row = f"| {run.spec.plant.name} | {run.spec.protocol.name} |"
+        assert any(
+            line.startswith(row)
+            and line.endswith(f"| lstm | {int(arrays['train_steps'][-1])} | — | no |")
+            for line in page.splitlines()
+        ), row

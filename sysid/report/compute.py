@@ -280,7 +280,7 @@ def _training_budgets(read: ArtifactReader, runs: pd.DataFrame, roles: _Roles) -
             "every fit converged by the estimator's own rule"
             if late == 0
             else f"{late} of {n} fits did not converge by the estimator's own rule (flag C; "
-            "their warnings below say by how much)"
+            "the table below says which and by how much)"
         )
         lines.append(
             f"`{e}` training budget: a median of {int(np.median(steps)):,} optimizer steps per "
@@ -288,6 +288,42 @@ def _training_budgets(read: ArtifactReader, runs: pd.DataFrame, roles: _Roles) -
             f"LSTM for {SEED_ITERATIONS:,} iterations); {verdict}."
         )
     return tuple(lines)
+
+
+def _gain_text(gain_db: float) -> str:
+    """A convergence gain to two decimals; a dash where the record could not judge (NaN)."""
+    return "—" if np.isnan(gain_db) else f"{gain_db:.2f}"
+
+
+def _training_table(read: ArtifactReader, runs: pd.DataFrame, roles: _Roles) -> pd.DataFrame | None:
+    """Per training condition and trained estimator: its budget and its convergence record.
+
+    ``last doubling (dB)`` is what the second half of the epochs gained, the
+    estimator's own measure of what doubling the budget again would gain; its
+    rule (the estimator's ``convergence_``) gives ``converged``; a dash where
+    the record could not judge (too few epochs, or an early stop, which
+    converges by the rule). None when no run kept a record.
+    """
+    rows = []
+    for e in roles.estimators:
+        if not roles.tags[e].training_curve:
+            continue
+        for _, run in runs[runs["estimator"] == e].iterrows():
+            stored = read(run["config_hash"])
+            if art.TRAIN_GAIN_DB not in stored or art.TRAIN_STEPS not in stored:
+                continue
+            rows.append(
+                {
+                    "plant": run["plant"],
+                    "protocol": run["protocol"],
+                    "noise": cond.noise_label(run["snr_db"]),
+                    "estimator": e,
+                    "Adam steps": int(stored[art.TRAIN_STEPS][-1]),
+                    "last doubling (dB)": _gain_text(float(stored[art.TRAIN_GAIN_DB][0])),
+                    "converged": "yes" if int(stored[art.TRAIN_CONVERGED][0]) else "no",
+                }
+            )
+    return pd.DataFrame(rows) if rows else None
 
 
 def _compute(
@@ -315,6 +351,7 @@ def _compute(
         dt=figure_plan.sample_interval(read, runs, selection),
         featured=tuple(featured), statements=_statements(results, runs, tables, roles),
         units=figure_plan.output_units(read, runs), budgets=_training_budgets(read, runs, roles),
+        training=_training_table(read, runs, roles),
     )  # fmt: skip
     colors = figure_plan.colors(roles.estimators, roles.references)
     report.figures.update(figure_plan.figures_of(report, read, selection, roles.estimators, colors))

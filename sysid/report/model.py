@@ -111,6 +111,9 @@ class StudyReport:
     budgets : tuple of str
         One line per estimator that trains by epochs: its training budget in
         optimizer steps and how many of its fits converged by its own rule.
+    training : DataFrame or None
+        Per training condition and trained estimator: Adam steps, the gain of
+        the last doubling of its budget (dB) and whether it converged.
     """
 
     study: str
@@ -131,6 +134,7 @@ class StudyReport:
     units: tuple[tuple[str, str], ...] = ()
     statements: list[str] = field(default_factory=list)
     budgets: tuple[str, ...] = ()
+    training: pd.DataFrame | None = None
     figures: dict[str, FigureSpec] = field(default_factory=dict)
     failures: list[str] = field(default_factory=list)
 
