@@ -170,8 +170,57 @@ def test_identity_baseline_says_correlation_flatters_only_when_it_does():
 def test_one_step_gap_is_computed():
     sim = _study()
     one = sim.assign(value=sim["value"] - 12.5)
-    assert "a median 12.5 dB better" in findings.one_step_gap(sim, one, ["arx"], "seed")[0]
+    assert (
+        "a median of 12.5 dB against the clean outputs"
+        in findings.one_step_gap(sim, one, ["arx"], "seed")[0]
+    )
     assert findings.one_step_gap(sim, one, [], "seed") == []
+
+
+def test_one_step_gap_never_pools_the_clean_and_the_measured_targets():
+    sim = _study()
+    measured = sim["target"] == "measured"
+    one = sim.assign(value=np.where(measured, sim["value"] - 4.0, sim["value"] - 15.0))
+    text = findings.one_step_gap(sim, one, ["arx"], "seed")[0]
+    assert "15.0 dB against the clean outputs and 4.0 dB against the measured outputs" in text
+
+
+def test_round_off_errors_are_exact_and_tie_whatever_their_value():
+    """-197 and -205 dB are both round-off: one floor, tied, printed "exact" (on any machine)."""
+    assert cond.bounded([-205.5, -197.0, -150.0, -31.6]).tolist() == [-150.0, -150.0, -150.0, -31.6]
+    med = _study(seed__arx__seed=-205.5, seed__oe__seed=-197.0)
+    best = cond.best_table(med, EST, TESTS, baseline="identity")
+    assert set(best["seed"]) >= {"exact: ARX, OE"}
+    seed = next(s for s in findings.best_per_condition(best, TESTS) if "seed protocol" in s)
+    assert "best on `seed`: exact: ARX, OE;" in seed
+    assert cond.score_text(-150.0) == "exact" and cond.score_text(-149.9) == "-149.9"
+
+
+def test_diverged_scores_are_never_numbers_in_a_median_or_a_ranking():
+    """A 1933 dB score is "diverged": +inf in the median (the worst), named, not ranked."""
+    rows = [
+        {"plant": "ideal", "protocol": "seed", "snr_db": np.nan, "estimator": e, "test": "seed",
+         "target": "clean", "split": "test", "mode": "simulation", "metric": "rmse_db",
+         "wave": w, "value": v}
+        for e, values in {"iv": [1933.1, 25.0, -40.0], "arx": [-30.0, -31.0, -29.0]}.items()
+        for w, v in zip("abc", values)
+    ]  # fmt: skip
+    med = cond.medians(pd.DataFrame(rows)).set_index("estimator")["value"]
+    assert med["iv"] == np.inf and med["arx"] == -30.0  # two of three diverged: the median too
+    assert cond.score_text(med["iv"]) == "diverged" and cond.score_text(20.0) == "20.0"
+    noise = cond.noise_table(_study(seed__oe__seed=np.inf), EST, "seed")
+    crit = {"arx": "equation error", "oe": "output error", "lstm": "output error"}
+    seed = next(s for s in findings.noise_degradation(noise, EST, crit) if "seed protocol" in s)
+    assert "the worst LSTM (-19.0 dB); diverged (not ranked): OE" in seed
+    assert "-inf" not in seed and " inf" not in seed
+
+
+def test_a_best_model_worse_than_the_identity_says_so():
+    med = _study(seed__lstm__components=-8.0)  # the identity scores -9.0 everywhere
+    best = cond.best_table(med, EST, TESTS, baseline="identity")
+    assert set(best["components"]) >= {"LSTM -8.0 (worse than ŷ = u)"}
+    seed = next(s for s in findings.best_per_condition(best, TESTS) if "seed protocol" in s)
+    assert "`components`: LSTM -8.0 dB (worse than ŷ = u)" in seed
 
 
 def test_frequency_sentence_follows_the_path_errors():

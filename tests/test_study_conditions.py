@@ -9,6 +9,7 @@ from plants import DualTable
 from plants.paper import seed_section
 from sysid import experiments, noise
 from sysid.data import IOData
+from sysid.report.conditions import EXACT_DB
 from sysid.study import ConfigError, DesignSpec, datasets, expand, load_config, run_study
 from sysid.study.config import HELD_OUT_SEED
 
@@ -200,4 +201,5 @@ def test_a_report_over_noise_levels_keeps_its_seed_tables_and_overlays(tmp_path)
     by_noise = report.tables.noise
     assert list(by_noise.columns[3:]) == ["none", "30 dB measured", "30 dB clean"]
     truth = by_noise[by_noise["estimator"] == "true model"].iloc[0]
-    assert truth["30 dB measured"] == pytest.approx(-30.0, abs=0.6) and truth["none"] == -np.inf
+    assert truth["30 dB measured"] == pytest.approx(-30.0, abs=0.6)
+    assert truth["none"] == EXACT_DB  # a zero error (-inf dB) is at the round-off floor: exact

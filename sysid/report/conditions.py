@@ -27,9 +27,12 @@ import pandas as pd
 
 __all__ = [
     "CONDITION",
+    "DIVERGED_DB",
+    "EXACT_DB",
     "FLAGS",
     "FLAG_WORDS",
     "best_table",
+    "bounded",
     "flags_of",
     "frequency_error",
     "frequency_error_table",
@@ -43,6 +46,7 @@ __all__ = [
     "quietest",
     "relation_table",
     "same_noise",
+    "score_text",
 ]
 
 #: The columns that name a training condition.
@@ -67,6 +71,38 @@ FLAG_WORDS = {
 }
 #: A model loses "off its training input relation" when it is this much worse there (dB).
 LOSS_DB = 6.0
+#: Errors at or below this (dB relative) are round-off: "exact", and tied with each other. Double
+#: precision leaves -300 dB; a simulation over thousands of steps of a lightly damped model, on
+#: another BLAS kernel, moves such errors by tens of dB (-197 and -205 dB for one model seen).
+EXACT_DB = -150.0
+#: Errors above this (dB relative: the error ten times the signal) are a diverged model's:
+#: "diverged", ranked after every finite one and never a number in a median.
+DIVERGED_DB = 20.0
+
+
+def bounded(values: Any) -> np.ndarray:
+    """Scores (dB relative) on the report's scale: at most :data:`EXACT_DB`, or +inf if diverged.
+
+    Round-off-level errors become :data:`EXACT_DB` (so they tie, whatever the
+    machine); errors above :data:`DIVERGED_DB` (and +inf) become +inf, which a
+    median ranks as the worst and the page prints as "diverged". NaN stays NaN.
+    """
+    v = np.array(values, dtype=np.float64)
+    with np.errstate(invalid="ignore"):
+        v = np.where(v <= EXACT_DB, EXACT_DB, v)
+        return np.where(v > DIVERGED_DB, np.inf, v)
+
+
+def score_text(value: Any) -> str:
+    """How the page prints a bounded score: ``exact``, ``diverged``, ``NaN`` or ``-31.6``."""
+    v = float(value)
+    if np.isnan(v):
+        return "NaN"
+    if v <= EXACT_DB:
+        return "exact"
+    if v > DIVERGED_DB:
+        return "diverged"
+    return f"{v:.1f}"
 
 
 def quietest(snrs: Sequence[Any]) -> float | None:
@@ -92,9 +128,15 @@ def noise_label(snr: Any) -> str:
 def medians(
     results: pd.DataFrame, *, mode: str = "simulation", metric: str = "rmse_db"
 ) -> pd.DataFrame:
-    """Median over waves and tables per (training condition, estimator, test, target)."""
+    """Median over waves and tables per (training condition, estimator, test, target).
+
+    Errors in dB are :func:`bounded` first: round-off ties at :data:`EXACT_DB`,
+    and a diverged score enters the median as +inf (the worst), never as a number.
+    """
     df = results[(results["split"] == "test") & (results["mode"] == mode)]
     df = df[df["metric"] == metric].copy()
+    if metric == "rmse_db":
+        df["value"] = bounded(df["value"].to_numpy())
     df["noise"] = df["snr_db"].map(noise_label)
     keys = ["plant", "protocol", "noise", "estimator", "test", "target"]
     with np.errstate(all="ignore"):
@@ -119,8 +161,11 @@ def best_table(
     """Best estimator per training condition (rows) and test condition (columns).
 
     A cell is ``"OE -31.6"``: the estimator with the lowest median simulation
-    error (dB rel, against ``target``) and that error. The references are not
-    candidates; ``baseline`` (the identity ŷ = u) gets a column of its own on
+    error (dB rel, against ``target``) and that error; ``"exact: N4SID, ARX"``
+    when several reach the round-off floor (:data:`EXACT_DB`: they tie);
+    ``"—"`` when every model diverged. A best that is worse than ``baseline``
+    (the identity ŷ = u) on that test says so (``worse than ŷ = u``). The
+    references are not candidates; the baseline gets a column of its own on
     the first test, for scale.
     """
     sel = med[med["target"] == target]
@@ -130,16 +175,29 @@ def best_table(
         learned = g[g["estimator"].isin(list(estimators))]
         for test in tests:
             t = learned[(learned["test"] == test) & np.isfinite(learned["value"])]
-            if len(t):
-                best = t.loc[t["value"].idxmin()]
-                row[test] = f"{str(best['estimator']).upper()} {best['value']:.1f}"
-            else:
-                row[test] = "—"
+            row[test] = _best_cell(t, g, test, baseline)
         if baseline is not None:
             b = g[(g["estimator"] == baseline) & (g["test"] == tests[0])]["value"]
-            row[f"{baseline} on {tests[0]}"] = f"{float(b.iloc[0]):.1f}" if len(b) else "—"
+            row[f"{baseline} on {tests[0]}"] = score_text(b.iloc[0]) if len(b) else "—"
         rows.append(row)
     return pd.DataFrame(rows)
+
+
+def _best_cell(t: pd.DataFrame, g: pd.DataFrame, test: str, baseline: str | None) -> str:
+    """The text of one :func:`best_table` cell from the finite medians ``t`` on ``test``."""
+    if not len(t):
+        return "—"
+    best = t.loc[t["value"].idxmin()]
+    value = float(best["value"])
+    if value <= EXACT_DB:
+        tied = [str(e).upper() for e in t[t["value"] <= EXACT_DB]["estimator"]]
+        return "exact: " + ", ".join(tied)
+    cell = f"{str(best['estimator']).upper()} {value:.1f}"
+    if baseline is not None:
+        b = g[(g["estimator"] == baseline) & (g["test"] == test)]["value"]
+        if len(b) and value >= float(b.iloc[0]):
+            cell += " (worse than ŷ = u)"
+    return cell
 
 
 def relation_table(

@@ -21,7 +21,7 @@ from collections.abc import Mapping, Sequence
 import numpy as np
 import pandas as pd
 
-from sysid.report.conditions import LOSS_DB, path_indices
+from sysid.report.conditions import EXACT_DB, LOSS_DB, path_indices
 
 __all__ = [
     "LOSS_DB",
@@ -131,6 +131,14 @@ def relation_cause(
     return out
 
 
+def _with_unit(cell: str) -> str:
+    """A best-table cell in a sentence: ``OE -31.6 dB``; ``exact: N4SID, ARX`` as it is."""
+    if cell.startswith("exact"):
+        return cell
+    name, value, *rest = cell.split(" ", 2)
+    return f"{name} {value} dB" + (f" {rest[0]}" if rest else "")
+
+
 def best_per_condition(best: pd.DataFrame, tests: Sequence[str], noise: str = "none") -> list[str]:
     """Per (plant, protocol) without noise: the best model on the first test and off it."""
     out = []
@@ -142,10 +150,11 @@ def best_per_condition(best: pd.DataFrame, tests: Sequence[str], noise: str = "n
         first = cells[0]
         rest = [c for c in cells[1:] if c[1].split()[0] != first[1].split()[0]]
         text = (
-            f"**{r['plant']} plant, {r['protocol']} protocol:** best on `{first[0]}`: {first[1]} dB"
+            f"**{r['plant']} plant, {r['protocol']} protocol:** best on `{first[0]}`: "
+            f"{_with_unit(first[1])}"
         )
         if rest:
-            text += "; elsewhere " + _fmt_list([f"`{t}`: {v} dB" for t, v in rest])
+            text += "; elsewhere " + _fmt_list([f"`{t}`: {_with_unit(v)}" for t, v in rest])
         else:
             text += ", and the same model is best on every other test condition"
         out.append(text + ".")
@@ -173,11 +182,15 @@ def noise_degradation(
         at = g[worst].replace([np.inf, -np.inf], np.nan).dropna()
         if at.empty:
             continue
+        best = "exact" if at.min() <= EXACT_DB else f"{at.min():.1f} dB"
         text = (
             f"**{plant} plant, {proto} protocol, {level} SNR:** against the clean outputs the best "
-            f"is {_up(str(at.idxmin()))} ({at.min():.1f} dB) and the worst "
+            f"is {_up(str(at.idxmin()))} ({best}) and the worst "
             f"{_up(str(at.idxmax()))} ({at.max():.1f} dB)"
         )
+        diverged = [_up(str(e)) for e, v in g[worst].items() if v == np.inf]
+        if diverged:
+            text += f"; diverged (not ranked): {_fmt_list(diverged)}"
         crit = g.index.map(lambda e: criteria.get(e, "unknown"))
         by_noisy = at.groupby(crit[g.index.get_indexer(at.index)]).median()
         clean = g["none"].replace([np.inf, -np.inf], np.nan)
@@ -241,7 +254,10 @@ def identity_baseline(med: pd.DataFrame, identity: str, corr: pd.DataFrame, test
 def one_step_gap(
     med_sim: pd.DataFrame, med_one: pd.DataFrame, one_step: Sequence[str], test: str
 ) -> list[str]:
-    """How much better one-step prediction looks than simulation, for models that feed y back."""
+    """How much better one-step prediction looks than simulation, for models that feed y back.
+
+    Against the clean and against the measured outputs separately: the two are never pooled.
+    """
     keys = ["plant", "protocol", "noise", "estimator", "test", "target"]
     a = med_sim[med_sim["estimator"].isin(list(one_step)) & (med_sim["test"] == test)]
     b = med_one.set_index(keys)["value"]
@@ -250,12 +266,14 @@ def one_step_gap(
         .replace([np.inf, -np.inf], np.nan)
         .dropna()
     )
-    if gap.empty:
+    by_target = {t: float(v.median()) for t, v in gap.groupby(level="target") if len(v)}
+    if not by_target:
         return []
+    parts = [f"{v:.1f} dB against the {t} outputs" for t, v in sorted(by_target.items())]
     return [
-        "One-step prediction, which feeds the measured past outputs back, scores a median "
-        f"{float(gap.median()):.1f} dB better than free-run simulation for the models that "
-        "feed outputs back: every number says which it is."
+        "One-step prediction, which feeds the measured past outputs back, scores better than "
+        f"free-run simulation by a median of {' and '.join(parts)}, for the models that feed "
+        "outputs back: every number says which it is."
     ]
 
 

@@ -29,11 +29,17 @@ from sysid.waves.paper import wave_label
 __all__ = ["numbers", "page", "protocol_label", "test_label"]
 
 
-def numbers(df: pd.DataFrame) -> str:
-    """A table with its numbers (dB) to one decimal (inf, -inf and NaN written as such)."""
+def numbers(df: pd.DataFrame, scores: Sequence[str] = ()) -> str:
+    """A table with its numbers (dB) to one decimal (inf, -inf and NaN written as such).
+
+    The columns ``scores`` hold errors on the report's scale
+    (:func:`~sysid.report.conditions.score_text`: ``exact``, ``diverged``).
+    """
     shown = df.copy()
     for c in shown.columns:
-        if shown[c].dtype.kind == "f":
+        if c in scores:
+            shown[c] = shown[c].map(cond.score_text)
+        elif shown[c].dtype.kind == "f":
             shown[c] = shown[c].map(lambda v: "NaN" if pd.isna(v) else f"{v:.1f}")
     return markdown.table(shown, index=False)
 
@@ -107,6 +113,15 @@ def _setup(report: StudyReport, sections: Sequence[Section]) -> list[str]:
     lines += [f"* {line}" for line in report.budgets]
     for section in sections:
         lines += [f"* {line}" for line in section.setup]
+    if report.training is not None:
+        lines += [
+            "",
+            "Training of each network, per training condition: its Adam steps and what the last "
+            "doubling of its budget gained (the estimator's measure of what another doubling "
+            "would gain) and whether that is converged by the estimator's own rule:",
+            "",
+            markdown.table(report.training, index=False),
+        ]
     return ["## Set-up", "", *lines, ""]
 
 
@@ -118,8 +133,12 @@ def _reading() -> list[str]:
         "otherwise a number is the median over the waves and the outputs of the **free-run "
         "simulation** RMSE in dB relative to the signal, 20·log10(rms(e)/rms(y)), against the "
         "**clean** (noise-free) outputs, after the initial window. One-step prediction is "
-        "reported only where named. Flags next to the numbers: the fit warned of "
-        f"{flags}.",
+        "reported only where named. An error at or below "
+        f"{cond.EXACT_DB:g} dB is round-off: **exact** (such models tie with each other, on any "
+        f"machine); one above {cond.DIVERGED_DB:+g} dB (the error ten times the signal) is "
+        "**diverged**: it counts as the worst in a median and is never ranked as a number. A best "
+        "model that is no better than the identity ŷ = u on its test says so. Flags next to the "
+        f"numbers: the fit warned of {flags}.",
         "",
     ]
 
@@ -156,6 +175,11 @@ def _quiet(report: StudyReport, what: str = "") -> str:
     return f"Training at {report.main_snr:g} dB SNR, the study's lowest noise."
 
 
+def _is_noise_column(column: str) -> bool:
+    """A score column of the noise table: ``none``, ``30 dB measured``, ``30 dB clean``."""
+    return column == "none" or column.endswith((" measured", " clean"))
+
+
 def _condition_tables(report: StudyReport) -> list[str]:
     t = report.tables
     level, name = cond.noise_label(report.main_snr), report.name
@@ -173,14 +197,14 @@ def _condition_tables(report: StudyReport) -> list[str]:
         "minus the one in the input relation the model was trained in (for a designed training "
         "input, which has no relation to the waves: minus its best).",
         "",
-        numbers(t.relation),
+        numbers(t.relation, scores=[x.name for x in report.tests]),
         "",
         "## With sensor noise",
         "",
         f"Test `{report.primary_test}`. *measured*: against the noisy outputs (cannot go below "
         "-SNR); *clean*: against the noise-free outputs (the model's own error).",
         "",
-        numbers(t.noise),
+        numbers(t.noise, scores=[c for c in t.noise.columns if _is_noise_column(c)]),
         "",
     ]
     if t.frequency is not None:
