@@ -185,7 +185,7 @@ def training_convergence(
     learning rate annealed over the budget (the default cosine) the curve
     flattens at its end because the rate does, and a run with twice the
     epochs, annealed over its own budget, can gain more than the last half
-    showed (on the seed protocol, 60 epochs' last doubling gained 1.0-1.5 dB
+    showed (on the travelling-wave data, 60 epochs' last doubling gained 1.0-1.5 dB
     while 400 epochs gained 14 dB more). "Not converged" is therefore
     reliable; "converged" under a decaying rate is not a guarantee. The loss at a
     point is the mean training loss over the tenth of the epochs before it,

@@ -20,7 +20,7 @@ for training and the last 2000 for testing. 40 s at dt = 0.01 s gives 4000
 points; the study uses dt = 0.01 s, 40 s and the split at the half.
 
 **The relation of the two tables' references.** The seed states none. The
-study's ``seed`` protocol trains on El Centro's training half with table 2's
+study's ``travelling-50ms`` protocol trains on El Centro's training half with table 2's
 reference table 1's delayed 0.05 s — a travelling wave, this project's
 assumption — and every model fitted there learns only that relation (the
 report measures what it costs off it).

@@ -9,7 +9,7 @@ import pandas as pd
 import pytest
 
 from sysid.report import conditions as cond
-from sysid.report import findings
+from sysid.report import effort, findings
 
 TESTS = ["seed", "components", "designed"]
 EST = ["arx", "oe", "lstm"]
@@ -203,7 +203,7 @@ def test_diverged_scores_are_never_numbers_in_a_median_or_a_ranking():
          "target": "clean", "split": "test", "mode": "simulation", "metric": "rmse_db",
          "wave": w, "value": v}
         for e, values in {"iv": [1933.1, 25.0, -40.0], "arx": [-30.0, -31.0, -29.0]}.items()
-        for w, v in zip("abc", values)
+        for w, v in zip("abc", values, strict=True)
     ]  # fmt: skip
     med = cond.medians(pd.DataFrame(rows)).set_index("estimator")["value"]
     assert med["iv"] == np.inf and med["arx"] == -30.0  # two of three diverged: the median too
@@ -265,3 +265,40 @@ def test_frequency_error_is_zero_db_for_a_model_without_the_path():
     # a path the plant does not have is measured against its output's largest path
     true[:, 0, 1] = 0.0
     assert cond.frequency_error(f, true + 0.1, true, (0.1, 15.0))[0, 1] == pytest.approx(-20.0)
+
+
+def _run(est: str, type_: str, params: dict, orders: dict | None):
+    """A stand-in for a stored run: the spec's model and the orders it chose."""
+    from types import SimpleNamespace
+
+    from sysid.study.config import EstimatorSpec
+
+    spec = SimpleNamespace(model=EstimatorSpec(name=est, type=type_, params=params))
+    return {"estimator": est, "is_reference": False, "orders": orders,
+            "run": SimpleNamespace(spec=spec), "plant": "ideal", "protocol": "seed",
+            "snr_db": np.nan}  # fmt: skip
+
+
+def test_the_budget_table_states_each_grid_and_flags_a_choice_at_its_top():
+    grid = {"estimator": "oe", "orders": [2, 4, 6], "order_params": ["nb", "nf"]}
+    runs = pd.DataFrame(
+        [
+            _run("oe", "order-search", grid, {"nb": 6, "nf": 6}),
+            _run("oe", "order-search", grid, {"nb": 4, "nf": 4}),
+            _run("arx", "arx", {"na": "auto", "nb": "auto", "max_order": 12}, {"na": 11, "nb": 11}),
+            _run("lstm", "lstm", {"epochs": 60}, None),
+        ]
+    )
+    runs.loc[1, "protocol"] = "identification"
+    budget = effort.budget_table(runs, ["oe", "arx", "lstm"], {"lstm": [420, 420]}).set_index(
+        "estimator"
+    )
+    assert budget.loc["oe", "orders searched"] == "nb, nf in {2, 4, 6}"
+    assert budget.loc["oe", "orders chosen"] == "4-6" and budget.loc["oe", "at the top"] == "1 of 2"
+    assert budget.loc["arx", "orders searched"] == "na, nb in 1..12"
+    assert budget.loc["arx", "at the top"] == "0 of 1"
+    assert budget.loc["lstm", "orders searched"] == "none (as configured)"
+    assert budget.loc["lstm", "optimizer steps per fit"] == "420 (420-420)"
+    orders = effort.orders_table(runs, ["oe", "arx"])
+    assert orders["oe"].tolist() == ["nb=6 nf=6 (top)", "nb=4 nf=4"]
+    assert orders["arx"].tolist() == ["na=11 nb=11", "—"]

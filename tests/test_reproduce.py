@@ -88,10 +88,20 @@ def test_the_shipped_paper_config_is_valid():
     assert "order" not in next(e for e in cfg.estimators if e.name == "ssest").params
     assert {p.kind for p in cfg.plants} == {"linear", "realistic", "nonlinear"}
     assert cfg.snr_db == (None, 40, 30)
-    assert [t.name for t in cfg.tests] == ["seed", "components", "same", "delay-200ms", "designed"]
+    assert [t.name for t in cfg.tests] == [
+        "travelling-50ms",
+        "components",
+        "same",
+        "delay-200ms",
+        "designed",
+    ]
     # 3 plants x (2 protocols x 3 noise levels + the noise-free components protocol),
     # each with 2 references and 10 estimators
-    assert [p.name for p in cfg.protocols] == ["seed", "seed-components", "identification"]
+    assert [p.name for p in cfg.protocols] == [
+        "travelling-50ms",
+        "elcentro-components",
+        "identification",
+    ]
     assert len(expand(cfg)) == 3 * (2 * 3 + 1) * (2 + 10)
 
 

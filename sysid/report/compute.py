@@ -24,7 +24,7 @@ import pandas as pd
 
 from sysid import artifacts as art
 from sysid.report import conditions as cond
-from sysid.report import figure_plan, findings
+from sysid.report import effort, figure_plan, findings
 from sysid.report.model import ReportTables, StudyReport
 from sysid.report.tables import comparison_table
 from sysid.study.plan import ReferenceSpec, RunSpec
@@ -184,9 +184,10 @@ def _tables(
         best=cond.best_table(med, roles.estimators, tests, baseline=roles.identity),
         relation=cond.relation_table(med, roles.everyone, tests, flags, noise=quiet, home=home),
         noise=cond.noise_table(med, roles.everyone, tests[0]),
-        orders=cond.orders_table(runs, roles.estimators),
+        orders=effort.orders_table(runs, roles.estimators),
         frequency=frequency,
         plants=plants,
+        budget=effort.budget_table(runs, roles.estimators, _optimizer_steps(read, runs, roles)),
     )
     return tables, truths
 
@@ -256,6 +257,21 @@ def _featured(
 SEED_ITERATIONS = 20_000
 
 
+def _optimizer_steps(
+    read: ArtifactReader, runs: pd.DataFrame, roles: _Roles
+) -> dict[str, list[int]]:
+    """Per estimator that trains by epochs: the optimizer steps of each of its fits (stored)."""
+    steps: dict[str, list[int]] = {}
+    for e in roles.estimators:
+        if not roles.tags[e].training_curve:
+            continue
+        for h in runs[runs["estimator"] == e]["config_hash"]:
+            stored = read(h).get(art.TRAIN_STEPS)
+            if stored is not None and len(stored):
+                steps.setdefault(e, []).append(int(stored[-1]))
+    return steps
+
+
 def _training_budgets(read: ArtifactReader, runs: pd.DataFrame, roles: _Roles) -> tuple[str, ...]:
     """Each trained estimator's optimizer steps per fit and how many fits did not converge.
 
@@ -263,17 +279,8 @@ def _training_budgets(read: ArtifactReader, runs: pd.DataFrame, roles: _Roles) -
     ConvergenceWarning (the run's flag C, its text in the warnings list).
     """
     lines = []
-    for e in roles.estimators:
-        if not roles.tags[e].training_curve:
-            continue
+    for e, steps in _optimizer_steps(read, runs, roles).items():
         mine = runs[runs["estimator"] == e]
-        steps = []
-        for h in mine["config_hash"]:
-            stored = read(h).get(art.TRAIN_STEPS)
-            if stored is not None and len(stored):
-                steps.append(int(stored[-1]))
-        if not steps:
-            continue
         n = len(mine)
         late = sum(any(w.startswith("ConvergenceWarning") for w in ws) for ws in mine["warnings"])
         verdict = (

@@ -12,8 +12,8 @@ The tables answer, from the numbers alone: which estimator is best per
 training and test condition (:func:`best_table`); how each degrades off the
 input relation it was trained on (:func:`relation_table`) and with noise
 (:func:`noise_table`); how close each is to the true 2x2 plant per path
-(:func:`frequency_error_table`); which orders the searches chose
-(:func:`orders_table`); what the plants are like (:func:`plant_table`).
+(:func:`frequency_error_table`); what the plants are like (:func:`plant_table`).
+The orders chosen and each estimator's effort are :mod:`sysid.report.effort`'s.
 """
 
 from __future__ import annotations
@@ -39,7 +39,6 @@ __all__ = [
     "medians",
     "noise_label",
     "noise_table",
-    "orders_table",
     "path_columns",
     "path_indices",
     "plant_table",
@@ -342,32 +341,6 @@ def frequency_error_table(
         row["flags"] = flags
         rows.append(row)
     return pd.DataFrame(rows)
-
-
-def orders_table(runs: pd.DataFrame, estimators: Sequence[str]) -> pd.DataFrame:
-    """The orders each estimator chose, per training condition (rows) and estimator (columns).
-
-    ``runs`` has a row per run with its ``orders`` (a mapping of order names to
-    values, or None).
-    """
-    learned = runs[~runs["is_reference"]]
-    rows = []
-    for (plant, protocol, snr), g in learned.groupby(
-        ["plant", "protocol", learned["snr_db"].map(noise_label)], sort=False
-    ):
-        row: dict[str, Any] = {"plant": plant, "protocol": protocol, "noise": snr}
-        for est in estimators:
-            r = g[g["estimator"] == est]
-            orders = r["orders"].iloc[0] if len(r) else None
-            row[est] = (
-                " ".join(f"{k}={_order_text(v)}" for k, v in orders.items()) if orders else "—"
-            )
-        rows.append(row)
-    return pd.DataFrame(rows)
-
-
-def _order_text(v: Any) -> str:
-    return str(v) if not isinstance(v, list) else str(np.asarray(v).tolist())
 
 
 def flags_of(warnings: Sequence[str]) -> str:

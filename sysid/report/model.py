@@ -39,7 +39,7 @@ class ReportTables:
     """The tables over training and test conditions (:mod:`sysid.report.conditions`).
 
     ``frequency`` and ``plants`` exist when a plant's reference has a frequency
-    response.
+    response; ``budget`` is each estimator's effort (:func:`~sysid.report.effort.budget_table`).
     """
 
     best: pd.DataFrame
@@ -48,6 +48,7 @@ class ReportTables:
     orders: pd.DataFrame
     frequency: pd.DataFrame | None = None
     plants: pd.DataFrame | None = None
+    budget: pd.DataFrame | None = None
 
 
 @dataclass(frozen=True)

@@ -239,11 +239,27 @@ def _orders(report: StudyReport) -> list[str]:
         "",
         markdown.table(report.tables.orders, index=False),
         "",
+        *_budget(report),
         "Median fit time per run: "
         + ", ".join(f"{e} {t:.3g} s" for e, t in fit_times.items())
         + f". No fit time includes compilation: compiled (numba) kernels were compiled or loaded "
         f"from their cache before the first timed fit of each process, {compile_s:.3g} s in all "
         "(stored per run as `compile_seconds`).",
+        "",
+    ]
+
+
+def _budget(report: StudyReport) -> list[str]:
+    """The effort each estimator got, side by side (empty without a budget table)."""
+    if report.tables.budget is None or report.tables.budget.empty:
+        return []
+    return [
+        "The effort each estimator got: the orders its configuration let it search, the range it "
+        "chose over the training conditions, how often the choice sat at the top of the grid "
+        "(marked *(top)* above: the grid may stop short of what the data need), and the "
+        "optimizer steps of the estimators that train by epochs.",
+        "",
+        markdown.table(report.tables.budget, index=False),
         "",
     ]
 
