@@ -226,6 +226,15 @@ def _cmd_results(args: argparse.Namespace, extra: Sequence[str]) -> int:
 
 
 def _cmd_report(args: argparse.Namespace, extra: Sequence[str]) -> int:
+    runs = study = None
+    if args.config:
+        from sysid.study import expand, load_config
+
+        cfg = load_config(args.config)
+        runs, study = [s.hash for s in expand(cfg)], cfg.name
+        if args.study is not None and args.study != cfg.name:
+            raise ValueError(f"--study {args.study!r} is not {args.config}'s study {cfg.name!r}")
+    study = args.study if args.study is not None else study
     if args.part:
         from sysid.registry import REPORTS
         from sysid.reproduce import StudyPart
@@ -233,11 +242,15 @@ def _cmd_report(args: argparse.Namespace, extra: Sequence[str]) -> int:
         part = REPORTS.get(args.part)
         if not isinstance(part, StudyPart):
             raise ValueError(f"report part {args.part!r} is a scenario report, not a study's")
-        paths = part.write(args.results, args.out, study=args.study, figure_format=args.format)
+        paths = part.write(
+            args.results, args.out, runs=runs, study=study, figure_format=args.format
+        )
     else:
         from sysid.report import write_report
 
-        paths = write_report(args.results, args.out, study=args.study, figure_format=args.format)
+        paths = write_report(
+            args.results, args.out, study=study, runs=runs, figure_format=args.format
+        )
     for p in paths:
         print(f"wrote {p}")
     return 0
@@ -474,6 +487,12 @@ def build_parser() -> argparse.ArgumentParser:
     rpt.add_argument("results", help="results store (SQLite)")
     rpt.add_argument("--out", default="reports", help="output folder (default: reports)")
     rpt.add_argument("--study", default=None, help="the study (when the store holds several)")
+    rpt.add_argument(
+        "--config",
+        default=None,
+        help="report only the runs of this study configuration (after a config edit, the store "
+        "also holds the earlier runs)",
+    )
     rpt.add_argument(
         "--part",
         default=None,

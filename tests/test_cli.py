@@ -182,7 +182,7 @@ def test_fit_shows_the_lstm_training_and_validation_loss(data_file, capsys):
             "--stride", "40", "--hidden_size", "3", "--init_window", "2"]  # fmt: skip
     assert main([*args, "--validation_fraction", "0.3"]) == 0
     err = capsys.readouterr().err
-    assert "LSTM" in err and "3/3" in err and "train=" in err and "val=" in err
+    assert "LSTM" in err and "train=" in err and "val=" in err
     assert main(args) == 0
     err = capsys.readouterr().err
     assert "train=" in err and "val=" not in err

@@ -176,6 +176,27 @@ def test_a_study_with_only_noisy_levels_is_reported_at_its_lowest_noise(tmp_path
     assert caption.endswith("RMSE dB abs = 20 log10(rms(e)), y in m/s^2.")
 
 
+def test_a_study_rerun_after_a_config_edit_is_reported_from_its_current_runs(
+    tmp_path, mini_study, capsys
+):
+    """The store holds both configurations' runs: without saying which, a clear error; with
+    ``--config``, the edited configuration's runs alone."""
+    from sysid.cli import main
+
+    store, out = tmp_path / "mini.sqlite", tmp_path / "out"
+    run_study(load_config(mini_study()), store, progress=False)
+    edited = mini_study(replace=[("na = 2", "na = 3")])
+    run_study(load_config(edited), store, progress=False)
+    assert main(["report", str(store), "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert "holds two runs of arx on linear/seed" in err and "--config" in err
+    assert not out.exists()  # nothing half-written
+    assert main(["report", str(store), "--out", str(out), "--config", str(edited)]) == 0
+    table = pd.read_csv(out / "mini_table.csv")
+    assert set(table["estimator"]) >= {"arx", "identity"}
+    assert "| linear | seed | none | na=3 nb=2 nk=1 |" in (out / "mini.md").read_text()
+
+
 @pytest.mark.slow
 def test_a_registered_study_part_reports_a_store_with_its_sections(tmp_path, mini_study, capsys):
     from sysid.cli import main

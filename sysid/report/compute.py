@@ -110,6 +110,7 @@ def compute_report(
         ok = [r for r in stored if not r.failed]
         if not ok:
             raise ValueError(f"{db.path} holds no runs of study {study!r} to report")
+        _refuse_two_configurations(ok, str(db.path))
         # the version records are long and the same on every row: read once, apart
         results = db.results(study, hashes=keep, columns=[c for c in COLUMNS if c != "versions"])
         results.attrs["versions"] = db.versions(study)
@@ -119,6 +120,20 @@ def compute_report(
     finally:
         if not isinstance(store, ResultsStore):
             db.close()
+
+
+def _refuse_two_configurations(runs: Sequence[StoredRun], where: str) -> None:
+    """Raise when two runs are the same model on the same training condition (two configs)."""
+    seen: dict[str, str] = {}
+    for r in runs:
+        label = r.spec.label
+        if label in seen and seen[label] != r.config_hash:
+            raise ValueError(
+                f"{where} holds two runs of {label} (config hashes {seen[label]} and "
+                f"{r.config_hash}): the study was run again after its configuration changed; "
+                "report the current one with `sysid report --config FILE` (runs= in Python)"
+            )
+        seen[label] = r.config_hash
 
 
 def _home_test(spec: RunSpec) -> str | None:
