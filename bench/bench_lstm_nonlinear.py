@@ -2,9 +2,10 @@
 
 The nonlinear dual table (``plants.NonlinearDualTable``: servo-valve flow,
 friction, stroke limits) is where a recurrent network should earn its place. On
-the seed protocol (El Centro's training half; every wave's test half, the table-2
-reference delayed 0.05 s — this project's assumption, not the seed's), without
-noise and at 30 dB SNR on the measured outputs, this script fits
+the travelling-wave data (El Centro's training half, as the seed trains; every
+wave's test half; table 2's reference table 1's delayed 0.05 s — this project's
+assumption, the seed states no relation), without noise and at 30 dB SNR on the
+measured outputs, this script fits
 
 * the LSTM at its default budget (the seed's 15 units), with a larger network
   (30 units) and in autoregressive mode (y(t-1) as an input), and
@@ -35,8 +36,9 @@ from plants import paper_datasets
 from sysid.estimator import score_table
 
 SNR_DB = 30.0
+DEFAULT = "LSTM, 15 units (default)"
 CANDIDATES = {
-    "LSTM, 15 units (default)": lambda: LSTM(verbose=False),
+    DEFAULT: lambda: LSTM(verbose=False),
     "LSTM, 30 units": lambda: LSTM(verbose=False, hidden_size=30),
     "LSTM, 15 units, autoregressive": lambda: LSTM(verbose=False, autoregressive=True),
     "ARX (automatic orders)": lambda: ARX(na="auto", nb="auto"),
@@ -81,20 +83,57 @@ def main() -> None:
             rows.append((label, name, median_db, worst, t_fit, note))
             print(rows[-1], flush=True)
     assert t_ref is not None
+    write(rows, t_ref)
+
+
+def verdicts(rows: list[tuple[str, str, float, float, float, str]]) -> list[str]:
+    """Per data condition: the best linear model, the best LSTM, and how far apart (dB)."""
+    out = []
+    for label in dict.fromkeys(r[0] for r in rows):
+        mine = [r for r in rows if r[0] == label]
+        lstm = min((r for r in mine if r[1].startswith("LSTM")), key=lambda r: r[2])
+        linear = min((r for r in mine if not r[1].startswith("LSTM")), key=lambda r: r[2])
+        unconverged = sum("not converged" in r[5] for r in mine if r[1].startswith("LSTM"))
+        better, worse = (linear, lstm) if linear[2] < lstm[2] else (lstm, linear)
+        by_name = {r[1]: r[2] for r in mine}
+        default = by_name[DEFAULT]
+        others = "; ".join(
+            f"{name.removeprefix('LSTM, ')}: {by_name[name] - default:+.1f} dB against the default"
+            for name in by_name if name.startswith("LSTM") and name != DEFAULT
+        )  # fmt: skip
+        out.append(
+            f"* {label}: the best is {better[1]} ({better[2]:.1f} dB), {worse[2] - better[2]:.1f} "
+            f"dB better than the best {'LSTM' if worse is lstm else 'linear model'} "
+            f"({worse[1]}, {worse[2]:.1f} dB); {others}; {unconverged} of the "
+            f"{sum(r[1].startswith('LSTM') for r in mine)} LSTM fits had not converged by their "
+            "rule."
+        )
+    return out
+
+
+def write(rows: list[tuple[str, str, float, float, float, str]], t_ref: float) -> None:
+    """Write the section of reports/benchmarks.md from the fits' rows."""
     table = "\n".join(
         f"| {lab} | {name} | {db:.1f} | {corr:.4f} | {t:.1f} s ({t / t_ref:,.0f}) | {note} |"
         for lab, name, db, corr, t, note in rows
     )
+    summary = "\n".join(verdicts(rows))
     body = f"""
 Script: `bench/bench_lstm_nonlinear.py`. Machine: {common.machine()}; torch {torch.__version__},
-1 thread. Nonlinear dual table, seed protocol (El Centro's training half; every wave's test half;
-the 0.05 s delay of table 2 is this project's assumption); simulation scored against the clean
-outputs. Work in reference steps: one Adam step of the default network on 32 windows of 210
-samples, {t_ref * 1e3:.2f} ms in this run.
+1 thread. Nonlinear dual table, travelling-wave data (El Centro's training half; every wave's
+test half; the 0.05 s delay of table 2 is this project's assumption); simulation scored against
+the clean outputs. Work in reference steps: one Adam step of the default network on 32 windows
+of 210 samples, {t_ref * 1e3:.2f} ms in this run.
 
 | data | model | median RMSE (dB) | worst correlation | fit time (reference steps) | note |
 |---|---|---|---|---|---|
 {table}
+
+{summary}
+
+(Negative: better than the default network.) Every LSTM fit had the estimator's default
+budget, 11 200 Adam steps; where its rule says "not converged", the comparison is with a
+network still learning.
 """
     print(body)
     path = common.write_section("lstm-nonlinear", "The LSTM on the nonlinear table", body)

@@ -128,8 +128,11 @@ def test_best_per_condition_names_the_best_model_and_where_another_wins():
 
 
 def test_noise_sentence_follows_the_sweep():
-    noise = cond.noise_table(_study(), EST, "seed")
-    assert list(noise.columns[3:]) == ["none", "30 dB measured", "30 dB clean"]
+    flags = {("ideal", "seed", "30 dB", "oe"): "U", ("ideal", "seed", "none", "oe"): "IC"}
+    noise = cond.noise_table(_study(), EST, "seed", flags)
+    assert list(noise.columns[3:]) == ["none", "30 dB measured", "30 dB clean", "flags"]
+    marks = noise.set_index(["protocol", "estimator"])["flags"]
+    assert marks[("seed", "oe")] == "none: IC; 30 dB: U" and marks[("seed", "arx")] == ""
     crit = {"arx": "equation error", "oe": "output error", "lstm": "output error"}
     text = findings.noise_degradation(noise, EST, crit)
     seed = next(s for s in text if "seed protocol" in s)

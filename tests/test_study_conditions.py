@@ -199,7 +199,7 @@ def test_a_report_over_noise_levels_keeps_its_seed_tables_and_overlays(tmp_path)
     assert len(section.tables[0].frame) == 4
     assert {"overlay_elcentro", "overlay_kobe", "bode_linear_seed"} <= set(report.figures)
     by_noise = report.tables.noise
-    assert list(by_noise.columns[3:]) == ["none", "30 dB measured", "30 dB clean"]
+    assert list(by_noise.columns[3:]) == ["none", "30 dB measured", "30 dB clean", "flags"]
     truth = by_noise[by_noise["estimator"] == "true model"].iloc[0]
     assert truth["30 dB measured"] == pytest.approx(-30.0, abs=0.6)
     assert truth["none"] == EXACT_DB  # a zero error (-inf dB) is at the round-off floor: exact

@@ -198,7 +198,7 @@ def _tables(
     tables = ReportTables(
         best=cond.best_table(med, roles.estimators, tests, baseline=roles.identity),
         relation=cond.relation_table(med, roles.everyone, tests, flags, noise=quiet, home=home),
-        noise=cond.noise_table(med, roles.everyone, tests[0]),
+        noise=cond.noise_table(med, roles.everyone, tests[0], flags),
         orders=effort.orders_table(runs, roles.estimators),
         frequency=frequency,
         plants=plants,

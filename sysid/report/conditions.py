@@ -247,13 +247,20 @@ def _loss(values: Sequence[float], home: int | None) -> float:
     return float(worst - base) if np.isfinite(worst) else np.inf
 
 
-def noise_table(med: pd.DataFrame, estimators: Sequence[str], test: str) -> pd.DataFrame:
+def noise_table(
+    med: pd.DataFrame,
+    estimators: Sequence[str],
+    test: str,
+    flags: Mapping[tuple[str, str, str, str], str] | None = None,
+) -> pd.DataFrame:
     """Each estimator at every noise level, against the measured and the clean outputs.
 
     Rows (plant, protocol, estimator); columns ``<noise> measured`` and
     ``<noise> clean`` (median simulation dB rel on ``test``), noise-free
     first. Against the clean outputs the number is the model's own error;
     against the measured ones it cannot fall below the noise floor (-SNR).
+    ``flags``: the fit's warnings at each level (:data:`FLAGS`), as
+    ``"30 dB: U; 40 dB: C"``.
     """
     sel = med[med["test"] == test]
     levels = _noise_order(list(sel["noise"]))
@@ -273,6 +280,8 @@ def noise_table(med: pd.DataFrame, estimators: Sequence[str], test: str) -> pd.D
                         float(wide.at[(plant, protocol, est), key])
                         if key in wide.columns else np.nan
                     )  # fmt: skip
+            marks = [(n, (flags or {}).get((plant, protocol, n, est), "")) for n in levels]
+            row["flags"] = "; ".join(f"{n}: {f}" for n, f in marks if f)
             rows.append(row)
     return pd.DataFrame(rows)
 
