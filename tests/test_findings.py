@@ -65,6 +65,27 @@ def test_relation_loss_sentence_follows_the_losses():
     assert "ARX 100.0 dB" in seed and "LSTM" not in seed
 
 
+def test_a_model_that_diverges_off_its_relation_loses_and_is_named():
+    """A diverged score (+inf) is a loss beyond any bound: never dropped from the count."""
+    rel = cond.relation_table(_study(seed__oe__components=np.inf), EST, TESTS)
+    seed = next(s for s in findings.relation_loss(rel, EST) if "seed protocol" in s)
+    assert "every model loses more than 6 dB" in seed
+    assert "from 10.0 to 100.0 dB; 1 diverge there: OE" in seed
+    rel = cond.relation_table(
+        _study(seed__lstm__components=-20.0, seed__lstm__designed=-20.0, seed__oe__designed=np.inf),
+        EST,
+        TESTS,
+    )
+    seed = next(s for s in findings.relation_loss(rel, EST) if "seed protocol" in s)
+    assert "2 of 3 models lose" in seed and "OE diverged" in seed
+    everyone = _with_components(**{f"seed__{e}__{t}": np.inf for e in EST for t in TESTS[1:]})
+    rel = cond.relation_table(everyone, EST, TESTS, home={"seed": "seed", "components": "seed"})
+    protocols = {"seed": ("elcentro", True), "components": ("elcentro", False)}
+    cause = findings.relation_cause(rel, EST, protocols)
+    assert cause and "more than half of the models diverge off their training relation" in cause[0]
+    assert "inf" not in cause[0]
+
+
 def _with_components(**change: float) -> pd.DataFrame:
     """The study plus a protocol on the seed's wave with independent references."""
     med = _study(**change)

@@ -21,7 +21,7 @@ from collections.abc import Mapping, Sequence
 import numpy as np
 import pandas as pd
 
-from sysid.report.conditions import EXACT_DB, LOSS_DB, path_indices
+from sysid.report.conditions import EXACT_DB, LOSS_DB, path_indices, score_text
 
 __all__ = [
     "LOSS_DB",
@@ -72,17 +72,23 @@ def relation_loss(rel: pd.DataFrame, estimators: Sequence[str]) -> list[str]:
                     f"{spread.min():.1f} to {spread.max():.1f} dB (median {spread.median():.1f})."
                 )
             continue
-        g = g[np.isfinite(g["loss dB"].astype(float))]
-        if g.empty:
+        loss = g.set_index("estimator")["loss dB"].astype(float).dropna()
+        if loss.empty:
             continue
-        loss = g.set_index("estimator")["loss dB"]
-        big = loss[loss > LOSS_DB]
+        big = loss[loss > LOSS_DB]  # a diverged model (+inf) loses more than any bound
         lead = f"**{plant} plant, {protocol} protocol:**"
         if len(big) == len(loss):
+            finite = loss[np.isfinite(loss)]
+            diverged = [_up(str(e)) for e, v in loss.items() if v == np.inf]
+            extent = (
+                f"from {finite.min():.1f} to {finite.max():.1f} dB" if len(finite) else ""
+            ) + ("; " if len(finite) and diverged else "") + (
+                f"{len(diverged)} diverge there: {_fmt_list(diverged)}" if diverged else ""
+            )  # fmt: skip
+            worst = "" if diverged else f"; worst {_up(str(loss.idxmax()))}"
             out.append(
                 f"{lead} every model loses more than {LOSS_DB:g} dB in simulation off the input "
-                f"relation it was trained on (from {loss.min():.1f} to {loss.max():.1f} dB; "
-                f"worst {_up(str(loss.idxmax()))})."
+                f"relation it was trained on ({extent}{worst})."
             )
         elif big.empty:
             out.append(
@@ -90,7 +96,7 @@ def relation_loss(rel: pd.DataFrame, estimators: Sequence[str]) -> list[str]:
                 f"trained on (largest loss {loss.max():.1f} dB, {_up(str(loss.idxmax()))})."
             )
         else:
-            names = _fmt_list([f"{_up(str(e))} {v:.1f} dB" for e, v in big.items()])
+            names = _fmt_list([f"{_up(str(e))} {_loss_text(v)}" for e, v in big.items()])
             out.append(
                 f"{lead} {len(big)} of {len(loss)} models lose more than {LOSS_DB:g} dB off the "
                 f"input relation they were trained on: {names}."
@@ -121,14 +127,29 @@ def relation_cause(
             if wave_a is None or wave_a != wave_b or not dep_a or dep_b:
                 continue
             if med[a] > LOSS_DB and med[b] <= SMALL_LOSS_DB:
+                lost = (
+                    "more than half of the models diverge off their training relation"
+                    if med[a] == np.inf
+                    else f"models lose a median {med[a]:.1f} dB off their training relation"
+                )
                 out.append(
                     f"On the {plant} plant the loss comes from the relation of the inputs, not "
-                    f"from the wave: trained on the same wave ({wave_a}), models lose a median "
-                    f"{med[a]:.1f} dB off their training relation when one input is a copy of "
-                    f"another, delayed or not (`{a}`, flagged unidentifiable), and {med[b]:.1f} dB "
-                    f"when the inputs are independent (`{b}`)."
+                    f"from the wave: trained on the same wave ({wave_a}), {lost} when one input "
+                    f"is a copy of another, delayed or not (`{a}`, flagged unidentifiable), and "
+                    f"they lose a median {med[b]:.1f} dB when the inputs are independent (`{b}`)."
                 )
     return out
+
+
+def _loss_text(v: float) -> str:
+    """A loss off the relation in a sentence: ``12.3 dB``, or ``diverged`` when unbounded."""
+    return "diverged" if v == np.inf else f"{v:.1f} dB"
+
+
+def _score(v: float) -> str:
+    """A median score in a sentence: ``-31.6 dB``, ``exact`` or ``diverged``."""
+    text = score_text(v)
+    return f"{text} dB" if text not in ("exact", "diverged", "NaN") else text
 
 
 def _with_unit(cell: str) -> str:
@@ -197,7 +218,7 @@ def noise_degradation(
         by_clean = clean.groupby(crit).median()
         if len(by_noisy) >= 2:
             text += "; median per fit criterion at " + level + " (without noise): " + _fmt_list(
-                [f"{c} {v:.1f} dB ({by_clean.get(c, np.nan):.1f})"
+                [f"{c} {_score(v)} ({_score(by_clean.get(c, np.nan)).removesuffix(' dB')})"
                  for c, v in by_noisy.sort_values().items()]
             )  # fmt: skip
         out.append(text + ".")
