@@ -130,11 +130,11 @@ schedules from lr 0.005, 0.01 or 0.02 down to 1e-6 (-17.1, -18.1,
 in windows x samples; oneDNN's kernel is already 4x faster than the reference one. A network
 started from the best linear model (N4SID in standardised units written into the LSTM's
 weights at small signal amplitude: the cell is then linear to -55 to -60 dB) reaches -55 to
--60 dB without training, but no optimizer tried could refine it: Adam's steps, of the size of
-its learning rate in every weight, move the lightly damped poles (|z| = 0.9956) and the
-small-signal state so far that the loss rose 1000-fold in the first epoch even at lr = 1e-7,
-and L-BFGS found no descent; such a start makes the LSTM the linear model, not a trained
-network, and is not the default.
+-60 dB without training, but no optimizer tried could refine it: with Adam the training loss
+rose 1000-fold within the first epoch even at lr = 1e-7 (five steps on the nonlinear plant: each
+tensor's step put back alone showed the gate biases, the input weights and the encoder to carry
+the rise), and L-BFGS (strong Wolfe) took no step that lowered it. Without a refinement such a
+start makes the LSTM the linear model in another form, and it is not the default.
 
 Where a training step's time goes (`torch.profiler`, 10 reference steps, top operators by self
 time):

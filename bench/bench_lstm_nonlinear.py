@@ -133,7 +133,9 @@ of 210 samples, {t_ref * 1e3:.2f} ms in this run.
 
 (Negative: better than the default network.) Every LSTM fit had the estimator's default
 budget, 11 200 Adam steps; where its rule says "not converged", the comparison is with a
-network still learning.
+network still learning. "Best linear" is the best of the three linear estimators here (the
+study's BJ and OE are not among them); every number is one initialisation and one noise draw
+(seed 0), scored on the training relation only (the travelling-wave test halves).
 """
     print(body)
     path = common.write_section("lstm-nonlinear", "The LSTM on the nonlinear table", body)

@@ -70,19 +70,23 @@ def test_a_model_that_diverges_off_its_relation_loses_and_is_named():
     rel = cond.relation_table(_study(seed__oe__components=np.inf), EST, TESTS)
     seed = next(s for s in findings.relation_loss(rel, EST) if "seed protocol" in s)
     assert "every model loses more than 6 dB" in seed
-    assert "from 10.0 to 100.0 dB; 1 diverge there: OE" in seed
+    assert "from 10.0 to 100.0 dB; 1 off scale there: OE" in seed
     rel = cond.relation_table(
         _study(seed__lstm__components=-20.0, seed__lstm__designed=-20.0, seed__oe__designed=np.inf),
         EST,
         TESTS,
     )
     seed = next(s for s in findings.relation_loss(rel, EST) if "seed protocol" in s)
-    assert "2 of 3 models lose" in seed and "OE diverged" in seed
+    assert "2 of 3 models lose" in seed and "OE off scale" in seed
     everyone = _with_components(**{f"seed__{e}__{t}": np.inf for e in EST for t in TESTS[1:]})
     rel = cond.relation_table(everyone, EST, TESTS, home={"seed": "seed", "components": "seed"})
     protocols = {"seed": ("elcentro", True), "components": ("elcentro", False)}
     cause = findings.relation_cause(rel, EST, protocols)
-    assert cause and "more than half of the models diverge off their training relation" in cause[0]
+    assert (
+        cause
+        and "more than half of the models go off scale (above +20 dB) off their training relation"
+        in cause[0]
+    )
     assert "inf" not in cause[0]
 
 
@@ -211,13 +215,13 @@ def test_one_step_gap_never_pools_the_clean_and_the_measured_targets():
 
 def test_round_off_errors_are_exact_and_tie_whatever_their_value():
     """-197 and -205 dB are both round-off: one floor, tied, printed "exact" (on any machine)."""
-    assert cond.bounded([-205.5, -197.0, -150.0, -31.6]).tolist() == [-150.0, -150.0, -150.0, -31.6]
+    assert cond.bounded([-205.5, -136.1, -120.0, -31.6]).tolist() == [-120.0, -120.0, -120.0, -31.6]
     med = _study(seed__arx__seed=-205.5, seed__oe__seed=-197.0)
     best = cond.best_table(med, EST, TESTS, baseline="identity")
     assert set(best["seed"]) >= {"exact: ARX, OE"}
     seed = next(s for s in findings.best_per_condition(best, TESTS) if "seed protocol" in s)
     assert "best on `seed`: exact: ARX, OE;" in seed
-    assert cond.score_text(-150.0) == "exact" and cond.score_text(-149.9) == "-149.9"
+    assert cond.score_text(-120.0) == "exact" and cond.score_text(-119.9) == "-119.9"
 
 
 def test_diverged_scores_are_never_numbers_in_a_median_or_a_ranking():
@@ -231,20 +235,44 @@ def test_diverged_scores_are_never_numbers_in_a_median_or_a_ranking():
     ]  # fmt: skip
     med = cond.medians(pd.DataFrame(rows)).set_index("estimator")["value"]
     assert med["iv"] == np.inf and med["arx"] == -30.0  # two of three diverged: the median too
-    assert cond.score_text(med["iv"]) == "diverged" and cond.score_text(20.0) == "20.0"
+    assert cond.score_text(med["iv"]) == "off scale" and cond.score_text(20.0) == "20.0"
     noise = cond.noise_table(_study(seed__oe__seed=np.inf), EST, "seed")
     crit = {"arx": "equation error", "oe": "output error", "lstm": "output error"}
     seed = next(s for s in findings.noise_degradation(noise, EST, crit) if "seed protocol" in s)
-    assert "the worst LSTM (-19.0 dB); diverged (not ranked): OE" in seed
+    assert "the worst LSTM (-19.0 dB); off scale (not ranked): OE" in seed
+    # the output-error criterion keeps its off-scale member: OE (+inf) with the LSTM: +inf
+    assert "output error off scale (off scale)" in seed
     assert "-inf" not in seed and " inf" not in seed
 
 
 def test_a_best_model_worse_than_the_identity_says_so():
     med = _study(seed__lstm__components=-8.0)  # the identity scores -9.0 everywhere
     best = cond.best_table(med, EST, TESTS, baseline="identity")
-    assert set(best["components"]) >= {"LSTM -8.0 (worse than ŷ = u)"}
+    assert set(best["components"]) >= {"LSTM -8.0 (no better than ŷ = u)"}
     seed = next(s for s in findings.best_per_condition(best, TESTS) if "seed protocol" in s)
-    assert "`components`: LSTM -8.0 dB (worse than ŷ = u)" in seed
+    assert "`components`: LSTM -8.0 dB (no better than ŷ = u)" in seed
+    # a tie within the printed precision is no better either; a clear win is unmarked
+    tie = cond.best_table(_study(seed__lstm__components=-9.05), EST, TESTS, baseline="identity")
+    assert set(tie["components"]) >= {"LSTM -9.1 (no better than ŷ = u)"}
+    win = cond.best_table(_study(seed__lstm__components=-9.2), EST, TESTS, baseline="identity")
+    assert set(win["components"]) >= {"LSTM -9.2"}
+
+
+def test_the_same_model_is_best_only_when_the_exact_ties_are_the_same():
+    """An exact tie names its members: another tie set elsewhere is another winner."""
+    med = _study(
+        seed__arx__seed=-100.0, seed__arx__components=-300.0, seed__arx__designed=-300.0,
+        seed__oe__seed=-300.0, seed__oe__components=-300.0,
+    )  # fmt: skip
+    best = cond.best_table(med, EST, TESTS)
+    seed = next(s for s in findings.best_per_condition(best, TESTS) if "seed protocol" in s)
+    assert seed.endswith(
+        "best on `seed`: exact: OE; elsewhere `components`: exact: ARX, OE, `designed`: exact: ARX."
+    )
+    same = cond.best_table(_study(seed__oe__seed=-300.0, seed__oe__components=-300.0,
+                                  seed__oe__designed=-300.0), EST, TESTS)  # fmt: skip
+    seed = next(s for s in findings.best_per_condition(same, TESTS) if "seed protocol" in s)
+    assert seed.endswith("exact: OE, and the same model is best on every other test condition.")
 
 
 def test_frequency_sentence_follows_the_path_errors():
@@ -253,8 +281,12 @@ def test_frequency_sentence_follows_the_path_errors():
         entries = [("ideal", "seed", "none", e, err + i, "") for i, e in enumerate(["arx", "oe"])]
         return cond.frequency_error_table(entries, ["acc1", "acc2"], ["ref1", "ref2"])
 
-    bad = findings.frequency_paths(table(35.0), ["arx", "oe"])
-    assert "no model has all 4 paths within -10 dB" in bad[0] and "35.0 dB" in bad[0]
+    bad = findings.frequency_paths(table(15.0), ["arx", "oe"])
+    assert "no model has all 4 paths within -10 dB" in bad[0] and "15.0 dB" in bad[0]
+    far = findings.frequency_paths(table(35.0), ["arx", "oe"])  # ten times the path and more
+    assert "the best cross-path error of any model is off scale" in far[0]
+    exact = findings.frequency_paths(table(-300.0), ["arx", "oe"])
+    assert "best cross-path error exact." in exact[0]
     good = findings.frequency_paths(table(-30.0), ["arx", "oe"])
     assert "2 of 2 models have all 4 paths within -10 dB" in good[0]
     assert "best cross-path error -30.0 dB" in good[0]
@@ -326,3 +358,11 @@ def test_the_budget_table_states_each_grid_and_flags_a_choice_at_its_top():
     orders = effort.orders_table(runs, ["oe", "arx"])
     assert orders["oe"].tolist() == ["nb=6 nf=6 (top)", "nb=4 nf=4"]
     assert orders["arx"].tolist() == ["na=11 nb=11", "—"]
+
+
+def test_the_one_step_gap_counts_the_pairs_it_leaves_out():
+    sim = _study(seed__arx__seed=np.inf)
+    one = sim.assign(value=sim["value"] - 12.5)
+    text = findings.one_step_gap(sim, one, ["arx"], "seed")[0]
+    # seed protocol, the seed test, ARX: 2 noise levels x 2 targets
+    assert "(4 pairs with an off-scale score left out)" in text

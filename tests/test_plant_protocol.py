@@ -12,6 +12,7 @@ from plants import DualTable, NonlinearDualTable, SpecimenParameters, coupled_pa
 from sysid import IOData, experiments, lti, registry
 from sysid.plant import Plant
 from sysid.report import compute_report
+from sysid.report.conditions import EXACT_DB
 from sysid.study import load_config, run_study
 
 
@@ -171,7 +172,7 @@ def test_a_users_plant_runs_in_a_study_and_its_report(tmp_path, monkeypatch):
     arx = freq[(freq["estimator"] == "arx") & (freq["plant"] == "resonators")]
     assert (arx.filter(like="G").to_numpy() < -100).all()  # every path of the true plant
     truth = freq[(freq["estimator"] == "true model") & (freq["plant"] == "resonators")]
-    assert len(truth) == 1 and (truth.filter(like="G").to_numpy() == -np.inf).all()
+    assert len(truth) == 1 and (truth.filter(like="G").to_numpy() == EXACT_DB).all()  # exact
     # through the whole pipeline, the identified frequency response is the true one
     from sysid import artifacts as art
     from sysid.study import ResultsStore

@@ -195,6 +195,10 @@ def test_a_study_rerun_after_a_config_edit_is_reported_from_its_current_runs(
     table = pd.read_csv(out / "mini_table.csv")
     assert set(table["estimator"]) >= {"arx", "identity"}
     assert "| linear | seed | none | na=3 nb=2 nk=1 |" in (out / "mini.md").read_text()
+    # a configuration whose runs are not all in the store is not reported half
+    grown = mini_study(extra='[estimators.arx4]\ntype = "arx"\nna = 4\nnb = 4\n')
+    assert main(["report", str(store), "--out", str(tmp_path / "o2"), "--config", str(grown)]) == 2
+    assert "holds 3 of the 4 runs asked for" in capsys.readouterr().err
 
 
 @pytest.mark.slow

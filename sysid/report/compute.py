@@ -106,7 +106,13 @@ def compute_report(
     db = store if isinstance(store, ResultsStore) else ResultsStore(store, create=False)
     try:
         study = _pick_study(db, study)
-        stored = [r for r in db.runs(study) if keep is None or r.config_hash in keep]
+        every = db.runs(study)
+        stored = [r for r in every if keep is None or r.config_hash in keep]
+        if keep is not None and len(stored) < len(keep):
+            raise ValueError(
+                f"{db.path} holds {len(stored)} of the {len(keep)} runs asked for of study "
+                f"{study!r}: run the study (`sysid study run`) before reporting it"
+            )
         ok = [r for r in stored if not r.failed]
         if not ok:
             raise ValueError(f"{db.path} holds no runs of study {study!r} to report")

@@ -26,11 +26,13 @@ import numpy as np
 import pandas as pd
 
 __all__ = [
+    "BASELINE_MARGIN_DB",
     "CONDITION",
     "DIVERGED_DB",
     "EXACT_DB",
     "FLAGS",
     "FLAG_WORDS",
+    "OFF_SCALE",
     "best_table",
     "bounded",
     "flags_of",
@@ -70,21 +72,27 @@ FLAG_WORDS = {
 }
 #: A model loses "off its training input relation" when it is this much worse there (dB).
 LOSS_DB = 6.0
-#: Errors at or below this (dB relative) are round-off: "exact", and tied with each other. Double
-#: precision leaves -300 dB; a simulation over thousands of steps of a lightly damped model, on
-#: another BLAS kernel, moves such errors by tens of dB (-197 and -205 dB for one model seen).
-EXACT_DB = -150.0
-#: Errors above this (dB relative: the error ten times the signal) are a diverged model's:
-#: "diverged", ranked after every finite one and never a number in a median.
+#: Errors at or below this (dB relative: an error a millionth of the signal) are numerical, not
+#: identification: "exact", and tied with each other. The same fit on another BLAS kernel moved
+#: such errors by tens of dB (-197 and -205 dB for one model), and two models 0.01 dB apart at
+#: -136 dB are a round-off ranking.
+EXACT_DB = -120.0
+#: Errors above this (dB relative: the error ten times the signal, from an unstable model or a
+#: wrong transfer path) are "off scale": ranked after every finite one, never a number in a median.
 DIVERGED_DB = 20.0
+#: How the page names a score above :data:`DIVERGED_DB`.
+OFF_SCALE = "off scale"
+#: A best model is "no better than ŷ = u" unless it beats the identity by more than this (dB: the
+#: printed precision).
+BASELINE_MARGIN_DB = 0.1
 
 
 def bounded(values: Any) -> np.ndarray:
-    """Scores (dB relative) on the report's scale: at most :data:`EXACT_DB`, or +inf if diverged.
+    """Scores (dB relative) on the report's scale: at most :data:`EXACT_DB`, or +inf if off scale.
 
     Round-off-level errors become :data:`EXACT_DB` (so they tie, whatever the
     machine); errors above :data:`DIVERGED_DB` (and +inf) become +inf, which a
-    median ranks as the worst and the page prints as "diverged". NaN stays NaN.
+    median ranks as the worst and the page prints as :data:`OFF_SCALE`. NaN stays NaN.
     """
     v = np.array(values, dtype=np.float64)
     with np.errstate(invalid="ignore"):
@@ -93,14 +101,14 @@ def bounded(values: Any) -> np.ndarray:
 
 
 def score_text(value: Any) -> str:
-    """How the page prints a bounded score: ``exact``, ``diverged``, ``NaN`` or ``-31.6``."""
+    """How the page prints a bounded score: ``exact``, ``off scale``, ``NaN`` or ``-31.6``."""
     v = float(value)
     if np.isnan(v):
         return "NaN"
     if v <= EXACT_DB:
         return "exact"
     if v > DIVERGED_DB:
-        return "diverged"
+        return OFF_SCALE
     return f"{v:.1f}"
 
 
@@ -130,7 +138,7 @@ def medians(
     """Median over waves and tables per (training condition, estimator, test, target).
 
     Errors in dB are :func:`bounded` first: round-off ties at :data:`EXACT_DB`,
-    and a diverged score enters the median as +inf (the worst), never as a number.
+    and an off-scale score enters the median as +inf (the worst), never as a number.
     """
     df = results[(results["split"] == "test") & (results["mode"] == mode)]
     df = df[df["metric"] == metric].copy()
@@ -162,8 +170,9 @@ def best_table(
     A cell is ``"OE -31.6"``: the estimator with the lowest median simulation
     error (dB rel, against ``target``) and that error; ``"exact: N4SID, ARX"``
     when several reach the round-off floor (:data:`EXACT_DB`: they tie);
-    ``"—"`` when every model diverged. A best that is worse than ``baseline``
-    (the identity ŷ = u) on that test says so (``worse than ŷ = u``). The
+    ``"—"`` when every model is off scale. A best that does not beat
+    ``baseline`` (the identity ŷ = u) on that test by more than
+    :data:`BASELINE_MARGIN_DB` says so (``no better than ŷ = u``). The
     references are not candidates; the baseline gets a column of its own on
     the first test, for scale.
     """
@@ -194,8 +203,8 @@ def _best_cell(t: pd.DataFrame, g: pd.DataFrame, test: str, baseline: str | None
     cell = f"{str(best['estimator']).upper()} {value:.1f}"
     if baseline is not None:
         b = g[(g["estimator"] == baseline) & (g["test"] == test)]["value"]
-        if len(b) and value >= float(b.iloc[0]):
-            cell += " (worse than ŷ = u)"
+        if len(b) and value > float(b.iloc[0]) - BASELINE_MARGIN_DB:
+            cell += " (no better than ŷ = u)"
     return cell
 
 
@@ -236,7 +245,7 @@ def relation_table(
 
 
 def _loss(values: Sequence[float], home: int | None) -> float:
-    """Worst minus the home value (or minus the best); +inf when the worst diverged."""
+    """Worst minus the home value (or minus the best); +inf when the worst is off scale."""
     v = np.asarray(values, dtype=float)
     if len(v) < 2 or np.isnan(v).all():
         return np.nan
@@ -345,8 +354,9 @@ def frequency_error_table(
         row: dict[str, Any] = {
             "plant": plant, "protocol": protocol, "noise": noise, "estimator": est,
         }  # fmt: skip
+        scaled = bounded(err)  # the report's scale: exact at the floor, +inf off scale
         for name, i, j in path_columns(outputs, inputs):
-            row[name] = float(err[i, j])
+            row[name] = float(scaled[i, j])
         row["flags"] = flags
         rows.append(row)
     return pd.DataFrame(rows)

@@ -21,7 +21,14 @@ from collections.abc import Mapping, Sequence
 import numpy as np
 import pandas as pd
 
-from sysid.report.conditions import EXACT_DB, LOSS_DB, path_indices, score_text
+from sysid.report.conditions import (
+    DIVERGED_DB,
+    EXACT_DB,
+    LOSS_DB,
+    OFF_SCALE,
+    path_indices,
+    score_text,
+)
 
 __all__ = [
     "LOSS_DB",
@@ -75,17 +82,17 @@ def relation_loss(rel: pd.DataFrame, estimators: Sequence[str]) -> list[str]:
         loss = g.set_index("estimator")["loss dB"].astype(float).dropna()
         if loss.empty:
             continue
-        big = loss[loss > LOSS_DB]  # a diverged model (+inf) loses more than any bound
+        big = loss[loss > LOSS_DB]  # an off-scale model (+inf) loses more than any bound
         lead = f"**{plant} plant, {protocol} protocol:**"
         if len(big) == len(loss):
             finite = loss[np.isfinite(loss)]
-            diverged = [_up(str(e)) for e, v in loss.items() if v == np.inf]
+            off = [_up(str(e)) for e, v in loss.items() if v == np.inf]
             extent = (
                 f"from {finite.min():.1f} to {finite.max():.1f} dB" if len(finite) else ""
-            ) + ("; " if len(finite) and diverged else "") + (
-                f"{len(diverged)} diverge there: {_fmt_list(diverged)}" if diverged else ""
+            ) + ("; " if len(finite) and off else "") + (
+                f"{len(off)} off scale there: {_fmt_list(off)}" if off else ""
             )  # fmt: skip
-            worst = "" if diverged else f"; worst {_up(str(loss.idxmax()))}"
+            worst = "" if off else f"; worst {_up(str(loss.idxmax()))}"
             out.append(
                 f"{lead} every model loses more than {LOSS_DB:g} dB in simulation off the input "
                 f"relation it was trained on ({extent}{worst})."
@@ -128,28 +135,29 @@ def relation_cause(
                 continue
             if med[a] > LOSS_DB and med[b] <= SMALL_LOSS_DB:
                 lost = (
-                    "more than half of the models diverge off their training relation"
+                    f"more than half of the models go off scale (above {DIVERGED_DB:+g} dB) off "
+                    "their training relation"
                     if med[a] == np.inf
                     else f"models lose a median {med[a]:.1f} dB off their training relation"
                 )
                 out.append(
                     f"On the {plant} plant the loss comes from the relation of the inputs, not "
                     f"from the wave: trained on the same wave ({wave_a}), {lost} when one input "
-                    f"is a copy of another, delayed or not (`{a}`, flagged unidentifiable), and "
-                    f"they lose a median {med[b]:.1f} dB when the inputs are independent (`{b}`)."
+                    f"is a copy of the other (`{a}`, flagged unidentifiable), and they lose a "
+                    f"median {med[b]:.1f} dB when the inputs are independent (`{b}`)."
                 )
     return out
 
 
 def _loss_text(v: float) -> str:
-    """A loss off the relation in a sentence: ``12.3 dB``, or ``diverged`` when unbounded."""
-    return "diverged" if v == np.inf else f"{v:.1f} dB"
+    """A loss off the relation in a sentence: ``12.3 dB``, or ``off scale`` when unbounded."""
+    return OFF_SCALE if v == np.inf else f"{v:.1f} dB"
 
 
 def _score(v: float) -> str:
-    """A median score in a sentence: ``-31.6 dB``, ``exact`` or ``diverged``."""
+    """A median score in a sentence: ``-31.6 dB``, ``exact`` or ``off scale``."""
     text = score_text(v)
-    return f"{text} dB" if text not in ("exact", "diverged", "NaN") else text
+    return f"{text} dB" if text not in ("exact", OFF_SCALE, "NaN") else text
 
 
 def _with_unit(cell: str) -> str:
@@ -158,6 +166,11 @@ def _with_unit(cell: str) -> str:
         return cell
     name, value, *rest = cell.split(" ", 2)
     return f"{name} {value} dB" + (f" {rest[0]}" if rest else "")
+
+
+def _winner(cell: str) -> str:
+    """Who a best-table cell names: ``OE``, or the whole tie ``exact: ARX, OE``."""
+    return cell if cell.startswith("exact") else cell.split()[0]
 
 
 def best_per_condition(best: pd.DataFrame, tests: Sequence[str], noise: str = "none") -> list[str]:
@@ -169,7 +182,7 @@ def best_per_condition(best: pd.DataFrame, tests: Sequence[str], noise: str = "n
         if not cells:
             continue
         first = cells[0]
-        rest = [c for c in cells[1:] if c[1].split()[0] != first[1].split()[0]]
+        rest = [c for c in cells[1:] if _winner(c[1]) != _winner(first[1])]
         text = (
             f"**{r['plant']} plant, {r['protocol']} protocol:** best on `{first[0]}`: "
             f"{_with_unit(first[1])}"
@@ -209,13 +222,13 @@ def noise_degradation(
             f"is {_up(str(at.idxmin()))} ({best}) and the worst "
             f"{_up(str(at.idxmax()))} ({at.max():.1f} dB)"
         )
-        diverged = [_up(str(e)) for e, v in g[worst].items() if v == np.inf]
-        if diverged:
-            text += f"; diverged (not ranked): {_fmt_list(diverged)}"
+        off = [_up(str(e)) for e, v in g[worst].items() if v == np.inf]
+        if off:
+            text += f"; off scale (not ranked): {_fmt_list(off)}"
+        # per criterion, every member counts: an off-scale one (+inf) as the worst
         crit = g.index.map(lambda e: criteria.get(e, "unknown"))
-        by_noisy = at.groupby(crit[g.index.get_indexer(at.index)]).median()
-        clean = g["none"].replace([np.inf, -np.inf], np.nan)
-        by_clean = clean.groupby(crit).median()
+        by_noisy = g[worst].groupby(crit).median().dropna()
+        by_clean = g["none"].groupby(crit).median()
         if len(by_noisy) >= 2:
             text += "; median per fit criterion at " + level + " (without noise): " + _fmt_list(
                 [f"{c} {_score(v)} ({_score(by_clean.get(c, np.nan)).removesuffix(' dB')})"
@@ -282,19 +295,19 @@ def one_step_gap(
     keys = ["plant", "protocol", "noise", "estimator", "test", "target"]
     a = med_sim[med_sim["estimator"].isin(list(one_step)) & (med_sim["test"] == test)]
     b = med_one.set_index(keys)["value"]
-    gap = (
-        (a.set_index(keys)["value"] - b.reindex(a.set_index(keys).index))
-        .replace([np.inf, -np.inf], np.nan)
-        .dropna()
-    )
+    sim = a.set_index(keys)["value"]
+    one = b.reindex(sim.index)
+    gap = (sim - one).replace([np.inf, -np.inf], np.nan).dropna()
+    unbounded = int((np.isinf(sim) | np.isinf(one)).sum())
     by_target = {t: float(v.median()) for t, v in gap.groupby(level="target") if len(v)}
     if not by_target:
         return []
     parts = [f"{v:.1f} dB against the {t} outputs" for t, v in sorted(by_target.items())]
+    left = f" ({unbounded} pairs with an off-scale score left out)" if unbounded else ""
     return [
         "One-step prediction, which feeds the measured past outputs back, scores better than "
         f"free-run simulation by a median of {' and '.join(parts)}, for the models that feed "
-        "outputs back: every number says which it is."
+        f"outputs back{left}: every number says which it is."
     ]
 
 
@@ -325,11 +338,11 @@ def frequency_paths(freq: pd.DataFrame, estimators: Sequence[str]) -> list[str]:
         if good:
             out.append(
                 f"{lead} {len(good)} of {len(g)} models have {every} within {PATH_DB:g} dB of "
-                f"the plant's ({_fmt_list([_up(e) for e in good])}); best {kind} {best:.1f} dB."
+                f"the plant's ({_fmt_list([_up(e) for e in good])}); best {kind} {_score(best)}."
             )
         else:
             out.append(
                 f"{lead} no model has {every} within {PATH_DB:g} dB of the plant's; the best "
-                f"{kind} of any model is {best:.1f} dB (0 dB: as large as the path itself)."
+                f"{kind} of any model is {_score(best)} (0 dB: as large as the path itself)."
             )
     return out

@@ -29,18 +29,29 @@ from sysid.waves.paper import wave_label
 __all__ = ["numbers", "page", "protocol_label", "test_label"]
 
 
+def _difference_text(v: float) -> str:
+    """A difference of scores (dB): ``NaN``, ``off scale`` (+inf: one of them was) or ``5.1``."""
+    if pd.isna(v):
+        return "NaN"
+    return cond.OFF_SCALE if v == float("inf") else f"{v:.1f}"
+
+
 def numbers(df: pd.DataFrame, scores: Sequence[str] = ()) -> str:
     """A table with its numbers (dB) to one decimal (inf, -inf and NaN written as such).
 
     The columns ``scores`` hold errors on the report's scale
-    (:func:`~sysid.report.conditions.score_text`: ``exact``, ``diverged``).
+    (:func:`~sysid.report.conditions.score_text`: ``exact``, ``off scale``).
     """
     shown = df.copy()
     for c in shown.columns:
         if c in scores:
             shown[c] = shown[c].map(cond.score_text)
-        elif shown[c].dtype.kind == "f":
-            shown[c] = shown[c].map(lambda v: "NaN" if pd.isna(v) else f"{v:.1f}")
+        elif shown[c].dtype.kind == "f":  # a difference of scores: +inf when one is off scale
+            shown[c] = shown[c].map(
+                lambda v: (
+                    "NaN" if pd.isna(v) else cond.OFF_SCALE if v == float("inf") else f"{v:.1f}"
+                )
+            )
     return markdown.table(shown, index=False)
 
 
@@ -116,9 +127,13 @@ def _setup(report: StudyReport, sections: Sequence[Section]) -> list[str]:
     if report.training is not None:
         lines += [
             "",
-            "Training of each network, per training condition: its Adam steps and what the last "
-            "doubling of its budget gained (the estimator's measure of what another doubling "
-            "would gain) and whether that is converged by the estimator's own rule:",
+            "Training of each network, per training condition: its Adam steps, what the last "
+            "doubling of its budget gained (the loss from half its epochs to the end, dB), and "
+            "whether the estimator's own rule calls that converged (the LSTM's: a gain of at most "
+            "1 dB, after a fall of at least 3 dB from the first epoch). The rule reads the curve "
+            "of one schedule: under a learning rate annealed over the budget (the LSTM's default "
+            "cosine) the curve flattens at its end because the rate does, so a *no* is reliable "
+            "and a *yes* is not a guarantee that a longer training would not gain more:",
             "",
             markdown.table(report.training, index=False),
         ]
@@ -133,12 +148,14 @@ def _reading() -> list[str]:
         "otherwise a number is the median over the waves and the outputs of the **free-run "
         "simulation** RMSE in dB relative to the signal, 20·log10(rms(e)/rms(y)), against the "
         "**clean** (noise-free) outputs, after the initial window. One-step prediction is "
-        "reported only where named. An error at or below "
-        f"{cond.EXACT_DB:g} dB is round-off: **exact** (such models tie with each other, on any "
-        f"machine); one above {cond.DIVERGED_DB:+g} dB (the error ten times the signal) is "
-        "**diverged**: it counts as the worst in a median and is never ranked as a number. A best "
-        "model that is no better than the identity ŷ = u on its test says so. Flags next to the "
-        f"numbers: the fit warned of {flags}.",
+        "reported only where named. Every score is read on one scale, each wave and output "
+        f"before its median: an error at or below {cond.EXACT_DB:g} dB (a millionth of the "
+        "signal) is numerical, not identification: **exact** (such models tie with each other, on "
+        f"any machine); one above {cond.DIVERGED_DB:+g} dB (the error ten times the signal: an "
+        "unstable model, flag U, or a wrong transfer path) is **off scale**: it counts as the "
+        "worst in a median and is never ranked as a number. A best model that does not beat the "
+        f"identity ŷ = u on its test by more than {cond.BASELINE_MARGIN_DB:g} dB says so. Flags "
+        f"next to the numbers: the fit warned of {flags}.",
         "",
     ]
 
@@ -217,7 +234,10 @@ def _condition_tables(report: StudyReport) -> list[str]:
             f"0 dB: an error as large as the path itself. {_quiet(report, 'training')} Every noise "
             f"level is in [`{name}_frequency_errors.csv`]({name}_frequency_errors.csv).",
             "",
-            numbers(t.frequency[t.frequency["noise"] == level].drop(columns="noise")),
+            numbers(
+                t.frequency[t.frequency["noise"] == level].drop(columns="noise"),
+                scores=[c for c in t.frequency.columns if cond.path_indices(c) is not None],
+            ),
             "",
         ]
     return lines
