@@ -65,8 +65,8 @@ def test_relation_loss_sentence_follows_the_losses():
     assert "ARX 100.0 dB" in seed and "LSTM" not in seed
 
 
-def test_a_model_that_diverges_off_its_relation_loses_and_is_named():
-    """A diverged score (+inf) is a loss beyond any bound: never dropped from the count."""
+def test_a_model_off_scale_off_its_relation_loses_and_is_named():
+    """An off-scale score (+inf) is a loss beyond any bound: never dropped from the count."""
     rel = cond.relation_table(_study(seed__oe__components=np.inf), EST, TESTS)
     seed = next(s for s in findings.relation_loss(rel, EST) if "seed protocol" in s)
     assert "every model loses more than 6 dB" in seed
@@ -224,8 +224,8 @@ def test_round_off_errors_are_exact_and_tie_whatever_their_value():
     assert cond.score_text(-120.0) == "exact" and cond.score_text(-119.9) == "-119.9"
 
 
-def test_diverged_scores_are_never_numbers_in_a_median_or_a_ranking():
-    """A 1933 dB score is "diverged": +inf in the median (the worst), named, not ranked."""
+def test_off_scale_scores_are_never_numbers_in_a_median_or_a_ranking():
+    """A 1933 dB score is "off scale": +inf in the median (the worst), named, not ranked."""
     rows = [
         {"plant": "ideal", "protocol": "seed", "snr_db": np.nan, "estimator": e, "test": "seed",
          "target": "clean", "split": "test", "mode": "simulation", "metric": "rmse_db",
@@ -234,7 +234,7 @@ def test_diverged_scores_are_never_numbers_in_a_median_or_a_ranking():
         for w, v in zip("abc", values, strict=True)
     ]  # fmt: skip
     med = cond.medians(pd.DataFrame(rows)).set_index("estimator")["value"]
-    assert med["iv"] == np.inf and med["arx"] == -30.0  # two of three diverged: the median too
+    assert med["iv"] == np.inf and med["arx"] == -30.0  # two of three off scale: the median too
     assert cond.score_text(med["iv"]) == "off scale" and cond.score_text(20.0) == "20.0"
     noise = cond.noise_table(_study(seed__oe__seed=np.inf), EST, "seed")
     crit = {"arx": "equation error", "oe": "output error", "lstm": "output error"}
@@ -245,7 +245,7 @@ def test_diverged_scores_are_never_numbers_in_a_median_or_a_ranking():
     assert "-inf" not in seed and " inf" not in seed
 
 
-def test_a_best_model_worse_than_the_identity_says_so():
+def test_a_best_model_no_better_than_the_identity_says_so():
     med = _study(seed__lstm__components=-8.0)  # the identity scores -9.0 everywhere
     best = cond.best_table(med, EST, TESTS, baseline="identity")
     assert set(best["components"]) >= {"LSTM -8.0 (no better than ŷ = u)"}

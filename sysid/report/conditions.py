@@ -28,11 +28,11 @@ import pandas as pd
 __all__ = [
     "BASELINE_MARGIN_DB",
     "CONDITION",
-    "DIVERGED_DB",
     "EXACT_DB",
     "FLAGS",
     "FLAG_WORDS",
     "OFF_SCALE",
+    "OFF_SCALE_DB",
     "best_table",
     "bounded",
     "flags_of",
@@ -79,8 +79,8 @@ LOSS_DB = 6.0
 EXACT_DB = -120.0
 #: Errors above this (dB relative: the error ten times the signal, from an unstable model or a
 #: wrong transfer path) are "off scale": ranked after every finite one, never a number in a median.
-DIVERGED_DB = 20.0
-#: How the page names a score above :data:`DIVERGED_DB`.
+OFF_SCALE_DB = 20.0
+#: How the page names a score above :data:`OFF_SCALE_DB`.
 OFF_SCALE = "off scale"
 #: A best model is "no better than ŷ = u" unless it beats the identity by more than this (dB: the
 #: printed precision).
@@ -91,13 +91,13 @@ def bounded(values: Any) -> np.ndarray:
     """Scores (dB relative) on the report's scale: at most :data:`EXACT_DB`, or +inf if off scale.
 
     Round-off-level errors become :data:`EXACT_DB` (so they tie, whatever the
-    machine); errors above :data:`DIVERGED_DB` (and +inf) become +inf, which a
+    machine); errors above :data:`OFF_SCALE_DB` (and +inf) become +inf, which a
     median ranks as the worst and the page prints as :data:`OFF_SCALE`. NaN stays NaN.
     """
     v = np.array(values, dtype=np.float64)
     with np.errstate(invalid="ignore"):
         v = np.where(v <= EXACT_DB, EXACT_DB, v)
-        return np.where(v > DIVERGED_DB, np.inf, v)
+        return np.where(v > OFF_SCALE_DB, np.inf, v)
 
 
 def score_text(value: Any) -> str:
@@ -107,7 +107,7 @@ def score_text(value: Any) -> str:
         return "NaN"
     if v <= EXACT_DB:
         return "exact"
-    if v > DIVERGED_DB:
+    if v > OFF_SCALE_DB:
         return OFF_SCALE
     return f"{v:.1f}"
 

@@ -22,10 +22,10 @@ import numpy as np
 import pandas as pd
 
 from sysid.report.conditions import (
-    DIVERGED_DB,
     EXACT_DB,
     LOSS_DB,
     OFF_SCALE,
+    OFF_SCALE_DB,
     path_indices,
     score_text,
 )
@@ -135,7 +135,7 @@ def relation_cause(
                 continue
             if med[a] > LOSS_DB and med[b] <= SMALL_LOSS_DB:
                 lost = (
-                    f"more than half of the models go off scale (above {DIVERGED_DB:+g} dB) off "
+                    f"more than half of the models go off scale (above {OFF_SCALE_DB:+g} dB) off "
                     "their training relation"
                     if med[a] == np.inf
                     else f"models lose a median {med[a]:.1f} dB off their training relation"

@@ -151,7 +151,7 @@ def _reading() -> list[str]:
         "reported only where named. Every score is read on one scale, each wave and output "
         f"before its median: an error at or below {cond.EXACT_DB:g} dB (a millionth of the "
         "signal) is numerical, not identification: **exact** (such models tie with each other, on "
-        f"any machine); one above {cond.DIVERGED_DB:+g} dB (the error ten times the signal: an "
+        f"any machine); one above {cond.OFF_SCALE_DB:+g} dB (the error ten times the signal: an "
         "unstable model, flag U, or a wrong transfer path) is **off scale**: it counts as the "
         "worst in a median and is never ranked as a number. A best model that does not beat the "
         f"identity ŷ = u on its test by more than {cond.BASELINE_MARGIN_DB:g} dB says so. Flags "
