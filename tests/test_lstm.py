@@ -71,6 +71,7 @@ def test_global_torch_state_is_left_alone():
     assert torch.get_num_threads() == threads
 
 
+@pytest.mark.slow
 def test_check_estimator_passes():
     check_estimator(LSTM(**QUICK))
     check_estimator(LSTM(**{**QUICK, "autoregressive": True}))
@@ -84,6 +85,7 @@ def test_scalers_come_from_the_training_data_only(datasets):
     np.testing.assert_allclose(est.output_scaler_.scale_, train.y.std(axis=0))
 
 
+@pytest.mark.slow
 def test_autoregressive_one_step_beats_its_simulation(datasets):
     train, test = datasets["elcentro"]
     est = LSTM(epochs=30, stride=10, autoregressive=True, verbose=False).fit(train)

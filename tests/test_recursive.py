@@ -303,6 +303,7 @@ def test_rls_and_kalman_run_the_same_compiled_recursion(noisy_data):
     assert recursive.recursive_update.targetoptions.get("fastmath") in (None, False, set())
 
 
+@pytest.mark.slow
 def test_recursion_is_bit_identical_across_processes(noisy_data, tmp_path):
     """No reassociated sums: the same data give the same bits in a fresh process."""
     import hashlib

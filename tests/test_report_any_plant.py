@@ -176,6 +176,7 @@ def test_a_study_with_only_noisy_levels_is_reported_at_its_lowest_noise(tmp_path
     assert caption.endswith("RMSE dB abs = 20 log10(rms(e)), y in m/s^2.")
 
 
+@pytest.mark.slow
 def test_a_study_rerun_after_a_config_edit_is_reported_from_its_current_runs(
     tmp_path, mini_study, capsys
 ):
