@@ -40,12 +40,17 @@ def _run(out: Path, store: Path, parts: str | None = None) -> float:
 
 
 def main() -> None:
+    from sysid.study import expand, load_config
+
+    cfg = load_config(common.ROOT / "configs" / "paper.toml")
+    specs = expand(cfg)
+    conditions = len({(s.plant.name, s.protocol.name, s.snr_db) for s in specs})
+    n_estimators = len(cfg.estimators)
     with tempfile.TemporaryDirectory() as tmp:
         out, store = Path(tmp) / "reports", Path(tmp) / "paper.sqlite"
         fresh = _run(out, store)
         rerun = _run(out, store)
         paper_only = _run(out, store, "paper")
-    ok = fresh <= 300 and rerun <= 10
     goal = " (goal met)" if fresh <= 180 else ""
     rows = "\n".join(
         [
@@ -60,23 +65,20 @@ def main() -> None:
 Script: `bench/bench_reproduce.py`. Machine: {common.machine()}.
 
 `sysid reproduce` (what `make reproduce` runs) in a fresh process each time:
-the paper study of `configs/paper.toml` — 231 runs: 21 training conditions
-(the idealised, realistic and nonlinear tables × the seed's protocol and a
-designed input at three noise levels, and the noise-free components
-protocol), each with nine estimators (orders chosen on the training data) and
-two references, scored on five test conditions, in 2 worker processes — its
-report, and the synthetic, plant and damage-tracking reports.
+the paper study of `configs/paper.toml` — {len(specs)} runs: {conditions} training conditions
+(the idealised, realistic and nonlinear tables × the travelling-wave protocol and a designed
+input at three noise levels, and the noise-free components protocol), each with
+{n_estimators} estimators (orders chosen on the training data) and its references, scored on
+{len(cfg.tests)} test conditions, in 2 worker processes — its report, and the synthetic, plant
+and damage-tracking reports.
 
 | what | wall time | target |
 |---|---|---|
 {rows}
 
-The fresh run is dominated by the 21 LSTM trainings (about 10 s each, two at
-a time) and the order searches of the prediction-error models; the rerun
-finds every run in the store and rewrites no part whose inputs (the study's
-runs, the code) are unchanged (`sysid reproduce --force` rewrites them: then
-the paper part takes 9-13 s and the three scenario reports about 7 s more).
-Both targets: {"met" if ok else "NOT MET"}.
+The rerun finds every run in the store and rewrites no part whose inputs (the study's runs, the
+code) are unchanged. The fresh run's target: {"met" if fresh <= 300 else "NOT MET"}; the rerun's:
+{"met" if rerun <= 10 else "NOT MET"}.
 """
     print(body)
     path = common.write_section("reproduce", "The main job: make reproduce", body)
