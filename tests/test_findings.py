@@ -366,3 +366,20 @@ def test_the_one_step_gap_counts_the_pairs_it_leaves_out():
     text = findings.one_step_gap(sim, one, ["arx"], "seed")[0]
     # seed protocol, the seed test, ARX: 2 noise levels x 2 targets
     assert "(4 pairs with an off-scale score left out)" in text
+
+
+def test_a_choice_at_the_top_of_a_grid_is_said_with_its_count():
+    budget = pd.DataFrame(
+        [
+            {"estimator": "oe", "orders searched": "nb, nf in {2, 4, 6}", "at the top": "3 of 7"},
+            {"estimator": "arx", "orders searched": "na, nb in 1..12", "at the top": "0 of 7"},
+            {"estimator": "lstm", "orders searched": "none (as configured)", "at the top": "—"},
+        ]
+    )
+    text = findings.grid_tops(budget)
+    assert text == [
+        "1 of 3 estimators chose an order at the top of their search grid in some training "
+        "conditions — OE in 3 of 7 (nb, nf in {2, 4, 6}): there the grid may stop short of the "
+        "order the data need, and a larger grid may do better (see *Orders chosen*)."
+    ]
+    assert findings.grid_tops(budget.assign(**{"at the top": "0 of 7"})) == []

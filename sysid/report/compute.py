@@ -241,6 +241,8 @@ def _statements(
     if roles.identity:
         out += findings.identity_baseline(med, roles.identity, corr, primary)
     out += findings.one_step_gap(med, med_one, roles.one_step, primary)
+    if tables.budget is not None:
+        out += findings.grid_tops(tables.budget)
     return out
 
 

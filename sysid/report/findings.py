@@ -36,6 +36,7 @@ __all__ = [
     "best_per_condition",
     "classical_vs_nonlinear",
     "frequency_paths",
+    "grid_tops",
     "identity_baseline",
     "noise_degradation",
     "one_step_gap",
@@ -346,3 +347,25 @@ def frequency_paths(freq: pd.DataFrame, estimators: Sequence[str]) -> list[str]:
                 f"{kind} of any model is {_score(best)} (0 dB: as large as the path itself)."
             )
     return out
+
+
+def grid_tops(budget: pd.DataFrame) -> list[str]:
+    """Which estimators chose an order at the top of their search grid, and how often.
+
+    From the budget table (:func:`~sysid.report.effort.budget_table`): a
+    choice at the top says the grid may stop short of the order the data
+    need, so the comparison may not give that estimator its best.
+    """
+    tops = []
+    for _, r in budget.iterrows():
+        count, _, total = str(r["at the top"]).partition(" of ")
+        if count.isdigit() and int(count) > 0:
+            tops.append((str(r["estimator"]), int(count), total, str(r["orders searched"])))
+    if not tops:
+        return []
+    named = _fmt_list([f"{_up(e)} in {c} of {n} ({grid})" for e, c, n, grid in tops])
+    return [
+        f"{len(tops)} of {len(budget)} estimators chose an order at the top of their search grid "
+        f"in some training conditions — {named}: there the grid may stop short of the order the "
+        "data need, and a larger grid may do better (see *Orders chosen*)."
+    ]
