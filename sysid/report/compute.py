@@ -181,9 +181,16 @@ class _Roles:
 
 
 def _tables(
-    read: ArtifactReader, results: pd.DataFrame, runs: pd.DataFrame, roles: _Roles
+    read: ArtifactReader,
+    results: pd.DataFrame,
+    runs: pd.DataFrame,
+    roles: _Roles,
+    steps: dict[str, list[int]],
 ) -> tuple[ReportTables, dict[str, tuple[np.ndarray, np.ndarray, str]]]:
-    """The tables over conditions, and each plant's true frequency response."""
+    """The tables over conditions, and each plant's true frequency response.
+
+    ``steps``: the optimizer steps of every fit of each estimator that trains by epochs.
+    """
     tests = [t.name for t in runs["run"].iloc[0].spec.tests]
     med = cond.medians(results)
     flags = {
@@ -208,7 +215,7 @@ def _tables(
         orders=effort.orders_table(runs, roles.estimators),
         frequency=frequency,
         plants=plants,
-        budget=effort.budget_table(runs, roles.estimators, _optimizer_steps(read, runs, roles)),
+        budget=effort.budget_table(runs, roles.estimators, steps),
     )
     return tables, truths
 
@@ -295,14 +302,14 @@ def _optimizer_steps(
     return steps
 
 
-def _training_budgets(read: ArtifactReader, runs: pd.DataFrame, roles: _Roles) -> tuple[str, ...]:
+def _training_budgets(runs: pd.DataFrame, steps: dict[str, list[int]]) -> tuple[str, ...]:
     """Each trained estimator's optimizer steps per fit and how many fits did not converge.
 
     A fit that did not converge by its estimator's own rule raised a
     ConvergenceWarning (the run's flag C, its text in the warnings list).
     """
     lines = []
-    for e, steps in _optimizer_steps(read, runs, roles).items():
+    for e, fits in steps.items():
         mine = runs[runs["estimator"] == e]
         n = len(mine)
         late = sum(any(w.startswith("ConvergenceWarning") for w in ws) for ws in mine["warnings"])
@@ -313,8 +320,8 @@ def _training_budgets(read: ArtifactReader, runs: pd.DataFrame, roles: _Roles) -
             "the table below says which and by how much)"
         )
         lines.append(
-            f"`{e}` training budget: a median of {int(np.median(steps)):,} optimizer steps per "
-            f"fit ({min(steps):,} to {max(steps):,} over {len(steps)} fits; the seed trained its "
+            f"`{e}` training budget: a median of {int(np.median(fits)):,} optimizer steps per "
+            f"fit ({min(fits):,} to {max(fits):,} over {len(fits)} fits; the seed trained its "
             f"LSTM for {SEED_ITERATIONS:,} iterations); {verdict}."
         )
     return tuple(lines)
@@ -368,7 +375,8 @@ def _compute(
         columns=[k for k in ("excitation", "snr_db", "seed") if k not in varying] + ["target"]
     )
     shown.insert(shown.columns.get_loc("wave") + 1, "wave name", shown["wave"].map(wave_label))
-    tables, truths = _tables(read, results, runs, roles)
+    steps = _optimizer_steps(read, runs, roles)  # read once: the budget table and the set-up
+    tables, truths = _tables(read, results, runs, roles, steps)
     plant, protocol = _main_setup(runs)
     selection = figure_plan.Selection(runs, plant, protocol)
     featured = [
@@ -380,7 +388,7 @@ def _compute(
         main_excitation=first.excitation, main_snr=selection.snr,
         dt=figure_plan.sample_interval(read, runs, selection),
         featured=tuple(featured), statements=_statements(results, runs, tables, roles),
-        units=figure_plan.output_units(read, runs), budgets=_training_budgets(read, runs, roles),
+        units=figure_plan.output_units(read, runs), budgets=_training_budgets(runs, steps),
         training=_training_table(read, runs, roles),
     )  # fmt: skip
     colors = figure_plan.colors(roles.estimators, roles.references)

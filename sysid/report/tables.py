@@ -16,7 +16,7 @@ import pandas as pd
 
 from sysid._atomic import atomic_write_text
 from sysid.report import markdown
-from sysid.report.conditions import bounded, score_text
+from sysid.report.conditions import score_text
 
 __all__ = ["comparison_table", "formatted", "latex_table", "table_files", "write_table"]
 
@@ -70,7 +70,7 @@ def comparison_table(
 
 def _fmt(column: str):
     if column.endswith("dB rel"):  # an error relative to the signal: the report's scale
-        return lambda v: score_text(bounded([v])[0])
+        return score_text  # exact at the floor, off scale above the bound, NaN
     if "dB" in column or "fit" in column:
         return lambda v: "NaN" if pd.isna(v) else f"{v:.1f}"
     if "corr" in column:
