@@ -46,6 +46,8 @@ __all__ = [
     "G_IMAG",
     "G_REAL",
     "INPUT_NAMES",
+    "ITERATIONS",
+    "ITERATION_LIMIT",
     "OUTPUT_NAMES",
     "OUTPUT_UNITS",
     "REGRESSOR_NAMES",
@@ -76,6 +78,9 @@ TRAIN_STEPS = "train_steps"
 #: converged (1) or not (0).
 TRAIN_GAIN_DB = "train_gain_db"
 TRAIN_CONVERGED = "train_converged"
+#: An iterative fit's optimiser iterations (one per output, or one), and the limit it had.
+ITERATIONS = "iterations"
+ITERATION_LIMIT = "iteration_limit"
 DT = "dt"
 FRF_FREQS = "frf_freqs"
 FRF_REAL = "frf_real"

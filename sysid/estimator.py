@@ -399,11 +399,18 @@ class Estimator:
 
         The keys are those of :mod:`sysid.artifacts`. The default gives the
         frequency response on ``freqs_hz`` when the estimator is tagged
-        ``lti_model``; subclasses add what else they have (a parameter
-        trajectory, a loss curve) by extending the parent's dictionary.
+        ``lti_model``, and an iterative fit's iterations (``n_iter_``) with
+        its limit (``max_iter``); subclasses add what else they have (a
+        parameter trajectory, a loss curve) by extending the parent's dictionary.
         """
         self._check_fitted()
         out: dict[str, np.ndarray] = {}
+        n_iter = getattr(self, "n_iter_", None)
+        if n_iter is not None:
+            out[art.ITERATIONS] = np.atleast_1d(np.asarray(n_iter, dtype=np.int64))
+            limit = getattr(self, "max_iter", None)
+            if isinstance(limit, (int, np.integer)) and not isinstance(limit, bool):
+                out[art.ITERATION_LIMIT] = np.array([int(limit)], dtype=np.int64)
         if freqs_hz is not None and self.__sysid_tags__().lti_model:
             response = getattr(self, "frequency_response", None)
             if response is None:
@@ -454,11 +461,8 @@ def score_table(data: IOData, yhat: np.ndarray, k0: int, horizon: int | None) ->
             first = int(np.flatnonzero(~np.isfinite(yh[:, i]))[0]) + k0
             notes.append(f"{label} diverged (non-finite from sample {first}): unstable")
         elif np.max(np.abs(yh[:, i])) > DIVERGED_RATIO * max(np.max(np.abs(y[:, i])), 1e-300):
-            peak = float(np.max(np.abs(yh[:, i])))
-            notes.append(
-                f"{label} diverged (|ŷ| reached {peak:.3g}, |y| {np.max(np.abs(y[:, i])):.3g}): "
-                "unstable"
-            )
+            # how far it grew is round-off of the growth: the note gives the bound it passed
+            notes.append(f"{label} diverged (|ŷ| above {DIVERGED_RATIO:.0e} |y|): unstable")
         else:
             notes.append("")
     df = pd.DataFrame(table, index=pd.Index(list(data.output_names), name="output"))

@@ -9,21 +9,31 @@ import pandas as pd
 import pytest
 
 from sysid.report import conditions as cond
-from sysid.report import effort, findings
+from sysid.report import effort, findings, ranking
 
 TESTS = ["seed", "components", "designed"]
 EST = ["arx", "oe", "lstm"]
 
 
-def _med(values: dict[tuple[str, str, str, str, str, str], float]) -> pd.DataFrame:
+#: Eight observations per value, all at it: two models' paired differences all have one sign
+#: (the intervals and the test themselves are tested in test_uncertainty).
+SPREAD = (0.0,) * 8
+
+
+def _results(values: dict[tuple[str, str, str, str, str, str], float]) -> pd.DataFrame:
+    """Tidy test results: eight observations (four waves, two tables) per value, median it."""
     rows = [
-        {"plant": p, "protocol": pr, "noise": n, "estimator": e, "test": t, "target": g, "value": v}
+        {"plant": p, "protocol": pr, "snr_db": np.nan if n == "none" else float(n.split()[0]),
+         "estimator": e, "test": t, "target": g, "split": "test", "mode": "simulation",
+         "metric": "rmse_db", "seed": 0, "wave": "abcd"[k // 2], "table": f"acc{k % 2 + 1}",
+         "value": v + d}
         for (p, pr, n, e, t, g), v in values.items()
-    ]
+        for k, d in enumerate(SPREAD)
+    ]  # fmt: skip
     return pd.DataFrame(rows)
 
 
-def _study(**change: float) -> pd.DataFrame:
+def _values(**change: float) -> dict[tuple[str, str, str, str, str, str], float]:
     """A small study: the seed protocol fails off its relation, the designed one holds."""
     values = {}
     base = {"arx": -80.0, "oe": -30.0, "lstm": -20.0, "identity": -9.0}
@@ -42,7 +52,25 @@ def _study(**change: float) -> pd.DataFrame:
         protocol, est, test = key.split("__")
         for noise, target in itertools.product(["none", "30 dB"], ["clean", "measured"]):
             values[("ideal", protocol, noise, est, test, target)] = v
-    return _med(values)
+    return values
+
+
+def _observed(**change: float) -> pd.DataFrame:
+    """The small study's observations (:func:`sysid.report.conditions.observations`)."""
+    return cond.observations(_results(_values(**change)))
+
+
+def _study(**change: float) -> pd.DataFrame:
+    """The small study's medians with their intervals (:func:`sysid.report.conditions.medians`)."""
+    return cond.medians(_results(_values(**change)))
+
+
+def _best(**change: float) -> pd.DataFrame:
+    """The small study's best table, the identity as the baseline."""
+    results = _results(_values(**change))
+    return ranking.best_table(
+        cond.medians(results), cond.observations(results), EST, TESTS, baseline="identity"
+    )
 
 
 def test_relation_loss_sentence_follows_the_losses():
@@ -139,15 +167,15 @@ def test_the_loss_is_measured_from_the_relation_trained_in():
 
 
 def test_best_per_condition_names_the_best_model_and_where_another_wins():
-    best = cond.best_table(_study(), EST, TESTS, baseline="identity")
+    best = _best()
     assert best["identity on seed"].tolist() == ["-9.0"] * 4  # the baseline stays, for scale
-    assert "IDENTITY" not in " ".join(best[TESTS].to_numpy().ravel())  # but is no candidate
+    assert "IDENTITY" not in " ".join(map(str, best[TESTS].to_numpy().ravel()))  # no candidate
     text = findings.best_per_condition(best, TESTS)
     seed = next(s for s in text if "seed protocol" in s)
     assert "best on `seed`: ARX -80.0 dB" in seed and "`components`: LSTM -10.0 dB" in seed
     ident = next(s for s in text if "identification protocol" in s)
-    assert ident.endswith("the same model is best on every other test condition.")
-    best = cond.best_table(_study(identification__oe__designed=-90.0), EST, TESTS)
+    assert ident.endswith("the same models are best on every other test condition.")
+    best = _best(identification__oe__designed=-90.0)
     ident = next(s for s in findings.best_per_condition(best, TESTS) if "identification" in s)
     assert "`designed`: OE -90.0 dB" in ident
 
@@ -155,32 +183,39 @@ def test_best_per_condition_names_the_best_model_and_where_another_wins():
 def test_noise_sentence_follows_the_sweep():
     flags = {("ideal", "seed", "30 dB", "oe"): "U", ("ideal", "seed", "none", "oe"): "IC"}
     noise = cond.noise_table(_study(), EST, "seed", flags)
-    assert list(noise.columns[3:]) == ["none", "30 dB measured", "30 dB clean", "flags"]
+    scores = [c for c in noise.columns[3:] if not c.endswith(cond.INTERVAL)]
+    assert scores == ["none", "30 dB measured", "30 dB clean", "flags"]
     marks = noise.set_index(["protocol", "estimator"])["flags"]
     assert marks[("seed", "oe")] == "none: IC; 30 dB: U" and marks[("seed", "arx")] == ""
     crit = {"arx": "equation error", "oe": "output error", "lstm": "output error"}
-    text = findings.noise_degradation(noise, EST, crit)
+    obs = _observed()
+    text = findings.noise_degradation(noise, obs, EST, crit, "seed")
     seed = next(s for s in text if "seed protocol" in s)
-    assert "the best is OE (-28.0 dB) and the worst LSTM (-19.0 dB)" in seed
+    assert "the best is OE (-28.0 dB); the worst LSTM (-19.0 dB)" in seed
     assert "output error -23.5 dB (-25.0), equation error -20.0 dB (-80.0)" in seed
     # one criterion only: no per-criterion comparison
-    assert "per fit criterion" not in findings.noise_degradation(noise, EST, {})[0]
+    assert "per fit criterion" not in findings.noise_degradation(noise, obs, EST, {}, "seed")[0]
     # no noise sweep: no sentence
-    assert (
-        findings.noise_degradation(noise[["plant", "protocol", "estimator", "none"]], EST, crit)
-        == []
-    )
+    quiet = noise[["plant", "protocol", "estimator", "none"]]
+    assert findings.noise_degradation(quiet, obs, EST, crit, "seed") == []
 
 
 def test_classical_vs_nonlinear_counts_conditions():
-    med = _study()
-    text = findings.classical_vs_nonlinear(med, ["arx", "oe"], ["lstm"], "seed")
+    text = findings.classical_vs_nonlinear(_study(), _observed(), ["arx", "oe"], ["lstm"], "seed")
     assert text == [
-        "On `seed`, the best classical model beats the LSTM in 4 of 4 training conditions "
-        "(median margin +34.5 dB; positive: the classical model is better)."
+        "On `seed`, the best classical model beats the LSTM in 4 of 4 training conditions, loses "
+        "in 0 and ties in 0 (the paired sign test; median margin +34.5 dB, positive: the "
+        "classical model is better)."
     ]
-    med.loc[(med["estimator"] == "lstm") & (med["test"] == "seed"), "value"] = -300.0
-    assert "in 0 of 4" in findings.classical_vs_nonlinear(med, ["arx", "oe"], ["lstm"], "seed")[0]
+    lstm_wins = {f"{p}__lstm__seed": -300.0 for p in ("seed", "identification")}
+    med, obs = _study(**lstm_wins), _observed(**lstm_wins)
+    text = findings.classical_vs_nonlinear(med, obs, ["arx", "oe"], ["lstm"], "seed")[0]
+    assert "in 0 of 4 training conditions, loses in 4 and ties in 0" in text
+    level = {f"{p}__lstm__seed": -80.0 for p in ("seed", "identification")}  # ARX's, noise-free
+    text = findings.classical_vs_nonlinear(
+        _study(**level), _observed(**level), ["arx", "oe"], ["lstm"], "seed"
+    )[0]
+    assert "in 0 of 4 training conditions, loses in 2 and ties in 2" in text
 
 
 def test_identity_baseline_says_correlation_flatters_only_when_it_does():
@@ -216,9 +251,8 @@ def test_one_step_gap_never_pools_the_clean_and_the_measured_targets():
 def test_round_off_errors_are_exact_and_tie_whatever_their_value():
     """-197 and -205 dB are both round-off: one floor, tied, printed "exact" (on any machine)."""
     assert cond.bounded([-205.5, -136.1, -120.0, -31.6]).tolist() == [-120.0, -120.0, -120.0, -31.6]
-    med = _study(seed__arx__seed=-205.5, seed__oe__seed=-197.0)
-    best = cond.best_table(med, EST, TESTS, baseline="identity")
-    assert set(best["seed"]) >= {"exact: ARX, OE"}
+    best = _best(seed__arx__seed=-205.5, seed__oe__seed=-197.0)
+    assert {str(c) for c in best["seed"]} >= {"exact: ARX, OE"}
     seed = next(s for s in findings.best_per_condition(best, TESTS) if "seed protocol" in s)
     assert "best on `seed`: exact: ARX, OE;" in seed
     assert cond.score_text(-120.0) == "exact" and cond.score_text(-119.9) == "-119.9"
@@ -229,7 +263,7 @@ def test_off_scale_scores_are_never_numbers_in_a_median_or_a_ranking():
     rows = [
         {"plant": "ideal", "protocol": "seed", "snr_db": np.nan, "estimator": e, "test": "seed",
          "target": "clean", "split": "test", "mode": "simulation", "metric": "rmse_db",
-         "wave": w, "value": v}
+         "seed": 0, "wave": w, "table": "acc1", "value": v}
         for e, values in {"iv": [1933.1, 25.0, -40.0], "arx": [-30.0, -31.0, -29.0]}.items()
         for w, v in zip("abc", values, strict=True)
     ]  # fmt: skip
@@ -238,7 +272,9 @@ def test_off_scale_scores_are_never_numbers_in_a_median_or_a_ranking():
     assert cond.score_text(med["iv"]) == "off scale" and cond.score_text(20.0) == "20.0"
     noise = cond.noise_table(_study(seed__oe__seed=np.inf), EST, "seed")
     crit = {"arx": "equation error", "oe": "output error", "lstm": "output error"}
-    seed = next(s for s in findings.noise_degradation(noise, EST, crit) if "seed protocol" in s)
+    obs = _observed(seed__oe__seed=np.inf)
+    text = findings.noise_degradation(noise, obs, EST, crit, "seed")
+    seed = next(s for s in text if "seed protocol" in s)
     assert "the worst LSTM (-19.0 dB); off scale (not ranked): OE" in seed
     # the output-error criterion keeps its off-scale member: OE (+inf) with the LSTM: +inf
     assert "output error off scale (off scale)" in seed
@@ -246,33 +282,31 @@ def test_off_scale_scores_are_never_numbers_in_a_median_or_a_ranking():
 
 
 def test_a_best_model_no_better_than_the_identity_says_so():
-    med = _study(seed__lstm__components=-8.0)  # the identity scores -9.0 everywhere
-    best = cond.best_table(med, EST, TESTS, baseline="identity")
-    assert set(best["components"]) >= {"LSTM -8.0 (no better than ŷ = u)"}
+    best = _best(seed__lstm__components=-8.0)  # the identity scores -9.0 everywhere
+    assert {str(c) for c in best["components"]} >= {"LSTM -8.0 (no better than ŷ = u)"}
     seed = next(s for s in findings.best_per_condition(best, TESTS) if "seed protocol" in s)
     assert "`components`: LSTM -8.0 dB (no better than ŷ = u)" in seed
-    # a tie within the printed precision is no better either; a clear win is unmarked
-    tie = cond.best_table(_study(seed__lstm__components=-9.05), EST, TESTS, baseline="identity")
-    assert set(tie["components"]) >= {"LSTM -9.1 (no better than ŷ = u)"}
-    win = cond.best_table(_study(seed__lstm__components=-9.2), EST, TESTS, baseline="identity")
-    assert set(win["components"]) >= {"LSTM -9.2"}
+    # a difference within the printed precision is no better either; a clear win is unmarked
+    tie = _best(seed__lstm__components=-9.05)
+    assert {str(c) for c in tie["components"]} >= {"LSTM -9.1 (no better than ŷ = u)"}
+    win = _best(seed__lstm__components=-9.2)
+    assert {str(c) for c in win["components"]} >= {"LSTM -9.2"}
 
 
 def test_the_same_model_is_best_only_when_the_exact_ties_are_the_same():
     """An exact tie names its members: another tie set elsewhere is another winner."""
-    med = _study(
+    change = dict(
         seed__arx__seed=-100.0, seed__arx__components=-300.0, seed__arx__designed=-300.0,
         seed__oe__seed=-300.0, seed__oe__components=-300.0,
     )  # fmt: skip
-    best = cond.best_table(med, EST, TESTS)
+    best = ranking.best_table(_study(**change), _observed(**change), EST, TESTS)
     seed = next(s for s in findings.best_per_condition(best, TESTS) if "seed protocol" in s)
     assert seed.endswith(
         "best on `seed`: exact: OE; elsewhere `components`: exact: ARX, OE, `designed`: exact: ARX."
     )
-    same = cond.best_table(_study(seed__oe__seed=-300.0, seed__oe__components=-300.0,
-                                  seed__oe__designed=-300.0), EST, TESTS)  # fmt: skip
+    same = _best(seed__oe__seed=-300.0, seed__oe__components=-300.0, seed__oe__designed=-300.0)
     seed = next(s for s in findings.best_per_condition(same, TESTS) if "seed protocol" in s)
-    assert seed.endswith("exact: OE, and the same model is best on every other test condition.")
+    assert seed.endswith("exact: OE, and the same models are best on every other test condition.")
 
 
 def test_frequency_sentence_follows_the_path_errors():
@@ -332,7 +366,7 @@ def _run(est: str, type_: str, params: dict, orders: dict | None):
     spec = SimpleNamespace(model=EstimatorSpec(name=est, type=type_, params=params))
     return {"estimator": est, "is_reference": False, "orders": orders,
             "run": SimpleNamespace(spec=spec), "plant": "ideal", "protocol": "seed",
-            "snr_db": np.nan}  # fmt: skip
+            "snr_db": np.nan, "tags": SimpleNamespace(stochastic=est == "lstm")}  # fmt: skip
 
 
 def test_the_budget_table_states_each_grid_and_flags_a_choice_at_its_top():
@@ -346,18 +380,33 @@ def test_the_budget_table_states_each_grid_and_flags_a_choice_at_its_top():
         ]
     )
     runs.loc[1, "protocol"] = "identification"
-    budget = effort.budget_table(runs, ["oe", "arx", "lstm"], {"lstm": [420, 420]}).set_index(
+    its = {"oe": effort.Iterations((12, 3, 40), 100)}
+    budget = effort.budget_table(runs, ["oe", "arx", "lstm"], {"lstm": [420, 420]}, its).set_index(
         "estimator"
     )
+    assert budget.loc["oe", "iterations per fit"] == "12 (3-40) of at most 100"
+    assert budget.loc["arx", "iterations per fit"] == "—"
     assert budget.loc["oe", "orders searched"] == "nb, nf in {2, 4, 6}"
     assert budget.loc["oe", "orders chosen"] == "4-6" and budget.loc["oe", "at the top"] == "1 of 2"
     assert budget.loc["arx", "orders searched"] == "na, nb in 1..12"
     assert budget.loc["arx", "at the top"] == "0 of 1"
     assert budget.loc["lstm", "orders searched"] == "none (as configured)"
     assert budget.loc["lstm", "optimizer steps per fit"] == "420 (420-420)"
+    assert budget.loc["oe", "random starts"] == "none (deterministic)"
+    assert budget.loc["lstm", "random starts"] == "one per fit (its seed's)"
     orders = effort.orders_table(runs, ["oe", "arx"])
     assert orders["oe"].tolist() == ["nb=6 nf=6 (top)", "nb=4 nf=4"]
     assert orders["arx"].tolist() == ["na=11 nb=11", "—"]
+
+
+def test_the_orders_of_a_condition_repeated_over_draws_are_counted():
+    grid = {"estimator": "oe", "orders": [2, 4, 6], "order_params": ["nb", "nf"]}
+    chosen = [{"nb": 4, "nf": 4}, {"nb": 6, "nf": 6}, {"nb": 6, "nf": 6}]
+    runs = pd.DataFrame([_run("oe", "order-search", grid, o) for o in chosen])
+    # the most frequent choice first, each with its count of draws
+    assert effort.orders_table(runs, ["oe"])["oe"].tolist() == ["nb=6 nf=6 (top) ×2; nb=4 nf=4 ×1"]
+    same = pd.DataFrame([_run("oe", "order-search", grid, chosen[0])] * 3)
+    assert effort.orders_table(same, ["oe"])["oe"].tolist() == ["nb=4 nf=4"]
 
 
 def test_the_one_step_gap_counts_the_pairs_it_leaves_out():
@@ -378,8 +427,25 @@ def test_a_choice_at_the_top_of_a_grid_is_said_with_its_count():
     )
     text = findings.grid_tops(budget)
     assert text == [
-        "1 of 3 estimators chose an order at the top of their search grid in some training "
-        "conditions — OE in 3 of 7 (nb, nf in {2, 4, 6}): there the grid may stop short of the "
-        "order the data need, and a larger grid may do better (see *Orders chosen*)."
+        "1 of 3 estimators chose an order at the top of their search grid in some fits (one per "
+        "training condition and draw) — OE in 3 of 7 fits (nb, nf in {2, 4, 6}): there the grid "
+        "may stop short of the order the data need, and a larger grid may do better (see *Orders "
+        "chosen*)."
     ]
     assert findings.grid_tops(budget.assign(**{"at the top": "0 of 7"})) == []
+
+
+def test_the_noise_sentence_names_the_models_tied_with_the_best():
+    """Two models the paired test cannot separate are both named; no test, no ranking."""
+    crit = {"arx": "equation error", "oe": "output error", "lstm": "output error"}
+    tie = {"seed__arx__seed": -28.0}  # OE scores -28.0 at 30 dB too
+    noise = cond.noise_table(_study(**tie), EST, "seed")
+    text = findings.noise_degradation(noise, _observed(**tie), EST, crit, "seed")
+    seed = next(s for s in text if "seed protocol" in s)
+    assert "the best is ARX (-28.0 dB), tied with OE; the worst LSTM (-19.0 dB)" in seed
+    # every model at one level: none is separated from the others
+    flat = {f"seed__{e}__seed": -25.0 for e in EST}
+    noise = cond.noise_table(_study(**flat), EST, "seed")
+    text = findings.noise_degradation(noise, _observed(**flat), EST, crit, "seed")
+    seed = next(s for s in text if "seed protocol" in s)
+    assert "no model is separated from the others (-25.0 dB to -25.0 dB)" in seed

@@ -517,3 +517,13 @@ def test_coupled_armax_on_arx_data_is_arx():
 def test_box_jenkins_starts_from_its_plant_fitted_as_oe():
     model = BJ(2, 1, 1, 2, 1).fit(_siso("bj", 800, 2))
     assert [f.start for f in model.starts_[0]] == ["OE", "OE + Hannan-Rissanen"]
+
+
+def test_an_iterative_fit_stores_its_iterations_and_their_limit():
+    from sysid import artifacts as art
+
+    oe = OE(2, 2, 1, max_iter=50).fit(_siso("oe", 400, seed=3))
+    stored = oe.artifacts()
+    assert stored[art.ITERATIONS].tolist() == list(np.atleast_1d(oe.n_iter_))
+    assert 1 <= int(stored[art.ITERATIONS].max()) <= 50
+    assert stored[art.ITERATION_LIMIT].tolist() == [50]

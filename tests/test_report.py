@@ -97,7 +97,6 @@ def test_every_wave_table_estimator_and_the_baselines(report):
         "sim fit %",
         "1-step RMSE dB rel",
         "1-step corr",
-        "fit s",
     ):
         assert col in table.columns
 
@@ -224,8 +223,8 @@ def test_the_set_up_tabulates_each_lstm_fit_with_its_convergence_record(report):
         stored = [db.artifacts(r.config_hash) for r in lstm]
     assert lstm
     assert (
-        "| plant | protocol | noise | estimator | Adam steps | last doubling (dB) | converged |"
-        in page
+        "| plant | protocol | noise | estimator | fits | Adam steps | last doubling (dB) "
+        "| converged |" in page
     )
     for run, arrays in zip(lstm, stored, strict=True):
         gain = float(arrays["train_gain_db"][0])
@@ -233,6 +232,19 @@ def test_the_set_up_tabulates_each_lstm_fit_with_its_convergence_record(report):
         row = f"| {run.spec.plant.name} | {run.spec.protocol.name} |"
         assert any(
             line.startswith(row)
-            and line.endswith(f"| lstm | {int(arrays['train_steps'][-1])} | — | no |")
+            and line.endswith(f"| lstm | 1 | {int(arrays['train_steps'][-1])} | — | no |")
             for line in page.splitlines()
         ), row
+
+
+def test_timings_are_a_file_of_their_own_and_never_in_the_page_or_the_tidy_results(report):
+    """Fit times are the machine's, not the study's: the page and the tidy file hold none."""
+    _, _, out, paths = report
+    page = (out / "mini.md").read_text()
+    assert "Median fit time" not in page and "[`mini_fit_times.csv`]" in page
+    times = pd.read_csv(out / "mini_fit_times.csv").set_index("estimator")
+    assert {"arx", "rls", "kalman", "lstm", "compilation"} <= set(times.index)
+    assert (times.loc["lstm", "total fit s"] > 0) and times.loc["arx", "runs"] == 2
+    tidy = pd.read_csv(out / "mini_results.csv.gz")
+    assert not {"fit_seconds", "predict_seconds"} & set(tidy.columns)
+    assert (out / "mini_fit_times.csv") in paths

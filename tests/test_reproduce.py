@@ -87,7 +87,7 @@ def test_the_shipped_paper_config_is_valid():
     assert fixed == ["arx", "ssest"] and cfg.estimators[0].params["na"] == "auto"
     assert "order" not in next(e for e in cfg.estimators if e.name == "ssest").params
     assert {p.kind for p in cfg.plants} == {"linear", "realistic", "nonlinear"}
-    assert cfg.snr_db == (None, 40, 30)
+    assert cfg.snr_db == (None, 30) and cfg.seeds == (0, 1, 2, 3, 4)  # five draws of each noisy
     assert [t.name for t in cfg.tests] == [
         "travelling-50ms",
         "components",
@@ -95,14 +95,14 @@ def test_the_shipped_paper_config_is_valid():
         "delay-200ms",
         "designed",
     ]
-    # 3 plants x (2 protocols x 3 noise levels + the noise-free components protocol),
-    # each with 2 references and 10 estimators
+    # 3 plants x (2 protocols x (noise-free + 5 draws at 30 dB) + the noise-free components
+    # protocol), each with 2 references and 10 estimators
     assert [p.name for p in cfg.protocols] == [
         "travelling-50ms",
         "elcentro-components",
         "identification",
     ]
-    assert len(expand(cfg)) == 3 * (2 * 3 + 1) * (2 + 10)
+    assert len(expand(cfg)) == 3 * (2 * (1 + 5) + 1) * (2 + 10)
 
 
 def test_an_unchanged_part_is_not_written_again(tmp_path, monkeypatch):

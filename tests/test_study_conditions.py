@@ -9,7 +9,8 @@ from plants import DualTable
 from plants.paper import seed_section
 from sysid import experiments, noise
 from sysid.data import IOData
-from sysid.report.conditions import EXACT_DB
+from sysid.report import conditions as cond
+from sysid.report.conditions import EXACT_DB, INTERVAL
 from sysid.study import ConfigError, DesignSpec, datasets, expand, load_config, run_study
 from sysid.study.config import HELD_OUT_SEED
 
@@ -199,7 +200,55 @@ def test_a_report_over_noise_levels_keeps_its_seed_tables_and_overlays(tmp_path)
     assert len(section.tables[0].frame) == 4
     assert {"overlay_elcentro", "overlay_kobe", "bode_linear_seed"} <= set(report.figures)
     by_noise = report.tables.noise
-    assert list(by_noise.columns[3:]) == ["none", "30 dB measured", "30 dB clean", "flags"]
+    scores = [c for c in by_noise.columns[3:] if not c.endswith(INTERVAL)]
+    assert scores == ["none", "30 dB measured", "30 dB clean", "flags"]
     truth = by_noise[by_noise["estimator"] == "true model"].iloc[0]
     assert truth["30 dB measured"] == pytest.approx(-30.0, abs=0.6)
     assert truth["none"] == EXACT_DB  # a zero error (-inf dB) is at the round-off floor: exact
+
+
+def test_a_noisy_condition_is_repeated_over_the_seeds_and_a_clean_one_runs_once(tmp_path):
+    path = tmp_path / "draws.toml"
+    path.write_text(
+        STUDY.replace("snr_db = [30]", 'snr_db = ["none", 30]').replace(
+            'name = "conditions"', 'name = "conditions"\nseeds = [0, 1, 2]'
+        )
+    )
+    specs = [s for s in expand(load_config(path)) if s.name == "arx"]
+    assert [(s.snr_db, s.seed) for s in specs] == [(None, 0), (30, 0), (30, 1), (30, 2)]
+    # each seed is an independent noise draw on the training data and on the test data, and a
+    # designed training input is drawn anew with it
+    first, second = (datasets.training_data(s).measured for s in specs[1:3])
+    assert not np.allclose(first.u, second.u) and not np.allclose(first.y, second.y)
+    tests = [datasets.test_sets(s, s.test("seed"))[0].measured for s in specs[1:3]]
+    assert not np.allclose(tests[0].y, tests[1].y)
+    path.write_text(path.read_text().replace("seeds = [0, 1, 2]", "seeds = [0, 1, 1]"))
+    with pytest.raises(ConfigError, match=r"seeds repeat a seed \(each is one draw\)"):
+        load_config(path)
+
+
+def test_the_report_of_repeated_draws_gives_intervals_and_tests_its_rankings(tmp_path):
+    """Five draws at 30 dB: medians over draws x waves x outputs, intervals, "tied" by the test."""
+    from sysid.report import compute_report, ranking
+    from sysid.report.text import page
+
+    path = tmp_path / "draws.toml"
+    path.write_text(
+        STUDY.replace('name = "conditions"', 'name = "conditions"\nseeds = [0, 1, 2, 3, 4]')
+        + '[estimators.arx6]\ntype = "arx"\nna = 6\nnb = 6\n'
+    )
+    store = tmp_path / "draws.sqlite"
+    run_study(load_config(path), store, n_jobs=1, progress=False)
+    report = compute_report(store)
+    assert sorted(set(report.results["seed"])) == [0, 1, 2, 3, 4]  # the tidy results keep each
+    cell = report.tables.best.iloc[0]["seed"]
+    assert isinstance(cell, ranking.BestCell) and cell.best in ("arx", "arx6")
+    assert cell.low < cell.value < cell.high  # 5 draws x 2 waves x 2 outputs: an interval
+    # the best and the other model: tied exactly when the sign test cannot separate them
+    obs = cond.observations(report.results)
+    wide = ranking.paired(obs[(obs["test"] == "seed") & (obs["target"] == "clean")])
+    assert len(wide) == 20
+    other = "arx6" if cell.best == "arx" else "arx"
+    assert (other in cell.tied) == (not ranking.separated(wide, cell.best, other))
+    text = page(report, {}, tmp_path)
+    assert f"{cell.text()}" in text and "percentile bootstrap 95 % interval" in text

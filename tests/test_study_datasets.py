@@ -115,7 +115,7 @@ def runs(tmp_path_factory):
 
 @pytest.mark.slow
 def test_the_datasets_of_every_run_kind_are_the_recipes_bit_for_bit(runs):
-    assert len(runs) == 3 * 2 * 2 * 2
+    assert len(runs) == 3 * 2 * (1 + 2)  # noise-free on the first seed only, 30 dB on both
     for spec in runs:
         plant = datasets.plant_of(spec)
         train = datasets.training_data(spec)

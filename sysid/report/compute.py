@@ -17,14 +17,16 @@ is the one its run marks ``exact``.
 from __future__ import annotations
 
 from collections.abc import Iterable, Sequence
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
 
-from sysid import artifacts as art
+from sysid.hankel import hankel_singular_values
+from sysid.plant import Plant
 from sysid.report import conditions as cond
-from sysid.report import effort, figure_plan, findings
+from sysid.report import effort, figure_plan, findings, ranking, scale, training
 from sysid.report.model import ReportTables, StudyReport
 from sysid.report.tables import comparison_table
 from sysid.study.plan import ReferenceSpec, RunSpec
@@ -32,7 +34,7 @@ from sysid.study.results import StoredRun
 from sysid.study.store import COLUMNS, ResultsStore
 from sysid.waves.paper import wave_label
 
-__all__ = ["ArtifactReader", "compute_report", "runs_frame"]
+__all__ = ["ArtifactReader", "compute_report", "condition_flags", "runs_frame"]
 
 
 class ArtifactReader:
@@ -119,6 +121,7 @@ def compute_report(
         _refuse_two_configurations(ok, str(db.path))
         # the version records are long and the same on every row: read once, apart
         results = db.results(study, hashes=keep, columns=[c for c in COLUMNS if c != "versions"])
+        results = scale.canonical(results)  # the report's scale: exact, off scale, the digits
         results.attrs["versions"] = db.versions(study)
         report = _compute(ArtifactReader(db), results, runs_frame(ok), study, name or study)
         report.failures = [f"{r.spec.label}: {r.record.error or ''}" for r in stored if r.failed]
@@ -180,9 +183,60 @@ class _Roles:
         self.criteria = {e: self.tags[e].error_criterion for e in self.estimators}
 
 
+def condition_flags(runs: pd.DataFrame) -> dict[tuple[str, str, str, str], str]:
+    """The flags of each (plant, protocol, noise, estimator) over its draws
+    (:func:`~sysid.report.conditions.flags_over_draws`)."""
+    noise = runs["snr_db"].map(cond.noise_label)
+    keys = [runs["plant"], runs["protocol"], noise, runs["estimator"]]
+    return {
+        (str(p), str(q), str(n), str(e)): cond.flags_over_draws(list(g))
+        for (p, q, n, e), g in runs["flags"].groupby(keys, sort=False)
+    }
+
+
+@dataclass(frozen=True)
+class _Scores:
+    """The test scores the tables and the findings share: medians with intervals, observations."""
+
+    med: pd.DataFrame
+    obs: pd.DataFrame
+
+    @classmethod
+    def of(cls, results: pd.DataFrame) -> _Scores:
+        return cls(cond.medians(results), cond.observations(results))
+
+
+def _hankel_values(runs: pd.DataFrame) -> dict[str, np.ndarray]:
+    """Each plant's Hankel singular values, from its reference's sampled frequency response.
+
+    A plant without a linear reference, or one too lightly damped for the
+    computation's samples, has none (its orders print as a dash).
+    """
+    out = {}
+    for plant, g in runs.groupby("plant", sort=False):
+        spec: RunSpec = g["run"].iloc[0].spec
+        reference = spec.plant.build().reference_model()
+        if reference is None:
+            continue
+        dt, linear = spec.data.dt, reference.plant
+        if linear.true_frequency_response(np.zeros(1), dt) is None:
+            continue
+
+        def response(f: np.ndarray, linear: Plant = linear, dt: float = dt) -> np.ndarray:
+            G = linear.true_frequency_response(f, dt)
+            assert G is not None  # checked above
+            return G
+
+        try:
+            out[str(plant)] = hankel_singular_values(response, dt)
+        except ValueError:
+            continue
+    return out
+
+
 def _tables(
     read: ArtifactReader,
-    results: pd.DataFrame,
+    scores: _Scores,
     runs: pd.DataFrame,
     roles: _Roles,
     steps: dict[str, list[int]],
@@ -192,11 +246,7 @@ def _tables(
     ``steps``: the optimizer steps of every fit of each estimator that trains by epochs.
     """
     tests = [t.name for t in runs["run"].iloc[0].spec.tests]
-    med = cond.medians(results)
-    flags = {
-        (r["plant"], r["protocol"], cond.noise_label(r["snr_db"]), r["estimator"]): r["flags"]
-        for _, r in runs.iterrows()
-    }  # fmt: skip
+    flags = condition_flags(runs)
     protocols = list(dict.fromkeys(runs["protocol"]))
     home = {p: _home_test(_first_spec(runs, p)) for p in protocols}
     truths, entries = figure_plan.frequency_entries(
@@ -206,29 +256,34 @@ def _tables(
     if truths:
         outputs, inputs = figure_plan.channel_names(read, runs)
         frequency = cond.frequency_error_table(entries, outputs, inputs)
-        plants = cond.plant_table(truths)
+        plants = cond.plant_table(truths, hankel=_hankel_values(runs))
     quiet = cond.noise_label(cond.quietest(list(runs["snr_db"])))
+    med, obs = scores.med, scores.obs
     tables = ReportTables(
-        best=cond.best_table(med, roles.estimators, tests, baseline=roles.identity),
+        best=ranking.best_table(
+            med, obs, roles.estimators, tests, baseline=roles.identity, flags=flags
+        ),
         relation=cond.relation_table(med, roles.everyone, tests, flags, noise=quiet, home=home),
         noise=cond.noise_table(med, roles.everyone, tests[0], flags),
         orders=effort.orders_table(runs, roles.estimators),
         frequency=frequency,
         plants=plants,
-        budget=effort.budget_table(runs, roles.estimators, steps),
+        budget=effort.budget_table(
+            runs, roles.estimators, steps, effort.iterations(read, runs, roles.estimators)
+        ),
     )
     return tables, truths
 
 
 def _statements(
-    results: pd.DataFrame, runs: pd.DataFrame, tables: ReportTables, roles: _Roles
+    results: pd.DataFrame, scores: _Scores, runs: pd.DataFrame, tables: ReportTables, roles: _Roles
 ) -> list[str]:
     """Every sentence of "What the numbers show", each from its rule (:mod:`findings`)."""
     tests = [t.name for t in runs["run"].iloc[0].spec.tests]
     primary = tests[0]
-    med = cond.medians(results)
-    med_one = cond.medians(results, mode="one-step")
-    corr = cond.medians(results, metric="correlation")
+    med_one = cond.medians(results, mode="one-step", intervals=False)
+    corr = cond.medians(results, metric="correlation", intervals=False)
+    med, obs = scores.med, scores.obs
     protocols = list(dict.fromkeys(runs["protocol"]))
     learned = runs[~runs["is_reference"]]
     dependent = {
@@ -240,11 +295,11 @@ def _statements(
     out = findings.best_per_condition(tables.best, tests, noise=quiet)
     out += findings.relation_loss(tables.relation, roles.estimators)
     out += findings.relation_cause(tables.relation, roles.estimators, trained_on)
-    out += findings.noise_degradation(tables.noise, roles.estimators, roles.criteria)
+    out += findings.noise_degradation(tables.noise, obs, roles.estimators, roles.criteria, primary)
     if tables.frequency is not None:
         at_quiet = tables.frequency[tables.frequency["noise"] == quiet]
         out += findings.frequency_paths(at_quiet, roles.estimators)
-    out += findings.classical_vs_nonlinear(med, roles.linear, roles.nonlinear, primary)
+    out += findings.classical_vs_nonlinear(med, obs, roles.linear, roles.nonlinear, primary)
     if roles.identity:
         out += findings.identity_baseline(med, roles.identity, corr, primary)
     out += findings.one_step_gap(med, med_one, roles.one_step, primary)
@@ -283,86 +338,6 @@ def _featured(
     return [*roles.nonlinear, *best]
 
 
-#: The seed's LSTM training budget (iterations), quoted beside every trained estimator's.
-SEED_ITERATIONS = 20_000
-
-
-def _optimizer_steps(
-    read: ArtifactReader, runs: pd.DataFrame, roles: _Roles
-) -> dict[str, list[int]]:
-    """Per estimator that trains by epochs: the optimizer steps of each of its fits (stored)."""
-    steps: dict[str, list[int]] = {}
-    for e in roles.estimators:
-        if not roles.tags[e].training_curve:
-            continue
-        for h in runs[runs["estimator"] == e]["config_hash"]:
-            stored = read(h).get(art.TRAIN_STEPS)
-            if stored is not None and len(stored):
-                steps.setdefault(e, []).append(int(stored[-1]))
-    return steps
-
-
-def _training_budgets(runs: pd.DataFrame, steps: dict[str, list[int]]) -> tuple[str, ...]:
-    """Each trained estimator's optimizer steps per fit and how many fits did not converge.
-
-    A fit that did not converge by its estimator's own rule raised a
-    ConvergenceWarning (the run's flag C, its text in the warnings list).
-    """
-    lines = []
-    for e, fits in steps.items():
-        mine = runs[runs["estimator"] == e]
-        n = len(mine)
-        late = sum(any(w.startswith("ConvergenceWarning") for w in ws) for ws in mine["warnings"])
-        verdict = (
-            "every fit converged by the estimator's own rule"
-            if late == 0
-            else f"{late} of {n} fits did not converge by the estimator's own rule (flag C; "
-            "the table below says which and by how much)"
-        )
-        lines.append(
-            f"`{e}` training budget: a median of {int(np.median(fits)):,} optimizer steps per "
-            f"fit ({min(fits):,} to {max(fits):,} over {len(fits)} fits; the seed trained its "
-            f"LSTM for {SEED_ITERATIONS:,} iterations); {verdict}."
-        )
-    return tuple(lines)
-
-
-def _gain_text(gain_db: float) -> str:
-    """A convergence gain to two decimals; a dash where the record could not judge (NaN)."""
-    return "—" if np.isnan(gain_db) else f"{gain_db:.2f}"
-
-
-def _training_table(read: ArtifactReader, runs: pd.DataFrame, roles: _Roles) -> pd.DataFrame | None:
-    """Per training condition and trained estimator: its budget and its convergence record.
-
-    ``last doubling (dB)`` is what the second half of the epochs gained, the
-    estimator's own measure of what doubling the budget again would gain; its
-    rule (the estimator's ``convergence_``) gives ``converged``; a dash where
-    the record could not judge (too few epochs, or an early stop, which
-    converges by the rule). None when no run kept a record.
-    """
-    rows = []
-    for e in roles.estimators:
-        if not roles.tags[e].training_curve:
-            continue
-        for _, run in runs[runs["estimator"] == e].iterrows():
-            stored = read(run["config_hash"])
-            if art.TRAIN_GAIN_DB not in stored or art.TRAIN_STEPS not in stored:
-                continue
-            rows.append(
-                {
-                    "plant": run["plant"],
-                    "protocol": run["protocol"],
-                    "noise": cond.noise_label(run["snr_db"]),
-                    "estimator": e,
-                    "Adam steps": int(stored[art.TRAIN_STEPS][-1]),
-                    "last doubling (dB)": _gain_text(float(stored[art.TRAIN_GAIN_DB][0])),
-                    "converged": "yes" if int(stored[art.TRAIN_CONVERGED][0]) else "no",
-                }
-            )
-    return pd.DataFrame(rows) if rows else None
-
-
 def _compute(
     read: ArtifactReader, results: pd.DataFrame, runs: pd.DataFrame, study: str, name: str
 ) -> StudyReport:
@@ -375,8 +350,12 @@ def _compute(
         columns=[k for k in ("excitation", "snr_db", "seed") if k not in varying] + ["target"]
     )
     shown.insert(shown.columns.get_loc("wave") + 1, "wave name", shown["wave"].map(wave_label))
-    steps = _optimizer_steps(read, runs, roles)  # read once: the budget table and the set-up
-    tables, truths = _tables(read, results, runs, roles, steps)
+    trained = [e for e in roles.estimators if roles.tags[e].training_curve]
+    steps = training.optimizer_steps(
+        read, runs, trained
+    )  # read once: the budget table and the set-up
+    scores = _Scores.of(results)
+    tables, truths = _tables(read, scores, runs, roles, steps)
     plant, protocol = _main_setup(runs)
     selection = figure_plan.Selection(runs, plant, protocol)
     featured = [
@@ -387,9 +366,9 @@ def _compute(
         tables=tables, tests=tests, waves=first.waves, main_plant=plant, main_protocol=protocol,
         main_excitation=first.excitation, main_snr=selection.snr,
         dt=figure_plan.sample_interval(read, runs, selection),
-        featured=tuple(featured), statements=_statements(results, runs, tables, roles),
-        units=figure_plan.output_units(read, runs), budgets=_training_budgets(runs, steps),
-        training=_training_table(read, runs, roles),
+        featured=tuple(featured), statements=_statements(results, scores, runs, tables, roles),
+        units=figure_plan.output_units(read, runs), budgets=training.training_budgets(runs, steps),
+        training=training.training_table(read, runs, trained),
     )  # fmt: skip
     colors = figure_plan.colors(roles.estimators, roles.references)
     report.figures.update(figure_plan.figures_of(report, read, selection, roles.estimators, colors))

@@ -1,16 +1,17 @@
 """Report tables over training and test conditions, computed from the tidy results.
 
 A **training condition** is what a model was fitted on — plant x protocol x
-noise level (and excitation mode and seed when a study varies them); a **test
-condition** is what it is scored on (:class:`sysid.study.config.TestSpec`).
-Every number here is the median, over the waves and the tables, of the
-free-run **simulation** RMSE in dB relative to the signal (20·log10(rms(e) /
-rms(y))) on the test data, against the ``clean`` (noise-free) or the
-``measured`` outputs as each table says.
+noise level (and excitation mode when a study varies it), repeated over the
+study's seeds (noise draws); a **test condition** is what it is scored on
+(:class:`sysid.study.config.TestSpec`). Every number here is the median, over
+the draws, the waves and the tables, of the free-run **simulation** RMSE in
+dB relative to the signal (20·log10(rms(e) / rms(y))) on the test data,
+against the ``clean`` (noise-free) or the ``measured`` outputs as each table
+says, with its interval (:func:`medians`).
 
-The tables answer, from the numbers alone: which estimator is best per
-training and test condition (:func:`best_table`); how each degrades off the
-input relation it was trained on (:func:`relation_table`) and with noise
+The tables answer, from the numbers alone (which estimator is best per
+training and test condition is :mod:`sysid.report.ranking`'s): how each
+degrades off the input relation it was trained on (:func:`relation_table`) and with noise
 (:func:`noise_table`); how close each is to the true 2x2 plant per path
 (:func:`frequency_error_table`); what the plants are like (:func:`plant_table`).
 The orders chosen and each estimator's effort are :mod:`sysid.report.effort`'s.
@@ -25,22 +26,28 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
+from sysid.hankel import hankel_order
+from sysid.report.uncertainty import median_interval
+
 __all__ = [
-    "BASELINE_MARGIN_DB",
     "CONDITION",
     "EXACT_DB",
     "FLAGS",
     "FLAG_WORDS",
+    "INTERVAL",
     "OFF_SCALE",
     "OFF_SCALE_DB",
-    "best_table",
+    "ORDER_FLOORS_DB",
     "bounded",
     "flags_of",
+    "flags_over_draws",
     "frequency_error",
     "frequency_error_table",
+    "interval_text",
     "medians",
     "noise_label",
     "noise_table",
+    "observations",
     "path_columns",
     "path_indices",
     "plant_table",
@@ -48,6 +55,7 @@ __all__ = [
     "relation_table",
     "same_noise",
     "score_text",
+    "score_with_interval",
 ]
 
 #: The columns that name a training condition.
@@ -80,11 +88,10 @@ EXACT_DB = -120.0
 #: Errors above this (dB relative: the error ten times the signal, from an unstable model or a
 #: wrong transfer path) are "off scale": ranked after every finite one, never a number in a median.
 OFF_SCALE_DB = 20.0
+#: The suffix of a table's column holding the interval text of the score column it follows.
+INTERVAL = " interval"
 #: How the page names a score above :data:`OFF_SCALE_DB`.
 OFF_SCALE = "off scale"
-#: A best model is "no better than ŷ = u" unless it beats the identity by more than this (dB: the
-#: printed precision).
-BASELINE_MARGIN_DB = 0.1
 
 
 def bounded(values: Any) -> np.ndarray:
@@ -132,23 +139,66 @@ def noise_label(snr: Any) -> str:
     return f"{float(snr):g} dB"
 
 
-def medians(
+def observations(
     results: pd.DataFrame, *, mode: str = "simulation", metric: str = "rmse_db"
 ) -> pd.DataFrame:
-    """Median over waves and tables per (training condition, estimator, test, target).
+    """The test scores one per draw (seed), wave and output, on the report's scale.
 
-    Errors in dB are :func:`bounded` first: round-off ties at :data:`EXACT_DB`,
-    and an off-scale score enters the median as +inf (the worst), never as a number.
+    Errors in dB are :func:`bounded`: round-off ties at :data:`EXACT_DB`, an
+    off-scale score is +inf. Columns: the condition, ``noise`` (its label),
+    ``estimator``, ``test``, ``target``, ``seed``, ``wave``, ``table``, ``value``.
     """
     df = results[(results["split"] == "test") & (results["mode"] == mode)]
     df = df[df["metric"] == metric].copy()
     if metric == "rmse_db":
         df["value"] = bounded(df["value"].to_numpy())
     df["noise"] = df["snr_db"].map(noise_label)
+    keep = ["plant", "protocol", "noise", "estimator", "test", "target", "seed", "wave", "table"]
+    return df[[*keep, "value"]].reset_index(drop=True)
+
+
+def medians(
+    results: pd.DataFrame,
+    *,
+    mode: str = "simulation",
+    metric: str = "rmse_db",
+    intervals: bool = True,
+) -> pd.DataFrame:
+    """Median over draws, waves and tables per (training condition, estimator, test, target).
+
+    On the scale of :func:`observations` (an off-scale score enters as +inf,
+    the worst, never as a number), with its interval: ``low`` and ``high``
+    bound the percentile bootstrap interval of the median
+    (:func:`sysid.report.uncertainty.median_interval`) over those observations
+    (NaN when ``intervals`` is False: the medians alone are quicker); ``n``
+    counts them.
+    """
+    obs = observations(results, mode=mode, metric=metric)
     keys = ["plant", "protocol", "noise", "estimator", "test", "target"]
-    with np.errstate(all="ignore"):
-        out = df.groupby(keys, sort=False, dropna=False)["value"].median()
-    return out.reset_index()
+    if not intervals:
+        with np.errstate(all="ignore"):
+            grouped = obs.groupby(keys, sort=False, dropna=False)["value"]
+            out = grouped.median().to_frame("value")
+            out["low"] = out["high"] = np.nan
+            out["n"] = grouped.count()
+        return out.reset_index()
+    rows = []
+    for key, g in obs.groupby(keys, sort=False, dropna=False):
+        median, low, high = median_interval(g["value"].to_numpy())
+        rows.append((*key, median, low, high, int(g["value"].notna().sum())))
+    return pd.DataFrame(rows, columns=[*keys, "value", "low", "high", "n"])
+
+
+def interval_text(low: Any, high: Any) -> str:
+    """``[-32.0, -31.1]`` on the report's scale; empty when both ends print alike (a point)."""
+    lo, hi = score_text(low), score_text(high)
+    return "" if lo == hi else f"[{lo}, {hi}]"
+
+
+def score_with_interval(value: Any, low: Any, high: Any) -> str:
+    """``-31.6 [-32.0, -31.1]``: a median on the report's scale and its interval."""
+    ci = interval_text(low, high)
+    return score_text(value) + (f" {ci}" if ci else "")
 
 
 def _noise_order(values: Sequence[str]) -> list[str]:
@@ -156,56 +206,6 @@ def _noise_order(values: Sequence[str]) -> list[str]:
         return np.inf if v == "none" else float(v.split()[0])
 
     return sorted(dict.fromkeys(values), key=key, reverse=True)
-
-
-def best_table(
-    med: pd.DataFrame,
-    estimators: Sequence[str],
-    tests: Sequence[str],
-    target: str = "clean",
-    baseline: str | None = None,
-) -> pd.DataFrame:
-    """Best estimator per training condition (rows) and test condition (columns).
-
-    A cell is ``"OE -31.6"``: the estimator with the lowest median simulation
-    error (dB rel, against ``target``) and that error; ``"exact: N4SID, ARX"``
-    when several reach the round-off floor (:data:`EXACT_DB`: they tie);
-    ``"—"`` when every model is off scale. A best that does not beat
-    ``baseline`` (the identity ŷ = u) on that test by more than
-    :data:`BASELINE_MARGIN_DB` says so (``no better than ŷ = u``). The
-    references are not candidates; the baseline gets a column of its own on
-    the first test, for scale.
-    """
-    sel = med[med["target"] == target]
-    rows = []
-    for (plant, protocol, noise), g in sel.groupby(["plant", "protocol", "noise"], sort=False):
-        row: dict[str, Any] = {"plant": plant, "protocol": protocol, "noise": noise}
-        learned = g[g["estimator"].isin(list(estimators))]
-        for test in tests:
-            t = learned[(learned["test"] == test) & np.isfinite(learned["value"])]
-            row[test] = _best_cell(t, g, test, baseline)
-        if baseline is not None:
-            b = g[(g["estimator"] == baseline) & (g["test"] == tests[0])]["value"]
-            row[f"{baseline} on {tests[0]}"] = score_text(b.iloc[0]) if len(b) else "—"
-        rows.append(row)
-    return pd.DataFrame(rows)
-
-
-def _best_cell(t: pd.DataFrame, g: pd.DataFrame, test: str, baseline: str | None) -> str:
-    """The text of one :func:`best_table` cell from the finite medians ``t`` on ``test``."""
-    if not len(t):
-        return "—"
-    best = t.loc[t["value"].idxmin()]
-    value = float(best["value"])
-    if value <= EXACT_DB:
-        tied = [str(e).upper() for e in t[t["value"] <= EXACT_DB]["estimator"]]
-        return "exact: " + ", ".join(tied)
-    cell = f"{str(best['estimator']).upper()} {value:.1f}"
-    if baseline is not None:
-        b = g[(g["estimator"] == baseline) & (g["test"] == test)]["value"]
-        if len(b) and value > float(b.iloc[0]) - BASELINE_MARGIN_DB:
-            cell += " (no better than ŷ = u)"
-    return cell
 
 
 def relation_table(
@@ -220,7 +220,8 @@ def relation_table(
     """Each estimator on every test condition, and its loss off the training relation.
 
     Rows (plant, protocol, estimator) at one noise level; a column per test
-    (median simulation dB rel); ``home`` names, per protocol, the test in the
+    (median simulation dB rel; its interval in ``<test> interval``,
+    :func:`interval_text`); ``home`` names, per protocol, the test in the
     input relation it was trained in (default: the first test; None: none —
     a designed input); ``loss dB`` = the worst test minus that home test (NaN
     without one); ``spread dB`` = the worst test minus the best; ``flags`` the
@@ -231,16 +232,20 @@ def relation_table(
     for (plant, protocol), g in sel.groupby(["plant", "protocol"], sort=False):
         ref = (home or {}).get(protocol, tests[0]) if home is not None else tests[0]
         for est in [e for e in estimators if e in set(g["estimator"])]:
-            vals = g[g["estimator"] == est].set_index("test")["value"]
+            mine = g[g["estimator"] == est].set_index("test")
             row: dict[str, Any] = {"plant": plant, "protocol": protocol, "estimator": est}
             for t in tests:
-                row[t] = float(vals.get(t, np.nan))
+                row[t] = float(mine["value"].get(t, np.nan))
+                row[t + INTERVAL] = (
+                    interval_text(mine.at[t, "low"], mine.at[t, "high"]) if t in mine.index else ""
+                )
             values = [row[t] for t in tests]
             row["loss dB"] = _loss(values, tests.index(ref)) if ref else np.nan
             row["spread dB"] = _loss(values, None)
             row["flags"] = (flags or {}).get((plant, protocol, noise, est), "")
             rows.append(row)
     columns = ["plant", "protocol", "estimator", *tests, "loss dB", "spread dB", "flags"]
+    columns += [t + INTERVAL for t in tests]
     return pd.DataFrame(rows, columns=columns)  # no runs at this noise level: no rows
 
 
@@ -266,7 +271,8 @@ def noise_table(
 
     Rows (plant, protocol, estimator); columns ``<noise> measured`` and
     ``<noise> clean`` (median simulation dB rel on ``test``), noise-free
-    first. Against the clean outputs the number is the model's own error;
+    first, each followed by ``<column> interval`` (:func:`interval_text`).
+    Against the clean outputs the number is the model's own error;
     against the measured ones it cannot fall below the noise floor (-SNR).
     ``flags``: the fit's warnings at each level (:data:`FLAGS`), as
     ``"30 dB: U; 40 dB: C"``.
@@ -274,8 +280,8 @@ def noise_table(
     sel = med[med["test"] == test]
     levels = _noise_order(list(sel["noise"]))
     wide = sel.pivot_table(
-        index=["plant", "protocol", "estimator"], columns=["noise", "target"], values="value",
-        aggfunc="first", sort=False, dropna=False,
+        index=["plant", "protocol", "estimator"], columns=["noise", "target"],
+        values=["value", "low", "high"], aggfunc="first", sort=False, dropna=False,
     )  # fmt: skip
     rows = []
     for (plant, protocol), g in sel.groupby(["plant", "protocol"], sort=False):
@@ -284,10 +290,13 @@ def noise_table(
             for n in levels:
                 for target in ("clean",) if n == "none" else ("measured", "clean"):
                     name = n if n == "none" else f"{n} {target}"
-                    key = (n, target)
-                    row[name] = (
-                        float(wide.at[(plant, protocol, est), key])
-                        if key in wide.columns else np.nan
+                    at = (plant, protocol, est)
+                    have = ("value", n, target) in wide.columns
+                    row[name] = float(wide.at[at, ("value", n, target)]) if have else np.nan
+                    row[name + INTERVAL] = (
+                        interval_text(wide.at[at, ("low", n, target)],
+                                      wide.at[at, ("high", n, target)])
+                        if have else ""
                     )  # fmt: skip
             marks = [(n, (flags or {}).get((plant, protocol, n, est), "")) for n in levels]
             row["flags"] = "; ".join(f"{n}: {f}" for n, f in marks if f)
@@ -347,19 +356,37 @@ def frequency_error_table(
     """Rows (plant, protocol, noise, estimator) of per-path errors (:func:`frequency_error`).
 
     ``entries`` are ``(plant, protocol, noise, estimator, errors, flags)`` with
-    ``errors`` an (ny, nu) array; the columns are named by :func:`path_columns`.
+    ``errors`` an (ny, nu) array, one per run: the draws of a condition give
+    their median per path. The columns are named by :func:`path_columns`.
     """
-    rows = []
+    grouped: dict[tuple[str, str, str, str], tuple[list[np.ndarray], str]] = {}
     for plant, protocol, noise, est, err, flags in entries:
+        errors, _ = grouped.setdefault((plant, protocol, noise, est), ([], flags))
+        errors.append(bounded(err))  # the report's scale: exact at the floor, +inf off scale
+    rows = []
+    for (plant, protocol, noise, est), (errors, flags) in grouped.items():
         row: dict[str, Any] = {
             "plant": plant, "protocol": protocol, "noise": noise, "estimator": est,
         }  # fmt: skip
-        scaled = bounded(err)  # the report's scale: exact at the floor, +inf off scale
+        with np.errstate(invalid="ignore"):
+            scaled = np.median(np.stack(errors), axis=0)  # over the draws (sorted: +inf is last)
         for name, i, j in path_columns(outputs, inputs):
             row[name] = float(scaled[i, j])
         row["flags"] = flags
         rows.append(row)
     return pd.DataFrame(rows)
+
+
+def flags_over_draws(flags: Sequence[str]) -> str:
+    """The flags of a training condition's draws: ``U`` when every draw raised it, ``C 2/5`` when
+    two of five did (letters in :data:`FLAGS`' order, separated by spaces)."""
+    n = len(flags)
+    out = []
+    for letter in FLAGS.values():
+        k = sum(letter in f for f in flags)
+        if k:
+            out.append(letter if k == n else f"{letter} {k}/{n}")
+    return " ".join(out)
 
 
 def flags_of(warnings: Sequence[str]) -> str:
@@ -368,10 +395,15 @@ def flags_of(warnings: Sequence[str]) -> str:
     return "".join(letter for name, letter in FLAGS.items() if name in seen)
 
 
+#: The floors (dB relative to the largest Hankel singular value) of the plant table's orders.
+ORDER_FLOORS_DB = (-60.0, -120.0)
+
+
 def plant_table(
     responses: Mapping[str, tuple[np.ndarray, np.ndarray, str]],
     band: tuple[float, float] = (0.2, 10.0),
     at_hz: float = 10.0,
+    hankel: Mapping[str, np.ndarray] | None = None,
 ) -> pd.DataFrame:
     """What each plant is like, from its reference's sampled frequency response.
 
@@ -379,7 +411,11 @@ def plant_table(
     range of each direct path |G_ii| over ``band`` (dB), its phase at
     ``at_hz`` (degrees) and the largest cross path |G_ij|, i ≠ j, in the band
     (dB) — of the recorded, sampled response the data hold (hold and
-    anti-alias filter included).
+    anti-alias filter included). ``hankel`` maps a plant to its reference's
+    Hankel singular values (:func:`sysid.hankel.hankel_singular_values`): the
+    columns ``order at -60 dB`` and ``order at -120 dB`` count those above each
+    of :data:`ORDER_FLOORS_DB`, the state dimension a model needs to reach
+    the plant that closely (the grids of the estimators are set against it).
     """
     rows = []
     for plant, (freqs, G, ref) in responses.items():
@@ -399,5 +435,9 @@ def plant_table(
             largest = np.abs(G[inband][:, cross]).max()
             with np.errstate(divide="ignore"):
                 row["largest cross path dB"] = float(20 * np.log10(largest))
+        if hankel is not None:
+            for floor in ORDER_FLOORS_DB:
+                sv = hankel.get(plant)
+                row[f"order at {floor:g} dB"] = "—" if sv is None else str(hankel_order(sv, floor))
         rows.append(row)
     return pd.DataFrame(rows)

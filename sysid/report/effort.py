@@ -10,16 +10,18 @@ training condition (a choice at the top of its grid marked), and
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+from collections import Counter
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 import pandas as pd
 
+from sysid import artifacts as art
 from sysid.report.conditions import noise_label
 
-__all__ = ["SearchGrid", "budget_table", "orders_table", "search_grid"]
+__all__ = ["Iterations", "SearchGrid", "budget_table", "iterations", "orders_table", "search_grid"]
 
 
 @dataclass(frozen=True)
@@ -74,7 +76,9 @@ def orders_table(runs: pd.DataFrame, estimators: Sequence[str]) -> pd.DataFrame:
     ``runs`` has a row per run with its ``orders`` (a mapping of order names to
     values, or None) and its ``run``. An order at the top of the estimator's
     search grid (:func:`search_grid`) is marked ``(top)``: the grid may not
-    reach the order the data need.
+    reach the order the data need. A condition repeated over noise draws lists
+    each choice with how many draws made it (``na=4 nb=4 ×3; na=6 nb=6 ×2``),
+    the most frequent first.
     """
     learned = runs[~runs["is_reference"]]
     rows = []
@@ -84,24 +88,71 @@ def orders_table(runs: pd.DataFrame, estimators: Sequence[str]) -> pd.DataFrame:
         row: dict[str, Any] = {"plant": plant, "protocol": protocol, "noise": snr}
         for est in estimators:
             r = g[g["estimator"] == est]
-            orders = r["orders"].iloc[0] if len(r) else None
-            text = " ".join(f"{k}={_order_text(v)}" for k, v in orders.items()) if orders else "—"
-            if len(r) and search_grid(r["run"].iloc[0].spec.model).at_top(orders):
-                text += " (top)"
-            row[est] = text
+            grid = search_grid(r["run"].iloc[0].spec.model) if len(r) else None
+            texts = [_orders_text(o, grid) for o in r["orders"]]
+            counts = Counter(texts)
+            ranked = sorted(counts, key=lambda t: (-counts[t], texts.index(t)))
+            row[est] = (
+                "; ".join(t if len(counts) == 1 else f"{t} ×{counts[t]}" for t in ranked) or "—"
+            )
         rows.append(row)
     return pd.DataFrame(rows)
 
 
+def _orders_text(orders: Mapping[str, Any] | None, grid: SearchGrid | None) -> str:
+    """``na=4 nb=4 nk=1``, with ``(top)`` at the top of the grid; ``—`` without orders."""
+    if not orders:
+        return "—"
+    text = " ".join(f"{k}={_order_text(v)}" for k, v in orders.items())
+    return text + " (top)" if grid is not None and grid.at_top(orders) else text
+
+
+@dataclass(frozen=True)
+class Iterations:
+    """An iterative estimator's optimiser iterations over its fits (the most of any output
+    in each fit), and the limit it was given (None: not stated)."""
+
+    per_fit: tuple[int, ...]
+    limit: int | None
+
+
+def iterations(
+    read: Callable[..., Mapping[str, np.ndarray]], runs: pd.DataFrame, estimators: Sequence[str]
+) -> dict[str, Iterations]:
+    """Per estimator whose fits stored their iterations (:data:`sysid.artifacts.ITERATIONS`).
+
+    ``read(config_hash, keys)`` reads those arrays of a run
+    (:class:`~sysid.report.compute.ArtifactReader`).
+    """
+    out = {}
+    keys = [art.ITERATIONS, art.ITERATION_LIMIT]
+    for est in estimators:
+        per_fit, limits = [], set()
+        for h in runs[runs["estimator"] == est]["config_hash"]:
+            stored = read(h, keys)
+            if art.ITERATIONS in stored and len(stored[art.ITERATIONS]):
+                per_fit.append(int(np.max(stored[art.ITERATIONS])))
+                if art.ITERATION_LIMIT in stored:
+                    limits.add(int(stored[art.ITERATION_LIMIT][0]))
+        if per_fit:
+            out[est] = Iterations(tuple(per_fit), limits.pop() if len(limits) == 1 else None)
+    return out
+
+
 def budget_table(
-    runs: pd.DataFrame, estimators: Sequence[str], steps: Mapping[str, Sequence[int]]
+    runs: pd.DataFrame,
+    estimators: Sequence[str],
+    steps: Mapping[str, Sequence[int]],
+    iterations: Mapping[str, Iterations] | None = None,
 ) -> pd.DataFrame:
     """Each estimator's effort, side by side: orders searched, chosen, at the top, optimizer steps.
 
     One row per estimator: the search grid (:func:`search_grid`), the range
     of the orders it chose over the training conditions, in how many of them
-    the choice sat at the top of the grid, and ``steps`` (optimizer steps per
-    fit, for estimators that train by epochs: median, range).
+    the choice sat at the top of the grid (of its fits: one per training
+    condition and draw), its random starts (one per fit, drawn from the fit's
+    seed, for an estimator tagged ``stochastic``) and ``steps`` (optimizer
+    steps per fit, for estimators that train by epochs: median, range).
     """
     learned = runs[~runs["is_reference"]]
     rows = []
@@ -121,14 +172,29 @@ def budget_table(
                 "estimator": est,
                 "orders searched": grid.text,
                 "orders chosen": f"{min(chosen)}-{max(chosen)}" if chosen else "—",
+                "fits": len(mine),
                 "at the top": f"{top} of {len(mine)}" if grid.top is not None else "—",
+                "random starts": (
+                    "one per fit (its seed's)" if mine["tags"].iloc[0].stochastic
+                    else "none (deterministic)"
+                ),
                 "optimizer steps per fit": (
                     f"{int(np.median(mine_steps)):,} ({min(mine_steps):,}-{max(mine_steps):,})"
                     if mine_steps else "—"
                 ),
+                "iterations per fit": _iterations_text((iterations or {}).get(est)),
             }
         )  # fmt: skip
     return pd.DataFrame(rows)
+
+
+def _iterations_text(it: Iterations | None) -> str:
+    """``12 (3-40) of at most 100``: median, range and limit of the iterations; ``—`` if none."""
+    if it is None:
+        return "—"
+    fits = it.per_fit
+    limit = f" of at most {it.limit:,}" if it.limit is not None else ""
+    return f"{int(np.median(fits)):,} ({min(fits):,}-{max(fits):,}){limit}"
 
 
 def _order_text(v: Any) -> str:

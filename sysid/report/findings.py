@@ -22,13 +22,14 @@ import numpy as np
 import pandas as pd
 
 from sysid.report.conditions import (
-    EXACT_DB,
     LOSS_DB,
     OFF_SCALE,
     OFF_SCALE_DB,
     path_indices,
     score_text,
 )
+from sysid.report.ranking import BestCell, paired, separated
+from sysid.report.uncertainty import tied_with_best
 
 __all__ = [
     "LOSS_DB",
@@ -161,47 +162,55 @@ def _score(v: float) -> str:
     return f"{text} dB" if text not in ("exact", OFF_SCALE, "NaN") else text
 
 
-def _with_unit(cell: str) -> str:
-    """A best-table cell in a sentence: ``OE -31.6 dB``; ``exact: N4SID, ARX`` as it is."""
-    if cell.startswith("exact"):
-        return cell
-    name, value, *rest = cell.split(" ", 2)
-    return f"{name} {value} dB" + (f" {rest[0]}" if rest else "")
-
-
-def _winner(cell: str) -> str:
-    """Who a best-table cell names: ``OE``, or the whole tie ``exact: ARX, OE``."""
-    return cell if cell.startswith("exact") else cell.split()[0]
-
-
 def best_per_condition(best: pd.DataFrame, tests: Sequence[str], noise: str = "none") -> list[str]:
-    """Per (plant, protocol) without noise: the best model on the first test and off it."""
+    """Per (plant, protocol) at one noise level: the best model on the first test and off it.
+
+    A best is the best-table's (:class:`~sysid.report.ranking.BestCell`): the
+    lowest median with the models the paired test cannot separate from it.
+    """
     out = []
     sel = best[best["noise"] == noise]
     for _, r in sel.iterrows():
-        cells = [(t, r[t]) for t in tests if r.get(t, "—") != "—"]
+        cells = [(t, c) for t in tests if isinstance(c := r.get(t), BestCell) and c.best]
         if not cells:
             continue
         first = cells[0]
-        rest = [c for c in cells[1:] if _winner(c[1]) != _winner(first[1])]
+        rest = [c for c in cells[1:] if set(c[1].winners) != set(first[1].winners)]
         text = (
             f"**{r['plant']} plant, {r['protocol']} protocol:** best on `{first[0]}`: "
-            f"{_with_unit(first[1])}"
+            f"{first[1].text(' dB')}"
         )
         if rest:
-            text += "; elsewhere " + _fmt_list([f"`{t}`: {_with_unit(v)}" for t, v in rest])
+            text += "; elsewhere " + _fmt_list([f"`{t}`: {c.text(' dB')}" for t, c in rest])
         else:
-            text += ", and the same model is best on every other test condition"
+            text += ", and the same models are best on every other test condition"
         out.append(text + ".")
     return out
 
 
+def _condition_pairs(
+    obs: pd.DataFrame, plant: str, protocol: str, noise: str, test: str
+) -> pd.DataFrame:
+    """The paired observations against the clean outputs of one condition and test."""
+    sel = obs[
+        (obs["plant"] == plant) & (obs["protocol"] == protocol) & (obs["noise"] == noise)
+        & (obs["test"] == test) & (obs["target"] == "clean")
+    ]  # fmt: skip
+    return paired(sel)
+
+
 def noise_degradation(
-    noise: pd.DataFrame, estimators: Sequence[str], criteria: Mapping[str, str]
+    noise: pd.DataFrame,
+    obs: pd.DataFrame,
+    estimators: Sequence[str],
+    criteria: Mapping[str, str],
+    test: str,
 ) -> list[str]:
     """At the lowest SNR of the sweep: who is best and worst against the clean outputs.
 
     Per (plant, protocol): the best and the worst estimator at the lowest SNR
+    on ``test``, each with the models the paired test (``obs``:
+    :func:`~sysid.report.conditions.observations`) cannot separate from it
     and, when the estimators have at least two fit criteria (tag
     ``error_criterion``), the median per criterion at that SNR and without
     noise — the noise sweep is the experiment behind the comparison.
@@ -217,12 +226,16 @@ def noise_degradation(
         at = g[worst].replace([np.inf, -np.inf], np.nan).dropna()
         if at.empty:
             continue
-        best = "exact" if at.min() <= EXACT_DB else f"{at.min():.1f} dB"
-        text = (
-            f"**{plant} plant, {proto} protocol, {level} SNR:** against the clean outputs the best "
-            f"is {_up(str(at.idxmin()))} ({best}) and the worst "
-            f"{_up(str(at.idxmax()))} ({at.max():.1f} dB)"
-        )
+        wide = _condition_pairs(obs, str(plant), str(proto), level, test)
+        best, tied = tied_with_best(wide, at.to_dict())
+        last, tied_last = tied_with_best(-wide, (-at).to_dict())
+        text = f"**{plant} plant, {proto} protocol, {level} SNR:** against the clean outputs "
+        if best is None or last is None or best == last or last in tied:
+            span = f"{_score(at.min())} to {_score(at.max())}"
+            text += f"no model is separated from the others ({span})"
+        else:
+            ends = _ranked(best, tied, at), _ranked(last, tied_last, at)
+            text += f"the best is {ends[0]}; the worst {ends[1]}"
         off = [_up(str(e)) for e, v in g[worst].items() if v == np.inf]
         if off:
             text += f"; off scale (not ranked): {_fmt_list(off)}"
@@ -239,29 +252,52 @@ def noise_degradation(
     return out
 
 
+def _ranked(model: str, tied: Sequence[str], values: pd.Series) -> str:
+    """``N4SID (-34.2 dB), tied with BJ and SSEST``: a tested best (or worst) in a sentence."""
+    text = f"{_up(model)} ({_score(float(values[model]))})"
+    if tied:
+        names = [_up(t) for t in tied]
+        text += ", tied with " + (
+            names[0] if len(names) == 1 else f"{_fmt_list(names[:-1])} and {names[-1]}"
+        )
+    return text
+
+
 def classical_vs_nonlinear(
-    med: pd.DataFrame, linear: Sequence[str], nonlinear: Sequence[str], test: str
+    med: pd.DataFrame,
+    obs: pd.DataFrame,
+    linear: Sequence[str],
+    nonlinear: Sequence[str],
+    test: str,
 ) -> list[str]:
-    """In how many training conditions the best classical model beats each nonlinear one."""
+    """In how many training conditions the best classical model beats each nonlinear one.
+
+    *Beats* is the paired test's (:func:`~sysid.report.ranking.separated`); the
+    best classical model of a condition is the one with the lowest median.
+    """
     out = []
     sel = med[(med["test"] == test) & (med["target"] == "clean")]
     for model in nonlinear:
-        wins = total = 0
+        wins = losses = total = 0
         margins = []
-        for _, g in sel.groupby(["plant", "protocol", "noise"], sort=False):
+        for (plant, protocol, noise), g in sel.groupby(["plant", "protocol", "noise"], sort=False):
             m = g[g["estimator"] == model]["value"]
-            c = g[g["estimator"].isin(list(linear))]["value"]
+            c = g[g["estimator"].isin(list(linear))].set_index("estimator")["value"]
             if m.empty or c.empty or not np.isfinite(m.iloc[0]):
                 continue
             total += 1
-            best = float(c.min())
-            margins.append(float(m.iloc[0]) - best)
-            wins += int(best < float(m.iloc[0]))
+            champion = str(c.idxmin())
+            margins.append(float(m.iloc[0]) - float(c.min()))
+            wide = _condition_pairs(obs, str(plant), str(protocol), str(noise), test)
+            wins += separated(wide, champion, model)
+            losses += separated(wide, model, champion)
         if total:
+            ties = total - wins - losses
             out.append(
                 f"On `{test}`, the best classical model beats the {_up(model)} in {wins} of "
-                f"{total} training conditions (median margin {np.median(margins):+.1f} dB; "
-                "positive: the classical model is better)."
+                f"{total} training conditions, loses in {losses} and ties in {ties} (the paired "
+                f"sign test; median margin {np.median(margins):+.1f} dB, positive: the classical "
+                "model is better)."
             )
     return out
 
@@ -363,9 +399,9 @@ def grid_tops(budget: pd.DataFrame) -> list[str]:
             tops.append((str(r["estimator"]), int(count), total, str(r["orders searched"])))
     if not tops:
         return []
-    named = _fmt_list([f"{_up(e)} in {c} of {n} ({grid})" for e, c, n, grid in tops])
+    named = _fmt_list([f"{_up(e)} in {c} of {n} fits ({grid})" for e, c, n, grid in tops])
     return [
         f"{len(tops)} of {len(budget)} estimators chose an order at the top of their search grid "
-        f"in some training conditions — {named}: there the grid may stop short of the order the "
-        "data need, and a larger grid may do better (see *Orders chosen*)."
+        f"in some fits (one per training condition and draw) — {named}: there the grid may stop "
+        "short of the order the data need, and a larger grid may do better (see *Orders chosen*)."
     ]

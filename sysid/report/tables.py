@@ -16,7 +16,7 @@ import pandas as pd
 
 from sysid._atomic import atomic_write_text
 from sysid.report import markdown
-from sysid.report.conditions import score_text
+from sysid.report.conditions import EXACT_DB, score_text
 
 __all__ = ["comparison_table", "formatted", "latex_table", "table_files", "write_table"]
 
@@ -57,7 +57,6 @@ def comparison_table(
     out = pd.DataFrame(index=wide.index)
     for mode, metric, name in COLUMNS:
         out[name] = wide[(mode, metric)] if (mode, metric) in wide.columns else np.nan
-    out["fit s"] = df.groupby(keys, dropna=False)["fit_seconds"].first()
     notes = df.dropna(subset=["note"]).groupby(keys, dropna=False)["note"].first()
     out["note"] = notes.reindex(out.index).fillna("")
     order = {name: i for i, name in enumerate(waves or dict.fromkeys(df["wave"]))}
@@ -79,11 +78,20 @@ def _fmt(column: str):
 
 
 def formatted(df: pd.DataFrame) -> pd.DataFrame:
-    """Numbers as text, with the precision each column deserves."""
+    """Numbers as text, with the precision each column deserves.
+
+    An absolute error (``... dB abs``) whose relative twin (``... dB rel``) is
+    at the round-off floor is round-off too: ``exact``, never a number below it.
+    """
     out = df.copy()
     for c in out.columns:
         if out[c].dtype.kind == "f":
             out[c] = out[c].map(_fmt(c))
+    for c in out.columns:
+        twin = c.removesuffix("dB abs") + "dB rel"
+        if c.endswith("dB abs") and twin in df.columns and df[twin].dtype.kind == "f":
+            with np.errstate(invalid="ignore"):
+                out.loc[(df[twin] <= EXACT_DB).to_numpy(), c] = "exact"
     return out
 
 

@@ -19,6 +19,7 @@ import pandas as pd
 from sysid import __version__
 from sysid.report import conditions as cond
 from sysid.report import findings, markdown
+from sysid.report import uncertainty as unc
 from sysid.report.figure_plan import band
 from sysid.report.model import Section, StudyReport
 from sysid.report.tables import formatted
@@ -40,12 +41,20 @@ def numbers(df: pd.DataFrame, scores: Sequence[str] = ()) -> str:
     """A table with its numbers (dB) to one decimal (inf, -inf and NaN written as such).
 
     The columns ``scores`` hold errors on the report's scale
-    (:func:`~sysid.report.conditions.score_text`: ``exact``, ``off scale``).
+    (:func:`~sysid.report.conditions.score_text`: ``exact``, ``off scale``);
+    a score's interval column (``<score> interval``), where the table has one,
+    is printed in the score's cell: ``-31.6 [-32.0, -31.1]``.
     """
     shown = df.copy()
-    for c in shown.columns:
+    for c in list(shown.columns):
+        if c not in shown.columns:  # an interval column, printed in its score's cell
+            continue
         if c in scores:
-            shown[c] = shown[c].map(cond.score_text)
+            text = shown[c].map(cond.score_text)
+            if c + cond.INTERVAL in shown.columns:
+                ci = shown.pop(c + cond.INTERVAL).astype(str)
+                text = text.where(ci == "", text + " " + ci)
+            shown[c] = text
         elif shown[c].dtype.kind == "f":  # a difference of scores: +inf when one is off scale
             shown[c] = shown[c].map(
                 lambda v: (
@@ -108,7 +117,9 @@ def _setup(report: StudyReport, sections: Sequence[Section]) -> list[str]:
         "* excitation mode of the wave data: "
         f"{', '.join(dict.fromkeys(map(str, runs['excitation'])))} (delay between the inputs "
         f"{data.delay:g} s); noise levels: {noise} (white, per output channel, at that SNR on "
-        f"the part scored); seeds: {', '.join(map(str, dict.fromkeys(runs['seed'])))};",
+        f"the part scored); seeds: {', '.join(map(str, dict.fromkeys(runs['seed'])))} "
+        f"({runs['seed'].nunique()} draws of every noisy training condition; a noise-free one "
+        "runs on the first);",
     ]
     for name, p in plants.items():
         options = ", ".join(f"{k} = {v}" for k, v in p.options.items())
@@ -142,20 +153,35 @@ def _setup(report: StudyReport, sections: Sequence[Section]) -> list[str]:
 
 def _reading() -> list[str]:
     flags = "; ".join(f"**{k}** {v}" for k, v in cond.FLAG_WORDS.items())
+    level = f"{unc.ALPHA * 100:g} %"
     return [
-        "A **training condition** is plant × protocol × noise level: every model is trained once "
-        "per training condition and scored on every test condition. Unless a table says "
-        "otherwise a number is the median over the waves and the outputs of the **free-run "
+        "A **training condition** is plant × protocol × noise level; a noisy one is repeated "
+        "over the study's seeds (each a new noise draw on the training and the test data, a new "
+        "realisation of a designed training input, and a new start of a random-start "
+        "estimator), a noise-free one runs once, on the first seed (the spread there is over "
+        "the waves and the outputs alone). "
+        "Every model is scored on every test condition. Unless a table says otherwise a "
+        "number is the median over the draws, the waves and the outputs of the **free-run "
         "simulation** RMSE in dB relative to the signal, 20·log10(rms(e)/rms(y)), against the "
-        "**clean** (noise-free) outputs, after the initial window. One-step prediction is "
-        "reported only where named. Every score is read on one scale, each wave and output "
-        f"before its median: an error at or below {cond.EXACT_DB:g} dB (a millionth of the "
-        "signal) is numerical, not identification: **exact** (such models tie with each other, on "
-        f"any machine); one above {cond.OFF_SCALE_DB:+g} dB (the error ten times the signal: an "
-        "unstable model, flag U, or a wrong transfer path) is **off scale**: it counts as the "
-        "worst in a median and is never ranked as a number. A best model that does not beat the "
-        f"identity ŷ = u on its test by more than {cond.BASELINE_MARGIN_DB:g} dB says so. Flags "
-        f"next to the numbers: the fit warned of {flags}.",
+        "**clean** (noise-free) outputs, after the initial window, followed by its interval "
+        f"[low, high]: the percentile bootstrap {unc.CONFIDENCE * 100:g} % interval of that "
+        f"median over the same observations ({unc.RESAMPLES} resamples, a fixed seed; none "
+        "where the observations agree to the printed precision). One-step prediction is "
+        "reported only where named. Every score is read on one scale, each draw, wave and "
+        f"output before its median: an error at or below {cond.EXACT_DB:g} dB (a millionth of "
+        "the signal) is numerical, not identification: **exact** (such models tie with each "
+        f"other, on any machine); one above {cond.OFF_SCALE_DB:+g} dB (the error ten times the "
+        "signal: an unstable model, flag U, or a wrong transfer path) is **off scale**: it "
+        "counts as the worst in a median and is never ranked as a number. **Better** is a "
+        "tested claim: model A is better than model B only when a two-sided sign test over "
+        "their paired scores (the same draw, wave and output; a pair within "
+        f"{unc.RESOLUTION_DB:g} dB, below the printed precision, counts as equal) rejects "
+        f"equality at the {level} level and A is the lower in more pairs; otherwise the two are "
+        "**tied** (with "
+        "fewer than six pairs that disagree no test can reach that level, so they tie). The "
+        "best of a condition is the lowest median with every model tied with it; it is *no "
+        "better than ŷ = u* unless the same test separates it from the identity. Flags next "
+        f"to the numbers: the fit warned of {flags}.",
         "",
     ]
 
@@ -168,7 +194,11 @@ def _plants_and_findings(report: StudyReport) -> list[str]:
             "",
             "From each plant's reference frequency response as the data record it (sampled at "
             "dt, with the hold and the anti-alias filter): the range of each direct path |G_ii| "
-            "over 0.2-10 Hz, its phase at 10 Hz, and the largest cross path in the band.",
+            "over 0.2-10 Hz, its phase at 10 Hz, and the largest cross path in the band; and the "
+            "order a model needs to reach the plant within -60 and -120 dB: how many of its "
+            "Hankel singular values lie above that floor relative to the largest (a state-space "
+            "grid should reach it; a polynomial model of order n per output has up to n times as "
+            "many states as outputs).",
             "",
             numbers(report.tables.plants),
             "",
@@ -203,8 +233,10 @@ def _condition_tables(report: StudyReport) -> list[str]:
     lines = [
         "## Best estimator per training and test condition",
         "",
-        "The estimator with the lowest median simulation error against the clean outputs, and "
-        "that error (dB rel).",
+        "The estimator with the lowest median simulation error against the clean outputs, its "
+        "flags, that error (dB rel) and its interval, and every estimator the paired sign test "
+        "cannot separate from it (*tied*; the rule is under *Set-up*). Exact models tie with "
+        "each other.",
         "",
         markdown.table(t.best, index=False),
         "",
@@ -244,9 +276,6 @@ def _condition_tables(report: StudyReport) -> list[str]:
 
 
 def _orders(report: StudyReport) -> list[str]:
-    runs = report.runs
-    fit_times = runs.groupby("estimator", sort=False)["fit_seconds"].median()
-    compile_s = float(sum(r.record.compile_seconds for r in runs["run"]))
     return [
         "## Orders chosen",
         "",
@@ -255,16 +284,16 @@ def _orders(report: StudyReport) -> list[str]:
         "which validates every order on the last 30 % of its training data) chose them on its "
         "training data alone, by the simulation error on a validation slice at the end of each "
         "training set (its own rule and settings); the other orders are as configured. A "
-        "state-space model's `order` is its state dimension.",
+        "state-space model's `order` is its state dimension; a condition repeated over noise "
+        "draws lists each choice with its number of draws.",
         "",
         markdown.table(report.tables.orders, index=False),
         "",
         *_budget(report),
-        "Median fit time per run: "
-        + ", ".join(f"{e} {t:.3g} s" for e, t in fit_times.items())
-        + f". No fit time includes compilation: compiled (numba) kernels were compiled or loaded "
-        f"from their cache before the first timed fit of each process, {compile_s:.3g} s in all "
-        "(stored per run as `compile_seconds`).",
+        f"Fit times per estimator are in [`{report.name}_fit_times.csv`]"
+        f"({report.name}_fit_times.csv): they are the timings of the machine that ran the "
+        "study (no fit time includes the compilation of the compiled kernels, a row of its "
+        "own), so they differ from machine to machine and are no part of this page.",
         "",
     ]
 
@@ -275,9 +304,12 @@ def _budget(report: StudyReport) -> list[str]:
         return []
     return [
         "The effort each estimator got: the orders its configuration let it search, the range it "
-        "chose over the training conditions, how often the choice sat at the top of the grid "
-        "(marked *(top)* above: the grid may stop short of what the data need), and the "
-        "optimizer steps of the estimators that train by epochs.",
+        "chose over its fits (one per training condition and draw), how often the choice sat at "
+        "the top of the grid (marked *(top)* above: the grid may stop short of what the data "
+        "need; the plant table gives the order the plant needs), its random starts, the "
+        "optimizer steps of the estimators that train by epochs and the iterations of the "
+        "iterative fits (for the order chosen, the most of any output; median, range and the "
+        "limit).",
         "",
         markdown.table(report.tables.budget, index=False),
         "",
@@ -340,7 +372,8 @@ def page(
         "",
         f"Generated by `sysid report` / `sysid reproduce` (shaketable-sysid {__version__}) from "
         f"the results store; the tidy results are in [`{name}_results.csv.gz`]"
-        f"({name}_results.csv.gz) (every wave, output, test, target, mode and metric). "
+        f"({name}_results.csv.gz) (every draw, wave, output, test, target, mode and metric, "
+        "on the report's scale: exact and off-scale scores as such, the rest to six digits). "
         f"Versions: {_versions(report.results)}.",
         "",
         *_setup(report, sections),

@@ -148,7 +148,17 @@ def references(plant: PlantSpec) -> list[ReferenceSpec]:
 
 
 def expand(cfg: StudyConfig) -> list[RunSpec]:
-    """All runs of a study, in a stable order: per training condition, references first."""
+    """All runs of a study, in a stable order: per training condition, references first.
+
+    Every seed is an independent repetition of a noisy training condition: a new
+    noise draw on the training and the test data, a new realisation of a designed
+    training input, and a new initialisation of a random-start estimator (one
+    that takes a ``random_state``). A training
+    condition without noise has no draw to repeat: its models run on the first
+    seed only (a deterministic fit would repeat itself bit for bit; a
+    random-start estimator rests there on the first seed's initialisation, and
+    its spread over initialisations is seen in the noisy draws).
+    """
     cfg.validate()
     used = set(cfg.waves) | {p.train for p in cfg.protocols if p.train}
     records = tuple(
@@ -159,7 +169,9 @@ def expand(cfg: StudyConfig) -> list[RunSpec]:
         models: list[EstimatorSpec | ReferenceSpec] = [*references(plant), *cfg.estimators]
         for excitation in cfg.modes:
             for snr in cfg.snr_db:
-                for seed in cfg.seeds:
+                for i, seed in enumerate(cfg.seeds):
+                    if snr is None and i > 0:  # no noise to draw: the first seed's runs
+                        continue
                     for protocol in cfg.protocols:
                         if protocol.noise_levels is not None and snr not in protocol.noise_levels:
                             continue

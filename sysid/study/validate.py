@@ -80,6 +80,8 @@ def _study(cfg: StudyConfig) -> None:
     for seed in cfg.seeds:
         if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
             raise ConfigError(f"{at} seeds must be integers >= 0; got {seed!r}")
+    if len(set(cfg.seeds)) < len(cfg.seeds):
+        raise ConfigError(f"{at} seeds repeat a seed (each is one draw): {list(cfg.seeds)}")
     if isinstance(cfg.n_jobs, bool) or not isinstance(cfg.n_jobs, int) or cfg.n_jobs == 0:
         raise ConfigError(f"{at} n_jobs must be a non-zero integer; got {cfg.n_jobs!r}")
 

@@ -1,0 +1,165 @@
+"""Who is best, by a tested rule: the best-estimator table and the comparisons of the findings.
+
+A model is **better** than another only when the paired sign test over their
+scores on the same draws, waves and outputs rejects equality at
+:data:`~sysid.report.uncertainty.ALPHA` (:mod:`sysid.report.uncertainty`);
+otherwise the two are **tied**. The best of a training and test condition is
+the model with the lowest median simulation error together with every model
+tied with it (:class:`BestCell`); models whose median is at the round-off
+floor tie as **exact**; an off-scale model is never a candidate. The best is
+*no better than ŷ = u* unless the same test separates it from the identity
+baseline.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from sysid.report.conditions import EXACT_DB, interval_text, score_text, score_with_interval
+from sysid.report.uncertainty import ALPHA, sign_test, tied_with_best
+
+__all__ = ["BestCell", "best_cell", "best_table", "paired", "separated"]
+
+
+@dataclass(frozen=True)
+class BestCell:
+    """The best model of one training and test condition, and the models tied with it.
+
+    ``value``, ``low``, ``high``: the best's median and its interval (dB rel);
+    ``tied``: the candidates the sign test cannot separate from it, in the
+    study's order; ``exact``: the best and the tied whose medians are at the
+    floor; ``flags``: the best's warning letters; ``baseline``: False when the
+    test does not show the best better than the identity ŷ = u (None: no
+    baseline). ``best`` is None when every model is off scale.
+    """
+
+    best: str | None
+    value: float = np.nan
+    low: float = np.nan
+    high: float = np.nan
+    tied: tuple[str, ...] = ()
+    exact: tuple[str, ...] = ()
+    flags: str = ""
+    baseline: bool | None = None
+
+    @property
+    def winners(self) -> tuple[str, ...]:
+        """The best and every model tied with it."""
+        return () if self.best is None else (self.best, *self.tied)
+
+    def text(self, unit: str = "") -> str:
+        """The cell: ``OE -31.6 [-32.0, -31.1], tied: BJ``; ``exact: ARX, OE``; ``—``."""
+        if self.best is None:
+            return "—"
+        if self.exact:
+            head = "exact: " + ", ".join(sorted(e.upper() for e in self.exact))
+            rest = [e for e in self.tied if e not in self.exact]
+        else:
+            flags = f" ({self.flags})" if self.flags else ""
+            ci = interval_text(self.low, self.high)
+            head = f"{self.best.upper()}{flags} {score_text(self.value)}{unit}"
+            head += f" {ci}" if ci else ""
+            rest = list(self.tied)
+        if rest:
+            head += ", tied: " + ", ".join(e.upper() for e in rest)
+        if self.baseline is False:
+            head += " (no better than ŷ = u)"
+        return head
+
+    def __str__(self) -> str:
+        return self.text()
+
+
+def paired(obs: pd.DataFrame) -> pd.DataFrame:
+    """One condition's observations side by side: a row per (seed, wave, table), a column per model.
+
+    A noise-free condition's models ran on the first seed only; a model with
+    more seeds there (none, by the study's plan) would pair on seed and wave.
+    """
+    return obs.pivot_table(
+        index=["seed", "wave", "table"], columns="estimator", values="value", aggfunc="first",
+        dropna=False,
+    )  # fmt: skip
+
+
+def separated(wide: pd.DataFrame, better: str, worse: str) -> bool:
+    """Whether ``better`` beats ``worse`` by the paired sign test (module docstring)."""
+    if better not in wide.columns or worse not in wide.columns:
+        return False
+    n_worse, n_better, p = sign_test(wide[worse], wide[better])
+    return n_worse > n_better and p < ALPHA
+
+
+def best_cell(
+    wide: pd.DataFrame,
+    medians: Mapping[str, tuple[float, float, float]],
+    flags: Mapping[str, str] | None = None,
+    baseline: str | None = None,
+) -> BestCell:
+    """The :class:`BestCell` of one condition from its paired observations ``wide``.
+
+    ``medians`` maps each candidate to ``(median, low, high)``; ``baseline``
+    (a column of ``wide``) is the identity the best must beat.
+    """
+    best, tied = tied_with_best(wide, {m: v[0] for m, v in medians.items()})
+    if best is None:
+        return BestCell(None)
+    value, low, high = medians[best]
+    exact = tuple(m for m in (best, *tied) if medians[m][0] <= EXACT_DB)
+    beats = None if baseline is None else separated(wide, best, baseline)
+    return BestCell(best, value, low, high, tuple(tied), exact, (flags or {}).get(best, ""), beats)
+
+
+def best_table(
+    med: pd.DataFrame,
+    obs: pd.DataFrame,
+    estimators: Sequence[str],
+    tests: Sequence[str],
+    target: str = "clean",
+    baseline: str | None = None,
+    flags: Mapping[tuple[str, str, str, str], str] | None = None,
+) -> pd.DataFrame:
+    """Best estimator per training condition (rows) and test condition (columns).
+
+    ``med``: :func:`~sysid.report.conditions.medians`; ``obs``: the
+    observations behind them (:func:`~sysid.report.conditions.observations`).
+    Each cell is a :class:`BestCell` (its text: ``OE -31.6 [-32.0, -31.1],
+    tied: BJ``). The references are not candidates; ``baseline`` (the
+    identity ŷ = u) is the one the best must beat, and gets a column of its
+    own on the first test, for scale.
+    """
+    sel = med[med["target"] == target]
+    seen = obs[obs["target"] == target]
+    conditions = ["plant", "protocol", "noise"]
+    by_condition = {k: g for k, g in seen.groupby([*conditions, "test"], sort=False)}
+    rows = []
+    for (plant, protocol, noise), g in sel.groupby(conditions, sort=False):
+        row: dict[str, Any] = {"plant": plant, "protocol": protocol, "noise": noise}
+        mine = {e: f for (p, q, n, e), f in (flags or {}).items() if (p, q, n) == row_key(row)}
+        for test in tests:
+            t = g[(g["test"] == test) & g["estimator"].isin(list(estimators))]
+            candidates = {
+                str(r.estimator): (float(r.value), float(r.low), float(r.high))
+                for r in t.itertuples() if np.isfinite(r.value)
+            }  # fmt: skip
+            at = by_condition.get((plant, protocol, noise, test))
+            wide = paired(at) if at is not None else pd.DataFrame()
+            base = baseline if baseline in wide.columns else None
+            row[test] = best_cell(wide, candidates, mine, base) if candidates else BestCell(None)
+        if baseline is not None:
+            b = g[(g["estimator"] == baseline) & (g["test"] == tests[0])]
+            row[f"{baseline} on {tests[0]}"] = (
+                score_with_interval(*b.iloc[0][["value", "low", "high"]]) if len(b) else "—"
+            )
+        rows.append(row)
+    return pd.DataFrame(rows)
+
+
+def row_key(row: Mapping[str, Any]) -> tuple[str, str, str]:
+    """``(plant, protocol, noise)`` of a table row."""
+    return str(row["plant"]), str(row["protocol"]), str(row["noise"])

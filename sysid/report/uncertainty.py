@@ -1,0 +1,130 @@
+"""How sure a report's numbers are: intervals of medians and paired comparisons.
+
+Every score of a study's tables is a median over **observations** — the
+scores of one model on one test, one per noise draw (the study's seeds), wave
+and output — on the report's bounded scale (:func:`sysid.report.conditions.bounded`:
+round-off ties at the floor, an off-scale score is +inf). This module says how
+far that median can be trusted and when one model is better than another:
+
+* :func:`median_interval` — the median with a **percentile bootstrap** interval
+  (:data:`CONFIDENCE`, :data:`RESAMPLES` resamples of the observations, drawn
+  with the fixed :data:`BOOTSTRAP_SEED`: the same observations give the same
+  interval on any machine). Order statistics only, so an off-scale
+  observation is the worst, never an overflow.
+* :func:`sign_test` — the two-sided **sign test** of paired observations
+  (the same draw, wave and output for both models): ties (both exact, both
+  off scale, or apart by no more than :data:`RESOLUTION_DB`, below what the
+  page can print) drop out, and the p-value is the exact binomial one.
+  A sign test needs no distribution and no finite differences, which the
+  bounded scale does not give.
+* :func:`tied_with_best` — the models a comparison cannot separate from the
+  best median: "A beats B" only when B is worse in more pairs than it is
+  better and the sign test rejects equality at :data:`ALPHA`; otherwise the
+  two are **tied**. With fewer than six informative pairs no difference can
+  reach the 5 % level, so such a comparison always ties.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from functools import lru_cache
+
+import numpy as np
+import pandas as pd
+from scipy.stats import binomtest
+
+__all__ = [
+    "ALPHA",
+    "BOOTSTRAP_SEED",
+    "CONFIDENCE",
+    "RESAMPLES",
+    "RESOLUTION_DB",
+    "median_interval",
+    "sign_test",
+    "tied_with_best",
+]
+
+#: The level of every paired comparison: "A beats B" needs a two-sided p-value below it.
+ALPHA = 0.05
+#: The coverage of every interval of a median.
+CONFIDENCE = 0.95
+#: Bootstrap resamples per interval.
+RESAMPLES = 2000
+#: Paired scores this close (dB) are equal: half the printed precision of 0.1 dB.
+RESOLUTION_DB = 0.05
+#: The seed of the bootstrap's draws (fixed: an interval is a function of its observations).
+BOOTSTRAP_SEED = 20_260_101
+
+
+@lru_cache(maxsize=64)
+def _resamples(n: int) -> np.ndarray:
+    """The bootstrap's indices for ``n`` observations: (RESAMPLES, n), the same on every call."""
+    rng = np.random.default_rng([BOOTSTRAP_SEED, n])
+    return rng.integers(0, n, size=(RESAMPLES, n))
+
+
+def median_interval(values: object) -> tuple[float, float, float]:
+    """``(median, low, high)`` of the finite-or-infinite observations ``values`` (NaN dropped).
+
+    ``low`` and ``high`` bound the percentile bootstrap interval of the
+    median at :data:`CONFIDENCE`; one observation gives a point. All NaN
+    when there is none.
+    """
+    v = np.asarray(values, dtype=np.float64).ravel()
+    v = v[~np.isnan(v)]
+    if not len(v):
+        return np.nan, np.nan, np.nan
+    with np.errstate(invalid="ignore"):
+        median = float(np.median(v))
+        if len(v) == 1:
+            return median, median, median
+        boot = np.sort(np.median(v[_resamples(len(v))], axis=1))
+    tail = (1.0 - CONFIDENCE) / 2.0
+    low = boot[int(np.floor(tail * RESAMPLES))]
+    high = boot[int(np.ceil((1.0 - tail) * RESAMPLES)) - 1]
+    return median, float(low), float(high)
+
+
+def sign_test(a: object, b: object, resolution: float = RESOLUTION_DB) -> tuple[int, int, float]:
+    """``(worse, better, p)`` of paired observations: how often ``a`` is above (worse than) ``b``
+    by more than ``resolution`` (dB), how often below, and the two-sided exact p-value of the
+    sign test (1 with no informative pair).
+
+    A pair where either is NaN, or where the two are equal within
+    ``resolution`` (both exact, both off scale), is no evidence either way and
+    drops out.
+    """
+    x = np.asarray(a, dtype=np.float64)
+    y = np.asarray(b, dtype=np.float64)
+    keep = ~(np.isnan(x) | np.isnan(y))
+    x, y = x[keep], y[keep]
+    worse = int(np.sum(x > y + resolution))
+    better = int(np.sum(x < y - resolution))
+    n = worse + better
+    p = 1.0 if n == 0 else float(binomtest(min(worse, better), n, 0.5).pvalue)
+    return worse, better, min(p, 1.0)
+
+
+def tied_with_best(
+    observations: pd.DataFrame, medians: Mapping[str, float]
+) -> tuple[str | None, list[str]]:
+    """The model with the lowest median and every model the sign test cannot separate from it.
+
+    ``observations``: one column per model, one row per paired observation
+    (draw, wave, output); ``medians``: each candidate's median (finite ones
+    only are candidates). Returns ``(best, tied)`` with ``tied`` in
+    ``medians``' order and without ``best``; ``(None, [])`` without a
+    candidate.
+    """
+    finite = {m: v for m, v in medians.items() if np.isfinite(v)}
+    if not finite:
+        return None, []
+    best = min(finite, key=lambda m: (finite[m], list(finite).index(m)))
+    tied = []
+    for m in finite:
+        if m == best:
+            continue
+        worse, better, p = sign_test(observations[m], observations[best])
+        if not (worse > better and p < ALPHA):
+            tied.append(m)
+    return best, tied

@@ -1,0 +1,87 @@
+"""The same report on every machine: a reduced study under one and two BLAS threads."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+STUDY = """
+[study]
+name = "threads"
+seeds = [0, 1]
+n_jobs = 1
+
+[data]
+waves = ["elcentro", "kobe"]
+duration = 20.0
+snr_db = ["none", 30]
+
+[plants.realistic]
+kind = "realistic"
+
+[protocols.travelling]
+train = "elcentro"
+
+[protocols.identification]
+input = "noise"
+duration = 10.0
+
+[estimators.arx]
+type = "arx"
+na = "auto"
+nb = "auto"
+nk = 1
+max_order = 8
+
+[estimators.n4sid]
+type = "order-search"
+estimator = "n4sid"
+orders = [4, 8, 12]
+order_params = ["order"]
+params = { horizon = 12 }
+
+[estimators.oe]
+type = "order-search"
+estimator = "oe"
+orders = [2, 4]
+order_params = ["nb", "nf"]
+params = { nk = 1 }
+
+[tests.travelling]
+[tests.components]
+mode = "components"
+"""
+
+THREADS = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "NUMBA_NUM_THREADS")
+
+
+def _report(tmp: Path, threads: int) -> tuple[str, bytes]:
+    """Run the study and its report in a fresh process with ``threads`` BLAS threads."""
+    where = tmp / f"threads{threads}"
+    where.mkdir()
+    config = where / "threads.toml"
+    config.write_text(STUDY)
+    env = {**os.environ, **{k: str(threads) for k in THREADS}}
+    for args in (
+        ["study", "run", str(config), "--store", str(where / "s.sqlite"), "--no-progress"],
+        ["report", str(where / "s.sqlite"), "--out", str(where / "out")],
+    ):
+        done = subprocess.run(
+            [sys.executable, "-m", "sysid.cli", *args], env=env, capture_output=True, text=True
+        )
+        assert done.returncode == 0, done.stderr
+    out = where / "out"
+    return (out / "threads.md").read_text(), (out / "threads_results.csv.gz").read_bytes()
+
+
+@pytest.mark.slow
+def test_the_report_text_and_tidy_results_do_not_depend_on_the_thread_count(tmp_path):
+    one_text, one_tidy = _report(tmp_path, 1)
+    two_text, two_tidy = _report(tmp_path, 2)
+    assert "tied" in one_text or "exact" in one_text  # the rankings are on the page
+    assert one_text == two_text
+    assert one_tidy == two_tidy

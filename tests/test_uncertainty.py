@@ -1,0 +1,111 @@
+"""The report's uncertainty: intervals of medians over draws; the paired test behind "better"."""
+
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+import pytest
+from statsmodels.stats.descriptivestats import sign_test as statsmodels_sign_test
+
+from sysid.report import conditions as cond
+from sysid.report import ranking
+from sysid.report.uncertainty import (
+    ALPHA,
+    RESOLUTION_DB,
+    median_interval,
+    sign_test,
+    tied_with_best,
+)
+
+
+def test_the_interval_of_a_median_covers_the_true_median_about_as_often_as_stated():
+    """Coverage of the percentile bootstrap over 400 samples of 40 (draws x waves x outputs)."""
+    rng = np.random.default_rng(7)
+    hits = 0
+    for _ in range(400):
+        sample = rng.normal(-30.0, 2.0, size=40)
+        _, low, high = median_interval(sample)
+        hits += low <= -30.0 <= high
+    assert 0.88 <= hits / 400 <= 0.99  # 95 % nominal; the bootstrap of a median is a little off
+
+
+def test_the_interval_is_a_function_of_the_observations_alone():
+    """A fixed bootstrap seed: the same observations give the same interval, in any order."""
+    values = np.array([-31.0, -29.5, -33.2, -30.1, -28.7, -32.4, -30.9, -29.9])
+    first = median_interval(values)
+    assert median_interval(values) == first
+    assert median_interval(values[::-1])[0] == first[0]
+    median, low, high = first
+    assert median == pytest.approx(np.median(values))
+    assert values.min() <= low <= median <= high <= values.max()
+    assert median_interval([-12.0]) == (-12.0, -12.0, -12.0)  # one observation: a point
+    assert all(np.isnan(median_interval([np.nan, np.nan])))
+
+
+def test_an_off_scale_observation_is_the_worst_never_an_overflow():
+    median, low, high = median_interval([-30.0, -31.0, np.inf, -29.0, np.inf])
+    assert median == -29.0 and np.isfinite(low) and high == np.inf
+    assert cond.interval_text(low, high).endswith(", off scale]")
+
+
+def test_the_sign_test_agrees_with_statsmodels():
+    rng = np.random.default_rng(3)
+    for shift in (0.0, 0.3, 1.0):
+        a = rng.normal(-30.0 + shift, 1.0, size=24)
+        b = rng.normal(-30.0, 1.0, size=24)
+        worse, better, p = sign_test(a, b, resolution=0.0)
+        _, p_statsmodels = statsmodels_sign_test(a - b, 0.0)
+        assert worse + better == 24 and worse == int(np.sum(a > b))
+        assert p == pytest.approx(p_statsmodels, rel=1e-9)
+
+
+def test_pairs_equal_within_the_resolution_are_no_evidence():
+    a = np.array([-30.0, -120.0, np.inf, -20.0, np.nan])
+    b = a + np.array([RESOLUTION_DB / 2, 0.0, 0.0, -1.0, 0.0])  # only the fourth pair differs
+    b[2] = np.inf  # both off scale
+    assert sign_test(a, b)[:2] == (1, 0)
+    assert sign_test([np.inf] * 8, [-30.0] * 8)[:2] == (8, 0)  # off scale loses to any number
+
+
+def test_a_consistent_difference_separates_and_a_mixed_one_ties():
+    wide = pd.DataFrame(
+        {
+            "a": [-31.0, -32.0, -30.5, -31.5, -30.0, -32.5, -31.2, -30.8],
+            "b": [
+                -30.0,
+                -31.0,
+                -29.5,
+                -30.5,
+                -29.0,
+                -31.5,
+                -30.2,
+                -29.8,
+            ],  # a is 1 dB lower, always
+            "c": [-35.0, -25.0, -34.0, -26.0, -33.0, -27.0, -36.0, -24.0],  # lower median, mixed
+        }
+    )
+    medians = {m: float(wide[m].median()) for m in wide}
+    best, tied = tied_with_best(wide, medians)
+    assert best == "a" and tied == ["c"]  # c's median is as good, but the pairs disagree
+    assert ranking.separated(wide, "a", "b") and not ranking.separated(wide, "b", "a")
+    assert not ranking.separated(wide, "a", "c")
+    # five pairs that all agree are still too few for the 5 % level (p = 1/16)
+    five = wide.iloc[:5]
+    assert sign_test(five["b"], five["a"])[2] > ALPHA
+    assert not ranking.separated(five, "a", "b")
+
+
+def test_the_best_cell_names_the_models_it_cannot_separate():
+    wide = pd.DataFrame({"oe": [-31.0] * 8, "bj": [-30.0, -32.0] * 4, "arx": [-20.0] * 8,
+                         "identity": [-9.0] * 8})  # fmt: skip
+    medians = {m: (float(wide[m].median()), float(wide[m].min()), float(wide[m].max()))
+               for m in ("oe", "bj", "arx")}  # fmt: skip
+    cell = ranking.best_cell(wide, medians, {"oe": "C"}, baseline="identity")
+    assert cell.best == "oe" and cell.tied == ("bj",) and cell.baseline is True
+    assert str(cell) == "OE (C) -31.0, tied: BJ"
+    assert cell.text(" dB") == "OE (C) -31.0 dB, tied: BJ"
+    exact = ranking.best_cell(
+        wide.assign(oe=-120.0, bj=-120.0), {"oe": (-120.0,) * 3, "bj": (-120.0,) * 3}
+    )
+    assert str(exact) == "exact: BJ, OE" and exact.winners == ("oe", "bj")
+    assert str(ranking.best_cell(wide, {})) == "—"
