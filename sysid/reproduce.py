@@ -160,6 +160,7 @@ def run(
                 if part in studies
                 else REPORTS.get(part)(out)
             )
+            _remove_stale(out, record.get(part), paths)
         record[part] = {"key": key, "paths": [_relative(p, out) for p in paths]}
         _write_record(out, record)
         written += paths
@@ -193,6 +194,25 @@ def _relative(path: Path, out: Path) -> str:
         return str(Path(path).resolve().relative_to(out.resolve()))
     except ValueError:
         return str(Path(path).resolve())
+
+
+def _remove_stale(out: Path, entry: object, paths: list[Path]) -> None:
+    """Remove the files a part wrote last time (its record ``entry``) and did not write now.
+
+    Only names the record holds relative to ``out``, and only inside it: a
+    file a report no longer writes (a seed table of a model no longer
+    featured) must not stay beside the page as if it were current.
+    """
+    if not isinstance(entry, dict) or not isinstance(entry.get("paths"), list):
+        return
+    now = {Path(p).resolve() for p in paths}
+    root = out.resolve()
+    for name in entry["paths"]:
+        old = (out / str(name)).resolve()
+        if Path(str(name)).is_absolute() or old in now or root not in old.parents:
+            continue
+        if old.is_file():
+            old.unlink()
 
 
 def _unchanged(

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import os
 from pathlib import Path
 
@@ -140,6 +141,22 @@ def test_an_unchanged_part_is_not_written_again(tmp_path, monkeypatch):
     cfg.write_text(CONFIG.replace('name = "mini"', 'name = "paper"').replace("na = 4", "na = 3"))
     go()
     assert seen[-2] == ("paper", False)
+
+
+def test_a_file_a_part_no_longer_writes_is_removed_when_it_is_written_again(tmp_path):
+    """Nothing goes stale: the record's files of a part that are not written now are removed;
+    a file the record does not list, or one outside the folder, is never touched."""
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / "dual_table_old_table.md").write_text("an old table")
+    (out / "notes.md").write_text("the user's own")
+    (tmp_path / "outside.md").write_text("outside")
+    record = {"plant": {"key": "old", "paths": ["dual_table_old_table.md", "../outside.md"]}}
+    (out / reproduce.RECORD).write_text(json.dumps(record))
+    written = reproduce.run(out=out, parts=("plant",), progress=False)
+    assert not (out / "dual_table_old_table.md").exists()
+    assert (out / "notes.md").exists() and (tmp_path / "outside.md").exists()
+    assert all(p.exists() for p in written)
 
 
 def test_the_code_digest_follows_the_files(tmp_path, monkeypatch):
