@@ -247,8 +247,12 @@ class PredictionErrorModel(StateSpaceModel):
             more = pem.minimise(
                 o, first.theta, data, max_iter=max_iter - screen, start=first.start, **options
             )
+            total = first.n_iter + more.n_iter
+            reason = more.stop_reason
+            if reason.startswith("reached max_iter"):  # the budget of the whole fit, not the rest
+                reason = f"reached max_iter = {max_iter} iterations"
             tried[k] = dataclasses.replace(
-                more, n_iter=first.n_iter + more.n_iter, initial_loss=first.initial_loss
+                more, n_iter=total, initial_loss=first.initial_loss, stop_reason=reason
             )
         return tried
 

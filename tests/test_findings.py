@@ -193,6 +193,7 @@ def test_noise_sentence_follows_the_sweep():
     seed = next(s for s in text if "seed protocol" in s)
     assert "the best is OE (-28.0 dB); the worst LSTM (-19.0 dB)" in seed
     assert "output error -23.5 dB (-25.0), equation error -20.0 dB (-80.0)" in seed
+    assert "medians per fit criterion (descriptive, not tested) at 30 dB" in seed
     # one criterion only: no per-criterion comparison
     assert "per fit criterion" not in findings.noise_degradation(noise, obs, EST, {}, "seed")[0]
     # no noise sweep: no sentence
@@ -283,9 +284,9 @@ def test_off_scale_scores_are_never_numbers_in_a_median_or_a_ranking():
 
 def test_a_best_model_no_better_than_the_identity_says_so():
     best = _best(seed__lstm__components=-8.0)  # the identity scores -9.0 everywhere
-    assert {str(c) for c in best["components"]} >= {"LSTM -8.0 (no better than ŷ = u)"}
+    assert {str(c) for c in best["components"]} >= {"LSTM -8.0 (worse than ŷ = u)"}
     seed = next(s for s in findings.best_per_condition(best, TESTS) if "seed protocol" in s)
-    assert "`components`: LSTM -8.0 dB (no better than ŷ = u)" in seed
+    assert "`components`: LSTM -8.0 dB (worse than ŷ = u)" in seed
     # a difference within the printed precision is no better either; a clear win is unmarked
     tie = _best(seed__lstm__components=-9.05)
     assert {str(c) for c in tie["components"]} >= {"LSTM -9.1 (no better than ŷ = u)"}
@@ -318,7 +319,7 @@ def test_frequency_sentence_follows_the_path_errors():
     bad = findings.frequency_paths(table(15.0), ["arx", "oe"])
     assert "no model has all 4 paths within -10 dB" in bad[0] and "15.0 dB" in bad[0]
     far = findings.frequency_paths(table(35.0), ["arx", "oe"])  # ten times the path and more
-    assert "the best cross-path error of any model is off scale" in far[0]
+    assert "every model's cross-path error is off scale (above +20 dB" in far[0]
     exact = findings.frequency_paths(table(-300.0), ["arx", "oe"])
     assert "best cross-path error exact." in exact[0]
     good = findings.frequency_paths(table(-30.0), ["arx", "oe"])
@@ -339,7 +340,7 @@ def test_frequency_sentence_of_a_plant_with_one_path():
     bad = findings.frequency_paths(table(3.0), ["arx"])
     assert (
         "no model has the path within -10 dB" in bad[0]
-        and "best error of any model is 3.0" in bad[0]
+        and "lowest error of any model is 3.0" in bad[0]
     )
 
 

@@ -527,3 +527,14 @@ def test_an_iterative_fit_stores_its_iterations_and_their_limit():
     assert stored[art.ITERATIONS].tolist() == list(np.atleast_1d(oe.n_iter_))
     assert 1 <= int(stored[art.ITERATIONS].max()) <= 50
     assert stored[art.ITERATION_LIMIT].tolist() == [50]
+
+
+def test_a_fit_that_runs_out_of_iterations_names_its_whole_budget():
+    from sysid import artifacts as art
+
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        oe = OE(3, 3, 1, max_iter=8, tol=1e-15).fit(_siso("oe", 400, seed=3, sigma=0.5))
+    said = [str(w.message) for w in caught if issubclass(w.category, ConvergenceWarning)]
+    assert oe.artifacts()[art.ITERATIONS].tolist() == [8]  # 3 screening, then 5 more
+    assert said and "reached max_iter = 8 iterations" in said[0]

@@ -241,7 +241,7 @@ def test_timings_are_a_file_of_their_own_and_never_in_the_page_or_the_tidy_resul
     """Fit times are the machine's, not the study's: the page and the tidy file hold none."""
     _, _, out, paths = report
     page = (out / "mini.md").read_text()
-    assert "Median fit time" not in page and "[`mini_fit_times.csv`]" in page
+    assert "Median fit time" not in page and "`mini_fit_times.csv`" in page
     times = pd.read_csv(out / "mini_fit_times.csv").set_index("estimator")
     assert {"arx", "rls", "kalman", "lstm", "compilation"} <= set(times.index)
     assert (times.loc["lstm", "total fit s"] > 0) and times.loc["arx", "runs"] == 2

@@ -83,3 +83,19 @@ def test_the_tidy_file_is_written_once_for_the_same_results(tmp_path):
     write._write_tidy(path, df.assign(value=df["value"] - 1.0))
     assert path.read_bytes() != first[1]
     assert pd.read_csv(gzip.open(path))["value"].iloc[0] == pytest.approx(-32.6)
+
+
+def test_the_page_lists_each_kind_of_warning_without_the_machines_digits():
+    from sysid.report.text import warning_kinds
+
+    raised = [
+        "UnstableModelWarning: N4SID: largest pole |z| = 1.007: grows",
+        "UnstableModelWarning: N4SID: largest pole |z| = 1.0071: grows",
+        "RankDeficientWarning: rank 27 of 32 columns; dependent: ['-acc1(k-6)', 'ref2(k-1)']",
+        "ConvergenceWarning: BJ, output 'acc1': stopped",
+    ]
+    assert warning_kinds(raised) == [
+        ("ConvergenceWarning: BJ, output 'acc1': stopped", 1),
+        ("RankDeficientWarning: rank # of # columns; dependent: [...]", 1),
+        ("UnstableModelWarning: N4SID: largest pole |z| = #: grows", 2),
+    ]

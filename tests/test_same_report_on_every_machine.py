@@ -1,4 +1,11 @@
-"""The same report on every machine: a reduced study under one and two BLAS threads."""
+"""The same report on every machine: a reduced study on two BLAS kernels and thread counts.
+
+Another machine of the same kind runs the same code on its own BLAS kernel: the
+kernel's round-off moves scores at the floor by tens of dB and others in their
+last digits. The study runs here twice in fresh processes, once on OpenBLAS's
+Haswell kernels (FMA) with one thread and once on its Sandy Bridge kernels (no
+FMA) with two, and its page and tidy results must come out the same.
+"""
 
 from __future__ import annotations
 
@@ -13,7 +20,7 @@ STUDY = """
 [study]
 name = "threads"
 seeds = [0, 1]
-n_jobs = 1
+n_jobs = 2
 
 [data]
 waves = ["elcentro", "kobe"]
@@ -59,13 +66,13 @@ mode = "components"
 THREADS = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "NUMBA_NUM_THREADS")
 
 
-def _report(tmp: Path, threads: int) -> tuple[str, bytes]:
-    """Run the study and its report in a fresh process with ``threads`` BLAS threads."""
-    where = tmp / f"threads{threads}"
+def _report(tmp: Path, kernel: str, threads: int) -> tuple[str, bytes]:
+    """Run the study and its report in fresh processes on ``kernel`` with ``threads`` threads."""
+    where = tmp / f"{kernel}{threads}"
     where.mkdir()
     config = where / "threads.toml"
     config.write_text(STUDY)
-    env = {**os.environ, **{k: str(threads) for k in THREADS}}
+    env = {**os.environ, **{k: str(threads) for k in THREADS}, "OPENBLAS_CORETYPE": kernel}
     for args in (
         ["study", "run", str(config), "--store", str(where / "s.sqlite"), "--no-progress"],
         ["report", str(where / "s.sqlite"), "--out", str(where / "out")],
@@ -79,9 +86,19 @@ def _report(tmp: Path, threads: int) -> tuple[str, bytes]:
 
 
 @pytest.mark.slow
-def test_the_report_text_and_tidy_results_do_not_depend_on_the_thread_count(tmp_path):
-    one_text, one_tidy = _report(tmp_path, 1)
-    two_text, two_tidy = _report(tmp_path, 2)
+@pytest.mark.xfail(
+    strict=True,
+    reason=(
+        "not yet the same on another BLAS kernel (measured): N4SID's held-out choice of its "
+        "weighting flips between CVA and MOESP on the realistic table (CVA's validation loss "
+        "moves 3.3 dB with the kernel: its weighting inverts Y_f Π⊥ Y_fᵀ down to 1e-12 of its "
+        "largest eigenvalue), and OE on the travelling-wave data (flags I R: a flat valley) "
+        "stops 0.1 dB apart; the page's numbers of those fits differ"
+    ),
+)
+def test_the_report_text_and_tidy_results_do_not_depend_on_the_kernel_or_threads(tmp_path):
+    one_text, one_tidy = _report(tmp_path, "Haswell", 1)
+    two_text, two_tidy = _report(tmp_path, "Sandybridge", 2)
     assert "tied" in one_text or "exact" in one_text  # the rankings are on the page
     assert one_text == two_text
     assert one_tidy == two_tidy

@@ -101,7 +101,7 @@ def test_the_best_cell_names_the_models_it_cannot_separate():
     medians = {m: (float(wide[m].median()), float(wide[m].min()), float(wide[m].max()))
                for m in ("oe", "bj", "arx")}  # fmt: skip
     cell = ranking.best_cell(wide, medians, {"oe": "C"}, baseline="identity")
-    assert cell.best == "oe" and cell.tied == ("bj",) and cell.baseline is True
+    assert cell.best == "oe" and cell.tied == ("bj",) and cell.baseline == "better"
     assert str(cell) == "OE (C) -31.0, tied: BJ"
     assert cell.text(" dB") == "OE (C) -31.0 dB, tied: BJ"
     exact = ranking.best_cell(
@@ -109,3 +109,29 @@ def test_the_best_cell_names_the_models_it_cannot_separate():
     )
     assert str(exact) == "exact: BJ, OE" and exact.winners == ("oe", "bj")
     assert str(ranking.best_cell(wide, {})) == "—"
+    flagged = ranking.best_cell(
+        wide.assign(oe=-120.0, bj=-120.0), {"oe": (-120.0,) * 3, "bj": (-120.0,) * 3}, {"oe": "I R"}
+    )
+    assert str(flagged) == "exact: BJ, OE (I R)"  # every exact member keeps its flags
+
+
+def test_a_lower_median_that_the_pairs_reject_is_not_the_best():
+    """c's median is the lower one, yet a is below c in 11 of 12 pairs: a is the best."""
+    wide = pd.DataFrame({"a": [-30.0] * 12, "c": [-40.0] + [-29.0] * 11})
+    medians = {"a": -30.0, "c": -32.0}  # as pooled draws can give: the pairs say otherwise
+    assert ranking.separated(wide, "a", "c")
+    best, tied = tied_with_best(wide, medians)
+    assert best == "a" and tied == []
+
+
+def test_too_few_pairs_are_said_to_be_too_few_not_tied():
+    wide = pd.DataFrame({"oe": [-31.0, -31.2], "arx": [-20.0, -21.0], "identity": [-9.0, -9.1]})
+    medians = {m: (float(wide[m].median()),) * 3 for m in ("oe", "arx")}
+    cell = ranking.best_cell(wide, medians, baseline="identity")
+    assert not cell.tested and str(cell) == "OE -31.1 (too few pairs to test: 2)"
+
+
+def test_a_best_the_identity_beats_is_worse_than_it():
+    wide = pd.DataFrame({"lstm": [-8.0] * 8, "identity": [-9.0] * 8})
+    cell = ranking.best_cell(wide, {"lstm": (-8.0,) * 3}, baseline="identity")
+    assert cell.baseline == "worse" and str(cell) == "LSTM -8.0 (worse than ŷ = u)"

@@ -244,7 +244,9 @@ def noise_degradation(
         by_noisy = g[worst].groupby(crit).median().dropna()
         by_clean = g["none"].groupby(crit).median()
         if len(by_noisy) >= 2:
-            text += "; median per fit criterion at " + level + " (without noise): " + _fmt_list(
+            head = f"; medians per fit criterion (descriptive, not tested) at {level} "
+            head += "(without noise): "
+            text += head + _fmt_list(
                 [f"{c} {_score(v)} ({_score(by_clean.get(c, np.nan)).removesuffix(' dB')})"
                  for c, v in by_noisy.sort_values().items()]
             )  # fmt: skip
@@ -377,9 +379,14 @@ def frequency_paths(freq: pd.DataFrame, estimators: Sequence[str]) -> list[str]:
                 f"{lead} {len(good)} of {len(g)} models have {every} within {PATH_DB:g} dB of "
                 f"the plant's ({_fmt_list([_up(e) for e in good])}); best {kind} {_score(best)}."
             )
+        elif best == np.inf:
+            out.append(
+                f"{lead} no model has {every} within {PATH_DB:g} dB of the plant's; every "
+                f"model's {kind} is off scale (above {OFF_SCALE_DB:+g} dB: ten times the path)."
+            )
         else:
             out.append(
-                f"{lead} no model has {every} within {PATH_DB:g} dB of the plant's; the best "
+                f"{lead} no model has {every} within {PATH_DB:g} dB of the plant's; the lowest "
                 f"{kind} of any model is {_score(best)} (0 dB: as large as the path itself)."
             )
     return out

@@ -14,14 +14,14 @@ baseline.
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 import pandas as pd
 
 from sysid.report.conditions import EXACT_DB, interval_text, score_text, score_with_interval
-from sysid.report.uncertainty import ALPHA, sign_test, tied_with_best
+from sysid.report.uncertainty import ALPHA, MIN_PAIRS, sign_test, tied_with_best
 
 __all__ = ["BestCell", "best_cell", "best_table", "paired", "separated"]
 
@@ -33,9 +33,13 @@ class BestCell:
     ``value``, ``low``, ``high``: the best's median and its interval (dB rel);
     ``tied``: the candidates the sign test cannot separate from it, in the
     study's order; ``exact``: the best and the tied whose medians are at the
-    floor; ``flags``: the best's warning letters; ``baseline``: False when the
-    test does not show the best better than the identity ŷ = u (None: no
-    baseline). ``best`` is None when every model is off scale.
+    floor; ``flags``: the warning letters of the best and of the exact ones;
+    ``baseline``: the best against the identity ŷ = u by the same test,
+    ``"better"``, ``"tied"`` or ``"worse"`` (None: no baseline); ``pairs``:
+    the paired observations behind the comparison — below
+    :data:`~sysid.report.uncertainty.MIN_PAIRS` no test can separate two
+    models, and the cell says so instead of calling them tied. ``best`` is
+    None when every model is off scale.
     """
 
     best: str | None
@@ -44,30 +48,43 @@ class BestCell:
     high: float = np.nan
     tied: tuple[str, ...] = ()
     exact: tuple[str, ...] = ()
-    flags: str = ""
-    baseline: bool | None = None
+    flags: Mapping[str, str] = field(default_factory=dict)
+    baseline: str | None = None
+    pairs: int = 0
+
+    @property
+    def tested(self) -> bool:
+        """Whether there are pairs enough for the sign test to separate two models."""
+        return self.pairs >= MIN_PAIRS
 
     @property
     def winners(self) -> tuple[str, ...]:
         """The best and every model tied with it."""
         return () if self.best is None else (self.best, *self.tied)
 
+    def _named(self, model: str) -> str:
+        flags = self.flags.get(model, "")
+        return model.upper() + (f" ({flags})" if flags else "")
+
     def text(self, unit: str = "") -> str:
         """The cell: ``OE -31.6 [-32.0, -31.1], tied: BJ``; ``exact: ARX, OE``; ``—``."""
         if self.best is None:
             return "—"
         if self.exact:
-            head = "exact: " + ", ".join(sorted(e.upper() for e in self.exact))
+            head = "exact: " + ", ".join(self._named(e) for e in sorted(self.exact))
             rest = [e for e in self.tied if e not in self.exact]
         else:
-            flags = f" ({self.flags})" if self.flags else ""
             ci = interval_text(self.low, self.high)
-            head = f"{self.best.upper()}{flags} {score_text(self.value)}{unit}"
+            head = f"{self._named(self.best)} {score_text(self.value)}{unit}"
             head += f" {ci}" if ci else ""
             rest = list(self.tied)
+        if not self.tested:
+            return head + f" (too few pairs to test: {self.pairs})"
         if rest:
             head += ", tied: " + ", ".join(e.upper() for e in rest)
-        if self.baseline is False:
+        if self.baseline == "worse":
+            head += " (worse than ŷ = u)"
+        elif self.baseline == "tied":
             head += " (no better than ŷ = u)"
         return head
 
@@ -111,8 +128,15 @@ def best_cell(
         return BestCell(None)
     value, low, high = medians[best]
     exact = tuple(m for m in (best, *tied) if medians[m][0] <= EXACT_DB)
-    beats = None if baseline is None else separated(wide, best, baseline)
-    return BestCell(best, value, low, high, tuple(tied), exact, (flags or {}).get(best, ""), beats)
+    versus = None
+    if baseline is not None:
+        versus = (
+            "better" if separated(wide, best, baseline)
+            else "worse" if separated(wide, baseline, best)
+            else "tied"
+        )  # fmt: skip
+    shown = {m: f for m, f in (flags or {}).items() if f and m in (best, *exact)}
+    return BestCell(best, value, low, high, tuple(tied), exact, shown, versus, len(wide))
 
 
 def best_table(

@@ -11,7 +11,8 @@ plants, protocols, tests, waves and estimators come from the study.
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+import re
+from collections.abc import Iterable, Mapping, Sequence
 from pathlib import Path
 
 import pandas as pd
@@ -27,7 +28,7 @@ from sysid.study.config import ProtocolSpec, TestSpec
 from sysid.study.plan import ReferenceSpec, RunSpec
 from sysid.waves.paper import wave_label
 
-__all__ = ["numbers", "page", "protocol_label", "test_label"]
+__all__ = ["numbers", "page", "protocol_label", "test_label", "warning_kinds"]
 
 
 def _difference_text(v: float) -> str:
@@ -151,15 +152,32 @@ def _setup(report: StudyReport, sections: Sequence[Section]) -> list[str]:
     return ["## Set-up", "", *lines, ""]
 
 
+_NUMBER = re.compile(r"(?<![A-Za-z_])[-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?")
+_LIST = re.compile(r"\[[^\]]*\]")
+
+
+def warning_kinds(warnings: Iterable[str]) -> list[tuple[str, int]]:
+    """Each kind of warning and its count: numbers become ``#``, bracketed lists ``[...]``.
+
+    The digits of a warning (a pole at |z| = 0.9999999095, rank 19 of 36)
+    are round-off of one machine; the kind is what the page reports.
+    """
+    counts: dict[str, int] = {}
+    for w in warnings:
+        kind = _NUMBER.sub("#", _LIST.sub("[...]", w))
+        counts[kind] = counts.get(kind, 0) + 1
+    return sorted(counts.items())
+
+
 def _reading() -> list[str]:
     flags = "; ".join(f"**{k}** {v}" for k, v in cond.FLAG_WORDS.items())
     level = f"{unc.ALPHA * 100:g} %"
     return [
         "A **training condition** is plant × protocol × noise level; a noisy one is repeated "
         "over the study's seeds (each a new noise draw on the training and the test data, a new "
-        "realisation of a designed training input, and a new start of a random-start "
-        "estimator), a noise-free one runs once, on the first seed (the spread there is over "
-        "the waves and the outputs alone). "
+        "realisation of a designed input and of a synthesised (artificial) wave, and a new "
+        "start of a random-start estimator), a noise-free one runs once, on the first seed "
+        "(the spread there is over the waves and the outputs alone). "
         "Every model is scored on every test condition. Unless a table says otherwise a "
         "number is the median over the draws, the waves and the outputs of the **free-run "
         "simulation** RMSE in dB relative to the signal, 20·log10(rms(e)/rms(y)), against the "
@@ -177,10 +195,13 @@ def _reading() -> list[str]:
         "their paired scores (the same draw, wave and output; a pair within "
         f"{unc.RESOLUTION_DB:g} dB, below the printed precision, counts as equal) rejects "
         f"equality at the {level} level and A is the lower in more pairs; otherwise the two are "
-        "**tied** (with "
-        "fewer than six pairs that disagree no test can reach that level, so they tie). The "
-        "best of a condition is the lowest median with every model tied with it; it is *no "
-        "better than ŷ = u* unless the same test separates it from the identity. Flags next "
+        "**tied**; with fewer than six pairs no test can reach that level, and a cell says "
+        "*too few pairs to test*. The pairs are taken as independent, though the waves and "
+        "outputs of one draw share its fitted model (with five draws alone no paired test can "
+        "reach 5 %): the test is over the scores of the draws, not over the draws. The "
+        "best of a condition is the lowest median among the models no other beats, with every "
+        "model tied with it; it is *no better than ŷ = u* unless the same test separates it "
+        "from the identity, and *worse than ŷ = u* when the identity beats it. Flags next "
         f"to the numbers: the fit warned of {flags}.",
         "",
     ]
@@ -290,10 +311,10 @@ def _orders(report: StudyReport) -> list[str]:
         markdown.table(report.tables.orders, index=False),
         "",
         *_budget(report),
-        f"Fit times per estimator are in [`{report.name}_fit_times.csv`]"
-        f"({report.name}_fit_times.csv): they are the timings of the machine that ran the "
-        "study (no fit time includes the compilation of the compiled kernels, a row of its "
-        "own), so they differ from machine to machine and are no part of this page.",
+        f"Fit times per estimator are written beside this page, in `{report.name}_fit_times.csv`, "
+        "by every report of the study: they are the timings of the machine that ran it (no fit "
+        "time includes the compilation of the compiled kernels, a row of its own), so they "
+        "differ from machine to machine and are no part of this page (nor of the repository).",
         "",
     ]
 
@@ -343,12 +364,18 @@ def _closing(report: StudyReport, fig_paths: Mapping[str, Path], out: Path) -> l
         lines += ["## Failed runs", "", "These runs raised; they have no numbers above "
                   "(`sysid study run --retry-failed` runs them again):", ""]  # fmt: skip
         lines += [f"* {f}" for f in report.failures] + [""]
-    warn = sorted({w for ws in report.runs["warnings"] for w in ws})
-    if warn:
-        lines += ["## Warnings raised during the runs", ""]
-        lines += [f"* {w}" for w in warn[:60]]
-        if len(warn) > 60:
-            lines.append(f"* ... and {len(warn) - 60} more (in the results store)")
+    kinds = warning_kinds(w for ws in report.runs["warnings"] for w in ws)
+    if kinds:
+        lines += [
+            "## Warnings raised during the runs",
+            "",
+            "Each kind of warning once, with how many times the runs raised it; the numbers "
+            "and lists in a warning (a pole's radius, a rank, an iteration count) are `#` and "
+            "`[...]` here, as they move with the machine's round-off: the results store keeps "
+            "every warning whole (`sysid results list`).",
+            "",
+        ]
+        lines += [f"* {w} (×{n})" for w, n in kinds]
         lines.append("")
     lines += ["## Figures", ""]
     for key, p in fig_paths.items():

@@ -17,11 +17,16 @@ far that median can be trusted and when one model is better than another:
   page can print) drop out, and the p-value is the exact binomial one.
   A sign test needs no distribution and no finite differences, which the
   bounded scale does not give.
-* :func:`tied_with_best` — the models a comparison cannot separate from the
-  best median: "A beats B" only when B is worse in more pairs than it is
+* :func:`tied_with_best` — the best model and those a comparison cannot
+  separate from it: "A beats B" only when B is worse in more pairs than it is
   better and the sign test rejects equality at :data:`ALPHA`; otherwise the
-  two are **tied**. With fewer than six informative pairs no difference can
-  reach the 5 % level, so such a comparison always ties.
+  two are **tied**. The best is the lowest median among the models no other
+  beats. With fewer than six informative pairs no difference can reach the
+  5 % level (:data:`MIN_PAIRS`): such a comparison is not a test at all.
+
+The pairs are treated as independent: the waves and outputs of one draw
+share its fitted model, so the test is over the scores, not over the draws
+(with five draws alone no paired test can reach the 5 % level).
 """
 
 from __future__ import annotations
@@ -37,6 +42,7 @@ __all__ = [
     "ALPHA",
     "BOOTSTRAP_SEED",
     "CONFIDENCE",
+    "MIN_PAIRS",
     "RESAMPLES",
     "RESOLUTION_DB",
     "median_interval",
@@ -44,6 +50,8 @@ __all__ = [
     "tied_with_best",
 ]
 
+#: The fewest paired observations with which the sign test can reach :data:`ALPHA` (2/2⁶ < 5 %).
+MIN_PAIRS = 6
 #: The level of every paired comparison: "A beats B" needs a two-sided p-value below it.
 ALPHA = 0.05
 #: The coverage of every interval of a median.
@@ -108,23 +116,27 @@ def sign_test(a: object, b: object, resolution: float = RESOLUTION_DB) -> tuple[
 def tied_with_best(
     observations: pd.DataFrame, medians: Mapping[str, float]
 ) -> tuple[str | None, list[str]]:
-    """The model with the lowest median and every model the sign test cannot separate from it.
+    """The best model by the test, and every model the sign test cannot separate from it.
 
     ``observations``: one column per model, one row per paired observation
     (draw, wave, output); ``medians``: each candidate's median (finite ones
-    only are candidates). Returns ``(best, tied)`` with ``tied`` in
+    only are candidates). The best is the lowest median among the models no
+    other candidate beats (a model with a low median that another beats in
+    the pairs is not the best). Returns ``(best, tied)`` with ``tied`` in
     ``medians``' order and without ``best``; ``(None, [])`` without a
     candidate.
     """
     finite = {m: v for m, v in medians.items() if np.isfinite(v)}
     if not finite:
         return None, []
-    best = min(finite, key=lambda m: (finite[m], list(finite).index(m)))
-    tied = []
-    for m in finite:
-        if m == best:
-            continue
-        worse, better, p = sign_test(observations[m], observations[best])
-        if not (worse > better and p < ALPHA):
-            tied.append(m)
+    order = list(finite)
+
+    def beats(a: str, b: str) -> bool:
+        worse, better, p = sign_test(observations[b], observations[a])
+        return worse > better and p < ALPHA
+
+    unbeaten = [m for m in order if not any(beats(o, m) for o in order if o != m)]
+    pool = unbeaten or order  # a cycle of wins beats everyone: fall back to the medians
+    best = min(pool, key=lambda m: (finite[m], order.index(m)))
+    tied = [m for m in order if m != best and not beats(best, m)]
     return best, tied

@@ -152,12 +152,12 @@ def expand(cfg: StudyConfig) -> list[RunSpec]:
 
     Every seed is an independent repetition of a noisy training condition: a new
     noise draw on the training and the test data, a new realisation of a designed
-    training input, and a new initialisation of a random-start estimator (one
-    that takes a ``random_state``). A training
-    condition without noise has no draw to repeat: its models run on the first
-    seed only (a deterministic fit would repeat itself bit for bit; a
-    random-start estimator rests there on the first seed's initialisation, and
-    its spread over initialisations is seen in the noisy draws).
+    input and of a synthesised wave (the data's seed), and a new initialisation
+    of a random-start estimator (one that takes a ``random_state``). A training
+    condition without noise runs on the first seed only (a deterministic fit
+    would repeat itself bit for bit; a random-start estimator rests there on
+    the first seed's initialisation, and its spread over initialisations is
+    seen in the noisy draws).
     """
     cfg.validate()
     used = set(cfg.waves) | {p.train for p in cfg.protocols if p.train}
