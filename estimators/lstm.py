@@ -769,6 +769,11 @@ class LSTM(Estimator):
                 f"{path} is not an LSTM model saved by shaketable-sysid "
                 f"({type(exc).__name__}: {exc})"
             ) from None
+        if not isinstance(config, dict):
+            raise DataFormatError(
+                f"{path}: the model's configuration is a JSON {type(config).__name__}, not an "
+                "object: not an LSTM model saved by shaketable-sysid"
+            )
         if config.get("format") != FORMAT:
             raise DataFormatError(f"{path} holds {config.get('format')!r}, not a {FORMAT!r} model")
         if config.get("format_version") != FORMAT_VERSION:
@@ -820,14 +825,19 @@ class LSTM(Estimator):
             sc.var_ = sc.scale_**2
             sc.n_features_in_ = sc.mean_.size
             setattr(est, attr, sc)
-        net = _network_type()(
-            int(config["n_inputs_network"]),
-            nu,
-            ny,
-            int(est.hidden_size),
-            int(est.num_layers),
+        sizes = (
+            int(config["n_inputs_network"]), nu, ny, int(est.hidden_size), int(est.num_layers),
             int(est.init_window),
-        )
+        )  # fmt: skip
+        from estimators.lstm_network import weight_count
+
+        stored = sum(int(t.numel()) for t in state.values()) if isinstance(state, dict) else -1
+        if weight_count(*sizes) != stored:  # checked before the network is allocated
+            raise DataFormatError(
+                f"{path}: the configuration asks for a network of {weight_count(*sizes):,} "
+                f"weights, the file holds {stored:,}: the file is damaged or was altered"
+            )
+        net = _network_type()(*sizes)
         try:
             net.load_state_dict(state)
         except RuntimeError as exc:

@@ -7,7 +7,18 @@ from typing import Any
 import torch
 from torch import nn
 
-__all__ = ["Network"]
+__all__ = ["Network", "weight_count"]
+
+
+def weight_count(
+    n_in: int, n_u: int, n_out: int, hidden: int, layers: int, init_window: int
+) -> int:
+    """How many weights :class:`Network` of these sizes holds (computed, nothing allocated)."""
+    lstm = sum(4 * hidden * ((n_in if k == 0 else hidden) + hidden + 2) for k in range(layers))
+    readout = hidden * n_out + n_out
+    size = init_window * (n_u + n_out)
+    encoder = (size + 1) * 2 * hidden * layers if init_window else 0
+    return lstm + readout + encoder
 
 
 class Network(nn.Module):

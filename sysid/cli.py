@@ -66,13 +66,11 @@ def _estimator_params(extra: Sequence[str]) -> dict[str, Any]:
     while i < len(extra):
         tok = extra[i]
         if not tok.startswith("--") or len(tok) <= 2:
-            raise SystemExit(
-                f"sysid fit: unexpected argument {tok!r}; estimator parameters are --name value"
-            )
+            raise ValueError(f"unexpected argument {tok!r}; estimator parameters are --name value")
         key, eq, val = tok[2:].partition("=")
         if not eq:
             if i + 1 >= len(extra):
-                raise SystemExit(f"sysid fit: parameter --{key} needs a value")
+                raise ValueError(f"parameter --{key} needs a value")
             val = extra[i + 1]
             i += 1
         params[key.replace("-", "_")] = _literal(val)
@@ -376,8 +374,6 @@ def _record_arguments(parser: argparse.ArgumentParser, *, second: bool) -> None:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    from sysid import registry
-
     parser = argparse.ArgumentParser(
         prog="sysid", description="System identification of earthquake-simulation shaking tables."
     )
@@ -389,7 +385,8 @@ def build_parser() -> argparse.ArgumentParser:
         help="fit an estimator to a data file and print its summary and metrics",
         description="Fit an estimator; unknown --options are the estimator's hyperparameters.",
     )
-    fit.add_argument("--estimator", required=True, help=f"one of {registry.available()}")
+    # the help does not list the registry: a broken plugin must not stop --version or --help
+    fit.add_argument("--estimator", required=True, help="its name (`sysid estimators` lists them)")
     fit.add_argument("--data", required=True, help="IOData file: .npz, .csv or .mat")
     fit.add_argument(
         "--split",

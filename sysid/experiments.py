@@ -150,6 +150,12 @@ class DatasetConfig:
             raise ValueError(
                 f"split must be a fraction in (0, 1) or a sample index; got {self.split!r}"
             )
+        n = round(self.duration / self.dt)
+        if isinstance(self.split, int) and self.split >= n:
+            raise ValueError(
+                f"split = {self.split} leaves no test part: the waves have {n} samples "
+                f"({self.duration:g} s at dt = {self.dt:g} s)"
+            )
         if not (isinstance(self.delay, (int, float)) and self.delay >= 0):
             raise ValueError(f"delay must be >= 0 s; got {self.delay!r}")
         if self.pga is not None and not (isinstance(self.pga, (int, float)) and self.pga > 0):
@@ -166,6 +172,12 @@ class DatasetConfig:
                 raise ValueError(
                     f"{name} must be None or in (0, Nyquist = {0.5 / self.dt:g} Hz); got {v!r}"
                 )
+        high, low = self.highpass_hz, self.lowpass
+        if high is not None and low is not None and high >= low:
+            raise ValueError(
+                f"highpass_hz = {high:g} Hz must be below lowpass_hz = {low:g} Hz: the band "
+                "between them is what the waves keep"
+            )
         if isinstance(self.seed, bool) or not isinstance(self.seed, int):
             raise ValueError(f"seed must be an integer; got {self.seed!r}")
         check_length(self.duration, self.dt)

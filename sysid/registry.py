@@ -123,8 +123,9 @@ class Registry(Generic[T]):
                 first_dist, second_dist = second_dist, first_dist
             if first_dist == BUILTIN_DISTRIBUTION:
                 raise RuntimeError(
-                    f"entry point {second.value!r} of group {self.group!r} registers "
-                    f"{name!r}, the name of a built-in {self.kind}; rename it"
+                    f"the plugin {second_dist!r} registers {self.kind} {name!r} (entry point "
+                    f"{second.value!r} of group {self.group!r}), the name of a built-in "
+                    f"{self.kind}: rename it in the plugin, or uninstall the plugin"
                 )
             raise RuntimeError(
                 f"two entry points register {self.kind} {name!r}: {first.value!r} "

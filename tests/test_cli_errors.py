@@ -53,3 +53,43 @@ def test_stale_temporaries_of_a_killed_write_are_removed(tmp_path):
     fresh.write_bytes(b"y")
     atomic_write_text(target, "done")
     assert target.read_text() == "done" and not stale.exists() and fresh.exists()
+
+
+def test_an_estimator_parameter_without_a_value_is_one_line_and_exit_2(tmp_path, capsys):
+    rng = np.random.default_rng(0)
+    data = IOData(u=rng.standard_normal((300, 1)), y=rng.standard_normal((300, 1)), dt=0.01)
+    path = data.save(tmp_path / "d.npz")
+    code = main(["fit", "--estimator", "arx", "--data", str(path), "--nb", "2", "--na"])
+    err = capsys.readouterr().err
+    assert code == 2 and err == "sysid fit: error: parameter --na needs a value\n"
+    code = main(["fit", "--estimator", "arx", "--data", str(path), "stray"])
+    err = capsys.readouterr().err
+    assert code == 2 and "unexpected argument 'stray'" in err and err.count("\n") == 1
+
+
+def test_a_plugin_that_takes_a_built_in_name_is_named_in_one_line(monkeypatch, capsys):
+    """Other commands and ``--version`` keep working; the ones that need the estimators say who."""
+    import functools
+    from importlib import metadata
+
+    import pytest
+
+    from sysid import registry
+
+    real = registry._group_entry_points
+    clash = metadata.EntryPoint("arx", "evil_plugin:ARX", "shaketable_sysid.estimators")
+
+    @functools.wraps(real)
+    def with_plugin(group):
+        found = real(group)
+        return [*found, ("evil-plugin", clash)] if group == clash.group else found
+
+    monkeypatch.setattr(registry, "_group_entry_points", with_plugin)
+    with pytest.raises(SystemExit) as done:
+        main(["--version"])
+    assert done.value.code == 0 and "shaketable-sysid" in capsys.readouterr().out
+    assert main(["plants"]) == 0
+    capsys.readouterr()
+    assert main(["estimators"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "the plugin 'evil-plugin' registers estimator 'arx'" in err

@@ -20,7 +20,8 @@ input = "multisine"
         ('amplitude = "big"', r"\[protocols.designed\] amplitude must be a finite number"),
         ("amplitude = inf", r"\[protocols.designed\] amplitude must be a finite number"),
         ("band = [20, 1]", r"\[protocols.designed\] band must be \[low, high\] Hz"),
-        ("band = [1, 80]", r"band must be \[low, high\] Hz with 0 <= low <= high <= 50"),
+        ("band = [1, 80]", r"band must be \[low, high\] Hz with 0 <= low < high <= 50"),
+        ("band = [0, 0]", r"\[protocols.designed\] band must be \[low, high\] Hz"),  # empty
         ("levels = [-0.5, 1]", r"\[protocols.designed\] levels must be \[low, high\]"),
     ],
 )
@@ -44,6 +45,13 @@ def test_designed_input_settings_are_checked_when_read(mini_study, setting, matc
         ('name = "h"', 'name = "h"\nseeds = []', r"seeds is empty"),
         ("na = 2", "na = 5000", r"\[estimators.arx\] na = 5000 is not shorter than half"),
         ("na = 2", "na = -1", r"\[estimators.arx\] na must be non-negative"),
+        ('waves = ["elcentro"]', 'waves = ["elcentro"]\nsplit = 5000',
+         r"\[data\].*split = 5000 leaves no test part: the waves have 1000 samples"),
+        ('waves = ["elcentro"]', 'waves = ["elcentro"]\nhighpass_hz = 20.0\nlowpass_hz = 5.0',
+         r"\[data\].*highpass_hz = 20 Hz must be below lowpass_hz = 5 Hz"),
+        ("[plants.linear]\nkind = \"linear\"",
+         "[plants.linear]\nkind = \"nonlinear\"\nclip = \"false\"",
+         r"\[plants.linear\].*clip must be true or false; got 'false'"),
     ],
 )  # fmt: skip
 def test_config_values_are_checked_before_any_work(tmp_path, mini_study, old, new, match):

@@ -80,3 +80,21 @@ def test_equations_are_drawn_offline_as_svg():
     assert 'aria-label="\\Phi^{T}\\Phi\\,\\hat{\\theta} = \\Phi^{T} Y' in out
     code = "```python\nx = '$$'\n```\n$$\n\\alpha\n$$\n"
     assert module.convert(code).startswith("```python\nx = '$$'\n```")
+
+
+def test_the_plugin_guide_lists_what_the_registry_holds_with_the_example_plugin():
+    """The guide's ``registry.available()`` comment: the built-ins and the example's two."""
+    import ast
+    import re
+
+    from sysid import registry
+    from sysid.study.config import tomllib
+
+    text = (DOCS / "plugins.md").read_text()
+    start = text.index("registry.available()")
+    listing = re.findall(r"#\s*(\[?[^\n]*)", text[start : text.index("est = registry.create")])
+    shown = ast.literal_eval("".join(part.strip() for part in listing))
+    manifest = DOCS.parent / "examples" / "sysid-example-plugin" / "pyproject.toml"
+    plugin = tomllib.loads(manifest.read_text())
+    theirs = plugin["project"]["entry-points"]["shaketable_sysid.estimators"]
+    assert shown == sorted({*registry.ESTIMATORS.builtin(), *theirs})

@@ -56,3 +56,31 @@ def test_the_path_builder_refuses_a_symlinked_folder_that_points_outside(tmp_pat
     with pytest.raises(ValueError, match="outside"):
         inside(out, "figures", "plot.png")
     assert inside(out, "report.md") == out / "report.md"
+
+
+@pytest.mark.parametrize(
+    "old, new",
+    [('name = "h"', 'name = "h\\n"'), ("[plants.linear]", '[plants."linear\\n"]'),
+     ("[estimators.arx]", '[estimators."arx\\n"]')],
+)  # fmt: skip
+def test_a_name_that_ends_in_a_newline_is_refused_when_read(mini_study, old, new):
+    """A trailing newline passes a regular expression that ends in ``$``: names match whole."""
+    with pytest.raises(ConfigError, match=r"is not allowed|not a plain"):
+        load_config(mini_study("h", replace=[(old, new)]))
+
+
+def test_a_store_with_a_hostile_estimator_name_writes_nothing_outside_out(tmp_path, mini_study):
+    """The seed tables are named from the estimators in the store: checked like every name."""
+    from sysid.study.config import EstimatorSpec
+
+    spec = next(s for s in expand(load_config(mini_study("h"))) if s.name == "arx")
+    hostile = EstimatorSpec(name="../../../pwned", type="arx", params=spec.model.params)
+    store = tmp_path / "s.sqlite"
+    with ResultsStore(store) as db:
+        for s in expand(load_config(mini_study("h"))):
+            run = dataclasses.replace(s, model=hostile) if s.name == "arx" else s
+            db.add_run(execution.execute(run))
+    out = tmp_path / "a" / "b" / "out"
+    code = main(["report", str(store), "--out", str(out), "--part", "paper"])
+    assert code == 2
+    assert not list(tmp_path.rglob("*pwned*"))

@@ -157,3 +157,21 @@ def test_a_run_whose_record_the_store_cannot_hold_fails_alone(tmp_path, mini_stu
     with ResultsStore(tmp_path / "s.sqlite") as db:
         (odd,) = [r for r in db.runs() if r.spec.name == "odd"]
     assert odd.failed and "not a finite number" in str(odd.record.error)
+
+
+@pytest.mark.parametrize("content", [b"", b"x"])
+def test_reading_commands_never_write_a_store_into_a_file_they_are_given(tmp_path, capsys, content):
+    """``results list``, ``results export`` and ``report`` on a 0- or 1-byte file: refused."""
+    from sysid.cli import main
+
+    path = tmp_path / "empty.sqlite"
+    path.write_bytes(content)
+    for argv in (
+        ["results", "list", "--store", str(path)],
+        ["results", "export", "--store", str(path), str(tmp_path / "out.csv")],
+        ["report", str(path), "--out", str(tmp_path / "out")],
+    ):
+        assert main(argv) == 2, argv
+        assert path.read_bytes() == content
+        assert "holds no results store" in capsys.readouterr().err
+    assert not (tmp_path / "out.csv").exists() and not (tmp_path / "out").exists()

@@ -116,18 +116,29 @@ def _unpack(blob: bytes, keys: Iterable[str] | None = None) -> dict[str, np.ndar
 
 
 class ResultsStore:
-    """A SQLite results store at ``path`` (created if absent)."""
+    """A SQLite results store at ``path`` (created if absent).
+
+    ``create=False`` opens an existing store for reading only (the reading
+    commands: ``results list``, ``results export``, ``report``): the file is
+    opened read-only, and one that holds no store (an empty file) is refused,
+    never turned into one.
+    """
 
     def __init__(self, path: str | Path, *, create: bool = True) -> None:
         self.path = Path(path)
+        self.read_only = not create
         existed = self.path.exists()
         if existed and not self.path.is_file():
             raise ResultsStoreError(f"{self.path} is not a file")
         if not existed and not create:
             raise FileNotFoundError(f"no such results store: {str(self.path)!r}")
-        self.path.parent.mkdir(parents=True, exist_ok=True)
+        if create:
+            self.path.parent.mkdir(parents=True, exist_ok=True)
+        target = f"{self.path.resolve().as_uri()}?mode=ro" if self.read_only else str(self.path)
         try:
-            self._conn = sqlite3.connect(self.path, timeout=30.0, isolation_level=None)
+            self._conn = sqlite3.connect(
+                target, timeout=30.0, isolation_level=None, uri=self.read_only
+            )
             self._conn.execute("PRAGMA busy_timeout = 30000")
             self._open()
             self._conn.isolation_level = "DEFERRED"  # back to implicit transactions for the writes
@@ -153,6 +164,12 @@ class ResultsStore:
         if {"meta", "runs", "results", "artifacts"} <= self._tables():
             self._check_version()
             return
+        if self.read_only:
+            raise ResultsStoreError(
+                f"{self.path} holds no results store ({self.path.stat().st_size} bytes, tables "
+                f"{sorted(self._tables())}); a reading command does not create one: give the "
+                "store a study wrote"
+            )
         self._conn.execute("BEGIN EXCLUSIVE")
         try:
             tables = self._tables()

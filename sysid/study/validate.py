@@ -156,9 +156,9 @@ def _design(cfg: StudyConfig, d: DesignSpec, at: str) -> None:
         if value is not None and not (math.isfinite(value) and value > 0):
             raise ConfigError(f"{at} {key} must be a finite number > 0; got {value!r}")
     nyquist = 0.5 / cfg.data.dt
-    if d.band is not None and not 0.0 <= d.band[0] <= d.band[1] <= nyquist:
+    if d.band is not None and not 0.0 <= d.band[0] < d.band[1] <= nyquist:
         raise ConfigError(
-            f"{at} band must be [low, high] Hz with 0 <= low <= high <= {nyquist:g} (Nyquist); "
+            f"{at} band must be [low, high] Hz with 0 <= low < high <= {nyquist:g} (Nyquist); "
             f"got {list(d.band)!r}"
         )
     if d.levels is not None and not 0.0 < d.levels[0] <= d.levels[1] <= 1.0:

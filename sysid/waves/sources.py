@@ -36,12 +36,12 @@ from sysid.waves.records import RECORDS, GroundMotion, _key, from_array, load, r
 
 __all__ = ["WaveSource", "check_name", "resolve"]
 
-_SAFE = re.compile(r"^[A-Za-z0-9][A-Za-z0-9._-]{0,63}$")
+_SAFE = re.compile(r"[A-Za-z0-9][A-Za-z0-9._-]{0,63}")  # whole names only: fullmatch
 
 
 def check_name(name: object, what: str = "wave name") -> str:
     """``name`` if it is a safe file-name stem, else ``ValueError`` saying why."""
-    if not isinstance(name, str) or not _SAFE.match(name) or ".." in name:
+    if not isinstance(name, str) or not _SAFE.fullmatch(name) or ".." in name:
         raise ValueError(
             f"{what} {name!r} is not allowed: use 1-64 letters, digits, '.', '_' or '-', "
             "starting with a letter or digit (it becomes part of file names)"
