@@ -201,6 +201,8 @@ def _cmd_results(args: argparse.Namespace, extra: Sequence[str]) -> int:
 
     from sysid.study import ResultsStore
 
+    if args.results_command == "claims":
+        return _claims(args)
     with ResultsStore(args.store, create=False) as db:
         if args.results_command == "list":
             runs = db.runs()
@@ -220,6 +222,27 @@ def _cmd_results(args: argparse.Namespace, extra: Sequence[str]) -> int:
         else:
             path = db.export(args.out, study=args.study)
             print(f"wrote {path}")
+    return 0
+
+
+def _claims(args: argparse.Namespace) -> int:
+    """``results claims``: list the store's claims; ``--release`` drops them all."""
+    from sysid.study import ResultsStore
+    from sysid.study.claims import CLAIM_EXPIRY_S
+
+    if not Path(args.store).is_file():
+        raise FileNotFoundError(f"no such results store: {args.store!r}")
+    with ResultsStore(args.store, create=args.release) as db:  # read-only unless releasing
+        table = db.claims()
+        if table.empty:
+            print(f"{args.store}: no claims")
+            return 0
+        print(table.to_string(index=False))
+        if args.release:
+            print(f"released {db.release_all()} claims")
+        else:
+            print(f"(a claim expires {CLAIM_EXPIRY_S / 3600:g} h after its owner's last stored "
+                  "run; --release drops them now, when no study runs on this store)")  # fmt: skip
     return 0
 
 
@@ -479,6 +502,10 @@ def build_parser() -> argparse.ArgumentParser:
     rx.add_argument("--store", default="results/study.sqlite")
     rx.add_argument("--study", default=None, help="only this study")
     rx.set_defaults(func=_cmd_results, extra_ok=False)
+    rc = rsub.add_parser("claims", help="the runs claimed by study processes (--release: drop)")
+    rc.add_argument("--store", default="results/study.sqlite")
+    rc.add_argument("--release", action="store_true", help="drop every claim")
+    rc.set_defaults(func=_cmd_results, extra_ok=False)
 
     rpt = sub.add_parser("report", help="write the report of a study from its results store")
     rpt.add_argument("results", help="results store (SQLite)")

@@ -175,3 +175,86 @@ def test_reading_commands_never_write_a_store_into_a_file_they_are_given(tmp_pat
         assert path.read_bytes() == content
         assert "holds no results store" in capsys.readouterr().err
     assert not (tmp_path / "out.csv").exists() and not (tmp_path / "out").exists()
+
+
+def test_a_store_that_cannot_be_written_is_one_line_naming_the_file(tmp_path, mini_study):
+    """A read-only file (or a full disk) at a write: ResultsStoreError, the path and why."""
+    from sysid.study import execution, expand, load_config
+    from sysid.study.store import ResultsStore, ResultsStoreError
+
+    path = tmp_path / "s.sqlite"
+    spec = expand(load_config(mini_study("ro")))[0]
+    with ResultsStore(path) as db:
+        db._conn.close()  # as if the file had become read-only since it was opened
+        db._conn = sqlite3.connect(f"{path.resolve().as_uri()}?mode=ro", uri=True,
+                                   isolation_level=None)  # fmt: skip
+        db._conn.isolation_level = "DEFERRED"
+        with pytest.raises(ResultsStoreError, match=rf"{path.name}: cannot write the run .*"
+                           r"the file or its folder is read-only"):  # fmt: skip
+            db.add_run(execution.execute(spec))
+        with pytest.raises(ResultsStoreError, match="cannot write the claims of its runs"):
+            db.claim([spec.hash], "me")
+
+
+def test_a_store_poisoned_by_an_earlier_version_keeps_working_for_the_other_runs(
+    tmp_path, mini_study, capsys
+):
+    """A run whose JSON holds a bare NaN (an earlier version's config): runs again, never raw."""
+    from sysid.study import load_config, run_study
+    from sysid.study.store import ResultsStore, StoreWarning
+
+    cfg = load_config(mini_study("p"))
+    path = tmp_path / "s.sqlite"
+    run_study(cfg, path, n_jobs=1, progress=False)
+    with ResultsStore(path) as db:
+        key, text = db._conn.execute("SELECT config_hash, spec FROM runs LIMIT 1").fetchone()
+        with db._conn:
+            db._conn.execute("UPDATE runs SET spec = ? WHERE config_hash = ?",
+                             (text.replace('"delay": 0.05', '"delay": NaN', 1), key))  # fmt: skip
+        assert '"delay": NaN' in db._conn.execute("SELECT spec FROM runs WHERE config_hash = ?",
+                                                 (key,)).fetchone()[0]  # fmt: skip
+        assert key not in db.finished() and key not in db.failed()
+        with pytest.warns(StoreWarning, match="1 run\\(s\\) were stored by an earlier version"):
+            assert key not in {r.config_hash for r in db.runs()}
+    assert main(["results", "list", "--store", str(path)]) == 0
+    capsys.readouterr()
+    run_study(cfg, path, n_jobs=1, progress=False)  # the poisoned run is run again, replaced
+    with ResultsStore(path) as db:
+        assert key in db.finished() and len(db.runs()) == len(db.finished())
+
+
+def test_a_claim_from_another_host_or_a_reused_pid_expires_without_a_heartbeat(tmp_path):
+    """Claims carry a heartbeat: one older than CLAIM_EXPIRY_S is taken over, a fresh one not."""
+    import time
+
+    from sysid.study.claims import CLAIM_EXPIRY_S
+    from sysid.study.store import ResultsStore
+
+    with ResultsStore(tmp_path / "s.sqlite") as db:
+        assert db.claim(["a", "b"], "other") == ["a", "b"]
+        with db._conn:  # as another host would hold them: pid unknown here
+            db._conn.execute("UPDATE claims SET host = 'elsewhere', pid = 1")
+        assert db.claim(["a", "b"], "me") == []  # alive, for all this process can tell
+        with db._conn:
+            db._conn.execute("UPDATE claims SET started = ? WHERE config_hash = 'a'",
+                             (time.time() - CLAIM_EXPIRY_S - 1,))  # fmt: skip
+        assert db.claim(["a", "b"], "me") == ["a"]  # the stale one expires, the other stays
+        before = float(db.claims().set_index("config_hash").at["a", "age s"])
+        db.heartbeat("me")
+        assert float(db.claims().set_index("config_hash").at["a", "age s"]) <= before
+
+
+def test_claims_are_listed_and_released_by_hand(tmp_path, capsys):
+    from sysid.study.store import ResultsStore
+
+    path = tmp_path / "s.sqlite"
+    with ResultsStore(path) as db:
+        db.claim(["a", "b"], "stuck")
+    assert main(["results", "claims", "--store", str(path)]) == 0
+    out = capsys.readouterr().out
+    assert "stuck" in out and "--release drops them now" in out
+    assert main(["results", "claims", "--store", str(path), "--release"]) == 0
+    assert "released 2 claims" in capsys.readouterr().out
+    with ResultsStore(path) as db:
+        assert db.claims().empty and db.claim(["a"], "me") == ["a"]
+    assert main(["results", "claims", "--store", str(tmp_path / "none.sqlite")]) == 2

@@ -156,6 +156,7 @@ def run_study(
         for result in _results(plan, db, jobs, scheduler, bar, listen):
             record = dataclasses.replace(result.record, position=position[result.spec.hash])
             db.add_run(dataclasses.replace(result, record=record))
+            db.heartbeat(owner)  # the claims of a live study never expire
             executed += 1
             bar.set_postfix_str(f"done {result.spec.label}", refresh=False)
             bar.update()

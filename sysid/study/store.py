@@ -30,11 +30,13 @@ that is not a results store is never replaced: opening it raises
 
 from __future__ import annotations
 
+import contextlib
 import io
 import json
 import sqlite3
 import time
-from collections.abc import Iterable, Mapping, Sequence
+import warnings
+from collections.abc import Iterable, Iterator, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -44,10 +46,11 @@ import pandas as pd
 from sysid import __version__
 from sysid._atomic import atomic_open
 from sysid._optional import require
+from sysid.study.claims import Claims
 from sysid.study.codec import CodecError, dumps, loads
 from sysid.study.results import RunRecord, RunResult, StoredRun
 
-__all__ = ["COLUMNS", "ResultsStore", "ResultsStoreError"]
+__all__ = ["COLUMNS", "ResultsStore", "ResultsStoreError", "StoreWarning"]
 
 SCHEMA_VERSION = "3"  # bump when the tables or the JSON of a run record change
 
@@ -83,23 +86,25 @@ INSERT OR IGNORE INTO meta VALUES ('created_by', 'shaketable-sysid {__version__}
 """
 
 
-def _alive(pid: int | None) -> bool:
-    """Whether process ``pid`` on this host still runs."""
-    import os
-
-    if not pid:
-        return False
-    try:
-        os.kill(int(pid), 0)
-    except ProcessLookupError:
-        return False
-    except PermissionError:  # someone else's process: alive
-        return True
-    return True
-
-
 class ResultsStoreError(RuntimeError):
     """The file is not a usable results store (it is left untouched)."""
+
+
+class StoreWarning(UserWarning):
+    """Some of a store's rows cannot be read; the others are."""
+
+
+def _valid_json(text: str) -> bool:
+    """Whether ``text`` is strict JSON (no NaN or Infinity words)."""
+
+    def refuse(word: str) -> None:
+        raise ValueError(word)
+
+    try:
+        json.loads(text, parse_constant=refuse)
+    except ValueError:
+        return False
+    return True
 
 
 def _pack(arrays: Mapping[str, np.ndarray]) -> bytes:
@@ -115,7 +120,7 @@ def _unpack(blob: bytes, keys: Iterable[str] | None = None) -> dict[str, np.ndar
         return {k: z[k] for k in wanted}
 
 
-class ResultsStore:
+class ResultsStore(Claims):
     """A SQLite results store at ``path`` (created if absent).
 
     ``create=False`` opens an existing store for reading only (the reading
@@ -212,6 +217,23 @@ class ResultsStore:
         self.close()
 
     # ----------------------------------------------------------------- writes
+    @contextlib.contextmanager
+    def _writing(self, what: str) -> Iterator[None]:
+        """One write transaction; a file that cannot be written is a one-line error naming it."""
+        try:
+            with self._conn:
+                yield
+        except sqlite3.OperationalError as exc:
+            text = str(exc)
+            why = (
+                "the file or its folder is read-only" if "readonly" in text
+                else "the disk is full" if "full" in text or "disk" in text
+                else "the database refused the write"
+            )  # fmt: skip
+            raise ResultsStoreError(
+                f"{self.path}: cannot write {what}: {why} ({text}); nothing was changed"
+            ) from None
+
     def add_run(self, result: RunResult) -> None:
         """Record one finished run — rows, artifacts and its entry — in one transaction."""
         spec, record = result.spec, result.record
@@ -219,7 +241,7 @@ class ResultsStore:
         blob = _pack(result.artifacts)
         text = dumps(record)  # refuses a value the store could not read back (NaN, inf)
         values = [tuple(row.get(c) for c in COLUMNS) for row in _rows(result)]
-        with self._conn:
+        with self._writing(f"the run {spec.label}"):
             self._conn.execute("DELETE FROM results WHERE config_hash = ?", (key,))
             self._conn.executemany(
                 f"INSERT INTO results VALUES ({', '.join('?' * len(COLUMNS))})", values
@@ -231,57 +253,17 @@ class ResultsStore:
                  json.dumps(list(result.warnings))),
             )  # fmt: skip
 
-    # ----------------------------------------------------------------- claims
-    def claim(self, hashes: Sequence[str], owner: str, *, again: Iterable[str] = ()) -> list[str]:
-        """Claim the runs ``hashes`` for ``owner``; return those it got (in order).
-
-        A run already stored (unless it is in ``again``: failed runs a study
-        retries), or claimed by another study process that is still alive, is
-        not given. A claim of a process on this host that has died (killed
-        mid-study) is taken over. One IMMEDIATE transaction: two processes never
-        claim the same run.
-        """
-        retry = set(again)
-        import os
-        import socket
-
-        host = socket.gethostname()
-        with self._conn:
-            self._conn.execute("BEGIN IMMEDIATE")
-            self._conn.execute(
-                "CREATE TABLE IF NOT EXISTS claims (config_hash TEXT PRIMARY KEY, "
-                "owner TEXT NOT NULL, pid INTEGER, host TEXT, started REAL)"
-            )
-            for h, pid in self._conn.execute(
-                "SELECT config_hash, pid FROM claims WHERE host = ?", (host,)
-            ).fetchall():
-                if not _alive(pid):
-                    self._conn.execute("DELETE FROM claims WHERE config_hash = ?", (h,))
-            done = {r[0] for r in self._conn.execute("SELECT config_hash FROM runs")}
-            taken = {
-                r[0]: r[1] for r in self._conn.execute("SELECT config_hash, owner FROM claims")
-            }
-            got = []
-            for h in hashes:
-                if taken.get(h, owner) != owner or (h in done and h not in retry):
-                    continue
-                self._conn.execute(
-                    "INSERT OR REPLACE INTO claims VALUES (?, ?, ?, ?, ?)",
-                    (h, owner, os.getpid(), host, time.time()),
-                )
-                got.append(h)
-        return got
-
-    def release(self, owner: str) -> None:
-        """Drop the claims of ``owner`` (its runs are stored, or it stops)."""
-        with self._conn:
-            if "claims" in self._tables():
-                self._conn.execute("DELETE FROM claims WHERE owner = ?", (owner,))
-
     # ------------------------------------------------------------------ reads
     def finished(self, include_failed: bool = True) -> set[str]:
-        """Config hashes of the runs already stored (with those that failed, by default)."""
-        hashes = {r[0] for r in self._conn.execute("SELECT config_hash FROM runs")}
+        """Config hashes of the runs already stored (with those that failed, by default).
+
+        A run whose record is not valid JSON (an earlier version stored NaN or
+        infinity as bare words) is not finished: a study runs it again, and
+        the new record replaces it.
+        """
+        hashes = {
+            r[0] for r in self._conn.execute("SELECT config_hash FROM runs WHERE json_valid(spec)")
+        }
         return hashes if include_failed else hashes - self.failed()
 
     def failed(self) -> set[str]:
@@ -289,7 +271,8 @@ class ResultsStore:
         return {
             r[0]
             for r in self._conn.execute(
-                "SELECT config_hash FROM runs WHERE json_extract(spec, '$.status') = 'failed'"
+                "SELECT config_hash FROM runs "
+                "WHERE json_valid(spec) AND json_extract(spec, '$.status') = 'failed'"
             )
         }
 
@@ -301,9 +284,13 @@ class ResultsStore:
             query += " WHERE study = ?"
             params.append(study)
         out = []
+        unreadable = 0
         for key, name, text, fit_s, pred_s, finished, warns in self._conn.execute(
             query + " ORDER BY finished", params
         ):
+            if not _valid_json(text):  # NaN or infinity, stored as bare words by an old version
+                unreadable += 1
+                continue
             try:
                 record = loads(RunRecord, text)
             except CodecError as exc:
@@ -312,6 +299,14 @@ class ResultsStore:
                 ) from None
             out.append(StoredRun(key, name, record, _real(fit_s), _real(pred_s), float(finished),
                                  tuple(json.loads(warns))))  # fmt: skip
+        if unreadable:
+            warnings.warn(
+                f"{self.path}: {unreadable} run(s) were stored by an earlier version with values "
+                "JSON cannot hold (NaN or infinity in the configuration) and are left out; "
+                "`sysid study run` runs them again",
+                StoreWarning,
+                stacklevel=2,
+            )
         return out
 
     def results(
