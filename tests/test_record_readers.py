@@ -160,3 +160,39 @@ def test_from_array_converts_units():
     assert g.name == "mine" and g.meta["units"] == "cm/s^2"
     with pytest.raises(ValueError, match="unknown acceleration unit 'ft'"):
         waves.from_array(ACC_G, 0.01, units="ft")
+
+
+@pytest.mark.parametrize(
+    "statement", ["# PGA = 0.35 g", "# Station: Camp G", "# peak 0.35 g at 5.2 s"]
+)
+def test_a_g_that_is_not_a_statement_of_the_datas_unit_is_no_unit(tmp_path, statement):
+    """A peak in g over cm/s² data, or a station's name, never makes the data g (29 g once)."""
+    path = tmp_path / "rec.txt"
+    rows = "\n".join(f"{0.01 * i:.2f} {a * 981:.3f}" for i, a in enumerate(ACC_G_LIST))
+    path.write_text(f"{statement}\n{rows}\n")
+    with pytest.raises(DataFormatError, match="cannot tell the acceleration units"):
+        waves.read(path)
+    g = waves.read(path, units="cm/s^2")
+    np.testing.assert_allclose(g.acc, ACC_G * 9.81, rtol=1e-12)
+    assert find_units(["units: g"]) == "g" and find_units(["ACCELERATION IN G"]) == "g"
+
+
+@pytest.mark.parametrize("label", ["time_ms", "t (ms)", "Time [msec]"])
+def test_a_time_column_in_milliseconds_is_read_as_such(tmp_path, label):
+    path = tmp_path / "rec.csv"
+    rows = "\n".join(f"{10 * i},{a!r}" for i, a in enumerate(ACC_G_LIST))
+    path.write_text(f"{label},acc (g)\n{rows}\n")
+    assert waves.read(path).dt == pytest.approx(0.01)  # not 10 s
+
+
+def test_an_implausible_pga_or_sample_interval_warns_naming_the_file(tmp_path):
+    path = tmp_path / "rec.csv"
+    rows = "\n".join(f"{0.01 * i:.2f},{a * 100!r}" for i, a in enumerate(ACC_G_LIST))
+    path.write_text(f"time,acc (g)\n{rows}\n")  # cm/s² labelled as g: a PGA of 30 g
+    with pytest.warns(RecordWarning, match=r"rec.csv: its PGA is 30 g .* units= \(--units"):
+        waves.read(path)
+    slow = tmp_path / "slow.csv"
+    rows = "\n".join(f"{10 * i},{a!r}" for i, a in enumerate(ACC_G_LIST))
+    slow.write_text(f"time,acc (g)\n{rows}\n")  # milliseconds, unlabelled: dt = 10 s
+    with pytest.warns(RecordWarning, match=r"slow.csv: its sample interval is 10 s"):
+        waves.read(slow)

@@ -83,6 +83,51 @@ def _numbers(tokens: list[str]) -> list[float] | None:
         return None
 
 
+_TIME_UNITS = (
+    (re.compile(r"(?<![a-z])(ms|msec|millisec\w*)(?![a-z])", re.I), 1e-3),
+    (re.compile(r"(?<![a-z])(us|µs|usec|microsec\w*)(?![a-z])", re.I), 1e-6),
+    (re.compile(r"(?<![a-z])(min|minutes?)(?![a-z])", re.I), 60.0),
+    (re.compile(r"(?<![a-z])(h|hours?)(?![a-z])", re.I), 3600.0),
+)
+
+
+def _time_unit(path: Path, label: str) -> float:
+    """Seconds per unit of a time column labelled ``label`` (``time_ms``, ``t (ms)``: 1e-3)."""
+    found = [factor for pattern, factor in _TIME_UNITS if pattern.search(label)]
+    if len(found) > 1:
+        raise DataFormatError(f"{path}: the time column {label!r} states several units")
+    return found[0] if found else 1.0
+
+
+#: A ground motion's PGA above this (g) is implausible: the units are likely wrong.
+PLAUSIBLE_PGA_G = 3.0
+#: Sample intervals (s) outside this range are implausible for a ground-motion record.
+PLAUSIBLE_DT_S = (1e-4, 0.1)
+
+
+def check_plausible(path: Path, acc: np.ndarray, dt: float, unit: str) -> None:
+    """Warn, naming the file, when its PGA or sample interval is implausible for a record."""
+    from sysid.waves.units import G
+
+    pga = float(np.max(np.abs(acc))) / G if acc.size else 0.0
+    if pga > PLAUSIBLE_PGA_G:
+        warnings.warn(
+            f"{path}: its PGA is {pga:.3g} g in the units read ({unit!r}), above "
+            f"{PLAUSIBLE_PGA_G:g} g: are the units right? State them with units= (--units on "
+            "the command line, units = in a [records] table)",
+            RecordWarning,
+            stacklevel=3,
+        )
+    low, high = PLAUSIBLE_DT_S
+    if not low <= dt <= high:
+        warnings.warn(
+            f"{path}: its sample interval is {dt:g} s, outside {low:g}-{high:g} s: is the time "
+            "unit right? State it with dt= (--dt) or label the time column's unit (time_ms)",
+            RecordWarning,
+            stacklevel=3,
+        )
+
+
 def _resolve_units(path: Path, units: str | None, stated: str | None) -> str:
     if units is not None:
         try:
@@ -161,6 +206,7 @@ def read_at2(path: Path) -> tuple[np.ndarray, float, dict[str, Any]]:
         "units": unit,
         "npts_declared": npts,
     }
+    check_plausible(path, acc * UNITS[unit], dt, unit)
     return acc * UNITS[unit], dt, meta
 
 
@@ -288,7 +334,7 @@ def read_text(
         if labels is not None:
             label_texts = [labels[acc_col]]
         if time_col is not None:
-            time = table[:, time_col]
+            time = table[:, time_col] * _time_unit(path, labels[time_col] if labels else "")
         if npts is not None:
             acc = _declared_npts(path, acc.tolist(), npts, "NPTS")
             time = time[: acc.size] if time is not None else None
@@ -340,7 +386,7 @@ def read_text(
             f"{path}: no time column and no DT in the header; pass dt= (the sample interval, s)"
         )
     try:
-        stated = find_units(label_texts + texts)
+        stated = find_units(texts, label_texts)
     except ValueError as exc:
         if units is None:
             raise DataFormatError(f"{path}: {exc}") from None
@@ -355,4 +401,5 @@ def read_text(
     }
     if npts is not None:
         meta["npts_declared"] = npts
+    check_plausible(path, acc * UNITS[unit], float(dt), unit)
     return acc * UNITS[unit], float(dt), meta

@@ -17,6 +17,7 @@ two different units in one header are an error, not a guess.
 from __future__ import annotations
 
 import re
+from collections.abc import Sequence
 
 __all__ = ["UNITS", "G", "canonical", "find_units", "to_si"]
 
@@ -33,11 +34,15 @@ _PER_S2 = re.compile(
     r"(?<![a-z])(mm|cm|m)\s*/\s*(?:s|sec)\s*(?:\^?\s*2|²|\*\*\s*2|/\s*(?:s|sec)\b)", re.I
 )
 _GAL = re.compile(r"(?<![a-z])gals?(?![a-z])", re.I)
+# a statement about the data's unit: "(g)", "[g]", "units of g", "in g", "units: g"; never a
+# bare "g" after a number ("PGA = 0.35 g" states the peak, not the data's unit) or in a name
 _G = re.compile(
-    r"\[\s*g\s*\]|\(\s*g\s*\)|(?<=[_\s])g(?=\s*$)|_g(?![a-z0-9])|\bunits?\s+of\s+g\b"
+    r"\[\s*g\s*\]|\(\s*g\s*\)|_g(?![a-z0-9])|\bunits?\s+(?:of\s+|are\s+|in\s+)?g\b"
     r"|\bin\s+g\b|\bunits?\s*[=:]\s*g\b",
     re.I,
 )
+# a column label may end in its unit: "acc g"
+_G_LABEL = re.compile(r"(?<=[_\s])g(?=\s*$)", re.I)
 
 
 def _canonical(unit: str) -> str:
@@ -59,8 +64,13 @@ def canonical(unit: str) -> str:
     return _canonical(unit)
 
 
-def find_units(texts: list[str]) -> str | None:
-    """The unit the header lines or column labels ``texts`` state, or None.
+def find_units(texts: Sequence[str], labels: Sequence[str] = ()) -> str | None:
+    """The unit the header lines ``texts`` and the data's column ``labels`` state, or None.
+
+    A header states a unit only in a statement about the data (``units: g``,
+    ``in cm/s^2``, ``(g)``): a bare ``g`` after a number (``PGA = 0.35 g``) or
+    at the end of a name (``Station: Camp G``) is not one. A column label may
+    end in its unit (``acc g``).
 
     Raises
     ------
@@ -68,13 +78,13 @@ def find_units(texts: list[str]) -> str | None:
         When they state two different units.
     """
     found: list[str] = []
-    for text in texts:
+    for text, is_label in [*((t, False) for t in texts), *((t, True) for t in labels)]:
         for m in _PER_S2.finditer(text):
             found.append(f"{m.group(1).lower()}/s^2")
         rest = _PER_S2.sub(" ", text)
         if _GAL.search(rest):
             found.append("gal")
-        if _G.search(rest):
+        if _G.search(rest) or (is_label and _G_LABEL.search(rest)):
             found.append("g")
     distinct = list(dict.fromkeys(found))
     if len(distinct) > 1 and set(distinct) != {"gal", "cm/s^2"}:
