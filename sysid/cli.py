@@ -30,6 +30,7 @@ from __future__ import annotations
 
 import argparse
 import ast
+import dataclasses
 import sys
 from collections.abc import Sequence
 from pathlib import Path
@@ -365,6 +366,8 @@ def _cmd_simulate(args: argparse.Namespace, extra: Sequence[str]) -> int:
         snr_db=args.snr,
         seed=args.seed,
     )
+    if args.no_band_limit:
+        cfg = dataclasses.replace(cfg, highpass_hz=None, lowpass_hz=None)
     source = waves.resolve(args.wave, **_wave_options(args))
     data = experiments.simulate_wave(plant, source, cfg, meta={"plant_kind": args.plant})
     path = data.save(args.out)
@@ -373,9 +376,25 @@ def _cmd_simulate(args: argparse.Namespace, extra: Sequence[str]) -> int:
         + (f" (stand-in for {data.meta['stands_in_for']})" if data.meta["stands_in_for"] else "")
         + f", {args.plant} plant, mode {args.mode}, "
         + f"reference PGA {data.meta['reference_pga_g']:.3f} g"
+        + _band_note(data.meta, cfg, args)
         + f"\nwrote {path}"
     )
     return 0
+
+
+def _band_note(meta: dict[str, Any], cfg: Any, args: argparse.Namespace) -> str:
+    """A line when the table's band limits changed the record's PGA by more than 2 %."""
+    record, reference = float(meta.get("record_pga_g", 0.0)), float(meta["reference_pga_g"])
+    if args.pga is not None or args.no_band_limit or not record:
+        return ""
+    if abs(reference - record) <= 0.02 * record:
+        return ""
+    band = f"{cfg.highpass_hz or 0:g}-{cfg.lowpass or 0.5 / cfg.dt:g} Hz"
+    return (
+        f"\n  note: the record's PGA over this window is {record:.3f} g; the table's band "
+        f"({band}) gives {reference:.3f} g at the reference (--no-band-limit keeps the "
+        "record's whole band; --pga sets the peak)"
+    )
 
 
 def _record_arguments(parser: argparse.ArgumentParser, *, second: bool) -> None:
@@ -470,6 +489,10 @@ def build_parser() -> argparse.ArgumentParser:
         help=f"record length, s (default {defaults.DURATION_S:g})",
     )
     sim.add_argument("--pga", type=float, default=None, help="scale the references to this PGA, g")
+    sim.add_argument(
+        "--no-band-limit", action="store_true",
+        help="keep the record's whole band (no high-pass and low-pass of the table's references)",
+    )  # fmt: skip
     sim.add_argument("--snr", type=float, default=None, help="measurement noise SNR, dB")
     sim.add_argument("--seed", type=int, default=0)
     sim.add_argument(

@@ -260,10 +260,13 @@ def wave_references(
     u = np.column_stack(columns)
     if cfg.pga is not None:
         u *= cfg.pga * waves.G / np.max(np.abs(u))
+    window = motions[0].resample(cfg.dt).window(start, cfg.duration).acc
     meta = {
         "wave": source.name, "label": source.label, "stands_in_for": source.stands_in_for,
         "records": [m.name for m in motions], "window_start_s": start, "mode": cfg.mode,
         "reference_pga_g": float(np.max(np.abs(u)) / waves.G), "provenance": provenance,
+        # the first record's own peak over the window, before the band limits and any pga=
+        "record_pga_g": float(np.max(np.abs(window)) / waves.G) if len(window) else 0.0,
     }  # fmt: skip
     return u, meta
 

@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import json
 import math
+import re
 import warnings
 import zipfile
 from collections.abc import Sequence
@@ -176,7 +177,62 @@ def _load_parquet(
     columns = [str(c) for c in df.columns]
     if len(set(columns)) != len(columns):
         raise DataFormatError(f"{path}: repeated column names {columns}")
+    stamps = [c for c in df.columns if pd.api.types.is_datetime64_any_dtype(df[c])]
+    if len(stamps) > 1:
+        raise DataFormatError(f"{path}: several date-time columns {stamps}; keep one")
+    if stamps:  # a date-time column is the time: seconds from its first sample
+        c = stamps[0]
+        df[c] = (df[c] - df[c].iloc[0]).dt.total_seconds()
+        df = df.rename(columns={c: "time"})
+        columns = [str(x) for x in df.columns]
+        if columns.count("time") > 1:
+            raise DataFormatError(f"{path}: a date-time column {c!r} and a 'time' column")
     return _from_columns(path, columns, df.to_numpy(dtype=np.float64), inputs, outputs, dt, 1)
+
+
+_TIME = re.compile(
+    r"^\s*(?:t|time)\s*(?:[\(\[]\s*(?P<paren>[^\)\]]*?)\s*[\)\]]|_(?P<suffix>[a-zµ]+))?\s*$",
+    re.I,
+)
+_SECONDS = {"": 1.0, "s": 1.0, "sec": 1.0, "secs": 1.0, "second": 1.0, "seconds": 1.0,
+            "ms": 1e-3, "msec": 1e-3, "millisecond": 1e-3, "milliseconds": 1e-3,
+            "us": 1e-6, "µs": 1e-6, "usec": 1e-6, "min": 60.0, "minutes": 60.0}  # fmt: skip
+_LABEL_UNIT = re.compile(r"[\(\[]\s*([^\)\]]+?)\s*[\)\]]\s*$")
+
+
+def _time_column(path: Path, columns: Sequence[str]) -> tuple[int, float] | None:
+    """The time column of a lab table and its seconds per unit, or None.
+
+    ``time``, ``t``, ``time_s``, ``Time (s)``, ``t [ms]``, ``time_ms``: the
+    unit is read from the label (seconds when it states none); a label in a
+    unit that is not one of time, or two time columns, is an error.
+    """
+    found = []
+    for k, name in enumerate(columns):
+        m = _TIME.match(name)
+        if m is None:
+            continue
+        unit = (m.group("paren") or m.group("suffix") or "").strip().lower()
+        if unit not in _SECONDS:
+            raise DataFormatError(
+                f"{path}: the time column {name!r} is in {unit!r}, which is not read; label it "
+                "in s or ms (time_s, time_ms)"
+            )
+        found.append((k, _SECONDS[unit]))
+    if len(found) > 1:
+        names = [columns[k] for k, _ in found]
+        raise DataFormatError(f"{path}: several time columns {names}; keep one")
+    return found[0] if found else None
+
+
+def _label_units(names: Sequence[str]) -> dict[str, str]:
+    """The units the labels state at their end: ``acc1 (m/s^2)`` gives ``"m/s^2"`` for it."""
+    out = {}
+    for name in names:
+        m = _LABEL_UNIT.search(name)
+        if m:
+            out[name] = m.group(1)
+    return out
 
 
 def _check_roles(
@@ -223,8 +279,9 @@ def _from_columns(
     """IOData from named columns: the chosen inputs and outputs; dt from ``dt`` or ``time``."""
     inputs, outputs = _check_roles(path, columns, inputs, outputs)
     t0 = 0.0
-    if "time" in columns:
-        t = table[:, columns.index("time")]
+    clock = _time_column(path, columns)
+    if clock is not None:
+        t = table[:, clock[0]] * clock[1]
         dt = _time_step(path, t, dt, first_line, "row")
         t0 = float(t[0])
     elif dt is None:
@@ -233,6 +290,7 @@ def _from_columns(
         u=table[:, [columns.index(n) for n in inputs]],
         y=table[:, [columns.index(n) for n in outputs]],
         dt=dt, t0=t0, input_names=list(inputs), output_names=list(outputs),
+        units=_label_units([*inputs, *outputs]),
     )  # fmt: skip
 
 
@@ -591,15 +649,18 @@ def _load_csv(
     t0 = _tag_number(tags, "t0", path) if "t0" in tags else 0.0
     if dt is None and "dt" in tags:
         dt = _tag_number(tags, "dt", path)
-    if "time" in columns:  # a time column is always checked against dt, however dt is given
-        t = table[:, columns.index("time")]
+    clock = _time_column(path, columns)
+    if clock is not None:  # a time column is always checked against dt, however dt is given
+        t = table[:, clock[0]] * clock[1]
         dt = _time_step(path, t, dt, first_line, "line")
         if "t0" not in tags:
             t0 = float(t[0])
     elif dt is None:
         raise DataFormatError(f"{path}: no dt given and no 'time' column to take it from; pass dt=")
     units = (
-        _json_object(tags["units"], "the '# units' tag", path) if own and "units" in tags else {}
+        _json_object(tags["units"], "the '# units' tag", path)
+        if own and "units" in tags
+        else _label_units([*inputs, *outputs])
     )
     meta = _json_object(tags["meta"], "the '# meta' tag", path) if own and "meta" in tags else {}
     return IOData(

@@ -186,3 +186,23 @@ def test_fit_shows_the_lstm_training_and_validation_loss(data_file, capsys):
     assert main(args) == 0
     err = capsys.readouterr().err
     assert "train=" in err and "val=" not in err
+
+
+def test_simulate_says_when_the_tables_band_changes_the_pga(tmp_path, capsys):
+    """A record with energy above the table's low-pass: its PGA at the table is said, and how to
+    keep the whole band."""
+    import numpy as np
+
+    t = np.arange(0, 40, 0.005)
+    acc = 0.5 * np.sin(2 * np.pi * 1.0 * t) + 0.7 * np.sin(2 * np.pi * 35.0 * t)
+    record = tmp_path / "sharp.csv"
+    rows = "\n".join(f"{a:.3f},{b:.6f}" for a, b in zip(t, acc, strict=True))
+    record.write_text("time,acc (g)\n" + rows)
+    out = tmp_path / "d.npz"
+    assert main(["simulate", "--wave", str(record), "--out", str(out), "--duration", "20",
+                 "--mode", "same"]) == 0  # fmt: skip
+    text = capsys.readouterr().out
+    assert "note: the record's PGA over this window is 1.1" in text and "--no-band-limit" in text
+    assert main(["simulate", "--wave", str(record), "--out", str(out), "--duration", "20",
+                 "--mode", "same", "--no-band-limit"]) == 0  # fmt: skip
+    assert "note:" not in capsys.readouterr().out

@@ -217,3 +217,35 @@ def test_sysid_fit_on_a_users_csv_with_chosen_columns(tmp_path, capsys):
     captured = capsys.readouterr()
     assert code == 0, captured.err
     assert "acc1" in captured.out and "simulation" in captured.out
+
+
+@pytest.mark.parametrize(
+    "label, scale", [("time_s", 1.0), ("Time (s)", 1.0), ("t", 1.0), ("t [ms]", 1e3),
+                     ("time_ms", 1e3)],
+)  # fmt: skip
+def test_a_lab_csv_time_column_and_the_units_in_its_labels(tmp_path, label, scale):
+    """The labels a lab's logger writes: the time column in s or ms, units at a label's end."""
+    rows = "\n".join(f"{0.01 * k * scale:g},{k % 3},{0.5 * k}" for k in range(20))
+    path = tmp_path / "lab.csv"
+    path.write_text(f"{label},ref (mm),acc (m/s^2)\n{rows}\n")
+    data = IOData.load(path, inputs=["ref (mm)"], outputs=["acc (m/s^2)"])
+    assert data.dt == pytest.approx(0.01) and data.n_samples == 20
+    assert data.units == {"ref (mm)": "mm", "acc (m/s^2)": "m/s^2"}
+
+
+def test_a_time_column_in_a_unit_that_is_no_time_is_refused(tmp_path):
+    path = tmp_path / "lab.csv"
+    path.write_text("time (kg),u,y\n0,1,2\n1,2,3\n")
+    with pytest.raises(DataFormatError, match=r"time column 'time \(kg\)' is in 'kg'"):
+        IOData.load(path, inputs=["u"], outputs=["y"])
+
+
+def test_a_parquet_date_time_column_is_the_time_in_seconds(tmp_path):
+    pd = pytest.importorskip("pandas")
+    pytest.importorskip("pyarrow")
+    stamps = pd.date_range("2026-12-24 10:00", periods=50, freq="10ms")
+    frame = pd.DataFrame({"stamp": stamps, "u": np.arange(50.0), "y": np.arange(50.0) ** 2})
+    path = tmp_path / "log.parquet"
+    frame.to_parquet(path)
+    data = IOData.load(path, inputs=["u"], outputs=["y"])
+    assert data.dt == pytest.approx(0.01) and data.t0 == 0.0  # not 1e7 s
