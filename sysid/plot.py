@@ -54,6 +54,7 @@ __all__ = [
     "save",
     "step",
     "step_response",
+    "transmission_zeros",
 ]
 
 #: The file formats :func:`save` writes (by suffix).
@@ -229,6 +230,16 @@ def resid_response(model: Any, data: IOData, max_lag: int = 25) -> dict[str, np.
             "bound": np.array(2.58 / np.sqrt(n))}  # fmt: skip
 
 
+def _described(model: Any) -> str:
+    """The model with its orders: ``ARX(na=4, nb=4, nk=1)``, or its name and chosen orders."""
+    name = type(model).__name__
+    orders = getattr(model, "orders_", None)
+    if isinstance(orders, dict) and orders:
+        shown = ", ".join(f"{k}={np.asarray(v).tolist()}" for k, v in orders.items())
+        return f"{name}({shown})"
+    return repr(model)
+
+
 def resid(model: Any, data: IOData, max_lag: int = 25) -> Any:
     """Residual tests of ``model`` on ``data`` (MATLAB ``resid``): see :func:`resid_response`."""
     r = resid_response(model, data, max_lag)
@@ -250,7 +261,10 @@ def resid(model: Any, data: IOData, max_lag: int = 25) -> Any:
         for ax in axes[-1]:
             ax.set_xlabel("lag [samples]")
         axes[0, 0].legend(loc="upper right")
-        fig.suptitle(f"One-step residuals of {model!r}: white and uncorrelated inside the bands")
+        fig.suptitle(
+            f"One-step residuals of {_described(model)}: a residual is consistent with white "
+            "noise uncorrelated with the inputs, at 99 %, where its bars stay inside the band"
+        )
     return fig
 
 
@@ -321,7 +335,7 @@ def _bode_path(
         off = bool(shown.size and (shown.max() > limits[1] or shown.min() < limits[0]))
         g_db = np.clip(g_db, *limits)
     mag.semilogx(freqs, g_db, lw=1, ls=linestyle, color=color, label=label)
-    ph.semilogx(freqs, np.degrees(np.angle(G)), lw=0.8, ls=linestyle, color=color)
+    ph.semilogx(freqs, _phase_deg(G), lw=0.8, ls=linestyle, color=color)
     return off
 
 
@@ -364,7 +378,7 @@ def _bode_panel(
             inband = (freqs >= b[0]) & (freqs <= b[1])
             limits = (float(t_db[inband].min()) - 20.0, float(t_db[inband].max()) + 15.0)
         mag.semilogx(freqs, t_db, color="k", lw=2, label="true plant")
-        ph.semilogx(freqs, np.degrees(np.angle(true[:, i, j])), color="k", lw=2)
+        ph.semilogx(freqs, _phase_deg(true[:, i, j]), color="k", lw=2)
     if measured is not None:
         _bode_measured(mag, ph, measured, i, j)
     off = [
@@ -444,6 +458,17 @@ def bode_plot(
     return fig
 
 
+def _phase_deg(G: np.ndarray) -> np.ndarray:
+    """The phase in degrees, unwrapped along frequency (as MATLAB's bode draws it): a lag that
+    grows past -180 degrees goes on down instead of jumping back to +180."""
+    G = np.asarray(G)
+    finite = np.isfinite(G)
+    out = np.full(G.shape, np.nan)
+    if finite.any():
+        out[finite] = np.degrees(np.unwrap(np.angle(G[finite])))
+    return out
+
+
 def _db(G: np.ndarray) -> np.ndarray:
     return 20 * np.log10(np.maximum(np.abs(G), 1e-12))
 
@@ -518,10 +543,50 @@ def impulse(*models: Any, names: Sequence[str] | None = None, duration: float | 
 
 
 # ------------------------------------------------------------------ pzmap
-def pzmap(*models: Any, names: Sequence[str] | None = None) -> Any:
-    """The poles of each discrete-time model in the z-plane, with the unit circle.
+def transmission_zeros(model: Any) -> np.ndarray | None:
+    """The transmission zeros of a fitted square LTI model (None: not square, or no realisation).
 
-    A pole outside the circle is an unstable mode; its count is in the legend.
+    From its state-space realisation (``A_``, ``B_``, ``C_``, ``D_``, or the
+    polynomial model's ``A_``, ``B_`` through :func:`sysid.lti.state_space_matrices`):
+    the finite generalised eigenvalues of the Rosenbrock pencil
+    ``[[A, B], [C, D]] - z [[I, 0], [0, 0]]``. A zero that is also a pole (to
+    1e-8) is a decoupling zero of a non-minimal realisation, not of the model,
+    and is left out.
+    """
+    import scipy.linalg
+
+    from sysid import lti
+
+    A = np.asarray(getattr(model, "A_", np.zeros((0, 0))), dtype=float)
+    if A.ndim == 3:
+        A, B, C, D = lti.state_space_matrices(A, np.asarray(model.B_, dtype=float))
+    elif A.ndim == 2 and all(hasattr(model, k) for k in ("B_", "C_", "D_")):
+        B, C, D = (np.asarray(getattr(model, k), dtype=float) for k in ("B_", "C_", "D_"))
+    else:
+        return None
+    n, (ny, nu) = A.shape[0], D.shape
+    if ny != nu:
+        return None
+    M = np.block([[A, B], [C, D]])
+    N = np.block([[np.eye(n), np.zeros((n, nu))], [np.zeros((ny, n)), np.zeros((ny, nu))]])
+    with np.errstate(all="ignore"):
+        z = scipy.linalg.eigvals(M, N)
+    z = z[np.isfinite(z)]
+    poles = np.linalg.eigvals(A) if n else np.zeros(0)
+    if poles.size:
+        near = np.min(np.abs(z[:, None] - poles[None, :]), axis=1) <= 1e-8 * np.maximum(
+            1.0, np.abs(z)
+        )
+        z = z[~near]
+    return np.asarray(z)
+
+
+def pzmap(*models: Any, names: Sequence[str] | None = None) -> Any:
+    """The poles (×) and transmission zeros (○) of each discrete-time model in the z-plane.
+
+    A pole outside the unit circle is an unstable mode, a zero outside it a
+    non-minimum-phase one; both counts are in the legend
+    (:func:`transmission_zeros`; a non-square model's zeros are not drawn).
     """
     labelled = _models(models, names)
     with _style():
@@ -532,13 +597,19 @@ def pzmap(*models: Any, names: Sequence[str] | None = None) -> Any:
         for k, (name, model) in enumerate(labelled):
             poles = np.asarray(model.poles_)
             outside = int(np.sum(np.abs(poles) > 1))
-            ax.plot(poles.real, poles.imag, "x", color=f"C{k % 10}", ms=7,
-                    label=f"{name}: {poles.size} poles, {outside} outside")  # fmt: skip
+            zeros = transmission_zeros(model)
+            label = f"{name}: {poles.size} poles, {outside} outside"
+            if zeros is not None:
+                label += f"; {zeros.size} zeros, {int(np.sum(np.abs(zeros) > 1))} outside"
+                ax.plot(zeros.real, zeros.imag, "o", mfc="none", color=f"C{k % 10}", ms=7)
+            ax.plot(poles.real, poles.imag, "x", color=f"C{k % 10}", ms=7, label=label)
         ax.set_aspect("equal")
         ax.set_xlabel("Re z")
         ax.set_ylabel("Im z")
         ax.legend(loc="upper left")
-        fig.suptitle("Poles (×) in the z-plane; the unit circle is the stability limit")
+        fig.suptitle(
+            "Poles (×) and zeros (○) in the z-plane; the unit circle is the stability limit"
+        )
     return fig
 
 

@@ -90,8 +90,8 @@ def test_bode_draws_every_path_with_the_covariance_band(system):
 def test_pzmap_counts_the_poles(system):
     _, _, _, good, _ = system
     fig = plot.pzmap(good, names=["ARX"])
-    n = len(good.poles_)
-    assert _labels(fig) == [f"ARX: {n} poles, 0 outside"]
+    n, m = len(good.poles_), len(plot.transmission_zeros(good))
+    assert _labels(fig) == [f"ARX: {n} poles, 0 outside; {m} zeros, 0 outside"]
 
 
 @pytest.mark.parametrize("suffix, magic", [(".png", b"\x89PNG"), (".svg", b"<?xml"),
@@ -107,3 +107,51 @@ def test_save_refuses_other_formats(system, tmp_path):
     with pytest.raises(ValueError, match=r"must end in one of \['.png', '.svg', '.pdf'\]"):
         plot.save(plot.pzmap(good), tmp_path / "x.jpg")
     assert not list(tmp_path.iterdir())
+
+
+def test_pzmap_draws_the_zeros_of_a_model_that_recovers_a_known_one():
+    """y = q⁻¹(1 - 0.5 q⁻¹)/(1 - 0.9 q⁻¹) u, noise-free: ARX finds the zero at 0.5 exactly."""
+    from sysid import IOData, lti
+
+    rng = np.random.default_rng(3)
+    u = rng.standard_normal((2000, 1))
+    A = np.array([[[1.0]], [[-0.9]]])
+    B = np.array([[[0.0]], [[1.0]], [[-0.5]]])
+    y = lti.simulate(A, B, u)
+    model = ARX(na=1, nb=2, nk=1).fit(IOData(u=u, y=y, dt=0.01))
+    zeros = plot.transmission_zeros(model)
+    assert zeros is not None and len(zeros) == 1
+    assert zeros[0] == pytest.approx(0.5, abs=1e-9)
+    fig = plot.pzmap(model, names=["ARX"])
+    n = len(model.poles_)  # the realisation's pole at z = 0 (the input delay) among them
+    assert _labels(fig) == [f"ARX: {n} poles, 0 outside; 1 zeros, 0 outside"]
+
+
+def test_bode_unwraps_the_phase_as_matlab_does():
+    """A pure delay of 5 samples: its phase falls linearly past -180 degrees, no jump back."""
+    f = np.linspace(1.0, 40.0, 200)
+    G = np.exp(-2j * np.pi * f * 5 * 0.01)
+    phase = plot._phase_deg(G)
+    np.testing.assert_allclose(phase, -360.0 * f * 5 * 0.01, atol=1e-9)
+
+
+def test_resid_names_the_model_with_its_orders_and_states_the_test(system):
+    _, _, test, good, _ = system
+    title = plot.resid(good, test, max_lag=20)._suptitle.get_text()
+    assert "ARX(" in title and "at 99 %" in title and "inside the band" in title
+    assert "white and uncorrelated inside the bands" not in title  # a test, not a verdict
+
+
+def test_the_report_palette_is_readable_on_white():
+    """Every estimator colour holds a WCAG contrast of at least 3:1 against white."""
+    from matplotlib.colors import to_rgb
+
+    from sysid.report.figures import PALETTE, color_of
+
+    def luminance(color: str) -> float:
+        c = np.array(to_rgb(color))
+        c = np.where(c <= 0.03928, c / 12.92, ((c + 0.055) / 1.055) ** 2.4)
+        return float(0.2126 * c[0] + 0.7152 * c[1] + 0.0722 * c[2])
+
+    assert len(set(PALETTE)) == 10 and color_of(9) == PALETTE[9] and color_of(10) == PALETTE[0]
+    assert min(1.05 / (luminance(c) + 0.05) for c in PALETTE) >= 3.0

@@ -23,6 +23,7 @@ import numpy as np
 from matplotlib.figure import Figure
 
 __all__ = [
+    "PALETTE",
     "color_of",
     "loss_plot",
     "overlay_plot",
@@ -31,13 +32,21 @@ __all__ = [
 ]
 
 
+#: The estimators' colours: ten that hold a contrast of at least 3:1 against white (the WCAG
+#: level for graphics; matplotlib's olive, cyan, orange and pink do not), in a fixed order.
+PALETTE = (
+    "#1f77b4", "#d62728", "#2ca02c", "#9467bd", "#8c564b",
+    "#b8570b", "#6b6b00", "#00798c", "#c2185b", "#3b3b98",
+)  # fmt: skip
+
+
 def color_of(index: int | None) -> str:
     """The colour of the estimator at ``index`` in its study (None: a reference, grey)."""
-    return "tab:gray" if index is None else f"C{index % 10}"
+    return "tab:gray" if index is None else PALETTE[index % len(PALETTE)]
 
 
 def _colors(names: Sequence[str], colors: Mapping[str, str] | None) -> list[str]:
-    return [(colors or {}).get(n, f"C{k % 10}") for k, n in enumerate(names)]
+    return [(colors or {}).get(n, color_of(k)) for k, n in enumerate(names)]
 
 
 def overlay_plot(
