@@ -24,3 +24,51 @@ def test_a_scheduler_that_does_not_answer_fails_fast_with_one_line(mini_study, c
     )  # fmt: skip
     err = capsys.readouterr().err
     assert code == 2 and err.count("\n") == 1 and "no Dask scheduler answers" in err
+
+
+@pytest.mark.parametrize("kind", ["silent", "http", "banner"])
+def test_a_listener_that_is_no_dask_scheduler_fails_within_the_timeout(kind):
+    """Something accepts the connection but is no scheduler: one line, within the timeout."""
+    import http.server
+    import socket
+    import threading
+
+    if kind == "http":
+        server = http.server.HTTPServer(("127.0.0.1", 0), http.server.BaseHTTPRequestHandler)
+        threading.Thread(target=server.serve_forever, daemon=True).start()
+        port = server.server_address[1]
+    else:
+        listener = socket.socket()
+        listener.bind(("127.0.0.1", 0))
+        listener.listen()
+        port = listener.getsockname()[1]
+
+        def accept():
+            conn, _ = listener.accept()
+            if kind == "banner":
+                conn.sendall(b"SSH-2.0-OpenSSH_9.6\r\n")
+            time.sleep(5)
+            conn.close()
+
+        threading.Thread(target=accept, daemon=True).start()
+    start = time.perf_counter()
+    with pytest.raises(ConnectionError, match=r"not a Dask scheduler"):
+        backends.check_scheduler(f"tcp://127.0.0.1:{port}", timeout=1.5)
+    assert time.perf_counter() - start < 3
+    if kind == "http":
+        server.shutdown()
+
+
+def test_a_real_scheduler_passes_the_check():
+    pytest.importorskip("distributed")
+    import asyncio
+
+    from distributed import Scheduler
+
+    async def check() -> tuple[str, int]:
+        async with Scheduler(port=0, dashboard_address=None) as scheduler:
+            loop = asyncio.get_running_loop()
+            return await loop.run_in_executor(None, backends.check_scheduler, scheduler.address)
+
+    host, port = asyncio.run(check())
+    assert port > 0 and host

@@ -143,13 +143,19 @@ def joblib(
 
 
 def check_scheduler(address: str, timeout: float = CONNECT_TIMEOUT_S) -> tuple[str, int]:
-    """``(host, port)`` of a ``tcp://host:port`` address that accepts a connection.
+    """``(host, port)`` of a ``tcp://host:port`` address where a Dask scheduler answers.
 
     Raises ``ConnectionError`` in at most ``timeout`` seconds, with one line
-    naming the address, when nothing answers there (Dask itself retries for
-    30 s and prints a long traceback).
+    naming the address, when nothing answers there, or when what answers is
+    no Dask scheduler: a scheduler greets a new connection at once with its
+    handshake (a frame whose first 8 bytes are its little-endian length); a
+    listener that stays silent (an HTTP server waits for a request) or sends
+    anything else is refused (Dask itself retries for 30 s and more, and
+    prints a long traceback).
     """
     import socket
+    import struct
+    import time
     from urllib.parse import urlparse
 
     parsed = urlparse(address if "://" in address else f"tcp://{address}")
@@ -161,13 +167,36 @@ def check_scheduler(address: str, timeout: float = CONNECT_TIMEOUT_S) -> tuple[s
         port = parsed.port or 8786
     except ValueError:
         raise ValueError(f"scheduler address {address!r} has an invalid port") from None
+    deadline = time.monotonic() + timeout
+    greeting, connected = b"", False
     try:
-        with socket.create_connection((parsed.hostname, port), timeout=timeout):
-            pass
+        with socket.create_connection((parsed.hostname, port), timeout=timeout) as conn:
+            connected = True
+            while len(greeting) < 8:
+                conn.settimeout(max(deadline - time.monotonic(), 1e-3))
+                chunk = conn.recv(8 - len(greeting))
+                if not chunk:
+                    break
+                greeting += chunk
+    except TimeoutError:
+        if not connected:
+            raise ConnectionError(
+                f"no Dask scheduler answers at {address} within {timeout:g} s (timed out)"
+            ) from None
+        raise ConnectionError(
+            f"something listens at {address} but sends no Dask handshake within {timeout:g} s: "
+            "not a Dask scheduler (an HTTP server, or a stuck process?)"
+        ) from None
     except OSError as exc:
         raise ConnectionError(
             f"no Dask scheduler answers at {address} within {timeout:g} s ({exc.strerror or exc})"
         ) from None
+    length = struct.unpack("<Q", greeting)[0] if len(greeting) == 8 else 0
+    if not 0 < length < 1 << 24:
+        raise ConnectionError(
+            f"what answers at {address} is not a Dask scheduler (it sent {greeting!r}, not a "
+            "Dask handshake)"
+        )
     return parsed.hostname, port
 
 
