@@ -177,6 +177,10 @@ def test_study_from_files_to_a_report_with_the_public_api(record_files, tmp_path
     page = (tmp_path / "reports" / "own.md").read_text()
     assert tmp_path / "reports" / "own.md" in paths
     assert "waves: at2, cm, plain" in page
+    # the page names each record's file, and carries none of the paper's boilerplate
+    assert "* record `at2`: file `kobe_own.AT2` (units as the file states them" in page
+    assert "* record `cm`: file `kobe_cm.csv`" in page
+    assert "stand-in" not in page and "Supplementary Table 2" not in page
 
 
 def test_study_record_errors_name_the_key(record_files):

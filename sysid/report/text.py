@@ -25,7 +25,7 @@ from sysid.report.figure_plan import band
 from sysid.report.model import Section, StudyReport
 from sysid.report.tables import formatted
 from sysid.study.config import ProtocolSpec, TestSpec
-from sysid.study.plan import ReferenceSpec, RunSpec
+from sysid.study.plan import RecordRun, ReferenceSpec, RunSpec
 from sysid.waves.paper import wave_label
 
 __all__ = ["numbers", "page", "protocol_label", "test_label", "warning_kinds"]
@@ -103,6 +103,16 @@ def _versions(results: pd.DataFrame) -> str:
     return "; ".join(f"`{v}`" for v in found) if found else "not recorded"
 
 
+def _record_text(run: RecordRun) -> str:
+    """A user's record as the set-up names it: its file(s), units and sample interval."""
+    r = run.record
+    files = f"file `{Path(r.file).name}`" + (f" and `{Path(r.second).name}`" if r.second else "")
+    stated = [f"units {r.units}" if r.units else "units as the file states them"]
+    if r.dt:
+        stated.append(f"dt = {r.dt:g} s")
+    return f"{files} ({', '.join(stated)}; digest {run.digest[:12]})"
+
+
 def _setup(report: StudyReport, sections: Sequence[Section]) -> list[str]:
     runs = report.runs
     spec: RunSpec = runs["run"].iloc[0].spec
@@ -112,8 +122,10 @@ def _setup(report: StudyReport, sections: Sequence[Section]) -> list[str]:
     refs = {r["estimator"]: r["run"].spec.model for _, r in runs[runs["is_reference"]].iterrows()}
     estimators = list(dict.fromkeys(runs[~runs["is_reference"]]["estimator"]))
     noise = ", ".join(dict.fromkeys(cond.noise_label(s) for s in runs["snr_db"]))
+    records = {r.record.name: r for r in spec.records}
     lines = [
         f"* waves: {', '.join(wave_label(w) for w in report.waves)};",
+        *[f"* record `{name}`: {_record_text(r)};" for name, r in records.items()],
         f"* sampling: dt = {report.dt:g} s, {data.duration:g} s per wave, split at {data.split};",
         "* excitation mode of the wave data: "
         f"{', '.join(dict.fromkeys(map(str, runs['excitation'])))} (delay between the inputs "
