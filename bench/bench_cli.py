@@ -1,6 +1,7 @@
 """Benchmark: how fast the command line answers, and compilation kept out of fit times.
 
-Targets: ``sysid --help`` and ``sysid estimators`` well under 1 s, side by
+Targets: ``sysid --help``, ``sysid estimators``, ``sysid plants`` and
+``from estimators import ARX`` under 1 s, side by
 side with a peer in the same run (``python -c "import numpy"``: the floor of
 any scientific Python command); and on a fresh install (an empty numba
 cache) the compilation of the recursive estimators' kernels is paid in
@@ -60,9 +61,14 @@ def main() -> None:
     peer = _wall([sys.executable, "-c", "import numpy"])
     help_s = _wall([sys.executable, "-m", "sysid.cli", "--help"])
     est_s = _wall([sys.executable, "-m", "sysid.cli", "estimators"])
+    plants_s = _wall([sys.executable, "-m", "sysid.cli", "plants"])
+    arx_s = _wall([sys.executable, "-c", "from estimators import ARX"])
     fresh, cached = _fresh_fit()
-    ok = help_s < 1 and est_s < 1 and fresh["fit"] < 0.5
-    met = {k: "met" if v < 1 else "NOT MET" for k, v in (("help", help_s), ("est", est_s))}
+    ok = max(help_s, est_s, plants_s, arx_s) < 1 and fresh["fit"] < 0.5
+    met = {
+        k: "met" if v < 1 else "NOT MET"
+        for k, v in (("help", help_s), ("est", est_s), ("plants", plants_s), ("arx", arx_s))
+    }
     body = f"""
 Script: `bench/bench_cli.py`. Machine: {common.machine()}. Best of 5 fresh processes.
 
@@ -71,9 +77,13 @@ Script: `bench/bench_cli.py`. Machine: {common.machine()}. Best of 5 fresh proce
 | peer: `python -c "import numpy"` | {peer:.2f} s | |
 | `sysid --help` | {help_s:.2f} s | < 1 s: {met["help"]} |
 | `sysid estimators` (every estimator with its defaults) | {est_s:.2f} s | < 1 s: {met["est"]} |
+| `sysid plants` (every plant with its options) | {plants_s:.2f} s | < 1 s: {met["plants"]} |
+| `python -c "from estimators import ARX"` | {arx_s:.2f} s | < 1 s: {met["arx"]} |
 
 `sysid estimators` reads each estimator's defaults from its source (no
-estimator module, torch, pandas or numba is imported).
+estimator module, torch, pandas or numba is imported); python-control (which
+imports matplotlib.pyplot), scipy.signal, scipy.stats, pandas and statsmodels
+are imported where they are used, not when ARX or a plant is.
 
 Compilation and fit time of RLS(4, 4) on 2000 samples, 2 outputs, in a fresh
 process with an empty numba cache (a fresh install) and again with the cache

@@ -23,11 +23,9 @@ import textwrap
 from collections.abc import Sequence
 from dataclasses import dataclass
 from functools import cached_property
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
-import pandas as pd
-import scipy.stats
 
 from estimators.least_squares import SOLVERS, LeastSquaresSolution, solve_least_squares
 from estimators.polynomial import PolynomialModel
@@ -36,6 +34,9 @@ from sysid import lti
 from sysid.data import IOData
 from sysid.diagnostics import ljung_box
 from sysid.tags import EstimatorTags
+
+if TYPE_CHECKING:  # pandas and scipy.stats are slow to import: only where used
+    import pandas as pd
 
 __all__ = ["ARX", "ARXResult"]
 
@@ -372,6 +373,8 @@ class ARXResult:
 
     def cov_params(self, output: int | str) -> pd.DataFrame:
         """Covariance of output ``output``'s parameter estimates, ``σ² (ΦᵀΦ)⁻¹``."""
+        import pandas as pd
+
         i = self._output_index(output)
         cols, sol = self._group_of(i)
         names = [self.structure.names[c] for c in cols]
@@ -379,6 +382,8 @@ class ARXResult:
 
     def params(self, output: int | str) -> pd.Series:
         """θ_i (seed Eq. 16) of one output, indexed by regressor name."""
+        import pandas as pd
+
         i = self._output_index(output)
         cols, _ = self._group_of(i)
         return pd.Series(
@@ -387,6 +392,8 @@ class ARXResult:
 
     def bse(self, output: int | str) -> pd.Series:
         """Standard errors of the parameters of one output."""
+        import pandas as pd
+
         return pd.Series(
             np.sqrt(np.diag(self.cov_params(output).to_numpy())),
             index=self.params(output).index,
@@ -395,6 +402,9 @@ class ARXResult:
 
     def params_table(self, output: int | str, alpha: float = 0.05) -> pd.DataFrame:
         """Coefficients, standard errors, t, p-values and the (1 - alpha) interval."""
+        import pandas as pd
+        import scipy.stats
+
         coef = self.params(output)
         se = self.bse(output)
         df = self.df_resid(output)
@@ -475,6 +485,8 @@ class ARXResult:
         DataFrame
             Index ``lag`` τ = -max_lag .. max_lag; columns (output, input).
         """
+        import pandas as pd
+
         if isinstance(max_lag, bool) or not isinstance(max_lag, (int, np.integer)) or max_lag < 0:
             raise ValueError(f"max_lag must be a non-negative integer; got {max_lag!r}")
         lags = np.arange(-max_lag, max_lag + 1)

@@ -10,9 +10,8 @@ once, here.
 from __future__ import annotations
 
 import dataclasses
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-import control
 import numpy as np
 from numpy.typing import ArrayLike
 
@@ -21,6 +20,9 @@ from estimators.regressor import STRUCTURES, ARXStructure
 from sysid import lti
 from sysid.data import IOData
 from sysid.tags import EstimatorTags
+
+if TYPE_CHECKING:  # python-control imports matplotlib.pyplot: only on use
+    import control
 
 __all__ = ["PolynomialModel", "check_order_arg"]
 
@@ -133,6 +135,8 @@ class PolynomialModel(LTIModel):
         """
         self._check_fitted()
         F, G, H, D = lti.state_space_matrices(self.A_, self.B_)
+        import control
+
         return control.ss(
             F, G, H, D, self.dt_, inputs=list(self.input_names_), outputs=list(self.output_names_)
         )
@@ -144,6 +148,8 @@ class PolynomialModel(LTIModel):
         simulates a MIMO transfer function only by converting it back to state
         space, which needs slycot; to simulate, use :meth:`to_state_space`.
         """
+        import control
+
         tf = control.ss2tf(self.to_state_space())
         return control.tf(
             tf.num,

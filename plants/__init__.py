@@ -13,19 +13,34 @@
 * :func:`coupled_pair` — a known 2-input 2-output CAR system (ground truth).
 """
 
-from plants.datasets import (
-    PAPER_WAVES,
-    DatasetConfig,
-    damage_scenario,
-    identification_data,
-    make_dataset,
-    paper_datasets,
-    record_datasets,
-)
-from plants.dual_table import SIGNALS, DualTable, UnstableClosedLoopError
-from plants.nonlinear import NonlinearDualTable, StrokeLimitError
-from plants.parameters import ControllerGains, SecondOrder, SpecimenParameters, TableParameters
-from plants.synthetic import KnownARXSystem, coupled_pair
+import importlib
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:  # the names below are imported on first use (a fast `sysid plants`)
+    from plants.datasets import (
+        PAPER_WAVES,
+        DatasetConfig,
+        damage_scenario,
+        identification_data,
+        make_dataset,
+        paper_datasets,
+        record_datasets,
+    )
+    from plants.dual_table import SIGNALS, DualTable, UnstableClosedLoopError
+    from plants.nonlinear import NonlinearDualTable, StrokeLimitError
+    from plants.parameters import ControllerGains, SecondOrder, SpecimenParameters, TableParameters
+    from plants.synthetic import KnownARXSystem, coupled_pair
+
+#: Where each public name lives (imported on first use).
+_WHERE = {
+    "PAPER_WAVES": "datasets", "DatasetConfig": "datasets", "damage_scenario": "datasets",
+    "identification_data": "datasets", "make_dataset": "datasets", "paper_datasets": "datasets",
+    "record_datasets": "datasets", "SIGNALS": "dual_table", "DualTable": "dual_table",
+    "UnstableClosedLoopError": "dual_table", "NonlinearDualTable": "nonlinear",
+    "StrokeLimitError": "nonlinear", "ControllerGains": "parameters", "SecondOrder": "parameters",
+    "SpecimenParameters": "parameters", "TableParameters": "parameters",
+    "KnownARXSystem": "synthetic", "coupled_pair": "synthetic",
+}  # fmt: skip
 
 __all__ = [
     "PAPER_WAVES",
@@ -47,3 +62,15 @@ __all__ = [
     "paper_datasets",
     "record_datasets",
 ]
+
+
+def __getattr__(name: str) -> Any:
+    if name in _WHERE:
+        value = getattr(importlib.import_module(f"plants.{_WHERE[name]}"), name)
+        globals()[name] = value
+        return value
+    raise AttributeError(f"module 'plants' has no attribute {name!r}")
+
+
+def __dir__() -> list[str]:
+    return sorted([*globals(), *_WHERE])

@@ -22,15 +22,14 @@ import itertools
 import math
 from collections.abc import Sequence
 from functools import cached_property
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-import control
 import numba
 import numpy as np
 import scipy.linalg
 from numpy.typing import ArrayLike
 
-from plants import blocks, recorder
+from plants import recorder
 from plants.parameters import (
     ControllerGains,
     SpecimenParameters,
@@ -40,6 +39,9 @@ from plants.parameters import (
 from sysid import lti
 from sysid.data import IOData
 from sysid.plant import Plant
+
+if TYPE_CHECKING:  # python-control imports matplotlib.pyplot: only where a system is built
+    import control
 
 __all__ = ["SIGNALS", "DualTable", "StiffnessSchedule", "UnstableClosedLoopError"]
 
@@ -83,6 +85,10 @@ def build_closed_loop(
     the result maps an injected command ``cmd{i}`` to the controller output
     ``u{i}`` (references zero), so that ``-G`` is the loop transfer function.
     """
+    import control
+
+    from plants import blocks  # python-control's: built on use, not on import
+
     systems = [blocks.mechanics(table1, table2, specimen)]
     for i, t, g in ((1, table1, gains1), (2, table2, gains2)):
         ctrl = blocks.controller(g, i)
@@ -377,6 +383,8 @@ class DualTable(PlantSimulation):
         unknown = [o for o in outputs if o not in SIGNALS]
         if unknown:
             raise ValueError(f"unknown signals {unknown}; available: {list(SIGNALS)}")
+        import control
+
         idx = [list(SIGNALS).index(o) for o in outputs]
         s = self.system
         return control.ss(s.A, s.B, s.C[idx], s.D[idx], inputs=list(INPUTS), outputs=list(outputs))

@@ -17,7 +17,6 @@ study comparing linear and nonlinear data compares plants, not recorders.
 from __future__ import annotations
 
 import numpy as np
-import scipy.signal
 
 __all__ = ["ANTIALIAS_FRACTION", "antialias_filter", "append_filters"]
 
@@ -33,6 +32,8 @@ def antialias_filter(
         raise ValueError(
             f"anti-aliasing cutoff fraction must lie in (0, 0.5) of the sample rate; got {fraction}"
         )
+    import scipy.signal  # slow to import: only when a filter is made
+
     wc = 2 * np.pi * fraction / dt
     b, a = scipy.signal.bessel(order, wc, analog=True, norm="mag")
     A, B, C, D = scipy.signal.tf2ss(b, a)

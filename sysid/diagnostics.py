@@ -3,10 +3,12 @@
 from __future__ import annotations
 
 from collections.abc import Sequence
+from typing import TYPE_CHECKING
 
 import numpy as np
-import pandas as pd
-from statsmodels.stats.diagnostic import acorr_ljungbox
+
+if TYPE_CHECKING:
+    import pandas as pd
 
 __all__ = ["ljung_box"]
 
@@ -18,6 +20,9 @@ def ljung_box(residuals: np.ndarray, names: Sequence[str], lags: int = 20) -> pd
     ``lb_pvalue`` (degrees of freedom = ``lags``, statsmodels' default). A small
     p-value says the residuals are not white: the model has left structure.
     """
+    import pandas as pd
+    from statsmodels.stats.diagnostic import acorr_ljungbox
+
     residuals = np.asarray(residuals, dtype=float)
     if isinstance(lags, bool) or not isinstance(lags, (int, np.integer)) or lags < 1:
         raise ValueError(f"lags must be a positive integer; got {lags!r}")

@@ -62,3 +62,23 @@ def test_a_missing_optional_package_names_the_extra():
             require("no_such_mod", "this feature")
     finally:
         del _optional.EXTRAS["no_such_mod"]
+
+
+def test_arx_and_the_plant_listing_import_no_plotting_or_statistics_stack():
+    """``from estimators import ARX`` and ``sysid plants`` stay clear of python-control (and its
+    matplotlib.pyplot), scipy.signal, scipy.stats, pandas and statsmodels: start-up in well
+    under a second (bench/bench_cli.py times it)."""
+    import subprocess
+    import sys
+
+    heavy = ("control", "matplotlib.pyplot", "scipy.signal", "scipy.stats", "pandas", "statsmodels")
+    probe = (
+        "import sys; {stmt}; print('HEAVY:' + ','.join(m for m in {heavy!r} if m in sys.modules))"
+    )
+    for stmt in ("from estimators import ARX",
+                 "from sysid.cli import main; main(['plants'])"):  # fmt: skip
+        out = subprocess.run(
+            [sys.executable, "-c", probe.format(stmt=stmt, heavy=heavy)],
+            capture_output=True, text=True, check=True,
+        )  # fmt: skip
+        assert out.stdout.split("HEAVY:")[-1].strip() == "", stmt
