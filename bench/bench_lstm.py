@@ -67,7 +67,7 @@ def accuracy(est: LSTM, ds) -> tuple[float, float]:
     """Median simulation RMSE (dB, relative) and worst correlation over every wave's test half."""
     rmse, corr = [], []
     for _, test in ds.values():
-        s = est.score(test)
+        s = est.score_table(test)
         rmse += list(s["rmse_db"])
         corr += list(s["correlation"])
     return float(np.median(rmse)), float(np.min(corr))

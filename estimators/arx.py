@@ -12,8 +12,8 @@ Example
 >>> from estimators import ARX
 >>> model = ARX(na=4, nb=4, nk=1).fit(train)              # doctest: +SKIP
 >>> print(model.summary())                                # doctest: +SKIP
->>> model.score(test, horizon=None)   # free-run simulation  # doctest: +SKIP
->>> model.score(test, horizon=1)      # one-step prediction  # doctest: +SKIP
+>>> model.score_table(test, horizon=None)   # free-run simulation  # doctest: +SKIP
+>>> model.score_table(test, horizon=1)      # one-step prediction  # doctest: +SKIP
 """
 
 from __future__ import annotations

@@ -232,7 +232,7 @@ def simulation_table(res: TrackingResult) -> pd.DataFrame:
             {
                 "model": label,
                 **{
-                    f"{h} half": float(model.score(part)["rmse_db"].iloc[0])
+                    f"{h} half": float(model.score_table(part)["rmse_db"].iloc[0])
                     for h, part in (("intact", first), ("damaged", second))
                 },
             }

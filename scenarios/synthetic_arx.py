@@ -67,7 +67,7 @@ def _metrics(model: ARX, system: KnownARXSystem, data: IOData) -> pd.DataFrame:
     k0 = model.n_initial_
     tabs = []
     for h in (1, None):
-        est = model.score(data, horizon=h)
+        est = model.score_table(data, horizon=h)
         est.insert(0, "model", "ARX estimate")
         true = score_table(data, lti.predict(system.A, system.B, data.u, data.y, h, k0=k0), k0, h)
         true.insert(0, "model", "true system")
@@ -98,7 +98,7 @@ def compute() -> SyntheticResult:
     exact = ARX(na=system.na, nb=system.nb, nk=system.nk).fit(clean)
     theta_true = exact.structure_.theta_from_polynomials(system.A, system.B)
     exact_err = float(np.max(np.abs(exact.theta_ - theta_true)))
-    exact_sim = exact.score(clean_val)["rmse_db"]
+    exact_sim = exact.score_table(clean_val)["rmse_db"]
 
     # 2. noisy: order selection, estimates, tests
     noisy = [

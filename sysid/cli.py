@@ -111,7 +111,7 @@ def _cmd_fit(args: argparse.Namespace, extra: Sequence[str]) -> int:
     print(f"{est!r} fitted on {len(train)} samples of {args.data}")
     if hasattr(est, "summary"):
         print(est.summary())
-    tables = [est.score(test, horizon=h) for h in (1, None)]
+    tables = [est.score_table(test, horizon=h) for h in (1, None)]
     table = pd.concat(tables).reset_index().set_index(["output", "mode"]).sort_index()
     print()
     print(f"Metrics on {where}:")

@@ -349,7 +349,7 @@ class Estimator:
         -------
         ndarray, shape (N, ny)
             The first ``n_initial_`` rows are the measured outputs of the
-            initial window, not predictions; :meth:`score` leaves them out.
+            initial window, not predictions; :meth:`score_table` leaves them out.
         """
         self._check_fitted()
         horizon = _check_horizon(horizon)
@@ -371,7 +371,7 @@ class Estimator:
             k = int(np.flatnonzero(bad)[0]) + self.n_initial_
             warnings.warn(
                 f"{type(self).__name__}: the {horizon_label(horizon)} is not finite from sample "
-                f"{k} on: the model is unstable; score() reports +inf dB for it",
+                f"{k} on: the model is unstable; score_table() reports +inf dB for it",
                 UnstableModelWarning,
                 stacklevel=3,
             )
@@ -379,7 +379,25 @@ class Estimator:
     def _predict(self, data: IOData, horizon: int | None) -> np.ndarray:
         raise NotImplementedError
 
-    def score(self, data: IOData, horizon: int | None = None) -> pd.DataFrame:
+    def score(
+        self, data: IOData | Sequence[IOData], y: Any = None, horizon: int | None = None
+    ) -> float:
+        """One number, higher is better, as every scikit-learn estimator's ``score``.
+
+        The mean **fit %** (NRMSE fit, 100 (1 - |y - ŷ| / |y - ȳ|), MATLAB's
+        ``compare``) over the outputs — and the experiments, given several — of
+        the free-run simulation (``horizon=None``; ``horizon=1``: one-step
+        prediction), after the initial window. ``y`` is ignored: the outputs
+        are in ``data`` (it is there for scikit-learn's ``score(X, y)``). The
+        metrics per output are :meth:`score_table`'s.
+        """
+        fits = [
+            self.score_table(e, horizon)["fit_percent"].to_numpy(dtype=float)
+            for e in as_experiments(data)
+        ]
+        return float(np.mean(np.concatenate(fits)))
+
+    def score_table(self, data: IOData, horizon: int | None = None) -> pd.DataFrame:
         """Metrics per output channel, after the initial window.
 
         Returns

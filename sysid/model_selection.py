@@ -163,7 +163,7 @@ class _Scorer:
             estimator = steps[-1][1]
         values = []
         for data in as_experiments(X, "X"):
-            table = estimator.score(data, horizon=self.horizon)
+            table = estimator.score_table(data, horizon=self.horizon)
             values.append(np.asarray(table[self.metric], dtype=np.float64))
         value = float(np.mean(np.concatenate(values)))
         return self.sign * value if np.isfinite(value) else -np.inf
@@ -213,11 +213,14 @@ class Detrend:
             raise ValueError(f"Detrend(kind={self.kind!r}): kind must be 'constant' or 'linear'")
         return self
 
-    def transform(self, X: Any) -> list[IOData]:
-        """Each experiment detrended (:meth:`sysid.data.IOData.detrend`)."""
+    def transform(self, X: Any) -> IOData | list[IOData]:
+        """Each experiment detrended (:meth:`sysid.data.IOData.detrend`): one IOData for one,
+        a list for a list (so that a ``Pipeline``'s ``predict`` gets what its estimator takes)."""
+        if isinstance(X, IOData):
+            return X.detrend(self.kind)
         return [data.detrend(self.kind) for data in as_experiments(X, "X")]
 
-    def fit_transform(self, X: Any, y: Any = None) -> list[IOData]:
+    def fit_transform(self, X: Any, y: Any = None) -> IOData | list[IOData]:
         """``fit(X).transform(X)``."""
         return self.fit(X).transform(X)
 

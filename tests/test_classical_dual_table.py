@@ -40,7 +40,7 @@ def test_n4sid_recovers_the_linear_table_from_a_designed_input(plant, clean):
     model = N4SID().fit(train)
     assert model.order_ == 18  # the sampled plant's states, at the singular-value gap
     for wave, (_, test) in clean.items():
-        scores = model.score(test)["rmse_db"]
+        scores = model.score_table(test)["rmse_db"]
         assert (scores < -60.0).all(), (wave, scores.tolist())
     freqs = np.linspace(0.1, 15.0, 300)
     G_true = plant.true_frequency_response(freqs, train.dt)
@@ -79,7 +79,7 @@ def test_output_error_and_subspace_beat_arx_under_sensor_noise(plant, clean, noi
 
 def _every_wave_below(model, clean, limit_db: float) -> None:
     for wave, (_, test) in clean.items():
-        scores = model.score(test)["rmse_db"]
+        scores = model.score_table(test)["rmse_db"]
         assert (scores < limit_db).all(), (type(model).__name__, wave, scores.tolist())
 
 
@@ -151,5 +151,8 @@ def test_the_subspace_weighting_is_chosen_by_evidence_on_the_nonlinear_table():
     losses = {w: float(v[0]) for w, v in chosen.validation_losses_.items()}
     assert losses[chosen.weighting_] == min(losses.values())
     assert chosen.weighting_ in chosen.summary()
-    own, theirs = chosen.score(train)["rmse_db"].max(), moesp.score(train)["rmse_db"].max()
+    own, theirs = (
+        chosen.score_table(train)["rmse_db"].max(),
+        moesp.score_table(train)["rmse_db"].max(),
+    )
     assert own <= theirs - 15.0, (own, theirs)

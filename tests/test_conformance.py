@@ -198,9 +198,14 @@ class AcceptsArrays(Mean):
         return super().fit(data)
 
 
+class TableScore(Mean):
+    def score(self, data, y=None, horizon=None):
+        return self.score_table(data, horizon)  # the table, not one number
+
+
 class BadScore(Mean):
-    def score(self, data, horizon=None):
-        return super().score(data, horizon).drop(columns=["mode"])
+    def score_table(self, data, horizon=None):
+        return super().score_table(data, horizon).drop(columns=["mode"])
 
 
 class BadArtifacts(Mean):
@@ -251,6 +256,7 @@ BROKEN = {
     "check_several_experiments": SingleExperiment(),
     "check_bad_input_raises": IgnoresDt(),
     "check_fit_rejects_arrays": AcceptsArrays(),
+    "check_score_is_one_number": TableScore(),
     "check_score_table": BadScore(),
     "check_artifacts": BadArtifacts(),
     "check_frequency_response": WrongFrequencyResponse(na=2, nb=2, nk=1),

@@ -37,9 +37,9 @@ def test_clone_of_fitted_is_unfitted():
 def test_score_reports_mode_and_skips_initial_window():
     d = conformance_data()
     est = ARX(na=2, nb=2).fit(d)
-    sim = est.score(d)
-    one = est.score(d, horizon=1)
-    three = est.score(d, horizon=3)
+    sim = est.score_table(d)
+    one = est.score_table(d, horizon=1)
+    three = est.score_table(d, horizon=3)
     assert set(sim["mode"]) == {"simulation"}
     assert set(one["mode"]) == {"one-step"}
     assert set(three["mode"]) == {"3-step"}

@@ -39,7 +39,7 @@ def test_seed_protocol_accuracy_with_default_settings(seed_protocol, datasets):
     est = seed_protocol
     k0 = est.n_initial_
     for wave, (_, test) in datasets.items():
-        score = est.score(test)
+        score = est.score_table(test)
         floor = 0.999 if wave == "elcentro" else 0.99
         assert (score["correlation"] >= floor).all(), (wave, score["correlation"].tolist())
         identity = metrics.rmse_db(test.y[k0:], test.u[k0:])
@@ -89,7 +89,7 @@ def test_scalers_come_from_the_training_data_only(datasets):
 def test_autoregressive_one_step_beats_its_simulation(datasets):
     train, test = datasets["elcentro"]
     est = LSTM(epochs=30, stride=10, autoregressive=True, verbose=False).fit(train)
-    assert (est.score(test, horizon=1)["rmse_db"] < est.score(test)["rmse_db"]).all()
+    assert (est.score_table(test, horizon=1)["rmse_db"] < est.score_table(test)["rmse_db"]).all()
     assert est.uses_measured_outputs and not LSTM().uses_measured_outputs
 
 

@@ -162,8 +162,8 @@ def test_noise_model_predicts_coloured_noise_better_than_simulation():
     data = IOData(u=u, y=y, dt=0.01)
     model = N4SID(order=6, horizon=10).fit(data)
     test = IOData(u=u[:2000], y=y[:2000], dt=0.01)
-    sim = model.score(test)["rmse_db"].mean()
-    one = model.score(test, horizon=1)["rmse_db"].mean()
+    sim = model.score_table(test)["rmse_db"].mean()
+    one = model.score_table(test, horizon=1)["rmse_db"].mean()
     assert one < sim - 3.0
     # the predictor is stable and the innovations' covariance is near the true one
     assert np.max(np.abs(np.linalg.eigvals(model.A_ - model.K_ @ model.C_))) < 1.0

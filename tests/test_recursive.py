@@ -226,7 +226,7 @@ def test_damage_scenario_is_tracked():
     assert mode_hz(rls.theta_history_[-1], s) == pytest.approx(4.0 * np.sqrt(0.7), rel=0.02)
     # batch ARX on the whole run averages: it simulates the damaged half badly
     batch = ARX(na=4, nb=4, nk=1).fit(d)
-    assert (batch.score(second)["rmse_db"] > after.score(second)["rmse_db"] + 6).all()
+    assert (batch.score_table(second)["rmse_db"] > after.score_table(second)["rmse_db"] + 6).all()
 
 
 # ---------------------------------------------------------------- bad input

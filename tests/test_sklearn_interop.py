@@ -84,7 +84,7 @@ def test_leave_one_experiment_out_and_the_scorer(record):
                          scoring=make_scorer("fit_percent"))  # fmt: skip
     assert res["test_score"].shape == (3,) and np.all(res["test_score"] > 90)
     fitted = ARX(na=2, nb=2, nk=1).fit(blocks[0])
-    table = fitted.score(blocks[1])
+    table = fitted.score_table(blocks[1])
     assert make_scorer("rmse_db")(fitted, [blocks[1]]) == pytest.approx(-table["rmse_db"].mean())
     with pytest.raises(ValueError, match="unknown metric 'r2'"):
         make_scorer("r2")
@@ -127,3 +127,38 @@ def test_a_pipeline_with_detrend_in_a_grid_search(record):
     # the refitted pipeline is exactly ARX on the detrended blocks
     by_hand = ARX(na=2, nb=2, nk=1).fit([b.detrend() for b in blocks])
     np.testing.assert_array_equal(search.best_estimator_[-1].theta_, by_hand.theta_)
+
+
+def test_score_is_one_number_and_grid_search_needs_no_scorer(record):
+    """``score`` is the mean fit % of free-run simulation (higher is better): GridSearchCV's
+    default scoring works on a list of experiments, and picks the true order."""
+    data, _ = record
+    blocks = time_blocks(data, 5)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        fitted = ARX(na=2, nb=2, nk=1).fit(blocks[:4])
+        search = GridSearchCV(ARX(nk=1), {"na": [1, 2], "nb": [1, 2]},
+                              cv=ForwardChainingSplit(3)).fit(blocks)  # fmt: skip
+    value = fitted.score(blocks[4])
+    assert isinstance(value, float)
+    assert value == pytest.approx(float(fitted.score_table(blocks[4])["fit_percent"].mean()))
+    assert fitted.score(blocks[3:]) == pytest.approx(
+        np.mean([fitted.score_table(b)["fit_percent"].to_numpy() for b in blocks[3:]])
+    )
+    assert search.best_params_ == {"na": 2, "nb": 2}
+
+
+def test_a_fitted_pipeline_predicts_and_scores_one_experiment(record):
+    from sklearn.pipeline import make_pipeline
+
+    from sysid.model_selection import Detrend
+
+    data, _ = record
+    offset = data.replace(y=data.y + 3.0, u=data.u - 1.5)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        pipe = make_pipeline(Detrend(), ARX(na=2, nb=2, nk=1)).fit(offset)
+    yhat = pipe.predict(offset)
+    assert yhat.shape == offset.y.shape
+    np.testing.assert_allclose(yhat, pipe[-1].predict(offset.detrend()))
+    assert isinstance(pipe.score(offset), float) and pipe.score(offset) > 90.0

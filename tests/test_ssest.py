@@ -152,8 +152,8 @@ def test_the_prediction_error_fit_is_at_least_as_good_as_its_subspace_start():
                               np.hstack([u, e]), None, np.zeros(6))  # fmt: skip
     data = IOData(u=u, y=y, dt=0.01)
     model = SSEST(order=6, horizon=10).fit(data)
-    one = model.score(data, horizon=1)["rmse_db"]
-    start = model.start_.score(data, horizon=1)["rmse_db"]
+    one = model.score_table(data, horizon=1)["rmse_db"]
+    start = model.start_.score_table(data, horizon=1)["rmse_db"]
     assert np.all(one <= start + 1e-9)
     assert model.loss_ <= model.initial_loss_ * (1 + 1e-12)
     assert model.n_identifiable_ == model.n_free_ - 36  # n² directions only change coordinates

@@ -45,14 +45,14 @@ def test_an_unstable_fit_warns_and_its_simulation_and_score_do_not_raise(delayed
     assert not np.all(np.isfinite(sim))
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", UnstableModelWarning)
-        table = blows_up.score(test)  # never raises
+        table = blows_up.score_table(test)  # never raises
     assert np.isposinf(table["rmse_db"]).all() and table["correlation"].isna().all()
     assert table["note"].str.contains("unstable").all()
-    assert blows_up.score(test, horizon=1)["note"].eq("").all()  # one-step prediction is fine
+    assert blows_up.score_table(test, horizon=1)["note"].eq("").all()  # one-step prediction is fine
     with warnings.catch_warnings(record=True) as caught:  # finite, but grows without bound
         warnings.simplefilter("always")
         grows = ARX(na=4, nb=3, nk=1).fit(train)
-        table = grows.score(test)
+        table = grows.score_table(test)
     assert any(issubclass(w.category, UnstableModelWarning) for w in caught)
     assert (table["rmse_db"] > 200).all() and table["note"].str.contains("diverged").all()
 
@@ -65,7 +65,7 @@ def test_a_loop_over_25_order_pairs_finishes_and_names_the_unstable_ones(delayed
         for na in range(1, 6):
             for nb in range(1, 6):
                 model = ARX(na=na, nb=nb, nk=1).fit(train)
-                model.score(test)
+                model.score_table(test)
                 if model.spectral_radius_ >= 1:
                     unstable.add((na, nb))
     assert unstable and (4, 2) in unstable
@@ -84,7 +84,7 @@ def test_orders_past_the_rank_limit_give_the_exact_model(designed):
         ARX(na=10, nb=10, nk=1, strict=True).fit(fit)
     with pytest.warns(RankDeficientWarning, match=r"numerical rank 38 of 40 columns"):
         model = ARX(na=10, nb=10, nk=1).fit(fit)
-    assert (model.score(val)["rmse_db"] < -150).all()
+    assert (model.score_table(val)["rmse_db"] < -150).all()
     assert "lstsq (rank 38 of 40)" in model.summary()
 
 
@@ -94,12 +94,12 @@ def test_the_order_sweep_reaches_the_exact_model_without_solver_options(designed
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         sel = select_order(fit, na=range(8, 13), nb=range(8, 13), nk=1)
-    assert sel.best["na"] >= 10 and (sel.best_estimator.score(val)["rmse_db"] < -150).all()
+    assert sel.best["na"] >= 10 and (sel.best_estimator.score_table(val)["rmse_db"] < -150).all()
     assert sel.table["note"].str.contains("rank-deficient").any()
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         auto = ARX(na="auto", nb="auto", nk=1).fit(fit)
-    assert auto.orders_["na"] >= 10 and (auto.score(val)["rmse_db"] < -150).all()
+    assert auto.orders_["na"] >= 10 and (auto.score_table(val)["rmse_db"] < -150).all()
     assert list(auto.order_search_["na"]) == list(range(1, 13))
 
 
@@ -204,9 +204,9 @@ def test_recursive_estimators_equal_arx_at_rank_deficient_orders(designed, order
     assert any(s.startswith("RLS: the regressor is rank-deficient") for s in said)
     assert any("minimum-norm least-squares solution, as ARX's" in s for s in said)
     assert not [w for w in caught if issubclass(w.category, PriorWarning)]
-    arx_db = float(np.median(arx.score(val)["rmse_db"]))
+    arx_db = float(np.median(arx.score_table(val)["rmse_db"]))
     for est in (rls, kf):
-        db = float(np.median(est.score(val)["rmse_db"]))
+        db = float(np.median(est.score_table(val)["rmse_db"]))
         assert abs(db - arx_db) < 10 or (db < -120 and arx_db < -120), (type(est), db, arx_db)
     assert arx_db < -150
 

@@ -78,6 +78,7 @@ __all__ = [
     "check_partial_fit",
     "check_pickle",
     "check_predict_shapes",
+    "check_score_is_one_number",
     "check_score_table",
     "check_set_params",
     "check_several_experiments",
@@ -563,20 +564,36 @@ def check_bad_input_raises(estimator: Estimator, data: IOData | None = None) -> 
 
 
 @_named
+def check_score_is_one_number(estimator: Estimator, data: IOData | None = None) -> None:
+    """``score`` returns one float, higher is better: the mean fit % of ``score_table``."""
+    name = "check_score_is_one_number"
+    data = _data(data)
+    est = _fitted(estimator, data)
+    value = est.score(data)
+    _require(isinstance(value, float), name, f"score must return a float; got {type(value)!r}")
+    expected = float(np.mean(est.score_table(data)["fit_percent"].to_numpy(dtype=float)))
+    _require(
+        value == expected or (np.isnan(value) and np.isnan(expected)),
+        name,
+        f"score must be the mean fit % of the free-run simulation ({expected!r}); got {value!r}",
+    )
+
+
+@_named
 def check_score_table(estimator: Estimator, data: IOData | None = None) -> None:
-    """``score`` has one row per output and every standard metric, for both modes."""
+    """``score_table`` has one row per output and every standard metric, for both modes."""
     name = "check_score_table"
     data = _data(data)
     est = _fitted(estimator, data)
     for horizon in (None, 1):
-        table = est.score(data, horizon=horizon)
+        table = est.score_table(data, horizon=horizon)
         _require(
             list(table.index) == list(data.output_names),
             name,
-            "score must have one row per output, indexed by output name",
+            "score_table must have one row per output, indexed by output name",
         )
         missing = (set(metrics.METRICS) | {"mode"}) - set(table.columns)
-        _require(not missing, name, f"score lacks columns {sorted(missing)}")
+        _require(not missing, name, f"score_table lacks columns {sorted(missing)}")
 
 
 # ------------------------------------------------------------------------- artifacts
@@ -705,6 +722,7 @@ CHECKS: tuple[Check, ...] = (
     check_several_experiments,
     check_bad_input_raises,
     check_fit_rejects_arrays,
+    check_score_is_one_number,
     check_score_table,
     check_artifacts,
     check_frequency_response,
