@@ -237,3 +237,26 @@ def test_options_for_files_are_refused_for_built_in_waves():
     with pytest.raises(TypeError, match="'kobe' is a built-in wave: second=, units= and dt="):
         waves.resolve("kobe", units="g")
     assert waves.resolve("Kobe NIS090").name == "kobe-nis090"  # the catalogue's spellings
+
+
+@pytest.mark.parametrize(
+    "setting, match",
+    [('units = 5', r"\[records.plain\].*units must be a string"),
+     ('units = ["g"]', r"\[records.plain\].*units must be a string"),
+     ('file = ""', r"\[records.plain\].*file is empty; give a path")],
+)  # fmt: skip
+def test_a_records_table_value_of_the_wrong_kind_is_refused_when_read(record_files, setting, match):
+    key = setting.split(" = ")[0]
+    old = 'file = "kobe_plain.txt"'
+    new = setting if key == "file" else f"{old}\n{setting}"
+    with pytest.raises(ConfigError, match=match):
+        load_config(_config(record_files, STUDY.replace(old, new)))
+
+
+def test_a_binary_file_given_as_a_record_is_one_line_with_no_bytes(tmp_path, capsys):
+    binary = tmp_path / "rec.txt"
+    binary.write_bytes(bytes(range(256)) * 4)
+    code = main(["waves", "show", str(binary)])
+    err = capsys.readouterr().err
+    assert code == 2 and err.count("\n") == 1 and "not a UTF-8 text file" in err
+    assert "\\x" not in err and len(err) < 300

@@ -258,3 +258,35 @@ def test_claims_are_listed_and_released_by_hand(tmp_path, capsys):
     with ResultsStore(path) as db:
         assert db.claims().empty and db.claim(["a"], "me") == ["a"]
     assert main(["results", "claims", "--store", str(tmp_path / "none.sqlite")]) == 2
+
+
+def test_a_run_whose_record_is_not_an_object_is_one_line(tmp_path, mini_study, capsys):
+    from sysid.study import load_config, run_study
+    from sysid.study.store import ResultsStore
+
+    path = tmp_path / "s.sqlite"
+    run_study(load_config(mini_study("o")), path, n_jobs=1, progress=False)
+    with ResultsStore(path) as db, db._conn:
+        db._conn.execute("UPDATE runs SET spec = '[1, 2, 3]'")
+    assert main(["results", "list", "--store", str(path)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "has a record this version cannot read" in err
+
+
+def test_results_list_works_when_every_run_failed(tmp_path, mini_study, capsys, monkeypatch):
+    """Every fit raises: the runs are stored as failed, and listing the store still works."""
+    from estimators.arx import ARX
+    from sysid.study import load_config, run_study
+
+    def broken(self, experiments):
+        raise RuntimeError("the fit broke")
+
+    monkeypatch.setattr(ARX, "_fit", broken)
+    path = tmp_path / "s.sqlite"
+    run_study(load_config(mini_study("f")), path, n_jobs=1, progress=False)
+    with ResultsStore(path) as db:
+        learned = [r for r in db.runs() if not r.spec.is_reference]
+        assert learned and all(r.failed for r in learned)
+    assert main(["results", "list", "--store", str(path)]) == 0
+    out = capsys.readouterr().out
+    assert "failed" in out and "the fit broke" in out
