@@ -12,8 +12,9 @@
   ``lstm`` extra, PyTorch).
 """
 
-import importlib
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
+
+from sysid._lazy import lazy_names
 
 if TYPE_CHECKING:  # the names below are imported on first use (a fast `import estimators`)
     from estimators.armax import ARMAX
@@ -58,14 +59,4 @@ __all__ = [
     "select_order",
 ]
 
-
-def __getattr__(name: str) -> Any:
-    if name in _WHERE:
-        value = getattr(importlib.import_module(f"estimators.{_WHERE[name]}"), name)
-        globals()[name] = value
-        return value
-    raise AttributeError(f"module 'estimators' has no attribute {name!r}")
-
-
-def __dir__() -> list[str]:
-    return sorted([*globals(), *_WHERE])
+__getattr__, __dir__ = lazy_names("estimators", _WHERE, globals())

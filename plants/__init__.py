@@ -13,8 +13,9 @@
 * :func:`coupled_pair` — a known 2-input 2-output CAR system (ground truth).
 """
 
-import importlib
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
+
+from sysid._lazy import lazy_names
 
 if TYPE_CHECKING:  # the names below are imported on first use (a fast `sysid plants`)
     from plants.datasets import (
@@ -63,14 +64,4 @@ __all__ = [
     "record_datasets",
 ]
 
-
-def __getattr__(name: str) -> Any:
-    if name in _WHERE:
-        value = getattr(importlib.import_module(f"plants.{_WHERE[name]}"), name)
-        globals()[name] = value
-        return value
-    raise AttributeError(f"module 'plants' has no attribute {name!r}")
-
-
-def __dir__() -> list[str]:
-    return sorted([*globals(), *_WHERE])
+__getattr__, __dir__ = lazy_names("plants", _WHERE, globals())
