@@ -261,8 +261,8 @@ class NonlinearDualTable(PlantSimulation):
                 f"mode has |λ| = {fastest:.4g} rad/s; use rate >= {math.ceil(fastest / 2.5):d} Hz"
             )
         self.rate = float(rate)
-        if not isinstance(clip, (bool, np.bool_)):
-            raise ValueError(f"clip must be true or false; got {clip!r}")
+        if not isinstance(clip, (bool, np.bool_)) and clip not in (0, 1):
+            raise ValueError(f"clip must be true or false; got {clip!r}")  # not "false", a str
         self.clip = bool(clip)
         lin = self.linear
         self._P = np.vstack(

@@ -231,8 +231,8 @@ def _claims(args: argparse.Namespace) -> int:
     from sysid.study import ResultsStore
     from sysid.study.claims import CLAIM_EXPIRY_S
 
-    if not Path(args.store).is_file():
-        raise FileNotFoundError(f"no such results store: {args.store!r}")
+    with ResultsStore(args.store, create=False):
+        pass  # a store it is (a reading open): an empty file is refused, never made one
     with ResultsStore(args.store, create=args.release) as db:  # read-only unless releasing
         table = db.claims()
         if table.empty:

@@ -17,8 +17,10 @@ Modelled on scikit-learn's ``BaseEstimator``:
   - ``horizon=1``: **one-step-ahead** prediction, using measured past outputs.
   - ``horizon=k``: **k-step-ahead** prediction ``ŷ(t | t-k)``.
 
-* ``score(data, horizon=None)`` tabulates :mod:`sysid.metrics` per output over
-  the samples after the initial window, and says which mode it scored.
+* ``score_table(data, horizon=None)`` tabulates :mod:`sysid.metrics` per output
+  over the samples after the initial window, and says which mode it scored;
+  ``score(data)`` is one number, the mean fit % of its free-run simulation
+  (scikit-learn's convention: higher is better).
 * ``__sysid_tags__()`` says what the estimator is (:mod:`sysid.tags`) and
   ``artifacts()`` hands a study the arrays its report draws
   (:mod:`sysid.artifacts`).
@@ -380,17 +382,22 @@ class Estimator:
         raise NotImplementedError
 
     def score(
-        self, data: IOData | Sequence[IOData], y: Any = None, horizon: int | None = None
+        self, data: IOData | Sequence[IOData], y: Any = None, *, horizon: int | None = None
     ) -> float:
         """One number, higher is better, as every scikit-learn estimator's ``score``.
 
         The mean **fit %** (NRMSE fit, 100 (1 - |y - ŷ| / |y - ȳ|), MATLAB's
         ``compare``) over the outputs — and the experiments, given several — of
         the free-run simulation (``horizon=None``; ``horizon=1``: one-step
-        prediction), after the initial window. ``y`` is ignored: the outputs
-        are in ``data`` (it is there for scikit-learn's ``score(X, y)``). The
-        metrics per output are :meth:`score_table`'s.
+        prediction), after the initial window. ``y`` must be None: the
+        outputs are in ``data`` (it is there for scikit-learn's ``score(X,
+        y)``). The metrics per output are :meth:`score_table`'s.
         """
+        if y is not None:
+            raise TypeError(
+                f"{type(self).__name__}.score: the outputs are in the IOData; y must be None "
+                "(the horizon is a keyword: score(data, horizon=1))"
+            )
         fits = [
             self.score_table(e, horizon)["fit_percent"].to_numpy(dtype=float)
             for e in as_experiments(data)
@@ -454,7 +461,7 @@ DIVERGED_RATIO = 1e6
 
 
 def score_table(data: IOData, yhat: np.ndarray, k0: int, horizon: int | None) -> pd.DataFrame:
-    """The metrics table of :meth:`Estimator.score` for predictions ``yhat`` of ``data``.
+    """The metrics table of :meth:`Estimator.score_table` for predictions ``yhat`` of ``data``.
 
     Samples before ``k0`` (the initial window) are left out. Also used for
     reference predictions that come from no estimator (a known true model).

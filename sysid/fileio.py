@@ -197,27 +197,29 @@ _TIME = re.compile(
 _SECONDS = {"": 1.0, "s": 1.0, "sec": 1.0, "secs": 1.0, "second": 1.0, "seconds": 1.0,
             "ms": 1e-3, "msec": 1e-3, "millisecond": 1e-3, "milliseconds": 1e-3,
             "us": 1e-6, "µs": 1e-6, "usec": 1e-6, "min": 60.0, "minutes": 60.0}  # fmt: skip
-_LABEL_UNIT = re.compile(r"[\(\[]\s*([^\)\]]+?)\s*[\)\]]\s*$")
+# a unit at a label's end: "acc (m/s^2)", "ref [mm]"; not an index such as "u(1)"
+_LABEL_UNIT = re.compile(r"\s[\(\[]\s*([^\)\]]*[^\d\s\)\]][^\)\]]*?)\s*[\)\]]\s*$")
 
 
-def _time_column(path: Path, columns: Sequence[str]) -> tuple[int, float] | None:
+def _time_column(
+    path: Path, columns: Sequence[str], channels: Sequence[str] = ()
+) -> tuple[int, float] | None:
     """The time column of a lab table and its seconds per unit, or None.
 
     ``time``, ``t``, ``time_s``, ``Time (s)``, ``t [ms]``, ``time_ms``: the
-    unit is read from the label (seconds when it states none); a label in a
-    unit that is not one of time, or two time columns, is an error.
+    unit is read from the label (seconds when it states none). A column the
+    caller names among the ``channels`` (inputs, outputs) is no clock, nor is
+    a label whose suffix is no unit of time (``T (degC)``, ``t_ref``); two time
+    columns are an error.
     """
     found = []
     for k, name in enumerate(columns):
         m = _TIME.match(name)
-        if m is None:
+        if m is None or name in channels:
             continue
         unit = (m.group("paren") or m.group("suffix") or "").strip().lower()
         if unit not in _SECONDS:
-            raise DataFormatError(
-                f"{path}: the time column {name!r} is in {unit!r}, which is not read; label it "
-                "in s or ms (time_s, time_ms)"
-            )
+            continue
         found.append((k, _SECONDS[unit]))
     if len(found) > 1:
         names = [columns[k] for k, _ in found]
@@ -279,7 +281,7 @@ def _from_columns(
     """IOData from named columns: the chosen inputs and outputs; dt from ``dt`` or ``time``."""
     inputs, outputs = _check_roles(path, columns, inputs, outputs)
     t0 = 0.0
-    clock = _time_column(path, columns)
+    clock = _time_column(path, columns, [*inputs, *outputs])
     if clock is not None:
         t = table[:, clock[0]] * clock[1]
         dt = _time_step(path, t, dt, first_line, "row")
@@ -649,7 +651,7 @@ def _load_csv(
     t0 = _tag_number(tags, "t0", path) if "t0" in tags else 0.0
     if dt is None and "dt" in tags:
         dt = _tag_number(tags, "dt", path)
-    clock = _time_column(path, columns)
+    clock = _time_column(path, columns, [*inputs, *outputs])
     if clock is not None:  # a time column is always checked against dt, however dt is given
         t = table[:, clock[0]] * clock[1]
         dt = _time_step(path, t, dt, first_line, "line")

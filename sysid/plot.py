@@ -549,9 +549,11 @@ def transmission_zeros(model: Any) -> np.ndarray | None:
     From its state-space realisation (``A_``, ``B_``, ``C_``, ``D_``, or the
     polynomial model's ``A_``, ``B_`` through :func:`sysid.lti.state_space_matrices`):
     the finite generalised eigenvalues of the Rosenbrock pencil
-    ``[[A, B], [C, D]] - z [[I, 0], [0, 0]]``. A zero that is also a pole (to
-    1e-8) is a decoupling zero of a non-minimal realisation, not of the model,
-    and is left out.
+    ``[[A, B], [C, D]] - z [[I, 0], [0, 0]]``. A zero that is also a pole is a
+    decoupling zero of a non-minimal realisation, not of the model, and is
+    left out: "also" to 1e-4 relative, as a repeated pole (the chain at z = 0
+    of an input delay) spreads by about eps^(1/k) in the computed eigenvalues.
+    A transfer matrix of deficient rank has no finite set of zeros: None.
     """
     import scipy.linalg
 
@@ -567,6 +569,9 @@ def transmission_zeros(model: Any) -> np.ndarray | None:
     n, (ny, nu) = A.shape[0], D.shape
     if ny != nu:
         return None
+    transfer = D + C @ np.linalg.solve(2.0 * np.eye(n) - A, B) if n else D  # G(z = 2)
+    if np.linalg.matrix_rank(transfer) < ny:
+        return None
     M = np.block([[A, B], [C, D]])
     N = np.block([[np.eye(n), np.zeros((n, nu))], [np.zeros((ny, n)), np.zeros((ny, nu))]])
     with np.errstate(all="ignore"):
@@ -574,7 +579,7 @@ def transmission_zeros(model: Any) -> np.ndarray | None:
     z = z[np.isfinite(z)]
     poles = np.linalg.eigvals(A) if n else np.zeros(0)
     if poles.size:
-        near = np.min(np.abs(z[:, None] - poles[None, :]), axis=1) <= 1e-8 * np.maximum(
+        near = np.min(np.abs(z[:, None] - poles[None, :]), axis=1) <= 1e-4 * np.maximum(
             1.0, np.abs(z)
         )
         z = z[~near]

@@ -233,11 +233,24 @@ def test_a_lab_csv_time_column_and_the_units_in_its_labels(tmp_path, label, scal
     assert data.units == {"ref (mm)": "mm", "acc (m/s^2)": "m/s^2"}
 
 
-def test_a_time_column_in_a_unit_that_is_no_time_is_refused(tmp_path):
+def test_a_column_that_only_looks_like_time_is_a_channel(tmp_path):
+    """``T (degC)``, ``t_ref`` or a channel the caller names are no clock; ``time (kg)`` is none."""
     path = tmp_path / "lab.csv"
     path.write_text("time (kg),u,y\n0,1,2\n1,2,3\n")
-    with pytest.raises(DataFormatError, match=r"time column 'time \(kg\)' is in 'kg'"):
+    with pytest.raises(DataFormatError, match="no dt given and no 'time' column"):
         IOData.load(path, inputs=["u"], outputs=["y"])
+    rows = "\n".join(f"{0.01 * k:g},{k},{k % 2},{2 * k}" for k in range(10))
+    path.write_text(f"time,T (degC),t_ref,t\n{rows}\n")
+    data = IOData.load(path, inputs=["T (degC)", "t_ref"], outputs=["t"])
+    assert data.dt == pytest.approx(0.01) and list(data.output_names) == ["t"]
+    named = IOData(u=np.ones((5, 1)), y=np.arange(5.0)[:, None], dt=0.1, input_names=["T"],
+                   output_names=["t_out"])  # fmt: skip
+    back = IOData.load(named.save(tmp_path / "named.csv"))
+    assert list(back.input_names) == ["T"] and back.dt == pytest.approx(0.1)
+    indexed = tmp_path / "indexed.csv"
+    indexed.write_text("time,u(1),y (m)\n0,1,2\n0.01,2,3\n0.02,3,4\n")
+    units = IOData.load(indexed, inputs=["u(1)"], outputs=["y (m)"]).units
+    assert units == {"u(1)": "", "y (m)": "m"}  # an index is no unit
 
 
 def test_a_parquet_date_time_column_is_the_time_in_seconds(tmp_path):

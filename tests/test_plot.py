@@ -155,3 +155,19 @@ def test_the_report_palette_is_readable_on_white():
 
     assert len(set(PALETTE)) == 10 and color_of(9) == PALETTE[9] and color_of(10) == PALETTE[0]
     assert min(1.05 / (luminance(c) + 0.05) for c in PALETTE) >= 3.0
+
+
+def test_a_transfer_matrix_of_deficient_rank_has_no_zeros_to_draw():
+    """Two outputs that are the same path of one input: the pencil is singular, no zeros."""
+    from sysid import IOData, lti
+
+    rng = np.random.default_rng(5)
+    u = rng.standard_normal((1500, 2))
+    A = np.array([np.eye(2), -0.5 * np.eye(2)])
+    B = np.zeros((2, 2, 2))
+    B[1] = [[1.0, 0.0], [1.0, 0.0]]  # both outputs from input 1 alone
+    y = lti.simulate(A, B, u)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        model = ARX(na=1, nb=1, nk=1).fit(IOData(u=u, y=y, dt=0.01))
+    assert plot.transmission_zeros(model) is None

@@ -175,6 +175,9 @@ def test_a_g_that_is_not_a_statement_of_the_datas_unit_is_no_unit(tmp_path, stat
     g = waves.read(path, units="cm/s^2")
     np.testing.assert_allclose(g.acc, ACC_G * 9.81, rtol=1e-12)
     assert find_units(["units: g"]) == "g" and find_units(["ACCELERATION IN G"]) == "g"
+    for header in ("Acceleration, g", "Acceleration: g", "Accel g", "acc. g"):
+        assert find_units([header]) == "g", header  # a statement about the data: its unit
+    assert find_units(["CAMP_G station"]) is None and find_units([], ["accel_g"]) == "g"
 
 
 @pytest.mark.parametrize("label", ["time_ms", "t (ms)", "Time [msec]"])

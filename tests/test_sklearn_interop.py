@@ -162,3 +162,13 @@ def test_a_fitted_pipeline_predicts_and_scores_one_experiment(record):
     assert yhat.shape == offset.y.shape
     np.testing.assert_allclose(yhat, pipe[-1].predict(offset.detrend()))
     assert isinstance(pipe.score(offset), float) and pipe.score(offset) > 90.0
+
+
+def test_score_takes_no_y_and_its_horizon_by_keyword(record):
+    data, _ = record
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        model = ARX(na=2, nb=2, nk=1).fit(data)
+    with pytest.raises(TypeError, match="y must be None"):
+        model.score(data, 1)  # once the horizon: now refused, never silently ignored
+    assert model.score(data, horizon=1) >= model.score(data)  # one-step is the easier

@@ -223,8 +223,10 @@ def test_a_store_poisoned_by_an_earlier_version_keeps_working_for_the_other_runs
         assert key in db.finished() and len(db.runs()) == len(db.finished())
 
 
-def test_a_claim_from_another_host_or_a_reused_pid_expires_without_a_heartbeat(tmp_path):
-    """Claims carry a heartbeat: one older than CLAIM_EXPIRY_S is taken over, a fresh one not."""
+def test_a_claim_from_another_host_expires_without_a_heartbeat(tmp_path):
+    """Claims carry a heartbeat: another host's older than CLAIM_EXPIRY_S is taken over, a fresh
+    one not, and a live owner of this host keeps its claims however old."""
+    import socket
     import time
 
     from sysid.study.claims import CLAIM_EXPIRY_S
@@ -239,9 +241,14 @@ def test_a_claim_from_another_host_or_a_reused_pid_expires_without_a_heartbeat(t
             db._conn.execute("UPDATE claims SET started = ? WHERE config_hash = 'a'",
                              (time.time() - CLAIM_EXPIRY_S - 1,))  # fmt: skip
         assert db.claim(["a", "b"], "me") == ["a"]  # the stale one expires, the other stays
-        before = float(db.claims().set_index("config_hash").at["a", "age s"])
+        with db._conn:  # a claim of this host, its owner alive, but beyond the expiry
+            db._conn.execute(
+                "UPDATE claims SET host = ?, pid = ?, started = ? WHERE config_hash = 'a'",
+                (socket.gethostname(), os.getpid(), time.time() - 2 * CLAIM_EXPIRY_S),
+            )
+        assert db.claim(["a"], "third") == []  # a live owner of this host keeps its claims
         db.heartbeat("me")
-        assert float(db.claims().set_index("config_hash").at["a", "age s"]) <= before
+        assert float(db.claims().set_index("config_hash").at["a", "age s"]) < 60  # renewed
 
 
 def test_claims_are_listed_and_released_by_hand(tmp_path, capsys):
@@ -290,3 +297,10 @@ def test_results_list_works_when_every_run_failed(tmp_path, mini_study, capsys, 
     assert main(["results", "list", "--store", str(path)]) == 0
     out = capsys.readouterr().out
     assert "failed" in out and "the fit broke" in out
+
+
+def test_releasing_claims_of_an_empty_file_never_makes_it_a_store(tmp_path):
+    path = tmp_path / "empty.sqlite"
+    path.write_bytes(b"")
+    assert main(["results", "claims", "--store", str(path), "--release"]) == 2
+    assert path.read_bytes() == b""

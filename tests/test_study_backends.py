@@ -72,3 +72,17 @@ def test_a_real_scheduler_passes_the_check():
 
     host, port = asyncio.run(check())
     assert port > 0 and host
+
+
+def test_a_tls_address_is_checked_for_its_connection_only():
+    """A TLS server speaks after the client's hello: no greeting is waited for."""
+    import socket
+
+    listener = socket.socket()
+    listener.bind(("127.0.0.1", 0))
+    listener.listen()
+    port = listener.getsockname()[1]
+    start = time.perf_counter()
+    assert backends.check_scheduler(f"tls://127.0.0.1:{port}", timeout=3.0)[1] == port
+    assert time.perf_counter() - start < 1
+    listener.close()

@@ -4,11 +4,14 @@ A model is **better** than another only when the paired sign test over their
 scores on the same draws, waves and outputs rejects equality at
 :data:`~sysid.report.uncertainty.ALPHA` (:mod:`sysid.report.uncertainty`);
 otherwise the two are **tied**. The best of a training and test condition is
-the model with the lowest median simulation error together with every model
-tied with it (:class:`BestCell`); models whose median is at the round-off
-floor tie as **exact**; an off-scale model is never a candidate. The best is
-*no better than ŷ = u* unless the same test separates it from the identity
-baseline.
+the model with the lowest median simulation error among those no other model
+beats, together with every model tied with it (:class:`BestCell`); models
+whose median is at the round-off floor tie as **exact**; an off-scale model is
+never a candidate. The best is *no better than ŷ = u* unless the same test
+separates it from the identity baseline, and *worse than ŷ = u* when the
+identity beats it; with fewer than
+:data:`~sysid.report.uncertainty.MIN_PAIRS` pairs the cell says there are too
+few to test.
 """
 
 from __future__ import annotations

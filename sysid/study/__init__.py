@@ -35,7 +35,7 @@ from sysid.study.execution import execute
 from sysid.study.plan import REFERENCES, ReferenceSpec, RunSpec, expand
 from sysid.study.results import TARGETS, RunRecord, RunResult, Score, StoredRun
 from sysid.study.runner import run_study
-from sysid.study.store import COLUMNS, ResultsStore, ResultsStoreError
+from sysid.study.store import COLUMNS, ResultsStore, ResultsStoreError, StoreWarning
 
 __all__ = [
     "COLUMNS",
@@ -54,6 +54,7 @@ __all__ = [
     "RunResult",
     "RunSpec",
     "Score",
+    "StoreWarning",
     "StoredRun",
     "StudyConfig",
     "TestSpec",

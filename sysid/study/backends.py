@@ -151,7 +151,8 @@ def check_scheduler(address: str, timeout: float = CONNECT_TIMEOUT_S) -> tuple[s
     handshake (a frame whose first 8 bytes are its little-endian length); a
     listener that stays silent (an HTTP server waits for a request) or sends
     anything else is refused (Dask itself retries for 30 s and more, and
-    prints a long traceback).
+    prints a long traceback). A ``tls://`` address is checked for its
+    connection only: a TLS server speaks after the client.
     """
     import socket
     import struct
@@ -172,6 +173,8 @@ def check_scheduler(address: str, timeout: float = CONNECT_TIMEOUT_S) -> tuple[s
     try:
         with socket.create_connection((parsed.hostname, port), timeout=timeout) as conn:
             connected = True
+            if parsed.scheme == "tls":  # a TLS server waits for the client's hello: no greeting
+                return parsed.hostname, port
             while len(greeting) < 8:
                 conn.settimeout(max(deadline - time.monotonic(), 1e-3))
                 chunk = conn.recv(8 - len(greeting))

@@ -227,7 +227,8 @@ class ResultsStore(Claims):
             text = str(exc)
             why = (
                 "the file or its folder is read-only" if "readonly" in text
-                else "the disk is full" if "full" in text or "disk" in text
+                else "the disk is full" if "full" in text
+                else "the disk could not be written" if "disk" in text
                 else "the database refused the write"
             )  # fmt: skip
             raise ResultsStoreError(

@@ -42,7 +42,7 @@ import numpy as np
 from sysid.exceptions import DataFormatError, RecordWarning
 from sysid.waves.units import UNITS, canonical, find_units
 
-__all__ = ["read_at2", "read_text"]
+__all__ = ["PLAUSIBLE_DT_S", "PLAUSIBLE_PGA_G", "check_plausible", "read_at2", "read_text"]
 
 _NGA = re.compile(r"NPTS\s*[=:]\s*(\d+)\s*,?\s*DT\s*[=:]\s*([0-9.Ee+-]+)", re.I)
 _OLD = re.compile(r"^\s*(\d+)\s+([0-9.Ee+-]+)\s+NPTS\s*,\s*DT", re.I)

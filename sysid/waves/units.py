@@ -37,12 +37,13 @@ _GAL = re.compile(r"(?<![a-z])gals?(?![a-z])", re.I)
 # a statement about the data's unit: "(g)", "[g]", "units of g", "in g", "units: g"; never a
 # bare "g" after a number ("PGA = 0.35 g" states the peak, not the data's unit) or in a name
 _G = re.compile(
-    r"\[\s*g\s*\]|\(\s*g\s*\)|_g(?![a-z0-9])|\bunits?\s+(?:of\s+|are\s+|in\s+)?g\b"
-    r"|\bin\s+g\b|\bunits?\s*[=:]\s*g\b",
+    r"\[\s*g\s*\]|\(\s*g\s*\)|\bunits?\s+(?:of\s+|are\s+|in\s+)?g\b"
+    r"|\bin\s+g\b|\bunits?\s*[=:]\s*g\b"
+    r"|\bacc(?:el(?:eration)?)?\.?\s*[,:=]?\s*g\s*$",  # "Acceleration, g", "accel: g", "acc. g"
     re.I,
 )
-# a column label may end in its unit: "acc g"
-_G_LABEL = re.compile(r"(?<=[_\s])g(?=\s*$)", re.I)
+# a column label may end in its unit: "acc g", "accel_g"
+_G_LABEL = re.compile(r"(?<=\s)g(?=\s*$)|_g(?![a-z0-9])", re.I)
 
 
 def _canonical(unit: str) -> str:
