@@ -135,3 +135,17 @@ def test_a_best_the_identity_beats_is_worse_than_it():
     wide = pd.DataFrame({"lstm": [-8.0] * 8, "identity": [-9.0] * 8})
     cell = ranking.best_cell(wide, {"lstm": (-8.0,) * 3}, baseline="identity")
     assert cell.baseline == "worse" and str(cell) == "LSTM -8.0 (worse than ŷ = u)"
+
+
+def test_an_interval_counts_the_observations_off_scale():
+    assert cond.interval_text(-28.0, np.inf, 3, 40) == "[-28.0, off scale], 3 of 40 off scale"
+    assert cond.interval_text(np.inf, np.inf, 40, 40) == "(40 of 40)"  # beside "off scale"
+    assert cond.interval_text(-31.0, -30.0, np.nan, np.nan) == "[-31.0, -30.0]"
+    rows = [
+        {"plant": "p", "protocol": "q", "snr_db": 30.0, "estimator": "iv", "test": "t",
+         "target": "clean", "split": "test", "mode": "simulation", "metric": "rmse_db",
+         "seed": s, "wave": "w", "table": "acc1", "value": v}
+        for s, v in enumerate([-30.0, 1933.1, -29.0, 25.0, -31.0])
+    ]  # fmt: skip
+    med = cond.medians(pd.DataFrame(rows)).iloc[0]
+    assert (med["n"], med["off"]) == (5, 2) and med["value"] == -29.0

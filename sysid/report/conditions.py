@@ -171,7 +171,7 @@ def medians(
     bound the percentile bootstrap interval of the median
     (:func:`sysid.report.uncertainty.median_interval`) over those observations
     (NaN when ``intervals`` is False: the medians alone are quicker); ``n``
-    counts them.
+    counts them and ``off`` those off scale.
     """
     obs = observations(results, mode=mode, metric=metric)
     keys = ["plant", "protocol", "noise", "estimator", "test", "target"]
@@ -181,18 +181,31 @@ def medians(
             out = grouped.median().to_frame("value")
             out["low"] = out["high"] = np.nan
             out["n"] = grouped.count()
+            out["off"] = grouped.agg(lambda v: int(np.isinf(v.to_numpy()).sum()))
         return out.reset_index()
     rows = []
     for key, g in obs.groupby(keys, sort=False, dropna=False):
-        median, low, high = median_interval(g["value"].to_numpy())
-        rows.append((*key, median, low, high, int(g["value"].notna().sum())))
-    return pd.DataFrame(rows, columns=[*keys, "value", "low", "high", "n"])
+        values = g["value"].to_numpy()
+        median, low, high = median_interval(values)
+        n, off = int(np.sum(~np.isnan(values))), int(np.sum(np.isinf(values)))
+        rows.append((*key, median, low, high, n, off))
+    return pd.DataFrame(rows, columns=[*keys, "value", "low", "high", "n", "off"])
 
 
-def interval_text(low: Any, high: Any) -> str:
-    """``[-32.0, -31.1]`` on the report's scale; empty when both ends print alike (a point)."""
+def interval_text(low: Any, high: Any, off: Any = 0, n: Any = 0) -> str:
+    """``[-32.0, -31.1]`` on the report's scale; empty when both ends print alike (a point).
+
+    ``off`` of the ``n`` observations off scale are counted beside it:
+    ``[-28.0, off scale], 3 of 40 off scale``; ``(8 of 8)`` when all are.
+    """
     lo, hi = score_text(low), score_text(high)
-    return "" if lo == hi else f"[{lo}, {hi}]"
+    text = "" if lo == hi else f"[{lo}, {hi}]"
+    count = int(off) if np.isfinite(off) else 0
+    if count and count == int(n):
+        return f"({count} of {count})"  # beside a median that says off scale
+    if count:
+        text += (", " if text else "") + f"{count} of {int(n)} off scale"
+    return text
 
 
 def score_with_interval(value: Any, low: Any, high: Any) -> str:
@@ -237,8 +250,9 @@ def relation_table(
             for t in tests:
                 row[t] = float(mine["value"].get(t, np.nan))
                 row[t + INTERVAL] = (
-                    interval_text(mine.at[t, "low"], mine.at[t, "high"]) if t in mine.index else ""
-                )
+                    interval_text(*(mine.at[t, k] for k in ("low", "high", "off", "n")))
+                    if t in mine.index else ""
+                )  # fmt: skip
             values = [row[t] for t in tests]
             row["loss dB"] = _loss(values, tests.index(ref)) if ref else np.nan
             row["spread dB"] = _loss(values, None)
@@ -281,7 +295,7 @@ def noise_table(
     levels = _noise_order(list(sel["noise"]))
     wide = sel.pivot_table(
         index=["plant", "protocol", "estimator"], columns=["noise", "target"],
-        values=["value", "low", "high"], aggfunc="first", sort=False, dropna=False,
+        values=["value", "low", "high", "off", "n"], aggfunc="first", sort=False, dropna=False,
     )  # fmt: skip
     rows = []
     for (plant, protocol), g in sel.groupby(["plant", "protocol"], sort=False):
@@ -294,8 +308,8 @@ def noise_table(
                     have = ("value", n, target) in wide.columns
                     row[name] = float(wide.at[at, ("value", n, target)]) if have else np.nan
                     row[name + INTERVAL] = (
-                        interval_text(wide.at[at, ("low", n, target)],
-                                      wide.at[at, ("high", n, target)])
+                        interval_text(*(wide.at[at, (k, n, target)]
+                                        for k in ("low", "high", "off", "n")))
                         if have else ""
                     )  # fmt: skip
             marks = [(n, (flags or {}).get((plant, protocol, n, est), "")) for n in levels]
