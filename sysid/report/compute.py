@@ -28,6 +28,7 @@ from sysid.plant import Plant
 from sysid.report import conditions as cond
 from sysid.report import effort, figure_plan, findings, ranking, scale, training
 from sysid.report.model import ReportTables, StudyReport
+from sysid.report.plants import plant_table
 from sysid.report.tables import comparison_table
 from sysid.study.plan import ReferenceSpec, RunSpec
 from sysid.study.results import StoredRun
@@ -256,7 +257,7 @@ def _tables(
     if truths:
         outputs, inputs = figure_plan.channel_names(read, runs)
         frequency = cond.frequency_error_table(entries, outputs, inputs)
-        plants = cond.plant_table(truths, hankel=_hankel_values(runs))
+        plants = plant_table(truths, hankel=_hankel_values(runs))
     quiet = cond.noise_label(cond.quietest(list(runs["snr_db"])))
     med, obs = scores.med, scores.obs
     tables = ReportTables(
