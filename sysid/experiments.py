@@ -260,13 +260,15 @@ def wave_references(
     u = np.column_stack(columns)
     if cfg.pga is not None:
         u *= cfg.pga * waves.G / np.max(np.abs(u))
-    window = motions[0].resample(cfg.dt).window(start, cfg.duration).acc
+    peaks = [
+        float(np.max(np.abs(m.resample(cfg.dt).window(start, cfg.duration).acc), initial=0.0))
+        for m in motions[:parts]
+    ]  # the records the references are made from, before the band limits and any pga=
     meta = {
         "wave": source.name, "label": source.label, "stands_in_for": source.stands_in_for,
         "records": [m.name for m in motions], "window_start_s": start, "mode": cfg.mode,
         "reference_pga_g": float(np.max(np.abs(u)) / waves.G), "provenance": provenance,
-        # the first record's own peak over the window, before the band limits and any pga=
-        "record_pga_g": float(np.max(np.abs(window)) / waves.G) if len(window) else 0.0,
+        "record_pga_g": max(peaks) / waves.G,
     }  # fmt: skip
     return u, meta
 

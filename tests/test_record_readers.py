@@ -199,3 +199,11 @@ def test_an_implausible_pga_or_sample_interval_warns_naming_the_file(tmp_path):
     slow.write_text(f"time,acc (g)\n{rows}\n")  # milliseconds, unlabelled: dt = 10 s
     with pytest.warns(RecordWarning, match=r"slow.csv: its sample interval is 10 s"):
         waves.read(slow)
+
+
+def test_the_plausibility_warning_does_not_tell_to_give_the_units_that_were_given(tmp_path):
+    path = tmp_path / "rec.csv"
+    rows = "\n".join(f"{0.01 * i:.2f},{a * 100!r}" for i, a in enumerate(ACC_G_LIST))
+    path.write_text(f"time,acc\n{rows}\n")
+    with pytest.warns(RecordWarning, match=r"PGA is 30 g .*Check the units= given"):
+        waves.read(path, units="g")

@@ -216,6 +216,7 @@ def test_a_store_poisoned_by_an_earlier_version_keeps_working_for_the_other_runs
         assert key not in db.finished() and key not in db.failed()
         with pytest.warns(StoreWarning, match="1 run\\(s\\) were stored by an earlier version"):
             assert key not in {r.config_hash for r in db.runs()}
+        assert key not in set(db.results()["config_hash"])  # its rows go with it
     assert main(["results", "list", "--store", str(path)]) == 0
     capsys.readouterr()
     run_study(cfg, path, n_jobs=1, progress=False)  # the poisoned run is run again, replaced

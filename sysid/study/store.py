@@ -330,10 +330,15 @@ class ResultsStore(Claims):
             if columns is not None
             else list(COLUMNS)
         )
-        query = "SELECT " + ", ".join(f'"{c}"' for c in wanted) + " FROM results"
+        # the rows of a run whose record an earlier version wrote with NaN are left out, as
+        # runs() leaves the run out: the tables and the runs always agree
+        query = (
+            "SELECT " + ", ".join(f'"{c}"' for c in wanted) + " FROM results WHERE config_hash "
+            "NOT IN (SELECT config_hash FROM runs WHERE NOT json_valid(spec))"
+        )
         params: list[Any] = []
         if study is not None:
-            query += " WHERE study = ?"
+            query += " AND study = ?"
             params.append(study)
         df = pd.read_sql_query(query, self._conn, params=params)
         if hashes is not None:

@@ -105,16 +105,22 @@ PLAUSIBLE_PGA_G = 3.0
 PLAUSIBLE_DT_S = (1e-4, 0.1)
 
 
-def check_plausible(path: Path, acc: np.ndarray, dt: float, unit: str) -> None:
+def check_plausible(
+    path: Path, acc: np.ndarray, dt: float, unit: str, *, units_given: bool = False
+) -> None:
     """Warn, naming the file, when its PGA or sample interval is implausible for a record."""
     from sysid.waves.units import G
 
     pga = float(np.max(np.abs(acc))) / G if acc.size else 0.0
     if pga > PLAUSIBLE_PGA_G:
+        how = (
+            "check the units= given" if units_given
+            else "state them with units= (--units on the command line, units = in a [records] "
+            "table)"
+        )  # fmt: skip
         warnings.warn(
             f"{path}: its PGA is {pga:.3g} g in the units read ({unit!r}), above "
-            f"{PLAUSIBLE_PGA_G:g} g: are the units right? State them with units= (--units on "
-            "the command line, units = in a [records] table)",
+            f"{PLAUSIBLE_PGA_G:g} g: are the units right? {how[0].upper()}{how[1:]}",
             RecordWarning,
             stacklevel=3,
         )
@@ -401,5 +407,5 @@ def read_text(
     }
     if npts is not None:
         meta["npts_declared"] = npts
-    check_plausible(path, acc * UNITS[unit], float(dt), unit)
+    check_plausible(path, acc * UNITS[unit], float(dt), unit, units_given=units is not None)
     return acc * UNITS[unit], float(dt), meta
