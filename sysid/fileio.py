@@ -194,9 +194,6 @@ _TIME = re.compile(
     r"^\s*(?:t|time)\s*(?:[\(\[]\s*(?P<paren>[^\)\]]*?)\s*[\)\]]|_(?P<suffix>[a-zµ]+))?\s*$",
     re.I,
 )
-_SECONDS = {"": 1.0, "s": 1.0, "sec": 1.0, "secs": 1.0, "second": 1.0, "seconds": 1.0,
-            "ms": 1e-3, "msec": 1e-3, "millisecond": 1e-3, "milliseconds": 1e-3,
-            "us": 1e-6, "µs": 1e-6, "usec": 1e-6, "min": 60.0, "minutes": 60.0}  # fmt: skip
 # a unit at a label's end: "acc (m/s^2)", "ref [mm]"; not an index such as "u(1)"
 _LABEL_UNIT = re.compile(r"\s[\(\[]\s*([^\)\]]*[^\d\s\)\]][^\)\]]*?)\s*[\)\]]\s*$")
 
@@ -212,15 +209,17 @@ def _time_column(
     a label whose suffix is no unit of time (``T (degC)``, ``t_ref``); two time
     columns are an error.
     """
+    from sysid.waves.units import TIME_UNITS  # the record readers' table of time units
+
+    seconds = {"": 1.0, **TIME_UNITS}  # a label without a unit is in seconds
     found = []
     for k, name in enumerate(columns):
         m = _TIME.match(name)
         if m is None or name in channels:
             continue
         unit = (m.group("paren") or m.group("suffix") or "").strip().lower()
-        if unit not in _SECONDS:
-            continue
-        found.append((k, _SECONDS[unit]))
+        if unit in seconds:
+            found.append((k, seconds[unit]))
     if len(found) > 1:
         names = [columns[k] for k, _ in found]
         raise DataFormatError(f"{path}: several time columns {names}; keep one")

@@ -178,7 +178,11 @@ def medians(
             out = grouped.median().to_frame("value")
             out["low"] = out["high"] = np.nan
             out["n"] = grouped.count()
-            out["off"] = grouped.agg(lambda v: int(np.isinf(v.to_numpy()).sum()))
+            out["off"] = (
+                np.isinf(obs["value"])
+                .groupby([obs[k] for k in keys], sort=False, dropna=False)
+                .sum()
+            )
         return out.reset_index()
     rows = []
     for key, g in obs.groupby(keys, sort=False, dropna=False):

@@ -94,19 +94,6 @@ class StoreWarning(UserWarning):
     """Some of a store's rows cannot be read; the others are."""
 
 
-def _valid_json(text: str) -> bool:
-    """Whether ``text`` is strict JSON (no NaN or Infinity words)."""
-
-    def refuse(word: str) -> None:
-        raise ValueError(word)
-
-    try:
-        json.loads(text, parse_constant=refuse)
-    except ValueError:
-        return False
-    return True
-
-
 def _pack(arrays: Mapping[str, np.ndarray]) -> bytes:
     buf = io.BytesIO()
     named: dict[str, Any] = {k: np.asarray(v) for k, v in arrays.items()}
@@ -279,17 +266,17 @@ class ResultsStore(Claims):
 
     def runs(self, study: str | None = None) -> list[StoredRun]:
         """The finished runs (of one study), in the order they finished, as typed values."""
-        query = "SELECT * FROM runs"
+        query = "SELECT *, json_valid(spec) FROM runs"
         params: list[Any] = []
         if study is not None:
             query += " WHERE study = ?"
             params.append(study)
         out = []
         unreadable = 0
-        for key, name, text, fit_s, pred_s, finished, warns in self._conn.execute(
+        for key, name, text, fit_s, pred_s, finished, warns, valid in self._conn.execute(
             query + " ORDER BY finished", params
         ):
-            if not _valid_json(text):  # NaN or infinity, stored as bare words by an old version
+            if not valid:  # NaN or infinity, stored as bare words by an old version
                 unreadable += 1
                 continue
             try:

@@ -40,7 +40,7 @@ from typing import Any
 import numpy as np
 
 from sysid.exceptions import DataFormatError, RecordWarning
-from sysid.waves.units import UNITS, canonical, find_units
+from sysid.waves.units import TIME_UNITS, UNITS, canonical, find_units
 
 __all__ = ["PLAUSIBLE_DT_S", "PLAUSIBLE_PGA_G", "check_plausible", "read_at2", "read_text"]
 
@@ -83,17 +83,11 @@ def _numbers(tokens: list[str]) -> list[float] | None:
         return None
 
 
-_TIME_UNITS = (
-    (re.compile(r"(?<![a-z])(ms|msec|millisec\w*)(?![a-z])", re.I), 1e-3),
-    (re.compile(r"(?<![a-z])(us|µs|usec|microsec\w*)(?![a-z])", re.I), 1e-6),
-    (re.compile(r"(?<![a-z])(min|minutes?)(?![a-z])", re.I), 60.0),
-    (re.compile(r"(?<![a-z])(h|hours?)(?![a-z])", re.I), 3600.0),
-)
-
-
 def _time_unit(path: Path, label: str) -> float:
     """Seconds per unit of a time column labelled ``label`` (``time_ms``, ``t (ms)``: 1e-3)."""
-    found = [factor for pattern, factor in _TIME_UNITS if pattern.search(label)]
+    found = sorted(
+        {TIME_UNITS[w] for w in re.findall(r"[a-zµ]+", label.lower()) if w in TIME_UNITS}
+    )
     if len(found) > 1:
         raise DataFormatError(f"{path}: the time column {label!r} states several units")
     return found[0] if found else 1.0
@@ -212,8 +206,9 @@ def read_at2(path: Path) -> tuple[np.ndarray, float, dict[str, Any]]:
         "units": unit,
         "npts_declared": npts,
     }
-    check_plausible(path, acc * UNITS[unit], dt, unit)
-    return acc * UNITS[unit], dt, meta
+    si = acc * UNITS[unit]
+    check_plausible(path, si, dt, unit)
+    return si, dt, meta
 
 
 def read_text(
@@ -407,5 +402,6 @@ def read_text(
     }
     if npts is not None:
         meta["npts_declared"] = npts
-    check_plausible(path, acc * UNITS[unit], float(dt), unit, units_given=units is not None)
-    return acc * UNITS[unit], float(dt), meta
+    si = acc * UNITS[unit]
+    check_plausible(path, si, float(dt), unit, units_given=units is not None)
+    return si, float(dt), meta

@@ -19,13 +19,22 @@ from __future__ import annotations
 import re
 from collections.abc import Sequence
 
-__all__ = ["UNITS", "G", "canonical", "find_units", "to_si"]
+__all__ = ["TIME_UNITS", "UNITS", "G", "canonical", "find_units", "to_si"]
 
 #: Standard gravity, m/s².
 G = 9.80665
 
 #: Factor from each unit to m/s².
 UNITS: dict[str, float] = {"g": G, "m/s^2": 1.0, "cm/s^2": 0.01, "gal": 0.01, "mm/s^2": 0.001}
+
+#: Seconds per unit of a time column, by the spellings a label may use (``time_ms``, ``t (s)``).
+TIME_UNITS: dict[str, float] = {
+    **dict.fromkeys(("s", "sec", "secs", "second", "seconds"), 1.0),
+    **dict.fromkeys(("ms", "msec", "millisecond", "milliseconds"), 1e-3),
+    **dict.fromkeys(("us", "µs", "usec", "microsecond", "microseconds"), 1e-6),
+    **dict.fromkeys(("min", "minute", "minutes"), 60.0),
+    **dict.fromkeys(("h", "hour", "hours"), 3600.0),
+}
 
 _ALIASES = {"gals": "gal", "cm/s2": "cm/s^2", "m/s2": "m/s^2", "mm/s2": "mm/s^2", "g": "g"}
 
