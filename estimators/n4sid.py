@@ -82,6 +82,11 @@ __all__ = ["N4SID", "ORDER_SELECTIONS", "WEIGHTINGS", "gap_order", "singular_val
 WEIGHTINGS = ("moesp", "cva", "n4sid")
 #: Condition number of the Hankel data's Gram matrix up to which its Cholesky factor is used.
 GRAM_CONDITION = 1e12
+#: A Hankel row whose part outside the span of the rows before it is below this share of its
+#: norm is a combination of them (two tables driven by delayed copies of one reference): it
+#: adds no direction to the LQ factorisation. Round-off leaves such rows at 1e-15-1e-13 of
+#: their norm; rows of independent data sit above 1e-11.
+DEPENDENT_ROW = 1e-12
 #: Rules for the order when none is given (:class:`N4SID`).
 ORDER_SELECTIONS = ("validation", "gap")
 #: Share of each experiment the candidate models are fitted on; the rest validates them.
@@ -119,6 +124,38 @@ def _parsimonious(losses: np.ndarray, orders: list[int]) -> int:
         if loss <= best + ORDER_TOLERANCE_DB:
             return n
     return orders[int(np.argmin(finite))]
+
+
+def _lq_of_rows(H: np.ndarray, checked: int) -> np.ndarray:
+    """L of ``H = L Q`` (Q with orthonormal rows), a zero column for each dependent input row.
+
+    A row of H that is a combination of the rows before it (its residual below
+    :data:`DEPENDENT_ROW` of its norm: the Hankel rows of two inputs that are
+    delayed copies) has a residual of pure round-off; a QR factorisation
+    normalises it into a direction that differs from one BLAS kernel to the
+    next and assigns every later row's share along it to that row's block —
+    the future outputs' part orthogonal to the past would move into the past.
+    Those rows among the first ``checked`` (the input rows, exact copies by
+    the experiment's design) are left out of the factorisation: the kept rows'
+    orthonormal basis Q spans the same space, every row (dependent ones too)
+    is expressed in it, ``L = H Qᵀ``, and a dependent row's own column is
+    zero. Output rows are kept: noise-free outputs of a finite-order plant
+    make them dependent only to the accuracy of the plant's order, and their
+    small residuals still carry it.
+    """
+    R = np.asarray(np.linalg.qr(H.T, mode="r"))[: H.shape[0]]
+    norms = np.linalg.norm(H, axis=1)
+    dependent = np.abs(np.diag(R)) <= DEPENDENT_ROW * norms
+    dependent[checked:] = False
+    if not dependent.any():
+        return R.T
+    kept = np.flatnonzero(~dependent)
+    L = np.zeros((H.shape[0], H.shape[0]))
+    if kept.size:
+        Q = np.linalg.qr(H[kept].T, mode="reduced")[0]
+        L[:, kept] = H @ Q
+        L[np.triu_indices(H.shape[0], 1)] = 0.0  # round-off above the diagonal
+    return L
 
 
 def _better(loss: float, than: float) -> bool:
@@ -588,7 +625,9 @@ class N4SID(StateSpaceModel):
         (:func:`_hankel_gram`), when its condition number is at most
         :data:`GRAM_CONDITION` (its round-off, cond · eps <= 1e-4 of the
         largest singular value, sits far below any sensor noise); otherwise
-        the QR factor of Hᵀ (noise-free data: exact to round-off).
+        the QR factor of Hᵀ (noise-free data: exact to round-off), in which
+        the input rows that depend on the rows before them add no direction
+        (:func:`_lq_of_rows`).
         """
         m, ny = experiments[0].n_inputs, experiments[0].n_outputs
         ch = m + ny
@@ -620,8 +659,7 @@ class N4SID(StateSpaceModel):
             blocks.append(np.vstack([U[mi:], U[:mi], Y[:li], Y[li:]]))
         H = np.hstack(blocks)
         H /= math.sqrt(H.shape[1])
-        R = np.asarray(np.linalg.qr(H.T, mode="r"))
-        return R[: H.shape[0]].T
+        return _lq_of_rows(H, checked=2 * m * i)
 
     def _weighted_svd(
         self, L: np.ndarray, i: int, m: int, ny: int, weighting: str

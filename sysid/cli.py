@@ -513,6 +513,7 @@ def build_parser() -> argparse.ArgumentParser:
     srun.add_argument(
         "--retry-failed", action="store_true", help="run again the runs stored as failed"
     )
+    _numerics_flag(srun)
     srun.set_defaults(func=_cmd_study_run, extra_ok=False)
 
     res = sub.add_parser("results", help="list or export a results store")
@@ -548,6 +549,7 @@ def build_parser() -> argparse.ArgumentParser:
     rpt.add_argument(
         "--format", default="png", choices=["png", "svg", "pdf"], help="figure format (default png)"
     )
+    _numerics_flag(rpt)
     rpt.set_defaults(func=_cmd_report, extra_ok=False)
 
     rep = sub.add_parser(
@@ -572,8 +574,20 @@ def build_parser() -> argparse.ArgumentParser:
     rep.add_argument(
         "--force", action="store_true", help="write every part again, even when unchanged"
     )
+    _numerics_flag(rep)
     rep.set_defaults(func=_cmd_reproduce, extra_ok=False)
     return parser
+
+
+def _numerics_flag(parser: argparse.ArgumentParser) -> None:
+    """``--native-numerics``; without it the command runs with pinned numerics (sysid.numerics)."""
+    parser.add_argument(
+        "--native-numerics",
+        action="store_true",
+        help="use the numerical libraries' code for this processor (default: the pinned AVX2 "
+        "code paths, the same numbers on every x86-64 machine: see sysid.numerics)",
+    )
+    parser.set_defaults(pin_numerics=True)
 
 
 def _version() -> str:
@@ -588,6 +602,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     args, extra = parser.parse_known_args(argv)
     if extra and not args.extra_ok:
         parser.error(f"unrecognized arguments: {' '.join(extra)}")
+    if argv is None and getattr(args, "pin_numerics", False) and not args.native_numerics:
+        from sysid import numerics
+
+        numerics.ensure_pinned(sys.argv[1:])  # starts the command again, pinned
     try:
         return args.func(args, extra)
     except (

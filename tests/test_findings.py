@@ -327,6 +327,24 @@ def test_frequency_sentence_follows_the_path_errors():
     assert "best cross-path error -30.0 dB" in good[0]
 
 
+def test_frequency_table_gives_the_median_over_draws_its_interval_and_the_draws_flags():
+    draws = [-30.0, -31.0, -29.0, -32.0, -28.0]
+    entries = [
+        ("ideal", "seed", "30 dB", "oe", np.array([[v]]), "U" if k < 2 else "")
+        for k, v in enumerate(draws)
+    ] + [("ideal", "seed", "none", "oe", np.array([[-50.0]]), "")]
+    table = cond.frequency_error_table(entries, ["y"], ["u"])
+    noisy, quiet = table.iloc[0], table.iloc[1]
+    assert noisy["G11 (y←u)"] == -30.0  # the median of the five draws
+    low, high = (float(x) for x in noisy["G11 (y←u) interval"].strip("[]").split(","))
+    assert min(draws) <= low < -30.0 < high <= max(draws)
+    assert noisy["flags"] == "U 2/5"
+    assert quiet["G11 (y←u) interval"] == ""  # one run: no interval
+    # a draw whose response is not finite leaves no number for the condition
+    entries[0] = ("ideal", "seed", "30 dB", "oe", np.array([[np.nan]]), "")
+    assert np.isnan(cond.frequency_error_table(entries, ["y"], ["u"]).iloc[0]["G11 (y←u)"])
+
+
 def test_frequency_sentence_of_a_plant_with_one_path():
     def table(err: float) -> pd.DataFrame:
         entries = [("single", "wave", "none", "arx", np.array([[err]]), "")]

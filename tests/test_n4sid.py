@@ -11,6 +11,7 @@ import pytest
 import scipy.linalg
 
 from estimators import N4SID, SSEST
+from estimators import n4sid as n4sid_module
 from estimators.n4sid import ORDER_TOLERANCE_DB, gap_order, singular_value_plot
 from estimators.statespace import innovations_run
 from sysid import IOData
@@ -253,10 +254,12 @@ def test_no_numpy_warning_leaks_from_a_fit_at_a_too_high_order():
             N4SID(order=18, horizon=10).fit(data)
         except ValueError as exc:  # an order so high that C A^t overflows: said, not leaked
             assert "overflows" in str(exc)
-        # a long noise-free record and a too-high order: an unstable A whose response grows
-        # to 1e214 over the record, named as the cause (not as missing excitation)
+        # an unstable plant (a real pole at 1.02) over 12 500 samples: the identified A's
+        # response grows past 1e100, named as the cause (not as missing excitation)
+        A2 = scipy.linalg.block_diag(A, [[1.02]])
+        B2, C2 = np.vstack([B, [[1.0, 0.5]]]), np.hstack([C, [[1.0], [0.3]]])
         with pytest.raises(ValueError, match=r"unstable enough that C Aᵗ overflows"):
-            N4SID(order=8, horizon=10).fit(_data(A, B, C, D, n=20000))
+            N4SID(order=7, horizon=10).fit(_data(A2, B2, C2, D, n=12500))
     # numpy's floating-point warnings are plain RuntimeWarnings; the toolkit's are subclasses
     leaked = [str(w.message) for w in caught if w.category is RuntimeWarning]
     assert not leaked, leaked
@@ -352,3 +355,39 @@ def test_agrees_with_slicot_on_the_benchmark_task():
             (bench.FIXTURE_FREQS.size, 2, 2), order="F"
         )
         assert np.linalg.norm(G - G_slicot) / np.linalg.norm(G_slicot) < 1e-2
+
+
+def test_the_projection_on_the_past_does_not_depend_on_round_off_when_inputs_are_copies():
+    """Delayed copies of one input make Hankel rows dependent; their round-off adds no direction.
+
+    Summing the data in another order (a permutation of the Hankel columns, as
+    another BLAS kernel would) changes only round-off. A plain QR turns each
+    dependent row's round-off residual into a direction of its own and moves
+    the future outputs' share along it into the past: their projection on the
+    past changes by 1e-3 of its size. Left out, the rows change nothing, and
+    ``L Lᵀ = H Hᵀ`` still holds.
+    """
+    rng = np.random.default_rng(0)
+    n, i = 3000, 6
+    u1 = rng.standard_normal(n + 3)
+    u = np.column_stack([u1[3:], u1[:-3]])  # the second input: the first 3 samples later
+    y = np.column_stack(
+        [np.convolve(u[:, 0], [1, 0.5, 0.2])[:n] + np.convolve(u[:, 1], [0.3, -0.4])[:n],
+         np.convolve(u[:, 1], [1, 0.7])[:n]]
+    ) + 0.05 * rng.standard_normal((n, 2))  # fmt: skip
+    j = n - 2 * i + 1
+    U, Y = n4sid_module._hankel(u, 2 * i, j), n4sid_module._hankel(y, 2 * i, j)
+    mi = li = 2 * i
+    H = np.vstack([U[mi:], U[:mi], Y[:li], Y[li:]]) / np.sqrt(j)
+    past = slice(mi, 2 * mi + li)
+
+    def projection(L):
+        L32 = L[2 * mi + li :, past]
+        return L32 @ L32.T
+
+    one = n4sid_module._lq_of_rows(H, checked=2 * mi)
+    other = n4sid_module._lq_of_rows(H[:, rng.permutation(j)], checked=2 * mi)
+    assert np.count_nonzero(~one.any(axis=0)) >= 3  # the copied rows: zero columns
+    np.testing.assert_allclose(one @ one.T, H @ H.T, atol=1e-12)
+    scale = np.abs(projection(one)).max()
+    assert np.abs(projection(one) - projection(other)).max() < 1e-12 * scale

@@ -170,9 +170,11 @@ def test_a_users_plant_runs_in_a_study_and_its_report(tmp_path, monkeypatch):
     freq = report.tables.frequency
     assert freq is not None
     arx = freq[(freq["estimator"] == "arx") & (freq["plant"] == "resonators")]
-    assert (arx.filter(like="G").to_numpy() < -100).all()  # every path of the true plant
+    assert (arx.filter(regex=r"^G.*\)$").to_numpy() < -100).all()  # every path of the true plant
     truth = freq[(freq["estimator"] == "true model") & (freq["plant"] == "resonators")]
-    assert len(truth) == 1 and (truth.filter(like="G").to_numpy() == EXACT_DB).all()  # exact
+    assert (
+        len(truth) == 1 and (truth.filter(regex=r"^G.*\)$").to_numpy() == EXACT_DB).all()
+    )  # exact
     # through the whole pipeline, the identified frequency response is the true one
     from sysid import artifacts as art
     from sysid.study import ResultsStore

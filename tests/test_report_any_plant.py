@@ -156,7 +156,7 @@ def test_a_study_and_its_report_for_a_plant_of_other_channel_counts(
     freq = report.tables.frequency
     assert freq is not None
     arx = freq[(freq["estimator"] == "arx") & (freq["noise"] == "none")]
-    assert (arx.filter(like="G").to_numpy() < -100).all()  # every path of the true plant
+    assert (arx.filter(regex=r"^G.*\)$").to_numpy() < -100).all()  # every path of the true plant
     table = pd.read_csv(tmp_path / "out" / f"{kind}_table.csv")
     assert set(table["table"]) == set(outputs)
 

@@ -1,10 +1,13 @@
 """The same report on every machine: a reduced study on two BLAS kernels and thread counts.
 
-Another machine of the same kind runs the same code on its own BLAS kernel: the
-kernel's round-off moves scores at the floor by tens of dB and others in their
-last digits. The study runs here twice in fresh processes, once on OpenBLAS's
-Haswell kernels (FMA) with one thread and once on its Sandy Bridge kernels (no
-FMA) with two, and its page and tidy results must come out the same.
+Another machine runs the same code on its own BLAS kernel (OpenBLAS picks
+``Haswell`` on AMD Zen, ``SkylakeX`` on Intel's AVX-512 Xeons), and natively
+the kernel's round-off moves the scores of iterative fits by up to tens of dB.
+The study's commands pin the code paths (:mod:`sysid.numerics`). The study
+runs here twice in fresh processes, started once for OpenBLAS's Haswell
+kernels (FMA) with one thread and once for its Sandy Bridge kernels (no FMA)
+with two, and its page and tidy results must come out the same, saying
+which numerics made them.
 """
 
 from __future__ import annotations
@@ -15,6 +18,8 @@ import sys
 from pathlib import Path
 
 import pytest
+
+from sysid import numerics
 
 STUDY = """
 [study]
@@ -86,19 +91,13 @@ def _report(tmp: Path, kernel: str, threads: int) -> tuple[str, bytes]:
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(
-    strict=True,
-    reason=(
-        "not yet the same on another BLAS kernel (measured): N4SID's held-out choice of its "
-        "weighting flips between CVA and MOESP on the realistic table (CVA's validation loss "
-        "moves 3.3 dB with the kernel: its weighting inverts Y_f Π⊥ Y_fᵀ down to 1e-12 of its "
-        "largest eigenvalue), and OE on the travelling-wave data (flags I R: a flat valley) "
-        "stops 0.1 dB apart; the page's numbers of those fits differ"
-    ),
+@pytest.mark.skipif(
+    numerics.unsupported() is not None, reason=f"numerics not pinnable: {numerics.unsupported()}"
 )
 def test_the_report_text_and_tidy_results_do_not_depend_on_the_kernel_or_threads(tmp_path):
     one_text, one_tidy = _report(tmp_path, "Haswell", 1)
     two_text, two_tidy = _report(tmp_path, "Sandybridge", 2)
     assert "tied" in one_text or "exact" in one_text  # the rankings are on the page
+    assert '"numerics": "pinned: x86-64-v3' in one_text
     assert one_text == two_text
     assert one_tidy == two_tidy

@@ -360,7 +360,7 @@ def path_indices(column: str) -> tuple[int, int] | None:
     return int(i) - 1, int(j) - 1
 
 
-_PATH = re.compile(r"^G(?:(\d+),(\d+)|(\d)(\d)) \(")
+_PATH = re.compile(r"^G(?:(\d+),(\d+)|(\d)(\d)) \(.*\)$")
 
 
 def frequency_error_table(
@@ -372,22 +372,35 @@ def frequency_error_table(
 
     ``entries`` are ``(plant, protocol, noise, estimator, errors, flags)`` with
     ``errors`` an (ny, nu) array, one per run: the draws of a condition give
-    their median per path. The columns are named by :func:`path_columns`.
+    their median per path on the report's scale, its interval over the draws
+    in ``<path> interval`` (:func:`interval_text`; empty for one draw) and
+    their flags over the draws (:func:`flags_over_draws`). The path columns
+    are named by :func:`path_columns`.
     """
-    grouped: dict[tuple[str, str, str, str], tuple[list[np.ndarray], str]] = {}
+    grouped: dict[tuple[str, str, str, str], tuple[list[np.ndarray], list[str]]] = {}
     for plant, protocol, noise, est, err, flags in entries:
-        errors, _ = grouped.setdefault((plant, protocol, noise, est), ([], flags))
+        errors, draw_flags = grouped.setdefault((plant, protocol, noise, est), ([], []))
         errors.append(bounded(err))  # the report's scale: exact at the floor, +inf off scale
+        draw_flags.append(flags)
     rows = []
-    for (plant, protocol, noise, est), (errors, flags) in grouped.items():
+    for (plant, protocol, noise, est), (errors, draw_flags) in grouped.items():
         row: dict[str, Any] = {
             "plant": plant, "protocol": protocol, "noise": noise, "estimator": est,
         }  # fmt: skip
-        with np.errstate(invalid="ignore"):
-            scaled = np.median(np.stack(errors), axis=0)  # over the draws (sorted: +inf is last)
+        stacked = np.stack(errors)
         for name, i, j in path_columns(outputs, inputs):
-            row[name] = float(scaled[i, j])
-        row["flags"] = flags
+            values = stacked[:, i, j]
+            if np.isnan(values).any():  # a draw's response is not finite: no number
+                row[name], row[name + INTERVAL] = np.nan, ""
+                continue
+            median, low, high = median_interval(values)
+            row[name] = median
+            row[name + INTERVAL] = (
+                interval_text(low, high, np.sum(np.isinf(values)), np.sum(~np.isnan(values)))
+                if len(values) > 1
+                else ""
+            )
+        row["flags"] = flags_over_draws(draw_flags)
         rows.append(row)
     return pd.DataFrame(rows)
 

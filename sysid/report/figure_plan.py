@@ -117,6 +117,13 @@ class Selection:
             sel = sel.loc[np.array(same, dtype=bool)]
         return sel.iloc[0] if len(sel) else None
 
+    def describe(self) -> str:
+        """``realistic plant, travelling protocol, noise none, seed 0``: the set-up in words."""
+        return (
+            f"{self.plant} plant, {self.protocol} protocol, noise {cond.noise_label(self.snr)}, "
+            f"seed {self.base['seed']}"
+        )
+
 
 def _data_run(runs: pd.DataFrame, selection: Selection) -> Any:
     """The row of the main set-up's run that stored the measured data (None: there is none)."""
@@ -284,18 +291,33 @@ def _wave_figures(
         y, t = ident[f"y/{wave}"], ident[f"t/{wave}"]
         preds = {e: a[f"sim/{wave}"] for e, a in stored.items() if f"sim/{wave}" in a}
         names = outputs[: y.shape[1]]
-        label = wave_label(wave)
-        key = data_key("overlay", wave, t, y, preds, units)
+        label, condition = wave_label(wave), selection.describe()
+        key = data_key("overlay", label, condition, t, y, preds, units)
         out[f"overlay_{wave}"] = FigureSpec(
             functools.partial(
-                figures.overlay_plot, t, y, preds, label, names, colors=palette, units=units
+                figures.overlay_plot,
+                t,
+                y,
+                preds,
+                label,
+                names,
+                colors=palette,
+                units=units,
+                condition=condition,
             ),
             key,
             tuple(preds),
         )
         out[f"spectrum_{wave}"] = FigureSpec(
             functools.partial(
-                figures.spectrum_plot, report.dt, y, preds, label, names, colors=palette
+                figures.spectrum_plot,
+                report.dt,
+                y,
+                preds,
+                label,
+                names,
+                colors=palette,
+                condition=condition,
             ),
             data_key("spectrum", key, report.dt),
             tuple(preds),

@@ -59,13 +59,15 @@ def overlay_plot(
     colors: Mapping[str, str] | None = None,
     zoom_s: float = 3.0,
     units: Sequence[str] | None = None,
+    condition: str = "",
 ) -> Figure:
     """Actual vs predicted (free-run simulation) per output, with each prediction's error.
 
     Left: the whole test part of the wave (``wave``: its label). Right:
     ``zoom_s`` seconds around the largest measured value, where the traces can
     be told apart. The legend gives each prediction's fit (100 (1 − ‖y −
-    ŷ‖/‖y − ȳ‖), %, over the whole part); ``units`` label the outputs.
+    ŷ‖/‖y − ȳ‖), %, over the whole part); ``units`` label the outputs;
+    ``condition`` (the training set-up, in words) goes under the title.
     """
     from sysid import metrics
 
@@ -96,7 +98,10 @@ def overlay_plot(
     fig.legend(handles, labels, loc="outside lower center", ncol=3, fontsize=7)
     for ax in axes[-1]:
         ax.set_xlabel("time [s]")
-    fig.suptitle(f"{wave}: test part, free-run simulation")
+    fig.suptitle(
+        f"{wave}: test part, free-run simulation against the measured outputs"
+        + (f"\n{condition}" if condition else "")
+    )
     return fig
 
 
@@ -108,8 +113,12 @@ def spectrum_plot(
     names: Sequence[str],
     k0: int = 10,
     colors: Mapping[str, str] | None = None,
+    condition: str = "",
 ) -> Figure:
-    """FFT amplitude spectra of the actual and the predicted outputs (``wave``: its label)."""
+    """FFT amplitude spectra of the actual and the predicted outputs (``wave``: its label).
+
+    ``condition`` (the training set-up, in words) goes under the title.
+    """
     ny = y.shape[1]
     fig = Figure(figsize=(10, 2.6 * ny), layout="constrained")
     axes = fig.subplots(ny, 1, sharex=True, squeeze=False)[:, 0]
@@ -132,7 +141,10 @@ def spectrum_plot(
         ax.grid(alpha=0.3, which="both")
     axes[0].legend(fontsize=7)
     axes[-1].set_xlabel("frequency [Hz]")
-    fig.suptitle(f"{wave}: amplitude spectra, test part")
+    fig.suptitle(
+        f"{wave}: amplitude spectra of the test part, measured and free-run simulated"
+        + (f"\n{condition}" if condition else "")
+    )
     return fig
 
 

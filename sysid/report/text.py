@@ -297,8 +297,9 @@ def _condition_tables(report: StudyReport) -> list[str]:
             "",
             "Per path, 20·log10(rms|Ĝij − Gij| / rms|Gij|) over the band the waves occupy "
             f"({lo:g}-{hi:g} Hz), against the plant's reference (true or linearised) response; "
-            f"0 dB: an error as large as the path itself. {_quiet(report, 'training')} Every noise "
-            f"level is in [`{name}_frequency_errors.csv`]({name}_frequency_errors.csv).",
+            f"0 dB: an error as large as the path itself. {_quiet(report, 'training')} With "
+            "several draws, the median over them and its interval. Every noise level is in "
+            f"[`{name}_frequency_errors.csv`]({name}_frequency_errors.csv).",
             "",
             numbers(
                 t.frequency[t.frequency["noise"] == level].drop(columns="noise"),

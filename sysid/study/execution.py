@@ -31,7 +31,7 @@ from typing import Any
 
 import numpy as np
 
-from sysid import __version__, registry
+from sysid import __version__, numerics, registry
 from sysid import artifacts as art
 from sysid.data import IOData, to_json
 from sysid.estimator import Estimator, score_table
@@ -54,11 +54,12 @@ def frequency_grid(dt: float) -> np.ndarray:
 
 
 def versions() -> str:
-    """The versions of the package and the numerical libraries, as JSON text."""
+    """The versions of the package and the numerical libraries, and their code paths (JSON)."""
     import numpy
     import scipy
 
     v = {"shaketable-sysid": __version__, "numpy": numpy.__version__, "scipy": scipy.__version__}
+    v["numerics"] = numerics.describe()
     try:
         import torch
 
