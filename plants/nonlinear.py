@@ -46,13 +46,14 @@ from plants.dual_table import (
     config_parts,
 )
 from plants.parameters import ControllerGains, SpecimenParameters, TableParameters
+from sysid.exceptions import PlantLimitError
 
 __all__ = ["NonlinearDualTable", "StrokeLimitError"]
 
 SIGNAL_INDEX = {name: i for i, name in enumerate(SIGNALS)}
 
 
-class StrokeLimitError(RuntimeError):
+class StrokeLimitError(PlantLimitError):
     """A table left its stroke or exceeded its velocity limit during a simulation."""
 
 

@@ -16,6 +16,9 @@
     (:func:`sysid.waves.resolve`): a paper wave (``kobe``), a shipped record
     (``kobe-nis090``) or a record file (``--second``, ``--units``,
     ``--record-dt`` for files).
+``sysid replicate --plant realistic --wave elcentro --model measured``
+    Identify a table, then iterate its drive signals until it replicates a
+    wave: see :mod:`sysid.cli_replicate`.
 ``sysid study run CONFIG [--store DB] [--n-jobs N] [--scheduler ADDRESS]``
     Run a comparative study; runs already in the store are skipped.
 ``sysid results list|export OUT [--store DB]``
@@ -499,6 +502,10 @@ def build_parser() -> argparse.ArgumentParser:
         "--clip", action="store_true", help="nonlinear plant: stop at the stroke limits"
     )
     sim.set_defaults(func=_cmd_simulate, extra_ok=False)
+
+    from sysid import cli_replicate
+
+    cli_replicate.add_parser(sub, _record_arguments)
 
     study = sub.add_parser("study", help="comparative studies")
     ssub = study.add_subparsers(dest="study_command", required=True, metavar="WHAT")

@@ -96,3 +96,7 @@ class OrderSelectionWarning(UserWarning):
 
 class OrderLimitError(ValueError):
     """The model's orders cannot be estimated from the data or cannot fit in memory."""
+
+
+class PlantLimitError(RuntimeError):
+    """A plant refused a drive: a table would leave its stroke or exceed a velocity limit."""

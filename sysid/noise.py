@@ -19,6 +19,7 @@ record                                         ``stream``
 a wave's whole record                          ``(wave_index, WAVE)``
 a wave's training (0) or test (1) part         ``(wave_index, WAVE, part)``
 a designed input                               ``(DESIGNED,)``
+a drive iteration's measurement k              ``(ITERATION, k)``
 =============================================  ==================================
 
 ``wave_index`` is the wave's position among the paper waves
@@ -40,9 +41,11 @@ from sysid.waves.paper import PAPER_WAVES
 
 __all__ = [
     "DESIGNED",
+    "ITERATION",
     "WAVE",
     "add_measurement_noise",
     "designed_stream",
+    "iteration_stream",
     "noisy",
     "noisy_split",
     "wave_index",
@@ -53,6 +56,8 @@ __all__ = [
 WAVE = 7919
 #: Stream constant of the noise of designed identification inputs.
 DESIGNED = 104729
+#: Stream constant of the noise of the measurements of a drive iteration.
+ITERATION = 1299709
 
 
 def wave_index(wave: str) -> int:
@@ -71,6 +76,11 @@ def wave_stream(wave: str, part: int | None = None) -> tuple[int, ...]:
 def designed_stream() -> tuple[int, ...]:
     """The stream of a designed identification input."""
     return (DESIGNED,)
+
+
+def iteration_stream(k: int) -> tuple[int, ...]:
+    """The stream of the measurement of iteration ``k`` of a drive iteration."""
+    return (ITERATION, int(k))
 
 
 def add_measurement_noise(

@@ -1,0 +1,153 @@
+"""``sysid replicate``: identify a table, then iterate its drives to replicate a wave.
+
+``sysid replicate --plant realistic --wave elcentro --model measured``
+    Identify the plant from a white-noise run (``--identify-duration``,
+    ``--identify-snr``) with ``--model`` — ``measured`` (the H1 frequency
+    response estimate), ``true`` (the plant's own response, or its
+    linearisation) or any registered estimator (its hyperparameters as
+    further options: ``--model arx --na 8 --nb 8 --nk 1``) — then iterate the
+    drive signals so that the tables replicate the wave's accelerations
+    (``--mode components``: a component per table; ``same``; ``delayed``
+    with ``--delay``), with sensor noise ``--snr`` (:mod:`sysid.replication`).
+    Prints the error per table and iteration; ``--plot`` writes the error
+    against iteration, ``--out`` the best drive and what the tables measured
+    with it (an IOData file: inputs the drives, outputs the accelerations).
+"""
+
+from __future__ import annotations
+
+import argparse
+from collections.abc import Sequence
+from typing import Any
+
+from sysid import defaults
+
+__all__ = ["add_parser", "run"]
+
+MODELS = ("measured", "true")
+
+
+def add_parser(sub: Any, record_arguments: Any) -> None:
+    """Add ``replicate`` to the ``sysid`` sub-commands (``record_arguments``: --second, ...)."""
+    rep = sub.add_parser(
+        "replicate", help="identify a table, then iterate its drives to replicate a wave"
+    )
+    rep.add_argument("--plant", default="realistic", help="a registered plant (default realistic)")
+    rep.add_argument("--wave", default="elcentro", help="the target wave (as for simulate)")
+    record_arguments(rep, second=True)
+    rep.add_argument(
+        "--mode",
+        choices=["components", "same", "delayed"],
+        default="components",
+        help="the tables' targets: a component each, the same, or delayed copies",
+    )
+    rep.add_argument("--delay", type=float, default=0.05, help="delay of --mode delayed, s")
+    rep.add_argument("--duration", type=float, default=40.0, help="target length, s (default 40)")
+    rep.add_argument("--dt", type=float, default=defaults.DT, help="sample interval, s")
+    rep.add_argument(
+        "--model",
+        default="measured",
+        help="measured (H1 frequency response), true, or a registered estimator; its "
+        "hyperparameters follow as --name value",
+    )
+    rep.add_argument(
+        "--identify-duration",
+        type=float,
+        default=120.0,
+        help="length of the white-noise identification run, s (default 120)",
+    )
+    rep.add_argument(
+        "--identify-snr",
+        type=float,
+        default=40.0,
+        help="sensor noise of the identification run, dB SNR (default 40)",
+    )
+    rep.add_argument(
+        "--snr",
+        type=float,
+        default=40.0,
+        help="sensor noise during the iteration, dB SNR (default 40)",
+    )
+    rep.add_argument("--iterations", type=int, default=5, help="corrections (default 5)")
+    rep.add_argument("--gain", type=float, default=1.0, help="share of each correction, (0, 1]")
+    rep.add_argument("--tolerance", type=float, default=-30.0, help="stop at this error, dB")
+    rep.add_argument("--seed", type=int, default=0)
+    rep.add_argument("--plot", default=None, help="figure of the error against iteration")
+    rep.add_argument("--out", default=None, help="IOData file of the best drive (.npz, .csv)")
+    rep.set_defaults(func=run, extra_ok=True)
+
+
+def _model(args: argparse.Namespace, plant: Any, extra: Sequence[str]) -> Any:
+    """The :class:`~sysid.replication.ModelResponse` that ``--model`` names, identified."""
+    from sysid import experiments, registry
+    from sysid.frequency import frequency_response_estimate
+    from sysid.replication import ModelResponse
+
+    if args.model == "true":
+        if extra:
+            raise ValueError(f"--model true takes no parameters; got {' '.join(extra)}")
+        return ModelResponse.from_plant(plant, args.dt)
+    ident = experiments.identification_experiment(
+        plant,
+        "noise",
+        dt=args.dt,
+        duration=args.identify_duration,
+        snr_db=args.identify_snr,
+        seed=args.seed,
+    )
+    if args.model == "measured":
+        if extra:
+            raise ValueError(f"--model measured takes no parameters; got {' '.join(extra)}")
+        return ModelResponse.from_estimate(frequency_response_estimate(ident))
+    from sysid.cli import _estimator_params
+
+    if args.model not in registry.available():
+        raise ValueError(
+            f"--model {args.model!r} is neither {' nor '.join(MODELS)} nor a registered "
+            f"estimator ({', '.join(registry.available())})"
+        )
+    est = registry.create(args.model, **_estimator_params(extra)).fit(ident)
+    return ModelResponse.from_estimator(est, args.dt, name=args.model.upper(), seed=args.seed)
+
+
+def run(args: argparse.Namespace, extra: Sequence[str]) -> int:
+    """Run ``sysid replicate`` (module docstring)."""
+    from sysid import experiments, plot, registry, waves
+    from sysid.cli import _wave_options
+    from sysid.data import IOData
+    from sysid.replication import replicate, replication_plot
+
+    plant = registry.create_plant(args.plant)
+    cfg = experiments.DatasetConfig(
+        dt=args.dt, duration=args.duration, mode=args.mode, delay=args.delay
+    )
+    target, meta = experiments.wave_references(waves.resolve(args.wave, **_wave_options(args)), cfg)
+    model = _model(args, plant, extra)
+    result = replicate(
+        plant,
+        target,
+        args.dt,
+        model,
+        iterations=args.iterations,
+        gain=args.gain,
+        tolerance_db=args.tolerance,
+        snr_db=args.snr,
+        seed=args.seed + 1,
+    )
+    print(f"target: {meta['label']} ({args.mode}), {args.plant} plant; model: {model.source}")
+    print(result.summary())
+    if args.plot:
+        title = f"{meta['label']} on the {args.plant} plant"
+        print(f"wrote {plot.save(replication_plot([result], title=title), args.plot, dpi=110)}")
+    if args.out:
+        best = result.best
+        data = IOData(
+            u=best.drive,
+            y=best.measured,
+            dt=args.dt,
+            input_names=plant.input_names,
+            output_names=plant.output_names,
+            meta={"iteration": best.index, "model": model.name, "wave": meta["wave"]},
+        )
+        print(f"wrote {data.save(args.out)} (iteration {best.index})")
+    return 0

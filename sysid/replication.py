@@ -1,0 +1,528 @@
+"""Drive-signal iteration: making a table replicate a target with an identified model.
+
+A shaking-table lab identifies its table to make it reproduce an earthquake.
+Offline iterative control (the standard practice of table controllers)
+starts from the model's inverse and corrects the drive signals from what the
+table did, iteration by iteration, in the frequency domain:
+
+.. math::
+
+    D_0 = \\hat H^{+} T, \\qquad D_{k+1} = D_k + \\alpha\\, \\hat H^{+} (T - A_k),
+
+with ``T`` the target accelerations of every table, ``A_k`` those measured
+with the drive ``D_k`` (sensor noise included), ``α`` the gain and
+``Ĥ⁺`` the regularised inverse of the identified ny × nu frequency response:
+
+.. math::
+
+    \\hat H^{+} = (\\hat H^{H} \\hat H + \\varepsilon\\, \\sigma(f)^2 I)^{-1} \\hat H^{H},
+
+where ε = :data:`REGULARISATION` (1e-3) and ``σ(f) = max(σ_max(f), σ̃)``:
+``σ_max(f)`` is Ĥ's largest singular value at f, ``σ̃`` its median over the
+frequencies (the model's typical gain). The rule: a direction whose gain is
+below √ε ≈ 3 % of the larger of the two is corrected only in part, so the
+drive does not chase what the model says the table can barely make — above
+its bandwidth (σ_max(f) ≪ σ̃), or along a direction a model cannot tell
+from another (two paths identified from delayed copies of one input). Frequencies where Ĥ is not
+known (a measured response where the input did not excite) are not
+corrected. The error is zero-padded to twice its length before the
+transform, so the correction is a linear (not circular) filtering of it.
+With Ĥ = H (the true model), ``A_k - T`` shrinks by the factor ``1 - α`` per
+iteration up to that regularisation and the record's ends.
+
+The iteration stops when every table's measured error is at or below the
+tolerance (dB, seed Eq. 17 against the target), when the error did not fall
+in :data:`GROWTH_STOP` iterations in a row (it has *diverged* when it ends
+more than :data:`DIVERGENCE_DB` above its best and above the noise floor),
+when the plant refuses a drive
+(:class:`~sysid.exceptions.PlantLimitError`: a table would leave its stroke
+or exceed its velocity), or after the given number of iterations.
+
+Each iteration is scored as a lab reads it (:class:`ReplicationMetrics`),
+against the measured and against the noise-free accelerations; the result
+gives the cross-talk of the final drives (what one table's drive alone puts
+on the other tables) and the iterations to a tolerance. Computing
+(:func:`replicate`) is apart from plotting (:func:`replication_plot`).
+
+Example
+-------
+>>> from sysid.replication import ModelResponse, replicate
+>>> model = ModelResponse.from_plant(plant, dt)              # doctest: +SKIP
+>>> result = replicate(plant, target, dt, model, snr_db=40)  # doctest: +SKIP
+>>> print(result.summary())                                  # doctest: +SKIP
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from sysid import metrics
+from sysid.data import IOData
+from sysid.exceptions import PlantLimitError
+from sysid.noise import iteration_stream, noisy
+from sysid.plant import Plant
+from sysid.waves.spectrum import response_spectrum
+
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
+
+    from sysid.estimator import Estimator
+    from sysid.frequency import FrequencyResponseEstimate
+
+__all__ = [
+    "DIVERGENCE_DB",
+    "GROWTH_STOP",
+    "NOISE_MARGIN_DB",
+    "REGULARISATION",
+    "Iteration",
+    "ModelResponse",
+    "ReplicationMetrics",
+    "ReplicationResult",
+    "regularised_inverse",
+    "replicate",
+    "replication_metrics",
+    "replication_plot",
+]
+
+#: ε of the regularised inverse (module docstring): gains below √ε of the largest are damped.
+REGULARISATION = 1e-3
+#: The iteration stops after the error did not fall in this many iterations in a row.
+GROWTH_STOP = 2
+#: An iteration that ends this many dB above its best error has diverged.
+DIVERGENCE_DB = 1.0
+#: A measured error within this many dB of the noise floor (−SNR) is noise, not divergence
+#: (a correction with gain 1 copies the last noise draw into the drive: a perfect iteration's
+#: measured error sits 3 dB above −SNR).
+NOISE_MARGIN_DB = 6.0
+#: Periods (s) of the response-spectrum error: 0.05-2 s, the band of a specimen on the tables.
+SPECTRUM_PERIODS = (0.05, 2.0)
+
+
+@dataclass(frozen=True)
+class ModelResponse:
+    """The identified frequency response Ĥ (F, ny, nu) a drive iteration inverts.
+
+    ``freqs`` in Hz; ``G`` NaN where the model does not know the response.
+    ``source`` says where it came from, in words.
+    """
+
+    name: str
+    freqs: np.ndarray
+    G: np.ndarray
+    source: str
+
+    def __post_init__(self) -> None:
+        G = np.asarray(self.G)
+        if G.ndim != 3 or G.shape[0] != np.asarray(self.freqs).shape[0]:
+            raise ValueError(
+                f"ModelResponse {self.name!r}: G must be (F, ny, nu) with F = len(freqs) = "
+                f"{np.asarray(self.freqs).shape[0]}; got shape {G.shape}"
+            )
+
+    def at(self, freqs_hz: np.ndarray) -> np.ndarray:
+        """Ĥ at ``freqs_hz`` by linear interpolation (NaN outside the known ones)."""
+        f = np.asarray(self.freqs, dtype=float)
+        out = np.full((len(freqs_hz), *self.G.shape[1:]), np.nan, dtype=complex)
+        for i in range(self.G.shape[1]):
+            for j in range(self.G.shape[2]):
+                g = self.G[:, i, j]
+                ok = np.isfinite(g)
+                if ok.sum() < 2:
+                    continue
+                inside = (freqs_hz >= f[ok][0]) & (freqs_hz <= f[ok][-1])
+                re = np.interp(freqs_hz[inside], f[ok], g[ok].real)
+                im = np.interp(freqs_hz[inside], f[ok], g[ok].imag)
+                out[inside, i, j] = re + 1j * im
+        return out
+
+    @classmethod
+    def from_plant(cls, plant: Plant, dt: float, name: str = "true model") -> ModelResponse:
+        """The plant's own response (a nonlinear plant's linearisation's) on a fine grid."""
+        linear = plant if plant.is_linear else plant.linearization()
+        freqs = np.linspace(0.0, 0.5 / dt, 4097)
+        G = None if linear is None else linear.true_frequency_response(freqs, dt)
+        if G is None:
+            raise ValueError(f"{type(plant).__name__} has no frequency response to invert")
+        source = "the plant's response" if plant.is_linear else "the plant's linearisation"
+        return cls(name, freqs, np.asarray(G), source)
+
+    @classmethod
+    def from_estimate(
+        cls, estimate: FrequencyResponseEstimate, name: str = "measured FRF"
+    ) -> ModelResponse:
+        """A nonparametric estimate (:func:`sysid.frequency.frequency_response_estimate`)."""
+        source = f"{estimate.method} estimate, {estimate.n_segments} segments of {estimate.nperseg}"
+        return cls(name, np.asarray(estimate.freqs), np.asarray(estimate.G), source)
+
+    @classmethod
+    def from_estimator(
+        cls,
+        estimator: Estimator,
+        dt: float,
+        *,
+        name: str | None = None,
+        amplitude: float = 1.0,
+        duration: float = 120.0,
+        seed: int = 0,
+    ) -> ModelResponse:
+        """A fitted estimator's response: its own (an LTI model), or its linearisation.
+
+        An LTI model (tag ``lti_model``) gives its frequency response. Any other
+        (the LSTM) is linearised where it works: it simulates white noise of
+        rms ``amplitude`` (the unit of its inputs) for ``duration`` s and the
+        H1 estimate of that simulation is its response.
+        """
+        label = name or type(estimator).__name__
+        freqs = np.linspace(0.0, 0.5 / dt, 4097)
+        if estimator.__sysid_tags__().lti_model:
+            G = np.asarray(estimator.frequency_response(freqs))  # type: ignore[attr-defined]
+            return cls(label, freqs, G, "the model's frequency response")
+        from sysid.frequency import frequency_response_estimate
+
+        nu = len(estimator.input_names_)
+        ny = len(estimator.output_names_)
+        rng = np.random.default_rng(seed)
+        u = amplitude * rng.standard_normal((round(duration / dt), nu))
+        probe = IOData(u=u, y=np.zeros((len(u), ny)), dt=dt)
+        y = np.asarray(estimator.predict(probe, horizon=None))
+        if not np.all(np.isfinite(y)):
+            raise ValueError(
+                f"{label}: its simulation of white noise is not finite (an unstable model), so "
+                "it has no linearisation to invert"
+            )
+        estimate = frequency_response_estimate(probe.replace(y=y))
+        source = f"H1 estimate of its simulation of white noise (rms {amplitude:g})"
+        return cls(label, np.asarray(estimate.freqs), np.asarray(estimate.G), source)
+
+
+def regularised_inverse(G: np.ndarray, regularisation: float = REGULARISATION) -> np.ndarray:
+    """``(ĜᴴĜ + λ(f) I)⁻¹ Ĝᴴ`` (F, nu, ny) of ``G`` (F, ny, nu); 0 where G is unknown.
+
+    ``λ(f) = ε max(σ_max(f), σ̃)²`` (module docstring): ``σ_max(f)`` is Ĝ's
+    largest singular value at f and ``σ̃`` its median over the known
+    frequencies, the model's typical gain.
+    """
+    G = np.asarray(G, dtype=complex)
+    known = np.all(np.isfinite(G), axis=(1, 2))
+    out = np.zeros((G.shape[0], G.shape[2], G.shape[1]), dtype=complex)
+    if not known.any():
+        return out
+    Gk = G[known]
+    sigma = np.linalg.svd(Gk, compute_uv=False)[:, 0]
+    lam = regularisation * np.maximum(sigma, float(np.median(sigma))) ** 2
+    Gh = np.conj(np.swapaxes(Gk, 1, 2))
+    eye = np.eye(G.shape[2])
+    out[known] = np.linalg.solve(Gh @ Gk + lam[:, None, None] * eye, Gh)
+    return out
+
+
+@dataclass(frozen=True)
+class ReplicationMetrics:
+    """How well accelerations replicate a target, per table (arrays of length ny).
+
+    ``rms_db``: 20 log10(rms(a − t)/rms(t)) (seed Eq. 17); ``correlation``
+    (seed Eq. 18); ``peak_error_pct``: 100 (max|a| − max|t|)/max|t|;
+    ``spectrum_error_db``: 20 log10 of the rms over :data:`SPECTRUM_PERIODS`
+    (40 log-spaced periods) of the 5 %-damped pseudo-acceleration spectra's
+    difference, relative to the target's.
+    """
+
+    rms_db: np.ndarray
+    correlation: np.ndarray
+    peak_error_pct: np.ndarray
+    spectrum_error_db: np.ndarray
+
+
+def replication_metrics(achieved: np.ndarray, target: np.ndarray, dt: float) -> ReplicationMetrics:
+    """:class:`ReplicationMetrics` of ``achieved`` (N, ny) against ``target`` (N, ny)."""
+    a, t = np.asarray(achieved, dtype=float), np.asarray(target, dtype=float)
+    with np.errstate(all="ignore"):
+        rms_db = np.atleast_1d(metrics.rmse_db(t, a))
+        corr = np.atleast_1d(metrics.correlation(t, a))
+        peak_t = np.max(np.abs(t), axis=0)
+        peak = 100 * (np.max(np.abs(a), axis=0) - peak_t) / peak_t
+    periods = np.geomspace(*SPECTRUM_PERIODS, 40)
+    spectrum = np.full(t.shape[1], np.nan)
+    for i in range(t.shape[1]):
+        if not np.all(np.isfinite(a[:, i])):
+            continue
+        sa_t = response_spectrum(t[:, i], dt, periods).sa
+        sa_a = response_spectrum(a[:, i], dt, periods).sa
+        with np.errstate(all="ignore"):
+            spectrum[i] = 20 * np.log10(
+                np.sqrt(np.mean((sa_a - sa_t) ** 2)) / np.sqrt(np.mean(sa_t**2))
+            )
+    return ReplicationMetrics(rms_db, corr, peak, spectrum)
+
+
+@dataclass(frozen=True)
+class Iteration:
+    """One drive and what the table did with it.
+
+    ``index`` 0 is the model's inverse applied to the target; ``measured``
+    carries the sensor noise, ``clean`` is the table's own motion.
+    """
+
+    index: int
+    drive: np.ndarray
+    measured: np.ndarray
+    clean: np.ndarray
+    scores: ReplicationMetrics
+    clean_scores: ReplicationMetrics
+
+
+@dataclass(frozen=True)
+class ReplicationResult:
+    """The iterations of :func:`replicate` and why they stopped.
+
+    ``crosstalk_db`` (ny, nu): for the final drive, 20 log10 of the rms of
+    table i's acceleration with only drive j applied, relative to table i's
+    target (NaN on the diagonal; exact for a linear plant, an estimate of a
+    nonlinear one's). ``converged``: the tolerance was reached.
+    """
+
+    model: str
+    target: np.ndarray
+    dt: float
+    iterations: tuple[Iteration, ...]
+    stop_reason: str
+    converged: bool
+    tolerance_db: float
+    gain: float
+    regularisation: float
+    snr_db: float | None
+    crosstalk_db: np.ndarray
+    table_names: tuple[str, ...] = field(default=())
+
+    @property
+    def errors_db(self) -> np.ndarray:
+        """Measured RMS error (dB) per iteration and table, (K, ny)."""
+        return np.array([it.scores.rms_db for it in self.iterations])
+
+    @property
+    def clean_errors_db(self) -> np.ndarray:
+        """Noise-free RMS error (dB) per iteration and table, (K, ny)."""
+        return np.array([it.clean_scores.rms_db for it in self.iterations])
+
+    @property
+    def outcome(self) -> str:
+        """``converged`` (the tolerance was reached), ``diverged`` (the last error is more than
+        :data:`DIVERGENCE_DB` above the best and more than :data:`NOISE_MARGIN_DB` above the
+        noise floor −SNR, where the measured error of a perfect drive sits), ``refused`` (the
+        plant refused a drive) or ``not converged``."""
+        if self.converged:
+            return "converged"
+        if self.stop_reason.startswith("the plant refused"):
+            return "refused"
+        worst = [float(np.max(e)) for e in self.errors_db]
+        floor = -np.inf if self.snr_db is None else -self.snr_db + NOISE_MARGIN_DB
+        if not np.isfinite(worst[-1]) or worst[-1] > max(min(worst) + DIVERGENCE_DB, floor):
+            return "diverged"
+        return "not converged"
+
+    @property
+    def best(self) -> Iteration:
+        """The iteration with the lowest worst-table measured error."""
+        worst = [float(np.max(e)) if np.all(np.isfinite(e)) else np.inf for e in self.errors_db]
+        return self.iterations[int(np.argmin(worst))]
+
+    def iterations_to(self, tolerance_db: float) -> int | None:
+        """The first iteration whose measured error is at most ``tolerance_db`` on every table."""
+        for it in self.iterations:
+            if np.all(it.scores.rms_db <= tolerance_db):
+                return it.index
+        return None
+
+    def summary(self) -> str:
+        """A table of the iterations a student can read."""
+        names = self.table_names or tuple(f"table {i + 1}" for i in range(self.target.shape[1]))
+        noise = "none" if self.snr_db is None else f"{self.snr_db:g} dB SNR"
+        lines = [
+            f"Drive iteration with {self.model}: gain {self.gain:g}, regularisation "
+            f"{self.regularisation:g}, sensor noise {noise}, tolerance {self.tolerance_db:g} dB",
+            "iteration | " + " | ".join(f"{n} dB (clean) corr" for n in names),
+        ]
+        for it in self.iterations:
+            cells = [
+                f"{it.scores.rms_db[i]:7.1f} ({it.clean_scores.rms_db[i]:.1f}) "
+                f"{it.scores.correlation[i]:.4f}"
+                for i in range(len(names))
+            ]
+            lines.append(f"{it.index:9d} | " + " | ".join(cells))
+        lines.append(f"{self.outcome}: {self.stop_reason}")
+        for i, name in enumerate(names):
+            others = [
+                f"{self.crosstalk_db[i, j]:.1f} dB from drive {j + 1}"
+                for j in range(self.crosstalk_db.shape[1])
+                if j != i and np.isfinite(self.crosstalk_db[i, j])
+            ]
+            if others:
+                lines.append(f"cross-talk on {name}: " + ", ".join(others))
+        return "\n".join(lines)
+
+
+def _measure(
+    plant: Plant, drive: np.ndarray, dt: float, snr_db: float | None, seed: int, k: int
+) -> tuple[np.ndarray, np.ndarray]:
+    """The accelerations of iteration ``k``: measured (with its noise draw) and clean."""
+    data = plant.simulate(drive, dt)
+    measured = noisy(data, snr_db, seed, iteration_stream(k))
+    return np.asarray(measured.y, dtype=float), np.asarray(data.y, dtype=float)
+
+
+def _crosstalk(plant: Plant, drive: np.ndarray, target: np.ndarray, dt: float) -> np.ndarray:
+    ny, nu = target.shape[1], drive.shape[1]
+    out = np.full((ny, nu), np.nan)
+    if nu < 2:
+        return out
+    rms = np.sqrt(np.mean(target**2, axis=0))
+    for j in range(nu):
+        alone = np.zeros_like(drive)
+        alone[:, j] = drive[:, j]
+        try:
+            y = np.asarray(plant.simulate(alone, dt).y, dtype=float)
+        except PlantLimitError:
+            continue
+        with np.errstate(divide="ignore"):
+            level = 20 * np.log10(np.sqrt(np.mean(y**2, axis=0)) / rms)
+        for i in range(ny):
+            if i != j:
+                out[i, j] = level[i]
+    return out
+
+
+def _check(target: np.ndarray, dt: float, gain: float, iterations: int) -> np.ndarray:
+    t = np.asarray(target, dtype=float)
+    if t.ndim != 2 or t.shape[0] < 16:
+        raise ValueError(f"replicate: target must be (N, ny) with N >= 16; got shape {t.shape}")
+    if not np.all(np.isfinite(t)):
+        raise ValueError("replicate: the target has NaN or infinite samples")
+    if not (np.isfinite(dt) and dt > 0):
+        raise ValueError(f"replicate: dt must be positive (s); got {dt!r}")
+    if not 0 < gain <= 1:
+        raise ValueError(f"replicate: gain must lie in (0, 1]; got {gain!r}")
+    if isinstance(iterations, bool) or not isinstance(iterations, int) or iterations < 0:
+        raise ValueError(f"replicate: iterations must be an integer >= 0; got {iterations!r}")
+    return t
+
+
+def replicate(
+    plant: Plant,
+    target: np.ndarray,
+    dt: float,
+    model: ModelResponse,
+    *,
+    iterations: int = 5,
+    gain: float = 1.0,
+    regularisation: float = REGULARISATION,
+    tolerance_db: float = -30.0,
+    snr_db: float | None = None,
+    seed: int = 0,
+    **unknown: Any,
+) -> ReplicationResult:
+    """Iterate the drives of ``plant`` so that it replicates ``target`` (module docstring).
+
+    Parameters
+    ----------
+    plant : Plant
+        The table(s): ``plant.simulate(drive, dt).y`` are the accelerations.
+    target : ndarray (N, ny)
+        Target accelerations of every table, in the plant's output units.
+    dt : float
+        Sample interval, s.
+    model : ModelResponse
+        The identified Ĥ (ny × nu) whose regularised inverse corrects the drives.
+    iterations : int
+        Corrections after the first drive (iteration 0, the inverse of the target).
+    gain : float
+        α in (0, 1]: the share of each correction applied.
+    regularisation : float
+        ε of the regularised inverse.
+    tolerance_db : float
+        Stop when every table's measured error is at most this (dB rel).
+    snr_db : float, optional
+        Sensor noise on the measured accelerations (a fresh draw per
+        iteration, seeded by ``seed``); None: noise-free.
+    """
+    if unknown:
+        raise TypeError(f"replicate() got unexpected keyword arguments {sorted(unknown)}")
+    t = _check(target, dt, gain, iterations)
+    n, ny = t.shape
+    if model.G.shape[1] != ny:
+        raise ValueError(
+            f"replicate: the model {model.name!r} has {model.G.shape[1]} outputs; "
+            f"the target has {ny} tables"
+        )
+    m = 2 * n
+    inverse = regularised_inverse(model.at(np.fft.rfftfreq(m, dt)), regularisation)
+
+    def correction(error: np.ndarray) -> np.ndarray:
+        spectrum = np.fft.rfft(error, n=m, axis=0)
+        return np.fft.irfft(np.einsum("fij,fj->fi", inverse, spectrum), n=m, axis=0)[:n]
+
+    done: list[Iteration] = []
+    drive = correction(t)
+    reason, converged, growth = f"reached {iterations} iterations", False, 0
+    for k in range(iterations + 1):
+        try:
+            measured, clean = _measure(plant, drive, dt, snr_db, seed, k)
+        except PlantLimitError as exc:
+            reason = f"the plant refused the drive of iteration {k}: {exc}"
+            break
+        scores = replication_metrics(measured, t, dt)
+        it = Iteration(k, drive, measured, clean, scores, replication_metrics(clean, t, dt))
+        worst = float(np.max(it.scores.rms_db))
+        if done and not worst < float(np.max(done[-1].scores.rms_db)):
+            growth += 1
+        else:
+            growth = 0
+        done.append(it)
+        if not np.all(np.isfinite(measured)):
+            reason = f"the table's response to the drive of iteration {k} is not finite"
+            break
+        if worst <= tolerance_db:
+            reason, converged = f"every table within {tolerance_db:g} dB at iteration {k}", True
+            break
+        if growth >= GROWTH_STOP:
+            reason = f"the error did not fall in {GROWTH_STOP} iterations in a row (to {k})"
+            break
+        if k < iterations:
+            drive = drive + gain * correction(t - measured)
+    if not done:
+        raise ValueError(f"replicate: {reason}")
+    best = min(done, key=lambda i: float(np.max(i.scores.rms_db)))
+    return ReplicationResult(
+        model=model.name, target=t, dt=dt, iterations=tuple(done), stop_reason=reason,
+        converged=converged, tolerance_db=tolerance_db, gain=gain,
+        regularisation=regularisation, snr_db=snr_db,
+        crosstalk_db=_crosstalk(plant, best.drive, t, dt),
+        table_names=tuple(plant.output_names[:ny]),
+    )  # fmt: skip
+
+
+def replication_plot(results: Sequence[ReplicationResult], title: str = "") -> Figure:
+    """Measured RMS error (dB) against iteration, a line per result and table."""
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(7, 4), layout="constrained")
+    ax = fig.subplots()
+    styles = ("-", "--", ":", "-.")
+    for k, result in enumerate(results):
+        errors = result.errors_db
+        names = result.table_names or tuple(f"table {i + 1}" for i in range(errors.shape[1]))
+        index = [it.index for it in result.iterations]
+        for i, name in enumerate(names):
+            ax.plot(index, errors[:, i], styles[i % len(styles)], marker="o", color=f"C{k}",
+                    label=f"{result.model}: {name}")  # fmt: skip
+    if results:
+        ax.axhline(results[0].tolerance_db, color="0.5", lw=0.8, ls=":", label="tolerance")
+    ax.set_xlabel("iteration (0: the model's inverse of the target)")
+    ax.set_ylabel("replication error, measured [dB rel target]")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=7)
+    ax.set_title(title or "Drive-signal iteration")
+    return fig
