@@ -71,16 +71,16 @@ mode = "components"
 THREADS = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "NUMBA_NUM_THREADS")
 
 
-def _report(tmp: Path, kernel: str, threads: int) -> tuple[str, bytes]:
+def _report(tmp: Path, kernel: str, threads: int, *flags: str) -> tuple[str, bytes]:
     """Run the study and its report in fresh processes on ``kernel`` with ``threads`` threads."""
-    where = tmp / f"{kernel}{threads}"
+    where = tmp / f"{kernel}{threads}{''.join(flags)}"
     where.mkdir()
     config = where / "threads.toml"
     config.write_text(STUDY)
     env = {**os.environ, **{k: str(threads) for k in THREADS}, "OPENBLAS_CORETYPE": kernel}
     for args in (
-        ["study", "run", str(config), "--store", str(where / "s.sqlite"), "--no-progress"],
-        ["report", str(where / "s.sqlite"), "--out", str(where / "out")],
+        ["study", "run", str(config), "--store", str(where / "s.sqlite"), "--no-progress", *flags],
+        ["report", str(where / "s.sqlite"), "--out", str(where / "out"), *flags],
     ):
         done = subprocess.run(
             [sys.executable, "-m", "sysid.cli", *args], env=env, capture_output=True, text=True
@@ -101,3 +101,13 @@ def test_the_report_text_and_tidy_results_do_not_depend_on_the_kernel_or_threads
     assert '"numerics": "pinned: x86-64-v3' in one_text
     assert one_text == two_text
     assert one_tidy == two_tidy
+
+
+@pytest.mark.slow
+@pytest.mark.skipif(numerics.unsupported() is not None, reason="numerics not pinnable")
+def test_the_kernels_differ_when_not_pinned(tmp_path):
+    """The test above is not blind: natively the two kernels give other numbers."""
+    one_text, one_tidy = _report(tmp_path, "Haswell", 1, "--native-numerics")
+    _, two_tidy = _report(tmp_path, "Sandybridge", 2, "--native-numerics")
+    assert '"numerics": "native"' in one_text
+    assert one_tidy != two_tidy

@@ -181,7 +181,10 @@ class _Roles:
         self.references = list(dict.fromkeys(runs[runs["is_reference"]]["estimator"]))
         self.identity = next(iter(runs[runs["is_identity"]]["estimator"]), None)
         self.everyone = [*self.estimators, *self.references]
-        self.criteria = {e: self.tags[e].error_criterion for e in self.estimators}
+        self.criteria = {  # a nonlinear model's criterion apart from the linear models' own
+            e: self.tags[e].error_criterion + ("" if self.tags[e].linear else " (nonlinear)")
+            for e in self.estimators
+        }
 
 
 def condition_flags(runs: pd.DataFrame) -> dict[tuple[str, str, str, str], str]:

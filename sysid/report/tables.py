@@ -17,6 +17,7 @@ import pandas as pd
 from sysid._atomic import atomic_write_text
 from sysid.report import markdown
 from sysid.report.conditions import EXACT_DB, score_text
+from sysid.report.scale import FLOAT_FORMAT
 
 __all__ = ["comparison_table", "formatted", "latex_table", "table_files", "write_table"]
 
@@ -138,7 +139,7 @@ def table_files(df: pd.DataFrame, caption: str) -> dict[str, str]:
     shown = formatted(df)
     return {
         ".md": f"{caption}\n\n{markdown.table(shown, index=False)}\n",
-        ".csv": df.to_csv(index=False),
+        ".csv": df.to_csv(index=False, float_format=FLOAT_FORMAT),
         ".tex": latex_table(shown, caption),
     }
 

@@ -38,20 +38,21 @@ def _difference_text(v: float) -> str:
     return cond.OFF_SCALE if v == float("inf") else f"{v:.1f}"
 
 
-def numbers(df: pd.DataFrame, scores: Sequence[str] = ()) -> str:
+def numbers(df: pd.DataFrame, scores: Sequence[str] = (), missing: str = "NaN") -> str:
     """A table with its numbers (dB) to one decimal (inf, -inf and NaN written as such).
 
     The columns ``scores`` hold errors on the report's scale
-    (:func:`~sysid.report.conditions.score_text`: ``exact``, ``off scale``);
-    a score's interval column (``<score> interval``), where the table has one,
-    is printed in the score's cell: ``-31.6 [-32.0, -31.1]``.
+    (:func:`~sysid.report.conditions.score_text`: ``exact``, ``off scale``),
+    ``missing`` where a score is NaN; a score's interval column
+    (``<score> interval``), where the table has one, is printed in the
+    score's cell: ``-31.6 [-32.0, -31.1]``.
     """
     shown = df.copy()
     for c in list(shown.columns):
         if c not in shown.columns:  # an interval column, printed in its score's cell
             continue
         if c in scores:
-            text = shown[c].map(cond.score_text)
+            text = shown[c].map(lambda v: missing if pd.isna(v) else cond.score_text(v))
             if c + cond.INTERVAL in shown.columns:
                 ci = shown.pop(c + cond.INTERVAL).astype(str)
                 text = text.where(ci == "", text + " " + ci)
@@ -98,6 +99,13 @@ def protocol_label(p: ProtocolSpec) -> str:
     )
 
 
+#: What the delayed mode is: a relation between the inputs that the study assumes.
+_ASSUMED = (
+    ": a travelling-wave relation, each input a delayed copy of the first — this project's "
+    "assumption; the seed paper states no relation between the inputs"
+)
+
+
 def _versions(results: pd.DataFrame) -> str:
     found = results.attrs.get("versions") or []
     return "; ".join(f"`{v}`" for v in found) if found else "not recorded"
@@ -129,7 +137,8 @@ def _setup(report: StudyReport, sections: Sequence[Section]) -> list[str]:
         f"* sampling: dt = {report.dt:g} s, {data.duration:g} s per wave, split at {data.split};",
         "* excitation mode of the wave data: "
         f"{', '.join(dict.fromkeys(map(str, runs['excitation'])))} (delay between the inputs "
-        f"{data.delay:g} s); noise levels: {noise} (white, per output channel, at that SNR on "
+        f"{data.delay:g} s{_ASSUMED if 'delayed' in set(runs['excitation']) else ''}); "
+        f"noise levels: {noise} (white, per output channel, at that SNR on "
         f"the part scored); seeds: {', '.join(map(str, dict.fromkeys(runs['seed'])))} "
         f"({runs['seed'].nunique()} draws of every noisy training condition; a noise-free one "
         "runs on the first);",
@@ -277,17 +286,21 @@ def _condition_tables(report: StudyReport) -> list[str]:
         "## Off the training input relation",
         "",
         f"{_quiet(report)} A column per test condition; **loss dB** = the worst test condition "
-        "minus the one in the input relation the model was trained in (for a designed training "
-        "input, which has no relation to the waves: minus its best).",
+        "minus the one in the input relation the model was trained in (NaN for a designed "
+        "training input, which has no relation to the waves); **spread dB** = the worst minus "
+        "the best.",
         "",
         numbers(t.relation, scores=[x.name for x in report.tests]),
         "",
         "## With sensor noise",
         "",
         f"Test `{report.primary_test}`. *measured*: against the noisy outputs (cannot go below "
-        "-SNR); *clean*: against the noise-free outputs (the model's own error).",
+        "-SNR); *clean*: against the noise-free outputs (the model's own error); *not run*: "
+        "the study has no training at that level for the protocol.",
         "",
-        numbers(t.noise, scores=[c for c in t.noise.columns if _is_noise_column(c)]),
+        numbers(
+            t.noise, scores=[c for c in t.noise.columns if _is_noise_column(c)], missing="not run"
+        ),
         "",
     ]
     if t.frequency is not None:

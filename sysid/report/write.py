@@ -168,7 +168,9 @@ def _tables(report: StudyReport, out: Path, sections: Sequence[Section]) -> list
     paths = [_write_tidy(inside(out, f"{name}_results.csv.gz"), report.results)]
     if report.tables.frequency is not None:
         freq = inside(out, f"{name}_frequency_errors.csv")
-        atomic_write_text(freq, report.tables.frequency.to_csv(index=False))
+        atomic_write_text(
+            freq, report.tables.frequency.to_csv(index=False, float_format=FLOAT_FORMAT)
+        )
         paths.append(freq)
     times = inside(out, f"{name}_fit_times.csv")
     atomic_write_text(times, fit_times(report.runs).to_csv(index=False, float_format="%.4g"))
