@@ -77,8 +77,9 @@ def add_parser(sub: Any, record_arguments: Any) -> None:
     rep.set_defaults(func=run, extra_ok=True)
 
 
-def _model(args: argparse.Namespace, plant: Any, extra: Sequence[str]) -> Any:
-    """The :class:`~sysid.replication.ModelResponse` that ``--model`` names, identified."""
+def _model(args: argparse.Namespace, plant: Any, extra: Sequence[str], rms: float) -> Any:
+    """The :class:`~sysid.replication.ModelResponse` that ``--model`` names, identified (a
+    nonlinear model linearised at the target's ``rms``)."""
     from sysid import experiments, registry
     from sysid.frequency import frequency_response_estimate
     from sysid.replication import ModelResponse
@@ -107,11 +108,15 @@ def _model(args: argparse.Namespace, plant: Any, extra: Sequence[str]) -> Any:
             f"estimator ({', '.join(registry.available())})"
         )
     est = registry.create(args.model, **_estimator_params(extra)).fit(ident)
-    return ModelResponse.from_estimator(est, args.dt, name=args.model.upper(), seed=args.seed)
+    return ModelResponse.from_estimator(
+        est, args.dt, name=args.model.upper(), seed=args.seed, amplitude=rms
+    )
 
 
 def run(args: argparse.Namespace, extra: Sequence[str]) -> int:
     """Run ``sysid replicate`` (module docstring)."""
+    import numpy as np
+
     from sysid import experiments, plot, registry, waves
     from sysid.cli import _wave_options
     from sysid.data import IOData
@@ -122,7 +127,7 @@ def run(args: argparse.Namespace, extra: Sequence[str]) -> int:
         dt=args.dt, duration=args.duration, mode=args.mode, delay=args.delay
     )
     target, meta = experiments.wave_references(waves.resolve(args.wave, **_wave_options(args)), cfg)
-    model = _model(args, plant, extra)
+    model = _model(args, plant, extra, rms=float(np.sqrt(np.mean(target**2))))
     result = replicate(
         plant,
         target,

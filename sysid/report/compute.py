@@ -26,7 +26,7 @@ import pandas as pd
 from sysid.hankel import hankel_singular_values
 from sysid.plant import Plant
 from sysid.report import conditions as cond
-from sysid.report import effort, figure_plan, findings, ranking, scale, training
+from sysid.report import effort, figure_plan, findings, ranking, replicating, scale, training
 from sysid.report.model import ReportTables, StudyReport
 from sysid.report.plants import plant_table
 from sysid.report.tables import comparison_table
@@ -374,7 +374,11 @@ def _compute(
         units=figure_plan.output_units(read, runs), budgets=training.training_budgets(runs, steps),
         training=training.training_table(read, runs, trained),
     )  # fmt: skip
+    report.replication = replicating.summary(
+        results, runs, roles.everyone, roles.estimators, tables.frequency
+    )
     colors = figure_plan.colors(roles.estimators, roles.references)
     report.figures.update(figure_plan.figures_of(report, read, selection, roles.estimators, colors))
+    report.figures.update(replicating.replication_figures(results, colors, figure_plan.data_key))
     report.figures.update(figure_plan.bode_figures(report, read, roles.estimators, colors, truths))
     return report

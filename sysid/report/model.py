@@ -19,7 +19,10 @@ from matplotlib.figure import Figure
 from sysid.study.config import TestSpec
 from sysid.study.results import StoredRun
 
-__all__ = ["FigureSpec", "ReportTables", "Section", "SectionMaker", "StudyReport", "TableFile"]
+__all__ = [
+    "FigureSpec", "ReplicationSummary", "ReportTables", "Section", "SectionMaker", "StudyReport",
+    "TableFile",
+]  # fmt: skip
 
 
 @dataclass(frozen=True)
@@ -49,6 +52,16 @@ class ReportTables:
     frequency: pd.DataFrame | None = None
     plants: pd.DataFrame | None = None
     budget: pd.DataFrame | None = None
+
+
+@dataclass(frozen=True)
+class ReplicationSummary:
+    """The section "Replicating a target" (:mod:`sysid.report.replicating`): its table, its
+    sentences, and ``rules``: each target's wave, budget and tolerance in words."""
+
+    table: pd.DataFrame
+    statements: tuple[str, ...]
+    rules: str
 
 
 @dataclass(frozen=True)
@@ -115,6 +128,8 @@ class StudyReport:
     training : DataFrame or None
         Per training condition and trained estimator: Adam steps, the gain of
         the last doubling of its budget (dB) and whether it converged.
+    replication : ReplicationSummary or None
+        The drive iterations on the study's targets (None: it declares none).
     """
 
     study: str
@@ -138,6 +153,7 @@ class StudyReport:
     training: pd.DataFrame | None = None
     figures: dict[str, FigureSpec] = field(default_factory=dict)
     failures: list[str] = field(default_factory=list)
+    replication: ReplicationSummary | None = None
 
     @property
     def unit_text(self) -> str:

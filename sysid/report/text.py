@@ -19,7 +19,7 @@ import pandas as pd
 
 from sysid import __version__
 from sysid.report import conditions as cond
-from sysid.report import findings, markdown
+from sysid.report import findings, markdown, replicating
 from sysid.report import uncertainty as unc
 from sysid.report.figure_plan import band
 from sysid.report.model import Section, StudyReport
@@ -434,6 +434,7 @@ def page(
         *_reading(),
         *_plants_and_findings(report),
         *_condition_tables(report),
+        *replicating.page_lines(report, numbers),
         *_orders(report),
     ]
     for section in sections:

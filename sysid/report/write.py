@@ -181,6 +181,9 @@ def _tables(report: StudyReport, out: Path, sections: Sequence[Section]) -> list
         f"{report.unit_text}."
     )
     files = [(f"{name}_table", report.shown, caption)]
+    if report.replication is not None:
+        what = f"Study '{report.study}': drive-signal iteration, {report.replication.rules}"
+        files.append((f"{name}_replication", report.replication.table, what))
     files += [(f"{name}_{t.suffix}", t.frame, t.caption) for s in sections for t in s.tables]
     for stem, frame, text in files:
         for suffix, body in table_files(frame, text).items():

@@ -46,6 +46,11 @@ level x mode x seed) and scored on every test condition. A TOML file::
     [tests.designed]             # a held-out designed input
     input = "multisine"
 
+A study may declare drive-iteration targets (``[replication.NAME]``: a
+``wave``, the tables' relation ``mode``, ``iterations``, ``tolerance_db``,
+``gain``; :class:`ReplicationSpec`): every model drives its plant to
+replicate them (:mod:`sysid.replication`).
+
 A study may use a user's own records: name each in a ``[records.NAME]``
 table (``file``, optional ``second``, ``units``, ``dt``; paths relative to
 the configuration file) and use ``NAME`` in ``waves`` and ``train`` like a
@@ -85,6 +90,7 @@ __all__ = [
     "PlantSpec",
     "ProtocolSpec",
     "RecordSpec",
+    "ReplicationSpec",
     "StudyConfig",
     "TestSpec",
     "load_config",
@@ -234,6 +240,27 @@ class RecordSpec:
 
 
 @dataclass(frozen=True)
+class ReplicationSpec:
+    """A target the study's models drive their plant to replicate (``[replication.NAME]``).
+
+    The accelerations of ``wave`` over its first ``duration`` s, one per table
+    (``mode``: ``components``, ``same``, or ``delayed`` by ``delay`` s); every
+    model of the study (and the references) runs the drive iteration of
+    :mod:`sysid.replication` on its run's plant with the run's sensor noise:
+    ``iterations`` corrections at ``gain``, stopping at ``tolerance_db``.
+    """
+
+    name: str = field(metadata=_NAME)
+    wave: str
+    mode: str = "components"
+    delay: float | None = None
+    duration: float = 20.0
+    iterations: int = 5
+    tolerance_db: float = -25.0
+    gain: float = 1.0
+
+
+@dataclass(frozen=True)
 class StudyConfig:
     """A whole study (module docstring); build with :func:`load_config` or directly.
 
@@ -254,6 +281,7 @@ class StudyConfig:
     source: str | None = None
     tests: tuple[TestSpec, ...] = DEFAULT_TESTS
     records: tuple[RecordSpec, ...] = ()
+    replications: tuple[ReplicationSpec, ...] = ()
 
     def wave_names(self) -> list[str]:
         """Names a wave may have here: the paper waves, the shipped records and ``[records]``."""
@@ -301,7 +329,9 @@ class _DesignedProtocolTable:
     noise_levels: tuple[float | None, ...] | None = None
 
 
-_TABLES = ("study", "data", "plants", "protocols", "estimators", "tests", "records")
+_TABLES = (
+    "study", "data", "plants", "protocols", "estimators", "tests", "records", "replication",
+)  # fmt: skip
 
 
 def _tables(doc: dict[str, Any], key: str, source: str) -> dict[str, Any]:
@@ -400,6 +430,10 @@ def load_config(path: str | Path) -> StudyConfig:
         tests=tuple(_test(n, t, source) for n, t in _tables(doc, "tests", source).items())
         or DEFAULT_TESTS,
         records=tuple(_record(n, t, path) for n, t in _tables(doc, "records", source).items()),
+        replications=tuple(
+            read_table(ReplicationSpec, t, where(source, f"replication.{n}"), fixed={"name": n})
+            for n, t in _tables(doc, "replication", source).items()
+        ),
     )
     cfg.validate()
     return cfg

@@ -35,6 +35,7 @@ from sysid import __version__, numerics, registry
 from sysid import artifacts as art
 from sysid.data import IOData, to_json
 from sysid.estimator import Estimator, score_table
+from sysid.study import replicating
 from sysid.study.codec import Params, dumps
 from sysid.study.config import EstimatorSpec
 from sysid.study.datasets import Scored, reference_of, test_sets, training_data
@@ -159,6 +160,7 @@ def _reference_run(spec: RunSpec, train: Scored, tests: dict[str, list[Scored]])
             artifacts.update(art.frequency_response(frequency_grid(dt), G))
     if keeps_data:
         artifacts.update(_training_response(train.measured))
+    scores += replicating.reference_scores(spec)
     return RunResult(RunRecord(spec), tuple(scores), artifacts, 0.0, 0.0)
 
 
@@ -216,6 +218,7 @@ def _estimator_run(spec: RunSpec, train: Scored, tests: dict[str, list[Scored]])
         yhat = est.predict(data, horizon=h)
         scores += _scores(TRAIN, "train", train._replace(name=TRAIN), yhat, k0, h)
     pred_s = time.perf_counter() - t0
+    scores += replicating.model_scores(spec, est)
     artifacts.update(est.artifacts(freqs_hz=frequency_grid(data.dt)))
     note = None
     if not est.excitation_.identifiable:

@@ -32,6 +32,7 @@ from sysid.study.config import (
     PlantSpec,
     ProtocolSpec,
     RecordSpec,
+    ReplicationSpec,
     StudyConfig,
     TestSpec,
 )
@@ -82,6 +83,7 @@ class RunSpec:
     waves: tuple[str, ...]
     tests: tuple[TestSpec, ...] = DEFAULT_TESTS
     records: tuple[RecordRun, ...] = ()
+    replications: tuple[ReplicationSpec, ...] = ()
     version: str = __version__
 
     @cached_property
@@ -161,6 +163,7 @@ def expand(cfg: StudyConfig) -> list[RunSpec]:
     """
     cfg.validate()
     used = set(cfg.waves) | {p.train for p in cfg.protocols if p.train}
+    used |= {r.wave for r in cfg.replications}
     records = tuple(
         RecordRun(r, r.source().digest()) for r in cfg.records if r.name in used
     )  # fmt: skip
@@ -188,6 +191,7 @@ def expand(cfg: StudyConfig) -> list[RunSpec]:
                                 waves=cfg.waves,
                                 tests=cfg.tests,
                                 records=records,
+                                replications=cfg.replications,
                             )
                             for model in models
                         ]

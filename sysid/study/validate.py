@@ -30,6 +30,7 @@ if TYPE_CHECKING:
         PlantSpec,
         ProtocolSpec,
         RecordSpec,
+        ReplicationSpec,
         StudyConfig,
     )
 
@@ -50,6 +51,7 @@ def validate(cfg: StudyConfig) -> None:
     for estimator in cfg.estimators:
         _estimator(cfg, estimator)
     _tests(cfg)
+    _replications(cfg)
 
 
 def _name(name: object, what: str, at: str) -> None:
@@ -239,3 +241,37 @@ def _tests(cfg: StudyConfig) -> None:
         _relation(t.mode, t.delay, at)
         if t.design is not None:
             _design(cfg, t.design, at)
+
+
+#: The relations a replication target's tables may have.
+REPLICATION_MODES = ("components", "same", "delayed")
+
+
+def _replications(cfg: StudyConfig) -> None:
+    src = cfg.source or "study"
+    names = [r.name for r in cfg.replications]
+    if len(set(names)) != len(names):
+        raise ConfigError(f"{src}: [replication] need distinct names; got {names}")
+    for r in cfg.replications:
+        _replication(cfg, r)
+
+
+def _replication(cfg: StudyConfig, r: ReplicationSpec) -> None:
+    at = where(cfg.source, f"replication.{r.name}")
+    _name(r.name, "[replication] name", at)
+    if r.wave not in cfg.wave_names():
+        raise ConfigError(f"{at} wave {r.wave!r} is not one of {cfg.wave_names()}")
+    if r.mode not in REPLICATION_MODES:
+        raise ConfigError(f"{at} mode must be one of {list(REPLICATION_MODES)}; got {r.mode!r}")
+    if r.delay is not None and (
+        r.mode != "delayed" or not (math.isfinite(r.delay) and r.delay > 0)
+    ):
+        raise ConfigError(f"{at} delay (s) must be positive and goes with mode = 'delayed'")
+    if not (math.isfinite(r.duration) and r.duration > 0):
+        raise ConfigError(f"{at} duration must be a positive number of seconds; got {r.duration}")
+    if isinstance(r.iterations, bool) or not isinstance(r.iterations, int) or r.iterations < 0:
+        raise ConfigError(f"{at} iterations must be an integer >= 0; got {r.iterations!r}")
+    if not 0 < r.gain <= 1:
+        raise ConfigError(f"{at} gain must lie in (0, 1]; got {r.gain}")
+    if not math.isfinite(r.tolerance_db):
+        raise ConfigError(f"{at} tolerance_db must be a number of dB; got {r.tolerance_db}")

@@ -1,0 +1,368 @@
+"""The section "Replicating a target": how well each model drives its plant to a target.
+
+From the runs' replication scores (:mod:`sysid.study.replicating`, ``mode =
+"replication"``):
+
+* **the table** (:func:`replication_table`): per plant, protocol, noise level,
+  target and model, the error against the clean accelerations after 0, 1, 3
+  and the last iteration — the median over draws and outputs, with its
+  bootstrap interval, on the report's scale — the iterations to the tolerance
+  (the median over the draws that reached it, measured, and how many did) and
+  the outcomes over the draws;
+* **the sentences** (:func:`replication_findings`), each by its rule: per
+  condition, the models with which the iteration converges in most draws and
+  those with which it diverges in most; the *cross path*: the same models
+  trained where the paths cannot be told apart (a protocol whose fits are
+  mostly flagged I) against trained where they can, paired over models ×
+  draws × outputs by the sign test at 5 % ("worse", "better", or "no
+  different"); the *frequency response*: Spearman's rank correlation, over a
+  plant's models and protocols at one noise level, between each model's
+  median worst-path frequency-response error and its median error after the
+  last iteration ("follows it" when ρ ≥ :data:`FOLLOWS_RHO` at p < 0.05,
+  with at least :data:`MIN_MODELS` models);
+* **the figure** (:func:`replication_figures`): the median error against
+  iteration per model, a panel per protocol, for each plant at its noisiest
+  level.
+"""
+
+from __future__ import annotations
+
+import functools
+from collections.abc import Mapping, Sequence
+from typing import Any
+
+import numpy as np
+import pandas as pd
+from matplotlib.figure import Figure
+from scipy.stats import spearmanr
+
+from sysid.report import conditions as cond
+from sysid.report.model import FigureSpec, ReplicationSummary
+from sysid.report.uncertainty import ALPHA, median_interval, sign_test
+
+__all__ = [
+    "FOLLOWS_RHO",
+    "MIN_MODELS",
+    "replication_figures",
+    "replication_findings",
+    "replication_table",
+    "summary",
+]
+
+#: The ``mode`` of the replication scores.
+MODE = "replication"
+#: A rank correlation at least this large (and significant) says the errors follow each other.
+FOLLOWS_RHO = 0.5
+#: Fewer models than this give no rank-correlation sentence.
+MIN_MODELS = 5
+
+
+def _rows(results: pd.DataFrame) -> pd.DataFrame:
+    r = results[results["mode"] == MODE]
+    return r.assign(noise=r["snr_db"].map(cond.noise_label))
+
+
+def _iterations(rows: pd.DataFrame) -> pd.DataFrame:
+    """The clean error (dB rel, on the report's scale) at every iteration: column ``k``."""
+    it = rows[(rows["metric"] == "rms_db") & (rows["target"] == "clean")]
+    it = it[it["split"].str.startswith("iteration ")]
+    return it.assign(k=it["split"].str.slice(len("iteration ")).astype(int),
+                     value=cond.bounded(it["value"]))  # fmt: skip
+
+
+def _outcome(note: Any) -> str:
+    return str(note).split(";")[0].split(":")[0] if isinstance(note, str) else "no result"
+
+
+KEYS = ["plant", "protocol", "noise", "test", "estimator"]
+
+
+def _draws(final: pd.DataFrame) -> pd.DataFrame:
+    """One row per draw (seed) of each condition and model: its outcome and iterations."""
+    f = final[final["metric"] == "iterations_to_tolerance"]
+    f = f.groupby([*KEYS, "seed"], sort=False, dropna=False).first().reset_index()
+    return f.assign(outcome=f["note"].map(_outcome))
+
+
+def _reached(draws: pd.DataFrame) -> str:
+    v = draws["value"].to_numpy(dtype=float)
+    hit = v[np.isfinite(v)]
+    if not len(hit):
+        return f"never (0 of {len(v)})"
+    return f"{float(np.median(hit)):g} ({len(hit)} of {len(v)})"
+
+
+def _outcomes(draws: pd.DataFrame) -> str:
+    counts = draws["outcome"].value_counts()
+    return ", ".join(f"{o} {n}/{len(draws)}" for o, n in counts.items())
+
+
+def replication_table(results: pd.DataFrame, order: Sequence[str]) -> pd.DataFrame | None:
+    """The section's table (module docstring); None without replication scores."""
+    rows = _rows(results)
+    if rows.empty:
+        return None
+    it = _iterations(rows)
+    draws = _draws(rows[rows["split"] == "final"])
+    last = int(it["k"].max()) if len(it) else 0
+    shown = sorted({k for k in (0, 1, 3, last) if k <= last})
+    out = []
+    for key, d in draws.groupby(KEYS, sort=False, dropna=False):
+        row: dict[str, Any] = dict(zip(KEYS, key, strict=True))
+        mine = it[(it[KEYS] == pd.Series(row)).all(axis=1)]
+        for k in shown:
+            v = mine[mine["k"] == k]["value"].to_numpy(dtype=float)
+            med, low, high = median_interval(v)
+            row[f"after {k}"] = med
+            row[f"after {k}{cond.INTERVAL}"] = (
+                cond.interval_text(low, high, np.isinf(v).sum(), (~np.isnan(v)).sum())
+                if len(v) > 1 else ""
+            )  # fmt: skip
+        row["to tolerance"] = _reached(d)
+        row["outcomes"] = _outcomes(d)
+        out.append(row)
+    table = pd.DataFrame(out)
+    rank = {e: i for i, e in enumerate(order)}
+    table["_rank"] = table["estimator"].map(lambda e: rank.get(e, len(rank)))
+    keys = ["plant", "protocol", "noise", "test"]
+    table = table.sort_values([*keys, "_rank"], kind="stable")  # conditions in the study's order
+    return table.drop(columns="_rank").reset_index(drop=True)
+
+
+def _names(models: Sequence[str], references: Sequence[str]) -> str:
+    """Estimators as the page names them (ARX), references as they are (true model)."""
+    return ", ".join(m if m in references else m.upper() for m in models)
+
+
+def _majority(outcomes: str) -> str:
+    """The most frequent outcome of ``converged 3/5, diverged 2/5`` (the first of equals)."""
+    counts = [(o.rsplit(" ", 1)[0], int(o.rsplit(" ", 1)[1].split("/")[0]))
+              for o in outcomes.split(", ")]  # fmt: skip
+    return max(counts, key=lambda c: c[1])[0]
+
+
+def _converge_sentences(
+    table: pd.DataFrame, tolerances: Mapping[str, float], references: Sequence[str]
+) -> list[str]:
+    out = []
+    last = [c for c in table.columns if c.startswith("after ") and not c.endswith(cond.INTERVAL)]
+    for (plant, protocol, noise, test), g in table.groupby(
+        ["plant", "protocol", "noise", "test"], sort=False
+    ):
+        major = {e: _majority(o) for e, o in zip(g["estimator"], g["outcomes"], strict=True)}
+        good = [e for e, o in major.items() if o == "converged"]
+        bad = [e for e, o in major.items() if o == "diverged"]
+        tol = tolerances.get(str(test), float("nan"))
+        head = f"**{plant} plant, {protocol} protocol, noise {noise}, target `{test}`:** "
+        if good:
+            text = (
+                f"the drive iteration reaches {tol:g} dB (measured) in most draws with "
+                + _names(good, references)
+            )
+        else:
+            text = f"no model reaches {tol:g} dB (measured)"
+        text += f"; it diverges with {_names(bad, references)}" if bad else "; none diverges"
+        rest = g[~g["estimator"].isin(good)]
+        if len(rest) and last:
+            worst = cond.score_text(float(np.nanmax(cond.bounded(rest[last[-1]]))))
+            text += f"; the others end at most at {worst} dB ({last[-1]} iterations, clean)"
+        out.append(head + text + ".")
+    return out
+
+
+def _final_errors(it: pd.DataFrame) -> pd.DataFrame:
+    last = it["k"].max()
+    return it[it["k"] == last]
+
+
+def _cross_path(
+    it: pd.DataFrame, dependent: Mapping[str, bool], estimators: Sequence[str]
+) -> list[str]:
+    out = []
+    final = _final_errors(it)
+    for (plant, noise, test), g in final.groupby(["plant", "noise", "test"], sort=False):
+        protocols = list(dict.fromkeys(g["protocol"]))
+        tied = [p for p in protocols if dependent.get(p)]
+        free = [p for p in protocols if not dependent.get(p)]
+        if not tied or not free:
+            continue
+        for p_free in free:
+            a, b = _paired(g, tied[0], p_free, estimators)
+            if len(a) < 2:
+                continue
+            worse, better, p = sign_test(a, b)
+            verdict = ("worse" if worse > better else "better") if p < ALPHA else "no different"
+            out.append(
+                f"On the {plant} plant (noise {noise}, target `{test}`), the models trained where "
+                f"the paths cannot be told apart (`{tied[0]}`, flagged I) replicate {verdict} than "
+                f"the same models trained on `{p_free}`: median error after the last iteration "
+                f"{cond.score_text(float(np.median(a)))} dB against "
+                f"{cond.score_text(float(np.median(b)))} dB (clean); worse in {worse} and better "
+                f"in {better} of {len(a)} pairs (sign test p = {p:.2g})."
+            )
+    return out
+
+
+def _paired(
+    g: pd.DataFrame, one: str, other: str, estimators: Sequence[str]
+) -> tuple[np.ndarray, np.ndarray]:
+    keys = ["estimator", "seed", "table"]
+    x = g[(g["protocol"] == one) & g["estimator"].isin(estimators)].set_index(keys)["value"]
+    y = g[(g["protocol"] == other) & g["estimator"].isin(estimators)].set_index(keys)["value"]
+    both = x.index.intersection(y.index)
+    return x.loc[both].to_numpy(dtype=float), y.loc[both].to_numpy(dtype=float)
+
+
+def _frequency_sentences(it: pd.DataFrame, frequency: pd.DataFrame | None) -> list[str]:
+    if frequency is None or frequency.empty:
+        return []
+    paths = [c for c in frequency.columns if cond.path_indices(c) is not None]
+    freq = frequency.assign(worst=cond.bounded(frequency[paths]).max(axis=1))
+    final = _final_errors(it).groupby(KEYS, sort=False)["value"].median().reset_index()
+    both = final.merge(freq[["plant", "protocol", "noise", "estimator", "worst"]],
+                       on=["plant", "protocol", "noise", "estimator"])  # fmt: skip
+    out = []
+    for (plant, noise, test), g in both.groupby(["plant", "noise", "test"], sort=False):
+        g = g[~(g["worst"].isna() | g["value"].isna())]
+        if len(g) < MIN_MODELS:
+            continue
+        rho, p = spearmanr(g["worst"], g["value"])
+        if not np.isfinite(rho):
+            continue
+        follows = rho >= FOLLOWS_RHO and p < ALPHA
+        out.append(
+            f"On the {plant} plant (noise {noise}, target `{test}`), the error after the last "
+            f"iteration {'follows' if follows else 'does not follow'} the models' worst-path "
+            f"frequency-response error: Spearman ρ = {rho:.2f} over {len(g)} models and "
+            f"protocols (p = {p:.2g})."
+        )
+    return out
+
+
+def replication_findings(
+    results: pd.DataFrame,
+    table: pd.DataFrame,
+    tolerances: Mapping[str, float],
+    dependent: Mapping[str, bool],
+    estimators: Sequence[str],
+    frequency: pd.DataFrame | None,
+    references: Sequence[str] = (),
+) -> list[str]:
+    """The section's sentences, each from its rule (module docstring)."""
+    it = _iterations(_rows(results))
+    out = _converge_sentences(table, tolerances, references)
+    out += _cross_path(it, dependent, estimators)
+    out += _frequency_sentences(it, frequency)
+    return out
+
+
+def summary(
+    results: pd.DataFrame,
+    runs: pd.DataFrame,
+    order: Sequence[str],
+    estimators: Sequence[str],
+    frequency: pd.DataFrame | None,
+) -> ReplicationSummary | None:
+    """The section (module docstring), or None when the study declares no target."""
+    table = replication_table(results, order)
+    if table is None:
+        return None
+    reps = {r.name: r for r in runs["run"].iloc[0].spec.replications}
+    learned = runs[~runs["is_reference"]]
+    dependent = {
+        p: bool((g["flags"].map(lambda f: "I" in f)).mean() > 0.5)
+        for p, g in learned.groupby("protocol", sort=False)
+    }
+    tolerances = {n: r.tolerance_db for n, r in reps.items()}
+    rules = "; ".join(
+        f"target `{n}`: {r.wave} ({r.mode}), first {r.duration:g} s, {r.iterations} iterations "
+        f"at gain {r.gain:g}, tolerance {r.tolerance_db:g} dB"
+        for n, r in reps.items()
+    )
+    references = list(dict.fromkeys(runs[runs["is_reference"]]["estimator"]))
+    statements = replication_findings(
+        results, table, tolerances, dependent, estimators, frequency, references
+    )
+    return ReplicationSummary(table, tuple(statements), rules)
+
+
+def iteration_plot(
+    curves: Mapping[str, Mapping[str, tuple[np.ndarray, np.ndarray]]],
+    colors: Mapping[str, str],
+    title: str,
+) -> Figure:
+    """Median error (dB) against iteration: a panel per protocol, a line per model."""
+    fig = Figure(figsize=(4.2 * max(1, len(curves)), 3.6), layout="constrained")
+    axes = np.atleast_1d(fig.subplots(1, max(1, len(curves)), sharey=True, squeeze=False)[0])
+    for ax, (protocol, lines) in zip(axes, curves.items(), strict=False):
+        for model, (k, v) in lines.items():
+            ax.plot(k, np.clip(v, -80.0, 20.0), marker="o", ms=3, lw=1.0,
+                    color=colors.get(model, "tab:gray"), label=model)  # fmt: skip
+        ax.set_title(f"{protocol} protocol", fontsize=9)
+        ax.set_xlabel("iteration")
+        ax.grid(alpha=0.3)
+    axes[0].set_ylabel("error vs target, clean [dB rel]")
+    axes[-1].legend(fontsize=6, loc="upper right")
+    fig.suptitle(title)
+    return fig
+
+
+def replication_figures(
+    results: pd.DataFrame, colors: Mapping[str, str], key_of: Any
+) -> dict[str, FigureSpec]:
+    """One figure per plant (module docstring); ``key_of`` makes a figure's data key."""
+    it = _iterations(_rows(results))
+    out: dict[str, FigureSpec] = {}
+    for plant, g in it.groupby("plant", sort=False):
+        levels = list(dict.fromkeys(g["snr_db"]))
+        noisy = [s for s in levels if not pd.isna(s)]
+        level = min(noisy) if noisy else None
+        sel = g[cond.same_noise(g["snr_db"], level)]
+        curves: dict[str, dict[str, tuple[np.ndarray, np.ndarray]]] = {}
+        for (protocol, model), m in sel.groupby(["protocol", "estimator"], sort=False):
+            med = m.groupby("k")["value"].median()
+            curves.setdefault(str(protocol), {})[str(model)] = (
+                med.index.to_numpy(),
+                med.to_numpy(dtype=float),
+            )
+        targets = ", ".join(f"`{t}`" for t in dict.fromkeys(sel["test"]))
+        title = (f"{plant} plant, noise {cond.noise_label(level)}: drive iteration on {targets}, "
+                 "median over draws and outputs")  # fmt: skip
+        name = f"replication_{plant}"
+        out[name] = FigureSpec(
+            functools.partial(iteration_plot, curves, dict(colors), title),
+            key_of("replication", curves, title),
+            tuple(dict.fromkeys(sel["estimator"])),
+        )
+    return out
+
+
+def page_lines(report: Any, scores: Any) -> list[str]:
+    """The section's Markdown lines (none without targets); ``scores`` prints a score table."""
+    rep = report.replication
+    if rep is None:
+        return []
+    after = [c for c in rep.table.columns if c.startswith("after ") and cond.INTERVAL not in c]
+    return [
+        "## Replicating a target",
+        "",
+        "Every model drives its plant to replicate each target (drive-signal iteration with the "
+        "model's regularised inverse, the run's sensor noise; `sysid.replication`): "
+        f"{rep.rules}. **after k**: the error against the target after k iterations, against "
+        "the clean accelerations (dB rel; median over draws and outputs, its interval); "
+        "**to tolerance**: the median iteration at which the measured error reached the "
+        "tolerance on every output, over the draws that did; **outcomes** over the draws "
+        "(*diverged*: the error ended more than 1 dB above its best and above the noise floor); "
+        "once the iteration stops, the best drive is kept, so later iterations repeat it. "
+        f"The figures `{report.name}_replication_*` draw the error against iteration.",
+        "",
+        *[f"* {s}" for s in rep.statements],
+        "",
+        "(Rules: a model *makes the iteration converge* when the tolerance is reached in most "
+        "draws; the cross-path sentence pairs each model's scores over draws and outputs and "
+        f"calls a difference only at sign-test p < {ALPHA:g}; an error *follows* the "
+        f"frequency-response error when Spearman's ρ ≥ {FOLLOWS_RHO:g} at p < {ALPHA:g}.)",
+        "",
+        scores(rep.table, scores=after),
+        "",
+    ]

@@ -1,0 +1,167 @@
+"""Replication targets in a study: declared in the config, run by every model, reported by rules."""
+
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from sysid.report import replicating as rep
+from sysid.report.compute import compute_report
+from sysid.study import ResultsStore, load_config, run_study
+from sysid.study.config import ReplicationSpec
+from sysid.study.schema import ConfigError
+
+STUDY = """
+[study]
+name = "drives"
+seeds = [0, 1, 2]
+
+[data]
+waves = ["elcentro"]
+duration = 20.0
+snr_db = ["none", 30]
+
+[plants.table]
+kind = "linear"
+
+[protocols.copies]
+train = "elcentro"
+
+[protocols.noise]
+input = "noise"
+duration = 20.0
+
+[estimators.arx]
+type = "arx"
+na = 6
+nb = 6
+nk = 1
+
+[estimators.arx4]
+type = "arx"
+na = 4
+nb = 4
+nk = 1
+
+[replication.elcentro]
+wave = "elcentro"
+mode = "components"
+duration = 10.0
+iterations = 3
+tolerance_db = -20.0
+"""
+
+
+def _config(tmp_path, text=STUDY):
+    path = tmp_path / "drives.toml"
+    path.write_text(text)
+    return load_config(path)
+
+
+def test_a_replication_target_is_read_and_checked(tmp_path):
+    cfg = _config(tmp_path)
+    assert cfg.replications == (
+        ReplicationSpec("elcentro", "elcentro", "components", None, 10.0, 3, -20.0, 1.0),
+    )
+    for old, new, message in (
+        ('mode = "components"', 'mode = "sideways"', "mode must be one of"),
+        ('wave = "elcentro"\nmode', 'wave = "nowhere"\nmode', "wave 'nowhere' is not one of"),
+        ("iterations = 3", "iterations = -1", "iterations must be an integer >= 0"),
+        ("tolerance_db = -20.0", "tolerance_db = -20.0\ndelay = 0.1", "goes with mode = 'delayed'"),
+        ("tolerance_db = -20.0", "tolerance_db = -20.0\ngain = 2.0", "gain must lie in"),
+    ):
+        with pytest.raises(ConfigError, match=message) as err:
+            _config(tmp_path, STUDY.replace(old, new))
+        assert "replication.elcentro" in str(err.value)
+
+
+def test_every_model_of_a_study_replicates_the_target_and_the_report_says_how(tmp_path):
+    cfg = _config(tmp_path)
+    store = tmp_path / "s.sqlite"
+    run_study(cfg, store, progress=False)
+    with ResultsStore(store) as db:
+        results = db.results(cfg.name)
+    rows = results[results["mode"] == "replication"]
+    models = set(results["estimator"])
+    assert set(rows["estimator"]) == models  # the references too
+    splits = set(rows["split"])
+    assert splits == {"iteration 0", "iteration 1", "iteration 2", "iteration 3", "final"}
+    per_run = rows[rows["split"] == "iteration 3"].groupby("config_hash")["table"].nunique()
+    assert (per_run == 2).all()  # every output of every run
+    final = rows[(rows["split"] == "final") & (rows["metric"] == "iterations_to_tolerance")]
+    truth = final[final["estimator"] == "true model"]
+    assert truth["note"].str.startswith("converged").all()
+    report = compute_report(store)
+    assert report.replication is not None
+    table = report.replication.table
+    assert {"after 0", "after 1", "after 3", "to tolerance", "outcomes"} <= set(table.columns)
+    text = " ".join(report.replication.statements)
+    # trained on delayed copies, ARX cannot separate the paths: the sentence says it replicates
+    # worse, from the 12 paired scores at 30 dB (two models, three draws, two outputs)
+    noisy = next(s for s in report.replication.statements if "(noise 30 dB" in s and "apart" in s)
+    assert "(`copies`, flagged I) replicate worse than the same models trained on `noise`" in noisy
+    assert "worse in 12 and better in 0 of 12 pairs" in noisy
+    assert "reaches -20 dB (measured) in most draws with" in text and "true model" in text
+
+
+def _results(values: dict[tuple[str, str], list[float]], outcome: str = "converged"):
+    """Replication scores: ``values[(protocol, estimator)]`` the clean errors per iteration."""
+    rows = []
+    for (protocol, est), errors in values.items():
+        for seed in (0, 1, 2):
+            for table in ("y1", "y2"):
+                head = ("p", protocol, 30.0, seed, est, "t", "w", table, "replication")
+                for k, v in enumerate(errors):
+                    rows.append((*head, f"iteration {k}", "clean", "rms_db", v + 0.1 * seed, None))
+                rows.append((*head, "final", "measured", "iterations_to_tolerance", 1.0, outcome))
+    columns = ["plant", "protocol", "snr_db", "seed", "estimator", "test", "wave", "table"]
+    columns += ["mode", "split", "target", "metric", "value", "note"]
+    return pd.DataFrame(rows, columns=columns)
+
+
+def test_the_cross_path_sentence_follows_the_sign_test():
+    models = ["a", "b", "c", "d"]
+    worse = {("copies", m): [-1.0, -1.0] for m in models}
+    worse |= {("noise", m): [-20.0, -30.0] for m in models}
+    results = _results(worse)
+    table = rep.replication_table(results, models)
+    said = rep.replication_findings(results, table, {"t": -25.0}, {"copies": True}, models, None)
+    cross = [s for s in said if "cannot be told apart" in s]
+    assert len(cross) == 1 and "replicate worse than the same models trained on `noise`" in cross[0]
+    assert "worse in 24 and better in 0 of 24 pairs" in cross[0]
+    alike = {("copies", m): [-20.0, -30.0] for m in models}
+    alike |= {("noise", m): [-20.0, -30.0] for m in models}
+    results = _results(alike)
+    table = rep.replication_table(results, models)
+    said = rep.replication_findings(results, table, {"t": -25.0}, {"copies": True}, models, None)
+    assert "replicate no different than" in next(s for s in said if "told apart" in s)
+
+
+def test_the_frequency_sentence_follows_the_rank_correlation():
+    models = [f"m{i}" for i in range(6)]
+    results = _results({("noise", m): [-5.0, -5.0 - 5 * i] for i, m in enumerate(models)})
+    table = rep.replication_table(results, models)
+
+    def frequency(worst):
+        return pd.DataFrame({"plant": "p", "protocol": "noise", "noise": "30 dB",
+                             "estimator": models, "G11 (y←u)": worst, "flags": ""})  # fmt: skip
+
+    ranked = -np.arange(6.0) * 10  # smaller path errors, smaller replication errors
+    said = rep.replication_findings(results, table, {"t": -25.0}, {}, models, frequency(ranked))
+    assert "follows the models' worst-path frequency-response error: Spearman ρ = 1.00" in said[-1]
+    shuffled = np.array([-10.0, -50.0, -20.0, 0.0, -40.0, -30.0])
+    said = rep.replication_findings(results, table, {"t": -25.0}, {}, models, frequency(shuffled))
+    assert "does not follow" in said[-1]
+
+
+def test_the_outcomes_and_the_iterations_to_tolerance_are_counted_over_draws():
+    results = _results({("noise", "a"): [-10.0, -30.0]})
+    never = results["metric"] == "iterations_to_tolerance"
+    results.loc[never & (results["seed"] == 2), "value"] = np.inf
+    results.loc[never & (results["seed"] == 2), "note"] = "diverged; identifiability: copies"
+    table = rep.replication_table(results, ["a"])
+    row = table.iloc[0]
+    assert row["to tolerance"] == "1 (2 of 3)"
+    assert row["outcomes"] == "converged 2/3, diverged 1/3"
+    assert row["after 1"] == pytest.approx(-29.9)  # the median over draws and outputs
