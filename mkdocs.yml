@@ -21,6 +21,7 @@ nav:
   - Home: index.md
   - "Tutorial: CAR identification of the dual table": tutorial/car_identification.md
   - Choosing a model structure: tutorial/model_structures.md
+  - From identification to drive signals: tutorial/drive_signals.md
   - How the toolkit is built: architecture.md
   - Writing your own estimator: plugins.md
   - Studies and reports: studies.md
@@ -32,6 +33,7 @@ nav:
       - Waves: api/waves.md
       - Metrics: api/metrics.md
       - Frequency response: api/frequency.md
+      - Drive-signal iteration: api/replication.md
       - Plots: api/plot.md
       - Studies and reports: api/study.md
 

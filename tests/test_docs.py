@@ -98,3 +98,16 @@ def test_the_plugin_guide_lists_what_the_registry_holds_with_the_example_plugin(
     plugin = tomllib.loads(manifest.read_text())
     theirs = plugin["project"]["entry-points"]["shaketable_sysid.estimators"]
     assert shown == sorted({*registry.ESTIMATORS.builtin(), *theirs})
+
+
+def test_drive_signal_tutorial_runs_and_the_iteration_improves_on_the_inverse(tmp_path):
+    hook = _hook()
+    ns = hook.run_page(DOCS / "tutorial" / "drive_signals.md", tmp_path)
+    for name in ("drive_iteration_errors.png", "drive_first_and_last.png"):
+        assert (tmp_path / "figures" / name).stat().st_size > 1000
+    result = ns["result"]
+    assert len(result.iterations) == 6
+    assert (result.errors_db[-1] < result.errors_db[0]).all()  # the corrections help
+    assert (result.errors_db[-1] < -30.0).all()
+    outputs = "".join(ns["__outputs__"])
+    assert "ARX from white noise: best" in outputs and "ARX from travelling wave: best" in outputs

@@ -19,7 +19,11 @@ import tempfile
 import warnings
 from pathlib import Path
 
-TUTORIALS = ["tutorial/car_identification.md", "tutorial/model_structures.md"]
+TUTORIALS = [
+    "tutorial/car_identification.md",
+    "tutorial/model_structures.md",
+    "tutorial/drive_signals.md",
+]
 BLOCK = re.compile(r"```python\n(.*?)```", re.S)
 
 #: printed output of every block, per tutorial page, from the last build

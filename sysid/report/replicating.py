@@ -295,9 +295,14 @@ def iteration_plot(
     fig = Figure(figsize=(4.2 * max(1, len(curves)), 3.6), layout="constrained")
     axes = np.atleast_1d(fig.subplots(1, max(1, len(curves)), sharey=True, squeeze=False)[0])
     for ax, (protocol, lines) in zip(axes, curves.items(), strict=False):
+        references = 0
         for model, (k, v) in lines.items():
-            ax.plot(k, np.clip(v, -80.0, 20.0), marker="o", ms=3, lw=1.0,
-                    color=colors.get(model, "tab:gray"), label=model)  # fmt: skip
+            color = colors.get(model, "tab:gray")
+            style = "-"
+            if color == "tab:gray":  # a reference: grey, a line style of its own
+                style, references = ("--", ":", "-.")[references % 3], references + 1
+            ax.plot(k, np.clip(v, -80.0, 20.0), style, marker="o", ms=3, lw=1.0, color=color,
+                    label=model)  # fmt: skip
         ax.set_title(f"{protocol} protocol", fontsize=9)
         ax.set_xlabel("iteration")
         ax.grid(alpha=0.3)
