@@ -61,6 +61,7 @@ bench: $(STAMP)
 	$(BIN)/python bench/bench_recursive.py
 	$(BIN)/python bench/bench_classical.py
 	$(BIN)/python bench/bench_lstm.py
+	$(BIN)/python bench/bench_sklearn.py
 	$(BIN)/python bench/bench_replication.py
 	$(BIN)/python bench/bench_reproduce.py
 	$(BIN)/python bench/bench_cli.py

@@ -7,9 +7,12 @@ The task: make each table replicate El Centro's two horizontal components
 every iteration against measured and clean accelerations, cross-talk of the
 best drive). The peer, in the same run: the textbook loop — the plain inverse
 per frequency, circular FFT, the same plant simulations, the RMS error only.
-Both spend most of their time simulating the plant; the difference is what
-ours measures and guards. The paper study runs one such iteration per run
-(its cost is inside the main job's time, ``bench_reproduce.py``).
+Ours costs more per iteration (it scores every iteration twice, with
+response spectra, and simulates the cross-talk of the best drive); the
+textbook loop, without a regularised inverse, amplifies the sensor noise
+where the table's gain is small and diverges, and on the nonlinear table its
+first drives leave the stroke. The paper study runs one such iteration per
+run (its cost is inside the main job's time, ``bench_reproduce.py``).
 
 Run: ``python bench/bench_replication.py`` (writes its section of reports/benchmarks.md).
 """
@@ -49,6 +52,7 @@ def _textbook(plant, target, dt, G, iterations, snr_db, seed):
 def _one(kind: str, target: np.ndarray, dt: float) -> str:
     """The table row of one plant: both timed, both errors."""
     from sysid import registry
+    from sysid.exceptions import PlantLimitError
     from sysid.experiments import identification_experiment
     from sysid.frequency import frequency_response_estimate
     from sysid.replication import ModelResponse, replicate
@@ -64,13 +68,17 @@ def _one(kind: str, target: np.ndarray, dt: float) -> str:
         peer = functools.partial(_textbook, plant, target, dt, model, 5, 40.0, 0)
         ours()  # compile the plant's kernel
         t_ours = common.best_time(ours, repeats=3)
-        t_peer = common.best_time(peer, repeats=3)
-        result, peer_err = ours(), peer()[-1]
+        result = ours()
+        try:
+            t_peer = common.best_time(peer, repeats=3)
+            e = peer()[-1]
+            peer_text, peer_time = f"{e[0]:.1f} / {e[1]:.1f} dB", f"{t_peer * 1e3:.0f} ms"
+        except PlantLimitError as exc:  # the plain inverse drives a table past its limits
+            peer_text, peer_time = f"refused: {str(exc).split(';')[0]}", "—"
     err = result.errors_db[-1]
     return (
-        f"| {kind} | {t_ours * 1e3:.0f} ms | {t_peer * 1e3:.0f} ms | "
-        f"{err[0]:.1f} / {err[1]:.1f} dB ({result.outcome}) | "
-        f"{peer_err[0]:.1f} / {peer_err[1]:.1f} dB |"
+        f"| {kind} | {t_ours * 1e3:.0f} ms | {peer_time} | "
+        f"{err[0]:.1f} / {err[1]:.1f} dB ({result.outcome}) | {peer_text} |"
     )
 
 

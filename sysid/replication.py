@@ -27,8 +27,12 @@ from another (two paths identified from delayed copies of one input). Frequencie
 known (a measured response where the input did not excite) are not
 corrected. The error is zero-padded to twice its length before the
 transform, so the correction is a linear (not circular) filtering of it.
-With Ĥ = H (the true model), ``A_k - T`` shrinks by the factor ``1 - α`` per
-iteration up to that regularisation and the record's ends.
+With Ĥ = H (the true model) and a record long enough for the table's
+transients to die out, the error at each frequency shrinks per iteration by
+``1 − α σ²/(σ² + λ)`` along each singular direction (σ its gain, λ = ε σ(f)²);
+on a finite record the ends, where the drive would have to start before the
+record or the table to stop after it, leave a part that no iteration
+removes (a few dB per iteration on El Centro with the true model).
 
 The iteration stops when every table's measured error is at or below the
 tolerance (dB, seed Eq. 17 against the target), when the error did not fall
@@ -36,7 +40,9 @@ in :data:`GROWTH_STOP` iterations in a row (it has *diverged* when it ends
 more than :data:`DIVERGENCE_DB` above its best and above the noise floor),
 when the plant refuses a drive
 (:class:`~sysid.exceptions.PlantLimitError`: a table would leave its stroke
-or exceed its velocity), or after the given number of iterations.
+or exceed its velocity — a refused correction is first applied again at
+half the gain, up to :data:`BACKOFF` times), or after the given number of
+iterations (``stop_early=False``: only a refusal stops it).
 
 Each iteration is scored as a lab reads it (:class:`ReplicationMetrics`),
 against the measured and against the noise-free accelerations; the result
@@ -74,6 +80,7 @@ if TYPE_CHECKING:
     from sysid.frequency import FrequencyResponseEstimate
 
 __all__ = [
+    "BACKOFF",
     "DIVERGENCE_DB",
     "GROWTH_STOP",
     "NOISE_MARGIN_DB",
@@ -90,6 +97,8 @@ __all__ = [
 
 #: ε of the regularised inverse (module docstring): gains below √ε of the largest are damped.
 REGULARISATION = 1e-3
+#: A refused correction is applied again at half the gain, at most this many times.
+BACKOFF = 3
 #: The iteration stops after the error did not fall in this many iterations in a row.
 GROWTH_STOP = 2
 #: An iteration that ends this many dB above its best error has diverged.
@@ -279,10 +288,12 @@ class Iteration:
 class ReplicationResult:
     """The iterations of :func:`replicate` and why they stopped.
 
-    ``crosstalk_db`` (ny, nu): for the final drive, 20 log10 of the rms of
+    ``crosstalk_db`` (ny, nu): for the last drive, 20 log10 of the rms of
     table i's acceleration with only drive j applied, relative to table i's
     target (NaN on the diagonal; exact for a linear plant, an estimate of a
-    nonlinear one's). ``converged``: the tolerance was reached.
+    nonlinear one's): the coupling a lab reads off its test, which the drives
+    of table j put on table i. ``converged``: the last iteration's measured
+    error is within the tolerance on every table.
     """
 
     model: str
@@ -422,6 +433,7 @@ def replicate(
     tolerance_db: float = -30.0,
     snr_db: float | None = None,
     seed: int = 0,
+    stop_early: bool = True,
     **unknown: Any,
 ) -> ReplicationResult:
     """Iterate the drives of ``plant`` so that it replicates ``target`` (module docstring).
@@ -447,6 +459,11 @@ def replicate(
     snr_db : float, optional
         Sensor noise on the measured accelerations (a fresh draw per
         iteration, seeded by ``seed``); None: noise-free.
+    stop_early : bool
+        Stop at the tolerance, or when the error no longer falls (module
+        docstring); False runs every iteration (a study compares the models
+        at every iteration, divergence included). A refused drive stops it
+        either way.
     """
     if unknown:
         raise TypeError(f"replicate() got unexpected keyword arguments {sorted(unknown)}")
@@ -466,42 +483,73 @@ def replicate(
 
     done: list[Iteration] = []
     drive = correction(t)
-    reason, converged, growth = f"reached {iterations} iterations", False, 0
+    reason, growth = f"reached {iterations} iterations", 0
     for k in range(iterations + 1):
         try:
-            measured, clean = _measure(plant, drive, dt, snr_db, seed, k)
+            drive, measured, clean = _admitted(plant, drive, done, correction, t, gain, dt,
+                                               snr_db, seed, k)  # fmt: skip
         except PlantLimitError as exc:
             reason = f"the plant refused the drive of iteration {k}: {exc}"
             break
         scores = replication_metrics(measured, t, dt)
         it = Iteration(k, drive, measured, clean, scores, replication_metrics(clean, t, dt))
         worst = float(np.max(it.scores.rms_db))
-        if done and not worst < float(np.max(done[-1].scores.rms_db)):
-            growth += 1
-        else:
-            growth = 0
+        growth = growth + 1 if done and not worst < float(np.max(done[-1].scores.rms_db)) else 0
         done.append(it)
         if not np.all(np.isfinite(measured)):
             reason = f"the table's response to the drive of iteration {k} is not finite"
             break
-        if worst <= tolerance_db:
-            reason, converged = f"every table within {tolerance_db:g} dB at iteration {k}", True
+        if stop_early and worst <= tolerance_db:
+            reason = f"every table within {tolerance_db:g} dB at iteration {k}"
             break
-        if growth >= GROWTH_STOP:
+        if stop_early and growth >= GROWTH_STOP:
             reason = f"the error did not fall in {GROWTH_STOP} iterations in a row (to {k})"
             break
         if k < iterations:
             drive = drive + gain * correction(t - measured)
     if not done:
         raise ValueError(f"replicate: {reason}")
-    best = min(done, key=lambda i: float(np.max(i.scores.rms_db)))
+    last = done[-1]
     return ReplicationResult(
         model=model.name, target=t, dt=dt, iterations=tuple(done), stop_reason=reason,
-        converged=converged, tolerance_db=tolerance_db, gain=gain,
-        regularisation=regularisation, snr_db=snr_db,
-        crosstalk_db=_crosstalk(plant, best.drive, t, dt),
+        converged=bool(np.all(last.scores.rms_db <= tolerance_db)), tolerance_db=tolerance_db,
+        gain=gain, regularisation=regularisation, snr_db=snr_db,
+        crosstalk_db=_crosstalk(plant, last.drive, t, dt),
         table_names=tuple(plant.output_names[:ny]),
     )  # fmt: skip
+
+
+def _admitted(
+    plant: Plant,
+    drive: np.ndarray,
+    done: Sequence[Iteration],
+    correction: Any,
+    target: np.ndarray,
+    gain: float,
+    dt: float,
+    snr_db: float | None,
+    seed: int,
+    k: int,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The drive of iteration ``k`` the plant admits, and what it measured with it.
+
+    A correction the plant refuses (:class:`~sysid.exceptions.PlantLimitError`:
+    a table would leave its stroke) is applied again at half the gain, up to
+    :data:`BACKOFF` times; the first drive (iteration 0) has no earlier one
+    to fall back on, so its refusal stands.
+    """
+    for tries in range(BACKOFF + 1):
+        try:
+            measured, clean = _measure(plant, drive, dt, snr_db, seed, k)
+            return drive, measured, clean
+        except PlantLimitError:
+            if not done or tries == BACKOFF:
+                raise
+            previous = done[-1]
+            drive = previous.drive + gain * 0.5 ** (tries + 1) * correction(
+                target - previous.measured
+            )
+    raise AssertionError("unreachable")  # pragma: no cover
 
 
 def replication_plot(results: Sequence[ReplicationResult], title: str = "") -> Figure:

@@ -93,3 +93,29 @@ def test_a_plugin_that_takes_a_built_in_name_is_named_in_one_line(monkeypatch, c
     assert main(["estimators"]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "the plugin 'evil-plugin' registers estimator 'arx'" in err
+
+
+def test_a_full_disk_while_writing_a_report_is_one_line_naming_the_file(
+    tmp_path, monkeypatch, capsys, mini_study
+):
+    import errno
+
+    from sysid import _atomic
+    from sysid.study import load_config, run_study
+
+    store = tmp_path / "s.sqlite"
+    run_study(load_config(mini_study("full")), store, n_jobs=1, progress=False)
+    capsys.readouterr()
+
+    def full(fd):
+        raise OSError(errno.ENOSPC, "No space left on device")
+
+    monkeypatch.setattr(_atomic.os, "fsync", full)
+    out = tmp_path / "out"
+    assert main(["report", str(store), "--out", str(out)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1
+    assert err.startswith("sysid report: error: [Errno 28] No space left on device: ")
+    assert str(out) in err
+    # nothing half-written: no temporary is left beside the files
+    assert not [p for p in out.rglob("*") if p.name.endswith(".tmp")]

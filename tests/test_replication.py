@@ -209,3 +209,35 @@ def test_the_command_identifies_iterates_and_writes_the_best_drive(tmp_path, cap
     assert main(["replicate", "--model", "nonsense"]) == 2
     assert "neither measured nor true nor a registered estimator" in capsys.readouterr().err
     assert main(["replicate", "--model", "true", "--na", "2"]) == 2
+
+
+def test_a_refused_correction_is_applied_again_at_half_the_gain():
+    """A table that refuses drives above a peak; a model whose gain is 25 % too high."""
+    from sysid.data import IOData
+    from sysid.exceptions import PlantLimitError
+    from sysid.plant import Plant
+
+    class Limited(Plant):
+        input_names = ("u1", "u2")
+        output_names = ("y1", "y2")
+        limit = 1.8
+
+        def simulate(self, u, dt):
+            u = np.asarray(u)
+            if np.max(np.abs(u)) > self.limit:
+                raise PlantLimitError(f"the drive's peak {np.max(np.abs(u)):.2f} is past 1.8")
+            return IOData(u=u, y=0.5 * u, dt=dt)
+
+        def describe(self):
+            return {"plant": "limited"}
+
+    t = np.sin(np.linspace(0, 20 * np.pi, 2000))[:, None] * np.array([[1.0, 0.5]])
+    freqs = np.array([0.0, 50.0])
+    model = ModelResponse("high", freqs, np.tile(0.625 * np.eye(2, dtype=complex), (2, 1, 1)), "")
+    result = replicate(Limited(), t, DT, model, iterations=2, tolerance_db=-99.0)
+    peaks = [float(np.max(np.abs(it.drive))) for it in result.iterations]
+    assert peaks[0] == pytest.approx(1.6, rel=1e-2)  # the inverse: 1/0.625 of the target
+    assert peaks[1] <= 1.8 < 1.6 + 0.32  # the full correction (to 1.92) was refused
+    assert len(result.iterations) == 3 and result.outcome != "refused"
+    with pytest.raises(ValueError, match="refused the drive of iteration 0"):
+        replicate(Limited(), 2 * t, DT, model)

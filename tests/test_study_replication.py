@@ -98,10 +98,10 @@ def test_every_model_of_a_study_replicates_the_target_and_the_report_says_how(tm
     assert {"after 0", "after 1", "after 3", "to tolerance", "outcomes"} <= set(table.columns)
     text = " ".join(report.replication.statements)
     # trained on delayed copies, ARX cannot separate the paths: the sentence says it replicates
-    # worse, from the 12 paired scores at 30 dB (two models, three draws, two outputs)
+    # worse, from the 6 paired fits at 30 dB (two models, three draws; the worst output)
     noisy = next(s for s in report.replication.statements if "(noise 30 dB" in s and "apart" in s)
     assert "(`copies`, flagged I) replicate worse than the same models trained on `noise`" in noisy
-    assert "worse in 12 and better in 0 of 12 pairs" in noisy
+    assert "worse in 6 and better in 0 of 6 fits" in noisy
     assert "reaches -20 dB (measured) in most draws with" in text and "true model" in text
 
 
@@ -129,7 +129,7 @@ def test_the_cross_path_sentence_follows_the_sign_test():
     said = rep.replication_findings(results, table, {"t": -25.0}, {"copies": True}, models, None)
     cross = [s for s in said if "cannot be told apart" in s]
     assert len(cross) == 1 and "replicate worse than the same models trained on `noise`" in cross[0]
-    assert "worse in 24 and better in 0 of 24 pairs" in cross[0]
+    assert "worse in 12 and better in 0 of 12 fits" in cross[0]
     alike = {("copies", m): [-20.0, -30.0] for m in models}
     alike |= {("noise", m): [-20.0, -30.0] for m in models}
     results = _results(alike)
@@ -165,3 +165,15 @@ def test_the_outcomes_and_the_iterations_to_tolerance_are_counted_over_draws():
     assert row["to tolerance"] == "1 (2 of 3)"
     assert row["outcomes"] == "converged 2/3, diverged 1/3"
     assert row["after 1"] == pytest.approx(-29.9)  # the median over draws and outputs
+
+
+def test_the_convergence_sentence_names_the_models_that_diverge():
+    results = _results({("noise", "a"): [-10.0, -30.0], ("noise", "b"): [-10.0, -5.0]})
+    final = results["metric"] == "iterations_to_tolerance"
+    results.loc[final & (results["estimator"] == "b"), "note"] = "diverged"
+    table = rep.replication_table(results, ["a", "b"])
+    said = rep.replication_findings(results, table, {"t": -25.0}, {}, ["a", "b"], None)
+    assert said[0].endswith(
+        "the drive iteration reaches -25 dB (measured) in most draws with A; it diverges with B; "
+        "the others end at most at -4.9 dB (after 1 iteration, clean, the worst output)."
+    )

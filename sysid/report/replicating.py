@@ -62,12 +62,35 @@ def _rows(results: pd.DataFrame) -> pd.DataFrame:
     return r.assign(noise=r["snr_db"].map(cond.noise_label))
 
 
-def _iterations(rows: pd.DataFrame) -> pd.DataFrame:
-    """The clean error (dB rel, on the report's scale) at every iteration: column ``k``."""
-    it = rows[(rows["metric"] == "rms_db") & (rows["target"] == "clean")]
+def _per_iteration(rows: pd.DataFrame, metric: str = "rms_db", worst: str = "max") -> pd.DataFrame:
+    """A clean metric at every iteration (column ``k``), of each run's worst output: the
+    largest error (``worst="max"``), the smallest correlation (``"min"``) or the value of
+    largest magnitude (``"abs"``). One row per run (seed) and iteration."""
+    it = rows[(rows["metric"] == metric) & (rows["target"] == "clean")]
     it = it[it["split"].str.startswith("iteration ")]
-    return it.assign(k=it["split"].str.slice(len("iteration ")).astype(int),
-                     value=cond.bounded(it["value"]))  # fmt: skip
+    it = it.assign(k=it["split"].str.slice(len("iteration ")).astype(int))
+    if metric.endswith("_db"):
+        it = it.assign(value=cond.bounded(it["value"]))
+    keys = [*KEYS, "seed", "k"]
+    groups = it.groupby(keys, sort=False, dropna=False)["value"]
+    if worst == "abs":
+        picked = groups.agg(lambda v: v.iloc[int(np.argmax(np.abs(v.to_numpy())))])
+    else:
+        picked = groups.max() if worst == "max" else groups.min()
+    return picked.reset_index()
+
+
+def _iterations(rows: pd.DataFrame) -> pd.DataFrame:
+    """The worst output's clean error (dB rel, on the report's scale) per run and iteration."""
+    return _per_iteration(rows)
+
+
+#: The other metrics the table gives at the last iteration: (column, metric, worst output).
+LAST_METRICS = (
+    ("corr (last)", "correlation", "min"),
+    ("peak % (last)", "peak_error_pct", "abs"),
+    ("spectrum dB (last)", "spectrum_error_db", "max"),
+)
 
 
 def _outcome(note: Any) -> str:
@@ -106,10 +129,11 @@ def replication_table(results: pd.DataFrame, order: Sequence[str]) -> pd.DataFra
     draws = _draws(rows[rows["split"] == "final"])
     last = int(it["k"].max()) if len(it) else 0
     shown = sorted({k for k in (0, 1, 3, last) if k <= last})
+    others = {c: _per_iteration(rows, metric, worst) for c, metric, worst in LAST_METRICS}
     out = []
     for key, d in draws.groupby(KEYS, sort=False, dropna=False):
         row: dict[str, Any] = dict(zip(KEYS, key, strict=True))
-        mine = it[(it[KEYS] == pd.Series(row)).all(axis=1)]
+        mine = it[(it[KEYS] == pd.Series(row)[KEYS]).all(axis=1)]
         for k in shown:
             v = mine[mine["k"] == k]["value"].to_numpy(dtype=float)
             med, low, high = median_interval(v)
@@ -118,6 +142,9 @@ def replication_table(results: pd.DataFrame, order: Sequence[str]) -> pd.DataFra
                 cond.interval_text(low, high, np.isinf(v).sum(), (~np.isnan(v)).sum())
                 if len(v) > 1 else ""
             )  # fmt: skip
+        for column, frame in others.items():
+            at = frame[(frame[KEYS] == pd.Series(row)[KEYS]).all(axis=1) & (frame["k"] == last)]
+            row[column] = float(np.median(at["value"])) if len(at) else np.nan
         row["to tolerance"] = _reached(d)
         row["outcomes"] = _outcomes(d)
         out.append(row)
@@ -165,7 +192,11 @@ def _converge_sentences(
         rest = g[~g["estimator"].isin(good)]
         if len(rest) and last:
             worst = cond.score_text(float(np.nanmax(cond.bounded(rest[last[-1]]))))
-            text += f"; the others end at most at {worst} dB ({last[-1]} iterations, clean)"
+            k = int(last[-1].split()[1])
+            text += (
+                f"; the others end at most at {worst} dB (after {k} "
+                f"iteration{'' if k == 1 else 's'}, clean, the worst output)"
+            )
         out.append(head + text + ".")
     return out
 
@@ -176,14 +207,20 @@ def _final_errors(it: pd.DataFrame) -> pd.DataFrame:
 
 
 def _cross_path(
-    it: pd.DataFrame, dependent: Mapping[str, bool], estimators: Sequence[str]
+    it: pd.DataFrame,
+    dependent: Mapping[str, bool],
+    estimators: Sequence[str],
+    trained_on: Mapping[str, str | None],
+    target_wave: Mapping[str, str],
 ) -> list[str]:
     out = []
     final = _final_errors(it)
     for (plant, noise, test), g in final.groupby(["plant", "noise", "test"], sort=False):
         protocols = list(dict.fromkeys(g["protocol"]))
         tied = [p for p in protocols if dependent.get(p)]
-        free = [p for p in protocols if not dependent.get(p)]
+        own = target_wave.get(str(test))  # a model trained on the target's own wave is no peer
+        free = [p for p in protocols
+                if not dependent.get(p) and (own is None or trained_on.get(p) != own)]  # fmt: skip
         if not tied or not free:
             continue
         for p_free in free:
@@ -197,8 +234,8 @@ def _cross_path(
                 f"the paths cannot be told apart (`{tied[0]}`, flagged I) replicate {verdict} than "
                 f"the same models trained on `{p_free}`: median error after the last iteration "
                 f"{cond.score_text(float(np.median(a)))} dB against "
-                f"{cond.score_text(float(np.median(b)))} dB (clean); worse in {worse} and better "
-                f"in {better} of {len(a)} pairs (sign test p = {p:.2g})."
+                f"{cond.score_text(float(np.median(b)))} dB (clean, the worst output); worse in "
+                f"{worse} and better in {better} of {len(a)} fits (sign test p = {p:.2g})."
             )
     return out
 
@@ -206,7 +243,7 @@ def _cross_path(
 def _paired(
     g: pd.DataFrame, one: str, other: str, estimators: Sequence[str]
 ) -> tuple[np.ndarray, np.ndarray]:
-    keys = ["estimator", "seed", "table"]
+    keys = ["estimator", "seed"]  # one pair per fit: its worst output
     x = g[(g["protocol"] == one) & g["estimator"].isin(estimators)].set_index(keys)["value"]
     y = g[(g["protocol"] == other) & g["estimator"].isin(estimators)].set_index(keys)["value"]
     both = x.index.intersection(y.index)
@@ -247,11 +284,14 @@ def replication_findings(
     estimators: Sequence[str],
     frequency: pd.DataFrame | None,
     references: Sequence[str] = (),
+    trained_on: Mapping[str, str | None] | None = None,
+    target_wave: Mapping[str, str] | None = None,
 ) -> list[str]:
-    """The section's sentences, each from its rule (module docstring)."""
+    """The section's sentences, each from its rule (module docstring); ``trained_on`` gives
+    each protocol's training wave (None: a designed input), ``target_wave`` each target's."""
     it = _iterations(_rows(results))
     out = _converge_sentences(table, tolerances, references)
-    out += _cross_path(it, dependent, estimators)
+    out += _cross_path(it, dependent, estimators, trained_on or {}, target_wave or {})
     out += _frequency_sentences(it, frequency)
     return out
 
@@ -280,9 +320,13 @@ def summary(
         for n, r in reps.items()
     )
     references = list(dict.fromkeys(runs[runs["is_reference"]]["estimator"]))
+    trained_on = {
+        p: g["run"].iloc[0].spec.protocol.train for p, g in runs.groupby("protocol", sort=False)
+    }
     statements = replication_findings(
-        results, table, tolerances, dependent, estimators, frequency, references
-    )
+        results, table, tolerances, dependent, estimators, frequency, references,
+        trained_on, {n: r.wave for n, r in reps.items()},
+    )  # fmt: skip
     return ReplicationSummary(table, tuple(statements), rules)
 
 
@@ -319,10 +363,10 @@ def replication_figures(
     it = _iterations(_rows(results))
     out: dict[str, FigureSpec] = {}
     for plant, g in it.groupby("plant", sort=False):
-        levels = list(dict.fromkeys(g["snr_db"]))
-        noisy = [s for s in levels if not pd.isna(s)]
-        level = min(noisy) if noisy else None
-        sel = g[cond.same_noise(g["snr_db"], level)]
+        levels = list(dict.fromkeys(g["noise"]))
+        noisy = [v for v in levels if v != "none"]
+        level = min(noisy, key=lambda v: float(v.split()[0])) if noisy else "none"
+        sel = g[g["noise"] == level]
         curves: dict[str, dict[str, tuple[np.ndarray, np.ndarray]]] = {}
         for (protocol, model), m in sel.groupby(["protocol", "estimator"], sort=False):
             med = m.groupby("k")["value"].median()
@@ -331,8 +375,8 @@ def replication_figures(
                 med.to_numpy(dtype=float),
             )
         targets = ", ".join(f"`{t}`" for t in dict.fromkeys(sel["test"]))
-        title = (f"{plant} plant, noise {cond.noise_label(level)}: drive iteration on {targets}, "
-                 "median over draws and outputs")  # fmt: skip
+        title = (f"{plant} plant, noise {level}: drive iteration on {targets}, the worst output, "
+                 "median over draws")  # fmt: skip
         name = f"replication_{plant}"
         out[name] = FigureSpec(
             functools.partial(iteration_plot, curves, dict(colors), title),
@@ -353,18 +397,22 @@ def page_lines(report: Any, scores: Any) -> list[str]:
         "",
         "Every model drives its plant to replicate each target (drive-signal iteration with the "
         "model's regularised inverse, the run's sensor noise; `sysid.replication`): "
-        f"{rep.rules}. **after k**: the error against the target after k iterations, against "
-        "the clean accelerations (dB rel; median over draws and outputs, its interval); "
-        "**to tolerance**: the median iteration at which the measured error reached the "
-        "tolerance on every output, over the draws that did; **outcomes** over the draws "
-        "(*diverged*: the error ended more than 1 dB above its best and above the noise floor); "
-        "once the iteration stops, the best drive is kept, so later iterations repeat it. "
+        f"{rep.rules}; every iteration is run. **after k**: the error against the target after "
+        "k iterations, of the worst output, against the clean accelerations (dB rel; median "
+        "over the draws, its interval over them); the correlation, peak error and response-"
+        "spectrum error of the worst output after the last; **to tolerance**: the median "
+        "iteration at which the measured error first reached the tolerance on every output, "
+        "over the draws that did; **outcomes** over the draws, at the last iteration "
+        "(*converged*: within the tolerance, measured; *diverged*: more than 1 dB above its "
+        "best and above the noise floor). "
         f"The figures `{report.name}_replication_*` draw the error against iteration.",
         "",
         *[f"* {s}" for s in rep.statements],
         "",
-        "(Rules: a model *makes the iteration converge* when the tolerance is reached in most "
-        "draws; the cross-path sentence pairs each model's scores over draws and outputs and "
+        "(Rules: a model *makes the iteration converge* when its last iteration is within the "
+        "tolerance in most draws; the cross-path sentence pairs each fit (model and draw) with "
+        "the same model's fit on a protocol not trained on the target's wave, by the worst "
+        "output, and "
         f"calls a difference only at sign-test p < {ALPHA:g}; an error *follows* the "
         f"frequency-response error when Spearman's ρ ≥ {FOLLOWS_RHO:g} at p < {ALPHA:g}.)",
         "",

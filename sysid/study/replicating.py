@@ -15,10 +15,10 @@ the table:
 
 * ``split = "iteration k"`` for k = 0 … ``iterations``: every metric of
   :class:`~sysid.replication.ReplicationMetrics` against the ``measured`` and
-  the ``clean`` accelerations. Once the iteration has stopped (the tolerance
-  reached, or the error no longer falling) the table keeps its best drive, so
-  the later iterations repeat that drive's scores: every model has a score at
-  every iteration.
+  the ``clean`` accelerations. Every iteration is run (no early stop at the
+  tolerance, so divergence shows); only a drive the plant refuses (after the
+  back-off at half gain) ends it, and the later iterations then repeat the
+  last admitted drive's scores: every model has a score at every iteration.
 * ``split = "final"``: ``iterations_to_tolerance`` (the first iteration at the
   tolerance on every table, measured; +inf when none) and ``crosstalk_db``
   (what the other tables' drives alone put on this one), with the outcome
@@ -69,7 +69,7 @@ def target(spec: RunSpec, rep: ReplicationSpec) -> np.ndarray:
 def _iteration_scores(rep: ReplicationSpec, result: ReplicationResult) -> list[Score]:
     names = result.table_names
     stopped = {it.index: it for it in result.iterations}
-    kept = result.best
+    kept = result.iterations[-1]
     out = []
     for k in range(rep.iterations + 1):
         it = stopped.get(k, kept)
@@ -111,7 +111,7 @@ def _scores(spec: RunSpec, rep: ReplicationSpec, model: ModelResponse | str) -> 
     try:
         result = replicate(plant, goal, spec.data.dt, model, iterations=rep.iterations,
                            gain=rep.gain, tolerance_db=rep.tolerance_db, snr_db=spec.snr_db,
-                           seed=spec.seed)  # fmt: skip
+                           seed=spec.seed, stop_early=False)  # fmt: skip
     except (ValueError, PlantLimitError) as exc:
         return _final_scores(rep, names, None, f"refused: {exc}")
     return _iteration_scores(rep, result) + _final_scores(rep, names, result, result.outcome)
