@@ -260,3 +260,19 @@ def test_a_binary_file_given_as_a_record_is_one_line_with_no_bytes(tmp_path, cap
     err = capsys.readouterr().err
     assert code == 2 and err.count("\n") == 1 and "not a UTF-8 text file" in err
     assert "\\x" not in err and len(err) < 300
+
+
+@pytest.mark.slow
+def test_a_components_study_of_own_records_carries_no_delayed_copy_caveat(record_files, tmp_path):
+    """Two components from the user's files, independent inputs: nothing of the travelling wave."""
+    own = '[records.at2]\nfile = "kobe_own.AT2"'
+    text = STUDY.replace(own, own + '\nsecond = "kobe_cm.csv"')
+    text = text.replace('waves = ["at2", "cm", "plain"]', 'waves = ["at2"]\nmodes = ["components"]')
+    cfg = load_config(_config(record_files, text))
+    run_study(cfg, tmp_path / "own.sqlite", progress=False)
+    write_report(tmp_path / "own.sqlite", tmp_path / "reports")
+    page = (tmp_path / "reports" / "own.md").read_text()
+    assert "excitation mode of the wave data: components" in page
+    assert "* record `at2`: files `kobe_own.AT2` and `kobe_cm.csv`" in page
+    for boilerplate in ("travelling-wave", "delayed copy", "stand-in", "Supplementary Table 2"):
+        assert boilerplate not in page, boilerplate

@@ -156,6 +156,12 @@ def replication_table(results: pd.DataFrame, order: Sequence[str]) -> pd.DataFra
     return table.drop(columns="_rank").reset_index(drop=True)
 
 
+def _db(value: float) -> str:
+    """A score as a sentence says it: ``-21.6 dB``, ``off scale``, ``exact``."""
+    text = cond.score_text(value)
+    return text if text in (cond.OFF_SCALE, "exact", "NaN") else f"{text} dB"
+
+
 def _names(models: Sequence[str], references: Sequence[str]) -> str:
     """Estimators as the page names them (ARX), references as they are (true model)."""
     return ", ".join(m if m in references else m.upper() for m in models)
@@ -191,10 +197,10 @@ def _converge_sentences(
         text += f"; it diverges with {_names(bad, references)}" if bad else "; none diverges"
         rest = g[~g["estimator"].isin(good)]
         if len(rest) and last:
-            worst = cond.score_text(float(np.nanmax(cond.bounded(rest[last[-1]]))))
+            worst = _db(float(np.nanmax(cond.bounded(rest[last[-1]]))))
             k = int(last[-1].split()[1])
             text += (
-                f"; the others end at most at {worst} dB (after {k} "
+                f"; the others end at most at {worst} (after {k} "
                 f"iteration{'' if k == 1 else 's'}, clean, the worst output)"
             )
         out.append(head + text + ".")
@@ -233,8 +239,8 @@ def _cross_path(
                 f"On the {plant} plant (noise {noise}, target `{test}`), the models trained where "
                 f"the paths cannot be told apart (`{tied[0]}`, flagged I) replicate {verdict} than "
                 f"the same models trained on `{p_free}`: median error after the last iteration "
-                f"{cond.score_text(float(np.median(a)))} dB against "
-                f"{cond.score_text(float(np.median(b)))} dB (clean, the worst output); worse in "
+                f"{_db(float(np.median(a)))} against {_db(float(np.median(b)))} (clean, the "
+                "worst output); worse in "
                 f"{worse} and better in {better} of {len(a)} fits (sign test p = {p:.2g})."
             )
     return out

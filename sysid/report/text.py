@@ -114,7 +114,9 @@ def _versions(results: pd.DataFrame) -> str:
 def _record_text(run: RecordRun) -> str:
     """A user's record as the set-up names it: its file(s), units and sample interval."""
     r = run.record
-    files = f"file `{Path(r.file).name}`" + (f" and `{Path(r.second).name}`" if r.second else "")
+    files = f"file `{Path(r.file).name}`"
+    if r.second:
+        files = f"files `{Path(r.file).name}` and `{Path(r.second).name}`"
     stated = [f"units {r.units}" if r.units else "units as the file states them"]
     if r.dt:
         stated.append(f"dt = {r.dt:g} s")

@@ -4,7 +4,8 @@ For each ``[replication.NAME]`` target of a run
 (:class:`~sysid.study.config.ReplicationSpec`) the run's model becomes the
 frequency response a drive iteration inverts
 (:class:`~sysid.replication.ModelResponse`: an estimator's own, or its
-linearisation at the target's rms; the plant's reference model's; the
+linearisation at the target's rms from :data:`LINEARISATION_S` s of white
+noise; the plant's reference model's; the
 identity's Ĥ = I for ŷ = u, the drive that is the target itself), and
 :func:`sysid.replication.replicate` iterates the drives of the run's plant
 with the run's sensor noise and seed.
@@ -50,6 +51,8 @@ __all__ = ["MODE", "model_scores", "reference_scores", "target"]
 
 #: The ``mode`` of a replication score.
 MODE = "replication"
+#: Seconds of white noise a nonlinear model simulates to be linearised (its H1 estimate).
+LINEARISATION_S = 40.0
 #: The metrics of a :class:`~sysid.replication.ReplicationMetrics`, as scores name them.
 METRICS = ("rms_db", "correlation", "peak_error_pct", "spectrum_error_db")
 
@@ -125,7 +128,7 @@ def model_scores(spec: RunSpec, estimator: Estimator) -> list[Score]:
         try:
             model: ModelResponse | str = ModelResponse.from_estimator(
                 estimator, spec.data.dt, name=spec.name, seed=spec.seed,
-                amplitude=float(np.sqrt(np.mean(goal**2))),
+                amplitude=float(np.sqrt(np.mean(goal**2))), duration=LINEARISATION_S,
             )  # fmt: skip
         except ValueError as exc:
             model = str(exc)
