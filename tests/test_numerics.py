@@ -21,7 +21,8 @@ def test_a_command_starts_itself_again_pinned_and_only_once(monkeypatch):
     calls = []
     monkeypatch.setattr(numerics.os, "execve", lambda *a: calls.append(a))
     monkeypatch.setattr(numerics, "unsupported", lambda: None)
-    monkeypatch.delenv(numerics.MARKER, raising=False)
+    monkeypatch.setenv(numerics.MARKER, "")  # restored at teardown, whatever is set here
+    monkeypatch.delenv(numerics.MARKER)
     numerics.ensure_pinned(["study", "run", "paper.toml"])
     ((path, argv, env),) = calls
     assert path == sys.executable
@@ -37,7 +38,8 @@ def test_a_command_starts_itself_again_pinned_and_only_once(monkeypatch):
 def test_a_machine_that_cannot_pin_runs_natively_and_says_why(monkeypatch, capsys):
     monkeypatch.setattr(numerics.os, "execve", lambda *a: pytest.fail("started again"))
     monkeypatch.setattr(numerics, "unsupported", lambda: "the processor is arm64, not x86-64")
-    monkeypatch.delenv(numerics.MARKER, raising=False)
+    monkeypatch.setenv(numerics.MARKER, "")  # restored at teardown, whatever is set here
+    monkeypatch.delenv(numerics.MARKER)
     numerics.ensure_pinned(["reproduce"])
     assert "numerics: native (the processor is arm64" in capsys.readouterr().err
     assert numerics.describe().startswith("native: the processor is arm64, not x86-64")

@@ -77,7 +77,8 @@ def _report(tmp: Path, kernel: str, threads: int, *flags: str) -> tuple[str, byt
     where.mkdir()
     config = where / "threads.toml"
     config.write_text(STUDY)
-    env = {**os.environ, **{k: str(threads) for k in THREADS}, "OPENBLAS_CORETYPE": kernel}
+    env = {k: v for k, v in os.environ.items() if k != numerics.MARKER}  # a fresh machine's
+    env.update({k: str(threads) for k in THREADS}, OPENBLAS_CORETYPE=kernel)
     for args in (
         ["study", "run", str(config), "--store", str(where / "s.sqlite"), "--no-progress", *flags],
         ["report", str(where / "s.sqlite"), "--out", str(where / "out"), *flags],
