@@ -84,9 +84,9 @@ def _model(args: argparse.Namespace, plant: Any, extra: Sequence[str], rms: floa
     from sysid.frequency import frequency_response_estimate
     from sysid.replication import ModelResponse
 
+    if args.model in MODELS and extra:
+        raise ValueError(f"--model {args.model} takes no parameters; got {' '.join(extra)}")
     if args.model == "true":
-        if extra:
-            raise ValueError(f"--model true takes no parameters; got {' '.join(extra)}")
         return ModelResponse.from_plant(plant, args.dt)
     ident = experiments.identification_experiment(
         plant,
@@ -97,8 +97,6 @@ def _model(args: argparse.Namespace, plant: Any, extra: Sequence[str], rms: floa
         seed=args.seed,
     )
     if args.model == "measured":
-        if extra:
-            raise ValueError(f"--model measured takes no parameters; got {' '.join(extra)}")
         return ModelResponse.from_estimate(frequency_response_estimate(ident))
     from sysid.cli import _estimator_params
 

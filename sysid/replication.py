@@ -111,6 +111,11 @@ NOISE_MARGIN_DB = 6.0
 SPECTRUM_PERIODS = (0.05, 2.0)
 
 
+def _fine_grid(dt: float) -> np.ndarray:
+    """The 4097 frequencies (Hz) from 0 to Nyquist a model's own response is given on."""
+    return np.linspace(0.0, 0.5 / dt, 4097)
+
+
 @dataclass(frozen=True)
 class ModelResponse:
     """The identified frequency response Ĥ (F, ny, nu) a drive iteration inverts.
@@ -152,7 +157,7 @@ class ModelResponse:
     def from_plant(cls, plant: Plant, dt: float, name: str = "true model") -> ModelResponse:
         """The plant's own response (a nonlinear plant's linearisation's) on a fine grid."""
         linear = plant if plant.is_linear else plant.linearization()
-        freqs = np.linspace(0.0, 0.5 / dt, 4097)
+        freqs = _fine_grid(dt)
         G = None if linear is None else linear.true_frequency_response(freqs, dt)
         if G is None:
             raise ValueError(f"{type(plant).__name__} has no frequency response to invert")
@@ -186,7 +191,7 @@ class ModelResponse:
         H1 estimate of that simulation is its response.
         """
         label = name or type(estimator).__name__
-        freqs = np.linspace(0.0, 0.5 / dt, 4097)
+        freqs = _fine_grid(dt)
         if estimator.__sysid_tags__().lti_model:
             G = np.asarray(estimator.frequency_response(freqs))  # type: ignore[attr-defined]
             return cls(label, freqs, G, "the model's frequency response")
@@ -538,18 +543,18 @@ def _admitted(
     :data:`BACKOFF` times; the first drive (iteration 0) has no earlier one
     to fall back on, so its refusal stands.
     """
-    for tries in range(BACKOFF + 1):
+    tries = 0
+    while True:
         try:
             measured, clean = _measure(plant, drive, dt, snr_db, seed, k)
             return drive, measured, clean
         except PlantLimitError:
             if not done or tries == BACKOFF:
                 raise
+            tries += 1
             previous = done[-1]
-            drive = previous.drive + gain * 0.5 ** (tries + 1) * correction(
-                target - previous.measured
-            )
-    raise AssertionError("unreachable")  # pragma: no cover
+            step = correction(target - previous.measured)
+            drive = previous.drive + gain * 0.5**tries * step
 
 
 def replication_plot(results: Sequence[ReplicationResult], title: str = "") -> Figure:

@@ -289,11 +289,7 @@ def _statements(
     corr = cond.medians(results, metric="correlation", intervals=False)
     med, obs = scores.med, scores.obs
     protocols = list(dict.fromkeys(runs["protocol"]))
-    learned = runs[~runs["is_reference"]]
-    dependent = {
-        p: bool((learned[learned["protocol"] == p]["flags"].map(lambda f: "I" in f)).mean() > 0.5)
-        for p in protocols
-    }
+    dependent = cond.dependent_protocols(runs)
     trained_on = {p: (_first_spec(runs, p).protocol.train, dependent[p]) for p in protocols}
     quiet = cond.noise_label(cond.quietest(list(runs["snr_db"])))
     out = findings.best_per_condition(tables.best, tests, noise=quiet)

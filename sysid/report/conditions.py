@@ -405,6 +405,16 @@ def frequency_error_table(
     return pd.DataFrame(rows)
 
 
+def dependent_protocols(runs: pd.DataFrame) -> dict[str, bool]:
+    """Per protocol: whether most of its fitted (non-reference) runs are flagged I — trained
+    where the inputs cannot separate the paths."""
+    learned = runs[~runs["is_reference"]]
+    return {
+        p: bool(g["flags"].map(lambda f: "I" in f).mean() > 0.5)
+        for p, g in learned.groupby("protocol", sort=False)
+    }
+
+
 def flags_over_draws(flags: Sequence[str]) -> str:
     """The flags of a training condition's draws: ``U`` when every draw raised it, ``C 2/5`` when
     two of five did (letters in :data:`FLAGS`' order, separated by spaces)."""

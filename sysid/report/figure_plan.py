@@ -57,7 +57,7 @@ def _drawing_code() -> bytes:
     """A digest of the code that draws the figures: a change to it redraws every figure."""
     here = Path(__file__).resolve().parent
     h = hashlib.sha256()
-    drawing = ("figures.py", "figure_plan.py", "replicating.py", "../plot.py")
+    drawing = ("figures.py", "figure_plan.py", "../plot.py")
     for source in (here / name for name in drawing):
         h.update(source.read_bytes() if source.is_file() else b"")
     return h.digest()

@@ -185,3 +185,29 @@ def loss_plot(curves: Mapping[str, np.ndarray]) -> Figure:
     ax.legend(fontsize=8)
     fig.suptitle("Training loss curves")
     return fig
+
+
+def iteration_plot(
+    curves: Mapping[str, Mapping[str, tuple[np.ndarray, np.ndarray]]],
+    colors: Mapping[str, str],
+    title: str,
+) -> Figure:
+    """Median error (dB) against iteration: a panel per protocol, a line per model."""
+    fig = Figure(figsize=(4.2 * max(1, len(curves)), 3.6), layout="constrained")
+    axes = np.atleast_1d(fig.subplots(1, max(1, len(curves)), sharey=True, squeeze=False)[0])
+    for ax, (protocol, lines) in zip(axes, curves.items(), strict=False):
+        references = 0
+        for model, (k, v) in lines.items():
+            color = colors.get(model, "tab:gray")
+            style = "-"
+            if color == "tab:gray":  # a reference: grey, a line style of its own
+                style, references = ("--", ":", "-.")[references % 3], references + 1
+            ax.plot(k, np.clip(v, -80.0, 20.0), style, marker="o", ms=3, lw=1.0, color=color,
+                    label=model)  # fmt: skip
+        ax.set_title(f"{protocol} protocol", fontsize=9)
+        ax.set_xlabel("iteration")
+        ax.grid(alpha=0.3)
+    axes[0].set_ylabel("error vs target, clean [dB rel]")
+    axes[-1].legend(fontsize=6, loc="upper right")
+    fig.suptitle(title)
+    return fig

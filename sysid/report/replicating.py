@@ -33,10 +33,10 @@ from typing import Any
 
 import numpy as np
 import pandas as pd
-from matplotlib.figure import Figure
 from scipy.stats import spearmanr
 
 from sysid.report import conditions as cond
+from sysid.report import figures
 from sysid.report.model import FigureSpec, ReplicationSummary
 from sysid.report.uncertainty import ALPHA, median_interval, sign_test
 
@@ -129,11 +129,16 @@ def replication_table(results: pd.DataFrame, order: Sequence[str]) -> pd.DataFra
     draws = _draws(rows[rows["split"] == "final"])
     last = int(it["k"].max()) if len(it) else 0
     shown = sorted({k for k in (0, 1, 3, last) if k <= last})
-    others = {c: _per_iteration(rows, metric, worst) for c, metric, worst in LAST_METRICS}
+    at_last = {}
+    for column, metric, worst in LAST_METRICS:
+        frame = _per_iteration(rows, metric, worst)
+        frame = frame[frame["k"] == last]
+        at_last[column] = frame.groupby(KEYS, sort=False, dropna=False)["value"].median()
+    by_model = dict(tuple(it.groupby(KEYS, sort=False, dropna=False)))
     out = []
     for key, d in draws.groupby(KEYS, sort=False, dropna=False):
         row: dict[str, Any] = dict(zip(KEYS, key, strict=True))
-        mine = it[(it[KEYS] == pd.Series(row)[KEYS]).all(axis=1)]
+        mine = by_model.get(key, it.iloc[:0])
         for k in shown:
             v = mine[mine["k"] == k]["value"].to_numpy(dtype=float)
             med, low, high = median_interval(v)
@@ -142,9 +147,8 @@ def replication_table(results: pd.DataFrame, order: Sequence[str]) -> pd.DataFra
                 cond.interval_text(low, high, np.isinf(v).sum(), (~np.isnan(v)).sum())
                 if len(v) > 1 else ""
             )  # fmt: skip
-        for column, frame in others.items():
-            at = frame[(frame[KEYS] == pd.Series(row)[KEYS]).all(axis=1) & (frame["k"] == last)]
-            row[column] = float(np.median(at["value"])) if len(at) else np.nan
+        for column, medians in at_last.items():
+            row[column] = float(medians.get(key, np.nan))
         row["to tolerance"] = _reached(d)
         row["outcomes"] = _outcomes(d)
         out.append(row)
@@ -167,22 +171,25 @@ def _names(models: Sequence[str], references: Sequence[str]) -> str:
     return ", ".join(m if m in references else m.upper() for m in models)
 
 
-def _majority(outcomes: str) -> str:
-    """The most frequent outcome of ``converged 3/5, diverged 2/5`` (the first of equals)."""
-    counts = [(o.rsplit(" ", 1)[0], int(o.rsplit(" ", 1)[1].split("/")[0]))
-              for o in outcomes.split(", ")]  # fmt: skip
-    return max(counts, key=lambda c: c[1])[0]
-
-
 def _converge_sentences(
-    table: pd.DataFrame, tolerances: Mapping[str, float], references: Sequence[str]
+    table: pd.DataFrame,
+    draws: pd.DataFrame,
+    tolerances: Mapping[str, float],
+    references: Sequence[str],
 ) -> list[str]:
+    """Per condition: the models whose most frequent outcome over the draws is converged, and
+    those whose is diverged (the first of equally frequent ones, in the order of the draws)."""
+    majority = (
+        draws.groupby(KEYS, sort=False, dropna=False)["outcome"]
+        .agg(lambda o: o.value_counts(sort=True).index[0])
+        .to_dict()
+    )
     out = []
     last = [c for c in table.columns if c.startswith("after ") and not c.endswith(cond.INTERVAL)]
     for (plant, protocol, noise, test), g in table.groupby(
         ["plant", "protocol", "noise", "test"], sort=False
     ):
-        major = {e: _majority(o) for e, o in zip(g["estimator"], g["outcomes"], strict=True)}
+        major = {e: majority[(plant, protocol, noise, test, e)] for e in g["estimator"]}
         good = [e for e, o in major.items() if o == "converged"]
         bad = [e for e, o in major.items() if o == "diverged"]
         tol = tolerances.get(str(test), float("nan"))
@@ -295,8 +302,10 @@ def replication_findings(
 ) -> list[str]:
     """The section's sentences, each from its rule (module docstring); ``trained_on`` gives
     each protocol's training wave (None: a designed input), ``target_wave`` each target's."""
-    it = _iterations(_rows(results))
-    out = _converge_sentences(table, tolerances, references)
+    rows = _rows(results)
+    it = _iterations(rows)
+    draws = _draws(rows[rows["split"] == "final"])
+    out = _converge_sentences(table, draws, tolerances, references)
     out += _cross_path(it, dependent, estimators, trained_on or {}, target_wave or {})
     out += _frequency_sentences(it, frequency)
     return out
@@ -314,11 +323,7 @@ def summary(
     if table is None:
         return None
     reps = {r.name: r for r in runs["run"].iloc[0].spec.replications}
-    learned = runs[~runs["is_reference"]]
-    dependent = {
-        p: bool((g["flags"].map(lambda f: "I" in f)).mean() > 0.5)
-        for p, g in learned.groupby("protocol", sort=False)
-    }
+    dependent = cond.dependent_protocols(runs)
     tolerances = {n: r.tolerance_db for n, r in reps.items()}
     rules = "; ".join(
         f"target `{n}`: {r.wave} ({r.mode}), first {r.duration:g} s, {r.iterations} iterations "
@@ -334,32 +339,6 @@ def summary(
         trained_on, {n: r.wave for n, r in reps.items()},
     )  # fmt: skip
     return ReplicationSummary(table, tuple(statements), rules)
-
-
-def iteration_plot(
-    curves: Mapping[str, Mapping[str, tuple[np.ndarray, np.ndarray]]],
-    colors: Mapping[str, str],
-    title: str,
-) -> Figure:
-    """Median error (dB) against iteration: a panel per protocol, a line per model."""
-    fig = Figure(figsize=(4.2 * max(1, len(curves)), 3.6), layout="constrained")
-    axes = np.atleast_1d(fig.subplots(1, max(1, len(curves)), sharey=True, squeeze=False)[0])
-    for ax, (protocol, lines) in zip(axes, curves.items(), strict=False):
-        references = 0
-        for model, (k, v) in lines.items():
-            color = colors.get(model, "tab:gray")
-            style = "-"
-            if color == "tab:gray":  # a reference: grey, a line style of its own
-                style, references = ("--", ":", "-.")[references % 3], references + 1
-            ax.plot(k, np.clip(v, -80.0, 20.0), style, marker="o", ms=3, lw=1.0, color=color,
-                    label=model)  # fmt: skip
-        ax.set_title(f"{protocol} protocol", fontsize=9)
-        ax.set_xlabel("iteration")
-        ax.grid(alpha=0.3)
-    axes[0].set_ylabel("error vs target, clean [dB rel]")
-    axes[-1].legend(fontsize=6, loc="upper right")
-    fig.suptitle(title)
-    return fig
 
 
 def replication_figures(
@@ -381,11 +360,11 @@ def replication_figures(
                 med.to_numpy(dtype=float),
             )
         targets = ", ".join(f"`{t}`" for t in dict.fromkeys(sel["test"]))
-        title = (f"{plant} plant, noise {level}: drive iteration on {targets}, the worst output, "
+        title = (f"{plant} plant, noise {level}: drive iteration on {targets},\nthe worst output, "
                  "median over draws")  # fmt: skip
         name = f"replication_{plant}"
         out[name] = FigureSpec(
-            functools.partial(iteration_plot, curves, dict(colors), title),
+            functools.partial(figures.iteration_plot, curves, dict(colors), title),
             key_of("replication", curves, title),
             tuple(dict.fromkeys(sel["estimator"])),
         )
