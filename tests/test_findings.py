@@ -260,7 +260,7 @@ def test_round_off_errors_are_exact_and_tie_whatever_their_value():
 
 
 def test_off_scale_scores_are_never_numbers_in_a_median_or_a_ranking():
-    """A 1933 dB score is "off scale": +inf in the median (the worst), named, not ranked."""
+    """A 1933 dB score is "off scale": counted, never in a median; its model named, not ranked."""
     rows = [
         {"plant": "ideal", "protocol": "seed", "snr_db": np.nan, "estimator": e, "test": "seed",
          "target": "clean", "split": "test", "mode": "simulation", "metric": "rmse_db",
@@ -269,15 +269,15 @@ def test_off_scale_scores_are_never_numbers_in_a_median_or_a_ranking():
         for w, v in zip("abc", values, strict=True)
     ]  # fmt: skip
     med = cond.medians(pd.DataFrame(rows)).set_index("estimator")["value"]
-    assert med["iv"] == np.inf and med["arx"] == -30.0  # two of three off scale: the median too
+    assert med["iv"] == np.inf and med["arx"] == -30.0  # two of three off scale: no median
     assert cond.score_text(med["iv"]) == "off scale" and cond.score_text(20.0) == "20.0"
     noise = cond.noise_table(_study(seed__oe__seed=np.inf), EST, "seed")
     crit = {"arx": "equation error", "oe": "output error", "lstm": "output error"}
     obs = _observed(seed__oe__seed=np.inf)
     text = findings.noise_degradation(noise, obs, EST, crit, "seed")
     seed = next(s for s in text if "seed protocol" in s)
-    assert "the worst LSTM (-19.0 dB); off scale (not ranked): OE" in seed
-    # the output-error criterion keeps its off-scale member: OE (+inf) with the LSTM: +inf
+    assert "the worst LSTM (-19.0 dB); not ranked, off scale in some draws: OE (" in seed
+    # the output-error criterion: of its two members one (OE) is off scale, so half: no median
     assert "output error off scale (off scale)" in seed
     assert "-inf" not in seed and " inf" not in seed
 

@@ -12,7 +12,9 @@ from sysid.report import ranking
 from sysid.report.uncertainty import (
     ALPHA,
     RESOLUTION_DB,
+    in_scale_median,
     median_interval,
+    ranked_models,
     sign_test,
     tied_with_best,
 )
@@ -42,10 +44,39 @@ def test_the_interval_is_a_function_of_the_observations_alone():
     assert all(np.isnan(median_interval([np.nan, np.nan])))
 
 
-def test_an_off_scale_observation_is_the_worst_never_an_overflow():
-    median, low, high = median_interval([-30.0, -31.0, np.inf, -29.0, np.inf])
-    assert median == -29.0 and np.isfinite(low) and high == np.inf
-    assert cond.interval_text(low, high).endswith(", off scale]")
+def test_an_off_scale_observation_never_enters_a_median_it_is_counted():
+    values = [-30.0, -31.0, np.inf, -29.0, np.inf]
+    median, low, high = median_interval(values)
+    assert median == -30.0  # the median of the three in-scale ones, not the third of five
+    assert -31.0 <= low <= median <= high <= -29.0  # resampled from the in-scale ones alone
+    assert in_scale_median(values) == median
+    assert in_scale_median([-30.0, np.inf]) == np.inf  # half off scale: no median, off scale
+    assert median_interval([np.inf, np.inf, -3.0]) == (np.inf, np.inf, np.inf)
+    assert in_scale_median([np.nan, -4.0, np.nan]) == -4.0 and np.isnan(in_scale_median([]))
+    quick = cond.medians(_results([-30.0, -31.0, 50.0, -29.0, 1e9]), intervals=False)
+    assert quick[["value", "n", "off"]].iloc[0].tolist() == [-30.0, 5, 2]  # 50 dB, 1e9: off
+
+
+def _results(values: list[float]) -> pd.DataFrame:
+    """Tidy results of one model on one test: one simulation score per draw."""
+    return pd.DataFrame(
+        {
+            "plant": "p", "protocol": "q", "snr_db": 30.0, "estimator": "m", "test": "t",
+            "target": "clean", "seed": range(len(values)), "wave": "w", "table": "y1",
+            "split": "test", "mode": "simulation", "metric": "rmse_db", "value": values,
+        }
+    )  # fmt: skip
+
+
+def test_a_model_off_scale_in_some_draw_is_never_ranked():
+    wide = pd.DataFrame({"a": [-60.0, -61.0, np.inf, -59.0] * 2, "b": [-30.0] * 8})
+    medians = {"a": in_scale_median(wide["a"]), "b": -30.0}
+    assert ranked_models(wide, medians) == ["b"]
+    assert tied_with_best(wide, medians) == ("b", [])  # a's lower median does not make it best
+    assert ranked_models(-wide, {m: -v for m, v in medians.items()}) == ["b"]  # nor the worst
+    cell = ranking.best_cell(wide, {m: (v, v, v) for m, v in medians.items()})
+    assert cell.best == "b" and cell.unranked == ("a",)
+    assert cell.text().endswith("not ranked, off scale in some draws: A")
 
 
 def test_the_sign_test_agrees_with_statsmodels():
@@ -138,8 +169,9 @@ def test_a_best_the_identity_beats_is_worse_than_it():
 
 
 def test_an_interval_counts_the_observations_off_scale():
-    assert cond.interval_text(-28.0, np.inf, 3, 40) == "[-28.0, off scale], 3 of 40 off scale"
+    assert cond.interval_text(-28.0, -27.1, 3, 40) == "[-28.0, -27.1], 3 of 40 off scale"
     assert cond.interval_text(np.inf, np.inf, 40, 40) == "(40 of 40)"  # beside "off scale"
+    assert cond.interval_text(np.inf, np.inf, 20, 40) == "(20 of 40)"  # half: no median
     assert cond.interval_text(-31.0, -30.0, np.nan, np.nan) == "[-31.0, -30.0]"
     rows = [
         {"plant": "p", "protocol": "q", "snr_db": 30.0, "estimator": "iv", "test": "t",
@@ -148,4 +180,4 @@ def test_an_interval_counts_the_observations_off_scale():
         for s, v in enumerate([-30.0, 1933.1, -29.0, 25.0, -31.0])
     ]  # fmt: skip
     med = cond.medians(pd.DataFrame(rows)).iloc[0]
-    assert (med["n"], med["off"]) == (5, 2) and med["value"] == -29.0
+    assert (med["n"], med["off"]) == (5, 2) and med["value"] == -30.0  # the in-scale three

@@ -26,7 +26,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from sysid.report.uncertainty import median_interval
+from sysid.report.uncertainty import in_scale_median, median_interval
 
 __all__ = [
     "CONDITION",
@@ -83,7 +83,7 @@ LOSS_DB = 6.0
 #: -136 dB are a round-off ranking.
 EXACT_DB = -120.0
 #: Errors above this (dB relative: the error ten times the signal, from an unstable model or a
-#: wrong transfer path) are "off scale": ranked after every finite one, never a number in a median.
+#: wrong transfer path) are "off scale": counted, never a number in a median or a ranking.
 OFF_SCALE_DB = 20.0
 #: The suffix of a table's column holding the interval text of the score column it follows.
 INTERVAL = " interval"
@@ -96,7 +96,8 @@ def bounded(values: Any) -> np.ndarray:
 
     Round-off-level errors become :data:`EXACT_DB` (so they tie, whatever the
     machine); errors above :data:`OFF_SCALE_DB` (and +inf) become +inf, which a
-    median ranks as the worst and the page prints as :data:`OFF_SCALE`. NaN stays NaN.
+    median leaves out and counts (:func:`~sysid.report.uncertainty.in_scale_median`)
+    and the page prints as :data:`OFF_SCALE`. NaN stays NaN.
     """
     v = np.array(values, dtype=np.float64)
     with np.errstate(invalid="ignore"):
@@ -163,19 +164,20 @@ def medians(
 ) -> pd.DataFrame:
     """Median over draws, waves and tables per (training condition, estimator, test, target).
 
-    On the scale of :func:`observations` (an off-scale score enters as +inf,
-    the worst, never as a number), with its interval: ``low`` and ``high``
-    bound the percentile bootstrap interval of the median
-    (:func:`sysid.report.uncertainty.median_interval`) over those observations
-    (NaN when ``intervals`` is False: the medians alone are quicker); ``n``
-    counts them and ``off`` those off scale.
+    On the scale of :func:`observations`: the median of the in-scale
+    observations, +inf (off scale) when at least half are off scale
+    (:func:`sysid.report.uncertainty.in_scale_median`); ``low`` and ``high``
+    bound the percentile bootstrap interval of that median
+    (:func:`sysid.report.uncertainty.median_interval`; NaN when ``intervals``
+    is False: the medians alone are quicker); ``n`` counts the observations
+    and ``off`` those off scale.
     """
     obs = observations(results, mode=mode, metric=metric)
     keys = ["plant", "protocol", "noise", "estimator", "test", "target"]
     if not intervals:
         with np.errstate(all="ignore"):
             grouped = obs.groupby(keys, sort=False, dropna=False)["value"]
-            out = grouped.median().to_frame("value")
+            out = grouped.agg(in_scale_median).to_frame("value")
             out["low"] = out["high"] = np.nan
             out["n"] = grouped.count()
             out["off"] = (
@@ -197,13 +199,14 @@ def interval_text(low: Any, high: Any, off: Any = 0, n: Any = 0) -> str:
     """``[-32.0, -31.1]`` on the report's scale; empty when both ends print alike (a point).
 
     ``off`` of the ``n`` observations off scale are counted beside it:
-    ``[-28.0, off scale], 3 of 40 off scale``; ``(8 of 8)`` when all are.
+    ``[-28.0, -27.1], 3 of 40 off scale``; ``(5 of 8)`` beside a group with
+    no median (at least half off scale).
     """
     lo, hi = score_text(low), score_text(high)
     text = "" if lo == hi else f"[{lo}, {hi}]"
     count = int(off) if np.isfinite(off) else 0
-    if count and count == int(n):
-        return f"({count} of {count})"  # beside a median that says off scale
+    if count and lo == hi == OFF_SCALE:
+        return f"({count} of {int(n)})"  # beside a median that says off scale
     if count:
         text += (", " if text else "") + f"{count} of {int(n)} off scale"
     return text

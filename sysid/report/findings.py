@@ -29,7 +29,7 @@ from sysid.report.conditions import (
     score_text,
 )
 from sysid.report.ranking import BestCell, paired, separated
-from sysid.report.uncertainty import tied_with_best
+from sysid.report.uncertainty import in_scale_median, ranked_models, tied_with_best
 
 __all__ = [
     "LOSS_DB",
@@ -129,7 +129,7 @@ def relation_cause(
     out = []
     for plant, g in rel.groupby("plant", sort=False):
         g = g[g["estimator"].isin(list(estimators))]
-        med = g.groupby("protocol", sort=False)["loss dB"].median()
+        med = g.groupby("protocol", sort=False)["loss dB"].agg(in_scale_median)
         for a, b in itertools.permutations(med.index, 2):
             wave_a, dep_a = protocols.get(a, (None, False))
             wave_b, dep_b = protocols.get(b, (None, True))
@@ -223,26 +223,29 @@ def noise_degradation(
     level = worst.removesuffix(" clean")
     for (plant, proto), g in noise.groupby(["plant", "protocol"], sort=False):
         g = g[g["estimator"].isin(list(estimators))].set_index("estimator")
-        at = g[worst].replace([np.inf, -np.inf], np.nan).dropna()
-        if at.empty:
-            continue
         wide = _condition_pairs(obs, str(plant), str(proto), level, test)
+        scored = g[worst].dropna()
+        at = scored[ranked_models(wide, scored.to_dict())]
+        off = [str(e) for e in scored.index if e not in set(at.index)]
+        if at.empty and not off:
+            continue
         best, tied = tied_with_best(wide, at.to_dict())
         last, tied_last = tied_with_best(-wide, (-at).to_dict())
         text = f"**{plant} plant, {proto} protocol, {level} SNR:** against the clean outputs "
-        if best is None or last is None or best == last or last in tied:
+        if at.empty:
+            text += "no model stays on the scale in every draw"
+        elif best is None or last is None or best == last or last in tied:
             span = f"{_score(at.min())} to {_score(at.max())}"
             text += f"no model is separated from the others ({span})"
         else:
             ends = _ranked(best, tied, at), _ranked(last, tied_last, at)
             text += f"the best is {ends[0]}; the worst {ends[1]}"
-        off = [_up(str(e)) for e, v in g[worst].items() if v == np.inf]
         if off:
-            text += f"; off scale (not ranked): {_fmt_list(off)}"
-        # per criterion, every member counts: an off-scale one (+inf) as the worst
+            text += f"; not ranked, off scale in some draws: {_fmt_list(_counted(off, wide))}"
+        # per criterion, the median of its members' medians, off-scale ones counted, not used
         crit = g.index.map(lambda e: criteria.get(e, "unknown"))
-        by_noisy = g[worst].groupby(crit).median().dropna()
-        by_clean = g["none"].groupby(crit).median()
+        by_noisy = g[worst].groupby(crit).agg(in_scale_median).dropna()
+        by_clean = g["none"].groupby(crit).agg(in_scale_median)
         if len(by_noisy) >= 2:
             head = f"; medians per fit criterion (descriptive, not tested) at {level} "
             head += "(without noise): "
@@ -251,6 +254,16 @@ def noise_degradation(
                  for c, v in by_noisy.sort_values().items()]
             )  # fmt: skip
         out.append(text + ".")
+    return out
+
+
+def _counted(models: Sequence[str], wide: pd.DataFrame) -> list[str]:
+    """``IV (3 of 8)``: each model with how many of its paired scores are off scale."""
+    out = []
+    for m in models:
+        v = wide[m].to_numpy(dtype=float) if m in wide.columns else np.array([])
+        k, n = int(np.isinf(v).sum()), int((~np.isnan(v)).sum())
+        out.append(f"{_up(m)} ({k} of {n})" if n else _up(m))
     return out
 
 
@@ -275,7 +288,9 @@ def classical_vs_nonlinear(
     """In how many training conditions the best classical model beats each nonlinear one.
 
     *Beats* is the paired test's (:func:`~sysid.report.ranking.separated`); the
-    best classical model of a condition is the one with the lowest median.
+    best classical model of a condition is the one with the lowest median
+    among those on the scale in every draw; a condition where the nonlinear
+    model is off scale in some draw is not counted.
     """
     out = []
     sel = med[(med["test"] == test) & (med["target"] == "clean")]
@@ -287,10 +302,14 @@ def classical_vs_nonlinear(
             c = g[g["estimator"].isin(list(linear))].set_index("estimator")["value"]
             if m.empty or c.empty or not np.isfinite(m.iloc[0]):
                 continue
+            wide = _condition_pairs(obs, str(plant), str(protocol), str(noise), test)
+            ranked = ranked_models(wide, {**c.to_dict(), model: float(m.iloc[0])})
+            c = c[[e for e in c.index if e in ranked]]
+            if model not in ranked or c.empty:
+                continue  # off scale in some draws: not ranked
             total += 1
             champion = str(c.idxmin())
             margins.append(float(m.iloc[0]) - float(c.min()))
-            wide = _condition_pairs(obs, str(plant), str(protocol), str(noise), test)
             wins += separated(wide, champion, model)
             losses += separated(wide, model, champion)
         if total:

@@ -6,8 +6,9 @@ scores on the same draws, waves and outputs rejects equality at
 otherwise the two are **tied**. The best of a training and test condition is
 the model with the lowest median simulation error among those no other model
 beats, together with every model tied with it (:class:`BestCell`); models
-whose median is at the round-off floor tie as **exact**; an off-scale model is
-never a candidate. The best is *no better than ŷ = u* unless the same test
+whose median is at the round-off floor tie as **exact**; a model off scale in any of
+the pairs is never a candidate, and the cell names it when its in-scale median
+is below the best's. The best is *no better than ŷ = u* unless the same test
 separates it from the identity baseline, and *worse than ŷ = u* when the
 identity beats it; with fewer than
 :data:`~sysid.report.uncertainty.MIN_PAIRS` pairs the cell says there are too
@@ -24,7 +25,13 @@ import numpy as np
 import pandas as pd
 
 from sysid.report.conditions import EXACT_DB, interval_text, score_text, score_with_interval
-from sysid.report.uncertainty import ALPHA, MIN_PAIRS, sign_test, tied_with_best
+from sysid.report.uncertainty import (
+    ALPHA,
+    MIN_PAIRS,
+    ranked_models,
+    sign_test,
+    tied_with_best,
+)
 
 __all__ = ["BestCell", "best_cell", "best_table", "paired", "separated"]
 
@@ -37,12 +44,15 @@ class BestCell:
     ``tied``: the candidates the sign test cannot separate from it, in the
     study's order; ``exact``: the best and the tied whose medians are at the
     floor; ``flags``: the warning letters of the best and of the exact ones;
+    ``unranked``: the models off scale in some of the pairs (never ranked,
+    :func:`~sysid.report.uncertainty.ranked_models`) whose in-scale median is
+    below the best's — those a reader could take for better;
     ``baseline``: the best against the identity ŷ = u by the same test,
     ``"better"``, ``"tied"`` or ``"worse"`` (None: no baseline); ``pairs``:
     the paired observations behind the comparison — below
     :data:`~sysid.report.uncertainty.MIN_PAIRS` no test can separate two
     models, and the cell says so instead of calling them tied. ``best`` is
-    None when every model is off scale.
+    None when every model is off scale in some pair.
     """
 
     best: str | None
@@ -54,6 +64,7 @@ class BestCell:
     flags: Mapping[str, str] = field(default_factory=dict)
     baseline: str | None = None
     pairs: int = 0
+    unranked: tuple[str, ...] = ()
 
     @property
     def tested(self) -> bool:
@@ -72,7 +83,7 @@ class BestCell:
     def text(self, unit: str = "") -> str:
         """The cell: ``OE -31.6 [-32.0, -31.1], tied: BJ``; ``exact: ARX, OE``; ``—``."""
         if self.best is None:
-            return "—"
+            return "—" + self._unranked_text()
         if self.exact:
             head = "exact: " + ", ".join(self._named(e) for e in sorted(self.exact))
             rest = [e for e in self.tied if e not in self.exact]
@@ -89,7 +100,14 @@ class BestCell:
             head += " (worse than ŷ = u)"
         elif self.baseline == "tied":
             head += " (no better than ŷ = u)"
-        return head
+        return head + self._unranked_text()
+
+    def _unranked_text(self) -> str:
+        if not self.unranked:
+            return ""
+        return "; not ranked, off scale in some draws: " + ", ".join(
+            e.upper() for e in self.unranked
+        )
 
     def __str__(self) -> str:
         return self.text()
@@ -127,8 +145,11 @@ def best_cell(
     (a column of ``wide``) is the identity the best must beat.
     """
     best, tied = tied_with_best(wide, {m: v[0] for m, v in medians.items()})
+    ranked = set(ranked_models(wide, {m: v[0] for m, v in medians.items()}))
+    bar = medians[best][0] if best is not None else np.inf
+    unranked = tuple(m for m, v in medians.items() if m not in ranked and v[0] < bar)
     if best is None:
-        return BestCell(None)
+        return BestCell(None, unranked=unranked)
     value, low, high = medians[best]
     exact = tuple(m for m in (best, *tied) if medians[m][0] <= EXACT_DB)
     versus = None
@@ -139,7 +160,7 @@ def best_cell(
             else "tied"
         )  # fmt: skip
     shown = {m: f for m, f in (flags or {}).items() if f and m in (best, *exact)}
-    return BestCell(best, value, low, high, tuple(tied), exact, shown, versus, len(wide))
+    return BestCell(best, value, low, high, tuple(tied), exact, shown, versus, len(wide), unranked)
 
 
 def best_table(

@@ -6,11 +6,13 @@ and output — on the report's bounded scale (:func:`sysid.report.conditions.bou
 round-off ties at the floor, an off-scale score is +inf). This module says how
 far that median can be trusted and when one model is better than another:
 
-* :func:`median_interval` — the median with a **percentile bootstrap** interval
-  (:data:`CONFIDENCE`, :data:`RESAMPLES` resamples of the observations, drawn
-  with the fixed :data:`BOOTSTRAP_SEED`: the same observations give the same
-  interval on any machine). Order statistics only, so an off-scale
-  observation is the worst, never an overflow.
+* :func:`median_interval` — the median of the **in-scale** observations with
+  a **percentile bootstrap** interval (:data:`CONFIDENCE`, :data:`RESAMPLES`
+  resamples of them, drawn with the fixed :data:`BOOTSTRAP_SEED`: the same
+  observations give the same interval on any machine). An off-scale
+  observation never enters a median: it is counted beside it, and when at
+  least half of a group's observations are off scale the group has no median
+  at all — it is off scale (+inf), with its count (:func:`in_scale_median`).
 * :func:`sign_test` — the two-sided **sign test** of paired observations
   (the same draw, wave and output for both models): ties (both exact, both
   off scale, or apart by no more than :data:`RESOLUTION_DB`, below what the
@@ -21,8 +23,10 @@ far that median can be trusted and when one model is better than another:
   separate from it: "A beats B" only when B is worse in more pairs than it is
   better and the sign test rejects equality at :data:`ALPHA`; otherwise the
   two are **tied**. The best is the lowest median among the models no other
-  beats. With fewer than six informative pairs no difference can reach the
-  5 % level (:data:`MIN_PAIRS`): such a comparison is not a test at all.
+  beats. A model off scale in any of the paired observations is not ranked
+  (:func:`ranked_models`). With fewer than six informative pairs no
+  difference can reach the 5 % level (:data:`MIN_PAIRS`): such a comparison
+  is not a test at all.
 
 The pairs are treated as independent: the waves and outputs of one draw
 share its fitted model, so the test is over the scores, not over the draws
@@ -45,7 +49,9 @@ __all__ = [
     "MIN_PAIRS",
     "RESAMPLES",
     "RESOLUTION_DB",
+    "in_scale_median",
     "median_interval",
+    "ranked_models",
     "sign_test",
     "tied_with_best",
 ]
@@ -71,22 +77,49 @@ def _resamples(n: int) -> np.ndarray:
     return rng.integers(0, n, size=(RESAMPLES, n))
 
 
-def median_interval(values: object) -> tuple[float, float, float]:
-    """``(median, low, high)`` of the finite-or-infinite observations ``values`` (NaN dropped).
-
-    ``low`` and ``high`` bound the percentile bootstrap interval of the
-    median at :data:`CONFIDENCE`; one observation gives a point. All NaN
-    when there is none.
-    """
+def _split(values: object) -> tuple[np.ndarray, int, int]:
+    """The in-scale observations of ``values`` (NaN dropped), how many there were in all, how
+    many off scale (+inf)."""
     v = np.asarray(values, dtype=np.float64).ravel()
     v = v[~np.isnan(v)]
-    if not len(v):
-        return np.nan, np.nan, np.nan
+    off = np.isposinf(v)
+    return v[~off], len(v), int(off.sum())
+
+
+def in_scale_median(values: object) -> float:
+    """The median of the in-scale observations of ``values``; +inf (off scale) when at least
+    half of them are off scale; NaN without any.
+
+    Off-scale observations (+inf on the report's scale) never enter the
+    median: they are counted. When they are half or more, the in-scale ones
+    describe a minority, and the group prints as off scale instead of as a
+    number.
+    """
+    inside, n, off = _split(values)
+    if not n:
+        return np.nan
+    if 2 * off >= n:
+        return np.inf
+    return float(np.median(inside))
+
+
+def median_interval(values: object) -> tuple[float, float, float]:
+    """``(median, low, high)``: :func:`in_scale_median` of ``values`` and its interval.
+
+    ``low`` and ``high`` bound the percentile bootstrap interval at
+    :data:`CONFIDENCE` of the median of the in-scale observations (the
+    off-scale ones are counted, never resampled into it); one observation
+    gives a point. All +inf when at least half are off scale; all NaN when
+    there is none.
+    """
+    median = in_scale_median(values)
+    if not np.isfinite(median):
+        return median, median, median
+    inside, _, _ = _split(values)
+    if len(inside) == 1:
+        return median, median, median
     with np.errstate(invalid="ignore"):
-        median = float(np.median(v))
-        if len(v) == 1:
-            return median, median, median
-        boot = np.sort(np.median(v[_resamples(len(v))], axis=1))
+        boot = np.sort(np.median(inside[_resamples(len(inside))], axis=1))
     tail = (1.0 - CONFIDENCE) / 2.0
     low = boot[int(np.floor(tail * RESAMPLES))]
     high = boot[int(np.ceil((1.0 - tail) * RESAMPLES)) - 1]
@@ -119,14 +152,14 @@ def tied_with_best(
     """The best model by the test, and every model the sign test cannot separate from it.
 
     ``observations``: one column per model, one row per paired observation
-    (draw, wave, output); ``medians``: each candidate's median (finite ones
-    only are candidates). The best is the lowest median among the models no
+    (draw, wave, output); ``medians``: each candidate's median (only the
+    :func:`ranked_models` are candidates). The best is the lowest median among the models no
     other candidate beats (a model with a low median that another beats in
     the pairs is not the best). Returns ``(best, tied)`` with ``tied`` in
     ``medians``' order and without ``best``; ``(None, [])`` without a
     candidate.
     """
-    finite = {m: v for m, v in medians.items() if np.isfinite(v)}
+    finite = {m: medians[m] for m in ranked_models(observations, medians)}
     if not finite:
         return None, []
     order = list(finite)
@@ -140,3 +173,21 @@ def tied_with_best(
     best = min(pool, key=lambda m: (finite[m], order.index(m)))
     tied = [m for m in order if m != best and not beats(best, m)]
     return best, tied
+
+
+def ranked_models(observations: pd.DataFrame, medians: Mapping[str, float]) -> list[str]:
+    """The models of ``medians`` a ranking may name: a finite median and no observation off
+    scale (±inf: a worst-first ranking negates the scores) among the paired ``observations``.
+
+    An off-scale score is not a number to rank: a model off scale in some
+    draws is counted and named, never called best (or worst) beside models
+    whose every score is on the scale.
+    """
+    out = []
+    for m, v in medians.items():
+        if not np.isfinite(v):
+            continue
+        if m in observations.columns and np.isinf(observations[m].to_numpy(dtype=float)).any():
+            continue
+        out.append(m)
+    return out
