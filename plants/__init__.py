@@ -28,7 +28,8 @@ if TYPE_CHECKING:  # the names below are imported on first use (a fast `sysid pl
         record_datasets,
     )
     from plants.dual_table import SIGNALS, DualTable, UnstableClosedLoopError
-    from plants.nonlinear import NonlinearDualTable, StrokeLimitError
+    from plants.limits import StrokeLimitError, ValveLimitError
+    from plants.nonlinear import NonlinearDualTable
     from plants.parameters import ControllerGains, SecondOrder, SpecimenParameters, TableParameters
     from plants.synthetic import KnownARXSystem, coupled_pair
 
@@ -38,7 +39,8 @@ _WHERE = {
     "identification_data": "datasets", "make_dataset": "datasets", "paper_datasets": "datasets",
     "record_datasets": "datasets", "SIGNALS": "dual_table", "DualTable": "dual_table",
     "UnstableClosedLoopError": "dual_table", "NonlinearDualTable": "nonlinear",
-    "StrokeLimitError": "nonlinear", "ControllerGains": "parameters", "SecondOrder": "parameters",
+    "StrokeLimitError": "limits", "ValveLimitError": "limits", "ControllerGains": "parameters",
+    "SecondOrder": "parameters",
     "SpecimenParameters": "parameters", "TableParameters": "parameters",
     "KnownARXSystem": "synthetic", "coupled_pair": "synthetic",
 }  # fmt: skip
@@ -56,6 +58,7 @@ __all__ = [
     "StrokeLimitError",
     "TableParameters",
     "UnstableClosedLoopError",
+    "ValveLimitError",
     "coupled_pair",
     "damage_scenario",
     "identification_data",

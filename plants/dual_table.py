@@ -18,6 +18,7 @@ are the exact samples of the continuous response.
 
 from __future__ import annotations
 
+import copy
 import itertools
 import math
 from collections.abc import Sequence
@@ -30,6 +31,7 @@ import scipy.linalg
 from numpy.typing import ArrayLike
 
 from plants import recorder
+from plants.limits import check_linear_limits
 from plants.parameters import (
     ControllerGains,
     SpecimenParameters,
@@ -193,6 +195,24 @@ class PlantSimulation(Plant):
 
     input_names: tuple[str, ...] = INPUTS
     output_names: tuple[str, ...] = ("acc1", "acc2")
+    #: Whether :meth:`simulate` refuses a drive past the tables' limits (:meth:`with_limits`).
+    limits: bool = False
+
+    def with_limits(self) -> PlantSimulation:
+        """This plant run within its tables' stroke, velocity and valve limits.
+
+        :meth:`simulate` then raises :class:`~plants.limits.StrokeLimitError`
+        or :class:`~plants.limits.ValveLimitError` (naming the table, the
+        limit and the time) for a drive that would pass one
+        (:mod:`plants.limits`); within them its response is this plant's.
+        """
+        rig = copy.copy(self)
+        rig.limits = True
+        return rig
+
+    def _check_limits(self, u: np.ndarray, dt: float, stiffness: StiffnessSchedule | None) -> None:
+        """Raise the first limit the response to ``u`` would pass (:meth:`with_limits`)."""
+        raise NotImplementedError
 
     def response(
         self,
@@ -231,8 +251,12 @@ class PlantSimulation(Plant):
         meta : dict, optional
             Extra metadata for the IOData.
         """
+        if self.limits:
+            self._check_limits(_check_reference(u), _check_dt(dt), stiffness)
         y = self.response(u, dt, outputs, stiffness=stiffness, antialias=antialias)
         info = {**self.describe(), "dt": dt, "antialias": bool(antialias)}
+        if self.limits:
+            info["limits"] = "within the stroke, velocity and valve limits (past them: refused)"
         if antialias:
             info["antialias_filter"] = (
                 f"4th-order Bessel, -3 dB at {recorder.ANTIALIAS_FRACTION / dt:g} Hz"
@@ -368,6 +392,13 @@ class DualTable(PlantSimulation):
     def is_linear(self) -> bool:
         """The dual-table model is linear time-invariant."""
         return True
+
+    def _check_limits(self, u: np.ndarray, dt: float, stiffness: StiffnessSchedule | None) -> None:
+        """The linear equations know no limits: check every sample's signals against them."""
+        check_linear_limits(
+            lambda names: self.response(u, dt, names, stiffness=stiffness, antialias=False),
+            (self.table1, self.table2), dt,
+        )  # fmt: skip
 
     def true_frequency_response(self, freqs_hz: ArrayLike, dt: float) -> np.ndarray:
         """The sampled plant's response, :meth:`recorded_frequency_response` (F, 2, 2)."""

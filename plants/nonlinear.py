@@ -12,9 +12,12 @@ nonlinearities of a real servo-hydraulic table:
   ``(c_t - F_c / v_s) v``, so the small-velocity slope is the linear model's
   ``c_t``;
 * **stroke and velocity limits**: leaving ``± stroke`` or exceeding
-  ``velocity_limit`` raises :class:`StrokeLimitError` naming the time and the
-  table, unless ``clip=True`` asks to stop the table at its end stops / clamp
-  its speed.
+  ``velocity_limit`` raises :class:`~plants.limits.StrokeLimitError` naming
+  the time and the table, unless ``clip=True`` asks to stop the table at its
+  end stops / clamp its speed. Run within its limits
+  (:meth:`~plants.dual_table.PlantSimulation.with_limits`), a saturated valve
+  (the command past ``command_limit`` or the spool at its stop) raises
+  :class:`~plants.limits.ValveLimitError` as well, checked at every step.
 
 The equations are integrated with a fixed-step fourth-order Runge-Kutta
 scheme at ``rate`` Hz (4 kHz by default, at least 1 kHz: the digital
@@ -26,6 +29,7 @@ amplitude every nonlinearity vanishes and the plant equals the linear one.
 
 from __future__ import annotations
 
+import copy
 import math
 from collections.abc import Sequence
 from typing import Any
@@ -34,7 +38,7 @@ import numba
 import numpy as np
 from numpy.typing import ArrayLike
 
-from plants import recorder
+from plants import limits, recorder
 from plants.dual_table import (
     SIGNALS,
     DualTable,
@@ -46,15 +50,10 @@ from plants.dual_table import (
     config_parts,
 )
 from plants.parameters import ControllerGains, SpecimenParameters, TableParameters
-from sysid.exceptions import PlantLimitError
 
-__all__ = ["NonlinearDualTable", "StrokeLimitError"]
+__all__ = ["NonlinearDualTable"]
 
 SIGNAL_INDEX = {name: i for i, name in enumerate(SIGNALS)}
-
-
-class StrokeLimitError(PlantLimitError):
-    """A table left its stroke or exceeded its velocity limit during a simulation."""
 
 
 def _table_vector(t: TableParameters, g: ControllerGains) -> np.ndarray:
@@ -161,7 +160,9 @@ def _rhs(s, r, P, spec, kfac, Af, Bf, Cf, rec, d, sig):  # pragma: no cover - co
 
 
 @numba.njit(cache=True)
-def _integrate(u, kfac, P, spec, Af, Bf, Cf, rec, substeps, h, clip, filtered):  # pragma: no cover
+def _integrate(  # pragma: no cover - compiled
+    u, kfac, P, spec, Af, Bf, Cf, rec, substeps, h, clip, filtered, valve
+):
     n = u.shape[0]
     nrec = rec.shape[0]
     nf = Af.shape[0]
@@ -191,6 +192,10 @@ def _integrate(u, kfac, P, spec, Af, Bf, Cf, rec, substeps, h, clip, filtered): 
                 out[kk, j] = sig[rec[j]]
         for _ in range(substeps):
             _rhs(s, r, P, spec, kfac[kk], Af, Bf, Cf, rec, k1, sig)
+            if valve:  # within the limits: a command past the amplifier's is refused
+                for i in range(2):
+                    if abs(sig[14 + i]) > P[i, 17]:
+                        return out, kk, i, 3
             for a in range(ns):
                 tmp[a] = s[a] + 0.5 * h * k1[a]
             _rhs(tmp, r, P, spec, kfac[kk], Af, Bf, Cf, rec, k2, sig)
@@ -205,6 +210,8 @@ def _integrate(u, kfac, P, spec, Af, Bf, Cf, rec, substeps, h, clip, filtered): 
             for i in range(2):
                 o = i * 14
                 lim_e = P[i, 18]
+                if valve and abs(s[o + 3]) > lim_e:  # within the limits: no spool at its stop
+                    return out, kk, i, 4
                 if s[o + 3] > lim_e and s[o + 4] > 0.0:  # spool at its stop
                     s[o + 3] = lim_e
                     s[o + 4] = 0.0
@@ -238,7 +245,7 @@ class NonlinearDualTable(PlantSimulation):
         mode for the Runge-Kutta scheme (the error says how high it must be).
     clip : bool
         False (default): leaving the stroke or exceeding the velocity limit
-        raises :class:`StrokeLimitError`. True: end stops and speed clamp.
+        raises :class:`~plants.limits.StrokeLimitError`. True: end stops and speed clamp.
     """
 
     def __init__(
@@ -303,6 +310,16 @@ class NonlinearDualTable(PlantSimulation):
         """The linear dual table with the same parameters (what it equals at small amplitude)."""
         return self.linear
 
+    def with_limits(self) -> NonlinearDualTable:
+        """This plant within its limits: a saturated valve raises
+        :class:`~plants.limits.ValveLimitError`, and the end stops raise instead of clipping."""
+        rig = copy.copy(self)
+        rig.limits, rig.clip = True, False
+        return rig
+
+    def _check_limits(self, u: np.ndarray, dt: float, stiffness: StiffnessSchedule | None) -> None:
+        """Nothing to do before: the integration checks every limit at every step."""
+
     def response(
         self,
         u: ArrayLike,
@@ -338,18 +355,17 @@ class NonlinearDualTable(PlantSimulation):
             h,
             self.clip,
             antialias,
+            self.limits,
         )
         if what:
             t = self.linear.table1 if table == 0 else self.linear.table2
-            if what == 1:
-                limit = f"left its stroke of ± {t.stroke:g} m"
-            else:
-                limit = f"exceeded its velocity limit of {t.velocity_limit:g} m/s"
-            raise StrokeLimitError(
-                f"table {table + 1} {limit} at t = {k_bad * dt:.3f} s (sample {k_bad}); "
-                + self._fitting_scale(u, dt, stiffness)
+            kind = ("x", "v", "cmd", "spool")[what - 1]
+            advice = (
+                limits.ADVICE if what >= 3
+                else self._fitting_scale(u, dt, stiffness)
                 + "; or pass clip=True to stop the table at its limits"
-            )
+            )  # fmt: skip
+            raise limits.limit_error(kind, table, t, k_bad, dt, advice)
         return out
 
     def _fitting_scale(self, u: np.ndarray, dt: float, stiffness: StiffnessSchedule | None) -> str:

@@ -25,6 +25,9 @@ from sysid import defaults
 __all__ = ["add_parser", "run"]
 
 MODELS = ("measured", "true")
+#: The white noise's pass band, Hz: the waves' band (El Centro, Kobe and the artificial wave hold
+#: 2-3 % of their power below 0.2 Hz and 10 % above 10 Hz); an unexcited frequency is not corrected.
+IDENTIFY_BAND = (0.1, 25.0)
 
 
 def add_parser(sub: Any, record_arguments: Any) -> None:
@@ -57,6 +60,15 @@ def add_parser(sub: Any, record_arguments: Any) -> None:
         help="length of the white-noise identification run, s (default 120)",
     )
     rep.add_argument(
+        "--identify-band",
+        type=float,
+        nargs=2,
+        default=list(IDENTIFY_BAND),
+        metavar=("LOW", "HIGH"),
+        help="pass band of the white noise, Hz (default 0.1 25: the band of the waves; a "
+        "frequency it does not excite is not corrected)",
+    )
+    rep.add_argument(
         "--identify-snr",
         type=float,
         default=40.0,
@@ -72,6 +84,11 @@ def add_parser(sub: Any, record_arguments: Any) -> None:
     rep.add_argument("--gain", type=float, default=1.0, help="share of each correction, (0, 1]")
     rep.add_argument("--tolerance", type=float, default=-30.0, help="stop at this error, dB")
     rep.add_argument("--seed", type=int, default=0)
+    rep.add_argument(
+        "--no-limits", action="store_true",
+        help="run every drive the plant's equations take (default: a drive past a table's "
+        "stroke, velocity or valve limit is refused, as a lab refuses it)",
+    )  # fmt: skip
     rep.add_argument("--plot", default=None, help="figure of the error against iteration")
     rep.add_argument("--out", default=None, help="IOData file of the best drive (.npz, .csv)")
     rep.set_defaults(func=run, extra_ok=True)
@@ -94,6 +111,7 @@ def _model(args: argparse.Namespace, plant: Any, extra: Sequence[str], rms: floa
         dt=args.dt,
         duration=args.identify_duration,
         snr_db=args.identify_snr,
+        band=tuple(args.identify_band),
         seed=args.seed,
     )
     if args.model == "measured":
@@ -136,6 +154,7 @@ def run(args: argparse.Namespace, extra: Sequence[str]) -> int:
         tolerance_db=args.tolerance,
         snr_db=args.snr,
         seed=args.seed + 1,
+        limits=not args.no_limits,
     )
     print(f"target: {meta['label']} ({args.mode}), {args.plant} plant; model: {model.source}")
     print(result.summary())

@@ -110,6 +110,19 @@ class Plant(abc.ABC):
         """The plant's linear model: the plant itself when linear, None when unknown."""
         return self if self.is_linear else None
 
+    def with_limits(self) -> Plant:
+        """The plant run as a test rig within its physical limits.
+
+        Its :meth:`simulate` raises :class:`~sysid.exceptions.PlantLimitError`
+        (naming the limit, the channel and the time) for a drive a real rig
+        could not run — past an actuator's stroke, velocity or valve
+        capacity — instead of returning a response no rig would give. The
+        drive-signal iteration (:mod:`sysid.replication`) runs its plant so.
+        The default is the plant itself: a plant that states no limits runs
+        every drive.
+        """
+        return self
+
     def reference_model(self) -> ReferenceModel | None:
         """The reference a study scores beside the estimators (None: there is none).
 

@@ -24,8 +24,11 @@ below √ε ≈ 3 % of the larger of the two is corrected only in part, so the
 drive does not chase what the model says the table can barely make — above
 its bandwidth (σ_max(f) ≪ σ̃), or along a direction a model cannot tell
 from another (two paths identified from delayed copies of one input). Frequencies where Ĥ is not
-known (a measured response where the input did not excite) are not
-corrected. The error is zero-padded to twice its length before the
+known are not corrected: where the input did not excite, and where a
+measured response is weak — an output's multiple coherence below
+:data:`MIN_COHERENCE` (0.5), where the noise explains more of it than the
+inputs and the estimate's phase may be off by 90° or more, so that a
+correction would grow the error. The error is zero-padded to twice its length before the
 transform, so the correction is a linear (not circular) filtering of it.
 With Ĥ = H (the true model) and a record long enough for the table's
 transients to die out, the error at each frequency shrinks per iteration by
@@ -39,9 +42,11 @@ tolerance (dB, seed Eq. 17 against the target), when the error did not fall
 in :data:`GROWTH_STOP` iterations in a row (it has *diverged* when it ends
 more than :data:`DIVERGENCE_DB` above its best and above the noise floor),
 when the plant refuses a drive
-(:class:`~sysid.exceptions.PlantLimitError`: a table would leave its stroke
-or exceed its velocity — a refused correction is first applied again at
-half the gain, up to :data:`BACKOFF` times), or after the given number of
+(:class:`~sysid.exceptions.PlantLimitError`: the plant runs within its
+limits, :meth:`~sysid.plant.Plant.with_limits`, so a drive that would take a
+table past its stroke or velocity, or saturate its servo-valve, is refused,
+as a lab refuses it — a refused correction is first applied again at half
+the gain, up to :data:`BACKOFF` times), or after the given number of
 iterations (``stop_early=False``: only a refusal stops it).
 
 Each iteration is scored as a lab reads it (:class:`ReplicationMetrics`),
@@ -83,6 +88,7 @@ __all__ = [
     "BACKOFF",
     "DIVERGENCE_DB",
     "GROWTH_STOP",
+    "MIN_COHERENCE",
     "NOISE_MARGIN_DB",
     "REGULARISATION",
     "Iteration",
@@ -107,6 +113,9 @@ DIVERGENCE_DB = 1.0
 #: (a correction with gain 1 copies the last noise draw into the drive: a perfect iteration's
 #: measured error sits 3 dB above −SNR).
 NOISE_MARGIN_DB = 6.0
+#: A measured response is known (and corrected) only where every output's multiple coherence is at
+#: least this: the inputs explain at least as much of the output as the noise does.
+MIN_COHERENCE = 0.5
 #: Periods (s) of the response-spectrum error: 0.05-2 s, the band of a specimen on the tables.
 SPECTRUM_PERIODS = (0.05, 2.0)
 
@@ -138,19 +147,25 @@ class ModelResponse:
             )
 
     def at(self, freqs_hz: np.ndarray) -> np.ndarray:
-        """Ĥ at ``freqs_hz`` by linear interpolation (NaN outside the known ones)."""
+        """Ĥ at ``freqs_hz`` by linear interpolation between known neighbours (NaN where either
+        neighbour is unknown, and outside the known frequencies)."""
         f = np.asarray(self.freqs, dtype=float)
-        out = np.full((len(freqs_hz), *self.G.shape[1:]), np.nan, dtype=complex)
+        q = np.asarray(freqs_hz, dtype=float)
+        out = np.full((len(q), *self.G.shape[1:]), np.nan, dtype=complex)
+        left = np.clip(np.searchsorted(f, q, side="right") - 1, 0, len(f) - 1)
+        right = np.clip(left + 1, 0, len(f) - 1)
+        exact = np.isclose(f[left], q, rtol=0.0, atol=1e-12 * max(f[-1], 1.0))
+        inside = (q >= f[0]) & (q <= f[-1])
         for i in range(self.G.shape[1]):
             for j in range(self.G.shape[2]):
                 g = self.G[:, i, j]
                 ok = np.isfinite(g)
                 if ok.sum() < 2:
                     continue
-                inside = (freqs_hz >= f[ok][0]) & (freqs_hz <= f[ok][-1])
-                re = np.interp(freqs_hz[inside], f[ok], g[ok].real)
-                im = np.interp(freqs_hz[inside], f[ok], g[ok].imag)
-                out[inside, i, j] = re + 1j * im
+                known = inside & ok[left] & (ok[right] | exact)
+                re = np.interp(q[known], f[ok], g[ok].real)
+                im = np.interp(q[known], f[ok], g[ok].imag)
+                out[known, i, j] = re + 1j * im
         return out
 
     @classmethod
@@ -166,11 +181,27 @@ class ModelResponse:
 
     @classmethod
     def from_estimate(
-        cls, estimate: FrequencyResponseEstimate, name: str = "measured FRF"
+        cls,
+        estimate: FrequencyResponseEstimate,
+        name: str = "measured FRF",
+        min_coherence: float = MIN_COHERENCE,
     ) -> ModelResponse:
-        """A nonparametric estimate (:func:`sysid.frequency.frequency_response_estimate`)."""
-        source = f"{estimate.method} estimate, {estimate.n_segments} segments of {estimate.nperseg}"
-        return cls(name, np.asarray(estimate.freqs), np.asarray(estimate.G), source)
+        """A nonparametric estimate (:func:`sysid.frequency.frequency_response_estimate`),
+        known only where every output's multiple coherence is at least ``min_coherence``.
+
+        Below it the inputs explain less of the output than the noise does,
+        the estimate's phase can be off by 90° and more, and a correction
+        there grows the error instead of shrinking it: such frequencies are
+        not corrected (as where the input did not excite at all).
+        """
+        G = np.array(estimate.G, dtype=complex)
+        weak = np.min(np.asarray(estimate.multiple_coherence), axis=1) < min_coherence
+        G[weak] = np.nan
+        source = (
+            f"{estimate.method} estimate, {estimate.n_segments} segments of {estimate.nperseg}, "
+            f"where every output's multiple coherence is at least {min_coherence:g}"
+        )
+        return cls(name, np.asarray(estimate.freqs), G, source)
 
     @classmethod
     def from_estimator(
@@ -439,6 +470,7 @@ def replicate(
     snr_db: float | None = None,
     seed: int = 0,
     stop_early: bool = True,
+    limits: bool = True,
     **unknown: Any,
 ) -> ReplicationResult:
     """Iterate the drives of ``plant`` so that it replicates ``target`` (module docstring).
@@ -469,10 +501,15 @@ def replicate(
         docstring); False runs every iteration (a study compares the models
         at every iteration, divergence included). A refused drive stops it
         either way.
+    limits : bool
+        Run the plant within its limits (:meth:`~sysid.plant.Plant.with_limits`:
+        a drive past a table's stroke, velocity or valve is refused); False
+        runs every drive the plant's equations take.
     """
     if unknown:
         raise TypeError(f"replicate() got unexpected keyword arguments {sorted(unknown)}")
     t = _check(target, dt, gain, iterations)
+    plant = plant.with_limits() if limits else plant
     n, ny = t.shape
     if model.G.shape[1] != ny:
         raise ValueError(
@@ -539,7 +576,7 @@ def _admitted(
     """The drive of iteration ``k`` the plant admits, and what it measured with it.
 
     A correction the plant refuses (:class:`~sysid.exceptions.PlantLimitError`:
-    a table would leave its stroke) is applied again at half the gain, up to
+    a table would pass its stroke, velocity or valve limit) is applied again at half the gain, up to
     :data:`BACKOFF` times; the first drive (iteration 0) has no earlier one
     to fall back on, so its refusal stands.
     """

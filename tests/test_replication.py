@@ -13,6 +13,7 @@ from sysid import registry
 from sysid.experiments import DatasetConfig, identification_experiment, wave_references
 from sysid.frequency import frequency_response_estimate
 from sysid.replication import (
+    NOISE_MARGIN_DB,
     ModelResponse,
     regularised_inverse,
     replicate,
@@ -31,7 +32,9 @@ def targets() -> np.ndarray:
 
 
 def _measured_frf(plant, snr_db=40.0):
-    ident = identification_experiment(plant, "noise", dt=DT, duration=120.0, snr_db=snr_db, seed=1)
+    """The H1 estimate from two minutes of white noise over the waves' band (0.1-25 Hz)."""
+    ident = identification_experiment(plant, "noise", dt=DT, duration=120.0, snr_db=snr_db,
+                                      seed=1, band=(0.1, 25.0))  # fmt: skip
     return ModelResponse.from_estimate(frequency_response_estimate(ident))
 
 
@@ -51,16 +54,32 @@ def test_the_true_model_reaches_a_reachable_target_within_minus_60_db_in_three_i
 
 
 @pytest.mark.parametrize(("kind", "bound"), [("linear", -30.0), ("realistic", -20.0)])
-def test_the_measured_frf_replicates_the_waves_after_five_iterations(targets, kind, bound):
+@pytest.mark.parametrize("wave", ["elcentro", "kobe", "artificial"])
+def test_the_measured_frf_replicates_the_waves_after_five_iterations(kind, bound, wave):
     plant = registry.create_plant(kind)
+    targets, _ = wave_references(wave, DatasetConfig(mode="components", duration=40.0))
     result = replicate(plant, targets, DT, _measured_frf(plant), iterations=5, snr_db=40.0,
-                       tolerance_db=-60.0)  # fmt: skip
+                       tolerance_db=-60.0, stop_early=False)  # fmt: skip
     assert len(result.iterations) == 6
     assert np.all(result.errors_db[-1] < bound), result.summary()
     assert np.all(result.clean_errors_db[-1] < bound)
     assert np.all(result.iterations[-1].scores.correlation > 0.99)
-    # the iterations improve on the model's plain inverse (iteration 0)
-    assert np.max(result.errors_db[-1]) < np.max(result.errors_db[0])
+    # the iterations improve on the model's plain inverse (iteration 0), unless that one already
+    # sits at the measured noise floor (-SNR, plus the margin of a perfect drive's noise)
+    first, last = np.max(result.errors_db[0]), np.max(result.errors_db[-1])
+    assert last < first or first < -40.0 + NOISE_MARGIN_DB > last
+
+
+def test_a_wave_the_table_cannot_run_is_refused_by_its_stroke():
+    """Chi-Chi TCU045 (near-fault) asks table 2 for more than its ± 0.25 m, even exactly."""
+    plant = registry.create_plant("linear")
+    targets, _ = wave_references("chichi", DatasetConfig(mode="components", duration=40.0))
+    exact = ModelResponse.from_plant(plant, DT)
+    with pytest.raises(ValueError, match=r"iteration 0: table 2 left its stroke of ± 0\.25 m"):
+        replicate(plant, targets, DT, exact)
+    drive = replicate(plant, targets, DT, exact, iterations=0, limits=False).iterations[0].drive
+    x = plant.response(drive, DT, ("x2",), antialias=False)
+    assert np.max(np.abs(x)) > 0.25  # the table's own motion on the exact drive
 
 
 def test_a_model_identified_from_delayed_copies_replicates_worse_than_one_from_noise(targets):
@@ -113,11 +132,33 @@ def test_replication_metrics_of_a_scaled_copy_are_known():
     np.testing.assert_allclose(scaled.spectrum_error_db, -20.0)  # spectra scale with the record
 
 
-def test_a_drive_past_the_stroke_is_refused_and_said(targets):
+def test_a_drive_past_the_valve_or_the_stroke_is_refused_and_said(targets):
     plant = registry.create_plant("nonlinear")
-    huge = 50.0 * targets  # five g and more: the tables leave their stroke
-    with pytest.raises(ValueError, match=r"refused the drive of iteration 0: table \d left its"):
-        replicate(plant, huge, DT, ModelResponse.from_plant(plant, DT))
+    huge = 50.0 * targets  # five g and more: past the valve first, then the stroke
+    model = ModelResponse.from_plant(plant, DT)
+    valve = r"iteration 0: table \d saturated its servo-valve: the command passed its limit of"
+    with pytest.raises(ValueError, match=valve):
+        replicate(plant, huge, DT, model)
+    # without the limits the valve saturates, as a real one does, and the stroke refuses
+    with pytest.raises(ValueError, match=r"iteration 0: table \d (left its stroke|exceeded its)"):
+        replicate(plant, huge, DT, model, limits=False)
+
+
+def test_a_linear_table_runs_every_drive_only_without_its_limits(targets):
+    """A model with a sixth of the table's gain asks six times the drive: 1.2 m of stroke."""
+    plant = registry.create_plant("realistic")
+    true = ModelResponse.from_plant(plant, DT)
+    weak = dataclasses.replace(true, name="weak", G=true.G / 6.0)
+    with pytest.raises(ValueError, match=r"refused the drive of iteration 0: table \d"):
+        replicate(plant, targets, DT, weak, iterations=1)
+    free = replicate(plant, targets, DT, weak, iterations=1, limits=False)
+    assert free.outcome != "refused" and len(free.iterations) == 2
+    # every drive the limited table admits is within its limits by its own signals
+    result = replicate(plant, targets, DT, true, iterations=2, tolerance_db=-99.0)
+    for it in result.iterations:
+        peaks = np.max(np.abs(plant.response(it.drive, DT, ("x1", "x2", "cmd1", "cmd2"),
+                                             antialias=False)), axis=0)  # fmt: skip
+        assert np.all(peaks[:2] <= plant.table1.stroke) and np.all(peaks[2:] <= 10.0)
 
 
 def test_same_seed_same_numbers_and_the_noise_is_drawn_per_iteration(targets):
@@ -198,14 +239,20 @@ def test_the_command_identifies_iterates_and_writes_the_best_drive(tmp_path, cap
 
     out = tmp_path / "drive.npz"
     args = ["replicate", "--plant", "linear", "--model", "arx", "--na", "6", "--nb", "6",
-            "--nk", "1", "--iterations", "2", "--duration", "20", "--identify-duration", "60",
+            "--nk", "1", "--iterations", "2", "--identify-duration", "60",
             "--out", str(out), "--plot", str(tmp_path / "errors.png")]  # fmt: skip
     assert main(args) == 0
     text = capsys.readouterr().out
     assert "Drive iteration with ARX" in text and "wrote" in text
     drive = IOData.load(out)
-    assert drive.u.shape == (2000, 2) and drive.input_names == ("ref1", "ref2")
+    assert drive.u.shape == (4000, 2) and drive.input_names == ("ref1", "ref2")
     assert (tmp_path / "errors.png").stat().st_size > 0
+    # El Centro cut at 20 s ends at 0.37 m/s: its own displacement runs past the stroke
+    short = ["replicate", "--plant", "linear", "--model", "true", "--iterations", "0",
+             "--duration", "20"]  # fmt: skip
+    assert main(short) == 2
+    assert "left its stroke of ± 0.25 m" in capsys.readouterr().err
+    assert main([*short, "--no-limits"]) == 0
     assert main(["replicate", "--model", "nonsense"]) == 2
     assert "neither measured nor true nor a registered estimator" in capsys.readouterr().err
     assert main(["replicate", "--model", "true", "--na", "2"]) == 2
@@ -241,3 +288,27 @@ def test_a_refused_correction_is_applied_again_at_half_the_gain():
     assert len(result.iterations) == 3 and result.outcome != "refused"
     with pytest.raises(ValueError, match="refused the drive of iteration 0"):
         replicate(Limited(), 2 * t, DT, model)
+
+
+def test_a_measured_response_is_corrected_only_where_its_coherence_holds(targets):
+    """Noise over 0.1-25 Hz leaks a little power above 25 Hz, not enough to measure there."""
+    plant = registry.create_plant("realistic")
+    ident = identification_experiment(plant, "noise", dt=DT, duration=120.0, snr_db=40.0, seed=1,
+                                      band=(0.1, 25.0))  # fmt: skip
+    estimate = frequency_response_estimate(ident)
+    model = ModelResponse.from_estimate(estimate)
+    weak = np.min(estimate.multiple_coherence, axis=1) < 0.5
+    assert (
+        weak[estimate.freqs > 30.0].all()
+        and not weak[(estimate.freqs > 1.0) & (estimate.freqs < 20.0)].any()
+    )
+    assert np.isnan(model.G[weak]).all() and "multiple coherence is at least 0.5" in model.source
+    # on the fine grid of the iteration, a frequency next to an unknown one is unknown too
+    grid = np.fft.rfftfreq(8000, DT)
+    edge = estimate.freqs[np.flatnonzero(~weak)[-1]]
+    assert np.isnan(model.at(grid)[grid > edge]).all()
+    careless = ModelResponse.from_estimate(estimate, min_coherence=0.0)
+    runs = [replicate(plant, targets, DT, m, iterations=5, snr_db=40.0, tolerance_db=-99.0,
+                      stop_early=False) for m in (model, careless)]  # fmt: skip
+    kept, grown = (np.max(r.errors_db[-1]) for r in runs)
+    assert kept < -35.0 and grown > kept + 6.0  # corrected from noise, the error grows there

@@ -47,7 +47,7 @@ nk = 1
 [replication.elcentro]
 wave = "elcentro"
 mode = "components"
-duration = 10.0
+duration = 40.0
 iterations = 3
 tolerance_db = -20.0
 """
@@ -62,7 +62,7 @@ def _config(tmp_path, text=STUDY):
 def test_a_replication_target_is_read_and_checked(tmp_path):
     cfg = _config(tmp_path)
     assert cfg.replications == (
-        ReplicationSpec("elcentro", "elcentro", "components", None, 10.0, 3, -20.0, 1.0),
+        ReplicationSpec("elcentro", "elcentro", "components", None, 40.0, 3, -20.0, 1.0),
     )
     for old, new, message in (
         ('mode = "components"', 'mode = "sideways"', "mode must be one of"),

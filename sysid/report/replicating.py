@@ -389,7 +389,8 @@ def page_lines(report: Any, scores: Any) -> list[str]:
         "iteration at which the measured error first reached the tolerance on every output, "
         "over the draws that did; **outcomes** over the draws, at the last iteration "
         "(*converged*: within the tolerance, measured; *diverged*: more than 1 dB above its "
-        "best and above the noise floor). "
+        "best and above the noise floor; *refused*: the table refused a drive past its stroke, "
+        "velocity or servo-valve limit: the first drive, or a correction halved three times). "
         f"The figures `{report.name}_replication_*` draw the error against iteration.",
         "",
         *[f"* {s}" for s in rep.statements],
