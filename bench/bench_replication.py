@@ -1,18 +1,21 @@
 """Benchmark: drive-signal iteration (``sysid.replication.replicate``) against a textbook loop.
 
 The task: make each table replicate El Centro's two horizontal components
-(40 s at dt = 0.01 s) with the measured FRF of a 120 s white-noise run at
-40 dB SNR, five corrections at gain 1 with 40 dB sensor noise. Ours:
-``replicate`` (regularised inverse, zero-padded correction, every metric of
-every iteration against measured and clean accelerations, cross-talk of the
-best drive). The peer, in the same run: the textbook loop — the plain inverse
-per frequency, circular FFT, the same plant simulations, the RMS error only.
-Ours costs more per iteration (it scores every iteration twice, with
-response spectra, and simulates the cross-talk of the best drive); the
-textbook loop, without a regularised inverse, amplifies the sensor noise
-where the table's gain is small and diverges, and on the nonlinear table its
-first drives leave the stroke. The paper study runs one such iteration per
-run (its cost is inside the main job's time, ``bench_reproduce.py``).
+(40 s at dt = 0.01 s) with the measured FRF of a 120 s white-noise run over
+0.1-25 Hz at 40 dB SNR, five corrections at gain 1 with 40 dB sensor noise,
+each table run within its stroke, velocity and valve limits. Ours:
+``replicate`` (regularised inverse where the measured coherence holds,
+zero-padded correction, every metric of every iteration against measured and
+clean accelerations, cross-talk of the best drive). The peer, in the same
+run: the textbook loop — the plain inverse per frequency, circular FFT, the
+same plant simulations within the same limits, the RMS error only. Ours
+costs more per iteration (it scores every iteration twice, with response
+spectra, and simulates the cross-talk of the best drive); the textbook loop,
+without a regularised inverse, inverts the estimate where it is noise too
+(above the white noise's band, where the coherence is low) and its error
+grows instead of falling. The paper study
+runs one such iteration per run (its cost is inside the main job's time,
+``bench_reproduce.py``).
 
 Run: ``python bench/bench_replication.py`` (writes its section of reports/benchmarks.md).
 """
@@ -61,11 +64,11 @@ def _one(kind: str, target: np.ndarray, dt: float) -> str:
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         ident = identification_experiment(plant, "noise", dt=dt, duration=120.0, snr_db=40.0,
-                                          seed=1)  # fmt: skip
+                                          seed=1, band=(0.1, 25.0))  # fmt: skip
         model = ModelResponse.from_estimate(frequency_response_estimate(ident))
         ours = functools.partial(replicate, plant, target, dt, model, iterations=5, snr_db=40.0,
                                  tolerance_db=-99.0)  # fmt: skip
-        peer = functools.partial(_textbook, plant, target, dt, model, 5, 40.0, 0)
+        peer = functools.partial(_textbook, plant.with_limits(), target, dt, model, 5, 40.0, 0)
         ours()  # compile the plant's kernel
         t_ours = common.best_time(ours, repeats=3)
         result = ours()

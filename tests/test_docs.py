@@ -100,6 +100,18 @@ def test_the_plugin_guide_lists_what_the_registry_holds_with_the_example_plugin(
     assert shown == sorted({*registry.ESTIMATORS.builtin(), *theirs})
 
 
+def test_the_example_plugin_readme_names_the_orders_the_guide_does():
+    """The README's study tables are the guide's, whose FIR order the paper data accept."""
+    import re
+
+    readme = DOCS.parent / "examples" / "sysid-example-plugin" / "README.md"
+    blocks = [re.findall(r"```toml\n(.*?)```", p.read_text(), re.S)
+              for p in (readme, DOCS / "plugins.md")]  # fmt: skip
+    theirs = [b for b in blocks[0] if "[estimators.fir]" in b]
+    assert theirs and theirs[0] in blocks[1]
+    assert re.search(r"nb = (\d+)", theirs[0].split("[estimators.fir]")[1]).group(1) == "5"
+
+
 def test_drive_signal_tutorial_runs_and_the_iteration_improves_on_the_inverse(tmp_path):
     hook = _hook()
     ns = hook.run_page(DOCS / "tutorial" / "drive_signals.md", tmp_path)

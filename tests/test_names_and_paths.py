@@ -69,18 +69,22 @@ def test_a_name_that_ends_in_a_newline_is_refused_when_read(mini_study, old, new
         load_config(mini_study("h", replace=[(old, new)]))
 
 
-def test_a_store_with_a_hostile_estimator_name_writes_nothing_outside_out(tmp_path, mini_study):
+def test_a_store_with_a_hostile_estimator_name_writes_nothing_outside_out(
+    tmp_path, mini_study, capsys
+):
     """The seed tables are named from the estimators in the store: checked like every name."""
     from sysid.study.config import EstimatorSpec
 
-    spec = next(s for s in expand(load_config(mini_study("h"))) if s.name == "arx")
+    config = load_config(mini_study("paper"))  # the study the seed tables are written for
+    spec = next(s for s in expand(config) if s.name == "arx")
     hostile = EstimatorSpec(name="../../../pwned", type="arx", params=spec.model.params)
     store = tmp_path / "s.sqlite"
     with ResultsStore(store) as db:
-        for s in expand(load_config(mini_study("h"))):
+        for s in expand(config):
             run = dataclasses.replace(s, model=hostile) if s.name == "arx" else s
             db.add_run(execution.execute(run))
     out = tmp_path / "a" / "b" / "out"
     code = main(["report", str(store), "--out", str(out), "--part", "paper"])
     assert code == 2
+    assert "seed_table_../../../pwned.md' is not a plain file name" in capsys.readouterr().err
     assert not list(tmp_path.rglob("*pwned*"))

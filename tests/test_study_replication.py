@@ -177,3 +177,7 @@ def test_the_convergence_sentence_names_the_models_that_diverge():
         "the drive iteration reaches -25 dB (measured) in most draws with A; it diverges with B; "
         "the others end at most at -4.9 dB (after 1 iteration, clean, the worst output)."
     )
+    results.loc[final & (results["estimator"] == "b"), "note"] = "refused: table 1 left its stroke"
+    table = rep.replication_table(results, ["a", "b"])
+    said = rep.replication_findings(results, table, {"t": -25.0}, {}, ["a", "b"], None)
+    assert "with A; none diverges; the table refuses the drives of B; the others" in said[0]

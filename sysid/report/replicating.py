@@ -177,8 +177,9 @@ def _converge_sentences(
     tolerances: Mapping[str, float],
     references: Sequence[str],
 ) -> list[str]:
-    """Per condition: the models whose most frequent outcome over the draws is converged, and
-    those whose is diverged (the first of equally frequent ones, in the order of the draws)."""
+    """Per condition: the models whose most frequent outcome over the draws is converged, those
+    whose is diverged and those whose is refused (the first of equally frequent ones, in the
+    order of the draws)."""
     majority = (
         draws.groupby(KEYS, sort=False, dropna=False)["outcome"]
         .agg(lambda o: o.value_counts(sort=True).index[0])
@@ -202,6 +203,9 @@ def _converge_sentences(
         else:
             text = f"no model reaches {tol:g} dB (measured)"
         text += f"; it diverges with {_names(bad, references)}" if bad else "; none diverges"
+        refused = [e for e, o in major.items() if o == "refused"]
+        if refused:
+            text += f"; the table refuses the drives of {_names(refused, references)}"
         rest = g[~g["estimator"].isin(good)]
         if len(rest) and last:
             worst = _db(float(np.nanmax(cond.bounded(rest[last[-1]]))))
