@@ -35,6 +35,7 @@ import argparse
 import ast
 import dataclasses
 import sys
+import warnings
 from collections.abc import Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -603,6 +604,17 @@ def _version() -> str:
     return f"shaketable-sysid {__version__}"
 
 
+def _warning_line(command: str) -> Any:
+    """A ``warnings.showwarning`` that prints ``sysid <command>: warning: <message>``: one line,
+    without the source file and line a person at the command line cannot act on."""
+
+    def show(message: Warning | str, category: type[Warning], *_: Any, **__: Any) -> None:
+        text = " ".join(str(message).split())
+        print(f"sysid {command}: warning: {text}", file=sys.stderr)
+
+    return show
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``sysid`` console script."""
     parser = build_parser()
@@ -614,7 +626,9 @@ def main(argv: Sequence[str] | None = None) -> int:
 
         numerics.ensure_pinned(sys.argv[1:])  # starts the command again, pinned
     try:
-        return args.func(args, extra)
+        with warnings.catch_warnings():
+            warnings.showwarning = _warning_line(args.command)
+            return args.func(args, extra)
     except (
         ValueError, TypeError, OSError, ImportError, RuntimeError, KeyError, ArithmeticError,
     ) as exc:  # fmt: skip

@@ -177,10 +177,13 @@ def _load_parquet(
     columns = [str(c) for c in df.columns]
     if len(set(columns)) != len(columns):
         raise DataFormatError(f"{path}: repeated column names {columns}")
-    stamps = [c for c in df.columns if pd.api.types.is_datetime64_any_dtype(df[c])]
+    stamps = [
+        c for c in df.columns
+        if pd.api.types.is_datetime64_any_dtype(df[c]) or pd.api.types.is_timedelta64_dtype(df[c])
+    ]  # fmt: skip
     if len(stamps) > 1:
         raise DataFormatError(f"{path}: several date-time columns {stamps}; keep one")
-    if stamps:  # a date-time column is the time: seconds from its first sample
+    if stamps:  # a date-time (or elapsed-time) column is the time: seconds from its first sample
         c = stamps[0]
         df[c] = (df[c] - df[c].iloc[0]).dt.total_seconds()
         df = df.rename(columns={c: "time"})

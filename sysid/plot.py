@@ -352,7 +352,7 @@ def _bode_measured(mag: Any, ph: Any, measured: tuple[np.ndarray, ...], i: int, 
                      _db(size + rm[ok, i, j]), color="0.82", lw=0)  # fmt: skip
     mag.semilogx(fm[ok], _db(size), ".", ms=3, color="0.3",
                  label="measured (H1) with its 95 % band")  # fmt: skip
-    ph.semilogx(fm[ok], np.degrees(np.angle(Gm[ok, i, j])), ".", ms=2, color="0.3")
+    ph.semilogx(fm[ok], _phase_deg(Gm[ok, i, j]), ".", ms=2, color="0.3")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -398,8 +398,16 @@ def _bode_panel(
     if style.band is not None:
         for ax in (mag, ph):
             ax.axvspan(*style.band, color="tab:green", alpha=0.05)
-    ph.set_ylim(-185, 185)
-    ph.set_yticks([-180, -90, 0, 90, 180])
+    _phase_axis(ph)
+
+
+def _phase_axis(ax: Any) -> None:
+    """The phase axis scaled to the unwrapped phases drawn, ticks at multiples of 45 or 90°."""
+    from matplotlib.ticker import MaxNLocator
+
+    ax.relim()
+    ax.autoscale_view(scalex=False)
+    ax.yaxis.set_major_locator(MaxNLocator(nbins=6, steps=[1, 1.8, 3.6, 4.5, 9, 10]))
 
 
 def bode_plot(

@@ -262,3 +262,6 @@ def test_a_parquet_date_time_column_is_the_time_in_seconds(tmp_path):
     frame.to_parquet(path)
     data = IOData.load(path, inputs=["u"], outputs=["y"])
     assert data.dt == pytest.approx(0.01) and data.t0 == 0.0  # not 1e7 s
+    frame["stamp"] = stamps - stamps[0]  # an elapsed-time (timedelta) column
+    frame.to_parquet(path)
+    assert IOData.load(path, inputs=["u"], outputs=["y"]).dt == pytest.approx(0.01)

@@ -133,6 +133,15 @@ def test_bode_unwraps_the_phase_as_matlab_does():
     G = np.exp(-2j * np.pi * f * 5 * 0.01)
     phase = plot._phase_deg(G)
     np.testing.assert_allclose(phase, -360.0 * f * 5 * 0.01, atol=1e-9)
+    # drawn: the model's line, the measured dots and the axis all follow the unwrapped phase
+    G3, R = G[:, None, None], np.full((len(f), 1, 1), 0.01)
+    fig = plot.bode_plot(f, {"delay": G3}, measured=(f, G3, R))
+    ph = fig.axes[1]
+    lines = [ln.get_ydata() for ln in ph.get_lines() if len(ln.get_ydata()) == len(f)]
+    assert len(lines) == 2 and all(np.allclose(y, phase) for y in lines)  # line and dots
+    low, high = ph.get_ylim()
+    assert low <= phase.min() < -700.0 and high >= phase.max()  # the whole lag is on the panel
+    assert all(t % 45 == 0 for t in ph.get_yticks())
 
 
 def test_resid_names_the_model_with_its_orders_and_states_the_test(system):

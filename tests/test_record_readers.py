@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import re
 import warnings
 
 import numpy as np
@@ -199,6 +200,34 @@ def test_an_implausible_pga_or_sample_interval_warns_naming_the_file(tmp_path):
     slow.write_text(f"time,acc (g)\n{rows}\n")  # milliseconds, unlabelled: dt = 10 s
     with pytest.warns(RecordWarning, match=r"slow.csv: its sample interval is 10 s"):
         waves.read(slow)
+
+
+@pytest.mark.parametrize(
+    "label", ["time (days)", "time [yr]", "time (kg)", "t [ks]", "time_fortnights"]
+)
+def test_a_time_column_in_a_unit_that_is_not_read_is_refused(tmp_path, label):
+    path = tmp_path / "rec.csv"
+    rows = "\n".join(f"{0.01 * i:.2f},{a!r}" for i, a in enumerate(ACC_G_LIST))
+    path.write_text(f"{label},acc (g)\n{rows}\n")  # dt = 0.01 of a unit that is not seconds
+    with pytest.raises(DataFormatError, match=rf"rec.csv: the time column '{re.escape(label)}' "
+                       r"states '\w+', not a unit of time"):  # fmt: skip
+        waves.read(path)
+
+
+def test_at_the_command_line_a_record_warning_is_one_line_naming_the_option(tmp_path, capsys):
+    from sysid.cli import main
+
+    slow = tmp_path / "slow.csv"
+    rows = "\n".join(f"{10 * i},{a!r}" for i, a in enumerate(ACC_G_LIST))
+    slow.write_text(f"time,acc (g)\n{rows}\n")  # milliseconds, unlabelled: dt = 10 s
+    assert main(["waves", "show", str(slow), "--plot", str(tmp_path / "s.png")]) == 0
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("sysid waves: warning: ")
+    assert "sample interval is 10 s" in err[0] and "--record-dt on the command line" in err[0]
+    assert ".py:" not in err[0]  # no source file and line
+    assert main(["waves", "show", str(slow), "--record-dt", "0.01",
+                 "--plot", str(tmp_path / "s.png")]) == 0  # fmt: skip
+    assert "sample interval is" not in capsys.readouterr().err  # the advice is the option
 
 
 def test_the_plausibility_warning_does_not_tell_to_give_the_units_that_were_given(tmp_path):

@@ -84,13 +84,29 @@ def _numbers(tokens: list[str]) -> list[float] | None:
 
 
 def _time_unit(path: Path, label: str) -> float:
-    """Seconds per unit of a time column labelled ``label`` (``time_ms``, ``t (ms)``: 1e-3)."""
-    found = sorted(
-        {TIME_UNITS[w] for w in re.findall(r"[a-zµ]+", label.lower()) if w in TIME_UNITS}
-    )
+    """Seconds per unit of a time column labelled ``label`` (``time_ms``, ``t (ms)``: 1e-3; a
+    label without a unit: seconds); a unit that is not one of time is refused."""
+    m = _TIME_UNIT.match(label)
+    stated = "" if m is None else (m.group("paren") or m.group("suffix") or "")
+    words = re.findall(r"[a-zµ]+", stated.lower())
+    unknown = [w for w in words if w not in TIME_UNITS]
+    if unknown:
+        raise DataFormatError(
+            f"{path}: the time column {label!r} states {' '.join(unknown)!r}, not a unit of "
+            "time the readers know (s, ms, us, min, h); label it in s or ms (time_ms), or drop "
+            "the time column and pass dt= (--record-dt)"
+        )
+    found = sorted({TIME_UNITS[w] for w in words})
     if len(found) > 1:
         raise DataFormatError(f"{path}: the time column {label!r} states several units")
     return found[0] if found else 1.0
+
+
+#: A time column's label and the unit it states: ``time (s)``, ``t [ms]``, ``time_ms``.
+_TIME_UNIT = re.compile(
+    r"^\s*(?:t|time)\s*(?:[\(\[]\s*(?P<paren>[^\)\]]*?)\s*[\)\]]|[_ ,]\s*(?P<suffix>\S+))\s*$",
+    re.I,
+)
 
 
 #: A ground motion's PGA above this (g) is implausible: the units are likely wrong.
@@ -122,7 +138,8 @@ def check_plausible(
     if not low <= dt <= high:
         warnings.warn(
             f"{path}: its sample interval is {dt:g} s, outside {low:g}-{high:g} s: is the time "
-            "unit right? State it with dt= (--dt) or label the time column's unit (time_ms)",
+            "unit right? State it with dt= (--record-dt on the command line, dt = in a [records] "
+            "table) or label the time column's unit (time_ms)",
             RecordWarning,
             stacklevel=3,
         )
