@@ -74,8 +74,8 @@ def _estimator_params(extra: Sequence[str]) -> dict[str, Any]:
             raise ValueError(f"unexpected argument {tok!r}; estimator parameters are --name value")
         key, eq, val = tok[2:].partition("=")
         if not eq:
-            if i + 1 >= len(extra):
-                raise ValueError(f"parameter --{key} needs a value")
+            if i + 1 >= len(extra) or extra[i + 1].startswith("--"):
+                raise ValueError(f"parameter --{key} needs a value (--{key} VALUE)")
             val = extra[i + 1]
             i += 1
         params[key.replace("-", "_")] = _literal(val)
@@ -174,23 +174,28 @@ def _cmd_reproduce(args: argparse.Namespace, extra: Sequence[str]) -> int:
 
 def _cmd_study_run(args: argparse.Namespace, extra: Sequence[str]) -> int:
     from sysid.study import load_config, run_study
+    from sysid.study.claims import CLAIM_EXPIRY_S
 
     cfg = load_config(args.config)
     results = run_study(
         cfg, args.store, n_jobs=args.n_jobs, scheduler=args.scheduler,
         progress=not args.no_progress, retry_failed=args.retry_failed,
     )  # fmt: skip
-    runs = results.attrs["runs"]
-    print(
-        f"study {cfg.name!r}: {runs} runs in {args.store} "
-        f"({results.attrs['executed']} executed now, "
-        f"{runs - results.attrs['executed']} from the store), {len(results)} result rows"
-    )
+    runs, executed = results.attrs["runs"], results.attrs["executed"]
     elsewhere = results.attrs.get("claimed_elsewhere", [])
+    stored = runs - executed - len(elsewhere)
+    print(
+        f"study {cfg.name!r}: {runs} runs in {args.store} ({executed} executed now, "
+        f"{stored} from the store"
+        + (f", {len(elsewhere)} claimed by another process" if elsewhere else "")
+        + f"), {len(results)} result rows"
+    )
     if elsewhere:
         print(
             f"{len(elsewhere)} runs are being run by another process on this store; "
-            "run again when it has finished to report them"
+            "run again when it has finished to report them (a claim expires "
+            f"{CLAIM_EXPIRY_S / 3600:g} h after its owner's last stored run; 'sysid results claims "
+            f"--store {args.store}' lists them, --release drops them by hand)"
         )
     failed = results.attrs.get("failed", [])
     if failed:

@@ -158,6 +158,11 @@ class DatasetConfig:
             )
         if not (isinstance(self.delay, (int, float)) and self.delay >= 0):
             raise ValueError(f"delay must be >= 0 s; got {self.delay!r}")
+        if self.delay >= self.duration:
+            raise ValueError(
+                f"delay = {self.delay:g} s must be shorter than the duration of "
+                f"{self.duration:g} s (a delayed copy that long holds no motion)"
+            )
         if self.pga is not None and not (isinstance(self.pga, (int, float)) and self.pga > 0):
             raise ValueError(
                 f"pga must be None (native) or a positive value in g; got {self.pga!r}"

@@ -61,7 +61,10 @@ def test_an_estimator_parameter_without_a_value_is_one_line_and_exit_2(tmp_path,
     path = data.save(tmp_path / "d.npz")
     code = main(["fit", "--estimator", "arx", "--data", str(path), "--nb", "2", "--na"])
     err = capsys.readouterr().err
-    assert code == 2 and err == "sysid fit: error: parameter --na needs a value\n"
+    assert code == 2 and err == "sysid fit: error: parameter --na needs a value (--na VALUE)\n"
+    code = main(["fit", "--estimator", "arx", "--data", str(path), "--na", "--nb", "2"])
+    err = capsys.readouterr().err
+    assert code == 2 and "parameter --na needs a value" in err  # not "unexpected argument '2'"
     code = main(["fit", "--estimator", "arx", "--data", str(path), "stray"])
     err = capsys.readouterr().err
     assert code == 2 and "unexpected argument 'stray'" in err and err.count("\n") == 1

@@ -52,6 +52,18 @@ def test_designed_input_settings_are_checked_when_read(mini_study, setting, matc
         ("[plants.linear]\nkind = \"linear\"",
          "[plants.linear]\nkind = \"nonlinear\"\nclip = \"false\"",
          r"\[plants.linear\].*clip must be true or false; got 'false'"),
+        ('waves = ["elcentro"]', 'waves = ["elcentro"]\ndelay = inf', r"\[data\] delay must be"),
+        ('waves = ["elcentro"]', 'waves = ["elcentro"]\ndelay = 100',
+         r"\[data\].*delay = 100 s must be shorter than the duration of 10 s"),
+        ('name = "h"', 'name = "h"\nseeds = [9223372036854775808]',
+         r"\[study\] seeds must be integers from 0 to 2\*\*63 - 1"),
+        ('train = "elcentro"', 'train = "elcentro"\ndelay = nan',
+         r"\[protocols.seed\] delay"),
+        ('nb = 2', 'nb = 2\n[tests.far]\nmode = "delayed"\ndelay = inf',
+         r"\[tests.far\] delay must be"),
+        ('nb = 2', 'nb = 2\n[replication.r]\nwave = "elcentro"\nduration = 1e6',
+         r"\[replication.r\] duration = 1e\+06 s at dt = 0.01 s is 1e\+08 samples; simulating "
+         r"it needs about"),
     ],
 )  # fmt: skip
 def test_config_values_are_checked_before_any_work(tmp_path, mini_study, old, new, match):

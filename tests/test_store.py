@@ -12,6 +12,7 @@ import pytest
 
 from sysid import registry
 from sysid.cli import main
+from sysid.study import load_config
 from sysid.estimator import Estimator
 from sysid.study import ResultsStore, expand, load_config, run_study
 
@@ -224,9 +225,9 @@ def test_a_store_poisoned_by_an_earlier_version_keeps_working_for_the_other_runs
         assert key in db.finished() and len(db.runs()) == len(db.finished())
 
 
-def test_a_claim_from_another_host_expires_without_a_heartbeat(tmp_path):
-    """Claims carry a heartbeat: another host's older than CLAIM_EXPIRY_S is taken over, a fresh
-    one not, and a live owner of this host keeps its claims however old."""
+def test_a_claim_without_a_heartbeat_expires_on_any_host(tmp_path):
+    """Claims carry a heartbeat: one older than CLAIM_EXPIRY_S is taken over — another host's,
+    and this host's whose pid is alive (reused by another process) — a fresh one not."""
     import socket
     import time
 
@@ -242,14 +243,34 @@ def test_a_claim_from_another_host_expires_without_a_heartbeat(tmp_path):
             db._conn.execute("UPDATE claims SET started = ? WHERE config_hash = 'a'",
                              (time.time() - CLAIM_EXPIRY_S - 1,))  # fmt: skip
         assert db.claim(["a", "b"], "me") == ["a"]  # the stale one expires, the other stays
-        with db._conn:  # a claim of this host, its owner alive, but beyond the expiry
-            db._conn.execute(
-                "UPDATE claims SET host = ?, pid = ?, started = ? WHERE config_hash = 'a'",
-                (socket.gethostname(), os.getpid(), time.time() - 2 * CLAIM_EXPIRY_S),
-            )
-        assert db.claim(["a"], "third") == []  # a live owner of this host keeps its claims
         db.heartbeat("me")
         assert float(db.claims().set_index("config_hash").at["a", "age s"]) < 60  # renewed
+        with db._conn:  # this host's claim with a live pid (this process: a pid reused) ...
+            db._conn.execute("UPDATE claims SET host = ?, pid = ? WHERE config_hash = 'a'",
+                             (socket.gethostname(), os.getpid()))  # fmt: skip
+        assert db.claim(["a"], "third") == []  # ... with a fresh heartbeat: kept
+        with db._conn:  # ... and without one for longer than the expiry: taken over
+            db._conn.execute("UPDATE claims SET started = ? WHERE config_hash = 'a'",
+                             (time.time() - CLAIM_EXPIRY_S - 1,))  # fmt: skip
+        assert db.claim(["a"], "third") == ["a"]
+
+
+def test_runs_claimed_by_another_process_are_counted_as_such_with_the_way_out(
+    tmp_path, mini_study, capsys
+):
+    from sysid.study.plan import expand
+    from sysid.study.store import ResultsStore
+
+    config = mini_study()
+    store = tmp_path / "s.sqlite"
+    hashes = [spec.hash for spec in expand(load_config(config))]
+    with ResultsStore(store) as db:
+        db.claim(hashes, "busy")  # this process: alive, with a fresh heartbeat
+    assert main(["study", "run", str(config), "--store", str(store), "--no-progress"]) == 0
+    out = capsys.readouterr().out
+    n = len(hashes)
+    assert f"(0 executed now, 0 from the store, {n} claimed by another process)" in out
+    assert "--release drops them by hand" in out and "expires 6 h after" in out
 
 
 def test_claims_are_listed_and_released_by_hand(tmp_path, capsys):

@@ -316,7 +316,7 @@ def test_corrupt_store_is_never_replaced(tmp_path):
         (("[data]", "[data]\nsmoothing = 3"), r"\[data\] unknown keys \['smoothing'\]"),
         (("[study]", "[stuff]\nx = 1\n[study]"), r"unknown tables \['stuff'\]"),
         (("seeds = [0]", "seeds = [0.5]"), r"seeds entries must each be an integer; got 0.5"),
-        (("seeds = [0]", "seeds = [-1]"), r"seeds must be integers >= 0; got -1"),
+        (("seeds = [0]", "seeds = [-1]"), r"seeds must be integers from 0 to 2\*\*63 - 1; got -1"),
         (("[study]", "[study"), r"not valid TOML"),
     ],
 )

@@ -6,10 +6,11 @@ in one IMMEDIATE transaction, so that no two processes run the same one
 (:meth:`Claims.claim`). A claim names its owner, pid and host and carries a
 **heartbeat**: its owner renews it at every run it stores
 (:meth:`Claims.heartbeat`). A claim is taken over when its owner is a dead
-process of this host, or, for another host's claim, when its heartbeat is
-older than :data:`CLAIM_EXPIRY_S`: a claim of another host never blocks its
-runs for good; ``sysid results claims --release`` drops claims by hand (one
-whose pid was since reused by another process, :meth:`Claims.release_all`).
+process of this host, or when its heartbeat is older than
+:data:`CLAIM_EXPIRY_S` — another host's claim (whose pid this host cannot
+ask), and a claim of this host whose pid was since reused by another
+process: no claim blocks its runs for good. ``sysid results claims
+--release`` drops claims by hand (:meth:`Claims.release_all`).
 """
 
 from __future__ import annotations
@@ -23,8 +24,8 @@ import pandas as pd
 
 __all__ = ["CLAIM_EXPIRY_S", "Claims"]
 
-#: Another host's claim whose owner has not stored a run (its heartbeat) for this long (s) is
-#: taken over: longer than any one run of a study, so a live owner keeps its claims.
+#: A claim whose owner has not stored a run (its heartbeat) for this long (s) is taken over, on
+#: any host: longer than any one run of a study, so a live owner keeps its claims.
 CLAIM_EXPIRY_S = 6 * 3600.0
 
 
@@ -64,12 +65,11 @@ class Claims:
         A run already stored (unless it is in ``again``: failed runs a study
         retries), or claimed by another study process that is still alive, is
         not given. A claim of a process on this host that has died (killed
-        mid-study) is taken over, and so is a claim of another host (whose pid
-        this host cannot ask) without a heartbeat for :data:`CLAIM_EXPIRY_S`
-        (its owner beats at every run it stores, :meth:`heartbeat`); a claim
-        whose pid was reused by another process is cleared by hand (``sysid
-        results claims --release``). One IMMEDIATE transaction: two processes
-        never claim the same run.
+        mid-study) is taken over, and so is any claim without a heartbeat for
+        :data:`CLAIM_EXPIRY_S` (its owner beats at every run it stores,
+        :meth:`heartbeat`): another host's, whose pid this host cannot ask,
+        and one whose pid was reused by another process. One IMMEDIATE
+        transaction: two processes never claim the same run.
         """
         retry = set(again)
         import os
@@ -87,9 +87,8 @@ class Claims:
             ).fetchall():
                 if not _alive(pid):
                     self._conn.execute("DELETE FROM claims WHERE config_hash = ?", (h,))
-            self._conn.execute(  # this host's claims live by their pid; another host's expire
-                "DELETE FROM claims WHERE host != ? AND started < ?",
-                (host, time.time() - CLAIM_EXPIRY_S),
+            self._conn.execute(  # without a heartbeat a claim expires (a pid may be reused)
+                "DELETE FROM claims WHERE started < ?", (time.time() - CLAIM_EXPIRY_S,)
             )
             done = self.finished()  # a record an earlier version could not write is run again
             taken = {

@@ -80,8 +80,8 @@ def _study(cfg: StudyConfig) -> None:
     if not cfg.seeds:
         raise ConfigError(f"{at} seeds is empty: a study needs one seed")
     for seed in cfg.seeds:
-        if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
-            raise ConfigError(f"{at} seeds must be integers >= 0; got {seed!r}")
+        if isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed < 2**63:
+            raise ConfigError(f"{at} seeds must be integers from 0 to 2**63 - 1; got {seed!r}")
     if len(set(cfg.seeds)) < len(cfg.seeds):
         raise ConfigError(f"{at} seeds repeat a seed (each is one draw): {list(cfg.seeds)}")
     if isinstance(cfg.n_jobs, bool) or not isinstance(cfg.n_jobs, int) or cfg.n_jobs == 0:
@@ -257,6 +257,8 @@ def _replications(cfg: StudyConfig) -> None:
 
 
 def _replication(cfg: StudyConfig, r: ReplicationSpec) -> None:
+    from sysid.experiments import check_length
+
     at = where(cfg.source, f"replication.{r.name}")
     _name(r.name, "[replication] name", at)
     if r.wave not in cfg.wave_names():
@@ -269,6 +271,12 @@ def _replication(cfg: StudyConfig, r: ReplicationSpec) -> None:
         raise ConfigError(f"{at} delay (s) must be positive and goes with mode = 'delayed'")
     if not (math.isfinite(r.duration) and r.duration > 0):
         raise ConfigError(f"{at} duration must be a positive number of seconds; got {r.duration}")
+    try:
+        check_length(r.duration, cfg.data.dt)
+    except ValueError as exc:
+        raise ConfigError(f"{at} {exc}") from None
+    if r.delay is not None and r.delay >= r.duration:
+        raise ConfigError(f"{at} delay = {r.delay:g} s must be shorter than duration")
     if isinstance(r.iterations, bool) or not isinstance(r.iterations, int) or r.iterations < 0:
         raise ConfigError(f"{at} iterations must be an integer >= 0; got {r.iterations!r}")
     if not 0 < r.gain <= 1:
