@@ -12,7 +12,6 @@ import pytest
 
 from sysid import registry
 from sysid.cli import main
-from sysid.study import load_config
 from sysid.estimator import Estimator
 from sysid.study import ResultsStore, expand, load_config, run_study
 
@@ -258,9 +257,6 @@ def test_a_claim_without_a_heartbeat_expires_on_any_host(tmp_path):
 def test_runs_claimed_by_another_process_are_counted_as_such_with_the_way_out(
     tmp_path, mini_study, capsys
 ):
-    from sysid.study.plan import expand
-    from sysid.study.store import ResultsStore
-
     config = mini_study()
     store = tmp_path / "s.sqlite"
     hashes = [spec.hash for spec in expand(load_config(config))]
