@@ -40,6 +40,7 @@ from collections.abc import Sequence
 from typing import TYPE_CHECKING, Any, ClassVar, TypeVar
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from sysid import artifacts as art
 from sysid import metrics
@@ -245,17 +246,18 @@ class Estimator:
         return f"{type(self).__name__}({', '.join(shown)})"
 
     # -------------------------------------------------------------- fitting
-    def fit(self, data: IOData | Sequence[IOData], y: None = None) -> Self:
+    def fit(self, data: IOData | Sequence[IOData] | ArrayLike, y: ArrayLike | None = None) -> Self:
         """Identify the model from one experiment or a sequence of experiments; return self.
 
-        ``y`` exists for scikit-learn's model selection, which passes ``y=None``:
-        the outputs are in the IOData.
+        ``data`` is an :class:`~sysid.data.IOData` (or a sequence of them),
+        which carries its outputs: ``y`` must then be None (scikit-learn's
+        model selection passes ``y=None``). Or, as scikit-learn's ``fit(X, y)``:
+        ``data`` the inputs (N, nu) and ``y`` the outputs (N, ny) of one
+        experiment, as arrays, sampled at dt = 1 (time in samples); then
+        scikit-learn's own scorers (``scoring="r2"``, ...) compare
+        :meth:`predict` of the inputs with the outputs.
         """
-        if y is not None:
-            raise TypeError(
-                f"{type(self).__name__}.fit(data, y): the outputs are in the IOData; y must be None"
-            )
-        experiments = as_experiments(data)
+        experiments = self._experiments(data, y, f"{type(self).__name__}.fit", dt=1.0)
         self._validate_params()
         level_warnings(experiments, type(self).__name__)
         first = experiments[0]
@@ -267,6 +269,39 @@ class Estimator:
         self.dt_ = first.dt
         self._diagnose(experiments)
         return self
+
+    def _experiments(
+        self,
+        data: object,
+        y: object,
+        where: str,
+        dt: float,
+        names: tuple[Sequence[str], Sequence[str]] | None = None,
+    ) -> list[IOData]:
+        """The experiments of ``data``: IOData, a sequence of them, or inputs with their outputs
+        ``y`` (one experiment at ``dt``, its channels named ``names`` if given)."""
+        if isinstance(data, IOData) or (
+            isinstance(data, Sequence) and not isinstance(data, (str, bytes))
+            and len(data) > 0 and all(isinstance(d, IOData) for d in data)
+        ):  # fmt: skip
+            if y is not None:
+                raise TypeError(
+                    f"{where}(data, y): the outputs are in the IOData; y must be None"
+                    + (" (the horizon is a keyword: score(data, horizon=1))"
+                       if where.endswith(".score") else "")
+                )  # fmt: skip
+            return as_experiments(data)
+        if y is None:
+            raise TypeError(
+                f"{where}: data must be an IOData, a sequence of IOData, or the inputs (N, nu) "
+                f"with their outputs y (N, ny); got {type(data).__name__} and no y"
+            )
+        u, out = _as_channels(data, "the inputs", where), _as_channels(y, "y", where)
+        if len(u) != len(out):
+            raise ValueError(f"{where}: the inputs have {len(u)} samples and y {len(out)}")
+        if names is None:
+            return [IOData(u=u, y=out, dt=dt)]
+        return [IOData(u=u, y=out, dt=dt, input_names=names[0], output_names=names[1])]
 
     def _input_memory(self) -> int:
         """How many samples of each input the fitted model's output depends on (override)."""
@@ -344,8 +379,13 @@ class Estimator:
             )
         return data
 
-    def predict(self, data: IOData, horizon: int | None = None) -> np.ndarray:
+    def predict(self, data: IOData | ArrayLike, horizon: int | None = None) -> np.ndarray:
         """Predict the outputs of ``data``: simulation (None), one-step (1) or k-step (k).
+
+        ``data`` is an :class:`~sysid.data.IOData`, or (scikit-learn's
+        ``predict(X)``) the inputs (N, nu) alone: then the outputs are
+        simulated from rest (the initial window's outputs taken as zero), and
+        a prediction that needs the measured outputs (a horizon) is refused.
 
         Returns
         -------
@@ -355,7 +395,23 @@ class Estimator:
         """
         self._check_fitted()
         horizon = _check_horizon(horizon)
-        data = self._check_data(data, f"{type(self).__name__}.predict")
+        where = f"{type(self).__name__}.predict"
+        if isinstance(data, Sequence) and any(isinstance(d, IOData) for d in data):
+            raise TypeError(
+                f"{where} takes one IOData (or the inputs as an array); got a sequence of "
+                f"{len(data)}: predict each experiment"
+            )
+        if not isinstance(data, IOData):
+            if horizon is not None:
+                raise TypeError(
+                    f"{where}: a {horizon}-step prediction reads the measured outputs: pass an "
+                    "IOData; from the inputs alone only the simulation (horizon=None) is defined"
+                )
+            u = _as_channels(data, "the inputs", where)
+            zeros = np.zeros((len(u), self.n_outputs_))
+            data = IOData(u=u, y=zeros, dt=self.dt_, input_names=self.input_names_,
+                          output_names=self.output_names_)  # fmt: skip
+        data = self._check_data(data, where)
         with np.errstate(over="ignore", invalid="ignore"):
             yhat = np.asarray(self._predict(data, horizon), dtype=np.float64)
         expected = (data.n_samples, data.n_outputs)
@@ -382,25 +438,27 @@ class Estimator:
         raise NotImplementedError
 
     def score(
-        self, data: IOData | Sequence[IOData], y: Any = None, *, horizon: int | None = None
+        self,
+        data: IOData | Sequence[IOData] | ArrayLike,
+        y: ArrayLike | None = None,
+        *,
+        horizon: int | None = None,
     ) -> float:
         """One number, higher is better, as every scikit-learn estimator's ``score``.
 
         The mean **fit %** (NRMSE fit, 100 (1 - |y - ŷ| / |y - ȳ|), MATLAB's
         ``compare``) over the outputs — and the experiments, given several — of
         the free-run simulation (``horizon=None``; ``horizon=1``: one-step
-        prediction), after the initial window. ``y`` must be None: the
-        outputs are in ``data`` (it is there for scikit-learn's ``score(X,
-        y)``). The metrics per output are :meth:`score_table`'s.
+        prediction), after the initial window. ``y`` must be None when
+        ``data`` is IOData, whose outputs it holds; with ``data`` the inputs
+        as an array (scikit-learn's ``score(X, y)``), ``y`` are the outputs.
+        The metrics per output are :meth:`score_table`'s.
         """
-        if y is not None:
-            raise TypeError(
-                f"{type(self).__name__}.score: the outputs are in the IOData; y must be None "
-                "(the horizon is a keyword: score(data, horizon=1))"
-            )
+        self._check_fitted()
+        names = (self.input_names_, self.output_names_)
+        experiments = self._experiments(data, y, f"{type(self).__name__}.score", self.dt_, names)
         fits = [
-            self.score_table(e, horizon)["fit_percent"].to_numpy(dtype=float)
-            for e in as_experiments(data)
+            self.score_table(e, horizon)["fit_percent"].to_numpy(dtype=float) for e in experiments
         ]
         return float(np.mean(np.concatenate(fits)))
 
@@ -506,3 +564,18 @@ def clone(estimator: EstimatorT) -> EstimatorT:
         raise TypeError(f"clone() takes an Estimator; got {type(estimator).__name__}")
     params = {k: copy.deepcopy(v) for k, v in estimator.get_params(deep=False).items()}
     return type(estimator)(**params)
+
+
+def _as_channels(values: object, what: str, where: str) -> np.ndarray:
+    """``values`` as a float array (N, channels): a 1-D array is one channel."""
+    try:
+        a = np.asarray(values, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise TypeError(
+            f"{where}: {what} must be a numeric array; got {type(values).__name__}"
+        ) from None
+    if a.ndim == 1:
+        a = a[:, None]
+    if a.ndim != 2:
+        raise ValueError(f"{where}: {what} must be (N,) or (N, channels); got shape {a.shape}")
+    return a

@@ -23,6 +23,14 @@ than the data it was fitted on.
 * :func:`simulation_loss_db` — the simulation error of a fitted model on
   validation data, the one loss every order search of the toolkit compares.
 
+scikit-learn's **own scorers** (``scoring="r2"``, ``"neg_mean_squared_error"``)
+compare ``predict(X)`` with a ``y``: give the arrays, ``X`` the inputs (N, nu)
+and ``y`` the outputs (N, ny) of one record (time in samples), and a
+time-ordered splitter (``TimeSeriesSplit``); ``predict(X)`` is the
+simulation from rest. A list of experiments holds its own outputs and gives
+them no ``y``: scikit-learn then reports "Scoring failed" and scores NaN
+(``error_score="raise"`` makes it an error) — use :func:`make_scorer` there.
+
 Example::
 
     from sklearn.model_selection import GridSearchCV

@@ -191,10 +191,10 @@ class IgnoresDt(Mean):
         return data
 
 
-class AcceptsArrays(Mean):
-    def fit(self, data):
-        if isinstance(data, np.ndarray):
-            data = IOData(u=data, y=data, dt=0.01)
+class ArraysMisread(Mean):
+    def fit(self, data, y=None):
+        if isinstance(data, np.ndarray):  # the inputs taken for the outputs, y ignored
+            data = IOData(u=data, y=data, dt=1.0)
         return super().fit(data)
 
 
@@ -255,7 +255,7 @@ BROKEN = {
     "check_long_horizon_is_simulation": LongHorizonIsOneStep(na=2, nb=2, nk=1),
     "check_several_experiments": SingleExperiment(),
     "check_bad_input_raises": IgnoresDt(),
-    "check_fit_rejects_arrays": AcceptsArrays(),
+    "check_arrays_as_in_scikit_learn": ArraysMisread(),
     "check_score_is_one_number": TableScore(),
     "check_score_table": BadScore(),
     "check_artifacts": BadArtifacts(),

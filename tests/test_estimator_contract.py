@@ -56,7 +56,7 @@ def test_varargs_init_is_rejected():
         Loose().get_params()
 
 
-def test_predict_rejects_sequences_and_arrays():
+def test_predict_rejects_a_sequence_of_experiments():
     d = conformance_data()
     est = ARX(na=2, nb=2).fit(d)
     with pytest.raises(TypeError, match="takes one IOData"):

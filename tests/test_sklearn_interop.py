@@ -172,3 +172,49 @@ def test_score_takes_no_y_and_its_horizon_by_keyword(record):
     with pytest.raises(TypeError, match="y must be None"):
         model.score(data, 1)  # once the horizon: now refused, never silently ignored
     assert model.score(data, horizon=1) >= model.score(data)  # one-step is the easier
+
+
+def test_scikit_learns_own_scorers_work_on_arrays_of_inputs_and_outputs(record):
+    """X the inputs, y the outputs (time in samples): r2 and the squared error are sklearn's."""
+    from sklearn.metrics import r2_score
+    from sklearn.model_selection import TimeSeriesSplit, cross_val_score
+
+    data, _ = record
+    u, y = np.asarray(data.u), np.asarray(data.y)
+    cv = TimeSeriesSplit(3)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        scores = cross_val_score(ARX(na=2, nb=2, nk=1), u, y, cv=cv, scoring="r2",
+                                 error_score="raise")  # fmt: skip
+        train, test = list(cv.split(u))[-1]
+        by_hand = ARX(na=2, nb=2, nk=1).fit(data.replace(dt=1.0)[train[0] : train[-1] + 1])
+    assert np.all(np.isfinite(scores)) and scores.min() > 0.9
+    expected = r2_score(y[test], by_hand.predict(u[test]))
+    assert scores[-1] == pytest.approx(expected, rel=1e-12)  # predict(u): simulation from rest
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        grid = {"na": [1, 2, 3], "nb": [1, 2, 3]}
+        mse = "neg_mean_squared_error"
+        search = GridSearchCV(ARX(nk=1), grid, cv=cv, scoring=mse, error_score="raise").fit(u, y)
+    results = search.cv_results_
+    score = {
+        (p["na"], p["nb"]): v
+        for p, v in zip(results["params"], results["mean_test_score"], strict=True)
+    }
+    assert all(np.isfinite(v) for v in score.values())
+    # below the true order (na = nb = 2) the squared error is at least twice the truth's
+    assert all(v < 2.0 * score[(2, 2)] for (na, nb), v in score.items() if na < 2 or nb < 2)
+    with pytest.raises(TypeError, match="a 1-step prediction reads the measured outputs"):
+        search.best_estimator_.predict(u, horizon=1)
+
+
+def test_scikit_learns_own_scorers_on_experiments_without_a_y_are_not_silent(record):
+    """IOData blocks hold their outputs, so sklearn's r2 scorer has no y: sklearn says so."""
+    data, _ = record
+    blocks = time_blocks(data, 5)
+    search = GridSearchCV(ARX(nk=1), {"na": [1, 2]}, cv=ForwardChainingSplit(3), scoring="r2")
+    with pytest.warns(UserWarning, match="Scoring failed"):
+        search.fit(blocks)
+    with pytest.raises(TypeError, match="y_true"):
+        GridSearchCV(ARX(nk=1), {"na": [1, 2]}, cv=ForwardChainingSplit(3), scoring="r2",
+                     error_score="raise").fit(blocks)  # fmt: skip

@@ -57,6 +57,7 @@ __all__ = [
     "ConformanceReport",
     "NotApplicable",
     "applies",
+    "check_arrays_as_in_scikit_learn",
     "check_artifacts",
     "check_bad_input_raises",
     "check_clone",
@@ -64,7 +65,6 @@ __all__ = [
     "check_estimator",
     "check_excitation_report",
     "check_fit_keeps_params",
-    "check_fit_rejects_arrays",
     "check_fit_returns_self",
     "check_frequency_response",
     "check_init_stores_params",
@@ -409,17 +409,6 @@ def check_several_experiments(estimator: Estimator, data: IOData | None = None) 
     )
 
 
-@_named
-def check_fit_rejects_arrays(estimator: Estimator, data: IOData | None = None) -> None:
-    """``fit`` with a bare array instead of IOData raises ``TypeError``."""
-    data = _data(data)
-    _require(
-        _raises(TypeError, clone(estimator).fit, np.asarray(data.u)),
-        "check_fit_rejects_arrays",
-        "fit with a bare array must raise TypeError",
-    )
-
-
 @_named(when=_recursive)
 def check_partial_fit(estimator: Estimator, data: IOData | None = None) -> None:
     """A recursive estimator's ``partial_fit`` in two chunks ends where ``fit`` ends."""
@@ -541,7 +530,8 @@ def check_long_horizon_is_simulation(estimator: Estimator, data: IOData | None =
 
 @_named
 def check_bad_input_raises(estimator: Estimator, data: IOData | None = None) -> None:
-    """Wrong channels, a wrong dt, a bare array, a bad horizon or keyword raise clear errors."""
+    """Wrong channels, a wrong dt, a sequence, a horizon from inputs alone, a bad horizon or
+    keyword raise clear errors."""
     data = _data(data)
     est = _fitted(estimator, data)
     wrong_u = IOData(u=np.hstack([data.u, data.u[:, :1]]), y=data.y, dt=data.dt)
@@ -550,7 +540,9 @@ def check_bad_input_raises(estimator: Estimator, data: IOData | None = None) -> 
         ("an extra input channel", ValueError, (wrong_u,), {}),
         ("a missing output channel", ValueError, (wrong_y,), {}),
         ("data at another dt", ValueError, (data.replace(dt=data.dt * 2),), {}),
-        ("a bare array instead of IOData", TypeError, (np.asarray(data.u),), {}),
+        ("an array of inputs with an extra channel", ValueError, (wrong_u.u,), {}),
+        ("an array of inputs and a horizon", TypeError, (np.asarray(data.u),), {"horizon": 1}),
+        ("a sequence of IOData", TypeError, ([data, data],), {}),
         ("horizon=0", ValueError, (data,), {"horizon": 0}),
         ("horizon='1'", TypeError, (data,), {"horizon": "1"}),
         ("an unknown keyword", TypeError, (data,), {"no_such_keyword": 1}),
@@ -560,6 +552,33 @@ def check_bad_input_raises(estimator: Estimator, data: IOData | None = None) -> 
             _raises(exc, est.predict, *args, **kwargs),
             "check_bad_input_raises",
             f"predict with {what} must raise {exc.__name__}",
+        )
+
+
+@_named
+def check_arrays_as_in_scikit_learn(estimator: Estimator, data: IOData | None = None) -> None:
+    """scikit-learn's ``fit(X, y)``, ``predict(X)``, ``score(X, y)`` on arrays (X the inputs, y the
+    outputs, time in samples) are the IOData methods on one experiment at dt = 1."""
+    name = "check_arrays_as_in_scikit_learn"
+    data = _data(data)
+    one = data.replace(dt=1.0)
+    by_data = clone(estimator).fit(one)
+    by_arrays = clone(estimator).fit(np.asarray(one.u), np.asarray(one.y))
+    expected = by_data.predict(one)
+    got = by_arrays.predict(np.asarray(one.u))
+    from_rest = by_data.predict(one.replace(y=np.zeros_like(one.y)))
+    _require(np.array_equal(by_arrays.predict(one), expected, equal_nan=True), name,
+             "fit(u, y) must identify the model fit(IOData(u, y, dt=1)) does")  # fmt: skip
+    _require(np.array_equal(got, from_rest, equal_nan=True), name,
+             "predict(u) must simulate from rest, as predict(IOData(u, zeros))")  # fmt: skip
+    a, b = by_arrays.score(np.asarray(one.u), np.asarray(one.y)), by_data.score(one)
+    _require(a == b or (np.isnan(a) and np.isnan(b)), name,
+             f"score(u, y) must be score(IOData(u, y)) ({b!r}); got {a!r}")  # fmt: skip
+    for args in ((np.asarray(one.u),), (one, one.y)):
+        _require(
+            _raises(TypeError, clone(estimator).fit, *args),
+            name,
+            "fit of inputs without y, or of an IOData with a y, must raise TypeError",
         )
 
 
@@ -721,7 +740,7 @@ CHECKS: tuple[Check, ...] = (
     check_long_horizon_is_simulation,
     check_several_experiments,
     check_bad_input_raises,
-    check_fit_rejects_arrays,
+    check_arrays_as_in_scikit_learn,
     check_score_is_one_number,
     check_score_table,
     check_artifacts,
