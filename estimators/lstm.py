@@ -774,8 +774,13 @@ class LSTM(Estimator):
                 f"{path}: the model's configuration is a JSON {type(config).__name__}, not an "
                 "object: not an LSTM model saved by shaketable-sysid"
             )
-        if config.get("format") != FORMAT:
-            raise DataFormatError(f"{path} holds {config.get('format')!r}, not a {FORMAT!r} model")
+        if "format" not in config:
+            raise DataFormatError(
+                f"{path}: the model's configuration names no format (keys "
+                f"{sorted(map(str, config))}): not an LSTM model saved by shaketable-sysid"
+            )
+        if config["format"] != FORMAT:
+            raise DataFormatError(f"{path} holds {config['format']!r}, not a {FORMAT!r} model")
         if config.get("format_version") != FORMAT_VERSION:
             raise DataFormatError(
                 f"{path} was saved in format version {config.get('format_version')} by "

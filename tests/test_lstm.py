@@ -159,6 +159,9 @@ def test_a_malformed_or_oversized_configuration_is_refused_before_any_network_ex
     torch.save({"config": "[1, 2]", "state_dict": {}}, listed)
     with pytest.raises(DataFormatError, match="configuration is a JSON list, not an object"):
         LSTM.load(listed)
+    torch.save({"config": '{"params": 5}', "state_dict": {}}, listed)
+    with pytest.raises(DataFormatError, match=r"names no format \(keys \['params'\]\)"):
+        LSTM.load(listed)
     good = LSTM(**QUICK).fit(conformance_data()).save(tmp_path / "good.pt")
     payload = torch.load(good, weights_only=True)
     config = json.loads(payload["config"])

@@ -192,6 +192,11 @@ def read_at2(path: Path) -> tuple[np.ndarray, float, dict[str, Any]]:
         )
     header = lines[3]
     m = _NGA.search(header) or _OLD.search(header)
+    if not m and any(not c.isprintable() and c != "\t" for c in "".join(lines[:4])):
+        raise DataFormatError(
+            f"{path}: its header holds control characters or bytes that are not text: not an "
+            "AT2 record"
+        )
     if not m:
         raise DataFormatError(
             f"{path}, line 4: cannot read NPTS and DT from {header.strip()!r} "
