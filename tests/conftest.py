@@ -93,3 +93,11 @@ def components():
 def designed():
     kw = {"duration": 20.0, "amplitude": 0.5, "band": (0.1, 15.0), "levels": (0.01, 1.0)}
     return identification_data("noise", **kw), identification_data("noise", seed=1, **kw)
+
+
+@pytest.fixture(scope="session")
+def record_files(tmp_path_factory):
+    """A user's own record files (AT2, CSV in cm/s², plain text) of Kobe NIS000."""
+    from tests.test_own_records import write_record_files
+
+    return write_record_files(tmp_path_factory.mktemp("records"))

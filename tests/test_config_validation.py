@@ -5,6 +5,10 @@ from __future__ import annotations
 import pytest
 
 from sysid.study import ConfigError, load_config, run_study
+from tests.test_own_records import STUDY as RECORDS_STUDY
+from tests.test_own_records import _config as records_config
+from tests.test_study import FAST, _write
+from tests.test_study_conditions import STUDY as CONDITIONS_STUDY
 
 DESIGNED = """
 [protocols.designed]
@@ -72,3 +76,107 @@ def test_config_values_are_checked_before_any_work(tmp_path, mini_study, old, ne
     with pytest.raises(ConfigError, match=match):
         run_study(load_config(path), store, progress=False)
     assert not store.exists()
+
+
+# ---------------------------------------------------------- the whole configuration
+@pytest.mark.parametrize(
+    "change, match",
+    [
+        (
+            ('type = "arx"', 'type = "narmax"'),
+            r"study.toml: \[estimators.arx\] type = 'narmax' is not an estimator; valid: \[.*'arx'",
+        ),
+        (
+            ("na = 4", "order = 4"),
+            r"\[estimators.arx\] .*no parameters \['order'\]; valid parameters: \[.*'na', 'nb'",
+        ),
+        (("na = 4", 'na = "four"'), r"\[estimators.arx\] na must be a non-negative integer"),
+        (
+            ('waves = ["elcentro", "kobe"]', 'waves = ["taft"]'),
+            r"\[data\] waves \['taft'\] are not paper waves",
+        ),
+        (('modes = ["delayed"]', 'modes = ["opposite"]'), r"\[data\] modes \['opposite'\]"),
+        (
+            ('snr_db = ["none"]', 'snr_db = ["loud"]'),
+            r"snr_db entries must each be a finite number or 'none'; got 'loud'",
+        ),
+        (
+            ('kind = "linear"', 'kind = "linear"\nspecimen = { mass = 3.0 }'),
+            r"\[plants.linear\] specimen: unknown parameters \['mass'\]; "
+            r"valid: \['M_s', 'k', 'c'\]",
+        ),
+        (
+            ('kind = "linear"', 'kind = "linear"\ntable = { M_t = -5.0 }'),
+            r"\[plants.linear\] table: TableParameters.M_t must be positive",
+        ),
+        (
+            ('kind = "linear"', 'kind = "quantum"'),
+            r"kind = 'quantum'; valid: \['coupled_pair', 'linear', 'nonlinear', 'realistic'\]",
+        ),
+        (
+            ('train = "elcentro"', 'train = "elcentro"\ninput = "noise"'),
+            r"give exactly one of train",
+        ),
+        (("[data]", "[data]\nsmoothing = 3"), r"\[data\] unknown keys \['smoothing'\]"),
+        (("[study]", "[stuff]\nx = 1\n[study]"), r"unknown tables \['stuff'\]"),
+        (("seeds = [0]", "seeds = [0.5]"), r"seeds entries must each be an integer; got 0.5"),
+        (("seeds = [0]", "seeds = [-1]"), r"seeds must be integers from 0 to 2\*\*63 - 1; got -1"),
+        (("[study]", "[study"), r"not valid TOML"),
+    ],
+)
+def test_bad_configs_are_rejected_before_any_run(tmp_path, change, match):
+    path = _write(tmp_path, FAST.replace(*change))
+    with pytest.raises(ConfigError, match=match):
+        load_config(path)
+
+
+# ------------------------------------------------------ [tests] and [protocols] tables
+@pytest.mark.parametrize(
+    ("extra", "match"),
+    [
+        ('[tests.x]\nmode = "sideways"\n', "mode = 'sideways'"),
+        ('[tests.x]\ninput = "multisine"\ndelay = 0.1\n', "takes no mode or delay"),
+        ('[tests.x]\ninput = "chirp"\n', "input = 'chirp'"),
+        ("[tests.x]\nwobble = 1\n", r"unknown keys \['wobble'\]"),
+        ('[tests.x]\ninput = "prbs"\nwobble = 1\n', r"unknown keys \['wobble'\]"),
+        ("[tests.x]\ndelay = -0.1\n", "delay must be >= 0"),
+        ("[tests.train]\n", "'train' names the training data"),
+    ],
+)
+def test_bad_test_conditions_are_rejected_before_any_run(tmp_path, extra, match):
+    path = tmp_path / "bad.toml"
+    path.write_text(CONDITIONS_STUDY + extra)
+    with pytest.raises(ConfigError, match=match):
+        load_config(path)
+
+
+@pytest.mark.parametrize(
+    ("extra", "match"),
+    [
+        ('[protocols.x]\ntrain = "kobe"\nmode = "sideways"\n', "mode = 'sideways'"),
+        ('[protocols.x]\ntrain = "kobe"\ndelay = -1\n', "delay must be >= 0"),
+        ('[protocols.x]\ninput = "noise"\nsnr_db = 30\n', "set by \\[data\\] snr_db"),
+        ('[protocols.x]\ntrain = "kobe"\nnoise_levels = [20]\n', "noise_levels \\[20\\]"),
+        ('[protocols.x]\ninput = "noise"\nmode = "same"\n', r"unknown keys \['mode'\]"),
+    ],
+)
+def test_bad_protocols_are_rejected_before_any_run(tmp_path, extra, match):
+    path = tmp_path / "bad.toml"
+    path.write_text(CONDITIONS_STUDY + extra)
+    with pytest.raises(ConfigError, match=match):
+        load_config(path)
+
+
+# ---------------------------------------------------------------- [records] tables
+@pytest.mark.parametrize(
+    "setting, match",
+    [('units = 5', r"\[records.plain\].*units must be a string"),
+     ('units = ["g"]', r"\[records.plain\].*units must be a string"),
+     ('file = ""', r"\[records.plain\].*file is empty; give a path")],
+)  # fmt: skip
+def test_a_records_table_value_of_the_wrong_kind_is_refused_when_read(record_files, setting, match):
+    key = setting.split(" = ")[0]
+    old = 'file = "kobe_plain.txt"'
+    new = setting if key == "file" else f"{old}\n{setting}"
+    with pytest.raises(ConfigError, match=match):
+        load_config(records_config(record_files, RECORDS_STUDY.replace(old, new)))

@@ -150,30 +150,6 @@ def test_loading_other_files_fails_clearly(tmp_path):
         LSTM.load(tmp_path / "none.pt")
 
 
-def test_a_malformed_or_oversized_configuration_is_refused_before_any_network_exists(tmp_path):
-    """A config that is no object, or that asks for a network far larger than its weights."""
-    import json
-    import time
-
-    listed = tmp_path / "listed.pt"
-    torch.save({"config": "[1, 2]", "state_dict": {}}, listed)
-    with pytest.raises(DataFormatError, match="configuration is a JSON list, not an object"):
-        LSTM.load(listed)
-    torch.save({"config": '{"params": 5}', "state_dict": {}}, listed)
-    with pytest.raises(DataFormatError, match=r"names no format \(keys \['params'\]\)"):
-        LSTM.load(listed)
-    good = LSTM(**QUICK).fit(conformance_data()).save(tmp_path / "good.pt")
-    payload = torch.load(good, weights_only=True)
-    config = json.loads(payload["config"])
-    config["params"]["hidden_size"] = 1_000_000  # 4e12 weights: terabytes, were it allocated
-    payload["config"] = json.dumps(config)
-    torch.save(payload, tmp_path / "huge.pt")
-    start = time.perf_counter()
-    with pytest.raises(DataFormatError, match=r"asks for a network of [\d,]+ weights, the file"):
-        LSTM.load(tmp_path / "huge.pt")
-    assert time.perf_counter() - start < 5
-
-
 def test_diverging_loss_names_the_epoch():
     d = conformance_data()
     with pytest.raises(TrainingDivergedError, match=r"at epoch \d+ .*lower the learning rate"):

@@ -60,9 +60,8 @@ def write_plain_text(path: Path, acc_g: np.ndarray, dt: float) -> Path:
     return path
 
 
-@pytest.fixture(scope="module")
-def record_files(tmp_path_factory):
-    folder = tmp_path_factory.mktemp("records")
+def write_record_files(folder: Path) -> dict[str, Path]:
+    """The three record files of Kobe NIS000 (the ``record_files`` fixture of conftest)."""
     acc_g, dt = _g_values()
     return {
         "at2": write_at2(folder / "kobe_own.AT2", acc_g, dt),
@@ -237,35 +236,6 @@ def test_options_for_files_are_refused_for_built_in_waves():
     with pytest.raises(TypeError, match="'kobe' is a built-in wave: second=, units= and dt="):
         waves.resolve("kobe", units="g")
     assert waves.resolve("Kobe NIS090").name == "kobe-nis090"  # the catalogue's spellings
-
-
-@pytest.mark.parametrize(
-    "setting, match",
-    [('units = 5', r"\[records.plain\].*units must be a string"),
-     ('units = ["g"]', r"\[records.plain\].*units must be a string"),
-     ('file = ""', r"\[records.plain\].*file is empty; give a path")],
-)  # fmt: skip
-def test_a_records_table_value_of_the_wrong_kind_is_refused_when_read(record_files, setting, match):
-    key = setting.split(" = ")[0]
-    old = 'file = "kobe_plain.txt"'
-    new = setting if key == "file" else f"{old}\n{setting}"
-    with pytest.raises(ConfigError, match=match):
-        load_config(_config(record_files, STUDY.replace(old, new)))
-
-
-def test_a_binary_file_given_as_a_record_is_one_line_with_no_bytes(tmp_path, capsys):
-    binary = tmp_path / "rec.txt"
-    binary.write_bytes(bytes(range(256)) * 4)
-    code = main(["waves", "show", str(binary)])
-    err = capsys.readouterr().err
-    assert code == 2 and err.count("\n") == 1 and "not a UTF-8 text file" in err
-    assert "\\x" not in err and len(err) < 300
-    at2 = tmp_path / "rec.AT2"  # valid UTF-8, but control bytes where the header should be
-    at2.write_text("\n".join(["NPTS= \x00\x01\x1b[31m"] * 4 + ["0.1 0.2"] * 3) + "\n")
-    code = main(["waves", "show", str(at2)])
-    err = capsys.readouterr().err
-    assert code == 2 and err.count("\n") == 1 and "holds control characters" in err
-    assert "\\x" not in err and "\x1b" not in err
 
 
 @pytest.mark.slow

@@ -236,3 +236,20 @@ def test_the_plausibility_warning_does_not_tell_to_give_the_units_that_were_give
     path.write_text(f"time,acc\n{rows}\n")
     with pytest.warns(RecordWarning, match=r"PGA is 30 g .*Check the units= given"):
         waves.read(path, units="g")
+
+
+def test_a_binary_file_given_as_a_record_is_one_line_with_no_bytes(tmp_path, capsys):
+    from sysid.cli import main
+
+    binary = tmp_path / "rec.txt"
+    binary.write_bytes(bytes(range(256)) * 4)
+    code = main(["waves", "show", str(binary)])
+    err = capsys.readouterr().err
+    assert code == 2 and err.count("\n") == 1 and "not a UTF-8 text file" in err
+    assert "\\x" not in err and len(err) < 300
+    at2 = tmp_path / "rec.AT2"  # valid UTF-8, but control bytes where the header should be
+    at2.write_text("\n".join(["NPTS= \x00\x01\x1b[31m"] * 4 + ["0.1 0.2"] * 3) + "\n")
+    code = main(["waves", "show", str(at2)])
+    err = capsys.readouterr().err
+    assert code == 2 and err.count("\n") == 1 and "holds control characters" in err
+    assert "\\x" not in err and "\x1b" not in err

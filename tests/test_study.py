@@ -17,7 +17,6 @@ import pytest
 
 from sysid.study import (
     COLUMNS,
-    ConfigError,
     ResultsStore,
     ResultsStoreError,
     execution,
@@ -273,57 +272,6 @@ def test_corrupt_store_is_never_replaced(tmp_path):
         con.execute("CREATE TABLE t (x)")
     with pytest.raises(ResultsStoreError, match="not a shaketable-sysid results"):
         ResultsStore(other)
-
-
-@pytest.mark.parametrize(
-    "change, match",
-    [
-        (
-            ('type = "arx"', 'type = "narmax"'),
-            r"study.toml: \[estimators.arx\] type = 'narmax' is not an estimator; valid: \[.*'arx'",
-        ),
-        (
-            ("na = 4", "order = 4"),
-            r"\[estimators.arx\] .*no parameters \['order'\]; valid parameters: \[.*'na', 'nb'",
-        ),
-        (("na = 4", 'na = "four"'), r"\[estimators.arx\] na must be a non-negative integer"),
-        (
-            ('waves = ["elcentro", "kobe"]', 'waves = ["taft"]'),
-            r"\[data\] waves \['taft'\] are not paper waves",
-        ),
-        (('modes = ["delayed"]', 'modes = ["opposite"]'), r"\[data\] modes \['opposite'\]"),
-        (
-            ('snr_db = ["none"]', 'snr_db = ["loud"]'),
-            r"snr_db entries must each be a finite number or 'none'; got 'loud'",
-        ),
-        (
-            ('kind = "linear"', 'kind = "linear"\nspecimen = { mass = 3.0 }'),
-            r"\[plants.linear\] specimen: unknown parameters \['mass'\]; "
-            r"valid: \['M_s', 'k', 'c'\]",
-        ),
-        (
-            ('kind = "linear"', 'kind = "linear"\ntable = { M_t = -5.0 }'),
-            r"\[plants.linear\] table: TableParameters.M_t must be positive",
-        ),
-        (
-            ('kind = "linear"', 'kind = "quantum"'),
-            r"kind = 'quantum'; valid: \['coupled_pair', 'linear', 'nonlinear', 'realistic'\]",
-        ),
-        (
-            ('train = "elcentro"', 'train = "elcentro"\ninput = "noise"'),
-            r"give exactly one of train",
-        ),
-        (("[data]", "[data]\nsmoothing = 3"), r"\[data\] unknown keys \['smoothing'\]"),
-        (("[study]", "[stuff]\nx = 1\n[study]"), r"unknown tables \['stuff'\]"),
-        (("seeds = [0]", "seeds = [0.5]"), r"seeds entries must each be an integer; got 0.5"),
-        (("seeds = [0]", "seeds = [-1]"), r"seeds must be integers from 0 to 2\*\*63 - 1; got -1"),
-        (("[study]", "[study"), r"not valid TOML"),
-    ],
-)
-def test_bad_configs_are_rejected_before_any_run(tmp_path, change, match):
-    path = _write(tmp_path, FAST.replace(*change))
-    with pytest.raises(ConfigError, match=match):
-        load_config(path)
 
 
 def test_missing_config_file(tmp_path):

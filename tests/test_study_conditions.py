@@ -129,42 +129,6 @@ def test_the_designed_test_input_is_held_out(tmp_path):
     np.testing.assert_allclose(_snr(train.y, train_clean.y), 30.0, atol=0.5)
 
 
-@pytest.mark.parametrize(
-    ("extra", "match"),
-    [
-        ('[tests.x]\nmode = "sideways"\n', "mode = 'sideways'"),
-        ('[tests.x]\ninput = "multisine"\ndelay = 0.1\n', "takes no mode or delay"),
-        ('[tests.x]\ninput = "chirp"\n', "input = 'chirp'"),
-        ("[tests.x]\nwobble = 1\n", r"unknown keys \['wobble'\]"),
-        ('[tests.x]\ninput = "prbs"\nwobble = 1\n', r"unknown keys \['wobble'\]"),
-        ("[tests.x]\ndelay = -0.1\n", "delay must be >= 0"),
-        ("[tests.train]\n", "'train' names the training data"),
-    ],
-)
-def test_bad_test_conditions_are_rejected_before_any_run(tmp_path, extra, match):
-    path = tmp_path / "bad.toml"
-    path.write_text(STUDY + extra)
-    with pytest.raises(ConfigError, match=match):
-        load_config(path)
-
-
-@pytest.mark.parametrize(
-    ("extra", "match"),
-    [
-        ('[protocols.x]\ntrain = "kobe"\nmode = "sideways"\n', "mode = 'sideways'"),
-        ('[protocols.x]\ntrain = "kobe"\ndelay = -1\n', "delay must be >= 0"),
-        ('[protocols.x]\ninput = "noise"\nsnr_db = 30\n', "set by \\[data\\] snr_db"),
-        ('[protocols.x]\ntrain = "kobe"\nnoise_levels = [20]\n', "noise_levels \\[20\\]"),
-        ('[protocols.x]\ninput = "noise"\nmode = "same"\n', r"unknown keys \['mode'\]"),
-    ],
-)
-def test_bad_protocols_are_rejected_before_any_run(tmp_path, extra, match):
-    path = tmp_path / "bad.toml"
-    path.write_text(STUDY + extra)
-    with pytest.raises(ConfigError, match=match):
-        load_config(path)
-
-
 def test_a_protocol_trains_in_its_own_relation_and_at_its_noise_levels(tmp_path):
     path = tmp_path / "c.toml"
     path.write_text(
