@@ -6,11 +6,11 @@ The task: make each table replicate El Centro's two horizontal components
 each table run within its stroke, velocity and valve limits. Ours:
 ``replicate`` (regularised inverse where the measured coherence holds,
 zero-padded correction, every metric of every iteration against measured and
-clean accelerations, cross-talk of the best drive). The peer, in the same
+clean accelerations, cross-talk of the last drive). The peer, in the same
 run: the textbook loop — the plain inverse per frequency, circular FFT, the
 same plant simulations within the same limits, the RMS error only. Ours
 costs more per iteration (it scores every iteration twice, with response
-spectra, and simulates the cross-talk of the best drive); the textbook loop,
+spectra, and simulates the cross-talk of the last drive); the textbook loop,
 without a regularised inverse, inverts the estimate where it is noise too
 (above the white noise's band, where the coherence is low) and its error
 grows instead of falling. The paper study
@@ -67,7 +67,7 @@ def _one(kind: str, target: np.ndarray, dt: float) -> str:
                                           seed=1, band=(0.1, 25.0))  # fmt: skip
         model = ModelResponse.from_estimate(frequency_response_estimate(ident))
         ours = functools.partial(replicate, plant, target, dt, model, iterations=5, snr_db=40.0,
-                                 tolerance_db=-99.0)  # fmt: skip
+                                 tolerance_db=-30.0, stop_early=False)  # fmt: skip
         peer = functools.partial(_textbook, plant.with_limits(), target, dt, model, 5, 40.0, 0)
         ours()  # compile the plant's kernel
         t_ours = common.best_time(ours, repeats=3)
@@ -96,7 +96,8 @@ Script: `bench/bench_replication.py`. Machine: {common.machine()}.
 
 {__doc__.split("Run:")[0].split(chr(10), 2)[2].strip()}
 
-Best of 3, one process. Error: measured, after the fifth correction, table 1 / table 2.
+Best of 3, one process. Error: measured, after the fifth correction (every one run), table 1 /
+table 2, and the outcome at a tolerance of -30 dB.
 
 | plant | `replicate` | textbook loop | error, ours | error, textbook |
 |---|---|---|---|---|

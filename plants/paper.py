@@ -35,6 +35,7 @@ import numpy as np
 import pandas as pd
 
 from sysid.report import Section, StudyReport, TableFile, comparison_table
+from sysid.report.conditions import condition_flags, noise_label
 from sysid.reproduce import StudyPart
 from sysid.waves.paper import wave_label
 
@@ -106,13 +107,20 @@ def seed_section(report: StudyReport) -> Section | None:
     quiet = results[level & (results["excitation"] == report.main_excitation)]
     noise = "no noise" if report.main_snr is None else f"{report.main_snr:g} dB SNR"
     plant, protocol, test = report.main_plant, report.main_protocol, report.primary_test
+    flags = condition_flags(report.runs)
+    level_label = noise_label(report.main_snr)
+
+    def flagged(est: str) -> str:
+        f = flags.get((plant, protocol, level_label, est), "")
+        return f"; the fit's flags: {f}" if f else ""
+
     tables = tuple(
         TableFile(
             suffix=f"seed_table_{est}",
             frame=seed_table(quiet, est, plant, protocol, test=test),
             label=est.upper(),
             caption=f"Seed's Supplementary Table 2 layout: {est.upper()}, {plant} plant, "
-            f"{protocol} protocol (simulation, test halves)",
+            f"{protocol} protocol (simulation, test halves){flagged(est)}",
         )
         for est in report.featured
     )

@@ -125,7 +125,7 @@ def _model(args: argparse.Namespace, plant: Any, extra: Sequence[str], rms: floa
         )
     est = registry.create(args.model, **_estimator_params(extra)).fit(ident)
     return ModelResponse.from_estimator(
-        est, args.dt, name=args.model.upper(), seed=args.seed, amplitude=rms
+        est, args.dt, name=args.model.upper(), seed=args.seed, amplitude=rms, trained_on=ident
     )
 
 

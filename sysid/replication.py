@@ -87,6 +87,7 @@ if TYPE_CHECKING:
 __all__ = [
     "BACKOFF",
     "DIVERGENCE_DB",
+    "EXCITED_POWER",
     "GROWTH_STOP",
     "MIN_COHERENCE",
     "NOISE_MARGIN_DB",
@@ -95,6 +96,7 @@ __all__ = [
     "ModelResponse",
     "ReplicationMetrics",
     "ReplicationResult",
+    "excited",
     "regularised_inverse",
     "replicate",
     "replication_metrics",
@@ -113,6 +115,9 @@ DIVERGENCE_DB = 1.0
 #: (a correction with gain 1 copies the last noise draw into the drive: a perfect iteration's
 #: measured error sits 3 dB above −SNR).
 NOISE_MARGIN_DB = 6.0
+#: A model is inverted only where its training inputs held at least this share of their peak power
+#: density (-30 dB): elsewhere it extrapolates (:func:`excited`).
+EXCITED_POWER = 1e-3
 #: A measured response is known (and corrected) only where every output's multiple coherence is at
 #: least this: the inputs explain at least as much of the output as the noise does.
 MIN_COHERENCE = 0.5
@@ -203,6 +208,12 @@ class ModelResponse:
         )
         return cls(name, np.asarray(estimate.freqs), G, source)
 
+    def within(self, known: np.ndarray, why: str) -> ModelResponse:
+        """This response, unknown (NaN, so not corrected) where ``known`` (F,) is False."""
+        G = np.array(self.G, dtype=complex)
+        G[~np.asarray(known, dtype=bool)] = np.nan
+        return ModelResponse(self.name, self.freqs, G, f"{self.source}, {why}")
+
     @classmethod
     def from_estimator(
         cls,
@@ -213,15 +224,30 @@ class ModelResponse:
         amplitude: float = 1.0,
         duration: float = 120.0,
         seed: int = 0,
+        trained_on: IOData | Sequence[IOData] | None = None,
     ) -> ModelResponse:
         """A fitted estimator's response: its own (an LTI model), or its linearisation.
 
         An LTI model (tag ``lti_model``) gives its frequency response. Any other
         (the LSTM) is linearised where it works: it simulates white noise of
         rms ``amplitude`` (the unit of its inputs) for ``duration`` s and the
-        H1 estimate of that simulation is its response.
+        H1 estimate of that simulation is its response. Given the data it
+        was ``trained_on``, the response is known only where those inputs
+        excited the table (:func:`excited`): elsewhere the model is an
+        extrapolation, and the iteration does not correct there.
         """
         label = name or type(estimator).__name__
+        model = cls._of_estimator(estimator, dt, label, amplitude, duration, seed)
+        if trained_on is None:
+            return model
+        why = f"where its training inputs held at least {EXCITED_POWER:g} of their peak power"
+        return model.within(excited(trained_on, model.freqs), why)
+
+    @classmethod
+    def _of_estimator(
+        cls, estimator: Estimator, dt: float, label: str, amplitude: float, duration: float,
+        seed: int,
+    ) -> ModelResponse:  # fmt: skip
         freqs = _fine_grid(dt)
         if estimator.__sysid_tags__().lti_model:
             G = np.asarray(estimator.frequency_response(freqs))  # type: ignore[attr-defined]
@@ -242,6 +268,28 @@ class ModelResponse:
         estimate = frequency_response_estimate(probe.replace(y=y))
         source = f"H1 estimate of its simulation of white noise (rms {amplitude:g})"
         return cls(label, np.asarray(estimate.freqs), np.asarray(estimate.G), source)
+
+
+def excited(data: IOData | Sequence[IOData], freqs_hz: np.ndarray) -> np.ndarray:
+    """Where (F,) the inputs of ``data`` excited the plant: at ``freqs_hz`` every input's power
+    density (Welch, averaged over the experiments) is at least :data:`EXCITED_POWER` of its peak.
+
+    Outside, what a model trained on ``data`` says of the plant is an
+    extrapolation (a band-limited noise has nothing above its band).
+    """
+    from scipy.signal import welch
+
+    experiments = [data] if isinstance(data, IOData) else list(data)
+    dt = experiments[0].dt
+    n = min(e.n_samples for e in experiments)
+    nperseg = min(1024, n)
+    spectra = [welch(np.asarray(e.u, dtype=float), fs=1.0 / dt, nperseg=nperseg, axis=0)
+               for e in experiments]  # fmt: skip
+    f = spectra[0][0]
+    power = np.mean([p for _, p in spectra], axis=0)
+    ok = np.all(power >= EXCITED_POWER * power.max(axis=0, keepdims=True), axis=1)
+    nearest = np.clip(np.round(np.asarray(freqs_hz) / (f[1] - f[0])).astype(int), 0, len(f) - 1)
+    return np.asarray(ok[nearest], dtype=bool)
 
 
 def regularised_inverse(G: np.ndarray, regularisation: float = REGULARISATION) -> np.ndarray:

@@ -112,7 +112,7 @@ def test_a_model_off_scale_off_its_relation_loses_and_is_named():
     cause = findings.relation_cause(rel, EST, protocols)
     assert (
         cause
-        and "more than half of the models go off scale (above +20 dB) off their training relation"
+        and "at least half of the models go off scale (above +20 dB) off their training relation"
         in cause[0]
     )
     assert "inf" not in cause[0]
@@ -206,7 +206,8 @@ def test_classical_vs_nonlinear_counts_conditions():
     assert text == [
         "On `seed`, the best classical model beats the LSTM in 4 of 4 training conditions, loses "
         "in 0 and ties in 0 (the paired sign test; median margin +34.5 dB, positive: the "
-        "classical model is better)."
+        "classical model is better; the LSTM's training budget and whether it converged: "
+        "*Training of each network*, in the set-up)."
     ]
     lstm_wins = {f"{p}__lstm__seed": -300.0 for p in ("seed", "identification")}
     med, obs = _study(**lstm_wins), _observed(**lstm_wins)

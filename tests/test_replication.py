@@ -53,7 +53,7 @@ def test_the_true_model_reaches_a_reachable_target_within_minus_60_db_in_three_i
     assert np.all(result.errors_db[-1] < result.errors_db[0])
 
 
-@pytest.mark.parametrize(("kind", "bound"), [("linear", -30.0), ("realistic", -20.0)])
+@pytest.mark.parametrize(("kind", "bound"), [("linear", -30.0), ("realistic", -30.0)])
 @pytest.mark.parametrize("wave", ["elcentro", "kobe", "artificial"])
 def test_the_measured_frf_replicates_the_waves_after_five_iterations(kind, bound, wave):
     plant = registry.create_plant(kind)
@@ -71,7 +71,8 @@ def test_the_measured_frf_replicates_the_waves_after_five_iterations(kind, bound
 
 
 def test_a_wave_the_table_cannot_run_is_refused_by_its_stroke():
-    """Chi-Chi TCU045 (near-fault) asks table 2 for more than its ± 0.25 m, even exactly."""
+    """Chi-Chi TCU045 (near-fault): the exact model's drive takes table 2 past its ± 0.25 m (the
+    record's long-period content, which a table's displacement loop does not follow)."""
     plant = registry.create_plant("linear")
     targets, _ = wave_references("chichi", DatasetConfig(mode="components", duration=40.0))
     exact = ModelResponse.from_plant(plant, DT)
@@ -83,7 +84,9 @@ def test_a_wave_the_table_cannot_run_is_refused_by_its_stroke():
 
 
 def test_a_model_identified_from_delayed_copies_replicates_worse_than_one_from_noise(targets):
-    """Travelling-wave data cannot separate the paths: the model's inverse drives wrongly."""
+    """Travelling-wave data cannot separate the paths: along the direction it cannot tell apart
+    the model's gain is spurious and large, so its regularised inverse drives the table little
+    and wrongly."""
     plant = registry.create_plant("linear")
     noise = identification_experiment(plant, "noise", dt=DT, duration=60.0, snr_db=40.0, seed=1)
     copies, _ = wave_references("elcentro", DatasetConfig(mode="delayed", duration=40.0))
@@ -312,3 +315,30 @@ def test_a_measured_response_is_corrected_only_where_its_coherence_holds(targets
                       stop_early=False) for m in (model, careless)]  # fmt: skip
     kept, grown = (np.max(r.errors_db[-1]) for r in runs)
     assert kept < -35.0 and grown > kept + 6.0  # corrected from noise, the error grows there
+
+
+def test_an_identified_model_is_inverted_only_where_its_training_data_excited_the_table(targets):
+    """ARX from white noise over 0.1-25 Hz extrapolates above 25 Hz: corrected there, it walks
+    the table past its limits; corrected where it was trained, the error falls every time."""
+    plant = registry.create_plant("realistic")
+    ident = identification_experiment(plant, "noise", dt=DT, duration=60.0, snr_db=40.0, seed=0,
+                                      band=(0.1, 25.0))  # fmt: skip
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        arx = registry.create("arx").fit(ident)
+    rms = float(np.sqrt(np.mean(targets**2)))
+    model = ModelResponse.from_estimator(arx, DT, amplitude=rms, trained_on=ident)
+    unknown = np.isnan(model.G[:, 0, 0])
+    assert (
+        unknown[model.freqs > 27.0].all()
+        and not unknown[(model.freqs > 0.2) & (model.freqs < 24.0)].any()
+    )
+    assert "where its training inputs held at least 0.001 of their peak power" in model.source
+    kept = replicate(plant, targets, DT, model, iterations=5, snr_db=40.0, seed=1,
+                     tolerance_db=-99.0, stop_early=False)  # fmt: skip
+    worst = np.max(kept.errors_db, axis=1)
+    assert kept.outcome != "refused" and np.all(np.diff(worst) < 0) and worst[-1] < -24.0
+    everywhere = ModelResponse.from_estimator(arx, DT, amplitude=rms)
+    blind = replicate(plant, targets, DT, everywhere, iterations=5, snr_db=40.0, seed=1,
+                      tolerance_db=-99.0, stop_early=False)  # fmt: skip
+    assert blind.outcome == "refused" or np.max(blind.errors_db[-1]) > worst[-1] + 10.0

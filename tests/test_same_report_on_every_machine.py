@@ -4,10 +4,13 @@ Another machine runs the same code on its own BLAS kernel (OpenBLAS picks
 ``Haswell`` on AMD Zen, ``SkylakeX`` on Intel's AVX-512 Xeons), and natively
 the kernel's round-off moves the scores of iterative fits by up to tens of dB.
 The study's commands pin the code paths (:mod:`sysid.numerics`). The study
-runs here twice in fresh processes, started once for OpenBLAS's Haswell
-kernels (FMA) with one thread and once for its Sandy Bridge kernels (no FMA)
-with two, and its page and tidy results must come out the same, saying
-which numerics made them.
+(with every kind of fit whose scores moved natively: ARX, N4SID, OE, BJ, IV,
+SSEST and the LSTM) runs here twice in fresh processes: once as a machine
+whose OpenBLAS picks its Haswell kernels (FMA), with one thread, and once as
+one that picks Sandy Bridge's (no FMA), with two. Pinned, both compute on the
+same code paths, and the page and tidy results must come out the same,
+saying which numerics made them; a second test shows that unpinned they do
+not.
 """
 
 from __future__ import annotations
@@ -62,6 +65,30 @@ estimator = "oe"
 orders = [2, 4]
 order_params = ["nb", "nf"]
 params = { nk = 1 }
+
+[estimators.bj]
+type = "bj"
+nb = 2
+nc = 2
+nd = 2
+nf = 2
+nk = 1
+
+[estimators.iv]
+type = "iv"
+na = 4
+nb = 4
+nk = 1
+
+[estimators.ssest]
+type = "ssest"
+order = 4
+
+[estimators.lstm]
+type = "lstm"
+epochs = 3
+stride = 20
+device = "cpu"
 
 [tests.travelling]
 [tests.components]

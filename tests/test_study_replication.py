@@ -149,10 +149,15 @@ def test_the_frequency_sentence_follows_the_rank_correlation():
 
     ranked = -np.arange(6.0) * 10  # smaller path errors, smaller replication errors
     said = rep.replication_findings(results, table, {"t": -25.0}, {}, models, frequency(ranked))
-    assert "follows the models' worst-path frequency-response error: Spearman ρ = 1.00" in said[-1]
+    assert "iteration follows the models' worst-path frequency-response error" in said[-1]
+    assert "`noise` ρ = 1.00 (p = 0, 6 models)" in said[-1]
     shuffled = np.array([-10.0, -50.0, -20.0, 0.0, -40.0, -30.0])
     said = rep.replication_findings(results, table, {"t": -25.0}, {}, models, frequency(shuffled))
     assert "does not follow" in said[-1]
+    # a reference is no identified model: left out, five models remain, still a test
+    said = rep.replication_findings(results, table, {"t": -25.0}, {}, models, frequency(ranked),
+                                    references=["m0"])  # fmt: skip
+    assert "5 models)" in said[-1]
 
 
 def test_the_outcomes_and_the_iterations_to_tolerance_are_counted_over_draws():
@@ -175,9 +180,22 @@ def test_the_convergence_sentence_names_the_models_that_diverge():
     said = rep.replication_findings(results, table, {"t": -25.0}, {}, ["a", "b"], None)
     assert said[0].endswith(
         "the drive iteration reaches -25 dB (measured) in most draws with A; it diverges with B; "
-        "the others end at most at -4.9 dB (after 1 iteration, clean, the worst output)."
+        "it ends more than 1 dB worse than the first drive (iteration 0) with B."
     )
     results.loc[final & (results["estimator"] == "b"), "note"] = "refused: table 1 left its stroke"
     table = rep.replication_table(results, ["a", "b"])
     said = rep.replication_findings(results, table, {"t": -25.0}, {}, ["a", "b"], None)
-    assert "with A; none diverges; the table refuses the drives of B; the others" in said[0]
+    assert "with A; none diverges; the table refuses the drives of B; it ends" in said[0]
+    assert "the others end" not in said[0]  # every model is named: none is left to bound
+
+
+def test_the_convergence_sentence_bounds_the_models_it_has_not_named():
+    results = _results({("noise", "a"): [-10.0, -30.0], ("noise", "c"): [-10.0, -12.0]})
+    final = results["metric"] == "iterations_to_tolerance"
+    results.loc[final & (results["estimator"] == "c"), "note"] = "not converged"
+    table = rep.replication_table(results, ["a", "c"])
+    said = rep.replication_findings(results, table, {"t": -25.0}, {}, ["a", "c"], None)
+    assert said[0].endswith(
+        "with A; none diverges; the others end at most at -11.9 dB (after 1 iteration, clean, "
+        "the worst output)."
+    )

@@ -158,8 +158,11 @@ def test_a_lower_median_that_the_pairs_reject_is_not_the_best():
 def test_too_few_pairs_are_said_to_be_too_few_not_tied():
     wide = pd.DataFrame({"oe": [-31.0, -31.2], "arx": [-20.0, -21.0], "identity": [-9.0, -9.1]})
     medians = {m: (float(wide[m].median()),) * 3 for m in ("oe", "arx")}
-    cell = ranking.best_cell(wide, medians, baseline="identity")
-    assert not cell.tested and str(cell) == "OE -31.1 (too few pairs to test: 2)"
+    cell = ranking.best_cell(wide, medians, baseline="identity", baseline_median=-9.05)
+    assert not cell.tested
+    assert str(cell) == "untested, lowest median: OE -31.1 (too few pairs to test: 2)"
+    above = ranking.best_cell(wide[["arx"]], {"arx": medians["arx"]}, baseline_median=-25.0)
+    assert str(above).endswith("(too few pairs to test: 2) (its median above ŷ = u's)")
 
 
 def test_a_best_the_identity_beats_is_worse_than_it():

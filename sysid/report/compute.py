@@ -35,7 +35,7 @@ from sysid.study.results import StoredRun
 from sysid.study.store import COLUMNS, ResultsStore
 from sysid.waves.paper import wave_label
 
-__all__ = ["ArtifactReader", "compute_report", "condition_flags", "runs_frame"]
+__all__ = ["ArtifactReader", "compute_report", "runs_frame"]
 
 
 class ArtifactReader:
@@ -187,17 +187,6 @@ class _Roles:
         }
 
 
-def condition_flags(runs: pd.DataFrame) -> dict[tuple[str, str, str, str], str]:
-    """The flags of each (plant, protocol, noise, estimator) over its draws
-    (:func:`~sysid.report.conditions.flags_over_draws`)."""
-    noise = runs["snr_db"].map(cond.noise_label)
-    keys = [runs["plant"], runs["protocol"], noise, runs["estimator"]]
-    return {
-        (str(p), str(q), str(n), str(e)): cond.flags_over_draws(list(g))
-        for (p, q, n, e), g in runs["flags"].groupby(keys, sort=False)
-    }
-
-
 @dataclass(frozen=True)
 class _Scores:
     """The test scores the tables and the findings share: medians with intervals, observations."""
@@ -250,7 +239,7 @@ def _tables(
     ``steps``: the optimizer steps of every fit of each estimator that trains by epochs.
     """
     tests = [t.name for t in runs["run"].iloc[0].spec.tests]
-    flags = condition_flags(runs)
+    flags = cond.condition_flags(runs)
     protocols = list(dict.fromkeys(runs["protocol"]))
     home = {p: _home_test(_first_spec(runs, p)) for p in protocols}
     truths, entries = figure_plan.frequency_entries(

@@ -37,6 +37,7 @@ __all__ = [
     "OFF_SCALE",
     "OFF_SCALE_DB",
     "bounded",
+    "condition_flags",
     "flags_of",
     "flags_over_draws",
     "frequency_error",
@@ -415,6 +416,17 @@ def dependent_protocols(runs: pd.DataFrame) -> dict[str, bool]:
     return {
         p: bool(g["flags"].map(lambda f: "I" in f).mean() > 0.5)
         for p, g in learned.groupby("protocol", sort=False)
+    }
+
+
+def condition_flags(runs: pd.DataFrame) -> dict[tuple[str, str, str, str], str]:
+    """The flags of each (plant, protocol, noise, estimator) over its draws
+    (:func:`~sysid.report.conditions.flags_over_draws`)."""
+    noise = runs["snr_db"].map(noise_label)
+    keys = [runs["plant"], runs["protocol"], noise, runs["estimator"]]
+    return {
+        (str(p), str(q), str(n), str(e)): flags_over_draws(list(g))
+        for (p, q, n, e), g in runs["flags"].groupby(keys, sort=False)
     }
 
 

@@ -137,7 +137,7 @@ def relation_cause(
                 continue
             if med[a] > LOSS_DB and med[b] <= SMALL_LOSS_DB:
                 lost = (
-                    f"more than half of the models go off scale (above {OFF_SCALE_DB:+g} dB) off "
+                    f"at least half of the models go off scale (above {OFF_SCALE_DB:+g} dB) off "
                     "their training relation"
                     if med[a] == np.inf
                     else f"models lose a median {med[a]:.1f} dB off their training relation"
@@ -318,7 +318,8 @@ def classical_vs_nonlinear(
                 f"On `{test}`, the best classical model beats the {_up(model)} in {wins} of "
                 f"{total} training conditions, loses in {losses} and ties in {ties} (the paired "
                 f"sign test; median margin {np.median(margins):+.1f} dB, positive: the classical "
-                "model is better)."
+                f"model is better; the {_up(model)}'s training budget and whether it converged: "
+                "*Training of each network*, in the set-up)."
             )
     return out
 

@@ -28,6 +28,7 @@ from sysid.report.conditions import EXACT_DB, interval_text, score_text, score_w
 from sysid.report.uncertainty import (
     ALPHA,
     MIN_PAIRS,
+    RESOLUTION_DB,
     ranked_models,
     sign_test,
     tied_with_best,
@@ -65,6 +66,7 @@ class BestCell:
     baseline: str | None = None
     pairs: int = 0
     unranked: tuple[str, ...] = ()
+    baseline_median: float = np.nan
 
     @property
     def tested(self) -> bool:
@@ -92,8 +94,13 @@ class BestCell:
             head = f"{self._named(self.best)} {score_text(self.value)}{unit}"
             head += f" {ci}" if ci else ""
             rest = list(self.tied)
-        if not self.tested:
-            return head + f" (too few pairs to test: {self.pairs})"
+        if not self.tested:  # no best without a test: the lowest median, said to be untested
+            above = self.value > self.baseline_median + RESOLUTION_DB
+            return (
+                f"untested, lowest median: {head} (too few pairs to test: {self.pairs})"
+                + (" (its median above ŷ = u's)" if above else "")
+                + self._unranked_text()
+            )
         if rest:
             head += ", tied: " + ", ".join(e.upper() for e in rest)
         if self.baseline == "worse":
@@ -116,8 +123,10 @@ class BestCell:
 def paired(obs: pd.DataFrame) -> pd.DataFrame:
     """One condition's observations side by side: a row per (seed, wave, table), a column per model.
 
-    A noise-free condition's models ran on the first seed only; a model with
-    more seeds there (none, by the study's plan) would pair on seed and wave.
+    Without noise a deterministic model ran on the first seed only and a
+    random-start one on every seed: the two pair on the first seed's starts
+    (the others have no partner), while the random-start model's median is
+    over all its starts.
     """
     return obs.pivot_table(
         index=["seed", "wave", "table"], columns="estimator", values="value", aggfunc="first",
@@ -138,11 +147,13 @@ def best_cell(
     medians: Mapping[str, tuple[float, float, float]],
     flags: Mapping[str, str] | None = None,
     baseline: str | None = None,
+    baseline_median: float = np.nan,
 ) -> BestCell:
     """The :class:`BestCell` of one condition from its paired observations ``wide``.
 
     ``medians`` maps each candidate to ``(median, low, high)``; ``baseline``
-    (a column of ``wide``) is the identity the best must beat.
+    (a column of ``wide``) is the identity the best must beat, and
+    ``baseline_median`` its median (compared where there are too few pairs to test).
     """
     best, tied = tied_with_best(wide, {m: v[0] for m, v in medians.items()})
     ranked = set(ranked_models(wide, {m: v[0] for m, v in medians.items()}))
@@ -160,7 +171,10 @@ def best_cell(
             else "tied"
         )  # fmt: skip
     shown = {m: f for m, f in (flags or {}).items() if f and m in (best, *exact)}
-    return BestCell(best, value, low, high, tuple(tied), exact, shown, versus, len(wide), unranked)
+    return BestCell(
+        best, value, low, high, tuple(tied), exact, shown, versus, len(wide), unranked,
+        baseline_median,
+    )  # fmt: skip
 
 
 def best_table(
@@ -198,7 +212,11 @@ def best_table(
             at = by_condition.get((plant, protocol, noise, test))
             wide = paired(at) if at is not None else pd.DataFrame()
             base = baseline if baseline in wide.columns else None
-            row[test] = best_cell(wide, candidates, mine, base) if candidates else BestCell(None)
+            b = g[(g["estimator"] == baseline) & (g["test"] == test)]["value"]
+            b_med = float(b.iloc[0]) if len(b) else np.nan
+            row[test] = (
+                best_cell(wide, candidates, mine, base, b_med) if candidates else BestCell(None)
+            )
         if baseline is not None:
             b = g[(g["estimator"] == baseline) & (g["test"] == tests[0])]
             row[f"{baseline} on {tests[0]}"] = (

@@ -15,11 +15,12 @@ From the runs' replication scores (:mod:`sysid.study.replicating`, ``mode =
   trained where the paths cannot be told apart (a protocol whose fits are
   mostly flagged I) against trained where they can, paired over models ×
   draws × outputs by the sign test at 5 % ("worse", "better", or "no
-  different"); the *frequency response*: Spearman's rank correlation, over a
-  plant's models and protocols at one noise level, between each model's
-  median worst-path frequency-response error and its median error after the
-  last iteration ("follows it" when ρ ≥ :data:`FOLLOWS_RHO` at p < 0.05,
-  with at least :data:`MIN_MODELS` models);
+  different"); the *frequency response*: Spearman's rank correlation, over the
+  identified models (not the references) trained on one protocol of a plant
+  at one noise level, between each model's median worst-path
+  frequency-response error and its median error after the last iteration
+  ("follows it" when ρ ≥ :data:`FOLLOWS_RHO` at p < 0.05, with at least
+  :data:`MIN_MODELS` models; pooling protocols would rank the protocols);
 * **the figure** (:func:`replication_figures`): the median error against
   iteration per model, a panel per protocol, for each plant at its noisiest
   level.
@@ -38,11 +39,12 @@ from scipy.stats import spearmanr
 from sysid.report import conditions as cond
 from sysid.report import figures
 from sysid.report.model import FigureSpec, ReplicationSummary
-from sysid.report.uncertainty import ALPHA, median_interval, sign_test
+from sysid.report.uncertainty import ALPHA, in_scale_median, median_interval, sign_test
 
 __all__ = [
     "FOLLOWS_RHO",
     "MIN_MODELS",
+    "WORSE_DB",
     "replication_figures",
     "replication_findings",
     "replication_table",
@@ -55,6 +57,9 @@ MODE = "replication"
 FOLLOWS_RHO = 0.5
 #: Fewer models than this give no rank-correlation sentence.
 MIN_MODELS = 5
+#: A model whose median error after the last iteration is this much (dB) above after iteration 0
+#: ends worse than its first drive (the convergence sentence names it).
+WORSE_DB = 1.0
 
 
 def _rows(results: pd.DataFrame) -> pd.DataFrame:
@@ -78,11 +83,6 @@ def _per_iteration(rows: pd.DataFrame, metric: str = "rms_db", worst: str = "max
     else:
         picked = groups.max() if worst == "max" else groups.min()
     return picked.reset_index()
-
-
-def _iterations(rows: pd.DataFrame) -> pd.DataFrame:
-    """The worst output's clean error (dB rel, on the report's scale) per run and iteration."""
-    return _per_iteration(rows)
 
 
 #: The other metrics the table gives at the last iteration: (column, metric, worst output).
@@ -125,15 +125,22 @@ def replication_table(results: pd.DataFrame, order: Sequence[str]) -> pd.DataFra
     rows = _rows(results)
     if rows.empty:
         return None
-    it = _iterations(rows)
+    it = _per_iteration(rows)
     draws = _draws(rows[rows["split"] == "final"])
     last = int(it["k"].max()) if len(it) else 0
     shown = sorted({k for k in (0, 1, 3, last) if k <= last})
     at_last = {}
-    for column, metric, worst in LAST_METRICS:
+    for column, metric, worst in LAST_METRICS:  # off-scale draws counted out, as everywhere
         frame = _per_iteration(rows, metric, worst)
         frame = frame[frame["k"] == last]
-        at_last[column] = frame.groupby(KEYS, sort=False, dropna=False)["value"].median()
+        at_last[column] = frame.groupby(KEYS, sort=False, dropna=False)["value"].agg(
+            in_scale_median
+        )
+    cross = rows[(rows["split"] == "final") & (rows["metric"] == "crosstalk_db")]
+    at_last["cross-talk dB"] = (
+        cross.groupby([*KEYS, "seed"], sort=False, dropna=False)["value"].max()
+        .groupby(level=list(range(len(KEYS))), sort=False, dropna=False).agg(in_scale_median)
+    )  # fmt: skip
     by_model = dict(tuple(it.groupby(KEYS, sort=False, dropna=False)))
     out = []
     for key, d in draws.groupby(KEYS, sort=False, dropna=False):
@@ -206,7 +213,14 @@ def _converge_sentences(
         refused = [e for e, o in major.items() if o == "refused"]
         if refused:
             text += f"; the table refuses the drives of {_names(refused, references)}"
-        rest = g[~g["estimator"].isin(good)]
+        if last and "after 0" in g.columns:
+            first, end = cond.bounded(g["after 0"]), cond.bounded(g[last[-1]])
+            worse = [str(e) for e, a, b in zip(g["estimator"], first, end, strict=True)
+                     if b > a + WORSE_DB]  # fmt: skip
+            if worse:
+                text += (f"; it ends more than {WORSE_DB:g} dB worse than the first drive "
+                         f"(iteration 0) with {_names(worse, references)}")  # fmt: skip
+        rest = g[~g["estimator"].isin([*good, *bad, *refused])]  # the models not yet named
         if len(rest) and last:
             worst = _db(float(np.nanmax(cond.bounded(rest[last[-1]]))))
             k = int(last[-1].split()[1])
@@ -250,7 +264,7 @@ def _cross_path(
                 f"On the {plant} plant (noise {noise}, target `{test}`), the models trained where "
                 f"the paths cannot be told apart (`{tied[0]}`, flagged I) replicate {verdict} than "
                 f"the same models trained on `{p_free}`: median error after the last iteration "
-                f"{_db(float(np.median(a)))} against {_db(float(np.median(b)))} (clean, the "
+                f"{_db(in_scale_median(a))} against {_db(in_scale_median(b))} (clean, the "
                 "worst output); worse in "
                 f"{worse} and better in {better} of {len(a)} fits (sign test p = {p:.2g})."
             )
@@ -267,28 +281,41 @@ def _paired(
     return x.loc[both].to_numpy(dtype=float), y.loc[both].to_numpy(dtype=float)
 
 
-def _frequency_sentences(it: pd.DataFrame, frequency: pd.DataFrame | None) -> list[str]:
+def _frequency_sentences(
+    it: pd.DataFrame, frequency: pd.DataFrame | None, references: Sequence[str]
+) -> list[str]:
     if frequency is None or frequency.empty:
         return []
     paths = [c for c in frequency.columns if cond.path_indices(c) is not None]
     freq = frequency.assign(worst=cond.bounded(frequency[paths]).max(axis=1))
-    final = _final_errors(it).groupby(KEYS, sort=False)["value"].median().reset_index()
+    final = _final_errors(it).groupby(KEYS, sort=False)["value"].agg(in_scale_median).reset_index()
     both = final.merge(freq[["plant", "protocol", "noise", "estimator", "worst"]],
                        on=["plant", "protocol", "noise", "estimator"])  # fmt: skip
+    both = both[~both["estimator"].isin(list(references))]  # identified models only
     out = []
     for (plant, noise, test), g in both.groupby(["plant", "noise", "test"], sort=False):
-        g = g[~(g["worst"].isna() | g["value"].isna())]
-        if len(g) < MIN_MODELS:
+        parts, held = [], 0
+        for protocol, h in g.groupby("protocol", sort=False):  # models, not protocols, ranked
+            h = h[~(h["worst"].isna() | h["value"].isna())]
+            if len(h) < MIN_MODELS:
+                continue
+            rho, p = spearmanr(h["worst"], h["value"])
+            if not np.isfinite(rho):
+                continue
+            held += bool(rho >= FOLLOWS_RHO and p < ALPHA)
+            parts.append(f"`{protocol}` ρ = {rho:.2f} (p = {p:.2g}, {len(h)} models)")
+        if not parts:
             continue
-        rho, p = spearmanr(g["worst"], g["value"])
-        if not np.isfinite(rho):
-            continue
-        follows = rho >= FOLLOWS_RHO and p < ALPHA
+        verdict = (
+            "follows" if held == len(parts) else "does not follow" if not held
+            else f"follows in {held} of {len(parts)} protocols"
+        )  # fmt: skip
         out.append(
             f"On the {plant} plant (noise {noise}, target `{test}`), the error after the last "
-            f"iteration {'follows' if follows else 'does not follow'} the models' worst-path "
-            f"frequency-response error: Spearman ρ = {rho:.2f} over {len(g)} models and "
-            f"protocols (p = {p:.2g})."
+            f"iteration {verdict} the models' worst-path frequency-response error, by the "
+            f"Spearman rank correlation over the models trained on one protocol: "
+            + ", ".join(parts)
+            + "."
         )
     return out
 
@@ -307,11 +334,11 @@ def replication_findings(
     """The section's sentences, each from its rule (module docstring); ``trained_on`` gives
     each protocol's training wave (None: a designed input), ``target_wave`` each target's."""
     rows = _rows(results)
-    it = _iterations(rows)
+    it = _per_iteration(rows)
     draws = _draws(rows[rows["split"] == "final"])
     out = _converge_sentences(table, draws, tolerances, references)
     out += _cross_path(it, dependent, estimators, trained_on or {}, target_wave or {})
-    out += _frequency_sentences(it, frequency)
+    out += _frequency_sentences(it, frequency, references)
     return out
 
 
@@ -342,6 +369,9 @@ def summary(
         results, table, tolerances, dependent, estimators, frequency, references,
         trained_on, {n: r.wave for n, r in reps.items()},
     )  # fmt: skip
+    flags = cond.condition_flags(runs)
+    table["flags"] = [flags.get((str(r.plant), str(r.protocol), str(r.noise), str(r.estimator)),
+                                "") for r in table.itertuples()]  # fmt: skip
     return ReplicationSummary(table, tuple(statements), rules)
 
 
@@ -349,7 +379,7 @@ def replication_figures(
     results: pd.DataFrame, colors: Mapping[str, str], key_of: Any
 ) -> dict[str, FigureSpec]:
     """One figure per plant (module docstring); ``key_of`` makes a figure's data key."""
-    it = _iterations(_rows(results))
+    it = _per_iteration(_rows(results))
     out: dict[str, FigureSpec] = {}
     for plant, g in it.groupby("plant", sort=False):
         levels = list(dict.fromkeys(g["noise"]))
@@ -358,7 +388,7 @@ def replication_figures(
         sel = g[g["noise"] == level]
         curves: dict[str, dict[str, tuple[np.ndarray, np.ndarray]]] = {}
         for (protocol, model), m in sel.groupby(["protocol", "estimator"], sort=False):
-            med = m.groupby("k")["value"].median()
+            med = m.groupby("k")["value"].agg(in_scale_median)
             curves.setdefault(str(protocol), {})[str(model)] = (
                 med.index.to_numpy(),
                 med.to_numpy(dtype=float),
@@ -389,12 +419,19 @@ def page_lines(report: Any, scores: Any) -> list[str]:
         f"{rep.rules}; every iteration is run. **after k**: the error against the target after "
         "k iterations, of the worst output, against the clean accelerations (dB rel; median "
         "over the draws, its interval over them); the correlation, peak error and response-"
-        "spectrum error of the worst output after the last; **to tolerance**: the median "
+        "spectrum error of the worst output after the last, and the largest **cross-talk** "
+        "(dB rel to the table's target: one table's final drive alone on the other), each a "
+        "median over the draws on the scale (off-scale draws counted out); **to tolerance**: "
+        "the median "
         "iteration at which the measured error first reached the tolerance on every output, "
         "over the draws that did; **outcomes** over the draws, at the last iteration "
         "(*converged*: within the tolerance, measured; *diverged*: more than 1 dB above its "
         "best and above the noise floor; *refused*: the table refused a drive past its stroke, "
-        "velocity or servo-valve limit: the first drive, or a correction halved three times). "
+        "velocity or servo-valve limit: the first drive, or a correction halved three times); "
+        "**flags**: the fits' warnings over the draws, as in every table. A model is inverted "
+        "only where its training inputs excited the table; with gain 1 each correction copies "
+        "the last measurement's noise into the drive, so even the exact model's clean error "
+        "settles near -SNR. "
         f"The figures `{report.name}_replication_*` draw the error against iteration.",
         "",
         *[f"* {s}" for s in rep.statements],

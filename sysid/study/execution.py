@@ -218,7 +218,7 @@ def _estimator_run(spec: RunSpec, train: Scored, tests: dict[str, list[Scored]])
         yhat = est.predict(data, horizon=h)
         scores += _scores(TRAIN, "train", train._replace(name=TRAIN), yhat, k0, h)
     pred_s = time.perf_counter() - t0
-    scores += replicating.model_scores(spec, est)
+    scores += replicating.model_scores(spec, est, data)
     artifacts.update(est.artifacts(freqs_hz=frequency_grid(data.dt)))
     note = None
     if not est.excitation_.identifiable:

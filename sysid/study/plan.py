@@ -149,17 +149,25 @@ def references(plant: PlantSpec) -> list[ReferenceSpec]:
     return out
 
 
+def _stochastic(e: EstimatorSpec) -> bool:
+    """Whether the estimator ``e`` names starts from a random initialisation (tag stochastic)."""
+    from sysid import registry
+    from sysid.tags import get_tags
+
+    return get_tags(registry.create(e.type, **e.params.to_dict())).stochastic
+
+
 def expand(cfg: StudyConfig) -> list[RunSpec]:
     """All runs of a study, in a stable order: per training condition, references first.
 
     Every seed is an independent repetition of a noisy training condition: a new
     noise draw on the training and the test data, a new realisation of a designed
     input and of a synthesised wave (the data's seed), and a new initialisation
-    of a random-start estimator (one that takes a ``random_state``). A training
-    condition without noise runs on the first seed only (a deterministic fit
-    would repeat itself bit for bit; a random-start estimator rests there on
-    the first seed's initialisation, and its spread over initialisations is
-    seen in the noisy draws).
+    of a random-start estimator (one that takes a ``random_state``: tag
+    ``stochastic``). A training condition without noise has nothing to draw:
+    a deterministic fit (and every reference) runs on the first seed only — it
+    would repeat itself bit for bit — while a random-start estimator runs on
+    every seed, each a new initialisation on the same data.
     """
     cfg.validate()
     used = set(cfg.waves) | {p.train for p in cfg.protocols if p.train}
@@ -168,13 +176,13 @@ def expand(cfg: StudyConfig) -> list[RunSpec]:
         RecordRun(r, r.source().digest()) for r in cfg.records if r.name in used
     )  # fmt: skip
     runs = []
+    random_start = [e for e in cfg.estimators if _stochastic(e)]  # new starts, without noise too
     for plant in cfg.plants:
         models: list[EstimatorSpec | ReferenceSpec] = [*references(plant), *cfg.estimators]
         for excitation in cfg.modes:
             for snr in cfg.snr_db:
                 for i, seed in enumerate(cfg.seeds):
-                    if snr is None and i > 0:  # no noise to draw: the first seed's runs
-                        continue
+                    drawn = models if snr is not None or i == 0 else random_start
                     for protocol in cfg.protocols:
                         if protocol.noise_levels is not None and snr not in protocol.noise_levels:
                             continue
@@ -193,6 +201,6 @@ def expand(cfg: StudyConfig) -> list[RunSpec]:
                                 records=records,
                                 replications=cfg.replications,
                             )
-                            for model in models
+                            for model in drawn
                         ]
     return runs

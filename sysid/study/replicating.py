@@ -43,6 +43,7 @@ from sysid.study.datasets import cached, plant_of, reference_of
 from sysid.study.results import Score
 
 if TYPE_CHECKING:
+    from sysid.data import IOData
     from sysid.estimator import Estimator
     from sysid.study.config import ReplicationSpec
     from sysid.study.plan import RunSpec
@@ -120,8 +121,9 @@ def _scores(spec: RunSpec, rep: ReplicationSpec, model: ModelResponse | str) -> 
     return _iteration_scores(rep, result) + _final_scores(rep, names, result, result.outcome)
 
 
-def model_scores(spec: RunSpec, estimator: Estimator) -> list[Score]:
-    """The replication scores of a fitted estimator on every target of its run."""
+def model_scores(spec: RunSpec, estimator: Estimator, trained_on: IOData) -> list[Score]:
+    """The replication scores of a fitted estimator on every target of its run; it is inverted
+    only where its training data ``trained_on`` excited the plant."""
     out: list[Score] = []
     for rep in spec.replications:
         goal = target(spec, rep)
@@ -129,6 +131,7 @@ def model_scores(spec: RunSpec, estimator: Estimator) -> list[Score]:
             model: ModelResponse | str = ModelResponse.from_estimator(
                 estimator, spec.data.dt, name=spec.name, seed=spec.seed,
                 amplitude=float(np.sqrt(np.mean(goal**2))), duration=LINEARISATION_S,
+                trained_on=trained_on,
             )  # fmt: skip
         except ValueError as exc:
             model = str(exc)
