@@ -97,13 +97,14 @@ def test_the_shipped_paper_config_is_valid():
         "designed",
     ]
     # 3 plants x (2 protocols x (noise-free + 5 draws at 30 dB) + the noise-free components
-    # protocol), each with 2 references and 10 estimators
+    # protocol), each with 2 references and 10 estimators; and without noise the LSTM (a random
+    # start) on the 4 other seeds too: 3 plants x 3 noise-free conditions x 4
     assert [p.name for p in cfg.protocols] == [
         "travelling-50ms",
         "elcentro-components",
         "identification",
     ]
-    assert len(expand(cfg)) == 3 * (2 * (1 + 5) + 1) * (2 + 10)
+    assert len(expand(cfg)) == 3 * (2 * (1 + 5) + 1) * (2 + 10) + 3 * 3 * 4
 
 
 def test_an_unchanged_part_is_not_written_again(tmp_path, monkeypatch):
