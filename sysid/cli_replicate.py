@@ -17,6 +17,7 @@
 from __future__ import annotations
 
 import argparse
+import dataclasses
 from collections.abc import Sequence
 from typing import Any
 
@@ -46,6 +47,11 @@ def add_parser(sub: Any, record_arguments: Any) -> None:
     )
     rep.add_argument("--delay", type=float, default=0.05, help="delay of --mode delayed, s")
     rep.add_argument("--duration", type=float, default=40.0, help="target length, s (default 40)")
+    rep.add_argument(
+        "--highpass", type=float, default=None, metavar="HZ",
+        help="high-pass the targets at HZ, as a lab filters a record whose long-period motion its "
+        "stroke cannot hold (default 0.1, the tables' band, as in simulate)",
+    )  # fmt: skip
     rep.add_argument("--dt", type=float, default=defaults.DT, help="sample interval, s")
     rep.add_argument(
         "--model",
@@ -142,6 +148,8 @@ def run(args: argparse.Namespace, extra: Sequence[str]) -> int:
     cfg = experiments.DatasetConfig(
         dt=args.dt, duration=args.duration, mode=args.mode, delay=args.delay
     )
+    if args.highpass is not None:
+        cfg = dataclasses.replace(cfg, highpass_hz=args.highpass)
     target, meta = experiments.wave_references(waves.resolve(args.wave, **_wave_options(args)), cfg)
     model = _model(args, plant, extra, rms=float(np.sqrt(np.mean(target**2))))
     result = replicate(

@@ -70,7 +70,7 @@ def test_the_measured_frf_replicates_the_waves_after_five_iterations(kind, bound
     assert last < first or first < -40.0 + NOISE_MARGIN_DB > last
 
 
-def test_a_wave_the_table_cannot_run_is_refused_by_its_stroke():
+def test_a_wave_the_table_cannot_run_is_refused_by_its_stroke_and_runs_high_passed():
     """Chi-Chi TCU045 (near-fault): the exact model's drive takes table 2 past its ± 0.25 m (the
     record's long-period content, which a table's displacement loop does not follow)."""
     plant = registry.create_plant("linear")
@@ -81,6 +81,12 @@ def test_a_wave_the_table_cannot_run_is_refused_by_its_stroke():
     drive = replicate(plant, targets, DT, exact, iterations=0, limits=False).iterations[0].drive
     x = plant.response(drive, DT, ("x2",), antialias=False)
     assert np.max(np.abs(x)) > 0.25  # the table's own motion on the exact drive
+    # high-passed at 0.2 Hz, as a lab filters such a record, the measured FRF replicates it
+    filtered, _ = wave_references("chichi", DatasetConfig(mode="components", duration=40.0,
+                                                          highpass_hz=0.2))  # fmt: skip
+    result = replicate(plant, filtered, DT, _measured_frf(plant), iterations=5, snr_db=40.0,
+                       tolerance_db=-30.0, stop_early=False)  # fmt: skip
+    assert result.outcome == "converged" and np.all(result.errors_db[-1] < -30.0)
 
 
 def test_a_model_identified_from_delayed_copies_replicates_worse_than_one_from_noise(targets):
@@ -256,6 +262,10 @@ def test_the_command_identifies_iterates_and_writes_the_best_drive(tmp_path, cap
     assert main(short) == 2
     assert "left its stroke of ± 0.25 m" in capsys.readouterr().err
     assert main([*short, "--no-limits"]) == 0
+    chichi = ["replicate", "--plant", "linear", "--wave", "chichi", "--model", "true",
+              "--iterations", "0"]  # fmt: skip
+    assert main(chichi) == 2 and "left its stroke" in capsys.readouterr().err
+    assert main([*chichi, "--highpass", "0.2"]) == 0  # filtered as a lab would: it runs
     assert main(["replicate", "--model", "nonsense"]) == 2
     assert "neither measured nor true nor a registered estimator" in capsys.readouterr().err
     assert main(["replicate", "--model", "true", "--na", "2"]) == 2
