@@ -32,7 +32,6 @@
 from __future__ import annotations
 
 import argparse
-import ast
 import dataclasses
 import sys
 import warnings
@@ -41,6 +40,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from sysid import defaults
+from sysid.cli_arguments import estimator_params, wave_options
 from sysid.defaults import MODES
 
 if TYPE_CHECKING:
@@ -49,38 +49,12 @@ if TYPE_CHECKING:
 __all__ = ["main"]
 
 
-def _literal(text: str) -> Any:
-    try:
-        return ast.literal_eval(text)
-    except (ValueError, SyntaxError):
-        return text
-
-
 def _split_value(text: str) -> float | int:
     """``--split``: a fraction in (0, 1), or a whole number of samples (as ``IOData.split``)."""
     value = float(text)
     if value >= 1 and value.is_integer():
         return int(value)
     return value
-
-
-def _estimator_params(extra: Sequence[str]) -> dict[str, Any]:
-    """Turn ``--name value`` pairs (and ``--name=value``) into a parameter dict."""
-    params: dict[str, Any] = {}
-    i = 0
-    while i < len(extra):
-        tok = extra[i]
-        if not tok.startswith("--") or len(tok) <= 2:
-            raise ValueError(f"unexpected argument {tok!r}; estimator parameters are --name value")
-        key, eq, val = tok[2:].partition("=")
-        if not eq:
-            if i + 1 >= len(extra) or extra[i + 1].startswith("--"):
-                raise ValueError(f"parameter --{key} needs a value (--{key} VALUE)")
-            val = extra[i + 1]
-            i += 1
-        params[key.replace("-", "_")] = _literal(val)
-        i += 1
-    return params
 
 
 def _load(path: str, args: argparse.Namespace) -> IOData:
@@ -101,7 +75,7 @@ def _cmd_fit(args: argparse.Namespace, extra: Sequence[str]) -> int:
 
     from sysid import registry
 
-    params = _estimator_params(extra)
+    params = estimator_params(extra)
     est = registry.create(args.estimator, **params)
     data = _load(args.data, args)
     if args.test:
@@ -319,24 +293,12 @@ def _cmd_waves_list(args: argparse.Namespace, extra: Sequence[str]) -> int:
     return 0
 
 
-def _wave_options(args: argparse.Namespace) -> dict[str, Any]:
-    """The options of ``--wave`` / ``waves show`` that ``sysid.waves.resolve`` takes."""
-    options: dict[str, Any] = {}
-    if getattr(args, "second", None):
-        options["second"] = args.second
-    if args.units:
-        options["units"] = args.units
-    if args.record_dt is not None:
-        options["dt"] = args.record_dt
-    return options
-
-
 def _cmd_waves_show(args: argparse.Namespace, extra: Sequence[str]) -> int:
     import numpy as np
 
     from sysid import plot, waves
 
-    source = waves.resolve(args.name, **_wave_options(args))
+    source = waves.resolve(args.name, **wave_options(args))
     if source.first is None:
         raise ValueError(
             f"{args.name!r} is the artificial wave, generated per dataset: no record to show"
@@ -377,7 +339,7 @@ def _cmd_simulate(args: argparse.Namespace, extra: Sequence[str]) -> int:
     )
     if args.no_band_limit:
         cfg = dataclasses.replace(cfg, highpass_hz=None, lowpass_hz=None)
-    source = waves.resolve(args.wave, **_wave_options(args))
+    source = waves.resolve(args.wave, **wave_options(args))
     data = experiments.simulate_wave(plant, source, cfg, meta={"plant_kind": args.plant})
     path = data.save(args.out)
     print(

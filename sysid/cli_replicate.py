@@ -22,6 +22,7 @@ from collections.abc import Sequence
 from typing import Any
 
 from sysid import defaults
+from sysid.cli_arguments import estimator_params, wave_options
 
 __all__ = ["add_parser", "run"]
 
@@ -122,14 +123,13 @@ def _model(args: argparse.Namespace, plant: Any, extra: Sequence[str], rms: floa
     )
     if args.model == "measured":
         return ModelResponse.from_estimate(frequency_response_estimate(ident))
-    from sysid.cli import _estimator_params
 
     if args.model not in registry.available():
         raise ValueError(
             f"--model {args.model!r} is neither {' nor '.join(MODELS)} nor a registered "
             f"estimator ({', '.join(registry.available())})"
         )
-    est = registry.create(args.model, **_estimator_params(extra)).fit(ident)
+    est = registry.create(args.model, **estimator_params(extra)).fit(ident)
     return ModelResponse.from_estimator(
         est, args.dt, name=args.model.upper(), seed=args.seed, amplitude=rms, trained_on=ident
     )
@@ -140,7 +140,6 @@ def run(args: argparse.Namespace, extra: Sequence[str]) -> int:
     import numpy as np
 
     from sysid import experiments, plot, registry, waves
-    from sysid.cli import _wave_options
     from sysid.data import IOData
     from sysid.replication import replicate, replication_plot
 
@@ -150,7 +149,7 @@ def run(args: argparse.Namespace, extra: Sequence[str]) -> int:
     )
     if args.highpass is not None:
         cfg = dataclasses.replace(cfg, highpass_hz=args.highpass)
-    target, meta = experiments.wave_references(waves.resolve(args.wave, **_wave_options(args)), cfg)
+    target, meta = experiments.wave_references(waves.resolve(args.wave, **wave_options(args)), cfg)
     model = _model(args, plant, extra, rms=float(np.sqrt(np.mean(target**2))))
     result = replicate(
         plant,
