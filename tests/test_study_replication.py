@@ -6,8 +6,10 @@ import numpy as np
 import pandas as pd
 import pytest
 
+from sysid.report import conditions as cond
+from sysid.report import figure_plan
 from sysid.report import replicating as rep
-from sysid.report.compute import compute_report
+from sysid.report.compute import ArtifactReader, compute_report
 from sysid.study import ResultsStore, load_config, run_study
 from sysid.study.config import ReplicationSpec
 from sysid.study.schema import ConfigError
@@ -94,6 +96,16 @@ def test_every_model_of_a_study_replicates_the_target_and_the_report_says_how(tm
     assert truth["note"].str.startswith("converged").all()
     report = compute_report(store)
     assert report.replication is not None
+    # the frequency table's flags are its runs' own, combined once over the draws
+    runs = report.runs.copy()
+    arx = (runs["estimator"] == "arx") & (runs["snr_db"] == 30.0) & (runs["protocol"] == "noise")
+    runs.loc[arx, "flags"] = ["C" if seed == 0 else "" for seed in runs.loc[arx, "seed"]]
+    with ResultsStore(store) as db:
+        _, entries = figure_plan.frequency_entries(ArtifactReader(db), runs, ["arx", "arx4"], None)
+    table = cond.frequency_error_table(entries, ["y1", "y2"], ["u1", "u2"])
+    noisy = table[(table["estimator"] == "arx") & (table["noise"] == "30 dB")
+                  & (table["protocol"] == "noise")]  # fmt: skip
+    assert noisy["flags"].tolist() == ["C 1/3"]  # one draw of three, not every draw
     table = report.replication.table
     assert {"after 0", "after 1", "after 3", "to tolerance", "outcomes"} <= set(table.columns)
     text = " ".join(report.replication.statements)

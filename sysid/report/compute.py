@@ -242,9 +242,7 @@ def _tables(
     flags = cond.condition_flags(runs)
     protocols = list(dict.fromkeys(runs["protocol"]))
     home = {p: _home_test(_first_spec(runs, p)) for p in protocols}
-    truths, entries = figure_plan.frequency_entries(
-        read, runs, roles.estimators, flags, roles.identity
-    )
+    truths, entries = figure_plan.frequency_entries(read, runs, roles.estimators, roles.identity)
     frequency = plants = None
     if truths:
         outputs, inputs = figure_plan.channel_names(read, runs)

@@ -189,10 +189,10 @@ def frequency_entries(
     read: Read,
     runs: pd.DataFrame,
     estimators: list[str],
-    flags: dict[tuple[str, str, str, str], str],
     ident: str | None,
 ) -> tuple[dict[str, tuple[np.ndarray, np.ndarray, str]], list[Any]]:
-    """Each plant's true response, and each run's per-path error against it."""
+    """Each plant's true response, and each run's per-path error against it, with the run's
+    own flags (the table combines them over the draws)."""
     truths: dict[str, tuple[np.ndarray, np.ndarray, str]] = {}
     for _, r in runs[runs["is_reference"] & ~runs["is_identity"]].iterrows():
         if r["plant"] in truths:
@@ -217,8 +217,7 @@ def frequency_entries(
             G = response[1]
         noise = cond.noise_label(r["snr_db"])
         err = cond.frequency_error(freqs, G, true, limits)
-        flag = flags.get((r["plant"], r["protocol"], noise, r["estimator"]), "")
-        entries.append((r["plant"], r["protocol"], noise, r["estimator"], err, flag))
+        entries.append((r["plant"], r["protocol"], noise, r["estimator"], err, str(r["flags"])))
     references = [str(e) for e in runs[runs["is_reference"]]["estimator"].unique() if e != ident]
     order = {e: i for i, e in enumerate([*estimators, ident, *references])}
     entries.sort(key=lambda x: (x[2] != "none", order.get(x[3], 99)))
