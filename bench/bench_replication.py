@@ -32,6 +32,8 @@ import numpy as np
 
 def _textbook(plant, target, dt, G, iterations, snr_db, seed):
     """d ← d + H⁻¹ (t − a) with the plain inverse and circular FFTs; the RMS errors (dB)."""
+    from sysid.noise import add_measurement_noise
+
     n = len(target)
     f = np.fft.rfftfreq(n, dt)
     H = np.stack([[np.interp(f, G.freqs, np.nan_to_num(G.G[:, i, j].real))
@@ -43,7 +45,7 @@ def _textbook(plant, target, dt, G, iterations, snr_db, seed):
     errors = []
     for _ in range(iterations + 1):
         y = plant.simulate(drive, dt).y
-        y = y + rng.standard_normal(y.shape) * np.sqrt(np.mean(y**2, 0)) * 10 ** (-snr_db / 20)
+        y = add_measurement_noise(y, snr_db, rng)
         e = target - y
         errors.append(20 * np.log10(np.sqrt(np.mean(e**2, 0) / np.mean(target**2, 0))))
         drive = drive + np.fft.irfft(

@@ -31,7 +31,7 @@ import scipy.linalg
 from numpy.typing import ArrayLike
 
 from plants import recorder
-from plants.limits import check_linear_limits
+from plants.limits import LIMIT_SIGNALS, check_linear_limits
 from plants.parameters import (
     ControllerGains,
     SpecimenParameters,
@@ -195,13 +195,13 @@ class PlantSimulation(Plant):
 
     input_names: tuple[str, ...] = INPUTS
     output_names: tuple[str, ...] = ("acc1", "acc2")
-    #: Whether :meth:`simulate` refuses a drive past the tables' limits (:meth:`with_limits`).
+    #: Whether the plant refuses a drive past the tables' limits (:meth:`with_limits`).
     limits: bool = False
 
     def with_limits(self) -> PlantSimulation:
         """This plant run within its tables' stroke, velocity and valve limits.
 
-        :meth:`simulate` then raises :class:`~plants.limits.StrokeLimitError`
+        Its response then raises :class:`~plants.limits.StrokeLimitError`
         or :class:`~plants.limits.ValveLimitError` (naming the table, the
         limit and the time) for a drive that would pass one
         (:mod:`plants.limits`); within them its response is this plant's.
@@ -209,10 +209,6 @@ class PlantSimulation(Plant):
         rig = copy.copy(self)
         rig.limits = True
         return rig
-
-    def _check_limits(self, u: np.ndarray, dt: float, stiffness: StiffnessSchedule | None) -> None:
-        """Raise the first limit the response to ``u`` would pass (:meth:`with_limits`)."""
-        raise NotImplementedError
 
     def response(
         self,
@@ -251,8 +247,6 @@ class PlantSimulation(Plant):
         meta : dict, optional
             Extra metadata for the IOData.
         """
-        if self.limits:
-            self._check_limits(_check_reference(u), _check_dt(dt), stiffness)
         y = self.response(u, dt, outputs, stiffness=stiffness, antialias=antialias)
         info = {**self.describe(), "dt": dt, "antialias": bool(antialias)}
         if self.limits:
@@ -356,7 +350,7 @@ class DualTable(PlantSimulation):
                 "(rad/s); lower the feedback gains or retune (plants.tuning.tune_controller)"
             )
         self._discrete: dict[
-            tuple[float, tuple[str, ...], bool],
+            tuple[float, tuple[str, ...], bool, tuple[str, ...]],
             tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray],
         ] = {}
 
@@ -392,13 +386,6 @@ class DualTable(PlantSimulation):
     def is_linear(self) -> bool:
         """The dual-table model is linear time-invariant."""
         return True
-
-    def _check_limits(self, u: np.ndarray, dt: float, stiffness: StiffnessSchedule | None) -> None:
-        """The linear equations know no limits: check every sample's signals against them."""
-        check_linear_limits(
-            lambda names: self.response(u, dt, names, stiffness=stiffness, antialias=False),
-            (self.table1, self.table2), dt,
-        )  # fmt: skip
 
     def true_frequency_response(self, freqs_hz: ArrayLike, dt: float) -> np.ndarray:
         """The sampled plant's response, :meth:`recorded_frequency_response` (F, 2, 2)."""
@@ -469,23 +456,35 @@ class DualTable(PlantSimulation):
 
     # --------------------------------------------------------------- simulation
     def discretize(
-        self, dt: float, outputs: Sequence[str] = ("acc1", "acc2"), *, antialias: bool = True
+        self,
+        dt: float,
+        outputs: Sequence[str] = ("acc1", "acc2"),
+        *,
+        antialias: bool = True,
+        raw: Sequence[str] = (),
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """Exact zero-order-hold ``(A_d, B_d, C, D)`` at ``dt`` from the references to ``outputs``.
 
         With ``antialias`` (the default) each output passes the recorder's
         anti-aliasing filter (:mod:`plants.recorder`) before it is sampled; its
-        states are part of the discretisation. Cached per arguments.
+        states are part of the discretisation. The signals ``raw`` follow the
+        outputs, sampled without the filter (the same state: one simulation
+        gives both). Cached per arguments.
         """
         dt = _check_dt(dt)
-        outputs = tuple(outputs)
-        key = (dt, outputs, bool(antialias))
+        outputs, raw = tuple(outputs), tuple(raw)
+        key = (dt, outputs, bool(antialias), raw)
         if key not in self._discrete:
             idx = [self._signal_index(o) for o in outputs]
             A, B = self.system.A, self.system.B
             C, D = self.system.C[idx], self.system.D[idx]
             if antialias:
                 A, B, C, D = recorder.append_filters(A, B, C, D, dt)
+            if raw:
+                sampled = [self._signal_index(o) for o in raw]
+                direct = np.zeros((len(raw), A.shape[0]))
+                direct[:, : self.system.A.shape[0]] = self.system.C[sampled]  # the plant's states
+                C, D = np.vstack([C, direct]), np.vstack([D, self.system.D[sampled]])
             Ad, Bd = zoh(A, B, dt)
             self._discrete[key] = (Ad, Bd, C, D)
         return self._discrete[key]
@@ -513,9 +512,13 @@ class DualTable(PlantSimulation):
         ``stiffness`` is a damage schedule (:data:`StiffnessSchedule`): the
         link stiffness changes at the given times, the state carrying over.
         ``antialias=False`` samples the signals without the recorder's filter.
+        Within its limits (:meth:`with_limits`) the same simulation samples
+        the signals of :data:`~plants.limits.LIMIT_SIGNALS` and raises the
+        first limit they pass.
         """
         u = _check_reference(u)
         dt = _check_dt(dt)
+        raw = LIMIT_SIGNALS if self.limits else ()
         segments = _segments(stiffness, u.shape[0], dt)
         x = None
         parts = []
@@ -525,11 +528,14 @@ class DualTable(PlantSimulation):
                 if factor == 1.0
                 else self.replace(specimen=self.specimen.replace(k=self.specimen.k * factor))
             )
-            Ad, Bd, C, D = plant.discretize(dt, outputs, antialias=antialias)
+            Ad, Bd, C, D = plant.discretize(dt, outputs, antialias=antialias, raw=raw)
             x = np.zeros(Ad.shape[0]) if x is None else x
             y, x = _ss_loop(Ad, Bd, C, D, np.ascontiguousarray(u[start:stop]), x)
             parts.append(y)
-        return np.vstack(parts)
+        y = np.vstack(parts)
+        if raw:
+            check_linear_limits(y[:, len(outputs) :], (self.table1, self.table2), dt)
+        return y[:, : len(outputs)]
 
     def describe(self) -> dict[str, Any]:
         """Plant parameters as plain data (for metadata and reports)."""

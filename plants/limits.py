@@ -24,8 +24,6 @@ drive-signal iteration (:mod:`sysid.replication`) catches to back off.
 
 from __future__ import annotations
 
-from collections.abc import Callable
-
 import numpy as np
 
 from plants.parameters import TableParameters
@@ -79,17 +77,15 @@ def limit_error(
 
 
 def check_linear_limits(
-    signals: Callable[[tuple[str, ...]], np.ndarray],
-    tables: tuple[TableParameters, TableParameters],
-    dt: float,
+    signals: np.ndarray, tables: tuple[TableParameters, TableParameters], dt: float
 ) -> None:
     """Raise the first limit a linear table's response passes, naming the table and the time.
 
-    ``signals(names)`` returns the sampled signals ``names`` (N, len(names))
-    of :data:`LIMIT_SIGNALS` without the recorder's filter. The earliest
-    sample at which any table passes any limit is the one reported.
+    ``signals`` (N, len(:data:`LIMIT_SIGNALS`)) are those signals, sampled
+    without the recorder's filter. The earliest sample at which any table
+    passes any limit is the one reported.
     """
-    values = np.abs(signals(LIMIT_SIGNALS))
+    values = np.abs(np.asarray(signals))
     first: tuple[int, int, str] | None = None
     for i, table in enumerate(tables):
         for kind, (limit, _, _) in _limits(table).items():

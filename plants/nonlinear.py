@@ -314,11 +314,8 @@ class NonlinearDualTable(PlantSimulation):
         """This plant within its limits: a saturated valve raises
         :class:`~plants.limits.ValveLimitError`, and the end stops raise instead of clipping."""
         rig = copy.copy(self)
-        rig.limits, rig.clip = True, False
+        rig.limits, rig.clip = True, False  # the integration checks every limit at every step
         return rig
-
-    def _check_limits(self, u: np.ndarray, dt: float, stiffness: StiffnessSchedule | None) -> None:
-        """Nothing to do before: the integration checks every limit at every step."""
 
     def response(
         self,

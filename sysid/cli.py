@@ -40,7 +40,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from sysid import defaults
-from sysid.cli_arguments import estimator_params, wave_options
+from sysid.cli_arguments import estimator_params, record_arguments, wave_options
 from sysid.defaults import MODES
 
 if TYPE_CHECKING:
@@ -368,24 +368,6 @@ def _band_note(meta: dict[str, Any], cfg: Any, args: argparse.Namespace) -> str:
     )
 
 
-def _record_arguments(parser: argparse.ArgumentParser, *, second: bool) -> None:
-    if second:
-        parser.add_argument(
-            "--second", default=None, help="record file of the second horizontal component"
-        )
-    parser.add_argument(
-        "--units",
-        default=None,
-        help="units of a text record that does not state them: g, m/s^2, cm/s^2, gal, mm/s^2",
-    )
-    parser.add_argument(
-        "--record-dt",
-        type=float,
-        default=None,
-        help="sample interval (s) of a record file that has no time column or DT",
-    )
-
-
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="sysid", description="System identification of earthquake-simulation shaking tables."
@@ -431,7 +413,7 @@ def build_parser() -> argparse.ArgumentParser:
     ws.add_argument(
         "name", help="a paper wave, a shipped record (see 'sysid waves list') or a file"
     )
-    _record_arguments(ws, second=True)
+    record_arguments(ws, second=True)
     ws.add_argument(
         "--plot", default=None, help="PNG file for the spectrum (default NAME_spectrum.png)"
     )
@@ -444,7 +426,7 @@ def build_parser() -> argparse.ArgumentParser:
         help="a paper wave (elcentro, chichi, kobe, artificial), a shipped record "
         "(kobe-nis090, ...) or a record file (AT2, CSV, text)",
     )
-    _record_arguments(sim, second=True)
+    record_arguments(sim, second=True)
     sim.add_argument(
         "--plant", default="linear", help="a registered plant (see 'sysid plants'; default linear)"
     )
@@ -473,7 +455,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     from sysid import cli_replicate
 
-    cli_replicate.add_parser(sub, _record_arguments)
+    cli_replicate.add_parser(sub)
 
     study = sub.add_parser("study", help="comparative studies")
     ssub = study.add_subparsers(dest="study_command", required=True, metavar="WHAT")

@@ -13,7 +13,7 @@ import ast
 from collections.abc import Sequence
 from typing import Any
 
-__all__ = ["estimator_params", "literal", "wave_options"]
+__all__ = ["estimator_params", "literal", "record_arguments", "wave_options"]
 
 
 def literal(text: str) -> Any:
@@ -53,3 +53,22 @@ def wave_options(args: argparse.Namespace) -> dict[str, Any]:
     if args.record_dt is not None:
         options["dt"] = args.record_dt
     return options
+
+
+def record_arguments(parser: argparse.ArgumentParser, *, second: bool) -> None:
+    """Add a record file's options (``--second``, ``--units``, ``--record-dt``) to ``parser``."""
+    if second:
+        parser.add_argument(
+            "--second", default=None, help="record file of the second horizontal component"
+        )
+    parser.add_argument(
+        "--units",
+        default=None,
+        help="units of a text record that does not state them: g, m/s^2, cm/s^2, gal, mm/s^2",
+    )
+    parser.add_argument(
+        "--record-dt",
+        type=float,
+        default=None,
+        help="sample interval (s) of a record file that has no time column or DT",
+    )

@@ -22,7 +22,7 @@ from collections.abc import Sequence
 from typing import Any
 
 from sysid import defaults
-from sysid.cli_arguments import estimator_params, wave_options
+from sysid.cli_arguments import estimator_params, record_arguments, wave_options
 
 __all__ = ["add_parser", "run"]
 
@@ -32,8 +32,8 @@ MODELS = ("measured", "true")
 IDENTIFY_BAND = (0.1, 25.0)
 
 
-def add_parser(sub: Any, record_arguments: Any) -> None:
-    """Add ``replicate`` to the ``sysid`` sub-commands (``record_arguments``: --second, ...)."""
+def add_parser(sub: Any) -> None:
+    """Add ``replicate`` to the ``sysid`` sub-commands."""
     rep = sub.add_parser(
         "replicate", help="identify a table, then iterate its drives to replicate a wave"
     )
@@ -42,7 +42,7 @@ def add_parser(sub: Any, record_arguments: Any) -> None:
     record_arguments(rep, second=True)
     rep.add_argument(
         "--mode",
-        choices=["components", "same", "delayed"],
+        choices=list(defaults.MODES),
         default="components",
         help="the tables' targets: a component each, the same, or delayed copies",
     )

@@ -44,7 +44,7 @@ from numpy.typing import ArrayLike
 
 from sysid import artifacts as art
 from sysid import metrics
-from sysid.data import IOData, as_experiments
+from sysid.data import IOData, _as_channels, as_experiments
 from sysid.exceptions import IdentifiabilityWarning, NotFittedError, UnstableModelWarning
 from sysid.excitation import ExcitationReport, excitation
 from sysid.tags import EstimatorTags
@@ -272,8 +272,8 @@ class Estimator:
 
     def _experiments(
         self,
-        data: object,
-        y: object,
+        data: Any,
+        y: Any,
         where: str,
         dt: float,
         names: tuple[Sequence[str], Sequence[str]] | None = None,
@@ -296,9 +296,7 @@ class Estimator:
                 f"{where}: data must be an IOData, a sequence of IOData, or the inputs (N, nu) "
                 f"with their outputs y (N, ny); got {type(data).__name__} and no y"
             )
-        u, out = _as_channels(data, "the inputs", where), _as_channels(y, "y", where)
-        if len(u) != len(out):
-            raise ValueError(f"{where}: the inputs have {len(u)} samples and y {len(out)}")
+        u, out = _as_channels(f"{where}: the inputs", data), _as_channels(f"{where}: y", y)
         if names is None:
             return [IOData(u=u, y=out, dt=dt)]
         return [IOData(u=u, y=out, dt=dt, input_names=names[0], output_names=names[1])]
@@ -407,7 +405,7 @@ class Estimator:
                     f"{where}: a {horizon}-step prediction reads the measured outputs: pass an "
                     "IOData; from the inputs alone only the simulation (horizon=None) is defined"
                 )
-            u = _as_channels(data, "the inputs", where)
+            u = _as_channels(f"{where}: the inputs", data)
             zeros = np.zeros((len(u), self.n_outputs_))
             data = IOData(u=u, y=zeros, dt=self.dt_, input_names=self.input_names_,
                           output_names=self.output_names_)  # fmt: skip
@@ -564,18 +562,3 @@ def clone(estimator: EstimatorT) -> EstimatorT:
         raise TypeError(f"clone() takes an Estimator; got {type(estimator).__name__}")
     params = {k: copy.deepcopy(v) for k, v in estimator.get_params(deep=False).items()}
     return type(estimator)(**params)
-
-
-def _as_channels(values: object, what: str, where: str) -> np.ndarray:
-    """``values`` as a float array (N, channels): a 1-D array is one channel."""
-    try:
-        a = np.asarray(values, dtype=np.float64)
-    except (TypeError, ValueError):
-        raise TypeError(
-            f"{where}: {what} must be a numeric array; got {type(values).__name__}"
-        ) from None
-    if a.ndim == 1:
-        a = a[:, None]
-    if a.ndim != 2:
-        raise ValueError(f"{where}: {what} must be (N,) or (N, channels); got shape {a.shape}")
-    return a

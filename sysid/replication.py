@@ -176,7 +176,7 @@ class ModelResponse:
     @classmethod
     def from_plant(cls, plant: Plant, dt: float, name: str = "true model") -> ModelResponse:
         """The plant's own response (a nonlinear plant's linearisation's) on a fine grid."""
-        linear = plant if plant.is_linear else plant.linearization()
+        linear = plant.linearization()
         freqs = _fine_grid(dt)
         G = None if linear is None else linear.true_frequency_response(freqs, dt)
         if G is None:
@@ -199,14 +199,11 @@ class ModelResponse:
         there grows the error instead of shrinking it: such frequencies are
         not corrected (as where the input did not excite at all).
         """
-        G = np.array(estimate.G, dtype=complex)
-        weak = np.min(np.asarray(estimate.multiple_coherence), axis=1) < min_coherence
-        G[weak] = np.nan
-        source = (
-            f"{estimate.method} estimate, {estimate.n_segments} segments of {estimate.nperseg}, "
-            f"where every output's multiple coherence is at least {min_coherence:g}"
+        source = f"{estimate.method} estimate, {estimate.n_segments} segments of {estimate.nperseg}"
+        strong = np.min(np.asarray(estimate.multiple_coherence), axis=1) >= min_coherence
+        return cls(name, np.asarray(estimate.freqs), np.asarray(estimate.G), source).within(
+            strong, f"where every output's multiple coherence is at least {min_coherence:g}"
         )
-        return cls(name, np.asarray(estimate.freqs), G, source)
 
     def within(self, known: np.ndarray, why: str) -> ModelResponse:
         """This response, unknown (NaN, so not corrected) where ``known`` (F,) is False."""
@@ -332,23 +329,28 @@ class ReplicationMetrics:
 
 def replication_metrics(achieved: np.ndarray, target: np.ndarray, dt: float) -> ReplicationMetrics:
     """:class:`ReplicationMetrics` of ``achieved`` (N, ny) against ``target`` (N, ny)."""
-    a, t = np.asarray(achieved, dtype=float), np.asarray(target, dtype=float)
+    t = np.asarray(target, dtype=float)
+    return _metrics(np.asarray(achieved, dtype=float), t, dt, _spectra(t, dt))
+
+
+def _spectra(x: np.ndarray, dt: float) -> np.ndarray:
+    """The 5 %-damped response spectra (ny, periods) of each column of ``x`` over
+    :data:`SPECTRUM_PERIODS`."""
+    periods = np.geomspace(*SPECTRUM_PERIODS, 40)
+    return np.array([response_spectrum(x[:, i], dt, periods).sa for i in range(x.shape[1])])
+
+
+def _metrics(a: np.ndarray, t: np.ndarray, dt: float, sa_t: np.ndarray) -> ReplicationMetrics:
+    """:func:`replication_metrics` with the target's spectra ``sa_t`` given (computed once)."""
     with np.errstate(all="ignore"):
         rms_db = np.atleast_1d(metrics.rmse_db(t, a))
         corr = np.atleast_1d(metrics.correlation(t, a))
         peak_t = np.max(np.abs(t), axis=0)
         peak = 100 * (np.max(np.abs(a), axis=0) - peak_t) / peak_t
-    periods = np.geomspace(*SPECTRUM_PERIODS, 40)
-    spectrum = np.full(t.shape[1], np.nan)
-    for i in range(t.shape[1]):
-        if not np.all(np.isfinite(a[:, i])):
-            continue
-        sa_t = response_spectrum(t[:, i], dt, periods).sa
-        sa_a = response_spectrum(a[:, i], dt, periods).sa
-        with np.errstate(all="ignore"):
-            spectrum[i] = 20 * np.log10(
-                np.sqrt(np.mean((sa_a - sa_t) ** 2)) / np.sqrt(np.mean(sa_t**2))
-            )
+        spectrum = 20 * np.log10(
+            np.sqrt(np.mean((_spectra(a, dt) - sa_t) ** 2, axis=1))
+            / np.sqrt(np.mean(sa_t**2, axis=1))
+        )
     return ReplicationMetrics(rms_db, corr, peak, spectrum)
 
 
@@ -572,23 +574,21 @@ def replicate(
         return np.fft.irfft(np.einsum("fij,fj->fi", inverse, spectrum), n=m, axis=0)[:n]
 
     done: list[Iteration] = []
-    drive = correction(t)
+    drive, step = correction(t), None
+    sa_t = _spectra(t, dt)
     reason, growth = f"reached {iterations} iterations", 0
     for k in range(iterations + 1):
         try:
-            drive, measured, clean = _admitted(plant, drive, done, correction, t, gain, dt,
-                                               snr_db, seed, k)  # fmt: skip
+            drive, measured, clean = _admitted(plant, drive, done, step, gain, dt, snr_db,
+                                               seed, k)  # fmt: skip
         except PlantLimitError as exc:
             reason = f"the plant refused the drive of iteration {k}: {exc}"
             break
-        scores = replication_metrics(measured, t, dt)
-        it = Iteration(k, drive, measured, clean, scores, replication_metrics(clean, t, dt))
+        scores = _metrics(measured, t, dt, sa_t)
+        it = Iteration(k, drive, measured, clean, scores, _metrics(clean, t, dt, sa_t))
         worst = float(np.max(it.scores.rms_db))
         growth = growth + 1 if done and not worst < float(np.max(done[-1].scores.rms_db)) else 0
         done.append(it)
-        if not np.all(np.isfinite(measured)):
-            reason = f"the table's response to the drive of iteration {k} is not finite"
-            break
         if stop_early and worst <= tolerance_db:
             reason = f"every table within {tolerance_db:g} dB at iteration {k}"
             break
@@ -596,7 +596,8 @@ def replicate(
             reason = f"the error did not fall in {GROWTH_STOP} iterations in a row (to {k})"
             break
         if k < iterations:
-            drive = drive + gain * correction(t - measured)
+            step = correction(t - measured)
+            drive = drive + gain * step
     if not done:
         raise ValueError(f"replicate: {reason}")
     last = done[-1]
@@ -613,8 +614,7 @@ def _admitted(
     plant: Plant,
     drive: np.ndarray,
     done: Sequence[Iteration],
-    correction: Any,
-    target: np.ndarray,
+    step: np.ndarray | None,
     gain: float,
     dt: float,
     snr_db: float | None,
@@ -623,10 +623,10 @@ def _admitted(
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The drive of iteration ``k`` the plant admits, and what it measured with it.
 
-    A correction the plant refuses (:class:`~sysid.exceptions.PlantLimitError`:
-    a table would pass its stroke, velocity or valve limit) is applied again at half the gain, up to
-    :data:`BACKOFF` times; the first drive (iteration 0) has no earlier one
-    to fall back on, so its refusal stands.
+    A correction ``step`` the plant refuses (:class:`~sysid.exceptions.PlantLimitError`:
+    a table would pass its stroke, velocity or valve limit) is applied again at
+    half the gain, up to :data:`BACKOFF` times; the first drive (iteration 0)
+    has no earlier one to fall back on, so its refusal stands.
     """
     tries = 0
     while True:
@@ -634,12 +634,10 @@ def _admitted(
             measured, clean = _measure(plant, drive, dt, snr_db, seed, k)
             return drive, measured, clean
         except PlantLimitError:
-            if not done or tries == BACKOFF:
+            if not done or step is None or tries == BACKOFF:
                 raise
             tries += 1
-            previous = done[-1]
-            step = correction(target - previous.measured)
-            drive = previous.drive + gain * 0.5**tries * step
+            drive = done[-1].drive + gain * 0.5**tries * step
 
 
 def replication_plot(results: Sequence[ReplicationResult], title: str = "") -> Figure:

@@ -362,6 +362,6 @@ def _compute(
     )
     colors = figure_plan.colors(roles.estimators, roles.references)
     report.figures.update(figure_plan.figures_of(report, read, selection, roles.estimators, colors))
-    report.figures.update(replicating.replication_figures(results, colors, figure_plan.data_key))
+    report.figures.update(replicating.replication_figures(results, colors))
     report.figures.update(figure_plan.bode_figures(report, read, roles.estimators, colors, truths))
     return report

@@ -26,7 +26,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from sysid.report.uncertainty import in_scale_median, median_interval
+from sysid.report.uncertainty import median_interval
 
 __all__ = [
     "CONDITION",
@@ -43,8 +43,10 @@ __all__ = [
     "frequency_error",
     "frequency_error_table",
     "interval_text",
+    "median_with_interval",
     "medians",
     "noise_label",
+    "noise_order",
     "noise_table",
     "observations",
     "path_columns",
@@ -52,6 +54,7 @@ __all__ = [
     "quietest",
     "relation_table",
     "same_noise",
+    "score_in_text",
     "score_text",
     "score_with_interval",
 ]
@@ -165,27 +168,19 @@ def medians(
 ) -> pd.DataFrame:
     """Median over draws, waves and tables per (training condition, estimator, test, target).
 
-    On the scale of :func:`observations`: the median of the in-scale
-    observations, +inf (off scale) when at least half are off scale
-    (:func:`sysid.report.uncertainty.in_scale_median`); ``low`` and ``high``
-    bound the percentile bootstrap interval of that median
-    (:func:`sysid.report.uncertainty.median_interval`; NaN when ``intervals``
-    is False: the medians alone are quicker); ``n`` counts the observations
-    and ``off`` those off scale.
+    On the scale of :func:`observations`, as :func:`~sysid.report.uncertainty.median_interval`:
+    the in-scale median (+inf when at least half are off scale) and its interval ``low``,
+    ``high`` (NaN without ``intervals``: quicker); ``n`` observations, ``off`` off scale.
     """
     obs = observations(results, mode=mode, metric=metric)
     keys = ["plant", "protocol", "noise", "estimator", "test", "target"]
-    if not intervals:
-        with np.errstate(all="ignore"):
-            grouped = obs.groupby(keys, sort=False, dropna=False)["value"]
-            out = grouped.agg(in_scale_median).to_frame("value")
-            out["low"] = out["high"] = np.nan
-            out["n"] = grouped.count()
-            out["off"] = (
-                np.isinf(obs["value"])
-                .groupby([obs[k] for k in keys], sort=False, dropna=False)
-                .sum()
-            )
+    if not intervals:  # in_scale_median, vectorised: the in-scale median, +inf when half are off
+        by = [obs[k] for k in keys]
+        off = np.isinf(obs["value"]).groupby(by, sort=False, dropna=False).sum()
+        out = obs["value"].replace(np.inf, np.nan).groupby(by, sort=False, dropna=False).median()
+        n = obs["value"].groupby(by, sort=False, dropna=False).count()
+        out = out.mask(2 * off >= n, np.inf).where(n > 0).to_frame("value")
+        out["low"], out["high"], out["n"], out["off"] = np.nan, np.nan, n, off
         return out.reset_index()
     rows = []
     for key, g in obs.groupby(keys, sort=False, dropna=False):
@@ -213,17 +208,30 @@ def interval_text(low: Any, high: Any, off: Any = 0, n: Any = 0) -> str:
     return text
 
 
+def score_in_text(value: Any) -> str:
+    """A score as a sentence says it: ``-31.6 dB``, ``exact``, ``off scale`` or ``NaN``."""
+    text = score_text(value)
+    return text if text in ("exact", OFF_SCALE, "NaN") else f"{text} dB"
+
+
+def median_with_interval(values: Any) -> tuple[float, str]:
+    """The in-scale median of ``values`` and its :func:`interval_text` (none for one value)."""
+    v = np.asarray(values, dtype=float)
+    median, low, high = median_interval(v)
+    n = int(np.sum(~np.isnan(v)))
+    return median, interval_text(low, high, np.sum(np.isinf(v)), n) if n > 1 else ""
+
+
 def score_with_interval(value: Any, low: Any, high: Any) -> str:
     """``-31.6 [-32.0, -31.1]``: a median on the report's scale and its interval."""
     ci = interval_text(low, high)
     return score_text(value) + (f" {ci}" if ci else "")
 
 
-def _noise_order(values: Sequence[str]) -> list[str]:
-    def key(v: str) -> float:
-        return np.inf if v == "none" else float(v.split()[0])
-
-    return sorted(dict.fromkeys(values), key=key, reverse=True)
+def noise_order(values: Sequence[str]) -> list[str]:
+    """Noise labels from the quietest (``none``) to the noisiest, each once."""
+    snr = {v: np.inf if v == "none" else float(v.split()[0]) for v in dict.fromkeys(values)}
+    return sorted(snr, key=snr.__getitem__, reverse=True)
 
 
 def relation_table(
@@ -297,7 +305,7 @@ def noise_table(
     ``"30 dB: U; 40 dB: C"``.
     """
     sel = med[med["test"] == test]
-    levels = _noise_order(list(sel["noise"]))
+    levels = noise_order(list(sel["noise"]))
     wide = sel.pivot_table(
         index=["plant", "protocol", "estimator"], columns=["noise", "target"],
         values=["value", "low", "high", "off", "n"], aggfunc="first", sort=False, dropna=False,
@@ -397,13 +405,7 @@ def frequency_error_table(
             if np.isnan(values).any():  # a draw's response is not finite: no number
                 row[name], row[name + INTERVAL] = np.nan, ""
                 continue
-            median, low, high = median_interval(values)
-            row[name] = median
-            row[name + INTERVAL] = (
-                interval_text(low, high, np.sum(np.isinf(values)), np.sum(~np.isnan(values)))
-                if len(values) > 1
-                else ""
-            )
+            row[name], row[name + INTERVAL] = median_with_interval(values)
         row["flags"] = flags_over_draws(draw_flags)
         rows.append(row)
     return pd.DataFrame(rows)

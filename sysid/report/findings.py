@@ -26,9 +26,9 @@ from sysid.report.conditions import (
     OFF_SCALE,
     OFF_SCALE_DB,
     path_indices,
-    score_text,
 )
-from sysid.report.ranking import BestCell, paired, separated
+from sysid.report.conditions import score_in_text as _score
+from sysid.report.ranking import NOT_RANKED, BestCell, paired, separated
 from sysid.report.uncertainty import in_scale_median, ranked_models, tied_with_best
 
 __all__ = [
@@ -156,12 +156,6 @@ def _loss_text(v: float) -> str:
     return OFF_SCALE if v == np.inf else f"{v:.1f} dB"
 
 
-def _score(v: float) -> str:
-    """A median score in a sentence: ``-31.6 dB``, ``exact`` or ``off scale``."""
-    text = score_text(v)
-    return f"{text} dB" if text not in ("exact", OFF_SCALE, "NaN") else text
-
-
 def best_per_condition(best: pd.DataFrame, tests: Sequence[str], noise: str = "none") -> list[str]:
     """Per (plant, protocol) at one noise level: the best model on the first test and off it.
 
@@ -241,7 +235,7 @@ def noise_degradation(
             ends = _ranked(best, tied, at), _ranked(last, tied_last, at)
             text += f"the best is {ends[0]}; the worst {ends[1]}"
         if off:
-            text += f"; not ranked, off scale in some draws: {_fmt_list(_counted(off, wide))}"
+            text += f"{NOT_RANKED}{_fmt_list(_counted(off, wide))}"
         # per criterion, the median of its members' medians, off-scale ones counted, not used
         crit = g.index.map(lambda e: criteria.get(e, "unknown"))
         by_noisy = g[worst].groupby(crit).agg(in_scale_median).dropna()

@@ -34,7 +34,10 @@ from sysid.report.uncertainty import (
     tied_with_best,
 )
 
-__all__ = ["BestCell", "best_cell", "best_table", "paired", "separated"]
+__all__ = ["NOT_RANKED", "BestCell", "best_cell", "best_table", "paired", "separated"]
+
+#: How a cell or a sentence names the models off scale in some draws (never ranked).
+NOT_RANKED = "; not ranked, off scale in some draws: "
 
 
 @dataclass(frozen=True)
@@ -112,9 +115,7 @@ class BestCell:
     def _unranked_text(self) -> str:
         if not self.unranked:
             return ""
-        return "; not ranked, off scale in some draws: " + ", ".join(
-            e.upper() for e in self.unranked
-        )
+        return NOT_RANKED + ", ".join(e.upper() for e in self.unranked)
 
     def __str__(self) -> str:
         return self.text()
@@ -155,8 +156,9 @@ def best_cell(
     (a column of ``wide``) is the identity the best must beat, and
     ``baseline_median`` its median (compared where there are too few pairs to test).
     """
-    best, tied = tied_with_best(wide, {m: v[0] for m, v in medians.items()})
-    ranked = set(ranked_models(wide, {m: v[0] for m, v in medians.items()}))
+    centres = {m: v[0] for m, v in medians.items()}
+    best, tied = tied_with_best(wide, centres)
+    ranked = set(ranked_models(wide, centres))
     bar = medians[best][0] if best is not None else np.inf
     unranked = tuple(m for m, v in medians.items() if m not in ranked and v[0] < bar)
     if best is None:

@@ -30,6 +30,7 @@ from __future__ import annotations
 
 import functools
 from collections.abc import Mapping, Sequence
+from dataclasses import astuple, dataclass
 from typing import Any
 
 import numpy as np
@@ -38,8 +39,11 @@ from scipy.stats import spearmanr
 
 from sysid.report import conditions as cond
 from sysid.report import figures
+from sysid.report.conditions import score_in_text as _db
+from sysid.report.figure_plan import data_key
 from sysid.report.model import FigureSpec, ReplicationSummary
-from sysid.report.uncertainty import ALPHA, in_scale_median, median_interval, sign_test
+from sysid.report.uncertainty import ALPHA, in_scale_median, sign_test
+from sysid.study.replicating import MODE
 
 __all__ = [
     "FOLLOWS_RHO",
@@ -51,8 +55,6 @@ __all__ = [
     "summary",
 ]
 
-#: The ``mode`` of the replication scores.
-MODE = "replication"
 #: A rank correlation at least this large (and significant) says the errors follow each other.
 FOLLOWS_RHO = 0.5
 #: Fewer models than this give no rank-correlation sentence.
@@ -120,19 +122,34 @@ def _outcomes(draws: pd.DataFrame) -> str:
     return ", ".join(f"{o} {n}/{len(draws)}" for o, n in counts.items())
 
 
-def replication_table(results: pd.DataFrame, order: Sequence[str]) -> pd.DataFrame | None:
+@dataclass(frozen=True)
+class _Prepared:
+    """The replication rows of a study's results, their worst-output errors per iteration
+    (:func:`_per_iteration`) and their draws (:func:`_draws`): computed once per report."""
+
+    rows: pd.DataFrame
+    it: pd.DataFrame
+    draws: pd.DataFrame
+
+    @classmethod
+    def of(cls, results: pd.DataFrame) -> _Prepared:
+        rows = _rows(results)
+        return cls(rows, _per_iteration(rows), _draws(rows[rows["split"] == "final"]))
+
+
+def replication_table(
+    results: pd.DataFrame, order: Sequence[str], prepared: _Prepared | None = None
+) -> pd.DataFrame | None:
     """The section's table (module docstring); None without replication scores."""
-    rows = _rows(results)
+    rows, it, draws = astuple(prepared or _Prepared.of(results))
     if rows.empty:
         return None
-    it = _per_iteration(rows)
-    draws = _draws(rows[rows["split"] == "final"])
     last = int(it["k"].max()) if len(it) else 0
     shown = sorted({k for k in (0, 1, 3, last) if k <= last})
     at_last = {}
+    at_end = rows[rows["split"] == f"iteration {last}"]
     for column, metric, worst in LAST_METRICS:  # off-scale draws counted out, as everywhere
-        frame = _per_iteration(rows, metric, worst)
-        frame = frame[frame["k"] == last]
+        frame = _per_iteration(at_end, metric, worst)
         at_last[column] = frame.groupby(KEYS, sort=False, dropna=False)["value"].agg(
             in_scale_median
         )
@@ -148,12 +165,7 @@ def replication_table(results: pd.DataFrame, order: Sequence[str]) -> pd.DataFra
         mine = by_model.get(key, it.iloc[:0])
         for k in shown:
             v = mine[mine["k"] == k]["value"].to_numpy(dtype=float)
-            med, low, high = median_interval(v)
-            row[f"after {k}"] = med
-            row[f"after {k}{cond.INTERVAL}"] = (
-                cond.interval_text(low, high, np.isinf(v).sum(), (~np.isnan(v)).sum())
-                if len(v) > 1 else ""
-            )  # fmt: skip
+            row[f"after {k}"], row[f"after {k}{cond.INTERVAL}"] = cond.median_with_interval(v)
         for column, medians in at_last.items():
             row[column] = float(medians.get(key, np.nan))
         row["to tolerance"] = _reached(d)
@@ -165,12 +177,6 @@ def replication_table(results: pd.DataFrame, order: Sequence[str]) -> pd.DataFra
     keys = ["plant", "protocol", "noise", "test"]
     table = table.sort_values([*keys, "_rank"], kind="stable")  # conditions in the study's order
     return table.drop(columns="_rank").reset_index(drop=True)
-
-
-def _db(value: float) -> str:
-    """A score as a sentence says it: ``-21.6 dB``, ``off scale``, ``exact``."""
-    text = cond.score_text(value)
-    return text if text in (cond.OFF_SCALE, "exact", "NaN") else f"{text} dB"
 
 
 def _names(models: Sequence[str], references: Sequence[str]) -> str:
@@ -330,12 +336,11 @@ def replication_findings(
     references: Sequence[str] = (),
     trained_on: Mapping[str, str | None] | None = None,
     target_wave: Mapping[str, str] | None = None,
+    prepared: _Prepared | None = None,
 ) -> list[str]:
     """The section's sentences, each from its rule (module docstring); ``trained_on`` gives
     each protocol's training wave (None: a designed input), ``target_wave`` each target's."""
-    rows = _rows(results)
-    it = _per_iteration(rows)
-    draws = _draws(rows[rows["split"] == "final"])
+    _, it, draws = astuple(prepared or _Prepared.of(results))
     out = _converge_sentences(table, draws, tolerances, references)
     out += _cross_path(it, dependent, estimators, trained_on or {}, target_wave or {})
     out += _frequency_sentences(it, frequency, references)
@@ -350,7 +355,8 @@ def summary(
     frequency: pd.DataFrame | None,
 ) -> ReplicationSummary | None:
     """The section (module docstring), or None when the study declares no target."""
-    table = replication_table(results, order)
+    prepared = _Prepared.of(results)
+    table = replication_table(results, order, prepared)
     if table is None:
         return None
     reps = {r.name: r for r in runs["run"].iloc[0].spec.replications}
@@ -367,7 +373,7 @@ def summary(
     }
     statements = replication_findings(
         results, table, tolerances, dependent, estimators, frequency, references,
-        trained_on, {n: r.wave for n, r in reps.items()},
+        trained_on, {n: r.wave for n, r in reps.items()}, prepared,
     )  # fmt: skip
     flags = cond.condition_flags(runs)
     table["flags"] = [flags.get((str(r.plant), str(r.protocol), str(r.noise), str(r.estimator)),
@@ -375,16 +381,12 @@ def summary(
     return ReplicationSummary(table, tuple(statements), rules)
 
 
-def replication_figures(
-    results: pd.DataFrame, colors: Mapping[str, str], key_of: Any
-) -> dict[str, FigureSpec]:
-    """One figure per plant (module docstring); ``key_of`` makes a figure's data key."""
+def replication_figures(results: pd.DataFrame, colors: Mapping[str, str]) -> dict[str, FigureSpec]:
+    """One figure per plant (module docstring)."""
     it = _per_iteration(_rows(results))
     out: dict[str, FigureSpec] = {}
     for plant, g in it.groupby("plant", sort=False):
-        levels = list(dict.fromkeys(g["noise"]))
-        noisy = [v for v in levels if v != "none"]
-        level = min(noisy, key=lambda v: float(v.split()[0])) if noisy else "none"
+        level = cond.noise_order(list(g["noise"]))[-1]  # the noisiest
         sel = g[g["noise"] == level]
         curves: dict[str, dict[str, tuple[np.ndarray, np.ndarray]]] = {}
         for (protocol, model), m in sel.groupby(["protocol", "estimator"], sort=False):
@@ -399,7 +401,7 @@ def replication_figures(
         name = f"replication_{plant}"
         out[name] = FigureSpec(
             functools.partial(figures.iteration_plot, curves, dict(colors), title),
-            key_of("replication", curves, title),
+            data_key("replication", curves, title),
             tuple(dict.fromkeys(sel["estimator"])),
         )
     return out

@@ -95,7 +95,10 @@ def in_scale_median(values: object) -> float:
     describe a minority, and the group prints as off scale instead of as a
     number.
     """
-    inside, n, off = _split(values)
+    return _in_scale_median(*_split(values))
+
+
+def _in_scale_median(inside: np.ndarray, n: int, off: int) -> float:
     if not n:
         return np.nan
     if 2 * off >= n:
@@ -112,11 +115,9 @@ def median_interval(values: object) -> tuple[float, float, float]:
     gives a point. All +inf when at least half are off scale; all NaN when
     there is none.
     """
-    median = in_scale_median(values)
-    if not np.isfinite(median):
-        return median, median, median
-    inside, _, _ = _split(values)
-    if len(inside) == 1:
+    inside, n, off = _split(values)
+    median = _in_scale_median(inside, n, off)
+    if not np.isfinite(median) or len(inside) == 1:
         return median, median, median
     with np.errstate(invalid="ignore"):
         boot = np.sort(np.median(inside[_resamples(len(inside))], axis=1))

@@ -68,19 +68,27 @@ def reference_of(spec: RunSpec) -> ReferenceModel:
     return ref
 
 
-def _config(spec: RunSpec, **changes: Any) -> experiments.DatasetConfig:
+def run_config(spec: RunSpec, **changes: Any) -> experiments.DatasetConfig:
+    """The run's noise-free data settings: the study's, in its excitation mode, at its seed."""
     run = {"mode": spec.excitation, "snr_db": None, "seed": spec.seed}
     return dataclasses.replace(spec.data, **{**run, **changes})
+
+
+def wave_key(spec: RunSpec, cfg: experiments.DatasetConfig, **key: Any) -> dict[str, Any]:
+    """A cache key of wave data made with ``cfg``: its settings, ``key``, and the digests of
+    the study's own record files (an edited record is new data)."""
+    out: dict[str, Any] = {**key, "config": cfg.to_dict()}
+    if spec.records:
+        out["records"] = [(r.record.name, r.digest) for r in spec.records]
+    return out
 
 
 def _clean_waves(spec: RunSpec, plant: Plant, **changes: Any) -> dict[str, tuple[IOData, IOData]]:
     """Noise-free (train, test) parts of the run's waves through ``plant`` (cached)."""
     train = [spec.protocol.train] if spec.protocol.train else []
     waves = list(dict.fromkeys([*spec.waves, *train]))
-    cfg = _config(spec, **changes)
-    key: dict[str, Any] = {"plant": plant.describe(), "config": cfg.to_dict(), "waves": waves}
-    if spec.records:
-        key["records"] = [(r.record.name, r.digest) for r in spec.records]
+    cfg = run_config(spec, **changes)
+    key = wave_key(spec, cfg, plant=plant.describe(), waves=waves)
     return cached(
         key, lambda: experiments.wave_datasets(plant, cfg, include=[spec.wave(w) for w in waves])
     )

@@ -31,15 +31,14 @@ the table:
 
 from __future__ import annotations
 
-import dataclasses
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from sysid import experiments
 from sysid.exceptions import PlantLimitError
 from sysid.replication import ModelResponse, ReplicationResult, replicate
-from sysid.study.datasets import cached, plant_of, reference_of
+from sysid.study.datasets import cached, plant_of, reference_of, run_config, wave_key
 from sysid.study.results import Score
 
 if TYPE_CHECKING:
@@ -62,11 +61,8 @@ def target(spec: RunSpec, rep: ReplicationSpec) -> np.ndarray:
     """The target accelerations (N, tables) of ``rep``: the study's wave data settings, the
     target's relation and duration, the run's seed (an artificial wave's realisation)."""
     delay = spec.data.delay if rep.delay is None else rep.delay
-    cfg = dataclasses.replace(spec.data, mode=rep.mode, duration=rep.duration, delay=delay,
-                              seed=spec.seed, snr_db=None)  # fmt: skip
-    key: dict[str, Any] = {"replication": rep.wave, "config": cfg.to_dict()}
-    if spec.records:
-        key["records"] = [(r.record.name, r.digest) for r in spec.records]
+    cfg = run_config(spec, mode=rep.mode, duration=rep.duration, delay=delay)
+    key = wave_key(spec, cfg, replication=rep.wave)
     return cached(key, lambda: experiments.wave_references(spec.wave(rep.wave), cfg)[0])
 
 
@@ -105,10 +101,12 @@ def _final_scores(
     return out
 
 
-def _scores(spec: RunSpec, rep: ReplicationSpec, model: ModelResponse | str) -> list[Score]:
-    """The scores of one target (module docstring); ``model`` a reason when there is none."""
+def _scores(
+    spec: RunSpec, rep: ReplicationSpec, goal: np.ndarray, model: ModelResponse | str
+) -> list[Score]:
+    """The scores of one target ``goal`` (module docstring); ``model`` a reason when there is
+    none."""
     plant = plant_of(spec)
-    goal = target(spec, rep)
     names = tuple(plant.output_names[: goal.shape[1]])
     if isinstance(model, str):
         return _final_scores(rep, names, None, f"no model to invert: {model}")
@@ -135,7 +133,7 @@ def model_scores(spec: RunSpec, estimator: Estimator, trained_on: IOData) -> lis
             )  # fmt: skip
         except ValueError as exc:
             model = str(exc)
-        out += _scores(spec, rep, model)
+        out += _scores(spec, rep, goal, model)
     return out
 
 
@@ -151,5 +149,5 @@ def reference_scores(spec: RunSpec) -> list[Score]:
                                   "ŷ = u: the drive is the target")  # fmt: skip
         else:
             model = ModelResponse.from_plant(reference_of(spec).plant, spec.data.dt, spec.name)
-        out += _scores(spec, rep, model)
+        out += _scores(spec, rep, target(spec, rep), model)
     return out

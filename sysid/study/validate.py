@@ -243,10 +243,6 @@ def _tests(cfg: StudyConfig) -> None:
             _design(cfg, t.design, at)
 
 
-#: The relations a replication target's tables may have.
-REPLICATION_MODES = ("components", "same", "delayed")
-
-
 def _replications(cfg: StudyConfig) -> None:
     src = cfg.source or "study"
     names = [r.name for r in cfg.replications]
@@ -263,8 +259,8 @@ def _replication(cfg: StudyConfig, r: ReplicationSpec) -> None:
     _name(r.name, "[replication] name", at)
     if r.wave not in cfg.wave_names():
         raise ConfigError(f"{at} wave {r.wave!r} is not one of {cfg.wave_names()}")
-    if r.mode not in REPLICATION_MODES:
-        raise ConfigError(f"{at} mode must be one of {list(REPLICATION_MODES)}; got {r.mode!r}")
+    if r.mode not in MODES:
+        raise ConfigError(f"{at} mode must be one of {list(MODES)}; got {r.mode!r}")
     if r.delay is not None and (
         r.mode != "delayed" or not (math.isfinite(r.delay) and r.delay > 0)
     ):
