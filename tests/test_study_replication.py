@@ -211,3 +211,17 @@ def test_the_convergence_sentence_bounds_the_models_it_has_not_named():
         "with A; none diverges; the others end at most at -11.9 dB (after 1 iteration, clean, "
         "the worst output)."
     )
+
+
+def test_the_last_iteration_metrics_carry_their_interval_and_rows_keep_the_study_order():
+    results = _results({("noise", "a"): [-10.0, -30.0]})
+    corr = results[(results["metric"] == "rms_db") & (results["split"] == "iteration 1")].copy()
+    corr["metric"] = "correlation"
+    corr["value"] = 0.990 + 0.001 * corr["seed"]  # 0.990, 0.991, 0.992 over the three draws
+    results = pd.concat([results, corr])
+    row = rep.replication_table(results, ["a"]).iloc[0]
+    assert row["corr (last)"] == pytest.approx(0.991)
+    assert row["corr (last) interval"] == "[0.9900, 0.9920]"
+    later = _results({("noise", "a"): [-10.0, -30.0]}).assign(plant="z")  # listed first, a plant
+    table = rep.replication_table(pd.concat([later, results]), ["a"])  # whose name sorts after
+    assert table["plant"].tolist() == ["z", "p"]

@@ -30,7 +30,7 @@ from __future__ import annotations
 
 import functools
 from collections.abc import Mapping, Sequence
-from dataclasses import astuple, dataclass
+from dataclasses import astuple
 from typing import Any
 
 import numpy as np
@@ -42,8 +42,14 @@ from sysid.report import figures
 from sysid.report.conditions import score_in_text as _db
 from sysid.report.figure_plan import data_key
 from sysid.report.model import FigureSpec, ReplicationSummary
-from sysid.report.uncertainty import ALPHA, in_scale_median, sign_test
-from sysid.study.replicating import MODE
+from sysid.report.replication_rows import (
+    KEYS,
+    Prepared,
+    by_key,
+    per_iteration,
+    rows_of,
+)
+from sysid.report.uncertainty import ALPHA, in_scale_median, median_interval, sign_test
 
 __all__ = [
     "FOLLOWS_RHO",
@@ -64,49 +70,22 @@ MIN_MODELS = 5
 WORSE_DB = 1.0
 
 
-def _rows(results: pd.DataFrame) -> pd.DataFrame:
-    r = results[results["mode"] == MODE]
-    return r.assign(noise=r["snr_db"].map(cond.noise_label))
-
-
-def _per_iteration(rows: pd.DataFrame, metric: str = "rms_db", worst: str = "max") -> pd.DataFrame:
-    """A clean metric at every iteration (column ``k``), of each run's worst output: the
-    largest error (``worst="max"``), the smallest correlation (``"min"``) or the value of
-    largest magnitude (``"abs"``). One row per run (seed) and iteration."""
-    it = rows[(rows["metric"] == metric) & (rows["target"] == "clean")]
-    it = it[it["split"].str.startswith("iteration ")]
-    it = it.assign(k=it["split"].str.slice(len("iteration ")).astype(int))
-    if metric.endswith("_db"):
-        it = it.assign(value=cond.bounded(it["value"]))
-    keys = [*KEYS, "seed", "k"]
-    groups = it.groupby(keys, sort=False, dropna=False)["value"]
-    if worst == "abs":
-        picked = groups.agg(lambda v: v.iloc[int(np.argmax(np.abs(v.to_numpy())))])
-    else:
-        picked = groups.max() if worst == "max" else groups.min()
-    return picked.reset_index()
-
-
-#: The other metrics the table gives at the last iteration: (column, metric, worst output).
+#: The other metrics the table gives at the last iteration: (column, metric, worst output, how
+#: a number prints; None: a score in dB on the report's scale).
 LAST_METRICS = (
-    ("corr (last)", "correlation", "min"),
-    ("peak % (last)", "peak_error_pct", "abs"),
-    ("spectrum dB (last)", "spectrum_error_db", "max"),
+    ("corr (last)", "correlation", "min", "{:.4f}"),
+    ("peak % (last)", "peak_error_pct", "abs", "{:.1f}"),
+    ("spectrum dB (last)", "spectrum_error_db", "max", None),
 )
 
 
-def _outcome(note: Any) -> str:
-    return str(note).split(";")[0].split(":")[0] if isinstance(note, str) else "no result"
-
-
-KEYS = ["plant", "protocol", "noise", "test", "estimator"]
-
-
-def _draws(final: pd.DataFrame) -> pd.DataFrame:
-    """One row per draw (seed) of each condition and model: its outcome and iterations."""
-    f = final[final["metric"] == "iterations_to_tolerance"]
-    f = f.groupby([*KEYS, "seed"], sort=False, dropna=False).first().reset_index()
-    return f.assign(outcome=f["note"].map(_outcome))
+def _median_and_interval(values: np.ndarray, fmt: str | None) -> tuple[float, str]:
+    """The in-scale median over the draws and its interval, printed as ``fmt`` does."""
+    if fmt is None:
+        return cond.median_with_interval(values)
+    median, low, high = median_interval(values)
+    lo, hi = fmt.format(low), fmt.format(high)
+    return median, "" if np.sum(~np.isnan(values)) < 2 or lo == hi else f"[{lo}, {hi}]"
 
 
 def _reached(draws: pd.DataFrame) -> str:
@@ -122,42 +101,23 @@ def _outcomes(draws: pd.DataFrame) -> str:
     return ", ".join(f"{o} {n}/{len(draws)}" for o, n in counts.items())
 
 
-@dataclass(frozen=True)
-class _Prepared:
-    """The replication rows of a study's results, their worst-output errors per iteration
-    (:func:`_per_iteration`) and their draws (:func:`_draws`): computed once per report."""
-
-    rows: pd.DataFrame
-    it: pd.DataFrame
-    draws: pd.DataFrame
-
-    @classmethod
-    def of(cls, results: pd.DataFrame) -> _Prepared:
-        rows = _rows(results)
-        return cls(rows, _per_iteration(rows), _draws(rows[rows["split"] == "final"]))
-
-
 def replication_table(
-    results: pd.DataFrame, order: Sequence[str], prepared: _Prepared | None = None
+    results: pd.DataFrame, order: Sequence[str], prepared: Prepared | None = None
 ) -> pd.DataFrame | None:
     """The section's table (module docstring); None without replication scores."""
-    rows, it, draws = astuple(prepared or _Prepared.of(results))
+    rows, it, draws = astuple(prepared or Prepared.of(results))
     if rows.empty:
         return None
     last = int(it["k"].max()) if len(it) else 0
     shown = sorted({k for k in (0, 1, 3, last) if k <= last})
-    at_last = {}
     at_end = rows[rows["split"] == f"iteration {last}"]
-    for column, metric, worst in LAST_METRICS:  # off-scale draws counted out, as everywhere
-        frame = _per_iteration(at_end, metric, worst)
-        at_last[column] = frame.groupby(KEYS, sort=False, dropna=False)["value"].agg(
-            in_scale_median
-        )
+    at_last: dict[str, tuple[dict[Any, np.ndarray], str | None]] = {}  # the draws' values per key
+    for column, metric, worst, fmt in LAST_METRICS:  # off-scale draws counted out, as everywhere
+        frame = per_iteration(at_end, metric, worst)
+        at_last[column] = (by_key(frame["value"], frame[KEYS]), fmt)
     cross = rows[(rows["split"] == "final") & (rows["metric"] == "crosstalk_db")]
-    at_last["cross-talk dB"] = (
-        cross.groupby([*KEYS, "seed"], sort=False, dropna=False)["value"].max()
-        .groupby(level=list(range(len(KEYS))), sort=False, dropna=False).agg(in_scale_median)
-    )  # fmt: skip
+    cross = cross.groupby([*KEYS, "seed"], sort=False, dropna=False)["value"].max().reset_index()
+    at_last["cross-talk dB"] = (by_key(cross["value"], cross[KEYS]), None)
     by_model = dict(tuple(it.groupby(KEYS, sort=False, dropna=False)))
     out = []
     for key, d in draws.groupby(KEYS, sort=False, dropna=False):
@@ -166,17 +126,17 @@ def replication_table(
         for k in shown:
             v = mine[mine["k"] == k]["value"].to_numpy(dtype=float)
             row[f"after {k}"], row[f"after {k}{cond.INTERVAL}"] = cond.median_with_interval(v)
-        for column, medians in at_last.items():
-            row[column] = float(medians.get(key, np.nan))
+        for column, (values, fmt) in at_last.items():
+            v = values.get(key, np.array([np.nan]))
+            row[column], row[column + cond.INTERVAL] = _median_and_interval(v, fmt)
         row["to tolerance"] = _reached(d)
         row["outcomes"] = _outcomes(d)
         out.append(row)
-    table = pd.DataFrame(out)
     rank = {e: i for i, e in enumerate(order)}
-    table["_rank"] = table["estimator"].map(lambda e: rank.get(e, len(rank)))
-    keys = ["plant", "protocol", "noise", "test"]
-    table = table.sort_values([*keys, "_rank"], kind="stable")  # conditions in the study's order
-    return table.drop(columns="_rank").reset_index(drop=True)
+    seen = {c: i for i, c in enumerate(dict.fromkeys(tuple(r[k] for k in KEYS[:-1]) for r in out))}
+    out.sort(key=lambda r: (seen[tuple(r[k] for k in KEYS[:-1])],  # the study's order
+                            rank.get(r["estimator"], len(rank))))  # fmt: skip
+    return pd.DataFrame(out)
 
 
 def _names(models: Sequence[str], references: Sequence[str]) -> str:
@@ -336,11 +296,11 @@ def replication_findings(
     references: Sequence[str] = (),
     trained_on: Mapping[str, str | None] | None = None,
     target_wave: Mapping[str, str] | None = None,
-    prepared: _Prepared | None = None,
+    prepared: Prepared | None = None,
 ) -> list[str]:
     """The section's sentences, each from its rule (module docstring); ``trained_on`` gives
     each protocol's training wave (None: a designed input), ``target_wave`` each target's."""
-    _, it, draws = astuple(prepared or _Prepared.of(results))
+    _, it, draws = astuple(prepared or Prepared.of(results))
     out = _converge_sentences(table, draws, tolerances, references)
     out += _cross_path(it, dependent, estimators, trained_on or {}, target_wave or {})
     out += _frequency_sentences(it, frequency, references)
@@ -355,7 +315,7 @@ def summary(
     frequency: pd.DataFrame | None,
 ) -> ReplicationSummary | None:
     """The section (module docstring), or None when the study declares no target."""
-    prepared = _Prepared.of(results)
+    prepared = Prepared.of(results)
     table = replication_table(results, order, prepared)
     if table is None:
         return None
@@ -383,7 +343,7 @@ def summary(
 
 def replication_figures(results: pd.DataFrame, colors: Mapping[str, str]) -> dict[str, FigureSpec]:
     """One figure per plant (module docstring)."""
-    it = _per_iteration(_rows(results))
+    it = per_iteration(rows_of(results))
     out: dict[str, FigureSpec] = {}
     for plant, g in it.groupby("plant", sort=False):
         level = cond.noise_order(list(g["noise"]))[-1]  # the noisiest
@@ -423,7 +383,8 @@ def page_lines(report: Any, scores: Any) -> list[str]:
         "over the draws, its interval over them); the correlation, peak error and response-"
         "spectrum error of the worst output after the last, and the largest **cross-talk** "
         "(dB rel to the table's target: one table's final drive alone on the other), each a "
-        "median over the draws on the scale (off-scale draws counted out); **to tolerance**: "
+        "median over the draws with its interval, on the scale (off-scale draws counted out); "
+        "**to tolerance**: "
         "the median "
         "iteration at which the measured error first reached the tolerance on every output, "
         "over the draws that did; **outcomes** over the draws, at the last iteration "
