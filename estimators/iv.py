@@ -22,6 +22,21 @@ MATLAB ``iv4``) makes the instruments nearly optimal in four steps:
    ``w = A₂ y - B₂ u`` (order ``na + nb`` per output) models the noise colour;
 4. instruments from θ₂'s simulation; ζ, φ and y all filtered by L; θ₃ by IV.
 
+Nothing in these steps keeps θ₃ stable: on a reduced-order model (the
+dual table at na = nb = 4) or data of a nonlinear plant (cascaded tanks) the
+IV equations can be solved by poles outside the unit circle, whose
+simulation diverges. :class:`IV` does not hand such a θ₃ back where a stable
+model fits the data (``enforce_stability``, the default). Its candidates are
+the poles of each step (θ₁, θ₂, θ₃; those on or outside the unit circle
+pulled in, ``A(q/ρ)``, as for the instruments), each with its numerator B
+re-estimated by least squares on the **simulation** error: with A fixed the
+simulated output is linear in B (the numerator step of Steiglitz and
+McBride's iteration, 1965). The stable candidate that simulates the training
+data best is used, provided it does better than the zero output, and an
+:class:`~sysid.exceptions.UnstableModelWarning` names it: an unstable
+estimate ranks below every stable candidate. ``candidates_`` lists them all;
+``enforce_stability=False`` keeps θ₃ (an unstable plant).
+
 The model is an ARX model (:class:`~estimators.polynomial.PolynomialModel`):
 prediction, export and the frequency response are those of ARX.
 """
@@ -31,23 +46,29 @@ from __future__ import annotations
 import dataclasses
 import itertools
 import warnings
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import scipy.signal
 import scipy.stats
 
+from estimators.lti_model import MARGINAL_TOLERANCE
 from estimators.polynomial import PolynomialModel
 from estimators.regressor import ARXStructure, check_rows, structure_size
 from sysid import lti
 from sysid.data import IOData
-from sysid.exceptions import RankDeficientWarning
+from sysid.exceptions import RankDeficientWarning, UnstableModelWarning
 from sysid.tags import EstimatorTags
+
+if TYPE_CHECKING:  # pandas is slow to import: only where used
+    import pandas as pd
 
 __all__ = ["IV", "iv4"]
 
 #: Largest order of the noise prefilter L of step 3.
 MAX_PREFILTER_ORDER = 30
+#: Radius into which the poles of an unstable model are pulled (instruments, stable candidates).
+STABLE_RADIUS = 0.99
 
 
 @dataclasses.dataclass(frozen=True)
@@ -58,16 +79,28 @@ class IVSolution:
     covariances: list[np.ndarray]
     residuals: np.ndarray
     notes: tuple[str, ...]
+    #: θ₁ (least squares) and θ₂ (first IV) of steps 1 and 2; θ₃ is ``theta``.
+    steps: tuple[np.ndarray, ...] = ()
+
+
+def _spectral_radius(A: np.ndarray, B: np.ndarray) -> float:
+    """The largest pole magnitude |z| of ``A(q) y = B(q) u``."""
+    F, *_ = lti.state_space_matrices(A, B)
+    return float(np.max(np.abs(np.linalg.eigvals(F)))) if F.size else 0.0
+
+
+def _pulled_inside(A: np.ndarray, radius: float) -> tuple[np.ndarray, float]:
+    """``A(q/ρ)`` with ρ = STABLE_RADIUS / radius: every pole z becomes ρ z; also ρ."""
+    rho = STABLE_RADIUS / radius
+    return A * (rho ** np.arange(A.shape[0]))[:, None, None], rho
 
 
 def _stable_for_instruments(A: np.ndarray, B: np.ndarray) -> tuple[np.ndarray, str]:
     """A with its poles pulled inside radius 0.99 when unstable (instruments only)."""
-    F, *_ = lti.state_space_matrices(A, B)
-    radius = float(np.max(np.abs(np.linalg.eigvals(F)))) if F.size else 0.0
+    radius = _spectral_radius(A, B)
     if radius < 0.999:
         return A, ""
-    rho = 0.99 / radius  # A(q/ρ): every pole z becomes ρ z
-    scaled = A * (rho ** np.arange(A.shape[0]))[:, None, None]
+    scaled, rho = _pulled_inside(A, radius)
     return scaled, f"instrument model unstable (|z| = {radius:.4g}): poles scaled by {rho:.4g}"
 
 
@@ -171,7 +204,134 @@ def iv4(struct: ARXStructure, experiments: list[IOData], where: str = "IV") -> I
         e = yf - pf @ est
         sigma2 = float(e @ e) / max(1, e.size - cols.size)
         covariances.append(sigma2 * inv @ (zf.T @ zf) @ inv.T)
-    return IVSolution(theta, covariances, Y - phi @ theta, tuple(notes))
+    return IVSolution(theta, covariances, Y - phi @ theta, tuple(notes), (theta1, theta2))
+
+
+@dataclasses.dataclass(frozen=True)
+class _Candidate:
+    """A model the fit may return: its name, θ, largest |z| and training simulation error (dB)."""
+
+    name: str
+    theta: np.ndarray
+    radius: float
+    simulation_db: float
+
+    @property
+    def stable(self) -> bool:
+        """Every pole inside the unit circle (not marginal: :data:`MARGINAL_TOLERANCE`)."""
+        return self.radius < 1.0 - MARGINAL_TOLERANCE
+
+
+def _simulation_db(struct: ARXStructure, theta: np.ndarray, experiments: list[IOData]) -> float:
+    """``10 log10(Σe²/Σy²)`` of the simulation after the initial window, as the model predicts.
+
+    The criterion of :func:`sysid.model_selection.simulation_loss_db`; +inf when
+    the simulation is not finite.
+    """
+    A, B = struct.polynomials(theta)
+    num = den = 0.0
+    with np.errstate(all="ignore"):
+        for e in experiments:
+            err = (e.y - lti.simulate(A, B, e.u, e.y, struct.k0))[struct.k0 :]
+            num += float(np.sum(err**2))
+            den += float(np.sum(e.y[struct.k0 :] ** 2))
+    if not np.isfinite(num) or den <= 0:
+        return np.inf
+    return float(10 * np.log10(max(num / den, 1e-300)))
+
+
+def _numerator_refit(
+    struct: ARXStructure, theta: np.ndarray, experiments: list[IOData]
+) -> tuple[np.ndarray, float]:
+    """θ with its A kept and B by least squares on the simulation error; that error (dB).
+
+    With A fixed the simulation from the measured initial window (as
+    :meth:`IV.predict` simulates) is affine in B: the free response of the
+    window plus Σ b·x, x the response to one coefficient of B. B is fitted to
+    the outputs by least squares on those responses, over every output and
+    experiment (the numerator step of Steiglitz and McBride's iteration).
+    """
+    A, B = struct.polynomials(theta)
+    k0 = struct.k0
+    entries = [
+        (c, i, ch, lag)
+        for c, (kind, ch, lag) in enumerate(struct.columns)
+        if kind == "u"
+        for i in range(struct.ny)
+        if struct.free[c, i]
+    ]
+    refit = np.array(theta, dtype=float)
+    if not entries:
+        return refit, _simulation_db(struct, refit, experiments)
+    features, targets = [], []
+    for e in experiments:
+        rest = np.zeros_like(e.y)
+        free = lti.simulate(A, np.zeros_like(B), e.u, e.y, k0)
+        cols = []
+        for _, i, ch, lag in entries:
+            unit = np.zeros_like(B)
+            unit[lag, i, ch] = 1.0
+            cols.append(lti.simulate(A, unit, e.u, rest, k0)[k0:].ravel())
+        features.append(np.column_stack(cols))
+        targets.append((e.y - free)[k0:].ravel())
+    b = np.linalg.lstsq(np.vstack(features), np.concatenate(targets), rcond=None)[0]
+    for (c, i, _, _), value in zip(entries, b, strict=True):
+        refit[c, i] = value
+    return refit, _simulation_db(struct, refit, experiments)
+
+
+def _candidates(
+    struct: ARXStructure, sol: IVSolution, experiments: list[IOData]
+) -> list[_Candidate]:
+    """The IV4 estimate, then each step's poles (pulled inside if not stable) with B refitted."""
+    estimate = sol.theta
+    radius = _spectral_radius(*struct.polynomials(estimate))
+    out = [
+        _Candidate("IV4 estimate", estimate, radius, _simulation_db(struct, estimate, experiments))
+    ]
+    labels = ("step 1 (least squares)", "step 2 (first IV)", "IV4")
+    for label, theta in zip(labels, (*sol.steps, estimate), strict=True):
+        A, B = struct.polynomials(theta)
+        radius = _spectral_radius(A, B)
+        name = f"{label} poles, B refitted on the simulation error"
+        if radius >= 1.0 - MARGINAL_TOLERANCE:
+            A, rho = _pulled_inside(A, radius)
+            theta = struct.theta_from_polynomials(A, B)
+            name = (
+                f"{label} poles pulled inside (|z| = {radius:.4g} scaled by {rho:.4g}), "
+                "B refitted on the simulation error"
+            )
+            radius = _spectral_radius(A, B)
+        refit, db = _numerator_refit(struct, theta, experiments)
+        out.append(_Candidate(name, refit, radius, db))
+    return out
+
+
+def _candidate_table(candidates: list[_Candidate], chosen: int) -> pd.DataFrame:
+    """:attr:`IV.candidates_`: one row per candidate."""
+    import pandas as pd
+
+    return pd.DataFrame(
+        {
+            "candidate": [c.name for c in candidates],
+            "spectral_radius": [c.radius for c in candidates],
+            "simulation_db": [c.simulation_db for c in candidates],
+            "chosen": [k == chosen for k in range(len(candidates))],
+        }
+    )
+
+
+def _choose(candidates: list[_Candidate]) -> int:
+    """The IV4 estimate when stable; else the stable candidate fitting best (below 0 dB).
+
+    Unstable candidates rank below every stable one that fits the training
+    data (simulates them better than the zero output); where none does, the
+    IV4 estimate stays.
+    """
+    if candidates[0].stable:
+        return 0
+    fits = [k for k, c in enumerate(candidates) if c.stable and c.simulation_db < 0.0]
+    return min(fits, key=lambda k: candidates[k].simulation_db) if fits else 0
 
 
 class IV(PolynomialModel):
@@ -183,24 +343,46 @@ class IV(PolynomialModel):
         Orders as for :class:`~estimators.ARX` (seed Eq. 14's p, q + 1, d).
     structure : {"full", "diagonal"}
         Full matrix polynomial A or MATLAB's per-output form.
+    enforce_stability : bool
+        Where the IV4 estimate is unstable, return the stable candidate whose
+        simulation fits the training data best, with an
+        :class:`~sysid.exceptions.UnstableModelWarning` that names it (module
+        docstring); ``False`` returns the IV4 estimate whatever its poles.
 
     Attributes
     ----------
     theta_, A_, B_, free_, regressor_names_, structure_ :
         As for :class:`~estimators.ARX`.
     std_errors_ : ndarray (n_columns, ny)
-        Asymptotic standard errors of θ (NaN outside the structure).
+        Asymptotic standard errors of θ (NaN outside the structure, and
+        everywhere when a stable candidate replaced the IV4 estimate: the IV
+        covariance is not that candidate's).
     noise_covariance_ : ndarray (ny, ny)
         Covariance of the equation errors.
+    candidates_ : DataFrame
+        The models compared: ``candidate``, ``spectral_radius``,
+        ``simulation_db`` (simulation error on the training data, dB, as
+        :func:`sysid.model_selection.simulation_loss_db` computes it) and
+        ``chosen``. Only the IV4 estimate (``simulation_db`` NaN: not
+        compared) when it is stable or ``enforce_stability`` is off.
     notes_ : tuple of str
-        What the estimate had to work around (an unstable instrument model).
+        What the estimate had to work around (an unstable instrument model,
+        an unstable IV4 estimate replaced).
     """
 
-    def __init__(self, na: Any = 4, nb: Any = 4, nk: Any = 1, structure: str = "full") -> None:
+    def __init__(
+        self,
+        na: Any = 4,
+        nb: Any = 4,
+        nk: Any = 1,
+        structure: str = "full",
+        enforce_stability: bool = True,
+    ) -> None:
         self.na = na
         self.nb = nb
         self.nk = nk
         self.structure = structure
+        self.enforce_stability = enforce_stability
 
     def __sysid_tags__(self) -> EstimatorTags:
         """An ARX model estimated by instrumental variables."""
@@ -214,6 +396,10 @@ class IV(PolynomialModel):
 
     def _validate_params(self) -> None:
         self._check_structure_params()
+        if not isinstance(self.enforce_stability, bool):
+            raise TypeError(
+                f"enforce_stability must be True or False; got {self.enforce_stability!r}"
+            )
 
     def _fit(self, experiments: list[IOData]) -> None:
         first = experiments[0]
@@ -223,13 +409,54 @@ class IV(PolynomialModel):
         check_rows(size, experiments)
         struct = self._make_structure(first)
         sol = iv4(struct, experiments, where=type(self).__name__)
-        self._set_theta(struct, sol.theta)
+        radius = _spectral_radius(*struct.polynomials(sol.theta))
+        candidates = [_Candidate("IV4 estimate", sol.theta, radius, np.nan)]
+        if self.enforce_stability and not candidates[0].stable:
+            candidates = _candidates(struct, sol, experiments)
+        chosen = _choose(candidates)
+        self.candidates_ = _candidate_table(candidates, chosen)
+        notes = sol.notes
         se = np.full(sol.theta.shape, np.nan)
-        for i, cov in enumerate(sol.covariances):
-            se[np.flatnonzero(struct.free[:, i]), i] = np.sqrt(np.maximum(np.diag(cov), 0.0))
+        if chosen == 0:
+            for i, cov in enumerate(sol.covariances):
+                se[np.flatnonzero(struct.free[:, i]), i] = np.sqrt(np.maximum(np.diag(cov), 0.0))
+        else:
+            notes += (self._replaced(candidates, chosen),)
+        theta = candidates[chosen].theta
+        self._set_theta(struct, theta)
         self.std_errors_ = se
-        self.noise_covariance_ = sol.residuals.T @ sol.residuals / sol.residuals.shape[0]
-        self.notes_ = sol.notes
+        phi, Y, _ = struct.stacked_regressor(experiments)
+        residuals = Y - phi @ theta
+        self.noise_covariance_ = residuals.T @ residuals / residuals.shape[0]
+        self.notes_ = notes
+
+    def _replaced(self, candidates: list[_Candidate], chosen: int) -> str:
+        """The warning (and note) that a stable candidate replaced the unstable IV4 estimate."""
+        estimate, used = candidates[0], candidates[chosen]
+        if estimate.radius >= 1.0:
+            what = (
+                f"unstable (largest pole |z| = {estimate.radius:.4g}), so its simulation diverges"
+            )
+        else:
+            what = (
+                f"marginally stable (largest pole |z| = {estimate.radius:.10g}), so its "
+                "simulation does not decay"
+            )
+        text = (
+            f"the IV4 estimate is {what}; used instead the stable candidate that simulates the "
+            f"training data best: {used.name} (|z| = {used.radius:.4g}, simulation error "
+            f"{used.simulation_db:.1f} dB against the IV4 estimate's "
+            f"{estimate.simulation_db:.1f} dB); candidates_ lists every candidate"
+        )
+        if estimate.simulation_db < used.simulation_db:
+            text += (
+                "; the IV4 estimate simulates the training data better: where the plant itself "
+                "is unstable, enforce_stability=False keeps it"
+            )
+        else:
+            text += "; enforce_stability=False keeps the IV4 estimate"
+        warnings.warn(f"{type(self).__name__}: {text}", UnstableModelWarning, stacklevel=4)
+        return text
 
     def summary(self, level: float = 0.95) -> str:
         """Estimates with standard errors and ``level`` confidence intervals, per output."""

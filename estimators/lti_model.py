@@ -12,24 +12,109 @@ is **marginal**, not stable: an integrator or an undamped mode, whose
 simulation never decays and whose gain there is of order 1/(1 − |z|) — a
 DC gain of 10⁵ and more. The summary says so and the fit warns
 (:class:`~sysid.exceptions.MarginalStabilityWarning`).
+
+A stable pole whose damping ratio is below :data:`LIGHT_DAMPING` (0.05) at a
+natural frequency its training inputs did not excite (:func:`sysid.excitation.excited`:
+every input's power density at least 10⁻³ of its peak) is **out of band**:
+the data determine nothing of the model there, the mode is the fit's own
+(noise, or the harmonics of a nonlinear plant fitted from the little input
+power outside the band), and the model's simulation rings at it wherever a
+test input has power. The fit warns (:class:`~sysid.exceptions.OutOfBandPoleWarning`)
+with each pole's frequency and damping ratio, keeps them as
+``out_of_band_poles_`` (:class:`OutOfBandPole`) and the summary lists them.
+For a discrete pole z the continuous-time equivalent is ``s = ln(z) / dt``:
+natural frequency ``|s| / 2π`` (Hz), damping ratio ``-Re(s) / |s|`` (a real
+negative z is a mode at the Nyquist frequency). Both sides of the band
+count: above a band-limited input's upper edge, and below its lower one —
+the data's 0.1 Hz high-pass leaves the lowest frequencies unexcited, and a
+lightly damped mode there is a slow oscillation the data cannot have
+determined (a real pole, an integrator or a slow drift, has damping 1 and is
+never flagged). The dual table's own modes pass: its one lightly damped mode,
+the specimen's at 3.96 Hz (damping 0.051), lies inside the designed input's
+0.1-15 Hz band, and the modes outside it are damped 0.24 and more. Unstable
+and marginal poles are left to their own warnings.
 """
 
 from __future__ import annotations
 
 import dataclasses
 import warnings
+from collections.abc import Sequence
+from dataclasses import dataclass
 
 import numpy as np
 
 from sysid.data import IOData
 from sysid.estimator import Estimator
-from sysid.exceptions import MarginalStabilityWarning, UnstableModelWarning
+from sysid.exceptions import (
+    MarginalStabilityWarning,
+    OutOfBandPoleWarning,
+    UnstableModelWarning,
+)
+from sysid.excitation import excited, excited_bands
 from sysid.tags import EstimatorTags
 
-__all__ = ["MARGINAL_TOLERANCE", "LTIModel"]
+__all__ = [
+    "LIGHT_DAMPING",
+    "MARGINAL_TOLERANCE",
+    "LTIModel",
+    "OutOfBandPole",
+    "out_of_band_poles",
+]
 
 #: A pole with 1 - |z| below this is on the unit circle: marginal, not stable.
 MARGINAL_TOLERANCE = 1e-6
+#: A stable pole with a damping ratio below this is lightly damped (module docstring).
+LIGHT_DAMPING = 0.05
+
+
+@dataclass(frozen=True)
+class OutOfBandPole:
+    """A lightly damped pole at a frequency the training inputs did not excite (module docstring).
+
+    Attributes
+    ----------
+    frequency_hz : float
+        Natural frequency ``|ln z| / (2π dt)``, Hz.
+    damping : float
+        Damping ratio ``-Re(ln z) / |ln z|`` (0 undamped, 1 critical).
+    magnitude : float
+        ``|z|`` of the discrete pole (one of a complex pair).
+    """
+
+    frequency_hz: float
+    damping: float
+    magnitude: float
+
+    def describe(self) -> str:
+        """``23.5 Hz (damping ratio 0.0004, |z| = 0.99939)``."""
+        return (
+            f"{self.frequency_hz:.4g} Hz (damping ratio {self.damping:.2g}, "
+            f"|z| = {self.magnitude:.6g})"
+        )
+
+
+def out_of_band_poles(
+    poles: np.ndarray, dt: float, data: IOData | Sequence[IOData]
+) -> tuple[OutOfBandPole, ...]:
+    """The stable, lightly damped poles at frequencies the inputs of ``data`` left unexcited.
+
+    One per complex pair, by frequency: ``|z| < 1 - MARGINAL_TOLERANCE``,
+    damping ratio below :data:`LIGHT_DAMPING`, and the natural frequency
+    outside :func:`sysid.excitation.excited` (module docstring).
+    """
+    z = np.asarray(poles, dtype=complex)
+    z = z[(z.imag >= 0) & (np.abs(z) > 0) & (np.abs(z) < 1.0 - MARGINAL_TOLERANCE)]
+    s = np.log(z) / dt
+    wn = np.abs(s)
+    damping = -s.real / np.where(wn > 0, wn, 1.0)
+    freqs = wn / (2 * np.pi)
+    light = np.flatnonzero(damping < LIGHT_DAMPING)
+    if not light.size:
+        return ()
+    keep = light[~excited(data, freqs[light])]
+    found = [OutOfBandPole(float(freqs[k]), float(damping[k]), float(abs(z[k]))) for k in keep]
+    return tuple(sorted(found, key=lambda p: p.frequency_hz))
 
 
 class LTIModel(Estimator):
@@ -62,6 +147,9 @@ class LTIModel(Estimator):
         return float(np.max(np.abs(poles))) if poles.size else 0.0
 
     def _stability_line(self) -> str:
+        return f"{self._radius_text()}{self._out_of_band_text()}"
+
+    def _radius_text(self) -> str:
         radius = self.spectral_radius_
         if radius < 1.0 - MARGINAL_TOLERANCE:
             return f"Stable: largest pole |z| = {radius:.4g}."
@@ -72,10 +160,25 @@ class LTIModel(Estimator):
             )
         return f"UNSTABLE: largest pole |z| = {radius:.4g}; simulation grows without bound."
 
+    def _out_of_band_text(self) -> str:
+        """`` OUT OF BAND: ...`` naming the lightly damped poles outside the excited band, or ''."""
+        found = vars(self).get("out_of_band_poles_", ())
+        if not found:
+            return ""
+        return (
+            f" OUT OF BAND: {len(found)} lightly damped pole{'s' * (len(found) != 1)} (damping "
+            f"ratio < {LIGHT_DAMPING:g}) where the training inputs did not excite the plant "
+            f"(excited: {vars(self).get('_excited_text', '')}): "
+            + ", ".join(p.describe() for p in found)
+            + "."
+        )
+
     def _diagnose(self, experiments: list[IOData]) -> None:
-        """The excitation check, and a warning when the identified model is unstable or marginal."""
+        """The excitation check, and warnings when the identified model is unstable or marginal,
+        or has lightly damped poles outside the band its inputs excited (module docstring)."""
         super()._diagnose(experiments)
-        radius = self.spectral_radius_
+        poles = self.poles_
+        radius = float(np.max(np.abs(poles))) if poles.size else 0.0
         if 1.0 - MARGINAL_TOLERANCE <= radius < 1.0:
             warnings.warn(
                 f"{type(self).__name__}: the identified model is marginally stable (largest pole "
@@ -91,6 +194,23 @@ class LTIModel(Estimator):
                 f"{radius:.4g}): its simulation grows without bound; one-step prediction still "
                 "works. Try other orders, more or richer data",
                 UnstableModelWarning,
+                stacklevel=4,
+            )
+        self.out_of_band_poles_ = out_of_band_poles(poles, self.dt_, experiments)
+        self._excited_text = ""
+        if self.out_of_band_poles_:
+            bands = excited_bands(experiments)
+            self._excited_text = ", ".join(f"{a:.3g}-{b:.3g} Hz" for a, b in bands) or "none"
+            n = len(self.out_of_band_poles_)
+            warnings.warn(
+                f"{type(self).__name__}: {n} lightly damped pole{'s' * (n != 1)} (damping ratio "
+                f"below {LIGHT_DAMPING:g}) outside the band the training inputs excited "
+                f"({self._excited_text}): "
+                + ", ".join(p.describe() for p in self.out_of_band_poles_)
+                + ". The data determine nothing of the model there; its simulation rings at "
+                "these frequencies wherever a test input has power (lower the orders, or excite "
+                "that band)",
+                OutOfBandPoleWarning,
                 stacklevel=4,
             )
 

@@ -20,9 +20,11 @@ three are computed from one LQ factorisation of the stacked Hankel data.
 Then, in that basis:
 
 1. ``C`` is the first block row of Γᵢ and ``A`` solves the shift invariance
-   ``Γᵢ[first i-1 blocks] A = Γᵢ[last i-1 blocks]`` by least squares
-   (``enforce_stability``: Maciejowski's zero-padded shift, which gives a
-   stable A, when the plain one is not);
+   ``Γᵢ[first i-1 blocks] A = Γᵢ[last i-1 blocks]`` by least squares; when
+   that A has a pole outside the unit circle (noise pushes a lightly damped
+   table's poles outward), by the least squares regularised just enough to
+   bring every pole inside (Van Gestel et al. 2001, :func:`regularised_shift`;
+   ``enforce_stability``, the default);
 2. ``B``, ``D`` and one initial state per experiment by linear least squares
    on the output equation ``y(t) = C Aᵗ x₀ + Σ C A^{t-1-τ} B u(τ) + D u(t)``
    (the regressors are convolutions, computed by a recursion) — the
@@ -69,7 +71,6 @@ from estimators import ss_pem
 from estimators.statespace import (
     StateSpaceModel,
     _impulse,
-    innovations_run,
     least_squares,
 )
 from sysid.data import IOData
@@ -95,6 +96,11 @@ ESTIMATION_FRACTION = 0.7
 ORDER_TOLERANCE_DB = 0.1
 #: Held-out losses below this (dB) are all "exact" and tie.
 EXACT_DB = -100.0
+#: Largest pole magnitude of a stabilised A (:func:`regularised_shift`): a pole pushed in
+#: only as far as it must go, still lightly damped (a time constant of 1000 samples).
+STABLE_RADIUS = 0.999
+#: The stabilised A's largest pole is within this (in log |z|) inside :data:`STABLE_RADIUS`.
+SHIFT_TOLERANCE = 1e-3
 
 
 def gap_order(singular_values: np.ndarray, max_order: int) -> int:
@@ -115,7 +121,11 @@ def gap_order(singular_values: np.ndarray, max_order: int) -> int:
 
 
 def _parsimonious(losses: np.ndarray, orders: list[int]) -> int:
-    """The smallest order within :data:`ORDER_TOLERANCE_DB` of the lowest loss (exact ones tie)."""
+    """The smallest order within :data:`ORDER_TOLERANCE_DB` of the lowest loss (exact ones tie).
+
+    A NaN loss (an unstable candidate, never simulated) counts as +inf: it is
+    chosen only when no candidate is stable.
+    """
     finite = np.where(np.isfinite(losses), losses, np.inf)
     best = max(float(np.min(finite)), EXACT_DB)
     if not math.isfinite(best):
@@ -124,6 +134,71 @@ def _parsimonious(losses: np.ndarray, orders: list[int]) -> int:
         if loss <= best + ORDER_TOLERANCE_DB:
             return n
     return orders[int(np.argmin(finite))]
+
+
+@dataclasses.dataclass(frozen=True)
+class _Candidate:
+    """A weighting and an order (None: the gap rule) with its held-out loss (NaN: unstable)."""
+
+    weighting: str
+    order: int | None
+    loss: float = math.inf
+
+    @property
+    def stable(self) -> bool:
+        return not math.isnan(self.loss)
+
+    def describe(self) -> str:
+        order = "the gap order" if self.order is None else f"order {self.order}"
+        held = f", {self.loss:.1f} dB held out" if math.isfinite(self.loss) else ""
+        return f"{self.weighting} at {order}{held}"
+
+
+@dataclasses.dataclass(frozen=True)
+class _Realisation:
+    """A model realised from the singular directions (B is None when C Aᵗ overflows)."""
+
+    A: np.ndarray
+    C: np.ndarray
+    B: np.ndarray | None
+    D: np.ndarray | None
+    residuals: list[np.ndarray] | None
+    x0s: list[np.ndarray] | None
+    impulses: list[np.ndarray]
+    stabilized: bool
+
+    @property
+    def stable(self) -> bool:
+        return self.B is not None and _radius(self.A) < 1.0
+
+
+def _ranked(candidates: list[_Candidate]) -> list[_Candidate]:
+    """The candidates best first: the chosen one, then the rest by loss, unstable ones last.
+
+    The chosen one is, for each weighting, its smallest order within
+    :data:`ORDER_TOLERANCE_DB` of its lowest loss (:func:`_parsimonious`), and
+    of those the first weighting no other beats by more than the tolerance
+    (losses below :data:`EXACT_DB` tie). An unstable candidate (NaN) is below
+    every stable one whatever its loss.
+    """
+    best: _Candidate | None = None
+    for w in dict.fromkeys(c.weighting for c in candidates):
+        own = [c for c in candidates if c.weighting == w]
+        losses = np.array([c.loss for c in own])
+        n_w = _parsimonious(losses, [c.order for c in own])  # type: ignore[misc]
+        pick = next(c for c in own if c.order == n_w)
+        if best is None or _better(_rank_loss(pick), _rank_loss(best)):
+            best = pick
+    assert best is not None
+    rest = sorted(
+        (c for c in candidates if c is not best),
+        key=lambda c: (not c.stable, max(_rank_loss(c), EXACT_DB), c.order or 0),
+    )
+    return [best, *rest]
+
+
+def _rank_loss(candidate: _Candidate) -> float:
+    return candidate.loss if math.isfinite(candidate.loss) else math.inf
 
 
 def _lq_of_rows(H: np.ndarray, checked: int) -> np.ndarray:
@@ -156,6 +231,76 @@ def _lq_of_rows(H: np.ndarray, checked: int) -> np.ndarray:
         L[:, kept] = H @ Q
         L[np.triu_indices(H.shape[0], 1)] = 0.0  # round-off above the diagonal
     return L
+
+
+def _radius(A: np.ndarray) -> float:
+    """The largest eigenvalue magnitude of A (inf when A is not finite)."""
+    if A.size == 0:
+        return 0.0
+    if not np.all(np.isfinite(A)):
+        return math.inf
+    return float(np.max(np.abs(np.linalg.eigvals(A))))
+
+
+def regularised_shift(
+    upper: np.ndarray, lower: np.ndarray, radius: float = STABLE_RADIUS
+) -> tuple[np.ndarray, float]:
+    """The stable shift estimate ``A(c) = (Γ₁ᵀΓ₁ + c I)⁻¹ Γ₁ᵀ Γ₂`` with the smallest c.
+
+    The shift invariance ``Γ₁ A = Γ₂`` (``upper`` = Γᵢ without its last block
+    row, ``lower`` without its first) solved with a Tikhonov term ``c |A|²``
+    (Van Gestel, Suykens, Van Dooren and De Moor, "Identification of stable
+    models in subspace identification by using regularization", IEEE TAC
+    46(9), 2001): as c grows every pole moves towards the origin, so the
+    smallest c whose A has no pole beyond ``radius`` changes A no more than
+    stability needs — a pole that noise pushed just outside the unit circle
+    comes back just inside, and the well-determined poles barely move (unlike
+    Maciejowski's zero-padded shift, which moves them all). c is found by
+    regula falsi (the Illinois variant) in the SVD basis of Γ₁, where each
+    trial costs an n × n eigenvalue problem, until the largest pole is within
+    :data:`SHIFT_TOLERANCE` (in log |z|) inside ``radius``. Returns
+    ``(A, c)``; ``c = 0`` when the plain estimate is already within ``radius``.
+    """
+    U, sv, Vt = np.linalg.svd(upper, full_matrices=False)
+    projected = U.T @ lower  # A(c) = V diag(s / (s² + c)) Uᵀ Γ₂
+
+    def shift(c: float) -> np.ndarray:
+        return np.asarray((Vt.T * (sv / (sv**2 + c))) @ projected)
+
+    A = shift(0.0)
+    if _radius(A) <= radius:
+        return A, 0.0
+    # f(c) = log(radius of A(c)) - log(radius) falls through zero as c grows: the Illinois
+    # variant of regula falsi on a bracket [lo, hi] (f(lo) > 0 >= f(hi)) finds where in a few
+    # n x n eigenvalue problems, keeping c on the stable side (hi).
+    target = math.log(radius)
+
+    def excess(c: float) -> float:
+        return math.log(max(_radius(shift(c)), 1e-300)) - target
+
+    lo, f_lo = 0.0, excess(0.0)
+    hi = float(sv[0] ** 2) if sv.size else 1.0
+    f_hi = excess(hi)
+    while f_hi > 0:
+        lo, f_lo, hi = hi, f_hi, 4.0 * hi
+        f_hi = excess(hi)
+    side = 0
+    for _ in range(60):
+        if f_hi >= -SHIFT_TOLERANCE or not math.isfinite(f_lo):
+            break
+        c = hi - f_hi * (hi - lo) / (f_hi - f_lo)
+        f_c = excess(c)
+        if f_c > 0:
+            lo, f_lo = c, f_c
+            if side == -1:
+                f_hi *= 0.5  # Illinois: the end kept twice is halved, so both ends move
+            side = -1
+        else:
+            hi, f_hi = c, f_c
+            if side == 1:
+                f_lo *= 0.5
+            side = 1
+    return shift(hi), hi
 
 
 def _better(loss: float, than: float) -> bool:
@@ -267,14 +412,56 @@ def _bounded(impulse: np.ndarray) -> bool:
 
 
 def _ridge(X: np.ndarray, y: np.ndarray) -> np.ndarray:
-    """``argmin |Xθ - y|² + 1e-12 |Sθ|²`` with S the column norms: one Cholesky solve."""
-    scale = np.linalg.norm(X, axis=0)
+    """``argmin |Xθ - y|² + 1e-12 |Sθ|²`` with S the column norms: one Cholesky solve.
+
+    The normal equations are scaled by S after they are formed (``X`` is not copied).
+    """
+    gram = X.T @ X
+    scale = np.sqrt(np.diag(gram).copy())
     scale = np.where(scale > 0, scale, 1.0)
-    Xs = X / scale
-    gram = Xs.T @ Xs
+    gram /= np.outer(scale, scale)
     gram[np.diag_indices_from(gram)] += 1e-12
-    theta = scipy.linalg.cho_solve(scipy.linalg.cho_factor(gram), Xs.T @ y, check_finite=False)
+    rhs = (X.T @ y) / scale
+    theta = scipy.linalg.cho_solve(scipy.linalg.cho_factor(gram), rhs, check_finite=False)
     return np.asarray(theta / scale)
+
+
+def _regressors(
+    A: np.ndarray,
+    C: np.ndarray,
+    signals: list[np.ndarray],
+    impulses: list[np.ndarray],
+    feedthrough: bool,
+) -> list[np.ndarray]:
+    """Per experiment, the (N, ny, unknowns) regressors of the initial states, G and D.
+
+    The unknowns are one initial state per experiment, then ``G`` (n · m,
+    row-major) and, with ``feedthrough``, ``D`` (ny · m). The regressors of
+    experiment k's initial state are the impulse response ``C Aᵗ``
+    (``impulses[k]``; zero in the other experiments' blocks); those of G,
+    ``R_j(t) = Σ_k C Aᵏ s_j(t-1-k)``, follow from the recursion
+    ``R_j(t+1) = R_j(t) A + C s_j(t)`` (:func:`_input_regressors`).
+    """
+    n, ny = A.shape[0], C.shape[0]
+    m = signals[0].shape[1]
+    nd = ny * m if feedthrough else 0
+    n_x0 = n * len(signals)
+    A64 = np.ascontiguousarray(A, dtype=np.float64)
+    C64 = np.ascontiguousarray(C, dtype=np.float64)
+    out = []
+    for k, sig in enumerate(signals):
+        phi = np.zeros((sig.shape[0], ny, n_x0 + n * m + nd))
+        phi[:, :, k * n : (k + 1) * n] = impulses[k]
+        with np.errstate(all="ignore"):
+            _input_regressors(
+                A64, C64, np.ascontiguousarray(sig, dtype=np.float64),
+                phi[:, :, n_x0 : n_x0 + n * m],
+            )  # fmt: skip
+        if feedthrough:
+            for p in range(ny):
+                phi[:, p, n_x0 + n * m + p * m : n_x0 + n * m + (p + 1) * m] = sig
+        out.append(phi)
+    return out
 
 
 def _hankel(x: np.ndarray, rows: int, cols: int) -> np.ndarray:
@@ -298,11 +485,19 @@ class N4SID(StateSpaceModel):
         Block rows ``i`` of the past and of the future Hankel matrices. The
         order can be at most ``(horizon - 1) · ny``; more rows cost time and
         need more data (each experiment needs more than ``2 · horizon`` samples).
-    weighting : {"auto", "moesp", "cva", "n4sid"}
-        The weights ``W_1, W_2`` of the SVD (module docstring). ``"auto"``
-        (default): the weighting whose model simulates the held-out samples
-        best (the same validation as ``order_selection="validation"``), kept
-        in ``weighting_`` with each weighting's loss in ``validation_losses_``.
+    weighting : {"cva", "moesp", "n4sid", "auto"}
+        The weights ``W_1, W_2`` of the SVD (module docstring). ``"cva"``
+        (default): canonical variate analysis, the weighting of least
+        asymptotic variance for open-loop data among the three (Bauer and
+        Ljung, "Some facts about the choice of the weighting matrices in
+        Larimore type of subspace algorithms", Automatica 38, 2002) — on the
+        dual table at 40 dB it is the one whose validated order simulates the
+        test waves best on every draw measured (MOESP's and N4SID's plateau of
+        held-out losses hides orders that simulate 10 dB worse). ``"auto"``:
+        the weighting whose model simulates the held-out samples best (the
+        same validation as ``order_selection="validation"``, three times the
+        cost), kept in ``weighting_`` with each weighting's loss in
+        ``validation_losses_``.
     order_selection : {"validation", "gap"}
         How the order is chosen when ``order`` is None. ``"validation"``
         (default): every order is fitted on the first
@@ -320,9 +515,18 @@ class N4SID(StateSpaceModel):
         Estimate a direct term D (False: D = 0, as for a sampled strictly
         proper plant and an ARX model with ``nk = 1``; MATLAB's default).
     enforce_stability : bool
-        When the identified A has a pole on or outside the unit circle, use
-        the stable shift estimate (Maciejowski 1995) instead; without it an
-        unstable A is kept and reported (``spectral_radius_``,
+        When the shift estimate of A has a pole beyond |z| = :data:`STABLE_RADIUS`
+        (noise pushes the lightly damped poles of a table outward), use the
+        regularised estimate with the smallest regularisation that brings
+        every pole inside (:func:`regularised_shift`): the default, so that no
+        automatic choice hands back a model whose simulation diverges; the
+        candidates of the validation are stabilised the same way and compete.
+        ``stabilized_`` and :meth:`summary` say when it acted. False: an
+        unstable A is kept; the validation then ranks every unstable candidate
+        below every stable one, a best candidate that is unstable refitted on
+        all the data gives way to the next stable one (with an
+        :class:`~sysid.exceptions.UnstableModelWarning` naming both), and a
+        given order whose A is unstable is reported (``spectral_radius_``,
         :class:`~sysid.exceptions.UnstableModelWarning`).
     noise_model : bool
         Estimate the Kalman gain K (False: K = 0, an output-error model whose
@@ -371,10 +575,10 @@ class N4SID(StateSpaceModel):
         self,
         order: int | None = None,
         horizon: int = 20,
-        weighting: str = "auto",
+        weighting: str = "cva",
         max_order: int | None = None,
         feedthrough: bool = False,
-        enforce_stability: bool = False,
+        enforce_stability: bool = True,
         noise_model: bool = True,
         order_selection: str = "validation",
         covariance: bool = False,
@@ -452,36 +656,60 @@ class N4SID(StateSpaceModel):
         top = limit if self.max_order is None else min(int(self.max_order), limit)
         self.validation_losses_: dict[str, np.ndarray] = {}
         self._validated_orders: dict[str, list[int]] = {}
-        weighting, n = self._choose(experiments, i, m, ny, top)
-        self.weighting_ = weighting
+        ranked = self._choose(experiments, i, m, ny, top)
         L = self._lq(experiments, i)
-        s, U1, W1_inv = self._weighted_svd(L, i, m, ny, weighting)
+        svds: dict[str, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
+        refused: list[tuple[_Candidate, float]] = []
+        for candidate in ranked:
+            w = candidate.weighting
+            if w not in svds:
+                svds[w] = self._weighted_svd(L, i, m, ny, w)
+            s, U1, W1_inv = svds[w]
+            n = gap_order(s, top) if candidate.order is None else candidate.order
+            fit = self._realise(experiments, s, U1, W1_inv, n, ny)
+            if fit.stable or candidate is ranked[-1]:
+                break
+            refused.append((candidate, _radius(fit.A)))
+        self.weighting_ = w
         self.singular_values_ = s
-        if n is None:
-            n = gap_order(s, top)
-        A, C, B, D, residuals, x0s, impulses, stabilized = self._realise(
-            experiments, s, U1, W1_inv, n, ny
-        )
-        bad = [k for k, imp in enumerate(impulses) if not _bounded(imp)]
-        if bad:
-            radius = float(np.max(np.abs(np.linalg.eigvals(A))))
+        if refused:
+            self._say_refused(refused, candidate)
+        if fit.B is None:
+            bad = next(k for k, imp in enumerate(fit.impulses) if not _bounded(imp))
             raise ValueError(
-                f"N4SID: the identified A (order {n}, largest pole |z| = {radius:.4g}) is "
-                f"unstable enough that C Aᵗ overflows (grows past {GROWTH_LIMIT:.0e}) over the "
-                f"{experiments[bad[0]].n_samples} samples of experiment {bad[0]}, so B and D "
+                f"N4SID: the identified A (order {n}, largest pole |z| = {_radius(fit.A):.4g}) "
+                f"is unstable enough that C Aᵗ overflows (grows past {GROWTH_LIMIT:.0e}) over the "
+                f"{experiments[bad].n_samples} samples of experiment {bad}, so B and D "
                 "cannot be fitted; use enforce_stability=True, another order or horizon"
             )
+        assert fit.D is not None and fit.residuals is not None and fit.x0s is not None
         outputs = [np.asarray(e.y, dtype=np.float64) for e in experiments]
         self.order_ = n
-        self.stabilized_ = stabilized
-        self.A_, self.B_, self.C_, self.D_ = A, B, C, D
+        self.stabilized_ = fit.stabilized
+        self.A_, self.B_, self.C_, self.D_ = fit.A, fit.B, fit.C, fit.D
         self.K_, self.noise_covariance_, self.kalman_note_ = self._kalman_gain(
-            residuals, outputs, impulses
+            fit.residuals, outputs, fit.impulses
         )
-        self.initial_states_ = x0s
+        self.initial_states_ = fit.x0s
         if self.covariance:
             self._keep_covariance(experiments)
-        self._calibrate_window(experiments, x0s)
+        self._calibrate_window(experiments, fit.x0s)
+
+    def _say_refused(self, refused: list[tuple[_Candidate, float]], used: _Candidate) -> None:
+        """Warn that the best candidates are unstable refitted on all the data; say what is used."""
+        names = ", ".join(f"{c.describe()} (|z| = {r:.4g})" for c, r in refused)
+        self.order_note_ += (
+            f"; refitted on all the data {names} {'is' if len(refused) == 1 else 'are'} "
+            f"unstable, so {used.describe()} is used"
+        )
+        warnings.warn(
+            f"N4SID: the best held-out candidate{'s' * (len(refused) > 1)} {names} "
+            f"{'is' if len(refused) == 1 else 'are'} unstable when refitted on all the data; the "
+            f"next stable candidate, {used.describe()}, is used (enforce_stability=True keeps the "
+            "best candidate and pulls its poles inside the unit circle)",
+            UnstableModelWarning,
+            stacklevel=5,
+        )
 
     def _keep_covariance(self, experiments: list[IOData]) -> None:
         """The prediction-error covariance at this estimate (:func:`ss_pem.covariance`)."""
@@ -506,8 +734,7 @@ class N4SID(StateSpaceModel):
         W1_inv: np.ndarray,
         n: int,
         ny: int,
-        screening: bool = False,
-    ) -> tuple[Any, ...]:
+    ) -> _Realisation:
         """A, C from the first n singular directions; B, D and initial states by least squares."""
         gamma = (W1_inv @ U1[:, :n]) * np.sqrt(s[:n])
         A, C, stabilized = self._shift(gamma, ny, n)
@@ -515,21 +742,28 @@ class N4SID(StateSpaceModel):
         outputs = [np.asarray(e.y, dtype=np.float64) for e in experiments]
         impulses = [_impulse(A, C, e.n_samples) for e in experiments]
         if not all(_bounded(imp) for imp in impulses):
-            return A, C, None, None, None, None, impulses, stabilized
-        B, D, residuals, x0s = self._output_lsq(
-            A, C, inputs, outputs, self.feedthrough, impulses, screening
-        )
-        return A, C, B, D, residuals, x0s, impulses, stabilized
+            return _Realisation(A, C, None, None, None, None, impulses, stabilized)
+        B, D, residuals, x0s = self._output_lsq(A, C, inputs, outputs, self.feedthrough, impulses)
+        return _Realisation(A, C, B, D, residuals, x0s, impulses, stabilized)
 
     def _choose(
         self, experiments: list[IOData], i: int, m: int, ny: int, top: int
-    ) -> tuple[str, int | None]:
-        """The weighting and the order (None: the gap rule) by held-out simulation (class doc)."""
+    ) -> list[_Candidate]:
+        """The candidates to refit on all the data, best first (class doc).
+
+        One candidate (the weighting and the order, None for the gap rule)
+        when nothing is validated. Otherwise the validated candidates in the
+        order of their held-out simulation losses, parsimony first
+        (:func:`_parsimonious`), every candidate with an unstable A after every
+        stable one: with ``enforce_stability`` their poles were pulled in
+        (:func:`regularised_shift`) and they compete; without it they are
+        never simulated (their simulation diverges) and come last.
+        """
         given = None if self.order is None else int(self.order)
         validate_order = given is None and self.order_selection == "validation"
         if self.weighting != "auto" and not validate_order:
             self.order_note_ = "given" if given is not None else "largest singular-value gap"
-            return str(self.weighting), given
+            return [_Candidate(str(self.weighting), given)]
         cut = [int(e.n_samples * ESTIMATION_FRACTION) for e in experiments]
         short = [k for k, (e, c) in enumerate(zip(experiments, cut, strict=True))
                  if c <= 2 * i or e.n_samples - c < 1]  # fmt: skip
@@ -547,12 +781,12 @@ class N4SID(StateSpaceModel):
             self.order_note_ = (
                 "given" if given is not None else "largest singular-value gap"
             ) + " (too little data to validate)"
-            return weighting, given
+            return [_Candidate(weighting, given)]
         fitting = [e[:c] for e, c in zip(experiments, cut, strict=True)]
         L = self._lq(fitting, i)
-        candidates = WEIGHTINGS if self.weighting == "auto" else (str(self.weighting),)
-        best: tuple[float, int, str] | None = None
-        for w in candidates:
+        weightings = WEIGHTINGS if self.weighting == "auto" else (str(self.weighting),)
+        candidates: list[_Candidate] = []
+        for w in weightings:
             s, U1, W1_inv = self._weighted_svd(L, i, m, ny, w)
             if given is not None:
                 orders = [given]
@@ -561,37 +795,41 @@ class N4SID(StateSpaceModel):
             else:
                 orders = [gap_order(s, top)]
             losses = np.array(
-                [
-                    self._held_out_loss(experiments, fitting, cut, s, U1, W1_inv, n, ny)
-                    for n in orders
-                ]
+                [self._held_out_loss(experiments, cut, s, U1, W1_inv, n, ny) for n in orders]
             )
             self.validation_losses_[w] = losses
             self._validated_orders[w] = orders
-            n_w = _parsimonious(losses, orders)
-            loss_w = float(losses[orders.index(n_w)])
-            if best is None or _better(loss_w, best[0]):
-                best = (loss_w, n_w, w)
-        assert best is not None
-        loss, n, w = best
+            for n, loss in zip(orders, losses, strict=True):
+                candidates.append(_Candidate(w, n, float(loss)))
+        ranked = _ranked(candidates)
+        best = ranked[0]
         how = f"{ESTIMATION_FRACTION:.0%} / {1 - ESTIMATION_FRACTION:.0%} held-out simulation"
+        unstable = sum(1 for c in candidates if not c.stable)
         if given is not None:
             rule = "given"
         elif validate_order:
-            rule = f"validation: {how}, {loss:.1f} dB"
+            rule = f"validation: {how}, {best.loss:.1f} dB"
         else:
             rule = "largest singular-value gap"
         self.order_note_ = rule + (
-            f"; weighting {w} by {how} ({loss:.1f} dB)" if self.weighting == "auto" else ""
+            f"; weighting {best.weighting} by {how} ({best.loss:.1f} dB)"
+            if self.weighting == "auto"
+            else ""
         )
+        if unstable:
+            self.order_note_ += (
+                f"; {unstable} unstable candidate{'s' * (unstable > 1)} ranked below the stable "
+                "ones"
+            )
         if not validate_order:
-            return w, given
-        return w, n
+            ranked = [dataclasses.replace(c, order=given) for c in ranked]
+        if self.enforce_stability:
+            return ranked[:1]  # stable by construction: the best is refitted, poles pulled in
+        return ranked
 
     def _held_out_loss(
         self,
         experiments: list[IOData],
-        fitting: list[IOData],
         cut: list[int],
         s: np.ndarray,
         U1: np.ndarray,
@@ -599,20 +837,38 @@ class N4SID(StateSpaceModel):
         n: int,
         ny: int,
     ) -> float:
-        """Simulation loss (dB) over the held-out samples of the model fitted on ``fitting``."""
+        """Simulation loss (dB) over the held-out samples of the candidate fitted before ``cut``.
+
+        NaN when the candidate's A is unstable (not simulated: its simulation
+        diverges). The simulation is linear in the initial state, B and D, so
+        the regressors of the whole record serve both sides: the rows before
+        the cut are fitted (ridge-stabilised normal equations, :func:`_ridge`),
+        the rows after are the held-out simulation.
+        """
+        gamma = (W1_inv @ U1[:, :n]) * np.sqrt(s[:n])
         with warnings.catch_warnings(), np.errstate(all="ignore"):
             warnings.simplefilter("ignore")
-            A, C, B, D, _, x0s, _, _ = self._realise(fitting, s, U1, W1_inv, n, ny, True)
-            if B is None:
-                return math.inf
-            err = 0.0
-            power = 0.0
-            for e, c, x0 in zip(experiments, cut, x0s, strict=True):
-                u, y = np.asarray(e.u, dtype=np.float64), np.asarray(e.y, dtype=np.float64)
-                sim, _, _ = innovations_run(A, B, C, D, None, u, None, x0)
-                r = y[c:] - sim[c:]
+            A, C, _ = self._shift(gamma, ny, n)
+            if _radius(A) >= 1.0:
+                return math.nan
+            inputs = [np.asarray(e.u, dtype=np.float64) for e in experiments]
+            impulses = [_impulse(A, C, e.n_samples) for e in experiments]
+            if not all(_bounded(imp) for imp in impulses):
+                return math.nan
+            phis = _regressors(A, C, inputs, impulses, self.feedthrough)
+            rows = [phi[:c].reshape(c * ny, -1) for phi, c in zip(phis, cut, strict=True)]
+            targets = [np.asarray(e.y[:c], dtype=np.float64).reshape(-1)
+                       for e, c in zip(experiments, cut, strict=True)]  # fmt: skip
+            theta = _ridge(
+                rows[0] if len(rows) == 1 else np.vstack(rows),
+                targets[0] if len(targets) == 1 else np.concatenate(targets),
+            )
+            err = power = 0.0
+            for phi, e, c in zip(phis, experiments, cut, strict=True):
+                y = np.asarray(e.y[c:], dtype=np.float64)
+                r = y - (phi[c:] @ theta)
                 err += float(np.sum(r**2))
-                power += float(np.sum((y[c:] - y[c:].mean(axis=0)) ** 2))
+                power += float(np.sum((y - y.mean(axis=0)) ** 2))
         if not math.isfinite(err) or power <= 0:
             return math.inf
         return 10 * math.log10(max(err / power, 1e-300))
@@ -687,13 +943,13 @@ class N4SID(StateSpaceModel):
         return s, U1, W1_inv
 
     def _shift(self, gamma: np.ndarray, ny: int, n: int) -> tuple[np.ndarray, np.ndarray, bool]:
+        """C and A of Γᵢ; an unstable A pulled in (:func:`regularised_shift`) when enforced."""
         C = gamma[:ny].copy()
+        if self.enforce_stability:
+            A, c = regularised_shift(gamma[:-ny], gamma[ny:])
+            return A, C, c > 0
         A = np.linalg.lstsq(gamma[:-ny], gamma[ny:], rcond=None)[0]
-        if not self.enforce_stability or np.max(np.abs(np.linalg.eigvals(A))) < 1.0:
-            return A, C, False
-        padded = np.vstack([gamma[ny:], np.zeros((ny, n))])
-        A = np.linalg.lstsq(gamma, padded, rcond=None)[0]
-        return A, C, True
+        return A, C, False
 
     def _output_lsq(
         self,
@@ -703,52 +959,18 @@ class N4SID(StateSpaceModel):
         targets: list[np.ndarray],
         feedthrough: bool,
         impulses: list[np.ndarray],
-        screening: bool = False,
     ) -> tuple[np.ndarray, np.ndarray, list[np.ndarray], list[np.ndarray]]:
         """Least squares for G (and D) in ``r(t) = C Aᵗ x₀ + Σ C A^{t-1-τ} G s(τ) + D s(t)``.
 
-        ``screening``: the candidate models of the order and weighting
-        validation, solved from the column-scaled normal equations with a
-        ridge of 1e-12 (fast, never rank-deficient; the chosen model is
-        refitted exactly).
-
-        One initial state per experiment is estimated with them. The
-        regressors of the initial state are the impulse response ``C Aᵗ``
-        (``impulses``, one per experiment); those of G, ``R_j(t) = Σ_k C Aᵏ
-        s_j(t-1-k)``, follow from the recursion ``R_j(t+1) = R_j(t) A + C s_j(t)``
-        (:func:`_input_regressors`).
-        Returns ``(G, D, residuals, initial states)``.
+        One initial state per experiment is estimated with them
+        (:func:`_regressors`). Returns ``(G, D, residuals, initial states)``.
         """
         n, ny = A.shape[0], C.shape[0]
         m = signals[0].shape[1]
-        nd = ny * m if feedthrough else 0
-        n_x0 = n * len(signals)
-        blocks, rhs = [], []
-        A64 = np.ascontiguousarray(A, dtype=np.float64)
-        C64 = np.ascontiguousarray(C, dtype=np.float64)
-        for k, (sig, target) in enumerate(zip(signals, targets, strict=True)):
-            N = sig.shape[0]
-            impulse = impulses[k]
-            phi = np.empty((N, ny, n_x0 + n * m + nd))
-            phi[:, :, :n_x0] = 0.0
-            phi[:, :, k * n : (k + 1) * n] = impulse
-            with np.errstate(all="ignore"):
-                _input_regressors(
-                    A64, C64, np.ascontiguousarray(sig, dtype=np.float64),
-                    phi[:, :, n_x0 : n_x0 + n * m],
-                )  # fmt: skip
-            if feedthrough:
-                phi[:, :, n_x0 + n * m :] = 0.0
-                for p in range(ny):
-                    phi[:, p, n_x0 + n * m + p * m : n_x0 + n * m + (p + 1) * m] = sig
-            blocks.append(phi.reshape(N * ny, -1))
-            rhs.append(target.reshape(-1))
-        phi_all = blocks[0] if len(blocks) == 1 else np.vstack(blocks)
-        target_all = rhs[0] if len(rhs) == 1 else np.concatenate(rhs)
-        if screening:
-            theta, rank = _ridge(phi_all, target_all), phi_all.shape[1]
-        else:
-            theta, rank = least_squares(phi_all, target_all)
+        phis = _regressors(A, C, signals, impulses, feedthrough)
+        phi_all = np.vstack([phi.reshape(phi.shape[0] * ny, -1) for phi in phis])
+        target_all = np.concatenate([t.reshape(-1) for t in targets])
+        theta, rank = least_squares(phi_all, target_all)
         if rank < phi_all.shape[1]:
             warnings.warn(
                 f"N4SID: the least-squares problem for B, D and the initial states has rank "
@@ -759,6 +981,7 @@ class N4SID(StateSpaceModel):
             )
         resid = (target_all - phi_all @ theta).reshape(-1, ny)
         bounds = np.cumsum([0] + [sig.shape[0] for sig in signals])
+        n_x0 = n * len(signals)
         G = theta[n_x0 : n_x0 + n * m].reshape(n, m)
         D = theta[n_x0 + n * m :].reshape(ny, m) if feedthrough else np.zeros((ny, m))
         residuals = [resid[bounds[k] : bounds[k + 1]] for k in range(len(signals))]
@@ -896,7 +1119,11 @@ class N4SID(StateSpaceModel):
 
 
 def _loss_row(losses: np.ndarray) -> str:
-    return " ".join("   inf" if not math.isfinite(v) else f"{v:6.1f}" for v in losses)
+    """Held-out losses in a row: ``unst.`` for an unstable candidate, ``inf`` for a diverged one."""
+    return " ".join(
+        " unst." if math.isnan(v) else "   inf" if not math.isfinite(v) else f"{v:6.1f}"
+        for v in losses
+    )
 
 
 def singular_value_plot(model: N4SID, ax: Any = None) -> Any:

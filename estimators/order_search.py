@@ -17,6 +17,21 @@ Example — output-error models with ``nb = nf = n`` for n in 2..10::
     search.best_params_          # {'nk': 1, 'nb': 6, 'nf': 6}
     search.predict(test)         # the refitted best model's simulation
 
+Several model forms are searched beside each other with ``alternatives``,
+hyperparameter sets that are not orders — OE with one denominator per input
+and with one shared by the inputs::
+
+    search = OrderSearch("oe", orders=[4, 6, 8, 10], order_params=["nb", "nf"],
+                         params={"nk": 1},
+                         alternatives=[{"denominator": "per_input"},
+                                       {"denominator": "shared"}]).fit(train)
+    search.alternative_          # {'denominator': 'shared'}
+    search.search_               # a row per order and form, a column "denominator"
+
+The rule is the same over all of them: the smallest order within
+``parsimony_db`` of the best candidate of any form, and at that order the
+form with the lower validation error (the first listed on a tie).
+
 Everything else — prediction, tags, artifacts, the learned attributes of the
 chosen model (``poles_``, ``summary()``, ...) — is the chosen model's.
 
@@ -70,6 +85,30 @@ def search_orders(
     ``chosen``. :class:`~sysid.exceptions.OrderLimitError` when no candidate
     could be fitted and simulated.
     """
+    row, table = _search(
+        lambda n, _: make(n), orders, 1, lambda n, _: params_of(n) if params_of else {},
+        experiments, validation_fraction, parsimony_db, what,
+    )  # fmt: skip
+    return int(table.loc[row, "n"]), table
+
+
+def _search(
+    make: Callable[[int, int], Estimator],
+    orders: Sequence[int],
+    n_alternatives: int,
+    columns_of: Callable[[int, int], Mapping[str, Any]],
+    experiments: Sequence[IOData],
+    validation_fraction: float,
+    parsimony_db: float,
+    what: str,
+) -> tuple[int, pd.DataFrame]:
+    """:func:`search_orders` over every order n and alternative a: the chosen row and the table.
+
+    ``make(n, a)`` is the candidate, ``columns_of(n, a)`` its columns in the
+    table; the rows run by order, then alternative. The smallest n within
+    ``parsimony_db`` of the best of all is chosen, and at that n the
+    alternative with the lowest validation error (the first on a tie).
+    """
     fits, vals = [], []
     for e in experiments:
         cut = e.n_samples - max(1, round(validation_fraction * e.n_samples))
@@ -77,19 +116,20 @@ def search_orders(
         vals.append(e[cut:])
     rows = []
     for n in sorted(int(v) for v in orders):
-        row: dict[str, Any] = {"n": n, **dict(params_of(n) if params_of else {})}
-        row.update(validation_db=np.inf, note="")
-        with warnings.catch_warnings(record=True) as caught:
-            warnings.simplefilter("always")
-            try:
-                candidate = make(n).fit(fits)
-                row["validation_db"] = simulation_loss_db(candidate, vals)
-            except (ValueError, np.linalg.LinAlgError) as exc:
-                row["note"] = str(exc).split(";")[0]
-        notes = sorted({type(w.message).__name__ for w in caught})
-        if notes and not row["note"]:
-            row["note"] = ", ".join(notes)
-        rows.append(row)
+        for a in range(n_alternatives):
+            row: dict[str, Any] = {"n": n, **dict(columns_of(n, a))}
+            row.update(validation_db=np.inf, note="")
+            with warnings.catch_warnings(record=True) as caught:
+                warnings.simplefilter("always")
+                try:
+                    candidate = make(n, a).fit(fits)
+                    row["validation_db"] = simulation_loss_db(candidate, vals)
+                except (ValueError, np.linalg.LinAlgError) as exc:
+                    row["note"] = str(exc).split(";")[0]
+            notes = sorted({type(w.message).__name__ for w in caught})
+            if notes and not row["note"]:
+                row["note"] = ", ".join(notes)
+            rows.append(row)
     table = pd.DataFrame(rows)
     finite = table[np.isfinite(table["validation_db"])]
     if finite.empty:
@@ -98,10 +138,11 @@ def search_orders(
             f"and simulated; notes: {sorted(set(table['note']) - {''})}"
         )
     loss = np.maximum(finite["validation_db"], ROUND_OFF_DB)  # round-off counts as equal
-    good = finite[loss <= loss.min() + parsimony_db]
-    best = int(good.iloc[0]["n"])
-    table["chosen"] = table["n"] == best
-    return best, table
+    good = loss[loss <= loss.min() + parsimony_db]
+    at_n = good[finite.loc[good.index, "n"] == finite.loc[good.index, "n"].min()]
+    row_chosen = int(at_n.idxmin())  # the first of the lowest: the first alternative on a tie
+    table["chosen"] = table.index == row_chosen
+    return row_chosen, table
 
 
 class OrderSearch(Estimator):
@@ -119,6 +160,15 @@ class OrderSearch(Estimator):
         OE model, ``["order"]`` for N4SID).
     params : dict, optional
         The other hyperparameters of every candidate.
+    alternatives : sequence of dict, optional
+        Hyperparameter sets searched beside each other, each with every
+        order (module docstring): ``[{"denominator": "per_input"},
+        {"denominator": "shared"}]`` compares OE's or BJ's two forms. Their
+        keys are hyperparameters of the estimator that are neither searched
+        orders nor in ``params``; each becomes a column of ``search_``. The
+        smallest order within ``parsimony_db`` of the best of all is chosen,
+        and at that order the alternative with the lower validation error
+        (the first listed on a tie).
     validation_fraction : float
         Share at the end of each training experiment on which the
         candidates are compared (0 < f < 1).
@@ -129,12 +179,16 @@ class OrderSearch(Estimator):
     Attributes
     ----------
     best_params_ : dict
-        The chosen candidate's hyperparameters (``params`` with the orders).
+        The chosen candidate's hyperparameters (``params`` with the orders,
+        and the chosen alternative's).
+    alternative_ : dict
+        The chosen alternative (``{}`` without ``alternatives``).
     best_estimator_ : Estimator
         That candidate refitted on all of the training data.
     search_ : DataFrame
-        One row per candidate: n, its validation simulation error (dB), the
-        warnings of its fit and whether it was chosen.
+        One row per candidate: n (and the alternative's hyperparameters), its
+        validation simulation error (dB), the warnings of its fit and whether
+        it was chosen.
     orders_ : dict
         The chosen orders, ``{param: n}``.
     """
@@ -147,6 +201,7 @@ class OrderSearch(Estimator):
         params: dict[str, Any] | None = None,
         validation_fraction: float = 0.25,
         parsimony_db: float = 0.5,
+        alternatives: Sequence[dict[str, Any]] | None = None,
     ) -> None:
         self.estimator = estimator
         self.orders = orders
@@ -154,6 +209,7 @@ class OrderSearch(Estimator):
         self.params = params
         self.validation_fraction = validation_fraction
         self.parsimony_db = parsimony_db
+        self.alternatives = alternatives
 
     # ------------------------------------------------------------ parameters
 
@@ -190,21 +246,58 @@ class OrderSearch(Estimator):
         clash = sorted(set(self.params or {}) & set(names))
         if clash:
             raise ValueError(f"params {clash} are searched (order_params); leave them out")
+        self._check_alternatives(names, valid)
         f = self.validation_fraction
         if isinstance(f, bool) or not isinstance(f, (int, float)) or not 0.0 < f < 1.0:
             raise ValueError(f"validation_fraction must lie in (0, 1); got {f!r}")
         p = self.parsimony_db
         if isinstance(p, bool) or not isinstance(p, (int, float)) or not p >= 0:
             raise ValueError(f"parsimony_db must be a number >= 0 (dB); got {p!r}")
-        registry.create(self.estimator, **self._candidate_params(int(orders[0])))
+        for a in range(len(self._alternatives())):
+            registry.create(self.estimator, **self._candidate_params(int(orders[0]), a))
+
+    def _check_alternatives(self, names: Sequence[str], valid: Sequence[str]) -> None:
+        alts = self.alternatives
+        if alts is None:
+            return
+        if (
+            isinstance(alts, (str, bytes, dict))
+            or not isinstance(alts, Sequence)
+            or not alts
+            or not all(isinstance(a, dict) for a in alts)
+        ):
+            raise TypeError(
+                "alternatives must be a non-empty list of dicts of hyperparameters (e.g. "
+                f"[{{'denominator': 'per_input'}}, {{'denominator': 'shared'}}]); got {alts!r}"
+            )
+        keys = {k for a in alts for k in a}
+        unknown = sorted(keys - set(valid))
+        if unknown:
+            raise ValueError(
+                f"alternatives {unknown} are not hyperparameters of {self.estimator!r}; "
+                f"valid: {valid}"
+            )
+        for what, clash in (
+            ("searched (order_params)", keys & set(names)),
+            ("in params too", keys & set(self.params or {})),
+        ):
+            if clash:
+                raise ValueError(f"alternatives {sorted(clash)} are {what}; leave them out")
 
     def _order_names(self) -> list[str]:
         return (
             [self.order_params] if isinstance(self.order_params, str) else list(self.order_params)
         )
 
-    def _candidate_params(self, n: int) -> dict[str, Any]:
-        return {**dict(self.params or {}), **{name: n for name in self._order_names()}}
+    def _alternatives(self) -> list[dict[str, Any]]:
+        return [dict(a) for a in self.alternatives] if self.alternatives else [{}]
+
+    def _candidate_params(self, n: int, alternative: int = 0) -> dict[str, Any]:
+        return {
+            **dict(self.params or {}),
+            **self._alternatives()[alternative],
+            **{name: n for name in self._order_names()},
+        }
 
     # ------------------------------------------------------------------ tags
     def __sysid_tags__(self) -> EstimatorTags:
@@ -222,20 +315,24 @@ class OrderSearch(Estimator):
             try:
                 first = int(sorted(int(n) for n in self.orders)[0])
                 inner = registry.get(self.estimator)(**self._candidate_params(first))
-            except (TypeError, ValueError, IndexError):
+            except (TypeError, ValueError, IndexError, KeyError):
                 return own
         tags: EstimatorTags = inner.__sysid_tags__()
         return dataclasses.replace(tags, order_params=("orders",))
 
     # ------------------------------------------------------------------- fit
     def _fit(self, experiments: list[IOData]) -> None:
-        n_best, table = search_orders(
-            lambda n: registry.get(self.estimator)(**self._candidate_params(n)),  # fit validates
-            self.orders, experiments, self.validation_fraction, self.parsimony_db,
-            what=f"OrderSearch({self.estimator!r})",
+        alternatives = self._alternatives()
+        row, table = _search(
+            lambda n, a: registry.get(self.estimator)(**self._candidate_params(n, a)),  # validates
+            self.orders, len(alternatives), lambda n, a: alternatives[a], experiments,
+            self.validation_fraction, self.parsimony_db, f"OrderSearch({self.estimator!r})",
         )  # fmt: skip
+        n_best = int(table.loc[row, "n"])
+        chosen = row % len(alternatives)  # the rows run by order, then alternative
         self.search_ = table
-        self.best_params_ = self._candidate_params(n_best)
+        self.alternative_ = alternatives[chosen]
+        self.best_params_ = self._candidate_params(n_best, chosen)
         self.orders_ = {name: n_best for name in self._order_names()}
         with warnings.catch_warnings():
             # the refit's identifiability warning is the search's own (raised by _diagnose)
@@ -283,8 +380,12 @@ class OrderSearch(Estimator):
     def summary(self) -> str:
         """The search table and the chosen model's summary (when it has one)."""
         self._check_fitted()
+        forms = ""
+        if self.alternatives:
+            shown = (", ".join(f"{k}={v!r}" for k, v in a.items()) for a in self._alternatives())
+            forms = f", each with {' | '.join(shown)}"
         lines = [
-            f"OrderSearch over {self.estimator!r}: {', '.join(self._order_names())} = n, "
+            f"OrderSearch over {self.estimator!r}: {', '.join(self._order_names())} = n{forms}, "
             f"validation simulation error on the last {self.validation_fraction:.0%} of the "
             "training data",
             self.search_.to_string(index=False),

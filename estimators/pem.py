@@ -11,6 +11,22 @@ polynomial form (Ljung, *System Identification*, 2nd ed., Eq. 4.33; MATLAB's
 with ``B_j(q) = q^{-nk_j}(b_{j,0} + b_{j,1} q^{-1} + … )`` and monic A, C,
 D, F_j. OE is ``A = C = D = 1``, ARMAX ``D = F_j = 1``, Box-Jenkins ``A = 1``.
 
+**One denominator per input, or one for them all.** The form above gives
+each input's path its own F_j (MATLAB's convention). Where every input
+excites the same modes — both inputs of a table share its poles — the
+structure is one denominator per output, shared by the inputs
+(:attr:`PolynomialOrders.shared`; SIPPY's MISO form):
+
+.. math::
+
+    A(q)\\, y(t) = \\frac{1}{F(q)} \\sum_j B_j(q)\\, u_j(t) + \\frac{C(q)}{D(q)}\\, e(t),
+
+with ``nf`` parameters of F once instead of ``Σ_j nf_j``. It is the
+per-input form with every ``F_j = F``, less the redundant copies: the
+formulas below hold with ``F_j`` replaced by ``F``, ``Π_j F_j`` by ``F``
+(one filter) and the paths by their one sum ``s = (1/F) Σ_j B_j u_j``.
+With one input the two forms are the same model.
+
 **Prediction errors, path by path.** Each input's path is simulated with its
 own filter, ``s_j = (B_j / F_j) u_j``, and
 
@@ -22,6 +38,8 @@ never through the multiplied-out denominator ``Π_j F_j``: when two inputs
 share their modes (``F_1 ≈ F_2``, the dual table's case) that product has
 double roots near the unit circle, and a criterion built on it turns the
 noise of the first samples into a long transient that biases the estimate.
+With a shared denominator there is one path, ``s = (1/F) Σ_j B_j u_j``: the
+inputs are summed through their B_j and filtered by F once.
 
 **Initial conditions** (MATLAB's ``InitialCondition``). The data before the
 record are unknown. Whatever they were, their effect on ``e`` is a free
@@ -62,6 +80,13 @@ the "filtered regressors" of Ljung Sec. 10.3:
 * ``∂e/∂c_l = -(1/C) e(t-l)``, ``∂e/∂d_l = (1/C) v(t-l)`` with
   ``v = A y - Σ s_j``;
 
+and with a shared F, whose coefficient f_l enters every path (``∂s/∂f_l =
+-(1/F) s(t-l)``; ``ψ = ω / (C F)``, so ``∂ψ/∂f_l = -(1/F) ψ(t-l)`` at fixed
+ω),
+
+* ``∂e/∂b_{jl} = -(D/(C F)) u_j(t-l)``,
+  ``∂e/∂f_l = (D/(C F)) Σ_j s_j(t-l) - (1/F) ψ(t-l)``;
+
 with ``"estimate"`` each column is projected off the free responses. F, C
 and D are kept stable: a step that puts a root on or outside the unit
 circle has the root reflected inside (``r → 1/r̄``), as MATLAB does. It
@@ -88,6 +113,8 @@ import scipy.signal
 import scipy.stats
 
 __all__ = [
+    "DENOMINATORS",
+    "Denominator",
     "Fit",
     "InitialCondition",
     "PolynomialOrders",
@@ -101,6 +128,10 @@ __all__ = [
 #: How the initial conditions enter the criterion (module docstring).
 InitialCondition = Literal["estimate", "zero", "backcast"]
 INITIAL_CONDITIONS: tuple[str, ...] = get_args(InitialCondition)
+
+#: How the inputs' paths of one output share denominators: one F_j per input, or one F for all.
+Denominator = Literal["per_input", "shared"]
+DENOMINATORS: tuple[str, ...] = get_args(Denominator)
 
 #: Roots on or outside the unit circle are reflected to 1/r̄, pulled in to at most this radius.
 REFLECT_RADIUS = 0.999
@@ -150,7 +181,12 @@ def _schur_stable(poly: np.ndarray) -> bool:
 
 @dataclass(frozen=True)
 class Polynomials:
-    """One output's polynomials as coefficients of q⁰, q⁻¹, … (``B[j]`` leads with nk zeros)."""
+    """One output's polynomials as coefficients of q⁰, q⁻¹, … (``B[j]`` leads with nk zeros).
+
+    ``F`` holds one denominator per input, or, for a model whose inputs share
+    one (:attr:`PolynomialOrders.shared`), that one alone:
+    :meth:`PolynomialOrders.denominator_of` says which F is input j's.
+    """
 
     A: np.ndarray
     B: tuple[np.ndarray, ...]
@@ -166,6 +202,10 @@ class PolynomialOrders:
     ``nb[j]`` coefficients of B_j after a delay of ``nk[j]`` samples; ``nf[j]``
     of F_j; ``na``, ``nc``, ``nd`` of A, C, D. The parameter vector θ is
     ``[a, b_1, …, b_nu, c, d, f_1, …, f_nu]`` (MATLAB's order).
+
+    With ``shared=True`` the inputs share one denominator F (module
+    docstring): ``nf`` is then its one order, ``(nf,)``, and θ is ``[a, b_1,
+    …, b_nu, c, d, f]``.
     """
 
     na: int
@@ -174,11 +214,26 @@ class PolynomialOrders:
     nd: int
     nf: tuple[int, ...]
     nk: tuple[int, ...]
+    shared: bool = False
+
+    def __post_init__(self) -> None:
+        if self.shared and len(self.nf) != 1:
+            raise ValueError(
+                f"a shared denominator has one order: nf must be (n,); got nf = {self.nf}"
+            )
 
     @property
     def n_inputs(self) -> int:
         """Number of inputs."""
         return len(self.nb)
+
+    def denominator_of(self, j: int) -> int:
+        """Index in ``nf`` (and in :attr:`Polynomials.F`) of input j's denominator."""
+        return 0 if self.shared else j
+
+    def path_nf(self, j: int) -> int:
+        """Order of input j's denominator."""
+        return self.nf[self.denominator_of(j)]
 
     @property
     def n_params(self) -> int:
@@ -192,13 +247,15 @@ class PolynomialOrders:
         The degree of ``C D A Π F_j`` and of each ``D B_j Π_{l≠j} F_l`` (the
         model's one difference equation), the length of ``ω`` (module
         docstring); also the number of samples a prediction needs to settle
-        the model's state.
+        the model's state. With a shared F the equation is ``C F e = D A F y -
+        D Σ_j B_j u_j``: of the degree of ``C F``, ``D A F`` and each ``D B_j``.
         """
         sf = sum(self.nf)
         degs = [self.na + self.nd + sf, self.nc + sf]
         for j in range(self.n_inputs):
             if self.nb[j]:
-                degs.append(self.nd + self.nk[j] + self.nb[j] - 1 + sf - self.nf[j])
+                others = 0 if self.shared else sf - self.nf[j]  # the other paths' F_l
+                degs.append(self.nd + self.nk[j] + self.nb[j] - 1 + others)
         return max(degs)
 
     def slices(self) -> dict[tuple[str, int], slice]:
@@ -221,13 +278,16 @@ class PolynomialOrders:
         return out
 
     def names(self, input_names: Sequence[str]) -> list[str]:
-        """Readable name of each entry of θ: ``a1``, ``b(ref1)2``, ``c1``, ``f(ref2)1``, …."""
+        """Readable name of each entry of θ: ``a1``, ``b(ref1)2``, ``c1``, ``f(ref2)1``, ….
+
+        A shared denominator's coefficients are ``f1``, ``f2``, … (no input's).
+        """
         names: list[str] = []
         for (kind, j), sl in self.slices().items():
             n = sl.stop - sl.start
             if kind == "b":
                 names += [f"b({input_names[j]}){self.nk[j] + k}" for k in range(n)]
-            elif kind == "f":
+            elif kind == "f" and not self.shared:
                 names += [f"f({input_names[j]}){k + 1}" for k in range(n)]
             else:
                 names += [f"{kind}{k + 1}" for k in range(n)]
@@ -244,7 +304,7 @@ class PolynomialOrders:
             np.concatenate([np.zeros(self.nk[j]), theta[sl[("b", j)]]])
             for j in range(self.n_inputs)
         )
-        F = tuple(monic(("f", j)) for j in range(self.n_inputs))
+        F = tuple(monic(("f", k)) for k in range(len(self.nf)))
         return Polynomials(monic(("a", 0)), B, monic(("c", 0)), monic(("d", 0)), F)
 
     def pack(self, p: Polynomials) -> np.ndarray:
@@ -263,11 +323,12 @@ class PolynomialOrders:
         put(("d", 0), p.D[1:])
         for j in range(self.n_inputs):
             put(("b", j), p.B[j][self.nk[j] :])
-            put(("f", j), p.F[j][1:])
+        for k in range(len(self.nf)):
+            put(("f", k), p.F[k][1:])
         return theta
 
     def stabilise(self, theta: np.ndarray) -> np.ndarray:
-        """θ with the roots of C, D and every F_j reflected inside the unit circle."""
+        """θ with the roots of C, D and every F reflected inside the unit circle."""
         theta = theta.copy()
         for key, sl in self.slices().items():
             if key[0] in ("c", "d", "f") and sl.stop > sl.start:
@@ -310,7 +371,7 @@ class _Errors:
     """One experiment's prediction errors at θ and the signals the Jacobian reads."""
 
     e: np.ndarray
-    paths: tuple[np.ndarray, ...]  # s_j = (B_j / F_j) u_j from rest
+    paths: tuple[np.ndarray, ...]  # per denominator k: s_k = (B_k / F_k) u_k, or (Σ B_j u_j) / F
     v: np.ndarray  # A y - Σ s_j
     free: np.ndarray  # ψ, the estimated free response (zeros with "zero")
     basis: np.ndarray | None  # orthonormal basis of the free responses (None with "zero")
@@ -323,10 +384,7 @@ def _errors_one(
     initial: InitialCondition,
 ) -> _Errors:  # fmt: skip
     n = y.size
-    paths = tuple(
-        _filter(p.B[j], p.F[j], u[:, j]) if orders.nb[j] else np.zeros(n)
-        for j in range(orders.n_inputs)
-    )
+    paths = _paths(orders, p, u, n)
     v = _filter(p.A, _ONE, y) - sum(paths, np.zeros(n))
     e0 = _filter(p.D, p.C, v)
     m = min(orders.n_initial, n)
@@ -343,6 +401,26 @@ def _errors_one(
     free = np.zeros(n)
     free[:rows] = -(basis @ (basis.T @ e0[:rows]))
     return _Errors(e0 + free, paths, v, free, basis, rows, initial == "estimate")
+
+
+def _paths(
+    orders: PolynomialOrders, p: Polynomials, u: np.ndarray, n: int
+) -> tuple[np.ndarray, ...]:
+    """The simulated paths from rest, one per denominator (module docstring).
+
+    Per input: ``s_j = (B_j / F_j) u_j``; shared: ``s = (1/F) Σ_j B_j u_j``,
+    the inputs summed through their B_j and filtered by F once.
+    """
+    if not orders.shared:
+        return tuple(
+            _filter(p.B[j], p.F[j], u[:, j]) if orders.nb[j] else np.zeros(n)
+            for j in range(orders.n_inputs)
+        )
+    driven = np.zeros(n)
+    for j in range(orders.n_inputs):
+        if orders.nb[j]:
+            driven += _filter(p.B[j], _ONE, u[:, j])
+    return (_filter(_ONE, p.F[0], driven),)
 
 
 def _support(h: np.ndarray, m: int) -> int:
@@ -421,22 +499,18 @@ def _jacobian_one(
 
     if orders.na:
         put(_filter(p.D, p.C, y), range(1, orders.na + 1))
-    through = []  # (D / (C F_j)) s_j, for the F_j columns
     for j in range(orders.n_inputs):
         if orders.nb[j]:
-            uf = _filter(p.D, p.C, _filter(_ONE, p.F[j], u[:, j]))
+            uf = _filter(p.D, p.C, _filter(_ONE, p.F[orders.denominator_of(j)], u[:, j]))
             put(-uf, range(orders.nk[j], orders.nk[j] + orders.nb[j]))
-        through.append(
-            _filter(p.D, p.C, _filter(_ONE, p.F[j], ev.paths[j])) if orders.nf[j] else None
-        )
     if orders.nc:
         put(-_filter(_ONE, p.C, ev.e), range(1, orders.nc + 1))
     if orders.nd:
         put(_filter(_ONE, p.C, ev.v), range(1, orders.nd + 1))
-    for j in range(orders.n_inputs):
-        sf = through[j]
-        if sf is not None:
-            put(sf - _filter(_ONE, p.F[j], ev.free), range(1, orders.nf[j] + 1))
+    for k, nf in enumerate(orders.nf):  # one block per denominator F_k (F alone when shared)
+        if nf:
+            through = _filter(p.D, p.C, _filter(_ONE, p.F[k], ev.paths[k]))  # (D / (C F_k)) s_k
+            put(through - _filter(_ONE, p.F[k], ev.free), range(1, nf + 1))
     if ev.basis is not None and ev.projected:
         top = raw[: ev.rows]
         top -= ev.basis @ (ev.basis.T @ top)

@@ -18,7 +18,11 @@ instrumental-variable and least-squares estimates:
     (consistent, and not an equation-error fit).
 
   Each F_j starts from the start's common denominator: inputs that share
-  their modes (the dual table) start where the truth is.
+  their modes (the dual table) start where the truth is. A shared
+  denominator (``denominator="shared"``) *is* that common denominator, so
+  the least-squares start is exact on noise-free data of such a plant, and
+  the N4SID start is its model's own transfer matrix (every path's
+  denominator is ``det(zI - A)``).
 * **ARMAX**: Hannan and Rissanen's two stages — a long ARX model estimates
   the innovations ê, then ``A y = B u + (C - 1) ê + e`` is linear in all of
   A, B, C — and plain least squares with ``C = 1``.
@@ -94,7 +98,10 @@ def _truncate(poly: np.ndarray, n: int) -> np.ndarray:
 
 
 def _arx_starts(orders: PolynomialOrders, data: Data) -> list[GStart]:
-    """``F y = Σ B_j u_j`` (common F of order max nf) by least squares and by IV4."""
+    """``F y = Σ B_j u_j`` (common F of order max nf) by least squares and by IV4.
+
+    Each F_j (or the one shared F) starts from that common F.
+    """
     nu = orders.n_inputs
     na = max(orders.nf, default=0)
     names = tuple(f"u{j + 1}" for j in range(nu))
@@ -135,14 +142,14 @@ def _subspace_start(orders: PolynomialOrders, data: Data) -> list[GStart]:
             ).fit(exps)  # fmt: skip
     except (ValueError, np.linalg.LinAlgError):
         return []
-    Fs, Bs = [], []
+    Bs = []
     for j in range(orders.n_inputs):
-        num, den = scipy.signal.ss2tf(model.A_, model.B_, model.C_, model.D_, input=j)
-        Fs.append(_truncate(np.real(den), orders.nf[j]))
+        num, _ = scipy.signal.ss2tf(model.A_, model.B_, model.C_, model.D_, input=j)
         Bs.append(np.real(num[0]))
     if not all(np.all(np.isfinite(b)) for b in Bs):
         return []
-    return [("N4SID", tuple(Fs), tuple(Bs))]
+    den = np.real(np.poly(model.A_))  # det(zI - A): every path's denominator
+    return [("N4SID", tuple(_truncate(den, n) for n in orders.nf), tuple(Bs))]
 
 
 def g_starts(orders: PolynomialOrders, data: Data) -> list[GStart]:
@@ -259,7 +266,7 @@ def bj_starts(
             v = y.copy()
             for j in range(orders.n_inputs):
                 if orders.nb[j]:
-                    v -= scipy.signal.lfilter(Bs[j], Fs[j], u[:, j])
+                    v -= scipy.signal.lfilter(Bs[j], Fs[orders.denominator_of(j)], u[:, j])
             resid.append((v, u))
         C, D = _noise_model(orders, resid)
         out.append(("OE + Hannan-Rissanen", _oe_theta(orders, Fs, Bs, C, D)))

@@ -5,9 +5,11 @@ with the engine of :mod:`estimators.pem`, from each of several initial
 estimates (:mod:`estimators.pem_init`), keeping the lowest criterion, and
 realises the whole multi-output model in innovations form
 (:mod:`estimators.statespace`) path by path, as the engine filters: for
-output i, one observer-canonical block per input, ``B_ij / (A_i F_ij)``,
-and one for the noise model less its direct term, ``(C_i - A_i D_i) /
-(A_i D_i)``, driven by the innovations (the Kalman gain K). A model without
+output i, one observer-canonical block per input, ``B_ij / (A_i F_ij)`` —
+or, when the inputs share one denominator (``denominator="shared"``), one
+block ``(Σ_j B_ij u_j) / (A_i F_i)`` driven by all of them — and one for the
+noise model less its direct term, ``(C_i - A_i D_i) / (A_i D_i)``, driven by
+the innovations (the Kalman gain K). A model without
 F (ARMAX) is one block ``A_i D_i y = Σ D_i B_ij u_j + C_i e``, whose
 predictor's poles are the roots of C_i even where A_i is unstable. Every
 prediction (simulation, one-step, k-step) is that of the state-space base;
@@ -31,7 +33,7 @@ import scipy.signal
 from threadpoolctl import threadpool_limits
 
 from estimators import pem
-from estimators.pem import INITIAL_CONDITIONS, Fit, PolynomialOrders, Polynomials
+from estimators.pem import DENOMINATORS, INITIAL_CONDITIONS, Fit, PolynomialOrders, Polynomials
 from estimators.polynomial import check_order_arg
 from estimators.regressor import _order_matrix
 from estimators.statespace import StateSpaceModel
@@ -60,28 +62,65 @@ def order_vector(name: str, value: Any, ny: int) -> np.ndarray:
 
 
 def output_orders(
-    ny: int, nu: int, *, nb: Any, nk: Any, nf: Any = 0, na: Any = 0, nc: Any = 0, nd: Any = 0
-) -> list[PolynomialOrders]:
+    ny: int, nu: int, *, nb: Any, nk: Any, nf: Any = 0, na: Any = 0, nc: Any = 0, nd: Any = 0,
+    denominator: str = "per_input",
+) -> list[PolynomialOrders]:  # fmt: skip
     """Each output's :class:`~estimators.pem.PolynomialOrders` from orders given as for MATLAB.
 
-    ``nb``, ``nf``, ``nk``: an int or an (ny, nu) matrix; ``na``, ``nc``,
-    ``nd``: an int or ``ny`` ints. An input with ``nb = 0`` gets no F.
+    ``nb``, ``nk``: an int or an (ny, nu) matrix; ``na``, ``nc``, ``nd``: an
+    int or ``ny`` ints; ``nf``: an int or an (ny, nu) matrix, or with
+    ``denominator="shared"`` (one F per output, shared by its inputs) an int
+    or ``ny`` ints. An input with ``nb = 0`` gets no F; an output none of
+    whose inputs has a B, no shared F.
     """
+    _check_denominator(denominator)
     nb_m = _order_matrix("nb", nb, (ny, nu))
-    nf_m = _order_matrix("nf", nf, (ny, nu))
     nk_m = _order_matrix("nk", nk, (ny, nu))
     na_v, nc_v, nd_v = (order_vector(n, v, ny) for n, v in (("na", na), ("nc", nc), ("nd", nd)))
+    shared = denominator == "shared"
+    nf_rows: list[tuple[int, ...]]
+    if shared:
+        _check_shared_nf(nf, ny)
+        nf_v = order_vector("nf", nf, ny)
+        nf_rows = [(int(nf_v[i]) if nb_m[i].any() else 0,) for i in range(ny)]
+    else:
+        nf_m = _order_matrix("nf", nf, (ny, nu))
+        nf_rows = [
+            tuple(int(f) if b else 0 for b, f in zip(nb_m[i], nf_m[i], strict=True))
+            for i in range(ny)
+        ]
     return [
         PolynomialOrders(
             int(na_v[i]),
             tuple(int(v) for v in nb_m[i]),
             int(nc_v[i]),
             int(nd_v[i]),
-            tuple(int(f) if b else 0 for b, f in zip(nb_m[i], nf_m[i], strict=True)),
+            nf_rows[i],
             tuple(int(v) for v in nk_m[i]),
+            shared,
         )
         for i in range(ny)
     ]
+
+
+def _check_denominator(denominator: object) -> None:
+    if not isinstance(denominator, str) or denominator not in DENOMINATORS:
+        raise ValueError(
+            f"denominator must be one of {', '.join(map(repr, DENOMINATORS))}; got {denominator!r}"
+        )
+
+
+def _check_shared_nf(nf: Any, ny: int | None = None) -> None:
+    """A shared denominator's ``nf``: an int or one int per output (``ny`` of them, if known)."""
+    if isinstance(nf, (int, np.integer)):
+        return
+    shape = np.shape(nf)
+    if len(shape) != 1 or (ny is not None and shape[0] != ny):
+        want = "an int or one int per output" + ("" if ny is None else f" ({ny})")
+        raise ValueError(
+            f"nf: with denominator='shared' each output has one F shared by its inputs, so nf "
+            f"is {want}; got {np.asarray(nf).tolist()!r}"
+        )
 
 
 class PredictionErrorModel(StateSpaceModel):
@@ -90,16 +129,19 @@ class PredictionErrorModel(StateSpaceModel):
     Subclasses set :attr:`structure_name`, implement :meth:`_output_orders`
     (the per-output orders from the hyperparameters) and :meth:`_start` (the
     initial estimate), and list their order hyperparameters in
-    :attr:`order_params`.
+    :attr:`order_params`. Those with a choice of denominators (OE, BJ) take
+    a ``denominator`` hyperparameter (:data:`~estimators.pem.DENOMINATORS`).
 
     Attributes (after ``fit``)
     --------------------------
     orders_ : list of PolynomialOrders
         Each output's orders.
     polynomials_ : list of Polynomials
-        Each output's A, B_j, C, D, F_j (coefficients of q⁰, q⁻¹, …).
+        Each output's A, B_j, C, D, F_j (coefficients of q⁰, q⁻¹, …); with
+        ``denominator="shared"`` F holds the output's one F.
     parameters_ : list of ndarray
-        Each output's θ, in MATLAB's order ``[a, b_1, …, c, d, f_1, …]``.
+        Each output's θ, in MATLAB's order ``[a, b_1, …, c, d, f_1, …]``
+        (``[…, d, f]`` with a shared F).
     parameter_names_ : list of list of str
     covariance_ : list of ndarray
         Asymptotic covariance of each output's θ.
@@ -119,6 +161,8 @@ class PredictionErrorModel(StateSpaceModel):
 
     structure_name: ClassVar[str] = "general"
     order_params: ClassVar[tuple[str, ...]] = ()
+    #: One F per input (MATLAB's form) or one per output shared by its inputs (OE, BJ set it).
+    denominator: str = "per_input"
     tol: float
     max_iter: int
     initial_condition: str
@@ -152,6 +196,9 @@ class PredictionErrorModel(StateSpaceModel):
                 "initial_condition must be one of "
                 f"{', '.join(map(repr, INITIAL_CONDITIONS))}; got {self.initial_condition!r}"
             )
+        _check_denominator(self.denominator)
+        if self.denominator == "shared":
+            _check_shared_nf(vars(self).get("nf", 0))
 
     # --------------------------------------------------------------- fit
     def _fit(self, experiments: list[IOData]) -> None:
@@ -291,11 +338,11 @@ class PredictionErrorModel(StateSpaceModel):
             return
         self._deterministic = None
         blocks: list[tuple[np.ndarray, ...]] = []
-        where: list[tuple[int, int]] = []  # (output, input j, or -1 for the noise model)
+        where: list[tuple[int, tuple[int, ...]]] = []  # (output, its inputs; () the noise model)
         for i, (o, p) in enumerate(zip(self.orders_, self.polynomials_, strict=True)):
-            for block, j in _output_blocks(o, p):
+            for block, inputs in _output_blocks(o, p):
                 blocks.append(block)
-                where.append((i, j))
+                where.append((i, inputs))
         sizes = [F.shape[0] for F, *_ in blocks]
         n = sum(sizes)
         self.A_ = scipy.linalg.block_diag(*[F for F, *_ in blocks]) if n else np.zeros((0, 0))
@@ -304,13 +351,13 @@ class PredictionErrorModel(StateSpaceModel):
         self.C_ = np.zeros((ny, n))
         self.D_ = np.zeros((ny, nu))
         pos = 0
-        for (_F, G, H, Dm), (i, j), m in zip(blocks, where, sizes, strict=True):
+        for (_F, G, H, Dm), (i, inputs), m in zip(blocks, where, sizes, strict=True):
             self.C_[i, pos : pos + m] = H[0]
-            if j < 0:
+            if not inputs:
                 self.K_[pos : pos + m, i] = G[:, 0]
-            else:
-                self.B_[pos : pos + m, j] = G[:, 0]
-                self.D_[i, j] += Dm[0, 0]
+            for col, j in enumerate(inputs):
+                self.B_[pos : pos + m, j] = G[:, col]
+                self.D_[i, j] += Dm[0, col]
             pos += m
 
     def _matrix_polynomials(self) -> tuple[np.ndarray, np.ndarray]:
@@ -374,7 +421,7 @@ class PredictionErrorModel(StateSpaceModel):
         return max(
             1,
             *(
-                o.na + max((b + f for b, f in zip(o.nb, o.nf, strict=True)), default=0)
+                o.na + max((b + o.path_nf(j) for j, b in enumerate(o.nb)), default=0)
                 for o in self.orders_
             ),
         )
@@ -383,6 +430,8 @@ class PredictionErrorModel(StateSpaceModel):
     def to_control(self) -> control.TransferFunction:
         """G(z) as a python-control transfer matrix: entry (i, j) is ``B_ij / (A_i F_ij)``.
 
+        With a shared denominator entry (i, j) is ``B_ij / (A_i F_i)``.
+
         With coupled outputs (a full matrix A) it is ``A(z)⁻¹ B(z)``, each
         column over the common denominator ``det A``.
         """
@@ -390,10 +439,10 @@ class PredictionErrorModel(StateSpaceModel):
         if self._coupled():
             return self._tf_from_state_space(self.B_, self.D_, list(self.input_names_))
         nums, dens = [], []
-        for p in self.polynomials_:
+        for o, p in zip(self.orders_, self.polynomials_, strict=True):
             row_n, row_d = [], []
             for j in range(self._n_u):
-                num, den = _z_pair(p.B[j], np.convolve(p.A, p.F[j]))
+                num, den = _z_pair(p.B[j], np.convolve(p.A, p.F[o.denominator_of(j)]))
                 row_n.append(num)
                 row_d.append(den)
             nums.append(row_n)
@@ -451,9 +500,10 @@ class PredictionErrorModel(StateSpaceModel):
             f"  initial conditions: {self._initial_text()}",
         ]
         for i, (o, fit) in enumerate(zip(self.orders_, self.fits_, strict=True)):
+            nf = f"{o.nf[0]} (one F shared by the inputs)" if o.shared else f"{list(o.nf)}"
             lines.append(
                 f"  output {self.output_names_[i]}: na={o.na} nb={list(o.nb)} nc={o.nc} "
-                f"nd={o.nd} nf={list(o.nf)} nk={list(o.nk)}"
+                f"nd={o.nd} nf={nf} nk={list(o.nk)}"
             )
             lines += pem.fit_summary_rows(fit, self.parameter_names_[i], level)
             lines.append(
@@ -490,19 +540,34 @@ def _block(num: np.ndarray, den: np.ndarray) -> tuple[np.ndarray, ...]:
     return lti.state_space_matrices(A, B)
 
 
-def _output_blocks(o: PolynomialOrders, p: Polynomials) -> list[tuple[tuple[np.ndarray, ...], int]]:
-    """Output i's blocks of a model with F: ``(block, j)``, j an input or -1 the noise model."""
+def _output_blocks(
+    o: PolynomialOrders, p: Polynomials
+) -> list[tuple[tuple[np.ndarray, ...], tuple[int, ...]]]:
+    """Output i's blocks of a model with F: ``(block, inputs)``, the inputs that drive it.
+
+    One block per input with its own F, one driven by every input with a B
+    when they share F; ``inputs = ()`` is the noise model's block.
+    """
     AD = np.convolve(p.A, p.D)
-    out: list[tuple[tuple[np.ndarray, ...], int]] = []
-    for j in range(o.n_inputs):
-        if o.nb[j]:
-            out.append((_block(p.B[j], np.convolve(p.A, p.F[j])), j))
+    out: list[tuple[tuple[np.ndarray, ...], tuple[int, ...]]] = []
+    if o.shared:
+        inputs = tuple(j for j in range(o.n_inputs) if o.nb[j])
+        if inputs:
+            width = max(p.B[j].size for j in inputs)
+            num = np.zeros((len(inputs), width))
+            for row, j in enumerate(inputs):
+                num[row, : p.B[j].size] = p.B[j]
+            out.append((_block(num, np.convolve(p.A, p.F[0])), inputs))
+    else:
+        for j in range(o.n_inputs):
+            if o.nb[j]:
+                out.append((_block(p.B[j], np.convolve(p.A, p.F[j])), (j,)))
     if o.na or o.nc or o.nd:
         width = max(AD.size, p.C.size)
         c = np.zeros(width)
         c[: p.C.size] = p.C
         c[: AD.size] -= AD  # (C - A D) / (A D): the noise model less its direct term
-        out.append((_block(c, AD), -1))
+        out.append((_block(c, AD), ()))
     return out
 
 

@@ -33,7 +33,11 @@ Jacobian only (singular values below ``1e-9`` of the largest are dropped):
 the minimum-norm step, which moves the model and not its coordinates — the
 same effect as McKelvey's data-driven local coordinates. A step whose
 predictor ``A - KC`` is not stable is refused (the damping grows), so the
-criterion is always that of a stable predictor.
+criterion is always that of a stable predictor; with ``stable_model`` a step
+whose A is not stable is refused as well, so a search that starts from a
+stable model ends at one (a stabilised prediction-error refinement: with K ≠ 0
+the predictor can be stable while the simulation ``x(t+1) = A x + B u``
+diverges).
 
 **Initial states.** ε is affine in the initial state of each experiment,
 ``ε = ε₀ - Φ x̂(0)`` with ``Φ(t) = C (A - KC)ᵗ``: :func:`minimise` eliminates
@@ -407,9 +411,10 @@ def stable(M: np.ndarray) -> bool:
     return M.size == 0 or bool(np.max(np.abs(np.linalg.eigvals(M))) < 1.0)
 
 
-def _stable(layout: Parameters, theta: np.ndarray) -> bool:
+def _stable(layout: Parameters, theta: np.ndarray, model: bool = False) -> bool:
+    """The predictor ``A - KC`` is stable (and, with ``model``, A itself)."""
     A, _, C, _, K, _ = layout.unpack(theta)
-    return stable(A - K @ C)
+    return stable(A - K @ C) and (not model or stable(A))
 
 
 def whitening(cov: np.ndarray, output_variance: float) -> np.ndarray:
@@ -429,6 +434,7 @@ def minimise(
     tol: float = 1e-8,
     max_iter: int = 100,
     project: bool = True,
+    stable_model: bool = False,
 ) -> Minimised:
     """Levenberg-Marquardt on V(θ) from θ₀ in the Jacobian's row space (module docstring).
 
@@ -450,7 +456,9 @@ def minimise(
     hence the minimum, is the same, but the stopping test's Gauss-Newton gain
     is never larger than the projected one's, so it may stop a little
     earlier. The covariance uses the projected Jacobian either way (the
-    initial states are estimated from the data).
+    initial states are estimated from the data). ``stable_model``: a step
+    whose A has a pole on or outside the unit circle is refused like one
+    whose predictor is unstable (module docstring); θ₀'s A must be stable.
     """
     ny = layout.ny
     model = dataclasses.replace(layout, initial_states=False)
@@ -551,7 +559,7 @@ def minimise(
             step = P @ (-(Vt[keep].T @ (sk / (sk**2 + current) * b)) / scale)
             trial = theta + step
             predicted = 0.5 * float(np.sum(b**2 * (1.0 - (current / (sk**2 + current)) ** 2)))
-            if not _stable(model, trial):
+            if not _stable(model, trial, stable_model):
                 unstable += 1
                 continue
             e_t, _, _ = whitened(trial, None)
@@ -568,7 +576,9 @@ def minimise(
             break
         if not accepted:
             reason = "stopped: no damped step lowers the criterion" + (
-                " (the steps that would make the predictor A - KC unstable were refused)"
+                " (the steps that would make the predictor A - KC"
+                + (" or the model A" if stable_model else "")
+                + " unstable were refused)"
                 if unstable
                 else " (a local minimum)"
             )

@@ -78,7 +78,7 @@ class SSEST(StateSpaceModel):
     horizon : int
         Block rows of the subspace start (:class:`~estimators.n4sid.N4SID`).
     weighting : str
-        Weighting of the subspace start (``"auto"`` or one of
+        Weighting of the subspace start (``"cva"``, the default, ``"auto"`` or one of
         :data:`~estimators.n4sid.WEIGHTINGS`).
     max_order : int, optional
         Largest order the start considers when ``order`` is None.
@@ -86,6 +86,14 @@ class SSEST(StateSpaceModel):
         Estimate a direct term D (False: D = 0).
     noise_model : bool
         Estimate K (False: K = 0, the simulation-error criterion).
+    enforce_stability : bool
+        Keep the model stable (the default): the subspace start is stabilised
+        as :class:`~estimators.n4sid.N4SID` does it (its ``enforce_stability``),
+        and the search refuses every step whose A has a pole on or outside
+        the unit circle (:func:`estimators.ss_pem.minimise`, ``stable_model``)
+        — with K ≠ 0 the predictor ``A - KC`` can be stable while the
+        simulation diverges. A search stopped against that boundary says so
+        (``stop_reason_``). False: only the predictor is kept stable.
     initial_condition : {"estimate", "zero", "backcast"}
         ``"estimate"`` (default) fits the initial state of each experiment
         with the model — unbiased on records that do not start at rest;
@@ -139,10 +147,11 @@ class SSEST(StateSpaceModel):
         self,
         order: int | None = None,
         horizon: int = 20,
-        weighting: str = "auto",
+        weighting: str = "cva",
         max_order: int | None = None,
         feedthrough: bool = False,
         noise_model: bool = True,
+        enforce_stability: bool = True,
         initial_condition: str = "estimate",
         tol: float = 1e-4,
         max_iter: int = 100,
@@ -153,6 +162,7 @@ class SSEST(StateSpaceModel):
         self.max_order = max_order
         self.feedthrough = feedthrough
         self.noise_model = noise_model
+        self.enforce_stability = enforce_stability
         self.initial_condition = initial_condition
         self.tol = tol
         self.max_iter = max_iter
@@ -189,6 +199,7 @@ class SSEST(StateSpaceModel):
             max_order=self.max_order,
             feedthrough=self.feedthrough,
             noise_model=self.noise_model,
+            enforce_stability=self.enforce_stability,
         )
 
     # ------------------------------------------------------------------ fit
@@ -224,6 +235,7 @@ class SSEST(StateSpaceModel):
         n_iter = 0
         first_loss = math.nan
         used = cov
+        keep_stable = bool(self.enforce_stability) and ss_pem.stable(start.A_)
         with threadpool_limits(1):
             for k in range(2):  # the weighting re-estimated once at the optimum (module docstring)
                 if k and not _changed(cov, used, scale):
@@ -232,7 +244,7 @@ class SSEST(StateSpaceModel):
                 weight = ss_pem.whitening(cov, float(np.trace(scale)) / ny)
                 result = ss_pem.minimise(
                     layout, theta, data, weight, tol=float(self.tol), max_iter=int(self.max_iter),
-                    project=self.initial_condition != "backcast",
+                    project=self.initial_condition != "backcast", stable_model=keep_stable,
                 )  # fmt: skip
                 first_loss = result.initial_loss if math.isnan(first_loss) else first_loss
                 n_iter += result.n_iter

@@ -86,6 +86,17 @@ class MarginalStabilityWarning(UnstableModelWarning):
     """
 
 
+class OutOfBandPoleWarning(UserWarning):
+    """An LTI model has a lightly damped pole where its training inputs did not excite the plant.
+
+    The data determine nothing of the model at that frequency (above the
+    band of a band-limited input, or below its high-pass): the mode is the
+    fit's own, and the model's simulation rings there wherever a test input
+    has power. The message gives each pole's frequency (Hz) and damping
+    ratio; the finding is kept on the fitted model (``out_of_band_poles_``).
+    """
+
+
 class ConvergenceWarning(RuntimeWarning):
     """An iterative estimator stopped before its tolerance was met (the message says why)."""
 

@@ -29,6 +29,13 @@ It costs a QR factorisation of an ``N x (memory·nu)`` matrix and one FFT
 cross-correlation per pair of inputs: cheap enough to run in every ``fit``,
 which does (:meth:`sysid.estimator.Estimator.fit` keeps the report as
 ``excitation_`` and raises an :class:`~sysid.exceptions.IdentifiabilityWarning`).
+
+:func:`excited` says *where in frequency* the inputs excited the plant:
+every input's Welch power density at least :data:`EXCITED_POWER` (-30 dB)
+of its peak. Outside that band a model says nothing the data determined — a
+drive-signal iteration does not invert it there (:mod:`sysid.replication`),
+and an LTI model with a lightly damped pole there is warned about
+(:class:`~sysid.exceptions.OutOfBandPoleWarning`).
 """
 
 from __future__ import annotations
@@ -40,7 +47,15 @@ import numpy as np
 
 from sysid.data import IOData, as_experiments
 
-__all__ = ["COPY_TOLERANCE", "ExcitationReport", "InputCopy", "excitation"]
+__all__ = [
+    "COPY_TOLERANCE",
+    "EXCITED_POWER",
+    "ExcitationReport",
+    "InputCopy",
+    "excitation",
+    "excited",
+    "excited_bands",
+]
 
 #: Relative rms residual below which one input counts as a copy of another.
 COPY_TOLERANCE = 0.05
@@ -51,6 +66,11 @@ MAX_DELAY = 200
 #: At most this many samples of each experiment enter the rank test and the delay search
 #: (the copy's gain and residual use every sample): a long record costs no more than this.
 MAX_SAMPLES = 8192
+#: A frequency is excited where every input's power density is at least this share of its peak
+#: (-30 dB, :func:`excited`): elsewhere a model trained on the data extrapolates.
+EXCITED_POWER = 1e-3
+#: Samples per segment of the Welch estimate :func:`excited` reads (fewer in shorter data).
+WELCH_SEGMENT = 1024
 
 
 @dataclass(frozen=True)
@@ -267,3 +287,42 @@ def excitation(
         copies=tuple(copies),
         silent=silent,
     )
+
+
+def _excited_grid(data: IOData | Sequence[IOData]) -> tuple[np.ndarray, np.ndarray]:
+    """The Welch frequencies (Hz) of the inputs of ``data`` and where they are excited."""
+    from scipy.signal import welch
+
+    experiments = as_experiments(data)
+    dt = experiments[0].dt
+    n = min(e.n_samples for e in experiments)
+    if n < 2:  # too short to say where: every frequency counts as excited
+        return np.array([0.0, 0.5 / dt]), np.ones(2, dtype=bool)
+    nperseg = min(WELCH_SEGMENT, n)
+    spectra = [welch(np.asarray(e.u, dtype=float), fs=1.0 / dt, nperseg=nperseg, axis=0)
+               for e in experiments]  # fmt: skip
+    f = spectra[0][0]
+    power = np.mean([p for _, p in spectra], axis=0)
+    ok = np.all(power >= EXCITED_POWER * power.max(axis=0, keepdims=True), axis=1)
+    return f, np.asarray(ok, dtype=bool)
+
+
+def excited(data: IOData | Sequence[IOData], freqs_hz: np.ndarray) -> np.ndarray:
+    """Where (F,) the inputs of ``data`` excited the plant: at ``freqs_hz`` every input's power
+    density (Welch, averaged over the experiments) is at least :data:`EXCITED_POWER` of its peak.
+
+    Outside, what a model trained on ``data`` says of the plant is an
+    extrapolation (a band-limited noise has nothing above its band). Each
+    frequency takes the nearest Welch bin's verdict (segments of
+    :data:`WELCH_SEGMENT` samples: 0.1 Hz apart at dt = 0.01 s).
+    """
+    f, ok = _excited_grid(data)
+    nearest = np.clip(np.round(np.asarray(freqs_hz) / (f[1] - f[0])).astype(int), 0, len(f) - 1)
+    return np.asarray(ok[nearest], dtype=bool)
+
+
+def excited_bands(data: IOData | Sequence[IOData]) -> list[tuple[float, float]]:
+    """The frequency bands (Hz, ``(low, high)`` of the Welch bins) that :func:`excited` accepts."""
+    f, ok = _excited_grid(data)
+    edges = np.flatnonzero(np.diff(np.concatenate([[0], ok.astype(np.int8), [0]])))
+    return [(float(f[a]), float(f[b - 1])) for a, b in zip(edges[::2], edges[1::2], strict=True)]

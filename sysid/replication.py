@@ -74,6 +74,7 @@ import numpy as np
 from sysid import metrics
 from sysid.data import IOData
 from sysid.exceptions import PlantLimitError
+from sysid.excitation import EXCITED_POWER, excited
 from sysid.noise import iteration_stream, noisy
 from sysid.plant import Plant
 from sysid.waves.spectrum import response_spectrum
@@ -115,9 +116,6 @@ DIVERGENCE_DB = 1.0
 #: (a correction with gain 1 copies the last noise draw into the drive: a perfect iteration's
 #: measured error sits 3 dB above −SNR).
 NOISE_MARGIN_DB = 6.0
-#: A model is inverted only where its training inputs held at least this share of their peak power
-#: density (-30 dB): elsewhere it extrapolates (:func:`excited`).
-EXCITED_POWER = 1e-3
 #: A measured response is known (and corrected) only where every output's multiple coherence is at
 #: least this: the inputs explain at least as much of the output as the noise does.
 MIN_COHERENCE = 0.5
@@ -265,28 +263,6 @@ class ModelResponse:
         estimate = frequency_response_estimate(probe.replace(y=y))
         source = f"H1 estimate of its simulation of white noise (rms {amplitude:g})"
         return cls(label, np.asarray(estimate.freqs), np.asarray(estimate.G), source)
-
-
-def excited(data: IOData | Sequence[IOData], freqs_hz: np.ndarray) -> np.ndarray:
-    """Where (F,) the inputs of ``data`` excited the plant: at ``freqs_hz`` every input's power
-    density (Welch, averaged over the experiments) is at least :data:`EXCITED_POWER` of its peak.
-
-    Outside, what a model trained on ``data`` says of the plant is an
-    extrapolation (a band-limited noise has nothing above its band).
-    """
-    from scipy.signal import welch
-
-    experiments = [data] if isinstance(data, IOData) else list(data)
-    dt = experiments[0].dt
-    n = min(e.n_samples for e in experiments)
-    nperseg = min(1024, n)
-    spectra = [welch(np.asarray(e.u, dtype=float), fs=1.0 / dt, nperseg=nperseg, axis=0)
-               for e in experiments]  # fmt: skip
-    f = spectra[0][0]
-    power = np.mean([p for _, p in spectra], axis=0)
-    ok = np.all(power >= EXCITED_POWER * power.max(axis=0, keepdims=True), axis=1)
-    nearest = np.clip(np.round(np.asarray(freqs_hz) / (f[1] - f[0])).astype(int), 0, len(f) - 1)
-    return np.asarray(ok[nearest], dtype=bool)
 
 
 def regularised_inverse(G: np.ndarray, regularisation: float = REGULARISATION) -> np.ndarray:
