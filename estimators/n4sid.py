@@ -60,6 +60,7 @@ from __future__ import annotations
 import dataclasses
 import math
 import warnings
+from collections.abc import Callable
 from typing import Any
 
 import numba
@@ -96,11 +97,19 @@ ESTIMATION_FRACTION = 0.7
 ORDER_TOLERANCE_DB = 0.1
 #: Held-out losses below this (dB) are all "exact" and tie.
 EXACT_DB = -100.0
+#: CVA's weight is the inverse root of the future outputs' covariance plus this share of its
+#: largest eigenvalue (a Tikhonov term: noise-free data make the covariance singular).
+CVA_REGULARISATION = 1e-8
+#: The order search's coarse step: every second order, then the neighbours of the chosen one
+#: and of the best (:func:`searched_orders`).
+SEARCH_STEP = 2
 #: Largest pole magnitude of a stabilised A (:func:`regularised_shift`): a pole pushed in
 #: only as far as it must go, still lightly damped (a time constant of 1000 samples).
 STABLE_RADIUS = 0.999
 #: The stabilised A's largest pole is within this (in log |z|) inside :data:`STABLE_RADIUS`.
 SHIFT_TOLERANCE = 1e-3
+#: ... or its regularisation c is known to this ratio (the largest pole can jump as c grows).
+SHIFT_BRACKET = 1.05
 
 
 def gap_order(singular_values: np.ndarray, max_order: int) -> int:
@@ -123,8 +132,8 @@ def gap_order(singular_values: np.ndarray, max_order: int) -> int:
 def _parsimonious(losses: np.ndarray, orders: list[int]) -> int:
     """The smallest order within :data:`ORDER_TOLERANCE_DB` of the lowest loss (exact ones tie).
 
-    A NaN loss (an unstable candidate, never simulated) counts as +inf: it is
-    chosen only when no candidate is stable.
+    A loss that is not finite (an unstable candidate, never simulated, or a
+    diverged one) counts as +inf: it is chosen only when nothing else is.
     """
     finite = np.where(np.isfinite(losses), losses, np.inf)
     best = max(float(np.min(finite)), EXACT_DB)
@@ -138,20 +147,70 @@ def _parsimonious(losses: np.ndarray, orders: list[int]) -> int:
 
 @dataclasses.dataclass(frozen=True)
 class _Candidate:
-    """A weighting and an order (None: the gap rule) with its held-out loss (NaN: unstable)."""
+    """A weighting and an order (None: the gap rule) with its held-out loss and stability."""
 
     weighting: str
     order: int | None
     loss: float = math.inf
-
-    @property
-    def stable(self) -> bool:
-        return not math.isnan(self.loss)
+    stable: bool = True
 
     def describe(self) -> str:
         order = "the gap order" if self.order is None else f"order {self.order}"
         held = f", {self.loss:.1f} dB held out" if math.isfinite(self.loss) else ""
         return f"{self.weighting} at {order}{held}"
+
+
+def searched_orders(
+    loss: Callable[[int], float], top: int, step: int = SEARCH_STEP
+) -> dict[int, float]:
+    """The held-out loss of the orders 1..top a coarse-to-fine search visits: ``{order: loss}``.
+
+    Every ``step``-th order (and ``top``) first; then, until nothing is
+    left to add, every order within ``step - 1`` of the two that matter —
+    the order the rule of :func:`_parsimonious` picks among those visited
+    and the one with the lowest loss. The orders skipped lie between two
+    visited ones, neither of them the pick or the best, which is where the
+    held-out loss of a subspace model changes slowly. ``step = 1`` visits
+    every order. ``loss`` is called once per visited order, in increasing
+    order within each pass.
+    """
+    visited: dict[int, float] = {}
+    todo = sorted({*range(1, top + 1, max(1, step)), top})
+    while todo:
+        for n in todo:
+            visited[n] = loss(n)
+        orders = sorted(visited)
+        losses = np.array([visited[n] for n in orders])
+        pick = _parsimonious(losses, orders)
+        best = orders[int(np.argmin(np.where(np.isfinite(losses), losses, np.inf)))]
+        todo = sorted(
+            {k for c in (pick, best) for k in range(c - step + 1, c + step)
+             if 1 <= k <= top and k not in visited}
+        )  # fmt: skip
+    return visited
+
+
+class _HeldOut:
+    """``loss(n)`` of one weighting's candidates (+inf when unstable), for :func:`searched_orders`.
+
+    Keeps the orders found unstable, and each order's regularisation c, with
+    which the next order up starts its search (:func:`regularised_shift`).
+    """
+
+    def __init__(self, evaluate: Callable[[int, float | None], tuple[float, float]]) -> None:
+        self._evaluate = evaluate
+        self.regularisation: dict[int, float] = {}
+        self.unstable: set[int] = set()
+
+    def __call__(self, n: int) -> float:
+        below = [k for k in self.regularisation if k < n]
+        loss, c = self._evaluate(n, self.regularisation[max(below)] if below else None)
+        if c > 0:
+            self.regularisation[n] = c
+        if math.isnan(loss):
+            self.unstable.add(n)
+            return math.inf
+        return loss
 
 
 @dataclasses.dataclass(frozen=True)
@@ -178,8 +237,8 @@ def _ranked(candidates: list[_Candidate]) -> list[_Candidate]:
     The chosen one is, for each weighting, its smallest order within
     :data:`ORDER_TOLERANCE_DB` of its lowest loss (:func:`_parsimonious`), and
     of those the first weighting no other beats by more than the tolerance
-    (losses below :data:`EXACT_DB` tie). An unstable candidate (NaN) is below
-    every stable one whatever its loss.
+    (losses below :data:`EXACT_DB` tie). An unstable candidate is below every
+    stable one whatever its loss.
     """
     best: _Candidate | None = None
     for w in dict.fromkeys(c.weighting for c in candidates):
@@ -243,7 +302,10 @@ def _radius(A: np.ndarray) -> float:
 
 
 def regularised_shift(
-    upper: np.ndarray, lower: np.ndarray, radius: float = STABLE_RADIUS
+    upper: np.ndarray,
+    lower: np.ndarray,
+    radius: float = STABLE_RADIUS,
+    guess: float | None = None,
 ) -> tuple[np.ndarray, float]:
     """The stable shift estimate ``A(c) = (Γ₁ᵀΓ₁ + c I)⁻¹ Γ₁ᵀ Γ₂`` with the smallest c.
 
@@ -256,10 +318,12 @@ def regularised_shift(
     stability needs — a pole that noise pushed just outside the unit circle
     comes back just inside, and the well-determined poles barely move (unlike
     Maciejowski's zero-padded shift, which moves them all). c is found by
-    regula falsi (the Illinois variant) in the SVD basis of Γ₁, where each
-    trial costs an n × n eigenvalue problem, until the largest pole is within
-    :data:`SHIFT_TOLERANCE` (in log |z|) inside ``radius``. Returns
-    ``(A, c)``; ``c = 0`` when the plain estimate is already within ``radius``.
+    regula falsi (the Illinois variant) on log c in the SVD basis of Γ₁,
+    where each trial costs an n × n eigenvalue problem, until the largest pole
+    is within :data:`SHIFT_TOLERANCE` (in log |z|) inside ``radius`` or c is
+    known to :data:`SHIFT_BRACKET`; ``guess`` (a neighbouring order's c) starts
+    the bracket. Returns ``(A, c)``; ``c = 0`` when the plain estimate is
+    already within ``radius``.
     """
     U, sv, Vt = np.linalg.svd(upper, full_matrices=False)
     projected = U.T @ lower  # A(c) = V diag(s / (s² + c)) Uᵀ Γ₂
@@ -270,37 +334,56 @@ def regularised_shift(
     A = shift(0.0)
     if _radius(A) <= radius:
         return A, 0.0
-    # f(c) = log(radius of A(c)) - log(radius) falls through zero as c grows: the Illinois
-    # variant of regula falsi on a bracket [lo, hi] (f(lo) > 0 >= f(hi)) finds where in a few
-    # n x n eigenvalue problems, keeping c on the stable side (hi).
+    # f(x) = log(radius of A(eˣ)) - log(radius) falls through zero as x = log c grows (not
+    # smoothly: the largest pole changes as the poles move in). Bracket it, from ``guess`` (the
+    # neighbouring order's c) when given, then the Illinois variant of regula falsi on x, which
+    # keeps c on the stable side and stops when the pole is within the tolerance or c is known
+    # to SHIFT_BRACKET of its value.
     target = math.log(radius)
 
-    def excess(c: float) -> float:
-        return math.log(max(_radius(shift(c)), 1e-300)) - target
+    tried: dict[float, np.ndarray] = {}
 
-    lo, f_lo = 0.0, excess(0.0)
-    hi = float(sv[0] ** 2) if sv.size else 1.0
+    def excess(x: float) -> float:
+        tried[x] = shift(math.exp(x))
+        return math.log(max(_radius(tried[x]), 1e-300)) - target
+
+    step = math.log(4.0)
+    if guess is not None and guess > 0:
+        hi = math.log(guess)
+    else:
+        hi = math.log(float(sv[0] ** 2) if sv.size and sv[0] > 0 else 1.0)
     f_hi = excess(hi)
-    while f_hi > 0:
-        lo, f_lo, hi = hi, f_hi, 4.0 * hi
-        f_hi = excess(hi)
+    if f_hi > 0:
+        lo, f_lo = hi, f_hi
+        while f_hi > 0:
+            lo, f_lo, hi = hi, f_hi, hi + step
+            f_hi = excess(hi)
+    else:
+        lo = hi - step
+        f_lo = excess(lo)
+        while f_lo <= 0 and lo > hi - 40 * step:
+            hi, f_hi, lo = lo, f_lo, lo - step
+            f_lo = excess(lo)
+        if f_lo <= 0:  # stable at every c tried: the smallest one tried
+            return tried[lo], math.exp(lo)
     side = 0
     for _ in range(60):
-        if f_hi >= -SHIFT_TOLERANCE or not math.isfinite(f_lo):
+        if f_hi >= -SHIFT_TOLERANCE or hi - lo < math.log(SHIFT_BRACKET):
             break
-        c = hi - f_hi * (hi - lo) / (f_hi - f_lo)
-        f_c = excess(c)
-        if f_c > 0:
-            lo, f_lo = c, f_c
+        x = hi - f_hi * (hi - lo) / (f_hi - f_lo)
+        x = min(max(x, lo + 0.05 * (hi - lo)), hi - 0.05 * (hi - lo))
+        f_x = excess(x)
+        if f_x > 0:
+            lo, f_lo = x, f_x
             if side == -1:
                 f_hi *= 0.5  # Illinois: the end kept twice is halved, so both ends move
             side = -1
         else:
-            hi, f_hi = c, f_c
+            hi, f_hi = x, f_x
             if side == 1:
                 f_lo *= 0.5
             side = 1
-    return shift(hi), hi
+    return tried[hi], math.exp(hi)
 
 
 def _better(loss: float, than: float) -> bool:
@@ -464,6 +547,92 @@ def _regressors(
     return out
 
 
+#: Largest condition number of A's eigenvector matrix for which :func:`_modal_regressors` is used.
+MODAL_CONDITION = 1e6
+
+
+@numba.njit(cache=True)
+def _modal_columns(lam, CT, column, imag_column, sig, x0_at, g_at, out):  # pragma: no cover
+    """The modal regressors of :func:`_modal_regressors`, written into ``out`` (N, ny, cols).
+
+    Mode k (one of each complex pair) has the free response ``λ_kᵗ`` and the
+    forced one ``z_kj(t+1) = λ_k z_kj(t) + s_j(t)``; output p sees them through
+    ``(C T)[p, k]``. The real part goes to column ``column[k]`` of its block
+    (the initial state's at ``x0_at``, G's at ``g_at`` with m columns per
+    mode), the imaginary part of a complex mode to ``imag_column[k]``.
+    """
+    N, m = sig.shape
+    modes = lam.shape[0]
+    ny = CT.shape[0]
+    power = np.ones(modes, dtype=np.complex128)
+    z = np.zeros((modes, m), dtype=np.complex128)
+    for t in range(N):
+        for k in range(modes):
+            re, im = column[k], imag_column[k]
+            for p in range(ny):
+                v = CT[p, k] * power[k]
+                out[t, p, x0_at + re] = v.real
+                if im >= 0:
+                    out[t, p, x0_at + im] = v.imag
+                for j in range(m):
+                    w = CT[p, k] * z[k, j]
+                    out[t, p, g_at + re * m + j] = w.real
+                    if im >= 0:
+                        out[t, p, g_at + im * m + j] = w.imag
+            power[k] *= lam[k]
+            for j in range(m):
+                z[k, j] = lam[k] * z[k, j] + sig[t, j]
+
+
+def _modal_regressors(
+    A: np.ndarray,
+    C: np.ndarray,
+    signals: list[np.ndarray],
+    feedthrough: bool,
+    eig: tuple[np.ndarray, np.ndarray] | None = None,
+) -> list[np.ndarray] | None:
+    """The regressors of :func:`_regressors` in A's modal basis: the same span, O(N·n) to build.
+
+    With ``A = T Λ T⁻¹`` the state of mode k is a first-order filter of the
+    input, ``z_k(t+1) = λ_k z_k(t) + s(t)``, and the initial state's response
+    is ``λ_kᵗ``: each enters the output through the column ``(C T)_k``. A real
+    mode gives one real column per unknown, a complex pair (taken once) the
+    real and imaginary parts of one: n columns for the initial state and n·m
+    for G, spanning what the state-space regressors span (T is invertible),
+    so the least-squares fit and its simulation are the same — at n·m·ny
+    operations per sample instead of ny·n²·m, and better conditioned. None
+    when T is ill conditioned (:data:`MODAL_CONDITION`: nearly repeated
+    poles), where the modal columns would be nearly dependent. ``eig``: A's
+    eigenvalues and eigenvectors, when already computed.
+    """
+    lam, T = np.linalg.eig(A) if eig is None else eig
+    if not np.all(np.isfinite(T)) or np.linalg.cond(T) > MODAL_CONDITION:
+        return None
+    keep = lam.imag >= 0.0
+    lam, CT = lam[keep], np.ascontiguousarray((C.astype(complex) @ T)[:, keep])
+    pair = lam.imag > 0.0
+    column = np.arange(lam.size)
+    imag_column = np.full(lam.size, -1)
+    imag_column[pair] = lam.size + np.arange(int(pair.sum()))
+    n, ny = A.shape[0], C.shape[0]
+    m = signals[0].shape[1]
+    nd = ny * m if feedthrough else 0
+    n_x0 = n * len(signals)
+    out = []
+    for k, sig in enumerate(signals):
+        phi = np.zeros((sig.shape[0], ny, n_x0 + n * m + nd))
+        with np.errstate(all="ignore"):
+            _modal_columns(
+                lam, CT, column, imag_column, np.ascontiguousarray(sig, dtype=np.float64),
+                k * n, n_x0, phi,
+            )  # fmt: skip
+        if feedthrough:
+            for p in range(ny):
+                phi[:, p, n_x0 + n * m + p * m : n_x0 + n * m + (p + 1) * m] = sig
+        out.append(phi)
+    return out
+
+
 def _hankel(x: np.ndarray, rows: int, cols: int) -> np.ndarray:
     """Block Hankel matrix (rows · channels, cols) of ``x`` (N, channels)."""
     m = x.shape[1]
@@ -500,12 +669,16 @@ class N4SID(StateSpaceModel):
         ``validation_losses_``.
     order_selection : {"validation", "gap"}
         How the order is chosen when ``order`` is None. ``"validation"``
-        (default): every order is fitted on the first
+        (default): candidate orders are fitted on the first
         :data:`ESTIMATION_FRACTION` of each experiment and simulated over the
         rest; the smallest order within :data:`ORDER_TOLERANCE_DB` of the
         lowest held-out simulation error wins (losses below
         :data:`EXACT_DB` count as equal: exact models), and the model is
-        refitted at that order on all the data. It holds under noise, where
+        refitted at that order on all the data. Every candidate is realised
+        from one LQ factorisation and one SVD of the estimation part, and the
+        orders are searched coarse to fine (:func:`searched_orders`: every
+        second order, then the neighbours of the chosen and of the best), so
+        the search costs about three fits at the order it chooses. It holds under noise, where
         the singular values have no clear gap. ``"gap"``: the largest gap of
         the singular values (:func:`gap_order`), right on noise-free data.
     max_order : int, optional
@@ -558,9 +731,11 @@ class N4SID(StateSpaceModel):
         The weighting used (``weighting``, or the one ``"auto"`` chose).
     validation_losses_ : dict
         ``{weighting: ndarray}`` of held-out simulation losses (dB): per order
-        1..len when the order was chosen by validation; the one loss of each
-        weighting at its order when only the weighting was (``"auto"`` with a
-        given order or the gap rule); empty when neither was.
+        1..len when the order was chosen by validation (NaN for an order the
+        coarse-to-fine search did not visit, :func:`searched_orders`; +inf for
+        an unstable or diverged candidate); the one loss of each weighting at
+        its order when only the weighting was (``"auto"`` with a given order or
+        the gap rule); empty when neither was.
     order_note_ : str
         How the order and weighting were chosen, in words.
     initial_states_ : list of ndarray (n,)
@@ -737,7 +912,8 @@ class N4SID(StateSpaceModel):
     ) -> _Realisation:
         """A, C from the first n singular directions; B, D and initial states by least squares."""
         gamma = (W1_inv @ U1[:, :n]) * np.sqrt(s[:n])
-        A, C, stabilized = self._shift(gamma, ny, n)
+        A, C, c = self._shift(gamma, ny)
+        stabilized = c > 0
         inputs = [np.asarray(e.u, dtype=np.float64) for e in experiments]
         outputs = [np.asarray(e.y, dtype=np.float64) for e in experiments]
         impulses = [_impulse(A, C, e.n_samples) for e in experiments]
@@ -786,25 +962,28 @@ class N4SID(StateSpaceModel):
         L = self._lq(fitting, i)
         weightings = WEIGHTINGS if self.weighting == "auto" else (str(self.weighting),)
         candidates: list[_Candidate] = []
+        unstable: set[tuple[str, int]] = set()
         for w in weightings:
             s, U1, W1_inv = self._weighted_svd(L, i, m, ny, w)
-            if given is not None:
-                orders = [given]
-            elif validate_order:
-                orders = list(range(1, top + 1))
+            held_out = self._held_out(experiments, cut, s, U1, W1_inv, ny)
+            if given is not None or not validate_order:
+                n_w = given if given is not None else gap_order(s, top)
+                visited = {n_w: held_out(n_w)}
+                orders = [n_w]
+                losses = np.array([visited[n_w]])
             else:
-                orders = [gap_order(s, top)]
-            losses = np.array(
-                [self._held_out_loss(experiments, cut, s, U1, W1_inv, n, ny) for n in orders]
-            )
+                visited = searched_orders(held_out, top)
+                orders = list(range(1, top + 1))
+                losses = np.array([visited.get(n, math.nan) for n in orders])
             self.validation_losses_[w] = losses
             self._validated_orders[w] = orders
-            for n, loss in zip(orders, losses, strict=True):
-                candidates.append(_Candidate(w, n, float(loss)))
+            unstable |= {(w, n) for n in held_out.unstable}
+            for n, loss in sorted(visited.items()):
+                candidates.append(_Candidate(w, n, float(loss), (w, n) not in unstable))
         ranked = _ranked(candidates)
         best = ranked[0]
         how = f"{ESTIMATION_FRACTION:.0%} / {1 - ESTIMATION_FRACTION:.0%} held-out simulation"
-        unstable = sum(1 for c in candidates if not c.stable)
+        n_unstable = len(unstable)
         if given is not None:
             rule = "given"
         elif validate_order:
@@ -816,16 +995,29 @@ class N4SID(StateSpaceModel):
             if self.weighting == "auto"
             else ""
         )
-        if unstable:
+        if n_unstable:
             self.order_note_ += (
-                f"; {unstable} unstable candidate{'s' * (unstable > 1)} ranked below the stable "
-                "ones"
+                f"; {n_unstable} unstable candidate{'s' * (n_unstable > 1)} ranked below the "
+                "stable ones"
             )
         if not validate_order:
             ranked = [dataclasses.replace(c, order=given) for c in ranked]
         if self.enforce_stability:
             return ranked[:1]  # stable by construction: the best is refitted, poles pulled in
         return ranked
+
+    def _held_out(
+        self,
+        experiments: list[IOData],
+        cut: list[int],
+        s: np.ndarray,
+        U1: np.ndarray,
+        W1_inv: np.ndarray,
+        ny: int,
+    ) -> _HeldOut:
+        """The held-out loss of each order of one weighting's SVD, as a function of the order."""
+        return _HeldOut(lambda n, guess: self._held_out_loss(
+            experiments, cut, s, U1, W1_inv, n, ny, guess))  # fmt: skip
 
     def _held_out_loss(
         self,
@@ -836,42 +1028,52 @@ class N4SID(StateSpaceModel):
         W1_inv: np.ndarray,
         n: int,
         ny: int,
-    ) -> float:
+        guess: float | None = None,
+    ) -> tuple[float, float]:
         """Simulation loss (dB) over the held-out samples of the candidate fitted before ``cut``.
 
-        NaN when the candidate's A is unstable (not simulated: its simulation
-        diverges). The simulation is linear in the initial state, B and D, so
-        the regressors of the whole record serve both sides: the rows before
-        the cut are fitted (ridge-stabilised normal equations, :func:`_ridge`),
-        the rows after are the held-out simulation.
+        Also the regularisation c of its A (:meth:`_shift`; ``guess`` starts
+        its search). The loss is NaN when the candidate's A is unstable (not
+        simulated: its simulation diverges). The simulation is linear in the
+        initial state, B and D, so the regressors of the whole record serve
+        both sides: the rows before the cut are fitted (ridge-stabilised
+        normal equations, :func:`_ridge`), the rows after are the held-out
+        simulation. The regressors are built in A's modal basis
+        (:func:`_modal_regressors`), where they cost O(N·n), or in the
+        state-space basis where that is ill conditioned.
         """
         gamma = (W1_inv @ U1[:, :n]) * np.sqrt(s[:n])
         with warnings.catch_warnings(), np.errstate(all="ignore"):
             warnings.simplefilter("ignore")
-            A, C, _ = self._shift(gamma, ny, n)
-            if _radius(A) >= 1.0:
-                return math.nan
+            A, C, c = self._shift(gamma, ny, guess)
+            if not np.all(np.isfinite(A)):
+                return math.nan, c
+            lam, T = np.linalg.eig(A)
+            if np.max(np.abs(lam)) >= 1.0:
+                return math.nan, c
             inputs = [np.asarray(e.u, dtype=np.float64) for e in experiments]
-            impulses = [_impulse(A, C, e.n_samples) for e in experiments]
-            if not all(_bounded(imp) for imp in impulses):
-                return math.nan
-            phis = _regressors(A, C, inputs, impulses, self.feedthrough)
-            rows = [phi[:c].reshape(c * ny, -1) for phi, c in zip(phis, cut, strict=True)]
-            targets = [np.asarray(e.y[:c], dtype=np.float64).reshape(-1)
-                       for e, c in zip(experiments, cut, strict=True)]  # fmt: skip
+            phis = _modal_regressors(A, C, inputs, self.feedthrough, (lam, T))
+            if phis is None:
+                impulses = [_impulse(A, C, e.n_samples) for e in experiments]
+                if not all(_bounded(imp) for imp in impulses):
+                    return math.nan, c
+                phis = _regressors(A, C, inputs, impulses, self.feedthrough)
+            rows = [phi[:k].reshape(k * ny, -1) for phi, k in zip(phis, cut, strict=True)]
+            targets = [np.asarray(e.y[:k], dtype=np.float64).reshape(-1)
+                       for e, k in zip(experiments, cut, strict=True)]  # fmt: skip
             theta = _ridge(
                 rows[0] if len(rows) == 1 else np.vstack(rows),
                 targets[0] if len(targets) == 1 else np.concatenate(targets),
             )
             err = power = 0.0
-            for phi, e, c in zip(phis, experiments, cut, strict=True):
-                y = np.asarray(e.y[c:], dtype=np.float64)
-                r = y - (phi[c:] @ theta)
+            for phi, e, k in zip(phis, experiments, cut, strict=True):
+                y = np.asarray(e.y[k:], dtype=np.float64)
+                r = y - (phi[k:] @ theta)
                 err += float(np.sum(r**2))
                 power += float(np.sum((y - y.mean(axis=0)) ** 2))
         if not math.isfinite(err) or power <= 0:
-            return math.inf
-        return 10 * math.log10(max(err / power, 1e-300))
+            return math.inf, c
+        return 10 * math.log10(max(err / power, 1e-300)), c
 
     def _lq(self, experiments: list[IOData], i: int) -> np.ndarray:
         """L of the LQ factorisation of ``H = [U_f; U_p; Y_p; Y_f] / √j``.
@@ -930,26 +1132,34 @@ class N4SID(StateSpaceModel):
             target = L32
         elif weighting == "n4sid":
             target = L32 @ np.linalg.pinv(L22) @ np.hstack([L21, L22])
-        else:  # cva: W1 = (Y_f Π⊥ Y_fᵀ)^(-1/2), a pseudo-inverse root where it is singular
+        else:  # cva: W1 = (Y_f Π⊥ Y_fᵀ + ε I)^(-1/2), ε = CVA_REGULARISATION of its largest
+            # eigenvalue: on noise-free data Y_f Π⊥ Y_fᵀ is singular to round-off, and an
+            # unregularised inverse root would scale the round-off directions of O_i up to
+            # canonical correlations of order one; under any sensor noise ε changes nothing
             cov = L32 @ L32.T + L33 @ L33.T
             w, V = np.linalg.eigh(cov)
-            keep = w > w.max() * 1e-12
-            root = np.where(keep, np.sqrt(np.where(keep, w, 1.0)), 0.0)
-            inv_root = np.where(keep, 1.0 / np.where(keep, root, 1.0), 0.0)
-            W1 = (V * inv_root) @ V.T
+            w = np.maximum(w, 0.0) + CVA_REGULARISATION * max(float(w.max()), 1e-300)
+            root = np.sqrt(w)
+            W1 = (V / root) @ V.T
             W1_inv = (V * root) @ V.T
             target = W1 @ L32
         U1, s, _ = np.linalg.svd(target, full_matrices=False)
         return s, U1, W1_inv
 
-    def _shift(self, gamma: np.ndarray, ny: int, n: int) -> tuple[np.ndarray, np.ndarray, bool]:
-        """C and A of Γᵢ; an unstable A pulled in (:func:`regularised_shift`) when enforced."""
+    def _shift(
+        self, gamma: np.ndarray, ny: int, guess: float | None = None
+    ) -> tuple[np.ndarray, np.ndarray, float]:
+        """C and A of Γᵢ, and the regularisation c that pulled an unstable A in (0: none).
+
+        With ``enforce_stability`` an A with a pole beyond :data:`STABLE_RADIUS`
+        is replaced by :func:`regularised_shift`'s (``guess`` starts its search).
+        """
         C = gamma[:ny].copy()
         if self.enforce_stability:
-            A, c = regularised_shift(gamma[:-ny], gamma[ny:])
-            return A, C, c > 0
+            A, c = regularised_shift(gamma[:-ny], gamma[ny:], guess=guess)
+            return A, C, c
         A = np.linalg.lstsq(gamma[:-ny], gamma[ny:], rcond=None)[0]
-        return A, C, False
+        return A, C, 0.0
 
     def _output_lsq(
         self,
@@ -1119,9 +1329,9 @@ class N4SID(StateSpaceModel):
 
 
 def _loss_row(losses: np.ndarray) -> str:
-    """Held-out losses in a row: ``unst.`` for an unstable candidate, ``inf`` for a diverged one."""
+    """Held-out losses in a row: ``·`` for an order not visited, ``inf`` for an unstable one."""
     return " ".join(
-        " unst." if math.isnan(v) else "   inf" if not math.isfinite(v) else f"{v:6.1f}"
+        "     ·" if math.isnan(v) else "   inf" if not math.isfinite(v) else f"{v:6.1f}"
         for v in losses
     )
 

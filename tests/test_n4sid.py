@@ -12,7 +12,14 @@ import scipy.linalg
 
 from estimators import N4SID, SSEST
 from estimators import n4sid as n4sid_module
-from estimators.n4sid import ORDER_TOLERANCE_DB, gap_order, singular_value_plot
+from estimators.n4sid import (
+    ORDER_TOLERANCE_DB,
+    SHIFT_BRACKET,
+    SHIFT_TOLERANCE,
+    STABLE_RADIUS,
+    gap_order,
+    singular_value_plot,
+)
 from estimators.statespace import innovations_run
 from sysid import IOData
 from sysid.exceptions import OrderSelectionWarning, RankDeficientWarning, UnstableModelWarning
@@ -176,23 +183,113 @@ def test_noise_model_predicts_coloured_noise_better_than_simulation():
 
 
 def test_enforce_stability_gives_a_stable_model_and_says_so():
-    """Maciejowski's padded shift: a stable A even on data from a marginal system."""
+    """An integrator plus noise: the plain shift estimate sits beyond |z| = 1, the default not."""
     rng = np.random.default_rng(0)
     n = 300
     u = rng.standard_normal((n, 1))
-    # an integrator plus noise: the plain shift estimate sits on or beyond |z| = 1
     y = np.cumsum(u[:, 0])[:, None] + 0.5 * rng.standard_normal((n, 1))
     data = IOData(u=u, y=y, dt=1.0)
-    stable = N4SID(order=2, horizon=5, enforce_stability=True).fit(data)
-    assert stable.spectral_radius_ < 1.0
-    plain = N4SID(order=2, horizon=5)
-    with warnings.catch_warnings(record=True) as caught:
-        warnings.simplefilter("always")
+    stable = N4SID(order=2, horizon=5).fit(data)  # enforce_stability is the default
+    assert stable.spectral_radius_ <= STABLE_RADIUS + 1e-12
+    plain = N4SID(order=2, horizon=5, enforce_stability=False)
+    with pytest.warns(UnstableModelWarning, match="unstable"):
         plain.fit(data)
-    if plain.spectral_radius_ >= 1.0:
-        assert any(issubclass(w.category, UnstableModelWarning) for w in caught)
-        assert stable.stabilized_
-        assert "stability enforced" in stable.summary()
+    assert plain.spectral_radius_ >= 1.0  # the integrator, pushed outward by the noise
+    assert stable.stabilized_ and "stability enforced" in stable.summary()
+    assert not plain.stabilized_
+
+
+def test_the_regularised_shift_moves_the_poles_no_further_than_stability_needs():
+    """Van Gestel et al.'s Tikhonov shift: stable, within the tolerance of the radius, minimal.
+
+    Over random shift problems whose least-squares A is unstable, the
+    regularised A has its largest pole at most at the radius and (unless the
+    largest pole jumps as c grows) within SHIFT_TOLERANCE of it; a smaller c
+    (by more than SHIFT_BRACKET) leaves a pole outside; a stable problem is
+    returned unchanged with c = 0.
+    """
+    rng = np.random.default_rng(5)
+    radius = n4sid_module.STABLE_RADIUS
+    solved = 0
+    for _ in range(40):
+        n = int(rng.integers(2, 25))
+        upper = rng.standard_normal((3 * n, n))
+        lower = upper @ (rng.standard_normal((n, n)) * rng.uniform(0.5, 1.3) / np.sqrt(n))
+        lower += 0.1 * rng.standard_normal(lower.shape)
+        A_ls = np.linalg.lstsq(upper, lower, rcond=None)[0]
+        A, c = n4sid_module.regularised_shift(upper, lower)
+        r = np.max(np.abs(np.linalg.eigvals(A)))
+        if np.max(np.abs(np.linalg.eigvals(A_ls))) <= radius:
+            assert c == 0.0
+            np.testing.assert_allclose(A, A_ls, atol=1e-10)
+            continue
+        solved += 1
+        assert c > 0 and r <= radius + 1e-12
+        smaller = np.linalg.solve(upper.T @ upper + c / SHIFT_BRACKET * np.eye(n), upper.T @ lower)
+        near = r >= radius * np.exp(-SHIFT_TOLERANCE)
+        assert near or np.max(np.abs(np.linalg.eigvals(smaller))) > radius
+        np.testing.assert_allclose(
+            A, np.linalg.solve(upper.T @ upper + c * np.eye(n), upper.T @ lower), atol=1e-8
+        )
+        # a guess (another order's c) changes nothing but where the search starts
+        A_g, c_g = n4sid_module.regularised_shift(upper, lower, guess=10 * c)
+        assert np.max(np.abs(np.linalg.eigvals(A_g))) <= radius + 1e-12
+        assert c_g / c < SHIFT_BRACKET**2 or np.max(np.abs(np.linalg.eigvals(A_g))) >= (
+            radius * np.exp(-SHIFT_TOLERANCE)
+        )
+    assert solved >= 10
+
+
+def test_the_coarse_to_fine_order_search_finds_what_the_full_search_finds():
+    """On loss curves that fall to a plateau (with noise): the full search's pick, or one as good.
+
+    Over 200 random curves the pick is that of a visit of every order on most,
+    and elsewhere within 0.6 dB of the lowest loss; the search visits about
+    half the orders; step 1 visits all.
+    """
+    rng = np.random.default_rng(2)
+    top = 38
+    visits, same = [], 0
+    for _ in range(200):
+        knee = int(rng.integers(3, 30))
+        n = np.arange(1, top + 1)
+        curve = -30 * np.minimum(n, knee) / knee + rng.normal(0, rng.uniform(0.01, 0.3), top)
+        curve[knee:] -= rng.uniform(0, 0.02) * (n[knee:] - knee)  # a slow slope after the knee
+        full = n4sid_module._parsimonious(curve, list(n))
+        seen = n4sid_module.searched_orders(lambda k, c=curve: float(c[k - 1]), top)
+        orders = sorted(seen)
+        assert all(seen[k] == curve[k - 1] for k in orders)
+        pick = n4sid_module._parsimonious(np.array([seen[k] for k in orders]), orders)
+        visits.append(len(seen))
+        same += pick == full
+        assert curve[pick - 1] <= curve.min() + 0.6, (pick, full)
+    assert same >= 0.6 * 200
+    assert np.mean(visits) < 0.7 * top
+    assert sorted(n4sid_module.searched_orders(lambda k: -float(k), top, step=1)) == list(
+        range(1, top + 1)
+    )
+
+
+def test_modal_regressors_span_the_state_space_regressors():
+    """The output-error least squares for x0, B, D gives the same fit in either basis."""
+    A, B, C, D = _system()
+    data = _data(A, B, C, D, noise=0.05)
+    u, y = np.asarray(data.u, float), np.asarray(data.y, float)
+    from estimators.statespace import _impulse
+
+    for feedthrough in (False, True):
+        state = n4sid_module._regressors(A, C, [u], [_impulse(A, C, len(u))], feedthrough)[0]
+        modal = n4sid_module._modal_regressors(A, C, [u], feedthrough)
+        assert modal is not None
+        fits = []
+        for phi in (state, modal[0]):
+            X = phi.reshape(len(u) * 2, -1)
+            theta = np.linalg.lstsq(X, y.reshape(-1), rcond=None)[0]
+            fits.append(X @ theta)
+        np.testing.assert_allclose(fits[0], fits[1], atol=1e-9 * np.abs(y).max())
+    # nearly repeated poles: the modal basis is refused (the state-space one is used)
+    J = np.array([[0.9, 1.0], [0.0, 0.9 + 1e-9]])
+    assert n4sid_module._modal_regressors(J, np.ones((1, 2)), [u[:, :1]], False) is None
 
 
 def test_bad_settings_raise_clear_errors():
@@ -221,16 +318,21 @@ def test_summary_and_plot_show_the_singular_value_gap():
 
 def test_summary_shows_how_validation_chose_the_order_and_the_weighting():
     A, B, C, D = _system()
-    model = N4SID(horizon=10, feedthrough=True).fit(_data(A, B, C, D, noise=0.05))
+    model = N4SID(horizon=10, feedthrough=True, weighting="auto")
+    model.fit(_data(A, B, C, D, noise=0.05))
     text = model.summary()
     assert "held-out simulation" in text and "weighting" in model.order_note_
     assert set(model.validation_losses_) == {"moesp", "cva", "n4sid"}
     losses = model.validation_losses_[model.weighting_]
-    assert losses.shape == (9 * 2,)  # orders 1 .. (horizon - 1) * ny
-    # the chosen order is the smallest within the stated tolerance of the best
-    best = np.min(losses)
+    assert losses.shape == (9 * 2,)  # orders 1 .. (horizon - 1) * ny; NaN: not visited
+    visited = ~np.isnan(losses)
+    assert visited[0] and visited[-1] and visited[model.order_ - 1]
+    # the chosen order is the smallest visited within the stated tolerance of the best
+    best = np.nanmin(losses)
     assert losses[model.order_ - 1] <= best + ORDER_TOLERANCE_DB
-    assert np.all(losses[: model.order_ - 1] > best + ORDER_TOLERANCE_DB)
+    below = losses[: model.order_ - 1]
+    assert np.all(below[~np.isnan(below)] > best + ORDER_TOLERANCE_DB)
+    assert "     ·" in text or visited.all()
     for w, row in model.validation_losses_.items():
         assert w in text and f"{row[0]:6.1f}" in text
 
