@@ -7,7 +7,10 @@
 * :class:`IV` — instrumental-variable ARX (IV4), consistent under coloured noise;
 * :class:`OE`, :class:`ARMAX`, :class:`BJ` — prediction-error polynomial
   models (output error, ARMAX, Box-Jenkins), one engine (:mod:`estimators.pem`);
-* :class:`N4SID` — subspace identification of a MIMO state-space model;
+* :class:`N4SID` — subspace identification of a MIMO state-space model, and
+  :class:`SSEST`, its prediction-error refinement;
+* :class:`OrderSearch` — any estimator's orders (and forms) chosen by
+  validation;
 * :class:`LSTM` — the seed's LSTM (imported on first use: it needs the
   ``lstm`` extra, PyTorch).
 """
@@ -25,6 +28,7 @@ if TYPE_CHECKING:  # the names below are imported on first use (a fast `import e
     from estimators.lstm import LSTM
     from estimators.n4sid import N4SID
     from estimators.oe import OE
+    from estimators.order_search import OrderSearch
     from estimators.order_selection import OrderSelection, estimate_delay, select_order
     from estimators.recursive import CovarianceError
     from estimators.regressor import ARXStructure
@@ -34,7 +38,8 @@ if TYPE_CHECKING:  # the names below are imported on first use (a fast `import e
 #: Where each public name lives (imported on first use: a fast ``sysid --help``).
 _WHERE = {
     "ARMAX": "armax", "ARX": "arx", "ARXResult": "arx", "BJ": "bj", "IV": "iv",
-    "KalmanTracker": "kalman", "N4SID": "n4sid", "OE": "oe", "OrderSelection": "order_selection",
+    "KalmanTracker": "kalman", "N4SID": "n4sid", "OE": "oe", "OrderSearch": "order_search",
+    "OrderSelection": "order_selection",
     "estimate_delay": "order_selection", "select_order": "order_selection",
     "CovarianceError": "recursive", "ARXStructure": "regressor", "RLS": "rls", "LSTM": "lstm",
     "SSEST": "ssest",
@@ -54,6 +59,7 @@ __all__ = [
     "ARXStructure",
     "CovarianceError",
     "KalmanTracker",
+    "OrderSearch",
     "OrderSelection",
     "estimate_delay",
     "select_order",
