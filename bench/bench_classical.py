@@ -17,6 +17,12 @@
   frequency-response error against the true system. Target: N4SID at least
   as fast as SLICOT, each weighting (MOESP, N4SID) against SLICOT's routine
   of the same name.
+* **The defaults on the dual table over draws**: ``N4SID()``, ``SSEST()``,
+  ``IV()`` and OE(10, 10, 1) in both forms, draw by draw of the dual table's
+  identification experiment (idealised and nonlinear plants, 40 dB): stable
+  draws, test-wave error and time, beside SIPPY's N4SID with its defaults and
+  SIPPY's OE with one denominator per output. Target: every default stable on
+  every draw.
 * **The measured frequency response** of 4000 samples (2x2, H1, Hann, 50 %
   overlap, 14 segments of 256) against the same estimate assembled from
   ``scipy.signal.csd`` for every pair. Target: <= 10 ms.
@@ -43,9 +49,11 @@ import scipy.linalg
 import scipy.signal
 from threadpoolctl import threadpool_limits
 
-from estimators import N4SID, OE, SSEST
+from estimators import IV, N4SID, OE, SSEST
 from estimators.statespace import innovations_run
-from sysid import IOData
+from sysid import IOData, metrics, registry
+from sysid.exceptions import OutOfBandPoleWarning
+from sysid.experiments import DatasetConfig, identification_experiment, wave_datasets
 from sysid.frequency import frequency_response_estimate
 
 
@@ -102,8 +110,10 @@ def bench_oe() -> tuple[list[str], str]:
 
     data = oe_data()
     model = OE(5, 5, 1)
+    shared = OE(5, 5, 1, denominator="shared")  # SIPPY's structure: like with like
     with threadpool_limits(limits=1):
         t_ours = common.best_time(lambda: model.fit(data), repeats=5)
+        t_shared = common.best_time(lambda: shared.fit(data), repeats=5)
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
             peer = None
@@ -120,6 +130,7 @@ def bench_oe() -> tuple[list[str], str]:
     sim = model.predict(data)
     k0 = model.n_initial_
     ours_mse = np.mean((data.y[k0:] - sim[k0:]) ** 2, axis=0)
+    shared_mse = np.mean((data.y[k0:] - shared.predict(data)[k0:]) ** 2, axis=0)
     peer_mse = np.mean((data.y.T - np.asarray(peer.Yid)) ** 2, axis=1)
     ratio = t_peer / t_ours
     print(f"OE: ours {t_ours:.3f} s (default threads {t_default:.3f} s), SIPPY {t_peer:.2f} s, "
@@ -129,12 +140,20 @@ def bench_oe() -> tuple[list[str], str]:
         f"| OE, 2x2, nb = nf = 5, N = 4000 | {t_ours:.3f} | {t_default:.3f} | SIPPY OE (IPOPT) "
         f"| {t_peer:.2f} | {ratio:.0f}x | <= 0.2 s, >= 10x: **{verdict}** |"
     )
-    note = (
-        f"OE iterations per output {model.n_iter_}; simulation MSE per output: ours "
-        f"{np.array2string(ours_mse, precision=3)}, SIPPY {np.array2string(peer_mse, precision=3)} "
-        "(SIPPY's model has one denominator per output)."
+    shared_verdict = "met" if t_shared <= 0.2 and t_peer / t_shared >= 10 else "NOT MET"
+    shared_row = (
+        f"| OE, one F per output (SIPPY's structure), 2x2, nb = nf = 5 | {t_shared:.3f} | — | "
+        f"SIPPY OE (IPOPT) | {t_peer:.2f} | {t_peer / t_shared:.0f}x | "
+        f"<= 0.2 s, >= 10x: **{shared_verdict}** |"
     )
-    return [row], note
+    note = (
+        f"OE iterations per output {model.n_iter_}; simulation MSE per output: ours, one F per "
+        f"input {np.array2string(ours_mse, precision=3)}, ours, one F per output "
+        f"{np.array2string(shared_mse, precision=3)}, SIPPY "
+        f"{np.array2string(peer_mse, precision=3)} (SIPPY's model has one denominator per "
+        'output, as our `denominator="shared"`).'
+    )
+    return [row, shared_row], note
 
 
 def bench_n4sid() -> list[str]:
@@ -301,12 +320,136 @@ def bench_frf() -> list[str]:
     ]
 
 
+#: The dual table's identification experiment of the tutorial and the tests (40 dB sensor noise).
+DUAL_TABLE = {"duration": 20.0, "amplitude": 0.5, "band": (0.1, 15.0), "levels": (0.01, 1.0)}
+#: Draws (noise and input seeds) of that experiment per plant.
+DRAWS = range(5)
+#: Samples at the start of each test wave left out of the score: the peers simulate from rest,
+#: and a test half starts mid-record.
+SETTLE = 300
+#: SIPPY's OE orders for OE(10, 10, 1) on 2 inputs and 2 outputs.
+SIPPY_OE_ORDERS = [[[10, 10], [10, 10]], [10, 10], [[1, 1], [1, 1]]]
+#: SIPPY's OE takes about a minute a fit: it runs on the first draws of the nonlinear table.
+SIPPY_OE_DRAWS = range(2)
+
+
+def _transfer_simulation(nums, dens, u: np.ndarray) -> np.ndarray:
+    """The simulation of a transfer matrix given as SIPPY's NUMERATOR / DENOMINATOR lists."""
+    y = np.zeros((u.shape[0], len(nums)))
+    for i, (row_n, row_d) in enumerate(zip(nums, dens, strict=True)):
+        for j, (b, a) in enumerate(zip(row_n, row_d, strict=True)):
+            b, a = np.atleast_1d(np.asarray(b, float)), np.atleast_1d(np.asarray(a, float))
+            b = np.concatenate([np.zeros(a.size - b.size), b]) if b.size < a.size else b
+            y[:, i] += scipy.signal.lfilter(b, a, u[:, j])
+    return y
+
+
+def _state_space_simulation(A, B, C, D, u: np.ndarray) -> np.ndarray:
+    """The simulation of ``x⁺ = A x + B u, y = C x + D u`` from rest."""
+    return scipy.signal.dlsim((A, B, C, D, 1.0), u)[1]
+
+
+def _test_error(simulate, tests) -> tuple[float, bool]:
+    """Median over waves and tables of the test-wave simulation error (dB), and finite?"""
+    scores = []
+    with np.errstate(all="ignore"):
+        for _, test in tests.values():
+            sim = np.asarray(simulate(np.asarray(test.u, float)))
+            if not np.all(np.isfinite(sim)):
+                return float("inf"), False
+            scores.append(metrics.rmse_db(test.y[SETTLE:], sim[SETTLE:]))
+    return float(np.median(np.concatenate(scores))), True
+
+
+def bench_defaults_over_draws() -> tuple[list[str], str]:
+    """The default estimators on draws of the dual table's experiment, beside SIPPY's defaults."""
+    from sippy_unipi import system_identification
+
+    ours = {
+        "N4SID()": lambda: N4SID(),
+        "SSEST()": lambda: SSEST(),
+        "IV()": lambda: IV(),
+        "OE(10, 10, 1)": lambda: OE(10, 10, 1),
+        'OE(10, 10, 1, denominator="shared")': lambda: OE(10, 10, 1, denominator="shared"),
+    }
+    rows: list[tuple[str, str, str, int, int, int | None, list[float], list[float]]] = []
+    for plant_name in ("linear", "nonlinear"):
+        plant = registry.create_plant(plant_name)
+        tests = wave_datasets(plant, DatasetConfig(snr_db=40.0))
+        draws = [identification_experiment(plant, "noise", snr_db=40.0, seed=seed, **DUAL_TABLE)
+                 for seed in DRAWS]  # fmt: skip
+        for name, make in ours.items():
+            times, errors, stable, warned = [], [], 0, 0
+            for train in draws:
+                with warnings.catch_warnings(record=True) as caught, threadpool_limits(1):
+                    warnings.simplefilter("always")
+                    t0 = time.perf_counter()
+                    model = make().fit(train)
+                    times.append(time.perf_counter() - t0)
+                stable += model.spectral_radius_ < 1.0
+                warned += any(issubclass(w.category, OutOfBandPoleWarning) for w in caught)
+                errors.append(_test_error(model.predict, tests)[0])
+            rows.append((name, "ours", plant_name, len(draws), stable, warned, times, errors))
+        peers = [("SIPPY N4SID (its defaults)", DRAWS, lambda train: system_identification(
+            train.y.T, train.u.T, "N4SID", tsample=train.dt))]  # fmt: skip
+        if plant_name == "nonlinear":
+            peers.append(("SIPPY OE(10, 10, 1), one F per output", SIPPY_OE_DRAWS,
+                          lambda train: system_identification(train.y.T, train.u.T, "OE",
+                                                              OE_orders=SIPPY_OE_ORDERS,
+                                                              tsample=train.dt)))  # fmt: skip
+        for name, which, fit in peers:
+            times, errors, stable = [], [], 0
+            for seed in which:
+                with warnings.catch_warnings(), threadpool_limits(1):
+                    warnings.simplefilter("ignore")
+                    t0 = time.perf_counter()
+                    m = fit(draws[seed])
+                    times.append(time.perf_counter() - t0)
+                if hasattr(m, "A"):
+                    radius = float(np.max(np.abs(np.linalg.eigvals(m.A))))
+                    err, _ = _test_error(lambda u, m=m: _state_space_simulation(
+                        m.A, m.B, m.C, m.D, u), tests)  # fmt: skip
+                else:
+                    radius = max(float(np.max(np.abs(np.roots(d)), initial=0.0))
+                                 for row in m.DENOMINATOR for d in row)  # fmt: skip
+                    err, _ = _test_error(lambda u, m=m: _transfer_simulation(
+                        m.NUMERATOR, m.DENOMINATOR, u), tests)  # fmt: skip
+                stable += radius < 1.0
+                errors.append(err)
+            rows.append((name, "peer", plant_name, len(which), stable, None, times, errors))
+    table = []
+    for name, who, plant_name, n, stable, warned, times, errors in rows:
+        finite = [e for e in errors if np.isfinite(e)]
+        med = f"{np.median(finite):.1f}" if len(finite) == n else "diverged"
+        worst = f"{max(errors):.1f}" if len(finite) == n else "diverged"
+        flagged = "—" if warned is None else f"{warned}/{n}"
+        table.append(
+            f"| {name} | {who} | {plant_name} | {stable}/{n} | {med} | {worst} | {flagged} | "
+            f"{np.median(times):.2f} |"
+        )
+    print("\n".join(table))
+    note = (
+        f"Draws: seeds {DRAWS.start}-{DRAWS.stop - 1} of the identification experiment "
+        "(band-limited noise, 20 s, 0.1-15 Hz, levels 1-100 %, 40 dB sensor noise) on the "
+        "idealised (`linear`) and the `nonlinear` dual table; test: the test halves of the four "
+        "waves at 40 dB, simulated, scored from sample "
+        f"{SETTLE} on (the peers simulate from rest). SIPPY's OE takes about a minute a fit "
+        f"and runs on the nonlinear table's seeds {SIPPY_OE_DRAWS.start}-"
+        f"{SIPPY_OE_DRAWS.stop - 1} only. SLICOT is not run on these data: it needs Octave, "
+        "which this machine lacks (its results on the 20-state task are the committed fixture "
+        "below)."
+    )
+    return table, note
+
+
 def main() -> None:
     oe_rows, oe_note = bench_oe()
     rows = oe_rows + bench_n4sid() + bench_frf()
     table = "\n".join(rows)
     ss_rows, ss_note = bench_state_space()
     ss_table = "\n".join(ss_rows)
+    draw_rows, draw_note = bench_defaults_over_draws()
+    draw_table = "\n".join(draw_rows)
     body = f"""
 Script: `bench/bench_classical.py`. Machine: {common.machine()}.
 
@@ -334,6 +477,20 @@ true system at 0.5, 2, 5, 12 and 30 Hz.
 {ss_table}
 
 {ss_note}
+
+**The defaults on the dual table, draw by draw.** Each estimator with its
+default settings (orders as named) fitted to each draw of the dual table's
+identification experiment, one BLAS thread: how many of the draws give a stable
+model, the median over draws of the median test-wave simulation error (dB, over
+waves and tables), the worst draw's, how many fits warned of lightly damped
+poles outside the excited band (`OutOfBandPoleWarning`), and the median fit
+time.
+
+| estimator | | plant | stable | test error [dB] | worst draw [dB] | out-of-band | time [s] |
+|---|---|---|---|---|---|---|---|
+{draw_table}
+
+{draw_note}
 """
     path = common.write_section("classical", "OE, N4SID and the measured FRF vs their peers", body)
     print(f"wrote {path}")

@@ -52,7 +52,7 @@ import pandas as pd
 from sysid import registry
 from sysid.data import IOData
 from sysid.estimator import Estimator
-from sysid.exceptions import IdentifiabilityWarning, OrderLimitError
+from sysid.exceptions import IdentifiabilityWarning, OrderLimitError, UnstableModelWarning
 from sysid.model_selection import simulation_loss_db
 from sysid.tags import EstimatorTags
 
@@ -82,8 +82,12 @@ def search_orders(
     ``parsimony_db`` of the best is chosen. The table has a row per candidate:
     ``n``, the columns ``params_of(n)`` gives, ``validation_db``, a ``note``
     (why a candidate could not be fitted, the warnings its fit raised) and
-    ``chosen``. :class:`~sysid.exceptions.OrderLimitError` when no candidate
-    could be fitted and simulated.
+    ``chosen``, and ``stable`` (whether an LTI candidate's poles are all
+    inside the unit circle; None for a model without poles): an unstable
+    candidate, whose simulation diverges on a long enough record whatever
+    its score on the validation slice, ranks below every stable one.
+    :class:`~sysid.exceptions.OrderLimitError` when no candidate could be
+    fitted and simulated.
     """
     row, table = _search(
         lambda n, _: make(n), orders, 1, lambda n, _: params_of(n) if params_of else {},
@@ -118,11 +122,12 @@ def _search(
     for n in sorted(int(v) for v in orders):
         for a in range(n_alternatives):
             row: dict[str, Any] = {"n": n, **dict(columns_of(n, a))}
-            row.update(validation_db=np.inf, note="")
+            row.update(validation_db=np.inf, note="", stable=None)
             with warnings.catch_warnings(record=True) as caught:
                 warnings.simplefilter("always")
                 try:
                     candidate = make(n, a).fit(fits)
+                    row["stable"] = _stable(candidate)
                     row["validation_db"] = simulation_loss_db(candidate, vals)
                 except (ValueError, np.linalg.LinAlgError) as exc:
                     row["note"] = str(exc).split(";")[0]
@@ -137,12 +142,47 @@ def _search(
             f"{what}: no candidate of orders {sorted(int(v) for v in orders)} could be fitted "
             f"and simulated; notes: {sorted(set(table['note']) - {''})}"
         )
-    loss = np.maximum(finite["validation_db"], ROUND_OFF_DB)  # round-off counts as equal
+    ranked = _ranked_rows(finite, parsimony_db)
+    table["chosen"] = table.index == ranked[0]
+    table.attrs["ranked"] = ranked
+    return ranked[0], table
+
+
+def _radius(candidate: Estimator) -> float | None:
+    """An LTI candidate's largest pole magnitude (None: a model without poles)."""
+    radius = getattr(candidate, "spectral_radius_", None)
+    return None if radius is None else float(radius)
+
+
+def _stable(candidate: Estimator) -> bool | None:
+    """Whether an LTI candidate's poles are all inside the unit circle (None: it has none)."""
+    radius = _radius(candidate)
+    return None if radius is None else radius < 1.0
+
+
+def _unstable(stable: object) -> bool:
+    """A ``stable`` entry of the search table that says unstable (not None, not True)."""
+    return stable is not None and not pd.isna(stable) and not bool(stable)
+
+
+def _ranked_rows(finite: pd.DataFrame, parsimony_db: float) -> list[int]:
+    """The rows of the fitted candidates, best first; unstable ones after every stable one.
+
+    The best is the smallest n within ``parsimony_db`` of the lowest loss
+    among the stable candidates (those without poles count as stable; all
+    candidates when none is), and at that n the lowest loss (the first
+    alternative on a tie); the rest follow by loss, stable before unstable.
+    """
+    unstable = finite["stable"].map(_unstable).astype(bool)
+    pool = finite[~unstable] if (~unstable).any() else finite
+    loss = np.maximum(pool["validation_db"], ROUND_OFF_DB)  # round-off counts as equal
     good = loss[loss <= loss.min() + parsimony_db]
-    at_n = good[finite.loc[good.index, "n"] == finite.loc[good.index, "n"].min()]
-    row_chosen = int(at_n.idxmin())  # the first of the lowest: the first alternative on a tie
-    table["chosen"] = table.index == row_chosen
-    return row_chosen, table
+    at_n = good[pool.loc[good.index, "n"] == pool.loc[good.index, "n"].min()]
+    best = int(at_n.idxmin())  # the first of the lowest: the first alternative on a tie
+    order = finite.assign(_unstable=unstable, _loss=np.maximum(finite["validation_db"],
+                                                               ROUND_OFF_DB))  # fmt: skip
+    rest = order.drop(index=best).sort_values(["_unstable", "_loss", "n"], kind="stable")
+    return [best, *(int(k) for k in rest.index)]
 
 
 class OrderSearch(Estimator):
@@ -328,18 +368,63 @@ class OrderSearch(Estimator):
             self.orders, len(alternatives), lambda n, a: alternatives[a], experiments,
             self.validation_fraction, self.parsimony_db, f"OrderSearch({self.estimator!r})",
         )  # fmt: skip
+        ranked: list[int] = table.attrs.pop("ranked")
+        refused: list[tuple[int, float]] = []
+        first: tuple[int, Estimator, list[warnings.WarningMessage]] | None = None
+        for row in ranked:  # the best refitted on all the data; if it is unstable, the next
+            if _unstable(table.loc[row, "stable"]) and first is not None:
+                row, best, caught = first  # no stable candidate left: the best, unstable
+                break
+            with warnings.catch_warnings(record=True) as caught:
+                # the refit's identifiability warning is the search's own (raised by _diagnose)
+                warnings.simplefilter("always")
+                best = registry.get(self.estimator)(**self._row_params(table, row)).fit(experiments)
+            first = first or (row, best, caught)
+            if not _unstable(_stable(best)) or _unstable(table.loc[row, "stable"]):
+                break
+            refused.append((row, float(_radius(best) or 0.0)))
+        else:
+            assert first is not None
+            row, best, caught = first
         n_best = int(table.loc[row, "n"])
         chosen = row % len(alternatives)  # the rows run by order, then alternative
+        params = self._candidate_params(n_best, chosen)
+        refused = [(r, radius) for r, radius in refused if r != row]
+        for w in caught:
+            if not issubclass(w.category, IdentifiabilityWarning):
+                warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
+        table["chosen"] = table.index == row
+        if refused:
+            table.loc[[r for r, _ in refused], "note"] += "; unstable refitted on all the data"
+            self._say_refused(table, refused, row, best)
         self.search_ = table
         self.alternative_ = alternatives[chosen]
-        self.best_params_ = self._candidate_params(n_best, chosen)
+        self.best_params_ = params
         self.orders_ = {name: n_best for name in self._order_names()}
-        with warnings.catch_warnings():
-            # the refit's identifiability warning is the search's own (raised by _diagnose)
-            warnings.simplefilter("ignore", IdentifiabilityWarning)
-            self.best_estimator_ = registry.get(self.estimator)(**self.best_params_).fit(
-                experiments
-            )
+        self.best_estimator_ = best
+
+    def _row_params(self, table: pd.DataFrame, row: int) -> dict[str, Any]:
+        """The hyperparameters of the search table's row ``row``."""
+        return self._candidate_params(int(table.loc[row, "n"]), row % len(self._alternatives()))
+
+    def _say_refused(
+        self, table: pd.DataFrame, refused: list[tuple[int, float]], used: int, model: Estimator
+    ) -> None:
+        """Warn that the best candidates refitted on all the data are unstable; say what is used."""
+        names = ", ".join(f"n = {table.loc[r, 'n']} (|z| = {radius:.4g})" for r, radius in refused)
+        verb = "is" if len(refused) == 1 else "are"
+        used_text = (
+            f"n = {table.loc[used, 'n']}, the next candidate stable on all the data, is used"
+            if not _unstable(_stable(model))
+            else f"none is stable refitted, so the best, n = {table.loc[used, 'n']}, is used"
+        )
+        warnings.warn(
+            f"OrderSearch({self.estimator!r}): the best validated candidate"
+            f"{'s' * (len(refused) > 1)} {names} {verb} unstable refitted on all the data; "
+            + used_text,
+            UnstableModelWarning,
+            stacklevel=4,
+        )
 
     def _diagnose(self, experiments: list[IOData]) -> None:
         self.excitation_ = self.best_estimator_.excitation_

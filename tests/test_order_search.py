@@ -3,12 +3,16 @@
 from __future__ import annotations
 
 import dataclasses
+import warnings
 
 import numpy as np
+import pandas as pd
 import pytest
 
 from estimators import ARX, OE
-from estimators.order_search import OrderSearch
+from estimators.order_search import OrderSearch, _ranked_rows
+from sysid import registry
+from sysid.experiments import identification_experiment
 from sysid.model_selection import simulation_loss_db
 from sysid.testing import check_estimator
 
@@ -101,3 +105,47 @@ def test_bad_settings_are_named(params, match, clean_data):
 
 def test_conformance():
     check_estimator(OrderSearch("arx", orders=[1, 2], order_params=["na", "nb"]))
+
+
+def test_an_unstable_candidate_ranks_below_every_stable_one():
+    """The rule on a table: the unstable n = 2 scores best on the slice, the stable n = 4 wins.
+
+    Without a stable candidate the best unstable one is chosen; models without
+    poles (stable None) count as stable.
+    """
+    table = pd.DataFrame(
+        {
+            "n": [2, 4, 6, 8],
+            "validation_db": [-40.0, -30.0, -29.8, -35.0],
+            "stable": [False, True, True, False],
+        }
+    )
+    assert _ranked_rows(table, parsimony_db=0.5) == [1, 2, 0, 3]
+    assert _ranked_rows(table.assign(stable=False), 0.5)[0] == 0
+    assert _ranked_rows(table.assign(stable=None), 0.5)[0] == 0
+    mixed = table.astype({"stable": object})
+    mixed.loc[0, "stable"] = None  # no poles: as good as stable
+    assert _ranked_rows(mixed, 0.5)[0] == 0
+
+
+def test_the_search_table_says_which_candidates_are_stable_and_the_choice_is_stable():
+    """IV4 without its stability safeguard on three draws of the dual table (orders 2-8).
+
+    Its unstable candidates diverge on the validation slice and are marked
+    unstable; the chosen one is stable wherever a stable candidate exists.
+    """
+    plant = registry.create_plant("linear")
+    design = {"duration": 20.0, "amplitude": 0.5, "band": (0.1, 15.0), "levels": (0.01, 1.0)}
+    for seed in range(3):
+        train = identification_experiment(plant, "noise", snr_db=40.0, seed=seed, **design)
+        search = OrderSearch(
+            "iv", orders=[2, 4, 6, 8], order_params=["na", "nb"],
+            params={"nk": 1, "enforce_stability": False},
+        )  # fmt: skip
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            search.fit(train)
+        table = search.search_
+        assert table["stable"].isin([True, False]).all()
+        assert not table.loc[table["stable"] == False, "chosen"].any()  # noqa: E712
+        assert table["stable"].any(), seed
