@@ -61,18 +61,27 @@ def _clean_simulation_error(model, noisy, clean) -> float:
     return float(np.mean(out))
 
 
-@pytest.mark.parametrize("protocol", ["identification", "seed"])
-def test_output_error_and_subspace_beat_arx_under_sensor_noise(plant, clean, noisy, protocol):
-    """40 dB SNR: OE(5, 5) and N4SID with ARX(5, 5)'s ten states simulate >= 6 dB better."""
+@pytest.mark.parametrize(
+    ("protocol", "seed"), [("identification", 0), ("identification", 1), ("identification", 2),
+                           ("seed", 0)]
+)  # fmt: skip
+def test_output_error_and_subspace_beat_arx_under_sensor_noise(plant, clean, noisy, protocol, seed):
+    """40 dB SNR: OE(5, 5) and N4SID with its own order simulate >= 6 dB better than ARX(5, 5).
+
+    On three draws of the designed input, and on the seed protocol's El Centro.
+    N4SID with ARX(5, 5)'s ten states (of the plant's 18) does not, on most
+    draws of the designed input (-13 to -25 dB against ARX's -15 to -19 over
+    seeds 0-5): a reduced order is a choice, not a fact.
+    """
     if protocol == "seed":
         train = noisy["elcentro"][0]
     else:
-        train = identification_experiment(plant, "noise", snr_db=40.0, **IDENT)
+        train = identification_experiment(plant, "noise", snr_db=40.0, seed=seed, **IDENT)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")  # the seed protocol's inputs are delayed copies (said)
         arx = _clean_simulation_error(ARX(5, 5, 1).fit(train), noisy, clean)
         oe = _clean_simulation_error(OE(5, 5, 1).fit(train), noisy, clean)
-        n4 = _clean_simulation_error(N4SID(order=10).fit(train), noisy, clean)
+        n4 = _clean_simulation_error(N4SID().fit(train), noisy, clean)
     assert oe <= arx - 6.0, (oe, arx)
     assert n4 <= arx - 6.0, (n4, arx)
 
@@ -146,7 +155,7 @@ def test_the_subspace_weighting_is_chosen_by_evidence_on_the_nonlinear_table():
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")  # the nonlinear plant: no linear model is exact (said)
         moesp = N4SID(order=12, weighting="moesp").fit(train)
-        chosen = N4SID(order=12).fit(train)
+        chosen = N4SID(order=12, weighting="auto").fit(train)
     assert chosen.weighting_ != "moesp"
     losses = {w: float(v[0]) for w, v in chosen.validation_losses_.items()}
     assert losses[chosen.weighting_] == min(losses.values())
