@@ -324,8 +324,8 @@ def bench_frf() -> list[str]:
 DUAL_TABLE = {"duration": 20.0, "amplitude": 0.5, "band": (0.1, 15.0), "levels": (0.01, 1.0)}
 #: Draws (noise and input seeds) of that experiment per plant.
 DRAWS = range(5)
-#: Samples at the start of each test wave left out of the score: the peers simulate from rest,
-#: and a test half starts mid-record.
+#: Samples at the start of each test wave left out of the score: every model simulates from
+#: rest (as the peers can), and a test half starts mid-record.
 SETTLE = 300
 #: SIPPY's OE orders for OE(10, 10, 1) on 2 inputs and 2 outputs.
 SIPPY_OE_ORDERS = [[[10, 10], [10, 10]], [10, 10], [[1, 1], [1, 1]]]
@@ -432,8 +432,11 @@ def bench_defaults_over_draws() -> tuple[list[str], str]:
         f"Draws: seeds {DRAWS.start}-{DRAWS.stop - 1} of the identification experiment "
         "(band-limited noise, 20 s, 0.1-15 Hz, levels 1-100 %, 40 dB sensor noise) on the "
         "idealised (`linear`) and the `nonlinear` dual table; test: the test halves of the four "
-        "waves at 40 dB, simulated, scored from sample "
-        f"{SETTLE} on (the peers simulate from rest). SIPPY's OE takes about a minute a fit "
+        "waves at 40 dB, every model simulated from rest (a test half starts mid-record: "
+        "the score starts at sample "
+        f"{SETTLE}, and a slow mode's transient still counts, so these errors sit a few dB "
+        "above those from the estimated initial state of `score_table`). SIPPY's OE takes "
+        "about a minute a fit "
         f"and runs on the nonlinear table's seeds {SIPPY_OE_DRAWS.start}-"
         f"{SIPPY_OE_DRAWS.stop - 1} only. SLICOT is not run on these data: it needs Octave, "
         "which this machine lacks (its results on the 20-state task are the committed fixture "
