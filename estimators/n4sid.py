@@ -307,17 +307,26 @@ def regularised_shift(
     radius: float = STABLE_RADIUS,
     guess: float | None = None,
 ) -> tuple[np.ndarray, float]:
-    """The stable shift estimate ``A(c) = (Γ₁ᵀΓ₁ + c I)⁻¹ Γ₁ᵀ Γ₂`` with the smallest c.
+    """The stable shift estimate ``A(c) = (Γ₁ᵀΓ₁ + c I)⁻¹ Γ₁ᵀ Γ₂`` with a small stabilising c.
 
     The shift invariance ``Γ₁ A = Γ₂`` (``upper`` = Γᵢ without its last block
     row, ``lower`` without its first) solved with a Tikhonov term ``c |A|²``
     (Van Gestel, Suykens, Van Dooren and De Moor, "Identification of stable
     models in subspace identification by using regularization", IEEE TAC
-    46(9), 2001): as c grows every pole moves towards the origin, so the
-    smallest c whose A has no pole beyond ``radius`` changes A no more than
-    stability needs — a pole that noise pushed just outside the unit circle
-    comes back just inside, and the well-determined poles barely move (unlike
-    Maciejowski's zero-padded shift, which moves them all). c is found by
+    46(9), 2001): as c grows A shrinks towards zero (for large c every pole
+    lies near the origin), so a small c whose A has no pole beyond ``radius``
+    changes A little more than stability needs — a pole that noise pushed just
+    outside the unit circle comes back just inside, and the well-determined
+    poles barely move (unlike Maciejowski's zero-padded shift, which moves
+    them all). Van Gestel et al. compute the smallest such c from a
+    generalised eigenvalue problem for the radius 1; here it is found by
+    root-finding on the largest pole's magnitude, which need not fall
+    monotonically as c grows: the c returned stabilises, and the smallest
+    stabilising c of its bracket is within :data:`SHIFT_BRACKET` of it (or its
+    pole within :data:`SHIFT_TOLERANCE` of ``radius``), not necessarily the
+    smallest of all. A pole pulled in sits just inside ``radius``: lightly
+    damped, and where it lies outside the excited band the fitted model says
+    so (:class:`~sysid.exceptions.OutOfBandPoleWarning`). c is found by
     regula falsi (the Illinois variant) on log c in the SVD basis of Γ₁,
     where each trial costs an n × n eigenvalue problem, until the largest pole
     is within :data:`SHIFT_TOLERANCE` (in log |z|) inside ``radius`` or c is
@@ -659,10 +668,7 @@ class N4SID(StateSpaceModel):
         (default): canonical variate analysis, the weighting of least
         asymptotic variance for open-loop data among the three (Bauer and
         Ljung, "Some facts about the choice of the weighting matrices in
-        Larimore type of subspace algorithms", Automatica 38, 2002) — on the
-        dual table at 40 dB it is the one whose validated order simulates the
-        test waves best on every draw measured (MOESP's and N4SID's plateau of
-        held-out losses hides orders that simulate 10 dB worse). ``"auto"``:
+        Larimore type of subspace algorithms", Automatica 38, 2002). ``"auto"``:
         the weighting whose model simulates the held-out samples best (the
         same validation as ``order_selection="validation"``, three times the
         cost), kept in ``weighting_`` with each weighting's loss in
