@@ -53,11 +53,12 @@ import scipy.signal
 import scipy.stats
 
 from estimators.lti_model import MARGINAL_TOLERANCE
-from estimators.polynomial import PolynomialModel
+from estimators.polynomial import PolynomialModel, polynomial_poles
 from estimators.regressor import ARXStructure, check_rows, structure_size
 from sysid import lti
 from sysid.data import IOData
 from sysid.exceptions import RankDeficientWarning, UnstableModelWarning
+from sysid.model_selection import relative_error_db
 from sysid.tags import EstimatorTags
 
 if TYPE_CHECKING:  # pandas is slow to import: only where used
@@ -85,8 +86,8 @@ class IVSolution:
 
 def _spectral_radius(A: np.ndarray, B: np.ndarray) -> float:
     """The largest pole magnitude |z| of ``A(q) y = B(q) u``."""
-    F, *_ = lti.state_space_matrices(A, B)
-    return float(np.max(np.abs(np.linalg.eigvals(F)))) if F.size else 0.0
+    poles = polynomial_poles(A, B)
+    return float(np.max(np.abs(poles))) if poles.size else 0.0
 
 
 def _pulled_inside(A: np.ndarray, radius: float) -> tuple[np.ndarray, float]:
@@ -223,21 +224,13 @@ class _Candidate:
 
 
 def _simulation_db(struct: ARXStructure, theta: np.ndarray, experiments: list[IOData]) -> float:
-    """``10 log10(Σe²/Σy²)`` of the simulation after the initial window, as the model predicts.
+    """The simulation error (dB) after the initial window, as the model predicts it.
 
-    The criterion of :func:`sysid.model_selection.simulation_loss_db`; +inf when
-    the simulation is not finite.
+    The criterion of :func:`sysid.model_selection.simulation_loss_db`, for θ.
     """
     A, B = struct.polynomials(theta)
-    num = den = 0.0
-    with np.errstate(all="ignore"):
-        for e in experiments:
-            err = (e.y - lti.simulate(A, B, e.u, e.y, struct.k0))[struct.k0 :]
-            num += float(np.sum(err**2))
-            den += float(np.sum(e.y[struct.k0 :] ** 2))
-    if not np.isfinite(num) or den <= 0:
-        return np.inf
-    return float(10 * np.log10(max(num / den, 1e-300)))
+    k0 = struct.k0
+    return relative_error_db((e.y[k0:], lti.simulate(A, B, e.u, e.y, k0)[k0:]) for e in experiments)
 
 
 def _numerator_refit(
@@ -281,16 +274,16 @@ def _numerator_refit(
 
 
 def _candidates(
-    struct: ARXStructure, sol: IVSolution, experiments: list[IOData]
+    struct: ARXStructure, sol: IVSolution, estimate: _Candidate, experiments: list[IOData]
 ) -> list[_Candidate]:
     """The IV4 estimate, then each step's poles (pulled inside if not stable) with B refitted."""
-    estimate = sol.theta
-    radius = _spectral_radius(*struct.polynomials(estimate))
     out = [
-        _Candidate("IV4 estimate", estimate, radius, _simulation_db(struct, estimate, experiments))
+        dataclasses.replace(
+            estimate, simulation_db=_simulation_db(struct, estimate.theta, experiments)
+        )
     ]
     labels = ("step 1 (least squares)", "step 2 (first IV)", "IV4")
-    for label, theta in zip(labels, (*sol.steps, estimate), strict=True):
+    for label, theta in zip(labels, (*sol.steps, estimate.theta), strict=True):
         A, B = struct.polynomials(theta)
         radius = _spectral_radius(A, B)
         name = f"{label} poles, B refitted on the simulation error"
@@ -301,7 +294,7 @@ def _candidates(
                 f"{label} poles pulled inside (|z| = {radius:.4g} scaled by {rho:.4g}), "
                 "B refitted on the simulation error"
             )
-            radius = _spectral_radius(A, B)
+            radius *= rho  # every pole z became ρ z
         refit, db = _numerator_refit(struct, theta, experiments)
         out.append(_Candidate(name, refit, radius, db))
     return out
@@ -412,7 +405,7 @@ class IV(PolynomialModel):
         radius = _spectral_radius(*struct.polynomials(sol.theta))
         candidates = [_Candidate("IV4 estimate", sol.theta, radius, np.nan)]
         if self.enforce_stability and not candidates[0].stable:
-            candidates = _candidates(struct, sol, experiments)
+            candidates = _candidates(struct, sol, candidates[0], experiments)
         chosen = _choose(candidates)
         self.candidates_ = _candidate_table(candidates, chosen)
         notes = sol.notes

@@ -51,7 +51,7 @@ from sysid.exceptions import (
     OutOfBandPoleWarning,
     UnstableModelWarning,
 )
-from sysid.excitation import excited, excited_bands
+from sysid.excitation import ExcitedBand, excited_band
 from sysid.tags import EstimatorTags
 
 __all__ = [
@@ -94,27 +94,39 @@ class OutOfBandPole:
         )
 
 
-def out_of_band_poles(
-    poles: np.ndarray, dt: float, data: IOData | Sequence[IOData]
-) -> tuple[OutOfBandPole, ...]:
-    """The stable, lightly damped poles at frequencies the inputs of ``data`` left unexcited.
-
-    One per complex pair, by frequency: ``|z| < 1 - MARGINAL_TOLERANCE``,
-    damping ratio below :data:`LIGHT_DAMPING`, and the natural frequency
-    outside :func:`sysid.excitation.excited` (module docstring).
-    """
+def _light_modes(poles: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The stable, lightly damped poles (one per pair): ``(z, frequency Hz, damping ratio)``."""
     z = np.asarray(poles, dtype=complex)
     z = z[(z.imag >= 0) & (np.abs(z) > 0) & (np.abs(z) < 1.0 - MARGINAL_TOLERANCE)]
     s = np.log(z) / dt
     wn = np.abs(s)
     damping = -s.real / np.where(wn > 0, wn, 1.0)
-    freqs = wn / (2 * np.pi)
-    light = np.flatnonzero(damping < LIGHT_DAMPING)
-    if not light.size:
-        return ()
-    keep = light[~excited(data, freqs[light])]
+    light = damping < LIGHT_DAMPING
+    return z[light], wn[light] / (2 * np.pi), damping[light]
+
+
+def out_of_band_poles(poles: np.ndarray, dt: float, band: ExcitedBand) -> tuple[OutOfBandPole, ...]:
+    """The stable, lightly damped poles at frequencies ``band`` says were left unexcited.
+
+    One per complex pair, by frequency: ``|z| < 1 - MARGINAL_TOLERANCE``,
+    damping ratio below :data:`LIGHT_DAMPING`, and the natural frequency
+    outside the excited band of the training inputs
+    (:func:`sysid.excitation.excited_band`; module docstring).
+    """
+    z, freqs, damping = _light_modes(poles, dt)
+    keep = np.flatnonzero(~band.at(freqs)) if z.size else np.zeros(0, dtype=int)
     found = [OutOfBandPole(float(freqs[k]), float(damping[k]), float(abs(z[k]))) for k in keep]
     return tuple(sorted(found, key=lambda p: p.frequency_hz))
+
+
+def _out_of_band_sentence(found: Sequence[OutOfBandPole], excited_text: str) -> str:
+    """``2 lightly damped poles (damping ratio below 0.05) outside ... (bands): f1, f2``."""
+    n = len(found)
+    return (
+        f"{n} lightly damped pole{'s' * (n != 1)} (damping ratio below {LIGHT_DAMPING:g}) "
+        f"outside the band the training inputs excited ({excited_text}): "
+        + ", ".join(p.describe() for p in found)
+    )
 
 
 class LTIModel(Estimator):
@@ -165,13 +177,7 @@ class LTIModel(Estimator):
         found = vars(self).get("out_of_band_poles_", ())
         if not found:
             return ""
-        return (
-            f" OUT OF BAND: {len(found)} lightly damped pole{'s' * (len(found) != 1)} (damping "
-            f"ratio < {LIGHT_DAMPING:g}) where the training inputs did not excite the plant "
-            f"(excited: {vars(self).get('_excited_text', '')}): "
-            + ", ".join(p.describe() for p in found)
-            + "."
-        )
+        return f" OUT OF BAND: {_out_of_band_sentence(found, self._excited_text)}."
 
     def _diagnose(self, experiments: list[IOData]) -> None:
         """The excitation check, and warnings when the identified model is unstable or marginal,
@@ -196,17 +202,17 @@ class LTIModel(Estimator):
                 UnstableModelWarning,
                 stacklevel=4,
             )
-        self.out_of_band_poles_ = out_of_band_poles(poles, self.dt_, experiments)
+        self.out_of_band_poles_: tuple[OutOfBandPole, ...] = ()
         self._excited_text = ""
-        if self.out_of_band_poles_:
-            bands = excited_bands(experiments)
+        if _light_modes(poles, self.dt_)[0].size:  # the input spectra only when they matter
+            band = excited_band(experiments)
+            self.out_of_band_poles_ = out_of_band_poles(poles, self.dt_, band)
+            bands = band.bands()
             self._excited_text = ", ".join(f"{a:.3g}-{b:.3g} Hz" for a, b in bands) or "none"
-            n = len(self.out_of_band_poles_)
+        if self.out_of_band_poles_:
             warnings.warn(
-                f"{type(self).__name__}: {n} lightly damped pole{'s' * (n != 1)} (damping ratio "
-                f"below {LIGHT_DAMPING:g}) outside the band the training inputs excited "
-                f"({self._excited_text}): "
-                + ", ".join(p.describe() for p in self.out_of_band_poles_)
+                f"{type(self).__name__}: "
+                + _out_of_band_sentence(self.out_of_band_poles_, self._excited_text)
                 + ". The data determine nothing of the model there; its simulation rings at "
                 "these frequencies wherever a test input has power (lower the orders, or excite "
                 "that band)",

@@ -246,18 +246,14 @@ def _ranked(candidates: list[_Candidate]) -> list[_Candidate]:
         losses = np.array([c.loss for c in own])
         n_w = _parsimonious(losses, [c.order for c in own])  # type: ignore[misc]
         pick = next(c for c in own if c.order == n_w)
-        if best is None or _better(_rank_loss(pick), _rank_loss(best)):
+        if best is None or _better(pick.loss, best.loss):
             best = pick
     assert best is not None
     rest = sorted(
         (c for c in candidates if c is not best),
-        key=lambda c: (not c.stable, max(_rank_loss(c), EXACT_DB), c.order or 0),
+        key=lambda c: (not c.stable, max(c.loss, EXACT_DB), c.order or 0),
     )
     return [best, *rest]
-
-
-def _rank_loss(candidate: _Candidate) -> float:
-    return candidate.loss if math.isfinite(candidate.loss) else math.inf
 
 
 def _lq_of_rows(H: np.ndarray, checked: int) -> np.ndarray:
@@ -313,25 +309,23 @@ def regularised_shift(
     row, ``lower`` without its first) solved with a Tikhonov term ``c |A|²``
     (Van Gestel, Suykens, Van Dooren and De Moor, "Identification of stable
     models in subspace identification by using regularization", IEEE TAC
-    46(9), 2001): as c grows A shrinks towards zero (for large c every pole
-    lies near the origin), so a small c whose A has no pole beyond ``radius``
-    changes A little more than stability needs — a pole that noise pushed just
-    outside the unit circle comes back just inside, and the well-determined
-    poles barely move (unlike Maciejowski's zero-padded shift, which moves
-    them all). Van Gestel et al. compute the smallest such c from a
-    generalised eigenvalue problem for the radius 1; here it is found by
-    root-finding on the largest pole's magnitude, which need not fall
-    monotonically as c grows: the c returned stabilises, and the smallest
-    stabilising c of its bracket is within :data:`SHIFT_BRACKET` of it (or its
-    pole within :data:`SHIFT_TOLERANCE` of ``radius``), not necessarily the
-    smallest of all. A pole pulled in sits just inside ``radius``: lightly
-    damped, and where it lies outside the excited band the fitted model says
-    so (:class:`~sysid.exceptions.OutOfBandPoleWarning`). c is found by
-    regula falsi (the Illinois variant) on log c in the SVD basis of Γ₁,
-    where each trial costs an n × n eigenvalue problem, until the largest pole
-    is within :data:`SHIFT_TOLERANCE` (in log |z|) inside ``radius`` or c is
-    known to :data:`SHIFT_BRACKET`; ``guess`` (a neighbouring order's c) starts
-    the bracket. Returns ``(A, c)``; ``c = 0`` when the plain estimate is
+    46(9), 2001): as c grows A shrinks towards zero, so a small c whose A has
+    no pole beyond ``radius`` changes A little more than stability needs — a
+    pole that noise pushed just outside the unit circle comes back just
+    inside, and the well-determined poles barely move (unlike Maciejowski's
+    zero-padded shift, which moves them all). A pole pulled in sits just
+    inside ``radius``: lightly damped, and where it lies outside the excited
+    band the fitted model says so (:class:`~sysid.exceptions.OutOfBandPoleWarning`).
+
+    Van Gestel et al. compute the smallest such c (for radius 1) from a
+    generalised eigenvalue problem; here c is found by regula falsi (the
+    Illinois variant) on log c in the SVD basis of Γ₁, each trial an n × n
+    eigenvalue problem, from a bracket that starts at ``guess`` (a
+    neighbouring order's c) when given. The largest pole's magnitude need not
+    fall monotonically as c grows, so the c returned stabilises and is, on its
+    bracket, within :data:`SHIFT_BRACKET` of the smallest that does (or has its
+    pole within :data:`SHIFT_TOLERANCE` of ``radius``) — not necessarily the
+    smallest of all. Returns ``(A, c)``; ``c = 0`` when the plain estimate is
     already within ``radius``.
     """
     U, sv, Vt = np.linalg.svd(upper, full_matrices=False)
@@ -535,20 +529,37 @@ def _regressors(
     ``R_j(t+1) = R_j(t) A + C s_j(t)`` (:func:`_input_regressors`).
     """
     n, ny = A.shape[0], C.shape[0]
+    A64 = np.ascontiguousarray(A, dtype=np.float64)
+    C64 = np.ascontiguousarray(C, dtype=np.float64)
+
+    def fill(k: int, sig: np.ndarray, phi: np.ndarray, n_x0: int) -> None:
+        phi[:, :, k * n : (k + 1) * n] = impulses[k]
+        _input_regressors(A64, C64, sig, phi[:, :, n_x0 : n_x0 + n * sig.shape[1]])
+
+    return _regressor_frames(signals, n, ny, feedthrough, fill)
+
+
+def _regressor_frames(
+    signals: list[np.ndarray],
+    n: int,
+    ny: int,
+    feedthrough: bool,
+    fill: Callable[[int, np.ndarray, np.ndarray, int], None],
+) -> list[np.ndarray]:
+    """Per experiment, the (N, ny, unknowns) regressor: D's columns set, the states' by ``fill``.
+
+    ``fill(k, signal, phi, n_x0)`` writes experiment k's initial-state and G
+    columns (``n_x0``: where G's start) into ``phi``.
+    """
     m = signals[0].shape[1]
     nd = ny * m if feedthrough else 0
     n_x0 = n * len(signals)
-    A64 = np.ascontiguousarray(A, dtype=np.float64)
-    C64 = np.ascontiguousarray(C, dtype=np.float64)
     out = []
     for k, sig in enumerate(signals):
+        sig = np.ascontiguousarray(sig, dtype=np.float64)
         phi = np.zeros((sig.shape[0], ny, n_x0 + n * m + nd))
-        phi[:, :, k * n : (k + 1) * n] = impulses[k]
         with np.errstate(all="ignore"):
-            _input_regressors(
-                A64, C64, np.ascontiguousarray(sig, dtype=np.float64),
-                phi[:, :, n_x0 : n_x0 + n * m],
-            )  # fmt: skip
+            fill(k, sig, phi, n_x0)
         if feedthrough:
             for p in range(ny):
                 phi[:, p, n_x0 + n * m + p * m : n_x0 + n * m + (p + 1) * m] = sig
@@ -623,23 +634,11 @@ def _modal_regressors(
     column = np.arange(lam.size)
     imag_column = np.full(lam.size, -1)
     imag_column[pair] = lam.size + np.arange(int(pair.sum()))
-    n, ny = A.shape[0], C.shape[0]
-    m = signals[0].shape[1]
-    nd = ny * m if feedthrough else 0
-    n_x0 = n * len(signals)
-    out = []
-    for k, sig in enumerate(signals):
-        phi = np.zeros((sig.shape[0], ny, n_x0 + n * m + nd))
-        with np.errstate(all="ignore"):
-            _modal_columns(
-                lam, CT, column, imag_column, np.ascontiguousarray(sig, dtype=np.float64),
-                k * n, n_x0, phi,
-            )  # fmt: skip
-        if feedthrough:
-            for p in range(ny):
-                phi[:, p, n_x0 + n * m + p * m : n_x0 + n * m + (p + 1) * m] = sig
-        out.append(phi)
-    return out
+
+    def fill(k: int, sig: np.ndarray, phi: np.ndarray, n_x0: int) -> None:
+        _modal_columns(lam, CT, column, imag_column, sig, k * A.shape[0], n_x0, phi)
+
+    return _regressor_frames(signals, A.shape[0], C.shape[0], feedthrough, fill)
 
 
 def _hankel(x: np.ndarray, rows: int, cols: int) -> np.ndarray:
@@ -968,7 +967,6 @@ class N4SID(StateSpaceModel):
         L = self._lq(fitting, i)
         weightings = WEIGHTINGS if self.weighting == "auto" else (str(self.weighting),)
         candidates: list[_Candidate] = []
-        unstable: set[tuple[str, int]] = set()
         for w in weightings:
             s, U1, W1_inv = self._weighted_svd(L, i, m, ny, w)
             held_out = self._held_out(experiments, cut, s, U1, W1_inv, ny)
@@ -983,13 +981,12 @@ class N4SID(StateSpaceModel):
                 losses = np.array([visited.get(n, math.nan) for n in orders])
             self.validation_losses_[w] = losses
             self._validated_orders[w] = orders
-            unstable |= {(w, n) for n in held_out.unstable}
             for n, loss in sorted(visited.items()):
-                candidates.append(_Candidate(w, n, float(loss), (w, n) not in unstable))
+                candidates.append(_Candidate(w, n, float(loss), n not in held_out.unstable))
         ranked = _ranked(candidates)
         best = ranked[0]
         how = f"{ESTIMATION_FRACTION:.0%} / {1 - ESTIMATION_FRACTION:.0%} held-out simulation"
-        n_unstable = len(unstable)
+        n_unstable = sum(not c.stable for c in candidates)
         if given is not None:
             rule = "given"
         elif validate_order:

@@ -89,11 +89,11 @@ def search_orders(
     :class:`~sysid.exceptions.OrderLimitError` when no candidate could be
     fitted and simulated.
     """
-    row, table = _search(
+    ranked, table = _search(
         lambda n, _: make(n), orders, 1, lambda n, _: params_of(n) if params_of else {},
         experiments, validation_fraction, parsimony_db, what,
     )  # fmt: skip
-    return int(table.loc[row, "n"]), table
+    return int(table.loc[ranked[0], "n"]), table
 
 
 def _search(
@@ -105,8 +105,8 @@ def _search(
     validation_fraction: float,
     parsimony_db: float,
     what: str,
-) -> tuple[int, pd.DataFrame]:
-    """:func:`search_orders` over every order n and alternative a: the chosen row and the table.
+) -> tuple[list[int], pd.DataFrame]:
+    """:func:`search_orders` over every order n and alternative a: the ranked rows and the table.
 
     ``make(n, a)`` is the candidate, ``columns_of(n, a)`` its columns in the
     table; the rows run by order, then alternative. The smallest n within
@@ -144,8 +144,7 @@ def _search(
         )
     ranked = _ranked_rows(finite, parsimony_db)
     table["chosen"] = table.index == ranked[0]
-    table.attrs["ranked"] = ranked
-    return ranked[0], table
+    return ranked, table
 
 
 def _radius(candidate: Estimator) -> float | None:
@@ -363,33 +362,24 @@ class OrderSearch(Estimator):
     # ------------------------------------------------------------------- fit
     def _fit(self, experiments: list[IOData]) -> None:
         alternatives = self._alternatives()
-        row, table = _search(
+        ranked, table = _search(
             lambda n, a: registry.get(self.estimator)(**self._candidate_params(n, a)),  # validates
             self.orders, len(alternatives), lambda n, a: alternatives[a], experiments,
             self.validation_fraction, self.parsimony_db, f"OrderSearch({self.estimator!r})",
         )  # fmt: skip
-        ranked: list[int] = table.attrs.pop("ranked")
-        refused: list[tuple[int, float]] = []
-        first: tuple[int, Estimator, list[warnings.WarningMessage]] | None = None
-        for row in ranked:  # the best refitted on all the data; if it is unstable, the next
-            if _unstable(table.loc[row, "stable"]) and first is not None:
-                row, best, caught = first  # no stable candidate left: the best, unstable
-                break
+        # The best refitted on all the data; if it is unstable there, the next candidate
+        # stable on the validation slice, until one is stable (or the first refit is kept).
+        fits: list[tuple[int, Estimator, list[warnings.WarningMessage]]] = []
+        for row in [r for r in ranked if not _unstable(table.loc[r, "stable"])] or ranked[:1]:
             with warnings.catch_warnings(record=True) as caught:
                 # the refit's identifiability warning is the search's own (raised by _diagnose)
                 warnings.simplefilter("always")
-                best = registry.get(self.estimator)(**self._row_params(table, row)).fit(experiments)
-            first = first or (row, best, caught)
-            if not _unstable(_stable(best)) or _unstable(table.loc[row, "stable"]):
+                model = registry.get(self.estimator)(**self._row_params(table, row))
+                fits.append((row, model.fit(experiments), caught))
+            if not _unstable(_stable(model)):
                 break
-            refused.append((row, float(_radius(best) or 0.0)))
-        else:
-            assert first is not None
-            row, best, caught = first
-        n_best = int(table.loc[row, "n"])
-        chosen = row % len(alternatives)  # the rows run by order, then alternative
-        params = self._candidate_params(n_best, chosen)
-        refused = [(r, radius) for r, radius in refused if r != row]
+        row, best, caught = fits[-1] if not _unstable(_stable(fits[-1][1])) else fits[0]
+        refused = [(r, float(_radius(m) or 0.0)) for r, m, _ in fits if r != row]
         for w in caught:
             if not issubclass(w.category, IdentifiabilityWarning):
                 warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
@@ -398,9 +388,9 @@ class OrderSearch(Estimator):
             table.loc[[r for r, _ in refused], "note"] += "; unstable refitted on all the data"
             self._say_refused(table, refused, row, best)
         self.search_ = table
-        self.alternative_ = alternatives[chosen]
-        self.best_params_ = params
-        self.orders_ = {name: n_best for name in self._order_names()}
+        self.alternative_ = alternatives[row % len(alternatives)]  # rows: by order, then form
+        self.best_params_ = self._row_params(table, row)
+        self.orders_ = {name: int(table.loc[row, "n"]) for name in self._order_names()}
         self.best_estimator_ = best
 
     def _row_params(self, table: pd.DataFrame, row: int) -> dict[str, Any]:

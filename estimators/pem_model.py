@@ -110,16 +110,15 @@ def _check_denominator(denominator: object) -> None:
         )
 
 
-def _check_shared_nf(nf: Any, ny: int | None = None) -> None:
-    """A shared denominator's ``nf``: an int or one int per output (``ny`` of them, if known)."""
+def _check_shared_nf(nf: Any, ny: int) -> None:
+    """A shared denominator's ``nf``: an int or one int per output (``ny`` of them)."""
     if isinstance(nf, (int, np.integer)):
         return
     shape = np.shape(nf)
-    if len(shape) != 1 or (ny is not None and shape[0] != ny):
-        want = "an int or one int per output" + ("" if ny is None else f" ({ny})")
+    if len(shape) != 1 or shape[0] != ny:
         raise ValueError(
             f"nf: with denominator='shared' each output has one F shared by its inputs, so nf "
-            f"is {want}; got {np.asarray(nf).tolist()!r}"
+            f"is an int or one int per output ({ny}); got {np.asarray(nf).tolist()!r}"
         )
 
 
@@ -196,9 +195,6 @@ class PredictionErrorModel(StateSpaceModel):
                 "initial_condition must be one of "
                 f"{', '.join(map(repr, INITIAL_CONDITIONS))}; got {self.initial_condition!r}"
             )
-        _check_denominator(self.denominator)
-        if self.denominator == "shared":
-            _check_shared_nf(vars(self).get("nf", 0))
 
     # --------------------------------------------------------------- fit
     def _fit(self, experiments: list[IOData]) -> None:

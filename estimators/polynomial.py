@@ -24,7 +24,7 @@ from sysid.tags import EstimatorTags
 if TYPE_CHECKING:  # python-control imports matplotlib.pyplot: only on use
     import control
 
-__all__ = ["PolynomialModel", "check_order_arg"]
+__all__ = ["PolynomialModel", "check_order_arg", "polynomial_poles"]
 
 
 def check_order_arg(name: str, value: object, ndims: tuple[int, ...] = (2,)) -> None:
@@ -46,6 +46,15 @@ def check_order_arg(name: str, value: object, ndims: tuple[int, ...] = (2,)) -> 
         raise TypeError(f"{name} must be a non-negative integer or {shape}; got {value!r}")
     if (arr < 0).any() or not np.all(arr == np.round(arr)):
         raise ValueError(f"{name} must hold non-negative integers; got {arr.tolist()}")
+
+
+def polynomial_poles(A: np.ndarray, B: np.ndarray) -> np.ndarray:
+    """Poles of ``A(q) y = B(q) u``: the eigenvalues of the companion form of A(q⁻¹).
+
+    (:func:`sysid.lti.state_space_matrices`.)
+    """
+    F, *_ = lti.state_space_matrices(A, B)
+    return np.linalg.eigvals(F)
 
 
 class PolynomialModel(LTIModel):
@@ -118,9 +127,7 @@ class PolynomialModel(LTIModel):
         return max(1, max(lags) - min(lags) + 1) if lags else 1
 
     def _poles(self) -> np.ndarray:
-        """Eigenvalues of the companion form of A(q⁻¹) (:func:`sysid.lti.state_space_matrices`)."""
-        F, *_ = lti.state_space_matrices(self.A_, self.B_)
-        return np.linalg.eigvals(F)
+        return polynomial_poles(self.A_, self.B_)
 
     def _predict(self, data: IOData, horizon: int | None) -> np.ndarray:
         A, B = self.structure_.polynomials(self.theta_)

@@ -51,10 +51,11 @@ __all__ = [
     "COPY_TOLERANCE",
     "EXCITED_POWER",
     "ExcitationReport",
+    "ExcitedBand",
     "InputCopy",
     "excitation",
     "excited",
-    "excited_bands",
+    "excited_band",
 ]
 
 #: Relative rms residual below which one input counts as a copy of another.
@@ -289,40 +290,65 @@ def excitation(
     )
 
 
-def _excited_grid(data: IOData | Sequence[IOData]) -> tuple[np.ndarray, np.ndarray]:
-    """The Welch frequencies (Hz) of the inputs of ``data`` and where they are excited."""
+@dataclass(frozen=True)
+class ExcitedBand:
+    """Where the inputs of some data excited the plant, on the Welch bins (:func:`excited_band`).
+
+    Attributes
+    ----------
+    freqs : ndarray (F,)
+        The Welch frequencies, Hz.
+    excited : ndarray of bool (F,)
+        Whether every input's power density there is at least
+        :data:`EXCITED_POWER` of its peak.
+    """
+
+    freqs: np.ndarray
+    excited: np.ndarray
+
+    def at(self, freqs_hz: np.ndarray) -> np.ndarray:
+        """Whether each of ``freqs_hz`` is excited: the nearest Welch bin's verdict."""
+        step = self.freqs[1] - self.freqs[0]
+        nearest = np.clip(np.round(np.asarray(freqs_hz) / step).astype(int), 0, len(self.freqs) - 1)
+        return np.asarray(self.excited[nearest], dtype=bool)
+
+    def bands(self) -> list[tuple[float, float]]:
+        """The excited bands, ``(low, high)`` of their Welch bins (Hz)."""
+        ok = self.excited.astype(np.int8)
+        edges = np.flatnonzero(np.diff(np.concatenate([[0], ok, [0]])))
+        f = self.freqs
+        return [
+            (float(f[a]), float(f[b - 1])) for a, b in zip(edges[::2], edges[1::2], strict=True)
+        ]
+
+
+def excited_band(data: IOData | Sequence[IOData]) -> ExcitedBand:
+    """Where the inputs of ``data`` excited the plant: every input's Welch power density (averaged
+    over the experiments) at least :data:`EXCITED_POWER` of its peak.
+
+    Outside, what a model trained on ``data`` says of the plant is an
+    extrapolation (a band-limited noise has nothing above its band). Segments
+    of :data:`WELCH_SEGMENT` samples (0.1 Hz apart at dt = 0.01 s), fewer in
+    shorter data; data too short to say mark every frequency excited.
+    """
     from scipy.signal import welch
 
     experiments = as_experiments(data)
     dt = experiments[0].dt
     n = min(e.n_samples for e in experiments)
-    if n < 2:  # too short to say where: every frequency counts as excited
-        return np.array([0.0, 0.5 / dt]), np.ones(2, dtype=bool)
+    if n < 2:
+        return ExcitedBand(np.array([0.0, 0.5 / dt]), np.ones(2, dtype=bool))
     nperseg = min(WELCH_SEGMENT, n)
     spectra = [welch(np.asarray(e.u, dtype=float), fs=1.0 / dt, nperseg=nperseg, axis=0)
                for e in experiments]  # fmt: skip
-    f = spectra[0][0]
     power = np.mean([p for _, p in spectra], axis=0)
     ok = np.all(power >= EXCITED_POWER * power.max(axis=0, keepdims=True), axis=1)
-    return f, np.asarray(ok, dtype=bool)
+    return ExcitedBand(spectra[0][0], np.asarray(ok, dtype=bool))
 
 
 def excited(data: IOData | Sequence[IOData], freqs_hz: np.ndarray) -> np.ndarray:
-    """Where (F,) the inputs of ``data`` excited the plant: at ``freqs_hz`` every input's power
-    density (Welch, averaged over the experiments) is at least :data:`EXCITED_POWER` of its peak.
+    """Where (F,) the inputs of ``data`` excited the plant at ``freqs_hz`` (:func:`excited_band`).
 
-    Outside, what a model trained on ``data`` says of the plant is an
-    extrapolation (a band-limited noise has nothing above its band). Each
-    frequency takes the nearest Welch bin's verdict (segments of
-    :data:`WELCH_SEGMENT` samples: 0.1 Hz apart at dt = 0.01 s).
+    Each frequency takes the nearest Welch bin's verdict.
     """
-    f, ok = _excited_grid(data)
-    nearest = np.clip(np.round(np.asarray(freqs_hz) / (f[1] - f[0])).astype(int), 0, len(f) - 1)
-    return np.asarray(ok[nearest], dtype=bool)
-
-
-def excited_bands(data: IOData | Sequence[IOData]) -> list[tuple[float, float]]:
-    """The frequency bands (Hz, ``(low, high)`` of the Welch bins) that :func:`excited` accepts."""
-    f, ok = _excited_grid(data)
-    edges = np.flatnonzero(np.diff(np.concatenate([[0], ok.astype(np.int8), [0]])))
-    return [(float(f[a]), float(f[b - 1])) for a, b in zip(edges[::2], edges[1::2], strict=True)]
+    return excited_band(data).at(freqs_hz)

@@ -47,7 +47,7 @@ from __future__ import annotations
 
 import itertools
 import warnings
-from collections.abc import Iterator, Sequence
+from collections.abc import Iterable, Iterator, Sequence
 from typing import Any
 
 import numpy as np
@@ -61,6 +61,7 @@ __all__ = [
     "ExperimentSplit",
     "ForwardChainingSplit",
     "make_scorer",
+    "relative_error_db",
     "simulation_loss_db",
     "time_blocks",
 ]
@@ -240,21 +241,31 @@ def simulation_loss_db(model: Any, data: Sequence[IOData]) -> float:
     """Simulation error of a fitted ``model`` on ``data``: 10·log10(Σe²/Σy²) over every output, dB.
 
     The sums run over every experiment and output after the model's initial
-    window. +inf for a simulation that is not finite (an unstable model) or
-    data too short for the initial window.
+    window (:func:`relative_error_db`). +inf for a simulation that is not
+    finite (an unstable model) or data too short for the initial window.
     """
-    num = den = 0.0
+    k0 = model.n_initial_
+    if any(e.n_samples <= k0 + 1 for e in data):
+        return np.inf
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        for e in data:
-            k0 = model.n_initial_
-            if e.n_samples <= k0 + 1:
-                return np.inf
-            err = np.asarray(e.y[k0:]) - model.predict(e)[k0:]
+        return relative_error_db((np.asarray(e.y[k0:]), model.predict(e)[k0:]) for e in data)
+
+
+def relative_error_db(pairs: Iterable[tuple[np.ndarray, np.ndarray]]) -> float:
+    """``10·log10(Σ|y - ŷ|² / Σ|y|²)`` over the pairs ``(y, ŷ)``, dB.
+
+    +inf when an error is not finite (a diverged simulation) or Σ|y|² is 0;
+    the pairs after a diverged one are not read.
+    """
+    num = den = 0.0
+    with np.errstate(all="ignore"):
+        for y, yhat in pairs:
+            err = np.asarray(y) - np.asarray(yhat)
             if not np.all(np.isfinite(err)):
                 return np.inf
             num += float(np.sum(err**2))
-            den += float(np.sum(np.asarray(e.y[k0:]) ** 2))
+            den += float(np.sum(np.asarray(y) ** 2))
     if den <= 0:
         return np.inf
     return float(10 * np.log10(max(num / den, 1e-300)))

@@ -8,10 +8,12 @@ import warnings
 import numpy as np
 import pandas as pd
 import pytest
+import scipy.signal
 
 from estimators import ARX, OE
 from estimators.order_search import OrderSearch, _ranked_rows
-from sysid import registry
+from sysid import IOData, registry
+from sysid.exceptions import UnstableModelWarning
 from sysid.experiments import identification_experiment
 from sysid.model_selection import simulation_loss_db
 from sysid.testing import check_estimator
@@ -149,3 +151,48 @@ def test_the_search_table_says_which_candidates_are_stable_and_the_choice_is_sta
         assert table["stable"].isin([True, False]).all()
         assert not table.loc[table["stable"] == False, "chosen"].any()  # noqa: E712
         assert table["stable"].any(), seed
+
+
+class _UnstableOnLongData(ARX):
+    """ARX whose poles read unstable (|z| = 1.5) fitted on over 800 samples with na <= top."""
+
+    top = 2
+
+    def _poles(self):
+        if self.na <= self.top and sum(e.n_samples for e in self._fitted_on) > 800:
+            return np.array([1.5])
+        return super()._poles()
+
+    def _fit(self, experiments):
+        self._fitted_on = experiments
+        super()._fit(experiments)
+
+
+@pytest.fixture()
+def flaky(monkeypatch):
+    monkeypatch.setattr(registry.ESTIMATORS, "_runtime", {})
+    registry.register("unstable-on-long-data", _UnstableOnLongData)
+    rng = np.random.default_rng(4)
+    u = rng.standard_normal((1000, 1))
+    y = scipy.signal.lfilter([0.0, 1.0, 0.5], [1.0, -1.2, 0.5], u[:, 0])
+    return IOData(u=u, y=(y + 0.05 * rng.standard_normal(1000))[:, None], dt=1.0)
+
+
+def test_a_best_candidate_unstable_on_all_the_data_gives_way_to_the_next_stable_one(flaky):
+    """n = 2 wins on the validation slice (750 samples) but reads unstable refitted on 1000."""
+    search = OrderSearch("unstable-on-long-data", orders=[2, 4], params={"nk": 1})
+    with pytest.warns(UnstableModelWarning, match=r"n = 2 \(\|z\| = 1\.5\) is unstable refitted"):
+        search.fit(flaky)
+    table = search.search_
+    assert table["stable"].tolist() == [True, True]  # on the validation slice
+    assert search.orders_ == {"na": 4, "nb": 4} and search.spectral_radius_ < 1.0
+    assert table.loc[table["chosen"], "n"].tolist() == [4]
+    assert "unstable refitted on all the data" in table.loc[table["n"] == 2, "note"].iloc[0]
+
+
+def test_when_no_candidate_is_stable_on_all_the_data_the_best_is_kept_and_named(flaky, monkeypatch):
+    monkeypatch.setattr(_UnstableOnLongData, "top", 4)
+    search = OrderSearch("unstable-on-long-data", orders=[2, 4], params={"nk": 1})
+    with pytest.warns(UnstableModelWarning, match="none is stable refitted, so the best, n = 2"):
+        search.fit(flaky)
+    assert search.orders_ == {"na": 2, "nb": 2} and search.spectral_radius_ == 1.5

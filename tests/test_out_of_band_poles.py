@@ -17,7 +17,7 @@ from estimators import N4SID, OE
 from estimators.lti_model import LIGHT_DAMPING, OutOfBandPole, out_of_band_poles
 from sysid import registry, replication
 from sysid.exceptions import OutOfBandPoleWarning
-from sysid.excitation import EXCITED_POWER, excited, excited_bands
+from sysid.excitation import EXCITED_POWER, excited, excited_band
 from sysid.experiments import identification_experiment
 
 IDENT = {"duration": 20.0, "amplitude": 0.5, "band": (0.1, 15.0), "levels": (0.01, 1.0)}
@@ -43,7 +43,7 @@ def _pole(f_hz: float, damping: float) -> complex:
 
 def test_the_excited_band_is_where_every_input_holds_its_share_of_the_peak(designed):
     assert replication.excited is excited and replication.EXCITED_POWER == EXCITED_POWER
-    (band,) = excited_bands(designed)
+    (band,) = excited_band(designed).bands()
     assert band[0] <= 0.1 and 15.0 <= band[1] < 16.0
     assert excited(designed, np.array([1.0, 14.0])).all()
     assert not excited(designed, np.array([20.0, 30.0, 49.0])).any()
@@ -60,7 +60,7 @@ def test_a_lightly_damped_pole_is_flagged_only_outside_the_excited_band(designed
         0.5,  # a real pole: damping 1
     ]
     poles += [np.conj(p) for p in poles if np.imag(p)]  # conjugates: counted once
-    found = out_of_band_poles(np.array(poles), DT, designed)
+    found = out_of_band_poles(np.array(poles), DT, excited_band(designed))
     assert [round(p.frequency_hz, 6) for p in found] == [30.0, pytest.approx(50.0, abs=0.01)]
     assert found[0].damping == pytest.approx(0.002, rel=1e-9)
     assert found[0].magnitude == pytest.approx(abs(_pole(30.0, 0.002)), rel=1e-12)
@@ -74,7 +74,7 @@ def test_the_tables_own_poles_are_never_flagged(linear, designed):
     s = linear.poles()
     light = s[-s.real / np.abs(s) < 0.06]
     assert np.allclose(np.abs(light) / (2 * np.pi), 3.957, atol=0.01)
-    assert out_of_band_poles(z, DT, designed) == ()
+    assert out_of_band_poles(z, DT, excited_band(designed)) == ()
 
 
 def test_correct_models_of_the_linear_table_do_not_warn(designed):
