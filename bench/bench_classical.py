@@ -425,7 +425,7 @@ def bench_defaults_over_draws() -> tuple[list[str], str]:
         flagged = "—" if warned is None else f"{warned}/{n}"
         table.append(
             f"| {name} | {who} | {plant_name} | {stable}/{n} | {med} | {worst} | {flagged} | "
-            f"{np.median(times):.2f} |"
+            f"{np.median(times):.2f} | {max(times):.2f} |"
         )
     print("\n".join(table))
     note = (
@@ -484,13 +484,13 @@ true system at 0.5, 2, 5, 12 and 30 Hz.
 **The defaults on the dual table, draw by draw.** Each estimator with its
 default settings (orders as named) fitted to each draw of the dual table's
 identification experiment, one BLAS thread: how many of the draws give a stable
-model, the median over draws of the median test-wave simulation error (dB, over
-waves and tables), the worst draw's, how many fits warned of lightly damped
-poles outside the excited band (`OutOfBandPoleWarning`), and the median fit
-time.
+model, the median over draws of the median test-wave simulation error ("error", dB, over
+waves and tables), the worst draw's ("worst"), how many fits warned of lightly damped
+poles outside the excited band (`OutOfBandPoleWarning`), and the median and
+the longest fit time.
 
-| estimator | | plant | stable | test error [dB] | worst draw [dB] | out-of-band | time [s] |
-|---|---|---|---|---|---|---|---|
+| estimator | | plant | stable | error [dB] | worst [dB] | out-of-band | time [s] | longest [s] |
+|---|---|---|---|---|---|---|---|---|
 {draw_table}
 
 {draw_note}

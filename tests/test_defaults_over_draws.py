@@ -120,3 +120,17 @@ def test_the_order_search_costs_a_fraction_of_a_visit_of_every_order(table, monk
         assert visits[-1] == np.count_nonzero(~np.isnan(losses)) <= 0.7 * top, (name, visits)
         best = np.nanmin(losses)
         assert losses[model.order_ - 1] <= best + n4sid_module.ORDER_TOLERANCE_DB
+
+
+def test_the_coarse_to_fine_search_picks_what_a_visit_of_every_order_picks(table, monkeypatch):
+    """On the first three draws of each plant: the same order as the search with step 1."""
+    name, draws, _ = table
+    coarse = [N4SID().fit(train).order_ for train in draws[:3]]
+    every = n4sid_module.searched_orders
+    monkeypatch.setattr(n4sid_module, "searched_orders", lambda loss, top: every(loss, top, step=1))
+    full = []
+    for train in draws[:3]:
+        model = N4SID().fit(train)
+        assert not np.isnan(model.validation_losses_["cva"]).any()  # every order visited
+        full.append(model.order_)
+    assert coarse == full, (name, coarse, full)
