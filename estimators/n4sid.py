@@ -100,9 +100,11 @@ EXACT_DB = -100.0
 #: CVA's weight is the inverse root of the future outputs' covariance plus this share of its
 #: largest eigenvalue (a Tikhonov term: noise-free data make the covariance singular).
 CVA_REGULARISATION = 1e-8
-#: The order search's coarse step: every second order, then the neighbours of the chosen one
-#: and of the best (:func:`searched_orders`).
+#: The order search's coarse step: every second order, then the neighbours of the chosen one,
+#: of the best (:func:`searched_orders`) ...
 SEARCH_STEP = 2
+#: ... and of every order below the chosen one within the tolerance plus this (dB) of the best.
+SEARCH_MARGIN_DB = 0.3
 #: Largest pole magnitude of a stabilised A (:func:`regularised_shift`): a pole pushed in
 #: only as far as it must go, still lightly damped (a time constant of 1000 samples).
 STABLE_RADIUS = 0.999
@@ -161,15 +163,20 @@ class _Candidate:
 
 
 def searched_orders(
-    loss: Callable[[int], float], top: int, step: int = SEARCH_STEP
+    loss: Callable[[int], float],
+    top: int,
+    step: int = SEARCH_STEP,
+    margin_db: float = SEARCH_MARGIN_DB,
 ) -> dict[int, float]:
     """The held-out loss of the orders 1..top a coarse-to-fine search visits: ``{order: loss}``.
 
-    Every ``step``-th order (and ``top``) first; then, until nothing is
-    left to add, every order within ``step - 1`` of the two that matter —
-    the order the rule of :func:`_parsimonious` picks among those visited
-    and the one with the lowest loss. The orders skipped lie between two
-    visited ones, neither of them the pick or the best, which is where the
+    Every ``step``-th order (and ``top``) first; then, until nothing is left
+    to add, every order within ``step - 1`` of those that matter: the order
+    the rule of :func:`_parsimonious` picks among those visited, the one with
+    the lowest loss, and every visited order below the pick whose loss is
+    within the rule's tolerance plus ``margin_db`` of the lowest — where an
+    order skipped could dip within the tolerance and become the pick. The
+    orders skipped lie between visited ones that are none of these, where the
     held-out loss of a subspace model changes slowly. ``step = 1`` visits
     every order. ``loss`` is called once per visited order, in increasing
     order within each pass.
@@ -180,11 +187,15 @@ def searched_orders(
         for n in todo:
             visited[n] = loss(n)
         orders = sorted(visited)
-        losses = np.array([visited[n] for n in orders])
+        raw = np.array([visited[n] for n in orders])
+        losses = np.where(np.isfinite(raw), raw, np.inf)
         pick = _parsimonious(losses, orders)
-        best = orders[int(np.argmin(np.where(np.isfinite(losses), losses, np.inf)))]
+        lowest = max(float(np.min(losses)), EXACT_DB)
+        near = lowest + ORDER_TOLERANCE_DB + margin_db
+        centres = {pick, orders[int(np.argmin(losses))]}
+        centres |= {n for n, v in zip(orders, losses, strict=True) if n < pick and v <= near}
         todo = sorted(
-            {k for c in (pick, best) for k in range(c - step + 1, c + step)
+            {k for c in centres for k in range(c - step + 1, c + step)
              if 1 <= k <= top and k not in visited}
         )  # fmt: skip
     return visited
@@ -682,7 +693,8 @@ class N4SID(StateSpaceModel):
         refitted at that order on all the data. Every candidate is realised
         from one LQ factorisation and one SVD of the estimation part, and the
         orders are searched coarse to fine (:func:`searched_orders`: every
-        second order, then the neighbours of the chosen and of the best), so
+        second order, then the neighbours of the chosen, of the best and of
+        the smaller orders close to it), so
         the search costs about three fits at the order it chooses. It holds under noise, where
         the singular values have no clear gap. ``"gap"``: the largest gap of
         the singular values (:func:`gap_order`), right on noise-free data.

@@ -96,7 +96,11 @@ def test_oe_at_a_high_order_is_accurate_or_warns_of_its_out_of_band_resonances()
 
 
 def test_the_order_search_costs_a_fraction_of_a_visit_of_every_order(table, monkeypatch):
-    """Candidates realised per draw: at most 70 % of the orders (a full search visits all).
+    """Candidates realised per draw: at most 80 % of the orders (a full search visits all).
+
+    Near a flat plateau of held-out losses the search refines around every
+    order within half a dB of the best below its pick; elsewhere it visits
+    about 60 %.
 
     Counted, not timed: each visited order is one held-out realisation from the
     one LQ factorisation and SVD of the estimation part, and the refit is one
@@ -117,7 +121,7 @@ def test_the_order_search_costs_a_fraction_of_a_visit_of_every_order(table, monk
         model, _ = _fit(N4SID(), train)
         losses = model.validation_losses_["cva"]
         top = losses.size
-        assert visits[-1] == np.count_nonzero(~np.isnan(losses)) <= 0.7 * top, (name, visits)
+        assert visits[-1] == np.count_nonzero(~np.isnan(losses)) <= 0.8 * top, (name, visits)
         best = np.nanmin(losses)
         assert losses[model.order_ - 1] <= best + n4sid_module.ORDER_TOLERANCE_DB
 
