@@ -12,7 +12,8 @@
 * :class:`OrderSearch` — any estimator's orders (and forms) chosen by
   validation;
 * :class:`LSTM` — the seed's LSTM (imported on first use: it needs the
-  ``lstm`` extra, PyTorch).
+  ``lstm`` extra, PyTorch), and :class:`LinearBypassLSTM`, the best linear
+  model with an LSTM beside it on its residual.
 """
 
 from typing import TYPE_CHECKING
@@ -26,6 +27,7 @@ if TYPE_CHECKING:  # the names below are imported on first use (a fast `import e
     from estimators.iv import IV
     from estimators.kalman import KalmanTracker
     from estimators.lstm import LSTM
+    from estimators.lstm_bypass import LinearBypassLSTM
     from estimators.n4sid import N4SID
     from estimators.oe import OE
     from estimators.order_search import OrderSearch
@@ -42,7 +44,7 @@ _WHERE = {
     "OrderSelection": "order_selection",
     "estimate_delay": "order_selection", "select_order": "order_selection",
     "CovarianceError": "recursive", "ARXStructure": "regressor", "RLS": "rls", "LSTM": "lstm",
-    "SSEST": "ssest",
+    "LinearBypassLSTM": "lstm_bypass", "SSEST": "ssest",
 }  # fmt: skip
 
 __all__ = [
@@ -59,6 +61,7 @@ __all__ = [
     "ARXStructure",
     "CovarianceError",
     "KalmanTracker",
+    "LinearBypassLSTM",
     "OrderSearch",
     "OrderSelection",
     "estimate_delay",

@@ -263,8 +263,8 @@ class LSTM(Estimator):
     lr_min : float
         Final learning rate of the cosine schedule.
     epochs : int
-        Passes over the training windows (the defaults make about 11 000
-        Adam iterations; the seed ran 20 000).
+        Passes over the training windows (the defaults make 20 160 Adam
+        steps on the seed's 2 000 training samples: the seed's 20 000 iterations).
     window : int
         Samples per training window (after the initial window).
     stride : int
@@ -326,7 +326,7 @@ class LSTM(Estimator):
         lr: float = 5e-3,
         lr_schedule: str = "cosine",
         lr_min: float = 1e-4,
-        epochs: int = 400,
+        epochs: int = 720,
         window: int = 200,
         stride: int = 2,
         batch_size: int = 32,
@@ -514,9 +514,7 @@ class LSTM(Estimator):
         m = int(self.init_window)
         with _threads(self._n_threads()), torch.random.fork_rng(devices=[]):
             torch.manual_seed(int(self.random_state))
-            net = _network_type()(
-                X.shape[2], nu, ny, int(self.hidden_size), int(self.num_layers), m
-            ).to(dev)
+            net = self._new_network(X.shape[2], nu, ny).to(dev)
             gen = torch.Generator().manual_seed(int(self.random_state))
             Xt = torch.tensor(X[~is_val], dtype=torch.float32, device=dev)
             Yt = torch.tensor(Y[~is_val], dtype=torch.float32, device=dev)
@@ -533,6 +531,12 @@ class LSTM(Estimator):
                 ConvergenceWarning,
                 stacklevel=3,
             )
+
+    def _new_network(self, n_in: int, nu: int, ny: int) -> _Network:
+        """The network a fit starts from (random weights; seeded by the caller)."""
+        return _network_type()(
+            n_in, nu, ny, int(self.hidden_size), int(self.num_layers), int(self.init_window)
+        )
 
     @property
     def convergence_(self) -> TrainingConvergence:

@@ -46,7 +46,7 @@ def test_help_and_the_estimator_listing_import_nothing_heavy():
     result = json.loads(done.stdout)
     assert result["loaded"] == []
     assert "arx           estimators.arx.ARX(" in result["out"] and "na=4" in result["out"]
-    assert "lstm" in result["out"] and "epochs=400" in result["out"]
+    assert "lstm" in result["out"] and "epochs=720" in result["out"]
 
 
 def test_a_missing_optional_package_names_the_extra():

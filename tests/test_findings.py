@@ -201,23 +201,61 @@ def test_noise_sentence_follows_the_sweep():
     assert findings.noise_degradation(quiet, obs, EST, crit, "seed") == []
 
 
-def test_classical_vs_nonlinear_counts_conditions():
-    text = findings.classical_vs_nonlinear(_study(), _observed(), ["arx", "oe"], ["lstm"], "seed")
+def _drawn(conditions: dict[str, dict[str, list[float]]]) -> pd.DataFrame:
+    """Tidy clean simulation scores on test `seed`: per condition (a protocol of the ideal
+    plant, noise-free) each model's score per draw (one value: a deterministic fit on seed 0),
+    the same on its four waves and two tables."""
+    rows = [
+        {"plant": "ideal", "protocol": protocol, "snr_db": np.nan, "estimator": e,
+         "test": "seed", "target": "clean", "split": "test", "mode": "simulation",
+         "metric": "rmse_db", "seed": seed, "wave": w, "table": t, "value": v}
+        for protocol, models in conditions.items()
+        for e, draws in models.items()
+        for seed, v in enumerate(draws)
+        for w in "abcd"
+        for t in ("acc1", "acc2")
+    ]  # fmt: skip
+    return pd.DataFrame(rows)
+
+
+def test_classical_vs_nonlinear_tests_over_the_draws():
+    """One sentence per network: better, exact, worse, tied and untested conditions counted."""
+    results = _drawn({
+        "better": {"arx": [-30.0], "oe": [-25.0], "lstm": [-20.0, -21.0, -19.5]},
+        "exact": {"arx": [-200.0], "oe": [-25.0], "lstm": [-20.0, -21.0, -19.5]},
+        "worse": {"arx": [-30.0], "oe": [-25.0], "lstm": [-40.0, -41.0, -39.5]},
+        "tied": {"arx": [-30.0], "oe": [-25.0], "lstm": [-31.0, -29.0, -30.5]},
+        "one-fit": {"arx": [-30.0], "oe": [-25.0], "lstm": [-20.0]},
+    })  # fmt: skip
+    med, obs = cond.medians(results), cond.observations(results)
+    budgets = {"lstm": "20,160 Adam steps"}
+    text = findings.classical_vs_nonlinear(med, obs, ["arx", "oe"], ["lstm"], "seed", budgets)
     assert text == [
-        "On `seed`, the best classical model beats the LSTM in 4 of 4 training conditions, loses "
-        "in 0 and ties in 0 (the paired sign test; median margin +34.5 dB, positive: the "
-        "classical model is better; the LSTM's training budget and whether it converged: "
-        "*Training of each network*, in the set-up)."
+        "On `seed`, the best classical model beats the LSTM (20,160 Adam steps) in 2 of 5 "
+        "training conditions (1 of them with the classical model exact), loses in 1 and ties in "
+        "1, 1 not tested (one fit each); median margin -0.2 dB where neither is exact "
+        "(positive: the classical model is better). The test: a paired t-test over the draws "
+        "(the independent fits; two-sided at 5%): with 3 draws it detects a mean difference of "
+        "3.3 standard deviations of the per-draw differences with 80% power."
     ]
-    lstm_wins = {f"{p}__lstm__seed": -300.0 for p in ("seed", "identification")}
-    med, obs = _study(**lstm_wins), _observed(**lstm_wins)
-    text = findings.classical_vs_nonlinear(med, obs, ["arx", "oe"], ["lstm"], "seed")[0]
-    assert "in 0 of 4 training conditions, loses in 4 and ties in 0" in text
-    level = {f"{p}__lstm__seed": -80.0 for p in ("seed", "identification")}  # ARX's, noise-free
+    # the margins are over the tested conditions: better +9.8, worse -10.2, tied -0.2
+    # an off-scale draw of the network is counted apart, never tested
+    off = _drawn({"c": {"arx": [-30.0], "lstm": [-20.0, 40.0, -20.0]}})
     text = findings.classical_vs_nonlinear(
-        _study(**level), _observed(**level), ["arx", "oe"], ["lstm"], "seed"
+        cond.medians(off), cond.observations(off), ["arx"], ["lstm"], "seed"
     )[0]
-    assert "in 0 of 4 training conditions, loses in 2 and ties in 2" in text
+    assert "in 0 of 1 training conditions" in text and "1 with the LSTM off scale" in text
+
+
+def test_nonlinearity_room_bounds_what_a_network_can_gain():
+    results = _drawn({"p": {"arx": [-33.0], "lstm": [-20.0, -21.0, -22.0]}})
+    med = cond.medians(results)
+    small = findings.nonlinearity_room({"ideal": -43.0}, med, ["arx"], "seed")
+    assert len(small) == 1 and "at most 0.5 dB better" in small[0]  # -10 log10(1 - 0.1)
+    assert "too little for a network to earn its place" in small[0]
+    large = findings.nonlinearity_room({"ideal": -34.0}, med, ["arx"], "seed")[0]
+    assert "could be up to 6.9 dB better" in large  # -10 log10(1 - 10^-0.1)
+    assert findings.nonlinearity_room({"ideal": -120.0}, med, ["arx"], "seed") == []
 
 
 def test_identity_baseline_says_correlation_flatters_only_when_it_does():

@@ -16,20 +16,24 @@ is the one its run marks ``exact``.
 
 from __future__ import annotations
 
-from collections.abc import Iterable, Sequence
+import warnings
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
 
+from sysid.distortion import NonlinearDistortion, estimate_distortion, record_multisines
+from sysid.exceptions import PlantLimitError
 from sysid.hankel import hankel_singular_values
 from sysid.plant import Plant
 from sysid.report import conditions as cond
 from sysid.report import effort, figure_plan, findings, ranking, replicating, scale, training
 from sysid.report.model import ReportTables, StudyReport
-from sysid.report.plants import plant_table
+from sysid.report.plants import distortion_table, plant_table
 from sysid.report.tables import comparison_table
+from sysid.study.datasets import training_data
 from sysid.study.plan import ReferenceSpec, RunSpec
 from sysid.study.results import StoredRun
 from sysid.study.store import COLUMNS, ResultsStore
@@ -227,27 +231,63 @@ def _hankel_values(runs: pd.DataFrame) -> dict[str, np.ndarray]:
     return out
 
 
+#: Each plant's distortion measurement on its own outputs, and at each SNR of the study.
+_Distortions = tuple[dict[str, NonlinearDistortion], dict[str, dict[float, NonlinearDistortion]]]
+
+
+def _distortion(runs: pd.DataFrame) -> _Distortions:
+    """Each plant's nonlinear distortion (:mod:`sysid.distortion`) at its training input's RMS.
+
+    Measured on the plant's own outputs and, from the same simulations, with
+    the study's white noise at each of its SNRs. The amplitude is the RMS of
+    the training input of the plant's first wave protocol (its first run's otherwise).
+    """
+    clean, noisy = {}, {}
+    snrs = sorted({float(s) for s in runs["snr_db"].dropna()})
+    for plant, g in runs.groupby("plant", sort=False):
+        specs = [r.spec for r in g["run"]]
+        spec = next((s for s in specs if s.protocol.train), specs[0])
+        u = training_data(spec).measured.u
+        rms = np.sqrt(np.mean(u**2, axis=0))
+        if not np.all(rms > 0):
+            continue  # an input that is zero in training: no amplitude to measure at
+        try:
+            record = record_multisines(spec.plant.build(), spec.data.dt, rms)
+        except PlantLimitError as exc:
+            warnings.warn(
+                f"the {plant} plant's nonlinear distortion is not measured: {exc}", stacklevel=2
+            )
+            continue
+        clean[str(plant)] = estimate_distortion(record)
+        noisy[str(plant)] = {s: estimate_distortion(record, snr_db=s) for s in snrs}
+    return clean, noisy
+
+
 def _tables(
     read: ArtifactReader,
     scores: _Scores,
     runs: pd.DataFrame,
     roles: _Roles,
     steps: dict[str, list[int]],
+    distortions: _Distortions,
 ) -> tuple[ReportTables, dict[str, tuple[np.ndarray, np.ndarray, str]]]:
     """The tables over conditions, and each plant's true frequency response.
 
-    ``steps``: the optimizer steps of every fit of each estimator that trains by epochs.
+    ``steps``: the optimizer steps of every fit of each estimator that trains by epochs;
+    ``distortions``: each plant's nonlinear distortion, clean and at the study's SNRs.
     """
     tests = [t.name for t in runs["run"].iloc[0].spec.tests]
     flags = cond.condition_flags(runs)
     protocols = list(dict.fromkeys(runs["protocol"]))
     home = {p: _home_test(_first_spec(runs, p)) for p in protocols}
     truths, entries = figure_plan.frequency_entries(read, runs, roles.estimators, roles.identity)
-    frequency = plants = None
+    frequency = plants = distortion = None
     if truths:
         outputs, inputs = figure_plan.channel_names(read, runs)
         frequency = cond.frequency_error_table(entries, outputs, inputs)
-        plants = plant_table(truths, hankel=_hankel_values(runs))
+        clean, noisy = distortions
+        plants = plant_table(truths, hankel=_hankel_values(runs), distortion=clean)
+        distortion = distortion_table(clean, noisy) if clean else None
     quiet = cond.noise_label(cond.quietest(list(runs["snr_db"])))
     med, obs = scores.med, scores.obs
     tables = ReportTables(
@@ -259,6 +299,7 @@ def _tables(
         orders=effort.orders_table(runs, roles.estimators),
         frequency=frequency,
         plants=plants,
+        distortion=distortion,
         budget=effort.budget_table(
             runs, roles.estimators, steps, effort.iterations(read, runs, roles.estimators)
         ),
@@ -267,7 +308,13 @@ def _tables(
 
 
 def _statements(
-    results: pd.DataFrame, scores: _Scores, runs: pd.DataFrame, tables: ReportTables, roles: _Roles
+    results: pd.DataFrame,
+    scores: _Scores,
+    runs: pd.DataFrame,
+    tables: ReportTables,
+    roles: _Roles,
+    budgets: Mapping[str, str],
+    distortion: Mapping[str, float],
 ) -> list[str]:
     """Every sentence of "What the numbers show", each from its rule (:mod:`findings`)."""
     tests = [t.name for t in runs["run"].iloc[0].spec.tests]
@@ -286,7 +333,10 @@ def _statements(
     if tables.frequency is not None:
         at_quiet = tables.frequency[tables.frequency["noise"] == quiet]
         out += findings.frequency_paths(at_quiet, roles.estimators)
-    out += findings.classical_vs_nonlinear(med, obs, roles.linear, roles.nonlinear, primary)
+    out += findings.classical_vs_nonlinear(
+        med, obs, roles.linear, roles.nonlinear, primary, budgets=budgets
+    )
+    out += findings.nonlinearity_room(distortion, med, roles.linear, primary)
     if roles.identity:
         out += findings.identity_baseline(med, roles.identity, corr, primary)
     out += findings.one_step_gap(med, med_one, roles.one_step, primary)
@@ -342,7 +392,12 @@ def _compute(
         read, runs, trained
     )  # read once: the budget table and the set-up
     scores = _Scores.of(results)
-    tables, truths = _tables(read, scores, runs, roles, steps)
+    distortions = _distortion(runs)
+    tables, truths = _tables(read, scores, runs, roles, steps, distortions)
+    levels = {  # the louder output's distortion over the band, per plant
+        p: max(d.level_db(i)[0] for i in range(len(d.output_names)))
+        for p, d in distortions[0].items()
+    }
     plant, protocol = _main_setup(runs)
     selection = figure_plan.Selection(runs, plant, protocol)
     featured = [
@@ -353,7 +408,10 @@ def _compute(
         tables=tables, tests=tests, waves=first.waves, main_plant=plant, main_protocol=protocol,
         main_excitation=first.excitation, main_snr=selection.snr,
         dt=figure_plan.sample_interval(read, runs, selection),
-        featured=tuple(featured), statements=_statements(results, scores, runs, tables, roles),
+        featured=tuple(featured),
+        statements=_statements(
+            results, scores, runs, tables, roles, training.budget_words(runs, steps), levels
+        ),
         units=figure_plan.output_units(read, runs), budgets=training.training_budgets(runs, steps),
         training=training.training_table(read, runs, trained),
     )  # fmt: skip

@@ -41,7 +41,8 @@ class FigureSpec:
 class ReportTables:
     """The tables over training and test conditions (:mod:`sysid.report.conditions`).
 
-    ``frequency`` and ``plants`` exist when a plant's reference has a frequency
+    ``frequency``, ``plants`` and ``distortion`` (each plant's nonlinear
+    distortion and noise per output and band) exist when a plant's reference has a frequency
     response; ``budget`` is each estimator's effort (:func:`~sysid.report.effort.budget_table`).
     """
 
@@ -51,6 +52,7 @@ class ReportTables:
     orders: pd.DataFrame
     frequency: pd.DataFrame | None = None
     plants: pd.DataFrame | None = None
+    distortion: pd.DataFrame | None = None
     budget: pd.DataFrame | None = None
 
 

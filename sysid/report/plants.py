@@ -4,20 +4,27 @@
 sampled response the data record) and its Hankel singular values
 (:mod:`sysid.hankel`): the state dimension a model needs to reach the plant
 within each of :data:`ORDER_FLOORS_DB` — the figure the estimators' order
-grids are set against.
+grids are set against — and how nonlinear each plant is, measured the way the
+field measures it (:mod:`sysid.distortion`: the best linear approximation
+from random-phase multisines at the training wave's RMS, its nonlinear
+distortion and the output noise, per output and band: :func:`distortion_table`).
 """
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from typing import Any
 
 import numpy as np
 import pandas as pd
 
+from sysid.distortion import FLOOR_DB, NonlinearDistortion
 from sysid.hankel import hankel_order
 
-__all__ = ["ORDER_FLOORS_DB", "plant_table"]
+__all__ = ["DISTORTION_BANDS", "ORDER_FLOORS_DB", "distortion_table", "level_text", "plant_table"]
+
+#: The bands (Hz) over which the distortion table states each plant's distortion and noise.
+DISTORTION_BANDS = ((0.5, 2.0), (2.0, 5.0), (5.0, 10.0), (10.0, 15.0))
 
 
 #: The floors (dB relative to the largest Hankel singular value) of the plant table's orders.
@@ -29,6 +36,7 @@ def plant_table(
     band: tuple[float, float] = (0.2, 10.0),
     at_hz: float = 10.0,
     hankel: Mapping[str, np.ndarray] | None = None,
+    distortion: Mapping[str, NonlinearDistortion] | None = None,
 ) -> pd.DataFrame:
     """What each plant is like, from its reference's sampled frequency response.
 
@@ -41,6 +49,9 @@ def plant_table(
     columns ``order at -60 dB`` and ``order at -120 dB`` count those above each
     of :data:`ORDER_FLOORS_DB`, the state dimension a model needs to reach
     the plant that closely (the grids of the estimators are set against it).
+    ``distortion`` maps a plant to its noise-free distortion measurement:
+    the column ``nonlinear distortion dB`` gives each output's over the
+    excited band, relative to the output (:func:`level_text`).
     """
     rows = []
     for plant, (freqs, G, ref) in responses.items():
@@ -64,5 +75,47 @@ def plant_table(
             for floor in ORDER_FLOORS_DB:
                 sv = hankel.get(plant)
                 row[f"order at {floor:g} dB"] = "—" if sv is None else str(hankel_order(sv, floor))
+        if distortion is not None:
+            d = distortion.get(plant)
+            row["nonlinear distortion dB"] = (
+                "—"
+                if d is None
+                else ", ".join(
+                    f"{name} {level_text(d.level_db(i)[0])}"
+                    for i, name in enumerate(d.output_names)
+                )
+            )
         rows.append(row)
+    return pd.DataFrame(rows)
+
+
+def level_text(db: float) -> str:
+    """A distortion or noise level as the tables print it: round-off says so."""
+    return f"none (<= {FLOOR_DB:g})" if db <= FLOOR_DB else f"{db:.1f}"
+
+
+def distortion_table(
+    clean: Mapping[str, NonlinearDistortion],
+    noisy: Mapping[str, Mapping[float, NonlinearDistortion]] | None = None,
+    bands: Sequence[tuple[float, float]] = DISTORTION_BANDS,
+) -> pd.DataFrame:
+    """Per plant, output and band: the nonlinear distortion and the noise, dB of the output.
+
+    ``clean`` maps a plant to its measurement on its own (noise-free)
+    outputs: ``distortion dB``; ``noisy`` to its measurements at the study's
+    SNRs (the same simulations, the study's white noise added): ``noise dB at
+    S dB SNR`` — whether a distortion stands above the noise a model is
+    trained on. Levels at round-off print as such (:func:`level_text`).
+    """
+    rows = []
+    for plant, d in clean.items():
+        for i, name in enumerate(d.output_names):
+            for band in bands:
+                row: dict[str, Any] = {
+                    "plant": plant, "output": name, "band": f"{band[0]:g}-{band[1]:g} Hz",
+                    "distortion dB": level_text(d.level_db(i, band)[0]),
+                }  # fmt: skip
+                for snr, m in sorted((noisy or {}).get(plant, {}).items()):
+                    row[f"noise dB at {snr:g} dB SNR"] = level_text(m.level_db(i, band)[1])
+                rows.append(row)
     return pd.DataFrame(rows)

@@ -18,7 +18,13 @@ import pandas as pd
 from sysid import artifacts as art
 from sysid.report import conditions as cond
 
-__all__ = ["SEED_ITERATIONS", "optimizer_steps", "training_budgets", "training_table"]
+__all__ = [
+    "SEED_ITERATIONS",
+    "budget_words",
+    "optimizer_steps",
+    "training_budgets",
+    "training_table",
+]
 
 #: Reads a run's stored arrays: ``read(config_hash)``.
 Read = Callable[[str], Mapping[str, np.ndarray]]
@@ -38,6 +44,25 @@ def optimizer_steps(read: Read, runs: pd.DataFrame, trained: Sequence[str]) -> d
     return steps
 
 
+def _not_converged(runs: pd.DataFrame, estimator: str) -> tuple[int, int]:
+    """``(fits that did not converge, fits)`` of ``estimator``: a ConvergenceWarning each."""
+    mine = runs[runs["estimator"] == estimator]
+    late = sum(any(w.startswith("ConvergenceWarning") for w in ws) for ws in mine["warnings"])
+    return late, len(mine)
+
+
+def budget_words(runs: pd.DataFrame, steps: dict[str, list[int]]) -> dict[str, str]:
+    """Per trained estimator, its budget and convergence in a few words for a sentence."""
+    out = {}
+    for e, fits in steps.items():
+        late, n = _not_converged(runs, e)
+        out[e] = (
+            f"a median of {int(np.median(fits)):,} Adam steps per fit; {n - late} of {n} fits "
+            "converged by its own rule"
+        )
+    return out
+
+
 def training_budgets(runs: pd.DataFrame, steps: dict[str, list[int]]) -> tuple[str, ...]:
     """Each trained estimator's optimizer steps per fit and how many fits did not converge.
 
@@ -46,9 +71,7 @@ def training_budgets(runs: pd.DataFrame, steps: dict[str, list[int]]) -> tuple[s
     """
     lines = []
     for e, fits in steps.items():
-        mine = runs[runs["estimator"] == e]
-        n = len(mine)
-        late = sum(any(w.startswith("ConvergenceWarning") for w in ws) for ws in mine["warnings"])
+        late, n = _not_converged(runs, e)
         verdict = (
             "every fit converged by the estimator's own rule"
             if late == 0

@@ -35,7 +35,9 @@ share its fitted model, so the test is over the scores, not over the draws
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping
+from dataclasses import dataclass
 from functools import lru_cache
 
 import numpy as np
@@ -47,10 +49,15 @@ __all__ = [
     "BOOTSTRAP_SEED",
     "CONFIDENCE",
     "MIN_PAIRS",
+    "POWER",
     "RESAMPLES",
     "RESOLUTION_DB",
+    "DrawComparison",
+    "compare_over_draws",
+    "detectable_difference",
     "in_scale_median",
     "median_interval",
+    "per_draw",
     "ranked_models",
     "sign_test",
     "tied_with_best",
@@ -192,3 +199,105 @@ def ranked_models(observations: pd.DataFrame, medians: Mapping[str, float]) -> l
             continue
         out.append(m)
     return out
+
+
+#: The power :func:`detectable_difference` states a paired test over draws at.
+POWER = 0.8
+
+
+@dataclass(frozen=True)
+class DrawComparison:
+    """Two models compared over the study's draws (:func:`compare_over_draws`).
+
+    Attributes
+    ----------
+    verdict : str
+        ``"better"`` (model a's error is lower), ``"worse"``, ``"tied"`` (the
+        test does not reject equality at :data:`ALPHA`), ``"exact"`` (both
+        exact in every draw), ``"a exact"`` / ``"b exact"`` (one is exact in
+        every draw and the other is not: decided without a margin),
+        ``"off scale"`` (either is off scale in some draw: not ranked) or
+        ``"not tested"`` (fewer than two draws, or one fit of each).
+    n : int
+        The draws paired.
+    mean_db : float
+        Mean of the per-draw differences a − b, dB (NaN where not a number).
+    p : float
+        Two-sided p-value of the paired t-test (NaN where no test ran).
+    """
+
+    verdict: str
+    n: int
+    mean_db: float = math.nan
+    p: float = math.nan
+
+
+def per_draw(observations: pd.DataFrame, model: str) -> pd.Series:
+    """``model``'s score per draw: the median over its waves and outputs (``observations``:
+    a condition's scores with ``seed`` and ``value`` columns, on the report's scale)."""
+    mine = observations[observations["estimator"] == model]
+    return mine.groupby("seed")["value"].agg(in_scale_median)
+
+
+def compare_over_draws(a: pd.Series, b: pd.Series) -> DrawComparison:
+    """Model a against model b over the draws (a score per draw each, :func:`per_draw`).
+
+    The unit of evidence is the draw (an independent fit), not a wave or an
+    output of one fit. A model with one fit (deterministic, without noise)
+    pairs with every draw of the other. The test is the two-sided **paired
+    t-test** of the per-draw differences at :data:`ALPHA`; with one fit of
+    each there is no test. Exact and off-scale draws are not numbers to test
+    (:class:`DrawComparison`).
+    """
+    seeds = sorted(set(a.index) | set(b.index))
+    one_fit_each = len(a) == 1 and len(b) == 1
+    if len(a) == 1:
+        a = pd.Series(float(a.iloc[0]), index=seeds)
+    if len(b) == 1:
+        b = pd.Series(float(b.iloc[0]), index=seeds)
+    x = a.reindex(seeds).to_numpy(dtype=float)
+    y = b.reindex(seeds).to_numpy(dtype=float)
+    keep = ~(np.isnan(x) | np.isnan(y))
+    x, y = x[keep], y[keep]
+    n = len(x)
+    if np.isinf(x).any() or np.isinf(y).any():
+        return DrawComparison("off scale", n)
+    from sysid.report.conditions import EXACT_DB
+
+    ax, bx = bool(np.all(x <= EXACT_DB)), bool(np.all(y <= EXACT_DB))
+    if ax or bx:
+        return DrawComparison("exact" if ax and bx else ("a exact" if ax else "b exact"), n)
+    d = x - y
+    if n < 2 or one_fit_each:
+        return DrawComparison("not tested", n, float(np.mean(d)) if n else math.nan)
+    from scipy.stats import ttest_1samp
+
+    if np.allclose(d, d[0], rtol=0, atol=1e-12):
+        p = 0.0 if abs(d[0]) > RESOLUTION_DB else 1.0  # no spread: the sign decides
+    else:
+        p = float(ttest_1samp(d, 0.0).pvalue)
+    verdict = "tied" if p >= ALPHA else ("better" if d.mean() < 0 else "worse")
+    return DrawComparison(verdict, n, float(np.mean(d)), p)
+
+
+def detectable_difference(n: int, power: float = POWER, alpha: float = ALPHA) -> float:
+    """The mean difference, in standard deviations of the per-draw differences, that the
+    two-sided paired t-test over ``n`` draws detects with probability ``power`` at ``alpha``
+    (the noncentral t distribution); inf for fewer than two draws."""
+    if n < 2:
+        return math.inf
+    from scipy.optimize import brentq
+    from scipy.stats import nct, t
+
+    crit = float(t.ppf(1 - alpha / 2, n - 1))
+
+    def shortfall(effect: float) -> float:
+        nc = effect * math.sqrt(n)
+        return float(nct.sf(crit, n - 1, nc) + nct.cdf(-crit, n - 1, nc)) - power
+
+    high = 1.0
+    while shortfall(high) < 0:  # grow the bracket (the distribution is evaluable up to ~40)
+        high *= 2
+        if high > 64 or math.isnan(shortfall(high)):
+            return math.inf
+    return float(brentq(shortfall, 1e-6, high))

@@ -206,11 +206,25 @@ DEFAULT_TESTS = (TestSpec("as-trained"),)
 
 @dataclass(frozen=True)
 class EstimatorSpec:
-    """A named estimator: its registry ``type`` and hyperparameters."""
+    """A named estimator: its registry ``type`` and hyperparameters.
+
+    ``protocols`` and ``seeds`` restrict the training conditions it runs on (None: every
+    protocol, every seed of the study): a study can spend an expensive estimator's time where
+    the evidence is (the seed's protocol, a few draws) while the cheap ones cover the grid.
+    They are the study's keys, not hyperparameters.
+    """
 
     name: str = field(metadata=_NAME)
     type: str = ""
     params: Params = field(default_factory=Params, metadata={"rest": True})
+    protocols: tuple[str, ...] | None = None
+    seeds: tuple[int, ...] | None = None
+
+    def runs_on(self, protocol: str, seed: int) -> bool:
+        """Whether the study trains this estimator under ``protocol`` with ``seed``."""
+        return (self.protocols is None or protocol in self.protocols) and (
+            self.seeds is None or seed in self.seeds
+        )
 
 
 @dataclass(frozen=True)

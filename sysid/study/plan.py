@@ -167,7 +167,10 @@ def expand(cfg: StudyConfig) -> list[RunSpec]:
     ``stochastic``). A training condition without noise has nothing to draw:
     a deterministic fit (and every reference) runs on the first seed only — it
     would repeat itself bit for bit — while a random-start estimator runs on
-    every seed, each a new initialisation on the same data.
+    every seed, each a new initialisation on the same data. An estimator's own
+    ``protocols`` and ``seeds`` (:class:`~sysid.study.config.EstimatorSpec`)
+    restrict its runs to those (a deterministic fit without noise runs on the
+    first of its seeds).
     """
     cfg.validate()
     used = set(cfg.waves) | {p.train for p in cfg.protocols if p.train}
@@ -176,13 +179,21 @@ def expand(cfg: StudyConfig) -> list[RunSpec]:
         RecordRun(r, r.source().digest()) for r in cfg.records if r.name in used
     )  # fmt: skip
     runs = []
-    random_start = [e for e in cfg.estimators if _stochastic(e)]  # new starts, without noise too
+    random_start = {e.name for e in cfg.estimators if _stochastic(e)}  # new starts, noise-free too
+
+    def drawn(model: EstimatorSpec | ReferenceSpec, protocol: str, noisy: bool, seed: int) -> bool:
+        """Whether ``model`` trains under ``protocol`` on ``seed``: every seed it runs on when
+        the condition is noisy or it starts at random, else its first one only."""
+        if isinstance(model, ReferenceSpec):
+            return noisy or seed == cfg.seeds[0]
+        mine = [s for s in cfg.seeds if model.runs_on(protocol, s)]
+        return seed in mine and (noisy or model.name in random_start or seed == mine[0])
+
     for plant in cfg.plants:
         models: list[EstimatorSpec | ReferenceSpec] = [*references(plant), *cfg.estimators]
         for excitation in cfg.modes:
             for snr in cfg.snr_db:
-                for i, seed in enumerate(cfg.seeds):
-                    drawn = models if snr is not None or i == 0 else random_start
+                for seed in cfg.seeds:
                     for protocol in cfg.protocols:
                         if protocol.noise_levels is not None and snr not in protocol.noise_levels:
                             continue
@@ -201,6 +212,7 @@ def expand(cfg: StudyConfig) -> list[RunSpec]:
                                 records=records,
                                 replications=cfg.replications,
                             )
-                            for model in drawn
+                            for model in models
+                            if drawn(model, protocol.name, snr is not None, seed)
                         ]
     return runs

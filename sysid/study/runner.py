@@ -56,6 +56,25 @@ def _plan(runs: list[RunSpec], db: ResultsStore, retry_failed: bool, owner: str)
     return _Plan(runs, [s for s in runs if s.hash not in done], retry, owner)
 
 
+def _longest_first(todo: list[RunSpec]) -> list[RunSpec]:
+    """The runs in the order workers should take them: those that train by epochs (tag
+    ``training_curve``, the long ones) first, the most epochs first, then the rest in order —
+    so that no long fit starts last and leaves a worker idle (the store keeps the plan's order)."""
+    from sysid import registry
+    from sysid.study.config import EstimatorSpec
+    from sysid.tags import get_tags
+
+    cost: dict[str, float] = {}
+    for spec in todo:
+        model = spec.model
+        if isinstance(model, EstimatorSpec) and model.name not in cost:
+            est = registry.create(model.type, **model.params.to_dict())
+            epochs = getattr(est, "epochs", 1)
+            cost[model.name] = float(epochs) if get_tags(est).training_curve else 0.0
+    order = {id(s): i for i, s in enumerate(todo)}
+    return sorted(todo, key=lambda s: (-cost.get(s.model.name, 0.0), order[id(s)]))
+
+
 def _results(
     plan: _Plan,
     db: ResultsStore,
@@ -69,7 +88,7 @@ def _results(
         # a batch backend: claim every run now (another process gets none of them)
         got = set(db.claim([s.hash for s in plan.todo], plan.owner, again=plan.retry))
         plan.skipped += [s.hash for s in plan.todo if s.hash not in got]
-        todo = [s for s in plan.todo if s.hash in got]
+        todo = _longest_first([s for s in plan.todo if s.hash in got])
         if scheduler:
             return backends.dask(todo, scheduler)
         return backends.joblib(todo, jobs, on_progress)

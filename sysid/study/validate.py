@@ -214,6 +214,17 @@ def _estimator(cfg: StudyConfig, e: EstimatorSpec) -> None:
         est = registry.create(e.type, **e.params.to_dict())  # checks what needs no data
     except (TypeError, ValueError) as exc:
         raise ConfigError(f"{at} {exc}") from None
+    protocols = [p.name for p in cfg.protocols]
+    unknown = sorted(set(e.protocols or ()) - set(protocols))
+    if unknown:
+        raise ConfigError(
+            f"{at} protocols names {unknown}, not protocols of the study: {protocols}"
+        )
+    seeds = sorted(set(e.seeds or ()) - set(cfg.seeds))
+    if seeds:
+        raise ConfigError(f"{at} seeds {seeds} are not seeds of the study: {list(cfg.seeds)}")
+    if (e.protocols is not None and not e.protocols) or (e.seeds is not None and not e.seeds):
+        raise ConfigError(f"{at} protocols and seeds, where given, name at least one")
     n_train = _training_samples(cfg)
     for name in get_tags(est).order_params:
         value = e.params.get(name)

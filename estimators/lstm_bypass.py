@@ -1,0 +1,337 @@
+"""A linear-bypass network: the best linear model, and an LSTM beside it on what it leaves.
+
+The model is ``ŷ(t) = ŷ_L(t) + r̂(t)``: ``ŷ_L`` the free-run simulation of a
+linear model (by default :class:`~estimators.n4sid.N4SID` with its own order
+search on the training data), ``r̂`` an LSTM (:class:`~estimators.lstm.LSTM`)
+that reads the inputs u(t) and the linear branch's output ŷ_L(t) and is
+trained on the simulation error of the sum, ``y - ŷ_L - r̂`` (seed Eq. 17's
+MSE). Its read-out starts at zero, so training starts from the linear model
+itself: the structure the nonlinear system-identification literature
+recommends over writing a linear model into a network's weights (SUBNET,
+dynoNet; the linear branch of the 2024 nonlinear-benchmark baselines).
+
+The network has to earn its place: the last ``held_out`` part of every
+training record is kept from its training (and from the validation that picks
+its weights), and the network is kept only when the sum's simulation error
+is at least ``margin_db`` lower than the linear branch's alone in each half of
+that part; otherwise the model *is* its linear branch
+(``network_kept_`` False). When the linear branch reproduces the training
+data to round-off (:data:`EXACT_DB`) there is nothing to learn and no network
+is trained.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import warnings
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from estimators.lstm import LSTM, TrainingConvergence, training_convergence
+from sysid import registry
+from sysid.data import IOData
+from sysid.estimator import Estimator
+from sysid.tags import EstimatorTags, get_tags
+
+__all__ = ["EXACT_DB", "LinearBypassLSTM"]
+
+#: A linear branch whose training error is at most this far below the output (dB) is exact:
+#: its residual is round-off, and no network is trained on it (the reports' floor of "exact").
+EXACT_DB = -120.0
+
+
+class _ResidualLSTM(LSTM):
+    """The bypass network's LSTM: its read-out starts at zero, so the sum starts linear."""
+
+    def _new_network(self, n_in: int, nu: int, ny: int) -> Any:
+        import torch
+
+        net = super()._new_network(n_in, nu, ny)
+        with torch.no_grad():
+            net.readout.weight.zero_()
+            # zero in physical units: the output scaler adds its mean back
+            mean = self.output_scaler_.mean_ / self.output_scaler_.scale_
+            net.readout.bias.copy_(torch.as_tensor(-mean, dtype=net.readout.bias.dtype))
+        return net
+
+
+def _rms(x: np.ndarray) -> float:
+    return float(np.sqrt(np.mean(np.square(x)))) if x.size else 0.0
+
+
+def _gain_db(linear_error: np.ndarray, sum_error: np.ndarray) -> float:
+    """How much lower the sum's error is than the linear branch's, dB (0 when either is zero)."""
+    lin, both = _rms(linear_error), _rms(sum_error)
+    return 20 * math.log10(lin / both) if lin > 0 and both > 0 else 0.0
+
+
+class LinearBypassLSTM(Estimator):
+    """A linear model plus an LSTM on its residual, kept only when held-out data say so.
+
+    Parameters
+    ----------
+    linear : str
+        The linear branch: a registered estimator tagged ``linear`` (default
+        ``"n4sid"``: :class:`~estimators.n4sid.N4SID`, its order and weighting
+        from its own held-out search), fitted on all of the training data;
+        its free-run simulation is the branch's output.
+    linear_params : dict or None
+        Its hyperparameters (None: its defaults).
+    hidden_size, window, stride, batch_size, lr, lr_min, init_window, grad_clip
+        The LSTM's (:class:`~estimators.lstm.LSTM`): 15 units as in the seed.
+    epochs : int
+        The LSTM's most epochs (the defaults: at most 1 800 Adam steps on the
+        seed's 2 000 training samples, under a seventh of the plain LSTM's
+        default 20 160).
+    held_out : float
+        The fraction at the end of every training record that the network
+        never sees: the test of whether it is kept.
+    validation_fraction : float
+        The fraction at the end of the rest that the network's training
+        validates on (its best weights kept, ``patience``).
+    patience : int
+        Epochs without a lower validation loss before training stops.
+    margin_db : float
+        How much lower (dB) the sum's simulation error must be than the
+        linear branch's, in each half of the held-out part, for the network
+        to be kept (3 dB: half the error power; a gain in one half alone is
+        not one that holds).
+    random_state : int
+        Seed of the network's weights and of the order of its windows.
+    device, n_threads, verbose
+        As the LSTM's.
+
+    Attributes
+    ----------
+    linear_ : Estimator
+        The fitted linear branch.
+    network_ : LSTM or None
+        The fitted residual network (None when none was trained).
+    network_kept_ : bool
+        Whether the model uses the network (else it is ``linear_``).
+    held_out_gain_db_ : float
+        The linear branch's held-out simulation error over the sum's, dB
+        (positive: the network helps; NaN when no network was trained).
+    held_out_gains_db_ : tuple of float
+        The same in each half of the held-out part (the rule reads both).
+    linear_error_db_ : float
+        The linear branch's simulation error on the training data, dB of the output.
+    history_ : DataFrame
+        The network's training curve (empty when none was trained).
+    """
+
+    uses_measured_outputs = False
+
+    def __init__(
+        self,
+        linear: str = "n4sid",
+        linear_params: dict[str, Any] | None = None,
+        hidden_size: int = 15,
+        epochs: int = 300,
+        window: int = 200,
+        stride: int = 8,
+        batch_size: int = 32,
+        lr: float = 5e-3,
+        lr_min: float = 1e-4,
+        init_window: int = 10,
+        grad_clip: float | None = 1.0,
+        held_out: float = 0.25,
+        validation_fraction: float = 0.2,
+        patience: int = 30,
+        margin_db: float = 3.0,
+        random_state: int = 0,
+        device: str = "auto",
+        n_threads: int | None = None,
+        verbose: bool = False,
+    ) -> None:
+        self.linear = linear
+        self.linear_params = linear_params
+        self.hidden_size = hidden_size
+        self.epochs = epochs
+        self.window = window
+        self.stride = stride
+        self.batch_size = batch_size
+        self.lr = lr
+        self.lr_min = lr_min
+        self.init_window = init_window
+        self.grad_clip = grad_clip
+        self.held_out = held_out
+        self.validation_fraction = validation_fraction
+        self.patience = patience
+        self.margin_db = margin_db
+        self.random_state = random_state
+        self.device = device
+        self.n_threads = n_threads
+        self.verbose = verbose
+
+    def __sysid_tags__(self) -> EstimatorTags:
+        """Nonlinear, trained on the simulation error; random starts; needs PyTorch."""
+        return dataclasses.replace(
+            super().__sysid_tags__(),
+            linear=False,
+            error_criterion="output error",
+            uses_measured_outputs=False,
+            training_curve=True,
+            stochastic=True,
+            requires=("torch",),
+        )
+
+    @classmethod
+    def _conformance_params(cls) -> list[dict[str, Any]]:
+        """A quick linear branch and a tiny network (always trained: a zero margin)."""
+        return [
+            {
+                "linear": "arx", "linear_params": {"na": 2, "nb": 2}, "epochs": 2,
+                "hidden_size": 6, "window": 20, "stride": 5, "init_window": 5, "held_out": 0.3,
+                "margin_db": 0.0,
+            }
+        ]  # fmt: skip
+
+    def kernel_classes(self) -> list[type[Estimator]]:
+        """The linear branch's kernels as well."""
+        inner = [registry.get(self.linear)] if self.linear in registry.available() else []
+        return [type(self), *inner]
+
+    # --------------------------------------------------------------- checks
+    def _linear(self) -> Estimator:
+        """The unfitted linear branch."""
+        if not isinstance(self.linear, str) or self.linear not in registry.available():
+            raise ValueError(
+                f"linear must be a registered estimator name; got {self.linear!r}; available: "
+                f"{registry.available()}"
+            )
+        return registry.create(self.linear, **(self.linear_params or {}))
+
+    def _validate_params(self) -> None:
+        linear = self._linear()
+        if not get_tags(linear).linear:
+            raise ValueError(
+                f"linear = {self.linear!r} is not tagged linear; a linear branch is ARX, N4SID, "
+                "OE, ... (the registry's estimators tagged linear)"
+            )
+        for name in ("held_out",):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not 0 < v <= 0.5:
+                raise ValueError(f"{name} must be a fraction in (0, 0.5]; got {v!r}")
+        v = self.margin_db
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or v < 0:
+            raise ValueError(f"margin_db must be a number >= 0 (dB); got {v!r}")
+        self._network()._validate_params()
+
+    def _network(self) -> _ResidualLSTM:
+        return _ResidualLSTM(
+            hidden_size=self.hidden_size, epochs=self.epochs, window=self.window,
+            stride=self.stride, batch_size=self.batch_size, lr=self.lr, lr_min=self.lr_min,
+            init_window=self.init_window, grad_clip=self.grad_clip,
+            validation_fraction=self.validation_fraction, patience=self.patience,
+            random_state=self.random_state, device=self.device, n_threads=self.n_threads,
+            verbose=self.verbose,
+        )  # fmt: skip
+
+    # ------------------------------------------------------------------ fit
+    @staticmethod
+    def _residual_data(e: IOData, y_linear: np.ndarray) -> IOData:
+        """The network's data: inputs (u, ŷ_L), output y - ŷ_L."""
+        names = tuple(f"{n} (linear)" for n in e.output_names)
+        return IOData(
+            u=np.hstack([e.u, y_linear]), y=e.y - y_linear, dt=e.dt,
+            input_names=(*e.input_names, *names), output_names=e.output_names,
+        )  # fmt: skip
+
+    def _fit(self, experiments: list[IOData]) -> None:
+        # the branch's own warnings (out-of-band poles, orders) are the sum's too
+        self.linear_ = self._linear().fit(experiments)
+        y_linear = [self.linear_.predict(e, horizon=None) for e in experiments]
+        k0 = self.linear_.n_initial_
+        err = np.vstack([e.y[k0:] - y[k0:] for e, y in zip(experiments, y_linear, strict=True)])
+        sig = np.vstack([e.y[k0:] for e in experiments])
+        ratio = _rms(err) / max(_rms(sig), np.finfo(float).tiny)
+        self.linear_error_db_ = 20 * math.log10(ratio) if ratio > 0 else -math.inf
+        self.network_, self.network_kept_ = None, False
+        self.held_out_gain_db_ = math.nan
+        self.held_out_gains_db_: tuple[float, ...] = (math.nan, math.nan)
+        self.history_ = pd.DataFrame(columns=["train_loss", "val_loss", "lr", "steps"])
+        if self.linear_error_db_ <= EXACT_DB:
+            return  # the linear branch is the system to round-off: nothing to learn
+        residual = [self._residual_data(e, y) for e, y in zip(experiments, y_linear, strict=True)]
+        starts = [e.n_samples - round(self.held_out * e.n_samples) for e in experiments]
+        with warnings.catch_warnings():
+            # the network's data are derived (u and the branch's output): their diagnostics are
+            # not the user's; its convergence is judged below, by held-out data
+            warnings.simplefilter("ignore")
+            net = self._network().fit([r[:k] for r, k in zip(residual, starts, strict=True)])
+        self.network_, self.history_ = net, net.history_
+        halves: list[tuple[list[np.ndarray], list[np.ndarray]]] = [([], []), ([], [])]
+        for r, k in zip(residual, starts, strict=True):
+            r_hat = net.predict(r, horizon=None)  # a free run over the whole record
+            middle = (k + r.n_samples) // 2
+            for (lin, both), part in zip(
+                halves, (slice(k, middle), slice(middle, None)), strict=True
+            ):
+                lin.append(r.y[part])
+                both.append(r.y[part] - r_hat[part])
+        gains = [_gain_db(np.vstack(lin), np.vstack(both)) for lin, both in halves]
+        whole = _gain_db(
+            np.vstack(halves[0][0] + halves[1][0]), np.vstack(halves[0][1] + halves[1][1])
+        )
+        self.held_out_gain_db_ = whole
+        self.held_out_gains_db_ = tuple(gains)
+        self.network_kept_ = bool(min(gains) >= float(self.margin_db))
+
+    @property
+    def convergence_(self) -> TrainingConvergence:
+        """The network's convergence record (its validation loss; an early stop converges)."""
+        self._check_fitted()
+        return training_convergence(self.history_, int(self.epochs))
+
+    @property
+    def n_steps_(self) -> int:
+        """Adam steps the network took (0 when none was trained)."""
+        self._check_fitted()
+        return int(self.history_["steps"].iloc[-1]) if len(self.history_) else 0
+
+    # -------------------------------------------------------------- predict
+    def _initial_window(self) -> int:
+        k0 = self.linear_.n_initial_
+        return max(k0, int(self.init_window)) if self.network_kept_ else k0
+
+    def _input_memory(self) -> int:
+        return max(self.linear_._input_memory(), self._initial_window())
+
+    def _predict(self, data: IOData, horizon: int | None) -> np.ndarray:
+        y_linear = self.linear_.predict(data, horizon=None)
+        if not self.network_kept_ or self.network_ is None:
+            return y_linear
+        r_hat = self.network_.predict(self._residual_data(data, y_linear), horizon=None)
+        out = y_linear + r_hat
+        m = self._initial_window()
+        out[:m] = data.y[:m]
+        return out
+
+    def artifacts(self, freqs_hz: np.ndarray | None = None) -> dict[str, np.ndarray]:
+        """The network's training curve and convergence record, when one was trained."""
+        out = super().artifacts(freqs_hz)
+        if self.network_ is not None:
+            out.update(
+                {k: v for k, v in self.network_.artifacts(None).items() if k.startswith("train")}
+            )
+        return out
+
+    def summary(self) -> str:
+        """What the model is: its linear branch, and whether the network earned its place."""
+        self._check_fitted()
+        head = (
+            f"Linear-bypass network: linear branch {type(self.linear_).__name__} "
+            f"(training simulation error {self.linear_error_db_:.1f} dB)"
+        )
+        if self.network_ is None:
+            return head + "; no network trained (the linear branch is exact to round-off)."
+        verdict = "kept" if self.network_kept_ else "not kept: the model is its linear branch"
+        return (
+            f"{head}; LSTM of {self.hidden_size} units on its residual, {self.n_steps_} Adam "
+            f"steps, {self.convergence_.summary()}; held-out gain "
+            f"{self.held_out_gain_db_:+.2f} dB (margin {self.margin_db:g} dB): {verdict}."
+        )
