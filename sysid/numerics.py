@@ -25,6 +25,12 @@ round-off moves. ``--native-numerics`` opts out.
 Scripts that call :func:`sysid.study.run_study` directly run with whatever
 environment they were started in: start them with :func:`pinned_environment`
 (``env`` of a subprocess) for the same guarantee.
+
+One exception, for time: torch's recurrent kernels (oneDNN) run at AVX-512
+(x86-64-v4) where the processor has it — the LSTM's training, most of the
+main study's time, is twice as fast there as at AVX2. A machine without
+AVX-512 computes the LSTM's scores at AVX2, and they may differ in round-off;
+:func:`describe` says which the runs had.
 """
 
 from __future__ import annotations
@@ -45,7 +51,9 @@ PINNED: dict[str, str] = {
     "AVX512_CLX AVX512_CNL AVX512_ICL AVX512_SPR AVX512FP16",
     "ATEN_CPU_CAPABILITY": "avx2",  # torch's CPU kernels
     "MKL_CBWR": "AVX2",  # MKL (torch's BLAS): conditional numerical reproducibility
-    "ONEDNN_MAX_CPU_ISA": "AVX2",  # oneDNN (torch's recurrent kernels)
+    # oneDNN (torch's recurrent kernels): AVX-512 where the processor has it, twice as fast
+    # as AVX2 for the LSTM's training (the study's longest fits); AVX2 on one without it
+    "ONEDNN_MAX_CPU_ISA": "AVX512_CORE",
     "NUMBA_CPU_NAME": "haswell",  # numba's compiled loops: code for an AVX2 + FMA CPU
 }
 #: Set in the environment of a process started with :data:`PINNED`.
@@ -86,10 +94,25 @@ def _is_pinned(env: Mapping[str, str]) -> bool:
     return env.get(MARKER) == "pinned" and all(env.get(k) == v for k, v in PINNED.items())
 
 
+def _has_avx512(cpuinfo: Path = Path("/proc/cpuinfo")) -> bool:
+    """Whether the processor has AVX-512 (F, and BW/VL/DQ: oneDNN's ``AVX512_CORE``)."""
+    if not cpuinfo.is_file():
+        return False
+    for line in cpuinfo.read_text(errors="replace").splitlines():
+        if line.startswith("flags"):
+            flags = set(line.partition(":")[2].split())
+            return {"avx512f", "avx512bw", "avx512vl", "avx512dq"} <= flags
+    return False
+
+
 def describe() -> str:
     """What this process computes with: ``pinned: x86-64-v3 ...`` or ``native: <why>``."""
     if _is_pinned(os.environ):
-        return "pinned: x86-64-v3 (AVX2, FMA) code paths, OpenBLAS Haswell kernels"
+        onednn = "AVX-512" if _has_avx512() else "AVX2 (no AVX-512 here)"
+        return (
+            "pinned: x86-64-v3 (AVX2, FMA) code paths, OpenBLAS Haswell kernels; torch's "
+            f"recurrent kernels (oneDNN) at {onednn}"
+        )
     why = os.environ.get(MARKER, "")
     return "native" + (f": {why}" if why and why != "pinned" else "")
 

@@ -331,3 +331,73 @@ def test_an_estimator_is_made_and_validated_once_per_run(mini_study, monkeypatch
     # candidate of the grid and the refit of the chosen order — each made and checked once
     assert made.count("OrderSearch") == 1 and checked.count("OrderSearch") == 1
     assert made.count("ARX") == checked.count("ARX") == 3
+
+
+def test_an_estimator_runs_only_on_its_protocols_and_seeds(mini_study):
+    """A study spends an expensive estimator where the evidence is: its own protocols and seeds;
+    a deterministic fit without noise runs on the first of its seeds."""
+    from sysid.study.config import load_config
+    from sysid.study.plan import expand
+
+    extra = """
+    [protocols.designed]
+    input = "noise"
+    duration = 8.0
+    [estimators.arx-late]
+    type = "arx"
+    na = 2
+    nb = 2
+    seeds = [1, 2]
+    [estimators.lstm]
+    type = "lstm"
+    epochs = 1
+    protocols = ["seed"]
+    seeds = [0, 2]
+    """
+    replace = [('name = "mini"', 'name = "mini"\nseeds = [0, 1, 2]'),
+               ('duration = 10.0', 'duration = 10.0\nsnr_db = ["none", 30]')]  # fmt: skip
+    runs = expand(load_config(mini_study(extra=extra, replace=replace)))
+
+    def where(model: str) -> set[tuple[str, str, int]]:
+        snr = lambda s: "none" if s.snr_db is None else "30"  # noqa: E731
+        return {(s.protocol.name, snr(s), s.seed) for s in runs if s.name == model}
+
+    both = {"seed", "designed"}
+    assert where("arx") == {(p, "none", 0) for p in both} | {(p, "30", s) for p in both
+                                                               for s in (0, 1, 2)}  # fmt: skip
+    assert where("arx-late") == {(p, "none", 1) for p in both} | {(p, "30", s) for p in both
+                                                                    for s in (1, 2)}  # fmt: skip
+    assert where("lstm") == {("seed", n, s) for n in ("none", "30") for s in (0, 2)}
+
+
+def test_an_estimator_naming_an_unknown_protocol_or_seed_is_refused(mini_study):
+    from sysid.study.config import ConfigError, load_config
+
+    for key, match in (
+        ('protocols = ["nope"]', r"protocols names \['nope'\], not protocols of the study"),
+        ("seeds = [7]", r"seeds \[7\] are not seeds of the study"),
+        ("seeds = []", "name at least one"),
+    ):
+        path = mini_study(replace=[("nb = 2", f"nb = 2\n{key}")])
+        with pytest.raises(ConfigError, match=match):
+            load_config(path).validate()
+
+
+def test_workers_take_the_longest_fits_first(mini_study):
+    """Training by epochs first, the most epochs first; the rest in the plan's order."""
+    from sysid.study.config import load_config
+    from sysid.study.plan import expand
+    from sysid.study.runner import _longest_first
+
+    extra = """
+    [estimators.short]
+    type = "lstm"
+    epochs = 2
+    [estimators.long]
+    type = "lstm"
+    epochs = 50
+    """
+    runs = expand(load_config(mini_study(extra=extra)))
+    order = [s.name for s in _longest_first(runs)]
+    assert order[:2] == ["long", "short"]
+    assert order[2:] == [s.name for s in runs if s.name not in ("long", "short")]

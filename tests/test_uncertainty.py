@@ -12,8 +12,11 @@ from sysid.report import ranking
 from sysid.report.uncertainty import (
     ALPHA,
     RESOLUTION_DB,
+    compare_over_draws,
+    detectable_difference,
     in_scale_median,
     median_interval,
+    per_draw,
     ranked_models,
     sign_test,
     tied_with_best,
@@ -184,3 +187,56 @@ def test_an_interval_counts_the_observations_off_scale():
     ]  # fmt: skip
     med = cond.medians(pd.DataFrame(rows)).iloc[0]
     assert (med["n"], med["off"]) == (5, 2) and med["value"] == -30.0  # the in-scale three
+
+
+def test_the_power_of_the_test_over_draws_agrees_with_statsmodels():
+    from statsmodels.stats.power import TTestPower
+
+    for n in (2, 3, 4, 6, 10):
+        theirs = TTestPower().solve_power(nobs=n, alpha=ALPHA, power=0.8, alternative="two-sided")
+        assert detectable_difference(n) == pytest.approx(theirs, rel=1e-4)
+    assert detectable_difference(1) == np.inf
+
+
+def _draws(values: list[float]) -> pd.Series:
+    return pd.Series(values, index=range(len(values)), dtype=float)
+
+
+def test_the_test_over_draws_is_a_paired_t_test_of_the_draws():
+    from scipy.stats import ttest_rel
+
+    a, b = [-30.0, -28.0, -31.0, -29.5], [-25.0, -26.0, -24.5, -22.0]
+    result = compare_over_draws(_draws(a), _draws(b))
+    assert result.verdict == "better" and result.n == 4
+    assert result.p == pytest.approx(ttest_rel(a, b).pvalue, rel=1e-12)
+    assert result.mean_db == pytest.approx(np.mean(np.subtract(a, b)))
+    assert compare_over_draws(_draws(b), _draws(a)).verdict == "worse"
+    # differences of both signs: no evidence either way
+    assert (
+        compare_over_draws(_draws([-30.0, -25.0, -31.0]), _draws([-28.0, -28.0, -28.0])).verdict
+        == "tied"
+    )
+
+
+def test_one_fit_pairs_with_every_draw_and_two_single_fits_are_not_tested():
+    one = _draws([-30.0])
+    assert compare_over_draws(one, _draws([-20.0, -21.0, -19.0])).verdict == "better"
+    assert compare_over_draws(one, _draws([-20.0])).verdict == "not tested"
+
+
+def test_exact_and_off_scale_draws_are_not_numbers_to_test():
+    exact = _draws([cond.EXACT_DB] * 3)
+    assert compare_over_draws(exact, _draws([-20.0, -21.0, -19.0])).verdict == "a exact"
+    assert compare_over_draws(_draws([-20.0, -21.0, -19.0]), exact).verdict == "b exact"
+    assert compare_over_draws(exact, exact).verdict == "exact"
+    off = _draws([-20.0, np.inf, -19.0])
+    assert compare_over_draws(_draws([-30.0, -30.0, -30.0]), off).verdict == "off scale"
+
+
+def test_a_draw_is_the_median_over_its_waves_and_outputs():
+    obs = pd.DataFrame({
+        "estimator": ["m"] * 6, "seed": [0, 0, 0, 1, 1, 1],
+        "value": [-30.0, -20.0, -25.0, -10.0, np.inf, np.inf],
+    })  # fmt: skip
+    per = per_draw(obs, "m")
+    assert per[0] == -25.0 and per[1] == np.inf  # two of three off scale: the draw is off scale

@@ -282,22 +282,33 @@ def compare_over_draws(a: pd.Series, b: pd.Series) -> DrawComparison:
 
 def detectable_difference(n: int, power: float = POWER, alpha: float = ALPHA) -> float:
     """The mean difference, in standard deviations of the per-draw differences, that the
-    two-sided paired t-test over ``n`` draws detects with probability ``power`` at ``alpha``
-    (the noncentral t distribution); inf for fewer than two draws."""
+    two-sided paired t-test over ``n`` draws detects with probability ``power`` at ``alpha``;
+    inf for fewer than two draws.
+
+    The power at a noncentrality δ = effect·√n is
+    ``E_V[Φ(δ - c·√(V/ν)) + Φ(-δ - c·√(V/ν))]`` over V ~ χ²(ν), ν = n - 1, c the
+    critical value (the noncentral t distribution, integrated directly: scipy's
+    ``nct`` is not finite for every δ at one degree of freedom).
+    """
     if n < 2:
         return math.inf
+    from scipy.integrate import quad
     from scipy.optimize import brentq
-    from scipy.stats import nct, t
+    from scipy.stats import chi2, norm, t
 
-    crit = float(t.ppf(1 - alpha / 2, n - 1))
+    dof = n - 1
+    crit = float(t.ppf(1 - alpha / 2, dof))
 
-    def shortfall(effect: float) -> float:
-        nc = effect * math.sqrt(n)
-        return float(nct.sf(crit, n - 1, nc) + nct.cdf(-crit, n - 1, nc)) - power
+    def reach(effect: float) -> float:
+        delta = effect * math.sqrt(n)
+
+        def integrand(v: float) -> float:
+            edge = crit * math.sqrt(v / dof)
+            return float((norm.cdf(delta - edge) + norm.cdf(-delta - edge)) * chi2.pdf(v, dof))
+
+        return float(quad(integrand, 0.0, math.inf, limit=200)[0]) - power
 
     high = 1.0
-    while shortfall(high) < 0:  # grow the bracket (the distribution is evaluable up to ~40)
-        high *= 2
-        if high > 64 or math.isnan(shortfall(high)):
-            return math.inf
-    return float(brentq(shortfall, 1e-6, high))
+    while reach(high) < 0:
+        high *= 2.0
+    return float(brentq(reach, 1e-6, high, xtol=1e-9))
