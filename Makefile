@@ -63,6 +63,7 @@ bench: $(STAMP)
 	$(BIN)/python bench/bench_lstm.py
 	$(BIN)/python bench/bench_sklearn.py
 	$(BIN)/python bench/bench_replication.py
+	$(BIN)/python bench/bench_threads.py
 	$(BIN)/python bench/bench_reproduce.py
 	$(BIN)/python bench/bench_cli.py
 

@@ -148,6 +148,21 @@ def test_figures_and_page(report):
         assert p.stat().st_size > 0
 
 
+def test_the_plant_table_says_how_nonlinear_each_plant_is(report):
+    """The nonlinear distortion of every plant (the linear one at round-off: none), per output
+    and band beside the noise at the study's SNR, and the sentence that reads it."""
+    _, _, out, _ = report
+    page = (out / "mini.md").read_text()
+    plants = page[page.index("## The plants") : page.index("## What the numbers show")]
+    linear = next(line for line in plants.splitlines() if line.startswith("| linear |"))
+    nonlinear = next(line for line in plants.splitlines() if line.startswith("| nonlinear |"))
+    assert linear.endswith("| acc1 none (<= -120), acc2 none (<= -120) |")
+    levels = [float(v.split()[-1]) for v in nonlinear.strip("| ").split(" | ")[-1].split(", ")]
+    assert len(levels) == 2 and all(-60.0 < v < -30.0 for v in levels)
+    assert "| plant | output | band | distortion dB |" in plants
+    assert "nonlinear distortion is" in page and "of its output at the training wave's RMS" in page
+
+
 def test_latex_escapes():
     df = pd.DataFrame({"a": ["x_1 & 50%"], "b": ["ŷ = u"], "c": ["1.0"]})
     tex = latex_table(df, "caption_with_underscore")

@@ -76,19 +76,21 @@ def test_the_shipped_paper_config_is_valid():
     cfg = load_config(config_path())
     assert cfg.name == "paper" and set(cfg.waves) == {"elcentro", "chichi", "kobe", "artificial"}
     names = {e.name for e in cfg.estimators}
-    assert names == {"arx", "iv", "oe", "armax", "bj", "n4sid", "ssest", "rls", "kalman", "lstm"}
+    classical = {"arx", "iv", "oe", "armax", "bj", "n4sid", "ssest", "rls", "kalman"}
+    assert names == classical | {"lstm", "lstm-420-steps", "lstm-bypass"}
     # every registered estimator of the toolkit is in the main job
     from sysid import registry
 
     searched = {e.params.get("estimator", e.type) for e in cfg.estimators}
     assert searched | {"order-search"} == set(registry.ESTIMATORS.builtin())
     # orders are chosen, never fixed: ARX by its own search, SSEST by N4SID's held-out
-    # validation, the others by OrderSearch
-    fixed = [e.name for e in cfg.estimators if e.type not in ("order-search", "lstm")]
+    # validation, the others by OrderSearch (the bypass network's linear branch by N4SID's)
+    networks = ("lstm", "lstm-bypass")
+    fixed = [e.name for e in cfg.estimators if e.type not in ("order-search", *networks)]
     assert fixed == ["arx", "ssest"] and cfg.estimators[0].params["na"] == "auto"
     assert "order" not in next(e for e in cfg.estimators if e.name == "ssest").params
     assert {p.kind for p in cfg.plants} == {"linear", "realistic", "nonlinear"}
-    assert cfg.snr_db == (None, 30) and cfg.seeds == (0, 1, 2, 3, 4)  # five draws of each noisy
+    assert cfg.snr_db == (None, 30) and cfg.seeds == (0, 1, 2)  # three draws of each noisy
     assert [t.name for t in cfg.tests] == [
         "travelling-50ms",
         "components",
@@ -96,15 +98,29 @@ def test_the_shipped_paper_config_is_valid():
         "delay-200ms",
         "designed",
     ]
-    # 3 plants x (2 protocols x (noise-free + 5 draws at 30 dB) + the noise-free components
-    # protocol), each with 2 references and 10 estimators; and without noise the LSTM (a random
-    # start) on the 4 other seeds too: 3 plants x 3 noise-free conditions x 4
     assert [p.name for p in cfg.protocols] == [
         "travelling-50ms",
         "elcentro-components",
         "identification",
     ]
-    assert len(expand(cfg)) == 3 * (2 * (1 + 5) + 1) * (2 + 10) + 3 * 3 * 4
+    # the LSTM compared with the classical models trains the seed's budget (its default,
+    # >= 20,000 Adam steps), on the seed's protocol, every plant, noise-free and at 30 dB
+    from estimators import LSTM
+    from sysid import registry as reg
+
+    lstm = next(e for e in cfg.estimators if e.name == "lstm")
+    assert reg.create("lstm", **lstm.params.to_dict()).epochs * 28 >= 20_000
+    runs = expand(cfg)
+    seed_budget = {(r.plant.name, r.snr_db, r.seed) for r in runs if r.name == "lstm"}
+    assert seed_budget == {(p, n, s) for p in ("idealised", "realistic", "nonlinear")
+                           for n in (None, 30) for s in (0, 1)}  # fmt: skip
+    assert {r.protocol.name for r in runs if r.name in networks} == {"travelling-50ms"}
+    assert LSTM().epochs == lstm.params.to_dict().get("epochs", LSTM().epochs)
+    # 3 plants x (2 protocols x (noise-free + 3 draws at 30 dB) + the noise-free components
+    # protocol) x (2 references + 9 classical estimators); the networks on the seed protocol,
+    # 3 plants x 2 noise levels: the seed's budget on 2 draws, the others on 3 (new starts
+    # without noise too)
+    assert len(expand(cfg)) == 3 * (2 * (1 + 3) + 1) * (2 + 9) + 3 * 2 * (2 + 3 + 3)
 
 
 def test_an_unchanged_part_is_not_written_again(tmp_path, monkeypatch):

@@ -185,8 +185,9 @@ class _Roles:
         self.references = list(dict.fromkeys(runs[runs["is_reference"]]["estimator"]))
         self.identity = next(iter(runs[runs["is_identity"]]["estimator"]), None)
         self.everyone = [*self.estimators, *self.references]
-        self.criteria = {  # a nonlinear model's criterion apart from the linear models' own
-            e: self.tags[e].error_criterion + ("" if self.tags[e].linear else " (nonlinear)")
+        self.criteria = {  # each nonlinear model's criterion on its own (networks differ in
+            # structure and budget: never pooled with the linear models or with each other)
+            e: self.tags[e].error_criterion + ("" if self.tags[e].linear else f" ({e})")
             for e in self.estimators
         }
 

@@ -30,7 +30,13 @@ far that median can be trusted and when one model is better than another:
 
 The pairs are treated as independent: the waves and outputs of one draw
 share its fitted model, so the test is over the scores, not over the draws
-(with five draws alone no paired test can reach the 5 % level).
+(over a few draws alone no sign test can reach the 5 % level).
+
+* :func:`compare_over_draws` — the test over the draws themselves, the
+  independent fits: each model's median per draw (:func:`per_draw`), the
+  two-sided **paired t-test** of their differences, which a large and
+  consistent difference passes with few draws; :func:`detectable_difference`
+  is its power (the difference it detects with :data:`POWER` probability).
 """
 
 from __future__ import annotations
