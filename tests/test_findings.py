@@ -232,8 +232,9 @@ def test_classical_vs_nonlinear_tests_over_the_draws():
     text = findings.classical_vs_nonlinear(med, obs, ["arx", "oe"], ["lstm"], "seed", budgets)
     assert text == [
         "On `seed`, the best classical model beats the LSTM (20,160 Adam steps) in 2 of 5 "
-        "training conditions (1 of them with the classical model exact), loses in 1 and ties in "
-        "1, 1 not tested (one fit each); median margin -0.2 dB where neither is exact "
+        "training conditions (1 of them with the classical model exact) and loses in 1; in 1 the "
+        "test does not separate them, 1 not tested (one fit each); median margin -0.2 dB where "
+        "neither is exact "
         "(positive: the classical model is better). The test: a paired t-test over the draws "
         "(the independent fits; two-sided at 5%): with 3 draws it detects a mean difference of "
         "3.3 standard deviations of the per-draw differences with 80% power."

@@ -353,9 +353,11 @@ def classical_vs_nonlinear(
         out.append(
             f"On `{test}`, the best classical model beats the {_up(model)}{budget} in "
             f"{count.get('better', 0) + count.get('a exact', 0)} of {len(verdicts)} training "
-            f"conditions ({count.get('a exact', 0)} of them with the classical model exact), "
-            f"loses in {count.get('worse', 0) + count.get('b exact', 0)} and ties in "
-            f"{count.get('tied', 0)}" + "".join(f", {r}" for r in rest) + f"{margin}. The test: "
+            f"conditions ({count.get('a exact', 0)} of them with the classical model exact) and "
+            f"loses in {count.get('worse', 0) + count.get('b exact', 0)}; in "
+            f"{count.get('tied', 0)} the test does not separate them"
+            + "".join(f", {r}" for r in rest)
+            + f"{margin}. The test: "
             f"a paired t-test over the draws (the independent fits; two-sided at {ALPHA:.0%}): "
             f"with {n} draws it detects a mean difference of {power:.1f} standard deviations of "
             f"the per-draw differences with {POWER:.0%} power."
