@@ -34,6 +34,7 @@ from estimators.lstm import LSTM, TrainingConvergence, training_convergence
 from sysid import registry
 from sysid.data import IOData
 from sysid.estimator import Estimator
+from sysid.exceptions import ConvergenceWarning
 from sysid.tags import EstimatorTags, get_tags
 
 __all__ = ["EXACT_DB", "LinearBypassLSTM"]
@@ -83,9 +84,9 @@ class LinearBypassLSTM(Estimator):
     hidden_size, window, stride, batch_size, lr, lr_min, init_window, grad_clip
         The LSTM's (:class:`~estimators.lstm.LSTM`): 15 units as in the seed.
     epochs : int
-        The LSTM's most epochs (the defaults: at most 1 800 Adam steps on the
-        seed's 2 000 training samples, under a seventh of the plain LSTM's
-        default 20 160).
+        The LSTM's most epochs (the defaults: at most 1 200 Adam steps on the
+        seed's 2 000 training samples, 4 per epoch, under a seventh of the plain
+        LSTM's default 20 160; ``patience`` usually stops it far sooner).
     held_out : float
         The fraction at the end of every training record that the network
         never sees: the test of whether it is kept.
@@ -212,10 +213,9 @@ class LinearBypassLSTM(Estimator):
                 f"linear = {self.linear!r} is not tagged linear; a linear branch is ARX, N4SID, "
                 "OE, ... (the registry's estimators tagged linear)"
             )
-        for name in ("held_out",):
-            v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, (int, float)) or not 0 < v <= 0.5:
-                raise ValueError(f"{name} must be a fraction in (0, 0.5]; got {v!r}")
+        v = self.held_out
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or not 0 < v <= 0.5:
+            raise ValueError(f"held_out must be a fraction in (0, 0.5]; got {v!r}")
         v = self.margin_db
         if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or v < 0:
             raise ValueError(f"margin_db must be a number >= 0 (dB); got {v!r}")
@@ -280,6 +280,13 @@ class LinearBypassLSTM(Estimator):
         self.held_out_gain_db_ = whole
         self.held_out_gains_db_ = tuple(gains)
         self.network_kept_ = bool(min(gains) >= float(self.margin_db))
+        record = training_convergence(net.history_, int(self.epochs))
+        if not record.converged:
+            warnings.warn(
+                f"LinearBypassLSTM: its network: {record.summary()}; raise epochs or patience",
+                ConvergenceWarning,
+                stacklevel=3,
+            )
 
     @property
     def convergence_(self) -> TrainingConvergence:

@@ -8,7 +8,8 @@ excited band, new random phases in every realisation — each repeated over
 ``P`` periods after the transient ones (discarded). With ``nu`` inputs
 every realisation is ``nu`` experiments whose input spectra form an
 invertible matrix at every line (here: independent phases per input, the
-later inputs' signs flipped in turn, :func:`_sign_pattern`). Per excited
+phases of the inputs turned by the DFT matrix in turn, :func:`_pattern`:
+the signs of the second input flipped, for two). Per excited
 line k and output:
 
 * the period-to-period variation of the output spectrum is the **noise**
@@ -141,12 +142,11 @@ class NonlinearDistortion:
         return pd.DataFrame(rows)
 
 
-def _sign_pattern(nu: int) -> np.ndarray:
-    """(nu experiments, nu inputs) of ±1 with orthogonal rows: a Hadamard-like pattern."""
-    h = np.ones((1, 1))
-    while h.shape[0] < nu:
-        h = np.block([[h, h], [h, -h]])
-    return h[:nu, :nu]
+def _pattern(nu: int) -> np.ndarray:
+    """(nu experiments, nu inputs): the DFT matrix ``exp(2πi e j / nu)``, orthogonal for any
+    number of inputs (Dobrowiecki et al. 2006); ±1 (a Hadamard pattern) for two."""
+    e = np.arange(nu)
+    return np.exp(2j * np.pi * np.outer(e, e) / nu)
 
 
 def multisine_periods(
@@ -158,20 +158,22 @@ def multisine_periods(
     Returns the lines ``k`` (frequency ``k / (period dt)``) and an array
     (n_inputs experiments, period, n_inputs): independent random phases per
     input, a flat amplitude over the band, each input scaled to its ``rms``;
-    experiment ``e`` multiplies input ``j`` by :func:`_sign_pattern` ``[e, j]``.
+    experiment ``e`` turns the phase of input ``j`` at every line by
+    :func:`_pattern` ``[e, j]`` (its sign, for two inputs).
     """
     freqs = np.fft.rfftfreq(period, dt)
     lines = np.flatnonzero((freqs >= band[0]) & (freqs <= band[1]))
     if not len(lines):
         raise ValueError(f"a period of {period} samples at dt = {dt:g} s has no line in {band} Hz")
-    one = np.empty((period, n_inputs))
+    pattern = _pattern(n_inputs)
+    out = np.empty((n_inputs, period, n_inputs))
     for j in range(n_inputs):
         spec = np.zeros(len(freqs), complex)
         spec[lines] = np.exp(2j * np.pi * rng.random(len(lines)))
-        x = np.fft.irfft(spec, n=period)
-        one[:, j] = x * (float(rms[j]) / float(np.sqrt(np.mean(x**2))))
-    signs = _sign_pattern(n_inputs)
-    return lines, one[None, :, :] * signs[:, None, :]
+        scale = float(rms[j]) / float(np.sqrt(np.mean(np.fft.irfft(spec, n=period) ** 2)))
+        for e in range(n_inputs):
+            out[e, :, j] = np.fft.irfft(spec * pattern[e, j], n=period) * scale
+    return lines, out
 
 
 @dataclass(frozen=True)

@@ -226,7 +226,8 @@ def test_the_toolkit_registers_its_own_through_entry_points():
     from sysid import registry
 
     assert set(registry.ESTIMATORS.builtin()) == {
-        "armax", "arx", "bj", "iv", "kalman", "lstm", "n4sid", "oe", "order-search", "rls", "ssest",
+        "armax", "arx", "bj", "iv", "kalman", "lstm", "lstm-bypass", "n4sid", "oe", "order-search",
+        "rls", "ssest",
     }  # fmt: skip
     assert set(registry.PLANTS.builtin()) == {"coupled_pair", "linear", "nonlinear", "realistic"}
     assert set(registry.REPORTS.builtin()) == {"paper", "plant", "synthetic", "tracking"}

@@ -9,7 +9,7 @@ import pandas as pd
 import pytest
 
 from sysid.report import conditions as cond
-from sysid.report import effort, findings, ranking
+from sysid.report import effort, findings, networks, ranking
 
 TESTS = ["seed", "components", "designed"]
 EST = ["arx", "oe", "lstm"]
@@ -229,7 +229,7 @@ def test_classical_vs_nonlinear_tests_over_the_draws():
     })  # fmt: skip
     med, obs = cond.medians(results), cond.observations(results)
     budgets = {"lstm": "20,160 Adam steps"}
-    text = findings.classical_vs_nonlinear(med, obs, ["arx", "oe"], ["lstm"], "seed", budgets)
+    text = networks.classical_vs_nonlinear(med, obs, ["arx", "oe"], ["lstm"], "seed", budgets)
     assert text == [
         "On `seed`, the best classical model beats the LSTM (20,160 Adam steps) in 2 of 5 "
         "training conditions (1 of them with the classical model exact) and loses in 1; in 1 the "
@@ -237,26 +237,34 @@ def test_classical_vs_nonlinear_tests_over_the_draws():
         "neither is exact "
         "(positive: the classical model is better). The test: a paired t-test over the draws "
         "(the independent fits; two-sided at 5%): with 3 draws it detects a mean difference of "
-        "3.3 standard deviations of the per-draw differences with 80% power."
+        "3.3 standard deviations of the per-draw differences with 80% power. Over the draws of "
+        "every condition where neither is exact (independent fits), the classical model is lower "
+        "in 4 of 9 and higher in 5 (two-sided sign test, p = 1)."
     ]
     # the margins are over the tested conditions: better +9.8, worse -10.2, tied -0.2
     # an off-scale draw of the network is counted apart, never tested
     off = _drawn({"c": {"arx": [-30.0], "lstm": [-20.0, 40.0, -20.0]}})
-    text = findings.classical_vs_nonlinear(
+    text = networks.classical_vs_nonlinear(
         cond.medians(off), cond.observations(off), ["arx"], ["lstm"], "seed"
     )[0]
     assert "in 0 of 1 training conditions" in text and "1 with the LSTM off scale" in text
 
 
-def test_nonlinearity_room_bounds_what_a_network_can_gain():
-    results = _drawn({"p": {"arx": [-33.0], "lstm": [-20.0, -21.0, -22.0]}})
+def test_nonlinearity_room_tells_estimation_error_from_the_nonlinearity():
+    """The plant's own linearisation errs by the nonlinearity alone: an identified linear model
+    far worse than it misses estimation error; one as good is at the nonlinearity's limit."""
+    results = _drawn({"p": {"arx": [-33.0], "linearised plant": [-45.0], "lstm": [-20.0, -21.0]}})
     med = cond.medians(results)
-    small = findings.nonlinearity_room({"ideal": -43.0}, med, ["arx"], "seed")
-    assert len(small) == 1 and "at most 0.5 dB better" in small[0]  # -10 log10(1 - 0.1)
-    assert "too little for a network to earn its place" in small[0]
-    large = findings.nonlinearity_room({"ideal": -34.0}, med, ["arx"], "seed")[0]
-    assert "could be up to 6.9 dB better" in large  # -10 log10(1 - 10^-0.1)
-    assert findings.nonlinearity_room({"ideal": -120.0}, med, ["arx"], "seed") == []
+    refs = ["linearised plant"]
+    text = networks.nonlinearity_room({"ideal": -43.0}, med, ["arx"], refs, "seed")
+    assert (
+        len(text) == 1 and "errs by -45.0 dB, the best identified linear model by -33.0" in text[0]
+    )
+    assert "estimation error" in text[0] and "earns no place by its nonlinearity" in text[0]
+    close = _drawn({"p": {"arx": [-43.0], "linearised plant": [-45.0]}})
+    text = networks.nonlinearity_room({"ideal": -43.0}, cond.medians(close), ["arx"], refs, "seed")
+    assert "as large as the identified models' error" in text[0]
+    assert networks.nonlinearity_room({"ideal": -120.0}, med, ["arx"], refs, "seed") == []
 
 
 def test_identity_baseline_says_correlation_flatters_only_when_it_does():

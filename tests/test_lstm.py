@@ -49,7 +49,8 @@ def test_seed_protocol_accuracy_with_default_settings(seed_protocol, datasets):
         )
     lstm = 4 * (15 * 2 + 15 * 15 + 2 * 15)  # one layer of 15 units, as in the seed
     assert est.n_parameters_ == lstm + (15 * 2 + 2) + (10 * 4 * 30 + 30)  # + read-out + encoder
-    assert len(est.history_) == 400 and est.history_["train_loss"].iloc[-1] < 1e-3
+    assert len(est.history_) == LSTM().epochs and est.history_["train_loss"].iloc[-1] < 1e-3
+    assert est.n_steps_ >= 20_000  # the seed's 20,000 iterations
 
 
 def test_predictions_are_reproducible():

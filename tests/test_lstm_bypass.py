@@ -89,3 +89,20 @@ def test_on_the_nonlinear_plant_it_is_never_worse_than_its_own_linear_branch(snr
             assert min(est.held_out_gains_db_) >= est.margin_db
         else:
             assert ours == linear
+
+
+@pytest.mark.slow
+def test_a_network_that_earns_its_place_is_kept_and_helps_on_new_data():
+    """A strongly nonlinear plant (a cubic term on two first-order paths): the network gains
+    more than the margin on the held-out part, is kept, and lowers the error on fresh data."""
+    from tests.test_distortion import _CubicPair
+
+    plant = _CubicPair(cubic=0.5)
+    rng = np.random.default_rng(0)
+    train = plant.simulate(rng.standard_normal((2000, 2)), 0.01)
+    test = plant.simulate(rng.standard_normal((2000, 2)), 0.01)
+    est = _fit(train, linear="arx", linear_params={"na": 2, "nb": 2, "nk": 1}, patience=60)
+    assert est.network_kept_ and min(est.held_out_gains_db_) >= est.margin_db
+    ours = float(np.median(est.score_table(test)["rmse_db"]))
+    linear = float(np.median(est.linear_.score_table(test)["rmse_db"]))
+    assert ours < linear - 3.0, (ours, linear)

@@ -401,3 +401,21 @@ def test_workers_take_the_longest_fits_first(mini_study):
     order = [s.name for s in _longest_first(runs)]
     assert order[:2] == ["long", "short"]
     assert order[2:] == [s.name for s in runs if s.name not in ("long", "short")]
+
+
+def test_another_draw_leaves_the_stored_runs_as_they_are(mini_study):
+    """An estimator's protocols and seeds say which runs exist, not what a run is: the runs of
+    seeds 0 and 1 keep their hashes when seed 2 is added."""
+    from sysid.study.config import load_config
+    from sysid.study.plan import expand
+
+    base = [('name = "mini"', 'name = "mini"\nseeds = [0, 1, 2]'),
+            ('duration = 10.0', 'duration = 10.0\nsnr_db = [30]')]  # fmt: skip
+
+    def hashes(seeds: str) -> dict[int, str]:
+        path = mini_study(replace=[*base, ("nb = 2", f"nb = 2\nseeds = {seeds}")])
+        return {s.seed: s.hash for s in expand(load_config(path)) if s.name == "arx"}
+
+    two, three = hashes("[0, 1]"), hashes("[0, 1, 2]")
+    assert set(two) == {0, 1} and set(three) == {0, 1, 2}
+    assert all(three[s] == two[s] for s in two)

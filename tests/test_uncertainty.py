@@ -231,6 +231,9 @@ def test_exact_and_off_scale_draws_are_not_numbers_to_test():
     assert compare_over_draws(exact, exact).verdict == "exact"
     off = _draws([-20.0, np.inf, -19.0])
     assert compare_over_draws(_draws([-30.0, -30.0, -30.0]), off).verdict == "off scale"
+    # exact in some draws only: round-off never enters a t-test as a number
+    partly = _draws([cond.EXACT_DB, cond.EXACT_DB, -35.0])
+    assert compare_over_draws(partly, _draws([-30.0, -31.0, -29.0])).verdict == "not tested"
 
 
 def test_a_draw_is_the_median_over_its_waves_and_outputs():
@@ -239,4 +242,13 @@ def test_a_draw_is_the_median_over_its_waves_and_outputs():
         "value": [-30.0, -20.0, -25.0, -10.0, np.inf, np.inf],
     })  # fmt: skip
     per = per_draw(obs, "m")
-    assert per[0] == -25.0 and per[1] == np.inf  # two of three off scale: the draw is off scale
+    assert per[0] == -25.0 and per[1] == np.inf  # off scale in it: the draw is off scale
+    one = obs.assign(value=[-30.0, -20.0, -25.0, -10.0, -12.0, np.inf])
+    assert per_draw(one, "m")[1] == np.inf  # one observation of three is enough
+
+
+def test_draws_that_repeat_one_fit_are_not_tested():
+    """A random-start model whose draws repeat one fit bit for bit (a network it did not keep)
+    against a deterministic one: nothing varies, no test."""
+    same = _draws([-31.87, -31.87, -31.87])
+    assert compare_over_draws(same, _draws([-33.06])).verdict == "not tested"

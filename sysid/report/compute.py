@@ -29,7 +29,16 @@ from sysid.exceptions import PlantLimitError
 from sysid.hankel import hankel_singular_values
 from sysid.plant import Plant
 from sysid.report import conditions as cond
-from sysid.report import effort, figure_plan, findings, ranking, replicating, scale, training
+from sysid.report import (
+    effort,
+    figure_plan,
+    findings,
+    networks,
+    ranking,
+    replicating,
+    scale,
+    training,
+)
 from sysid.report.model import ReportTables, StudyReport
 from sysid.report.plants import distortion_table, plant_table
 from sysid.report.tables import comparison_table
@@ -334,10 +343,11 @@ def _statements(
     if tables.frequency is not None:
         at_quiet = tables.frequency[tables.frequency["noise"] == quiet]
         out += findings.frequency_paths(at_quiet, roles.estimators)
-    out += findings.classical_vs_nonlinear(
+    out += networks.classical_vs_nonlinear(
         med, obs, roles.linear, roles.nonlinear, primary, budgets=budgets
     )
-    out += findings.nonlinearity_room(distortion, med, roles.linear, primary)
+    plant_models = [r for r in roles.references if r != roles.identity]
+    out += networks.nonlinearity_room(distortion, med, roles.linear, plant_models, primary)
     if roles.identity:
         out += findings.identity_baseline(med, roles.identity, corr, primary)
     out += findings.one_step_gap(med, med_one, roles.one_step, primary)

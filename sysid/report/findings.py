@@ -16,13 +16,11 @@ module constants, printed in the report beside the sentences.
 from __future__ import annotations
 
 import itertools
-import math
 from collections.abc import Mapping, Sequence
 
 import numpy as np
 import pandas as pd
 
-from sysid.distortion import FLOOR_DB
 from sysid.report.conditions import (
     LOSS_DB,
     OFF_SCALE,
@@ -32,27 +30,19 @@ from sysid.report.conditions import (
 from sysid.report.conditions import score_in_text as _score
 from sysid.report.ranking import NOT_RANKED, BestCell, paired
 from sysid.report.uncertainty import (
-    ALPHA,
-    POWER,
-    compare_over_draws,
-    detectable_difference,
     in_scale_median,
-    per_draw,
     ranked_models,
     tied_with_best,
 )
 
 __all__ = [
     "LOSS_DB",
-    "NETWORK_ROOM_DB",
     "SMALL_LOSS_DB",
     "best_per_condition",
-    "classical_vs_nonlinear",
     "frequency_paths",
     "grid_tops",
     "identity_baseline",
     "noise_degradation",
-    "nonlinearity_room",
     "one_step_gap",
     "relation_cause",
     "relation_loss",
@@ -60,9 +50,6 @@ __all__ = [
 
 #: A loss off the training relation at most this large (dB) counts as "holds off it".
 SMALL_LOSS_DB = 3.0
-#: Below this many dB of possible gain over the best linear model (from the plant's measured
-#: nonlinear distortion) a network cannot earn its place by modelling the nonlinearity.
-NETWORK_ROOM_DB = 1.0
 #: A path is identified when its frequency-response error is below this (dB, see conditions).
 PATH_DB = -10.0
 
@@ -286,134 +273,6 @@ def _ranked(model: str, tied: Sequence[str], values: pd.Series) -> str:
             names[0] if len(names) == 1 else f"{_fmt_list(names[:-1])} and {names[-1]}"
         )
     return text
-
-
-def classical_vs_nonlinear(
-    med: pd.DataFrame,
-    obs: pd.DataFrame,
-    linear: Sequence[str],
-    nonlinear: Sequence[str],
-    test: str,
-    budgets: Mapping[str, str] | None = None,
-) -> list[str]:
-    """In how many training conditions the best classical model beats each nonlinear one.
-
-    The evidence is the draw (an independent fit): per draw, each model's
-    median over the waves and outputs, and the two-sided paired t-test of
-    their differences (:func:`~sysid.report.uncertainty.compare_over_draws`;
-    its power with the study's draws is stated). The best classical model of
-    a condition is the one with the lowest median among those on the scale
-    in every observation. A classical model exact in every draw beats a
-    network that is not without a margin (round-off is not a number to
-    rank); margins are over the conditions where neither is exact. A
-    condition where the network is off scale in some draw is counted apart.
-    ``budgets`` says each network's training budget and convergence in words.
-    """
-    out = []
-    sel = med[(med["test"] == test) & (med["target"] == "clean")]
-    for model in nonlinear:
-        verdicts: list[str] = []
-        margins, draws = [], []
-        for (plant, protocol, noise), g in sel.groupby(["plant", "protocol", "noise"], sort=False):
-            m = g[g["estimator"] == model]["value"]
-            c = g[g["estimator"].isin(list(linear))].set_index("estimator")["value"]
-            if m.empty or c.empty:
-                continue
-            wide = _condition_pairs(obs, str(plant), str(protocol), str(noise), test)
-            ranked = ranked_models(wide, c.to_dict())
-            if not ranked:
-                continue  # every classical model off scale in some draw: nothing to compare
-            champion = min(ranked, key=lambda e: float(c[e]))
-            here = obs[
-                (obs["plant"] == plant) & (obs["protocol"] == protocol) & (obs["noise"] == noise)
-                & (obs["test"] == test) & (obs["target"] == "clean")
-            ]  # fmt: skip
-            result = compare_over_draws(per_draw(here, champion), per_draw(here, model))
-            verdicts.append(result.verdict)
-            draws.append(result.n)
-            if result.verdict in ("better", "worse", "tied"):
-                margins.append(-result.mean_db)
-        if not verdicts:
-            continue
-        count = {v: verdicts.count(v) for v in set(verdicts)}
-        n = max(set(draws), key=draws.count)
-        power = detectable_difference(n)
-        budget = f" ({budgets[model]})" if budgets and model in budgets else ""
-        rest = [
-            f"{count[v]} {words}" for v, words in (
-                ("not tested", "not tested (one fit each)"),
-                ("off scale", f"with the {_up(model)} off scale in some draw"),
-                ("exact", "both exact"),
-            ) if count.get(v)
-        ]  # fmt: skip
-        margin = (
-            f"; median margin {np.median(margins):+.1f} dB where neither is exact (positive: the "
-            "classical model is better)" if margins else ""
-        )  # fmt: skip
-        out.append(
-            f"On `{test}`, the best classical model beats the {_up(model)}{budget} in "
-            f"{count.get('better', 0) + count.get('a exact', 0)} of {len(verdicts)} training "
-            f"conditions ({count.get('a exact', 0)} of them with the classical model exact) and "
-            f"loses in {count.get('worse', 0) + count.get('b exact', 0)}; in "
-            f"{count.get('tied', 0)} the test does not separate them"
-            + "".join(f", {r}" for r in rest)
-            + f"{margin}. The test: "
-            f"a paired t-test over the draws (the independent fits; two-sided at {ALPHA:.0%}): "
-            f"with {n} draws it detects a mean difference of {power:.1f} standard deviations of "
-            f"the per-draw differences with {POWER:.0%} power."
-        )
-    return out
-
-
-def nonlinearity_room(
-    distortion: Mapping[str, float], med: pd.DataFrame, linear: Sequence[str], test: str
-) -> list[str]:
-    """How much a nonlinear model could gain over the best linear one, per nonlinear plant.
-
-    ``distortion``: each plant's nonlinear distortion, dB of its output
-    (:mod:`sysid.distortion`, noise-free; plants at round-off left out). The
-    distortion is the part of the output no linear model reproduces, and it
-    is uncorrelated with the input: were it the only thing a linear model
-    misses, a perfect nonlinear model would lower the best linear model's
-    error E by at most ``-10 log10(1 - 10^((D - E) / 10))`` dB. The rule
-    reads E as the best classical median without noise on ``test`` (the
-    lowest over the plant's protocols) and calls the distortion too small
-    for a network to earn its place when that bound is below
-    :data:`NETWORK_ROOM_DB`.
-    """
-    out = []
-    quiet = med[(med["test"] == test) & (med["target"] == "clean") & (med["noise"] == "none")]
-    for plant, level in distortion.items():
-        if level <= FLOOR_DB:
-            continue
-        g = quiet[(quiet["plant"] == plant) & quiet["estimator"].isin(list(linear))]
-        values = g["value"].to_numpy(dtype=float)
-        values = values[np.isfinite(values)]
-        if not len(values):
-            continue
-        best = float(values.min())
-        share = 10 ** ((level - best) / 10)
-        room = math.inf if share >= 1 else -10 * math.log10(1 - share)
-        text = (
-            f"The {plant} plant's nonlinear distortion is {level:.1f} dB of its output at the "
-            f"training wave's RMS (the plant table); its best classical model's error on `{test}` "
-            f"without noise is {best:.1f} dB (the lowest median over its protocols)"
-        )
-        if room < NETWORK_ROOM_DB:
-            text += (
-                f": were the distortion all that model misses, a perfect nonlinear model would be "
-                f"at most {room:.1f} dB better — too little for a network to earn its place here "
-                "(what the linear models miss is mostly not nonlinearity)."
-            )
-        else:
-            text += (
-                f": a nonlinear model could be up to {room:.1f} dB better by modelling the "
-                "distortion."
-                if math.isfinite(room)
-                else ": the distortion is as large as that error: a nonlinear model has room."
-            )
-        out.append(text)
-    return out
 
 
 def identity_baseline(med: pd.DataFrame, identity: str, corr: pd.DataFrame, test: str) -> list[str]:

@@ -18,10 +18,19 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
+from sysid import distortion as nld
 from sysid.distortion import FLOOR_DB, NonlinearDistortion
 from sysid.hankel import hankel_order
 
-__all__ = ["DISTORTION_BANDS", "ORDER_FLOORS_DB", "distortion_table", "level_text", "plant_table"]
+__all__ = [
+    "DISTORTION_BANDS",
+    "ORDER_FLOORS_DB",
+    "distortion_table",
+    "distortion_text",
+    "level_text",
+    "plant_table",
+    "plant_text",
+]
 
 #: The bands (Hz) over which the distortion table states each plant's distortion and noise.
 DISTORTION_BANDS = ((0.5, 2.0), (2.0, 5.0), (5.0, 10.0), (10.0, 15.0))
@@ -119,3 +128,33 @@ def distortion_table(
                     row[f"noise dB at {snr:g} dB SNR"] = level_text(m.level_db(i, band)[1])
                 rows.append(row)
     return pd.DataFrame(rows)
+
+
+def distortion_text() -> str:
+    """The paragraph above the distortion table: how it was measured and what it says."""
+    return (
+        "How nonlinear each plant is, measured as the field measures it (the robust method of "
+        "Pintelon & Schoukens: the best linear approximation from random-phase multisines, "
+        f"{nld.REALISATIONS} realisations x {nld.PERIODS} periods of {nld.PERIOD} samples after "
+        f"{nld.TRANSIENT} settling periods, the inputs independent and each at the RMS of the "
+        f"plant's training wave, flat over {nld.BAND_HZ[0]:g}-{nld.BAND_HZ[1]:g} Hz): the "
+        "**nonlinear distortion**, what of the output no linear model can reproduce (it stays "
+        "over periods and changes with the phases), and the **noise** a model trained at the "
+        "study's SNR sees (it changes from period to period), each in dB of the output's power "
+        "in the band. A linear plant has no distortion: round-off prints as *none*. The level "
+        "depends on the multisine's amplitude and band: it is larger at the waves' peaks and "
+        "below 0.5 Hz, which the flat multisine leaves out to stay within the stroke."
+    )
+
+
+def plant_text() -> str:
+    """The paragraph above the plant table: what its columns are."""
+    return (
+        "From each plant's reference frequency response as the data record it (sampled at dt, "
+        "with the hold and the anti-alias filter): the range of each direct path |G_ii| over "
+        "0.2-10 Hz, its phase at 10 Hz, and the largest cross path in the band; and the order a "
+        "model needs to reach the plant within -60 and -120 dB: how many of its Hankel singular "
+        "values lie above that floor relative to the largest (a state-space grid should reach "
+        "it; a polynomial model of order n per output has up to n times as many states as "
+        "outputs). The last column is how nonlinear each plant is, per output (below)."
+    )

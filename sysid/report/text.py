@@ -17,12 +17,13 @@ from pathlib import Path
 
 import pandas as pd
 
-from sysid import __version__, distortion
+from sysid import __version__
 from sysid.report import conditions as cond
 from sysid.report import findings, markdown, replicating
 from sysid.report import uncertainty as unc
 from sysid.report.figure_plan import band
 from sysid.report.model import Section, StudyReport
+from sysid.report.plants import distortion_text, plant_text
 from sysid.report.tables import formatted
 from sysid.study.config import ProtocolSpec, TestSpec
 from sysid.study.plan import RecordRun, ReferenceSpec, RunSpec
@@ -240,38 +241,9 @@ def _reading() -> list[str]:
 def _plants_and_findings(report: StudyReport) -> list[str]:
     lines: list[str] = []
     if report.tables.plants is not None:
-        lines += [
-            "## The plants",
-            "",
-            "From each plant's reference frequency response as the data record it (sampled at "
-            "dt, with the hold and the anti-alias filter): the range of each direct path |G_ii| "
-            "over 0.2-10 Hz, its phase at 10 Hz, and the largest cross path in the band; and the "
-            "order a model needs to reach the plant within -60 and -120 dB: how many of its "
-            "Hankel singular values lie above that floor relative to the largest (a state-space "
-            "grid should reach it; a polynomial model of order n per output has up to n times as "
-            "many states as outputs). The last column is how nonlinear each plant is, per "
-            "output (below).",
-            "",
-            numbers(report.tables.plants),
-            "",
-        ]
+        lines += ["## The plants", "", plant_text(), "", numbers(report.tables.plants), ""]
     if report.tables.distortion is not None:
-        lines += [
-            "How nonlinear each plant is, measured as the field measures it (the robust method "
-            "of Pintelon & Schoukens: the best linear approximation from random-phase "
-            f"multisines, {distortion.REALISATIONS} realisations x {distortion.PERIODS} periods "
-            f"of {distortion.PERIOD} samples after {distortion.TRANSIENT} settling periods, the "
-            "inputs independent and each at the RMS of the plant's training wave, flat over "
-            f"{distortion.BAND_HZ[0]:g}-{distortion.BAND_HZ[1]:g} Hz): the **nonlinear "
-            "distortion**, what of the output no linear model can "
-            "reproduce (it stays over periods and changes with the phases), and the **noise** a "
-            "model trained at the study's SNR sees (it changes from period to period), each in "
-            "dB of the output's power in the band. A linear plant has no distortion: round-off "
-            "prints as *none*.",
-            "",
-            numbers(report.tables.distortion),
-            "",
-        ]
+        lines += [distortion_text(), "", numbers(report.tables.distortion), ""]
     lines += ["## What the numbers show", ""]
     lines += [f"* {s}" for s in report.statements]
     lines += [

@@ -56,9 +56,11 @@ def budget_words(runs: pd.DataFrame, steps: dict[str, list[int]]) -> dict[str, s
     out = {}
     for e, fits in steps.items():
         late, n = _not_converged(runs, e)
+        none = n - len(fits)  # fits that trained nothing (a linear branch that was exact)
         out[e] = (
-            f"a median of {int(np.median(fits)):,} Adam steps per fit; {n - late} of {n} fits "
-            "converged by its own rule"
+            f"a median of {int(np.median(fits)):,} Adam steps per fit; {len(fits) - late} of "
+            f"{len(fits)} trained fits converged by its own rule"
+            + (f", {none} trained no network" if none > 0 else "")
         )
     return out
 
@@ -72,6 +74,7 @@ def training_budgets(runs: pd.DataFrame, steps: dict[str, list[int]]) -> tuple[s
     lines = []
     for e, fits in steps.items():
         late, n = _not_converged(runs, e)
+        n = len(fits)  # the fits that trained (the others trained no network)
         verdict = (
             "every fit converged by the estimator's own rule"
             if late == 0

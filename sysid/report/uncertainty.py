@@ -222,27 +222,39 @@ class DrawComparison:
         test does not reject equality at :data:`ALPHA`), ``"exact"`` (both
         exact in every draw), ``"a exact"`` / ``"b exact"`` (one is exact in
         every draw and the other is not: decided without a margin),
-        ``"off scale"`` (either is off scale in some draw: not ranked) or
-        ``"not tested"`` (fewer than two draws, or one fit of each).
+        ``"off scale"`` (either is off scale in some observation: not ranked) or
+        ``"not tested"`` (fewer than two draws, one fit of each, or a model exact
+        in some draws only).
     n : int
         The draws paired.
     mean_db : float
         Mean of the per-draw differences a − b, dB (NaN where not a number).
     p : float
         Two-sided p-value of the paired t-test (NaN where no test ran).
+    differences : tuple of float
+        The per-draw differences a − b, dB, where they were tested.
     """
 
     verdict: str
     n: int
     mean_db: float = math.nan
     p: float = math.nan
+    differences: tuple[float, ...] = ()
+
+
+def _draw_score(values: pd.Series) -> float:
+    """One draw's score: off scale (+inf) when any of its observations is — a model off scale
+    anywhere in a comparison is not ranked — else the median over them."""
+    v = values.to_numpy(dtype=float)
+    return math.inf if np.isposinf(v).any() else in_scale_median(v)
 
 
 def per_draw(observations: pd.DataFrame, model: str) -> pd.Series:
-    """``model``'s score per draw: the median over its waves and outputs (``observations``:
-    a condition's scores with ``seed`` and ``value`` columns, on the report's scale)."""
+    """``model``'s score per draw: the median over its waves and outputs, off scale when any of
+    them is (``observations``: a condition's scores with ``seed`` and ``value`` columns, on the
+    report's scale)."""
     mine = observations[observations["estimator"] == model]
-    return mine.groupby("seed")["value"].agg(in_scale_median)
+    return mine.groupby("seed")["value"].agg(_draw_score)
 
 
 def compare_over_draws(a: pd.Series, b: pd.Series) -> DrawComparison:
@@ -273,8 +285,11 @@ def compare_over_draws(a: pd.Series, b: pd.Series) -> DrawComparison:
     ax, bx = bool(np.all(x <= EXACT_DB)), bool(np.all(y <= EXACT_DB))
     if ax or bx:
         return DrawComparison("exact" if ax and bx else ("a exact" if ax else "b exact"), n)
+    if np.any(x <= EXACT_DB) or np.any(y <= EXACT_DB):
+        return DrawComparison("not tested", n)  # exact in some draws: round-off is no number
     d = x - y
-    if n < 2 or one_fit_each:
+    if n < 2 or one_fit_each or (len(set(x.tolist())) == 1 and len(set(y.tolist())) == 1):
+        # one fit each, or draws that repeat one fit bit for bit: nothing varies to test
         return DrawComparison("not tested", n, float(np.mean(d)) if n else math.nan)
     from scipy.stats import ttest_1samp
 
@@ -283,7 +298,7 @@ def compare_over_draws(a: pd.Series, b: pd.Series) -> DrawComparison:
     else:
         p = float(ttest_1samp(d, 0.0).pvalue)
     verdict = "tied" if p >= ALPHA else ("better" if d.mean() < 0 else "worse")
-    return DrawComparison(verdict, n, float(np.mean(d)), p)
+    return DrawComparison(verdict, n, float(np.mean(d)), p, tuple(float(v) for v in d))
 
 
 def detectable_difference(n: int, power: float = POWER, alpha: float = ALPHA) -> float:

@@ -206,13 +206,8 @@ DEFAULT_TESTS = (TestSpec("as-trained"),)
 
 @dataclass(frozen=True)
 class EstimatorSpec:
-    """A named estimator: its registry ``type`` and hyperparameters.
-
-    ``protocols`` and ``seeds`` restrict the training conditions it runs on (None: every
-    protocol, every seed of the study): a study can spend an expensive estimator's time where
-    the evidence is (the seed's protocol, a few draws) while the cheap ones cover the grid.
-    They are the study's keys, not hyperparameters.
-    """
+    """A named estimator: its registry ``type`` and hyperparameters; ``protocols`` and ``seeds``
+    restrict the conditions it trains on (None: all), the study's keys, not part of a run."""
 
     name: str = field(metadata=_NAME)
     type: str = ""

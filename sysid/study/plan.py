@@ -19,7 +19,7 @@ response, a nonlinear plant's linearisation).
 from __future__ import annotations
 
 import hashlib
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from functools import cached_property
 from typing import Literal
 
@@ -157,6 +157,15 @@ def _stochastic(e: EstimatorSpec) -> bool:
     return get_tags(registry.create(e.type, **e.params.to_dict())).stochastic
 
 
+def _as_run(model: EstimatorSpec | ReferenceSpec) -> EstimatorSpec | ReferenceSpec:
+    """The model as a run keeps it: an estimator without the study's restrictions (its
+    ``protocols`` and ``seeds`` say which runs exist, not what a run is: another draw added
+    leaves the runs already stored as they are)."""
+    if isinstance(model, EstimatorSpec):
+        return replace(model, protocols=None, seeds=None)
+    return model
+
+
 def expand(cfg: StudyConfig) -> list[RunSpec]:
     """All runs of a study, in a stable order: per training condition, references first.
 
@@ -205,7 +214,7 @@ def expand(cfg: StudyConfig) -> list[RunSpec]:
                                 snr_db=snr,
                                 seed=seed,
                                 protocol=protocol,
-                                model=model,
+                                model=_as_run(model),
                                 data=cfg.data,
                                 waves=cfg.waves,
                                 tests=cfg.tests,
