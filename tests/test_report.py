@@ -160,7 +160,8 @@ def test_the_plant_table_says_how_nonlinear_each_plant_is(report):
     levels = [float(v.split()[-1]) for v in nonlinear.strip("| ").split(" | ")[-1].split(", ")]
     assert len(levels) == 2 and all(-60.0 < v < -30.0 for v in levels)
     assert "| plant | output | band | distortion dB |" in plants
-    assert "nonlinear distortion is" in page and "of its output at the training wave's RMS" in page
+    assert "nonlinear distortion is" in page
+    assert "its own linearisation (`linearised plant`)" in page
 
 
 def test_latex_escapes():
