@@ -16,7 +16,7 @@ its weights), and the network is kept only when the sum's simulation error
 is at least ``margin_db`` lower than the linear branch's alone in each half of
 that part; otherwise the model *is* its linear branch
 (``network_kept_`` False). When the linear branch reproduces the training
-data to round-off (:data:`EXACT_DB`) there is nothing to learn and no network
+data to round-off (:data:`sysid.metrics.EXACT_DB`) there is nothing to learn and no network
 is trained.
 """
 
@@ -35,13 +35,10 @@ from sysid import registry
 from sysid.data import IOData
 from sysid.estimator import Estimator
 from sysid.exceptions import ConvergenceWarning
+from sysid.metrics import EXACT_DB
 from sysid.tags import EstimatorTags, get_tags
 
-__all__ = ["EXACT_DB", "LinearBypassLSTM"]
-
-#: A linear branch whose training error is at most this far below the output (dB) is exact:
-#: its residual is round-off, and no network is trained on it (the reports' floor of "exact").
-EXACT_DB = -120.0
+__all__ = ["LinearBypassLSTM"]
 
 
 class _ResidualLSTM(LSTM):

@@ -41,6 +41,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
+from sysid.metrics import EXACT_DB
 from sysid.plant import Plant
 
 __all__ = [
@@ -58,8 +59,9 @@ __all__ = [
     "record_multisines",
 ]
 
-#: Levels at or below this (dB relative to the output) are round-off: a linear plant's distortion.
-FLOOR_DB = -120.0
+#: Levels at or below this (dB relative to the output) are round-off: a linear plant's distortion
+#: (the toolkit's floor of "exact", :data:`sysid.metrics.EXACT_DB`).
+FLOOR_DB = EXACT_DB
 #: The default measurement: the excited band (Hz), samples per period, realisations, periods kept
 #: and settling periods discarded (:func:`record_multisines`).
 BAND_HZ = (0.5, 15.0)

@@ -28,6 +28,7 @@ from numpy.typing import ArrayLike
 from sysid.exceptions import ConstantSignalWarning
 
 __all__ = [
+    "EXACT_DB",
     "METRICS",
     "correlation",
     "fit_percent",
@@ -35,6 +36,14 @@ __all__ = [
     "rmse_db",
     "spectral_correlation",
 ]
+
+
+#: Errors at or below this (dB relative: an error a millionth of the signal) are numerical, not
+#: identification: "exact", and tied with each other. The same fit on another BLAS kernel moved
+#: such errors by tens of dB (-197 and -205 dB for one model), and two models 0.01 dB apart at
+#: -136 dB are a round-off ranking. The reports' scale, the distortion floor and the bypass
+#: network's "nothing to learn" all read it.
+EXACT_DB = -120.0
 
 
 def _pair(y: ArrayLike, yhat: ArrayLike) -> tuple[np.ndarray, np.ndarray, bool]:

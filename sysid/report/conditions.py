@@ -26,6 +26,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
+from sysid.metrics import EXACT_DB
 from sysid.report.uncertainty import median_interval
 
 __all__ = [
@@ -81,11 +82,6 @@ FLAG_WORDS = {
 }
 #: A model loses "off its training input relation" when it is this much worse there (dB).
 LOSS_DB = 6.0
-#: Errors at or below this (dB relative: an error a millionth of the signal) are numerical, not
-#: identification: "exact", and tied with each other. The same fit on another BLAS kernel moved
-#: such errors by tens of dB (-197 and -205 dB for one model), and two models 0.01 dB apart at
-#: -136 dB are a round-off ranking.
-EXACT_DB = -120.0
 #: Errors above this (dB relative: the error ten times the signal, from an unstable model or a
 #: wrong transfer path) are "off scale": counted, never a number in a median or a ranking.
 OFF_SCALE_DB = 20.0
