@@ -36,6 +36,7 @@ from sysid.data import IOData
 from sysid.estimator import Estimator
 from sysid.exceptions import ConvergenceWarning
 from sysid.metrics import EXACT_DB
+from sysid.model_selection import relative_error_db
 from sysid.tags import EstimatorTags, get_tags
 
 __all__ = ["LinearBypassLSTM"]
@@ -54,16 +55,6 @@ class _ResidualLSTM(LSTM):
             mean = self.output_scaler_.mean_ / self.output_scaler_.scale_
             net.readout.bias.copy_(torch.as_tensor(-mean, dtype=net.readout.bias.dtype))
         return net
-
-
-def _rms(x: np.ndarray) -> float:
-    return float(np.sqrt(np.mean(np.square(x)))) if x.size else 0.0
-
-
-def _gain_db(linear_error: np.ndarray, sum_error: np.ndarray) -> float:
-    """How much lower the sum's error is than the linear branch's, dB (0 when either is zero)."""
-    lin, both = _rms(linear_error), _rms(sum_error)
-    return 20 * math.log10(lin / both) if lin > 0 and both > 0 else 0.0
 
 
 class LinearBypassLSTM(Estimator):
@@ -243,10 +234,9 @@ class LinearBypassLSTM(Estimator):
         self.linear_ = self._linear().fit(experiments)
         y_linear = [self.linear_.predict(e, horizon=None) for e in experiments]
         k0 = self.linear_.n_initial_
-        err = np.vstack([e.y[k0:] - y[k0:] for e, y in zip(experiments, y_linear, strict=True)])
-        sig = np.vstack([e.y[k0:] for e in experiments])
-        ratio = _rms(err) / max(_rms(sig), np.finfo(float).tiny)
-        self.linear_error_db_ = 20 * math.log10(ratio) if ratio > 0 else -math.inf
+        self.linear_error_db_ = relative_error_db(
+            (e.y[k0:], y[k0:]) for e, y in zip(experiments, y_linear, strict=True)
+        )
         self.network_, self.network_kept_ = None, False
         self.held_out_gain_db_ = math.nan
         self.held_out_gains_db_: tuple[float, ...] = (math.nan, math.nan)
@@ -261,21 +251,17 @@ class LinearBypassLSTM(Estimator):
             warnings.simplefilter("ignore")
             net = self._network().fit([r[:k] for r, k in zip(residual, starts, strict=True)])
         self.network_, self.history_ = net, net.history_
-        halves: list[tuple[list[np.ndarray], list[np.ndarray]]] = [([], []), ([], [])]
+        # the residual is the linear branch's error: the sum's error relative to it, negated,
+        # is how much the network gains (dB), over the held-out part and in each of its halves
+        halves: list[list[tuple[np.ndarray, np.ndarray]]] = [[], []]
         for r, k in zip(residual, starts, strict=True):
             r_hat = net.predict(r, horizon=None)  # a free run over the whole record
             middle = (k + r.n_samples) // 2
-            for (lin, both), part in zip(
-                halves, (slice(k, middle), slice(middle, None)), strict=True
-            ):
-                lin.append(r.y[part])
-                both.append(r.y[part] - r_hat[part])
-        gains = [_gain_db(np.vstack(lin), np.vstack(both)) for lin, both in halves]
-        whole = _gain_db(
-            np.vstack(halves[0][0] + halves[1][0]), np.vstack(halves[0][1] + halves[1][1])
-        )
-        self.held_out_gain_db_ = whole
-        self.held_out_gains_db_ = tuple(gains)
+            for half, part in zip(halves, (slice(k, middle), slice(middle, None)), strict=True):
+                half.append((r.y[part], r_hat[part]))
+        self.held_out_gain_db_ = -relative_error_db(halves[0] + halves[1])
+        self.held_out_gains_db_ = tuple(-relative_error_db(half) for half in halves)
+        gains = self.held_out_gains_db_
         self.network_kept_ = bool(min(gains) >= float(self.margin_db))
         record = training_convergence(net.history_, int(self.epochs))
         if not record.converged:

@@ -39,6 +39,7 @@ __all__ = [
     "LOSS_DB",
     "SMALL_LOSS_DB",
     "best_per_condition",
+    "condition_scores",
     "frequency_paths",
     "grid_tops",
     "identity_baseline",
@@ -185,15 +186,21 @@ def best_per_condition(best: pd.DataFrame, tests: Sequence[str], noise: str = "n
     return out
 
 
+def condition_scores(
+    obs: pd.DataFrame, plant: str, protocol: str, noise: str, test: str
+) -> pd.DataFrame:
+    """The observations against the clean outputs of one condition and test."""
+    return obs[
+        (obs["plant"] == plant) & (obs["protocol"] == protocol) & (obs["noise"] == noise)
+        & (obs["test"] == test) & (obs["target"] == "clean")
+    ]  # fmt: skip
+
+
 def _condition_pairs(
     obs: pd.DataFrame, plant: str, protocol: str, noise: str, test: str
 ) -> pd.DataFrame:
     """The paired observations against the clean outputs of one condition and test."""
-    sel = obs[
-        (obs["plant"] == plant) & (obs["protocol"] == protocol) & (obs["noise"] == noise)
-        & (obs["test"] == test) & (obs["target"] == "clean")
-    ]  # fmt: skip
-    return paired(sel)
+    return paired(condition_scores(obs, plant, protocol, noise, test))
 
 
 def noise_degradation(

@@ -19,6 +19,7 @@ import numpy as np
 import pandas as pd
 
 from sysid.distortion import FLOOR_DB
+from sysid.report.findings import condition_scores
 from sysid.report.ranking import paired
 from sysid.report.uncertainty import (
     ALPHA,
@@ -39,14 +40,6 @@ ESTIMATION_GAP_DB = 6.0
 
 def _up(name: str) -> str:
     return str(name).upper()
-
-
-def _condition(obs: pd.DataFrame, plant: str, protocol: str, noise: str, test: str) -> pd.DataFrame:
-    """One condition's observations against the clean outputs on ``test``."""
-    return obs[
-        (obs["plant"] == plant) & (obs["protocol"] == protocol) & (obs["noise"] == noise)
-        & (obs["test"] == test) & (obs["target"] == "clean")
-    ]  # fmt: skip
 
 
 def classical_vs_nonlinear(
@@ -81,7 +74,7 @@ def classical_vs_nonlinear(
             c = g[g["estimator"].isin(list(linear))].set_index("estimator")["value"]
             if m.empty or c.empty:
                 continue
-            here = _condition(obs, str(plant), str(protocol), str(noise), test)
+            here = condition_scores(obs, str(plant), str(protocol), str(noise), test)
             ranked = ranked_models(paired(here), c.to_dict())
             if not ranked:
                 continue  # every classical model off scale in some draw: nothing to compare

@@ -73,8 +73,7 @@ def training_budgets(runs: pd.DataFrame, steps: dict[str, list[int]]) -> tuple[s
     """
     lines = []
     for e, fits in steps.items():
-        late, n = _not_converged(runs, e)
-        n = len(fits)  # the fits that trained (the others trained no network)
+        late, n = _not_converged(runs, e)[0], len(fits)  # the fits that trained something
         verdict = (
             "every fit converged by the estimator's own rule"
             if late == 0

@@ -50,6 +50,8 @@ import numpy as np
 import pandas as pd
 from scipy.stats import binomtest
 
+from sysid.metrics import EXACT_DB
+
 __all__ = [
     "ALPHA",
     "BOOTSTRAP_SEED",
@@ -280,8 +282,6 @@ def compare_over_draws(a: pd.Series, b: pd.Series) -> DrawComparison:
     n = len(x)
     if np.isinf(x).any() or np.isinf(y).any():
         return DrawComparison("off scale", n)
-    from sysid.report.conditions import EXACT_DB
-
     ax, bx = bool(np.all(x <= EXACT_DB)), bool(np.all(y <= EXACT_DB))
     if ax or bx:
         return DrawComparison("exact" if ax and bx else ("a exact" if ax else "b exact"), n)
