@@ -35,7 +35,8 @@ import numpy as np
 import pandas as pd
 
 from sysid.report import Section, StudyReport, TableFile, comparison_table
-from sysid.report.conditions import condition_flags, noise_label
+from sysid.report.conditions import noise_label
+from sysid.report.flags import condition_flags
 from sysid.reproduce import StudyPart
 from sysid.waves.paper import wave_label
 
@@ -68,7 +69,8 @@ def seed_table(
     """The seed's Supplementary Table 2 layout for one estimator, with the seed's numbers beside.
 
     Scored against the measured outputs on ``test`` (default: the first test
-    condition of the results), as the seed scores its simulations.
+    condition of the results), as the seed scores its simulations; a row per
+    draw (the seed of the fit: a random-start model has one per start), wave and table.
     """
     table = comparison_table(results, target="measured", waves=list(SEED_WAVE))
     test = test if test is not None else str(table["test"].iloc[0]) if len(table) else None
@@ -82,7 +84,7 @@ def seed_table(
     for _, r in t.iterrows():
         seed_rmse, seed_corr = SEED_TABLE2.get((r["wave"], r["table"]), (np.nan, np.nan))
         rows.append({
-            "wave": wave_label(r["wave"]), "table": r["table"],
+            "draw": r["seed"], "wave": wave_label(r["wave"]), "table": r["table"],
             "RMSE dB rel": r["sim RMSE dB rel"], "RMSE dB abs": r["sim RMSE dB abs"],
             "corr": r["sim corr"], "seed's wave": SEED_WAVE.get(r["wave"], ""),
             "seed RMSE dB": seed_rmse, "seed corr": seed_corr,
@@ -114,11 +116,15 @@ def seed_section(report: StudyReport) -> Section | None:
         f = flags.get((plant, protocol, level_label, est), "")
         return f"; the fit's flags: {f}" if f else ""
 
+    def budget(est: str) -> str:
+        line = next((b for b in report.budgets if b.startswith(f"`{est}` training budget")), "")
+        return f" — {line.removeprefix(f'`{est}` ').rstrip('.;')}" if line else ""
+
     tables = tuple(
         TableFile(
             suffix=f"seed_table_{est}",
             frame=seed_table(quiet, est, plant, protocol, test=test),
-            label=est.upper(),
+            label=est.upper() + budget(est),
             caption=f"Seed's Supplementary Table 2 layout: {est.upper()}, {plant} plant, "
             f"{protocol} protocol (simulation, test halves){flagged(est)}",
         )
@@ -135,7 +141,10 @@ def seed_section(report: StudyReport) -> Section | None:
             "assumption) in "
             "training and in test alike: such data cannot separate the two transfer paths, and "
             "these numbers hold only for inputs with that one relation (see *Off the training "
-            "input relation*).",
+            f"input relation* in [the conditions]({report.name}_conditions.md)). A row per draw: "
+            "a noise-free deterministic fit has one, a random-start network one per start; each "
+            "network's training budget is beside its name (the seed trained its LSTM for 20,000 "
+            "iterations).",
         ),
         setup=(
             "the seed's Wenchuan and Taft records are not obtainable here: Chi-Chi TCU045 and "

@@ -28,8 +28,13 @@ known are not corrected: where the input did not excite, and where a
 measured response is weak — an output's multiple coherence below
 :data:`MIN_COHERENCE` (0.5), where the noise explains more of it than the
 inputs and the estimate's phase may be off by 90° or more, so that a
-correction would grow the error. The error is zero-padded to twice its length before the
-transform, so the correction is a linear (not circular) filtering of it.
+correction would grow the error; an identified model is known where its
+training inputs excited the table and, given the target, where the target
+holds its energy (:func:`target_band`, all but :data:`TARGET_RESIDUAL_DB`),
+so the band never leaves out more of the target than that
+(:func:`band_floor_db` says how much it leaves out). The error is
+zero-padded to twice its length before the transform, so the correction is
+a linear (not circular) filtering of it.
 With Ĥ = H (the true model) and a record long enough for the table's
 transients to die out, the error at each frequency shrinks per iteration by
 ``1 − α σ²/(σ² + λ)`` along each singular direction (σ its gain, λ = ε σ(f)²);
@@ -37,10 +42,19 @@ on a finite record the ends, where the drive would have to start before the
 record or the table to stop after it, leave a part that no iteration
 removes (a few dB per iteration on El Centro with the true model).
 
+With sensor noise of the given SNR, each correction carries the last
+measurement's noise into the drive, scaled by α: an exact inverse that keeps
+iterating settles at a clean error of −SNR + 10 log10(α/(2 − α)) dB
+(:func:`noise_floor_db`: −SNR at α = 1, 4.8 dB below it at α = 0.5), and a
+model inverted in a narrower band carries less of the noise — which is why
+a model is compared with the true model inverted in the same band
+(:meth:`ModelResponse.in_band_of`) at the same settings.
+
 The iteration stops when every table's measured error is at or below the
 tolerance (dB, seed Eq. 17 against the target), when the error did not fall
-in :data:`GROWTH_STOP` iterations in a row (it has *diverged* when it ends
-more than :data:`DIVERGENCE_DB` above its best and above the noise floor),
+in :data:`GROWTH_STOP` iterations in a row (unless ``stop_on_growth=False``;
+it has *diverged* when it ends more than :data:`DIVERGENCE_DB` above its
+best and above the noise floor),
 when the plant refuses a drive
 (:class:`~sysid.exceptions.PlantLimitError`: the plant runs within its
 limits, :meth:`~sysid.plant.Plant.with_limits`, so a drive that would take a
@@ -93,15 +107,19 @@ __all__ = [
     "MIN_COHERENCE",
     "NOISE_MARGIN_DB",
     "REGULARISATION",
+    "TARGET_RESIDUAL_DB",
     "Iteration",
     "ModelResponse",
     "ReplicationMetrics",
     "ReplicationResult",
+    "band_floor_db",
     "excited",
+    "noise_floor_db",
     "regularised_inverse",
     "replicate",
     "replication_metrics",
     "replication_plot",
+    "target_band",
 ]
 
 #: ε of the regularised inverse (module docstring): gains below √ε of the largest are damped.
@@ -119,6 +137,9 @@ NOISE_MARGIN_DB = 6.0
 #: A measured response is known (and corrected) only where every output's multiple coherence is at
 #: least this: the inputs explain at least as much of the output as the noise does.
 MIN_COHERENCE = 0.5
+#: The band of a target (:func:`target_band`) holds all of its energy but this much (dB rel its
+#: own): a drive not corrected outside it misses at most this much of the target.
+TARGET_RESIDUAL_DB = -40.0
 #: Periods (s) of the response-spectrum error: 0.05-2 s, the band of a specimen on the tables.
 SPECTRUM_PERIODS = (0.05, 2.0)
 
@@ -209,6 +230,17 @@ class ModelResponse:
         G[~np.asarray(known, dtype=bool)] = np.nan
         return ModelResponse(self.name, self.freqs, G, f"{self.source}, {why}")
 
+    def known_at(self, freqs_hz: np.ndarray) -> np.ndarray:
+        """Where (bool, one per frequency of ``freqs_hz``, Hz) this response is known on every
+        path (:meth:`at` is finite): the band a drive iteration inverts it in."""
+        return np.asarray(np.all(np.isfinite(self.at(freqs_hz)), axis=(1, 2)))
+
+    def in_band_of(self, other: ModelResponse) -> ModelResponse:
+        """This response, known only where ``other`` is too: the true model inverted in an
+        identified model's band, so that the two are compared under the same mask."""
+        return self.within(self.known_at(self.freqs) & other.known_at(self.freqs),
+                           f"in the band of {other.name}")  # fmt: skip
+
     @classmethod
     def from_estimator(
         cls,
@@ -220,6 +252,7 @@ class ModelResponse:
         duration: float = 120.0,
         seed: int = 0,
         trained_on: IOData | Sequence[IOData] | None = None,
+        target: np.ndarray | None = None,
     ) -> ModelResponse:
         """A fitted estimator's response: its own (an LTI model), or its linearisation.
 
@@ -229,14 +262,25 @@ class ModelResponse:
         H1 estimate of that simulation is its response. Given the data it
         was ``trained_on``, the response is known only where those inputs
         excited the table (:func:`excited`): elsewhere the model is an
-        extrapolation, and the iteration does not correct there.
+        extrapolation, and the iteration does not correct there — unless a
+        ``target`` (N, ny) accelerations sampled at ``dt``) is given: the model
+        is then inverted in its training band *and* in the target's own
+        (:func:`target_band`), so that the target lies inside the band and a
+        drive misses at most :data:`TARGET_RESIDUAL_DB` of it for want of a
+        band. Where the target has energy the training inputs did not
+        excite, the model's own extrapolation is what the drive gets: the
+        result depends on the model, not on the band.
         """
         label = name or type(estimator).__name__
         model = cls._of_estimator(estimator, dt, label, amplitude, duration, seed)
         if trained_on is None:
             return model
         why = f"where its training inputs held at least {EXCITED_POWER:g} of their peak power"
-        return model.within(excited(trained_on, model.freqs), why)
+        known = excited(trained_on, model.freqs)
+        if target is not None:
+            known = known | target_band(target, dt, model.freqs)
+            why += f" or the target holds its energy (all but {TARGET_RESIDUAL_DB:g} dB)"
+        return model.within(known, why)
 
     @classmethod
     def _of_estimator(
@@ -263,6 +307,53 @@ class ModelResponse:
         estimate = frequency_response_estimate(probe.replace(y=y))
         source = f"H1 estimate of its simulation of white noise (rms {amplitude:g})"
         return cls(label, np.asarray(estimate.freqs), np.asarray(estimate.G), source)
+
+
+def _target_power(target: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:
+    """The frequencies (Hz) of the zero-padded transform a drive iteration uses (2N points) and
+    the target's power there, per table (F, ny)."""
+    t = np.asarray(target, dtype=float)
+    m = 2 * t.shape[0]
+    return np.fft.rfftfreq(m, dt), np.abs(np.fft.rfft(t, n=m, axis=0)) ** 2
+
+
+def target_band(
+    target: np.ndarray, dt: float, freqs_hz: np.ndarray, residual_db: float = TARGET_RESIDUAL_DB
+) -> np.ndarray:
+    """Where (bool per frequency of ``freqs_hz``, Hz) ``target`` (N, ny; sampled at ``dt`` s)
+    holds its energy: every table's strongest frequencies that together hold all of its energy
+    but ``residual_db`` (dB rel the table's own), a frequency of ``freqs_hz`` counting in when
+    the nearest frequency of the target's transform does."""
+    f, power = _target_power(target, dt)
+    inside = np.zeros(len(f), dtype=bool)
+    share = 10.0 ** (residual_db / 10.0)
+    for p in power.T:
+        order = np.argsort(p)  # weakest first: leave out the weakest while they hold < share
+        left_out = np.cumsum(p[order]) <= share * p.sum()
+        inside[order[~left_out]] = True
+    q = np.asarray(freqs_hz, dtype=float)
+    nearest = np.clip(np.rint(q / (f[1] - f[0])).astype(int), 0, len(f) - 1)
+    return inside[nearest]
+
+
+def band_floor_db(model: ModelResponse, target: np.ndarray, dt: float) -> np.ndarray:
+    """Per table, the target's energy where ``model`` is not known (dB rel the table's whole,
+    -inf where it is known everywhere): what a drive iteration with it never corrects, so
+    (on a linear plant) a floor below which its error cannot go for want of a band."""
+    f, power = _target_power(target, dt)
+    out = power[~model.known_at(f)].sum(axis=0) / power.sum(axis=0)
+    with np.errstate(divide="ignore"):
+        return np.asarray(10.0 * np.log10(out))
+
+
+def noise_floor_db(snr_db: float | None, gain: float) -> float:
+    """The clean error (dB rel the target) at which an exact inverse settles when it keeps
+    iterating at ``gain`` with sensor noise of ``snr_db`` (dB; None: noise-free, -inf): each
+    correction adds α times the last noise draw, so the drive's noise has the variance
+    α²/(1 − (1 − α)²) = α/(2 − α) times the noise's."""
+    if snr_db is None:
+        return -np.inf
+    return float(-snr_db + 10.0 * np.log10(gain / (2.0 - gain)))
 
 
 def regularised_inverse(G: np.ndarray, regularisation: float = REGULARISATION) -> np.ndarray:
@@ -496,6 +587,7 @@ def replicate(
     snr_db: float | None = None,
     seed: int = 0,
     stop_early: bool = True,
+    stop_on_growth: bool = True,
     limits: bool = True,
     **unknown: Any,
 ) -> ReplicationResult:
@@ -527,6 +619,11 @@ def replicate(
         docstring); False runs every iteration (a study compares the models
         at every iteration, divergence included). A refused drive stops it
         either way.
+    stop_on_growth : bool
+        With ``stop_early``, also stop when the error did not fall in
+        :data:`GROWTH_STOP` iterations in a row; False stops only at the
+        tolerance (as a lab does: it stops when every output is within it,
+        and otherwise runs the iterations it planned, so divergence shows).
     limits : bool
         Run the plant within its limits (:meth:`~sysid.plant.Plant.with_limits`:
         a drive past a table's stroke, velocity or valve is refused); False
@@ -568,7 +665,7 @@ def replicate(
         if stop_early and worst <= tolerance_db:
             reason = f"every table within {tolerance_db:g} dB at iteration {k}"
             break
-        if stop_early and growth >= GROWTH_STOP:
+        if stop_early and stop_on_growth and growth >= GROWTH_STOP:
             reason = f"the error did not fall in {GROWTH_STOP} iterations in a row (to {k})"
             break
         if k < iterations:

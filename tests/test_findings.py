@@ -15,19 +15,23 @@ TESTS = ["seed", "components", "designed"]
 EST = ["arx", "oe", "lstm"]
 
 
-#: Eight observations per value, all at it: two models' paired differences all have one sign
-#: (the intervals and the test themselves are tested in test_uncertainty).
+#: Eight observations per value and draw (four waves, two tables), all at it: two models'
+#: paired differences all have one sign (the intervals and the test are test_uncertainty's).
 SPREAD = (0.0,) * 8
+#: The draws of a noisy condition (enough for the sign test over draws); a noise-free one has
+#: one deterministic fit, on the first seed.
+DRAWS = range(6)
 
 
 def _results(values: dict[tuple[str, str, str, str, str, str], float]) -> pd.DataFrame:
-    """Tidy test results: eight observations (four waves, two tables) per value, median it."""
+    """Tidy test results: eight observations (four waves, two tables) per value and draw."""
     rows = [
         {"plant": p, "protocol": pr, "snr_db": np.nan if n == "none" else float(n.split()[0]),
          "estimator": e, "test": t, "target": g, "split": "test", "mode": "simulation",
-         "metric": "rmse_db", "seed": 0, "wave": "abcd"[k // 2], "table": f"acc{k % 2 + 1}",
-         "value": v + d}
+         "metric": "rmse_db", "seed": seed, "wave": "abcd"[k // 2], "table": f"acc{k % 2 + 1}",
+         "value": v + d, "note": ""}
         for (p, pr, n, e, t, g), v in values.items()
+        for seed in (DRAWS if n != "none" else (0,))
         for k, d in enumerate(SPREAD)
     ]  # fmt: skip
     return pd.DataFrame(rows)
@@ -83,14 +87,14 @@ def test_relation_loss_sentence_follows_the_losses():
     rel = cond.relation_table(_study(identification__oe__designed=-10.0), EST, TESTS, home=home)
     ident = next(s for s in findings.relation_loss(rel, EST) if "identification" in s)
     assert "(a designed input, no relation to the waves)" in ident
-    assert "by 0.0 to 20.0 dB (median 0.0)" in ident
+    assert "by 0.0 to 20.0 dB (median 0.0; errors below -60 dB count as -60)" in ident
     # the LSTM now holds off the relation under the seed protocol: the sentence names the others
     rel = cond.relation_table(
         _study(seed__lstm__components=-20.0, seed__lstm__designed=-20.0), EST, TESTS
     )
     seed = next(s for s in findings.relation_loss(rel, EST) if "seed protocol" in s)
     assert seed.startswith("**ideal plant, seed protocol:** 2 of 3 models lose")
-    assert "ARX 100.0 dB" in seed and "LSTM" not in seed
+    assert "ARX 80.0 dB" in seed and "LSTM" not in seed  # from -80 dB, clipped at -60
 
 
 def test_a_model_off_scale_off_its_relation_loses_and_is_named():
@@ -98,7 +102,7 @@ def test_a_model_off_scale_off_its_relation_loses_and_is_named():
     rel = cond.relation_table(_study(seed__oe__components=np.inf), EST, TESTS)
     seed = next(s for s in findings.relation_loss(rel, EST) if "seed protocol" in s)
     assert "every model loses more than 6 dB" in seed
-    assert "from 10.0 to 100.0 dB; 1 off scale there: OE" in seed
+    assert "from 10.0 to 80.0 dB; 1 off scale there: OE" in seed
     rel = cond.relation_table(
         _study(seed__lstm__components=-20.0, seed__lstm__designed=-20.0, seed__oe__designed=np.inf),
         EST,
@@ -110,10 +114,12 @@ def test_a_model_off_scale_off_its_relation_loses_and_is_named():
     rel = cond.relation_table(everyone, EST, TESTS, home={"seed": "seed", "components": "seed"})
     protocols = {"seed": ("elcentro", True), "components": ("elcentro", False)}
     cause = findings.relation_cause(rel, EST, protocols)
-    assert (
-        cause
-        and "at least half of the models go off scale (above +20 dB) off their training relation"
-        in cause[0]
+    assert cause and (
+        "3 of 3 models go off scale (above +20 dB) off their training relation (of 48 off-scale "
+        "scores, 0 diverged and 48 off the relation)" in cause[0]
+    )
+    assert cause[0].endswith(
+        "without noise each model is one fit: a description by value, not a test."
     )
     assert "inf" not in cause[0]
 
@@ -155,15 +161,20 @@ def test_the_loss_is_measured_from_the_relation_trained_in():
         med, EST, TESTS, home={"seed": "seed", "components": "components", "identification": None}
     )
     arx = rel[rel["estimator"] == "arx"].set_index("protocol")["loss dB"]
-    assert arx["seed"] == pytest.approx(100.0)  # 20 dB off the relation against -80 on it
+    assert arx["seed"] == pytest.approx(80.0)  # 20 dB off the relation, -80 (at -60) on it
     assert np.isnan(arx["identification"])  # a designed input has no relation to lose
     spread = rel[rel["estimator"] == "arx"].set_index("protocol")["spread dB"]
-    assert spread["identification"] == pytest.approx(0.0) and spread["seed"] == pytest.approx(100.0)
+    assert spread["identification"] == pytest.approx(0.0) and spread["seed"] == pytest.approx(80.0)
     med.loc[(med["protocol"] == "components") & (med["test"] == "components"), "value"] = -90.0
     rel = cond.relation_table(med, EST, TESTS, home={"components": "components"})
     assert rel[(rel["estimator"] == "arx") & (rel["protocol"] == "components")]["loss dB"].iloc[
         0
-    ] == pytest.approx(10.0)
+    ] == pytest.approx(0.0)  # -90 and -80 dB: two immaterial errors make no loss
+    med.loc[(med["protocol"] == "components") & (med["test"] == "designed"), "value"] = -40.0
+    rel = cond.relation_table(med, EST, TESTS, home={"components": "components"})
+    assert rel[(rel["estimator"] == "arx") & (rel["protocol"] == "components")]["loss dB"].iloc[
+        0
+    ] == pytest.approx(20.0)  # from -90 (at -60) to -40 dB
 
 
 def test_best_per_condition_names_the_best_model_and_where_another_wins():
@@ -188,17 +199,17 @@ def test_noise_sentence_follows_the_sweep():
     marks = noise.set_index(["protocol", "estimator"])["flags"]
     assert marks[("seed", "oe")] == "none: IC; 30 dB: U" and marks[("seed", "arx")] == ""
     crit = {"arx": "equation error", "oe": "output error", "lstm": "output error"}
-    obs = _observed()
-    text = findings.noise_degradation(noise, obs, EST, crit, "seed")
+    best = _best()
+    text = findings.noise_degradation(noise, best, EST, crit, "seed")
     seed = next(s for s in text if "seed protocol" in s)
-    assert "the best is OE (-28.0 dB); the worst LSTM (-19.0 dB)" in seed
+    assert "the best is OE -28.0 dB; the highest median LSTM (-19.0 dB)" in seed
     assert "output error -23.5 dB (-25.0), equation error -20.0 dB (-80.0)" in seed
     assert "medians per fit criterion (descriptive, not tested) at 30 dB" in seed
     # one criterion only: no per-criterion comparison
-    assert "per fit criterion" not in findings.noise_degradation(noise, obs, EST, {}, "seed")[0]
+    assert "per fit criterion" not in findings.noise_degradation(noise, best, EST, {}, "seed")[0]
     # no noise sweep: no sentence
     quiet = noise[["plant", "protocol", "estimator", "none"]]
-    assert findings.noise_degradation(quiet, obs, EST, crit, "seed") == []
+    assert findings.noise_degradation(quiet, best, EST, crit, "seed") == []
 
 
 def _drawn(conditions: dict[str, dict[str, list[float]]]) -> pd.DataFrame:
@@ -301,9 +312,9 @@ def test_round_off_errors_are_exact_and_tie_whatever_their_value():
     """-197 and -205 dB are both round-off: one floor, tied, printed "exact" (on any machine)."""
     assert cond.bounded([-205.5, -136.1, -120.0, -31.6]).tolist() == [-120.0, -120.0, -120.0, -31.6]
     best = _best(seed__arx__seed=-205.5, seed__oe__seed=-197.0)
-    assert {str(c) for c in best["seed"]} >= {"exact: ARX, OE"}
+    assert {str(c) for c in best["seed"]} >= {"exact: ARX, OE (not tested: 1 draw)"}
     seed = next(s for s in findings.best_per_condition(best, TESTS) if "seed protocol" in s)
-    assert "best on `seed`: exact: ARX, OE;" in seed
+    assert "best on `seed`: exact: ARX, OE (not tested: 1 draw);" in seed
     assert cond.score_text(-120.0) == "exact" and cond.score_text(-119.9) == "-119.9"
 
 
@@ -321,25 +332,37 @@ def test_off_scale_scores_are_never_numbers_in_a_median_or_a_ranking():
     assert cond.score_text(med["iv"]) == "off scale" and cond.score_text(20.0) == "20.0"
     noise = cond.noise_table(_study(seed__oe__seed=np.inf), EST, "seed")
     crit = {"arx": "equation error", "oe": "output error", "lstm": "output error"}
-    obs = _observed(seed__oe__seed=np.inf)
-    text = findings.noise_degradation(noise, obs, EST, crit, "seed")
+    best = _best(seed__oe__seed=np.inf)
+    text = findings.noise_degradation(noise, best, EST, crit, "seed")
     seed = next(s for s in text if "seed protocol" in s)
-    assert "the worst LSTM (-19.0 dB); not ranked, off scale in some draws: OE (" in seed
+    assert "the best is ARX -20.0 dB; 1 of the 2 others off scale (1 off the relation)" in seed
+    assert "the highest median OE (off scale)" in seed
     # the output-error criterion: of its two members one (OE) is off scale, so half: no median
     assert "output error off scale (off scale)" in seed
     assert "-inf" not in seed and " inf" not in seed
 
 
 def test_a_best_model_no_better_than_the_identity_says_so():
+    """Tested over six draws at 30 dB; without noise (one fit) the cell compares by value."""
     best = _best(seed__lstm__components=-8.0)  # the identity scores -9.0 everywhere
-    assert {str(c) for c in best["components"]} >= {"LSTM -8.0 (worse than ŷ = u)"}
-    seed = next(s for s in findings.best_per_condition(best, TESTS) if "seed protocol" in s)
+    noisy = best[best["noise"] == "30 dB"]
+    assert {str(c) for c in noisy["components"]} >= {"LSTM -8.0 (worse than ŷ = u)"}
+    seed = next(
+        s for s in findings.best_per_condition(best, TESTS, "30 dB") if "seed protocol" in s
+    )
     assert "`components`: LSTM -8.0 dB (worse than ŷ = u)" in seed
+    quiet = best[best["noise"] == "none"]
+    assert {str(c) for c in quiet["components"]} >= {
+        "LSTM -8.0 (within 1 dB of ŷ = u's median, by value) (not tested: 1 draw)"
+    }
     # a difference within the printed precision is no better either; a clear win is unmarked
     tie = _best(seed__lstm__components=-9.05)
-    assert {str(c) for c in tie["components"]} >= {"LSTM -9.1 (no better than ŷ = u)"}
+    assert {str(c) for c in tie[tie["noise"] == "30 dB"]["components"]} >= {
+        "LSTM -9.1 (no better than ŷ = u)"
+    }
+    assert "no better" not in " ".join(str(c) for c in tie[tie["noise"] == "none"]["components"])
     win = _best(seed__lstm__components=-9.2)
-    assert {str(c) for c in win["components"]} >= {"LSTM -9.2"}
+    assert {str(c) for c in win[win["noise"] == "30 dB"]["components"]} >= {"LSTM -9.2"}
 
 
 def test_the_same_model_is_best_only_when_the_exact_ties_are_the_same():
@@ -351,11 +374,15 @@ def test_the_same_model_is_best_only_when_the_exact_ties_are_the_same():
     best = ranking.best_table(_study(**change), _observed(**change), EST, TESTS)
     seed = next(s for s in findings.best_per_condition(best, TESTS) if "seed protocol" in s)
     assert seed.endswith(
-        "best on `seed`: exact: OE; elsewhere `components`: exact: ARX, OE, `designed`: exact: ARX."
+        "best on `seed`: exact: OE (not tested: 1 draw); elsewhere `components`: exact: ARX, OE "
+        "(not tested: 1 draw), `designed`: exact: ARX (not tested: 1 draw)."
     )
     same = _best(seed__oe__seed=-300.0, seed__oe__components=-300.0, seed__oe__designed=-300.0)
     seed = next(s for s in findings.best_per_condition(same, TESTS) if "seed protocol" in s)
-    assert seed.endswith("exact: OE, and the same models are best on every other test condition.")
+    assert seed.endswith(
+        "exact: OE (not tested: 1 draw), and the same models are best on every other test "
+        "condition."
+    )
 
 
 def test_frequency_sentence_follows_the_path_errors():
@@ -481,7 +508,10 @@ def test_the_one_step_gap_counts_the_pairs_it_leaves_out():
     one = sim.assign(value=sim["value"] - 12.5)
     text = findings.one_step_gap(sim, one, ["arx"], "seed")[0]
     # seed protocol, the seed test, ARX: 2 noise levels x 2 targets
-    assert "(4 pairs with an off-scale score left out)" in text
+    assert "counted apart: 4 with an off-scale score)" in text
+    exact = _study(seed__arx__seed=-200.0)
+    text = findings.one_step_gap(exact, exact.assign(value=exact["value"] - 12.5), ["arx"], "seed")
+    assert "counted apart: 4 with an exact score)" in text[0]  # a gap from the floor is no gap
 
 
 def test_a_choice_at_the_top_of_a_grid_is_said_with_its_count():
@@ -503,16 +533,16 @@ def test_a_choice_at_the_top_of_a_grid_is_said_with_its_count():
 
 
 def test_the_noise_sentence_names_the_models_tied_with_the_best():
-    """Two models the paired test cannot separate are both named; no test, no ranking."""
+    """The noise sentence's best is the best table's cell: two models the test over the draws
+    cannot separate are both named."""
     crit = {"arx": "equation error", "oe": "output error", "lstm": "output error"}
     tie = {"seed__arx__seed": -28.0}  # OE scores -28.0 at 30 dB too
     noise = cond.noise_table(_study(**tie), EST, "seed")
-    text = findings.noise_degradation(noise, _observed(**tie), EST, crit, "seed")
+    text = findings.noise_degradation(noise, _best(**tie), EST, crit, "seed")
     seed = next(s for s in text if "seed protocol" in s)
-    assert "the best is ARX (-28.0 dB), tied with OE; the worst LSTM (-19.0 dB)" in seed
-    # every model at one level: none is separated from the others
+    assert "the best is ARX -28.0 dB, tied: OE; the highest median LSTM (-19.0 dB)" in seed
     flat = {f"seed__{e}__seed": -25.0 for e in EST}
     noise = cond.noise_table(_study(**flat), EST, "seed")
-    text = findings.noise_degradation(noise, _observed(**flat), EST, crit, "seed")
+    text = findings.noise_degradation(noise, _best(**flat), EST, crit, "seed")
     seed = next(s for s in text if "seed protocol" in s)
-    assert "no model is separated from the others (-25.0 dB to -25.0 dB)" in seed
+    assert "the best is ARX -25.0 dB, tied: OE, LSTM;" in seed

@@ -20,6 +20,7 @@ from sysid import waves
 from sysid.cli import main
 from sysid.report import write_report
 from sysid.study import ConfigError, load_config, run_study
+from tests.report_pages import read_report
 
 KOBE = "kobe-nis000"  # the first component of the paper's "kobe" wave
 
@@ -173,7 +174,7 @@ def test_study_from_files_to_a_report_with_the_public_api(record_files, tmp_path
     spread = arx.groupby(["table", "target"])["value"].agg(lambda v: v.max() - v.min())
     assert float(spread.max()) < 1e-3
     paths = write_report(tmp_path / "own.sqlite", tmp_path / "reports")
-    page = (tmp_path / "reports" / "own.md").read_text()
+    page = read_report(tmp_path / "reports", "own")
     assert tmp_path / "reports" / "own.md" in paths
     assert "waves: at2, cm, plain" in page
     # the page names each record's file, and carries none of the paper's boilerplate
@@ -200,7 +201,7 @@ def test_study_from_files_to_a_report_with_the_cli(record_files, tmp_path, capsy
     store = tmp_path / "cli.sqlite"
     assert main(["study", "run", str(config), "--store", str(store), "--no-progress"]) == 0
     assert main(["report", str(store), "--out", str(tmp_path / "out"), "--format", "svg"]) == 0
-    page = (tmp_path / "out" / "own.md").read_text()
+    page = read_report(tmp_path / "out", "own")
     svgs = sorted((tmp_path / "out" / "figures").glob("own_*.svg"))
     assert svgs and all(f"figures/{p.name}" in page for p in svgs)
     assert svgs[0].read_bytes().startswith(b"<?xml")
@@ -247,7 +248,7 @@ def test_a_components_study_of_own_records_carries_no_delayed_copy_caveat(record
     cfg = load_config(_config(record_files, text))
     run_study(cfg, tmp_path / "own.sqlite", progress=False)
     write_report(tmp_path / "own.sqlite", tmp_path / "reports")
-    page = (tmp_path / "reports" / "own.md").read_text()
+    page = read_report(tmp_path / "reports", "own")
     assert "excitation mode of the wave data: components" in page
     assert "* record `at2`: files `kobe_own.AT2` and `kobe_cm.csv`" in page
     for boilerplate in ("travelling-wave", "delayed copy", "stand-in", "Supplementary Table 2"):

@@ -15,6 +15,7 @@ from sysid import registry
 from sysid.report import compute_report, write_report
 from sysid.study import load_config, run_study
 from sysid.testing import check_estimator, estimator_checks
+from tests.report_pages import read_report
 
 # pip-installs the example plugin and runs subprocesses
 pytestmark = pytest.mark.slow
@@ -127,7 +128,7 @@ def test_the_plugins_run_in_a_study_next_to_the_builtins(installed, tmp_path, mi
     assert freq is not None
     assert {"ridge0", "ridge", "fir"} <= set(freq["estimator"])  # in the 2x2 error table too
     paths = write_report(store, tmp_path / "out")
-    page = (tmp_path / "out" / "plugin.md").read_text()
+    page = read_report(tmp_path / "out", "plugin")
     assert "`fir`" in page and "`ridge`" in page
     assert (tmp_path / "out" / "figures" / "plugin_bode_linear_seed.png") in paths
 

@@ -17,6 +17,7 @@ from sysid.cli import main
 from sysid.report import write_report
 from sysid.report.tables import latex_table
 from sysid.study import load_config, run_study
+from tests.report_pages import read_report
 
 # runs a study of two plants and four estimators, LSTMs included
 pytestmark = pytest.mark.slow
@@ -127,7 +128,7 @@ def test_figures_and_page(report):
         "mini_training_loss.png", "mini.md", "mini_frequency_errors.csv",
     ):  # fmt: skip
         assert name in names
-    page = (out / "mini.md").read_text()
+    page = read_report(out, "mini")
     for needle in (
         "## The plants",
         "## What the numbers show",
@@ -148,11 +149,30 @@ def test_figures_and_page(report):
         assert p.stat().st_size > 0
 
 
+def test_the_report_leads_with_its_answer(report):
+    """The first screen: the findings and one figure before anything else, every appendix
+    page it links written beside it, each linking back."""
+    _, _, out, _ = report
+    first = (out / "mini.md").read_text()
+    lines = first.splitlines()
+    assert len(lines) <= 45 and "## Findings" in first
+    assert first.index("## Findings") < first.index("## The rest of the report")
+    assert "figures/mini_ranking.png" in first and (out / "figures" / "mini_ranking.png").exists()
+    assert "| plant |" not in first  # no table on the first screen
+    assert "the best classical model beats the LSTM (a median of" in first  # with its budget
+    for page in ("mini_setup.md", "mini_conditions.md", "mini_runs.md"):
+        assert f"]({page})" in first and "[← the findings](mini.md)" in (out / page).read_text()
+    assert (
+        "## Best estimator per training and test condition"
+        in (out / "mini_conditions.md").read_text()
+    )
+
+
 def test_the_plant_table_says_how_nonlinear_each_plant_is(report):
     """The nonlinear distortion of every plant (the linear one at round-off: none), per output
     and band beside the noise at the study's SNR, and the sentence that reads it."""
     _, _, out, _ = report
-    page = (out / "mini.md").read_text()
+    page = read_report(out, "mini")
     plants = page[page.index("## The plants") : page.index("## What the numbers show")]
     linear = next(line for line in plants.splitlines() if line.startswith("| linear |"))
     nonlinear = next(line for line in plants.splitlines() if line.startswith("| nonlinear |"))
@@ -207,7 +227,7 @@ def test_a_report_without_the_paper_section_has_no_seed_table(report, tmp_path):
     _, store, _, _ = report
     paths = write_report(store, tmp_path / "plain")
     assert not any("seed_table" in p.name for p in paths)
-    page = (tmp_path / "plain" / "mini.md").read_text()
+    page = read_report(tmp_path / "plain", "mini")
     assert "Supplementary Table 2" not in page and "sampling statements contradict" not in page
 
 
@@ -217,7 +237,7 @@ def test_the_set_up_states_the_lstm_budget_and_its_convergence(report):
     from sysid.study.store import ResultsStore
 
     _, store, out, _ = report
-    page = (out / "mini.md").read_text()
+    page = read_report(out, "mini")
     with ResultsStore(store, create=False) as db:
         lstm = [r for r in db.runs("mini") if r.spec.model.name == "lstm"]
         steps = sorted(int(db.artifacts(r.config_hash)["train_steps"][-1]) for r in lstm)
@@ -233,7 +253,7 @@ def test_the_set_up_tabulates_each_lstm_fit_with_its_convergence_record(report):
     from sysid.study.store import ResultsStore
 
     _, store, out, _ = report
-    page = (out / "mini.md").read_text()
+    page = read_report(out, "mini")
     with ResultsStore(store, create=False) as db:
         lstm = [r for r in db.runs("mini") if r.spec.model.name == "lstm"]
         stored = [db.artifacts(r.config_hash) for r in lstm]
@@ -256,7 +276,7 @@ def test_the_set_up_tabulates_each_lstm_fit_with_its_convergence_record(report):
 def test_timings_are_a_file_of_their_own_and_never_in_the_page_or_the_tidy_results(report):
     """Fit times are the machine's, not the study's: the page and the tidy file hold none."""
     _, _, out, paths = report
-    page = (out / "mini.md").read_text()
+    page = read_report(out, "mini")
     assert "Median fit time" not in page and "`mini_fit_times.csv`" in page
     times = pd.read_csv(out / "mini_fit_times.csv").set_index("estimator")
     assert {"arx", "rls", "kalman", "lstm", "compilation"} <= set(times.index)

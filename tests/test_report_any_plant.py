@@ -18,6 +18,7 @@ from sysid.data import IOData
 from sysid.plant import Plant
 from sysid.report import compute_report, write_report
 from sysid.study import load_config, run_study
+from tests.report_pages import read_report
 
 
 class ARXPlant(Plant):
@@ -143,7 +144,7 @@ def test_a_study_and_its_report_for_a_plant_of_other_channel_counts(
     assert f"{kind}.md" in names and f"{kind}_table.csv" in names
     assert any(n.startswith(f"{kind}_bode_known_") for n in names)
     assert f"{kind}_elcentro_overlay.png" in names  # the measured data, from the reference run
-    page = (tmp_path / "out" / f"{kind}.md").read_text()
+    page = read_report(tmp_path / "out", kind)
     for o in outputs:
         for j, u in enumerate(inputs):
             assert f"G{outputs.index(o) + 1}{j + 1} ({o}←{u})" in page
@@ -169,7 +170,7 @@ def test_a_study_with_only_noisy_levels_is_reported_at_its_lowest_noise(tmp_path
     assert report.main_snr == 40.0 and report.featured == ("arx",)
     assert set(report.tables.relation["estimator"]) >= {"arx", "identity"}  # at 40 dB
     paths = write_report(store, tmp_path / "out")
-    page = (tmp_path / "out" / "noisy.md").read_text()
+    page = read_report(tmp_path / "out", "noisy")
     assert "Training at 40 dB SNR, the study's lowest noise." in page
     assert (tmp_path / "out" / "figures" / "noisy_elcentro_overlay.png") in paths
     caption = (tmp_path / "out" / "noisy_table.md").read_text().splitlines()[0]
@@ -195,7 +196,7 @@ def test_a_study_rerun_after_a_config_edit_is_reported_from_its_current_runs(
     assert main(["report", str(store), "--out", str(out), "--config", str(edited)]) == 0
     table = pd.read_csv(out / "mini_table.csv")
     assert set(table["estimator"]) >= {"arx", "identity"}
-    assert "| linear | seed | none | na=3 nb=2 nk=1 |" in (out / "mini.md").read_text()
+    assert "| linear | seed | none | na=3 nb=2 nk=1 |" in read_report(out, "mini")
     # a configuration whose runs are not all in the store is not reported half
     grown = mini_study(extra='[estimators.arx4]\ntype = "arx"\nna = 4\nnb = 4\n')
     assert main(["report", str(store), "--out", str(tmp_path / "o2"), "--config", str(grown)]) == 2
@@ -215,7 +216,7 @@ def test_a_registered_study_part_reports_a_store_with_its_sections(tmp_path, min
     assert (
         main(["report", str(store), "--out", str(out), "--part", "paper", "--study", "mine"]) == 0
     )
-    page = (out / "paper_reproduction.md").read_text()  # the part's name and its section
+    page = read_report(out, "paper_reproduction")  # the part's name and its section
     assert "## The seed's Supplementary Table 2, side by side" in page
     assert (out / "paper_reproduction_seed_table_arx.csv").is_file()
     assert main(["report", str(store), "--out", str(out), "--part", "plant"]) == 2

@@ -23,6 +23,7 @@ from pathlib import Path
 import pytest
 
 from sysid import numerics
+from tests.report_pages import read_report
 
 STUDY = """
 [study]
@@ -115,7 +116,7 @@ def _report(tmp: Path, kernel: str, threads: int, *flags: str) -> tuple[str, byt
         )
         assert done.returncode == 0, done.stderr
     out = where / "out"
-    return (out / "threads.md").read_text(), (out / "threads_results.csv.gz").read_bytes()
+    return read_report(out, "threads"), (out / "threads_results.csv.gz").read_bytes()
 
 
 @pytest.mark.slow

@@ -14,6 +14,7 @@ from sysid import registry
 from sysid.cli import main
 from sysid.estimator import Estimator
 from sysid.study import ResultsStore, expand, load_config, run_study
+from tests.report_pages import read_report
 
 
 class Boom(Estimator):
@@ -64,7 +65,7 @@ def test_a_failing_run_is_recorded_and_the_study_goes_on(tmp_path, mini_study, b
     out = capsys.readouterr().out
     assert "failed" in out and "LinAlgError" in out
     assert main(["report", str(store), "--out", str(tmp_path / "r")]) == 0
-    page = (tmp_path / "r" / "h.md").read_text()
+    page = read_report(tmp_path / "r", "h")
     assert "## Failed runs" in page and "bad on linear/seed" in page
 
 

@@ -192,27 +192,31 @@ def test_a_noisy_condition_is_repeated_over_the_seeds_and_a_clean_one_runs_once(
 
 
 def test_the_report_of_repeated_draws_gives_intervals_and_tests_its_rankings(tmp_path):
-    """Five draws at 30 dB: medians over draws x waves x outputs, intervals, "tied" by the test."""
+    """Six draws at 30 dB: medians over draws x waves x outputs, intervals over the draws, "tied"
+    by the sign test over the draws."""
     from sysid.report import compute_report, ranking
-    from sysid.report.text import page
+    from sysid.report.pages import pages
+    from sysid.report.uncertainty import beats, draw_scores
 
     path = tmp_path / "draws.toml"
     path.write_text(
-        STUDY.replace('name = "conditions"', 'name = "conditions"\nseeds = [0, 1, 2, 3, 4]')
+        STUDY.replace('name = "conditions"', 'name = "conditions"\nseeds = [0, 1, 2, 3, 4, 5]')
         + '[estimators.arx6]\ntype = "arx"\nna = 6\nnb = 6\n'
     )
     store = tmp_path / "draws.sqlite"
     run_study(load_config(path), store, n_jobs=1, progress=False)
     report = compute_report(store)
-    assert sorted(set(report.results["seed"])) == [0, 1, 2, 3, 4]  # the tidy results keep each
+    assert sorted(set(report.results["seed"])) == [0, 1, 2, 3, 4, 5]  # the tidy results keep each
     cell = report.tables.best.iloc[0]["seed"]
     assert isinstance(cell, ranking.BestCell) and cell.best in ("arx", "arx6")
-    assert cell.low < cell.value < cell.high  # 5 draws x 2 waves x 2 outputs: an interval
-    # the best and the other model: tied exactly when the sign test cannot separate them
+    assert cell.tested and cell.draws == 6
+    assert cell.low < cell.value < cell.high  # resampled over the six draws: an interval
+    # the best and the other model: tied exactly when the sign test over the draws cannot
+    # separate them
     obs = cond.observations(report.results)
-    wide = ranking.paired(obs[(obs["test"] == "seed") & (obs["target"] == "clean")])
-    assert len(wide) == 20
+    draws = draw_scores(obs[(obs["test"] == "seed") & (obs["target"] == "clean")])
+    assert len(draws) == 6
     other = "arx6" if cell.best == "arx" else "arx"
-    assert (other in cell.tied) == (not ranking.separated(wide, cell.best, other))
-    text = page(report, {}, tmp_path)
-    assert f"{cell.text()}" in text and "percentile bootstrap 95 % interval" in text
+    assert (other in cell.tied) == (not beats(draws, cell.best, other))
+    text = "\n".join(pages(report, {}, tmp_path).values())
+    assert f"{cell.text()}" in text and "resample the **draws** of a noisy condition" in text

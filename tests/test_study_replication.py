@@ -94,6 +94,14 @@ def test_every_model_of_a_study_replicates_the_target_and_the_report_says_how(tm
     final = rows[(rows["split"] == "final") & (rows["metric"] == "iterations_to_tolerance")]
     truth = final[final["estimator"] == "true model"]
     assert truth["note"].str.startswith("converged").all()
+    # a lab stops at the tolerance: the later iterations carry the stopped drive's scores
+    stopped = rows[(rows["estimator"] == "true model") & (rows["metric"] == "rms_db")
+                   & (rows["target"] == "clean")]  # fmt: skip
+    per_seed = stopped.groupby(["config_hash", "table"])["value"].nunique()
+    assert (per_seed == 1).all()  # within -20 dB at its first drive: every iteration alike
+    # every model run carries the true model's error inverted in its own band
+    same = rows[rows["metric"] == "true_same_band_db"]
+    assert set(same["estimator"]) == models and np.isfinite(same["value"]).all()
     report = compute_report(store)
     assert report.replication is not None
     # the frequency table's flags are its runs' own, combined once over the draws
@@ -115,6 +123,9 @@ def test_every_model_of_a_study_replicates_the_target_and_the_report_says_how(tm
     assert "(`copies`, flagged I) replicate worse than the same models trained on `noise`" in noisy
     assert "worse in 6 and better in 0 of 6 fits" in noisy
     assert "reaches -20 dB (measured) in most draws with" in text and "true model" in text
+    assert rep.SAME_BAND_COLUMN in table.columns and "cross-talk dB" not in table.columns
+    assert "On the table plant the largest cross-talk of the final drives" in text
+    assert "noise floor -30.0 dB at 30 dB SNR" in report.replication.rules
 
 
 def _results(values: dict[tuple[str, str], list[float]], outcome: str = "converged"):
@@ -162,14 +173,32 @@ def test_the_frequency_sentence_follows_the_rank_correlation():
     ranked = -np.arange(6.0) * 10  # smaller path errors, smaller replication errors
     said = rep.replication_findings(results, table, {"t": -25.0}, {}, models, frequency(ranked))
     assert "iteration follows the models' worst-path frequency-response error" in said[-1]
-    assert "`noise` ρ = 1.00 (p = 0, 6 models)" in said[-1]
+    assert "`noise` ρ = 1.00 (p = 0, 6 models, 6 distinct errors)" in said[-1]
     shuffled = np.array([-10.0, -50.0, -20.0, 0.0, -40.0, -30.0])
     said = rep.replication_findings(results, table, {"t": -25.0}, {}, models, frequency(shuffled))
     assert "does not follow" in said[-1]
     # a reference is no identified model: left out, five models remain, still a test
     said = rep.replication_findings(results, table, {"t": -25.0}, {}, models, frequency(ranked),
                                     references=["m0"])  # fmt: skip
-    assert "5 models)" in said[-1]
+    assert "5 models, 5 distinct errors)" in said[-1]
+
+
+def test_errors_that_print_alike_are_not_ranked():
+    """Models whose replication errors are round-off apart (here within 0.04 dB) print alike:
+    no rank correlation is computed over them, however their frequency errors rank."""
+    models = [f"m{i}" for i in range(6)]
+    results = _results({("noise", m): [-5.0, -25.94 - 0.008 * i] for i, m in enumerate(models)})
+    table = rep.replication_table(results, models)
+    frequency = pd.DataFrame({"plant": "p", "protocol": "noise", "noise": "30 dB",
+                              "estimator": models, "G11 (y←u)": -np.arange(6.0) * 10,
+                              "flags": ""})  # fmt: skip
+    said = rep.replication_findings(results, table, {"t": -25.0}, {}, models, frequency)
+    assert not [s for s in said if "Spearman" in s]
+    # far enough apart to print differently, the same models are ranked
+    results = _results({("noise", m): [-5.0, -25.9 - 0.2 * i] for i, m in enumerate(models)})
+    table = rep.replication_table(results, models)
+    said = rep.replication_findings(results, table, {"t": -25.0}, {}, models, frequency)
+    assert "ρ = 1.00" in said[-1] and "6 distinct errors" in said[-1]
 
 
 def test_the_outcomes_and_the_iterations_to_tolerance_are_counted_over_draws():
@@ -220,8 +249,9 @@ def test_the_last_iteration_metrics_carry_their_interval_and_rows_keep_the_study
     corr["value"] = 0.990 + 0.001 * corr["seed"]  # 0.990, 0.991, 0.992 over the three draws
     results = pd.concat([results, corr])
     row = rep.replication_table(results, ["a"]).iloc[0]
-    assert row["corr (last)"] == pytest.approx(0.991)
+    assert row["corr (last)"] == "0.9910"  # four decimals, as its interval
     assert row["corr (last) interval"] == "[0.9900, 0.9920]"
+    assert "cross-talk dB" not in row.index  # the plant's own: said per plant, not per model
     later = _results({("noise", "a"): [-10.0, -30.0]}).assign(plant="z")  # listed first, a plant
     table = rep.replication_table(pd.concat([later, results]), ["a"])  # whose name sorts after
     assert table["plant"].tolist() == ["z", "p"]

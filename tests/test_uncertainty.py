@@ -1,4 +1,5 @@
-"""The report's uncertainty: intervals of medians over draws; the paired test behind "better"."""
+"""The report's uncertainty: medians with off scale as worst, intervals over draws or waves, and
+the test over the draws behind "better"."""
 
 from __future__ import annotations
 
@@ -11,15 +12,17 @@ from sysid.report import conditions as cond
 from sysid.report import ranking
 from sysid.report.uncertainty import (
     ALPHA,
+    MIN_DRAWS,
     RESOLUTION_DB,
+    beats,
+    best_over_draws,
     compare_over_draws,
     detectable_difference,
-    in_scale_median,
+    draw_scores,
     median_interval,
     per_draw,
-    ranked_models,
+    score_median,
     sign_test,
-    tied_with_best,
 )
 
 
@@ -47,39 +50,73 @@ def test_the_interval_is_a_function_of_the_observations_alone():
     assert all(np.isnan(median_interval([np.nan, np.nan])))
 
 
-def test_an_off_scale_observation_never_enters_a_median_it_is_counted():
+def test_an_off_scale_observation_counts_as_the_worst_in_a_median():
     values = [-30.0, -31.0, np.inf, -29.0, np.inf]
     median, low, high = median_interval(values)
-    assert median == -30.0  # the median of the three in-scale ones, not the third of five
-    assert -31.0 <= low <= median <= high <= -29.0  # resampled from the in-scale ones alone
-    assert in_scale_median(values) == median
-    assert in_scale_median([-30.0, np.inf]) == np.inf  # half off scale: no median, off scale
+    assert median == -29.0  # the third of five, the two off-scale ones above every other
+    assert -31.0 <= low <= median <= high == np.inf  # a resample may be half off scale
+    assert score_median(values) == median
+    assert score_median([-30.0, np.inf]) == np.inf  # half off scale: no median, off scale
     assert median_interval([np.inf, np.inf, -3.0]) == (np.inf, np.inf, np.inf)
-    assert in_scale_median([np.nan, -4.0, np.nan]) == -4.0 and np.isnan(in_scale_median([]))
+    assert score_median([np.nan, -4.0, np.nan]) == -4.0 and np.isnan(score_median([]))
     quick = cond.medians(_results([-30.0, -31.0, 50.0, -29.0, 1e9]), intervals=False)
-    assert quick[["value", "n", "off"]].iloc[0].tolist() == [-30.0, 5, 2]  # 50 dB, 1e9: off
+    assert quick[["value", "n", "off"]].iloc[0].tolist() == [-29.0, 5, 2]  # 50 dB, 1e9: off
 
 
-def _results(values: list[float]) -> pd.DataFrame:
+def test_a_clustered_interval_resamples_whole_draws():
+    """Six draws apart from each other, twenty close scores in each: resampling the scores one
+    by one takes them for 120 independent fits; resampling the draws does not."""
+    rng = np.random.default_rng(1)
+    offsets = rng.normal(0.0, 3.0, 6)
+    values = np.concatenate([rng.normal(-30.0 + o, 0.3, 20) for o in offsets])
+    draws = np.repeat(np.arange(6), 20)
+    _, low, high = median_interval(values, draws)
+    _, low_scores, high_scores = median_interval(values)
+    assert high - low > 2 * (high_scores - low_scores)
+    one = median_interval(values[:20], draws[:20])  # one cluster: a point
+    assert one[1] == one[2] == one[0]
+
+
+def _results(values: list[float], noise: float | None = 30.0) -> pd.DataFrame:
     """Tidy results of one model on one test: one simulation score per draw."""
     return pd.DataFrame(
         {
-            "plant": "p", "protocol": "q", "snr_db": 30.0, "estimator": "m", "test": "t",
+            "plant": "p", "protocol": "q", "snr_db": noise, "estimator": "m", "test": "t",
             "target": "clean", "seed": range(len(values)), "wave": "w", "table": "y1",
             "split": "test", "mode": "simulation", "metric": "rmse_db", "value": values,
+            "note": "",
         }
     )  # fmt: skip
 
 
-def test_a_model_off_scale_in_some_draw_is_never_ranked():
-    wide = pd.DataFrame({"a": [-60.0, -61.0, np.inf, -59.0] * 2, "b": [-30.0] * 8})
-    medians = {"a": in_scale_median(wide["a"]), "b": -30.0}
-    assert ranked_models(wide, medians) == ["b"]
-    assert tied_with_best(wide, medians) == ("b", [])  # a's lower median does not make it best
-    assert ranked_models(-wide, {m: -v for m, v in medians.items()}) == ["b"]  # nor the worst
-    cell = ranking.best_cell(wide, {m: (v, v, v) for m, v in medians.items()})
-    assert cell.best == "b" and cell.unranked == ("a",)
-    assert cell.text().endswith("not ranked, off scale in some draws: A")
+def _obs(draws: dict[str, list[float]]) -> pd.DataFrame:
+    """A condition's observations: one score per draw (seed) and model."""
+    return pd.DataFrame(
+        [{"estimator": m, "seed": k, "value": v} for m, vs in draws.items()
+         for k, v in enumerate(vs) if not np.isnan(v)]
+    )  # fmt: skip
+
+
+def _candidates(obs: pd.DataFrame, diverged: dict[str, int] | None = None) -> dict:
+    out = {}
+    for m, g in obs.groupby("estimator", sort=False):
+        v = g["value"].to_numpy()
+        off = int(np.isinf(v).sum())
+        out[str(m)] = ranking.Candidate(
+            score_median(v), np.nan, np.nan, len(v), off, (diverged or {}).get(str(m), 0)
+        )
+    return out
+
+
+def test_a_model_off_scale_in_some_draws_is_ranked_with_those_draws_as_worst():
+    obs = _obs({"a": [-60.0, -61.0, np.inf, -59.0, np.inf, np.inf], "b": [-30.0] * 6})
+    cell = ranking.best_cell(obs, _candidates(obs))
+    assert cell.best == "b" and cell.tested  # a's median is off scale: half its draws are
+    # yet a is the lower in three draws of six: the test cannot separate them
+    assert cell.text() == "B -30.0, tied: A; every other model off scale (1 off the relation)"
+    obs = _obs({"a": [-60.0, -61.0, np.inf, -59.0, -58.0, -57.0], "b": [-30.0] * 6})
+    cell = ranking.best_cell(obs, _candidates(obs))
+    assert cell.best == "a" and cell.tied == ("b",)  # 5 of 6 lower: p = 0.22, not separated
 
 
 def test_the_sign_test_agrees_with_statsmodels():
@@ -101,92 +138,125 @@ def test_pairs_equal_within_the_resolution_are_no_evidence():
     assert sign_test([np.inf] * 8, [-30.0] * 8)[:2] == (8, 0)  # off scale loses to any number
 
 
-def test_a_consistent_difference_separates_and_a_mixed_one_ties():
-    wide = pd.DataFrame(
-        {
-            "a": [-31.0, -32.0, -30.5, -31.5, -30.0, -32.5, -31.2, -30.8],
-            "b": [
-                -30.0,
-                -31.0,
-                -29.5,
-                -30.5,
-                -29.0,
-                -31.5,
-                -30.2,
-                -29.8,
-            ],  # a is 1 dB lower, always
-            "c": [-35.0, -25.0, -34.0, -26.0, -33.0, -27.0, -36.0, -24.0],  # lower median, mixed
-        }
-    )
-    medians = {m: float(wide[m].median()) for m in wide}
-    best, tied = tied_with_best(wide, medians)
-    assert best == "a" and tied == ["c"]  # c's median is as good, but the pairs disagree
-    assert ranking.separated(wide, "a", "b") and not ranking.separated(wide, "b", "a")
-    assert not ranking.separated(wide, "a", "c")
-    # five pairs that all agree are still too few for the 5 % level (p = 1/16)
-    five = wide.iloc[:5]
-    assert sign_test(five["b"], five["a"])[2] > ALPHA
-    assert not ranking.separated(five, "a", "b")
+def test_the_unit_of_the_test_is_the_draw_not_the_wave():
+    """Forty waves of two draws that all agree are two independent fits: no test."""
+    rows = [
+        {"estimator": m, "seed": k, "wave": w, "value": v + 0.01 * w}
+        for m, v in (("a", -31.0), ("b", -30.0))
+        for k in range(2)
+        for w in range(40)
+    ]
+    obs = pd.DataFrame(rows)
+    assert draw_scores(obs).shape == (2, 2)
+    cell = ranking.best_cell(obs, _candidates(obs))
+    assert not cell.tested and cell.draws == 2 and cell.tied == ("b",)  # within 1 dB
+    assert str(cell) == "A -30.8; within 1 dB by value: B (not tested: 2 draws)"
+
+
+def test_a_consistent_difference_over_the_draws_separates_and_a_mixed_one_ties():
+    draws = pd.DataFrame({
+        "a": [-31.0, -32.0, -30.5, -31.5, -30.0, -32.5, -31.2, -30.8],
+        "b": [-30.0, -31.0, -29.5, -30.5, -29.0, -31.5, -30.2, -29.8],  # a is 1 dB lower
+        "c": [-35.0, -25.0, -34.0, -26.0, -33.0, -27.0, -36.0, -24.0],  # lower median, mixed
+    })  # fmt: skip
+    medians = {m: float(draws[m].median()) for m in draws}
+    found = best_over_draws(draws, medians)
+    assert found.best == "a" and found.tied == ("c",) and found.tested and found.draws == 8
+    assert beats(draws, "a", "b") and not beats(draws, "b", "a") and not beats(draws, "a", "c")
+    five = draws.iloc[:5]  # five draws that all agree cannot reach 5 % (p = 1/16)
+    assert sign_test(five["b"], five["a"])[2] > ALPHA and not beats(five, "a", "b")
+    six = draws.iloc[:6]  # six can (p = 1/32)
+    assert beats(six, "a", "b") and MIN_DRAWS == 6
 
 
 def test_the_best_cell_names_the_models_it_cannot_separate():
-    wide = pd.DataFrame({"oe": [-31.0] * 8, "bj": [-30.0, -32.0] * 4, "arx": [-20.0] * 8,
-                         "identity": [-9.0] * 8})  # fmt: skip
-    medians = {m: (float(wide[m].median()), float(wide[m].min()), float(wide[m].max()))
-               for m in ("oe", "bj", "arx")}  # fmt: skip
-    cell = ranking.best_cell(wide, medians, {"oe": "C"}, baseline="identity")
+    obs = _obs({"oe": [-31.0] * 8, "bj": [-30.0, -32.0] * 4, "arx": [-20.0] * 8,
+                "identity": [-9.0] * 8})  # fmt: skip
+    cands = {m: c for m, c in _candidates(obs).items() if m != "identity"}
+    cell = ranking.best_cell(obs, cands, {"oe": "C"}, baseline="identity", baseline_median=-9.0)
     assert cell.best == "oe" and cell.tied == ("bj",) and cell.baseline == "better"
     assert str(cell) == "OE (C) -31.0, tied: BJ"
     assert cell.text(" dB") == "OE (C) -31.0 dB, tied: BJ"
-    exact = ranking.best_cell(
-        wide.assign(oe=-120.0, bj=-120.0), {"oe": (-120.0,) * 3, "bj": (-120.0,) * 3}
-    )
-    assert str(exact) == "exact: BJ, OE" and exact.winners == ("oe", "bj")
-    assert str(ranking.best_cell(wide, {})) == "—"
-    flagged = ranking.best_cell(
-        wide.assign(oe=-120.0, bj=-120.0), {"oe": (-120.0,) * 3, "bj": (-120.0,) * 3}, {"oe": "I R"}
-    )
+    exact = _obs({"oe": [-120.0] * 8, "bj": [-120.0] * 8})
+    cell = ranking.best_cell(exact, _candidates(exact))
+    assert str(cell) == "exact: BJ, OE" and cell.winners == ("oe", "bj")
+    assert str(ranking.best_cell(exact.iloc[:0], {})) == "—"
+    flagged = ranking.best_cell(exact, _candidates(exact), {"oe": "I R"})
     assert str(flagged) == "exact: BJ, OE (I R)"  # every exact member keeps its flags
 
 
-def test_a_lower_median_that_the_pairs_reject_is_not_the_best():
-    """c's median is the lower one, yet a is below c in 11 of 12 pairs: a is the best."""
-    wide = pd.DataFrame({"a": [-30.0] * 12, "c": [-40.0] + [-29.0] * 11})
-    medians = {"a": -30.0, "c": -32.0}  # as pooled draws can give: the pairs say otherwise
-    assert ranking.separated(wide, "a", "c")
-    best, tied = tied_with_best(wide, medians)
-    assert best == "a" and tied == []
+def test_a_lower_median_that_the_draws_reject_is_not_the_best():
+    """c's median is the lower one, yet a is below c in 11 of 12 draws: a is the best."""
+    draws = pd.DataFrame({"a": [-30.0] * 12, "c": [-40.0] + [-29.0] * 11})
+    found = best_over_draws(draws, {"a": -30.0, "c": -32.0})
+    assert beats(draws, "a", "c") and found.best == "a" and found.tied == ()
 
 
-def test_too_few_pairs_are_said_to_be_too_few_not_tied():
-    wide = pd.DataFrame({"oe": [-31.0, -31.2], "arx": [-20.0, -21.0], "identity": [-9.0, -9.1]})
-    medians = {m: (float(wide[m].median()),) * 3 for m in ("oe", "arx")}
-    cell = ranking.best_cell(wide, medians, baseline="identity", baseline_median=-9.05)
-    assert not cell.tested
-    assert str(cell) == "untested, lowest median: OE -31.1 (too few pairs to test: 2)"
-    above = ranking.best_cell(wide[["arx"]], {"arx": medians["arx"]}, baseline_median=-25.0)
-    assert str(above).endswith("(too few pairs to test: 2) (its median above ŷ = u's)")
+def test_without_a_test_the_cell_says_not_tested_and_compares_by_value():
+    obs = _obs({"oe": [-31.0], "arx": [-20.0], "identity": [-9.0]})
+    cands = {m: c for m, c in _candidates(obs).items() if m != "identity"}
+    cell = ranking.best_cell(obs, cands, baseline="identity", baseline_median=-9.0)
+    assert not cell.tested and cell.baseline is None
+    assert str(cell) == "OE -31.0 (not tested: 1 draw)"
+    above = ranking.best_cell(
+        obs, {"arx": cands["arx"]}, baseline="identity", baseline_median=-25.0
+    )
+    assert str(above) == "ARX -20.0 (its median above ŷ = u's, by value) (not tested: 1 draw)"
+    for text in (str(cell), str(above)):
+        assert "tied" not in text and "no better" not in text
+
+
+def test_an_exact_model_is_never_no_better_than_one_that_is_not():
+    obs = _obs({"arx": [-120.0] * 6, "identity": [-119.0, -119.0, -119.0, -9, -9, -9]})
+    cell = ranking.best_cell(
+        obs, {"arx": _candidates(obs)["arx"]}, baseline="identity", baseline_median=-64.0
+    )
+    assert cell.baseline == "better" and "no better" not in str(cell)  # 3-3: yet exact wins
 
 
 def test_a_best_the_identity_beats_is_worse_than_it():
-    wide = pd.DataFrame({"lstm": [-8.0] * 8, "identity": [-9.0] * 8})
-    cell = ranking.best_cell(wide, {"lstm": (-8.0,) * 3}, baseline="identity")
+    obs = _obs({"lstm": [-8.0] * 8, "identity": [-9.0] * 8})
+    cell = ranking.best_cell(obs, {"lstm": _candidates(obs)["lstm"]}, baseline="identity")
     assert cell.baseline == "worse" and str(cell) == "LSTM -8.0 (worse than ŷ = u)"
 
 
-def test_an_interval_counts_the_observations_off_scale():
-    assert cond.interval_text(-28.0, -27.1, 3, 40) == "[-28.0, -27.1], 3 of 40 off scale"
-    assert cond.interval_text(np.inf, np.inf, 40, 40) == "(40 of 40)"  # beside "off scale"
-    assert cond.interval_text(np.inf, np.inf, 20, 40) == "(20 of 40)"  # half: no median
+def test_models_with_too_few_draws_are_compared_by_value_beside_a_tested_best():
+    obs = _obs({"oe": [-31.0] * 6, "arx": [-20.0] * 6, "lstm": [-32.0, -33.0] + [np.nan] * 4})
+    cell = ranking.best_cell(obs, _candidates(obs))
+    assert cell.best == "oe" and cell.tested and cell.few == ("lstm",)
+    assert str(cell) == "OE -31.0; by value only (fewer than 6 draws), as low or lower: LSTM"
+
+
+def test_an_off_scale_cell_names_its_causes():
+    obs = _obs({"a": [np.inf] * 6, "b": [np.inf] * 6, "c": [-25.0] * 6})
+    cell = ranking.best_cell(obs, _candidates(obs, diverged={"a": 6}))
+    assert str(cell) == "C -25.0; every other model off scale (1 diverged, 1 off the relation)"
+    none = ranking.best_cell(obs, _candidates(obs[obs["estimator"] != "c"], {"a": 6}))
+    assert (
+        none.best is None and str(none) == "every model off scale (1 diverged, 1 off the relation)"
+    )
+
+
+def test_an_interval_counts_the_observations_off_scale_by_cause():
+    assert cond.interval_text(-28.0, -27.1, 3, 40, 1) == (
+        "[-28.0, -27.1], 3 of 40 off scale (1 diverged, 2 off the relation)"
+    )
+    assert cond.interval_text(np.inf, np.inf, 40, 40, 40) == "(40 of 40: 40 diverged)"
+    assert cond.interval_text(np.inf, np.inf, 20, 40) == "(20 of 40: 20 off the relation)"
     assert cond.interval_text(-31.0, -30.0, np.nan, np.nan) == "[-31.0, -30.0]"
-    rows = [
-        {"plant": "p", "protocol": "q", "snr_db": 30.0, "estimator": "iv", "test": "t",
-         "target": "clean", "split": "test", "mode": "simulation", "metric": "rmse_db",
-         "seed": s, "wave": "w", "table": "acc1", "value": v}
-        for s, v in enumerate([-30.0, 1933.1, -29.0, 25.0, -31.0])
-    ]  # fmt: skip
-    med = cond.medians(pd.DataFrame(rows)).iloc[0]
-    assert (med["n"], med["off"]) == (5, 2) and med["value"] == -30.0  # the in-scale three
+    rows = _results([-30.0, 1933.1, -29.0, 25.0, -31.0])
+    rows["note"] = ["", "simulation diverged (|ŷ| above 1e+06 |y|): unstable", "", "", ""]
+    med = cond.medians(rows).iloc[0]
+    assert (med["n"], med["off"], med["diverged"]) == (5, 2, 1) and med["value"] == -29.0
+
+
+def test_a_single_fit_interval_resamples_waves_several_draws_resample_draws():
+    assert cond.resampled_unit(1) == "wave" and cond.resampled_unit(6) == "seed"
+    rows = pd.concat([_results([-30.0, -31.0], None).assign(wave=w, seed=0, table=t)
+                      for w in ("w1", "w2") for t in ("y1", "y2")])  # fmt: skip
+    rows["value"] = [-30.0, -30.1, -30.2, -30.3, -20.0, -20.1, -20.2, -20.3]  # w1, then w2
+    med = cond.medians(rows).iloc[0]
+    assert med["low"] < -29.0 and med["high"] > -21.0  # resampled waves, not scores
 
 
 def test_the_power_of_the_test_over_draws_agrees_with_statsmodels():
@@ -242,9 +312,10 @@ def test_a_draw_is_the_median_over_its_waves_and_outputs():
         "value": [-30.0, -20.0, -25.0, -10.0, np.inf, np.inf],
     })  # fmt: skip
     per = per_draw(obs, "m")
-    assert per[0] == -25.0 and per[1] == np.inf  # off scale in it: the draw is off scale
+    assert per[0] == -25.0 and per[1] == np.inf  # two of three off scale: the draw is
     one = obs.assign(value=[-30.0, -20.0, -25.0, -10.0, -12.0, np.inf])
-    assert per_draw(one, "m")[1] == np.inf  # one observation of three is enough
+    assert per_draw(one, "m")[1] == -10.0  # one of three: counted as the worst
+    assert draw_scores(one).loc[1, "m"] == -10.0
 
 
 def test_draws_that_repeat_one_fit_are_not_tested():

@@ -14,7 +14,9 @@ Computing, drawing and writing are kept apart, each a module:
 * :mod:`~sysid.report.figure_plan` and :mod:`~sysid.report.figures` — the
   data of each figure, and the ``*_plot`` functions that draw it (the Bode
   drawing is :func:`sysid.plot.bode_plot`);
-* :mod:`~sysid.report.text` — the page;
+* :mod:`~sysid.report.headline`, :mod:`~sysid.report.pages` and
+  :mod:`~sysid.report.text` — the first screen (its findings and figure) and
+  the appendix pages it links;
 * :mod:`~sysid.report.write` — :func:`write_report`: compute, draw and write
   every file;
 * :mod:`~sysid.report.tables`, :mod:`~sysid.report.markdown` — the

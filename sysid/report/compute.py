@@ -33,12 +33,14 @@ from sysid.report import (
     effort,
     figure_plan,
     findings,
+    headline,
     networks,
     ranking,
     replicating,
     scale,
     training,
 )
+from sysid.report import flags as report_flags
 from sysid.report.model import ReportTables, StudyReport
 from sysid.report.plants import distortion_table, plant_table
 from sysid.report.tables import comparison_table
@@ -84,7 +86,7 @@ def runs_frame(stored: Sequence[StoredRun]) -> pd.DataFrame:
             "exact": isinstance(spec.model, ReferenceSpec) and spec.model.exact,
             "tags": r.record.tags, "orders": r.record.orders, "position": r.record.position,
             "fit_seconds": r.fit_seconds, "warnings": list(r.warnings),
-            "flags": cond.flags_of(r.warnings), "run": r,
+            "flags": report_flags.flags_of(r.warnings), "run": r,
         })  # fmt: skip
     frame = pd.DataFrame(rows)
     # the run that stored the measured data: the identity, else (a plant without one) the reference
@@ -287,7 +289,7 @@ def _tables(
     ``distortions``: each plant's nonlinear distortion, clean and at the study's SNRs.
     """
     tests = [t.name for t in runs["run"].iloc[0].spec.tests]
-    flags = cond.condition_flags(runs)
+    flags = report_flags.condition_flags(runs)
     protocols = list(dict.fromkeys(runs["protocol"]))
     home = {p: _home_test(_first_spec(runs, p)) for p in protocols}
     truths, entries = figure_plan.frequency_entries(read, runs, roles.estimators, roles.identity)
@@ -325,34 +327,38 @@ def _statements(
     roles: _Roles,
     budgets: Mapping[str, str],
     distortion: Mapping[str, float],
-) -> list[str]:
-    """Every sentence of "What the numbers show", each from its rule (:mod:`findings`)."""
+) -> dict[str, list[str]]:
+    """Every sentence of "What the numbers show" by rule (:mod:`findings`, :mod:`networks`), in
+    the page's order; the first screen takes some groups whole (:mod:`headline`)."""
     tests = [t.name for t in runs["run"].iloc[0].spec.tests]
     primary = tests[0]
     med_one = cond.medians(results, mode="one-step", intervals=False)
     corr = cond.medians(results, metric="correlation", intervals=False)
     med, obs = scores.med, scores.obs
     protocols = list(dict.fromkeys(runs["protocol"]))
-    dependent = cond.dependent_protocols(runs)
+    dependent = report_flags.dependent_protocols(runs)
     trained_on = {p: (_first_spec(runs, p).protocol.train, dependent[p]) for p in protocols}
     quiet = cond.noise_label(cond.quietest(list(runs["snr_db"])))
-    out = findings.best_per_condition(tables.best, tests, noise=quiet)
-    out += findings.relation_loss(tables.relation, roles.estimators)
-    out += findings.relation_cause(tables.relation, roles.estimators, trained_on)
-    out += findings.noise_degradation(tables.noise, obs, roles.estimators, roles.criteria, primary)
+    out: dict[str, list[str]] = {}
+    out["best"] = findings.best_per_condition(tables.best, tests, noise=quiet)
+    out["loss"] = findings.relation_loss(tables.relation, roles.estimators)
+    out["cause"] = findings.relation_cause(tables.relation, roles.estimators, trained_on)
+    out["noise"] = findings.noise_degradation(
+        tables.noise, tables.best, roles.estimators, roles.criteria, primary
+    )
     if tables.frequency is not None:
         at_quiet = tables.frequency[tables.frequency["noise"] == quiet]
-        out += findings.frequency_paths(at_quiet, roles.estimators)
-    out += networks.classical_vs_nonlinear(
+        out["paths"] = findings.frequency_paths(at_quiet, roles.estimators)
+    out["networks"] = networks.classical_vs_nonlinear(
         med, obs, roles.linear, roles.nonlinear, primary, budgets=budgets
     )
     plant_models = [r for r in roles.references if r != roles.identity]
-    out += networks.nonlinearity_room(distortion, med, roles.linear, plant_models, primary)
+    out["room"] = networks.nonlinearity_room(distortion, med, roles.linear, plant_models, primary)
     if roles.identity:
-        out += findings.identity_baseline(med, roles.identity, corr, primary)
-    out += findings.one_step_gap(med, med_one, roles.one_step, primary)
+        out["identity"] = findings.identity_baseline(med, roles.identity, corr, primary)
+    out["one-step"] = findings.one_step_gap(med, med_one, roles.one_step, primary)
     if tables.budget is not None:
-        out += findings.grid_tops(tables.budget)
+        out["grid"] = findings.grid_tops(tables.budget)
     return out
 
 
@@ -368,22 +374,21 @@ def _main_setup(runs: pd.DataFrame) -> tuple[str, str]:
 
 
 def _featured(
-    comparison: pd.DataFrame, roles: _Roles, selection: figure_plan.Selection, test: str
+    scores: _Scores, roles: _Roles, selection: figure_plan.Selection, test: str
 ) -> list[str]:
-    """The best linear estimator of the main set-up at its noise level, and every nonlinear one."""
-    main = comparison[
-        (comparison["test"] == test) & (comparison["plant"] == selection.plant)
-        & (comparison["protocol"] == selection.protocol)
-        & cond.same_noise(comparison["snr_db"], selection.snr)
-    ]  # fmt: skip
-    finite = {}
-    for e in roles.linear:
-        with np.errstate(all="ignore"):
-            value = float(np.nanmedian(main[main["estimator"] == e]["sim RMSE dB rel"]))
-        if np.isfinite(value):
-            finite[e] = value
-    best = [min(finite, key=lambda e: finite[e])] if finite else []
-    return [*roles.nonlinear, *best]
+    """The best linear estimator of the main set-up at its noise level (the best table's rule
+    among the linear ones, :func:`~sysid.report.ranking.condition_best`), and every nonlinear
+    one."""
+    noise = cond.noise_label(selection.snr)
+    where = {"plant": selection.plant, "protocol": selection.protocol, "noise": noise}
+    med, obs = scores.med, scores.obs
+    keep_m = (med["test"] == test) & (med["target"] == "clean")
+    keep_o = (obs["test"] == test) & (obs["target"] == "clean")
+    for k, v in where.items():
+        keep_m &= med[k] == v
+        keep_o &= obs[k] == v
+    best = ranking.condition_best(med[keep_m], obs[keep_o], roles.linear).best
+    return [*roles.nonlinear, *([best] if best is not None else [])]
 
 
 def _compute(
@@ -409,10 +414,14 @@ def _compute(
         p: max(d.level_db(i)[0] for i in range(len(d.output_names)))
         for p, d in distortions[0].items()
     }
+    words = training.budget_words(runs, steps)
+    groups = _statements(results, scores, runs, tables, roles, words, levels)
     plant, protocol = _main_setup(runs)
     selection = figure_plan.Selection(runs, plant, protocol)
     featured = [
-        e for e in _featured(cmp, roles, selection, tests[0].name) if selection.run(e) is not None
+        e
+        for e in _featured(scores, roles, selection, tests[0].name)
+        if selection.run(e) is not None
     ]
     report = StudyReport(
         study=study, name=name, results=results, runs=runs, comparison=cmp, shown=shown,
@@ -420,16 +429,20 @@ def _compute(
         main_excitation=first.excitation, main_snr=selection.snr,
         dt=figure_plan.sample_interval(read, runs, selection),
         featured=tuple(featured),
-        statements=_statements(
-            results, scores, runs, tables, roles, training.budget_words(runs, steps), levels
-        ),
+        statements=[s for group in groups.values() for s in group],
         units=figure_plan.output_units(read, runs), budgets=training.training_budgets(runs, steps),
         training=training.training_table(read, runs, trained),
     )  # fmt: skip
     report.replication = replicating.summary(
         results, runs, roles.everyone, roles.estimators, tables.frequency
     )
+    if report.replication is not None:
+        groups["replication"] = list(report.replication.headline)
+    report.headline = headline.findings(tables, groups, tests[0].name, [t.name for t in tests])
     colors = figure_plan.colors(roles.estimators, roles.references)
+    report.figures.update(
+        headline.ranking_figure(scores.med, roles.estimators, tests[0].name, colors)
+    )
     report.figures.update(figure_plan.figures_of(report, read, selection, roles.estimators, colors))
     report.figures.update(replicating.replication_figures(results, colors))
     report.figures.update(figure_plan.bode_figures(report, read, roles.estimators, colors, truths))

@@ -27,20 +27,20 @@ import numpy as np
 import pandas as pd
 
 from sysid.metrics import EXACT_DB
-from sysid.report.uncertainty import median_interval
+from sysid.report.flags import flags_over_draws
+from sysid.report.uncertainty import median_interval, score_median
 
 __all__ = [
     "CONDITION",
+    "DIVERGED",
     "EXACT_DB",
-    "FLAGS",
-    "FLAG_WORDS",
     "INTERVAL",
+    "MATERIAL_DB",
+    "OFF_COUNTS",
+    "OFF_RELATION",
     "OFF_SCALE",
     "OFF_SCALE_DB",
     "bounded",
-    "condition_flags",
-    "flags_of",
-    "flags_over_draws",
     "frequency_error",
     "frequency_error_table",
     "interval_text",
@@ -50,10 +50,12 @@ __all__ = [
     "noise_order",
     "noise_table",
     "observations",
+    "off_scale_causes",
     "path_columns",
     "path_indices",
     "quietest",
     "relation_table",
+    "resampled_unit",
     "same_noise",
     "score_in_text",
     "score_text",
@@ -62,33 +64,24 @@ __all__ = [
 
 #: The columns that name a training condition.
 CONDITION = ["plant", "protocol", "snr_db"]
-#: Warning classes abbreviated next to the numbers they qualify.
-FLAGS = {
-    "IdentifiabilityWarning": "I",
-    "UnstableModelWarning": "U",
-    "MarginalStabilityWarning": "M",
-    "RankDeficientWarning": "R",
-    "ConvergenceWarning": "C",
-    "IllConditionedWarning": "K",
-}
-#: The words of each flag, for the report's legend.
-FLAG_WORDS = {
-    "I": "inputs cannot separate the paths (identifiability)",
-    "U": "unstable model",
-    "M": "marginally stable model (a pole within 1e-6 of the unit circle)",
-    "R": "rank-deficient estimate",
-    "C": "optimiser did not converge",
-    "K": "ill-conditioned regressor",
-}
 #: A model loses "off its training input relation" when it is this much worse there (dB).
 LOSS_DB = 6.0
 #: Errors above this (dB relative: the error ten times the signal, from an unstable model or a
-#: wrong transfer path) are "off scale": counted, never a number in a median or a ranking.
+#: wrong transfer path) are "off scale": counted, and the worst in a median or a ranking.
 OFF_SCALE_DB = 20.0
+#: Errors below this (dB relative: a thousandth of the signal) are immaterial to a loss or a
+#: spread: those compare errors clipped here, so two near-exact numbers make no loss.
+MATERIAL_DB = -60.0
+#: The relation table's counts of off-scale scores off the home test, and of those diverged.
+OFF_COUNTS = ("off scores", "diverged scores")
 #: The suffix of a table's column holding the interval text of the score column it follows.
 INTERVAL = " interval"
 #: How the page names a score above :data:`OFF_SCALE_DB`.
 OFF_SCALE = "off scale"
+#: The two causes of an off-scale score: the simulation of an unstable model grew without
+#: bound (its note says so), or a stable model's bounded error is above the scale — a
+#: transfer path the training data could not separate.
+DIVERGED, OFF_RELATION = "diverged", "off the relation"
 
 
 def bounded(values: Any) -> np.ndarray:
@@ -96,7 +89,7 @@ def bounded(values: Any) -> np.ndarray:
 
     Round-off-level errors become :data:`EXACT_DB` (so they tie, whatever the
     machine); errors above :data:`OFF_SCALE_DB` (and +inf) become +inf, which a
-    median leaves out and counts (:func:`~sysid.report.uncertainty.in_scale_median`)
+    median leaves out and counts (:func:`~sysid.report.uncertainty.score_median`)
     and the page prints as :data:`OFF_SCALE`. NaN stays NaN.
     """
     v = np.array(values, dtype=np.float64)
@@ -144,15 +137,25 @@ def observations(
 
     Errors in dB are :func:`bounded`: round-off ties at :data:`EXACT_DB`, an
     off-scale score is +inf. Columns: the condition, ``noise`` (its label),
-    ``estimator``, ``test``, ``target``, ``seed``, ``wave``, ``table``, ``value``.
+    ``estimator``, ``test``, ``target``, ``seed``, ``wave``, ``table``, ``value``
+    and ``diverged`` (the score's note says the simulation diverged: an unstable model).
     """
     df = results[(results["split"] == "test") & (results["mode"] == mode)]
     df = df[df["metric"] == metric].copy()
     if metric == "rmse_db":
         df["value"] = bounded(df["value"].to_numpy())
     df["noise"] = df["snr_db"].map(noise_label)
+    notes = df["note"] if "note" in df.columns else pd.Series("", index=df.index)
+    df["diverged"] = notes.fillna("").astype(str).str.contains(" diverged ", regex=False)
     keep = ["plant", "protocol", "noise", "estimator", "test", "target", "seed", "wave", "table"]
-    return df[[*keep, "value"]].reset_index(drop=True)
+    return df[[*keep, "value", "diverged"]].reset_index(drop=True)
+
+
+def resampled_unit(draws: int) -> str:
+    """What the interval of a group of ``draws`` draws resamples: its draws (``seed``) when it
+    has several — every noisy condition; without noise, a designed input drawn anew or a
+    network's starts — and its waves (``wave``) when it is one fit."""
+    return "seed" if draws > 1 else "wave"
 
 
 def medians(
@@ -165,42 +168,55 @@ def medians(
     """Median over draws, waves and tables per (training condition, estimator, test, target).
 
     On the scale of :func:`observations`, as :func:`~sysid.report.uncertainty.median_interval`:
-    the in-scale median (+inf when at least half are off scale) and its interval ``low``,
-    ``high`` (NaN without ``intervals``: quicker); ``n`` observations, ``off`` off scale.
+    the median with off scale counted as worst (+inf when at least half are off scale) and
+    its interval ``low``, ``high`` over the draws of a group with several and over the waves
+    of a single fit (:func:`resampled_unit`; NaN without ``intervals``: quicker); ``n``
+    observations, ``off`` off scale, ``diverged`` of them from a diverged simulation.
     """
     obs = observations(results, mode=mode, metric=metric)
     keys = ["plant", "protocol", "noise", "estimator", "test", "target"]
-    if not intervals:  # in_scale_median, vectorised: the in-scale median, +inf when half are off
-        by = [obs[k] for k in keys]
-        off = np.isinf(obs["value"]).groupby(by, sort=False, dropna=False).sum()
-        out = obs["value"].replace(np.inf, np.nan).groupby(by, sort=False, dropna=False).median()
-        n = obs["value"].groupby(by, sort=False, dropna=False).count()
-        out = out.mask(2 * off >= n, np.inf).where(n > 0).to_frame("value")
-        out["low"], out["high"], out["n"], out["off"] = np.nan, np.nan, n, off
-        return out.reset_index()
+    by = [obs[k] for k in keys]
+    off_scale = np.isinf(obs["value"])
+    counts = pd.DataFrame({
+        "n": obs["value"].groupby(by, sort=False, dropna=False).count(),
+        "off": off_scale.groupby(by, sort=False, dropna=False).sum(),
+        "diverged": (off_scale & obs["diverged"]).groupby(by, sort=False, dropna=False).sum(),
+    })  # fmt: skip
+    if not intervals:
+        out = obs["value"].groupby(by, sort=False, dropna=False).agg(score_median).to_frame("value")
+        out["low"], out["high"] = np.nan, np.nan
+        return out.join(counts).reset_index()
     rows = []
     for key, g in obs.groupby(keys, sort=False, dropna=False):
-        values = g["value"].to_numpy()
-        median, low, high = median_interval(values)
-        n, off = int(np.sum(~np.isnan(values))), int(np.sum(np.isinf(values)))
-        rows.append((*key, median, low, high, n, off))
-    return pd.DataFrame(rows, columns=[*keys, "value", "low", "high", "n", "off"])
+        unit = resampled_unit(g["seed"].nunique())
+        rows.append((*key, *median_interval(g["value"].to_numpy(), g[unit].to_numpy())))
+    out = pd.DataFrame(rows, columns=[*keys, "value", "low", "high"]).set_index(keys)
+    return out.join(counts).reset_index()
 
 
-def interval_text(low: Any, high: Any, off: Any = 0, n: Any = 0) -> str:
+def off_scale_causes(off: Any, diverged: Any) -> str:
+    """``6 diverged, 2 off the relation``: the causes of ``off`` off-scale scores."""
+    k, d = int(off), int(diverged)
+    parts = [f"{d} {DIVERGED}" if d else "", f"{k - d} {OFF_RELATION}" if k - d else ""]
+    return ", ".join(p for p in parts if p)
+
+
+def interval_text(low: Any, high: Any, off: Any = 0, n: Any = 0, diverged: Any = 0) -> str:
     """``[-32.0, -31.1]`` on the report's scale; empty when both ends print alike (a point).
 
-    ``off`` of the ``n`` observations off scale are counted beside it:
-    ``[-28.0, -27.1], 3 of 40 off scale``; ``(5 of 8)`` beside a group with
-    no median (at least half off scale).
+    ``off`` of the ``n`` observations off scale are counted beside it with
+    their causes (``diverged`` of them diverged): ``[-28.0, -27.1], 3 of 40
+    off scale (3 diverged)``; ``(5 of 8: 5 off the relation)`` beside a group
+    whose median is off scale (at least half off scale).
     """
     lo, hi = score_text(low), score_text(high)
     text = "" if lo == hi else f"[{lo}, {hi}]"
     count = int(off) if np.isfinite(off) else 0
+    why = off_scale_causes(count, diverged if np.isfinite(diverged) else 0) if count else ""
     if count and lo == hi == OFF_SCALE:
-        return f"({count} of {int(n)})"  # beside a median that says off scale
+        return f"({count} of {int(n)}: {why})"  # beside a median that says off scale
     if count:
-        text += (", " if text else "") + f"{count} of {int(n)} off scale"
+        text += (", " if text else "") + f"{count} of {int(n)} off scale ({why})"
     return text
 
 
@@ -211,7 +227,8 @@ def score_in_text(value: Any) -> str:
 
 
 def median_with_interval(values: Any) -> tuple[float, str]:
-    """The in-scale median of ``values`` and its :func:`interval_text` (none for one value)."""
+    """The median of ``values`` (off scale as worst; each value an independent draw) and its
+    :func:`interval_text` (none for one value)."""
     v = np.asarray(values, dtype=float)
     median, low, high = median_interval(v)
     n = int(np.sum(~np.isnan(v)))
@@ -246,8 +263,10 @@ def relation_table(
     :func:`interval_text`); ``home`` names, per protocol, the test in the
     input relation it was trained in (default: the first test; None: none —
     a designed input); ``loss dB`` = the worst test minus that home test (NaN
-    without one); ``spread dB`` = the worst test minus the best; ``flags`` the
-    fit's warnings (:data:`FLAGS`).
+    without one); ``spread dB`` = the worst test minus the best; ``off scores``
+    and ``diverged scores`` (:data:`OFF_COUNTS`) count the off-scale scores off
+    the home test and those of them that diverged; ``flags`` the fit's warnings
+    (:data:`~sysid.report.flags.FLAGS`).
     """
     sel = med[(med["noise"] == noise) & (med["target"] == target)]
     rows = []
@@ -259,22 +278,26 @@ def relation_table(
             for t in tests:
                 row[t] = float(mine["value"].get(t, np.nan))
                 row[t + INTERVAL] = (
-                    interval_text(*(mine.at[t, k] for k in ("low", "high", "off", "n")))
+                    interval_text(*(mine.at[t, k] for k in ("low", "high", "off", "n", "diverged")))
                     if t in mine.index else ""
                 )  # fmt: skip
             values = [row[t] for t in tests]
+            away = mine.drop(index=[ref] if ref in mine.index else [])
+            row[OFF_COUNTS[0]] = int(away["off"].sum()) if "off" in away else 0
+            row[OFF_COUNTS[1]] = int(away["diverged"].sum()) if "diverged" in away else 0
             row["loss dB"] = _loss(values, tests.index(ref)) if ref else np.nan
             row["spread dB"] = _loss(values, None)
             row["flags"] = (flags or {}).get((plant, protocol, noise, est), "")
             rows.append(row)
     columns = ["plant", "protocol", "estimator", *tests, "loss dB", "spread dB", "flags"]
-    columns += [t + INTERVAL for t in tests]
+    columns += [t + INTERVAL for t in tests] + list(OFF_COUNTS)
     return pd.DataFrame(rows, columns=columns)  # no runs at this noise level: no rows
 
 
 def _loss(values: Sequence[float], home: int | None) -> float:
-    """Worst minus the home value (or minus the best); +inf when the worst is off scale."""
-    v = np.asarray(values, dtype=float)
+    """Worst minus the home value (or minus the best), both clipped at :data:`MATERIAL_DB`
+    (no loss between two immaterial errors); +inf when the worst is off scale."""
+    v = np.maximum(np.asarray(values, dtype=float), MATERIAL_DB)
     if len(v) < 2 or np.isnan(v).all():
         return np.nan
     base = v[home] if home is not None else np.nanmin(v)
@@ -297,14 +320,15 @@ def noise_table(
     first, each followed by ``<column> interval`` (:func:`interval_text`).
     Against the clean outputs the number is the model's own error;
     against the measured ones it cannot fall below the noise floor (-SNR).
-    ``flags``: the fit's warnings at each level (:data:`FLAGS`), as
+    ``flags``: the fit's warnings at each level (:data:`~sysid.report.flags.FLAGS`), as
     ``"30 dB: U; 40 dB: C"``.
     """
     sel = med[med["test"] == test]
     levels = noise_order(list(sel["noise"]))
     wide = sel.pivot_table(
         index=["plant", "protocol", "estimator"], columns=["noise", "target"],
-        values=["value", "low", "high", "off", "n"], aggfunc="first", sort=False, dropna=False,
+        values=["value", "low", "high", "off", "n", "diverged"], aggfunc="first", sort=False,
+        dropna=False,
     )  # fmt: skip
     rows = []
     for (plant, protocol), g in sel.groupby(["plant", "protocol"], sort=False):
@@ -318,7 +342,7 @@ def noise_table(
                     row[name] = float(wide.at[at, ("value", n, target)]) if have else np.nan
                     row[name + INTERVAL] = (
                         interval_text(*(wide.at[at, (k, n, target)]
-                                        for k in ("low", "high", "off", "n")))
+                                        for k in ("low", "high", "off", "n", "diverged")))
                         if have else ""
                     )  # fmt: skip
             marks = [(n, (flags or {}).get((plant, protocol, n, est), "")) for n in levels]
@@ -382,7 +406,7 @@ def frequency_error_table(
     ``errors`` an (ny, nu) array, one per run: the draws of a condition give
     their median per path on the report's scale, its interval over the draws
     in ``<path> interval`` (:func:`interval_text`; empty for one draw) and
-    their flags over the draws (:func:`flags_over_draws`). The path columns
+    their flags over the draws (:func:`~sysid.report.flags.flags_over_draws`). The path columns
     are named by :func:`path_columns`.
     """
     grouped: dict[tuple[str, str, str, str], tuple[list[np.ndarray], list[str]]] = {}
@@ -405,42 +429,3 @@ def frequency_error_table(
         row["flags"] = flags_over_draws(draw_flags)
         rows.append(row)
     return pd.DataFrame(rows)
-
-
-def dependent_protocols(runs: pd.DataFrame) -> dict[str, bool]:
-    """Per protocol: whether most of its fitted (non-reference) runs are flagged I — trained
-    where the inputs cannot separate the paths."""
-    learned = runs[~runs["is_reference"]]
-    return {
-        p: bool(g["flags"].map(lambda f: "I" in f).mean() > 0.5)
-        for p, g in learned.groupby("protocol", sort=False)
-    }
-
-
-def condition_flags(runs: pd.DataFrame) -> dict[tuple[str, str, str, str], str]:
-    """The flags of each (plant, protocol, noise, estimator) over its draws
-    (:func:`~sysid.report.conditions.flags_over_draws`)."""
-    noise = runs["snr_db"].map(noise_label)
-    keys = [runs["plant"], runs["protocol"], noise, runs["estimator"]]
-    return {
-        (str(p), str(q), str(n), str(e)): flags_over_draws(list(g))
-        for (p, q, n, e), g in runs["flags"].groupby(keys, sort=False)
-    }
-
-
-def flags_over_draws(flags: Sequence[str]) -> str:
-    """The flags of a training condition's draws: ``U`` when every draw raised it, ``C 2/5`` when
-    two of five did (letters in :data:`FLAGS`' order, separated by spaces)."""
-    n = len(flags)
-    out = []
-    for letter in FLAGS.values():
-        k = sum(letter in f for f in flags)
-        if k:
-            out.append(letter if k == n else f"{letter} {k}/{n}")
-    return " ".join(out)
-
-
-def flags_of(warnings: Sequence[str]) -> str:
-    """The letters of :data:`FLAGS` for a run's warnings, in a fixed order."""
-    seen = {w.split(":", 1)[0] for w in warnings}
-    return "".join(letter for name, letter in FLAGS.items() if name in seen)

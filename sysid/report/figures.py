@@ -27,6 +27,7 @@ __all__ = [
     "color_of",
     "loss_plot",
     "overlay_plot",
+    "ranking_plot",
     "spectrum_plot",
     "trajectory_plot",
 ]
@@ -210,4 +211,40 @@ def iteration_plot(
     axes[0].set_ylabel("error vs target, clean [dB rel]")
     axes[-1].legend(fontsize=6, loc="upper right")
     fig.suptitle(title)
+    return fig
+
+
+def ranking_plot(
+    panels: Mapping[str, Mapping[str, Mapping[str, tuple[float, float, float]]]],
+    colors: Mapping[str, str],
+    title: str,
+) -> Figure:
+    """Medians with their intervals (dB rel): a panel per plant, a row per model, a marker per
+    protocol; off-scale medians drawn at the right edge as ``>``, exact ones at the left."""
+    low_edge, high_edge = -60.0, 20.0
+    fig = Figure(figsize=(4.0 * max(1, len(panels)), 4.4), layout="constrained")
+    axes = np.atleast_1d(fig.subplots(1, max(1, len(panels)), sharey=True, squeeze=False)[0])
+    markers = ("o", "s", "^", "D")
+    for ax, (plant, protocols) in zip(axes, panels.items(), strict=False):
+        models = list(dict.fromkeys(m for rows in protocols.values() for m in rows))
+        for k, (protocol, rows) in enumerate(protocols.items()):
+            for i, model in enumerate(models):
+                if model not in rows:
+                    continue
+                value, low, high = (np.clip(x, low_edge, high_edge) for x in rows[model])
+                y = i + 0.2 * (k - (len(protocols) - 1) / 2)
+                off = rows[model][0] > high_edge
+                ax.errorbar(
+                    value, y, xerr=[[value - low], [high - value]], fmt=">" if off else
+                    markers[k % len(markers)], ms=4, lw=1, color=colors.get(model, "tab:gray"),
+                    label=protocol if i == 0 else None,
+                )  # fmt: skip
+        ax.set_yticks(range(len(models)), [m.upper() for m in models], fontsize=7)
+        ax.set_xlim(low_edge - 2, high_edge + 2)
+        ax.set_xlabel("simulation RMSE, dB rel (clean outputs)")
+        ax.set_title(f"{plant} plant", fontsize=9)
+        ax.grid(alpha=0.3)
+        ax.invert_yaxis()
+    axes[0].legend(fontsize=7, title="protocol", title_fontsize=7)
+    fig.suptitle(title, fontsize=10)
     return fig

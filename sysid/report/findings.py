@@ -22,18 +22,17 @@ import numpy as np
 import pandas as pd
 
 from sysid.report.conditions import (
+    EXACT_DB,
     LOSS_DB,
+    MATERIAL_DB,
+    OFF_COUNTS,
     OFF_SCALE,
     OFF_SCALE_DB,
     path_indices,
 )
 from sysid.report.conditions import score_in_text as _score
-from sysid.report.ranking import NOT_RANKED, BestCell, paired
-from sysid.report.uncertainty import (
-    in_scale_median,
-    ranked_models,
-    tied_with_best,
-)
+from sysid.report.ranking import BestCell
+from sysid.report.uncertainty import score_median
 
 __all__ = [
     "LOSS_DB",
@@ -82,7 +81,8 @@ def relation_loss(rel: pd.DataFrame, estimators: Sequence[str]) -> list[str]:
                 out.append(
                     f"**{plant} plant, {protocol} protocol** (a designed input, no relation to "
                     f"the waves): each model's error spreads over the test conditions by "
-                    f"{spread.min():.1f} to {spread.max():.1f} dB (median {spread.median():.1f})."
+                    f"{_span(spread.min(), spread.max())} dB (median {spread.median():.1f}; "
+                    f"errors below {MATERIAL_DB:g} dB count as {MATERIAL_DB:g})."
                 )
             continue
         loss = g.set_index("estimator")["loss dB"].astype(float).dropna()
@@ -94,7 +94,7 @@ def relation_loss(rel: pd.DataFrame, estimators: Sequence[str]) -> list[str]:
             finite = loss[np.isfinite(loss)]
             off = [_up(str(e)) for e, v in loss.items() if v == np.inf]
             extent = (
-                f"from {finite.min():.1f} to {finite.max():.1f} dB" if len(finite) else ""
+                f"from {_span(finite.min(), finite.max(), ' to ')} dB" if len(finite) else ""
             ) + ("; " if len(finite) and off else "") + (
                 f"{len(off)} off scale there: {_fmt_list(off)}" if off else ""
             )  # fmt: skip
@@ -133,16 +133,18 @@ def relation_cause(
     out = []
     for plant, g in rel.groupby("plant", sort=False):
         g = g[g["estimator"].isin(list(estimators))]
-        med = g.groupby("protocol", sort=False)["loss dB"].agg(in_scale_median)
+        med = g.groupby("protocol", sort=False)["loss dB"].agg(score_median)
         for a, b in itertools.permutations(med.index, 2):
             wave_a, dep_a = protocols.get(a, (None, False))
             wave_b, dep_b = protocols.get(b, (None, True))
             if wave_a is None or wave_a != wave_b or not dep_a or dep_b:
                 continue
             if med[a] > LOSS_DB and med[b] <= SMALL_LOSS_DB:
+                mine = g[g["protocol"] == a]
+                k = int((mine["loss dB"] == np.inf).sum())
                 lost = (
-                    f"at least half of the models go off scale (above {OFF_SCALE_DB:+g} dB) off "
-                    "their training relation"
+                    f"{k} of {len(mine)} models go off scale (above {OFF_SCALE_DB:+g} dB) off "
+                    f"their training relation ({_causes(mine)})"
                     if med[a] == np.inf
                     else f"models lose a median {med[a]:.1f} dB off their training relation"
                 )
@@ -150,9 +152,25 @@ def relation_cause(
                     f"On the {plant} plant the loss comes from the relation of the inputs, not "
                     f"from the wave: trained on the same wave ({wave_a}), {lost} when one input "
                     f"is a copy of the other (`{a}`, flagged unidentifiable), and they lose a "
-                    f"median {med[b]:.1f} dB when the inputs are independent (`{b}`)."
+                    f"median {med[b]:.1f} dB when the inputs are independent (`{b}`); without "
+                    "noise each model is one fit: a description by value, not a test."
                 )
     return out
+
+
+def _causes(rows: pd.DataFrame) -> str:
+    """``of 96 off-scale scores, 20 diverged and 76 off the relation``: the relation table's
+    counts (:data:`~sysid.report.conditions.OFF_COUNTS`) of ``rows``."""
+    if not set(OFF_COUNTS) <= set(rows.columns):
+        return "causes not counted"
+    off, diverged = (int(rows[c].sum()) for c in OFF_COUNTS)
+    return f"of {off} off-scale scores, {diverged} diverged and {off - diverged} off the relation"
+
+
+def _span(low: float, high: float, sep: str = " to ") -> str:
+    """``6.1 to 93.0``, or ``6.3`` alone when both ends print alike."""
+    a, b = f"{low:.1f}", f"{high:.1f}"
+    return a if a == b else f"{a}{sep}{b}"
 
 
 def _loss_text(v: float) -> str:
@@ -196,60 +214,48 @@ def condition_scores(
     ]  # fmt: skip
 
 
-def _condition_pairs(
-    obs: pd.DataFrame, plant: str, protocol: str, noise: str, test: str
-) -> pd.DataFrame:
-    """The paired observations against the clean outputs of one condition and test."""
-    return paired(condition_scores(obs, plant, protocol, noise, test))
-
-
 def noise_degradation(
     noise: pd.DataFrame,
-    obs: pd.DataFrame,
+    best: pd.DataFrame,
     estimators: Sequence[str],
     criteria: Mapping[str, str],
     test: str,
 ) -> list[str]:
-    """At the lowest SNR of the sweep: who is best and worst against the clean outputs.
+    """At the lowest SNR of the sweep: who is best and who has the highest median.
 
-    Per (plant, protocol): the best and the worst estimator at the lowest SNR
-    on ``test``, each with the models the paired test (``obs``:
-    :func:`~sysid.report.conditions.observations`) cannot separate from it
-    and, when the estimators have at least two fit criteria (tag
-    ``error_criterion``), the median per criterion at that SNR and without
-    noise — the noise sweep is the experiment behind the comparison.
+    Per (plant, protocol): the best on ``test`` at the lowest SNR against the
+    clean outputs — the best table's own cell (``best``:
+    :func:`~sysid.report.ranking.best_table`), one definition of best — the
+    highest median there (by value) and, when the estimators have at least two
+    fit criteria (tag ``error_criterion``), the median per criterion at that
+    SNR and without noise (descriptive) — the noise sweep is the experiment
+    behind the comparison.
     """
     out: list[str] = []
     cols = [c for c in noise.columns if c.endswith(" clean")]
-    if "none" not in noise.columns or not cols:
+    if "none" not in noise.columns or not cols or test not in best.columns:
         return out
     worst = cols[-1]
     level = worst.removesuffix(" clean")
     for (plant, proto), g in noise.groupby(["plant", "protocol"], sort=False):
         g = g[g["estimator"].isin(list(estimators))].set_index("estimator")
-        wide = _condition_pairs(obs, str(plant), str(proto), level, test)
+        row = best[
+            (best["plant"] == plant) & (best["protocol"] == proto) & (best["noise"] == level)
+        ]
         scored = g[worst].dropna()
-        at = scored[ranked_models(wide, scored.to_dict())]
-        off = [str(e) for e in scored.index if e not in set(at.index)]
-        if at.empty and not off:
+        if row.empty or scored.empty or not isinstance(cell := row.iloc[0][test], BestCell):
             continue
-        best, tied = tied_with_best(wide, at.to_dict())
-        last, tied_last = tied_with_best(-wide, (-at).to_dict())
         text = f"**{plant} plant, {proto} protocol, {level} SNR:** against the clean outputs "
-        if at.empty:
-            text += "no model stays on the scale in every draw"
-        elif best is None or last is None or best == last or last in tied:
-            span = f"{_score(at.min())} to {_score(at.max())}"
-            text += f"no model is separated from the others ({span})"
+        top = scored.idxmax()
+        if cell.best is None:
+            text += f"no model's median is on the scale ({cell.text()})"
         else:
-            ends = _ranked(best, tied, at), _ranked(last, tied_last, at)
-            text += f"the best is {ends[0]}; the worst {ends[1]}"
-        if off:
-            text += f"{NOT_RANKED}{_fmt_list(_counted(off, wide))}"
-        # per criterion, the median of its members' medians, off-scale ones counted, not used
+            text += f"the best is {cell.text(' dB')}; the highest median {_up(str(top))} "
+            text += f"({_score(float(scored[top]))})"
+        # per criterion, the median of its members' medians (off scale counted as worst)
         crit = g.index.map(lambda e: criteria.get(e, "unknown"))
-        by_noisy = g[worst].groupby(crit).agg(in_scale_median).dropna()
-        by_clean = g["none"].groupby(crit).agg(in_scale_median)
+        by_noisy = g[worst].groupby(crit).agg(score_median).dropna()
+        by_clean = g["none"].groupby(crit).agg(score_median)
         if len(by_noisy) >= 2:
             head = f"; medians per fit criterion (descriptive, not tested) at {level} "
             head += "(without noise): "
@@ -259,27 +265,6 @@ def noise_degradation(
             )  # fmt: skip
         out.append(text + ".")
     return out
-
-
-def _counted(models: Sequence[str], wide: pd.DataFrame) -> list[str]:
-    """``IV (3 of 8)``: each model with how many of its paired scores are off scale."""
-    out = []
-    for m in models:
-        v = wide[m].to_numpy(dtype=float) if m in wide.columns else np.array([])
-        k, n = int(np.isinf(v).sum()), int((~np.isnan(v)).sum())
-        out.append(f"{_up(m)} ({k} of {n})" if n else _up(m))
-    return out
-
-
-def _ranked(model: str, tied: Sequence[str], values: pd.Series) -> str:
-    """``N4SID (-34.2 dB), tied with BJ and SSEST``: a tested best (or worst) in a sentence."""
-    text = f"{_up(model)} ({_score(float(values[model]))})"
-    if tied:
-        names = [_up(t) for t in tied]
-        text += ", tied with " + (
-            names[0] if len(names) == 1 else f"{_fmt_list(names[:-1])} and {names[-1]}"
-        )
-    return text
 
 
 def identity_baseline(med: pd.DataFrame, identity: str, corr: pd.DataFrame, test: str) -> list[str]:
@@ -294,7 +279,7 @@ def identity_baseline(med: pd.DataFrame, identity: str, corr: pd.DataFrame, test
         err = float(g["value"].median())
         text = (
             f"The identity baseline ŷ = u on the {plant} plant scores {err:.1f} dB with a median "
-            f"correlation of {float(k.median()):.3f}"
+            f"correlation of {float(k.median()):.4f}"
         )
         if float(k.median()) > 0.9 and err > -20.0:
             text += ": a correlation above 0.9 with an error only this far below the signal"
@@ -314,13 +299,18 @@ def one_step_gap(
     b = med_one.set_index(keys)["value"]
     sim = a.set_index(keys)["value"]
     one = b.reindex(sim.index)
-    gap = (sim - one).replace([np.inf, -np.inf], np.nan).dropna()
-    unbounded = int((np.isinf(sim) | np.isinf(one)).sum())
+    floor = (sim <= EXACT_DB) | (one <= EXACT_DB)
+    unbounded = np.isinf(sim) | np.isinf(one)
+    gap = (sim - one)[~floor & ~unbounded].dropna()
     by_target = {t: float(v.median()) for t, v in gap.groupby(level="target") if len(v)}
     if not by_target:
         return []
     parts = [f"{v:.1f} dB against the {t} outputs" for t, v in sorted(by_target.items())]
-    left = f" ({unbounded} pairs with an off-scale score left out)" if unbounded else ""
+    apart = [
+        f"{int(k.sum())} with an {what} score" for k, what in
+        ((floor & ~unbounded, "exact"), (unbounded, "off-scale")) if k.any()
+    ]  # fmt: skip
+    left = f" (over {len(gap)} model medians; counted apart: {_fmt_list(apart)})" if apart else ""
     return [
         "One-step prediction, which feeds the measured past outputs back, scores better than "
         f"free-run simulation by a median of {' and '.join(parts)}, for the models that feed "

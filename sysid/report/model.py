@@ -1,7 +1,7 @@
 """The report model: what the report of a study shows, as typed values.
 
 :func:`~sysid.report.compute.compute_report` fills a :class:`StudyReport`
-from a results store; :mod:`sysid.report.text` writes its page and
+from a results store; :mod:`sysid.report.pages` writes its pages and
 :mod:`sysid.report.write` its files. A package that owns a plant or a study
 may add sections of its own (:class:`Section`, made by a
 :data:`SectionMaker` from the computed report): the framework's report knows
@@ -59,11 +59,13 @@ class ReportTables:
 @dataclass(frozen=True)
 class ReplicationSummary:
     """The section "Replicating a target" (:mod:`sysid.report.replicating`): its table, its
-    sentences, and ``rules``: each target's wave, budget and tolerance in words."""
+    sentences, ``rules``: each target's wave, budget and tolerance in words, and
+    ``headline``: the sentences the first screen takes."""
 
     table: pd.DataFrame
     statements: tuple[str, ...]
     rules: str
+    headline: tuple[str, ...] = ()
 
 
 @dataclass(frozen=True)
@@ -132,6 +134,9 @@ class StudyReport:
         the last doubling of its budget (dB) and whether it converged.
     replication : ReplicationSummary or None
         The drive iterations on the study's targets (None: it declares none).
+    statements, headline : list of str
+        Every sentence of "What the numbers show"; the first screen's findings
+        (:mod:`sysid.report.headline`), Markdown bullets.
     """
 
     study: str
@@ -151,6 +156,7 @@ class StudyReport:
     featured: tuple[str, ...] = ()
     units: tuple[tuple[str, str], ...] = ()
     statements: list[str] = field(default_factory=list)
+    headline: list[str] = field(default_factory=list)
     budgets: tuple[str, ...] = ()
     training: pd.DataFrame | None = None
     figures: dict[str, FigureSpec] = field(default_factory=dict)

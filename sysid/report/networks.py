@@ -20,14 +20,13 @@ import pandas as pd
 
 from sysid.distortion import FLOOR_DB
 from sysid.report.findings import condition_scores
-from sysid.report.ranking import paired
+from sysid.report.ranking import condition_best
 from sysid.report.uncertainty import (
     ALPHA,
     POWER,
     compare_over_draws,
     detectable_difference,
     per_draw,
-    ranked_models,
     sign_test,
 )
 
@@ -56,11 +55,12 @@ def classical_vs_nonlinear(
     median over the waves and outputs, and the two-sided paired t-test of
     their differences (:func:`~sysid.report.uncertainty.compare_over_draws`;
     its power with the study's draws is stated). The best classical model of
-    a condition is the one with the lowest median among those on the scale
-    in every observation. A classical model exact in every draw beats a
-    network that is not without a margin (round-off is not a number to
-    rank); margins are over the conditions where neither is exact. A
-    condition where the network is off scale in some draw is counted apart.
+    a condition is the best table's (:func:`~sysid.report.ranking.condition_best`)
+    when that is classical, else the same rule's among the classical models
+    alone. A classical model exact in every draw beats a network that is not
+    without a margin (round-off is not a number to rank); margins are over
+    the conditions where neither is exact. A condition where the network is
+    off scale in some draw is counted apart.
     ``budgets`` says each network's training budget and convergence in words.
     """
     out = []
@@ -70,15 +70,14 @@ def classical_vs_nonlinear(
         margins, draws = [], []
         pooled: list[float] = []
         for (plant, protocol, noise), g in sel.groupby(["plant", "protocol", "noise"], sort=False):
-            m = g[g["estimator"] == model]["value"]
-            c = g[g["estimator"].isin(list(linear))].set_index("estimator")["value"]
-            if m.empty or c.empty:
+            if g[g["estimator"] == model].empty:
                 continue
             here = condition_scores(obs, str(plant), str(protocol), str(noise), test)
-            ranked = ranked_models(paired(here), c.to_dict())
-            if not ranked:
-                continue  # every classical model off scale in some draw: nothing to compare
-            champion = min(ranked, key=lambda e: float(c[e]))
+            champion = condition_best(g, here, [*linear, *nonlinear]).best  # the table's
+            if champion not in linear:
+                champion = condition_best(g, here, linear).best
+            if champion is None:
+                continue  # every classical model off scale: nothing to compare
             result = compare_over_draws(per_draw(here, champion), per_draw(here, model))
             verdicts.append(result.verdict)
             draws.append(result.n)

@@ -1,18 +1,20 @@
-"""Who is best, by a tested rule: the best-estimator table and the comparisons of the findings.
+"""Who is best, by a tested rule: the best-estimator table and the best of the findings.
 
-A model is **better** than another only when the paired sign test over their
-scores on the same draws, waves and outputs rejects equality at
-:data:`~sysid.report.uncertainty.ALPHA` (:mod:`sysid.report.uncertainty`);
-otherwise the two are **tied**. The best of a training and test condition is
-the model with the lowest median simulation error among those no other model
-beats, together with every model tied with it (:class:`BestCell`); models
-whose median is at the round-off floor tie as **exact**; a model off scale in any of
-the pairs is never a candidate, and the cell names it when its in-scale median
-is below the best's. The best is *no better than ŷ = u* unless the same test
-separates it from the identity baseline, and *worse than ŷ = u* when the
-identity beats it; with fewer than
-:data:`~sysid.report.uncertainty.MIN_PAIRS` pairs the cell says there are too
-few to test.
+The unit of evidence is the draw, an independent fit: each model's score in
+a draw is its median over that draw's waves and outputs, and a model is
+**better** than another only when the two-sided sign test over their shared
+draws rejects equality at :data:`~sysid.report.uncertainty.ALPHA`
+(:func:`~sysid.report.uncertainty.best_over_draws`); otherwise the two are
+**tied**. The best of a training and test condition is the lowest median
+(off scale counted as worst) among the models no other beats, with every
+model tied with it (:class:`BestCell`); models at the round-off floor are
+**exact**. With fewer than :data:`~sysid.report.uncertainty.MIN_DRAWS`
+shared draws — one deterministic fit each without noise, the few starts of a
+costly network — no sign test can reach its level: the cell says *not
+tested* and compares by value, naming the models within
+:data:`~sysid.report.uncertainty.TOLERANCE_DB` of the lowest median; it
+never says "tied" nor "no better than ŷ = u". This one definition is used by
+the table, the sentences and the figures.
 """
 
 from __future__ import annotations
@@ -24,39 +26,64 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from sysid.report.conditions import EXACT_DB, interval_text, score_text, score_with_interval
+from sysid.report.conditions import (
+    DIVERGED,
+    EXACT_DB,
+    OFF_RELATION,
+    interval_text,
+    score_text,
+    score_with_interval,
+)
 from sysid.report.uncertainty import (
-    ALPHA,
-    MIN_PAIRS,
-    RESOLUTION_DB,
-    ranked_models,
-    sign_test,
-    tied_with_best,
+    MIN_DRAWS,
+    TOLERANCE_DB,
+    beats,
+    best_over_draws,
+    draw_scores,
+    shared_draws,
 )
 
-__all__ = ["NOT_RANKED", "BestCell", "best_cell", "best_table", "paired", "separated"]
+__all__ = ["BestCell", "Candidate", "best_cell", "best_table", "condition_best"]
 
-#: How a cell or a sentence names the models off scale in some draws (never ranked).
-NOT_RANKED = "; not ranked, off scale in some draws: "
+
+@dataclass(frozen=True)
+class Candidate:
+    """A model's median in one condition: ``value`` (dB rel, off scale +inf), its interval
+    ``low``, ``high``, and of its ``n`` observations ``off`` off scale, ``diverged`` of
+    those from a diverged simulation."""
+
+    value: float
+    low: float = np.nan
+    high: float = np.nan
+    n: int = 0
+    off: int = 0
+    diverged: int = 0
+
+    @property
+    def cause(self) -> str:
+        """Why the model is off scale, by most of its off-scale scores (:data:`DIVERGED`)."""
+        return DIVERGED if 2 * self.diverged > self.off else OFF_RELATION
 
 
 @dataclass(frozen=True)
 class BestCell:
-    """The best model of one training and test condition, and the models tied with it.
+    """The best model of one training and test condition, and the models beside it.
 
     ``value``, ``low``, ``high``: the best's median and its interval (dB rel);
-    ``tied``: the candidates the sign test cannot separate from it, in the
-    study's order; ``exact``: the best and the tied whose medians are at the
-    floor; ``flags``: the warning letters of the best and of the exact ones;
-    ``unranked``: the models off scale in some of the pairs (never ranked,
-    :func:`~sysid.report.uncertainty.ranked_models`) whose in-scale median is
-    below the best's — those a reader could take for better;
+    ``tied``: tested, the candidates the test over the draws cannot separate
+    from it; not tested, those within
+    :data:`~sysid.report.uncertainty.TOLERANCE_DB` of its median, by value;
+    ``exact``: the best and the tied whose medians are at the floor;
+    ``flags``: the warning letters of the best and of the exact ones;
     ``baseline``: the best against the identity ŷ = u by the same test,
-    ``"better"``, ``"tied"`` or ``"worse"`` (None: no baseline); ``pairs``:
-    the paired observations behind the comparison — below
-    :data:`~sysid.report.uncertainty.MIN_PAIRS` no test can separate two
-    models, and the cell says so instead of calling them tied. ``best`` is
-    None when every model is off scale in some pair.
+    ``"better"``, ``"tied"`` or ``"worse"`` (None: no baseline or no test);
+    ``draws``: the fewest draws the best shares with another candidate;
+    ``tested``: whether that reaches :data:`~sysid.report.uncertainty.MIN_DRAWS`
+    draws;
+    ``off_scale``: the candidates whose median is off scale, each with its cause,
+    of the ``others`` candidates beside the best; ``few``: beside a tested best,
+    the candidates with too few draws for the test, as low as it by value.
+    ``best`` is None when every candidate is off scale.
     """
 
     best: str | None
@@ -67,18 +94,16 @@ class BestCell:
     exact: tuple[str, ...] = ()
     flags: Mapping[str, str] = field(default_factory=dict)
     baseline: str | None = None
-    pairs: int = 0
-    unranked: tuple[str, ...] = ()
+    draws: int = 0
+    tested: bool = False
+    off_scale: tuple[tuple[str, str], ...] = ()
     baseline_median: float = np.nan
-
-    @property
-    def tested(self) -> bool:
-        """Whether there are pairs enough for the sign test to separate two models."""
-        return self.pairs >= MIN_PAIRS
+    others: int = 0
+    few: tuple[str, ...] = ()
 
     @property
     def winners(self) -> tuple[str, ...]:
-        """The best and every model tied with it."""
+        """The best and every model tied with it (or, untested, within the tolerance)."""
         return () if self.best is None else (self.best, *self.tied)
 
     def _named(self, model: str) -> str:
@@ -88,7 +113,7 @@ class BestCell:
     def text(self, unit: str = "") -> str:
         """The cell: ``OE -31.6 [-32.0, -31.1], tied: BJ``; ``exact: ARX, OE``; ``—``."""
         if self.best is None:
-            return "—" + self._unranked_text()
+            return ("every model off scale" + self._off_text()) if self.off_scale else "—"
         if self.exact:
             head = "exact: " + ", ".join(self._named(e) for e in sorted(self.exact))
             rest = [e for e in self.tied if e not in self.exact]
@@ -97,86 +122,109 @@ class BestCell:
             head = f"{self._named(self.best)} {score_text(self.value)}{unit}"
             head += f" {ci}" if ci else ""
             rest = list(self.tied)
-        if not self.tested:  # no best without a test: the lowest median, said to be untested
-            above = self.value > self.baseline_median + RESOLUTION_DB
-            return (
-                f"untested, lowest median: {head} (too few pairs to test: {self.pairs})"
-                + (" (its median above ŷ = u's)" if above else "")
-                + self._unranked_text()
-            )
-        if rest:
-            head += ", tied: " + ", ".join(e.upper() for e in rest)
+        names = ", ".join(e.upper() for e in rest)
+        if not self.tested:
+            draws = f"{self.draws} draw{'' if self.draws == 1 else 's'}"
+            text = head + (f"; within {TOLERANCE_DB:g} dB by value: {names}" if names else "")
+            text += self._baseline_by_value() + self._off_text()
+            return f"{text} (not tested: {draws})"
+        text = head + (f", tied: {names}" if names else "")
         if self.baseline == "worse":
-            head += " (worse than ŷ = u)"
+            text += " (worse than ŷ = u)"
         elif self.baseline == "tied":
-            head += " (no better than ŷ = u)"
-        return head + self._unranked_text()
+            text += " (no better than ŷ = u)"
+        if self.few:
+            few = ", ".join(e.upper() for e in self.few)
+            text += f"; by value only (fewer than {MIN_DRAWS} draws), as low or lower: {few}"
+        return text + self._off_text()
 
-    def _unranked_text(self) -> str:
-        if not self.unranked:
+    def _baseline_by_value(self) -> str:
+        if not np.isfinite(self.baseline_median) or self.value <= EXACT_DB:
             return ""
-        return NOT_RANKED + ", ".join(e.upper() for e in self.unranked)
+        if self.value > self.baseline_median + TOLERANCE_DB:
+            return " (its median above ŷ = u's, by value)"
+        if self.value >= self.baseline_median - TOLERANCE_DB:
+            return f" (within {TOLERANCE_DB:g} dB of ŷ = u's median, by value)"
+        return ""
+
+    def _off_text(self) -> str:
+        if not self.off_scale:
+            return ""
+        causes = [c for _, c in self.off_scale]
+        counted = ", ".join(
+            f"{causes.count(c)} {c}" for c in (DIVERGED, OFF_RELATION) if c in causes
+        )
+        if self.best is None:
+            return f" ({counted})"
+        k = len(self.off_scale)
+        who = "every other model" if k == self.others else f"{k} of the {self.others} others"
+        return f"; {who} off scale ({counted})"
 
     def __str__(self) -> str:
         return self.text()
 
 
-def paired(obs: pd.DataFrame) -> pd.DataFrame:
-    """One condition's observations side by side: a row per (seed, wave, table), a column per model.
-
-    Without noise a deterministic model ran on the first seed only and a
-    random-start one on every seed: the two pair on the first seed's starts
-    (the others have no partner), while the random-start model's median is
-    over all its starts.
-    """
-    return obs.pivot_table(
-        index=["seed", "wave", "table"], columns="estimator", values="value", aggfunc="first",
-        dropna=False,
-    )  # fmt: skip
-
-
-def separated(wide: pd.DataFrame, better: str, worse: str) -> bool:
-    """Whether ``better`` beats ``worse`` by the paired sign test (module docstring)."""
-    if better not in wide.columns or worse not in wide.columns:
-        return False
-    n_worse, n_better, p = sign_test(wide[worse], wide[better])
-    return n_worse > n_better and p < ALPHA
-
-
 def best_cell(
-    wide: pd.DataFrame,
-    medians: Mapping[str, tuple[float, float, float]],
+    observations: pd.DataFrame,
+    candidates: Mapping[str, Candidate],
     flags: Mapping[str, str] | None = None,
     baseline: str | None = None,
     baseline_median: float = np.nan,
 ) -> BestCell:
-    """The :class:`BestCell` of one condition from its paired observations ``wide``.
+    """The :class:`BestCell` of one condition from its ``observations``.
 
-    ``medians`` maps each candidate to ``(median, low, high)``; ``baseline``
-    (a column of ``wide``) is the identity the best must beat, and
-    ``baseline_median`` its median (compared where there are too few pairs to test).
+    ``observations``: the condition's scores (``estimator``, ``seed``,
+    ``value``: :func:`~sysid.report.conditions.observations`); ``candidates``
+    maps each model to its :class:`Candidate` median; ``baseline`` (a model in
+    the observations) is the identity the best must beat, ``baseline_median``
+    its median (compared by value where there is no test).
     """
-    centres = {m: v[0] for m, v in medians.items()}
-    best, tied = tied_with_best(wide, centres)
-    ranked = set(ranked_models(wide, centres))
-    bar = medians[best][0] if best is not None else np.inf
-    unranked = tuple(m for m, v in medians.items() if m not in ranked and v[0] < bar)
-    if best is None:
-        return BestCell(None, unranked=unranked)
-    value, low, high = medians[best]
-    exact = tuple(m for m in (best, *tied) if medians[m][0] <= EXACT_DB)
+    draws = draw_scores(observations)
+    medians = {m: c.value for m, c in candidates.items()}
+    found = best_over_draws(draws, medians)
+    off = tuple((m, c.cause) for m, c in candidates.items() if c.value == np.inf)
+    if found.best is None:
+        return BestCell(None, off_scale=off, others=len(candidates))
+    best = candidates[found.best]
+    exact = tuple(m for m in found.winners if candidates[m].value <= EXACT_DB)
     versus = None
-    if baseline is not None:
+    if baseline is not None and shared_draws(draws, found.best, baseline) >= MIN_DRAWS:
         versus = (
-            "better" if separated(wide, best, baseline)
-            else "worse" if separated(wide, baseline, best)
+            "better" if beats(draws, found.best, baseline)
+            else "worse" if beats(draws, baseline, found.best)
             else "tied"
         )  # fmt: skip
-    shown = {m: f for m, f in (flags or {}).items() if f and m in (best, *exact)}
+        if versus == "tied" and best.value <= EXACT_DB < baseline_median:
+            versus = "better"  # exact against a model that is not: decided by value
+    shown = {m: f for m, f in (flags or {}).items() if f and m in (found.best, *exact)}
     return BestCell(
-        best, value, low, high, tuple(tied), exact, shown, versus, len(wide), unranked,
-        baseline_median,
+        found.best, best.value, best.low, best.high, found.tied, exact, shown, versus,
+        found.draws, found.tested, off, baseline_median, len(candidates) - 1, found.few,
     )  # fmt: skip
+
+
+def condition_best(
+    med: pd.DataFrame,
+    obs: pd.DataFrame,
+    models: Sequence[str],
+    baseline: str | None = None,
+    flags: Mapping[str, str] | None = None,
+) -> BestCell:
+    """The best of ``models`` in one condition and test: ``med`` its rows of
+    :func:`~sysid.report.conditions.medians` (one target), ``obs`` its observations."""
+    rows = med[med["estimator"].isin(list(models))]
+    candidates = {
+        str(r.estimator): Candidate(
+            float(r.value), float(r.low), float(r.high), int(r.n), int(r.off), int(r.diverged)
+        )
+        for r in rows.itertuples() if not np.isnan(r.value)
+    }  # fmt: skip
+    if not candidates:
+        return BestCell(None)
+    b = med[med["estimator"] == baseline]["value"] if baseline else pd.Series(dtype=float)
+    seen = obs[obs["estimator"].isin([*candidates, *([baseline] if baseline else [])])]
+    base = baseline if baseline is not None and not b.empty else None
+    return best_cell(seen, candidates, flags, base, float(b.iloc[0]) if len(b) else np.nan)
 
 
 def best_table(
@@ -192,10 +240,9 @@ def best_table(
 
     ``med``: :func:`~sysid.report.conditions.medians`; ``obs``: the
     observations behind them (:func:`~sysid.report.conditions.observations`).
-    Each cell is a :class:`BestCell` (its text: ``OE -31.6 [-32.0, -31.1],
-    tied: BJ``). The references are not candidates; ``baseline`` (the
-    identity ŷ = u) is the one the best must beat, and gets a column of its
-    own on the first test, for scale.
+    Each cell is a :class:`BestCell` (:func:`condition_best`). The references
+    are not candidates; ``baseline`` (the identity ŷ = u) is the one the best
+    must beat, and gets a column of its own on the first test, for scale.
     """
     sel = med[med["target"] == target]
     seen = obs[obs["target"] == target]
@@ -206,19 +253,9 @@ def best_table(
         row: dict[str, Any] = {"plant": plant, "protocol": protocol, "noise": noise}
         mine = {e: f for (p, q, n, e), f in (flags or {}).items() if (p, q, n) == row_key(row)}
         for test in tests:
-            t = g[(g["test"] == test) & g["estimator"].isin(list(estimators))]
-            candidates = {
-                str(r.estimator): (float(r.value), float(r.low), float(r.high))
-                for r in t.itertuples() if np.isfinite(r.value)
-            }  # fmt: skip
-            at = by_condition.get((plant, protocol, noise, test))
-            wide = paired(at) if at is not None else pd.DataFrame()
-            base = baseline if baseline in wide.columns else None
-            b = g[(g["estimator"] == baseline) & (g["test"] == test)]["value"]
-            b_med = float(b.iloc[0]) if len(b) else np.nan
-            row[test] = (
-                best_cell(wide, candidates, mine, base, b_med) if candidates else BestCell(None)
-            )
+            at = by_condition.get((plant, protocol, noise, test), seen.iloc[:0])
+            t = g[g["test"] == test]
+            row[test] = condition_best(t, at, estimators, baseline, mine)
         if baseline is not None:
             b = g[(g["estimator"] == baseline) & (g["test"] == tests[0])]
             row[f"{baseline} on {tests[0]}"] = (

@@ -37,19 +37,30 @@ import numpy as np
 import pandas as pd
 from scipy.stats import spearmanr
 
+from sysid.replication import TARGET_RESIDUAL_DB, noise_floor_db
 from sysid.report import conditions as cond
 from sysid.report import figures
+from sysid.report import flags as report_flags
 from sysid.report.conditions import score_in_text as _db
 from sysid.report.figure_plan import data_key
+from sysid.report.headline import noisiest
 from sysid.report.model import FigureSpec, ReplicationSummary
 from sysid.report.replication_rows import (
+    BAND_FLAG,
     KEYS,
+    PRECISION_DB,
+    SAME_BAND_COLUMN,
     Prepared,
     by_key,
+    cross_path,
+    crosstalk_sentences,
+    decided_by_band,
+    final_worst,
     per_iteration,
     rows_of,
 )
-from sysid.report.uncertainty import ALPHA, in_scale_median, median_interval, sign_test
+from sysid.report.uncertainty import ALPHA, MIN_DRAWS, median_interval, score_median
+from sysid.study.replicating import SAME_BAND
 
 __all__ = [
     "FOLLOWS_RHO",
@@ -79,13 +90,15 @@ LAST_METRICS = (
 )
 
 
-def _median_and_interval(values: np.ndarray, fmt: str | None) -> tuple[float, str]:
-    """The in-scale median over the draws and its interval, printed as ``fmt`` does."""
+def _median_and_interval(values: np.ndarray, fmt: str | None) -> tuple[float | str, str]:
+    """The median over the draws and its interval; with ``fmt`` both printed as it does (the
+    median as text: a correlation to four decimals, beside an interval to four)."""
     if fmt is None:
         return cond.median_with_interval(values)
     median, low, high = median_interval(values)
     lo, hi = fmt.format(low), fmt.format(high)
-    return median, "" if np.sum(~np.isnan(values)) < 2 or lo == hi else f"[{lo}, {hi}]"
+    text = "NaN" if np.isnan(median) else fmt.format(median)
+    return text, "" if np.sum(~np.isnan(values)) < 2 or lo == hi else f"[{lo}, {hi}]"
 
 
 def _reached(draws: pd.DataFrame) -> str:
@@ -112,12 +125,11 @@ def replication_table(
     shown = sorted({k for k in (0, 1, 3, last) if k <= last})
     at_end = rows[rows["split"] == f"iteration {last}"]
     at_last: dict[str, tuple[dict[Any, np.ndarray], str | None]] = {}  # the draws' values per key
-    for column, metric, worst, fmt in LAST_METRICS:  # off-scale draws counted out, as everywhere
+    for column, metric, worst, fmt in LAST_METRICS:  # off-scale draws counted as worst
         frame = per_iteration(at_end, metric, worst)
         at_last[column] = (by_key(frame["value"], frame[KEYS]), fmt)
-    cross = rows[(rows["split"] == "final") & (rows["metric"] == "crosstalk_db")]
-    cross = cross.groupby([*KEYS, "seed"], sort=False, dropna=False)["value"].max().reset_index()
-    at_last["cross-talk dB"] = (by_key(cross["value"], cross[KEYS]), None)
+    same = final_worst(rows, SAME_BAND)  # the true model, inverted in the model's band
+    at_last[SAME_BAND_COLUMN] = (by_key(pd.Series(cond.bounded(same["value"])), same[KEYS]), None)
     by_model = dict(tuple(it.groupby(KEYS, sort=False, dropna=False)))
     out = []
     for key, d in draws.groupby(KEYS, sort=False, dropna=False):
@@ -203,50 +215,6 @@ def _final_errors(it: pd.DataFrame) -> pd.DataFrame:
     return it[it["k"] == last]
 
 
-def _cross_path(
-    it: pd.DataFrame,
-    dependent: Mapping[str, bool],
-    estimators: Sequence[str],
-    trained_on: Mapping[str, str | None],
-    target_wave: Mapping[str, str],
-) -> list[str]:
-    out = []
-    final = _final_errors(it)
-    for (plant, noise, test), g in final.groupby(["plant", "noise", "test"], sort=False):
-        protocols = list(dict.fromkeys(g["protocol"]))
-        tied = [p for p in protocols if dependent.get(p)]
-        own = target_wave.get(str(test))  # a model trained on the target's own wave is no peer
-        free = [p for p in protocols
-                if not dependent.get(p) and (own is None or trained_on.get(p) != own)]  # fmt: skip
-        if not tied or not free:
-            continue
-        for p_free in free:
-            a, b = _paired(g, tied[0], p_free, estimators)
-            if len(a) < 2:
-                continue
-            worse, better, p = sign_test(a, b)
-            verdict = ("worse" if worse > better else "better") if p < ALPHA else "no different"
-            out.append(
-                f"On the {plant} plant (noise {noise}, target `{test}`), the models trained where "
-                f"the paths cannot be told apart (`{tied[0]}`, flagged I) replicate {verdict} than "
-                f"the same models trained on `{p_free}`: median error after the last iteration "
-                f"{_db(in_scale_median(a))} against {_db(in_scale_median(b))} (clean, the "
-                "worst output); worse in "
-                f"{worse} and better in {better} of {len(a)} fits (sign test p = {p:.2g})."
-            )
-    return out
-
-
-def _paired(
-    g: pd.DataFrame, one: str, other: str, estimators: Sequence[str]
-) -> tuple[np.ndarray, np.ndarray]:
-    keys = ["estimator", "seed"]  # one pair per fit: its worst output
-    x = g[(g["protocol"] == one) & g["estimator"].isin(estimators)].set_index(keys)["value"]
-    y = g[(g["protocol"] == other) & g["estimator"].isin(estimators)].set_index(keys)["value"]
-    both = x.index.intersection(y.index)
-    return x.loc[both].to_numpy(dtype=float), y.loc[both].to_numpy(dtype=float)
-
-
 def _frequency_sentences(
     it: pd.DataFrame, frequency: pd.DataFrame | None, references: Sequence[str]
 ) -> list[str]:
@@ -254,7 +222,7 @@ def _frequency_sentences(
         return []
     paths = [c for c in frequency.columns if cond.path_indices(c) is not None]
     freq = frequency.assign(worst=cond.bounded(frequency[paths]).max(axis=1))
-    final = _final_errors(it).groupby(KEYS, sort=False)["value"].agg(in_scale_median).reset_index()
+    final = _final_errors(it).groupby(KEYS, sort=False)["value"].agg(score_median).reset_index()
     both = final.merge(freq[["plant", "protocol", "noise", "estimator", "worst"]],
                        on=["plant", "protocol", "noise", "estimator"])  # fmt: skip
     both = both[~both["estimator"].isin(list(references))]  # identified models only
@@ -263,19 +231,29 @@ def _frequency_sentences(
         parts, held = [], 0
         for protocol, h in g.groupby("protocol", sort=False):  # models, not protocols, ranked
             h = h[~(h["worst"].isna() | h["value"].isna())]
-            if len(h) < MIN_MODELS:
-                continue
-            rho, p = spearmanr(h["worst"], h["value"])
+            printed = np.round(h["value"].to_numpy(dtype=float), 1)  # as the page prints them
+            paths = np.round(h["worst"].to_numpy(dtype=float), 1)
+            if (
+                len(h) < MIN_MODELS
+                or min(len(np.unique(printed)), len(np.unique(paths))) < MIN_MODELS
+            ):
+                continue  # errors that print alike are round-off apart: no ranking of them
+            rho, p = spearmanr(paths, printed)
             if not np.isfinite(rho):
                 continue
             held += bool(rho >= FOLLOWS_RHO and p < ALPHA)
-            parts.append(f"`{protocol}` ρ = {rho:.2f} (p = {p:.2g}, {len(h)} models)")
+            distinct = len(np.unique(printed))
+            parts.append(f"`{protocol}` ρ = {rho:.2f} (p = {p:.2g}, {len(h)} models, "
+                         f"{distinct} distinct errors)")  # fmt: skip
         if not parts:
             continue
         verdict = (
-            "follows" if held == len(parts) else "does not follow" if not held
+            "follows"
+            if held == len(parts)
+            else "does not follow"
+            if not held
             else f"follows in {held} of {len(parts)} protocols"
-        )  # fmt: skip
+        )
         out.append(
             f"On the {plant} plant (noise {noise}, target `{test}`), the error after the last "
             f"iteration {verdict} the models' worst-path frequency-response error, by the "
@@ -302,7 +280,7 @@ def replication_findings(
     each protocol's training wave (None: a designed input), ``target_wave`` each target's."""
     _, it, draws = astuple(prepared or Prepared.of(results))
     out = _converge_sentences(table, draws, tolerances, references)
-    out += _cross_path(it, dependent, estimators, trained_on or {}, target_wave or {})
+    out += cross_path(it, dependent, estimators, trained_on or {}, target_wave or {})
     out += _frequency_sentences(it, frequency, references)
     return out
 
@@ -320,25 +298,39 @@ def summary(
     if table is None:
         return None
     reps = {r.name: r for r in runs["run"].iloc[0].spec.replications}
-    dependent = cond.dependent_protocols(runs)
+    dependent = report_flags.dependent_protocols(runs)
     tolerances = {n: r.tolerance_db for n, r in reps.items()}
+    levels = sorted({float(v) for v in runs["snr_db"].dropna()})
     rules = "; ".join(
-        f"target `{n}`: {r.wave} ({r.mode}), first {r.duration:g} s, {r.iterations} iterations "
-        f"at gain {r.gain:g}, tolerance {r.tolerance_db:g} dB"
+        f"target `{n}`: {r.wave} ({r.mode}), first {r.duration:g} s, at most {r.iterations} "
+        f"iterations at gain {r.gain:g}, stopped at tolerance {r.tolerance_db:g} dB (measured)"
+        + "".join(
+            f", noise floor {noise_floor_db(v, r.gain):.1f} dB at {v:g} dB SNR" for v in levels
+        )
         for n, r in reps.items()
     )
     references = list(dict.fromkeys(runs[runs["is_reference"]]["estimator"]))
     trained_on = {
         p: g["run"].iloc[0].spec.protocol.train for p, g in runs.groupby("protocol", sort=False)
     }
+    waves = {n: r.wave for n, r in reps.items()}
     statements = replication_findings(
         results, table, tolerances, dependent, estimators, frequency, references,
-        trained_on, {n: r.wave for n, r in reps.items()}, prepared,
+        trained_on, waves, prepared,
     )  # fmt: skip
-    flags = cond.condition_flags(runs)
-    table["flags"] = [flags.get((str(r.plant), str(r.protocol), str(r.noise), str(r.estimator)),
-                                "") for r in table.itertuples()]  # fmt: skip
-    return ReplicationSummary(table, tuple(statements), rules)
+    statements += crosstalk_sentences(prepared.rows)
+    flags = report_flags.condition_flags(runs)
+    marks = [flags.get((str(r.plant), str(r.protocol), str(r.noise), str(r.estimator)), "")
+             for r in table.itertuples()]  # fmt: skip
+    table["flags"] = [
+        " ".join(f for f in (flag, BAND_FLAG) if f) if band else flag
+        for flag, band in zip(marks, decided_by_band(table, references), strict=True)
+    ]
+    level = noisiest(list(prepared.it["noise"]))  # the first screen's: the noisiest level
+    first = cross_path(
+        prepared.it[prepared.it["noise"] == level], dependent, estimators, trained_on, waves
+    )
+    return ReplicationSummary(table, tuple(statements), rules, tuple(first))
 
 
 def replication_figures(results: pd.DataFrame, colors: Mapping[str, str]) -> dict[str, FigureSpec]:
@@ -350,7 +342,7 @@ def replication_figures(results: pd.DataFrame, colors: Mapping[str, str]) -> dic
         sel = g[g["noise"] == level]
         curves: dict[str, dict[str, tuple[np.ndarray, np.ndarray]]] = {}
         for (protocol, model), m in sel.groupby(["protocol", "estimator"], sort=False):
-            med = m.groupby("k")["value"].agg(in_scale_median)
+            med = m.groupby("k")["value"].agg(score_median)
             curves.setdefault(str(protocol), {})[str(model)] = (
                 med.index.to_numpy(),
                 med.to_numpy(dtype=float),
@@ -378,34 +370,47 @@ def page_lines(report: Any, scores: Any) -> list[str]:
         "",
         "Every model drives its plant to replicate each target (drive-signal iteration with the "
         "model's regularised inverse, the run's sensor noise; `sysid.replication`): "
-        f"{rep.rules}; every iteration is run. **after k**: the error against the target after "
-        "k iterations, of the worst output, against the clean accelerations (dB rel; median "
-        "over the draws, its interval over them); the correlation, peak error and response-"
-        "spectrum error of the worst output after the last, and the largest **cross-talk** "
-        "(dB rel to the table's target: one table's final drive alone on the other), each a "
-        "median over the draws with its interval, on the scale (off-scale draws counted out); "
-        "**to tolerance**: "
-        "the median "
-        "iteration at which the measured error first reached the tolerance on every output, "
-        "over the draws that did; **outcomes** over the draws, at the last iteration "
-        "(*converged*: within the tolerance, measured; *diverged*: more than 1 dB above its "
-        "best and above the noise floor; *refused*: the table refused a drive past its stroke, "
-        "velocity or servo-valve limit: the first drive, or a correction halved three times); "
-        "**flags**: the fits' warnings over the draws, as in every table. A model is inverted "
-        "only where its training inputs excited the table; with gain 1 each correction copies "
-        "the last measurement's noise into the drive, so even the exact model's clean error "
-        "settles near -SNR. "
-        f"The figures `{report.name}_replication_*` draw the error against iteration.",
+        f"{rep.rules}. As a lab iterates, a run stops at the first iteration whose measured "
+        "error is within the tolerance on every output, and the later iterations carry that "
+        "drive's scores; a run that does not get there runs every iteration. The *noise floor* "
+        "is where an exact inverse that keeps iterating settles, clean: each correction copies "
+        "the gain times the last measurement's noise into the drive (−SNR + 10 log10(g/(2 − g)) "
+        "dB at gain g). An identified model is inverted where its training inputs excited the "
+        "table and where the target holds its energy (all but "
+        f"{TARGET_RESIDUAL_DB:g} dB of it), so the target lies inside its band. "
+        "**after k**: the error against the target after k iterations, of the worst output, "
+        "against the clean accelerations (dB rel; median over the draws, its interval over "
+        f"them); **{SAME_BAND_COLUMN}**: the same for the true model inverted in the model's "
+        "band with the same gain, stop and noise draws, after the last iteration — what an exact "
+        "inverse achieves under the same mask; the correlation (four decimals), peak error and "
+        "response-spectrum error of the worst output after the last, each a median over the "
+        "draws with its interval, on the scale (off-scale draws counted as worst); **to "
+        "tolerance**: the median iteration at which the measured error first reached the "
+        "tolerance on every output, over the draws that did; **outcomes** over the draws, at the "
+        "last iteration (*converged*: within the tolerance, measured; *diverged*: more than 1 dB "
+        "above its best and above the noise floor; *refused*: the table refused a drive past its "
+        "stroke, velocity or servo-valve limit: the first drive, or a correction halved three "
+        "times); **flags**: the fits' warnings over the draws, as in every table, and "
+        f"**{BAND_FLAG}** where an identified model's error after the last iteration is within "
+        f"{PRECISION_DB:g} dB of the true model's in the same band: the band and the settings, "
+        "not the model, set that number. The cross-talk of the final drives is said once per "
+        "plant (below), not per model. Every number is computed from the scores as the tidy "
+        f"file stores them. The figures `{report.name}_replication_*` draw the error against "
+        "iteration.",
         "",
         *[f"* {s}" for s in rep.statements],
         "",
         "(Rules: a model *makes the iteration converge* when its last iteration is within the "
         "tolerance in most draws; the cross-path sentence pairs each fit (model and draw) with "
         "the same model's fit on a protocol not trained on the target's wave, by the worst "
-        "output, and "
-        f"calls a difference only at sign-test p < {ALPHA:g}; an error *follows* the "
+        f"output, and calls a difference only at sign-test p < {ALPHA:g} (with fewer than "
+        f"{MIN_DRAWS} fits: not tested, by value alone); the rank correlation "
+        "takes each model's median error after the last iteration and its median worst-path "
+        f"frequency-response error, both rounded to the printed {PRECISION_DB:g} dB (errors that "
+        f"print alike tie), and is computed only where at least {MIN_MODELS} models' errors, "
+        "and their frequency-response errors, print differently; an error *follows* the "
         f"frequency-response error when Spearman's ρ ≥ {FOLLOWS_RHO:g} at p < {ALPHA:g}.)",
         "",
-        scores(rep.table, scores=after),
+        scores(rep.table, scores=[*after, SAME_BAND_COLUMN]),
         "",
     ]

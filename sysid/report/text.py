@@ -12,14 +12,14 @@ plants, protocols, tests, waves and estimators come from the study.
 from __future__ import annotations
 
 import re
-from collections.abc import Iterable, Mapping, Sequence
+from collections.abc import Iterable, Sequence
 from pathlib import Path
 
 import pandas as pd
 
-from sysid import __version__
 from sysid.report import conditions as cond
-from sysid.report import findings, markdown, replicating
+from sysid.report import findings, markdown
+from sysid.report import flags as report_flags
 from sysid.report import uncertainty as unc
 from sysid.report.figure_plan import band
 from sysid.report.model import Section, StudyReport
@@ -29,7 +29,19 @@ from sysid.study.config import ProtocolSpec, TestSpec
 from sysid.study.plan import RecordRun, ReferenceSpec, RunSpec
 from sysid.waves.paper import wave_label
 
-__all__ = ["numbers", "page", "protocol_label", "test_label", "warning_kinds"]
+__all__ = [
+    "condition_lines",
+    "numbers",
+    "orders_lines",
+    "plants_and_findings",
+    "protocol_label",
+    "reading",
+    "section_lines",
+    "setup_lines",
+    "test_label",
+    "versions",
+    "warning_kinds",
+]
 
 
 def _difference_text(v: float) -> str:
@@ -107,7 +119,7 @@ _ASSUMED = (
 )
 
 
-def _versions(results: pd.DataFrame) -> str:
+def versions(results: pd.DataFrame) -> str:
     found = results.attrs.get("versions") or []
     return "; ".join(f"`{v}`" for v in found) if found else "not recorded"
 
@@ -124,7 +136,7 @@ def _record_text(run: RecordRun) -> str:
     return f"{files} ({', '.join(stated)}; digest {run.digest[:12]})"
 
 
-def _setup(report: StudyReport, sections: Sequence[Section]) -> list[str]:
+def setup_lines(report: StudyReport, sections: Sequence[Section]) -> list[str]:
     runs = report.runs
     spec: RunSpec = runs["run"].iloc[0].spec
     data = spec.data
@@ -193,52 +205,61 @@ def warning_kinds(warnings: Iterable[str]) -> list[tuple[str, int]]:
     return sorted(counts.items())
 
 
-def _reading() -> list[str]:
-    flags = "; ".join(f"**{k}** {v}" for k, v in cond.FLAG_WORDS.items())
+def reading() -> list[str]:
+    flags = "; ".join(f"**{k}** {v}" for k, v in report_flags.FLAG_WORDS.items())
     level = f"{unc.ALPHA * 100:g} %"
     return [
         "A **training condition** is plant × protocol × noise level; a noisy one is repeated "
         "over the study's seeds (each a new noise draw on the training and the test data, a new "
         "realisation of a designed input and of a synthesised (artificial) wave, and a new "
         "start of a random-start estimator); without noise a deterministic fit runs once, on "
-        "the first seed (its spread is over the waves and the outputs alone), a random-start "
-        "one (the LSTM) on every seed, each a new start. "
-        "Every model is scored on every test condition. Unless a table says otherwise a "
-        "number is the median over the draws, the waves and the outputs of the **free-run "
+        "the first seed, a random-start one (the LSTM) on every seed it is given, each a new "
+        "start. Every model is scored on every test condition. Unless a table says otherwise "
+        "a number is the median over the draws, the waves and the outputs of the **free-run "
         "simulation** RMSE in dB relative to the signal, 20·log10(rms(e)/rms(y)), against the "
-        "**clean** (noise-free) outputs, after the initial window, followed by its interval "
-        f"[low, high]: the percentile bootstrap {unc.CONFIDENCE * 100:g} % interval of that "
-        f"median over the same observations ({unc.RESAMPLES} resamples, a fixed seed; none "
-        "where the observations agree to the printed precision), and how many of them are off "
-        "scale when some are. One-step prediction is "
-        "reported only where named. Every score is read on one scale, each draw, wave and "
-        f"output before its median: an error at or below {cond.EXACT_DB:g} dB (a millionth of "
-        "the signal) is numerical, not identification: **exact** (such models tie with each "
-        f"other, on any machine); one above {cond.OFF_SCALE_DB:+g} dB (the error ten times the "
-        "signal: a diverged simulation, from an unstable model, flag U, or a wrong transfer "
-        "path) is **off scale**: it "
-        "never enters a median, is counted beside it (a group at least half off scale has no "
-        "median and prints *off scale*), and a model off scale in any draw of a comparison is "
-        "not ranked in it: it is named, never called best or worst. **Better** is a "
-        "tested claim: model A is better than model B only when a two-sided sign test over "
-        "their paired scores (the same draw, wave and output; a pair within "
-        f"{unc.RESOLUTION_DB:g} dB, below the printed precision, counts as equal) rejects "
-        f"equality at the {level} level and A is the lower in more pairs; otherwise the two are "
-        "**tied**; with fewer than six pairs no test can reach that level, and a cell says "
-        "*too few pairs to test*. The pairs are taken as independent, though the waves and "
-        "outputs of one draw share its fitted model (with three draws alone no sign test can "
-        "reach 5 %): the test is over the scores of the draws, not over the draws; the "
-        "classical-vs-network sentence alone tests over the draws (a paired t-test, its power "
-        "stated). The "
-        "best of a condition is the lowest median among the models no other beats, with every "
-        "model tied with it; it is *no better than ŷ = u* unless the same test separates it "
-        "from the identity, and *worse than ŷ = u* when the identity beats it. Flags next "
-        f"to the numbers: the fit warned of {flags}.",
+        "**clean** (noise-free) outputs, after the initial window. One-step prediction is "
+        "reported only where named.",
+        "",
+        "**The scale.** Each score is read before its median: an error at or below "
+        f"{cond.EXACT_DB:g} dB (a millionth of the signal) is numerical, not identification: "
+        f"**exact** (such models tie, on any machine); one above {cond.OFF_SCALE_DB:+g} dB (the "
+        "error ten times the signal) is **off scale**, by one of two causes, named apart: "
+        f"*{cond.DIVERGED}* (the simulation of an unstable model grew without bound: its note "
+        f"says so) or *{cond.OFF_RELATION}* (a stable model whose bounded error is above the "
+        "scale: a transfer path its training data could not separate). A median counts an "
+        "off-scale score as the **worst** (it is a rank statistic; a group at least half off "
+        "scale prints *off scale*), with the count and causes beside it. Losses, spreads and "
+        f"gaps are computed on errors clipped at {cond.MATERIAL_DB:g} dB (two near-exact "
+        "numbers make no loss) and where neither side is exact.",
+        "",
+        f"**Intervals** are percentile bootstrap {unc.CONFIDENCE * 100:g} % intervals of the "
+        f"median ({unc.RESAMPLES} resamples, a fixed seed) that resample the **draws** of a "
+        "group with several (each with all its waves and outputs: every noisy condition; "
+        "without noise, a designed input drawn anew and a network's starts) and the **waves** "
+        "of a single fit (a deterministic fit on a wave protocol without noise: its interval is "
+        "the spread over the waves, descriptive); none where both ends print alike.",
+        "",
+        "**Better** is a tested claim and the unit of evidence is the **draw**, an independent "
+        "fit: each model's score in a draw is its median over that draw's waves and outputs; "
+        "model A is better than model B only when the two-sided sign test over their shared "
+        f"draws (a pair within {unc.RESOLUTION_DB:g} dB counts as equal) rejects equality at "
+        f"the {level} level and A is the lower in more draws; otherwise the two are **tied**. "
+        f"With fewer than {unc.MIN_DRAWS} shared draws no sign test can reach that level "
+        f"(2/2⁵ > {level}): the cell says *not tested*, gives the lowest median and names by "
+        f"value the models within {unc.TOLERANCE_DB:g} dB of it — never *tied*, never *no "
+        "better than ŷ = u*. The **best** of a condition (the one definition the tables, the "
+        "sentences, the margins and the figure use) is the lowest median among the models no "
+        "other beats; it is *no better than ŷ = u* only when tested and not separated from the "
+        "identity, *worse than ŷ = u* when the identity beats it, and an exact model is never "
+        "called no better than one that is not. A cell says how many other models are off "
+        "scale, by cause. The classical-vs-network sentence alone tests by a paired t-test over "
+        "the draws (the seed-budget network has two; its power is stated). Flags next to the "
+        f"numbers: the fit warned of {flags}.",
         "",
     ]
 
 
-def _plants_and_findings(report: StudyReport) -> list[str]:
+def plants_and_findings(report: StudyReport) -> list[str]:
     lines: list[str] = []
     if report.tables.plants is not None:
         lines += ["## The plants", "", plant_text(), "", numbers(report.tables.plants), ""]
@@ -250,7 +271,9 @@ def _plants_and_findings(report: StudyReport) -> list[str]:
         "",
         f"(Rules: a model *loses off its relation* when it is more than {cond.LOSS_DB:g} dB worse "
         f"there; a loss of at most {findings.SMALL_LOSS_DB:g} dB *holds*; a path is identified "
-        f"within {findings.PATH_DB:g} dB. Each sentence is computed from the tables below.)",
+        f"within {findings.PATH_DB:g} dB. Without noise each model is one deterministic fit: "
+        "a sentence on a noise-free condition describes that fit over the waves and is no test. "
+        "Each sentence is computed from the tables of the conditions page.)",
         "",
     ]
     return lines
@@ -268,16 +291,18 @@ def _is_noise_column(column: str) -> bool:
     return column == "none" or column.endswith((" measured", " clean"))
 
 
-def _condition_tables(report: StudyReport) -> list[str]:
+def condition_lines(report: StudyReport) -> list[str]:
     t = report.tables
     level, name = cond.noise_label(report.main_snr), report.name
     lines = [
         "## Best estimator per training and test condition",
         "",
-        "The estimator with the lowest median simulation error against the clean outputs, its "
-        "flags, that error (dB rel) and its interval, and every estimator the paired sign test "
-        "cannot separate from it (*tied*; the rule is under *Set-up*). Exact models tie with "
-        "each other.",
+        "The best of each condition — the lowest median simulation error against the clean "
+        "outputs among the models no other beats —, its flags, that error (dB rel) and its "
+        "interval, and every estimator the sign test over the draws cannot separate from it "
+        f"(*tied*); with fewer than {unc.MIN_DRAWS} draws, *not tested* and the models within "
+        f"{unc.TOLERANCE_DB:g} dB by value (the rules are on the [set-up]({report.name}_setup.md) "
+        "page). Exact models tie with each other.",
         "",
         markdown.table(t.best, index=False),
         "",
@@ -288,7 +313,7 @@ def _condition_tables(report: StudyReport) -> list[str]:
         "training input, which has no relation to the waves); **spread dB** = the worst minus "
         "the best.",
         "",
-        numbers(t.relation, scores=[x.name for x in report.tests]),
+        numbers(t.relation.drop(columns=list(cond.OFF_COUNTS)), [x.name for x in report.tests]),
         "",
         "## With sensor noise",
         "",
@@ -321,7 +346,7 @@ def _condition_tables(report: StudyReport) -> list[str]:
     return lines
 
 
-def _orders(report: StudyReport) -> list[str]:
+def orders_lines(report: StudyReport) -> list[str]:
     return [
         "## Orders chosen",
         "",
@@ -362,7 +387,7 @@ def _budget(report: StudyReport) -> list[str]:
     ]
 
 
-def _section(report: StudyReport, section: Section) -> list[str]:
+def section_lines(report: StudyReport, section: Section) -> list[str]:
     lines = [f"## {section.title}", "", *section.text, ""]
     for table in section.tables:
         stem = f"{report.name}_{table.suffix}"
@@ -373,69 +398,3 @@ def _section(report: StudyReport, section: Section) -> list[str]:
             "",
         ]
     return lines
-
-
-def _closing(report: StudyReport, fig_paths: Mapping[str, Path], out: Path) -> list[str]:
-    name = report.name
-    lines = [
-        "## Per wave and output",
-        "",
-        f"Test `{report.primary_test}` against the clean outputs, every training condition, "
-        f"one-step and simulation side by side: [CSV]({name}_table.csv), "
-        f"[Markdown]({name}_table.md), [LaTeX]({name}_table.tex).",
-        "",
-    ]
-    if report.failures:
-        lines += ["## Failed runs", "", "These runs raised; they have no numbers above "
-                  "(`sysid study run --retry-failed` runs them again):", ""]  # fmt: skip
-        lines += [f"* {f}" for f in report.failures] + [""]
-    kinds = warning_kinds(w for ws in report.runs["warnings"] for w in ws)
-    if kinds:
-        lines += [
-            "## Warnings raised during the runs",
-            "",
-            "Each kind of warning once, with how many times the runs raised it; the numbers "
-            "and lists in a warning (a pole's radius, a rank, an iteration count) are `#` and "
-            "`[...]` here, as they move with the machine's round-off: the results store keeps "
-            "every warning whole (`sysid results list`).",
-            "",
-        ]
-        lines += [f"* {w} (×{n})" for w, n in kinds]
-        lines.append("")
-    lines += ["## Figures", ""]
-    for key, p in fig_paths.items():
-        title = key.replace("_", " ")
-        for w in report.waves:
-            title = title.replace(w, wave_label(w))
-        lines += [f"![{title}]({p.relative_to(out)})", ""]
-    return lines
-
-
-def page(
-    report: StudyReport,
-    fig_paths: Mapping[str, Path],
-    out: Path,
-    sections: Sequence[Section] = (),
-) -> str:
-    """The Markdown page of ``report``; ``fig_paths`` are its figures' files under ``out``."""
-    name = report.name
-    lines = [
-        f"# Study `{report.study}`: every estimator on the same datasets",
-        "",
-        f"Generated by `sysid report` / `sysid reproduce` (shaketable-sysid {__version__}) from "
-        f"the results store; the tidy results are in [`{name}_results.csv.gz`]"
-        f"({name}_results.csv.gz) (every draw, wave, output, test, target, mode and metric, "
-        "on the report's scale: exact and off-scale scores as such, the rest to six digits). "
-        f"Versions: {_versions(report.results)}.",
-        "",
-        *_setup(report, sections),
-        *_reading(),
-        *_plants_and_findings(report),
-        *_condition_tables(report),
-        *replicating.page_lines(report, numbers),
-        *_orders(report),
-    ]
-    for section in sections:
-        lines += _section(report, section)
-    lines += _closing(report, fig_paths, out)
-    return "\n".join(lines)

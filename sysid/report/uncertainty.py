@@ -1,48 +1,43 @@
-"""How sure a report's numbers are: intervals of medians and paired comparisons.
+"""How sure a report's numbers are: medians, their intervals and tests over the draws.
 
 Every score of a study's tables is a median over **observations** — the
 scores of one model on one test, one per noise draw (the study's seeds), wave
 and output — on the report's bounded scale (:func:`sysid.report.conditions.bounded`:
-round-off ties at the floor, an off-scale score is +inf). This module says how
-far that median can be trusted and when one model is better than another:
+round-off ties at the floor, an off-scale score is +inf). The unit of
+evidence is the **draw**, an independent fit; the waves and outputs of one
+draw share its fitted model and are not independent of each other.
 
-* :func:`median_interval` — the median of the **in-scale** observations with
-  a **percentile bootstrap** interval (:data:`CONFIDENCE`, :data:`RESAMPLES`
-  resamples of them, drawn with the fixed :data:`BOOTSTRAP_SEED`: the same
-  observations give the same interval on any machine). An off-scale
-  observation never enters a median: it is counted beside it, and when at
-  least half of a group's observations are off scale the group has no median
-  at all — it is off scale (+inf), with its count (:func:`in_scale_median`).
-* :func:`sign_test` — the two-sided **sign test** of paired observations
-  (the same draw, wave and output for both models): ties (both exact, both
-  off scale, or apart by no more than :data:`RESOLUTION_DB`, below what the
-  page can print) drop out, and the p-value is the exact binomial one.
-  A sign test needs no distribution and no finite differences, which the
-  bounded scale does not give.
-* :func:`tied_with_best` — the best model and those a comparison cannot
-  separate from it: "A beats B" only when B is worse in more pairs than it is
-  better and the sign test rejects equality at :data:`ALPHA`; otherwise the
-  two are **tied**. The best is the lowest median among the models no other
-  beats. A model off scale in any of the paired observations is not ranked
-  (:func:`ranked_models`). With fewer than six informative pairs no
-  difference can reach the 5 % level (:data:`MIN_PAIRS`): such a comparison
-  is not a test at all.
-
-The pairs are treated as independent: the waves and outputs of one draw
-share its fitted model, so the test is over the scores, not over the draws
-(over a few draws alone no sign test can reach the 5 % level).
-
-* :func:`compare_over_draws` — the test over the draws themselves, the
-  independent fits: each model's median per draw (:func:`per_draw`), the
-  two-sided **paired t-test** of their differences, which a large and
-  consistent difference passes with few draws; :func:`detectable_difference`
-  is its power (the difference it detects with :data:`POWER` probability).
+* :func:`score_median` — the median of the observations with an off-scale
+  one counted as the **worst** (a rank statistic: an off-scale score is above
+  every in-scale one); off scale (+inf) when at least half of them are.
+* :func:`median_interval` — that median and its **percentile bootstrap**
+  interval (:data:`CONFIDENCE`, :data:`RESAMPLES` resamples drawn with the
+  fixed :data:`BOOTSTRAP_SEED`: the same observations give the same interval
+  on any machine). With ``clusters`` it resamples whole clusters — the draws
+  of a noisy condition, the waves of a noise-free one — never the single
+  observations of one fit.
+* :func:`draw_scores` — each model's score per draw: the median over that
+  draw's waves and outputs (off scale counted as worst).
+* :func:`sign_test` — the two-sided **sign test** of paired scores: pairs
+  equal within :data:`RESOLUTION_DB` (below what the page prints; both exact,
+  both off scale) drop out; the p-value is the exact binomial one. It needs no
+  distribution and no finite differences, which the bounded scale does not give.
+* :func:`best_over_draws` — the best model and those the test over the draws
+  cannot separate from it: "A beats B" only when the sign test over their
+  paired draws rejects equality at :data:`ALPHA` and A is the lower in more
+  draws. With fewer than :data:`MIN_DRAWS` shared draws no sign test can
+  reach that level (2/2⁵ > 5 %): there is **no test**, and a comparison is by
+  value alone, with :data:`TOLERANCE_DB` (:class:`Comparison`).
+* :func:`compare_over_draws` — the two-sided **paired t-test** over the
+  draws of two models (the classical-vs-network sentence: the seed-budget
+  network has fewer draws than a sign test needs); :func:`detectable_difference`
+  is its power.
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from functools import lru_cache
 
@@ -56,23 +51,29 @@ __all__ = [
     "ALPHA",
     "BOOTSTRAP_SEED",
     "CONFIDENCE",
-    "MIN_PAIRS",
+    "MIN_DRAWS",
     "POWER",
     "RESAMPLES",
     "RESOLUTION_DB",
+    "TOLERANCE_DB",
+    "Comparison",
     "DrawComparison",
+    "beats",
+    "best_over_draws",
     "compare_over_draws",
     "detectable_difference",
-    "in_scale_median",
+    "draw_scores",
     "median_interval",
     "per_draw",
-    "ranked_models",
+    "score_median",
+    "shared_draws",
     "sign_test",
-    "tied_with_best",
+    "sign_test_reach",
 ]
 
-#: The fewest paired observations with which the sign test can reach :data:`ALPHA` (2/2⁶ < 5 %).
-MIN_PAIRS = 6
+#: The fewest paired draws with which the two-sided sign test can reach :data:`ALPHA`
+#: (2/2⁶ < 5 % < 2/2⁵).
+MIN_DRAWS = 6
 #: The level of every paired comparison: "A beats B" needs a two-sided p-value below it.
 ALPHA = 0.05
 #: The coverage of every interval of a median.
@@ -81,136 +82,226 @@ CONFIDENCE = 0.95
 RESAMPLES = 2000
 #: Paired scores this close (dB) are equal: half the printed precision of 0.1 dB.
 RESOLUTION_DB = 0.05
+#: Without a test, models whose medians are within this of the lowest (dB) are named beside
+#: it, by value.
+TOLERANCE_DB = 1.0
 #: The seed of the bootstrap's draws (fixed: an interval is a function of its observations).
 BOOTSTRAP_SEED = 20_260_101
 
 
 @lru_cache(maxsize=64)
 def _resamples(n: int) -> np.ndarray:
-    """The bootstrap's indices for ``n`` observations: (RESAMPLES, n), the same on every call."""
+    """The bootstrap's indices for ``n`` units: (RESAMPLES, n), the same on every call."""
     rng = np.random.default_rng([BOOTSTRAP_SEED, n])
     return rng.integers(0, n, size=(RESAMPLES, n))
 
 
-def _split(values: object) -> tuple[np.ndarray, int, int]:
-    """The in-scale observations of ``values`` (NaN dropped), how many there were in all, how
-    many off scale (+inf)."""
+def score_median(values: object) -> float:
+    """The median of ``values`` with an off-scale score (+inf) counted as the worst; +inf (off
+    scale) when at least half of them are; NaN without any (NaN is no observation)."""
     v = np.asarray(values, dtype=np.float64).ravel()
     v = v[~np.isnan(v)]
-    off = np.isposinf(v)
-    return v[~off], len(v), int(off.sum())
-
-
-def in_scale_median(values: object) -> float:
-    """The median of the in-scale observations of ``values``; +inf (off scale) when at least
-    half of them are off scale; NaN without any.
-
-    Off-scale observations (+inf on the report's scale) never enter the
-    median: they are counted. When they are half or more, the in-scale ones
-    describe a minority, and the group prints as off scale instead of as a
-    number.
-    """
-    return _in_scale_median(*_split(values))
-
-
-def _in_scale_median(inside: np.ndarray, n: int, off: int) -> float:
-    if not n:
+    if not len(v):
         return np.nan
-    if 2 * off >= n:
-        return np.inf
-    return float(np.median(inside))
+    return math.inf if 2 * int(np.isposinf(v).sum()) >= len(v) else float(np.median(v))
 
 
-def median_interval(values: object) -> tuple[float, float, float]:
-    """``(median, low, high)``: :func:`in_scale_median` of ``values`` and its interval.
+def _percentiles(boot: np.ndarray) -> tuple[float, float]:
+    boot = np.sort(boot)
+    tail = (1.0 - CONFIDENCE) / 2.0
+    return float(boot[int(np.floor(tail * RESAMPLES))]), float(
+        boot[int(np.ceil((1.0 - tail) * RESAMPLES)) - 1]
+    )
+
+
+def _boot_medians(blocks: np.ndarray) -> np.ndarray:
+    """Medians of resampled blocks ((RESAMPLES, n) or (RESAMPLES, k, m) padded with NaN), with
+    off scale as worst and +inf where at least half are."""
+    flat = blocks.reshape(RESAMPLES, -1)
+    n = np.sum(~np.isnan(flat), axis=1)
+    off = np.sum(np.isposinf(flat), axis=1)
+    with np.errstate(invalid="ignore"):
+        med = np.nanmedian(flat, axis=1)
+    return np.where(2 * off >= n, np.inf, med)
+
+
+def median_interval(
+    values: object, clusters: Sequence[object] | None = None
+) -> tuple[float, float, float]:
+    """``(median, low, high)``: :func:`score_median` of ``values`` and its interval.
 
     ``low`` and ``high`` bound the percentile bootstrap interval at
-    :data:`CONFIDENCE` of the median of the in-scale observations (the
-    off-scale ones are counted, never resampled into it); one observation
-    gives a point. All +inf when at least half are off scale; all NaN when
-    there is none.
+    :data:`CONFIDENCE` of that median. Without ``clusters`` the observations
+    are resampled one by one (each an independent unit: a draw); with them
+    (one label per value: its draw, or its wave) whole clusters are, with
+    every observation in them — one cluster gives a point. All +inf when at
+    least half are off scale; all NaN when there is none.
     """
-    inside, n, off = _split(values)
-    median = _in_scale_median(inside, n, off)
-    if not np.isfinite(median) or len(inside) == 1:
+    v = np.asarray(values, dtype=np.float64).ravel()
+    keep = ~np.isnan(v)
+    median = score_median(v)
+    if not np.isfinite(median):
         return median, median, median
-    with np.errstate(invalid="ignore"):
-        boot = np.sort(np.median(inside[_resamples(len(inside))], axis=1))
-    tail = (1.0 - CONFIDENCE) / 2.0
-    low = boot[int(np.floor(tail * RESAMPLES))]
-    high = boot[int(np.ceil((1.0 - tail) * RESAMPLES)) - 1]
-    return median, float(low), float(high)
+    if clusters is None:
+        units = v[keep]
+        if len(units) == 1:
+            return median, median, median
+        return (median, *_percentiles(_boot_medians(units[_resamples(len(units))])))
+    labels = pd.Series(np.asarray(clusters, dtype=object).ravel()[keep])
+    groups = [v[keep][idx] for idx in labels.groupby(labels, sort=True).indices.values()]
+    if len(groups) == 1:
+        return median, median, median
+    width = max(len(g) for g in groups)
+    padded = np.full((len(groups), width), np.nan)
+    for i, g in enumerate(groups):
+        padded[i, : len(g)] = g
+    return (median, *_percentiles(_boot_medians(padded[_resamples(len(groups))])))
+
+
+def draw_scores(observations: pd.DataFrame) -> pd.DataFrame:
+    """Each model's score per draw: a row per seed, a column per model, the median over that
+    draw's waves and outputs (:func:`score_median`; NaN where a model has no such draw).
+
+    ``observations``: one condition's scores with ``estimator``, ``seed`` and ``value``.
+    """
+    if observations.empty:
+        return pd.DataFrame()
+    return observations.pivot_table(
+        index="seed", columns="estimator", values="value", aggfunc=score_median, dropna=False
+    )
 
 
 def sign_test(a: object, b: object, resolution: float = RESOLUTION_DB) -> tuple[int, int, float]:
-    """``(worse, better, p)`` of paired observations: how often ``a`` is above (worse than) ``b``
+    """``(worse, better, p)`` of paired scores: how often ``a`` is above (worse than) ``b``
     by more than ``resolution`` (dB), how often below, and the two-sided exact p-value of the
     sign test (1 with no informative pair).
 
     A pair where either is NaN, or where the two are equal within
     ``resolution`` (both exact, both off scale), is no evidence either way and
-    drops out.
+    drops out. An off-scale score (+inf) is worse than every in-scale one.
     """
     x = np.asarray(a, dtype=np.float64)
     y = np.asarray(b, dtype=np.float64)
     keep = ~(np.isnan(x) | np.isnan(y))
     x, y = x[keep], y[keep]
-    worse = int(np.sum(x > y + resolution))
-    better = int(np.sum(x < y - resolution))
+    with np.errstate(invalid="ignore"):
+        worse = int(np.sum(x > y + resolution))
+        better = int(np.sum(x < y - resolution))
     n = worse + better
     p = 1.0 if n == 0 else float(binomtest(min(worse, better), n, 0.5).pvalue)
     return worse, better, min(p, 1.0)
 
 
-def tied_with_best(
-    observations: pd.DataFrame, medians: Mapping[str, float]
-) -> tuple[str | None, list[str]]:
-    """The best model by the test, and every model the sign test cannot separate from it.
+@dataclass(frozen=True)
+class Comparison:
+    """The best of a condition by the test over the draws (:func:`best_over_draws`).
 
-    ``observations``: one column per model, one row per paired observation
-    (draw, wave, output); ``medians``: each candidate's median (only the
-    :func:`ranked_models` are candidates). The best is the lowest median among the models no
-    other candidate beats (a model with a low median that another beats in
-    the pairs is not the best). Returns ``(best, tied)`` with ``tied`` in
-    ``medians``' order and without ``best``; ``(None, [])`` without a
-    candidate.
+    Attributes
+    ----------
+    best : str or None
+        The lowest median among the models no other beats (None: every median off scale).
+    tied : tuple of str
+        Tested: the models the test cannot separate from the best. Not tested: the models
+        whose medians are within :data:`TOLERANCE_DB` of the best's, by value.
+    draws : int
+        The fewest draws the best shares with another tested candidate (the test's n).
+    tested : bool
+        Whether the best and the other candidates have :data:`MIN_DRAWS` draws or more.
+    few : tuple of str
+        Beside a tested best, the candidates with fewer draws than a test needs whose medians
+        are within :data:`TOLERANCE_DB` of the best's or below it: compared by value only.
     """
-    finite = {m: medians[m] for m in ranked_models(observations, medians)}
+
+    best: str | None
+    tied: tuple[str, ...] = ()
+    draws: int = 0
+    tested: bool = False
+    few: tuple[str, ...] = ()
+
+    @property
+    def winners(self) -> tuple[str, ...]:
+        """The best and the models beside it."""
+        return () if self.best is None else (self.best, *self.tied)
+
+
+def _shared(draws: pd.DataFrame, a: str, b: str) -> tuple[np.ndarray, np.ndarray]:
+    if a not in draws or b not in draws:
+        return np.array([]), np.array([])
+    x = draws[a].to_numpy(dtype=float)
+    y = draws[b].to_numpy(dtype=float)
+    keep = ~(np.isnan(x) | np.isnan(y))
+    return x[keep], y[keep]
+
+
+def shared_draws(draws: pd.DataFrame, a: str, b: str) -> int:
+    """How many draws of :func:`draw_scores` both ``a`` and ``b`` have a score in."""
+    return len(_shared(draws, a, b)[0])
+
+
+def beats(draws: pd.DataFrame, a: str, b: str) -> bool:
+    """Whether ``a`` beats ``b`` over their shared draws (:data:`MIN_DRAWS` at least)."""
+    x, y = _shared(draws, a, b)
+    if len(x) < MIN_DRAWS:
+        return False
+    worse, better, p = sign_test(y, x)
+    return worse > better and p < ALPHA
+
+
+def best_over_draws(draws: pd.DataFrame, medians: Mapping[str, float]) -> Comparison:
+    """The best of ``medians``' models by the test over their draws (module docstring).
+
+    ``draws``: :func:`draw_scores` of the condition; ``medians``: each
+    candidate's :func:`score_median` over all its observations. A candidate
+    off scale (+inf) is never the best. The test runs among the candidates
+    with :data:`MIN_DRAWS` draws or more; the others are compared by value
+    (``few``). Where fewer than two candidates have that many, nothing is
+    tested: the best is the lowest median, and ``tied`` names by value the
+    models within :data:`TOLERANCE_DB` of it.
+    """
+    order = [m for m, v in medians.items() if not np.isnan(v)]
+    counts = {m: int(draws[m].notna().sum()) if m in draws else 0 for m in order}
+    enough = [m for m in order if counts[m] >= MIN_DRAWS]
+    if len(enough) < min(2, len(order)):
+        finite = [m for m in order if np.isfinite(medians[m])]
+        if not finite:
+            return Comparison(None)
+        best = min(finite, key=lambda m: (medians[m], order.index(m)))
+        near = tuple(o for o in order if o != best and medians[o] <= medians[best] + TOLERANCE_DB)
+        others = [len(_shared(draws, best, o)[0]) for o in order if o != best]
+        return Comparison(best, near, min(others) if others else counts[best], False)
+    finite = [m for m in enough if np.isfinite(medians[m])]
     if not finite:
-        return None, []
-    order = list(finite)
-
-    def beats(a: str, b: str) -> bool:
-        worse, better, p = sign_test(observations[b], observations[a])
-        return worse > better and p < ALPHA
-
-    unbeaten = [m for m in order if not any(beats(o, m) for o in order if o != m)]
-    pool = unbeaten or order  # a cycle of wins beats everyone: fall back to the medians
-    best = min(pool, key=lambda m: (finite[m], order.index(m)))
-    tied = [m for m in order if m != best and not beats(best, m)]
-    return best, tied
+        return Comparison(None)
+    unbeaten = [m for m in finite if not any(beats(draws, o, m) for o in enough if o != m)]
+    pool = unbeaten or finite  # a cycle of wins beats everyone: the medians decide
+    best = min(pool, key=lambda m: (medians[m], order.index(m)))
+    tied = tuple(o for o in enough if o != best and not beats(draws, best, o))
+    n = min((len(_shared(draws, best, o)[0]) for o in enough if o != best), default=counts[best])
+    bar = medians[best] + TOLERANCE_DB
+    few = tuple(o for o in order if o not in enough and medians[o] <= bar)
+    return Comparison(best, tied, n, True, few)
 
 
-def ranked_models(observations: pd.DataFrame, medians: Mapping[str, float]) -> list[str]:
-    """The models of ``medians`` a ranking may name: a finite median and no observation off
-    scale (±inf: a worst-first ranking negates the scores) among the paired ``observations``.
-
-    An off-scale score is not a number to rank: a model off scale in some
-    draws is counted and named, never called best (or worst) beside models
-    whose every score is on the scale.
-    """
-    out = []
-    for m, v in medians.items():
-        if not np.isfinite(v):
-            continue
-        if m in observations.columns and np.isinf(observations[m].to_numpy(dtype=float)).any():
-            continue
-        out.append(m)
-    return out
-
-
-#: The power :func:`detectable_difference` states a paired test over draws at.
+#: The power :func:`detectable_difference` and :func:`sign_test_reach` state a test at.
 POWER = 0.8
+
+
+def sign_test_reach(n: int, power: float = POWER, alpha: float = ALPHA) -> float:
+    """How consistent a difference the two-sided sign test over ``n`` draws detects with
+    probability ``power`` at ``alpha``: the share q of draws in which one model must be the
+    lower (1.0 where no outcome of ``n`` draws reaches ``alpha``: no power at all).
+
+    The test rejects when the lower model wins at least k of the n draws, k the least count
+    whose exact two-sided p-value is below ``alpha``; its power at q is P(Binomial(n, q) ≥ k).
+    """
+    from scipy.optimize import brentq
+    from scipy.stats import binom
+
+    wins = [k for k in range(n + 1) if binomtest(k, n, 0.5).pvalue < alpha and 2 * k > n]
+    if not wins:
+        return 1.0
+    k = min(wins)
+    return float(brentq(lambda q: float(binom.sf(k - 1, n, q)) - power, 0.5, 1.0, xtol=1e-9))
 
 
 @dataclass(frozen=True)
@@ -244,19 +335,12 @@ class DrawComparison:
     differences: tuple[float, ...] = ()
 
 
-def _draw_score(values: pd.Series) -> float:
-    """One draw's score: off scale (+inf) when any of its observations is — a model off scale
-    anywhere in a comparison is not ranked — else the median over them."""
-    v = values.to_numpy(dtype=float)
-    return math.inf if np.isposinf(v).any() else in_scale_median(v)
-
-
 def per_draw(observations: pd.DataFrame, model: str) -> pd.Series:
-    """``model``'s score per draw: the median over its waves and outputs, off scale when any of
-    them is (``observations``: a condition's scores with ``seed`` and ``value`` columns, on the
-    report's scale)."""
+    """``model``'s score per draw: the median over its waves and outputs, off scale counted as
+    worst (``observations``: a condition's scores with ``seed`` and ``value`` columns, on the
+    report's scale; :func:`draw_scores` for every model at once)."""
     mine = observations[observations["estimator"] == model]
-    return mine.groupby("seed")["value"].agg(_draw_score)
+    return mine.groupby("seed")["value"].agg(score_median)
 
 
 def compare_over_draws(a: pd.Series, b: pd.Series) -> DrawComparison:

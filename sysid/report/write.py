@@ -3,7 +3,9 @@
 :func:`write_report` computes the report (:func:`~sysid.report.compute.compute_report`),
 asks each section maker for its section, and writes
 
-* ``<name>.md`` — the page (:mod:`sysid.report.text`);
+* ``<name>.md`` — the first screen, and ``<name>_setup.md``,
+  ``<name>_conditions.md``, ``<name>_sections.md``, ``<name>_runs.md`` — the
+  appendix pages it links (:mod:`sysid.report.pages`);
 * ``<name>_results.csv.gz`` — the tidy results (gzip: every draw, wave,
   output, test condition, target, mode and metric, on the report's scale,
   :func:`sysid.report.scale.canonical`; no timings: the same bytes on any
@@ -40,9 +42,9 @@ from sysid._atomic import atomic_write_bytes, atomic_write_text
 from sysid._paths import inside
 from sysid.report.compute import compute_report
 from sysid.report.model import Section, SectionMaker, StudyReport
+from sysid.report.pages import pages
 from sysid.report.scale import DIGITS, FLOAT_FORMAT
 from sysid.report.tables import table_files
-from sysid.report.text import page
 from sysid.study.store import ResultsStore
 
 __all__ = [
@@ -239,7 +241,8 @@ def write_report(
     paths = _tables(report, out, made)
     fig_paths = _figures(report, out, figure_format)
     paths += list(fig_paths.values())
-    path = inside(out, f"{report.name}.md")
-    atomic_write_text(path, page(report, fig_paths, out, made))
-    paths.append(path)
+    for file, body in pages(report, fig_paths, out, made).items():
+        path = inside(out, file, what="report page")
+        atomic_write_text(path, body)
+        paths.append(path)
     return paths

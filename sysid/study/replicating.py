@@ -16,28 +16,43 @@ the table:
 
 * ``split = "iteration k"`` for k = 0 … ``iterations``: every metric of
   :class:`~sysid.replication.ReplicationMetrics` against the ``measured`` and
-  the ``clean`` accelerations. Every iteration is run (no early stop at the
-  tolerance, so divergence shows); only a drive the plant refuses (after the
-  back-off at half gain) ends it, and the later iterations then repeat the
-  last admitted drive's scores: every model has a score at every iteration.
-* ``split = "final"``: ``iterations_to_tolerance`` (the first iteration at the
-  tolerance on every table, measured; +inf when none) and ``crosstalk_db``
-  (what the other tables' drives alone put on this one), with the outcome
+  the ``clean`` accelerations. The iteration stops as a lab stops it: at the
+  first iteration whose measured error is within the tolerance on every
+  table (``stop_on_growth=False``: a model that does not get there runs
+  every iteration, so divergence shows), or at a drive the plant refuses
+  (after the back-off at half gain); the later iterations repeat the
+  stopped drive's scores, so every model has a score at every iteration.
+* ``split = "final"``: ``iterations_to_tolerance`` (the iteration it stopped
+  at the tolerance, measured; +inf when none), ``crosstalk_db`` (what the
+  other tables' drives alone put on this one: mostly the plant's own
+  coupling), ``band_floor_db`` (the target's energy outside the band the
+  model is inverted in, dB rel the table's target:
+  :func:`~sysid.replication.band_floor_db`) and ``true_same_band_db`` (the
+  clean error, dB, of the plant's own model inverted in *this model's band*
+  with the same gain, stop, noise and seed, at its last iteration: what an
+  exact inverse achieves under the same mask), with the outcome
   (:attr:`~sysid.replication.ReplicationResult.outcome`) as their note. A
   model that cannot be inverted (an unstable model has no linearisation) or
   whose first drive the plant refuses has only these rows, NaN, and the
-  reason in the note.
+  reason in the note. A plant without a reference model has no
+  ``true_same_band_db``.
+
+The identified model is inverted where its training inputs excited the table
+and where the target holds its energy
+(:meth:`~sysid.replication.ModelResponse.from_estimator` with the target), so
+the target lies inside its band.
 """
 
 from __future__ import annotations
 
+import hashlib
 from typing import TYPE_CHECKING
 
 import numpy as np
 
 from sysid import experiments
 from sysid.exceptions import PlantLimitError
-from sysid.replication import ModelResponse, ReplicationResult, replicate
+from sysid.replication import ModelResponse, ReplicationResult, band_floor_db, replicate
 from sysid.study.datasets import cached, plant_of, reference_of, run_config, wave_key
 from sysid.study.results import Score
 
@@ -47,7 +62,7 @@ if TYPE_CHECKING:
     from sysid.study.config import ReplicationSpec
     from sysid.study.plan import RunSpec
 
-__all__ = ["MODE", "model_scores", "reference_scores", "target"]
+__all__ = ["MODE", "SAME_BAND", "model_scores", "reference_scores", "target"]
 
 #: The ``mode`` of a replication score.
 MODE = "replication"
@@ -55,6 +70,10 @@ MODE = "replication"
 LINEARISATION_S = 40.0
 #: The metrics of a :class:`~sysid.replication.ReplicationMetrics`, as scores name them.
 METRICS = ("rms_db", "correlation", "peak_error_pct", "spectrum_error_db")
+#: The metric of the true model's clean error, inverted in a model's band (module docstring).
+SAME_BAND = "true_same_band_db"
+#: The true model's runs in a band, kept per plant, noise, seed, target and band.
+_SAME_BAND: dict[str, ReplicationResult | str] = {}
 
 
 def target(spec: RunSpec, rep: ReplicationSpec) -> np.ndarray:
@@ -83,8 +102,11 @@ def _iteration_scores(rep: ReplicationSpec, result: ReplicationResult) -> list[S
 
 
 def _final_scores(
-    rep: ReplicationSpec, names: tuple[str, ...], result: ReplicationResult | None, note: str
-) -> list[Score]:
+    rep: ReplicationSpec, names: tuple[str, ...], result: ReplicationResult | None, note: str,
+    band: tuple[np.ndarray, np.ndarray] | None = None,
+) -> list[Score]:  # fmt: skip
+    """The ``final`` rows (module docstring); ``band``: the band's floor and the true model's
+    error in the band, per table (dB)."""
     reached = None if result is None else result.iterations_to(rep.tolerance_db)
     to_tol = np.nan if result is None else (np.inf if reached is None else float(reached))
     out = []
@@ -93,12 +115,50 @@ def _final_scores(
         if result is not None:
             others = [v for j, v in enumerate(result.crosstalk_db[i]) if j != i]
             cross = float(np.nanmax(others)) if np.isfinite(others).any() else np.nan
+        head = (rep.name, rep.wave, "final")
         out += [
-            Score(rep.name, rep.wave, "final", "measured", name, MODE, "iterations_to_tolerance",
-                  to_tol, note),
-            Score(rep.name, rep.wave, "final", "clean", name, MODE, "crosstalk_db", cross, note),
-        ]  # fmt: skip
+            Score(*head, "measured", name, MODE, "iterations_to_tolerance", to_tol, note),
+            Score(*head, "clean", name, MODE, "crosstalk_db", cross, note),
+        ]
+        if band is not None:
+            out += [
+                Score(*head, "clean", name, MODE, "band_floor_db", float(band[0][i]), note),
+                Score(*head, "clean", name, MODE, SAME_BAND, float(band[1][i]), note),
+            ]
     return out
+
+
+def _run(spec: RunSpec, rep: ReplicationSpec, goal: np.ndarray, model: ModelResponse
+         ) -> ReplicationResult:  # fmt: skip
+    """The drive iteration of ``model`` on the run's plant, stopped at the tolerance."""
+    return replicate(plant_of(spec), goal, spec.data.dt, model, iterations=rep.iterations,
+                     gain=rep.gain, tolerance_db=rep.tolerance_db, snr_db=spec.snr_db,
+                     seed=spec.seed, stop_early=True, stop_on_growth=False)  # fmt: skip
+
+
+def _same_band(
+    spec: RunSpec, rep: ReplicationSpec, goal: np.ndarray, model: ModelResponse
+) -> tuple[np.ndarray, np.ndarray] | None:
+    """The floor of ``model``'s band and the true model's clean error at its last iteration,
+    inverted in that band with the run's settings, per table (dB); None without a true model."""
+    reference = plant_of(spec).reference_model()
+    if reference is None:
+        return None
+    truth = ModelResponse.from_plant(reference.plant, spec.data.dt, "true model")
+    known = model.known_at(truth.freqs)
+    key = "|".join(map(repr, (spec.plant, spec.data, spec.snr_db, spec.seed, rep)))
+    key += hashlib.sha256(np.packbits(known).tobytes()).hexdigest()
+    if key not in _SAME_BAND:
+        if len(_SAME_BAND) > 64:
+            _SAME_BAND.clear()
+        try:
+            _SAME_BAND[key] = _run(spec, rep, goal, truth.in_band_of(model))
+        except (ValueError, PlantLimitError) as exc:
+            _SAME_BAND[key] = str(exc)
+    result = _SAME_BAND[key]
+    ny = goal.shape[1]
+    error = np.full(ny, np.nan) if isinstance(result, str) else result.clean_errors_db[-1]
+    return band_floor_db(model, goal, spec.data.dt), error
 
 
 def _scores(
@@ -110,18 +170,19 @@ def _scores(
     names = tuple(plant.output_names[: goal.shape[1]])
     if isinstance(model, str):
         return _final_scores(rep, names, None, f"no model to invert: {model}")
+    band = _same_band(spec, rep, goal, model)
     try:
-        result = replicate(plant, goal, spec.data.dt, model, iterations=rep.iterations,
-                           gain=rep.gain, tolerance_db=rep.tolerance_db, snr_db=spec.snr_db,
-                           seed=spec.seed, stop_early=False)  # fmt: skip
+        result = _run(spec, rep, goal, model)
     except (ValueError, PlantLimitError) as exc:
-        return _final_scores(rep, names, None, f"refused: {exc}")
-    return _iteration_scores(rep, result) + _final_scores(rep, names, result, result.outcome)
+        return _final_scores(rep, names, None, f"refused: {exc}", band)
+    return _iteration_scores(rep, result) + _final_scores(rep, names, result, result.outcome,
+                                                          band)  # fmt: skip
 
 
 def model_scores(spec: RunSpec, estimator: Estimator, trained_on: IOData) -> list[Score]:
     """The replication scores of a fitted estimator on every target of its run; it is inverted
-    only where its training data ``trained_on`` excited the plant."""
+    only where its training data ``trained_on`` excited the plant or the target holds its
+    energy."""
     out: list[Score] = []
     for rep in spec.replications:
         goal = target(spec, rep)
@@ -129,7 +190,7 @@ def model_scores(spec: RunSpec, estimator: Estimator, trained_on: IOData) -> lis
             model: ModelResponse | str = ModelResponse.from_estimator(
                 estimator, spec.data.dt, name=spec.name, seed=spec.seed,
                 amplitude=float(np.sqrt(np.mean(goal**2))), duration=LINEARISATION_S,
-                trained_on=trained_on,
+                trained_on=trained_on, target=goal,
             )  # fmt: skip
         except ValueError as exc:
             model = str(exc)
