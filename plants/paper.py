@@ -126,7 +126,7 @@ def seed_section(report: StudyReport) -> Section | None:
             frame=seed_table(quiet, est, plant, protocol, test=test),
             label=est.upper() + budget(est),
             caption=f"Seed's Supplementary Table 2 layout: {est.upper()}, {plant} plant, "
-            f"{protocol} protocol (simulation, test halves){flagged(est)}",
+            f"{protocol} protocol (simulation, test halves){flagged(est)}{budget(est)}",
         )
         for est in report.featured
     )

@@ -12,6 +12,8 @@ from sysid.report import conditions as cond
 from sysid.report import effort, findings, networks, ranking
 
 TESTS = ["seed", "components", "designed"]
+#: How a cell says that no comparison of its best could be tested.
+NOT_TESTED = "(not tested: fewer than 6 informative draws)"
 EST = ["arx", "oe", "lstm"]
 
 
@@ -140,7 +142,7 @@ def test_the_cause_is_stated_only_when_the_study_holds_the_experiment():
     cause = findings.relation_cause(rel, EST, protocols)
     assert len(cause) == 1
     assert "the loss comes from the relation of the inputs, not from the wave" in cause[0]
-    assert "(`seed`, flagged unidentifiable)" in cause[0] and "(`components`)" in cause[0]
+    assert "(`seed`, flagged unidentifiable)" in cause[0] and "(`components`;" in cause[0]
     # a designed input differs in more than the relation: it is no such experiment
     assert findings.relation_cause(rel[rel["protocol"] != "components"], EST, protocols) == []
     # nor are two protocols on different waves
@@ -230,28 +232,30 @@ def _drawn(conditions: dict[str, dict[str, list[float]]]) -> pd.DataFrame:
 
 
 def test_classical_vs_nonlinear_tests_over_the_draws():
-    """One sentence per network: better, exact, worse, tied and untested conditions counted."""
+    """One sentence per network: better, exact, worse, tied and untested conditions counted, by
+    the sign test over six draws; two draws are too few for it."""
     results = _drawn({
-        "better": {"arx": [-30.0], "oe": [-25.0], "lstm": [-20.0, -21.0, -19.5]},
-        "exact": {"arx": [-200.0], "oe": [-25.0], "lstm": [-20.0, -21.0, -19.5]},
-        "worse": {"arx": [-30.0], "oe": [-25.0], "lstm": [-40.0, -41.0, -39.5]},
-        "tied": {"arx": [-30.0], "oe": [-25.0], "lstm": [-31.0, -29.0, -30.5]},
-        "one-fit": {"arx": [-30.0], "oe": [-25.0], "lstm": [-20.0]},
+        "better": {"arx": [-30.0], "oe": [-25.0], "lstm": [-20.0, -21, -19.5, -20.5, -19, -21.5]},
+        "exact": {"arx": [-200.0], "oe": [-25.0], "lstm": [-20.0, -21, -19.5, -20.5, -19, -21]},
+        "worse": {"arx": [-30.0], "oe": [-25.0], "lstm": [-40.0, -41, -39.5, -40.5, -39, -41.5]},
+        "tied": {"arx": [-30.0], "oe": [-25.0], "lstm": [-31.0, -29, -30.5, -29.5, -31.5, -28.5]},
+        "two": {"arx": [-30.0], "oe": [-25.0], "lstm": [-20.0, -21.0]},
     })  # fmt: skip
     med, obs = cond.medians(results), cond.observations(results)
     budgets = {"lstm": "20,160 Adam steps"}
     text = networks.classical_vs_nonlinear(med, obs, ["arx", "oe"], ["lstm"], "seed", budgets)
-    assert text == [
+    assert len(text) == 1
+    assert text[0].startswith(
         "On `seed`, the best classical model beats the LSTM (20,160 Adam steps) in 2 of 5 "
         "training conditions (1 of them with the classical model exact) and loses in 1; in 1 the "
-        "test does not separate them, 1 not tested (one fit each); median margin -0.2 dB where "
-        "neither is exact "
-        "(positive: the classical model is better). The test: a paired t-test over the draws "
-        "(the independent fits; two-sided at 5%): with 3 draws it detects a mean difference of "
-        "3.3 standard deviations of the per-draw differences with 80% power. Over the draws of "
-        "every condition where neither is exact (independent fits), the classical model is lower "
-        "in 4 of 9 and higher in 5 (two-sided sign test, p = 1)."
-    ]
+        "test does not separate them, 1 not tested (fewer than 6 draws that tell them apart); "
+        "median margin +4.8 dB by value where neither is exact"
+    )  # margins: better +9.75, worse -10.25, tied 0.0, two draws +9.5 (by value)
+    assert "the LSTM has 6 draws per condition: over 6 the test separates" in text[0]
+    assert (
+        "(independent fits, 20 in all), the classical model is lower in 11 and higher in 9"
+        in (text[0])
+    )
     # the margins are over the tested conditions: better +9.8, worse -10.2, tied -0.2
     # an off-scale draw of the network is counted apart, never tested
     off = _drawn({"c": {"arx": [-30.0], "lstm": [-20.0, 40.0, -20.0]}})
@@ -305,16 +309,18 @@ def test_one_step_gap_never_pools_the_clean_and_the_measured_targets():
     measured = sim["target"] == "measured"
     one = sim.assign(value=np.where(measured, sim["value"] - 4.0, sim["value"] - 15.0))
     text = findings.one_step_gap(sim, one, ["arx"], "seed")[0]
-    assert "15.0 dB against the clean outputs and 4.0 dB against the measured outputs" in text
+    assert (
+        "15.0 dB against the clean outputs (" in text and "and 4.0 dB against the measured" in text
+    )
 
 
 def test_round_off_errors_are_exact_and_tie_whatever_their_value():
     """-197 and -205 dB are both round-off: one floor, tied, printed "exact" (on any machine)."""
     assert cond.bounded([-205.5, -136.1, -120.0, -31.6]).tolist() == [-120.0, -120.0, -120.0, -31.6]
     best = _best(seed__arx__seed=-205.5, seed__oe__seed=-197.0)
-    assert {str(c) for c in best["seed"]} >= {"exact: ARX, OE (not tested: 1 draw)"}
+    assert {str(c) for c in best["seed"]} >= {f"exact: ARX, OE {NOT_TESTED}"}
     seed = next(s for s in findings.best_per_condition(best, TESTS) if "seed protocol" in s)
-    assert "best on `seed`: exact: ARX, OE (not tested: 1 draw);" in seed
+    assert f"best on `seed`: exact: ARX, OE {NOT_TESTED};" in seed
     assert cond.score_text(-120.0) == "exact" and cond.score_text(-119.9) == "-119.9"
 
 
@@ -335,7 +341,7 @@ def test_off_scale_scores_are_never_numbers_in_a_median_or_a_ranking():
     best = _best(seed__oe__seed=np.inf)
     text = findings.noise_degradation(noise, best, EST, crit, "seed")
     seed = next(s for s in text if "seed protocol" in s)
-    assert "the best is ARX -20.0 dB; 1 of the 2 others off scale (1 off the relation)" in seed
+    assert "the best is ARX -20.0 dB; 1 of the 2 others off scale (of their 48 off-scale" in seed
     assert "the highest median OE (off scale)" in seed
     # the output-error criterion: of its two members one (OE) is off scale, so half: no median
     assert "output error off scale (off scale)" in seed
@@ -353,7 +359,7 @@ def test_a_best_model_no_better_than_the_identity_says_so():
     assert "`components`: LSTM -8.0 dB (worse than ŷ = u)" in seed
     quiet = best[best["noise"] == "none"]
     assert {str(c) for c in quiet["components"]} >= {
-        "LSTM -8.0 (within 1 dB of ŷ = u's median, by value) (not tested: 1 draw)"
+        f"LSTM -8.0 (within 1 dB of ŷ = u's median, by value) {NOT_TESTED}"
     }
     # a difference within the printed precision is no better either; a clear win is unmarked
     tie = _best(seed__lstm__components=-9.05)
@@ -362,7 +368,9 @@ def test_a_best_model_no_better_than_the_identity_says_so():
     }
     assert "no better" not in " ".join(str(c) for c in tie[tie["noise"] == "none"]["components"])
     win = _best(seed__lstm__components=-9.2)
-    assert {str(c) for c in win[win["noise"] == "30 dB"]["components"]} >= {"LSTM -9.2"}
+    assert {str(c) for c in win[win["noise"] == "30 dB"]["components"]} >= {
+        "LSTM -9.2 (within 1 dB of ŷ = u's median, by value)"
+    }  # better by the test, and said to be close by value
 
 
 def test_the_same_model_is_best_only_when_the_exact_ties_are_the_same():
@@ -374,14 +382,13 @@ def test_the_same_model_is_best_only_when_the_exact_ties_are_the_same():
     best = ranking.best_table(_study(**change), _observed(**change), EST, TESTS)
     seed = next(s for s in findings.best_per_condition(best, TESTS) if "seed protocol" in s)
     assert seed.endswith(
-        "best on `seed`: exact: OE (not tested: 1 draw); elsewhere `components`: exact: ARX, OE "
-        "(not tested: 1 draw), `designed`: exact: ARX (not tested: 1 draw)."
+        f"best on `seed`: exact: OE {NOT_TESTED}; elsewhere `components`: exact: ARX, OE "
+        f"{NOT_TESTED}, `designed`: exact: ARX {NOT_TESTED}."
     )
     same = _best(seed__oe__seed=-300.0, seed__oe__components=-300.0, seed__oe__designed=-300.0)
     seed = next(s for s in findings.best_per_condition(same, TESTS) if "seed protocol" in s)
     assert seed.endswith(
-        "exact: OE (not tested: 1 draw), and the same models are best on every other test "
-        "condition."
+        f"exact: OE {NOT_TESTED}, and the same models are best on every other test condition."
     )
 
 
@@ -508,10 +515,10 @@ def test_the_one_step_gap_counts_the_pairs_it_leaves_out():
     one = sim.assign(value=sim["value"] - 12.5)
     text = findings.one_step_gap(sim, one, ["arx"], "seed")[0]
     # seed protocol, the seed test, ARX: 2 noise levels x 2 targets
-    assert "counted apart: 4 with an off-scale score)" in text
+    assert "4 with an off-scale score;" in text
     exact = _study(seed__arx__seed=-200.0)
     text = findings.one_step_gap(exact, exact.assign(value=exact["value"] - 12.5), ["arx"], "seed")
-    assert "counted apart: 4 with an exact score)" in text[0]  # a gap from the floor is no gap
+    assert "with an exact or immaterial (both below -60 dB) score" in text[0]  # no gap from a floor
 
 
 def test_a_choice_at_the_top_of_a_grid_is_said_with_its_count():

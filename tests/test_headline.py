@@ -22,21 +22,21 @@ def _tables(cells: dict[tuple[str, str], list[BestCell]]) -> ReportTables:
     return ReportTables(best=pd.DataFrame(rows), relation=empty, noise=empty, orders=empty)
 
 
-TESTED = BestCell("oe", -31.0, -32.0, -30.0, ("bj",), draws=6, tested=True)
-ONE_FIT = BestCell("arx", -80.0, draws=1, tested=False)
-FEW = BestCell("n4sid", -29.0, draws=2, tested=False)
+TESTED = BestCell("oe", -31.0, -32.0, -30.0, ("bj",), draws=6, tested=True, others=2)
+ONE_FIT = BestCell("arx", -80.0, draws=1, others=1, untested=("oe",))
+PART = BestCell("n4sid", -29.0, tied=("oe",), draws=2, others=2, untested=("lstm",))
 
 
 def test_the_untested_cells_are_counted_by_reason():
-    tables = _tables({("a", "none"): [ONE_FIT, ONE_FIT], ("a", "30 dB"): [TESTED, FEW]})
+    tables = _tables({("a", "none"): [ONE_FIT, ONE_FIT], ("a", "30 dB"): [TESTED, PART]})
     text = headline.untested_cells(tables.best, ["seed", "designed"])
-    assert "3 of 4 cells of the best table are *not tested* — 2 without noise" in text
-    assert "1 with fewer than 6 shared draws; 1 are decided" in text
+    assert "2 of 4 cells of the best table are *not tested*" in text
+    assert "in 1 more the test decides some comparisons" in text and "; 1 are decided" in text
     assert f"when one is the lower in {sign_test_reach(6):.0%} of draws" in text
 
 
 def test_the_first_screen_takes_the_rules_sentences_whole():
-    tables = _tables({("a", "none"): [ONE_FIT, ONE_FIT], ("a", "30 dB"): [TESTED, FEW]})
+    tables = _tables({("a", "none"): [ONE_FIT, ONE_FIT], ("a", "30 dB"): [TESTED, PART]})
     groups = {
         "cause": ["On the a plant the loss comes from the relation of the inputs."],
         "networks": ["The best classical model beats the LSTM (20,160 Adam steps per fit)."],

@@ -90,7 +90,7 @@ def test_the_shipped_paper_config_is_valid():
     assert fixed == ["arx", "ssest"] and cfg.estimators[0].params["na"] == "auto"
     assert "order" not in next(e for e in cfg.estimators if e.name == "ssest").params
     assert {p.kind for p in cfg.plants} == {"linear", "realistic", "nonlinear"}
-    assert cfg.snr_db == (None, 30) and cfg.seeds == (0, 1, 2)  # three draws of each noisy
+    assert cfg.snr_db == (None, 30) and cfg.seeds == tuple(range(6))  # six draws of each noisy
     assert [t.name for t in cfg.tests] == [
         "travelling-50ms",
         "components",
@@ -116,11 +116,11 @@ def test_the_shipped_paper_config_is_valid():
                            for n in (None, 30) for s in (0, 1)}  # fmt: skip
     assert {r.protocol.name for r in runs if r.name in networks} == {"travelling-50ms"}
     assert LSTM().epochs == lstm.params.to_dict().get("epochs", LSTM().epochs)
-    # 3 plants x (2 protocols x (noise-free + 3 draws at 30 dB) + the noise-free components
+    # 3 plants x (2 protocols x (noise-free + 6 draws at 30 dB) + the noise-free components
     # protocol) x (2 references + 9 classical estimators); the networks on the seed protocol,
-    # 3 plants x 2 noise levels: the seed's budget on 2 draws, the others on 3 (new starts
+    # 3 plants x 2 noise levels: the seed's budget on 2 draws, the others on 6 (new starts
     # without noise too)
-    assert len(expand(cfg)) == 3 * (2 * (1 + 3) + 1) * (2 + 9) + 3 * 2 * (2 + 3 + 3)
+    assert len(expand(cfg)) == 3 * (2 * (1 + 6) + 1) * (2 + 9) + 3 * 2 * (2 + 6 + 6)
 
 
 def test_an_unchanged_part_is_not_written_again(tmp_path, monkeypatch):

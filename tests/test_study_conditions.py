@@ -219,4 +219,4 @@ def test_the_report_of_repeated_draws_gives_intervals_and_tests_its_rankings(tmp
     other = "arx6" if cell.best == "arx" else "arx"
     assert (other in cell.tied) == (not beats(draws, cell.best, other))
     text = "\n".join(pages(report, {}, tmp_path).values())
-    assert f"{cell.text()}" in text and "resample the **draws** of a noisy condition" in text
+    assert f"{cell.text()}" in text and "over the **draws** where a group has at least 6" in text

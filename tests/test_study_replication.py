@@ -117,22 +117,24 @@ def test_every_model_of_a_study_replicates_the_target_and_the_report_says_how(tm
     table = report.replication.table
     assert {"after 0", "after 1", "after 3", "to tolerance", "outcomes"} <= set(table.columns)
     text = " ".join(report.replication.statements)
-    # trained on delayed copies, ARX cannot separate the paths: the sentence says it replicates
-    # worse, from the 6 paired fits at 30 dB (two models, three draws; the worst output)
+    # trained on delayed copies, ARX cannot separate the paths; three draws at 30 dB are too
+    # few for the sign test over the draws: by value alone
     noisy = next(s for s in report.replication.statements if "(noise 30 dB" in s and "apart" in s)
-    assert "(`copies`, flagged I) replicate worse than the same models trained on `noise`" in noisy
-    assert "worse in 6 and better in 0 of 6 fits" in noisy
+    assert "(`copies`, flagged I) are compared by value alone (not tested: 3 draws) with" in noisy
+    assert "worse in 3 and better in 0 of 3 draws (not tested)" in noisy
     assert "reaches -20 dB (measured) in most draws with" in text and "true model" in text
     assert rep.SAME_BAND_COLUMN in table.columns and "cross-talk dB" not in table.columns
     assert "On the table plant the largest cross-talk of the final drives" in text
     assert "noise floor -30.0 dB at 30 dB SNR" in report.replication.rules
 
 
-def _results(values: dict[tuple[str, str], list[float]], outcome: str = "converged"):
+def _results(
+    values: dict[tuple[str, str], list[float]], outcome: str = "converged", seeds=(0, 1, 2)
+):
     """Replication scores: ``values[(protocol, estimator)]`` the clean errors per iteration."""
     rows = []
     for (protocol, est), errors in values.items():
-        for seed in (0, 1, 2):
+        for seed in seeds:
             for table in ("y1", "y2"):
                 head = ("p", protocol, 30.0, seed, est, "t", "w", table, "replication")
                 for k, v in enumerate(errors):
@@ -147,18 +149,25 @@ def test_the_cross_path_sentence_follows_the_sign_test():
     models = ["a", "b", "c", "d"]
     worse = {("copies", m): [-1.0, -1.0] for m in models}
     worse |= {("noise", m): [-20.0, -30.0] for m in models}
-    results = _results(worse)
+    results = _results(worse, seeds=range(6))
     table = rep.replication_table(results, models)
     said = rep.replication_findings(results, table, {"t": -25.0}, {"copies": True}, models, None)
     cross = [s for s in said if "cannot be told apart" in s]
     assert len(cross) == 1 and "replicate worse than the same models trained on `noise`" in cross[0]
-    assert "worse in 12 and better in 0 of 12 fits" in cross[0]
+    assert "worse in 6 and better in 0 of 6 draws (sign test p = 0.031)" in cross[0]
     alike = {("copies", m): [-20.0, -30.0] for m in models}
     alike |= {("noise", m): [-20.0, -30.0] for m in models}
-    results = _results(alike)
+    results = _results(alike, seeds=range(6))
     table = rep.replication_table(results, models)
     said = rep.replication_findings(results, table, {"t": -25.0}, {"copies": True}, models, None)
     assert "replicate no different than" in next(s for s in said if "told apart" in s)
+    three = _results(worse)  # three draws: too few for the sign test over the draws
+    said = rep.replication_findings(
+        three, rep.replication_table(three, models), {"t": -25.0}, {"copies": True}, models, None
+    )
+    assert "are compared by value alone (not tested: 3 draws)" in next(
+        s for s in said if "told apart" in s
+    )
 
 
 def test_the_frequency_sentence_follows_the_rank_correlation():

@@ -17,7 +17,7 @@ from sysid.report.uncertainty import (
     beats,
     best_over_draws,
     compare_over_draws,
-    detectable_difference,
+    decidable,
     draw_scores,
     median_interval,
     per_draw,
@@ -112,8 +112,9 @@ def test_a_model_off_scale_in_some_draws_is_ranked_with_those_draws_as_worst():
     obs = _obs({"a": [-60.0, -61.0, np.inf, -59.0, np.inf, np.inf], "b": [-30.0] * 6})
     cell = ranking.best_cell(obs, _candidates(obs))
     assert cell.best == "b" and cell.tested  # a's median is off scale: half its draws are
-    # yet a is the lower in three draws of six: the test cannot separate them
-    assert cell.text() == "B -30.0, tied: A; every other model off scale (1 off the relation)"
+    assert cell.text() == (
+        "B -30.0; every other model off scale (of their 3 off-scale scores, 3 off the relation)"
+    )  # a's median is off scale: never named tied
     obs = _obs({"a": [-60.0, -61.0, np.inf, -59.0, -58.0, -57.0], "b": [-30.0] * 6})
     cell = ranking.best_cell(obs, _candidates(obs))
     assert cell.best == "a" and cell.tied == ("b",)  # 5 of 6 lower: p = 0.22, not separated
@@ -149,8 +150,12 @@ def test_the_unit_of_the_test_is_the_draw_not_the_wave():
     obs = pd.DataFrame(rows)
     assert draw_scores(obs).shape == (2, 2)
     cell = ranking.best_cell(obs, _candidates(obs))
-    assert not cell.tested and cell.draws == 2 and cell.tied == ("b",)  # within 1 dB
-    assert str(cell) == "A -30.8; within 1 dB by value: B (not tested: 2 draws)"
+    assert not cell.tested and cell.draws == 2 and cell.near == ("b",)  # within 1 dB
+    assert cell.tied == ()  # never "tied" without a test
+    assert (
+        str(cell)
+        == "A -30.8; within 1 dB or lower by value: B (not tested: fewer than 6 informative draws)"
+    )
 
 
 def test_a_consistent_difference_over_the_draws_separates_and_a_mixed_one_ties():
@@ -197,11 +202,11 @@ def test_without_a_test_the_cell_says_not_tested_and_compares_by_value():
     cands = {m: c for m, c in _candidates(obs).items() if m != "identity"}
     cell = ranking.best_cell(obs, cands, baseline="identity", baseline_median=-9.0)
     assert not cell.tested and cell.baseline is None
-    assert str(cell) == "OE -31.0 (not tested: 1 draw)"
+    assert str(cell) == "OE -31.0 (not tested: fewer than 6 informative draws)"
     above = ranking.best_cell(
         obs, {"arx": cands["arx"]}, baseline="identity", baseline_median=-25.0
     )
-    assert str(above) == "ARX -20.0 (its median above ŷ = u's, by value) (not tested: 1 draw)"
+    assert str(above) == "ARX -20.0 (its median above ŷ = u's, by value)"  # no other model
     for text in (str(cell), str(above)):
         assert "tied" not in text and "no better" not in text
 
@@ -221,19 +226,41 @@ def test_a_best_the_identity_beats_is_worse_than_it():
 
 
 def test_models_with_too_few_draws_are_compared_by_value_beside_a_tested_best():
-    obs = _obs({"oe": [-31.0] * 6, "arx": [-20.0] * 6, "lstm": [-32.0, -33.0] + [np.nan] * 4})
+    obs = _obs({"oe": [-31.0] * 6, "arx": [-20.0] * 6, "lstm": [-30.5, -31.0] + [np.nan] * 4})
     cell = ranking.best_cell(obs, _candidates(obs))
-    assert cell.best == "oe" and cell.tested and cell.few == ("lstm",)
-    assert str(cell) == "OE -31.0; by value only (fewer than 6 draws), as low or lower: LSTM"
+    assert cell.best == "oe" and not cell.tested and cell.untested == ("lstm",)
+    assert cell.near == ("lstm",) and cell.tied == ()
+    assert str(cell) == (
+        "OE -31.0; not tested (fewer than 6 informative draws): LSTM, of them within 1 dB or "
+        "lower by value: LSTM"
+    )
+    # a lower median no test can reach is the best: nothing can beat it
+    lower = _obs({"oe": [-31.0] * 6, "arx": [-20.0] * 6, "lstm": [-33.0, -34.0] + [np.nan] * 4})
+    assert ranking.best_cell(lower, _candidates(lower)).best == "lstm"
+
+
+def test_draws_equal_within_the_precision_are_no_evidence_for_a_tie():
+    """Five informative draws and one equal: the test cannot reach 5 %, so no "tied"."""
+    draws = pd.DataFrame({"a": [-31.0, -32.0, -30.5, -31.5, -30.0, -29.0],
+                          "b": [-30.0, -31.0, -29.5, -30.5, -29.0, -29.0]})  # fmt: skip
+    assert not decidable(draws, "a", "b") and not beats(draws, "a", "b")
+    found = best_over_draws(draws, {"a": -30.75, "b": -29.75})
+    assert found.tied == () and found.untested == ("b",) and found.near == ("b",)
+    same = pd.DataFrame({"a": [-120.0] * 6, "b": [-120.0] * 6})  # equal in every draw
+    assert decidable(same, "a", "b") and best_over_draws(same, {"a": -120.0, "b": -120.0}).tied
 
 
 def test_an_off_scale_cell_names_its_causes():
     obs = _obs({"a": [np.inf] * 6, "b": [np.inf] * 6, "c": [-25.0] * 6})
     cell = ranking.best_cell(obs, _candidates(obs, diverged={"a": 6}))
-    assert str(cell) == "C -25.0; every other model off scale (1 diverged, 1 off the relation)"
+    assert str(cell) == (
+        "C -25.0; every other model off scale (of their 12 off-scale scores, 6 diverged, 6 off "
+        "the relation)"
+    )
     none = ranking.best_cell(obs, _candidates(obs[obs["estimator"] != "c"], {"a": 6}))
-    assert (
-        none.best is None and str(none) == "every model off scale (1 diverged, 1 off the relation)"
+    assert none.best is None
+    assert str(none) == (
+        "every model off scale (of their 12 off-scale scores, 6 diverged, 6 off the relation)"
     )
 
 
@@ -259,38 +286,29 @@ def test_a_single_fit_interval_resamples_waves_several_draws_resample_draws():
     assert med["low"] < -29.0 and med["high"] > -21.0  # resampled waves, not scores
 
 
-def test_the_power_of_the_test_over_draws_agrees_with_statsmodels():
-    from statsmodels.stats.power import TTestPower
-
-    for n in (2, 3, 4, 6, 10):
-        theirs = TTestPower().solve_power(nobs=n, alpha=ALPHA, power=0.8, alternative="two-sided")
-        assert detectable_difference(n) == pytest.approx(theirs, rel=1e-4)
-    assert detectable_difference(1) == np.inf
-
-
 def _draws(values: list[float]) -> pd.Series:
     return pd.Series(values, index=range(len(values)), dtype=float)
 
 
-def test_the_test_over_draws_is_a_paired_t_test_of_the_draws():
-    from scipy.stats import ttest_rel
-
-    a, b = [-30.0, -28.0, -31.0, -29.5], [-25.0, -26.0, -24.5, -22.0]
+def test_the_test_over_draws_is_the_sign_test_of_the_draws():
+    a = [-30.0, -28.0, -31.0, -29.5, -30.2, -29.9]
+    b = [-25.0, -26.0, -24.5, -22.0, -25.5, -26.1]
     result = compare_over_draws(_draws(a), _draws(b))
-    assert result.verdict == "better" and result.n == 4
-    assert result.p == pytest.approx(ttest_rel(a, b).pvalue, rel=1e-12)
-    assert result.mean_db == pytest.approx(np.mean(np.subtract(a, b)))
+    assert result.verdict == "better" and result.n == 6
+    assert result.p == pytest.approx(statsmodels_sign_test(np.subtract(a, b), 0.0)[1])
+    assert result.median_db == pytest.approx(np.median(np.subtract(a, b)))
     assert compare_over_draws(_draws(b), _draws(a)).verdict == "worse"
-    # differences of both signs: no evidence either way
-    assert (
-        compare_over_draws(_draws([-30.0, -25.0, -31.0]), _draws([-28.0, -28.0, -28.0])).verdict
-        == "tied"
-    )
+    # differences of both signs over six draws: no evidence either way
+    mixed = compare_over_draws(_draws(a), _draws([-28.0, -30.0, -28.0, -30.0, -28.0, -30.0]))
+    assert mixed.verdict == "tied"
+    # two draws (the seed-budget LSTM's): however consistent, no sign test reaches 5 %
+    two = compare_over_draws(_draws(a[:2]), _draws(b[:2]))
+    assert two.verdict == "not tested" and two.differences == (-5.0, -2.0)
 
 
 def test_one_fit_pairs_with_every_draw_and_two_single_fits_are_not_tested():
     one = _draws([-30.0])
-    assert compare_over_draws(one, _draws([-20.0, -21.0, -19.0])).verdict == "better"
+    assert compare_over_draws(one, _draws([-20.0, -21.0, -19.0] * 2)).verdict == "better"
     assert compare_over_draws(one, _draws([-20.0])).verdict == "not tested"
 
 
@@ -298,6 +316,7 @@ def test_exact_and_off_scale_draws_are_not_numbers_to_test():
     exact = _draws([cond.EXACT_DB] * 3)
     assert compare_over_draws(exact, _draws([-20.0, -21.0, -19.0])).verdict == "a exact"
     assert compare_over_draws(_draws([-20.0, -21.0, -19.0]), exact).verdict == "b exact"
+    assert compare_over_draws(exact, _draws([-20.0, -21.0, -19.0])).differences == ()
     assert compare_over_draws(exact, exact).verdict == "exact"
     off = _draws([-20.0, np.inf, -19.0])
     assert compare_over_draws(_draws([-30.0, -30.0, -30.0]), off).verdict == "off scale"

@@ -28,7 +28,7 @@ import pandas as pd
 
 from sysid.metrics import EXACT_DB
 from sysid.report.flags import flags_over_draws
-from sysid.report.uncertainty import median_interval, score_median
+from sysid.report.uncertainty import MIN_DRAWS, median_interval, score_median
 
 __all__ = [
     "CONDITION",
@@ -107,7 +107,7 @@ def score_text(value: Any) -> str:
         return "exact"
     if v > OFF_SCALE_DB:
         return OFF_SCALE
-    return f"{v:.1f}"
+    return f"{v + 0.0:.1f}" if round(v, 1) != 0 else "0.0"  # never "-0.0"
 
 
 def quietest(snrs: Sequence[Any]) -> float | None:
@@ -165,13 +165,18 @@ def medians(
     metric: str = "rmse_db",
     intervals: bool = True,
 ) -> pd.DataFrame:
-    """Median over draws, waves and tables per (training condition, estimator, test, target).
+    """Each (training condition, estimator, test, target)'s median and its interval.
 
-    On the scale of :func:`observations`, as :func:`~sysid.report.uncertainty.median_interval`:
-    the median with off scale counted as worst (+inf when at least half are off scale) and
-    its interval ``low``, ``high`` over the draws of a group with several and over the waves
-    of a single fit (:func:`resampled_unit`; NaN without ``intervals``: quicker); ``n``
-    observations, ``off`` off scale, ``diverged`` of them from a diverged simulation.
+    On the scale of :func:`observations`: the median over the **draws** of each
+    draw's score (its median over its waves and outputs), off scale counted as
+    worst (:func:`~sysid.report.uncertainty.score_median`) — the statistic the
+    test over the draws ranks by; a single fit's is the median over its waves
+    and outputs. Its interval ``low``, ``high``: the bootstrap over the draws
+    with at least :data:`~sysid.report.uncertainty.MIN_DRAWS` of them; the range
+    of the draws with fewer; over the waves of a single fit
+    (:func:`resampled_unit`; NaN without ``intervals``: quicker). ``n``
+    observations, ``off`` off scale, ``diverged`` of them from a diverged
+    simulation, ``draws`` the draws.
     """
     obs = observations(results, mode=mode, metric=metric)
     keys = ["plant", "protocol", "noise", "estimator", "test", "target"]
@@ -181,17 +186,31 @@ def medians(
         "n": obs["value"].groupby(by, sort=False, dropna=False).count(),
         "off": off_scale.groupby(by, sort=False, dropna=False).sum(),
         "diverged": (off_scale & obs["diverged"]).groupby(by, sort=False, dropna=False).sum(),
+        "draws": obs["seed"].groupby(by, sort=False, dropna=False).nunique(),
     })  # fmt: skip
+    per_draw = obs.groupby([*keys, "seed"], sort=False, dropna=False)["value"].agg(score_median)
     if not intervals:
-        out = obs["value"].groupby(by, sort=False, dropna=False).agg(score_median).to_frame("value")
+        out = per_draw.groupby(level=keys, sort=False, dropna=False).agg(score_median)
+        out = out.to_frame("value")
         out["low"], out["high"] = np.nan, np.nan
         return out.join(counts).reset_index()
     rows = []
+    draws_of = {k: g.to_numpy() for k, g in per_draw.groupby(level=keys, sort=False, dropna=False)}
     for key, g in obs.groupby(keys, sort=False, dropna=False):
-        unit = resampled_unit(g["seed"].nunique())
-        rows.append((*key, *median_interval(g["value"].to_numpy(), g[unit].to_numpy())))
+        rows.append((*key, *_interval(draws_of[key], g)))
     out = pd.DataFrame(rows, columns=[*keys, "value", "low", "high"]).set_index(keys)
     return out.join(counts).reset_index()
+
+
+def _interval(draws: np.ndarray, g: pd.DataFrame) -> tuple[float, float, float]:
+    """``(median, low, high)`` of one group (:func:`medians`): its draws' scores ``draws`` and
+    its observations ``g``."""
+    if len(draws) == 1:
+        return median_interval(g["value"].to_numpy(), g[resampled_unit(1)].to_numpy())
+    median = score_median(draws)
+    if len(draws) >= MIN_DRAWS or not np.isfinite(median):
+        return median_interval(draws) if np.isfinite(median) else (median, median, median)
+    return median, float(np.min(draws)), float(np.max(draws))  # few draws: their range
 
 
 def off_scale_causes(off: Any, diverged: Any) -> str:

@@ -23,6 +23,7 @@ import pandas as pd
 
 from sysid.report.conditions import (
     EXACT_DB,
+    INTERVAL,
     LOSS_DB,
     MATERIAL_DB,
     OFF_COUNTS,
@@ -131,9 +132,12 @@ def relation_cause(
     relation, not the wave.
     """
     out = []
+    tests = [c for c in rel.columns if f"{c}{INTERVAL}" in rel.columns]
     for plant, g in rel.groupby("plant", sort=False):
         g = g[g["estimator"].isin(list(estimators))]
-        med = g.groupby("protocol", sort=False)["loss dB"].agg(score_median)
+        floor = (g[tests] <= MATERIAL_DB).all(axis=1)  # at or below it everywhere: no loss
+        med = g[~floor].groupby("protocol", sort=False)["loss dB"].agg(score_median)
+        med = med.reindex(list(dict.fromkeys(g["protocol"]))).fillna(0.0)
         for a, b in itertools.permutations(med.index, 2):
             wave_a, dep_a = protocols.get(a, (None, False))
             wave_b, dep_b = protocols.get(b, (None, True))
@@ -152,8 +156,11 @@ def relation_cause(
                     f"On the {plant} plant the loss comes from the relation of the inputs, not "
                     f"from the wave: trained on the same wave ({wave_a}), {lost} when one input "
                     f"is a copy of the other (`{a}`, flagged unidentifiable), and they lose a "
-                    f"median {med[b]:.1f} dB when the inputs are independent (`{b}`); without "
-                    "noise each model is one fit: a description by value, not a test."
+                    f"median {med[b]:.1f} dB when the inputs are independent (`{b}`; "
+                    f"{int(floor[g['protocol'] == b].sum())} of {int((g['protocol'] == b).sum())} "
+                    f"models at or below {MATERIAL_DB:g} dB on every test, no loss to measure, "
+                    "are left out); without noise each model is one fit: a description by "
+                    "value, not a test."
                 )
     return out
 
@@ -299,22 +306,28 @@ def one_step_gap(
     b = med_one.set_index(keys)["value"]
     sim = a.set_index(keys)["value"]
     one = b.reindex(sim.index)
-    floor = (sim <= EXACT_DB) | (one <= EXACT_DB)
+    floor = (sim <= EXACT_DB) | (one <= EXACT_DB) | ((sim <= MATERIAL_DB) & (one <= MATERIAL_DB))
     unbounded = np.isinf(sim) | np.isinf(one)
-    gap = (sim - one)[~floor & ~unbounded].dropna()
-    by_target = {t: float(v.median()) for t, v in gap.groupby(level="target") if len(v)}
+    keep = ~floor & ~unbounded
+    gap = (np.maximum(sim, MATERIAL_DB) - np.maximum(one, MATERIAL_DB))[keep].dropna()
+    by_target = {t: v for t, v in gap.groupby(level="target") if len(v)}
     if not by_target:
         return []
-    parts = [f"{v:.1f} dB against the {t} outputs" for t, v in sorted(by_target.items())]
+    parts = [
+        f"{float(v.median()):.1f} dB against the {t} outputs ({len(v)} model medians)"
+        for t, v in sorted(by_target.items())
+    ]
     apart = [
-        f"{int(k.sum())} with an {what} score" for k, what in
-        ((floor & ~unbounded, "exact"), (unbounded, "off-scale")) if k.any()
+        f"{int(k.sum())} with an {what} score" for k, what in (
+            (floor & ~unbounded, f"exact or immaterial (both below {MATERIAL_DB:g} dB)"),
+            (unbounded, "off-scale"),
+        ) if k.any()
     ]  # fmt: skip
-    left = f" (over {len(gap)} model medians; counted apart: {_fmt_list(apart)})" if apart else ""
+    left = f" (counted apart: {_fmt_list(apart)}; errors clipped at {MATERIAL_DB:g} dB)"
     return [
         "One-step prediction, which feeds the measured past outputs back, scores better than "
         f"free-run simulation by a median of {' and '.join(parts)}, for the models that feed "
-        f"outputs back{left}: every number says which it is."
+        f"outputs back{left if apart else ''}: every number says which it is."
     ]
 
 

@@ -46,23 +46,23 @@ def _at(level: str) -> str:
 
 
 def untested_cells(best: pd.DataFrame, tests: Sequence[str]) -> str:
-    """How many cells of the best table a test decides, and why the others are not tested."""
+    """How many cells of the best table the test decides, in every comparison or in some, and
+    how many it cannot decide at all."""
     cells = [c for t in tests if t in best for c in best[t] if isinstance(c, BestCell) and c.best]
     if not cells:
         return ""
-    quiet = [c for t in tests if t in best for n, c in zip(best["noise"], best[t], strict=True)
-             if isinstance(c, BestCell) and c.best and n == "none" and not c.tested]  # fmt: skip
-    untested = [c for c in cells if not c.tested]
-    few = len(untested) - len(quiet)
-    n = max((c.draws for c in cells if c.tested), default=MIN_DRAWS)
+    full = sum(c.tested for c in cells)
+    none = sum(bool(c.untested) and len(c.untested) == c.others - len(c.off_scale) for c in cells)
+    part = len(cells) - full - none
     return (
-        f"**What no test can decide:** {len(untested)} of {len(cells)} cells of the best table "
-        f"are *not tested* — {len(quiet)} without noise, where a deterministic fit runs once "
-        f"(one fit per model: a comparison is by value, within {TOLERANCE_DB:g} dB), {few} with "
-        f"fewer than {MIN_DRAWS} shared draws; {len(cells) - len(untested)} are decided by the "
-        f"two-sided sign test over the draws (at least {MIN_DRAWS}; over {n} it separates two "
-        f"models with {POWER:.0%} power when one is the lower in {sign_test_reach(n):.0%} of "
-        "draws)."
+        f"**What no test can decide:** {none} of {len(cells)} cells of the best table are *not "
+        "tested* (one fit per model, or too few informative draws: compared by value, within "
+        f"{TOLERANCE_DB:g} dB); in {part} more the test decides some comparisons and the others "
+        f"are by value (fewer than {MIN_DRAWS} draws that tell two models apart: the "
+        f"seed-budget network's two, or draws equal within the printed precision); {full} are "
+        f"decided by the test in every comparison (the two-sided sign test over the draws; over "
+        f"{MIN_DRAWS} it separates two models with {POWER:.0%} power when one is the lower in "
+        f"{sign_test_reach(MIN_DRAWS):.0%} of draws)."
     )
 
 
@@ -128,7 +128,7 @@ def ranking_figure(
         rows[str(r.estimator)] = (float(r.value), float(r.low), float(r.high))
     if not panels:
         return {}
-    over = "the waves" if level == "none" else "the draws"
+    over = "the waves" if level == "none" else "the draws (their range below six)"
     title = f"Medians {_at(level)} on `{test}` with their intervals over {over}"
     draw = functools.partial(figures.ranking_plot, panels, dict(colors), title)
     values = sel[["value", "low", "high"]].to_numpy(dtype=float)

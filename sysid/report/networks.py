@@ -4,7 +4,7 @@ plant's nonlinearity leaves them.
 Two rules of "What the numbers show" (:mod:`sysid.report.findings` has the
 others, and the same conventions): :func:`classical_vs_nonlinear` counts the
 training conditions in which the best classical model beats each network by
-a paired t-test over the draws, the independent fits
+the sign test over the draws, the independent fits
 (:func:`~sysid.report.uncertainty.compare_over_draws`), with its power and a
 sign test pooled over the conditions; :func:`nonlinearity_room` reads a
 nonlinear plant's distortion (:mod:`sysid.distortion`) and its own
@@ -23,11 +23,12 @@ from sysid.report.findings import condition_scores
 from sysid.report.ranking import condition_best
 from sysid.report.uncertainty import (
     ALPHA,
+    MIN_DRAWS,
     POWER,
     compare_over_draws,
-    detectable_difference,
     per_draw,
     sign_test,
+    sign_test_reach,
 )
 
 __all__ = ["ESTIMATION_GAP_DB", "classical_vs_nonlinear", "nonlinearity_room"]
@@ -52,9 +53,11 @@ def classical_vs_nonlinear(
     """In how many training conditions the best classical model beats each nonlinear one.
 
     The evidence is the draw (an independent fit): per draw, each model's
-    median over the waves and outputs, and the two-sided paired t-test of
-    their differences (:func:`~sysid.report.uncertainty.compare_over_draws`;
-    its power with the study's draws is stated). The best classical model of
+    median over the waves and outputs, and the two-sided sign test of their
+    differences (:func:`~sysid.report.uncertainty.compare_over_draws`; its
+    power with the study's draws is stated; not tested below
+    :data:`~sysid.report.uncertainty.MIN_DRAWS` draws that tell them apart).
+    The best classical model of
     a condition is the best table's (:func:`~sysid.report.ranking.condition_best`)
     when that is classical, else the same rule's among the classical models
     alone. A classical model exact in every draw beats a network that is not
@@ -81,8 +84,8 @@ def classical_vs_nonlinear(
             result = compare_over_draws(per_draw(here, champion), per_draw(here, model))
             verdicts.append(result.verdict)
             draws.append(result.n)
-            if result.verdict in ("better", "worse", "tied"):
-                margins.append(-result.mean_db)
+            if result.differences:  # neither exact nor off scale: numbers to subtract
+                margins.append(-result.median_db)
                 pooled += result.differences
         if verdicts:
             out.append(_verdict_sentence(model, test, verdicts, margins, draws, pooled, budgets))
@@ -101,18 +104,17 @@ def _verdict_sentence(
     """The sentence of :func:`classical_vs_nonlinear` for one network."""
     count = {v: list(verdicts).count(v) for v in set(verdicts)}
     n = max(set(draws), key=list(draws).count)
-    power = detectable_difference(n)
     budget = f" ({budgets[model]})" if budgets and model in budgets else ""
     rest = [
         f"{count[v]} {words}" for v, words in (
-            ("not tested", "not tested (one fit each)"),
+            ("not tested", f"not tested (fewer than {MIN_DRAWS} draws that tell them apart)"),
             ("off scale", f"with the {_up(model)} off scale in some draw"),
             ("exact", "both exact"),
         ) if count.get(v)
     ]  # fmt: skip
     margin = (
-        f"; median margin {np.median(margins):+.1f} dB where neither is exact (positive: the "
-        "classical model is better)" if margins else ""
+        f"; median margin {np.median(margins):+.1f} dB by value where neither is exact "
+        "(positive: the classical model is better)" if margins else ""
     )  # fmt: skip
     text = (
         f"On `{test}`, the best classical model beats the {_up(model)}{budget} in "
@@ -121,16 +123,20 @@ def _verdict_sentence(
         f"loses in {count.get('worse', 0) + count.get('b exact', 0)}; in "
         f"{count.get('tied', 0)} the test does not separate them"
         + "".join(f", {r}" for r in rest)
-        + f"{margin}. The test: "
-        f"a paired t-test over the draws (the independent fits; two-sided at {ALPHA:.0%}): "
-        f"with {n} draws it detects a mean difference of {power:.1f} standard deviations of "
-        f"the per-draw differences with {POWER:.0%} power."
+        + f"{margin}. The test: the two-sided sign test over the draws (the independent fits) "
+        f"at {ALPHA:.0%}, as in the best table; the {_up(model)} has {n} draws per condition"
+        + (
+            f": over {n} the test separates the two with {POWER:.0%} power when one is the "
+            f"lower in {sign_test_reach(n):.0%} of draws."
+            if n >= MIN_DRAWS
+            else f", fewer than the {MIN_DRAWS} a sign test needs."
+        )
     )
     if pooled:
         worse, better, p = sign_test(np.asarray(pooled), np.zeros(len(pooled)))
         text += (
-            f" Over the draws of every condition where neither is exact (independent fits), "
-            f"the classical model is lower in {better} of {len(pooled)} and higher in "
+            f" Over the draws of every condition where neither is exact (independent fits, "
+            f"{len(pooled)} in all), the classical model is lower in {better} and higher in "
             f"{worse} (two-sided sign test, p = {p:.3g})."
         )
     return text

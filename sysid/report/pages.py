@@ -92,7 +92,8 @@ def _summary(report: StudyReport) -> str:
         "estimator is given fewer seeds, as the set-up says); a "
         "deterministic fit on a wave without noise runs once. A number is the median free-run "
         "simulation RMSE, dB relative to the signal, against the clean outputs, with its 95 % "
-        "interval over the draws (over the waves for a single fit); the rules are in the set-up."
+        "interval over the draws (their range where there are fewer than six; over the waves "
+        "for a single fit); the rules are in the set-up."
     )
 
 

@@ -27,10 +27,9 @@ import numpy as np
 import pandas as pd
 
 from sysid.report.conditions import (
-    DIVERGED,
     EXACT_DB,
-    OFF_RELATION,
     interval_text,
+    off_scale_causes,
     score_text,
     score_with_interval,
 )
@@ -39,8 +38,8 @@ from sysid.report.uncertainty import (
     TOLERANCE_DB,
     beats,
     best_over_draws,
+    decidable,
     draw_scores,
-    shared_draws,
 )
 
 __all__ = ["BestCell", "Candidate", "best_cell", "best_table", "condition_best"]
@@ -59,30 +58,24 @@ class Candidate:
     off: int = 0
     diverged: int = 0
 
-    @property
-    def cause(self) -> str:
-        """Why the model is off scale, by most of its off-scale scores (:data:`DIVERGED`)."""
-        return DIVERGED if 2 * self.diverged > self.off else OFF_RELATION
-
 
 @dataclass(frozen=True)
 class BestCell:
     """The best model of one training and test condition, and the models beside it.
 
     ``value``, ``low``, ``high``: the best's median and its interval (dB rel);
-    ``tied``: tested, the candidates the test over the draws cannot separate
-    from it; not tested, those within
-    :data:`~sysid.report.uncertainty.TOLERANCE_DB` of its median, by value;
-    ``exact``: the best and the tied whose medians are at the floor;
-    ``flags``: the warning letters of the best and of the exact ones;
+    ``tied``: the candidates the test over the draws cannot separate from it;
+    ``near``: those no test can compare with it (too few informative draws)
+    whose medians are within :data:`~sysid.report.uncertainty.TOLERANCE_DB` of
+    its or lower, by value; ``untested``: the candidates compared by value
+    alone; ``tested``: whether every comparison was the test's;
+    ``exact``: the best and the models beside it whose medians are at the
+    floor; ``flags``: the warning letters of the best and of the exact ones;
     ``baseline``: the best against the identity ŷ = u by the same test,
     ``"better"``, ``"tied"`` or ``"worse"`` (None: no baseline or no test);
-    ``draws``: the fewest draws the best shares with another candidate;
-    ``tested``: whether that reaches :data:`~sysid.report.uncertainty.MIN_DRAWS`
-    draws;
-    ``off_scale``: the candidates whose median is off scale, each with its cause,
-    of the ``others`` candidates beside the best; ``few``: beside a tested best,
-    the candidates with too few draws for the test, as low as it by value.
+    ``draws``: the fewest informative draws the best shares with another
+    candidate; ``off_scale``: the candidates whose median is off scale, each
+    with its off-scale and diverged scores, of the ``others`` beside the best.
     ``best`` is None when every candidate is off scale.
     """
 
@@ -96,19 +89,23 @@ class BestCell:
     baseline: str | None = None
     draws: int = 0
     tested: bool = False
-    off_scale: tuple[tuple[str, str], ...] = ()
+    off_scale: tuple[tuple[str, int, int], ...] = ()
     baseline_median: float = np.nan
     others: int = 0
-    few: tuple[str, ...] = ()
+    near: tuple[str, ...] = ()
+    untested: tuple[str, ...] = ()
 
     @property
     def winners(self) -> tuple[str, ...]:
-        """The best and every model tied with it (or, untested, within the tolerance)."""
-        return () if self.best is None else (self.best, *self.tied)
+        """The best and every model beside it (tied, or near by value)."""
+        return () if self.best is None else (self.best, *self.tied, *self.near)
 
     def _named(self, model: str) -> str:
         flags = self.flags.get(model, "")
         return model.upper() + (f" ({flags})" if flags else "")
+
+    def _names(self, models: tuple[str, ...]) -> str:
+        return ", ".join(e.upper() for e in models if e not in self.exact)
 
     def text(self, unit: str = "") -> str:
         """The cell: ``OE -31.6 [-32.0, -31.1], tied: BJ``; ``exact: ARX, OE``; ``—``."""
@@ -116,29 +113,29 @@ class BestCell:
             return ("every model off scale" + self._off_text()) if self.off_scale else "—"
         if self.exact:
             head = "exact: " + ", ".join(self._named(e) for e in sorted(self.exact))
-            rest = [e for e in self.tied if e not in self.exact]
         else:
             ci = interval_text(self.low, self.high)
             head = f"{self._named(self.best)} {score_text(self.value)}{unit}"
             head += f" {ci}" if ci else ""
-            rest = list(self.tied)
-        names = ", ".join(e.upper() for e in rest)
-        if not self.tested:
-            draws = f"{self.draws} draw{'' if self.draws == 1 else 's'}"
-            text = head + (f"; within {TOLERANCE_DB:g} dB by value: {names}" if names else "")
-            text += self._baseline_by_value() + self._off_text()
-            return f"{text} (not tested: {draws})"
-        text = head + (f", tied: {names}" if names else "")
-        if self.baseline == "worse":
-            text += " (worse than ŷ = u)"
-        elif self.baseline == "tied":
-            text += " (no better than ŷ = u)"
-        if self.few:
-            few = ", ".join(e.upper() for e in self.few)
-            text += f"; by value only (fewer than {MIN_DRAWS} draws), as low or lower: {few}"
+        tied, near = self._names(self.tied), self._names(self.near)
+        by_value = f"within {TOLERANCE_DB:g} dB or lower by value: {near}" if near else ""
+        compared = self.others - len(self.off_scale)  # the finite others
+        if self.untested and len(self.untested) == compared:  # no comparison the test's
+            text = head + (f"; {by_value}" if by_value else "")
+            text += self._baseline_text() + self._off_text()
+            return f"{text} (not tested: fewer than {MIN_DRAWS} informative draws)"
+        text = head + (f", tied: {tied}" if tied else "") + self._baseline_text()
+        if self.untested:
+            text += f"; not tested (fewer than {MIN_DRAWS} informative draws): "
+            text += ", ".join(e.upper() for e in self.untested)
+            text += f", of them {by_value}" if by_value else ""
         return text + self._off_text()
 
-    def _baseline_by_value(self) -> str:
+    def _baseline_text(self) -> str:
+        if self.baseline == "worse":
+            return " (worse than ŷ = u)"
+        if self.baseline == "tied":
+            return " (no better than ŷ = u)"
         if not np.isfinite(self.baseline_median) or self.value <= EXACT_DB:
             return ""
         if self.value > self.baseline_median + TOLERANCE_DB:
@@ -150,10 +147,9 @@ class BestCell:
     def _off_text(self) -> str:
         if not self.off_scale:
             return ""
-        causes = [c for _, c in self.off_scale]
-        counted = ", ".join(
-            f"{causes.count(c)} {c}" for c in (DIVERGED, OFF_RELATION) if c in causes
-        )
+        off = sum(o for _, o, _ in self.off_scale)
+        diverged = sum(d for _, _, d in self.off_scale)
+        counted = f"of their {off} off-scale scores, {off_scale_causes(off, diverged)}"
         if self.best is None:
             return f" ({counted})"
         k = len(self.off_scale)
@@ -182,13 +178,13 @@ def best_cell(
     draws = draw_scores(observations)
     medians = {m: c.value for m, c in candidates.items()}
     found = best_over_draws(draws, medians)
-    off = tuple((m, c.cause) for m, c in candidates.items() if c.value == np.inf)
+    off = tuple((m, c.off, c.diverged) for m, c in candidates.items() if c.value == np.inf)
     if found.best is None:
         return BestCell(None, off_scale=off, others=len(candidates))
     best = candidates[found.best]
     exact = tuple(m for m in found.winners if candidates[m].value <= EXACT_DB)
     versus = None
-    if baseline is not None and shared_draws(draws, found.best, baseline) >= MIN_DRAWS:
+    if baseline is not None and decidable(draws, found.best, baseline):
         versus = (
             "better" if beats(draws, found.best, baseline)
             else "worse" if beats(draws, baseline, found.best)
@@ -199,7 +195,8 @@ def best_cell(
     shown = {m: f for m, f in (flags or {}).items() if f and m in (found.best, *exact)}
     return BestCell(
         found.best, best.value, best.low, best.high, found.tied, exact, shown, versus,
-        found.draws, found.tested, off, baseline_median, len(candidates) - 1, found.few,
+        found.draws, found.tested, off, baseline_median, len(candidates) - 1, found.near,
+        found.untested,
     )  # fmt: skip
 
 

@@ -13,9 +13,10 @@ From the runs' replication scores (:mod:`sysid.study.replicating`, ``mode =
   condition, the models with which the iteration converges in most draws and
   those with which it diverges in most; the *cross path*: the same models
   trained where the paths cannot be told apart (a protocol whose fits are
-  mostly flagged I) against trained where they can, paired over models ×
-  draws × outputs by the sign test at 5 % ("worse", "better", or "no
-  different"); the *frequency response*: Spearman's rank correlation, over the
+  mostly flagged I) against trained where they can, paired by draw (each
+  draw's median over the models) by the sign test at 5 % ("worse", "better",
+  "no different"; with fewer than six draws by value alone, not tested);
+  the *frequency response*: Spearman's rank correlation, over the
   identified models (not the references) trained on one protocol of a plant
   at one noise level, between each model's median worst-path
   frequency-response error and its median error after the last iteration
@@ -396,15 +397,16 @@ def page_lines(report: Any, scores: Any) -> list[str]:
         "not the model, set that number. The cross-talk of the final drives is said once per "
         "plant (below), not per model. Every number is computed from the scores as the tidy "
         f"file stores them. The figures `{report.name}_replication_*` draw the error against "
-        "iteration.",
+        f"iteration; the table is also in [CSV]({report.name}_replication.csv) and "
+        f"[LaTeX]({report.name}_replication.tex).",
         "",
         *[f"* {s}" for s in rep.statements],
         "",
         "(Rules: a model *makes the iteration converge* when its last iteration is within the "
-        "tolerance in most draws; the cross-path sentence pairs each fit (model and draw) with "
-        "the same model's fit on a protocol not trained on the target's wave, by the worst "
-        f"output, and calls a difference only at sign-test p < {ALPHA:g} (with fewer than "
-        f"{MIN_DRAWS} fits: not tested, by value alone); the rank correlation "
+        "tolerance in most draws; the cross-path sentence pairs each draw's median over the "
+        "models (their worst outputs) with the same draw's on a protocol not trained on the "
+        f"target's wave, and calls a difference only at sign-test p < {ALPHA:g} over the draws "
+        f"(with fewer than {MIN_DRAWS}: not tested, by value alone); the rank correlation "
         "takes each model's median error after the last iteration and its median worst-path "
         f"frequency-response error, both rounded to the printed {PRECISION_DB:g} dB (errors that "
         f"print alike tie), and is computed only where at least {MIN_MODELS} models' errors, "

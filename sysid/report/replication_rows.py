@@ -174,9 +174,10 @@ def cross_path(
     target_wave: Mapping[str, str],
 ) -> list[str]:
     """The cross-path sentences: per plant, noise level and target, the models trained where the
-    paths cannot be told apart against the same models trained where they can, paired by fit
-    (model and draw, the worst output) after the last iteration, by the sign test — not tested
-    with fewer than :data:`~sysid.report.uncertainty.MIN_DRAWS` fits."""
+    paths cannot be told apart against the same models trained where they can, paired by draw
+    (each draw's median over the models of its worst-output error after the last iteration),
+    by the sign test — not tested with fewer than :data:`~sysid.report.uncertainty.MIN_DRAWS`
+    draws."""
     out = []
     final = it[it["k"] == it["k"].max()]
     for (plant, noise, test), g in final.groupby(["plant", "noise", "test"], sort=False):
@@ -189,13 +190,13 @@ def cross_path(
             continue
         for p_free in free:
             a, b = _paired_fits(g, tied[0], p_free, estimators)
-            if len(a) < 2:
+            if not len(a):
                 continue
             worse, better, p = sign_test(a, b)
             verdict = ("worse" if worse > better else "better") if p < ALPHA else "no different"
             claim = f"replicate {verdict} than"
             if len(a) < MIN_DRAWS:  # no sign test over so few fits can reach its level
-                claim = f"are compared by value alone (not tested: {len(a)} fits) with"
+                claim = f"are compared by value alone (not tested: {len(a)} draws) with"
             test_text = f"sign test p = {p:.2g}" if len(a) >= MIN_DRAWS else "not tested"
             med_a, med_b = (score_in_text(score_median(v)) for v in (a, b))
             out.append(
@@ -203,7 +204,7 @@ def cross_path(
                 f"the paths cannot be told apart (`{tied[0]}`, flagged I) {claim} the same "
                 f"models trained on `{p_free}`: median error after the last iteration {med_a} "
                 f"against {med_b} (clean, the worst output); worse in {worse} and better in "
-                f"{better} of {len(a)} fits ({test_text})."
+                f"{better} of {len(a)} draws ({test_text})."
             )
     return out
 
@@ -211,8 +212,14 @@ def cross_path(
 def _paired_fits(
     g: pd.DataFrame, one: str, other: str, estimators: Sequence[str]
 ) -> tuple[np.ndarray, np.ndarray]:
-    keys = ["estimator", "seed"]  # one pair per fit: its worst output
-    x = g[(g["protocol"] == one) & g["estimator"].isin(estimators)].set_index(keys)["value"]
-    y = g[(g["protocol"] == other) & g["estimator"].isin(estimators)].set_index(keys)["value"]
+    """One pair per draw, the unit of evidence: per draw, the median over the models (their
+    worst outputs) trained on ``one`` and on ``other``."""
+    mine = g[g["estimator"].isin(list(estimators))]
+
+    def per_draw(protocol: str) -> pd.Series:
+        rows = mine[mine["protocol"] == protocol]
+        return rows.groupby("seed")["value"].agg(score_median)
+
+    x, y = per_draw(one), per_draw(other)
     both = x.index.intersection(y.index)
     return x.loc[both].to_numpy(dtype=float), y.loc[both].to_numpy(dtype=float)

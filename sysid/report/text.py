@@ -232,12 +232,15 @@ def reading() -> list[str]:
         f"gaps are computed on errors clipped at {cond.MATERIAL_DB:g} dB (two near-exact "
         "numbers make no loss) and where neither side is exact.",
         "",
-        f"**Intervals** are percentile bootstrap {unc.CONFIDENCE * 100:g} % intervals of the "
-        f"median ({unc.RESAMPLES} resamples, a fixed seed) that resample the **draws** of a "
-        "group with several (each with all its waves and outputs: every noisy condition; "
-        "without noise, a designed input drawn anew and a network's starts) and the **waves** "
-        "of a single fit (a deterministic fit on a wave protocol without noise: its interval is "
-        "the spread over the waves, descriptive); none where both ends print alike.",
+        "**The median of a group with several draws** (every noisy condition; without noise, a "
+        "designed input drawn anew and a network's starts) is the median over its draws of "
+        "each draw's score — the statistic the test ranks by; a single fit's (a deterministic "
+        "fit on a wave without noise) is the median over its waves and outputs. **Intervals** "
+        f"are percentile bootstrap {unc.CONFIDENCE * 100:g} % intervals of that median "
+        f"({unc.RESAMPLES} resamples, a fixed seed) over the **draws** where a group has at "
+        f"least {unc.MIN_DRAWS}, the **range** of its draws where it has fewer (two starts of "
+        "a network: no interval a bootstrap could vouch for), and over the **waves** of a "
+        "single fit (the spread over the waves, descriptive); none where both ends print alike.",
         "",
         "**Better** is a tested claim and the unit of evidence is the **draw**, an independent "
         "fit: each model's score in a draw is its median over that draw's waves and outputs; "
@@ -252,8 +255,8 @@ def reading() -> list[str]:
         "other beats; it is *no better than ŷ = u* only when tested and not separated from the "
         "identity, *worse than ŷ = u* when the identity beats it, and an exact model is never "
         "called no better than one that is not. A cell says how many other models are off "
-        "scale, by cause. The classical-vs-network sentence alone tests by a paired t-test over "
-        "the draws (the seed-budget network has two; its power is stated). Flags next to the "
+        "scale, by cause; the classical-vs-network sentence uses the same test (the seed-budget "
+        "network's two draws are too few for it: not tested, by value). Flags next to the "
         f"numbers: the fit warned of {flags}.",
         "",
     ]

@@ -78,7 +78,7 @@ def training_budgets(runs: pd.DataFrame, steps: dict[str, list[int]]) -> tuple[s
             "every fit converged by the estimator's own rule"
             if late == 0
             else f"{late} of {n} fits did not converge by the estimator's own rule (flag C; "
-            "the table below says which and by how much)"
+            "the training table of the set-up says which and by how much)"
         )
         lines.append(
             f"`{e}` training budget: a median of {int(np.median(fits)):,} optimizer steps per "

@@ -25,13 +25,13 @@ draw share its fitted model and are not independent of each other.
 * :func:`best_over_draws` — the best model and those the test over the draws
   cannot separate from it: "A beats B" only when the sign test over their
   paired draws rejects equality at :data:`ALPHA` and A is the lower in more
-  draws. With fewer than :data:`MIN_DRAWS` shared draws no sign test can
-  reach that level (2/2⁵ > 5 %): there is **no test**, and a comparison is by
-  value alone, with :data:`TOLERANCE_DB` (:class:`Comparison`).
-* :func:`compare_over_draws` — the two-sided **paired t-test** over the
-  draws of two models (the classical-vs-network sentence: the seed-budget
-  network has fewer draws than a sign test needs); :func:`detectable_difference`
-  is its power.
+  draws. With fewer than :data:`MIN_DRAWS` draws that tell two models apart
+  no sign test can reach that level (2/2⁵ > 5 %): there is **no test**
+  (:func:`decidable`), and a comparison is by value alone, with
+  :data:`TOLERANCE_DB` (:class:`Comparison`).
+* :func:`compare_over_draws` — the same sign test between two models' draws
+  (the classical-vs-network sentence), with the per-draw differences;
+  :func:`sign_test_reach` is the test's power.
 """
 
 from __future__ import annotations
@@ -61,8 +61,9 @@ __all__ = [
     "beats",
     "best_over_draws",
     "compare_over_draws",
-    "detectable_difference",
+    "decidable",
     "draw_scores",
+    "informative_draws",
     "median_interval",
     "per_draw",
     "score_median",
@@ -201,27 +202,29 @@ class Comparison:
     best : str or None
         The lowest median among the models no other beats (None: every median off scale).
     tied : tuple of str
-        Tested: the models the test cannot separate from the best. Not tested: the models
-        whose medians are within :data:`TOLERANCE_DB` of the best's, by value.
+        The models the test cannot separate from the best (:func:`decidable` pairs only).
     draws : int
-        The fewest draws the best shares with another tested candidate (the test's n).
+        The fewest informative draws the best shares with another candidate.
     tested : bool
-        Whether the best and the other candidates have :data:`MIN_DRAWS` draws or more.
-    few : tuple of str
-        Beside a tested best, the candidates with fewer draws than a test needs whose medians
-        are within :data:`TOLERANCE_DB` of the best's or below it: compared by value only.
+        Whether every comparison of the best was decidable by the test.
+    near : tuple of str
+        The models compared with the best by value alone (too few informative draws) whose
+        medians are within :data:`TOLERANCE_DB` of the best's, or lower.
+    untested : tuple of str
+        The candidates compared with the best by value alone.
     """
 
     best: str | None
     tied: tuple[str, ...] = ()
     draws: int = 0
     tested: bool = False
-    few: tuple[str, ...] = ()
+    near: tuple[str, ...] = ()
+    untested: tuple[str, ...] = ()
 
     @property
     def winners(self) -> tuple[str, ...]:
-        """The best and the models beside it."""
-        return () if self.best is None else (self.best, *self.tied)
+        """The best and the models beside it (tied, or near by value)."""
+        return () if self.best is None else (self.best, *self.tied, *self.near)
 
 
 def _shared(draws: pd.DataFrame, a: str, b: str) -> tuple[np.ndarray, np.ndarray]:
@@ -238,51 +241,57 @@ def shared_draws(draws: pd.DataFrame, a: str, b: str) -> int:
     return len(_shared(draws, a, b)[0])
 
 
+def informative_draws(draws: pd.DataFrame, a: str, b: str) -> int:
+    """How many shared draws tell ``a`` and ``b`` apart (by more than :data:`RESOLUTION_DB`)."""
+    worse, better, _ = sign_test(*_shared(draws, a, b))
+    return worse + better
+
+
+def decidable(draws: pd.DataFrame, a: str, b: str) -> bool:
+    """Whether the sign test over the draws can decide between ``a`` and ``b``: at least
+    :data:`MIN_DRAWS` shared draws, of which at least as many tell them apart — or none does
+    (equal in every draw: a tie by identity, not by lack of power)."""
+    informative = informative_draws(draws, a, b)
+    return shared_draws(draws, a, b) >= MIN_DRAWS and (informative == 0 or informative >= MIN_DRAWS)
+
+
 def beats(draws: pd.DataFrame, a: str, b: str) -> bool:
-    """Whether ``a`` beats ``b`` over their shared draws (:data:`MIN_DRAWS` at least)."""
+    """Whether ``a`` beats ``b`` over their shared draws (:data:`MIN_DRAWS` informative ones at
+    least, and the sign test below :data:`ALPHA`)."""
     x, y = _shared(draws, a, b)
-    if len(x) < MIN_DRAWS:
-        return False
     worse, better, p = sign_test(y, x)
-    return worse > better and p < ALPHA
+    return worse + better >= MIN_DRAWS and worse > better and p < ALPHA
 
 
 def best_over_draws(draws: pd.DataFrame, medians: Mapping[str, float]) -> Comparison:
     """The best of ``medians``' models by the test over their draws (module docstring).
 
     ``draws``: :func:`draw_scores` of the condition; ``medians``: each
-    candidate's :func:`score_median` over all its observations. A candidate
-    off scale (+inf) is never the best. The test runs among the candidates
-    with :data:`MIN_DRAWS` draws or more; the others are compared by value
-    (``few``). Where fewer than two candidates have that many, nothing is
-    tested: the best is the lowest median, and ``tied`` names by value the
-    models within :data:`TOLERANCE_DB` of it.
+    candidate's median over its draws (the statistic the best is ranked by).
+    The best is the lowest median among the models no other beats (a model
+    no test can reach is never beaten); each other candidate is compared with
+    it by the test where :func:`decidable`, else by value (``near``: within
+    :data:`TOLERANCE_DB`). A candidate off scale (+inf) is never the best nor tied.
     """
     order = [m for m, v in medians.items() if not np.isnan(v)]
-    counts = {m: int(draws[m].notna().sum()) if m in draws else 0 for m in order}
-    enough = [m for m in order if counts[m] >= MIN_DRAWS]
-    if len(enough) < min(2, len(order)):
-        finite = [m for m in order if np.isfinite(medians[m])]
-        if not finite:
-            return Comparison(None)
-        best = min(finite, key=lambda m: (medians[m], order.index(m)))
-        near = tuple(o for o in order if o != best and medians[o] <= medians[best] + TOLERANCE_DB)
-        others = [len(_shared(draws, best, o)[0]) for o in order if o != best]
-        return Comparison(best, near, min(others) if others else counts[best], False)
-    finite = [m for m in enough if np.isfinite(medians[m])]
+    finite = [m for m in order if np.isfinite(medians[m])]
     if not finite:
         return Comparison(None)
-    unbeaten = [m for m in finite if not any(beats(draws, o, m) for o in enough if o != m)]
+    unbeaten = [m for m in finite if not any(beats(draws, o, m) for o in order if o != m)]
     pool = unbeaten or finite  # a cycle of wins beats everyone: the medians decide
     best = min(pool, key=lambda m: (medians[m], order.index(m)))
-    tied = tuple(o for o in enough if o != best and not beats(draws, best, o))
-    n = min((len(_shared(draws, best, o)[0]) for o in enough if o != best), default=counts[best])
+    others = [o for o in finite if o != best]
+    tested = [o for o in others if decidable(draws, best, o)]
+    untested = [o for o in others if o not in tested]
+    tied = tuple(o for o in tested if not beats(draws, best, o))
     bar = medians[best] + TOLERANCE_DB
-    few = tuple(o for o in order if o not in enough and medians[o] <= bar)
-    return Comparison(best, tied, n, True, few)
+    near = tuple(o for o in untested if medians[o] <= bar)
+    counts = [informative_draws(draws, best, o) for o in others]
+    n = min(counts) if counts else shared_draws(draws, best, best)
+    return Comparison(best, tied, n, not untested, near, tuple(untested))
 
 
-#: The power :func:`detectable_difference` and :func:`sign_test_reach` state a test at.
+#: The power :func:`sign_test_reach` states the test at.
 POWER = 0.8
 
 
@@ -312,25 +321,25 @@ class DrawComparison:
     ----------
     verdict : str
         ``"better"`` (model a's error is lower), ``"worse"``, ``"tied"`` (the
-        test does not reject equality at :data:`ALPHA`), ``"exact"`` (both
+        sign test does not reject equality at :data:`ALPHA`), ``"exact"`` (both
         exact in every draw), ``"a exact"`` / ``"b exact"`` (one is exact in
         every draw and the other is not: decided without a margin),
-        ``"off scale"`` (either is off scale in some observation: not ranked) or
-        ``"not tested"`` (fewer than two draws, one fit of each, or a model exact
-        in some draws only).
+        ``"off scale"`` (either is off scale in some draw: no margin) or
+        ``"not tested"`` (fewer than :data:`MIN_DRAWS` draws that tell them
+        apart, or a model exact in some draws only).
     n : int
         The draws paired.
-    mean_db : float
-        Mean of the per-draw differences a − b, dB (NaN where not a number).
+    median_db : float
+        Median of the per-draw differences a − b, dB (NaN where not a number).
     p : float
-        Two-sided p-value of the paired t-test (NaN where no test ran).
+        Two-sided p-value of the sign test (NaN where no test ran).
     differences : tuple of float
-        The per-draw differences a − b, dB, where they were tested.
+        The per-draw differences a − b, dB, where they are numbers.
     """
 
     verdict: str
     n: int
-    mean_db: float = math.nan
+    median_db: float = math.nan
     p: float = math.nan
     differences: tuple[float, ...] = ()
 
@@ -348,13 +357,13 @@ def compare_over_draws(a: pd.Series, b: pd.Series) -> DrawComparison:
 
     The unit of evidence is the draw (an independent fit), not a wave or an
     output of one fit. A model with one fit (deterministic, without noise)
-    pairs with every draw of the other. The test is the two-sided **paired
-    t-test** of the per-draw differences at :data:`ALPHA`; with one fit of
-    each there is no test. Exact and off-scale draws are not numbers to test
+    pairs with every draw of the other. The test is the two-sided **sign
+    test** of the per-draw differences at :data:`ALPHA`, the best table's;
+    with fewer than :data:`MIN_DRAWS` draws that tell the two apart there is
+    no test. Exact and off-scale draws are not numbers to subtract
     (:class:`DrawComparison`).
     """
     seeds = sorted(set(a.index) | set(b.index))
-    one_fit_each = len(a) == 1 and len(b) == 1
     if len(a) == 1:
         a = pd.Series(float(a.iloc[0]), index=seeds)
     if len(b) == 1:
@@ -372,48 +381,9 @@ def compare_over_draws(a: pd.Series, b: pd.Series) -> DrawComparison:
     if np.any(x <= EXACT_DB) or np.any(y <= EXACT_DB):
         return DrawComparison("not tested", n)  # exact in some draws: round-off is no number
     d = x - y
-    if n < 2 or one_fit_each or (len(set(x.tolist())) == 1 and len(set(y.tolist())) == 1):
-        # one fit each, or draws that repeat one fit bit for bit: nothing varies to test
-        return DrawComparison("not tested", n, float(np.mean(d)) if n else math.nan)
-    from scipy.stats import ttest_1samp
-
-    if np.allclose(d, d[0], rtol=0, atol=1e-12):
-        p = 0.0 if abs(d[0]) > RESOLUTION_DB else 1.0  # no spread: the sign decides
-    else:
-        p = float(ttest_1samp(d, 0.0).pvalue)
-    verdict = "tied" if p >= ALPHA else ("better" if d.mean() < 0 else "worse")
-    return DrawComparison(verdict, n, float(np.mean(d)), p, tuple(float(v) for v in d))
-
-
-def detectable_difference(n: int, power: float = POWER, alpha: float = ALPHA) -> float:
-    """The mean difference, in standard deviations of the per-draw differences, that the
-    two-sided paired t-test over ``n`` draws detects with probability ``power`` at ``alpha``;
-    inf for fewer than two draws.
-
-    The power at a noncentrality δ = effect·√n is
-    ``E_V[Φ(δ - c·√(V/ν)) + Φ(-δ - c·√(V/ν))]`` over V ~ χ²(ν), ν = n - 1, c the
-    critical value (the noncentral t distribution, integrated directly: scipy's
-    ``nct`` is not finite for every δ at one degree of freedom).
-    """
-    if n < 2:
-        return math.inf
-    from scipy.integrate import quad
-    from scipy.optimize import brentq
-    from scipy.stats import chi2, norm, t
-
-    dof = n - 1
-    crit = float(t.ppf(1 - alpha / 2, dof))
-
-    def reach(effect: float) -> float:
-        delta = effect * math.sqrt(n)
-
-        def integrand(v: float) -> float:
-            edge = crit * math.sqrt(v / dof)
-            return float((norm.cdf(delta - edge) + norm.cdf(-delta - edge)) * chi2.pdf(v, dof))
-
-        return float(quad(integrand, 0.0, math.inf, limit=200)[0]) - power
-
-    high = 1.0
-    while reach(high) < 0:
-        high *= 2.0
-    return float(brentq(reach, 1e-6, high, xtol=1e-9))
+    middle = float(np.median(d)) if n else math.nan
+    worse, better, p = sign_test(x, y)
+    if worse + better < MIN_DRAWS:
+        return DrawComparison("not tested", n, middle, differences=tuple(float(v) for v in d))
+    verdict = "tied" if p >= ALPHA else ("better" if better > worse else "worse")
+    return DrawComparison(verdict, n, middle, p, tuple(float(v) for v in d))
