@@ -189,7 +189,7 @@ def best_per_condition(best: pd.DataFrame, tests: Sequence[str], noise: str = "n
     """Per (plant, protocol) at one noise level: the best model on the first test and off it.
 
     A best is the best-table's (:class:`~sysid.report.ranking.BestCell`): the
-    lowest median with the models the paired test cannot separate from it.
+    lowest median with the models the test over the draws cannot separate from it.
     """
     out = []
     sel = best[best["noise"] == noise]
