@@ -13,7 +13,7 @@ from sysid.report import effort, findings, networks, ranking
 
 TESTS = ["seed", "components", "designed"]
 #: How a cell says that no comparison of its best could be tested.
-NOT_TESTED = "(not tested: fewer than 6 informative draws)"
+NOT_TESTED = "(not tested against the others: fewer than 6 informative draws)"
 EST = ["arx", "oe", "lstm"]
 
 
@@ -89,7 +89,10 @@ def test_relation_loss_sentence_follows_the_losses():
     rel = cond.relation_table(_study(identification__oe__designed=-10.0), EST, TESTS, home=home)
     ident = next(s for s in findings.relation_loss(rel, EST) if "identification" in s)
     assert "(a designed input, no relation to the waves)" in ident
-    assert "by 0.0 to 20.0 dB (median 0.0; errors below -60 dB count as -60)" in ident
+    assert (
+        "by 0.0 to 20.0 dB (median 10.0; errors below -60 dB count as -60; 1 of 3 models at "
+        in (ident)
+    )  # ARX at -80 dB on every test: no spread to measure, left out
     # the LSTM now holds off the relation under the seed protocol: the sentence names the others
     rel = cond.relation_table(
         _study(seed__lstm__components=-20.0, seed__lstm__designed=-20.0), EST, TESTS
@@ -246,10 +249,11 @@ def test_classical_vs_nonlinear_tests_over_the_draws():
     text = networks.classical_vs_nonlinear(med, obs, ["arx", "oe"], ["lstm"], "seed", budgets)
     assert len(text) == 1
     assert text[0].startswith(
-        "On `seed`, the best classical model beats the LSTM (20,160 Adam steps) in 2 of 5 "
-        "training conditions (1 of them with the classical model exact) and loses in 1; in 1 the "
-        "test does not separate them, 1 not tested (fewer than 6 draws that tell them apart); "
-        "median margin +4.8 dB by value where neither is exact"
+        "On `seed`, the best classical model beats the LSTM (20,160 Adam steps) by the test in 1 "
+        "of 5 training conditions and loses in 1; in 1 the test does not separate them, 1 not "
+        "tested (fewer than 6 draws that tell them apart), 1 with the classical model exact in "
+        "every draw and the network not (lower by value, no test); median margin +4.8 dB by "
+        "value where neither is exact"
     )  # margins: better +9.75, worse -10.25, tied 0.0, two draws +9.5 (by value)
     assert "the LSTM has 6 draws per condition: over 6 the test separates" in text[0]
     assert (

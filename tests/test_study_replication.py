@@ -182,7 +182,7 @@ def test_the_frequency_sentence_follows_the_rank_correlation():
     ranked = -np.arange(6.0) * 10  # smaller path errors, smaller replication errors
     said = rep.replication_findings(results, table, {"t": -25.0}, {}, models, frequency(ranked))
     assert "iteration follows the models' worst-path frequency-response error" in said[-1]
-    assert "`noise` ρ = 1.00 (p = 0, 6 models, 6 distinct errors)" in said[-1]
+    assert "`noise` ρ = 1.0000 (p = 0, 6 models, 6 distinct errors)" in said[-1]
     shuffled = np.array([-10.0, -50.0, -20.0, 0.0, -40.0, -30.0])
     said = rep.replication_findings(results, table, {"t": -25.0}, {}, models, frequency(shuffled))
     assert "does not follow" in said[-1]

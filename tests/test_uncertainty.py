@@ -154,7 +154,8 @@ def test_the_unit_of_the_test_is_the_draw_not_the_wave():
     assert cell.tied == ()  # never "tied" without a test
     assert (
         str(cell)
-        == "A -30.8; within 1 dB or lower by value: B (not tested: fewer than 6 informative draws)"
+        == "A -30.8; within 1 dB or lower by value: B (not tested against the others: fewer "
+        "than 6 informative draws)"
     )
 
 
@@ -202,7 +203,7 @@ def test_without_a_test_the_cell_says_not_tested_and_compares_by_value():
     cands = {m: c for m, c in _candidates(obs).items() if m != "identity"}
     cell = ranking.best_cell(obs, cands, baseline="identity", baseline_median=-9.0)
     assert not cell.tested and cell.baseline is None
-    assert str(cell) == "OE -31.0 (not tested: fewer than 6 informative draws)"
+    assert str(cell) == "OE -31.0 (not tested against the others: fewer than 6 informative draws)"
     above = ranking.best_cell(
         obs, {"arx": cands["arx"]}, baseline="identity", baseline_median=-25.0
     )

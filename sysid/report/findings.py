@@ -77,13 +77,18 @@ def relation_loss(rel: pd.DataFrame, estimators: Sequence[str]) -> list[str]:
         if g.empty:
             continue
         if g["loss dB"].isna().all():
-            spread = g.set_index("estimator")["spread dB"].replace(np.inf, np.nan).dropna()
+            tests = [c for c in g.columns if f"{c}{INTERVAL}" in g.columns]
+            floor = (g[tests] <= MATERIAL_DB).all(axis=1).to_numpy()  # no spread to measure
+            spread = g[~floor].set_index("estimator")["spread dB"]
+            spread = spread.replace(np.inf, np.nan).dropna()
+            lead = f"**{plant} plant, {protocol} protocol** (a designed input, no relation to "
+            left = f"{int(floor.sum())} of {len(g)} models at or below {MATERIAL_DB:g} dB on every"
             if len(spread):
                 out.append(
-                    f"**{plant} plant, {protocol} protocol** (a designed input, no relation to "
-                    f"the waves): each model's error spreads over the test conditions by "
+                    f"{lead}the waves): each model's error spreads over the test conditions by "
                     f"{_span(spread.min(), spread.max())} dB (median {spread.median():.1f}; "
-                    f"errors below {MATERIAL_DB:g} dB count as {MATERIAL_DB:g})."
+                    f"errors below {MATERIAL_DB:g} dB count as {MATERIAL_DB:g}; {left} test "
+                    "left out)."
                 )
             continue
         loss = g.set_index("estimator")["loss dB"].astype(float).dropna()

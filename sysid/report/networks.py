@@ -108,6 +108,9 @@ def _verdict_sentence(
     rest = [
         f"{count[v]} {words}" for v, words in (
             ("not tested", f"not tested (fewer than {MIN_DRAWS} draws that tell them apart)"),
+            ("a exact", "with the classical model exact in every draw and the network not (lower "
+             "by value, no test)"),
+            ("b exact", "with the network exact in every draw and the classical model not"),
             ("off scale", f"with the {_up(model)} off scale in some draw"),
             ("exact", "both exact"),
         ) if count.get(v)
@@ -117,11 +120,9 @@ def _verdict_sentence(
         "(positive: the classical model is better)" if margins else ""
     )  # fmt: skip
     text = (
-        f"On `{test}`, the best classical model beats the {_up(model)}{budget} in "
-        f"{count.get('better', 0) + count.get('a exact', 0)} of {len(verdicts)} training "
-        f"conditions ({count.get('a exact', 0)} of them with the classical model exact) and "
-        f"loses in {count.get('worse', 0) + count.get('b exact', 0)}; in "
-        f"{count.get('tied', 0)} the test does not separate them"
+        f"On `{test}`, the best classical model beats the {_up(model)}{budget} by the test in "
+        f"{count.get('better', 0)} of {len(verdicts)} training conditions and loses in "
+        f"{count.get('worse', 0)}; in {count.get('tied', 0)} the test does not separate them"
         + "".join(f", {r}" for r in rest)
         + f"{margin}. The test: the two-sided sign test over the draws (the independent fits) "
         f"at {ALPHA:.0%}, as in the best table; the {_up(model)} has {n} draws per condition"

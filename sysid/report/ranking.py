@@ -123,7 +123,9 @@ class BestCell:
         if self.untested and len(self.untested) == compared:  # no comparison the test's
             text = head + (f"; {by_value}" if by_value else "")
             text += self._baseline_text() + self._off_text()
-            return f"{text} (not tested: fewer than {MIN_DRAWS} informative draws)"
+            return (
+                f"{text} (not tested against the others: fewer than {MIN_DRAWS} informative draws)"
+            )
         text = head + (f", tied: {tied}" if tied else "") + self._baseline_text()
         if self.untested:
             text += f"; not tested (fewer than {MIN_DRAWS} informative draws): "

@@ -244,7 +244,7 @@ def _frequency_sentences(
                 continue
             held += bool(rho >= FOLLOWS_RHO and p < ALPHA)
             distinct = len(np.unique(printed))
-            parts.append(f"`{protocol}` ρ = {rho:.2f} (p = {p:.2g}, {len(h)} models, "
+            parts.append(f"`{protocol}` ρ = {rho:.4f} (p = {p:.3g}, {len(h)} models, "
                          f"{distinct} distinct errors)")  # fmt: skip
         if not parts:
             continue

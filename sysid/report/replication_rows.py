@@ -195,9 +195,12 @@ def cross_path(
             worse, better, p = sign_test(a, b)
             verdict = ("worse" if worse > better else "better") if p < ALPHA else "no different"
             claim = f"replicate {verdict} than"
-            if len(a) < MIN_DRAWS:  # no sign test over so few fits can reach its level
-                claim = f"are compared by value alone (not tested: {len(a)} draws) with"
-            test_text = f"sign test p = {p:.2g}" if len(a) >= MIN_DRAWS else "not tested"
+            informative = worse + better  # fewer than six cannot reach 5 %; none: equal in all
+            tested = len(a) >= MIN_DRAWS and (informative == 0 or informative >= MIN_DRAWS)
+            if not tested:
+                draws = f"{len(a)} draw{'' if len(a) == 1 else 's'}"
+                claim = f"are compared by value alone (not tested: {draws}) with"
+            test_text = f"sign test p = {p:.2g}" if tested else "not tested"
             med_a, med_b = (score_in_text(score_median(v)) for v in (a, b))
             out.append(
                 f"On the {plant} plant (noise {noise}, target `{test}`), the models trained where "
@@ -214,7 +217,10 @@ def _paired_fits(
 ) -> tuple[np.ndarray, np.ndarray]:
     """One pair per draw, the unit of evidence: per draw, the median over the models (their
     worst outputs) trained on ``one`` and on ``other``."""
-    mine = g[g["estimator"].isin(list(estimators))]
+    both_sides = set(g[g["protocol"] == one]["estimator"]) & set(
+        g[g["protocol"] == other]["estimator"]
+    )
+    mine = g[g["estimator"].isin([e for e in estimators if e in both_sides])]  # the same models
 
     def per_draw(protocol: str) -> pd.Series:
         rows = mine[mine["protocol"] == protocol]

@@ -233,9 +233,9 @@ def reading() -> list[str]:
         "numbers make no loss) and where neither side is exact.",
         "",
         "**The median of a group with several draws** (every noisy condition; without noise, a "
-        "designed input drawn anew and a network's starts) is the median over its draws of "
-        "each draw's score — the statistic the test ranks by; a single fit's (a deterministic "
-        "fit on a wave without noise) is the median over its waves and outputs. **Intervals** "
+        "random-start network's starts) is the median over its draws of each draw's score — "
+        "the statistic the test ranks by; a single fit's (a deterministic fit without noise) "
+        "is the median over its waves and outputs. **Intervals** "
         f"are percentile bootstrap {unc.CONFIDENCE * 100:g} % intervals of that median "
         f"({unc.RESAMPLES} resamples, a fixed seed) over the **draws** where a group has at "
         f"least {unc.MIN_DRAWS}, the **range** of its draws where it has fewer (two starts of "
