@@ -62,6 +62,7 @@ def _stable_and_accurate(make, table) -> None:
     assert max(errors) <= -22.0, (name, errors)  # no draw far off
 
 
+@pytest.mark.slow
 def test_n4sid_defaults_are_stable_and_accurate_on_every_draw(table):
     """Before the regularised shift it diverged on most draws (+100 to +1100 dB)."""
     _stable_and_accurate(N4SID, table)
@@ -126,6 +127,7 @@ def test_the_order_search_costs_a_fraction_of_a_visit_of_every_order(table, monk
         assert losses[model.order_ - 1] <= best + n4sid_module.ORDER_TOLERANCE_DB
 
 
+@pytest.mark.slow
 def test_the_coarse_to_fine_search_picks_what_a_visit_of_every_order_picks(table, monkeypatch):
     """On the first three draws of each plant: the same order as the search with step 1."""
     name, draws, _ = table

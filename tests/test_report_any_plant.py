@@ -162,6 +162,7 @@ def test_a_study_and_its_report_for_a_plant_of_other_channel_counts(
     assert set(table["table"]) == set(outputs)
 
 
+@pytest.mark.slow
 def test_a_study_with_only_noisy_levels_is_reported_at_its_lowest_noise(tmp_path, mini_study):
     path = mini_study("noisy", replace=[("duration = 10.0", "duration = 10.0\nsnr_db = [40, 30]")])
     store = tmp_path / "noisy.sqlite"

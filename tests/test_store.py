@@ -74,6 +74,7 @@ def _open_store(path: str) -> None:
         db.finished()
 
 
+@pytest.mark.slow
 def test_many_processes_creating_one_store_all_succeed(tmp_path):
     ctx = multiprocessing.get_context("fork")
     for trial in range(30):

@@ -78,6 +78,7 @@ def test_a_replication_target_is_read_and_checked(tmp_path):
         assert "replication.elcentro" in str(err.value)
 
 
+@pytest.mark.slow
 def test_every_model_of_a_study_replicates_the_target_and_the_report_says_how(tmp_path):
     cfg = _config(tmp_path)
     store = tmp_path / "s.sqlite"
