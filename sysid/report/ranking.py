@@ -9,12 +9,14 @@ draws rejects equality at :data:`~sysid.report.uncertainty.ALPHA`
 (off scale counted as worst) among the models no other beats, with every
 model tied with it (:class:`BestCell`); models at the round-off floor are
 **exact**. With fewer than :data:`~sysid.report.uncertainty.MIN_DRAWS`
-shared draws — one deterministic fit each without noise, the few starts of a
-costly network — no sign test can reach its level: the cell says *not
-tested* and compares by value, naming the models within
-:data:`~sysid.report.uncertainty.TOLERANCE_DB` of the lowest median; it
-never says "tied" nor "no better than ŷ = u". This one definition is used by
-the table, the sentences and the figures.
+draws that tell two models apart — one deterministic fit each without noise,
+the few starts of a costly network, draws equal within the printed precision —
+no sign test can reach its level: that comparison is *not tested*, by value,
+and the cell names the models within
+:data:`~sysid.report.uncertainty.TOLERANCE_DB` of the best's median or lower;
+it never says "tied" nor "no better than ŷ = u". The median ranked and printed
+is the median over the draws of each draw's score. This one definition is used
+by the table, the sentences and the figures.
 """
 
 from __future__ import annotations
