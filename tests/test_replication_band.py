@@ -18,7 +18,12 @@ from sysid.replication import (
     replicate,
     target_band,
 )
-from sysid.report.replication_rows import SAME_BAND_COLUMN, decided_by_band, tidy_rounded
+from sysid.report.replication_rows import (
+    SAME_BAND_COLUMN,
+    decided_by_band,
+    tidy_rounded,
+    undriven,
+)
 
 DT = 0.01
 
@@ -101,6 +106,14 @@ def test_a_row_is_flagged_when_it_prints_as_the_true_model_in_its_band():
     assert decided_by_band(table, ["true model"]) == [True, False, False]
     off = table.assign(**{"after 5": [np.inf, -31.0, -54.0]})  # off scale: no number to match
     assert decided_by_band(off, ["true model"]) == [False, False, False]
+
+
+def test_a_row_whose_drive_does_nothing_is_flagged():
+    """An error as large as the target (0 dB) is what no drive at all gives: flag Z."""
+    table = pd.DataFrame({"estimator": ["arx", "n4sid", "oe", "lstm"],
+                          "after 5": [-0.0004, 0.08, -0.3, np.inf]})  # fmt: skip
+    assert undriven(table) == [True, True, False, False]
+    assert undriven(table.drop(columns="after 5")) == [False] * 4
 
 
 def test_values_are_rounded_as_the_tidy_file_writes_them():

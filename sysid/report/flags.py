@@ -39,6 +39,8 @@ FLAG_WORDS = {
     "K": "ill-conditioned regressor",
     "B": "(replication only) the band alone decides: the model ends within 0.1 dB of the true "
     "model inverted in the same band at the same settings",
+    "Z": "(replication only) the final drive does no better than no drive: its error is within "
+    "0.1 dB of 0 dB, as large as the target",
 }
 
 

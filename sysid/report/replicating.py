@@ -51,6 +51,7 @@ from sysid.report.replication_rows import (
     KEYS,
     PRECISION_DB,
     SAME_BAND_COLUMN,
+    UNDRIVEN_FLAG,
     Prepared,
     by_key,
     cross_path,
@@ -59,6 +60,7 @@ from sysid.report.replication_rows import (
     final_worst,
     per_iteration,
     rows_of,
+    undriven,
 )
 from sysid.report.uncertainty import ALPHA, MIN_DRAWS, median_interval, score_median
 from sysid.study.replicating import SAME_BAND
@@ -324,9 +326,10 @@ def summary(
     marks = [flags.get((str(r.plant), str(r.protocol), str(r.noise), str(r.estimator)), "")
              for r in table.itertuples()]  # fmt: skip
     table["flags"] = [
-        " ".join(f for f in (flag, BAND_FLAG) if f) if band else flag
-        for flag, band in zip(marks, decided_by_band(table, references), strict=True)
-    ]
+        " ".join(f for f in (flag, BAND_FLAG if band else "", UNDRIVEN_FLAG if idle else "") if f)
+        for flag, band, idle in zip(marks, decided_by_band(table, references), undriven(table),
+                                    strict=True)
+    ]  # fmt: skip
     level = noisiest(list(prepared.it["noise"]))  # the first screen's: the noisiest level
     first = cross_path(
         prepared.it[prepared.it["noise"] == level], dependent, estimators, trained_on, waves
@@ -394,7 +397,10 @@ def page_lines(report: Any, scores: Any) -> list[str]:
         "times); **flags**: the fits' warnings over the draws, as in every table, and "
         f"**{BAND_FLAG}** where an identified model's error after the last iteration is within "
         f"{PRECISION_DB:g} dB of the true model's in the same band: the band and the settings, "
-        "not the model, set that number. The cross-talk of the final drives is said once per "
+        f"not the model, set that number; **{UNDRIVEN_FLAG}** where it is within "
+        f"{PRECISION_DB:g} dB of 0 dB, as large as the target itself: the final drive does no "
+        "better than no drive at all (a near-empty inverse). The cross-talk of the final drives "
+        "is said once per "
         "plant (below), not per model. Every number is computed from the scores as the tidy "
         f"file stores them. The figures `{report.name}_replication_*` draw the error against "
         f"iteration; the table is also in [CSV]({report.name}_replication.csv) and "

@@ -34,6 +34,7 @@ __all__ = [
     "KEYS",
     "PRECISION_DB",
     "SAME_BAND_COLUMN",
+    "UNDRIVEN_FLAG",
     "Prepared",
     "by_key",
     "cross_path",
@@ -45,6 +46,7 @@ __all__ = [
     "per_iteration",
     "rows_of",
     "tidy_rounded",
+    "undriven",
 ]
 
 #: The precision (dB) the page prints a score to: errors closer than this print alike.
@@ -53,6 +55,8 @@ PRECISION_DB = 0.1
 SAME_BAND_COLUMN = "true model, same band"
 #: The flag of a row the band alone decides (its error prints as the true model's in its band).
 BAND_FLAG = "B"
+#: The flag of a row whose final error is as large as the target (0 dB): no better than no drive.
+UNDRIVEN_FLAG = "Z"
 #: The keys of one table row: a training condition, a target and a model.
 KEYS = ["plant", "protocol", "noise", "test", "estimator"]
 
@@ -164,6 +168,17 @@ def decided_by_band(table: pd.DataFrame, references: Sequence[str]) -> list[bool
     with np.errstate(invalid="ignore"):
         close = np.isfinite(mine) & np.isfinite(truth) & (np.abs(mine - truth) <= PRECISION_DB)
     return [bool(c) and e not in references for c, e in zip(close, table["estimator"], strict=True)]
+
+
+def undriven(table: pd.DataFrame) -> list[bool]:
+    """Per row: a median error after the last iteration within :data:`PRECISION_DB` of 0 dB
+    (the error as large as the target): the final drive does no better than none."""
+    after = [c for c in table.columns if c.startswith("after ") and cond.INTERVAL not in c]
+    if not after:
+        return [False] * len(table)
+    last = cond.bounded(table[after[-1]])
+    with np.errstate(invalid="ignore"):
+        return [bool(v) for v in np.isfinite(last) & (np.abs(last) <= PRECISION_DB)]
 
 
 def cross_path(
