@@ -46,6 +46,7 @@ def boom():
     registry.ESTIMATORS.unregister("nan-orders")
 
 
+@pytest.mark.slow
 def test_a_failing_run_is_recorded_and_the_study_goes_on(tmp_path, mini_study, boom, capsys):
     path = mini_study("h", extra='[estimators.bad]\ntype = "boom"\n')
     store = tmp_path / "s.sqlite"
