@@ -29,8 +29,8 @@ measured response is weak — an output's multiple coherence below
 :data:`MIN_COHERENCE` (0.5), where the noise explains more of it than the
 inputs and the estimate's phase may be off by 90° or more, so that a
 correction would grow the error; an identified model is known where its
-training inputs excited the table and, given the target, where the target
-holds its energy (:func:`target_band`, all but :data:`TARGET_RESIDUAL_DB`),
+training inputs excited the table and, given the target, also wherever the
+target holds its energy (the union) (:func:`target_band`, all but :data:`TARGET_RESIDUAL_DB`),
 so the band never leaves out more of the target than that
 (:func:`band_floor_db` says how much it leaves out). The error is
 zero-padded to twice its length before the transform, so the correction is
@@ -264,8 +264,8 @@ class ModelResponse:
         excited the table (:func:`excited`): elsewhere the model is an
         extrapolation, and the iteration does not correct there — unless a
         ``target`` (N, ny) accelerations sampled at ``dt``) is given: the model
-        is then inverted in its training band *and* in the target's own
-        (:func:`target_band`), so that the target lies inside the band and a
+        is then inverted in the union of its training band and the target's
+        own (:func:`target_band`), so that the target lies inside the band and a
         drive misses at most :data:`TARGET_RESIDUAL_DB` of it for want of a
         band. Where the target has energy the training inputs did not
         excite, the model's own extrapolation is what the drive gets: the

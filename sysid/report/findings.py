@@ -63,6 +63,13 @@ def _fmt_list(items: Sequence[str]) -> str:
     return ", ".join(items)
 
 
+def _at_floor(rel: pd.DataFrame) -> pd.Series:
+    """Per row of a relation table: at or below :data:`~sysid.report.conditions.MATERIAL_DB` on
+    every test (a test is a column with an interval column beside it): no loss to measure."""
+    tests = [c for c in rel.columns if f"{c}{INTERVAL}" in rel.columns]
+    return (rel[tests] <= MATERIAL_DB).all(axis=1)
+
+
 def relation_loss(rel: pd.DataFrame, estimators: Sequence[str]) -> list[str]:
     """How much each training condition's models lose off the input relation trained on.
 
@@ -77,8 +84,7 @@ def relation_loss(rel: pd.DataFrame, estimators: Sequence[str]) -> list[str]:
         if g.empty:
             continue
         if g["loss dB"].isna().all():
-            tests = [c for c in g.columns if f"{c}{INTERVAL}" in g.columns]
-            floor = (g[tests] <= MATERIAL_DB).all(axis=1).to_numpy()  # no spread to measure
+            floor = _at_floor(g).to_numpy()  # no spread to measure
             spread = g[~floor].set_index("estimator")["spread dB"]
             spread = spread.replace(np.inf, np.nan).dropna()
             lead = f"**{plant} plant, {protocol} protocol** (a designed input, no relation to "
@@ -137,10 +143,9 @@ def relation_cause(
     relation, not the wave.
     """
     out = []
-    tests = [c for c in rel.columns if f"{c}{INTERVAL}" in rel.columns]
     for plant, g in rel.groupby("plant", sort=False):
         g = g[g["estimator"].isin(list(estimators))]
-        floor = (g[tests] <= MATERIAL_DB).all(axis=1)  # at or below it everywhere: no loss
+        floor = _at_floor(g)  # at or below it everywhere: no loss
         med = g[~floor].groupby("protocol", sort=False)["loss dB"].agg(score_median)
         med = med.reindex(list(dict.fromkeys(g["protocol"]))).fillna(0.0)
         for a, b in itertools.permutations(med.index, 2):

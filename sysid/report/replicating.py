@@ -380,7 +380,7 @@ def page_lines(report: Any, scores: Any) -> list[str]:
         "is where an exact inverse that keeps iterating settles, clean: each correction copies "
         "the gain times the last measurement's noise into the drive (−SNR + 10 log10(g/(2 − g)) "
         "dB at gain g). An identified model is inverted where its training inputs excited the "
-        "table and where the target holds its energy (all but "
+        "table and also wherever the target holds its energy (all but "
         f"{TARGET_RESIDUAL_DB:g} dB of it), so the target lies inside its band. "
         "**after k**: the error against the target after k iterations, of the worst output, "
         "against the clean accelerations (dB rel; median over the draws, its interval over "

@@ -156,15 +156,22 @@ def by_key(values: pd.Series, keys: pd.DataFrame) -> dict[Any, np.ndarray]:
     return {key: g.to_numpy(dtype=float) for key, g in groups}
 
 
+def _last_errors(table: pd.DataFrame) -> np.ndarray | None:
+    """The table's median errors after the last iteration, on the report's scale (None: no
+    ``after k`` column)."""
+    after = [c for c in table.columns if c.startswith("after ") and cond.INTERVAL not in c]
+    return cond.bounded(table[after[-1]]) if after else None
+
+
 def decided_by_band(table: pd.DataFrame, references: Sequence[str]) -> list[bool]:
     """Per row: an identified model (not a reference) whose median error after the last
     iteration is within :data:`~sysid.report.replication_rows.PRECISION_DB` of the true model's
     inverted in the same band (:data:`SAME_BAND_COLUMN`), both on the scale: the band, not the
     model, sets its number."""
-    after = [c for c in table.columns if c.startswith("after ") and cond.INTERVAL not in c]
-    if not after or SAME_BAND_COLUMN not in table.columns:
+    last = _last_errors(table)
+    if last is None or SAME_BAND_COLUMN not in table.columns:
         return [False] * len(table)
-    mine, truth = cond.bounded(table[after[-1]]), cond.bounded(table[SAME_BAND_COLUMN])
+    mine, truth = last, cond.bounded(table[SAME_BAND_COLUMN])
     with np.errstate(invalid="ignore"):
         close = np.isfinite(mine) & np.isfinite(truth) & (np.abs(mine - truth) <= PRECISION_DB)
     return [bool(c) and e not in references for c, e in zip(close, table["estimator"], strict=True)]
@@ -173,10 +180,9 @@ def decided_by_band(table: pd.DataFrame, references: Sequence[str]) -> list[bool
 def undriven(table: pd.DataFrame) -> list[bool]:
     """Per row: a median error after the last iteration within :data:`PRECISION_DB` of 0 dB
     (the error as large as the target): the final drive does no better than none."""
-    after = [c for c in table.columns if c.startswith("after ") and cond.INTERVAL not in c]
-    if not after:
+    last = _last_errors(table)
+    if last is None:
         return [False] * len(table)
-    last = cond.bounded(table[after[-1]])
     with np.errstate(invalid="ignore"):
         return [bool(v) for v in np.isfinite(last) & (np.abs(last) <= PRECISION_DB)]
 

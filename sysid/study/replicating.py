@@ -38,7 +38,7 @@ the table:
   ``true_same_band_db``.
 
 The identified model is inverted where its training inputs excited the table
-and where the target holds its energy
+and also wherever the target holds its energy (the union of the two bands)
 (:meth:`~sysid.replication.ModelResponse.from_estimator` with the target), so
 the target lies inside its band.
 """
