@@ -1,7 +1,9 @@
 """Atomic file output: write to a temporary file beside the target, then rename.
 
 A reader never sees a half-written file, and a failed write leaves the old file
-(if any) untouched. Every file the toolkit writes goes through :func:`atomic_open`.
+(if any) untouched. Every file the toolkit writes goes through :func:`atomic_open`;
+a set of files that belong together (a report's pages, tables and figures) is
+written into a staging folder and moved into place together (:func:`staged`).
 """
 
 from __future__ import annotations
@@ -13,7 +15,7 @@ from collections.abc import Iterator
 from pathlib import Path
 from typing import IO, Any
 
-__all__ = ["atomic_open", "atomic_write_bytes", "atomic_write_text"]
+__all__ = ["Stage", "atomic_open", "atomic_write_bytes", "atomic_write_text", "staged"]
 
 _UMASK = os.umask(0)
 os.umask(_UMASK)
@@ -88,3 +90,55 @@ def atomic_write_bytes(path: str | os.PathLike[str], data: bytes) -> Path:
     with atomic_open(path, "wb") as fh:
         fh.write(data)
     return Path(path)
+
+
+class Stage:
+    """Where a set of files is written before it is moved into place (:func:`staged`)."""
+
+    def __init__(self, out: Path, folder: Path) -> None:
+        self.out = out
+        self.folder = folder
+        self.files: dict[Path, Path] = {}
+
+    def __call__(self, final: str | os.PathLike[str]) -> Path:
+        """The temporary path to write for the file ``final`` (inside the stage's ``out``)."""
+        final = Path(final)
+        relative = final.resolve().relative_to(self.out.resolve())
+        here = self.folder / relative
+        here.parent.mkdir(parents=True, exist_ok=True)
+        self.files[final] = here
+        return here
+
+
+@contextlib.contextmanager
+def staged(out: str | os.PathLike[str]) -> Iterator[Stage]:
+    """Write a set of files under ``out`` into a temporary folder there, and move them into
+    place together when the block ends without error; on an error (a full disk, Ctrl-C) the
+    temporary folder goes and ``out`` is as it was (a folder this made is removed again).
+
+    Making the temporary folder is the first thing done: a folder that cannot be written
+    fails before any work starts.
+    """
+    import shutil
+
+    out = Path(out)
+    made = not out.exists()
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        folder = Path(tempfile.mkdtemp(prefix=".sysid-staging-", dir=out))
+    except OSError as exc:
+        raise OSError(exc.errno, f"cannot write into {out}: {exc.strerror or exc}",
+                      str(out)) from None  # fmt: skip
+    stage = Stage(out, folder)
+    try:
+        yield stage
+        for final, here in stage.files.items():
+            if here.exists():
+                final.parent.mkdir(parents=True, exist_ok=True)
+                os.replace(here, final)
+    except BaseException:
+        shutil.rmtree(folder, ignore_errors=True)
+        if made:
+            shutil.rmtree(out, ignore_errors=True)
+        raise
+    shutil.rmtree(folder, ignore_errors=True)

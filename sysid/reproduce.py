@@ -41,7 +41,8 @@ from typing import TYPE_CHECKING
 
 from sysid import __version__
 from sysid._atomic import atomic_write_text
-from sysid.registry import ESTIMATORS, PLANTS, REPORTS
+from sysid._sources import code_packages, source_files
+from sysid.registry import REPORTS
 
 if TYPE_CHECKING:
     from sysid.report.model import SectionMaker
@@ -71,11 +72,13 @@ class StudyPart:
     def write(
         self, store: str | Path, out: str | Path, *, runs: Sequence[str] | None = None,
         config: str | Path | None = None, study: str | None = None, figure_format: str = "png",
+        partial: bool = False,
     ) -> list[Path]:  # fmt: skip
         """Write the report of the study from ``store`` under ``out``, with the part's sections.
 
         ``runs``: only these runs (default: every run of the study in the store);
-        ``study``: the study's name in the store (default: its configuration's).
+        ``study``: the study's name in the store (default: its configuration's);
+        ``partial``: as for :func:`sysid.report.write_report`.
         """
         from sysid.report import write_report
         from sysid.study import load_config
@@ -83,7 +86,7 @@ class StudyPart:
         name = study if study is not None else load_config(config or self.config).name
         return write_report(
             store, out, study=name, name=self.name or name, runs=runs,
-            sections=tuple(self.sections), figure_format=figure_format,
+            sections=tuple(self.sections), figure_format=figure_format, partial=partial,
         )  # fmt: skip
 
     def __call__(self, out: str | Path) -> list[Path]:
@@ -236,26 +239,10 @@ def _code_digest() -> str:
     any file of a package that provides an estimator, plant or report — the
     toolkit's or a plugin's — makes every part be written again.
     """
-    packages = {"sysid"}
-    for registry in (ESTIMATORS, PLANTS, REPORTS):
-        for name in registry.available():
-            provider = registry.provider(name)
-            if provider != "runtime":
-                packages.add(provider.split(":", 1)[0].split(".", 1)[0])
     entries: list[str] = []
-    for package in sorted(packages):
-        spec = importlib.util.find_spec(package)
-        roots = list(spec.submodule_search_locations or []) if spec else []
-        if spec is not None and not roots and spec.origin:
-            roots = [spec.origin]
-        for root in roots:
-            for folder, _, files in sorted(os.walk(root)):
-                if "__pycache__" in folder:
-                    continue
-                for f in sorted(files):
-                    st = os.stat(os.path.join(folder, f))
-                    rel = os.path.relpath(os.path.join(folder, f), root)
-                    entries.append(f"{package}/{rel}:{st.st_size}:{st.st_mtime_ns}")
+    for name, path in source_files(code_packages()):
+        st = os.stat(path)
+        entries.append(f"{name}:{st.st_size}:{st.st_mtime_ns}")
     for dist in ("numpy", "scipy", "pandas", "matplotlib", "control", "numba", "torch"):
         try:
             entries.append(f"{dist}=={importlib.metadata.version(dist)}")

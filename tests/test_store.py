@@ -8,6 +8,7 @@ import signal
 import sqlite3
 
 import numpy as np
+import pandas as pd
 import pytest
 
 from sysid import registry
@@ -15,6 +16,9 @@ from sysid.cli import main
 from sysid.estimator import Estimator
 from sysid.study import ResultsStore, expand, load_config, run_study
 from tests.report_pages import read_report
+
+#: Timings differ from run to run; everything else a study stores is the same.
+TIMES = ["fit_seconds", "predict_seconds"]
 
 
 class Boom(Estimator):
@@ -199,31 +203,33 @@ def test_a_store_that_cannot_be_written_is_one_line_naming_the_file(tmp_path, mi
             db.claim([spec.hash], "me")
 
 
-def test_a_store_poisoned_by_an_earlier_version_keeps_working_for_the_other_runs(
-    tmp_path, mini_study, capsys
-):
-    """A run whose JSON holds a bare NaN (an earlier version's config): runs again, never raw."""
-    from sysid.study import load_config, run_study
-    from sysid.study.store import ResultsStore, StoreWarning
+def test_a_record_cut_short_is_refused_by_name_and_run_again(tmp_path, mini_study, capsys):
+    """A run whose stored record is no longer JSON (cut short): named as damaged — never blamed
+    on an earlier version — left out of every read, and run again by the study."""
+    from sysid.study import RefusedRunsError, load_config, run_study
+    from sysid.study.store import ResultsStore
 
     cfg = load_config(mini_study("p"))
     path = tmp_path / "s.sqlite"
-    run_study(cfg, path, n_jobs=1, progress=False)
+    before = run_study(cfg, path, n_jobs=1, progress=False)
     with ResultsStore(path) as db:
         key, text = db._conn.execute("SELECT config_hash, spec FROM runs LIMIT 1").fetchone()
         with db._conn:
             db._conn.execute("UPDATE runs SET spec = ? WHERE config_hash = ?",
-                             (text.replace('"delay": 0.05', '"delay": NaN', 1), key))  # fmt: skip
-        assert '"delay": NaN' in db._conn.execute("SELECT spec FROM runs WHERE config_hash = ?",
-                                                 (key,)).fetchone()[0]  # fmt: skip
+                             (text[: len(text) // 2], key))  # fmt: skip
         assert key not in db.finished() and key not in db.failed()
-        with pytest.warns(StoreWarning, match="1 run\\(s\\) were stored by an earlier version"):
-            assert key not in {r.config_hash for r in db.runs()}
+        with pytest.raises(RefusedRunsError, match="record is damaged .not valid JSON"):
+            db.runs()
+    with ResultsStore(path, create=False, partial=True) as db:
+        assert key not in {r.config_hash for r in db.runs()}
         assert key not in set(db.results()["config_hash"])  # its rows go with it
-    assert main(["results", "list", "--store", str(path)]) == 0
-    capsys.readouterr()
-    run_study(cfg, path, n_jobs=1, progress=False)  # the poisoned run is run again, replaced
-    with ResultsStore(path) as db:
+    assert main(["results", "list", "--store", str(path)]) == 1
+    out, err = capsys.readouterr()
+    assert f"REFUSED {key}" in out and "earlier version" not in out + err
+    with pytest.warns(RuntimeWarning, match="1 stored run.s. do not match their digest"):
+        again = run_study(cfg, path, n_jobs=1, progress=False)  # run again, replaced
+    pd.testing.assert_frame_equal(again.drop(columns=TIMES), before.drop(columns=TIMES))
+    with ResultsStore(path, create=False) as db:
         assert key in db.finished() and len(db.runs()) == len(db.finished())
 
 
@@ -288,7 +294,7 @@ def test_claims_are_listed_and_released_by_hand(tmp_path, capsys):
     assert main(["results", "claims", "--store", str(tmp_path / "none.sqlite")]) == 2
 
 
-def test_a_run_whose_record_is_not_an_object_is_one_line(tmp_path, mini_study, capsys):
+def test_a_run_whose_record_is_not_an_object_is_refused_in_one_line(tmp_path, mini_study, capsys):
     from sysid.study import load_config, run_study
     from sysid.study.store import ResultsStore
 
@@ -296,9 +302,10 @@ def test_a_run_whose_record_is_not_an_object_is_one_line(tmp_path, mini_study, c
     run_study(load_config(mini_study("o")), path, n_jobs=1, progress=False)
     with ResultsStore(path) as db, db._conn:
         db._conn.execute("UPDATE runs SET spec = '[1, 2, 3]'")
-    assert main(["results", "list", "--store", str(path)]) == 2
-    err = capsys.readouterr().err
-    assert err.count("\n") == 1 and "has a record this version cannot read" in err
+    assert main(["results", "list", "--store", str(path)]) == 1
+    out, err = capsys.readouterr()
+    assert out.count("REFUSED") == 2 * 3 and "do not match their digest" in err  # table + lines
+    assert err.count("\n") == 1
 
 
 def test_results_list_works_when_every_run_failed(tmp_path, mini_study, capsys, monkeypatch):

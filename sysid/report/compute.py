@@ -41,6 +41,7 @@ from sysid.report import (
     training,
 )
 from sysid.report import flags as report_flags
+from sysid.report.holdings import holdings, pick_study, refuse_two_configurations
 from sysid.report.model import ReportTables, StudyReport
 from sysid.report.plants import distortion_table, plant_table
 from sysid.report.tables import comparison_table
@@ -97,68 +98,45 @@ def runs_frame(stored: Sequence[StoredRun]) -> pd.DataFrame:
     return frame.sort_values("position", kind="mergesort").reset_index(drop=True)
 
 
-def _pick_study(db: ResultsStore, study: str | None) -> str:
-    studies = db.studies()
-    if study is None:
-        if len(studies) != 1:
-            raise ValueError(f"{db.path} holds studies {studies}; name one with study=")
-        return studies[0]
-    if study not in studies:
-        raise ValueError(f"{db.path} holds no study {study!r}; studies: {studies}")
-    return study
-
-
 def compute_report(
     store: str | Path | ResultsStore,
     study: str | None = None,
     name: str | None = None,
     runs: Iterable[str] | None = None,
+    partial: bool = False,
 ) -> StudyReport:
     """Read ``study`` from ``store`` and compute its tables, findings and figure data.
 
     ``name`` is the report's (default: the study's); ``runs`` (config hashes)
     keeps only those runs: the ones of the study's current configuration,
-    when the store also holds runs of an earlier one.
+    when the store also holds runs of an earlier one. A study the store holds
+    only in part (runs missing or refused) raises
+    :class:`~sysid.report.holdings.IncompleteStudyError` unless ``partial``
+    (:func:`~sysid.report.holdings.holdings`; the report's ``holdings`` say it).
     """
     keep = None if runs is None else set(runs)
-    db = store if isinstance(store, ResultsStore) else ResultsStore(store, create=False)
+    db = (store if isinstance(store, ResultsStore)
+          else ResultsStore(store, create=False, partial=partial))  # fmt: skip
     try:
-        study = _pick_study(db, study)
+        study = pick_study(db, study)
         every = db.runs(study)
         stored = [r for r in every if keep is None or r.config_hash in keep]
-        if keep is not None and len(stored) < len(keep):
-            raise ValueError(
-                f"{db.path} holds {len(stored)} of the {len(keep)} runs asked for of study "
-                f"{study!r}: run the study (`sysid study run`) before reporting it"
-            )
+        held = holdings(db, study, keep, stored, partial)
         ok = [r for r in stored if not r.failed]
         if not ok:
             raise ValueError(f"{db.path} holds no runs of study {study!r} to report")
-        _refuse_two_configurations(ok, str(db.path))
+        refuse_two_configurations(ok, str(db.path))
         # the version records are long and the same on every row: read once, apart
         results = db.results(study, hashes=keep, columns=[c for c in COLUMNS if c != "versions"])
         results = scale.canonical(results)  # the report's scale: exact, off scale, the digits
         results.attrs["versions"] = db.versions(study)
         report = _compute(ArtifactReader(db), results, runs_frame(ok), study, name or study)
         report.failures = [f"{r.spec.label}: {r.record.error or ''}" for r in stored if r.failed]
+        report.holdings = held
         return report
     finally:
         if not isinstance(store, ResultsStore):
             db.close()
-
-
-def _refuse_two_configurations(runs: Sequence[StoredRun], where: str) -> None:
-    """Raise when two runs are the same model on the same training condition (two configs)."""
-    seen: dict[str, str] = {}
-    for r in runs:
-        label = r.spec.label
-        if label in seen and seen[label] != r.config_hash:
-            raise ValueError(
-                f"{where} holds two runs of {label} (config hashes {seen[label]} and "
-                f"{r.config_hash}): the study was run again after its configuration changed; "
-                "report the current one with `sysid report --config FILE` (runs= in Python)"
-            )
-        seen[label] = r.config_hash
 
 
 def _home_test(spec: RunSpec) -> str | None:

@@ -137,6 +137,9 @@ class StudyReport:
     statements, headline : list of str
         Every sentence of "What the numbers show"; the first screen's findings
         (:mod:`sysid.report.headline`), Markdown bullets.
+    holdings : str
+        What the store holds of the study: every run, or what it lacks
+        (:func:`sysid.report.holdings.holdings`); the first screen's top.
     """
 
     study: str
@@ -162,6 +165,7 @@ class StudyReport:
     figures: dict[str, FigureSpec] = field(default_factory=dict)
     failures: list[str] = field(default_factory=list)
     replication: ReplicationSummary | None = None
+    holdings: str = ""
 
     @property
     def unit_text(self) -> str:

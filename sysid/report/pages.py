@@ -107,6 +107,7 @@ def _first_screen(report: StudyReport, fig_paths: Mapping[str, Path], out: Path)
         f"[`{name}_results.csv.gz`]({name}_results.csv.gz) by the rules of the "
         f"[set-up]({name}_setup.md).",
         "",
+        *([report.holdings, ""] if report.holdings else []),
         _summary(report),
         "",
         "## Findings",

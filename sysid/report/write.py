@@ -38,7 +38,7 @@ import numpy as np
 import pandas as pd
 from matplotlib.figure import Figure
 
-from sysid._atomic import atomic_write_bytes, atomic_write_text
+from sysid._atomic import Stage, atomic_write_bytes, atomic_write_text, staged
 from sysid._paths import inside
 from sysid.report.compute import compute_report
 from sysid.report.model import Section, SectionMaker, StudyReport
@@ -58,11 +58,14 @@ CONSTANT_COLUMNS = ("study", "versions")
 TIMING_COLUMNS = ("fit_seconds", "predict_seconds")
 
 
-def save_cached(build: Callable[[], Figure], path: Path, key: str) -> Path:
+def save_cached(
+    build: Callable[[], Figure], path: Path, key: str, stage: Stage | None = None
+) -> Path:
     """Draw and save ``build()`` as PNG unless ``path`` holds one drawn from the same data.
 
     Reports rerun from a results store redraw nothing that has not changed;
-    drawing is most of a report's time.
+    drawing is most of a report's time. ``stage``: write it there first
+    (:func:`sysid._atomic.staged`).
     """
     from sysid import plot
 
@@ -75,7 +78,8 @@ def save_cached(build: Callable[[], Figure], path: Path, key: str) -> Path:
                     return path
         except Exception:  # an unreadable file is simply redrawn
             pass
-    return plot.save(build(), path, dpi=110, key=key)
+    plot.save(build(), path if stage is None else stage(path), dpi=110, key=key)
+    return path
 
 
 def _tidy_columns(df: pd.DataFrame) -> list[str]:
@@ -133,11 +137,11 @@ def _stored_key(path: Path) -> str | None:
     return name.decode("latin-1")
 
 
-def _write_tidy(path: Path, df: pd.DataFrame) -> Path:
+def _write_tidy(path: Path, df: pd.DataFrame, stage: Stage) -> Path:
     """Write the tidy results unless ``path`` already holds these (their key, in its header)."""
     key = tidy_key(df)
     if _stored_key(path) != key:
-        atomic_write_bytes(path, _tidy_bytes(df, key))
+        atomic_write_bytes(stage(path), _tidy_bytes(df, key))
     return path
 
 
@@ -165,17 +169,18 @@ def _file(key: str) -> str:
     return f"{wave}_{kind}" if kind in ("overlay", "spectrum") else key
 
 
-def _tables(report: StudyReport, out: Path, sections: Sequence[Section]) -> list[Path]:
-    name = report.name
-    paths = [_write_tidy(inside(out, f"{name}_results.csv.gz"), report.results)]
+def _tables(report: StudyReport, stage: Stage, sections: Sequence[Section]) -> list[Path]:
+    name, out = report.name, stage.out
+    paths = [_write_tidy(inside(out, f"{name}_results.csv.gz"), report.results, stage)]
     if report.tables.frequency is not None:
         freq = inside(out, f"{name}_frequency_errors.csv")
         atomic_write_text(
-            freq, report.tables.frequency.to_csv(index=False, float_format=FLOAT_FORMAT)
+            stage(freq), report.tables.frequency.to_csv(index=False, float_format=FLOAT_FORMAT)
         )
         paths.append(freq)
     times = inside(out, f"{name}_fit_times.csv")
-    atomic_write_text(times, fit_times(report.runs).to_csv(index=False, float_format="%.4g"))
+    atomic_write_text(stage(times),
+                      fit_times(report.runs).to_csv(index=False, float_format="%.4g"))  # fmt: skip
     paths.append(times)
     caption = (
         f"Study '{report.study}': test parts, free-run simulation (sim) and one-step prediction "
@@ -190,22 +195,23 @@ def _tables(report: StudyReport, out: Path, sections: Sequence[Section]) -> list
     for stem, frame, text in files:
         for suffix, body in table_files(frame, text).items():
             path = inside(out, stem + suffix, what="table file")
-            atomic_write_text(path, body)
+            atomic_write_text(stage(path), body)
             paths.append(path)
     return paths
 
 
-def _figures(report: StudyReport, out: Path, figure_format: str) -> dict[str, Path]:
+def _figures(report: StudyReport, stage: Stage, figure_format: str) -> dict[str, Path]:
     from sysid import plot
 
     written = {}
     for key, spec in report.figures.items():
-        path = inside(out, "figures", f"{report.name}_{_file(key)}.{figure_format}",
+        path = inside(stage.out, "figures", f"{report.name}_{_file(key)}.{figure_format}",
                       what="figure file")  # fmt: skip
         if figure_format == "png":
-            written[key] = save_cached(spec.draw, path, spec.key)
+            written[key] = save_cached(spec.draw, path, spec.key, stage)
         else:
-            written[key] = plot.save(spec.draw(), path)
+            plot.save(spec.draw(), stage(path))
+            written[key] = path
     return written
 
 
@@ -218,6 +224,7 @@ def write_report(
     runs: Iterable[str] | None = None,
     figure_format: str = "png",
     sections: Sequence[SectionMaker] = (),
+    partial: bool = False,
 ) -> list[Path]:
     """Write the report of ``study`` from ``store`` under ``out``; return the paths written.
 
@@ -226,7 +233,8 @@ def write_report(
     ``figure_format``: ``png`` (the default; a figure drawn from unchanged data
     is not redrawn), ``svg`` or ``pdf`` (vector figures for a paper, drawn
     every time); ``sections``: makers of the sections a package adds
-    (:data:`~sysid.report.model.SectionMaker`).
+    (:data:`~sysid.report.model.SectionMaker`); ``partial``: report a study the
+    store holds only in part (:func:`~sysid.report.holdings.holdings`).
     """
     from sysid import plot
 
@@ -234,15 +242,16 @@ def write_report(
         raise ValueError(
             f"figure_format must be one of {list(plot.FORMATS)}; got {figure_format!r}"
         )
-    report = compute_report(store, study, name, runs)
     out = Path(out)
-    inside(out, report.name, what="report name (the study's name)")  # before anything is written
-    made = [s for s in (maker(report) for maker in sections) if s is not None]
-    paths = _tables(report, out, made)
-    fig_paths = _figures(report, out, figure_format)
-    paths += list(fig_paths.values())
-    for file, body in pages(report, fig_paths, out, made).items():
-        path = inside(out, file, what="report page")
-        atomic_write_text(path, body)
-        paths.append(path)
+    with staged(out) as stage:  # checks the folder first; all files move in at the end
+        report = compute_report(store, study, name, runs, partial=partial)
+        inside(out, report.name, what="report name (the study's name)")
+        made = [s for s in (maker(report) for maker in sections) if s is not None]
+        paths = _tables(report, stage, made)
+        fig_paths = _figures(report, stage, figure_format)
+        paths += list(fig_paths.values())
+        for file, body in pages(report, fig_paths, out, made).items():
+            path = inside(out, file, what="report page")
+            atomic_write_text(stage(path), body)
+            paths.append(path)
     return paths

@@ -35,7 +35,7 @@ from sysid.study.execution import execute
 from sysid.study.plan import REFERENCES, ReferenceSpec, RunSpec, expand
 from sysid.study.results import TARGETS, RunRecord, RunResult, Score, StoredRun
 from sysid.study.runner import run_study
-from sysid.study.store import COLUMNS, ResultsStore, ResultsStoreError, StoreWarning
+from sysid.study.store import COLUMNS, RefusedRunsError, ResultsStore, ResultsStoreError
 
 __all__ = [
     "COLUMNS",
@@ -48,13 +48,13 @@ __all__ = [
     "ProtocolSpec",
     "RecordSpec",
     "ReferenceSpec",
+    "RefusedRunsError",
     "ResultsStore",
     "ResultsStoreError",
     "RunRecord",
     "RunResult",
     "RunSpec",
     "Score",
-    "StoreWarning",
     "StoredRun",
     "StudyConfig",
     "TestSpec",

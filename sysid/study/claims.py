@@ -22,11 +22,28 @@ from collections.abc import Iterable, Sequence
 
 import pandas as pd
 
-__all__ = ["CLAIM_EXPIRY_S", "Claims"]
+__all__ = ["CLAIM_CLOCK_SKEW_S", "CLAIM_EXPIRY_S", "Claims", "claim_state"]
 
 #: A claim whose owner has not stored a run (its heartbeat) for this long (s) is taken over, on
 #: any host: longer than any one run of a study, so a live owner keeps its claims.
 CLAIM_EXPIRY_S = 6 * 3600.0
+#: A heartbeat more than this far (s) ahead of this host's clock is invalid: no claim is dated in
+#: the future (a clock set wrong, or a hand-edited store); it never blocks a run.
+CLAIM_CLOCK_SKEW_S = 300.0
+
+
+def claim_state(pid: int | None, host: str | None, started: float, now: float) -> str:
+    """``live``, ``expired`` (its owner dead, or no heartbeat for :data:`CLAIM_EXPIRY_S`) or
+    ``future`` (a heartbeat dated ahead of this host's clock: invalid) — what a claim is now."""
+    import socket
+
+    if started > now + CLAIM_CLOCK_SKEW_S:
+        return "future"
+    if started < now - CLAIM_EXPIRY_S:
+        return "expired"
+    if host == socket.gethostname() and not _alive(pid):
+        return "expired"
+    return "live"
 
 
 def _alive(pid: int | None) -> bool:
@@ -82,14 +99,12 @@ class Claims:
                 "CREATE TABLE IF NOT EXISTS claims (config_hash TEXT PRIMARY KEY, "
                 "owner TEXT NOT NULL, pid INTEGER, host TEXT, started REAL)"
             )
-            for h, pid in self._conn.execute(
-                "SELECT config_hash, pid FROM claims WHERE host = ?", (host,)
+            now = time.time()  # a dead owner's, an old or a future-dated claim is dropped
+            for h, pid, at, started in self._conn.execute(
+                "SELECT config_hash, pid, host, started FROM claims"
             ).fetchall():
-                if not _alive(pid):
+                if claim_state(pid, at, float(started or 0.0), now) != "live":
                     self._conn.execute("DELETE FROM claims WHERE config_hash = ?", (h,))
-            self._conn.execute(  # without a heartbeat a claim expires (a pid may be reused)
-                "DELETE FROM claims WHERE started < ?", (time.time() - CLAIM_EXPIRY_S,)
-            )
             done = self.finished()  # a record an earlier version could not write is run again
             taken = {
                 r[0]: r[1] for r in self._conn.execute("SELECT config_hash, owner FROM claims")
@@ -113,18 +128,34 @@ class Claims:
                 self._conn.execute("UPDATE claims SET started = ? WHERE owner = ?", (now, owner))
 
     def claims(self) -> pd.DataFrame:
-        """The claims in the store: run, owner, pid, host and seconds since their heartbeat."""
-        columns = ["config_hash", "owner", "pid", "host", "age s"]
+        """The claims in the store: run, owner, pid, host, seconds since their heartbeat (NaN for
+        one dated in the future) and their ``state`` (:func:`claim_state`)."""
+        columns = ["config_hash", "owner", "pid", "host", "age s", "state"]
         if "claims" not in self._tables():
             return pd.DataFrame(columns=columns)
         rows = self._conn.execute(
             "SELECT config_hash, owner, pid, host, started FROM claims ORDER BY started"
         ).fetchall()
         now = time.time()
-        return pd.DataFrame(
-            [(h, o, p, host, round(now - float(t), 1)) for h, o, p, host, t in rows],
-            columns=columns,
-        )
+        out = []
+        for h, o, p, host, t in rows:
+            state = claim_state(p, host, float(t or 0.0), now)
+            age = float("nan") if state == "future" else round(now - float(t or 0.0), 1)
+            shown = "dated in the future: invalid" if state == "future" else state
+            out.append((h, o, p, host, age, shown))
+        return pd.DataFrame(out, columns=columns)
+
+    def claim_states(self) -> dict[str, str]:
+        """Each claimed run's :func:`claim_state`, by config hash."""
+        if "claims" not in self._tables():
+            return {}
+        now = time.time()
+        return {
+            h: claim_state(p, host, float(t or 0.0), now)
+            for h, p, host, t in self._conn.execute(
+                "SELECT config_hash, pid, host, started FROM claims"
+            )
+        }
 
     def release_all(self) -> int:
         """Drop every claim (by hand: ``sysid results claims --release``); return how many."""

@@ -13,16 +13,23 @@ results → the store         :mod:`sysid.study.store`
 ==========================  ===================================================
 
 A run already in the store is skipped, so an interrupted study resumes where
-it stopped. Runs are **claimed** before they run: two study processes on one
-store share the work and never run one run twice. The calling process
-writes each finished run to the store in one transaction, and a progress
-bar says what is being fitted (serially) or done.
+it stopped (a run the store cannot vouch for — its rows changed after it was
+stored — is run again and replaced, with a warning). Before it runs anything
+a study records its plan in the store (every run of its configuration), so
+that a report from the store alone can say what it lacks. An interrupted
+study (Ctrl-C, SIGTERM) raises :class:`StudyInterrupted`, saying how many
+runs are stored and that the same call resumes. Runs are **claimed** before
+they run: two study processes on one store share the work and never run one
+run twice. The calling process writes each finished run to the store in one
+transaction, and a progress bar says what is being fitted (serially) or done.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import os
 import uuid
+import warnings
 from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
@@ -36,7 +43,31 @@ from sysid.study.plan import RunSpec, expand
 from sysid.study.results import RunResult
 from sysid.study.store import ResultsStore
 
-__all__ = ["run_study"]
+__all__ = ["StudyInterrupted", "run_study", "usable_jobs"]
+
+
+class StudyInterrupted(KeyboardInterrupt):
+    """A study stopped by Ctrl-C or SIGTERM: every finished run is stored; the message says how
+    many, and that running the same study again resumes."""
+
+
+def usable_jobs(n_jobs: int, runs: int) -> int:
+    """The worker processes a study of ``runs`` runs can use: ``n_jobs`` (-1: every core), at
+    most one per core and one per run; a request beyond the cores is cut with a warning."""
+    cores = os.cpu_count() or 1
+    if n_jobs == -1:
+        n_jobs = cores
+    if n_jobs < 1:
+        raise ValueError(f"n_jobs must be a positive number of worker processes or -1 (all "
+                         f"cores); got {n_jobs}")  # fmt: skip
+    if n_jobs > cores:
+        warnings.warn(
+            f"n_jobs = {n_jobs} asks for more worker processes than this machine's {cores} "
+            f"cores; the study uses {min(cores, max(runs, 1))}",
+            RuntimeWarning,
+            stacklevel=3,
+        )
+    return max(1, min(n_jobs, cores, runs))
 
 
 @dataclasses.dataclass
@@ -51,8 +82,18 @@ class _Plan:
 
 
 def _plan(runs: list[RunSpec], db: ResultsStore, retry_failed: bool, owner: str) -> _Plan:
-    done = db.finished(include_failed=not retry_failed)
-    retry = db.failed() if retry_failed else set()
+    mine = {s.hash for s in runs}
+    refused = {r.config_hash: r for r in db.refused(runs[0].study if runs else None)
+               if r.config_hash in mine}  # fmt: skip
+    if refused:
+        warnings.warn(
+            f"{db.path}: {len(refused)} stored run(s) do not match their digest and are run "
+            "again: " + "; ".join(r.text() for r in list(refused.values())[:3]),
+            RuntimeWarning,
+            stacklevel=3,
+        )
+    done = db.finished(include_failed=not retry_failed) - set(refused)
+    retry = (db.failed() if retry_failed else set()) | set(refused)
     return _Plan(runs, [s for s in runs if s.hash not in done], retry, owner)
 
 
@@ -84,6 +125,8 @@ def _results(
     on_progress: backends.OnProgress | None,
 ) -> Iterator[RunResult]:
     """The results of the runs this process claims, from the backend that fits the job."""
+    if not scheduler:
+        jobs = usable_jobs(jobs, len(plan.todo))
     if scheduler or not (jobs == 1 or len(plan.todo) <= 1):
         # a batch backend: claim every run now (another process gets none of them)
         got = set(db.claim([s.hash for s in plan.todo], plan.owner, again=plan.retry))
@@ -164,6 +207,7 @@ def run_study(
     db = store if isinstance(store, ResultsStore) else ResultsStore(store)
     owner = uuid.uuid4().hex  # this process's claims on the runs it does
     try:
+        db.record_plan(cfg.name, [(s.hash, s.label) for s in runs])
         plan = _plan(runs, db, retry_failed, owner)
         position = {s.hash: i for i, s in enumerate(plan.runs)}
         total = len(plan.runs)
@@ -172,13 +216,21 @@ def run_study(
         jobs = cfg.n_jobs if n_jobs is None else n_jobs
         executed = 0
         listen = _listener(bar, on_progress) if progress or on_progress is not None else None
-        for result in _results(plan, db, jobs, scheduler, bar, listen):
-            record = dataclasses.replace(result.record, position=position[result.spec.hash])
-            db.add_run(dataclasses.replace(result, record=record))
-            db.heartbeat(owner)  # the claims of a live study never expire
-            executed += 1
-            bar.set_postfix_str(f"done {result.spec.label}", refresh=False)
-            bar.update()
+        try:
+            for result in _results(plan, db, jobs, scheduler, bar, listen):
+                record = dataclasses.replace(result.record, position=position[result.spec.hash])
+                db.add_run(dataclasses.replace(result, record=record))
+                db.heartbeat(owner)  # the claims of a live study never expire
+                executed += 1
+                bar.set_postfix_str(f"done {result.spec.label}", refresh=False)
+                bar.update()
+        except KeyboardInterrupt:
+            bar.close()
+            stored = len(db.finished() & set(position))
+            raise StudyInterrupted(
+                f"interrupted: {stored} of the {total} runs of study {cfg.name!r} are stored in "
+                f"{db.path} ({executed} of them now); the same command resumes where it stopped"
+            ) from None
         bar.close()
         hashes = [s.hash for s in plan.runs]
         out = db.results(hashes=hashes) if collect else pd.DataFrame()

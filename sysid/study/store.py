@@ -8,13 +8,17 @@ Tables:
     One row per finished run: its config hash (primary key), study, its
     :class:`~sysid.study.results.RunRecord` (the run, status, tags, orders —
     JSON written by :mod:`sysid.study.codec`), fit and predict seconds, when it
-    finished, and its warnings.
+    finished, its warnings, the code version that wrote it, and the digests
+    of its arrays, of its rows and of the whole run
+    (:mod:`sysid.study.integrity`).
 ``results``
     The tidy rows (:data:`COLUMNS`), keyed by the run's hash.
 ``artifacts``
     Arrays a report draws (predictions, parameter trajectories, loss
     curves, frequency responses), as compressed ``.npz`` bytes per run.
 
+``plans``
+    Each study's latest plan: every run of its configuration (hash and label).
 ``claims``
     Which study process is running which run (created on the first claim).
 
@@ -23,20 +27,23 @@ transaction (:meth:`ResultsStore.add_run` of a
 :class:`~sysid.study.results.RunResult`): an interrupted study leaves only
 complete runs, and running it again skips exactly those (same config hash)
 and loses nothing. A run is read back as the same types
-(:meth:`ResultsStore.runs`: :class:`~sysid.study.results.StoredRun`). A file
-that is not a results store is never replaced: opening it raises
-:class:`ResultsStoreError`.
+(:meth:`ResultsStore.runs`: :class:`~sysid.study.results.StoredRun`), each
+checked against its digests: a run the store cannot vouch for is refused
+(:class:`RefusedRunsError`, or left out and listed by
+:meth:`~sysid.study.integrity.Integrity.refused` when the store is opened with
+``partial=True``). A file that is not a results store is never replaced:
+opening it raises :class:`ResultsStoreError`; so does a damaged one (every
+store is opened with SQLite's ``quick_check``), and any read that meets a
+damaged page.
 """
 
 from __future__ import annotations
 
 import contextlib
-import io
 import json
 import sqlite3
 import time
-import warnings
-from collections.abc import Iterable, Iterator, Mapping, Sequence
+from collections.abc import Iterable, Iterator, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -48,11 +55,22 @@ from sysid._atomic import atomic_open
 from sysid._optional import require
 from sysid.study.claims import Claims
 from sysid.study.codec import CodecError, dumps, loads
+from sysid.study.integrity import Integrity, blob_digest, code_version
 from sysid.study.results import RunRecord, RunResult, StoredRun
+from sysid.study.storefile import (
+    RefusedRunsError,
+    ResultsStoreError,
+    check_creatable,
+    check_pages,
+    damaged,
+    pack_arrays,
+    reads,
+    unpack_arrays,
+)
 
-__all__ = ["COLUMNS", "ResultsStore", "ResultsStoreError", "StoreWarning"]
+__all__ = ["COLUMNS", "RefusedRunsError", "ResultsStore", "ResultsStoreError"]
 
-SCHEMA_VERSION = "3"  # bump when the tables or the JSON of a run record change
+SCHEMA_VERSION = "4"  # bump when the tables or the JSON of a run record change
 
 #: Columns of the tidy results table.
 COLUMNS = (
@@ -71,8 +89,10 @@ _SCHEMA = f"""
 CREATE TABLE IF NOT EXISTS meta (key TEXT PRIMARY KEY, value TEXT NOT NULL);
 CREATE TABLE IF NOT EXISTS runs (
     config_hash TEXT PRIMARY KEY, study TEXT NOT NULL, spec TEXT NOT NULL,
-    fit_seconds REAL, predict_seconds REAL, finished REAL NOT NULL, warnings TEXT NOT NULL
+    fit_seconds REAL, predict_seconds REAL, finished REAL NOT NULL, warnings TEXT NOT NULL,
+    code TEXT NOT NULL, artifacts TEXT NOT NULL, rows TEXT NOT NULL, digest TEXT NOT NULL
 );
+CREATE TABLE IF NOT EXISTS plans (study TEXT PRIMARY KEY, runs TEXT NOT NULL, written REAL);
 CREATE TABLE IF NOT EXISTS results (
     study TEXT, config_hash TEXT, plant TEXT, excitation TEXT, snr_db REAL, seed INTEGER,
     protocol TEXT, estimator TEXT, test TEXT, wave TEXT, "table" TEXT, mode TEXT, split TEXT,
@@ -86,59 +106,51 @@ INSERT OR IGNORE INTO meta VALUES ('created_by', 'shaketable-sysid {__version__}
 """
 
 
-class ResultsStoreError(RuntimeError):
-    """The file is not a usable results store (it is left untouched)."""
-
-
-class StoreWarning(UserWarning):
-    """Some of a store's rows cannot be read; the others are."""
-
-
-def _pack(arrays: Mapping[str, np.ndarray]) -> bytes:
-    buf = io.BytesIO()
-    named: dict[str, Any] = {k: np.asarray(v) for k, v in arrays.items()}
-    np.savez_compressed(buf, **named)
-    return buf.getvalue()
-
-
-def _unpack(blob: bytes, keys: Iterable[str] | None = None) -> dict[str, np.ndarray]:
-    with np.load(io.BytesIO(blob), allow_pickle=False) as z:
-        wanted = z.files if keys is None else [k for k in keys if k in z.files]
-        return {k: z[k] for k in wanted}
-
-
-class ResultsStore(Claims):
+class ResultsStore(Claims, Integrity):
     """A SQLite results store at ``path`` (created if absent).
 
     ``create=False`` opens an existing store for reading only (the reading
     commands: ``results list``, ``results export``, ``report``): the file is
     opened read-only, and one that holds no store (an empty file) is refused,
-    never turned into one.
+    never turned into one. ``partial=True``: reads leave out the runs the
+    store cannot vouch for (:meth:`refused` lists them) instead of raising
+    :class:`RefusedRunsError`.
     """
 
-    def __init__(self, path: str | Path, *, create: bool = True) -> None:
+    _columns = COLUMNS
+
+    def __init__(self, path: str | Path, *, create: bool = True, partial: bool = False) -> None:
         self.path = Path(path)
         self.read_only = not create
+        self.partial = partial
         existed = self.path.exists()
         if existed and not self.path.is_file():
             raise ResultsStoreError(f"{self.path} is not a file")
         if not existed and not create:
             raise FileNotFoundError(f"no such results store: {str(self.path)!r}")
         if create:
-            self.path.parent.mkdir(parents=True, exist_ok=True)
+            check_creatable(self.path, existed)
         target = f"{self.path.resolve().as_uri()}?mode=ro" if self.read_only else str(self.path)
         try:
             self._conn = sqlite3.connect(
                 target, timeout=30.0, isolation_level=None, uri=self.read_only
             )
+        except sqlite3.DatabaseError as exc:
+            raise ResultsStoreError(f"{self.path}: cannot be opened ({exc})") from None
+        try:
             self._conn.execute("PRAGMA busy_timeout = 30000")
+            check_pages(self._conn, self.path)
             self._open()
             self._conn.isolation_level = "DEFERRED"  # back to implicit transactions for the writes
         except sqlite3.DatabaseError as exc:
+            self._conn.close()
             raise ResultsStoreError(
                 f"{self.path} is not a readable results database ({exc}); it is left untouched — "
                 "move it away or choose another path to start a new store"
             ) from None
+        except BaseException:
+            self._conn.close()
+            raise
 
     def _tables(self) -> set[str]:
         return {
@@ -213,7 +225,8 @@ class ResultsStore(Claims):
         except sqlite3.OperationalError as exc:
             text = str(exc)
             why = (
-                "the file or its folder is read-only" if "readonly" in text
+                "the file or its folder is read-only"
+                if "readonly" in text or "unable to open" in text
                 else "the disk is full" if "full" in text
                 else "the disk could not be written" if "disk" in text
                 else "the database refused the write"
@@ -221,12 +234,14 @@ class ResultsStore(Claims):
             raise ResultsStoreError(
                 f"{self.path}: cannot write {what}: {why} ({text}); nothing was changed"
             ) from None
+        except sqlite3.DatabaseError as exc:
+            raise ResultsStoreError(damaged(self.path, exc)) from None
 
     def add_run(self, result: RunResult) -> None:
         """Record one finished run — rows, artifacts and its entry — in one transaction."""
         spec, record = result.spec, result.record
         key = spec.hash
-        blob = _pack(result.artifacts)
+        blob = pack_arrays(result.artifacts)
         text = dumps(record)  # refuses a value the store could not read back (NaN, inf)
         values = [tuple(row.get(c) for c in COLUMNS) for row in _rows(result)]
         with self._writing(f"the run {spec.label}"):
@@ -236,24 +251,34 @@ class ResultsStore(Claims):
             )
             self._conn.execute("INSERT OR REPLACE INTO artifacts VALUES (?, ?)", (key, blob))
             self._conn.execute(
-                "INSERT OR REPLACE INTO runs VALUES (?, ?, ?, ?, ?, ?, ?)",
+                "INSERT OR REPLACE INTO runs VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, '', '')",
                 (key, spec.study, text, result.fit_seconds, result.predict_seconds, time.time(),
-                 json.dumps(list(result.warnings))),
+                 json.dumps(list(result.warnings)), code_version(), blob_digest(blob)),
             )  # fmt: skip
+            self._seal(key)
 
     # ------------------------------------------------------------------ reads
+    def _vouched(self, study: str | None) -> set[str]:
+        """The config hashes of the runs (of ``study``) to leave out: those the store cannot
+        vouch for — refused unless the store was opened ``partial``."""
+        refused = self.refused(study)
+        if refused and not self.partial:
+            raise RefusedRunsError(self.path, refused)
+        return {r.config_hash for r in refused}
+
+    @reads
     def finished(self, include_failed: bool = True) -> set[str]:
         """Config hashes of the runs already stored (with those that failed, by default).
 
-        A run whose record is not valid JSON (an earlier version stored NaN or
-        infinity as bare words) is not finished: a study runs it again, and
-        the new record replaces it.
+        A run whose record is not valid JSON (cut short or edited) is not
+        finished: a study runs it again, and the new record replaces it.
         """
         hashes = {
             r[0] for r in self._conn.execute("SELECT config_hash FROM runs WHERE json_valid(spec)")
         }
         return hashes if include_failed else hashes - self.failed()
 
+    @reads
     def failed(self) -> set[str]:
         """Config hashes of the runs stored as failed (their record's ``status``)."""
         return {
@@ -264,20 +289,22 @@ class ResultsStore(Claims):
             )
         }
 
+    @reads
     def runs(self, study: str | None = None) -> list[StoredRun]:
-        """The finished runs (of one study), in the order they finished, as typed values."""
-        query = "SELECT *, json_valid(spec) FROM runs"
+        """The finished runs (of one study) the store vouches for, in the order they finished,
+        as typed values (:meth:`_vouched`)."""
+        skip = self._vouched(study)
+        query = ("SELECT config_hash, study, spec, fit_seconds, predict_seconds, finished, "
+                 "warnings FROM runs")  # fmt: skip
         params: list[Any] = []
         if study is not None:
             query += " WHERE study = ?"
             params.append(study)
         out = []
-        unreadable = 0
-        for key, name, text, fit_s, pred_s, finished, warns, valid in self._conn.execute(
+        for key, name, text, fit_s, pred_s, finished, warns in self._conn.execute(
             query + " ORDER BY finished", params
         ):
-            if not valid:  # NaN or infinity, stored as bare words by an old version
-                unreadable += 1
+            if key in skip:
                 continue
             try:
                 record = loads(RunRecord, text)
@@ -287,16 +314,9 @@ class ResultsStore(Claims):
                 ) from None
             out.append(StoredRun(key, name, record, _real(fit_s), _real(pred_s), float(finished),
                                  tuple(json.loads(warns))))  # fmt: skip
-        if unreadable:
-            warnings.warn(
-                f"{self.path}: {unreadable} run(s) were stored by an earlier version with values "
-                "JSON cannot hold (NaN or infinity in the configuration) and are left out; "
-                "`sysid study run` runs them again",
-                StoreWarning,
-                stacklevel=2,
-            )
         return out
 
+    @reads
     def results(
         self,
         study: str | None = None,
@@ -317,32 +337,36 @@ class ResultsStore(Claims):
             if columns is not None
             else list(COLUMNS)
         )
-        # the rows of a run whose record an earlier version wrote with NaN are left out, as
-        # runs() leaves the run out: the tables and the runs always agree
-        query = (
-            "SELECT " + ", ".join(f'"{c}"' for c in wanted) + " FROM results WHERE config_hash "
-            "NOT IN (SELECT config_hash FROM runs WHERE NOT json_valid(spec))"
-        )
-        params: list[Any] = []
-        if study is not None:
-            query += " AND study = ?"
-            params.append(study)
-        df = pd.read_sql_query(query, self._conn, params=params)
-        if hashes is not None:
-            df = df[df["config_hash"].isin(set(hashes))]
-        return df.sort_values(list(_ORDER), kind="mergesort", na_position="first").reset_index(
-            drop=True
-        )
-
-    def versions(self, study: str | None = None) -> list[str]:
-        """The distinct package-version records of the results (of one study)."""
-        query = "SELECT DISTINCT versions FROM results"
+        skip = self._vouched(study)  # the rows of a refused run go with it: runs() agrees
+        query = "SELECT " + ", ".join(f'"{c}"' for c in wanted) + " FROM results"
         params: list[Any] = []
         if study is not None:
             query += " WHERE study = ?"
             params.append(study)
-        return sorted(str(r[0]) for r in self._conn.execute(query, params) if r[0] is not None)
+        df = pd.DataFrame.from_records(
+            self._conn.execute(query, params).fetchall(), columns=wanted, coerce_float=True
+        )
+        keep = ~df["config_hash"].isin(skip)
+        if hashes is not None:
+            keep &= df["config_hash"].isin(set(hashes))
+        df = df[keep]
+        return df.sort_values(list(_ORDER), kind="mergesort", na_position="first").reset_index(
+            drop=True
+        )
 
+    @reads
+    def versions(self, study: str | None = None) -> list[str]:
+        """The distinct package-version records of the results (of one study) it vouches for."""
+        skip = self._vouched(study)
+        query = "SELECT DISTINCT config_hash, versions FROM results"
+        params: list[Any] = []
+        if study is not None:
+            query += " WHERE study = ?"
+            params.append(study)
+        return sorted({str(v) for h, v in self._conn.execute(query, params)
+                       if v is not None and h not in skip})  # fmt: skip
+
+    @reads
     def artifacts(
         self, config_hash: str, keys: Iterable[str] | None = None
     ) -> dict[str, np.ndarray]:
@@ -351,12 +375,26 @@ class ResultsStore(Claims):
         ``keys`` reads only those arrays (the ones the run has of them).
         """
         row = self._conn.execute(
-            "SELECT data FROM artifacts WHERE config_hash = ?", (config_hash,)
+            "SELECT a.data, r.artifacts FROM artifacts a JOIN runs r USING (config_hash) "
+            "WHERE config_hash = ?",
+            (config_hash,),
         ).fetchone()
         if row is None:
             raise KeyError(f"no artifacts for run {config_hash}")
-        return _unpack(row[0], keys)
+        if blob_digest(row[0]) != row[1]:
+            raise ResultsStoreError(
+                f"{self.path}: the arrays of run {config_hash[:12]} do not match their digest "
+                "(changed or damaged after it was stored); restore the store from a copy, or "
+                "move it away and run the study again"
+            )
+        try:
+            return unpack_arrays(row[0], keys)
+        except (ValueError, OSError, EOFError, KeyError) as exc:  # zip or npy damage
+            raise ResultsStoreError(
+                f"{self.path}: the arrays of run {config_hash[:12]} cannot be read ({exc})"
+            ) from None
 
+    @reads
     def studies(self) -> list[str]:
         """Names of the studies held in the store."""
         return [r[0] for r in self._conn.execute("SELECT DISTINCT study FROM runs ORDER BY study")]
@@ -374,12 +412,10 @@ class ResultsStore(Claims):
         if suffix == ".csv":
             with atomic_open(path, "w", newline="") as fh:
                 df.to_csv(fh, index=False)
-        elif suffix in (".parquet", ".pq"):
+        else:
             require("pyarrow", "export to Parquet")
             with atomic_open(path, "wb") as fh:
                 df.to_parquet(fh, index=False)
-        else:
-            raise ValueError(f"export: {path} must end in .csv or .parquet")
         return path
 
 
