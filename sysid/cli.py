@@ -33,6 +33,8 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import signal
+import sqlite3
 import sys
 import warnings
 from collections.abc import Sequence
@@ -181,32 +183,66 @@ def _cmd_study_run(args: argparse.Namespace, extra: Sequence[str]) -> int:
 
 
 def _cmd_results(args: argparse.Namespace, extra: Sequence[str]) -> int:
-    import pandas as pd
-
     from sysid.study import ResultsStore
 
     if args.results_command == "claims":
         return _claims(args)
-    with ResultsStore(args.store, create=False) as db:
+    partial = args.results_command == "list" or args.partial
+    with ResultsStore(args.store, create=False, partial=partial) as db:
         if args.results_command == "list":
-            runs = db.runs()
-            if not runs:
-                print(f"{args.store}: no runs")
-                return 0
-            table = pd.DataFrame([
-                {"study": r.study, "plant": r.spec.plant.name, "protocol": r.spec.protocol.name,
-                 "estimator": r.spec.name, "seed": r.spec.seed, "fit s": round(r.fit_seconds, 3),
-                 "status": r.record.status, "hash": r.config_hash}
-                for r in runs
-            ])  # fmt: skip
-            print(table.to_string(index=False))
-            for r in runs:
-                if r.failed:
-                    print(f"failed {r.config_hash}: {r.record.error or ''}")
-        else:
-            path = db.export(args.out, study=args.study)
-            print(f"wrote {path}")
+            return _list(db)
+        path = db.export(args.out, study=args.study)
+        print(f"wrote {path}")
+        _left_out(db, args.study, "export")
     return 0
+
+
+def _list(db: Any) -> int:
+    """``results list``: the runs the store vouches for, then each one it refuses (exit 1)."""
+    import pandas as pd
+
+    runs, refused = db.runs(), db.refused()
+    if not runs and not refused:
+        print(f"{db.path}: no runs")
+        return 0
+    rows = [
+        {"study": r.study, "plant": r.spec.plant.name, "protocol": r.spec.protocol.name,
+         "estimator": r.spec.name, "seed": r.spec.seed, "fit s": round(r.fit_seconds, 3),
+         "status": r.record.status, "hash": r.config_hash}
+        for r in runs
+    ] + [
+        {"study": r.study, "plant": "", "protocol": "", "estimator": r.label or "?", "seed": "",
+         "fit s": "", "status": "REFUSED", "hash": r.config_hash}
+        for r in refused
+    ]  # fmt: skip
+    print(pd.DataFrame(rows).to_string(index=False))
+    for run in runs:
+        if run.failed:
+            print(f"failed {run.config_hash}: {run.record.error or ''}")
+    for r in refused:
+        print(f"REFUSED {r.config_hash}: {r.reason}")
+    for study in db.studies():
+        print(db.completeness(study).text())
+    if refused:
+        print(
+            f"sysid results: error: {db.path}: {len(refused)} stored run(s) do not match their "
+            "digest (listed REFUSED above); reports and exports leave them out only when asked "
+            "(--partial); `sysid study run` runs them again",
+            file=sys.stderr,
+        )
+        return 1
+    return 0
+
+
+def _left_out(db: Any, study: str | None, what: str) -> None:
+    """A line on stderr naming the runs a ``--partial`` read left out."""
+    refused = db.refused(study)
+    if refused:
+        print(
+            f"sysid {what}: warning: {len(refused)} stored run(s) that do not match their digest "
+            "were left out: " + "; ".join(r.text() for r in refused),
+            file=sys.stderr,
+        )
 
 
 def _claims(args: argparse.Namespace) -> int:
@@ -248,14 +284,16 @@ def _cmd_report(args: argparse.Namespace, extra: Sequence[str]) -> int:
         if not isinstance(part, StudyPart):
             raise ValueError(f"report part {args.part!r} is a scenario report, not a study's")
         paths = part.write(
-            args.results, args.out, runs=runs, study=study, figure_format=args.format
-        )
+            args.results, args.out, runs=runs, study=study, figure_format=args.format,
+            partial=args.partial,
+        )  # fmt: skip
     else:
         from sysid.report import write_report
 
         paths = write_report(
-            args.results, args.out, study=study, runs=runs, figure_format=args.format
-        )
+            args.results, args.out, study=study, runs=runs, figure_format=args.format,
+            partial=args.partial,
+        )  # fmt: skip
     for p in paths:
         print(f"wrote {p}")
     return 0
@@ -332,6 +370,7 @@ def _cmd_simulate(args: argparse.Namespace, extra: Sequence[str]) -> int:
     cfg = experiments.DatasetConfig(
         dt=args.dt,
         duration=args.duration,
+        pad=args.pad,
         mode=args.mode,
         pga=args.pga,
         snr_db=args.snr,
@@ -342,12 +381,20 @@ def _cmd_simulate(args: argparse.Namespace, extra: Sequence[str]) -> int:
     source = waves.resolve(args.wave, **wave_options(args))
     data = experiments.simulate_wave(plant, source, cfg, meta={"plant_kind": args.plant})
     path = data.save(args.out)
+    padded = float(data.meta.get("padded_s", 0.0))  # the window ran past the record's end
+    pad_note = (
+        f"\n  note: the record ends {padded:g} s before the {cfg.duration:g} s window from "
+        f"{data.meta['window_start_s']:g} s does: its last {padded:g} s are zeros (padded)"
+        if padded
+        else ""
+    )
     print(
         f"{data!r}\n  wave {data.meta['label']}"
         + (f" (stand-in for {data.meta['stands_in_for']})" if data.meta["stands_in_for"] else "")
         + f", {args.plant} plant, mode {args.mode}, "
         + f"reference PGA {data.meta['reference_pga_g']:.3f} g"
         + _band_note(data.meta, cfg, args)
+        + pad_note
         + f"\nwrote {path}"
     )
     return 0
@@ -439,8 +486,13 @@ def build_parser() -> argparse.ArgumentParser:
         "--duration",
         type=float,
         default=defaults.DURATION_S,
-        help=f"record length, s (default {defaults.DURATION_S:g})",
+        help=f"record length, s (default {defaults.DURATION_S:g}; no longer than the record "
+        "unless --pad)",
     )
+    sim.add_argument(
+        "--pad", action="store_true",
+        help="zero-pad a record shorter than --duration (default: such a duration is refused)",
+    )  # fmt: skip
     sim.add_argument("--pga", type=float, default=None, help="scale the references to this PGA, g")
     sim.add_argument(
         "--no-band-limit", action="store_true",
@@ -482,6 +534,11 @@ def build_parser() -> argparse.ArgumentParser:
     rx.add_argument("out", help="output file (.csv or .parquet)")
     rx.add_argument("--store", default="results/study.sqlite")
     rx.add_argument("--study", default=None, help="only this study")
+    rx.add_argument(
+        "--partial", action="store_true",
+        help="export the runs the store vouches for, leaving out (and naming) any whose rows do "
+        "not match their digest",
+    )  # fmt: skip
     rx.set_defaults(func=_cmd_results, extra_ok=False)
     rc = rsub.add_parser("claims", help="the runs claimed by study processes (--release: drop)")
     rc.add_argument("--store", default="results/study.sqlite")
@@ -506,6 +563,11 @@ def build_parser() -> argparse.ArgumentParser:
     rpt.add_argument(
         "--format", default="png", choices=["png", "svg", "pdf"], help="figure format (default png)"
     )
+    rpt.add_argument(
+        "--partial", action="store_true",
+        help="report a study the store holds only in part (runs missing, still running, or "
+        "refused: their rows do not match their digest); the report says so at its top",
+    )  # fmt: skip
     _numerics_flag(rpt)
     rpt.set_defaults(func=_cmd_report, extra_ok=False)
 
@@ -574,19 +636,47 @@ def main(argv: Sequence[str] | None = None) -> int:
         from sysid import numerics
 
         numerics.ensure_pinned(sys.argv[1:])  # starts the command again, pinned
+    terminated: list[int] = []
+    previous = _stop_on_sigterm(terminated)
     try:
         with warnings.catch_warnings():
             warnings.showwarning = _warning_line(args.command)
             return args.func(args, extra)
+    except KeyboardInterrupt as exc:  # Ctrl-C, or SIGTERM (_stop_on_sigterm): one line
+        text = " ".join(str(exc).split()) or (
+            "interrupted; no file was left half-written (each is written whole or not at all)"
+        )
+        print(f"sysid {args.command}: {text}", file=sys.stderr)
+        return 143 if terminated else 130
     except (
         ValueError, TypeError, OSError, ImportError, RuntimeError, KeyError, ArithmeticError,
+        sqlite3.Error,
     ) as exc:  # fmt: skip
-        print(f"sysid {args.command}: error: {exc}", file=sys.stderr)
+        text = " ".join(str(exc).split())  # one line, whatever the message held
+        print(f"sysid {args.command}: error: {text}", file=sys.stderr)
         return 2
     except MemoryError:
         print(f"sysid {args.command}: error: out of memory; make the problem smaller",
               file=sys.stderr)  # fmt: skip
         return 2
+    finally:
+        if previous is not None:
+            signal.signal(signal.SIGTERM, previous)
+
+
+def _stop_on_sigterm(terminated: list[int]) -> Any:
+    """SIGTERM stops the command as Ctrl-C does (:class:`KeyboardInterrupt`: a study says how
+    many runs are stored); returns the handler it replaced (None off the main thread)."""
+    import threading
+
+    if threading.current_thread() is not threading.main_thread():
+        return None
+
+    def stop(signum: int, frame: Any) -> None:
+        terminated.append(signum)
+        raise KeyboardInterrupt
+
+    return signal.signal(signal.SIGTERM, stop)
 
 
 if __name__ == "__main__":  # pragma: no cover

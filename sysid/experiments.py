@@ -13,7 +13,10 @@ in every dataset's metadata.
 
 **Processing of each record**, in order: baseline correction (velocity
 polynomial, order 2); resampling to dt with an anti-aliasing filter; a window
-of ``duration`` starting 1 s before 1 % of the Arias intensity; zero-phase
+of ``duration`` starting 1 s before 1 % of the Arias intensity (a window that
+runs past the record's end is zero-padded there, and the datasets' metadata say
+by how much: ``padded_s``; a ``duration`` longer than the whole record is
+refused unless ``pad=True`` asks for the zeros); zero-phase
 4th-order Butterworth filters that band-limit the drive signal, a high-pass
 at ``highpass_hz`` (0.1 Hz by default) and a low-pass at ``lowpass_hz``
 (``"auto"``: 15 Hz or 0.4/dt when that is lower); 1 s cosine tapers at both
@@ -59,6 +62,7 @@ from sysid.data import IOData, to_json
 from sysid.exceptions import DataFormatError
 from sysid.plant import Plant
 from sysid.waves.paper import PAPER_WAVES
+from sysid.waves.units import pga_limit
 
 __all__ = [
     "INPUTS",
@@ -104,6 +108,7 @@ class DatasetConfig:
 
     dt: float = defaults.DT
     duration: float = defaults.DURATION_S
+    pad: bool = False
     split: float | int = defaults.SPLIT
     mode: str = field(default="delayed", metadata=_PER_RUN)
     delay: float = defaults.DELAY_S
@@ -142,6 +147,8 @@ class DatasetConfig:
 
         positive("dt")
         positive("duration")
+        if not isinstance(self.pad, bool):
+            raise ValueError(f"pad must be True or False; got {self.pad!r}")
         if self.mode not in MODES:
             raise ValueError(f"mode must be one of {list(MODES)}; got {self.mode!r}")
         if not (isinstance(self.split, float) and 0 < self.split < 1) and not (
@@ -163,14 +170,17 @@ class DatasetConfig:
                 f"delay = {self.delay:g} s must be shorter than the duration of "
                 f"{self.duration:g} s (a delayed copy that long holds no motion)"
             )
-        if self.pga is not None and not (isinstance(self.pga, (int, float)) and self.pga > 0):
+        if self.pga is not None and not (
+            isinstance(self.pga, (int, float)) and not isinstance(self.pga, bool) and self.pga > 0
+        ):
             raise ValueError(
                 f"pga must be None (native) or a positive value in g; got {self.pga!r}"
             )
-        if self.snr_db is not None and not isinstance(self.snr_db, (int, float)):
+        if self.pga is not None and (refused := pga_limit(self.pga)) is not None:
             raise ValueError(
-                f"snr_db must be None (noise-free) or a number of dB; got {self.snr_db!r}"
+                f"pga = {self.pga:g} g is {refused}; is it in g (--pga takes g, not m/s^2)?"
             )
+        noise.check_snr(self.snr_db, "snr_db")
         for name in ("highpass_hz", "lowpass_hz"):
             v = self.lowpass if name == "lowpass_hz" else self.highpass_hz
             if v is not None and not (isinstance(v, (int, float)) and 0 < v < 0.5 / self.dt):
@@ -255,6 +265,8 @@ def wave_references(
     source = waves.resolve(wave)
     parts = n_inputs if cfg.mode == "components" else 1
     motions, start, provenance = _components(source, cfg, parts)
+    if not source.artificial:
+        _check_records(source.name, motions[:parts], cfg)
     first = _process(motions[0], cfg, start)
     if cfg.mode == "same":
         columns = [first] + [first.copy() for _ in range(n_inputs - 1)]
@@ -263,19 +275,60 @@ def wave_references(
     else:
         columns = [first] + [_process(m, cfg, start) for m in motions[1:]]
     u = np.column_stack(columns)
-    if cfg.pga is not None:
-        u *= cfg.pga * waves.G / np.max(np.abs(u))
+    resampled = [m.resample(cfg.dt) for m in motions[:parts]]
+    # the records the references are made from, before the band limits and any pga=
     peaks = [
-        float(np.max(np.abs(m.resample(cfg.dt).window(start, cfg.duration).acc), initial=0.0))
-        for m in motions[:parts]
-    ]  # the records the references are made from, before the band limits and any pga=
+        float(np.max(np.abs(r.window(start, cfg.duration).acc), initial=0.0)) for r in resampled
+    ]
+    if cfg.pga is not None:
+        peak = float(np.max(np.abs(u)))
+        if peak == 0.0 or peak < 1e-9 * max(peaks):  # nothing left of the record to scale
+            raise ValueError(
+                f"wave {source.name!r}: its references are zero over the {cfg.duration:g} s "
+                f"window from {start:g} s in the table's band ({_band(cfg)}): there is no "
+                f"motion to scale to pga = {cfg.pga:g} g"
+            )
+        u *= cfg.pga * waves.G / peak
+    n = round(cfg.duration / cfg.dt)
+    i0 = round(start / cfg.dt)
+    padded = max((n - (r.npts - i0) for r in resampled), default=0)
     meta = {
         "wave": source.name, "label": source.label, "stands_in_for": source.stands_in_for,
         "records": [m.name for m in motions], "window_start_s": start, "mode": cfg.mode,
         "reference_pga_g": float(np.max(np.abs(u)) / waves.G), "provenance": provenance,
-        "record_pga_g": max(peaks) / waves.G,
+        "record_pga_g": max(peaks) / waves.G, "padded_s": max(0, padded) * cfg.dt,
     }  # fmt: skip
     return u, meta
+
+
+def _band(cfg: DatasetConfig) -> str:
+    """The references' band, as words: ``0.1-15 Hz``."""
+    return f"{cfg.highpass_hz or 0:g}-{cfg.lowpass or 0.5 / cfg.dt:g} Hz"
+
+
+def _check_records(wave: str, motions: Sequence[waves.GroundMotion], cfg: DatasetConfig) -> None:
+    """Refuse records the references cannot honestly be made from: one shorter than the
+    duration asked (unless ``cfg.pad``), one of a PGA no table can produce, and an all-zero
+    one that ``pga=`` would scale (a division by zero)."""
+    for m in motions:
+        if cfg.duration > m.duration + 0.5 * cfg.dt and not cfg.pad:
+            raise ValueError(
+                f"wave {wave!r}: record {m.name!r} is {m.duration:g} s long; duration = "
+                f"{cfg.duration:g} s is longer, and the rest would be zeros: ask for at most "
+                f"{m.duration:g} s, or pad=True (--pad on the command line) to zero-pad the "
+                "record's end"
+            )
+        refused = pga_limit(m.pga_g)
+        if refused is not None:
+            raise ValueError(
+                f"wave {wave!r}: record {m.name!r} has a PGA of {m.pga_g:.3g} g, {refused}: "
+                "are its units right?"
+            )
+        if cfg.pga is not None and m.pga == 0.0:
+            raise ValueError(
+                f"wave {wave!r}: record {m.name!r} is all zeros: there is no motion to scale "
+                f"to pga = {cfg.pga:g} g"
+            )
 
 
 def _components(

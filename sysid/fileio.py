@@ -11,7 +11,10 @@ decimal that reads back to the same double). Writes are atomic.
     then a header ``time,<inputs>,<outputs>`` and one row per sample. A foreign
     CSV without those comments is read by naming its columns:
     ``IOData.load("run.csv", inputs=["ref1"], outputs=["acc1"], dt=0.01)``
-    (``dt`` may be left out when a ``time`` column is uniformly spaced).
+    (``dt`` may be left out when a ``time`` column is uniformly spaced; its
+    label may state its unit, ``time_ms``, else it is in seconds, and a sample
+    interval read from it outside 0.1 ms-0.1 s warns, as the record readers'
+    do: a column in milliseconds read as seconds).
 ``.mat``
     The variables a MATLAB ``iddata`` user recognises: ``y``, ``u``, ``Ts``,
     ``Tstart``, ``InputName``, ``OutputName``, ``InputUnit``, ``OutputUnit``,
@@ -190,7 +193,8 @@ def _load_parquet(
         columns = [str(x) for x in df.columns]
         if columns.count("time") > 1:
             raise DataFormatError(f"{path}: a date-time column {c!r} and a 'time' column")
-    return _from_columns(path, columns, df.to_numpy(dtype=np.float64), inputs, outputs, dt, 1)
+    table = df.to_numpy(dtype=np.float64)
+    return _from_columns(path, columns, table, inputs, outputs, dt, 1, stamped=bool(stamps))
 
 
 _TIME = re.compile(
@@ -203,8 +207,9 @@ _LABEL_UNIT = re.compile(r"\s[\(\[]\s*([^\)\]]*[^\d\s\)\]][^\)\]]*?)\s*[\)\]]\s*
 
 def _time_column(
     path: Path, columns: Sequence[str], channels: Sequence[str] = ()
-) -> tuple[int, float] | None:
-    """The time column of a lab table and its seconds per unit, or None.
+) -> tuple[int, float, str] | None:
+    """The time column of a lab table, its seconds per unit and the unit its label states
+    (``""``: none), or None.
 
     ``time``, ``t``, ``time_s``, ``Time (s)``, ``t [ms]``, ``time_ms``: the
     unit is read from the label (seconds when it states none). A column the
@@ -222,9 +227,9 @@ def _time_column(
             continue
         unit = (m.group("paren") or m.group("suffix") or "").strip().lower()
         if unit in seconds:
-            found.append((k, seconds[unit]))
+            found.append((k, seconds[unit], unit))
     if len(found) > 1:
-        names = [columns[k] for k, _ in found]
+        names = [columns[k] for k, _, _ in found]
         raise DataFormatError(f"{path}: several time columns {names}; keep one")
     return found[0] if found else None
 
@@ -261,6 +266,8 @@ def _time_step(path: Path, t: np.ndarray, dt: float | None, first: int, unit: st
         raise DataFormatError(f"{path}: one sample only; pass dt=")
     steps = np.diff(t)
     step = dt if dt is not None else float(steps[0])
+    if dt is None and not step > 0:
+        raise DataFormatError(f"{path}, {unit} {first + 1}: the time column does not increase")
     irregular = np.flatnonzero(np.abs(steps - step) > 1e-6 * abs(step) + 1e-12)
     if irregular.size:
         k = int(irregular[0]) + 1
@@ -271,6 +278,39 @@ def _time_step(path: Path, t: np.ndarray, dt: float | None, first: int, unit: st
     return dt if dt is not None else float((t[-1] - t[0]) / (t.size - 1))
 
 
+def _clock_dt(
+    path: Path,
+    table: np.ndarray,
+    clock: tuple[int, float, str],
+    columns: Sequence[str],
+    dt: float | None,
+    first: int,
+    where: str,
+    *,
+    stated: bool = False,
+) -> tuple[float, float]:
+    """The sample interval and first time of the time column ``clock``, in seconds.
+
+    A sample interval read from the column (no ``dt`` given) is checked as the record
+    readers check theirs (:func:`sysid.waves.readers.check_sample_interval`): a column in
+    milliseconds whose label states no unit reads as 10 s for a 100 Hz record, and warns.
+    ``stated``: the column's unit is known (a date-time column).
+    """
+    from sysid.waves.readers import check_sample_interval
+
+    k, scale, label_unit = clock
+    t = table[:, k] * scale
+    step = _time_step(path, t, dt, first, where)
+    if dt is None:
+        advice = (
+            f"Check the unit its label {columns[k]!r} states"
+            if label_unit or stated
+            else "Label the time column's unit (time_ms)"
+        )
+        check_sample_interval(path, step, advice, stacklevel=5)
+    return step, float(t[0])
+
+
 def _from_columns(
     path: Path,
     columns: list[str],
@@ -279,15 +319,20 @@ def _from_columns(
     outputs: Sequence[str] | None,
     dt: float | None,
     first_line: int,
+    *,
+    stamped: bool = False,
 ) -> IOData:
-    """IOData from named columns: the chosen inputs and outputs; dt from ``dt`` or ``time``."""
+    """IOData from named columns: the chosen inputs and outputs; dt from ``dt`` or ``time``.
+
+    ``stamped``: the time column was a date-time column (its unit is known).
+    """
     inputs, outputs = _check_roles(path, columns, inputs, outputs)
+    if table.shape[0] == 0:
+        raise DataFormatError(f"{path}: the table has no rows (no samples)")
     t0 = 0.0
     clock = _time_column(path, columns, [*inputs, *outputs])
     if clock is not None:
-        t = table[:, clock[0]] * clock[1]
-        dt = _time_step(path, t, dt, first_line, "row")
-        t0 = float(t[0])
+        dt, t0 = _clock_dt(path, table, clock, columns, dt, first_line, "row", stated=stamped)
     elif dt is None:
         raise DataFormatError(f"{path}: no dt given and no 'time' column to take it from; pass dt=")
     return IOData(
@@ -318,14 +363,25 @@ def _json_object(text: str, key: str, path: Path) -> dict[str, Any]:
     return value
 
 
+#: The first bytes of a zip archive (an ``.npz``; an empty one starts with its end record)
+#: and of a single ``.npy`` array.
+_ZIP_MAGIC = (b"PK\x03\x04", b"PK\x05\x06")
+_NPY_MAGIC = b"\x93NUMPY"
+
+
 def _load_npz(path: Path) -> IOData:
+    with path.open("rb") as fh:
+        magic = fh.read(6)
+    if magic.startswith(_NPY_MAGIC):
+        raise DataFormatError(f"{path}: holds a single .npy array, not an IOData .npz archive")
+    if not magic.startswith(_ZIP_MAGIC):
+        # numpy would read anything else as a pickle, and call it one: it is no archive
+        raise DataFormatError(
+            f"{path}: not an .npz archive (not a zip file: damaged, or another format)"
+        )
     try:
         z = np.load(path, allow_pickle=False)
     except (OSError, ValueError, EOFError, zipfile.BadZipFile) as exc:
-        if "pickle" in str(exc).lower():
-            raise DataFormatError(
-                f"{path}: holds pickled objects, which are never loaded"
-            ) from None
         raise DataFormatError(
             f"{path}: not a readable .npz file ({exc or type(exc).__name__})"
         ) from None
@@ -563,7 +619,9 @@ def read_numeric_table(
             first_data_line = lineno
         rows.append(vals)
     if not rows:
-        raise DataFormatError(f"{path}: no data rows")
+        raise DataFormatError(
+            f"{path}: " + ("a header and no data rows (no samples)" if columns else "no data rows")
+        )
     return comments, columns, np.array(rows, dtype=np.float64), first_data_line
 
 
@@ -655,10 +713,9 @@ def _load_csv(
         dt = _tag_number(tags, "dt", path)
     clock = _time_column(path, columns, [*inputs, *outputs])
     if clock is not None:  # a time column is always checked against dt, however dt is given
-        t = table[:, clock[0]] * clock[1]
-        dt = _time_step(path, t, dt, first_line, "line")
+        dt, first_time = _clock_dt(path, table, clock, columns, dt, first_line, "line")
         if "t0" not in tags:
-            t0 = float(t[0])
+            t0 = first_time
     elif dt is None:
         raise DataFormatError(f"{path}: no dt given and no 'time' column to take it from; pass dt=")
     units = (

@@ -32,6 +32,7 @@ its stream.
 from __future__ import annotations
 
 import hashlib
+import math
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -44,6 +45,7 @@ __all__ = [
     "ITERATION",
     "WAVE",
     "add_measurement_noise",
+    "check_snr",
     "designed_stream",
     "iteration_stream",
     "noisy",
@@ -83,6 +85,27 @@ def iteration_stream(k: int) -> tuple[int, ...]:
     return (ITERATION, int(k))
 
 
+def check_snr(
+    snr_db: object, name: str = "snr_db", *, none: str | None = "None (noise-free)"
+) -> None:
+    """Refuse an SNR that is not None or a finite number of dB, naming it as ``name``.
+
+    NaN or an infinite SNR would make every noisy sample NaN (or the noise zero under a
+    name that says there is some): it is refused where it is given, not found in ``y`` later.
+    ``none`` is how the message calls the no-noise choice (None: where there is none, such
+    as a command-line option that takes a number).
+    """
+    if snr_db is None:
+        return
+    if (
+        isinstance(snr_db, bool)
+        or not isinstance(snr_db, (int, float, np.integer, np.floating))
+        or not math.isfinite(float(snr_db))
+    ):
+        choice = f"{none} or " if none else ""
+        raise ValueError(f"{name} must be {choice}a finite number of dB; got {snr_db!r}")
+
+
 def add_measurement_noise(
     y: ArrayLike, snr_db: float | None, rng: np.random.Generator
 ) -> np.ndarray:
@@ -90,6 +113,7 @@ def add_measurement_noise(
     y = np.array(y)
     if snr_db is None:
         return y
+    check_snr(snr_db)
     rms = np.sqrt(np.mean(y**2, axis=0))
     return np.asarray(y + rng.standard_normal(y.shape) * rms * 10 ** (-snr_db / 20))
 

@@ -132,7 +132,8 @@ SPELLINGS = ["/s^2", "/s2", "/sec/sec", "/s/s"]
 
 @FUZZ
 @given(
-    body=st.lists(st.floats(-1e3, 1e3, allow_nan=False), min_size=2, max_size=30),
+    # below 10 g in m/s^2: a larger PGA is refused (sysid.waves.units.MAX_PGA_G)
+    body=st.lists(st.floats(-90.0, 90.0, allow_nan=False), min_size=2, max_size=30),
     prefix=st.sampled_from(["cm", "mm", "m"]),
     spelling=st.sampled_from(SPELLINGS),
 )

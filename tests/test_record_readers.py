@@ -191,9 +191,13 @@ def test_a_time_column_in_milliseconds_is_read_as_such(tmp_path, label):
 
 def test_an_implausible_pga_or_sample_interval_warns_naming_the_file(tmp_path):
     path = tmp_path / "rec.csv"
+    rows = "\n".join(f"{0.01 * i:.2f},{a * 20!r}" for i, a in enumerate(ACC_G_LIST))
+    path.write_text(f"time,acc (g)\n{rows}\n")  # a PGA of 6 g: above any record, below 10 g
+    with pytest.warns(RecordWarning, match=r"rec.csv: its PGA is 6 g .* units= \(--units"):
+        waves.read(path)
     rows = "\n".join(f"{0.01 * i:.2f},{a * 100!r}" for i, a in enumerate(ACC_G_LIST))
-    path.write_text(f"time,acc (g)\n{rows}\n")  # cm/s² labelled as g: a PGA of 30 g
-    with pytest.warns(RecordWarning, match=r"rec.csv: its PGA is 30 g .* units= \(--units"):
+    path.write_text(f"time,acc (g)\n{rows}\n")  # cm/s² labelled as g: a PGA of 30 g, refused
+    with pytest.raises(DataFormatError, match=r"rec.csv: its PGA is 30 g .* above 10 g"):
         waves.read(path)
     slow = tmp_path / "slow.csv"
     rows = "\n".join(f"{10 * i},{a!r}" for i, a in enumerate(ACC_G_LIST))
@@ -232,9 +236,13 @@ def test_at_the_command_line_a_record_warning_is_one_line_naming_the_option(tmp_
 
 def test_the_plausibility_warning_does_not_tell_to_give_the_units_that_were_given(tmp_path):
     path = tmp_path / "rec.csv"
+    rows = "\n".join(f"{0.01 * i:.2f},{a * 20!r}" for i, a in enumerate(ACC_G_LIST))
+    path.write_text(f"time,acc\n{rows}\n")
+    with pytest.warns(RecordWarning, match=r"PGA is 6 g .*Check the units= given"):
+        waves.read(path, units="g")
     rows = "\n".join(f"{0.01 * i:.2f},{a * 100!r}" for i, a in enumerate(ACC_G_LIST))
     path.write_text(f"time,acc\n{rows}\n")
-    with pytest.warns(RecordWarning, match=r"PGA is 30 g .*Check the units= given"):
+    with pytest.raises(DataFormatError, match=r"PGA is 30 g .*above 10 g.*check the units= given"):
         waves.read(path, units="g")
 
 

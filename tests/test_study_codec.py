@@ -102,7 +102,8 @@ def test_the_store_gives_back_the_record_it_was_given(tmp_path, mini_study):
         np.testing.assert_array_equal(arrays["G_real"], result.artifacts["G_real"])
 
 
-def test_a_record_this_version_cannot_read_is_named(tmp_path, mini_study):
+def test_a_record_edited_into_another_shape_is_named(tmp_path, mini_study):
+    """An edited record is refused by its digest (named by its hash) before it is decoded."""
     spec = expand(load_config(mini_study()))[0]
     path = tmp_path / "s.sqlite"
     with ResultsStore(path) as db:
@@ -111,5 +112,5 @@ def test_a_record_this_version_cannot_read_is_named(tmp_path, mini_study):
         text = json.loads(con.execute("SELECT spec FROM runs").fetchone()[0])
         text["spec"]["seed"] = "zero"
         con.execute("UPDATE runs SET spec = ?", (json.dumps(text),))
-    with ResultsStore(path) as db, pytest.raises(ResultsStoreError, match=f"run {spec.hash}"):
+    with ResultsStore(path) as db, pytest.raises(ResultsStoreError, match=f"{spec.hash[:12]}"):
         db.runs()

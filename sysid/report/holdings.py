@@ -6,7 +6,9 @@ latest plan says which runs it should have; asked for the runs of a
 configuration, those runs do. A study the store holds only in part — runs
 missing, still running elsewhere, or refused — is reported only when asked
 (``partial=True``, ``sysid report --partial``), and the report says at its
-top what it holds and what it lacks (:func:`holdings`).
+top what it holds and what it lacks (:func:`holdings`). A store that holds no
+plan of the study (its runs stored one by one, ``ResultsStore.add_run``)
+cannot say what it lacks: its report says that at its top.
 """
 
 from __future__ import annotations
@@ -42,25 +44,32 @@ def holdings(
     given); raise :class:`IncompleteStudyError` when that is not everything and not ``partial``.
     """
     how = "finish the study (`sysid study run CONFIG --store " + f"{db.path}`)"
+    others = _others(db, study)
     if keep is None:
         c = db.completeness(study)
         if c.complete:
             return (f"The store holds every one of the study's {c.planned} planned runs, each "
-                    "checked against its digest (its rows, record and code version).")  # fmt: skip
+                    "checked against its digest (its rows, record and code version)."
+                    + others)  # fmt: skip
+        if c.planned is None and not c.refused:  # runs stored one by one: nothing to compare
+            return (
+                f"{c.text()[0].upper()}{c.text()[1:]}; each run is checked against its "
+                "digest." + others
+            )
         if not partial:
             raise IncompleteStudyError(
                 f"{db.path}: {c.text()}; {how}, or report what it holds with --partial"
             )
-        return (
-            f"**A partial study.** {c.text()[0].upper()}{c.text()[1:]}; the numbers are of "
-            "the runs it holds."
-        )
+        said = c.text()
+        return (f"**A partial study.** {said[0].upper()}{said[1:]}; the numbers are of the runs "
+                "it holds." + others)  # fmt: skip
     held = {r.config_hash for r in stored}
     lacking = sorted(keep - held)
     refused = [r for r in db.refused(study) if r.config_hash in keep]
     if not lacking:
         return (f"The store holds every one of the configuration's {len(keep)} runs, each "
-                "checked against its digest (its rows, record and code version).")  # fmt: skip
+                "checked against its digest (its rows, record and code version)."
+                + others)  # fmt: skip
     text = (
         f"the store holds {len(keep) - len(lacking)} of the {len(keep)} runs asked for of study "
         f"{study!r}" + (f" ({len(refused)} refused: their rows do not match their digest)"
@@ -68,7 +77,20 @@ def holdings(
     )  # fmt: skip
     if not partial:
         raise IncompleteStudyError(f"{db.path}: {text}; {how}, or report it with --partial")
-    return f"**A partial study.** {text[0].upper()}{text[1:]}; the numbers are of those it holds."
+    return (f"**A partial study.** {text[0].upper()}{text[1:]}; the numbers are of those it "
+            "holds." + others)  # fmt: skip
+
+
+def _others(db: ResultsStore, study: str) -> str:
+    """A sentence naming the store's other studies and how many runs each has ("" if none)."""
+    counts = [(s, db.completeness(s).held) for s in db.studies() if s != study]
+    if not counts:
+        return ""
+    return (
+        " The store also holds "
+        + ", ".join(f"study {s!r} ({n} runs)" for s, n in counts)
+        + " (not reported here)."
+    )
 
 
 def refuse_two_configurations(runs: Iterable[StoredRun], where: str) -> None:

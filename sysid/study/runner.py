@@ -158,6 +158,30 @@ def _listener(bar: Any, on_progress: backends.OnProgress | None) -> backends.OnP
     return show
 
 
+def _store_each(results: Iterator[RunResult], plan: _Plan, db: ResultsStore, bar: Any) -> int:
+    """Store each result as it comes (in its place in the plan); return how many. Ctrl-C or
+    SIGTERM: :class:`StudyInterrupted`, saying how many of the study's runs are stored."""
+    position = {s.hash: i for i, s in enumerate(plan.runs)}
+    executed = 0
+    try:
+        for result in results:
+            record = dataclasses.replace(result.record, position=position[result.spec.hash])
+            db.add_run(dataclasses.replace(result, record=record))
+            db.heartbeat(plan.owner)  # the claims of a live study never expire
+            executed += 1
+            bar.set_postfix_str(f"done {result.spec.label}", refresh=False)
+            bar.update()
+    except KeyboardInterrupt:
+        bar.close()
+        stored = len(db.finished() & set(position))
+        raise StudyInterrupted(
+            f"interrupted: {stored} of the {len(position)} runs of study {plan.runs[0].study!r} "
+            f"are stored in {db.path} ({executed} of them now); the same command resumes where "
+            "it stopped"
+        ) from None
+    return executed
+
+
 def run_study(
     cfg: StudyConfig,
     store: str | Path | ResultsStore,
@@ -209,31 +233,15 @@ def run_study(
     try:
         db.record_plan(cfg.name, [(s.hash, s.label) for s in runs])
         plan = _plan(runs, db, retry_failed, owner)
-        position = {s.hash: i for i, s in enumerate(plan.runs)}
         total = len(plan.runs)
         bar = tqdm(total=total, initial=total - len(plan.todo), desc=f"study {cfg.name}",
                    unit="run", disable=not progress)  # fmt: skip
         jobs = cfg.n_jobs if n_jobs is None else n_jobs
-        executed = 0
         listen = _listener(bar, on_progress) if progress or on_progress is not None else None
-        try:
-            for result in _results(plan, db, jobs, scheduler, bar, listen):
-                record = dataclasses.replace(result.record, position=position[result.spec.hash])
-                db.add_run(dataclasses.replace(result, record=record))
-                db.heartbeat(owner)  # the claims of a live study never expire
-                executed += 1
-                bar.set_postfix_str(f"done {result.spec.label}", refresh=False)
-                bar.update()
-        except KeyboardInterrupt:
-            bar.close()
-            stored = len(db.finished() & set(position))
-            raise StudyInterrupted(
-                f"interrupted: {stored} of the {total} runs of study {cfg.name!r} are stored in "
-                f"{db.path} ({executed} of them now); the same command resumes where it stopped"
-            ) from None
+        executed = _store_each(_results(plan, db, jobs, scheduler, bar, listen), plan, db, bar)
         bar.close()
         hashes = [s.hash for s in plan.runs]
-        out = db.results(hashes=hashes) if collect else pd.DataFrame()
+        out = db.results(cfg.name, hashes=hashes) if collect else pd.DataFrame()
         out.attrs["runs"] = len(hashes)
         out.attrs["executed"] = executed
         out.attrs["failed"] = sorted(db.failed() & set(hashes))

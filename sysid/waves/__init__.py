@@ -1,7 +1,8 @@
 """Earthquake waves and identification inputs.
 
 * :func:`read`, :func:`load`, :func:`available`, :class:`GroundMotion` — recorded
-  accelerograms (PEER AT2, CSV) and the records shipped with the package;
+  accelerograms (PEER AT2, CSV) and the records shipped with the package; a peak
+  above :data:`MAX_PGA_G` (10 g) is refused, as no shaking table produces it;
 * :func:`response_spectrum`, :func:`gb50011_spectrum` — spectra;
 * :func:`artificial_wave` — GB 50011-2010 spectrum-compatible artificial waves;
 * :data:`PAPER_WAVES`, :func:`wave_label` — the seed's four waves and their stand-ins;
@@ -15,9 +16,10 @@ from sysid.waves.paper import PAPER_WAVES, PaperWave, wave_label
 from sysid.waves.records import G, GroundMotion, available, from_array, load, read
 from sysid.waves.sources import WaveSource, check_name, resolve
 from sysid.waves.spectrum import ResponseSpectrum, gb50011_spectrum, response_spectrum
-from sysid.waves.units import UNITS
+from sysid.waves.units import MAX_PGA_G, UNITS
 
 __all__ = [
+    "MAX_PGA_G",
     "PAPER_WAVES",
     "UNITS",
     "G",

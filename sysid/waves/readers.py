@@ -20,13 +20,18 @@ Layouts
 Units
     From ``units=``, else from the header and the acceleration column's label
     (:mod:`sysid.waves.units`: g, m/s², cm/s², gal, mm/s²); a file that does
-    not say is refused rather than guessed.
+    not say is refused rather than guessed, and so is a PGA above
+    :data:`~sysid.waves.units.MAX_PGA_G` (10 g: no table produces it, and
+    such a record is almost always read in the wrong units).
 
 Warnings (:class:`~sysid.exceptions.RecordWarning`), never silent changes
     More values than the declared ``NPTS`` (the extra are ignored, as PEER's own
     tools do); ``dt=`` that overrides a time column or a header's ``DT``; a header
     ``DT`` that disagrees with the time column (the time column is used);
-    ``units=`` that overrides the header's.
+    ``units=`` that overrides the header's; a PGA above 3 g, and a sample
+    interval outside 0.1 ms-0.1 s (:func:`check_sample_interval`, which the
+    data reader :mod:`sysid.fileio` shares: a time column in milliseconds read
+    as seconds).
 """
 
 from __future__ import annotations
@@ -42,7 +47,14 @@ import numpy as np
 from sysid.exceptions import DataFormatError, RecordWarning
 from sysid.waves.units import TIME_UNITS, UNITS, canonical, find_units
 
-__all__ = ["PLAUSIBLE_DT_S", "PLAUSIBLE_PGA_G", "check_plausible", "read_at2", "read_text"]
+__all__ = [
+    "PLAUSIBLE_DT_S",
+    "PLAUSIBLE_PGA_G",
+    "check_plausible",
+    "check_sample_interval",
+    "read_at2",
+    "read_text",
+]
 
 _NGA = re.compile(r"NPTS\s*[=:]\s*(\d+)\s*,?\s*DT\s*[=:]\s*([0-9.Ee+-]+)", re.I)
 _OLD = re.compile(r"^\s*(\d+)\s+([0-9.Ee+-]+)\s+NPTS\s*,\s*DT", re.I)
@@ -109,40 +121,60 @@ _TIME_UNIT = re.compile(
 )
 
 
-#: A ground motion's PGA above this (g) is implausible: the units are likely wrong.
+#: A ground motion's PGA above this (g) is implausible: the units are likely wrong (a warning;
+#: above :data:`~sysid.waves.units.MAX_PGA_G` the record is refused).
 PLAUSIBLE_PGA_G = 3.0
 #: Sample intervals (s) outside this range are implausible for a ground-motion record.
 PLAUSIBLE_DT_S = (1e-4, 0.1)
+#: What to do about an implausible sample interval of a record file.
+_RECORD_DT_ADVICE = (
+    "State it with dt= (--record-dt on the command line, dt = in a [records] table) or label "
+    "the time column's unit (time_ms)"
+)
+
+
+def check_sample_interval(path: Path, dt: float, advice: str, *, stacklevel: int = 2) -> None:
+    """Warn, naming the file, when its sample interval ``dt`` (s) is outside
+    :data:`PLAUSIBLE_DT_S`: a time column in milliseconds read as seconds gives 10 s for a
+    100 Hz record. ``advice`` says how to state the unit; the record readers and the data
+    reader (:mod:`sysid.fileio`) share this check, and its words."""
+    low, high = PLAUSIBLE_DT_S
+    if not low <= dt <= high:
+        warnings.warn(
+            f"{path}: its sample interval is {dt:g} s, outside {low:g}-{high:g} s: is the time "
+            f"unit right? {advice}",
+            RecordWarning,
+            stacklevel=stacklevel + 1,
+        )
 
 
 def check_plausible(
     path: Path, acc: np.ndarray, dt: float, unit: str, *, units_given: bool = False
 ) -> None:
-    """Warn, naming the file, when its PGA or sample interval is implausible for a record."""
-    from sysid.waves.units import G
+    """Refuse a PGA no shaking table can produce; warn, naming the file, when its PGA or
+    sample interval is implausible for a record."""
+    from sysid.waves.units import G, pga_limit
 
     pga = float(np.max(np.abs(acc))) / G if acc.size else 0.0
+    how = (
+        "check the units= given" if units_given
+        else "state them with units= (--units on the command line, units = in a [records] "
+        "table)"
+    )  # fmt: skip
+    refused = pga_limit(pga)
+    if refused is not None:
+        raise DataFormatError(
+            f"{path}: its PGA is {pga:.3g} g in the units read ({unit!r}), {refused}: the units "
+            f"are almost certainly wrong; {how}"
+        )
     if pga > PLAUSIBLE_PGA_G:
-        how = (
-            "check the units= given" if units_given
-            else "state them with units= (--units on the command line, units = in a [records] "
-            "table)"
-        )  # fmt: skip
         warnings.warn(
             f"{path}: its PGA is {pga:.3g} g in the units read ({unit!r}), above "
             f"{PLAUSIBLE_PGA_G:g} g: are the units right? {how[0].upper()}{how[1:]}",
             RecordWarning,
             stacklevel=3,
         )
-    low, high = PLAUSIBLE_DT_S
-    if not low <= dt <= high:
-        warnings.warn(
-            f"{path}: its sample interval is {dt:g} s, outside {low:g}-{high:g} s: is the time "
-            "unit right? State it with dt= (--record-dt on the command line, dt = in a [records] "
-            "table) or label the time column's unit (time_ms)",
-            RecordWarning,
-            stacklevel=3,
-        )
+    check_sample_interval(path, dt, _RECORD_DT_ADVICE, stacklevel=3)
 
 
 def _resolve_units(path: Path, units: str | None, stated: str | None) -> str:

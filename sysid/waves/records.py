@@ -33,9 +33,18 @@ from typing import Any
 import numpy as np
 
 from sysid.exceptions import DataFormatError
-from sysid.waves.units import G
+from sysid.waves.units import MAX_PGA_G, G, pga_limit
 
-__all__ = ["RECORDS", "G", "GroundMotion", "available", "from_array", "load", "read"]
+__all__ = [
+    "MAX_PGA_G",
+    "RECORDS",
+    "G",
+    "GroundMotion",
+    "available",
+    "from_array",
+    "load",
+    "read",
+]
 
 
 @dataclass(frozen=True, eq=False)
@@ -135,9 +144,19 @@ class GroundMotion:
         if pga is not None:
             if not pga > 0:
                 raise ValueError(f"scale(pga=...): the target PGA must be positive (g); got {pga}")
+            if self.pga == 0:
+                raise ValueError(
+                    f"{self.name}: the record is all zeros; it cannot be scaled to pga = {pga:g} g"
+                )
             factor = pga / self.pga_g
         assert factor is not None
-        return self._derived(self.acc * float(factor), f"scaled by {float(factor):.6g}")
+        scaled = self.acc * float(factor)
+        refused = pga_limit(float(np.max(np.abs(scaled))) / G)
+        if refused is not None:
+            raise ValueError(
+                f"{self.name}: scaled to a PGA of {np.max(np.abs(scaled)) / G:.3g} g, {refused}"
+            )
+        return self._derived(scaled, f"scaled by {float(factor):.6g}")
 
     def resample(self, dt: float) -> GroundMotion:
         """Resample to ``dt`` with a polyphase anti-aliasing filter (scipy ``resample_poly``).
@@ -272,12 +291,19 @@ def from_array(
     from sysid.waves.units import canonical, to_si
 
     unit = canonical(units)
-    return GroundMotion(
+    g = GroundMotion(
         name=name,
         dt=dt,
         acc=np.asarray(acc, dtype=np.float64) * to_si(unit),
         meta={"format": "array", "units": unit, **meta},
     )
+    refused = pga_limit(g.pga_g)
+    if refused is not None:
+        raise ValueError(
+            f"{name}: its PGA is {g.pga_g:.3g} g in {unit!r}, {refused}: are the units right? "
+            "Pass them with units="
+        )
+    return g
 
 
 # ------------------------------------------------------------------- catalogue

@@ -19,10 +19,16 @@ from __future__ import annotations
 import re
 from collections.abc import Sequence
 
-__all__ = ["TIME_UNITS", "UNITS", "G", "canonical", "find_units", "to_si"]
+__all__ = ["MAX_PGA_G", "TIME_UNITS", "UNITS", "G", "canonical", "find_units", "pga_limit", "to_si"]
 
 #: Standard gravity, m/s².
 G = 9.80665
+
+#: The largest peak ground acceleration (g) a record or a ``pga=`` may have. The strongest
+#: ground motions ever recorded peak at about 4 g (Iwate-Miyagi 2008) and shaking tables are
+#: built for less; a larger peak is almost always a record read in the wrong units (cm/s²
+#: read as g is 100 times too large), and is refused.
+MAX_PGA_G = 10.0
 
 #: Factor from each unit to m/s².
 UNITS: dict[str, float] = {"g": G, "m/s^2": 1.0, "cm/s^2": 0.01, "gal": 0.01, "mm/s^2": 0.001}
@@ -53,6 +59,16 @@ _G = re.compile(
 )
 # a column label may end in its unit: "acc g", "accel_g"
 _G_LABEL = re.compile(r"(?<=\s)g(?=\s*$)|_g(?![a-z0-9])", re.I)
+
+
+def pga_limit(pga_g: float) -> str | None:
+    """Why a peak of ``pga_g`` (g) is refused (:data:`MAX_PGA_G`), or None when it is not."""
+    if pga_g <= MAX_PGA_G:
+        return None
+    return (
+        f"above {MAX_PGA_G:g} g, more than any shaking table can produce (the strongest ground "
+        "motions recorded peak at about 4 g)"
+    )
 
 
 def _canonical(unit: str) -> str:
