@@ -258,10 +258,11 @@ class ResultsStore(Claims, Integrity):
             self._seal(key)
 
     # ------------------------------------------------------------------ reads
-    def _vouched(self, study: str | None) -> set[str]:
-        """The config hashes of the runs (of ``study``) to leave out: those the store cannot
-        vouch for — refused unless the store was opened ``partial``."""
-        refused = self.refused(study)
+    def _vouched(self, study: str | None, hashes: Iterable[str] | None = None) -> set[str]:
+        """The config hashes of the runs (of ``study``, among ``hashes``) to leave out: those the
+        store cannot vouch for — refused unless the store was opened ``partial``."""
+        wanted = None if hashes is None else set(hashes)
+        refused = [r for r in self.refused(study) if wanted is None or r.config_hash in wanted]
         if refused and not self.partial:
             raise RefusedRunsError(self.path, refused)
         return {r.config_hash for r in refused}
@@ -337,7 +338,8 @@ class ResultsStore(Claims, Integrity):
             if columns is not None
             else list(COLUMNS)
         )
-        skip = self._vouched(study)  # the rows of a refused run go with it: runs() agrees
+        hashes = None if hashes is None else set(hashes)
+        skip = self._vouched(study, hashes)  # a refused run's rows go with it: runs() agrees
         query = "SELECT " + ", ".join(f'"{c}"' for c in wanted) + " FROM results"
         params: list[Any] = []
         if study is not None:
@@ -348,7 +350,7 @@ class ResultsStore(Claims, Integrity):
         )
         keep = ~df["config_hash"].isin(skip)
         if hashes is not None:
-            keep &= df["config_hash"].isin(set(hashes))
+            keep &= df["config_hash"].isin(hashes)
         df = df[keep]
         return df.sort_values(list(_ORDER), kind="mergesort", na_position="first").reset_index(
             drop=True
