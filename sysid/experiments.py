@@ -13,10 +13,11 @@ in every dataset's metadata.
 
 **Processing of each record**, in order: baseline correction (velocity
 polynomial, order 2); resampling to dt with an anti-aliasing filter; a window
-of ``duration`` starting 1 s before 1 % of the Arias intensity (a window that
-runs past the record's end is zero-padded there, and the datasets' metadata say
-by how much: ``padded_s``; a ``duration`` longer than the whole record is
-refused unless ``pad=True`` asks for the zeros); zero-phase
+of ``duration`` starting 1 s before 1 % of the Arias intensity, or earlier
+where the record would end inside that window (no window runs past a
+record's end; a ``duration`` longer than the whole record is refused unless
+``pad=True`` asks for zeros after it, and the datasets' metadata say how many
+seconds: ``padded_s``); zero-phase
 4th-order Butterworth filters that band-limit the drive signal, a high-pass
 at ``highpass_hz`` (0.1 Hz by default) and a low-pass at ``lowpass_hz``
 (``"auto"``: 15 Hz or 0.4/dt when that is lower); 1 s cosine tapers at both
@@ -350,7 +351,11 @@ def _components(
             f"{count} inputs needs {count} (resolve(..., second=FILE) or a pair of records)"
         )
     motions = motions[:count]
-    return motions, source.first.strong_motion_start(), {g.name: g.meta for g in motions}
+    # the window starts before the strong motion, earlier where the record ends first: it never
+    # runs past the record's end (only a record shorter than the window is padded, when asked)
+    room = min(g.duration for g in motions) - cfg.duration
+    start = round(max(0.0, min(source.first.strong_motion_start(), room)), 9)
+    return motions, start, {g.name: g.meta for g in motions}
 
 
 def _check_plant(plant: object, where: str) -> Plant:

@@ -143,9 +143,7 @@ def test_the_api_refuses_it_too_and_pads_when_told():
 
 
 def test_the_paper_study_waves_are_as_long_as_its_datasets():
-    """The main study pads no record past its end: its records hold its 40 s (Kobe's window,
-    from its strong-motion start at 3.9 s, runs 2.9 s into zeros after the record's end, as it
-    always has; the datasets' ``padded_s`` says so)."""
+    """The main study pads no record past its end: its records hold its 40 s."""
     study = tomllib.loads((PLANTS / "configs" / "paper.toml").read_text(encoding="utf-8"))
     durations = [study["data"]["duration"]]
     durations += [r.get("duration", 20.0) for r in study.get("replication", {}).values()]
@@ -154,6 +152,20 @@ def test_the_paper_study_waves_are_as_long_as_its_datasets():
         for g in (source.first, source.second):
             if g is not None:
                 assert g.duration >= max(durations), (wave, g.name, g.duration)
+
+
+def test_a_window_that_would_run_past_the_record_starts_earlier_instead():
+    """Kobe NIS (40.96 s): its strong motion starts at 3.9 s, so a 40 s window from there would
+    end in zeros; it starts at 0.96 s instead and ends with the record, nothing padded."""
+    g = waves.resolve("kobe").first
+    assert g is not None and g.strong_motion_start() > g.duration - 40.0
+    _, meta = experiments.wave_references("kobe", experiments.DatasetConfig(duration=40.0))
+    assert meta["padded_s"] == 0.0
+    assert meta["window_start_s"] == pytest.approx(g.duration - 40.0)
+    _, meta = experiments.wave_references("elcentro", experiments.DatasetConfig(duration=40.0))
+    assert meta["window_start_s"] == pytest.approx(
+        waves.resolve("elcentro").first.strong_motion_start()
+    )
 
 
 # ------------------------------------------------------------- magnitudes no table produces
