@@ -137,8 +137,8 @@ def seed_section(report: StudyReport) -> Section | None:
             "against the measured outputs. The seed does not define its RMSE in dB; its numbers "
             f"compare most closely with the absolute form ({report.unit_text}). **Caveat:** the "
             "seed states no relation between the two tables' references; this protocol gives "
-            "table 2 table 1's reference delayed 0.05 s (a travelling wave, the project's "
-            "assumption) in "
+            f"table 2 table 1's reference delayed {_delay(report):g} s (a travelling wave, the "
+            "project's assumption) in "
             "training and in test alike: such data cannot separate the two transfer paths, and "
             "these numbers hold only for inputs with that one relation (see *Off the training "
             f"input relation* in [the conditions]({report.name}_conditions.md)). A row per draw: "
@@ -146,15 +146,45 @@ def seed_section(report: StudyReport) -> Section | None:
             "network's training budget is beside its name (the seed trained its LSTM for 20,000 "
             "iterations).",
         ),
-        setup=(
-            "the seed's Wenchuan and Taft records are not obtainable here: Chi-Chi TCU045 and "
-            "Kobe Nishi-Akashi stand in for them, named as stand-ins in every table;",
-            "the seed's sampling statements contradict each other (dt = 0.02 s and 40 s, yet "
-            "4000 points split 2000 + 2000): dt = 0.01 s, 40 s and the split at the half are "
-            "the settings used;",
-        ),
+        setup=_setup(report),
         tables=tables,
     )
+
+
+def _delay(report: StudyReport) -> float:
+    """The delay between the tables' references of the report's main protocol (s)."""
+    runs = report.runs[report.runs["protocol"] == report.main_protocol]
+    spec = runs["run"].iloc[0].spec
+    return spec.protocol.delay if spec.protocol.delay is not None else spec.data.delay
+
+
+#: The records that stand in for the seed's unobtainable ones, by wave.
+_STAND_INS = {"chichi": "Chi-Chi TCU045", "kobe": "Kobe Nishi-Akashi"}
+
+
+def _setup(report: StudyReport) -> tuple[str, ...]:
+    """The section's set-up lines, from the study reported (its waves and sampling), never the
+    paper study's constants: a user's study reported as this part has its own."""
+    data = report.runs["run"].iloc[0].spec.data
+    split = f"at sample {data.split}" if isinstance(data.split, int) else (
+        "at the half" if data.split == 0.5 else f"at {data.split:g} of the record"
+    )  # fmt: skip
+    lines = [
+        "the seed's sampling statements contradict each other (dt = 0.02 s and 40 s, yet 4000 "
+        f"points split 2000 + 2000): dt = {data.dt:g} s, {data.duration:g} s and the split "
+        f"{split} are the settings used;"
+    ]
+    used = [w for w in report.waves if w in _STAND_INS]
+    if used:
+        one = len(used) == 1
+        lines.insert(0, (
+            f"the seed's {' and '.join(SEED_WAVE[w] for w in used)} record"
+            f"{' is' if one else 's are'} not obtainable here: "
+            f"{' and '.join(_STAND_INS[w] for w in used)} stand{'s' if one else ''} in for "
+            f"{'it' if one else 'them'}, named as {'a stand-in' if one else 'stand-ins'} in "
+            "every table;"
+        ))  # fmt: skip
+    return tuple(lines)
 
 
 #: The report part ``paper`` of ``sysid reproduce``: the paper study and its report.

@@ -188,6 +188,10 @@ def _cmd_results(args: argparse.Namespace, extra: Sequence[str]) -> int:
     if args.results_command == "claims":
         return _claims(args)
     partial = args.results_command == "list" or args.partial
+    if args.results_command == "export":
+        from sysid._paths import check_output
+
+        check_output(args.out, "export file")  # before the store is read
     with ResultsStore(args.store, create=False, partial=partial) as db:
         if args.results_command == "list":
             return _list(db)
@@ -364,6 +368,7 @@ def _cmd_waves_show(args: argparse.Namespace, extra: Sequence[str]) -> int:
 
 def _cmd_simulate(args: argparse.Namespace, extra: Sequence[str]) -> int:
     from sysid import experiments, registry, waves
+    from sysid._paths import check_output
 
     options = {"clip": True} if args.clip else {}
     plant = registry.create_plant(args.plant, **options)
@@ -379,6 +384,7 @@ def _cmd_simulate(args: argparse.Namespace, extra: Sequence[str]) -> int:
     if args.no_band_limit:
         cfg = dataclasses.replace(cfg, highpass_hz=None, lowpass_hz=None)
     source = waves.resolve(args.wave, **wave_options(args))
+    check_output(args.out, "--out")  # before the simulation
     data = experiments.simulate_wave(plant, source, cfg, meta={"plant_kind": args.plant})
     path = data.save(args.out)
     padded = float(data.meta.get("padded_s", 0.0))  # the window ran past the record's end

@@ -47,7 +47,14 @@ def add_parser(sub: Any) -> None:
         help="the tables' targets: a component each, the same, or delayed copies",
     )
     rep.add_argument("--delay", type=float, default=0.05, help="delay of --mode delayed, s")
-    rep.add_argument("--duration", type=float, default=40.0, help="target length, s (default 40)")
+    rep.add_argument(
+        "--duration", type=float, default=40.0,
+        help="target length, s (default 40; no longer than the record unless --pad)",
+    )  # fmt: skip
+    rep.add_argument(
+        "--pad", action="store_true",
+        help="zero-pad a record shorter than --duration (default: such a duration is refused)",
+    )  # fmt: skip
     rep.add_argument(
         "--highpass", type=float, default=None, metavar="HZ",
         help="high-pass the targets at HZ, as a lab filters a record whose long-period motion its "
@@ -140,12 +147,19 @@ def run(args: argparse.Namespace, extra: Sequence[str]) -> int:
     import numpy as np
 
     from sysid import experiments, plot, registry, waves
+    from sysid._paths import check_output
     from sysid.data import IOData
+    from sysid.noise import check_snr
     from sysid.replication import replicate, replication_plot
 
+    for option, path in (("--out", args.out), ("--plot", args.plot)):
+        if path:  # its folder takes files: refused now, not after the iteration
+            check_output(path, option)
+    check_snr(args.snr, "--snr", none=None)  # refused where given, before the identification
+    check_snr(args.identify_snr, "--identify-snr", none=None)
     plant = registry.create_plant(args.plant)
     cfg = experiments.DatasetConfig(
-        dt=args.dt, duration=args.duration, mode=args.mode, delay=args.delay
+        dt=args.dt, duration=args.duration, pad=args.pad, mode=args.mode, delay=args.delay
     )
     if args.highpass is not None:
         cfg = dataclasses.replace(cfg, highpass_hz=args.highpass)

@@ -41,6 +41,7 @@ from typing import TYPE_CHECKING
 
 from sysid import __version__
 from sysid._atomic import atomic_write_text
+from sysid._paths import check_writable
 from sysid._sources import code_packages, source_files
 from sysid.registry import REPORTS
 
@@ -140,7 +141,7 @@ def run(
     chosen = [p for p in known if p in wanted]
     if config is not None and len([p for p in chosen if p in studies]) != 1:
         raise ValueError("config= replaces the configuration of one study part; choose one")
-    out = Path(out)
+    out = check_writable(out)  # before any study runs
     record = _read_record(out)
     code = _code_digest()
     written: list[Path] = []

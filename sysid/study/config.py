@@ -310,7 +310,7 @@ class StudyConfig:
 class _StudyTable:
     name: str | None = None
     seeds: tuple[int, ...] = (0,)
-    n_jobs: int = field(default=1, metadata={"words": "a non-zero integer (-1: every core)"})
+    n_jobs: int = field(default=1, metadata={"words": "a positive integer or -1 (every core)"})
 
 
 _WAVES = "a list of wave names: paper waves, shipped records or [records] of this study"

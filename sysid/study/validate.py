@@ -3,27 +3,32 @@
 :func:`validate` raises :class:`~sysid.study.schema.ConfigError` naming the
 file, the table, the key and what is valid. What the schema already checked
 (:mod:`sysid.study.schema`: keys and value types) is not checked again; this
-module checks what needs more than one value or the registries: names that
-become file names, waves that exist, plants and estimators that can be made,
-designed-input settings within the sampling, noise levels among the study's,
-and estimator orders that the training data can hold (the estimator says
-which of its hyperparameters count samples: its ``order_params`` tag).
+module checks everything else a run would refuse once started: names that
+become file names, waves that exist and are as long as asked, plants and
+estimators that can be made, record parts and designed inputs long enough,
+designed inputs within the sampling (a band below Nyquist holding frequency
+lines), delays within the record, seeds and worker counts the libraries take,
+noise levels among the study's, and estimator orders that the data can hold
+(tag ``order_params``) and that leave each output of each plant something to
+fit (the estimator's own structure code, on the plant's channels, no data).
 """
 
 from __future__ import annotations
 
 import math
 from collections.abc import Sequence
+from types import SimpleNamespace
 from typing import TYPE_CHECKING
 
 from sysid import registry
-from sysid.defaults import INPUTS, MODES
+from sysid.defaults import IDENTIFICATION_BAND_HZ, INPUTS, MODES
 from sysid.study.schema import ConfigError, where
 from sysid.tags import get_tags
 from sysid.waves.paper import PAPER_WAVES
 from sysid.waves.sources import check_name
 
 if TYPE_CHECKING:
+    from sysid.estimator import Estimator
     from sysid.study.config import (
         DesignSpec,
         EstimatorSpec,
@@ -34,10 +39,15 @@ if TYPE_CHECKING:
         StudyConfig,
     )
 
-__all__ = ["validate"]
+__all__ = ["MIN_SAMPLES", "validate"]
 
 #: The name of the tests' rows that score the training data (no test may take it).
 RESERVED_TEST = "train"
+#: The fewest samples a dataset of a study may hold: the spectral estimate of the training
+#: data (:func:`sysid.frequency.frequency_response_estimate`) takes four segments of four.
+MIN_SAMPLES = 16
+#: Seeds are integers from 0 to this, exclusive (what numpy's generators take).
+SEED_LIMIT = 2**63
 
 
 def validate(cfg: StudyConfig) -> None:
@@ -52,6 +62,7 @@ def validate(cfg: StudyConfig) -> None:
         _estimator(cfg, estimator)
     _tests(cfg)
     _replications(cfg)
+    _lengths(cfg)
 
 
 def _name(name: object, what: str, at: str) -> None:
@@ -80,12 +91,20 @@ def _study(cfg: StudyConfig) -> None:
     if not cfg.seeds:
         raise ConfigError(f"{at} seeds is empty: a study needs one seed")
     for seed in cfg.seeds:
-        if isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed < 2**63:
+        if not _is_seed(seed):
             raise ConfigError(f"{at} seeds must be integers from 0 to 2**63 - 1; got {seed!r}")
     if len(set(cfg.seeds)) < len(cfg.seeds):
         raise ConfigError(f"{at} seeds repeat a seed (each is one draw): {list(cfg.seeds)}")
-    if isinstance(cfg.n_jobs, bool) or not isinstance(cfg.n_jobs, int) or cfg.n_jobs == 0:
-        raise ConfigError(f"{at} n_jobs must be a non-zero integer; got {cfg.n_jobs!r}")
+    jobs = cfg.n_jobs
+    if isinstance(jobs, bool) or not isinstance(jobs, int) or not (jobs >= 1 or jobs == -1):
+        raise ConfigError(
+            f"{at} n_jobs must be a positive integer or -1 (every core); got {jobs!r}"
+        )
+
+
+def _is_seed(seed: object) -> bool:
+    """Whether ``seed`` is a seed numpy takes (an integer from 0 to 2**63 - 1)."""
+    return isinstance(seed, int) and not isinstance(seed, bool) and 0 <= seed < SEED_LIMIT
 
 
 def _data(cfg: StudyConfig) -> None:
@@ -112,10 +131,33 @@ def _data(cfg: StudyConfig) -> None:
             raise ConfigError(
                 f"{at} snr_db entries must be finite numbers (dB) or 'none'; got {s!r}"
             )
+    if len(set(cfg.modes)) != len(cfg.modes) or len(set(cfg.snr_db)) != len(cfg.snr_db):
+        raise ConfigError(
+            f"{at} modes and snr_db list each condition once; got modes = {list(cfg.modes)}, "
+            f"snr_db = {_levels(cfg.snr_db)}"
+        )
     try:
         cfg.data.validate()
     except (TypeError, ValueError) as exc:
         raise ConfigError(f"{at} {exc}") from None
+    used = (any(p.train for p in cfg.protocols), any(not t.is_designed for t in cfg.tests))
+    for part, name in enumerate(("training", "test")):  # the parts the study uses
+        if used[part] and (n := _samples(cfg, None, part)) < MIN_SAMPLES:
+            raise ConfigError(
+                f"{at} duration = {cfg.data.duration:g} s and split = {cfg.data.split!r} leave "
+                f"the waves' {name} part {n} samples at dt = {cfg.data.dt:g} s; each part needs "
+                f"at least {MIN_SAMPLES}"
+            )
+
+
+def _samples(cfg: StudyConfig, d: DesignSpec | None, part: int = 0) -> int:
+    """Samples of a designed input ``d`` (default: half the record, as the runs make it), or
+    (None) of the waves' training (0) or test (1) part ([data] duration, dt, split)."""
+    if d is not None:
+        return round((d.duration or 0.5 * cfg.data.duration) / cfg.data.dt)
+    n_total, split = round(cfg.data.duration / cfg.data.dt), cfg.data.split
+    n_train = split if isinstance(split, int) else round(split * n_total)
+    return (n_train, n_total - n_train)[part]
 
 
 def _record(cfg: StudyConfig, r: RecordSpec) -> None:
@@ -142,11 +184,19 @@ def _plant(cfg: StudyConfig, p: PlantSpec) -> None:
         raise ConfigError(f"{at} {exc}") from None
 
 
-def _relation(mode: str | None, delay: float | None, at: str) -> None:
+def _relation(cfg: StudyConfig, mode: str | None, delay: float | None, at: str) -> None:
+    """A protocol's or a test's input relation: a mode, and a delay that fits in the record."""
     if mode is not None and mode not in MODES:
         raise ConfigError(f"{at} mode = {mode!r}; valid: {list(MODES)}")
-    if delay is not None and delay < 0:
+    if delay is None:
+        return
+    if delay < 0:
         raise ConfigError(f"{at} delay must be >= 0 s; got {delay!r}")
+    if delay >= cfg.data.duration:  # as the run's data settings would refuse it
+        raise ConfigError(
+            f"{at} delay = {delay:g} s must be shorter than [data] duration = "
+            f"{cfg.data.duration:g} s (a delayed copy that long holds no motion)"
+        )
 
 
 def _design(cfg: StudyConfig, d: DesignSpec, at: str) -> None:
@@ -157,11 +207,11 @@ def _design(cfg: StudyConfig, d: DesignSpec, at: str) -> None:
         value = getattr(d, key)
         if value is not None and not (math.isfinite(value) and value > 0):
             raise ConfigError(f"{at} {key} must be a finite number > 0; got {value!r}")
-    nyquist = 0.5 / cfg.data.dt
-    if d.band is not None and not 0.0 <= d.band[0] < d.band[1] <= nyquist:
+    nyquist, band = 0.5 / cfg.data.dt, d.band or IDENTIFICATION_BAND_HZ
+    if not 0.0 <= band[0] < band[1] <= nyquist:
         raise ConfigError(
             f"{at} band must be [low, high] Hz with 0 <= low < high <= {nyquist:g} (Nyquist); "
-            f"got {list(d.band)!r}"
+            f"got {list(band)!r}{'' if d.band else ' (the default)'}"
         )
     if d.levels is not None and not 0.0 < d.levels[0] <= d.levels[1] <= 1.0:
         raise ConfigError(
@@ -175,13 +225,44 @@ def _design(cfg: StudyConfig, d: DesignSpec, at: str) -> None:
             check_length(d.duration, cfg.data.dt)
         except ValueError as exc:
             raise ConfigError(f"{at} {exc}") from None
+    if d.seed is not None and not _is_seed(d.seed):
+        raise ConfigError(f"{at} seed must be an integer from 0 to 2**63 - 1; got {d.seed!r}")
+    if d.levels is not None and d.level_seconds is not None and d.level_seconds <= cfg.data.dt / 2:
+        raise ConfigError(
+            f"{at} level_seconds = {d.level_seconds:g} s must be longer than half a sample "
+            f"(dt / 2 = {cfg.data.dt / 2:g} s)"
+        )
+    _signal(cfg, d, at)
+
+
+def _signal(cfg: StudyConfig, d: DesignSpec, at: str) -> None:
+    """What :mod:`sysid.waves.idinput` refuses when it makes the input: too few samples, a
+    band without a frequency line of the record."""
+    dt, n = cfg.data.dt, _samples(cfg, d)
+    default = " (default: half of [data] duration)" if d.duration is None else ""
+    if n < MIN_SAMPLES:
+        raise ConfigError(
+            f"{at} duration = {n * dt:g} s{default} is {n} samples at dt = {dt:g} s; a "
+            f"designed input needs at least {MIN_SAMPLES} ({MIN_SAMPLES * dt:g} s)"
+        )
+    band = d.band or IDENTIFICATION_BAND_HZ
+    channels = max(len(p.build().input_names) for p in cfg.plants)
+    first, need = {"noise": (0, 1), "multisine": (1, channels)}.get(d.input, (0, 0))
+    k_lo, k_hi = math.ceil(band[0] * n * dt - 1e-9), math.floor(band[1] * n * dt + 1e-9)
+    lines = max(0, min(n // 2 - first, k_hi) - max(first, k_lo) + 1)  # lines k / (n dt)
+    if lines < need:
+        raise ConfigError(
+            f"{at} band [{band[0]:g}, {band[1]:g}] Hz holds {lines} frequency lines of a "
+            f"{n * dt:g} s record (one every {1 / (n * dt):g} Hz); a {d.input} on "
+            f"{channels} inputs needs {need}: widen band or lengthen duration"
+        )
 
 
 def _protocol(cfg: StudyConfig, p: ProtocolSpec) -> None:
     at = where(cfg.source, f"protocols.{p.name}")
     if p.train is not None and p.train not in cfg.wave_names():
         raise ConfigError(f"{at} train = {p.train!r}; valid: {cfg.wave_names()}")
-    _relation(p.mode, p.delay, at)
+    _relation(cfg, p.mode, p.delay, at)
     if p.design is not None:
         _design(cfg, p.design, at)
     if p.noise_levels is not None:
@@ -196,12 +277,6 @@ def _protocol(cfg: StudyConfig, p: ProtocolSpec) -> None:
 def _levels(values: Sequence[float | None]) -> str:
     """Noise levels as the configuration writes them: ``[none, 40, 30]``."""
     return "[" + ", ".join("none" if v is None else f"{v:g}" for v in values) + "]"
-
-
-def _training_samples(cfg: StudyConfig) -> int:
-    n_total = round(cfg.data.duration / cfg.data.dt)
-    split = cfg.data.split
-    return split if isinstance(split, int) else round(split * n_total)
 
 
 def _estimator(cfg: StudyConfig, e: EstimatorSpec) -> None:
@@ -225,17 +300,77 @@ def _estimator(cfg: StudyConfig, e: EstimatorSpec) -> None:
         raise ConfigError(f"{at} seeds {seeds} are not seeds of the study: {list(cfg.seeds)}")
     if (e.protocols is not None and not e.protocols) or (e.seeds is not None and not e.seeds):
         raise ConfigError(f"{at} protocols and seeds, where given, name at least one")
-    n_train = _training_samples(cfg)
+    _orders(cfg, e, est, at)
+    _structure(cfg, e, est, at)
+
+
+def _orders(cfg: StudyConfig, e: EstimatorSpec, est: Estimator, at: str) -> None:
+    """The hyperparameters that count samples (tag ``order_params``) against the data: shorter
+    than half the shortest training set the estimator trains on, and than every test set."""
+    mine = [p for p in cfg.protocols if e.protocols is None or p.name in e.protocols]
+    fits = [(_samples(cfg, p.design), f"[protocols.{p.name}]") for p in mine]
+    scores = [(_samples(cfg, t.design, 1), f"[tests.{t.name}]") for t in cfg.tests]
+    (n_fit, fit), (n_score, score), dt = min(fits), min(scores), cfg.data.dt
     for name in get_tags(est).order_params:
         value = e.params.get(name)
         values = [value] if isinstance(value, int) and not isinstance(value, bool) else (
             [v for v in value if isinstance(v, int)] if isinstance(value, list) else []
         )  # fmt: skip
-        if any(v >= n_train // 2 for v in values):
+        if any(v >= n_fit // 2 for v in values):
             raise ConfigError(
                 f"{at} {name} = {value!r} is not shorter than half the training data "
-                f"({n_train} samples at dt = {cfg.data.dt:g} s)"
+                f"({n_fit} samples at dt = {dt:g} s, {fit})"
             )
+        if any(v >= n_score for v in values):
+            raise ConfigError(
+                f"{at} {name} = {value!r} is not shorter than the test data of {score} "
+                f"({n_score} samples at dt = {dt:g} s): nothing would be left to score"
+            )
+
+
+def _structure(cfg: StudyConfig, e: EstimatorSpec, est: Estimator, at: str) -> None:
+    """Orders that leave an output of a plant nothing to fit (``na = 0, nb = 0``), refused as
+    the estimator's fit would refuse them on that plant's channels."""
+    keys = {*get_tags(est).order_params, "order_params"}
+    for plant in cfg.plants:
+        built = plant.build()
+        reason = _empty_output(est, list(built.input_names), list(built.output_names))
+        if reason is not None:
+            given = ", ".join(f"{k} = {v!r}" for k, v in e.params.items() if k in keys)
+            raise ConfigError(
+                f"{at} {given or 'the default orders'} cannot be fitted on plant {plant.name!r} "
+                f"({len(built.output_names)} outputs, {len(built.input_names)} inputs): {reason}; "
+                "valid: orders of the plant's channels that give every output a parameter"
+            )
+
+
+def _empty_output(est: Estimator, inputs: list[str], outputs: list[str]) -> str | None:
+    """Why ``est`` cannot be fitted on a plant with these channels (None: it can), by its own
+    structure code (``_output_orders``, ``_make_structure``; an order search's candidates)."""
+    search = getattr(est, "_candidate_params", None)
+    if callable(search):  # an order search: every candidate it would fit
+        orders = [int(n) for n in getattr(est, "orders", ())]
+        reasons: list[str | None] = []
+        for n in orders:
+            try:
+                made = registry.create(getattr(est, "estimator", ""), **search(n))
+            except (TypeError, ValueError) as exc:  # this candidate fails; the search goes on
+                reasons.append(str(exc))
+            else:
+                reasons.append(_empty_output(made, inputs, outputs))
+        return None if not reasons or None in reasons else f"every order of {orders}: {reasons[0]}"
+    try:
+        output_orders = getattr(est, "_output_orders", None)
+        if callable(output_orders):
+            found = output_orders(len(outputs), len(inputs))
+            empty = [name for name, o in zip(outputs, found, strict=False) if o.n_params == 0]
+            return f"output {empty[0]!r} has no parameters" if empty else None
+        make, auto = getattr(est, "_make_structure", None), getattr(est, "_auto", None)
+        if callable(make) and not (callable(auto) and auto()):  # automatic orders: searched
+            make(SimpleNamespace(input_names=inputs, output_names=outputs))
+    except (TypeError, ValueError) as exc:
+        return str(exc)
+    return None
 
 
 def _tests(cfg: StudyConfig) -> None:
@@ -249,7 +384,7 @@ def _tests(cfg: StudyConfig) -> None:
         at = where(cfg.source, f"tests.{t.name}")
         if t.name == RESERVED_TEST:
             raise ConfigError(f"{at} '{RESERVED_TEST}' names the training data; choose another")
-        _relation(t.mode, t.delay, at)
+        _relation(cfg, t.mode, t.delay, at)
         if t.design is not None:
             _design(cfg, t.design, at)
 
@@ -290,3 +425,26 @@ def _replication(cfg: StudyConfig, r: ReplicationSpec) -> None:
         raise ConfigError(f"{at} gain must lie in (0, 1]; got {r.gain}")
     if not math.isfinite(r.tolerance_db):
         raise ConfigError(f"{at} tolerance_db must be a number of dB; got {r.tolerance_db}")
+
+
+def _lengths(cfg: StudyConfig) -> None:
+    """Every record as long as the duration asked of it, as the runs refuse (unless pad)."""
+    from sysid import waves
+
+    if getattr(cfg.data, "pad", False):
+        return
+    own = {r.name: r for r in cfg.records}
+    modes = {*cfg.modes, *(p.mode for p in cfg.protocols), *(t.mode for t in cfg.tests)}
+    asked = [(w, "data", cfg.data.duration, "components" in modes) for w in dict.fromkeys(
+        [*cfg.waves, *(p.train for p in cfg.protocols if p.train)])]  # fmt: skip
+    asked += [(r.wave, f"replication.{r.name}", r.duration, r.mode == "components")
+              for r in cfg.replications]  # fmt: skip
+    for wave, table, duration, second in asked:
+        source = own[wave].source() if wave in own else waves.resolve(wave)
+        for m in (source.first, source.second if second else None):
+            if m is not None and duration > m.duration + 0.5 * cfg.data.dt:
+                raise ConfigError(
+                    f"{where(cfg.source, table)} duration = {duration:g} s is longer than record "
+                    f"{m.name!r} of wave {wave!r} ({m.duration:g} s); valid: at most "
+                    f"{m.duration:g} s, or [data] pad = true to zero-pad its end"
+                )
