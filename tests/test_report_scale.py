@@ -75,12 +75,19 @@ def test_the_tidy_file_is_written_once_for_the_same_results(tmp_path):
 
     from sysid.report import write
 
+    from sysid._atomic import staged
+
     df = canonical(_scored(-31.6))
-    path = write._write_tidy(tmp_path / "r.csv.gz", df)
+
+    def tidy(frame):
+        with staged(tmp_path) as stage:
+            return write._write_tidy(tmp_path / "r.csv.gz", frame, stage)
+
+    path = tidy(df)
     first = path.stat().st_mtime_ns, path.read_bytes()
-    write._write_tidy(path, df.assign(fit_seconds=2.0))
+    tidy(df.assign(fit_seconds=2.0))
     assert (path.stat().st_mtime_ns, path.read_bytes()) == first  # same content: not rewritten
-    write._write_tidy(path, df.assign(value=df["value"] - 1.0))
+    tidy(df.assign(value=df["value"] - 1.0))
     assert path.read_bytes() != first[1]
     assert pd.read_csv(gzip.open(path))["value"].iloc[0] == pytest.approx(-32.6)
 
