@@ -73,9 +73,8 @@ def test_the_tidy_key_follows_what_the_file_holds_not_the_round_off():
 def test_the_tidy_file_is_written_once_for_the_same_results(tmp_path):
     import gzip
 
-    from sysid.report import write
-
     from sysid._atomic import staged
+    from sysid.report import write
 
     df = canonical(_scored(-31.6))
 

@@ -218,7 +218,7 @@ def test_a_record_cut_short_is_refused_by_name_and_run_again(tmp_path, mini_stud
             db._conn.execute("UPDATE runs SET spec = ? WHERE config_hash = ?",
                              (text[: len(text) // 2], key))  # fmt: skip
         assert key not in db.finished() and key not in db.failed()
-        with pytest.raises(RefusedRunsError, match="record is damaged .not valid JSON"):
+        with pytest.raises(RefusedRunsError, match=r"record is damaged .not valid JSON"):
             db.runs()
     with ResultsStore(path, create=False, partial=True) as db:
         assert key not in {r.config_hash for r in db.runs()}

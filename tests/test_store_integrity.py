@@ -39,7 +39,7 @@ def stored(tmp_path_factory):
 
 @pytest.fixture()
 def store(stored, tmp_path):
-    config, original, frame = stored
+    _, original, _ = stored
     copy = tmp_path / "s.sqlite"
     shutil.copy(original, copy)
     return copy
@@ -104,7 +104,7 @@ def test_tampered_arrays_are_refused_when_read(store):
     key = _hashes(store)[-1]
     _edit(store, "UPDATE artifacts SET data = randomblob(200) WHERE config_hash = ?", key)
     with ResultsStore(store, create=False) as db:
-        with pytest.raises(ResultsStoreError, match="arrays of run .* do not match their digest"):
+        with pytest.raises(ResultsStoreError, match=r"arrays of run .* do not match their digest"):
             db.artifacts(key)
 
 
@@ -298,7 +298,7 @@ def _study_process(config: Path, store: Path, tmp_path: Path) -> subprocess.Pope
 @pytest.mark.slow
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM], ids=["ctrl-c", "sigterm"])
 def test_a_stopped_study_says_how_many_runs_are_stored_and_resumes(stored, tmp_path, sig):
-    config, _, frame = stored
+    config, _, _ = stored
     slow = tmp_path / "slow.toml"
     slow.write_text(config.read_text().replace("seeds = [0, 1]", "seeds = [0, 1, 2, 3, 4, 5]"))
     store = tmp_path / "s.sqlite"
