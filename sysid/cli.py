@@ -369,6 +369,7 @@ def _cmd_waves_show(args: argparse.Namespace, extra: Sequence[str]) -> int:
 def _cmd_simulate(args: argparse.Namespace, extra: Sequence[str]) -> int:
     from sysid import experiments, registry, waves
     from sysid._paths import check_output
+    from sysid.fileio import saved_format
 
     options = {"clip": True} if args.clip else {}
     plant = registry.create_plant(args.plant, **options)
@@ -384,7 +385,8 @@ def _cmd_simulate(args: argparse.Namespace, extra: Sequence[str]) -> int:
     if args.no_band_limit:
         cfg = dataclasses.replace(cfg, highpass_hz=None, lowpass_hz=None)
     source = waves.resolve(args.wave, **wave_options(args))
-    check_output(args.out, "--out")  # before the simulation
+    check_output(args.out, "--out")  # before the simulation, as its format
+    saved_format(args.out)
     data = experiments.simulate_wave(plant, source, cfg, meta={"plant_kind": args.plant})
     path = data.save(args.out)
     padded = float(data.meta.get("padded_s", 0.0))  # the window ran past the record's end

@@ -149,12 +149,17 @@ def run(args: argparse.Namespace, extra: Sequence[str]) -> int:
     from sysid import experiments, plot, registry, waves
     from sysid._paths import check_output
     from sysid.data import IOData
+    from sysid.fileio import saved_format
     from sysid.noise import check_snr
     from sysid.replication import replicate, replication_plot
 
     for option, path in (("--out", args.out), ("--plot", args.plot)):
-        if path:  # its folder takes files: refused now, not after the iteration
+        if path:  # its folder takes files, in a format written: refused now, not at the end
             check_output(path, option)
+    if args.out:
+        saved_format(args.out)
+    if args.plot:
+        plot.figure_format(args.plot)
     check_snr(args.snr, "--snr", none=None)  # refused where given, before the identification
     check_snr(args.identify_snr, "--identify-snr", none=None)
     plant = registry.create_plant(args.plant)

@@ -42,7 +42,7 @@ from sysid._atomic import atomic_open
 from sysid.data import IOData, to_json
 from sysid.exceptions import DataFormatError, RecordWarning
 
-__all__ = ["load", "read_numeric_table", "save"]
+__all__ = ["load", "read_numeric_table", "save", "saved_format"]
 
 _FORMATS = ("npz", "csv", "mat", "parquet")
 #: Formats :func:`save` writes (Parquet is read only).
@@ -61,12 +61,21 @@ def _format_of(path: Path, format: str | None) -> str:
     return fmt
 
 
+def saved_format(path: str | Path, format: str | None = None) -> str:
+    """The format :func:`save` writes ``path`` in (its suffix, or ``format``); a format it
+    cannot write is a one-line error, before any data are made."""
+    fmt = _format_of(Path(path), format)
+    if fmt not in _WRITTEN:
+        raise ValueError(
+            f"{path}: IOData files are written as {list(_WRITTEN)}; {fmt} is read only"
+        )
+    return fmt
+
+
 def save(data: IOData, path: str | Path, format: str | None = None) -> Path:
     """Write ``data`` to ``path`` atomically; the format follows the suffix or ``format``."""
     path = Path(path)
-    fmt = _format_of(path, format)
-    if fmt not in _WRITTEN:
-        raise ValueError(f"save() writes {list(_WRITTEN)}; {fmt} is read only")
+    fmt = saved_format(path, format)
     if fmt == "npz":
         with atomic_open(path, "wb") as fh:
             np.savez(

@@ -45,6 +45,7 @@ __all__ = [
     "bode_plot",
     "compare",
     "compare_response",
+    "figure_format",
     "impulse",
     "impulse_response",
     "pzmap",
@@ -99,6 +100,16 @@ def _models(models: Sequence[Any], names: Sequence[str] | None) -> list[tuple[st
     return [(_name(m, names, k), m) for k, m in enumerate(models)]
 
 
+def figure_format(path: str | Path) -> str:
+    """The format a figure is written in at ``path`` (its suffix); another suffix is a one-line
+    error, before anything is drawn."""
+    fmt = Path(path).suffix.lower().lstrip(".")
+    if fmt not in FORMATS:
+        raise ValueError(f"{str(path)!r}: a figure file must end in one of "
+                         f"{['.' + f for f in FORMATS]}")  # fmt: skip
+    return fmt
+
+
 def save(fig: Any, path: str | Path, *, dpi: int = 150, key: str | None = None) -> Path:
     """Write ``fig`` to ``path`` as PNG, SVG or PDF (by suffix), atomically.
 
@@ -110,9 +121,7 @@ def save(fig: Any, path: str | Path, *, dpi: int = 150, key: str | None = None) 
     from sysid._atomic import atomic_open
 
     path = Path(path)
-    fmt = path.suffix.lower().lstrip(".")
-    if fmt not in FORMATS:
-        raise ValueError(f"save: {str(path)!r} must end in one of {['.' + f for f in FORMATS]}")
+    fmt = figure_format(path)
     FigureCanvasAgg(fig)
     meta: dict[str, str | None] = (
         {"Software": None, **({"sysid-key": key} if key is not None else {})}

@@ -264,3 +264,18 @@ def test_a_time_column_that_does_not_increase_is_named(tmp_path):
     path.write_text("time,u,y\n1,1,2\n1,2,3\n1,3,4\n")
     with pytest.raises(DataFormatError, match=r"still.csv, line 3: the time column does not"):
         IOData.load(path, inputs=["u"], outputs=["y"])
+
+
+@pytest.mark.parametrize("option, name", [("--out", "best.txt"), ("--plot", "iter.jpg")])
+def test_replicate_refuses_an_output_format_before_any_work(tmp_path, capsys, option, name):
+    base = ["replicate", "--wave", "elcentro", "--plant", "linear", "--model", "true",
+            "--iterations", "1", "--duration", "4"]  # fmt: skip
+    assert main([*base, option, str(tmp_path / name)]) == 2
+    line = _error_line(capsys, "replicate")
+    assert name in line and not list(tmp_path.iterdir())
+
+
+def test_simulate_refuses_a_format_it_cannot_write_before_simulating(tmp_path, capsys):
+    out = tmp_path / "o.parquet"
+    assert main(["simulate", "--wave", "elcentro", "--duration", "4", "--out", str(out)]) == 2
+    assert "parquet is read only" in _error_line(capsys, "simulate")

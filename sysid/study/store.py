@@ -202,7 +202,8 @@ class ResultsStore(Claims, Integrity):
         if version is None or version[0] != SCHEMA_VERSION:
             raise ResultsStoreError(
                 f"{self.path} has results-store schema {version and version[0]!r}; this "
-                f"version reads schema {SCHEMA_VERSION!r}; it is left untouched"
+                f"version reads schema {SCHEMA_VERSION!r}; it is left untouched — run the study "
+                "again into a new store (another --store path)"
             )
 
     def close(self) -> None:
