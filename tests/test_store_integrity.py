@@ -182,6 +182,44 @@ def test_a_complete_report_says_it_holds_every_run(stored, tmp_path, capsys):
     assert main(["report", str(store), "--out", str(tmp_path / "r")]) == 0
     top = (tmp_path / "r" / "m.md").read_text().split("## Findings")[0]
     assert "holds every one of the study's 6 planned runs" in top
+    page = (tmp_path / "r" / "m.md").read_text()
+    assert "_sections.md" not in page  # no sections added: no link to a page not written
+    for text in page, (tmp_path / "r" / "m_setup.md").read_text():
+        assert "seed-budget" not in text and "LSTM" not in text  # no network in this study
+
+
+@pytest.mark.slow
+def test_failed_fits_are_said_at_the_top_and_a_study_of_none_is_refused(
+    stored, tmp_path, monkeypatch
+):
+    from estimators.arx import ARX
+    from sysid.report import compute_report
+
+    config, _, _ = stored
+    text = config.read_text() + '[estimators.arx4]\ntype = "arx"\nna = 4\nnb = 4\n'
+    (tmp_path / "two.toml").write_text(text)
+    real = ARX._fit
+
+    def fails_at_order_four(self, experiments):
+        if self.na == 4:
+            raise RuntimeError("the fit broke")
+        return real(self, experiments)
+
+    monkeypatch.setattr(ARX, "_fit", fails_at_order_four)
+    store = tmp_path / "s.sqlite"
+    run_study(load_config(tmp_path / "two.toml"), store, n_jobs=1, progress=False)
+    held = compute_report(store).holdings
+    assert "every one of the study's 8 planned runs" in held
+    assert "2 of them failed" in held and "the protocol `seed`" in held
+
+    def fails(self, experiments):
+        raise RuntimeError("every fit broke")
+
+    monkeypatch.setattr(ARX, "_fit", fails)
+    none = tmp_path / "none.sqlite"
+    run_study(load_config(tmp_path / "two.toml"), none, n_jobs=1, progress=False)
+    with pytest.raises(ValueError, match=r"every fit of study 'm' failed \(4 runs; the first"):
+        compute_report(none)
 
 
 def test_a_claim_dated_in_the_future_is_invalid(tmp_path):

@@ -41,7 +41,7 @@ from sysid.report import (
     training,
 )
 from sysid.report import flags as report_flags
-from sysid.report.holdings import holdings, pick_study, refuse_two_configurations
+from sysid.report.holdings import holdings, no_fits, pick_study, refuse_two_configurations
 from sysid.report.model import ReportTables, StudyReport
 from sysid.report.plants import distortion_table, plant_table
 from sysid.report.tables import comparison_table
@@ -123,8 +123,8 @@ def compute_report(
         stored = [r for r in every if keep is None or r.config_hash in keep]
         held = holdings(db, study, keep, stored, partial)
         ok = [r for r in stored if not r.failed]
-        if not ok:
-            raise ValueError(f"{db.path} holds no runs of study {study!r} to report")
+        if not any(not r.spec.is_reference for r in ok):
+            raise ValueError(no_fits(db, study, stored))
         refuse_two_configurations(ok, str(db.path))
         # the version records are long and the same on every row: read once, apart
         results = db.results(study, hashes=keep, columns=[c for c in COLUMNS if c != "versions"])
@@ -315,7 +315,9 @@ def _statements(
     med, obs = scores.med, scores.obs
     protocols = list(dict.fromkeys(runs["protocol"]))
     dependent = report_flags.dependent_protocols(runs)
-    trained_on = {p: (_first_spec(runs, p).protocol.train, dependent[p]) for p in protocols}
+    trained_on = {  # a protocol whose every fit failed has no fitted run to flag
+        p: (_first_spec(runs, p).protocol.train, dependent.get(p, False)) for p in protocols
+    }
     quiet = cond.noise_label(cond.quietest(list(runs["snr_db"])))
     out: dict[str, list[str]] = {}
     out["best"] = findings.best_per_condition(tables.best, tests, noise=quiet)

@@ -59,7 +59,7 @@ def untested_cells(best: pd.DataFrame, tests: Sequence[str]) -> str:
         "tested* (one fit per model, or too few informative draws: compared by value, within "
         f"{TOLERANCE_DB:g} dB); in {part} more the test decides some comparisons and the others "
         f"are by value (fewer than {MIN_DRAWS} draws that tell two models apart: the "
-        f"seed-budget network's two, or draws equal within the printed precision); {full} are "
+        f"a model given fewer seeds, or draws equal within the printed precision); {full} are "
         f"decided by the test in every comparison (the two-sided sign test over the draws; over "
         f"{MIN_DRAWS} it separates two models with {POWER:.0%} power when one is the lower in "
         f"{sign_test_reach(MIN_DRAWS):.0%} of draws)."

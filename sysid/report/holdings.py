@@ -44,7 +44,7 @@ def holdings(
     given); raise :class:`IncompleteStudyError` when that is not everything and not ``partial``.
     """
     how = "finish the study (`sysid study run CONFIG --store " + f"{db.path}`)"
-    others = _others(db, study)
+    others = _failures(stored) + _others(db, study)
     if keep is None:
         c = db.completeness(study)
         if c.complete:
@@ -90,6 +90,34 @@ def _others(db: ResultsStore, study: str) -> str:
         " The store also holds "
         + ", ".join(f"study {s!r} ({n} runs)" for s, n in counts)
         + " (not reported here)."
+    )
+
+
+def no_fits(db: ResultsStore, study: str, stored: Sequence[StoredRun]) -> str:
+    """The error of a study with no successful fit to report (none stored, or every one failed)."""
+    failed = [r for r in stored if r.failed and not r.spec.is_reference]
+    if not failed:
+        return f"{db.path} holds no fitted runs of study {study!r} to report"
+    first = failed[0]
+    return (
+        f"{db.path}: every fit of study {study!r} failed ({len(failed)} runs; the first, "
+        f"{first.spec.label}: {first.record.error or 'no error text'}): nothing to compare; "
+        f"`sysid results list --store {db.path}` lists them"
+    )
+
+
+def _failures(stored: Sequence[StoredRun]) -> str:
+    """A sentence on the stored runs that failed ("" when none did)."""
+    failed = [r for r in stored if r.failed]
+    if not failed:
+        return ""
+    names = list(dict.fromkeys(r.spec.protocol.name for r in failed))
+    where = ("the protocol " if len(names) == 1 else "the protocols ") + ", ".join(
+        f"`{p}`" for p in names
+    )
+    return (
+        f" {len(failed)} of them failed (no scores: the tables lack those models; the errors "
+        f"are on the runs page), in {where}."
     )
 
 

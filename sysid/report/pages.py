@@ -97,7 +97,11 @@ def _summary(report: StudyReport) -> str:
     )
 
 
-def _first_screen(report: StudyReport, fig_paths: Mapping[str, Path], out: Path) -> list[str]:
+def _first_screen(
+    report: StudyReport, fig_paths: Mapping[str, Path], out: Path, sections: bool
+) -> list[str]:
+    """The report's first screen; its links name the appendix pages written (the sections' page
+    only where a package added sections)."""
     name = report.name
     lines = [
         f"# Study `{report.study}`: every estimator on the same datasets",
@@ -121,7 +125,8 @@ def _first_screen(report: StudyReport, fig_paths: Mapping[str, Path], out: Path)
             "",
         ]
     lines += ["## The rest of the report", ""]
-    lines += [f"* [{what}]({name}_{suffix}.md)" for suffix, what in APPENDICES.items()]
+    lines += [f"* [{what}]({name}_{suffix}.md)" for suffix, what in APPENDICES.items()
+              if sections or suffix != "sections"]  # fmt: skip
     return lines
 
 
@@ -155,7 +160,7 @@ def pages(
     for section in sections:
         added += text.section_lines(report, section)
     out_pages = {
-        f"{name}.md": _first_screen(report, fig_paths, out),
+        f"{name}.md": _first_screen(report, fig_paths, out, bool(sections)),
         f"{name}_setup.md": setup,
         f"{name}_conditions.md": conditions,
         f"{name}_runs.md": [*head["runs"], *_closing(report, fig_paths, out)],

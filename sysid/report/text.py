@@ -213,7 +213,7 @@ def reading() -> list[str]:
         "over the study's seeds (each a new noise draw on the training and the test data, a new "
         "realisation of a designed input and of a synthesised (artificial) wave, and a new "
         "start of a random-start estimator); without noise a deterministic fit runs once, on "
-        "the first seed, a random-start one (the LSTM) on every seed it is given, each a new "
+        "the first seed, a random-start one (a network) on every seed it is given, each a new "
         "start. Every model is scored on every test condition. Unless a table says otherwise "
         "a number is the median over the draws, the waves and the outputs of the **free-run "
         "simulation** RMSE in dB relative to the signal, 20·log10(rms(e)/rms(y)), against the "
@@ -255,8 +255,9 @@ def reading() -> list[str]:
         "other beats; it is *no better than ŷ = u* only when tested and not separated from the "
         "identity, *worse than ŷ = u* when the identity beats it, and an exact model is never "
         "called no better than one that is not. A cell says how many other models are off "
-        "scale, by cause; the classical-vs-network sentence uses the same test (the seed-budget "
-        "network's two draws are too few for it: not tested, by value). Flags next to the "
+        "scale, by cause; the classical-vs-network sentence uses the same test (a network given "
+        f"fewer than {unc.MIN_DRAWS} seeds has too few draws for it: not tested, by value). "
+        "Flags next to the "
         f"numbers: the fit warned of {flags}.",
         "",
     ]
