@@ -3,9 +3,11 @@
 Each study case is a value that used to pass the configuration check and fail
 only inside the runs (the study then exited 0 with failed runs): a test delay
 longer than the record, estimator orders that leave nothing to fit, designed
-inputs too short or with no frequency line in their band, record parts too
-short to train or score on, a seed numpy refuses, a worker count joblib reads
-as something else. An output folder that takes no files (read-only, full, a
+inputs too short or with no frequency line in their band or of a peak no
+shaking table produces, estimator orders with more parameters per output than
+the training data leaves rows, record parts too short to train or score on, a
+record of zeros, a seed numpy refuses, a worker count joblib reads as
+something else. An output folder that takes no files (read-only, full, a
 file where a folder should be) is refused before ``sysid replicate`` identifies
 and iterates, not after.
 """
@@ -47,6 +49,37 @@ from sysid.study import ConfigError, load_config
          r"\[estimators\.arx\] na = .* cannot be fitted on plant 'linear'.*shape \(2, 2\)"),
         ("na = 2\nnb = 2", 'na = 30\nnb = 2\n[tests.short]\ninput = "noise"\nduration = 0.2',
          r"\[estimators\.arx\] na = 30 is not shorter than the test data of \[tests\.short\]"),
+        # orders with more parameters per output than the shortest training set leaves rows
+        ("na = 2\nnb = 2", "na = 200\nnb = 200",
+         r"\[estimators\.arx\] na = 200, nb = 200 cannot be fitted on plant 'linear' \(2 outputs, "
+         r"2 inputs\) on the shortest training set it fits on, \[protocols\.seed\] \(500 samples "
+         r"at dt = 0\.01 s\): output '\w+' has 800 parameters and the 500 samples less the "
+         r"largest lag \(200\) leave 300 rows; valid: fewer parameters per output than rows"),
+        ("na = 2\nnb = 2", 'na = 200\nnb = 50\nstructure = "diagonal"',
+         r"output '\w+' has 300 parameters and the 500 samples less the largest lag \(200\) "
+         r"leave 300 rows"),
+        ('type = "arx"\nna = 2\nnb = 2', 'type = "bj"\nnb = 60\nnc = 60\nnd = 60\nnf = 60',
+         r"nb = 60, nc = 60, nd = 60, nf = 60 cannot be fitted .* has 360 parameters and the "
+         r"500 samples less the largest lag \(180\) leave 320 rows"),
+        ("nb = 2", 'nb = 40\n[protocols.short]\ninput = "noise"\nduration = 1.0',
+         r"training set it fits on, \[protocols\.short\] \(100 samples at dt = 0\.01 s\): "
+         r"output '\w+' has 84 parameters and the 100 samples less the largest lag \(40\) leave "
+         r"60 rows"),
+        ('type = "arx"\nna = 2\nnb = 2',
+         'type = "order-search"\nestimator = "arx"\norders = [150, 200]\n'
+         'order_params = ["na", "nb"]',
+         r"every order of \[150, 200\] \(each fitted on its first 375 samples\): output '\w+' "
+         r"has 600 parameters"),
+        # the peak of a designed input, in g, as of the waves' pga
+        ("nb = 2", 'nb = 2\n[protocols.d]\ninput = "noise"\nduration = 10.0\namplitude = 1e300',
+         r"mini\.toml: \[protocols\.d\] amplitude = 1e\+300 g is above 10 g, more than any "
+         r"shaking table can produce .*; valid: 0 < amplitude <= 10, the peak reference "
+         r"acceleration in g \(not m/s\^2\)$"),
+        ("nb = 2", 'nb = 2\n[tests.d]\ninput = "multisine"\namplitude = 50.0\nband = [0.5, 15.0]',
+         r"\[tests\.d\] amplitude = 50 g is above 10 g"),
+        ("nb = 2", 'nb = 2\n[tests.d]\ninput = "noise"\namplitude = -1.0',
+         r"\[tests\.d\] amplitude must be a finite number > 0; got -1\.0"),
+        ("duration = 10.0", "duration = 10.0\npga = 50.0", r"\[data\] pga = 50 g is above 10 g"),
         # the waves' parts and the designed inputs
         ("duration = 10.0", "duration = 10.0\nsplit = 0.999",
          r"\[data\] duration = 10 s and split = 0\.999 leave the waves' test part 1 samples"),
@@ -99,6 +132,14 @@ def test_a_value_a_run_would_refuse_is_refused_when_read(mini_study, old, new, m
         ("nb = 2", 'nb = 2\n[tests.d]\ninput = "prbs"\nband = [0.5, 10]'),  # a PRBS starts at 0
         ('name = "mini"', 'name = "mini"\nn_jobs = -1'),
         ("duration = 10.0", "duration = 60.0\npad = true"),  # the zeros asked for
+        ("na = 2\nnb = 2", "na = 100\nnb = 50"),  # 300 parameters, 400 rows
+        ('type = "arx"\nna = 2\nnb = 2',  # one candidate the data can hold is enough
+         'type = "order-search"\nestimator = "arx"\norders = [2, 200]\n'
+         'order_params = ["na", "nb"]'),
+        ('type = "arx"\nna = 2\nnb = 2',  # no initial conditions estimated: every sample a row
+         'type = "oe"\nnb = 90\nnf = 90\ninitial_condition = "zero"'),
+        ("nb = 2", 'nb = 2\n[protocols.d]\ninput = "noise"\namplitude = 10.0'),  # at the limit
+        ("nb = 2", 'nb = 2\n[tests.d]\ninput = "multisine"\namplitude = 5.0\nband = [0.5, 15]'),
     ],
 )  # fmt: skip
 def test_values_the_runs_take_are_still_taken(mini_study, old, new):
@@ -125,6 +166,74 @@ def test_the_command_line_refuses_orders_with_nothing_to_fit_before_any_run(
     err = capsys.readouterr().err
     assert code == 2 and err.count("\n") == 1 and "[estimators.arx] na = 0, nb = 0" in err
     assert not store.exists()
+
+
+def _record(path, acc) -> str:
+    """Write a two-column record (time, acceleration in g) at dt = 0.01 s; return its name."""
+    import numpy as np
+
+    t = np.arange(len(acc)) * 0.01
+    np.savetxt(path, np.column_stack([t, acc]), delimiter=",", header="time,acc (g)", comments="")
+    return path.name
+
+
+def _record_study(mini_study, tmp_path, first, second, mode="delayed"):
+    import numpy as np
+
+    t = np.arange(2000) * 0.01
+    shapes = {"zeros": 0 * t, "steady": 0 * t + 0.1,
+              "motion": 0.1 * np.sin(2 * np.pi * 1.3 * t) * np.exp(-t / 8)}  # fmt: skip
+    files = [_record(tmp_path / f"{name}_{i}.csv", shapes[name]) for i, name in
+             enumerate((first, second))]  # fmt: skip
+    text = f'[records.lab]\nfile = "{files[0]}"\nsecond = "{files[1]}"\n'
+    return mini_study(extra=text, replace=[
+        ('"elcentro"', '"lab"'), ('"elcentro"', '"lab"'),
+        ("duration = 10.0", f'duration = 10.0\nmodes = ["{mode}"]'),
+    ])  # fmt: skip
+
+
+@pytest.mark.parametrize(
+    "first, second, mode, match",
+    [
+        ("zeros", "motion", "delayed",
+         r"mini\.toml: \[records\.lab\] file = '.*zeros_0\.csv' is all zeros \(record "
+         r"'zeros_0'\): there is no motion to identify from; valid: a record with motion"),
+        ("motion", "zeros", "components", r"\[records\.lab\] second = '.*zeros_1\.csv' is all "
+                                          r"zeros"),
+        ("steady", "motion", "delayed",
+         r"\[records\.lab\] file = '.*steady_0\.csv' holds no motion over the 10 s window from "
+         r"0 s the study takes of it \(after the baseline correction and the \[data\] band\)"),
+    ],
+)  # fmt: skip
+def test_a_record_without_motion_where_the_study_uses_it_is_refused(
+    mini_study, tmp_path, first, second, mode, match
+):
+    with pytest.raises(ConfigError, match=match):
+        load_config(_record_study(mini_study, tmp_path, first, second, mode))
+
+
+def test_a_record_with_motion_is_taken_and_an_unused_second_component_is_not_read_for_it(
+    mini_study, tmp_path
+):
+    load_config(_record_study(mini_study, tmp_path, "motion", "zeros", "delayed"))
+
+
+@pytest.mark.parametrize(
+    "old, new, words",
+    [
+        ("nb = 2", 'nb = 2\n[protocols.d]\ninput = "noise"\namplitude = 1e300',
+         "[protocols.d] amplitude = 1e+300 g is above 10 g"),
+        ("na = 2\nnb = 2", "na = 200\nnb = 200", "[estimators.arx] na = 200, nb = 200 cannot be"),
+    ],
+)  # fmt: skip
+def test_the_command_line_refuses_an_amplitude_or_orders_beyond_the_data_before_any_run(
+    tmp_path, mini_study, capsys, old, new, words
+):
+    path = mini_study("mini", replace=[(old, new)])
+    store = tmp_path / "never.sqlite"
+    code = main(["study", "run", str(path), "--store", str(store), "--no-progress"])
+    err = capsys.readouterr().err
+    assert code == 2 and err.count("\n") == 1 and words in err and not store.exists()
 
 
 # ------------------------------------------------------------------ output folders

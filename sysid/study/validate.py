@@ -7,28 +7,29 @@ module checks everything else a run would refuse once started: names that
 become file names, waves that exist and are as long as asked, plants and
 estimators that can be made, record parts and designed inputs long enough,
 designed inputs within the sampling (a band below Nyquist holding frequency
-lines), delays within the record, seeds and worker counts the libraries take,
-noise levels among the study's, and estimator orders that the data can hold
-(tag ``order_params``) and that leave each output of each plant something to
-fit (the estimator's own structure code, on the plant's channels, no data).
+lines) and of a peak a shaking table produces (g), delays within the record,
+records with motion where the study uses them, seeds and worker counts the
+libraries take, noise levels among the study's, and (through
+:mod:`sysid.study.validate_orders`) the estimators' orders against the plants
+and the data.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Sequence
-from types import SimpleNamespace
 from typing import TYPE_CHECKING
 
 from sysid import registry
 from sysid.defaults import IDENTIFICATION_BAND_HZ, INPUTS, MODES
 from sysid.study.schema import ConfigError, where
-from sysid.tags import get_tags
+from sysid.study.validate_orders import check_orders, samples
 from sysid.waves.paper import PAPER_WAVES
 from sysid.waves.sources import check_name
+from sysid.waves.units import MAX_PGA_G, G, pga_limit
 
 if TYPE_CHECKING:
-    from sysid.estimator import Estimator
     from sysid.study.config import (
         DesignSpec,
         EstimatorSpec,
@@ -38,6 +39,8 @@ if TYPE_CHECKING:
         ReplicationSpec,
         StudyConfig,
     )
+    from sysid.waves.records import GroundMotion
+    from sysid.waves.sources import WaveSource
 
 __all__ = ["MIN_SAMPLES", "validate"]
 
@@ -142,22 +145,12 @@ def _data(cfg: StudyConfig) -> None:
         raise ConfigError(f"{at} {exc}") from None
     used = (any(p.train for p in cfg.protocols), any(not t.is_designed for t in cfg.tests))
     for part, name in enumerate(("training", "test")):  # the parts the study uses
-        if used[part] and (n := _samples(cfg, None, part)) < MIN_SAMPLES:
+        if used[part] and (n := samples(cfg, None, part)) < MIN_SAMPLES:
             raise ConfigError(
                 f"{at} duration = {cfg.data.duration:g} s and split = {cfg.data.split!r} leave "
                 f"the waves' {name} part {n} samples at dt = {cfg.data.dt:g} s; each part needs "
                 f"at least {MIN_SAMPLES}"
             )
-
-
-def _samples(cfg: StudyConfig, d: DesignSpec | None, part: int = 0) -> int:
-    """Samples of a designed input ``d`` (default: half the record, as the runs make it), or
-    (None) of the waves' training (0) or test (1) part ([data] duration, dt, split)."""
-    if d is not None:
-        return round((d.duration or 0.5 * cfg.data.duration) / cfg.data.dt)
-    n_total, split = round(cfg.data.duration / cfg.data.dt), cfg.data.split
-    n_train = split if isinstance(split, int) else round(split * n_total)
-    return (n_train, n_total - n_train)[part]
 
 
 def _record(cfg: StudyConfig, r: RecordSpec) -> None:
@@ -207,6 +200,11 @@ def _design(cfg: StudyConfig, d: DesignSpec, at: str) -> None:
         value = getattr(d, key)
         if value is not None and not (math.isfinite(value) and value > 0):
             raise ConfigError(f"{at} {key} must be a finite number > 0; got {value!r}")
+    if d.amplitude is not None and (refused := pga_limit(d.amplitude)) is not None:
+        raise ConfigError(  # the peak reference acceleration, in g (the waves' pga= too)
+            f"{at} amplitude = {d.amplitude:g} g is {refused}; valid: 0 < amplitude <= "
+            f"{MAX_PGA_G:g}, the peak reference acceleration in g (not m/s^2)"
+        )
     nyquist, band = 0.5 / cfg.data.dt, d.band or IDENTIFICATION_BAND_HZ
     if not 0.0 <= band[0] < band[1] <= nyquist:
         raise ConfigError(
@@ -238,7 +236,7 @@ def _design(cfg: StudyConfig, d: DesignSpec, at: str) -> None:
 def _signal(cfg: StudyConfig, d: DesignSpec, at: str) -> None:
     """What :mod:`sysid.waves.idinput` refuses when it makes the input: too few samples, a
     band without a frequency line of the record."""
-    dt, n = cfg.data.dt, _samples(cfg, d)
+    dt, n = cfg.data.dt, samples(cfg, d)
     default = " (default: half of [data] duration)" if d.duration is None else ""
     if n < MIN_SAMPLES:
         raise ConfigError(
@@ -300,77 +298,7 @@ def _estimator(cfg: StudyConfig, e: EstimatorSpec) -> None:
         raise ConfigError(f"{at} seeds {seeds} are not seeds of the study: {list(cfg.seeds)}")
     if (e.protocols is not None and not e.protocols) or (e.seeds is not None and not e.seeds):
         raise ConfigError(f"{at} protocols and seeds, where given, name at least one")
-    _orders(cfg, e, est, at)
-    _structure(cfg, e, est, at)
-
-
-def _orders(cfg: StudyConfig, e: EstimatorSpec, est: Estimator, at: str) -> None:
-    """The hyperparameters that count samples (tag ``order_params``) against the data: shorter
-    than half the shortest training set the estimator trains on, and than every test set."""
-    mine = [p for p in cfg.protocols if e.protocols is None or p.name in e.protocols]
-    fits = [(_samples(cfg, p.design), f"[protocols.{p.name}]") for p in mine]
-    scores = [(_samples(cfg, t.design, 1), f"[tests.{t.name}]") for t in cfg.tests]
-    (n_fit, fit), (n_score, score), dt = min(fits), min(scores), cfg.data.dt
-    for name in get_tags(est).order_params:
-        value = e.params.get(name)
-        values = [value] if isinstance(value, int) and not isinstance(value, bool) else (
-            [v for v in value if isinstance(v, int)] if isinstance(value, list) else []
-        )  # fmt: skip
-        if any(v >= n_fit // 2 for v in values):
-            raise ConfigError(
-                f"{at} {name} = {value!r} is not shorter than half the training data "
-                f"({n_fit} samples at dt = {dt:g} s, {fit})"
-            )
-        if any(v >= n_score for v in values):
-            raise ConfigError(
-                f"{at} {name} = {value!r} is not shorter than the test data of {score} "
-                f"({n_score} samples at dt = {dt:g} s): nothing would be left to score"
-            )
-
-
-def _structure(cfg: StudyConfig, e: EstimatorSpec, est: Estimator, at: str) -> None:
-    """Orders that leave an output of a plant nothing to fit (``na = 0, nb = 0``), refused as
-    the estimator's fit would refuse them on that plant's channels."""
-    keys = {*get_tags(est).order_params, "order_params"}
-    for plant in cfg.plants:
-        built = plant.build()
-        reason = _empty_output(est, list(built.input_names), list(built.output_names))
-        if reason is not None:
-            given = ", ".join(f"{k} = {v!r}" for k, v in e.params.items() if k in keys)
-            raise ConfigError(
-                f"{at} {given or 'the default orders'} cannot be fitted on plant {plant.name!r} "
-                f"({len(built.output_names)} outputs, {len(built.input_names)} inputs): {reason}; "
-                "valid: orders of the plant's channels that give every output a parameter"
-            )
-
-
-def _empty_output(est: Estimator, inputs: list[str], outputs: list[str]) -> str | None:
-    """Why ``est`` cannot be fitted on a plant with these channels (None: it can), by its own
-    structure code (``_output_orders``, ``_make_structure``; an order search's candidates)."""
-    search = getattr(est, "_candidate_params", None)
-    if callable(search):  # an order search: every candidate it would fit
-        orders = [int(n) for n in getattr(est, "orders", ())]
-        reasons: list[str | None] = []
-        for n in orders:
-            try:
-                made = registry.create(getattr(est, "estimator", ""), **search(n))
-            except (TypeError, ValueError) as exc:  # this candidate fails; the search goes on
-                reasons.append(str(exc))
-            else:
-                reasons.append(_empty_output(made, inputs, outputs))
-        return None if not reasons or None in reasons else f"every order of {orders}: {reasons[0]}"
-    try:
-        output_orders = getattr(est, "_output_orders", None)
-        if callable(output_orders):
-            found = output_orders(len(outputs), len(inputs))
-            empty = [name for name, o in zip(outputs, found, strict=False) if o.n_params == 0]
-            return f"output {empty[0]!r} has no parameters" if empty else None
-        make, auto = getattr(est, "_make_structure", None), getattr(est, "_auto", None)
-        if callable(make) and not (callable(auto) and auto()):  # automatic orders: searched
-            make(SimpleNamespace(input_names=inputs, output_names=outputs))
-    except (TypeError, ValueError) as exc:
-        return str(exc)
-    return None
+    check_orders(cfg, e, est, at)
 
 
 def _tests(cfg: StudyConfig) -> None:
@@ -428,11 +356,10 @@ def _replication(cfg: StudyConfig, r: ReplicationSpec) -> None:
 
 
 def _lengths(cfg: StudyConfig) -> None:
-    """Every record as long as the duration asked of it, as the runs refuse (unless pad)."""
+    """Every record as long as the duration asked of it, as the runs refuse (unless pad), and
+    every record of the study's own with motion where the study uses it."""
     from sysid import waves
 
-    if getattr(cfg.data, "pad", False):
-        return
     own = {r.name: r for r in cfg.records}
     modes = {*cfg.modes, *(p.mode for p in cfg.protocols), *(t.mode for t in cfg.tests)}
     asked = [(w, "data", cfg.data.duration, "components" in modes) for w in dict.fromkeys(
@@ -442,9 +369,49 @@ def _lengths(cfg: StudyConfig) -> None:
     for wave, table, duration, second in asked:
         source = own[wave].source() if wave in own else waves.resolve(wave)
         for m in (source.first, source.second if second else None):
-            if m is not None and duration > m.duration + 0.5 * cfg.data.dt:
+            if m is None or getattr(cfg.data, "pad", False):
+                continue
+            if duration > m.duration + 0.5 * cfg.data.dt:
                 raise ConfigError(
                     f"{where(cfg.source, table)} duration = {duration:g} s is longer than record "
                     f"{m.name!r} of wave {wave!r} ({m.duration:g} s); valid: at most "
                     f"{m.duration:g} s, or [data] pad = true to zero-pad its end"
                 )
+        if wave in own:
+            _motion(cfg, own[wave], source, second, table == "data")
+
+
+def _motion(
+    cfg: StudyConfig, r: RecordSpec, source: WaveSource, second: bool, window: bool
+) -> None:
+    """A record of the study's own that holds motion where the study uses it (its ``second``
+    component too when asked): not all zeros, and (the [data] waves: ``window``) not zero over
+    the window the runs take of it."""
+    from sysid.experiments import wave_references
+
+    at = where(cfg.source, f"records.{r.name}")
+    parts: list[tuple[str, str | None, GroundMotion | None]] = [("file", r.file, source.first)]
+    if second and source.second is not None:
+        parts.append(("second", r.second, source.second))
+    for key, path, m in parts:
+        if m is not None and m.pga == 0.0:
+            raise ConfigError(
+                f"{at} {key} = {path!r} is all zeros (record {m.name!r}): there is no motion to "
+                "identify from; valid: a record with motion (are the file and its column right?)"
+            )
+    if not window:
+        return
+    data = dataclasses.replace(cfg.data, mode="components" if len(parts) > 1 else "same",
+                               pga=None, snr_db=None)  # fmt: skip
+    try:
+        u, meta = wave_references(source, data, len(parts))
+    except ValueError:  # the runs say what else is wrong with it
+        return
+    for (key, path, _), column in zip(parts, u.T, strict=False):
+        peak = float(abs(column).max(initial=0.0)) / G
+        if peak == 0.0 or peak < 1e-9 * meta["record_pga_g"]:
+            raise ConfigError(
+                f"{at} {key} = {path!r} holds no motion over the {cfg.data.duration:g} s window "
+                f"from {meta['window_start_s']:g} s the study takes of it (after the baseline "
+                "correction and the [data] band); valid: a record with motion in that window"
+            )
