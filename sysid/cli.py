@@ -39,10 +39,17 @@ import sys
 import warnings
 from collections.abc import Sequence
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, NoReturn
 
 from sysid import defaults
-from sysid.cli_arguments import estimator_params, record_arguments, wave_options
+from sysid.cli_arguments import (
+    check_second,
+    estimator_params,
+    n_jobs,
+    positive_float,
+    record_arguments,
+    wave_options,
+)
 from sysid.defaults import MODES
 
 if TYPE_CHECKING:
@@ -79,11 +86,15 @@ def _cmd_fit(args: argparse.Namespace, extra: Sequence[str]) -> int:
 
     params = estimator_params(extra)
     est = registry.create(args.estimator, **params)
+    if isinstance(args.split, int) and args.split < 2:
+        raise ValueError(_one_sample(args.split, args.split, None))
     data = _load(args.data, args)
     if args.test:
         train, test, where = data, _load(args.test, args), f"test file {args.test}"
     elif args.split is not None:
         train, test = data.split(args.split)
+        if min(len(train), len(test)) < 2:  # refused before the fit (and its warnings)
+            raise ValueError(_one_sample(args.split, len(train), len(test)))
         where = f"the last {len(test)} samples (split at {args.split})"
     else:
         train, test, where = data, data, "the estimation data themselves (no --split or --test)"
@@ -101,6 +112,15 @@ def _cmd_fit(args: argparse.Namespace, extra: Sequence[str]) -> int:
     with pd.option_context("display.width", 120, "display.max_columns", 20):
         print(table.to_string(float_format=lambda v: f"{v:.6g}"))
     return 0
+
+
+def _one_sample(split: float | int, train: int, test: int | None) -> str:
+    """The error of a ``--split`` that leaves a part of one sample."""
+    parts = f"{train} sample(s) to fit on" + ("" if test is None else f" and {test} to score")
+    return (
+        f"--split {split} leaves {parts}: each part needs more than one; --split takes a "
+        "fraction in (0, 1) (0.5) or the index of the first test sample (2000)"
+    )
 
 
 def _cmd_estimators(args: argparse.Namespace, extra: Sequence[str]) -> int:
@@ -339,13 +359,20 @@ def _cmd_waves_show(args: argparse.Namespace, extra: Sequence[str]) -> int:
     import numpy as np
 
     from sysid import plot, waves
+    from sysid._paths import check_output
 
+    if args.plot:  # its folder takes files, in a figure format: refused now, not at the end
+        check_output(args.plot, "--plot")
+        plot.figure_format(args.plot)
     source = waves.resolve(args.name, **wave_options(args))
     if source.first is None:
         raise ValueError(
             f"{args.name!r} is the artificial wave, generated per dataset: no record to show"
         )
     g = source.first
+    out = args.plot or f"{waves.check_name(g.name)}_spectrum.png"
+    if not args.plot:  # the default file too, before the summary is printed
+        check_output(out, "spectrum plot (--plot)")
     print(repr(g))
     for key in ("event", "station", "component", "rsn", "source_file", "units", "licence"):
         if g.meta.get(key) is not None:
@@ -356,7 +383,6 @@ def _cmd_waves_show(args: argparse.Namespace, extra: Sequence[str]) -> int:
     print(f"  {'PGD':<12} {np.max(np.abs(g.displacement())):.4g} m (uncorrected integration)")
     periods = np.logspace(np.log10(max(0.02, 2.5 * g.dt)), np.log10(6.0), 120)
     spec = g.response_spectrum(periods, damping=0.05)
-    out = args.plot or f"{waves.check_name(g.name)}_spectrum.png"
     plot.save(plot.response_spectrum_plot(g, spec), out, dpi=110)
     print(
         f"  spectrum     peak PSA {spec.psa_g.max():.4g} g at "
@@ -371,6 +397,7 @@ def _cmd_simulate(args: argparse.Namespace, extra: Sequence[str]) -> int:
     from sysid._paths import check_output
     from sysid.fileio import saved_format
 
+    check_second(args)  # a second record the mode would ignore: refused before any work
     options = {"clip": True} if args.clip else {}
     plant = registry.create_plant(args.plant, **options)
     cfg = experiments.DatasetConfig(
@@ -423,8 +450,15 @@ def _band_note(meta: dict[str, Any], cfg: Any, args: argparse.Namespace) -> str:
     )
 
 
+class _Parser(argparse.ArgumentParser):
+    """argparse's parser, but a usage error is one line (the usage is in ``--help``)."""
+
+    def error(self, message: str) -> NoReturn:
+        self.exit(2, f"{self.prog}: error: {message} (see '{self.prog} --help')\n")
+
+
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
+    parser = _Parser(
         prog="sysid", description="System identification of earthquake-simulation shaking tables."
     )
     parser.add_argument("--version", action="version", version=_version())
@@ -451,7 +485,9 @@ def build_parser() -> argparse.ArgumentParser:
     fit.add_argument(
         "--outputs", default=None, help="output columns of a foreign CSV, comma-separated"
     )
-    fit.add_argument("--dt", type=float, default=None, help="sample interval (s) of a foreign CSV")
+    fit.add_argument(
+        "--dt", type=positive_float, default=None, help="sample interval (s) of a foreign CSV"
+    )
     fit.set_defaults(func=_cmd_fit, extra_ok=True)
 
     est = sub.add_parser("estimators", help="list the available estimators and their parameters")
@@ -522,7 +558,10 @@ def build_parser() -> argparse.ArgumentParser:
     srun = ssub.add_parser("run", help="run a study from a TOML configuration")
     srun.add_argument("config", help="study configuration (.toml)")
     srun.add_argument("--store", default="results/study.sqlite", help="results store (SQLite)")
-    srun.add_argument("--n-jobs", type=int, default=None, help="worker processes (default: config)")
+    srun.add_argument(
+        "--n-jobs", type=n_jobs, default=None, metavar="N",
+        help="worker processes, or -1 for one per core (default: config)",
+    )  # fmt: skip
     srun.add_argument(
         "--scheduler", default=None, help="Dask scheduler address, e.g. tcp://host:8786"
     )
@@ -591,7 +630,10 @@ def build_parser() -> argparse.ArgumentParser:
         default=None,
         help="a study configuration in place of the study part's (one study part only)",
     )
-    rep.add_argument("--n-jobs", type=int, default=None, help="worker processes (default: config)")
+    rep.add_argument(
+        "--n-jobs", type=n_jobs, default=None, metavar="N",
+        help="worker processes, or -1 for one per core (default: config)",
+    )  # fmt: skip
     rep.add_argument(
         "--parts",
         default=None,

@@ -22,7 +22,13 @@ from collections.abc import Sequence
 from typing import Any
 
 from sysid import defaults
-from sysid.cli_arguments import estimator_params, record_arguments, wave_options
+from sysid.cli_arguments import (
+    check_finite,
+    check_second,
+    estimator_params,
+    record_arguments,
+    wave_options,
+)
 
 __all__ = ["add_parser", "run"]
 
@@ -142,6 +148,26 @@ def _model(args: argparse.Namespace, plant: Any, extra: Sequence[str], rms: floa
     )
 
 
+def _check_numbers(args: argparse.Namespace) -> None:
+    """The number options and ``--second``, refused where given, before any work: nan and inf
+    (--snr and --identify-snr: :func:`sysid.noise.check_snr`), and the iteration's own."""
+    check_second(args)
+    check_finite(
+        tolerance=args.tolerance, gain=args.gain, delay=args.delay, duration=args.duration,
+        dt=args.dt, highpass=args.highpass, identify_duration=args.identify_duration,
+        identify_band=args.identify_band,
+    )  # fmt: skip
+    if not 0 < args.gain <= 1:
+        raise ValueError(f"--gain must lie in (0, 1] (the share of a correction); got {args.gain}")
+    if args.iterations < 0:
+        raise ValueError(f"--iterations must be 0 or more; got {args.iterations}")
+    if args.model != "true" and not args.identify_duration > 0:
+        raise ValueError(
+            f"--identify-duration must be a positive number of seconds; got "
+            f"{args.identify_duration}"
+        )
+
+
 def run(args: argparse.Namespace, extra: Sequence[str]) -> int:
     """Run ``sysid replicate`` (module docstring)."""
     import numpy as np
@@ -153,6 +179,7 @@ def run(args: argparse.Namespace, extra: Sequence[str]) -> int:
     from sysid.noise import check_snr
     from sysid.replication import replicate, replication_plot
 
+    _check_numbers(args)
     for option, path in (("--out", args.out), ("--plot", args.plot)):
         if path:  # its folder takes files, in a format written: refused now, not at the end
             check_output(path, option)

@@ -24,7 +24,12 @@ from numpy.typing import ArrayLike
 if TYPE_CHECKING:  # pragma: no cover
     from sysid.trend import Trend
 
-__all__ = ["IOData", "as_experiments"]
+__all__ = ["MAX_MAGNITUDE", "IOData", "as_experiments"]
+
+#: The magnitude from which a signal value is refused: its square (1e300) is within a factor
+#: 1.8e8 of the largest double (1.8e308), so a sum of squares over a record, which every estimate
+#: and score takes, would overflow to inf. No measured signal in any unit comes near it.
+MAX_MAGNITUDE = 1e150
 
 
 def _as_channels(name: str, value: ArrayLike) -> np.ndarray:
@@ -49,6 +54,15 @@ def _as_channels(name: str, value: ArrayLike) -> np.ndarray:
         raise ValueError(f"{name} has no samples (shape {arr.shape})")
     if arr.shape[1] == 0:
         raise ValueError(f"{name} has no channels (shape {arr.shape})")
+    if not (np.abs(arr) < MAX_MAGNITUDE).all():  # one pass: NaN, inf and too large are False
+        _refuse_values(name, arr)
+    arr.setflags(write=False)
+    return arr
+
+
+def _refuse_values(name: str, arr: np.ndarray) -> None:
+    """The error of a signal holding NaN, inf or a value of magnitude :data:`MAX_MAGNITUDE` or
+    more: the first such sample and channel."""
     bad = ~np.isfinite(arr)
     if bad.any():
         k, ch = (int(i) for i in np.argwhere(bad)[0])
@@ -57,8 +71,14 @@ def _as_channels(name: str, value: ArrayLike) -> np.ndarray:
             f"{name} contains {what} at sample {k}, channel {ch} "
             f"({int(bad.sum())} non-finite values in all); IOData requires finite values"
         )
-    arr.setflags(write=False)
-    return arr
+    huge = np.abs(arr) >= MAX_MAGNITUDE
+    if huge.any():
+        k, ch = (int(i) for i in np.argwhere(huge)[0])
+        raise ValueError(
+            f"{name} holds {arr[k, ch]:.3g} at sample {k}, channel {ch} ({int(huge.sum())} "
+            f"values of magnitude {MAX_MAGNITUDE:g} or more): values this large overflow the sums "
+            "of squares every estimate takes; rescale the data or give its units"
+        )
 
 
 def _names(arg: str, names: Sequence[str] | None, n: int, prefix: str) -> tuple[str, ...]:
@@ -121,7 +141,9 @@ class IOData:
     Arrays are copied and made read-only, so an IOData can be shared (cached
     datasets, parallel studies) without anyone changing it underneath.
     Construction validates everything and names what is wrong: non-finite
-    values with their first sample index, unequal lengths, ``dt <= 0``, shapes.
+    values, and values of magnitude :data:`MAX_MAGNITUDE` or more (their sums of
+    squares overflow), with their first sample index; unequal lengths, ``dt <= 0``,
+    shapes.
 
     Examples
     --------

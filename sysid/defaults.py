@@ -17,6 +17,7 @@ __all__ = [
     "IDENTIFICATION_BAND_HZ",
     "LOWPASS_HZ",
     "LOWPASS_MAX_HZ",
+    "MIN_SAMPLES",
     "SPLIT",
 ]
 
@@ -36,6 +37,11 @@ LOWPASS_HZ: str = "auto"
 LOWPASS_MAX_HZ: float = 15.0
 #: Pass band of a designed identification input, Hz.
 IDENTIFICATION_BAND_HZ: tuple[float, float] = (0.1, 15.0)
+#: The fewest samples a record (a wave dataset, a designed input) may hold: the band filters of
+#: the drive signals (4th-order Butterworth, run forwards and backwards) pad 15 samples at each
+#: end and need more than that, and the spectral estimate of the training data
+#: (:func:`sysid.frequency.frequency_response_estimate`) takes four segments of four.
+MIN_SAMPLES: int = 16
 
 #: Excitation modes of the wave datasets (:mod:`sysid.experiments`).
 MODES = ("delayed", "same", "components")

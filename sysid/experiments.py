@@ -148,6 +148,14 @@ class DatasetConfig:
 
         positive("dt")
         positive("duration")
+        n = round(self.duration / self.dt)
+        if n < defaults.MIN_SAMPLES:
+            raise ValueError(
+                f"duration = {self.duration:g} s at dt = {self.dt:g} s is {n} sample"
+                f"{'' if n == 1 else 's'}; the "
+                f"references' band filters and the spectral estimates need at least "
+                f"{defaults.MIN_SAMPLES} ({defaults.MIN_SAMPLES * self.dt:g} s at this dt)"
+            )
         if not isinstance(self.pad, bool):
             raise ValueError(f"pad must be True or False; got {self.pad!r}")
         if self.mode not in MODES:
@@ -158,7 +166,6 @@ class DatasetConfig:
             raise ValueError(
                 f"split must be a fraction in (0, 1) or a sample index; got {self.split!r}"
             )
-        n = round(self.duration / self.dt)
         if isinstance(self.split, int) and self.split >= n:
             raise ValueError(
                 f"split = {self.split} leaves no test part: the waves have {n} samples "
@@ -182,6 +189,7 @@ class DatasetConfig:
                 f"pga = {self.pga:g} g is {refused}; is it in g (--pga takes g, not m/s^2)?"
             )
         noise.check_snr(self.snr_db, "snr_db")
+        self._check_band_fits_dt()
         for name in ("highpass_hz", "lowpass_hz"):
             v = self.lowpass if name == "lowpass_hz" else self.highpass_hz
             if v is not None and not (isinstance(v, (int, float)) and 0 < v < 0.5 / self.dt):
@@ -197,6 +205,31 @@ class DatasetConfig:
         if isinstance(self.seed, bool) or not isinstance(self.seed, int):
             raise ValueError(f"seed must be an integer; got {self.seed!r}")
         check_length(self.duration, self.dt)
+
+    def _check_band_fits_dt(self) -> None:
+        """Refuse a dt too coarse for the table's band (the default high-pass corner above
+        Nyquist, or above the default low-pass corner 0.4/dt) in words of dt and the band, not
+        of parameters a user who never set them does not know."""
+        high, nyquist = self.highpass_hz, 0.5 / self.dt
+        if high != defaults.HIGHPASS_HZ or not isinstance(high, (int, float)):
+            return
+        auto = self.lowpass_hz == defaults.LOWPASS_HZ
+        low = self.lowpass
+        if high >= nyquist:
+            why = f"its Nyquist frequency 0.5/dt = {nyquist:g} Hz"
+        elif auto and low is not None and high >= low:
+            why = f"its low-pass corner 0.4/dt = {low:g} Hz (Nyquist {nyquist:g} Hz)"
+        else:
+            return
+        band = f"high-pass at {high:g} Hz" + (
+            f", low-pass at min({defaults.LOWPASS_MAX_HZ:g} Hz, 0.4/dt)" if auto else ""
+        )
+        coarsest = (0.4 if auto else 0.5) / high
+        raise ValueError(
+            f"dt = {self.dt:g} s is too coarse for the table's band ({band}): {why} is not above "
+            f"the high-pass corner of {high:g} Hz; use dt < {coarsest:g} s, or keep the record's "
+            "band (highpass_hz and lowpass_hz None; --no-band-limit in sysid simulate)"
+        )
 
     def to_dict(self) -> dict[str, Any]:
         """The settings as plain data (recorded in every dataset's metadata)."""
@@ -257,12 +290,15 @@ def wave_references(
     shipped record, a record file, a :class:`~sysid.waves.GroundMotion` (or a
     pair), or a :class:`~sysid.waves.WaveSource`. The inputs follow the
     config's input relation (module docstring); ``components`` mode needs a
-    wave with a component per input (records have two).
+    wave with a component per input (records have two). A pair of records given
+    for another mode, which would make every input from the first and ignore the
+    second, is refused.
     """
     cfg = config or DatasetConfig()
     cfg.validate()
     if isinstance(n_inputs, bool) or not isinstance(n_inputs, int) or n_inputs < 1:
         raise ValueError(f"n_inputs must be an integer >= 1; got {n_inputs!r}")
+    _check_pair(wave, cfg, "wave_references")
     source = waves.resolve(wave)
     parts = n_inputs if cfg.mode == "components" else 1
     motions, start, provenance = _components(source, cfg, parts)
@@ -300,6 +336,27 @@ def wave_references(
         "record_pga_g": max(peaks) / waves.G, "padded_s": max(0, padded) * cfg.dt,
     }  # fmt: skip
     return u, meta
+
+
+def _is_pair(wave: Any) -> bool:
+    """A pair of records (two GroundMotions or files), as :func:`sysid.waves.resolve` reads it."""
+    return (
+        isinstance(wave, (tuple, list))
+        and len(wave) == 2
+        and all(isinstance(w, (waves.GroundMotion, str, Path)) for w in wave)
+    )
+
+
+def _check_pair(wave: Any, cfg: DatasetConfig, where: str) -> None:
+    """Refuse a pair of records given for a mode that would use only the first: only the
+    ``components`` mode gives each input its own component. (A wave that carries two components
+    of its own, a paper wave or a WaveSource, serves every mode.)"""
+    if _is_pair(wave) and cfg.mode != "components":
+        raise ValueError(
+            f"{where}: a pair of records is used only in mode 'components' (a component per "
+            f"input); mode {cfg.mode!r} makes every input from the first record and would ignore "
+            "the second: pass one record, or mode='components'"
+        )
 
 
 def _band(cfg: DatasetConfig) -> str:
@@ -389,6 +446,8 @@ def simulate_wave(
     """
     cfg = config or DatasetConfig()
     _check_plant(plant, "simulate_wave")
+    cfg.validate()
+    _check_pair(wave, cfg, "simulate_wave")
     source = waves.resolve(wave)
     u, wave_meta = wave_references(source, cfg, len(plant.input_names))
     data = plant.simulate(u, cfg.dt, **simulate_options)
@@ -441,6 +500,8 @@ def wave_datasets(
     cfg.validate()
     _check_plant(plant, "wave_datasets")
     snr, cfg = cfg.snr_db, replace(cfg, snr_db=None)  # noise goes on each part (docstring)
+    for w in include or ():
+        _check_pair(w, cfg, "wave_datasets")
     sources = [waves.resolve(w) for w in (list(PAPER_WAVES) if include is None else include)]
     names = [s.name for s in sources]
     if len(set(names)) != len(names):

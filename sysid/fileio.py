@@ -51,12 +51,14 @@ _CSV_MAGIC = "shaketable-sysid IOData"
 _NPZ_VERSION = "shaketable-sysid IOData 1"
 
 
-def _format_of(path: Path, format: str | None) -> str:
+def _format_of(path: Path, format: str | None, formats: Sequence[str] = _FORMATS) -> str:
+    """The format of ``path`` (its suffix, or ``format``), one of ``_FORMATS``; the error of
+    an unknown one lists ``formats`` (those read, or those written)."""
     fmt = (format or path.suffix.lstrip(".")).lower()
     if fmt not in _FORMATS:
         raise ValueError(
             f"cannot tell the file format of {str(path)!r}: use a suffix or format= among "
-            f"{list(_FORMATS)}"
+            f"{list(formats)}"
         )
     return fmt
 
@@ -64,7 +66,7 @@ def _format_of(path: Path, format: str | None) -> str:
 def saved_format(path: str | Path, format: str | None = None) -> str:
     """The format :func:`save` writes ``path`` in (its suffix, or ``format``); a format it
     cannot write is a one-line error, before any data are made."""
-    fmt = _format_of(Path(path), format)
+    fmt = _format_of(Path(path), format, _WRITTEN)
     if fmt not in _WRITTEN:
         raise ValueError(
             f"{path}: IOData files are written as {list(_WRITTEN)}; {fmt} is read only"
@@ -125,12 +127,24 @@ def load(path: str | Path, format: str | None = None, **options: Any) -> IOData:
     arrays stored channels-by-samples are read as samples-by-channels.
     """
     path = Path(path)
+    if path.is_dir():
+        raise IsADirectoryError(f"{path}: is a folder, not a data file")
     fmt = _format_of(path, format)
     if not path.is_file():
         raise FileNotFoundError(f"no such data file: {str(path)!r}")
     unknown = sorted(set(options) - {"inputs", "outputs", "dt"})
     if unknown:
         raise TypeError(f"load() got unknown options {unknown}; valid: ['dt', 'inputs', 'outputs']")
+    dt = options.get("dt")
+    if dt is not None and (
+        isinstance(dt, bool)
+        or not isinstance(dt, (int, float, np.integer, np.floating))
+        or not math.isfinite(dt)
+        or dt <= 0
+    ):
+        raise ValueError(
+            f"{path}: dt = {dt!r}: the sample interval must be a positive number of seconds"
+        )
     if fmt == "csv":
         return _load_csv(path, **options)
     if fmt == "parquet":
@@ -344,12 +358,21 @@ def _from_columns(
         dt, t0 = _clock_dt(path, table, clock, columns, dt, first_line, "row", stated=stamped)
     elif dt is None:
         raise DataFormatError(f"{path}: no dt given and no 'time' column to take it from; pass dt=")
-    return IOData(
+    return _made(
+        path,
         u=table[:, [columns.index(n) for n in inputs]],
         y=table[:, [columns.index(n) for n in outputs]],
         dt=dt, t0=t0, input_names=list(inputs), output_names=list(outputs),
         units=_label_units([*inputs, *outputs]),
     )  # fmt: skip
+
+
+def _made(path: Path, **fields: Any) -> IOData:
+    """The IOData of a file's contents: what IOData refuses in them names the file."""
+    try:
+        return IOData(**fields)
+    except (ValueError, TypeError) as exc:
+        raise DataFormatError(f"{path}: {exc}") from None
 
 
 # --------------------------------------------------------------------------- npz
@@ -481,7 +504,8 @@ def _load_mat(
         wide = [n for n, c in cols.items() if c.shape[1] != 1]
         if wide:
             raise DataFormatError(f"{path}: variables {wide} hold several channels; give vectors")
-        return IOData(
+        return _made(
+            path,
             u=np.hstack([cols[n] for n in inputs]), y=np.hstack([cols[n] for n in outputs]),
             dt=_ts(m, path, dt), input_names=list(inputs), output_names=list(outputs),
         )  # fmt: skip
@@ -510,7 +534,8 @@ def _load_mat(
         _json_object(str(np.asarray(m["Notes"]).ravel()[0]), "Notes", path) if "Notes" in m else {}
     )
     t0 = _scalar(m, "Tstart", path) if "Tstart" in m else 0.0
-    return IOData(
+    return _made(
+        path,
         u=u,
         y=y,
         dt=_ts(m, path, dt),
@@ -720,6 +745,11 @@ def _load_csv(
     t0 = _tag_number(tags, "t0", path) if "t0" in tags else 0.0
     if dt is None and "dt" in tags:
         dt = _tag_number(tags, "dt", path)
+        if dt <= 0:
+            raise DataFormatError(
+                f"{path}: the '# dt' tag {tags['dt']!r} is no sample interval: dt must be a "
+                "positive number of seconds"
+            )
     clock = _time_column(path, columns, [*inputs, *outputs])
     if clock is not None:  # a time column is always checked against dt, however dt is given
         dt, first_time = _clock_dt(path, table, clock, columns, dt, first_line, "line")
@@ -733,7 +763,8 @@ def _load_csv(
         else _label_units([*inputs, *outputs])
     )
     meta = _json_object(tags["meta"], "the '# meta' tag", path) if own and "meta" in tags else {}
-    return IOData(
+    return _made(
+        path,
         u=table[:, [columns.index(n) for n in inputs]],
         y=table[:, [columns.index(n) for n in outputs]],
         dt=dt,

@@ -140,7 +140,7 @@ def _corr_columns(a: np.ndarray, b: np.ndarray, what: str) -> np.ndarray:
     sbb = np.sum(db * db, axis=0)
     constant = (saa == 0.0) | (sbb == 0.0)
     with np.errstate(divide="ignore", invalid="ignore"):
-        values = np.sum(da * db, axis=0) / np.sqrt(saa * sbb)
+        values = np.sum(da * db, axis=0) / (np.sqrt(saa) * np.sqrt(sbb))  # no overflow
     return _nan_where_constant(values, constant, what)
 
 

@@ -559,7 +559,10 @@ def _crosstalk(plant: Plant, drive: np.ndarray, target: np.ndarray, dt: float) -
     return out
 
 
-def _check(target: np.ndarray, dt: float, gain: float, iterations: int) -> np.ndarray:
+def _check(
+    target: np.ndarray, dt: float, gain: float, iterations: int, tolerance_db: float,
+    regularisation: float,
+) -> np.ndarray:  # fmt: skip
     t = np.asarray(target, dtype=float)
     if t.ndim != 2 or t.shape[0] < 16:
         raise ValueError(f"replicate: target must be (N, ny) with N >= 16; got shape {t.shape}")
@@ -571,7 +574,25 @@ def _check(target: np.ndarray, dt: float, gain: float, iterations: int) -> np.nd
         raise ValueError(f"replicate: gain must lie in (0, 1]; got {gain!r}")
     if isinstance(iterations, bool) or not isinstance(iterations, int) or iterations < 0:
         raise ValueError(f"replicate: iterations must be an integer >= 0; got {iterations!r}")
+    if not _finite_number(tolerance_db):
+        raise ValueError(
+            f"replicate: tolerance_db must be a finite number of dB (the error to stop at); got "
+            f"{tolerance_db!r}"
+        )
+    if not (_finite_number(regularisation) and regularisation >= 0):
+        raise ValueError(
+            f"replicate: regularisation must be a finite number >= 0; got {regularisation!r}"
+        )
     return t
+
+
+def _finite_number(value: object) -> bool:
+    """A real number (not a bool) that is finite."""
+    return (
+        isinstance(value, (int, float, np.integer, np.floating))
+        and not isinstance(value, bool)
+        and bool(np.isfinite(value))
+    )
 
 
 def replicate(
@@ -631,7 +652,7 @@ def replicate(
     """
     if unknown:
         raise TypeError(f"replicate() got unexpected keyword arguments {sorted(unknown)}")
-    t = _check(target, dt, gain, iterations)
+    t = _check(target, dt, gain, iterations, tolerance_db, regularisation)
     plant = plant.with_limits() if limits else plant
     n, ny = t.shape
     if model.G.shape[1] != ny:

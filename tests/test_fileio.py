@@ -10,12 +10,13 @@ from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
 from sysid import IOData
+from sysid.data import MAX_MAGNITUDE
 from sysid.exceptions import DataFormatError, RecordWarning
 
 
 def awkward(n=257, seed=0) -> IOData:
     rng = np.random.default_rng(seed)
-    u = rng.standard_normal((n, 2)) * np.array([1e-300, 1e300])
+    u = rng.standard_normal((n, 2)) * np.array([1e-300, 1e140])  # IOData refuses 1e150 and up
     y = rng.standard_normal((n, 3)) / 3.0
     y[0, 0] = -0.0
     y[1, 1] = 5e-324  # subnormal
@@ -53,7 +54,7 @@ def test_round_trip_is_bit_exact(tmp_path, suffix):
     arrays(
         np.float64,
         st.tuples(st.integers(2, 30), st.just(2)),
-        elements=st.floats(allow_nan=False, allow_infinity=False),
+        elements=st.floats(-MAX_MAGNITUDE, MAX_MAGNITUDE, exclude_min=True, exclude_max=True),
     ),
     st.floats(min_value=1e-6, max_value=10.0),
 )

@@ -279,3 +279,260 @@ def test_simulate_refuses_a_format_it_cannot_write_before_simulating(tmp_path, c
     out = tmp_path / "o.parquet"
     assert main(["simulate", "--wave", "elcentro", "--duration", "4", "--out", str(out)]) == 2
     assert "parquet is read only" in _error_line(capsys, "simulate")
+
+
+# ------------------------------------------------------------- values whose squares overflow
+def _npz(path: Path, u: np.ndarray, y: np.ndarray) -> Path:
+    """An IOData .npz file holding ``u`` and ``y`` as given (IOData.save would refuse them)."""
+    IOData(u=np.zeros_like(u), y=np.zeros_like(y), dt=DT).save(path)
+    with np.load(path, allow_pickle=False) as z:
+        arrays = {k: z[k] for k in z.files}
+    np.savez(path, **{**arrays, "u": u, "y": y})
+    return path
+
+
+def test_values_whose_squares_overflow_are_refused_naming_the_channel_and_sample(tmp_path):
+    from sysid.data import MAX_MAGNITUDE
+
+    ok = np.ones((40, 2))
+    big = ok.copy()
+    big[7, 1] = -1e200
+    words = r"overflow the sums of squares every estimate takes; rescale the data"
+    with pytest.raises(ValueError, match=rf"u holds -1e\+200 at sample 7, channel 1 .*{words}"):
+        IOData(u=big, y=ok, dt=DT)
+    with pytest.raises(ValueError, match=r"y holds 1e\+150 at sample 0, channel 0"):
+        IOData(u=ok, y=np.full((40, 2), MAX_MAGNITUDE), dt=DT)
+    assert IOData(u=ok * 0.99 * MAX_MAGNITUDE, y=ok, dt=DT).n_samples == 40  # below: kept
+    with pytest.raises(DataFormatError, match=r"huge.npz: y holds -1e\+300 at sample 7, channel 0"):
+        IOData.load(_npz(tmp_path / "huge.npz", ok, big[:, ::-1] * 1e100))
+    csv = tmp_path / "huge.csv"
+    csv.write_text("time,u,y\n" + "".join(f"{k * DT:g},1e300,{k}\n" for k in range(30)))
+    with pytest.raises(DataFormatError, match=r"huge.csv: u holds 1e\+300 at sample 0"):
+        IOData.load(csv, inputs=["u"], outputs=["y"])
+
+
+def test_fit_on_values_whose_squares_overflow_is_one_line_and_no_numpy_warning(tmp_path, capsys):
+    rng = np.random.default_rng(0)
+    path = _npz(tmp_path / "io_huge.npz", rng.standard_normal((200, 2)) * 1e300,
+                rng.standard_normal((200, 2)) * 1e300)  # fmt: skip
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", RuntimeWarning)
+        assert main(["fit", "--estimator", "arx", "--data", str(path)]) == 2
+    line = _error_line(capsys, "fit")
+    assert "io_huge.npz: u holds" in line and "sample 0, channel 0" in line
+
+
+def test_a_parquet_or_mat_file_that_imports_bad_values_is_named(tmp_path):
+    import scipy.io
+
+    u = np.ones((20, 1))
+    u[5] = np.nan
+    scipy.io.savemat(tmp_path / "nan.mat", {"u": u, "y": np.ones((20, 1)), "Ts": DT})
+    with pytest.raises(DataFormatError, match=r"nan.mat: u contains NaN at sample 5"):
+        IOData.load(tmp_path / "nan.mat")
+    ones = np.ones((20, 1))
+    scipy.io.savemat(tmp_path / "ts0.mat", {"u": ones, "y": ones, "Ts": -1.0})
+    with pytest.raises(DataFormatError, match=r"ts0.mat: dt must be a positive"):
+        IOData.load(tmp_path / "ts0.mat")
+    pd = pytest.importorskip("pandas")
+    pytest.importorskip("pyarrow")
+    pd.DataFrame({"time": np.arange(20) * DT, "u": np.ones(20), "y": u[:, 0]}).to_parquet(
+        tmp_path / "nan.parquet"
+    )
+    with pytest.raises(DataFormatError, match=r"nan.parquet: y contains NaN at sample 5"):
+        IOData.load(tmp_path / "nan.parquet", inputs=["u"], outputs=["y"])
+
+
+# ------------------------------------------------------------- a second record the mode ignores
+def test_a_second_record_is_refused_outside_components_mode(tmp_path, capsys):
+    first, second = _record(tmp_path / "first.csv"), _record(tmp_path / "second.csv", 0.2)
+    out = tmp_path / "p.npz"
+    for mode in (None, "delayed", "same"):
+        extra = [] if mode is None else ["--mode", mode]
+        assert main(["simulate", "--wave", str(first), "--second", str(second), "--out",
+                     str(out), "--duration", "5", *extra]) == 2  # fmt: skip
+        line = _error_line(capsys, "simulate")
+        assert "--second" in line and "only with --mode components" in line
+        assert f"--mode {mode or 'delayed'}" in line
+    assert not out.exists()
+    assert main(["replicate", "--wave", str(first), "--second", str(second), "--mode", "same",
+                 "--duration", "5"]) == 2  # fmt: skip
+    assert "only with --mode components" in _error_line(capsys, "replicate")
+    assert main(["simulate", "--wave", str(first), "--second", str(second), "--out", str(out),
+                 "--duration", "5", "--mode", "components"]) == 0  # fmt: skip
+    assert "+ second" in capsys.readouterr().out
+
+
+def test_the_api_refuses_a_pair_of_records_a_mode_would_ignore(tmp_path):
+    g = waves.read(_record(tmp_path / "a.csv"))
+    h = waves.read(_record(tmp_path / "b.csv", 0.2))
+    cfg = experiments.DatasetConfig(duration=5.0)
+    with pytest.raises(ValueError, match=r"a pair of records is used only in mode 'components'.*"
+                       r"mode 'delayed' makes every input from the first"):  # fmt: skip
+        experiments.wave_references((g, h), cfg)
+    with pytest.raises(ValueError, match=r"mode 'same' makes every input from the first"):
+        experiments.wave_references([g, h], experiments.DatasetConfig(duration=5.0, mode="same"))
+    both = experiments.DatasetConfig(duration=5.0, mode="components")
+    u, meta = experiments.wave_references((g, h), both)
+    assert u.shape == (500, 2) and meta["records"] == ["a", "b"]
+    experiments.wave_references(g, cfg)  # one record: delayed copies of it, as asked
+
+
+# ------------------------------------------------------------- a dt too coarse for the datasets
+def test_a_record_too_short_for_the_band_filters_is_refused_in_samples(capsys, tmp_path):
+    from sysid.defaults import MIN_SAMPLES
+
+    with pytest.raises(ValueError, match=rf"duration = 10 s at dt = 1 s is 10 samples; .* at "
+                       rf"least {MIN_SAMPLES} \({MIN_SAMPLES:g} s at this dt\)"):  # fmt: skip
+        experiments.DatasetConfig(duration=10.0, dt=1.0).validate()
+    experiments.DatasetConfig(duration=MIN_SAMPLES * 0.5, dt=0.5).validate()
+    out = str(tmp_path / "o.npz")
+    assert main(["simulate", "--wave", "elcentro", "--out", out, "--duration", "10",
+                 "--dt", "1"]) == 2  # fmt: skip
+    line = _error_line(capsys, "simulate")
+    assert "is 10 samples" in line and "padlen" not in line
+
+
+def test_a_dt_too_coarse_for_the_tables_band_says_so_not_the_parameter(capsys, tmp_path):
+    nyquist = r"its Nyquist frequency 0.5/dt = 0.05 Hz"
+    corner = r"its low-pass corner 0.4/dt = 0.1 Hz \(Nyquist 0.125 Hz\)"
+    for dt, why in ((10.0, nyquist), (4.0, corner)):
+        cfg = experiments.DatasetConfig(dt=dt, duration=200 * dt, pad=True)
+        with pytest.raises(ValueError, match=rf"dt = {dt:g} s is too coarse for the table's band "
+                           rf"\(high-pass at 0.1 Hz, .*\): {why} is not above the high-pass "
+                           r"corner of 0.1 Hz; use dt < 4 s, or keep the record's band "
+                           r"\(highpass_hz and lowpass_hz None; --no-band-limit"):  # fmt: skip
+            cfg.validate()
+        import dataclasses
+
+        dataclasses.replace(cfg, highpass_hz=None, lowpass_hz=None).validate()
+    out = str(tmp_path / "o.npz")
+    assert main(["simulate", "--wave", "elcentro", "--out", out, "--duration", "300", "--pad",
+                 "--dt", "10"]) == 2  # fmt: skip
+    line = _error_line(capsys, "simulate")
+    assert "dt = 10 s is too coarse" in line and "highpass_hz must be" not in line
+    with pytest.raises(ValueError, match=r"highpass_hz must be None or in \(0, Nyquist"):
+        experiments.DatasetConfig(highpass_hz=60.0).validate()  # a corner set: named as set
+
+
+# ------------------------------------------------------------- replicate's numbers
+@pytest.mark.parametrize(
+    "option, value",
+    [("--tolerance", "nan"), ("--tolerance", "inf"), ("--gain", "nan"), ("--delay", "inf"),
+     ("--highpass", "nan"), ("--duration", "nan"), ("--identify-duration", "inf")],
+)  # fmt: skip
+def test_replicate_refuses_a_non_finite_number_before_any_work(capsys, option, value):
+    assert main(["replicate", "--wave", "elcentro", "--model", "true", option, value]) == 2
+    line = _error_line(capsys, "replicate")
+    assert f"{option} must be a finite number; got {value}" in line
+    assert not capsys.readouterr().out  # nothing identified, nothing iterated
+
+
+def test_replicate_refuses_a_gain_or_iterations_before_identifying(capsys):
+    for option, value, words in (("--gain", "2", "(0, 1]"), ("--iterations", "-1", "0 or more")):
+        assert main(["replicate", "--wave", "elcentro", option, value]) == 2
+        assert words in _error_line(capsys, "replicate")
+
+
+def test_the_replicate_api_refuses_a_non_finite_tolerance():
+    from sysid import registry
+    from sysid.replication import ModelResponse, replicate
+
+    plant = registry.create_plant("linear")
+    model = ModelResponse.from_plant(plant, DT)
+    target = np.zeros((64, 2))
+    for bad in (math.nan, math.inf, -math.inf):
+        with pytest.raises(ValueError, match=r"tolerance_db must be a finite number of dB"):
+            replicate(plant, target, DT, model, tolerance_db=bad)
+    with pytest.raises(ValueError, match=r"regularisation must be a finite number >= 0"):
+        replicate(plant, target, DT, model, regularisation=math.nan)
+
+
+# ------------------------------------------------------------- --n-jobs
+@pytest.mark.parametrize("argv", [["study", "run", "{cfg}", "--n-jobs", "0"],
+                                  ["study", "run", "{cfg}", "--n-jobs=-5"],
+                                  ["study", "run", "{cfg}", "--n-jobs", "two"],
+                                  ["reproduce", "--n-jobs", "0"]])  # fmt: skip
+def test_n_jobs_is_refused_as_it_is_parsed(tmp_path, capsys, argv):
+    store = tmp_path / "new.sqlite"
+    argv = [a.replace("{cfg}", str(tmp_path / "m.toml")) for a in argv]
+    with pytest.raises(SystemExit) as done:
+        main([*argv, "--store", str(store)])
+    assert done.value.code == 2 and not store.exists()
+    err = capsys.readouterr().err.strip().splitlines()
+    given = argv[-1].removeprefix("--n-jobs=")
+    assert len(err) == 1  # one line: the usage is in --help
+    assert (f"argument --n-jobs: a positive number of worker processes, or -1 (one per core); "
+            f"got {given!r}") in err[0]  # fmt: skip
+
+
+def test_n_jobs_takes_a_positive_count_or_minus_one():
+    from sysid.cli_arguments import n_jobs
+
+    assert [n_jobs(t) for t in ("1", "8", "-1")] == [1, 8, -1]
+
+
+# ------------------------------------------------------------- words of the smaller refusals
+def test_waves_show_refuses_its_plot_file_before_showing_anything(tmp_path, capsys):
+    rec = _record(tmp_path / "rec.csv")
+    (tmp_path / "file").write_text("")
+    for plot in (tmp_path / "file" / "x.png", tmp_path / "x.jpg"):
+        assert main(["waves", "show", str(rec), "--plot", str(plot)]) == 2
+        captured = capsys.readouterr()
+        assert not captured.out, captured.out
+        err = captured.err.strip().splitlines()
+        assert len(err) == 1 and err[0].startswith("sysid waves: error: ") and ".tmp" not in err[0]
+
+
+def test_a_config_of_random_bytes_is_named_as_not_utf8_toml(tmp_path):
+    from sysid.study import load_config
+    from sysid.study.schema import ConfigError
+
+    path = tmp_path / "rand.toml"
+    path.write_bytes(b"\x88\xff" + np.random.default_rng(0).bytes(200))
+    with pytest.raises(ConfigError, match=r"rand.toml: not UTF-8 TOML text \(at byte 0\)"):
+        load_config(path)
+
+
+def test_a_zero_dt_is_refused_as_a_dt(tmp_path, capsys):
+    csv = tmp_path / "lab.csv"
+    csv.write_text("time,u,y\n" + "".join(f"{k * DT:g},{k},{k}\n" for k in range(30)))
+    with pytest.raises(ValueError, match=r"lab.csv: dt = 0: the sample interval must be a posi"):
+        IOData.load(csv, inputs=["u"], outputs=["y"], dt=0)
+    with pytest.raises(SystemExit):
+        main(["fit", "--estimator", "arx", "--data", str(csv), "--dt", "0"])
+    assert "argument --dt: a positive number of seconds; got '0'" in capsys.readouterr().err
+    own = tmp_path / "own.csv"
+    IOData(u=np.ones(30), y=np.ones(30), dt=DT).save(own)
+    own.write_text(own.read_text().replace(f"# dt = {DT!r}", "# dt = 0"))
+    with pytest.raises(DataFormatError, match=r"own.csv: the '# dt' tag '0' is no sample "
+                       r"interval: dt must be a positive number"):  # fmt: skip
+        IOData.load(own)
+
+
+def test_a_folder_given_as_data_is_called_a_folder(tmp_path):
+    (tmp_path / "x.npz").mkdir()
+    with pytest.raises(IsADirectoryError, match=r"x.npz: is a folder, not a data file"):
+        IOData.load(tmp_path / "x.npz")
+
+
+def test_an_output_format_error_lists_only_the_formats_written(tmp_path):
+    from sysid.fileio import saved_format
+
+    with pytest.raises(ValueError, match=r"among \['npz', 'csv', 'mat'\]$"):
+        saved_format(tmp_path / "o.xyz")
+    with pytest.raises(ValueError, match=r"among \['npz', 'csv', 'mat', 'parquet'\]$"):
+        IOData.load(tmp_path / "o.xyz")
+
+
+def test_a_split_leaving_one_sample_is_refused_before_the_fit(tmp_path, capsys):
+    csv = tmp_path / "lab.csv"
+    rows = np.random.default_rng(0).standard_normal((40, 2))
+    csv.write_text("time,u,y\n" + "".join(f"{k * DT:g},{a:.17g},{b:.17g}\n" for k, (a, b) in
+                                          enumerate(rows)))  # fmt: skip
+    for split, words in (("1", "leaves 1 sample(s) to fit on:"),
+                         ("39", "leaves 39 sample(s) to fit on and 1 to score")):  # fmt: skip
+        code = main(["fit", "--estimator", "arx", "--data", str(csv), "--inputs", "u",
+                     "--outputs", "y", "--split", split])  # fmt: skip
+        assert code == 2
+        assert words in _error_line(capsys, "fit")  # and no warning line before it

@@ -403,6 +403,8 @@ def load_config(path: str | Path) -> StudyConfig:
         doc = tomllib.loads(path.read_text(encoding="utf-8"))
     except FileNotFoundError:
         raise FileNotFoundError(f"no such study configuration: {source!r}") from None
+    except UnicodeDecodeError as exc:
+        raise ConfigError(f"{source}: not UTF-8 TOML text (at byte {exc.start})") from None
     except tomllib.TOMLDecodeError as exc:
         raise ConfigError(f"{source}: not valid TOML ({exc})") from None
     unknown = sorted(set(doc) - set(_TABLES))

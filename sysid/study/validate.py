@@ -22,7 +22,7 @@ from collections.abc import Sequence
 from typing import TYPE_CHECKING
 
 from sysid import registry
-from sysid.defaults import IDENTIFICATION_BAND_HZ, INPUTS, MODES
+from sysid.defaults import IDENTIFICATION_BAND_HZ, INPUTS, MIN_SAMPLES, MODES
 from sysid.study.schema import ConfigError, where
 from sysid.study.validate_orders import check_orders, samples
 from sysid.waves.paper import PAPER_WAVES
@@ -42,13 +42,10 @@ if TYPE_CHECKING:
     from sysid.waves.records import GroundMotion
     from sysid.waves.sources import WaveSource
 
-__all__ = ["MIN_SAMPLES", "validate"]
+__all__ = ["validate"]
 
 #: The name of the tests' rows that score the training data (no test may take it).
 RESERVED_TEST = "train"
-#: The fewest samples a dataset of a study may hold: the spectral estimate of the training
-#: data (:func:`sysid.frequency.frequency_response_estimate`) takes four segments of four.
-MIN_SAMPLES = 16
 #: Seeds are integers from 0 to this, exclusive (what numpy's generators take).
 SEED_LIMIT = 2**63
 
