@@ -95,14 +95,19 @@ def atomic_write_bytes(path: str | os.PathLike[str], data: bytes) -> Path:
 class Stage:
     """Where a set of files is written before it is moved into place (:func:`staged`)."""
 
-    def __init__(self, out: Path, folder: Path) -> None:
+    def __init__(self, out: Path, folder: Path, protect: tuple[Path, ...] = ()) -> None:
         self.out = out
         self.folder = folder
         self.files: dict[Path, Path] = {}
+        self.protect = {p.resolve() for p in protect}
 
     def __call__(self, final: str | os.PathLike[str]) -> Path:
-        """The temporary path to write for the file ``final`` (inside the stage's ``out``)."""
+        """The temporary path to write for the file ``final`` (inside the stage's ``out``); a
+        protected file (the results store a report reads) is never overwritten."""
         final = Path(final)
+        if final.resolve() in self.protect:
+            raise ValueError(f"{final} is the file this command reads; it is not overwritten: "
+                             "write into another folder")  # fmt: skip
         relative = final.resolve().relative_to(self.out.resolve())
         here = self.folder / relative
         here.parent.mkdir(parents=True, exist_ok=True)
@@ -111,25 +116,34 @@ class Stage:
 
 
 @contextlib.contextmanager
-def staged(out: str | os.PathLike[str]) -> Iterator[Stage]:
+def staged(out: str | os.PathLike[str], protect: tuple[Path, ...] = ()) -> Iterator[Stage]:
     """Write a set of files under ``out`` into a temporary folder there, and move them into
     place together when the block ends without error; on an error (a full disk, Ctrl-C) the
     temporary folder goes and ``out`` is as it was (a folder this made is removed again).
 
     Making the temporary folder is the first thing done: a folder that cannot be written
-    fails before any work starts.
+    fails before any work starts. ``protect``: files no staged file may replace. A staging
+    folder left by a writer killed over an hour ago is removed.
     """
     import shutil
+    import time
 
     out = Path(out)
-    made = not out.exists()
+    made = out
+    while not made.parent.exists() and made.parent != made:  # the first folder this makes
+        made = made.parent
+    made_any = not out.exists()
     try:
         out.mkdir(parents=True, exist_ok=True)
+        for old in out.glob(".sysid-staging-*"):
+            with contextlib.suppress(OSError):
+                if time.time() - old.stat().st_mtime > STALE_AFTER_S:
+                    shutil.rmtree(old)
         folder = Path(tempfile.mkdtemp(prefix=".sysid-staging-", dir=out))
     except OSError as exc:
         raise OSError(exc.errno, f"cannot write into {out}: {exc.strerror or exc}",
                       str(out)) from None  # fmt: skip
-    stage = Stage(out, folder)
+    stage = Stage(out, folder, protect)
     try:
         yield stage
         for final, here in stage.files.items():
@@ -138,7 +152,7 @@ def staged(out: str | os.PathLike[str]) -> Iterator[Stage]:
                 os.replace(here, final)
     except BaseException:
         shutil.rmtree(folder, ignore_errors=True)
-        if made:
-            shutil.rmtree(out, ignore_errors=True)
+        if made_any:  # the folders this made, and nothing else
+            shutil.rmtree(made, ignore_errors=True)
         raise
     shutil.rmtree(folder, ignore_errors=True)

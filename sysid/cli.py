@@ -218,6 +218,9 @@ def _cmd_results(args: argparse.Namespace, extra: Sequence[str]) -> int:
         path = db.export(args.out, study=args.study)
         print(f"wrote {path}")
         _left_out(db, args.study, "export")
+        for study in [args.study] if args.study else db.studies():
+            if not (held := db.completeness(study)).complete:
+                print(f"sysid results: warning: {held.text()}", file=sys.stderr)
     return 0
 
 
@@ -702,6 +705,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         ValueError, TypeError, OSError, ImportError, RuntimeError, KeyError, ArithmeticError,
         sqlite3.Error,
     ) as exc:  # fmt: skip
+        if _interrupted(exc):  # Ctrl-C inside an import, wrapped in another error
+            print(f"sysid {args.command}: interrupted; no file was left half-written",
+                  file=sys.stderr)  # fmt: skip
+            return 143 if terminated else 130
         text = " ".join(str(exc).split())  # one line, whatever the message held
         print(f"sysid {args.command}: error: {text}", file=sys.stderr)
         return 2
@@ -712,6 +719,19 @@ def main(argv: Sequence[str] | None = None) -> int:
     finally:
         if previous is not None:
             signal.signal(signal.SIGTERM, previous)
+
+
+def _interrupted(exc: BaseException) -> bool:
+    """Whether ``exc`` was caused by a KeyboardInterrupt (Python wraps one raised in an import's
+    class creation in a RuntimeError)."""
+    seen: set[int] = set()
+    cause: BaseException | None = exc
+    while cause is not None and id(cause) not in seen:
+        if isinstance(cause, KeyboardInterrupt):
+            return True
+        seen.add(id(cause))
+        cause = cause.__cause__ or cause.__context__
+    return False
 
 
 def _stop_on_sigterm(terminated: list[int]) -> Any:

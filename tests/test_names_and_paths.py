@@ -80,8 +80,10 @@ def test_a_store_with_a_hostile_estimator_name_writes_nothing_outside_out(
     hostile = EstimatorSpec(name="../../../pwned", type="arx", params=spec.model.params)
     store = tmp_path / "s.sqlite"
     with ResultsStore(store) as db:
-        for s in expand(config):
-            run = dataclasses.replace(s, model=hostile) if s.name == "arx" else s
+        runs = [dataclasses.replace(s, model=hostile) if s.name == "arx" else s
+                for s in expand(config)]  # fmt: skip
+        db.record_plan(config.name, [(run.hash, run.label) for run in runs])
+        for run in runs:
             db.add_run(execution.execute(run))
     out = tmp_path / "a" / "b" / "out"
     code = main(["report", str(store), "--out", str(out), "--part", "paper"])

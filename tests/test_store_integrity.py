@@ -357,3 +357,124 @@ def test_a_stopped_study_says_how_many_runs_are_stored_and_resumes(stored, tmp_p
     complete = run_study(load_config(slow), tmp_path / "fresh.sqlite", n_jobs=1, progress=False)
     pd.testing.assert_frame_equal(again.drop(columns=TIMES), complete.drop(columns=TIMES))
     assert again.attrs["runs"] == len(expand(load_config(slow)))
+
+
+# ------------------------------------------------------ what a reviewer broke
+def test_every_read_of_the_digests_is_one_snapshot(store, monkeypatch):
+    """The scan reads rows, arrays and runs in one read transaction: a run another process
+    commits meanwhile is never seen half (rows without its entry, or the reverse)."""
+    from sysid.study import integrity
+
+    seen = []
+    scan = integrity.Integrity._scan
+
+    def watched(self, study):
+        seen.append(self._conn.in_transaction)
+        return scan(self, study)
+
+    monkeypatch.setattr(integrity.Integrity, "_scan", watched)
+    with ResultsStore(store, create=False) as db:
+        db.results()
+        db.runs()
+    assert seen and all(seen)
+
+
+def test_an_export_or_a_report_never_overwrites_its_store(stored, tmp_path, capsys):
+    _, original, _ = stored
+    store = tmp_path / "m_results.csv.gz"  # a store named as a report file
+    shutil.copy(original, store)
+    before = store.read_bytes()
+    assert main(["results", "export", str(store), "--store", str(store)]) == 2
+    assert "must end in .csv or .parquet" in _one_line(capsys.readouterr().err)
+    copy = tmp_path / "s.csv"
+    shutil.copy(original, copy)
+    assert main(["results", "export", str(copy), "--store", str(copy)]) == 2
+    assert "is the results store itself" in _one_line(capsys.readouterr().err)
+    assert main(["report", str(store), "--out", str(tmp_path)]) == 2
+    assert "is the file this command reads" in _one_line(capsys.readouterr().err)
+    assert store.read_bytes() == before and not list(tmp_path.glob(".sysid-staging-*"))
+
+
+def test_an_edited_or_deleted_plan_makes_no_report_complete(store, tmp_path, capsys):
+    key = _hashes(store)[-1]
+    _edit(store, "UPDATE plans SET runs = (SELECT json_group_array(value) FROM json_each(runs) "
+                 "WHERE json_extract(value, '$[0]') != ?)", key)  # fmt: skip
+    for table in ("results", "runs", "artifacts"):
+        _edit(store, f"DELETE FROM {table} WHERE config_hash = ?", key)
+    assert main(["report", str(store), "--out", str(tmp_path / "r")]) == 2
+    assert "plan of study 'm' is damaged" in _one_line(capsys.readouterr().err)
+    _edit(store, "DELETE FROM plans")
+    assert main(["report", str(store), "--out", str(tmp_path / "r")]) == 2
+    line = _one_line(capsys.readouterr().err)
+    assert "no plan of the study" in line and "--partial" in line
+
+
+def test_damaged_or_missing_arrays_are_refused_and_run_again(stored, store):
+    config, _, frame = stored
+    hashes = _hashes(store)
+    _edit(store, "UPDATE artifacts SET data = randomblob(500) WHERE config_hash = ?", hashes[-1])
+    _edit(store, "DELETE FROM artifacts WHERE config_hash = ?", hashes[-2])
+    with ResultsStore(store, create=False) as db:
+        why = {r.config_hash: r.reason for r in db.refused()}
+    assert why == {hashes[-1]: "its arrays were changed or damaged after it was stored",
+                   hashes[-2]: "its arrays are missing"}  # fmt: skip
+    with pytest.warns(RuntimeWarning, match="2 stored run.s. do not match"):
+        again = run_study(load_config(config), store, n_jobs=1, progress=False)
+    pd.testing.assert_frame_equal(again.drop(columns=TIMES), frame.drop(columns=TIMES))
+
+
+def test_rows_of_no_run_are_refused_and_removed_by_the_study(stored, store, capsys):
+    config, _, frame = stored
+    rows = "('m', 'deadbeef', 'rmse_db', -500), ('m', NULL, 'rmse_db', -1)"
+    _edit(store, f"INSERT INTO results (study, config_hash, metric, value) VALUES {rows}")
+    assert main(["results", "list", "--store", str(store)]) == 1
+    out = capsys.readouterr().out
+    assert "REFUSED deadbeef: 1 result rows without a stored run" in out and "REFUSED None" in out
+    with pytest.warns(RuntimeWarning, match="2 result rows of study 'm' belonged to no stored"):
+        again = run_study(load_config(config), store, n_jobs=1, progress=False)
+    pd.testing.assert_frame_equal(again.drop(columns=TIMES), frame.drop(columns=TIMES))
+
+
+@pytest.mark.parametrize("started", ["'abc'", "NULL", "1e308"])
+def test_a_claim_row_that_holds_no_valid_time_blocks_nothing(tmp_path, started, capsys):
+    path = tmp_path / "s.sqlite"
+    with ResultsStore(path) as db:
+        db.claim(["a"], "other")
+    _edit(path, f"UPDATE claims SET started = {started}, pid = 99999999999999")
+    assert main(["results", "claims", "--store", str(path)]) == 0
+    assert "invalid" in capsys.readouterr().out
+    with ResultsStore(path) as db:
+        assert db.claim(["a"], "me") == ["a"]
+
+
+def test_an_unfinished_write_is_said_to_be_one_not_damage(store, capsys):
+    code = (
+        "import os, sqlite3, sys\n"
+        "c = sqlite3.connect(sys.argv[1], isolation_level=None)\n"
+        "c.execute('PRAGMA cache_size = 1'); c.execute('BEGIN')\n"
+        "c.execute('UPDATE results SET value = value + 1')\n"
+        "os._exit(9)\n"
+    )
+    subprocess.run([sys.executable, "-c", code, str(store)], check=False)
+    journal = store.with_name(store.name + "-journal")
+    if not journal.is_file() or journal.stat().st_size == 0:
+        pytest.skip("SQLite kept this write in memory: no hot journal to read")
+    assert main(["results", "list", "--store", str(store)]) == 2
+    line = _one_line(capsys.readouterr().err)
+    assert "unfinished write" in line and "rolls it back" in line
+
+
+@pytest.mark.slow
+def test_a_report_from_the_store_alone_is_of_the_latest_plan(stored, tmp_path):
+    from sysid.report import compute_report
+
+    config, original, _ = stored
+    store = tmp_path / "s.sqlite"
+    shutil.copy(original, store)
+    fewer = tmp_path / "fewer.toml"
+    fewer.write_text(config.read_text().replace("seeds = [0, 1]", "seeds = [0]"))
+    run_study(load_config(fewer), store, n_jobs=1, progress=False)
+    report = compute_report(store)
+    assert "every one of the study's 3 planned runs" in report.holdings
+    assert "also holds 3 runs of earlier configurations" in report.holdings
+    assert set(report.runs["seed"]) == {0}

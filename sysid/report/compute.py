@@ -119,9 +119,12 @@ def compute_report(
           else ResultsStore(store, create=False, partial=partial))  # fmt: skip
     try:
         study = pick_study(db, study)
+        plan = db.plan(study) if keep is None else None  # from the store alone: its latest plan
+        scope = keep if plan is None else {h for h, _ in plan}
         every = db.runs(study)
-        stored = [r for r in every if keep is None or r.config_hash in keep]
-        held = holdings(db, study, keep, stored, partial)
+        stored = [r for r in every if scope is None or r.config_hash in scope]
+        earlier = len(every) - len(stored) if keep is None else 0
+        held = holdings(db, study, keep, stored, partial, earlier)
         ok = [r for r in stored if not r.failed]
         if not any(not r.spec.is_reference for r in ok):
             raise ValueError(no_fits(db, study, stored))

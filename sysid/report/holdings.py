@@ -6,9 +6,12 @@ latest plan says which runs it should have; asked for the runs of a
 configuration, those runs do. A study the store holds only in part — runs
 missing, still running elsewhere, or refused — is reported only when asked
 (``partial=True``, ``sysid report --partial``), and the report says at its
-top what it holds and what it lacks (:func:`holdings`). A store that holds no
-plan of the study (its runs stored one by one, ``ResultsStore.add_run``)
-cannot say what it lacks: its report says that at its top.
+top what it holds and what it lacks (:func:`holdings`). Reported from the store
+alone, the runs are those of the study's latest plan (runs of an earlier
+configuration are counted, not reported); a store that holds no plan of the
+study (its runs stored one by one, ``ResultsStore.add_run``, without
+``record_plan``) cannot say what it lacks, so it is reported only when asked
+(partial).
 """
 
 from __future__ import annotations
@@ -30,32 +33,39 @@ def pick_study(db: ResultsStore, study: str | None) -> str:
     studies = db.studies()
     if study is None:
         if len(studies) != 1:
-            raise ValueError(f"{db.path} holds studies {studies}; name one with study=")
+            raise ValueError(f"{db.path} holds studies {studies}; name one (--study NAME)")
         return studies[0]
     if study not in studies:
-        raise ValueError(f"{db.path} holds no study {study!r}; studies: {studies}")
+        raise ValueError(f"{db.path} holds no study {study!r}; studies: {studies} (--study)")
     return study
 
 
 def holdings(
-    db: ResultsStore, study: str, keep: set[str] | None, stored: Sequence[StoredRun], partial: bool
+    db: ResultsStore,
+    study: str,
+    keep: set[str] | None,
+    stored: Sequence[StoredRun],
+    partial: bool,
+    earlier: int = 0,
 ) -> str:
     """The report's sentence on what the store holds of ``study`` (of the runs ``keep``, when
-    given); raise :class:`IncompleteStudyError` when that is not everything and not ``partial``.
+    given; else of its latest plan, ``earlier`` runs of earlier plans left out); raise
+    :class:`IncompleteStudyError` when that is not everything and not ``partial``.
     """
     how = "finish the study (`sysid study run CONFIG --store " + f"{db.path}`)"
     others = _failures(stored) + _others(db, study)
+    if earlier:
+        others += (
+            f" The store also holds {earlier} runs of earlier configurations of the study, not "
+            "reported here (the report is of its latest plan; `sysid report --config FILE` "
+            "reports another)."
+        )
     if keep is None:
         c = db.completeness(study)
         if c.complete:
             return (f"The store holds every one of the study's {c.planned} planned runs, each "
                     "checked against its digest (its rows, record and code version)."
                     + others)  # fmt: skip
-        if c.planned is None and not c.refused:  # runs stored one by one: nothing to compare
-            return (
-                f"{c.text()[0].upper()}{c.text()[1:]}; each run is checked against its "
-                "digest." + others
-            )
         if not partial:
             raise IncompleteStudyError(
                 f"{db.path}: {c.text()}; {how}, or report what it holds with --partial"

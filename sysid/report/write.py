@@ -243,7 +243,8 @@ def write_report(
             f"figure_format must be one of {list(plot.FORMATS)}; got {figure_format!r}"
         )
     out = Path(out)
-    with staged(out) as stage:  # checks the folder first; all files move in at the end
+    source = store.path if isinstance(store, ResultsStore) else Path(store)
+    with staged(out, protect=(source,)) as stage:  # folder checked first; files move in at end
         report = compute_report(store, study, name, runs, partial=partial)
         inside(out, report.name, what="report name (the study's name)")
         made = [s for s in (maker(report) for maker in sections) if s is not None]

@@ -32,11 +32,14 @@ CLAIM_EXPIRY_S = 6 * 3600.0
 CLAIM_CLOCK_SKEW_S = 300.0
 
 
-def claim_state(pid: int | None, host: str | None, started: float, now: float) -> str:
+def claim_state(pid: object, host: object, started: object, now: float) -> str:
     """``live``, ``expired`` (its owner dead, or no heartbeat for :data:`CLAIM_EXPIRY_S`) or
-    ``future`` (a heartbeat dated ahead of this host's clock: invalid) — what a claim is now."""
+    ``future`` (a heartbeat dated ahead of this host's clock: invalid) or ``invalid`` (a row that
+    holds no time, never an error) — what a claim is now."""
     import socket
 
+    if not isinstance(started, (int, float)) or isinstance(started, bool) or started != started:
+        return "invalid"
     if started > now + CLAIM_CLOCK_SKEW_S:
         return "future"
     if started < now - CLAIM_EXPIRY_S:
@@ -46,15 +49,15 @@ def claim_state(pid: int | None, host: str | None, started: float, now: float) -
     return "live"
 
 
-def _alive(pid: int | None) -> bool:
+def _alive(pid: object) -> bool:
     """Whether process ``pid`` on this host still runs."""
     import os
 
-    if not pid:
+    if not isinstance(pid, int) or isinstance(pid, bool) or pid <= 0:
         return False
     try:
-        os.kill(int(pid), 0)
-    except ProcessLookupError:
+        os.kill(pid, 0)
+    except (ProcessLookupError, OverflowError, ValueError):
         return False
     except PermissionError:  # someone else's process: alive
         return True
@@ -103,7 +106,7 @@ class Claims:
             for h, pid, at, started in self._conn.execute(
                 "SELECT config_hash, pid, host, started FROM claims"
             ).fetchall():
-                if claim_state(pid, at, float(started or 0.0), now) != "live":
+                if claim_state(pid, at, started, now) != "live":
                     self._conn.execute("DELETE FROM claims WHERE config_hash = ?", (h,))
             done = self.finished()  # a record an earlier version could not write is run again
             taken = {
@@ -139,9 +142,10 @@ class Claims:
         now = time.time()
         out = []
         for h, o, p, host, t in rows:
-            state = claim_state(p, host, float(t or 0.0), now)
-            age = float("nan") if state == "future" else round(now - float(t or 0.0), 1)
-            shown = "dated in the future: invalid" if state == "future" else state
+            state = claim_state(p, host, t, now)
+            age = round(now - float(t), 1) if state in ("live", "expired") else float("nan")
+            shown = {"future": "dated in the future: invalid",
+                     "invalid": "no valid time: invalid"}.get(state, state)  # fmt: skip
             out.append((h, o, p, host, age, shown))
         return pd.DataFrame(out, columns=columns)
 
@@ -151,7 +155,7 @@ class Claims:
             return {}
         now = time.time()
         return {
-            h: claim_state(p, host, float(t or 0.0), now)
+            h: claim_state(p, host, t, now)
             for h, p, host, t in self._conn.execute(
                 "SELECT config_hash, pid, host, started FROM claims"
             )

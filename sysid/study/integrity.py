@@ -156,6 +156,11 @@ def plan_text(runs: Sequence[tuple[str, str]]) -> str:
     return json.dumps([list(r) for r in runs])
 
 
+def plan_digest(study: str, text: str) -> str:
+    """The digest of a study's plan (its name and its JSON)."""
+    return hashlib.sha256(repr((study, text)).encode()).hexdigest()
+
+
 def digested(columns: Sequence[str]) -> tuple[str, ...]:
     """The columns of ``columns`` a run's rows digest covers: all but ``versions`` (the same on
     every row of a run, checked against the run's record instead)."""
@@ -204,12 +209,42 @@ class Integrity:
                            (run_digest(fields), key))  # fmt: skip
 
     def record_plan(self, study: str, runs: Sequence[tuple[str, str]]) -> None:
-        """Keep ``study``'s plan — its runs' ``(config_hash, label)`` — as its latest."""
+        """Keep ``study``'s plan — its runs' ``(config_hash, label)`` — as its latest, sealed
+        with its digest."""
+        text = plan_text(runs)
         with self._writing(f"the plan of study {study!r}"):
             self._conn.execute(
-                "INSERT OR REPLACE INTO plans VALUES (?, ?, ?)",
-                (study, plan_text(runs), time.time()),
+                "INSERT OR REPLACE INTO plans VALUES (?, ?, ?, ?)",
+                (study, text, time.time(), plan_digest(study, text)),
             )
+
+    def drop_orphan_rows(self, study: str) -> int:
+        """Delete the result rows of ``study`` that belong to no stored run (refused rows a
+        study cannot run again: their run is not in any plan); return how many."""
+        with self._writing(f"the removal of rows without a run from study {study!r}"):
+            return int(self._conn.execute(
+                "DELETE FROM results WHERE study IS ? AND (config_hash IS NULL OR config_hash "
+                "NOT IN (SELECT config_hash FROM runs))", (study,)).rowcount)  # fmt: skip
+
+    def plan(self, study: str) -> list[tuple[str, str]] | None:
+        """``study``'s latest plan, ``(config_hash, label)`` per run (None: none stored).
+
+        A plan that does not match its digest (edited after it was written) raises.
+        """
+        row = self._conn.execute(
+            "SELECT runs, digest FROM plans WHERE study = ?", (study,)
+        ).fetchone()
+        if row is None:
+            return None
+        try:
+            if plan_digest(study, row[0]) != row[1]:
+                raise ValueError("it does not match its digest: edited after it was written")
+            return [(str(h), str(label)) for h, label in json.loads(row[0])]
+        except (ValueError, TypeError) as exc:
+            raise RuntimeError(
+                f"{self.path}: the plan of study {study!r} is damaged ({exc}); run the study "
+                "again (`sysid study run`) to write it anew, or report with --partial"
+            ) from None
 
     # ------------------------------------------------------------- reading
     def _memo_key(self, study: str | None) -> tuple[Any, ...]:
@@ -237,12 +272,21 @@ class Integrity:
         for row in self._conn.execute(
             f"SELECT {_select(names)} FROM results{where} ORDER BY rowid", params
         ):
-            rows.setdefault(row[at], []).append(row)
+            rows.setdefault(str(row[at]), []).append(row)
+        arrays = {  # the digest of each run's stored arrays, as they are now
+            str(h): blob_digest(bytes(blob)) if blob is not None else None
+            for h, blob in self._conn.execute(
+                "SELECT config_hash, data FROM artifacts"
+                + ("" if study is None else " WHERE config_hash IN "
+                   "(SELECT config_hash FROM runs WHERE study = ?)"),
+                [] if study is None else [study],
+            )
+        }  # fmt: skip
         versions: dict[str, set[str | None]] = {}
         for h, v in self._conn.execute(
             f"SELECT DISTINCT config_hash, versions FROM results{where}", params
         ):
-            versions.setdefault(h, set()).add(v)
+            versions.setdefault(str(h), set()).add(v)
         query = f"SELECT {_select(RUN_FIELDS)}, digest, json_valid(spec) FROM runs"
         entries = self._conn.execute(
             query + ("" if study is None else " WHERE study = ?") + " ORDER BY finished",
@@ -253,12 +297,15 @@ class Integrity:
             h, name, spec, stored_rows = fields[0], fields[1], fields[2], fields[-1]
             mine = rows.pop(h, [])
             why = _why(spec, bool(valid), mine, stored_rows, fields, digest, versions.get(h))
+            if not why and arrays.get(h) != fields[RUN_FIELDS.index("artifacts")]:
+                why = ("its arrays are missing" if h not in arrays
+                       else "its arrays were changed or damaged after it was stored")  # fmt: skip
             if why:
                 out.append(RefusedRun(h, name, _label(spec, bool(valid)), why))
         for h, orphans in rows.items():  # rows whose run entry is gone
             name = str(orphans[0][names.index("study")])
             out.append(RefusedRun(h, name, "", f"{len(orphans)} result rows without a stored "
-                                  "run (its entry was deleted)"))  # fmt: skip
+                                  "run (its entry deleted, or rows added by hand)"))  # fmt: skip
         return out
 
     def completeness(self, study: str) -> Completeness:
@@ -271,16 +318,9 @@ class Integrity:
                 "SELECT config_hash FROM runs WHERE study = ? AND json_valid(spec)", (study,)
             )
         } - bad
-        row = self._conn.execute("SELECT runs FROM plans WHERE study = ?", (study,)).fetchone()
-        if row is None:
+        plan = self.plan(study)
+        if plan is None:
             return Completeness(study, None, len(held), refused=refused)
-        try:
-            plan = [(str(h), str(label)) for h, label in json.loads(row[0])]
-        except (ValueError, TypeError) as exc:
-            raise RuntimeError(
-                f"{self.path}: the plan of study {study!r} is damaged ({exc}); run the study "
-                "again (`sysid study run`) to write it anew"
-            ) from None
         states = self.claim_states()
         lacking = [(h, label) for h, label in plan if h not in held]
         return Completeness(
@@ -289,7 +329,9 @@ class Integrity:
             len(plan) - len(lacking),
             tuple(label for _, label in lacking),
             tuple(label for h, label in lacking if states.get(h) == "live"),
-            tuple(label for h, label in lacking if states.get(h) in ("expired", "future")),
+            tuple(
+                label for h, label in lacking if states.get(h) in ("expired", "future", "invalid")
+            ),
             refused,
         )
 

@@ -41,7 +41,7 @@ from sysid.study import backends
 from sysid.study.config import StudyConfig
 from sysid.study.plan import RunSpec, expand
 from sysid.study.results import RunResult
-from sysid.study.store import ResultsStore
+from sysid.study.store import ResultsStore, ResultsStoreError
 
 __all__ = ["StudyInterrupted", "run_study", "usable_jobs"]
 
@@ -83,8 +83,15 @@ class _Plan:
 
 def _plan(runs: list[RunSpec], db: ResultsStore, retry_failed: bool, owner: str) -> _Plan:
     mine = {s.hash for s in runs}
-    refused = {r.config_hash: r for r in db.refused(runs[0].study if runs else None)
-               if r.config_hash in mine}  # fmt: skip
+    study = runs[0].study if runs else None
+    if study is not None and (dropped := db.drop_orphan_rows(study)):
+        warnings.warn(
+            f"{db.path}: {dropped} result rows of study {study!r} belonged to no stored run "
+            "(an entry deleted, or rows added by hand) and were removed",
+            RuntimeWarning,
+            stacklevel=3,
+        )
+    refused = {r.config_hash: r for r in db.refused(study) if r.config_hash in mine}
     if refused:
         warnings.warn(
             f"{db.path}: {len(refused)} stored run(s) do not match their digest and are run "
@@ -159,27 +166,29 @@ def _listener(bar: Any, on_progress: backends.OnProgress | None) -> backends.OnP
 
 
 def _store_each(results: Iterator[RunResult], plan: _Plan, db: ResultsStore, bar: Any) -> int:
-    """Store each result as it comes (in its place in the plan); return how many. Ctrl-C or
-    SIGTERM: :class:`StudyInterrupted`, saying how many of the study's runs are stored."""
+    """Store each result as it comes (in its place in the plan); return how many."""
     position = {s.hash: i for i, s in enumerate(plan.runs)}
     executed = 0
-    try:
-        for result in results:
-            record = dataclasses.replace(result.record, position=position[result.spec.hash])
-            db.add_run(dataclasses.replace(result, record=record))
-            db.heartbeat(plan.owner)  # the claims of a live study never expire
-            executed += 1
-            bar.set_postfix_str(f"done {result.spec.label}", refresh=False)
-            bar.update()
-    except KeyboardInterrupt:
-        bar.close()
-        stored = len(db.finished() & set(position))
-        raise StudyInterrupted(
-            f"interrupted: {stored} of the {len(position)} runs of study {plan.runs[0].study!r} "
-            f"are stored in {db.path} ({executed} of them now); the same command resumes where "
-            "it stopped"
-        ) from None
+    for result in results:
+        record = dataclasses.replace(result.record, position=position[result.spec.hash])
+        db.add_run(dataclasses.replace(result, record=record))
+        db.heartbeat(plan.owner)  # the claims of a live study never expire
+        executed += 1
+        bar.set_postfix_str(f"done {result.spec.label}", refresh=False)
+        bar.update()
     return executed
+
+
+def _stopped(db: ResultsStore, runs: list[RunSpec], before: int, why: str) -> str:
+    """What a stopped study says: how many of its runs are stored, and that it resumes."""
+    try:
+        stored = len(db.finished() & {s.hash for s in runs})
+    except ResultsStoreError:
+        return f"{why}; the same command resumes where it stopped"
+    return (
+        f"{why}: {stored} of the {len(runs)} runs of study {runs[0].study!r} are stored in "
+        f"{db.path} ({stored - before} of them now); the same command resumes where it stopped"
+    )
 
 
 def run_study(
@@ -230,7 +239,9 @@ def run_study(
     owned = not isinstance(store, ResultsStore)
     db = store if isinstance(store, ResultsStore) else ResultsStore(store)
     owner = uuid.uuid4().hex  # this process's claims on the runs it does
+    before, bar = 0, None
     try:
+        before = len(db.finished() & {s.hash for s in runs})
         db.record_plan(cfg.name, [(s.hash, s.label) for s in runs])
         plan = _plan(runs, db, retry_failed, owner)
         total = len(plan.runs)
@@ -247,6 +258,14 @@ def run_study(
         out.attrs["failed"] = sorted(db.failed() & set(hashes))
         out.attrs["claimed_elsewhere"] = sorted(set(plan.skipped) - db.finished())
         return out
+    except KeyboardInterrupt:  # Ctrl-C, SIGTERM (the command line): every finished run is kept
+        if bar is not None:
+            bar.close()
+        raise StudyInterrupted(_stopped(db, runs, before, "interrupted")) from None
+    except ResultsStoreError as exc:  # a full disk, a read-only file: what is stored is kept
+        if "cannot write" not in str(exc):
+            raise
+        raise ResultsStoreError(_stopped(db, runs, before, str(exc))) from None
     finally:
         db.release(owner)
         if owned:

@@ -65,12 +65,13 @@ from sysid.study.storefile import (
     damaged,
     pack_arrays,
     reads,
+    tidy_rows,
     unpack_arrays,
 )
 
 __all__ = ["COLUMNS", "RefusedRunsError", "ResultsStore", "ResultsStoreError"]
 
-SCHEMA_VERSION = "4"  # bump when the tables or the JSON of a run record change
+SCHEMA_VERSION = "5"  # bump when the tables or the JSON of a run record change
 
 #: Columns of the tidy results table.
 COLUMNS = (
@@ -92,7 +93,9 @@ CREATE TABLE IF NOT EXISTS runs (
     fit_seconds REAL, predict_seconds REAL, finished REAL NOT NULL, warnings TEXT NOT NULL,
     code TEXT NOT NULL, artifacts TEXT NOT NULL, rows TEXT NOT NULL, digest TEXT NOT NULL
 );
-CREATE TABLE IF NOT EXISTS plans (study TEXT PRIMARY KEY, runs TEXT NOT NULL, written REAL);
+CREATE TABLE IF NOT EXISTS plans (
+    study TEXT PRIMARY KEY, runs TEXT NOT NULL, written REAL, digest TEXT NOT NULL
+);
 CREATE TABLE IF NOT EXISTS results (
     study TEXT, config_hash TEXT, plant TEXT, excitation TEXT, snr_db REAL, seed INTEGER,
     protocol TEXT, estimator TEXT, test TEXT, wave TEXT, "table" TEXT, mode TEXT, split TEXT,
@@ -118,6 +121,12 @@ class ResultsStore(Claims, Integrity):
     """
 
     _columns = COLUMNS
+    # the reads of the claims and of the digests, each in one snapshot, damage in one line
+    claims = reads(Claims.claims)
+    claim_states = reads(Claims.claim_states)
+    refused = reads(Integrity.refused)
+    completeness = reads(Integrity.completeness)
+    plan = reads(Integrity.plan)
 
     def __init__(self, path: str | Path, *, create: bool = True, partial: bool = False) -> None:
         self.path = Path(path)
@@ -144,6 +153,8 @@ class ResultsStore(Claims, Integrity):
             self._conn.isolation_level = "DEFERRED"  # back to implicit transactions for the writes
         except sqlite3.DatabaseError as exc:
             self._conn.close()
+            if "readonly" in str(exc) or "locked" in str(exc):  # mid-write or busy: say which
+                raise ResultsStoreError(damaged(self.path, exc)) from None
             raise ResultsStoreError(
                 f"{self.path} is not a readable results database ({exc}); it is left untouched — "
                 "move it away or choose another path to start a new store"
@@ -167,6 +178,8 @@ class ResultsStore(Claims, Integrity):
         """
         if {"meta", "runs", "results", "artifacts"} <= self._tables():
             self._check_version()
+            if "plans" not in self._tables():
+                raise ResultsStoreError(f"{self.path} is damaged: its table of plans is gone")
             return
         if self.read_only:
             raise ResultsStoreError(
@@ -244,7 +257,7 @@ class ResultsStore(Claims, Integrity):
         key = spec.hash
         blob = pack_arrays(result.artifacts)
         text = dumps(record)  # refuses a value the store could not read back (NaN, inf)
-        values = [tuple(row.get(c) for c in COLUMNS) for row in _rows(result)]
+        values = [tuple(row.get(c) for c in COLUMNS) for row in tidy_rows(result)]
         with self._writing(f"the run {spec.label}"):
             self._conn.execute("DELETE FROM results WHERE config_hash = ?", (key,))
             self._conn.executemany(
@@ -409,6 +422,8 @@ class ResultsStore(Claims, Integrity):
         suffix = path.suffix.lower()
         if suffix not in (".csv", ".parquet", ".pq"):
             raise ValueError(f"export: {path} must end in .csv or .parquet")
+        if path.resolve() == self.path.resolve():
+            raise ValueError(f"export: {path} is the results store itself; choose another file")
         if study is not None and study not in self.studies():
             raise ValueError(f"{self.path} holds no study {study!r}; studies: {self.studies()}")
         df = self.results(study)
@@ -425,22 +440,3 @@ class ResultsStore(Claims, Integrity):
 def _real(value: Any) -> float:
     """A REAL column's value (SQLite stores NaN as NULL)."""
     return float("nan") if value is None else float(value)
-
-
-def _rows(result: RunResult) -> list[dict[str, Any]]:
-    """The tidy rows (:data:`COLUMNS`) of a run's scores; a note joins the score's and the run's."""
-    spec, record = result.spec, result.record
-    base = {
-        "study": spec.study, "config_hash": spec.hash, "plant": spec.plant.name,
-        "excitation": spec.excitation, "snr_db": spec.snr_db, "seed": spec.seed,
-        "protocol": spec.protocol.name, "estimator": spec.name,
-        "fit_seconds": result.fit_seconds, "predict_seconds": result.predict_seconds,
-        "versions": record.versions,
-    }  # fmt: skip
-    rows = []
-    for s in result.scores:
-        note = "; ".join(n for n in (s.note or "", record.note or "") if n) or None
-        rows.append({**base, "test": s.test, "wave": s.wave, "split": s.split, "target": s.target,
-                     "table": s.output, "mode": s.mode, "metric": s.metric, "value": s.value,
-                     "note": note})  # fmt: skip
-    return rows

@@ -4,7 +4,8 @@ A study's store is made only where it can be written (:func:`check_creatable`);
 every store is opened with SQLite's ``quick_check`` (:func:`check_pages`), and
 a read that meets a damaged page or a database locked too long says so in one
 line (:func:`reads`), never with SQLite's traceback. A run's arrays are kept as
-compressed ``.npz`` bytes (:func:`pack_arrays`, :func:`unpack_arrays`).
+compressed ``.npz`` bytes (:func:`pack_arrays`, :func:`unpack_arrays`), its scores
+as the tidy rows of the results table (:func:`tidy_rows`).
 """
 
 from __future__ import annotations
@@ -20,10 +21,11 @@ from typing import Any, TypeVar
 import numpy as np
 
 from sysid.study.integrity import RefusedRun
+from sysid.study.results import RunResult
 
 __all__ = [
     "RefusedRunsError", "ResultsStoreError", "check_creatable", "check_pages", "damaged",
-    "pack_arrays", "reads", "unpack_arrays",
+    "pack_arrays", "reads", "tidy_rows", "unpack_arrays",
 ]  # fmt: skip
 
 
@@ -49,23 +51,42 @@ F = TypeVar("F", bound=Callable[..., Any])
 
 
 def reads(method: F) -> F:
-    """A read of the store: a damaged page or a busy database is one line naming the file."""
+    """A read of the store, in one snapshot (a read transaction: what another process commits
+    meanwhile is not half seen); a damaged page or a busy database is one line naming the file."""
 
     @functools.wraps(method)
     def read(self: Any, *args: Any, **kwargs: Any) -> Any:
+        conn: sqlite3.Connection = self._conn
         try:
-            return method(self, *args, **kwargs)
+            if conn.in_transaction:  # inside a write, or an enclosing read: its snapshot
+                return method(self, *args, **kwargs)
+            conn.execute("BEGIN")
+            try:
+                return method(self, *args, **kwargs)
+            finally:
+                if conn.in_transaction:
+                    conn.execute("ROLLBACK")  # a read: nothing to keep
         except sqlite3.DatabaseError as exc:
+            raise ResultsStoreError(damaged(self.path, exc)) from None
+        except UnicodeDecodeError as exc:  # text that is not UTF-8: a damaged page
             raise ResultsStoreError(damaged(self.path, exc)) from None
 
     return read  # type: ignore[return-value]
 
 
 def damaged(path: Path, exc: BaseException) -> str:
-    text = str(exc)
+    """The one line of a store SQLite cannot read (busy, mid-write, or damaged)."""
+    text = " ".join(str(exc).split())[:300]
     if "locked" in text or "busy" in text:
         return (f"{path}: the database stayed locked by another process for 30 s ({text}); "
                 "try again when the other command has finished")  # fmt: skip
+    journal = path.with_name(path.name + "-journal")
+    if "readonly" in text.replace("-", "").replace(" ", "") and journal.is_file():
+        return (
+            f"{path} holds an unfinished write (its journal {journal.name}, left by a process "
+            "killed while it wrote): a writing command (`sysid study run CONFIG --store "
+            f"{path}`) rolls it back and keeps every stored run; a reading command never writes"
+        )
     return (
         f"{path} is damaged ({text}); nothing was read from it: restore it from a copy, or "
         "move it away and run the study again (`sysid study run` stores every run anew)"
@@ -117,3 +138,22 @@ def unpack_arrays(blob: bytes, keys: Iterable[str] | None = None) -> dict[str, n
     with np.load(io.BytesIO(blob), allow_pickle=False) as z:
         wanted = z.files if keys is None else [k for k in keys if k in z.files]
         return {k: z[k] for k in wanted}
+
+
+def tidy_rows(result: RunResult) -> list[dict[str, Any]]:
+    """The tidy rows (:data:`COLUMNS`) of a run's scores; a note joins the score's and the run's."""
+    spec, record = result.spec, result.record
+    base = {
+        "study": spec.study, "config_hash": spec.hash, "plant": spec.plant.name,
+        "excitation": spec.excitation, "snr_db": spec.snr_db, "seed": spec.seed,
+        "protocol": spec.protocol.name, "estimator": spec.name,
+        "fit_seconds": result.fit_seconds, "predict_seconds": result.predict_seconds,
+        "versions": record.versions,
+    }  # fmt: skip
+    rows = []
+    for s in result.scores:
+        note = "; ".join(n for n in (s.note or "", record.note or "") if n) or None
+        rows.append({**base, "test": s.test, "wave": s.wave, "split": s.split, "target": s.target,
+                     "table": s.output, "mode": s.mode, "metric": s.metric, "value": s.value,
+                     "note": note})  # fmt: skip
+    return rows
