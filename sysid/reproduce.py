@@ -149,8 +149,8 @@ def run(
         hashes: list[str] | None = None
         if part in studies:
             cfg = load_config(config or studies[part].config)
-            run_study(cfg, store, n_jobs=n_jobs, progress=progress, collect=False)
-            with ResultsStore(store) as db:
+            with ResultsStore(store) as db:  # opened (and checked) once
+                run_study(cfg, db, n_jobs=n_jobs, progress=progress, collect=False)
                 done = db.finished()
             hashes = sorted(s.hash for s in expand(cfg))
             key = _key(part, code, hashes if set(hashes) <= done else None)

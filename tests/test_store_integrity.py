@@ -478,3 +478,15 @@ def test_a_report_from_the_store_alone_is_of_the_latest_plan(stored, tmp_path):
     assert "every one of the study's 3 planned runs" in report.holdings
     assert "also holds 3 runs of earlier configurations" in report.holdings
     assert set(report.runs["seed"]) == {0}
+
+
+def test_the_rows_digest_depends_on_the_values_alone():
+    from sysid.study.integrity import rows_digest
+
+    shared = "ARX" * 3
+    one = [(shared, 1.5, None, 2), (shared, -0.0, "x", 3)]
+    two = [("".join(["ARX"] * 3), 1.5, None, 2), ("ARXARXARX", -0.0, "x", 3)]
+    assert two[0][0] is not two[1][0] and one[0][0] is one[1][0]
+    assert rows_digest(one) == rows_digest(two)
+    assert rows_digest(one) != rows_digest([(shared, 1.5000000000000002, None, 2), one[1]])
+    assert rows_digest(one) != rows_digest(one[::-1])

@@ -25,7 +25,9 @@ from __future__ import annotations
 import contextlib
 import functools
 import hashlib
+import io
 import json
+import pickle
 import sqlite3
 import time
 from collections.abc import Sequence
@@ -66,8 +68,18 @@ def code_version() -> str:
 
 
 def rows_digest(rows: Sequence[tuple[Any, ...]]) -> str:
-    """The digest of a run's result rows, as the database gives them back, in their order."""
-    return hashlib.sha256(repr(list(rows)).encode()).hexdigest()
+    """The digest of a run's result rows, as the database gives them back, in their order.
+
+    The rows (tuples of str, int, float and None) are serialised by pickle's protocol 4 in
+    fast mode — no memo, so the bytes depend on the values alone, not on which objects Python
+    happens to share — and hashed: the same rows give the same digest on any machine (a float
+    is its exact 8 bytes), several times faster than their text.
+    """
+    buffer = io.BytesIO()
+    pickler = pickle.Pickler(buffer, protocol=4)
+    pickler.fast = True  # no memo: a value's bytes never depend on object identity
+    pickler.dump(list(rows))
+    return hashlib.sha256(buffer.getvalue()).hexdigest()
 
 
 def run_digest(fields: Sequence[Any]) -> str:
