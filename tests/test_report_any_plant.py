@@ -182,18 +182,23 @@ def test_a_study_with_only_noisy_levels_is_reported_at_its_lowest_noise(tmp_path
 def test_a_study_rerun_after_a_config_edit_is_reported_from_its_current_runs(
     tmp_path, mini_study, capsys
 ):
-    """The store holds both configurations' runs: without saying which, a clear error; with
-    ``--config``, the edited configuration's runs alone."""
+    """The store holds both configurations' runs: from the store alone, the latest plan's runs
+    (the earlier one's counted at the top); with ``--config``, that configuration's runs."""
     from sysid.cli import main
 
     store, out = tmp_path / "mini.sqlite", tmp_path / "out"
-    run_study(load_config(mini_study()), store, progress=False)
+    first = tmp_path / "first" / "mini.toml"  # kept: the fixture rewrites mini.toml
+    first.parent.mkdir()
+    first.write_text(mini_study().read_text())
+    run_study(load_config(first), store, progress=False)
     edited = mini_study(replace=[("na = 2", "na = 3")])
     run_study(load_config(edited), store, progress=False)
-    assert main(["report", str(store), "--out", str(out)]) == 2
-    err = capsys.readouterr().err
-    assert "holds two runs of arx on linear/seed" in err and "--config" in err
-    assert not out.exists()  # nothing half-written
+    assert main(["report", str(store), "--out", str(out)]) == 0
+    page = read_report(out, "mini")
+    assert "| linear | seed | none | na=3 nb=2 nk=1 |" in page and "na=2 nb=2" not in page
+    assert "also holds 1 runs of earlier configurations" in page
+    assert main(["report", str(store), "--out", str(out), "--config", str(first)]) == 0
+    assert "| linear | seed | none | na=2 nb=2 nk=1 |" in read_report(out, "mini")
     assert main(["report", str(store), "--out", str(out), "--config", str(edited)]) == 0
     table = pd.read_csv(out / "mini_table.csv")
     assert set(table["estimator"]) >= {"arx", "identity"}

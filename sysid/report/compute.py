@@ -130,7 +130,7 @@ def compute_report(
             raise ValueError(no_fits(db, study, stored))
         refuse_two_configurations(ok, str(db.path))
         # the version records are long and the same on every row: read once, apart
-        results = db.results(study, hashes=keep, columns=[c for c in COLUMNS if c != "versions"])
+        results = db.results(study, hashes=scope, columns=[c for c in COLUMNS if c != "versions"])
         results = scale.canonical(results)  # the report's scale: exact, off scale, the digits
         results.attrs["versions"] = db.versions(study)
         report = _compute(ArtifactReader(db), results, runs_frame(ok), study, name or study)
