@@ -215,12 +215,16 @@ def _cmd_results(args: argparse.Namespace, extra: Sequence[str]) -> int:
     with ResultsStore(args.store, create=False, partial=partial) as db:
         if args.results_command == "list":
             return _list(db)
+        said = [  # everything read before anything is written
+            f"sysid results: warning: {held.text()}"
+            for study in ([args.study] if args.study else db.studies())
+            if not (held := db.completeness(study)).complete
+        ]
         path = db.export(args.out, study=args.study)
         print(f"wrote {path}")
         _left_out(db, args.study, "export")
-        for study in [args.study] if args.study else db.studies():
-            if not (held := db.completeness(study)).complete:
-                print(f"sysid results: warning: {held.text()}", file=sys.stderr)
+        for line in said:
+            print(line, file=sys.stderr)
     return 0
 
 
@@ -229,6 +233,7 @@ def _list(db: Any) -> int:
     import pandas as pd
 
     runs, refused = db.runs(), db.refused()
+    held = [db.completeness(study).text() for study in db.studies()]  # read before any print
     if not runs and not refused:
         print(f"{db.path}: no runs")
         return 0
@@ -248,8 +253,8 @@ def _list(db: Any) -> int:
             print(f"failed {run.config_hash}: {run.record.error or ''}")
     for r in refused:
         print(f"REFUSED {r.config_hash}: {r.reason}")
-    for study in db.studies():
-        print(db.completeness(study).text())
+    for line in held:
+        print(line)
     if refused:
         print(
             f"sysid results: error: {db.path}: {len(refused)} stored run(s) do not match their "
@@ -696,9 +701,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             warnings.showwarning = _warning_line(args.command)
             return args.func(args, extra)
     except KeyboardInterrupt as exc:  # Ctrl-C, or SIGTERM (_stop_on_sigterm): one line
-        text = " ".join(str(exc).split()) or (
-            "interrupted; no file was left half-written (each is written whole or not at all)"
-        )
+        text = " ".join(str(exc).split()) or _interrupted_line(args)
         print(f"sysid {args.command}: {text}", file=sys.stderr)
         return 143 if terminated else 130
     except (
@@ -706,8 +709,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         sqlite3.Error,
     ) as exc:  # fmt: skip
         if _interrupted(exc):  # Ctrl-C inside an import, wrapped in another error
-            print(f"sysid {args.command}: interrupted; no file was left half-written",
-                  file=sys.stderr)  # fmt: skip
+            print(f"sysid {args.command}: {_interrupted_line(args)}", file=sys.stderr)
             return 143 if terminated else 130
         text = " ".join(str(exc).split())  # one line, whatever the message held
         print(f"sysid {args.command}: error: {text}", file=sys.stderr)
@@ -719,6 +721,24 @@ def main(argv: Sequence[str] | None = None) -> int:
     finally:
         if previous is not None:
             signal.signal(signal.SIGTERM, previous)
+
+
+def _interrupted_line(args: argparse.Namespace) -> str:
+    """What an interrupted command says: a study's (or the main job's) how many runs its store
+    holds and that the same command resumes; any other, that nothing was left half-written."""
+    plain = "interrupted; no file was left half-written (each is written whole or not at all)"
+    store = getattr(args, "store", None)
+    if args.command not in ("study", "reproduce") or not store or not Path(store).is_file():
+        return plain
+    try:
+        from sysid.study import ResultsStore
+
+        with ResultsStore(store, create=False) as db:
+            stored = len(db.finished())
+    except (RuntimeError, OSError, sqlite3.Error, KeyboardInterrupt):  # a second Ctrl-C too
+        return plain
+    return (f"interrupted: {stored} runs are stored in {store}; the same command resumes where "
+            "it stopped (no file was left half-written)")  # fmt: skip
 
 
 def _interrupted(exc: BaseException) -> bool:

@@ -78,13 +78,15 @@ class StudyPart:
         """Write the report of the study from ``store`` under ``out``, with the part's sections.
 
         ``runs``: only these runs (default: every run of the study in the store);
-        ``study``: the study's name in the store (default: its configuration's);
+        ``study``: the study's name in the store (default: ``config``'s, else the store's
+        only study);
         ``partial``: as for :func:`sysid.report.write_report`.
         """
         from sysid.report import write_report
         from sysid.study import load_config
 
-        name = study if study is not None else load_config(config or self.config).name
+        # the study: named, its configuration's, or (neither given) the store's only one
+        name = study if study is not None else load_config(config).name if config else None
         return write_report(
             store, out, study=name, name=self.name or name, runs=runs,
             sections=tuple(self.sections), figure_format=figure_format, partial=partial,
@@ -97,7 +99,7 @@ class StudyPart:
         cfg = load_config(self.config)
         store = Path("results") / f"{cfg.name}.sqlite"
         run_study(cfg, store, collect=False)
-        return self.write(store, out, runs=[s.hash for s in expand(cfg)])
+        return self.write(store, out, runs=[s.hash for s in expand(cfg)], study=cfg.name)
 
 
 def _study_parts() -> dict[str, StudyPart]:
@@ -160,7 +162,7 @@ def run(
         reused = paths is not None
         if paths is None:
             paths = (
-                studies[part].write(store, out, runs=hashes, config=config)
+                studies[part].write(store, out, runs=hashes, config=config, study=cfg.name)
                 if part in studies
                 else REPORTS.get(part)(out)
             )

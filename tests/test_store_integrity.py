@@ -490,3 +490,40 @@ def test_the_rows_digest_depends_on_the_values_alone():
     assert rows_digest(one) == rows_digest(two)
     assert rows_digest(one) != rows_digest([(shared, 1.5000000000000002, None, 2), one[1]])
     assert rows_digest(one) != rows_digest(one[::-1])
+
+
+def test_an_export_reads_everything_before_it_writes(store, tmp_path, capsys):
+    """A plan that cannot be read is a warning of the export, said before it writes; a listing
+    reads everything before it prints."""
+    _edit(store, "UPDATE plans SET digest = 'edited'")
+    out = tmp_path / "x.csv"
+    assert main(["results", "export", str(out), "--store", str(store)]) == 0
+    err = capsys.readouterr().err
+    assert out.exists() and "its plan cannot be read" in err and "edited after it was" in err
+    assert main(["results", "list", "--store", str(store)]) == 0
+    assert "its plan cannot be read" in capsys.readouterr().out
+
+
+def test_a_stop_before_the_study_runs_says_what_the_store_holds(stored, monkeypatch, capsys):
+    """Ctrl-C while the configuration loads: the store's runs are counted, and resuming said."""
+    import sysid.study
+
+    config, original, _ = stored
+
+    def interrupted(path):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(sysid.study, "load_config", interrupted)
+    assert main(["study", "run", str(config), "--store", str(original)]) == 130
+    line = _one_line(capsys.readouterr().err)
+    assert "interrupted: 6 runs are stored in" in line and "the same command resumes" in line
+
+
+@pytest.mark.slow
+def test_a_study_part_reports_the_stores_only_study_when_none_is_named(stored, tmp_path):
+    from sysid.reproduce import StudyPart
+
+    _, original, _ = stored
+    part = StudyPart(config=ROOT / "plants" / "configs" / "paper.toml", name="mine")
+    paths = part.write(original, tmp_path / "r")
+    assert (tmp_path / "r" / "mine.md") in paths

@@ -119,7 +119,7 @@ def compute_report(
           else ResultsStore(store, create=False, partial=partial))  # fmt: skip
     try:
         study = pick_study(db, study)
-        plan = db.plan(study) if keep is None else None  # from the store alone: its latest plan
+        plan = _latest_plan(db, study, partial) if keep is None else None
         scope = keep if plan is None else {h for h, _ in plan}
         every = db.runs(study)
         stored = [r for r in every if scope is None or r.config_hash in scope]
@@ -140,6 +140,17 @@ def compute_report(
     finally:
         if not isinstance(store, ResultsStore):
             db.close()
+
+
+def _latest_plan(db: ResultsStore, study: str, partial: bool) -> list[tuple[str, str]] | None:
+    """The study's latest plan (from the store alone, the report is of its runs); one that
+    cannot be read stops the report unless ``partial`` (then every stored run is reported)."""
+    try:
+        return db.plan(study)
+    except RuntimeError:
+        if not partial:
+            raise
+        return None
 
 
 def _home_test(spec: RunSpec) -> str | None:

@@ -111,6 +111,8 @@ class Completeness:
         or dated in the future (invalid).
     refused : tuple of RefusedRun
         Runs of the study the store holds but cannot vouch for.
+    damaged_plan : str
+        Why the study's plan cannot be read ("" when it can or there is none).
     """
 
     study: str
@@ -120,6 +122,7 @@ class Completeness:
     live: tuple[str, ...] = ()
     expired: tuple[str, ...] = ()
     refused: tuple[RefusedRun, ...] = ()
+    damaged_plan: str = ""
 
     @property
     def complete(self) -> bool:
@@ -129,9 +132,11 @@ class Completeness:
     def text(self) -> str:
         """One sentence: what the store holds of the study, and what it lacks and why."""
         if self.planned is None:
+            why = (f"its plan cannot be read ({self.damaged_plan})" if self.damaged_plan
+                   else "no plan of the study (its runs were stored one by one)")  # fmt: skip
             head = (
-                f"study {self.study!r}: the store holds {self.held} runs but no plan of the "
-                "study (its runs were stored one by one), so what it lacks is not known"
+                f"study {self.study!r}: the store holds {self.held} runs but {why}, so what it "
+                "lacks is not known"
             )
         else:
             head = f"study {self.study!r}: the store holds {self.held} of the {self.planned} runs"
@@ -330,7 +335,11 @@ class Integrity:
                 "SELECT config_hash FROM runs WHERE study = ? AND json_valid(spec)", (study,)
             )
         } - bad
-        plan = self.plan(study)
+        try:
+            plan = self.plan(study)
+        except RuntimeError as exc:  # edited, or a damaged page: what it lacks is not known
+            why = str(exc).split(" is damaged (", 1)[-1].split("); ", 1)[0]
+            return Completeness(study, None, len(held), refused=refused, damaged_plan=why)
         if plan is None:
             return Completeness(study, None, len(held), refused=refused)
         states = self.claim_states()

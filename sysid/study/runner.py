@@ -252,11 +252,13 @@ def run_study(
         executed = _store_each(_results(plan, db, jobs, scheduler, bar, listen), plan, db, bar)
         bar.close()
         hashes = [s.hash for s in plan.runs]
+        # what others still run, before the rows: a run stored meanwhile is in the rows
+        elsewhere = sorted(set(plan.skipped) - db.finished())
         out = db.results(cfg.name, hashes=hashes) if collect else pd.DataFrame()
         out.attrs["runs"] = len(hashes)
         out.attrs["executed"] = executed
         out.attrs["failed"] = sorted(db.failed() & set(hashes))
-        out.attrs["claimed_elsewhere"] = sorted(set(plan.skipped) - db.finished())
+        out.attrs["claimed_elsewhere"] = elsewhere
         return out
     except KeyboardInterrupt:  # Ctrl-C, SIGTERM (the command line): every finished run is kept
         if bar is not None:
