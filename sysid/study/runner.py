@@ -252,8 +252,7 @@ def run_study(
         executed = _store_each(_results(plan, db, jobs, scheduler, bar, listen), plan, db, bar)
         bar.close()
         hashes = [s.hash for s in plan.runs]
-        # what others still run, before the rows: a run stored meanwhile is in the rows
-        elsewhere = sorted(set(plan.skipped) - db.finished())
+        elsewhere = sorted(set(plan.skipped) - db.finished())  # before the rows are read
         out = db.results(cfg.name, hashes=hashes) if collect else pd.DataFrame()
         out.attrs["runs"] = len(hashes)
         out.attrs["executed"] = executed
