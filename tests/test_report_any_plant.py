@@ -217,8 +217,10 @@ def test_a_registered_study_part_reports_a_store_with_its_sections(tmp_path, min
     store = tmp_path / "mine.sqlite"
     run_study(load_config(path), store, progress=False)
     out = tmp_path / "out"
-    assert main(["report", str(store), "--out", str(out), "--part", "paper"]) == 2
-    assert "holds no study 'paper'" in capsys.readouterr().err  # the part's own study by default
+    assert main(["report", str(store), "--out", str(out), "--part", "paper"]) == 0
+    assert "Study `mine`" in (out / "paper_reproduction.md").read_text()  # the store's only one
+    assert main(["report", str(store), "--out", str(out), "--part", "paper", "--study", "x"]) == 2
+    assert "holds no study 'x'" in capsys.readouterr().err
     assert (
         main(["report", str(store), "--out", str(out), "--part", "paper", "--study", "mine"]) == 0
     )

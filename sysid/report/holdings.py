@@ -64,7 +64,7 @@ def holdings(
         c = db.completeness(study)
         if c.complete:
             return (f"The store holds every one of the study's {c.planned} planned runs, each "
-                    "checked against its digest (its rows, record and code version)."
+                    "checked against its digest (its rows, arrays, record and code version)."
                     + others)  # fmt: skip
         if not partial:
             raise IncompleteStudyError(
@@ -78,7 +78,7 @@ def holdings(
     refused = [r for r in db.refused(study) if r.config_hash in keep]
     if not lacking:
         return (f"The store holds every one of the configuration's {len(keep)} runs, each "
-                "checked against its digest (its rows, record and code version)."
+                "checked against its digest (its rows, arrays, record and code version)."
                 + others)  # fmt: skip
     text = (
         f"the store holds {len(keep) - len(lacking)} of the {len(keep)} runs asked for of study "
