@@ -273,8 +273,12 @@ class Integrity:
         rows without a run entry are refused under the study their rows name."""
         key = self._memo_key(study)
         memo: dict[tuple[Any, ...], list[RefusedRun]] = self.__dict__.setdefault("_refused", {})
+        whole = self._memo_key(None)
+        if key not in memo and whole in memo:  # the whole store scanned: this study's part of it
+            memo[key] = [r for r in memo[whole] if r.study == study]
         if key not in memo:
-            memo.clear()
+            for old in [k for k in memo if k[1:] != key[1:]]:  # scans of an earlier state
+                del memo[old]
             memo[key] = self._scan(study)
         return list(memo[key])
 
