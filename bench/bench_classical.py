@@ -50,11 +50,11 @@ import scipy.signal
 from threadpoolctl import threadpool_limits
 
 from estimators import IV, N4SID, OE, SSEST
-from estimators.statespace import innovations_run
 from sysid import IOData, metrics, registry
 from sysid.exceptions import OutOfBandPoleWarning
 from sysid.experiments import DatasetConfig, identification_experiment, wave_datasets
 from sysid.frequency import frequency_response_estimate
+from sysid.models.innovations import innovations_run
 
 
 def oe_data(n: int = 4000) -> IOData:

@@ -56,6 +56,17 @@ class ARMAX(PredictionErrorModel):
     See :class:`~estimators.pem_model.PredictionErrorModel`.
     """
 
+    #: scikit-learn's checks that do not apply (:mod:`sysid.testing.sklearn`).
+    sklearn_not_applicable = (
+        "check_methods_sample_order_invariance",
+        "check_methods_subset_invariance",
+        "check_regressor_multioutput",
+    )
+
+    @classmethod
+    def _sklearn_check_params(cls) -> dict[str, Any]:
+        return {"na": 1, "nb": 1, "nc": 1, "nk": 0}
+
     structure_name = "ARMAX"
     order_params = ("na", "nb", "nc", "nk")
 

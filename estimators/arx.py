@@ -28,11 +28,12 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from estimators.least_squares import SOLVERS, LeastSquaresSolution, solve_least_squares
-from estimators.polynomial import PolynomialModel
+from estimators.polynomial import ARXStructureMixin, polynomial_tags
 from estimators.regressor import ARXStructure, check_rows, structure_size
 from sysid import lti
 from sysid.data import IOData
 from sysid.diagnostics import ljung_box
+from sysid.estimator import Estimator
 from sysid.tags import EstimatorTags
 
 if TYPE_CHECKING:  # pandas and scipy.stats are slow to import: only where used
@@ -41,7 +42,7 @@ if TYPE_CHECKING:  # pandas and scipy.stats are slow to import: only where used
 __all__ = ["ARX", "ARXResult"]
 
 
-class ARX(PolynomialModel):
+class ARX(Estimator, ARXStructureMixin):
     """MIMO ARX / CAR model identified by linear least squares (seed Eqs. 14-16).
 
     Parameters
@@ -111,6 +112,19 @@ class ARX(PolynomialModel):
         The model's poles; it is stable when the largest |z| is below 1.
     """
 
+    #: scikit-learn's checks that do not apply (:mod:`sysid.testing.sklearn`).
+    sklearn_not_applicable = (
+        "check_methods_sample_order_invariance",
+        "check_methods_subset_invariance",
+        "check_regressor_multioutput",
+    )
+
+    @classmethod
+    def _sklearn_check_params(cls) -> dict[str, Any]:
+        return {"na": 1, "nb": 1, "nk": 0}
+
+    compiled_kernels = True  # numba loops: warmed before a timed fit (Estimator.warm_up)
+
     def __init__(
         self,
         na: Any = 4,
@@ -137,7 +151,7 @@ class ARX(PolynomialModel):
 
     def __sysid_tags__(self) -> EstimatorTags:
         """The polynomial model's tags; ``max_order`` counts samples too."""
-        tags = super().__sysid_tags__()
+        tags = polynomial_tags(super().__sysid_tags__())
         return dataclasses.replace(tags, order_params=(*tags.order_params, "max_order"))
 
     def _auto(self) -> tuple[str, ...]:

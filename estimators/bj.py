@@ -51,6 +51,20 @@ class BJ(PredictionErrorModel):
     See :class:`~estimators.pem_model.PredictionErrorModel`.
     """
 
+    #: scikit-learn's checks that do not apply (:mod:`sysid.testing.sklearn`).
+    sklearn_not_applicable = (
+        "check_methods_sample_order_invariance",
+        "check_methods_subset_invariance",
+        "check_regressor_multioutput",
+        "check_regressors_no_decision_function",
+        "check_estimators_nan_inf",
+        "check_n_features_in_after_fitting",
+    )
+
+    @classmethod
+    def _sklearn_check_params(cls) -> dict[str, Any]:
+        return {"nb": 1, "nc": 1, "nd": 1, "nf": 1, "nk": 0}
+
     structure_name = "BJ"
     order_params = ("nb", "nc", "nd", "nf", "nk")
 

@@ -37,7 +37,7 @@ data best is used, provided it does better than the zero output, and an
 estimate ranks below every stable candidate. ``candidates_`` lists them all;
 ``enforce_stability=False`` keeps θ₃ (an unstable plant).
 
-The model is an ARX model (:class:`~estimators.polynomial.PolynomialModel`):
+The model is an ARX model (:class:`~estimators.polynomial.ARXStructureMixin`):
 prediction, export and the frequency response are those of ARX.
 """
 
@@ -52,13 +52,14 @@ import numpy as np
 import scipy.signal
 import scipy.stats
 
-from estimators.lti_model import MARGINAL_TOLERANCE
-from estimators.polynomial import PolynomialModel, polynomial_poles
+from estimators.polynomial import ARXStructureMixin, polynomial_poles, polynomial_tags
 from estimators.regressor import ARXStructure, check_rows, structure_size
 from sysid import lti
 from sysid.data import IOData
+from sysid.estimator import Estimator
 from sysid.exceptions import RankDeficientWarning, UnstableModelWarning
 from sysid.model_selection import relative_error_db
+from sysid.models.stability import MARGINAL_TOLERANCE
 from sysid.tags import EstimatorTags
 
 if TYPE_CHECKING:  # pandas is slow to import: only where used
@@ -327,7 +328,7 @@ def _choose(candidates: list[_Candidate]) -> int:
     return min(fits, key=lambda k: candidates[k].simulation_db) if fits else 0
 
 
-class IV(PolynomialModel):
+class IV(Estimator, ARXStructureMixin):
     """MIMO ARX model estimated by instrumental variables (IV4; module docstring).
 
     Parameters
@@ -363,6 +364,19 @@ class IV(PolynomialModel):
         an unstable IV4 estimate replaced).
     """
 
+    #: scikit-learn's checks that do not apply (:mod:`sysid.testing.sklearn`).
+    sklearn_not_applicable = (
+        "check_methods_sample_order_invariance",
+        "check_methods_subset_invariance",
+        "check_regressor_multioutput",
+    )
+
+    @classmethod
+    def _sklearn_check_params(cls) -> dict[str, Any]:
+        return {"na": 1, "nb": 1, "nk": 0}
+
+    compiled_kernels = True  # numba loops: warmed before a timed fit (Estimator.warm_up)
+
     def __init__(
         self,
         na: Any = 4,
@@ -380,7 +394,7 @@ class IV(PolynomialModel):
     def __sysid_tags__(self) -> EstimatorTags:
         """An ARX model estimated by instrumental variables."""
         return dataclasses.replace(
-            super().__sysid_tags__(), error_criterion="instrumental variables"
+            polynomial_tags(super().__sysid_tags__()), error_criterion="instrumental variables"
         )
 
     @classmethod

@@ -194,6 +194,61 @@ def _dependent_columns(phi_s: np.ndarray, rank: int, names: Sequence[str]) -> li
     return [names[c] for c in piv[rank:]]
 
 
+def _cholesky_factor(gram_s: np.ndarray) -> tuple[Any, float]:
+    """Cholesky factor of the scaled Gram matrix and the condition number of the scaled Φ.
+
+    The condition number is the square root of LAPACK's estimate for the
+    Gram matrix (``dpocon``); ``(None, inf)`` when the factorisation fails.
+    """
+    try:
+        factor = scipy.linalg.cho_factor(gram_s, lower=False, check_finite=False)
+        rcond, info = lapack.dpocon(factor[0], np.abs(gram_s).sum(axis=0).max(), uplo="U")
+        cond = float(np.sqrt(1.0 / rcond)) if info == 0 and rcond > 0 else np.inf
+    except np.linalg.LinAlgError:
+        factor, cond = None, np.inf
+    return factor, cond
+
+
+def _cholesky_solve(
+    phi: np.ndarray, Y: np.ndarray, scale: np.ndarray, factor: Any, cond: float
+) -> LeastSquaresSolution:
+    """Solution of the scaled normal equations from their Cholesky factor.
+
+    ``(S⁻¹ΦᵀΦS⁻¹) θ_s = S⁻¹ΦᵀY`` with S the diagonal of column norms, and ``θ = S⁻¹ θ_s``.
+    """
+    rhs = (phi.T @ Y) / scale[:, None]
+    theta_s = scipy.linalg.cho_solve(factor, rhs, check_finite=False)
+    return LeastSquaresSolution(theta_s / scale[:, None], "cholesky", cond, scale, factor)
+
+
+def _qr_solve(
+    phi_s: np.ndarray,
+    Y: np.ndarray,
+    scale: np.ndarray,
+    names: Sequence[str],
+    refuse_rank: bool,
+) -> LeastSquaresSolution | None:
+    """Solution on the scaled Φ by column-pivoted QR; None when Φ is rank-deficient.
+
+    The rank and the exact condition number come from the singular values
+    of R. A rank-deficient Φ raises instead with ``refuse_rank``, naming the
+    columns the pivoting puts last.
+    """
+    n, d = phi_s.shape
+    q, r, piv = scipy.linalg.qr(phi_s, mode="economic", pivoting=True, check_finite=False)
+    sv = np.linalg.svd(r, compute_uv=False)
+    cond = float(sv[0] / sv[-1]) if sv[-1] > 0 else np.inf
+    tol = sv[0] * max(n, d) * np.finfo(float).eps
+    rank = int(np.sum(sv > tol))
+    if rank < d:
+        if refuse_rank:
+            raise _rank_error(cond, [names[c] for c in piv[rank:]], rank, d)
+        return None
+    theta_s = np.empty((d, Y.shape[1]))
+    theta_s[piv] = scipy.linalg.solve_triangular(r, q.T @ Y, check_finite=False)
+    return LeastSquaresSolution(theta_s / scale[:, None], "qr", cond, scale, (r, piv))
+
+
 def solve_least_squares(
     phi: np.ndarray,
     Y: np.ndarray,
@@ -246,12 +301,7 @@ def solve_least_squares(
             _warn_rank(sol, phi_s, names)
         return sol
     gram_s = gram / np.outer(scale, scale)
-    try:
-        factor = scipy.linalg.cho_factor(gram_s, lower=False, check_finite=False)
-        rcond, info = lapack.dpocon(factor[0], np.abs(gram_s).sum(axis=0).max(), uplo="U")
-        cond = float(np.sqrt(1.0 / rcond)) if info == 0 and rcond > 0 else np.inf
-    except np.linalg.LinAlgError:
-        factor, cond = None, np.inf
+    factor, cond = _cholesky_factor(gram_s)
     use_chol = factor is not None and (
         solver == "cholesky" or (solver == "auto" and cond <= qr_threshold)
     )
@@ -261,33 +311,23 @@ def solve_least_squares(
             f"of the regressor {cond:.3g}); use solver='auto' or 'qr', which name the dependent "
             "columns"
         )
+    solved: LeastSquaresSolution | None
     if use_chol:
-        rhs = (phi.T @ Y) / scale[:, None]
-        theta_s = scipy.linalg.cho_solve(factor, rhs, check_finite=False)
-        sol = LeastSquaresSolution(theta_s / scale[:, None], "cholesky", cond, scale, factor)
+        solved = _cholesky_solve(phi, Y, scale, factor, cond)
     else:
-        q, r, piv = scipy.linalg.qr(phi_s, mode="economic", pivoting=True, check_finite=False)
-        sv = np.linalg.svd(r, compute_uv=False)
-        cond = float(sv[0] / sv[-1]) if sv[-1] > 0 else np.inf
-        tol = sv[0] * max(n, d) * np.finfo(float).eps
-        rank = int(np.sum(sv > tol))
-        if rank < d:
-            if strict or solver == "qr":
-                raise _rank_error(cond, [names[c] for c in piv[rank:]], rank, d)
-            sol = _svd_solve(phi_s, Y, scale, None, ridge=False)
-            _warn_rank(sol, phi_s, names)
-            return sol
-        theta_s = np.empty((d, Y.shape[1]))
-        theta_s[piv] = scipy.linalg.solve_triangular(r, q.T @ Y, check_finite=False)
-        sol = LeastSquaresSolution(theta_s / scale[:, None], "qr", cond, scale, (r, piv))
-    if sol.condition_number > WARN_CONDITION:
+        solved = _qr_solve(phi_s, Y, scale, names, refuse_rank=strict or solver == "qr")
+    if solved is None:  # rank-deficient: the minimum-norm solution, with a warning
+        sol = _svd_solve(phi_s, Y, scale, None, ridge=False)
+        _warn_rank(sol, phi_s, names)
+        return sol
+    if solved.condition_number > WARN_CONDITION:
         warnings.warn(
-            f"the regressor is ill-conditioned (condition number {sol.condition_number:.3g}): "
+            f"the regressor is ill-conditioned (condition number {solved.condition_number:.3g}): "
             "parameters are poorly determined and their standard errors large",
             IllConditionedWarning,
             stacklevel=3,
         )
-    return sol
+    return solved
 
 
 def _warn_rank(sol: LeastSquaresSolution, phi_s: np.ndarray, names: Sequence[str]) -> None:

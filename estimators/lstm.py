@@ -246,6 +246,40 @@ def _threads(n: int) -> Iterator[None]:
         torch.set_num_threads(old)
 
 
+@dataclasses.dataclass
+class _BestWeights:
+    """The weights of the lowest validation loss so far, for early stopping."""
+
+    loss: float = math.inf
+    epoch: int = 0
+    state: dict[str, torch.Tensor] | None = None
+    #: Epochs since the last new lowest loss.
+    waited: int = 0
+
+    def offer(self, loss: float, epoch: int, net: _Network) -> None:
+        """Keep the network's weights if ``loss`` is the lowest yet, else count one more wait."""
+        if loss < self.loss:
+            self.loss, self.epoch, self.waited = loss, epoch, 0
+            self.state = {k: v.detach().clone() for k, v in net.state_dict().items()}
+        else:
+            self.waited += 1
+
+
+def _report_epoch(
+    bar: Any, epoch: int, epochs: int, train_loss: float, val_loss: float, validated: bool
+) -> None:
+    """Report an epoch's losses to the progress listeners and on the progress bar."""
+    progress.report(
+        progress.ProgressEvent(
+            "LSTM epoch", epoch + 1, epochs, (("loss", train_loss), ("val", val_loss))
+        )
+    )
+    if validated:
+        bar.set_postfix(train=f"{train_loss:.2e}", val=f"{val_loss:.2e}")
+    else:  # no validation split: no val= to show
+        bar.set_postfix(train=f"{train_loss:.2e}")
+
+
 class LSTM(Estimator):
     """LSTM identification of the dual table (seed Sections 3.2 and 4).
 
@@ -318,6 +352,23 @@ class LSTM(Estimator):
     network_ : torch.nn.Module
     best_epoch_ : int
     """
+
+    #: scikit-learn's checks that do not apply (:mod:`sysid.testing.sklearn`).
+    sklearn_not_applicable = (
+        "check_methods_sample_order_invariance",
+        "check_methods_subset_invariance",
+    )
+
+    @classmethod
+    def _sklearn_check_params(cls) -> dict[str, Any]:
+        return {
+            "epochs": 40,
+            "hidden_size": 6,
+            "window": 8,
+            "stride": 4,
+            "init_window": 2,
+            "verbose": False,
+        }
 
     def __init__(
         self,
@@ -564,72 +615,48 @@ class LSTM(Estimator):
         b = int(self.burn_in)
         return torch.mean((out[:, b:] - Y[:, m + b :]) ** 2)
 
-    def _train(self, net, Xt, Yt, Xv, Yv, gen, nu: int, m: int) -> pd.DataFrame:
+    def _train(
+        self,
+        net: _Network,
+        Xt: torch.Tensor,
+        Yt: torch.Tensor,
+        Xv: torch.Tensor,
+        Yv: torch.Tensor,
+        gen: torch.Generator,
+        nu: int,
+        m: int,
+    ) -> pd.DataFrame:
+        """Adam over the training windows, epoch by epoch; the history of the losses.
+
+        With validation windows the weights of the lowest validation loss are
+        kept, and training stops after ``patience`` epochs without a new one.
+        """
         from tqdm.auto import tqdm
 
         opt = torch.optim.Adam(
             net.parameters(), lr=float(self.lr), weight_decay=float(self.weight_decay)
         )
         epochs = int(self.epochs)
-        sched: torch.optim.lr_scheduler.LRScheduler | None
-        if self.lr_schedule == "cosine":
-            sched = torch.optim.lr_scheduler.CosineAnnealingLR(
-                opt, epochs, eta_min=float(self.lr_min)
-            )
-        elif self.lr_schedule == "step":
-            sched = torch.optim.lr_scheduler.StepLR(opt, step_size=max(1, epochs // 4), gamma=0.5)
-        else:
-            sched = None
+        sched = self._scheduler(opt, epochs)
         rows = []
         steps = 0
-        best, best_state, best_epoch, waited = math.inf, None, 0, 0
-        bs = int(self.batch_size)
+        best = _BestWeights()
         bar = tqdm(range(epochs), desc="LSTM", disable=not self.verbose, leave=False)
         first_loss: float | None = None
         for epoch in bar:
-            net.train()
-            perm = torch.randperm(len(Xt), generator=gen)
-            total, count = 0.0, 0
-            for start in range(0, len(Xt), bs):
-                idx = perm[start : start + bs].to(Xt.device)
-                opt.zero_grad()
-                loss = self._loss(net, Xt[idx], Yt[idx], nu, m)
-                if not torch.isfinite(loss):
-                    raise TrainingDivergedError(
-                        f"LSTM training diverged: the loss became {loss.item()} at epoch {epoch} "
-                        f"(of {epochs}); lower the learning rate (lr = {self.lr:g}) or keep "
-                        "grad_clip"
-                    )
-                loss.backward()
-                if self.grad_clip is not None:
-                    torch.nn.utils.clip_grad_norm_(net.parameters(), float(self.grad_clip))
-                opt.step()
-                total += loss.item() * len(idx)
-                if first_loss is None:
-                    first_loss = max(loss.item(), 1e-12)
-                elif loss.item() > DIVERGENCE_FACTOR * first_loss:
-                    raise TrainingDivergedError(
-                        f"LSTM training diverged: the loss grew to {loss.item():.3g}, "
-                        f"{loss.item() / first_loss:.3g} times its first value, at epoch {epoch} "
-                        f"(of {epochs}); lower the learning rate (lr = {self.lr:g}) or keep "
-                        "grad_clip"
-                    )
-                count += len(idx)
+            train_loss, first_loss = self._train_epoch(
+                net, opt, Xt, Yt, gen, nu, m, epoch, first_loss
+            )
             lr_now = opt.param_groups[0]["lr"]
             if sched is not None:
                 sched.step()
-            train_loss = total / count
-            steps += math.ceil(len(Xt) / bs)
+            steps += math.ceil(len(Xt) / int(self.batch_size))
             val_loss = math.nan
             if len(Xv):
                 net.eval()
                 with torch.no_grad():
                     val_loss = self._loss(net, Xv, Yv, nu, m).item()
-                if val_loss < best:
-                    best, best_epoch, waited = val_loss, epoch, 0
-                    best_state = {k: v.detach().clone() for k, v in net.state_dict().items()}
-                else:
-                    waited += 1
+                best.offer(val_loss, epoch, net)
             rows.append(
                 {
                     "epoch": epoch,
@@ -639,22 +666,78 @@ class LSTM(Estimator):
                     "steps": steps,
                 }
             )
-            progress.report(
-                progress.ProgressEvent(
-                    "LSTM epoch", epoch + 1, epochs, (("loss", train_loss), ("val", val_loss))
-                )
-            )
-            if len(Xv):
-                bar.set_postfix(train=f"{train_loss:.2e}", val=f"{val_loss:.2e}")
-            else:  # no validation split: no val= to show
-                bar.set_postfix(train=f"{train_loss:.2e}")
-            if self.patience is not None and len(Xv) and waited >= int(self.patience):
+            _report_epoch(bar, epoch, epochs, train_loss, val_loss, bool(len(Xv)))
+            if self.patience is not None and len(Xv) and best.waited >= int(self.patience):
                 break
         bar.close()
-        if best_state is not None:
-            net.load_state_dict(best_state)
-        self.best_epoch_ = best_epoch if best_state is not None else len(rows) - 1
+        if best.state is not None:
+            net.load_state_dict(best.state)
+        self.best_epoch_ = best.epoch if best.state is not None else len(rows) - 1
         return pd.DataFrame(rows).set_index("epoch")
+
+    def _scheduler(
+        self, opt: torch.optim.Optimizer, epochs: int
+    ) -> torch.optim.lr_scheduler.LRScheduler | None:
+        """The learning-rate schedule ``lr_schedule`` over ``epochs`` (None: a constant rate)."""
+        if self.lr_schedule == "cosine":
+            return torch.optim.lr_scheduler.CosineAnnealingLR(
+                opt, epochs, eta_min=float(self.lr_min)
+            )
+        if self.lr_schedule == "step":
+            return torch.optim.lr_scheduler.StepLR(opt, step_size=max(1, epochs // 4), gamma=0.5)
+        return None
+
+    def _train_epoch(
+        self,
+        net: _Network,
+        opt: torch.optim.Optimizer,
+        Xt: torch.Tensor,
+        Yt: torch.Tensor,
+        gen: torch.Generator,
+        nu: int,
+        m: int,
+        epoch: int,
+        first_loss: float | None,
+    ) -> tuple[float, float | None]:
+        """One Adam step per batch of the training windows, in a random order.
+
+        Returns the epoch's mean batch loss (Eq. 17) and the loss of the very
+        first batch, against which a diverging loss is measured: a loss that
+        is not finite, or :data:`DIVERGENCE_FACTOR` times the first, raises
+        :class:`TrainingDivergedError`.
+        """
+        net.train()
+        perm = torch.randperm(len(Xt), generator=gen)
+        total, count = 0.0, 0
+        bs = int(self.batch_size)
+        for start in range(0, len(Xt), bs):
+            idx = perm[start : start + bs].to(Xt.device)
+            opt.zero_grad()
+            loss = self._loss(net, Xt[idx], Yt[idx], nu, m)
+            if not torch.isfinite(loss):
+                raise self._diverged(f"the loss became {loss.item()}", epoch)
+            loss.backward()
+            if self.grad_clip is not None:
+                torch.nn.utils.clip_grad_norm_(net.parameters(), float(self.grad_clip))
+            opt.step()
+            total += loss.item() * len(idx)
+            if first_loss is None:
+                first_loss = max(loss.item(), 1e-12)
+            elif loss.item() > DIVERGENCE_FACTOR * first_loss:
+                raise self._diverged(
+                    f"the loss grew to {loss.item():.3g}, "
+                    f"{loss.item() / first_loss:.3g} times its first value,",
+                    epoch,
+                )
+            count += len(idx)
+        return total / count, first_loss
+
+    def _diverged(self, what: str, epoch: int) -> TrainingDivergedError:
+        """The error that names how and in which epoch the training diverged."""
+        return TrainingDivergedError(
+            f"LSTM training diverged: {what} at epoch {epoch} (of {int(self.epochs)}); lower the "
+            f"learning rate (lr = {self.lr:g}) or keep grad_clip"
+        )
 
     # -------------------------------------------------------------- predict
     def _initial_window(self) -> int:

@@ -112,6 +112,28 @@ class LinearBypassLSTM(Estimator):
         The network's training curve (empty when none was trained).
     """
 
+    #: scikit-learn's checks that do not apply (:mod:`sysid.testing.sklearn`).
+    sklearn_not_applicable = (
+        "check_methods_sample_order_invariance",
+        "check_methods_subset_invariance",
+        "check_regressor_multioutput",
+    )
+
+    @classmethod
+    def _sklearn_check_params(cls) -> dict[str, Any]:
+        return {
+            "linear": "arx",
+            "linear_params": {"na": 1, "nb": 1, "nk": 0},
+            "epochs": 2,
+            "hidden_size": 4,
+            "window": 3,
+            "stride": 2,
+            "init_window": 1,
+            "held_out": 0.3,
+            "validation_fraction": 0.0,
+            "margin_db": 0.0,
+        }
+
     uses_measured_outputs = False
 
     def __init__(

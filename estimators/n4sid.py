@@ -69,13 +69,11 @@ import scipy.linalg
 from threadpoolctl import threadpool_limits
 
 from estimators import ss_pem
-from estimators.statespace import (
-    StateSpaceModel,
-    _impulse,
-    least_squares,
-)
+from estimators.statespace import InnovationsFitMixin, state_space_tags
 from sysid.data import IOData
+from sysid.estimator import Estimator
 from sysid.exceptions import OrderSelectionWarning, RankDeficientWarning, UnstableModelWarning
+from sysid.models.innovations import impulse_matrices, least_squares
 from sysid.tags import EstimatorTags
 
 __all__ = ["N4SID", "ORDER_SELECTIONS", "WEIGHTINGS", "gap_order", "singular_value_plot"]
@@ -361,25 +359,58 @@ def regularised_shift(
         tried[x] = shift(math.exp(x))
         return math.log(max(_radius(tried[x]), 1e-300)) - target
 
-    step = math.log(4.0)
     if guess is not None and guess > 0:
-        hi = math.log(guess)
+        start = math.log(guess)
     else:
-        hi = math.log(float(sv[0] ** 2) if sv.size and sv[0] > 0 else 1.0)
+        start = math.log(float(sv[0] ** 2) if sv.size and sv[0] > 0 else 1.0)
+    lo, f_lo, hi, f_hi = _bracket_sign_change(excess, start)
+    if f_lo <= 0:  # stable at every c tried: the smallest one tried
+        return tried[lo], math.exp(lo)
+    hi = _illinois(excess, lo, f_lo, hi, f_hi)
+    return tried[hi], math.exp(hi)
+
+
+#: The step (in log c) of :func:`_bracket_sign_change`: c grows or shrinks fourfold.
+BRACKET_STEP = math.log(4.0)
+
+
+def _bracket_sign_change(
+    excess: Callable[[float], float], start: float
+) -> tuple[float, float, float, float]:
+    """``(lo, f_lo, hi, f_hi)`` with ``f(lo) > 0 >= f(hi)``, stepping from ``x = start``.
+
+    ``f = excess`` falls as ``x = log c`` grows. From an ``f(start) > 0`` the
+    bracket steps up by :data:`BRACKET_STEP` until f falls to zero or below;
+    from an ``f(start) <= 0`` it steps down until f rises above zero. A
+    returned ``f_lo <= 0`` means that no c tried was unstable.
+    """
+    step = BRACKET_STEP
+    hi = start
     f_hi = excess(hi)
     if f_hi > 0:
         lo, f_lo = hi, f_hi
         while f_hi > 0:
             lo, f_lo, hi = hi, f_hi, hi + step
             f_hi = excess(hi)
-    else:
-        lo = hi - step
+        return lo, f_lo, hi, f_hi
+    lo = hi - step
+    f_lo = excess(lo)
+    while f_lo <= 0 and lo > hi - 40 * step:
+        hi, f_hi, lo = lo, f_lo, lo - step
         f_lo = excess(lo)
-        while f_lo <= 0 and lo > hi - 40 * step:
-            hi, f_hi, lo = lo, f_lo, lo - step
-            f_lo = excess(lo)
-        if f_lo <= 0:  # stable at every c tried: the smallest one tried
-            return tried[lo], math.exp(lo)
+    return lo, f_lo, hi, f_hi
+
+
+def _illinois(
+    excess: Callable[[float], float], lo: float, f_lo: float, hi: float, f_hi: float
+) -> float:
+    """The Illinois variant of regula falsi on the bracket ``f(lo) > 0 >= f(hi)``; the last hi.
+
+    ``hi`` stays on the stable side (``f <= 0``). It stops when f(hi) is
+    within :data:`SHIFT_TOLERANCE` of zero or the bracket is narrower than
+    :data:`SHIFT_BRACKET` (as a ratio of c), after 60 steps at most; each
+    trial point is kept 5 % of the bracket away from its ends.
+    """
     side = 0
     for _ in range(60):
         if f_hi >= -SHIFT_TOLERANCE or hi - lo < math.log(SHIFT_BRACKET):
@@ -397,7 +428,50 @@ def regularised_shift(
             if side == 1:
                 f_lo *= 0.5
             side = 1
-    return tried[hi], math.exp(hi)
+    return hi
+
+
+def _residual_autoregression(
+    residuals: list[np.ndarray], p: int, ny: int
+) -> tuple[np.ndarray, np.ndarray]:
+    """The long vector autoregression of the residuals, pooled over the experiments.
+
+    ``r(t) = Σ_{k=1..p} a_k r(t-k) + ê(t)`` by least squares: returns the
+    ``(p·ny, ny)`` coefficients and the covariance of the innovations ê.
+    """
+    regressors, targets = [], []
+    for r in residuals:
+        lags = np.zeros((r.shape[0], p * ny))
+        for k in range(1, p + 1):
+            lags[k:, (k - 1) * ny : k * ny] = r[:-k]
+        regressors.append(lags[p:])
+        targets.append(r[p:])
+    coef = least_squares(np.vstack(regressors), np.vstack(targets))[0]
+    e_all = np.vstack(targets) - np.vstack(regressors) @ coef
+    return coef, e_all.T @ e_all / len(e_all)
+
+
+def _stabilising_gain(
+    A: np.ndarray, C: np.ndarray, K: np.ndarray, cov: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """The stabilising Kalman gain of the noise spectrum of ``(A, C, K, cov)``, and its ``Σ_e``.
+
+    The discrete Riccati equation of process noise ``K Σ Kᵀ``, measurement
+    noise Σ and cross covariance ``K Σ``. Raises LinAlgError or ValueError
+    when it has no stabilising solution.
+    """
+    ny = C.shape[0]
+    # P scales with the noise: solved for unit noise level, which keeps the
+    # pencil's reordering well conditioned when the residuals are tiny
+    level = max(float(np.trace(cov)) / ny, 1e-300)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        P = level * scipy.linalg.solve_discrete_are(
+            A.T, C.T, K @ cov @ K.T / level, cov / level, s=K @ cov / level
+        )
+    innov = C @ P @ C.T + cov
+    gain = (A @ P @ C.T + K @ cov) @ np.linalg.inv(innov)
+    return gain, (innov + innov.T) / 2
 
 
 def _better(loss: float, than: float) -> bool:
@@ -474,7 +548,7 @@ def _input_regressors(A, C, sig, out):  # pragma: no cover - compiled
 
 
 @numba.njit(cache=True)
-def _autoregression_impulse(coef, length):  # pragma: no cover - compiled
+def _autoregressionimpulse_matrices(coef, length):  # pragma: no cover - compiled
     """Impulse response ``h_t`` (length, ny, ny) of ``(I - Σ_k a_k q⁻ᵏ)⁻¹``.
 
     ``coef`` is the (p·ny, ny) least-squares solution of ``r(t)ᵀ ≈ Σ_k
@@ -659,7 +733,7 @@ def _hankel(x: np.ndarray, rows: int, cols: int) -> np.ndarray:
     return np.ascontiguousarray(view.transpose(2, 1, 0).reshape(rows * m, cols))
 
 
-class N4SID(StateSpaceModel):
+class N4SID(Estimator, InnovationsFitMixin):
     """MIMO subspace identification: a state-space model ``(A, B, C, D, K)`` (module docstring).
 
     Parameters
@@ -763,6 +837,24 @@ class N4SID(StateSpaceModel):
         from which :meth:`frequency_response_std` follows.
     """
 
+    #: scikit-learn's checks that do not apply (:mod:`sysid.testing.sklearn`).
+    sklearn_not_applicable = (
+        "check_methods_sample_order_invariance",
+        "check_methods_subset_invariance",
+        "check_regressor_multioutput",
+        "check_regressors_no_decision_function",
+        "check_estimators_nan_inf",
+        "check_n_features_in_after_fitting",
+        "check_estimators_dtypes",
+        "check_fit2d_1feature",
+    )
+
+    @classmethod
+    def _sklearn_check_params(cls) -> dict[str, Any]:
+        return {"order": 1, "horizon": 2}
+
+    compiled_kernels = True  # numba loops: warmed before a timed fit (Estimator.warm_up)
+
     def __init__(
         self,
         order: int | None = None,
@@ -788,7 +880,7 @@ class N4SID(StateSpaceModel):
     def __sysid_tags__(self) -> EstimatorTags:
         """Linear, an LTI model, fitted by a subspace method; order, horizon, max_order."""
         return dataclasses.replace(
-            super().__sysid_tags__(),
+            state_space_tags(super().__sysid_tags__()),
             error_criterion="subspace",
             order_params=("order", "horizon", "max_order"),
         )
@@ -835,7 +927,8 @@ class N4SID(StateSpaceModel):
         if short:
             raise ValueError(
                 f"N4SID(horizon={i}) needs more than {2 * i} samples per experiment; experiments "
-                f"{short} have {[experiments[k].n_samples for k in short]}"
+                f"{short} have n_samples = "
+                + ", ".join(str(experiments[k].n_samples) for k in short)
             )
         cols = sum(e.n_samples - 2 * i + 1 for e in experiments)
         rows = 2 * i * (m + ny)
@@ -933,7 +1026,7 @@ class N4SID(StateSpaceModel):
         stabilized = c > 0
         inputs = [np.asarray(e.u, dtype=np.float64) for e in experiments]
         outputs = [np.asarray(e.y, dtype=np.float64) for e in experiments]
-        impulses = [_impulse(A, C, e.n_samples) for e in experiments]
+        impulses = [impulse_matrices(A, C, e.n_samples) for e in experiments]
         if not all(_bounded(imp) for imp in impulses):
             return _Realisation(A, C, None, None, None, None, impulses, stabilized)
         B, D, residuals, x0s = self._output_lsq(A, C, inputs, outputs, self.feedthrough, impulses)
@@ -962,19 +1055,49 @@ class N4SID(StateSpaceModel):
                  if c <= 2 * i or e.n_samples - c < 1]  # fmt: skip
         cols = sum(c - 2 * i + 1 for c in cut)
         if short or cols < 2 * i * (m + ny):
-            weighting = "moesp" if self.weighting == "auto" else str(self.weighting)
-            warnings.warn(
-                f"N4SID(horizon={i}): the first {ESTIMATION_FRACTION:.0%} of the experiments is "
-                "too short to fit the candidate models on, so the order and weighting cannot be "
-                f"validated; using weighting {weighting!r} and "
-                + ("the given order" if given is not None else "the largest singular-value gap"),
-                OrderSelectionWarning,
-                stacklevel=5,
-            )
-            self.order_note_ = (
-                "given" if given is not None else "largest singular-value gap"
-            ) + " (too little data to validate)"
-            return [_Candidate(weighting, given)]
+            return [self._unvalidated(i, given)]
+        candidates = self._validated(experiments, cut, i, m, ny, top, given, validate_order)
+        ranked = _ranked(candidates)
+        self._note_choice(candidates, ranked[0], given, validate_order)
+        if not validate_order:
+            ranked = [dataclasses.replace(c, order=given) for c in ranked]
+        if self.enforce_stability:
+            return ranked[:1]  # stable by construction: the best is refitted, poles pulled in
+        return ranked
+
+    def _unvalidated(self, i: int, given: int | None) -> _Candidate:
+        """The one candidate when the estimation part is too short to fit candidates on: warned."""
+        weighting = "moesp" if self.weighting == "auto" else str(self.weighting)
+        warnings.warn(
+            f"N4SID(horizon={i}): the first {ESTIMATION_FRACTION:.0%} of the experiments is "
+            "too short to fit the candidate models on, so the order and weighting cannot be "
+            f"validated; using weighting {weighting!r} and "
+            + ("the given order" if given is not None else "the largest singular-value gap"),
+            OrderSelectionWarning,
+            stacklevel=6,
+        )
+        self.order_note_ = (
+            "given" if given is not None else "largest singular-value gap"
+        ) + " (too little data to validate)"
+        return _Candidate(weighting, given)
+
+    def _validated(
+        self,
+        experiments: list[IOData],
+        cut: list[int],
+        i: int,
+        m: int,
+        ny: int,
+        top: int,
+        given: int | None,
+        validate_order: bool,
+    ) -> list[_Candidate]:
+        """Every candidate fitted before ``cut`` with its held-out loss, weighting by weighting.
+
+        The orders are the given one, the gap rule's, or (``validate_order``)
+        those :func:`searched_orders` visits; their losses are kept in
+        ``validation_losses_``.
+        """
         fitting = [e[:c] for e, c in zip(experiments, cut, strict=True)]
         L = self._lq(fitting, i)
         weightings = WEIGHTINGS if self.weighting == "auto" else (str(self.weighting),)
@@ -995,8 +1118,16 @@ class N4SID(StateSpaceModel):
             self._validated_orders[w] = orders
             for n, loss in sorted(visited.items()):
                 candidates.append(_Candidate(w, n, float(loss), n not in held_out.unstable))
-        ranked = _ranked(candidates)
-        best = ranked[0]
+        return candidates
+
+    def _note_choice(
+        self,
+        candidates: list[_Candidate],
+        best: _Candidate,
+        given: int | None,
+        validate_order: bool,
+    ) -> None:
+        """``order_note_``: the rule of the order, how the weighting was chosen, unstable ones."""
         how = f"{ESTIMATION_FRACTION:.0%} / {1 - ESTIMATION_FRACTION:.0%} held-out simulation"
         n_unstable = sum(not c.stable for c in candidates)
         if given is not None:
@@ -1015,11 +1146,6 @@ class N4SID(StateSpaceModel):
                 f"; {n_unstable} unstable candidate{'s' * (n_unstable > 1)} ranked below the "
                 "stable ones"
             )
-        if not validate_order:
-            ranked = [dataclasses.replace(c, order=given) for c in ranked]
-        if self.enforce_stability:
-            return ranked[:1]  # stable by construction: the best is refitted, poles pulled in
-        return ranked
 
     def _held_out(
         self,
@@ -1069,7 +1195,7 @@ class N4SID(StateSpaceModel):
             inputs = [np.asarray(e.u, dtype=np.float64) for e in experiments]
             phis = _modal_regressors(A, C, inputs, self.feedthrough, (lam, T))
             if phis is None:
-                impulses = [_impulse(A, C, e.n_samples) for e in experiments]
+                impulses = [impulse_matrices(A, C, e.n_samples) for e in experiments]
                 if not all(_bounded(imp) for imp in impulses):
                     return math.nan, c
                 phis = _regressors(A, C, inputs, impulses, self.feedthrough)
@@ -1248,20 +1374,10 @@ class N4SID(StateSpaceModel):
         if power <= 1e-14 * scale:
             cov = r_all.T @ r_all / len(r_all)
             return zero, cov, "K = 0: the simulation residuals are zero to round-off"
-        p = int(self.horizon)
-        regressors, targets = [], []
-        for r in residuals:
-            lags = np.zeros((r.shape[0], p * ny))
-            for k in range(1, p + 1):
-                lags[k:, (k - 1) * ny : k * ny] = r[:-k]
-            regressors.append(lags[p:])
-            targets.append(r[p:])
-        coef = least_squares(np.vstack(regressors), np.vstack(targets))[0]
-        e_all = np.vstack(targets) - np.vstack(regressors) @ coef
-        cov = e_all.T @ e_all / len(e_all)
+        coef, cov = _residual_autoregression(residuals, int(self.horizon), ny)
         longest = max(impulses, key=len)
         with np.errstate(all="ignore"):
-            h = _autoregression_impulse(np.ascontiguousarray(coef), len(longest))
+            h = _autoregressionimpulse_matrices(np.ascontiguousarray(coef), len(longest))
         half = len(h) // 2
         if not _bounded(h) or np.max(np.abs(h[half:])) > np.max(np.abs(h[1 : half + 1])):
             warnings.warn(
@@ -1276,17 +1392,7 @@ class N4SID(StateSpaceModel):
         note = "K fitted to the impulse response of a long autoregression of the residuals"
         if np.max(np.abs(np.linalg.eigvals(A - K @ C))) >= 1.0:
             try:
-                # P scales with the noise: solved for unit noise level, which keeps the
-                # pencil's reordering well conditioned when the residuals are tiny
-                level = max(float(np.trace(cov)) / ny, 1e-300)
-                with warnings.catch_warnings():
-                    warnings.simplefilter("ignore")
-                    P = level * scipy.linalg.solve_discrete_are(
-                        A.T, C.T, K @ cov @ K.T / level, cov / level, s=K @ cov / level
-                    )
-                innov = C @ P @ C.T + cov
-                K = (A @ P @ C.T + K @ cov) @ np.linalg.inv(innov)
-                cov = (innov + innov.T) / 2
+                K, cov = _stabilising_gain(A, C, K, cov)
                 note += "; made stabilising by the Riccati equation"
             except (np.linalg.LinAlgError, ValueError) as exc:
                 warnings.warn(

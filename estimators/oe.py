@@ -83,6 +83,18 @@ class OE(PredictionErrorModel):
     See :class:`~estimators.pem_model.PredictionErrorModel`.
     """
 
+    #: scikit-learn's checks that do not apply (:mod:`sysid.testing.sklearn`).
+    sklearn_not_applicable = (
+        "check_methods_sample_order_invariance",
+        "check_methods_subset_invariance",
+        "check_regressor_multioutput",
+        "check_regressors_no_decision_function",
+    )
+
+    @classmethod
+    def _sklearn_check_params(cls) -> dict[str, Any]:
+        return {"nb": 1, "nf": 1, "nk": 0}
+
     uses_measured_outputs = False
     structure_name = "OE"
     order_params = ("nb", "nf", "nk")

@@ -232,6 +232,20 @@ class OrderSearch(Estimator):
         The chosen orders, ``{param: n}``.
     """
 
+    #: scikit-learn's checks that do not apply (:mod:`sysid.testing.sklearn`).
+    sklearn_not_applicable = (
+        "check_methods_sample_order_invariance",
+        "check_methods_subset_invariance",
+        "check_regressor_multioutput",
+        "check_regressors_no_decision_function",
+        "check_estimators_nan_inf",
+        "check_fit2d_1feature",
+    )
+
+    @classmethod
+    def _sklearn_check_params(cls) -> dict[str, Any]:
+        return {}
+
     def __init__(
         self,
         estimator: str = "arx",
@@ -470,6 +484,30 @@ class OrderSearch(Estimator):
         if callable(inner):
             lines += ["", str(inner())]
         return "\n".join(lines)
+
+    # ------------------------------------------------------- the chosen model
+    @property
+    def model_(self) -> Any:
+        """The chosen estimator's fitted model (``best_estimator_.model_``)."""
+        self._check_fitted()
+        return self.best_estimator_.model_
+
+    @property
+    def poles_(self) -> np.ndarray:
+        """The chosen estimator's poles."""
+        self._check_fitted()
+        return np.asarray(self.best_estimator_.poles_)
+
+    @property
+    def spectral_radius_(self) -> float:
+        """The chosen estimator's largest pole magnitude."""
+        self._check_fitted()
+        return float(self.best_estimator_.spectral_radius_)
+
+    def to_control(self) -> Any:
+        """The chosen estimator's plant and noise model (python-control)."""
+        self._check_fitted()
+        return self.best_estimator_.to_control()
 
     def __getattr__(self, name: str) -> Any:
         # learned attributes of the chosen model (poles_, spectral_radius_, ...)

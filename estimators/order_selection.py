@@ -124,54 +124,94 @@ def select_order(
     val_exps = as_experiments(validation, "validation") if validation is not None else None
     grid = list(itertools.product(_grid("na", na), _grid("nb", nb), _grid("nk", nk)))
     k0_max = max(max(a, k + b - 1, 0) for a, b, k in grid)
-    rows: list[dict[str, Any]] = []
-    for a, b, k in grid:
-        row: dict[str, Any] = {"na": a, "nb": b, "nk": k, "note": ""}
-        if a + b == 0:
-            row["note"] = "no parameters"
-            rows.append(row)
-            continue
-        k0 = max(a, k + b - 1, 0)
-        try:
-            with warnings.catch_warnings(record=True) as caught:
-                warnings.simplefilter("always")
-                model = ARX(na=a, nb=b, nk=k, structure=structure, strict=strict).fit(
-                    _trim(exps, k0_max - k0)
-                )
-        except RankDeficientRegressorError as exc:
-            row["note"] = f"rank-deficient ({str(exc).split(',')[0]})"
-            rows.append(row)
-            continue
-        notes = []
-        for w in caught:
-            if issubclass(w.category, RankDeficientWarning):
-                res0 = model.result_
-                rank = min(g[2].rank for g in res0.groups)
-                notes.append(f"rank-deficient (rank {rank}): minimum-norm")
-            elif issubclass(w.category, IllConditionedWarning):
-                cond = max(model.result_.condition_numbers)
-                notes.append(f"ill-conditioned (condition number {cond:.3g})")
-            elif issubclass(w.category, UnstableModelWarning):
-                notes.append(f"unstable (|z| = {model.spectral_radius_:.4g})")
-            elif issubclass(w.category, IdentifiabilityWarning):
-                notes.append("unidentifiable inputs")
-            else:  # anything else is the caller's business: pass it on unchanged
-                warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
-        row["note"] = "; ".join(dict.fromkeys(notes))
-        res = model.result_
-        row.update(
-            n_params=res.n_params, loss=res.loss, aic=res.aic, bic=res.bic, fpe=res.fpe,
-            mdl=res.mdl, spectral_radius=model.spectral_radius_,
-        )  # fmt: skip
-        if val_exps is not None:
-            with warnings.catch_warnings():
-                warnings.simplefilter("ignore", UnstableModelWarning)
-                err = [e.y[k0:] - model.predict(e, horizon=1)[k0:] for e in val_exps]
-            e_all = np.vstack(err)
-            row["validation"] = float(np.linalg.det(e_all.T @ e_all / e_all.shape[0]))
-            row["simulation"] = simulation_loss_db(model, val_exps)
-        rows.append(row)
+    rows = [_candidate_row(exps, val_exps, a, b, k, k0_max, structure, strict) for a, b, k in grid]
     table = pd.DataFrame(rows)
+    best = _best_orders(table, criterion)
+    best_est = ARX(
+        na=best["na"], nb=best["nb"], nk=best["nk"], structure=structure, strict=strict
+    ).fit(exps)  # the chosen model's own warnings, once
+    cols = ["na", "nb", "nk", "n_params", "loss", "aic", "bic", "fpe", "mdl", "spectral_radius"]
+    if val_exps is not None:
+        cols += ["validation", "simulation"]
+    table = table.reindex(columns=[*cols, "note"])
+    return OrderSelection(table=table, criterion=criterion, best=best, best_estimator=best_est)
+
+
+def _candidate_row(
+    exps: list[IOData],
+    val_exps: list[IOData] | None,
+    a: int,
+    b: int,
+    k: int,
+    k0_max: int,
+    structure: str,
+    strict: bool,
+) -> dict[str, Any]:
+    """The table row of candidate ARX(a, b, k), fitted on the rows after ``k0_max``.
+
+    Its criteria, spectral radius and notes, and with validation data its
+    validation losses; a candidate with no parameters, or rank-deficient
+    under ``strict``, gets only a note.
+    """
+    row: dict[str, Any] = {"na": a, "nb": b, "nk": k, "note": ""}
+    if a + b == 0:
+        row["note"] = "no parameters"
+        return row
+    k0 = max(a, k + b - 1, 0)
+    try:
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            model = ARX(na=a, nb=b, nk=k, structure=structure, strict=strict).fit(
+                _trim(exps, k0_max - k0)
+            )
+    except RankDeficientRegressorError as exc:
+        row["note"] = f"rank-deficient ({str(exc).split(',')[0]})"
+        return row
+    row["note"] = _notes(caught, model)
+    res = model.result_
+    row.update(
+        n_params=res.n_params, loss=res.loss, aic=res.aic, bic=res.bic, fpe=res.fpe,
+        mdl=res.mdl, spectral_radius=model.spectral_radius_,
+    )  # fmt: skip
+    if val_exps is not None:
+        row.update(_validation_losses(model, val_exps, k0))
+    return row
+
+
+def _notes(caught: list[warnings.WarningMessage], model: ARX) -> str:
+    """A candidate's warnings as its table note; any other warning is passed on unchanged."""
+    notes = []
+    for w in caught:
+        if issubclass(w.category, RankDeficientWarning):
+            res0 = model.result_
+            rank = min(g[2].rank for g in res0.groups)
+            notes.append(f"rank-deficient (rank {rank}): minimum-norm")
+        elif issubclass(w.category, IllConditionedWarning):
+            cond = max(model.result_.condition_numbers)
+            notes.append(f"ill-conditioned (condition number {cond:.3g})")
+        elif issubclass(w.category, UnstableModelWarning):
+            notes.append(f"unstable (|z| = {model.spectral_radius_:.4g})")
+        elif issubclass(w.category, IdentifiabilityWarning):
+            notes.append("unidentifiable inputs")
+        else:  # anything else is the caller's business: pass it on unchanged
+            warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
+    return "; ".join(dict.fromkeys(notes))
+
+
+def _validation_losses(model: ARX, val_exps: list[IOData], k0: int) -> dict[str, float]:
+    """``det`` of the one-step error covariance on the validation data, and the simulation loss."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", UnstableModelWarning)
+        err = [e.y[k0:] - model.predict(e, horizon=1)[k0:] for e in val_exps]
+    e_all = np.vstack(err)
+    return {
+        "validation": float(np.linalg.det(e_all.T @ e_all / e_all.shape[0])),
+        "simulation": simulation_loss_db(model, val_exps),
+    }
+
+
+def _best_orders(table: pd.DataFrame, criterion: str) -> dict[str, int]:
+    """The orders of the candidate of lowest ``criterion``; unstable ones only if all are."""
     score_col = "loss" if criterion == "loss" else criterion
     if score_col not in table or table[score_col].isna().all():
         raise ValueError(
@@ -181,15 +221,7 @@ def select_order(
     ranked = table[np.isfinite(table[score_col].astype(float))]
     stable = ranked[ranked["spectral_radius"] < 1.0]
     best_row = (stable if len(stable) else ranked).sort_values(score_col, kind="mergesort").iloc[0]
-    best = {"na": int(best_row["na"]), "nb": int(best_row["nb"]), "nk": int(best_row["nk"])}
-    best_est = ARX(
-        na=best["na"], nb=best["nb"], nk=best["nk"], structure=structure, strict=strict
-    ).fit(exps)  # the chosen model's own warnings, once
-    cols = ["na", "nb", "nk", "n_params", "loss", "aic", "bic", "fpe", "mdl", "spectral_radius"]
-    if val_exps is not None:
-        cols += ["validation", "simulation"]
-    table = table.reindex(columns=[*cols, "note"])
-    return OrderSelection(table=table, criterion=criterion, best=best, best_estimator=best_est)
+    return {"na": int(best_row["na"]), "nb": int(best_row["nb"]), "nk": int(best_row["nk"])}
 
 
 def estimate_delay(

@@ -69,8 +69,9 @@ separate filters, never as one product polynomial.
 **Criterion.** The parameters minimise ``V(θ) = ½ Σ e(t)²`` over every
 sample of every experiment.
 
-**Solver.** Damped Gauss-Newton on column-scaled analytic Jacobians: the
-full Gauss-Newton step when it lowers V by at least a quarter of what it
+**Solver.** Damped Gauss-Newton on column-scaled analytic Jacobians
+(:mod:`estimators.gauss_newton`, on the normal equations): the full
+Gauss-Newton step when it lowers V by at least a quarter of what it
 promises, else a Levenberg-Marquardt step (Nielsen's damping). Each
 derivative ``∂e/∂θ`` is a lagged data signal through one path's filters —
 the "filtered regressors" of Ljung Sec. 10.3:
@@ -111,6 +112,8 @@ import numpy as np
 import scipy.linalg
 import scipy.signal
 import scipy.stats
+
+from estimators import gauss_newton
 
 __all__ = [
     "DENOMINATORS",
@@ -655,6 +658,101 @@ class Fit:
         return self.loss * (1 + ratio) / (1 - ratio) if ratio < 1 else math.inf
 
 
+class _Criterion:
+    """One output's prediction-error criterion as :func:`estimators.gauss_newton.minimise` sees it.
+
+    The residuals are the prediction errors of every experiment, stacked; a
+    step moves θ and reflects the unstable roots of C, D and every F inside
+    the unit circle (:meth:`PolynomialOrders.stabilise`); every θ is admissible.
+    """
+
+    def __init__(
+        self, orders: PolynomialOrders, data: Sequence[tuple[np.ndarray, np.ndarray]],
+        initial: InitialCondition,
+    ) -> None:  # fmt: skip
+        self.orders, self.data, self.initial = orders, data, initial
+
+    def evaluate(self, theta: np.ndarray) -> tuple[np.ndarray, list[_Errors]]:
+        """The stacked prediction errors at θ and each experiment's signals."""
+        with np.errstate(all="ignore"):
+            evs = _evaluate(self.orders, theta, self.data, self.initial)
+        return _stacked_errors(evs), evs
+
+    def linearise(
+        self, theta: np.ndarray, evs: list[_Errors] | None
+    ) -> tuple[np.ndarray, np.ndarray, list[_Errors]]:
+        """The prediction errors, their Jacobian and the experiments' signals at θ."""
+        if evs is None:
+            _, evs = self.evaluate(theta)
+        with np.errstate(all="ignore"):
+            J = _stacked_jacobian(self.orders, theta, self.data, evs)
+        return _stacked_errors(evs), J, evs
+
+    def move(self, theta: np.ndarray, step: np.ndarray, at: list[_Errors]) -> np.ndarray:
+        """θ + step with the unstable roots reflected inside."""
+        return self.orders.stabilise(theta + step)
+
+    def admissible(self, theta: np.ndarray) -> bool:
+        """Every (stabilised) θ is."""
+        return True
+
+
+#: Relative eigenvalue of the scaled normal equations below which a direction is not stepped along.
+NULL_SPACE = 1e-13
+
+
+def _normal_equations(jacobian: np.ndarray, residuals: np.ndarray) -> gauss_newton.StepSolver:
+    return gauss_newton.NormalEquations(jacobian, residuals, NULL_SPACE)
+
+
+def _options(
+    data: Sequence[tuple[np.ndarray, np.ndarray]], tol: float, max_iter: int
+) -> gauss_newton.Options:
+    """The search of the module docstring: Nielsen's damping from the first step, μ up to
+    1e16 times the curvature, the post-step tests, and the data's round-off floor."""
+    return gauss_newton.Options(
+        tol=tol,
+        max_iter=max_iter,
+        # errors at this level are round-off: the data are fitted exactly (-240 dB)
+        floor=0.5 * ROUND_OFF**2 * sum(float(y @ y) for y, _ in data),
+        solver=_normal_equations,
+        damping=gauss_newton.Damping(max_ratio=1e16),
+        step_tol=1e-12,
+        decrease_test=True,
+        test_last_iterate=False,
+        no_descent_slack=1e3,
+    )
+
+
+def _reason(out: gauss_newton.Outcome[list[_Errors]], tol: float, max_iter: int) -> str:
+    """Why the minimisation stopped, in words."""
+    Stop, V, before = gauss_newton.Stop, out.criterion, out.previous_criterion
+    if out.stop is Stop.NOT_FINITE:
+        return "stopped: the initial estimate's prediction errors are not finite"
+    if out.stop is Stop.NO_PARAMETERS:
+        return "no parameters to estimate"
+    if out.stop is Stop.ROUND_OFF:
+        return "converged: the prediction errors are at round-off"
+    if out.stop is Stop.GAIN:
+        return (
+            f"converged: the Gauss-Newton step would lower the loss by {out.gain / V:.2e} "
+            f"(relative) <= tol = {tol:g}"
+        )
+    if out.stop is Stop.NO_DESCENT:
+        return (
+            "stopped: no damped step lowers the loss (the estimate is at a minimum to "
+            "round-off, or against a stability boundary)"
+        )
+    if out.stop is Stop.SMALL_STEP:
+        return "converged: the step is below round-off"
+    if out.stop is Stop.SMALL_DECREASE:
+        return (
+            f"converged: the last step lowered the loss by {(before - V) / before:.2e} "
+            f"(relative), predicted {out.predicted / before:.2e}, both <= tol = {tol:g}"
+        )
+    return f"reached max_iter = {max_iter} iterations"
+
+
 def minimise(
     orders: PolynomialOrders,
     theta0: np.ndarray,
@@ -667,9 +765,14 @@ def minimise(
 ) -> Fit:
     """Levenberg-Marquardt minimisation of ``½ Σ e(t)²`` (module docstring).
 
+    The search is :func:`estimators.gauss_newton.minimise` on the normal
+    equations, with the roots of C, D and every F reflected inside the unit
+    circle after every step.
+
     Parameters
     ----------
     orders : PolynomialOrders
+        The model's orders.
     theta0 : ndarray
         Initial estimate (made stable first).
     data : sequence of ``(y, u)``
@@ -683,109 +786,29 @@ def minimise(
         Largest number of iterations.
     start : str
         The name of the initial estimate, kept in the :class:`Fit`.
+
+    Returns
+    -------
+    Fit
+        The estimate, its prediction errors and Jacobian, and how the search
+        went; ``n_iter`` counts the iterations taken, a last one that found
+        no step included.
     """
     _check_initial(initial)
     theta = orders.stabilise(np.asarray(theta0, dtype=float))
-
-    def evaluate(th: np.ndarray) -> tuple[list[_Errors], np.ndarray]:
-        with np.errstate(all="ignore"):
-            evs = _evaluate(orders, th, data, initial)
-        return evs, _stacked_errors(evs)
-
-    def differentiate(th: np.ndarray, evs: list[_Errors]) -> np.ndarray:
-        with np.errstate(all="ignore"):
-            return _stacked_jacobian(orders, th, data, evs)
-
-    evs, e = evaluate(theta)
-    J = differentiate(theta, evs)
+    criterion = _Criterion(orders, data, initial)
+    out = gauss_newton.minimise(criterion, theta, _options(data, tol, max_iter))
+    evs, final = out.at, out.jacobian
+    if initial == "backcast":  # ω was estimated from these data: the projected Jacobian
+        projected = [dataclasses.replace(ev, projected=True) for ev in evs]
+        _, final, _ = criterion.linearise(out.theta, projected)
     n_free = sum(0 if ev.basis is None else ev.basis.shape[1] for ev in evs)
-
-    def done(reason: str, converged: bool, it: int) -> Fit:
-        final = J
-        if initial == "backcast":  # ω was estimated from these data: the projected Jacobian
-            projected = [dataclasses.replace(ev, projected=True) for ev in evs]
-            final = differentiate(theta, projected)
-        return Fit(theta, e, final, it, reason, converged, initial_loss, initial, n_free, start)
-
-    V = 0.5 * float(e @ e)
-    initial_loss = 2 * V / max(1, e.size)
-    # errors at this level are round-off: the data are fitted exactly (-240 dB)
-    floor = 0.5 * ROUND_OFF**2 * sum(float(y @ y) for y, _ in data)
-    if not np.isfinite(V):
-        return done("stopped: the initial estimate's prediction errors are not finite", False, 0)
-    if theta.size == 0:
-        return done("no parameters to estimate", True, 0)
-    reason, converged, it = f"reached max_iter = {max_iter} iterations", False, 0
-    lam, nu = -1.0, 2.0
-    for it in range(1, max_iter + 1):
-        # the column-scaled normal equations, diagonalised: Jsᵀ Js = W diag(s²) Wᵀ
-        scale = np.linalg.norm(J, axis=0)
-        scale = np.where(scale > 0, scale, 1.0)
-        Js = J / scale
-        s2, W = np.linalg.eigh(Js.T @ Js)
-        s2 = np.maximum(s2, 0.0)
-        w = W.T @ (Js.T @ e)
-        keep = s2 > s2.max() * 1e-13
-        expected = 0.5 * float(np.sum(w[keep] ** 2 / s2[keep]))  # a full Gauss-Newton step's gain
-        if V <= floor:
-            reason, converged = "converged: the prediction errors are at round-off", True
-            it -= 1
-            break
-        if V == 0.0 or expected <= tol * V:
-            reason = (
-                f"converged: the Gauss-Newton step would lower the loss by {expected / V:.2e} "
-                f"(relative) <= tol = {tol:g}"
-                if V > 0
-                else "converged: zero prediction error"
-            )
-            converged, it = True, it - 1
-            break
-        if lam < 0:
-            lam = 1e-3 * float(s2.max())
-        # the full Gauss-Newton step first; accepted when it earns a quarter of its promise
-        step = -(W[:, keep] @ (w[keep] / s2[keep])) / scale
-        predicted = expected
-        trial = orders.stabilise(theta + step)
-        evs_t, e_t = evaluate(trial)
-        V_t = 0.5 * float(e_t @ e_t)
-        accepted = bool(np.isfinite(V_t) and V - V_t >= 0.25 * predicted)
-        while not accepted and lam <= 1e16 * max(float(s2.max()), 1e-300):
-            step = -(W @ (w / (s2 + lam))) / scale
-            predicted = float(np.sum(w**2 * (s2 + 2 * lam) / (2 * (s2 + lam) ** 2)))
-            trial = orders.stabilise(theta + step)
-            evs_t, e_t = evaluate(trial)
-            V_t = 0.5 * float(e_t @ e_t)
-            rho = (V - V_t) / predicted if predicted > 0 else -1.0
-            if np.isfinite(V_t) and V_t < V and rho > 0:
-                lam *= max(1.0 / 3.0, 1.0 - (2.0 * rho - 1.0) ** 3)  # Nielsen's update
-                nu = 2.0
-                accepted = True
-                break
-            lam *= nu
-            nu *= 2.0
-        if not accepted:
-            reason = (
-                "stopped: no damped step lowers the loss (the estimate is at a minimum to "
-                "round-off, or against a stability boundary)"
-            )
-            converged = expected <= 1e3 * tol * V
-            break
-        actual, predicted_rel = (V - V_t) / V, predicted / V
-        small_step = np.linalg.norm(trial - theta) <= 1e-12 * (1e-12 + np.linalg.norm(theta))
-        theta, evs, e, V = trial, evs_t, e_t, V_t
-        J = differentiate(theta, evs)
-        n_free = sum(0 if ev.basis is None else ev.basis.shape[1] for ev in evs)
-        if small_step:
-            reason, converged = "converged: the step is below round-off", True
-            break
-        if actual <= tol and predicted_rel <= tol:
-            reason = (
-                f"converged: the last step lowered the loss by {actual:.2e} (relative), "
-                f"predicted {predicted_rel:.2e}, both <= tol = {tol:g}"
-            )
-            converged = True
-            break
-    return done(reason, converged, it)
+    n_iter = out.n_iter + (out.stop is gauss_newton.Stop.NO_DESCENT)
+    initial_loss = 2 * out.initial_criterion / max(1, out.residuals.size)
+    return Fit(
+        out.theta, out.residuals, final, n_iter, _reason(out, tol, max_iter), out.converged,
+        initial_loss, initial, n_free, start,
+    )  # fmt: skip
 
 
 def fit_summary_rows(fit: Fit, names: Sequence[str], level: float) -> list[str]:

@@ -14,7 +14,7 @@ F (ARMAX) is one block ``A_i D_i y = Σ D_i B_ij u_j + C_i e``, whose
 predictor's poles are the roots of C_i even where A_i is unstable. Every
 prediction (simulation, one-step, k-step) is that of the state-space base;
 a prediction estimates the state at the end of its initial window from the
-window's data (:func:`~estimators.statespace.window_state`, with the
+window's data (:func:`~sysid.models.innovations.window_state`, with the
 training states as prior). :class:`~estimators.OE`, :class:`~estimators.ARMAX`
 and :class:`~estimators.BJ` say which polynomials are free and where to start.
 """
@@ -26,20 +26,18 @@ import math
 import warnings
 from typing import Any, ClassVar
 
-import control
 import numpy as np
-import scipy.linalg
-import scipy.signal
 from threadpoolctl import threadpool_limits
 
 from estimators import pem
-from estimators.pem import DENOMINATORS, INITIAL_CONDITIONS, Fit, PolynomialOrders, Polynomials
+from estimators.pem import DENOMINATORS, INITIAL_CONDITIONS, Fit, PolynomialOrders
 from estimators.polynomial import check_order_arg
 from estimators.regressor import _order_matrix
-from estimators.statespace import StateSpaceModel
-from sysid import lti
+from estimators.statespace import calibrate_window, state_space_tags
 from sysid.data import IOData
+from sysid.estimator import Estimator
 from sysid.exceptions import ConvergenceWarning, OrderLimitError, RankDeficientWarning
+from sysid.models import PolynomialModel
 from sysid.tags import EstimatorTags
 
 __all__ = ["PredictionErrorModel", "order_vector", "output_orders"]
@@ -122,7 +120,7 @@ def _check_shared_nf(nf: Any, ny: int) -> None:
         )
 
 
-class PredictionErrorModel(StateSpaceModel):
+class PredictionErrorModel(Estimator):
     """Base of OE, ARMAX and BJ: one general polynomial model per output (module docstring).
 
     Subclasses set :attr:`structure_name`, implement :meth:`_output_orders`
@@ -158,6 +156,8 @@ class PredictionErrorModel(StateSpaceModel):
         The innovations-form realisation (:mod:`estimators.statespace`).
     """
 
+    compiled_kernels = True  # numba loops: warmed before a timed fit (Estimator.warm_up)
+
     structure_name: ClassVar[str] = "general"
     order_params: ClassVar[tuple[str, ...]] = ()
     #: One F per input (MATLAB's form) or one per output shared by its inputs (OE, BJ set it).
@@ -170,7 +170,9 @@ class PredictionErrorModel(StateSpaceModel):
         """Linear, an LTI model, fitted on the one-step prediction error; its polynomial orders."""
         crit = "prediction error" if self.uses_measured_outputs else "output error"
         return dataclasses.replace(
-            super().__sysid_tags__(), error_criterion=crit, order_params=tuple(self.order_params)
+            state_space_tags(super().__sysid_tags__()),
+            error_criterion=crit,
+            order_params=tuple(self.order_params),
         )
 
     # ------------------------------------------------------------- hooks
@@ -214,7 +216,8 @@ class PredictionErrorModel(StateSpaceModel):
             if rows <= o.n_params:
                 raise OrderLimitError(
                     f"{type(self).__name__}: the orders leave {rows} prediction errors (the "
-                    f"samples of {len(experiments)} experiment(s) less {free} initial conditions) "
+                    f"samples of {len(experiments)} experiment(s), n_samples = "
+                    f"{sum(e.n_samples for e in experiments)}, less {free} initial conditions) "
                     f"for {o.n_params} parameters of output {first.output_names[i]!r}; use more "
                     "data or lower orders"
                 )
@@ -243,7 +246,9 @@ class PredictionErrorModel(StateSpaceModel):
         self._realise()
         errors = np.column_stack([f.errors for f in fits])
         self.noise_covariance_ = errors.T @ errors / errors.shape[0]
-        self._calibrate_window(experiments)
+        self.state_covariance_, self.residual_variance_ = calibrate_window(
+            (self.A_, self.B_, self.C_, self.D_), experiments
+        )
 
     def _output_data(self, e: IOData, i: int) -> tuple[np.ndarray, np.ndarray]:
         """Output i and what its equation reads besides: the inputs (and, coupled, -y_k)."""
@@ -321,80 +326,61 @@ class PredictionErrorModel(StateSpaceModel):
                 stacklevel=5,
             )
 
-    def _realise(self) -> None:
-        """The innovations form (module docstring): one MIMO block without F, else path by path."""
-        ny = len(self.polynomials_)
-        nu = self._n_u
-        if not any(any(o.nf) for o in self.orders_):
-            Abar, Bbar = self._matrix_polynomials()
-            F, G, H, Dm = lti.state_space_matrices(Abar, Bbar)
-            self.A_, self.B_, self.K_, self.C_ = F, G[:, :nu], G[:, nu:], H
-            self.D_ = Dm[:, :nu]
-            self._deterministic: tuple[np.ndarray, np.ndarray] | None = (Abar, Bbar[:, :, :nu])
-            return
-        self._deterministic = None
-        blocks: list[tuple[np.ndarray, ...]] = []
-        where: list[tuple[int, tuple[int, ...]]] = []  # (output, its inputs; () the noise model)
-        for i, (o, p) in enumerate(zip(self.orders_, self.polynomials_, strict=True)):
-            for block, inputs in _output_blocks(o, p):
-                blocks.append(block)
-                where.append((i, inputs))
-        sizes = [F.shape[0] for F, *_ in blocks]
-        n = sum(sizes)
-        self.A_ = scipy.linalg.block_diag(*[F for F, *_ in blocks]) if n else np.zeros((0, 0))
-        self.B_ = np.zeros((n, nu))
-        self.K_ = np.zeros((n, ny))
-        self.C_ = np.zeros((ny, n))
-        self.D_ = np.zeros((ny, nu))
-        pos = 0
-        for (_F, G, H, Dm), (i, inputs), m in zip(blocks, where, sizes, strict=True):
-            self.C_[i, pos : pos + m] = H[0]
-            if not inputs:
-                self.K_[pos : pos + m, i] = G[:, 0]
-            for col, j in enumerate(inputs):
-                self.B_[pos : pos + m, j] = G[:, col]
-                self.D_[i, j] += Dm[0, col]
-            pos += m
+    def _polynomial_model(self, **fields: Any) -> PolynomialModel:
+        """The :class:`~sysid.models.PolynomialModel` of ``polynomials_`` (module docstring).
 
-    def _matrix_polynomials(self) -> tuple[np.ndarray, np.ndarray]:
-        """``(Ā, [B̄, C̄])`` of ``Ā(q) y = B̄(q) u + C̄(q) e`` for a model without F.
-
-        Row i is output i's equation times D_i: ``Ā_ii = A_i D_i``, ``Ā_ik =
-        D_i A_ik`` (coupled outputs), ``B̄_ij = D_i B_ij``, ``C̄`` diagonal.
+        A coupled output's coefficients of the other outputs (its B entries
+        past the inputs, which multiply ``-y_k``) are its row's A_ik.
         """
-        ny, nu = len(self.polynomials_), self._n_u
-        rows = []
+        nu, ny = self._n_u, len(self.polynomials_)
+        A, B, F = [], [], []
         for i, p in enumerate(self.polynomials_):
             others = [k for k in range(ny) if k != i]
-            a = {i: p.A} | {k: p.B[nu + m] for m, k in enumerate(others) if nu + m < len(p.B)}
-            b = [p.B[j] for j in range(nu)] + [p.C if k == i else np.zeros(1) for k in range(ny)]
-            rows.append(
-                ({k: np.convolve(p.D, v) for k, v in a.items()}, [np.convolve(p.D, v) for v in b])
-            )
-        size = max(max(v.size for a, b in rows for v in [*a.values(), *b]), 2)
-        A = np.zeros((size, ny, ny))
-        B = np.zeros((size, ny, nu + ny))
-        for i, (a, b) in enumerate(rows):
-            for k, v in a.items():
-                A[: v.size, i, k] = v
-            for j, v in enumerate(b):
-                B[: v.size, i, j] = v
-        B[:, :, nu:] = B[:, :, nu:] * np.eye(ny)  # C̄ diagonal: e_i enters output i only
-        return A, B
+            row = [np.zeros(1) for _ in range(ny)]
+            row[i] = p.A
+            for m, k in enumerate(others):
+                if nu + m < len(p.B):
+                    row[k] = p.B[nu + m]
+            A.append(row)
+            B.append(list(p.B[:nu]))
+            F.append(list(p.F[:1] if self.orders_[i].shared else p.F[:nu]))
+        return PolynomialModel(
+            A=A, B=B, C=[p.C for p in self.polynomials_], D=[p.D for p in self.polynomials_],
+            F=F, delays=[list(o.nk[:nu]) for o in self.orders_],
+            shared_denominator=any(o.shared for o in self.orders_), **fields,
+        )  # fmt: skip
 
-    def _predict(self, data: IOData, horizon: int | None) -> np.ndarray:
-        """Simulation of a model without F as ARX simulates: from the measured window.
+    def _realise(self) -> None:
+        """The innovations form (:meth:`sysid.models.PolynomialModel.to_state_space`)."""
+        ss = self._polynomial_model().to_state_space()
+        self.A_, self.B_, self.C_, self.D_, self.K_ = (
+            np.array(m) for m in (ss.A, ss.B, ss.C, ss.D, ss.K)
+        )
 
-        The state of ``Ā y = B̄ u`` at the end of the initial window follows
-        from the window's measured outputs and inputs exactly (the observer
-        form's state is made of them); predictions with a horizon, and models
-        with F, take the state-space base's.
-        """
-        k0 = self._initial_window()
-        if self._deterministic is not None and (horizon is None or horizon >= data.n_samples - k0):
-            A, B = self._deterministic
-            return lti.predict(A, B, data.u, data.y, None, k0=k0)
-        return super()._predict(data, horizon)
+    @property
+    def n_states_(self) -> int:
+        """The number of states of the innovations-form realisation."""
+        self._check_fitted()
+        return int(self.A_.shape[0])
+
+    @property
+    def model_(self) -> PolynomialModel:
+        """The fitted model: a :class:`~sysid.models.PolynomialModel` (per output A, B, C, D, F)."""
+        self._check_fitted()
+        own = vars(self)
+        key = (id(self.polynomials_), id(own.get("state_covariance_")), self.dt_)
+        cached = own.get("_model_cache")
+        if cached is not None and cached[0] == key:
+            return cached[1]
+        model = self._polynomial_model(
+            dt=self.dt_, noise_covariance=self.noise_covariance_,
+            input_names=self.input_names_, output_names=self.output_names_,
+            n_initial=self._initial_window(), state_covariance=own.get("state_covariance_"),
+            residual_variance=own.get("residual_variance_"),
+            parameter_covariance=self.covariance_,
+        )  # fmt: skip
+        self._model_cache: tuple[Any, PolynomialModel] = (key, model)
+        return model
 
     def _initial_text(self) -> str:
         if self.initial_condition == "zero":
@@ -421,58 +407,6 @@ class PredictionErrorModel(StateSpaceModel):
                 for o in self.orders_
             ),
         )
-
-    # ------------------------------------------------------------ export
-    def to_control(self) -> control.TransferFunction:
-        """G(z) as a python-control transfer matrix: entry (i, j) is ``B_ij / (A_i F_ij)``.
-
-        With a shared denominator entry (i, j) is ``B_ij / (A_i F_i)``.
-
-        With coupled outputs (a full matrix A) it is ``A(z)⁻¹ B(z)``, each
-        column over the common denominator ``det A``.
-        """
-        self._check_fitted()
-        if self._coupled():
-            return self._tf_from_state_space(self.B_, self.D_, list(self.input_names_))
-        nums, dens = [], []
-        for o, p in zip(self.orders_, self.polynomials_, strict=True):
-            row_n, row_d = [], []
-            for j in range(self._n_u):
-                num, den = _z_pair(p.B[j], np.convolve(p.A, p.F[o.denominator_of(j)]))
-                row_n.append(num)
-                row_d.append(den)
-            nums.append(row_n)
-            dens.append(row_d)
-        return control.tf(
-            nums, dens, self.dt_, inputs=list(self.input_names_), outputs=list(self.output_names_)
-        )
-
-    def noise_to_control(self) -> control.TransferFunction:
-        """The noise model H(z): diagonal ``C_i / (A_i D_i)``, or ``A(z)⁻¹ C(z)`` when coupled."""
-        self._check_fitted()
-        ny = len(self.polynomials_)
-        names = [f"e{i + 1}" for i in range(ny)]
-        if self._coupled():
-            return self._tf_from_state_space(self.K_, np.eye(ny), names)
-        nums = [[[0.0] for _ in range(ny)] for _ in range(ny)]
-        dens = [[[1.0] for _ in range(ny)] for _ in range(ny)]
-        for i, p in enumerate(self.polynomials_):
-            nums[i][i], dens[i][i] = _z_pair(p.C, np.convolve(p.A, p.D))
-        return control.tf(nums, dens, self.dt_, inputs=names, outputs=list(self.output_names_))
-
-    def _tf_from_state_space(
-        self, B: np.ndarray, D: np.ndarray, inputs: list[str]
-    ) -> control.TransferFunction:
-        """``C (zI - A)⁻¹ B + D`` as a transfer matrix, column by column (no slycot needed)."""
-        ny = self.C_.shape[0]
-        nums: list[list[list[float]]] = [[] for _ in range(ny)]
-        dens: list[list[list[float]]] = [[] for _ in range(ny)]
-        for j in range(B.shape[1]):
-            num, den = scipy.signal.ss2tf(self.A_, B, self.C_, D, input=j)
-            for i in range(ny):
-                nums[i].append(np.real(num[i]).tolist())
-                dens[i].append(np.real(den).tolist())
-        return control.tf(nums, dens, self.dt_, inputs=inputs, outputs=list(self.output_names_))
 
     # ----------------------------------------------------------- results
     @property
@@ -523,58 +457,3 @@ class PredictionErrorModel(StateSpaceModel):
         lines.append(f"  {self._stability_line()}")
         lines.append(f"  Excitation: {self.excitation_.summary()}.")
         return "\n".join(lines)
-
-
-def _block(num: np.ndarray, den: np.ndarray) -> tuple[np.ndarray, ...]:
-    """Observer-canonical ``(F, G, H, D)`` of ``den(q) y = num(q) u`` for SISO or [inputs, e]."""
-    num = np.atleast_2d(num)  # (inputs, coefficients)
-    size = max(den.size, num.shape[1])
-    A = np.zeros((size, 1, 1))
-    A[: den.size, 0, 0] = den
-    B = np.zeros((size, 1, num.shape[0]))
-    B[: num.shape[1], 0, :] = num.T
-    return lti.state_space_matrices(A, B)
-
-
-def _output_blocks(
-    o: PolynomialOrders, p: Polynomials
-) -> list[tuple[tuple[np.ndarray, ...], tuple[int, ...]]]:
-    """Output i's blocks of a model with F: ``(block, inputs)``, the inputs that drive it.
-
-    One block per input with its own F, one driven by every input with a B
-    when they share F; ``inputs = ()`` is the noise model's block.
-    """
-    AD = np.convolve(p.A, p.D)
-    out: list[tuple[tuple[np.ndarray, ...], tuple[int, ...]]] = []
-    if o.shared:
-        inputs = tuple(j for j in range(o.n_inputs) if o.nb[j])
-        if inputs:
-            width = max(p.B[j].size for j in inputs)
-            num = np.zeros((len(inputs), width))
-            for row, j in enumerate(inputs):
-                num[row, : p.B[j].size] = p.B[j]
-            out.append((_block(num, np.convolve(p.A, p.F[0])), inputs))
-    else:
-        for j in range(o.n_inputs):
-            if o.nb[j]:
-                out.append((_block(p.B[j], np.convolve(p.A, p.F[j])), (j,)))
-    if o.na or o.nc or o.nd:
-        width = max(AD.size, p.C.size)
-        c = np.zeros(width)
-        c[: p.C.size] = p.C
-        c[: AD.size] -= AD  # (C - A D) / (A D): the noise model less its direct term
-        out.append((_block(c, AD), ()))
-    return out
-
-
-def _z_pair(num_q: np.ndarray, den_q: np.ndarray) -> tuple[list[float], list[float]]:
-    """Coefficients in q⁻¹ as python-control's descending powers of z (equal lengths)."""
-    n = max(num_q.size, den_q.size)
-    num = np.zeros(n)
-    num[: num_q.size] = num_q
-    den = np.zeros(n)
-    den[: den_q.size] = den_q
-    nz = np.flatnonzero(num)
-    if nz.size == 0:
-        return [0.0], [1.0]
-    return num.tolist(), den.tolist()

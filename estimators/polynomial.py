@@ -1,30 +1,33 @@
-"""What every estimator with an ARX model shares: prediction, export and the θ layout.
+"""What every estimator with an ARX model shares: the θ layout and the model it gives.
 
-ARX, RLS and the Kalman tracker all learn θ in the layout of seed Eq. 16
+ARX, IV, RLS and the Kalman tracker all learn θ in the layout of seed Eq. 16
 (:mod:`estimators.regressor`). From ``structure_`` and ``theta_`` follow the
-polynomial matrices ``A_`` and ``B_``, so prediction (free-run, one-step,
-k-step), the python-control export and the frequency response are written
-once, here.
+polynomial matrices ``A_`` and ``B_`` and the fitted model ``model_``, a
+:class:`sysid.models.PolynomialModel` of the ARX form, through which they
+predict (free-run, one-step, k-step), export and give their frequency
+response (:class:`ARXStructureMixin`).
 """
 
 from __future__ import annotations
 
 import dataclasses
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import numpy as np
-from numpy.typing import ArrayLike
 
-from estimators.lti_model import LTIModel
 from estimators.regressor import STRUCTURES, ARXStructure
 from sysid import lti
 from sysid.data import IOData
+from sysid.models import PolynomialModel
 from sysid.tags import EstimatorTags
 
-if TYPE_CHECKING:  # python-control imports matplotlib.pyplot: only on use
-    import control
-
-__all__ = ["PolynomialModel", "check_order_arg", "polynomial_poles"]
+__all__ = [
+    "ARXStructureMixin",
+    "arx_model",
+    "check_order_arg",
+    "polynomial_poles",
+    "polynomial_tags",
+]
 
 
 def check_order_arg(name: str, value: object, ndims: tuple[int, ...] = (2,)) -> None:
@@ -57,13 +60,58 @@ def polynomial_poles(A: np.ndarray, B: np.ndarray) -> np.ndarray:
     return np.linalg.eigvals(F)
 
 
-class PolynomialModel(LTIModel):
-    """Base of estimators whose model is ``A(q⁻¹) y = B(q⁻¹) u`` with θ of seed Eq. 16.
+def polynomial_tags(tags: EstimatorTags) -> EstimatorTags:
+    """Linear, an LTI model, fitted on the equation error; orders na, nb, nk."""
+    return dataclasses.replace(
+        tags, linear=True, lti_model=True, error_criterion="equation error",
+        order_params=("na", "nb", "nk"),
+    )  # fmt: skip
 
-    Subclasses set ``structure_`` and ``theta_`` (via :meth:`_set_theta`);
-    ``A_``, ``B_``, prediction and export follow. Tagged linear, with an LTI
-    model, fitted on the equation error (what least squares on seed Eq. 16
-    minimises).
+
+def arx_model(
+    A: np.ndarray,
+    B: np.ndarray,
+    dt: float,
+    k0: int,
+    names: tuple[tuple[str, ...], tuple[str, ...]],
+    noise_covariance: np.ndarray | None = None,
+) -> PolynomialModel:
+    """The :class:`~sysid.models.PolynomialModel` of ``A(q⁻¹) y = B(q⁻¹) u + e``.
+
+    Parameters
+    ----------
+    A, B : ndarray
+        The polynomial matrices, ``(na + 1, ny, ny)`` and ``(nk + nb, ny, nu)``.
+    dt : float
+        The sample time, s.
+    k0 : int
+        The initial window (the largest lag of the regressor).
+    names : (tuple of str, tuple of str)
+        The inputs' and the outputs' names.
+    noise_covariance : ndarray, optional
+        The residuals' covariance (ny, ny).
+
+    Returns
+    -------
+    PolynomialModel
+    """
+    ny, nu = A.shape[1], B.shape[2]
+    return PolynomialModel(
+        A=[[A[:, i, k] for k in range(ny)] for i in range(ny)],
+        B=[[B[:, i, j] for j in range(nu)] for i in range(ny)],
+        dt=dt, n_initial=k0, input_names=names[0], output_names=names[1],
+        noise_covariance=noise_covariance,
+    )  # fmt: skip
+
+
+class ARXStructureMixin:
+    """The θ layout of seed Eq. 16 and the model it gives, for ARX, IV, RLS and Kalman.
+
+    A mixin placed after :class:`~sysid.estimator.Estimator` in the bases:
+    it adds names and overrides none. The estimator sets ``structure_`` and
+    ``theta_`` (via :meth:`_set_theta`); ``A_``, ``B_`` and ``model_`` follow
+    (``model_`` is rebuilt whenever θ has changed, as a recursive estimator's
+    does at every update).
     """
 
     na: Any
@@ -72,14 +120,9 @@ class PolynomialModel(LTIModel):
     structure: str
     structure_: ARXStructure
     theta_: np.ndarray
-
-    def __sysid_tags__(self) -> EstimatorTags:
-        """Linear, an LTI model (:meth:`frequency_response`), equation error; orders na, nb, nk."""
-        return dataclasses.replace(
-            super().__sysid_tags__(),
-            error_criterion="equation error",
-            order_params=("na", "nb", "nk"),
-        )
+    dt_: float
+    input_names_: tuple[str, ...]
+    output_names_: tuple[str, ...]
 
     def _check_structure_params(self, auto: tuple[str, ...] = ()) -> None:
         for name in ("na", "nb", "nk"):
@@ -109,64 +152,34 @@ class PolynomialModel(LTIModel):
     @property
     def A_(self) -> np.ndarray:
         """A(q⁻¹) as ``(na+1, ny, ny)`` matrices, ``A_[0] = I`` (from ``theta_``)."""
-        self._check_fitted()
-        return self.structure_.polynomials(self.theta_)[0]
+        return self.model_.A_matrix
 
     @property
     def B_(self) -> np.ndarray:
         """B(q⁻¹) as ``(nk+nb, ny, nu)`` matrices (from ``theta_``)."""
-        self._check_fitted()
-        return self.structure_.polynomials(self.theta_)[1]
+        return self.model_.B_matrix
 
-    def _initial_window(self) -> int:
-        return self.structure_.k0
+    def _model_noise_covariance(self) -> np.ndarray | None:
+        """The residuals' covariance the model carries (``noise_covariance_`` when fitted)."""
+        return vars(self).get("noise_covariance_")
 
-    def _input_memory(self) -> int:
-        """The span of the input lags in the regressor (``nb`` for an ARX(na, nb, nk))."""
-        lags = [lag for kind, _, lag in self.structure_.columns if kind == "u"]
-        return max(1, max(lags) - min(lags) + 1) if lags else 1
+    @property
+    def model_(self) -> PolynomialModel:
+        """The fitted model at the current θ: a :class:`~sysid.models.PolynomialModel` (ARX)."""
+        if "n_outputs_" not in vars(self):
+            from sysid import exceptions
 
-    def _poles(self) -> np.ndarray:
-        return polynomial_poles(self.A_, self.B_)
-
-    def _predict(self, data: IOData, horizon: int | None) -> np.ndarray:
+            raise exceptions.NotFittedError(
+                f"this {type(self).__name__} is not fitted yet; call fit(data) before using "
+                "its model"
+            )
+        key = (self.theta_.tobytes(), self.dt_, id(self.structure_))
+        cached = vars(self).get("_model_cache")
+        if cached is not None and cached[0] == key:
+            return cached[1]
         A, B = self.structure_.polynomials(self.theta_)
-        return lti.predict(A, B, data.u, data.y, horizon, k0=self.structure_.k0)
-
-    def to_state_space(self) -> control.StateSpace:
-        """The model as a python-control discrete-time state-space system (``dt`` set).
-
-        Use this form to simulate a MIMO model with python-control
-        (``control.forced_response(model.to_state_space(), U=u.T)``): it works
-        with or without slycot.
-        """
-        self._check_fitted()
-        F, G, H, D = lti.state_space_matrices(self.A_, self.B_)
-        import control
-
-        return control.ss(
-            F, G, H, D, self.dt_, inputs=list(self.input_names_), outputs=list(self.output_names_)
-        )
-
-    def to_control(self) -> control.TransferFunction:
-        """The model ``A(z)⁻¹B(z)`` as a python-control discrete-time transfer-function matrix.
-
-        For inspection (``tf.num``, ``tf.den``, printing). python-control
-        simulates a MIMO transfer function only by converting it back to state
-        space, which needs slycot; to simulate, use :meth:`to_state_space`.
-        """
-        import control
-
-        tf = control.ss2tf(self.to_state_space())
-        return control.tf(
-            tf.num,
-            tf.den,
-            self.dt_,
-            inputs=list(self.input_names_),
-            outputs=list(self.output_names_),
-        )
-
-    def frequency_response(self, freqs_hz: ArrayLike) -> np.ndarray:
-        """Complex frequency response ``G(e^{jωdt})``, shape (len(freqs), ny, nu)."""
-        self._check_fitted()
-        return lti.frequency_response(self.A_, self.B_, np.asarray(freqs_hz, float), self.dt_)
+        model = arx_model(A, B, self.dt_, self.structure_.k0,
+                          (self.input_names_, self.output_names_),
+                          self._model_noise_covariance())  # fmt: skip
+        self._model_cache = (key, model)
+        return model

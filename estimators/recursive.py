@@ -48,7 +48,7 @@ import sys
 import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, NamedTuple
 
 import numba
 import numpy as np
@@ -56,13 +56,15 @@ import pandas as pd
 import scipy.linalg
 from numpy.typing import ArrayLike
 
-from estimators.polynomial import PolynomialModel
+from estimators.polynomial import ARXStructureMixin, polynomial_tags
 from estimators.regressor import ARXStructure, check_rows, structure_size
 from sysid import artifacts as art
+from sysid import exceptions
 from sysid._memory import check_allocation
-from sysid.data import IOData, as_experiments
+from sysid.data import IOData
 from sysid.diagnostics import ljung_box
-from sysid.exceptions import NotFittedError, PriorWarning, RankDeficientWarning
+from sysid.estimator import Estimator
+from sysid.exceptions import PriorWarning, RankDeficientWarning
 from sysid.tags import EstimatorTags
 
 if sys.version_info >= (3, 11):
@@ -70,7 +72,15 @@ if sys.version_info >= (3, 11):
 else:  # pragma: no cover - Python 3.10
     from typing_extensions import Self
 
-__all__ = ["CHECK_EVERY", "CovarianceError", "Group", "RecursiveARX", "recursive_update"]
+__all__ = [
+    "CHECK_EVERY",
+    "CovarianceError",
+    "Group",
+    "RecursionBuffers",
+    "RecursionNoise",
+    "RecursiveARX",
+    "recursive_update",
+]
 
 CHECK_EVERY = 512
 
@@ -127,25 +137,344 @@ def _cholesky_solve(S, L, B, out):  # pragma: no cover - compiled
     return True
 
 
+class RecursionNoise(NamedTuple):
+    """The noise model of one group's recursion (module docstring)."""
+
+    #: Forgetting factor λ.
+    lam: float
+    #: Process noise Q, shape (d·m, d·m) (read only when ``use_q``).
+    Q: np.ndarray
+    #: Measurement noise R, shape (m, m).
+    R: np.ndarray
+    #: Add Q at every step (the random-walk prediction).
+    use_q: bool
+
+
+class RecursionBuffers(NamedTuple):
+    """What :func:`recursive_update` fills in, one entry per regressor row.
+
+    The histories may have no rows: they are then not kept.
+    """
+
+    #: The a priori errors, shape (n, g).
+    innov: np.ndarray
+    #: Their variances, shape (n, g).
+    svar: np.ndarray
+    #: θ(k), shape (n or 0, d, g).
+    theta: np.ndarray
+    #: trace P(k), shape (n or 0,).
+    trace: np.ndarray
+    #: P(k), shape (n or 0, d·m, d·m).
+    P: np.ndarray
+
+
+# Each form of the recursion keeps its own loop over the rows: a compiled call that is not
+# inlined counts a reference up and down per array argument, as much as a small row's
+# arithmetic, so inside a loop only small helpers are called, and larger ones only where the
+# row's work (the stacked state's) outweighs the call.
+
+
 @numba.njit(cache=True)
-def recursive_update(
-    phi,
-    Y,
-    X,
-    P,
-    lam,
-    Q,
-    R,
-    use_q,
-    sqrt_form,
-    record,
-    th_hist,
-    tr_hist,
-    P_hist,
-    innov,
-    svar,
-    check_every,
-):  # pragma: no cover - compiled
+def _is_diagonal(Q):  # pragma: no cover - compiled
+    """True when Q has no nonzero entry off its diagonal."""
+    nx = Q.shape[0]
+    for a in range(nx):
+        for b in range(nx):
+            if a != b and Q[a, b] != 0.0:
+                return False
+    return True
+
+
+@numba.njit(cache=True)
+def _add_process_noise(P, Q, q_diag):  # pragma: no cover - compiled
+    """The random-walk prediction ``P⁻ = P + Q`` in place (only the diagonal when Q is diagonal)."""
+    nx = P.shape[0]
+    if q_diag:
+        for a in range(nx):
+            P[a, a] += Q[a, a]
+    else:
+        for a in range(nx):
+            for b in range(nx):
+                P[a, b] += Q[a, b]
+
+
+@numba.njit(cache=True)
+def _a_priori_error(y, phi, k, X, offset, q):  # pragma: no cover - compiled
+    """``e = y - Σᵢ φᵢ(k) X[offset + i, q]``, summed over i in order."""
+    e = y
+    for i in range(phi.shape[1]):
+        e -= phi[k, i] * X[offset + i, q]
+    return e
+
+
+@numba.njit(cache=True)
+def _record_theta(k, X, P, sqrt_form, theta, trace):  # pragma: no cover - compiled
+    """Keep θ(k) and trace P(k) (``P = S Sᵀ`` in the square-root form: the sum of S²)."""
+    nx = P.shape[0]
+    d = theta.shape[1]
+    r = X.shape[1]
+    tr = 0.0
+    if sqrt_form:
+        for a in range(nx):
+            for j in range(nx):
+                tr += P[a, j] * P[a, j]
+    else:
+        for a in range(nx):
+            tr += P[a, a]
+    trace[k] = tr
+    for c in range(theta.shape[2]):
+        j, q = c // r, c % r
+        for i in range(d):
+            theta[k, i, c] = X[j * d + i, q]
+
+
+@numba.njit(cache=True)
+def _record_covariance(k, P, sqrt_form, P_hist):  # pragma: no cover - compiled
+    """Keep P(k) (formed as ``S Sᵀ`` in the square-root form)."""
+    nx = P.shape[0]
+    for a in range(nx):
+        for b in range(nx):
+            if sqrt_form:
+                v = 0.0
+                for j in range(nx):
+                    v += P[a, j] * P[b, j]
+                P_hist[k, a, b] = v
+            else:
+                P_hist[k, a, b] = P[a, b]
+
+
+@numba.njit(cache=True)
+def _potter_rows(phi, Y, X, S, noise, out):  # pragma: no cover - compiled
+    """Potter's square-root form over the rows: ``P = S Sᵀ``, S updated in place.
+
+    Per row, with ``f = Sᵀφ`` and ``α = R + fᵀf``: ``Θ += K e`` with
+    ``K = S f / α``, and ``S ← (S - γ K fᵀ) / sqrt(λ)`` with
+    ``γ = 1 / (1 + sqrt(R / α))``. Returns the row at which α stops being
+    positive and finite, else -1.
+    """
+    n, d = phi.shape
+    nx = S.shape[0]
+    fv = np.empty(nx)
+    pht = np.empty(nx)
+    lam, Q, R, use_q = noise
+    innov, svar, th_hist, tr_hist, P_hist = out
+    record, rec_p = th_hist.shape[0] > 0, P_hist.shape[0] > 0
+    q_diag = use_q and _is_diagonal(Q)
+    inv_sqrt_lam = 1.0 / math.sqrt(lam)
+    for k in range(n):
+        if use_q:
+            _add_process_noise(S, Q, q_diag)
+        for j in range(nx):
+            fv[j] = 0.0
+        for i in range(d):
+            pi = phi[k, i]
+            row = S[i]
+            for j in range(nx):
+                fv[j] += row[j] * pi
+        alpha = R[0, 0]
+        for j in range(nx):
+            alpha += fv[j] * fv[j]
+        if not alpha > 0.0 or not math.isfinite(alpha):
+            return k
+        for a in range(nx):  # K α = S f: each row's sum in four interleaved parts,
+            v0 = 0.0  # in a fixed order the compiler keeps (no reassociation)
+            v1 = 0.0
+            v2 = 0.0
+            v3 = 0.0
+            row = S[a]
+            j = 0
+            while j + 3 < nx:
+                v0 += row[j] * fv[j]
+                v1 += row[j + 1] * fv[j + 1]
+                v2 += row[j + 2] * fv[j + 2]
+                v3 += row[j + 3] * fv[j + 3]
+                j += 4
+            while j < nx:
+                v0 += row[j] * fv[j]
+                j += 1
+            pht[a] = (v0 + v1) + (v2 + v3)
+        inv_alpha = 1.0 / alpha
+        for q in range(X.shape[1]):
+            e = _a_priori_error(Y[k, q], phi, k, X, 0, q)
+            innov[k, q] = e
+            svar[k, q] = alpha
+            fe = e * inv_alpha
+            for a in range(nx):
+                X[a, q] += pht[a] * fe
+        gamma = inv_alpha / (1.0 + math.sqrt(R[0, 0] * inv_alpha))
+        for a in range(nx):
+            ka = pht[a] * gamma
+            row = S[a]
+            for j in range(nx):
+                row[j] = (row[j] - ka * fv[j]) * inv_sqrt_lam
+        if record:
+            _record_theta(k, X, S, True, th_hist, tr_hist)
+        if rec_p:
+            _record_covariance(k, S, True, P_hist)
+    return -1
+
+
+@numba.njit(cache=True)
+def _covariance_rows(phi, Y, X, P, noise, out, check_every):  # pragma: no cover - compiled
+    """The covariance form over the rows, one covariance for all the group's outputs.
+
+    Per row ``S = R + φᵀP⁻φ``, ``Θ += P⁻φ e / S`` and ``P = (P⁻ - P⁻φφᵀP⁻ / S)
+    / λ``, exactly symmetric. Every loop runs over an index its sums do not
+    depend on, so the compiler can vectorise it without reordering any sum:
+    the same bits on every run. Returns the row at which S or P stops being
+    positive definite (the periodic Cholesky test: before which), else -1.
+    """
+    n, d = phi.shape
+    nx = P.shape[0]
+    pht = np.empty(nx)
+    lam, Q, R, use_q = noise
+    innov, svar, th_hist, tr_hist, P_hist = out
+    record, rec_p = th_hist.shape[0] > 0, P_hist.shape[0] > 0
+    q_diag = use_q and _is_diagonal(Q)
+    inv_lam = 1.0 / lam
+    for k in range(n):
+        if use_q:
+            _add_process_noise(P, Q, q_diag)
+        for a in range(nx):
+            pht[a] = 0.0
+        for i in range(d):  # P⁻φ, summed over i in order (P⁻ is symmetric)
+            pi = phi[k, i]
+            for a in range(nx):
+                pht[a] += P[i, a] * pi
+        den = R[0, 0]  # S = R + φᵀP⁻φ
+        for i in range(d):
+            den += phi[k, i] * pht[i]
+        if not den > 0.0 or not math.isfinite(den):
+            return k
+        for q in range(X.shape[1]):
+            e = _a_priori_error(Y[k, q], phi, k, X, 0, q)
+            innov[k, q] = e
+            svar[k, q] = den
+            f = e / den
+            for a in range(nx):
+                X[a, q] += pht[a] * f
+        inv_den = 1.0 / den
+        for a in range(nx):  # P = (P⁻ - P⁻φφᵀP⁻ / S) / λ
+            pa = pht[a]
+            for b in range(nx):
+                P[a, b] = (P[a, b] - (pa * pht[b]) * inv_den) * inv_lam
+            if not P[a, a] > 0.0 or not math.isfinite(P[a, a]):
+                return k
+        if (k + 1) % check_every == 0 and not _is_pd(P):
+            return k
+        if record:
+            _record_theta(k, X, P, False, th_hist, tr_hist)
+        if rec_p:
+            _record_covariance(k, P, False, P_hist)
+    return -1
+
+
+@numba.njit(cache=True)
+def _stacked_innovation_covariance(k, phi, P, R, PHT, PHTt, S):  # pragma: no cover - compiled
+    """Fill ``P⁻Hᵀ`` (and its transpose) and ``S = R + H P⁻ Hᵀ`` of the stacked state.
+
+    False when a diagonal entry of S is not positive and finite.
+    """
+    nx = P.shape[0]
+    d = phi.shape[1]
+    m = S.shape[0]
+    for a in range(nx):
+        for j in range(m):
+            s = 0.0
+            for i in range(d):
+                s += P[a, j * d + i] * phi[k, i]
+            PHT[a, j] = s
+            PHTt[j, a] = s
+    for j1 in range(m):
+        for j2 in range(m):
+            s = R[j1, j2]
+            for i in range(d):
+                s += phi[k, i] * PHT[j1 * d + i, j2]
+            S[j1, j2] = s
+        if not S[j1, j1] > 0.0 or not math.isfinite(S[j1, j1]):
+            return False
+    return True
+
+
+@numba.njit(cache=True)
+def _stacked_correction(X, P, PHT, W, Kt, inv_lam):  # pragma: no cover - compiled
+    """``Θ += P⁻Hᵀ W`` with ``W = S⁻¹ e``, and ``P = (P⁻ - K S Kᵀ) / λ`` on its upper triangle.
+
+    ``Kt`` holds the gain's transpose ``S⁻¹ H P⁻``, so ``K S Kᵀ = K (P⁻Hᵀ)ᵀ``;
+    the lower triangle is mirrored. False when a diagonal entry of P is not
+    positive and finite.
+    """
+    nx = P.shape[0]
+    m = W.shape[0]
+    for a in range(nx):  # Θ += K e = P⁻Hᵀ S⁻¹ e
+        for q in range(X.shape[1]):
+            s = 0.0
+            for j in range(m):
+                s += PHT[a, j] * W[j, q]
+            X[a, q] += s
+    for a in range(nx):
+        for b in range(a, nx):
+            v = P[a, b]
+            for j in range(m):
+                v -= Kt[j, a] * PHT[b, j]
+            v *= inv_lam
+            P[a, b] = v
+            P[b, a] = v
+        if not P[a, a] > 0.0 or not math.isfinite(P[a, a]):
+            return False
+    return True
+
+
+@numba.njit(cache=True)
+def _stacked_rows(phi, Y, X, P, noise, out, check_every):  # pragma: no cover - compiled
+    """The stacked state of coupled outputs over the rows (S is m x m, solved by Cholesky).
+
+    Returns the row at which S or P stops being positive definite (the
+    periodic Cholesky test: before which), else -1.
+    """
+    n, d = phi.shape
+    nx = P.shape[0]
+    m = nx // d
+    r = X.shape[1]
+    PHT = np.empty((nx, m))
+    PHTt = np.empty((m, nx))
+    S = np.empty((m, m))
+    L = np.zeros((m, m))
+    E = np.empty((m, r))
+    W = np.empty((m, r))
+    Kt = np.empty((m, nx))
+    lam, Q, R, use_q = noise
+    innov, svar, th_hist, tr_hist, P_hist = out
+    record, rec_p = th_hist.shape[0] > 0, P_hist.shape[0] > 0
+    q_diag = use_q and _is_diagonal(Q)
+    inv_lam = 1.0 / lam
+    for k in range(n):
+        if use_q:
+            _add_process_noise(P, Q, q_diag)
+        if not _stacked_innovation_covariance(k, phi, P, R, PHT, PHTt, S):
+            return k
+        for c in range(Y.shape[1]):  # a priori errors: output c is column c % r of block c // r
+            j, q = c // r, c % r
+            e = _a_priori_error(Y[k, c], phi, k, X, j * d, q)
+            E[j, q] = e
+            innov[k, c] = e
+            svar[k, c] = S[j, j]
+        # W = S⁻¹ E and the gain's transpose Kᵀ = S⁻¹ H P⁻
+        if not _cholesky_solve(S, L, E, W) or not _cholesky_solve(S, L, PHTt, Kt):
+            return k
+        if not _stacked_correction(X, P, PHT, W, Kt, inv_lam):
+            return k
+        if (k + 1) % check_every == 0 and not _is_pd(P):
+            return k
+        if record:
+            _record_theta(k, X, P, False, th_hist, tr_hist)
+        if rec_p:
+            _record_covariance(k, P, False, P_hist)
+    return -1
+
+
+@numba.njit(cache=True)
+def recursive_update(phi, Y, X, P, noise, out, sqrt_form, check_every):  # pragma: no cover
     """Run the recursion of the module docstring over the rows of ``phi`` (in place).
 
     Parameters
@@ -161,24 +490,15 @@ def recursive_update(
     P : ndarray, shape (d·m, d·m)
         Covariance, updated in place; with ``sqrt_form`` its square root S
         (``P = S Sᵀ``) instead.
-    lam : float
-        Forgetting factor λ.
-    Q : ndarray, shape (d·m, d·m)
-        Process noise (read when ``use_q``).
-    R : ndarray, shape (m, m)
-        Measurement noise.
-    use_q : bool
-        Add Q at every step.
+    noise : RecursionNoise
+        λ, Q, R and whether Q is added.
+    out : RecursionBuffers
+        The a priori errors and their variances, filled in, and the
+        histories θ(k), trace P(k) and P(k), filled in where they have rows.
     sqrt_form : bool
         Run Potter's square-root form (``m = 1`` and no Q): as accurate as a
         batch QR solve on ill-conditioned data, where the covariance form
         loses half the digits.
-    record : bool
-        Fill ``th_hist`` (n, d, g) and ``tr_hist`` (n,) with θ(k) and trace P(k).
-    th_hist, tr_hist, P_hist : ndarray
-        History buffers; ``P_hist`` (n or 0, d·m, d·m) keeps P(k) when not empty.
-    innov, svar : ndarray, shape (n, g)
-        The a priori errors and their variances, filled in.
     check_every : int
         Rows between Cholesky tests of P.
 
@@ -189,191 +509,15 @@ def recursive_update(
         Cholesky test, before which) the covariance stopped being positive
         definite.
     """
-    n, d = phi.shape
-    g = Y.shape[1]
-    nx = P.shape[0]
-    m = nx // d
-    r = X.shape[1]
-    pht = np.empty(nx)
-    fv = np.empty(nx)
-    PHT = np.empty((nx, m))
-    S = np.empty((m, m))
-    L = np.zeros((m, m))
-    E = np.empty((m, r))
-    W = np.empty((m, r))
-    K = np.empty((m, nx))
-    PHTt = np.empty((m, nx))
-    rec_p = P_hist.shape[0] > 0
-    inv_lam = 1.0 / lam
-    inv_sqrt_lam = 1.0 / math.sqrt(lam)
-    q_diag = True
-    if use_q:
-        for a in range(nx):
-            for b in range(nx):
-                if a != b and Q[a, b] != 0.0:
-                    q_diag = False
-    for k in range(n):
-        if use_q:
-            if q_diag:
-                for a in range(nx):
-                    P[a, a] += Q[a, a]
-            else:
-                for a in range(nx):
-                    for b in range(nx):
-                        P[a, b] += Q[a, b]
-        if sqrt_form:
-            # Potter's square-root update of P = S Sᵀ (no process noise): f = Sᵀφ,
-            # S ← (S - γ K fᵀ) / sqrt(λ) with K = S f / α, γ = 1 / (1 + sqrt(R / α))
-            for j in range(nx):
-                fv[j] = 0.0
-            for i in range(d):
-                pi = phi[k, i]
-                row = P[i]
-                for j in range(nx):
-                    fv[j] += row[j] * pi
-            alpha = R[0, 0]
-            for j in range(nx):
-                alpha += fv[j] * fv[j]
-            if not alpha > 0.0 or not math.isfinite(alpha):
-                return k
-            for a in range(nx):  # K α = S f: each row's sum in four interleaved parts,
-                v0 = 0.0  # in a fixed order the compiler keeps (no reassociation)
-                v1 = 0.0
-                v2 = 0.0
-                v3 = 0.0
-                row = P[a]
-                j = 0
-                while j + 3 < nx:
-                    v0 += row[j] * fv[j]
-                    v1 += row[j + 1] * fv[j + 1]
-                    v2 += row[j + 2] * fv[j + 2]
-                    v3 += row[j + 3] * fv[j + 3]
-                    j += 4
-                while j < nx:
-                    v0 += row[j] * fv[j]
-                    j += 1
-                pht[a] = (v0 + v1) + (v2 + v3)
-            inv_alpha = 1.0 / alpha
-            for q in range(r):
-                e = Y[k, q]
-                for i in range(d):
-                    e -= phi[k, i] * X[i, q]
-                innov[k, q] = e
-                svar[k, q] = alpha
-                fe = e * inv_alpha
-                for a in range(nx):
-                    X[a, q] += pht[a] * fe
-            gamma = inv_alpha / (1.0 + math.sqrt(R[0, 0] * inv_alpha))
-            for a in range(nx):
-                ka = pht[a] * gamma
-                row = P[a]
-                for j in range(nx):
-                    row[j] = (row[j] - ka * fv[j]) * inv_sqrt_lam
-        elif m == 1:
-            # one covariance for all outputs of the group. Every loop below runs over an
-            # index its sums do not depend on, so the compiler can vectorise it without
-            # reordering any sum: the same bits on every run.
-            for a in range(nx):
-                pht[a] = 0.0
-            for i in range(d):  # P⁻φ, summed over i in order (P⁻ is symmetric)
-                pi = phi[k, i]
-                for a in range(nx):
-                    pht[a] += P[i, a] * pi
-            den = R[0, 0]  # S = R + φᵀP⁻φ
-            for i in range(d):
-                den += phi[k, i] * pht[i]
-            if not den > 0.0 or not math.isfinite(den):
-                return k
-            for q in range(r):
-                e = Y[k, q]
-                for i in range(d):
-                    e -= phi[k, i] * X[i, q]
-                innov[k, q] = e
-                svar[k, q] = den
-                f = e / den
-                for a in range(nx):
-                    X[a, q] += pht[a] * f
-            inv_den = 1.0 / den
-            for a in range(nx):  # P = (P⁻ - P⁻φφᵀP⁻ / S) / λ, exactly symmetric
-                pa = pht[a]
-                for b in range(nx):
-                    P[a, b] = (P[a, b] - (pa * pht[b]) * inv_den) * inv_lam
-                if not P[a, a] > 0.0 or not math.isfinite(P[a, a]):
-                    return k
-        else:
-            # the stacked state of coupled outputs: S is m x m
-            for a in range(nx):
-                for j in range(m):
-                    s = 0.0
-                    for i in range(d):
-                        s += P[a, j * d + i] * phi[k, i]
-                    PHT[a, j] = s
-                    PHTt[j, a] = s
-            for j1 in range(m):
-                for j2 in range(m):
-                    s = R[j1, j2]
-                    for i in range(d):
-                        s += phi[k, i] * PHT[j1 * d + i, j2]
-                    S[j1, j2] = s
-                if not S[j1, j1] > 0.0 or not math.isfinite(S[j1, j1]):
-                    return k
-            for c in range(g):  # a priori errors
-                j, q = c // r, c % r
-                e = Y[k, c]
-                for i in range(d):
-                    e -= phi[k, i] * X[j * d + i, q]
-                E[j, q] = e
-                innov[k, c] = e
-                svar[k, c] = S[j, j]
-            # W = S⁻¹ E and the gain's transpose Kᵀ = S⁻¹ H P⁻
-            if not _cholesky_solve(S, L, E, W) or not _cholesky_solve(S, L, PHTt, K):
-                return k
-            for a in range(nx):  # Θ += K e = P⁻Hᵀ S⁻¹ e
-                for q in range(r):
-                    s = 0.0
-                    for j in range(m):
-                        s += PHT[a, j] * W[j, q]
-                    X[a, q] += s
-            # P = (P⁻ - K S Kᵀ) / λ = (P⁻ - K (P⁻Hᵀ)ᵀ) / λ, upper triangle mirrored
-            for a in range(nx):
-                for b in range(a, nx):
-                    v = P[a, b]
-                    for j in range(m):
-                        v -= K[j, a] * PHT[b, j]
-                    v *= inv_lam
-                    P[a, b] = v
-                    P[b, a] = v
-                if not P[a, a] > 0.0 or not math.isfinite(P[a, a]):
-                    return k
-        if not sqrt_form and (k + 1) % check_every == 0 and not _is_pd(P):
-            return k
-        if record:
-            tr = 0.0
-            if sqrt_form:
-                for a in range(nx):
-                    for j in range(nx):
-                        tr += P[a, j] * P[a, j]
-            else:
-                for a in range(nx):
-                    tr += P[a, a]
-            tr_hist[k] = tr
-            for c in range(g):
-                j, q = c // r, c % r
-                for i in range(d):
-                    th_hist[k, i, c] = X[j * d + i, q]
-        if rec_p:
-            for a in range(nx):
-                for b in range(nx):
-                    if sqrt_form:
-                        v = 0.0
-                        for j in range(nx):
-                            v += P[a, j] * P[b, j]
-                        P_hist[k, a, b] = v
-                    else:
-                        P_hist[k, a, b] = P[a, b]
-    if not sqrt_form and not _is_pd(P):
-        return n - 1
-    return -1
+    if sqrt_form:
+        return _potter_rows(phi, Y, X, P, noise, out)
+    if P.shape[0] // phi.shape[1] == 1:  # m = 1: one covariance for the group's outputs
+        bad = _covariance_rows(phi, Y, X, P, noise, out, check_every)
+    else:
+        bad = _stacked_rows(phi, Y, X, P, noise, out, check_every)
+    if bad < 0 and not _is_pd(P):
+        return phi.shape[0] - 1
+    return bad
 
 
 def _square_root(P: np.ndarray) -> np.ndarray:
@@ -493,7 +637,7 @@ class Group:
         return sub.transpose(0, 2, 1).reshape(sub.shape[0], -1, 1)
 
 
-class RecursiveARX(PolynomialModel):
+class RecursiveARX(Estimator, ARXStructureMixin):
     """Base of the recursive estimators (RLS, Kalman tracker): state, online API, history.
 
     Subclasses provide :meth:`_noise` (λ, Q, R of a group),
@@ -514,6 +658,17 @@ class RecursiveARX(PolynomialModel):
       and ``innovation_variances_`` (rows, ny).
     """
 
+    #: scikit-learn's checks that do not apply (:mod:`sysid.testing.sklearn`).
+    sklearn_not_applicable = (
+        "check_methods_sample_order_invariance",
+        "check_methods_subset_invariance",
+        "check_regressor_multioutput",
+    )
+
+    @classmethod
+    def _sklearn_check_params(cls) -> dict[str, Any]:
+        return {"na": 1, "nb": 1, "nk": 0}
+
     compiled_kernels = True  # numba loops: warmed before a timed fit (Estimator.warm_up)
 
     history: bool
@@ -522,8 +677,16 @@ class RecursiveARX(PolynomialModel):
     def __sysid_tags__(self) -> EstimatorTags:
         """A recursive equation-error estimator of an ARX model, with θ(k)."""
         return dataclasses.replace(
-            super().__sysid_tags__(), recursive=True, parameter_trajectory=True
+            polynomial_tags(super().__sysid_tags__()), recursive=True, parameter_trajectory=True
         )
+
+    def _model_noise_covariance(self) -> np.ndarray | None:
+        """The covariance of the a priori prediction errors ``innovations_`` (the model's noise)."""
+        e = vars(self).get("innovations_")
+        if e is None:
+            return None
+        e = e[np.all(np.isfinite(e), axis=1)]
+        return e.T @ e / e.shape[0] if e.shape[0] else None
 
     # ----------------------------------------------------------- subclass API
     def _noise(self, group: Group) -> tuple[float, np.ndarray | None, np.ndarray]:
@@ -673,17 +836,14 @@ class RecursiveARX(PolynomialModel):
                 np.ascontiguousarray(Y if len(outs) == Y.shape[1] else Y[:, outs]),
                 X,
                 P,
-                float(lam),
-                np.zeros((1, 1)) if Q is None else np.ascontiguousarray(Q, dtype=float),
-                np.ascontiguousarray(R, dtype=float),
-                Q is not None,
+                RecursionNoise(
+                    float(lam),
+                    np.zeros((1, 1)) if Q is None else np.ascontiguousarray(Q, dtype=float),
+                    np.ascontiguousarray(R, dtype=float),
+                    Q is not None,
+                ),
+                RecursionBuffers(e, s, h, t, p_hist),
                 sqrt_form,
-                rec,
-                h,
-                t,
-                p_hist,
-                e,
-                s,
                 CHECK_EVERY,
             )
             if bad >= 0:
@@ -935,14 +1095,25 @@ class RecursiveARX(PolynomialModel):
         )
         return solved, root
 
-    def partial_fit(self, data: IOData | Sequence[IOData], new_experiment: bool = False) -> Self:
+    def partial_fit(
+        self,
+        data: IOData | Sequence[IOData] | ArrayLike,
+        y: ArrayLike | None = None,
+        *,
+        new_experiment: bool = False,
+    ) -> Self:
         """Continue the recursion with more data; return self.
 
         Consecutive calls continue one experiment (rows straddle the chunk
         boundary as if the data were one record) unless ``new_experiment``;
         the first call starts the recursion (with the warm start of ``fit``).
+        ``data`` is an IOData (or a sequence of them), or, as scikit-learn's
+        ``partial_fit(X, y)``, the inputs (or the record) with the outputs ``y``.
         """
-        experiments = as_experiments(data)
+        where = f"{type(self).__name__}.partial_fit"
+        fitted = "n_outputs_" in vars(self)
+        names = (self.input_names_, self.output_names_) if fitted else None
+        experiments = self._experiments(data, y, where, self.dt_ if fitted else 1.0, names)
         if "n_outputs_" not in vars(self):
             self._validate_params()
             self._begin(experiments[0])
@@ -960,7 +1131,7 @@ class RecursiveARX(PolynomialModel):
         ``structure_.regressor`` or by hand, as in seed Eq. 16).
         """
         if "n_outputs_" not in vars(self):
-            raise NotFittedError(
+            raise exceptions.NotFittedError(
                 f"{type(self).__name__}.update needs a started recursion: call initialize(...), "
                 "fit(data) or partial_fit(data) first"
             )

@@ -149,7 +149,8 @@ def check_rows(size: StructureSize, experiments: Sequence[IOData], hint: str = "
         if n <= size.params[i]:
             raise OrderLimitError(
                 f"the orders leave {n} regressor rows (N - k0 over {len(experiments)} "
-                f"experiment(s), k0 = {size.k0}) for {size.params[i]} parameters of output "
+                f"experiment(s) of n_samples = {sum(e.n_samples for e in experiments)} in all, "
+                f"k0 = {size.k0}) for {size.params[i]} parameters of output "
                 f"{name!r}; use more data or lower orders{hint}"
             )
     return n

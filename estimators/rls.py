@@ -58,7 +58,8 @@ class RLS(RecursiveARX):
         least squares, so with λ = 1 RLS ends at the batch estimate
         (:meth:`~estimators.recursive.RecursiveARX._warm_start`). An int n > 0:
         the first n samples; 0: no warm start (the prior; ``delta=None`` then
-        means δ = 1e-6).
+        means δ = 1e-6). scikit-learn's flag reads the same: True is ``"auto"``,
+        False is 0.
     history : bool
         Keep θ(k), trace P(k) and the time of every row (for plots).
 
@@ -101,9 +102,10 @@ class RLS(RecursiveARX):
         ):
             raise ValueError(f"delta must be None or positive (P(0) = I/delta); got {d!r}")
         w = self.warm_start
-        if w != "auto" and (isinstance(w, bool) or not isinstance(w, (int, np.integer)) or w < 0):
+        if w != "auto" and (not isinstance(w, (int, np.integer)) or w < 0):
             raise ValueError(
-                f"warm_start must be 'auto' or a non-negative number of samples; got {w!r}"
+                f"warm_start must be 'auto', a non-negative number of samples, or True/False "
+                f"(scikit-learn's flag: 'auto' / none); got {w!r}"
             )
         if not isinstance(self.history, bool):
             raise TypeError(f"history must be True or False; got {self.history!r}")
@@ -125,6 +127,6 @@ class RLS(RecursiveARX):
         return np.eye(group.size) / delta
 
     def _warm_start_rows(self) -> int | str | None:
-        if self.warm_start == "auto":
+        if self.warm_start == "auto" or self.warm_start is True:
             return "auto" if self.delta is None else None
         return int(self.warm_start) or None

@@ -28,10 +28,12 @@ with finite differences).
 
 **Over-parameterisation.** Every similarity transform ``T`` gives the same
 predictor, so the Jacobian has an ``n²``-dimensional null space. The
-Levenberg-Marquardt step is taken in the row space of the column-scaled
-Jacobian only (singular values below ``1e-9`` of the largest are dropped):
-the minimum-norm step, which moves the model and not its coordinates — the
-same effect as McKelvey's data-driven local coordinates. A step whose
+Levenberg-Marquardt step (:mod:`estimators.gauss_newton`, on the QR/SVD
+factorisation) is taken along the directions that change the predictor
+(:func:`coordinate_free_basis`) and in the row space of the column-scaled
+Jacobian only (singular values below :data:`NULL_SPACE` of the largest are
+dropped): the minimum-norm step, which moves the model and not its
+coordinates — McKelvey's data-driven local coordinates. A step whose
 predictor ``A - KC`` is not stable is refused (the damping grows), so the
 criterion is always that of a stable predictor; with ``stable_model`` a step
 whose A is not stable is refused as well, so a search that starts from a
@@ -58,6 +60,8 @@ import dataclasses
 
 import numba
 import numpy as np
+
+from estimators import gauss_newton
 
 __all__ = [
     "Minimised",
@@ -166,7 +170,66 @@ class Parameters:
         return A, B, C, D, K, x0
 
 
-@numba.njit(cache=True, fastmath=False)
+@numba.njit(cache=True, inline="always")
+def _innovation(C, D, x, u, y, t, eps):  # pragma: no cover - compiled
+    """``ε(t) = y(t) - C x̂(t) - D u(t)`` into ``eps``."""
+    for i in range(C.shape[0]):
+        acc = y[t, i]
+        for k in range(C.shape[1]):
+            acc -= C[i, k] * x[k]
+        for k in range(D.shape[1]):
+            acc -= D[i, k] * u[t, k]
+        eps[i] = acc
+
+
+@numba.njit(cache=True, inline="always")
+def _predict(Ab, Bb, K, x, u, y, t, xn):  # pragma: no cover - compiled
+    """``x̂ ← Ā x̂ + B̄ u(t) + K y(t)`` (``xn`` a scratch vector)."""
+    n = Ab.shape[0]
+    for i in range(n):
+        acc = 0.0
+        for k in range(n):
+            acc += Ab[i, k] * x[k]
+        for k in range(Bb.shape[1]):
+            acc += Bb[i, k] * u[t, k]
+        for k in range(K.shape[1]):
+            acc += K[i, k] * y[t, k]
+        xn[i] = acc
+    for i in range(n):
+        x[i] = xn[i]
+
+
+@numba.njit(cache=True, inline="always")
+def _output_directions(PC, PD, x, u, t, XC):  # pragma: no cover - compiled
+    """``(∂C) x̂ + (∂D) u(t)`` along each direction into ``XC`` (ny, d), direction innermost."""
+    d = XC.shape[1]
+    for r in range(XC.shape[0]):
+        for c in range(d):
+            XC[r, c] = 0.0
+        for j in range(PC.shape[1]):
+            xj = x[j]
+            for c in range(d):
+                XC[r, c] += PC[r, j, c] * xj
+        for j in range(PD.shape[1]):
+            uj = u[t, j]
+            for c in range(d):
+                XC[r, c] += PD[r, j, c] * uj
+
+
+@numba.njit(cache=True, inline="always")
+def _error_sensitivity(C, S, XC, jac, t):  # pragma: no cover - compiled
+    """``∂ε(t)/∂η = -C S - (∂C) x̂ - (∂D) u`` into ``jac[t]``."""
+    d = XC.shape[1]
+    for r in range(C.shape[0]):
+        for c in range(d):
+            jac[t, r, c] = -XC[r, c]
+        for k in range(C.shape[1]):
+            crk = C[r, k]
+            for c in range(d):
+                jac[t, r, c] -= crk * S[k, c]
+
+
+@numba.njit(cache=True)
 def _sensitivities(
     A, B, C, D, K, u, y, x0, PA, PB, PC, PD, PK, P0, errors, jac
 ):  # pragma: no cover - compiled
@@ -174,51 +237,36 @@ def _sensitivities(
 
     ``PA`` (n, n, d), ``PB`` (n, nu, d), ``PC`` (ny, n, d), ``PD`` (ny, nu, d),
     ``PK`` (n, ny, d) and ``P0`` (n, d) are the rows of the basis P for each
-    matrix and for this experiment's initial state (module docstring).
+    matrix and for this experiment's initial state (module docstring). With
+    ``d = 0`` it is the predictor alone: the prediction errors.
     """
     n = A.shape[0]
     ny = C.shape[0]
     nu = B.shape[1]
-    N = u.shape[0]
     d = jac.shape[2]
     Ab = A - K @ C
     Bb = B - K @ D
     x = x0.copy()
     xn = np.empty(n)
+    eps = np.empty(ny)
+    if d == 0:  # the predictor alone (a loop of its own: it compiles to a tighter one)
+        for t in range(u.shape[0]):
+            _innovation(C, D, x, u, y, t, eps)
+            for i in range(ny):
+                errors[t, i] = eps[i]
+            _predict(Ab, Bb, K, x, u, y, t, xn)
+        return
     S = P0.copy()
     Sn = np.empty((n, d))
-    eps = np.empty(ny)
     XC = np.empty((ny, d))
-    for t in range(N):
+    for t in range(u.shape[0]):
+        _innovation(C, D, x, u, y, t, eps)
         for i in range(ny):
-            acc = y[t, i]
-            for k in range(n):
-                acc -= C[i, k] * x[k]
-            for k in range(nu):
-                acc -= D[i, k] * u[t, k]
-            eps[i] = acc
-            errors[t, i] = acc
-        # (∂C) x̂ + (∂D) u along each direction (the direction index innermost: contiguous)
-        for r in range(ny):
-            for c in range(d):
-                XC[r, c] = 0.0
-            for j in range(n):
-                xj = x[j]
-                for c in range(d):
-                    XC[r, c] += PC[r, j, c] * xj
-            for j in range(nu):
-                uj = u[t, j]
-                for c in range(d):
-                    XC[r, c] += PD[r, j, c] * uj
-        # ∂ε/∂η = -C S - (∂C) x̂ - (∂D) u
-        for r in range(ny):
-            for c in range(d):
-                jac[t, r, c] = -XC[r, c]
-            for k in range(n):
-                crk = C[r, k]
-                for c in range(d):
-                    jac[t, r, c] -= crk * S[k, c]
-        # S(t+1) = Ā S(t) + (∂A) x̂ + (∂B) u - K[(∂C) x̂ + (∂D) u] + (∂K) ε
+            errors[t, i] = eps[i]
+        _output_directions(PC, PD, x, u, t, XC)
+        _error_sensitivity(C, S, XC, jac, t)
+        # S(t+1) = Ā S(t) + (∂A) x̂ + (∂B) u - K[(∂C) x̂ + (∂D) u] + (∂K) ε (kept in this loop:
+        # as a function of its own it compiles to a slower one)
         for i in range(n):
             for c in range(d):
                 Sn[i, c] = 0.0
@@ -236,17 +284,7 @@ def _sensitivities(
                 er = eps[r]
                 for c in range(d):
                     Sn[i, c] += PK[i, r, c] * er - kr * XC[r, c]
-        for i in range(n):
-            acc = 0.0
-            for k in range(n):
-                acc += Ab[i, k] * x[k]
-            for k in range(nu):
-                acc += Bb[i, k] * u[t, k]
-            for k in range(ny):
-                acc += K[i, k] * y[t, k]
-            xn[i] = acc
-        for i in range(n):
-            x[i] = xn[i]
+        _predict(Ab, Bb, K, x, u, y, t, xn)
         for i in range(n):
             for c in range(d):
                 S[i, c] = Sn[i, c]
@@ -264,36 +302,6 @@ def _markov(A, C, N):  # pragma: no cover - compiled
     return out
 
 
-@numba.njit(cache=True)
-def _errors(A, B, C, D, K, u, y, x0, errors):  # pragma: no cover - compiled
-    n = A.shape[0]
-    ny = C.shape[0]
-    nu = B.shape[1]
-    Ab = A - K @ C
-    Bb = B - K @ D
-    x = x0.copy()
-    xn = np.empty(n)
-    for t in range(u.shape[0]):
-        for i in range(ny):
-            acc = y[t, i]
-            for k in range(n):
-                acc -= C[i, k] * x[k]
-            for k in range(nu):
-                acc -= D[i, k] * u[t, k]
-            errors[t, i] = acc
-        for i in range(n):
-            acc = 0.0
-            for k in range(n):
-                acc += Ab[i, k] * x[k]
-            for k in range(nu):
-                acc += Bb[i, k] * u[t, k]
-            for k in range(ny):
-                acc += K[i, k] * y[t, k]
-            xn[i] = acc
-        for i in range(n):
-            x[i] = xn[i]
-
-
 Data = list[tuple[np.ndarray, np.ndarray]]  # (y (N, ny), u (N, nu)) per experiment
 
 
@@ -306,44 +314,59 @@ def errors_and_jacobian(
 ) -> tuple[np.ndarray, np.ndarray | None]:
     """ε(θ) stacked over experiments (rows = samples × outputs) and its Jacobian.
 
-    The Jacobian is ``∂ε/∂θ · P`` for a basis ``P`` (p × d) of the directions
-    asked for (None: every parameter, P = I).
+    One compiled loop, the predictor with its sensitivities, gives both; without
+    the Jacobian it runs along no direction (the predictor alone).
+
+    Parameters
+    ----------
+    layout : Parameters
+        Which matrices θ holds.
+    theta : ndarray
+        The parameters (initial states included when ``layout`` has them).
+    data : list of ``(y, u)``
+        The outputs (N, ny) and inputs (N, nu) of each experiment.
+    jacobian : bool
+        Compute the Jacobian as well.
+    basis : ndarray (p, d) or None
+        The directions ``P`` of the Jacobian ``∂ε/∂θ · P`` (None: every
+        parameter, P = I).
+
+    Returns
+    -------
+    errors : ndarray (rows,)
+        The prediction errors, sample by sample, outputs innermost.
+    jacobian : ndarray (rows, d) or None
+        Their Jacobian (None without ``jacobian``).
     """
     A, B, C, D, K, x0 = layout.unpack(np.asarray(theta, dtype=np.float64))
     A, B, C, D, K = (np.ascontiguousarray(M) for M in (A, B, C, D, K))
     n, nu, ny = layout.n, layout.nu, layout.ny
-    errs, jacs = [], []
-    blocks = None
-    if jacobian:
+    if not jacobian:
+        P = np.zeros((layout.n_parameters, 0))
+    else:
         P = np.eye(layout.n_parameters) if basis is None else np.asarray(basis, np.float64)
-        d = P.shape[1]
-        edges = np.cumsum((0, *layout.sizes))
+    d = P.shape[1]
+    edges = np.cumsum((0, *layout.sizes))
 
-        def rows(k: int, shape: tuple[int, int]) -> np.ndarray:
-            part = P[edges[k] : edges[k + 1]]
-            if part.shape[0] == 0:
-                return np.zeros((*shape, d))
-            return np.ascontiguousarray(part.reshape(*shape, d))
+    def rows(k: int, shape: tuple[int, int]) -> np.ndarray:
+        part = P[edges[k] : edges[k + 1]]
+        if part.shape[0] == 0:
+            return np.zeros((*shape, d))
+        return np.ascontiguousarray(part.reshape(*shape, d))
 
-        blocks = (rows(0, (n, n)), rows(1, (n, nu)), rows(2, (ny, n)), rows(3, (ny, nu)),
-                  rows(4, (n, ny)))  # fmt: skip
-        P0 = P[edges[5] :]
+    blocks = (rows(0, (n, n)), rows(1, (n, nu)), rows(2, (ny, n)), rows(3, (ny, nu)),
+              rows(4, (n, ny)))  # fmt: skip
+    errs, jacs = [], []
     for k, (y, u) in enumerate(data):
         e = np.empty(y.shape)
+        J = np.empty((y.shape[0], ny, d))
         start = np.ascontiguousarray(x0[k], dtype=np.float64)
-        if blocks is not None:
-            J = np.empty((y.shape[0], ny, d))
-            first = (
-                np.ascontiguousarray(P0[k * n : (k + 1) * n])
-                if layout.initial_states
-                else np.zeros((n, d))
-            )
-            _sensitivities(A, B, C, D, K, u, y, start, *blocks, first, e, J)
-            jacs.append(J.reshape(-1, d))
-        else:
-            _errors(A, B, C, D, K, u, y, start, e)
+        at = edges[5] + k * n
+        first = P[at : at + n] if layout.initial_states else np.zeros((n, d))
+        _sensitivities(A, B, C, D, K, u, y, start, *blocks, np.ascontiguousarray(first), e, J)
         errs.append(e.reshape(-1))
-    return np.concatenate(errs), (np.vstack(jacs) if jacs else None)
+        jacs.append(J.reshape(y.size, d))
+    return np.concatenate(errs), (np.vstack(jacs) if jacobian else None)
 
 
 def coordinate_free_basis(layout: Parameters, theta: np.ndarray) -> np.ndarray:
@@ -425,6 +448,148 @@ def whitening(cov: np.ndarray, output_variance: float) -> np.ndarray:
     return np.linalg.inv(np.linalg.cholesky(lam))
 
 
+class _Criterion:
+    """The whitened prediction errors of the innovations form for
+    :func:`estimators.gauss_newton.minimise` (module docstring).
+
+    θ holds the model's entries only: the initial states are eliminated by
+    variable projection. ε is affine in x̂(0), ``ε = ε₀ - Φ x̂(0)`` with
+    ``Φ(t) = C (A - KC)ᵗ``; the initial states are the least-squares ones at
+    every θ, and the Jacobian is Kaufman's: the sensitivities at fixed x̂(0)
+    (along the coordinate-free directions P of the iterate), projected off
+    the columns of Φ (pem uses the same) unless ``project`` is False. A step
+    η of those coordinates moves θ to ``θ + P η``; a θ whose predictor
+    (with ``stable_model`` also whose A) is not stable is not admissible.
+    """
+
+    def __init__(
+        self, layout: Parameters, data: Data, weight: np.ndarray, project: bool,
+        stable_model: bool,
+    ) -> None:  # fmt: skip
+        self.layout, self.data, self.weight = layout, data, weight
+        self.model = dataclasses.replace(layout, initial_states=False)
+        self.project, self.stable_model = project, stable_model
+
+    def _start(
+        self, theta: np.ndarray, y: np.ndarray, u: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
+        """One experiment's whitened ε₀, least-squares x̂(0) and whitened Φ (None: none)."""
+        layout, weight = self.layout, self.weight
+        A, _, C, _, K, _ = self.model.unpack(theta)
+        e0, _ = errors_and_jacobian(self.model, theta, [(y, u)], jacobian=False)
+        e0 = (e0.reshape(-1, layout.ny) @ weight.T).ravel()
+        x0, phi = np.zeros(layout.n), None
+        if layout.initial_states and layout.n:
+            with np.errstate(all="ignore"):
+                phi = np.einsum("ij,tjn->tin", weight, _markov(A - K @ C, C, y.shape[0]))
+            phi = phi.reshape(-1, layout.n)
+            if np.all(np.isfinite(phi)):
+                x0 = np.linalg.lstsq(phi, e0, rcond=None)[0]
+            else:
+                phi = None
+        return e0, x0, phi
+
+    def evaluate(self, theta: np.ndarray) -> tuple[np.ndarray, list[np.ndarray]]:
+        """The whitened errors ``ε₀ - Φ x̂(0)`` (one predictor run) and the initial states."""
+        errs, x0s = [], []
+        for y, u in self.data:
+            e0, x0, phi = self._start(theta, y, u)
+            errs.append(e0 if phi is None else e0 - phi @ x0)
+            x0s.append(x0)
+        return np.concatenate(errs), x0s
+
+    def linearise(
+        self, theta: np.ndarray, evaluation: list[np.ndarray] | None
+    ) -> tuple[np.ndarray, np.ndarray, tuple[np.ndarray, list[np.ndarray]]]:
+        """Errors and Jacobian along the coordinate-free basis P; P and the initial states."""
+        P = coordinate_free_basis(self.model, theta)
+        e, J, x0s = self.jacobian(theta, P, self.project)
+        return e, J, (P, x0s)
+
+    def jacobian(
+        self, theta: np.ndarray, basis: np.ndarray, projected: bool
+    ) -> tuple[np.ndarray, np.ndarray, list[np.ndarray]]:
+        """Whitened errors, Jacobian along ``basis`` (projected off Φ) and initial states."""
+        layout, weight, ny = self.layout, self.weight, self.layout.ny
+        matrices = self.model.unpack(theta)[:5]
+        extra = np.zeros((layout.n_parameters - self.model.n_parameters, basis.shape[1]))
+        full_basis = np.vstack([basis, extra])
+        errs, jacs, x0s = [], [], []
+        for y, u in self.data:
+            _, x0, phi = self._start(theta, y, u)
+            x0s.append(x0)
+            full = layout.pack(*matrices, [x0] * layout.n_experiments)
+            e, J = errors_and_jacobian(layout, full, [(y, u)], True, full_basis)
+            assert J is not None
+            errs.append((e.reshape(-1, ny) @ weight.T).ravel())
+            J = np.einsum("ij,tjp->tip", weight, J.reshape(-1, ny, J.shape[1]))
+            J = J.reshape(-1, J.shape[2])
+            if phi is not None and projected:
+                Q = np.linalg.qr(phi)[0]
+                J = J - Q @ (Q.T @ J)
+            jacs.append(J)
+        return np.concatenate(errs), np.vstack(jacs), x0s
+
+    def move(
+        self, theta: np.ndarray, step: np.ndarray, at: tuple[np.ndarray, list[np.ndarray]]
+    ) -> np.ndarray:
+        """``θ + P η``: the step along the iterate's coordinate-free directions."""
+        return theta + at[0] @ step
+
+    def admissible(self, theta: np.ndarray) -> bool:
+        """The predictor ``A - KC`` is stable (with ``stable_model``, A as well)."""
+        return _stable(self.model, theta, self.stable_model)
+
+
+def _solver(jacobian: np.ndarray, residuals: np.ndarray) -> gauss_newton.StepSolver:
+    return gauss_newton.QRSVD(jacobian, residuals, NULL_SPACE)
+
+
+def _options(tol: float, max_iter: int, floor: float) -> gauss_newton.Options:
+    """The search of :func:`minimise`: μ₀ at the first damped trial, regrown every iteration,
+    40 damped trials at most, and the insignificant-progress stop."""
+    return gauss_newton.Options(
+        tol=tol,
+        max_iter=max_iter,
+        floor=floor,
+        solver=_solver,
+        damping=gauss_newton.Damping(regrow=True, max_trials=40),
+        insignificant=INSIGNIFICANT,
+    )
+
+
+_Outcome = gauss_newton.Outcome[tuple[np.ndarray, list[np.ndarray]]]
+
+
+def _reason(out: _Outcome, tol: float, max_iter: int, stable_model: bool) -> str:
+    """Why the minimisation stopped, in words."""
+    Stop = gauss_newton.Stop
+    if out.stop is Stop.NOT_FINITE:
+        return "stopped: the initial model's prediction errors are not finite"
+    if out.stop is Stop.NO_PARAMETERS:
+        return "no parameters to estimate"
+    if out.stop is Stop.ROUND_OFF:
+        return "converged: the prediction errors are at round-off"
+    if out.stop is Stop.GAIN:
+        return f"converged: a Gauss-Newton step gains < tol = {tol:g}"
+    if out.stop is Stop.INSIGNIFICANT:
+        return (
+            "stopped: two steps in a row lowered -2 log-likelihood by less than "
+            f"{INSIGNIFICANT:g} (statistically insignificant progress) while a Gauss-Newton "
+            f"step still promised {out.gain / out.criterion:.2g} of the criterion: near, not "
+            "at, its minimum"
+        )
+    if out.stop is Stop.NO_DESCENT:
+        return "stopped: no damped step lowers the criterion" + (
+            " (the steps that would make the predictor A - KC"
+            + (" or the model A" if stable_model else "")
+            + " unstable were refused)"
+            if out.refused
+            else " (a local minimum)"
+        )
+    return f"stopped after max_iter = {max_iter} iterations"
+
+
 def minimise(
     layout: Parameters,
     theta0: np.ndarray,
@@ -438,166 +603,87 @@ def minimise(
 ) -> Minimised:
     """Levenberg-Marquardt on V(θ) from θ₀ in the Jacobian's row space (module docstring).
 
-    ``weight`` is ``L⁻¹`` with ``Λ = L Lᵀ`` (ny × ny): the errors are whitened
-    by it. Stops when a full Gauss-Newton step would lower V by less than
-    ``tol`` · V, when two accepted steps in a row lowered ``2V`` (−2 log-likelihood
-    of Gaussian innovations, up to a constant) by less than
+    The search is :func:`estimators.gauss_newton.minimise` on the QR/SVD
+    factorisation of the Jacobian along the coordinate-free directions. It
+    stops when a full Gauss-Newton step would lower V by less than ``tol`` ·
+    V, when two accepted steps in a row lowered ``2V`` (−2 log-likelihood of
+    Gaussian innovations, up to a constant) by less than
     :data:`INSIGNIFICANT` — a change no likelihood-ratio test could see —,
     when the whitened errors are at round-off, or after ``max_iter``
-    iterations. ``converged`` is True only for the tolerance and round-off
-    stops. The damping follows Nielsen
-    (1999): ``μ`` scaled by ``max(1/3, 1 - (2ρ - 1)³)`` after a step whose
-    actual/predicted decrease is ρ, doubled and redoubled after a refused one;
-    every iteration first tries the full Gauss-Newton step (quadratic
-    convergence where the residuals are small) and keeps it when it gains at
-    least a quarter of its predicted decrease. ``project=False`` (backcasting):
-    the initial states are still the least-squares ones at every θ, but each
-    step holds them fixed (the Jacobian is not projected off Φ); the gradient,
-    hence the minimum, is the same, but the stopping test's Gauss-Newton gain
-    is never larger than the projected one's, so it may stop a little
-    earlier. The covariance uses the projected Jacobian either way (the
-    initial states are estimated from the data). ``stable_model``: a step
-    whose A has a pole on or outside the unit circle is refused like one
-    whose predictor is unstable (module docstring); θ₀'s A must be stable.
+    iterations; ``converged`` is True only for the tolerance and round-off
+    stops. The damping follows Nielsen (1999), every iteration trying the
+    full Gauss-Newton step first (:mod:`estimators.gauss_newton`); μ₀ is set
+    at the first damped trial, and each iteration's damped trials (40 at
+    most) start from μ doubled.
+
+    Parameters
+    ----------
+    layout : Parameters
+        Which matrices θ holds.
+    theta0 : ndarray
+        The start (its initial states, if any, are not used: they are
+        re-estimated at every θ).
+    data : list of ``(y, u)``
+        The outputs (N, ny) and inputs (N, nu) of each experiment.
+    weight : ndarray (ny, ny)
+        ``L⁻¹`` with ``Λ = L Lᵀ``: the errors are whitened by it.
+    tol : float
+        The relative Gauss-Newton gain at which the search has converged.
+    max_iter : int
+        Accepted steps, at most.
+    project : bool
+        False (backcasting): the initial states are still the least-squares
+        ones at every θ, but each step holds them fixed (the Jacobian is not
+        projected off Φ); the gradient, hence the minimum, is the same, but
+        the stopping test's Gauss-Newton gain is never larger than the
+        projected one's, so it may stop a little earlier. The covariance uses
+        the projected Jacobian either way (the initial states are estimated
+        from the data).
+    stable_model : bool
+        A step whose A has a pole on or outside the unit circle is refused
+        like one whose predictor is unstable (module docstring); θ₀'s A must
+        be stable.
+
+    Returns
+    -------
+    Minimised
+        The estimate (initial states included), its loss, the accepted
+        steps, why the search stopped and the covariance.
     """
-    ny = layout.ny
     model = dataclasses.replace(layout, initial_states=False)
-    m = model.n_parameters
-    theta = np.asarray(theta0, dtype=np.float64)[:m].copy()
+    theta = np.asarray(theta0, dtype=np.float64)[: model.n_parameters].copy()
     data = [(np.ascontiguousarray(y, np.float64), np.ascontiguousarray(u, np.float64))
             for y, u in data]  # fmt: skip
     power = float(np.mean(np.concatenate([(y @ weight.T).ravel() for y, _ in data]) ** 2))
+    rows = sum(y.size for y, _ in data)
+    criterion = _Criterion(layout, data, weight, project, stable_model)
+    floor = 0.5 * rows * ROUND_OFF * max(power, 1e-300)
+    out = gauss_newton.minimise(criterion, theta, _options(tol, max_iter, floor))
+    P, starts = out.at
+    covariance, rank = _final_covariance(criterion, out, P, rows)
+    full = layout.pack(*model.unpack(out.theta)[:5], starts)
+    return Minimised(
+        full, 2 * out.criterion / rows, 2 * out.initial_criterion / rows, out.n_iter,
+        out.converged, _reason(out, tol, max_iter, stable_model), covariance, rank,
+    )  # fmt: skip
 
-    def whitened(
-        th: np.ndarray, basis: np.ndarray | None, projected: bool = project
-    ) -> tuple[np.ndarray, np.ndarray | None, list[np.ndarray]]:
-        """Whitened errors, Jacobian (with a basis) and initial states, by variable projection.
 
-        ε is affine in x̂(0): ``ε = ε₀ - Φ x̂(0)`` with ``Φ(t) = C (A - KC)ᵗ``. The initial
-        states are the least-squares ones at every θ, and the Jacobian is Kaufman's: the
-        sensitivities at fixed x̂(0), projected off the columns of Φ (pem uses the same).
-        Without a basis the errors are ``ε₀ - Φ x̂(0)`` itself: one predictor run.
-        """
-        matrices = model.unpack(th)[:5]
-        A, _, C, _, K = matrices
-        full_basis = None
-        if basis is not None:
-            full_basis = np.vstack([basis, np.zeros((layout.n_parameters - m, basis.shape[1]))])
-        errs, jacs, x0s = [], [], []
-        for y, u in data:
-            e0, _ = errors_and_jacobian(model, th, [(y, u)], jacobian=False)
-            e0 = (e0.reshape(-1, ny) @ weight.T).ravel()
-            x0, phi = np.zeros(layout.n), None
-            if layout.initial_states and layout.n:
-                with np.errstate(all="ignore"):
-                    phi = np.einsum("ij,tjn->tin", weight, _markov(A - K @ C, C, y.shape[0]))
-                phi = phi.reshape(-1, layout.n)
-                if np.all(np.isfinite(phi)):
-                    x0 = np.linalg.lstsq(phi, e0, rcond=None)[0]
-                else:
-                    phi = None
-            x0s.append(x0)
-            if full_basis is None:
-                errs.append(e0 if phi is None else e0 - phi @ x0)
-                continue
-            full = layout.pack(*matrices, [x0] * layout.n_experiments)
-            e, J = errors_and_jacobian(layout, full, [(y, u)], True, full_basis)
-            assert J is not None
-            errs.append((e.reshape(-1, ny) @ weight.T).ravel())
-            J = np.einsum("ij,tjp->tip", weight, J.reshape(-1, ny, J.shape[1]))
-            J = J.reshape(-1, J.shape[2])
-            if phi is not None and projected:
-                Q = np.linalg.qr(phi)[0]
-                J = J - Q @ (Q.T @ J)
-            jacs.append(J)
-        return np.concatenate(errs), (np.vstack(jacs) if jacs else None), x0s
-
-    P = coordinate_free_basis(model, theta)
-    e, J, starts = whitened(theta, P)
-    rows = e.size
-    V = 0.5 * float(e @ e)
-    V0 = V_before = V
-    small = 0  # consecutive steps that gained less than tol
-    mu, nu = 0.0, 2.0  # Levenberg-Marquardt damping and its growth (Nielsen 1999)
-    reason, converged, it = f"stopped after max_iter = {max_iter} iterations", False, 0
-    s = Vt = scale = None
-    while True:
-        assert J is not None
-        scale = np.linalg.norm(J, axis=0)
-        scale = np.where(scale > 0, scale, 1.0)
-        # R of [J/scale | e]: its last column holds Qᵀe, so b = Uᵀ Qᵀ e needs no Q
-        R = np.asarray(np.linalg.qr(np.column_stack([J / scale, e]), mode="r"))
-        U, s, Vt = np.linalg.svd(R[: J.shape[1], : J.shape[1]])
-        keep = s > s[0] * NULL_SPACE if s.size and s[0] > 0 else np.zeros(s.size, bool)
-        b = U[:, keep].T @ R[: J.shape[1], -1]
-        gain = 0.5 * float(b @ b)  # what a full Gauss-Newton step would remove from V
-        if 2 * V / rows <= ROUND_OFF * max(power, 1e-300):
-            reason, converged = "converged: the prediction errors are at round-off", True
-            break
-        if gain <= tol * V:
-            reason, converged = f"converged: a Gauss-Newton step gains < tol = {tol:g}", True
-            break
-        small = small + 1 if it and 2 * (V_before - V) < INSIGNIFICANT else 0
-        if small == 2:
-            reason = (
-                "stopped: two steps in a row lowered -2 log-likelihood by less than "
-                f"{INSIGNIFICANT:g} (statistically insignificant progress) while a Gauss-Newton "
-                f"step still promised {gain / V:.2g} of the criterion: near, not at, its minimum"
-            )
-            break
-        if it >= max_iter:
-            break
-        sk = s[keep]
-        accepted = False
-        unstable = 0
-        # a full Gauss-Newton step first, kept when it gains at least a quarter of its promise
-        for damping in (0.0, *([None] * 40)):
-            if damping is None:
-                mu = mu * nu if mu > 0 else 1e-3 * float(sk[0] ** 2)  # Nielsen's τ = 1e-3
-                nu *= 2.0
-            current = 0.0 if damping == 0.0 else mu
-            step = P @ (-(Vt[keep].T @ (sk / (sk**2 + current) * b)) / scale)
-            trial = theta + step
-            predicted = 0.5 * float(np.sum(b**2 * (1.0 - (current / (sk**2 + current)) ** 2)))
-            if not _stable(model, trial, stable_model):
-                unstable += 1
-                continue
-            e_t, _, _ = whitened(trial, None)
-            V_t = 0.5 * float(e_t @ e_t)
-            if not (np.isfinite(V_t) and V_t < V):
-                continue
-            rho = (V - V_t) / max(predicted, 1e-300)
-            if current == 0.0 and rho < 0.25:
-                continue
-            if current > 0.0:
-                mu *= max(1.0 / 3.0, 1.0 - (2.0 * rho - 1.0) ** 3)
-                nu = 2.0
-            accepted = True
-            break
-        if not accepted:
-            reason = "stopped: no damped step lowers the criterion" + (
-                " (the steps that would make the predictor A - KC"
-                + (" or the model A" if stable_model else "")
-                + " unstable were refused)"
-                if unstable
-                else " (a local minimum)"
-            )
-            converged = unstable == 0
-            break
-        theta, V_before, V = trial, V, V_t
-        it += 1
-        P = coordinate_free_basis(model, theta)
-        e, J, starts = whitened(theta, P)
-    assert s is not None and Vt is not None and scale is not None
-    if not project:  # the initial states were estimated from these data: the projected J
-        _, J, _ = whitened(theta, P, True)
-        assert J is not None
+def _final_covariance(
+    criterion: _Criterion, out: _Outcome, P: np.ndarray, rows: int
+) -> tuple[np.ndarray, int]:
+    """The covariance at the estimate from its projected Jacobian (module docstring)."""
+    solver = out.solver
+    if not criterion.project or not isinstance(solver, gauss_newton.QRSVD):
+        if not np.isfinite(out.criterion):
+            m = P.shape[0]
+            return np.full((m, m), np.nan), 0
+        _, J, _ = criterion.jacobian(out.theta, P, True)
         scale = np.linalg.norm(J, axis=0)
         scale = np.where(scale > 0, scale, 1.0)
         _, s, Vt = np.linalg.svd(np.asarray(np.linalg.qr(J / scale, mode="r")))
-    covariance, rank = _covariance(s, Vt, scale, P, 2 * V, rows)
-    full = layout.pack(*model.unpack(theta)[:5], starts)
-    return Minimised(full, 2 * V / rows, 2 * V0 / rows, it, converged, reason, covariance, rank)
+    else:
+        s, Vt, scale = solver.s, solver.Vt, solver.scale
+    return _covariance(s, Vt, scale, P, 2 * out.criterion, rows)
 
 
 def _covariance(

@@ -50,8 +50,9 @@ from threadpoolctl import threadpool_limits
 
 from estimators import ss_pem
 from estimators.n4sid import N4SID
-from estimators.statespace import StateSpaceModel
+from estimators.statespace import InnovationsFitMixin, state_space_tags
 from sysid.data import IOData
+from sysid.estimator import Estimator
 from sysid.exceptions import ConvergenceWarning
 from sysid.tags import EstimatorTags
 
@@ -67,7 +68,7 @@ _INITIAL_TEXT = {
 }
 
 
-class SSEST(StateSpaceModel):
+class SSEST(Estimator, InnovationsFitMixin):
     """Innovations-form state-space model fitted by prediction error (module docstring).
 
     Parameters
@@ -143,6 +144,24 @@ class SSEST(StateSpaceModel):
         The initial state of each training experiment.
     """
 
+    #: scikit-learn's checks that do not apply (:mod:`sysid.testing.sklearn`).
+    sklearn_not_applicable = (
+        "check_methods_sample_order_invariance",
+        "check_methods_subset_invariance",
+        "check_regressor_multioutput",
+        "check_regressors_no_decision_function",
+        "check_estimators_nan_inf",
+        "check_n_features_in_after_fitting",
+        "check_estimators_dtypes",
+        "check_fit2d_1feature",
+    )
+
+    @classmethod
+    def _sklearn_check_params(cls) -> dict[str, Any]:
+        return {"order": 1, "horizon": 2}
+
+    compiled_kernels = True  # numba loops: warmed before a timed fit (Estimator.warm_up)
+
     def __init__(
         self,
         order: int | None = None,
@@ -170,7 +189,8 @@ class SSEST(StateSpaceModel):
     def __sysid_tags__(self) -> EstimatorTags:
         """Linear, an LTI model, fitted by prediction error; order, horizon, max_order."""
         return dataclasses.replace(
-            super().__sysid_tags__(), order_params=("order", "horizon", "max_order")
+            state_space_tags(super().__sysid_tags__()),
+            order_params=("order", "horizon", "max_order"),
         )
 
     @classmethod

@@ -53,7 +53,13 @@ from sysid.cli_arguments import (
 from sysid.defaults import MODES
 
 if TYPE_CHECKING:
+    from typing import TypeAlias
+
     from sysid.data import IOData
+
+    #: A parser's table of sub-commands, what ``add_subparsers`` returns (argparse names it
+    #: privately only).
+    _Commands: TypeAlias = "argparse._SubParsersAction[_Parser]"
 
 __all__ = ["main"]
 
@@ -466,12 +472,28 @@ class _Parser(argparse.ArgumentParser):
 
 
 def build_parser() -> argparse.ArgumentParser:
+    """The ``sysid`` parser: its sub-commands in the order ``--help`` lists them."""
     parser = _Parser(
         prog="sysid", description="System identification of earthquake-simulation shaking tables."
     )
     parser.add_argument("--version", action="version", version=_version())
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    _add_fit(sub)
+    _add_listings(sub)
+    _add_waves(sub)
+    _add_simulate(sub)
+    from sysid import cli_replicate
 
+    cli_replicate.add_parser(sub)
+    _add_study(sub)
+    _add_results(sub)
+    _add_report(sub)
+    _add_reproduce(sub)
+    return parser
+
+
+def _add_fit(sub: _Commands) -> None:
+    """``sysid fit``: its options, and the estimator's hyperparameters as unknown ones."""
     fit = sub.add_parser(
         "fit",
         help="fit an estimator to a data file and print its summary and metrics",
@@ -498,12 +520,18 @@ def build_parser() -> argparse.ArgumentParser:
     )
     fit.set_defaults(func=_cmd_fit, extra_ok=True)
 
+
+def _add_listings(sub: _Commands) -> None:
+    """``sysid estimators`` and ``sysid plants``: what the registries can make."""
     est = sub.add_parser("estimators", help="list the available estimators and their parameters")
     est.set_defaults(func=_cmd_estimators, extra_ok=False)
 
     pla = sub.add_parser("plants", help="list the available plants and their options")
     pla.set_defaults(func=_cmd_plants, extra_ok=False)
 
+
+def _add_waves(sub: _Commands) -> None:
+    """``sysid waves list`` and ``sysid waves show``."""
     wav = sub.add_parser("waves", help="the shipped earthquake records")
     wsub = wav.add_subparsers(dest="waves_command", required=True, metavar="WHAT")
     wl = wsub.add_parser("list", help="list the records with dt, length and PGA")
@@ -518,6 +546,9 @@ def build_parser() -> argparse.ArgumentParser:
     )
     ws.set_defaults(func=_cmd_waves_show, extra_ok=False)
 
+
+def _add_simulate(sub: _Commands) -> None:
+    """``sysid simulate``: a plant under a wave, saved as IOData."""
     sim = sub.add_parser("simulate", help="simulate a plant under a paper wave and save the data")
     sim.add_argument(
         "--wave",
@@ -557,10 +588,9 @@ def build_parser() -> argparse.ArgumentParser:
     )
     sim.set_defaults(func=_cmd_simulate, extra_ok=False)
 
-    from sysid import cli_replicate
 
-    cli_replicate.add_parser(sub)
-
+def _add_study(sub: _Commands) -> None:
+    """``sysid study run``: a comparative study into a results store."""
     study = sub.add_parser("study", help="comparative studies")
     ssub = study.add_subparsers(dest="study_command", required=True, metavar="WHAT")
     srun = ssub.add_parser("run", help="run a study from a TOML configuration")
@@ -580,6 +610,9 @@ def build_parser() -> argparse.ArgumentParser:
     _numerics_flag(srun)
     srun.set_defaults(func=_cmd_study_run, extra_ok=False)
 
+
+def _add_results(sub: _Commands) -> None:
+    """``sysid results list``, ``export`` and ``claims``."""
     res = sub.add_parser("results", help="list or export a results store")
     rsub = res.add_subparsers(dest="results_command", required=True, metavar="WHAT")
     rl = rsub.add_parser("list", help="the runs in the store")
@@ -600,6 +633,9 @@ def build_parser() -> argparse.ArgumentParser:
     rc.add_argument("--release", action="store_true", help="drop every claim")
     rc.set_defaults(func=_cmd_results, extra_ok=False)
 
+
+def _add_report(sub: _Commands) -> None:
+    """``sysid report``: a study's report from its results store."""
     rpt = sub.add_parser("report", help="write the report of a study from its results store")
     rpt.add_argument("results", help="results store (SQLite)")
     rpt.add_argument("--out", default="reports", help="output folder (default: reports)")
@@ -626,6 +662,9 @@ def build_parser() -> argparse.ArgumentParser:
     _numerics_flag(rpt)
     rpt.set_defaults(func=_cmd_report, extra_ok=False)
 
+
+def _add_reproduce(sub: _Commands) -> None:
+    """``sysid reproduce``: the main job, every registered report part."""
     rep = sub.add_parser(
         "reproduce", help="run the main job (every registered report part) and write its reports"
     )
@@ -653,7 +692,6 @@ def build_parser() -> argparse.ArgumentParser:
     )
     _numerics_flag(rep)
     rep.set_defaults(func=_cmd_reproduce, extra_ok=False)
-    return parser
 
 
 def _numerics_flag(parser: argparse.ArgumentParser) -> None:

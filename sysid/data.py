@@ -34,12 +34,21 @@ MAX_MAGNITUDE = 1e150
 
 def _as_channels(name: str, value: ArrayLike) -> np.ndarray:
     """Validate one signal argument and return it as a read-only float64 N x n array."""
-    if np.iscomplexobj(value):
+    if type(value).__module__.startswith("scipy.sparse"):
+        raise TypeError(f"{name}: sparse data not supported; pass a dense array (.toarray())")
+    try:
+        raw = np.asarray(value)
+    except (TypeError, ValueError) as exc:
+        raise TypeError(
+            f"{name} must be a numeric array (N x n); could not convert: {exc}"
+        ) from None
+    if np.iscomplexobj(raw):
         raise ValueError(
-            f"{name} is complex; signals must be real (pass the real part explicitly if meant)"
+            f"{name} is complex: Complex data not supported; signals must be real (pass the "
+            "real part explicitly if meant)"
         )
     try:
-        arr = np.array(value, dtype=np.float64, copy=True)
+        arr = np.array(raw, dtype=np.float64, copy=True)
     except (TypeError, ValueError) as exc:
         raise TypeError(
             f"{name} must be a numeric array (N x n); could not convert: {exc}"
@@ -53,7 +62,10 @@ def _as_channels(name: str, value: ArrayLike) -> np.ndarray:
     if arr.shape[0] == 0:
         raise ValueError(f"{name} has no samples (shape {arr.shape})")
     if arr.shape[1] == 0:
-        raise ValueError(f"{name} has no channels (shape {arr.shape})")
+        raise ValueError(
+            f"{name} has no channels: 0 feature(s) (shape={arr.shape}) while a minimum of 1 "
+            "is required."
+        )
     if not (np.abs(arr) < MAX_MAGNITUDE).all():  # one pass: NaN, inf and too large are False
         _refuse_values(name, arr)
     arr.setflags(write=False)

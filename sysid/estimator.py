@@ -43,9 +43,9 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from sysid import artifacts as art
-from sysid import metrics
+from sysid import exceptions, metrics
 from sysid.data import IOData, _as_channels, as_experiments
-from sysid.exceptions import IdentifiabilityWarning, NotFittedError, UnstableModelWarning
+from sysid.exceptions import IdentifiabilityWarning, UnstableModelWarning
 from sysid.excitation import ExcitationReport, excitation
 from sysid.tags import EstimatorTags
 from sysid.trend import level_warnings
@@ -53,12 +53,38 @@ from sysid.trend import level_warnings
 if TYPE_CHECKING:
     import pandas as pd
 
+    from sysid.models.base import ControlSystems, LinearModel
+
 if sys.version_info >= (3, 11):
     from typing import Self
 else:  # pragma: no cover - Python 3.10
     from typing_extensions import Self
 
 __all__ = ["Estimator", "clone", "horizon_label", "score_table"]
+
+
+def _two_d(name: str, X: object) -> np.ndarray:
+    """An array argument of the scikit-learn interface: 2-D (N, columns), as scikit-learn asks."""
+    if not type(X).__module__.startswith("scipy.sparse") and np.asarray(X).ndim == 1:
+        raise ValueError(
+            f"{name}: Expected 2D array, got 1D array instead. Reshape your data either using "
+            "array.reshape(-1, 1) if it holds a single channel or array.reshape(1, -1) if it "
+            "holds a single sample"
+        )
+    return _as_channels(name, X)  # type: ignore[arg-type]  # checked there
+
+
+def _inputs_of_record(X: np.ndarray, y: np.ndarray) -> np.ndarray:
+    """The inputs of ``X``: all of it, or its first columns when its last ones are ``y``.
+
+    ``fit(np.column_stack([u, y]), y)`` passes the record (inputs then
+    outputs), as :meth:`Estimator.predict` on arrays takes it; the outputs'
+    columns are recognised by being equal to ``y``.
+    """
+    ny = y.shape[1]
+    if X.shape[1] > ny and X.shape[0] == y.shape[0] and np.array_equal(X[:, -ny:], y):
+        return X[:, :-ny]
+    return X
 
 
 def horizon_label(horizon: int | None) -> str:
@@ -119,6 +145,22 @@ class Estimator:
         or when another configuration takes a different code path.
         """
         return [{}]
+
+    #: scikit-learn's checks that do not apply to this estimator (reasons:
+    #: :data:`sysid.testing.sklearn.REASONS`); every other check passes.
+    sklearn_not_applicable: ClassVar[tuple[str, ...]] = (
+        "check_methods_sample_order_invariance",
+        "check_methods_subset_invariance",
+    )
+
+    @classmethod
+    def _sklearn_check_params(cls) -> dict[str, Any]:
+        """Hyperparameters for scikit-learn's checks, whose records are 1 to 40 samples long.
+
+        Override with the smallest structure of the estimator (as scikit-learn sets
+        its own estimators' parameters for these checks); :mod:`sysid.testing.sklearn`.
+        """
+        return {}
 
     @classmethod
     def warm_up(cls, n_inputs: int = 2, n_outputs: int = 2) -> float:
@@ -220,7 +262,8 @@ class Estimator:
 
         return Tags(
             estimator_type="regressor",
-            target_tags=TargetTags(required=False),
+            # outputs (N, ny), one or several: a model of every output at once
+            target_tags=TargetTags(required=False, multi_output=True, single_output=False),
             regressor_tags=RegressorTags(),
         )
 
@@ -296,14 +339,20 @@ class Estimator:
                 f"{where}: data must be an IOData, a sequence of IOData, or the inputs (N, nu) "
                 f"with their outputs y (N, ny); got {type(data).__name__} and no y"
             )
-        u, out = _as_channels(f"{where}: the inputs", data), _as_channels(f"{where}: y", y)
+        u, out = _two_d(f"{where}: the inputs", data), _as_channels(f"{where}: y", y)
+        u = _inputs_of_record(u, out)
+        if where.endswith(".fit") or "n_outputs_" not in vars(self):
+            self.n_features_in_ = int(np.asarray(data).shape[1])
+        elif u.shape[1] != self.n_inputs_:
+            self._array_record(np.asarray(data), None, where)  # the columns' error
         if names is None:
             return [IOData(u=u, y=out, dt=dt)]
         return [IOData(u=u, y=out, dt=dt, input_names=names[0], output_names=names[1])]
 
     def _input_memory(self) -> int:
         """How many samples of each input the fitted model's output depends on (override)."""
-        return max(1, self._initial_window())
+        memory = getattr(getattr(self, "model_", None), "input_memory", None)
+        return int(memory) if memory is not None else max(1, self._initial_window())
 
     def _diagnose(self, experiments: list[IOData]) -> None:
         """After a fit: what the training inputs can identify (:mod:`sysid.excitation`).
@@ -320,13 +369,19 @@ class Estimator:
                 IdentifiabilityWarning,
                 stacklevel=3,
             )
+        model = self._linear_model()
+        if model is not None:
+            from sysid.models.stability import diagnose
+
+            self.stability_ = diagnose(type(self).__name__, model, experiments)
+            self.out_of_band_poles_ = self.stability_.out_of_band
 
     def _fit(self, experiments: list[IOData]) -> None:
         raise NotImplementedError
 
     def _check_fitted(self) -> None:
         if "n_outputs_" not in vars(self):
-            raise NotFittedError(
+            raise exceptions.NotFittedError(
                 f"this {type(self).__name__} is not fitted yet; "
                 "call fit(data) before predict or score"
             )
@@ -338,7 +393,8 @@ class Estimator:
         return self._initial_window()
 
     def _initial_window(self) -> int:
-        return 0
+        model = getattr(self, "model_", None)
+        return int(getattr(model, "n_initial", 0))
 
     # ----------------------------------------------------------- prediction
     def _check_data(self, data: object, where: str) -> IOData:
@@ -380,10 +436,19 @@ class Estimator:
     def predict(self, data: IOData | ArrayLike, horizon: int | None = None) -> np.ndarray:
         """Predict the outputs of ``data``: simulation (None), one-step (1) or k-step (k).
 
-        ``data`` is an :class:`~sysid.data.IOData`, or (scikit-learn's
-        ``predict(X)``) the inputs (N, nu) alone: then the outputs are
-        simulated from rest (the initial window's outputs taken as zero), and
-        a prediction that needs the measured outputs (a horizon) is refused.
+        Parameters
+        ----------
+        data : IOData or array_like
+            The record to predict. As an array (scikit-learn's ``predict(X)``):
+            the record ``np.column_stack([u, y])`` (N, nu + ny), read exactly
+            as the IOData of the same samples — the measured outputs set the
+            state in the initial window, and a horizon reads them — or the
+            inputs (N, nu) alone: then there is no past to start from, the
+            outputs are simulated from rest (the initial window's outputs
+            taken as zero) with an :class:`~sysid.exceptions.InitialConditionWarning`,
+            and a prediction that needs the measured outputs (a horizon) is refused.
+        horizon : int or None
+            None: free-run simulation; 1: one step ahead; k: k steps ahead.
 
         Returns
         -------
@@ -400,15 +465,7 @@ class Estimator:
                 f"{len(data)}: predict each experiment"
             )
         if not isinstance(data, IOData):
-            if horizon is not None:
-                raise TypeError(
-                    f"{where}: a {horizon}-step prediction reads the measured outputs: pass an "
-                    "IOData; from the inputs alone only the simulation (horizon=None) is defined"
-                )
-            u = _as_channels(f"{where}: the inputs", data)
-            zeros = np.zeros((len(u), self.n_outputs_))
-            data = IOData(u=u, y=zeros, dt=self.dt_, input_names=self.input_names_,
-                          output_names=self.output_names_)  # fmt: skip
+            data = self._array_record(data, horizon, where)
         data = self._check_data(data, where)
         with np.errstate(over="ignore", invalid="ignore"):
             yhat = np.asarray(self._predict(data, horizon), dtype=np.float64)
@@ -420,8 +477,59 @@ class Estimator:
         self._check_prediction(yhat, horizon)
         return yhat
 
+    def _array_record(self, X: object, horizon: int | None, where: str) -> IOData:
+        """The record of an array ``X``: the inputs then the outputs, or the inputs alone.
+
+        With the outputs (``nu + ny`` columns, as ``np.column_stack([u, y])``)
+        the prediction reads their initial window exactly as from an
+        :class:`~sysid.data.IOData`. With the inputs alone (``nu`` columns)
+        there is no past to start from: the simulation starts from rest, and
+        says so (:class:`~sysid.exceptions.InitialConditionWarning`).
+        """
+        arr = _two_d(f"{where}: X", X)
+        nu, ny = self.n_inputs_, self.n_outputs_
+        names: dict[str, Any] = {"dt": self.dt_, "input_names": self.input_names_,
+                                 "output_names": self.output_names_}  # fmt: skip
+        if arr.shape[1] == nu + ny:
+            return IOData(u=arr[:, :nu], y=arr[:, nu:], **names)
+        if arr.shape[1] != nu:
+            expected = vars(self).get("n_features_in_", nu)
+            raise ValueError(
+                f"{where}: X has {arr.shape[1]} features, but {type(self).__name__} is expecting "
+                f"{expected} features as input: the model has {nu} inputs and {ny} outputs; "
+                f"pass the record, the inputs then the outputs ({nu + ny} columns, "
+                f"np.column_stack([u, y])), or the inputs alone ({nu} columns)"
+            )
+        if horizon is not None:
+            raise TypeError(
+                f"{where}: a {horizon}-step prediction reads the measured outputs: pass the "
+                f"record (the inputs then the outputs, {nu + ny} columns) or an IOData"
+            )
+        warnings.warn(
+            f"{where}: X holds the inputs alone, no past of the outputs: simulating from rest "
+            f"(zero initial state). Pass the record np.column_stack([u, y]) ({nu + ny} columns) "
+            "to start from the measured outputs' initial window, as predict(IOData) and "
+            "score(u, y) do",
+            exceptions.InitialConditionWarning,
+            stacklevel=3,
+        )
+        return IOData(u=arr, y=np.zeros((len(arr), ny)), **names)
+
     def _check_prediction(self, yhat: np.ndarray, horizon: int | None) -> None:
-        """Warn (once per call) when a prediction is not finite: what was computed is returned."""
+        """Warn (once per call) when a prediction is not finite: what was computed is returned.
+
+        Simulating a linear model that is unstable warns of that instead.
+        """
+        model = self._linear_model()
+        if horizon is None and model is not None and model.spectral_radius >= 1.0:
+            warnings.warn(
+                f"{type(self).__name__}: simulating an unstable model (largest pole |z| = "
+                f"{model.spectral_radius:.4g}); the result grows without bound and is returned "
+                "as computed",
+                UnstableModelWarning,
+                stacklevel=3,
+            )
+            return
         bad = ~np.all(np.isfinite(yhat[self.n_initial_ :]), axis=1)
         if bad.any():
             k = int(np.flatnonzero(bad)[0]) + self.n_initial_
@@ -433,7 +541,11 @@ class Estimator:
             )
 
     def _predict(self, data: IOData, horizon: int | None) -> np.ndarray:
-        raise NotImplementedError
+        """The fitted model's prediction (``model_.predict``); override without a model."""
+        model = getattr(self, "model_", None)
+        if model is None:
+            raise NotImplementedError(f"{type(self).__name__} sets no model_ and no _predict")
+        return np.asarray(model.predict(data, horizon))
 
     def score(
         self,
@@ -473,6 +585,57 @@ class Estimator:
             the prediction diverged: it then scores +inf dB and never raises).
         """
         return score_table(data, self.predict(data, horizon), self.n_initial_, horizon)
+
+    # --------------------------------------------------------- the model
+    def _linear_model(self) -> LinearModel | None:
+        """``model_`` when it is a fitted linear model (:mod:`sysid.models`), else None."""
+        from sysid.models.base import LinearModel
+
+        model = getattr(self, "model_", None)
+        return model if isinstance(model, LinearModel) else None
+
+    def _require_linear(self, what: str) -> LinearModel:
+        self._check_fitted()
+        model = self._linear_model()
+        if model is None:
+            raise TypeError(
+                f"{type(self).__name__}'s model is not linear (no sysid.models model_): it has "
+                f"no {what}"
+            )
+        return model
+
+    @property
+    def poles_(self) -> np.ndarray:
+        """Poles of the fitted linear model (discrete time: |z| < 1 is stable)."""
+        return np.asarray(self._require_linear("poles").poles())
+
+    @property
+    def spectral_radius_(self) -> float:
+        """The largest pole magnitude |z| of the fitted linear model; stable below 1."""
+        poles = self.poles_
+        return float(np.max(np.abs(poles))) if poles.size else 0.0
+
+    def frequency_response(self, freqs_hz: ArrayLike) -> np.ndarray:
+        """The fitted linear model's ``G(e^{jωdt})`` at ``freqs_hz`` (Hz), shape (len, ny, nu)."""
+        return self._require_linear("frequency response").frequency_response(freqs_hz)
+
+    def to_control(self) -> ControlSystems:
+        """The fitted plant G and noise model H as python-control systems of one kind.
+
+        Returns
+        -------
+        ControlSystems
+            ``(plant, noise, noise_covariance)``: two ``control.StateSpace``
+            with ``dt`` set (:meth:`sysid.models.LinearModel.to_control`).
+        """
+        return self._require_linear("python-control system").to_control()
+
+    def _stability_line(self) -> str:
+        """The summary's line on the poles (:func:`sysid.models.stability.stability_line`)."""
+        from sysid.models.stability import StabilityFinding, stability_line
+
+        model = self._require_linear("poles")
+        return stability_line(model, vars(self).get("stability_", StabilityFinding()))
 
     # ------------------------------------------------------------ artifacts
     def artifacts(self, freqs_hz: np.ndarray | None = None) -> dict[str, np.ndarray]:

@@ -8,13 +8,40 @@ subclasses.
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING, Any
 
-class NotFittedError(ValueError, AttributeError):
-    """An estimator was asked to predict (or report) before ``fit`` was called.
+if TYPE_CHECKING:
+    from sklearn.exceptions import NotFittedError as _SklearnNotFittedError
 
-    Subclasses both ``ValueError`` and ``AttributeError``, as scikit-learn's
-    ``NotFittedError`` does, so code written for either keeps working.
-    """
+    class NotFittedError(_SklearnNotFittedError):
+        """An estimator or model was used before ``fit`` (see :func:`__getattr__`)."""
+
+
+def _not_fitted_error() -> type[Exception]:
+    """The class :class:`NotFittedError`, made on first use (scikit-learn imports in 0.4 s)."""
+    from sklearn.exceptions import NotFittedError as SklearnNotFittedError
+
+    class NotFittedError(SklearnNotFittedError):
+        """An estimator was asked to predict (or report) before ``fit`` was called.
+
+        A subclass of scikit-learn's ``NotFittedError`` (itself a ``ValueError``
+        and an ``AttributeError``): ``except sklearn.exceptions.NotFittedError``
+        catches it, and so does code written for either base.
+        """
+
+    NotFittedError.__module__ = __name__
+    NotFittedError.__qualname__ = "NotFittedError"
+    return NotFittedError
+
+
+def __getattr__(name: str) -> Any:
+    """``NotFittedError`` is defined on first access: its base is scikit-learn's, whose
+    import the command line's quick answers (``sysid --help``) do without."""
+    if name == "NotFittedError":
+        cls = _not_fitted_error()
+        globals()["NotFittedError"] = cls
+        return cls
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
 class RankDeficientRegressorError(ValueError):
@@ -111,3 +138,14 @@ class OrderLimitError(ValueError):
 
 class PlantLimitError(RuntimeError):
     """A plant refused a drive: a table would leave its stroke or exceed a velocity limit."""
+
+
+class InitialConditionWarning(UserWarning):
+    """A prediction was asked with no past of the outputs: it starts from rest, on purpose.
+
+    A model's output depends on its state when the record starts. From an
+    :class:`~sysid.data.IOData` (or a record array holding the outputs) the
+    state is estimated from the measured initial window; from the inputs
+    alone there is nothing to estimate it from, and the simulation starts
+    from the zero state — wrong for a record that starts in motion.
+    """

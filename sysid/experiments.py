@@ -590,26 +590,9 @@ def identification_experiment(
     n = round(duration / dt)
     a = amplitude * waves.G
     channels = len(plant.input_names)
-    if kind == "noise":
-        u = waves.band_limited_noise(n, dt, band, amplitude=a, channels=channels, seed=seed)
-    elif kind == "multisine":
-        u = waves.multisine(n, dt, band, amplitude=a, channels=channels, seed=seed)
-    elif kind == "prbs":
-        u = waves.prbs(n, dt, (0.0, band[1]), amplitude=a, channels=channels, seed=seed)
-    else:
-        raise ValueError(f"kind must be one of {list(INPUTS)}; got {kind!r}")
+    u = _designed_input(kind, n, dt, band, a, channels, seed)
     if levels is not None:
-        lo, hi = (float(v) for v in levels)
-        if not 0 < lo <= hi <= 1:
-            raise ValueError(f"levels must satisfy 0 < low <= high <= 1; got {levels!r}")
-        seg = max(1, round(level_seconds / dt))
-        rng = np.random.default_rng([seed, 7])
-        steps = 10 ** rng.uniform(np.log10(lo), np.log10(hi), size=(n // seg + 1, channels))
-        import scipy.signal
-
-        sos = scipy.signal.butter(2, 0.25 / level_seconds, fs=1.0 / dt, output="sos")
-        envelope = scipy.signal.sosfiltfilt(sos, np.repeat(steps, seg, axis=0)[:n], axis=0)
-        u = u * np.clip(envelope, lo, hi)
+        u = u * _level_envelope(levels, level_seconds, n, dt, channels, seed)
     u = u * taper(n, dt)[:, None]
     data = noise.noisy(plant.simulate(u, dt, **simulate_options), snr_db, seed,
                        noise.designed_stream())  # fmt: skip
@@ -626,3 +609,48 @@ def identification_experiment(
         }
     )
     return data.replace(meta=meta)
+
+
+def _designed_input(
+    kind: str,
+    n: int,
+    dt: float,
+    band: tuple[float, float],
+    amplitude: float,
+    channels: int,
+    seed: int,
+) -> np.ndarray:
+    """``n`` samples (n, channels) of the designed input ``kind`` of peak ``amplitude``
+    (m/s²), independent on every channel: band-limited noise, a multisine or a PRBS."""
+    if kind == "noise":
+        return waves.band_limited_noise(
+            n, dt, band, amplitude=amplitude, channels=channels, seed=seed
+        )
+    if kind == "multisine":
+        return waves.multisine(n, dt, band, amplitude=amplitude, channels=channels, seed=seed)
+    if kind == "prbs":
+        return waves.prbs(n, dt, (0.0, band[1]), amplitude=amplitude, channels=channels, seed=seed)
+    raise ValueError(f"kind must be one of {list(INPUTS)}; got {kind!r}")
+
+
+def _level_envelope(
+    levels: tuple[float, float],
+    level_seconds: float,
+    n: int,
+    dt: float,
+    channels: int,
+    seed: int,
+) -> np.ndarray:
+    """A smooth envelope (n, channels) that holds a level for ``level_seconds``, the levels
+    drawn log-uniformly between the fractions ``levels`` (independently per channel)."""
+    lo, hi = (float(v) for v in levels)
+    if not 0 < lo <= hi <= 1:
+        raise ValueError(f"levels must satisfy 0 < low <= high <= 1; got {levels!r}")
+    seg = max(1, round(level_seconds / dt))
+    rng = np.random.default_rng([seed, 7])
+    steps = 10 ** rng.uniform(np.log10(lo), np.log10(hi), size=(n // seg + 1, channels))
+    import scipy.signal
+
+    sos = scipy.signal.butter(2, 0.25 / level_seconds, fs=1.0 / dt, output="sos")
+    envelope = scipy.signal.sosfiltfilt(sos, np.repeat(steps, seg, axis=0)[:n], axis=0)
+    return np.clip(envelope, lo, hi)

@@ -196,6 +196,54 @@ def frequency_response_estimate(
     """
     experiments = as_experiments(data)
     first = experiments[0]
+    nperseg = _checked_options(
+        experiments, nperseg, overlap, method, level, max_input_coherence, min_input_power
+    )
+    spectra = _welch_spectra(experiments, nperseg, window, overlap)
+    freqs = np.fft.rfftfreq(nperseg, first.dt)
+    d_u, input_coh, singular, excited = _input_condition(
+        spectra.Suu, max_input_coherence, min_input_power
+    )
+    usable = ~singular & excited
+    G, Suu_inv = _response(spectra, usable, method)
+    coherence, multiple, radius = _coherence_and_radius(spectra, Suu_inv, d_u, level)
+    singular &= excited  # where nothing is excited, the inputs' relation is not measured
+    if singular.any():
+        _warn_singular(singular, freqs.size, input_coh, max_input_coherence)
+    return FrequencyResponseEstimate(
+        freqs=freqs,
+        G=G,
+        coherence=np.clip(np.nan_to_num(coherence, nan=0.0), 0.0, 1.0),
+        multiple_coherence=np.clip(np.nan_to_num(multiple, nan=0.0), 0.0, 1.0),
+        radius=radius,
+        input_coherence=np.clip(input_coh, 0.0, 1.0),
+        singular=singular,
+        excited=excited,
+        method=method,
+        window=window,
+        nperseg=nperseg,
+        n_segments=spectra.n_segments,
+        n_averages=float(spectra.n_averages),
+        level=float(level),
+        dt=first.dt,
+        input_names=first.input_names,
+        output_names=first.output_names,
+    )
+
+
+def _checked_options(
+    experiments: Sequence[IOData],
+    nperseg: int | None,
+    overlap: float,
+    method: str,
+    level: float,
+    max_input_coherence: float,
+    min_input_power: float,
+) -> int:
+    """The segment length (default: the largest power of two not above a quarter of the
+    shortest experiment, at most 1024), once the experiments agree and every option of
+    :func:`frequency_response_estimate` is valid."""
+    first = experiments[0]
     for k, e in enumerate(experiments[1:], start=1):
         if (e.n_inputs, e.n_outputs, e.dt) != (first.n_inputs, first.n_outputs, first.dt):
             raise ValueError(
@@ -225,30 +273,61 @@ def frequency_response_estimate(
         raise ValueError(f"max_input_coherence must lie in (0, 1]; got {max_input_coherence!r}")
     if not 0.0 <= min_input_power < 1.0:
         raise ValueError(f"min_input_power must lie in [0, 1); got {min_input_power!r}")
+    return int(nperseg)
+
+
+@dataclass(frozen=True)
+class _Spectra:
+    """Welch's averaged spectral matrices per frequency and what they average."""
+
+    Suu: np.ndarray  # (F, nu, nu)
+    Syu: np.ndarray  # (F, ny, nu)
+    Syy: np.ndarray  # (F, ny, ny)
+    n_segments: int
+    n_averages: float  # the equivalent number of independent averages
+
+
+def _welch_spectra(
+    experiments: Sequence[IOData], nperseg: int, window: str, overlap: float
+) -> _Spectra:
+    """The spectral matrices of the windowed, overlapping segments of every experiment,
+    averaged together; refused when they average too few segments for the inputs."""
     import scipy.signal  # here: slow to import
 
-    win = scipy.signal.get_window(window, int(nperseg))
+    win = scipy.signal.get_window(window, nperseg)
     step = max(1, round(nperseg * (1.0 - overlap)))
     U_parts, Y_parts, n_avg = [], [], 0.0
     for e in experiments:
-        u = _segments(np.asarray(e.u, dtype=np.float64), int(nperseg), step)
-        y = _segments(np.asarray(e.y, dtype=np.float64), int(nperseg), step)
+        u = _segments(np.asarray(e.u, dtype=np.float64), nperseg, step)
+        y = _segments(np.asarray(e.y, dtype=np.float64), nperseg, step)
         U_parts.append(np.fft.rfft(u * win[None, :, None], axis=1))
         Y_parts.append(np.fft.rfft(y * win[None, :, None], axis=1))
         n_avg += _equivalent_averages(win, step, u.shape[0])
     U = np.concatenate(U_parts)  # (K, F, nu)
     Y = np.concatenate(Y_parts)  # (K, F, ny)
     K = U.shape[0]
+    nu = experiments[0].n_inputs
     if n_avg <= nu:
         raise ValueError(
             f"frequency_response_estimate: {K} segments ({n_avg:.1f} equivalent averages) for "
             f"{nu} inputs; need more than {nu}: use a shorter nperseg or more data"
         )
-    Suu = np.einsum("kfi,kfj->fij", U, U.conj()) / K
-    Syu = np.einsum("kfi,kfj->fij", Y, U.conj()) / K
-    Syy = np.einsum("kfi,kfj->fij", Y, Y.conj()) / K
-    freqs = np.fft.rfftfreq(int(nperseg), first.dt)
-    # how far S_uu is from singular: the multiple coherence of each input with the others
+    return _Spectra(
+        Suu=np.einsum("kfi,kfj->fij", U, U.conj()) / K,
+        Syu=np.einsum("kfi,kfj->fij", Y, U.conj()) / K,
+        Syy=np.einsum("kfi,kfj->fij", Y, Y.conj()) / K,
+        n_segments=K,
+        n_averages=n_avg,
+    )
+
+
+def _input_condition(
+    Suu: np.ndarray, max_input_coherence: float, min_input_power: float
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """How far ``S_uu`` is from singular, per frequency: the inputs' powers, the largest
+    multiple coherence of one input with the others, where that makes ``S_uu`` singular, and
+    where every input is excited."""
+    nu = Suu.shape[1]
     d_u = np.real(np.einsum("fii->fi", Suu))
     with np.errstate(divide="ignore", invalid="ignore"):
         norm = Suu / np.sqrt(d_u[:, :, None] * d_u[:, None, :])
@@ -256,12 +335,18 @@ def frequency_response_estimate(
             inv_norm = np.linalg.pinv(norm)
             input_coh = np.max(1.0 - 1.0 / np.real(np.einsum("fii->fi", inv_norm)), axis=1)
         else:
-            input_coh = np.zeros(freqs.size)
+            input_coh = np.zeros(Suu.shape[0])
     input_coh = np.where(np.isfinite(input_coh), input_coh, 1.0)
     singular = input_coh > max_input_coherence
     excited = np.all(d_u >= min_input_power * d_u.max(axis=0, keepdims=True), axis=1)
     excited &= np.all(d_u > 0, axis=1)
-    usable = ~singular & excited
+    return d_u, input_coh, singular, excited
+
+
+def _response(spectra: _Spectra, usable: np.ndarray, method: str) -> tuple[np.ndarray, np.ndarray]:
+    """The H1 or H2 estimate, NaN where ``usable`` is false, and the inverse of ``S_uu`` (NaN
+    there too)."""
+    Suu, Syu, Syy = spectra.Suu, spectra.Syu, spectra.Syy
     Suu_inv = np.full_like(Suu, np.nan)
     Suu_inv[usable] = np.linalg.inv(Suu[usable])
     if method == "H1":
@@ -270,49 +355,46 @@ def frequency_response_estimate(
         G = np.full_like(Syu, np.nan)
         Suy = np.conj(np.swapaxes(Syu, 1, 2))
         G[usable] = Syy[usable] @ np.linalg.inv(Suy[usable])
+    return G, Suu_inv
+
+
+def _coherence_and_radius(
+    spectra: _Spectra, Suu_inv: np.ndarray, d_u: np.ndarray, level: float
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The ordinary coherence of every path, the multiple coherence of every output and the
+    radius of every path's ``level`` confidence circle (before clipping to [0, 1])."""
+    Syu, Syy = spectra.Syu, spectra.Syy
+    nu = Suu_inv.shape[1]
     Svv = Syy - Syu @ Suu_inv @ np.conj(np.swapaxes(Syu, 1, 2))
     d_y = np.real(np.einsum("fii->fi", Syy))
     d_v = np.maximum(np.real(np.einsum("fii->fi", Svv)), 0.0)
     with np.errstate(divide="ignore", invalid="ignore"):
         coherence = np.abs(Syu) ** 2 / (d_y[:, :, None] * d_u[:, None, :])
         multiple = 1.0 - d_v / d_y
-        dof = n_avg - nu
+        dof = spectra.n_averages - nu
         import scipy.stats
 
         fq = scipy.stats.f.ppf(level, 2, 2 * dof)
         radius = np.sqrt(
             fq * d_v[:, :, None] * np.real(np.einsum("fjj->fj", Suu_inv))[:, None, :] / dof
         )
-    singular &= excited  # where nothing is excited, the inputs' relation is not measured
-    if singular.any():
-        share = float(np.mean(singular[1:])) if freqs.size > 1 else 1.0
-        warnings.warn(
-            f"frequency_response_estimate: the input spectral matrix is singular at "
-            f"{singular.sum()} of {freqs.size} frequencies ({share:.0%}; input coherence up to "
-            f"{np.max(input_coh):.4f} > {max_input_coherence}): one input is a filtered copy of "
-            "another (e.g. a delayed reference), so the paths cannot be separated there; the "
-            "estimate is NaN at those frequencies",
-            IdentifiabilityWarning,
-            stacklevel=2,
-        )
-    return FrequencyResponseEstimate(
-        freqs=freqs,
-        G=G,
-        coherence=np.clip(np.nan_to_num(coherence, nan=0.0), 0.0, 1.0),
-        multiple_coherence=np.clip(np.nan_to_num(multiple, nan=0.0), 0.0, 1.0),
-        radius=radius,
-        input_coherence=np.clip(input_coh, 0.0, 1.0),
-        singular=singular,
-        excited=excited,
-        method=method,
-        window=window,
-        nperseg=int(nperseg),
-        n_segments=K,
-        n_averages=float(n_avg),
-        level=float(level),
-        dt=first.dt,
-        input_names=first.input_names,
-        output_names=first.output_names,
+    return coherence, multiple, radius
+
+
+def _warn_singular(
+    singular: np.ndarray, n_freqs: int, input_coh: np.ndarray, max_input_coherence: float
+) -> None:
+    """Warn, for the caller of :func:`frequency_response_estimate`, of the frequencies where
+    the inputs cannot be told apart (their share of the band, 0 Hz left out)."""
+    share = float(np.mean(singular[1:])) if n_freqs > 1 else 1.0
+    warnings.warn(
+        f"frequency_response_estimate: the input spectral matrix is singular at "
+        f"{singular.sum()} of {n_freqs} frequencies ({share:.0%}; input coherence up to "
+        f"{np.max(input_coh):.4f} > {max_input_coherence}): one input is a filtered copy of "
+        "another (e.g. a delayed reference), so the paths cannot be separated there; the "
+        "estimate is NaN at those frequencies",
+        IdentifiabilityWarning,
+        stacklevel=3,
     )
 
 

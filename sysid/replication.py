@@ -79,7 +79,7 @@ Example
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
@@ -98,6 +98,7 @@ if TYPE_CHECKING:
 
     from sysid.estimator import Estimator
     from sysid.frequency import FrequencyResponseEstimate
+    from sysid.models.base import LinearModel
 
 __all__ = [
     "BACKOFF",
@@ -273,6 +274,33 @@ class ModelResponse:
         """
         label = name or type(estimator).__name__
         model = cls._of_estimator(estimator, dt, label, amplitude, duration, seed)
+        return model._known_where(trained_on, target, dt)
+
+    @classmethod
+    def from_model(
+        cls,
+        model: LinearModel,
+        *,
+        name: str | None = None,
+        trained_on: IOData | Sequence[IOData] | None = None,
+        target: np.ndarray | None = None,
+    ) -> ModelResponse:
+        """A fitted linear model's frequency response (:mod:`sysid.models`), at its own dt.
+
+        ``trained_on`` and ``target`` limit where it is known, as for
+        :meth:`from_estimator` (which calls this for an estimator whose
+        ``model_`` is linear).
+        """
+        freqs = _fine_grid(model.dt)
+        G = np.asarray(model.frequency_response(freqs))
+        response = cls(name or type(model).__name__, freqs, G, "the model's frequency response")
+        return response._known_where(trained_on, target, model.dt)
+
+    def _known_where(
+        self, trained_on: IOData | Sequence[IOData] | None, target: np.ndarray | None, dt: float
+    ) -> ModelResponse:
+        """This response, known only where the training inputs (or the target) had power."""
+        model = self
         if trained_on is None:
             return model
         why = f"where its training inputs held at least {EXCITED_POWER:g} of their peak power"
@@ -289,7 +317,10 @@ class ModelResponse:
     ) -> ModelResponse:  # fmt: skip
         freqs = _fine_grid(dt)
         if estimator.__sysid_tags__().lti_model:
-            G = np.asarray(estimator.frequency_response(freqs))  # type: ignore[attr-defined]
+            linear = estimator._linear_model()
+            if linear is not None and linear.dt == dt:
+                return cls.from_model(linear, name=label)
+            G = np.asarray(estimator.frequency_response(freqs))
             return cls(label, freqs, G, "the model's frequency response")
         from sysid.frequency import frequency_response_estimate
 
@@ -654,7 +685,30 @@ def replicate(
         raise TypeError(f"replicate() got unexpected keyword arguments {sorted(unknown)}")
     t = _check(target, dt, gain, iterations, tolerance_db, regularisation)
     plant = plant.with_limits() if limits else plant
-    n, ny = t.shape
+    correction = _corrector(model, t, dt, regularisation)
+    done, reason = _iterate(
+        plant, t, dt, correction, iterations=iterations, gain=gain, tolerance_db=tolerance_db,
+        snr_db=snr_db, seed=seed, stop_early=stop_early, stop_on_growth=stop_on_growth,
+    )  # fmt: skip
+    if not done:
+        raise ValueError(f"replicate: {reason}")
+    last = done[-1]
+    ny = t.shape[1]
+    return ReplicationResult(
+        model=model.name, target=t, dt=dt, iterations=tuple(done), stop_reason=reason,
+        converged=bool(np.all(last.scores.rms_db <= tolerance_db)), tolerance_db=tolerance_db,
+        gain=gain, regularisation=regularisation, snr_db=snr_db,
+        crosstalk_db=_crosstalk(plant, last.drive, t, dt),
+        table_names=tuple(plant.output_names[:ny]),
+    )  # fmt: skip
+
+
+def _corrector(
+    model: ModelResponse, target: np.ndarray, dt: float, regularisation: float
+) -> Callable[[np.ndarray], np.ndarray]:
+    """The drive correction of an error (N, ny): the error filtered by the regularised inverse
+    of the model, zero-padded to twice its length so that the filter does not wrap around."""
+    n, ny = target.shape
     if model.G.shape[1] != ny:
         raise ValueError(
             f"replicate: the model {model.name!r} has {model.G.shape[1]} outputs; "
@@ -667,6 +721,26 @@ def replicate(
         spectrum = np.fft.rfft(error, n=m, axis=0)
         return np.fft.irfft(np.einsum("fij,fj->fi", inverse, spectrum), n=m, axis=0)[:n]
 
+    return correction
+
+
+def _iterate(
+    plant: Plant,
+    t: np.ndarray,
+    dt: float,
+    correction: Callable[[np.ndarray], np.ndarray],
+    *,
+    iterations: int,
+    gain: float,
+    tolerance_db: float,
+    snr_db: float | None,
+    seed: int,
+    stop_early: bool,
+    stop_on_growth: bool,
+) -> tuple[list[Iteration], str]:
+    """The iterations :func:`replicate` runs on the target ``t``, and why they stopped: the
+    first drive is the correction of the target itself, each later one adds ``gain`` times
+    the correction of the last measured error."""
     done: list[Iteration] = []
     drive, step = correction(t), None
     sa_t = _spectra(t, dt)
@@ -692,16 +766,7 @@ def replicate(
         if k < iterations:
             step = correction(t - measured)
             drive = drive + gain * step
-    if not done:
-        raise ValueError(f"replicate: {reason}")
-    last = done[-1]
-    return ReplicationResult(
-        model=model.name, target=t, dt=dt, iterations=tuple(done), stop_reason=reason,
-        converged=bool(np.all(last.scores.rms_db <= tolerance_db)), tolerance_db=tolerance_db,
-        gain=gain, regularisation=regularisation, snr_db=snr_db,
-        crosstalk_db=_crosstalk(plant, last.drive, t, dt),
-        table_names=tuple(plant.output_names[:ny]),
-    )  # fmt: skip
+    return done, reason
 
 
 def _admitted(

@@ -209,22 +209,29 @@ def test_residual_input_correlation_flags_a_missing_delay(system):
     assert xc.loc[2].abs().max() > 5 * xc.attrs["confidence_99"]
 
 
-def test_to_control_and_state_space_match_the_model(noisy_data):
+def test_to_control_gives_plant_and_noise_model_matching_the_model(noisy_data):
     model = ARX(na=2, nb=2, nk=1).fit(noisy_data)
-    tf = model.to_control()
-    ss = model.to_state_space()
-    assert isinstance(tf, control.TransferFunction) and tf.dt == noisy_data.dt
-    assert tf.input_labels == ["u1", "u2"] and tf.output_labels == ["y1", "y2"]
+    plant, noise, cov = model.to_control()
+    tf, _ = model.model_.to_transfer_functions()
+    assert isinstance(plant, control.StateSpace) and isinstance(noise, control.StateSpace)
+    assert plant.dt == noise.dt == noisy_data.dt
+    assert plant.input_labels == ["u1", "u2"] and plant.output_labels == ["y1", "y2"]
+    assert noise.input_labels == ["e1", "e2"]
+    np.testing.assert_array_equal(cov, model.noise_covariance_)
     freqs = np.array([0.3, 2.0, 4.0, 11.0, 30.0])
     direct = model.frequency_response(freqs)
     z = np.exp(2j * np.pi * freqs * noisy_data.dt)
+    A = model.A_
     for f, zf in enumerate(z):
         np.testing.assert_allclose(tf(zf), direct[f], rtol=1e-8, atol=1e-10)
-        np.testing.assert_allclose(ss(zf), direct[f], rtol=1e-8, atol=1e-10)
+        np.testing.assert_allclose(plant(zf), direct[f], rtol=1e-8, atol=1e-10)
+        # the noise model of ARX is A(z)⁻¹
+        A_z = sum(A[k] * zf ** (-k) for k in range(A.shape[0]))
+        np.testing.assert_allclose(noise(zf), np.linalg.inv(A_z), rtol=1e-8, atol=1e-10)
     # the state-space form simulates like the ARX model from rest
     u = white_inputs(200, 5)
     t = np.arange(200) * noisy_data.dt
-    resp = control.forced_response(ss, T=t, U=u.T)
+    resp = control.forced_response(plant, T=t, U=u.T)
     np.testing.assert_allclose(resp.outputs.T, lti.simulate(model.A_, model.B_, u), atol=1e-10)
 
 

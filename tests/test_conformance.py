@@ -219,9 +219,9 @@ class WrongFrequencyResponse(ARX):
 
 
 class ForgetfulRecursion(RLS):
-    def partial_fit(self, data, new_experiment=False):
+    def partial_fit(self, data, y=None, *, new_experiment=False):
         self.__dict__.pop("n_outputs_", None)  # restarts on every chunk
-        return super().partial_fit(data, new_experiment)
+        return super().partial_fit(data, y, new_experiment=new_experiment)
 
 
 class OldStyleGetParams(ARX):

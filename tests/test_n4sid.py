@@ -20,9 +20,9 @@ from estimators.n4sid import (
     gap_order,
     singular_value_plot,
 )
-from estimators.statespace import innovations_run
 from sysid import IOData
 from sysid.exceptions import OrderSelectionWarning, RankDeficientWarning, UnstableModelWarning
+from sysid.models.innovations import innovations_run
 
 
 def _system(seed: int = 3, feedthrough: bool = True):
@@ -140,8 +140,8 @@ def test_one_step_prediction_is_near_the_kalman_predictor_of_the_true_system():
 def test_a_growing_residual_autoregression_gives_no_noise_model_and_says_so():
     """Residuals that grow (r(t) = 1.01ᵗ) have an unstable autoregression: its impulse response
     is no noise model, so K is zero and a warning says why."""
-    from estimators.statespace import _impulse
     from sysid.exceptions import UnstableModelWarning
+    from sysid.models.innovations import impulse_matrices as _impulse
 
     A, B, C, D = _system(feedthrough=False)
     model = N4SID(order=6, horizon=10, weighting="moesp").fit(_data(A, B, C, D, noise=0.1))
@@ -275,7 +275,7 @@ def test_modal_regressors_span_the_state_space_regressors():
     A, B, C, D = _system()
     data = _data(A, B, C, D, noise=0.05)
     u, y = np.asarray(data.u, float), np.asarray(data.y, float)
-    from estimators.statespace import _impulse
+    from sysid.models.innovations import impulse_matrices as _impulse
 
     for feedthrough in (False, True):
         state = n4sid_module._regressors(A, C, [u], [_impulse(A, C, len(u))], feedthrough)[0]
@@ -406,13 +406,14 @@ def test_without_a_covariance_the_uncertainty_is_refused_by_name():
 def test_control_export_matches_the_model():
     A, B, C, D = _system()
     model = N4SID(horizon=10, feedthrough=True).fit(_data(A, B, C, D))
-    sys_ = model.to_control()
+    sys_, H, cov = model.to_control()
     assert isinstance(sys_, control.StateSpace) and sys_.dt == 0.01
     freqs = np.array([1.0, 7.0])
     G = np.moveaxis(sys_.frequency_response(2 * np.pi * freqs).complex, -1, 0)
     np.testing.assert_allclose(G, model.frequency_response(freqs), rtol=1e-10)
-    H = model.noise_state_space()
-    assert H.ninputs == 2 and np.allclose(H.D, np.eye(2))
+    assert isinstance(H, control.StateSpace) and H.ninputs == 2 and np.allclose(H.D, np.eye(2))
+    np.testing.assert_array_equal(H.B, model.K_)
+    np.testing.assert_array_equal(cov, model.noise_covariance_)
 
 
 def _bench_module():

@@ -158,10 +158,11 @@ class _UnstableOnLongData(ARX):
 
     top = 2
 
-    def _poles(self):
+    @property
+    def poles_(self):
         if self.na <= self.top and sum(e.n_samples for e in self._fitted_on) > 800:
             return np.array([1.5])
-        return super()._poles()
+        return super().poles_
 
     def _fit(self, experiments):
         self._fitted_on = experiments

@@ -1,6 +1,6 @@
 """Lightly damped poles where the training inputs did not excite the plant: found, said, kept.
 
-The rule (:func:`estimators.lti_model.out_of_band_poles`) on poles placed by
+The rule (:func:`sysid.models.stability.out_of_band_poles`) on poles placed by
 hand, the dual table's own poles never flagged, a model of the noisy
 nonlinear table with spurious modes above the band warned about by name,
 and correct models of the linear table not warned about.
@@ -14,11 +14,11 @@ import numpy as np
 import pytest
 
 from estimators import N4SID, OE
-from estimators.lti_model import LIGHT_DAMPING, OutOfBandPole, out_of_band_poles
 from sysid import registry, replication
 from sysid.exceptions import OutOfBandPoleWarning
 from sysid.excitation import EXCITED_POWER, excited, excited_band
 from sysid.experiments import identification_experiment
+from sysid.models.stability import LIGHT_DAMPING, OutOfBandPole, out_of_band_poles
 
 IDENT = {"duration": 20.0, "amplitude": 0.5, "band": (0.1, 15.0), "levels": (0.01, 1.0)}
 DT = 0.01

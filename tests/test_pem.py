@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import warnings
 
+import control
 import numpy as np
 import pytest
 import scipy.signal
@@ -389,7 +390,9 @@ def test_oe_one_step_is_its_simulation():
 
 def test_control_exports_are_the_model():
     model = BJ(2, 1, 1, 2, 1).fit(_siso("bj", 800, 2))
-    G, H = model.to_control(), model.noise_to_control()
+    G, H = model.model_.to_transfer_functions()
+    plant, noise, _ = model.to_control()
+    assert isinstance(plant, control.StateSpace) and isinstance(noise, control.StateSpace)
     freqs = np.array([0.01, 0.1, 0.3])
     Gc = np.moveaxis(G.frequency_response(2 * np.pi * freqs).complex, -1, 0).reshape(3, 1, 1)
     np.testing.assert_allclose(Gc, model.frequency_response(freqs), rtol=1e-9)
@@ -398,6 +401,10 @@ def test_control_exports_are_the_model():
     expected = np.polyval(p.C[::-1], 1 / z) / np.polyval(np.convolve(p.A, p.D)[::-1], 1 / z)
     Hc = np.asarray(H.frequency_response(2 * np.pi * freqs).complex).reshape(-1)
     np.testing.assert_allclose(Hc, expected, rtol=1e-9)
+    Hs = np.asarray(noise.frequency_response(2 * np.pi * freqs).complex).reshape(-1)
+    np.testing.assert_allclose(Hs, expected, rtol=1e-9)
+    Gs = np.moveaxis(plant.frequency_response(2 * np.pi * freqs).complex, -1, 0).reshape(3, 1, 1)
+    np.testing.assert_allclose(Gs, model.frequency_response(freqs), rtol=1e-9)
 
 
 # ------------------------------------------------------------ stopping, reports
@@ -502,14 +509,14 @@ def test_coupled_armax_on_arx_data_is_arx():
     model = ARMAX(na=2, nb=2, nc=1, nk=1).fit(data)
     assert model.parameter_names_[0][:4] == ["a1", "a2", "b(u1)1", "b(u1)2"]
     assert "a(y2)1" in model.parameter_names_[0]
-    Ahat, Bhat = model._deterministic
+    Ahat, Bhat = model.model_.A_matrix, model.model_.B_matrix
     np.testing.assert_allclose(Ahat[:3], A, atol=1e-9)
     np.testing.assert_allclose(Bhat[:3], B, atol=1e-9)
     np.testing.assert_allclose(model.predict(data)[2:], y[2:], atol=1e-9)
     freqs = np.array([0.5, 5.0, 20.0])
-    G = model.to_control()
-    Gc = np.moveaxis(G.frequency_response(2 * np.pi * freqs).complex, -1, 0)
-    np.testing.assert_allclose(Gc, model.frequency_response(freqs), rtol=1e-8)
+    for G in (model.to_control().plant, model.model_.to_transfer_functions()[0]):
+        Gc = np.moveaxis(G.frequency_response(2 * np.pi * freqs).complex, -1, 0)
+        np.testing.assert_allclose(Gc, model.frequency_response(freqs), rtol=1e-8)
     diagonal = ARMAX(na=2, nb=2, nc=1, nk=1, structure="diagonal").fit(data)
     assert diagonal.loss_.min() > 1e6 * model.loss_.max()  # it cannot hold the coupling
 

@@ -124,9 +124,9 @@ def test_noise_free_shared_pole_oe_is_recovered_exactly():
 def test_the_shared_forms_exports_are_the_model():
     model = OE(nb=2, nf=2, nk=1, denominator="shared").fit(_shared_system(1200, 3, 0.1))
     freqs = np.array([0.3, 5.0, 20.0])
-    G = model.to_control()
-    Gc = np.moveaxis(G.frequency_response(2 * np.pi * freqs).complex, -1, 0)
-    np.testing.assert_allclose(Gc, model.frequency_response(freqs), rtol=1e-9)
+    for G in (model.to_control().plant, model.model_.to_transfer_functions()[0]):
+        Gc = np.moveaxis(G.frequency_response(2 * np.pi * freqs).complex, -1, 0)
+        np.testing.assert_allclose(Gc, model.frequency_response(freqs), rtol=1e-9)
     z = np.exp(2j * np.pi * freqs * model.dt_)
     for i, p in enumerate(model.polynomials_):
         for j in range(2):  # entry (i, j) is B_ij / F_i: the one F of the output

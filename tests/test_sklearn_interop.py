@@ -175,27 +175,28 @@ def test_score_takes_no_y_and_its_horizon_by_keyword(record):
 
 
 def test_scikit_learns_own_scorers_work_on_arrays_of_inputs_and_outputs(record):
-    """X the inputs, y the outputs (time in samples): r2 and the squared error are sklearn's."""
+    """X the record [u, y], y the outputs (time in samples): r2 is sklearn's, on the IOData path."""
     from sklearn.metrics import r2_score
     from sklearn.model_selection import TimeSeriesSplit, cross_val_score
 
     data, _ = record
     u, y = np.asarray(data.u), np.asarray(data.y)
+    X = np.column_stack([u, y])
     cv = TimeSeriesSplit(3)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        scores = cross_val_score(ARX(na=2, nb=2, nk=1), u, y, cv=cv, scoring="r2",
+        scores = cross_val_score(ARX(na=2, nb=2, nk=1), X, y, cv=cv, scoring="r2",
                                  error_score="raise")  # fmt: skip
         train, test = list(cv.split(u))[-1]
         by_hand = ARX(na=2, nb=2, nk=1).fit(data.replace(dt=1.0)[train[0] : train[-1] + 1])
     assert np.all(np.isfinite(scores)) and scores.min() > 0.9
-    expected = r2_score(y[test], by_hand.predict(u[test]))
-    assert scores[-1] == pytest.approx(expected, rel=1e-12)  # predict(u): simulation from rest
+    expected = r2_score(y[test], by_hand.predict(data.replace(dt=1.0)[test[0] : test[-1] + 1]))
+    assert scores[-1] == pytest.approx(expected, rel=1e-12)  # the IOData path's initial window
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         grid = {"na": [1, 2, 3], "nb": [1, 2, 3]}
         mse = "neg_mean_squared_error"
-        search = GridSearchCV(ARX(nk=1), grid, cv=cv, scoring=mse, error_score="raise").fit(u, y)
+        search = GridSearchCV(ARX(nk=1), grid, cv=cv, scoring=mse, error_score="raise").fit(X, y)
     results = search.cv_results_
     score = {
         (p["na"], p["nb"]): v

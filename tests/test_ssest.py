@@ -9,9 +9,9 @@ import numpy as np
 import pytest
 
 from estimators import ARMAX, N4SID, OE, SSEST, ss_pem
-from estimators.statespace import innovations_run
 from sysid import IOData
 from sysid.exceptions import ConvergenceWarning
+from sysid.models.innovations import innovations_run
 from tests.test_n4sid import _data, _sorted_poles, _system
 
 
@@ -45,6 +45,21 @@ def test_the_jacobian_is_the_derivative_of_the_prediction_errors():
         e_down, _ = ss_pem.errors_and_jacobian(layout, down, data, jacobian=False)
         numeric[:, k] = (e_up - e_down) / (2 * h)
     np.testing.assert_allclose(J, numeric, atol=1e-7 * np.abs(J).max())
+
+
+def test_the_errors_alone_are_the_one_step_predictor_of_the_jacobian_run():
+    """One predictor: the errors without the Jacobian are those of the sensitivity run, to the
+    bit, and the one-step prediction errors ``y - ŷ`` of :func:`innovations_run`."""
+    layout, theta, data = _layout_and_theta()
+    alone, none = ss_pem.errors_and_jacobian(layout, theta, data, jacobian=False)
+    with_jacobian, _ = ss_pem.errors_and_jacobian(layout, theta, data)
+    assert none is None
+    np.testing.assert_array_equal(alone, with_jacobian)
+    A, B, C, D, K, x0 = layout.unpack(theta)
+    predicted = [
+        y - innovations_run(A, B, C, D, K, u, y, x)[0] for (y, u), x in zip(data, x0, strict=True)
+    ]
+    np.testing.assert_allclose(alone, np.concatenate([e.ravel() for e in predicted]), atol=1e-12)
 
 
 def test_the_coordinate_free_basis_removes_exactly_the_similarity_transforms():

@@ -57,6 +57,16 @@ def test_an_int_in_a_float_field_is_written_as_a_float():
     assert loads(EstimatorSpec, dumps(spec)) == spec
 
 
+def test_toml_values_are_read_by_the_same_decoder_none_written_none():
+    """The configuration's tables are read by decode too: None is "none" in TOML, null in JSON."""
+    tp = tuple[float | None, ...] | None
+    assert decode(tp, [1, "NONE"], toml=True) == (1.0, None)
+    assert decode(tp, [1, None]) == (1.0, None)
+    assert decode(str | None, "none") == "none" and decode(str | None, "none", toml=True) is None
+    with pytest.raises(CodecError, match="is none of"):
+        decode(tp, [None], toml=True)
+
+
 def test_values_json_cannot_hold_are_refused_both_ways():
     with pytest.raises(CodecError, match="not a finite number"):
         dumps(DatasetConfig(delay=math.inf))

@@ -1,4 +1,4 @@
-"""The one JSON codec of studies: typed values to JSON and back into the same types.
+"""The one codec of studies: typed values to JSON and back, and TOML values into types.
 
 A run, its record in the results store and everything inside them are frozen
 dataclasses; :func:`dumps` writes one as JSON (keys sorted, so the text — and
@@ -7,6 +7,11 @@ was written from, checking every field against its annotation. Tuples are
 JSON lists, :class:`Params` JSON objects, ``None`` null; a float that is not
 finite is refused on both ways (JSON has no NaN), so no value a store cannot
 read back is ever written.
+
+:func:`decode` is the one reader of data into annotated types: of JSON (a
+stored run) and, with ``toml=True``, of the values of a study's TOML tables
+(:mod:`sysid.study.schema`), where ``None`` is written ``"none"`` (TOML has
+no null).
 
 :class:`Params` is the immutable mapping of free-form options a user gives
 (a plant's parameters, an estimator's hyperparameters): JSON values under
@@ -146,63 +151,74 @@ def _is_union(tp: Any) -> bool:
     return typing.get_origin(tp) in (Union, types.UnionType)
 
 
-def decode(tp: Any, data: Any, where: str = "value") -> Any:
-    """JSON ``data`` read as the type ``tp`` (a dataclass, a tuple, a union, a scalar)."""
+def _is_none(data: Any, toml: bool) -> bool:
+    """Whether ``data`` stands for None: JSON null, or TOML's ``"none"`` (any case)."""
+    if toml:
+        return isinstance(data, str) and data.lower() == "none"
+    return data is None
+
+
+def decode(tp: Any, data: Any, where: str = "value", *, toml: bool = False) -> Any:
+    """JSON ``data`` read as the type ``tp`` (a dataclass, a tuple, a union, a scalar).
+
+    ``toml``: ``data`` is a value of a TOML table, None written ``"none"``.
+    """
     if tp is Any:
         return data
     if _is_union(tp):
-        return _decode_union(tp, data, where)
+        return _decode_union(tp, data, where, toml)
     origin = typing.get_origin(tp)
     if origin is typing.Literal:
         if data not in typing.get_args(tp):
             raise CodecError(f"{where}: {data!r} is not one of {list(typing.get_args(tp))}")
         return data
     if origin is tuple:
-        return _decode_tuple(tp, data, where)
+        return _decode_tuple(tp, data, where, toml)
     if tp is Params:
         if not isinstance(data, dict):
             raise CodecError(f"{where}: expected an object of options; got {data!r}")
         return Params(data)
     if isinstance(tp, type) and dataclasses.is_dataclass(tp):
-        return _decode_dataclass(tp, data, where)
-    return _decode_scalar(tp, data, where)
+        return _decode_dataclass(tp, data, where, toml)
+    return _decode_scalar(tp, data, where, toml)
 
 
-def _decode_union(tp: Any, data: Any, where: str) -> Any:
+def _decode_union(tp: Any, data: Any, where: str, toml: bool) -> Any:
     args = typing.get_args(tp)
-    if data is None and type(None) in args:
+    if type(None) in args and _is_none(data, toml):
         return None
     if type(data) in args and type(data) in (bool, int, float, str):
-        return _decode_scalar(type(data), data, where)  # an int stays an int in float | int
+        return _decode_scalar(type(data), data, where, toml)  # an int stays an int in float | int
     classes = [a for a in args if isinstance(a, type) and dataclasses.is_dataclass(a)]
     if classes and isinstance(data, dict):  # the dataclass whose fields are the keys
         for cls in classes:
             if {f.name for f in dataclasses.fields(cls)} == set(data):
-                return _decode_dataclass(cls, data, where)
+                return _decode_dataclass(cls, data, where, toml)
     for arg in args:
         if arg is type(None):
             continue
         try:
-            return decode(arg, data, where)
+            return decode(arg, data, where, toml=toml)
         except CodecError:
             continue
     raise CodecError(f"{where}: {data!r} is none of {[getattr(a, '__name__', a) for a in args]}")
 
 
-def _decode_tuple(tp: Any, data: Any, where: str) -> tuple[Any, ...]:
+def _decode_tuple(tp: Any, data: Any, where: str, toml: bool) -> tuple[Any, ...]:
     if not isinstance(data, list):
         raise CodecError(f"{where}: expected a list; got {data!r}")
     args = typing.get_args(tp)
     if len(args) == 2 and args[1] is Ellipsis:
-        return tuple(decode(args[0], v, f"{where}[{i}]") for i, v in enumerate(data))
-    if len(args) != len(data):
+        args = (args[0],) * len(data)
+    elif len(args) != len(data):
         raise CodecError(f"{where}: expected {len(args)} items; got {len(data)}")
     return tuple(
-        decode(a, v, f"{where}[{i}]") for i, (a, v) in enumerate(zip(args, data, strict=True))
+        decode(a, v, f"{where}[{i}]", toml=toml)
+        for i, (a, v) in enumerate(zip(args, data, strict=True))
     )
 
 
-def _decode_dataclass(cls: type[T], data: Any, where: str) -> T:
+def _decode_dataclass(cls: type[T], data: Any, where: str, toml: bool) -> T:
     if not isinstance(data, dict):
         raise CodecError(f"{where}: expected an object for {cls.__name__}; got {data!r}")
     names = {f.name for f in dataclasses.fields(cls)}  # type: ignore[arg-type]
@@ -210,16 +226,16 @@ def _decode_dataclass(cls: type[T], data: Any, where: str) -> T:
     if unknown:
         raise CodecError(f"{where}: {cls.__name__} has no fields {unknown}")
     hints = _hints(typing.cast(Any, cls))
-    values = {k: decode(hints[k], v, f"{where}.{k}") for k, v in data.items()}
+    values = {k: decode(hints[k], v, f"{where}.{k}", toml=toml) for k, v in data.items()}
     try:
         return cls(**values)
     except TypeError as exc:
         raise CodecError(f"{where}: {exc}") from None
 
 
-def _decode_scalar(tp: Any, data: Any, where: str) -> Any:
+def _decode_scalar(tp: Any, data: Any, where: str, toml: bool) -> Any:
     if tp is type(None):
-        if data is None:
+        if _is_none(data, toml):
             return None
     elif tp is float:
         if isinstance(data, (int, float)) and not isinstance(data, bool) and math.isfinite(data):

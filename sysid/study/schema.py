@@ -17,18 +17,19 @@ number, a ``tuple[T, ...]`` field a list of T (returned as a tuple), a
   uses (``"[low, high] in Hz"``) instead of those of the annotation.
 
 A wrong key or value is a :class:`ConfigError` naming the file, the table, the
-key and what is valid — before anything runs.
+key and what is valid — before anything runs. The values are read by the
+study's one codec (:func:`sysid.study.codec.decode`, ``toml=True``); this
+module adds the tables' keys and the configuration's messages.
 """
 
 from __future__ import annotations
 
 import dataclasses
-import math
 import typing
 from collections.abc import Mapping
 from typing import Any, TypeVar
 
-from sysid.study.codec import CodecError, Params
+from sysid.study.codec import CodecError, Params, decode
 
 __all__ = ["ConfigError", "read_table", "table_keys", "where"]
 
@@ -148,70 +149,35 @@ def _items(tp: Any) -> Any:
     return None
 
 
+def _fits(value: Any, tp: Any) -> bool:
+    """Whether the TOML ``value`` reads as the annotation ``tp``."""
+    try:
+        decode(tp, value, toml=True)
+    except CodecError:
+        return False
+    return True
+
+
 def convert(value: Any, tp: Any, what: str, words: str | None = None) -> Any:
-    """``value`` checked against the annotation ``tp`` and converted (tuples, floats, None).
+    """``value`` read as the annotation ``tp`` (:func:`~sysid.study.codec.decode`), or refused.
 
     ``words`` says what a valid value is, for the message (default: from ``tp``).
     """
     try:
-        out = _convert(value, tp)
-    except CodecError as exc:  # a table of options holding what JSON cannot
-        raise ConfigError(f"{what}: {exc}") from None
-    if out is not _BAD:
-        return out
+        return decode(tp, value, what, toml=True)
+    except CodecError:
+        pass
     if words is not None:
         raise ConfigError(f"{what} must be {words}; got {value!r}")
     item = _items(tp)
     if item is not None and isinstance(value, list):
-        bad = next(v for v in value if _convert(v, item) is _BAD)
+        bad = next(v for v in value if not _fits(v, item))
         raise ConfigError(f"{what} entries must each be {_describe(item)}; got {bad!r}")
     example = f" (e.g. {what.split()[-1]} = [{value!r}])" if _wants_list(tp) else ""
     raise ConfigError(f"{what} must be {_describe(tp)}{example}; got {value!r}")
-
-
-_BAD = object()
 
 
 def _wants_list(tp: Any) -> bool:
     return typing.get_origin(tp) is tuple or any(
         typing.get_origin(a) is tuple for a in typing.get_args(tp)
     )
-
-
-def _convert(value: Any, tp: Any) -> Any:
-    if tp is Any:
-        return value
-    origin = typing.get_origin(tp)
-    args = typing.get_args(tp)
-    if origin is typing.Literal:
-        return value if value in args else _BAD
-    if origin is tuple:
-        if not isinstance(value, list):
-            return _BAD
-        variadic = len(args) == 2 and args[1] is Ellipsis
-        if not variadic and len(args) != len(value):
-            return _BAD
-        kinds = [args[0]] * len(value) if variadic else list(args)
-        items = [_convert(v, k) for v, k in zip(value, kinds, strict=True)]
-        return _BAD if any(i is _BAD for i in items) else tuple(items)
-    if args:  # a union
-        if type(None) in args and isinstance(value, str) and value.lower() == "none":
-            return None
-        if type(value) in args and type(value) in (bool, int, str):
-            return value  # an int stays an int in float | int
-        for arg in args:
-            if arg is not type(None) and (out := _convert(value, arg)) is not _BAD:
-                return out
-        return _BAD
-    if tp is bool:
-        return value if isinstance(value, bool) else _BAD
-    if tp is int:
-        return value if isinstance(value, int) and not isinstance(value, bool) else _BAD
-    if tp is float:
-        ok = isinstance(value, (int, float)) and not isinstance(value, bool)
-        return float(value) if ok and math.isfinite(value) else _BAD
-    if tp is str:
-        return value if isinstance(value, str) else _BAD
-    if tp is Params:
-        return Params(value) if isinstance(value, Mapping) else _BAD
-    return _BAD

@@ -44,10 +44,9 @@ from typing import Any
 import numpy as np
 
 from sysid import artifacts as art
-from sysid import metrics
+from sysid import exceptions, metrics
 from sysid.data import IOData
 from sysid.estimator import Estimator, clone
-from sysid.exceptions import NotFittedError
 from sysid.excitation import ExcitationReport
 from sysid.tags import ERROR_CRITERIA, EstimatorTags
 from sysid.testing.data import conformance_data
@@ -309,12 +308,12 @@ def check_not_fitted(estimator: Estimator, data: IOData | None = None) -> None:
     data = _data(data)
     fresh = clone(estimator)
     _require(
-        _raises(NotFittedError, fresh.predict, data),
+        _raises(exceptions.NotFittedError, fresh.predict, data),
         name,
         "predict before fit must raise sysid.NotFittedError",
     )
     _require(
-        _raises(NotFittedError, fresh.artifacts),
+        _raises(exceptions.NotFittedError, fresh.artifacts),
         name,
         "artifacts before fit must raise sysid.NotFittedError",
     )
@@ -557,20 +556,32 @@ def check_bad_input_raises(estimator: Estimator, data: IOData | None = None) -> 
 
 @_named
 def check_arrays_as_in_scikit_learn(estimator: Estimator, data: IOData | None = None) -> None:
-    """scikit-learn's ``fit(X, y)``, ``predict(X)``, ``score(X, y)`` on arrays (X the inputs, y the
-    outputs, time in samples) are the IOData methods on one experiment at dt = 1."""
+    """scikit-learn's ``fit(X, y)``, ``predict(X)``, ``score(X, y)`` on arrays are the IOData
+    methods on one experiment at dt = 1: X the record ``[u, y]`` (or the inputs alone, which
+    predict from rest and say so), y the outputs, time in samples."""
     name = "check_arrays_as_in_scikit_learn"
     data = _data(data)
     one = data.replace(dt=1.0)
+    record = np.column_stack([one.u, one.y])
     by_data = clone(estimator).fit(one)
     by_arrays = clone(estimator).fit(np.asarray(one.u), np.asarray(one.y))
+    by_record = clone(estimator).fit(record, np.asarray(one.y))
     expected = by_data.predict(one)
-    got = by_arrays.predict(np.asarray(one.u))
-    from_rest = by_data.predict(one.replace(y=np.zeros_like(one.y)))
     _require(np.array_equal(by_arrays.predict(one), expected, equal_nan=True), name,
              "fit(u, y) must identify the model fit(IOData(u, y, dt=1)) does")  # fmt: skip
+    _require(np.array_equal(by_record.predict(one), expected, equal_nan=True), name,
+             "fit(np.column_stack([u, y]), y) must identify the model fit(IOData(u, y))"
+             " does")  # fmt: skip
+    _require(np.array_equal(by_arrays.predict(record), expected, equal_nan=True), name,
+             "predict(np.column_stack([u, y])) must be predict(IOData(u, y))")  # fmt: skip
+    from_rest = by_data.predict(one.replace(y=np.zeros_like(one.y)))
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        got = by_arrays.predict(np.asarray(one.u))
     _require(np.array_equal(got, from_rest, equal_nan=True), name,
              "predict(u) must simulate from rest, as predict(IOData(u, zeros))")  # fmt: skip
+    _require(any(issubclass(w.category, exceptions.InitialConditionWarning) for w in caught),
+             name, "predict(u) from rest must say so (InitialConditionWarning)")  # fmt: skip
     a, b = by_arrays.score(np.asarray(one.u), np.asarray(one.y)), by_data.score(one)
     _require(a == b or (np.isnan(a) and np.isnan(b)), name,
              f"score(u, y) must be score(IOData(u, y)) ({b!r}); got {a!r}")  # fmt: skip
@@ -654,7 +665,7 @@ def check_frequency_response(estimator: Estimator, data: IOData | None = None) -
     est = _fitted(estimator, data)
     n, f = 4000, 0.1 / data.dt  # 0.1 of the sample rate: 10 samples per period
     t = np.arange(n) * data.dt
-    G = np.asarray(est.frequency_response(np.array([f])))  # type: ignore[attr-defined]
+    G = np.asarray(est.frequency_response(np.array([f])))
     _require(
         G.shape == (1, data.n_outputs, data.n_inputs),
         name,

@@ -86,34 +86,10 @@ def artificial_wave(
     env = envelope(t, t1, t2, c)
     periods = np.logspace(np.log10(max(2.5 * dt, 0.02)), np.log10(MATCH_RANGE[1]), n_periods)
     target = gb50011_spectrum(periods, intensity, level, site_class, group, damping) * G
-    in_range = (periods >= MATCH_RANGE[0]) & (periods <= MATCH_RANGE[1])
-
     rng = np.random.default_rng(seed)
-    acc = rng.standard_normal(n) * env
-    freqs = np.fft.rfftfreq(n, dt)
-    f_match = 1.0 / periods[::-1]  # increasing frequency
-
-    def correct(a: np.ndarray, ratio: np.ndarray) -> np.ndarray:
-        spec = np.fft.rfft(a)
-        r = np.interp(freqs, f_match, ratio[::-1], left=ratio[-1], right=ratio[0])
-        out = np.fft.irfft(spec * r, n) * env
-        # baseline: remove the least-squares line of the velocity
-        v = np.cumsum(out) * dt
-        slope = np.polyfit(t, v, 1)[0]
-        return out - slope
-
-    history = []
-    for _ in range(iterations):
-        psa = response_spectrum(acc, dt, periods, damping).psa
-        ratio = target / np.maximum(psa, 1e-12)
-        err = float(np.mean(np.abs(psa[in_range] / target[in_range] - 1.0)))
-        history.append(err)
-        if err < tolerance:
-            break
-        acc = correct(acc, ratio)
-    else:
-        psa = response_spectrum(acc, dt, periods, damping).psa
-        history.append(float(np.mean(np.abs(psa[in_range] / target[in_range] - 1.0))))
+    acc, history = _match(
+        rng.standard_normal(n) * env, dt, t, env, periods, target, damping, iterations, tolerance
+    )
     params = gb50011_parameters(intensity, level, site_class, group, damping)
     meta = {
         "kind": "artificial, spectrum-compatible",
@@ -125,3 +101,56 @@ def artificial_wave(
     }  # fmt: skip
     name = f"artificial-gb50011-{intensity}-{level}-{site_class}-g{group}-seed{seed}"
     return GroundMotion(name=name, dt=dt, acc=acc, meta=meta)
+
+
+def _match(
+    acc: np.ndarray,
+    dt: float,
+    t: np.ndarray,
+    env: np.ndarray,
+    periods: np.ndarray,
+    target: np.ndarray,
+    damping: float,
+    iterations: int,
+    tolerance: float,
+) -> tuple[np.ndarray, list[float]]:
+    """``acc`` matched iteratively to the ``target`` pseudo-acceleration spectrum, and the
+    mean absolute relative deviation over :data:`MATCH_RANGE` before each correction and
+    after the last."""
+    in_range = (periods >= MATCH_RANGE[0]) & (periods <= MATCH_RANGE[1])
+    freqs = np.fft.rfftfreq(acc.size, dt)
+    f_match = 1.0 / periods[::-1]  # increasing frequency
+    history = []
+    for _ in range(iterations):
+        psa = response_spectrum(acc, dt, periods, damping).psa
+        ratio = target / np.maximum(psa, 1e-12)
+        err = float(np.mean(np.abs(psa[in_range] / target[in_range] - 1.0)))
+        history.append(err)
+        if err < tolerance:
+            break
+        acc = _corrected(acc, ratio, freqs, f_match, env, t, dt)
+    else:
+        psa = response_spectrum(acc, dt, periods, damping).psa
+        history.append(float(np.mean(np.abs(psa[in_range] / target[in_range] - 1.0))))
+    return acc, history
+
+
+def _corrected(
+    a: np.ndarray,
+    ratio: np.ndarray,
+    freqs: np.ndarray,
+    f_match: np.ndarray,
+    env: np.ndarray,
+    t: np.ndarray,
+    dt: float,
+) -> np.ndarray:
+    """``a`` with every Fourier amplitude times the target/actual spectrum ratio at its
+    frequency (``ratio`` per period, ``f_match`` its frequencies increasing), the envelope
+    reapplied and the baseline corrected."""
+    spec = np.fft.rfft(a)
+    r = np.interp(freqs, f_match, ratio[::-1], left=ratio[-1], right=ratio[0])
+    out = np.fft.irfft(spec * r, a.size) * env
+    # baseline: remove the least-squares line of the velocity
+    v = np.cumsum(out) * dt
+    slope = np.polyfit(t, v, 1)[0]
+    return out - slope

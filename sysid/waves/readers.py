@@ -15,7 +15,9 @@ Layouts
       choosing one), or values flowing across lines like an AT2 when the header
       gives ``NPTS``/``DT`` (NGA text, and COSMOS-style ``8000 points at .005 sec``
       lines: the data start after the last such line and end at a line like
-      ``End-of-data``). Columns are separated by commas, tabs or white space.
+      ``End-of-data``). Columns are separated by commas, tabs or white space
+      (:data:`sysid.tables.RECORD_DIALECT`); :mod:`sysid.tables`, the table parser of the
+      data reader too, turns the lines into numbers.
 
 Units
     From ``units=``, else from the header and the acceleration column's label
@@ -36,7 +38,6 @@ Warnings (:class:`~sysid.exceptions.RecordWarning`), never silent changes
 
 from __future__ import annotations
 
-import math
 import re
 import warnings
 from pathlib import Path
@@ -45,6 +46,7 @@ from typing import Any
 import numpy as np
 
 from sysid.exceptions import DataFormatError, RecordWarning
+from sysid.tables import RECORD_DIALECT, Rows, numbers, read_lines, read_rows
 from sysid.waves.units import TIME_UNITS, UNITS, canonical, find_units
 
 __all__ = [
@@ -72,27 +74,6 @@ _TIME_LABEL = re.compile(r"^\s*(t|time)\b|^time", re.I)
 
 def _dt_close(a: float, b: float) -> bool:
     return abs(a - b) <= 1e-6 * max(abs(a), abs(b))
-
-
-def _tokens(line: str) -> list[str]:
-    if "," in line:
-        toks = [t.strip() for t in line.split(",")]
-    elif "\t" in line:
-        toks = [t.strip() for t in line.split("\t")]
-    else:
-        toks = line.split()
-    while toks and not toks[-1]:
-        toks.pop()
-    return toks
-
-
-def _numbers(tokens: list[str]) -> list[float] | None:
-    if not tokens:
-        return None
-    try:
-        return [float(t) for t in tokens]
-    except ValueError:
-        return None
 
 
 def _time_unit(path: Path, label: str) -> float:
@@ -273,180 +254,34 @@ def read_text(
     column: str | int | None = None,
 ) -> tuple[np.ndarray, float, dict[str, Any]]:
     """A text record with header lines (module docstring): (acceleration m/s², dt s, metadata)."""
-    try:
-        text = path.read_text(encoding="utf-8-sig")
-    except UnicodeDecodeError as exc:
-        raise DataFormatError(f"{path}: not a UTF-8 text file ({exc})") from None
-    lines = text.splitlines()
-    # the data start after the last line that declares the points (COSMOS), else at the
-    # first numeric line
-    descriptor = max(
-        (i for i, ln in enumerate(lines) if _POINTS.search(ln) or _NPTS.search(ln)), default=-1
-    )
-    start = next(
-        (
-            i
-            for i in range(descriptor + 1, len(lines))
-            if not lines[i].lstrip().startswith("#") and _numbers(_tokens(lines[i])) is not None
-        ),
-        None,
-    )
+    lines = read_lines(path)
+    start = _data_start(lines)
     if start is None:
         raise DataFormatError(f"{path}: no numeric data lines")
     header = [ln.strip() for ln in lines[:start] if ln.strip()]
-    rows: list[list[float]] = []
-    row_lines: list[int] = []
-    for lineno, raw in enumerate(lines[start:], start=start + 1):
-        line = raw.strip()
-        if not line or line.startswith("#"):
-            continue
-        toks = _tokens(line)
-        vals = _numbers(toks)
-        if vals is None:
-            if _END.search(line):
-                break
-            bad = next(t for t in toks if _numbers([t]) is None)
-            raise DataFormatError(f"{path}, line {lineno}: {bad!r} is not a number")
-        bad_val = next((t for t, v in zip(toks, vals, strict=True) if not math.isfinite(v)), None)
-        if bad_val is not None:
-            raise DataFormatError(f"{path}, line {lineno}: non-finite value {bad_val!r}")
-        rows.append(vals)
-        row_lines.append(lineno)
-    widths = {len(r) for r in rows}
-    width = len(rows[0])
-    # header facts
+    rows = read_rows(path, lines, start, RECORD_DIALECT, stop=_END.search)
+    width = len(rows.values[0])
     texts = [h.lstrip("#").strip() for h in header]
-    joined = "\n".join(texts)
-    m_points = next((m for m in map(_POINTS.search, texts) if m), None)
-    m_npts = _NPTS.search(joined)
-    npts = int(m_points.group(1)) if m_points else (int(m_npts.group(1)) if m_npts else None)
-    m_dt = _DT.search(joined)
-    header_dt = float(m_points.group(2)) if m_points else (float(m_dt.group(1)) if m_dt else None)
-    m_old = next((m for m in map(_OLD.search, texts) if m), None)
-    if m_old and npts is None and header_dt is None:
-        npts, header_dt = int(m_old.group(1)), float(m_old.group(2))
-    # column labels: the header line just before the data, if it has one label per column
-    # and is not a "key: value" or "key = value" line
-    last = _tokens(texts[-1]) if texts else []
-    labels = (
-        last
-        if len(last) == width and _numbers(last) is None and not re.search(r"[=:]", texts[-1])
-        else None
-    )
-    if labels is not None and len(widths) > 1:
-        labels = None
-    label_texts: list[str] = []
-    time: np.ndarray | None = None
-    time_like = False
-    if width == 2 and labels is None and len(rows) > 1:
-        t = np.array([r[0] for r in rows])
-        steps = np.diff(t)
-        time_like = bool(
-            steps[0] > 0 and np.all(np.abs(steps - steps[0]) <= 1e-6 * steps[0] + 1e-9)
-        )
+    npts, header_dt = _header_facts(texts)
+    labels = _column_labels(texts, rows.values, width)
+    time_like = _time_like(rows.values, width, labels)
     declared = npts is not None or header_dt is not None
-    if len(widths) > 1 or (labels is None and declared and width >= 2 and not time_like):
-        # values flowing across lines (NGA text, COSMOS)
-        k = next((i for i, r in enumerate(rows) if len(r) != width), None)
-        if k is not None:
-            if k != len(rows) - 1 or len(rows[k]) > width:
-                raise DataFormatError(
-                    f"{path}, line {row_lines[k]}: {len(rows[k])} values where {width} were "
-                    "expected (only the last line of flowing values may be shorter)"
-                )
-        values = [v for r in rows for v in r]
+    time: np.ndarray | None = None
+    label_texts: list[str] = []
+    if len({len(r) for r in rows.values}) > 1 or (
+        labels is None and declared and width >= 2 and not time_like
+    ):
+        values = _flowing_values(path, rows, width)
         acc = _declared_npts(path, values, npts, "NPTS") if npts is not None else np.array(values)
         layout = "flowing values"
     else:
-        table = np.array(rows, dtype=np.float64)
-        time_col = None
-        if labels is not None:
-            time_col = next((i for i, lab in enumerate(labels) if _TIME_LABEL.search(lab)), None)
-        elif time_like:
-            time_col = 0
-        candidates = [i for i in range(width) if i != time_col]
-        if column is not None:
-            if isinstance(column, str):
-                if labels is None or column not in labels:
-                    raise DataFormatError(
-                        f"{path}: column={column!r} is not a column label; labels: {labels}"
-                    )
-                acc_col = labels.index(column)
-            elif isinstance(column, int) and not isinstance(column, bool) and 0 <= column < width:
-                acc_col = column
-            else:
-                raise DataFormatError(
-                    f"{path}: column={column!r} must be a label or an index below {width}"
-                )
-        elif len(candidates) == 1:
-            acc_col = candidates[0]
-        else:
-            raise DataFormatError(
-                f"{path}, line {row_lines[0]}: {width} columns ({labels or 'unlabelled'}); "
-                "pass column= (a label or an index) to say which is the acceleration"
-            )
-        acc = table[:, acc_col]
-        if labels is not None:
-            label_texts = [labels[acc_col]]
-        if time_col is not None:
-            time = table[:, time_col] * _time_unit(path, labels[time_col] if labels else "")
+        acc, time, label_texts = _table_columns(path, rows, width, labels, time_like, column)
         if npts is not None:
             acc = _declared_npts(path, acc.tolist(), npts, "NPTS")
             time = time[: acc.size] if time is not None else None
         layout = "table"
-    # sample interval
-    if time is not None:
-        if time.size < 2:
-            raise DataFormatError(f"{path}: one sample only; pass dt=")
-        steps = np.diff(time)
-        step = float(steps[0])
-        if not step > 0:
-            raise DataFormatError(f"{path}, line {row_lines[1]}: time does not increase")
-        irregular = np.flatnonzero(np.abs(steps - step) > 1e-6 * step + 1e-9)
-        if irregular.size:
-            k = int(irregular[0]) + 1
-            raise DataFormatError(
-                f"{path}, line {row_lines[k]}: irregular time step {steps[k - 1]:g} s"
-            )
-        column_dt = float((time[-1] - time[0]) / (time.size - 1))
-        if dt is not None:
-            if not _dt_close(dt, column_dt):
-                warnings.warn(
-                    f"{path}: dt={dt:g} s overrides the time column's step of {column_dt:g} s",
-                    RecordWarning,
-                    stacklevel=3,
-                )
-            dt_source = "dt="
-        else:
-            if header_dt is not None and not _dt_close(header_dt, column_dt):
-                warnings.warn(
-                    f"{path}: the header's DT = {header_dt:g} s disagrees with the time column's "
-                    f"step of {column_dt:g} s; the time column is used",
-                    RecordWarning,
-                    stacklevel=3,
-                )
-            dt, dt_source = column_dt, "time column"
-    elif dt is not None:
-        if header_dt is not None and not _dt_close(dt, header_dt):
-            warnings.warn(
-                f"{path}: dt={dt:g} s overrides the header's DT = {header_dt:g} s",
-                RecordWarning,
-                stacklevel=3,
-            )
-        dt_source = "dt="
-    elif header_dt is not None:
-        dt, dt_source = header_dt, "header"
-    else:
-        raise DataFormatError(
-            f"{path}: no time column and no DT in the header; pass dt= (the sample interval, s)"
-        )
-    try:
-        stated = find_units(texts, label_texts)
-    except ValueError as exc:
-        if units is None:
-            raise DataFormatError(f"{path}: {exc}") from None
-        stated = None  # units= chooses among them
-    unit = _resolve_units(path, units, stated)
+    step, dt_source = _sample_interval(path, time, dt, header_dt, rows.lines)
+    unit = _resolve_units(path, units, _stated_units(path, texts, label_texts, units))
     meta: dict[str, Any] = {
         "source_file": path.name,
         "format": f"text ({layout})",
@@ -457,5 +292,210 @@ def read_text(
     if npts is not None:
         meta["npts_declared"] = npts
     si = acc * UNITS[unit]
-    check_plausible(path, si, float(dt), unit, units_given=units is not None)
-    return si, float(dt), meta
+    check_plausible(path, si, float(step), unit, units_given=units is not None)
+    return si, float(step), meta
+
+
+def _data_start(lines: list[str]) -> int | None:
+    """The index of a text record's first data line (None: it has none).
+
+    The data start at the first numeric line after the last line that declares
+    the points (COSMOS ``8000 points at .005 sec``, ``NPTS=``), else at the
+    first numeric line; ``#`` lines are never data.
+    """
+    descriptor = max(
+        (i for i, ln in enumerate(lines) if _POINTS.search(ln) or _NPTS.search(ln)), default=-1
+    )
+    return next(
+        (
+            i
+            for i in range(descriptor + 1, len(lines))
+            if not lines[i].lstrip().startswith("#")
+            and numbers(RECORD_DIALECT.split(lines[i])) is not None
+        ),
+        None,
+    )
+
+
+def _header_facts(texts: list[str]) -> tuple[int | None, float | None]:
+    """The number of points and the sample interval (s) the header lines declare (None: not
+    declared): a COSMOS points line first, then ``NPTS=`` and ``DT=``, then an old AT2-style
+    ``4096  0.0100  NPTS, DT`` line."""
+    joined = "\n".join(texts)
+    m_points = next((m for m in map(_POINTS.search, texts) if m), None)
+    m_npts = _NPTS.search(joined)
+    npts = int(m_points.group(1)) if m_points else (int(m_npts.group(1)) if m_npts else None)
+    m_dt = _DT.search(joined)
+    header_dt = float(m_points.group(2)) if m_points else (float(m_dt.group(1)) if m_dt else None)
+    m_old = next((m for m in map(_OLD.search, texts) if m), None)
+    if m_old and npts is None and header_dt is None:
+        npts, header_dt = int(m_old.group(1)), float(m_old.group(2))
+    return npts, header_dt
+
+
+def _column_labels(texts: list[str], rows: list[list[float]], width: int) -> list[str] | None:
+    """The labels of a table's columns: the header line just before the data, when it has one
+    label per column and is not a ``key: value`` or ``key = value`` line (None: no labels, and
+    none for rows of several widths)."""
+    last = RECORD_DIALECT.split(texts[-1]) if texts else []
+    labels = (
+        last
+        if len(last) == width and numbers(last) is None and not re.search(r"[=:]", texts[-1])
+        else None
+    )
+    if labels is not None and len({len(r) for r in rows}) > 1:
+        labels = None
+    return labels
+
+
+def _time_like(rows: list[list[float]], width: int, labels: list[str] | None) -> bool:
+    """Whether the first column of an unlabelled two-column table is a clock: it increases in
+    equal steps."""
+    if not (width == 2 and labels is None and len(rows) > 1):
+        return False
+    t = np.array([r[0] for r in rows])
+    steps = np.diff(t)
+    return bool(steps[0] > 0 and np.all(np.abs(steps - steps[0]) <= 1e-6 * steps[0] + 1e-9))
+
+
+def _flowing_values(path: Path, rows: Rows, width: int) -> list[float]:
+    """The values of a record that flow across lines (NGA text, COSMOS), in file order: every
+    line holds ``width`` values but the last, which may hold fewer."""
+    k = next((i for i, r in enumerate(rows.values) if len(r) != width), None)
+    if k is not None:
+        if k != len(rows.values) - 1 or len(rows.values[k]) > width:
+            raise DataFormatError(
+                f"{path}, line {rows.lines[k]}: {len(rows.values[k])} values where {width} were "
+                "expected (only the last line of flowing values may be shorter)"
+            )
+    return [v for r in rows.values for v in r]
+
+
+def _table_columns(
+    path: Path,
+    rows: Rows,
+    width: int,
+    labels: list[str] | None,
+    time_like: bool,
+    column: str | int | None,
+) -> tuple[np.ndarray, np.ndarray | None, list[str]]:
+    """A table's acceleration column, its time column in seconds (None: it has none) and the
+    acceleration column's label (``[]``: unlabelled)."""
+    table = np.array(rows.values, dtype=np.float64)
+    time_col = None
+    if labels is not None:
+        time_col = next((i for i, lab in enumerate(labels) if _TIME_LABEL.search(lab)), None)
+    elif time_like:
+        time_col = 0
+    acc_col = _acceleration_column(path, column, labels, width, time_col, rows.lines[0])
+    acc = table[:, acc_col]
+    label_texts = [labels[acc_col]] if labels is not None else []
+    time = None
+    if time_col is not None:
+        time = table[:, time_col] * _time_unit(path, labels[time_col] if labels else "")
+    return acc, time, label_texts
+
+
+def _acceleration_column(
+    path: Path,
+    column: str | int | None,
+    labels: list[str] | None,
+    width: int,
+    time_col: int | None,
+    first_line: int,
+) -> int:
+    """The index of the acceleration column: ``column=`` (a label or an index), else the one
+    column that is not the time; several candidates are refused, naming the data's first line."""
+    if column is not None:
+        if isinstance(column, str):
+            if labels is None or column not in labels:
+                raise DataFormatError(
+                    f"{path}: column={column!r} is not a column label; labels: {labels}"
+                )
+            return labels.index(column)
+        if isinstance(column, int) and not isinstance(column, bool) and 0 <= column < width:
+            return column
+        raise DataFormatError(
+            f"{path}: column={column!r} must be a label or an index below {width}"
+        )
+    candidates = [i for i in range(width) if i != time_col]
+    if len(candidates) == 1:
+        return candidates[0]
+    raise DataFormatError(
+        f"{path}, line {first_line}: {width} columns ({labels or 'unlabelled'}); "
+        "pass column= (a label or an index) to say which is the acceleration"
+    )
+
+
+def _column_step(path: Path, time: np.ndarray, row_lines: list[int]) -> float:
+    """The sample interval (s) of a time column, which must increase in equal steps."""
+    if time.size < 2:
+        raise DataFormatError(f"{path}: one sample only; pass dt=")
+    steps = np.diff(time)
+    step = float(steps[0])
+    if not step > 0:
+        raise DataFormatError(f"{path}, line {row_lines[1]}: time does not increase")
+    irregular = np.flatnonzero(np.abs(steps - step) > 1e-6 * step + 1e-9)
+    if irregular.size:
+        k = int(irregular[0]) + 1
+        raise DataFormatError(
+            f"{path}, line {row_lines[k]}: irregular time step {steps[k - 1]:g} s"
+        )
+    return float((time[-1] - time[0]) / (time.size - 1))
+
+
+def _sample_interval(
+    path: Path,
+    time: np.ndarray | None,
+    dt: float | None,
+    header_dt: float | None,
+    row_lines: list[int],
+) -> tuple[float, str]:
+    """A text record's sample interval (s) and where it came from (``dt=``, the time column or
+    the header); ``dt=`` overrides the others and the time column the header's DT, with a
+    warning where they disagree (naming the frame read_text's own warnings name: the caller of
+    its caller)."""
+    if time is not None:
+        column_dt = _column_step(path, time, row_lines)
+        if dt is not None:
+            if not _dt_close(dt, column_dt):
+                warnings.warn(
+                    f"{path}: dt={dt:g} s overrides the time column's step of {column_dt:g} s",
+                    RecordWarning,
+                    stacklevel=4,
+                )
+            return dt, "dt="
+        if header_dt is not None and not _dt_close(header_dt, column_dt):
+            warnings.warn(
+                f"{path}: the header's DT = {header_dt:g} s disagrees with the time column's "
+                f"step of {column_dt:g} s; the time column is used",
+                RecordWarning,
+                stacklevel=4,
+            )
+        return column_dt, "time column"
+    if dt is not None:
+        if header_dt is not None and not _dt_close(dt, header_dt):
+            warnings.warn(
+                f"{path}: dt={dt:g} s overrides the header's DT = {header_dt:g} s",
+                RecordWarning,
+                stacklevel=4,
+            )
+        return dt, "dt="
+    if header_dt is not None:
+        return header_dt, "header"
+    raise DataFormatError(
+        f"{path}: no time column and no DT in the header; pass dt= (the sample interval, s)"
+    )
+
+
+def _stated_units(
+    path: Path, texts: list[str], label_texts: list[str], units: str | None
+) -> str | None:
+    """The acceleration units the header and the column's label state (None: they state none,
+    or several while ``units=`` chooses among them)."""
+    try:
+        return find_units(texts, label_texts)
+    except ValueError as exc:
+        if units is None:
+            raise DataFormatError(f"{path}: {exc}") from None
+        return None  # units= chooses among them

@@ -159,38 +159,51 @@ def resolve(
                 f"{wave!r} is a built-in wave: second=, units= and dt= apply to record files, "
                 "GroundMotions and arrays"
             )
-        if wave in PAPER_WAVES:
-            spec = PAPER_WAVES[wave]
-            if spec.records is None:
-                return WaveSource(name=name or wave, label=spec.label, first=None)
-            a, b = (load(r) for r in spec.records)
-            return WaveSource(
-                name=check_name(name or wave),
-                label=spec.label,
-                first=a,
-                second=b,
-                stands_in_for=spec.stands_in_for,
-            )
-        key = _key(wave)
-        if key in RECORDS:
-            partner = _partner(key)
-            return _source(load(key), load(partner) if partner else None, name)
+        return _built_in(wave, name)
     if isinstance(wave, (str, Path)):
-        path = Path(wave)
-        looks_like_a_file = isinstance(wave, Path) or "/" in str(wave) or bool(path.suffix)
-        if not path.is_file() and looks_like_a_file:
-            raise FileNotFoundError(f"no such record file: {str(path)!r}")
-        if not path.is_file():
-            raise ValueError(
-                f"unknown wave {str(wave)!r}: not a paper wave {list(PAPER_WAVES)}, not a "
-                f"shipped record {list(RECORDS)}, and no such file"
-            )
-        first = _from_path(path, None, units, dt)
-        return _source(first, _component(second, units, dt, first.name, dt), name)
+        return _from_file(wave, second, name, units, dt)
     raise TypeError(
         "a wave is a paper wave or record name, a file path, a GroundMotion (or a pair) or an "
         f"array with dt=; got {type(wave).__name__}"
     )
+
+
+def _built_in(wave: str, name: str | None) -> WaveSource:
+    """A paper wave (its two records, or none for the artificial wave) or a shipped record
+    with its partner component, where the catalogue has one."""
+    if wave in PAPER_WAVES:
+        spec = PAPER_WAVES[wave]
+        if spec.records is None:
+            return WaveSource(name=name or wave, label=spec.label, first=None)
+        a, b = (load(r) for r in spec.records)
+        return WaveSource(
+            name=check_name(name or wave),
+            label=spec.label,
+            first=a,
+            second=b,
+            stands_in_for=spec.stands_in_for,
+        )
+    key = _key(wave)
+    partner = _partner(key)
+    return _source(load(key), load(partner) if partner else None, name)
+
+
+def _from_file(
+    wave: str | Path, second: Any, name: str | None, units: str | None, dt: float | None
+) -> WaveSource:
+    """A record file (and ``second=``, its second component); a name that is neither a file nor
+    a built-in wave is refused, as a missing file when it looks like a path."""
+    path = Path(wave)
+    looks_like_a_file = isinstance(wave, Path) or "/" in str(wave) or bool(path.suffix)
+    if not path.is_file() and looks_like_a_file:
+        raise FileNotFoundError(f"no such record file: {str(path)!r}")
+    if not path.is_file():
+        raise ValueError(
+            f"unknown wave {str(wave)!r}: not a paper wave {list(PAPER_WAVES)}, not a "
+            f"shipped record {list(RECORDS)}, and no such file"
+        )
+    first = _from_path(path, None, units, dt)
+    return _source(first, _component(second, units, dt, first.name, dt), name)
 
 
 def _component(
