@@ -41,6 +41,7 @@ import numpy as np
 import pandas as pd
 from sklearn.preprocessing import StandardScaler
 
+from estimators.network_model import NetworkModel
 from sysid import __version__, progress
 from sysid import artifacts as art
 from sysid._atomic import atomic_open
@@ -743,74 +744,22 @@ class LSTM(Estimator):
     def _initial_window(self) -> int:
         return int(self.init_window)
 
-    def _predict(self, data: IOData, horizon: int | None) -> np.ndarray:
-        m = int(self.init_window)
-        nu = data.n_inputs
-        x = self._inputs(data.u, data.y)
-        ys = self.output_scaler_.transform(data.y)
-        net = self.network_
-        with _threads(self._n_threads()), torch.no_grad():
-            X = torch.tensor(x, dtype=torch.float32)[None]
-            Y = torch.tensor(ys, dtype=torch.float32)[None]
-            state = net.initial_state(
-                X[:, :m, :nu] if m else None, Y[:, :m] if m else None, 1, X.device
-            )
-            if not self.autoregressive:
-                pred = net(X[:, m:], state)[0][0].numpy()
-            elif horizon is None or horizon >= data.n_samples - m:
-                pred = self._free_run(net, X[:, m:], state, nu)
-            else:
-                pred = self._k_step(net, X[:, m:], state, int(horizon), nu)
-        yhat = self.output_scaler_.inverse_transform(pred.astype(np.float64))
-        return np.vstack([data.y[:m], yhat])
-
-    @staticmethod
-    def _free_run(net: _Network, X: torch.Tensor, state, nu: int) -> np.ndarray:
-        """Autoregressive simulation: after the first step, feed back the network's own output.
-
-        The first step's past output is the last measured one of the initial
-        window (``X[:, 0, nu:]``); no later measured output is read.
-        """
-        prev = X[:, :1, nu:]
-        outs = []
-        for t in range(X.shape[1]):
-            out, state = net(torch.cat([X[:, t : t + 1, :nu], prev], dim=2), state)
-            outs.append(out[0, 0])
-            prev = out
-        return torch.stack(outs).numpy()
-
-    @classmethod
-    def _k_step(cls, net: _Network, X: torch.Tensor, state, k: int, nu: int) -> np.ndarray:
-        """ŷ(t | t-k) for every t, autoregressive mode.
-
-        A teacher-forced pass (measured y(t-1) as input) gives the state before
-        every step; then, from every origin o at once (a batch), k steps are run
-        whose first input is the measured y(o-1) and the others the network's own
-        outputs: the last one is ŷ(o+k-1 | o-1). Steps whose origin would lie
-        before the first sample are the simulation's.
-        """
-        n = X.shape[1]
-        h, c = state
-        hs, cs, one_step = [], [], []
-        for t in range(n):
-            hs.append(h)
-            cs.append(c)
-            out, (h, c) = net(X[:, t : t + 1], (h, c))
-            one_step.append(out[0, 0])
-        if k == 1:
-            return torch.stack(one_step).numpy()
-        result = torch.as_tensor(cls._free_run(net, X, state, nu))
-        origins = torch.arange(0, n - k + 1)
-        if origins.numel():
-            H = torch.cat([hs[o] for o in origins.tolist()], dim=1)
-            C = torch.cat([cs[o] for o in origins.tolist()], dim=1)
-            prev = X[0, origins, nu:].unsqueeze(1)
-            for j in range(k):
-                u = X[0, origins + j, :nu].unsqueeze(1)
-                out, (H, C) = net(torch.cat([u, prev], dim=2), (H, C))
-                prev = out
-            result[origins + k - 1] = out[:, 0]
-        return result.numpy()
+    @property
+    def model_(self) -> NetworkModel:
+        """The trained network as a value (:class:`~estimators.network_model.NetworkModel`)."""
+        self._check_fitted()
+        cached = vars(self).get("_model_cache")
+        if cached is not None and cached[0] is self.network_:
+            return cached[1]
+        model = NetworkModel(
+            network=self.network_, input_scaler=self.input_scaler_,
+            output_scaler=self.output_scaler_, init_window=int(self.init_window),
+            autoregressive=bool(self.autoregressive), dt=self.dt_,
+            input_names=self.input_names_, output_names=self.output_names_,
+            n_threads=self._n_threads(),
+        )  # fmt: skip
+        self._model_cache = (self.network_, model)
+        return model
 
     # ------------------------------------------------------------ save/load
     def _config(self) -> dict[str, Any]:

@@ -31,6 +31,7 @@ import numpy as np
 import pandas as pd
 
 from estimators.lstm import LSTM, TrainingConvergence, training_convergence
+from estimators.network_model import BypassModel, residual_data
 from sysid import registry
 from sysid.data import IOData
 from sysid.estimator import Estimator
@@ -242,15 +243,6 @@ class LinearBypassLSTM(Estimator):
         )  # fmt: skip
 
     # ------------------------------------------------------------------ fit
-    @staticmethod
-    def _residual_data(e: IOData, y_linear: np.ndarray) -> IOData:
-        """The network's data: inputs (u, ŷ_L), output y - ŷ_L."""
-        names = tuple(f"{n} (linear)" for n in e.output_names)
-        return IOData(
-            u=np.hstack([e.u, y_linear]), y=e.y - y_linear, dt=e.dt,
-            input_names=(*e.input_names, *names), output_names=e.output_names,
-        )  # fmt: skip
-
     def _fit(self, experiments: list[IOData]) -> None:
         # the branch's own warnings (out-of-band poles, orders) are the sum's too
         self.linear_ = self._linear().fit(experiments)
@@ -265,7 +257,7 @@ class LinearBypassLSTM(Estimator):
         self.history_ = pd.DataFrame(columns=["train_loss", "val_loss", "lr", "steps"])
         if self.linear_error_db_ <= EXACT_DB:
             return  # the linear branch is the system to round-off: nothing to learn
-        residual = [self._residual_data(e, y) for e, y in zip(experiments, y_linear, strict=True)]
+        residual = [residual_data(e, y) for e, y in zip(experiments, y_linear, strict=True)]
         starts = [e.n_samples - round(self.held_out * e.n_samples) for e in experiments]
         with warnings.catch_warnings():
             # the network's data are derived (u and the branch's output): their diagnostics are
@@ -313,15 +305,14 @@ class LinearBypassLSTM(Estimator):
     def _input_memory(self) -> int:
         return max(self.linear_._input_memory(), self._initial_window())
 
-    def _predict(self, data: IOData, horizon: int | None) -> np.ndarray:
-        y_linear = self.linear_.predict(data, horizon=None)
-        if not self.network_kept_ or self.network_ is None:
-            return y_linear
-        r_hat = self.network_.predict(self._residual_data(data, y_linear), horizon=None)
-        out = y_linear + r_hat
-        m = self._initial_window()
-        out[:m] = data.y[:m]
-        return out
+    @property
+    def model_(self) -> BypassModel:
+        """The fitted sum as a value (:class:`~estimators.network_model.BypassModel`)."""
+        self._check_fitted()
+        kept = self.network_kept_ and self.network_ is not None
+        network = self.network_.model_ if kept and self.network_ is not None else None
+        linear = self.linear_.model_  # type: ignore[attr-defined]  # a linear estimator's
+        return BypassModel(linear, network, self._initial_window())
 
     def artifacts(self, freqs_hz: np.ndarray | None = None) -> dict[str, np.ndarray]:
         """The network's training curve and convergence record, when one was trained."""

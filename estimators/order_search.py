@@ -490,7 +490,7 @@ class OrderSearch(Estimator):
     def model_(self) -> Any:
         """The chosen estimator's fitted model (``best_estimator_.model_``)."""
         self._check_fitted()
-        return self.best_estimator_.model_
+        return self.best_estimator_.model_  # type: ignore[attr-defined]
 
     @property
     def poles_(self) -> np.ndarray:

@@ -57,13 +57,52 @@ class DatasetConfig(experiments.DatasetConfig):
 
     ``plant`` is a registered plant's name (:func:`sysid.registry.available_plants`),
     or ``""`` for a plant object (its parameters are in the datasets' metadata).
+
+    Parameters
+    ----------
+    dt : float, default 0.01
+        Sample interval, s.
+    duration : float, default 40.0
+        Record length, s.
+    pad : bool, default False
+        Pad a record shorter than ``duration`` with zeros after it (else it is refused).
+    split : float or int, default 0.5
+        The train/test split: a fraction in (0, 1), or the first test sample.
+    mode : {"delayed", "same", "components"}, default "delayed"
+        How the inputs are made from one wave (module docstring).
+    delay : float, default 0.05
+        Wave-passage delay between successive inputs in ``delayed`` mode, s.
+    pga : float, optional
+        Scale the references to this peak acceleration, g (default: native).
+    snr_db : float, optional
+        White measurement noise on y at this signal-to-noise ratio, dB (default none).
+    highpass_hz : float, optional
+        Corner of the zero-phase high-pass, Hz (default 0.1 Hz; None: no high-pass).
+    lowpass_hz : float or "auto", optional
+        Corner of the zero-phase low-pass, Hz; ``"auto"`` (default): 15 Hz or 0.4/dt
+        when that is lower; None: no low-pass.
+    seed : int, default 0
+        Seeds the artificial wave and the measurement noise.
+    artificial : ArtificialSettings, optional
+        The artificial wave's settings (fixed by the studies).
+    plant : str, default "linear"
+        A registered plant's name, or ``""`` for a plant object.
+    stiffness : tuple of (float, float), optional
+        Damage schedule ``((t, factor), ...)``: the specimen link stiffness becomes
+        ``factor`` times its value at t (s).
     """
 
     plant: str = "linear"
     stiffness: tuple[tuple[float, float], ...] | None = None
 
     def validate(self) -> None:
-        """Check every setting; raise ``ValueError`` naming the bad one."""
+        """Check every setting; raise ``ValueError`` naming the bad one.
+
+        Raises
+        ------
+        ValueError
+            A setting out of range, or a plant name that is not registered.
+        """
         super().validate()
         kinds = registry.available_plants()
         if self.plant and self.plant not in kinds:
@@ -88,7 +127,22 @@ def _stiffness_options(stiffness: StiffnessSchedule | None) -> dict[str, Any]:
 
 
 def make_dataset(wave: str, config: DatasetConfig | None = None, *, plant: Any = None) -> IOData:
-    """The whole record of one wave (before the train/test split), with its full metadata."""
+    """The whole record of one wave (before the train/test split), with its full metadata.
+
+    Parameters
+    ----------
+    wave : str
+        A paper wave's or a shipped record's name (:data:`PAPER_WAVES`).
+    config : DatasetConfig, optional
+        The settings (default: ``DatasetConfig()``).
+    plant : str or Plant, optional
+        The plant, overriding ``config.plant``: a registered name or a plant object.
+
+    Returns
+    -------
+    IOData
+        The references ``u`` and the plant's recorded outputs ``y`` (m/s²).
+    """
     cfg = config or DatasetConfig()
     sim = _make_plant(cfg.plant if plant is None else plant)
     return experiments.simulate_wave(sim, wave, cfg, **_stiffness_options(cfg.stiffness))
@@ -140,6 +194,17 @@ def paper_datasets(
     cache_dir : path, optional
         Store each dataset as ``.npz`` with its metadata, and read it from
         there when the same settings are asked for again.
+
+    Returns
+    -------
+    dict of str to (IOData, IOData)
+        ``{wave: (train, test)}``, references ``u`` and measured accelerations ``y``
+        (m/s²) of both tables.
+
+    Raises
+    ------
+    ValueError
+        A setting out of range (:meth:`DatasetConfig.validate`), or an unknown plant.
     """
     stiff = tuple((float(t), float(f)) for t, f in stiffness) if stiffness is not None else None
     plant_name = (
@@ -188,6 +253,42 @@ def identification_data(
     the measured signals (``outputs``, :data:`plants.dual_table.SIGNALS`;
     default the two table accelerations). The other parameters are those of
     :func:`~sysid.experiments.identification_experiment`.
+
+    Parameters
+    ----------
+    kind : {"noise", "multisine", "prbs"}, default "noise"
+        Band-limited Gaussian noise, a Schroeder multisine, or a PRBS, independent on
+        every input.
+    dt : float, default 0.01
+        Sample interval, s.
+    duration : float, default 40.0
+        Length, s.
+    amplitude : float, default 0.3
+        Peak reference acceleration, g.
+    band : tuple of (float, float), default (0.2, 15.0)
+        Pass band, Hz (a PRBS uses ``(0, band[1])``).
+    plant : str or Plant, default "linear"
+        A registered plant's name or a plant object.
+    snr_db : float, optional
+        White measurement noise on y at this signal-to-noise ratio, dB.
+    stiffness : sequence of (float, float), optional
+        Damage schedule ``[(t, factor), ...]``: the specimen link stiffness changes at
+        t, s.
+    outputs : sequence of str, default ("acc1", "acc2")
+        The recorded signals (:data:`plants.dual_table.SIGNALS`).
+    levels : tuple of (float, float), optional
+        Cover a range of amplitudes: levels held ``level_seconds`` each, drawn
+        log-uniformly between these fractions of ``amplitude``.
+    level_seconds : float, default 2.0
+        How long each level is held, s.
+    seed : int, default 0
+        Seeds the input and the measurement noise.
+
+    Returns
+    -------
+    IOData
+        The references ``u`` and the recorded ``outputs`` ``y``, with the experiment's
+        metadata.
     """
     return experiments.identification_experiment(
         _make_plant(plant), kind, dt=dt, duration=duration, amplitude=amplitude, band=band,
@@ -216,6 +317,35 @@ def damage_scenario(
     the specimen's acceleration (``as``), where the change shows most; the
     table accelerations see it only through the weak coupling. For the
     tracking estimators (RLS, Kalman) of the toolkit.
+
+    Parameters
+    ----------
+    drop : float, default 0.3
+        Fraction of the link stiffness lost, in (0, 1).
+    at : float, default 0.5
+        When it is lost, as a fraction of ``duration`` in (0, 1).
+    duration : float, default 80.0
+        Length of the test, s.
+    dt : float, default 0.01
+        Sample interval, s.
+    amplitude : float, default 0.3
+        Peak reference acceleration, g.
+    outputs : sequence of str, default ("as",)
+        The recorded signals (:data:`plants.dual_table.SIGNALS`).
+    snr_db : float or None, default 50.0
+        Measurement noise on y, dB; None for none.
+    seed : int, default 0
+        Seeds the input and the measurement noise.
+
+    Returns
+    -------
+    IOData
+        The test; its metadata record ``drop`` and ``drop_time_s`` (s).
+
+    Raises
+    ------
+    ValueError
+        ``drop`` or ``at`` outside (0, 1).
     """
     if not 0.0 < drop < 1.0:
         raise ValueError(f"drop must be a fraction in (0, 1); got {drop!r}")
@@ -258,6 +388,16 @@ def record_datasets(
     **settings :
         As for :func:`paper_datasets` (``mode``, ``plant``, ``snr_db``, ``pga``,
         ``dt``, ``duration``, ``split``, ``seed``, ``cache_dir``, ...).
+
+    Returns
+    -------
+    train, test : IOData
+        The record's two parts on the plant.
+
+    Raises
+    ------
+    TypeError
+        ``include`` among the settings (one record only).
 
     Examples
     --------

@@ -61,7 +61,7 @@ def _finite(obj: Any, *names: str) -> None:
 class SecondOrder:
     """A unit-gain second-order lag ``ω² / (s² + 2ζωs + ω²)`` (servo valve, sensors).
 
-    Attributes
+    Parameters
     ----------
     omega : float
         Natural frequency, rad/s.
@@ -74,10 +74,38 @@ class SecondOrder:
 
     @classmethod
     def from_hz(cls, f_hz: float, zeta: float) -> SecondOrder:
+        """The lag with natural frequency ``f_hz`` given in Hz.
+
+        Parameters
+        ----------
+        f_hz : float
+            Natural frequency, Hz (ω = 2π f_hz).
+        zeta : float
+            Damping ratio (dimensionless).
+
+        Returns
+        -------
+        SecondOrder
+            The lag, not validated.
+        """
         return cls(2 * math.pi * f_hz, zeta)
 
     def validate(self, where: str = "SecondOrder") -> None:
-        """Raise ``ValueError`` naming a non-physical field."""
+        """Raise ``ValueError`` naming a non-physical field.
+
+        Parameters
+        ----------
+        where : str, default "SecondOrder"
+            The name the message gives the parameter set (a plant passes the
+            argument's, e.g. ``"table2"``; a table passes ``"table2.valve"`` to its valve).
+
+        Raises
+        ------
+        ValueError
+            ``omega`` or ``zeta`` not positive.
+        TypeError
+            A field that is not a finite number.
+        """
         try:
             _positive(self, "omega", "zeta")
         except (TypeError, ValueError) as exc:
@@ -91,7 +119,7 @@ class TableParameters:
     Hydraulics follow seed Eqs. 3-7: ``Q_L = k_q E - K_c p_L`` (valve, linearised)
     and ``Q_L = A_p ẋ + V/(4β_e) ṗ_L + C_c p_L`` (continuity), ``F = A_p p_L``.
 
-    Attributes
+    Parameters
     ----------
     M_t : float
         Moving mass of the table (platen and piston), kg. LNEC model: 1975 kg.
@@ -160,7 +188,22 @@ class TableParameters:
     velocity_limit: float = 1.5
 
     def validate(self, where: str = "TableParameters") -> None:
-        """Raise an error naming the first non-physical field."""
+        """Raise an error naming the first non-physical field.
+
+        Parameters
+        ----------
+        where : str, default "TableParameters"
+            The name the message gives the parameter set (a plant passes the
+            argument's, e.g. ``"table2"``; a table passes ``"table2.valve"`` to its valve).
+
+        Raises
+        ------
+        ValueError
+            A field out of range (masses, areas, volumes, limits not positive; leakage,
+            damping, friction negative), or Coulomb friction steeper than ``c_t``.
+        TypeError
+            A field that is not a finite number.
+        """
         try:
             _positive(
                 self,
@@ -191,7 +234,18 @@ class TableParameters:
             getattr(self, name).validate(f"{where}.{name}")
 
     def replace(self, **changes: Any) -> TableParameters:
-        """A copy with some fields changed (e.g. an asymmetric second table)."""
+        """A copy with some fields changed (e.g. an asymmetric second table).
+
+        Parameters
+        ----------
+        **changes
+            New values of fields, by name.
+
+        Returns
+        -------
+        TableParameters
+            A new parameter set; this one is unchanged.
+        """
         return dataclasses.replace(self, **changes)
 
     # ----------------------------------------------------- derived quantities
@@ -201,11 +255,33 @@ class TableParameters:
         return 4 * self.beta_e * self.A_p**2 / self.V
 
     def oil_column_frequency(self, payload: float = 0.0) -> float:
-        """Oil-column natural frequency with a rigid ``payload`` (kg) on the table, Hz."""
+        """Oil-column natural frequency with a rigid ``payload`` (kg) on the table, Hz.
+
+        Parameters
+        ----------
+        payload : float, default 0.0
+            Rigid mass on the table, kg.
+
+        Returns
+        -------
+        float
+            ``sqrt(4 β_e A_p² / (V (M_t + payload))) / 2π``, Hz.
+        """
         return math.sqrt(self.hydraulic_stiffness / (self.M_t + payload)) / (2 * math.pi)
 
     def hydraulic_damping_ratio(self, payload: float = 0.0) -> float:
-        """Damping ratio of the oil column from ``K_c + C_c`` and ``c_t``."""
+        """Damping ratio of the oil column from ``K_c + C_c`` and ``c_t``.
+
+        Parameters
+        ----------
+        payload : float, default 0.0
+            Rigid mass on the table, kg.
+
+        Returns
+        -------
+        float
+            The damping ratio (dimensionless).
+        """
         m = self.M_t + payload
         kce = self.K_c + self.C_c
         return (kce / self.A_p) * math.sqrt(self.beta_e * m / self.V) + (
@@ -229,7 +305,7 @@ class SpecimenParameters:
     Defaults: 2 t (the LNEC examples use 1-2 t), link mode at 4 Hz with 5 %
     damping — inside the 2-10 Hz, 2-10 % range of the design note.
 
-    Attributes
+    Parameters
     ----------
     M_s : float
         Specimen mass, kg.
@@ -247,7 +323,22 @@ class SpecimenParameters:
     def from_mode(
         cls, mass: float = 2000.0, frequency_hz: float = 4.0, damping_ratio: float = 0.05
     ) -> SpecimenParameters:
-        """A specimen whose mode on its links (tables fixed) has this frequency and damping."""
+        """A specimen whose mode on its links (tables fixed) has this frequency and damping.
+
+        Parameters
+        ----------
+        mass : float, default 2000.0
+            Specimen mass ``M_s``, kg.
+        frequency_hz : float, default 4.0
+            Natural frequency of the mode, Hz.
+        damping_ratio : float, default 0.05
+            Damping ratio of the mode.
+
+        Returns
+        -------
+        SpecimenParameters
+            With ``k = M_s (2π f)² / 2`` (N/m) and ``c = ζ sqrt(2 k M_s)`` (N·s/m).
+        """
         k = mass * (2 * math.pi * frequency_hz) ** 2 / 2
         c = damping_ratio * math.sqrt(2 * k * mass)
         return cls(M_s=mass, k=k, c=c)
@@ -263,7 +354,21 @@ class SpecimenParameters:
         return self.c / math.sqrt(2 * self.k * self.M_s)
 
     def validate(self, where: str = "SpecimenParameters") -> None:
-        """Raise ``ValueError`` naming a non-physical field."""
+        """Raise ``ValueError`` naming a non-physical field.
+
+        Parameters
+        ----------
+        where : str, default "SpecimenParameters"
+            The name the message gives the parameter set (a plant passes the
+            argument's, e.g. ``"table2"``; a table passes ``"table2.valve"`` to its valve).
+
+        Raises
+        ------
+        ValueError
+            ``M_s`` or ``k`` not positive, or ``c`` negative.
+        TypeError
+            A field that is not a finite number.
+        """
         try:
             _positive(self, "M_s", "k")
             _non_negative(self, "c")
@@ -271,7 +376,18 @@ class SpecimenParameters:
             raise type(exc)(f"{where}: {exc}") from None
 
     def replace(self, **changes: Any) -> SpecimenParameters:
-        """A copy with some fields changed (checked by ``validate`` when a plant is built)."""
+        """A copy with some fields changed (checked by ``validate`` when a plant is built).
+
+        Parameters
+        ----------
+        **changes
+            New values of fields, by name.
+
+        Returns
+        -------
+        SpecimenParameters
+            A new parameter set; this one is unchanged.
+        """
         return dataclasses.replace(self, **changes)
 
 
@@ -305,6 +421,22 @@ class ControllerGains:
 
     The defaults are tuned for the default tables and the 2 t specimen; see
     :mod:`plants.tuning`, which documents the procedure and reruns it.
+
+    Parameters
+    ----------
+    T_D : float
+        Differentiation time constant of the jerk, s.
+    alpha : float
+        Integral gain α of the reference generator, 1/s (2ζω_c).
+    beta : float
+        Integral gain β of the reference generator, 1/s² (ω_c²).
+    velocity_crossover : float
+        Crossover ω_v of the velocity synthesizer (seed Fig. 3), rad/s.
+    k_d, k_v, k_a, k_j : float
+        Feedback gains of displacement (V/m), velocity (V/(m/s)), acceleration
+        (V/(m/s²)) and jerk (V/(m/s³)), >= 0.
+    f_d, f_v, f_a, f_j : float
+        Feedforward gains of the same references, in the same units.
     """
 
     T_D: float = 0.0005
@@ -321,7 +453,22 @@ class ControllerGains:
     f_j: float = 2.811e-4
 
     def validate(self, where: str = "ControllerGains") -> None:
-        """Raise an error naming the first non-physical gain or time constant."""
+        """Raise an error naming the first non-physical gain or time constant.
+
+        Parameters
+        ----------
+        where : str, default "ControllerGains"
+            The name the message gives the parameter set (a plant passes the
+            argument's, e.g. ``"table2"``; a table passes ``"table2.valve"`` to its valve).
+
+        Raises
+        ------
+        ValueError
+            ``T_D``, ``alpha``, ``beta`` or ``velocity_crossover`` not positive, or a
+            feedback gain negative.
+        TypeError
+            A field that is not a finite number.
+        """
         try:
             _positive(self, "T_D", "alpha", "beta", "velocity_crossover")
             _non_negative(self, "k_d", "k_v", "k_a", "k_j")
@@ -330,7 +477,18 @@ class ControllerGains:
             raise type(exc)(f"{where}: {exc}") from None
 
     def replace(self, **changes: Any) -> ControllerGains:
-        """A copy with some fields changed (checked by ``validate`` when a plant is built)."""
+        """A copy with some fields changed (checked by ``validate`` when a plant is built).
+
+        Parameters
+        ----------
+        **changes
+            New values of fields, by name.
+
+        Returns
+        -------
+        ControllerGains
+            A new parameter set; this one is unchanged.
+        """
         return dataclasses.replace(self, **changes)
 
 

@@ -283,7 +283,25 @@ class IOData:
     __hash__ = None  # type: ignore[assignment]
 
     def replace(self, **changes: Any) -> IOData:
-        """A copy with some fields changed (``u``, ``y``, ``dt``, names, units, meta, t0)."""
+        """A copy with some fields changed (``u``, ``y``, ``dt``, names, units, meta, t0).
+
+        Parameters
+        ----------
+        **changes
+            New values of the constructor's fields, by name: ``u``, ``y``, ``dt``,
+            ``input_names``, ``output_names``, ``units``, ``meta``, ``t0``. When names
+            change, units of channels no longer named are dropped.
+
+        Returns
+        -------
+        IOData
+            A new, validated IOData; this one is unchanged.
+
+        Raises
+        ------
+        TypeError
+            A name that is not a field.
+        """
         fields: dict[str, Any] = {
             "u": self.u,
             "y": self.y,
@@ -324,7 +342,25 @@ class IOData:
         )
 
     def time_slice(self, start: float | None = None, stop: float | None = None) -> IOData:
-        """Samples with ``start <= t < stop`` (seconds, on the data's own time axis)."""
+        """Samples with ``start <= t < stop`` (seconds, on the data's own time axis).
+
+        Parameters
+        ----------
+        start : float, optional
+            First time kept, s (default: the first sample).
+        stop : float, optional
+            Time from which samples are left out, s (default: past the last sample).
+
+        Returns
+        -------
+        IOData
+            The samples in ``[start, stop)``, with ``t0`` their first sample's time.
+
+        Raises
+        ------
+        ValueError
+            The interval holds no sample.
+        """
         t = self.time
         i0 = 0 if start is None else int(np.searchsorted(t, start - 1e-9 * self.dt, side="left"))
         i1 = (
@@ -348,6 +384,18 @@ class IOData:
             A float in (0, 1) is the fraction of samples in the first part
             (rounded to the nearest sample); an int is the first sample of the
             second part.
+
+        Returns
+        -------
+        first, second : IOData
+            Samples before the split and from it on, each with its own ``t0``.
+
+        Raises
+        ------
+        ValueError
+            A fraction outside (0, 1), or a split that leaves a part empty.
+        TypeError
+            ``at`` neither a fraction nor a sample index.
         """
         if isinstance(at, bool):
             raise TypeError(
@@ -373,7 +421,25 @@ class IOData:
     def select(
         self, inputs: Sequence[str] | None = None, outputs: Sequence[str] | None = None
     ) -> IOData:
-        """Keep the named input and output channels (all of a kind when None)."""
+        """Keep the named input and output channels (all of a kind when None).
+
+        Parameters
+        ----------
+        inputs : sequence of str or str, optional
+            Input channels to keep, in the order given (default: all).
+        outputs : sequence of str or str, optional
+            Output channels to keep, in the order given (default: all).
+
+        Returns
+        -------
+        IOData
+            The selected channels, with their names and units.
+
+        Raises
+        ------
+        ValueError
+            A name that is not a channel of its kind.
+        """
 
         def pick(kind: str, names: tuple[str, ...], wanted: Sequence[str] | None) -> list[int]:
             if wanted is None:
@@ -404,6 +470,29 @@ class IOData:
         the :class:`~sysid.trend.Trend` removed, to remove from validation data
         (``other.detrend(trend=trend)`` — the estimation data's offsets, not the
         other data's own) and to put back on predictions (``trend.retrend``).
+
+        Parameters
+        ----------
+        kind : {"constant", "linear"}, default "constant"
+            Remove each channel's mean, or its least-squares straight line.
+        return_trend : bool, default False
+            Return the removed :class:`~sysid.trend.Trend` as well.
+        trend : Trend, optional
+            A trend taken from other data, removed instead of this data's own (``kind``
+            is then not used).
+
+        Returns
+        -------
+        IOData or tuple of (IOData, Trend)
+            The detrended data (its ``meta["detrend"]`` records the kind), and with
+            ``return_trend`` the trend removed.
+
+        Raises
+        ------
+        ValueError
+            ``kind`` neither ``"constant"`` nor ``"linear"``.
+        TypeError
+            ``trend`` not a Trend.
         """
         from sysid.trend import Trend
 
@@ -425,6 +514,18 @@ class IOData:
 
         The file is written to a temporary name and renamed, so a failed write
         never leaves a half-written file. All three formats round-trip bit-exactly.
+
+        Parameters
+        ----------
+        path : str or Path
+            File to write.
+        format : {"npz", "csv", "mat"}, optional
+            File format; default: the suffix of ``path``.
+
+        Returns
+        -------
+        Path
+            The path written.
         """
         from sysid import fileio
 
@@ -432,7 +533,30 @@ class IOData:
 
     @classmethod
     def load(cls, path: str | Path, format: str | None = None, **options: Any) -> IOData:
-        """Read a file written by :meth:`save`, or a foreign CSV/MAT file (:mod:`sysid.fileio`)."""
+        """Read a file written by :meth:`save`, or a foreign CSV/MAT file (:mod:`sysid.fileio`).
+
+        Parameters
+        ----------
+        path : str or Path
+            File to read.
+        format : {"npz", "csv", "mat", "parquet"}, optional
+            File format; default: the suffix of ``path``.
+        **options
+            For foreign files (:func:`sysid.fileio.load`): ``inputs`` and ``outputs``
+            (column or channel names) and ``dt`` (sample interval, s).
+
+        Returns
+        -------
+        IOData
+            The data read.
+
+        Raises
+        ------
+        FileNotFoundError
+            No such file.
+        TypeError
+            An option other than ``inputs``, ``outputs`` and ``dt``.
+        """
         from sysid import fileio
 
         return fileio.load(path, format=format, **options)
@@ -443,6 +567,25 @@ def as_experiments(data: IOData | Sequence[IOData], arg: str = "data") -> list[I
 
     All experiments must agree on the number of inputs and outputs and on dt;
     the error names the first one that does not.
+
+    Parameters
+    ----------
+    data : IOData or sequence of IOData
+        One experiment or several.
+    arg : str, default "data"
+        The argument's name, used in error messages.
+
+    Returns
+    -------
+    list of IOData
+        The experiments, at least one.
+
+    Raises
+    ------
+    TypeError
+        ``data`` neither an IOData nor a sequence of them.
+    ValueError
+        An empty sequence, or experiments that disagree on channels or dt.
     """
     if isinstance(data, IOData):
         return [data]

@@ -19,6 +19,25 @@ def ljung_box(residuals: np.ndarray, names: Sequence[str], lags: int = 20) -> pd
     Returns a DataFrame indexed by ``names`` with ``lags``, ``lb_stat`` and
     ``lb_pvalue`` (degrees of freedom = ``lags``, statsmodels' default). A small
     p-value says the residuals are not white: the model has left structure.
+
+    Parameters
+    ----------
+    residuals : ndarray, shape (N, n)
+        Residuals, one column per output channel.
+    names : sequence of str
+        Name of each column (the index of the result).
+    lags : int, default 20
+        Number of lags tested, samples; >= 1 and below N.
+
+    Returns
+    -------
+    pandas.DataFrame
+        One row per name, columns ``lags``, ``lb_stat`` and ``lb_pvalue``.
+
+    Raises
+    ------
+    ValueError
+        ``lags`` not a positive integer, or not below the number of residuals.
     """
     import pandas as pd
     from statsmodels.stats.diagnostic import acorr_ljungbox

@@ -80,6 +80,19 @@ class InputCopy:
 
     ``residual`` is the rms of ``target - gain · source(k - delay)`` relative
     to the rms of ``target`` (0 for an exact copy).
+
+    Parameters
+    ----------
+    target : str
+        The input that is the copy.
+    source : str
+        The input it copies.
+    delay : int
+        Delay, samples: positive when ``target`` lags ``source``, negative when it leads.
+    gain : float
+        Least-squares gain g of ``target(k) ≈ g · source(k - delay)``.
+    residual : float
+        Relative rms residual of that relation (0 for an exact copy).
     """
 
     target: str
@@ -89,7 +102,13 @@ class InputCopy:
     residual: float
 
     def describe(self) -> str:
-        """The relation in words: ``ref2 is ref1 delayed by 5 samples (gain 1.00)``."""
+        """The relation in words: ``ref2 is ref1 delayed by 5 samples (gain 1.00)``.
+
+        Returns
+        -------
+        str
+            The sentence, with the residual in dB unless the copy is exact.
+        """
         if self.delay == 0:
             relation = f"{self.target} is the same signal as {self.source}"
         else:
@@ -104,7 +123,7 @@ class InputCopy:
 class ExcitationReport:
     """What the inputs of some experiments can identify (:func:`excitation`).
 
-    Attributes
+    Parameters
     ----------
     inputs : tuple of str
         The input channels.
@@ -136,7 +155,14 @@ class ExcitationReport:
         return not self.copies and not self.silent and self.pe_order >= self.memory
 
     def problems(self) -> list[str]:
-        """Each finding in words, with what it means for the model."""
+        """Each finding in words, with what it means for the model.
+
+        Returns
+        -------
+        list of str
+            One sentence per copy and per silent input, or one on a too-low
+            persistency-of-excitation order; empty when the inputs can identify the model.
+        """
         out = []
         for c in self.copies:
             out.append(
@@ -154,7 +180,13 @@ class ExcitationReport:
         return out
 
     def summary(self) -> str:
-        """One line: identifiable, or what is not."""
+        """One line: identifiable, or what is not.
+
+        Returns
+        -------
+        str
+            The line (the :meth:`problems` joined by ``"; "`` when not identifiable).
+        """
         if self.identifiable:
             return (
                 f"inputs persistently exciting of order >= {self.memory} (input Hankel condition "
@@ -242,6 +274,13 @@ def excitation(
     Returns
     -------
     ExcitationReport
+        The persistency-of-excitation order, singular values and condition number,
+        copies and silent inputs.
+
+    Raises
+    ------
+    ValueError
+        ``memory`` not a positive integer.
     """
     experiments = as_experiments(data)
     if isinstance(memory, bool) or not isinstance(memory, (int, np.integer)) or memory < 1:
@@ -294,7 +333,7 @@ def excitation(
 class ExcitedBand:
     """Where the inputs of some data excited the plant, on the Welch bins (:func:`excited_band`).
 
-    Attributes
+    Parameters
     ----------
     freqs : ndarray (F,)
         The Welch frequencies, Hz.
@@ -307,13 +346,30 @@ class ExcitedBand:
     excited: np.ndarray
 
     def at(self, freqs_hz: np.ndarray) -> np.ndarray:
-        """Whether each of ``freqs_hz`` is excited: the nearest Welch bin's verdict."""
+        """Whether each of ``freqs_hz`` is excited: the nearest Welch bin's verdict.
+
+        Parameters
+        ----------
+        freqs_hz : array_like
+            Frequencies, Hz.
+
+        Returns
+        -------
+        ndarray of bool
+            One verdict per frequency, the shape of ``freqs_hz``.
+        """
         step = self.freqs[1] - self.freqs[0]
         nearest = np.clip(np.round(np.asarray(freqs_hz) / step).astype(int), 0, len(self.freqs) - 1)
         return np.asarray(self.excited[nearest], dtype=bool)
 
     def bands(self) -> list[tuple[float, float]]:
-        """The excited bands, ``(low, high)`` of their Welch bins (Hz)."""
+        """The excited bands, ``(low, high)`` of their Welch bins (Hz).
+
+        Returns
+        -------
+        list of tuple of (float, float)
+            Each run of excited bins as its first and last bin's frequency, Hz, ascending.
+        """
         ok = self.excited.astype(np.int8)
         edges = np.flatnonzero(np.diff(np.concatenate([[0], ok, [0]])))
         f = self.freqs
@@ -330,6 +386,16 @@ def excited_band(data: IOData | Sequence[IOData]) -> ExcitedBand:
     extrapolation (a band-limited noise has nothing above its band). Segments
     of :data:`WELCH_SEGMENT` samples (0.1 Hz apart at dt = 0.01 s), fewer in
     shorter data; data too short to say mark every frequency excited.
+
+    Parameters
+    ----------
+    data : IOData or sequence of IOData
+        One or several experiments (equal dt); their power densities are averaged.
+
+    Returns
+    -------
+    ExcitedBand
+        The Welch frequencies (Hz) and whether each is excited.
     """
     from scipy.signal import welch
 
@@ -350,5 +416,17 @@ def excited(data: IOData | Sequence[IOData], freqs_hz: np.ndarray) -> np.ndarray
     """Where (F,) the inputs of ``data`` excited the plant at ``freqs_hz`` (:func:`excited_band`).
 
     Each frequency takes the nearest Welch bin's verdict.
+
+    Parameters
+    ----------
+    data : IOData or sequence of IOData
+        One or several experiments (equal dt); their power densities are averaged.
+    freqs_hz : array_like, shape (F,)
+        Frequencies, Hz.
+
+    Returns
+    -------
+    ndarray of bool, shape (F,)
+        Whether each frequency is excited.
     """
     return excited_band(data).at(freqs_hz)

@@ -105,6 +105,34 @@ class DatasetConfig:
 
     A study's ``[data]`` table sets the others; ``mode``, ``snr_db`` and
     ``seed`` are each run's own, and ``artificial`` is fixed.
+
+    Parameters
+    ----------
+    dt : float, default 0.01
+        Sample interval, s.
+    duration : float, default 40.0
+        Record length, s.
+    pad : bool, default False
+        Pad a record shorter than ``duration`` with zeros after it (else it is refused).
+    split : float or int, default 0.5
+        The train/test split: a fraction in (0, 1), or the first test sample.
+    mode : {"delayed", "same", "components"}, default "delayed"
+        How the inputs are made from one wave (module docstring).
+    delay : float, default 0.05
+        Wave-passage delay between successive inputs in ``delayed`` mode, s.
+    pga : float, optional
+        Scale the references to this peak acceleration, g (default: native).
+    snr_db : float, optional
+        White measurement noise on y at this signal-to-noise ratio, dB (default none).
+    highpass_hz : float, optional
+        Corner of the zero-phase high-pass, Hz (default 0.1 Hz; None: no high-pass).
+    lowpass_hz : float or "auto", optional
+        Corner of the zero-phase low-pass, Hz; ``"auto"`` (default): 15 Hz or 0.4/dt
+        when that is lower; None: no low-pass.
+    seed : int, default 0
+        Seeds the artificial wave and the measurement noise.
+    artificial : ArtificialSettings, optional
+        The artificial wave's settings (fixed by the studies).
     """
 
     dt: float = defaults.DT
@@ -232,7 +260,13 @@ class DatasetConfig:
         )
 
     def to_dict(self) -> dict[str, Any]:
-        """The settings as plain data (recorded in every dataset's metadata)."""
+        """The settings as plain data (recorded in every dataset's metadata).
+
+        Returns
+        -------
+        dict
+            Every field by name (``artificial`` as a dict of its own).
+        """
         return asdict(self)
 
 

@@ -61,7 +61,7 @@ METHODS = ("H1", "H2")
 class FrequencyResponseEstimate:
     """A nonparametric frequency response estimate (module docstring for each quantity).
 
-    Attributes
+    Parameters
     ----------
     freqs : ndarray (F,)
         Frequencies, Hz (0 to Nyquist).
@@ -82,12 +82,17 @@ class FrequencyResponseEstimate:
         Where every input has power (at least ``min_input_power`` of its
         peak); G is NaN elsewhere — there is nothing to estimate from.
     method, window : str
+        The estimator (``"H1"`` or ``"H2"``) and the Welch window's name.
     nperseg, n_segments : int
+        Segment length (samples) and number of segments averaged.
     n_averages : float
         Equivalent number of independent averages ``n_d`` of the overlapping windows.
     level : float
+        Confidence level of ``radius``.
     dt : float
+        Sample interval of the data, s.
     input_names, output_names : tuple of str
+        The data's channel names.
     """
 
     freqs: np.ndarray
@@ -109,12 +114,24 @@ class FrequencyResponseEstimate:
     output_names: tuple[str, ...]
 
     def magnitude_db(self) -> np.ndarray:
-        """``20 log10 |Ĝ|`` (F, ny, nu)."""
+        """``20 log10 |Ĝ|`` (F, ny, nu).
+
+        Returns
+        -------
+        ndarray, shape (F, ny, nu)
+            Magnitude of the estimate, dB (NaN where G is NaN).
+        """
         with np.errstate(divide="ignore", invalid="ignore"):
             return 20 * np.log10(np.abs(self.G))
 
     def magnitude_bounds_db(self) -> tuple[np.ndarray, np.ndarray]:
-        """Lower and upper ``level`` bounds of ``|G|``, dB (-inf where the circle holds 0)."""
+        """Lower and upper ``level`` bounds of ``|G|``, dB (-inf where the circle holds 0).
+
+        Returns
+        -------
+        lower, upper : ndarray, shape (F, ny, nu)
+            ``20 log10(|G| - radius)`` and ``20 log10(|G| + radius)``, dB.
+        """
         mag = np.abs(self.G)
         with np.errstate(divide="ignore", invalid="ignore"):
             lower = 20 * np.log10(np.where(mag > self.radius, mag - self.radius, 0.0))
@@ -122,7 +139,18 @@ class FrequencyResponseEstimate:
         return lower, upper
 
     def band(self, low: float, high: float) -> np.ndarray:
-        """Boolean mask of the frequencies in ``[low, high]`` Hz."""
+        """Boolean mask of the frequencies in ``[low, high]`` Hz.
+
+        Parameters
+        ----------
+        low, high : float
+            Band edges, Hz, both included.
+
+        Returns
+        -------
+        ndarray of bool, shape (F,)
+            True at the frequencies inside the band.
+        """
         return (self.freqs >= low) & (self.freqs <= high)
 
 
@@ -411,6 +439,25 @@ def frequency_response_plot(
     ``models`` maps a name to ``(freqs_hz, G)`` (G of shape (F, ny, nu)):
     identified or true responses drawn over the estimate. Returns a
     Matplotlib Figure (nothing is shown or saved).
+
+    Parameters
+    ----------
+    estimate : FrequencyResponseEstimate
+        The measured response, drawn as dots with its ``level`` bounds shaded.
+    models : mapping of str to (ndarray, ndarray), optional
+        Responses drawn as lines: name to ``(freqs_hz, G)``, frequencies in Hz and G
+        of shape (F, ny, nu).
+    band : tuple of (float, float), optional
+        A frequency band (Hz) to shade on every axis.
+    phase : bool, default True
+        Draw a phase axis (degrees) under each magnitude axis (dB).
+    title : str, optional
+        The figure's title; default names the method, window and segments.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        One column per input, a magnitude (and phase) row per output.
     """
     from matplotlib.figure import Figure
 

@@ -35,7 +35,25 @@ __all__ = [
 
 
 def check_polynomials(A: np.ndarray, B: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Validate and return ``(A, B)`` as float64 arrays of the documented shapes."""
+    """Validate and return ``(A, B)`` as float64 arrays of the documented shapes.
+
+    Parameters
+    ----------
+    A : array_like, shape (na + 1, ny, ny)
+        Output polynomial matrix; ``A[0]`` must be the identity.
+    B : array_like, shape (nb + 1, ny, nu)
+        Input polynomial matrix, with as many rows ``ny`` as ``A``.
+
+    Returns
+    -------
+    A, B : ndarray
+        The same polynomials as float64 arrays.
+
+    Raises
+    ------
+    ValueError
+        A shape other than the documented ones, or ``A[0]`` not the identity.
+    """
     A = np.asarray(A, dtype=np.float64)
     B = np.asarray(B, dtype=np.float64)
     if A.ndim != 3 or A.shape[1] != A.shape[2]:
@@ -163,6 +181,32 @@ def predict(
     The predictors for all t are computed together, lead by lead:
     ``P_h(t) = -Σ_l A_l P_{h-l}(t-l) + Σ_l B_l u(t-l)`` with ``P_{m<=0} = y``,
     which costs ``O(k · N)`` rather than one recursion per time origin.
+
+    Parameters
+    ----------
+    A : ndarray, shape (na + 1, ny, ny)
+        Monic output polynomial matrix, ``A[0] = I`` (module docstring).
+    B : ndarray, shape (nb + 1, ny, nu)
+        Input polynomial matrix, ``B[l]`` multiplying ``u(k - l)``.
+    u : ndarray, shape (N, nu)
+        Inputs.
+    y : ndarray, shape (N, ny)
+        Measured outputs.
+    horizon : int or None
+        Prediction horizon k in samples, >= 1; None is free-run simulation.
+    k0 : int, optional
+        First predicted sample; earlier rows are the measured ``y``. Default: the
+        model's memory ``max(na, nb)``.
+
+    Returns
+    -------
+    ndarray, shape (N, ny)
+        ``ŷ(t | t - k)`` for ``t >= k0``; rows ``< k0`` are the measured outputs.
+
+    Raises
+    ------
+    ValueError
+        ``horizon < 1``, or ``k0`` shorter than the model's memory.
     """
     A, B = check_polynomials(A, B)
     u = np.asarray(u, dtype=np.float64)
@@ -202,6 +246,24 @@ def state_space_matrices(
         x(k+1) = F x(k) + G u(k),   y(k) = H x(k) + D u(k)
         F = [[-A_1, I, 0, ...], [-A_2, 0, I, ...], ..., [-A_p, 0, ..., 0]]
         G = [B_l - A_l B_0]_l,  H = [I, 0, ..., 0],  D = B_0
+
+    Parameters
+    ----------
+    A : ndarray, shape (na + 1, ny, ny)
+        Monic output polynomial matrix, ``A[0] = I`` (module docstring).
+    B : ndarray, shape (nb + 1, ny, nu)
+        Input polynomial matrix, ``B[l]`` multiplying ``u(k - l)``.
+
+    Returns
+    -------
+    F : ndarray, shape (p·ny, p·ny)
+        State matrix.
+    G : ndarray, shape (p·ny, nu)
+        Input matrix.
+    H : ndarray, shape (ny, p·ny)
+        Output matrix.
+    D : ndarray, shape (ny, nu)
+        Feedthrough, ``B_0``.
     """
     A, B = check_polynomials(A, B)
     ny, nu = A.shape[1], B.shape[2]
@@ -224,7 +286,24 @@ def state_space_matrices(
 
 
 def frequency_response(A: np.ndarray, B: np.ndarray, freqs_hz: np.ndarray, dt: float) -> np.ndarray:
-    """``G(e^{jωdt}) = A(e^{-jωdt})^{-1} B(e^{-jωdt})`` at ``freqs_hz``; shape (F, ny, nu)."""
+    """``G(e^{jωdt}) = A(e^{-jωdt})^{-1} B(e^{-jωdt})`` at ``freqs_hz``; shape (F, ny, nu).
+
+    Parameters
+    ----------
+    A : ndarray, shape (na + 1, ny, ny)
+        Monic output polynomial matrix, ``A[0] = I`` (module docstring).
+    B : ndarray, shape (nb + 1, ny, nu)
+        Input polynomial matrix, ``B[l]`` multiplying ``u(k - l)``.
+    freqs_hz : array_like, shape (F,)
+        Frequencies, Hz.
+    dt : float
+        Sample interval, s.
+
+    Returns
+    -------
+    ndarray of complex, shape (F, ny, nu)
+        The transfer matrix from inputs to outputs at each frequency.
+    """
     A, B = check_polynomials(A, B)
     zinv = np.exp(-2j * np.pi * np.asarray(freqs_hz, dtype=float) * dt)
     Az = np.tensordot(zinv[:, None] ** np.arange(A.shape[0]), A, axes=(1, 0))
@@ -238,6 +317,23 @@ def modes(A: np.ndarray, B: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarr
     Each discrete pole z maps to ``s = ln(z) / dt``; poles on the negative
     real axis or at the origin (no continuous equivalent) are left out, and a
     complex pair is reported once. Sorted by frequency.
+
+    Parameters
+    ----------
+    A : ndarray, shape (na + 1, ny, ny)
+        Monic output polynomial matrix, ``A[0] = I``.
+    B : ndarray
+        Input polynomial matrix; not used (the poles are those of ``A``), taken for a
+        signature like the other functions'.
+    dt : float
+        Sample interval, s.
+
+    Returns
+    -------
+    freqs : ndarray
+        Natural frequencies ``|s| / 2π``, Hz, ascending.
+    damping : ndarray
+        Damping ratios ``-Re(s) / |s|`` of the same poles.
     """
     F, *_ = state_space_matrices(A, np.zeros((1, A.shape[1], 1)))
     z = np.linalg.eigvals(F)
@@ -260,6 +356,30 @@ def state_space_response(
     dual table's model has ‖A‖ ≈ 10¹⁰ (hydraulic stiffness next to metres),
     and python-control's evaluation with slycot installed (``tb05ad``) loses
     it (``|G12|`` at 4 Hz 0.028 instead of 0.104). Returns shape (F, ny, nu).
+
+    Parameters
+    ----------
+    A : array_like, shape (n, n)
+        State matrix.
+    B : array_like, shape (n, nu)
+        Input matrix.
+    C : array_like, shape (ny, n)
+        Output matrix.
+    D : array_like, shape (ny, nu)
+        Feedthrough matrix.
+    points : array_like of complex, shape (F,)
+        Points of the complex plane: ``s = 2πj f`` (rad/s) for a continuous model,
+        ``z = exp(2πj f dt)`` for a discrete one.
+
+    Returns
+    -------
+    ndarray of complex, shape (F, ny, nu)
+        The transfer matrix at each point.
+
+    Raises
+    ------
+    ValueError
+        Matrix shapes that do not make a state-space model.
     """
     import scipy.linalg
 

@@ -90,7 +90,24 @@ def _rms(x: np.ndarray) -> np.ndarray:
 
 
 def rmse(y: ArrayLike, yhat: ArrayLike) -> np.ndarray | float:
-    """Root-mean-square error ``sqrt(mean((y - yhat)^2))``, in the units of y."""
+    """Root-mean-square error ``sqrt(mean((y - yhat)^2))``, in the units of y.
+
+    Parameters
+    ----------
+    y, yhat : array_like, shape (N,) or (N, ny)
+        Measured and predicted outputs, at least 2 samples, finite, of equal shape.
+
+    Returns
+    -------
+    float or ndarray, shape (ny,)
+        RMSE per output channel, in the units of y (m/s² for table accelerations); a
+        float for 1-D input.
+
+    Raises
+    ------
+    ValueError
+        Shapes that differ or are not 1-D/2-D, fewer than 2 samples, non-finite values.
+    """
     y, yhat, one_d = _pair(y, yhat)
     return _out(_rms(y - yhat), one_d)
 
@@ -145,7 +162,20 @@ def _corr_columns(a: np.ndarray, b: np.ndarray, what: str) -> np.ndarray:
 
 
 def correlation(y: ArrayLike, yhat: ArrayLike) -> np.ndarray | float:
-    """Pearson correlation of measured and predicted waveforms, seed Eq. 18."""
+    """Pearson correlation of measured and predicted waveforms, seed Eq. 18.
+
+    Parameters
+    ----------
+    y, yhat : array_like, shape (N,) or (N, ny)
+        Measured and predicted outputs, at least 2 samples, finite, of equal shape.
+
+    Returns
+    -------
+    float or ndarray, shape (ny,)
+        Correlation coefficient in [-1, 1] per output channel (NaN, with a
+        :class:`~sysid.exceptions.ConstantSignalWarning`, where a signal is constant); a
+        float for 1-D input.
+    """
     y, yhat, one_d = _pair(y, yhat)
     return _out(_corr_columns(y, yhat, "correlation"), one_d)
 
@@ -154,6 +184,18 @@ def fit_percent(y: ArrayLike, yhat: ArrayLike) -> np.ndarray | float:
     """Normalised fit ``100 (1 - ||y - yhat|| / ||y - mean(y)||)``, as MATLAB ``compare``.
 
     100 is a perfect fit; 0 is no better than the mean; it can be negative.
+
+    Parameters
+    ----------
+    y, yhat : array_like, shape (N,) or (N, ny)
+        Measured and predicted outputs, at least 2 samples, finite, of equal shape.
+
+    Returns
+    -------
+    float or ndarray, shape (ny,)
+        Fit in percent per output channel (NaN, with a
+        :class:`~sysid.exceptions.ConstantSignalWarning`, where ``y`` is constant); a float
+        for 1-D input.
     """
     y, yhat, one_d = _pair(y, yhat)
     dev = np.linalg.norm(y - y.mean(axis=0), axis=0)
@@ -169,6 +211,22 @@ def spectral_correlation(y: ArrayLike, yhat: ArrayLike) -> np.ndarray | float:
     The one-sided amplitude spectra ``|rfft|`` of both signals are correlated
     over the bins 1 .. N/2; the DC bin (the mean) is left out, so an offset
     does not count as spectral likeness.
+
+    Parameters
+    ----------
+    y, yhat : array_like, shape (N,) or (N, ny)
+        Measured and predicted outputs, at least 2 samples, finite, of equal shape.
+
+    Returns
+    -------
+    float or ndarray, shape (ny,)
+        Correlation of the amplitude spectra in [-1, 1] per output channel; a float for
+        1-D input.
+
+    Raises
+    ------
+    ValueError
+        Fewer than 4 samples (fewer than 2 non-DC bins).
     """
     y, yhat, one_d = _pair(y, yhat)
     ay = np.abs(np.fft.rfft(y, axis=0))[1:]

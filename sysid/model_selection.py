@@ -71,7 +71,27 @@ _SMALLER_IS_BETTER = {"rmse", "rmse_db", "rmse_db_abs"}
 
 
 def time_blocks(data: IOData, n_blocks: int) -> list[IOData]:
-    """``data`` cut into ``n_blocks`` contiguous blocks of (nearly) equal length, in time order."""
+    """``data`` cut into ``n_blocks`` contiguous blocks of (nearly) equal length, in time order.
+
+    Parameters
+    ----------
+    data : IOData
+        One record.
+    n_blocks : int
+        Number of blocks, >= 2; each gets at least 2 samples.
+
+    Returns
+    -------
+    list of IOData
+        The blocks in time order, each with its own ``t0``.
+
+    Raises
+    ------
+    TypeError
+        ``data`` not an IOData.
+    ValueError
+        ``n_blocks`` below 2, or too few samples for it.
+    """
     if not isinstance(data, IOData):
         raise TypeError(f"time_blocks(data): data must be an IOData; got {type(data).__name__}")
     if isinstance(n_blocks, bool) or not isinstance(n_blocks, (int, np.integer)) or n_blocks < 2:
@@ -99,6 +119,19 @@ class ForwardChainingSplit:
     ``n_splits``; fold ``i`` fits on every block before its test block (or on
     the ``max_train`` blocks just before it). No fold fits on data later than
     its test data.
+
+    Parameters
+    ----------
+    n_splits : int, default 3
+        Number of folds, >= 1.
+    max_train : int, optional
+        Most blocks a fold fits on (those just before its test block); default all
+        earlier blocks.
+
+    Raises
+    ------
+    ValueError
+        ``n_splits`` or ``max_train`` not an integer >= 1.
     """
 
     def __init__(self, n_splits: int = 3, *, max_train: int | None = None) -> None:
@@ -110,13 +143,50 @@ class ForwardChainingSplit:
         self.max_train = max_train
 
     def get_n_splits(self, X: Any = None, y: Any = None, groups: Any = None) -> int:
-        """The number of folds."""
+        """The number of folds.
+
+        Parameters
+        ----------
+        X : object
+            Not used, present for scikit-learn's API.
+        y : None
+            Not used, present for scikit-learn's API.
+        groups : None
+            Not used, present for scikit-learn's API.
+
+        Returns
+        -------
+        int
+            ``n_splits``.
+        """
         return self.n_splits
 
     def split(
         self, X: Sequence[Any], y: Any = None, groups: Any = None
     ) -> Iterator[tuple[np.ndarray, np.ndarray]]:
-        """(train indices, test indices) of the experiments ``X`` for each fold."""
+        """(train indices, test indices) of the experiments ``X`` for each fold.
+
+        Parameters
+        ----------
+        X : sequence of IOData
+            The time-ordered blocks (:func:`time_blocks`), at least ``n_splits + 1``.
+        y : None
+            Not used, present for scikit-learn's API.
+        groups : None
+            Not used, present for scikit-learn's API.
+
+        Yields
+        ------
+        train, test : ndarray of int
+            Indices into ``X`` of the blocks fitted on and of the one tested on.
+
+        Raises
+        ------
+        TypeError
+            ``X`` one IOData rather than a list of experiments.
+        ValueError
+            Fewer than ``n_splits + 1`` blocks.
+        """
         n = _n(X)
         if n < self.n_splits + 1:
             raise ValueError(
@@ -135,7 +205,27 @@ class ExperimentSplit:
     """Leave one experiment out: fit on all the others, test on it (independent experiments)."""
 
     def get_n_splits(self, X: Any = None, y: Any = None, groups: Any = None) -> int:
-        """The number of folds (one per experiment)."""
+        """The number of folds (one per experiment).
+
+        Parameters
+        ----------
+        X : sequence of IOData
+            The experiments.
+        y : None
+            Not used, present for scikit-learn's API.
+        groups : None
+            Not used, present for scikit-learn's API.
+
+        Returns
+        -------
+        int
+            ``len(X)``.
+
+        Raises
+        ------
+        ValueError
+            ``X`` not given.
+        """
         if X is None:
             raise ValueError("ExperimentSplit.get_n_splits needs X (one fold per experiment)")
         return _n(X)
@@ -143,7 +233,27 @@ class ExperimentSplit:
     def split(
         self, X: Sequence[Any], y: Any = None, groups: Any = None
     ) -> Iterator[tuple[np.ndarray, np.ndarray]]:
-        """(train indices, test indices): each experiment once as the test."""
+        """(train indices, test indices): each experiment once as the test.
+
+        Parameters
+        ----------
+        X : sequence of IOData
+            The experiments, at least 2.
+        y : None
+            Not used, present for scikit-learn's API.
+        groups : None
+            Not used, present for scikit-learn's API.
+
+        Yields
+        ------
+        train, test : ndarray of int
+            Indices into ``X`` of every other experiment and of the one tested on.
+
+        Raises
+        ------
+        ValueError
+            Fewer than 2 experiments.
+        """
         n = _n(X)
         if n < 2:
             raise ValueError(f"ExperimentSplit needs at least 2 experiments; got {n}")
@@ -187,6 +297,25 @@ def make_scorer(metric: str = "rmse_db", horizon: int | None = None) -> Any:
     The value is the mean over the test experiments and outputs, negated for
     errors (``rmse``, ``rmse_db``, ``rmse_db_abs``) so that greater is better;
     a diverged prediction scores ``-inf``.
+
+    Parameters
+    ----------
+    metric : str, default "rmse_db"
+        A name in :data:`sysid.metrics.METRICS` (``rmse_db``: relative RMSE, dB, seed
+        Eq. 17; ``correlation``: seed Eq. 18).
+    horizon : int, optional
+        Prediction horizon, samples; None (default) scores the simulation.
+
+    Returns
+    -------
+    callable
+        A scorer ``scorer(estimator, X, y=None) -> float`` for scikit-learn's
+        ``scoring=``; ``X`` is a list of IOData experiments.
+
+    Raises
+    ------
+    ValueError
+        An unknown metric or an invalid horizon.
     """
     if metric not in metrics.METRICS:
         raise ValueError(f"unknown metric {metric!r}; valid: {list(metrics.METRICS)}")
@@ -198,17 +327,50 @@ class Detrend:
 
     A scikit-learn transformer of a list of IOData experiments (stateless:
     ``fit`` learns nothing), for a ``Pipeline`` in front of an estimator.
+
+    Parameters
+    ----------
+    kind : {"constant", "linear"}, default "constant"
+        Remove each channel's mean, or its least-squares straight line (checked by
+        :meth:`fit`).
     """
 
     def __init__(self, kind: str = "constant") -> None:
         self.kind = kind
 
     def get_params(self, deep: bool = True) -> dict[str, Any]:
-        """The hyperparameters (scikit-learn)."""
+        """The hyperparameters (scikit-learn).
+
+        Parameters
+        ----------
+        deep : bool, default True
+            Not used (Detrend holds no estimators), present for scikit-learn's API.
+
+        Returns
+        -------
+        dict
+            ``{"kind": kind}``.
+        """
         return {"kind": self.kind}
 
     def set_params(self, **params: Any) -> Detrend:
-        """Set ``kind`` (scikit-learn); other names raise ``TypeError``."""
+        """Set ``kind`` (scikit-learn); other names raise ``TypeError``.
+
+        Parameters
+        ----------
+        **params
+            ``kind``, the only hyperparameter.
+
+        Returns
+        -------
+        Detrend
+            This transformer.
+
+        Raises
+        ------
+        TypeError
+            A name other than ``kind``.
+        """
         unknown = sorted(set(params) - {"kind"})
         if unknown:
             raise TypeError(f"Detrend has no parameters {unknown}; valid parameters: ['kind']")
@@ -216,7 +378,25 @@ class Detrend:
         return self
 
     def fit(self, X: Any, y: Any = None) -> Detrend:
-        """Check the data; nothing is learned."""
+        """Check the data; nothing is learned.
+
+        Parameters
+        ----------
+        X : IOData or sequence of IOData
+            The experiments.
+        y : None
+            Not used, present for scikit-learn's API.
+
+        Returns
+        -------
+        Detrend
+            This transformer.
+
+        Raises
+        ------
+        ValueError
+            ``kind`` neither ``"constant"`` nor ``"linear"``.
+        """
         as_experiments(X, "X")
         if self.kind not in ("constant", "linear"):
             raise ValueError(f"Detrend(kind={self.kind!r}): kind must be 'constant' or 'linear'")
@@ -224,13 +404,37 @@ class Detrend:
 
     def transform(self, X: Any) -> IOData | list[IOData]:
         """Each experiment detrended (:meth:`sysid.data.IOData.detrend`): one IOData for one,
-        a list for a list (so that a ``Pipeline``'s ``predict`` gets what its estimator takes)."""
+        a list for a list (so that a ``Pipeline``'s ``predict`` gets what its estimator takes).
+
+        Parameters
+        ----------
+        X : IOData or sequence of IOData
+            The experiments.
+
+        Returns
+        -------
+        IOData or list of IOData
+            The detrended experiments, in the form ``X`` was given.
+        """
         if isinstance(X, IOData):
             return X.detrend(self.kind)
         return [data.detrend(self.kind) for data in as_experiments(X, "X")]
 
     def fit_transform(self, X: Any, y: Any = None) -> IOData | list[IOData]:
-        """``fit(X).transform(X)``."""
+        """``fit(X).transform(X)``.
+
+        Parameters
+        ----------
+        X : IOData or sequence of IOData
+            The experiments.
+        y : None
+            Not used, present for scikit-learn's API.
+
+        Returns
+        -------
+        IOData or list of IOData
+            The detrended experiments, in the form ``X`` was given.
+        """
         return self.fit(X).transform(X)
 
     def __repr__(self) -> str:
@@ -243,6 +447,18 @@ def simulation_loss_db(model: Any, data: Sequence[IOData]) -> float:
     The sums run over every experiment and output after the model's initial
     window (:func:`relative_error_db`). +inf for a simulation that is not
     finite (an unstable model) or data too short for the initial window.
+
+    Parameters
+    ----------
+    model : Estimator
+        A fitted estimator (its ``n_initial_`` and ``predict`` are used).
+    data : sequence of IOData
+        Validation experiments.
+
+    Returns
+    -------
+    float
+        The relative simulation error, dB.
     """
     k0 = model.n_initial_
     if any(e.n_samples <= k0 + 1 for e in data):
@@ -257,6 +473,16 @@ def relative_error_db(pairs: Iterable[tuple[np.ndarray, np.ndarray]]) -> float:
 
     +inf when an error is not finite (a diverged simulation) or Σ|y|² is 0;
     the pairs after a diverged one are not read.
+
+    Parameters
+    ----------
+    pairs : iterable of (ndarray, ndarray)
+        Measured and predicted outputs ``(y, ŷ)`` of equal shape.
+
+    Returns
+    -------
+    float
+        The relative error over all pairs, dB (at least -3000 dB).
     """
     num = den = 0.0
     with np.errstate(all="ignore"):

@@ -86,11 +86,29 @@ class Plant(abc.ABC):
         A plant may take options of its own as keyword arguments (which
         signals to record, a damage schedule, ...); an unknown one raises
         ``TypeError``.
+
+        Parameters
+        ----------
+        u : array_like, shape (N, nu)
+            The inputs (for a shaking table: reference accelerations, m/s²).
+        dt : float
+            Sample interval, s.
+
+        Returns
+        -------
+        IOData
+            ``u`` and the plant's outputs ``y``, sampled every ``dt``.
         """
 
     @abc.abstractmethod
     def describe(self) -> dict[str, Any]:
-        """The plant's parameters as plain (JSON-able) data, for metadata and caching."""
+        """The plant's parameters as plain (JSON-able) data, for metadata and caching.
+
+        Returns
+        -------
+        dict
+            Parameter name to value.
+        """
 
     @property
     def is_linear(self) -> bool:
@@ -103,11 +121,29 @@ class Plant(abc.ABC):
         What an identified discrete-time model of :meth:`simulate`'s data at
         ``dt`` should match. None when the plant has none (a nonlinear plant:
         ask its :meth:`linearization`).
+
+        Parameters
+        ----------
+        freqs_hz : array_like, shape (F,)
+            Frequencies, Hz.
+        dt : float
+            Sample interval of the data, s.
+
+        Returns
+        -------
+        ndarray of complex, shape (F, ny, nu), or None
+            The response; None here (a plant with one overrides this).
         """
         return None
 
     def linearization(self) -> Plant | None:
-        """The plant's linear model: the plant itself when linear, None when unknown."""
+        """The plant's linear model: the plant itself when linear, None when unknown.
+
+        Returns
+        -------
+        Plant or None
+            The linear plant, or None.
+        """
         return self if self.is_linear else None
 
     def with_limits(self) -> Plant:
@@ -120,6 +156,11 @@ class Plant(abc.ABC):
         drive-signal iteration (:mod:`sysid.replication`) runs its plant so.
         The default is the plant itself: a plant that states no limits runs
         every drive.
+
+        Returns
+        -------
+        Plant
+            The plant with its limits enforced (here: the plant itself).
         """
         return self
 
@@ -128,6 +169,11 @@ class Plant(abc.ABC):
 
         A linear plant is its own reference (``"true model"``, exact); a
         nonlinear plant offers its linearisation (``"linearised plant"``).
+
+        Returns
+        -------
+        ReferenceModel or None
+            The reference, or None for a nonlinear plant without a linearisation.
         """
         if self.is_linear:
             return ReferenceModel(

@@ -92,12 +92,50 @@ def _name(model: Any, names: Sequence[str] | None, k: int) -> str:
     return names[k] if names is not None else repr(model)
 
 
+class _ModelView:
+    """A fitted model (:class:`~sysid.models.LinearModel`) seen as the plots see an estimator."""
+
+    def __init__(self, model: Any) -> None:
+        self.model_ = model
+        self.dt_ = model.dt
+        self.n_initial_ = model.n_initial
+        self.n_inputs_, self.n_outputs_ = model.n_inputs, model.n_outputs
+        self.input_names_, self.output_names_ = model.input_names, model.output_names
+
+    def __repr__(self) -> str:
+        structure = getattr(self.model_, "structure", None)
+        states = self.model_.to_state_space().n_states
+        return f"{type(self.model_).__name__}({structure or f'{states} states'})"
+
+    def _check_fitted(self) -> None:
+        """A model is always fitted."""
+
+    def predict(self, data: IOData, horizon: int | None = None) -> np.ndarray:
+        return np.asarray(self.model_.predict(data, horizon))
+
+    def frequency_response(self, freqs_hz: np.ndarray) -> np.ndarray:
+        return np.asarray(self.model_.frequency_response(freqs_hz))
+
+    @property
+    def poles_(self) -> np.ndarray:
+        return np.asarray(self.model_.poles())
+
+
+def _view(model: Any) -> Any:
+    """An estimator as it is; a fitted model (``sysid.models``) through :class:`_ModelView`."""
+    from sysid.models.base import LinearModel
+
+    return _ModelView(model) if isinstance(model, LinearModel) else model
+
+
 def _models(models: Sequence[Any], names: Sequence[str] | None) -> list[tuple[str, Any]]:
+    """``(name, model)`` of each fitted estimator or model (``sysid.models``) to draw."""
     if not models:
         raise TypeError("give at least one fitted model")
     if names is not None and len(names) != len(models):
         raise ValueError(f"names has {len(names)} entries for {len(models)} models")
-    return [(_name(m, names, k), m) for k, m in enumerate(models)]
+    views = [_view(m) for m in models]
+    return [(_name(m, names, k), m) for k, m in enumerate(views)]
 
 
 def figure_format(path: str | Path) -> str:
@@ -211,6 +249,7 @@ def resid_response(model: Any, data: IOData, max_lag: int = 25) -> dict[str, np.
     at t − lag — and ``bound``: 2.58/√N, the 99 % band of white, uncorrelated
     residuals.
     """
+    model = _view(model)
     if isinstance(max_lag, bool) or not isinstance(max_lag, int) or max_lag < 1:
         raise ValueError(f"max_lag must be an integer >= 1; got {max_lag!r}")
     k0 = model.n_initial_
@@ -493,6 +532,7 @@ def _db(G: np.ndarray) -> np.ndarray:
 # ------------------------------------------------------------ step, impulse
 def _input_response(model: Any, kind: str, duration: float | None) -> tuple[np.ndarray, np.ndarray]:
     """(t, Y) with Y[:, i, j] the response of output i to a unit step/impulse on input j."""
+    model = _view(model)
     model._check_fitted()
     dt = model.dt_
     n = round((duration if duration is not None else 200 * dt) / dt) + model.n_initial_ + 1
@@ -563,44 +603,22 @@ def impulse(*models: Any, names: Sequence[str] | None = None, duration: float | 
 def transmission_zeros(model: Any) -> np.ndarray | None:
     """The transmission zeros of a fitted square LTI model (None: not square, or no realisation).
 
-    From its state-space realisation (``A_``, ``B_``, ``C_``, ``D_``, or the
-    polynomial model's ``A_``, ``B_`` through :func:`sysid.lti.state_space_matrices`):
-    the finite generalised eigenvalues of the Rosenbrock pencil
-    ``[[A, B], [C, D]] - z [[I, 0], [0, 0]]``. A zero that is also a pole is a
-    decoupling zero of a non-minimal realisation, not of the model, and is
-    left out: "also" to 1e-4 relative, as a repeated pole (the chain at z = 0
-    of an input delay) spreads by about eps^(1/k) in the computed eigenvalues.
-    A transfer matrix of deficient rank has no finite set of zeros: None.
+    Of its model's realisation (:func:`sysid.models.base.transmission_zeros`): a
+    :class:`~sysid.models.LinearModel`, an estimator's ``model_``, or an object
+    with the state-space matrices ``A_``, ``B_``, ``C_``, ``D_``.
     """
-    import scipy.linalg
+    from sysid.models.base import LinearModel
+    from sysid.models.base import transmission_zeros as zeros_of
 
-    from sysid import lti
-
-    A = np.asarray(getattr(model, "A_", np.zeros((0, 0))), dtype=float)
-    if A.ndim == 3:
-        A, B, C, D = lti.state_space_matrices(A, np.asarray(model.B_, dtype=float))
-    elif A.ndim == 2 and all(hasattr(model, k) for k in ("B_", "C_", "D_")):
-        B, C, D = (np.asarray(getattr(model, k), dtype=float) for k in ("B_", "C_", "D_"))
-    else:
-        return None
-    n, (ny, nu) = A.shape[0], D.shape
-    if ny != nu:
-        return None
-    transfer = D + C @ np.linalg.solve(2.0 * np.eye(n) - A, B) if n else D  # G(z = 2)
-    if np.linalg.matrix_rank(transfer) < ny:
-        return None
-    M = np.block([[A, B], [C, D]])
-    N = np.block([[np.eye(n), np.zeros((n, nu))], [np.zeros((ny, n)), np.zeros((ny, nu))]])
-    with np.errstate(all="ignore"):
-        z = scipy.linalg.eigvals(M, N)
-    z = z[np.isfinite(z)]
-    poles = np.linalg.eigvals(A) if n else np.zeros(0)
-    if poles.size:
-        near = np.min(np.abs(z[:, None] - poles[None, :]), axis=1) <= 1e-4 * np.maximum(
-            1.0, np.abs(z)
-        )
-        z = z[~near]
-    return np.asarray(z)
+    linear = model if isinstance(model, LinearModel) else getattr(model, "model_", None)
+    if isinstance(linear, LinearModel):
+        ss = linear.to_state_space()
+        return zeros_of(ss.A, ss.B, ss.C, ss.D)
+    if all(hasattr(model, k) for k in ("A_", "B_", "C_", "D_")):
+        A, B, C, D = (np.asarray(getattr(model, k), dtype=float) for k in ("A_", "B_", "C_", "D_"))
+        if A.ndim == 2:
+            return zeros_of(A, B, C, D)
+    return None
 
 
 def pzmap(*models: Any, names: Sequence[str] | None = None) -> Any:

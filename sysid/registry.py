@@ -137,15 +137,43 @@ class Registry(Generic[T]):
         return {name: ep for name, (_, ep) in self._found().items()}
 
     def builtin(self) -> list[str]:
-        """Names registered by the toolkit itself (distribution ``shaketable-sysid``)."""
+        """Names registered by the toolkit itself (distribution ``shaketable-sysid``).
+
+        Returns
+        -------
+        list of str
+            The built-in names (lower case), sorted.
+        """
         return sorted(n for n, (d, _) in self._found().items() if d == BUILTIN_DISTRIBUTION)
 
     def available(self) -> list[str]:
-        """Every name :meth:`get` knows, sorted."""
+        """Every name :meth:`get` knows, sorted.
+
+        Returns
+        -------
+        list of str
+            Entry-point and runtime names (lower case).
+        """
         return sorted(set(self._runtime) | set(self._entry_points()))
 
     def provider(self, name: str) -> str:
-        """Where ``name`` comes from: ``module:attribute`` of its entry point, or ``runtime``."""
+        """Where ``name`` comes from: ``module:attribute`` of its entry point, or ``runtime``.
+
+        Parameters
+        ----------
+        name : str
+            The name, case-insensitive.
+
+        Returns
+        -------
+        str
+            ``"runtime"`` or the entry point's value.
+
+        Raises
+        ------
+        ValueError
+            An unknown name.
+        """
         key = self._key(name)
         if key in self._runtime:
             return "runtime"
@@ -155,7 +183,24 @@ class Registry(Generic[T]):
         raise ValueError(f"unknown {self.kind} {name!r}; available: {self.available()}")
 
     def register(self, name: str, obj: T, *, overwrite: bool = False) -> None:
-        """Make ``obj`` available under ``name`` in this process."""
+        """Make ``obj`` available under ``name`` in this process.
+
+        Parameters
+        ----------
+        name : str
+            The name, case-insensitive.
+        obj : object
+            The object, of this registry's kind.
+        overwrite : bool, default False
+            Replace an earlier runtime registration of ``name``.
+
+        Raises
+        ------
+        TypeError
+            ``obj`` not of the registry's kind.
+        ValueError
+            ``name`` is built in, or already registered without ``overwrite``.
+        """
         message = self._check(obj)
         if message:
             raise TypeError(f"register({name!r}, ...): {message}")
@@ -169,7 +214,14 @@ class Registry(Generic[T]):
         self._runtime[key] = obj
 
     def unregister(self, name: str) -> None:
-        """Remove a runtime registration (entry points stay)."""
+        """Remove a runtime registration (entry points stay).
+
+        Parameters
+        ----------
+        name : str
+            The name, case-insensitive.
+            Nothing happens when it has no runtime registration.
+        """
         self._runtime.pop(self._key(name), None)
 
     def _key(self, name: object) -> str:
@@ -178,7 +230,27 @@ class Registry(Generic[T]):
         return name.lower()
 
     def get(self, name: str) -> T:
-        """The object registered under ``name`` (case-insensitive)."""
+        """The object registered under ``name`` (case-insensitive).
+
+        Parameters
+        ----------
+        name : str
+            The name, case-insensitive.
+
+        Returns
+        -------
+        object
+            The runtime registration, else the entry point's object (imported now).
+
+        Raises
+        ------
+        ValueError
+            An unknown name.
+        ImportError
+            The entry point fails to import.
+        TypeError
+            The entry point's object is not of the registry's kind.
+        """
         key = self._key(name)
         if key in self._runtime:
             return self._runtime[key]
@@ -219,17 +291,56 @@ REPORTS: Registry[Callable[..., Any]] = Registry(REPORT_ENTRY_POINT_GROUP, "repo
 
 # --------------------------------------------------------------------- estimators
 def available() -> list[str]:
-    """Names of every estimator that :func:`create` can make, sorted."""
+    """Names of every estimator that :func:`create` can make, sorted.
+
+    Returns
+    -------
+    list of str
+        The names, lower case.
+    """
     return ESTIMATORS.available()
 
 
 def register(name: str, cls: type[Estimator], *, overwrite: bool = False) -> None:
-    """Make the estimator class ``cls`` available under ``name`` in this process."""
+    """Make the estimator class ``cls`` available under ``name`` in this process.
+
+    Parameters
+    ----------
+    name : str
+        The name, case-insensitive; not a built-in one.
+    cls : type
+        An :class:`~sysid.estimator.Estimator` subclass.
+    overwrite : bool, default False
+        Replace an earlier runtime registration of ``name``.
+
+    Raises
+    ------
+    TypeError
+        ``cls`` not an Estimator subclass.
+    ValueError
+        ``name`` is built in, or already registered without ``overwrite``.
+    """
     ESTIMATORS.register(name, cls, overwrite=overwrite)
 
 
 def get(name: str) -> type[Estimator]:
-    """The estimator class registered under ``name`` (case-insensitive)."""
+    """The estimator class registered under ``name`` (case-insensitive).
+
+    Parameters
+    ----------
+    name : str
+        The estimator's name (``sysid estimators`` lists them).
+
+    Returns
+    -------
+    type
+        The :class:`~sysid.estimator.Estimator` subclass.
+
+    Raises
+    ------
+    ValueError
+        An unknown name.
+    """
     return ESTIMATORS.get(name)
 
 
@@ -238,6 +349,25 @@ def create(name: str, **params: Any) -> Estimator:
 
     Unknown parameter names raise ``TypeError`` listing the valid ones; values
     that can be checked without data are checked here, before any fit.
+
+    Parameters
+    ----------
+    name : str
+        The estimator's name, case-insensitive.
+    **params
+        Its hyperparameters, by name.
+
+    Returns
+    -------
+    Estimator
+        The estimator, not fitted.
+
+    Raises
+    ------
+    ValueError
+        An unknown name, or a hyperparameter value the estimator refuses.
+    TypeError
+        A parameter name the estimator does not have.
     """
     cls = get(name)
     valid = cls._get_param_names()
@@ -253,7 +383,19 @@ def create(name: str, **params: Any) -> Estimator:
 
 # ------------------------------------------------------------------------- plants
 def plant_options(name: str) -> list[str] | None:
-    """The keyword options plant ``name``'s factory takes (None: it takes any)."""
+    """The keyword options plant ``name``'s factory takes (None: it takes any).
+
+    Parameters
+    ----------
+    name : str
+        The plant's name, case-insensitive.
+
+    Returns
+    -------
+    list of str or None
+        The factory's keyword parameters in signature order; None when it takes
+        ``**kwargs``.
+    """
     params = inspect.signature(PLANTS.get(name)).parameters.values()
     if any(p.kind is p.VAR_KEYWORD for p in params):
         return None
@@ -261,7 +403,13 @@ def plant_options(name: str) -> list[str] | None:
 
 
 def available_plants() -> list[str]:
-    """Names of every plant that :func:`create_plant` can make, sorted."""
+    """Names of every plant that :func:`create_plant` can make, sorted.
+
+    Returns
+    -------
+    list of str
+        The names, lower case.
+    """
     return PLANTS.available()
 
 
@@ -270,6 +418,25 @@ def create_plant(name: str, **options: Any) -> Plant:
 
     The plant's factory checks the options: an unknown one raises
     ``TypeError`` listing the valid ones, a bad value ``ValueError``.
+
+    Parameters
+    ----------
+    name : str
+        The plant's name, case-insensitive.
+    **options
+        The factory's keyword options.
+
+    Returns
+    -------
+    Plant
+        The plant the factory made.
+
+    Raises
+    ------
+    TypeError
+        An unknown option, or a factory that makes no :class:`~sysid.plant.Plant`.
+    ValueError
+        An unknown name, or an option value the factory refuses.
     """
     factory = PLANTS.get(name)
     valid = plant_options(name)
@@ -339,6 +506,19 @@ def signature_of(name: str) -> tuple[str, list[tuple[str, str | None]]]:
     Read from the source of entry-point estimators without importing them (so
     ``sysid estimators`` answers at once); runtime registrations and classes
     the source cannot describe are imported.
+
+    Parameters
+    ----------
+    name : str
+        The estimator's name, case-insensitive.
+
+    Returns
+    -------
+    qualified : str
+        The class's ``module.Class``.
+    parameters : list of tuple of (str, str or None)
+        Each hyperparameter with the source of its default (None: no default);
+        sorted by name.
     """
     key = ESTIMATORS._key(name)
     ep = ESTIMATORS._entry_points().get(key)

@@ -156,6 +156,22 @@ class ModelResponse:
 
     ``freqs`` in Hz; ``G`` NaN where the model does not know the response.
     ``source`` says where it came from, in words.
+
+    Parameters
+    ----------
+    name : str
+        The model's name (in summaries and plots).
+    freqs : ndarray, shape (F,)
+        Frequencies, Hz, ascending.
+    G : ndarray of complex, shape (F, ny, nu)
+        The response at ``freqs``; NaN where it is not known.
+    source : str
+        Where the response came from, in words.
+
+    Raises
+    ------
+    ValueError
+        ``G`` not of shape (F, ny, nu) with F the number of frequencies.
     """
 
     name: str
@@ -173,7 +189,18 @@ class ModelResponse:
 
     def at(self, freqs_hz: np.ndarray) -> np.ndarray:
         """Ĥ at ``freqs_hz`` by linear interpolation between known neighbours (NaN where either
-        neighbour is unknown, and outside the known frequencies)."""
+        neighbour is unknown, and outside the known frequencies).
+
+        Parameters
+        ----------
+        freqs_hz : array_like, shape (Q,)
+            Frequencies, Hz.
+
+        Returns
+        -------
+        ndarray of complex, shape (Q, ny, nu)
+            The interpolated response (real and imaginary parts interpolated apart).
+        """
         f = np.asarray(self.freqs, dtype=float)
         q = np.asarray(freqs_hz, dtype=float)
         out = np.full((len(q), *self.G.shape[1:]), np.nan, dtype=complex)
@@ -195,7 +222,28 @@ class ModelResponse:
 
     @classmethod
     def from_plant(cls, plant: Plant, dt: float, name: str = "true model") -> ModelResponse:
-        """The plant's own response (a nonlinear plant's linearisation's) on a fine grid."""
+        """The plant's own response (a nonlinear plant's linearisation's) on a fine grid.
+
+        Parameters
+        ----------
+        plant : Plant
+            The plant; its :meth:`~sysid.plant.Plant.linearization` gives the response.
+        dt : float
+            Sample interval, s: the response is given on 4097 frequencies from 0 to the
+            Nyquist frequency ``0.5 / dt``.
+        name : str, default "true model"
+            The response's name.
+
+        Returns
+        -------
+        ModelResponse
+            Known at every frequency.
+
+        Raises
+        ------
+        ValueError
+            The plant has no frequency response (no linearisation).
+        """
         linear = plant.linearization()
         freqs = _fine_grid(dt)
         G = None if linear is None else linear.true_frequency_response(freqs, dt)
@@ -218,6 +266,20 @@ class ModelResponse:
         the estimate's phase can be off by 90° and more, and a correction
         there grows the error instead of shrinking it: such frequencies are
         not corrected (as where the input did not excite at all).
+
+        Parameters
+        ----------
+        estimate : FrequencyResponseEstimate
+            The measured response.
+        name : str, default "measured FRF"
+            The response's name.
+        min_coherence : float, default MIN_COHERENCE
+            Least multiple coherence of every output at a known frequency.
+
+        Returns
+        -------
+        ModelResponse
+            The estimate, NaN where it is weak (and where it was NaN already).
         """
         source = f"{estimate.method} estimate, {estimate.n_segments} segments of {estimate.nperseg}"
         strong = np.min(np.asarray(estimate.multiple_coherence), axis=1) >= min_coherence
@@ -226,19 +288,54 @@ class ModelResponse:
         )
 
     def within(self, known: np.ndarray, why: str) -> ModelResponse:
-        """This response, unknown (NaN, so not corrected) where ``known`` (F,) is False."""
+        """This response, unknown (NaN, so not corrected) where ``known`` (F,) is False.
+
+        Parameters
+        ----------
+        known : array_like of bool, shape (F,)
+            Where the response stays known, one per frequency of ``freqs``.
+        why : str
+            The reason, appended to ``source``.
+
+        Returns
+        -------
+        ModelResponse
+            A new response of the same name.
+        """
         G = np.array(self.G, dtype=complex)
         G[~np.asarray(known, dtype=bool)] = np.nan
         return ModelResponse(self.name, self.freqs, G, f"{self.source}, {why}")
 
     def known_at(self, freqs_hz: np.ndarray) -> np.ndarray:
         """Where (bool, one per frequency of ``freqs_hz``, Hz) this response is known on every
-        path (:meth:`at` is finite): the band a drive iteration inverts it in."""
+        path (:meth:`at` is finite): the band a drive iteration inverts it in.
+
+        Parameters
+        ----------
+        freqs_hz : array_like, shape (Q,)
+            Frequencies, Hz.
+
+        Returns
+        -------
+        ndarray of bool, shape (Q,)
+            Whether the response is known there.
+        """
         return np.asarray(np.all(np.isfinite(self.at(freqs_hz)), axis=(1, 2)))
 
     def in_band_of(self, other: ModelResponse) -> ModelResponse:
         """This response, known only where ``other`` is too: the true model inverted in an
-        identified model's band, so that the two are compared under the same mask."""
+        identified model's band, so that the two are compared under the same mask.
+
+        Parameters
+        ----------
+        other : ModelResponse
+            The response whose band is taken.
+
+        Returns
+        -------
+        ModelResponse
+            This response, NaN wherever either is not known.
+        """
         return self.within(self.known_at(self.freqs) & other.known_at(self.freqs),
                            f"in the band of {other.name}")  # fmt: skip
 
@@ -271,6 +368,40 @@ class ModelResponse:
         band. Where the target has energy the training inputs did not
         excite, the model's own extrapolation is what the drive gets: the
         result depends on the model, not on the band.
+
+        Parameters
+        ----------
+        estimator : Estimator
+            A fitted estimator.
+        dt : float
+            Sample interval, s, of the response's frequency grid (and of the white noise
+            an estimator without an LTI model simulates).
+        name : str, optional
+            The response's name; default the estimator's class name.
+        amplitude : float, default 1.0
+            Rms of the white-noise input of a linearisation, in the inputs' unit.
+        duration : float, default 120.0
+            Length of that white noise, s.
+        seed : int, default 0
+            Seed of that white noise.
+        trained_on : IOData or sequence of IOData, optional
+            The data the model was trained on: the response is then known only where
+            their inputs excited the table (:func:`excited`). Default: known wherever
+            the model gives it.
+        target : ndarray, shape (N, ny), optional
+            With ``trained_on``: target accelerations; the response is then known in
+            the union of the training band and the target's (:func:`target_band`).
+
+        Returns
+        -------
+        ModelResponse
+            An LTI model's response on 4097 frequencies from 0 to the Nyquist frequency
+            of ``dt``; a linearisation on the H1 estimate's frequencies.
+
+        Raises
+        ------
+        ValueError
+            The simulation of white noise is not finite (an unstable model).
         """
         label = name or type(estimator).__name__
         model = cls._of_estimator(estimator, dt, label, amplitude, duration, seed)
@@ -290,6 +421,25 @@ class ModelResponse:
         ``trained_on`` and ``target`` limit where it is known, as for
         :meth:`from_estimator` (which calls this for an estimator whose
         ``model_`` is linear).
+
+        Parameters
+        ----------
+        model : LinearModel
+            A fitted linear model.
+        name : str, optional
+            The response's name; default the model's class name.
+        trained_on : IOData or sequence of IOData, optional
+            The data the model was trained on: the response is then known only where
+            their inputs excited the table (:func:`excited`). Default: known wherever
+            the model gives it.
+        target : ndarray, shape (N, ny), optional
+            With ``trained_on``: target accelerations; the response is then known in
+            the union of the training band and the target's (:func:`target_band`).
+
+        Returns
+        -------
+        ModelResponse
+            The model's response on 4097 frequencies from 0 to its Nyquist frequency.
         """
         freqs = _fine_grid(model.dt)
         G = np.asarray(model.frequency_response(freqs))
@@ -354,7 +504,24 @@ def target_band(
     """Where (bool per frequency of ``freqs_hz``, Hz) ``target`` (N, ny; sampled at ``dt`` s)
     holds its energy: every table's strongest frequencies that together hold all of its energy
     but ``residual_db`` (dB rel the table's own), a frequency of ``freqs_hz`` counting in when
-    the nearest frequency of the target's transform does."""
+    the nearest frequency of the target's transform does.
+
+    Parameters
+    ----------
+    target : ndarray, shape (N, ny)
+        Target accelerations of every table.
+    dt : float
+        Sample interval, s.
+    freqs_hz : array_like, shape (Q,)
+        Frequencies, Hz.
+    residual_db : float, default TARGET_RESIDUAL_DB
+        Share of each table's energy left outside the band, dB (-40 dB: 0.01 %).
+
+    Returns
+    -------
+    ndarray of bool, shape (Q,)
+        Whether each frequency is in the band of some table.
+    """
     f, power = _target_power(target, dt)
     inside = np.zeros(len(f), dtype=bool)
     share = 10.0 ** (residual_db / 10.0)
@@ -370,7 +537,22 @@ def target_band(
 def band_floor_db(model: ModelResponse, target: np.ndarray, dt: float) -> np.ndarray:
     """Per table, the target's energy where ``model`` is not known (dB rel the table's whole,
     -inf where it is known everywhere): what a drive iteration with it never corrects, so
-    (on a linear plant) a floor below which its error cannot go for want of a band."""
+    (on a linear plant) a floor below which its error cannot go for want of a band.
+
+    Parameters
+    ----------
+    model : ModelResponse
+        The response a drive iteration inverts.
+    target : ndarray, shape (N, ny)
+        Target accelerations of every table.
+    dt : float
+        Sample interval, s.
+
+    Returns
+    -------
+    ndarray, shape (ny,)
+        The energy outside the model's band, dB rel each table's.
+    """
     f, power = _target_power(target, dt)
     out = power[~model.known_at(f)].sum(axis=0) / power.sum(axis=0)
     with np.errstate(divide="ignore"):
@@ -381,7 +563,20 @@ def noise_floor_db(snr_db: float | None, gain: float) -> float:
     """The clean error (dB rel the target) at which an exact inverse settles when it keeps
     iterating at ``gain`` with sensor noise of ``snr_db`` (dB; None: noise-free, -inf): each
     correction adds α times the last noise draw, so the drive's noise has the variance
-    α²/(1 − (1 − α)²) = α/(2 − α) times the noise's."""
+    α²/(1 − (1 − α)²) = α/(2 − α) times the noise's.
+
+    Parameters
+    ----------
+    snr_db : float or None
+        Signal-to-noise ratio of the sensors, dB; None for noise-free measurements.
+    gain : float
+        The iteration's gain α in (0, 1].
+
+    Returns
+    -------
+    float
+        ``-snr_db + 10 log10(α / (2 - α))``, dB; -inf without noise.
+    """
     if snr_db is None:
         return -np.inf
     return float(-snr_db + 10.0 * np.log10(gain / (2.0 - gain)))
@@ -393,6 +588,18 @@ def regularised_inverse(G: np.ndarray, regularisation: float = REGULARISATION) -
     ``λ(f) = ε max(σ_max(f), σ̃)²`` (module docstring): ``σ_max(f)`` is Ĝ's
     largest singular value at f and ``σ̃`` its median over the known
     frequencies, the model's typical gain.
+
+    Parameters
+    ----------
+    G : array_like of complex, shape (F, ny, nu)
+        The identified response; a frequency with any NaN is unknown.
+    regularisation : float, default REGULARISATION
+        ε of the module docstring.
+
+    Returns
+    -------
+    ndarray of complex, shape (F, nu, ny)
+        The regularised inverse at each frequency; 0 where ``G`` is unknown.
     """
     G = np.asarray(G, dtype=complex)
     known = np.all(np.isfinite(G), axis=(1, 2))
@@ -417,6 +624,17 @@ class ReplicationMetrics:
     ``spectrum_error_db``: 20 log10 of the rms over :data:`SPECTRUM_PERIODS`
     (40 log-spaced periods) of the 5 %-damped pseudo-acceleration spectra's
     difference, relative to the target's.
+
+    Parameters
+    ----------
+    rms_db : ndarray, shape (ny,)
+        Relative RMS error, dB (seed Eq. 17).
+    correlation : ndarray, shape (ny,)
+        Waveform correlation (seed Eq. 18).
+    peak_error_pct : ndarray, shape (ny,)
+        Error of the peak acceleration, % of the target's peak.
+    spectrum_error_db : ndarray, shape (ny,)
+        Error of the 5 %-damped response spectrum over 0.05-2 s, dB rel the target's.
     """
 
     rms_db: np.ndarray
@@ -426,7 +644,22 @@ class ReplicationMetrics:
 
 
 def replication_metrics(achieved: np.ndarray, target: np.ndarray, dt: float) -> ReplicationMetrics:
-    """:class:`ReplicationMetrics` of ``achieved`` (N, ny) against ``target`` (N, ny)."""
+    """:class:`ReplicationMetrics` of ``achieved`` (N, ny) against ``target`` (N, ny).
+
+    Parameters
+    ----------
+    achieved : array_like, shape (N, ny)
+        Accelerations the tables made.
+    target : array_like, shape (N, ny)
+        Target accelerations, in the same unit.
+    dt : float
+        Sample interval, s (for the response spectra).
+
+    Returns
+    -------
+    ReplicationMetrics
+        The four scores per table.
+    """
     t = np.asarray(target, dtype=float)
     return _metrics(np.asarray(achieved, dtype=float), t, dt, _spectra(t, dt))
 
@@ -458,6 +691,21 @@ class Iteration:
 
     ``index`` 0 is the model's inverse applied to the target; ``measured``
     carries the sensor noise, ``clean`` is the table's own motion.
+
+    Parameters
+    ----------
+    index : int
+        Iteration number, 0 for the model's inverse of the target.
+    drive : ndarray, shape (N, nu)
+        The drive signals applied.
+    measured : ndarray, shape (N, ny)
+        Measured accelerations, sensor noise included.
+    clean : ndarray, shape (N, ny)
+        The tables' accelerations without the sensor noise.
+    scores : ReplicationMetrics
+        Of ``measured`` against the target.
+    clean_scores : ReplicationMetrics
+        Of ``clean`` against the target.
     """
 
     index: int
@@ -478,6 +726,33 @@ class ReplicationResult:
     nonlinear one's): the coupling a lab reads off its test, which the drives
     of table j put on table i. ``converged``: the last iteration's measured
     error is within the tolerance on every table.
+
+    Parameters
+    ----------
+    model : str
+        The name of the model response inverted.
+    target : ndarray, shape (N, ny)
+        Target accelerations.
+    dt : float
+        Sample interval, s.
+    iterations : tuple of Iteration
+        The iterations run, in order.
+    stop_reason : str
+        Why they stopped, in words.
+    converged : bool
+        Whether the last measured error is within the tolerance on every table.
+    tolerance_db : float
+        The tolerance, dB rel the target.
+    gain : float
+        The gain α of the corrections.
+    regularisation : float
+        ε of the regularised inverse.
+    snr_db : float or None
+        Sensor signal-to-noise ratio, dB; None for none.
+    crosstalk_db : ndarray, shape (ny, nu)
+        Cross-talk of the last drive, dB (above).
+    table_names : tuple of str, optional
+        The tables' (outputs') names.
     """
 
     model: str
@@ -526,14 +801,32 @@ class ReplicationResult:
         return self.iterations[int(np.argmin(worst))]
 
     def iterations_to(self, tolerance_db: float) -> int | None:
-        """The first iteration whose measured error is at most ``tolerance_db`` on every table."""
+        """The first iteration whose measured error is at most ``tolerance_db`` on every table.
+
+        Parameters
+        ----------
+        tolerance_db : float
+            Error, dB rel the target.
+
+        Returns
+        -------
+        int or None
+            The iteration's index; None if none reached it.
+        """
         for it in self.iterations:
             if np.all(it.scores.rms_db <= tolerance_db):
                 return it.index
         return None
 
     def summary(self) -> str:
-        """A table of the iterations a student can read."""
+        """A table of the iterations a student can read.
+
+        Returns
+        -------
+        str
+            The settings, one line per iteration (measured and clean error, dB, and
+            correlation per table), the outcome and the cross-talk.
+        """
         names = self.table_names or tuple(f"table {i + 1}" for i in range(self.target.shape[1]))
         noise = "none" if self.snr_db is None else f"{self.snr_db:g} dB SNR"
         lines = [
@@ -666,6 +959,8 @@ def replicate(
     snr_db : float, optional
         Sensor noise on the measured accelerations (a fresh draw per
         iteration, seeded by ``seed``); None: noise-free.
+    seed : int, default 0
+        Seed of the sensor noise draws.
     stop_early : bool
         Stop at the tolerance, or when the error no longer falls (module
         docstring); False runs every iteration (a study compares the models
@@ -680,6 +975,22 @@ def replicate(
         Run the plant within its limits (:meth:`~sysid.plant.Plant.with_limits`:
         a drive past a table's stroke, velocity or valve is refused); False
         runs every drive the plant's equations take.
+    **unknown
+        Not accepted: any other keyword is a ``TypeError`` (a misspelt option is not
+        ignored).
+
+    Returns
+    -------
+    ReplicationResult
+        The iterations, why they stopped, and the cross-talk of the last drive.
+
+    Raises
+    ------
+    ValueError
+        An invalid target, dt, gain, iterations, tolerance or regularisation; a model
+        whose outputs are not the target's tables; a first drive the plant refuses.
+    TypeError
+        An unknown keyword argument.
     """
     if unknown:
         raise TypeError(f"replicate() got unexpected keyword arguments {sorted(unknown)}")
@@ -800,7 +1111,20 @@ def _admitted(
 
 
 def replication_plot(results: Sequence[ReplicationResult], title: str = "") -> Figure:
-    """Measured RMS error (dB) against iteration, a line per result and table."""
+    """Measured RMS error (dB) against iteration, a line per result and table.
+
+    Parameters
+    ----------
+    results : sequence of ReplicationResult
+        The iterations to draw, a colour per result.
+    title : str, optional
+        The axes' title; default "Drive-signal iteration".
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        The figure (nothing is shown or saved).
+    """
     from matplotlib.figure import Figure
 
     fig = Figure(figsize=(7, 4), layout="constrained")

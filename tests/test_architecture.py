@@ -260,6 +260,59 @@ def test_study_and_report_modules_and_functions_are_small(path):
     assert not long, f"{path.name}: functions over {MAX_FUNCTION_LINES} lines: {long}"
 
 
+def _long_functions(path: Path) -> list[str]:
+    return [
+        f"{node.name} ({node.end_lineno - node.lineno + 1} lines)"
+        for node in ast.walk(ast.parse(path.read_text(encoding="utf-8")))
+        if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef))
+        and node.end_lineno - node.lineno + 1 > MAX_FUNCTION_LINES
+    ]
+
+
+@pytest.mark.parametrize("package", ["sysid", "estimators"])
+def test_no_function_is_longer_than_a_reader_can_hold(package):
+    long = {
+        str(path.relative_to(ROOT)): found
+        for path in sorted((ROOT / package).rglob("*.py"))
+        if (found := _long_functions(path))
+    }
+    assert not long, f"functions over {MAX_FUNCTION_LINES} lines: {long}"
+
+
+def test_no_estimator_is_more_than_two_levels_below_the_estimator_base():
+    """Prediction lives in the models (sysid.models): inheritance only shares fitting."""
+    from sysid import registry
+    from sysid.estimator import Estimator
+
+    deep = {}
+    for name in registry.available():
+        cls = registry.get(name)
+        levels = cls.__mro__.index(Estimator)
+        if levels > 2:
+            deep[name] = [c.__name__ for c in cls.__mro__[:levels]]
+    assert not deep, f"estimators more than two levels below Estimator: {deep}"
+
+
+def test_one_prediction_error_optimiser():
+    """The polynomial and the state-space prediction-error fits share one Gauss-Newton loop."""
+    import estimators.gauss_newton as gn
+    import estimators.pem as pem
+    import estimators.ss_pem as ss_pem
+
+    for module in (pem, ss_pem):
+        tree = ast.parse(Path(module.__file__).read_text(encoding="utf-8"))
+        calls = {
+            (node.func.value.id, node.func.attr)
+            for node in ast.walk(tree)
+            if isinstance(node, ast.Call) and isinstance(node.func, ast.Attribute)
+            and isinstance(node.func.value, ast.Name)
+        }  # fmt: skip
+        assert ("gauss_newton", "minimise") in calls, module.__name__
+        loops = [n for n in ast.walk(tree) if isinstance(n, ast.While)]
+        assert not loops, f"{module.__name__} iterates on its own ({len(loops)} while loops)"
+    assert callable(gn.minimise)
+
+
 def _loose(tp: object, seen: set[object]) -> list[str]:
     """The untyped parts of an annotation: Any, and dicts or mappings of anything."""
     import dataclasses

@@ -19,7 +19,7 @@ from sklearn.model_selection import TimeSeriesSplit, cross_val_score
 
 from estimators import ARMAX, ARX, BJ, IV, N4SID, OE, RLS, SSEST, KalmanTracker
 from plants import coupled_pair
-from sysid import IOData
+from sysid import IOData, registry
 from sysid.exceptions import InitialConditionWarning
 from sysid.models import ControlSystems, LinearModel, PolynomialModel, StateSpaceModel, load
 from tests.conftest import white_inputs
@@ -200,3 +200,46 @@ def elcentro() -> tuple[IOData, IOData]:
     from plants import paper_datasets
 
     return paper_datasets()["elcentro"]
+
+
+def test_the_plots_take_models_as_they_take_estimators(fitted, records):
+    from sysid import plot
+
+    _, test = records
+    fit = fitted[repr(LINEAR[5])]  # ARMAX: a polynomial model with a noise model
+    model = fit.model_
+    by_model = plot.compare_response(test, model)
+    by_estimator = plot.compare_response(test, fit)
+    (yhat_m, fit_m), (yhat_e, fit_e) = (
+        next(iter(by_model.values())),
+        next(iter(by_estimator.values())),
+    )
+    np.testing.assert_array_equal(yhat_m, yhat_e)
+    np.testing.assert_array_equal(fit_m, fit_e)
+    t_m, step_m = plot.step_response(model, duration=1.0)
+    assert t_m.size == step_m.shape[0]
+    _, step_e = plot.step_response(fit, duration=1.0)
+    np.testing.assert_array_equal(step_m, step_e)
+    np.testing.assert_array_equal(plot.transmission_zeros(model), plot.transmission_zeros(fit))
+    np.testing.assert_array_equal(model.zeros(), plot.transmission_zeros(fit))
+    assert plot.resid_response(model, test)["bound"] == plot.resid_response(fit, test)["bound"]
+    for figure in (plot.pzmap(model, fit), plot.bode(model), plot.step(model)):
+        assert figure.axes
+
+
+@pytest.mark.parametrize(
+    "name",
+    [pytest.param(n, marks=pytest.mark.slow) if n.startswith("lstm") else n
+     for n in registry.available()],
+)  # fmt: skip
+def test_every_estimator_sets_model_and_predicts_through_it(name, records):
+    train, test = records
+    cls = registry.get(name)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        est = cls(**cls._conformance_params()[0]).fit(train)
+        model = est.model_
+        assert model.n_initial == est.n_initial_
+        for horizon in (None, 1):
+            np.testing.assert_array_equal(model.predict(test, horizon), est.predict(test, horizon))
+    assert isinstance(model, LinearModel) == est.__sysid_tags__().linear

@@ -29,7 +29,7 @@ if TYPE_CHECKING:
 
     from sysid.models.statespace import StateSpaceModel
 
-__all__ = ["ControlSystems", "LinearModel", "load"]
+__all__ = ["ControlSystems", "LinearModel", "load", "transmission_zeros"]
 
 #: The format tag of a saved model (the ``meta.json`` member of its ``.npz`` file).
 FORMAT = "shaketable-sysid model 1"
@@ -38,7 +38,7 @@ FORMAT = "shaketable-sysid model 1"
 class ControlSystems(NamedTuple):
     """A model's plant and noise model as python-control systems of one kind.
 
-    Attributes
+    Parameters
     ----------
     plant : control.StateSpace
         G(z), from the inputs to the outputs.
@@ -51,6 +51,50 @@ class ControlSystems(NamedTuple):
     plant: control.StateSpace
     noise: control.StateSpace
     noise_covariance: np.ndarray
+
+
+def transmission_zeros(
+    A: np.ndarray, B: np.ndarray, C: np.ndarray, D: np.ndarray
+) -> np.ndarray | None:
+    """The transmission zeros of a square system ``(A, B, C, D)`` (None: not square, or no set).
+
+    The finite generalised eigenvalues of the Rosenbrock pencil
+    ``[[A, B], [C, D]] - z [[I, 0], [0, 0]]``. A zero that is also a pole is a
+    decoupling zero of a non-minimal realisation, not of the model, and is
+    left out: "also" to 1e-4 relative, as a repeated pole (the chain at z = 0
+    of an input delay) spreads by about eps^(1/k) in the computed eigenvalues.
+    A transfer matrix of deficient rank has no finite set of zeros: None.
+
+    Parameters
+    ----------
+    A, B, C, D : ndarray
+        The state-space matrices, (n, n), (n, nu), (ny, n), (ny, nu).
+
+    Returns
+    -------
+    ndarray or None
+        The zeros (complex), or None for a plant that is not square of full rank.
+    """
+    import scipy.linalg
+
+    n, (ny, nu) = A.shape[0], D.shape
+    if ny != nu:
+        return None
+    transfer = D + C @ np.linalg.solve(2.0 * np.eye(n) - A, B) if n else D  # G(z = 2)
+    if np.linalg.matrix_rank(transfer) < ny:
+        return None
+    M = np.block([[A, B], [C, D]])
+    N = np.block([[np.eye(n), np.zeros((n, nu))], [np.zeros((ny, n)), np.zeros((ny, nu))]])
+    with np.errstate(all="ignore"):
+        z = scipy.linalg.eigvals(M, N)
+    z = z[np.isfinite(z)]
+    poles = np.linalg.eigvals(A) if n else np.zeros(0)
+    if poles.size:
+        near = np.min(np.abs(z[:, None] - poles[None, :]), axis=1) <= 1e-4 * np.maximum(
+            1.0, np.abs(z)
+        )
+        z = z[~near]
+    return np.asarray(z)
 
 
 class LinearModel:
@@ -92,7 +136,18 @@ class LinearModel:
         raise NotImplementedError
 
     def frequency_response(self, freqs_hz: ArrayLike) -> np.ndarray:
-        """The plant's complex frequency response at ``freqs_hz`` (Hz), shape (len, ny, nu)."""
+        """The plant's complex frequency response at ``freqs_hz`` (Hz), shape (len, ny, nu).
+
+        Parameters
+        ----------
+        freqs_hz : array_like, shape (F,)
+            Frequencies, Hz.
+
+        Returns
+        -------
+        ndarray of complex, shape (F, ny, nu)
+            ``G(e^{jωdt})`` from the inputs to the outputs.
+        """
         raise NotImplementedError
 
     def to_control(self) -> ControlSystems:
@@ -160,7 +215,13 @@ class LinearModel:
             object.__setattr__(self, key, tuple(str(v) for v in value))
 
     def noise_names(self) -> list[str]:
-        """The innovations' names, ``e1, e2, ...`` (one per output)."""
+        """The innovations' names, ``e1, e2, ...`` (one per output).
+
+        Returns
+        -------
+        list of str
+            ``["e1", ..., "e{ny}"]``.
+        """
         return [f"e{i + 1}" for i in range(self.n_outputs)]
 
     @property
@@ -285,24 +346,29 @@ class LinearModel:
         return out
 
     def zeros(self) -> np.ndarray:
-        """The plant's invariant zeros (of its state-space realisation).
+        """The plant's transmission zeros (:func:`transmission_zeros` of its realisation).
 
-        For a square plant (ny = nu) the finite generalised eigenvalues of
-        the Rosenbrock pencil ``[[A, B], [C, D]] - z [[I, 0], [0, 0]]``; for
-        another shape python-control's ``zeros()``.
+        Raises
+        ------
+        ValueError
+            When the plant is not square (ny ≠ nu) or its transfer matrix has
+            deficient rank: it then has no finite set of transmission zeros.
+
+        Returns
+        -------
+        ndarray of complex
+            The zeros (discrete time, z-plane); decoupling zeros of the realisation
+            left out.
         """
-        import scipy.linalg
-
         ss = self.to_state_space()
-        n, ny, nu = ss.n_states, ss.n_outputs, ss.n_inputs
-        if ny != nu:
-            return np.asarray(self.to_control().plant.zeros())
-        M = np.block([[ss.A, ss.B], [ss.C, ss.D]])
-        E = np.zeros_like(M)
-        E[:n, :n] = np.eye(n)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            z = scipy.linalg.eigvals(M, E)
-        return z[np.isfinite(z)]
+        z = transmission_zeros(ss.A, ss.B, ss.C, ss.D)
+        if z is None:
+            raise ValueError(
+                f"{type(self).__name__}: a plant of {ss.n_outputs} outputs and {ss.n_inputs} "
+                "inputs whose transfer matrix is not square of full rank has no finite set of "
+                "transmission zeros"
+            )
+        return z
 
     def _check_record(self, data: object) -> None:
         if not isinstance(data, IOData):
@@ -344,6 +410,21 @@ class LinearModel:
 
         The file is written whole or not at all (a temporary file renamed
         into place). :func:`load` reads it back equal (``==``) to this model.
+
+        Parameters
+        ----------
+        path : str or Path
+            The file, ending in ``.npz``.
+
+        Returns
+        -------
+        Path
+            The path written.
+
+        Raises
+        ------
+        ValueError
+            A path not ending in ``.npz``.
         """
         path = Path(path)
         if path.suffix != ".npz":

@@ -75,6 +75,36 @@ def innovations_run(
     With ``K`` and ``y`` it is the one-step (Kalman) predictor; with
     ``K = None`` the simulation. Rows before ``start`` of ``ŷ`` and of the
     states are zero.
+
+    Parameters
+    ----------
+    A : ndarray, shape (n, n)
+        State matrix.
+    B : ndarray, shape (n, nu)
+        Input matrix.
+    C : ndarray, shape (ny, n)
+        Output matrix.
+    D : ndarray, shape (ny, nu)
+        Feedthrough matrix.
+    K : ndarray, shape (n, ny), optional
+        Kalman gain; None for the simulation.
+    u : ndarray, shape (N, nu)
+        Inputs.
+    y : ndarray, shape (N, ny), optional
+        Measured outputs, fed back through ``K`` (only with ``K``).
+    x0 : ndarray, shape (n,)
+        The state at sample ``start``.
+    start : int, default 0
+        First sample run.
+
+    Returns
+    -------
+    yhat : ndarray, shape (N, ny)
+        Predicted (or simulated) outputs.
+    states : ndarray, shape (N, n)
+        The state at each sample (before its update).
+    x_end : ndarray, shape (n,)
+        The state after the last sample, ``x(N)``.
     """
     u = np.ascontiguousarray(u, dtype=np.float64)
     n_samples, ny = u.shape[0], C.shape[0]
@@ -117,6 +147,32 @@ def window_state(
     cannot match the window exactly, is not driven to a huge initial state
     along directions the short window barely observes, while an exact model
     (σ² at round-off) still gets the exact state.
+
+    Parameters
+    ----------
+    A : ndarray, shape (n, n)
+        State matrix.
+    B : ndarray, shape (n, nu)
+        Input matrix.
+    C : ndarray, shape (ny, n)
+        Output matrix.
+    D : ndarray, shape (ny, nu)
+        Feedthrough matrix.
+    u : ndarray, shape (>= k0, nu)
+        Inputs; the first ``k0`` samples are read.
+    y : ndarray, shape (>= k0, ny)
+        Measured outputs; the first ``k0`` samples are read.
+    k0 : int
+        Length of the initial window, samples.
+    prior : ndarray, shape (n, n), optional
+        Covariance of the state; with ``noise``, the estimate is the MAP one.
+    noise : ndarray, shape (ny,), optional
+        Variance of the output error v per output; used only with ``prior``.
+
+    Returns
+    -------
+    ndarray, shape (n,)
+        ``x(k0)``; zeros for a model without states or an empty window.
     """
     n, ny = A.shape[0], C.shape[0]
     if n == 0 or k0 == 0:
@@ -146,6 +202,22 @@ def impulse_matrices(A: np.ndarray, C: np.ndarray, n_samples: int, block: int = 
 
     Built a block of ``block`` lags at a time: the first block by repeated
     products, the others as that block times ``A^(kb)``.
+
+    Parameters
+    ----------
+    A : ndarray, shape (n, n)
+        State matrix.
+    C : ndarray, shape (ny, n)
+        Output matrix.
+    n_samples : int
+        Number of lags t.
+    block : int, default 64
+        Lags computed per block.
+
+    Returns
+    -------
+    ndarray, shape (n_samples, ny, n)
+        ``C Aᵗ`` at each lag (overflow gives inf, without a warning).
     """
     ny, n = C.shape
     out = np.empty((n_samples, ny, n))
@@ -179,6 +251,20 @@ def least_squares(X: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, int]:
     so that no accuracy is lost), otherwise column-pivoted QR (LAPACK
     ``gelsy``), which also gives the minimum-norm-like basic solution of a
     rank-deficient X. The same choice ARX's ``solver="auto"`` makes.
+
+    Parameters
+    ----------
+    X : ndarray, shape (N, p)
+        Regressor matrix.
+    y : ndarray, shape (N,) or (N, m)
+        Right-hand side(s).
+
+    Returns
+    -------
+    theta : ndarray, shape (p,) or (p, m)
+        The least-squares solution.
+    rank : int
+        The numerical rank of X (``p`` when the normal equations were solved).
     """
     raw = X.T @ X  # the Gram matrix scaled afterwards: no scaled copy of X
     scale = np.sqrt(np.maximum(np.diag(raw), 0.0))

@@ -363,7 +363,13 @@ class PolynomialModel(LinearModel):
         )  # fmt: skip
 
     def to_state_space(self) -> StateSpaceModel:
-        """The innovations state-space realisation (module docstring)."""
+        """The innovations state-space realisation (module docstring).
+
+        Returns
+        -------
+        StateSpaceModel
+            The realisation, computed once (the same object on every call).
+        """
         return self._realisation
 
     # ------------------------------------------------------- prediction
@@ -386,21 +392,49 @@ class PolynomialModel(LinearModel):
 
     # ------------------------------------------------------ the systems
     def poles(self) -> np.ndarray:
-        """The poles: the eigenvalues of the realisation's A."""
+        """The poles: the eigenvalues of the realisation's A.
+
+        Returns
+        -------
+        ndarray of complex
+            The poles (discrete time: |z| < 1 is stable).
+        """
         if self.equation_error:
             F, *_ = lti.state_space_matrices(self.A_matrix, self.B_matrix)
             return np.linalg.eigvals(F)
         return self._realisation.poles()
 
     def frequency_response(self, freqs_hz: ArrayLike) -> np.ndarray:
-        """``G(e^{jωdt})`` at ``freqs_hz`` (Hz), shape (len, ny, nu)."""
+        """``G(e^{jωdt})`` at ``freqs_hz`` (Hz), shape (len, ny, nu).
+
+        Parameters
+        ----------
+        freqs_hz : array_like, shape (F,)
+            Frequencies, Hz.
+
+        Returns
+        -------
+        ndarray of complex, shape (F, ny, nu)
+            The plant's response from the inputs to the outputs.
+        """
         if self.equation_error:
             f = np.atleast_1d(np.asarray(freqs_hz, dtype=float))
             return lti.frequency_response(self.A_matrix, self.B_matrix, f, self.dt)
         return self._realisation.frequency_response(freqs_hz)
 
     def noise_frequency_response(self, freqs_hz: ArrayLike) -> np.ndarray:
-        """``H(e^{jωdt})`` at ``freqs_hz`` (Hz), shape (len, ny, ny)."""
+        """``H(e^{jωdt})`` at ``freqs_hz`` (Hz), shape (len, ny, ny).
+
+        Parameters
+        ----------
+        freqs_hz : array_like, shape (F,)
+            Frequencies, Hz.
+
+        Returns
+        -------
+        ndarray of complex, shape (F, ny, ny)
+            The noise model's response from the innovations to the outputs.
+        """
         return self._realisation.noise_frequency_response(freqs_hz)
 
     def to_control(self) -> ControlSystems:
@@ -420,6 +454,12 @@ class PolynomialModel(LinearModel):
         ``C_i / (A_i D_i)``, in the model's own polynomials; coupled, both are
         computed from the realisation (:meth:`LinearModel.to_transfer_functions`).
         To simulate, use :meth:`to_control` (state space needs no slycot).
+
+        Returns
+        -------
+        G, H : control.TransferFunction
+            The plant (inputs to outputs) and the noise model (innovations to outputs),
+            discrete time with ``dt`` set.
         """
         if self.coupled:
             return super().to_transfer_functions()

@@ -67,7 +67,7 @@ LIGHT_DAMPING = 0.05
 class OutOfBandPole:
     """A lightly damped pole at a frequency the training inputs did not excite (module docstring).
 
-    Attributes
+    Parameters
     ----------
     frequency_hz : float
         Natural frequency ``|ln z| / (2π dt)``, Hz.
@@ -82,7 +82,13 @@ class OutOfBandPole:
     magnitude: float
 
     def describe(self) -> str:
-        """``23.5 Hz (damping ratio 0.0004, |z| = 0.99939)``."""
+        """``23.5 Hz (damping ratio 0.0004, |z| = 0.99939)``.
+
+        Returns
+        -------
+        str
+            The pole's frequency (Hz), damping ratio and magnitude, in words.
+        """
         return (
             f"{self.frequency_hz:.4g} Hz (damping ratio {self.damping:.2g}, "
             f"|z| = {self.magnitude:.6g})"
@@ -107,6 +113,20 @@ def out_of_band_poles(poles: np.ndarray, dt: float, band: ExcitedBand) -> tuple[
     damping ratio below :data:`LIGHT_DAMPING`, and the natural frequency
     outside the excited band of the training inputs
     (:func:`sysid.excitation.excited_band`; module docstring).
+
+    Parameters
+    ----------
+    poles : array_like of complex
+        The model's discrete-time poles.
+    dt : float
+        Sample interval, s (for ``s = ln(z) / dt``).
+    band : ExcitedBand
+        Where the training inputs excited the plant.
+
+    Returns
+    -------
+    tuple of OutOfBandPole
+        The poles found, by ascending frequency; empty when none.
     """
     z, freqs, damping = _light_modes(poles, dt)
     keep = np.flatnonzero(~band.at(freqs)) if z.size else np.zeros(0, dtype=int)
@@ -126,7 +146,15 @@ def _out_of_band_sentence(found: Sequence[OutOfBandPole], excited_text: str) -> 
 
 @dataclass(frozen=True)
 class StabilityFinding:
-    """What a fit's poles say beyond stability: the out-of-band poles and the excited band."""
+    """What a fit's poles say beyond stability: the out-of-band poles and the excited band.
+
+    Parameters
+    ----------
+    out_of_band : tuple of OutOfBandPole, optional
+        The lightly damped poles outside the excited band (:func:`out_of_band_poles`).
+    excited_text : str, optional
+        The excited bands in words (``"0.1-15 Hz"``), for the summary.
+    """
 
     out_of_band: tuple[OutOfBandPole, ...] = ()
     excited_text: str = ""
@@ -144,7 +172,21 @@ def _radius_text(radius: float) -> str:
 
 
 def stability_line(model: LinearModel, finding: StabilityFinding) -> str:
-    """The summary's line: the largest pole, and the out-of-band poles (``OUT OF BAND: ...``)."""
+    """The summary's line: the largest pole, and the out-of-band poles (``OUT OF BAND: ...``).
+
+    Parameters
+    ----------
+    model : LinearModel
+        The fitted model (its spectral radius is read).
+    finding : StabilityFinding
+        What :func:`diagnose` found after the fit.
+
+    Returns
+    -------
+    str
+        ``Stable: ...``, ``MARGINAL: ...`` or ``UNSTABLE: ...``, with the out-of-band
+        poles appended when there are any.
+    """
     text = _radius_text(model.spectral_radius)
     if finding.out_of_band:
         text += f" OUT OF BAND: {_out_of_band_sentence(finding.out_of_band, finding.excited_text)}."

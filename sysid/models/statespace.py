@@ -201,7 +201,15 @@ class StateSpaceModel(LinearModel):
         return window_state(A, B, self.C, D, uy, data.y, k0, prior, noise)
 
     def predictor_matrices(self) -> tuple[np.ndarray, np.ndarray]:
-        """``(A - K C, [B - K D, K])``: the one-step predictor with inputs ``[u, y]``."""
+        """``(A - K C, [B - K D, K])``: the one-step predictor with inputs ``[u, y]``.
+
+        Returns
+        -------
+        A_pred : ndarray, shape (n, n)
+            ``A - K C``.
+        B_pred : ndarray, shape (n, nu + ny)
+            ``[B - K D, K]``.
+        """
         K = self.K
         return self.A - K @ self.C, np.hstack([self.B - K @ self.D, K])
 
@@ -247,15 +255,43 @@ class StateSpaceModel(LinearModel):
 
     # ------------------------------------------------------ the systems
     def poles(self) -> np.ndarray:
-        """The eigenvalues of A (discrete time: |z| < 1 is stable)."""
+        """The eigenvalues of A (discrete time: |z| < 1 is stable).
+
+        Returns
+        -------
+        ndarray of complex, shape (n,)
+            The poles.
+        """
         return np.linalg.eigvals(self.A) if self.A.size else np.zeros(0, dtype=complex)
 
     def frequency_response(self, freqs_hz: ArrayLike) -> np.ndarray:
-        """``G(e^{jωdt}) = C (zI - A)⁻¹ B + D`` at ``freqs_hz`` (Hz), shape (len, ny, nu)."""
+        """``G(e^{jωdt}) = C (zI - A)⁻¹ B + D`` at ``freqs_hz`` (Hz), shape (len, ny, nu).
+
+        Parameters
+        ----------
+        freqs_hz : array_like, shape (F,)
+            Frequencies, Hz.
+
+        Returns
+        -------
+        ndarray of complex, shape (F, ny, nu)
+            The plant's response from the inputs to the outputs.
+        """
         return self._response(freqs_hz, self.B, self.D)
 
     def noise_frequency_response(self, freqs_hz: ArrayLike) -> np.ndarray:
-        """``H(e^{jωdt}) = C (zI - A)⁻¹ K + I`` at ``freqs_hz`` (Hz), shape (len, ny, ny)."""
+        """``H(e^{jωdt}) = C (zI - A)⁻¹ K + I`` at ``freqs_hz`` (Hz), shape (len, ny, ny).
+
+        Parameters
+        ----------
+        freqs_hz : array_like, shape (F,)
+            Frequencies, Hz.
+
+        Returns
+        -------
+        ndarray of complex, shape (F, ny, ny)
+            The noise model's response from the innovations to the outputs.
+        """
         return self._response(freqs_hz, self.K, np.eye(self.n_outputs))
 
     def _response(self, freqs_hz: ArrayLike, B: np.ndarray, D: np.ndarray) -> np.ndarray:
@@ -288,7 +324,13 @@ class StateSpaceModel(LinearModel):
         return ControlSystems(plant, noise, self.innovations_covariance)
 
     def to_state_space(self) -> StateSpaceModel:
-        """This model (the form every linear model of the toolkit can be realised in)."""
+        """This model (the form every linear model of the toolkit can be realised in).
+
+        Returns
+        -------
+        StateSpaceModel
+            ``self``.
+        """
         return self
 
     def _arrays(self) -> dict[str, np.ndarray]:
@@ -306,5 +348,16 @@ class StateSpaceModel(LinearModel):
         return cls(**fields)
 
     def replace(self, **changes: Any) -> StateSpaceModel:
-        """A copy with ``changes`` (field names), as :func:`dataclasses.replace`."""
+        """A copy with ``changes`` (field names), as :func:`dataclasses.replace`.
+
+        Parameters
+        ----------
+        **changes
+            New values of fields (``A``, ``K``, ``dt``, ``noise_covariance``, ...), by name.
+
+        Returns
+        -------
+        StateSpaceModel
+            A new, checked model; this one is unchanged.
+        """
         return dataclasses.replace(self, **changes)

@@ -65,7 +65,16 @@ REASONS: dict[str, str] = {
 
 
 def sklearn_check_instance(cls: type[Estimator]) -> Estimator:
-    """An instance of ``cls`` for scikit-learn's checks: ``cls(**cls._sklearn_check_params())``."""
+    """An instance of ``cls`` for scikit-learn's checks: ``cls(**cls._sklearn_check_params())``.
+
+    ``cls`` is an :class:`~sysid.estimator.Estimator` subclass (not listed under
+    Parameters: numpydoc reads a first argument named ``cls`` as a class method's).
+
+    Returns
+    -------
+    Estimator
+        An unfitted instance with the class's parameters for the checks' tiny data.
+    """
     return cls(**cls._sklearn_check_params())
 
 
@@ -74,6 +83,21 @@ def expected_failed_checks(estimator: Estimator) -> dict[str, str]:
 
     The form ``check_estimator(..., expected_failed_checks=...)`` and
     ``parametrize_with_checks(..., expected_failed_checks=...)`` take.
+
+    Parameters
+    ----------
+    estimator : Estimator
+        An estimator; its class's ``sklearn_not_applicable`` names the checks.
+
+    Returns
+    -------
+    dict of str to str
+        Check name to the reason it does not apply (:data:`REASONS`).
+
+    Raises
+    ------
+    ValueError
+        The class declares a check that has no reason in :data:`REASONS`.
     """
     names = type(estimator).sklearn_not_applicable
     unknown = [n for n in names if n not in REASONS]
