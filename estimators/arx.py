@@ -273,6 +273,31 @@ class ARX(Estimator, ARXStructureMixin):
         covariance of :meth:`ARXResult.cov_params`), and the ``level``
         central interval of |G(e^{jωdt})| over the draws is returned as
         ``(lower, upper)``, each (F, ny, nu). Seeded: the same call, the same band.
+
+        Parameters
+        ----------
+        freqs_hz : array_like, shape (F,)
+            Frequencies, Hz.
+        level : float, default 0.95
+            Probability of the central interval, in (0, 1).
+        n_samples : int, default 400
+            Number of parameter draws.
+        seed : int, default 0
+            Seed of the draws.
+
+        Returns
+        -------
+        lower : ndarray, shape (F, ny, nu)
+            Lower bound of the magnitude |G| (linear, not dB).
+        upper : ndarray, shape (F, ny, nu)
+            Upper bound of the magnitude |G|.
+
+        Raises
+        ------
+        NotFittedError
+            Before ``fit``.
+        ValueError
+            ``level`` outside (0, 1).
         """
         self._check_fitted()
         if not 0 < level < 1:
@@ -299,6 +324,12 @@ class ARX(Estimator, ARXStructureMixin):
 
         Ends with what the training inputs can identify and whether the model
         is stable.
+
+        Returns
+        -------
+        str
+            The text of :meth:`ARXResult.summary`, with the excitation and stability
+            notes.
         """
         self._check_fitted()
         return self.result_.summary(
@@ -319,6 +350,29 @@ class ARXResult:
     All statistics are computed from what the fit left (factors, residuals) on
     first use and cached; nothing is refitted. ``nobs`` is the number of
     regressor rows (``N - k0`` per experiment, summed).
+
+    Parameters
+    ----------
+    structure : ARXStructure
+        The orders and the regressor's column layout.
+    theta : ndarray, shape (n_columns, ny)
+        The estimates, θ_i of seed Eq. 16 in column i.
+    groups : list of (list of int, ndarray, LeastSquaresSolution)
+        Each least-squares solve: the outputs it estimated, the regressor columns
+        it used and its solution (factor, rank, condition).
+    residuals : ndarray, shape (nobs, ny)
+        One-step residuals ξ(k) of the training rows.
+    targets : ndarray, shape (nobs, ny)
+        The outputs y(k) the rows predicted.
+    inputs : ndarray, shape (nobs, nu)
+        The inputs u(k) of the same rows (for the residual-input correlation).
+    offsets : ndarray of int
+        Row offsets of the experiments: experiment e holds rows
+        ``offsets[e]:offsets[e + 1]``.
+    orders : tuple
+        ``(na, nb, nk)`` as fitted (ints or matrices).
+    structure_name : str
+        ``"full"`` or ``"diagonal"``.
     """
 
     structure: ARXStructure
@@ -375,7 +429,18 @@ class ARXResult:
         return np.sum(self.residuals**2, axis=0)
 
     def df_resid(self, output: int | str) -> int:
-        """Residual degrees of freedom of one output: rows minus its free parameters."""
+        """Residual degrees of freedom of one output: rows minus its free parameters.
+
+        Parameters
+        ----------
+        output : int or str
+            The output, by index (from 0) or name.
+
+        Returns
+        -------
+        int
+            ``nobs - d_i``.
+        """
         i = self._output_index(output)
         return self.nobs - int(self.structure.free[:, i].sum())
 
@@ -386,7 +451,18 @@ class ARXResult:
         return self.ssr / (self.nobs - d)
 
     def cov_params(self, output: int | str) -> pd.DataFrame:
-        """Covariance of output ``output``'s parameter estimates, ``σ² (ΦᵀΦ)⁻¹``."""
+        """Covariance of output ``output``'s parameter estimates, ``σ² (ΦᵀΦ)⁻¹``.
+
+        Parameters
+        ----------
+        output : int or str
+            The output, by index (from 0) or name.
+
+        Returns
+        -------
+        pandas.DataFrame
+            Square, indexed both ways by the output's regressor names.
+        """
         import pandas as pd
 
         i = self._output_index(output)
@@ -395,7 +471,18 @@ class ARXResult:
         return pd.DataFrame(self.sigma2[i] * sol.gram_inverse(), index=names, columns=names)
 
     def params(self, output: int | str) -> pd.Series:
-        """θ_i (seed Eq. 16) of one output, indexed by regressor name."""
+        """θ_i (seed Eq. 16) of one output, indexed by regressor name.
+
+        Parameters
+        ----------
+        output : int or str
+            The output, by index (from 0) or name.
+
+        Returns
+        -------
+        pandas.Series
+            The output's free parameters, named ``coef``.
+        """
         import pandas as pd
 
         i = self._output_index(output)
@@ -405,7 +492,18 @@ class ARXResult:
         )
 
     def bse(self, output: int | str) -> pd.Series:
-        """Standard errors of the parameters of one output."""
+        """Standard errors of the parameters of one output.
+
+        Parameters
+        ----------
+        output : int or str
+            The output, by index (from 0) or name.
+
+        Returns
+        -------
+        pandas.Series
+            ``sqrt(diag(cov_params(output)))``, named ``std err``.
+        """
         import pandas as pd
 
         return pd.Series(
@@ -415,7 +513,22 @@ class ARXResult:
         )
 
     def params_table(self, output: int | str, alpha: float = 0.05) -> pd.DataFrame:
-        """Coefficients, standard errors, t, p-values and the (1 - alpha) interval."""
+        """Coefficients, standard errors, t, p-values and the (1 - alpha) interval.
+
+        Parameters
+        ----------
+        output : int or str
+            The output, by index (from 0) or name.
+        alpha : float, default 0.05
+            Significance level of the interval (Student's t with :meth:`df_resid`
+            degrees of freedom).
+
+        Returns
+        -------
+        pandas.DataFrame
+            One row per parameter: ``coef``, ``std err``, ``t``, ``P>|t|`` and the
+            interval's bounds.
+        """
         import pandas as pd
         import scipy.stats
 
@@ -483,6 +596,17 @@ class ARXResult:
         boundaries contribute at most ``lags`` spurious products each.
         The degrees of freedom are ``lags`` (no correction for the ARX
         parameters), as in statsmodels' default.
+
+        Parameters
+        ----------
+        lags : int, default 20
+            Number of lags tested, samples.
+
+        Returns
+        -------
+        pandas.DataFrame
+            One row per output: ``lags``, ``lb_stat``, ``lb_pvalue``
+            (:func:`sysid.diagnostics.ljung_box`).
         """
         return ljung_box(self.residuals, self.structure.output_names, lags)
 
@@ -493,6 +617,11 @@ class ARXResult:
         uncorrelated with past inputs: values for τ >= 0 outside
         ``± attrs["confidence_99"] = 2.58 / sqrt(N)`` point to unmodelled
         dynamics (as MATLAB ``resid`` shows). Computed within each experiment.
+
+        Parameters
+        ----------
+        max_lag : int, default 25
+            Largest lag τ, samples, >= 0.
 
         Returns
         -------
@@ -533,8 +662,42 @@ class ARXResult:
         return df
 
     # ------------------------------------------------------------- summary
+    def _output_lines(
+        self, i: int, name: str, row: pd.Series, xc: pd.Series, conf: float
+    ) -> list[str]:
+        """Output i's part of :meth:`summary`: its parameters and residual tests."""
+        tab = self.params_table(i)
+        verdict = (
+            "white at the 5 % level" if row["lb_pvalue"] > 0.05 else ("NOT white at the 5 % level")
+        )
+        worst = max(xc.items(), key=lambda kv: kv[1])
+        flag = "inside" if worst[1] <= conf else "OUTSIDE"
+        return [
+            f"Output {name}: residual std {np.sqrt(self.sigma2[i]):.5g}, "
+            f"one-step R² {self.r_squared[i]:.6f}, df_resid {self.df_resid(i)}",
+            textwrap.indent(tab.to_string(float_format=lambda v: f"{v: .5g}"), "  "),
+            f"  Ljung-Box Q({int(row['lags'])}) = {row['lb_stat']:.4g}, "
+            f"p = {row['lb_pvalue']:.3g}: residuals {verdict}",
+            f"  max |corr(e, u(t-τ))|, τ >= 0: {worst[1]:.3g} for {worst[0]} "
+            f"({flag} the 99 % band ±{conf:.3g})",
+        ]
+
     def summary(self, ljung_box_lags: int = 20, notes: Sequence[str] = ()) -> str:
-        """A statsmodels-style text summary a student can read (``notes`` are added at the end)."""
+        """A statsmodels-style text summary a student can read (``notes`` are added at the end).
+
+        Parameters
+        ----------
+        ljung_box_lags : int, default 20
+            Lags of the Ljung-Box whiteness test shown (at most ``nobs - 1``).
+        notes : sequence of str, optional
+            Lines added at the end.
+
+        Returns
+        -------
+        str
+            The data, the fit statistics (information criteria, R²), the parameter
+            table of each output and the residual tests.
+        """
         s = self.structure
         width = 86
         na, nb, nk = (_orders_text(v) for v in self.orders)
@@ -566,29 +729,7 @@ class ARXResult:
             "=" * width,
         ]
         for i, name in enumerate(s.output_names):
-            tab = self.params_table(i)
-            lines.append(
-                f"Output {name}: residual std {np.sqrt(self.sigma2[i]):.5g}, "
-                f"one-step R² {self.r_squared[i]:.6f}, df_resid {self.df_resid(i)}"
-            )
-            lines.append(textwrap.indent(tab.to_string(float_format=lambda v: f"{v: .5g}"), "  "))
-            row = lb.loc[name]
-            verdict = (
-                "white at the 5 % level"
-                if row["lb_pvalue"] > 0.05
-                else "NOT white at the 5 % level"
-            )
-            lines.append(
-                f"  Ljung-Box Q({int(row['lags'])}) = {row['lb_stat']:.4g}, "
-                f"p = {row['lb_pvalue']:.3g}: "
-                f"residuals {verdict}"
-            )
-            worst = max(xc_pos[name].items(), key=lambda kv: kv[1])
-            flag = "inside" if worst[1] <= conf else "OUTSIDE"
-            lines.append(
-                f"  max |corr(e, u(t-τ))|, τ >= 0: {worst[1]:.3g} for {worst[0]} "
-                f"({flag} the 99 % band ±{conf:.3g})"
-            )
+            lines += self._output_lines(i, name, lb.loc[name], xc_pos[name], conf)
             lines.append("-" * width)
         lines.append(
             "Parameters θ_i follow seed Eq. 16: rows '-yj(k-l)' hold a-coefficients, "

@@ -466,7 +466,18 @@ class IV(Estimator, ARXStructureMixin):
         return text
 
     def summary(self, level: float = 0.95) -> str:
-        """Estimates with standard errors and ``level`` confidence intervals, per output."""
+        """Estimates with standard errors and ``level`` confidence intervals, per output.
+
+        Parameters
+        ----------
+        level : float, default 0.95
+            Probability of the (normal) confidence intervals.
+
+        Returns
+        -------
+        str
+            The orders, each output's estimates, notes, stability and excitation.
+        """
         self._check_fitted()
         z = scipy.stats.norm.ppf(0.5 + level / 2)
         lines = [

@@ -442,7 +442,18 @@ class LSTM(Estimator):
         return [quick, {**quick, "autoregressive": True}]
 
     def artifacts(self, freqs_hz: np.ndarray | None = None) -> dict[str, np.ndarray]:
-        """The training loss per epoch, Adam steps by then, and the convergence record's verdict."""
+        """The training loss per epoch, Adam steps by then, and the convergence record's verdict.
+
+        Parameters
+        ----------
+        freqs_hz : ndarray, optional
+            Unused by the network (it has no frequency response of its own).
+
+        Returns
+        -------
+        dict of str to ndarray
+            The training curve and the iterations, by :mod:`sysid.artifacts` key.
+        """
         out = super().artifacts(freqs_hz)
         out[art.TRAIN_LOSS] = self.history_["train_loss"].to_numpy()
         out[art.TRAIN_STEPS] = self.history_["steps"].to_numpy(dtype=np.int64)
@@ -777,7 +788,18 @@ class LSTM(Estimator):
         }  # fmt: skip
 
     def save(self, path: str | Path) -> Path:
-        """Write the weights (state_dict) and a JSON config (scalers, names, version) atomically."""
+        """Write the weights (state_dict) and a JSON config (scalers, names, version) atomically.
+
+        Parameters
+        ----------
+        path : str or Path
+            The file to write.
+
+        Returns
+        -------
+        Path
+            The file written.
+        """
         self._check_fitted()
         state = self.network_.state_dict()
         config = self._config()
@@ -791,7 +813,17 @@ class LSTM(Estimator):
     def load(cls, path: str | Path) -> LSTM:
         """Read a file written by :meth:`save`.
 
-        ``torch.load(weights_only=True)`` is used: no code is ever unpickled.
+            ``torch.load(weights_only=True)`` is used: no code is ever unpickled.
+
+        Parameters
+        ----------
+        path : str or Path
+            A file :meth:`save` wrote.
+
+        Returns
+        -------
+        LSTM
+            The fitted estimator, predicting as the one saved.
         """
         path = Path(path)
         if not path.is_file():

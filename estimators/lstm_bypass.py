@@ -203,7 +203,13 @@ class LinearBypassLSTM(Estimator):
         ]  # fmt: skip
 
     def kernel_classes(self) -> list[type[Estimator]]:
-        """The linear branch's kernels as well."""
+        """The linear branch's kernels as well.
+
+        Returns
+        -------
+        list of type
+            This class and its linear branch's.
+        """
         inner = [registry.get(self.linear)] if self.linear in registry.available() else []
         return [type(self), *inner]
 
@@ -315,7 +321,18 @@ class LinearBypassLSTM(Estimator):
         return BypassModel(linear, network, self._initial_window())
 
     def artifacts(self, freqs_hz: np.ndarray | None = None) -> dict[str, np.ndarray]:
-        """The network's training curve and convergence record, when one was trained."""
+        """The network's training curve and convergence record, when one was trained.
+
+        Parameters
+        ----------
+        freqs_hz : ndarray, optional
+            Frequencies (Hz) of the stored response, as for any estimator.
+
+        Returns
+        -------
+        dict of str to ndarray
+            The arrays, by :mod:`sysid.artifacts` key.
+        """
         out = super().artifacts(freqs_hz)
         if self.network_ is not None:
             out.update(
@@ -324,7 +341,13 @@ class LinearBypassLSTM(Estimator):
         return out
 
     def summary(self) -> str:
-        """What the model is: its linear branch, and whether the network earned its place."""
+        """What the model is: its linear branch, and whether the network earned its place.
+
+        Returns
+        -------
+        str
+            The linear branch's summary and the network's verdict.
+        """
         self._check_fitted()
         head = (
             f"Linear-bypass network: linear branch {type(self.linear_).__name__} "

@@ -1424,7 +1424,14 @@ class N4SID(Estimator, InnovationsFitMixin):
         ]
 
     def summary(self) -> str:
-        """The order, the singular values around it, stability and the noise model."""
+        """The order, the singular values around it, stability and the noise model.
+
+        Returns
+        -------
+        str
+            The weighting, horizon and order, the singular values relative to the
+            largest, the feedthrough and Kalman notes, stability and excitation.
+        """
         self._check_fitted()
         s = self.singular_values_
         n = self.order_

@@ -267,7 +267,13 @@ class OrderSearch(Estimator):
     # ------------------------------------------------------------ parameters
 
     def kernel_classes(self) -> list[type[Estimator]]:
-        """This class and the estimator it searches (whose kernels its fit runs)."""
+        """This class and the estimator it searches (whose kernels its fit runs).
+
+        Returns
+        -------
+        list of type
+            ``OrderSearch`` and, when ``estimator`` is a registered name, its class.
+        """
         inner = [registry.get(self.estimator)] if self.estimator in registry.available() else []
         return [type(self), *inner]
 
@@ -452,13 +458,40 @@ class OrderSearch(Estimator):
             return self.best_estimator_.predict(data, horizon)
 
     def artifacts(self, freqs_hz: np.ndarray | None = None) -> dict[str, np.ndarray]:
-        """The chosen model's artifacts."""
+        """The chosen model's artifacts.
+
+        Parameters
+        ----------
+        freqs_hz : ndarray, optional
+            Frequencies (Hz) of the frequency response stored; None for none.
+
+        Returns
+        -------
+        dict of str to ndarray
+            ``best_estimator_.artifacts(freqs_hz)``.
+        """
         self._check_fitted()
         out: dict[str, np.ndarray] = self.best_estimator_.artifacts(freqs_hz)
         return out
 
     def frequency_response(self, freqs_hz: Any) -> np.ndarray:
-        """The chosen model's frequency response (when it has one)."""
+        """The chosen model's frequency response (when it has one).
+
+        Parameters
+        ----------
+        freqs_hz : array_like, shape (F,)
+            Frequencies, Hz.
+
+        Returns
+        -------
+        ndarray of complex, shape (F, ny, nu)
+            ``best_estimator_.frequency_response(freqs_hz)``.
+
+        Raises
+        ------
+        AttributeError
+            The searched estimator has no frequency response.
+        """
         self._check_fitted()
         response = getattr(self.best_estimator_, "frequency_response", None)
         if response is None:
@@ -467,7 +500,14 @@ class OrderSearch(Estimator):
         return out
 
     def summary(self) -> str:
-        """The search table and the chosen model's summary (when it has one)."""
+        """The search table and the chosen model's summary (when it has one).
+
+        Returns
+        -------
+        str
+            The settings, every candidate's validation error, the chosen parameters
+            and the chosen estimator's own summary.
+        """
         self._check_fitted()
         forms = ""
         if self.alternatives:
@@ -505,7 +545,13 @@ class OrderSearch(Estimator):
         return float(self.best_estimator_.spectral_radius_)
 
     def to_control(self) -> Any:
-        """The chosen estimator's plant and noise model (python-control)."""
+        """The chosen estimator's plant and noise model (python-control).
+
+        Returns
+        -------
+        ControlSystems
+            ``best_estimator_.to_control()``.
+        """
         self._check_fitted()
         return self.best_estimator_.to_control()
 

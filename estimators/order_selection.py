@@ -52,7 +52,7 @@ def _trim(experiments: Sequence[IOData], skip: int) -> list[IOData]:
 class OrderSelection:
     """Outcome of :func:`select_order`.
 
-    Attributes
+    Parameters
     ----------
     table : DataFrame
         One row per candidate (na, nb, nk): parameter count, loss, AIC, BIC,
@@ -63,6 +63,7 @@ class OrderSelection:
         ones — noted here instead of warned once per candidate. Unstable
         candidates are chosen only when no candidate is stable.
     criterion : str
+        The criterion the candidates were ranked by.
     best : dict
         ``{"na": .., "nb": .., "nk": ..}`` of the chosen candidate.
     best_estimator : ARX
@@ -110,6 +111,17 @@ def select_order(
     strict : bool
         Leave rank-deficient candidates out (as ``ARX(strict=True)`` refuses
         them) instead of fitting their minimum-norm solution.
+
+    Returns
+    -------
+    OrderSelection
+        The table of candidates, the chosen orders and the chosen model refitted.
+
+    Raises
+    ------
+    ValueError
+        An unknown criterion, a validation criterion without validation data, an
+        empty or negative grid, or no candidate that could be fitted.
 
     Notes
     -----
@@ -235,6 +247,17 @@ def estimate_delay(
     For output i and input m, single-input ARX(na, nb, nk) models of y_i on
     u_m are fitted for each candidate nk on common rows; the delay is the nk
     of smallest loss.
+
+    Parameters
+    ----------
+    data : IOData or sequence of IOData
+        Estimation data.
+    na : int, default 2
+        Order of the A polynomial of each single-input model.
+    nb : int, default 2
+        Number of B coefficients of each single-input model.
+    nk : iterable of int, default range(0, 11)
+        Candidate delays, samples.
 
     Returns
     -------

@@ -422,7 +422,18 @@ class PredictionErrorModel(Estimator):
         return float(sum(f.bic for f in self.fits_))
 
     def summary(self, level: float = 0.99) -> str:
-        """Per output: orders, estimates with ``level`` intervals, loss, AIC/BIC/FPE, stopping."""
+        """Per output: orders, estimates with ``level`` intervals, loss, AIC/BIC/FPE, stopping.
+
+        Parameters
+        ----------
+        level : float, default 0.99
+            Probability of the confidence intervals.
+
+        Returns
+        -------
+        str
+            The summary, one block per output.
+        """
         self._check_fitted()
         lines = [
             f"{type(self).__name__} ({self.structure_name}) model by prediction-error "

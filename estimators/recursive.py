@@ -738,7 +738,27 @@ class RecursiveARX(Estimator, ARXStructureMixin):
         output_names: Sequence[str] = ("y1", "y2"),
         dt: float = 1.0,
     ) -> Self:
-        """Start a fresh recursion for these channels (for :meth:`update` without data)."""
+        """Start a fresh recursion for these channels (for :meth:`update` without data).
+
+        Parameters
+        ----------
+        input_names : sequence of str, default ("u1", "u2")
+            The input channels (their number is nu).
+        output_names : sequence of str, default ("y1", "y2")
+            The output channels (their number is ny).
+        dt : float, default 1.0
+            Sample interval, s (the time axis of the history).
+
+        Returns
+        -------
+        Self
+            This estimator, θ = 0 and P at its initial value.
+
+        Raises
+        ------
+        ValueError
+            Invalid hyperparameters.
+        """
         self._validate_params()
         first = IOData(
             u=np.zeros((1, len(input_names))),
@@ -1109,6 +1129,22 @@ class RecursiveARX(Estimator, ARXStructureMixin):
         the first call starts the recursion (with the warm start of ``fit``).
         ``data`` is an IOData (or a sequence of them), or, as scikit-learn's
         ``partial_fit(X, y)``, the inputs (or the record) with the outputs ``y``.
+
+        Parameters
+        ----------
+        data : IOData, sequence of IOData, or array_like
+            The next samples: experiments, or an array of inputs (N, nu) (or of the
+            record ``[u, y]``) as scikit-learn's ``X``.
+        y : array_like, shape (N, ny), optional
+            The outputs, with an array ``data``.
+        new_experiment : bool, default False
+            Start a new experiment: the first rows of ``data`` do not reach back
+            into the previous call's samples.
+
+        Returns
+        -------
+        Self
+            This estimator, its recursion advanced.
         """
         where = f"{type(self).__name__}.partial_fit"
         fitted = "n_outputs_" in vars(self)
@@ -1129,6 +1165,25 @@ class RecursiveARX(Estimator, ARXStructureMixin):
         Returns the a priori prediction error ``y - φᵀθ`` of this step.
         ``phi`` follows ``regressor_names_`` (build it with
         ``structure_.regressor`` or by hand, as in seed Eq. 16).
+
+        Parameters
+        ----------
+        phi : array_like, shape (n_columns,)
+            The regressor row φ(k).
+        y : array_like, shape (ny,)
+            The outputs y(k).
+
+        Returns
+        -------
+        ndarray, shape (ny,)
+            The a priori prediction error ``y - φᵀθ``.
+
+        Raises
+        ------
+        NotFittedError
+            Before :meth:`initialize`, ``fit`` or :meth:`partial_fit`.
+        ValueError
+            ``phi`` or ``y`` of the wrong size, or not finite.
         """
         if "n_outputs_" not in vars(self):
             raise exceptions.NotFittedError(
@@ -1152,13 +1207,36 @@ class RecursiveARX(Estimator, ARXStructureMixin):
 
     # --------------------------------------------------------------- analysis
     def whiteness(self, lags: int = 20) -> pd.DataFrame:
-        """Ljung-Box test of the normalised innovations ``e / sqrt(S)`` per output."""
+        """Ljung-Box test of the normalised innovations ``e / sqrt(S)`` per output.
+
+        Parameters
+        ----------
+        lags : int, default 20
+            Number of lags tested, samples.
+
+        Returns
+        -------
+        pandas.DataFrame
+            One row per output: ``lags``, ``lb_stat``, ``lb_pvalue``
+            (:func:`sysid.diagnostics.ljung_box`).
+        """
         self._check_fitted()
         z = self.innovations_ / np.sqrt(self.innovation_variances_)
         return ljung_box(z, self.output_names_, lags)
 
     def artifacts(self, freqs_hz: np.ndarray | None = None) -> dict[str, np.ndarray]:
-        """The ARX model's artifacts and, with ``history=True``, the trajectory θ(k)."""
+        """The ARX model's artifacts and, with ``history=True``, the trajectory θ(k).
+
+        Parameters
+        ----------
+        freqs_hz : ndarray, optional
+            Frequencies (Hz) of the frequency response stored; None for none.
+
+        Returns
+        -------
+        dict of str to ndarray
+            The arrays by the keys of :mod:`sysid.artifacts`.
+        """
         out = super().artifacts(freqs_hz)
         if self.history:
             out.update(

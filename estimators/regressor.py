@@ -163,6 +163,22 @@ class ARXStructure:
     Build with :meth:`from_orders`. The regressor columns are the union over
     outputs; ``free[c, i]`` says whether column ``c`` enters output ``i``'s
     model. θ is stored as a ``(n_columns, ny)`` matrix, zero where not free.
+
+    Parameters
+    ----------
+    na : ndarray of int, shape (ny, ny)
+        Orders of A(q⁻¹) (seed Eq. 14's ``p``), per output pair.
+    nb : ndarray of int, shape (ny, nu)
+        Numbers of B(q⁻¹) coefficients per input-output pair.
+    nk : ndarray of int, shape (ny, nu)
+        Input delays, samples (seed Eq. 14's ``d``).
+    input_names, output_names : tuple of str
+        The channels' names (the regressor names are built from them).
+    columns : tuple of (str, int, int)
+        Each regressor column as ``(kind, channel, lag)``: kind ``"y"`` (the column
+        holds ``-y_channel(k - lag)``) or ``"u"`` (``u_channel(k - lag)``).
+    free : ndarray of bool, shape (n_columns, ny)
+        Whether each column enters each output's model.
     """
 
     na: np.ndarray
@@ -184,6 +200,35 @@ class ARXStructure:
         output_names: Sequence[str],
         structure: str = "full",
     ) -> ARXStructure:
+        """The structure of these orders for the named channels (module docstring).
+
+        Parameters
+        ----------
+        na : int or array_like, shape (ny, ny)
+            Orders of A(q⁻¹): past values of output j in output i's equation (seed's ``p``).
+        nb : int or array_like, shape (ny, nu)
+            Number of B(q⁻¹) coefficients per input-output pair (seed's ``q + 1``).
+        nk : int or array_like, shape (ny, nu)
+            Input delay, samples (seed's ``d``).
+        input_names, output_names : sequence of str
+            The channels; their numbers give nu and ny.
+        structure : {"full", "diagonal"}, default "full"
+            An int ``na`` gives every output all outputs' pasts, or (``"diagonal"``)
+            only its own.
+
+        Returns
+        -------
+        ARXStructure
+            The structure, its arrays read-only.
+
+        Raises
+        ------
+        ValueError
+            Negative orders, matrices of the wrong shape, an output without
+            parameters, or a ``"diagonal"`` ``na`` with off-diagonal orders.
+        TypeError
+            Orders that are not integers.
+        """
         ny, nu = len(output_names), len(input_names)
         na_m, nb_m, nk_m = resolve_orders(na, nb, nk, ny, nu, structure)
         columns: list[tuple[str, int, int]] = []
@@ -250,7 +295,20 @@ class ARXStructure:
         return out
 
     def check_data(self, data: IOData, where: str = "data") -> None:
-        """Raise if ``data`` has other channel counts or too few samples for this structure."""
+        """Raise if ``data`` has other channel counts or too few samples for this structure.
+
+        Parameters
+        ----------
+        data : IOData
+            The experiment.
+        where : str, default "data"
+            The data's name in the message.
+
+        Raises
+        ------
+        ValueError
+            Other numbers of inputs or outputs, or at most ``k0`` samples.
+        """
         if (data.n_inputs, data.n_outputs) != (self.nu, self.ny):
             raise ValueError(
                 f"{where} has {data.n_inputs} inputs and {data.n_outputs} outputs; "
@@ -267,6 +325,18 @@ class ARXStructure:
         """Φ (rows k = k0 .. N-1, one column per entry of :attr:`names`) and the targets y(k).
 
         Φ is column-major (Fortran order): each column is one lagged signal.
+
+        Parameters
+        ----------
+        data : IOData
+            One experiment, more than ``k0`` samples.
+
+        Returns
+        -------
+        phi : ndarray, shape (N - k0, n_columns)
+            The regressor rows φ(k)ᵀ of seed Eq. 16.
+        y : ndarray, shape (N - k0, ny)
+            The outputs y(k) of the same rows.
         """
         self.check_data(data)
         n, k0 = data.n_samples, self.k0
@@ -281,7 +351,22 @@ class ARXStructure:
     def stacked_regressor(
         self, experiments: Sequence[IOData]
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Φ and targets of several experiments stacked; also the row offsets of each."""
+        """Φ and targets of several experiments stacked; also the row offsets of each.
+
+        Parameters
+        ----------
+        experiments : sequence of IOData
+            The experiments; rows are built inside each one.
+
+        Returns
+        -------
+        phi : ndarray, shape (rows, n_columns)
+            The stacked regressor (Fortran order).
+        y : ndarray, shape (rows, ny)
+            The stacked targets.
+        offsets : ndarray of int, shape (len(experiments) + 1,)
+            Experiment e holds rows ``offsets[e]:offsets[e + 1]``.
+        """
         for i, e in enumerate(experiments):
             self.check_data(e, where=f"experiment {i}")
         if len(experiments) == 1:
@@ -294,7 +379,25 @@ class ARXStructure:
 
     # ------------------------------------------------------------ polynomials
     def polynomials(self, theta: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Polynomial matrices ``(A, B)`` (:mod:`sysid.lti` convention) of a θ matrix."""
+        """Polynomial matrices ``(A, B)`` (:mod:`sysid.lti` convention) of a θ matrix.
+
+        Parameters
+        ----------
+        theta : array_like, shape (n_columns, ny)
+            Parameters; entries that are not free are taken as zero.
+
+        Returns
+        -------
+        A : ndarray, shape (na + 1, ny, ny)
+            ``A[0] = I``.
+        B : ndarray, shape (nk + nb, ny, nu)
+            ``B[l]`` multiplies ``u(k - l)``.
+
+        Raises
+        ------
+        ValueError
+            ``theta`` of another shape.
+        """
         theta = np.asarray(theta, dtype=np.float64)
         if theta.shape != (self.n_columns, self.ny):
             raise ValueError(
@@ -318,6 +421,23 @@ class ARXStructure:
 
         Coefficients outside the structure must be zero; a known system's true
         θ for comparison with an estimate is obtained this way.
+
+        Parameters
+        ----------
+        A : array_like, shape (pa + 1, ny, ny)
+            Output polynomial matrix, ``A[0] = I``.
+        B : array_like, shape (pb + 1, ny, nu)
+            Input polynomial matrix.
+
+        Returns
+        -------
+        ndarray, shape (n_columns, ny)
+            The θ matrix.
+
+        Raises
+        ------
+        ValueError
+            Nonzero coefficients outside this structure.
         """
         A = np.asarray(A, dtype=np.float64)
         B = np.asarray(B, dtype=np.float64)

@@ -305,7 +305,13 @@ class SSEST(Estimator, InnovationsFitMixin):
 
     # -------------------------------------------------------------- results
     def summary(self) -> str:
-        """Order and its source, the criterion before and after, convergence, stability."""
+        """Order and its source, the criterion before and after, convergence, stability.
+
+        Returns
+        -------
+        str
+            The summary, with the innovations variance per output and the excitation.
+        """
         self._check_fitted()
         source = (
             "given" if self.order is not None else f"chosen by N4SID: {self.start_.order_note_}"

@@ -144,6 +144,21 @@ class InnovationsFitMixin:
         delta method; first-order asymptotics, valid when the model's
         structure contains the system. Kept by :class:`~estimators.ssest.SSEST`
         and by ``N4SID(covariance=True)``.
+
+        Parameters
+        ----------
+        freqs_hz : array_like, shape (F,)
+            Frequencies, Hz.
+
+        Returns
+        -------
+        ndarray, shape (F, ny, nu)
+            The standard deviation of each path's complex response.
+
+        Raises
+        ------
+        AttributeError
+            The fit kept no parameter covariance.
         """
         self._check_fitted()
         layout = getattr(self, "_layout", None)

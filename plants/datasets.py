@@ -391,8 +391,10 @@ def record_datasets(
 
     Returns
     -------
-    train, test : IOData
-        The record's two parts on the plant.
+    train : IOData
+        The record's first part on the plant.
+    test : IOData
+        The rest.
 
     Raises
     ------

@@ -205,6 +205,11 @@ class PlantSimulation(Plant):
         or :class:`~plants.limits.ValveLimitError` (naming the table, the
         limit and the time) for a drive that would pass one
         (:mod:`plants.limits`); within them its response is this plant's.
+
+        Returns
+        -------
+        PlantSimulation
+            A shallow copy with ``limits`` set; this plant is unchanged.
         """
         rig = copy.copy(self)
         rig.limits = True
@@ -246,6 +251,12 @@ class PlantSimulation(Plant):
             Record through the anti-aliasing filter (default) or sample directly.
         meta : dict, optional
             Extra metadata for the IOData.
+
+        Returns
+        -------
+        IOData
+            ``u`` (``ref1``, ``ref2``, m/s²) and ``y`` (the ``outputs``, with their units),
+            with the plant's parameters, dt and the recording in the metadata.
         """
         y = self.response(u, dt, outputs, stiffness=stiffness, antialias=antialias)
         info = {**self.describe(), "dt": dt, "antialias": bool(antialias)}
@@ -312,6 +323,25 @@ class DualTable(PlantSimulation):
         ``table2`` defaults to ``table`` and ``controller2`` to ``controller``.
         Unknown fields raise ``TypeError``, bad values ``ValueError``, both
         naming the part and the field.
+
+        Parameters
+        ----------
+        table : dict, optional
+            Changes to table 1's default :class:`~plants.parameters.TableParameters`
+            (a nested mapping for ``valve`` and the sensors).
+        table2 : dict, optional
+            Changes for table 2 (default: table 1's).
+        specimen : dict, optional
+            Changes to the default :class:`~plants.parameters.SpecimenParameters`.
+        controller : dict, optional
+            Changes to the default :class:`~plants.parameters.ControllerGains`.
+        controller2 : dict, optional
+            Changes for table 2's controller (default: table 1's).
+
+        Returns
+        -------
+        DualTable
+            The plant with the changed parameters.
         """
         return cls(**config_parts(table, table2, specimen, controller, controller2))
 
@@ -367,7 +397,25 @@ class DualTable(PlantSimulation):
         return self.table1 == self.table2 and self.gains1 == self.gains2
 
     def replace(self, **changes: Any) -> DualTable:
-        """A new plant with some of table, table2, specimen, controller, controller2 changed."""
+        """A new plant with some of table, table2, specimen, controller, controller2 changed.
+
+        Parameters
+        ----------
+        **changes
+            New constructor arguments by name (``table``, ``table2``, ``specimen``,
+            ``controller``, ``controller2``); note that ``table2`` does not follow a new
+            ``table``.
+
+        Returns
+        -------
+        DualTable
+            A new plant; this one is unchanged.
+
+        Raises
+        ------
+        TypeError
+            A name that is not a constructor argument.
+        """
         args: dict[str, Any] = {
             "table": self.table1,
             "table2": self.table2,
@@ -388,16 +436,52 @@ class DualTable(PlantSimulation):
         return True
 
     def true_frequency_response(self, freqs_hz: ArrayLike, dt: float) -> np.ndarray:
-        """The sampled plant's response, :meth:`recorded_frequency_response` (F, 2, 2)."""
+        """The sampled plant's response, :meth:`recorded_frequency_response` (F, 2, 2).
+
+        Parameters
+        ----------
+        freqs_hz : array_like, shape (F,)
+            Frequencies, Hz.
+        dt : float
+            Sample interval, s.
+
+        Returns
+        -------
+        ndarray of complex, shape (F, 2, 2)
+            From the references to the measured accelerations, anti-aliasing filter
+            included.
+        """
         return self.recorded_frequency_response(freqs_hz, dt)
 
     # ---------------------------------------------------------------- LTI views
     def poles(self) -> np.ndarray:
-        """Closed-loop poles, rad/s."""
+        """Closed-loop poles, rad/s.
+
+        Returns
+        -------
+        ndarray of complex
+            The eigenvalues of the continuous-time closed loop, rad/s.
+        """
         return np.linalg.eigvals(self.system.A)
 
     def subsystem(self, outputs: Sequence[str]) -> control.StateSpace:
-        """The state-space system from (ref1, ref2) to the named output signals."""
+        """The state-space system from (ref1, ref2) to the named output signals.
+
+        Parameters
+        ----------
+        outputs : sequence of str
+            Names from :data:`SIGNALS`.
+
+        Returns
+        -------
+        control.StateSpace
+            The continuous-time system, inputs and outputs named.
+
+        Raises
+        ------
+        ValueError
+            A name that is not a signal.
+        """
         unknown = [o for o in outputs if o not in SIGNALS]
         if unknown:
             raise ValueError(f"unknown signals {unknown}; available: {list(SIGNALS)}")
@@ -415,13 +499,42 @@ class DualTable(PlantSimulation):
         accelerometer signals. Returned in state-space form, whose frequency
         response is ``[[G11, G12], [G21, G22]]``; ``control.ss2tf`` gives
         polynomials, ill-conditioned at this order (30 states).
+
+        Parameters
+        ----------
+        output : {"acceleration", "measured"}, default "acceleration"
+            True table accelerations ``a1``, ``a2``, or the accelerometers' ``acc1``,
+            ``acc2`` (m/s²).
+
+        Returns
+        -------
+        control.StateSpace
+            The 2 x 2 continuous-time system.
+
+        Raises
+        ------
+        ValueError
+            Another ``output``.
         """
         if output not in ("acceleration", "measured"):
             raise ValueError(f"output must be 'acceleration' or 'measured'; got {output!r}")
         return self.subsystem(["a1", "a2"] if output == "acceleration" else ["acc1", "acc2"])
 
     def frequency_response(self, freqs_hz: ArrayLike, output: str = "acceleration") -> np.ndarray:
-        """Complex ``G(j2πf)`` of :meth:`transfer_matrix`, shape (F, 2, 2)."""
+        """Complex ``G(j2πf)`` of :meth:`transfer_matrix`, shape (F, 2, 2).
+
+        Parameters
+        ----------
+        freqs_hz : array_like, shape (F,)
+            Frequencies, Hz.
+        output : {"acceleration", "measured"}, default "acceleration"
+            As for :meth:`transfer_matrix`.
+
+        Returns
+        -------
+        ndarray of complex, shape (F, 2, 2)
+            The continuous-time response (seed Eq. 13), dimensionless (m/s² per m/s²).
+        """
         f = np.atleast_1d(np.asarray(freqs_hz, dtype=float))
         sys_ = self.transfer_matrix(output)
         # directly on a balanced realisation: python-control's evaluation depends on
@@ -437,6 +550,20 @@ class DualTable(PlantSimulation):
         measured accelerations sampled every ``dt`` (through the recorder's
         anti-aliasing filter by default): what an identified discrete model
         of :meth:`simulate`'s data should match, ``G(e^{jωdt})``.
+
+        Parameters
+        ----------
+        freqs_hz : array_like, shape (F,)
+            Frequencies, Hz.
+        dt : float
+            Sample interval, s.
+        antialias : bool, default True
+            Include the recorder's anti-aliasing filter.
+
+        Returns
+        -------
+        ndarray of complex, shape (F, 2, 2)
+            From the references to ``acc1``, ``acc2``.
         """
         Ad, Bd, C, D = self.discretize(dt, ("acc1", "acc2"), antialias=antialias)
         z = np.exp(2j * np.pi * np.atleast_1d(np.asarray(freqs_hz, dtype=float)) * dt)
@@ -447,6 +574,21 @@ class DualTable(PlantSimulation):
 
         The other table's loop stays closed. Stability margins:
         ``control.stability_margins(plant.loop_transfer(1))``.
+
+        Parameters
+        ----------
+        table : {1, 2}, default 1
+            The table whose loop is cut.
+
+        Returns
+        -------
+        control.StateSpace
+            The SISO loop transfer function (continuous time).
+
+        Raises
+        ------
+        ValueError
+            ``table`` neither 1 nor 2.
         """
         if table not in (1, 2):
             raise ValueError(f"table must be 1 or 2; got {table!r}")
@@ -470,6 +612,34 @@ class DualTable(PlantSimulation):
         states are part of the discretisation. The signals ``raw`` follow the
         outputs, sampled without the filter (the same state: one simulation
         gives both). Cached per arguments.
+
+        Parameters
+        ----------
+        dt : float
+            Sample interval, s.
+        outputs : sequence of str, default ("acc1", "acc2")
+            Signals from :data:`SIGNALS`.
+        antialias : bool, default True
+            Pass the outputs through the anti-aliasing filter.
+        raw : sequence of str, optional
+            Signals appended after ``outputs``, without the filter.
+
+        Returns
+        -------
+        A_d : ndarray, shape (n, n)
+            State matrix of the discrete-time system (with ``antialias``, the filters' states
+            included).
+        B_d : ndarray, shape (n, 2)
+            Its input matrix, from ``ref1``, ``ref2``.
+        C : ndarray, shape (len(outputs) + len(raw), n)
+            Its output matrix, ``outputs`` then ``raw``.
+        D : ndarray, shape (len(outputs) + len(raw), 2)
+            Its feedthrough.
+
+        Raises
+        ------
+        ValueError
+            A non-positive ``dt`` or an unknown signal.
         """
         dt = _check_dt(dt)
         outputs, raw = tuple(outputs), tuple(raw)
@@ -515,6 +685,32 @@ class DualTable(PlantSimulation):
         Within its limits (:meth:`with_limits`) the same simulation samples
         the signals of :data:`~plants.limits.LIMIT_SIGNALS` and raises the
         first limit they pass.
+
+        Parameters
+        ----------
+        u : array_like, shape (N, 2)
+            Reference accelerations of tables 1 and 2, m/s², held over each dt.
+        dt : float
+            Sample interval, s.
+        outputs : sequence of str, default ("acc1", "acc2")
+            The signals sampled (:data:`SIGNALS`).
+        stiffness : sequence of (float, float), optional
+            Damage schedule ``[(t, factor), ...]``: from t (s) on, the link stiffness
+            is ``factor · k``.
+        antialias : bool, default True
+            Sample through the recorder's anti-aliasing filter.
+
+        Returns
+        -------
+        ndarray, shape (N, len(outputs))
+            The sampled signals, in the units of :data:`SIGNALS`.
+
+        Raises
+        ------
+        ValueError
+            ``u`` not (N, 2) or not finite, a bad ``dt``, signal or schedule.
+        StrokeLimitError, ValveLimitError
+            Within its limits, a drive that passes one.
         """
         u = _check_reference(u)
         dt = _check_dt(dt)
@@ -538,7 +734,14 @@ class DualTable(PlantSimulation):
         return y[:, : len(outputs)]
 
     def describe(self) -> dict[str, Any]:
-        """Plant parameters as plain data (for metadata and reports)."""
+        """Plant parameters as plain data (for metadata and reports).
+
+        Returns
+        -------
+        dict
+            ``plant`` (``"linear"``) and each table's, the specimen's and each
+            controller's parameters as dicts.
+        """
         import dataclasses
 
         def flat(obj: Any) -> dict[str, Any]:

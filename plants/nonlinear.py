@@ -293,6 +293,21 @@ class NonlinearDualTable(PlantSimulation):
         """The plant from plain data, as :meth:`plants.DualTable.from_config`.
 
         ``rate`` and ``clip`` as for the constructor.
+
+        Parameters
+        ----------
+        table, table2, specimen, controller, controller2 : dict, optional
+            Changes to the default parameters, per part (``table2`` defaults to
+            ``table``, ``controller2`` to ``controller``).
+        rate : float, default 4000.0
+            Internal integration rate, Hz.
+        clip : bool, default False
+            End stops and speed clamp instead of a stroke error.
+
+        Returns
+        -------
+        NonlinearDualTable
+            The plant with the changed parameters.
         """
         parts = config_parts(table, table2, specimen, controller, controller2)
         linear = DualTable(**parts)
@@ -307,12 +322,24 @@ class NonlinearDualTable(PlantSimulation):
         )
 
     def linearization(self) -> DualTable:
-        """The linear dual table with the same parameters (what it equals at small amplitude)."""
+        """The linear dual table with the same parameters (what it equals at small amplitude).
+
+        Returns
+        -------
+        DualTable
+            The linear plant this one was built on.
+        """
         return self.linear
 
     def with_limits(self) -> NonlinearDualTable:
         """This plant within its limits: a saturated valve raises
-        :class:`~plants.limits.ValveLimitError`, and the end stops raise instead of clipping."""
+        :class:`~plants.limits.ValveLimitError`, and the end stops raise instead of clipping.
+
+        Returns
+        -------
+        NonlinearDualTable
+            A shallow copy with ``limits`` set and ``clip`` off; this plant is unchanged.
+        """
         rig = copy.copy(self)
         rig.limits, rig.clip = True, False  # the integration checks every limit at every step
         return rig
@@ -326,7 +353,36 @@ class NonlinearDualTable(PlantSimulation):
         stiffness: StiffnessSchedule | None = None,
         antialias: bool = True,
     ) -> np.ndarray:
-        """Sampled response (N, len(outputs)) to references ``u`` (N, 2), from rest."""
+        """Sampled response (N, len(outputs)) to references ``u`` (N, 2), from rest.
+
+        Parameters
+        ----------
+        u : array_like, shape (N, 2)
+            Reference accelerations of tables 1 and 2, m/s², held over each dt.
+        dt : float
+            Sample interval, s.
+        outputs : sequence of str, default ("acc1", "acc2")
+            The signals sampled (:data:`~plants.dual_table.SIGNALS`).
+        stiffness : sequence of (float, float), optional
+            Damage schedule ``[(t, factor), ...]``: from t (s) on, the link stiffness
+            is ``factor · k``.
+        antialias : bool, default True
+            Sample through the recorder's anti-aliasing filter.
+
+        Returns
+        -------
+        ndarray, shape (N, len(outputs))
+            The sampled signals, in the units of :data:`~plants.dual_table.SIGNALS`.
+
+        Raises
+        ------
+        ValueError
+            ``u`` not (N, 2) or not finite, a bad ``dt``, signal or schedule.
+        StrokeLimitError
+            A table leaves its stroke or passes its velocity limit (without ``clip``).
+        ValveLimitError
+            Within its limits, a saturated command or valve.
+        """
         u = np.ascontiguousarray(_check_reference(u))
         dt = _check_dt(dt)
         unknown = [o for o in outputs if o not in SIGNAL_INDEX]
@@ -390,7 +446,13 @@ class NonlinearDualTable(PlantSimulation):
         )
 
     def describe(self) -> dict[str, Any]:
-        """Plant parameters as plain data (for metadata and reports)."""
+        """Plant parameters as plain data (for metadata and reports).
+
+        Returns
+        -------
+        dict
+            The linear plant's, with ``plant`` ``"nonlinear"``, ``rate_hz`` and ``clip``.
+        """
         return {
             **self.linear.describe(),
             "plant": "nonlinear",

@@ -38,7 +38,16 @@ class KnownARXSystem(Plant):
     dt : float
         Sample interval, s.
     input_names, output_names : tuple of str
+        The channels' names (default ``u1, u2`` and ``y1, y2``).
     description : str
+        One line on the system, in the data's metadata.
+    units : dict of str to str, optional
+        Unit of each named channel, passed to the simulated IOData.
+
+    Raises
+    ------
+    ValueError
+        Polynomials of the wrong shapes, or an unstable system.
     """
 
     A: np.ndarray
@@ -74,7 +83,13 @@ class KnownARXSystem(Plant):
         return self.B.shape[0] - self.nk
 
     def poles(self) -> np.ndarray:
-        """Discrete-time poles (eigenvalues of the companion form)."""
+        """Discrete-time poles (eigenvalues of the companion form).
+
+        Returns
+        -------
+        ndarray of complex
+            The poles (|z| < 1: stable).
+        """
         F, *_ = lti.state_space_matrices(self.A, self.B)
         return np.linalg.eigvals(F)
 
@@ -99,6 +114,19 @@ class KnownARXSystem(Plant):
             Standard deviation of ξ(k) per output (0 gives noise-free data).
         seed : int, optional
             Seed of the noise generator (needed when ``noise_std > 0``).
+        meta : dict, optional
+            Extra metadata for the IOData.
+
+        Returns
+        -------
+        IOData
+            ``u`` and the simulated ``y``, with the description, noise and seed in the
+            metadata.
+
+        Raises
+        ------
+        ValueError
+            Another ``dt``, a negative ``noise_std``, or noise without a seed.
         """
         self._check_dt(dt)
         u = np.asarray(u, dtype=np.float64)
@@ -135,12 +163,36 @@ class KnownARXSystem(Plant):
         return True
 
     def true_frequency_response(self, freqs_hz: ArrayLike, dt: float) -> np.ndarray:
-        """``G(e^{jωdt}) = A⁻¹B`` (F, ny, nu) at ``freqs_hz``; ``dt`` must be the system's."""
+        """``G(e^{jωdt}) = A⁻¹B`` (F, ny, nu) at ``freqs_hz``; ``dt`` must be the system's.
+
+        Parameters
+        ----------
+        freqs_hz : array_like, shape (F,)
+            Frequencies, Hz.
+        dt : float
+            Sample interval, s: the system's own.
+
+        Returns
+        -------
+        ndarray of complex, shape (F, ny, nu)
+            The exact frequency response.
+
+        Raises
+        ------
+        ValueError
+            Another ``dt``.
+        """
         self._check_dt(dt)
         return lti.frequency_response(self.A, self.B, np.asarray(freqs_hz, dtype=float), self.dt)
 
     def describe(self) -> dict[str, Any]:
-        """The system as plain data: its polynomials, dt and description."""
+        """The system as plain data: its polynomials, dt and description.
+
+        Returns
+        -------
+        dict
+            ``plant``, ``description``, ``dt`` (s) and ``A``, ``B`` as nested lists.
+        """
         return {
             "plant": "known ARX system",
             "description": self.description,
@@ -157,6 +209,17 @@ def coupled_pair(dt: float = defaults.DT) -> KnownARXSystem:
     at dt = 0.01 s); the off-diagonal entries of A_1 couple them and each input
     also reaches the other output through B. Poles, gains and parameters are
     fixed, so the true θ is known exactly.
+
+    Parameters
+    ----------
+    dt : float, default 0.01
+        Sample interval, s; the modes stay at 4 and 7 Hz, the coupling
+        coefficients are fixed.
+
+    Returns
+    -------
+    KnownARXSystem
+        The system, A and B of shape (3, 2, 2).
     """
     r = np.exp(-0.15 * 2 * np.pi * np.array([4.0, 7.0]) * dt)
     w = 2 * np.pi * np.array([4.0, 7.0]) * dt * np.sqrt(1 - 0.15**2)

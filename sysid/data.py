@@ -387,8 +387,10 @@ class IOData:
 
         Returns
         -------
-        first, second : IOData
-            Samples before the split and from it on, each with its own ``t0``.
+        first : IOData
+            The samples before the split.
+        second : IOData
+            The samples from it on, with its own ``t0``.
 
         Raises
         ------

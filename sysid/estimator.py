@@ -109,9 +109,9 @@ def _check_horizon(horizon: object) -> int | None:
 class Estimator:
     """Base class of all estimators (see the module docstring for the contract).
 
-    Class attributes
-    ----------------
-    uses_measured_outputs : bool
+    Attributes
+    ----------
+    uses_measured_outputs : bool (class attribute)
         True when one-step prediction feeds back measured past outputs (ARX,
         RLS, Kalman). An output-error model (an LSTM without autoregressive
         inputs, an FIR model) sets it False: its one-step prediction *is* its
@@ -166,11 +166,21 @@ class Estimator:
     def warm_up(cls, n_inputs: int = 2, n_outputs: int = 2) -> float:
         """Compile the kernels a fit and a prediction run; return the seconds it took.
 
-        For a class with ``compiled_kernels`` it fits an instance with the
-        default hyperparameters to 400 samples of seeded noise and predicts
-        (simulation and one step): numba compiles on first call (or loads its
-        on-disk cache), so a study calls this once per process before it times
-        the first fit, and reports the compilation apart. Other classes: 0.0.
+            For a class with ``compiled_kernels`` it fits an instance with the
+            default hyperparameters to 400 samples of seeded noise and predicts
+            (simulation and one step): numba compiles on first call (or loads its
+            on-disk cache), so a study calls this once per process before it times
+            the first fit, and reports the compilation apart. Other classes: 0.0.
+
+        Parameters
+        ----------
+        n_inputs, n_outputs : int
+            The channels of the seeded noise the kernels are compiled on.
+
+        Returns
+        -------
+        float
+            The seconds the compilation (or the cache's load) took; 0.0 without kernels.
         """
         if not cls.compiled_kernels:
             return 0.0
@@ -191,7 +201,12 @@ class Estimator:
     def kernel_classes(self) -> list[type[Estimator]]:
         """The estimator classes whose kernels a fit of this instance runs (for :meth:`warm_up`).
 
-        Itself by default; a wrapper (an order search) adds the estimator it fits.
+            Itself by default; a wrapper (an order search) adds the estimator it fits.
+
+        Returns
+        -------
+        list of type
+            The classes to :meth:`warm_up`.
         """
         return [type(self)]
 
@@ -217,8 +232,18 @@ class Estimator:
     def get_params(self, deep: bool = True) -> dict[str, Any]:
         """The hyperparameters, as passed to ``__init__``.
 
-        With ``deep=True`` (scikit-learn's default) a hyperparameter that is an
-        estimator itself also contributes its own as ``name__param``.
+            With ``deep=True`` (scikit-learn's default) a hyperparameter that is an
+            estimator itself also contributes its own as ``name__param``.
+
+        Parameters
+        ----------
+        deep : bool, default True
+            Also the hyperparameters of hyperparameters that are estimators.
+
+        Returns
+        -------
+        dict
+            Name to value.
         """
         out = {name: getattr(self, name) for name in self._get_param_names()}
         if deep:
@@ -230,7 +255,22 @@ class Estimator:
     def set_params(self, **params: Any) -> Self:
         """Change hyperparameters (``name__param`` reaches a nested estimator's).
 
-        Unknown names raise ``TypeError`` listing the valid ones.
+            Unknown names raise ``TypeError`` listing the valid ones.
+
+        Parameters
+        ----------
+        **params
+            New values by name (``name__param`` for a nested estimator's).
+
+        Returns
+        -------
+        Estimator
+            self.
+
+        Raises
+        ------
+        TypeError
+            A name that is not a hyperparameter.
         """
         valid = self._get_param_names()
         nested: dict[str, dict[str, Any]] = {}
@@ -292,13 +332,26 @@ class Estimator:
     def fit(self, data: IOData | Sequence[IOData] | ArrayLike, y: ArrayLike | None = None) -> Self:
         """Identify the model from one experiment or a sequence of experiments; return self.
 
-        ``data`` is an :class:`~sysid.data.IOData` (or a sequence of them),
-        which carries its outputs: ``y`` must then be None (scikit-learn's
-        model selection passes ``y=None``). Or, as scikit-learn's ``fit(X, y)``:
-        ``data`` the inputs (N, nu) and ``y`` the outputs (N, ny) of one
-        experiment, as arrays, sampled at dt = 1 (time in samples); then
-        scikit-learn's own scorers (``scoring="r2"``, ...) compare
-        :meth:`predict` of the inputs with the outputs.
+            ``data`` is an :class:`~sysid.data.IOData` (or a sequence of them),
+            which carries its outputs: ``y`` must then be None (scikit-learn's
+            model selection passes ``y=None``). Or, as scikit-learn's ``fit(X, y)``:
+            ``data`` the inputs (N, nu) and ``y`` the outputs (N, ny) of one
+            experiment, as arrays, sampled at dt = 1 (time in samples); then
+            scikit-learn's own scorers (``scoring="r2"``, ...) compare
+            :meth:`predict` of the inputs with the outputs.
+
+        Parameters
+        ----------
+        data : IOData, sequence of IOData, or array_like (N, nu) or (N, nu + ny)
+            The experiments; or, with ``y``, one record's inputs (or the record
+            ``np.column_stack([u, y])``, recognised by its last columns equal to ``y``).
+        y : array_like (N, ny), optional
+            The outputs, with array inputs only.
+
+        Returns
+        -------
+        Estimator
+            self, fitted.
         """
         experiments = self._experiments(data, y, f"{type(self).__name__}.fit", dt=1.0)
         self._validate_params()
@@ -556,13 +609,27 @@ class Estimator:
     ) -> float:
         """One number, higher is better, as every scikit-learn estimator's ``score``.
 
-        The mean **fit %** (NRMSE fit, 100 (1 - |y - ŷ| / |y - ȳ|), MATLAB's
-        ``compare``) over the outputs — and the experiments, given several — of
-        the free-run simulation (``horizon=None``; ``horizon=1``: one-step
-        prediction), after the initial window. ``y`` must be None when
-        ``data`` is IOData, whose outputs it holds; with ``data`` the inputs
-        as an array (scikit-learn's ``score(X, y)``), ``y`` are the outputs.
-        The metrics per output are :meth:`score_table`'s.
+            The mean **fit %** (NRMSE fit, 100 (1 - |y - ŷ| / |y - ȳ|), MATLAB's
+            ``compare``) over the outputs — and the experiments, given several — of
+            the free-run simulation (``horizon=None``; ``horizon=1``: one-step
+            prediction), after the initial window. ``y`` must be None when
+            ``data`` is IOData, whose outputs it holds; with ``data`` the inputs
+            as an array (scikit-learn's ``score(X, y)``), ``y`` are the outputs.
+            The metrics per output are :meth:`score_table`'s.
+
+        Parameters
+        ----------
+        data : IOData, sequence of IOData, or array_like
+            The data to score (as for :meth:`fit`).
+        y : array_like, optional
+            The outputs, with array inputs only.
+        horizon : int or None
+            None: the free-run simulation; k: the k-step prediction.
+
+        Returns
+        -------
+        float
+            The mean fit % (higher is better).
         """
         self._check_fitted()
         names = (self.input_names_, self.output_names_)
@@ -575,14 +642,21 @@ class Estimator:
     def score_table(self, data: IOData, horizon: int | None = None) -> pd.DataFrame:
         """Metrics per output channel, after the initial window.
 
-        Returns
-        -------
-        DataFrame
-            One row per output (index ``output``), the columns of
-            :data:`sysid.metrics.METRICS` (``rmse_db`` relative to the signal,
-            ``rmse_db_abs`` re 1 unit), plus ``mode`` (simulation, one-step,
-            k-step), ``n_samples`` scored and a ``note`` (``unstable`` when
-            the prediction diverged: it then scores +inf dB and never raises).
+            Returns
+            -------
+            DataFrame
+                One row per output (index ``output``), the columns of
+                :data:`sysid.metrics.METRICS` (``rmse_db`` relative to the signal,
+                ``rmse_db_abs`` re 1 unit), plus ``mode`` (simulation, one-step,
+                k-step), ``n_samples`` scored and a ``note`` (``unstable`` when
+                the prediction diverged: it then scores +inf dB and never raises).
+
+        Parameters
+        ----------
+        data : IOData
+            The experiment to score.
+        horizon : int or None
+            None: the free-run simulation; k: the k-step prediction.
         """
         return score_table(data, self.predict(data, horizon), self.n_initial_, horizon)
 
@@ -616,7 +690,18 @@ class Estimator:
         return float(np.max(np.abs(poles))) if poles.size else 0.0
 
     def frequency_response(self, freqs_hz: ArrayLike) -> np.ndarray:
-        """The fitted linear model's ``G(e^{jωdt})`` at ``freqs_hz`` (Hz), shape (len, ny, nu)."""
+        """The fitted linear model's ``G(e^{jωdt})`` at ``freqs_hz`` (Hz), shape (len, ny, nu).
+
+        Parameters
+        ----------
+        freqs_hz : array_like
+            Frequencies, Hz.
+
+        Returns
+        -------
+        ndarray, shape (len(freqs_hz), ny, nu)
+            Complex.
+        """
         return self._require_linear("frequency response").frequency_response(freqs_hz)
 
     def to_control(self) -> ControlSystems:
@@ -641,11 +726,21 @@ class Estimator:
     def artifacts(self, freqs_hz: np.ndarray | None = None) -> dict[str, np.ndarray]:
         """The arrays a study stores with this fitted estimator for its report.
 
-        The keys are those of :mod:`sysid.artifacts`. The default gives the
-        frequency response on ``freqs_hz`` when the estimator is tagged
-        ``lti_model``, and an iterative fit's iterations (``n_iter_``) with
-        its limit (``max_iter``); subclasses add what else they have (a
-        parameter trajectory, a loss curve) by extending the parent's dictionary.
+            The keys are those of :mod:`sysid.artifacts`. The default gives the
+            frequency response on ``freqs_hz`` when the estimator is tagged
+            ``lti_model``, and an iterative fit's iterations (``n_iter_``) with
+            its limit (``max_iter``); subclasses add what else they have (a
+            parameter trajectory, a loss curve) by extending the parent's dictionary.
+
+        Parameters
+        ----------
+        freqs_hz : ndarray, optional
+            The frequencies (Hz) of the stored frequency response; None: none stored.
+
+        Returns
+        -------
+        dict of str to ndarray
+            The arrays, by :mod:`sysid.artifacts` key.
         """
         self._check_fitted()
         out: dict[str, np.ndarray] = {}
@@ -720,7 +815,18 @@ EstimatorT = TypeVar("EstimatorT", bound=Estimator)
 
 
 def clone(estimator: EstimatorT) -> EstimatorT:
-    """An unfitted copy of ``estimator`` with deep copies of its hyperparameters."""
+    """An unfitted copy of ``estimator`` with deep copies of its hyperparameters.
+
+    Parameters
+    ----------
+    estimator : Estimator
+        The estimator to copy.
+
+    Returns
+    -------
+    Estimator
+        The same class with the same hyperparameters, not fitted.
+    """
     if not isinstance(estimator, Estimator):
         raise TypeError(f"clone() takes an Estimator; got {type(estimator).__name__}")
     params = {k: copy.deepcopy(v) for k, v in estimator.get_params(deep=False).items()}

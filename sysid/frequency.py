@@ -129,8 +129,10 @@ class FrequencyResponseEstimate:
 
         Returns
         -------
-        lower, upper : ndarray, shape (F, ny, nu)
-            ``20 log10(|G| - radius)`` and ``20 log10(|G| + radius)``, dB.
+        lower : ndarray, shape (F, ny, nu)
+            ``20 log10(|G| - radius)``, dB.
+        upper : ndarray, shape (F, ny, nu)
+            ``20 log10(|G| + radius)``, dB.
         """
         mag = np.abs(self.G)
         with np.errstate(divide="ignore", invalid="ignore"):

@@ -46,8 +46,10 @@ def check_polynomials(A: np.ndarray, B: np.ndarray) -> tuple[np.ndarray, np.ndar
 
     Returns
     -------
-    A, B : ndarray
-        The same polynomials as float64 arrays.
+    A : ndarray
+        ``A`` as a float64 array.
+    B : ndarray
+        ``B`` as a float64 array.
 
     Raises
     ------

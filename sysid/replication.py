@@ -943,41 +943,30 @@ def replicate(
     plant : Plant
         The table(s): ``plant.simulate(drive, dt).y`` are the accelerations.
     target : ndarray (N, ny)
-        Target accelerations of every table, in the plant's output units.
+        Target accelerations of every table, in the plant's output units; ``dt`` (s) apart.
     dt : float
         Sample interval, s.
     model : ModelResponse
         The identified Ĥ (ny × nu) whose regularised inverse corrects the drives.
-    iterations : int
-        Corrections after the first drive (iteration 0, the inverse of the target).
-    gain : float
-        α in (0, 1]: the share of each correction applied.
-    regularisation : float
-        ε of the regularised inverse.
-    tolerance_db : float
-        Stop when every table's measured error is at most this (dB rel).
-    snr_db : float, optional
-        Sensor noise on the measured accelerations (a fresh draw per
-        iteration, seeded by ``seed``); None: noise-free.
-    seed : int, default 0
-        Seed of the sensor noise draws.
-    stop_early : bool
-        Stop at the tolerance, or when the error no longer falls (module
-        docstring); False runs every iteration (a study compares the models
-        at every iteration, divergence included). A refused drive stops it
-        either way.
-    stop_on_growth : bool
-        With ``stop_early``, also stop when the error did not fall in
-        :data:`GROWTH_STOP` iterations in a row; False stops only at the
-        tolerance (as a lab does: it stops when every output is within it,
-        and otherwise runs the iterations it planned, so divergence shows).
+    iterations, gain : int, float
+        Corrections after the first drive (the inverse of the target); α in (0, 1],
+        the share of each correction applied.
+    regularisation, tolerance_db : float
+        ε of the regularised inverse; stop when every table's measured error is at most
+        ``tolerance_db`` (dB rel).
+    snr_db, seed : float or None, int
+        Sensor noise on the measured accelerations (a fresh draw per iteration from
+        ``seed``); None: noise-free.
+    stop_early, stop_on_growth : bool
+        Stop at the tolerance, or when the error no longer falls — with
+        ``stop_on_growth``, also after :data:`GROWTH_STOP` iterations without a fall
+        (module docstring); False runs every iteration (divergence shows). A refused
+        drive stops it either way.
     limits : bool
-        Run the plant within its limits (:meth:`~sysid.plant.Plant.with_limits`:
-        a drive past a table's stroke, velocity or valve is refused); False
-        runs every drive the plant's equations take.
+        Run the plant within its limits (:meth:`~sysid.plant.Plant.with_limits`: a
+        drive past a table's stroke, velocity or valve is refused).
     **unknown
-        Not accepted: any other keyword is a ``TypeError`` (a misspelt option is not
-        ignored).
+        Not accepted: any other keyword is a ``TypeError``.
 
     Returns
     -------
@@ -989,8 +978,6 @@ def replicate(
     ValueError
         An invalid target, dt, gain, iterations, tolerance or regularisation; a model
         whose outputs are not the target's tables; a first drive the plant refuses.
-    TypeError
-        An unknown keyword argument.
     """
     if unknown:
         raise TypeError(f"replicate() got unexpected keyword arguments {sorted(unknown)}")

@@ -45,15 +45,8 @@ MODULES = (
 #: The numpydoc codes no public object may have.
 CODES = frozenset({"GL08", "PR01", "PR02", "RT01"})
 
-#: PENDING: modules being edited by another change; the objects they define (and the methods
-#: their classes define, wherever those are inherited) are left out of the check until their
-#: docstrings have their sections. Empty this set once they do.
-PENDING = {
-    "sysid.estimator",
-    "sysid.plot",
-    "estimators.lstm",
-    "estimators.lstm_bypass",
-}
+#: Modules left out of the check (none: every public object has its sections).
+PENDING: set[str] = set()
 
 #: The project's top-level packages: members inherited from anywhere else (object, dataclass
 #: machinery, numpy, scikit-learn's BaseEstimator) are not this project's API.

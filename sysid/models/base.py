@@ -348,17 +348,17 @@ class LinearModel:
     def zeros(self) -> np.ndarray:
         """The plant's transmission zeros (:func:`transmission_zeros` of its realisation).
 
-        Raises
-        ------
-        ValueError
-            When the plant is not square (ny ≠ nu) or its transfer matrix has
-            deficient rank: it then has no finite set of transmission zeros.
-
         Returns
         -------
         ndarray of complex
             The zeros (discrete time, z-plane); decoupling zeros of the realisation
             left out.
+
+        Raises
+        ------
+        ValueError
+            When the plant is not square (ny ≠ nu) or its transfer matrix has
+            deficient rank: it then has no finite set of transmission zeros.
         """
         ss = self.to_state_space()
         z = transmission_zeros(ss.A, ss.B, ss.C, ss.D)

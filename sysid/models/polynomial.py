@@ -457,9 +457,10 @@ class PolynomialModel(LinearModel):
 
         Returns
         -------
-        G, H : control.TransferFunction
-            The plant (inputs to outputs) and the noise model (innovations to outputs),
-            discrete time with ``dt`` set.
+        G : control.TransferFunction
+            The plant, from the inputs to the outputs (discrete time, ``dt`` set).
+        H : control.TransferFunction
+            The noise model, from the innovations to the outputs.
         """
         if self.coupled:
             return super().to_transfer_functions()

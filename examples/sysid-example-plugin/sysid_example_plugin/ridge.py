@@ -1,8 +1,9 @@
 """A ridge-regularised ARX estimator (seed Eqs. 14-16 with a penalty).
 
-Built on :class:`estimators.polynomial.PolynomialModel`, which brings the
-prediction, simulation and python-control export of an ARX model: the plugin
-only says how θ is estimated.
+Built on :class:`estimators.polynomial.ARXStructureMixin`, whose ``model_``
+(a :class:`sysid.models.PolynomialModel`) brings the prediction, simulation
+and python-control export of an ARX model: the plugin only says how θ is
+estimated.
 """
 
 from __future__ import annotations
@@ -11,13 +12,15 @@ from typing import Any
 
 import numpy as np
 
-from estimators.polynomial import PolynomialModel
+from estimators.polynomial import ARXStructureMixin, polynomial_tags
 from sysid.data import IOData
+from sysid.estimator import Estimator
+from sysid.tags import EstimatorTags
 
 __all__ = ["RidgeARX"]
 
 
-class RidgeARX(PolynomialModel):
+class RidgeARX(Estimator, ARXStructureMixin):
     """ARX (seed Eqs. 14-16) with a ridge penalty on the scaled parameters.
 
     θ minimises ``||Y - Φθ||² + alpha ||S θ||²``, where ``S`` scales every
@@ -41,6 +44,8 @@ class RidgeARX(PolynomialModel):
         Parameters in the layout of seed Eq. 16.
     """
 
+    compiled_kernels = True  # the ARX predictor is a numba loop
+
     def __init__(
         self, na: Any = 4, nb: Any = 4, nk: Any = 1, structure: str = "full", alpha: float = 1e-3
     ) -> None:
@@ -49,6 +54,10 @@ class RidgeARX(PolynomialModel):
         self.nk = nk
         self.structure = structure
         self.alpha = alpha
+
+    def __sysid_tags__(self) -> EstimatorTags:
+        """An ARX model (linear, LTI, equation error; orders na, nb, nk)."""
+        return polynomial_tags(super().__sysid_tags__())
 
     def _validate_params(self) -> None:
         self._check_structure_params()
