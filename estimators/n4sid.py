@@ -548,7 +548,7 @@ def _input_regressors(A, C, sig, out):  # pragma: no cover - compiled
 
 
 @numba.njit(cache=True)
-def _autoregressionimpulse_matrices(coef, length):  # pragma: no cover - compiled
+def _autoregression_impulse(coef, length):  # pragma: no cover - compiled
     """Impulse response ``h_t`` (length, ny, ny) of ``(I - Σ_k a_k q⁻ᵏ)⁻¹``.
 
     ``coef`` is the (p·ny, ny) least-squares solution of ``r(t)ᵀ ≈ Σ_k
@@ -1377,7 +1377,7 @@ class N4SID(Estimator, InnovationsFitMixin):
         coef, cov = _residual_autoregression(residuals, int(self.horizon), ny)
         longest = max(impulses, key=len)
         with np.errstate(all="ignore"):
-            h = _autoregressionimpulse_matrices(np.ascontiguousarray(coef), len(longest))
+            h = _autoregression_impulse(np.ascontiguousarray(coef), len(longest))
         half = len(h) // 2
         if not _bounded(h) or np.max(np.abs(h[half:])) > np.max(np.abs(h[1 : half + 1])):
             warnings.warn(

@@ -561,4 +561,10 @@ class OrderSearch(Estimator):
             inner = vars(self).get("best_estimator_")
             if inner is not None:
                 return getattr(inner, name)
+            from sysid import exceptions
+
+            raise exceptions.NotFittedError(
+                f"this {type(self).__name__} is not fitted yet: it has no {name}; call "
+                "fit(data) first"
+            )
         raise AttributeError(f"{type(self).__name__!r} object has no attribute {name!r}")

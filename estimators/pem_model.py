@@ -368,7 +368,12 @@ class PredictionErrorModel(Estimator):
         """The fitted model: a :class:`~sysid.models.PolynomialModel` (per output A, B, C, D, F)."""
         self._check_fitted()
         own = vars(self)
-        key = (id(self.polynomials_), id(own.get("state_covariance_")), self.dt_)
+        arrays: list[np.ndarray | None] = [
+            a for p in self.polynomials_ for a in (p.A, *p.B, p.C, p.D, *p.F)
+        ]
+        arrays += [own.get("state_covariance_"), own.get("residual_variance_"),
+                   self.noise_covariance_]  # fmt: skip
+        key = (*(b"" if a is None else np.asarray(a).tobytes() for a in arrays), self.dt_)
         cached = own.get("_model_cache")
         if cached is not None and cached[0] == key:
             return cached[1]

@@ -681,10 +681,15 @@ class RecursiveARX(Estimator, ARXStructureMixin):
         )
 
     def _model_noise_covariance(self) -> np.ndarray | None:
-        """The covariance of the a priori prediction errors ``innovations_`` (the model's noise)."""
+        """The covariance of the a priori prediction errors ``innovations_`` (the model's noise).
+
+        Over the second half of the rows: the first holds the learning transient
+        (errors of estimates still far from the final θ).
+        """
         e = vars(self).get("innovations_")
         if e is None:
             return None
+        e = e[e.shape[0] // 2 :]
         e = e[np.all(np.isfinite(e), axis=1)]
         return e.T @ e / e.shape[0] if e.shape[0] else None
 

@@ -112,7 +112,9 @@ class InnovationsFitMixin:
         own = vars(self)
         parts = [own.get(name) for name in ("A_", "B_", "C_", "D_", "K_", "noise_covariance_",
                  "state_covariance_", "residual_variance_", "parameter_covariance_")]  # fmt: skip
-        key = (*(id(p) for p in parts), self.dt_, self._initial_window())
+        # by content: an array edited in place is another model
+        key = (*(b"" if p is None else np.asarray(p).tobytes() for p in parts), self.dt_,
+               self._initial_window())  # fmt: skip
         cached = own.get("_model_cache")
         if cached is not None and cached[0] == key:
             return cached[1]

@@ -74,16 +74,43 @@ def _two_d(name: str, X: object) -> np.ndarray:
     return _as_channels(name, X)  # type: ignore[arg-type]  # checked there
 
 
-def _inputs_of_record(X: np.ndarray, y: np.ndarray) -> np.ndarray:
+#: How close (relative to the outputs' peak) X's last columns must be to y to be the record's
+#: outputs: a record converted to float32 still is one.
+RECORD_TOLERANCE = 1e-6
+
+
+def _same_outputs(tail: np.ndarray, y: np.ndarray) -> bool:
+    """Whether ``tail`` holds the outputs ``y`` (to :data:`RECORD_TOLERANCE` of their peak)."""
+    scale = max(float(np.max(np.abs(y))), np.finfo(float).tiny)
+    return bool(np.allclose(tail, y, rtol=RECORD_TOLERANCE, atol=RECORD_TOLERANCE * scale))
+
+
+def _inputs_of_record(X: np.ndarray, y: np.ndarray, where: str) -> np.ndarray:
     """The inputs of ``X``: all of it, or its first columns when its last ones are ``y``.
 
     ``fit(np.column_stack([u, y]), y)`` passes the record (inputs then
     outputs), as :meth:`Estimator.predict` on arrays takes it; the outputs'
-    columns are recognised by being equal to ``y``.
+    columns are recognised by being equal to ``y`` (to :data:`RECORD_TOLERANCE`).
+    Columns that are ``y`` transformed — scaled, shifted: a transformer in a
+    pipeline changed the record — are refused rather than read as inputs.
     """
     ny = y.shape[1]
-    if X.shape[1] > ny and X.shape[0] == y.shape[0] and np.array_equal(X[:, -ny:], y):
+    if X.shape[1] <= ny or X.shape[0] != y.shape[0]:
+        return X
+    tail = X[:, -ny:]
+    if _same_outputs(tail, y):
         return X[:, :-ny]
+    for j in range(ny):
+        a, b = tail[:, j] - tail[:, j].mean(), y[:, j] - y[:, j].mean()
+        norm = float(np.linalg.norm(a) * np.linalg.norm(b))
+        if norm > 0 and abs(float(a @ b)) / norm > 1 - 1e-9:
+            raise ValueError(
+                f"{where}: X's last {ny} columns are the outputs y transformed (column "
+                f"{X.shape[1] - ny + j} is an affine image of output {j}): a record whose "
+                "outputs were scaled (a transformer in a pipeline?) would be read as inputs. "
+                "Pass the record's outputs as measured (transform the inputs only, e.g. with "
+                "a ColumnTransformer), or the inputs alone"
+            )
     return X
 
 
@@ -303,7 +330,7 @@ class Estimator:
         return Tags(
             estimator_type="regressor",
             # outputs (N, ny), one or several: a model of every output at once
-            target_tags=TargetTags(required=False, multi_output=True, single_output=False),
+            target_tags=TargetTags(required=False, multi_output=True, single_output=True),
             regressor_tags=RegressorTags(),
         )
 
@@ -393,14 +420,32 @@ class Estimator:
                 f"with their outputs y (N, ny); got {type(data).__name__} and no y"
             )
         u, out = _two_d(f"{where}: the inputs", data), _as_channels(f"{where}: y", y)
-        u = _inputs_of_record(u, out)
         if where.endswith(".fit") or "n_outputs_" not in vars(self):
-            self.n_features_in_ = int(np.asarray(data).shape[1])
-        elif u.shape[1] != self.n_inputs_:
-            self._array_record(np.asarray(data), None, where)  # the columns' error
+            self.n_features_in_ = int(u.shape[1])
+            self._y_was_1d = np.asarray(y).ndim == 1
+            u = _inputs_of_record(u, out, where)
+        else:
+            u = self._inputs_of(u, out, where)
         if names is None:
             return [IOData(u=u, y=out, dt=dt)]
         return [IOData(u=u, y=out, dt=dt, input_names=names[0], output_names=names[1])]
+
+    def _inputs_of(self, X: np.ndarray, y: np.ndarray, where: str) -> np.ndarray:
+        """The inputs of an array ``X`` scored against ``y`` by a fitted estimator.
+
+        ``nu`` columns are the inputs; ``nu + ny`` the record, whose outputs must be ``y``.
+        """
+        nu, ny = self.n_inputs_, self.n_outputs_
+        if X.shape[1] == nu + ny and X.shape[0] == y.shape[0]:
+            if not _same_outputs(X[:, nu:], y):
+                raise ValueError(
+                    f"{where}: X has {nu + ny} columns, the record of {nu} inputs and {ny} "
+                    "outputs, but its last columns are not the outputs y scored against"
+                )
+            return X[:, :nu]
+        if X.shape[1] != nu:
+            self._array_record(X, None, where)  # the columns' error
+        return X
 
     def _input_memory(self) -> int:
         """How many samples of each input the fitted model's output depends on (override)."""
@@ -508,6 +553,8 @@ class Estimator:
         ndarray, shape (N, ny)
             The first ``n_initial_`` rows are the measured outputs of the
             initial window, not predictions; :meth:`score_table` leaves them out.
+            Shape (N,) for arrays when the estimator was fitted on a 1-D ``y``
+            (scikit-learn's convention).
         """
         self._check_fitted()
         horizon = _check_horizon(horizon)
@@ -517,7 +564,8 @@ class Estimator:
                 f"{where} takes one IOData (or the inputs as an array); got a sequence of "
                 f"{len(data)}: predict each experiment"
             )
-        if not isinstance(data, IOData):
+        arrays = not isinstance(data, IOData)
+        if arrays:
             data = self._array_record(data, horizon, where)
         data = self._check_data(data, where)
         with np.errstate(over="ignore", invalid="ignore"):
@@ -528,6 +576,8 @@ class Estimator:
                 f"{type(self).__name__}._predict returned shape {yhat.shape}; expected {expected}"
             )
         self._check_prediction(yhat, horizon)
+        if arrays and vars(self).get("_y_was_1d") and yhat.shape[1] == 1:
+            return yhat[:, 0]  # scikit-learn's convention: y fitted 1-D, predicted 1-D
         return yhat
 
     def _array_record(self, X: object, horizon: int | None, where: str) -> IOData:

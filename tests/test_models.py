@@ -243,3 +243,39 @@ def test_every_estimator_sets_model_and_predicts_through_it(name, records):
         for horizon in (None, 1):
             np.testing.assert_array_equal(model.predict(test, horizon), est.predict(test, horizon))
     assert isinstance(model, LinearModel) == est.__sysid_tags__().linear
+
+
+def test_a_record_is_its_outputs_to_round_off_and_transformed_outputs_are_refused(elcentro):
+    from sklearn.pipeline import make_pipeline
+    from sklearn.preprocessing import StandardScaler
+
+    train, test = elcentro
+    record = np.column_stack([train.u, train.y])
+    as_float32 = ARX(4, 4, 1).fit(record.astype(np.float32), train.y)
+    assert as_float32.n_inputs_ == train.n_inputs  # the record, not 4 inputs
+    with pytest.raises(ValueError, match="outputs y transformed"):
+        make_pipeline(StandardScaler(), ARX(4, 4, 1)).fit(record, train.y)
+    model = ARX(4, 4, 1).fit(train.u, train.y)
+    with pytest.raises(ValueError, match="not the outputs y"):
+        model.score(np.column_stack([test.u, 2 * test.y]), test.y)
+
+
+def test_a_one_dimensional_y_is_predicted_one_dimensional():
+    rng = np.random.default_rng(3)
+    u = rng.standard_normal((300, 2))
+    y = np.convolve(u[:, 0], [0.0, 1.0, 0.5])[:300] + 0.01 * rng.standard_normal(300)
+    model = ARX(2, 2, 1).fit(u, y)
+    assert model.predict(np.column_stack([u, y])).shape == (300,)
+    assert model.predict(IOData(u=u, y=y[:, None], dt=1.0)).shape == (300, 1)
+
+
+def test_a_model_without_a_window_gets_the_one_its_structure_needs():
+    ss = StateSpaceModel(A=np.diag([0.5, 0.2]), B=np.ones((2, 1)), C=np.ones((1, 2)),
+                         D=[[0.0]], K=np.zeros((2, 1)), dt=0.01)  # fmt: skip
+    assert ss.n_initial == 10
+    arx = PolynomialModel(A=[[[1.0, -0.5, 0.1]]], B=[[[0.0, 1.0]]], dt=0.01)
+    assert arx.n_initial == 2
+    oe = PolynomialModel(A=[[[1.0]]], B=[[[0.0, 1.0]]], F=[[[1.0, -0.9]]], dt=0.01)
+    assert oe.n_initial == 10
+    with pytest.raises(ValueError, match="n_initial"):
+        ss.replace(n_initial=-3)

@@ -97,6 +97,33 @@ def transmission_zeros(
     return np.asarray(z)
 
 
+#: ``n_initial`` not given: derived from the model's structure (:func:`derived_window`).
+DERIVED = -1
+
+
+def derived_window(n_states: int, n_outputs: int, memory: int = 0) -> int:
+    """The initial window a model given without one gets: as the toolkit's fits choose it.
+
+    At least ``memory`` (the lags its difference equation reads), and for a
+    model with states at least ``max(10, 2 ⌈n / ny⌉)`` samples — enough to
+    estimate the state from (``N4SID``, ``SSEST`` and the prediction-error models).
+
+    Parameters
+    ----------
+    n_states, n_outputs : int
+        The states of its realisation and its outputs.
+    memory : int
+        The lags its difference equation reads (0 for a state-space model).
+
+    Returns
+    -------
+    int
+    """
+    if n_states == 0:
+        return int(memory)
+    return max(int(memory), 10, 2 * -(-n_states // max(1, n_outputs)))
+
+
 class LinearModel:
     """Base of the fitted linear models (:class:`~sysid.models.StateSpaceModel`,
     :class:`~sysid.models.PolynomialModel`); see the module docstring."""
@@ -399,10 +426,27 @@ class LinearModel:
         return (
             self._meta() == other._meta()
             and mine.keys() == theirs.keys()
-            and all(np.array_equal(mine[k], theirs[k]) for k in mine)
+            and all(np.array_equal(mine[k], theirs[k], equal_nan=True) for k in mine)
         )
 
     __hash__ = None  # type: ignore[assignment]  # a value of arrays: compared, not hashed
+
+    def replace(self, **changes: Any) -> Any:
+        """A copy with ``changes`` (field names), as :func:`dataclasses.replace`.
+
+        Parameters
+        ----------
+        **changes
+            New values of fields.
+
+        Returns
+        -------
+        LinearModel
+            A model of the same kind.
+        """
+        import dataclasses
+
+        return dataclasses.replace(self, **changes)  # type: ignore[type-var]  # a dataclass
 
     # ------------------------------------------------------------ files
     def save(self, path: str | Path) -> Path:

@@ -36,7 +36,7 @@ from numpy.typing import ArrayLike
 
 from sysid import lti
 from sysid.data import IOData
-from sysid.models.base import ControlSystems, LinearModel
+from sysid.models.base import DERIVED, ControlSystems, LinearModel, derived_window
 from sysid.models.statespace import StateSpaceModel
 
 if TYPE_CHECKING:
@@ -115,8 +115,11 @@ class PolynomialModel(LinearModel):
     noise_covariance : array_like, optional
         Covariance of the innovations e(t), (ny, ny).
     input_names, output_names : tuple of str, optional
-    n_initial : int
-        The initial window (samples whose measured outputs set a prediction's state).
+    n_initial : int, optional
+        The initial window (samples whose measured outputs set a prediction's
+        state); by default the lags of the difference equation, and for a model
+        with a noise model or F at least ``max(10, 2 ⌈n / ny⌉)`` of its realisation
+        (:func:`~sysid.models.base.derived_window`).
     shared_denominator : bool
         The inputs of each output share one F.
     state_covariance, residual_variance : array_like, optional
@@ -144,7 +147,7 @@ class PolynomialModel(LinearModel):
     noise_covariance: np.ndarray | None = None
     input_names: tuple[str, ...] = ()
     output_names: tuple[str, ...] = ()
-    n_initial: int = 0
+    n_initial: int = DERIVED
     shared_denominator: bool = False
     state_covariance: np.ndarray | None = None
     residual_variance: np.ndarray | None = None
@@ -185,8 +188,20 @@ class PolynomialModel(LinearModel):
             object.__setattr__(self, "parameter_covariance", covs)
         self._set_names(nu, ny)
         object.__setattr__(self, "dt", float(self.dt))
-        object.__setattr__(self, "n_initial", int(self.n_initial))
+        object.__setattr__(self, "n_initial", self._window())
         object.__setattr__(self, "shared_denominator", bool(self.shared_denominator))
+
+    def _window(self) -> int:
+        """The initial window given, or :func:`~sysid.models.base.derived_window`'s."""
+        if self.n_initial != DERIVED:
+            if int(self.n_initial) < 0:
+                raise ValueError(f"PolynomialModel: n_initial must be >= 0; got {self.n_initial}")
+            return int(self.n_initial)
+        A, B = self.A_matrix, self.B_matrix
+        memory = max(A.shape[0] - 1, B.shape[0] - 1)
+        if self.equation_error:
+            return memory
+        return derived_window(self._realisation_matrices()[0].shape[0], self.n_outputs, memory)
 
     def _check(self, A: tuple[Row, ...], B: tuple[Row, ...], C: Row, D: Row,
                F: tuple[Row, ...], nu: int) -> None:  # fmt: skip
@@ -346,15 +361,18 @@ class PolynomialModel(LinearModel):
             pos += m
         return A, B, C, D, K
 
-    @functools.cached_property
-    def _realisation(self) -> StateSpaceModel:
+    def _realisation_matrices(self) -> tuple[np.ndarray, ...]:
+        """``(A, B, C, D, K)`` of the realisation (module docstring)."""
         nu = self.n_inputs
         if all(f.size == 1 for row in self.F for f in row):
             Abar, Bbar = self._no_f_polynomials
             F, G, H, Dm = lti.state_space_matrices(Abar, Bbar)
-            A, B, K, C, D = F, G[:, :nu], G[:, nu:], H, Dm[:, :nu]
-        else:
-            A, B, C, D, K = self._with_f_matrices()
+            return F, G[:, :nu], H, Dm[:, :nu], G[:, nu:]
+        return self._with_f_matrices()
+
+    @functools.cached_property
+    def _realisation(self) -> StateSpaceModel:
+        A, B, C, D, K = self._realisation_matrices()
         return StateSpaceModel(
             A=A, B=B, C=C, D=D, K=K, dt=self.dt, noise_covariance=self.noise_covariance,
             input_names=self.input_names, output_names=self.output_names,

@@ -162,7 +162,8 @@ class StabilityFinding:
 
 def _radius_text(radius: float) -> str:
     if radius < 1.0 - MARGINAL_TOLERANCE:
-        return f"Stable: largest pole |z| = {radius:.4g}."
+        digits = ".4g" if radius < 0.999 else ".7g"  # 0.99995 is not "1"
+        return f"Stable: largest pole |z| = {radius:{digits}}."
     if radius < 1.0:
         return (
             f"MARGINAL: largest pole |z| = {radius:.10g}, within {MARGINAL_TOLERANCE:g} of the "

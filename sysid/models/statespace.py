@@ -30,19 +30,15 @@ learned of the states and of the residuals (``state_covariance``,
 
 from __future__ import annotations
 
-import dataclasses
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Any, ClassVar
+from typing import Any, ClassVar
 
 import numpy as np
 from numpy.typing import ArrayLike
 
 from sysid.data import IOData
-from sysid.models.base import ControlSystems, LinearModel
+from sysid.models.base import DERIVED, ControlSystems, LinearModel, derived_window
 from sysid.models.innovations import innovations_run, window_state
-
-if TYPE_CHECKING:
-    pass
 
 __all__ = ["StateSpaceModel"]
 
@@ -70,9 +66,10 @@ class StateSpaceModel(LinearModel):
         Covariance of the innovations e(t), (ny, ny); zeros when not given.
     input_names, output_names : tuple of str, optional
         The channels' names (``u1, u2, ...`` and ``y1, y2, ...`` by default).
-    n_initial : int
+    n_initial : int, optional
         The initial window: the samples whose measured outputs set the state
-        a prediction starts from.
+        a prediction starts from (by default ``max(10, 2 ⌈n / ny⌉)``, 0 without
+        states: :func:`~sysid.models.base.derived_window`).
     state_covariance : array_like, optional
         Covariance of the states along the training data (n, n): the prior
         of the initial-state estimate.
@@ -103,7 +100,7 @@ class StateSpaceModel(LinearModel):
     noise_covariance: np.ndarray | None = None
     input_names: tuple[str, ...] = ()
     output_names: tuple[str, ...] = ()
-    n_initial: int = 0
+    n_initial: int = DERIVED
     state_covariance: np.ndarray | None = None
     residual_variance: np.ndarray | None = None
     x0: np.ndarray | None = None
@@ -126,7 +123,10 @@ class StateSpaceModel(LinearModel):
         )
         self._set_names(nu, ny)
         object.__setattr__(self, "dt", float(self.dt))
-        object.__setattr__(self, "n_initial", int(self.n_initial))
+        window = derived_window(n, ny) if self.n_initial == DERIVED else int(self.n_initial)
+        if window < 0:
+            raise ValueError(f"StateSpaceModel: n_initial must be >= 0; got {self.n_initial}")
+        object.__setattr__(self, "n_initial", window)
 
     def _check_shapes(self, n: int, ny: int, nu: int) -> None:
         expected = {"A": (n, n), "B": (n, nu), "C": (ny, n), "D": (ny, nu), "K": (n, ny)}
@@ -250,9 +250,6 @@ class StateSpaceModel(LinearModel):
         yhat, _, _ = innovations_run(self.A, self.B, self.C, self.D, None, u, None, x0)
         return yhat
 
-    def _zero_state(self) -> np.ndarray:
-        return np.zeros(self.n_states)
-
     # ------------------------------------------------------ the systems
     def poles(self) -> np.ndarray:
         """The eigenvalues of A (discrete time: |z| < 1 is stable).
@@ -346,18 +343,3 @@ class StateSpaceModel(LinearModel):
     def _from_arrays(cls, arrays: dict[str, np.ndarray], meta: dict[str, Any]) -> StateSpaceModel:
         fields: dict[str, Any] = {**arrays, **meta}
         return cls(**fields)
-
-    def replace(self, **changes: Any) -> StateSpaceModel:
-        """A copy with ``changes`` (field names), as :func:`dataclasses.replace`.
-
-        Parameters
-        ----------
-        **changes
-            New values of fields (``A``, ``K``, ``dt``, ``noise_covariance``, ...), by name.
-
-        Returns
-        -------
-        StateSpaceModel
-            A new, checked model; this one is unchanged.
-        """
-        return dataclasses.replace(self, **changes)
