@@ -41,7 +41,7 @@ import numpy as np
 import pandas as pd
 from sklearn.preprocessing import StandardScaler
 
-from estimators.network_model import NetworkModel
+from estimators.network_model import NetworkModel, network_inputs
 from sysid import __version__, progress
 from sysid import artifacts as art
 from sysid._atomic import atomic_open
@@ -528,14 +528,6 @@ class LSTM(Estimator):
         return int(self.n_threads) if self.n_threads is not None else 1
 
     # ------------------------------------------------------------- features
-    def _inputs(self, u: np.ndarray, y: np.ndarray) -> np.ndarray:
-        """Standardised network inputs: u(t), and y(t-1) in autoregressive mode."""
-        x = self.input_scaler_.transform(u)
-        if self.autoregressive:
-            ys = self.output_scaler_.transform(y)
-            x = np.hstack([x, np.vstack([np.zeros((1, ys.shape[1])), ys[:-1]])])
-        return x
-
     def _windows(self, experiments: list[IOData]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Training and validation windows (never straddling experiments); returns X, Y, is_val."""
         m, w = int(self.init_window), int(self.window)
@@ -547,7 +539,8 @@ class LSTM(Estimator):
                     f"training experiment {i} has {e.n_samples} samples, fewer than init_window + "
                     f"window = {length}; use a shorter window"
                 )
-            x = self._inputs(e.u, e.y)
+            x = network_inputs(e.u, e.y, self.input_scaler_, self.output_scaler_,
+                               bool(self.autoregressive))  # fmt: skip
             yt = self.output_scaler_.transform(e.y)
             n_val = round(self.validation_fraction * e.n_samples)
             split = e.n_samples - n_val

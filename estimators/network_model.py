@@ -26,7 +26,7 @@ import numpy as np
 
 from sysid.data import IOData
 
-__all__ = ["BypassModel", "NetworkModel", "residual_data"]
+__all__ = ["BypassModel", "NetworkModel", "network_inputs", "residual_data"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -66,24 +66,6 @@ class NetworkModel:
         """The initial window: samples whose measured outputs set a prediction's state."""
         return int(self.init_window)
 
-    def inputs(self, u: np.ndarray, y: np.ndarray) -> np.ndarray:
-        """Standardised network inputs: u(t), and y(t-1) in autoregressive mode.
-
-        Parameters
-        ----------
-        u, y : ndarray
-            The record's inputs (N, nu) and outputs (N, ny).
-
-        Returns
-        -------
-        ndarray, shape (N, nu) or (N, nu + ny)
-        """
-        x = self.input_scaler.transform(u)
-        if self.autoregressive:
-            ys = self.output_scaler.transform(y)
-            x = np.hstack([x, np.vstack([np.zeros((1, ys.shape[1])), ys[:-1]])])
-        return np.asarray(x)
-
     def predict(self, data: IOData, horizon: int | None = None) -> np.ndarray:
         """Predict the outputs of ``data``: simulation (None) or k steps ahead (k).
 
@@ -106,7 +88,8 @@ class NetworkModel:
 
         m = int(self.init_window)
         nu = data.n_inputs
-        x = self.inputs(data.u, data.y)
+        x = network_inputs(data.u, data.y, self.input_scaler, self.output_scaler,
+                           self.autoregressive)  # fmt: skip
         ys = self.output_scaler.transform(data.y)
         net = self.network
         with _threads(int(self.n_threads)), torch.no_grad():
@@ -123,6 +106,31 @@ class NetworkModel:
                 pred = _k_step(net, X[:, m:], state, int(horizon), nu)
         yhat = self.output_scaler.inverse_transform(pred.astype(np.float64))
         return np.vstack([data.y[:m], yhat])
+
+
+def network_inputs(
+    u: np.ndarray, y: np.ndarray, input_scaler: Any, output_scaler: Any, autoregressive: bool
+) -> np.ndarray:
+    """Standardised network inputs: u(t), and y(t-1) in autoregressive mode.
+
+    Parameters
+    ----------
+    u, y : ndarray
+        The record's inputs (N, nu) and outputs (N, ny).
+    input_scaler, output_scaler : sklearn.preprocessing.StandardScaler
+        The fitted standardisations.
+    autoregressive : bool
+        Append the standardised outputs one sample back (zeros at t = 0).
+
+    Returns
+    -------
+    ndarray, shape (N, nu) or (N, nu + ny)
+    """
+    x = input_scaler.transform(u)
+    if autoregressive:
+        ys = output_scaler.transform(y)
+        x = np.hstack([x, np.vstack([np.zeros((1, ys.shape[1])), ys[:-1]])])
+    return np.asarray(x)
 
 
 def _free_run(net: Any, X: Any, state: Any, nu: int) -> np.ndarray:
