@@ -353,9 +353,8 @@ class PredictionErrorModel(Estimator):
     def _realise(self) -> None:
         """The innovations form (:meth:`sysid.models.PolynomialModel.to_state_space`)."""
         ss = self._polynomial_model().to_state_space()
-        self.A_, self.B_, self.C_, self.D_, self.K_ = (
-            np.array(m) for m in (ss.A, ss.B, ss.C, ss.D, ss.K)
-        )
+        # read-only: the model is made from the polynomials, these are its realisation
+        self.A_, self.B_, self.C_, self.D_, self.K_ = (ss.A, ss.B, ss.C, ss.D, ss.K)
 
     @property
     def n_states_(self) -> int:
@@ -372,7 +371,7 @@ class PredictionErrorModel(Estimator):
             a for p in self.polynomials_ for a in (p.A, *p.B, p.C, p.D, *p.F)
         ]
         arrays += [own.get("state_covariance_"), own.get("residual_variance_"),
-                   self.noise_covariance_]  # fmt: skip
+                   self.noise_covariance_, *self.covariance_]  # fmt: skip
         key = (*(b"" if a is None else np.asarray(a).tobytes() for a in arrays), self.dt_)
         cached = own.get("_model_cache")
         if cached is not None and cached[0] == key:

@@ -113,8 +113,9 @@ class InnovationsFitMixin:
         parts = [own.get(name) for name in ("A_", "B_", "C_", "D_", "K_", "noise_covariance_",
                  "state_covariance_", "residual_variance_", "parameter_covariance_")]  # fmt: skip
         # by content: an array edited in place is another model
-        key = (*(b"" if p is None else np.asarray(p).tobytes() for p in parts), self.dt_,
-               self._initial_window())  # fmt: skip
+        states = b"".join(np.asarray(x).tobytes() for x in own.get("initial_states_") or ())
+        key = (*(b"" if p is None else np.asarray(p).tobytes() for p in parts), states,
+               self.dt_, self._initial_window())  # fmt: skip
         cached = own.get("_model_cache")
         if cached is not None and cached[0] == key:
             return cached[1]

@@ -34,6 +34,7 @@ from __future__ import annotations
 
 import copy
 import inspect
+import itertools
 import sys
 import warnings
 from collections.abc import Sequence
@@ -77,6 +78,10 @@ def _two_d(name: str, X: object) -> np.ndarray:
 #: How close (relative to the outputs' peak) X's last columns must be to y to be the record's
 #: outputs: a record converted to float32 still is one.
 RECORD_TOLERANCE = 1e-6
+#: Closer than this (of the peak), but not to :data:`RECORD_TOLERANCE`: the outputs rounded.
+ROUNDED_RECORD = 1e-2
+#: Rows from which columns that are y changed are told apart from inputs (fewer always fit).
+MIN_RECORD_CHECK = 10
 
 
 def _same_outputs(tail: np.ndarray, y: np.ndarray) -> bool:
@@ -100,18 +105,34 @@ def _inputs_of_record(X: np.ndarray, y: np.ndarray, where: str) -> np.ndarray:
     tail = X[:, -ny:]
     if _same_outputs(tail, y):
         return X[:, :-ny]
+    if X.shape[0] >= MIN_RECORD_CHECK:  # two or three points are always affine images
+        why = _outputs_changed(tail, y)
+        if why:
+            raise ValueError(
+                f"{where}: X's last {ny} columns are the outputs y {why}: a record whose "
+                "outputs were changed would be read as inputs. Pass the record's outputs as "
+                "measured, in float32 or better, in y's order (transform the inputs only, e.g. "
+                "with a ColumnTransformer), or an IOData, which names inputs and outputs"
+            )
+    return X
+
+
+def _outputs_changed(tail: np.ndarray, y: np.ndarray) -> str:
+    """How ``tail`` is ``y`` changed — rounded, reordered, scaled — or '' when it is not y."""
+    ny = y.shape[1]
+    scale = max(float(np.max(np.abs(y))), np.finfo(float).tiny)
+    if np.allclose(tail, y, rtol=0.0, atol=ROUNDED_RECORD * scale):
+        return f"rounded (equal to {ROUNDED_RECORD:g} of their peak, not {RECORD_TOLERANCE:g})"
+    if ny > 1 and any(_same_outputs(tail, y[:, list(order)])
+                      for order in itertools.permutations(range(ny))):  # fmt: skip
+        return "in another order"
     for j in range(ny):
         a, b = tail[:, j] - tail[:, j].mean(), y[:, j] - y[:, j].mean()
         norm = float(np.linalg.norm(a) * np.linalg.norm(b))
         if norm > 0 and abs(float(a @ b)) / norm > 1 - 1e-9:
-            raise ValueError(
-                f"{where}: X's last {ny} columns are the outputs y transformed (column "
-                f"{X.shape[1] - ny + j} is an affine image of output {j}): a record whose "
-                "outputs were scaled (a transformer in a pipeline?) would be read as inputs. "
-                "Pass the record's outputs as measured (transform the inputs only, e.g. with "
-                "a ColumnTransformer), or the inputs alone"
-            )
-    return X
+            return (f"transformed (column {tail.shape[1] - ny + j} of them is an affine image of "
+                    f"output {j}: scaled, a transformer in a pipeline?)")  # fmt: skip
+    return ""
 
 
 def horizon_label(horizon: int | None) -> str:
@@ -380,6 +401,7 @@ class Estimator:
         Estimator
             self, fitted.
         """
+        self._y_was_1d = False  # an array fit of a 1-D y says otherwise
         experiments = self._experiments(data, y, f"{type(self).__name__}.fit", dt=1.0)
         self._validate_params()
         level_warnings(experiments, type(self).__name__)

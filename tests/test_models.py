@@ -279,3 +279,34 @@ def test_a_model_without_a_window_gets_the_one_its_structure_needs():
     assert oe.n_initial == 10
     with pytest.raises(ValueError, match="n_initial"):
         ss.replace(n_initial=-3)
+
+
+def test_a_changed_record_is_refused_and_a_short_chunk_of_inputs_is_not(elcentro):
+    train, _ = elcentro
+    u, y = train.u, train.y
+    for changed, why in (
+        (np.round(y, 3), "rounded"),
+        (y[:, ::-1], "another order"),
+    ):
+        with pytest.raises(ValueError, match=why):
+            ARX(4, 4, 1).fit(np.column_stack([u, changed]), y)
+    rls = RLS(1, 1, 1).partial_fit(u[:2, :1].repeat(2, axis=1) * [1.0, 2.0], y[:2, :1])
+    assert rls.n_inputs_ == 2  # two rows always fit a line: no verdict from them
+
+
+def test_a_later_fit_on_iodata_predicts_two_dimensional():
+    rng = np.random.default_rng(5)
+    u = rng.standard_normal((300, 2))
+    y = np.convolve(u[:, 0], [0.0, 1.0])[:300]
+    model = ARX(1, 1, 1).fit(u, y).fit(IOData(u=u, y=y[:, None], dt=1.0))
+    assert model.predict(np.column_stack([u, y])).shape == (300, 1)
+
+
+def test_replace_derives_a_derived_window_again_and_a_pem_realisation_is_read_only(fitted):
+    small = StateSpaceModel(A=[[0.5]], B=[[1.0]], C=[[1.0]], D=[[0.0]], K=[[0.0]], dt=0.01)
+    big = small.replace(A=np.eye(30) * 0.5, B=np.ones((30, 1)), C=np.ones((1, 30)),
+                        K=np.zeros((30, 1)))  # fmt: skip
+    assert small.n_initial == 10 and big.n_initial == 60
+    armax = fitted[repr(LINEAR[5])]
+    with pytest.raises(ValueError):
+        armax.A_[0, 0] = 1.0  # the realisation of its polynomials

@@ -338,7 +338,8 @@ def _study_process(config: Path, store: Path, tmp_path: Path) -> subprocess.Pope
 def test_a_stopped_study_says_how_many_runs_are_stored_and_resumes(stored, tmp_path, sig):
     config, _, _ = stored
     slow = tmp_path / "slow.toml"
-    slow.write_text(config.read_text().replace("seeds = [0, 1]", "seeds = [0, 1, 2, 3, 4, 5]"))
+    seeds = ", ".join(str(k) for k in range(12))  # long enough to be stopped midway under load
+    slow.write_text(config.read_text().replace("seeds = [0, 1]", f"seeds = [{seeds}]"))
     store = tmp_path / "s.sqlite"
     proc = _study_process(slow, store, tmp_path)
     deadline = time.time() + 120
@@ -348,6 +349,7 @@ def test_a_stopped_study_says_how_many_runs_are_stored_and_resumes(stored, tmp_p
             with sqlite3.connect(store) as conn:
                 if conn.execute("SELECT count(*) FROM runs").fetchone()[0] >= 2:
                     break
+    assert proc.poll() is None, "the study ended before it could be stopped"
     proc.send_signal(sig)
     _, err = proc.communicate(timeout=60)
     assert proc.returncode == (130 if sig == signal.SIGINT else 143), err

@@ -220,6 +220,10 @@ class LinearModel:
             columns(ss.K, np.eye(ss.n_outputs), self.noise_names()),
         )
 
+    def _derived_window(self) -> int:
+        """The initial window this model's structure gives (:func:`derived_window`)."""
+        raise NotImplementedError
+
     def _arrays(self) -> dict[str, np.ndarray]:
         raise NotImplementedError
 
@@ -446,6 +450,8 @@ class LinearModel:
         """
         import dataclasses
 
+        if "n_initial" not in changes and self.n_initial == self._derived_window():
+            changes["n_initial"] = DERIVED  # a derived window is derived again
         return dataclasses.replace(self, **changes)  # type: ignore[type-var]  # a dataclass
 
     # ------------------------------------------------------------ files

@@ -197,6 +197,9 @@ class PolynomialModel(LinearModel):
             if int(self.n_initial) < 0:
                 raise ValueError(f"PolynomialModel: n_initial must be >= 0; got {self.n_initial}")
             return int(self.n_initial)
+        return self._derived_window()
+
+    def _derived_window(self) -> int:
         A, B = self.A_matrix, self.B_matrix
         memory = max(A.shape[0] - 1, B.shape[0] - 1)
         if self.equation_error:

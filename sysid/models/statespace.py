@@ -200,6 +200,9 @@ class StateSpaceModel(LinearModel):
         uy = np.hstack([data.u, data.y])
         return window_state(A, B, self.C, D, uy, data.y, k0, prior, noise)
 
+    def _derived_window(self) -> int:
+        return derived_window(self.n_states, self.n_outputs)
+
     def predictor_matrices(self) -> tuple[np.ndarray, np.ndarray]:
         """``(A - K C, [B - K D, K])``: the one-step predictor with inputs ``[u, y]``.
 
