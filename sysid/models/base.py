@@ -13,9 +13,10 @@ import io
 import json
 import warnings
 import zipfile
-from dataclasses import fields
+from collections.abc import Iterator
+from dataclasses import dataclass, fields
 from pathlib import Path
-from typing import TYPE_CHECKING, Any, ClassVar, NamedTuple
+from typing import TYPE_CHECKING, Any, ClassVar
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -35,7 +36,8 @@ __all__ = ["ControlSystems", "LinearModel", "load", "transmission_zeros"]
 FORMAT = "shaketable-sysid model 1"
 
 
-class ControlSystems(NamedTuple):
+@dataclass(frozen=True)
+class ControlSystems:
     """A model's plant and noise model as python-control systems of one kind.
 
     Parameters
@@ -51,6 +53,10 @@ class ControlSystems(NamedTuple):
     plant: control.StateSpace
     noise: control.StateSpace
     noise_covariance: np.ndarray
+
+    def __iter__(self) -> Iterator[Any]:
+        """``plant, noise, noise_covariance = model.to_control()``."""
+        return iter((self.plant, self.noise, self.noise_covariance))
 
 
 def transmission_zeros(
