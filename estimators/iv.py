@@ -52,7 +52,7 @@ import numpy as np
 import scipy.signal
 import scipy.stats
 
-from estimators.polynomial import ARXStructureMixin, polynomial_poles, polynomial_tags
+from estimators.polynomial import ARXStructureMixin, polynomial_tags
 from estimators.regressor import ARXStructure, check_rows, structure_size
 from sysid import lti
 from sysid.data import IOData
@@ -87,7 +87,7 @@ class IVSolution:
 
 def _spectral_radius(A: np.ndarray, B: np.ndarray) -> float:
     """The largest pole magnitude |z| of ``A(q) y = B(q) u``."""
-    poles = polynomial_poles(A, B)
+    poles = lti.poles(A, B)
     return float(np.max(np.abs(poles))) if poles.size else 0.0
 
 

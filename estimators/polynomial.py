@@ -16,7 +16,6 @@ from typing import Any
 import numpy as np
 
 from estimators.regressor import STRUCTURES, ARXStructure
-from sysid import lti
 from sysid.data import IOData
 from sysid.models import PolynomialModel
 from sysid.tags import EstimatorTags
@@ -25,7 +24,6 @@ __all__ = [
     "ARXStructureMixin",
     "arx_model",
     "check_order_arg",
-    "polynomial_poles",
     "polynomial_tags",
 ]
 
@@ -49,15 +47,6 @@ def check_order_arg(name: str, value: object, ndims: tuple[int, ...] = (2,)) -> 
         raise TypeError(f"{name} must be a non-negative integer or {shape}; got {value!r}")
     if (arr < 0).any() or not np.all(arr == np.round(arr)):
         raise ValueError(f"{name} must hold non-negative integers; got {arr.tolist()}")
-
-
-def polynomial_poles(A: np.ndarray, B: np.ndarray) -> np.ndarray:
-    """Poles of ``A(q) y = B(q) u``: the eigenvalues of the companion form of A(q⁻¹).
-
-    (:func:`sysid.lti.state_space_matrices`.)
-    """
-    F, *_ = lti.state_space_matrices(A, B)
-    return np.linalg.eigvals(F)
 
 
 def polynomial_tags(tags: EstimatorTags) -> EstimatorTags:

@@ -27,6 +27,7 @@ __all__ = [
     "check_polynomials",
     "frequency_response",
     "modes",
+    "poles",
     "predict",
     "simulate",
     "state_space_matrices",
@@ -311,6 +312,25 @@ def frequency_response(A: np.ndarray, B: np.ndarray, freqs_hz: np.ndarray, dt: f
     Az = np.tensordot(zinv[:, None] ** np.arange(A.shape[0]), A, axes=(1, 0))
     Bz = np.tensordot(zinv[:, None] ** np.arange(B.shape[0]), B, axes=(1, 0))
     return np.linalg.solve(Az, Bz)
+
+
+def poles(A: np.ndarray, B: np.ndarray) -> np.ndarray:
+    """Poles of ``A(q) y = B(q) u``: the eigenvalues of its observer-form realisation.
+
+    (:func:`state_space_matrices`; B's length sets the realisation's size, so a
+    long B adds poles at the origin: its delays.)
+
+    Parameters
+    ----------
+    A, B : ndarray
+        The polynomial matrices, ``(na + 1, ny, ny)`` and ``(nb + 1, ny, nu)``.
+
+    Returns
+    -------
+    ndarray of complex
+    """
+    F, *_ = state_space_matrices(A, B)
+    return np.linalg.eigvals(F)
 
 
 def modes(A: np.ndarray, B: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:

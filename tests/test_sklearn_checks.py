@@ -17,7 +17,8 @@ from sklearn.utils.estimator_checks import check_estimator
 from sysid import registry
 from sysid.testing.sklearn import REASONS, expected_failed_checks, sklearn_check_instance
 
-SLOW = {"lstm", "lstm-bypass"}
+#: Run in the full suite only (each takes seconds: iterative fits of every check's data).
+SLOW = {"lstm", "lstm-bypass", "oe", "armax", "bj", "ssest", "order-search"}
 NAMES = [pytest.param(n, marks=pytest.mark.slow) if n in SLOW else n for n in registry.available()]
 
 

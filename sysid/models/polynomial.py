@@ -421,8 +421,7 @@ class PolynomialModel(LinearModel):
             The poles (discrete time: |z| < 1 is stable).
         """
         if self.equation_error:
-            F, *_ = lti.state_space_matrices(self.A_matrix, self.B_matrix)
-            return np.linalg.eigvals(F)
+            return lti.poles(self.A_matrix, self.B_matrix)
         return self._realisation.poles()
 
     def frequency_response(self, freqs_hz: ArrayLike) -> np.ndarray:
