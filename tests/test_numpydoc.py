@@ -40,6 +40,7 @@ MODULES = (
     "sysid.models.stability",
     "sysid.models.innovations",
     "sysid.testing.sklearn",
+    "sysid.modal",
 )
 
 #: The numpydoc codes no public object may have.
