@@ -161,6 +161,7 @@ def test_an_unfitted_model_raises_scikit_learns_not_fitted_error():
 
 
 # ------------------------------------------------------------------ the array interface
+@pytest.mark.slow
 @pytest.mark.parametrize("est", [ARX(4, 4, 1), OE(2, 2, 1), N4SID(), SSEST()], ids=repr)
 def test_r2_through_arrays_is_r2_through_iodata(est, elcentro):
     train, test = elcentro

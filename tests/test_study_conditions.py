@@ -191,6 +191,7 @@ def test_a_noisy_condition_is_repeated_over_the_seeds_and_a_clean_one_runs_once(
         load_config(path)
 
 
+@pytest.mark.slow
 def test_the_report_of_repeated_draws_gives_intervals_and_tests_its_rankings(tmp_path):
     """Six draws at 30 dB: medians over draws x waves x outputs, intervals over the draws, "tied"
     by the sign test over the draws."""
