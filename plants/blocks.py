@@ -26,10 +26,20 @@ signal     meaning                                             unit
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING, Union
+
 import control
 import numpy as np
 
 from plants.parameters import ControllerGains, SecondOrder, SpecimenParameters, TableParameters
+
+from plants.frame import chain_matrices, storey_signals
+
+if TYPE_CHECKING:
+    from plants.frame import FrameSpecimen
+
+#: A specimen: the seed's one mass or a frame of storeys (the same protocol).
+Specimen = Union["SpecimenParameters", "FrameSpecimen"]
 
 __all__ = [
     "controller",
@@ -142,42 +152,46 @@ def hydraulics(t: TableParameters, i: int) -> control.StateSpace:
     )
 
 
-def mechanics(
-    t1: TableParameters, t2: TableParameters, s: SpecimenParameters
-) -> control.StateSpace:
-    """Seed Eq. 1 with table damping: two tables and the specimen on its two links.
+def mechanics(t1: TableParameters, t2: TableParameters, s: Specimen) -> control.StateSpace:
+    """Seed Eq. 1 with table damping: two tables and the specimen on its two base links.
 
-    ``M_t ẍ_i = F_i - c_t ẋ_i - c (ẋ_i - ẋ_s) - k (x_i - x_s)``,
-    ``M_s ẍ_s = -Σ_i [c (ẋ_s - ẋ_i) + k (x_s - x_i)]``.
+    ``M_t ẍ_i = F_i - c_t ẋ_i - c_1 (ẋ_i - ẋ_1') - k_1 (x_i - x_1')`` for each
+    table, and the specimen's storeys ``M ẍ' + C ẋ' + K x' = Σ_i [k_1 (x_i - ·)
+    + c_1 (ẋ_i - ·)]`` on storey 1 (:mod:`plants.frame`; one storey: the seed's
+    ``M_s ẍ_s = -Σ_i [c (ẋ_s - ẋ_i) + k (x_s - x_i)]``).
     """
-    k, c = s.k, s.c
-    m1, m2, ms = t1.M_t, t2.M_t, s.M_s
-    # states: x1, v1, x2, v2, xs, vs
-    A = np.zeros((6, 6))
-    A[0, 1] = A[2, 3] = A[4, 5] = 1.0
-    A[1] = [-k / m1, -(t1.c_t + c) / m1, 0, 0, k / m1, c / m1]
-    A[3] = [0, 0, -k / m2, -(t2.c_t + c) / m2, k / m2, c / m2]
-    A[5] = [k / ms, c / ms, k / ms, c / ms, -2 * k / ms, -2 * c / ms]
-    B = np.zeros((6, 2))
-    B[1, 0] = 1 / m1
-    B[3, 1] = 1 / m2
-    rows = {"x1": 0, "v1": 1, "x2": 2, "v2": 3, "xs": 4, "vs": 5}
-    outs = ["x1", "v1", "a1", "x2", "v2", "a2", "xs", "vs", "as"]
-    C = np.zeros((len(outs), 6))
+    n = s.n_storeys
+    k1, c1 = s.stiffnesses[0], s.dampings[0]
+    Mf, Cf, Kf = chain_matrices(s.masses, s.stiffnesses, s.dampings)
+    # states: x1, v1, x2, v2, then each storey's displacement and velocity
+    nx = 4 + 2 * n
+    A = np.zeros((nx, nx))
+    A[0, 1] = A[2, 3] = 1.0
+    for i, (row, t) in enumerate(((1, t1), (3, t2))):
+        A[row, 2 * i] = -k1 / t.M_t
+        A[row, 2 * i + 1] = -(t.c_t + c1) / t.M_t
+        A[row, 4] = k1 / t.M_t
+        A[row, 5] = c1 / t.M_t
+    for j in range(n):
+        A[4 + 2 * j, 5 + 2 * j] = 1.0
+        row = 5 + 2 * j
+        A[row, 4::2] = -Kf[j] / Mf[j]
+        A[row, 5::2] = -Cf[j] / Mf[j]
+    A[5, [0, 2]] = k1 / Mf[0]  # the base links pull storey 1 towards both tables
+    A[5, [1, 3]] = c1 / Mf[0]
+    B = np.zeros((nx, 2))
+    B[1, 0] = 1 / t1.M_t
+    B[3, 1] = 1 / t2.M_t
+    names = storey_signals(n)
+    states = ["x1", "v1", "x2", "v2", *[name for x, v, _ in names for name in (x, v)]]
+    outs = ["x1", "v1", "a1", "x2", "v2", "a2", *[name for trio in names for name in trio]]
+    C = np.zeros((len(outs), nx))
     D = np.zeros((len(outs), 2))
     for r, name in enumerate(outs):
-        if name in rows:
-            C[r, rows[name]] = 1.0
-    C[outs.index("a1")], D[outs.index("a1")] = A[1], B[1]
-    C[outs.index("a2")], D[outs.index("a2")] = A[3], B[3]
-    C[outs.index("as")] = A[5]
-    return control.ss(
-        A,
-        B,
-        C,
-        D,
-        inputs=["F1", "F2"],
-        outputs=outs,
-        name="mechanics",
-        states=["x1", "v1", "x2", "v2", "xs", "vs"],
-    )
+        if name in states:
+            C[r, states.index(name)] = 1.0
+    for acc, vel in (("a1", "v1"), ("a2", "v2"), *[(a, v) for _, v, a in names]):
+        row = states.index(vel)
+        C[outs.index(acc)], D[outs.index(acc)] = A[row], B[row]
+    return control.ss(A, B, C, D, inputs=["F1", "F2"], outputs=outs, name="mechanics",
+                      states=states)  # fmt: skip

@@ -240,7 +240,7 @@ def identification_data(
     plant: str | Plant = "linear",
     snr_db: float | None = None,
     stiffness: StiffnessSchedule | None = None,
-    outputs: Sequence[str] = ("acc1", "acc2"),
+    outputs: Sequence[str] | None = None,
     levels: tuple[float, float] | None = None,
     level_seconds: float = 2.0,
     seed: int = 0,
@@ -274,8 +274,10 @@ def identification_data(
     stiffness : sequence of (float, float), optional
         Damage schedule ``[(t, factor), ...]``: the specimen link stiffness changes at
         t, s.
-    outputs : sequence of str, default ("acc1", "acc2")
-        The recorded signals (:data:`plants.dual_table.SIGNALS`).
+    outputs : sequence of str, optional
+        The recorded signals (the plant's ``signals``); default the plant's
+        ``output_names`` (the two table accelerations; with a frame specimen,
+        its storeys' accelerations too).
     levels : tuple of (float, float), optional
         Cover a range of amplitudes: levels held ``level_seconds`` each, drawn
         log-uniformly between these fractions of ``amplitude``.
@@ -293,7 +295,7 @@ def identification_data(
     return experiments.identification_experiment(
         _make_plant(plant), kind, dt=dt, duration=duration, amplitude=amplitude, band=band,
         snr_db=snr_db, levels=levels, level_seconds=level_seconds, seed=seed,
-        stiffness=stiffness, outputs=outputs,
+        stiffness=stiffness, **({} if outputs is None else {"outputs": outputs}),
     )  # fmt: skip
 
 

@@ -32,6 +32,7 @@ from numpy.typing import ArrayLike
 
 from plants import recorder
 from plants.limits import LIMIT_SIGNALS, check_linear_limits
+from plants.frame import FrameSpecimen, storey_signals
 from plants.parameters import (
     ControllerGains,
     SpecimenParameters,
@@ -44,6 +45,11 @@ from sysid.plant import Plant
 
 if TYPE_CHECKING:  # python-control imports matplotlib.pyplot: only where a system is built
     import control
+
+    from sysid.modal import Mode
+
+#: A specimen: the seed's one mass on two links, or a frame of storeys (:mod:`plants.frame`).
+Specimen = SpecimenParameters | FrameSpecimen
 
 __all__ = ["SIGNALS", "DualTable", "StiffnessSchedule", "UnstableClosedLoopError"]
 
@@ -63,6 +69,23 @@ SIGNALS: dict[str, str] = {
 
 INPUTS = ("ref1", "ref2")
 
+#: The units of a frame storey's signals ``xs{j}``, ``vs{j}``, ``as{j}``.
+STOREY_UNITS = ("m", "m/s", "m/s^2")
+
+
+def signals_for(specimen: Specimen) -> dict[str, str]:
+    """The output signals of a plant with this specimen, with their units.
+
+    :data:`SIGNALS` for the seed's one-mass specimen; a frame's storeys
+    (:mod:`plants.frame`) replace ``xs``, ``vs``, ``as`` by one trio per storey
+    (the storey accelerations as an ideal accelerometer gives them: its own
+    dynamics lie far above the frame's modes).
+    """
+    out = {k: v for k, v in SIGNALS.items() if k not in ("xs", "vs", "as")}
+    for trio in storey_signals(specimen.n_storeys):
+        out.update(zip(trio, STOREY_UNITS, strict=True))
+    return out
+
 #: A damage scenario: ``[(t_0, factor_0), (t_1, factor_1), ...]`` — from time
 #: ``t_i`` (s) on, the link stiffness is ``factor_i · k``.
 StiffnessSchedule = Sequence[tuple[float, float]]
@@ -75,7 +98,7 @@ class UnstableClosedLoopError(ValueError):
 def build_closed_loop(
     table1: TableParameters,
     table2: TableParameters,
-    specimen: SpecimenParameters,
+    specimen: Specimen,
     gains1: ControllerGains,
     gains2: ControllerGains,
     *,
@@ -118,7 +141,7 @@ def build_closed_loop(
         return control.interconnect(
             systems, inplist=[f"cmd{open_at}", *INPUTS], outlist=[f"u{open_at}"], check_unused=False
         )[0, 0]
-    outs = list(SIGNALS)
+    outs = list(signals_for(specimen))
     return control.interconnect(
         systems,
         inplist=list(INPUTS),
@@ -194,6 +217,10 @@ class PlantSimulation(Plant):
     """
 
     input_names: tuple[str, ...] = INPUTS
+    #: The unit of every input (the references' m/s²; the open loop's valve commands, V).
+    input_unit: str = "m/s^2"
+    #: The plant's output signals and their units (:func:`signals_for`).
+    signals: dict[str, str] = SIGNALS
     output_names: tuple[str, ...] = ("acc1", "acc2")
     #: Whether the plant refuses a drive past the tables' limits (:meth:`with_limits`).
     limits: bool = False
@@ -231,7 +258,7 @@ class PlantSimulation(Plant):
         u: ArrayLike,
         dt: float,
         *,
-        outputs: Sequence[str] = ("acc1", "acc2"),
+        outputs: Sequence[str] | None = None,
         stiffness: StiffnessSchedule | None = None,
         antialias: bool = True,
         meta: dict[str, Any] | None = None,
@@ -244,8 +271,9 @@ class PlantSimulation(Plant):
             Reference accelerations of tables 1 and 2, m/s², held over each dt.
         dt : float
             Sample interval, s.
-        outputs : sequence of str
-            Signals for ``y`` (default the measured accelerations); see :data:`SIGNALS`.
+        outputs : sequence of str, optional
+            Signals for ``y`` (default :attr:`output_names`: the measured table
+            accelerations, and with a frame specimen its storeys' too); see :attr:`signals`.
         stiffness : damage schedule, optional
         antialias : bool
             Record through the anti-aliasing filter (default) or sample directly.
@@ -258,6 +286,7 @@ class PlantSimulation(Plant):
             ``u`` (``ref1``, ``ref2``, m/s²) and ``y`` (the ``outputs``, with their units),
             with the plant's parameters, dt and the recording in the metadata.
         """
+        outputs = tuple(self.output_names if outputs is None else outputs)
         y = self.response(u, dt, outputs, stiffness=stiffness, antialias=antialias)
         info = {**self.describe(), "dt": dt, "antialias": bool(antialias)}
         if self.limits:
@@ -270,8 +299,9 @@ class PlantSimulation(Plant):
             info["stiffness_schedule"] = [[float(t), float(f)] for t, f in stiffness]
         info.update(meta or {})
         return IOData(
-            u=u, y=y, dt=dt, input_names=list(INPUTS), output_names=list(outputs),
-            units={**dict.fromkeys(INPUTS, "m/s^2"), **{o: SIGNALS[o] for o in outputs}},
+            u=u, y=y, dt=dt, input_names=list(self.input_names), output_names=list(outputs),
+            units={**dict.fromkeys(self.input_names, self.input_unit),
+                   **{o: self.signals[o] for o in outputs}},
             meta=info,
         )  # fmt: skip
 
@@ -286,8 +316,9 @@ class DualTable(PlantSimulation):
     table2 : TableParameters, optional
         Table 2; defaults to the same as table 1. Give another one for an
         asymmetric pair (e.g. ``table.replace(M_t=2200.0)``).
-    specimen : SpecimenParameters, optional
-        The flexible specimen (default 2 t, link mode 4 Hz, 5 % damping).
+    specimen : SpecimenParameters or FrameSpecimen, optional
+        The flexible specimen (default 2 t, link mode 4 Hz, 5 % damping), or a
+        multi-storey frame (:class:`~plants.frame.FrameSpecimen`).
     controller : ControllerGains, optional
         Gains of both tables' controllers (default: tuned, :mod:`plants.tuning`).
     controller2 : ControllerGains, optional
@@ -349,7 +380,7 @@ class DualTable(PlantSimulation):
         self,
         table: TableParameters | None = None,
         table2: TableParameters | None = None,
-        specimen: SpecimenParameters | None = None,
+        specimen: Specimen | None = None,
         controller: ControllerGains | None = None,
         controller2: ControllerGains | None = None,
     ) -> None:
@@ -361,17 +392,30 @@ class DualTable(PlantSimulation):
         for obj, where, cls in (
             (self.table1, "table", TableParameters),
             (self.table2, "table2", TableParameters),
-            (self.specimen, "specimen", SpecimenParameters),
+            (self.specimen, "specimen", (SpecimenParameters, FrameSpecimen)),
             (self.gains1, "controller", ControllerGains),
             (self.gains2, "controller2", ControllerGains),
         ):
             if not isinstance(obj, cls):
-                raise TypeError(f"{where} must be a {cls.__name__}; got {type(obj).__name__}")
+                kinds = " or ".join(c.__name__ for c in (cls if isinstance(cls, tuple) else (cls,)))
+                raise TypeError(f"{where} must be a {kinds}; got {type(obj).__name__}")
             obj.validate(where)
-        self.system = build_closed_loop(
-            self.table1, self.table2, self.specimen, self.gains1, self.gains2
-        )
-        poles = np.linalg.eigvals(self.system.A)
+        self.signals = signals_for(self.specimen)
+        if self.specimen.n_storeys > 1:  # a modal test measures the storeys too
+            storeys = tuple(a for _, _, a in storey_signals(self.specimen.n_storeys))
+            self.output_names = ("acc1", "acc2", *storeys)
+        self.system = self._build_system()
+        self._check_stable(np.linalg.eigvals(self.system.A))
+        self._discrete: dict[
+            tuple[float, tuple[str, ...], bool, tuple[str, ...]],
+            tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray],
+        ] = {}
+
+    def _build_system(self) -> control.StateSpace:
+        """The interconnected system: the closed loop (the open loop builds its own)."""
+        return build_closed_loop(self.table1, self.table2, self.specimen, self.gains1, self.gains2)
+
+    def _check_stable(self, poles: np.ndarray) -> None:
         unstable = poles[poles.real >= 0]
         if unstable.size:
             shown = ", ".join(f"{p.real:.4g}{p.imag:+.4g}j" for p in unstable[:8])
@@ -379,16 +423,15 @@ class DualTable(PlantSimulation):
                 f"the closed loop is unstable: {unstable.size} pole(s) with Re >= 0: {shown} "
                 "(rad/s); lower the feedback gains or retune (plants.tuning.tune_controller)"
             )
-        self._discrete: dict[
-            tuple[float, tuple[str, ...], bool, tuple[str, ...]],
-            tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray],
-        ] = {}
 
     def __repr__(self) -> str:
         sym = "symmetric" if self.table1 == self.table2 else "asymmetric"
+        storeys = self.specimen.n_storeys
+        what = "specimen" if storeys == 1 else f"{storeys}-storey specimen, first"
         return (
-            f"DualTable({sym}, M_t={self.table1.M_t:g} kg, M_s={self.specimen.M_s:g} kg, "
-            f"specimen mode {self.specimen.mode_frequency:.2f} Hz, {self.system.nstates} states)"
+            f"{type(self).__name__}({sym}, M_t={self.table1.M_t:g} kg, "
+            f"M_s={self.specimen.M_s:g} kg, {what} mode {self.specimen.mode_frequency:.2f} Hz, "
+            f"{self.system.nstates} states)"
         )
 
     @property
@@ -427,7 +470,7 @@ class DualTable(PlantSimulation):
         if unknown:
             raise TypeError(f"replace() got unknown arguments {unknown}; valid: {sorted(args)}")
         args.update(changes)
-        return DualTable(**args)
+        return type(self)(**args)
 
     # ----------------------------------------------------------- plant protocol
     @property
@@ -436,7 +479,7 @@ class DualTable(PlantSimulation):
         return True
 
     def true_frequency_response(self, freqs_hz: ArrayLike, dt: float) -> np.ndarray:
-        """The sampled plant's response, :meth:`recorded_frequency_response` (F, 2, 2).
+        """The sampled plant's response, :meth:`recorded_frequency_response` (F, ny, 2).
 
         Parameters
         ----------
@@ -447,11 +490,34 @@ class DualTable(PlantSimulation):
 
         Returns
         -------
-        ndarray of complex, shape (F, 2, 2)
-            From the references to the measured accelerations, anti-aliasing filter
+        ndarray of complex, shape (F, ny, 2)
+            From the inputs to the :attr:`output_names`, anti-aliasing filter
             included.
         """
         return self.recorded_frequency_response(freqs_hz, dt)
+
+    def true_modes(
+        self, dt: float, outputs: Sequence[str], band_hz: tuple[float, float] = (0.0, 20.0)
+    ) -> tuple[Mode, ...]:
+        """The specimen's modes in the sampled data, :func:`plants.modes.true_modes`.
+
+        Parameters
+        ----------
+        dt : float
+            Sample interval, s.
+        outputs : sequence of str
+            The signals the shapes are given at (:attr:`signals`).
+        band_hz : (float, float), default (0, 20)
+            The band, Hz.
+
+        Returns
+        -------
+        tuple of Mode
+            By frequency.
+        """
+        from plants.modes import true_modes
+
+        return true_modes(self, dt, outputs, band_hz=band_hz)
 
     # ---------------------------------------------------------------- LTI views
     def poles(self) -> np.ndarray:
@@ -470,7 +536,7 @@ class DualTable(PlantSimulation):
         Parameters
         ----------
         outputs : sequence of str
-            Names from :data:`SIGNALS`.
+            Names from :attr:`signals`.
 
         Returns
         -------
@@ -482,14 +548,16 @@ class DualTable(PlantSimulation):
         ValueError
             A name that is not a signal.
         """
-        unknown = [o for o in outputs if o not in SIGNALS]
+        unknown = [o for o in outputs if o not in self.signals]
         if unknown:
-            raise ValueError(f"unknown signals {unknown}; available: {list(SIGNALS)}")
+            raise ValueError(f"unknown signals {unknown}; available: {list(self.signals)}")
         import control
 
-        idx = [list(SIGNALS).index(o) for o in outputs]
+        idx = [self._signal_index(o) for o in outputs]
         s = self.system
-        return control.ss(s.A, s.B, s.C[idx], s.D[idx], inputs=list(INPUTS), outputs=list(outputs))
+        return control.ss(
+            s.A, s.B, s.C[idx], s.D[idx], inputs=list(self.input_names), outputs=list(outputs)
+        )
 
     def transfer_matrix(self, output: str = "acceleration") -> control.StateSpace:
         """The 2 x 2 continuous-time system of seed Eq. 13.
@@ -562,10 +630,11 @@ class DualTable(PlantSimulation):
 
         Returns
         -------
-        ndarray of complex, shape (F, 2, 2)
-            From the references to ``acc1``, ``acc2``.
+        ndarray of complex, shape (F, ny, 2)
+            From the inputs to the :attr:`output_names` (``acc1``, ``acc2``; with a
+            frame specimen its storeys' accelerations too).
         """
-        Ad, Bd, C, D = self.discretize(dt, ("acc1", "acc2"), antialias=antialias)
+        Ad, Bd, C, D = self.discretize(dt, self.output_names, antialias=antialias)
         z = np.exp(2j * np.pi * np.atleast_1d(np.asarray(freqs_hz, dtype=float)) * dt)
         return lti.state_space_response(Ad, Bd, C, D, z)
 
@@ -618,7 +687,7 @@ class DualTable(PlantSimulation):
         dt : float
             Sample interval, s.
         outputs : sequence of str, default ("acc1", "acc2")
-            Signals from :data:`SIGNALS`.
+            Signals from :attr:`signals`.
         antialias : bool, default True
             Pass the outputs through the anti-aliasing filter.
         raw : sequence of str, optional
@@ -661,11 +730,11 @@ class DualTable(PlantSimulation):
 
     @cached_property
     def _output_index(self) -> dict[str, int]:
-        return {name: i for i, name in enumerate(SIGNALS)}
+        return {name: i for i, name in enumerate(self.signals)}
 
     def _signal_index(self, name: str) -> int:
         if name not in self._output_index:
-            raise ValueError(f"unknown signal {name!r}; available: {list(SIGNALS)}")
+            raise ValueError(f"unknown signal {name!r}; available: {list(self.signals)}")
         return self._output_index[name]
 
     def response(
@@ -693,7 +762,7 @@ class DualTable(PlantSimulation):
         dt : float
             Sample interval, s.
         outputs : sequence of str, default ("acc1", "acc2")
-            The signals sampled (:data:`SIGNALS`).
+            The signals sampled (:attr:`signals`).
         stiffness : sequence of (float, float), optional
             Damage schedule ``[(t, factor), ...]``: from t (s) on, the link stiffness
             is ``factor · k``.
@@ -703,7 +772,7 @@ class DualTable(PlantSimulation):
         Returns
         -------
         ndarray, shape (N, len(outputs))
-            The sampled signals, in the units of :data:`SIGNALS`.
+            The sampled signals, in the units of :attr:`signals`.
 
         Raises
         ------
@@ -722,7 +791,7 @@ class DualTable(PlantSimulation):
             plant = (
                 self
                 if factor == 1.0
-                else self.replace(specimen=self.specimen.replace(k=self.specimen.k * factor))
+                else self.replace(specimen=self.specimen.scaled(factor))
             )
             Ad, Bd, C, D = plant.discretize(dt, outputs, antialias=antialias, raw=raw)
             x = np.zeros(Ad.shape[0]) if x is None else x
@@ -763,19 +832,28 @@ def config_parts(
     specimen: dict[str, Any] | None,
     controller: dict[str, Any] | None,
     controller2: dict[str, Any] | None,
+    *,
+    base_specimen: Specimen | None = None,
 ) -> dict[str, Any]:
-    """Keyword arguments of :class:`DualTable` from per-part changes to the defaults."""
+    """Keyword arguments of :class:`DualTable` from per-part changes to the defaults.
+
+    ``base_specimen`` is the specimen the ``specimen`` changes apply to (default
+    the seed's one-mass :class:`~plants.parameters.SpecimenParameters`); given, it
+    is the plant's specimen even without changes.
+    """
     args: dict[str, Any] = {}
     parts = (
-        ("table", table, TableParameters),
-        ("table2", table2, TableParameters),
-        ("specimen", specimen, SpecimenParameters),
-        ("controller", controller, ControllerGains),
-        ("controller2", controller2, ControllerGains),
+        ("table", table, TableParameters()),
+        ("table2", table2, TableParameters()),
+        ("specimen", specimen, base_specimen or SpecimenParameters()),
+        ("controller", controller, ControllerGains()),
+        ("controller2", controller2, ControllerGains()),
     )
-    for name, values, kind in parts:
+    for name, values, default in parts:
         if values is not None:
-            args[name] = with_overrides(kind(), values, name)
+            args[name] = with_overrides(default, values, name)
+    if base_specimen is not None and "specimen" not in args:
+        args["specimen"] = base_specimen
     if "table" in args and "table2" not in args:
         args["table2"] = args["table"]
     return args

@@ -344,6 +344,40 @@ class SpecimenParameters:
         return cls(M_s=mass, k=k, c=c)
 
     @property
+    def n_storeys(self) -> int:
+        """One storey: the seed's specimen (:class:`~plants.frame.FrameSpecimen` has more)."""
+        return 1
+
+    @property
+    def masses(self) -> tuple[float, ...]:
+        """``(M_s,)``: the storey masses of the frame protocol, kg."""
+        return (self.M_s,)
+
+    @property
+    def stiffnesses(self) -> tuple[float, ...]:
+        """``(k,)``: each base link's stiffness, N/m."""
+        return (self.k,)
+
+    @property
+    def dampings(self) -> tuple[float, ...]:
+        """``(c,)``: each base link's damping, N·s/m."""
+        return (self.c,)
+
+    def scaled(self, factor: float) -> SpecimenParameters:
+        """The specimen with its link stiffness times ``factor`` (a damage schedule's step).
+
+        Parameters
+        ----------
+        factor : float
+            Stiffness factor, positive.
+
+        Returns
+        -------
+        SpecimenParameters
+        """
+        return dataclasses.replace(self, k=self.k * factor)
+
+    @property
     def mode_frequency(self) -> float:
         """Natural frequency of the specimen on its links with the tables fixed, Hz."""
         return math.sqrt(2 * self.k / self.M_s) / (2 * math.pi)

@@ -42,6 +42,7 @@ from __future__ import annotations
 from typing import Any
 
 from plants.dual_table import DualTable
+from plants.frame import FrameSpecimen
 from plants.parameters import (
     ControllerGains,
     SecondOrder,
@@ -50,7 +51,7 @@ from plants.parameters import (
     with_overrides,
 )
 
-__all__ = ["DEVIATIONS", "realistic_table"]
+__all__ = ["DEVIATIONS", "realistic_frame_table", "realistic_table"]
 
 #: The realistic deviations from the nominal parameters (module docstring).
 DEVIATIONS: dict[str, Any] = {
@@ -87,6 +88,7 @@ def realistic_table(
     table2: dict[str, Any] | None = None,
     specimen: dict[str, Any] | None = None,
     controller: dict[str, Any] | None = None,
+    frame: bool = False,
 ) -> DualTable:
     """The realistic dual table of the module docstring (a :class:`DualTable`).
 
@@ -104,6 +106,15 @@ def realistic_table(
         f_a of both controllers as a share of the nominal design's.
     table, table2, specimen, controller : dict, optional
         Further changes to the parts, applied on top (as for ``kind = "linear"``).
+    frame : bool, default False
+        The three-storey frame (:meth:`~plants.frame.FrameSpecimen.three_storey`,
+        every stiffness times ``specimen_stiffness_factor``) instead of the
+        seed's one-mass specimen; ``specimen`` then changes the frame's fields.
+
+    Returns
+    -------
+    DualTable
+        The realistic plant.
     """
     mass = _pair(mass_factor, "mass_factor")
     beta = _pair(bulk_modulus_factor, "bulk_modulus_factor")
@@ -125,8 +136,9 @@ def realistic_table(
     t1 = with_overrides(tables[0], table, "table") if table is not None else tables[0]
     t2_base = with_overrides(tables[1], table, "table") if table is not None else tables[1]
     t2 = with_overrides(t2_base, table2, "table2") if table2 is not None else t2_base
-    sp = SpecimenParameters()
-    sp = sp.replace(k=sp.k * float(specimen_stiffness_factor))
+    sp: SpecimenParameters | FrameSpecimen = (
+        FrameSpecimen.three_storey() if frame else SpecimenParameters()
+    ).scaled(float(specimen_stiffness_factor))
     if specimen is not None:
         sp = with_overrides(sp, specimen, "specimen")
     g = ControllerGains()
@@ -134,3 +146,20 @@ def realistic_table(
     if controller is not None:
         g = with_overrides(g, controller, "controller")
     return DualTable(table=t1, table2=t2, specimen=sp, controller=g)
+
+
+def realistic_frame_table(**options: Any) -> DualTable:
+    """The realistic dual table with the three-storey frame (``kind = "frame-realistic"``).
+
+    Parameters
+    ----------
+    **options
+        The keywords of :func:`realistic_table` (``frame`` is set).
+
+    Returns
+    -------
+    DualTable
+    """
+    if "frame" in options:
+        raise TypeError("realistic_frame_table() sets frame itself; use realistic_table(frame=...)")
+    return realistic_table(**options, frame=True)

@@ -15,6 +15,7 @@ mode is read from θ(k) at every step (poles of A(q⁻¹)).
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -25,17 +26,21 @@ from matplotlib.figure import Figure
 
 from estimators.arx import ARX
 from estimators.kalman import KalmanTracker
+from estimators.n4sid import N4SID
 from estimators.regressor import ARXStructure
 from estimators.rls import RLS
+from plants import DualTable, SpecimenParameters
 from plants.datasets import damage_scenario
 from sysid import lti, plot
 from sysid._atomic import atomic_write_text
 from sysid.data import IOData
+from sysid.modal import Mode, match_modes, structural_modes
 from sysid.report import markdown
 
 __all__ = [
     "TrackingResult",
     "compute",
+    "interval_table",
     "mode_table",
     "simulation_table",
     "tracking_plot",
@@ -43,6 +48,8 @@ __all__ = [
 ]
 
 ORDERS: dict[str, Any] = {"na": 4, "nb": 4, "nk": 1}
+#: The subspace model fitted to each half for the modes' intervals (N4SID with covariance).
+HALF_ORDER = 6
 LAM = 0.99
 Q = 1e-9
 STRIDE = 10
@@ -76,6 +83,8 @@ class TrackingResult:
     modes: dict[str, tuple[np.ndarray, np.ndarray]]
     f_batch: float
     errors: dict[str, tuple[np.ndarray, np.ndarray]]
+    half_modes: tuple[Mode | None, Mode | None]
+    true_modes: tuple[Mode, Mode]
 
 
 def compute() -> TrackingResult:
@@ -116,10 +125,79 @@ def compute() -> TrackingResult:
         "Kalman": (kf.time_history_, _rolling_db(kf.innovations_[:, 0], ref, window)),
     }
 
+    truth = (
+        DualTable().true_modes(dt, data.output_names)[0],
+        DualTable(specimen=SpecimenParameters().scaled(1 - data.meta["drop"]))
+        .true_modes(dt, data.output_names)[0],
+    )
+    half_modes = tuple(_half_mode(part, ref) for part, ref in zip((first, second), truth,
+                                                                strict=True))  # fmt: skip
     return TrackingResult(
         data=data, f_before=f_before, f_after=f_after, batch=batch, halves=halves, rls=rls,
         kalman=kf, r=r, tracks=tracks, modes=modes, f_batch=f_batch, errors=errors,
+        half_modes=(half_modes[0], half_modes[1]), true_modes=truth,
     )  # fmt: skip
+
+
+def _half_mode(part: IOData, reference: Mode) -> Mode | None:
+    """The specimen's mode of N4SID (with its covariance) on one half, paired with the truth."""
+    est = N4SID(order=HALF_ORDER, horizon=20, covariance=True, enforce_stability=False).fit(part)
+    return match_modes(structural_modes(est.model_, (0.2, 15.0), 0.3), [reference])[0]
+
+
+def interval_table(res: TrackingResult) -> pd.DataFrame:
+    """The specimen's frequency and damping before and after, each with its 95 % interval.
+
+    From N4SID fitted to each half (its parameter covariance, the delta
+    method: :func:`sysid.modal.modes`) beside the plant's true modes.
+
+    Parameters
+    ----------
+    res : TrackingResult
+
+    Returns
+    -------
+    pandas.DataFrame
+        One row per half.
+    """
+    rows = []
+    for label, m, ref in zip(("intact half", "damaged half"), res.half_modes, res.true_modes,
+                             strict=True):  # fmt: skip
+        lo, hi = m.frequency_interval() if m else (np.nan, np.nan)
+        zlo, zhi = m.damping_interval() if m else (np.nan, np.nan)
+        rows.append({
+            "half": label, "true f [Hz]": ref.frequency_hz,
+            "f [Hz]": m.frequency_hz if m else np.nan, "f 95 % interval": f"[{lo:.4f}, {hi:.4f}]",
+            "true ζ": ref.damping, "ζ": m.damping if m else np.nan,
+            "ζ 95 % interval": f"[{zlo:.4f}, {zhi:.4f}]",
+        })  # fmt: skip
+    return pd.DataFrame(rows)
+
+
+def change_sentence(res: TrackingResult) -> str:
+    """Whether the frequency drop is damage or noise, by the rule a test exercises.
+
+    The change is *damage* when ``|f_after - f_before|`` exceeds 1.96 times its
+    standard error ``sqrt(σ_before² + σ_after²)`` (the two halves' fits are
+    independent), and *not distinguishable from noise* otherwise.
+
+    Parameters
+    ----------
+    res : TrackingResult
+
+    Returns
+    -------
+    str
+    """
+    before, after = res.half_modes
+    if before is None or after is None:
+        return "The specimen's mode was not identified on both halves: no change is stated."
+    diff = after.frequency_hz - before.frequency_hz
+    se = math.hypot(before.frequency_std, after.frequency_std)
+    ratio = abs(diff) / se
+    kind = "damage, not noise" if ratio > 1.96 else "not distinguishable from noise"
+    return (f"The specimen's frequency moves by {diff:+.3f} Hz ({diff / before.frequency_hz:+.1%}), "
+            f"{ratio:.3g} times its standard error of {se:.2g} Hz: {kind}.")  # fmt: skip
 
 
 def tracking_plot(res: TrackingResult) -> Figure:
@@ -283,6 +361,16 @@ are poorly determined while the combination that sets the pole is not. The
 one-step error (bottom) jumps for a second when the stiffness changes — the
 crack is a transient for the plant too — and then the trackers return to
 the noise floor while the batch model stays about 3 dB above it.
+
+## The specimen's modes before and after, with intervals
+
+What a lab reads from the test: the specimen's frequency on the intact and on the damaged half,
+each from N4SID (order {HALF_ORDER}, with the parameter covariance of its estimate) fitted to that
+half alone, with its first-order 95 % interval (`sysid.modal.modes`), beside the plant's true
+modes (`plants.modes.true_modes`: on the closed-loop tables, not the fixed-base 4.0 and
+3.35 Hz). {change_sentence(res)}
+
+{markdown.table(interval_table(res), fmt, index=False)}
 
 ## Free-run simulation error (relative RMSE, dB)
 

@@ -142,11 +142,31 @@ def _cmd_estimators(args: argparse.Namespace, extra: Sequence[str]) -> int:
 def _cmd_plants(args: argparse.Namespace, extra: Sequence[str]) -> int:
     from sysid import registry
 
-    for name in registry.available_plants():
+    names = registry.available_plants()
+    width = max((len(n) for n in names), default=0)
+    for name in names:
         options = registry.plant_options(name)
         shown = "any options" if options is None else ", ".join(options)
-        print(f"{name:<14} {registry.PLANTS.provider(name)}({shown})")
+        print(f"{name:<{width}} {registry.PLANTS.provider(name)}({shown})")
+        if args.modes:
+            print(f"{'':<{width}} {_plant_modes(name, args.dt)}")
     return 0
+
+
+def _plant_modes(name: str, dt: float) -> str:
+    """A plant's true specimen modes below 20 Hz in words (``sysid plants --modes``)."""
+    from sysid import registry
+
+    try:
+        plant = registry.create_plant(name)
+    except TypeError as exc:
+        return f"true modes: not shown (the plant needs options: {exc})"
+    modes = plant.true_modes(dt, plant.output_names)
+    if modes is None:
+        return "true modes: not known to this plant"
+    if not modes:
+        return "true modes: none below 20 Hz"
+    return "true modes: " + "; ".join(m.describe() for m in modes)
 
 
 def _cmd_reproduce(args: argparse.Namespace, extra: Sequence[str]) -> int:
@@ -527,6 +547,10 @@ def _add_listings(sub: _Commands) -> None:
     est.set_defaults(func=_cmd_estimators, extra_ok=False)
 
     pla = sub.add_parser("plants", help="list the available plants and their options")
+    pla.add_argument("--modes", action="store_true",
+                     help="build each plant and print its specimen's true modes below 20 Hz")
+    pla.add_argument("--dt", type=float, default=0.01,
+                     help="sample interval of the data the modes are given for (default 0.01 s)")
     pla.set_defaults(func=_cmd_plants, extra_ok=False)
 
 

@@ -597,7 +597,9 @@ def identification_experiment(
     dt, duration : float
         Sample interval and length, s.
     amplitude : float
-        Peak reference acceleration, g (default 0.3 g, the waves' range).
+        Peak reference acceleration, g (default 0.3 g, the waves' range); for a
+        plant whose inputs are not accelerations (its ``input_unit`` is not
+        m/s², e.g. the open loop's valve commands in V), the peak in that unit.
     band : (float, float)
         Pass band, Hz (a PRBS uses ``(0, band[1])``).
     snr_db : float, optional
@@ -622,7 +624,8 @@ def identification_experiment(
         )
     check_length(duration, dt)
     n = round(duration / dt)
-    a = amplitude * waves.G
+    unit = getattr(plant, "input_unit", "m/s^2")
+    a = amplitude * waves.G if unit == "m/s^2" else amplitude
     channels = len(plant.input_names)
     u = _designed_input(kind, n, dt, band, a, channels, seed)
     if levels is not None:
@@ -635,7 +638,7 @@ def identification_experiment(
         {
             "wave": f"identification-{kind}",
             "kind": kind,
-            "amplitude_g": amplitude,
+            **({"amplitude_g": amplitude} if unit == "m/s^2" else {f"amplitude_{unit}": amplitude}),
             "band_hz": list(band),
             "seed": seed,
             "snr_db": snr_db,

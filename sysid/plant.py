@@ -33,13 +33,17 @@ study's ``[plants.NAME] kind = "..."`` like the built-in ones
 from __future__ import annotations
 
 import abc
+from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import ArrayLike
 
 from sysid.data import IOData
+
+if TYPE_CHECKING:
+    from sysid.modal import Mode
 
 __all__ = ["Plant", "ReferenceModel"]
 
@@ -163,6 +167,30 @@ class Plant(abc.ABC):
             The plant with its limits enforced (here: the plant itself).
         """
         return self
+
+    def true_modes(
+        self, dt: float, outputs: Sequence[str], band_hz: tuple[float, float] = (0.0, 20.0)
+    ) -> tuple[Mode, ...] | None:
+        """The specimen's true modes in this plant's sampled data (None: not known).
+
+        What an identified model's modes (:mod:`sysid.modal`) are compared
+        with: natural frequency, damping ratio and shape at ``outputs``.
+
+        Parameters
+        ----------
+        dt : float
+            Sample interval of the data, s.
+        outputs : sequence of str
+            The measured outputs the shapes are given at.
+        band_hz : (float, float), default (0, 20)
+            The band of the modes, Hz.
+
+        Returns
+        -------
+        tuple of Mode or None
+            By frequency; None for a plant that does not know its modes.
+        """
+        return None
 
     def reference_model(self) -> ReferenceModel | None:
         """The reference a study scores beside the estimators (None: there is none).

@@ -53,6 +53,7 @@ __all__ = [
     "resid_response",
     "response_spectrum_plot",
     "save",
+    "stabilisation_plot",
     "step",
     "step_response",
     "transmission_zeros",
@@ -650,6 +651,53 @@ def pzmap(*models: Any, names: Sequence[str] | None = None) -> Any:
         fig.suptitle(
             "Poles (×) and zeros (○) in the z-plane; the unit circle is the stability limit"
         )
+    return fig
+
+
+# ------------------------------------------------------ stabilisation diagram
+def stabilisation_plot(diagram: Any, reference: Sequence[Any] = ()) -> Any:
+    """A stabilisation diagram (:func:`sysid.stabilisation.stabilisation_diagram`): order vs frequency.
+
+    Stable poles (frequency, damping and shape kept from the last order) are
+    filled circles, frequency-stable ones open circles, new ones dots; the
+    modes the stated rule keeps (:meth:`~sysid.stabilisation.StabilisationDiagram.physical_modes`)
+    are dashed lines, ``reference`` modes (the true ones) dotted.
+
+    Parameters
+    ----------
+    diagram : StabilisationDiagram
+        The computed diagram.
+    reference : sequence of Mode, optional
+        Modes to mark (a plant's ``true_modes``).
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
+    marks = {"stable": ("o", "C0", "stable (f, ζ, MAC)"), "frequency": ("o", "none", "stable in f"),
+             "new": (".", "0.5", "new")}  # fmt: skip
+    with _style():
+        fig = _figure(7.5, 4.5)
+        ax = fig.subplots()
+        for status, (marker, face, label) in marks.items():
+            pts = [(m.frequency_hz, n) for n, row, st in
+                   zip(diagram.orders, diagram.modes, diagram.status, strict=True)
+                   for m, s in zip(row, st, strict=True) if s == status]  # fmt: skip
+            if pts:
+                f, n = zip(*pts, strict=True)
+                ax.plot(f, n, marker, mfc=face, mec="C0" if face != "0.5" else "0.5",
+                        ls="none", label=label)  # fmt: skip
+        for k, m in enumerate(diagram.physical_modes()):
+            ax.axvline(m.frequency_hz, color="C1", ls="--", lw=0.9,
+                       label="kept by the rule" if k == 0 else None)  # fmt: skip
+        for k, m in enumerate(reference):
+            ax.axvline(m.frequency_hz, color="k", ls=":", lw=0.9,
+                       label="true modes" if k == 0 else None)  # fmt: skip
+        ax.set_xlim(*diagram.band_hz)
+        ax.set_xlabel("natural frequency (Hz)")
+        ax.set_ylabel("model order")
+        ax.legend(loc="upper right")
+        fig.suptitle("Stabilisation diagram: the modes that stay as the order grows")
     return fig
 
 

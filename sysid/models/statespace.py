@@ -79,7 +79,10 @@ class StateSpaceModel(LinearModel):
     x0 : array_like, optional
         The initial state of the first training experiment (n,).
     parameter_covariance : array_like, optional
-        Asymptotic covariance of the estimated parameters, when the fit kept it.
+        Asymptotic covariance of the estimated parameters, when the fit kept it:
+        θ = (A, B, C, D, K, initial states), each row by row, A's n² entries
+        first (the layout of :mod:`estimators.ss_pem`); :func:`sysid.modal.modes`
+        reads A's block for the modes' intervals.
 
     Examples
     --------
