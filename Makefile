@@ -66,6 +66,7 @@ bench: $(STAMP)
 	$(BIN)/python bench/bench_threads.py
 	$(BIN)/python bench/bench_reproduce.py
 	$(BIN)/python bench/bench_cli.py
+	$(BIN)/python bench/bench_modal.py
 
 lint: $(STAMP)
 	$(BIN)/ruff check .

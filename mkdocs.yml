@@ -22,6 +22,7 @@ nav:
   - "Tutorial: CAR identification of the dual table": tutorial/car_identification.md
   - Choosing a model structure: tutorial/model_structures.md
   - From identification to drive signals: tutorial/drive_signals.md
+  - "From a white-noise table test to the specimen's modes": tutorial/modal_analysis.md
   - How the toolkit is built: architecture.md
   - Writing your own estimator: plugins.md
   - Studies and reports: studies.md

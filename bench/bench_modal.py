@@ -41,7 +41,6 @@ from __future__ import annotations
 
 import contextlib
 import io
-import logging
 import math
 import os
 import time
@@ -51,6 +50,7 @@ from dataclasses import dataclass
 from importlib.metadata import version
 
 os.environ.setdefault("TQDM_DISABLE", "1")  # pyoma-2 and sdypy-ema draw progress bars
+os.environ.setdefault("PYOMA_LOG_LEVEL", "ERROR")  # and pyoma-2 logs every step at INFO
 
 import common  # puts the repository on sys.path
 import numpy as np
@@ -82,7 +82,8 @@ LSCF_NPERSEG = 2048
 LSCF_BAND = (1.0, 15.0)
 #: A true mode with no identified pole within this relative distance is missed.
 MATCH_TOL = 0.05
-#: pyoma-2's automatic clustering presets tabled apart; a cluster within this of a true mode finds it.
+#: pyoma-2's automatic clustering presets, tabled apart; a cluster within CLUSTER_TOL of a true
+#: mode finds it.
 CLUSTERINGS = ("Reynders", "hier_avg")
 CLUSTER_TOL = 0.01
 #: plant label -> (factory, input amplitude, unit)
@@ -90,6 +91,10 @@ PLANTS: dict[str, tuple[Callable[[], object], float, str]] = {
     "closed loop": (frame_table, 0.1, "g"),
     "open loop": (OpenLoopTable, 0.3, "V"),
 }
+MODE_HEADER = (
+    "| plant | true mode | method | found | f [Hz] | Δf [%] | ζ [%] | Δζ [%] "
+    "| σ_f / σ_ζ (delta method) | MAC (min) |\n|---|---|---|---|---|---|---|---|---|---|"
+)
 
 
 @dataclass(frozen=True)
@@ -182,6 +187,8 @@ def pyoma_ssi(method: str, clusters: dict | None = None):
 
     def cluster(data: IOData, true: Sequence[Mode]) -> None:
         alg = run(data)
+        # pyoma-2's k-means (the Reynders preset) draws from numpy's global state: fix it
+        np.random.seed(0)  # noqa: NPY002
         for quick in CLUSTERINGS:
             alg.add_clustering(Clustering(name=quick, quick=quick, freqlim=BAND))
             alg.run_clustering(quick)
@@ -269,7 +276,6 @@ def fmt(x: float, spec: str) -> str:
 
 def main() -> None:
     t_start = time.perf_counter()
-    logging.getLogger("pyoma2").setLevel(logging.ERROR)
     ssest_log: list = []
     clusters: dict[str, list] = {}
     ssicov = pyoma_ssi("cov", clusters)
@@ -295,16 +301,18 @@ def main() -> None:
                     t0 = time.perf_counter()
                     picks.append(fit(records[seed], true))
                     times.append(time.perf_counter() - t0)
-            if name.startswith("SSEST"):  # tens of seconds a fit: its single runs
-                t_fit = float(np.median(times))
+            if name.startswith("SSEST"):  # tens of seconds a fit: the mean of its single runs
+                t_fit = float(np.mean(times))
             else:
                 with threadpool_limits(limits=1), contextlib.redirect_stderr(io.StringIO()):
-                    t_fit = common.best_time(lambda fit=fit: fit(records[0], true), repeats=3)
+                    t_fit = common.best_time(lambda f=fit, d=records[0], t=true: f(d, t), repeats=3)
             time_rows.setdefault(name, {})[plant_name] = t_fit
             for m, t in enumerate(true):
                 rows.append((plant_name, m, t, name, summarise([p[m] for p in picks], t)))
-            print(f"{plant_name}, {name}: {t_fit:.3f} s a fit; "
-                  + "; ".join(f"{r[4].get('f', math.nan):.4f} Hz" for r in rows[-len(true):]))
+            print(
+                f"{plant_name}, {name}: {t_fit:.3f} s a fit; "
+                + "; ".join(f"{r[4].get('f', math.nan):.4f} Hz" for r in rows[-len(true) :])
+            )
         with threadpool_limits(limits=1), contextlib.redirect_stderr(io.StringIO()):
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore")  # sklearn's notes on its defaults
@@ -315,7 +323,8 @@ def main() -> None:
 
     body = report(rows, time_rows, truth, clusters, methods, ssest_log)
     path = common.write_section(
-        "modal", "Modes of the three-storey specimen vs pyoma-2 and sdypy-ema", body)
+        "modal", "Modes of the three-storey specimen vs pyoma-2 and sdypy-ema", body
+    )
     print(f"wrote {path} in {time.perf_counter() - t_start:.0f} s")
 
 
@@ -354,7 +363,9 @@ def report(rows, time_rows, truth, clusters, methods, ssest_log) -> str:
         hits = np.array([h for h, _ in runs])
         per_mode = ", ".join(f"{int(n)}/{len(runs)}" for n in hits.sum(axis=0))
         counts = [c for _, c in runs]
-        cluster_rows.append(f"| {quick} | {plant_name} | {per_mode} | {min(counts)}-{max(counts)} |")
+        cluster_rows.append(
+            f"| {quick} | {plant_name} | {per_mode} | {min(counts)}-{max(counts)} |"
+        )
     lead = lead_paragraph(rows, time_rows, clusters)
     ssest_stops = sum(1 for c in ssest_log if c is False)
     true_lines = "; ".join(
@@ -379,12 +390,11 @@ and of the damping ratio, the error of the mean against the true mode, the mean 
 delta-method standard deviations our models carry (σ_f in Hz / σ_ζ in %), and the smallest
 MAC against the true shape at the five outputs.
 
-| plant | true mode | method | found | f [Hz] | Δf [%] | ζ [%] | Δζ [%] | σ_f / σ_ζ (delta method) | MAC (min) |
-|---|---|---|---|---|---|---|---|---|---|
+{MODE_HEADER}
 {chr(10).join(table)}
 
 **Time per fit** (one BLAS thread; best of 3 repeats after a warm-up on seed 0; SSEST: the
-median of its single runs), and how many of the picked poles the peer's own stabilisation
+mean of its single runs), and how many of the picked poles the peer's own stabilisation
 test labels stable:
 
 | method | data | records | closed loop [s] | open loop [s] | picks labelled stable |
@@ -422,8 +432,10 @@ lies within {100 * CLUSTER_TOL:.0f} % of each true mode, and the number of clust
 def lead_paragraph(rows, time_rows, clusters) -> str:
     """Sentences that follow from the table's numbers (computed, not written by hand)."""
     by_method: dict[str, list[dict]] = {}
-    for _, _, _, name, s in rows:
+    by_plant: dict[tuple[str, str], list[dict]] = {}
+    for plant_name, _, _, name, s in rows:
         by_method.setdefault(name, []).append(s)
+        by_plant.setdefault((name, plant_name), []).append(s)
     missed = {n: sum(s["n"] - s["found"] for s in ss) for n, ss in by_method.items()}
     out = []
     if all(v == 0 for v in missed.values()):
@@ -437,26 +449,45 @@ def lead_paragraph(rows, time_rows, clusters) -> str:
         return max(vals) if vals else math.nan
 
     out.append("The largest error of a mean frequency is " + ", ".join(
-        f"{worst(n, 'df'):.2f} % ({n})" for n in by_method) + "; of a mean damping ratio "
-        + ", ".join(f"{worst(n, 'dz'):.0f} % ({n})" for n in by_method) + ".")  # fmt: skip
+        f"{worst(n, 'df'):.3f} % ({n})" for n in by_method) + "; of a mean damping ratio "
+        + ", ".join(f"{worst(n, 'dz'):.1f} % ({n})" for n in by_method) + ".")  # fmt: skip
     macs = {n: min(s["mac"] for s in ss if s.get("found")) for n, ss in by_method.items()}
     out.append("The smallest MAC against the true shapes is " + ", ".join(
         f"{v:.3f} ({n})" for n, v in macs.items()) + ".")  # fmt: skip
-    # the delta-method sigma against the spread over the seeds
-    ratios = []
-    for name in ("N4SID (ours)",):
-        r = [s["f_std"] / s["f_sd"] for s in by_method[name]
-             if s.get("found", 0) > 2 and s["f_sd"] > 0]  # fmt: skip
-        if r:
-            ratios.append(f"{name}'s delta-method σ_f is {min(r):.1f}-{max(r):.1f} times the "
-                          f"spread of its frequencies over the {SEEDS.stop - SEEDS.start} seeds")
-    if ratios:
-        out.append("; ".join(ratios) + " (a ratio near 1 is a calibrated σ; five seeds "
-                   "give the spread to within about ±35 %).")
+    reference = "N4SID (ours)"
+    short = "N4SID"
+    spreads = []
+    for name in by_method:
+        if name == reference or by_method[name][0]["n"] < 3:  # too few records for a spread
+            continue
+        r = [s["f_sd"] / o["f_sd"] for plant_name in PLANTS
+             for s, o in zip(by_plant[(name, plant_name)], by_plant[(reference, plant_name)],
+                             strict=True) if s.get("found") and o["f_sd"] > 0]  # fmt: skip
+        spreads.append(f"{min(r):.0f}-{max(r):.0f} times ({name})")
+    out.append(
+        f"Over the {SEEDS.stop - SEEDS.start} seeds the frequencies of the peers scatter "
+        + ", ".join(spreads)
+        + f" as much as {short}'s."
+    )
+    for plant_name in PLANTS:
+        ss = [s for s in by_plant[(reference, plant_name)] if s["f_sd"] > 0 and s["z_sd"] > 0]
+        rf = [s["f_std"] / s["f_sd"] for s in ss]
+        rz = [s["z_std"] / s["z_sd"] for s in ss]
+        out.append(
+            f"On the {plant_name}, {short}'s delta-method σ is {min(rf):.1f}-"
+            f"{max(rf):.1f} times the spread of its frequencies over the seeds and "
+            f"{min(rz):.1f}-{max(rz):.1f} times that of its damping ratios."
+        )
+    out.append(
+        "(A ratio near 1 is a calibrated σ; five seeds give a spread to within about ±35 %.)"
+    )
     found = {key: np.array([h for h, _ in runs]).all(axis=0) for key, runs in clusters.items()}
     every = [k.replace("@", " on the ") for k, v in found.items() if v.all()]
-    out.append("pyoma-2's automatic clustering finds all three modes on every record with "
-               + (", ".join(every) if every else "neither preset on either plant") + ".")
+    out.append(
+        "pyoma-2's automatic clustering finds all three modes on every record with "
+        + (", ".join(every) if every else "neither preset on either plant")
+        + "."
+    )
     times = {n: max(t.values()) for n, t in time_rows.items()}
     out.append("A fit takes at most " + ", ".join(
         f"{t:.2f} s ({n})" for n, t in times.items()) + ".")  # fmt: skip

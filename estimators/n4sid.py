@@ -798,10 +798,12 @@ class N4SID(Estimator, InnovationsFitMixin):
     covariance : bool
         Keep the parameter covariance (one prediction-error Jacobian at the
         estimate, MATLAB's ``EstimateCovariance``), which gives
-        :meth:`frequency_response_std`. It is the covariance an efficient
-        (prediction-error) estimate would have — a lower bound for the
-        subspace estimate's own scatter, which is larger. Off by default: it
-        costs more than the subspace fit itself.
+        :meth:`frequency_response_std`. It is the covariance a
+        prediction-error estimate near this one would have, not the subspace
+        estimate's own scatter, which can be smaller or larger (on the
+        three-storey frame's modes both were measured;
+        :func:`sysid.modal.bootstrap_modes` gives the estimate's own). Off by
+        default: it costs more than the subspace fit itself.
 
     Attributes
     ----------

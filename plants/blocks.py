@@ -31,9 +31,8 @@ from typing import TYPE_CHECKING, Union
 import control
 import numpy as np
 
-from plants.parameters import ControllerGains, SecondOrder, SpecimenParameters, TableParameters
-
 from plants.frame import chain_matrices, storey_signals
+from plants.parameters import ControllerGains, SecondOrder, SpecimenParameters, TableParameters
 
 if TYPE_CHECKING:
     from plants.frame import FrameSpecimen

@@ -31,8 +31,8 @@ import scipy.linalg
 from numpy.typing import ArrayLike
 
 from plants import recorder
-from plants.limits import LIMIT_SIGNALS, check_linear_limits
 from plants.frame import FrameSpecimen, storey_signals
+from plants.limits import LIMIT_SIGNALS, check_linear_limits
 from plants.parameters import (
     ControllerGains,
     SpecimenParameters,
@@ -85,6 +85,7 @@ def signals_for(specimen: Specimen) -> dict[str, str]:
     for trio in storey_signals(specimen.n_storeys):
         out.update(zip(trio, STOREY_UNITS, strict=True))
     return out
+
 
 #: A damage scenario: ``[(t_0, factor_0), (t_1, factor_1), ...]`` — from time
 #: ``t_i`` (s) on, the link stiffness is ``factor_i · k``.
@@ -788,11 +789,7 @@ class DualTable(PlantSimulation):
         x = None
         parts = []
         for start, stop, factor in segments:
-            plant = (
-                self
-                if factor == 1.0
-                else self.replace(specimen=self.specimen.scaled(factor))
-            )
+            plant = self if factor == 1.0 else self.replace(specimen=self.specimen.scaled(factor))
             Ad, Bd, C, D = plant.discretize(dt, outputs, antialias=antialias, raw=raw)
             x = np.zeros(Ad.shape[0]) if x is None else x
             y, x = _ss_loop(Ad, Bd, C, D, np.ascontiguousarray(u[start:stop]), x)

@@ -19,9 +19,9 @@ base links, and the frame pulls each table back by the same link forces
 :meth:`FrameSpecimen.three_storey` — the default multi-storey specimen — is a
 two-storey frame with a light appendage (a roof tank, a tuned mass) tuned to
 the frame's first mode: the first mode splits into **two closely spaced,
-lightly damped modes** (about 3.3 and 3.8 Hz, damping about 1 %), with the
-frame's second mode near 9.6 Hz (damping about 2.7 %), all below 20 Hz with
-the tables fixed (:meth:`FrameSpecimen.fixed_base_modes`). On the tables the
+lightly damped modes** (3.17 and 3.85 Hz, damping 0.9 % and 1.1 %), with the
+frame's second mode at 9.45 Hz (damping 2.7 %), all below 20 Hz with the
+tables fixed (:meth:`FrameSpecimen.fixed_base_modes`). On the tables the
 modes move a little (the tables are not rigid: the closed loop holds them,
 the oil column is a spring): the modes the data contain are the plant's
 (:func:`plants.modes.true_modes`).
@@ -54,6 +54,16 @@ def storey_signals(n_storeys: int) -> list[tuple[str, str, str]]:
 
     The seed's one-mass specimen keeps ``xs``, ``vs``, ``as``; storey ``j`` of a
     frame is ``xs{j}``, ``vs{j}``, ``as{j}`` (m, m/s, m/s²).
+
+    Parameters
+    ----------
+    n_storeys : int
+        The specimen's storeys.
+
+    Returns
+    -------
+    list of (str, str, str)
+        One trio per storey, storey 1 first.
     """
     if n_storeys == 1:
         return [("xs", "vs", "as")]

@@ -57,7 +57,9 @@ def specimen_share(plant: DualTable) -> tuple[np.ndarray, np.ndarray]:
     labels = list(plant.system.state_labels)
     from plants.frame import storey_signals
 
-    storeys = [labels.index(f"mechanics_{v}") for _, v, _ in storey_signals(plant.specimen.n_storeys)]
+    storeys = [
+        labels.index(f"mechanics_{v}") for _, v, _ in storey_signals(plant.specimen.n_storeys)
+    ]
     tables = [labels.index("mechanics_v1"), labels.index("mechanics_v2")]
     lam, V = np.linalg.eig(plant.system.A)
     storey_mass = np.asarray(plant.specimen.masses)[:, None]
@@ -104,10 +106,12 @@ def true_modes(
 
     lam, share = specimen_share(plant)
     lo, hi = band_hz
-    chosen = [complex(s) for s, w in zip(lam, share, strict=True)
-              if s.imag > 0 and w > SPECIMEN_SHARE and lo <= abs(s) / (2 * np.pi) <= hi]  # fmt: skip
+    in_band = (lam.imag > 0) & (np.abs(lam) >= 2 * np.pi * lo) & (np.abs(lam) <= 2 * np.pi * hi)
+    chosen = [complex(s) for s in lam[in_band & (share > SPECIMEN_SHARE)]]
     Ad, Bd, C, D = plant.discretize(dt, outputs, antialias=antialias)
-    sampled = modes(StateSpaceModel(A=Ad, B=Bd, C=C, D=D, K=np.zeros((Ad.shape[0], C.shape[0])), dt=dt))
+    sampled = modes(
+        StateSpaceModel(A=Ad, B=Bd, C=C, D=D, K=np.zeros((Ad.shape[0], C.shape[0])), dt=dt)
+    )
     out = []
     for s in chosen:
         z = np.exp(s * dt)

@@ -55,8 +55,9 @@ def build_open_loop(
     systems = [blocks.mechanics(table1, table2, specimen)]
     for i, t in ((1, table1), (2, table2)):
         systems += [
-            control.ss([], [], [], [[1.0]], inputs=[f"drive{i}"], outputs=[f"cmd{i}"],
-                       name=f"drive{i}"),  # fmt: skip
+            control.ss(
+                [], [], [], [[1.0]], inputs=[f"drive{i}"], outputs=[f"cmd{i}"], name=f"drive{i}"
+            ),
             blocks.second_order(t.displacement_sensor, f"x{i}", f"xm{i}", f"lvdt{i}"),
             blocks.second_order(t.acceleration_sensor, f"a{i}", f"acc{i}", f"accelerometer{i}"),
             blocks.second_order(t.valve, f"cmd{i}", f"spool{i}", f"valve{i}"),
@@ -126,8 +127,9 @@ class OpenLoopTable(DualTable):
         unstable = poles[(poles.real >= 0) & ~rigid]
         if unstable.size or np.count_nonzero(rigid) > 1:
             shown = ", ".join(f"{p.real:.4g}{p.imag:+.4g}j" for p in unstable[:8])
+            what = shown or "more than one pole at s = 0"
             raise UnstableClosedLoopError(
-                f"the open loop is unstable beyond its rigid-body integrator: {shown or 'more than one pole at s = 0'} (rad/s)"
+                f"the open loop is unstable beyond its rigid-body integrator: {what} (rad/s)"
             )
 
     def describe(self) -> dict[str, Any]:

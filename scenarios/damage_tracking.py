@@ -127,8 +127,9 @@ def compute() -> TrackingResult:
 
     truth = (
         DualTable().true_modes(dt, data.output_names)[0],
-        DualTable(specimen=SpecimenParameters().scaled(1 - data.meta["drop"]))
-        .true_modes(dt, data.output_names)[0],
+        DualTable(specimen=SpecimenParameters().scaled(1 - data.meta["drop"])).true_modes(
+            dt, data.output_names
+        )[0],
     )
     half_modes = tuple(_half_mode(part, ref) for part, ref in zip((first, second), truth,
                                                                 strict=True))  # fmt: skip
@@ -196,7 +197,8 @@ def change_sentence(res: TrackingResult) -> str:
     se = math.hypot(before.frequency_std, after.frequency_std)
     ratio = abs(diff) / se
     kind = "damage, not noise" if ratio > 1.96 else "not distinguishable from noise"
-    return (f"The specimen's frequency moves by {diff:+.3f} Hz ({diff / before.frequency_hz:+.1%}), "
+    rel = diff / before.frequency_hz
+    return (f"The specimen's frequency moves by {diff:+.3f} Hz ({rel:+.1%}), "
             f"{ratio:.3g} times its standard error of {se:.2g} Hz: {kind}.")  # fmt: skip
 
 

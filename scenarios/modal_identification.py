@@ -14,10 +14,16 @@ dt = 0.01 s, white measurement noise at 30 dB on every recorded channel: the
 two table accelerometers and one accelerometer per storey. Each draw is a new
 record (a new input and a new noise), the unit of evidence.
 
-**The estimators.** N4SID (with the parameter covariance of its estimate) and
-SSEST at the order the stabilisation diagram of the first draw gives
-(:func:`choose_order`), ARX by its own order search, and the LSTM through its
-linearisation (:func:`lstm_linearisation`). Every model's modes are read by
+**The estimators.** N4SID and SSEST at order :data:`ORDER` (a choice; the
+stabilisation diagram of each plant's first draw shows whether every mode it
+keeps is stable there, :func:`stable_at`), ARX at the orders its own search
+chooses on the first draw, and the LSTM through its linearisation
+(:func:`lstm_linearisation`). Intervals per draw: SSEST's from its parameter
+covariance (the delta method, :func:`sysid.modal.modes`), N4SID's from a
+parametric bootstrap of :data:`N_BOOT` refits (:func:`sysid.modal.bootstrap_modes`:
+its own spread, which the prediction-error covariance at its estimate
+understates); ARX and the LSTM have none per draw (their spread over the
+draws is given). Every model's modes are read by
 :func:`sysid.modal.structural_modes` in the excited band and paired with the
 plant's true modes (:func:`plants.modes.true_modes`) by
 :func:`sysid.modal.match_modes`.
@@ -49,7 +55,7 @@ from plants.datasets import identification_data
 from sysid import plot
 from sysid._atomic import atomic_write_text
 from sysid.data import IOData
-from sysid.modal import Mode, ModeRecovery, mode_recovery, structural_modes
+from sysid.modal import Mode, ModeRecovery, bootstrap_modes, mode_recovery, structural_modes
 from sysid.plant import Plant
 from sysid.report import markdown
 from sysid.stabilisation import StabilisationDiagram, stabilisation_diagram
@@ -58,10 +64,10 @@ __all__ = [
     "CONDITIONS",
     "Condition",
     "ModalResult",
-    "choose_order",
     "compute",
     "lstm_linearisation",
     "recovery_table",
+    "stable_at",
     "verdict",
     "write_report",
 ]
@@ -73,6 +79,11 @@ SNR_DB = 30.0
 OUTPUTS = ("acc1", "acc2", "as1", "as2", "as3")
 MAX_DAMPING = 0.2
 HORIZON = 20
+#: The subspace and prediction-error models' order: the plant's modes in the band and
+#: what the sensors, the filters and the loop add (a choice, checked by :func:`stable_at`).
+ORDER = 24
+#: Refits of N4SID's parametric bootstrap.
+N_BOOT = 8
 #: The orders of the stabilisation diagram.
 DIAGRAM_ORDERS = tuple(range(4, 31, 2))
 #: The tolerances of a recovered mode (the rule of the sentences).
@@ -86,7 +97,7 @@ LSTM_EPOCHS = 40
 
 @dataclass(frozen=True)
 class Condition:
-    """One plant of the study: how it is built and driven, and how many draws each estimator gets."""
+    """One plant of the study: how it is built and driven, and each estimator's draws."""
 
     name: str
     build: Callable[[], Plant]
@@ -137,26 +148,29 @@ def _data(cond: Condition, seed: int) -> IOData:
     )  # fmt: skip
 
 
-def choose_order(diagram: StabilisationDiagram) -> int:
-    """The lowest order at which every mode the diagram keeps is present and stable.
+def stable_at(diagram: StabilisationDiagram, order: int) -> bool:
+    """Whether every mode the diagram keeps is stable at ``order`` (within 1 % in frequency).
 
     Parameters
     ----------
     diagram : StabilisationDiagram
         N4SID's diagram on the first draw.
+    order : int
+        An order of the diagram.
 
     Returns
     -------
-    int
-        That order (the highest order of the diagram when none is).
+    bool
+        False too when the diagram did not fit that order or keeps no mode.
     """
     kept = diagram.physical_modes()
-    for n, row, status in zip(diagram.orders, diagram.modes, diagram.status, strict=True):
-        stable = [m for m, st in zip(row, status, strict=True) if st == "stable"]
-        if kept and all(any(abs(m.frequency_hz / k.frequency_hz - 1) <= 0.01 for m in stable)
-                        for k in kept):  # fmt: skip
-            return n
-    return diagram.orders[-1]
+    if order not in diagram.orders or not kept:
+        return False
+    k = diagram.orders.index(order)
+    stable = [m for m, st in zip(diagram.modes[k], diagram.status[k], strict=True)
+              if st == "stable"]  # fmt: skip
+    return all(any(abs(m.frequency_hz / ref.frequency_hz - 1) <= 0.01 for m in stable)
+               for ref in kept)  # fmt: skip
 
 
 def lstm_linearisation(lstm: Any, data: IOData, order: int) -> Any:
@@ -185,27 +199,47 @@ def lstm_linearisation(lstm: Any, data: IOData, order: int) -> Any:
     return N4SID(order=order, horizon=HORIZON, enforce_stability=False).fit(simulated).model_
 
 
-def _fits(cond: Condition, seed: int, order: int) -> dict[str, tuple[Mode, ...]]:
+@dataclass(frozen=True)
+class DrawFit:
+    """One draw's identified modes per estimator, and what each fit warned of."""
+
+    modes: dict[str, tuple[Mode, ...]]
+    warned: dict[str, tuple[str, ...]]
+
+
+def _fits(cond: Condition, seed: int, arx_orders: dict[str, int]) -> DrawFit:
     """Every estimator's structural modes on draw ``seed`` of ``cond``."""
     data = _data(cond, seed)
-    fitted: dict[str, Any] = {
-        "N4SID": N4SID(order=order, horizon=HORIZON, enforce_stability=False, covariance=True),
-        "ARX": ARX(na="auto", nb="auto", nk=1, max_order=12),
-    }
-    if seed < cond.ssest_draws:
-        fitted["SSEST"] = SSEST(order=order, horizon=HORIZON)
-    out: dict[str, tuple[Mode, ...]] = {}
-    with warnings.catch_warnings():  # the order limits and stability are reported by the table
-        warnings.simplefilter("ignore")
-        for name, est in fitted.items():
-            out[name] = structural_modes(est.fit(data).model_, BAND, MAX_DAMPING)
-        if seed < cond.lstm_draws:
-            from estimators.lstm import LSTM
+    modes: dict[str, tuple[Mode, ...]] = {}
+    warned: dict[str, tuple[str, ...]] = {}
 
-            net = LSTM(epochs=LSTM_EPOCHS, random_state=seed, verbose=False, n_threads=1).fit(data)
-            model = lstm_linearisation(net, _data(cond, 1000 + seed), order)
-            out["LSTM (linearised)"] = structural_modes(model, BAND, MAX_DAMPING)
-    return out
+    def run(name: str, fit: Callable[[], tuple[Mode, ...]]) -> None:
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            modes[name] = fit()
+        warned[name] = tuple(dict.fromkeys(type(w.message).__name__ for w in caught))
+
+    n4sid = N4SID(order=ORDER, horizon=HORIZON)  # stabilised: its replicates are simulated
+    run("N4SID", lambda: bootstrap_modes(n4sid.fit(data), data, BAND, max_damping=MAX_DAMPING,
+                                         n_boot=N_BOOT, seed=seed))  # fmt: skip
+    if seed < cond.ssest_draws:
+        ssest = SSEST(order=ORDER, horizon=HORIZON)
+        run("SSEST", lambda: structural_modes(ssest.fit(data).model_, BAND, MAX_DAMPING))
+    arx = ARX(na=arx_orders["na"], nb=arx_orders["nb"], nk=1)
+    run("ARX", lambda: structural_modes(arx.fit(data).model_, BAND, MAX_DAMPING))
+    if seed < cond.lstm_draws:
+        from estimators.lstm import LSTM
+
+        net = LSTM(epochs=LSTM_EPOCHS, random_state=seed, verbose=False, n_threads=1)
+        run(
+            "LSTM (linearised)",
+            lambda: structural_modes(
+                lstm_linearisation(net.fit(data), _data(cond, 1000 + seed), ORDER),
+                BAND,
+                MAX_DAMPING,
+            ),
+        )
+    return DrawFit(modes, warned)
 
 
 @dataclass(frozen=True)
@@ -215,8 +249,9 @@ class ModalResult:
     condition: Condition
     true_modes: tuple[Mode, ...]
     diagram: StabilisationDiagram
-    order: int
+    arx_orders: dict[str, int]
     recovery: dict[str, tuple[ModeRecovery, ...]]
+    warned: dict[str, dict[str, int]]
 
 
 def compute(conditions: tuple[Condition, ...] = CONDITIONS, n_jobs: int = 2) -> list[ModalResult]:
@@ -240,15 +275,33 @@ def compute(conditions: tuple[Condition, ...] = CONDITIONS, n_jobs: int = 2) -> 
     for cond in conditions:
         plant = cond.build()
         truth = plant.true_modes(DT, OUTPUTS, band_hz=BAND)
+        if truth is None:
+            raise TypeError(f"the {cond.name} plant does not know its modes")
+        first = _data(cond, 0)
         diagram = stabilisation_diagram(N4SID(horizon=HORIZON, enforce_stability=False),
-                                        _data(cond, 0), DIAGRAM_ORDERS, BAND)  # fmt: skip
-        order = choose_order(diagram)
-        draws = Parallel(n_jobs=n_jobs)(delayed(_fits)(cond, s, order) for s in range(cond.draws))
-        names = list(dict.fromkeys(k for d in draws for k in d))
-        recovery = {name: mode_recovery([d[name] for d in draws if name in d], truth)
+                                        first, DIAGRAM_ORDERS, BAND)  # fmt: skip
+        with warnings.catch_warnings():  # the search's order limits: the orders it keeps count
+            warnings.simplefilter("ignore")
+            search = ARX(na="auto", nb="auto", nk=1, max_order=12).fit(first)
+        arx_orders = {"na": int(search.orders_["na"]), "nb": int(search.orders_["nb"])}
+        draws = Parallel(n_jobs=n_jobs)(delayed(_fits)(cond, s, arx_orders)
+                                        for s in range(cond.draws))  # fmt: skip
+        names = list(dict.fromkeys(k for d in draws for k in d.modes))
+        recovery = {name: mode_recovery([d.modes[name] for d in draws if name in d.modes], truth)
                     for name in names}  # fmt: skip
-        results.append(ModalResult(cond, truth, diagram, order, recovery))
+        warned = {name: _warning_counts([d.warned[name] for d in draws if name in d.warned])
+                  for name in names}  # fmt: skip
+        results.append(ModalResult(cond, truth, diagram, arx_orders, recovery, warned))
     return results
+
+
+def _warning_counts(per_draw: list[tuple[str, ...]]) -> dict[str, int]:
+    """How many draws raised each kind of warning."""
+    counts: dict[str, int] = {}
+    for kinds in per_draw:
+        for kind in kinds:
+            counts[kind] = counts.get(kind, 0) + 1
+    return counts
 
 
 def verdict(rec: ModeRecovery) -> str:
@@ -350,6 +403,10 @@ def _sentences(result: ModalResult) -> list[str]:
         if any(c != "not tested" for c in covered):
             text += (" — its own 95 % frequency intervals cover the true frequency in "
                      + ", ".join(f"{c} (mode {k + 1})" for k, c in enumerate(covered)))  # fmt: skip
+        said = result.warned.get(name, {})
+        if said:
+            text += " (warned: " + ", ".join(f"{kind} in {n} of {draws} draws"
+                                            for kind, n in sorted(said.items())) + ")"  # fmt: skip
         out.append(text + ".")
     return out
 
@@ -390,14 +447,17 @@ def write_report(out: str | Path = "reports") -> list[Path]:
         written.append(path)
         findings += [f"- **{r.condition.name}**: {s}" for s in _sentences(r)]
         kept = len(r.diagram.physical_modes())
+        at = "every one of them is" if stable_at(r.diagram, ORDER) else "not all of them are"
         sections.append(
             f"## {r.condition.name.capitalize()} plant\n\n"
             f"Drive {r.condition.amplitude:g} {r.condition.unit} peak. Stabilisation diagram of "
             f"N4SID on the first draw (orders {r.diagram.orders[0]}-{r.diagram.orders[-1]}): "
-            f"{kept} modes kept by the rule; every one of them is stable from order "
-            f"{r.order}, the order N4SID and SSEST are fitted at.\n\n"
+            f"{kept} modes kept by the rule; {at} stable at order {ORDER}, the order N4SID and "
+            f"SSEST are fitted at. ARX: na = {r.arx_orders['na']}, nb = {r.arx_orders['nb']} "
+            "(its own search on the first draw, kept for every draw).\n\n"
             f"![Stabilisation diagram, {r.condition.name}](figures/{path.name})\n\n"
-            + markdown.table(recovery_table(r), fmt, index=False) + "\n"
+            + markdown.table(recovery_table(r), fmt, index=False)
+            + "\n"
         )
     text = _page(results, findings, sections, fmt)
     target = out / "modal_identification.md"
@@ -438,10 +498,12 @@ those of its linearisation, which it equals at small amplitude.
 
 {markdown.table(_true_table(results), fmt, index=False)}
 
-N4SID keeps the parameter covariance of its estimate (`covariance=True`) and SSEST its own; each
-mode's interval is then first-order (the delta method, `sysid.modal.modes`), and the table counts
-the draws whose 95 % interval holds the true frequency. ARX is fitted by its own order search
-(na, nb up to 12); it gives no state-space covariance, so its intervals are over the draws only.
+N4SID and SSEST are fitted at order {ORDER}. SSEST's interval per draw is first-order, from its
+parameter covariance (the delta method, `sysid.modal.modes`); N4SID's is a t interval from a
+parametric bootstrap of {N_BOOT} refits (`sysid.modal.bootstrap_modes`: new innovations through
+the fitted model, on the record's inputs); the table counts the draws whose 95 % interval holds
+the true frequency. ARX is fitted at the orders of its own search on the first draw (na, nb up
+to 12); it gives no state-space covariance, so its intervals are over the draws only.
 The LSTM is read through its linearisation (N4SID's model of the network's response to a new
 input, `lstm_linearisation`), on {lstm} draws, {LSTM_EPOCHS} epochs each: too few draws for an
 interval ("not tested"). The columns "95 % over draws" are where a new draw's estimate falls

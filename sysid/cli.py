@@ -547,10 +547,17 @@ def _add_listings(sub: _Commands) -> None:
     est.set_defaults(func=_cmd_estimators, extra_ok=False)
 
     pla = sub.add_parser("plants", help="list the available plants and their options")
-    pla.add_argument("--modes", action="store_true",
-                     help="build each plant and print its specimen's true modes below 20 Hz")
-    pla.add_argument("--dt", type=float, default=0.01,
-                     help="sample interval of the data the modes are given for (default 0.01 s)")
+    pla.add_argument(
+        "--modes",
+        action="store_true",
+        help="build each plant and print its specimen's true modes below 20 Hz",
+    )
+    pla.add_argument(
+        "--dt",
+        type=float,
+        default=0.01,
+        help="sample interval of the data the modes are given for (default 0.01 s)",
+    )
     pla.set_defaults(func=_cmd_plants, extra_ok=False)
 
 

@@ -24,6 +24,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -33,6 +34,7 @@ from sysid.models.base import LinearModel
 __all__ = [
     "Mode",
     "ModeRecovery",
+    "bootstrap_modes",
     "mac",
     "mac_matrix",
     "match_modes",
@@ -56,6 +58,14 @@ class Mode:
         The discrete pole z (the one of the pair with Im z > 0).
     shape : ndarray of complex, shape (ny,)
         The mode shape at the outputs, largest entry 1.
+    frequency_std, damping_std : float
+        Standard deviations of the frequency (Hz) and the damping ratio: from
+        the model's parameter covariance (:func:`modes`) or a bootstrap
+        (:func:`bootstrap_modes`); NaN where neither is known.
+    std_dof : float
+        Degrees of freedom of those standard deviations: infinite for the
+        covariance's (a normal interval), ``B - 1`` for a bootstrap of B refits
+        (a t interval).
     """
 
     frequency_hz: float
@@ -64,6 +74,7 @@ class Mode:
     shape: np.ndarray
     frequency_std: float = math.nan
     damping_std: float = math.nan
+    std_dof: float = math.inf
 
     def describe(self) -> str:
         """The mode in words.
@@ -71,12 +82,14 @@ class Mode:
         Returns
         -------
         str
-            ``3.96 Hz, damping ratio 0.051`` (with ``± 2σ`` where known).
+            ``3.96 Hz, damping ratio 0.051`` (with the half widths of the 95 %
+            intervals, :meth:`frequency_interval`, where known).
         """
         if math.isnan(self.frequency_std):
             return f"{self.frequency_hz:.4g} Hz, damping ratio {self.damping:.3g}"
-        return (f"{self.frequency_hz:.4g} ± {2 * self.frequency_std:.2g} Hz, damping ratio "
-                f"{self.damping:.3g} ± {2 * self.damping_std:.2g} (± 2σ)")  # fmt: skip
+        z = _quantile(0.95, self.std_dof)
+        return (f"{self.frequency_hz:.4g} ± {z * self.frequency_std:.2g} Hz, damping ratio "
+                f"{self.damping:.3g} ± {z * self.damping_std:.2g} (95 %)")  # fmt: skip
 
     def frequency_interval(self, level: float = 0.95) -> tuple[float, float]:
         """The normal interval of the natural frequency at ``level``, Hz.
@@ -94,7 +107,7 @@ class Mode:
         (float, float)
             Low and high end, Hz.
         """
-        z = _normal_quantile(level)
+        z = _quantile(level, self.std_dof)
         return (self.frequency_hz - z * self.frequency_std,
                 self.frequency_hz + z * self.frequency_std)  # fmt: skip
 
@@ -111,16 +124,18 @@ class Mode:
         (float, float)
             Low and high end.
         """
-        z = _normal_quantile(level)
+        z = _quantile(level, self.std_dof)
         return self.damping - z * self.damping_std, self.damping + z * self.damping_std
 
 
-def _normal_quantile(level: float) -> float:
+def _quantile(level: float, dof: float = math.inf) -> float:
+    """The two-sided quantile of a normal (``dof`` infinite) or t distribution at ``level``."""
     if not 0 < level < 1:
         raise ValueError(f"level must be a coverage in (0, 1); got {level!r}")
-    from scipy.stats import norm
+    from scipy.stats import norm, t
 
-    return float(norm.ppf(0.5 + level / 2))
+    p = 0.5 + level / 2
+    return float(norm.ppf(p) if math.isinf(dof) else t.ppf(p, dof))
 
 
 def _normalised(shape: np.ndarray) -> np.ndarray:
@@ -140,7 +155,13 @@ def modes(model: LinearModel) -> tuple[Mode, ...]:
     frequency and damping by the delta method: the eigenvalue's sensitivity
     ``∂z/∂A_ij = w̄_i v_j / (wᴴv)`` (w, v its left and right eigenvectors),
     carried through ``s = ln z / dt`` to ``f = |s| / 2π`` and
-    ``ζ = -Re s / |s|``, and the covariance of A's entries.
+    ``ζ = -Re s / |s|``, and the covariance of A's entries. First-order, and
+    the prediction-error estimate's (SSEST's): valid when the model's
+    structure contains the system. An N4SID estimate is not that estimate,
+    and its covariance is the one a prediction-error estimate near it would
+    have, not its own: it can be narrower or wider than N4SID's spread over
+    records (on the three-storey frame both were seen, by a factor of up to
+    ten) — N4SID's own spread is :func:`bootstrap_modes`'s.
 
     Parameters
     ----------
@@ -318,7 +339,9 @@ class ModeRecovery:
     frequency_hz, damping : ndarray
         The identified frequency and damping of each draw that found it.
     frequency_std : ndarray
-        Each draw's own standard deviation of the frequency (NaN without covariance).
+        Each draw's own standard deviation of the frequency (NaN without one).
+    std_dof : ndarray
+        Its degrees of freedom (:attr:`Mode.std_dof`).
     macs : ndarray
         Each found draw's MAC against the true shape.
     """
@@ -330,6 +353,7 @@ class ModeRecovery:
     damping: np.ndarray
     frequency_std: np.ndarray
     macs: np.ndarray
+    std_dof: np.ndarray
 
     def interval(self, values: np.ndarray, level: float = 0.95) -> tuple[float, float]:
         """The t interval of a quantity over the draws (its spread, not its mean's).
@@ -360,11 +384,12 @@ class ModeRecovery:
 
     @property
     def coverage(self) -> float:
-        """Share of the found draws whose own 95 % frequency interval holds the truth (NaN: none)."""
+        """Share of the found draws whose own 95 % frequency interval holds the truth (or NaN)."""
         known = np.isfinite(self.frequency_std)
         if not known.any():
             return math.nan
-        half = _normal_quantile(0.95) * self.frequency_std[known]
+        dof = self.std_dof[known]
+        half = np.array([_quantile(0.95, d) for d in dof]) * self.frequency_std[known]
         err = np.abs(self.frequency_hz[known] - self.reference.frequency_hz)
         return float(np.mean(err <= half))
 
@@ -409,5 +434,111 @@ def mode_recovery(
             damping=np.array([m.damping for m in hits]),
             frequency_std=np.array([m.frequency_std for m in hits]),
             macs=np.array([mac(m.shape, ref.shape) for m in hits]),
+            std_dof=np.array([m.std_dof for m in hits]),
+        ))  # fmt: skip
+    return tuple(out)
+
+
+def _innovations_response(model: Any, u: np.ndarray, e: np.ndarray) -> np.ndarray:
+    """``y`` of the innovations form ``x⁺ = Ax + Bu + Ke``, ``y = Cx + Du + e`` from x0."""
+    from scipy.signal import dlsim
+
+    n, ny = model.A.shape[0], model.C.shape[0]
+    x0 = np.zeros(n) if model.x0 is None else np.asarray(model.x0, dtype=float)
+    B = np.hstack([model.B, model.K])
+    D = np.hstack([model.D, np.eye(ny)])
+    _, y, _ = dlsim((model.A, B, model.C, D, model.dt), np.hstack([u, e]), x0=x0)
+    return np.asarray(y)
+
+
+def bootstrap_modes(
+    estimator: Any,
+    data: Any,
+    band_hz: tuple[float, float],
+    *,
+    max_damping: float = 0.2,
+    n_boot: int = 10,
+    seed: int = 0,
+) -> tuple[Mode, ...]:
+    """A fitted estimator's modes with standard deviations from a parametric bootstrap.
+
+    The fitted innovations model (``estimator.model_``, a
+    :class:`~sysid.models.StateSpaceModel`) is simulated on the record's own
+    inputs with new innovations drawn from its noise covariance, ``n_boot``
+    times; a copy of the estimator is fitted to each replicate, its modes
+    paired with the fit's (:func:`match_modes`), and the spread of the pairs
+    is each mode's standard deviation (``std_dof = n_boot - 1``: a t
+    interval). It is the estimator's own spread at this estimate — what the
+    delta method of :func:`modes` gives only for the prediction-error
+    estimate — and needs no formula for the estimator's variance. A mode
+    paired in fewer than half the replicates gets NaN.
+
+    Parameters
+    ----------
+    estimator : Estimator
+        A fitted estimator whose ``model_`` is a state-space model (N4SID, SSEST).
+    data : IOData
+        The record it was fitted to (its inputs are used).
+    band_hz : (float, float)
+        The excited band (:func:`structural_modes`).
+    max_damping : float, default 0.2
+        As for :func:`structural_modes`.
+    n_boot : int, default 10
+        Refits, at least 2.
+    seed : int, default 0
+        Seeds the innovations.
+
+    Returns
+    -------
+    tuple of Mode
+        The fit's structural modes, with the bootstrap's standard deviations.
+
+    Raises
+    ------
+    ValueError
+        ``n_boot`` below 2, a model without states, or an unstable one.
+    """
+    import copy
+    import dataclasses
+    import warnings
+
+    if isinstance(n_boot, bool) or not isinstance(n_boot, int) or n_boot < 2:
+        raise ValueError(f"bootstrap_modes: n_boot must be an integer >= 2; got {n_boot!r}")
+    model = estimator.model_.to_state_space()
+    if model.n_states == 0:
+        raise ValueError("bootstrap_modes: the model has no states, so no modes")
+    radius = float(np.max(np.abs(np.linalg.eigvals(model.A))))
+    if radius >= 1:
+        raise ValueError(
+            f"bootstrap_modes: the fitted model is unstable (spectral radius {radius:.4g}): its "
+            "replicates cannot be simulated; fit a stable model (N4SID's enforce_stability=True)"
+        )
+    found = structural_modes(model, band_hz, max_damping)
+    u = np.asarray(data.u, dtype=float)
+    ny = model.C.shape[0]
+    w, V = np.linalg.eigh(np.asarray(model.noise_covariance, dtype=float))
+    root = V * np.sqrt(np.clip(w, 0.0, None))  # Λ = root rootᵀ (positive semidefinite)
+    rng = np.random.default_rng(seed)
+    pairs: list[tuple[Mode | None, ...]] = []
+    for _ in range(n_boot):
+        e = rng.standard_normal((u.shape[0], ny)) @ root.T
+        replica = data.replace(y=_innovations_response(model, u, e))
+        refit = copy.deepcopy(estimator)
+        if refit.get_params().get("covariance"):  # a replicate's own covariance is not used
+            refit.set_params(covariance=False)
+        with warnings.catch_warnings():  # a replicate's warnings are the original fit's
+            warnings.simplefilter("ignore")
+            refit.fit(replica)
+        pairs.append(match_modes(structural_modes(refit.model_, band_hz, max_damping), found))
+    out = []
+    for k, m in enumerate(found):
+        hits = [hit for p in pairs if (hit := p[k]) is not None]
+        if len(hits) * 2 < n_boot:
+            out.append(dataclasses.replace(m, frequency_std=math.nan, damping_std=math.nan))
+            continue
+        out.append(dataclasses.replace(
+            m, frequency_std=float(np.std([h.frequency_hz for h in hits], ddof=1)),
+            damping_std=float(np.std([h.damping for h in hits], ddof=1)),
+            std_dof=float(len(hits) - 1),
         ))  # fmt: skip
     return tuple(out)

@@ -656,7 +656,7 @@ def pzmap(*models: Any, names: Sequence[str] | None = None) -> Any:
 
 # ------------------------------------------------------ stabilisation diagram
 def stabilisation_plot(diagram: Any, reference: Sequence[Any] = ()) -> Any:
-    """A stabilisation diagram (:func:`sysid.stabilisation.stabilisation_diagram`): order vs frequency.
+    """A stabilisation diagram (:func:`sysid.stabilisation.stabilisation_diagram`), order vs f.
 
     Stable poles (frequency, damping and shape kept from the last order) are
     filled circles, frequency-stable ones open circles, new ones dots; the
@@ -693,10 +693,11 @@ def stabilisation_plot(diagram: Any, reference: Sequence[Any] = ()) -> Any:
         for k, m in enumerate(reference):
             ax.axvline(m.frequency_hz, color="k", ls=":", lw=0.9,
                        label="true modes" if k == 0 else None)  # fmt: skip
-        ax.set_xlim(*diagram.band_hz)
+        lo, hi = diagram.band_hz
+        ax.set_xlim(lo - 0.02 * (hi - lo), hi + 0.02 * (hi - lo))
         ax.set_xlabel("natural frequency (Hz)")
         ax.set_ylabel("model order")
-        ax.legend(loc="upper right")
+        ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0.0)
         fig.suptitle("Stabilisation diagram: the modes that stay as the order grows")
     return fig
 

@@ -72,7 +72,9 @@ class StabilisationDiagram:
     failed: tuple[tuple[int, str], ...] = ()
     warnings: tuple[tuple[int, str], ...] = ()
 
-    def physical_modes(self, min_stable: int = 3, frequency_tolerance: float = 0.01) -> tuple[Mode, ...]:
+    def physical_modes(
+        self, min_stable: int = 3, frequency_tolerance: float = 0.01
+    ) -> tuple[Mode, ...]:
         """The structural modes by the stated rule (module docstring).
 
         Stable poles within ``frequency_tolerance`` of each other form one
@@ -118,9 +120,7 @@ class StabilisationDiagram:
         return {k: flat.count(k) for k in (STABLE, FREQUENCY, NEW)}
 
 
-def _status(
-    m: Mode, previous: Sequence[Mode], f_tol: float, d_tol: float, mac_min: float
-) -> str:
+def _status(m: Mode, previous: Sequence[Mode], f_tol: float, d_tol: float, mac_min: float) -> str:
     best = NEW
     for p in previous:
         if abs(m.frequency_hz - p.frequency_hz) > f_tol * p.frequency_hz:

@@ -229,8 +229,11 @@ def test_the_toolkit_registers_its_own_through_entry_points():
         "armax", "arx", "bj", "iv", "kalman", "lstm", "lstm-bypass", "n4sid", "oe", "order-search",
         "rls", "ssest",
     }  # fmt: skip
-    assert set(registry.PLANTS.builtin()) == {"coupled_pair", "linear", "nonlinear", "realistic"}
-    assert set(registry.REPORTS.builtin()) == {"paper", "plant", "synthetic", "tracking"}
+    assert set(registry.PLANTS.builtin()) == {
+        "coupled_pair", "linear", "nonlinear", "realistic",
+        "frame", "frame-realistic", "frame-nonlinear", "open-loop",
+    }  # fmt: skip
+    assert set(registry.REPORTS.builtin()) == {"paper", "plant", "synthetic", "tracking", "modal"}
     text = (ROOT / "pyproject.toml").read_text()
     for value in ("estimators.arx:ARX", "plants.dual_table:DualTable.from_config"):
         assert value in text

@@ -115,10 +115,20 @@ def test_estimators_command(capsys):
     assert "arx" in capsys.readouterr().out
 
 
+def test_plants_command_lists_each_plants_true_modes(capsys):
+    assert main(["plants", "--modes"]) == 0
+    out = capsys.readouterr().out.splitlines()
+    frame = out[[line.split()[0] for line in out].index("frame") + 1]
+    assert frame.count(" Hz, damping ratio ") == 3 and "3.155 Hz" in frame
+    pair = out[[line.split()[0] for line in out].index("coupled_pair") + 1]
+    assert "not known to this plant" in pair
+
+
 def test_plants_command_and_simulating_any_registered_plant(capsys, tmp_path):
     assert main(["plants"]) == 0
     listed = {line.split()[0]: line for line in capsys.readouterr().out.splitlines()}
-    assert set(listed) == {"coupled_pair", "linear", "nonlinear", "realistic"}
+    assert set(listed) == {"coupled_pair", "linear", "nonlinear", "realistic", "frame",
+                           "frame-realistic", "frame-nonlinear", "open-loop"}  # fmt: skip
     assert "plants.dual_table:DualTable.from_config(table, table2, specimen" in listed["linear"]
     out = tmp_path / "pair.npz"
     args = ["simulate", "--wave", "kobe", "--plant", "coupled_pair", "--out", str(out)]

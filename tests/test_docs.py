@@ -123,3 +123,13 @@ def test_drive_signal_tutorial_runs_and_the_iteration_improves_on_the_inverse(tm
     assert (result.errors_db[-1] < -30.0).all()
     outputs = "".join(ns["__outputs__"])
     assert "ARX from white noise: best" in outputs and "ARX from travelling wave: best" in outputs
+
+
+@pytest.mark.slow
+def test_modal_tutorial_runs_and_its_claims_hold(tmp_path):
+    """The page's claims are asserts in its blocks: the three true modes kept by the rule,
+    the close modes told apart by their shapes, the intervals, damage told from noise."""
+    hook = _hook()
+    ns = hook.run_page(DOCS / "tutorial" / "modal_analysis.md", tmp_path)
+    assert (tmp_path / "figures" / "modal_stabilisation.png").stat().st_size > 1000
+    assert len(ns["true"]) == 3

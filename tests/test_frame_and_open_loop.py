@@ -32,7 +32,9 @@ def test_a_two_storey_frames_fixed_base_modes_are_the_textbook_ones():
     modes = FrameSpecimen((m, m), (k / 2, k), (0.0, 0.0)).fixed_base_modes()
     expected = [math.sqrt((3 - s * math.sqrt(5)) / 2 * k / m) / (2 * math.pi) for s in (1, -1)]
     assert [x.frequency_hz for x in modes] == pytest.approx(expected, rel=1e-12)
-    golden = (1 + math.sqrt(5)) / 2  # the first mode's top storey moves golden-ratio times the first
+    golden = (
+        1 + math.sqrt(5)
+    ) / 2  # the first mode's top storey moves golden-ratio times the first
     assert abs(modes[0].shape[0] / modes[0].shape[1]) == pytest.approx(1 / golden, rel=1e-10)
 
 
@@ -52,7 +54,9 @@ def test_the_default_frame_has_two_close_lightly_damped_modes_and_a_third_below_
     assert true[0].damping < 0.02 and true[1].damping < 0.02  # lightly damped
     fixed = FrameSpecimen.three_storey().fixed_base_modes()
     # on the tables the modes move a little (the tables are not rigid), not much
-    assert [m.frequency_hz for m in true] == pytest.approx([m.frequency_hz for m in fixed], rel=0.01)
+    assert [m.frequency_hz for m in true] == pytest.approx(
+        [m.frequency_hz for m in fixed], rel=0.01
+    )
 
 
 def test_the_specimens_modes_are_told_from_the_tables_by_their_energy():

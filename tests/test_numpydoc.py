@@ -41,6 +41,10 @@ MODULES = (
     "sysid.models.innovations",
     "sysid.testing.sklearn",
     "sysid.modal",
+    "sysid.stabilisation",
+    "plants.frame",
+    "plants.open_loop",
+    "plants.modes",
 )
 
 #: The numpydoc codes no public object may have.

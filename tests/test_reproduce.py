@@ -193,11 +193,13 @@ def test_the_code_digest_follows_the_files(tmp_path, monkeypatch):
 
 def test_reproduce_finds_its_parts_through_the_entry_points(monkeypatch, tmp_path):
     """Study parts first, then the scenario reports; a runtime registration joins them."""
-    assert reproduce.available_parts() == ("paper", "plant", "synthetic", "tracking")
+    assert reproduce.available_parts() == ("paper", "modal", "plant", "synthetic", "tracking")
     monkeypatch.setattr(registry.REPORTS, "_runtime", {})
     written = tmp_path / "extra.md"
     registry.REPORTS.register("extra", lambda out: [written])
-    assert reproduce.available_parts() == ("paper", "extra", "plant", "synthetic", "tracking")
+    assert reproduce.available_parts() == (
+        "paper", "extra", "modal", "plant", "synthetic", "tracking"
+    )  # fmt: skip
     assert reproduce.run(out=tmp_path, parts=("extra",)) == [written]
     with pytest.raises(ValueError, match=r"unknown report parts \['everything'\]"):
         reproduce.run(out=tmp_path, parts=("everything",))

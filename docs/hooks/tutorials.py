@@ -23,6 +23,7 @@ TUTORIALS = [
     "tutorial/car_identification.md",
     "tutorial/model_structures.md",
     "tutorial/drive_signals.md",
+    "tutorial/modal_analysis.md",
 ]
 BLOCK = re.compile(r"```python\n(.*?)```", re.S)
 
