@@ -134,10 +134,10 @@ def _open_loop() -> Plant:
 
 #: The plants, their drives and draws (module docstring).
 CONDITIONS = (
-    Condition("idealised", _frame, 0.1, "g", draws=20, ssest_draws=20, lstm_draws=2),
-    Condition("realistic", _realistic, 0.1, "g", draws=20, ssest_draws=10, lstm_draws=0),
-    Condition("nonlinear", _nonlinear, 0.1, "g", draws=20, ssest_draws=10, lstm_draws=0),
-    Condition("open loop", _open_loop, 0.3, "V", draws=20, ssest_draws=10, lstm_draws=2),
+    Condition("idealised", _frame, 0.1, "g", draws=20, ssest_draws=10, lstm_draws=1),
+    Condition("realistic", _realistic, 0.1, "g", draws=10, ssest_draws=2, lstm_draws=0),
+    Condition("nonlinear", _nonlinear, 0.1, "g", draws=10, ssest_draws=2, lstm_draws=0),
+    Condition("open loop", _open_loop, 0.3, "V", draws=20, ssest_draws=2, lstm_draws=1),
 )
 
 
@@ -271,28 +271,39 @@ def compute(conditions: tuple[Condition, ...] = CONDITIONS, n_jobs: int = 2) -> 
     """
     from joblib import Parallel, delayed
 
+    setups = [_setup(cond) for cond in conditions]
+    tasks = [(k, seed) for k, cond in enumerate(conditions) for seed in range(cond.draws)]
+    # the draws with the slow fits (SSEST, the LSTM) first, so that two workers end together
+    tasks.sort(key=lambda t: -(30 * (t[1] < conditions[t[0]].ssest_draws)
+                               + 50 * (t[1] < conditions[t[0]].lstm_draws)))  # fmt: skip
+    done = Parallel(n_jobs=n_jobs)(delayed(_fits)(conditions[k], seed, setups[k][2])
+                                   for k, seed in tasks)  # fmt: skip
     results = []
-    for cond in conditions:
-        plant = cond.build()
-        truth = plant.true_modes(DT, OUTPUTS, band_hz=BAND)
-        if truth is None:
-            raise TypeError(f"the {cond.name} plant does not know its modes")
-        first = _data(cond, 0)
-        diagram = stabilisation_diagram(N4SID(horizon=HORIZON, enforce_stability=False),
-                                        first, DIAGRAM_ORDERS, BAND)  # fmt: skip
-        with warnings.catch_warnings():  # the search's order limits: the orders it keeps count
-            warnings.simplefilter("ignore")
-            search = ARX(na="auto", nb="auto", nk=1, max_order=12).fit(first)
-        arx_orders = {"na": int(search.orders_["na"]), "nb": int(search.orders_["nb"])}
-        draws = Parallel(n_jobs=n_jobs)(delayed(_fits)(cond, s, arx_orders)
-                                        for s in range(cond.draws))  # fmt: skip
-        names = list(dict.fromkeys(k for d in draws for k in d.modes))
+    for k, cond in enumerate(conditions):
+        truth, diagram, arx_orders = setups[k]
+        draws = [d for (c, _), d in sorted(zip(tasks, done, strict=True), key=lambda x: x[0])
+                 if c == k]  # fmt: skip
+        names = list(dict.fromkeys(n for d in draws for n in d.modes))
         recovery = {name: mode_recovery([d.modes[name] for d in draws if name in d.modes], truth)
                     for name in names}  # fmt: skip
         warned = {name: _warning_counts([d.warned[name] for d in draws if name in d.warned])
                   for name in names}  # fmt: skip
         results.append(ModalResult(cond, truth, diagram, arx_orders, recovery, warned))
     return results
+
+
+def _setup(cond: Condition) -> tuple[tuple[Mode, ...], StabilisationDiagram, dict[str, int]]:
+    """A condition's true modes, N4SID's stabilisation diagram and ARX's orders (first draw)."""
+    truth = cond.build().true_modes(DT, OUTPUTS, band_hz=BAND)
+    if truth is None:
+        raise TypeError(f"the {cond.name} plant does not know its modes")
+    first = _data(cond, 0)
+    diagram = stabilisation_diagram(N4SID(horizon=HORIZON, enforce_stability=False), first,
+                                    DIAGRAM_ORDERS, BAND)  # fmt: skip
+    with warnings.catch_warnings():  # the search's order limits: the orders it keeps count
+        warnings.simplefilter("ignore")
+        search = ARX(na="auto", nb="auto", nk=1, max_order=12).fit(first)
+    return truth, diagram, {"na": int(search.orders_["na"]), "nb": int(search.orders_["nb"])}
 
 
 def _warning_counts(per_draw: list[tuple[str, ...]]) -> dict[str, int]:
@@ -315,7 +326,8 @@ def verdict(rec: ModeRecovery) -> str:
     Returns
     -------
     str
-        ``"recovered"``, ``"recovered in k of n draws"`` or ``"missed"``.
+        ``"recovered"``, ``"recovered in k of n draws"``, ``"found in k of n
+        draws, never within the tolerances"`` or ``"missed"``.
     """
     if rec.found == 0:
         return "missed"
@@ -324,6 +336,8 @@ def verdict(rec: ModeRecovery) -> str:
     good = int(np.sum(ok))
     if good == rec.draws:
         return "recovered"
+    if good == 0:
+        return f"found in {rec.found} of {rec.draws} draws, never within the tolerances"
     return f"recovered in {good} of {rec.draws} draws"
 
 
@@ -466,7 +480,8 @@ def write_report(out: str | Path = "reports") -> list[Path]:
 
 
 def _page(results: list[ModalResult], findings: list[str], sections: list[str], fmt: Any) -> str:
-    lstm = ", ".join(f"{c.name} ({c.lstm_draws})" for c in CONDITIONS if c.lstm_draws)
+    lstm = " and ".join(f"{c.lstm_draws} of the {c.name} plant" for c in CONDITIONS
+                        if c.lstm_draws)  # fmt: skip
     return f"""# The specimen's modes: a three-storey frame across the two tables
 
 Generated by `sysid reproduce` (`scenarios.modal_identification`). What a structural lab reads
@@ -505,9 +520,16 @@ the fitted model, on the record's inputs); the table counts the draws whose 95 %
 the true frequency. ARX is fitted at the orders of its own search on the first draw (na, nb up
 to 12); it gives no state-space covariance, so its intervals are over the draws only.
 The LSTM is read through its linearisation (N4SID's model of the network's response to a new
-input, `lstm_linearisation`), on {lstm} draws, {LSTM_EPOCHS} epochs each: too few draws for an
-interval ("not tested"). The columns "95 % over draws" are where a new draw's estimate falls
+input, `lstm_linearisation`), on draws {lstm}, {LSTM_EPOCHS} epochs each: too few draws for
+an interval ("not tested"). The columns "95 % over draws" are where a new draw's estimate falls
 (mean ± t·sd·√(1 + 1/n)), the uncertainty of one test.
+
+The warnings the findings count, and what they mean: SSEST's `ConvergenceWarning` — it stopped
+when two steps in a row gained less than one unit of −2 log-likelihood (statistically
+insignificant progress: near, not at, its minimum); the LSTM's — its budget ended while a doubling
+of it still lowered the training loss by more than 1 dB (not converged); N4SID's and SSEST's
+`OutOfBandPoleWarning` — the order-{ORDER} model has poles above the excited band, which the data do
+not determine (`structural_modes` leaves them out: they are not read as modes).
 
 {chr(10).join(sections)}
 """

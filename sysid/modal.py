@@ -230,7 +230,8 @@ def structural_modes(
     band_hz : (float, float)
         The band (Hz) the test excited: a mode outside it is not determined by the data.
     max_damping : float
-        Modes damped more than this are left out (the fit's own, or the table's).
+        Modes damped more than this are left out (the fit's own, or the table's);
+        so are the unstable ones (damping <= 0: no structure's mode grows).
 
     Returns
     -------
@@ -241,7 +242,8 @@ def structural_modes(
     if not 0 <= lo < hi:
         raise ValueError(f"structural_modes: band_hz must be (low, high) with 0 <= low < high; "
                          f"got {band_hz}")  # fmt: skip
-    return tuple(m for m in modes(model) if lo <= m.frequency_hz <= hi and m.damping <= max_damping)
+    return tuple(m for m in modes(model)
+                 if lo <= m.frequency_hz <= hi and 0 < m.damping <= max_damping)  # fmt: skip
 
 
 def mac(a: ArrayLike, b: ArrayLike) -> float:

@@ -156,6 +156,8 @@ def test_the_modal_studys_verdicts_follow_its_rule():
     assert verdict(rec([3.0, 3.04], [0.01, 0.01], 2)) == "recovered in 1 of 2 draws"  # 1.3 %
     assert verdict(rec([3.0, 3.0], [0.01, 0.0125], 2)) == "recovered in 1 of 2 draws"  # 25 %
     assert verdict(rec([3.0], [0.01], 2)) == "recovered in 1 of 2 draws"  # missed in one
+    never = "found in 1 of 1 draws, never within the tolerances"
+    assert verdict(rec([3.0], [0.02], 1)) == never
     assert verdict(rec([], [], 2)) == "missed"
     assert coverage_words(rec([3.0] * 9, [0.01] * 9, 9, sd=0.01)) == "not tested"  # too few
     assert coverage_words(rec([3.0] * 10, [0.01] * 10, 10)) == "not tested"  # no interval
