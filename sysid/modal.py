@@ -500,9 +500,7 @@ def bootstrap_modes(
     ValueError
         ``n_boot`` below 2, a model without states, or an unstable one.
     """
-    import copy
     import dataclasses
-    import warnings
 
     if isinstance(n_boot, bool) or not isinstance(n_boot, int) or n_boot < 2:
         raise ValueError(f"bootstrap_modes: n_boot must be an integer >= 2; got {n_boot!r}")
@@ -516,6 +514,29 @@ def bootstrap_modes(
             "replicates cannot be simulated; fit a stable model (N4SID's enforce_stability=True)"
         )
     found = structural_modes(model, band_hz, max_damping)
+    pairs = _replicate_pairs(estimator, model, data, found, band_hz, max_damping, n_boot, seed)
+    out = []
+    for k, m in enumerate(found):
+        hits = [hit for p in pairs if (hit := p[k]) is not None]
+        if len(hits) * 2 < n_boot:
+            out.append(dataclasses.replace(m, frequency_std=math.nan, damping_std=math.nan))
+            continue
+        out.append(dataclasses.replace(
+            m, frequency_std=float(np.std([h.frequency_hz for h in hits], ddof=1)),
+            damping_std=float(np.std([h.damping for h in hits], ddof=1)),
+            std_dof=float(len(hits) - 1),
+        ))  # fmt: skip
+    return tuple(out)
+
+
+def _replicate_pairs(
+    estimator: Any, model: Any, data: Any, found: tuple[Mode, ...],
+    band_hz: tuple[float, float], max_damping: float, n_boot: int, seed: int,
+) -> list[tuple[Mode | None, ...]]:  # fmt: skip
+    """Each bootstrap replicate's refitted modes, paired with ``found``."""
+    import copy
+    import warnings
+
     u = np.asarray(data.u, dtype=float)
     ny = model.C.shape[0]
     w, V = np.linalg.eigh(np.asarray(model.noise_covariance, dtype=float))
@@ -532,15 +553,4 @@ def bootstrap_modes(
             warnings.simplefilter("ignore")
             refit.fit(replica)
         pairs.append(match_modes(structural_modes(refit.model_, band_hz, max_damping), found))
-    out = []
-    for k, m in enumerate(found):
-        hits = [hit for p in pairs if (hit := p[k]) is not None]
-        if len(hits) * 2 < n_boot:
-            out.append(dataclasses.replace(m, frequency_std=math.nan, damping_std=math.nan))
-            continue
-        out.append(dataclasses.replace(
-            m, frequency_std=float(np.std([h.frequency_hz for h in hits], ddof=1)),
-            damping_std=float(np.std([h.damping for h in hits], ddof=1)),
-            std_dof=float(len(hits) - 1),
-        ))  # fmt: skip
-    return tuple(out)
+    return pairs

@@ -111,7 +111,8 @@ def test_config_values_are_checked_before_any_work(tmp_path, mini_study, old, ne
         ),
         (
             ('kind = "linear"', 'kind = "quantum"'),
-            r"kind = 'quantum'; valid: \['coupled_pair', 'linear', 'nonlinear', 'realistic'\]",
+            r"kind = 'quantum'; valid: \['coupled_pair', 'frame', 'frame-nonlinear', "
+            r"'frame-realistic', 'linear', 'nonlinear', 'open-loop', 'realistic'\]",
         ),
         (
             ('train = "elcentro"', 'train = "elcentro"\ninput = "noise"'),

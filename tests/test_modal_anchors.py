@@ -36,6 +36,9 @@ from plants.datasets import identification_data
 from plants.frame import frame_table
 from sysid.modal import mac, structural_modes
 
+# a 300 s record and three identifications: the full suite's
+pytestmark = pytest.mark.slow
+
 DT = 0.01
 OUTPUTS = ("acc1", "acc2", "as1", "as2", "as3")
 ORDER = 16
