@@ -284,7 +284,8 @@ class PlantSimulation(Plant):
         Returns
         -------
         IOData
-            ``u`` (``ref1``, ``ref2``, m/s²) and ``y`` (the ``outputs``, with their units),
+            ``u`` (the :attr:`input_names`: ``ref1``, ``ref2`` in m/s², the open loop's
+            ``cmd1``, ``cmd2`` in V) and ``y`` (the ``outputs``, with their units),
             with the plant's parameters, dt and the recording in the metadata.
         """
         outputs = tuple(self.output_names if outputs is None else outputs)
