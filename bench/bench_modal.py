@@ -485,8 +485,11 @@ def lead_paragraph(rows, time_rows, clusters) -> str:
     every = [k.replace("@", " on the ") for k, v in found.items() if v.all()]
     out.append(
         "pyoma-2's automatic clustering finds all three modes on every record with "
-        + (", ".join(every) if every else "neither preset on either plant")
+        + ", ".join(every)
         + "."
+        if every
+        else "pyoma-2's automatic clustering misses at least one of the three modes on some "
+        "record with each of its presets, on both plants."
     )
     times = {n: max(t.values()) for n, t in time_rows.items()}
     out.append("A fit takes at most " + ", ".join(

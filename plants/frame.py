@@ -5,13 +5,14 @@ mass on two links, one to each table (seed Eq. 1). Its own next step is a
 multi-degree-of-freedom structure; :class:`FrameSpecimen` is that: storeys
 ``j = 1..n`` of mass ``m_j`` in a chain, the first storey joined to each
 table by a link of stiffness ``k_1`` and damping ``c_1`` (as the seed's
-specimen is), storey ``j`` joined to storey ``j - 1`` by ``k_j``, ``c_j``::
+specimen is), storey ``j`` joined to storey ``j - 1`` by ``k_j``, ``c_j``. With
+``x_t1``, ``x_t2`` the tables' displacements and ``s_j`` the storeys'::
 
-    m_1 ẍ_1 = Σ_i [k_1 (x_i - x_1) + c_1 (ẋ_i - ẋ_1)] + k_2 (x_2' - x_1) + c_2 (ẋ_2' - ẋ_1)
-    m_j ẍ_j = k_j (x_{j-1} - x_j) + c_j (...) + k_{j+1} (x_{j+1} - x_j) + c_{j+1} (...)
+    m_1 s̈_1 = Σ_i [k_1 (x_ti - s_1) + c_1 (ẋ_ti - ṡ_1)] + k_2 (s_2 - s_1) + c_2 (ṡ_2 - ṡ_1)
+    m_j s̈_j = k_j (s_{j-1} - s_j) + c_j (ṡ_{j-1} - ṡ_j)
+              + k_{j+1} (s_{j+1} - s_j) + c_{j+1} (ṡ_{j+1} - ṡ_j)   (no j+1 term at the top)
 
-(``x_i`` the tables, ``x_j'`` the storeys). With one storey it is the seed's
-specimen exactly. In matrix form ``M ẍ + C ẋ + K x = K_b x_t + C_b ẋ_t``
+With one storey it is the seed's specimen exactly. In matrix form ``M s̈ + C ṡ + K s = K_b x_t + C_b ẋ_t``
 with the tables' displacements ``x_t``; the tables push the frame through its
 base links, and the frame pulls each table back by the same link forces
 (:func:`plants.blocks.mechanics`).
@@ -120,6 +121,8 @@ class FixedBaseMode:
 
 
 def _floats(value: Any, name: str) -> tuple[float, ...]:
+    if isinstance(value, (str, bytes)):
+        raise TypeError(f"{name} must be a sequence of numbers, one per storey; got {value!r}")
     try:
         out = tuple(float(v) for v in value)
     except (TypeError, ValueError):
@@ -150,6 +153,7 @@ class FrameSpecimen:
     def __post_init__(self) -> None:
         for name in ("masses", "stiffnesses", "dampings"):
             object.__setattr__(self, name, _floats(getattr(self, name), name))
+        self.validate()
 
     @classmethod
     def three_storey(cls) -> FrameSpecimen:
@@ -189,6 +193,13 @@ class FrameSpecimen:
         """
         if isinstance(n_storeys, bool) or not isinstance(n_storeys, int) or n_storeys < 1:
             raise ValueError(f"n_storeys must be a positive integer; got {n_storeys!r}")
+        for name, value in (("mass", mass), ("frequency_hz", frequency_hz)):
+            if not math.isfinite(value) or value <= 0:
+                raise ValueError(f"FrameSpecimen.uniform: {name} must be positive; got {value!r}")
+        if not math.isfinite(damping_ratio) or not 0 <= damping_ratio < 1:
+            raise ValueError(
+                f"FrameSpecimen.uniform: damping_ratio must be in [0, 1); got {damping_ratio!r}"
+            )
         unit = cls((mass,) * n_storeys, (1.0,) * n_storeys, (0.0,) * n_storeys)
         w1 = unit.fixed_base_modes()[0].frequency_hz * 2 * math.pi
         k = (2 * math.pi * frequency_hz / w1) ** 2
@@ -300,13 +311,15 @@ class FrameSpecimen:
 
     @property
     def mode_frequency(self) -> float:
-        """The first fixed-base mode's natural frequency, Hz."""
-        return self.fixed_base_modes()[0].frequency_hz
+        """The first fixed-base mode's natural frequency, Hz (NaN: every mode overdamped)."""
+        found = self.fixed_base_modes()
+        return found[0].frequency_hz if found else math.nan
 
     @property
     def damping_ratio(self) -> float:
-        """The first fixed-base mode's damping ratio."""
-        return self.fixed_base_modes()[0].damping
+        """The first fixed-base mode's damping ratio (NaN: every mode overdamped)."""
+        found = self.fixed_base_modes()
+        return found[0].damping if found else math.nan
 
 
 def frame_table(

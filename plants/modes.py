@@ -104,8 +104,18 @@ def true_modes(
     """
     from sysid.models import StateSpaceModel
 
+    lo, hi = (float(f) for f in band_hz)
+    nyquist = 0.5 / dt
+    if not 0 <= lo < hi:
+        raise ValueError(f"true_modes: band_hz must be (low, high) with 0 <= low < high; "
+                         f"got {band_hz}")  # fmt: skip
+    if hi >= nyquist:
+        raise ValueError(
+            f"true_modes: the band's top, {hi:g} Hz, is at or above the Nyquist frequency of "
+            f"dt = {dt:g} s ({nyquist:g} Hz): the sampled data cannot tell those modes; take a "
+            "smaller dt or a lower band"
+        )
     lam, share = specimen_share(plant)
-    lo, hi = band_hz
     in_band = (lam.imag > 0) & (np.abs(lam) >= 2 * np.pi * lo) & (np.abs(lam) <= 2 * np.pi * hi)
     chosen = [complex(s) for s in lam[in_band & (share > SPECIMEN_SHARE)]]
     Ad, Bd, C, D = plant.discretize(dt, outputs, antialias=antialias)

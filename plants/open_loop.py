@@ -9,7 +9,9 @@ and the controllers: its inputs are the servo-amplifier commands ``cmd1``,
 ``cmd2`` (V) themselves, driving the valves.
 
 Without the displacement loop nothing holds a table at its centre: a steady
-command is a steady flow, so a steady speed (``k_q E / A_p``), and the two
+command is a steady flow, so a steady speed
+(``k_q E / (A_p + (K_c + C_c) c_t / A_p)``: the leakage and the table's
+damping share the flow; nearly ``k_q E / A_p``), and the two
 tables with the specimen have a rigid-body mode — a pole at ``s = 0`` (their
 common displacement, an integrator). The accelerations do not see it
 (they are the derivatives of velocities the leakage damps), so an identified

@@ -34,7 +34,7 @@ from plants.datasets import damage_scenario
 from sysid import lti, plot
 from sysid._atomic import atomic_write_text
 from sysid.data import IOData
-from sysid.modal import Mode, match_modes, structural_modes
+from sysid.modal import Mode, bootstrap_modes, match_modes
 from sysid.report import markdown
 
 __all__ = [
@@ -50,6 +50,8 @@ __all__ = [
 ORDERS: dict[str, Any] = {"na": 4, "nb": 4, "nk": 1}
 #: The subspace model fitted to each half for the modes' intervals (N4SID with covariance).
 HALF_ORDER = 6
+#: Refits of the parametric bootstrap that gives each half's interval.
+HALF_BOOT = 20
 LAM = 0.99
 Q = 1e-9
 STRIDE = 10
@@ -141,16 +143,17 @@ def compute() -> TrackingResult:
 
 
 def _half_mode(part: IOData, reference: Mode) -> Mode | None:
-    """The specimen's mode of N4SID (with its covariance) on one half, paired with the truth."""
-    est = N4SID(order=HALF_ORDER, horizon=20, covariance=True, enforce_stability=False).fit(part)
-    return match_modes(structural_modes(est.model_, (0.2, 15.0), 0.3), [reference])[0]
+    """The specimen's mode of N4SID on one half, with its bootstrap spread, paired with truth."""
+    est = N4SID(order=HALF_ORDER, horizon=20).fit(part)
+    found = bootstrap_modes(est, part, (0.2, 15.0), max_damping=0.3, n_boot=HALF_BOOT, seed=0)
+    return match_modes(found, [reference])[0]
 
 
 def interval_table(res: TrackingResult) -> pd.DataFrame:
     """The specimen's frequency and damping before and after, each with its 95 % interval.
 
-    From N4SID fitted to each half (its parameter covariance, the delta
-    method: :func:`sysid.modal.modes`) beside the plant's true modes.
+    From N4SID fitted to each half, its interval from a parametric bootstrap
+    (:func:`sysid.modal.bootstrap_modes`), beside the plant's true modes.
 
     Parameters
     ----------
@@ -367,8 +370,9 @@ the noise floor while the batch model stays about 3 dB above it.
 ## The specimen's modes before and after, with intervals
 
 What a lab reads from the test: the specimen's frequency on the intact and on the damaged half,
-each from N4SID (order {HALF_ORDER}, with the parameter covariance of its estimate) fitted to that
-half alone, with its first-order 95 % interval (`sysid.modal.modes`), beside the plant's true
+each from N4SID (order {HALF_ORDER}) fitted to that half alone, with its 95 % t interval from a
+parametric bootstrap of {HALF_BOOT} refits (`sysid.modal.bootstrap_modes`: N4SID's own spread at
+its estimate; the prediction-error covariance at an N4SID estimate is not), beside the plant's true
 modes (`plants.modes.true_modes`: on the closed-loop tables, not the fixed-base 4.0 and
 3.35 Hz). {change_sentence(res)}
 

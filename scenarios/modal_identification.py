@@ -55,7 +55,14 @@ from plants.datasets import identification_data
 from sysid import plot
 from sysid._atomic import atomic_write_text
 from sysid.data import IOData
-from sysid.modal import Mode, ModeRecovery, bootstrap_modes, mode_recovery, structural_modes
+from sysid.modal import (
+    Mode,
+    ModeRecovery,
+    bootstrap_modes,
+    match_modes,
+    mode_recovery,
+    structural_modes,
+)
 from sysid.plant import Plant
 from sysid.report import markdown
 from sysid.stabilisation import StabilisationDiagram, stabilisation_diagram
@@ -64,7 +71,9 @@ __all__ = [
     "CONDITIONS",
     "Condition",
     "ModalResult",
+    "calibrated",
     "compute",
+    "coverage_words",
     "lstm_linearisation",
     "recovery_table",
     "stable_at",
@@ -252,6 +261,7 @@ class ModalResult:
     arx_orders: dict[str, int]
     recovery: dict[str, tuple[ModeRecovery, ...]]
     warned: dict[str, dict[str, int]]
+    extra: dict[str, list[int]]
 
 
 def compute(conditions: tuple[Condition, ...] = CONDITIONS, n_jobs: int = 2) -> list[ModalResult]:
@@ -288,7 +298,10 @@ def compute(conditions: tuple[Condition, ...] = CONDITIONS, n_jobs: int = 2) -> 
                     for name in names}  # fmt: skip
         warned = {name: _warning_counts([d.warned[name] for d in draws if name in d.warned])
                   for name in names}  # fmt: skip
-        results.append(ModalResult(cond, truth, diagram, arx_orders, recovery, warned))
+        extra = {name: [len(d.modes[name]) - sum(m is not None for m in
+                                                 match_modes(d.modes[name], truth))
+                        for d in draws if name in d.modes] for name in names}  # fmt: skip
+        results.append(ModalResult(cond, truth, diagram, arx_orders, recovery, warned, extra))
     return results
 
 
@@ -351,12 +364,35 @@ def coverage_words(rec: ModeRecovery) -> str:
     Returns
     -------
     str
-        ``"k of n"`` draws covered, or ``"not tested"`` (no per-draw interval,
-        or fewer than :data:`MIN_DRAWS_FOR_COVERAGE` draws).
+        ``"k of n"`` draws covered (a missed mode covers nothing), or ``"not
+        tested"`` (no per-draw interval, or fewer than
+        :data:`MIN_DRAWS_FOR_COVERAGE` draws).
     """
-    if math.isnan(rec.coverage) or rec.found < MIN_DRAWS_FOR_COVERAGE:
+    if math.isnan(rec.coverage) or rec.draws < MIN_DRAWS_FOR_COVERAGE:
         return "not tested"
-    return f"{round(rec.coverage * rec.found)} of {rec.found}"
+    return f"{rec.covered} of {rec.draws}"
+
+
+def calibrated(recs: tuple[ModeRecovery, ...]) -> str | None:
+    """Whether an estimator's intervals reach :data:`COVERAGE_MIN` on every mode.
+
+    Parameters
+    ----------
+    recs : tuple of ModeRecovery
+        One estimator's recovery of each mode.
+
+    Returns
+    -------
+    str or None
+        ``"calibrated"`` (every mode's coverage at least 85 %), ``"below 85 %
+        on mode k"``, or None where a mode's coverage is not tested.
+    """
+    if any(coverage_words(r) == "not tested" for r in recs):
+        return None
+    low = [k + 1 for k, r in enumerate(recs) if r.coverage < COVERAGE_MIN]
+    if not low:
+        return f"at least {COVERAGE_MIN:.0%} on every mode"
+    return f"below {COVERAGE_MIN:.0%} on mode " + ", ".join(map(str, low))
 
 
 def recovery_table(result: ModalResult) -> pd.DataFrame:
@@ -374,8 +410,9 @@ def recovery_table(result: ModalResult) -> pd.DataFrame:
     rows = []
     for name, recs in result.recovery.items():
         for k, rec in enumerate(recs):
-            f_lo, f_hi = rec.interval(rec.frequency_hz)
-            z_lo, z_hi = rec.interval(rec.damping)
+            few = rec.found < MIN_DRAWS_FOR_COVERAGE  # an interval over two draws says little
+            f_lo, f_hi = (math.nan, math.nan) if few else rec.interval(rec.frequency_hz)
+            z_lo, z_hi = (math.nan, math.nan) if few else rec.interval(rec.damping)
             has = rec.found > 0
             rows.append({
                 "estimator": name, "mode": k + 1,
@@ -417,6 +454,13 @@ def _sentences(result: ModalResult) -> list[str]:
         if any(c != "not tested" for c in covered):
             text += (" — its own 95 % frequency intervals cover the true frequency in "
                      + ", ".join(f"{c} (mode {k + 1})" for k, c in enumerate(covered)))  # fmt: skip
+            level = calibrated(recs)
+            if level is not None:
+                text += f": {level}"
+        extra = result.extra.get(name, [])
+        if extra:
+            text += (f"; besides them, {int(np.median(extra))} other in-band mode(s) per draw "
+                     f"(median; {min(extra)}-{max(extra)})")  # fmt: skip
         said = result.warned.get(name, {})
         if said:
             text += " (warned: " + ", ".join(f"{kind} in {n} of {draws} draws"

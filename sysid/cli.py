@@ -154,14 +154,17 @@ def _cmd_plants(args: argparse.Namespace, extra: Sequence[str]) -> int:
 
 
 def _plant_modes(name: str, dt: float) -> str:
-    """A plant's true specimen modes below 20 Hz in words (``sysid plants --modes``)."""
+    """A plant's true specimen modes below 20 Hz (and below Nyquist) in words."""
     from sysid import registry
 
     try:
         plant = registry.create_plant(name)
     except TypeError as exc:
         return f"true modes: not shown (the plant needs options: {exc})"
-    modes = plant.true_modes(dt, plant.output_names)
+    try:
+        modes = plant.true_modes(dt, plant.output_names, (0.0, min(20.0, 0.45 / dt)))
+    except ValueError as exc:
+        return f"true modes: not shown ({exc})"
     if modes is None:
         return "true modes: not known to this plant"
     if not modes:

@@ -14,9 +14,10 @@ and are not modes. The modal assurance criterion
 shape, 0: orthogonal).
 
 Which of a model's modes are the structure's, and which the fit's own, is a
-rule of its own (a stabilisation diagram over orders, the excited band:
-:mod:`sysid.models.stability`); :func:`modes` gives them all, by frequency,
-and :func:`structural_modes` those within a band and below a damping limit.
+rule of its own (the excited band, a damping limit and the stabilisation
+diagram over orders: :mod:`sysid.stabilisation`); :func:`modes` gives them
+all, by frequency, and :func:`structural_modes` those within a band, stable
+and below a damping limit.
 """
 
 from __future__ import annotations
@@ -92,10 +93,11 @@ class Mode:
                 f"{self.damping:.3g} ± {z * self.damping_std:.2g} (95 %)")  # fmt: skip
 
     def frequency_interval(self, level: float = 0.95) -> tuple[float, float]:
-        """The normal interval of the natural frequency at ``level``, Hz.
+        """The interval of the natural frequency at ``level``, Hz.
 
-        From ``frequency_std`` (first-order, :func:`modes`); NaN where the model
-        kept no parameter covariance.
+        ``f ± q σ``: q the normal quantile for a covariance's σ (:func:`modes`),
+        the t quantile with ``std_dof`` degrees of freedom for a bootstrap's
+        (:func:`bootstrap_modes`); NaN where neither is known.
 
         Parameters
         ----------
@@ -385,15 +387,27 @@ class ModeRecovery:
         return centre - half, centre + half
 
     @property
-    def coverage(self) -> float:
-        """Share of the found draws whose own 95 % frequency interval holds the truth (or NaN)."""
+    def covered(self) -> int:
+        """Draws whose own 95 % frequency interval holds the truth (a missed mode or a draw
+        without an interval holds nothing)."""
         known = np.isfinite(self.frequency_std)
         if not known.any():
-            return math.nan
+            return 0
         dof = self.std_dof[known]
         half = np.array([_quantile(0.95, d) for d in dof]) * self.frequency_std[known]
         err = np.abs(self.frequency_hz[known] - self.reference.frequency_hz)
-        return float(np.mean(err <= half))
+        return int(np.sum(err <= half))
+
+    @property
+    def coverage(self) -> float:
+        """Share of all the draws whose own 95 % frequency interval holds the truth.
+
+        A draw that missed the mode, or gave it no interval, counts as not
+        covered; NaN when no draw gave an interval (nothing to count).
+        """
+        if not np.isfinite(self.frequency_std).any() or self.draws == 0:
+            return math.nan
+        return self.covered / self.draws
 
     @property
     def frequency_error(self) -> np.ndarray:
@@ -541,7 +555,7 @@ def _replicate_pairs(
     ny = model.C.shape[0]
     w, V = np.linalg.eigh(np.asarray(model.noise_covariance, dtype=float))
     root = V * np.sqrt(np.clip(w, 0.0, None))  # Λ = root rootᵀ (positive semidefinite)
-    rng = np.random.default_rng(seed)
+    rng = np.random.default_rng((seed, 0xB007))  # a stream of its own, not the record's
     pairs: list[tuple[Mode | None, ...]] = []
     for _ in range(n_boot):
         e = rng.standard_normal((u.shape[0], ny)) @ root.T

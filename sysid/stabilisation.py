@@ -171,12 +171,22 @@ def stabilisation_diagram(
     Raises
     ------
     ValueError
-        Orders not ascending positive integers, or ``order_param`` not a
-        parameter of the estimator.
+        Orders not ascending positive integers, a tolerance out of range,
+        ``order_param`` not a parameter of the estimator, or no order fitted
+        (each order's error is in the message).
     """
-    orders = tuple(int(n) for n in orders)
+    given = tuple(orders)
+    if any(isinstance(n, bool) or int(n) != n for n in given):
+        raise ValueError(f"orders must be ascending positive integers; got {given}")
+    orders = tuple(int(n) for n in given)
     if not orders or any(n < 1 for n in orders) or list(orders) != sorted(set(orders)):
-        raise ValueError(f"orders must be ascending positive integers; got {orders}")
+        raise ValueError(f"orders must be ascending positive integers; got {given}")
+    for name, value in (("frequency_tolerance", frequency_tolerance),
+                        ("damping_tolerance", damping_tolerance)):  # fmt: skip
+        if not value > 0:
+            raise ValueError(f"{name} must be positive; got {value!r}")
+    if not 0 < mac_tolerance <= 1:
+        raise ValueError(f"mac_tolerance must be in (0, 1]; got {mac_tolerance!r}")
     if order_param not in estimator.get_params():
         raise ValueError(f"{type(estimator).__name__} has no parameter {order_param!r}; "
                          f"its parameters: {sorted(estimator.get_params())}")  # fmt: skip
@@ -201,6 +211,9 @@ def stabilisation_diagram(
                                       mac_tolerance) for m in found))  # fmt: skip
         rows.append(found)
         fitted.append(n)
+    if not fitted:
+        raise ValueError("stabilisation_diagram: no order could be fitted: "
+                         + "; ".join(f"order {n}: {why}" for n, why in failed))  # fmt: skip
     return StabilisationDiagram(tuple(fitted), tuple(rows), tuple(statuses),
                                 (float(band_hz[0]), float(band_hz[1])), float(max_damping),
                                 tuple(failed), tuple(said))  # fmt: skip

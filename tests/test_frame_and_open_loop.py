@@ -129,3 +129,35 @@ def test_a_frames_default_record_measures_its_storeys():
     data = identification_data(plant="frame", duration=5.0, seed=0)
     assert list(data.output_names) == list(STOREYS)
     assert list(identification_data(plant="linear", duration=5.0).output_names) == ["acc1", "acc2"]
+
+
+def test_bad_specimens_bands_and_orders_are_refused_where_they_enter():
+    from estimators.n4sid import N4SID
+    from sysid import IOData
+    from sysid.stabilisation import stabilisation_diagram
+
+    with pytest.raises(ValueError, match="one entry per storey"):
+        FrameSpecimen((1.0, 2.0), (1.0,), (0.0, 0.0))
+    with pytest.raises(ValueError, match=r"masses\[0\] must be positive"):
+        FrameSpecimen((-1.0, 2.0), (1.0, 1.0), (0.0, 0.0))
+    with pytest.raises(TypeError, match="sequence of numbers"):
+        FrameSpecimen("12", (1.0, 1.0), (0.0, 0.0))
+    with pytest.raises(ValueError, match="mass must be positive"):
+        FrameSpecimen.uniform(3, -1.0, 2.0, 0.02)
+    with pytest.raises(ValueError, match="damping_ratio"):
+        FrameSpecimen.uniform(3, 100.0, 2.0, -0.1)
+    overdamped = FrameSpecimen((100.0,), (1e3,), (1e5,))
+    assert math.isnan(overdamped.mode_frequency)
+    assert "nan Hz" in repr(DualTable(specimen=overdamped))
+    plant = frame_table()
+    with pytest.raises(ValueError, match="Nyquist"):
+        plant.true_modes(0.1, STOREYS)  # a 20 Hz band at dt = 0.1 s: 5 Hz Nyquist
+    with pytest.raises(ValueError, match="band_hz"):
+        plant.true_modes(0.01, STOREYS, band_hz=(20.0, 0.0))
+    data = IOData(u=np.zeros((30, 2)), y=np.zeros((30, 1)), dt=0.01)
+    with pytest.raises(ValueError, match="no order could be fitted: order 2"):
+        stabilisation_diagram(N4SID(horizon=20), data, [2, 4], (0.5, 15.0))
+    with pytest.raises(ValueError, match="ascending positive integers"):
+        stabilisation_diagram(N4SID(), data, [2, 2.7], (0.5, 15.0))
+    with pytest.raises(ValueError, match="damping_tolerance"):
+        stabilisation_diagram(N4SID(), data, [2, 4], (0.5, 15.0), damping_tolerance=-1.0)

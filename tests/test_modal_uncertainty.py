@@ -103,7 +103,8 @@ def test_recovery_over_draws_counts_what_was_found_and_what_the_intervals_covere
              for d in (0.0, 0.005, -0.015, 0.03)] + [[]]  # fmt: skip
     (rec,) = mode_recovery(draws, [ref])
     assert (rec.found, rec.draws) == (4, 5)
-    assert rec.coverage == pytest.approx(3 / 4)  # 0.03 Hz is 3 sd out
+    # 0.03 Hz is 3 sd out, and the draw that missed the mode covers nothing
+    assert (rec.covered, rec.coverage) == (3, pytest.approx(3 / 5))
     lo, hi = rec.interval(rec.frequency_hz)
     assert lo < 3.0 < hi
     assert math.isnan(mode_recovery([[ref]], [ref])[0].interval(np.array([3.0]))[0])
@@ -120,8 +121,7 @@ def test_the_stabilisation_diagram_keeps_the_frames_modes_and_no_noise_modes():
                                     range(2, 13, 2), (0.2, 30.0))  # fmt: skip
     kept = diagram.physical_modes()
     assert [m.frequency_hz for m in kept] == pytest.approx(np.sort(f_true), rel=1e-3)
-    counts = diagram.counts()
-    assert counts["stable"] >= 8 and sum(counts.values()) >= counts["stable"]
+    assert diagram.counts()["stable"] >= 8
     with pytest.raises(ValueError, match="ascending"):
         stabilisation_diagram(N4SID(), data, [4, 2], (0.2, 30.0))
     with pytest.raises(ValueError, match="no parameter 'na'"):
@@ -143,7 +143,7 @@ def test_a_mode_stable_at_too_few_orders_is_spurious_by_the_rule():
 
 
 def test_the_modal_studys_verdicts_follow_its_rule():
-    from scenarios.modal_identification import coverage_words, verdict
+    from scenarios.modal_identification import calibrated, coverage_words, verdict
 
     ref = _mode(3.0, [1, 1], zeta=0.01)
 
@@ -161,7 +161,12 @@ def test_the_modal_studys_verdicts_follow_its_rule():
     assert verdict(rec([], [], 2)) == "missed"
     assert coverage_words(rec([3.0] * 9, [0.01] * 9, 9, sd=0.01)) == "not tested"  # too few
     assert coverage_words(rec([3.0] * 10, [0.01] * 10, 10)) == "not tested"  # no interval
-    assert coverage_words(rec([3.0] * 9 + [3.1], [0.01] * 10, 10, sd=0.01)) == "9 of 10"
+    nine = rec([3.0] * 9 + [3.1], [0.01] * 10, 10, sd=0.01)
+    assert coverage_words(nine) == "9 of 10"
+    assert calibrated((nine, nine)) == "at least 85% on every mode"
+    eight = rec([3.0] * 8 + [3.1, 3.1], [0.01] * 10, 10, sd=0.01)
+    assert calibrated((nine, eight)) == "below 85% on mode 2"
+    assert calibrated((nine, rec([3.0] * 9, [0.01] * 9, 9, sd=0.01))) is None
 
 
 def test_the_damage_sentence_says_damage_only_beyond_its_standard_error():
@@ -174,3 +179,21 @@ def test_the_damage_sentence_says_damage_only_beyond_its_standard_error():
     said = change_sentence(SimpleNamespace(half_modes=(before, close)))
     assert "not distinguishable from noise" in said
     assert "no change is stated" in change_sentence(SimpleNamespace(half_modes=(before, None)))
+
+
+@pytest.mark.slow
+def test_the_modal_study_on_two_draws_recovers_the_frames_modes_and_says_so():
+    from scenarios import modal_identification as study
+
+    cond = study.Condition("idealised", study._frame, 0.1, "g", draws=2, ssest_draws=0,
+                           lstm_draws=0)  # fmt: skip
+    (result,) = study.compute((cond,), n_jobs=1)
+    assert set(result.recovery) == {"N4SID", "ARX"}
+    assert [study.verdict(r) for r in result.recovery["N4SID"]] == ["recovered"] * 3
+    assert study.stable_at(result.diagram, study.ORDER)
+    table = study.recovery_table(result)
+    assert (table["found"] == "2/2").all()
+    assert (table["f 95 % over draws"] == "not tested").all()  # two draws say little
+    said = study._sentences(result)
+    assert said[0].startswith("N4SID recovers all 3 modes in every one of its 2 draws")
+    assert "other in-band mode(s) per draw" in said[0]
