@@ -474,8 +474,8 @@ def _true_table(results: list[ModalResult]) -> pd.DataFrame:
     for r in results:
         for k, m in enumerate(r.true_modes):
             rows.append({"plant": r.condition.name, "mode": k + 1, "f [Hz]": m.frequency_hz,
-                         "ζ": m.damping, "shape |as1 : as2 : as3|": ":".join(
-                             f"{abs(v):.2f}" for v in m.shape[2:])})  # fmt: skip
+                         "ζ": m.damping, "shape as1 : as2 : as3 (real part)": ":".join(
+                             f"{v.real:+.2f}" for v in m.shape[2:])})  # fmt: skip
     return pd.DataFrame(rows)
 
 
