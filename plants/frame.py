@@ -12,9 +12,10 @@ specimen is), storey ``j`` joined to storey ``j - 1`` by ``k_j``, ``c_j``. With
     m_j s̈_j = k_j (s_{j-1} - s_j) + c_j (ṡ_{j-1} - ṡ_j)
               + k_{j+1} (s_{j+1} - s_j) + c_{j+1} (ṡ_{j+1} - ṡ_j)   (no j+1 term at the top)
 
-With one storey it is the seed's specimen exactly. In matrix form ``M s̈ + C ṡ + K s = K_b x_t + C_b ẋ_t``
-with the tables' displacements ``x_t``; the tables push the frame through its
-base links, and the frame pulls each table back by the same link forces
+With one storey it is the seed's specimen exactly. In matrix form
+``M s̈ + C ṡ + K s = K_b x_t + C_b ẋ_t`` with the tables' displacements
+``x_t``; the tables push the frame through its base links, and the frame
+pulls each table back by the same link forces
 (:func:`plants.blocks.mechanics`).
 
 :meth:`FrameSpecimen.three_storey` — the default multi-storey specimen — is a

@@ -175,18 +175,7 @@ def stabilisation_diagram(
         ``order_param`` not a parameter of the estimator, or no order fitted
         (each order's error is in the message).
     """
-    given = tuple(orders)
-    if any(isinstance(n, bool) or int(n) != n for n in given):
-        raise ValueError(f"orders must be ascending positive integers; got {given}")
-    orders = tuple(int(n) for n in given)
-    if not orders or any(n < 1 for n in orders) or list(orders) != sorted(set(orders)):
-        raise ValueError(f"orders must be ascending positive integers; got {given}")
-    for name, value in (("frequency_tolerance", frequency_tolerance),
-                        ("damping_tolerance", damping_tolerance)):  # fmt: skip
-        if not value > 0:
-            raise ValueError(f"{name} must be positive; got {value!r}")
-    if not 0 < mac_tolerance <= 1:
-        raise ValueError(f"mac_tolerance must be in (0, 1]; got {mac_tolerance!r}")
+    orders = _checked_orders(orders, frequency_tolerance, damping_tolerance, mac_tolerance)
     if order_param not in estimator.get_params():
         raise ValueError(f"{type(estimator).__name__} has no parameter {order_param!r}; "
                          f"its parameters: {sorted(estimator.get_params())}")  # fmt: skip
@@ -217,3 +206,23 @@ def stabilisation_diagram(
     return StabilisationDiagram(tuple(fitted), tuple(rows), tuple(statuses),
                                 (float(band_hz[0]), float(band_hz[1])), float(max_damping),
                                 tuple(failed), tuple(said))  # fmt: skip
+
+
+def _checked_orders(
+    orders: Sequence[int], frequency_tolerance: float, damping_tolerance: float,
+    mac_tolerance: float,
+) -> tuple[int, ...]:  # fmt: skip
+    """The orders as integers, once they and the tolerances are checked."""
+    given = tuple(orders)
+    if any(isinstance(n, bool) or int(n) != n for n in given):
+        raise ValueError(f"orders must be ascending positive integers; got {given}")
+    orders = tuple(int(n) for n in given)
+    if not orders or any(n < 1 for n in orders) or list(orders) != sorted(set(orders)):
+        raise ValueError(f"orders must be ascending positive integers; got {given}")
+    for name, value in (("frequency_tolerance", frequency_tolerance),
+                        ("damping_tolerance", damping_tolerance)):  # fmt: skip
+        if not value > 0:
+            raise ValueError(f"{name} must be positive; got {value!r}")
+    if not 0 < mac_tolerance <= 1:
+        raise ValueError(f"mac_tolerance must be in (0, 1]; got {mac_tolerance!r}")
+    return orders
