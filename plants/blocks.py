@@ -41,12 +41,14 @@ if TYPE_CHECKING:
 Specimen = Union["SpecimenParameters", "FrameSpecimen"]
 
 __all__ = [
+    "actuator",
     "controller",
     "generator",
     "hydraulics",
     "jerk_meter",
     "mechanics",
     "second_order",
+    "sensors",
     "velocity_synthesizer",
 ]
 
@@ -85,6 +87,19 @@ def generator(g: ControllerGains, i: int) -> control.StateSpace:
         name=f"generator{i}",
         states=[f"generator{i}.xr", f"generator{i}.vr", f"generator{i}.w"],
     )
+
+
+def sensors(t: TableParameters, i: int) -> list[control.StateSpace]:
+    """Table ``i``'s LVDT (``x`` → ``xm``) and accelerometer (``a`` → ``acc``) (both loops)."""
+    return [
+        second_order(t.displacement_sensor, f"x{i}", f"xm{i}", f"lvdt{i}"),
+        second_order(t.acceleration_sensor, f"a{i}", f"acc{i}", f"accelerometer{i}"),
+    ]
+
+
+def actuator(t: TableParameters, i: int) -> list[control.StateSpace]:
+    """Table ``i``'s servo valve (``cmd`` → ``spool``) and hydraulics (seed Eqs. 4-6)."""
+    return [second_order(t.valve, f"cmd{i}", f"spool{i}", f"valve{i}"), hydraulics(t, i)]
 
 
 def velocity_synthesizer(g: ControllerGains, i: int) -> control.StateSpace:

@@ -130,13 +130,11 @@ def build_closed_loop(
             )
         systems += [
             blocks.generator(g, i),
-            blocks.second_order(t.displacement_sensor, f"x{i}", f"xm{i}", f"lvdt{i}"),
-            blocks.second_order(t.acceleration_sensor, f"a{i}", f"acc{i}", f"accelerometer{i}"),
+            *blocks.sensors(t, i),
             blocks.velocity_synthesizer(g, i),
             blocks.jerk_meter(g, i),
             ctrl,
-            blocks.second_order(t.valve, f"cmd{i}", f"spool{i}", f"valve{i}"),
-            blocks.hydraulics(t, i),
+            *blocks.actuator(t, i),
         ]
     if open_at is not None:
         return control.interconnect(

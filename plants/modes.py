@@ -26,7 +26,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from sysid.modal import Mode, modes
+from sysid.modal import Mode, checked_band, modes
 
 if TYPE_CHECKING:
     from plants.dual_table import DualTable
@@ -104,11 +104,8 @@ def true_modes(
     """
     from sysid.models import StateSpaceModel
 
-    lo, hi = (float(f) for f in band_hz)
+    lo, hi = checked_band(band_hz, "true_modes")
     nyquist = 0.5 / dt
-    if not 0 <= lo < hi:
-        raise ValueError(f"true_modes: band_hz must be (low, high) with 0 <= low < high; "
-                         f"got {band_hz}")  # fmt: skip
     if hi >= nyquist:
         raise ValueError(
             f"true_modes: the band's top, {hi:g} Hz, is at or above the Nyquist frequency of "

@@ -60,10 +60,8 @@ def build_open_loop(
             control.ss(
                 [], [], [], [[1.0]], inputs=[f"drive{i}"], outputs=[f"cmd{i}"], name=f"drive{i}"
             ),
-            blocks.second_order(t.displacement_sensor, f"x{i}", f"xm{i}", f"lvdt{i}"),
-            blocks.second_order(t.acceleration_sensor, f"a{i}", f"acc{i}", f"accelerometer{i}"),
-            blocks.second_order(t.valve, f"cmd{i}", f"spool{i}", f"valve{i}"),
-            blocks.hydraulics(t, i),
+            *blocks.sensors(t, i),
+            *blocks.actuator(t, i),
         ]
     outs = list(signals_for(specimen))
     return control.interconnect(

@@ -36,6 +36,7 @@ __all__ = [
     "Mode",
     "ModeRecovery",
     "bootstrap_modes",
+    "checked_band",
     "mac",
     "mac_matrix",
     "match_modes",
@@ -240,12 +241,35 @@ def structural_modes(
     tuple of Mode
         By frequency.
     """
-    lo, hi = (float(f) for f in band_hz)
-    if not 0 <= lo < hi:
-        raise ValueError(f"structural_modes: band_hz must be (low, high) with 0 <= low < high; "
-                         f"got {band_hz}")  # fmt: skip
+    lo, hi = checked_band(band_hz, "structural_modes")
     return tuple(m for m in modes(model)
                  if lo <= m.frequency_hz <= hi and 0 < m.damping <= max_damping)  # fmt: skip
+
+
+def checked_band(band_hz: tuple[float, float], where: str) -> tuple[float, float]:
+    """``band_hz`` as ``(low, high)`` floats, refused unless ``0 <= low < high``.
+
+    Parameters
+    ----------
+    band_hz : (float, float)
+        A frequency band, Hz.
+    where : str
+        The function the message names.
+
+    Returns
+    -------
+    (float, float)
+
+    Raises
+    ------
+    ValueError
+        A band that is not ``(low, high)`` with ``0 <= low < high``.
+    """
+    lo, hi = (float(f) for f in band_hz)
+    if not 0 <= lo < hi:
+        raise ValueError(f"{where}: band_hz must be (low, high) with 0 <= low < high; "
+                         f"got {band_hz}")  # fmt: skip
+    return lo, hi
 
 
 def mac(a: ArrayLike, b: ArrayLike) -> float:
